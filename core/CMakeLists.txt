@@ -1,0 +1,18 @@
+# mocapnoise_core: readers, channels, cleaning, stability, statistics. Depends on Eigen and
+# NLopt only (no gRPC, protobuf or logging sinks).
+add_library(mocapnoise_core STATIC
+  io/c3d.cc
+  io/text_readers.cc
+  stability/estimators.cc
+  stability/confidence.cc
+  stability/tau_grid.cc
+)
+add_library(mocapnoise::core ALIAS mocapnoise_core)
+target_include_directories(mocapnoise_core
+  PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(mocapnoise_core PUBLIC Eigen3::Eigen PRIVATE NLopt::nlopt)
+target_compile_features(mocapnoise_core PUBLIC cxx_std_20)
+target_compile_options(mocapnoise_core PRIVATE -Wall -Wextra -Wno-sign-compare)
+mocapnoise_apply_sanitizers(mocapnoise_core)
+set_target_properties(mocapnoise_core PROPERTIES POSITION_INDEPENDENT_CODE ON)

@@ -1,0 +1,62 @@
+#pragma once
+// Readers and the C3D writer. Every reader throws InputError (error.h) naming the file, the
+// byte offset or line/column, what was expected and what was found. No reader reads past the
+// end of its input, sizes an allocation by an unchecked header field, or loops unboundedly.
+
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "mocapnoise/recording.h"
+
+namespace mocapnoise {
+
+enum class Format { kAuto, kC3d, kCsv, kTrc, kSeries };
+
+std::optional<Format> ParseFormat(std::string_view name);  // "auto", "c3d", "csv", ...
+std::string_view FormatName(Format format);
+
+struct ReadOptions {
+  Format format = Format::kAuto;
+  // Sample rate for inputs that carry none (plain CSV columns, series). Overrides the
+  // file's own rate when given.
+  std::optional<double> rate_hz;
+  // Upper bound on frames a reader will allocate for; larger files are rejected with an
+  // InputError rather than exhausting memory. 2^31 frames x 8 bytes per axis is 16 GiB.
+  uint64_t max_frames = uint64_t{1} << 31;
+};
+
+// Reads a whole file, choosing the reader from options.format or, for kAuto, from the
+// content (C3D key byte 0x50) and the extension.
+Recording ReadRecording(const std::string& path, const ReadOptions& options = {});
+
+// In-memory entry points (also used by the fuzz targets). `name` only labels errors.
+Recording ReadC3d(std::span<const uint8_t> bytes, const std::string& name,
+                  const ReadOptions& options = {});
+Recording ReadCsv(std::string_view text, const std::string& name, const ReadOptions& options = {});
+Recording ReadTrc(std::string_view text, const std::string& name, const ReadOptions& options = {});
+Recording ReadSeries(std::string_view text, const std::string& name,
+                     const ReadOptions& options = {});
+
+struct C3dWriteOptions {
+  C3dProcessor processor = C3dProcessor::kIntel;
+  C3dStorage storage = C3dStorage::kFloat;
+  // Resolution for int16 storage (coordinate = int16 * scale), in Recording::unit. For float
+  // storage the header stores -scale. Int16 storage rejects coordinates beyond 32767*scale.
+  double scale = 0.01;
+};
+
+// Encodes a marker recording as C3D. Writes LABELS2, LABELS3... beyond 255 markers and
+// TRIAL:ACTUAL_START_FIELD/ACTUAL_END_FIELD with POINT:FRAMES = 65535 beyond 65535 frames.
+// Invalid samples are written with a negative fourth word; residuals are written when present.
+std::vector<uint8_t> EncodeC3d(const Recording& recording, const C3dWriteOptions& options = {});
+void WriteC3d(const Recording& recording, const std::string& path,
+              const C3dWriteOptions& options = {});
+
+// Reads a whole file into memory; throws InputError if it cannot be opened.
+std::vector<uint8_t> ReadFileBytes(const std::string& path);
+
+}  // namespace mocapnoise

@@ -1,0 +1,143 @@
+#pragma once
+// Allan-family deviations, tau grids, equivalent degrees of freedom and confidence bounds.
+//
+// Conventions (METHOD.md §2): frequency-type input y (the paper's convention: marker position
+// is the averaged quantity, deviations in the input unit) or phase-type input x. Internally
+// frequency data become phase X_k = tau0 * sum_{i<k} (y_i - mean y), Nx = N + 1 points, as
+// Stable32 does. Every estimator is O(N) per tau and gap-aware: a term that touches a gap is
+// dropped and `terms` counts what was used.
+//
+// Invariants (tested): scaling the data by k scales every deviation by k; adding a constant
+// changes nothing; white FM ADEV falls as tau^-1/2.
+
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace mocapnoise {
+
+enum class Estimator { kAdev, kOadev, kMdev, kTdev, kHdev, kOhdev, kTotdev };
+enum class DataType { kFrequency, kPhase };
+
+std::string_view EstimatorName(Estimator e);  // "adev", "oadev", ...
+std::optional<Estimator> ParseEstimator(std::string_view name);
+std::string_view DataTypeName(DataType t);  // "freq", "phase"
+
+// Stable32's stop ratio: the largest averaging factor is Nx/5 (adev, hdev), Nx/4 (oadev,
+// mdev, tdev, ohdev) or Nx/2 (totdev), with Nx the number of phase points.
+int64_t MaxAveragingFactor(Estimator e, int64_t phase_points);
+
+// A tau grid as the CLI spells it:
+//   octave | decade | all | per-decade:N | m:1,2,5,... | s:0.1,1,...
+// `decade` is Stable32's 1,2,4,10,20,40,...; `all` is every m up to 100, then a log grid of
+// about 400 points per 8 decades, like Stable32's all-tau runs.
+struct TauGrid {
+  enum class Kind { kOctave, kDecade, kAll, kPerDecade, kFactors, kSeconds };
+  Kind kind = Kind::kOctave;
+  int per_decade = 10;
+  std::vector<double> values;  // factors (m) or seconds
+
+  static std::optional<TauGrid> Parse(std::string_view spec, std::string* error);
+  // Averaging factors in increasing order, limited to [1, MaxAveragingFactor(e, Nx)].
+  std::vector<int64_t> Factors(Estimator e, int64_t phase_points, double tau0_s) const;
+};
+
+// The prepared input of every estimator: phase points plus where the gaps are.
+class PhaseData {
+ public:
+  // `values` are y (frequency) or x (phase); NaN marks a gap. tau0_s > 0.
+  PhaseData(std::span<const double> values, DataType type, double tau0_s);
+
+  int64_t phase_points() const { return int64_t(x_.size()); }
+  int64_t valid_samples() const { return valid_samples_; }
+  double tau0_s() const { return tau0_s_; }
+  DataType type() const { return type_; }
+  bool has_gaps() const { return has_gaps_; }
+  const std::vector<double>& x() const { return x_; }
+
+  // True if the phase span [a, b] (point indices) touches no gap.
+  bool SpanOk(int64_t a, int64_t b) const {
+    return !has_gaps_ || bad_prefix_[b + span_shift_] == bad_prefix_[a];
+  }
+  // Phase mode: point i is valid. Frequency mode: always true (gaps live on intervals).
+  bool PointOk(int64_t i) const { return !has_gaps_ || !point_gap_ || !bad_point_[i]; }
+  bool point_gaps() const { return point_gap_; }
+
+ private:
+  DataType type_;
+  double tau0_s_;
+  std::vector<double> x_;
+  bool has_gaps_ = false;
+  bool point_gap_ = false;          // phase input: gaps are points
+  std::vector<uint8_t> bad_point_;  // phase input
+  // Prefix count of gaps: over intervals (frequency input, span_shift_ = 0) or over points
+  // (phase input, span_shift_ = 1), so SpanOk is one subtraction.
+  std::vector<uint32_t> bad_prefix_;
+  int span_shift_ = 0;
+  int64_t valid_samples_ = 0;
+};
+
+struct VarianceEstimate {
+  double variance = 0;  // sigma^2 in (input unit)^2; tdev: x-variance in (unit * s)^2
+  int64_t terms = 0;    // squared differences used
+};
+
+// One variance at averaging factor m (m >= 1). terms == 0 means no usable term.
+VarianceEstimate EstimateVariance(const PhaseData& data, Estimator e, int64_t m);
+
+struct CurveOptions {
+  // Two-sided confidence of the lo/hi bounds (0.683 = Stable32's 1-sigma default).
+  double confidence = 0.683;
+  // Fix the power-law alpha used for the EDF instead of identifying it per tau.
+  std::optional<int> fixed_alpha;
+  // Divide TOTDEV by sqrt(1 - a m/Nx) where the identified alpha <= -1 (SP 1065 / Stable32
+  // bias correction; a = 0.481 flicker FM, 0.750 random-walk FM). Off reports the raw value.
+  bool totdev_bias_correction = false;
+
+  bool IsValid(std::string* error) const;
+};
+
+struct DeviationPoint {
+  int64_t m = 0;
+  double tau_s = 0;
+  double dev = 0;
+  int64_t terms = 0;
+  double edf = 0;
+  int alpha = 0;             // power-law exponent used for the EDF (S_y ~ f^alpha)
+  bool alpha_identified = false;  // false: fixed by the caller or defaulted (too few points)
+  double lo = 0, hi = 0;     // confidence bounds on dev
+  bool bias_corrected = false;
+};
+
+// Deviations at every factor in `factors` that has at least one term (others are skipped).
+std::vector<DeviationPoint> ComputeCurve(const PhaseData& data, Estimator e,
+                                         std::span<const int64_t> factors,
+                                         const CurveOptions& options);
+
+// ---- statistics used by the curve (exposed for tests) ----
+
+// Greenhall & Riley (PTTI 2003) EDF. d = 2 Allan, 3 Hadamard; F = m (unmodified) or 1
+// (modified); S = m (overlapping) or 1. N = number of phase points.
+double GreenhallEdf(int alpha, int d, int64_t m, int64_t n_phase, bool overlapping, bool modified);
+// SP 1065 Table 7 for TOTDEV (alpha 0, -1, -2); Table 5 (Howe) for alpha 1 and 2.
+double TotdevEdf(int alpha, int64_t m, int64_t n_phase);
+double EdfFor(Estimator e, int alpha, int64_t m, int64_t n_phase);
+
+// Regularised lower incomplete gamma P(a, x) and the chi-square quantile (nu may be fractional).
+double RegularizedGammaP(double a, double x);
+double ChiSquareQuantile(double p, double nu);
+
+// Lag-1 autocorrelation noise identification (Riley & Greenhall 2004), with the B1 ratio for
+// fewer than 30 decimated points. Returns the integer alpha, or nullopt when not identifiable.
+struct NoiseId {
+  int alpha = 0;
+  double alpha_real = 0;
+  bool by_acf = true;
+};
+// dmax = 2 for the Allan family, 3 for Hadamard. Gap samples are left out.
+std::optional<NoiseId> IdentifyNoise(const PhaseData& data, int64_t m, int dmax);
+
+}  // namespace mocapnoise

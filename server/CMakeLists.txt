@@ -1,0 +1,1 @@
+# mocapnoised arrives with the service issue.

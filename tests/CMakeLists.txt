@@ -1,0 +1,7 @@
+find_package(ZLIB REQUIRED)
+add_library(mocapnoise_test_support STATIC support/refdata.cc)
+target_include_directories(mocapnoise_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(mocapnoise_test_support PUBLIC mocapnoise_core ZLIB::ZLIB GTest::gtest)
+mocapnoise_apply_sanitizers(mocapnoise_test_support)
+
+mocapnoise_test(stable32_test SOURCES stable32_test.cc LIBS mocapnoise_test_support)

@@ -1,0 +1,213 @@
+// Every Stable32 table in ../shared/refdata/frequency-stability/ for an estimator we ship:
+// deviations to <= 1e-4 relative with identical term counts, and the printed confidence
+// bounds to <= 1e-3 with alpha set to Stable32's column. Also the NBS14 published values and
+// a non-integer-tau0 cross-check.
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include "mocapnoise/stability.h"
+#include "support/refdata.h"
+
+namespace mocapnoise {
+namespace {
+
+using testing::ReadNumbers;
+using testing::ReadStable32Table;
+
+struct Case {
+  std::string table;  // relative to frequency-stability/
+  std::string data;
+  DataType type;
+  double tau0_s;
+  Estimator estimator;
+  bool ocxo_hz = false;  // data in Hz around 10 MHz: y = (f - 1e7) / 1e7
+};
+
+void PrintTo(const Case& c, std::ostream* os) { *os << c.table; }
+
+// Relative tolerance on deviations. 1e-4 everywhere (Stable32 prints 5 digits) except the
+// ocxo *_octave tables: Stable32 was fed f/1e7 there (their header says Average = 1.0) and
+// lost about 5e-4 to precision (its own ADEV and OADEV disagree at m = 1 by 4.9e-4, which is
+// impossible for exact arithmetic). allantools holds those to 2e-3; we do the same and hold
+// the same statistics of the same file to 1e-4 through the stable32_*_alltau.txt tables,
+// which Stable32 computed from fractional frequency.
+double DeviationTolerance(const Case& c) {
+  return c.table.starts_with("ocxo/") && c.table.ends_with("_octave.txt") ? 2e-3 : 1e-4;
+}
+
+std::vector<Case> AllCases() {
+  std::vector<Case> c;
+  const std::vector<std::pair<std::string, Estimator>> ests = {
+      {"adev", Estimator::kAdev},   {"oadev", Estimator::kOadev}, {"mdev", Estimator::kMdev},
+      {"tdev", Estimator::kTdev},   {"hdev", Estimator::kHdev},   {"ohdev", Estimator::kOhdev},
+      {"totdev", Estimator::kTotdev}};
+  for (auto& [n, e] : ests) {
+    c.push_back({"phasedat/phase_dat_" + n + ".txt", "phasedat/PHASE.DAT", DataType::kPhase, 1, e});
+    c.push_back({"phasedat/phase_dat_" + n + "_octave.txt", "phasedat/PHASE.DAT", DataType::kPhase,
+                 1, e});
+    for (std::string grid : {"_all", "_decade"}) {
+      c.push_back({"Cs5071A/" + n + grid + ".txt", "Cs5071A/5071A_phase.txt.gz", DataType::kPhase,
+                   1, e});
+    }
+    std::string upper;
+    for (char ch : n) upper.push_back(char(std::toupper(ch)));
+    c.push_back({"gps/stable32_" + upper + (n == "adev" ? "_decade" : "_octave") + ".txt",
+                 "gps/gps_1pps_phase_data.txt.gz", DataType::kPhase, 1, e});
+    if (n == "adev") c.back().table = "gps/stable32_ADEV_decade.txt";
+    c.push_back({"ocxo/" + n + "_octave.txt", "ocxo/ocxo_frequency.txt", DataType::kFrequency, 1,
+                 e, true});
+    c.push_back({"ocxo/stable32_" + n + "_alltau.txt", "ocxo/ocxo_frequency.txt",
+                 DataType::kFrequency, 1, e, true});
+    c.push_back({"Keysight53230A_ti_noise_floor/tic_" + n + ".txt",
+                 "Keysight53230A_ti_noise_floor/tic_phase.txt", DataType::kPhase, 1, e});
+    if (n != "totdev") {
+      c.push_back({"pink_frequency/" + n + ".txt", "pink_frequency/pink_frequency.txt",
+                   DataType::kFrequency, 42, e});
+    }
+  }
+  c.push_back({"pink_frequency/totdev_alpha0.txt", "pink_frequency/pink_frequency.txt",
+               DataType::kFrequency, 42, Estimator::kTotdev});
+  c.push_back({"pink_frequency/s32_oadev_octave.txt", "pink_frequency/pink_frequency.txt",
+               DataType::kFrequency, 1, Estimator::kOadev});
+  return c;
+}
+
+class Stable32Table : public ::testing::TestWithParam<Case> {};
+
+TEST_P(Stable32Table, DeviationsTermsAndBoundsAgree) {
+  MOCAPNOISE_REQUIRE_REFDATA(root);
+  const Case& c = GetParam();
+  const auto dir = root / "frequency-stability";
+  auto table = ReadStable32Table(dir / c.table);
+  ASSERT_FALSE(table.rows.empty()) << c.table;
+  ASSERT_EQ(table.frequency_data, c.type == DataType::kFrequency) << c.table;
+  std::vector<double> data = ReadNumbers(dir / c.data);
+  if (c.ocxo_hz) {
+    for (double& v : data) v = (v - 1.0e7) / 1.0e7;
+  }
+  PhaseData phase(data, c.type, c.tau0_s);
+  double worst_dev = 0, worst_ci = 0;
+  int ci_rows = 0;
+  for (const auto& row : table.rows) {
+    CurveOptions opts;
+    opts.fixed_alpha = row.alpha;
+    opts.totdev_bias_correction = true;
+    std::vector<int64_t> m = {row.m};
+    auto curve = ComputeCurve(phase, c.estimator, m, opts);
+    ASSERT_EQ(curve.size(), 1u) << c.table << " m=" << row.m;
+    const DeviationPoint& p = curve[0];
+    EXPECT_EQ(p.terms, row.terms) << c.table << " m=" << row.m;
+    double rel = std::abs(p.dev / row.dev - 1);
+    worst_dev = std::max(worst_dev, rel);
+    EXPECT_LE(rel, DeviationTolerance(c)) << c.table << " m=" << row.m << " ours " << p.dev << " Stable32 "
+                         << row.dev;
+    if (row.lo > 0 && row.hi > 0) {
+      ++ci_rows;
+      // One known gap: GPS TOTDEV at m = 65536 (> Nx/4, alpha = 1), where Stable32's EDF
+      // (implied ~43.7) differs from SP 1065 Table 5's flicker-PM formula (41.6) that matches
+      // its other alpha = 1 TOTDEV rows. Held to 5e-3 there; every other row to 1e-3.
+      const double ci_tol =
+          (c.estimator == Estimator::kTotdev && row.m > phase.phase_points() / 4) ? 5e-3 : 1e-3;
+      // Bounds relative to the deviation, so Stable32's 5-digit rounding of dev cancels.
+      double lo = std::abs((p.lo / p.dev) / (row.lo / row.dev) - 1);
+      double hi = std::abs((p.hi / p.dev) / (row.hi / row.dev) - 1);
+      worst_ci = std::max({worst_ci, lo, hi});
+      EXPECT_LE(lo, ci_tol) << c.table << " m=" << row.m << " lo ours " << p.lo << " Stable32 "
+                          << row.lo << " edf " << p.edf;
+      EXPECT_LE(hi, ci_tol) << c.table << " m=" << row.m << " hi ours " << p.hi << " Stable32 "
+                          << row.hi << " edf " << p.edf;
+    }
+  }
+  RecordProperty("worst_dev_rel", std::to_string(worst_dev));
+  RecordProperty("worst_ci_rel", std::to_string(worst_ci));
+  RecordProperty("ci_rows", ci_rows);
+}
+
+std::string CaseName(const ::testing::TestParamInfo<Case>& info) {
+  std::string s = info.param.table;
+  for (char& ch : s) {
+    if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
+  }
+  return s;
+}
+
+INSTANTIATE_TEST_SUITE_P(RefData, Stable32Table, ::testing::ValuesIn(AllCases()), CaseName);
+
+// NBS14 (NIST SP 1065 pp. 107-108) published values, to their printed digits.
+TEST(Nbs14, PublishedValuesToPrintedDigits) {
+  MOCAPNOISE_REQUIRE_REFDATA(root);
+  const auto dir = root / "frequency-stability" / "nbs14";
+  std::ifstream in(dir / "nbs14_expected.txt");
+  ASSERT_TRUE(in) << "nbs14_expected.txt";
+  std::map<std::string, std::vector<double>> data = {
+      {"nbs14_10", ReadNumbers(dir / "nbs14_10_phase.txt")},
+      {"nbs14_9", ReadNumbers(dir / "nbs14_9_freq.txt")},
+      {"nbs14_1000", ReadNumbers(dir / "nbs14_1000_freq.txt")}};
+  std::string line;
+  int checked = 0;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream f(line);
+    std::string set, stat, value_text;
+    int64_t m;
+    f >> set >> stat >> m >> value_text;
+    auto e = ParseEstimator(stat);
+    if (!e || m < 1) continue;  // statistics we do not ship (mtotdev, htotdev, ...)
+    // Printed digits: one unit in the last printed place. (Half a unit is not attainable: the
+    // published table itself gives HDEV(1) = 70.80608 and OHDEV(1) = 70.80607, which are
+    // equal by definition.)
+    size_t dot = value_text.find('.');
+    size_t exp = value_text.find_first_of("eE");
+    int decimals = int((exp == std::string::npos ? value_text.size() : exp) - dot - 1);
+    double value = std::stod(value_text);
+    double scale = exp == std::string::npos ? 1 : std::pow(10.0, std::stoi(value_text.substr(exp + 1)));
+    double ulp = std::pow(10.0, -decimals) * scale;
+    std::vector<std::pair<const std::vector<double>*, DataType>> inputs;
+    if (set == "nbs14_10") {
+      inputs = {{&data["nbs14_10"], DataType::kPhase}, {&data["nbs14_9"], DataType::kFrequency}};
+    } else {
+      inputs = {{&data["nbs14_1000"], DataType::kFrequency}};
+    }
+    for (auto [values, type] : inputs) {
+      PhaseData phase(*values, type, 1.0);
+      VarianceEstimate v = EstimateVariance(phase, *e, m);
+      ASSERT_GT(v.terms, 0) << line;
+      EXPECT_NEAR(std::sqrt(v.variance), value, ulp)
+          << line << " (" << DataTypeName(type) << " input)";
+      ++checked;
+    }
+  }
+  EXPECT_GE(checked, 40);
+}
+
+// AllanToolsCxx OADEV with a non-integer tau0 (6 significant digits; not independent of
+// allantools, so a smoke test of tau handling).
+TEST(Hp8663a, NonIntegerTau0) {
+  MOCAPNOISE_REQUIRE_REFDATA(root);
+  const auto dir = root / "frequency-stability" / "hp8663a_allantoolscxx";
+  const double tau0 = 0.004735426008968611;
+  std::vector<double> x = ReadNumbers(dir / "HP_8663A_16_MHz.tic");
+  PhaseData phase(x, DataType::kPhase, tau0);
+  std::ifstream in(dir / "HP_8663A_16_MHz.adev");
+  std::string line;
+  int rows = 0;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream f(line);
+    double tau, dev;
+    if (!(f >> tau >> dev)) continue;
+    int64_t m = std::llround(tau / tau0);
+    VarianceEstimate v = EstimateVariance(phase, Estimator::kOadev, m);
+    EXPECT_NEAR(std::sqrt(v.variance) / dev, 1.0, 1e-5) << "tau " << tau;
+    ++rows;
+  }
+  EXPECT_GE(rows, 10);
+}
+
+}  // namespace
+}  // namespace mocapnoise
