@@ -5,3 +5,5 @@ target_link_libraries(mocapnoise_test_support PUBLIC mocapnoise_core ZLIB::ZLIB 
 mocapnoise_apply_sanitizers(mocapnoise_test_support)
 
 mocapnoise_test(stable32_test SOURCES stable32_test.cc LIBS mocapnoise_test_support)
+find_package(nlohmann_json 3.11 CONFIG REQUIRED)
+mocapnoise_test(c3d_test SOURCES c3d_test.cc LIBS mocapnoise_test_support nlohmann_json::nlohmann_json)

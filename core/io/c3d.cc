@@ -69,7 +69,7 @@ class C3dBytes {
     int e = (w0 >> 7) & 0xff;
     if (e == 0) return 0.0;
     double frac = static_cast<double>(((w0 & 0x7f) << 16) | w1) / 16777216.0;
-    double v = std::ldexp(0.5 + frac / 2.0, e - 128);  // mantissa 0.1fff... in binary
+    double v = std::ldexp(0.5 + frac, e - 128);  // mantissa 0.1fff... in binary
     return (w0 & 0x8000) ? -v : v;
   }
 
@@ -93,7 +93,7 @@ std::string Upper(std::string s) {
   return s;
 }
 
-bool IsNameChar(uint8_t c) { return std::isalnum(c) || c == '_' || c == '-' || c == ' '; }
+bool IsNameChar(uint8_t c) { return c >= 0x20 && c < 0x7f; }  // printable ASCII
 
 class ParameterTable {
  public:
@@ -102,8 +102,10 @@ class ParameterTable {
   // Walks the parameter records of [start, end). Stops at a zero name length, a zero next
   // offset or a pointer outside the section; every step moves strictly forward, so the walk
   // is bounded by the section size.
-  void Parse(uint64_t start, uint64_t end, std::vector<std::string>* warnings) {
+  // Returns the end of the last record read.
+  uint64_t Parse(uint64_t start, uint64_t end, std::vector<std::string>* warnings) {
     uint64_t pos = start + 4;
+    uint64_t records_end = pos;
     std::map<int, std::string> group_names;
     std::vector<Parameter> params;
     while (pos + 2 <= end) {
@@ -159,8 +161,10 @@ class ParameterTable {
                                " inside the parameter section",
                            "the section ends at byte " + std::to_string(end));
         }
+        records_end = std::max(records_end, p.data_offset + p.data_bytes);
         params.push_back(std::move(p));
       }
+      records_end = std::max(records_end, body);
       if (offset == 0) break;
       uint64_t next = off_pos + offset;
       if (next >= end) {
@@ -178,6 +182,7 @@ class ParameterTable {
       std::string key = g->second + ":" + p.name;
       table_.emplace(key, std::move(p));  // duplicates (two PROCESSING groups): keep first
     }
+    return records_end;
   }
 
   const Parameter* Find(const std::string& key) const {
@@ -301,7 +306,7 @@ Recording ReadC3d(std::span<const uint8_t> bytes, const std::string& name,
     param_end = b.size();
   }
   ParameterTable params(b);
-  params.Parse(param_start, param_end, &rec.warnings);
+  const uint64_t records_end = params.Parse(param_start, param_end, &rec.warnings);
 
   // Header words, decoded now that the processor is known.
   uint32_t header_points = b.U16(2);
@@ -357,12 +362,13 @@ Recording ReadC3d(std::span<const uint8_t> bytes, const std::string& name,
                      std::to_string(info.data_start_block));
   }
   data_start = (uint64_t(info.data_start_block) - 1) * kBlock;
-  if (data_start < param_end && uint64_t(info.data_start_block) >= uint64_t(param_block)) {
+  if (data_start > param_start && data_start < records_end) {
+    // The parameter records run into the data section: the chain or the header is corrupt.
     throw InputError(name, FilePosition::Byte(16),
-                     "a data section that starts after the parameter section (blocks " +
-                         std::to_string(param_block) + "-" +
-                         std::to_string(param_block + param_blocks - 1) + ")",
-                     "data start block " + std::to_string(info.data_start_block));
+                     "a data section that starts after the last parameter record (byte " +
+                         std::to_string(records_end) + ")",
+                     "data start block " + std::to_string(info.data_start_block) + " (byte " +
+                         std::to_string(data_start) + ")");
   }
   if (data_start > b.size()) {
     throw InputError(name, FilePosition::Byte(16), "a data start block inside the file",

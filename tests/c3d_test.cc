@@ -1,0 +1,215 @@
+// The 12 real C3D files of ../shared/refdata/c3d/ against manifest.json, the corrupt
+// parameter chain, and our writer's LABELS2 / >65535-frame files read back exactly.
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "mocapnoise/error.h"
+#include "mocapnoise/io.h"
+#include "support/refdata.h"
+
+namespace mocapnoise {
+namespace {
+
+std::string BaseLabel(std::string label) {
+  size_t hash = label.find('#');
+  return hash == std::string::npos ? label : label.substr(0, hash);
+}
+
+TEST(C3dManifest, EveryFileMatches) {
+  MOCAPNOISE_REQUIRE_REFDATA(root);
+  const auto dir = root / "c3d";
+  auto manifest = nlohmann::json::parse(testing::ReadText(dir / "manifest.json"));
+  int files = 0, samples = 0;
+  for (const auto& f : manifest["files"]) {
+    const std::string name = f["file"];
+    if (name == "bad_parameter_section.c3d") continue;
+    SCOPED_TRACE(name);
+    Recording rec = ReadRecording((dir / name).string());
+    ++files;
+    const auto& s = f["summary"];
+    ASSERT_TRUE(rec.c3d.has_value());
+    const C3dInfo& info = *rec.c3d;
+    int proc = s["processor_byte"];
+    EXPECT_EQ(int(info.processor), proc - 84);
+    EXPECT_EQ(info.storage == C3dStorage::kFloat ? "float" : "int16", s["storage"].get<std::string>());
+    EXPECT_EQ(rec.markers.size(), s["point_count"].get<size_t>());
+    EXPECT_DOUBLE_EQ(rec.rate_hz, s["point_rate"].get<double>());
+    EXPECT_EQ(info.header_first_frame, s["first_frame"].get<uint32_t>());
+    EXPECT_EQ(info.header_last_frame, s["last_frame"].get<uint32_t>());
+    EXPECT_EQ(rec.frames, s["frame_count"].get<size_t>());
+    EXPECT_EQ(info.analog_channels, s["analog_count"].get<int>());
+    EXPECT_DOUBLE_EQ(info.analog_rate_hz, s["analog_rate"].get<double>());
+    EXPECT_EQ(rec.unit, s["point_units"].get<std::string>());
+    const auto& labels = s["labels_first10"];
+    for (size_t i = 0; i < labels.size(); ++i) {
+      EXPECT_EQ(BaseLabel(rec.markers[i].label), labels[i].get<std::string>()) << "label " << i;
+    }
+    for (const auto& sample : f["samples"]) {
+      size_t frame = sample["frame"], point = sample["point"];
+      ASSERT_GE(frame, 1u);
+      ASSERT_LE(frame, rec.frames);
+      ASSERT_LT(point, rec.markers.size());
+      const MarkerTrack& m = rec.markers[point];
+      bool valid = sample["valid"];
+      EXPECT_EQ(m.valid(frame - 1), valid) << "frame " << frame << " point " << point;
+      if (valid) {
+        for (auto [axis, value] : {std::pair{"x", m.x[frame - 1]}, std::pair{"y", m.y[frame - 1]},
+                                   std::pair{"z", m.z[frame - 1]}}) {
+          double expected = sample[axis];
+          EXPECT_NEAR(value, expected, 1e-5 * std::max(1.0, std::abs(expected)))
+              << axis << " frame " << frame << " point " << point;
+        }
+        if (sample.contains("pyc3d")) {
+          EXPECT_NEAR(m.residual[frame - 1], sample["pyc3d"]["residual_spec"].get<double>(), 1e-4);
+        }
+      } else {
+        EXPECT_TRUE(std::isnan(m.x[frame - 1]));
+      }
+      ++samples;
+    }
+  }
+  EXPECT_EQ(files, 11);
+  EXPECT_GE(samples, 22);
+}
+
+TEST(C3dManifest, BtkExpectationsForSample01) {
+  MOCAPNOISE_REQUIRE_REFDATA(root);
+  for (const char* name :
+       {"Eb015pi.c3d", "Eb015pr.c3d", "Eb015vi.c3d", "Eb015vr.c3d", "Eb015si.c3d", "Eb015sr.c3d"}) {
+    SCOPED_TRACE(name);
+    Recording rec = ReadRecording((root / "c3d" / name).string());
+    EXPECT_NEAR(rec.markers[0].x[8], 250.4166, 1e-4);
+    EXPECT_NEAR(rec.markers[17].x[16], 285.0, 1e-4);
+    EXPECT_NEAR(rec.markers[17].y[16], 222.4166, 1e-4);
+    EXPECT_NEAR(rec.markers[17].z[16], 564.4166, 1e-4);
+    EXPECT_NEAR(rec.markers[0].residual[0], 1.3333, 1e-4);
+    EXPECT_NEAR(rec.markers[14].residual[20], 1.91667, 1e-4);
+    EXPECT_EQ(rec.c3d->invalid_samples, 226u);
+  }
+}
+
+TEST(C3dManifest, ScaleMismatchIsReported) {
+  MOCAPNOISE_REQUIRE_REFDATA(root);
+  Recording rec = ReadRecording((root / "c3d" / "MACsample.c3d").string());
+  bool reported = false;
+  for (const auto& w : rec.warnings) reported |= w.find("scale mismatch") != std::string::npos;
+  EXPECT_TRUE(reported);
+}
+
+TEST(C3dManifest, NanCoordinatesAreGaps) {
+  MOCAPNOISE_REQUIRE_REFDATA(root);
+  Recording rec = ReadRecording((root / "c3d" / "Vicon_pyCGM2_CGM24_Walking01.c3d").string());
+  // Missing model outputs are NaN with a non-negative fourth word: gaps, never zeros.
+  EXPECT_GT(rec.c3d->invalid_samples, 10000u);
+  for (const auto& m : rec.markers) {
+    for (size_t f = 0; f < rec.frames; ++f) {
+      if (!m.valid(f)) ASSERT_TRUE(std::isnan(m.x[f]));
+      if (m.valid(f)) ASSERT_TRUE(std::isfinite(m.x[f]));
+    }
+  }
+}
+
+TEST(C3dManifest, CorruptParameterChainFailsCleanlyAndFast) {
+  MOCAPNOISE_REQUIRE_REFDATA(root);
+  const std::string path = (root / "c3d" / "bad_parameter_section.c3d").string();
+  auto start = std::chrono::steady_clock::now();
+  try {
+    ReadRecording(path);
+    FAIL() << "expected an InputError";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), path);
+    EXPECT_EQ(e.position().kind, FilePosition::Kind::kByte);
+    EXPECT_NE(std::string(e.what()).find("expected"), std::string::npos);
+  }
+  double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_LT(seconds, 1.0);
+}
+
+// ---- our writer ----
+
+Recording Synthetic(size_t markers, size_t frames, double quantum) {
+  Recording rec;
+  rec.rate_hz = 120;
+  rec.frames = frames;
+  rec.first_frame_number = 1;
+  for (size_t p = 0; p < markers; ++p) {
+    MarkerTrack m;
+    m.label = "M" + std::to_string(p + 1);
+    for (size_t f = 0; f < frames; ++f) {
+      // Multiples of `quantum` so the stored values are exact.
+      double base = double((p * 7919 + f * 104729) % 20000) - 10000;
+      m.x.push_back(base * quantum);
+      m.y.push_back((base + 17) * quantum);
+      m.z.push_back((base - 5) * quantum);
+      bool valid = (f + p) % 97 != 0;
+      m.flags.push_back(valid ? kSampleValid : 0);
+      if (!valid) m.x.back() = m.y.back() = m.z.back() = std::nan("");
+    }
+    rec.markers.push_back(std::move(m));
+  }
+  return rec;
+}
+
+void ExpectSame(const Recording& a, const Recording& b) {
+  ASSERT_EQ(a.markers.size(), b.markers.size());
+  ASSERT_EQ(a.frames, b.frames);
+  for (size_t p = 0; p < a.markers.size(); ++p) {
+    ASSERT_EQ(a.markers[p].label, b.markers[p].label);
+    for (size_t f = 0; f < a.frames; ++f) {
+      ASSERT_EQ(a.markers[p].valid(f), b.markers[p].valid(f)) << p << "," << f;
+      if (!a.markers[p].valid(f)) continue;
+      ASSERT_EQ(a.markers[p].x[f], b.markers[p].x[f]) << p << "," << f;
+      ASSERT_EQ(a.markers[p].y[f], b.markers[p].y[f]);
+      ASSERT_EQ(a.markers[p].z[f], b.markers[p].z[f]);
+    }
+  }
+}
+
+TEST(C3dWriter, Labels2RoundTripsExactly) {
+  Recording rec = Synthetic(300, 40, 1.0 / 64);
+  auto bytes = EncodeC3d(rec);
+  Recording back = ReadC3d(bytes, "labels2.c3d");
+  ExpectSame(rec, back);
+  EXPECT_EQ(back.markers[299].label, "M300");
+}
+
+TEST(C3dWriter, SeventyThousandFramesRoundTripExactly) {
+  Recording rec = Synthetic(1, 70000, 1.0 / 64);
+  auto bytes = EncodeC3d(rec);
+  Recording back = ReadC3d(bytes, "long.c3d");
+  ExpectSame(rec, back);
+  EXPECT_EQ(back.c3d->header_last_frame, 65535u);  // saturated; TRIAL words carry the truth
+}
+
+TEST(C3dWriter, EveryProcessorAndStorageRoundTrips) {
+  for (C3dProcessor proc : {C3dProcessor::kIntel, C3dProcessor::kDec, C3dProcessor::kMips}) {
+    for (C3dStorage storage : {C3dStorage::kFloat, C3dStorage::kInt16}) {
+      SCOPED_TRACE(int(proc) * 10 + int(storage));
+      C3dWriteOptions opts;
+      opts.processor = proc;
+      opts.storage = storage;
+      opts.scale = 1.0 / 64;  // exact in float
+      Recording rec = Synthetic(3, 500, 1.0 / 64);
+      Recording back = ReadC3d(EncodeC3d(rec, opts), "rt.c3d");
+      EXPECT_EQ(back.c3d->processor, proc);
+      EXPECT_EQ(back.c3d->storage, storage);
+      ExpectSame(rec, back);
+    }
+  }
+}
+
+TEST(C3dWriter, ModelledFlagSurvives) {
+  Recording rec = Synthetic(1, 10, 1.0 / 64);
+  rec.markers[0].flags[3] = kSampleValid | kSampleModelled;
+  Recording back = ReadC3d(EncodeC3d(rec), "m.c3d");
+  EXPECT_TRUE(back.markers[0].flags[3] & kSampleModelled);
+  EXPECT_FALSE(back.markers[0].flags[4] & kSampleModelled);
+  EXPECT_EQ(back.c3d->modelled_samples, 1u);
+}
+
+}  // namespace
+}  // namespace mocapnoise
