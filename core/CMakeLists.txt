@@ -6,6 +6,9 @@ add_library(mocapnoise_core STATIC
   stability/estimators.cc
   stability/confidence.cc
   stability/tau_grid.cc
+  signal/hampel.cc
+  signal/welch.cc
+  analysis/analyze.cc
 )
 add_library(mocapnoise::core ALIAS mocapnoise_core)
 target_include_directories(mocapnoise_core

@@ -7,3 +7,7 @@ mocapnoise_apply_sanitizers(mocapnoise_test_support)
 mocapnoise_test(stable32_test SOURCES stable32_test.cc LIBS mocapnoise_test_support)
 find_package(nlohmann_json 3.11 CONFIG REQUIRED)
 mocapnoise_test(c3d_test SOURCES c3d_test.cc LIBS mocapnoise_test_support nlohmann_json::nlohmann_json)
+
+# Regenerates tests/data/static_two_markers.c3d (committed); not run by ctest.
+add_executable(make_fixture tools/make_fixture.cc)
+target_link_libraries(make_fixture PRIVATE mocapnoise_core)

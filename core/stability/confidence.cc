@@ -417,7 +417,8 @@ std::vector<DeviationPoint> ComputeCurve(const PhaseData& data, Estimator e,
     if (options.fixed_alpha) {
       pt.alpha = *options.fixed_alpha;
     } else if (auto id = IdentifyNoise(data, m, dmax)) {
-      pt.alpha = id->alpha;
+      // The Allan family cannot distinguish below random-walk FM (its EDF needs alpha > -3).
+      pt.alpha = std::clamp(id->alpha, dmax == 2 ? -2 : -4, 2);
       pt.alpha_identified = true;
     } else {
       pt.alpha = 0;  // too few points to tell; white FM is the neutral choice

@@ -1,0 +1,85 @@
+#pragma once
+// The single entry point shared by the CLI and the server:
+//   AnalysisResult Analyze(const Recording&, const AnalysisSpec&, ProgressSink&)
+// Data flow: Recording -> channels -> Hampel -> stability curves (+ PSD, pair statistics).
+
+#include <atomic>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "mocapnoise/recording.h"
+#include "mocapnoise/signal.h"
+#include "mocapnoise/stability.h"
+
+namespace mocapnoise {
+
+// Progress and cancellation. Implementations must be thread-safe; Analyze calls them from
+// the thread that runs it.
+class ProgressSink {
+ public:
+  virtual ~ProgressSink() = default;
+  virtual void Progress(double /*fraction*/, std::string_view /*stage*/) {}
+  virtual bool Cancelled() const { return false; }
+};
+
+class Cancelled : public std::runtime_error {
+ public:
+  Cancelled() : std::runtime_error("analysis cancelled") {}
+};
+
+struct AnalysisSpec {
+  // Channel names: "M1.x", "M1" (x, y and z), "dist(A,B)", or a column name ("series").
+  // Empty: every axis of every marker, plus dist() when there are exactly two markers.
+  std::vector<std::string> channels;
+  std::vector<Estimator> estimators = {Estimator::kOadev};
+  TauGrid taus;
+  // How the values are read: frequency-type (the paper's convention, positions are the
+  // averaged quantity) or phase-type.
+  DataType data_type = DataType::kFrequency;
+  HampelOptions hampel;
+  CurveOptions curve;
+  bool psd = false;
+  WelchOptions welch;
+  // Channels with fewer valid samples than this are rejected (an AVAR needs 3 at least).
+  int64_t min_valid_samples = 3;
+
+  bool IsValid(std::string* error) const;
+};
+
+struct ChannelResult {
+  std::string name;
+  std::string unit;
+  int64_t samples = 0;
+  int64_t valid = 0;
+  int64_t hampel_replaced = 0;
+  DataType data_type = DataType::kFrequency;
+  std::vector<std::pair<Estimator, std::vector<DeviationPoint>>> curves;
+  std::optional<PsdResult> psd;
+};
+
+struct AnalysisResult {
+  std::string path, format, unit;
+  int64_t frames = 0;
+  double rate_hz = 0;
+  std::vector<std::string> markers;
+  std::vector<ChannelResult> channels;
+  std::optional<PairStats> pair;
+  std::vector<std::string> warnings;
+};
+
+// Channel names a spec resolves to for this recording (for errors and --help output).
+std::vector<std::string> DefaultChannels(const Recording& recording);
+
+// Extracts one named channel; throws InputError naming the recording when it does not exist.
+std::vector<double> ExtractChannel(const Recording& recording, const std::string& name);
+
+PairStats ComputePairStats(const MarkerTrack& a, const MarkerTrack& b);
+
+// Throws InputError for unusable input (unknown channel, all-NaN channel, too few samples)
+// and std::invalid_argument for an invalid spec (check IsValid first). Throws Cancelled when
+// the sink says so.
+AnalysisResult Analyze(const Recording& recording, const AnalysisSpec& spec, ProgressSink& sink);
+
+}  // namespace mocapnoise

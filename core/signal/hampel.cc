@@ -1,0 +1,100 @@
+// Hampel filter, MATLAB semantics (METHOD.md §6). The window is kept sorted (binary-search
+// insert and erase); the MAD is the median of two sorted runs around the median (elements
+// below it read backwards, those above read forwards), found by a k-th-of-two-sorted-arrays
+// search in O(log w).
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "mocapnoise/signal.h"
+
+namespace mocapnoise {
+namespace {
+
+constexpr double kMadToSigma = 1.482602218505602;  // 1 / (sqrt(2) erfinv(1/2))
+
+// k-th smallest (0-based) of the union of A(i) = m - w[p-1-i] (i < p) and
+// B(j) = w[p+j] - m (j < n-p); both ascending.
+double KthDistance(const std::vector<double>& w, size_t p, double m, size_t k) {
+  const size_t na = p, nb = w.size() - p;
+  auto A = [&](size_t i) { return m - w[p - 1 - i]; };
+  auto B = [&](size_t j) { return w[p + j] - m; };
+  // Choose i elements from A (and k + 1 - i from B) so that the (k+1) smallest are taken.
+  size_t lo = k + 1 > nb ? k + 1 - nb : 0, hi = std::min(k + 1, na);
+  while (lo < hi) {
+    size_t i = (lo + hi) / 2;  // i from A, k+1-i from B
+    size_t j = k + 1 - i;
+    // If A(i) (the next A) is smaller than B(j-1) (the last taken B), take more from A.
+    if (i < na && j > 0 && A(i) < B(j - 1)) {
+      lo = i + 1;
+    } else {
+      hi = i;
+    }
+  }
+  size_t i = lo, j = k + 1 - i;
+  double a = i > 0 ? A(i - 1) : -1.0;
+  double b = j > 0 ? B(j - 1) : -1.0;
+  return std::max(a, b);
+}
+
+}  // namespace
+
+bool HampelOptions::IsValid(std::string* error) const {
+  if (!enabled) return true;
+  if (!(window_s > 0) || !std::isfinite(window_s)) {
+    if (error) *error = "Hampel window must be a positive number of seconds";
+    return false;
+  }
+  if (!(nsigma > 0) || !std::isfinite(nsigma)) {
+    if (error) *error = "Hampel n-sigma must be positive";
+    return false;
+  }
+  if (!(sigma_floor >= 0) || !std::isfinite(sigma_floor)) {
+    if (error) *error = "Hampel sigma floor must be >= 0";
+    return false;
+  }
+  return true;
+}
+
+int64_t HampelFilter(std::vector<double>& x, double rate_hz, const HampelOptions& opt) {
+  if (!opt.enabled) return 0;
+  std::string error;
+  if (!opt.IsValid(&error)) throw std::invalid_argument(error);
+  const int64_t n = int64_t(x.size());
+  const int64_t k = std::max<int64_t>(1, std::llround(opt.window_s * rate_hz));
+  std::vector<double> win;
+  win.reserve(size_t(2 * k + 1));
+  auto add = [&](double v) {
+    if (std::isnan(v)) return;
+    win.insert(std::upper_bound(win.begin(), win.end(), v), v);
+  };
+  auto remove = [&](double v) {
+    if (std::isnan(v)) return;
+    win.erase(std::lower_bound(win.begin(), win.end(), v));
+  };
+  const std::vector<double> original = x;
+  for (int64_t i = 0; i <= std::min(k, n - 1); ++i) add(original[size_t(i)]);
+  int64_t replaced = 0;
+  for (int64_t i = 0; i < n; ++i) {
+    if (i > 0) {
+      if (i + k < n) add(original[size_t(i + k)]);
+      if (i - k - 1 >= 0) remove(original[size_t(i - k - 1)]);
+    }
+    const double v = original[size_t(i)];
+    if (std::isnan(v) || win.size() < 3) continue;
+    const size_t w = win.size();
+    const double med = w % 2 ? win[w / 2] : 0.5 * (win[w / 2 - 1] + win[w / 2]);
+    const size_t p = size_t(std::lower_bound(win.begin(), win.end(), med) - win.begin());
+    double mad = w % 2 ? KthDistance(win, p, med, w / 2)
+                       : 0.5 * (KthDistance(win, p, med, w / 2 - 1) + KthDistance(win, p, med, w / 2));
+    const double sigma = std::max(kMadToSigma * mad, opt.sigma_floor);
+    if (std::abs(v - med) > opt.nsigma * sigma) {
+      x[size_t(i)] = med;
+      ++replaced;
+    }
+  }
+  return replaced;
+}
+
+}  // namespace mocapnoise
