@@ -1,4 +1,4 @@
-// Welch PSD and line detection (METHOD.md §7): Hann window, 50 % overlap, one-sided density
+// Welch PSD and line detection (METHOD.md §7, with a narrower floor window): Hann window, 50 % overlap, one-sided density
 // in unit^2/Hz (its floor equals h0 for white noise); peaks are bins over a running-median
 // floor beyond the chi-square threshold with a Bonferroni correction, refined by parabolic
 // interpolation on ln P, amplitude from the integrated excess power A = sqrt(2 sum (P-floor) df).
@@ -71,13 +71,18 @@ std::optional<PsdResult> WelchPsd(std::span<const double> x, double rate_hz,
     out.density[size_t(b)] *= scale * norm;
   }
 
-  // Running-median floor over +-64 bins.
-  const int64_t half = 64;
+  // Running-median floor over +-24 bins, leaving out the +-2-bin Hann main lobe so a line
+  // does not raise its own floor and a steep red continuum is not mistaken for one.
+  const int64_t half = 24;
   std::vector<double> floor(static_cast<size_t>(bins));
   std::vector<double> buf;
   for (int64_t b = 0; b < bins; ++b) {
     int64_t lo = std::max<int64_t>(1, b - half), hi = std::min(bins - 1, b + half);
-    buf.assign(out.density.begin() + lo, out.density.begin() + hi + 1);
+    buf.clear();
+    for (int64_t j = lo; j <= hi; ++j) {
+      if (std::abs(j - b) > 2) buf.push_back(out.density[size_t(j)]);
+    }
+    if (buf.empty()) buf.push_back(out.density[size_t(b)]);
     std::nth_element(buf.begin(), buf.begin() + buf.size() / 2, buf.end());
     floor[size_t(b)] = buf[buf.size() / 2];
   }

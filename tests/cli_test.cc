@@ -1,0 +1,239 @@
+// The mocapnoise binary as scripts use it: JSON contract, text readers, and bad input giving
+// exit 2 with a message naming the position and nothing printed as a result.
+
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "support/refdata.h"
+
+namespace mocapnoise {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct CliRun {
+  int exit_code;
+  std::string out, err;
+};
+
+std::string Cli() {
+  const char* env = std::getenv("MOCAPNOISE_CLI");
+  return env ? env : "build/client/mocapnoise";
+}
+
+CliRun RunCli(const std::string& args) {
+  fs::path dir = fs::temp_directory_path() / ("mocapnoise_cli_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  std::string out = (dir / "out").string(), err = (dir / "err").string();
+  std::string cmd = Cli() + " " + args + " >" + out + " 2>" + err;
+  int status = std::system(cmd.c_str());
+  CliRun r{WIFEXITED(status) ? WEXITSTATUS(status) : -1, testing::ReadText(out), testing::ReadText(err)};
+  return r;
+}
+
+fs::path TempFile(const std::string& name, const std::string& content) {
+  fs::path dir = fs::temp_directory_path() / ("mocapnoise_in_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  fs::path p = dir / name;
+  std::ofstream(p, std::ios::binary) << content;
+  return p;
+}
+
+const char* kFixture = "tests/data/static_two_markers.c3d";
+
+TEST(Cli, AnalyzeJsonContract) {
+  CliRun r = RunCli(std::string("analyze ") + kFixture + " --estimator oadev,mdev --psd --json");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["schema"], "mocapnoise.analysis/1");
+  EXPECT_EQ(j["input"]["format"], "c3d");
+  EXPECT_EQ(j["input"]["frames"], 36000);
+  EXPECT_EQ(j["input"]["rate_hz"], 120.0);
+  ASSERT_EQ(j["channels"].size(), 7u);  // 3 axes x 2 markers + dist
+  EXPECT_EQ(j["channels"][6]["name"], "dist(M1,M2)");
+  for (const auto& ch : j["channels"]) {
+    EXPECT_EQ(ch["unit"], "mm");
+    EXPECT_EQ(ch["data_type"], "freq");
+    EXPECT_LT(ch["valid"].get<int>(), ch["samples"].get<int>());  // occlusions are gaps
+    for (const char* est : {"oadev", "mdev"}) {
+      const auto& curve = ch["curves"][est];
+      ASSERT_GE(curve.size(), 10u);
+      for (const auto& p : curve) {
+        for (const char* k : {"m", "tau_s", "dev", "terms", "edf", "alpha", "lo", "hi"}) {
+          ASSERT_TRUE(p.contains(k)) << k;
+        }
+        EXPECT_LE(p["lo"].get<double>(), p["dev"].get<double>());
+        EXPECT_GE(p["hi"].get<double>(), p["dev"].get<double>());
+      }
+    }
+    ASSERT_TRUE(ch["psd"].is_object());
+  }
+  // The fixture's 14.4 Hz line is found on every axis.
+  double f = j["channels"][0]["psd"]["peaks"][0]["f_hz"];
+  EXPECT_NEAR(f, 14.4, 0.05);
+  const auto& pair = j["pair"];
+  ASSERT_TRUE(pair.is_object());
+  EXPECT_NEAR(pair["mu_e"].get<double>(), 160.5775, 0.01);
+  for (const char* k : {"mu1", "sigma1", "mu2", "sigma2", "cov12", "rho12", "mu_L", "sigma_L",
+                        "sigma_A1", "sigma_A2", "sigma_B", "sigma_C"}) {
+    EXPECT_TRUE(pair.contains(k)) << k;
+  }
+}
+
+TEST(Cli, SeriesMatchesStable32) {
+  MOCAPNOISE_REQUIRE_REFDATA(root);
+  auto path = root / "frequency-stability" / "phasedat" / "PHASE.DAT";
+  CliRun r = RunCli("analyze " + path.string() + " --format series --data-type phase --tau0 1 --hampel off --json");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  auto j = nlohmann::json::parse(r.out);
+  ASSERT_EQ(j["channels"].size(), 1u);
+  EXPECT_EQ(j["channels"][0]["name"], "series");
+  const auto& p = j["channels"][0]["curves"]["oadev"][0];
+  EXPECT_EQ(p["terms"], 999);
+  EXPECT_NEAR(p["dev"].get<double>(), 2.9223e-01, 2.9223e-5);
+  EXPECT_NEAR(p["lo"].get<double>(), 2.8515e-01, 3e-4);  // Stable32 alpha 0 here too
+}
+
+TEST(Cli, TableAndCsvOutputs) {
+  CliRun t = RunCli(std::string("analyze ") + kFixture + " --channels M1.z --taus m:1,10,100");
+  ASSERT_EQ(t.exit_code, 0) << t.err;
+  EXPECT_NE(t.out.find("M1.z"), std::string::npos);
+  EXPECT_NE(t.out.find("oadev"), std::string::npos);
+  CliRun c = RunCli(std::string("analyze ") + kFixture + " --channels 'dist(M1,M2)' --taus s:0.1,1 --csv");
+  ASSERT_EQ(c.exit_code, 0) << c.err;
+  EXPECT_EQ(c.out.substr(0, 8), "channel,");
+  EXPECT_NE(c.out.find("dist(M1,M2),oadev,12,"), std::string::npos) << c.out;
+  EXPECT_NE(c.out.find("dist(M1,M2),oadev,120,"), std::string::npos) << c.out;
+}
+
+TEST(Cli, InspectPointAt) {
+  MOCAPNOISE_REQUIRE_REFDATA(root);
+  CliRun r = RunCli("inspect " + (root / "c3d" / "Eb015si.c3d").string() + " --json --point-at 9:0 --point-at 17:17");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["processor"], "mips");
+  EXPECT_EQ(j["storage"], "int16");
+  EXPECT_EQ(j["points"], 26);
+  EXPECT_EQ(j["analog_channels"], 16);
+  EXPECT_NEAR(j["samples"][0]["x"].get<double>(), 250.4167, 1e-4);
+  EXPECT_NEAR(j["samples"][1]["z"].get<double>(), 564.4167, 1e-4);
+  CliRun mac = RunCli("inspect " + (root / "c3d" / "MACsample.c3d").string() + " --json");
+  auto jm = nlohmann::json::parse(mac.out);
+  EXPECT_EQ(jm["scale_warnings"].size(), 1u);
+}
+
+TEST(Cli, ViconCsvAndTrc) {
+  std::string csv =
+      "\xEF\xBB\xBFTrajectories\n100\n,,Subj:A,,,Subj:B,,\nFrame,Sub Frame,X,Y,Z,X,Y,Z\n"
+      ",,mm,mm,mm,mm,mm,mm\n";
+  std::string trc =
+      "PathFileType\t4\t(X/Y/Z)\tt.trc\nDataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\n"
+      "100\t100\t40\t2\tmm\nFrame#\tTime\tA\t\t\tB\t\t\n\t\tX1\tY1\tZ1\tX2\tY2\tZ2\n\n";
+  for (int f = 1; f <= 40; ++f) {
+    double v = 0.01 * ((f * 37) % 11);
+    std::string a = std::to_string(100 + v) + "," + std::to_string(5 - v) + "," + std::to_string(1 + v);
+    std::string b = f == 7 ? ",," : std::to_string(v) + "," + std::to_string(v) + "," + std::to_string(v);
+    csv += std::to_string(f) + ",0," + a + "," + b + "\n";
+    std::string at = std::to_string(100 + v) + "\t" + std::to_string(5 - v) + "\t" + std::to_string(1 + v);
+    std::string bt = f == 7 ? "\t\t" : std::to_string(v) + "\t" + std::to_string(v) + "\t" + std::to_string(v);
+    trc += std::to_string(f) + "\t" + std::to_string((f - 1) / 100.0) + "\t" + at + "\t" + bt + "\n";
+  }
+  csv += "\nDevices\n1000\n";
+  for (auto [name, content] : {std::pair{"v.csv", csv}, std::pair{"t.trc", trc}}) {
+    CliRun r = RunCli("analyze " + TempFile(name, content).string() + " --hampel off --json");
+    ASSERT_EQ(r.exit_code, 0) << name << ": " << r.err;
+    auto j = nlohmann::json::parse(r.out);
+    EXPECT_EQ(j["input"]["rate_hz"], 100.0) << name;
+    EXPECT_EQ(j["input"]["frames"], 40) << name;
+    EXPECT_EQ(j["input"]["markers"], nlohmann::json::array({"A", "B"})) << name;
+    EXPECT_EQ(j["channels"][3]["valid"], 39) << name;  // B.x has one occluded frame
+  }
+  // Plain numeric columns need a rate.
+  std::string plain = "t,A.x,A.y,A.z\n";
+  for (int i = 0; i < 30; ++i) plain += std::to_string(i / 50.0) + "," + std::to_string(i % 3) + ",1,2\n";
+  CliRun p = RunCli("analyze " + TempFile("plain.csv", plain).string() + " --hampel off --json");
+  ASSERT_EQ(p.exit_code, 0) << p.err;
+  EXPECT_NEAR(nlohmann::json::parse(p.out)["input"]["rate_hz"].get<double>(), 50.0, 1e-9);
+}
+
+// ---- bad input: exit 2, a message naming the position, no result on stdout ----
+
+void ExpectRejected(const std::string& args, const std::string& must_contain) {
+  CliRun r = RunCli(args);
+  EXPECT_EQ(r.exit_code, 2) << args << "\nstderr: " << r.err;
+  EXPECT_TRUE(r.out.empty()) << args << " printed: " << r.out.substr(0, 200);
+  EXPECT_NE(r.err.find(must_contain), std::string::npos) << args << "\nstderr: " << r.err;
+}
+
+std::string FixtureBytes() { return testing::ReadText(kFixture); }
+
+TEST(BadInput, TruncatedC3d) {
+  std::string b = FixtureBytes().substr(0, 700);
+  ExpectRejected("analyze " + TempFile("trunc.c3d", b).string(), "byte ");
+}
+
+TEST(BadInput, TruncatedInsideHeader) {
+  ExpectRejected("inspect " + TempFile("tiny.c3d", FixtureBytes().substr(0, 100)).string(),
+                 "byte 0: expected a 512-byte C3D header block");
+}
+
+TEST(BadInput, WrongProcessorByte) {
+  std::string b = FixtureBytes();
+  b[512 + 3] = char(99);
+  ExpectRejected("analyze " + TempFile("proc.c3d", b).string(), "byte 515: expected processor type");
+}
+
+TEST(BadInput, PointerPastTheEnd) {
+  std::string b = FixtureBytes();
+  b[16] = char(0xff);  // data start block 0x..ff
+  b[17] = char(0x7f);
+  ExpectRejected("analyze " + TempFile("ptr.c3d", b).string(), "byte 16:");
+  std::string p = FixtureBytes().substr(0, 10240);
+  p[0] = char(250);  // parameter section far past the end of a 20-block file
+  ExpectRejected("analyze " + TempFile("param.c3d", p).string(), "byte 127488");
+}
+
+TEST(BadInput, CorruptParameterChain) {
+  MOCAPNOISE_REQUIRE_REFDATA(root);
+  ExpectRejected("analyze " + (root / "c3d" / "bad_parameter_section.c3d").string(), "byte 5773");
+}
+
+TEST(BadInput, AllNanChannel) {
+  std::string csv = "Trajectories\n100\n,,S:A,,\nFrame,Sub Frame,X,Y,Z\n,,mm,mm,mm\n";
+  for (int f = 1; f <= 20; ++f) csv += std::to_string(f) + ",0,,,\n";
+  ExpectRejected("analyze " + TempFile("nan.csv", csv).string(), "only gaps");
+}
+
+TEST(BadInput, FewerThanThreeSamples) {
+  ExpectRejected("analyze " + TempFile("two.txt", "# two values\n1.0\n2.0\n").string() + " --format series",
+                 "at least 3 valid samples");
+}
+
+TEST(BadInput, MalformedCsvRows) {
+  std::string head = "Trajectories\n100\n,,S:A,,\nFrame,Sub Frame,X,Y,Z\n,,mm,mm,mm\n1,0,1,2,3\n";
+  ExpectRejected("analyze " + TempFile("bad1.csv", head + "2,0,1,abc,3\n").string(),
+                 "line 7, column 7: expected a number");
+  ExpectRejected("analyze " + TempFile("bad2.csv", head + "2,0,1,2\n").string(),
+                 "line 7: expected 5 comma-separated fields, found 4");
+  ExpectRejected("analyze " + TempFile("bad3.txt", "1\n2\nx\n").string() + " --format series",
+                 "line 3, column 1");
+}
+
+TEST(BadInput, UsageErrors) {
+  ExpectRejected(std::string("analyze ") + kFixture + " --taus bogus", "unknown tau grid");
+  ExpectRejected(std::string("analyze ") + kFixture + " --estimator nope", "unknown estimator");
+  ExpectRejected(std::string("analyze ") + kFixture + " --channels Q.x", "'Q.x'");
+  ExpectRejected(std::string("analyze ") + kFixture + " --confidence 1.5", "confidence");
+  ExpectRejected("analyze /nonexistent.c3d", "cannot open");
+  CliRun help = RunCli("analyze --help");
+  EXPECT_EQ(help.exit_code, 0);
+  EXPECT_NE(help.out.find("--hampel"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace mocapnoise
