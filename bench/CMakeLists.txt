@@ -1,0 +1,4 @@
+add_executable(engine_timing engine_timing.cc)
+target_link_libraries(engine_timing PRIVATE mocapnoise_core Threads::Threads)
+add_executable(stability_benchmark stability_benchmark.cc)
+target_link_libraries(stability_benchmark PRIVATE mocapnoise_core benchmark::benchmark)

@@ -1,0 +1,79 @@
+#!/usr/bin/python3
+"""OADEV and MDEV on octave taus of a 9 h, 120 Hz recording (3 888 000 samples): mocapnoise
+against a per-tau numpy implementation of the same estimators, run in the same script.
+
+Usage: /usr/bin/python3 bench/compare_numpy.py [BUILD_DIR] [N]
+Prints time, peak memory and the ratio for each estimator; checks the values agree.
+"""
+import json, os, resource, subprocess, sys, tempfile, time
+import numpy as np
+
+build = sys.argv[1] if len(sys.argv) > 1 else "build"
+n = int(sys.argv[2]) if len(sys.argv) > 2 else 3_888_000
+rate = 120.0
+tau0 = 1.0 / rate
+rng = np.random.default_rng(20191008)
+# White + random-walk position noise in mm, like a static marker.
+y = 0.02 * rng.standard_normal(n) + np.cumsum(1e-4 * rng.standard_normal(n))
+
+
+def octave(nx, stop):
+    m, out = 1, []
+    while m <= nx // stop:
+        out.append(m)
+        m *= 2
+    return out
+
+
+def numpy_oadev(y):
+    x = np.concatenate(([0.0], np.cumsum(y - y.mean()))) * tau0
+    res = []
+    for m in octave(len(x), 4):
+        d = x[2 * m:] - 2 * x[m:-m] + x[:-2 * m]
+        res.append(np.sqrt(np.sum(d * d) / (2 * m * m * tau0 * tau0 * len(d))))
+    return res
+
+
+def numpy_mdev(y):
+    x = np.concatenate(([0.0], np.cumsum(y - y.mean()))) * tau0
+    res = []
+    for m in octave(len(x), 4):
+        # v_j = sum_{i=j}^{j+m-1} (x_{i+2m} - 2 x_{i+m} + x_i), by a per-tau cumulative sum.
+        d = x[2 * m:] - 2 * x[m:-m] + x[:-2 * m]
+        c = np.concatenate(([0.0], np.cumsum(d)))
+        v = c[m:] - c[:-m]
+        res.append(np.sqrt(np.sum(v * v) / (2 * m ** 4 * tau0 * tau0 * len(v))))
+    return res
+
+
+def peak_rss_mib(who):
+    return resource.getrusage(who).ru_maxrss / 1024.0
+
+
+with tempfile.TemporaryDirectory() as tmp:
+    path = os.path.join(tmp, "y.f64")
+    y.astype("<f8").tofile(path)
+    print(f"samples {n} ({n / rate / 3600:.2f} h at {rate:g} Hz), octave taus, {os.cpu_count()} cores")
+    print(f"{'estimator':9} {'numpy_s':>9} {'ours_1t_s':>10} {'ours_2t_s':>10} {'x(1t)':>7} {'x(2t)':>7}"
+          f" {'py_peak_MiB':>11} {'ours_MiB':>9} {'max_rel_diff':>13}")
+    for est, fn in (("oadev", numpy_oadev), ("mdev", numpy_mdev)):
+        t0 = time.perf_counter()
+        ref = fn(y)
+        t_np = time.perf_counter() - t0
+        np_mem = peak_rss_mib(resource.RUSAGE_SELF)
+        runs = {}
+        for threads in (1, 2):
+            best = None
+            for _ in range(3):
+                out = subprocess.run([os.path.join(build, "bench", "engine_timing"), path, str(rate), est,
+                                      str(threads)], check=True, capture_output=True, text=True).stdout
+                r = json.loads(out)
+                best = r if best is None or r["seconds"] < best["seconds"] else best
+            runs[threads] = best
+        ours = np.array(runs[1]["dev"])
+        diff = np.max(np.abs(ours / np.array(ref) - 1))
+        print(f"{est:9} {t_np:9.3f} {runs[1]['seconds']:10.4f} {runs[2]['seconds']:10.4f} "
+              f"{t_np / runs[1]['seconds']:7.1f} {t_np / runs[2]['seconds']:7.1f} "
+              f"{np_mem:11.0f} {runs[1]['peak_rss_mib']:9.0f} {diff:13.2e}")
+        if diff > 1e-8:
+            sys.exit(f"{est}: values differ from numpy by {diff:g}")
