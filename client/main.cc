@@ -56,7 +56,7 @@ std::string Num(double v, int precision = 5) {
 json ToJson(const AnalysisResult& r) {
   json j;
   j["schema"] = "mocapnoise.analysis/1";
-  j["input"] = {{"path", r.path},   {"format", r.format},   {"frames", r.frames},
+  j["input"] = {{"path", r.path},       {"format", r.format},   {"frames", r.frames},
                 {"rate_hz", r.rate_hz}, {"markers", r.markers}, {"unit", r.unit}};
   j["warnings"] = r.warnings;
   json channels = json::array();
@@ -88,7 +88,8 @@ json ToJson(const AnalysisResult& r) {
     if (c.psd) {
       json peaks = json::array();
       for (const SpectralPeak& p : c.psd->peaks) {
-        peaks.push_back({{"f_hz", p.f_hz}, {"amplitude", p.amplitude}, {"significance", p.significance}});
+        peaks.push_back(
+            {{"f_hz", p.f_hz}, {"amplitude", p.amplitude}, {"significance", p.significance}});
       }
       ch["psd"] = {{"df_hz", c.psd->df_hz}, {"segments", c.psd->segments}, {"peaks", peaks}};
     } else {
@@ -126,7 +127,8 @@ void WriteTable(const AnalysisResult& r, std::ostream& out) {
       << r.markers.size() << " marker(s)\n";
   for (const std::string& w : r.warnings) out << "warning: " << w << "\n";
   for (const ChannelResult& c : r.channels) {
-    out << "\n" << c.name << "  [" << (c.unit.empty() ? "unit" : c.unit) << ", "
+    out << "\n"
+        << c.name << "  [" << (c.unit.empty() ? "unit" : c.unit) << ", "
         << DataTypeName(c.data_type) << "-type, " << c.valid << "/" << c.samples
         << " valid, Hampel replaced " << c.hampel_replaced << "]\n";
     for (const auto& [e, points] : c.curves) {
@@ -185,15 +187,18 @@ struct CommonInput {
   ReadOptions Options() const {
     ReadOptions o;
     auto f = ParseFormat(format);
-    if (!f) throw UsageError("--format must be auto, c3d, csv, trc or series (got '" + format + "')");
+    if (!f)
+      throw UsageError("--format must be auto, c3d, csv, trc or series (got '" + format + "')");
     o.format = *f;
     if (rate_hz && tau0_s) throw UsageError("give --rate or --tau0, not both");
     if (rate_hz) {
-      if (!(*rate_hz > 0) || !std::isfinite(*rate_hz)) throw UsageError("--rate must be a positive number of Hz");
+      if (!(*rate_hz > 0) || !std::isfinite(*rate_hz))
+        throw UsageError("--rate must be a positive number of Hz");
       o.rate_hz = *rate_hz;
     }
     if (tau0_s) {
-      if (!(*tau0_s > 0) || !std::isfinite(*tau0_s)) throw UsageError("--tau0 must be a positive number of seconds");
+      if (!(*tau0_s > 0) || !std::isfinite(*tau0_s))
+        throw UsageError("--tau0 must be a positive number of seconds");
       o.rate_hz = 1.0 / *tau0_s;
     }
     return o;
@@ -201,11 +206,13 @@ struct CommonInput {
 };
 
 void AddInputOptions(CLI::App* cmd, CommonInput& in) {
-  cmd->add_option("FILE", in.path, "Recording: C3D, Vicon CSV or plain CSV, TRC, or a series (one value per line)")
+  cmd->add_option("FILE", in.path,
+                  "Recording: C3D, Vicon CSV or plain CSV, TRC, or a series (one value per line)")
       ->required();
   cmd->add_option("--format", in.format, "auto|c3d|csv|trc|series (auto: by content and extension)")
       ->capture_default_str();
-  cmd->add_option("--rate", in.rate_hz, "Sample rate in Hz (plain CSV and series; overrides the file's rate)");
+  cmd->add_option("--rate", in.rate_hz,
+                  "Sample rate in Hz (plain CSV and series; overrides the file's rate)");
   cmd->add_option("--tau0", in.tau0_s, "Sample interval in s (alternative to --rate)");
 }
 
@@ -225,7 +232,9 @@ int RunAnalyze(const CommonInput& in, const std::string& channels, const std::st
   spec.estimators.clear();
   for (const std::string& e : SplitList(estimators)) {
     auto est = ParseEstimator(e);
-    if (!est) throw UsageError("--estimator: unknown estimator '" + e + "' (use adev, oadev, mdev, tdev, hdev, ohdev, totdev)");
+    if (!est)
+      throw UsageError("--estimator: unknown estimator '" + e +
+                       "' (use adev, oadev, mdev, tdev, hdev, ohdev, totdev)");
     spec.estimators.push_back(*est);
   }
   std::string error;
@@ -250,7 +259,9 @@ int RunAnalyze(const CommonInput& in, const std::string& channels, const std::st
     bool ok = parts.size() == 2 && end && *end == '\0';
     double nsig = ok ? std::strtod(parts[1].c_str(), &end) : 0;
     ok = ok && end && *end == '\0';
-    if (!ok) throw UsageError("--hampel must be off or WINDOW_S,NSIGMA (e.g. 1s,5 or 1,3), got '" + hampel + "'");
+    if (!ok)
+      throw UsageError("--hampel must be off or WINDOW_S,NSIGMA (e.g. 1s,5 or 1,3), got '" +
+                       hampel + "'");
     spec.hampel.window_s = window;
     spec.hampel.nsigma = nsig;
   }
@@ -324,10 +335,12 @@ int RunInspect(const CommonInput& in, bool json_out, const std::vector<std::stri
     char* e1 = nullptr;
     char* e2 = nullptr;
     long long frame = colon == std::string::npos ? -1 : std::strtoll(spec.c_str(), &e1, 10);
-    long long point = colon == std::string::npos ? -1 : std::strtoll(spec.c_str() + colon + 1, &e2, 10);
+    long long point =
+        colon == std::string::npos ? -1 : std::strtoll(spec.c_str() + colon + 1, &e2, 10);
     if (colon == std::string::npos || e1 != spec.c_str() + colon || *e2 != '\0' || frame < 1 ||
         point < 0) {
-      throw UsageError("--point-at takes FRAME:POINT (1-based frame, 0-based point), got '" + spec + "'");
+      throw UsageError("--point-at takes FRAME:POINT (1-based frame, 0-based point), got '" + spec +
+                       "'");
     }
     if (size_t(frame) > rec.frames || size_t(point) >= rec.markers.size()) {
       throw UsageError("--point-at " + spec + " is outside the recording (" +
@@ -350,11 +363,13 @@ int RunInspect(const CommonInput& in, bool json_out, const std::vector<std::stri
     return kExitOk;
   }
   std::cout << rec.path << "\n  format     " << rec.format;
-  if (rec.c3d) std::cout << " (" << j["processor"].get<std::string>() << ", " << j["storage"].get<std::string>() << ")";
+  if (rec.c3d)
+    std::cout << " (" << j["processor"].get<std::string>() << ", "
+              << j["storage"].get<std::string>() << ")";
   std::cout << "\n  points     " << rec.markers.size() << "\n  rate_hz    " << rec.rate_hz
-            << "\n  frames     " << rec.frames << " (" << j["first_frame"] << " .. " << j["last_frame"]
-            << ")\n  units      " << rec.unit << "\n  analog     " << j["analog_channels"] << " @ "
-            << j["analog_rate_hz"] << " Hz\n  labels    ";
+            << "\n  frames     " << rec.frames << " (" << j["first_frame"] << " .. "
+            << j["last_frame"] << ")\n  units      " << rec.unit << "\n  analog     "
+            << j["analog_channels"] << " @ " << j["analog_rate_hz"] << " Hz\n  labels    ";
   for (size_t i = 0; i < labels.size() && i < 20; ++i) std::cout << " " << labels[i];
   if (labels.size() > 20) std::cout << " ... (" << labels.size() << ")";
   for (const std::string& c : columns) std::cout << " " << c;
@@ -386,19 +401,27 @@ int main(int argc, char** argv) {
   analyze->add_option("--channels", channels,
                       "Comma list: LABEL.x|y|z, LABEL (its 3 axes), dist(A,B), or a column name.\n"
                       "Default: every axis of every marker, plus dist() for exactly two markers");
-  analyze->add_option("--estimator", estimators, "Comma list of adev, oadev, mdev, tdev, hdev, ohdev, totdev")
+  analyze
+      ->add_option("--estimator", estimators,
+                   "Comma list of adev, oadev, mdev, tdev, hdev, ohdev, totdev")
       ->capture_default_str();
-  analyze->add_option("--taus", taus, "octave | decade | all | per-decade:N | m:1,2,5,... | s:0.1,1,...")
+  analyze
+      ->add_option("--taus", taus,
+                   "octave | decade | all | per-decade:N | m:1,2,5,... | s:0.1,1,...")
       ->capture_default_str();
-  analyze->add_option("--data-type", data_type,
-                      "freq: values are the averaged quantity (positions, the paper's convention);\n"
-                      "phase: values are integrated (time error)")
+  analyze
+      ->add_option("--data-type", data_type,
+                   "freq: values are the averaged quantity (positions, the paper's convention);\n"
+                   "phase: values are integrated (time error)")
       ->capture_default_str();
-  analyze->add_option("--hampel", hampel,
-                      "off | WINDOW_S,NSIGMA. Default 1s,5 (unbiased white level);\n"
-                      "the paper's 1s,3 biases white-noise AVAR by about -3.4 %")
+  analyze
+      ->add_option("--hampel", hampel,
+                   "off | WINDOW_S,NSIGMA. Default 1s,5 (unbiased white level);\n"
+                   "the paper's 1s,3 biases white-noise AVAR by about -3.4 %")
       ->capture_default_str();
-  analyze->add_option("--confidence", confidence, "Two-sided confidence of lo/hi (chi-square, Greenhall EDF)")
+  analyze
+      ->add_option("--confidence", confidence,
+                   "Two-sided confidence of lo/hi (chi-square, Greenhall EDF)")
       ->capture_default_str();
   analyze->add_flag("--psd", psd, "Welch PSD with automatic line detection per channel");
   analyze->add_flag("--totdev-bias-correction", totdev_bias,
@@ -413,7 +436,8 @@ int main(int argc, char** argv) {
   CLI::App* inspect = app.add_subcommand("inspect", "What a reader found in a recording");
   AddInputOptions(inspect, inspect_in);
   inspect->add_flag("--json", inspect_json, "JSON output");
-  inspect->add_option("--point-at", point_at, "FRAME:POINT (1-based frame, 0-based point); repeatable");
+  inspect->add_option("--point-at", point_at,
+                      "FRAME:POINT (1-based frame, 0-based point); repeatable");
 
   try {
     app.parse(argc, argv);

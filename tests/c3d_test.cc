@@ -35,7 +35,8 @@ TEST(C3dManifest, EveryFileMatches) {
     const C3dInfo& info = *rec.c3d;
     int proc = s["processor_byte"];
     EXPECT_EQ(int(info.processor), proc - 84);
-    EXPECT_EQ(info.storage == C3dStorage::kFloat ? "float" : "int16", s["storage"].get<std::string>());
+    EXPECT_EQ(info.storage == C3dStorage::kFloat ? "float" : "int16",
+              s["storage"].get<std::string>());
     EXPECT_EQ(rec.markers.size(), s["point_count"].get<size_t>());
     EXPECT_DOUBLE_EQ(rec.rate_hz, s["point_rate"].get<double>());
     EXPECT_EQ(info.header_first_frame, s["first_frame"].get<uint32_t>());

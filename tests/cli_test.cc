@@ -32,7 +32,8 @@ CliRun RunCli(const std::string& args) {
   std::string out = (dir / "out").string(), err = (dir / "err").string();
   std::string cmd = Cli() + " " + args + " >" + out + " 2>" + err;
   int status = std::system(cmd.c_str());
-  CliRun r{WIFEXITED(status) ? WEXITSTATUS(status) : -1, testing::ReadText(out), testing::ReadText(err)};
+  CliRun r{WIFEXITED(status) ? WEXITSTATUS(status) : -1, testing::ReadText(out),
+           testing::ReadText(err)};
   return r;
 }
 
@@ -88,7 +89,8 @@ TEST(Cli, AnalyzeJsonContract) {
 TEST(Cli, SeriesMatchesStable32) {
   MOCAPNOISE_REQUIRE_REFDATA(root);
   auto path = root / "frequency-stability" / "phasedat" / "PHASE.DAT";
-  CliRun r = RunCli("analyze " + path.string() + " --format series --data-type phase --tau0 1 --hampel off --json");
+  CliRun r = RunCli("analyze " + path.string() +
+                    " --format series --data-type phase --tau0 1 --hampel off --json");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   auto j = nlohmann::json::parse(r.out);
   ASSERT_EQ(j["channels"].size(), 1u);
@@ -104,7 +106,8 @@ TEST(Cli, TableAndCsvOutputs) {
   ASSERT_EQ(t.exit_code, 0) << t.err;
   EXPECT_NE(t.out.find("M1.z"), std::string::npos);
   EXPECT_NE(t.out.find("oadev"), std::string::npos);
-  CliRun c = RunCli(std::string("analyze ") + kFixture + " --channels 'dist(M1,M2)' --taus s:0.1,1 --csv");
+  CliRun c =
+      RunCli(std::string("analyze ") + kFixture + " --channels 'dist(M1,M2)' --taus s:0.1,1 --csv");
   ASSERT_EQ(c.exit_code, 0) << c.err;
   EXPECT_EQ(c.out.substr(0, 8), "channel,");
   EXPECT_NE(c.out.find("dist(M1,M2),oadev,12,"), std::string::npos) << c.out;
@@ -113,7 +116,8 @@ TEST(Cli, TableAndCsvOutputs) {
 
 TEST(Cli, InspectPointAt) {
   MOCAPNOISE_REQUIRE_REFDATA(root);
-  CliRun r = RunCli("inspect " + (root / "c3d" / "Eb015si.c3d").string() + " --json --point-at 9:0 --point-at 17:17");
+  CliRun r = RunCli("inspect " + (root / "c3d" / "Eb015si.c3d").string() +
+                    " --json --point-at 9:0 --point-at 17:17");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   auto j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["processor"], "mips");
@@ -136,12 +140,17 @@ TEST(Cli, ViconCsvAndTrc) {
       "100\t100\t40\t2\tmm\nFrame#\tTime\tA\t\t\tB\t\t\n\t\tX1\tY1\tZ1\tX2\tY2\tZ2\n\n";
   for (int f = 1; f <= 40; ++f) {
     double v = 0.01 * ((f * 37) % 11);
-    std::string a = std::to_string(100 + v) + "," + std::to_string(5 - v) + "," + std::to_string(1 + v);
-    std::string b = f == 7 ? ",," : std::to_string(v) + "," + std::to_string(v) + "," + std::to_string(v);
+    std::string a =
+        std::to_string(100 + v) + "," + std::to_string(5 - v) + "," + std::to_string(1 + v);
+    std::string b =
+        f == 7 ? ",," : std::to_string(v) + "," + std::to_string(v) + "," + std::to_string(v);
     csv += std::to_string(f) + ",0," + a + "," + b + "\n";
-    std::string at = std::to_string(100 + v) + "\t" + std::to_string(5 - v) + "\t" + std::to_string(1 + v);
-    std::string bt = f == 7 ? "\t\t" : std::to_string(v) + "\t" + std::to_string(v) + "\t" + std::to_string(v);
-    trc += std::to_string(f) + "\t" + std::to_string((f - 1) / 100.0) + "\t" + at + "\t" + bt + "\n";
+    std::string at =
+        std::to_string(100 + v) + "\t" + std::to_string(5 - v) + "\t" + std::to_string(1 + v);
+    std::string bt =
+        f == 7 ? "\t\t" : std::to_string(v) + "\t" + std::to_string(v) + "\t" + std::to_string(v);
+    trc +=
+        std::to_string(f) + "\t" + std::to_string((f - 1) / 100.0) + "\t" + at + "\t" + bt + "\n";
   }
   csv += "\nDevices\n1000\n";
   for (auto [name, content] : {std::pair{"v.csv", csv}, std::pair{"t.trc", trc}}) {
@@ -155,7 +164,8 @@ TEST(Cli, ViconCsvAndTrc) {
   }
   // Plain numeric columns need a rate.
   std::string plain = "t,A.x,A.y,A.z\n";
-  for (int i = 0; i < 30; ++i) plain += std::to_string(i / 50.0) + "," + std::to_string(i % 3) + ",1,2\n";
+  for (int i = 0; i < 30; ++i)
+    plain += std::to_string(i / 50.0) + "," + std::to_string(i % 3) + ",1,2\n";
   CliRun p = RunCli("analyze " + TempFile("plain.csv", plain).string() + " --hampel off --json");
   ASSERT_EQ(p.exit_code, 0) << p.err;
   EXPECT_NEAR(nlohmann::json::parse(p.out)["input"]["rate_hz"].get<double>(), 50.0, 1e-9);
@@ -185,7 +195,8 @@ TEST(BadInput, TruncatedInsideHeader) {
 TEST(BadInput, WrongProcessorByte) {
   std::string b = FixtureBytes();
   b[512 + 3] = char(99);
-  ExpectRejected("analyze " + TempFile("proc.c3d", b).string(), "byte 515: expected processor type");
+  ExpectRejected("analyze " + TempFile("proc.c3d", b).string(),
+                 "byte 515: expected processor type");
 }
 
 TEST(BadInput, PointerPastTheEnd) {
@@ -210,8 +221,9 @@ TEST(BadInput, AllNanChannel) {
 }
 
 TEST(BadInput, FewerThanThreeSamples) {
-  ExpectRejected("analyze " + TempFile("two.txt", "# two values\n1.0\n2.0\n").string() + " --format series",
-                 "at least 3 valid samples");
+  ExpectRejected(
+      "analyze " + TempFile("two.txt", "# two values\n1.0\n2.0\n").string() + " --format series",
+      "at least 3 valid samples");
 }
 
 TEST(BadInput, MalformedCsvRows) {

@@ -3,8 +3,8 @@
 
 #include <gtest/gtest.h>
 
-#include <cmath>
 #include <algorithm>
+#include <cmath>
 
 #include "mocapnoise/analysis.h"
 #include "mocapnoise/signal.h"
@@ -88,7 +88,8 @@ TEST(Properties, RandomWalkAdevRisesAsTauToPlusHalf) {
     double theory = q * (2 * md * md + 1) / (6 * md);
     EXPECT_LE(std::abs(std::log(p.dev * p.dev / theory)), kZ999 * std::sqrt(2 / p.edf)) << p.m;
   }
-  double slope = std::log(curve.back().dev / curve[4].dev) / std::log(curve.back().tau_s / curve[4].tau_s);
+  double slope =
+      std::log(curve.back().dev / curve[4].dev) / std::log(curve.back().tau_s / curve[4].tau_s);
   EXPECT_NEAR(slope, 0.5, 0.1);
 }
 
@@ -122,7 +123,8 @@ TEST(Properties, AddingAConstantChangesNothing) {
       for (int64_t m : {1, 8, 512}) {
         VarianceEstimate va = EstimateVariance(a, e, m), vb = EstimateVariance(b, e, m);
         EXPECT_EQ(va.terms, vb.terms);
-        EXPECT_NEAR(std::sqrt(vb.variance / va.variance), 1.0, 1e-7) << EstimatorName(e) << " m=" << m;
+        EXPECT_NEAR(std::sqrt(vb.variance / va.variance), 1.0, 1e-7)
+            << EstimatorName(e) << " m=" << m;
       }
     }
   }
@@ -159,7 +161,8 @@ TEST(Properties, TenPercentGapsStayInsideGapFreeBounds) {
   // Phase-type input with gaps.
   PhaseData pfull(y, DataType::kPhase, kTau0), pgap(gappy, DataType::kPhase, kTau0);
   for (int64_t mm : {1, 4, 32}) {
-    auto va = EstimateVariance(pfull, Estimator::kOadev, mm), vb = EstimateVariance(pgap, Estimator::kOadev, mm);
+    auto va = EstimateVariance(pfull, Estimator::kOadev, mm),
+         vb = EstimateVariance(pgap, Estimator::kOadev, mm);
     EXPECT_LT(vb.terms, va.terms);
     EXPECT_NEAR(std::sqrt(vb.variance / va.variance), 1.0, 0.05) << mm;
   }
@@ -262,7 +265,8 @@ TEST(Edf, GreenhallMatchesMethodNumbers) {
 TEST(Welch, WhiteFloorIsH0AndALineIsFound) {
   const double sigma = 7.746e-3, rate = 120, f0 = 14.4, amp = 3.56e-3;
   auto y = White(1 << 21, sigma, 9);
-  for (size_t i = 0; i < y.size(); ++i) y[i] += amp * std::sin(2 * M_PI * f0 * double(i) / rate + 0.3);
+  for (size_t i = 0; i < y.size(); ++i)
+    y[i] += amp * std::sin(2 * M_PI * f0 * double(i) / rate + 0.3);
   auto psd = WelchPsd(y, rate);
   ASSERT_TRUE(psd.has_value());
   // Floor: h0 = 2 sigma^2 tau0 (one-sided). Median of bins 100..1000 of chi2 with many EDF.

@@ -43,24 +43,24 @@ double DeviationTolerance(const Case& c) {
 std::vector<Case> AllCases() {
   std::vector<Case> c;
   const std::vector<std::pair<std::string, Estimator>> ests = {
-      {"adev", Estimator::kAdev},   {"oadev", Estimator::kOadev}, {"mdev", Estimator::kMdev},
-      {"tdev", Estimator::kTdev},   {"hdev", Estimator::kHdev},   {"ohdev", Estimator::kOhdev},
+      {"adev", Estimator::kAdev},    {"oadev", Estimator::kOadev}, {"mdev", Estimator::kMdev},
+      {"tdev", Estimator::kTdev},    {"hdev", Estimator::kHdev},   {"ohdev", Estimator::kOhdev},
       {"totdev", Estimator::kTotdev}};
   for (auto& [n, e] : ests) {
     c.push_back({"phasedat/phase_dat_" + n + ".txt", "phasedat/PHASE.DAT", DataType::kPhase, 1, e});
-    c.push_back({"phasedat/phase_dat_" + n + "_octave.txt", "phasedat/PHASE.DAT", DataType::kPhase,
-                 1, e});
+    c.push_back(
+        {"phasedat/phase_dat_" + n + "_octave.txt", "phasedat/PHASE.DAT", DataType::kPhase, 1, e});
     for (std::string grid : {"_all", "_decade"}) {
-      c.push_back({"Cs5071A/" + n + grid + ".txt", "Cs5071A/5071A_phase.txt.gz", DataType::kPhase,
-                   1, e});
+      c.push_back(
+          {"Cs5071A/" + n + grid + ".txt", "Cs5071A/5071A_phase.txt.gz", DataType::kPhase, 1, e});
     }
     std::string upper;
     for (char ch : n) upper.push_back(char(std::toupper(ch)));
     c.push_back({"gps/stable32_" + upper + (n == "adev" ? "_decade" : "_octave") + ".txt",
                  "gps/gps_1pps_phase_data.txt.gz", DataType::kPhase, 1, e});
     if (n == "adev") c.back().table = "gps/stable32_ADEV_decade.txt";
-    c.push_back({"ocxo/" + n + "_octave.txt", "ocxo/ocxo_frequency.txt", DataType::kFrequency, 1,
-                 e, true});
+    c.push_back(
+        {"ocxo/" + n + "_octave.txt", "ocxo/ocxo_frequency.txt", DataType::kFrequency, 1, e, true});
     c.push_back({"ocxo/stable32_" + n + "_alltau.txt", "ocxo/ocxo_frequency.txt",
                  DataType::kFrequency, 1, e, true});
     c.push_back({"Keysight53230A_ti_noise_floor/tic_" + n + ".txt",
@@ -104,8 +104,8 @@ TEST_P(Stable32Table, DeviationsTermsAndBoundsAgree) {
     EXPECT_EQ(p.terms, row.terms) << c.table << " m=" << row.m;
     double rel = std::abs(p.dev / row.dev - 1);
     worst_dev = std::max(worst_dev, rel);
-    EXPECT_LE(rel, DeviationTolerance(c)) << c.table << " m=" << row.m << " ours " << p.dev << " Stable32 "
-                         << row.dev;
+    EXPECT_LE(rel, DeviationTolerance(c))
+        << c.table << " m=" << row.m << " ours " << p.dev << " Stable32 " << row.dev;
     if (row.lo > 0 && row.hi > 0) {
       ++ci_rows;
       // One known gap: GPS TOTDEV at m = 65536 (> Nx/4, alpha = 1), where Stable32's EDF
@@ -118,9 +118,9 @@ TEST_P(Stable32Table, DeviationsTermsAndBoundsAgree) {
       double hi = std::abs((p.hi / p.dev) / (row.hi / row.dev) - 1);
       worst_ci = std::max({worst_ci, lo, hi});
       EXPECT_LE(lo, ci_tol) << c.table << " m=" << row.m << " lo ours " << p.lo << " Stable32 "
-                          << row.lo << " edf " << p.edf;
+                            << row.lo << " edf " << p.edf;
       EXPECT_LE(hi, ci_tol) << c.table << " m=" << row.m << " hi ours " << p.hi << " Stable32 "
-                          << row.hi << " edf " << p.edf;
+                            << row.hi << " edf " << p.edf;
     }
   }
   RecordProperty("worst_dev_rel", std::to_string(worst_dev));
@@ -165,7 +165,8 @@ TEST(Nbs14, PublishedValuesToPrintedDigits) {
     size_t exp = value_text.find_first_of("eE");
     int decimals = int((exp == std::string::npos ? value_text.size() : exp) - dot - 1);
     double value = std::stod(value_text);
-    double scale = exp == std::string::npos ? 1 : std::pow(10.0, std::stoi(value_text.substr(exp + 1)));
+    double scale =
+        exp == std::string::npos ? 1 : std::pow(10.0, std::stoi(value_text.substr(exp + 1)));
     double ulp = std::pow(10.0, -decimals) * scale;
     std::vector<std::pair<const std::vector<double>*, DataType>> inputs;
     if (set == "nbs14_10") {

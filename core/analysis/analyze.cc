@@ -1,11 +1,10 @@
 // Analyze(): channels -> Hampel -> stability curves (+ PSD, pair statistics).
 
-#include "mocapnoise/analysis.h"
-
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
+#include "mocapnoise/analysis.h"
 #include "mocapnoise/error.h"
 
 namespace mocapnoise {
@@ -180,7 +179,8 @@ AnalysisResult Analyze(const Recording& rec, const AnalysisSpec& spec, ProgressS
   result.warnings = rec.warnings;
   for (const MarkerTrack& m : rec.markers) result.markers.push_back(m.label);
 
-  std::vector<std::string> names = spec.channels.empty() ? DefaultChannels(rec) : std::vector<std::string>{};
+  std::vector<std::string> names =
+      spec.channels.empty() ? DefaultChannels(rec) : std::vector<std::string>{};
   for (const std::string& c : spec.channels) {
     // "LABEL" alone means its three axes.
     if (FindMarker(rec, c)) {
@@ -202,8 +202,8 @@ AnalysisResult Analyze(const Recording& rec, const AnalysisSpec& spec, ProgressS
     ch.samples = int64_t(values.size());
     for (double v : values) ch.valid += std::isnan(v) ? 0 : 1;
     if (ch.valid == 0) {
-      throw InputError(rec.path, FilePosition::None(),
-                       "valid samples in channel " + name, "only gaps (every sample is NaN)");
+      throw InputError(rec.path, FilePosition::None(), "valid samples in channel " + name,
+                       "only gaps (every sample is NaN)");
     }
     if (ch.valid < spec.min_valid_samples) {
       throw InputError(rec.path, FilePosition::None(),
@@ -225,7 +225,8 @@ AnalysisResult Analyze(const Recording& rec, const AnalysisSpec& spec, ProgressS
                          std::to_string(ch.valid) + " valid samples");
       }
       ch.curves.emplace_back(e, std::move(curve));
-      sink.Progress(double(++step) / double(total_steps), std::string(EstimatorName(e)) + " " + name);
+      sink.Progress(double(++step) / double(total_steps),
+                    std::string(EstimatorName(e)) + " " + name);
     }
     if (spec.psd) ch.psd = WelchPsd(values, rec.rate_hz, spec.welch);
     result.channels.push_back(std::move(ch));

@@ -50,9 +50,10 @@ class C3dBytes {
     Need(off, 4, "a 32-bit float");
     const uint8_t* p = b_.data() + off;
     if (proc_ == C3dProcessor::kDec) return DecodeVax(p);
-    uint32_t bits = proc_ == C3dProcessor::kMips
-                        ? (uint32_t{p[0]} << 24 | uint32_t{p[1]} << 16 | uint32_t{p[2]} << 8 | p[3])
-                        : (uint32_t{p[3]} << 24 | uint32_t{p[2]} << 16 | uint32_t{p[1]} << 8 | p[0]);
+    uint32_t bits =
+        proc_ == C3dProcessor::kMips
+            ? (uint32_t{p[0]} << 24 | uint32_t{p[1]} << 16 | uint32_t{p[2]} << 8 | p[3])
+            : (uint32_t{p[3]} << 24 | uint32_t{p[2]} << 16 | uint32_t{p[1]} << 8 | p[0]);
     float f;
     std::memcpy(&f, &bits, 4);
     return f;
@@ -140,8 +141,7 @@ class ParameterTable {
         p.type = b_.I8(body);
         if (p.type != -1 && p.type != 1 && p.type != 2 && p.type != 4) {
           throw InputError(b_.name(), FilePosition::Byte(body),
-                           "parameter type -1, 1, 2 or 4 for " + name,
-                           std::to_string(p.type));
+                           "parameter type -1, 1, 2 or 4 for " + name, std::to_string(p.type));
         }
         int ndims = b_.U8(body + 1);
         if (ndims > 7) {
@@ -219,7 +219,8 @@ class ParameterTable {
     uint64_t len = p->dims[0];
     if (len == 0) return out;
     uint64_t n = p->data_bytes / len;
-    for (uint64_t i = 0; i < n; ++i) out.push_back(TrimRight(b_.Chars(p->data_offset + i * len, len)));
+    for (uint64_t i = 0; i < n; ++i)
+      out.push_back(TrimRight(b_.Chars(p->data_offset + i * len, len)));
     return out;
   }
 
@@ -285,13 +286,23 @@ Recording ReadC3d(std::span<const uint8_t> bytes, const std::string& name,
   }
   info.parameter_block = param_block;
   uint64_t param_start = (param_block - 1) * kBlock;
-  b.Need(param_start, 4, "the parameter section header (header byte 0 points to block " +
-                             std::to_string(param_block) + ")");
+  b.Need(param_start, 4,
+         "the parameter section header (header byte 0 points to block " +
+             std::to_string(param_block) + ")");
   int proc_byte = b.U8(param_start + 3);
   switch (proc_byte) {
-    case 84: case 1: info.processor = C3dProcessor::kIntel; break;
-    case 85: case 2: info.processor = C3dProcessor::kDec; break;
-    case 86: case 3: info.processor = C3dProcessor::kMips; break;
+    case 84:
+    case 1:
+      info.processor = C3dProcessor::kIntel;
+      break;
+    case 85:
+    case 2:
+      info.processor = C3dProcessor::kDec;
+      break;
+    case 86:
+    case 3:
+      info.processor = C3dProcessor::kMips;
+      break;
     default:
       throw InputError(name, FilePosition::Byte(param_start + 3),
                        "processor type 84 (Intel), 85 (DEC) or 86 (MIPS)",
@@ -393,8 +404,10 @@ Recording ReadC3d(std::span<const uint8_t> bytes, const std::string& name,
   uint64_t first_number = info.header_first_frame;
   if (auto f = params.Number("POINT:FRAMES")) frames = uint64_t(std::max(0.0, *f));
   if (frames == 65535 || info.header_last_frame == 65535) {
-    auto s0 = params.Number("TRIAL:ACTUAL_START_FIELD", 0), s1 = params.Number("TRIAL:ACTUAL_START_FIELD", 1);
-    auto e0 = params.Number("TRIAL:ACTUAL_END_FIELD", 0), e1 = params.Number("TRIAL:ACTUAL_END_FIELD", 1);
+    auto s0 = params.Number("TRIAL:ACTUAL_START_FIELD", 0),
+         s1 = params.Number("TRIAL:ACTUAL_START_FIELD", 1);
+    auto e0 = params.Number("TRIAL:ACTUAL_END_FIELD", 0),
+         e1 = params.Number("TRIAL:ACTUAL_END_FIELD", 1);
     if (s0 && s1 && e0 && e1) {
       uint64_t start = uint64_t(*s0) + (uint64_t(*s1) << 16);
       uint64_t stop = uint64_t(*e0) + (uint64_t(*e1) << 16);
@@ -690,7 +703,7 @@ std::vector<uint8_t> EncodeC3d(const Recording& rec, const C3dWriteOptions& opti
   e.U8(0);  // patched: number of parameter blocks
   e.U8(options.processor == C3dProcessor::kIntel ? 84
        : options.processor == C3dProcessor::kDec ? 85
-                                                  : 86);
+                                                 : 86);
   ParameterWriter pw(e);
   pw.Group(1, "POINT");
   pw.Int16(1, "USED", {uint16_t(points)}, true);
@@ -704,14 +717,15 @@ std::vector<uint8_t> EncodeC3d(const Recording& rec, const C3dWriteOptions& opti
   width = std::min<size_t>(width, 255);
   for (size_t first = 0, k = 1; first < points; first += 255, ++k) {
     std::vector<std::string> chunk;
-    for (size_t i = first; i < std::min(points, first + 255); ++i) chunk.push_back(rec.markers[i].label);
+    for (size_t i = first; i < std::min(points, first + 255); ++i)
+      chunk.push_back(rec.markers[i].label);
     pw.Strings(1, k == 1 ? "LABELS" : "LABELS" + std::to_string(k), chunk, width);
   }
   uint64_t first_number = std::max<uint64_t>(1, rec.first_frame_number);
   uint64_t last_number = first_number + frames - 1;
   pw.Group(2, "TRIAL");
-  pw.Int16(2, "ACTUAL_START_FIELD",
-           {uint16_t(first_number & 0xffff), uint16_t(first_number >> 16)}, false);
+  pw.Int16(2, "ACTUAL_START_FIELD", {uint16_t(first_number & 0xffff), uint16_t(first_number >> 16)},
+           false);
   pw.Int16(2, "ACTUAL_END_FIELD", {uint16_t(last_number & 0xffff), uint16_t(last_number >> 16)},
            false);
   pw.Finish();
@@ -748,8 +762,8 @@ std::vector<uint8_t> EncodeC3d(const Recording& rec, const C3dWriteOptions& opti
   };
   for (size_t f = 0; f < frames; ++f) {
     for (const MarkerTrack& m : rec.markers) {
-      bool valid = (m.flags[f] & kSampleValid) && std::isfinite(m.x[f]) &&
-                   std::isfinite(m.y[f]) && std::isfinite(m.z[f]);
+      bool valid = (m.flags[f] & kSampleValid) && std::isfinite(m.x[f]) && std::isfinite(m.y[f]) &&
+                   std::isfinite(m.z[f]);
       int w = -1;
       if (valid) {
         if (m.flags[f] & kSampleModelled) {

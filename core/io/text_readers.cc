@@ -213,11 +213,10 @@ Recording ReadViconCsv(const std::vector<std::string_view>& lines, size_t compon
     if (label.empty()) continue;
     if (c + 2 >= comps.size() || Trim(comps[c]) != "X" || Trim(comps[c + 1]) != "Y" ||
         Trim(comps[c + 2]) != "Z") {
-      throw InputError(name,
-                       FilePosition::Line(component_row + 1,
-                                          ColumnOfField(lines[component_row], ',', c)),
-                       "X,Y,Z under marker " + Quote(label),
-                       c < comps.size() ? Quote(comps[c]) : "the end of the row");
+      throw InputError(
+          name, FilePosition::Line(component_row + 1, ColumnOfField(lines[component_row], ',', c)),
+          "X,Y,Z under marker " + Quote(label),
+          c < comps.size() ? Quote(comps[c]) : "the end of the row");
     }
     rec.markers.push_back(EmptyTrack(StripSubject(label)));
     first_column.push_back(c);
@@ -255,10 +254,10 @@ Recording ReadViconCsv(const std::vector<std::string_view>& lines, size_t compon
     if (!previous_frame) {
       rec.first_frame_number = uint64_t(std::max<int64_t>(f, 0));
     } else if (f <= *previous_frame) {
-      throw InputError(name, FilePosition::Line(row + 1, 1),
-                       "frame numbers that increase (previous " + std::to_string(*previous_frame) +
-                           ")",
-                       std::to_string(f));
+      throw InputError(
+          name, FilePosition::Line(row + 1, 1),
+          "frame numbers that increase (previous " + std::to_string(*previous_frame) + ")",
+          std::to_string(f));
     } else if (f > *previous_frame + 1) {
       uint64_t missing = uint64_t(f - *previous_frame - 1);
       if (rec.frames + missing > options.max_frames) {
@@ -296,8 +295,10 @@ Recording ReadPlainCsv(const std::vector<std::string_view>& lines, const std::st
   rec.path = name;
   rec.format = "csv";
   size_t row = 0;
-  while (row < lines.size() && (IsBlank(lines[row], ',') || Trim(lines[row]).starts_with("#"))) ++row;
-  if (row == lines.size()) throw InputError(name, FilePosition::Line(1), "CSV data", "an empty file");
+  while (row < lines.size() && (IsBlank(lines[row], ',') || Trim(lines[row]).starts_with("#")))
+    ++row;
+  if (row == lines.size())
+    throw InputError(name, FilePosition::Line(1), "CSV data", "an empty file");
   auto first = SplitFields(lines[row], ',');
   std::vector<std::string> headers;
   bool has_header = false;
@@ -338,7 +339,8 @@ Recording ReadPlainCsv(const std::vector<std::string_view>& lines, const std::st
   std::optional<size_t> time_col;
   for (size_t c = 0; c < ncols; ++c) {
     std::string h = lower(headers[c]);
-    if (h == "time" || h == "t" || h == "time_s" || h == "time (s)" || h == "timestamp") time_col = c;
+    if (h == "time" || h == "t" || h == "time_s" || h == "time (s)" || h == "timestamp")
+      time_col = c;
   }
   std::optional<double> rate = options.rate_hz;
   if (!rate && time_col && rec.frames > 1) {
@@ -449,7 +451,8 @@ Recording ReadTrc(std::string_view text, const std::string& name, const ReadOpti
   }
   rec.rate_hz = options.rate_hz.value_or(rate);
   CheckRate(name, rec.rate_hz, FilePosition::Line(3));
-  if (auto it = header.find("Units"); it != header.end() && !it->second.empty()) rec.unit = it->second;
+  if (auto it = header.find("Units"); it != header.end() && !it->second.empty())
+    rec.unit = it->second;
 
   auto names = SplitFields(lines[3], '\t');
   if (names.size() < 3 || !StartsWithNoCase(Trim(names[0]), "Frame")) {
@@ -510,8 +513,7 @@ Recording ReadSeries(std::string_view text, const std::string& name, const ReadO
     size_t end = line.find_first_of(" \t,");
     std::string_view token = line.substr(0, end);
     if (end != std::string_view::npos && !Trim(line.substr(end)).empty()) {
-      throw InputError(name, FilePosition::Line(i + 1, end + 1), "one value per line",
-                       Quote(line));
+      throw InputError(name, FilePosition::Line(i + 1, end + 1), "one value per line", Quote(line));
     }
     auto v = ParseNumber(token);
     if (!v) throw InputError(name, FilePosition::Line(i + 1, 1), "a number (or nan)", Quote(token));
@@ -545,11 +547,16 @@ std::optional<Format> ParseFormat(std::string_view n) {
 
 std::string_view FormatName(Format f) {
   switch (f) {
-    case Format::kC3d: return "c3d";
-    case Format::kCsv: return "csv";
-    case Format::kTrc: return "trc";
-    case Format::kSeries: return "series";
-    default: return "auto";
+    case Format::kC3d:
+      return "c3d";
+    case Format::kCsv:
+      return "csv";
+    case Format::kTrc:
+      return "trc";
+    case Format::kSeries:
+      return "series";
+    default:
+      return "auto";
   }
 }
 
@@ -573,7 +580,8 @@ Recording ReadRecording(const std::string& path, const ReadOptions& options) {
   if (format == Format::kAuto) {
     std::string ext;
     if (size_t dot = path.rfind('.'); dot != std::string::npos) {
-      for (char c : path.substr(dot + 1)) ext.push_back(char(std::tolower(static_cast<unsigned char>(c))));
+      for (char c : path.substr(dot + 1))
+        ext.push_back(char(std::tolower(static_cast<unsigned char>(c))));
     }
     if (ext == "c3d" || (bytes.size() >= 512 && bytes[1] == 0x50)) {
       format = Format::kC3d;
@@ -596,11 +604,11 @@ Recording ReadRecording(const std::string& path, const ReadOptions& options) {
   return ReadSeries(text, path, options);
 }
 
-void WriteC3d(const Recording& recording, const std::string& path,
-              const C3dWriteOptions& options) {
+void WriteC3d(const Recording& recording, const std::string& path, const C3dWriteOptions& options) {
   std::vector<uint8_t> bytes = EncodeC3d(recording, options);
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out || !out.write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()))) {
+  if (!out ||
+      !out.write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()))) {
     throw std::runtime_error("cannot write " + path);
   }
 }

@@ -86,8 +86,9 @@ int64_t HampelFilter(std::vector<double>& x, double rate_hz, const HampelOptions
     const size_t w = win.size();
     const double med = w % 2 ? win[w / 2] : 0.5 * (win[w / 2 - 1] + win[w / 2]);
     const size_t p = size_t(std::lower_bound(win.begin(), win.end(), med) - win.begin());
-    double mad = w % 2 ? KthDistance(win, p, med, w / 2)
-                       : 0.5 * (KthDistance(win, p, med, w / 2 - 1) + KthDistance(win, p, med, w / 2));
+    double mad =
+        w % 2 ? KthDistance(win, p, med, w / 2)
+              : 0.5 * (KthDistance(win, p, med, w / 2 - 1) + KthDistance(win, p, med, w / 2));
     const double sigma = std::max(kMadToSigma * mad, opt.sigma_floor);
     if (std::abs(v - med) > opt.nsigma * sigma) {
       x[size_t(i)] = med;

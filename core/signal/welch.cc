@@ -1,13 +1,13 @@
-// Welch PSD and line detection (METHOD.md §7, with a narrower floor window): Hann window, 50 % overlap, one-sided density
-// in unit^2/Hz (its floor equals h0 for white noise); peaks are bins over a running-median
-// floor beyond the chi-square threshold with a Bonferroni correction, refined by parabolic
-// interpolation on ln P, amplitude from the integrated excess power A = sqrt(2 sum (P-floor) df).
-
-#include <unsupported/Eigen/FFT>
+// Welch PSD and line detection (METHOD.md §7, with a narrower floor window): Hann window, 50 %
+// overlap, one-sided density in unit^2/Hz (its floor equals h0 for white noise); peaks are bins
+// over a running-median floor beyond the chi-square threshold with a Bonferroni correction, refined
+// by parabolic interpolation on ln P, amplitude from the integrated excess power A = sqrt(2 sum
+// (P-floor) df).
 
 #include <algorithm>
 #include <cmath>
 #include <complex>
+#include <unsupported/Eigen/FFT>
 
 #include "mocapnoise/signal.h"
 #include "mocapnoise/stability.h"
@@ -22,10 +22,12 @@ std::optional<PsdResult> WelchPsd(std::span<const double> x, double rate_hz,
   if (nper < 16 || n < nper) return std::nullopt;
   // Gaps (occlusions) split the record: shorten segments until at least 8 fit between them.
   std::vector<int64_t> gaps_before(size_t(n) + 1, 0);
-  for (int64_t i = 0; i < n; ++i) gaps_before[size_t(i + 1)] = gaps_before[size_t(i)] + std::isnan(x[size_t(i)]);
+  for (int64_t i = 0; i < n; ++i)
+    gaps_before[size_t(i + 1)] = gaps_before[size_t(i)] + std::isnan(x[size_t(i)]);
   auto usable = [&](int64_t len) {
     int64_t count = 0;
-    for (int64_t s = 0; s + len <= n; s += len / 2) count += gaps_before[size_t(s + len)] == gaps_before[size_t(s)];
+    for (int64_t s = 0; s + len <= n; s += len / 2)
+      count += gaps_before[size_t(s + len)] == gaps_before[size_t(s)];
     return count;
   };
   while (nper > 256 && usable(nper) < 8) nper /= 2;
@@ -111,8 +113,9 @@ std::optional<PsdResult> WelchPsd(std::span<const double> x, double rate_hz,
     pk.significance = p / (floor[size_t(b)] / median_ratio);
     peaks.push_back(pk);
   }
-  std::sort(peaks.begin(), peaks.end(),
-            [](const SpectralPeak& a, const SpectralPeak& b) { return a.significance > b.significance; });
+  std::sort(peaks.begin(), peaks.end(), [](const SpectralPeak& a, const SpectralPeak& b) {
+    return a.significance > b.significance;
+  });
   if (int(peaks.size()) > options.max_peaks) peaks.resize(size_t(options.max_peaks));
   out.peaks = std::move(peaks);
   return out;

@@ -21,13 +21,20 @@ namespace {
 double Sw(double t, int alpha) {
   double at = std::abs(t);
   switch (alpha) {
-    case 2: return -at;
-    case 1: return t == 0 ? 0 : t * t * std::log(at);
-    case 0: return at * at * at;
-    case -1: return t == 0 ? 0 : -std::pow(t, 4) * std::log(at);
-    case -2: return -std::pow(at, 5);
-    case -3: return t == 0 ? 0 : std::pow(t, 6) * std::log(at);
-    case -4: return std::pow(at, 7);
+    case 2:
+      return -at;
+    case 1:
+      return t == 0 ? 0 : t * t * std::log(at);
+    case 0:
+      return at * at * at;
+    case -1:
+      return t == 0 ? 0 : -std::pow(t, 4) * std::log(at);
+    case -2:
+      return -std::pow(at, 5);
+    case -3:
+      return t == 0 ? 0 : std::pow(t, 6) * std::log(at);
+    case -4:
+      return std::pow(at, 7);
   }
   throw std::invalid_argument("Sw: alpha out of range");
 }
@@ -41,7 +48,8 @@ double Sx(double t, double F, int alpha) {
 // eq. 9: d-th binomial difference.
 double Sz(double t, double F, int alpha, int d) {
   switch (d) {
-    case 1: return 2 * Sx(t, F, alpha) - Sx(t - 1, F, alpha) - Sx(t + 1, F, alpha);
+    case 1:
+      return 2 * Sx(t, F, alpha) - Sx(t - 1, F, alpha) - Sx(t + 1, F, alpha);
     case 2:
       return 6 * Sx(t, F, alpha) - 4 * Sx(t - 1, F, alpha) - 4 * Sx(t + 1, F, alpha) +
              Sx(t - 2, F, alpha) + Sx(t + 2, F, alpha);
@@ -185,13 +193,19 @@ double TotdevEdf(int alpha, int64_t m, int64_t n_phase) {
 double EdfFor(Estimator e, int alpha, int64_t m, int64_t n_phase) {
   auto clip = [](int a, int lo, int hi) { return std::clamp(a, lo, hi); };
   switch (e) {
-    case Estimator::kAdev: return GreenhallEdf(clip(alpha, -2, 2), 2, m, n_phase, false, false);
-    case Estimator::kOadev: return GreenhallEdf(clip(alpha, -2, 2), 2, m, n_phase, true, false);
+    case Estimator::kAdev:
+      return GreenhallEdf(clip(alpha, -2, 2), 2, m, n_phase, false, false);
+    case Estimator::kOadev:
+      return GreenhallEdf(clip(alpha, -2, 2), 2, m, n_phase, true, false);
     case Estimator::kMdev:
-    case Estimator::kTdev: return GreenhallEdf(clip(alpha, -2, 2), 2, m, n_phase, true, true);
-    case Estimator::kHdev: return GreenhallEdf(clip(alpha, -4, 2), 3, m, n_phase, false, false);
-    case Estimator::kOhdev: return GreenhallEdf(clip(alpha, -4, 2), 3, m, n_phase, true, false);
-    case Estimator::kTotdev: return TotdevEdf(clip(alpha, -2, 2), m, n_phase);
+    case Estimator::kTdev:
+      return GreenhallEdf(clip(alpha, -2, 2), 2, m, n_phase, true, true);
+    case Estimator::kHdev:
+      return GreenhallEdf(clip(alpha, -4, 2), 3, m, n_phase, false, false);
+    case Estimator::kOhdev:
+      return GreenhallEdf(clip(alpha, -4, 2), 3, m, n_phase, true, false);
+    case Estimator::kTotdev:
+      return TotdevEdf(clip(alpha, -2, 2), m, n_phase);
   }
   return 0;
 }
@@ -251,7 +265,10 @@ double ChiSquareQuantile(double p, double nu) {
   const double a = nu / 2;
   for (int i = 0; i < 200; ++i) {
     double f = RegularizedGammaP(a, x / 2) - p;
-    if (f < 0) lo = x; else hi = x;
+    if (f < 0)
+      lo = x;
+    else
+      hi = x;
     double log_pdf = (a - 1) * std::log(x / 2) - x / 2 - std::lgamma(a) - std::log(2.0);
     double pdf = std::exp(log_pdf);
     double next = pdf > 0 ? x - f / pdf : 0.5 * (lo + hi);
@@ -295,11 +312,16 @@ double Lag1Acf(const std::vector<double>& v) {
 // B1 = (standard variance of m-averages) / AVAR; theory by mu (SP 1065 §5.2.3).
 double B1Theory(double N, int mu) {
   switch (mu) {
-    case 2: return N * (N + 1) / 6.0;
-    case 1: return N / 2.0;
-    case 0: return N * std::log(N) / (2.0 * (N - 1) * std::log(2.0));
-    case -1: return 1.0;
-    case -2: return (N * N - 1) / (1.5 * N * (N - 1));
+    case 2:
+      return N * (N + 1) / 6.0;
+    case 1:
+      return N / 2.0;
+    case 0:
+      return N * std::log(N) / (2.0 * (N - 1) * std::log(2.0));
+    case -1:
+      return 1.0;
+    case -2:
+      return (N * N - 1) / (1.5 * N * (N - 1));
   }
   return N * (1 - std::pow(N, mu)) / (2 * (N - 1) * (1 - std::pow(2.0, mu)));
 }
@@ -439,16 +461,29 @@ std::vector<DeviationPoint> ComputeCurve(const PhaseData& data, Estimator e,
       VarianceEstimate full_terms = v;  // terms actually used
       int64_t ideal = 0;
       switch (e) {
-        case Estimator::kAdev: ideal = (nx - 1) / m - 1; break;
-        case Estimator::kHdev: ideal = (nx - 1) / m - 2; break;
-        case Estimator::kOadev: ideal = nx - 2 * m; break;
-        case Estimator::kOhdev: ideal = nx - 3 * m; break;
+        case Estimator::kAdev:
+          ideal = (nx - 1) / m - 1;
+          break;
+        case Estimator::kHdev:
+          ideal = (nx - 1) / m - 2;
+          break;
+        case Estimator::kOadev:
+          ideal = nx - 2 * m;
+          break;
+        case Estimator::kOhdev:
+          ideal = nx - 3 * m;
+          break;
         case Estimator::kMdev:
-        case Estimator::kTdev: ideal = nx - 3 * m + 1; break;
-        case Estimator::kTotdev: ideal = nx - 2; break;
+        case Estimator::kTdev:
+          ideal = nx - 3 * m + 1;
+          break;
+        case Estimator::kTotdev:
+          ideal = nx - 2;
+          break;
       }
       if (ideal > 0 && full_terms.terms < ideal) {
-        n_eff = std::max<int64_t>(1, int64_t(double(nx) * double(full_terms.terms) / double(ideal)));
+        n_eff =
+            std::max<int64_t>(1, int64_t(double(nx) * double(full_terms.terms) / double(ideal)));
       }
     }
     pt.edf = EdfFor(e, pt.alpha, m, n_eff);

@@ -12,13 +12,20 @@ namespace mocapnoise {
 
 std::string_view EstimatorName(Estimator e) {
   switch (e) {
-    case Estimator::kAdev: return "adev";
-    case Estimator::kOadev: return "oadev";
-    case Estimator::kMdev: return "mdev";
-    case Estimator::kTdev: return "tdev";
-    case Estimator::kHdev: return "hdev";
-    case Estimator::kOhdev: return "ohdev";
-    case Estimator::kTotdev: return "totdev";
+    case Estimator::kAdev:
+      return "adev";
+    case Estimator::kOadev:
+      return "oadev";
+    case Estimator::kMdev:
+      return "mdev";
+    case Estimator::kTdev:
+      return "tdev";
+    case Estimator::kHdev:
+      return "hdev";
+    case Estimator::kOhdev:
+      return "ohdev";
+    case Estimator::kTotdev:
+      return "totdev";
   }
   return "?";
 }

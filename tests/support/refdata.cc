@@ -54,7 +54,8 @@ Stable32Table ReadStable32Table(const std::filesystem::path& path) {
     if (start == std::string::npos || line[start] == '#') continue;
     std::istringstream fields(line);
     Stable32Row r;
-    if (fields >> r.m >> r.tau_s >> r.terms >> r.alpha >> r.lo >> r.dev >> r.hi) t.rows.push_back(r);
+    if (fields >> r.m >> r.tau_s >> r.terms >> r.alpha >> r.lo >> r.dev >> r.hi)
+      t.rows.push_back(r);
   }
   return t;
 }

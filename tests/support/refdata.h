@@ -13,8 +13,8 @@ namespace mocapnoise::testing {
 // nullopt when the folder is absent (tests then GTEST_SKIP with a message).
 std::optional<std::filesystem::path> RefdataRoot();
 
-#define MOCAPNOISE_REQUIRE_REFDATA(var)                                                   \
-  auto var##_opt = ::mocapnoise::testing::RefdataRoot();                                  \
+#define MOCAPNOISE_REQUIRE_REFDATA(var)                                                  \
+  auto var##_opt = ::mocapnoise::testing::RefdataRoot();                                 \
   if (!var##_opt) GTEST_SKIP() << "../shared/refdata is absent; reference test skipped"; \
   const std::filesystem::path var = *var##_opt
 

@@ -11,8 +11,8 @@ namespace mocapnoise {
 
 // Per-sample flags of a marker track.
 enum SampleFlag : uint8_t {
-  kSampleValid = 1,      // coordinates are a measurement (not occluded, finite)
-  kSampleModelled = 2,   // C3D residual 0: interpolated, filtered or model output
+  kSampleValid = 1,     // coordinates are a measurement (not occluded, finite)
+  kSampleModelled = 2,  // C3D residual 0: interpolated, filtered or model output
 };
 
 // One marker's trajectory. Coordinates are in Recording::unit; an invalid sample holds NaN
@@ -54,8 +54,8 @@ struct C3dInfo {
 
 struct Recording {
   std::string path;
-  std::string format;   // "c3d", "csv", "trc", "series"
-  double rate_hz = 0;   // sample rate of the frames (1/tau0)
+  std::string format;  // "c3d", "csv", "trc", "series"
+  double rate_hz = 0;  // sample rate of the frames (1/tau0)
   std::string unit = "mm";
   size_t frames = 0;
   uint64_t first_frame_number = 1;  // as the file numbers its first stored frame

@@ -62,7 +62,7 @@ std::optional<PsdResult> WelchPsd(std::span<const double> values, double rate_hz
 // The paper's Table 1 for two markers along one axis, with Eq. 12 and sigma_B corrected.
 struct PairStats {
   std::string marker_a, marker_b;
-  char axis = 'x';   // axis of largest mean separation
+  char axis = 'x';      // axis of largest mean separation
   int64_t samples = 0;  // frames where both markers are valid
   double mu1 = 0, sigma1 = 0, mu2 = 0, sigma2 = 0, cov12 = 0, rho12 = 0;
   double mu_L = 0, sigma_L = 0;  // Euclidean distance |A - B|

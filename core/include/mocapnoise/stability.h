@@ -106,9 +106,9 @@ struct DeviationPoint {
   double dev = 0;
   int64_t terms = 0;
   double edf = 0;
-  int alpha = 0;             // power-law exponent used for the EDF (S_y ~ f^alpha)
+  int alpha = 0;                  // power-law exponent used for the EDF (S_y ~ f^alpha)
   bool alpha_identified = false;  // false: fixed by the caller or defaulted (too few points)
-  double lo = 0, hi = 0;     // confidence bounds on dev
+  double lo = 0, hi = 0;          // confidence bounds on dev
   bool bias_corrected = false;
 };
 
