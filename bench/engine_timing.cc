@@ -7,7 +7,6 @@
 #include <cstdio>
 #include <fstream>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include "mocapnoise/stability.h"
@@ -19,26 +18,23 @@ int main(int argc, char** argv) {
     return 2;
   }
   std::ifstream in(argv[1], std::ios::binary | std::ios::ate);
-  std::vector<double> y(size_t(in.tellg()) / 8);
+  std::vector<double> y;
+  y.reserve(size_t(in.tellg()) / 8 + 1);  // room for the extra phase point
+  y.resize(size_t(in.tellg()) / 8);
   in.seekg(0);
   in.read(reinterpret_cast<char*>(y.data()), std::streamsize(y.size() * 8));
   const double tau0 = 1.0 / std::stod(argv[2]);
   auto e = ParseEstimator(argv[3]);
   const int threads = argc > 4 ? std::stoi(argv[4]) : 1;
   auto start = std::chrono::steady_clock::now();
-  PhaseData data(y, DataType::kFrequency, tau0);
+  PhaseData data(std::move(y), DataType::kFrequency, tau0);  // in place, as Analyze does
+  const double phase_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   std::vector<int64_t> m = TauGrid{}.Factors(*e, data.phase_points(), tau0);
-  std::vector<double> dev(m.size());
-  // Taus are independent: split them over threads (largest m are the cheapest).
-  std::vector<std::thread> pool;
-  for (int t = 0; t < threads; ++t) {
-    pool.emplace_back([&, t] {
-      for (size_t i = size_t(t); i < m.size(); i += size_t(threads)) {
-        dev[i] = std::sqrt(EstimateVariance(data, *e, m[i]).variance);
-      }
-    });
+  std::vector<double> dev;
+  for (const VarianceEstimate& v : EstimateVariances(data, *e, m, threads)) {
+    dev.push_back(std::sqrt(v.variance));
   }
-  for (auto& th : pool) th.join();
   double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   // VmHWM (peak resident set of this process image; ru_maxrss would carry the parent's
   // peak across exec).
@@ -47,8 +43,10 @@ int main(int argc, char** argv) {
   for (std::string line; std::getline(status, line);) {
     if (line.rfind("VmHWM:", 0) == 0) hwm_kib = std::stod(line.substr(6));
   }
-  std::printf("{\"seconds\": %.6f, \"peak_rss_mib\": %.1f, \"taus\": %zu, \"dev\": [", seconds,
-              hwm_kib / 1024.0, m.size());
+  std::printf(
+      "{\"seconds\": %.6f, \"phase_seconds\": %.6f, \"peak_rss_mib\": %.1f, \"taus\": %zu, "
+      "\"dev\": [",
+      seconds, phase_s, hwm_kib / 1024.0, m.size());
   for (size_t i = 0; i < dev.size(); ++i) std::printf("%s%.17g", i ? ", " : "", dev[i]);
   std::printf("]}\n");
 }

@@ -41,4 +41,22 @@ void BM_PhaseData(benchmark::State& state) {
 BENCHMARK(BM_PhaseData);
 }  // namespace
 
+namespace {
+void BM_OctaveCurve(benchmark::State& state, mocapnoise::Estimator e) {
+  static const mocapnoise::PhaseData data(Data(), mocapnoise::DataType::kFrequency, 1.0 / 120);
+  std::vector<int64_t> m = mocapnoise::TauGrid{}.Factors(e, data.phase_points(), 1.0 / 120);
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(mocapnoise::EstimateVariances(data, e, m, int(state.range(0))));
+  }
+}
+BENCHMARK_CAPTURE(BM_OctaveCurve, oadev, mocapnoise::Estimator::kOadev)
+    ->Arg(1)
+    ->Arg(2)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_OctaveCurve, mdev, mocapnoise::Estimator::kMdev)
+    ->Arg(1)
+    ->Arg(2)
+    ->UseRealTime();
+BENCHMARK_CAPTURE(BM_OctaveCurve, totdev, mocapnoise::Estimator::kTotdev)->Arg(2)->UseRealTime();
+}  // namespace
 BENCHMARK_MAIN();

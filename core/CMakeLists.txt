@@ -4,6 +4,7 @@ add_library(mocapnoise_core STATIC
   io/c3d.cc
   io/text_readers.cc
   stability/estimators.cc
+  stability/fused.cc
   stability/confidence.cc
   stability/tau_grid.cc
   signal/hampel.cc
@@ -16,7 +17,8 @@ target_include_directories(mocapnoise_core
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(mocapnoise_core PUBLIC Eigen3::Eigen PRIVATE NLopt::nlopt)
 target_compile_features(mocapnoise_core PUBLIC cxx_std_20)
-target_compile_options(mocapnoise_core PRIVATE -Wall -Wextra -Wno-sign-compare)
+target_compile_options(mocapnoise_core PRIVATE -Wall -Wextra -Wno-sign-compare -fopenmp-simd)
+target_link_libraries(mocapnoise_core PRIVATE Threads::Threads)
 mocapnoise_apply_sanitizers(mocapnoise_core)
 set_target_properties(mocapnoise_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 if(MOCAPNOISE_BUILD_FUZZERS)

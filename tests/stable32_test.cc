@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <map>
@@ -208,6 +209,57 @@ TEST(Hp8663a, NonIntegerTau0) {
     ++rows;
   }
   EXPECT_GE(rows, 10);
+}
+
+}  // namespace
+}  // namespace mocapnoise
+
+namespace mocapnoise {
+namespace {
+
+// Noise identification: our lag-1 ACF alpha against Stable32's Alpha column, where the
+// decimated series has at least 30 points (allantools' criterion; below that Stable32 uses B1),
+// in every run where Stable32 printed confidence bounds.
+TEST(Stable32NoiseId, Lag1AcfAlphaMatchesStable32) {
+  MOCAPNOISE_REQUIRE_REFDATA(root);
+  int rows = 0, agree = 0;
+  std::vector<std::string> misses;
+  for (const Case& c : AllCases()) {
+    const auto dir = root / "frequency-stability";
+    auto table = testing::ReadStable32Table(dir / c.table);
+    if (c.table.find("alpha0") != std::string::npos) continue;  // alpha forced in that run
+    // Only runs where Stable32 computed confidence bounds, i.e. where its alpha was used;
+    // the all-tau runs without bounds print an alpha of a different (undocumented) method.
+    if (table.rows.empty() || table.rows[0].lo == 0) continue;
+    // Cs5071A TOTDEV decade: its Alpha column reads 0 at m = 1..100 where all six other
+    // Stable32 runs on the same file read 2 (white PM); a fixed-alpha run, not an ID result.
+    if (c.table == "Cs5071A/totdev_decade.txt") continue;
+    std::vector<double> data = testing::ReadNumbers(dir / c.data);
+    if (c.ocxo_hz) {
+      for (double& v : data) v = (v - 1.0e7) / 1.0e7;
+    }
+    PhaseData phase(data, c.type, c.tau0_s);
+    const int dmax = (c.estimator == Estimator::kHdev || c.estimator == Estimator::kOhdev) ? 3 : 2;
+    for (const auto& row : table.rows) {
+      if (phase.phase_points() / row.m < 30) continue;
+      auto id = IdentifyNoise(phase, row.m, dmax);
+      ASSERT_TRUE(id.has_value());
+      ++rows;
+      int alpha = std::clamp(id->alpha, dmax == 2 ? -2 : -4, 2);
+      if (alpha == row.alpha) {
+        ++agree;
+      } else if (misses.size() < 20) {
+        misses.push_back(c.table + " m=" + std::to_string(row.m) + " ours " +
+                         std::to_string(alpha) + " Stable32 " + std::to_string(row.alpha));
+      }
+    }
+  }
+  std::string list;
+  for (const auto& m : misses) list += "\n  " + m;
+  RecordProperty("rows", rows);
+  RecordProperty("agree", agree);
+  EXPECT_GE(rows, 100);
+  EXPECT_GE(double(agree) / rows, 0.98) << agree << "/" << rows << list;
 }
 
 }  // namespace

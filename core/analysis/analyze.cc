@@ -60,9 +60,19 @@ std::vector<std::string> DefaultChannels(const Recording& rec) {
   return out;
 }
 
+namespace {
+// A copy with room for one more element: PhaseData appends the extra phase point in place.
+std::vector<double> CopyWithSlack(const std::vector<double>& v) {
+  std::vector<double> out;
+  out.reserve(v.size() + 1);
+  out.assign(v.begin(), v.end());
+  return out;
+}
+}  // namespace
+
 std::vector<double> ExtractChannel(const Recording& rec, const std::string& name) {
   for (const SignalColumn& c : rec.columns) {
-    if (c.name == name) return c.values;
+    if (c.name == name) return CopyWithSlack(c.values);
   }
   if (name.starts_with("dist(") && name.ends_with(")")) {
     std::string inner = name.substr(5, name.size() - 6);
@@ -77,7 +87,9 @@ std::vector<double> ExtractChannel(const Recording& rec, const std::string& name
     const MarkerTrack* b = FindMarker(rec, trim(inner.substr(comma + 1)));
     if (!a || !b) UnknownChannel(rec, name, "no such marker");
     // Euclidean distance (METHOD §1.5 item 3: differences, not sums).
-    std::vector<double> d(rec.frames);
+    std::vector<double> d;
+    d.reserve(rec.frames + 1);
+    d.resize(rec.frames);
     for (size_t f = 0; f < rec.frames; ++f) {
       if (a->valid(f) && b->valid(f)) {
         d[f] = std::sqrt((a->x[f] - b->x[f]) * (a->x[f] - b->x[f]) +
@@ -94,7 +106,7 @@ std::vector<double> ExtractChannel(const Recording& rec, const std::string& name
     char axis = name.back();
     const MarkerTrack* m = FindMarker(rec, name.substr(0, dot));
     if (m && (axis == 'x' || axis == 'y' || axis == 'z')) {
-      return axis == 'x' ? m->x : axis == 'y' ? m->y : m->z;
+      return CopyWithSlack(axis == 'x' ? m->x : axis == 'y' ? m->y : m->z);
     }
   }
   UnknownChannel(rec, name, "not found");
@@ -213,7 +225,9 @@ AnalysisResult Analyze(const Recording& rec, const AnalysisSpec& spec, ProgressS
     }
     ch.hampel_replaced = HampelFilter(values, rec.rate_hz, spec.hampel);
     sink.Progress(double(++step) / double(total_steps), "hampel " + name);
-    PhaseData data(values, spec.data_type, tau0);
+    std::optional<PsdResult> psd;
+    if (spec.psd) psd = WelchPsd(values, rec.rate_hz, spec.welch);
+    PhaseData data(std::move(values), spec.data_type, tau0);  // reuses the channel's storage
     for (Estimator e : spec.estimators) {
       if (sink.Cancelled()) throw Cancelled();
       std::vector<int64_t> factors = spec.taus.Factors(e, data.phase_points(), tau0);
@@ -228,7 +242,7 @@ AnalysisResult Analyze(const Recording& rec, const AnalysisSpec& spec, ProgressS
       sink.Progress(double(++step) / double(total_steps),
                     std::string(EstimatorName(e)) + " " + name);
     }
-    if (spec.psd) ch.psd = WelchPsd(values, rec.rate_hz, spec.welch);
+    ch.psd = std::move(psd);
     result.channels.push_back(std::move(ch));
   }
   if (rec.markers.size() == 2) result.pair = ComputePairStats(rec.markers[0], rec.markers[1]);

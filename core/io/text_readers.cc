@@ -85,15 +85,19 @@ std::optional<double> ParseNumber(std::string_view field) {
   field = Trim(field);
   if (field.empty()) return std::nullopt;
   if (field.front() == '+') field.remove_prefix(1);
-  std::string lower;
-  for (char c : field) lower.push_back(char(std::tolower(static_cast<unsigned char>(c))));
-  if (lower == "nan" || lower == "-nan") return std::numeric_limits<double>::quiet_NaN();
   double v;
   auto [ptr, ec] = std::from_chars(field.data(), field.data() + field.size(), v);
-  if (ec != std::errc() || ptr != field.data() + field.size() || !std::isfinite(v)) {
-    return std::nullopt;
+  if (ec == std::errc() && ptr == field.data() + field.size()) {
+    if (std::isfinite(v)) return v;
+    if (std::isnan(v)) return std::numeric_limits<double>::quiet_NaN();
+    return std::nullopt;  // infinities are not data
   }
-  return v;
+  if (field.size() <= 4) {
+    std::string lower;
+    for (char c : field) lower.push_back(char(std::tolower(static_cast<unsigned char>(c))));
+    if (lower == "nan" || lower == "-nan") return std::numeric_limits<double>::quiet_NaN();
+  }
+  return std::nullopt;
 }
 
 uint64_t ColumnOfField(std::string_view line, char delimiter, size_t index) {
@@ -506,24 +510,34 @@ Recording ReadSeries(std::string_view text, const std::string& name, const ReadO
   rec.format = "series";
   rec.unit = "";
   SignalColumn col{"series", {}};
-  auto lines = SplitLines(text);
-  for (size_t i = 0; i < lines.size(); ++i) {
-    std::string_view line = Trim(lines[i]);
+  col.values.reserve(text.size() / 8 + 1);  // a guess; avoids most regrowth on long files
+  if (text.substr(0, 3) == "\xEF\xBB\xBF") text.remove_prefix(3);
+  size_t line_no = 0;
+  for (size_t pos = 0; pos < text.size();) {
+    size_t end = text.find('\n', pos);
+    if (end == std::string_view::npos) end = text.size();
+    std::string_view raw = text.substr(pos, end - pos);
+    pos = end + 1;
+    ++line_no;
+    std::string_view line = Trim(raw);
     if (line.empty() || line.front() == '#') continue;
-    size_t end = line.find_first_of(" \t,");
-    std::string_view token = line.substr(0, end);
-    if (end != std::string_view::npos && !Trim(line.substr(end)).empty()) {
-      throw InputError(name, FilePosition::Line(i + 1, end + 1), "one value per line", Quote(line));
+    size_t sep = line.find_first_of(" \t,");
+    std::string_view token = line.substr(0, sep);
+    if (sep != std::string_view::npos && !Trim(line.substr(sep)).empty()) {
+      throw InputError(name, FilePosition::Line(line_no, sep + 1), "one value per line",
+                       Quote(line));
     }
     auto v = ParseNumber(token);
-    if (!v) throw InputError(name, FilePosition::Line(i + 1, 1), "a number (or nan)", Quote(token));
+    if (!v)
+      throw InputError(name, FilePosition::Line(line_no, 1), "a number (or nan)", Quote(token));
     col.values.push_back(*v);
     if (col.values.size() > options.max_frames) {
-      throw InputError(name, FilePosition::Line(i + 1),
+      throw InputError(name, FilePosition::Line(line_no),
                        "at most " + std::to_string(options.max_frames) + " values", "more");
     }
   }
   if (col.values.empty()) throw InputError(name, FilePosition::Line(1), "values", "none");
+  col.values.shrink_to_fit();
   rec.frames = col.values.size();
   if (options.rate_hz) {
     rec.rate_hz = *options.rate_hz;

@@ -283,20 +283,33 @@ double ChiSquareQuantile(double p, double nu) {
 
 namespace {
 
-// Removes a least-squares polynomial of degree `deg` in t = 0..n-1 (scaled to [-1, 1]).
+// Removes a least-squares polynomial of degree `deg` (1 or 2) in t = 0..n-1, with t scaled to
+// [-1, 1] so the 3x3 normal equations are well conditioned; one pass, no n x 3 matrix.
 void Detrend(std::vector<double>& v, int deg) {
   const int64_t n = int64_t(v.size());
   if (n <= deg + 1) return;
-  Eigen::MatrixXd A(n, deg + 1);
-  Eigen::VectorXd b = Eigen::Map<Eigen::VectorXd>(v.data(), n);
+  const int k = deg + 1;
+  double ata[3][3] = {}, atb[3] = {};
+  const double scale = 2.0 / double(n - 1);
   for (int64_t i = 0; i < n; ++i) {
-    double t = 2.0 * double(i) / double(n - 1) - 1.0;
-    double p = 1;
-    for (int k = 0; k <= deg; ++k, p *= t) A(i, k) = p;
+    const double t = double(i) * scale - 1.0;
+    const double p[3] = {1.0, t, t * t};
+    for (int r = 0; r < k; ++r) {
+      atb[r] += p[r] * v[size_t(i)];
+      for (int c = 0; c < k; ++c) ata[r][c] += p[r] * p[c];
+    }
   }
-  Eigen::VectorXd coef = A.colPivHouseholderQr().solve(b);
-  Eigen::VectorXd r = b - A * coef;
-  for (int64_t i = 0; i < n; ++i) v[size_t(i)] = r(i);
+  Eigen::Matrix3d A = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d b = Eigen::Vector3d::Zero();
+  for (int r = 0; r < k; ++r) {
+    b(r) = atb[r];
+    for (int c = 0; c < k; ++c) A(r, c) = ata[r][c];
+  }
+  const Eigen::Vector3d coef = A.ldlt().solve(b);
+  for (int64_t i = 0; i < n; ++i) {
+    const double t = double(i) * scale - 1.0;
+    v[size_t(i)] -= coef(0) + coef(1) * t + (deg == 2 ? coef(2) * t * t : 0.0);
+  }
 }
 
 double Lag1Acf(const std::vector<double>& v) {
@@ -329,10 +342,11 @@ double B1Theory(double N, int mu) {
 }  // namespace
 
 std::optional<NoiseId> IdentifyNoise(const PhaseData& data, int64_t m, int dmax) {
-  const std::vector<double>& x = data.x();
+  const std::span<const double> x = data.x();
   const int64_t n = data.phase_points();
   const bool phase = data.type() == DataType::kPhase;
   std::vector<double> v;
+  v.reserve(size_t(n / m + 1));
   if (phase) {
     for (int64_t i = 0; i < n; i += m) {
       if (data.PointOk(i)) v.push_back(x[size_t(i)]);
@@ -413,6 +427,10 @@ bool CurveOptions::IsValid(std::string* error) const {
     if (error) *error = "confidence must be strictly between 0 and 1";
     return false;
   }
+  if (threads < 0) {
+    if (error) *error = "threads must be >= 0 (0 = every hardware thread)";
+    return false;
+  }
   if (fixed_alpha && (*fixed_alpha < -4 || *fixed_alpha > 2)) {
     if (error) *error = "alpha must be an integer from -4 to 2";
     return false;
@@ -429,8 +447,10 @@ std::vector<DeviationPoint> ComputeCurve(const PhaseData& data, Estimator e,
   const int dmax = (e == Estimator::kHdev || e == Estimator::kOhdev) ? 3 : 2;
   const int64_t nx = data.phase_points();
   std::vector<DeviationPoint> out;
-  for (int64_t m : factors) {
-    VarianceEstimate v = EstimateVariance(data, e, m);
+  const std::vector<VarianceEstimate> all = EstimateVariances(data, e, factors, options.threads);
+  for (size_t k = 0; k < factors.size(); ++k) {
+    const int64_t m = factors[k];
+    const VarianceEstimate& v = all[k];
     if (v.terms == 0) continue;
     DeviationPoint pt;
     pt.m = m;

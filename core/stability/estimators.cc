@@ -5,8 +5,11 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+#include <thread>
 
 #include "mocapnoise/stability.h"
+#include "stability/fused.h"
+#include "util/large_buffer.h"
 
 namespace mocapnoise {
 
@@ -42,53 +45,143 @@ std::string_view DataTypeName(DataType t) { return t == DataType::kPhase ? "phas
 
 PhaseData::PhaseData(std::span<const double> values, DataType type, double tau0_s)
     : type_(type), tau0_s_(tau0_s) {
-  if (!(tau0_s > 0) || !std::isfinite(tau0_s)) {
+  auto buffer = std::make_shared<util::LargeBuffer<double>>(values.size() + 1);
+  std::copy(values.begin(), values.end(), buffer->data());
+  x_ = std::shared_ptr<double[]>(buffer, buffer->data());
+  Transform(values.size());
+}
+
+PhaseData::PhaseData(std::vector<double>&& values, DataType type, double tau0_s)
+    : type_(type), tau0_s_(tau0_s) {
+  const size_t n = values.size();
+  values.push_back(0.0);  // the extra phase point; no reallocation when capacity > n
+  auto holder = std::make_shared<std::vector<double>>(std::move(values));
+  x_ = std::shared_ptr<double[]>(holder, holder->data());
+  Transform(n);
+}
+
+// Turns the n values in x_ into phase points in place. The running sum is in double: a
+// difference X_{i+m} - X_i carries only the rounding errors made inside its own window, so
+// its relative error is ~eps |X| / |X_{i+m} - X_i| (METHOD §2: about 3.3 digits lost on 9 h),
+// the same as rounding an extended-precision sum back to double would give. The sums run in
+// 8 interleaved chains (split over two threads for long inputs) so the additions overlap.
+namespace {
+
+constexpr size_t kChains = 8;
+constexpr size_t kChainsPerCall = 4;  // a compile-time count keeps the chains in registers
+
+// Sums and valid counts of chains [first, first + 4) over segments of `seg` values.
+void ChainSums(const double* buf, size_t n, size_t seg, size_t first, double* sums,
+               int64_t* valid) {
+  double s[kChainsPerCall] = {};
+  int64_t v[kChainsPerCall] = {};
+  for (size_t t = 0; t < seg; ++t) {
+    for (size_t k = 0; k < kChainsPerCall; ++k) {
+      const size_t i = (first + k) * seg + t;
+      const double x = i < n ? buf[i] : std::numeric_limits<double>::quiet_NaN();
+      const bool ok = !std::isnan(x);
+      s[k] += ok ? x : 0.0;
+      v[k] += ok;
+    }
+  }
+  for (size_t k = 0; k < kChainsPerCall; ++k) {
+    sums[first + k] = s[k];
+    valid[first + k] = v[k];
+  }
+}
+
+// In place: slot i holds y_i until read, then tau0 * (centred sum before i).
+void ChainScan(double* buf, size_t n, size_t seg, size_t first, const double* start, double mean,
+               double tau0) {
+  double acc[kChainsPerCall];
+  for (size_t k = 0; k < kChainsPerCall; ++k) acc[k] = start[first + k];
+  for (size_t t = 0; t < seg; ++t) {
+    for (size_t k = 0; k < kChainsPerCall; ++k) {
+      const size_t i = (first + k) * seg + t;
+      if (i >= n) continue;
+      const double y = buf[i];
+      buf[i] = acc[k] * tau0;
+      acc[k] += std::isnan(y) ? 0.0 : y - mean;
+    }
+  }
+}
+
+template <typename Body>
+void TwoWay(size_t n, Body body) {
+  if (n < (size_t{1} << 20)) {
+    body(0);
+    body(kChainsPerCall);
+    return;
+  }
+  std::thread other(body, kChainsPerCall);
+  body(0);
+  other.join();
+}
+
+}  // namespace
+
+// Turns the n values in x_ into phase points in place. The running sum is in double: a
+// difference X_{i+m} - X_i carries only the rounding errors made inside its own window, so
+// its relative error is ~eps |X| / |X_{i+m} - X_i| (METHOD §2: about 3.3 digits lost on 9 h),
+// the same as rounding an extended-precision sum back to double would give. The sums run in
+// 8 interleaved chains (two threads for long inputs) so the additions overlap.
+void PhaseData::Transform(size_t n) {
+  if (!(tau0_s_ > 0) || !std::isfinite(tau0_s_)) {
     throw std::invalid_argument("PhaseData: tau0_s must be positive and finite");
   }
-  const size_t n = values.size();
+  double* buf = x_.get();
+  const size_t seg = (n + kChains - 1) / kChains;
+  double chain[kChains] = {};
+  int64_t valid[kChains] = {};
+  TwoWay(n, [&](size_t first) { ChainSums(buf, n, seg, first, chain, valid); });
   long double sum = 0;
-  for (double v : values) {
-    if (std::isnan(v)) {
-      has_gaps_ = true;
-    } else {
-      sum += v;
-      ++valid_samples_;
-    }
+  for (size_t c = 0; c < kChains; ++c) {
+    sum += chain[c];
+    valid_samples_ += valid[c];
   }
+  has_gaps_ = valid_samples_ != int64_t(n);
   const double mean = valid_samples_ ? double(sum / valid_samples_) : 0.0;
-  if (type == DataType::kFrequency) {
-    // X_k = tau0 * sum_{i<k} (y_i - mean); a gap sample contributes nothing, and the
-    // interval it occupies is marked so no term spans it.
-    x_.resize(n + 1);
-    long double acc = 0;
-    x_[0] = 0;
-    if (has_gaps_) bad_prefix_.assign(n + 1, 0);
-    for (size_t i = 0; i < n; ++i) {
-      bool gap = std::isnan(values[i]);
-      if (!gap) acc += values[i] - mean;
-      x_[i + 1] = double(acc * tau0_s);
-      if (has_gaps_) bad_prefix_[i + 1] = bad_prefix_[i] + (gap ? 1 : 0);
+  // Chain offsets: the centred sum of the segments before each chain.
+  double start[kChains];
+  {
+    long double running = 0;
+    for (size_t c = 0; c < kChains; ++c) {
+      start[c] = double(running);
+      running += (long double)chain[c] - (long double)mean * valid[c];
     }
+    total_ = double(running);
+  }
+  if (type_ == DataType::kFrequency) {
+    // X_k = tau0 * sum_{i<k} (y_i - mean); a gap sample contributes nothing, and the interval
+    // it occupies is marked so no term spans it.
+    if (has_gaps_) {
+      bad_prefix_.assign(n + 1, 0);
+      for (size_t i = 0; i < n; ++i) bad_prefix_[i + 1] = bad_prefix_[i] + std::isnan(buf[i]);
+    }
+    const double tau0 = tau0_s_;
+    TwoWay(n, [&](size_t first) { ChainScan(buf, n, seg, first, start, mean, tau0); });
+    buf[n] = total_ * tau0_s_;
+    x_size_ = int64_t(n + 1);
     span_shift_ = 0;
   } else {
     // Phase points; a NaN is replaced by the previous valid point so that sliding sums stay
     // finite (terms touching it are excluded anyway).
-    x_.resize(n);
     point_gap_ = has_gaps_;
     if (has_gaps_) {
       bad_point_.assign(n, 0);
       bad_prefix_.assign(n + 1, 0);
     }
-    double last = mean;
+    double last = 0;
     for (size_t i = 0; i < n; ++i) {
-      bool gap = std::isnan(values[i]);
-      if (!gap) last = values[i] - mean;
-      x_[i] = last;
+      const bool gap = std::isnan(buf[i]);
+      if (!gap) last = buf[i] - mean;
+      buf[i] = last;
       if (has_gaps_) {
         bad_point_[i] = gap;
         bad_prefix_[i + 1] = bad_prefix_[i] + (gap ? 1 : 0);
       }
     }
+    x_size_ = int64_t(n);
     span_shift_ = 1;
   }
 }
@@ -98,7 +191,7 @@ namespace {
 // Sum of squared second (order 2) or third (order 3) differences at lag m, stride `stride`.
 template <int kOrder>
 VarianceEstimate DifferenceSum(const PhaseData& data, int64_t m, int64_t stride) {
-  const std::vector<double>& x = data.x();
+  const std::span<const double> x = data.x();
   const int64_t n = int64_t(x.size());
   const int64_t span = kOrder * m;
   VarianceEstimate out;
@@ -152,7 +245,7 @@ VarianceEstimate DifferenceSum(const PhaseData& data, int64_t m, int64_t stride)
 // Modified Allan: v_j = sum_{i=j}^{j+m-1} (x_{i+2m} - 2x_{i+m} + x_i), slid in O(1) per j
 // with a compensated (Kahan) update; SP 1065 eq. 14.
 VarianceEstimate ModifiedSum(const PhaseData& data, int64_t m) {
-  const std::vector<double>& x = data.x();
+  const std::span<const double> x = data.x();
   const int64_t n = int64_t(x.size());
   VarianceEstimate out;
   if (n < 3 * m + 1) return out;
@@ -182,101 +275,95 @@ VarianceEstimate ModifiedSum(const PhaseData& data, int64_t m) {
 }
 
 // Total variance (SP 1065 eq. 25): phase reflected about both ends, N_x - 2 terms for all m.
-VarianceEstimate TotalSum(const PhaseData& data, int64_t m) {
-  const std::vector<double>& x = data.x();
-  const int64_t n = int64_t(x.size());
-  VarianceEstimate out;
-  if (n < 3 || m > n - 2) return out;
-  // ext(i) for i in [-(n-2), 2n-3], stored at i + (n-2).
-  const int64_t off = n - 2;
-  std::vector<double> ext(size_t(3 * n - 4));
-  auto source = [&](int64_t i) -> int64_t {
-    if (i < 0) return -i;
-    if (i > n - 1) return 2 * (n - 1) - i;
-    return i;
-  };
-  for (int64_t i = -off; i <= 2 * n - 3; ++i) {
-    int64_t s = source(i);
-    ext[size_t(i + off)] = i < 0 ? 2 * x[0] - x[s] : i > n - 1 ? 2 * x[n - 1] - x[s] : x[s];
-  }
-  const bool gaps = data.has_gaps();
-  std::vector<uint32_t> bad;  // prefix over ext points (phase) or ext intervals (frequency)
-  if (gaps) {
+// The extended sequence (and its gap table) is built once per curve.
+struct ExtendedPhase {
+  int64_t n = 0, off = 0;
+  util::LargeBuffer<double> ext;  // ext(i) for i in [-(n-2), 2n-3], stored at i + off
+  std::vector<uint32_t> bad;      // prefix over ext points (phase gaps) or intervals (freq gaps)
+  bool gaps = false, point_gaps = false;
+
+  explicit ExtendedPhase(const PhaseData& data) {
+    const std::span<const double> x = data.x();
+    n = int64_t(x.size());
+    if (n < 3) return;
+    off = n - 2;
+    ext.Allocate(size_t(3 * n - 4));
+    for (int64_t i = -off; i <= 2 * n - 3; ++i) {
+      int64_t s = Source(i);
+      ext[size_t(i + off)] = i < 0 ? 2 * x[0] - x[s] : i > n - 1 ? 2 * x[n - 1] - x[s] : x[s];
+    }
+    gaps = data.has_gaps();
+    point_gaps = data.point_gaps();
+    if (!gaps) return;
     bad.assign(ext.size() + 1, 0);
     for (int64_t k = -off; k <= 2 * n - 3; ++k) {
       bool b;
-      if (data.point_gaps()) {
-        int64_t s = source(k);
+      if (point_gaps) {
+        int64_t s = Source(k);
         b = !data.PointOk(s) || (k < 0 && !data.PointOk(0)) || (k > n - 1 && !data.PointOk(n - 1));
       } else {
         // Interval between ext(k) and ext(k+1) maps to one original interval.
-        int64_t a = source(k), c = source(std::min(k + 1, 2 * n - 3));
+        int64_t a = Source(k), c = Source(std::min(k + 1, 2 * n - 3));
         int64_t lo = std::min(a, c);
         b = k < 2 * n - 3 && !data.SpanOk(lo, lo + 1);
       }
       bad[size_t(k + off + 1)] = bad[size_t(k + off)] + (b ? 1 : 0);
     }
   }
-  double sum = 0;
-  int64_t terms = 0;
-  for (int64_t i = 1; i <= n - 2; ++i) {
-    const double* e = ext.data() + (i + off);
-    if (gaps) {
-      size_t a = size_t(i - m + off), b = size_t(i + m + off);
-      bool ok;
-      if (data.point_gaps()) {
-        ok = bad[a + 1] == bad[a] && bad[size_t(i + off) + 1] == bad[size_t(i + off)] &&
-             bad[b + 1] == bad[b];
-      } else {
-        ok = bad[b] == bad[a];  // intervals a .. b-1
-      }
-      if (!ok) continue;
-    }
-    double d = e[-m] - 2 * e[0] + e[m];
-    sum += d * d;
-    ++terms;
+  int64_t Source(int64_t i) const {
+    if (i < 0) return -i;
+    if (i > n - 1) return 2 * (n - 1) - i;
+    return i;
   }
-  out.variance = sum;
-  out.terms = terms;
-  return out;
-}
+  // Terms i = 1 .. n-2 start (as second differences at lag m) at ext index i - m + off.
+  int64_t TermBegin(int64_t m) const { return 1 - m + off; }
+  int64_t TermEnd(int64_t m) const { return n - 1 - m + off; }
 
-}  // namespace
+  VarianceEstimate Sum(int64_t m) const {
+    VarianceEstimate out;
+    if (n < 3 || m > n - 2) return out;
+    double sum = 0;
+    int64_t terms = 0;
+    for (int64_t i = 1; i <= n - 2; ++i) {
+      const double* e = ext.data() + (i + off);
+      if (gaps) {
+        size_t a = size_t(i - m + off), b = size_t(i + m + off);
+        bool ok;
+        if (point_gaps) {
+          ok = bad[a + 1] == bad[a] && bad[size_t(i + off) + 1] == bad[size_t(i + off)] &&
+               bad[b + 1] == bad[b];
+        } else {
+          ok = bad[b] == bad[a];  // intervals a .. b-1
+        }
+        if (!ok) continue;
+      }
+      double d = e[-m] - 2 * e[0] + e[m];
+      sum += d * d;
+      ++terms;
+    }
+    out.variance = sum;
+    out.terms = terms;
+    return out;
+  }
+};
 
-VarianceEstimate EstimateVariance(const PhaseData& data, Estimator e, int64_t m) {
-  if (m < 1) throw std::invalid_argument("EstimateVariance: m must be >= 1");
-  const double tau0 = data.tau0_s();
+// sigma^2 from a sum of squared differences (SP 1065 normalisations).
+VarianceEstimate Normalize(Estimator e, int64_t m, double tau0, VarianceEstimate s) {
+  if (s.terms == 0) return {0, 0};
   const double md = double(m);
-  VarianceEstimate s;
-  double norm = 0;
+  double norm;
   switch (e) {
-    case Estimator::kAdev:
-      s = DifferenceSum<2>(data, m, m);
-      norm = 2 * md * md * tau0 * tau0;
-      break;
-    case Estimator::kOadev:
-      s = DifferenceSum<2>(data, m, 1);
-      norm = 2 * md * md * tau0 * tau0;
-      break;
     case Estimator::kHdev:
-      s = DifferenceSum<3>(data, m, m);
-      norm = 6 * md * md * tau0 * tau0;
-      break;
     case Estimator::kOhdev:
-      s = DifferenceSum<3>(data, m, 1);
       norm = 6 * md * md * tau0 * tau0;
       break;
     case Estimator::kMdev:
     case Estimator::kTdev:
-      s = ModifiedSum(data, m);
       norm = 2 * md * md * md * md * tau0 * tau0;
       break;
-    case Estimator::kTotdev:
-      s = TotalSum(data, m);
+    default:
       norm = 2 * md * md * tau0 * tau0;
-      break;
   }
-  if (s.terms == 0) return {0, 0};
   s.variance /= norm * double(s.terms);
   if (e == Estimator::kTdev) {
     // TVAR = tau^2 MVAR / 3 (SP 1065 eq. 15).
@@ -284,6 +371,111 @@ VarianceEstimate EstimateVariance(const PhaseData& data, Estimator e, int64_t m)
     s.variance *= tau * tau / 3.0;
   }
   return s;
+}
+
+}  // namespace
+
+VarianceEstimate EstimateVariance(const PhaseData& data, Estimator e, int64_t m) {
+  if (m < 1) throw std::invalid_argument("EstimateVariance: m must be >= 1");
+  VarianceEstimate s;
+  switch (e) {
+    case Estimator::kAdev:
+      s = DifferenceSum<2>(data, m, m);
+      break;
+    case Estimator::kOadev:
+      s = DifferenceSum<2>(data, m, 1);
+      break;
+    case Estimator::kHdev:
+      s = DifferenceSum<3>(data, m, m);
+      break;
+    case Estimator::kOhdev:
+      s = DifferenceSum<3>(data, m, 1);
+      break;
+    case Estimator::kMdev:
+    case Estimator::kTdev:
+      s = ModifiedSum(data, m);
+      break;
+    case Estimator::kTotdev:
+      s = ExtendedPhase(data).Sum(m);
+      break;
+  }
+  return Normalize(e, m, data.tau0_s(), s);
+}
+
+std::vector<VarianceEstimate> EstimateVariances(const PhaseData& data, Estimator e,
+                                                std::span<const int64_t> factors, int threads) {
+  using stability_internal::FusedTau;
+  for (int64_t m : factors) {
+    if (m < 1) throw std::invalid_argument("EstimateVariances: m must be >= 1");
+  }
+  const int64_t n = data.phase_points();
+  const double tau0 = data.tau0_s();
+  std::vector<VarianceEstimate> out(factors.size());
+  std::vector<double> sums(factors.size(), 0.0);
+  std::vector<int64_t> terms(factors.size(), 0);
+  auto finish = [&] {
+    for (size_t k = 0; k < factors.size(); ++k) {
+      out[k] = Normalize(e, factors[k], tau0, {sums[k], terms[k]});
+    }
+    return out;
+  };
+  switch (e) {
+    case Estimator::kOadev:
+    case Estimator::kOhdev: {
+      if (data.point_gaps()) break;
+      const int order = e == Estimator::kOadev ? 2 : 3;
+      std::vector<FusedTau> taus;
+      for (int64_t m : factors) taus.push_back({m, 0, std::max<int64_t>(0, n - order * m)});
+      stability_internal::FusedDifferenceSums(data.x().data(), order, taus,
+                                              data.interval_gap_prefix(), sums, terms, threads);
+      return finish();
+    }
+    case Estimator::kMdev:
+    case Estimator::kTdev: {
+      if (data.has_gaps()) break;
+      std::vector<int64_t> ms;
+      for (int64_t m : factors) ms.push_back(n >= 3 * m + 1 ? m : 0);
+      std::vector<int64_t> usable;
+      for (int64_t m : ms) {
+        if (m) usable.push_back(m);
+      }
+      std::vector<double> usable_sums(usable.size());
+      stability_internal::FusedModifiedSums(data.x().data(), n, usable, usable_sums, threads);
+      for (size_t k = 0, u = 0; k < factors.size(); ++k) {
+        if (!ms[k]) continue;
+        sums[k] = usable_sums[u++];
+        terms[k] = n - 3 * factors[k] + 1;
+      }
+      return finish();
+    }
+    case Estimator::kTotdev: {
+      ExtendedPhase ext(data);
+      if (ext.gaps || n < 3) {
+        for (size_t k = 0; k < factors.size(); ++k)
+          out[k] = Normalize(e, factors[k], tau0, ext.Sum(factors[k]));
+        return out;
+      }
+      std::vector<FusedTau> taus;
+      std::vector<size_t> index;
+      for (size_t k = 0; k < factors.size(); ++k) {
+        if (factors[k] > n - 2) continue;
+        taus.push_back({factors[k], ext.TermBegin(factors[k]), ext.TermEnd(factors[k])});
+        index.push_back(k);
+      }
+      std::vector<double> s(taus.size());
+      std::vector<int64_t> c(taus.size());
+      stability_internal::FusedDifferenceSums(ext.ext.data(), 2, taus, nullptr, s, c, threads);
+      for (size_t u = 0; u < index.size(); ++u) {
+        sums[index[u]] = s[u];
+        terms[index[u]] = c[u];
+      }
+      return finish();
+    }
+    default:
+      break;
+  }
+  for (size_t k = 0; k < factors.size(); ++k) out[k] = EstimateVariance(data, e, factors[k]);
+  return out;
 }
 
 int64_t MaxAveragingFactor(Estimator e, int64_t nx) {

@@ -11,6 +11,7 @@
 // changes nothing; white FM ADEV falls as tau^-1/2.
 
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <span>
 #include <string>
@@ -50,13 +51,16 @@ class PhaseData {
  public:
   // `values` are y (frequency) or x (phase); NaN marks a gap. tau0_s > 0.
   PhaseData(std::span<const double> values, DataType type, double tau0_s);
+  // Takes the storage of `values` and converts it in place (no second copy of a long
+  // recording; give it capacity size() + 1 to avoid one reallocation).
+  PhaseData(std::vector<double>&& values, DataType type, double tau0_s);
 
-  int64_t phase_points() const { return int64_t(x_.size()); }
+  int64_t phase_points() const { return x_size_; }
   int64_t valid_samples() const { return valid_samples_; }
   double tau0_s() const { return tau0_s_; }
   DataType type() const { return type_; }
   bool has_gaps() const { return has_gaps_; }
-  const std::vector<double>& x() const { return x_; }
+  std::span<const double> x() const { return {x_.get(), size_t(x_size_)}; }
 
   // True if the phase span [a, b] (point indices) touches no gap.
   bool SpanOk(int64_t a, int64_t b) const {
@@ -65,11 +69,21 @@ class PhaseData {
   // Phase mode: point i is valid. Frequency mode: always true (gaps live on intervals).
   bool PointOk(int64_t i) const { return !has_gaps_ || !point_gap_ || !bad_point_[i]; }
   bool point_gaps() const { return point_gap_; }
+  // Frequency input with gaps: prefix count of gap intervals (SpanOk's table); else nullptr.
+  const uint32_t* interval_gap_prefix() const {
+    return has_gaps_ && !point_gap_ ? bad_prefix_.data() : nullptr;
+  }
 
  private:
+  void Transform(size_t n);
+
   DataType type_;
   double tau0_s_;
-  std::vector<double> x_;
+  // Phase points: a plain owned array (no zero-fill; huge pages for large inputs, see
+  // core/util/large_buffer.h).
+  std::shared_ptr<double[]> x_;
+  int64_t x_size_ = 0;
+  double total_ = 0;  // centred sum of all values (frequency input)
   bool has_gaps_ = false;
   bool point_gap_ = false;          // phase input: gaps are points
   std::vector<uint8_t> bad_point_;  // phase input
@@ -88,6 +102,12 @@ struct VarianceEstimate {
 // One variance at averaging factor m (m >= 1). terms == 0 means no usable term.
 VarianceEstimate EstimateVariance(const PhaseData& data, Estimator e, int64_t m);
 
+// The same for many factors at once: overlapping estimators walk the data once in cache-sized
+// blocks for all factors, on `threads` threads (0 = every hardware thread). Same values as
+// EstimateVariance up to the order of floating-point additions.
+std::vector<VarianceEstimate> EstimateVariances(const PhaseData& data, Estimator e,
+                                                std::span<const int64_t> factors, int threads = 0);
+
 struct CurveOptions {
   // Two-sided confidence of the lo/hi bounds (0.683 = Stable32's 1-sigma default).
   double confidence = 0.683;
@@ -96,6 +116,9 @@ struct CurveOptions {
   // Divide TOTDEV by sqrt(1 - a m/Nx) where the identified alpha <= -1 (SP 1065 / Stable32
   // bias correction; a = 0.481 flicker FM, 0.750 random-walk FM). Off reports the raw value.
   bool totdev_bias_correction = false;
+  // Worker threads for the estimators (0 = every hardware thread). Results do not depend on
+  // it beyond floating-point reassociation.
+  int threads = 0;
 
   bool IsValid(std::string* error) const;
 };

@@ -1,0 +1,303 @@
+// Cache-blocked multi-tau kernels (see fused.h). Inner loops are written for the compiler to
+// vectorise (`omp simd` reductions, AVX2 clones chosen at run time); results differ from a
+// sequential sum only by the reassociation of the additions.
+
+#include "stability/fused.h"
+
+#include <algorithm>
+#include <thread>
+
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
+
+namespace mocapnoise::stability_internal {
+namespace {
+
+// Elements per block: 24 regions of this size stay in L2 while the taus of a block run.
+#ifndef MOCAPNOISE_FUSED_BLOCK
+#define MOCAPNOISE_FUSED_BLOCK 4096
+#endif
+constexpr int64_t kBlock = MOCAPNOISE_FUSED_BLOCK;
+
+#if defined(__x86_64__) && !defined(__SANITIZE_ADDRESS__) && !defined(MOCAPNOISE_NO_CLONES)
+#define MOCAPNOISE_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
+#else
+#define MOCAPNOISE_CLONES
+#endif
+
+MOCAPNOISE_CLONES double SumSq2(const double* a, int64_t i0, int64_t i1, int64_t m) {
+  double s = 0;
+#pragma omp simd reduction(+ : s)
+  for (int64_t i = i0; i < i1; ++i) {
+    double d = a[i + 2 * m] - 2 * a[i + m] + a[i];
+    s += d * d;
+  }
+  return s;
+}
+
+MOCAPNOISE_CLONES double SumSq3(const double* a, int64_t i0, int64_t i1, int64_t m) {
+  double s = 0;
+#pragma omp simd reduction(+ : s)
+  for (int64_t i = i0; i < i1; ++i) {
+    double d = a[i + 3 * m] - 3 * a[i + 2 * m] + 3 * a[i + m] - a[i];
+    s += d * d;
+  }
+  return s;
+}
+
+MOCAPNOISE_CLONES double SumSqMasked(const double* a, const uint32_t* g, int order, int64_t i0,
+                                     int64_t i1, int64_t m, int64_t* count) {
+  double s = 0;
+  int64_t c = 0;
+  const int64_t span = order * m;
+  if (order == 2) {
+#pragma omp simd reduction(+ : s, c)
+    for (int64_t i = i0; i < i1; ++i) {
+      double d = a[i + 2 * m] - 2 * a[i + m] + a[i];
+      bool ok = g[i + span] == g[i];
+      s += ok ? d * d : 0.0;
+      c += ok;
+    }
+  } else {
+#pragma omp simd reduction(+ : s, c)
+    for (int64_t i = i0; i < i1; ++i) {
+      double d = a[i + 3 * m] - 3 * a[i + 2 * m] + 3 * a[i + m] - a[i];
+      bool ok = g[i + span] == g[i];
+      s += ok ? d * d : 0.0;
+      c += ok;
+    }
+  }
+  *count += c;
+  return s;
+}
+
+// inc_t = x[j+3m] - 3x[j+2m] + 3x[j+m] - x[j] for j = j0 + t, t < len; returns their sum.
+MOCAPNOISE_CLONES double Increments(const double* x, int64_t j0, int64_t len, int64_t m,
+                                    double* out) {
+  double s = 0;
+#pragma omp simd reduction(+ : s)
+  for (int64_t t = 0; t < len; ++t) {
+    const int64_t j = j0 + t;
+    const double inc = x[j + 3 * m] - 3 * x[j + 2 * m] + 3 * x[j + m] - x[j];
+    out[t] = inc;
+    s += inc;
+  }
+  return s;
+}
+
+constexpr int kChains = 8;
+
+// The running sums of 8 sub-ranges of buf (each of length L, starting values vs): for every
+// element, acc += v^2 then v += buf. Scalar version.
+void ChainsScalar(const double* buf, int64_t L, double* vs, double* acc) {
+  double v[kChains], a[kChains];
+  for (int s = 0; s < kChains; ++s) {
+    v[s] = vs[s];
+    a[s] = 0;
+  }
+  for (int64_t t = 0; t < L; ++t) {
+    for (int s = 0; s < kChains; ++s) {
+      const double val = v[s];
+      a[s] += val * val;
+      v[s] = val + buf[s * L + t];
+    }
+  }
+  for (int s = 0; s < kChains; ++s) {
+    vs[s] = v[s];
+    acc[s] += a[s];
+  }
+}
+
+#if defined(__x86_64__)
+// AVX2 version: sub-ranges are vector lanes (0-3 and 4-7); 4x4 blocks of buf are transposed
+// in registers so each step is one add and one FMA per 4 sub-ranges.
+__attribute__((target("avx2,fma"))) inline void Columns(const double* base, int64_t L, int64_t t,
+                                                        __m256d c[4]) {
+  __m256d r0 = _mm256_loadu_pd(base + t), r1 = _mm256_loadu_pd(base + L + t);
+  __m256d r2 = _mm256_loadu_pd(base + 2 * L + t), r3 = _mm256_loadu_pd(base + 3 * L + t);
+  __m256d t0 = _mm256_unpacklo_pd(r0, r1), t1 = _mm256_unpackhi_pd(r0, r1);
+  __m256d t2 = _mm256_unpacklo_pd(r2, r3), t3 = _mm256_unpackhi_pd(r2, r3);
+  c[0] = _mm256_permute2f128_pd(t0, t2, 0x20);
+  c[1] = _mm256_permute2f128_pd(t1, t3, 0x20);
+  c[2] = _mm256_permute2f128_pd(t0, t2, 0x31);
+  c[3] = _mm256_permute2f128_pd(t1, t3, 0x31);
+}
+
+__attribute__((target("avx2,fma"))) void ChainsAvx2(const double* buf, int64_t L, double* vs,
+                                                    double* acc) {
+  __m256d v0 = _mm256_loadu_pd(vs), v1 = _mm256_loadu_pd(vs + 4);
+  __m256d a0 = _mm256_setzero_pd(), a1 = _mm256_setzero_pd();
+  int64_t t = 0;
+  for (; t + 4 <= L; t += 4) {
+    __m256d c[4], d[4];
+    Columns(buf, L, t, c);
+    Columns(buf + 4 * L, L, t, d);
+    for (int k = 0; k < 4; ++k) {
+      a0 = _mm256_fmadd_pd(v0, v0, a0);
+      v0 = _mm256_add_pd(v0, c[k]);
+      a1 = _mm256_fmadd_pd(v1, v1, a1);
+      v1 = _mm256_add_pd(v1, d[k]);
+    }
+  }
+  double v[8], a[8];
+  _mm256_storeu_pd(v, v0);
+  _mm256_storeu_pd(v + 4, v1);
+  _mm256_storeu_pd(a, a0);
+  _mm256_storeu_pd(a + 4, a1);
+  for (; t < L; ++t) {
+    for (int s = 0; s < kChains; ++s) {
+      a[s] += v[s] * v[s];
+      v[s] += buf[s * L + t];
+    }
+  }
+  for (int s = 0; s < kChains; ++s) {
+    vs[s] = v[s];
+    acc[s] += a[s];
+  }
+}
+
+bool HaveAvx2() {
+  static const bool have = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  return have;
+}
+#endif
+
+// Sum of v_j^2 for j in [j0, j1) given v = v_{j0}; leaves v = v_{j1}. The running sum is split
+// into 8 chains over 8 sub-ranges (their start values from the sub-range sums of the
+// increments), so the additions do not wait on each other.
+double ModifiedBlock(const double* x, int64_t n, int64_t m, int64_t j0, int64_t j1, double& v,
+                     double* buf) {
+  const int64_t len = j1 - j0;
+  const int64_t have = std::min(len, n - 3 * m - j0);  // the last v needs no increment
+  const int64_t L = len / kChains;
+  double vs[kChains], acc[kChains] = {};
+  double run = v;
+  for (int s = 0; s < kChains; ++s) {
+    vs[s] = run;
+    const int64_t b = s * L, e = std::min((s + 1) * L, have);
+    run += e > b ? Increments(x, j0 + b, e - b, m, buf + b) : 0.0;
+    for (int64_t t = std::max(b, e); t < (s + 1) * L; ++t) buf[t] = 0;
+  }
+  const int64_t tail_have = std::max<int64_t>(0, have - kChains * L);
+  if (tail_have > 0) Increments(x, j0 + kChains * L, tail_have, m, buf + kChains * L);
+  for (int64_t t = kChains * L + tail_have; t < len; ++t) buf[t] = 0;
+#if defined(__x86_64__)
+  if (HaveAvx2()) {
+    ChainsAvx2(buf, L, vs, acc);
+  } else {
+    ChainsScalar(buf, L, vs, acc);
+  }
+#else
+  ChainsScalar(buf, L, vs, acc);
+#endif
+  double total = 0;
+  for (int s = 0; s < kChains; ++s) total += acc[s];
+  for (int64_t t = kChains * L; t < len; ++t) {
+    total += run * run;
+    run += buf[t];
+  }
+  v = run;
+  return total;
+}
+
+template <typename Body>
+void Parallel(int threads, int64_t begin, int64_t end, Body body) {
+  if (threads <= 1 || end - begin < 8 * kBlock) {
+    body(0, begin, end);
+    return;
+  }
+  std::vector<std::thread> pool;
+  const int64_t step = (end - begin + threads - 1) / threads;
+  for (int t = 0; t < threads; ++t) {
+    int64_t b = begin + t * step, e = std::min(end, b + step);
+    if (b >= e) break;
+    pool.emplace_back(body, t, b, e);
+  }
+  for (auto& th : pool) th.join();
+}
+
+}  // namespace
+
+int ResolveThreads(int requested) {
+  if (requested > 0) return requested;
+  unsigned hw = std::thread::hardware_concurrency();
+  return hw ? int(std::min(hw, 64u)) : 1;
+}
+
+void FusedDifferenceSums(const double* a, int order, std::span<const FusedTau> taus,
+                         const uint32_t* gap_prefix, std::span<double> sums,
+                         std::span<int64_t> terms, int threads) {
+  const size_t K = taus.size();
+  if (K == 0) return;
+  int64_t begin = taus[0].lo, end = taus[0].hi;
+  for (const FusedTau& t : taus) {
+    begin = std::min(begin, t.lo);
+    end = std::max(end, t.hi);
+  }
+  threads = ResolveThreads(threads);
+  std::vector<std::vector<double>> part_sums(size_t(threads), std::vector<double>(K, 0.0));
+  std::vector<std::vector<int64_t>> part_terms(size_t(threads), std::vector<int64_t>(K, 0));
+  Parallel(threads, begin, end, [&](int t, int64_t b, int64_t e) {
+    std::vector<double>& s = part_sums[size_t(t)];
+    std::vector<int64_t>& c = part_terms[size_t(t)];
+    for (int64_t b0 = b; b0 < e; b0 += kBlock) {
+      const int64_t b1 = std::min(e, b0 + kBlock);
+      for (size_t k = 0; k < K; ++k) {
+        const int64_t i0 = std::max(b0, taus[k].lo), i1 = std::min(b1, taus[k].hi);
+        if (i0 >= i1) continue;
+        if (gap_prefix) {
+          s[k] += SumSqMasked(a, gap_prefix, order, i0, i1, taus[k].m, &c[k]);
+        } else {
+          s[k] += order == 2 ? SumSq2(a, i0, i1, taus[k].m) : SumSq3(a, i0, i1, taus[k].m);
+          c[k] += i1 - i0;
+        }
+      }
+    }
+  });
+  for (size_t k = 0; k < K; ++k) {
+    sums[k] = 0;
+    terms[k] = 0;
+    for (int t = 0; t < threads; ++t) {
+      sums[k] += part_sums[size_t(t)][k];
+      terms[k] += part_terms[size_t(t)][k];
+    }
+  }
+}
+
+void FusedModifiedSums(const double* x, int64_t n, std::span<const int64_t> ms,
+                       std::span<double> sums, int threads) {
+  const size_t K = ms.size();
+  int64_t end = 0;
+  for (int64_t m : ms) end = std::max(end, n - 3 * m + 1);
+  threads = ResolveThreads(threads);
+  std::vector<std::vector<double>> part(size_t(threads), std::vector<double>(K, 0.0));
+  Parallel(threads, 0, end, [&](int t, int64_t b, int64_t e) {
+    std::vector<double> buf(static_cast<size_t>(kBlock));
+    std::vector<double> v(K, 0.0);
+    // v at the start of this range, summed directly (O(m) once per tau and thread).
+    for (size_t k = 0; k < K; ++k) {
+      const int64_t m = ms[k];
+      if (b >= n - 3 * m + 1) continue;
+      double s = 0;
+      for (int64_t i = b; i < b + m; ++i) s += x[i + 2 * m] - 2 * x[i + m] + x[i];
+      v[k] = s;
+    }
+    std::vector<double>& out = part[size_t(t)];
+    for (int64_t b0 = b; b0 < e; b0 += kBlock) {
+      const int64_t b1 = std::min(e, b0 + kBlock);
+      for (size_t k = 0; k < K; ++k) {
+        const int64_t count = n - 3 * ms[k] + 1;
+        const int64_t j1 = std::min(b1, count);
+        if (b0 >= j1) continue;
+        out[k] += ModifiedBlock(x, n, ms[k], b0, j1, v[k], buf.data());
+      }
+    }
+  });
+  for (size_t k = 0; k < K; ++k) {
+    sums[k] = 0;
+    for (int t = 0; t < threads; ++t) sums[k] += part[size_t(t)][k];
+  }
+}
+
+}  // namespace mocapnoise::stability_internal
