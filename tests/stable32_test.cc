@@ -34,7 +34,8 @@ void PrintTo(const Case& c, std::ostream* os) { *os << c.table; }
 // Relative tolerance on deviations. 1e-4 everywhere (Stable32 prints 5 digits) except the
 // ocxo *_octave tables: Stable32 was fed f/1e7 there (their header says Average = 1.0) and
 // lost about 5e-4 to precision (its own ADEV and OADEV disagree at m = 1 by 4.9e-4, which is
-// impossible for exact arithmetic). allantools holds those to 2e-3; we do the same and hold
+// impossible for exact arithmetic; Stable32OcxoOctave below reproduces its numbers to 1e-4 by
+// repeating that arithmetic). allantools holds those tables to 2e-3; we do the same, and hold
 // the same statistics of the same file to 1e-4 through the stable32_*_alltau.txt tables,
 // which Stable32 computed from fractional frequency.
 double DeviationTolerance(const Case& c) {
@@ -260,6 +261,38 @@ TEST(Stable32NoiseId, Lag1AcfAlphaMatchesStable32) {
   RecordProperty("agree", agree);
   EXPECT_GE(rows, 100);
   EXPECT_GE(double(agree) / rows, 0.98) << agree << "/" << rows << list;
+}
+
+}  // namespace
+}  // namespace mocapnoise
+
+namespace mocapnoise {
+namespace {
+
+// The ocxo *_octave tables are held to 2e-3 above. This shows why: Stable32 was fed f/1e7
+// (about 1.0) and summed it into phase without removing the mean, so the phase (up to 2e4 s)
+// carries rounding of ~3.6e-12 s per point. Repeating exactly that arithmetic reproduces its
+// OADEV table to 1e-4, while our engine (mean removed first) matches the fractional-frequency
+// all-tau run of the same file to 1e-4.
+TEST(Stable32OcxoOctave, DiscrepancyIsStable32sOwnRounding) {
+  MOCAPNOISE_REQUIRE_REFDATA(root);
+  const auto dir = root / "frequency-stability" / "ocxo";
+  std::vector<double> f = testing::ReadNumbers(dir / "ocxo_frequency.txt");
+  std::vector<double> x(f.size() + 1, 0.0);
+  for (size_t i = 0; i < f.size(); ++i) x[i + 1] = x[i] + f[i] / 1.0e7;  // Stable32's way
+  auto table = testing::ReadStable32Table(dir / "oadev_octave.txt");
+  ASSERT_GE(table.rows.size(), 10u);
+  for (const auto& row : table.rows) {
+    const int64_t m = row.m;
+    double sum = 0;
+    int64_t n = 0;
+    for (size_t i = 0; i + 2 * m < x.size(); ++i, ++n) {
+      double d = x[i + 2 * m] - 2 * x[i + m] + x[i];
+      sum += d * d;
+    }
+    double dev = std::sqrt(sum / (2.0 * double(m) * double(m) * double(n)));
+    EXPECT_NEAR(dev / row.dev, 1.0, 1e-4) << "m=" << m;
+  }
 }
 
 }  // namespace
