@@ -10,6 +10,7 @@ add_library(mocapnoise_core STATIC
   signal/hampel.cc
   signal/welch.cc
   analysis/analyze.cc
+  model/noise_model.cc
 )
 add_library(mocapnoise::core ALIAS mocapnoise_core)
 target_include_directories(mocapnoise_core
