@@ -11,6 +11,7 @@ add_library(mocapnoise_core STATIC
   signal/welch.cc
   analysis/analyze.cc
   model/noise_model.cc
+  simulate/simulate.cc
 )
 add_library(mocapnoise::core ALIAS mocapnoise_core)
 target_include_directories(mocapnoise_core

@@ -9,6 +9,7 @@ find_package(nlohmann_json 3.11 CONFIG REQUIRED)
 mocapnoise_test(c3d_test SOURCES c3d_test.cc LIBS mocapnoise_test_support nlohmann_json::nlohmann_json)
 
 mocapnoise_test(model_test SOURCES model_test.cc LIBS mocapnoise_core)
+mocapnoise_test(simulate_test SOURCES simulate_test.cc LIBS mocapnoise_core)
 mocapnoise_test(property_test SOURCES property_test.cc LIBS mocapnoise_core)
 
 mocapnoise_test(cli_test SOURCES cli_test.cc LIBS mocapnoise_test_support nlohmann_json::nlohmann_json)
