@@ -12,6 +12,8 @@ add_library(mocapnoise_core STATIC
   analysis/analyze.cc
   model/noise_model.cc
   simulate/simulate.cc
+  fit/nnls.cc
+  fit/fit.cc
 )
 add_library(mocapnoise::core ALIAS mocapnoise_core)
 target_include_directories(mocapnoise_core

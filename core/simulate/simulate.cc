@@ -70,7 +70,7 @@ std::vector<double> SimulateSeries(const NoiseModel& model, int64_t n, double ta
   if (n < 1) throw std::invalid_argument("simulate: need at least one sample");
   if (!(tau0 > 0) || !std::isfinite(tau0))
     throw std::invalid_argument("simulate: tau0 must be positive");
-  std::vector<double> y(size_t(n), 0.0);
+  std::vector<double> y(static_cast<size_t>(n), 0.0);
   if (model.h_0 > 0) {  // white: sigma^2 = h0 / (2 tau0)
     Rng r(Mix(seed, 0));
     const double sd = std::sqrt(model.h_0 / (2 * tau0));

@@ -236,8 +236,8 @@ void FusedDifferenceSums(const double* a, int order, std::span<const FusedTau> t
     end = std::max(end, t.hi);
   }
   threads = ResolveThreads(threads);
-  std::vector<std::vector<double>> part_sums(size_t(threads), std::vector<double>(K, 0.0));
-  std::vector<std::vector<int64_t>> part_terms(size_t(threads), std::vector<int64_t>(K, 0));
+  std::vector<std::vector<double>> part_sums(static_cast<size_t>(threads), std::vector<double>(K, 0.0));
+  std::vector<std::vector<int64_t>> part_terms(static_cast<size_t>(threads), std::vector<int64_t>(K, 0));
   Parallel(threads, begin, end, [&](int t, int64_t b, int64_t e) {
     std::vector<double>& s = part_sums[size_t(t)];
     std::vector<int64_t>& c = part_terms[size_t(t)];
@@ -271,7 +271,7 @@ void FusedModifiedSums(const double* x, int64_t n, std::span<const int64_t> ms,
   int64_t end = 0;
   for (int64_t m : ms) end = std::max(end, n - 3 * m + 1);
   threads = ResolveThreads(threads);
-  std::vector<std::vector<double>> part(size_t(threads), std::vector<double>(K, 0.0));
+  std::vector<std::vector<double>> part(static_cast<size_t>(threads), std::vector<double>(K, 0.0));
   Parallel(threads, 0, end, [&](int t, int64_t b, int64_t e) {
     std::vector<double> buf(static_cast<size_t>(kBlock));
     std::vector<double> v(K, 0.0);

@@ -1,0 +1,103 @@
+// Lawson-Hanson active-set NNLS (Solving Least Squares Problems, 1974, ch. 23). Eigen 3.4 has
+// none (METHOD §4.1). Columns are scaled to unit norm first: the model's columns span ~12
+// decades.
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "mocapnoise/fit.h"
+
+namespace mocapnoise {
+
+namespace {
+// Small dense matrices without heap allocation (the fit has at most 12 columns).
+using Small = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 24, 24>;
+using SmallVec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 24, 1>;
+}  // namespace
+
+// The active-set iterations of Lawson-Hanson run on the Gram matrix A^T A of the unit-norm
+// columns (Bro & De Jong's "fast NNLS" arrangement of the same algorithm): each passive-set
+// solve is a k x k LDLT instead of an n x k QR.
+std::vector<double> Nnls(const std::vector<double>& a_colmajor, int n, int p,
+                         const std::vector<double>& b_in) {
+  if (n <= 0 || p <= 0 || p > 24 || a_colmajor.size() != size_t(n) * size_t(p) ||
+      b_in.size() != size_t(n)) {
+    throw std::invalid_argument("Nnls: dimensions do not match (at most 24 columns)");
+  }
+  Eigen::Map<const Eigen::MatrixXd> A0(a_colmajor.data(), n, p);
+  Eigen::Map<const Eigen::VectorXd> b(b_in.data(), n);
+  SmallVec scale(p);
+  for (int j = 0; j < p; ++j) {
+    double s = A0.col(j).norm();
+    scale(j) = s > 0 && std::isfinite(s) ? 1.0 / s : 0.0;
+  }
+  Small G(p, p);
+  SmallVec h(p);
+  for (int j = 0; j < p; ++j) {
+    h(j) = scale(j) * A0.col(j).dot(b);
+    for (int k = 0; k <= j; ++k) G(j, k) = G(k, j) = scale(j) * scale(k) * A0.col(j).dot(A0.col(k));
+  }
+  const double tol = 1e-12 * std::max(1.0, h.cwiseAbs().maxCoeff());
+  SmallVec x = SmallVec::Zero(p);
+  bool passive[24] = {};
+  auto solve_passive = [&](SmallVec& z) {
+    int idx[24], k = 0;
+    for (int j = 0; j < p; ++j) {
+      if (passive[j]) idx[k++] = j;
+    }
+    Small Gp(k, k);
+    SmallVec hp(k);
+    for (int r = 0; r < k; ++r) {
+      hp(r) = h(idx[r]);
+      for (int c = 0; c < k; ++c) Gp(r, c) = G(idx[r], idx[c]);
+    }
+    SmallVec zp = Gp.ldlt().solve(hp);
+    z = SmallVec::Zero(p);
+    for (int r = 0; r < k; ++r) z(idx[r]) = zp(r);
+  };
+  for (int outer = 0; outer < 3 * p + 10; ++outer) {
+    SmallVec w = h - G * x;
+    int best = -1;
+    double best_w = tol;
+    for (int j = 0; j < p; ++j) {
+      if (!passive[j] && scale(j) > 0 && w(j) > best_w) {
+        best_w = w(j);
+        best = j;
+      }
+    }
+    if (best < 0) break;
+    passive[best] = true;
+    for (int inner = 0; inner < 3 * p + 10; ++inner) {
+      SmallVec z;
+      solve_passive(z);
+      bool all_positive = true;
+      for (int j = 0; j < p; ++j) {
+        if (passive[j] && !(z(j) > 0)) all_positive = false;
+      }
+      if (all_positive) {
+        x = z;
+        break;
+      }
+      double alpha = 1.0;
+      for (int j = 0; j < p; ++j) {
+        if (passive[j] && !(z(j) > 0)) alpha = std::min(alpha, x(j) / (x(j) - z(j)));
+      }
+      if (!std::isfinite(alpha)) alpha = 0;
+      x += alpha * (z - x);
+      const double big = std::max(1.0, x.cwiseAbs().maxCoeff());
+      for (int j = 0; j < p; ++j) {
+        if (passive[j] && x(j) <= 1e-15 * big) {
+          passive[j] = false;
+          x(j) = 0;
+        }
+      }
+    }
+  }
+  std::vector<double> out(static_cast<size_t>(p));
+  for (int j = 0; j < p; ++j) out[size_t(j)] = std::max(0.0, x(j)) * scale(j);
+  return out;
+}
+
+}  // namespace mocapnoise

@@ -1,0 +1,127 @@
+#pragma once
+// Fitting the noise model (model.h) to an Allan-variance curve (METHOD.md §3-§4).
+//
+// Solvers share one model and one objective:
+//  - kVarpro (default): amplitudes (h, q_c^2, A^2, R^2) by non-negative least squares inside
+//    IRLS, a global grid only over the ordered correlation times, sinusoid frequencies seeded
+//    from PSD lines, then NLopt LN_BOBYQA polish. Exact zeros for unused terms.
+//  - kSaAco: the paper's multi-start simulated annealing refined by ACO_R (Socha & Dorigo
+//    2008), over every parameter in log space with physical bounds; seeded.
+//  - kLm: ordinary least squares by Levenberg-Marquardt (Eigen), the paper's baseline.
+// Objectives: kEdf, the EDF-weighted Gamma deviance D = sum nu [s/M - ln(s/M) - 1] (the
+// maximum-likelihood fit for s ~ Gamma(nu/2, 2M/nu)); kPaper, Eq. 13's sum (1 - M/s)^2;
+// kOls, sum (s - M)^2.
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "mocapnoise/model.h"
+
+namespace mocapnoise {
+
+class ProgressSink;
+
+enum class FitMethod { kVarpro, kSaAco, kLm };
+enum class FitWeights { kEdf, kPaper, kOls };
+
+std::string_view FitMethodName(FitMethod m);    // "varpro", "sa-aco", "lm"
+std::string_view FitWeightsName(FitWeights w);  // "edf", "paper", "ols"
+
+// The curve to fit: AVAR (not ADEV) per tau with its EDF. Fit on an octave grid: neighbouring
+// overlapping estimates are strongly correlated, octave-spaced ones nearly independent
+// (Schlossberger & Howe), which the deviance and BIC assume.
+struct FitData {
+  std::vector<double> tau_s;
+  std::vector<double> avar;  // mm^2
+  std::vector<double> edf;
+  double tau0_s = 1.0 / 120;
+  int64_t samples = 0;  // length of the record (bounds f0 >= 2 / T)
+};
+
+struct FitOptions {
+  FitMethod method = FitMethod::kVarpro;
+  FitWeights weights = FitWeights::kEdf;
+  // Force the structure (number of Gauss-Markov terms K and sinusoids J); unset: choose
+  // K = 0..max_gm and J = 0..max_sin by BIC with the sanity rules of METHOD §4.5.
+  std::optional<int> gm, sin;
+  int max_gm = 4;
+  int max_sin = 2;
+  bool drift = false;  // add the linear-drift term R^2 tau^2 / 2
+  // Sinusoid frequency seeds (Hz), e.g. Welch peaks; frequencies are refined locally (+-10 %),
+  // never searched globally (the sinusoid AVAR is multimodal in f0, METHOD §4.2).
+  std::vector<double> f0_seeds_hz;
+  TermForm form = TermForm::kSampled;
+  // Parametric bootstrap replicates for the 95 % intervals: each replicate redraws every curve
+  // point as M_i * Gamma(nu_i/2, 2/nu_i) (octave points treated as independent) and refits the
+  // chosen structure from the fitted correlation times. 200 replicates give 2.5/97.5 %
+  // percentiles stable to a few percent in ~0.1 s; 0 switches intervals off.
+  int bootstrap = 200;
+  uint64_t seed = 1;
+  // A term is kept only where it carries at least this share of the model AVAR at some tau
+  // (SigmaTheta uses 15 %).
+  double min_share = 0.15;
+  // Cap on objective evaluations for one structure (grid + polish, or SA + ACO_R, or LM).
+  // sa-aco uses min(cap, 40000 D): MATLAB simulannealbnd's 3000 D a start over 10 starts,
+  // plus 10000 D for ACO_R (D = number of parameters, 13 for the paper's model).
+  int max_evaluations = 2000000;
+
+  bool IsValid(std::string* error) const;
+};
+
+struct Interval {
+  double lo = 0, hi = 0;
+};
+
+// Like Ceres's Solver::Summary: how the fit ended, never silent garbage.
+struct FitSummary {
+  // "converged", "max_evaluations", "roundoff_limited" (usable: NLopt stopped at its precision
+  // limit), "failed" (no usable solution; see message) or "cancelled".
+  std::string termination = "failed";
+  std::string message;
+  int64_t evaluations = 0;
+  double deviance = 0;   // Gamma deviance of the final model (for every objective)
+  double objective = 0;  // the objective the solver minimised
+  double bic = 0;        // deviance + p ln(n_tau)
+  int parameters = 0;    // p: nonzero amplitudes + correlation times + frequencies
+  double seconds = 0;
+  bool usable() const {
+    return termination == "converged" || termination == "roundoff_limited" ||
+           termination == "max_evaluations";
+  }
+};
+
+struct FitResult {
+  NoiseModel model;
+  int gm = 0, sin = 0;
+  FitMethod method = FitMethod::kVarpro;
+  FitWeights weights = FitWeights::kEdf;
+  FitSummary summary;
+  // 95 % bootstrap intervals (absent when bootstrap = 0): h_m2, h_m1, h_0, h_1, h_2, drift,
+  // then q_c and T_c of each GM term, then A and f0 of each sinusoid.
+  bool has_ci = false;
+  Interval ci_h_m2, ci_h_m1, ci_h_0, ci_h_1, ci_h_2, ci_drift;
+  std::vector<std::pair<Interval, Interval>> ci_gauss_markov;  // (qc, tc_s)
+  std::vector<std::pair<Interval, Interval>> ci_sinusoids;     // (amplitude, f0_hz)
+  std::vector<double> model_avar;                              // at FitData::tau_s
+  // Every structure tried during model-order selection: (K, J, BIC, kept).
+  struct Candidate {
+    int gm, sin;
+    double bic;
+    bool sane;
+  };
+  std::vector<Candidate> candidates;
+};
+
+// Throws std::invalid_argument for invalid options or data (fewer points than parameters,
+// non-positive AVAR or EDF, K > 4 ...). `sink` may be null; cancellation ends with
+// termination "cancelled".
+FitResult FitNoiseModel(const FitData& data, const FitOptions& options, ProgressSink* sink);
+
+// Lawson-Hanson non-negative least squares, min ||A x - b|| subject to x >= 0 (Lawson & Hanson
+// 1974, ch. 23). A is column-major n x p. Exposed for tests.
+std::vector<double> Nnls(const std::vector<double>& a_colmajor, int n, int p,
+                         const std::vector<double>& b);
+
+}  // namespace mocapnoise
