@@ -12,6 +12,9 @@
 #include "mocapnoise/analysis.h"
 #include "mocapnoise/error.h"
 #include "mocapnoise/io.h"
+#include "mocapnoise/simulate.h"
+#include "model_json.h"
+#include "plot.h"
 
 namespace mocapnoise {
 namespace {
@@ -54,6 +57,7 @@ std::string Num(double v, int precision = 5) {
 }
 
 json ToJson(const AnalysisResult& r) {
+  const double tau0 = r.rate_hz > 0 ? 1.0 / r.rate_hz : 1.0;
   json j;
   j["schema"] = "mocapnoise.analysis/1";
   j["input"] = {{"path", r.path},       {"format", r.format},   {"frames", r.frames},
@@ -95,6 +99,7 @@ json ToJson(const AnalysisResult& r) {
     } else {
       ch["psd"] = nullptr;
     }
+    ch["fit"] = c.fit ? cli::FitToJson(c, *c.fit, tau0) : json(nullptr);
     channels.push_back(ch);
   }
   j["channels"] = channels;
@@ -143,6 +148,46 @@ void WriteTable(const AnalysisResult& r, std::ostream& out) {
                       p.alpha);
         out << line;
       }
+    }
+    if (c.fit) {
+      const FitResult& f = *c.fit;
+      const NoiseModel& m = f.model;
+      out << "  fit (" << FitMethodName(f.method) << ", " << FitWeightsName(f.weights)
+          << "): " << f.gm << " Gauss-Markov, " << f.sin << " sinusoid(s); "
+          << f.summary.termination << ", deviance " << Num(f.summary.deviance, 4) << ", BIC "
+          << Num(f.summary.bic, 4) << ", " << f.summary.evaluations << " evaluations, "
+          << Num(f.summary.seconds, 3) << " s\n";
+      auto line = [&](const char* name, double v, const Interval& ci, const char* unit) {
+        out << "    " << name << " = " << Num(v, 4) << " " << unit;
+        if (f.has_ci) out << "   95% [" << Num(ci.lo, 3) << ", " << Num(ci.hi, 3) << "]";
+        out << "\n";
+      };
+      line("h_m2 (random walk)", m.h_m2, f.ci_h_m2, "mm^2/s");
+      line("h_m1 (flicker)    ", m.h_m1, f.ci_h_m1, "mm^2");
+      line("h_0  (white)      ", m.h_0, f.ci_h_0, "mm^2 s");
+      line("h_1  (blue)       ", m.h_1, f.ci_h_1, "mm^2 s^2");
+      line("h_2  (violet)     ", m.h_2, f.ci_h_2, "mm^2 s^3");
+      for (size_t k = 0; k < m.gauss_markov.size(); ++k) {
+        out << "    GM" << k + 1 << ": qc = " << Num(m.gauss_markov[k].qc, 4)
+            << " mm/s^0.5, Tc = " << Num(m.gauss_markov[k].tc_s, 4) << " s";
+        if (f.has_ci) {
+          out << "   95% qc [" << Num(f.ci_gauss_markov[k].first.lo, 3) << ", "
+              << Num(f.ci_gauss_markov[k].first.hi, 3) << "], Tc ["
+              << Num(f.ci_gauss_markov[k].second.lo, 3) << ", "
+              << Num(f.ci_gauss_markov[k].second.hi, 3) << "]";
+        }
+        out << "\n";
+      }
+      for (size_t k = 0; k < m.sinusoids.size(); ++k) {
+        out << "    sin" << k + 1 << ": A = " << Num(m.sinusoids[k].amplitude, 4)
+            << " mm, f0 = " << Num(m.sinusoids[k].f0_hz, 5) << " Hz";
+        if (f.has_ci) {
+          out << "   95% A [" << Num(f.ci_sinusoids[k].first.lo, 3) << ", "
+              << Num(f.ci_sinusoids[k].first.hi, 3) << "]";
+        }
+        out << "\n";
+      }
+      if (!f.summary.message.empty()) out << "    note: " << f.summary.message << "\n";
     }
     if (c.psd) {
       out << "  PSD: " << c.psd->segments << " segments, df " << Num(c.psd->df_hz, 3) << " Hz, "
@@ -223,10 +268,18 @@ std::ostream* OpenOutput(const std::string& path, std::ofstream& file) {
   return &file;
 }
 
+struct FitArgs {
+  std::string fit = "none", weights = "edf";
+  std::optional<int> gm, sin;
+  int bootstrap = 200;
+  uint64_t seed = 1;
+  std::string plot;
+};
+
 int RunAnalyze(const CommonInput& in, const std::string& channels, const std::string& estimators,
                const std::string& taus, const std::string& data_type, const std::string& hampel,
                double confidence, bool psd, bool json_out, bool csv_out, bool totdev_bias,
-               const std::string& output) {
+               const std::string& output, const FitArgs& fa) {
   AnalysisSpec spec;
   if (!channels.empty()) spec.channels = SplitList(channels);
   spec.estimators.clear();
@@ -270,14 +323,53 @@ int RunAnalyze(const CommonInput& in, const std::string& channels, const std::st
   spec.psd = psd;
   if (!spec.IsValid(&error)) throw UsageError(error);
   if (json_out && csv_out) throw UsageError("give --json or --csv, not both");
+  if (fa.fit != "none") {
+    FitOptions fo;
+    if (fa.fit == "auto" || fa.fit == "varpro") {
+      fo.method = FitMethod::kVarpro;
+    } else if (fa.fit == "sa-aco") {
+      fo.method = FitMethod::kSaAco;
+    } else if (fa.fit == "lm") {
+      fo.method = FitMethod::kLm;
+    } else {
+      throw UsageError("--fit must be auto, varpro, sa-aco, lm or none (got '" + fa.fit + "')");
+    }
+    if (fa.weights == "edf") {
+      fo.weights = FitWeights::kEdf;
+    } else if (fa.weights == "paper") {
+      fo.weights = FitWeights::kPaper;
+    } else if (fa.weights == "ols") {
+      fo.weights = FitWeights::kOls;
+    } else {
+      throw UsageError("--weights must be edf, paper or ols (got '" + fa.weights + "')");
+    }
+    fo.gm = fa.gm;
+    fo.sin = fa.sin;
+    if ((fo.gm || fo.sin) && !(fo.gm && fo.sin)) {
+      if (!fo.gm) fo.gm = 0;
+      if (!fo.sin) fo.sin = 0;
+    }
+    fo.bootstrap = fa.bootstrap;
+    fo.seed = fa.seed;
+    if (!fo.IsValid(&error)) throw UsageError(error);
+    spec.fit = fo;
+  } else if (fa.gm || fa.sin) {
+    throw UsageError("--gm/--sin need --fit (auto, varpro, sa-aco or lm)");
+  }
 
   Recording rec = ReadRecording(in.path, in.Options());
   ProgressSink sink;
   AnalysisResult result = Analyze(rec, spec, sink);
   std::ofstream file;
   std::ostream* out = OpenOutput(output, file);
+  json j = ToJson(result);
+  if (!fa.plot.empty()) {
+    std::ofstream svg(fa.plot, std::ios::trunc);
+    if (!svg) throw std::runtime_error("cannot write " + fa.plot);
+    svg << cli::PlotSvg(j);
+  }
   if (json_out) {
-    *out << ToJson(result).dump(1) << "\n";
+    *out << j.dump(1) << "\n";
   } else if (csv_out) {
     WriteCsv(result, *out);
   } else {
@@ -379,6 +471,93 @@ int RunInspect(const CommonInput& in, bool json_out, const std::vector<std::stri
   return kExitOk;
 }
 
+struct SimulateArgs {
+  std::string model_file, output;
+  std::optional<double> h_m2, h_m1, h_0, h_1, h_2, drift;
+  std::vector<std::string> gm, sin;
+  double duration_s = 600, rate_hz = 120;
+  int markers = 2;
+  uint64_t seed = 1;
+  std::string storage = "float";
+};
+
+std::pair<double, double> ParsePair(const std::string& text, const char* flag) {
+  auto parts = SplitList(text);
+  char* e1 = nullptr;
+  char* e2 = nullptr;
+  double a = parts.size() == 2 ? std::strtod(parts[0].c_str(), &e1) : 0;
+  double b = parts.size() == 2 ? std::strtod(parts[1].c_str(), &e2) : 0;
+  if (parts.size() != 2 || *e1 || *e2 || !std::isfinite(a) || !std::isfinite(b)) {
+    throw UsageError(std::string(flag) + " takes two numbers A,B, got '" + text + "'");
+  }
+  return {a, b};
+}
+
+int RunSimulate(const SimulateArgs& a) {
+  NoiseModel m;
+  if (!a.model_file.empty()) {
+    std::ifstream in(a.model_file);
+    if (!in) throw UsageError("cannot open --model " + a.model_file);
+    json j;
+    try {
+      in >> j;
+      m = cli::ModelFromJson(j);
+    } catch (const std::exception& e) {
+      throw UsageError(a.model_file + ": " + e.what());
+    }
+  }
+  if (a.h_m2) m.h_m2 = *a.h_m2;
+  if (a.h_m1) m.h_m1 = *a.h_m1;
+  if (a.h_0) m.h_0 = *a.h_0;
+  if (a.h_1) m.h_1 = *a.h_1;
+  if (a.h_2) m.h_2 = *a.h_2;
+  if (a.drift) m.drift = *a.drift;
+  for (const auto& g : a.gm) {
+    auto [qc, tc] = ParsePair(g, "--gm");
+    m.gauss_markov.push_back({qc, tc});
+  }
+  for (const auto& s : a.sin) {
+    auto [amp, f0] = ParsePair(s, "--sin");
+    m.sinusoids.push_back({amp, f0});
+  }
+  std::string error;
+  if (!m.IsValid(&error)) throw UsageError("model: " + error);
+  if (m.gauss_markov.size() > 8 || m.sinusoids.size() > 8)
+    throw UsageError("at most 8 GM terms and 8 sinusoids");
+  SimulationOptions so;
+  so.duration_s = a.duration_s;
+  so.rate_hz = a.rate_hz;
+  so.markers = a.markers;
+  so.seed = a.seed;
+  if (!so.IsValid(&error)) throw UsageError(error);
+  for (const auto& s : m.sinusoids) {
+    if (s.f0_hz > a.rate_hz / 2) {
+      throw UsageError("sinusoid f0 " + std::to_string(s.f0_hz) +
+                       " Hz is above the Nyquist frequency " + std::to_string(a.rate_hz / 2) +
+                       " Hz");
+    }
+  }
+  std::string ext = a.output.size() > 4 ? a.output.substr(a.output.size() - 4) : "";
+  for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
+  if (ext != ".csv" && ext != ".c3d") throw UsageError("-o must name a .csv or .c3d file");
+  Recording rec = SimulateRecording(m, so);
+  if (ext == ".csv") {
+    WriteViconCsv(rec, a.output);
+  } else {
+    C3dWriteOptions wo;
+    if (a.storage == "int16") {
+      wo.storage = C3dStorage::kInt16;
+      wo.scale = 0.01;  // Vicon's 0.01 mm resolution
+    } else if (a.storage != "float") {
+      throw UsageError("--storage must be float or int16");
+    }
+    WriteC3d(rec, a.output, wo);
+  }
+  std::cerr << "mocapnoise: wrote " << a.output << " (" << rec.markers.size() << " markers, "
+            << rec.frames << " frames at " << rec.rate_hz << " Hz)\n";
+  return kExitOk;
+}
+
 }  // namespace
 }  // namespace mocapnoise
 
@@ -387,7 +566,8 @@ int main(int argc, char** argv) {
   CLI::App app{
       "mocapnoise: noise of optical motion-capture systems from static-marker recordings.\n"
       "Allan-family deviations (Stable32-exact) with confidence bounds, Hampel cleaning, PSD\n"
-      "lines and the paper's marker-pair statistics.\n\nExit status: 0 ok, 2 invalid input or "
+      "lines, noise-model fits and the paper's marker-pair statistics.\n\nExit status: 0 ok, 2 "
+      "invalid input or "
       "usage, 1 other failure."};
   app.require_subcommand(1);
 
@@ -429,6 +609,29 @@ int main(int argc, char** argv) {
   analyze->add_flag("--json", json_out, "JSON (schema mocapnoise.analysis/1)");
   analyze->add_flag("--csv", csv_out, "CSV, one row per channel, estimator and tau");
   analyze->add_option("-o,--output", output, "Write to FILE instead of standard output");
+  FitArgs fit_args;
+  analyze
+      ->add_option("--fit", fit_args.fit,
+                   "Noise-model fit per channel: auto|varpro (variable projection, the default\n"
+                   "method), sa-aco (the paper's annealing + ACO_R), lm (OLS baseline), none")
+      ->capture_default_str();
+  analyze->add_option("--gm", fit_args.gm,
+                      "Force K Gauss-Markov terms (0..4); default: choose by BIC");
+  analyze->add_option("--sin", fit_args.sin,
+                      "Force J sinusoids (0..2), seeded from PSD lines; default: BIC");
+  analyze
+      ->add_option("--weights", fit_args.weights,
+                   "edf: Gamma deviance with EDF weights (maximum likelihood); paper: Eq. 13\n"
+                   "relative least squares; ols: ordinary least squares")
+      ->capture_default_str();
+  analyze
+      ->add_option("--bootstrap", fit_args.bootstrap,
+                   "Parametric bootstrap replicates for 95 % intervals (0 = none)")
+      ->capture_default_str();
+  analyze->add_option("--seed", fit_args.seed, "Seed of the bootstrap and of sa-aco")
+      ->capture_default_str();
+  analyze->add_option("--plot", fit_args.plot,
+                      "Write an SVG plot (one panel per channel) to FILE.svg");
 
   CommonInput inspect_in;
   bool inspect_json = false;
@@ -439,6 +642,32 @@ int main(int argc, char** argv) {
   inspect->add_option("--point-at", point_at,
                       "FRAME:POINT (1-based frame, 0-based point); repeatable");
 
+  SimulateArgs sim;
+  CLI::App* simulate = app.add_subcommand(
+      "simulate", "Synthetic static-marker recording from noise coefficients (METHOD §5)");
+  simulate->add_option(
+      "--model", sim.model_file,
+      "JSON model (fit output, or {\"h_0\":..,\"gauss_markov\":[{\"qc\":..,\"tc_s\":..}],...});\n"
+      "flags below override its fields");
+  simulate->add_option("--h_m2,--hm2", sim.h_m2, "Random walk h_-2 (mm^2/s)");
+  simulate->add_option("--h_m1,--hm1", sim.h_m1, "Flicker h_-1 (mm^2)");
+  simulate->add_option("--h0,--h_0", sim.h_0, "White h_0 (mm^2 s)");
+  simulate->add_option("--h1,--h_1", sim.h_1, "Blue h_1 (mm^2 s^2)");
+  simulate->add_option("--h2,--h_2", sim.h_2, "Violet h_2 (mm^2 s^3)");
+  simulate->add_option("--drift", sim.drift, "Linear drift R (mm/s)");
+  simulate->add_option("--gm", sim.gm, "Gauss-Markov term QC,TC (q_c mm/s^0.5, T_c s); repeatable");
+  simulate->add_option("--sin", sim.sin, "Sinusoid A,F0 (peak amplitude mm, Hz); repeatable");
+  simulate->add_option("--duration", sim.duration_s, "Length in s")->capture_default_str();
+  simulate->add_option("--rate", sim.rate_hz, "Sample rate in Hz")->capture_default_str();
+  simulate->add_option("--markers", sim.markers, "Number of markers (each axis independent)")
+      ->capture_default_str();
+  simulate->add_option("--seed", sim.seed, "Random seed (same output on every platform)")
+      ->capture_default_str();
+  simulate->add_option("--storage", sim.storage, "C3D storage: float or int16 (0.01 mm)")
+      ->capture_default_str();
+  simulate->add_option("-o,--output", sim.output, "FILE.csv (Vicon Trajectories) or FILE.c3d")
+      ->required();
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -448,13 +677,17 @@ int main(int argc, char** argv) {
   try {
     if (analyze->parsed()) {
       return RunAnalyze(analyze_in, channels, estimators, taus, data_type, hampel, confidence, psd,
-                        json_out, csv_out, totdev_bias, output);
+                        json_out, csv_out, totdev_bias, output, fit_args);
     }
+    if (simulate->parsed()) return RunSimulate(sim);
     return RunInspect(inspect_in, inspect_json, point_at);
   } catch (const InputError& e) {
     std::cerr << "mocapnoise: " << e.what() << "\n";
     return 2;
   } catch (const UsageError& e) {
+    std::cerr << "mocapnoise: " << e.what() << "\n";
+    return 2;
+  } catch (const std::invalid_argument& e) {  // requests the fit or model cannot take
     std::cerr << "mocapnoise: " << e.what() << "\n";
     return 2;
   } catch (const std::exception& e) {

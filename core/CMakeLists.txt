@@ -3,6 +3,7 @@
 add_library(mocapnoise_core STATIC
   io/c3d.cc
   io/text_readers.cc
+  io/csv_writer.cc
   stability/estimators.cc
   stability/fused.cc
   stability/confidence.cc

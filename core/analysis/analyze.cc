@@ -1,8 +1,12 @@
 // Analyze(): channels -> Hampel -> stability curves (+ PSD, pair statistics).
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <exception>
+#include <mutex>
 #include <stdexcept>
+#include <thread>
 
 #include "mocapnoise/analysis.h"
 #include "mocapnoise/error.h"
@@ -176,9 +180,84 @@ PairStats ComputePairStats(const MarkerTrack& a, const MarkerTrack& b) {
   return s;
 }
 
+namespace {
+
+ChannelResult AnalyzeChannel(const Recording& rec, const std::string& name,
+                             const AnalysisSpec& spec, double tau0, ProgressSink& sink) {
+  ChannelResult ch;
+  ch.name = name;
+  ch.unit = rec.unit;
+  ch.data_type = spec.data_type;
+  std::vector<double> values = ExtractChannel(rec, name);
+  ch.samples = int64_t(values.size());
+  for (double v : values) ch.valid += std::isnan(v) ? 0 : 1;
+  if (ch.valid == 0) {
+    throw InputError(rec.path, FilePosition::None(), "valid samples in channel " + name,
+                     "only gaps (every sample is NaN)");
+  }
+  if (ch.valid < spec.min_valid_samples) {
+    throw InputError(
+        rec.path, FilePosition::None(),
+        "at least " + std::to_string(spec.min_valid_samples) + " valid samples in channel " + name,
+        std::to_string(ch.valid));
+  }
+  ch.hampel_replaced = HampelFilter(values, rec.rate_hz, spec.hampel);
+  std::optional<PsdResult> psd;
+  if (spec.psd || spec.fit) psd = WelchPsd(values, rec.rate_hz, spec.welch);
+  PhaseData data(std::move(values), spec.data_type, tau0);  // reuses the channel's storage
+  for (Estimator e : spec.estimators) {
+    if (sink.Cancelled()) throw Cancelled();
+    std::vector<int64_t> factors = spec.taus.Factors(e, data.phase_points(), tau0);
+    auto curve = ComputeCurve(data, e, factors, spec.curve);
+    if (curve.empty()) {
+      throw InputError(rec.path, FilePosition::None(),
+                       "enough samples in channel " + name + " for a " +
+                           std::string(EstimatorName(e)) + " term at the requested taus",
+                       std::to_string(ch.valid) + " valid samples");
+    }
+    ch.curves.emplace_back(e, std::move(curve));
+  }
+  if (spec.fit) {
+    // Fit on the octave curve (nearly independent points, METHOD §3), up to N/10 (§4.2).
+    std::vector<int64_t> octave;
+    for (int64_t m = 1; m <= std::max<int64_t>(1, data.phase_points() / 10); m *= 2)
+      octave.push_back(m);
+    auto curve = ComputeCurve(data, spec.fit_estimator, octave, spec.curve);
+    FitData fd;
+    fd.tau0_s = tau0;
+    fd.samples = data.phase_points();
+    for (const DeviationPoint& p : curve) {
+      if (!(p.dev > 0) || !(p.edf > 0) || !std::isfinite(p.edf)) continue;
+      fd.tau_s.push_back(p.tau_s);
+      fd.avar.push_back(p.dev * p.dev);
+      fd.edf.push_back(p.edf);
+    }
+    FitOptions fo = *spec.fit;
+    if (fo.f0_seeds_hz.empty() && psd) {
+      for (const SpectralPeak& pk : psd->peaks) fo.f0_seeds_hz.push_back(pk.f_hz);
+    }
+    if (int(fd.tau_s.size()) < 7) {
+      throw InputError(rec.path, FilePosition::None(),
+                       "a channel long enough to fit (at least 7 octave taus up to N/10, i.e. "
+                       "640 valid samples) in " +
+                           name,
+                       std::to_string(fd.tau_s.size()) + " taus from " + std::to_string(ch.valid) +
+                           " valid samples");
+    }
+    ch.fit = FitNoiseModel(fd, fo, &sink);
+    ch.fit_tau_s = fd.tau_s;
+  }
+  if (spec.psd) ch.psd = std::move(psd);
+  return ch;
+}
+
+}  // namespace
+
 AnalysisResult Analyze(const Recording& rec, const AnalysisSpec& spec, ProgressSink& sink) {
   std::string error;
   if (!spec.IsValid(&error)) throw std::invalid_argument("invalid analysis spec: " + error);
+  if (spec.fit && !spec.fit->IsValid(&error))
+    throw std::invalid_argument("invalid fit options: " + error);
   if (!(rec.rate_hz > 0)) {
     throw InputError(rec.path, FilePosition::None(), "a positive sample rate", "none");
   }
@@ -202,48 +281,37 @@ AnalysisResult Analyze(const Recording& rec, const AnalysisSpec& spec, ProgressS
     }
   }
   const double tau0 = 1.0 / rec.rate_hz;
-  const size_t total_steps = names.size() * (spec.estimators.size() + 1);
-  size_t step = 0;
-  for (const std::string& name : names) {
-    if (sink.Cancelled()) throw Cancelled();
-    ChannelResult ch;
-    ch.name = name;
-    ch.unit = rec.unit;
-    ch.data_type = spec.data_type;
-    std::vector<double> values = ExtractChannel(rec, name);
-    ch.samples = int64_t(values.size());
-    for (double v : values) ch.valid += std::isnan(v) ? 0 : 1;
-    if (ch.valid == 0) {
-      throw InputError(rec.path, FilePosition::None(), "valid samples in channel " + name,
-                       "only gaps (every sample is NaN)");
-    }
-    if (ch.valid < spec.min_valid_samples) {
-      throw InputError(rec.path, FilePosition::None(),
-                       "at least " + std::to_string(spec.min_valid_samples) +
-                           " valid samples in channel " + name,
-                       std::to_string(ch.valid));
-    }
-    ch.hampel_replaced = HampelFilter(values, rec.rate_hz, spec.hampel);
-    sink.Progress(double(++step) / double(total_steps), "hampel " + name);
-    std::optional<PsdResult> psd;
-    if (spec.psd) psd = WelchPsd(values, rec.rate_hz, spec.welch);
-    PhaseData data(std::move(values), spec.data_type, tau0);  // reuses the channel's storage
-    for (Estimator e : spec.estimators) {
-      if (sink.Cancelled()) throw Cancelled();
-      std::vector<int64_t> factors = spec.taus.Factors(e, data.phase_points(), tau0);
-      auto curve = ComputeCurve(data, e, factors, spec.curve);
-      if (curve.empty()) {
-        throw InputError(rec.path, FilePosition::None(),
-                         "enough samples in channel " + name + " for a " +
-                             std::string(EstimatorName(e)) + " term at the requested taus",
-                         std::to_string(ch.valid) + " valid samples");
+  // Channels are independent: run them on a small pool (each estimator pass is itself
+  // multi-threaded, but fits and noise identification are not).
+  result.channels.resize(names.size());
+  std::vector<std::exception_ptr> errors(names.size());
+  std::atomic<size_t> next{0}, done{0};
+  std::mutex sink_mutex;
+  auto report = [&](const std::string& stage) {
+    std::lock_guard<std::mutex> lock(sink_mutex);
+    sink.Progress(double(++done) / double(names.size()), stage);
+  };
+  auto worker = [&] {
+    for (size_t c; (c = next++) < names.size();) {
+      try {
+        if (sink.Cancelled()) throw Cancelled();
+        result.channels[c] = AnalyzeChannel(rec, names[c], spec, tau0, sink);
+        report(names[c]);
+      } catch (...) {
+        errors[c] = std::current_exception();
+        next = names.size();  // stop handing out work
       }
-      ch.curves.emplace_back(e, std::move(curve));
-      sink.Progress(double(++step) / double(total_steps),
-                    std::string(EstimatorName(e)) + " " + name);
     }
-    ch.psd = std::move(psd);
-    result.channels.push_back(std::move(ch));
+  };
+  int threads =
+      spec.threads > 0 ? spec.threads : int(std::max(1u, std::thread::hardware_concurrency()));
+  threads = std::min<int>(threads, int(names.size()));
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(worker);
+  worker();
+  for (auto& th : pool) th.join();
+  for (auto& e : errors) {
+    if (e) std::rethrow_exception(e);  // the first failing channel, in channel order
   }
   if (rec.markers.size() == 2) result.pair = ComputePairStats(rec.markers[0], rec.markers[1]);
   return result;

@@ -9,6 +9,7 @@
 #include <string_view>
 #include <vector>
 
+#include "mocapnoise/fit.h"
 #include "mocapnoise/recording.h"
 #include "mocapnoise/signal.h"
 #include "mocapnoise/stability.h"
@@ -24,7 +25,7 @@ class ProgressSink {
   virtual bool Cancelled() const { return false; }
 };
 
-class Cancelled : public std::runtime_error {
+class Cancelled : public std::runtime_error {  // NOLINT: thrown by Analyze
  public:
   Cancelled() : std::runtime_error("analysis cancelled") {}
 };
@@ -44,6 +45,12 @@ struct AnalysisSpec {
   WelchOptions welch;
   // Channels with fewer valid samples than this are rejected (an AVAR needs 3 at least).
   int64_t min_valid_samples = 3;
+  // Fit the noise model to each channel's octave curve of `fit_estimator` (absent: no fit).
+  // Sinusoid frequencies are seeded from the channel's Welch lines.
+  std::optional<FitOptions> fit;
+  Estimator fit_estimator = Estimator::kOadev;
+  // Channels analysed at once (0 = every hardware thread); results keep the channel order.
+  int threads = 0;
 
   bool IsValid(std::string* error) const;
 };
@@ -57,6 +64,8 @@ struct ChannelResult {
   DataType data_type = DataType::kFrequency;
   std::vector<std::pair<Estimator, std::vector<DeviationPoint>>> curves;
   std::optional<PsdResult> psd;
+  std::optional<FitResult> fit;
+  std::vector<double> fit_tau_s;  // taus of the fitted curve (octave)
 };
 
 struct AnalysisResult {

@@ -1,0 +1,142 @@
+#include "model_json.h"
+
+#include <cmath>
+#include <set>
+#include <stdexcept>
+
+namespace mocapnoise::cli {
+
+using nlohmann::json;
+
+namespace {
+json Finite(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+json Pair(const Interval& i) { return json::array({Finite(i.lo), Finite(i.hi)}); }
+
+double Number(const json& j, const std::string& key, const std::string& where) {
+  if (!j.contains(key)) return 0.0;
+  const json& v = j.at(key);
+  if (!v.is_number()) throw std::runtime_error(where + key + " must be a number, got " + v.dump());
+  return v.get<double>();
+}
+}  // namespace
+
+json ModelToJson(const NoiseModel& m) {
+  json j = {{"h_m2", m.h_m2}, {"h_m1", m.h_m1}, {"h_0", m.h_0},
+            {"h_1", m.h_1},   {"h_2", m.h_2},   {"drift", m.drift}};
+  json gm = json::array(), sn = json::array();
+  for (const auto& g : m.gauss_markov) gm.push_back({{"qc", g.qc}, {"tc_s", g.tc_s}});
+  for (const auto& s : m.sinusoids) sn.push_back({{"amplitude", s.amplitude}, {"f0_hz", s.f0_hz}});
+  j["gauss_markov"] = gm;
+  j["sinusoids"] = sn;
+  return j;
+}
+
+NoiseModel ModelFromJson(const json& in) {
+  const json* j = &in;
+  if (in.contains("channels")) {
+    j = nullptr;
+    for (const auto& ch : in["channels"]) {
+      if (ch.contains("fit") && ch["fit"].is_object()) {
+        j = &ch["fit"];
+        break;
+      }
+    }
+    if (!j) throw std::runtime_error("the analysis JSON has no fitted channel (run analyze --fit)");
+  } else if (in.contains("fit")) {
+    j = &in["fit"];
+  }
+  if (!j->is_object()) throw std::runtime_error("a model must be a JSON object");
+  static const std::set<std::string> known = {
+      "h_m2", "h_m1", "h_0", "h_1", "h_2", "drift", "gauss_markov", "sinusoids",
+      // fields of a fit object that are not model parameters
+      "method", "weights", "estimator", "gm", "sin", "ci95", "deviance", "bic", "termination",
+      "evaluations", "seconds", "model_curve", "components", "message", "parameters"};
+  for (auto it = j->begin(); it != j->end(); ++it) {
+    if (!known.count(it.key())) throw std::runtime_error("unknown model field '" + it.key() + "'");
+  }
+  NoiseModel m;
+  m.h_m2 = Number(*j, "h_m2", "");
+  m.h_m1 = Number(*j, "h_m1", "");
+  m.h_0 = Number(*j, "h_0", "");
+  m.h_1 = Number(*j, "h_1", "");
+  m.h_2 = Number(*j, "h_2", "");
+  m.drift = Number(*j, "drift", "");
+  if (j->contains("gauss_markov")) {
+    size_t k = 0;
+    for (const auto& g : j->at("gauss_markov")) {
+      std::string where = "gauss_markov[" + std::to_string(k++) + "].";
+      if (!g.contains("qc") || !g.contains("tc_s"))
+        throw std::runtime_error(where + " needs qc and tc_s");
+      m.gauss_markov.push_back({Number(g, "qc", where), Number(g, "tc_s", where)});
+    }
+  }
+  if (j->contains("sinusoids")) {
+    size_t k = 0;
+    for (const auto& s : j->at("sinusoids")) {
+      std::string where = "sinusoids[" + std::to_string(k++) + "].";
+      if (!s.contains("amplitude") || !s.contains("f0_hz"))
+        throw std::runtime_error(where + " needs amplitude and f0_hz");
+      m.sinusoids.push_back({Number(s, "amplitude", where), Number(s, "f0_hz", where)});
+    }
+  }
+  std::string error;
+  if (!m.IsValid(&error)) throw std::runtime_error("invalid model: " + error);
+  return m;
+}
+
+json FitToJson(const ChannelResult& ch, const FitResult& f, double tau0_s) {
+  json j = ModelToJson(f.model);
+  j["method"] = std::string(FitMethodName(f.method));
+  j["weights"] = std::string(FitWeightsName(f.weights));
+  j["estimator"] = "oadev";
+  j["gm"] = f.gm;
+  j["sin"] = f.sin;
+  if (f.has_ci) {
+    json ci = {{"h_m2", Pair(f.ci_h_m2)}, {"h_m1", Pair(f.ci_h_m1)}, {"h_0", Pair(f.ci_h_0)},
+               {"h_1", Pair(f.ci_h_1)},   {"h_2", Pair(f.ci_h_2)},   {"drift", Pair(f.ci_drift)}};
+    json gm = json::array(), sn = json::array();
+    for (const auto& [q, t] : f.ci_gauss_markov) gm.push_back({{"qc", Pair(q)}, {"tc_s", Pair(t)}});
+    for (const auto& [a, fr] : f.ci_sinusoids)
+      sn.push_back({{"amplitude", Pair(a)}, {"f0_hz", Pair(fr)}});
+    ci["gauss_markov"] = gm;
+    ci["sinusoids"] = sn;
+    j["ci95"] = ci;
+  } else {
+    j["ci95"] = nullptr;
+  }
+  j["deviance"] = Finite(f.summary.deviance);
+  j["bic"] = Finite(f.summary.bic);
+  j["parameters"] = f.summary.parameters;
+  j["termination"] = f.summary.termination;
+  if (!f.summary.message.empty()) j["message"] = f.summary.message;
+  j["evaluations"] = f.summary.evaluations;
+  j["seconds"] = f.summary.seconds;
+  // The model on a dense grid (20 taus a decade) for plots, and per component.
+  json curve = json::array();
+  if (!ch.fit_tau_s.empty() && f.summary.usable()) {
+    ModelGrid grid;
+    grid.tau0_s = tau0_s;
+    std::vector<double> tau;
+    const double lo = ch.fit_tau_s.front(), hi = ch.fit_tau_s.back();
+    for (int k = 0;; ++k) {
+      double m = std::round(lo / tau0_s * std::pow(10.0, k / 20.0));
+      double t = m * tau0_s;
+      if (t > hi * 1.0001) break;
+      if (tau.empty() || t > tau.back()) tau.push_back(t);
+    }
+    auto total = TotalAvar(f.model, tau, grid);
+    for (size_t i = 0; i < tau.size(); ++i)
+      curve.push_back({{"tau_s", tau[i]}, {"dev", std::sqrt(total[i])}});
+    json comps = json::object();
+    for (const auto& c : ComponentAvar(f.model, tau, grid)) {
+      json arr = json::array();
+      for (double v : c.avar) arr.push_back(std::sqrt(v));
+      comps[c.name] = arr;
+    }
+    j["components"] = {{"tau_s", tau}, {"dev", comps}};
+  }
+  j["model_curve"] = curve;
+  return j;
+}
+
+}  // namespace mocapnoise::cli

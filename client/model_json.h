@@ -1,0 +1,23 @@
+#pragma once
+// JSON for noise models and fits, in the field names of the analysis schema, so a fit's output
+// can be fed back to `mocapnoise simulate --model`.
+
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "mocapnoise/analysis.h"
+#include "mocapnoise/fit.h"
+#include "mocapnoise/model.h"
+
+namespace mocapnoise::cli {
+
+nlohmann::json ModelToJson(const NoiseModel& model);
+
+// Reads {"h_0":..., "gauss_markov":[{"qc":..,"tc_s":..}], ...}, the "fit" object of a channel,
+// or a whole analysis JSON (its first fitted channel). Throws std::runtime_error naming the
+// field that is missing or not a number; unknown fields are an error too.
+NoiseModel ModelFromJson(const nlohmann::json& j);
+
+nlohmann::json FitToJson(const ChannelResult& channel, const FitResult& fit, double tau0_s);
+
+}  // namespace mocapnoise::cli
