@@ -223,23 +223,15 @@ ChannelResult AnalyzeChannel(const Recording& rec, const std::string& name,
     for (int64_t m = 1; m <= std::max<int64_t>(1, data.phase_points() / 10); m *= 2)
       octave.push_back(m);
     auto curve = ComputeCurve(data, spec.fit_estimator, octave, spec.curve);
-    FitData fd;
-    fd.tau0_s = tau0;
-    fd.samples = data.phase_points();
-    for (const DeviationPoint& p : curve) {
-      if (!(p.dev > 0) || !(p.edf > 0) || !std::isfinite(p.edf)) continue;
-      fd.tau_s.push_back(p.tau_s);
-      fd.avar.push_back(p.dev * p.dev);
-      fd.edf.push_back(p.edf);
-    }
+    FitData fd = FitDataFromCurve(curve, tau0, data.phase_points());
     FitOptions fo = *spec.fit;
     if (fo.f0_seeds_hz.empty() && psd) {
       for (const SpectralPeak& pk : psd->peaks) fo.f0_seeds_hz.push_back(pk.f_hz);
     }
     if (int(fd.tau_s.size()) < 7) {
       throw InputError(rec.path, FilePosition::None(),
-                       "a channel long enough to fit (at least 7 octave taus up to N/10, i.e. "
-                       "640 valid samples) in " +
+                       "a channel long enough to fit (at least 7 octave taus up to N/4, i.e. "
+                       "256 valid samples) in " +
                            name,
                        std::to_string(fd.tau_s.size()) + " taus from " + std::to_string(ch.valid) +
                            " valid samples");

@@ -9,6 +9,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <limits>
 #include <stdexcept>
 #include <unsupported/Eigen/NonLinearOptimization>
@@ -43,6 +45,20 @@ std::string_view FitWeightsName(FitWeights w) {
   return "?";
 }
 
+FitData FitDataFromCurve(const std::vector<DeviationPoint>& curve, double tau0_s, int64_t samples) {
+  FitData fd;
+  fd.tau0_s = tau0_s;
+  fd.samples = samples;
+  for (const DeviationPoint& p : curve) {
+    if (!(p.dev > 0) || !(p.edf > 0) || !std::isfinite(p.edf)) continue;
+    const double rw = EdfFor(Estimator::kOadev, -2, p.m, samples);
+    fd.tau_s.push_back(p.tau_s);
+    fd.avar.push_back(p.dev * p.dev);
+    fd.edf.push_back(rw > 0 ? std::min(p.edf, rw) : p.edf);
+  }
+  return fd;
+}
+
 bool FitOptions::IsValid(std::string* error) const {
   auto bad = [&](const std::string& e) {
     if (error) *error = e;
@@ -54,6 +70,8 @@ bool FitOptions::IsValid(std::string* error) const {
   if (max_sin < 0 || max_sin > 2) return bad("max_sin must be 0..2");
   if (bootstrap < 0 || bootstrap > 100000) return bad("--bootstrap must be 0..100000");
   if (!(min_share >= 0 && min_share < 1)) return bad("min_share must be in [0, 1)");
+  if (!(min_share_psd_line >= 0 && min_share_psd_line < 1))
+    return bad("min_share_psd_line must be in [0, 1)");
   if (max_evaluations < 10) return bad("max_evaluations must be >= 10");
   for (double f : f0_seeds_hz) {
     if (!(f > 0) || !std::isfinite(f)) return bad("sinusoid frequency seeds must be positive");
@@ -63,7 +81,8 @@ bool FitOptions::IsValid(std::string* error) const {
 
 namespace {
 
-constexpr int kPowerLaws = 5;  // RW, flicker, white, blue, violet
+constexpr int kPowerLaws = 5;                   // RW, flicker, white, blue, violet
+constexpr double kExtraTermDeviance = 13.8155;  // chi-square, 2 dof, 99.9 %
 const char* const kPowerNames[kPowerLaws] = {"h_m2", "h_m1", "h_0", "h_1", "h_2"};
 
 struct Structure {
@@ -432,10 +451,35 @@ StructureFit VarproFit(Problem& P, const Structure& st, const Theta& seeds, cons
   }
   std::sort(best.begin(), best.end(),
             [](const auto& a, const auto& b) { return a.first < b.first; });
+  if (std::getenv("MOCAPNOISE_FIT_DEBUG")) {
+    for (size_t i = 0; i < std::min<size_t>(5, best.size()); ++i) {
+      std::fprintf(stderr, "grid %zu obj %g tc", i, best[i].first);
+      for (double t : best[i].second.tc_s) std::fprintf(stderr, " %g", t);
+      std::fprintf(stderr, "\n");
+    }
+  }
+  // Polish several distinct grid optima: on a coarse grid the short-tau points (EDF ~1e6)
+  // rank combinations by how well T_c1 happens to sit, so the basin of the right long-tau
+  // term can rank low. Candidates closer than two grid steps in every T_c to one already
+  // chosen are skipped.
+  std::vector<const Theta*> starts;
+  const double close = 2.0 * std::log(ratio);
+  for (const auto& [obj, th] : best) {
+    if (starts.size() >= 6) break;
+    bool distinct = true;
+    for (const Theta* t : starts) {
+      bool near = true;
+      for (size_t k = 0; k < th.tc_s.size(); ++k) {
+        if (std::abs(std::log(th.tc_s[k] / t->tc_s[k])) > close) near = false;
+      }
+      if (near) distinct = false;
+    }
+    if (distinct) starts.push_back(&th);
+  }
   StructureFit result;
   result.structure = st;
-  for (size_t i = 0; i < std::min<size_t>(3, best.size()); ++i) {
-    StructureFit f = Polish(P, st, best[i].second, seeds, 600, sink);
+  for (const Theta* start : starts) {
+    StructureFit f = Polish(P, st, *start, seeds, 600, sink);
     if (f.termination == "cancelled") return f;
     if (!std::isfinite(result.eval.objective) || f.eval.objective < result.eval.objective)
       result = f;
@@ -710,12 +754,14 @@ int CountParameters(const StructureFit& f) {
 
 // METHOD §4.5: every GM / sinusoid term carries >= min_share somewhere and its T_c is not
 // pinned at a bound.
-bool Sane(const Problem& P, const StructureFit& f, double min_share) {
+bool Sane(const Problem& P, const StructureFit& f, double min_share, double min_share_line) {
   if (!f.eval.model.size() || !std::isfinite(f.eval.objective)) return false;
   const size_t first = size_t(P.fixed_columns());
   for (int k = 0; k < f.structure.gm + f.structure.sin; ++k) {
     const size_t j = first + size_t(k);
-    if (!(f.eval.c[j] > 0) || MaxShare(P, f, j) < min_share) return false;
+    const double need =
+        k < f.structure.gm ? min_share : min_share_line;  // sinusoids come from PSD lines
+    if (!(f.eval.c[j] > 0) || MaxShare(P, f, j) < need) return false;
   }
   for (double tc : f.theta.tc_s) {
     if (std::abs(std::log(tc / P.tc_lo())) < 0.01 || std::abs(std::log(tc / P.tc_hi())) < 0.01)
@@ -762,23 +808,6 @@ double Percentile(std::vector<double> v, double p) {
   const size_t i = size_t(pos);
   const double frac = pos - double(i);
   return i + 1 < v.size() ? v[i] * (1 - frac) + v[i + 1] * frac : v[i];
-}
-
-// Gamma(shape, 1) by Marsaglia-Tsang with the project's own generator.
-double GammaDeviate(Rng& r, double shape) {
-  if (shape < 1) return GammaDeviate(r, shape + 1) * std::pow(r.Uniform() + 1e-300, 1 / shape);
-  const double d = shape - 1.0 / 3, c = 1 / std::sqrt(9 * d);
-  while (true) {
-    double x, v;
-    do {
-      x = r.Normal();
-      v = 1 + c * x;
-    } while (v <= 0);
-    v = v * v * v;
-    const double u = r.Uniform();
-    if (u < 1 - 0.0331 * x * x * x * x || std::log(u) < 0.5 * x * x + d * (1 - v + std::log(v)))
-      return d * v;
-  }
 }
 
 }  // namespace
@@ -845,6 +874,7 @@ FitResult FitNoiseModel(const FitData& data, const FitOptions& options, Progress
   result.method = options.method;
   result.weights = options.weights;
   StructureFit best;
+  std::vector<StructureFit> fits;  // the sane candidates
   double best_bic = HUGE_VAL;
   bool cancelled = false;
   // Model order is chosen with varpro (fast); sa-aco and lm then fit the chosen structure.
@@ -864,14 +894,33 @@ FitResult FitNoiseModel(const FitData& data, const FitOptions& options, Progress
     const int p = CountParameters(f);
     const double bic = f.eval.deviance + p * std::log(double(n));
     const bool sane =
-        structures.size() == 1 || (Sane(P, f, options.min_share) && f.termination != "failed");
+        structures.size() == 1 ||
+        (Sane(P, f, options.min_share, options.min_share_psd_line) && f.termination != "failed");
     result.candidates.push_back({st.gm, st.sin, bic, sane});
+    if (sane) fits.push_back(f);
     if (sane && bic < best_bic) {
       best_bic = bic;
       best = f;
       best.eval = f.eval;
     }
     if (sink) sink->Progress(double(s + 1) / double(structures.size()), "fit");
+  }
+  // BIC treats the octave points as independent; at the longest taus they are not, and BIC
+  // alone takes their fluctuations for extra terms (measured: 5 of 16 spurious third GM terms
+  // on the T40 rows). So each extra term must also pass a 99.9 % likelihood-ratio check
+  // (deviance drop >= chi2_2(0.999) = 13.8) against the sane structure with one GM term less.
+  for (bool stepped = true; stepped && !cancelled && structures.size() > 1;) {
+    stepped = false;
+    for (const StructureFit& smaller : fits) {
+      // Sinusoids are exempt: their PSD line already confirms them.
+      const bool one_less = smaller.structure.gm == best.structure.gm - 1 &&
+                            smaller.structure.sin == best.structure.sin;
+      if (one_less && smaller.eval.deviance - best.eval.deviance < kExtraTermDeviance) {
+        best = smaller;
+        stepped = true;
+        break;
+      }
+    }
   }
   if (cancelled) {
     result.summary.termination = "cancelled";
@@ -909,13 +958,28 @@ FitResult FitNoiseModel(const FitData& data, const FitOptions& options, Progress
     Rng rng(options.seed ^ 0xB007u);
     std::vector<std::vector<double>> draws;  // per replicate: flattened parameters
     std::vector<double> target(n);
+    // Adjacent octave estimates are correlated: log-AVAR correlation 0.5 for white FM and 0.88
+    // for random walk, measured over 300 simulated records (bench/octave_correlation). Draw the
+    // replicate curve from a log-normal AR(1) across the grid with that correlation, chosen by
+    // the fitted model's local slope (alpha = -mu - 1), so intervals are not falsely narrow.
+    std::vector<double> rho(n, 0.0), sig(n);
+    for (size_t i = 0; i < n; ++i) {
+      sig[i] = std::sqrt(std::log(1 + 2 / data.edf[i]));
+      if (i == 0) continue;
+      const double mu = std::log(best.eval.model[i] / best.eval.model[i - 1]) /
+                        std::log(data.tau_s[i] / data.tau_s[i - 1]);
+      const double alpha = std::clamp(-mu - 1, -2.0, 0.0);
+      rho[i] = 0.5 + (0.88 - 0.5) * (-alpha / 2);
+    }
     Theta seeds_best;
     seeds_best.f0_hz = best.theta.f0_hz;
     for (int b = 0; b < options.bootstrap; ++b) {
       if (sink && sink->Cancelled()) break;
+      double z = 0;
       for (size_t i = 0; i < n; ++i) {
-        const double k = data.edf[i] / 2;
-        target[i] = best.eval.model[i] * GammaDeviate(rng, k) / k;
+        const double e = rng.Normal();
+        z = i == 0 ? e : rho[i] * z + std::sqrt(1 - rho[i] * rho[i]) * e;
+        target[i] = best.eval.model[i] * std::exp(sig[i] * z - sig[i] * sig[i] / 2);
       }
       P.set_target(&target);
       P.excluded() = excluded;

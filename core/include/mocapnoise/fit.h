@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "mocapnoise/model.h"
+#include "mocapnoise/stability.h"
 
 namespace mocapnoise {
 
@@ -40,6 +41,12 @@ struct FitData {
   int64_t samples = 0;  // length of the record (bounds f0 >= 2 / T)
 };
 
+// FitData from an OADEV curve. Each point's EDF is capped at the random-walk value
+// (METHOD §3: "the conservative choice is the RW-type value") because in GM and sinusoid
+// regions the identified alpha overstates the information; points without a usable EDF are
+// left out.
+FitData FitDataFromCurve(const std::vector<DeviationPoint>& curve, double tau0_s, int64_t samples);
+
 struct FitOptions {
   FitMethod method = FitMethod::kVarpro;
   FitWeights weights = FitWeights::kEdf;
@@ -53,15 +60,19 @@ struct FitOptions {
   // never searched globally (the sinusoid AVAR is multimodal in f0, METHOD §4.2).
   std::vector<double> f0_seeds_hz;
   TermForm form = TermForm::kSampled;
-  // Parametric bootstrap replicates for the 95 % intervals: each replicate redraws every curve
-  // point as M_i * Gamma(nu_i/2, 2/nu_i) (octave points treated as independent) and refits the
-  // chosen structure from the fitted correlation times. 200 replicates give 2.5/97.5 %
-  // percentiles stable to a few percent in ~0.1 s; 0 switches intervals off.
+  // Parametric bootstrap replicates for the 95 % intervals: each replicate redraws the curve
+  // from the fitted model with each point's EDF (log-normal, correlated between adjacent
+  // octaves as measured: 0.5 for white FM up to 0.88 for random walk) and refits the chosen
+  // structure from the fitted correlation times. 200 replicates give 2.5/97.5 % percentiles
+  // stable to a few percent in ~0.2 s a channel; 0 switches intervals off.
   int bootstrap = 200;
   uint64_t seed = 1;
   // A term is kept only where it carries at least this share of the model AVAR at some tau
   // (SigmaTheta uses 15 %).
   double min_share = 0.15;
+  // The same for a sinusoid whose frequency came from a PSD line: the line already confirms
+  // it, and without it a weak line's bump is taken up by a spurious Gauss-Markov term.
+  double min_share_psd_line = 0.02;
   // Cap on objective evaluations for one structure (grid + polish, or SA + ACO_R, or LM).
   // sa-aco uses min(cap, 40000 D): MATLAB simulannealbnd's 3000 D a start over 10 starts,
   // plus 10000 D for ACO_R (D = number of parameters, 13 for the paper's model).
