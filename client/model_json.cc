@@ -50,7 +50,8 @@ NoiseModel ModelFromJson(const json& in) {
       "h_m2", "h_m1", "h_0", "h_1", "h_2", "drift", "gauss_markov", "sinusoids",
       // fields of a fit object that are not model parameters
       "method", "weights", "estimator", "gm", "sin", "ci95", "deviance", "bic", "termination",
-      "evaluations", "seconds", "model_curve", "components", "message", "parameters"};
+      "evaluations", "seconds", "model_curve", "components", "message", "parameters",
+      "structures_tried"};
   for (auto it = j->begin(); it != j->end(); ++it) {
     if (!known.count(it.key())) throw std::runtime_error("unknown model field '" + it.key() + "'");
   }
@@ -110,6 +111,11 @@ json FitToJson(const ChannelResult& ch, const FitResult& f, double tau0_s) {
   j["termination"] = f.summary.termination;
   if (!f.summary.message.empty()) j["message"] = f.summary.message;
   j["evaluations"] = f.summary.evaluations;
+  json tried = json::array();
+  for (const auto& c : f.candidates) {
+    tried.push_back({{"gm", c.gm}, {"sin", c.sin}, {"bic", Finite(c.bic)}, {"sane", c.sane}});
+  }
+  j["structures_tried"] = tried;
   j["seconds"] = f.summary.seconds;
   // The model on a dense grid (20 taus a decade) for plots, and per component.
   json curve = json::array();

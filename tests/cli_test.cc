@@ -249,3 +249,87 @@ TEST(BadInput, UsageErrors) {
 
 }  // namespace
 }  // namespace mocapnoise
+
+namespace mocapnoise {
+namespace {
+
+// ---- Core II: simulate -> analyze --fit, the fit JSON contract, plots, bad requests ----
+
+TEST(CliFit, SimulateAnalyzeFitRoundTrip) {
+  fs::path dir = fs::temp_directory_path() / ("mocapnoise_fit_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const std::string c3d = (dir / "sim.c3d").string(), csv = (dir / "sim.csv").string();
+  const std::string model = "--h0 1.4e-6 --hm2 4.59e-8 --gm 1.58e-2,0.1 --gm 4.72e-3,1.0 --sin 1.75e-3,0.05";
+  CliRun s = RunCli("simulate " + model + " --duration 17476 --markers 1 --seed 3 -o " + c3d);  // 2^21 samples
+  ASSERT_EQ(s.exit_code, 0) << s.err;
+  CliRun s2 = RunCli("simulate " + model + " --duration 60 --markers 2 -o " + csv);
+  ASSERT_EQ(s2.exit_code, 0) << s2.err;
+  CliRun csvread = RunCli("inspect " + csv + " --json");
+  ASSERT_EQ(csvread.exit_code, 0) << csvread.err;
+  EXPECT_EQ(nlohmann::json::parse(csvread.out)["frames"], 7200);
+
+  const std::string svg = (dir / "fit.svg").string();
+  CliRun a = RunCli("analyze " + c3d + " --channels M1.x --fit auto --json --plot " + svg);
+  ASSERT_EQ(a.exit_code, 0) << a.err;
+  auto j = nlohmann::json::parse(a.out);
+  const auto& fit = j["channels"][0]["fit"];
+  ASSERT_TRUE(fit.is_object());
+  for (const char* k : {"method", "weights", "estimator", "gm", "sin", "h_m2", "h_m1", "h_0", "h_1", "h_2",
+                        "drift", "gauss_markov", "sinusoids", "ci95", "deviance", "bic", "termination",
+                        "evaluations", "seconds", "model_curve"}) {
+    EXPECT_TRUE(fit.contains(k)) << k;
+  }
+  EXPECT_EQ(fit["method"], "varpro");
+  EXPECT_EQ(fit["weights"], "edf");
+  EXPECT_EQ(fit["termination"], "converged");
+  EXPECT_EQ(fit["gm"], 2);
+  EXPECT_EQ(fit["sin"], 1);
+  EXPECT_NEAR(fit["h_0"].get<double>() / 1.4e-6, 1.0, 0.05);
+  EXPECT_NEAR(fit["gauss_markov"][0]["tc_s"].get<double>(), 0.1, 0.03);
+  EXPECT_EQ(fit["ci95"]["gauss_markov"].size(), 2u);
+  EXPECT_EQ(fit["ci95"]["h_0"].size(), 2u);
+  EXPECT_GE(fit["model_curve"].size(), 40u);
+  std::string plot = testing::ReadText(svg);
+  EXPECT_NE(plot.find("<svg"), std::string::npos);
+  EXPECT_NE(plot.find("fitted total"), std::string::npos);
+  EXPECT_NE(plot.find("gauss_markov_1"), std::string::npos);
+  EXPECT_NE(plot.find("τ (s)"), std::string::npos);
+
+  // The fit output feeds simulate --model.
+  const std::string fitted = (dir / "fit.json").string();
+  std::ofstream(fitted) << a.out;
+  CliRun again = RunCli("simulate --model " + fitted + " --duration 30 -o " + (dir / "again.c3d").string());
+  EXPECT_EQ(again.exit_code, 0) << again.err;
+
+  // Forced structure and the other solvers run and say how they ended.
+  CliRun forced = RunCli("analyze " + c3d + " --channels M1.x --fit sa-aco --gm 2 --sin 1 --json");
+  ASSERT_EQ(forced.exit_code, 0) << forced.err;
+  EXPECT_EQ(nlohmann::json::parse(forced.out)["channels"][0]["fit"]["method"], "sa-aco");
+  CliRun lm = RunCli("analyze " + c3d + " --channels M1.x --fit lm --gm 1 --sin 0 --weights ols");
+  ASSERT_EQ(lm.exit_code, 0) << lm.err;
+  EXPECT_NE(lm.out.find("fit (lm, ols)"), std::string::npos);
+}
+
+TEST(CliFit, BadRequestsExitTwo) {
+  fs::path dir = fs::temp_directory_path() / ("mocapnoise_fitbad_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const std::string out = (dir / "x.c3d").string();
+  ExpectRejected("simulate --h0 -1 -o " + out, "h_0 must be finite and >= 0");
+  ExpectRejected("simulate --h0 nan -o " + out, "h_0");
+  ExpectRejected("simulate --h0 1e-6 --gm 0.01,-2 -o " + out, "tc_s must be positive");
+  ExpectRejected("simulate --h0 1e-6 --sin 0.001,100 --rate 120 -o " + out, "above the Nyquist");
+  ExpectRejected("simulate --h0 1e-6 --duration 0 -o " + out, "duration");
+  ExpectRejected("simulate --h0 1e-6 -o " + (dir / "x.txt").string(), ".csv or .c3d");
+  ExpectRejected(std::string("analyze ") + kFixture + " --fit auto --gm 5", "--gm must be 0..4");
+  ExpectRejected(std::string("analyze ") + kFixture + " --fit bogus", "--fit must be");
+  ExpectRejected(std::string("analyze ") + kFixture + " --gm 2", "need --fit");
+  ExpectRejected(std::string("analyze ") + kFixture + " --channels M1.x --fit auto --sin 2 --gm 0",
+                 "sinusoid frequency seed");
+  std::string shortseries;
+  for (int i = 0; i < 100; ++i) shortseries += std::to_string(i % 7) + "\n";
+  ExpectRejected("analyze " + TempFile("short.txt", shortseries).string() + " --format series --fit auto",
+                 "long enough to fit");
+}
+
+}  // namespace
+}  // namespace mocapnoise

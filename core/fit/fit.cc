@@ -82,7 +82,7 @@ bool FitOptions::IsValid(std::string* error) const {
 namespace {
 
 constexpr int kPowerLaws = 5;                   // RW, flicker, white, blue, violet
-constexpr double kExtraTermDeviance = 13.8155;  // chi-square, 2 dof, 99.9 %
+constexpr double kExtraTermLevel = 0.999;  // likelihood-ratio check for each extra GM term
 const char* const kPowerNames[kPowerLaws] = {"h_m2", "h_m1", "h_0", "h_1", "h_2"};
 
 struct Structure {
@@ -908,14 +908,20 @@ FitResult FitNoiseModel(const FitData& data, const FitOptions& options, Progress
   // BIC treats the octave points as independent; at the longest taus they are not, and BIC
   // alone takes their fluctuations for extra terms (measured: 5 of 16 spurious third GM terms
   // on the T40 rows). So each extra term must also pass a 99.9 % likelihood-ratio check
-  // (deviance drop >= chi2_2(0.999) = 13.8) against the sane structure with one GM term less.
+  // (deviance drop >= chi2_dof(0.999), 13.8 for 2 dof) against the sane structure with one GM
+  // term less.
   for (bool stepped = true; stepped && !cancelled && structures.size() > 1;) {
     stepped = false;
     for (const StructureFit& smaller : fits) {
       // Sinusoids are exempt: their PSD line already confirms them.
       const bool one_less = smaller.structure.gm == best.structure.gm - 1 &&
                             smaller.structure.sin == best.structure.sin;
-      if (one_less && smaller.eval.deviance - best.eval.deviance < kExtraTermDeviance) {
+      // Degrees of freedom: the difference in counted parameters (power-law amplitudes that
+      // NNLS sets to zero do not count), so a smaller structure that spends flicker or blue
+      // amplitudes to mimic the bump is not favoured for free.
+      const int dof = CountParameters(best) - CountParameters(smaller);
+      if (one_less && dof >= 1 &&
+          smaller.eval.deviance - best.eval.deviance < ChiSquareQuantile(kExtraTermLevel, dof)) {
         best = smaller;
         stepped = true;
         break;
