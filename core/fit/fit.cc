@@ -198,7 +198,9 @@ class Problem {
   }
 
   // Amplitudes by NNLS for fixed nonlinear parameters; IRLS for the Gamma deviance.
-  Evaluation Evaluate(const Theta& th) {
+  // `max_passes` IRLS passes at most (the grid ranks with 2); stops early once the model
+  // moves by less than 1e-6 relative, i.e. at the maximum-likelihood fixed point.
+  Evaluation Evaluate(const Theta& th, int max_passes = 4) {
     ++evaluations_;
     const auto& cols = ColumnsCached(th);
     const int p = int(cols.size());
@@ -206,7 +208,7 @@ class Problem {
     std::vector<double> w(static_cast<size_t>(n_));
     std::vector<double> model(s);  // IRLS starts from the measured values
     Evaluation ev;
-    const int passes = o_.weights == FitWeights::kEdf ? 4 : 1;
+    const int passes = o_.weights == FitWeights::kEdf ? max_passes : 1;
     std::vector<double> a(static_cast<size_t>(n_) * static_cast<size_t>(p)),
         b(static_cast<size_t>(n_));
     std::vector<double> c;
@@ -232,12 +234,15 @@ class Problem {
               off ? 0.0 : w[size_t(i)] * cols[size_t(j)][size_t(i)];
         }
       }
-      c = Nnls(a, n_, p, b);
+      c = Nnls(a, n_, p, b, pass > 0 ? &c : nullptr);
+      double change = 0;
       for (int i = 0; i < n_; ++i) {
         double m = 0;
         for (int j = 0; j < p; ++j) m += c[size_t(j)] * cols[size_t(j)][size_t(i)];
+        if (model[size_t(i)] > 0) change = std::max(change, std::abs(m / model[size_t(i)] - 1));
         model[size_t(i)] = m;
       }
+      if (pass > 0 && change < 1e-6) break;
     }
     ev.c = std::move(c);
     ev.model = model;
@@ -446,7 +451,7 @@ StructureFit VarproFit(Problem& P, const Structure& st, const Theta& seeds, cons
     Theta th;
     th.f0_hz = seeds.f0_hz;
     for (int idx : combo) th.tc_s.push_back(P.tc_lo() * std::pow(ratio, idx));
-    double obj = P.Evaluate(th).objective;
+    double obj = P.Evaluate(th, 2).objective;  // ranking only
     best.emplace_back(obj, th);
   }
   std::sort(best.begin(), best.end(),

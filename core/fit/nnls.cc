@@ -21,7 +21,7 @@ using SmallVec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 24, 1>;
 // columns (Bro & De Jong's "fast NNLS" arrangement of the same algorithm): each passive-set
 // solve is a k x k LDLT instead of an n x k QR.
 std::vector<double> Nnls(const std::vector<double>& a_colmajor, int n, int p,
-                         const std::vector<double>& b_in) {
+                         const std::vector<double>& b_in, const std::vector<double>* warm) {
   if (n <= 0 || p <= 0 || p > 24 || a_colmajor.size() != size_t(n) * size_t(p) ||
       b_in.size() != size_t(n)) {
     throw std::invalid_argument("Nnls: dimensions do not match (at most 24 columns)");
@@ -57,6 +57,22 @@ std::vector<double> Nnls(const std::vector<double>& a_colmajor, int n, int p,
     z = SmallVec::Zero(p);
     for (int r = 0; r < k; ++r) z(idx[r]) = zp(r);
   };
+  if (warm && warm->size() == size_t(p)) {
+    // Warm start from a previous solution's active set (IRLS passes barely change it); kept
+    // only if it is feasible, otherwise the cold start below runs as usual.
+    for (int j = 0; j < p; ++j) passive[j] = (*warm)[size_t(j)] > 0 && scale(j) > 0;
+    SmallVec z;
+    solve_passive(z);
+    bool feasible = true;
+    for (int j = 0; j < p; ++j) {
+      if (passive[j] && !(z(j) > 0)) feasible = false;
+    }
+    if (feasible) {
+      x = z;
+    } else {
+      for (int j = 0; j < p; ++j) passive[j] = false;
+    }
+  }
   for (int outer = 0; outer < 3 * p + 10; ++outer) {
     SmallVec w = h - G * x;
     int best = -1;

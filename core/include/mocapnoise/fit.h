@@ -131,8 +131,9 @@ struct FitResult {
 FitResult FitNoiseModel(const FitData& data, const FitOptions& options, ProgressSink* sink);
 
 // Lawson-Hanson non-negative least squares, min ||A x - b|| subject to x >= 0 (Lawson & Hanson
-// 1974, ch. 23). A is column-major n x p. Exposed for tests.
+// 1974, ch. 23). A is column-major n x p (p <= 24). `warm`, if given, is a previous solution
+// whose positive entries seed the active set. Exposed for tests.
 std::vector<double> Nnls(const std::vector<double>& a_colmajor, int n, int p,
-                         const std::vector<double>& b);
+                         const std::vector<double>& b, const std::vector<double>* warm = nullptr);
 
 }  // namespace mocapnoise
