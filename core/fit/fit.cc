@@ -81,7 +81,7 @@ bool FitOptions::IsValid(std::string* error) const {
 
 namespace {
 
-constexpr int kPowerLaws = 5;                   // RW, flicker, white, blue, violet
+constexpr int kPowerLaws = 5;              // RW, flicker, white, blue, violet
 constexpr double kExtraTermLevel = 0.999;  // likelihood-ratio check for each extra GM term
 const char* const kPowerNames[kPowerLaws] = {"h_m2", "h_m1", "h_0", "h_1", "h_2"};
 

@@ -73,24 +73,55 @@ int64_t HampelFilter(std::vector<double>& x, double rate_hz, const HampelOptions
     if (std::isnan(v)) return;
     win.erase(std::lower_bound(win.begin(), win.end(), v));
   };
-  const std::vector<double> original = x;
-  for (int64_t i = 0; i <= std::min(k, n - 1); ++i) add(original[size_t(i)]);
+  // One shift instead of an erase and an insert: only the elements between the two positions
+  // move (about w/3 for stationary data instead of w).
+  auto replace = [&](double old_v, double new_v) {
+    if (std::isnan(old_v) || std::isnan(new_v)) {
+      remove(old_v);
+      add(new_v);
+      return;
+    }
+    size_t i = size_t(std::lower_bound(win.begin(), win.end(), old_v) - win.begin());
+    size_t j = size_t(std::upper_bound(win.begin(), win.end(), new_v) - win.begin());
+    if (j > i) {
+      std::copy(win.begin() + i + 1, win.begin() + j, win.begin() + i);
+      win[j - 1] = new_v;
+    } else {
+      std::copy_backward(win.begin() + j, win.begin() + i, win.begin() + i + 1);
+      win[j] = new_v;
+    }
+  };
+  // Windows read original values; x[i] is overwritten at step i, so the originals of the last
+  // k + 1 positions (the ones still leaving the window) are kept in a ring instead of a copy
+  // of the whole channel.
+  std::vector<double> ring(static_cast<size_t>(k + 1));
+  auto original = [&](int64_t i) { return ring[size_t(i % (k + 1))]; };
+  for (int64_t i = 0; i <= std::min(k, n - 1); ++i) add(x[size_t(i)]);
   int64_t replaced = 0;
   for (int64_t i = 0; i < n; ++i) {
     if (i > 0) {
-      if (i + k < n) add(original[size_t(i + k)]);
-      if (i - k - 1 >= 0) remove(original[size_t(i - k - 1)]);
+      const bool enter = i + k < n, leave = i - k - 1 >= 0;
+      if (enter && leave) {
+        replace(original(i - k - 1), x[size_t(i + k)]);
+      } else if (enter) {
+        add(x[size_t(i + k)]);
+      } else if (leave) {
+        remove(original(i - k - 1));
+      }
     }
-    const double v = original[size_t(i)];
+    const double v = x[size_t(i)];
+    ring[size_t(i % (k + 1))] = v;
     if (std::isnan(v) || win.size() < 3) continue;
     const size_t w = win.size();
     const double med = w % 2 ? win[w / 2] : 0.5 * (win[w / 2 - 1] + win[w / 2]);
+    const double dev = std::abs(v - med);
+    if (dev <= opt.nsigma * opt.sigma_floor) continue;  // within the floor: never an outlier
     const size_t p = size_t(std::lower_bound(win.begin(), win.end(), med) - win.begin());
     double mad =
         w % 2 ? KthDistance(win, p, med, w / 2)
               : 0.5 * (KthDistance(win, p, med, w / 2 - 1) + KthDistance(win, p, med, w / 2));
     const double sigma = std::max(kMadToSigma * mad, opt.sigma_floor);
-    if (std::abs(v - med) > opt.nsigma * sigma) {
+    if (dev > opt.nsigma * sigma) {
       x[size_t(i)] = med;
       ++replaced;
     }

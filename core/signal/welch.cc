@@ -14,23 +14,11 @@
 
 namespace mocapnoise {
 
-std::optional<PsdResult> WelchPsd(std::span<const double> x, double rate_hz,
-                                  const WelchOptions& options) {
+namespace {
+
+// Averaged Hann periodogram with segments of `nper` samples; segments touching a gap skipped.
+std::optional<PsdResult> Periodogram(std::span<const double> x, int64_t nper, double rate_hz) {
   const int64_t n = int64_t(x.size());
-  int64_t nper = options.nperseg;
-  while (nper > 16 && nper * 4 > n) nper /= 2;
-  if (nper < 16 || n < nper) return std::nullopt;
-  // Gaps (occlusions) split the record: shorten segments until at least 8 fit between them.
-  std::vector<int64_t> gaps_before(size_t(n) + 1, 0);
-  for (int64_t i = 0; i < n; ++i)
-    gaps_before[size_t(i + 1)] = gaps_before[size_t(i)] + std::isnan(x[size_t(i)]);
-  auto usable = [&](int64_t len) {
-    int64_t count = 0;
-    for (int64_t s = 0; s + len <= n; s += len / 2)
-      count += gaps_before[size_t(s + len)] == gaps_before[size_t(s)];
-    return count;
-  };
-  while (nper > 256 && usable(nper) < 8) nper /= 2;
   const int64_t step = nper / 2;
   std::vector<double> window(static_cast<size_t>(nper));
   double wss = 0;
@@ -72,52 +60,103 @@ std::optional<PsdResult> WelchPsd(std::span<const double> x, double rate_hz,
     double scale = (b == 0 || b == bins - 1) ? 1.0 : 2.0;
     out.density[size_t(b)] *= scale * norm;
   }
+  return out;
+}
 
-  // Running-median floor over +-24 bins, leaving out the +-2-bin Hann main lobe so a line
-  // does not raise its own floor and a steep red continuum is not mistaken for one.
+// Lines of `psd` at frequencies below `f_max_hz`: bins over a running-median floor (+-24 bins,
+// symmetric, narrowed near the ends, leaving out the +-2-bin Hann main lobe) beyond the
+// chi-square threshold with a Bonferroni correction over the bins tested.
+void DetectLines(const PsdResult& psd, const WelchOptions& options, double f_max_hz,
+                 std::vector<SpectralPeak>& peaks) {
+  const int64_t bins = int64_t(psd.density.size());
   const int64_t half = 24;
-  std::vector<double> floor(static_cast<size_t>(bins));
+  const int64_t last = std::min<int64_t>(bins - 2, int64_t(f_max_hz / psd.df_hz));
+  std::vector<double> floor(static_cast<size_t>(bins), 0.0);
   std::vector<double> buf;
-  for (int64_t b = 0; b < bins; ++b) {
-    int64_t lo = std::max<int64_t>(1, b - half), hi = std::min(bins - 1, b + half);
+  int64_t tested = 0;
+  for (int64_t b = 5; b <= last; ++b) {
+    const int64_t hw = std::min({half, b - 1, bins - 1 - b});
+    if (hw < 4) continue;
     buf.clear();
-    for (int64_t j = lo; j <= hi; ++j) {
-      if (std::abs(j - b) > 2) buf.push_back(out.density[size_t(j)]);
+    for (int64_t j = b - hw; j <= b + hw; ++j) {
+      if (std::abs(j - b) > 2) buf.push_back(psd.density[size_t(j)]);
     }
-    if (buf.empty()) buf.push_back(out.density[size_t(b)]);
     std::nth_element(buf.begin(), buf.begin() + buf.size() / 2, buf.end());
     floor[size_t(b)] = buf[buf.size() / 2];
+    ++tested;
   }
-  // Hann with 50 % overlap: nu ~ 2K * 0.94 (Welch 1967); the median floor sits at
-  // chi2 median/nu of the mean, corrected below.
-  const double nu = std::max(2.0, 2.0 * out.segments * 0.94);
+  if (tested == 0) return;
+  // Hann with 50 % overlap: nu ~ 2K * 0.94 (Welch 1967); the median floor sits at the chi2
+  // median over nu of the mean density.
+  const double nu = std::max(2.0, 2.0 * psd.segments * 0.94);
   const double median_ratio = ChiSquareQuantile(0.5, nu) / nu;
   const double threshold =
-      ChiSquareQuantile(1 - options.false_alarm / double(bins), nu) / nu / median_ratio;
-  std::vector<SpectralPeak> peaks;
-  for (int64_t b = 3; b < bins - 1; ++b) {
-    const double p = out.density[size_t(b)];
+      ChiSquareQuantile(1 - options.false_alarm / double(tested), nu) / nu / median_ratio;
+  for (int64_t b = 5; b <= last; ++b) {
+    if (!(floor[size_t(b)] > 0)) continue;
+    const double p = psd.density[size_t(b)];
     if (!(p > threshold * floor[size_t(b)])) continue;
-    if (!(p >= out.density[size_t(b - 1)] && p > out.density[size_t(b + 1)])) continue;
-    double l = std::log(out.density[size_t(b - 1)]), c = std::log(p),
-           r = std::log(out.density[size_t(b + 1)]);
+    if (!(p >= psd.density[size_t(b - 1)] && p > psd.density[size_t(b + 1)])) continue;
+    double l = std::log(psd.density[size_t(b - 1)]), c = std::log(p),
+           r = std::log(psd.density[size_t(b + 1)]);
     double denom = l - 2 * c + r;
     double delta = denom != 0 ? 0.5 * (l - r) / denom : 0.0;
     double excess = 0;
     for (int64_t j = std::max<int64_t>(1, b - 3); j <= std::min(bins - 1, b + 3); ++j) {
-      excess += std::max(0.0, out.density[size_t(j)] - floor[size_t(j)] / median_ratio);
+      const double fl = floor[size_t(j)] > 0 ? floor[size_t(j)] : floor[size_t(b)];
+      excess += std::max(0.0, psd.density[size_t(j)] - fl / median_ratio);
     }
     SpectralPeak pk;
-    pk.f_hz = (double(b) + std::clamp(delta, -0.5, 0.5)) * out.df_hz;
-    pk.amplitude = std::sqrt(2 * excess * out.df_hz);
+    pk.f_hz = (double(b) + std::clamp(delta, -0.5, 0.5)) * psd.df_hz;
+    pk.amplitude = std::sqrt(2 * excess * psd.df_hz);
     pk.significance = p / (floor[size_t(b)] / median_ratio);
     peaks.push_back(pk);
+  }
+}
+
+}  // namespace
+
+std::optional<PsdResult> WelchPsd(std::span<const double> x, double rate_hz,
+                                  const WelchOptions& options) {
+  const int64_t n = int64_t(x.size());
+  int64_t nper = options.nperseg;
+  while (nper > 16 && nper * 4 > n) nper /= 2;
+  if (nper < 16 || n < nper) return std::nullopt;
+  // Gaps (occlusions) split the record: shorten segments until at least 8 fit between them.
+  std::vector<int64_t> gaps_before(size_t(n) + 1, 0);
+  for (int64_t i = 0; i < n; ++i)
+    gaps_before[size_t(i + 1)] = gaps_before[size_t(i)] + std::isnan(x[size_t(i)]);
+  auto usable = [&](int64_t len) {
+    int64_t count = 0;
+    for (int64_t s = 0; s + len <= n; s += len / 2)
+      count += gaps_before[size_t(s + len)] == gaps_before[size_t(s)];
+    return count;
+  };
+  while (nper > 256 && usable(nper) < 8) nper /= 2;
+  std::optional<PsdResult> out = Periodogram(x, nper, rate_hz);
+  if (!out) return out;
+  std::vector<SpectralPeak> peaks;
+  DetectLines(*out, options, rate_hz, peaks);
+  // Near DC the floor window is too narrow to trust: look there again with segments 4x longer
+  // (finer bins) while at least 8 of them fit, so slow lines (the paper's 0.05 Hz) are found.
+  double below = 28 * out->df_hz;
+  for (int64_t longer = nper * 4; longer * 4 <= n && usable(longer) >= 8; longer *= 4) {
+    auto fine = Periodogram(x, longer, rate_hz);
+    if (!fine) break;
+    std::vector<SpectralPeak> slow;
+    DetectLines(*fine, options, below, slow);
+    for (const SpectralPeak& p : slow) {
+      bool duplicate = false;
+      for (const SpectralPeak& q : peaks) duplicate |= std::abs(p.f_hz - q.f_hz) < 2 * out->df_hz;
+      if (!duplicate) peaks.push_back(p);
+    }
+    below = 28 * fine->df_hz;
   }
   std::sort(peaks.begin(), peaks.end(), [](const SpectralPeak& a, const SpectralPeak& b) {
     return a.significance > b.significance;
   });
   if (int(peaks.size()) > options.max_peaks) peaks.resize(size_t(options.max_peaks));
-  out.peaks = std::move(peaks);
+  out->peaks = std::move(peaks);
   return out;
 }
 

@@ -312,14 +312,20 @@ void Detrend(std::vector<double>& v, int deg) {
   }
 }
 
+// Riley 2004 eq. 2. Double sums (relative error ~eps sqrt(n)), vectorisable.
 double Lag1Acf(const std::vector<double>& v) {
-  long double mu = 0;
-  for (double x : v) mu += x;
-  mu /= v.size();
-  long double a = 0, b = 0;
-  for (size_t i = 0; i + 1 < v.size(); ++i) a += (v[i] - mu) * (v[i + 1] - mu);
-  for (double x : v) b += (x - mu) * (x - mu);
-  return b > 0 ? double(a / b) : 0.0;
+  const size_t n = v.size();
+  double mu = 0;
+#pragma omp simd reduction(+ : mu)
+  for (size_t i = 0; i < n; ++i) mu += v[i];
+  mu /= double(n);
+  double a = 0, b = 0;
+  const size_t pairs = n > 0 ? n - 1 : 0;
+#pragma omp simd reduction(+ : a)
+  for (size_t i = 0; i < pairs; ++i) a += (v[i] - mu) * (v[i + 1] - mu);
+#pragma omp simd reduction(+ : b)
+  for (size_t i = 0; i < n; ++i) b += (v[i] - mu) * (v[i] - mu);
+  return b > 0 ? a / b : 0.0;
 }
 
 // B1 = (standard variance of m-averages) / AVAR; theory by mu (SP 1065 §5.2.3).

@@ -236,8 +236,10 @@ void FusedDifferenceSums(const double* a, int order, std::span<const FusedTau> t
     end = std::max(end, t.hi);
   }
   threads = ResolveThreads(threads);
-  std::vector<std::vector<double>> part_sums(static_cast<size_t>(threads), std::vector<double>(K, 0.0));
-  std::vector<std::vector<int64_t>> part_terms(static_cast<size_t>(threads), std::vector<int64_t>(K, 0));
+  std::vector<std::vector<double>> part_sums(static_cast<size_t>(threads),
+                                             std::vector<double>(K, 0.0));
+  std::vector<std::vector<int64_t>> part_terms(static_cast<size_t>(threads),
+                                               std::vector<int64_t>(K, 0));
   Parallel(threads, begin, end, [&](int t, int64_t b, int64_t e) {
     std::vector<double>& s = part_sums[size_t(t)];
     std::vector<int64_t>& c = part_terms[size_t(t)];
