@@ -218,11 +218,19 @@ ChannelResult AnalyzeChannel(const Recording& rec, const std::string& name,
     ch.curves.emplace_back(e, std::move(curve));
   }
   if (spec.fit) {
-    // Fit on the octave curve (nearly independent points, METHOD §3), up to N/10 (§4.2).
+    // Fit on the octave curve (METHOD §3) up to Stable32's OADEV stop ratio N/4: the last
+    // octave constrains the longest correlation times (T_c <= tau_max / 2).
     std::vector<int64_t> octave;
-    for (int64_t m = 1; m <= std::max<int64_t>(1, data.phase_points() / 10); m *= 2)
+    for (int64_t m = 1; m <= std::max<int64_t>(1, data.phase_points() / 4); m *= 2) {
       octave.push_back(m);
-    auto curve = ComputeCurve(data, spec.fit_estimator, octave, spec.curve);
+    }
+    std::vector<DeviationPoint> curve;
+    for (const auto& [e, points] : ch.curves) {  // reuse the requested curve when it is this one
+      std::vector<int64_t> have;
+      for (const DeviationPoint& p : points) have.push_back(p.m);
+      if (e == spec.fit_estimator && have == octave) curve = points;
+    }
+    if (curve.empty()) curve = ComputeCurve(data, spec.fit_estimator, octave, spec.curve);
     FitData fd = FitDataFromCurve(curve, tau0, data.phase_points());
     FitOptions fo = *spec.fit;
     if (fo.f0_seeds_hz.empty() && psd) {
