@@ -259,8 +259,10 @@ TEST(CliFit, SimulateAnalyzeFitRoundTrip) {
   fs::path dir = fs::temp_directory_path() / ("mocapnoise_fit_" + std::to_string(::getpid()));
   fs::create_directories(dir);
   const std::string c3d = (dir / "sim.c3d").string(), csv = (dir / "sim.csv").string();
-  const std::string model = "--h0 1.4e-6 --hm2 4.59e-8 --gm 1.58e-2,0.1 --gm 4.72e-3,1.0 --sin 1.75e-3,0.05";
-  CliRun s = RunCli("simulate " + model + " --duration 17476 --markers 1 --seed 3 -o " + c3d);  // 2^21 samples
+  const std::string model =
+      "--h0 1.4e-6 --hm2 4.59e-8 --gm 1.58e-2,0.1 --gm 4.72e-3,1.0 --sin 1.75e-3,0.05";
+  CliRun s = RunCli("simulate " + model + " --duration 17476 --markers 1 --seed 3 -o " +
+                    c3d);  // 2^21 samples
   ASSERT_EQ(s.exit_code, 0) << s.err;
   CliRun s2 = RunCli("simulate " + model + " --duration 60 --markers 2 -o " + csv);
   ASSERT_EQ(s2.exit_code, 0) << s2.err;
@@ -274,9 +276,10 @@ TEST(CliFit, SimulateAnalyzeFitRoundTrip) {
   auto j = nlohmann::json::parse(a.out);
   const auto& fit = j["channels"][0]["fit"];
   ASSERT_TRUE(fit.is_object());
-  for (const char* k : {"method", "weights", "estimator", "gm", "sin", "h_m2", "h_m1", "h_0", "h_1", "h_2",
-                        "drift", "gauss_markov", "sinusoids", "ci95", "deviance", "bic", "termination",
-                        "evaluations", "seconds", "model_curve"}) {
+  for (const char* k :
+       {"method",   "weights", "estimator",   "gm",          "sin",          "h_m2",       "h_m1",
+        "h_0",      "h_1",     "h_2",         "drift",       "gauss_markov", "sinusoids",  "ci95",
+        "deviance", "bic",     "termination", "evaluations", "seconds",      "model_curve"}) {
     EXPECT_TRUE(fit.contains(k)) << k;
   }
   EXPECT_EQ(fit["method"], "varpro");
@@ -298,7 +301,8 @@ TEST(CliFit, SimulateAnalyzeFitRoundTrip) {
   // The fit output feeds simulate --model.
   const std::string fitted = (dir / "fit.json").string();
   std::ofstream(fitted) << a.out;
-  CliRun again = RunCli("simulate --model " + fitted + " --duration 30 -o " + (dir / "again.c3d").string());
+  CliRun again =
+      RunCli("simulate --model " + fitted + " --duration 30 -o " + (dir / "again.c3d").string());
   EXPECT_EQ(again.exit_code, 0) << again.err;
 
   // Forced structure and the other solvers run and say how they ended.
@@ -327,8 +331,9 @@ TEST(CliFit, BadRequestsExitTwo) {
                  "sinusoid frequency seed");
   std::string shortseries;
   for (int i = 0; i < 100; ++i) shortseries += std::to_string(i % 7) + "\n";
-  ExpectRejected("analyze " + TempFile("short.txt", shortseries).string() + " --format series --fit auto",
-                 "long enough to fit");
+  ExpectRejected(
+      "analyze " + TempFile("short.txt", shortseries).string() + " --format series --fit auto",
+      "long enough to fit");
 }
 
 }  // namespace

@@ -8,29 +8,13 @@
 
 #include "mocapnoise/analysis.h"
 #include "mocapnoise/signal.h"
+#include "mocapnoise/simulate.h"
 #include "mocapnoise/stability.h"
 
 namespace mocapnoise {
 namespace {
 
-// Reproducible on any standard library: splitmix64 + Box-Muller (not std::normal_distribution).
-class Rng {
- public:
-  explicit Rng(uint64_t seed) : s_(seed) {}
-  double Uniform() {
-    uint64_t z = (s_ += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return double((z ^ (z >> 31)) >> 11) * 0x1.0p-53;
-  }
-  double Normal() {
-    double u1 = Uniform(), u2 = Uniform();
-    return std::sqrt(-2 * std::log(1 - u1)) * std::cos(2 * M_PI * u2);
-  }
-
- private:
-  uint64_t s_;
-};
+// Rng (simulate.h): splitmix64 + Box-Muller, the same sequence on every standard library.
 
 std::vector<double> White(size_t n, double sigma, uint64_t seed) {
   Rng r(seed);
@@ -150,6 +134,7 @@ TEST(Properties, TenPercentGapsStayInsideGapFreeBounds) {
   for (Estimator e : {Estimator::kOadev, Estimator::kMdev, Estimator::kHdev, Estimator::kTotdev}) {
     CurveOptions opt;
     opt.fixed_alpha = 0;
+    opt.confidence = 0.95;  // the gap-free estimate's 95 % bounds
     auto a = ComputeCurve(full, e, m, opt), b = ComputeCurve(gap, e, m, opt);
     ASSERT_EQ(a.size(), b.size());
     for (size_t i = 0; i < a.size(); ++i) {

@@ -1,29 +1,18 @@
 // Writes tests/data/static_two_markers.c3d: two markers lying still for 5 minutes at 120 Hz,
 // quantised to 0.01 mm like Vicon output. Noise per axis: white (sigma 0.02 mm), a
 // Gauss-Markov term (T_c = 0.5 s, sigma 0.01 mm) and a 14.4 Hz line of 0.004 mm, plus a few
-// 1-s occlusions. Reproducible: own splitmix64 + Box-Muller generator.
+// 1-s occlusions. Reproducible: mocapnoise::Rng (splitmix64 + Box-Muller).
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
 
 #include "mocapnoise/io.h"
-
-namespace {
-uint64_t state = 20191008;
-double Uniform() {
-  uint64_t z = (state += 0x9E3779B97F4A7C15ull);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  return double((z ^ (z >> 31)) >> 11) * 0x1.0p-53;
-}
-double Normal() {
-  double u1 = Uniform(), u2 = Uniform();
-  return std::sqrt(-2 * std::log(1 - u1)) * std::cos(2 * M_PI * u2);
-}
-}  // namespace
+#include "mocapnoise/simulate.h"
 
 int main(int argc, char** argv) {
   using namespace mocapnoise;
+  Rng rng(20191008);
+  auto Normal = [&] { return rng.Normal(); };
   const char* out = argc > 1 ? argv[1] : "tests/data/static_two_markers.c3d";
   Recording rec;
   rec.rate_hz = 120;
