@@ -53,9 +53,7 @@ TEST(NoiseModel, MethodTableF1PerTermAndTotal) {
         const double q = 6.36e-12, tc = 621, t = tau[i];
         EXPECT_NEAR(c.avar[i] / (q * q * (t / 3 - t * t / (4 * tc))), 1.0, 1e-9);
       } else {
-        // The blue constant: the table used the paper's rounded 1.038; we use 3 gamma - ln 2
-        // = 1.03850, which moves the blue term by <= 1e-4 at 0.01 s.
-        EXPECT_NEAR(c.avar[i] / want[i], 1.0, c.name == "blue" ? 2e-4 : 1e-4) << "tau " << tau[i];
+        EXPECT_NEAR(c.avar[i] / want[i], 1.0, 1e-4) << "tau " << tau[i];
       }
     }
   }
