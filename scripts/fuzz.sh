@@ -18,9 +18,10 @@ for reader in c3d csv trc series; do
   corpus="$here/build-fuzz/corpus/$reader"
   mkdir -p "$corpus"
   case $reader in
-    c3d) cp -n "$here"/tests/data/*.c3d "$corpus/" 2>/dev/null || true
-         [[ -d $ref/c3d ]] && for f in Eb015pi Eb015vr Eb015sr TESTDPI MACsample; do
-           cp -n "$ref/c3d/$f.c3d" "$corpus/" 2>/dev/null || true; done ;;
+    c3d) # Small real files only: a 0.5 MB seed slows ASan-instrumented runs tenfold.
+         [[ -d $ref/c3d ]] && for f in Eb015pi Eb015vi Eb015si TESTDPI MACsample; do
+           cp -n "$ref/c3d/$f.c3d" "$corpus/" 2>/dev/null || true; done
+         head -c 4096 "$here/tests/data/static_two_markers.c3d" > "$corpus/fixture_head.c3d" ;;
     csv) printf 'Trajectories\n100\n,,S:A,,\nFrame,Sub Frame,X,Y,Z\n,,mm,mm,mm\n1,0,1,2,3\n2,0,,,\n' > "$corpus/vicon.csv"
          printf 't,A.x,A.y,A.z\n0,1,2,3\n0.01,1,2,3\n' > "$corpus/plain.csv" ;;
     trc) printf 'PathFileType\t4\t(X/Y/Z)\tx.trc\nDataRate\tUnits\n100\tmm\nFrame#\tTime\tA\t\t\n\t\tX1\tY1\tZ1\n\n1\t0\t1\t2\t3\n' > "$corpus/a.trc" ;;
@@ -29,7 +30,7 @@ for reader in c3d csv trc series; do
   esac
   log="$here/build-fuzz/fuzz_$reader.log"
   if ! "$here/build-fuzz/fuzz/fuzz_$reader" "$corpus" -max_total_time="$seconds" -rss_limit_mb=2048 \
-      -max_len=1048576 -artifact_prefix="$here/build-fuzz/findings/$reader-" -print_final_stats=1 >"$log" 2>&1; then
+      -max_len=262144 -artifact_prefix="$here/build-fuzz/findings/$reader-" -print_final_stats=1 >"$log" 2>&1; then
     echo "fuzz_$reader: FINDING (see $log and build-fuzz/findings/)"
     tail -30 "$log"
     status=1

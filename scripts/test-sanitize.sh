@@ -1,0 +1,12 @@
+#!/usr/bin/env bash
+# The whole test suite built with AddressSanitizer + UndefinedBehaviorSanitizer (build-asan/).
+# Any report aborts the test that triggered it (-fno-sanitize-recover=all).
+set -euo pipefail
+here=$(cd "$(dirname "$0")/.." && pwd)
+"$here/scripts/setup.sh"
+launcher=()
+command -v ccache >/dev/null && launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
+cmake -S "$here" -B "$here/build-asan" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DMOCAPNOISE_SANITIZE=ON \
+  -DMOCAPNOISE_BUILD_BENCHMARKS=OFF "${launcher[@]}"
+cmake --build "$here/build-asan" -j "${JOBS:-2}"
+ctest --test-dir "$here/build-asan" --output-on-failure -j "${JOBS:-2}" --timeout 900
