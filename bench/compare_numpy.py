@@ -57,19 +57,19 @@ with tempfile.TemporaryDirectory() as tmp:
     print(f"{'estimator':9} {'numpy_s':>9} {'ours_1t_s':>10} {'ours_2t_s':>10} {'x(1t)':>7} {'x(2t)':>7}"
           f" {'py_peak_MiB':>11} {'ours_MiB':>9} {'max_rel_diff':>13}")
     for est, fn in (("oadev", numpy_oadev), ("mdev", numpy_mdev)):
-        t0 = time.perf_counter()
-        ref = fn(y)
-        t_np = time.perf_counter() - t0
+        t_np = None
+        for _ in range(3):  # best of three, as for ours below
+            t0 = time.perf_counter()
+            ref = fn(y)
+            dt = time.perf_counter() - t0
+            t_np = dt if t_np is None else min(t_np, dt)
         np_mem = peak_rss_mib(resource.RUSAGE_SELF)
         runs = {}
         for threads in (1, 2):
-            best = None
-            for _ in range(3):
-                out = subprocess.run([os.path.join(build, "bench", "engine_timing"), path, str(rate), est,
-                                      str(threads)], check=True, capture_output=True, text=True).stdout
-                r = json.loads(out)
-                best = r if best is None or r["seconds"] < best["seconds"] else best
-            runs[threads] = best
+            # Best of three in one process, as numpy's best of three in this one.
+            out = subprocess.run([os.path.join(build, "bench", "engine_timing"), path, str(rate), est,
+                                  str(threads), "3"], check=True, capture_output=True, text=True).stdout
+            runs[threads] = json.loads(out)
         ours = np.array(runs[1]["dev"])
         diff = np.max(np.abs(ours / np.array(ref) - 1))
         print(f"{est:9} {t_np:9.3f} {runs[1]['seconds']:10.4f} {runs[2]['seconds']:10.4f} "

@@ -26,25 +26,35 @@ constexpr int64_t kBlock = MOCAPNOISE_FUSED_BLOCK;
 #define MOCAPNOISE_CLONES
 #endif
 
-MOCAPNOISE_CLONES double SumSq2(const double* a, int64_t i0, int64_t i1, int64_t m) {
-  double s = 0;
-#pragma omp simd reduction(+ : s)
-  for (int64_t i = i0; i < i1; ++i) {
-    double d = a[i + 2 * m] - 2 * a[i + m] + a[i];
-    s += d * d;
+// Four independent vector accumulators over the four quarters of [i0, i1): one accumulator
+// would make every FMA wait for the previous one (4-cycle latency), capping the kernel at a
+// quarter of the machine's FMA throughput.
+#define MOCAPNOISE_SUMSQ(NAME, TERM)                                                     \
+  MOCAPNOISE_CLONES double NAME(const double* a, int64_t i0, int64_t i1, int64_t m) {    \
+    const int64_t q = (i1 - i0) / 4;                                                     \
+    double s0 = 0, s1 = 0, s2 = 0, s3 = 0;                                               \
+    _Pragma("omp simd reduction(+ : s0, s1, s2, s3)") for (int64_t t = 0; t < q; ++t) {  \
+      const int64_t i = i0 + t;                                                          \
+      double d0 = TERM(i), d1 = TERM(i + q), d2 = TERM(i + 2 * q), d3 = TERM(i + 3 * q); \
+      s0 += d0 * d0;                                                                     \
+      s1 += d1 * d1;                                                                     \
+      s2 += d2 * d2;                                                                     \
+      s3 += d3 * d3;                                                                     \
+    }                                                                                    \
+    for (int64_t i = i0 + 4 * q; i < i1; ++i) {                                          \
+      double d = TERM(i);                                                                \
+      s0 += d * d;                                                                       \
+    }                                                                                    \
+    return (s0 + s1) + (s2 + s3);                                                        \
   }
-  return s;
-}
 
-MOCAPNOISE_CLONES double SumSq3(const double* a, int64_t i0, int64_t i1, int64_t m) {
-  double s = 0;
-#pragma omp simd reduction(+ : s)
-  for (int64_t i = i0; i < i1; ++i) {
-    double d = a[i + 3 * m] - 3 * a[i + 2 * m] + 3 * a[i + m] - a[i];
-    s += d * d;
-  }
-  return s;
-}
+#define MOCAPNOISE_TERM2(i) (a[(i) + 2 * m] - 2 * a[(i) + m] + a[(i)])
+#define MOCAPNOISE_TERM3(i) (a[(i) + 3 * m] - 3 * a[(i) + 2 * m] + 3 * a[(i) + m] - a[(i)])
+MOCAPNOISE_SUMSQ(SumSq2, MOCAPNOISE_TERM2)
+MOCAPNOISE_SUMSQ(SumSq3, MOCAPNOISE_TERM3)
+#undef MOCAPNOISE_TERM2
+#undef MOCAPNOISE_TERM3
+#undef MOCAPNOISE_SUMSQ
 
 MOCAPNOISE_CLONES double SumSqMasked(const double* a, const uint32_t* g, int order, int64_t i0,
                                      int64_t i1, int64_t m, int64_t* count) {
