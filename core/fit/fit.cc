@@ -9,8 +9,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
 #include <limits>
 #include <stdexcept>
 #include <unsupported/Eigen/NonLinearOptimization>
@@ -456,13 +454,6 @@ StructureFit VarproFit(Problem& P, const Structure& st, const Theta& seeds, cons
   }
   std::sort(best.begin(), best.end(),
             [](const auto& a, const auto& b) { return a.first < b.first; });
-  if (std::getenv("MOCAPNOISE_FIT_DEBUG")) {
-    for (size_t i = 0; i < std::min<size_t>(5, best.size()); ++i) {
-      std::fprintf(stderr, "grid %zu obj %g tc", i, best[i].first);
-      for (double t : best[i].second.tc_s) std::fprintf(stderr, " %g", t);
-      std::fprintf(stderr, "\n");
-    }
-  }
   // Polish several distinct grid optima: on a coarse grid the short-tau points (EDF ~1e6)
   // rank combinations by how well T_c1 happens to sit, so the basin of the right long-tau
   // term can rank low. Candidates closer than two grid steps in every T_c to one already
