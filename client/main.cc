@@ -324,6 +324,11 @@ int RunAnalyze(const CommonInput& in, const std::string& channels, const std::st
   if (!spec.IsValid(&error)) throw UsageError(error);
   if (json_out && csv_out) throw UsageError("give --json or --csv, not both");
   if (fa.fit != "none") {
+    if (spec.data_type == DataType::kPhase) {
+      throw UsageError(
+          "--fit models frequency-type data (marker positions, METHOD §2); "
+          "it cannot be used with --data-type phase");
+    }
     FitOptions fo;
     if (fa.fit == "auto" || fa.fit == "varpro") {
       fo.method = FitMethod::kVarpro;

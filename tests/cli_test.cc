@@ -327,6 +327,8 @@ TEST(CliFit, BadRequestsExitTwo) {
   ExpectRejected(std::string("analyze ") + kFixture + " --fit auto --gm 5", "--gm must be 0..4");
   ExpectRejected(std::string("analyze ") + kFixture + " --fit bogus", "--fit must be");
   ExpectRejected(std::string("analyze ") + kFixture + " --gm 2", "need --fit");
+  ExpectRejected(std::string("analyze ") + kFixture + " --fit auto --data-type phase",
+                 "frequency-type");
   ExpectRejected(std::string("analyze ") + kFixture + " --channels M1.x --fit auto --sin 2 --gm 0",
                  "sinusoid frequency seed");
   std::string shortseries;

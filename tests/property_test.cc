@@ -197,7 +197,9 @@ TEST(Hampel, MatchesNaiveMatlabSemantics) {
     opt.nsigma = trial % 2 ? 3 : 5;
     opt.sigma_floor = trial % 3 ? 0.0029 : 0.0;
     int64_t ra = HampelFilter(a, 1.0, opt);
-    int64_t rb = NaiveHampel(b, int64_t(opt.window_s), opt.nsigma, opt.sigma_floor);
+    // Half-window k = max(3, window_s * rate), the documented rule (rate 1 Hz here).
+    int64_t rb =
+        NaiveHampel(b, std::max<int64_t>(3, int64_t(opt.window_s)), opt.nsigma, opt.sigma_floor);
     EXPECT_EQ(ra, rb) << "trial " << trial;
     for (size_t i = 0; i < n; ++i) {
       if (std::isnan(b[i])) {

@@ -62,7 +62,9 @@ int64_t HampelFilter(std::vector<double>& x, double rate_hz, const HampelOptions
   std::string error;
   if (!opt.IsValid(&error)) throw std::invalid_argument(error);
   const int64_t n = int64_t(x.size());
-  const int64_t k = std::max<int64_t>(1, std::llround(opt.window_s * rate_hz));
+  // At least MATLAB's default half-window of 3 samples: a 1 s window on 1 Hz data (Stable32
+  // series) would otherwise judge each sample by its two neighbours.
+  const int64_t k = std::max<int64_t>(3, std::llround(opt.window_s * rate_hz));
   std::vector<double> win;
   win.reserve(size_t(2 * k + 1));
   auto add = [&](double v) {

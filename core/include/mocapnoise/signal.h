@@ -16,7 +16,7 @@ namespace mocapnoise {
 // window statistics and stay gaps.
 struct HampelOptions {
   bool enabled = true;
-  // Half-window in seconds (k = round(window_s * rate) samples each side). The paper: 1 s.
+  // Half-window in seconds (k = max(3, round(window_s * rate)) samples each side). The paper: 1 s.
   double window_s = 1.0;
   // Threshold in robust sigmas. The paper used 3, which replaces 0.34 % of Gaussian samples
   // and biases white-noise AVAR by -3.4 % (METHOD §6). The default 5 catches gross events
