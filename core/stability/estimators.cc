@@ -7,6 +7,10 @@
 #include <stdexcept>
 #include <thread>
 
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
+
 #include "mocapnoise/stability.h"
 #include "stability/fused.h"
 #include "util/large_buffer.h"
@@ -58,6 +62,77 @@ PhaseData::PhaseData(std::vector<double>&& values, DataType type, double tau0_s)
   auto holder = std::make_shared<std::vector<double>>(std::move(values));
   x_ = std::shared_ptr<double[]>(holder, holder->data());
   Transform(n);
+}
+
+// Frequency input, one pass: slot i holds y_i until read, then tau0 * sum_{j<i} (y_j - ref)
+// (a gap contributes nothing). Returns the sum over [begin, end) and counts the gaps.
+double ScanScalar(double* buf, size_t begin, size_t end, double start, double ref, double tau0,
+                  std::vector<size_t>* gaps) {
+  double acc = start;
+  for (size_t i = begin; i < end; ++i) {
+    const double y = buf[i];
+    buf[i] = acc * tau0;
+    if (std::isnan(y)) {
+      gaps->push_back(i);
+    } else {
+      acc += y - ref;
+    }
+  }
+  return acc - start;
+}
+
+double SumScalar(const double* buf, size_t begin, size_t end, double ref) {
+  double s0 = 0, s1 = 0, s2 = 0, s3 = 0;
+  size_t i = begin;
+  for (; i + 4 <= end; i += 4) {
+    s0 += std::isnan(buf[i]) ? 0.0 : buf[i] - ref;
+    s1 += std::isnan(buf[i + 1]) ? 0.0 : buf[i + 1] - ref;
+    s2 += std::isnan(buf[i + 2]) ? 0.0 : buf[i + 2] - ref;
+    s3 += std::isnan(buf[i + 3]) ? 0.0 : buf[i + 3] - ref;
+  }
+  for (; i < end; ++i) s0 += std::isnan(buf[i]) ? 0.0 : buf[i] - ref;
+  return (s0 + s1) + (s2 + s3);
+}
+
+#if defined(__x86_64__)
+// The same scan with an in-register prefix sum of four values at a time: the running total
+// then advances by one add per four samples instead of one per sample.
+__attribute__((target("avx2"))) double ScanAvx2(double* buf, size_t begin, size_t end, double start,
+                                                double ref, double tau0,
+                                                std::vector<size_t>* gaps) {
+  const __m256d zero = _mm256_setzero_pd(), vref = _mm256_set1_pd(ref), vt = _mm256_set1_pd(tau0);
+  __m256d carry = _mm256_set1_pd(start);
+  size_t i = begin;
+  for (; i + 4 <= end; i += 4) {
+    const __m256d v = _mm256_loadu_pd(buf + i);
+    const __m256d nan = _mm256_cmp_pd(v, v, _CMP_UNORD_Q);
+    if (const int mask = _mm256_movemask_pd(nan)) {
+      for (int b = 0; b < 4; ++b) {
+        if (mask & (1 << b)) gaps->push_back(i + size_t(b));
+      }
+    }
+    const __m256d d = _mm256_blendv_pd(_mm256_sub_pd(v, vref), zero, nan);
+    const __m256d p1 = _mm256_add_pd(d, _mm256_blend_pd(_mm256_permute4x64_pd(d, 0x90), zero, 0x1));
+    const __m256d incl = _mm256_add_pd(p1, _mm256_permute2f128_pd(p1, p1, 0x08));
+    _mm256_storeu_pd(buf + i, _mm256_mul_pd(_mm256_add_pd(carry, _mm256_sub_pd(incl, d)), vt));
+    carry = _mm256_add_pd(carry, _mm256_permute4x64_pd(incl, 0xFF));
+  }
+  const double acc = _mm256_cvtsd_f64(carry);
+  return ScanScalar(buf, i, end, acc, ref, tau0, gaps) + (acc - start);
+}
+
+bool HaveAvx2Scan() {
+  static const bool have = __builtin_cpu_supports("avx2");
+  return have;
+}
+#endif
+
+double Scan(double* buf, size_t begin, size_t end, double start, double ref, double tau0,
+            std::vector<size_t>* gaps) {
+#if defined(__x86_64__)
+  if (HaveAvx2Scan()) return ScanAvx2(buf, begin, end, start, ref, tau0, gaps);
+#endif
+  return ScanScalar(buf, begin, end, start, ref, tau0, gaps);
 }
 
 // Turns the n values in x_ into phase points in place. The running sum is in double: a
@@ -130,6 +205,10 @@ void PhaseData::Transform(size_t n) {
     throw std::invalid_argument("PhaseData: tau0_s must be positive and finite");
   }
   double* buf = x_.get();
+  if (type_ == DataType::kFrequency) {
+    TransformFrequency(n);
+    return;
+  }
   const size_t seg = (n + kChains - 1) / kChains;
   double chain[kChains] = {};
   int64_t valid[kChains] = {};
@@ -183,6 +262,50 @@ void PhaseData::Transform(size_t n) {
     }
     x_size_ = int64_t(n);
     span_shift_ = 1;
+  }
+}
+
+// Frequency input: X_k = tau0 * sum_{i<k} (y_i - ref), ref = the first valid sample (any
+// constant gives the same differences; one near the data keeps X small). One pass: both halves
+// are scanned at once, the second starting from the first half's sum, which both threads
+// compute first (a read-only pass over a quarter each).
+void PhaseData::TransformFrequency(size_t n) {
+  double* buf = x_.get();
+  double ref = 0;
+  for (size_t i = 0; i < n; ++i) {
+    if (!std::isnan(buf[i])) {
+      ref = buf[i];
+      break;
+    }
+  }
+  const double tau0 = tau0_s_;
+  std::vector<size_t> gaps;
+  if (n < (size_t{1} << 20)) {
+    total_ = Scan(buf, 0, n, 0.0, ref, tau0, &gaps);
+  } else {
+    const size_t h = n / 2, q = h / 2;
+    double s_hi = 0;
+    std::thread t([&] { s_hi = SumScalar(buf, q, h, ref); });
+    const double s_lo = SumScalar(buf, 0, q, ref);
+    t.join();
+    const double first_half = s_lo + s_hi;
+    std::vector<size_t> gaps_hi;
+    double second_half = 0;
+    std::thread t2([&] { second_half = Scan(buf, h, n, first_half, ref, tau0, &gaps_hi); });
+    Scan(buf, 0, h, 0.0, ref, tau0, &gaps);
+    t2.join();
+    gaps.insert(gaps.end(), gaps_hi.begin(), gaps_hi.end());
+    total_ = first_half + second_half;
+  }
+  valid_samples_ = int64_t(n) - int64_t(gaps.size());
+  has_gaps_ = !gaps.empty();
+  buf[n] = total_ * tau0;
+  x_size_ = int64_t(n + 1);
+  span_shift_ = 0;
+  if (has_gaps_) {
+    bad_prefix_.assign(n + 1, 0);
+    for (size_t g : gaps) bad_prefix_[g + 1] = 1;
+    for (size_t i = 0; i < n; ++i) bad_prefix_[i + 1] += bad_prefix_[i];
   }
 }
 

@@ -76,6 +76,7 @@ class PhaseData {
 
  private:
   void Transform(size_t n);
+  void TransformFrequency(size_t n);
 
   DataType type_;
   double tau0_s_;
