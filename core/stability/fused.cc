@@ -19,6 +19,11 @@ namespace {
 #define MOCAPNOISE_FUSED_BLOCK 4096
 #endif
 constexpr int64_t kBlock = MOCAPNOISE_FUSED_BLOCK;
+// The difference sums stream three regions per tau; with 64 Ki-element blocks the regions of
+// neighbouring octaves overlap enough to be served from L2/L3 (measured 9.2 vs 11.2 ms for the
+// 20 octave taus of 3.9 M points on 2 threads). MDEV keeps the smaller block: its scan buffer
+// must stay in L1/L2.
+constexpr int64_t kDifferenceBlock = 65536;
 
 #if defined(__x86_64__) && !defined(__SANITIZE_ADDRESS__) && !defined(MOCAPNOISE_NO_CLONES)
 #define MOCAPNOISE_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
@@ -253,8 +258,8 @@ void FusedDifferenceSums(const double* a, int order, std::span<const FusedTau> t
   Parallel(threads, begin, end, [&](int t, int64_t b, int64_t e) {
     std::vector<double>& s = part_sums[size_t(t)];
     std::vector<int64_t>& c = part_terms[size_t(t)];
-    for (int64_t b0 = b; b0 < e; b0 += kBlock) {
-      const int64_t b1 = std::min(e, b0 + kBlock);
+    for (int64_t b0 = b; b0 < e; b0 += kDifferenceBlock) {
+      const int64_t b1 = std::min(e, b0 + kDifferenceBlock);
       for (size_t k = 0; k < K; ++k) {
         const int64_t i0 = std::max(b0, taus[k].lo), i1 = std::min(b1, taus[k].hi);
         if (i0 >= i1) continue;
