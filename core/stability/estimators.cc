@@ -64,6 +64,8 @@ PhaseData::PhaseData(std::vector<double>&& values, DataType type, double tau0_s)
   Transform(n);
 }
 
+namespace {
+
 // Frequency input, one pass: slot i holds y_i until read, then tau0 * sum_{j<i} (y_j - ref)
 // (a gap contributes nothing). Returns the sum over [begin, end) and counts the gaps.
 double ScanScalar(double* buf, size_t begin, size_t end, double start, double ref, double tau0,
@@ -135,13 +137,6 @@ double Scan(double* buf, size_t begin, size_t end, double start, double ref, dou
   return ScanScalar(buf, begin, end, start, ref, tau0, gaps);
 }
 
-// Turns the n values in x_ into phase points in place. The running sum is in double: a
-// difference X_{i+m} - X_i carries only the rounding errors made inside its own window, so
-// its relative error is ~eps |X| / |X_{i+m} - X_i| (METHOD §2: about 3.3 digits lost on 9 h),
-// the same as rounding an extended-precision sum back to double would give. The sums run in
-// 8 interleaved chains (split over two threads for long inputs) so the additions overlap.
-namespace {
-
 constexpr size_t kChains = 8;
 constexpr size_t kChainsPerCall = 4;  // a compile-time count keeps the chains in registers
 
@@ -165,22 +160,6 @@ void ChainSums(const double* buf, size_t n, size_t seg, size_t first, double* su
   }
 }
 
-// In place: slot i holds y_i until read, then tau0 * (centred sum before i).
-void ChainScan(double* buf, size_t n, size_t seg, size_t first, const double* start, double mean,
-               double tau0) {
-  double acc[kChainsPerCall];
-  for (size_t k = 0; k < kChainsPerCall; ++k) acc[k] = start[first + k];
-  for (size_t t = 0; t < seg; ++t) {
-    for (size_t k = 0; k < kChainsPerCall; ++k) {
-      const size_t i = (first + k) * seg + t;
-      if (i >= n) continue;
-      const double y = buf[i];
-      buf[i] = acc[k] * tau0;
-      acc[k] += std::isnan(y) ? 0.0 : y - mean;
-    }
-  }
-}
-
 template <typename Body>
 void TwoWay(size_t n, Body body) {
   if (n < (size_t{1} << 20)) {
@@ -195,20 +174,18 @@ void TwoWay(size_t n, Body body) {
 
 }  // namespace
 
-// Turns the n values in x_ into phase points in place. The running sum is in double: a
-// difference X_{i+m} - X_i carries only the rounding errors made inside its own window, so
-// its relative error is ~eps |X| / |X_{i+m} - X_i| (METHOD §2: about 3.3 digits lost on 9 h),
-// the same as rounding an extended-precision sum back to double would give. The sums run in
-// 8 interleaved chains (two threads for long inputs) so the additions overlap.
+// Turns the n values in x_ into phase points in place (frequency input: TransformFrequency).
 void PhaseData::Transform(size_t n) {
   if (!(tau0_s_ > 0) || !std::isfinite(tau0_s_)) {
     throw std::invalid_argument("PhaseData: tau0_s must be positive and finite");
   }
-  double* buf = x_.get();
   if (type_ == DataType::kFrequency) {
     TransformFrequency(n);
     return;
   }
+  // Phase input: subtract the mean, summed in 8 interleaved chains (two threads for long
+  // inputs) so the additions overlap.
+  double* buf = x_.get();
   const size_t seg = (n + kChains - 1) / kChains;
   double chain[kChains] = {};
   int64_t valid[kChains] = {};
@@ -220,49 +197,25 @@ void PhaseData::Transform(size_t n) {
   }
   has_gaps_ = valid_samples_ != int64_t(n);
   const double mean = valid_samples_ ? double(sum / valid_samples_) : 0.0;
-  // Chain offsets: the centred sum of the segments before each chain.
-  double start[kChains];
-  {
-    long double running = 0;
-    for (size_t c = 0; c < kChains; ++c) {
-      start[c] = double(running);
-      running += (long double)chain[c] - (long double)mean * valid[c];
-    }
-    total_ = double(running);
+  // Phase points; a NaN is replaced by the previous valid point so that sliding sums stay
+  // finite (terms touching it are excluded anyway).
+  point_gap_ = has_gaps_;
+  if (has_gaps_) {
+    bad_point_.assign(n, 0);
+    bad_prefix_.assign(n + 1, 0);
   }
-  if (type_ == DataType::kFrequency) {
-    // X_k = tau0 * sum_{i<k} (y_i - mean); a gap sample contributes nothing, and the interval
-    // it occupies is marked so no term spans it.
+  double last = 0;
+  for (size_t i = 0; i < n; ++i) {
+    const bool gap = std::isnan(buf[i]);
+    if (!gap) last = buf[i] - mean;
+    buf[i] = last;
     if (has_gaps_) {
-      bad_prefix_.assign(n + 1, 0);
-      for (size_t i = 0; i < n; ++i) bad_prefix_[i + 1] = bad_prefix_[i] + std::isnan(buf[i]);
+      bad_point_[i] = gap;
+      bad_prefix_[i + 1] = bad_prefix_[i] + (gap ? 1 : 0);
     }
-    const double tau0 = tau0_s_;
-    TwoWay(n, [&](size_t first) { ChainScan(buf, n, seg, first, start, mean, tau0); });
-    buf[n] = total_ * tau0_s_;
-    x_size_ = int64_t(n + 1);
-    span_shift_ = 0;
-  } else {
-    // Phase points; a NaN is replaced by the previous valid point so that sliding sums stay
-    // finite (terms touching it are excluded anyway).
-    point_gap_ = has_gaps_;
-    if (has_gaps_) {
-      bad_point_.assign(n, 0);
-      bad_prefix_.assign(n + 1, 0);
-    }
-    double last = 0;
-    for (size_t i = 0; i < n; ++i) {
-      const bool gap = std::isnan(buf[i]);
-      if (!gap) last = buf[i] - mean;
-      buf[i] = last;
-      if (has_gaps_) {
-        bad_point_[i] = gap;
-        bad_prefix_[i + 1] = bad_prefix_[i] + (gap ? 1 : 0);
-      }
-    }
-    x_size_ = int64_t(n);
-    span_shift_ = 1;
   }
+  x_size_ = int64_t(n);
+  span_shift_ = 1;
 }
 
 // Frequency input: X_k = tau0 * sum_{i<k} (y_i - ref), ref = the first valid sample (any
@@ -280,8 +233,9 @@ void PhaseData::TransformFrequency(size_t n) {
   }
   const double tau0 = tau0_s_;
   std::vector<size_t> gaps;
+  double total = 0;  // sum of all (y - ref)
   if (n < (size_t{1} << 20)) {
-    total_ = Scan(buf, 0, n, 0.0, ref, tau0, &gaps);
+    total = Scan(buf, 0, n, 0.0, ref, tau0, &gaps);
   } else {
     const size_t h = n / 2, q = h / 2;
     double s_hi = 0;
@@ -295,11 +249,11 @@ void PhaseData::TransformFrequency(size_t n) {
     Scan(buf, 0, h, 0.0, ref, tau0, &gaps);
     t2.join();
     gaps.insert(gaps.end(), gaps_hi.begin(), gaps_hi.end());
-    total_ = first_half + second_half;
+    total = first_half + second_half;
   }
   valid_samples_ = int64_t(n) - int64_t(gaps.size());
   has_gaps_ = !gaps.empty();
-  buf[n] = total_ * tau0;
+  buf[n] = total * tau0;
   x_size_ = int64_t(n + 1);
   span_shift_ = 0;
   if (has_gaps_) {

@@ -3,8 +3,9 @@
 //
 // Conventions (METHOD.md §2): frequency-type input y (the paper's convention: marker position
 // is the averaged quantity, deviations in the input unit) or phase-type input x. Internally
-// frequency data become phase X_k = tau0 * sum_{i<k} (y_i - mean y), Nx = N + 1 points, as
-// Stable32 does. Every estimator is O(N) per tau and gap-aware: a term that touches a gap is
+// frequency data become phase X_k = tau0 * sum_{i<k} (y_i - y_ref), Nx = N + 1 points, as
+// Stable32 does (y_ref = the first valid sample; any constant gives the same differences).
+// Every estimator is O(N) per tau and gap-aware: a term that touches a gap is
 // dropped and `terms` counts what was used.
 //
 // Invariants (tested): scaling the data by k scales every deviation by k; adding a constant
@@ -84,7 +85,6 @@ class PhaseData {
   // core/util/large_buffer.h).
   std::shared_ptr<double[]> x_;
   int64_t x_size_ = 0;
-  double total_ = 0;  // centred sum of all values (frequency input)
   bool has_gaps_ = false;
   bool point_gap_ = false;          // phase input: gaps are points
   std::vector<uint8_t> bad_point_;  // phase input
