@@ -23,9 +23,11 @@ using nlohmann::json;
 
 constexpr int kExitOk = 0, kExitFailure = 1, kExitUsage = 2;
 
-class UsageError : public std::runtime_error {
+// Usage mistakes; like std::invalid_argument from the core (a request it cannot take), they
+// exit with status 2.
+class UsageError : public std::invalid_argument {
  public:
-  using std::runtime_error::runtime_error;
+  using std::invalid_argument::invalid_argument;
 };
 
 // Splits on commas that are not inside parentheses, so dist(A,B) stays whole.
@@ -350,10 +352,6 @@ int RunAnalyze(const CommonInput& in, const std::string& channels, const std::st
     }
     fo.gm = fa.gm;
     fo.sin = fa.sin;
-    if ((fo.gm || fo.sin) && !(fo.gm && fo.sin)) {
-      if (!fo.gm) fo.gm = 0;
-      if (!fo.sin) fo.sin = 0;
-    }
     fo.bootstrap = fa.bootstrap;
     fo.seed = fa.seed;
     if (!fo.IsValid(&error)) throw UsageError(error);
@@ -689,10 +687,7 @@ int main(int argc, char** argv) {
   } catch (const InputError& e) {
     std::cerr << "mocapnoise: " << e.what() << "\n";
     return 2;
-  } catch (const UsageError& e) {
-    std::cerr << "mocapnoise: " << e.what() << "\n";
-    return 2;
-  } catch (const std::invalid_argument& e) {  // requests the fit or model cannot take
+  } catch (const std::invalid_argument& e) {  // UsageError, or a request the core cannot take
     std::cerr << "mocapnoise: " << e.what() << "\n";
     return 2;
   } catch (const std::exception& e) {

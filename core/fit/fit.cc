@@ -146,21 +146,6 @@ class Problem {
     }
   }
 
-  std::vector<std::vector<double>> Columns(const Theta& th) const {
-    std::vector<std::vector<double>> cols = fixed_;
-    for (double tc : th.tc_s) {
-      std::vector<double> col(static_cast<size_t>(n_));
-      for (int i = 0; i < n_; ++i) col[size_t(i)] = GaussMarkovAvar(d_.tau_s[size_t(i)], tc, grid_);
-      cols.push_back(std::move(col));
-    }
-    for (double f : th.f0_hz) {
-      std::vector<double> col(static_cast<size_t>(n_));
-      for (int i = 0; i < n_; ++i) col[size_t(i)] = SinusoidAvar(d_.tau_s[size_t(i)], f, grid_);
-      cols.push_back(std::move(col));
-    }
-    return cols;
-  }
-
   double Deviance(const std::vector<double>& model) const {
     const std::vector<double>& s = this->s();
     double dev = 0;
@@ -200,7 +185,7 @@ class Problem {
   // moves by less than 1e-6 relative, i.e. at the maximum-likelihood fixed point.
   Evaluation Evaluate(const Theta& th, int max_passes = 4) {
     ++evaluations_;
-    const auto& cols = ColumnsCached(th);
+    const auto& cols = Columns(th);
     const int p = int(cols.size());
     const std::vector<double>& s = this->s();
     std::vector<double> w(static_cast<size_t>(n_));
@@ -250,8 +235,9 @@ class Problem {
     return ev;
   }
 
-  // Columns() into a reused buffer (the fixed power-law columns are copied only once).
-  const std::vector<std::vector<double>>& ColumnsCached(const Theta& th) {
+  // The model's columns for these nonlinear parameters, in a reused buffer (the fixed
+  // power-law columns are copied once per column count); valid until the next call.
+  const std::vector<std::vector<double>>& Columns(const Theta& th) {
     const size_t p = fixed_.size() + th.tc_s.size() + th.f0_hz.size();
     if (cache_.size() != p) {
       cache_ = fixed_;
@@ -273,7 +259,7 @@ class Problem {
 
   // Model values and objective for explicit amplitudes (SA-ACO, LM).
   std::vector<double> ModelFor(const Theta& th, const std::vector<double>& c) {
-    const auto& cols = ColumnsCached(th);
+    const auto& cols = Columns(th);
     std::vector<double> m(static_cast<size_t>(n_), 0.0);
     for (size_t j = 0; j < cols.size(); ++j) {
       for (int i = 0; i < n_; ++i) m[size_t(i)] += c[j] * cols[j][size_t(i)];
@@ -732,8 +718,8 @@ NoiseModel ToModel(const StructureFit& f, bool drift) {
 }
 
 // Largest share of the model AVAR that column j carries over the taus.
-double MaxShare(const Problem& P, const StructureFit& f, size_t j) {
-  const auto cols = P.Columns(f.theta);
+double MaxShare(Problem& P, const StructureFit& f, size_t j) {
+  const auto& cols = P.Columns(f.theta);
   double share = 0;
   for (int i = 0; i < P.n(); ++i) {
     const double m = f.eval.model[size_t(i)];
@@ -750,7 +736,7 @@ int CountParameters(const StructureFit& f) {
 
 // METHOD §4.5: every GM / sinusoid term carries >= min_share somewhere and its T_c is not
 // pinned at a bound.
-bool Sane(const Problem& P, const StructureFit& f, double min_share, double min_share_line) {
+bool Sane(Problem& P, const StructureFit& f, double min_share, double min_share_line) {
   if (!f.eval.model.size() || !std::isfinite(f.eval.objective)) return false;
   const size_t first = size_t(P.fixed_columns());
   for (int k = 0; k < f.structure.gm + f.structure.sin; ++k) {
@@ -861,10 +847,17 @@ FitResult FitNoiseModel(const FitData& data, const FitOptions& options, Progress
       for (int K = 0; K <= opts.max_gm; ++K) structures.push_back({K, J});
     }
   }
-  for (const Structure& st : structures) {
-    if (kPowerLaws + (options.drift ? 1 : 0) + 2 * st.gm + 2 * st.sin > int(n) + st.gm + st.sin) {
-      if (structures.size() == 1) throw std::invalid_argument("fit: more parameters than taus");
+  // A structure needs at least as many taus as parameters (amplitudes + T_c + f0).
+  auto parameters = [&](const Structure& st) {
+    return kPowerLaws + (options.drift ? 1 : 0) + 2 * st.gm + 2 * st.sin;
+  };
+  if (options.gm || options.sin) {
+    if (parameters(structures[0]) > int(n)) {
+      throw std::invalid_argument("fit: " + std::to_string(parameters(structures[0])) +
+                                  " parameters but only " + std::to_string(n) + " taus");
     }
+  } else {
+    std::erase_if(structures, [&](const Structure& st) { return parameters(st) > int(n); });
   }
   FitResult result;
   result.method = options.method;
