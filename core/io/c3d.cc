@@ -8,7 +8,6 @@
 #include <stdexcept>
 #include <string>
 
-#include "io/text_util.h"
 #include "mocapnoise/error.h"
 #include "mocapnoise/io.h"
 

@@ -29,11 +29,3 @@ uint64_t ColumnOfField(std::string_view line, char delimiter, size_t index);
 std::string Quote(std::string_view s, size_t max_chars = 40);
 
 }  // namespace mocapnoise::io_internal
-
-namespace mocapnoise {
-using io_internal::Trim;
-inline std::string TrimRight(std::string s) {
-  while (!s.empty() && (s.back() == ' ' || s.back() == '\0' || s.back() == '\t')) s.pop_back();
-  return s;
-}
-}  // namespace mocapnoise

@@ -484,7 +484,6 @@ std::vector<DeviationPoint> ComputeCurve(const PhaseData& data, Estimator e,
     // Gap-aware EDF: scale the phase-point count by the fraction of terms used.
     int64_t n_eff = nx;
     if (data.has_gaps()) {
-      VarianceEstimate full_terms = v;  // terms actually used
       int64_t ideal = 0;
       switch (e) {
         case Estimator::kAdev:
@@ -507,9 +506,8 @@ std::vector<DeviationPoint> ComputeCurve(const PhaseData& data, Estimator e,
           ideal = nx - 2;
           break;
       }
-      if (ideal > 0 && full_terms.terms < ideal) {
-        n_eff =
-            std::max<int64_t>(1, int64_t(double(nx) * double(full_terms.terms) / double(ideal)));
+      if (ideal > 0 && v.terms < ideal) {
+        n_eff = std::max<int64_t>(1, int64_t(double(nx) * double(v.terms) / double(ideal)));
       }
     }
     pt.edf = EdfFor(e, pt.alpha, m, n_eff);

@@ -7,7 +7,6 @@
 #include <cstddef>
 #include <cstdlib>
 #include <new>
-#include <span>
 #include <utility>
 
 #if defined(__linux__)
@@ -57,7 +56,6 @@ class LargeBuffer {
   bool empty() const { return size_ == 0; }
   T& operator[](size_t i) { return data_[i]; }
   const T& operator[](size_t i) const { return data_[i]; }
-  std::span<const T> span() const { return {data_, size_}; }
 
  private:
   T* data_ = nullptr;

@@ -25,7 +25,8 @@ class ProgressSink {
   virtual bool Cancelled() const { return false; }
 };
 
-class Cancelled : public std::runtime_error {  // NOLINT: thrown by Analyze
+// Thrown by Analyze when the sink reports cancellation.
+class Cancelled : public std::runtime_error {
  public:
   Cancelled() : std::runtime_error("analysis cancelled") {}
 };
