@@ -373,7 +373,8 @@ std::optional<NoiseId> IdentifyNoise(const PhaseData& data, int64_t m, int dmax)
       if (rho < 0.25 || d >= dmax) {
         NoiseId id;
         id.alpha_real = -2 * (rho + d) + add;
-        id.alpha = int(-std::nearbyint(2 * rho) - 2 * d) + add;
+        // The Allan family cannot tell anything below random-walk FM (its EDF needs alpha > -3).
+        id.alpha = std::clamp(int(-std::nearbyint(2 * rho) - 2 * d) + add, dmax == 2 ? -2 : -4, 2);
         id.by_acf = true;
         return id;
       }
@@ -465,8 +466,7 @@ std::vector<DeviationPoint> ComputeCurve(const PhaseData& data, Estimator e,
     if (options.fixed_alpha) {
       pt.alpha = *options.fixed_alpha;
     } else if (auto id = IdentifyNoise(data, m, dmax)) {
-      // The Allan family cannot distinguish below random-walk FM (its EDF needs alpha > -3).
-      pt.alpha = std::clamp(id->alpha, dmax == 2 ? -2 : -4, 2);
+      pt.alpha = id->alpha;
       pt.alpha_identified = true;
     } else {
       pt.alpha = 0;  // too few points to tell; white FM is the neutral choice

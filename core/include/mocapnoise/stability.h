@@ -155,7 +155,8 @@ double RegularizedGammaP(double a, double x);
 double ChiSquareQuantile(double p, double nu);
 
 // Lag-1 autocorrelation noise identification (Riley & Greenhall 2004), with the B1 ratio for
-// fewer than 30 decimated points. Returns the integer alpha, or nullopt when not identifiable.
+// fewer than 30 decimated points. Returns the integer alpha (clipped to -2..2 for dmax 2,
+// -4..2 for dmax 3), or nullopt when not identifiable.
 struct NoiseId {
   int alpha = 0;
   double alpha_real = 0;
