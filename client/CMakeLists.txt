@@ -1,5 +1,5 @@
-add_executable(mocapnoise main.cc model_json.cc plot.cc)
-target_link_libraries(mocapnoise PRIVATE mocapnoise_core CLI11::CLI11 nlohmann_json::nlohmann_json)
+add_executable(mocapnoise main.cc plot.cc)
+target_link_libraries(mocapnoise PRIVATE mocapnoise_report CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_options(mocapnoise PRIVATE -Wall -Wextra)
 mocapnoise_apply_sanitizers(mocapnoise)
 install(TARGETS mocapnoise RUNTIME DESTINATION bin)

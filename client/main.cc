@@ -12,8 +12,10 @@
 #include "mocapnoise/analysis.h"
 #include "mocapnoise/error.h"
 #include "mocapnoise/io.h"
+#include "mocapnoise/report/model_json.h"
+#include "mocapnoise/report/result_json.h"
+#include "mocapnoise/report/spec_args.h"
 #include "mocapnoise/simulate.h"
-#include "model_json.h"
 #include "plot.h"
 
 namespace mocapnoise {
@@ -30,25 +32,6 @@ class UsageError : public std::invalid_argument {
   using std::invalid_argument::invalid_argument;
 };
 
-// Splits on commas that are not inside parentheses, so dist(A,B) stays whole.
-std::vector<std::string> SplitList(const std::string& s) {
-  std::vector<std::string> out;
-  std::string cur;
-  int depth = 0;
-  for (char c : s) {
-    if (c == '(') ++depth;
-    if (c == ')') --depth;
-    if (c == ',' && depth == 0) {
-      if (!cur.empty()) out.push_back(cur);
-      cur.clear();
-    } else {
-      cur.push_back(c);
-    }
-  }
-  if (!cur.empty()) out.push_back(cur);
-  return out;
-}
-
 json Finite(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 
 std::string Num(double v, int precision = 5) {
@@ -56,77 +39,6 @@ std::string Num(double v, int precision = 5) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.*e", precision - 1, v);
   return buf;
-}
-
-json ToJson(const AnalysisResult& r) {
-  const double tau0 = r.rate_hz > 0 ? 1.0 / r.rate_hz : 1.0;
-  json j;
-  j["schema"] = "mocapnoise.analysis/1";
-  j["input"] = {{"path", r.path},       {"format", r.format},   {"frames", r.frames},
-                {"rate_hz", r.rate_hz}, {"markers", r.markers}, {"unit", r.unit}};
-  j["warnings"] = r.warnings;
-  json channels = json::array();
-  for (const ChannelResult& c : r.channels) {
-    json ch = {{"name", c.name},
-               {"unit", c.unit},
-               {"samples", c.samples},
-               {"valid", c.valid},
-               {"hampel_replaced", c.hampel_replaced},
-               {"data_type", std::string(DataTypeName(c.data_type))}};
-    json curves = json::object();
-    for (const auto& [e, points] : c.curves) {
-      json arr = json::array();
-      for (const DeviationPoint& p : points) {
-        arr.push_back({{"m", p.m},
-                       {"tau_s", p.tau_s},
-                       {"dev", p.dev},
-                       {"terms", p.terms},
-                       {"edf", Finite(p.edf)},
-                       {"alpha", p.alpha},
-                       {"alpha_identified", p.alpha_identified},
-                       {"lo", Finite(p.lo)},
-                       {"hi", Finite(p.hi)},
-                       {"bias_corrected", p.bias_corrected}});
-      }
-      curves[std::string(EstimatorName(e))] = arr;
-    }
-    ch["curves"] = curves;
-    if (c.psd) {
-      json peaks = json::array();
-      for (const SpectralPeak& p : c.psd->peaks) {
-        peaks.push_back(
-            {{"f_hz", p.f_hz}, {"amplitude", p.amplitude}, {"significance", p.significance}});
-      }
-      ch["psd"] = {{"df_hz", c.psd->df_hz}, {"segments", c.psd->segments}, {"peaks", peaks}};
-    } else {
-      ch["psd"] = nullptr;
-    }
-    ch["fit"] = c.fit ? cli::FitToJson(c, *c.fit, tau0) : json(nullptr);
-    channels.push_back(ch);
-  }
-  j["channels"] = channels;
-  if (r.pair) {
-    const PairStats& p = *r.pair;
-    j["pair"] = {{"markers", {p.marker_a, p.marker_b}},
-                 {"axis", std::string(1, p.axis)},
-                 {"samples", p.samples},
-                 {"mu1", p.mu1},
-                 {"sigma1", p.sigma1},
-                 {"mu2", p.mu2},
-                 {"sigma2", p.sigma2},
-                 {"cov12", p.cov12},
-                 {"rho12", p.rho12},
-                 {"mu_L", p.mu_L},
-                 {"sigma_L", p.sigma_L},
-                 {"mu_e", p.mu_e},
-                 {"sigma_A1", p.sigma_A1},
-                 {"sigma_A2", p.sigma_A2},
-                 {"sigma_B", p.sigma_B},
-                 {"sigma_C", p.sigma_C}};
-  } else {
-    j["pair"] = nullptr;
-  }
-  return j;
 }
 
 void WriteTable(const AnalysisResult& r, std::ostream& out) {
@@ -282,90 +194,29 @@ int RunAnalyze(const CommonInput& in, const std::string& channels, const std::st
                const std::string& taus, const std::string& data_type, const std::string& hampel,
                double confidence, bool psd, bool json_out, bool csv_out, bool totdev_bias,
                const std::string& output, const FitArgs& fa) {
-  AnalysisSpec spec;
-  if (!channels.empty()) spec.channels = SplitList(channels);
-  spec.estimators.clear();
-  for (const std::string& e : SplitList(estimators)) {
-    auto est = ParseEstimator(e);
-    if (!est)
-      throw UsageError("--estimator: unknown estimator '" + e +
-                       "' (use adev, oadev, mdev, tdev, hdev, ohdev, totdev)");
-    spec.estimators.push_back(*est);
-  }
-  std::string error;
-  auto grid = TauGrid::Parse(taus, &error);
-  if (!grid) throw UsageError("--taus: " + error);
-  spec.taus = *grid;
-  if (data_type == "freq" || data_type == "frequency") {
-    spec.data_type = DataType::kFrequency;
-  } else if (data_type == "phase") {
-    spec.data_type = DataType::kPhase;
-  } else {
-    throw UsageError("--data-type must be freq or phase (got '" + data_type + "')");
-  }
-  if (hampel == "off") {
-    spec.hampel.enabled = false;
-  } else {
-    auto parts = SplitList(hampel);
-    std::string w = parts.size() == 2 ? parts[0] : "";
-    if (!w.empty() && w.back() == 's') w.pop_back();
-    char* end = nullptr;
-    double window = parts.size() == 2 ? std::strtod(w.c_str(), &end) : 0;
-    bool ok = parts.size() == 2 && end && *end == '\0';
-    double nsig = ok ? std::strtod(parts[1].c_str(), &end) : 0;
-    ok = ok && end && *end == '\0';
-    if (!ok)
-      throw UsageError("--hampel must be off or WINDOW_S,NSIGMA (e.g. 1s,5 or 1,3), got '" +
-                       hampel + "'");
-    spec.hampel.window_s = window;
-    spec.hampel.nsigma = nsig;
-  }
-  spec.curve.confidence = confidence;
-  spec.curve.totdev_bias_correction = totdev_bias;
-  spec.psd = psd;
-  if (!spec.IsValid(&error)) throw UsageError(error);
+  report::SpecArgs args;
+  args.channels = channels;
+  args.estimators = estimators;
+  args.taus = taus;
+  args.data_type = data_type;
+  args.hampel = hampel;
+  args.confidence = confidence;
+  args.psd = psd;
+  args.totdev_bias_correction = totdev_bias;
+  args.fit = fa.fit;
+  args.weights = fa.weights;
+  args.gm = fa.gm;
+  args.sin = fa.sin;
+  args.bootstrap = fa.bootstrap;
+  args.seed = fa.seed;
+  AnalysisSpec spec = report::BuildSpec(args);
   if (json_out && csv_out) throw UsageError("give --json or --csv, not both");
-  if (fa.fit != "none") {
-    if (spec.data_type == DataType::kPhase) {
-      throw UsageError(
-          "--fit models frequency-type data (marker positions, METHOD §2); "
-          "it cannot be used with --data-type phase");
-    }
-    FitOptions fo;
-    if (fa.fit == "auto" || fa.fit == "varpro") {
-      fo.method = FitMethod::kVarpro;
-    } else if (fa.fit == "sa-aco") {
-      fo.method = FitMethod::kSaAco;
-    } else if (fa.fit == "lm") {
-      fo.method = FitMethod::kLm;
-    } else {
-      throw UsageError("--fit must be auto, varpro, sa-aco, lm or none (got '" + fa.fit + "')");
-    }
-    if (fa.weights == "edf") {
-      fo.weights = FitWeights::kEdf;
-    } else if (fa.weights == "paper") {
-      fo.weights = FitWeights::kPaper;
-    } else if (fa.weights == "ols") {
-      fo.weights = FitWeights::kOls;
-    } else {
-      throw UsageError("--weights must be edf, paper or ols (got '" + fa.weights + "')");
-    }
-    fo.gm = fa.gm;
-    fo.sin = fa.sin;
-    fo.bootstrap = fa.bootstrap;
-    fo.seed = fa.seed;
-    if (!fo.IsValid(&error)) throw UsageError(error);
-    spec.fit = fo;
-  } else if (fa.gm || fa.sin) {
-    throw UsageError("--gm/--sin need --fit (auto, varpro, sa-aco or lm)");
-  }
-
   Recording rec = ReadRecording(in.path, in.Options());
   ProgressSink sink;
   AnalysisResult result = Analyze(rec, spec, sink);
   std::ofstream file;
   std::ostream* out = OpenOutput(output, file);
-  json j = ToJson(result);
+  json j = report::AnalysisToJson(result);
   if (!fa.plot.empty()) {
     std::ofstream svg(fa.plot, std::ios::trunc);
     if (!svg) throw std::runtime_error("cannot write " + fa.plot);
@@ -485,7 +336,7 @@ struct SimulateArgs {
 };
 
 std::pair<double, double> ParsePair(const std::string& text, const char* flag) {
-  auto parts = SplitList(text);
+  auto parts = report::SplitList(text);
   char* e1 = nullptr;
   char* e2 = nullptr;
   double a = parts.size() == 2 ? std::strtod(parts[0].c_str(), &e1) : 0;
@@ -504,7 +355,7 @@ int RunSimulate(const SimulateArgs& a) {
     json j;
     try {
       in >> j;
-      m = cli::ModelFromJson(j);
+      m = report::ModelFromJson(j);
     } catch (const std::exception& e) {
       throw UsageError(a.model_file + ": " + e.what());
     }

@@ -1,10 +1,10 @@
-#include "model_json.h"
+#include "mocapnoise/report/model_json.h"
 
 #include <cmath>
 #include <set>
 #include <stdexcept>
 
-namespace mocapnoise::cli {
+namespace mocapnoise::report {
 
 using nlohmann::json;
 
@@ -145,4 +145,4 @@ json FitToJson(const ChannelResult& ch, const FitResult& f, double tau0_s) {
   return j;
 }
 
-}  // namespace mocapnoise::cli
+}  // namespace mocapnoise::report

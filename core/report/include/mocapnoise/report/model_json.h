@@ -9,7 +9,7 @@
 #include "mocapnoise/fit.h"
 #include "mocapnoise/model.h"
 
-namespace mocapnoise::cli {
+namespace mocapnoise::report {
 
 nlohmann::json ModelToJson(const NoiseModel& model);
 
@@ -20,4 +20,4 @@ NoiseModel ModelFromJson(const nlohmann::json& j);
 
 nlohmann::json FitToJson(const ChannelResult& channel, const FitResult& fit, double tau0_s);
 
-}  // namespace mocapnoise::cli
+}  // namespace mocapnoise::report

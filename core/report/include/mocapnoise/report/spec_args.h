@@ -1,0 +1,37 @@
+#pragma once
+// AnalysisSpec from the text options of `mocapnoise analyze` (and the identical fields of the
+// v1 API's AnalysisSpec message), so the CLI and the server build the same spec from the
+// same words and a remote job returns the numbers of a local run.
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "mocapnoise/analysis.h"
+
+namespace mocapnoise::report {
+
+struct SpecArgs {
+  std::string channels;              // comma list; empty = default channels
+  std::string estimators = "oadev";  // comma list
+  std::string taus = "octave";
+  std::string data_type = "freq";  // freq | phase
+  std::string hampel = "1s,5";     // off | WINDOW_S,NSIGMA
+  double confidence = 0.683;
+  bool psd = false;
+  bool totdev_bias_correction = false;
+  std::string fit = "none";  // none | auto | varpro | sa-aco | lm
+  std::string weights = "edf";
+  std::optional<int> gm, sin;
+  int bootstrap = 200;
+  uint64_t seed = 1;
+};
+
+// Throws std::invalid_argument naming the option (as its CLI flag) and the accepted values.
+AnalysisSpec BuildSpec(const SpecArgs& args);
+
+// Splits on commas that are not inside parentheses, so dist(A,B) stays whole.
+std::vector<std::string> SplitList(const std::string& s);
+
+}  // namespace mocapnoise::report

@@ -1,0 +1,86 @@
+#include "mocapnoise/report/result_json.h"
+
+#include <cmath>
+
+#include "mocapnoise/report/model_json.h"
+
+namespace mocapnoise::report {
+
+using nlohmann::json;
+
+namespace {
+json Finite(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+}  // namespace
+
+json AnalysisToJson(const AnalysisResult& r) {
+  const double tau0 = r.rate_hz > 0 ? 1.0 / r.rate_hz : 1.0;
+  json j;
+  j["schema"] = "mocapnoise.analysis/1";
+  j["input"] = {{"path", r.path},       {"format", r.format},   {"frames", r.frames},
+                {"rate_hz", r.rate_hz}, {"markers", r.markers}, {"unit", r.unit}};
+  j["warnings"] = r.warnings;
+  json channels = json::array();
+  for (const ChannelResult& c : r.channels) {
+    json ch = {{"name", c.name},
+               {"unit", c.unit},
+               {"samples", c.samples},
+               {"valid", c.valid},
+               {"hampel_replaced", c.hampel_replaced},
+               {"data_type", std::string(DataTypeName(c.data_type))}};
+    json curves = json::object();
+    for (const auto& [e, points] : c.curves) {
+      json arr = json::array();
+      for (const DeviationPoint& p : points) {
+        arr.push_back({{"m", p.m},
+                       {"tau_s", p.tau_s},
+                       {"dev", p.dev},
+                       {"terms", p.terms},
+                       {"edf", Finite(p.edf)},
+                       {"alpha", p.alpha},
+                       {"alpha_identified", p.alpha_identified},
+                       {"lo", Finite(p.lo)},
+                       {"hi", Finite(p.hi)},
+                       {"bias_corrected", p.bias_corrected}});
+      }
+      curves[std::string(EstimatorName(e))] = arr;
+    }
+    ch["curves"] = curves;
+    if (c.psd) {
+      json peaks = json::array();
+      for (const SpectralPeak& p : c.psd->peaks) {
+        peaks.push_back(
+            {{"f_hz", p.f_hz}, {"amplitude", p.amplitude}, {"significance", p.significance}});
+      }
+      ch["psd"] = {{"df_hz", c.psd->df_hz}, {"segments", c.psd->segments}, {"peaks", peaks}};
+    } else {
+      ch["psd"] = nullptr;
+    }
+    ch["fit"] = c.fit ? FitToJson(c, *c.fit, tau0) : json(nullptr);
+    channels.push_back(ch);
+  }
+  j["channels"] = channels;
+  if (r.pair) {
+    const PairStats& p = *r.pair;
+    j["pair"] = {{"markers", {p.marker_a, p.marker_b}},
+                 {"axis", std::string(1, p.axis)},
+                 {"samples", p.samples},
+                 {"mu1", p.mu1},
+                 {"sigma1", p.sigma1},
+                 {"mu2", p.mu2},
+                 {"sigma2", p.sigma2},
+                 {"cov12", p.cov12},
+                 {"rho12", p.rho12},
+                 {"mu_L", p.mu_L},
+                 {"sigma_L", p.sigma_L},
+                 {"mu_e", p.mu_e},
+                 {"sigma_A1", p.sigma_A1},
+                 {"sigma_A2", p.sigma_A2},
+                 {"sigma_B", p.sigma_B},
+                 {"sigma_C", p.sigma_C}};
+  } else {
+    j["pair"] = nullptr;
+  }
+  return j;
+}
+
+}  // namespace mocapnoise::report

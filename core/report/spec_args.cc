@@ -1,0 +1,110 @@
+#include "mocapnoise/report/spec_args.h"
+
+#include <cstdlib>
+#include <stdexcept>
+
+namespace mocapnoise::report {
+
+// Splits on commas that are not inside parentheses, so dist(A,B) stays whole.
+std::vector<std::string> SplitList(const std::string& s) {
+  std::vector<std::string> out;
+  std::string cur;
+  int depth = 0;
+  for (char c : s) {
+    if (c == '(') ++depth;
+    if (c == ')') --depth;
+    if (c == ',' && depth == 0) {
+      if (!cur.empty()) out.push_back(cur);
+      cur.clear();
+    } else {
+      cur.push_back(c);
+    }
+  }
+  if (!cur.empty()) out.push_back(cur);
+  return out;
+}
+
+AnalysisSpec BuildSpec(const SpecArgs& args) {
+  AnalysisSpec spec;
+  if (!args.channels.empty()) spec.channels = SplitList(args.channels);
+  spec.estimators.clear();
+  for (const std::string& e : SplitList(args.estimators)) {
+    auto est = ParseEstimator(e);
+    if (!est)
+      throw std::invalid_argument("--estimator: unknown estimator '" + e +
+                                  "' (use adev, oadev, mdev, tdev, hdev, ohdev, totdev)");
+    spec.estimators.push_back(*est);
+  }
+  std::string error;
+  auto grid = TauGrid::Parse(args.taus, &error);
+  if (!grid) throw std::invalid_argument("--taus: " + error);
+  spec.taus = *grid;
+  if (args.data_type == "freq" || args.data_type == "frequency") {
+    spec.data_type = DataType::kFrequency;
+  } else if (args.data_type == "phase") {
+    spec.data_type = DataType::kPhase;
+  } else {
+    throw std::invalid_argument("--data-type must be freq or phase (got '" + args.data_type + "')");
+  }
+  if (args.hampel == "off") {
+    spec.hampel.enabled = false;
+  } else {
+    auto parts = SplitList(args.hampel);
+    std::string w = parts.size() == 2 ? parts[0] : "";
+    if (!w.empty() && w.back() == 's') w.pop_back();
+    char* end = nullptr;
+    double window = parts.size() == 2 ? std::strtod(w.c_str(), &end) : 0;
+    bool ok = parts.size() == 2 && end && *end == '\0';
+    double nsig = ok ? std::strtod(parts[1].c_str(), &end) : 0;
+    ok = ok && end && *end == '\0';
+    if (!ok)
+      throw std::invalid_argument(
+          "--hampel must be off or WINDOW_S,NSIGMA (e.g. 1s,5 or 1,3), got '" + args.hampel + "'");
+    spec.hampel.window_s = window;
+    spec.hampel.nsigma = nsig;
+  }
+  spec.curve.confidence = args.confidence;
+  spec.curve.totdev_bias_correction = args.totdev_bias_correction;
+  spec.psd = args.psd;
+  if (!spec.IsValid(&error)) throw std::invalid_argument(error);
+  if (args.fit != "none") {
+    if (spec.data_type == DataType::kPhase) {
+      throw std::invalid_argument(
+          "--fit models frequency-type data (marker positions, METHOD §2); "
+          "it cannot be used with --data-type phase");
+    }
+    FitOptions fo;
+    if (args.fit == "auto" || args.fit == "varpro") {
+      fo.method = FitMethod::kVarpro;
+    } else if (args.fit == "sa-aco") {
+      fo.method = FitMethod::kSaAco;
+    } else if (args.fit == "lm") {
+      fo.method = FitMethod::kLm;
+    } else {
+      throw std::invalid_argument("--fit must be auto, varpro, sa-aco, lm or none (got '" +
+                                  args.fit + "')");
+    }
+    if (args.weights == "edf") {
+      fo.weights = FitWeights::kEdf;
+    } else if (args.weights == "paper") {
+      fo.weights = FitWeights::kPaper;
+    } else if (args.weights == "ols") {
+      fo.weights = FitWeights::kOls;
+    } else {
+      throw std::invalid_argument("--weights must be edf, paper or ols (got '" + args.weights +
+                                  "')");
+    }
+    fo.gm = args.gm;
+    fo.sin = args.sin;
+    fo.bootstrap = args.bootstrap;
+    fo.seed = args.seed;
+    if (!fo.IsValid(&error)) throw std::invalid_argument(error);
+    spec.fit = fo;
+  } else if (args.gm || args.sin) {
+    throw std::invalid_argument("--gm/--sin need --fit (auto, varpro, sa-aco or lm)");
+  }
+
+  return spec;
+}
+
+}  // namespace mocapnoise::report
