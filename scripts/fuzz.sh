@@ -8,7 +8,7 @@ here=$(cd "$(dirname "$0")/.." && pwd)
 launcher=()
 command -v ccache >/dev/null && launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
 CXX=clang++ cmake -S "$here" -B "$here/build-fuzz" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DMOCAPNOISE_BUILD_FUZZERS=ON -DBUILD_TESTING=OFF -DMOCAPNOISE_BUILD_CLIENT=OFF \
+  -DMOCAPNOISE_BUILD_FUZZERS=ON -DBUILD_TESTING=OFF -DMOCAPNOISE_BUILD_CLIENT=OFF -DMOCAPNOISE_BUILD_SERVICE=OFF \
   -DMOCAPNOISE_BUILD_BENCHMARKS=OFF "${launcher[@]}" >/dev/null
 cmake --build "$here/build-fuzz" -j "${JOBS:-2}" >/dev/null
 ref="$here/../shared/refdata"

@@ -1,1 +1,20 @@
-# mocapnoised arrives with the service issue.
+# mocapnoise_server: everything of mocapnoised except main(), so tests can link it.
+add_library(mocapnoise_server STATIC
+  auth.cc
+  config.cc
+  convert.cc
+  jobs.cc
+  service.cc
+  store/sqlite_job_store.cc)
+target_include_directories(mocapnoise_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(mocapnoise_server
+  PUBLIC mocapnoise_proto mocapnoise_report gRPC::grpc++ SQLite::SQLite3 spdlog::spdlog
+  PRIVATE OpenSSL::Crypto Threads::Threads)
+target_compile_options(mocapnoise_server PRIVATE -Wall -Wextra)
+mocapnoise_apply_sanitizers(mocapnoise_server)
+
+add_executable(mocapnoised main.cc)
+target_link_libraries(mocapnoised PRIVATE mocapnoise_server gRPC::grpc++_reflection CLI11::CLI11)
+target_compile_options(mocapnoised PRIVATE -Wall -Wextra)
+mocapnoise_apply_sanitizers(mocapnoised)
+install(TARGETS mocapnoised RUNTIME DESTINATION bin)

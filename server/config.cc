@@ -1,0 +1,149 @@
+#include "config.h"
+
+#include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+
+namespace mocapnoise::server {
+
+const std::vector<ConfigKey>& ConfigKeys() {
+  static const std::vector<ConfigKey> keys = {
+      {"listen", "Address to serve gRPC on (HOST:PORT)"},
+      {"data_dir", "Directory for the job database and spool files (created if missing)"},
+      {"workers", "Analyses run at once (0 = one per core)"},
+      {"tokens", "Token file (JSON with SHA-256 hashes and roles); required off loopback"},
+      {"tls_cert", "PEM certificate chain of the server"},
+      {"tls_key", "PEM private key of the server"},
+      {"tls_client_ca", "PEM CA bundle: require and verify client certificates (mTLS)"},
+      {"max_upload_mb", "Largest upload accepted, MiB"},
+      {"max_stream_frames", "Most frames one StreamSamples call may carry"},
+      {"max_queued", "Queued jobs beyond which new submissions get RESOURCE_EXHAUSTED"},
+      {"max_attempts", "Start-ups a job may be interrupted by before it is failed (poison guard)"},
+      {"drain_s", "Seconds in-flight RPCs get on shutdown before they are cancelled"},
+      {"reflection", "Serve gRPC server reflection (true/false)"},
+  };
+  return keys;
+}
+
+namespace {
+
+template <typename T>
+T ParseNumber(const std::string& key, const std::string& value, const std::string& source) {
+  std::istringstream in(value);
+  T v{};
+  in >> v;
+  if (!in || !in.eof()) {
+    throw std::invalid_argument(key + " (" + source + "): expected a number, got '" + value + "'");
+  }
+  return v;
+}
+
+}  // namespace
+
+ServerConfig ResolveConfig(const std::map<std::string, std::string>& flags,
+                           const std::string& config_file,
+                           const std::map<std::string, std::string>& env) {
+  std::map<std::string, std::pair<std::string, std::string>> values;  // key -> (value, source)
+  std::set<std::string> known;
+  for (const auto& k : ConfigKeys()) known.insert(k.key);
+
+  if (!config_file.empty()) {
+    std::ifstream in(config_file);
+    if (!in) throw std::invalid_argument("cannot read config file " + config_file);
+    nlohmann::json j;
+    try {
+      j = nlohmann::json::parse(in);
+    } catch (const std::exception& e) {
+      throw std::invalid_argument(config_file + ": not valid JSON: " + e.what());
+    }
+    if (!j.is_object()) throw std::invalid_argument(config_file + ": expected a JSON object");
+    for (const auto& [key, v] : j.items()) {
+      if (!known.count(key)) {
+        throw std::invalid_argument(config_file + ": unknown key '" + key +
+                                    "' (mocapnoised --help lists the keys)");
+      }
+      std::string text = v.is_string() ? v.get<std::string>() : v.dump();
+      values[key] = {text, "file " + config_file};
+    }
+  }
+  for (const auto& k : ConfigKeys()) {
+    std::string name = "MOCAPNOISED_";
+    for (char c : k.key) name.push_back(static_cast<char>(std::toupper(c)));
+    if (auto it = env.find(name); it != env.end()) values[k.key] = {it->second, "env " + name};
+  }
+  for (const auto& [key, v] : flags) values[key] = {v, "flag"};
+
+  ServerConfig c;
+  for (const auto& k : ConfigKeys()) c.source[k.key] = "default";
+  for (const auto& [key, vs] : values) {
+    const auto& [v, src] = vs;
+    c.source[key] = src;
+    if (key == "listen") c.listen = v;
+    else if (key == "data_dir") c.data_dir = v;
+    else if (key == "workers") c.workers = ParseNumber<int>(key, v, src);
+    else if (key == "tokens") c.tokens = v;
+    else if (key == "tls_cert") c.tls_cert = v;
+    else if (key == "tls_key") c.tls_key = v;
+    else if (key == "tls_client_ca") c.tls_client_ca = v;
+    else if (key == "max_upload_mb") c.max_upload_mb = ParseNumber<uint64_t>(key, v, src);
+    else if (key == "max_stream_frames") c.max_stream_frames = ParseNumber<uint64_t>(key, v, src);
+    else if (key == "max_queued") c.max_queued = ParseNumber<int64_t>(key, v, src);
+    else if (key == "max_attempts") c.max_attempts = ParseNumber<int>(key, v, src);
+    else if (key == "drain_s") c.drain_s = ParseNumber<double>(key, v, src);
+    else if (key == "reflection") {
+      if (v != "true" && v != "false") {
+        throw std::invalid_argument("reflection (" + src + "): expected true or false, got '" +
+                                    v + "'");
+      }
+      c.reflection = v == "true";
+    }
+  }
+  auto check = [&](bool ok, const std::string& key, const std::string& what) {
+    if (!ok) throw std::invalid_argument(key + " (" + c.source[key] + "): " + what);
+  };
+  check(!c.data_dir.empty(), "data_dir", "required: where jobs and uploads are kept");
+  check(c.workers >= 0 && c.workers <= 256, "workers", "expected 0..256");
+  check(c.max_upload_mb >= 1, "max_upload_mb", "expected at least 1");
+  check(c.max_queued >= 1, "max_queued", "expected at least 1");
+  check(c.max_attempts >= 1 && c.max_attempts <= 100, "max_attempts", "expected 1..100");
+  check(c.drain_s >= 0 && c.drain_s <= 600 && std::isfinite(c.drain_s), "drain_s",
+        "expected 0..600 s");
+  check(c.tls_cert.empty() == c.tls_key.empty(), "tls_cert",
+        "tls_cert and tls_key go together");
+  check(c.tls_client_ca.empty() || !c.tls_cert.empty(), "tls_client_ca",
+        "mTLS needs tls_cert and tls_key too");
+  check(c.listen.rfind(':') != std::string::npos, "listen", "expected HOST:PORT");
+  return c;
+}
+
+std::string FormatConfig(const ServerConfig& c) {
+  std::ostringstream out;
+  auto line = [&](const std::string& key, const std::string& value) {
+    out << key << " = " << value << "  (" << c.source.at(key) << ")\n";
+  };
+  line("listen", c.listen);
+  line("data_dir", c.data_dir);
+  line("workers", std::to_string(c.workers));
+  line("tokens", c.tokens);
+  line("tls_cert", c.tls_cert);
+  line("tls_key", c.tls_key.empty() ? "" : "(set; not shown)");
+  line("tls_client_ca", c.tls_client_ca);
+  line("max_upload_mb", std::to_string(c.max_upload_mb));
+  line("max_stream_frames", std::to_string(c.max_stream_frames));
+  line("max_queued", std::to_string(c.max_queued));
+  line("max_attempts", std::to_string(c.max_attempts));
+  line("drain_s", std::to_string(c.drain_s));
+  line("reflection", c.reflection ? "true" : "false");
+  return out.str();
+}
+
+bool IsLoopback(const std::string& listen) {
+  std::string host = listen.substr(0, listen.rfind(':'));
+  return host == "127.0.0.1" || host == "localhost" || host == "[::1]" ||
+         host.rfind("127.", 0) == 0;
+}
+
+}  // namespace mocapnoise::server

@@ -1,0 +1,49 @@
+#pragma once
+// mocapnoised configuration with one documented precedence, applied explicitly:
+//   defaults < config file (--config, JSON) < environment (MOCAPNOISED_<KEY>) < flags.
+// (CLI11 2.1 alone would put the config file above the environment.)
+
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace mocapnoise::server {
+
+struct ServerConfig {
+  std::string listen = "127.0.0.1:50051";
+  std::string data_dir;
+  int workers = 0;  // 0: one per core
+  std::string tokens;
+  std::string tls_cert, tls_key, tls_client_ca;
+  uint64_t max_upload_mb = 2048;
+  uint64_t max_stream_frames = uint64_t{1} << 27;
+  int64_t max_queued = 1000;
+  int max_attempts = 3;
+  double drain_s = 5;
+  bool reflection = true;
+
+  // Where each value came from ("default", "file", "env", "flag"), by key.
+  std::map<std::string, std::string> source;
+};
+
+// One entry per key: its flag is --KEY with '_' written '-', its variable MOCAPNOISED_KEY.
+struct ConfigKey {
+  std::string key;
+  std::string help;
+};
+const std::vector<ConfigKey>& ConfigKeys();
+
+// Resolves the layers. `flags` holds the values given on the command line (by key). Throws
+// std::invalid_argument naming the key, its source and what was expected (unknown keys in the
+// file, bad numbers, missing data_dir).
+ServerConfig ResolveConfig(const std::map<std::string, std::string>& flags,
+                           const std::string& config_file,
+                           const std::map<std::string, std::string>& env);
+
+std::string FormatConfig(const ServerConfig& c);  // key = value  (source), secrets redacted
+
+bool IsLoopback(const std::string& listen);
+
+}  // namespace mocapnoise::server

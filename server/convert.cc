@@ -1,0 +1,213 @@
+#include "convert.h"
+
+#include <cmath>
+#include <limits>
+#include <nlohmann/json.hpp>
+
+#include "auth.h"
+
+namespace mocapnoise::server {
+
+std::string SerializeMeta(const JobMeta& meta) {
+  pb::Job j;
+  j.set_file_name(meta.file_name);
+  j.set_format(meta.format);
+  *j.mutable_spec() = meta.spec;
+  *j.mutable_capture_time() = meta.capture_time;
+  j.set_frames_received(meta.frames_received);
+  return j.SerializeAsString();
+}
+
+JobMeta ParseMeta(const JobRecord& job) {
+  pb::Job j;
+  j.ParseFromString(job.meta);
+  JobMeta m;
+  m.file_name = j.file_name();
+  m.format = j.format();
+  m.spec = j.spec();
+  m.capture_time = j.capture_time();
+  m.frames_received = j.frames_received();
+  return m;
+}
+
+std::string JobName(int64_t id) { return "jobs/" + std::to_string(id); }
+
+int64_t ParseJobName(const std::string& name) {
+  constexpr std::string_view kPrefix = "jobs/";
+  if (!std::string_view(name).starts_with(kPrefix) || name.size() == kPrefix.size() ||
+      name.size() > kPrefix.size() + 18) {
+    return 0;
+  }
+  int64_t id = 0;
+  for (size_t i = kPrefix.size(); i < name.size(); ++i) {
+    if (name[i] < '0' || name[i] > '9') return 0;
+    id = id * 10 + (name[i] - '0');
+  }
+  return id;
+}
+
+pb::JobState StateToProto(JobState s) {
+  switch (s) {
+    case JobState::kReceiving: return pb::JOB_STATE_RECEIVING;
+    case JobState::kQueued: return pb::JOB_STATE_QUEUED;
+    case JobState::kRunning: return pb::JOB_STATE_RUNNING;
+    case JobState::kSucceeded: return pb::JOB_STATE_SUCCEEDED;
+    case JobState::kFailed: return pb::JOB_STATE_FAILED;
+    case JobState::kCancelled: return pb::JOB_STATE_CANCELLED;
+  }
+  return pb::JOB_STATE_UNSPECIFIED;
+}
+
+namespace {
+void SetTime(google::protobuf::Timestamp* t, int64_t ms) {
+  t->set_seconds(ms / 1000);
+  t->set_nanos(static_cast<int32_t>(ms % 1000) * 1000000);
+}
+}  // namespace
+
+pb::Job JobToProto(const JobRecord& job) {
+  pb::Job j;
+  j.ParseFromString(job.meta);
+  j.set_name(JobName(job.id));
+  j.set_state(StateToProto(job.state));
+  j.set_room(job.room);
+  j.set_request_id(job.request_id);
+  for (const auto& [k, v] : job.labels) (*j.mutable_labels())[k] = v;
+  SetTime(j.mutable_create_time(), job.create_ms);
+  if (job.start_ms) SetTime(j.mutable_start_time(), job.start_ms);
+  if (job.end_ms) SetTime(j.mutable_end_time(), job.end_ms);
+  j.set_progress_fraction(job.progress);
+  j.set_stage(job.stage);
+  j.set_attempt(job.attempt);
+  j.set_size_bytes(job.size_bytes);
+  j.set_cancel_requested(job.cancel_requested);
+  if (job.state == JobState::kFailed) {
+    j.mutable_error()->set_code(job.error_code);
+    j.mutable_error()->set_message(job.error_message);
+  }
+  return j;
+}
+
+report::SpecArgs SpecArgsFromProto(const pb::AnalysisSpec& s) {
+  report::SpecArgs a;
+  a.channels = s.channels();
+  if (!s.estimators().empty()) a.estimators = s.estimators();
+  if (!s.taus().empty()) a.taus = s.taus();
+  if (!s.data_type().empty()) a.data_type = s.data_type();
+  if (!s.hampel().empty()) a.hampel = s.hampel();
+  if (s.has_confidence()) a.confidence = s.confidence();
+  a.psd = s.psd();
+  a.totdev_bias_correction = s.totdev_bias_correction();
+  if (!s.fit().empty()) a.fit = s.fit();
+  if (!s.weights().empty()) a.weights = s.weights();
+  if (s.has_gm()) a.gm = s.gm();
+  if (s.has_sin()) a.sin = s.sin();
+  if (s.has_bootstrap()) a.bootstrap = s.bootstrap();
+  if (s.has_seed()) a.seed = s.seed();
+  return a;
+}
+
+ReadOptions ReadOptionsFromProto(pb::RecordingFormat format, const pb::AnalysisSpec& spec) {
+  ReadOptions o;
+  switch (format) {
+    case pb::RECORDING_FORMAT_AUTO: o.format = Format::kAuto; break;
+    case pb::RECORDING_FORMAT_C3D: o.format = Format::kC3d; break;
+    case pb::RECORDING_FORMAT_CSV: o.format = Format::kCsv; break;
+    case pb::RECORDING_FORMAT_TRC: o.format = Format::kTrc; break;
+    case pb::RECORDING_FORMAT_SERIES: o.format = Format::kSeries; break;
+    case pb::RECORDING_FORMAT_UNSPECIFIED:
+      throw std::invalid_argument(
+          "format is required: RECORDING_FORMAT_AUTO, _C3D, _CSV, _TRC or _SERIES");
+    default:
+      throw std::invalid_argument("unknown format value " + std::to_string(format) +
+                                  " (use AUTO, C3D, CSV, TRC or SERIES)");
+  }
+  if (spec.has_rate_hz()) {
+    if (!(spec.rate_hz() > 0) || !std::isfinite(spec.rate_hz())) {
+      throw std::invalid_argument("spec.rate_hz must be a positive number of Hz");
+    }
+    o.rate_hz = spec.rate_hz();
+  }
+  return o;
+}
+
+std::string ValidateSpec(pb::RecordingFormat format, const pb::AnalysisSpec& spec) {
+  try {
+    ReadOptionsFromProto(format, spec);
+    report::BuildSpec(SpecArgsFromProto(spec));
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+  return {};
+}
+
+std::string RequestHash(const std::string& kind, const std::string& file_name,
+                        pb::RecordingFormat format, const pb::AnalysisSpec& spec,
+                        const std::map<std::string, std::string>& labels,
+                        const google::protobuf::Timestamp& capture_time,
+                        const std::string& extra) {
+  // Length-prefixed fields; the spec message has no maps, so its encoding is deterministic.
+  std::string canon;
+  auto add = [&](const std::string& s) {
+    canon += std::to_string(s.size());
+    canon += ':';
+    canon += s;
+  };
+  add(kind);
+  add(file_name);
+  add(std::to_string(format));
+  add(spec.SerializeAsString());
+  for (const auto& [k, v] : labels) {
+    add(k);
+    add(v);
+  }
+  add(capture_time.SerializeAsString());
+  add(extra);
+  return Sha256Hex(canon);
+}
+
+pb::AnalysisResult ResultToProto(int64_t job_id, const std::string& analysis_json) {
+  pb::AnalysisResult r;
+  r.set_job(JobName(job_id));
+  r.set_analysis_json(analysis_json);
+  auto j = nlohmann::json::parse(analysis_json);
+  auto num = [](const nlohmann::json& v) {
+    return v.is_number() ? v.get<double>() : std::numeric_limits<double>::quiet_NaN();
+  };
+  for (const auto& ch : j.at("channels")) {
+    pb::ChannelResult* c = r.add_channels();
+    c->set_name(ch.value("name", ""));
+    c->set_unit(ch.value("unit", ""));
+    c->set_samples(ch.value("samples", int64_t{0}));
+    c->set_valid(ch.value("valid", int64_t{0}));
+    c->set_hampel_replaced(ch.value("hampel_replaced", int64_t{0}));
+    for (const auto& [estimator, points] : ch.at("curves").items()) {
+      pb::Curve* curve = c->add_curves();
+      curve->set_estimator(estimator);
+      for (const auto& p : points) {
+        pb::DeviationPoint* d = curve->add_points();
+        d->set_m(p.value("m", int64_t{0}));
+        d->set_tau_s(num(p["tau_s"]));
+        d->set_dev(num(p["dev"]));
+        d->set_terms(p.value("terms", int64_t{0}));
+        d->set_edf(num(p["edf"]));
+        d->set_alpha(p.value("alpha", 0));
+        d->set_lo(num(p["lo"]));
+        d->set_hi(num(p["hi"]));
+      }
+    }
+  }
+  return r;
+}
+
+std::string SafeExtension(const std::string& file_name) {
+  auto dot = file_name.rfind('.');
+  if (dot == std::string::npos) return "";
+  std::string ext;
+  for (char c : file_name.substr(dot)) {
+    if (c == '.' || std::isalnum(static_cast<unsigned char>(c))) ext.push_back(std::tolower(c));
+  }
+  return ext.size() > 8 ? "" : ext;
+}
+
+}  // namespace mocapnoise::server

@@ -1,0 +1,247 @@
+#include "jobs.h"
+
+#include <spdlog/spdlog.h>
+
+#include "convert.h"
+#include "mocapnoise/analysis.h"
+#include "mocapnoise/error.h"
+#include "mocapnoise/io.h"
+#include "mocapnoise/report/result_json.h"
+#include "mocapnoise/report/spec_args.h"
+
+namespace mocapnoise::server {
+
+void JobEvents::Subscribe(int64_t job_id, const std::shared_ptr<JobListener>& listener) {
+  std::lock_guard lock(mu_);
+  // Drop dead entries of this job while we are here, so the map does not grow without bound.
+  auto [lo, hi] = listeners_.equal_range(job_id);
+  for (auto it = lo; it != hi;) it = it->second.expired() ? listeners_.erase(it) : std::next(it);
+  listeners_.emplace(job_id, listener);
+}
+
+void JobEvents::Publish(int64_t job_id) {
+  std::vector<std::shared_ptr<JobListener>> live;
+  {
+    std::lock_guard lock(mu_);
+    auto [lo, hi] = listeners_.equal_range(job_id);
+    for (auto it = lo; it != hi;) {
+      if (auto l = it->second.lock()) {
+        live.push_back(std::move(l));
+        ++it;
+      } else {
+        it = listeners_.erase(it);
+      }
+    }
+  }
+  for (auto& l : live) l->Notify();
+}
+
+Timer::Timer() : thread_([this] { Loop(); }) {}
+
+Timer::~Timer() {
+  {
+    std::lock_guard lock(mu_);
+    stop_ = true;
+  }
+  cv_.notify_all();
+  thread_.join();
+}
+
+void Timer::RunAt(std::chrono::steady_clock::time_point when, std::function<void()> fn) {
+  {
+    std::lock_guard lock(mu_);
+    due_.emplace(when, std::move(fn));
+  }
+  cv_.notify_all();
+}
+
+void Timer::Loop() {
+  std::unique_lock lock(mu_);
+  while (!stop_) {
+    if (due_.empty()) {
+      cv_.wait(lock);
+      continue;
+    }
+    auto first = due_.begin();
+    if (first->first > std::chrono::steady_clock::now()) {
+      cv_.wait_until(lock, first->first);
+      continue;
+    }
+    auto fn = std::move(first->second);
+    due_.erase(first);
+    lock.unlock();
+    fn();
+    lock.lock();
+  }
+}
+
+namespace {
+
+// Progress to the store (throttled) and to listeners; cancellation from CancelJob or shutdown.
+class JobSink final : public ProgressSink {
+ public:
+  JobSink(JobStore& store, JobEvents& events, const JobRecord& job,
+          std::shared_ptr<std::atomic<bool>> cancel, const std::atomic<bool>& stop,
+          std::chrono::milliseconds interval)
+      : store_(store),
+        events_(events),
+        job_(job),
+        cancel_(std::move(cancel)),
+        stop_(stop),
+        interval_(interval) {}
+
+  void Progress(double fraction, std::string_view stage) override {
+    std::lock_guard lock(mu_);
+    auto now = std::chrono::steady_clock::now();
+    if (now - last_ < interval_ && fraction < 1) return;
+    last_ = now;
+    store_.UpdateProgress(job_.id, job_.attempt, fraction, std::string(stage));
+    events_.Publish(job_.id);
+  }
+  bool Cancelled() const override { return cancel_->load() || stop_.load(); }
+
+ private:
+  JobStore& store_;
+  JobEvents& events_;
+  const JobRecord& job_;
+  std::shared_ptr<std::atomic<bool>> cancel_;
+  const std::atomic<bool>& stop_;
+  std::chrono::milliseconds interval_;
+  std::mutex mu_;
+  std::chrono::steady_clock::time_point last_{};
+};
+
+// Error messages name the file the client sent, not our spool path.
+std::string ForClient(std::string message, const JobRecord& job, const std::string& file_name) {
+  if (!job.recording_path.empty()) {
+    for (size_t pos; (pos = message.find(job.recording_path)) != std::string::npos;) {
+      message.replace(pos, job.recording_path.size(), file_name);
+    }
+  }
+  return message;
+}
+
+}  // namespace
+
+WorkerPool::WorkerPool(JobStore& store, JobEvents& events, WorkerOptions options)
+    : store_(store), events_(events), options_(std::move(options)) {
+  if (options_.workers < 1) options_.workers = 1;
+  if (options_.threads_per_job <= 0) {
+    int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+    options_.threads_per_job = std::max(1, cores / options_.workers);
+  }
+}
+
+WorkerPool::~WorkerPool() { Stop(); }
+
+void WorkerPool::Start() {
+  for (int i = 0; i < options_.workers; ++i) threads_.emplace_back([this, i] { Loop(i); });
+}
+
+void WorkerPool::Wake() {
+  {
+    std::lock_guard lock(mu_);
+    ++wake_generation_;
+  }
+  cv_.notify_all();
+}
+
+void WorkerPool::Stop() {
+  {
+    std::lock_guard lock(mu_);
+    if (stopping_ && threads_.empty()) return;
+    stopping_ = true;
+  }
+  stop_flag_ = true;
+  cv_.notify_all();
+  for (auto& t : threads_) t.join();
+  threads_.clear();
+}
+
+bool WorkerPool::Cancel(int64_t job_id) {
+  std::lock_guard lock(mu_);
+  auto it = cancel_flags_.find(job_id);
+  if (it == cancel_flags_.end()) return false;
+  it->second->store(true);
+  return true;
+}
+
+void WorkerPool::Loop(int index) {
+  const std::string worker = options_.node + "/" + std::to_string(index);
+  uint64_t seen = 0;
+  while (true) {
+    {
+      std::unique_lock lock(mu_);
+      if (stopping_) return;
+      seen = wake_generation_;
+    }
+    std::optional<JobRecord> job;
+    try {
+      job = store_.ClaimNext(worker);
+    } catch (const std::exception& e) {
+      spdlog::error("worker {}: claim failed: {}", worker, e.what());
+    }
+    if (!job) {
+      std::unique_lock lock(mu_);
+      cv_.wait_for(lock, std::chrono::seconds(1),
+                   [&] { return stopping_ || wake_generation_ != seen; });
+      continue;
+    }
+    events_.Publish(job->id);
+    ++busy_;
+    Run(*job);
+    --busy_;
+    events_.Publish(job->id);
+  }
+}
+
+void WorkerPool::Run(const JobRecord& job) {
+  auto cancel = std::make_shared<std::atomic<bool>>(job.cancel_requested);
+  {
+    std::lock_guard lock(mu_);
+    cancel_flags_[job.id] = cancel;
+  }
+  JobMeta meta = ParseMeta(job);
+  spdlog::info("job {} room={} attempt={}: analysing {} ({} bytes)", job.id, job.room,
+               job.attempt, meta.file_name, job.size_bytes);
+  auto started = std::chrono::steady_clock::now();
+  try {
+    report::SpecArgs args = SpecArgsFromProto(meta.spec);
+    AnalysisSpec spec = report::BuildSpec(args);
+    spec.threads = options_.threads_per_job;
+    ReadOptions read = ReadOptionsFromProto(meta.format, meta.spec);
+    JobSink sink(store_, events_, job, cancel, stop_flag_, options_.progress_interval);
+    sink.Progress(0.01, "reading");
+    Recording rec = ReadRecording(job.recording_path, read);
+    AnalysisResult result = Analyze(rec, spec, sink);
+    result.path = meta.file_name;
+    std::string json = report::AnalysisToJson(result).dump();
+    if (!store_.Complete(job.id, job.attempt, json)) {
+      spdlog::warn("job {}: attempt {} no longer owns the job; result dropped", job.id,
+                   job.attempt);
+    }
+    double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+    spdlog::info("job {} room={}: succeeded in {:.2f} s", job.id, job.room, s);
+  } catch (const Cancelled&) {
+    if (cancel->load()) {
+      store_.MarkCancelled(job.id, job.attempt);
+      spdlog::info("job {} room={}: cancelled", job.id, job.room);
+    } else {
+      store_.Requeue(job.id, job.attempt);
+      spdlog::info("job {} room={}: stopped by shutdown, re-queued", job.id, job.room);
+    }
+  } catch (const InputError& e) {
+    store_.Fail(job.id, job.attempt, "INVALID_ARGUMENT", ForClient(e.what(), job, meta.file_name));
+    spdlog::info("job {} room={}: failed: {}", job.id, job.room, e.what());
+  } catch (const std::invalid_argument& e) {
+    store_.Fail(job.id, job.attempt, "INVALID_ARGUMENT", ForClient(e.what(), job, meta.file_name));
+    spdlog::info("job {} room={}: failed: {}", job.id, job.room, e.what());
+  } catch (const std::exception& e) {
+    store_.Fail(job.id, job.attempt, "INTERNAL", ForClient(e.what(), job, meta.file_name));
+    spdlog::error("job {} room={}: internal error: {}", job.id, job.room, e.what());
+  }
+  std::lock_guard lock(mu_);
+  cancel_flags_.erase(job.id);
+}
+
+}  // namespace mocapnoise::server

@@ -1,0 +1,97 @@
+#pragma once
+// The job machinery behind the service: in-process change notifications (JobEvents), a timer
+// for WaitJob deadlines, and the fixed pool of workers that run analyses. RPC handlers never
+// run an analysis; they enqueue through the store and listen here.
+
+#include <atomic>
+#include <condition_variable>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <set>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "store/job_store.h"
+
+namespace mocapnoise::server {
+
+// Something that wants to hear that a job changed. Notify runs on the publishing thread and
+// must be quick (a reactor starts a write or finishes).
+class JobListener {
+ public:
+  virtual ~JobListener() = default;
+  virtual void Notify() = 0;
+};
+
+class JobEvents {
+ public:
+  // The hub keeps weak references: a listener that is gone is simply skipped.
+  void Subscribe(int64_t job_id, const std::shared_ptr<JobListener>& listener);
+  void Publish(int64_t job_id);
+
+ private:
+  std::mutex mu_;
+  std::multimap<int64_t, std::weak_ptr<JobListener>> listeners_;
+};
+
+// Runs callbacks at deadlines on one thread (WaitJob timeouts).
+class Timer {
+ public:
+  Timer();
+  ~Timer();
+  void RunAt(std::chrono::steady_clock::time_point when, std::function<void()> fn);
+
+ private:
+  void Loop();
+  std::mutex mu_;
+  std::condition_variable cv_;
+  std::multimap<std::chrono::steady_clock::time_point, std::function<void()>> due_;
+  bool stop_ = false;
+  std::thread thread_;
+};
+
+struct WorkerOptions {
+  int workers = 2;
+  std::string node = "local";
+  // Threads each analysis may use for its channels (0: cores / workers).
+  int threads_per_job = 0;
+  // Store progress at most this often; listeners hear every stored change.
+  std::chrono::milliseconds progress_interval{250};
+};
+
+class WorkerPool {
+ public:
+  WorkerPool(JobStore& store, JobEvents& events, WorkerOptions options);
+  ~WorkerPool();
+  void Start();
+  // A job was queued: wake an idle worker (they also poll every second).
+  void Wake();
+  // Stops claiming; running analyses are stopped and their jobs re-queued without spending
+  // an attempt. Returns when every worker has exited.
+  void Stop();
+  // Asks a running analysis of this job to stop (CancelJob); false when it does not run here.
+  bool Cancel(int64_t job_id);
+  int busy() const { return busy_.load(); }
+  int size() const { return options_.workers; }
+
+ private:
+  void Loop(int index);
+  void Run(const JobRecord& job);
+
+  JobStore& store_;
+  JobEvents& events_;
+  WorkerOptions options_;
+  std::vector<std::thread> threads_;
+  std::mutex mu_;
+  std::condition_variable cv_;
+  bool stopping_ = false;
+  uint64_t wake_generation_ = 0;
+  std::atomic<bool> stop_flag_{false};
+  std::atomic<int> busy_{0};
+  std::map<int64_t, std::shared_ptr<std::atomic<bool>>> cancel_flags_;
+};
+
+}  // namespace mocapnoise::server

@@ -1,0 +1,196 @@
+// mocapnoised: the lab's analysis server. See README "Running a lab server".
+//   mocapnoised --listen ADDR --data-dir DIR [--workers N] [--tokens FILE]
+//               [--tls-cert F --tls-key F [--tls-client-ca F]] [--config FILE]
+// Exit status: 0 after a clean shutdown, 2 bad configuration, 1 other failure.
+
+#include <grpcpp/ext/proto_server_reflection_plugin.h>
+#include <grpcpp/grpcpp.h>
+#include <grpcpp/health_check_service_interface.h>
+#include <grpcpp/security/server_credentials.h>
+#include <signal.h>
+#include <spdlog/spdlog.h>
+
+#include <CLI/CLI.hpp>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include "auth.h"
+#include "config.h"
+#include "jobs.h"
+#include "service.h"
+#include "store/sqlite_job_store.h"
+
+extern char** environ;
+
+namespace {
+
+using namespace mocapnoise::server;
+
+constexpr char kServiceName[] = "mocapnoise.v1.NoiseAnalysisService";
+
+std::string ReadFile(const std::string& path, const char* what) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::invalid_argument(std::string("cannot read ") + what + " " + path);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+std::shared_ptr<grpc::ServerCredentials> Credentials(const ServerConfig& c,
+                                                     std::shared_ptr<const TokenTable> tokens) {
+  std::shared_ptr<grpc::ServerCredentials> creds;
+  if (!c.tls_cert.empty()) {
+    grpc::SslServerCredentialsOptions opts(
+        c.tls_client_ca.empty() ? GRPC_SSL_DONT_REQUEST_CLIENT_CERTIFICATE
+                                : GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY);
+    opts.pem_key_cert_pairs.push_back(
+        {ReadFile(c.tls_key, "TLS key"), ReadFile(c.tls_cert, "TLS certificate")});
+    if (!c.tls_client_ca.empty()) opts.pem_root_certs = ReadFile(c.tls_client_ca, "client CA");
+    creds = grpc::SslServerCredentials(opts);
+  } else {
+    // Loopback only (checked by the caller). Local credentials rather than insecure ones: they
+    // accept an AuthMetadataProcessor (insecure credentials abort on one) and refuse peers that
+    // are not on this machine.
+    creds = grpc::experimental::LocalServerCredentials(LOCAL_TCP);
+  }
+  if (tokens) creds->SetAuthMetadataProcessor(MakeTokenProcessor(tokens));
+  return creds;
+}
+
+int Serve(const ServerConfig& c) {
+  // Block the signals before any gRPC thread exists; one thread waits for them.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+
+  const bool loopback = IsLoopback(c.listen);
+  std::shared_ptr<const TokenTable> tokens;
+  if (!c.tokens.empty()) tokens = std::make_shared<TokenTable>(TokenTable::Load(c.tokens));
+  if (!loopback && c.tls_cert.empty()) {
+    throw std::invalid_argument("listen " + c.listen +
+                                " is not a loopback address: give --tls-cert and --tls-key "
+                                "(plaintext is for development on 127.0.0.1 only)");
+  }
+  if (!loopback && !tokens) {
+    throw std::invalid_argument("listen " + c.listen +
+                                " is not a loopback address: give --tokens (serving without "
+                                "authentication is for development on 127.0.0.1 only)");
+  }
+  std::filesystem::create_directories(c.data_dir);
+
+  SqliteJobStore store((std::filesystem::path(c.data_dir) / "jobs.db").string(), c.max_attempts);
+  int requeued = store.RecoverInterrupted();
+  if (requeued) spdlog::info("re-queued {} job(s) interrupted by the last stop", requeued);
+
+  JobEvents events;
+  Timer timer;
+  WorkerOptions wo;
+  wo.workers = c.workers > 0 ? c.workers
+                             : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  WorkerPool pool(store, events, wo);
+  ServiceOptions so;
+  so.data_dir = c.data_dir;
+  so.auth_enabled = static_cast<bool>(tokens);
+  so.max_upload_bytes = c.max_upload_mb << 20;
+  so.max_stream_frames = c.max_stream_frames;
+  so.max_queued = c.max_queued;
+  NoiseAnalysisServiceImpl service(store, events, pool, timer, so);
+  service.SweepSpool();
+
+  grpc::EnableDefaultHealthCheckService(true);
+  if (c.reflection) grpc::reflection::InitProtoReflectionServerBuilderPlugin();
+  grpc::ServerBuilder builder;
+  int port = 0;
+  builder.AddListeningPort(c.listen, Credentials(c, tokens), &port);
+  builder.RegisterService(&service);
+  builder.SetMaxReceiveMessageSize(4 << 20);
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS, 60000);
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, 20000);
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);
+  builder.AddChannelArgument(GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS, 30000);
+  std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
+  if (!server || port == 0) throw std::runtime_error("cannot listen on " + c.listen);
+  server->GetHealthCheckService()->SetServingStatus(kServiceName, true);
+  pool.Start();
+  spdlog::info("mocapnoised listening on {} ({}), data in {}, {} worker(s)", c.listen,
+               !c.tls_cert.empty() ? (c.tls_client_ca.empty() ? "TLS" : "mTLS")
+                                   : "plaintext, loopback only",
+               c.data_dir, wo.workers);
+  if (!tokens) {
+    spdlog::warn("no --tokens: every caller on this machine is admin (development mode)");
+  } else {
+    spdlog::info("{} token(s) loaded from {}", tokens->size(), c.tokens);
+  }
+
+  int sig = 0;
+  sigwait(&signals, &sig);
+  spdlog::info("signal {}: draining (up to {} s)", sig, c.drain_s);
+  server->GetHealthCheckService()->Shutdown();  // NOT_SERVING for balancers and probes
+  service.StartDraining();
+  auto deadline = std::chrono::system_clock::now() +
+                  std::chrono::milliseconds(static_cast<int64_t>(c.drain_s * 1000));
+  server->Shutdown(deadline);
+  pool.Stop();  // running analyses stop and go back to QUEUED
+  server->Wait();
+  spdlog::info("stopped cleanly");
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "mocapnoised: the mocapnoise analysis server (gRPC API mocapnoise.v1).\n"
+      "Configuration precedence: defaults < --config file (JSON, keys as below with '_') <\n"
+      "environment MOCAPNOISED_<KEY> < flags.  Exit status: 0 clean stop, 2 bad configuration,\n"
+      "1 other failure."};
+  std::map<std::string, std::string> given;
+  std::map<std::string, std::string> flag_values;
+  std::string config_file;
+  bool print_config = false;
+  app.add_option("--config", config_file, "JSON configuration file");
+  for (const auto& k : ConfigKeys()) {
+    std::string flag = "--" + k.key;
+    std::replace(flag.begin(), flag.end(), '_', '-');
+    app.add_option(flag, flag_values[k.key], k.help);
+  }
+  app.add_flag("--print-config", print_config,
+               "Print the effective configuration and where each value came from, then exit");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    int code = app.exit(e);
+    return code == 0 ? 0 : 2;
+  }
+  for (const auto& k : ConfigKeys()) {
+    std::string flag = "--" + k.key;
+    std::replace(flag.begin(), flag.end(), '_', '-');
+    if (app.get_option(flag)->count() > 0) given[k.key] = flag_values[k.key];
+  }
+  std::map<std::string, std::string> env;
+  for (char** e = environ; *e; ++e) {
+    std::string kv = *e;
+    auto eq = kv.find('=');
+    if (kv.rfind("MOCAPNOISED_", 0) == 0 && eq != std::string::npos) {
+      env[kv.substr(0, eq)] = kv.substr(eq + 1);
+    }
+  }
+  try {
+    ServerConfig c = ResolveConfig(given, config_file, env);
+    if (print_config) {
+      std::cout << FormatConfig(c);
+      return 0;
+    }
+    return Serve(c);
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "mocapnoised: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "mocapnoised: " << e.what() << "\n";
+    return 1;
+  }
+}

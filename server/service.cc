@@ -1,0 +1,1091 @@
+#include "service.h"
+
+#include <fcntl.h>
+#include <openssl/evp.h>
+#include <spdlog/spdlog.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <set>
+
+#include "auth.h"
+#include "convert.h"
+#include "mocapnoise/analysis.h"
+#include "mocapnoise/io.h"
+
+namespace mocapnoise::server {
+
+namespace fs = std::filesystem;
+using grpc::Status;
+using grpc::StatusCode;
+
+namespace {
+
+constexpr size_t kMaxChunkBytes = size_t{1} << 20;
+
+std::string Hex(const unsigned char* d, unsigned int n) {
+  static const char* kHex = "0123456789abcdef";
+  std::string s;
+  for (unsigned int i = 0; i < n; ++i) {
+    s.push_back(kHex[d[i] >> 4]);
+    s.push_back(kHex[d[i] & 15]);
+  }
+  return s;
+}
+
+bool ValidId(const std::string& id) {
+  if (id.empty() || id.size() > 128) return false;
+  for (char c : id) {
+    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-' && c != '_') return false;
+  }
+  return true;
+}
+
+// fsync of a directory makes a rename in it durable.
+void SyncDir(const fs::path& dir) {
+  int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY);
+  if (fd >= 0) {
+    ::fsync(fd);
+    ::close(fd);
+  }
+}
+
+Status QueueFull(int64_t queued) {
+  return {StatusCode::RESOURCE_EXHAUSTED,
+          "the queue is full (" + std::to_string(queued) +
+              " jobs waiting); retry in a minute, or raise --max-queued"};
+}
+
+std::map<std::string, std::string> Labels(const google::protobuf::Map<std::string, std::string>& m) {
+  return {m.begin(), m.end()};
+}
+
+Status CheckLabels(const std::map<std::string, std::string>& labels) {
+  if (labels.size() > 64) return {StatusCode::INVALID_ARGUMENT, "at most 64 labels"};
+  for (const auto& [k, v] : labels) {
+    if (k.empty() || k.size() > 64 || k.find('=') != std::string::npos || v.size() > 256) {
+      return {StatusCode::INVALID_ARGUMENT,
+              "label '" + k + "': keys are 1-64 characters without '=', values at most 256"};
+    }
+  }
+  return Status::OK;
+}
+
+// The room a create call acts for: the token's room, or (admin / auth off) the one asked for.
+Status RoomFor(const Identity& id, const std::string& asked, std::string* room) {
+  if (!id.authenticated) {
+    *room = asked.empty() ? "default" : asked;
+    return Status::OK;
+  }
+  if (asked.empty() || asked == id.room) {
+    *room = id.room;
+    return Status::OK;
+  }
+  if (id.admin) {
+    *room = asked;
+    return Status::OK;
+  }
+  return {StatusCode::PERMISSION_DENIED,
+          "this token belongs to room '" + id.room + "' and cannot act for room '" + asked + "'"};
+}
+
+// Links a reactor to the event hub without letting the hub keep it alive: the reactor clears
+// the link in OnDone, after which notifications fall on the floor.
+template <typename Reactor>
+class Link final : public JobListener {
+ public:
+  explicit Link(Reactor* r) : reactor_(r) {}
+  void Notify() override {
+    std::lock_guard lock(mu_);
+    if (reactor_) reactor_->OnChanged(false);
+  }
+  void Timeout() {
+    std::lock_guard lock(mu_);
+    if (reactor_) reactor_->OnChanged(true);
+  }
+  void Clear() {
+    std::lock_guard lock(mu_);
+    reactor_ = nullptr;
+  }
+
+ private:
+  std::mutex mu_;
+  Reactor* reactor_;
+};
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+// Running estimates of open streams, computed on one background thread.
+
+struct StreamBuffer {
+  std::mutex mu;
+  std::vector<std::string> markers;
+  double rate_hz = 0;
+  std::vector<double> positions_mm;  // frame-major x,y,z per marker
+  uint64_t frames = 0;
+};
+
+class StreamEstimator {
+ public:
+  explicit StreamEstimator(JobEvents& events) : events_(events), thread_([this] { Loop(); }) {}
+  ~StreamEstimator() {
+    {
+      std::lock_guard lock(mu_);
+      stop_ = true;
+    }
+    cv_.notify_all();
+    thread_.join();
+  }
+  void Request(int64_t job_id, std::shared_ptr<StreamBuffer> buffer) {
+    {
+      std::lock_guard lock(mu_);
+      pending_[job_id] = std::move(buffer);
+    }
+    cv_.notify_all();
+  }
+  void Forget(int64_t job_id) {
+    std::lock_guard lock(mu_);
+    pending_.erase(job_id);
+    estimates_.erase(job_id);
+  }
+  std::vector<v1::RunningEstimate> Get(int64_t job_id) {
+    std::lock_guard lock(mu_);
+    auto it = estimates_.find(job_id);
+    return it == estimates_.end() ? std::vector<v1::RunningEstimate>{} : it->second;
+  }
+
+  static Recording Snapshot(StreamBuffer& b) {
+    std::lock_guard lock(b.mu);
+    Recording rec;
+    rec.path = "stream";
+    rec.format = "stream";
+    rec.rate_hz = b.rate_hz;
+    rec.frames = b.frames;
+    const size_t nm = b.markers.size();
+    for (size_t k = 0; k < nm; ++k) {
+      MarkerTrack t;
+      t.label = b.markers[k];
+      t.x.resize(b.frames);
+      t.y.resize(b.frames);
+      t.z.resize(b.frames);
+      t.flags.resize(b.frames);
+      for (uint64_t f = 0; f < b.frames; ++f) {
+        const double* p = &b.positions_mm[(f * nm + k) * 3];
+        t.x[f] = p[0];
+        t.y[f] = p[1];
+        t.z[f] = p[2];
+        bool ok = std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2]);
+        t.flags[f] = ok ? kSampleValid : 0;
+      }
+      rec.markers.push_back(std::move(t));
+    }
+    return rec;
+  }
+
+ private:
+  void Loop() {
+    std::unique_lock lock(mu_);
+    while (!stop_) {
+      if (pending_.empty()) {
+        cv_.wait(lock);
+        continue;
+      }
+      auto [job_id, buffer] = *pending_.begin();
+      pending_.erase(pending_.begin());
+      lock.unlock();
+      std::vector<v1::RunningEstimate> est;
+      try {
+        Recording rec = Snapshot(*buffer);
+        AnalysisSpec spec;  // octave OADEV, no cleaning: a quick look, not the result
+        spec.hampel.enabled = false;
+        spec.threads = 1;
+        ProgressSink sink;
+        AnalysisResult r = Analyze(rec, spec, sink);
+        for (const ChannelResult& c : r.channels) {
+          v1::RunningEstimate e;
+          e.set_channel(c.name);
+          for (const DeviationPoint& p : c.curves.front().second) {
+            e.add_tau_s(p.tau_s);
+            e.add_adev(p.dev);
+          }
+          est.push_back(std::move(e));
+        }
+      } catch (const std::exception&) {
+        // Too few samples so far; the next batch will try again.
+      }
+      lock.lock();
+      if (!est.empty()) estimates_[job_id] = std::move(est);
+      lock.unlock();
+      events_.Publish(job_id);
+      lock.lock();
+    }
+  }
+
+  JobEvents& events_;
+  std::mutex mu_;
+  std::condition_variable cv_;
+  std::map<int64_t, std::shared_ptr<StreamBuffer>> pending_;
+  std::map<int64_t, std::vector<v1::RunningEstimate>> estimates_;
+  bool stop_ = false;
+  std::thread thread_;
+};
+
+// ---------------------------------------------------------------------------------------------
+
+NoiseAnalysisServiceImpl::NoiseAnalysisServiceImpl(JobStore& store, JobEvents& events,
+                                                   WorkerPool& pool, Timer& timer,
+                                                   ServiceOptions options)
+    : store_(store),
+      events_(events),
+      pool_(pool),
+      timer_(timer),
+      options_(std::move(options)),
+      estimator_(std::make_unique<StreamEstimator>(events)) {
+  fs::create_directories(fs::path(options_.data_dir) / "uploads");
+  fs::create_directories(fs::path(options_.data_dir) / "recordings");
+}
+
+NoiseAnalysisServiceImpl::~NoiseAnalysisServiceImpl() = default;
+
+void NoiseAnalysisServiceImpl::SweepSpool() {
+  std::set<std::string> keep;
+  for (const UploadRecord& u : store_.ListUploads()) {
+    if (u.job_id == 0) keep.insert(fs::path(u.spool_path).lexically_normal().string());
+  }
+  for (const std::string& p : store_.RecordingPaths()) keep.insert(fs::path(p).lexically_normal());
+  int removed = 0;
+  for (const char* sub : {"uploads", "recordings"}) {
+    for (const auto& e : fs::directory_iterator(fs::path(options_.data_dir) / sub)) {
+      if (!keep.count(e.path().lexically_normal().string())) {
+        std::error_code ec;
+        fs::remove(e.path(), ec);
+        ++removed;
+      }
+    }
+  }
+  if (removed) spdlog::info("removed {} spool file(s) that no upload or job refers to", removed);
+}
+
+v1::Job NoiseAnalysisServiceImpl::ToProto(const JobRecord& job) {
+  v1::Job j = JobToProto(job);
+  for (auto& e : estimator_->Get(job.id)) *j.add_running_estimates() = std::move(e);
+  return j;
+}
+
+Status NoiseAnalysisServiceImpl::Visible(const grpc::CallbackServerContext& ctx,
+                                         const std::string& name, JobRecord* job,
+                                         bool need_submit) {
+  Identity id = CallerIdentity(ctx, options_.auth_enabled);
+  if (need_submit ? !id.submit : !id.read) {
+    return {StatusCode::PERMISSION_DENIED,
+            std::string("this token lacks the '") + (need_submit ? "submit" : "read") + "' role"};
+  }
+  int64_t job_id = ParseJobName(name);
+  if (job_id == 0) {
+    return {StatusCode::INVALID_ARGUMENT, "job name must be 'jobs/{id}', got '" + name + "'"};
+  }
+  auto found = store_.GetJob(job_id);
+  if (!found || (id.authenticated && !id.admin && found->room != id.room)) {
+    return {StatusCode::NOT_FOUND, name + " does not exist"};
+  }
+  *job = std::move(*found);
+  return Status::OK;
+}
+
+// ---------------------------------------------------------------------------------------------
+// UploadRecording: header, chunks, trailer.
+
+namespace {
+
+class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRequest> {
+ public:
+  UploadReactor(NoiseAnalysisServiceImpl& s, grpc::CallbackServerContext* ctx, v1::Job* out)
+      : s_(s), ctx_(ctx), out_(out), id_(CallerIdentity(*ctx, s.options().auth_enabled)) {
+    if (!id_.submit) {
+      Done({StatusCode::PERMISSION_DENIED, "this token lacks the 'submit' role"});
+    } else if (s_.draining()) {
+      Done({StatusCode::UNAVAILABLE, "the server is shutting down; retry on another replica or "
+                                     "after it restarts"});
+    } else {
+      StartRead(&req_);
+    }
+  }
+
+  void OnReadDone(bool ok) override {
+    if (finished_) return;
+    if (!ok) {
+      Done({StatusCode::INVALID_ARGUMENT,
+            got_header_ ? "the stream ended before the trailer; " + std::to_string(committed_) +
+                              " bytes are kept: resume from there (GetUpload)"
+                        : std::string("the stream ended before the header")});
+      return;
+    }
+    Status st;
+    try {
+      st = Handle();
+    } catch (const std::exception& e) {
+      spdlog::error("upload {}: {}", upload_id_, e.what());
+      st = {StatusCode::INTERNAL, std::string("upload failed: ") + e.what()};
+    }
+    if (finished_) return;
+    if (!st.ok()) {
+      Done(st);
+      return;
+    }
+    StartRead(&req_);
+  }
+
+  void OnDone() override { delete this; }
+
+ private:
+  ~UploadReactor() override {
+    if (fd_ >= 0) ::close(fd_);
+    if (sha_) EVP_MD_CTX_free(sha_);
+  }
+
+  void Done(const Status& st) {
+    finished_ = true;
+    if (!st.ok() && !upload_id_.empty()) {
+      spdlog::info("upload {} room={}: {} ({})", upload_id_, room_, st.error_message(),
+                   static_cast<int>(st.error_code()));
+    }
+    Finish(st);
+  }
+
+  // Forgets the upload entirely (its bytes cannot become a job).
+  void Discard() {
+    if (fd_ >= 0) ::close(fd_);
+    fd_ = -1;
+    std::error_code ec;
+    fs::remove(spool_, ec);
+    s_.store().DeleteUpload(upload_id_);
+  }
+
+  Status Handle() {
+    switch (req_.part_case()) {
+      case v1::UploadRecordingRequest::kHeader: return Header(req_.header());
+      case v1::UploadRecordingRequest::kChunk: return Chunk(req_.chunk());
+      case v1::UploadRecordingRequest::kTrailer: return Trailer(req_.trailer());
+      default: return {StatusCode::INVALID_ARGUMENT, "empty message: set header, chunk or trailer"};
+    }
+  }
+
+  Status Header(const v1::UploadHeader& h) {
+    if (got_header_) return {StatusCode::INVALID_ARGUMENT, "a second header in one upload"};
+    got_header_ = true;
+    if (!ValidId(h.upload_id())) {
+      return {StatusCode::INVALID_ARGUMENT,
+              "header.upload_id must be 1-128 characters of [A-Za-z0-9_-] (a UUID)"};
+    }
+    upload_id_ = h.upload_id();
+    if (!ValidId(h.request_id())) {
+      return {StatusCode::INVALID_ARGUMENT,
+              "header.request_id must be 1-128 characters of [A-Za-z0-9_-] (a UUID)"};
+    }
+    if (h.file_name().empty() || h.file_name().size() > 255) {
+      return {StatusCode::INVALID_ARGUMENT, "header.file_name must be 1-255 characters"};
+    }
+    if (std::string why = ValidateSpec(h.format(), h.spec()); !why.empty()) {
+      return {StatusCode::INVALID_ARGUMENT, "header: " + why};
+    }
+    auto labels = Labels(h.labels());
+    if (Status st = CheckLabels(labels); !st.ok()) return st;
+    if (Status st = RoomFor(id_, h.room(), &room_); !st.ok()) return st;
+    if (h.expected_size_bytes() > s_.options().max_upload_bytes) {
+      return {StatusCode::RESOURCE_EXHAUSTED,
+              "the file is " + std::to_string(h.expected_size_bytes()) +
+                  " bytes; this server accepts at most " +
+                  std::to_string(s_.options().max_upload_bytes) + " (--max-upload-mb)"};
+    }
+    hash_ = RequestHash("upload", h.file_name(), h.format(), h.spec(), labels, h.capture_time(),
+                        "");
+    header_ = h;
+
+    if (auto existing = s_.store().FindByRequest(room_, h.request_id())) {
+      if (existing->request_hash != hash_) {
+        return {StatusCode::ALREADY_EXISTS,
+                "request_id " + h.request_id() + " was used for a different request (" +
+                    JobName(existing->id) + "); use a new request_id"};
+      }
+      *out_ = s_.ToProto(*existing);
+      Done(Status::OK);
+      return Status::OK;
+    }
+    auto counts = s_.store().CountByState();
+    if (counts["QUEUED"] >= s_.options().max_queued) return QueueFull(counts["QUEUED"]);
+
+    spool_ = (fs::path(s_.options().data_dir) / "uploads" / (upload_id_ + ".part")).string();
+    sha_ = EVP_MD_CTX_new();
+    EVP_DigestInit_ex(sha_, EVP_sha256(), nullptr);
+    if (auto up = s_.store().GetUpload(upload_id_)) {
+      if (up->room != room_) return {StatusCode::NOT_FOUND, "uploads/" + upload_id_ + " does not exist"};
+      v1::UploadHeader old;
+      old.ParseFromString(up->header);
+      if (RequestHash("upload", old.file_name(), old.format(), old.spec(), Labels(old.labels()),
+                      old.capture_time(), "") != hash_ ||
+          old.request_id() != h.request_id()) {
+        return {StatusCode::ALREADY_EXISTS, "upload_id " + upload_id_ +
+                                                " belongs to a different upload; use a new "
+                                                "upload_id"};
+      }
+      if (up->job_id != 0) {
+        auto job = s_.store().GetJob(up->job_id);
+        if (job) *out_ = s_.ToProto(*job);
+        Done(Status::OK);
+        return Status::OK;
+      }
+      // Resume: keep the committed bytes and hash them again.
+      fd_ = ::open(spool_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0640);
+      if (fd_ < 0) return {StatusCode::INTERNAL, "cannot reopen the spool file of " + upload_id_};
+      std::vector<char> buf(size_t{1} << 20);
+      ssize_t n;
+      while ((n = ::read(fd_, buf.data(), buf.size())) > 0) {
+        EVP_DigestUpdate(sha_, buf.data(), static_cast<size_t>(n));
+        committed_ += static_cast<uint64_t>(n);
+      }
+      spdlog::info("upload {} room={}: resuming at byte {}", upload_id_, room_, committed_);
+      return Status::OK;
+    }
+    UploadRecord rec;
+    rec.upload_id = upload_id_;
+    rec.room = room_;
+    rec.header = h.SerializeAsString();
+    rec.spool_path = spool_;
+    s_.store().PutUpload(rec);
+    fd_ = ::open(spool_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0640);
+    if (fd_ < 0) return {StatusCode::INTERNAL, "cannot create a spool file in the data directory"};
+    return Status::OK;
+  }
+
+  Status Chunk(const v1::UploadChunk& c) {
+    if (!got_header_) return {StatusCode::INVALID_ARGUMENT, "the first message must be the header"};
+    if (c.data().size() > kMaxChunkBytes) {
+      return {StatusCode::INVALID_ARGUMENT, "chunks carry at most 1 MiB; this one has " +
+                                                std::to_string(c.data().size()) + " bytes"};
+    }
+    if (c.offset_bytes() > committed_) {
+      return {StatusCode::ABORTED, "chunk at byte " + std::to_string(c.offset_bytes()) +
+                                       " but only " + std::to_string(committed_) +
+                                       " bytes are committed: send from byte " +
+                                       std::to_string(committed_)};
+    }
+    uint64_t skip = committed_ - c.offset_bytes();  // already have these (a resend)
+    if (skip >= c.data().size()) return Status::OK;
+    const char* p = c.data().data() + skip;
+    size_t n = c.data().size() - skip;
+    if (committed_ + n > s_.options().max_upload_bytes) {
+      Discard();
+      return {StatusCode::RESOURCE_EXHAUSTED,
+              "the upload exceeds the server's limit of " +
+                  std::to_string(s_.options().max_upload_bytes) + " bytes (--max-upload-mb)"};
+    }
+    while (n > 0) {
+      ssize_t w = ::write(fd_, p, n);
+      if (w < 0) {
+        if (errno == EINTR) continue;
+        return {StatusCode::UNAVAILABLE, "the server cannot write to its data directory (disk "
+                                         "full?); retry later"};
+      }
+      EVP_DigestUpdate(sha_, p, static_cast<size_t>(w));
+      committed_ += static_cast<uint64_t>(w);
+      p += w;
+      n -= static_cast<size_t>(w);
+    }
+    return Status::OK;
+  }
+
+  Status Trailer(const v1::UploadTrailer& t) {
+    if (!got_header_) return {StatusCode::INVALID_ARGUMENT, "the first message must be the header"};
+    if (t.total_size_bytes() != committed_) {
+      return {StatusCode::INVALID_ARGUMENT,
+              "the trailer says " + std::to_string(t.total_size_bytes()) + " bytes but " +
+                  std::to_string(committed_) + " arrived; resume from byte " +
+                  std::to_string(committed_)};
+    }
+    unsigned char digest[EVP_MAX_MD_SIZE];
+    unsigned int len = 0;
+    EVP_DigestFinal_ex(sha_, digest, &len);
+    std::string actual = Hex(digest, len);
+    if (t.sha256_hex() != actual) {
+      Discard();
+      return {StatusCode::INVALID_ARGUMENT, "checksum mismatch: the bytes received hash to " +
+                                                actual + ", the trailer says '" + t.sha256_hex() +
+                                                "'; the upload was discarded, send it again"};
+    }
+    if (committed_ == 0) {
+      Discard();
+      return {StatusCode::INVALID_ARGUMENT, "the file is empty"};
+    }
+    if (::fsync(fd_) != 0) return {StatusCode::UNAVAILABLE, "fsync of the upload failed; retry"};
+    ::close(fd_);
+    fd_ = -1;
+    fs::path dir = fs::path(s_.options().data_dir) / "recordings";
+    fs::path final_path = dir / (upload_id_ + SafeExtension(header_.file_name()));
+    fs::rename(spool_, final_path);
+    SyncDir(dir);
+    SyncDir(fs::path(spool_).parent_path());
+
+    JobMeta meta;
+    meta.file_name = header_.file_name();
+    meta.format = header_.format();
+    meta.spec = header_.spec();
+    meta.capture_time = header_.capture_time();
+    NewJob nj;
+    nj.job.room = room_;
+    nj.job.request_id = header_.request_id();
+    nj.job.request_hash = hash_;
+    nj.job.state = JobState::kQueued;
+    nj.job.recording_path = final_path.string();
+    nj.job.size_bytes = committed_;
+    nj.job.labels = Labels(header_.labels());
+    nj.job.meta = SerializeMeta(meta);
+    nj.link_upload_id = upload_id_;
+    CreateOutcome outcome = s_.store().CreateJob(nj);
+    if (outcome.conflict) {
+      return {StatusCode::ALREADY_EXISTS,
+              "request_id " + header_.request_id() + " was used for a different request"};
+    }
+    spdlog::info("job {} room={}: queued {} ({} bytes, upload {})", outcome.job.id, room_,
+                 header_.file_name(), committed_, upload_id_);
+    s_.pool().Wake();
+    s_.events().Publish(outcome.job.id);
+    *out_ = s_.ToProto(outcome.job);
+    Done(Status::OK);
+    return Status::OK;
+  }
+
+  NoiseAnalysisServiceImpl& s_;
+  grpc::CallbackServerContext* ctx_;
+  v1::Job* out_;
+  Identity id_;
+  v1::UploadRecordingRequest req_;
+  v1::UploadHeader header_;
+  bool got_header_ = false, finished_ = false;
+  std::string upload_id_, room_, hash_, spool_;
+  int fd_ = -1;
+  EVP_MD_CTX* sha_ = nullptr;
+  uint64_t committed_ = 0;
+};
+
+// ---------------------------------------------------------------------------------------------
+// StreamSamples: header, frame batches; the job is queued when the client closes the stream.
+
+class StreamReactor final : public grpc::ServerReadReactor<v1::StreamSamplesRequest> {
+ public:
+  StreamReactor(NoiseAnalysisServiceImpl& s, grpc::CallbackServerContext* ctx, v1::Job* out)
+      : s_(s), ctx_(ctx), out_(out), id_(CallerIdentity(*ctx, s.options().auth_enabled)) {
+    if (!id_.submit) {
+      Done({StatusCode::PERMISSION_DENIED, "this token lacks the 'submit' role"});
+    } else if (s_.draining()) {
+      Done({StatusCode::UNAVAILABLE, "the server is shutting down; retry after it restarts"});
+    } else {
+      StartRead(&req_);
+    }
+  }
+
+  void OnReadDone(bool ok) override {
+    if (finished_) return;
+    Status st;
+    try {
+      st = ok ? Handle() : Close();
+    } catch (const std::exception& e) {
+      spdlog::error("stream job {}: {}", job_id_, e.what());
+      st = {StatusCode::INTERNAL, std::string("stream failed: ") + e.what()};
+    }
+    if (finished_) return;
+    if (!st.ok()) {
+      Abandon();
+      Done(st);
+      return;
+    }
+    StartRead(&req_);
+  }
+
+  void OnDone() override { delete this; }
+
+ private:
+  void Done(const Status& st) {
+    finished_ = true;
+    Finish(st);
+  }
+
+  // A stream that ends in an error leaves a cancelled job, never a half-analysed one.
+  void Abandon() {
+    if (job_id_ == 0) return;
+    s_.store().RequestCancel(job_id_);
+    s_.estimator().Forget(job_id_);
+    s_.events().Publish(job_id_);
+  }
+
+  Status Handle() {
+    if (req_.has_header()) return Header(req_.header());
+    if (req_.has_frames()) return Frames(req_.frames());
+    return {StatusCode::INVALID_ARGUMENT, "empty message: set header or frames"};
+  }
+
+  Status Header(const v1::StreamHeader& h) {
+    if (job_id_ != 0) return {StatusCode::INVALID_ARGUMENT, "a second header in one stream"};
+    if (!ValidId(h.request_id())) {
+      return {StatusCode::INVALID_ARGUMENT,
+              "header.request_id must be 1-128 characters of [A-Za-z0-9_-] (a UUID)"};
+    }
+    if (h.markers().empty() || h.markers().size() > 1000) {
+      return {StatusCode::INVALID_ARGUMENT, "header.markers must name 1 to 1000 markers"};
+    }
+    if (!(h.rate_hz() > 0) || !std::isfinite(h.rate_hz())) {
+      return {StatusCode::INVALID_ARGUMENT, "header.rate_hz must be a positive number of Hz"};
+    }
+    if (std::string why = ValidateSpec(v1::RECORDING_FORMAT_C3D, h.spec()); !why.empty()) {
+      return {StatusCode::INVALID_ARGUMENT, "header: " + why};
+    }
+    auto labels = Labels(h.labels());
+    if (Status st = CheckLabels(labels); !st.ok()) return st;
+    std::string room;
+    if (Status st = RoomFor(id_, h.room(), &room); !st.ok()) return st;
+    std::string markers;
+    for (const auto& m : h.markers()) markers += m + "\n";
+    std::string hash = RequestHash("stream", h.name(), v1::RECORDING_FORMAT_C3D, h.spec(), labels,
+                                   h.capture_time(), markers + std::to_string(h.rate_hz()));
+    auto counts = s_.store().CountByState();
+    if (counts["QUEUED"] >= s_.options().max_queued) return QueueFull(counts["QUEUED"]);
+    meta_.file_name = h.name().empty() ? "stream.c3d" : h.name();
+    meta_.format = v1::RECORDING_FORMAT_C3D;
+    meta_.spec = h.spec();
+    meta_.capture_time = h.capture_time();
+    NewJob nj;
+    nj.job.room = room;
+    nj.job.request_id = h.request_id();
+    nj.job.request_hash = hash;
+    nj.job.state = JobState::kReceiving;
+    nj.job.labels = labels;
+    nj.job.meta = SerializeMeta(meta_);
+    CreateOutcome outcome = s_.store().CreateJob(nj);
+    if (outcome.conflict) {
+      return {StatusCode::ALREADY_EXISTS, "request_id " + h.request_id() +
+                                              " was used for a different request (" +
+                                              JobName(outcome.job.id) + ")"};
+    }
+    if (!outcome.created) {
+      *out_ = s_.ToProto(outcome.job);
+      Done(Status::OK);
+      return Status::OK;
+    }
+    job_id_ = outcome.job.id;
+    buffer_ = std::make_shared<StreamBuffer>();
+    buffer_->markers.assign(h.markers().begin(), h.markers().end());
+    buffer_->rate_hz = h.rate_hz();
+    spdlog::info("job {} room={}: receiving a stream of {} marker(s) at {} Hz", job_id_, room,
+                 h.markers().size(), h.rate_hz());
+    s_.events().Publish(job_id_);
+    return Status::OK;
+  }
+
+  Status Frames(const v1::FrameBatch& b) {
+    if (job_id_ == 0) return {StatusCode::INVALID_ARGUMENT, "the first message must be the header"};
+    const uint64_t per_frame = 3 * buffer_->markers.size();
+    if (b.positions_mm_size() % per_frame != 0) {
+      return {StatusCode::INVALID_ARGUMENT,
+              "frames.positions_mm has " + std::to_string(b.positions_mm_size()) +
+                  " values, not a multiple of 3 x " + std::to_string(buffer_->markers.size()) +
+                  " markers"};
+    }
+    if (b.first_frame() != frames_) {
+      return {StatusCode::ABORTED, "batch starts at frame " + std::to_string(b.first_frame()) +
+                                       " but " + std::to_string(frames_) +
+                                       " frames were received"};
+    }
+    uint64_t n = b.positions_mm_size() / per_frame;
+    if (frames_ + n > s_.options().max_stream_frames) {
+      return {StatusCode::RESOURCE_EXHAUSTED,
+              "a stream may carry at most " + std::to_string(s_.options().max_stream_frames) +
+                  " frames"};
+    }
+    {
+      std::lock_guard lock(buffer_->mu);
+      buffer_->positions_mm.insert(buffer_->positions_mm.end(), b.positions_mm().begin(),
+                                   b.positions_mm().end());
+      buffer_->frames += n;
+    }
+    frames_ += n;
+    auto now = std::chrono::steady_clock::now();
+    if (now - last_estimate_ > std::chrono::seconds(1)) {
+      last_estimate_ = now;
+      s_.estimator().Request(job_id_, buffer_);
+    }
+    return Status::OK;
+  }
+
+  Status Close() {
+    if (ctx_->IsCancelled()) {
+      Abandon();
+      Done({StatusCode::CANCELLED, "the stream broke"});
+      return Status::OK;
+    }
+    if (job_id_ == 0) return {StatusCode::INVALID_ARGUMENT, "the stream ended before the header"};
+    if (frames_ < 3) {
+      return {StatusCode::INVALID_ARGUMENT, "a stream needs at least 3 frames; got " +
+                                                std::to_string(frames_)};
+    }
+    Recording rec = StreamEstimator::Snapshot(*buffer_);
+    fs::path dir = fs::path(s_.options().data_dir) / "recordings";
+    fs::path path = dir / ("stream-" + std::to_string(job_id_) + ".c3d");
+    std::vector<uint8_t> bytes = EncodeC3d(rec);
+    int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0640);
+    if (fd < 0) return {StatusCode::UNAVAILABLE, "cannot write the recording; stream again"};
+    size_t off = 0;
+    while (off < bytes.size()) {
+      ssize_t w = ::write(fd, bytes.data() + off, bytes.size() - off);
+      if (w < 0 && errno == EINTR) continue;
+      if (w <= 0) {
+        ::close(fd);
+        return {StatusCode::UNAVAILABLE, "cannot write the recording; stream again"};
+      }
+      off += static_cast<size_t>(w);
+    }
+    ::fsync(fd);
+    ::close(fd);
+    SyncDir(dir);
+    meta_.frames_received = frames_;
+    s_.store().FinishReceiving(job_id_, path.string(), bytes.size(), SerializeMeta(meta_));
+    s_.pool().Wake();
+    s_.events().Publish(job_id_);
+    if (auto job = s_.store().GetJob(job_id_)) *out_ = s_.ToProto(*job);
+    spdlog::info("job {}: stream closed after {} frames, queued", job_id_, frames_);
+    Done(Status::OK);
+    return Status::OK;
+  }
+
+  NoiseAnalysisServiceImpl& s_;
+  grpc::CallbackServerContext* ctx_;
+  v1::Job* out_;
+  Identity id_;
+  v1::StreamSamplesRequest req_;
+  JobMeta meta_;
+  int64_t job_id_ = 0;
+  uint64_t frames_ = 0;
+  std::shared_ptr<StreamBuffer> buffer_;
+  std::chrono::steady_clock::time_point last_estimate_{};
+  bool finished_ = false;
+};
+
+// ---------------------------------------------------------------------------------------------
+// WatchJob: the job now, then coalesced changes, until a final state.
+
+class WatchReactor final : public grpc::ServerWriteReactor<v1::JobEvent> {
+ public:
+  WatchReactor(NoiseAnalysisServiceImpl& s, grpc::CallbackServerContext* ctx,
+               const std::string& name)
+      : s_(s) {
+    JobRecord job;
+    Status st = s_.Visible(*ctx, name, &job);
+    if (!st.ok()) {
+      finished_ = true;
+      Finish(st);
+      return;
+    }
+    job_id_ = job.id;
+    link_ = std::make_shared<Link<WatchReactor>>(this);
+    s_.events().Subscribe(job_id_, link_);
+    OnChanged(false);
+  }
+
+  void OnChanged(bool) {
+    std::lock_guard lock(mu_);
+    if (finished_ || final_sent_) return;
+    if (writing_) {
+      pending_ = true;
+      return;
+    }
+    auto job = s_.store().GetJob(job_id_);
+    if (!job) return;
+    v1::Job pj = s_.ToProto(*job);
+    std::string bytes = pj.SerializeAsString();
+    if (bytes == last_) return;  // nothing new for this watcher
+    last_ = std::move(bytes);
+    *event_.mutable_job() = std::move(pj);
+    final_sent_ = IsFinal(job->state);
+    writing_ = true;
+    StartWrite(&event_);
+  }
+
+  void OnWriteDone(bool ok) override {
+    {
+      std::lock_guard lock(mu_);
+      writing_ = false;
+      if (finished_) return;
+      if (!ok || final_sent_) {
+        finished_ = true;
+        Finish(Status::OK);
+        return;
+      }
+      if (!pending_) return;
+      pending_ = false;
+    }
+    OnChanged(false);
+  }
+
+  void OnCancel() override {
+    std::lock_guard lock(mu_);
+    if (!finished_ && !writing_) {
+      finished_ = true;
+      Finish(Status::CANCELLED);
+    }
+  }
+
+  void OnDone() override {
+    if (link_) link_->Clear();
+    delete this;
+  }
+
+ private:
+  NoiseAnalysisServiceImpl& s_;
+  int64_t job_id_ = 0;
+  std::shared_ptr<Link<WatchReactor>> link_;
+  std::mutex mu_;
+  v1::JobEvent event_;
+  std::string last_;
+  bool writing_ = false, pending_ = false, final_sent_ = false, finished_ = false;
+};
+
+// WaitJob: finishes at a final state or at the timeout, with the job as it is then.
+class WaitReactor final : public grpc::ServerUnaryReactor {
+ public:
+  WaitReactor(NoiseAnalysisServiceImpl& s, grpc::CallbackServerContext* ctx,
+              const v1::WaitJobRequest& req, v1::Job* out)
+      : s_(s), out_(out) {
+    JobRecord job;
+    Status st = s_.Visible(*ctx, req.name(), &job);
+    if (!st.ok()) {
+      finished_ = true;
+      Finish(st);
+      return;
+    }
+    auto timeout = std::chrono::milliseconds(60000);
+    if (req.has_timeout()) {
+      const auto& d = req.timeout();
+      if (d.seconds() < 0 || d.nanos() < 0 || d.seconds() > 600) {
+        finished_ = true;
+        Finish({StatusCode::INVALID_ARGUMENT, "timeout must be between 0 and 600 s"});
+        return;
+      }
+      timeout = std::chrono::milliseconds(d.seconds() * 1000 + d.nanos() / 1000000);
+    }
+    link_ = std::make_shared<Link<WaitReactor>>(this);
+    Arm(job.id, timeout);
+  }
+
+  void OnChanged(bool timed_out) {
+    std::lock_guard lock(mu_);
+    if (finished_) return;
+    auto job = s_.store().GetJob(job_id_);
+    if (!job) return;
+    if (!IsFinal(job->state) && !timed_out) return;
+    *out_ = s_.ToProto(*job);
+    finished_ = true;
+    Finish(Status::OK);
+  }
+
+  void OnCancel() override {
+    std::lock_guard lock(mu_);
+    if (!finished_) {
+      finished_ = true;
+      Finish(Status::CANCELLED);
+    }
+  }
+
+  void OnDone() override {
+    if (link_) link_->Clear();
+    delete this;
+  }
+
+ private:
+  void Arm(int64_t id, std::chrono::milliseconds timeout) {
+    job_id_ = id;
+    s_.events().Subscribe(id, link_);
+    std::weak_ptr<Link<WaitReactor>> weak = link_;
+    s_.timer().RunAt(std::chrono::steady_clock::now() + timeout, [weak] {
+      if (auto l = weak.lock()) l->Timeout();
+    });
+    OnChanged(false);
+  }
+
+  NoiseAnalysisServiceImpl& s_;
+  v1::Job* out_;
+  int64_t job_id_ = 0;
+  std::shared_ptr<Link<WaitReactor>> link_;
+  std::mutex mu_;
+  bool finished_ = false;
+};
+
+}  // namespace
+
+grpc::ServerReadReactor<v1::UploadRecordingRequest>* NoiseAnalysisServiceImpl::UploadRecording(
+    grpc::CallbackServerContext* ctx, v1::Job* response) {
+  return new UploadReactor(*this, ctx, response);
+}
+
+grpc::ServerReadReactor<v1::StreamSamplesRequest>* NoiseAnalysisServiceImpl::StreamSamples(
+    grpc::CallbackServerContext* ctx, v1::Job* response) {
+  return new StreamReactor(*this, ctx, response);
+}
+
+grpc::ServerWriteReactor<v1::JobEvent>* NoiseAnalysisServiceImpl::WatchJob(
+    grpc::CallbackServerContext* ctx, const v1::WatchJobRequest* request) {
+  return new WatchReactor(*this, ctx, request->name());
+}
+
+grpc::ServerUnaryReactor* NoiseAnalysisServiceImpl::WaitJob(grpc::CallbackServerContext* ctx,
+                                                           const v1::WaitJobRequest* request,
+                                                           v1::Job* response) {
+  return new WaitReactor(*this, ctx, *request, response);
+}
+
+grpc::ServerUnaryReactor* NoiseAnalysisServiceImpl::GetUpload(grpc::CallbackServerContext* ctx,
+                                                             const v1::GetUploadRequest* request,
+                                                             v1::Upload* response) {
+  auto* r = ctx->DefaultReactor();
+  Identity id = CallerIdentity(*ctx, options_.auth_enabled);
+  auto up = store_.GetUpload(request->upload_id());
+  if (!id.submit) {
+    r->Finish({StatusCode::PERMISSION_DENIED, "this token lacks the 'submit' role"});
+  } else if (!up || (id.authenticated && !id.admin && up->room != id.room)) {
+    r->Finish({StatusCode::NOT_FOUND, "uploads/" + request->upload_id() + " does not exist"});
+  } else {
+    response->set_upload_id(up->upload_id);
+    response->set_room(up->room);
+    if (up->job_id != 0) {
+      response->set_job(JobName(up->job_id));
+      if (auto job = store_.GetJob(up->job_id)) response->set_committed_bytes(job->size_bytes);
+    } else {
+      std::error_code ec;
+      auto size = fs::file_size(up->spool_path, ec);
+      response->set_committed_bytes(ec ? 0 : size);
+    }
+    r->Finish(Status::OK);
+  }
+  return r;
+}
+
+grpc::ServerUnaryReactor* NoiseAnalysisServiceImpl::GetJob(grpc::CallbackServerContext* ctx,
+                                                          const v1::GetJobRequest* request,
+                                                          v1::Job* response) {
+  auto* r = ctx->DefaultReactor();
+  JobRecord job;
+  Status st = Visible(*ctx, request->name(), &job);
+  if (st.ok()) *response = ToProto(job);
+  r->Finish(st);
+  return r;
+}
+
+grpc::ServerUnaryReactor* NoiseAnalysisServiceImpl::ListJobs(grpc::CallbackServerContext* ctx,
+                                                            const v1::ListJobsRequest* request,
+                                                            v1::ListJobsResponse* response) {
+  auto* r = ctx->DefaultReactor();
+  Identity id = CallerIdentity(*ctx, options_.auth_enabled);
+  if (!id.read) {
+    r->Finish({StatusCode::PERMISSION_DENIED, "this token lacks the 'read' role"});
+    return r;
+  }
+  JobFilter f;
+  f.room = (id.authenticated && !id.admin) ? id.room : request->room();
+  if (request->state() != v1::JOB_STATE_UNSPECIFIED) {
+    if (!v1::JobState_IsValid(request->state())) {
+      r->Finish({StatusCode::INVALID_ARGUMENT, "unknown state value"});
+      return r;
+    }
+    std::string name = v1::JobState_Name(request->state()).substr(10);  // after "JOB_STATE_"
+    f.state = ParseJobState(name);
+  }
+  if (!request->label().empty()) {
+    auto eq = request->label().find('=');
+    if (eq == std::string::npos || eq == 0) {
+      r->Finish({StatusCode::INVALID_ARGUMENT, "label filter must be key=value"});
+      return r;
+    }
+    f.label_key = request->label().substr(0, eq);
+    f.label_value = request->label().substr(eq + 1);
+  }
+  int size = request->page_size() <= 0 ? 50 : std::min(request->page_size(), 1000);
+  int64_t before = 0;
+  if (!request->page_token().empty()) {
+    char* end = nullptr;
+    before = std::strtoll(request->page_token().c_str(), &end, 10);
+    if (!end || *end != '\0' || before <= 0) {
+      r->Finish({StatusCode::INVALID_ARGUMENT, "page_token is not one this server returned"});
+      return r;
+    }
+  }
+  auto jobs = store_.ListJobs(f, before, size + 1);
+  for (int i = 0; i < std::min<int>(size, jobs.size()); ++i) *response->add_jobs() = ToProto(jobs[i]);
+  if (static_cast<int>(jobs.size()) > size) {
+    response->set_next_page_token(std::to_string(jobs[size - 1].id));
+  }
+  r->Finish(Status::OK);
+  return r;
+}
+
+grpc::ServerUnaryReactor* NoiseAnalysisServiceImpl::CancelJob(grpc::CallbackServerContext* ctx,
+                                                             const v1::CancelJobRequest* request,
+                                                             v1::Job* response) {
+  auto* r = ctx->DefaultReactor();
+  JobRecord job;
+  Status st = Visible(*ctx, request->name(), &job, /*need_submit=*/true);
+  if (st.ok()) {
+    auto updated = store_.RequestCancel(job.id);
+    pool_.Cancel(job.id);
+    events_.Publish(job.id);
+    spdlog::info("job {} room={}: cancel requested", job.id, job.room);
+    *response = ToProto(updated ? *updated : job);
+  }
+  r->Finish(st);
+  return r;
+}
+
+grpc::ServerUnaryReactor* NoiseAnalysisServiceImpl::GetResult(grpc::CallbackServerContext* ctx,
+                                                             const v1::GetResultRequest* request,
+                                                             v1::AnalysisResult* response) {
+  auto* r = ctx->DefaultReactor();
+  JobRecord job;
+  Status st = Visible(*ctx, request->name(), &job);
+  if (st.ok()) {
+    if (job.state != JobState::kSucceeded) {
+      std::string why = job.state == JobState::kFailed ? " (" + job.error_message + ")" : "";
+      st = {StatusCode::FAILED_PRECONDITION, request->name() + " is " + JobStateName(job.state) +
+                                                 why + "; a result exists once it SUCCEEDED"};
+    } else if (auto json = store_.GetResult(job.id)) {
+      *response = ResultToProto(job.id, *json);
+    } else {
+      st = {StatusCode::INTERNAL, "the result of " + request->name() + " is missing"};
+    }
+  }
+  r->Finish(st);
+  return r;
+}
+
+grpc::ServerUnaryReactor* NoiseAnalysisServiceImpl::GetServerStatus(
+    grpc::CallbackServerContext* ctx, const v1::GetServerStatusRequest*,
+    v1::ServerStatus* response) {
+  auto* r = ctx->DefaultReactor();
+  Identity id = CallerIdentity(*ctx, options_.auth_enabled);
+  if (!id.read) {
+    r->Finish({StatusCode::PERMISSION_DENIED, "this token lacks the 'read' role"});
+    return r;
+  }
+  response->set_version(options_.version);
+  auto up = std::chrono::steady_clock::now() - started_;
+  auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(up).count();
+  response->mutable_uptime()->set_seconds(ms / 1000);
+  response->mutable_uptime()->set_nanos(static_cast<int32_t>(ms % 1000) * 1000000);
+  auto counts = store_.CountByState();
+  response->set_queue_depth(counts["QUEUED"]);
+  response->set_workers(pool_.size());
+  response->set_workers_busy(pool_.busy());
+  for (const auto& [k, v] : counts) (*response->mutable_jobs_by_state())[k] = v;
+  r->Finish(Status::OK);
+  return r;
+}
+
+}  // namespace mocapnoise::server

@@ -1,0 +1,88 @@
+#pragma once
+// NoiseAnalysisService: thin gRPC callback handlers. They validate, convert, and hand work to
+// the store and the worker pool; no analysis runs on an RPC thread.
+
+#include <atomic>
+#include <chrono>
+#include <memory>
+#include <string>
+
+#include "jobs.h"
+#include "mocapnoise/v1/noise_analysis_service.grpc.pb.h"
+#include "store/job_store.h"
+
+namespace mocapnoise::server {
+
+struct ServiceOptions {
+  std::string data_dir;
+  bool auth_enabled = false;
+  uint64_t max_upload_bytes = uint64_t{2} << 30;  // 2 GiB
+  uint64_t max_stream_frames = uint64_t{1} << 27;
+  int64_t max_queued = 1000;
+  std::string version = "0.1.0";
+};
+
+class StreamEstimator;
+
+class NoiseAnalysisServiceImpl final : public ::mocapnoise::v1::NoiseAnalysisService::CallbackService {
+ public:
+  NoiseAnalysisServiceImpl(JobStore& store, JobEvents& events, WorkerPool& pool, Timer& timer,
+                           ServiceOptions options);
+  ~NoiseAnalysisServiceImpl() override;
+
+  // Start-up housekeeping: removes spool files that no upload or job refers to.
+  void SweepSpool();
+  // New uploads and streams are refused with UNAVAILABLE from now on (graceful shutdown).
+  void StartDraining() { draining_ = true; }
+
+  grpc::ServerReadReactor<v1::UploadRecordingRequest>* UploadRecording(
+      grpc::CallbackServerContext* ctx, v1::Job* response) override;
+  grpc::ServerUnaryReactor* GetUpload(grpc::CallbackServerContext* ctx,
+                                      const v1::GetUploadRequest* request,
+                                      v1::Upload* response) override;
+  grpc::ServerReadReactor<v1::StreamSamplesRequest>* StreamSamples(
+      grpc::CallbackServerContext* ctx, v1::Job* response) override;
+  grpc::ServerUnaryReactor* GetJob(grpc::CallbackServerContext* ctx,
+                                   const v1::GetJobRequest* request, v1::Job* response) override;
+  grpc::ServerUnaryReactor* ListJobs(grpc::CallbackServerContext* ctx,
+                                     const v1::ListJobsRequest* request,
+                                     v1::ListJobsResponse* response) override;
+  grpc::ServerWriteReactor<v1::JobEvent>* WatchJob(grpc::CallbackServerContext* ctx,
+                                                   const v1::WatchJobRequest* request) override;
+  grpc::ServerUnaryReactor* WaitJob(grpc::CallbackServerContext* ctx,
+                                    const v1::WaitJobRequest* request, v1::Job* response) override;
+  grpc::ServerUnaryReactor* CancelJob(grpc::CallbackServerContext* ctx,
+                                      const v1::CancelJobRequest* request,
+                                      v1::Job* response) override;
+  grpc::ServerUnaryReactor* GetResult(grpc::CallbackServerContext* ctx,
+                                      const v1::GetResultRequest* request,
+                                      v1::AnalysisResult* response) override;
+  grpc::ServerUnaryReactor* GetServerStatus(grpc::CallbackServerContext* ctx,
+                                            const v1::GetServerStatusRequest* request,
+                                            v1::ServerStatus* response) override;
+
+  // Shared with the reactors (service.cc).
+  JobStore& store() { return store_; }
+  JobEvents& events() { return events_; }
+  WorkerPool& pool() { return pool_; }
+  Timer& timer() { return timer_; }
+  StreamEstimator& estimator() { return *estimator_; }
+  const ServiceOptions& options() const { return options_; }
+  bool draining() const { return draining_; }
+  // The job as the caller may see it: NOT_FOUND for unknown ids and for other rooms' jobs.
+  grpc::Status Visible(const grpc::CallbackServerContext& ctx, const std::string& name,
+                       JobRecord* job, bool need_submit = false);
+  v1::Job ToProto(const JobRecord& job);
+
+ private:
+  JobStore& store_;
+  JobEvents& events_;
+  WorkerPool& pool_;
+  Timer& timer_;
+  ServiceOptions options_;
+  std::unique_ptr<StreamEstimator> estimator_;
+  std::atomic<bool> draining_{false};
+  std::chrono::steady_clock::time_point started_ = std::chrono::steady_clock::now();
+};
+
+}  // namespace mocapnoise::server

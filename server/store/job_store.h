@@ -1,0 +1,125 @@
+#pragma once
+// JobStore: the one interface between the service and its durable state (jobs, results,
+// uploads). The embedded default is SqliteJobStore; a PostgreSQL store implements the same
+// contract for several replicas.
+//
+// Invariants every implementation keeps:
+//  * (room, request_id) is unique: CreateJob with a known pair returns the existing job, or
+//    reports a conflict when the request hash differs.
+//  * A job leaves RUNNING only through the calls below that name its current attempt
+//    (fencing): a worker whose attempt was superseded cannot overwrite the new one.
+//  * Complete writes the result and the SUCCEEDED state in one transaction.
+//  * A call that returns has made its change durable (synchronous commit).
+
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace mocapnoise::server {
+
+enum class JobState { kReceiving, kQueued, kRunning, kSucceeded, kFailed, kCancelled };
+const char* JobStateName(JobState s);  // "QUEUED", ...
+std::optional<JobState> ParseJobState(const std::string& name);
+inline bool IsFinal(JobState s) {
+  return s == JobState::kSucceeded || s == JobState::kFailed || s == JobState::kCancelled;
+}
+
+struct JobRecord {
+  int64_t id = 0;
+  std::string room;
+  std::string request_id;
+  std::string request_hash;  // hex SHA-256 of what the client asked for
+  JobState state = JobState::kQueued;
+  int attempt = 0;
+  int max_attempts = 3;
+  bool cancel_requested = false;
+  double progress = 0;
+  std::string stage;
+  std::string error_code, error_message;
+  int64_t create_ms = 0, start_ms = 0, end_ms = 0;  // Unix ms; 0 = not yet
+  std::string recording_path;
+  uint64_t size_bytes = 0;
+  std::map<std::string, std::string> labels;
+  // Serialized mocapnoise.v1.Job with the immutable request fields (file name, format, spec,
+  // capture time); opaque to the store.
+  std::string meta;
+};
+
+struct NewJob {
+  JobRecord job;                  // id, attempt and times are assigned by the store
+  std::string link_upload_id;     // marks this upload as consumed in the same transaction
+};
+
+struct CreateOutcome {
+  JobRecord job;
+  bool created = false;
+  bool conflict = false;  // same request_id, different request
+};
+
+struct JobFilter {
+  std::string room;  // empty: any
+  std::optional<JobState> state;
+  std::string label_key, label_value;  // empty key: any
+};
+
+struct UploadRecord {
+  std::string upload_id;
+  std::string room;
+  std::string header;      // serialized UploadHeader
+  std::string spool_path;  // partial bytes
+  int64_t create_ms = 0;
+  int64_t job_id = 0;  // 0 until the trailer was accepted
+};
+
+class StoreError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+class JobStore {
+ public:
+  virtual ~JobStore() = default;
+
+  virtual CreateOutcome CreateJob(const NewJob& job) = 0;
+  virtual std::optional<JobRecord> GetJob(int64_t id) = 0;
+  virtual std::optional<JobRecord> FindByRequest(const std::string& room,
+                                                 const std::string& request_id) = 0;
+  // Newest first, ids below before_id (0: from the newest).
+  virtual std::vector<JobRecord> ListJobs(const JobFilter& filter, int64_t before_id,
+                                          int limit) = 0;
+
+  // Oldest QUEUED job -> RUNNING with attempt + 1, or nothing.
+  virtual std::optional<JobRecord> ClaimNext(const std::string& worker) = 0;
+  virtual bool UpdateProgress(int64_t id, int attempt, double fraction,
+                              const std::string& stage) = 0;
+  virtual bool Complete(int64_t id, int attempt, const std::string& result_json) = 0;
+  virtual bool Fail(int64_t id, int attempt, const std::string& code,
+                    const std::string& message) = 0;
+  // Back to QUEUED without spending the attempt (graceful shutdown).
+  virtual bool Requeue(int64_t id, int attempt) = 0;
+  virtual bool MarkCancelled(int64_t id, int attempt) = 0;
+  // QUEUED/RECEIVING -> CANCELLED at once; RUNNING -> cancel_requested. Final: unchanged.
+  virtual std::optional<JobRecord> RequestCancel(int64_t id) = 0;
+  // RECEIVING -> QUEUED once a stream's recording is on disk.
+  virtual bool FinishReceiving(int64_t id, const std::string& recording_path,
+                               uint64_t size_bytes, const std::string& meta) = 0;
+
+  virtual std::optional<std::string> GetResult(int64_t id) = 0;
+  virtual std::map<std::string, int64_t> CountByState() = 0;
+
+  // Start-up recovery: RUNNING jobs go back to QUEUED while attempts remain, else FAILED
+  // ("interrupted N times"); RECEIVING jobs (their stream died with the server) are FAILED.
+  // Returns the number re-queued.
+  virtual int RecoverInterrupted() = 0;
+
+  virtual void PutUpload(const UploadRecord& upload) = 0;  // insert, or keep the existing row
+  virtual std::optional<UploadRecord> GetUpload(const std::string& upload_id) = 0;
+  virtual void DeleteUpload(const std::string& upload_id) = 0;
+  virtual std::vector<UploadRecord> ListUploads() = 0;
+  virtual std::vector<std::string> RecordingPaths() = 0;  // of every job, for the orphan sweep
+};
+
+}  // namespace mocapnoise::server

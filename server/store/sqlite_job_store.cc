@@ -1,0 +1,486 @@
+#include "store/sqlite_job_store.h"
+
+#include <chrono>
+
+namespace mocapnoise::server {
+
+const char* JobStateName(JobState s) {
+  switch (s) {
+    case JobState::kReceiving: return "RECEIVING";
+    case JobState::kQueued: return "QUEUED";
+    case JobState::kRunning: return "RUNNING";
+    case JobState::kSucceeded: return "SUCCEEDED";
+    case JobState::kFailed: return "FAILED";
+    case JobState::kCancelled: return "CANCELLED";
+  }
+  return "UNKNOWN";
+}
+
+std::optional<JobState> ParseJobState(const std::string& name) {
+  for (JobState s : {JobState::kReceiving, JobState::kQueued, JobState::kRunning,
+                     JobState::kSucceeded, JobState::kFailed, JobState::kCancelled}) {
+    if (name == JobStateName(s)) return s;
+  }
+  return std::nullopt;
+}
+
+namespace {
+
+int64_t NowMs() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+constexpr const char* kSchema = R"sql(
+CREATE TABLE IF NOT EXISTS jobs (
+  id INTEGER PRIMARY KEY AUTOINCREMENT,
+  room TEXT NOT NULL,
+  request_id TEXT NOT NULL,
+  request_hash TEXT NOT NULL,
+  state TEXT NOT NULL CHECK (state IN
+    ('RECEIVING','QUEUED','RUNNING','SUCCEEDED','FAILED','CANCELLED')),
+  attempt INTEGER NOT NULL DEFAULT 0,
+  max_attempts INTEGER NOT NULL,
+  lease_owner TEXT,
+  cancel_requested INTEGER NOT NULL DEFAULT 0,
+  progress REAL NOT NULL DEFAULT 0,
+  stage TEXT NOT NULL DEFAULT '',
+  error_code TEXT NOT NULL DEFAULT '',
+  error_message TEXT NOT NULL DEFAULT '',
+  create_ms INTEGER NOT NULL,
+  start_ms INTEGER NOT NULL DEFAULT 0,
+  end_ms INTEGER NOT NULL DEFAULT 0,
+  recording_path TEXT NOT NULL DEFAULT '',
+  size_bytes INTEGER NOT NULL DEFAULT 0,
+  meta BLOB NOT NULL,
+  UNIQUE (room, request_id)
+) STRICT;
+CREATE INDEX IF NOT EXISTS jobs_queued ON jobs(id) WHERE state = 'QUEUED';
+CREATE TABLE IF NOT EXISTS job_labels (
+  job_id INTEGER NOT NULL REFERENCES jobs(id),
+  key TEXT NOT NULL, value TEXT NOT NULL,
+  PRIMARY KEY (job_id, key)
+) STRICT;
+CREATE INDEX IF NOT EXISTS job_labels_kv ON job_labels(key, value);
+CREATE TABLE IF NOT EXISTS results (
+  job_id INTEGER PRIMARY KEY REFERENCES jobs(id),
+  result TEXT NOT NULL
+) STRICT;
+CREATE TABLE IF NOT EXISTS uploads (
+  upload_id TEXT PRIMARY KEY,
+  room TEXT NOT NULL,
+  header BLOB NOT NULL,
+  spool_path TEXT NOT NULL,
+  create_ms INTEGER NOT NULL,
+  job_id INTEGER NOT NULL DEFAULT 0
+) STRICT;
+)sql";
+
+constexpr const char* kJobColumns =
+    "id, room, request_id, request_hash, state, attempt, max_attempts, cancel_requested, "
+    "progress, stage, error_code, error_message, create_ms, start_ms, end_ms, recording_path, "
+    "size_bytes, meta";
+
+}  // namespace
+
+// RAII prepared statement with 1-based binds.
+class SqliteJobStore::Statement {
+ public:
+  Statement(sqlite3* db, const char* sql) : db_(db) {
+    if (sqlite3_prepare_v2(db, sql, -1, &stmt_, nullptr) != SQLITE_OK) {
+      throw StoreError(std::string("sqlite prepare: ") + sqlite3_errmsg(db) + " in: " + sql);
+    }
+  }
+  ~Statement() { sqlite3_finalize(stmt_); }
+  Statement& Bind(int i, int64_t v) {
+    sqlite3_bind_int64(stmt_, i, v);
+    return *this;
+  }
+  Statement& Bind(int i, double v) {
+    sqlite3_bind_double(stmt_, i, v);
+    return *this;
+  }
+  Statement& Bind(int i, const std::string& v) {
+    sqlite3_bind_text(stmt_, i, v.data(), static_cast<int>(v.size()), SQLITE_TRANSIENT);
+    return *this;
+  }
+  Statement& BindBlob(int i, const std::string& v) {
+    sqlite3_bind_blob(stmt_, i, v.data(), static_cast<int>(v.size()), SQLITE_TRANSIENT);
+    return *this;
+  }
+  // True while a row is available.
+  bool Step() {
+    int rc = sqlite3_step(stmt_);
+    if (rc == SQLITE_ROW) return true;
+    if (rc == SQLITE_DONE) return false;
+    throw StoreError(std::string("sqlite step: ") + sqlite3_errmsg(db_));
+  }
+  int64_t Int(int col) const { return sqlite3_column_int64(stmt_, col); }
+  double Real(int col) const { return sqlite3_column_double(stmt_, col); }
+  std::string Text(int col) const {
+    const void* p = sqlite3_column_blob(stmt_, col);
+    int n = sqlite3_column_bytes(stmt_, col);
+    return p ? std::string(static_cast<const char*>(p), n) : std::string();
+  }
+  int Changes() const { return sqlite3_changes(db_); }
+
+  JobRecord Job() const {
+    JobRecord j;
+    j.id = Int(0);
+    j.room = Text(1);
+    j.request_id = Text(2);
+    j.request_hash = Text(3);
+    j.state = ParseJobState(Text(4)).value_or(JobState::kFailed);
+    j.attempt = static_cast<int>(Int(5));
+    j.max_attempts = static_cast<int>(Int(6));
+    j.cancel_requested = Int(7) != 0;
+    j.progress = Real(8);
+    j.stage = Text(9);
+    j.error_code = Text(10);
+    j.error_message = Text(11);
+    j.create_ms = Int(12);
+    j.start_ms = Int(13);
+    j.end_ms = Int(14);
+    j.recording_path = Text(15);
+    j.size_bytes = static_cast<uint64_t>(Int(16));
+    j.meta = Text(17);
+    return j;
+  }
+
+ private:
+  sqlite3* db_;
+  sqlite3_stmt* stmt_ = nullptr;
+};
+
+SqliteJobStore::SqliteJobStore(const std::string& path, int max_attempts)
+    : path_(path), max_attempts_(max_attempts) {
+  if (sqlite3_open_v2(path.c_str(), &db_,
+                      SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_FULLMUTEX,
+                      nullptr) != SQLITE_OK) {
+    std::string msg = db_ ? sqlite3_errmsg(db_) : "out of memory";
+    sqlite3_close(db_);
+    db_ = nullptr;
+    throw StoreError("cannot open " + path + ": " + msg);
+  }
+  sqlite3_busy_timeout(db_, 5000);
+  // FULL: WAL with NORMAL can lose the last commits on power loss; "an accepted job is never
+  // lost" needs the fsync at every commit (SQLite docs, "PRAGMA synchronous").
+  Exec("PRAGMA journal_mode=WAL");
+  Exec("PRAGMA synchronous=FULL");
+  Exec("PRAGMA foreign_keys=ON");
+  Exec(kSchema);
+}
+
+SqliteJobStore::~SqliteJobStore() {
+  if (db_) sqlite3_close(db_);
+}
+
+void SqliteJobStore::Exec(const char* sql) {
+  char* err = nullptr;
+  if (sqlite3_exec(db_, sql, nullptr, nullptr, &err) != SQLITE_OK) {
+    std::string msg = err ? err : "unknown error";
+    sqlite3_free(err);
+    throw StoreError("sqlite (" + path_ + "): " + msg);
+  }
+}
+
+void SqliteJobStore::LoadLabels(JobRecord& job) {
+  Statement s(db_, "SELECT key, value FROM job_labels WHERE job_id = ?");
+  s.Bind(1, job.id);
+  while (s.Step()) job.labels[s.Text(0)] = s.Text(1);
+}
+
+std::optional<JobRecord> SqliteJobStore::GetJobLocked(int64_t id) {
+  std::string sql = std::string("SELECT ") + kJobColumns + " FROM jobs WHERE id = ?";
+  Statement s(db_, sql.c_str());
+  s.Bind(1, id);
+  if (!s.Step()) return std::nullopt;
+  JobRecord j = s.Job();
+  LoadLabels(j);
+  return j;
+}
+
+CreateOutcome SqliteJobStore::CreateJob(const NewJob& nj) {
+  std::lock_guard lock(mu_);
+  const JobRecord& in = nj.job;
+  Exec("BEGIN IMMEDIATE");
+  try {
+    {
+      Statement find(db_, "SELECT id, request_hash FROM jobs WHERE room = ? AND request_id = ?");
+      find.Bind(1, in.room).Bind(2, in.request_id);
+      if (find.Step()) {
+        int64_t id = find.Int(0);
+        bool same = find.Text(1) == in.request_hash;
+        Exec("COMMIT");
+        return {*GetJobLocked(id), false, !same};
+      }
+    }
+    Statement ins(db_,
+                  "INSERT INTO jobs (room, request_id, request_hash, state, max_attempts, "
+                  "create_ms, recording_path, size_bytes, meta) VALUES (?,?,?,?,?,?,?,?,?)");
+    ins.Bind(1, in.room)
+        .Bind(2, in.request_id)
+        .Bind(3, in.request_hash)
+        .Bind(4, std::string(JobStateName(in.state)))
+        .Bind(5, static_cast<int64_t>(max_attempts_))
+        .Bind(6, NowMs())
+        .Bind(7, in.recording_path)
+        .Bind(8, static_cast<int64_t>(in.size_bytes))
+        .BindBlob(9, in.meta);
+    ins.Step();
+    int64_t id = sqlite3_last_insert_rowid(db_);
+    for (const auto& [k, v] : in.labels) {
+      Statement l(db_, "INSERT INTO job_labels (job_id, key, value) VALUES (?,?,?)");
+      l.Bind(1, id).Bind(2, k).Bind(3, v);
+      l.Step();
+    }
+    if (!nj.link_upload_id.empty()) {
+      Statement u(db_, "UPDATE uploads SET job_id = ? WHERE upload_id = ?");
+      u.Bind(1, id).Bind(2, nj.link_upload_id);
+      u.Step();
+    }
+    Exec("COMMIT");
+    return {*GetJobLocked(id), true, false};
+  } catch (...) {
+    sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
+    throw;
+  }
+}
+
+std::optional<JobRecord> SqliteJobStore::GetJob(int64_t id) {
+  std::lock_guard lock(mu_);
+  return GetJobLocked(id);
+}
+
+std::optional<JobRecord> SqliteJobStore::FindByRequest(const std::string& room,
+                                                       const std::string& request_id) {
+  std::lock_guard lock(mu_);
+  Statement s(db_, "SELECT id FROM jobs WHERE room = ? AND request_id = ?");
+  s.Bind(1, room).Bind(2, request_id);
+  if (!s.Step()) return std::nullopt;
+  return GetJobLocked(s.Int(0));
+}
+
+std::vector<JobRecord> SqliteJobStore::ListJobs(const JobFilter& f, int64_t before_id,
+                                                int limit) {
+  std::lock_guard lock(mu_);
+  std::string sql = std::string("SELECT ") + kJobColumns +
+                    " FROM jobs WHERE (?1 = '' OR room = ?1) AND (?2 = '' OR state = ?2)"
+                    " AND (?3 = 0 OR id < ?3) AND (?4 = '' OR EXISTS (SELECT 1 FROM job_labels"
+                    " WHERE job_id = jobs.id AND key = ?4 AND value = ?5))"
+                    " ORDER BY id DESC LIMIT ?6";
+  Statement s(db_, sql.c_str());
+  s.Bind(1, f.room)
+      .Bind(2, std::string(f.state ? JobStateName(*f.state) : ""))
+      .Bind(3, before_id)
+      .Bind(4, f.label_key)
+      .Bind(5, f.label_value)
+      .Bind(6, static_cast<int64_t>(limit));
+  std::vector<JobRecord> out;
+  while (s.Step()) out.push_back(s.Job());
+  for (JobRecord& j : out) LoadLabels(j);
+  return out;
+}
+
+std::optional<JobRecord> SqliteJobStore::ClaimNext(const std::string& worker) {
+  std::lock_guard lock(mu_);
+  // One writer connection, so the subquery and the update cannot interleave with another claim.
+  Statement s(db_,
+              "UPDATE jobs SET state = 'RUNNING', attempt = attempt + 1, lease_owner = ?, "
+              "start_ms = ?, progress = 0, stage = 'starting' WHERE id = (SELECT id FROM jobs "
+              "WHERE state = 'QUEUED' ORDER BY id LIMIT 1) RETURNING id");
+  s.Bind(1, worker).Bind(2, NowMs());
+  if (!s.Step()) return std::nullopt;
+  int64_t id = s.Int(0);
+  while (s.Step()) {
+  }
+  return GetJobLocked(id);
+}
+
+bool SqliteJobStore::UpdateProgress(int64_t id, int attempt, double fraction,
+                                    const std::string& stage) {
+  std::lock_guard lock(mu_);
+  Statement s(db_,
+              "UPDATE jobs SET progress = ?, stage = ? WHERE id = ? AND attempt = ? AND "
+              "state = 'RUNNING'");
+  s.Bind(1, fraction).Bind(2, stage).Bind(3, id).Bind(4, static_cast<int64_t>(attempt));
+  s.Step();
+  return s.Changes() == 1;
+}
+
+bool SqliteJobStore::Complete(int64_t id, int attempt, const std::string& result_json) {
+  std::lock_guard lock(mu_);
+  Exec("BEGIN IMMEDIATE");
+  try {
+    Statement s(db_,
+                "UPDATE jobs SET state = 'SUCCEEDED', progress = 1, stage = 'done', end_ms = ?, "
+                "lease_owner = NULL WHERE id = ? AND attempt = ? AND state = 'RUNNING'");
+    s.Bind(1, NowMs()).Bind(2, id).Bind(3, static_cast<int64_t>(attempt));
+    s.Step();
+    if (s.Changes() != 1) {
+      Exec("ROLLBACK");
+      return false;
+    }
+    Statement r(db_, "INSERT INTO results (job_id, result) VALUES (?, ?)");
+    r.Bind(1, id).Bind(2, result_json);
+    r.Step();
+    Exec("COMMIT");
+    return true;
+  } catch (...) {
+    sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
+    throw;
+  }
+}
+
+bool SqliteJobStore::Fail(int64_t id, int attempt, const std::string& code,
+                          const std::string& message) {
+  std::lock_guard lock(mu_);
+  Statement s(db_,
+              "UPDATE jobs SET state = 'FAILED', error_code = ?, error_message = ?, end_ms = ?, "
+              "lease_owner = NULL WHERE id = ? AND attempt = ? AND state = 'RUNNING'");
+  s.Bind(1, code).Bind(2, message).Bind(3, NowMs()).Bind(4, id).Bind(5,
+                                                                      static_cast<int64_t>(attempt));
+  s.Step();
+  return s.Changes() == 1;
+}
+
+bool SqliteJobStore::Requeue(int64_t id, int attempt) {
+  std::lock_guard lock(mu_);
+  Statement s(db_,
+              "UPDATE jobs SET state = 'QUEUED', attempt = attempt - 1, lease_owner = NULL, "
+              "progress = 0, stage = 'requeued' WHERE id = ? AND attempt = ? AND "
+              "state = 'RUNNING'");
+  s.Bind(1, id).Bind(2, static_cast<int64_t>(attempt));
+  s.Step();
+  return s.Changes() == 1;
+}
+
+bool SqliteJobStore::MarkCancelled(int64_t id, int attempt) {
+  std::lock_guard lock(mu_);
+  Statement s(db_,
+              "UPDATE jobs SET state = 'CANCELLED', end_ms = ?, lease_owner = NULL, "
+              "stage = 'cancelled' WHERE id = ? AND attempt = ? AND state = 'RUNNING'");
+  s.Bind(1, NowMs()).Bind(2, id).Bind(3, static_cast<int64_t>(attempt));
+  s.Step();
+  return s.Changes() == 1;
+}
+
+std::optional<JobRecord> SqliteJobStore::RequestCancel(int64_t id) {
+  std::lock_guard lock(mu_);
+  {
+    Statement s(db_,
+                "UPDATE jobs SET state = 'CANCELLED', end_ms = ?, stage = 'cancelled', "
+                "cancel_requested = 1 WHERE id = ? AND state IN ('QUEUED', 'RECEIVING')");
+    s.Bind(1, NowMs()).Bind(2, id);
+    s.Step();
+  }
+  {
+    Statement s(db_, "UPDATE jobs SET cancel_requested = 1 WHERE id = ? AND state = 'RUNNING'");
+    s.Bind(1, id);
+    s.Step();
+  }
+  return GetJobLocked(id);
+}
+
+bool SqliteJobStore::FinishReceiving(int64_t id, const std::string& recording_path,
+                                     uint64_t size_bytes, const std::string& meta) {
+  std::lock_guard lock(mu_);
+  Statement s(db_,
+              "UPDATE jobs SET state = 'QUEUED', recording_path = ?, size_bytes = ?, meta = ? "
+              "WHERE id = ? AND state = 'RECEIVING'");
+  s.Bind(1, recording_path).Bind(2, static_cast<int64_t>(size_bytes)).BindBlob(3, meta).Bind(4, id);
+  s.Step();
+  return s.Changes() == 1;
+}
+
+std::optional<std::string> SqliteJobStore::GetResult(int64_t id) {
+  std::lock_guard lock(mu_);
+  Statement s(db_, "SELECT result FROM results WHERE job_id = ?");
+  s.Bind(1, id);
+  if (!s.Step()) return std::nullopt;
+  return s.Text(0);
+}
+
+std::map<std::string, int64_t> SqliteJobStore::CountByState() {
+  std::lock_guard lock(mu_);
+  Statement s(db_, "SELECT state, count(*) FROM jobs GROUP BY state");
+  std::map<std::string, int64_t> out;
+  while (s.Step()) out[s.Text(0)] = s.Int(1);
+  return out;
+}
+
+int SqliteJobStore::RecoverInterrupted() {
+  std::lock_guard lock(mu_);
+  Exec("BEGIN IMMEDIATE");
+  try {
+    Statement fail(db_,
+                   "UPDATE jobs SET state = 'FAILED', error_code = 'ABORTED', end_ms = ?1, "
+                   "error_message = 'the server stopped during the analysis ' || attempt || "
+                   "' times; not retried again (poison-job limit)', lease_owner = NULL "
+                   "WHERE state = 'RUNNING' AND attempt >= max_attempts");
+    fail.Bind(1, NowMs());
+    fail.Step();
+    Statement lost(db_,
+                   "UPDATE jobs SET state = 'FAILED', error_code = 'ABORTED', end_ms = ?1, "
+                   "error_message = 'the server stopped while the samples were streamed; "
+                   "stream them again' WHERE state = 'RECEIVING'");
+    lost.Bind(1, NowMs());
+    lost.Step();
+    Statement requeue(db_,
+                      "UPDATE jobs SET state = 'QUEUED', lease_owner = NULL, progress = 0, "
+                      "stage = 'requeued after restart' WHERE state = 'RUNNING'");
+    requeue.Step();
+    int n = requeue.Changes();
+    Exec("COMMIT");
+    return n;
+  } catch (...) {
+    sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
+    throw;
+  }
+}
+
+void SqliteJobStore::PutUpload(const UploadRecord& u) {
+  std::lock_guard lock(mu_);
+  Statement s(db_,
+              "INSERT INTO uploads (upload_id, room, header, spool_path, create_ms) "
+              "VALUES (?,?,?,?,?) ON CONFLICT (upload_id) DO NOTHING");
+  s.Bind(1, u.upload_id).Bind(2, u.room).BindBlob(3, u.header).Bind(4, u.spool_path).Bind(5,
+                                                                                          NowMs());
+  s.Step();
+}
+
+std::optional<UploadRecord> SqliteJobStore::GetUpload(const std::string& upload_id) {
+  std::lock_guard lock(mu_);
+  Statement s(db_,
+              "SELECT upload_id, room, header, spool_path, create_ms, job_id FROM uploads "
+              "WHERE upload_id = ?");
+  s.Bind(1, upload_id);
+  if (!s.Step()) return std::nullopt;
+  return UploadRecord{s.Text(0), s.Text(1), s.Text(2), s.Text(3), s.Int(4), s.Int(5)};
+}
+
+void SqliteJobStore::DeleteUpload(const std::string& upload_id) {
+  std::lock_guard lock(mu_);
+  Statement s(db_, "DELETE FROM uploads WHERE upload_id = ?");
+  s.Bind(1, upload_id);
+  s.Step();
+}
+
+std::vector<UploadRecord> SqliteJobStore::ListUploads() {
+  std::lock_guard lock(mu_);
+  Statement s(db_, "SELECT upload_id, room, header, spool_path, create_ms, job_id FROM uploads");
+  std::vector<UploadRecord> out;
+  while (s.Step()) out.push_back({s.Text(0), s.Text(1), s.Text(2), s.Text(3), s.Int(4), s.Int(5)});
+  return out;
+}
+
+std::vector<std::string> SqliteJobStore::RecordingPaths() {
+  std::lock_guard lock(mu_);
+  Statement s(db_, "SELECT recording_path FROM jobs WHERE recording_path != ''");
+  std::vector<std::string> out;
+  while (s.Step()) out.push_back(s.Text(0));
+  return out;
+}
+
+}  // namespace mocapnoise::server

@@ -1,0 +1,58 @@
+#pragma once
+// SqliteJobStore: the embedded default store, one database file in the data directory.
+// WAL journal with synchronous=FULL, so a commit that returned survives a crash of the process
+// or of the machine. One connection behind a mutex: every statement is short (results are small
+// JSON documents; recordings live in spool files), so serialising them costs less than the
+// locking protocol of several connections would.
+
+#include <sqlite3.h>
+
+#include <mutex>
+
+#include "store/job_store.h"
+
+namespace mocapnoise::server {
+
+class SqliteJobStore final : public JobStore {
+ public:
+  // Opens (creating if needed) `path` and applies the schema. Throws StoreError.
+  explicit SqliteJobStore(const std::string& path, int max_attempts = 3);
+  ~SqliteJobStore() override;
+
+  CreateOutcome CreateJob(const NewJob& job) override;
+  std::optional<JobRecord> GetJob(int64_t id) override;
+  std::optional<JobRecord> FindByRequest(const std::string& room,
+                                         const std::string& request_id) override;
+  std::vector<JobRecord> ListJobs(const JobFilter& filter, int64_t before_id,
+                                  int limit) override;
+  std::optional<JobRecord> ClaimNext(const std::string& worker) override;
+  bool UpdateProgress(int64_t id, int attempt, double fraction, const std::string& stage) override;
+  bool Complete(int64_t id, int attempt, const std::string& result_json) override;
+  bool Fail(int64_t id, int attempt, const std::string& code, const std::string& message) override;
+  bool Requeue(int64_t id, int attempt) override;
+  bool MarkCancelled(int64_t id, int attempt) override;
+  std::optional<JobRecord> RequestCancel(int64_t id) override;
+  bool FinishReceiving(int64_t id, const std::string& recording_path, uint64_t size_bytes,
+                       const std::string& meta) override;
+  std::optional<std::string> GetResult(int64_t id) override;
+  std::map<std::string, int64_t> CountByState() override;
+  int RecoverInterrupted() override;
+  void PutUpload(const UploadRecord& upload) override;
+  std::optional<UploadRecord> GetUpload(const std::string& upload_id) override;
+  void DeleteUpload(const std::string& upload_id) override;
+  std::vector<UploadRecord> ListUploads() override;
+  std::vector<std::string> RecordingPaths() override;
+
+ private:
+  class Statement;
+  void Exec(const char* sql);
+  std::optional<JobRecord> GetJobLocked(int64_t id);
+  void LoadLabels(JobRecord& job);
+
+  std::mutex mu_;
+  sqlite3* db_ = nullptr;
+  std::string path_;
+  int max_attempts_;
+};
+
+}  // namespace mocapnoise::server
