@@ -1,5 +1,7 @@
-// mocapnoise: the command-line client. Local subcommands `analyze` and `inspect`.
-// Exit status: 0 success, 2 invalid input or usage (message on stderr), 1 other failure.
+// mocapnoise: the command-line client. Local: analyze, inspect, simulate. Remote (a mocapnoised):
+// submit, stream, status, watch, result, list, cancel, server-status, health.
+// Exit status: 0 success, 2 invalid input or usage, 1 other failure; remote commands add 3 (job
+// failed), 4 (unreachable or unauthenticated) and 5 (server busy).
 
 #include <CLI/CLI.hpp>
 #include <cmath>
@@ -17,6 +19,9 @@
 #include "mocapnoise/report/spec_args.h"
 #include "mocapnoise/simulate.h"
 #include "plot.h"
+#ifdef MOCAPNOISE_WITH_REMOTE
+#include "remote.h"
+#endif
 
 namespace mocapnoise {
 namespace {
@@ -522,6 +527,104 @@ int main(int argc, char** argv) {
   simulate->add_option("-o,--output", sim.output, "FILE.csv (Vicon Trajectories) or FILE.c3d")
       ->required();
 
+#ifdef MOCAPNOISE_WITH_REMOTE
+  // Remote commands (a mocapnoised server). The analysis options of submit and stream take the
+  // words of `analyze`, so a remote job computes what a local run would.
+  cli::RemoteOptions remote;
+  auto add_spec_options = [](CLI::App* cmd, report::SpecArgs& s) {
+    cmd->add_option("--channels", s.channels, "As analyze --channels");
+    cmd->add_option("--estimator", s.estimators, "As analyze --estimator")->capture_default_str();
+    cmd->add_option("--taus", s.taus, "As analyze --taus")->capture_default_str();
+    cmd->add_option("--data-type", s.data_type, "As analyze --data-type")->capture_default_str();
+    cmd->add_option("--hampel", s.hampel, "As analyze --hampel")->capture_default_str();
+    cmd->add_option("--confidence", s.confidence, "As analyze --confidence")->capture_default_str();
+    cmd->add_flag("--psd", s.psd, "As analyze --psd");
+    cmd->add_flag("--totdev-bias-correction", s.totdev_bias_correction, "As analyze");
+    cmd->add_option("--fit", s.fit, "As analyze --fit")->capture_default_str();
+    cmd->add_option("--gm", s.gm, "As analyze --gm");
+    cmd->add_option("--sin", s.sin, "As analyze --sin");
+    cmd->add_option("--weights", s.weights, "As analyze --weights")->capture_default_str();
+    cmd->add_option("--bootstrap", s.bootstrap, "As analyze --bootstrap")->capture_default_str();
+    cmd->add_option("--seed", s.seed, "As analyze --seed")->capture_default_str();
+  };
+  cli::SubmitArgs submit_args;
+  CLI::App* submit = app.add_subcommand(
+      "submit",
+      "Upload a recording to a mocapnoised and queue its analysis (exit 0 ok, 2 invalid "
+      "input, 3 job failed, 4 unreachable/unauthenticated, 5 server busy)");
+  submit->add_option("FILE", submit_args.path, "Recording (C3D, CSV, TRC, series)")->required();
+  submit->add_option("--format", submit_args.format, "auto|c3d|csv|trc|series")
+      ->capture_default_str();
+  submit->add_option("--rate", submit_args.rate_hz, "Sample rate in Hz (plain CSV and series)");
+  submit->add_option("--room", submit_args.room, "Room (default: the token's room)");
+  submit->add_option("--label", submit_args.labels, "KEY=VALUE label; repeatable");
+  submit->add_option("--request-id", submit_args.request_id,
+                     "Idempotency key (default: derived from the file and the request, so the "
+                     "same submission twice is one job)");
+  submit->add_flag("--wait", submit_args.wait, "Wait for the analysis and print its result");
+  submit->add_option("--wait-timeout", submit_args.wait_timeout_s, "Give up waiting after S s");
+  submit->add_flag("--json", submit_args.json,
+                   "JSON: the job, or with --wait the result in the analyze --json schema");
+  add_spec_options(submit, submit_args.spec);
+  cli::AddRemoteOptions(submit, remote);
+
+  cli::StreamArgs stream_args;
+  CLI::App* stream = app.add_subcommand(
+      "stream", "Send a recording's frames (or CSV frames on stdin) as live samples");
+  stream->add_option("FILE", stream_args.path, "Recording, or - for x,y,z,... rows on stdin")
+      ->required();
+  stream->add_option("--format", stream_args.format, "auto|c3d|csv|trc")->capture_default_str();
+  stream->add_option("--rate", stream_args.rate_hz, "Sample rate in Hz (stdin, plain CSV)");
+  stream->add_option("--markers", stream_args.markers, "Marker names of stdin columns")
+      ->delimiter(',');
+  stream->add_option("--room", stream_args.room, "Room (default: the token's room)");
+  stream->add_option("--name", stream_args.name, "Name shown for the job");
+  stream->add_option("--label", stream_args.labels, "KEY=VALUE label; repeatable");
+  stream->add_option("--request-id", stream_args.request_id, "Idempotency key (default random)");
+  stream->add_option("--batch", stream_args.batch_frames, "Frames per message")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 20000));
+  stream->add_flag("--realtime", stream_args.realtime, "Pace the frames at the recording rate");
+  stream->add_flag("--wait", stream_args.wait, "Wait for the analysis and print its result");
+  stream->add_flag("--json", stream_args.json, "JSON output");
+  add_spec_options(stream, stream_args.spec);
+  cli::AddRemoteOptions(stream, remote);
+
+  std::string job_name;
+  bool remote_json = false, remote_csv = false;
+  std::string result_plot, list_room, list_state, list_label, health_service;
+  int list_limit = 100;
+  auto job_command = [&](const char* name, const char* help) {
+    CLI::App* cmd = app.add_subcommand(name, help);
+    cmd->add_option("JOB", job_name, "jobs/ID (or just ID)")->required();
+    cmd->add_flag("--json", remote_json, "JSON output");
+    cli::AddRemoteOptions(cmd, remote);
+    return cmd;
+  };
+  CLI::App* status = job_command("status", "Show a job");
+  CLI::App* watch = job_command("watch", "Follow a job's progress until it ends");
+  CLI::App* result = job_command("result", "Print a finished job's result");
+  result->add_flag("--csv", remote_csv, "CSV, as analyze --csv");
+  result->add_option("--plot", result_plot, "Write an SVG plot to FILE.svg");
+  CLI::App* cancel = job_command("cancel", "Cancel a job (best effort)");
+  CLI::App* list = app.add_subcommand("list", "List jobs, newest first");
+  list->add_option("--room", list_room, "Room (admin tokens; others see their own room)");
+  list->add_option("--state", list_state, "QUEUED|RUNNING|SUCCEEDED|FAILED|CANCELLED|RECEIVING");
+  list->add_option("--label", list_label, "KEY=VALUE");
+  list->add_option("--limit", list_limit, "At most N jobs")->capture_default_str();
+  list->add_flag("--json", remote_json, "JSON array of jobs");
+  cli::AddRemoteOptions(list, remote);
+  CLI::App* server_status = app.add_subcommand("server-status", "Version, queue and workers");
+  server_status->add_flag("--json", remote_json, "JSON output");
+  cli::AddRemoteOptions(server_status, remote);
+  CLI::App* health = app.add_subcommand(
+      "health", "grpc.health.v1 check; exit 0 when SERVING (Docker/Kubernetes health checks)");
+  health->add_option("--service", health_service,
+                     "Service name (default \"\": the whole server; "
+                     "mocapnoise.v1.NoiseAnalysisService for readiness)");
+  cli::AddRemoteOptions(health, remote);
+#endif
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -534,6 +637,22 @@ int main(int argc, char** argv) {
                         json_out, csv_out, totdev_bias, output, fit_args);
     }
     if (simulate->parsed()) return RunSimulate(sim);
+#ifdef MOCAPNOISE_WITH_REMOTE
+    if (job_name.find('/') == std::string::npos && !job_name.empty()) job_name = "jobs/" + job_name;
+    if (submit->parsed()) return cli::RunSubmit(remote, submit_args);
+    if (stream->parsed()) return cli::RunStream(remote, stream_args);
+    if (status->parsed()) return cli::RunStatus(remote, job_name, remote_json);
+    if (watch->parsed()) return cli::RunWatch(remote, job_name, remote_json);
+    if (result->parsed()) {
+      return cli::RunResult(remote, job_name, remote_json, remote_csv, result_plot);
+    }
+    if (cancel->parsed()) return cli::RunCancel(remote, job_name, remote_json);
+    if (list->parsed()) {
+      return cli::RunList(remote, list_room, list_state, list_label, list_limit, remote_json);
+    }
+    if (server_status->parsed()) return cli::RunServerStatus(remote, remote_json);
+    if (health->parsed()) return cli::RunHealth(remote, health_service);
+#endif
     return RunInspect(inspect_in, inspect_json, point_at);
   } catch (const InputError& e) {
     std::cerr << "mocapnoise: " << e.what() << "\n";

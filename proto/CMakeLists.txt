@@ -8,3 +8,20 @@ protobuf_generate(TARGET mocapnoise_proto LANGUAGE cpp)
 protobuf_generate(TARGET mocapnoise_proto LANGUAGE grpc
   GENERATE_EXTENSIONS .grpc.pb.h .grpc.pb.cc
   PLUGIN "protoc-gen-grpc=$<TARGET_FILE:gRPC::grpc_cpp_plugin>")
+
+# grpc.health.v1 client stubs (for `mocapnoise health`), generated from Debian's grpc-proto
+# package rather than a copy in this tree.
+set(MOCAPNOISE_HEALTH_PROTO_DIR /usr/share/grpc-proto CACHE PATH "Root of grpc/health/v1/health.proto")
+set(health_out ${CMAKE_CURRENT_BINARY_DIR}/grpc/health/v1)
+add_custom_command(
+  OUTPUT ${health_out}/health.pb.cc ${health_out}/health.pb.h
+         ${health_out}/health.grpc.pb.cc ${health_out}/health.grpc.pb.h
+  COMMAND protobuf::protoc -I ${MOCAPNOISE_HEALTH_PROTO_DIR}
+          --cpp_out=${CMAKE_CURRENT_BINARY_DIR} --grpc_out=${CMAKE_CURRENT_BINARY_DIR}
+          --plugin=protoc-gen-grpc=$<TARGET_FILE:gRPC::grpc_cpp_plugin>
+          ${MOCAPNOISE_HEALTH_PROTO_DIR}/grpc/health/v1/health.proto
+  DEPENDS ${MOCAPNOISE_HEALTH_PROTO_DIR}/grpc/health/v1/health.proto
+  COMMENT "Generating grpc.health.v1 stubs")
+add_library(mocapnoise_health_proto STATIC ${health_out}/health.pb.cc ${health_out}/health.grpc.pb.cc)
+target_link_libraries(mocapnoise_health_proto PUBLIC protobuf::libprotobuf gRPC::grpc++)
+target_include_directories(mocapnoise_health_proto SYSTEM PUBLIC ${CMAKE_CURRENT_BINARY_DIR})

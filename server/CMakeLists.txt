@@ -3,6 +3,7 @@ add_library(mocapnoise_server STATIC
   auth.cc
   config.cc
   convert.cc
+  frames_file.cc
   jobs.cc
   service.cc
   store/sqlite_job_store.cc)

@@ -40,8 +40,8 @@ class TokenProcessor final : public grpc::AuthMetadataProcessor {
     }
     const Identity* id = tokens_->Find(std::string(value.substr(kBearer.size())));
     if (!id) return {grpc::StatusCode::UNAUTHENTICATED, "unknown token"};
-    std::string roles = std::string(id->read ? "r" : "") + (id->submit ? "s" : "") +
-                        (id->admin ? "a" : "");
+    std::string roles =
+        std::string(id->read ? "r" : "") + (id->submit ? "s" : "") + (id->admin ? "a" : "");
     ctx->AddProperty(kRoomProperty, id->room);
     ctx->AddProperty(kRolesProperty, roles);
     ctx->AddProperty(kNameProperty, id->name);
@@ -91,8 +91,7 @@ TokenTable TokenTable::Load(const std::string& path) {
     if (!e.is_object()) throw std::runtime_error(where + "expected an object");
     for (const auto& [key, value] : e.items()) {
       if (key != "name" && key != "room" && key != "roles" && key != "sha256") {
-        throw std::runtime_error(where + "unknown key '" + key +
-                                 "' (name, room, roles, sha256)");
+        throw std::runtime_error(where + "unknown key '" + key + "' (name, room, roles, sha256)");
       }
     }
     Identity id;

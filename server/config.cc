@@ -81,22 +81,34 @@ ServerConfig ResolveConfig(const std::map<std::string, std::string>& flags,
   for (const auto& [key, vs] : values) {
     const auto& [v, src] = vs;
     c.source[key] = src;
-    if (key == "listen") c.listen = v;
-    else if (key == "data_dir") c.data_dir = v;
-    else if (key == "workers") c.workers = ParseNumber<int>(key, v, src);
-    else if (key == "tokens") c.tokens = v;
-    else if (key == "tls_cert") c.tls_cert = v;
-    else if (key == "tls_key") c.tls_key = v;
-    else if (key == "tls_client_ca") c.tls_client_ca = v;
-    else if (key == "max_upload_mb") c.max_upload_mb = ParseNumber<uint64_t>(key, v, src);
-    else if (key == "max_stream_frames") c.max_stream_frames = ParseNumber<uint64_t>(key, v, src);
-    else if (key == "max_queued") c.max_queued = ParseNumber<int64_t>(key, v, src);
-    else if (key == "max_attempts") c.max_attempts = ParseNumber<int>(key, v, src);
-    else if (key == "drain_s") c.drain_s = ParseNumber<double>(key, v, src);
+    if (key == "listen")
+      c.listen = v;
+    else if (key == "data_dir")
+      c.data_dir = v;
+    else if (key == "workers")
+      c.workers = ParseNumber<int>(key, v, src);
+    else if (key == "tokens")
+      c.tokens = v;
+    else if (key == "tls_cert")
+      c.tls_cert = v;
+    else if (key == "tls_key")
+      c.tls_key = v;
+    else if (key == "tls_client_ca")
+      c.tls_client_ca = v;
+    else if (key == "max_upload_mb")
+      c.max_upload_mb = ParseNumber<uint64_t>(key, v, src);
+    else if (key == "max_stream_frames")
+      c.max_stream_frames = ParseNumber<uint64_t>(key, v, src);
+    else if (key == "max_queued")
+      c.max_queued = ParseNumber<int64_t>(key, v, src);
+    else if (key == "max_attempts")
+      c.max_attempts = ParseNumber<int>(key, v, src);
+    else if (key == "drain_s")
+      c.drain_s = ParseNumber<double>(key, v, src);
     else if (key == "reflection") {
       if (v != "true" && v != "false") {
-        throw std::invalid_argument("reflection (" + src + "): expected true or false, got '" +
-                                    v + "'");
+        throw std::invalid_argument("reflection (" + src + "): expected true or false, got '" + v +
+                                    "'");
       }
       c.reflection = v == "true";
     }
@@ -111,8 +123,7 @@ ServerConfig ResolveConfig(const std::map<std::string, std::string>& flags,
   check(c.max_attempts >= 1 && c.max_attempts <= 100, "max_attempts", "expected 1..100");
   check(c.drain_s >= 0 && c.drain_s <= 600 && std::isfinite(c.drain_s), "drain_s",
         "expected 0..600 s");
-  check(c.tls_cert.empty() == c.tls_key.empty(), "tls_cert",
-        "tls_cert and tls_key go together");
+  check(c.tls_cert.empty() == c.tls_key.empty(), "tls_cert", "tls_cert and tls_key go together");
   check(c.tls_client_ca.empty() || !c.tls_cert.empty(), "tls_client_ca",
         "mTLS needs tls_cert and tls_key too");
   check(c.listen.rfind(':') != std::string::npos, "listen", "expected HOST:PORT");

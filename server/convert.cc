@@ -48,12 +48,18 @@ int64_t ParseJobName(const std::string& name) {
 
 pb::JobState StateToProto(JobState s) {
   switch (s) {
-    case JobState::kReceiving: return pb::JOB_STATE_RECEIVING;
-    case JobState::kQueued: return pb::JOB_STATE_QUEUED;
-    case JobState::kRunning: return pb::JOB_STATE_RUNNING;
-    case JobState::kSucceeded: return pb::JOB_STATE_SUCCEEDED;
-    case JobState::kFailed: return pb::JOB_STATE_FAILED;
-    case JobState::kCancelled: return pb::JOB_STATE_CANCELLED;
+    case JobState::kReceiving:
+      return pb::JOB_STATE_RECEIVING;
+    case JobState::kQueued:
+      return pb::JOB_STATE_QUEUED;
+    case JobState::kRunning:
+      return pb::JOB_STATE_RUNNING;
+    case JobState::kSucceeded:
+      return pb::JOB_STATE_SUCCEEDED;
+    case JobState::kFailed:
+      return pb::JOB_STATE_FAILED;
+    case JobState::kCancelled:
+      return pb::JOB_STATE_CANCELLED;
   }
   return pb::JOB_STATE_UNSPECIFIED;
 }
@@ -110,11 +116,25 @@ report::SpecArgs SpecArgsFromProto(const pb::AnalysisSpec& s) {
 ReadOptions ReadOptionsFromProto(pb::RecordingFormat format, const pb::AnalysisSpec& spec) {
   ReadOptions o;
   switch (format) {
-    case pb::RECORDING_FORMAT_AUTO: o.format = Format::kAuto; break;
-    case pb::RECORDING_FORMAT_C3D: o.format = Format::kC3d; break;
-    case pb::RECORDING_FORMAT_CSV: o.format = Format::kCsv; break;
-    case pb::RECORDING_FORMAT_TRC: o.format = Format::kTrc; break;
-    case pb::RECORDING_FORMAT_SERIES: o.format = Format::kSeries; break;
+    case pb::RECORDING_FORMAT_AUTO:
+      o.format = Format::kAuto;
+      break;
+    case pb::RECORDING_FORMAT_C3D:
+      o.format = Format::kC3d;
+      break;
+    case pb::RECORDING_FORMAT_CSV:
+      o.format = Format::kCsv;
+      break;
+    case pb::RECORDING_FORMAT_TRC:
+      o.format = Format::kTrc;
+      break;
+    case pb::RECORDING_FORMAT_SERIES:
+      o.format = Format::kSeries;
+      break;
+    case pb::RECORDING_FORMAT_FRAMES:
+      throw std::invalid_argument(
+          "RECORDING_FORMAT_FRAMES is what StreamSamples stores; upload files as AUTO, C3D, CSV, "
+          "TRC or SERIES");
     case pb::RECORDING_FORMAT_UNSPECIFIED:
       throw std::invalid_argument(
           "format is required: RECORDING_FORMAT_AUTO, _C3D, _CSV, _TRC or _SERIES");
@@ -144,9 +164,8 @@ std::string ValidateSpec(pb::RecordingFormat format, const pb::AnalysisSpec& spe
 std::string RequestHash(const std::string& kind, const std::string& file_name,
                         pb::RecordingFormat format, const pb::AnalysisSpec& spec,
                         const std::map<std::string, std::string>& labels,
-                        const google::protobuf::Timestamp& capture_time,
-                        const std::string& extra) {
-  // Length-prefixed fields; the spec message has no maps, so its encoding is deterministic.
+                        const google::protobuf::Timestamp& capture_time, const std::string& extra) {
+  // Length-prefixed fields.
   std::string canon;
   auto add = [&](const std::string& s) {
     canon += std::to_string(s.size());
@@ -156,7 +175,24 @@ std::string RequestHash(const std::string& kind, const std::string& file_name,
   add(kind);
   add(file_name);
   add(std::to_string(format));
-  add(spec.SerializeAsString());
+  // The effective words (defaults filled in), so an empty field and its default are the same
+  // request.
+  report::SpecArgs a = SpecArgsFromProto(spec);
+  add(a.channels);
+  add(a.estimators);
+  add(a.taus);
+  add(a.data_type);
+  add(a.hampel);
+  add(std::to_string(a.confidence));
+  add(a.psd ? "psd" : "");
+  add(a.totdev_bias_correction ? "bias" : "");
+  add(a.fit);
+  add(a.weights);
+  add(a.gm ? std::to_string(*a.gm) : "-");
+  add(a.sin ? std::to_string(*a.sin) : "-");
+  add(std::to_string(a.bootstrap));
+  add(std::to_string(a.seed));
+  add(spec.has_rate_hz() ? std::to_string(spec.rate_hz()) : "-");
   for (const auto& [k, v] : labels) {
     add(k);
     add(v);

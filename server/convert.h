@@ -42,8 +42,7 @@ std::string ValidateSpec(pb::RecordingFormat format, const pb::AnalysisSpec& spe
 std::string RequestHash(const std::string& kind, const std::string& file_name,
                         pb::RecordingFormat format, const pb::AnalysisSpec& spec,
                         const std::map<std::string, std::string>& labels,
-                        const google::protobuf::Timestamp& capture_time,
-                        const std::string& extra);
+                        const google::protobuf::Timestamp& capture_time, const std::string& extra);
 
 // The stored analysis JSON as the GetResult message (typed curves plus the JSON itself).
 pb::AnalysisResult ResultToProto(int64_t job_id, const std::string& analysis_json);

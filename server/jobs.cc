@@ -3,6 +3,7 @@
 #include <spdlog/spdlog.h>
 
 #include "convert.h"
+#include "frames_file.h"
 #include "mocapnoise/analysis.h"
 #include "mocapnoise/error.h"
 #include "mocapnoise/io.h"
@@ -146,6 +147,15 @@ void WorkerPool::Wake() {
   cv_.notify_all();
 }
 
+void WorkerPool::RequestStop() {
+  {
+    std::lock_guard lock(mu_);
+    stopping_ = true;
+  }
+  stop_flag_ = true;
+  cv_.notify_all();
+}
+
 void WorkerPool::Stop() {
   {
     std::lock_guard lock(mu_);
@@ -202,17 +212,19 @@ void WorkerPool::Run(const JobRecord& job) {
     cancel_flags_[job.id] = cancel;
   }
   JobMeta meta = ParseMeta(job);
-  spdlog::info("job {} room={} attempt={}: analysing {} ({} bytes)", job.id, job.room,
-               job.attempt, meta.file_name, job.size_bytes);
+  spdlog::info("job {} room={} attempt={}: analysing {} ({} bytes)", job.id, job.room, job.attempt,
+               meta.file_name, job.size_bytes);
   auto started = std::chrono::steady_clock::now();
   try {
     report::SpecArgs args = SpecArgsFromProto(meta.spec);
     AnalysisSpec spec = report::BuildSpec(args);
     spec.threads = options_.threads_per_job;
-    ReadOptions read = ReadOptionsFromProto(meta.format, meta.spec);
     JobSink sink(store_, events_, job, cancel, stop_flag_, options_.progress_interval);
     sink.Progress(0.01, "reading");
-    Recording rec = ReadRecording(job.recording_path, read);
+    Recording rec =
+        meta.format == pb::RECORDING_FORMAT_FRAMES
+            ? ReadFramesFile(job.recording_path)
+            : ReadRecording(job.recording_path, ReadOptionsFromProto(meta.format, meta.spec));
     AnalysisResult result = Analyze(rec, spec, sink);
     result.path = meta.file_name;
     std::string json = report::AnalysisToJson(result).dump();

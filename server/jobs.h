@@ -72,6 +72,8 @@ class WorkerPool {
   // Stops claiming; running analyses are stopped and their jobs re-queued without spending
   // an attempt. Returns when every worker has exited.
   void Stop();
+  // Stop() in two steps: ask running analyses to stop now (shutdown begins) ...
+  void RequestStop();
   // Asks a running analysis of this job to stop (CancelJob); false when it does not run here.
   bool Cancel(int64_t job_id);
   int busy() const { return busy_.load(); }

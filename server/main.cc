@@ -116,10 +116,10 @@ int Serve(const ServerConfig& c) {
   if (!server || port == 0) throw std::runtime_error("cannot listen on " + c.listen);
   server->GetHealthCheckService()->SetServingStatus(kServiceName, true);
   pool.Start();
-  spdlog::info("mocapnoised listening on {} ({}), data in {}, {} worker(s)", c.listen,
-               !c.tls_cert.empty() ? (c.tls_client_ca.empty() ? "TLS" : "mTLS")
-                                   : "plaintext, loopback only",
-               c.data_dir, wo.workers);
+  spdlog::info(
+      "mocapnoised listening on {} ({}), data in {}, {} worker(s)", c.listen,
+      !c.tls_cert.empty() ? (c.tls_client_ca.empty() ? "TLS" : "mTLS") : "plaintext, loopback only",
+      c.data_dir, wo.workers);
   if (!tokens) {
     spdlog::warn("no --tokens: every caller on this machine is admin (development mode)");
   } else {
@@ -131,10 +131,11 @@ int Serve(const ServerConfig& c) {
   spdlog::info("signal {}: draining (up to {} s)", sig, c.drain_s);
   server->GetHealthCheckService()->Shutdown();  // NOT_SERVING for balancers and probes
   service.StartDraining();
+  pool.RequestStop();  // running analyses stop at their next check and go back to QUEUED
   auto deadline = std::chrono::system_clock::now() +
                   std::chrono::milliseconds(static_cast<int64_t>(c.drain_s * 1000));
   server->Shutdown(deadline);
-  pool.Stop();  // running analyses stop and go back to QUEUED
+  pool.Stop();
   server->Wait();
   spdlog::info("stopped cleanly");
   return 0;

@@ -12,6 +12,7 @@
 
 #include "auth.h"
 #include "convert.h"
+#include "frames_file.h"
 #include "mocapnoise/analysis.h"
 #include "mocapnoise/io.h"
 
@@ -52,13 +53,19 @@ void SyncDir(const fs::path& dir) {
   }
 }
 
+int64_t Count(const std::map<std::string, int64_t>& counts, const char* state) {
+  auto it = counts.find(state);
+  return it == counts.end() ? 0 : it->second;
+}
+
 Status QueueFull(int64_t queued) {
   return {StatusCode::RESOURCE_EXHAUSTED,
           "the queue is full (" + std::to_string(queued) +
               " jobs waiting); retry in a minute, or raise --max-queued"};
 }
 
-std::map<std::string, std::string> Labels(const google::protobuf::Map<std::string, std::string>& m) {
+std::map<std::string, std::string> Labels(
+    const google::protobuf::Map<std::string, std::string>& m) {
   return {m.begin(), m.end()};
 }
 
@@ -307,8 +314,9 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
     if (!id_.submit) {
       Done({StatusCode::PERMISSION_DENIED, "this token lacks the 'submit' role"});
     } else if (s_.draining()) {
-      Done({StatusCode::UNAVAILABLE, "the server is shutting down; retry on another replica or "
-                                     "after it restarts"});
+      Done({StatusCode::UNAVAILABLE,
+            "the server is shutting down; retry on another replica or "
+            "after it restarts"});
     } else {
       StartRead(&req_);
     }
@@ -316,11 +324,19 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
 
   void OnReadDone(bool ok) override {
     if (finished_) return;
+    if (!ok && trailer_done_) {  // the client's half-close after the trailer: all read
+      Done(Status::OK);
+      return;
+    }
     if (!ok) {
       Done({StatusCode::INVALID_ARGUMENT,
             got_header_ ? "the stream ended before the trailer; " + std::to_string(committed_) +
                               " bytes are kept: resume from there (GetUpload)"
                         : std::string("the stream ended before the header")});
+      return;
+    }
+    if (trailer_done_) {  // the job exists; anything after the trailer is ignored
+      StartRead(&req_);
       return;
     }
     Status st;
@@ -366,10 +382,14 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
 
   Status Handle() {
     switch (req_.part_case()) {
-      case v1::UploadRecordingRequest::kHeader: return Header(req_.header());
-      case v1::UploadRecordingRequest::kChunk: return Chunk(req_.chunk());
-      case v1::UploadRecordingRequest::kTrailer: return Trailer(req_.trailer());
-      default: return {StatusCode::INVALID_ARGUMENT, "empty message: set header, chunk or trailer"};
+      case v1::UploadRecordingRequest::kHeader:
+        return Header(req_.header());
+      case v1::UploadRecordingRequest::kChunk:
+        return Chunk(req_.chunk());
+      case v1::UploadRecordingRequest::kTrailer:
+        return Trailer(req_.trailer());
+      default:
+        return {StatusCode::INVALID_ARGUMENT, "empty message: set header, chunk or trailer"};
     }
   }
 
@@ -400,28 +420,29 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
                   " bytes; this server accepts at most " +
                   std::to_string(s_.options().max_upload_bytes) + " (--max-upload-mb)"};
     }
-    hash_ = RequestHash("upload", h.file_name(), h.format(), h.spec(), labels, h.capture_time(),
-                        "");
+    hash_ =
+        RequestHash("upload", h.file_name(), h.format(), h.spec(), labels, h.capture_time(), "");
     header_ = h;
 
     if (auto existing = s_.store().FindByRequest(room_, h.request_id())) {
       if (existing->request_hash != hash_) {
-        return {StatusCode::ALREADY_EXISTS,
-                "request_id " + h.request_id() + " was used for a different request (" +
-                    JobName(existing->id) + "); use a new request_id"};
+        return {StatusCode::ALREADY_EXISTS, "request_id " + h.request_id() +
+                                                " was used for a different request (" +
+                                                JobName(existing->id) + "); use a new request_id"};
       }
       *out_ = s_.ToProto(*existing);
       Done(Status::OK);
       return Status::OK;
     }
-    auto counts = s_.store().CountByState();
-    if (counts["QUEUED"] >= s_.options().max_queued) return QueueFull(counts["QUEUED"]);
+    int64_t queued = Count(s_.store().CountByState(), "QUEUED");
+    if (queued >= s_.options().max_queued) return QueueFull(queued);
 
     spool_ = (fs::path(s_.options().data_dir) / "uploads" / (upload_id_ + ".part")).string();
     sha_ = EVP_MD_CTX_new();
     EVP_DigestInit_ex(sha_, EVP_sha256(), nullptr);
     if (auto up = s_.store().GetUpload(upload_id_)) {
-      if (up->room != room_) return {StatusCode::NOT_FOUND, "uploads/" + upload_id_ + " does not exist"};
+      if (up->room != room_)
+        return {StatusCode::NOT_FOUND, "uploads/" + upload_id_ + " does not exist"};
       v1::UploadHeader old;
       old.ParseFromString(up->header);
       if (RequestHash("upload", old.file_name(), old.format(), old.spec(), Labels(old.labels()),
@@ -478,16 +499,17 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
     size_t n = c.data().size() - skip;
     if (committed_ + n > s_.options().max_upload_bytes) {
       Discard();
-      return {StatusCode::RESOURCE_EXHAUSTED,
-              "the upload exceeds the server's limit of " +
-                  std::to_string(s_.options().max_upload_bytes) + " bytes (--max-upload-mb)"};
+      return {StatusCode::RESOURCE_EXHAUSTED, "the upload exceeds the server's limit of " +
+                                                  std::to_string(s_.options().max_upload_bytes) +
+                                                  " bytes (--max-upload-mb)"};
     }
     while (n > 0) {
       ssize_t w = ::write(fd_, p, n);
       if (w < 0) {
         if (errno == EINTR) continue;
-        return {StatusCode::UNAVAILABLE, "the server cannot write to its data directory (disk "
-                                         "full?); retry later"};
+        return {StatusCode::UNAVAILABLE,
+                "the server cannot write to its data directory (disk "
+                "full?); retry later"};
       }
       EVP_DigestUpdate(sha_, p, static_cast<size_t>(w));
       committed_ += static_cast<uint64_t>(w);
@@ -553,7 +575,9 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
     s_.pool().Wake();
     s_.events().Publish(outcome.job.id);
     *out_ = s_.ToProto(outcome.job);
-    Done(Status::OK);
+    // Finish after the client's half-close ("read until ok=false"), so the call completes
+    // on both sides and shutdown does not wait for it.
+    trailer_done_ = true;
     return Status::OK;
   }
 
@@ -563,7 +587,7 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
   Identity id_;
   v1::UploadRecordingRequest req_;
   v1::UploadHeader header_;
-  bool got_header_ = false, finished_ = false;
+  bool got_header_ = false, trailer_done_ = false, finished_ = false;
   std::string upload_id_, room_, hash_, spool_;
   int fd_ = -1;
   EVP_MD_CTX* sha_ = nullptr;
@@ -649,10 +673,10 @@ class StreamReactor final : public grpc::ServerReadReactor<v1::StreamSamplesRequ
     for (const auto& m : h.markers()) markers += m + "\n";
     std::string hash = RequestHash("stream", h.name(), v1::RECORDING_FORMAT_C3D, h.spec(), labels,
                                    h.capture_time(), markers + std::to_string(h.rate_hz()));
-    auto counts = s_.store().CountByState();
-    if (counts["QUEUED"] >= s_.options().max_queued) return QueueFull(counts["QUEUED"]);
-    meta_.file_name = h.name().empty() ? "stream.c3d" : h.name();
-    meta_.format = v1::RECORDING_FORMAT_C3D;
+    int64_t queued = Count(s_.store().CountByState(), "QUEUED");
+    if (queued >= s_.options().max_queued) return QueueFull(queued);
+    meta_.file_name = h.name().empty() ? "stream" : h.name();
+    meta_.format = v1::RECORDING_FORMAT_FRAMES;
     meta_.spec = h.spec();
     meta_.capture_time = h.capture_time();
     NewJob nj;
@@ -694,14 +718,13 @@ class StreamReactor final : public grpc::ServerReadReactor<v1::StreamSamplesRequ
     }
     if (b.first_frame() != frames_) {
       return {StatusCode::ABORTED, "batch starts at frame " + std::to_string(b.first_frame()) +
-                                       " but " + std::to_string(frames_) +
-                                       " frames were received"};
+                                       " but " + std::to_string(frames_) + " frames were received"};
     }
     uint64_t n = b.positions_mm_size() / per_frame;
     if (frames_ + n > s_.options().max_stream_frames) {
-      return {StatusCode::RESOURCE_EXHAUSTED,
-              "a stream may carry at most " + std::to_string(s_.options().max_stream_frames) +
-                  " frames"};
+      return {StatusCode::RESOURCE_EXHAUSTED, "a stream may carry at most " +
+                                                  std::to_string(s_.options().max_stream_frames) +
+                                                  " frames"};
     }
     {
       std::lock_guard lock(buffer_->mu);
@@ -726,30 +749,24 @@ class StreamReactor final : public grpc::ServerReadReactor<v1::StreamSamplesRequ
     }
     if (job_id_ == 0) return {StatusCode::INVALID_ARGUMENT, "the stream ended before the header"};
     if (frames_ < 3) {
-      return {StatusCode::INVALID_ARGUMENT, "a stream needs at least 3 frames; got " +
-                                                std::to_string(frames_)};
+      return {StatusCode::INVALID_ARGUMENT,
+              "a stream needs at least 3 frames; got " + std::to_string(frames_)};
     }
-    Recording rec = StreamEstimator::Snapshot(*buffer_);
     fs::path dir = fs::path(s_.options().data_dir) / "recordings";
-    fs::path path = dir / ("stream-" + std::to_string(job_id_) + ".c3d");
-    std::vector<uint8_t> bytes = EncodeC3d(rec);
-    int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0640);
-    if (fd < 0) return {StatusCode::UNAVAILABLE, "cannot write the recording; stream again"};
-    size_t off = 0;
-    while (off < bytes.size()) {
-      ssize_t w = ::write(fd, bytes.data() + off, bytes.size() - off);
-      if (w < 0 && errno == EINTR) continue;
-      if (w <= 0) {
-        ::close(fd);
-        return {StatusCode::UNAVAILABLE, "cannot write the recording; stream again"};
-      }
-      off += static_cast<size_t>(w);
+    fs::path path = dir / ("stream-" + std::to_string(job_id_) + ".mnframes");
+    uint64_t size = 0;
+    try {
+      std::lock_guard lock(buffer_->mu);
+      WriteFramesFile(path.string(), buffer_->markers, buffer_->rate_hz, buffer_->positions_mm,
+                      buffer_->frames);
+      size = fs::file_size(path);
+    } catch (const std::exception& e) {
+      spdlog::error("job {}: {}", job_id_, e.what());
+      return {StatusCode::UNAVAILABLE, "the server could not store the frames; stream again"};
     }
-    ::fsync(fd);
-    ::close(fd);
     SyncDir(dir);
     meta_.frames_received = frames_;
-    s_.store().FinishReceiving(job_id_, path.string(), bytes.size(), SerializeMeta(meta_));
+    s_.store().FinishReceiving(job_id_, path.string(), size, SerializeMeta(meta_));
     s_.pool().Wake();
     s_.events().Publish(job_id_);
     if (auto job = s_.store().GetJob(job_id_)) *out_ = s_.ToProto(*job);
@@ -938,14 +955,14 @@ grpc::ServerWriteReactor<v1::JobEvent>* NoiseAnalysisServiceImpl::WatchJob(
 }
 
 grpc::ServerUnaryReactor* NoiseAnalysisServiceImpl::WaitJob(grpc::CallbackServerContext* ctx,
-                                                           const v1::WaitJobRequest* request,
-                                                           v1::Job* response) {
+                                                            const v1::WaitJobRequest* request,
+                                                            v1::Job* response) {
   return new WaitReactor(*this, ctx, *request, response);
 }
 
 grpc::ServerUnaryReactor* NoiseAnalysisServiceImpl::GetUpload(grpc::CallbackServerContext* ctx,
-                                                             const v1::GetUploadRequest* request,
-                                                             v1::Upload* response) {
+                                                              const v1::GetUploadRequest* request,
+                                                              v1::Upload* response) {
   auto* r = ctx->DefaultReactor();
   Identity id = CallerIdentity(*ctx, options_.auth_enabled);
   auto up = store_.GetUpload(request->upload_id());
@@ -970,8 +987,8 @@ grpc::ServerUnaryReactor* NoiseAnalysisServiceImpl::GetUpload(grpc::CallbackServ
 }
 
 grpc::ServerUnaryReactor* NoiseAnalysisServiceImpl::GetJob(grpc::CallbackServerContext* ctx,
-                                                          const v1::GetJobRequest* request,
-                                                          v1::Job* response) {
+                                                           const v1::GetJobRequest* request,
+                                                           v1::Job* response) {
   auto* r = ctx->DefaultReactor();
   JobRecord job;
   Status st = Visible(*ctx, request->name(), &job);
@@ -981,8 +998,8 @@ grpc::ServerUnaryReactor* NoiseAnalysisServiceImpl::GetJob(grpc::CallbackServerC
 }
 
 grpc::ServerUnaryReactor* NoiseAnalysisServiceImpl::ListJobs(grpc::CallbackServerContext* ctx,
-                                                            const v1::ListJobsRequest* request,
-                                                            v1::ListJobsResponse* response) {
+                                                             const v1::ListJobsRequest* request,
+                                                             v1::ListJobsResponse* response) {
   auto* r = ctx->DefaultReactor();
   Identity id = CallerIdentity(*ctx, options_.auth_enabled);
   if (!id.read) {
@@ -1019,7 +1036,8 @@ grpc::ServerUnaryReactor* NoiseAnalysisServiceImpl::ListJobs(grpc::CallbackServe
     }
   }
   auto jobs = store_.ListJobs(f, before, size + 1);
-  for (int i = 0; i < std::min<int>(size, jobs.size()); ++i) *response->add_jobs() = ToProto(jobs[i]);
+  for (int i = 0; i < std::min<int>(size, jobs.size()); ++i)
+    *response->add_jobs() = ToProto(jobs[i]);
   if (static_cast<int>(jobs.size()) > size) {
     response->set_next_page_token(std::to_string(jobs[size - 1].id));
   }
@@ -1028,8 +1046,8 @@ grpc::ServerUnaryReactor* NoiseAnalysisServiceImpl::ListJobs(grpc::CallbackServe
 }
 
 grpc::ServerUnaryReactor* NoiseAnalysisServiceImpl::CancelJob(grpc::CallbackServerContext* ctx,
-                                                             const v1::CancelJobRequest* request,
-                                                             v1::Job* response) {
+                                                              const v1::CancelJobRequest* request,
+                                                              v1::Job* response) {
   auto* r = ctx->DefaultReactor();
   JobRecord job;
   Status st = Visible(*ctx, request->name(), &job, /*need_submit=*/true);
@@ -1045,8 +1063,8 @@ grpc::ServerUnaryReactor* NoiseAnalysisServiceImpl::CancelJob(grpc::CallbackServ
 }
 
 grpc::ServerUnaryReactor* NoiseAnalysisServiceImpl::GetResult(grpc::CallbackServerContext* ctx,
-                                                             const v1::GetResultRequest* request,
-                                                             v1::AnalysisResult* response) {
+                                                              const v1::GetResultRequest* request,
+                                                              v1::AnalysisResult* response) {
   auto* r = ctx->DefaultReactor();
   JobRecord job;
   Status st = Visible(*ctx, request->name(), &job);
@@ -1080,7 +1098,7 @@ grpc::ServerUnaryReactor* NoiseAnalysisServiceImpl::GetServerStatus(
   response->mutable_uptime()->set_seconds(ms / 1000);
   response->mutable_uptime()->set_nanos(static_cast<int32_t>(ms % 1000) * 1000000);
   auto counts = store_.CountByState();
-  response->set_queue_depth(counts["QUEUED"]);
+  response->set_queue_depth(Count(counts, "QUEUED"));
   response->set_workers(pool_.size());
   response->set_workers_busy(pool_.busy());
   for (const auto& [k, v] : counts) (*response->mutable_jobs_by_state())[k] = v;

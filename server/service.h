@@ -24,7 +24,8 @@ struct ServiceOptions {
 
 class StreamEstimator;
 
-class NoiseAnalysisServiceImpl final : public ::mocapnoise::v1::NoiseAnalysisService::CallbackService {
+class NoiseAnalysisServiceImpl final
+    : public ::mocapnoise::v1::NoiseAnalysisService::CallbackService {
  public:
   NoiseAnalysisServiceImpl(JobStore& store, JobEvents& events, WorkerPool& pool, Timer& timer,
                            ServiceOptions options);
@@ -40,8 +41,8 @@ class NoiseAnalysisServiceImpl final : public ::mocapnoise::v1::NoiseAnalysisSer
   grpc::ServerUnaryReactor* GetUpload(grpc::CallbackServerContext* ctx,
                                       const v1::GetUploadRequest* request,
                                       v1::Upload* response) override;
-  grpc::ServerReadReactor<v1::StreamSamplesRequest>* StreamSamples(
-      grpc::CallbackServerContext* ctx, v1::Job* response) override;
+  grpc::ServerReadReactor<v1::StreamSamplesRequest>* StreamSamples(grpc::CallbackServerContext* ctx,
+                                                                   v1::Job* response) override;
   grpc::ServerUnaryReactor* GetJob(grpc::CallbackServerContext* ctx,
                                    const v1::GetJobRequest* request, v1::Job* response) override;
   grpc::ServerUnaryReactor* ListJobs(grpc::CallbackServerContext* ctx,

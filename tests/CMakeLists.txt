@@ -20,3 +20,26 @@ add_dependencies(cli_test mocapnoise)
 # Regenerates tests/data/static_two_markers.c3d (committed); not run by ctest.
 add_executable(make_fixture tools/make_fixture.cc)
 target_link_libraries(make_fixture PRIVATE mocapnoise_core)
+
+# Service tests: Python (Debian's /usr/bin/python3 with python3-grpcio) drives the real
+# mocapnoised and mocapnoise binaries on 127.0.0.1.
+if(MOCAPNOISE_BUILD_SERVICE)
+  set(py_stubs ${CMAKE_BINARY_DIR}/python-stubs)
+  add_custom_command(
+    OUTPUT ${py_stubs}/mocapnoise/v1/noise_analysis_service_pb2_grpc.py ${py_stubs}/health_pb2.py
+    COMMAND ${PROJECT_SOURCE_DIR}/client/python/generate.sh ${py_stubs}
+    DEPENDS ${PROJECT_SOURCE_DIR}/proto/mocapnoise/v1/noise_analysis_service.proto
+            ${PROJECT_SOURCE_DIR}/client/python/generate.sh
+    COMMENT "Generating Python stubs")
+  add_custom_target(mocapnoise_python_stubs ALL
+    DEPENDS ${py_stubs}/mocapnoise/v1/noise_analysis_service_pb2_grpc.py)
+  foreach(suite api durability security bad_input load)
+    add_test(NAME service_${suite}
+             COMMAND /usr/bin/python3 -W ignore::ResourceWarning
+                     ${CMAKE_CURRENT_SOURCE_DIR}/service/test_${suite}.py
+             WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+    set_tests_properties(service_${suite} PROPERTIES
+      TIMEOUT 900
+      ENVIRONMENT "MOCAPNOISED=$<TARGET_FILE:mocapnoised>;MOCAPNOISE_CLI=$<TARGET_FILE:mocapnoise>;MOCAPNOISE_PY_STUBS=${py_stubs}")
+  endforeach()
+endif()

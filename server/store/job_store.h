@@ -49,8 +49,8 @@ struct JobRecord {
 };
 
 struct NewJob {
-  JobRecord job;                  // id, attempt and times are assigned by the store
-  std::string link_upload_id;     // marks this upload as consumed in the same transaction
+  JobRecord job;               // id, attempt and times are assigned by the store
+  std::string link_upload_id;  // marks this upload as consumed in the same transaction
 };
 
 struct CreateOutcome {
@@ -104,8 +104,8 @@ class JobStore {
   // QUEUED/RECEIVING -> CANCELLED at once; RUNNING -> cancel_requested. Final: unchanged.
   virtual std::optional<JobRecord> RequestCancel(int64_t id) = 0;
   // RECEIVING -> QUEUED once a stream's recording is on disk.
-  virtual bool FinishReceiving(int64_t id, const std::string& recording_path,
-                               uint64_t size_bytes, const std::string& meta) = 0;
+  virtual bool FinishReceiving(int64_t id, const std::string& recording_path, uint64_t size_bytes,
+                               const std::string& meta) = 0;
 
   virtual std::optional<std::string> GetResult(int64_t id) = 0;
   virtual std::map<std::string, int64_t> CountByState() = 0;

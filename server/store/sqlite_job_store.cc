@@ -6,12 +6,18 @@ namespace mocapnoise::server {
 
 const char* JobStateName(JobState s) {
   switch (s) {
-    case JobState::kReceiving: return "RECEIVING";
-    case JobState::kQueued: return "QUEUED";
-    case JobState::kRunning: return "RUNNING";
-    case JobState::kSucceeded: return "SUCCEEDED";
-    case JobState::kFailed: return "FAILED";
-    case JobState::kCancelled: return "CANCELLED";
+    case JobState::kReceiving:
+      return "RECEIVING";
+    case JobState::kQueued:
+      return "QUEUED";
+    case JobState::kRunning:
+      return "RUNNING";
+    case JobState::kSucceeded:
+      return "SUCCEEDED";
+    case JobState::kFailed:
+      return "FAILED";
+    case JobState::kCancelled:
+      return "CANCELLED";
   }
   return "UNKNOWN";
 }
@@ -262,8 +268,7 @@ std::optional<JobRecord> SqliteJobStore::FindByRequest(const std::string& room,
   return GetJobLocked(s.Int(0));
 }
 
-std::vector<JobRecord> SqliteJobStore::ListJobs(const JobFilter& f, int64_t before_id,
-                                                int limit) {
+std::vector<JobRecord> SqliteJobStore::ListJobs(const JobFilter& f, int64_t before_id, int limit) {
   std::lock_guard lock(mu_);
   std::string sql = std::string("SELECT ") + kJobColumns +
                     " FROM jobs WHERE (?1 = '' OR room = ?1) AND (?2 = '' OR state = ?2)"
@@ -339,8 +344,11 @@ bool SqliteJobStore::Fail(int64_t id, int attempt, const std::string& code,
   Statement s(db_,
               "UPDATE jobs SET state = 'FAILED', error_code = ?, error_message = ?, end_ms = ?, "
               "lease_owner = NULL WHERE id = ? AND attempt = ? AND state = 'RUNNING'");
-  s.Bind(1, code).Bind(2, message).Bind(3, NowMs()).Bind(4, id).Bind(5,
-                                                                      static_cast<int64_t>(attempt));
+  s.Bind(1, code)
+      .Bind(2, message)
+      .Bind(3, NowMs())
+      .Bind(4, id)
+      .Bind(5, static_cast<int64_t>(attempt));
   s.Step();
   return s.Changes() == 1;
 }
@@ -445,8 +453,11 @@ void SqliteJobStore::PutUpload(const UploadRecord& u) {
   Statement s(db_,
               "INSERT INTO uploads (upload_id, room, header, spool_path, create_ms) "
               "VALUES (?,?,?,?,?) ON CONFLICT (upload_id) DO NOTHING");
-  s.Bind(1, u.upload_id).Bind(2, u.room).BindBlob(3, u.header).Bind(4, u.spool_path).Bind(5,
-                                                                                          NowMs());
+  s.Bind(1, u.upload_id)
+      .Bind(2, u.room)
+      .BindBlob(3, u.header)
+      .Bind(4, u.spool_path)
+      .Bind(5, NowMs());
   s.Step();
 }
 

@@ -23,8 +23,7 @@ class SqliteJobStore final : public JobStore {
   std::optional<JobRecord> GetJob(int64_t id) override;
   std::optional<JobRecord> FindByRequest(const std::string& room,
                                          const std::string& request_id) override;
-  std::vector<JobRecord> ListJobs(const JobFilter& filter, int64_t before_id,
-                                  int limit) override;
+  std::vector<JobRecord> ListJobs(const JobFilter& filter, int64_t before_id, int limit) override;
   std::optional<JobRecord> ClaimNext(const std::string& worker) override;
   bool UpdateProgress(int64_t id, int attempt, double fraction, const std::string& stage) override;
   bool Complete(int64_t id, int attempt, const std::string& result_json) override;

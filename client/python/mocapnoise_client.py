@@ -1,0 +1,164 @@
+"""A small Python client of the mocapnoise v1 API.
+
+Run with Debian's interpreter (/usr/bin/python3, packages python3-grpcio and
+python3-protobuf). Generate the stubs first:  client/python/generate.sh [OUT]
+(default OUT is client/python/gen; MOCAPNOISE_PY_STUBS points elsewhere).
+
+    from mocapnoise_client import Client
+    c = Client("127.0.0.1:50051", token="...")
+    job = c.upload("trial.c3d", spec={"estimators": "oadev", "taus": "octave"})
+    job = c.wait(job.name)
+    analysis = c.result(job.name)      # dict in the `mocapnoise analyze --json` schema
+"""
+
+import hashlib
+import json
+import os
+import sys
+import time
+import uuid
+
+_HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.environ.get("MOCAPNOISE_PY_STUBS", os.path.join(_HERE, "gen")))
+
+import grpc  # noqa: E402
+
+from mocapnoise.v1 import noise_analysis_service_pb2 as pb  # noqa: E402
+from mocapnoise.v1 import noise_analysis_service_pb2_grpc as pb_grpc  # noqa: E402
+
+CHUNK_BYTES = 1 << 20  # the API's largest chunk
+FINAL_STATES = (pb.JOB_STATE_SUCCEEDED, pb.JOB_STATE_FAILED, pb.JOB_STATE_CANCELLED)
+_FORMATS = {
+    "auto": pb.RECORDING_FORMAT_AUTO,
+    "c3d": pb.RECORDING_FORMAT_C3D,
+    "csv": pb.RECORDING_FORMAT_CSV,
+    "trc": pb.RECORDING_FORMAT_TRC,
+    "series": pb.RECORDING_FORMAT_SERIES,
+}
+
+
+def _is_loopback(target):
+    host = target.rsplit(":", 1)[0]
+    return host in ("localhost", "[::1]") or host.startswith("127.")
+
+
+def upload_id_for(request_id):
+    """The upload id the CLI uses for a request id (so either can resume the other's upload)."""
+    return hashlib.sha256(("upload:" + request_id).encode()).hexdigest()[:32]
+
+
+class Client:
+    def __init__(self, server=None, token=None, ca=None, cert=None, key=None):
+        self.server = server or os.environ.get("MOCAPNOISE_SERVER", "127.0.0.1:50051")
+        self.token = token if token is not None else os.environ.get("MOCAPNOISE_TOKEN")
+        if ca:
+            creds = grpc.ssl_channel_credentials(
+                root_certificates=open(ca, "rb").read(),
+                private_key=open(key, "rb").read() if key else None,
+                certificate_chain=open(cert, "rb").read() if cert else None,
+            )
+        elif _is_loopback(self.server):
+            # The server speaks "local" credentials on loopback (plaintext, this machine only).
+            creds = grpc.local_channel_credentials(grpc.LocalConnectionType.LOCAL_TCP)
+        else:
+            raise ValueError(f"{self.server} is not on this machine: pass ca= for TLS")
+        self.channel = grpc.secure_channel(
+            self.server, creds, options=[("grpc.max_receive_message_length", 256 << 20)]
+        )
+        self.stub = pb_grpc.NoiseAnalysisServiceStub(self.channel)
+
+    def _md(self):
+        return [("authorization", "Bearer " + self.token)] if self.token else []
+
+    def spec(self, **fields):
+        """An AnalysisSpec from the words of `mocapnoise analyze` (estimators="oadev,mdev", ...)."""
+        return pb.AnalysisSpec(**fields)
+
+    def upload(self, path, spec=None, fmt="auto", room="", labels=None, request_id=None,
+               chunk_bytes=CHUNK_BYTES, stop_after_bytes=None):
+        """Uploads a file and returns the queued Job. Resumes a broken upload of the same
+        request id. stop_after_bytes cuts the stream on purpose (tests of resumption)."""
+        data = open(path, "rb").read()
+        request_id = request_id or uuid.uuid4().hex
+        header = pb.UploadHeader(
+            upload_id=upload_id_for(request_id),
+            request_id=request_id,
+            room=room,
+            file_name=os.path.basename(path),
+            format=_FORMATS[fmt],
+            spec=spec if isinstance(spec, pb.AnalysisSpec) else pb.AnalysisSpec(**(spec or {})),
+            labels=labels or {},
+            expected_size_bytes=len(data),
+        )
+        offset = 0
+        try:
+            offset = self.stub.GetUpload(
+                pb.GetUploadRequest(upload_id=header.upload_id), metadata=self._md(), timeout=30
+            ).committed_bytes
+        except grpc.RpcError as e:
+            if e.code() != grpc.StatusCode.NOT_FOUND:
+                raise
+        end = len(data) if stop_after_bytes is None else min(len(data), stop_after_bytes)
+
+        def messages():
+            yield pb.UploadRecordingRequest(header=header)
+            pos = offset
+            while pos < end:
+                n = min(chunk_bytes, end - pos)
+                yield pb.UploadRecordingRequest(
+                    chunk=pb.UploadChunk(offset_bytes=pos, data=data[pos:pos + n])
+                )
+                pos += n
+            if stop_after_bytes is not None:
+                time.sleep(0.5)  # let the server take the chunks in, then break the call
+                raise _CutStream()
+            yield pb.UploadRecordingRequest(
+                trailer=pb.UploadTrailer(
+                    total_size_bytes=len(data), sha256_hex=hashlib.sha256(data).hexdigest()
+                )
+            )
+
+        return self.stub.UploadRecording(messages(), metadata=self._md())
+
+    def get(self, name):
+        return self.stub.GetJob(pb.GetJobRequest(name=name), metadata=self._md(), timeout=30)
+
+    def wait(self, name, timeout_s=600):
+        deadline = time.monotonic() + timeout_s
+        while True:
+            job = self.stub.WaitJob(
+                pb.WaitJobRequest(name=name, timeout={"seconds": 30}),
+                metadata=self._md(),
+                timeout=60,
+            )
+            if job.state in FINAL_STATES or time.monotonic() > deadline:
+                return job
+
+    def result(self, name):
+        r = self.stub.GetResult(pb.GetResultRequest(name=name), metadata=self._md(), timeout=60)
+        return json.loads(r.analysis_json)
+
+    def list(self, room="", state=pb.JOB_STATE_UNSPECIFIED, label="", page_size=100):
+        jobs, token = [], ""
+        while True:
+            resp = self.stub.ListJobs(
+                pb.ListJobsRequest(room=room, state=state, label=label, page_size=page_size,
+                                   page_token=token),
+                metadata=self._md(),
+                timeout=30,
+            )
+            jobs.extend(resp.jobs)
+            token = resp.next_page_token
+            if not token:
+                return jobs
+
+    def cancel(self, name):
+        return self.stub.CancelJob(pb.CancelJobRequest(name=name), metadata=self._md(), timeout=30)
+
+    def status(self):
+        return self.stub.GetServerStatus(pb.GetServerStatusRequest(), metadata=self._md(),
+                                         timeout=30)
+
+
+class _CutStream(Exception):
+    pass

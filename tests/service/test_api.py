@@ -1,0 +1,237 @@
+"""Issue 4 acceptance 1 and the API's everyday behaviour, against the real binaries."""
+
+import json
+import os
+import tempfile
+import threading
+import time
+import unittest
+
+import harness
+from harness import FIXTURE, grpc, pb, rpc_code, strip_volatile
+
+
+class ApiTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.server = harness.Server().start()
+        rc, out, err = harness.cli("analyze", FIXTURE, "--json")
+        assert rc == 0, err
+        cls.local = json.loads(out)
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.server.close()
+
+    def test_submit_wait_matches_local_analyze(self):
+        rc, out, err = self.server.cli("submit", FIXTURE, "--wait", "--json")
+        self.assertEqual(rc, 0, err)
+        remote = json.loads(out)
+        self.assertEqual(remote["schema"], "mocapnoise.analysis/1")
+        self.assertEqual(remote["input"]["path"], "static_two_markers.c3d")
+        self.assertEqual(strip_volatile(remote), strip_volatile(self.local))
+
+    def test_submit_with_fit_and_options_matches_local(self):
+        words = ["--channels", "M1.x,dist(M1,M2)", "--estimator", "oadev,mdev", "--taus",
+                 "per-decade:5", "--fit", "auto", "--bootstrap", "20", "--hampel", "1s,3"]
+        rc, out, err = harness.cli("analyze", FIXTURE, "--json", *words)
+        self.assertEqual(rc, 0, err)
+        local = json.loads(out)
+        rc, out, err = self.server.cli("submit", FIXTURE, "--wait", "--json", *words)
+        self.assertEqual(rc, 0, err)
+        self.assertEqual(strip_volatile(json.loads(out)), strip_volatile(local))
+        self.assertIsNotNone(local["channels"][0]["fit"])
+
+    def test_python_client_upload_wait_result(self):
+        c = self.server.client()
+        job = c.upload(FIXTURE, spec={"estimators": "oadev"}, labels={"camera_set": "T40x10"})
+        self.assertTrue(job.name.startswith("jobs/"))
+        self.assertIn(job.state, (pb.JOB_STATE_QUEUED, pb.JOB_STATE_RUNNING,
+                                  pb.JOB_STATE_SUCCEEDED))
+        job = c.wait(job.name)
+        self.assertEqual(job.state, pb.JOB_STATE_SUCCEEDED)
+        self.assertEqual(strip_volatile(c.result(job.name)), strip_volatile(self.local))
+        typed = c.stub.GetResult(pb.GetResultRequest(name=job.name))
+        m1x = typed.channels[0]
+        self.assertEqual(m1x.name, "M1.x")
+        self.assertAlmostEqual(m1x.curves[0].points[0].dev,
+                               self.local["channels"][0]["curves"]["oadev"][0]["dev"], delta=0)
+        labelled = c.list(label="camera_set=T40x10")
+        self.assertIn(job.name, [j.name for j in labelled])
+
+    def test_submit_json_shape_and_idempotency(self):
+        rc, out, err = self.server.cli("submit", FIXTURE, "--json", "--label", "trial=idem")
+        self.assertEqual(rc, 0, err)
+        first = json.loads(out)
+        for key in ("name", "state", "room"):
+            self.assertIn(key, first)
+        self.assertIn(first["state"], ("QUEUED", "RUNNING", "SUCCEEDED"))
+        self.assertEqual(first["room"], "default")
+        rc, out, err = self.server.cli("submit", FIXTURE, "--json", "--label", "trial=idem")
+        self.assertEqual(json.loads(out)["name"], first["name"], "a retry is the same job")
+        # The same request id with a different request is ALREADY_EXISTS (exit 2).
+        rc, out, err = self.server.cli("submit", FIXTURE, "--json", "--request-id",
+                                       first["request_id"], "--estimator", "mdev")
+        self.assertEqual(rc, 2, err)
+        self.assertIn("ALREADY_EXISTS", err)
+
+    def test_status_list_paging_result_formats(self):
+        c = self.server.client()
+        names = [c.upload(FIXTURE, request_id=f"page-{i}").name for i in range(5)]
+        for n in names:
+            c.wait(n)
+        rc, out, err = self.server.cli("status", names[0], "--json")
+        self.assertEqual(rc, 0, err)
+        self.assertEqual(json.loads(out)["state"], "SUCCEEDED")
+        resp = c.stub.ListJobs(pb.ListJobsRequest(page_size=2))
+        self.assertEqual(len(resp.jobs), 2)
+        self.assertTrue(resp.next_page_token)
+        all_jobs = c.list(page_size=2)
+        self.assertTrue(set(names) <= {j.name for j in all_jobs})
+        ids = [int(j.name.split("/")[1]) for j in all_jobs]
+        self.assertEqual(ids, sorted(ids, reverse=True), "newest first, no duplicates")
+        self.assertEqual(len(ids), len(set(ids)))
+        rc, out, err = self.server.cli("list", "--json", "--state", "succeeded")
+        self.assertEqual(rc, 0, err)
+        self.assertTrue(all(j["state"] == "SUCCEEDED" for j in json.loads(out)))
+        rc, out, err = self.server.cli("result", names[0], "--csv")
+        self.assertEqual(rc, 0, err)
+        self.assertTrue(out.startswith("channel,estimator,m,tau_s,dev,lo,hi,terms,edf,alpha\n"))
+        with tempfile.TemporaryDirectory() as d:
+            svg = os.path.join(d, "r.svg")
+            rc, out, err = self.server.cli("result", names[0], "--plot", svg)
+            self.assertEqual(rc, 0, err)
+            self.assertIn("<svg", open(svg).read())
+
+    def test_errors_have_codes_and_exit_statuses(self):
+        c = self.server.client()
+        code, msg = rpc_code(lambda: c.get("jobs/999999"))
+        self.assertEqual(code, grpc.StatusCode.NOT_FOUND)
+        code, msg = rpc_code(lambda: c.get("job-1"))
+        self.assertEqual(code, grpc.StatusCode.INVALID_ARGUMENT)
+        self.assertIn("jobs/{id}", msg)
+        rc, out, err = self.server.cli("result", "jobs/999999")
+        self.assertEqual(rc, 2)
+        self.assertIn("NOT_FOUND", err)
+        rc, out, err = self.server.cli("submit", FIXTURE, "--estimator", "bogus")
+        self.assertEqual(rc, 2)
+        self.assertIn("bogus", err)
+        rc, out, err = harness.cli("status", "jobs/1", "--server", f"127.0.0.1:{harness.free_port()}")
+        self.assertEqual(rc, 4)
+        self.assertIn("UNAVAILABLE", err)
+
+    def test_failed_analysis_is_job_data(self):
+        with tempfile.TemporaryDirectory() as d:
+            bad = os.path.join(d, "two.txt")
+            open(bad, "w").write("1.0\n2.0\n")
+            rc, out, err = self.server.cli("submit", bad, "--format", "series", "--rate", "10",
+                                           "--wait", "--json")
+            self.assertEqual(rc, 3, err)
+            job = json.loads(out)
+            self.assertEqual(job["state"], "FAILED")
+            self.assertEqual(job["error"]["code"], "INVALID_ARGUMENT")
+            self.assertIn("two.txt", job["error"]["message"])
+            rc, out, err = self.server.cli("result", job["name"])
+            self.assertEqual(rc, 2)
+            self.assertIn("FAILED_PRECONDITION", err)
+
+    def test_watch_and_cancel(self):
+        c = self.server.client()
+        # A fit with many bootstrap replicates runs long enough to be cancelled mid-way.
+        job = c.upload(FIXTURE, spec={"fit": "sa-aco", "bootstrap": 2000})
+        events = []
+
+        def watch():
+            for ev in c.stub.WatchJob(pb.WatchJobRequest(name=job.name)):
+                events.append(ev.job)
+
+        t = threading.Thread(target=watch)
+        t.start()
+        deadline = time.monotonic() + 30
+        while c.get(job.name).state != pb.JOB_STATE_RUNNING and time.monotonic() < deadline:
+            time.sleep(0.05)
+        rc, out, err = self.server.cli("cancel", job.name, "--json")
+        self.assertEqual(rc, 0, err)
+        t.join(60)
+        self.assertFalse(t.is_alive(), "WatchJob ends after the final state")
+        self.assertEqual(events[-1].state, pb.JOB_STATE_CANCELLED)
+        self.assertEqual(events[0].name, job.name)
+        self.assertEqual(c.get(job.name).state, pb.JOB_STATE_CANCELLED)
+        # Cancelling a finished job returns it unchanged.
+        self.assertEqual(c.cancel(job.name).state, pb.JOB_STATE_CANCELLED)
+
+    def test_wait_job_timeout_returns_current_job(self):
+        c = self.server.client()
+        job = c.upload(FIXTURE, spec={"fit": "sa-aco", "bootstrap": 2000})
+        t0 = time.monotonic()
+        got = c.stub.WaitJob(pb.WaitJobRequest(name=job.name, timeout={"nanos": 300000000}))
+        self.assertLess(time.monotonic() - t0, 5)
+        self.assertEqual(got.name, job.name)
+        self.assertNotIn(got.state, (pb.JOB_STATE_SUCCEEDED, pb.JOB_STATE_FAILED))
+        c.cancel(job.name)
+        self.assertEqual(c.wait(job.name).state, pb.JOB_STATE_CANCELLED)
+
+    def test_stream_samples_matches_local_analysis_and_shows_running_estimates(self):
+        rc, out, err = self.server.cli("stream", FIXTURE, "--wait", "--json", "--batch", "500")
+        self.assertEqual(rc, 0, err)
+        remote = json.loads(out)
+        local = strip_volatile(self.local)
+        got = strip_volatile(remote)
+        self.assertEqual(got["channels"], local["channels"])
+        self.assertEqual(got["pair"], local["pair"])
+        # While the stream is open, WatchJob shows running OADEV estimates.
+        c = self.server.client()
+        markers = ["A"]
+        rate = 100.0
+
+        def frames():
+            yield pb.StreamSamplesRequest(header=pb.StreamHeader(
+                request_id="live-1", markers=markers, rate_hz=rate, name="live"))
+            import random
+            rnd = random.Random(1)
+            for b in range(40):
+                vals = []
+                for _ in range(500):
+                    vals += [rnd.gauss(0, 0.02), rnd.gauss(0, 0.02), rnd.gauss(0, 0.02)]
+                yield pb.StreamSamplesRequest(frames=pb.FrameBatch(first_frame=b * 500,
+                                                                   positions_mm=vals))
+                time.sleep(0.05)
+
+        result = {}
+        t = threading.Thread(target=lambda: result.update(job=c.stub.StreamSamples(frames())))
+        t.start()
+        seen = None
+        deadline = time.monotonic() + 30
+        while seen is None and time.monotonic() < deadline:
+            for j in c.list():
+                if j.request_id == "live-1":
+                    seen = j.name
+            time.sleep(0.05)
+        self.assertIsNotNone(seen)
+        estimates = None
+        for ev in c.stub.WatchJob(pb.WatchJobRequest(name=seen)):
+            if ev.job.state == pb.JOB_STATE_RECEIVING and ev.job.running_estimates:
+                estimates = ev.job.running_estimates
+            if ev.job.state != pb.JOB_STATE_RECEIVING:
+                break
+        t.join(60)
+        self.assertIsNotNone(estimates, "running estimates while the stream is open")
+        self.assertEqual(estimates[0].channel, "A.x")
+        # White noise of 0.02 mm: ADEV(tau0) ~ 0.02 mm.
+        self.assertAlmostEqual(estimates[0].adev[0], 0.02, delta=0.004)
+        self.assertEqual(c.wait(seen).state, pb.JOB_STATE_SUCCEEDED)
+
+    def test_server_status_and_health(self):
+        rc, out, err = self.server.cli("server-status", "--json")
+        self.assertEqual(rc, 0, err)
+        s = json.loads(out)
+        self.assertEqual(s["workers"], 2)
+        self.assertIn("SUCCEEDED", s["jobs_by_state"])
+        rc, out, err = self.server.cli("health")
+        self.assertEqual((rc, out.strip()), (0, "SERVING"))
+        rc, out, err = self.server.cli("health", "--service", "mocapnoise.v1.NoiseAnalysisService")
+        self.assertEqual((rc, out.strip()), (0, "SERVING"))
+
+
+if __name__ == "__main__":
+    unittest.main(verbosity=2)

@@ -1,0 +1,168 @@
+"""Issue 4 acceptance 2: nothing accepted is lost, nothing runs twice to completion."""
+
+import glob
+import json
+import os
+import sqlite3
+import tempfile
+import time
+import unittest
+
+import harness
+from harness import grpc, pb, rpc_code, strip_volatile
+
+SPEC = {"fit": "auto", "bootstrap": 200}
+
+
+def wait_all(client, names, timeout_s=300):
+    deadline = time.monotonic() + timeout_s
+    jobs = {}
+    for n in names:
+        while True:
+            try:
+                jobs[n] = client.wait(n, timeout_s=max(1, deadline - time.monotonic()))
+                break
+            except grpc.RpcError as e:  # the server may still be coming up
+                if e.code() != grpc.StatusCode.UNAVAILABLE or time.monotonic() > deadline:
+                    raise
+                time.sleep(0.2)
+    return jobs
+
+
+class DurabilityTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.tmp = tempfile.TemporaryDirectory()
+        cls.recording = os.path.join(cls.tmp.name, "sim.c3d")
+        rc, out, err = harness.cli("simulate", "--h0", "4e-4", "--gm", "0.01,5", "--duration",
+                                   "1800", "--rate", "120", "--markers", "1", "--seed", "3",
+                                   "-o", cls.recording)
+        assert rc == 0, err
+        # The uninterrupted reference: the same analysis run locally.
+        rc, out, err = harness.cli("analyze", cls.recording, "--json", "--fit", "auto",
+                                   "--bootstrap", "200")
+        assert rc == 0, err
+        cls.reference = strip_volatile(json.loads(out))
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.tmp.cleanup()
+
+    def test_sigkill_during_fits_loses_nothing_and_runs_each_job_once(self):
+        server = harness.Server(workers=2).start()
+        try:
+            c = server.client()
+            names = [c.upload(self.recording, spec=SPEC, request_id=f"durable-{i}").name
+                     for i in range(50)]
+            # Kill while analyses are running.
+            deadline = time.monotonic() + 30
+            while time.monotonic() < deadline:
+                running = [j for j in c.list() if j.state == pb.JOB_STATE_RUNNING]
+                if running and any(j.progress_fraction > 0 for j in running):
+                    break
+                time.sleep(0.01)
+            done_before = sum(1 for j in c.list() if j.state == pb.JOB_STATE_SUCCEEDED)
+            server.kill()
+            self.assertLess(done_before, 50, "the kill must interrupt the queue")
+            server.start()
+            c = server.client()
+            jobs = wait_all(c, names)
+            self.assertEqual(len(jobs), 50)
+            for n, job in jobs.items():
+                self.assertEqual(job.state, pb.JOB_STATE_SUCCEEDED, f"{n}: {job.error.message}")
+                self.assertEqual(strip_volatile(c.result(n)), self.reference, n)
+            attempts = [job.attempt for job in jobs.values()]
+            self.assertTrue(any(a == 2 for a in attempts), "some job was interrupted mid-fit")
+            self.assertTrue(all(a in (1, 2) for a in attempts))
+            server.stop()
+            db = sqlite3.connect(os.path.join(server.data_dir, "jobs.db"))
+            self.assertEqual(db.execute("SELECT count(*), count(DISTINCT job_id) FROM results")
+                             .fetchone(), (50, 50), "exactly one result row per job")
+            self.assertEqual(db.execute("SELECT count(*) FROM jobs").fetchone(), (50,))
+            db.close()
+            log = server.log()
+            for n in names:
+                self.assertEqual(log.count(f"job {n.split('/')[1]} room=default: succeeded"), 1, n)
+        finally:
+            server.close()
+
+    def test_sigterm_requeues_without_spending_an_attempt(self):
+        server = harness.Server(workers=1).start()
+        try:
+            c = server.client()
+            job = c.upload(self.recording, spec={"fit": "sa-aco", "bootstrap": 0})
+            deadline = time.monotonic() + 30
+            while c.get(job.name).state != pb.JOB_STATE_RUNNING and time.monotonic() < deadline:
+                time.sleep(0.01)
+            self.assertEqual(server.stop(), 0, "clean exit on SIGTERM")
+            self.assertIn("re-queued", server.log())
+            server.start()
+            c = server.client()
+            done = wait_all(c, [job.name])[job.name]
+            self.assertEqual(done.state, pb.JOB_STATE_SUCCEEDED)
+            self.assertEqual(done.attempt, 1)
+        finally:
+            server.close()
+
+    def test_poison_job_is_failed_after_the_attempt_limit(self):
+        server = harness.Server("--max-attempts", "1", workers=1).start()
+        try:
+            c = server.client()
+            job = c.upload(self.recording, spec={"fit": "sa-aco", "bootstrap": 0})
+            deadline = time.monotonic() + 30
+            while c.get(job.name).state != pb.JOB_STATE_RUNNING and time.monotonic() < deadline:
+                time.sleep(0.01)
+            server.restart()
+            got = server.client().get(job.name)
+            self.assertEqual(got.state, pb.JOB_STATE_FAILED)
+            self.assertIn("poison", got.error.message)
+        finally:
+            server.close()
+
+    def test_cut_upload_leaves_no_job_and_resumes(self):
+        server = harness.Server().start()
+        try:
+            c = server.client()
+            size = os.path.getsize(self.recording)
+            cut_at = 3 * (1 << 20) // 2  # mid-chunk of the second chunk
+            code, _ = rpc_code(lambda: c.upload(self.recording, request_id="cut-1",
+                                                stop_after_bytes=cut_at))
+            self.assertIn(code, (grpc.StatusCode.CANCELLED, grpc.StatusCode.UNKNOWN))
+            self.assertFalse([j for j in c.list() if j.request_id == "cut-1"], "no job")
+            uid = harness.mocapnoise_client.upload_id_for("cut-1")
+            up = c.stub.GetUpload(pb.GetUploadRequest(upload_id=uid))
+            self.assertEqual(up.committed_bytes, cut_at)
+            self.assertEqual(up.job, "")
+            spool = glob.glob(os.path.join(server.data_dir, "uploads", "*"))
+            self.assertEqual([os.path.basename(p) for p in spool], [uid + ".part"],
+                             "only the tracked partial upload")
+            # Stray files nobody refers to are removed at start-up; the partial upload is kept
+            # across the restart and resumes.
+            open(os.path.join(server.data_dir, "uploads", "stray.part"), "wb").close()
+            open(os.path.join(server.data_dir, "recordings", "stray.c3d"), "wb").close()
+            server.restart()
+            c = server.client()
+            self.assertEqual(sorted(os.listdir(os.path.join(server.data_dir, "uploads"))),
+                             [uid + ".part"])
+            self.assertEqual(os.listdir(os.path.join(server.data_dir, "recordings")), [])
+            job = c.upload(self.recording, request_id="cut-1", spec=None)
+            self.assertEqual(job.size_bytes, size)
+            self.assertEqual(c.wait(job.name).state, pb.JOB_STATE_SUCCEEDED)
+            self.assertEqual(os.listdir(os.path.join(server.data_dir, "uploads")), [])
+            up = c.stub.GetUpload(pb.GetUploadRequest(upload_id=uid))
+            self.assertEqual(up.job, job.name)
+            # Resending the finished upload returns the same job.
+            self.assertEqual(c.upload(self.recording, request_id="cut-1").name, job.name)
+            # The CLI resumes an upload the same way (same request id -> same upload id).
+            code, _ = rpc_code(lambda: c.upload(self.recording, request_id="cut-2",
+                                                stop_after_bytes=cut_at))
+            self.assertIn(code, (grpc.StatusCode.CANCELLED, grpc.StatusCode.UNKNOWN))
+            rc, out, err = server.cli("submit", self.recording, "--request-id", "cut-2", "--json")
+            self.assertEqual(rc, 0, err)
+            self.assertEqual(json.loads(out)["size_bytes"], size)
+        finally:
+            server.close()
+
+
+if __name__ == "__main__":
+    unittest.main(verbosity=2)
