@@ -36,6 +36,10 @@ std::string Hex(const unsigned char* d, unsigned int n) {
   return s;
 }
 
+std::string UploadKey(const std::string& room, const std::string& upload_id) {
+  return room + "/" + upload_id;
+}
+
 bool ValidId(const std::string& id) {
   if (id.empty() || id.size() > 128) return false;
   for (char c : id) {
@@ -377,7 +381,7 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
     fd_ = -1;
     std::error_code ec;
     fs::remove(spool_, ec);
-    s_.store().DeleteUpload(upload_id_);
+    s_.store().DeleteUpload(key_);
   }
 
   Status Handle() {
@@ -437,12 +441,13 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
     int64_t queued = Count(s_.store().CountByState(), "QUEUED");
     if (queued >= s_.options().max_queued) return QueueFull(queued);
 
-    spool_ = (fs::path(s_.options().data_dir) / "uploads" / (upload_id_ + ".part")).string();
+    // Upload ids are the client's, unique within a room: key and spool name carry the room.
+    key_ = UploadKey(room_, upload_id_);
+    spool_ = (fs::path(s_.options().data_dir) / "uploads" / (Sha256Hex(key_).substr(0, 32) + ".part"))
+                 .string();
     sha_ = EVP_MD_CTX_new();
     EVP_DigestInit_ex(sha_, EVP_sha256(), nullptr);
-    if (auto up = s_.store().GetUpload(upload_id_)) {
-      if (up->room != room_)
-        return {StatusCode::NOT_FOUND, "uploads/" + upload_id_ + " does not exist"};
+    if (auto up = s_.store().GetUpload(key_)) {
       v1::UploadHeader old;
       old.ParseFromString(up->header);
       if (RequestHash("upload", old.file_name(), old.format(), old.spec(), Labels(old.labels()),
@@ -471,7 +476,7 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
       return Status::OK;
     }
     UploadRecord rec;
-    rec.upload_id = upload_id_;
+    rec.upload_id = key_;
     rec.room = room_;
     rec.header = h.SerializeAsString();
     rec.spool_path = spool_;
@@ -545,7 +550,7 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
     ::close(fd_);
     fd_ = -1;
     fs::path dir = fs::path(s_.options().data_dir) / "recordings";
-    fs::path final_path = dir / (upload_id_ + SafeExtension(header_.file_name()));
+    fs::path final_path = dir / (fs::path(spool_).stem().string() + SafeExtension(header_.file_name()));
     fs::rename(spool_, final_path);
     SyncDir(dir);
     SyncDir(fs::path(spool_).parent_path());
@@ -564,7 +569,7 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
     nj.job.size_bytes = committed_;
     nj.job.labels = Labels(header_.labels());
     nj.job.meta = SerializeMeta(meta);
-    nj.link_upload_id = upload_id_;
+    nj.link_upload_id = key_;
     CreateOutcome outcome = s_.store().CreateJob(nj);
     if (outcome.conflict) {
       return {StatusCode::ALREADY_EXISTS,
@@ -588,7 +593,7 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
   v1::UploadRecordingRequest req_;
   v1::UploadHeader header_;
   bool got_header_ = false, trailer_done_ = false, finished_ = false;
-  std::string upload_id_, room_, hash_, spool_;
+  std::string upload_id_, key_, room_, hash_, spool_;
   int fd_ = -1;
   EVP_MD_CTX* sha_ = nullptr;
   uint64_t committed_ = 0;
@@ -965,13 +970,17 @@ grpc::ServerUnaryReactor* NoiseAnalysisServiceImpl::GetUpload(grpc::CallbackServ
                                                               v1::Upload* response) {
   auto* r = ctx->DefaultReactor();
   Identity id = CallerIdentity(*ctx, options_.auth_enabled);
-  auto up = store_.GetUpload(request->upload_id());
+  std::string room;
+  Status st = RoomFor(id, request->room(), &room);
+  auto up = st.ok() ? store_.GetUpload(UploadKey(room, request->upload_id())) : std::nullopt;
   if (!id.submit) {
     r->Finish({StatusCode::PERMISSION_DENIED, "this token lacks the 'submit' role"});
-  } else if (!up || (id.authenticated && !id.admin && up->room != id.room)) {
+  } else if (!st.ok()) {
+    r->Finish(st);
+  } else if (!up) {
     r->Finish({StatusCode::NOT_FOUND, "uploads/" + request->upload_id() + " does not exist"});
   } else {
-    response->set_upload_id(up->upload_id);
+    response->set_upload_id(request->upload_id());
     response->set_room(up->room);
     if (up->job_id != 0) {
       response->set_job(JobName(up->job_id));

@@ -134,8 +134,9 @@ class DurabilityTest(unittest.TestCase):
             self.assertEqual(up.committed_bytes, cut_at)
             self.assertEqual(up.job, "")
             spool = glob.glob(os.path.join(server.data_dir, "uploads", "*"))
-            self.assertEqual([os.path.basename(p) for p in spool], [uid + ".part"],
-                             "only the tracked partial upload")
+            self.assertEqual(len(spool), 1, "only the tracked partial upload")
+            self.assertEqual(os.path.getsize(spool[0]), cut_at)
+            part = os.path.basename(spool[0])
             # Stray files nobody refers to are removed at start-up; the partial upload is kept
             # across the restart and resumes.
             open(os.path.join(server.data_dir, "uploads", "stray.part"), "wb").close()
@@ -143,7 +144,7 @@ class DurabilityTest(unittest.TestCase):
             server.restart()
             c = server.client()
             self.assertEqual(sorted(os.listdir(os.path.join(server.data_dir, "uploads"))),
-                             [uid + ".part"])
+                             [part])
             self.assertEqual(os.listdir(os.path.join(server.data_dir, "recordings")), [])
             job = c.upload(self.recording, request_id="cut-1", spec=None)
             self.assertEqual(job.size_bytes, size)

@@ -1,0 +1,190 @@
+"""Issue 4 acceptance 3: tokens, roles, rooms, TLS and mTLS (certificates made with openssl)."""
+
+import hashlib
+import json
+import os
+import subprocess
+import tempfile
+import unittest
+
+import harness
+from harness import FIXTURE, grpc, pb, rpc_code
+
+TOKENS = {
+    "tok-a": ("room-a", ["submit", "read"]),
+    "tok-a-ro": ("room-a", ["read"]),
+    "tok-b": ("room-b", ["submit", "read"]),
+    "tok-admin": ("ops", ["admin"]),
+}
+
+
+def write_tokens(path):
+    entries = [{"name": t, "room": room, "roles": roles,
+                "sha256": hashlib.sha256(t.encode()).hexdigest()}
+               for t, (room, roles) in TOKENS.items()]
+    with open(path, "w") as f:
+        json.dump({"tokens": entries}, f)
+
+
+def openssl(*args, cwd):
+    subprocess.run(["openssl", *args], cwd=cwd, check=True, capture_output=True)
+
+
+def make_pki(d):
+    """A throw-away CA, a server certificate for 127.0.0.1 and a client certificate."""
+    openssl("req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout", "ca.key", "-out",
+            "ca.pem", "-days", "2", "-subj", "/CN=test-ca", cwd=d)
+    for name, ext in (("server", "subjectAltName=IP:127.0.0.1,DNS:localhost"),
+                      ("client", "extendedKeyUsage=clientAuth")):
+        openssl("req", "-newkey", "rsa:2048", "-nodes", "-keyout", f"{name}.key", "-out",
+                f"{name}.csr", "-subj", f"/CN={name}", cwd=d)
+        with open(os.path.join(d, f"{name}.ext"), "w") as f:
+            f.write(ext + "\n")
+        openssl("x509", "-req", "-in", f"{name}.csr", "-CA", "ca.pem", "-CAkey", "ca.key",
+                "-CAcreateserial", "-out", f"{name}.pem", "-days", "2", "-extfile",
+                f"{name}.ext", cwd=d)
+
+
+class TokenTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.tmp = tempfile.TemporaryDirectory()
+        cls.tokens = os.path.join(cls.tmp.name, "tokens.json")
+        write_tokens(cls.tokens)
+        cls.server = harness.Server("--tokens", cls.tokens).start()
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.server.close()
+        cls.tmp.cleanup()
+
+    def token_file(self, token):
+        path = os.path.join(self.tmp.name, token)
+        with open(path, "w") as f:
+            f.write(token + "\n")
+        return path
+
+    def test_no_or_unknown_token_is_unauthenticated(self):
+        code, msg = rpc_code(lambda: self.server.client(token=None).list())
+        self.assertEqual(code, grpc.StatusCode.UNAUTHENTICATED)
+        self.assertIn("Bearer", msg)
+        code, _ = rpc_code(lambda: self.server.client(token="nope").list())
+        self.assertEqual(code, grpc.StatusCode.UNAUTHENTICATED)
+        rc, out, err = self.server.cli("submit", FIXTURE, env={"MOCAPNOISE_TOKEN": ""})
+        self.assertEqual(rc, 4, err)
+        self.assertIn("UNAUTHENTICATED", err)
+        # Health stays open for probes.
+        rc, out, err = self.server.cli("health")
+        self.assertEqual((rc, out.strip()), (0, "SERVING"), err)
+
+    def test_read_only_token_cannot_submit_or_cancel(self):
+        ro = self.server.client(token="tok-a-ro")
+        code, msg = rpc_code(lambda: ro.upload(FIXTURE))
+        self.assertEqual(code, grpc.StatusCode.PERMISSION_DENIED)
+        self.assertIn("submit", msg)
+        rc, out, err = self.server.cli("submit", FIXTURE, "--token-file",
+                                       self.token_file("tok-a-ro"))
+        self.assertEqual(rc, 4, err)
+        self.assertIn("PERMISSION_DENIED", err)
+        job = self.server.client(token="tok-a").upload(FIXTURE, request_id="ro-target")
+        self.assertEqual(ro.get(job.name).room, "room-a", "read works")
+        code, _ = rpc_code(lambda: ro.cancel(job.name))
+        self.assertEqual(code, grpc.StatusCode.PERMISSION_DENIED)
+
+    def test_rooms_see_only_their_own_jobs(self):
+        a = self.server.client(token="tok-a")
+        b = self.server.client(token="tok-b")
+        admin = self.server.client(token="tok-admin")
+        job = a.upload(FIXTURE, request_id="room-a-job")
+        self.assertEqual(job.room, "room-a")
+        for call in (lambda: b.get(job.name), lambda: b.wait(job.name),
+                     lambda: b.cancel(job.name), lambda: b.result(job.name)):
+            code, msg = rpc_code(call)
+            self.assertEqual(code, grpc.StatusCode.NOT_FOUND, msg)
+        self.assertNotIn(job.name, [j.name for j in b.list()])
+        self.assertNotIn(job.name, [j.name for j in b.list(room="room-a")],
+                         "a room filter cannot widen what a room sees")
+        self.assertIn(job.name, [j.name for j in admin.list()])
+        self.assertEqual(admin.get(job.name).room, "room-a")
+        code, msg = rpc_code(lambda: a.upload(FIXTURE, room="room-b"))
+        self.assertEqual(code, grpc.StatusCode.PERMISSION_DENIED)
+        self.assertIn("room-b", msg)
+        other = admin.upload(FIXTURE, room="room-b", request_id="admin-for-b")
+        self.assertEqual(other.room, "room-b")
+        self.assertEqual(b.wait(other.name).state, pb.JOB_STATE_SUCCEEDED)
+        # The same request id in two rooms is two jobs.
+        self.assertNotEqual(b.upload(FIXTURE, request_id="room-a-job").name, job.name)
+
+    def test_bad_token_file_refuses_to_start(self):
+        bad = os.path.join(self.tmp.name, "bad.json")
+        with open(bad, "w") as f:
+            json.dump({"tokens": [{"room": "x", "roles": ["writer"], "sha256": "0" * 64}]}, f)
+        s = harness.Server("--tokens", bad)
+        p = subprocess.run([harness.SERVER_BIN, "--listen", s.addr, "--data-dir", s.data_dir,
+                            "--tokens", bad], capture_output=True, text=True, timeout=30)
+        s.close()
+        self.assertEqual(p.returncode, 2)
+        self.assertIn("tokens[0]", p.stderr)
+        self.assertIn("writer", p.stderr)
+
+
+class TlsTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.tmp = tempfile.TemporaryDirectory()
+        cls.d = cls.tmp.name
+        make_pki(cls.d)
+        cls.tokens = os.path.join(cls.d, "tokens.json")
+        write_tokens(cls.tokens)
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.tmp.cleanup()
+
+    def p(self, name):
+        return os.path.join(self.d, name)
+
+    def test_tls_with_tokens(self):
+        with harness.Server("--tls-cert", self.p("server.pem"), "--tls-key", self.p("server.key"),
+                            "--tokens", self.tokens) as s:
+            c = s.client(token="tok-a", ca=self.p("ca.pem"))
+            job = c.upload(FIXTURE)
+            self.assertEqual(c.wait(job.name).state, pb.JOB_STATE_SUCCEEDED)
+            rc, out, err = s.cli("submit", FIXTURE, "--tls-ca", self.p("ca.pem"), "--wait",
+                                 "--json", env={"MOCAPNOISE_TOKEN": "tok-b"})
+            self.assertEqual(rc, 0, err)
+            self.assertEqual(json.loads(out)["schema"], "mocapnoise.analysis/1")
+            # Without the CA the client cannot talk to it.
+            rc, out, err = s.cli("list", env={"MOCAPNOISE_TOKEN": "tok-b"})
+            self.assertEqual(rc, 4, err)
+
+    def test_mtls_requires_a_client_certificate(self):
+        with harness.Server("--tls-cert", self.p("server.pem"), "--tls-key", self.p("server.key"),
+                            "--tls-client-ca", self.p("ca.pem"), "--tokens", self.tokens) as s:
+            c = s.client(token="tok-a", ca=self.p("ca.pem"), cert=self.p("client.pem"),
+                         key=self.p("client.key"))
+            self.assertEqual(c.wait(c.upload(FIXTURE).name).state, pb.JOB_STATE_SUCCEEDED)
+            rc, out, err = s.cli("server-status", "--tls-ca", self.p("ca.pem"), "--tls-cert",
+                                 self.p("client.pem"), "--tls-key", self.p("client.key"),
+                                 env={"MOCAPNOISE_TOKEN": "tok-a"})
+            self.assertEqual(rc, 0, err)
+            no_cert = s.client(token="tok-a", ca=self.p("ca.pem"))
+            code, _ = rpc_code(lambda: no_cert.list())
+            self.assertEqual(code, grpc.StatusCode.UNAVAILABLE, "handshake refused")
+
+    def test_off_loopback_needs_tls_and_tokens(self):
+        port = harness.free_port()
+        with tempfile.TemporaryDirectory() as data:
+            p = subprocess.run([harness.SERVER_BIN, "--listen", f"0.0.0.0:{port}", "--data-dir",
+                                data], capture_output=True, text=True, timeout=30)
+            self.assertEqual(p.returncode, 2)
+            self.assertIn("--tls-cert", p.stderr)
+            p = subprocess.run([harness.SERVER_BIN, "--listen", f"0.0.0.0:{port}", "--data-dir",
+                                data, "--tls-cert", self.p("server.pem"), "--tls-key",
+                                self.p("server.key")], capture_output=True, text=True, timeout=30)
+            self.assertEqual(p.returncode, 2)
+            self.assertIn("--tokens", p.stderr)
+
+
+if __name__ == "__main__":
+    unittest.main(verbosity=2)
