@@ -91,7 +91,8 @@ TokenTable TokenTable::Load(const std::string& path) {
     if (!e.is_object()) throw std::invalid_argument(where + "expected an object");
     for (const auto& [key, value] : e.items()) {
       if (key != "name" && key != "room" && key != "roles" && key != "sha256") {
-        throw std::invalid_argument(where + "unknown key '" + key + "' (name, room, roles, sha256)");
+        throw std::invalid_argument(where + "unknown key '" + key +
+                                    "' (name, room, roles, sha256)");
       }
     }
     Identity id;
@@ -120,8 +121,8 @@ TokenTable TokenTable::Load(const std::string& path) {
     bool hex = hash.size() == 64 && hash.find_first_not_of("0123456789abcdef") == std::string::npos;
     if (!hex) {
       throw std::invalid_argument(where +
-                               "\"sha256\" must be 64 lower-case hex digits (printf %s TOKEN | "
-                               "sha256sum)");
+                                  "\"sha256\" must be 64 lower-case hex digits (printf %s TOKEN | "
+                                  "sha256sum)");
     }
     if (!t.by_hash_.emplace(hash, id).second) {
       throw std::invalid_argument(where + "the same token hash appears twice");

@@ -22,6 +22,7 @@ const std::vector<ConfigKey>& ConfigKeys() {
       {"max_stream_frames", "Most frames one StreamSamples call may carry"},
       {"max_queued", "Queued jobs beyond which new submissions get RESOURCE_EXHAUSTED"},
       {"max_attempts", "Start-ups a job may be interrupted by before it is failed (poison guard)"},
+      {"upload_ttl_h", "Hours an unfinished upload is kept for resuming"},
       {"drain_s", "Seconds in-flight RPCs get on shutdown before they are cancelled"},
       {"reflection", "Serve gRPC server reflection (true/false)"},
   };
@@ -103,6 +104,8 @@ ServerConfig ResolveConfig(const std::map<std::string, std::string>& flags,
       c.max_queued = ParseNumber<int64_t>(key, v, src);
     else if (key == "max_attempts")
       c.max_attempts = ParseNumber<int>(key, v, src);
+    else if (key == "upload_ttl_h")
+      c.upload_ttl_h = ParseNumber<double>(key, v, src);
     else if (key == "drain_s")
       c.drain_s = ParseNumber<double>(key, v, src);
     else if (key == "reflection") {
@@ -121,6 +124,7 @@ ServerConfig ResolveConfig(const std::map<std::string, std::string>& flags,
   check(c.max_upload_mb >= 1, "max_upload_mb", "expected at least 1");
   check(c.max_queued >= 1, "max_queued", "expected at least 1");
   check(c.max_attempts >= 1 && c.max_attempts <= 100, "max_attempts", "expected 1..100");
+  check(c.upload_ttl_h > 0 && c.upload_ttl_h <= 24 * 365, "upload_ttl_h", "expected (0, 8760] h");
   check(c.drain_s >= 0 && c.drain_s <= 600 && std::isfinite(c.drain_s), "drain_s",
         "expected 0..600 s");
   check(c.tls_cert.empty() == c.tls_key.empty(), "tls_cert", "tls_cert and tls_key go together");
@@ -146,6 +150,7 @@ std::string FormatConfig(const ServerConfig& c) {
   line("max_stream_frames", std::to_string(c.max_stream_frames));
   line("max_queued", std::to_string(c.max_queued));
   line("max_attempts", std::to_string(c.max_attempts));
+  line("upload_ttl_h", std::to_string(c.upload_ttl_h));
   line("drain_s", std::to_string(c.drain_s));
   line("reflection", c.reflection ? "true" : "false");
   return out.str();

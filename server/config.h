@@ -21,6 +21,7 @@ struct ServerConfig {
   uint64_t max_stream_frames = uint64_t{1} << 27;
   int64_t max_queued = 1000;
   int max_attempts = 3;
+  double upload_ttl_h = 24;
   double drain_s = 5;
   bool reflection = true;
 

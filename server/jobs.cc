@@ -39,13 +39,16 @@ void JobEvents::Publish(int64_t job_id) {
 
 Timer::Timer() : thread_([this] { Loop(); }) {}
 
-Timer::~Timer() {
+Timer::~Timer() { Stop(); }
+
+void Timer::Stop() {
   {
     std::lock_guard lock(mu_);
     stop_ = true;
+    due_.clear();
   }
   cv_.notify_all();
-  thread_.join();
+  if (thread_.joinable()) thread_.join();
 }
 
 void Timer::RunAt(std::chrono::steady_clock::time_point when, std::function<void()> fn) {

@@ -43,6 +43,8 @@ class Timer {
   Timer();
   ~Timer();
   void RunAt(std::chrono::steady_clock::time_point when, std::function<void()> fn);
+  // Drops what is still due and joins the thread (idempotent; the destructor calls it).
+  void Stop();
 
  private:
   void Loop();

@@ -98,8 +98,19 @@ int Serve(const ServerConfig& c) {
   so.max_upload_bytes = c.max_upload_mb << 20;
   so.max_stream_frames = c.max_stream_frames;
   so.max_queued = c.max_queued;
+  so.upload_ttl_s = static_cast<int64_t>(c.upload_ttl_h * 3600);
   NoiseAnalysisServiceImpl service(store, events, pool, timer, so);
   service.SweepSpool();
+  // Expire abandoned uploads now and every 10 minutes.
+  std::function<void()> expire = [&] {
+    try {
+      service.ExpireUploads();
+    } catch (const std::exception& e) {
+      spdlog::error("expiring uploads: {}", e.what());
+    }
+    timer.RunAt(std::chrono::steady_clock::now() + std::chrono::minutes(10), expire);
+  };
+  expire();
 
   grpc::EnableDefaultHealthCheckService(true);
   if (c.reflection) grpc::reflection::InitProtoReflectionServerBuilderPlugin();
@@ -137,6 +148,7 @@ int Serve(const ServerConfig& c) {
   server->Shutdown(deadline);
   pool.Stop();
   server->Wait();
+  timer.Stop();
   spdlog::info("stopped cleanly");
   return 0;
 }

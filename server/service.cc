@@ -280,6 +280,23 @@ void NoiseAnalysisServiceImpl::SweepSpool() {
   if (removed) spdlog::info("removed {} spool file(s) that no upload or job refers to", removed);
 }
 
+int NoiseAnalysisServiceImpl::ExpireUploads() {
+  auto now_ms = std::chrono::duration_cast<std::chrono::milliseconds>(
+                    std::chrono::system_clock::now().time_since_epoch())
+                    .count();
+  int expired = 0;
+  for (const UploadRecord& u : store_.ListUploads()) {
+    if (u.job_id != 0 || now_ms - u.create_ms < options_.upload_ttl_s * 1000) continue;
+    std::error_code ec;
+    fs::remove(u.spool_path, ec);
+    store_.DeleteUpload(u.upload_id);
+    ++expired;
+  }
+  if (expired)
+    spdlog::info("expired {} upload(s) unfinished after {} s", expired, options_.upload_ttl_s);
+  return expired;
+}
+
 v1::Job NoiseAnalysisServiceImpl::ToProto(const JobRecord& job) {
   v1::Job j = JobToProto(job);
   for (auto& e : estimator_->Get(job.id)) *j.add_running_estimates() = std::move(e);
@@ -443,8 +460,9 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
 
     // Upload ids are the client's, unique within a room: key and spool name carry the room.
     key_ = UploadKey(room_, upload_id_);
-    spool_ = (fs::path(s_.options().data_dir) / "uploads" / (Sha256Hex(key_).substr(0, 32) + ".part"))
-                 .string();
+    spool_ =
+        (fs::path(s_.options().data_dir) / "uploads" / (Sha256Hex(key_).substr(0, 32) + ".part"))
+            .string();
     sha_ = EVP_MD_CTX_new();
     EVP_DigestInit_ex(sha_, EVP_sha256(), nullptr);
     if (auto up = s_.store().GetUpload(key_)) {
@@ -550,7 +568,8 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
     ::close(fd_);
     fd_ = -1;
     fs::path dir = fs::path(s_.options().data_dir) / "recordings";
-    fs::path final_path = dir / (fs::path(spool_).stem().string() + SafeExtension(header_.file_name()));
+    fs::path final_path =
+        dir / (fs::path(spool_).stem().string() + SafeExtension(header_.file_name()));
     fs::rename(spool_, final_path);
     SyncDir(dir);
     SyncDir(fs::path(spool_).parent_path());

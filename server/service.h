@@ -19,6 +19,8 @@ struct ServiceOptions {
   uint64_t max_upload_bytes = uint64_t{2} << 30;  // 2 GiB
   uint64_t max_stream_frames = uint64_t{1} << 27;
   int64_t max_queued = 1000;
+  // Unfinished uploads are kept this long for resuming, then deleted.
+  int64_t upload_ttl_s = 24 * 3600;
   std::string version = "0.1.0";
 };
 
@@ -33,6 +35,8 @@ class NoiseAnalysisServiceImpl final
 
   // Start-up housekeeping: removes spool files that no upload or job refers to.
   void SweepSpool();
+  // Deletes uploads that were never finished within upload_ttl_s (their bytes and their row).
+  int ExpireUploads();
   // New uploads and streams are refused with UNAVAILABLE from now on (graceful shutdown).
   void StartDraining() { draining_ = true; }
 

@@ -164,6 +164,24 @@ class DurabilityTest(unittest.TestCase):
         finally:
             server.close()
 
+    def test_unfinished_uploads_expire(self):
+        server = harness.Server("--upload-ttl-h", "0.0003").start()  # about 1 s
+        try:
+            c = server.client()
+            code, _ = rpc_code(lambda: c.upload(self.recording, request_id="expire-1",
+                                                stop_after_bytes=1 << 20))
+            self.assertIn(code, (grpc.StatusCode.CANCELLED, grpc.StatusCode.UNKNOWN))
+            self.assertEqual(len(os.listdir(os.path.join(server.data_dir, "uploads"))), 1)
+            time.sleep(1.5)
+            server.restart()
+            self.assertEqual(os.listdir(os.path.join(server.data_dir, "uploads")), [])
+            code, _ = rpc_code(lambda: server.client().stub.GetUpload(pb.GetUploadRequest(
+                upload_id=harness.mocapnoise_client.upload_id_for("expire-1"))))
+            self.assertEqual(code, grpc.StatusCode.NOT_FOUND)
+            self.assertIn("expired 1 upload", server.log())
+        finally:
+            server.close()
+
 
 if __name__ == "__main__":
     unittest.main(verbosity=2)
