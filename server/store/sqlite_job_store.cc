@@ -176,9 +176,17 @@ SqliteJobStore::SqliteJobStore(const std::string& path, int max_attempts)
   Exec("PRAGMA synchronous=FULL");
   Exec("PRAGMA foreign_keys=ON");
   Exec(kSchema);
+  // Reads get their own connection: in WAL mode they see the last commit without waiting for
+  // the writer's fsyncs, so status queries stay fast while uploads and fits commit.
+  if (sqlite3_open_v2(path.c_str(), &read_db_, SQLITE_OPEN_READONLY | SQLITE_OPEN_FULLMUTEX,
+                      nullptr) != SQLITE_OK) {
+    throw StoreError("cannot open " + path + " for reading");
+  }
+  sqlite3_busy_timeout(read_db_, 5000);
 }
 
 SqliteJobStore::~SqliteJobStore() {
+  if (read_db_) sqlite3_close(read_db_);
   if (db_) sqlite3_close(db_);
 }
 
@@ -191,19 +199,19 @@ void SqliteJobStore::Exec(const char* sql) {
   }
 }
 
-void SqliteJobStore::LoadLabels(JobRecord& job) {
-  Statement s(db_, "SELECT key, value FROM job_labels WHERE job_id = ?");
+void SqliteJobStore::LoadLabels(sqlite3* db, JobRecord& job) {
+  Statement s(db, "SELECT key, value FROM job_labels WHERE job_id = ?");
   s.Bind(1, job.id);
   while (s.Step()) job.labels[s.Text(0)] = s.Text(1);
 }
 
-std::optional<JobRecord> SqliteJobStore::GetJobLocked(int64_t id) {
+std::optional<JobRecord> SqliteJobStore::GetJobLocked(sqlite3* db, int64_t id) {
   std::string sql = std::string("SELECT ") + kJobColumns + " FROM jobs WHERE id = ?";
-  Statement s(db_, sql.c_str());
+  Statement s(db, sql.c_str());
   s.Bind(1, id);
   if (!s.Step()) return std::nullopt;
   JobRecord j = s.Job();
-  LoadLabels(j);
+  LoadLabels(db, j);
   return j;
 }
 
@@ -219,7 +227,7 @@ CreateOutcome SqliteJobStore::CreateJob(const NewJob& nj) {
         int64_t id = find.Int(0);
         bool same = find.Text(1) == in.request_hash;
         Exec("COMMIT");
-        return {*GetJobLocked(id), false, !same};
+        return {*GetJobLocked(db_, id), false, !same};
       }
     }
     Statement ins(db_,
@@ -247,7 +255,7 @@ CreateOutcome SqliteJobStore::CreateJob(const NewJob& nj) {
       u.Step();
     }
     Exec("COMMIT");
-    return {*GetJobLocked(id), true, false};
+    return {*GetJobLocked(db_, id), true, false};
   } catch (...) {
     sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
     throw;
@@ -255,27 +263,27 @@ CreateOutcome SqliteJobStore::CreateJob(const NewJob& nj) {
 }
 
 std::optional<JobRecord> SqliteJobStore::GetJob(int64_t id) {
-  std::lock_guard lock(mu_);
-  return GetJobLocked(id);
+  std::lock_guard lock(read_mu_);
+  return GetJobLocked(read_db_, id);
 }
 
 std::optional<JobRecord> SqliteJobStore::FindByRequest(const std::string& room,
                                                        const std::string& request_id) {
-  std::lock_guard lock(mu_);
-  Statement s(db_, "SELECT id FROM jobs WHERE room = ? AND request_id = ?");
+  std::lock_guard lock(read_mu_);
+  Statement s(read_db_, "SELECT id FROM jobs WHERE room = ? AND request_id = ?");
   s.Bind(1, room).Bind(2, request_id);
   if (!s.Step()) return std::nullopt;
-  return GetJobLocked(s.Int(0));
+  return GetJobLocked(read_db_, s.Int(0));
 }
 
 std::vector<JobRecord> SqliteJobStore::ListJobs(const JobFilter& f, int64_t before_id, int limit) {
-  std::lock_guard lock(mu_);
+  std::lock_guard lock(read_mu_);
   std::string sql = std::string("SELECT ") + kJobColumns +
                     " FROM jobs WHERE (?1 = '' OR room = ?1) AND (?2 = '' OR state = ?2)"
                     " AND (?3 = 0 OR id < ?3) AND (?4 = '' OR EXISTS (SELECT 1 FROM job_labels"
                     " WHERE job_id = jobs.id AND key = ?4 AND value = ?5))"
                     " ORDER BY id DESC LIMIT ?6";
-  Statement s(db_, sql.c_str());
+  Statement s(read_db_, sql.c_str());
   s.Bind(1, f.room)
       .Bind(2, std::string(f.state ? JobStateName(*f.state) : ""))
       .Bind(3, before_id)
@@ -284,7 +292,7 @@ std::vector<JobRecord> SqliteJobStore::ListJobs(const JobFilter& f, int64_t befo
       .Bind(6, static_cast<int64_t>(limit));
   std::vector<JobRecord> out;
   while (s.Step()) out.push_back(s.Job());
-  for (JobRecord& j : out) LoadLabels(j);
+  for (JobRecord& j : out) LoadLabels(read_db_, j);
   return out;
 }
 
@@ -300,7 +308,7 @@ std::optional<JobRecord> SqliteJobStore::ClaimNext(const std::string& worker) {
   int64_t id = s.Int(0);
   while (s.Step()) {
   }
-  return GetJobLocked(id);
+  return GetJobLocked(db_, id);
 }
 
 bool SqliteJobStore::UpdateProgress(int64_t id, int attempt, double fraction,
@@ -388,7 +396,7 @@ std::optional<JobRecord> SqliteJobStore::RequestCancel(int64_t id) {
     s.Bind(1, id);
     s.Step();
   }
-  return GetJobLocked(id);
+  return GetJobLocked(db_, id);
 }
 
 bool SqliteJobStore::FinishReceiving(int64_t id, const std::string& recording_path,
@@ -403,16 +411,16 @@ bool SqliteJobStore::FinishReceiving(int64_t id, const std::string& recording_pa
 }
 
 std::optional<std::string> SqliteJobStore::GetResult(int64_t id) {
-  std::lock_guard lock(mu_);
-  Statement s(db_, "SELECT result FROM results WHERE job_id = ?");
+  std::lock_guard lock(read_mu_);
+  Statement s(read_db_, "SELECT result FROM results WHERE job_id = ?");
   s.Bind(1, id);
   if (!s.Step()) return std::nullopt;
   return s.Text(0);
 }
 
 std::map<std::string, int64_t> SqliteJobStore::CountByState() {
-  std::lock_guard lock(mu_);
-  Statement s(db_, "SELECT state, count(*) FROM jobs GROUP BY state");
+  std::lock_guard lock(read_mu_);
+  Statement s(read_db_, "SELECT state, count(*) FROM jobs GROUP BY state");
   std::map<std::string, int64_t> out;
   while (s.Step()) out[s.Text(0)] = s.Int(1);
   return out;
@@ -462,8 +470,8 @@ void SqliteJobStore::PutUpload(const UploadRecord& u) {
 }
 
 std::optional<UploadRecord> SqliteJobStore::GetUpload(const std::string& upload_id) {
-  std::lock_guard lock(mu_);
-  Statement s(db_,
+  std::lock_guard lock(read_mu_);
+  Statement s(read_db_,
               "SELECT upload_id, room, header, spool_path, create_ms, job_id FROM uploads "
               "WHERE upload_id = ?");
   s.Bind(1, upload_id);
@@ -479,16 +487,17 @@ void SqliteJobStore::DeleteUpload(const std::string& upload_id) {
 }
 
 std::vector<UploadRecord> SqliteJobStore::ListUploads() {
-  std::lock_guard lock(mu_);
-  Statement s(db_, "SELECT upload_id, room, header, spool_path, create_ms, job_id FROM uploads");
+  std::lock_guard lock(read_mu_);
+  Statement s(read_db_,
+              "SELECT upload_id, room, header, spool_path, create_ms, job_id FROM uploads");
   std::vector<UploadRecord> out;
   while (s.Step()) out.push_back({s.Text(0), s.Text(1), s.Text(2), s.Text(3), s.Int(4), s.Int(5)});
   return out;
 }
 
 std::vector<std::string> SqliteJobStore::RecordingPaths() {
-  std::lock_guard lock(mu_);
-  Statement s(db_, "SELECT recording_path FROM jobs WHERE recording_path != ''");
+  std::lock_guard lock(read_mu_);
+  Statement s(read_db_, "SELECT recording_path FROM jobs WHERE recording_path != ''");
   std::vector<std::string> out;
   while (s.Step()) out.push_back(s.Text(0));
   return out;

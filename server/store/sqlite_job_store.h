@@ -1,9 +1,9 @@
 #pragma once
 // SqliteJobStore: the embedded default store, one database file in the data directory.
 // WAL journal with synchronous=FULL, so a commit that returned survives a crash of the process
-// or of the machine. One connection behind a mutex: every statement is short (results are small
-// JSON documents; recordings live in spool files), so serialising them costs less than the
-// locking protocol of several connections would.
+// or of the machine. One writer connection and one reader connection, each behind a mutex:
+// statements are short (results are small JSON documents; recordings live in spool files), and
+// readers never wait for a commit's fsync.
 
 #include <sqlite3.h>
 
@@ -45,11 +45,13 @@ class SqliteJobStore final : public JobStore {
  private:
   class Statement;
   void Exec(const char* sql);
-  std::optional<JobRecord> GetJobLocked(int64_t id);
-  void LoadLabels(JobRecord& job);
+  std::optional<JobRecord> GetJobLocked(sqlite3* db, int64_t id);
+  void LoadLabels(sqlite3* db, JobRecord& job);
 
-  std::mutex mu_;
+  std::mutex mu_;  // the writer
   sqlite3* db_ = nullptr;
+  std::mutex read_mu_;
+  sqlite3* read_db_ = nullptr;
   std::string path_;
   int max_attempts_;
 };
