@@ -137,6 +137,7 @@ struct StreamBuffer {
   double rate_hz = 0;
   std::vector<double> positions_mm;  // frame-major x,y,z per marker
   uint64_t frames = 0;
+  std::atomic<bool> open{true};  // false once the stream ended: no more running estimates
 };
 
 class StreamEstimator {
@@ -150,9 +151,14 @@ class StreamEstimator {
     cv_.notify_all();
     thread_.join();
   }
+  // Asks for a fresh estimate. Requests come at most once a second per stream and are dropped
+  // while the last estimate is younger than 4x its own computing time, so estimates of a long
+  // stream use at most about a fifth of one core.
   void Request(int64_t job_id, std::shared_ptr<StreamBuffer> buffer) {
     {
       std::lock_guard lock(mu_);
+      auto it = not_before_.find(job_id);
+      if (it != not_before_.end() && std::chrono::steady_clock::now() < it->second) return;
       pending_[job_id] = std::move(buffer);
     }
     cv_.notify_all();
@@ -161,6 +167,7 @@ class StreamEstimator {
     std::lock_guard lock(mu_);
     pending_.erase(job_id);
     estimates_.erase(job_id);
+    not_before_.erase(job_id);
   }
   std::vector<v1::RunningEstimate> Get(int64_t job_id) {
     std::lock_guard lock(mu_);
@@ -208,6 +215,7 @@ class StreamEstimator {
       pending_.erase(pending_.begin());
       lock.unlock();
       std::vector<v1::RunningEstimate> est;
+      const auto started = std::chrono::steady_clock::now();
       try {
         Recording rec = Snapshot(*buffer);
         AnalysisSpec spec;  // octave OADEV, no cleaning: a quick look, not the result
@@ -228,7 +236,9 @@ class StreamEstimator {
         // Too few samples so far; the next batch will try again.
       }
       lock.lock();
-      if (!est.empty()) estimates_[job_id] = std::move(est);
+      if (!est.empty() && buffer->open) estimates_[job_id] = std::move(est);
+      auto now = std::chrono::steady_clock::now();
+      not_before_[job_id] = now + 4 * (now - started);
       lock.unlock();
       events_.Publish(job_id);
       lock.lock();
@@ -240,6 +250,7 @@ class StreamEstimator {
   std::condition_variable cv_;
   std::map<int64_t, std::shared_ptr<StreamBuffer>> pending_;
   std::map<int64_t, std::vector<v1::RunningEstimate>> estimates_;
+  std::map<int64_t, std::chrono::steady_clock::time_point> not_before_;
   bool stop_ = false;
   std::thread thread_;
 };
@@ -663,6 +674,7 @@ class StreamReactor final : public grpc::ServerReadReactor<v1::StreamSamplesRequ
   // A stream that ends in an error leaves a cancelled job, never a half-analysed one.
   void Abandon() {
     if (job_id_ == 0) return;
+    buffer_->open = false;
     s_.store().RequestCancel(job_id_);
     s_.estimator().Forget(job_id_);
     s_.events().Publish(job_id_);
@@ -791,6 +803,8 @@ class StreamReactor final : public grpc::ServerReadReactor<v1::StreamSamplesRequ
     SyncDir(dir);
     meta_.frames_received = frames_;
     s_.store().FinishReceiving(job_id_, path.string(), size, SerializeMeta(meta_));
+    buffer_->open = false;
+    s_.estimator().Forget(job_id_);
     s_.pool().Wake();
     s_.events().Publish(job_id_);
     if (auto job = s_.store().GetJob(job_id_)) *out_ = s_.ToProto(*job);
