@@ -47,6 +47,9 @@ if(MOCAPNOISE_BUILD_SERVICE)
   find_package(OpenSSL REQUIRED)
   find_package(spdlog 1.10 CONFIG REQUIRED)
   find_package(CLI11 2.1 CONFIG REQUIRED)
+  find_package(prometheus-cpp CONFIG REQUIRED)  # no version file: no version argument
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib>=0.11)
 endif()
 
 add_subdirectory(core)

@@ -590,6 +590,35 @@ int main(int argc, char** argv) {
   add_spec_options(stream, stream_args.spec);
   cli::AddRemoteOptions(stream, remote);
 
+  cli::WatchDirArgs watch_dir_args;
+  CLI::App* watch_dir = app.add_subcommand(
+      "watch-dir",
+      "Post-capture hook: submit each new, completely written file in DIR once (also across "
+      "restarts)");
+  watch_dir->add_option("DIR", watch_dir_args.dir, "Directory the capture software exports to")
+      ->required();
+  watch_dir->add_option("--pattern", watch_dir_args.pattern, "Glob on file names")
+      ->capture_default_str();
+  watch_dir
+      ->add_option("--settle", watch_dir_args.settle_s,
+                   "Seconds a file's size and mtime must stay unchanged before it is sent")
+      ->capture_default_str();
+  watch_dir->add_option("--interval", watch_dir_args.interval_s, "Seconds between scans")
+      ->capture_default_str();
+  watch_dir->add_option("--state-file", watch_dir_args.state_file,
+                        "Where submitted files are remembered (default "
+                        "DIR/.mocapnoise-submitted.jsonl)");
+  watch_dir->add_flag("--once", watch_dir_args.once, "One pass over DIR, then exit");
+  watch_dir->add_flag("--json", watch_dir_args.json, "One JSON job per line");
+  watch_dir->add_option("--format", watch_dir_args.submit.format, "auto|c3d|csv|trc|series")
+      ->capture_default_str();
+  watch_dir->add_option("--rate", watch_dir_args.submit.rate_hz, "Sample rate in Hz");
+  watch_dir->add_option("--room", watch_dir_args.submit.room, "Room (default: the token's)");
+  watch_dir->add_option("--label", watch_dir_args.submit.labels,
+                        "KEY=VALUE for every file; repeatable (FILE.labels adds per-file ones)");
+  add_spec_options(watch_dir, watch_dir_args.submit.spec);
+  cli::AddRemoteOptions(watch_dir, remote);
+
   std::string job_name;
   bool remote_json = false, remote_csv = false;
   std::string result_plot, list_room, list_state, list_label, health_service;
@@ -641,6 +670,7 @@ int main(int argc, char** argv) {
     if (job_name.find('/') == std::string::npos && !job_name.empty()) job_name = "jobs/" + job_name;
     if (submit->parsed()) return cli::RunSubmit(remote, submit_args);
     if (stream->parsed()) return cli::RunStream(remote, stream_args);
+    if (watch_dir->parsed()) return cli::RunWatchDir(remote, watch_dir_args);
     if (status->parsed()) return cli::RunStatus(remote, job_name, remote_json);
     if (watch->parsed()) return cli::RunWatch(remote, job_name, remote_json);
     if (result->parsed()) {

@@ -1,15 +1,20 @@
 #include "remote.h"
 
+#include <fnmatch.h>
 #include <grpcpp/grpcpp.h>
 #include <openssl/evp.h>
+#include <signal.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <sstream>
 #include <thread>
 
@@ -467,99 +472,231 @@ void AddRemoteOptions(CLI::App* cmd, RemoteOptions& o) {
       ->capture_default_str();
 }
 
+namespace {
+// Uploads one file (resuming a broken upload) and returns the job it created.
+pb::Job Upload(Client& c, const SubmitArgs& a,
+               const std::map<std::string, std::string>& extra_labels) {
+  const RemoteOptions& o = c.options();
+  pb::UploadHeader header;
+  header.set_file_name(FileName(a.path));
+  header.set_format(FormatToProto(a.format));
+  *header.mutable_spec() = SpecToProto(a.spec, a.rate_hz);
+  header.set_room(a.room);
+  auto labels = ParseLabels(a.labels);
+  for (const auto& [k, v] : extra_labels) labels.emplace(k, v);
+  for (const auto& [k, v] : labels) (*header.mutable_labels())[k] = v;
+  uint64_t size = 0;
+  std::string sha = FileSha256(a.path, &size);
+  // Default request id: the same file with the same request is the same job, so a hook that
+  // runs twice (or a client restarted mid-upload) never analyses a recording twice.
+  std::string request_id = a.request_id;
+  if (request_id.empty()) {
+    std::string canon = sha + "\n" + a.room + "\n" + header.file_name() + "\n" +
+                        std::to_string(header.format()) + "\n" + header.spec().SerializeAsString();
+    for (const auto& [k, v] : labels) canon += "\n" + k + "=" + v;
+    request_id = Sha256(canon).substr(0, 32);
+  }
+  header.set_request_id(request_id);
+  // Documented (README): upload_id = first 32 hex digits of sha256("upload:" + request_id).
+  header.set_upload_id(Sha256("upload:" + request_id).substr(0, 32));
+  header.set_expected_size_bytes(size);
+
+  const bool show = !a.json && isatty(2);
+  pb::Job job;
+  for (int attempt = 1;; ++attempt) {
+    uint64_t offset = 0;
+    {
+      pb::GetUploadRequest req;
+      req.set_upload_id(header.upload_id());
+      pb::Upload up;
+      auto ctx = c.Context(o.rpc_timeout_s);
+      grpc::Status st = c.stub().GetUpload(ctx.get(), req, &up);
+      if (st.ok()) {
+        offset = up.committed_bytes();
+      } else if (st.error_code() != grpc::NOT_FOUND) {
+        if (st.error_code() == grpc::UNAVAILABLE && attempt < 5) {
+          std::this_thread::sleep_for(std::chrono::seconds(attempt));
+          continue;
+        }
+        c.Fail(st);
+      }
+    }
+    auto ctx = c.Context(0);
+    auto writer = c.stub().UploadRecording(ctx.get(), &job);
+    pb::UploadRecordingRequest msg;
+    *msg.mutable_header() = header;
+    bool ok = writer->Write(msg);
+    std::ifstream in(a.path, std::ios::binary);
+    in.seekg(static_cast<std::streamoff>(offset));
+    std::string buf(size_t{1} << 20, '\0');
+    uint64_t sent = offset;
+    auto last_draw = std::chrono::steady_clock::now();
+    while (ok && sent < size) {
+      in.read(buf.data(), static_cast<std::streamsize>(buf.size()));
+      auto n = static_cast<size_t>(in.gcount());
+      if (n == 0) throw std::runtime_error(a.path + " shrank while it was uploaded");
+      pb::UploadRecordingRequest chunk;
+      chunk.mutable_chunk()->set_offset_bytes(sent);
+      chunk.mutable_chunk()->set_data(buf.data(), n);
+      ok = writer->Write(chunk);
+      sent += n;
+      auto now = std::chrono::steady_clock::now();
+      if (show && (now - last_draw > std::chrono::milliseconds(200) || sent == size)) {
+        last_draw = now;
+        int width = 30, filled = static_cast<int>(width * static_cast<double>(sent) / size);
+        std::fprintf(stderr, "\rupload [%s%s] %5.1f%% of %.1f MB", std::string(filled, '#').c_str(),
+                     std::string(width - filled, ' ').c_str(), 100.0 * sent / size, size / 1e6);
+      }
+    }
+    if (ok) {
+      pb::UploadRecordingRequest trailer;
+      trailer.mutable_trailer()->set_total_size_bytes(size);
+      trailer.mutable_trailer()->set_sha256_hex(sha);
+      writer->Write(trailer);
+    }
+    writer->WritesDone();
+    grpc::Status st = writer->Finish();
+    if (show) std::fprintf(stderr, "\n");
+    if (st.ok()) break;
+    bool retry =
+        (st.error_code() == grpc::UNAVAILABLE || st.error_code() == grpc::ABORTED) && attempt < 5;
+    if (!retry) c.Fail(st);
+    std::cerr << "mocapnoise: upload interrupted (" << CodeName(st.error_code()) << ": "
+              << st.error_message() << "); resuming\n";
+    std::this_thread::sleep_for(std::chrono::seconds(attempt));
+  }
+  return job;
+}
+}  // namespace
+
 int RunSubmit(const RemoteOptions& o, const SubmitArgs& a) {
   return Guard([&] {
     Client c(o);
-    pb::UploadHeader header;
-    header.set_file_name(FileName(a.path));
-    header.set_format(FormatToProto(a.format));
-    *header.mutable_spec() = SpecToProto(a.spec, a.rate_hz);
-    header.set_room(a.room);
-    auto labels = ParseLabels(a.labels);
-    for (const auto& [k, v] : labels) (*header.mutable_labels())[k] = v;
-    uint64_t size = 0;
-    std::string sha = FileSha256(a.path, &size);
-    // Default request id: the same file with the same request is the same job, so a hook that
-    // runs twice (or a client restarted mid-upload) never analyses a recording twice.
-    std::string request_id = a.request_id;
-    if (request_id.empty()) {
-      std::string canon = sha + "\n" + a.room + "\n" + header.file_name() + "\n" +
-                          std::to_string(header.format()) + "\n" +
-                          header.spec().SerializeAsString();
-      for (const auto& [k, v] : labels) canon += "\n" + k + "=" + v;
-      request_id = Sha256(canon).substr(0, 32);
-    }
-    header.set_request_id(request_id);
-    // Documented (README): upload_id = first 32 hex digits of sha256("upload:" + request_id).
-    header.set_upload_id(Sha256("upload:" + request_id).substr(0, 32));
-    header.set_expected_size_bytes(size);
+    pb::Job job = Upload(c, a, {});
+    return FinishWithJob(c, job, a.wait, a.json, a.wait_timeout_s);
+  });
+}
 
-    const bool show = !a.json && isatty(2);
-    pb::Job job;
-    for (int attempt = 1;; ++attempt) {
-      uint64_t offset = 0;
-      {
-        pb::GetUploadRequest req;
-        req.set_upload_id(header.upload_id());
-        pb::Upload up;
-        auto ctx = c.Context(o.rpc_timeout_s);
-        grpc::Status st = c.stub().GetUpload(ctx.get(), req, &up);
-        if (st.ok()) {
-          offset = up.committed_bytes();
-        } else if (st.error_code() != grpc::NOT_FOUND) {
-          if (st.error_code() == grpc::UNAVAILABLE && attempt < 5) {
-            std::this_thread::sleep_for(std::chrono::seconds(attempt));
+namespace {
+std::atomic<bool> g_stop{false};
+void OnStopSignal(int) { g_stop = true; }
+
+// KEY=VALUE lines of FILE.labels next to a recording ('#' starts a comment).
+std::map<std::string, std::string> SidecarLabels(const std::filesystem::path& file) {
+  std::map<std::string, std::string> out;
+  std::ifstream in(file.string() + ".labels");
+  std::string line;
+  int n = 0;
+  while (std::getline(in, line)) {
+    ++n;
+    auto hash = line.find('#');
+    if (hash != std::string::npos) line.resize(hash);
+    while (!line.empty() && std::isspace(static_cast<unsigned char>(line.back()))) line.pop_back();
+    if (line.empty()) continue;
+    auto eq = line.find('=');
+    if (eq == std::string::npos || eq == 0) {
+      throw std::invalid_argument(file.string() + ".labels:" + std::to_string(n) +
+                                  ": expected KEY=VALUE, found '" + line + "'");
+    }
+    out[line.substr(0, eq)] = line.substr(eq + 1);
+  }
+  return out;
+}
+}  // namespace
+
+int RunWatchDir(const RemoteOptions& o, const WatchDirArgs& a) {
+  namespace fs = std::filesystem;
+  return Guard([&] {
+    if (!fs::is_directory(a.dir)) throw std::invalid_argument(a.dir + " is not a directory");
+    Client c(o);
+    const fs::path state_path = a.state_file.empty()
+                                    ? fs::path(a.dir) / ".mocapnoise-submitted.jsonl"
+                                    : fs::path(a.state_file);
+    // file name, size, mtime -> done. A file replaced by another recording is submitted again.
+    auto key = [](const std::string& name, uint64_t size, int64_t mtime) {
+      return name + "\n" + std::to_string(size) + "\n" + std::to_string(mtime);
+    };
+    std::set<std::string> done;
+    {
+      std::ifstream in(state_path);
+      std::string line;
+      while (std::getline(in, line)) {
+        try {
+          json j = json::parse(line);
+          done.insert(key(j.at("file"), j.at("size"), j.at("mtime_ns")));
+        } catch (const std::exception&) {
+          // A line cut by a crash: its file is submitted again, which the request id makes safe.
+        }
+      }
+    }
+    std::ofstream state(state_path, std::ios::app);
+    if (!state) throw std::invalid_argument("cannot write the state file " + state_path.string());
+    signal(SIGINT, OnStopSignal);
+    signal(SIGTERM, OnStopSignal);
+    struct Seen {
+      uint64_t size;
+      int64_t mtime;
+      std::chrono::steady_clock::time_point since;
+    };
+    std::map<std::string, Seen> settling;
+    std::cerr << "mocapnoise: watching " << a.dir << " for " << a.pattern << "\n";
+    while (!g_stop) {
+      auto now = std::chrono::steady_clock::now();
+      std::set<std::string> present;
+      for (const auto& e : fs::directory_iterator(a.dir)) {
+        std::string name = e.path().filename().string();
+        if (!e.is_regular_file() || name.starts_with(".") || name.ends_with(".labels") ||
+            fnmatch(a.pattern.c_str(), name.c_str(), 0) != 0) {
+          continue;
+        }
+        std::error_code ec;
+        uint64_t size = e.file_size(ec);
+        auto mtime = fs::last_write_time(e.path(), ec).time_since_epoch();
+        if (ec) continue;
+        int64_t mtime_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(mtime).count();
+        std::string k = key(name, size, mtime_ns);
+        if (done.count(k)) continue;
+        present.insert(name);
+        auto it = settling.find(name);
+        if (it == settling.end() || it->second.size != size || it->second.mtime != mtime_ns) {
+          settling[name] = {size, mtime_ns, now};
+          continue;
+        }
+        if (now - it->second.since < std::chrono::duration<double>(a.settle_s)) continue;
+        SubmitArgs s = a.submit;
+        s.path = e.path().string();
+        json line = {{"file", name}, {"size", size}, {"mtime_ns", mtime_ns}};
+        try {
+          pb::Job job = Upload(c, s, SidecarLabels(e.path()));
+          line["job"] = job.name();
+          if (a.json) {
+            std::cout << JobJson(job).dump() << "\n" << std::flush;
+          } else {
+            std::cout << "submitted " << name << " -> " << job.name() << "\n" << std::flush;
+          }
+        } catch (const RemoteError& err) {
+          if (err.exit_code() != 2) {  // unreachable, busy: try again at the next scan
+            std::cerr << "mocapnoise: " << name << ": " << err.what() << " (will retry)\n";
+            settling.erase(name);
             continue;
           }
-          c.Fail(st);
+          line["error"] = err.what();
+          std::cerr << "mocapnoise: " << name << " rejected: " << err.what() << "\n";
+        } catch (const std::invalid_argument& err) {
+          line["error"] = err.what();
+          std::cerr << "mocapnoise: " << name << " rejected: " << err.what() << "\n";
         }
+        state << line.dump() << "\n" << std::flush;
+        done.insert(k);
+        settling.erase(name);
       }
-      auto ctx = c.Context(0);
-      auto writer = c.stub().UploadRecording(ctx.get(), &job);
-      pb::UploadRecordingRequest msg;
-      *msg.mutable_header() = header;
-      bool ok = writer->Write(msg);
-      std::ifstream in(a.path, std::ios::binary);
-      in.seekg(static_cast<std::streamoff>(offset));
-      std::string buf(size_t{1} << 20, '\0');
-      uint64_t sent = offset;
-      auto last_draw = std::chrono::steady_clock::now();
-      while (ok && sent < size) {
-        in.read(buf.data(), static_cast<std::streamsize>(buf.size()));
-        auto n = static_cast<size_t>(in.gcount());
-        if (n == 0) throw std::runtime_error(a.path + " shrank while it was uploaded");
-        pb::UploadRecordingRequest chunk;
-        chunk.mutable_chunk()->set_offset_bytes(sent);
-        chunk.mutable_chunk()->set_data(buf.data(), n);
-        ok = writer->Write(chunk);
-        sent += n;
-        auto now = std::chrono::steady_clock::now();
-        if (show && (now - last_draw > std::chrono::milliseconds(200) || sent == size)) {
-          last_draw = now;
-          int width = 30, filled = static_cast<int>(width * static_cast<double>(sent) / size);
-          std::fprintf(stderr, "\rupload [%s%s] %5.1f%% of %.1f MB",
-                       std::string(filled, '#').c_str(), std::string(width - filled, ' ').c_str(),
-                       100.0 * sent / size, size / 1e6);
-        }
+      for (auto it = settling.begin(); it != settling.end();) {
+        it = present.count(it->first) ? std::next(it) : settling.erase(it);
       }
-      if (ok) {
-        pb::UploadRecordingRequest trailer;
-        trailer.mutable_trailer()->set_total_size_bytes(size);
-        trailer.mutable_trailer()->set_sha256_hex(sha);
-        writer->Write(trailer);
-      }
-      writer->WritesDone();
-      grpc::Status st = writer->Finish();
-      if (show) std::fprintf(stderr, "\n");
-      if (st.ok()) break;
-      bool retry =
-          (st.error_code() == grpc::UNAVAILABLE || st.error_code() == grpc::ABORTED) && attempt < 5;
-      if (!retry) c.Fail(st);
-      std::cerr << "mocapnoise: upload interrupted (" << CodeName(st.error_code()) << ": "
-                << st.error_message() << "); resuming\n";
-      std::this_thread::sleep_for(std::chrono::seconds(attempt));
+      if (a.once && settling.empty()) break;
+      std::this_thread::sleep_for(std::chrono::duration<double>(a.interval_s));
     }
-    return FinishWithJob(c, job, a.wait, a.json, a.wait_timeout_s);
+    return 0;
   });
 }
 

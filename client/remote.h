@@ -50,7 +50,23 @@ struct StreamArgs {
   report::SpecArgs spec;
 };
 
+// Post-capture hook: submits each new, completely written file in a directory once.
+struct WatchDirArgs {
+  std::string dir;
+  std::string pattern = "*.c3d";  // shell glob on the file name
+  // A file counts as completely written when its size and mtime have not changed for this long.
+  double settle_s = 2;
+  double interval_s = 1;  // between directory scans
+  // Submitted files, one JSON line each (default DIR/.mocapnoise-submitted.jsonl); with the
+  // content-derived request ids it makes restarts resubmit nothing.
+  std::string state_file;
+  bool once = false;  // one scan (waiting for files that are still settling), then exit
+  bool json = false;
+  SubmitArgs submit;  // room, labels, format, rate and analysis options for every file
+};
+
 int RunSubmit(const RemoteOptions& o, const SubmitArgs& a);
+int RunWatchDir(const RemoteOptions& o, const WatchDirArgs& a);
 int RunStream(const RemoteOptions& o, const StreamArgs& a);
 int RunStatus(const RemoteOptions& o, const std::string& job, bool json);
 int RunWatch(const RemoteOptions& o, const std::string& job, bool json);

@@ -25,6 +25,8 @@ const std::vector<ConfigKey>& ConfigKeys() {
       {"upload_ttl_h", "Hours an unfinished upload is kept for resuming"},
       {"drain_s", "Seconds in-flight RPCs get on shutdown before they are cancelled"},
       {"reflection", "Serve gRPC server reflection (true/false)"},
+      {"admin_listen",
+       "HOST:PORT of the admin HTTP port (/metrics, /healthz, /readyz); off when empty"},
   };
   return keys;
 }
@@ -96,6 +98,8 @@ ServerConfig ResolveConfig(const std::map<std::string, std::string>& flags,
       c.tls_key = v;
     else if (key == "tls_client_ca")
       c.tls_client_ca = v;
+    else if (key == "admin_listen")
+      c.admin_listen = v;
     else if (key == "max_upload_mb")
       c.max_upload_mb = ParseNumber<uint64_t>(key, v, src);
     else if (key == "max_stream_frames")
@@ -153,6 +157,7 @@ std::string FormatConfig(const ServerConfig& c) {
   line("upload_ttl_h", std::to_string(c.upload_ttl_h));
   line("drain_s", std::to_string(c.drain_s));
   line("reflection", c.reflection ? "true" : "false");
+  line("admin_listen", c.admin_listen);
   return out.str();
 }
 

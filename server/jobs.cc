@@ -208,6 +208,12 @@ void WorkerPool::Loop(int index) {
   }
 }
 
+void WorkerPool::Finished(const char* state, std::chrono::steady_clock::time_point started) {
+  if (!options_.metrics) return;
+  options_.metrics->JobFinished(
+      state, std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count());
+}
+
 void WorkerPool::Run(const JobRecord& job) {
   auto cancel = std::make_shared<std::atomic<bool>>(job.cancel_requested);
   {
@@ -237,10 +243,12 @@ void WorkerPool::Run(const JobRecord& job) {
     }
     double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
     spdlog::info("job {} room={}: succeeded in {:.2f} s", job.id, job.room, s);
+    Finished("SUCCEEDED", started);
   } catch (const Cancelled&) {
     if (cancel->load()) {
       store_.MarkCancelled(job.id, job.attempt);
       spdlog::info("job {} room={}: cancelled", job.id, job.room);
+      Finished("CANCELLED", started);
     } else {
       store_.Requeue(job.id, job.attempt);
       spdlog::info("job {} room={}: stopped by shutdown, re-queued", job.id, job.room);
@@ -248,12 +256,15 @@ void WorkerPool::Run(const JobRecord& job) {
   } catch (const InputError& e) {
     store_.Fail(job.id, job.attempt, "INVALID_ARGUMENT", ForClient(e.what(), job, meta.file_name));
     spdlog::info("job {} room={}: failed: {}", job.id, job.room, e.what());
+    Finished("FAILED", started);
   } catch (const std::invalid_argument& e) {
     store_.Fail(job.id, job.attempt, "INVALID_ARGUMENT", ForClient(e.what(), job, meta.file_name));
     spdlog::info("job {} room={}: failed: {}", job.id, job.room, e.what());
+    Finished("FAILED", started);
   } catch (const std::exception& e) {
     store_.Fail(job.id, job.attempt, "INTERNAL", ForClient(e.what(), job, meta.file_name));
     spdlog::error("job {} room={}: internal error: {}", job.id, job.room, e.what());
+    Finished("FAILED", started);
   }
   std::lock_guard lock(mu_);
   cancel_flags_.erase(job.id);

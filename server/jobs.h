@@ -14,6 +14,7 @@
 #include <thread>
 #include <vector>
 
+#include "metrics.h"
 #include "store/job_store.h"
 
 namespace mocapnoise::server {
@@ -62,6 +63,7 @@ struct WorkerOptions {
   int threads_per_job = 0;
   // Store progress at most this often; listeners hear every stored change.
   std::chrono::milliseconds progress_interval{250};
+  Metrics* metrics = nullptr;  // optional
 };
 
 class WorkerPool {
@@ -84,6 +86,7 @@ class WorkerPool {
  private:
   void Loop(int index);
   void Run(const JobRecord& job);
+  void Finished(const char* state, std::chrono::steady_clock::time_point started);
 
   JobStore& store_;
   JobEvents& events_;

@@ -19,6 +19,7 @@
 #include "auth.h"
 #include "config.h"
 #include "jobs.h"
+#include "metrics.h"
 #include "service.h"
 #include "store/sqlite_job_store.h"
 
@@ -86,9 +87,11 @@ int Serve(const ServerConfig& c) {
   int requeued = store.RecoverInterrupted();
   if (requeued) spdlog::info("re-queued {} job(s) interrupted by the last stop", requeued);
 
+  Metrics metrics;
   JobEvents events;
   Timer timer;
   WorkerOptions wo;
+  wo.metrics = &metrics;
   wo.workers = c.workers > 0 ? c.workers
                              : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   WorkerPool pool(store, events, wo);
@@ -98,6 +101,7 @@ int Serve(const ServerConfig& c) {
   so.max_upload_bytes = c.max_upload_mb << 20;
   so.max_stream_frames = c.max_stream_frames;
   so.max_queued = c.max_queued;
+  so.metrics = &metrics;
   so.upload_ttl_s = static_cast<int64_t>(c.upload_ttl_h * 3600);
   NoiseAnalysisServiceImpl service(store, events, pool, timer, so);
   service.SweepSpool();
@@ -118,6 +122,9 @@ int Serve(const ServerConfig& c) {
   int port = 0;
   builder.AddListeningPort(c.listen, Credentials(c, tokens), &port);
   builder.RegisterService(&service);
+  std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> interceptors;
+  interceptors.push_back(metrics.InterceptorFactory());
+  builder.experimental().SetInterceptorCreators(std::move(interceptors));
   builder.SetMaxReceiveMessageSize(4 << 20);
   builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS, 60000);
   builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, 20000);
@@ -126,6 +133,23 @@ int Serve(const ServerConfig& c) {
   std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
   if (!server || port == 0) throw std::runtime_error("cannot listen on " + c.listen);
   server->GetHealthCheckService()->SetServingStatus(kServiceName, true);
+  std::atomic<bool> ready{true};
+  metrics.SetGaugeSource([&](Metrics& m) {
+    auto counts = store.CountByState();
+    for (const char* st : {"RECEIVING", "QUEUED", "RUNNING", "SUCCEEDED", "FAILED", "CANCELLED"}) {
+      auto it = counts.find(st);
+      m.SetJobs(st, it == counts.end() ? 0 : static_cast<double>(it->second));
+    }
+    auto q = counts.find("QUEUED");
+    m.SetQueueDepth(q == counts.end() ? 0 : static_cast<double>(q->second));
+    m.SetWorkersBusy(pool.busy());
+  });
+  std::unique_ptr<AdminServer> admin;
+  if (!c.admin_listen.empty()) {
+    admin = std::make_unique<AdminServer>(c.admin_listen, metrics, [&] { return ready.load(); });
+    spdlog::info("admin HTTP on {} (port {}): /metrics /healthz /readyz", c.admin_listen,
+                 admin->port());
+  }
   pool.Start();
   spdlog::info(
       "mocapnoised listening on {} ({}), data in {}, {} worker(s)", c.listen,
@@ -140,6 +164,7 @@ int Serve(const ServerConfig& c) {
   int sig = 0;
   sigwait(&signals, &sig);
   spdlog::info("signal {}: draining (up to {} s)", sig, c.drain_s);
+  ready = false;
   server->GetHealthCheckService()->Shutdown();  // NOT_SERVING for balancers and probes
   service.StartDraining();
   pool.RequestStop();  // running analyses stop at their next check and go back to QUEUED
@@ -149,6 +174,7 @@ int Serve(const ServerConfig& c) {
   pool.Stop();
   server->Wait();
   timer.Stop();
+  admin.reset();
   spdlog::info("stopped cleanly");
   return 0;
 }

@@ -547,6 +547,7 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
       }
       EVP_DigestUpdate(sha_, p, static_cast<size_t>(w));
       committed_ += static_cast<uint64_t>(w);
+      if (s_.options().metrics) s_.options().metrics->UploadBytes(static_cast<uint64_t>(w));
       p += w;
       n -= static_cast<size_t>(w);
     }
@@ -605,6 +606,7 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
       return {StatusCode::ALREADY_EXISTS,
               "request_id " + header_.request_id() + " was used for a different request"};
     }
+    if (outcome.created && s_.options().metrics) s_.options().metrics->JobSubmitted();
     spdlog::info("job {} room={}: queued {} ({} bytes, upload {})", outcome.job.id, room_,
                  header_.file_name(), committed_, upload_id_);
     s_.pool().Wake();
@@ -733,6 +735,7 @@ class StreamReactor final : public grpc::ServerReadReactor<v1::StreamSamplesRequ
       Done(Status::OK);
       return Status::OK;
     }
+    if (s_.options().metrics) s_.options().metrics->JobSubmitted();
     job_id_ = outcome.job.id;
     buffer_ = std::make_shared<StreamBuffer>();
     buffer_->markers.assign(h.markers().begin(), h.markers().end());

@@ -22,6 +22,7 @@ struct ServiceOptions {
   // Unfinished uploads are kept this long for resuming, then deleted.
   int64_t upload_ttl_s = 24 * 3600;
   std::string version = "0.1.0";
+  Metrics* metrics = nullptr;  // optional
 };
 
 class StreamEstimator;

@@ -1,0 +1,190 @@
+#include "metrics.h"
+
+#include <httplib.h>
+#include <prometheus/counter.h>
+#include <prometheus/gauge.h>
+#include <prometheus/histogram.h>
+#include <prometheus/registry.h>
+#include <prometheus/text_serializer.h>
+
+#include <map>
+#include <mutex>
+#include <stdexcept>
+
+namespace mocapnoise::server {
+
+struct Metrics::Impl {
+  std::shared_ptr<prometheus::Registry> registry = std::make_shared<prometheus::Registry>();
+  prometheus::Family<prometheus::Counter>& submitted =
+      prometheus::BuildCounter()
+          .Name("mocapnoise_jobs_submitted_total")
+          .Help("Jobs created by uploads and streams")
+          .Register(*registry);
+  prometheus::Family<prometheus::Counter>& finished =
+      prometheus::BuildCounter()
+          .Name("mocapnoise_jobs_finished_total")
+          .Help("Analyses that ended, by final state")
+          .Register(*registry);
+  prometheus::Family<prometheus::Histogram>& duration =
+      prometheus::BuildHistogram()
+          .Name("mocapnoise_analysis_duration_seconds")
+          .Help("Wall time of one analysis (reading, curves, fit)")
+          .Register(*registry);
+  prometheus::Histogram& duration_all =
+      duration.Add({}, prometheus::Histogram::BucketBoundaries{0.01, 0.05, 0.1, 0.5, 1, 2, 5, 10,
+                                                               30, 60, 300});
+  prometheus::Family<prometheus::Counter>& upload_bytes =
+      prometheus::BuildCounter()
+          .Name("mocapnoise_upload_bytes_total")
+          .Help("Recording bytes received by UploadRecording")
+          .Register(*registry);
+  prometheus::Family<prometheus::Counter>& rpcs = prometheus::BuildCounter()
+                                                      .Name("mocapnoise_rpcs_total")
+                                                      .Help("RPCs by method and status code")
+                                                      .Register(*registry);
+  prometheus::Family<prometheus::Gauge>& jobs =
+      prometheus::BuildGauge().Name("mocapnoise_jobs").Help("Jobs by state").Register(*registry);
+  prometheus::Gauge& queue_depth = prometheus::BuildGauge()
+                                       .Name("mocapnoise_queue_depth")
+                                       .Help("Jobs waiting for a worker")
+                                       .Register(*registry)
+                                       .Add({});
+  prometheus::Gauge& workers_busy = prometheus::BuildGauge()
+                                        .Name("mocapnoise_workers_busy")
+                                        .Help("Workers running an analysis")
+                                        .Register(*registry)
+                                        .Add({});
+  std::mutex scrape_mu;
+};
+
+Metrics::Metrics() : impl_(std::make_unique<Impl>()) {
+  impl_->submitted.Add({});
+  impl_->upload_bytes.Add({});
+  for (const char* s : {"SUCCEEDED", "FAILED", "CANCELLED"}) impl_->finished.Add({{"state", s}});
+}
+Metrics::~Metrics() = default;
+
+void Metrics::JobSubmitted() { impl_->submitted.Add({}).Increment(); }
+void Metrics::JobFinished(const std::string& state, double seconds) {
+  impl_->finished.Add({{"state", state}}).Increment();
+  impl_->duration_all.Observe(seconds);
+}
+void Metrics::UploadBytes(uint64_t n) {
+  impl_->upload_bytes.Add({}).Increment(static_cast<double>(n));
+}
+void Metrics::Rpc(const std::string& method, const std::string& code) {
+  impl_->rpcs.Add({{"method", method}, {"code", code}}).Increment();
+}
+void Metrics::SetJobs(const std::string& state, double n) {
+  impl_->jobs.Add({{"state", state}}).Set(n);
+}
+void Metrics::SetQueueDepth(double n) { impl_->queue_depth.Set(n); }
+void Metrics::SetWorkersBusy(double n) { impl_->workers_busy.Set(n); }
+
+std::string Metrics::Scrape() {
+  std::lock_guard lock(impl_->scrape_mu);
+  if (gauge_source_) gauge_source_(*this);
+  return prometheus::TextSerializer().Serialize(impl_->registry->Collect());
+}
+
+namespace {
+
+const char* CodeName(grpc::StatusCode c) {
+  static const char* kNames[] = {"OK",
+                                 "CANCELLED",
+                                 "UNKNOWN",
+                                 "INVALID_ARGUMENT",
+                                 "DEADLINE_EXCEEDED",
+                                 "NOT_FOUND",
+                                 "ALREADY_EXISTS",
+                                 "PERMISSION_DENIED",
+                                 "RESOURCE_EXHAUSTED",
+                                 "FAILED_PRECONDITION",
+                                 "ABORTED",
+                                 "OUT_OF_RANGE",
+                                 "UNIMPLEMENTED",
+                                 "INTERNAL",
+                                 "UNAVAILABLE",
+                                 "DATA_LOSS",
+                                 "UNAUTHENTICATED"};
+  int i = static_cast<int>(c);
+  return i >= 0 && i <= 16 ? kNames[i] : "UNKNOWN";
+}
+
+class CountingInterceptor final : public grpc::experimental::Interceptor {
+ public:
+  CountingInterceptor(Metrics& m, std::string method) : m_(m), method_(std::move(method)) {}
+  void Intercept(grpc::experimental::InterceptorBatchMethods* methods) override {
+    if (methods->QueryInterceptionHookPoint(
+            grpc::experimental::InterceptionHookPoints::PRE_SEND_STATUS)) {
+      m_.Rpc(method_, CodeName(methods->GetSendStatus().error_code()));
+    }
+    methods->Proceed();
+  }
+
+ private:
+  Metrics& m_;
+  std::string method_;
+};
+
+class CountingFactory final : public grpc::experimental::ServerInterceptorFactoryInterface {
+ public:
+  explicit CountingFactory(Metrics& m) : m_(m) {}
+  grpc::experimental::Interceptor* CreateServerInterceptor(
+      grpc::experimental::ServerRpcInfo* info) override {
+    std::string method = info->method() ? info->method() : "";
+    // "/mocapnoise.v1.NoiseAnalysisService/GetJob" -> "GetJob"; other services keep the path.
+    constexpr std::string_view kOurs = "/mocapnoise.v1.NoiseAnalysisService/";
+    if (std::string_view(method).starts_with(kOurs)) method = method.substr(kOurs.size());
+    return new CountingInterceptor(m_, method);
+  }
+
+ private:
+  Metrics& m_;
+};
+
+}  // namespace
+
+std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>
+Metrics::InterceptorFactory() {
+  return std::make_unique<CountingFactory>(*this);
+}
+
+struct AdminServer::Impl {
+  httplib::Server http;
+};
+
+AdminServer::AdminServer(const std::string& listen, Metrics& metrics, std::function<bool()> ready)
+    : impl_(std::make_unique<Impl>()) {
+  auto colon = listen.rfind(':');
+  if (colon == std::string::npos) throw std::invalid_argument("admin_listen: expected HOST:PORT");
+  std::string host = listen.substr(0, colon);
+  if (host.size() > 2 && host.front() == '[') host = host.substr(1, host.size() - 2);
+  int port = std::atoi(listen.c_str() + colon + 1);
+  auto& http = impl_->http;
+  http.Get("/metrics", [&metrics](const httplib::Request&, httplib::Response& res) {
+    res.set_content(metrics.Scrape(), "text/plain; version=0.0.4; charset=utf-8");
+  });
+  http.Get("/healthz", [](const httplib::Request&, httplib::Response& res) {
+    res.set_content("ok\n", "text/plain");
+  });
+  http.Get("/readyz", [ready](const httplib::Request&, httplib::Response& res) {
+    bool ok = ready();
+    res.status = ok ? 200 : 503;
+    res.set_content(ok ? "ready\n" : "not ready (starting or draining)\n", "text/plain");
+  });
+  if (port == 0) {
+    port_ = http.bind_to_any_port(host.c_str());
+  } else {
+    port_ = http.bind_to_port(host.c_str(), port) ? port : -1;
+  }
+  if (port_ <= 0) throw std::runtime_error("cannot listen on " + listen + " (admin port)");
+  thread_ = std::thread([this] { impl_->http.listen_after_bind(); });
+}
+
+AdminServer::~AdminServer() {
+  impl_->http.stop();
+  if (thread_.joinable()) thread_.join();
+}
+
+}  // namespace mocapnoise::server
