@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
-# Installs the Debian packages listed in deploy/packages-build.txt (needs root or sudo).
+# Installs the Debian packages of deploy/packages-build.txt and deploy/packages-test.txt (needs
+# root or sudo). The Dockerfile installs packages-build.txt the same way.
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
-mapfile -t pkgs < <(grep -Ev '^\s*(#|$)' "$here/deploy/packages-build.txt")
+mapfile -t pkgs < <(cat "$here/deploy/packages-build.txt" "$here/deploy/packages-test.txt" | grep -Ev '^\s*(#|$)')
 missing=()
 for p in "${pkgs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

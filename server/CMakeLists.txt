@@ -4,13 +4,14 @@ add_library(mocapnoise_server STATIC
   config.cc
   convert.cc
   frames_file.cc
+  health_port.cc
   jobs.cc
   metrics.cc
   service.cc
   store/sqlite_job_store.cc)
 target_include_directories(mocapnoise_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(mocapnoise_server
-  PUBLIC mocapnoise_proto mocapnoise_report gRPC::grpc++ SQLite::SQLite3 spdlog::spdlog
+  PUBLIC mocapnoise_proto mocapnoise_health_proto mocapnoise_report gRPC::grpc++ SQLite::SQLite3 spdlog::spdlog
   PRIVATE OpenSSL::Crypto Threads::Threads prometheus-cpp::core PkgConfig::HTTPLIB)
 target_compile_options(mocapnoise_server PRIVATE -Wall -Wextra)
 mocapnoise_apply_sanitizers(mocapnoise_server)

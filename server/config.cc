@@ -25,6 +25,8 @@ const std::vector<ConfigKey>& ConfigKeys() {
       {"upload_ttl_h", "Hours an unfinished upload is kept for resuming"},
       {"drain_s", "Seconds in-flight RPCs get on shutdown before they are cancelled"},
       {"reflection", "Serve gRPC server reflection (true/false)"},
+      {"health_listen",
+       "HOST:PORT of a plaintext port serving only grpc.health.v1 (probes); off when empty"},
       {"admin_listen",
        "HOST:PORT of the admin HTTP port (/metrics, /healthz, /readyz); off when empty"},
   };
@@ -100,6 +102,8 @@ ServerConfig ResolveConfig(const std::map<std::string, std::string>& flags,
       c.tls_client_ca = v;
     else if (key == "admin_listen")
       c.admin_listen = v;
+    else if (key == "health_listen")
+      c.health_listen = v;
     else if (key == "max_upload_mb")
       c.max_upload_mb = ParseNumber<uint64_t>(key, v, src);
     else if (key == "max_stream_frames")
@@ -158,6 +162,7 @@ std::string FormatConfig(const ServerConfig& c) {
   line("drain_s", std::to_string(c.drain_s));
   line("reflection", c.reflection ? "true" : "false");
   line("admin_listen", c.admin_listen);
+  line("health_listen", c.health_listen);
   return out.str();
 }
 

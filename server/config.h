@@ -24,7 +24,8 @@ struct ServerConfig {
   double upload_ttl_h = 24;
   double drain_s = 5;
   bool reflection = true;
-  std::string admin_listen;  // empty: no admin HTTP port
+  std::string admin_listen;   // empty: no admin HTTP port
+  std::string health_listen;  // empty: no plaintext health-only port
 
   // Where each value came from ("default", "file", "env", "flag"), by key.
   std::map<std::string, std::string> source;

@@ -18,6 +18,7 @@
 
 #include "auth.h"
 #include "config.h"
+#include "health_port.h"
 #include "jobs.h"
 #include "metrics.h"
 #include "service.h"
@@ -150,6 +151,12 @@ int Serve(const ServerConfig& c) {
     spdlog::info("admin HTTP on {} (port {}): /metrics /healthz /readyz", c.admin_listen,
                  admin->port());
   }
+  std::unique_ptr<HealthPort> health_port;
+  if (!c.health_listen.empty()) {
+    health_port = std::make_unique<HealthPort>(
+        c.health_listen, [&](const std::string& service) { return service.empty() || ready; });
+    spdlog::info("plaintext health-only port on {}", c.health_listen);
+  }
   pool.Start();
   spdlog::info(
       "mocapnoised listening on {} ({}), data in {}, {} worker(s)", c.listen,
@@ -175,6 +182,7 @@ int Serve(const ServerConfig& c) {
   server->Wait();
   timer.Stop();
   admin.reset();
+  health_port.reset();
   spdlog::info("stopped cleanly");
   return 0;
 }

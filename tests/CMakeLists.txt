@@ -43,3 +43,10 @@ if(MOCAPNOISE_BUILD_SERVICE)
       ENVIRONMENT "MOCAPNOISED=$<TARGET_FILE:mocapnoised>;MOCAPNOISE_CLI=$<TARGET_FILE:mocapnoise>;MOCAPNOISE_PY_STUBS=${py_stubs}")
   endforeach()
 endif()
+
+if(MOCAPNOISE_BUILD_SERVICE)
+  add_test(NAME deploy COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/deploy_test.py
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(deploy PROPERTIES
+    ENVIRONMENT "MOCAPNOISED=$<TARGET_FILE:mocapnoised>;MOCAPNOISE_CLI=$<TARGET_FILE:mocapnoise>")
+endif()

@@ -48,6 +48,24 @@ class MetricsTest(unittest.TestCase):
             self.assertEqual(scrape(admin, "/readyz")[0], 200)
 
 
+class HealthPortTest(unittest.TestCase):
+    def test_plaintext_health_only_port(self):
+        import health_pb2
+        import health_pb2_grpc
+        port = harness.free_port()
+        with harness.Server("--health-listen", f"127.0.0.1:{port}") as s:
+            ch = harness.grpc.insecure_channel(f"127.0.0.1:{port}")
+            stub = health_pb2_grpc.HealthStub(ch)
+            for service in ("", "mocapnoise.v1.NoiseAnalysisService"):
+                r = stub.Check(health_pb2.HealthCheckRequest(service=service), timeout=10)
+                self.assertEqual(r.status, health_pb2.HealthCheckResponse.SERVING)
+            # Only health: the API is not reachable in plaintext through it.
+            api = harness.mocapnoise_client.pb_grpc.NoiseAnalysisServiceStub(ch)
+            code, _ = harness.rpc_code(lambda: api.GetServerStatus(
+                pb.GetServerStatusRequest(), timeout=10))
+            self.assertEqual(code, harness.grpc.StatusCode.UNIMPLEMENTED)
+
+
 class WatchDirTest(unittest.TestCase):
     def start_watcher(self, server, d):
         return subprocess.Popen(

@@ -1,0 +1,16 @@
+apiVersion: v1
+kind: ConfigMap
+metadata:
+  name: mocapnoised-config
+data:
+  mocapnoised.json: |
+    {
+      "listen": "0.0.0.0:50051",
+      "data_dir": "/var/lib/mocapnoised",
+      "tls_cert": "/etc/mocapnoised/secret/tls.crt",
+      "tls_key": "/etc/mocapnoised/secret/tls.key",
+      "tokens": "/etc/mocapnoised/secret/tokens.json",
+      "admin_listen": "0.0.0.0:9464",
+      "health_listen": "0.0.0.0:8081",
+      "workers": 0
+    }

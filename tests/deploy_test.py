@@ -1,0 +1,126 @@
+"""Issue 5 acceptance 3: deploy files that can be checked without a Docker engine or a cluster.
+The unit verifies, the YAML parses into what it claims, the config files are accepted by the
+server itself, and there is one package list (Dockerfile, setup script and CI read the same
+files; the runtime list covers the binaries' shared libraries)."""
+
+import glob
+import json
+import os
+import re
+import shutil
+import subprocess
+import tempfile
+import unittest
+
+import yaml
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+DEPLOY = os.path.join(ROOT, "deploy")
+SERVER_BIN = os.environ.get("MOCAPNOISED", os.path.join(ROOT, "build/server/mocapnoised"))
+CLI_BIN = os.environ.get("MOCAPNOISE_CLI", os.path.join(ROOT, "build/client/mocapnoise"))
+
+
+def packages(name):
+    with open(os.path.join(DEPLOY, name)) as f:
+        return [l.strip() for l in f if l.strip() and not l.startswith("#")]
+
+
+class DeployTest(unittest.TestCase):
+    def test_systemd_unit_verifies(self):
+        if not shutil.which("systemd-analyze"):
+            self.skipTest("systemd-analyze is not installed (package systemd)")
+        unit = open(os.path.join(DEPLOY, "systemd/mocapnoised.service")).read()
+        self.assertIn("ExecStart=/usr/local/bin/mocapnoised", unit)
+        with tempfile.TemporaryDirectory() as d:
+            # verify checks that ExecStart exists: point it at the binary we built.
+            path = os.path.join(d, "mocapnoised.service")
+            with open(path, "w") as f:
+                f.write(unit.replace("/usr/local/bin/mocapnoised", SERVER_BIN))
+            p = subprocess.run(["systemd-analyze", "verify", path], capture_output=True,
+                               text=True, timeout=60)
+            self.assertEqual(p.returncode, 0, p.stderr)
+            self.assertEqual(p.stderr.strip(), "", "no warnings")
+            p = subprocess.run(["systemd-analyze", "security", "--offline=yes", path],
+                               capture_output=True, text=True, timeout=60)
+            m = re.search(r"Overall exposure level for \S+: ([0-9.]+)", p.stdout + p.stderr)
+            self.assertIsNotNone(m, p.stdout + p.stderr)
+            self.assertLess(float(m.group(1)), 2.0, "hardened (OK or better)")
+
+    def test_kubernetes_manifests_parse(self):
+        kinds = {}
+        for path in glob.glob(os.path.join(DEPLOY, "k8s", "*.yaml")):
+            for doc in yaml.safe_load_all(open(path)):
+                self.assertIn("apiVersion", doc, path)
+                self.assertIn("kind", doc, path)
+                kinds[doc["kind"]] = doc
+        for kind in ("Deployment", "Service", "PersistentVolumeClaim", "ConfigMap", "Secret",
+                     "Kustomization"):
+            self.assertIn(kind, kinds)
+        k = kinds["Kustomization"]
+        for res in k["resources"]:
+            self.assertTrue(os.path.exists(os.path.join(DEPLOY, "k8s", res)), res)
+        c = kinds["Deployment"]["spec"]["template"]["spec"]["containers"][0]
+        self.assertEqual(c["livenessProbe"]["grpc"]["port"], 8081)
+        self.assertEqual(c["readinessProbe"]["grpc"]["service"],
+                         "mocapnoise.v1.NoiseAnalysisService")
+        self.assertIn("requests", c["resources"])
+        self.assertTrue(c["securityContext"]["readOnlyRootFilesystem"])
+        cfg = json.loads(kinds["ConfigMap"]["data"]["mocapnoised.json"])
+        self.assertEqual(cfg["health_listen"], "0.0.0.0:8081")
+        self.check_config(kinds["ConfigMap"]["data"]["mocapnoised.json"])
+
+    def check_config(self, text, *flags):
+        """The server itself accepts the config (unknown keys or bad values would exit 2)."""
+        with tempfile.TemporaryDirectory() as d:
+            path = os.path.join(d, "c.json")
+            with open(path, "w") as f:
+                f.write(text)
+            p = subprocess.run([SERVER_BIN, "--print-config", "--config", path, "--data-dir",
+                                d, *flags], capture_output=True, text=True, timeout=30)
+            self.assertEqual(p.returncode, 0, p.stderr)
+
+    def test_compose_and_config_files(self):
+        compose = yaml.safe_load(open(os.path.join(DEPLOY, "compose.yaml")))
+        svc = compose["services"]["mocapnoised"]
+        self.assertEqual(svc["build"]["dockerfile"], "deploy/Dockerfile")
+        self.assertIn("mocapnoise-data:/var/lib/mocapnoised", svc["volumes"])
+        self.assertTrue(all(p.startswith("127.0.0.1:") for p in svc["ports"]))
+        self.assertNotIn("version", compose, "Compose Specification: no version key")
+        # The unit passes the key and the tokens as flags (systemd credentials).
+        self.check_config(open(os.path.join(DEPLOY, "mocapnoised.json")).read(),
+                          "--tls-key", "k.pem", "--tokens", "t.json")
+
+    def test_one_package_list(self):
+        docker = open(os.path.join(DEPLOY, "Dockerfile")).read()
+        self.assertIn("COPY deploy/packages-build.txt", docker)
+        self.assertIn("COPY deploy/packages-runtime.txt", docker)
+        self.assertEqual(len(re.findall(r"apt-get install", docker)), 2,
+                         "the image installs exactly the two lists, nothing typed inline")
+        self.assertRegex(docker, r"FROM debian:bookworm-slim AS build")
+        self.assertIn("USER 10001", docker)
+        self.assertIn("HEALTHCHECK", docker)
+        setup = open(os.path.join(ROOT, "scripts/setup.sh")).read()
+        self.assertIn("deploy/packages-build.txt", setup)
+        ci = open(os.path.join(ROOT, ".ci/run")).read()
+        self.assertIn("scripts/test.sh", ci)
+        self.assertIn("scripts/build.sh", open(os.path.join(ROOT, "scripts/test.sh")).read())
+        self.assertIn("scripts/setup.sh", open(os.path.join(ROOT, "scripts/build.sh")).read())
+        build = packages("packages-build.txt")
+        self.assertEqual(len(build), len(set(build)), "no duplicates")
+        # Every library the binaries load comes from a package of the runtime list.
+        runtime = set(packages("packages-runtime.txt"))
+        paths = set()
+        for binary in (SERVER_BIN, CLI_BIN):
+            out = subprocess.run(["ldd", binary], capture_output=True, text=True).stdout
+            for lib in re.findall(r"=> (\S+) \(", out):
+                paths.update({lib, os.path.realpath(lib)})
+        # One dpkg -S for all paths; those no package owns under that name print errors only.
+        out = subprocess.run(["dpkg", "-S", *sorted(paths)], capture_output=True, text=True).stdout
+        needed = {line.split(":")[0] for line in out.splitlines() if ": /" in line}
+        needed -= {"libc6", "libgcc-s1"}  # in every Debian image
+        self.assertTrue(needed, "ldd found the libraries")
+        self.assertEqual(sorted(needed - runtime), [], "missing from packages-runtime.txt")
+
+
+if __name__ == "__main__":
+    unittest.main(verbosity=2)
