@@ -50,6 +50,8 @@ if(MOCAPNOISE_BUILD_SERVICE)
   find_package(prometheus-cpp CONFIG REQUIRED)  # no version file: no version argument
   find_package(PkgConfig REQUIRED)
   pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib>=0.11)
+  pkg_check_modules(PQXX REQUIRED IMPORTED_TARGET libpqxx>=6.4)  # no CMake config in Debian
+  find_package(PostgreSQL REQUIRED)
 endif()
 
 add_subdirectory(core)

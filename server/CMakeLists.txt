@@ -8,11 +8,12 @@ add_library(mocapnoise_server STATIC
   jobs.cc
   metrics.cc
   service.cc
-  store/sqlite_job_store.cc)
+  store/sqlite_job_store.cc
+  store/pg_job_store.cc)
 target_include_directories(mocapnoise_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(mocapnoise_server
   PUBLIC mocapnoise_proto mocapnoise_health_proto mocapnoise_report gRPC::grpc++ SQLite::SQLite3 spdlog::spdlog
-  PRIVATE OpenSSL::Crypto Threads::Threads prometheus-cpp::core PkgConfig::HTTPLIB)
+  PRIVATE OpenSSL::Crypto Threads::Threads prometheus-cpp::core PkgConfig::HTTPLIB PkgConfig::PQXX PostgreSQL::PostgreSQL)
 target_compile_options(mocapnoise_server PRIVATE -Wall -Wextra)
 mocapnoise_apply_sanitizers(mocapnoise_server)
 

@@ -21,6 +21,9 @@ const std::vector<ConfigKey>& ConfigKeys() {
       {"max_upload_mb", "Largest upload accepted, MiB"},
       {"max_stream_frames", "Most frames one StreamSamples call may carry"},
       {"max_queued", "Queued jobs beyond which new submissions get RESOURCE_EXHAUSTED"},
+      {"store",
+       "sqlite (default: DATA_DIR/jobs.db) or postgres://USER@HOST:PORT/DB shared by replicas"},
+      {"lease_s", "Seconds a running job stays claimed without a heartbeat (replicas)"},
       {"max_attempts", "Start-ups a job may be interrupted by before it is failed (poison guard)"},
       {"upload_ttl_h", "Hours an unfinished upload is kept for resuming"},
       {"drain_s", "Seconds in-flight RPCs get on shutdown before they are cancelled"},
@@ -102,6 +105,10 @@ ServerConfig ResolveConfig(const std::map<std::string, std::string>& flags,
       c.tls_client_ca = v;
     else if (key == "admin_listen")
       c.admin_listen = v;
+    else if (key == "store")
+      c.store = v;
+    else if (key == "lease_s")
+      c.lease_s = ParseNumber<double>(key, v, src);
     else if (key == "health_listen")
       c.health_listen = v;
     else if (key == "max_upload_mb")
@@ -133,6 +140,10 @@ ServerConfig ResolveConfig(const std::map<std::string, std::string>& flags,
   check(c.max_queued >= 1, "max_queued", "expected at least 1");
   check(c.max_attempts >= 1 && c.max_attempts <= 100, "max_attempts", "expected 1..100");
   check(c.upload_ttl_h > 0 && c.upload_ttl_h <= 24 * 365, "upload_ttl_h", "expected (0, 8760] h");
+  check(c.store == "sqlite" || c.store.rfind("postgres://", 0) == 0 ||
+            c.store.rfind("postgresql://", 0) == 0,
+        "store", "expected sqlite or a postgres:// URI");
+  check(c.lease_s >= 1 && c.lease_s <= 3600, "lease_s", "expected 1..3600 s");
   check(c.drain_s >= 0 && c.drain_s <= 600 && std::isfinite(c.drain_s), "drain_s",
         "expected 0..600 s");
   check(c.tls_cert.empty() == c.tls_key.empty(), "tls_cert", "tls_cert and tls_key go together");
@@ -140,6 +151,16 @@ ServerConfig ResolveConfig(const std::map<std::string, std::string>& flags,
         "mTLS needs tls_cert and tls_key too");
   check(c.listen.rfind(':') != std::string::npos, "listen", "expected HOST:PORT");
   return c;
+}
+
+std::string RedactDsn(const std::string& dsn) {
+  // postgres://user:secret@host/db -> postgres://user:(hidden)@host/db
+  auto scheme = dsn.find("://");
+  auto at = dsn.find('@');
+  if (scheme == std::string::npos || at == std::string::npos) return dsn;
+  auto colon = dsn.find(':', scheme + 3);
+  if (colon == std::string::npos || colon > at) return dsn;
+  return dsn.substr(0, colon + 1) + "(hidden)" + dsn.substr(at);
 }
 
 std::string FormatConfig(const ServerConfig& c) {
@@ -158,6 +179,8 @@ std::string FormatConfig(const ServerConfig& c) {
   line("max_stream_frames", std::to_string(c.max_stream_frames));
   line("max_queued", std::to_string(c.max_queued));
   line("max_attempts", std::to_string(c.max_attempts));
+  line("store", RedactDsn(c.store));
+  line("lease_s", std::to_string(c.lease_s));
   line("upload_ttl_h", std::to_string(c.upload_ttl_h));
   line("drain_s", std::to_string(c.drain_s));
   line("reflection", c.reflection ? "true" : "false");

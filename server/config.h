@@ -21,6 +21,9 @@ struct ServerConfig {
   uint64_t max_stream_frames = uint64_t{1} << 27;
   int64_t max_queued = 1000;
   int max_attempts = 3;
+  // "sqlite" (jobs.db in data_dir) or a PostgreSQL URI postgres://… for several replicas.
+  std::string store = "sqlite";
+  double lease_s = 30;
   double upload_ttl_h = 24;
   double drain_s = 5;
   bool reflection = true;
@@ -48,5 +51,6 @@ ServerConfig ResolveConfig(const std::map<std::string, std::string>& flags,
 std::string FormatConfig(const ServerConfig& c);  // key = value  (source), secrets redacted
 
 bool IsLoopback(const std::string& listen);
+std::string RedactDsn(const std::string& dsn);  // hides a password in a URI
 
 }  // namespace mocapnoise::server

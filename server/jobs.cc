@@ -37,6 +37,17 @@ void JobEvents::Publish(int64_t job_id) {
   for (auto& l : live) l->Notify();
 }
 
+void JobEvents::PublishSubscribed() {
+  std::set<int64_t> ids;
+  {
+    std::lock_guard lock(mu_);
+    for (const auto& [id, l] : listeners_) {
+      if (!l.expired()) ids.insert(id);
+    }
+  }
+  for (int64_t id : ids) Publish(id);
+}
+
 Timer::Timer() : thread_([this] { Loop(); }) {}
 
 Timer::~Timer() { Stop(); }
@@ -81,34 +92,33 @@ void Timer::Loop() {
 
 namespace {
 
-// Progress to the store (throttled) and to listeners; cancellation from CancelJob or shutdown.
+// Progress to the store (a heartbeat, throttled) and to listeners; cancellation from CancelJob
+// (any replica), shutdown, or a lost lease.
 class JobSink final : public ProgressSink {
  public:
-  JobSink(JobStore& store, JobEvents& events, const JobRecord& job,
-          std::shared_ptr<std::atomic<bool>> cancel, const std::atomic<bool>& stop,
+  JobSink(WorkerPool& pool, JobEvents& events, RunningJob& job, const std::atomic<bool>& stop,
           std::chrono::milliseconds interval)
-      : store_(store),
-        events_(events),
-        job_(job),
-        cancel_(std::move(cancel)),
-        stop_(stop),
-        interval_(interval) {}
+      : pool_(pool), events_(events), job_(job), stop_(stop), interval_(interval) {}
 
   void Progress(double fraction, std::string_view stage) override {
+    job_.progress = fraction;
+    {
+      std::lock_guard lock(job_.stage_mu);
+      job_.stage = stage;
+    }
     std::lock_guard lock(mu_);
     auto now = std::chrono::steady_clock::now();
     if (now - last_ < interval_ && fraction < 1) return;
     last_ = now;
-    store_.UpdateProgress(job_.id, job_.attempt, fraction, std::string(stage));
+    pool_.Beat(job_);
     events_.Publish(job_.id);
   }
-  bool Cancelled() const override { return cancel_->load() || stop_.load(); }
+  bool Cancelled() const override { return job_.cancel || job_.lost || stop_; }
 
  private:
-  JobStore& store_;
+  WorkerPool& pool_;
   JobEvents& events_;
-  const JobRecord& job_;
-  std::shared_ptr<std::atomic<bool>> cancel_;
+  RunningJob& job_;
   const std::atomic<bool>& stop_;
   std::chrono::milliseconds interval_;
   std::mutex mu_;
@@ -140,6 +150,54 @@ WorkerPool::~WorkerPool() { Stop(); }
 
 void WorkerPool::Start() {
   for (int i = 0; i < options_.workers; ++i) threads_.emplace_back([this, i] { Loop(i); });
+  keeper_ = std::thread([this] { Keeper(); });
+}
+
+void WorkerPool::Beat(RunningJob& job) {
+  std::string stage;
+  {
+    std::lock_guard lock(job.stage_mu);
+    stage = job.stage;
+  }
+  try {
+    JobStore::Lease lease = store_.Heartbeat(job.id, job.attempt, job.progress, stage);
+    if (!lease.owned && !job.lost) {
+      job.lost = true;
+      spdlog::warn("job {} attempt {}: lease lost (another attempt owns the job); stopping", job.id,
+                   job.attempt);
+    }
+    if (lease.cancel_requested) job.cancel = true;
+  } catch (const std::exception& e) {
+    // The store is unreachable: keep working; the lease decides whether the result counts.
+    spdlog::warn("job {}: heartbeat failed: {}", job.id, e.what());
+  }
+}
+
+void WorkerPool::Keeper() {
+  const auto beat = options_.lease / 3;
+  const auto rescue = options_.lease / 2;
+  auto next_rescue = std::chrono::steady_clock::now();
+  std::unique_lock lock(mu_);
+  while (!stopping_) {
+    cv_.wait_for(lock, beat, [&] { return stopping_; });
+    if (stopping_) break;
+    std::vector<std::shared_ptr<RunningJob>> jobs;
+    for (auto& [id, job] : running_) jobs.push_back(job);
+    lock.unlock();
+    for (auto& job : jobs) Beat(*job);
+    if (std::chrono::steady_clock::now() >= next_rescue) {
+      next_rescue = std::chrono::steady_clock::now() + rescue;
+      try {
+        if (int n = store_.RescueExpired(); n > 0) {
+          spdlog::info("re-queued {} job(s) whose worker stopped renewing its lease", n);
+          Wake();
+        }
+      } catch (const std::exception& e) {
+        spdlog::warn("rescuing expired leases failed: {}", e.what());
+      }
+    }
+    lock.lock();
+  }
 }
 
 void WorkerPool::Wake() {
@@ -169,13 +227,14 @@ void WorkerPool::Stop() {
   cv_.notify_all();
   for (auto& t : threads_) t.join();
   threads_.clear();
+  if (keeper_.joinable()) keeper_.join();
 }
 
 bool WorkerPool::Cancel(int64_t job_id) {
   std::lock_guard lock(mu_);
-  auto it = cancel_flags_.find(job_id);
-  if (it == cancel_flags_.end()) return false;
-  it->second->store(true);
+  auto it = running_.find(job_id);
+  if (it == running_.end()) return false;
+  it->second->cancel = true;
   return true;
 }
 
@@ -215,10 +274,13 @@ void WorkerPool::Finished(const char* state, std::chrono::steady_clock::time_poi
 }
 
 void WorkerPool::Run(const JobRecord& job) {
-  auto cancel = std::make_shared<std::atomic<bool>>(job.cancel_requested);
+  auto running = std::make_shared<RunningJob>();
+  running->id = job.id;
+  running->attempt = job.attempt;
+  running->cancel = job.cancel_requested;
   {
     std::lock_guard lock(mu_);
-    cancel_flags_[job.id] = cancel;
+    running_[job.id] = running;
   }
   JobMeta meta = ParseMeta(job);
   spdlog::info("job {} room={} attempt={}: analysing {} ({} bytes)", job.id, job.room, job.attempt,
@@ -228,7 +290,7 @@ void WorkerPool::Run(const JobRecord& job) {
     report::SpecArgs args = SpecArgsFromProto(meta.spec);
     AnalysisSpec spec = report::BuildSpec(args);
     spec.threads = options_.threads_per_job;
-    JobSink sink(store_, events_, job, cancel, stop_flag_, options_.progress_interval);
+    JobSink sink(*this, events_, *running, stop_flag_, options_.progress_interval);
     sink.Progress(0.01, "reading");
     Recording rec =
         meta.format == pb::RECORDING_FORMAT_FRAMES
@@ -245,7 +307,9 @@ void WorkerPool::Run(const JobRecord& job) {
     spdlog::info("job {} room={}: succeeded in {:.2f} s", job.id, job.room, s);
     Finished("SUCCEEDED", started);
   } catch (const Cancelled&) {
-    if (cancel->load()) {
+    if (running->lost) {
+      spdlog::info("job {} attempt {}: abandoned after losing its lease", job.id, job.attempt);
+    } else if (running->cancel) {
       store_.MarkCancelled(job.id, job.attempt);
       spdlog::info("job {} room={}: cancelled", job.id, job.room);
       Finished("CANCELLED", started);
@@ -267,7 +331,7 @@ void WorkerPool::Run(const JobRecord& job) {
     Finished("FAILED", started);
   }
   std::lock_guard lock(mu_);
-  cancel_flags_.erase(job.id);
+  running_.erase(job.id);
 }
 
 }  // namespace mocapnoise::server

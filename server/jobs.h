@@ -32,6 +32,8 @@ class JobEvents {
   // The hub keeps weak references: a listener that is gone is simply skipped.
   void Subscribe(int64_t job_id, const std::shared_ptr<JobListener>& listener);
   void Publish(int64_t job_id);
+  // Publishes every job somebody listens to (the polling fallback of a shared store).
+  void PublishSubscribed();
 
  private:
   std::mutex mu_;
@@ -63,7 +65,21 @@ struct WorkerOptions {
   int threads_per_job = 0;
   // Store progress at most this often; listeners hear every stored change.
   std::chrono::milliseconds progress_interval{250};
+  // Leases: running jobs are renewed every lease/3 and expired leases rescued every lease/2.
+  // Must match the store's lease duration.
+  std::chrono::milliseconds lease{30000};
   Metrics* metrics = nullptr;  // optional
+};
+
+// One analysis in progress on this node.
+struct RunningJob {
+  int64_t id = 0;
+  int attempt = 0;
+  std::atomic<bool> cancel{false};  // CancelJob (here or on another replica)
+  std::atomic<bool> lost{false};    // the lease was taken: write nothing
+  std::atomic<double> progress{0};
+  std::mutex stage_mu;
+  std::string stage;
 };
 
 class WorkerPool {
@@ -73,18 +89,22 @@ class WorkerPool {
   void Start();
   // A job was queued: wake an idle worker (they also poll every second).
   void Wake();
-  // Stops claiming; running analyses are stopped and their jobs re-queued without spending
-  // an attempt. Returns when every worker has exited.
-  void Stop();
   // Stop() in two steps: ask running analyses to stop now (shutdown begins) ...
   void RequestStop();
+  // ... and wait: running analyses are stopped and their jobs re-queued without spending an
+  // attempt. Returns when every worker has exited.
+  void Stop();
   // Asks a running analysis of this job to stop (CancelJob); false when it does not run here.
   bool Cancel(int64_t job_id);
   int busy() const { return busy_.load(); }
   int size() const { return options_.workers; }
 
+  // Renews the lease of `job` and applies what the store says (lost, cancelled).
+  void Beat(RunningJob& job);
+
  private:
   void Loop(int index);
+  void Keeper();
   void Run(const JobRecord& job);
   void Finished(const char* state, std::chrono::steady_clock::time_point started);
 
@@ -92,13 +112,14 @@ class WorkerPool {
   JobEvents& events_;
   WorkerOptions options_;
   std::vector<std::thread> threads_;
+  std::thread keeper_;
   std::mutex mu_;
   std::condition_variable cv_;
   bool stopping_ = false;
   uint64_t wake_generation_ = 0;
   std::atomic<bool> stop_flag_{false};
   std::atomic<int> busy_{0};
-  std::map<int64_t, std::shared_ptr<std::atomic<bool>>> cancel_flags_;
+  std::map<int64_t, std::shared_ptr<RunningJob>> running_;
 };
 
 }  // namespace mocapnoise::server

@@ -9,6 +9,7 @@
 #include <grpcpp/security/server_credentials.h>
 #include <signal.h>
 #include <spdlog/spdlog.h>
+#include <unistd.h>
 
 #include <CLI/CLI.hpp>
 #include <filesystem>
@@ -22,6 +23,7 @@
 #include "jobs.h"
 #include "metrics.h"
 #include "service.h"
+#include "store/pg_job_store.h"
 #include "store/sqlite_job_store.h"
 
 extern char** environ;
@@ -84,7 +86,21 @@ int Serve(const ServerConfig& c) {
   }
   std::filesystem::create_directories(c.data_dir);
 
-  SqliteJobStore store((std::filesystem::path(c.data_dir) / "jobs.db").string(), c.max_attempts);
+  char host[256] = "host";
+  gethostname(host, sizeof host - 1);
+  const std::string node = std::string(host) + ":" + std::to_string(getpid());
+  std::unique_ptr<JobStore> store_owner;
+  PgJobStore* pg = nullptr;
+  if (c.store == "sqlite") {
+    store_owner = std::make_unique<SqliteJobStore>(
+        (std::filesystem::path(c.data_dir) / "jobs.db").string(), c.max_attempts, c.lease_s);
+  } else {
+    auto p = std::make_unique<PgJobStore>(c.store, node, c.max_attempts, c.lease_s);
+    pg = p.get();
+    store_owner = std::move(p);
+    spdlog::info("store: PostgreSQL {} (node {})", RedactDsn(c.store), node);
+  }
+  JobStore& store = *store_owner;
   int requeued = store.RecoverInterrupted();
   if (requeued) spdlog::info("re-queued {} job(s) interrupted by the last stop", requeued);
 
@@ -93,6 +109,8 @@ int Serve(const ServerConfig& c) {
   Timer timer;
   WorkerOptions wo;
   wo.metrics = &metrics;
+  wo.node = node;
+  wo.lease = std::chrono::milliseconds(static_cast<int64_t>(c.lease_s * 1000));
   wo.workers = c.workers > 0 ? c.workers
                              : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   WorkerPool pool(store, events, wo);
@@ -105,7 +123,18 @@ int Serve(const ServerConfig& c) {
   so.metrics = &metrics;
   so.upload_ttl_s = static_cast<int64_t>(c.upload_ttl_h * 3600);
   NoiseAnalysisServiceImpl service(store, events, pool, timer, so);
-  service.SweepSpool();
+  // With a shared store the data directory is shared too: spare files younger than an hour,
+  // which may belong to another replica's upload in flight.
+  service.SweepSpool(pg ? std::chrono::hours(1) : std::chrono::hours(0));
+  if (pg) {
+    pg->Listen([&events](int64_t id) { events.Publish(id); }, [&pool] { pool.Wake(); });
+    // NOTIFY is a hint: watchers also re-read their jobs every 2 s.
+    std::function<void()> poll = [&] {
+      events.PublishSubscribed();
+      timer.RunAt(std::chrono::steady_clock::now() + std::chrono::seconds(2), poll);
+    };
+    poll();
+  }
   // Expire abandoned uploads now and every 10 minutes.
   std::function<void()> expire = [&] {
     try {

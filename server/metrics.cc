@@ -30,9 +30,8 @@ struct Metrics::Impl {
           .Name("mocapnoise_analysis_duration_seconds")
           .Help("Wall time of one analysis (reading, curves, fit)")
           .Register(*registry);
-  prometheus::Histogram& duration_all =
-      duration.Add({}, prometheus::Histogram::BucketBoundaries{0.01, 0.05, 0.1, 0.5, 1, 2, 5, 10,
-                                                               30, 60, 300});
+  prometheus::Histogram& duration_all = duration.Add(
+      {}, prometheus::Histogram::BucketBoundaries{0.01, 0.05, 0.1, 0.5, 1, 2, 5, 10, 30, 60, 300});
   prometheus::Family<prometheus::Counter>& upload_bytes =
       prometheus::BuildCounter()
           .Name("mocapnoise_upload_bytes_total")

@@ -272,7 +272,7 @@ NoiseAnalysisServiceImpl::NoiseAnalysisServiceImpl(JobStore& store, JobEvents& e
 
 NoiseAnalysisServiceImpl::~NoiseAnalysisServiceImpl() = default;
 
-void NoiseAnalysisServiceImpl::SweepSpool() {
+void NoiseAnalysisServiceImpl::SweepSpool(std::chrono::seconds min_age) {
   std::set<std::string> keep;
   for (const UploadRecord& u : store_.ListUploads()) {
     if (u.job_id == 0) keep.insert(fs::path(u.spool_path).lexically_normal().string());
@@ -281,6 +281,9 @@ void NoiseAnalysisServiceImpl::SweepSpool() {
   int removed = 0;
   for (const char* sub : {"uploads", "recordings"}) {
     for (const auto& e : fs::directory_iterator(fs::path(options_.data_dir) / sub)) {
+      std::error_code age_ec;
+      auto age = fs::file_time_type::clock::now() - fs::last_write_time(e.path(), age_ec);
+      if (age_ec || age < min_age) continue;
       if (!keep.count(e.path().lexically_normal().string())) {
         std::error_code ec;
         fs::remove(e.path(), ec);

@@ -35,7 +35,7 @@ class NoiseAnalysisServiceImpl final
   ~NoiseAnalysisServiceImpl() override;
 
   // Start-up housekeeping: removes spool files that no upload or job refers to.
-  void SweepSpool();
+  void SweepSpool(std::chrono::seconds min_age = std::chrono::seconds(0));
   // Deletes uploads that were never finished within upload_ttl_s (their bytes and their row).
   int ExpireUploads();
   // New uploads and streams are refused with UNAVAILABLE from now on (graceful shutdown).

@@ -98,7 +98,7 @@ TEST(Fit, RecoversTheAllRowStructureAndCoefficients) {
   EXPECT_GE(r.ci_h_0.hi, r.model.h_0);
   EXPECT_EQ(r.model.h_m1, 0.0) << "negligible terms are exact zeros";
   EXPECT_GT(r.summary.evaluations, 0);
-  EXPECT_LT(r.summary.seconds, 5);
+  EXPECT_GT(r.summary.seconds, 0) << "the summary reports its time (speed: bench/fit_methods)";
 }
 
 TEST(Fit, BadRequestsAreRejected) {

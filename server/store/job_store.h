@@ -8,6 +8,8 @@
 //    reports a conflict when the request hash differs.
 //  * A job leaves RUNNING only through the calls below that name its current attempt
 //    (fencing): a worker whose attempt was superseded cannot overwrite the new one.
+//  * A RUNNING job holds a lease that its worker renews with Heartbeat; RescueExpired puts
+//    jobs whose lease ran out (their worker died) back in the queue, within max_attempts.
 //  * Complete writes the result and the SUCCEEDED state in one transaction.
 //  * A call that returns has made its change durable (synchronous commit).
 
@@ -91,10 +93,19 @@ class JobStore {
   virtual std::vector<JobRecord> ListJobs(const JobFilter& filter, int64_t before_id,
                                           int limit) = 0;
 
-  // Oldest QUEUED job -> RUNNING with attempt + 1, or nothing.
+  // Oldest QUEUED job -> RUNNING with attempt + 1 and a lease of lease_s, or nothing.
   virtual std::optional<JobRecord> ClaimNext(const std::string& worker) = 0;
-  virtual bool UpdateProgress(int64_t id, int attempt, double fraction,
-                              const std::string& stage) = 0;
+  // Renews the lease of a running attempt and stores its progress. `owned` is false when the
+  // attempt lost the job (lease taken after expiry, or the job left RUNNING): the worker must
+  // stop and write nothing. `cancel_requested` carries CancelJob from any replica.
+  struct Lease {
+    bool owned = false;
+    bool cancel_requested = false;
+  };
+  virtual Lease Heartbeat(int64_t id, int attempt, double fraction, const std::string& stage) = 0;
+  // RUNNING jobs whose lease expired go back to QUEUED (or FAILED once max_attempts were
+  // spent). Returns how many were re-queued.
+  virtual int RescueExpired() = 0;
   virtual bool Complete(int64_t id, int attempt, const std::string& result_json) = 0;
   virtual bool Fail(int64_t id, int attempt, const std::string& code,
                     const std::string& message) = 0;
@@ -110,8 +121,9 @@ class JobStore {
   virtual std::optional<std::string> GetResult(int64_t id) = 0;
   virtual std::map<std::string, int64_t> CountByState() = 0;
 
-  // Start-up recovery: RUNNING jobs go back to QUEUED while attempts remain, else FAILED
-  // ("interrupted N times"); RECEIVING jobs (their stream died with the server) are FAILED.
+  // Start-up recovery of a single-node store: RUNNING jobs go back to QUEUED while attempts
+  // remain, else FAILED ("interrupted N times"); RECEIVING jobs (their stream died with the
+  // server) are FAILED. A shared store leaves other replicas' jobs to RescueExpired.
   // Returns the number re-queued.
   virtual int RecoverInterrupted() = 0;
 

@@ -49,6 +49,7 @@ CREATE TABLE IF NOT EXISTS jobs (
   attempt INTEGER NOT NULL DEFAULT 0,
   max_attempts INTEGER NOT NULL,
   lease_owner TEXT,
+  lease_expires_ms INTEGER NOT NULL DEFAULT 0,
   cancel_requested INTEGER NOT NULL DEFAULT 0,
   progress REAL NOT NULL DEFAULT 0,
   stage TEXT NOT NULL DEFAULT '',
@@ -159,8 +160,8 @@ class SqliteJobStore::Statement {
   sqlite3_stmt* stmt_ = nullptr;
 };
 
-SqliteJobStore::SqliteJobStore(const std::string& path, int max_attempts)
-    : path_(path), max_attempts_(max_attempts) {
+SqliteJobStore::SqliteJobStore(const std::string& path, int max_attempts, double lease_s)
+    : path_(path), max_attempts_(max_attempts), lease_ms_(static_cast<int64_t>(lease_s * 1000)) {
   if (sqlite3_open_v2(path.c_str(), &db_,
                       SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_FULLMUTEX,
                       nullptr) != SQLITE_OK) {
@@ -301,9 +302,10 @@ std::optional<JobRecord> SqliteJobStore::ClaimNext(const std::string& worker) {
   // One writer connection, so the subquery and the update cannot interleave with another claim.
   Statement s(db_,
               "UPDATE jobs SET state = 'RUNNING', attempt = attempt + 1, lease_owner = ?, "
-              "start_ms = ?, progress = 0, stage = 'starting' WHERE id = (SELECT id FROM jobs "
-              "WHERE state = 'QUEUED' ORDER BY id LIMIT 1) RETURNING id");
-  s.Bind(1, worker).Bind(2, NowMs());
+              "lease_expires_ms = ?, start_ms = ?, progress = 0, stage = 'starting' WHERE id = "
+              "(SELECT id FROM jobs WHERE state = 'QUEUED' ORDER BY id LIMIT 1) RETURNING id");
+  int64_t now = NowMs();
+  s.Bind(1, worker).Bind(2, now + lease_ms_).Bind(3, now);
   if (!s.Step()) return std::nullopt;
   int64_t id = s.Int(0);
   while (s.Step()) {
@@ -311,15 +313,52 @@ std::optional<JobRecord> SqliteJobStore::ClaimNext(const std::string& worker) {
   return GetJobLocked(db_, id);
 }
 
-bool SqliteJobStore::UpdateProgress(int64_t id, int attempt, double fraction,
-                                    const std::string& stage) {
+JobStore::Lease SqliteJobStore::Heartbeat(int64_t id, int attempt, double fraction,
+                                          const std::string& stage) {
   std::lock_guard lock(mu_);
   Statement s(db_,
-              "UPDATE jobs SET progress = ?, stage = ? WHERE id = ? AND attempt = ? AND "
-              "state = 'RUNNING'");
-  s.Bind(1, fraction).Bind(2, stage).Bind(3, id).Bind(4, static_cast<int64_t>(attempt));
-  s.Step();
-  return s.Changes() == 1;
+              "UPDATE jobs SET progress = ?, stage = ?, lease_expires_ms = ? WHERE id = ? AND "
+              "attempt = ? AND state = 'RUNNING' RETURNING cancel_requested");
+  s.Bind(1, fraction)
+      .Bind(2, stage)
+      .Bind(3, NowMs() + lease_ms_)
+      .Bind(4, id)
+      .Bind(5, static_cast<int64_t>(attempt));
+  Lease lease;
+  if (s.Step()) {
+    lease.owned = true;
+    lease.cancel_requested = s.Int(0) != 0;
+    while (s.Step()) {
+    }
+  }
+  return lease;
+}
+
+int SqliteJobStore::RescueExpired() {
+  std::lock_guard lock(mu_);
+  const int64_t now = NowMs();
+  Exec("BEGIN IMMEDIATE");
+  try {
+    Statement fail(db_,
+                   "UPDATE jobs SET state = 'FAILED', error_code = 'ABORTED', end_ms = ?1, "
+                   "error_message = 'the worker running it stopped answering ' || attempt || "
+                   "' times; not retried again (poison-job limit)', lease_owner = NULL "
+                   "WHERE state = 'RUNNING' AND lease_expires_ms < ?1 AND attempt >= max_attempts");
+    fail.Bind(1, now);
+    fail.Step();
+    Statement requeue(db_,
+                      "UPDATE jobs SET state = 'QUEUED', lease_owner = NULL, progress = 0, "
+                      "stage = 'requeued: lease expired' WHERE state = 'RUNNING' AND "
+                      "lease_expires_ms < ?1");
+    requeue.Bind(1, now);
+    requeue.Step();
+    int n = requeue.Changes();
+    Exec("COMMIT");
+    return n;
+  } catch (...) {
+    sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
+    throw;
+  }
 }
 
 bool SqliteJobStore::Complete(int64_t id, int attempt, const std::string& result_json) {

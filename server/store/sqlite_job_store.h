@@ -16,7 +16,7 @@ namespace mocapnoise::server {
 class SqliteJobStore final : public JobStore {
  public:
   // Opens (creating if needed) `path` and applies the schema. Throws StoreError.
-  explicit SqliteJobStore(const std::string& path, int max_attempts = 3);
+  explicit SqliteJobStore(const std::string& path, int max_attempts = 3, double lease_s = 30);
   ~SqliteJobStore() override;
 
   CreateOutcome CreateJob(const NewJob& job) override;
@@ -25,7 +25,8 @@ class SqliteJobStore final : public JobStore {
                                          const std::string& request_id) override;
   std::vector<JobRecord> ListJobs(const JobFilter& filter, int64_t before_id, int limit) override;
   std::optional<JobRecord> ClaimNext(const std::string& worker) override;
-  bool UpdateProgress(int64_t id, int attempt, double fraction, const std::string& stage) override;
+  Lease Heartbeat(int64_t id, int attempt, double fraction, const std::string& stage) override;
+  int RescueExpired() override;
   bool Complete(int64_t id, int attempt, const std::string& result_json) override;
   bool Fail(int64_t id, int attempt, const std::string& code, const std::string& message) override;
   bool Requeue(int64_t id, int attempt) override;
@@ -54,6 +55,7 @@ class SqliteJobStore final : public JobStore {
   sqlite3* read_db_ = nullptr;
   std::string path_;
   int max_attempts_;
+  int64_t lease_ms_;
 };
 
 }  // namespace mocapnoise::server

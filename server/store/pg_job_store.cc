@@ -1,0 +1,555 @@
+#include "store/pg_job_store.h"
+
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <pqxx/pqxx>
+
+namespace mocapnoise::server {
+
+struct PgJobStore::Conn {
+  explicit Conn(const std::string& dsn) : c(dsn) {}
+  pqxx::connection c;
+};
+
+namespace {
+
+int64_t NowMs() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+// Binary fields (serialized protobuf) travel as hex text: portable across libpqxx versions.
+std::string ToHex(const std::string& b) {
+  static const char* kHex = "0123456789abcdef";
+  std::string s;
+  s.reserve(b.size() * 2);
+  for (unsigned char c : b) {
+    s.push_back(kHex[c >> 4]);
+    s.push_back(kHex[c & 15]);
+  }
+  return s;
+}
+
+std::string FromHex(const std::string& h) {
+  auto nib = [](char c) { return c <= '9' ? c - '0' : c - 'a' + 10; };
+  std::string b(h.size() / 2, '\0');
+  for (size_t i = 0; i < b.size(); ++i)
+    b[i] = static_cast<char>(nib(h[2 * i]) << 4 | nib(h[2 * i + 1]));
+  return b;
+}
+
+constexpr const char* kMigrations[] = {
+    // 1: the schema of the SQLite store, with leases on the database clock.
+    R"sql(
+CREATE TABLE jobs (
+  id BIGSERIAL PRIMARY KEY,
+  room TEXT NOT NULL,
+  request_id TEXT NOT NULL,
+  request_hash TEXT NOT NULL,
+  state TEXT NOT NULL CHECK (state IN
+    ('RECEIVING','QUEUED','RUNNING','SUCCEEDED','FAILED','CANCELLED')),
+  attempt INTEGER NOT NULL DEFAULT 0,
+  max_attempts INTEGER NOT NULL,
+  lease_owner TEXT,
+  lease_expires TIMESTAMPTZ,
+  cancel_requested BOOLEAN NOT NULL DEFAULT false,
+  progress DOUBLE PRECISION NOT NULL DEFAULT 0,
+  stage TEXT NOT NULL DEFAULT '',
+  error_code TEXT NOT NULL DEFAULT '',
+  error_message TEXT NOT NULL DEFAULT '',
+  create_ms BIGINT NOT NULL,
+  start_ms BIGINT NOT NULL DEFAULT 0,
+  end_ms BIGINT NOT NULL DEFAULT 0,
+  recording_path TEXT NOT NULL DEFAULT '',
+  size_bytes BIGINT NOT NULL DEFAULT 0,
+  meta_hex TEXT NOT NULL,
+  UNIQUE (room, request_id));
+CREATE INDEX jobs_queued ON jobs (id) WHERE state = 'QUEUED';
+CREATE INDEX jobs_running ON jobs (lease_expires) WHERE state = 'RUNNING';
+CREATE TABLE job_labels (
+  job_id BIGINT NOT NULL REFERENCES jobs(id),
+  key TEXT NOT NULL, value TEXT NOT NULL,
+  PRIMARY KEY (job_id, key));
+CREATE INDEX job_labels_kv ON job_labels (key, value);
+CREATE TABLE results (
+  job_id BIGINT PRIMARY KEY REFERENCES jobs(id),
+  result TEXT NOT NULL);
+CREATE TABLE uploads (
+  upload_id TEXT PRIMARY KEY,
+  room TEXT NOT NULL,
+  header_hex TEXT NOT NULL,
+  spool_path TEXT NOT NULL,
+  create_ms BIGINT NOT NULL,
+  job_id BIGINT NOT NULL DEFAULT 0);
+)sql",
+};
+
+constexpr int64_t kMigrationLock = 0x6d6f6361706e6f;  // "mocapno"
+
+constexpr const char* kJobColumns =
+    "id, room, request_id, request_hash, state, attempt, max_attempts, cancel_requested, "
+    "progress, stage, error_code, error_message, create_ms, start_ms, end_ms, recording_path, "
+    "size_bytes, meta_hex";
+
+JobRecord RowToJob(const pqxx::row& r) {
+  JobRecord j;
+  j.id = r[0].as<int64_t>();
+  j.room = r[1].as<std::string>();
+  j.request_id = r[2].as<std::string>();
+  j.request_hash = r[3].as<std::string>();
+  j.state = ParseJobState(r[4].as<std::string>()).value_or(JobState::kFailed);
+  j.attempt = r[5].as<int>();
+  j.max_attempts = r[6].as<int>();
+  j.cancel_requested = r[7].as<bool>();
+  j.progress = r[8].as<double>();
+  j.stage = r[9].as<std::string>();
+  j.error_code = r[10].as<std::string>();
+  j.error_message = r[11].as<std::string>();
+  j.create_ms = r[12].as<int64_t>();
+  j.start_ms = r[13].as<int64_t>();
+  j.end_ms = r[14].as<int64_t>();
+  j.recording_path = r[15].as<std::string>();
+  j.size_bytes = r[16].as<uint64_t>();
+  j.meta = FromHex(r[17].as<std::string>());
+  return j;
+}
+
+void LoadLabels(pqxx::transaction_base& t, std::vector<JobRecord*> jobs) {
+  for (JobRecord* j : jobs) {
+    for (const auto& row :
+         t.exec_params("SELECT key, value FROM job_labels WHERE job_id = $1", j->id)) {
+      j->labels[row[0].as<std::string>()] = row[1].as<std::string>();
+    }
+  }
+}
+
+std::optional<JobRecord> GetJobIn(pqxx::transaction_base& t, int64_t id) {
+  auto r = t.exec_params(std::string("SELECT ") + kJobColumns + " FROM jobs WHERE id = $1", id);
+  if (r.empty()) return std::nullopt;
+  JobRecord j = RowToJob(r[0]);
+  LoadLabels(t, {&j});
+  return j;
+}
+
+void NotifyJob(pqxx::transaction_base& t, int64_t id) {
+  t.exec_params("SELECT pg_notify('mocapnoise_jobs', $1)", std::to_string(id));
+}
+void NotifyQueue(pqxx::transaction_base& t) { t.exec("SELECT pg_notify('mocapnoise_queue', '')"); }
+
+UploadRecord RowToUpload(const pqxx::row& r) {
+  return {r[0].as<std::string>(), r[1].as<std::string>(), FromHex(r[2].as<std::string>()),
+          r[3].as<std::string>(), r[4].as<int64_t>(),     r[5].as<int64_t>()};
+}
+
+}  // namespace
+
+PgJobStore::PgJobStore(const std::string& dsn, std::string node, int max_attempts, double lease_s,
+                       int connections)
+    : dsn_(dsn),
+      node_(std::move(node)),
+      max_attempts_(max_attempts),
+      lease_s_(lease_s),
+      max_open_(std::max(2, connections)) {
+  Migrate();
+}
+
+PgJobStore::~PgJobStore() {
+  stop_ = true;
+  if (listener_.joinable()) listener_.join();
+}
+
+std::unique_ptr<PgJobStore::Conn> PgJobStore::Connect() {
+  try {
+    return std::make_unique<Conn>(dsn_);
+  } catch (const std::exception& e) {
+    throw StoreError(std::string("cannot connect to PostgreSQL: ") + e.what());
+  }
+}
+
+std::unique_ptr<PgJobStore::Conn> PgJobStore::Acquire() {
+  std::unique_lock lock(mu_);
+  cv_.wait(lock, [&] { return !idle_.empty() || open_ < max_open_; });
+  if (!idle_.empty()) {
+    auto c = std::move(idle_.back());
+    idle_.pop_back();
+    return c;
+  }
+  ++open_;
+  lock.unlock();
+  try {
+    return Connect();
+  } catch (...) {
+    std::lock_guard relock(mu_);
+    --open_;
+    cv_.notify_one();
+    throw;
+  }
+}
+
+void PgJobStore::Release(std::unique_ptr<Conn> c, bool healthy) {
+  std::lock_guard lock(mu_);
+  if (healthy && c && c->c.is_open()) {
+    idle_.push_back(std::move(c));
+  } else {
+    --open_;  // dropped: the next Acquire reconnects
+  }
+  cv_.notify_one();
+}
+
+// Runs f(transaction) on a pooled connection in one transaction, committing when it returns.
+template <typename F>
+auto PgJobStore::With(F&& f) {
+  auto conn = Acquire();
+  bool healthy = true;
+  try {
+    pqxx::work t(conn->c);
+    if constexpr (std::is_void_v<decltype(f(t))>) {
+      f(t);
+      t.commit();
+      Release(std::move(conn), true);
+    } else {
+      auto out = f(t);
+      t.commit();
+      Release(std::move(conn), true);
+      return out;
+    }
+  } catch (const pqxx::broken_connection& e) {
+    healthy = false;
+    Release(std::move(conn), healthy);
+    throw StoreError(std::string("PostgreSQL connection lost: ") + e.what());
+  } catch (const StoreError&) {
+    Release(std::move(conn), healthy);
+    throw;
+  } catch (const std::exception& e) {
+    Release(std::move(conn), healthy);
+    throw StoreError(std::string("PostgreSQL: ") + e.what());
+  }
+}
+
+void PgJobStore::Migrate() {
+  auto conn = Connect();
+  try {
+    int have = 0;
+    {
+      pqxx::nontransaction n(conn->c);
+      // One replica migrates; the others wait here (session lock) and then find nothing to do.
+      n.exec_params("SELECT pg_advisory_lock($1)", kMigrationLock);
+      n.exec("CREATE TABLE IF NOT EXISTS schema_migrations (version INTEGER PRIMARY KEY)");
+      have = n.exec("SELECT coalesce(max(version), 0) FROM schema_migrations")[0][0].as<int>();
+    }
+    const int want = static_cast<int>(std::size(kMigrations));
+    for (int v = have + 1; v <= want; ++v) {
+      pqxx::work t(conn->c);
+      t.exec(kMigrations[v - 1]);
+      t.exec_params("INSERT INTO schema_migrations (version) VALUES ($1)", v);
+      t.commit();
+      spdlog::info("PostgreSQL schema migrated to version {}", v);
+    }
+    pqxx::nontransaction n(conn->c);
+    n.exec_params("SELECT pg_advisory_unlock($1)", kMigrationLock);
+  } catch (const std::exception& e) {
+    throw StoreError(std::string("PostgreSQL migration failed: ") + e.what());
+  }
+}
+
+void PgJobStore::Listen(std::function<void(int64_t)> job_changed,
+                        std::function<void()> queue_changed) {
+  job_changed_ = std::move(job_changed);
+  queue_changed_ = std::move(queue_changed);
+  listener_ = std::thread([this] { ListenLoop(); });
+}
+
+void PgJobStore::ListenLoop() {
+  class Receiver final : public pqxx::notification_receiver {
+   public:
+    Receiver(pqxx::connection_base& c, const std::string& channel,
+             std::function<void(const std::string&)> fn)
+        : pqxx::notification_receiver(c, channel), fn_(std::move(fn)) {}
+    void operator()(const std::string& payload, int) override { fn_(payload); }
+
+   private:
+    std::function<void(const std::string&)> fn_;
+  };
+  while (!stop_) {
+    try {
+      pqxx::connection c(dsn_);
+      Receiver jobs(c, "mocapnoise_jobs", [this](const std::string& p) {
+        if (job_changed_) job_changed_(std::atoll(p.c_str()));
+      });
+      Receiver queue(c, "mocapnoise_queue", [this](const std::string&) {
+        if (queue_changed_) queue_changed_();
+      });
+      while (!stop_) c.await_notification(0, 200000);
+    } catch (const std::exception& e) {
+      spdlog::warn("PostgreSQL LISTEN connection: {}; reconnecting (polling meanwhile)", e.what());
+      for (int i = 0; i < 10 && !stop_; ++i)
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+  }
+}
+
+CreateOutcome PgJobStore::CreateJob(const NewJob& nj) {
+  const JobRecord& in = nj.job;
+  return With([&](pqxx::work& t) -> CreateOutcome {
+    // ON CONFLICT keeps a retried request idempotent even when two replicas race.
+    auto r = t.exec_params(
+        "INSERT INTO jobs (room, request_id, request_hash, state, max_attempts, create_ms, "
+        "recording_path, size_bytes, meta_hex) VALUES ($1,$2,$3,$4,$5,$6,$7,$8,$9) "
+        "ON CONFLICT (room, request_id) DO NOTHING RETURNING id",
+        in.room, in.request_id, in.request_hash, std::string(JobStateName(in.state)), max_attempts_,
+        NowMs(), in.recording_path, static_cast<int64_t>(in.size_bytes), ToHex(in.meta));
+    if (r.empty()) {
+      auto e =
+          t.exec_params("SELECT id, request_hash FROM jobs WHERE room = $1 AND request_id = $2",
+                        in.room, in.request_id);
+      int64_t id = e[0][0].as<int64_t>();
+      bool same = e[0][1].as<std::string>() == in.request_hash;
+      return {*GetJobIn(t, id), false, !same};
+    }
+    int64_t id = r[0][0].as<int64_t>();
+    for (const auto& [k, v] : in.labels) {
+      t.exec_params("INSERT INTO job_labels (job_id, key, value) VALUES ($1,$2,$3)", id, k, v);
+    }
+    if (!nj.link_upload_id.empty()) {
+      t.exec_params("UPDATE uploads SET job_id = $1 WHERE upload_id = $2", id, nj.link_upload_id);
+    }
+    NotifyJob(t, id);
+    if (in.state == JobState::kQueued) NotifyQueue(t);
+    return {*GetJobIn(t, id), true, false};
+  });
+}
+
+std::optional<JobRecord> PgJobStore::GetJob(int64_t id) {
+  return With([&](pqxx::work& t) { return GetJobIn(t, id); });
+}
+
+std::optional<JobRecord> PgJobStore::FindByRequest(const std::string& room,
+                                                   const std::string& request_id) {
+  return With([&](pqxx::work& t) -> std::optional<JobRecord> {
+    auto r =
+        t.exec_params("SELECT id FROM jobs WHERE room = $1 AND request_id = $2", room, request_id);
+    if (r.empty()) return std::nullopt;
+    return GetJobIn(t, r[0][0].as<int64_t>());
+  });
+}
+
+std::vector<JobRecord> PgJobStore::ListJobs(const JobFilter& f, int64_t before_id, int limit) {
+  return With([&](pqxx::work& t) {
+    auto r = t.exec_params(
+        std::string("SELECT ") + kJobColumns +
+            " FROM jobs WHERE ($1 = '' OR room = $1) AND ($2 = '' OR state = $2) AND "
+            "($3 = 0 OR id < $3) AND ($4 = '' OR EXISTS (SELECT 1 FROM job_labels WHERE job_id = "
+            "jobs.id AND key = $4 AND value = $5)) ORDER BY id DESC LIMIT $6",
+        f.room, std::string(f.state ? JobStateName(*f.state) : ""), before_id, f.label_key,
+        f.label_value, limit);
+    std::vector<JobRecord> out;
+    for (const auto& row : r) out.push_back(RowToJob(row));
+    std::vector<JobRecord*> ptrs;
+    for (auto& j : out) ptrs.push_back(&j);
+    LoadLabels(t, ptrs);
+    return out;
+  });
+}
+
+std::optional<JobRecord> PgJobStore::ClaimNext(const std::string& worker) {
+  return With([&](pqxx::work& t) -> std::optional<JobRecord> {
+    // SKIP LOCKED: replicas claiming at the same moment take different rows, never wait.
+    auto r = t.exec_params(
+        "UPDATE jobs SET state = 'RUNNING', attempt = attempt + 1, lease_owner = $1, "
+        "lease_expires = now() + make_interval(secs => $2), start_ms = $3, progress = 0, "
+        "stage = 'starting' WHERE id = (SELECT id FROM jobs WHERE state = 'QUEUED' ORDER BY id "
+        "FOR UPDATE SKIP LOCKED LIMIT 1) RETURNING id",
+        node_ + "/" + worker, lease_s_, NowMs());
+    if (r.empty()) return std::nullopt;
+    int64_t id = r[0][0].as<int64_t>();
+    NotifyJob(t, id);
+    return GetJobIn(t, id);
+  });
+}
+
+JobStore::Lease PgJobStore::Heartbeat(int64_t id, int attempt, double fraction,
+                                      const std::string& stage) {
+  return With([&](pqxx::work& t) {
+    auto r = t.exec_params(
+        "UPDATE jobs SET progress = $1, stage = $2, lease_expires = now() + make_interval(secs "
+        "=> $3) WHERE id = $4 AND attempt = $5 AND state = 'RUNNING' RETURNING cancel_requested",
+        fraction, stage, lease_s_, id, attempt);
+    Lease lease;
+    if (!r.empty()) {
+      lease.owned = true;
+      lease.cancel_requested = r[0][0].as<bool>();
+      NotifyJob(t, id);
+    }
+    return lease;
+  });
+}
+
+int PgJobStore::RescueExpired() {
+  return With([&](pqxx::work& t) {
+    auto failed = t.exec_params(
+        "UPDATE jobs SET state = 'FAILED', error_code = 'ABORTED', end_ms = $1, error_message = "
+        "'the worker running it stopped answering ' || attempt || ' times; not retried again "
+        "(poison-job limit)', lease_owner = NULL WHERE state = 'RUNNING' AND lease_expires < "
+        "now() AND attempt >= max_attempts RETURNING id",
+        NowMs());
+    auto requeued = t.exec(
+        "UPDATE jobs SET state = 'QUEUED', lease_owner = NULL, progress = 0, stage = 'requeued: "
+        "lease expired' WHERE state = 'RUNNING' AND lease_expires < now() RETURNING id");
+    for (const auto& row : failed) NotifyJob(t, row[0].as<int64_t>());
+    for (const auto& row : requeued) NotifyJob(t, row[0].as<int64_t>());
+    if (!requeued.empty()) NotifyQueue(t);
+    return static_cast<int>(requeued.size());
+  });
+}
+
+bool PgJobStore::Complete(int64_t id, int attempt, const std::string& result_json) {
+  return With([&](pqxx::work& t) {
+    auto r = t.exec_params(
+        "UPDATE jobs SET state = 'SUCCEEDED', progress = 1, stage = 'done', end_ms = $1, "
+        "lease_owner = NULL WHERE id = $2 AND attempt = $3 AND state = 'RUNNING' RETURNING id",
+        NowMs(), id, attempt);
+    if (r.empty()) return false;
+    t.exec_params("INSERT INTO results (job_id, result) VALUES ($1, $2)", id, result_json);
+    NotifyJob(t, id);
+    return true;
+  });
+}
+
+bool PgJobStore::Fail(int64_t id, int attempt, const std::string& code,
+                      const std::string& message) {
+  return With([&](pqxx::work& t) {
+    auto r = t.exec_params(
+        "UPDATE jobs SET state = 'FAILED', error_code = $1, error_message = $2, end_ms = $3, "
+        "lease_owner = NULL WHERE id = $4 AND attempt = $5 AND state = 'RUNNING' RETURNING id",
+        code, message, NowMs(), id, attempt);
+    if (!r.empty()) NotifyJob(t, id);
+    return !r.empty();
+  });
+}
+
+bool PgJobStore::Requeue(int64_t id, int attempt) {
+  return With([&](pqxx::work& t) {
+    auto r = t.exec_params(
+        "UPDATE jobs SET state = 'QUEUED', attempt = attempt - 1, lease_owner = NULL, progress = "
+        "0, stage = 'requeued' WHERE id = $1 AND attempt = $2 AND state = 'RUNNING' RETURNING id",
+        id, attempt);
+    if (!r.empty()) {
+      NotifyJob(t, id);
+      NotifyQueue(t);
+    }
+    return !r.empty();
+  });
+}
+
+bool PgJobStore::MarkCancelled(int64_t id, int attempt) {
+  return With([&](pqxx::work& t) {
+    auto r = t.exec_params(
+        "UPDATE jobs SET state = 'CANCELLED', end_ms = $1, lease_owner = NULL, stage = "
+        "'cancelled' WHERE id = $2 AND attempt = $3 AND state = 'RUNNING' RETURNING id",
+        NowMs(), id, attempt);
+    if (!r.empty()) NotifyJob(t, id);
+    return !r.empty();
+  });
+}
+
+std::optional<JobRecord> PgJobStore::RequestCancel(int64_t id) {
+  return With([&](pqxx::work& t) {
+    t.exec_params(
+        "UPDATE jobs SET state = CASE WHEN state IN ('QUEUED', 'RECEIVING') THEN 'CANCELLED' "
+        "ELSE state END, end_ms = CASE WHEN state IN ('QUEUED', 'RECEIVING') THEN $1 ELSE end_ms "
+        "END, stage = CASE WHEN state IN ('QUEUED', 'RECEIVING') THEN 'cancelled' ELSE stage "
+        "END, cancel_requested = true WHERE id = $2 AND state IN ('QUEUED', 'RECEIVING', "
+        "'RUNNING')",
+        NowMs(), id);
+    NotifyJob(t, id);
+    return GetJobIn(t, id);
+  });
+}
+
+bool PgJobStore::FinishReceiving(int64_t id, const std::string& recording_path, uint64_t size_bytes,
+                                 const std::string& meta) {
+  return With([&](pqxx::work& t) {
+    auto r = t.exec_params(
+        "UPDATE jobs SET state = 'QUEUED', recording_path = $1, size_bytes = $2, meta_hex = $3 "
+        "WHERE id = $4 AND state = 'RECEIVING' RETURNING id",
+        recording_path, static_cast<int64_t>(size_bytes), ToHex(meta), id);
+    if (!r.empty()) {
+      NotifyJob(t, id);
+      NotifyQueue(t);
+    }
+    return !r.empty();
+  });
+}
+
+std::optional<std::string> PgJobStore::GetResult(int64_t id) {
+  return With([&](pqxx::work& t) -> std::optional<std::string> {
+    auto r = t.exec_params("SELECT result FROM results WHERE job_id = $1", id);
+    if (r.empty()) return std::nullopt;
+    return r[0][0].as<std::string>();
+  });
+}
+
+std::map<std::string, int64_t> PgJobStore::CountByState() {
+  return With([&](pqxx::work& t) {
+    std::map<std::string, int64_t> out;
+    for (const auto& row : t.exec("SELECT state, count(*) FROM jobs GROUP BY state")) {
+      out[row[0].as<std::string>()] = row[1].as<int64_t>();
+    }
+    return out;
+  });
+}
+
+int PgJobStore::RecoverInterrupted() {
+  // Other replicas may be running jobs right now: only expired leases are ours to take.
+  return RescueExpired();
+}
+
+void PgJobStore::PutUpload(const UploadRecord& u) {
+  With([&](pqxx::work& t) {
+    t.exec_params(
+        "INSERT INTO uploads (upload_id, room, header_hex, spool_path, create_ms) VALUES "
+        "($1,$2,$3,$4,$5) ON CONFLICT (upload_id) DO NOTHING",
+        u.upload_id, u.room, ToHex(u.header), u.spool_path, NowMs());
+  });
+}
+
+std::optional<UploadRecord> PgJobStore::GetUpload(const std::string& upload_id) {
+  return With([&](pqxx::work& t) -> std::optional<UploadRecord> {
+    auto r = t.exec_params(
+        "SELECT upload_id, room, header_hex, spool_path, create_ms, job_id FROM uploads WHERE "
+        "upload_id = $1",
+        upload_id);
+    if (r.empty()) return std::nullopt;
+    return RowToUpload(r[0]);
+  });
+}
+
+void PgJobStore::DeleteUpload(const std::string& upload_id) {
+  With(
+      [&](pqxx::work& t) { t.exec_params("DELETE FROM uploads WHERE upload_id = $1", upload_id); });
+}
+
+std::vector<UploadRecord> PgJobStore::ListUploads() {
+  return With([&](pqxx::work& t) {
+    std::vector<UploadRecord> out;
+    for (const auto& row :
+         t.exec("SELECT upload_id, room, header_hex, spool_path, create_ms, job_id FROM uploads")) {
+      out.push_back(RowToUpload(row));
+    }
+    return out;
+  });
+}
+
+std::vector<std::string> PgJobStore::RecordingPaths() {
+  return With([&](pqxx::work& t) {
+    std::vector<std::string> out;
+    for (const auto& row : t.exec("SELECT recording_path FROM jobs WHERE recording_path != ''")) {
+      out.push_back(row[0].as<std::string>());
+    }
+    return out;
+  });
+}
+
+}  // namespace mocapnoise::server
