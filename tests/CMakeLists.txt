@@ -50,3 +50,15 @@ if(MOCAPNOISE_BUILD_SERVICE)
   set_tests_properties(deploy PROPERTIES
     ENVIRONMENT "MOCAPNOISED=$<TARGET_FILE:mocapnoised>;MOCAPNOISE_CLI=$<TARGET_FILE:mocapnoise>")
 endif()
+
+# The JobStore contract against SQLite and PostgreSQL: ctest wraps the run in a throw-away
+# PostgreSQL cluster (tests/support/pg_cluster.py) so the postgres instances run too.
+if(MOCAPNOISE_BUILD_SERVICE)
+  add_executable(store_contract_test store_contract_test.cc)
+  target_link_libraries(store_contract_test PRIVATE mocapnoise_server PkgConfig::PQXX GTest::gtest_main)
+  mocapnoise_apply_sanitizers(store_contract_test)
+  add_test(NAME store_contract
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/support/pg_cluster.py --
+                   $<TARGET_FILE:store_contract_test>)
+  set_tests_properties(store_contract PROPERTIES TIMEOUT 300)
+endif()

@@ -1,0 +1,254 @@
+// One JobStore contract, run against every backend: SQLite always, PostgreSQL when
+// MOCAPNOISE_TEST_PG_DSN names a server (ctest starts a throw-away cluster for it).
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <filesystem>
+#include <functional>
+#include <pqxx/pqxx>
+#include <thread>
+
+#include "store/pg_job_store.h"
+#include "store/sqlite_job_store.h"
+
+namespace mocapnoise::server {
+namespace {
+
+constexpr double kLeaseS = 1.0;
+
+struct Backend {
+  std::string name;
+  std::function<std::unique_ptr<JobStore>(int max_attempts)> make;
+};
+
+std::string PgDsn() {
+  const char* dsn = std::getenv("MOCAPNOISE_TEST_PG_DSN");
+  return dsn ? dsn : "";
+}
+
+class StoreContract : public ::testing::TestWithParam<std::string> {
+ protected:
+  void SetUp() override {
+    if (GetParam() == "postgres") {
+      if (PgDsn().empty()) GTEST_SKIP() << "MOCAPNOISE_TEST_PG_DSN is not set (no PostgreSQL)";
+      pqxx::connection c(PgDsn());
+      pqxx::nontransaction n(c);
+      n.exec("DROP SCHEMA public CASCADE");
+      n.exec("CREATE SCHEMA public");
+    } else {
+      dir_ = std::filesystem::temp_directory_path() /
+             ("mocapnoise-contract-" + std::to_string(::getpid()) + "-" +
+              ::testing::UnitTest::GetInstance()->current_test_info()->name());
+      std::filesystem::remove_all(dir_);
+      std::filesystem::create_directories(dir_);
+    }
+  }
+  void TearDown() override {
+    store_.reset();
+    if (!dir_.empty()) std::filesystem::remove_all(dir_);
+  }
+
+  JobStore& Store(int max_attempts = 3) {
+    if (GetParam() == "postgres") {
+      store_ = std::make_unique<PgJobStore>(PgDsn(), "test", max_attempts, kLeaseS);
+    } else {
+      store_ = std::make_unique<SqliteJobStore>((dir_ / "jobs.db").string(), max_attempts, kLeaseS);
+    }
+    return *store_;
+  }
+
+  static NewJob Job(const std::string& request_id, const std::string& room = "room-a",
+                    const std::string& hash = "h1") {
+    NewJob n;
+    n.job.room = room;
+    n.job.request_id = request_id;
+    n.job.request_hash = hash;
+    n.job.state = JobState::kQueued;
+    n.job.recording_path = "/data/" + request_id;
+    n.job.size_bytes = 42;
+    n.job.labels = {{"camera_set", "T40x10"}};
+    n.job.meta = std::string("\0\x01\xff meta", 8);
+    return n;
+  }
+
+  std::filesystem::path dir_;
+  std::unique_ptr<JobStore> store_;
+};
+
+TEST_P(StoreContract, CreateIsIdempotentAndDetectsConflicts) {
+  JobStore& s = Store();
+  CreateOutcome a = s.CreateJob(Job("r1"));
+  EXPECT_TRUE(a.created);
+  EXPECT_GT(a.job.id, 0);
+  EXPECT_EQ(a.job.state, JobState::kQueued);
+  EXPECT_EQ(a.job.meta, std::string("\0\x01\xff meta", 8)) << "binary meta round-trips";
+  EXPECT_EQ(a.job.labels.at("camera_set"), "T40x10");
+  CreateOutcome again = s.CreateJob(Job("r1"));
+  EXPECT_FALSE(again.created);
+  EXPECT_FALSE(again.conflict);
+  EXPECT_EQ(again.job.id, a.job.id);
+  CreateOutcome other = s.CreateJob(Job("r1", "room-a", "h2"));
+  EXPECT_TRUE(other.conflict);
+  CreateOutcome room_b = s.CreateJob(Job("r1", "room-b"));
+  EXPECT_TRUE(room_b.created) << "request ids are per room";
+  EXPECT_EQ(s.FindByRequest("room-b", "r1")->id, room_b.job.id);
+  EXPECT_FALSE(s.FindByRequest("room-c", "r1"));
+}
+
+TEST_P(StoreContract, ClaimsOldestFirstOnceAndFencesAttempts) {
+  JobStore& s = Store();
+  int64_t first = s.CreateJob(Job("r1")).job.id;
+  int64_t second = s.CreateJob(Job("r2")).job.id;
+  auto c1 = s.ClaimNext("w1");
+  auto c2 = s.ClaimNext("w2");
+  ASSERT_TRUE(c1 && c2);
+  EXPECT_EQ(c1->id, first);
+  EXPECT_EQ(c2->id, second);
+  EXPECT_EQ(c1->attempt, 1);
+  EXPECT_EQ(c1->state, JobState::kRunning);
+  EXPECT_FALSE(s.ClaimNext("w3")) << "nothing left";
+  EXPECT_FALSE(s.Complete(first, 2, "{}")) << "a wrong attempt changes nothing";
+  EXPECT_TRUE(s.Complete(first, 1, "{\"x\":1}"));
+  EXPECT_FALSE(s.Complete(first, 1, "{\"x\":2}")) << "once";
+  EXPECT_EQ(*s.GetResult(first), "{\"x\":1}");
+  EXPECT_EQ(s.GetJob(first)->state, JobState::kSucceeded);
+  EXPECT_TRUE(s.Fail(second, 1, "INVALID_ARGUMENT", "bad file"));
+  auto failed = s.GetJob(second);
+  EXPECT_EQ(failed->state, JobState::kFailed);
+  EXPECT_EQ(failed->error_message, "bad file");
+  EXPECT_FALSE(s.GetResult(second));
+  auto counts = s.CountByState();
+  EXPECT_EQ(counts["SUCCEEDED"], 1);
+  EXPECT_EQ(counts["FAILED"], 1);
+}
+
+TEST_P(StoreContract, HeartbeatRenewsCarriesProgressAndCancellation) {
+  JobStore& s = Store();
+  int64_t id = s.CreateJob(Job("r1")).job.id;
+  auto c = s.ClaimNext("w1");
+  JobStore::Lease l = s.Heartbeat(id, c->attempt, 0.5, "fitting");
+  EXPECT_TRUE(l.owned);
+  EXPECT_FALSE(l.cancel_requested);
+  EXPECT_DOUBLE_EQ(s.GetJob(id)->progress, 0.5);
+  EXPECT_EQ(s.GetJob(id)->stage, "fitting");
+  EXPECT_EQ(s.RequestCancel(id)->state, JobState::kRunning) << "running: flagged, not ended";
+  l = s.Heartbeat(id, c->attempt, 0.6, "fitting");
+  EXPECT_TRUE(l.cancel_requested);
+  EXPECT_TRUE(s.MarkCancelled(id, c->attempt));
+  EXPECT_FALSE(s.Heartbeat(id, c->attempt, 0.7, "x").owned);
+  // A queued job is cancelled at once.
+  int64_t q = s.CreateJob(Job("r2")).job.id;
+  EXPECT_EQ(s.RequestCancel(q)->state, JobState::kCancelled);
+  EXPECT_FALSE(s.ClaimNext("w1"));
+}
+
+TEST_P(StoreContract, ExpiredLeasesAreRescuedAndTheZombieIsFenced) {
+  JobStore& s = Store(/*max_attempts=*/2);
+  int64_t id = s.CreateJob(Job("r1")).job.id;
+  auto zombie = s.ClaimNext("w1");
+  EXPECT_EQ(s.RescueExpired(), 0) << "a live lease is not rescued";
+  std::this_thread::sleep_for(std::chrono::milliseconds(static_cast<int>(kLeaseS * 1000 + 300)));
+  EXPECT_EQ(s.RescueExpired(), 1);
+  EXPECT_EQ(s.GetJob(id)->state, JobState::kQueued);
+  auto fresh = s.ClaimNext("w2");
+  ASSERT_TRUE(fresh);
+  EXPECT_EQ(fresh->attempt, 2);
+  EXPECT_FALSE(s.Heartbeat(id, zombie->attempt, 0.9, "zombie").owned);
+  EXPECT_FALSE(s.Complete(id, zombie->attempt, "{\"zombie\":true}"));
+  EXPECT_TRUE(s.Complete(id, fresh->attempt, "{\"fresh\":true}"));
+  EXPECT_EQ(*s.GetResult(id), "{\"fresh\":true}");
+  // The attempt budget: a job whose worker dies max_attempts times is failed, not retried.
+  int64_t poison = s.CreateJob(Job("r2")).job.id;
+  for (int i = 0; i < 2; ++i) {
+    ASSERT_TRUE(s.ClaimNext("w"));
+    std::this_thread::sleep_for(std::chrono::milliseconds(static_cast<int>(kLeaseS * 1000 + 300)));
+    s.RescueExpired();
+  }
+  auto p = s.GetJob(poison);
+  EXPECT_EQ(p->state, JobState::kFailed);
+  EXPECT_NE(p->error_message.find("poison"), std::string::npos) << p->error_message;
+}
+
+TEST_P(StoreContract, RequeueDoesNotSpendTheAttempt) {
+  JobStore& s = Store();
+  int64_t id = s.CreateJob(Job("r1")).job.id;
+  auto c = s.ClaimNext("w1");
+  EXPECT_TRUE(s.Requeue(id, c->attempt));
+  auto again = s.ClaimNext("w1");
+  EXPECT_EQ(again->attempt, 1);
+}
+
+TEST_P(StoreContract, ListFiltersAndPagesNewestFirst) {
+  JobStore& s = Store();
+  for (int i = 0; i < 5; ++i) s.CreateJob(Job("a" + std::to_string(i)));
+  NewJob b = Job("b0", "room-b");
+  b.job.labels = {{"camera_set", "T10"}};
+  s.CreateJob(b);
+  auto page1 = s.ListJobs({"room-a", std::nullopt, "", ""}, 0, 3);
+  ASSERT_EQ(page1.size(), 3u);
+  EXPECT_GT(page1[0].id, page1[1].id);
+  auto page2 = s.ListJobs({"room-a", std::nullopt, "", ""}, page1.back().id, 3);
+  EXPECT_EQ(page2.size(), 2u);
+  EXPECT_EQ(s.ListJobs({"", std::nullopt, "camera_set", "T10"}, 0, 10).size(), 1u);
+  EXPECT_EQ(s.ListJobs({"", JobState::kQueued, "", ""}, 0, 10).size(), 6u);
+  EXPECT_EQ(s.ListJobs({"", JobState::kRunning, "", ""}, 0, 10).size(), 0u);
+}
+
+TEST_P(StoreContract, ReceivingJobsAndUploads) {
+  JobStore& s = Store();
+  NewJob stream = Job("s1");
+  stream.job.state = JobState::kReceiving;
+  stream.job.recording_path = "";
+  int64_t id = s.CreateJob(stream).job.id;
+  EXPECT_FALSE(s.ClaimNext("w")) << "a stream still receiving is not work";
+  EXPECT_TRUE(s.FinishReceiving(id, "/data/s1.mnframes", 99, "meta2"));
+  auto j = s.GetJob(id);
+  EXPECT_EQ(j->state, JobState::kQueued);
+  EXPECT_EQ(j->meta, "meta2");
+  EXPECT_EQ(j->size_bytes, 99u);
+
+  UploadRecord u{"room-a/u1", "room-a", std::string("\0hdr", 4), "/data/u1.part", 0, 0};
+  s.PutUpload(u);
+  s.PutUpload(u);  // idempotent
+  auto got = s.GetUpload("room-a/u1");
+  ASSERT_TRUE(got);
+  EXPECT_EQ(got->header, std::string("\0hdr", 4));
+  EXPECT_EQ(got->job_id, 0);
+  NewJob linked = Job("r-up");
+  linked.link_upload_id = "room-a/u1";
+  int64_t job = s.CreateJob(linked).job.id;
+  EXPECT_EQ(s.GetUpload("room-a/u1")->job_id, job);
+  EXPECT_EQ(s.ListUploads().size(), 1u);
+  s.DeleteUpload("room-a/u1");
+  EXPECT_FALSE(s.GetUpload("room-a/u1"));
+  EXPECT_EQ(s.RecordingPaths().size(), 2u);
+}
+
+TEST_P(StoreContract, ConcurrentClaimsNeverShareAJob) {
+  JobStore& s = Store();
+  constexpr int kJobs = 60;
+  for (int i = 0; i < kJobs; ++i) s.CreateJob(Job("c" + std::to_string(i)));
+  std::mutex mu;
+  std::vector<int64_t> claimed;
+  std::vector<std::thread> threads;
+  for (int t = 0; t < 4; ++t) {
+    threads.emplace_back([&, t] {
+      while (auto j = s.ClaimNext("w" + std::to_string(t))) {
+        EXPECT_TRUE(s.Complete(j->id, j->attempt, "{}"));
+        std::lock_guard lock(mu);
+        claimed.push_back(j->id);
+      }
+    });
+  }
+  for (auto& t : threads) t.join();
+  std::sort(claimed.begin(), claimed.end());
+  EXPECT_EQ(claimed.size(), static_cast<size_t>(kJobs));
+  EXPECT_EQ(std::adjacent_find(claimed.begin(), claimed.end()), claimed.end()) << "no duplicates";
+}
+
+INSTANTIATE_TEST_SUITE_P(Backends, StoreContract, ::testing::Values("sqlite", "postgres"),
+                         [](const auto& info) { return info.param; });
+
+}  // namespace
+}  // namespace mocapnoise::server
