@@ -106,6 +106,8 @@ int Serve(const ServerConfig& c) {
 
   Metrics metrics;
   JobEvents events;
+  // Self-rescheduling timer callbacks, declared before the timer so it stops (joins) first.
+  std::function<void()> expire, poll;
   Timer timer;
   WorkerOptions wo;
   wo.metrics = &metrics;
@@ -126,17 +128,25 @@ int Serve(const ServerConfig& c) {
   // With a shared store the data directory is shared too: spare files younger than an hour,
   // which may belong to another replica's upload in flight.
   service.SweepSpool(pg ? std::chrono::hours(1) : std::chrono::hours(0));
+  // NOTIFY is a hint: with a shared store, watchers also re-read their jobs every 2 s. (The
+  // function lives as long as Serve; the timer stops before it goes.)
+  poll = [&] {
+    events.PublishSubscribed();
+    timer.RunAt(std::chrono::steady_clock::now() + std::chrono::seconds(2), poll);
+  };
+  // The LISTEN thread calls into events and pool: stop it before they go.
+  struct StopListening {
+    PgJobStore* pg;
+    ~StopListening() {
+      if (pg) pg->StopListening();
+    }
+  } stop_listening{pg};
   if (pg) {
     pg->Listen([&events](int64_t id) { events.Publish(id); }, [&pool] { pool.Wake(); });
-    // NOTIFY is a hint: watchers also re-read their jobs every 2 s.
-    std::function<void()> poll = [&] {
-      events.PublishSubscribed();
-      timer.RunAt(std::chrono::steady_clock::now() + std::chrono::seconds(2), poll);
-    };
     poll();
   }
   // Expire abandoned uploads now and every 10 minutes.
-  std::function<void()> expire = [&] {
+  expire = [&] {
     try {
       service.ExpireUploads();
     } catch (const std::exception& e) {

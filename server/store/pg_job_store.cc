@@ -155,7 +155,9 @@ PgJobStore::PgJobStore(const std::string& dsn, std::string node, int max_attempt
   Migrate();
 }
 
-PgJobStore::~PgJobStore() {
+PgJobStore::~PgJobStore() { StopListening(); }
+
+void PgJobStore::StopListening() {
   stop_ = true;
   if (listener_.joinable()) listener_.join();
 }

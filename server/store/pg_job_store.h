@@ -32,6 +32,7 @@ class PgJobStore final : public JobStore {
 
   // Starts a thread that LISTENs and calls job_changed(id) / queue_changed().
   void Listen(std::function<void(int64_t)> job_changed, std::function<void()> queue_changed);
+  void StopListening();  // joins the LISTEN thread (idempotent; the destructor calls it)
 
   CreateOutcome CreateJob(const NewJob& job) override;
   std::optional<JobRecord> GetJob(int64_t id) override;

@@ -1,0 +1,192 @@
+"""Issue 6 acceptance 2-4: several mocapnoised replicas on one PostgreSQL (started here on
+127.0.0.1), sharing a data directory; nginx grpc_pass in front of them."""
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import textwrap
+import threading
+import time
+import unittest
+
+import harness
+from harness import FIXTURE, grpc, pb
+
+sys.path.insert(0, os.path.join(harness.ROOT, "tests", "support"))
+import pg_cluster  # noqa: E402
+
+LEASE_S = "3"
+LONG_SPEC = {"fit": "sa-aco", "bootstrap": 400}  # several seconds of fitting
+
+
+def results_by_job(pg):
+    import subprocess as sp
+    out = sp.run(["/usr/lib/postgresql/15/bin/psql", pg.dsn, "-At", "-c",
+                  "SELECT job_id, count(*) FROM results GROUP BY job_id"],
+                 capture_output=True, text=True, check=True).stdout
+    return {int(a): int(b) for a, b in (l.split("|") for l in out.split())}
+
+
+def succeeded_on(server):
+    return set(int(m) for m in re.findall(r"job (\d+) room=\S+: succeeded", server.log()))
+
+
+@unittest.skipUnless(pg_cluster.available(), "PostgreSQL 15 is not installed")
+class ReplicasTest(unittest.TestCase):
+    def setUp(self):
+        self.pg = pg_cluster.PgCluster().start()
+        self.data = tempfile.mkdtemp(prefix="mocapnoise-shared-")
+        self.servers = []
+
+    def tearDown(self):
+        for s in self.servers:
+            try:
+                s.stop()
+            except Exception:
+                pass
+        self.pg.stop()
+        shutil.rmtree(self.data, ignore_errors=True)
+
+    def replica(self, workers=1):
+        s = harness.Server("--store", self.pg.dsn, "--lease-s", LEASE_S, data_dir=self.data,
+                           workers=workers)
+        s.log_path = os.path.join(self.data, f"server-{s.port}.log")
+        self.servers.append(s.start())
+        return s
+
+    def running_on(self, job_name, timeout_s=30):
+        """The replica whose worker runs the job (from its log)."""
+        job_id = job_name.split("/")[1]
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            for s in self.servers:
+                if re.search(rf"job {job_id} room=\S+ attempt=\d+: analysing", s.log()):
+                    return s
+            time.sleep(0.05)
+        raise AssertionError(f"{job_name} never started")
+
+    def test_two_hundred_jobs_each_completed_once_on_both_replicas(self):
+        a, b = self.replica(), self.replica()
+        ca, cb = a.client(), b.client()
+        names = []
+        for i in range(200):
+            c = ca if i % 2 else cb
+            names.append(c.upload(FIXTURE, spec={"taus": "decade"}, request_id=f"bulk-{i}").name)
+        self.assertEqual(len(set(names)), 200)
+        for n in names:
+            self.assertEqual(ca.wait(n).state, pb.JOB_STATE_SUCCEEDED, n)
+        counts = results_by_job(self.pg)
+        self.assertEqual(len(counts), 200)
+        self.assertEqual(set(counts.values()), {1}, "one result row per job")
+        on_a, on_b = succeeded_on(a), succeeded_on(b)
+        self.assertEqual(len(on_a & on_b), 0, "no job completed on both")
+        self.assertEqual(len(on_a | on_b), 200)
+        self.assertGreater(len(on_a), 20, "work spread over both replicas")
+        self.assertGreater(len(on_b), 20, "work spread over both replicas")
+        print(f"\n200 jobs: {len(on_a)} on replica A, {len(on_b)} on replica B")
+
+    def test_sigkill_mid_fit_is_finished_by_the_other_replica_once(self):
+        a, b = self.replica(), self.replica()
+        job = a.client().upload(FIXTURE, spec=LONG_SPEC, request_id="killed")
+        victim = self.running_on(job.name)
+        survivor = b if victim is a else a
+        c = survivor.client()
+        # Progress of the job running on the victim is visible through the survivor.
+        deadline = time.monotonic() + 30
+        while c.get(job.name).progress_fraction <= 0 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        self.assertGreater(c.get(job.name).progress_fraction, 0)
+        victim.kill()
+        done = c.wait(job.name, timeout_s=120)
+        self.assertEqual(done.state, pb.JOB_STATE_SUCCEEDED, done.error.message)
+        self.assertEqual(done.attempt, 2)
+        self.assertEqual(results_by_job(self.pg), {int(job.name.split("/")[1]): 1})
+        self.assertIn("whose worker stopped renewing its lease", survivor.log())
+
+    def test_cancel_on_one_replica_stops_the_fit_on_the_other(self):
+        a, b = self.replica(), self.replica()
+        job = a.client().upload(FIXTURE, spec=LONG_SPEC, request_id="cancel-me")
+        runner = self.running_on(job.name)
+        other = b if runner is a else a
+        events = []
+        watch = threading.Thread(target=lambda: events.extend(
+            ev.job for ev in other.client().stub.WatchJob(pb.WatchJobRequest(name=job.name))))
+        watch.start()
+        time.sleep(0.5)
+        t0 = time.monotonic()
+        self.assertTrue(other.client().cancel(job.name).cancel_requested)
+        done = other.client().wait(job.name, timeout_s=60)
+        stopped_s = time.monotonic() - t0
+        self.assertEqual(done.state, pb.JOB_STATE_CANCELLED)
+        self.assertLess(stopped_s, 30)
+        self.assertIn(f"job {job.name.split('/')[1]} room=default: cancelled", runner.log())
+        watch.join(30)
+        self.assertEqual(events[-1].state, pb.JOB_STATE_CANCELLED,
+                         "a watcher on the other replica sees the end")
+        self.assertTrue(any(e.state == pb.JOB_STATE_RUNNING for e in events))
+
+    @unittest.skipUnless(shutil.which("nginx"), "nginx is not installed")
+    def test_nginx_in_front_is_one_service_and_survives_a_replica(self):
+        a, b = self.replica(), self.replica()
+        port = harness.free_port()
+        d = tempfile.mkdtemp(prefix="mocapnoise-nginx-")
+        conf = os.path.join(d, "nginx.conf")
+        user = "user root;" if os.geteuid() == 0 else ""
+        with open(conf, "w") as f:
+            f.write(textwrap.dedent(f"""
+                {user}
+                daemon off;
+                master_process off;
+                worker_processes 1;
+                pid {d}/nginx.pid;
+                error_log {d}/error.log warn;
+                events {{ worker_connections 256; }}
+                http {{
+                  access_log off;
+                  client_body_temp_path {d}/body;
+                  upstream mocapnoised {{
+                    server {a.addr} max_fails=1 fail_timeout=5s;
+                    server {b.addr} max_fails=1 fail_timeout=5s;
+                  }}
+                  server {{
+                    listen 127.0.0.1:{port} http2;
+                    client_max_body_size 0;
+                    grpc_read_timeout 600s;
+                    grpc_send_timeout 600s;
+                    location / {{
+                      grpc_pass grpc://mocapnoised;
+                      grpc_next_upstream error timeout;
+                    }}
+                  }}
+                }}"""))
+        nginx = subprocess.Popen(["nginx", "-c", conf, "-p", d], stderr=subprocess.PIPE)
+        try:
+            time.sleep(0.5)
+            self.assertIsNone(nginx.poll(), "nginx runs")
+            front = f"127.0.0.1:{port}"
+            rc, out, err = harness.cli("submit", FIXTURE, "--server", front, "--wait", "--json")
+            self.assertEqual(rc, 0, err)
+            c = harness.mocapnoise_client.Client(front)
+            names = [c.upload(FIXTURE, request_id=f"via-nginx-{i}").name for i in range(6)]
+            for n in names:
+                self.assertEqual(c.wait(n).state, pb.JOB_STATE_SUCCEEDED)
+            a.kill()
+            ok = 0
+            for i in range(20):
+                c.get(names[i % len(names)])
+                c.status()
+                ok += 1
+            self.assertEqual(ok, 20, "status queries keep working with one replica down")
+            job = c.upload(FIXTURE, request_id="after-kill")
+            self.assertEqual(c.wait(job.name).state, pb.JOB_STATE_SUCCEEDED)
+        finally:
+            nginx.terminate()
+            nginx.wait(10)
+            shutil.rmtree(d, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    unittest.main(verbosity=2)
