@@ -23,6 +23,8 @@ const std::vector<ConfigKey>& ConfigKeys() {
       {"max_queued", "Queued jobs beyond which new submissions get RESOURCE_EXHAUSTED"},
       {"store",
        "sqlite (default: DATA_DIR/jobs.db) or postgres://USER@HOST:PORT/DB shared by replicas"},
+      {"max_connection_age_s",
+       "Close each client connection after this many seconds (0 = never), to rebalance"},
       {"lease_s", "Seconds a running job stays claimed without a heartbeat (replicas)"},
       {"max_attempts", "Start-ups a job may be interrupted by before it is failed (poison guard)"},
       {"upload_ttl_h", "Hours an unfinished upload is kept for resuming"},
@@ -109,6 +111,8 @@ ServerConfig ResolveConfig(const std::map<std::string, std::string>& flags,
       c.store = v;
     else if (key == "lease_s")
       c.lease_s = ParseNumber<double>(key, v, src);
+    else if (key == "max_connection_age_s")
+      c.max_connection_age_s = ParseNumber<double>(key, v, src);
     else if (key == "health_listen")
       c.health_listen = v;
     else if (key == "max_upload_mb")
@@ -143,6 +147,7 @@ ServerConfig ResolveConfig(const std::map<std::string, std::string>& flags,
   check(c.store == "sqlite" || c.store.rfind("postgres://", 0) == 0 ||
             c.store.rfind("postgresql://", 0) == 0,
         "store", "expected sqlite or a postgres:// URI");
+  check(c.max_connection_age_s >= 0, "max_connection_age_s", "expected >= 0 s");
   check(c.lease_s >= 1 && c.lease_s <= 3600, "lease_s", "expected 1..3600 s");
   check(c.drain_s >= 0 && c.drain_s <= 600 && std::isfinite(c.drain_s), "drain_s",
         "expected 0..600 s");
@@ -181,6 +186,7 @@ std::string FormatConfig(const ServerConfig& c) {
   line("max_attempts", std::to_string(c.max_attempts));
   line("store", RedactDsn(c.store));
   line("lease_s", std::to_string(c.lease_s));
+  line("max_connection_age_s", std::to_string(c.max_connection_age_s));
   line("upload_ttl_h", std::to_string(c.upload_ttl_h));
   line("drain_s", std::to_string(c.drain_s));
   line("reflection", c.reflection ? "true" : "false");

@@ -24,6 +24,8 @@ struct ServerConfig {
   // "sqlite" (jobs.db in data_dir) or a PostgreSQL URI postgres://… for several replicas.
   std::string store = "sqlite";
   double lease_s = 30;
+  // Close client connections after this long (0: never) so a balancer can spread them anew.
+  double max_connection_age_s = 0;
   double upload_ttl_h = 24;
   double drain_s = 5;
   bool reflection = true;

@@ -90,6 +90,50 @@ class DeployTest(unittest.TestCase):
         self.check_config(open(os.path.join(DEPLOY, "mocapnoised.json")).read(),
                           "--tls-key", "k.pem", "--tokens", "t.json")
 
+    def test_replica_variants(self):
+        compose = yaml.safe_load(open(os.path.join(DEPLOY, "compose.postgres.yaml")))
+        services = compose["services"]
+        self.assertIn("db", services)
+        for r in ("mocapnoised-a", "mocapnoised-b"):
+            self.assertTrue(services[r]["environment"]["MOCAPNOISED_STORE"].startswith(
+                "postgres://"))
+            self.assertEqual(services[r]["depends_on"]["db"]["condition"], "service_healthy")
+        conf = open(os.path.join(DEPLOY, "nginx", "mocapnoised.conf")).read()
+        self.assertIn("grpc_pass grpcs://mocapnoised", conf)
+        self.assertEqual(conf.count("server mocapnoised-"), 2)
+        if shutil.which("nginx"):
+            # The upstream names resolve only inside compose: check the syntax with them
+            # replaced by loopback addresses.
+            with tempfile.TemporaryDirectory() as d:
+                for name in ("tls_cert", "tls_key", "ca_cert"):
+                    open(os.path.join(d, name), "w").close()
+                text = (conf.replace("mocapnoised-a:50051", "127.0.0.1:1")
+                        .replace("mocapnoised-b:50051", "127.0.0.1:2")
+                        .replace("/run/secrets/", d + "/")
+                        .replace("listen 443", "listen 127.0.0.1:1443"))
+                text = f"pid {d}/nginx.pid; error_log {d}/e.log;\n" + text.replace(
+                    "http {", f"http {{ client_body_temp_path {d}/b; access_log off;", 1)
+                path = os.path.join(d, "nginx.conf")
+                with open(path, "w") as f:
+                    f.write(text)
+                p = subprocess.run(["nginx", "-t", "-c", path, "-p", d], capture_output=True,
+                                   text=True, timeout=30)
+                # Empty certificate files fail loading, after the syntax was accepted.
+                self.assertNotIn("unknown directive", p.stderr)
+                self.assertNotIn("invalid parameter", p.stderr)
+        docs = {}
+        for path in glob.glob(os.path.join(DEPLOY, "k8s", "replicas", "*.yaml")):
+            for doc in yaml.safe_load_all(open(path)):
+                docs[doc["kind"]] = doc
+        self.assertEqual(docs["Deployment"]["spec"]["replicas"], 2)
+        self.assertEqual(docs["PersistentVolumeClaim"]["spec"]["accessModes"], ["ReadWriteMany"])
+        env = {e["name"]: e for e in
+               docs["Deployment"]["spec"]["template"]["spec"]["containers"][0]["env"]}
+        self.assertIn("MOCAPNOISED_STORE", env)
+        self.assertIn("MOCAPNOISED_MAX_CONNECTION_AGE_S", env)
+        for res in docs["Kustomization"]["resources"]:
+            self.assertTrue(os.path.exists(os.path.join(DEPLOY, "k8s", "replicas", res)), res)
+
     def test_one_package_list(self):
         docker = open(os.path.join(DEPLOY, "Dockerfile")).read()
         self.assertIn("COPY deploy/packages-build.txt", docker)
@@ -117,9 +161,22 @@ class DeployTest(unittest.TestCase):
         # One dpkg -S for all paths; those no package owns under that name print errors only.
         out = subprocess.run(["dpkg", "-S", *sorted(paths)], capture_output=True, text=True).stdout
         needed = {line.split(":")[0] for line in out.splitlines() if ": /" in line}
-        needed -= {"libc6", "libgcc-s1"}  # in every Debian image
         self.assertTrue(needed, "ldd found the libraries")
-        self.assertEqual(sorted(needed - runtime), [], "missing from packages-runtime.txt")
+        # apt installs dependencies: what the list names plus everything those depend on.
+        closure, todo = set(), list(runtime)
+        while todo:
+            pkg = todo.pop()
+            if pkg in closure:
+                continue
+            closure.add(pkg)
+            deps = subprocess.run(["dpkg-query", "-W", "-f=${Depends},${Pre-Depends}", pkg],
+                                  capture_output=True, text=True).stdout
+            for alt in deps.split(","):
+                name = alt.strip().split("|")[0].split()[0].split(":")[0] if alt.strip() else ""
+                if name:
+                    todo.append(name)
+        needed -= {"libc6", "libgcc-s1"}  # in every Debian image
+        self.assertEqual(sorted(needed - closure), [], "missing from packages-runtime.txt")
 
 
 if __name__ == "__main__":
