@@ -3,6 +3,7 @@ add_library(mocapnoise_server STATIC
   auth.cc
   config.cc
   convert.cc
+  digest.cc
   frames_file.cc
   health_port.cc
   jobs.cc

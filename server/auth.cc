@@ -1,10 +1,10 @@
 #include "auth.h"
 
-#include <openssl/evp.h>
-
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
+
+#include "digest.h"
 
 namespace mocapnoise::server {
 
@@ -58,19 +58,6 @@ std::string Property(const grpc::AuthContext& ctx, const char* name) {
   return values.empty() ? std::string() : std::string(values[0].data(), values[0].size());
 }
 }  // namespace
-
-std::string Sha256Hex(std::string_view data) {
-  unsigned char digest[EVP_MAX_MD_SIZE];
-  unsigned int len = 0;
-  EVP_Digest(data.data(), data.size(), digest, &len, EVP_sha256(), nullptr);
-  static const char* kHex = "0123456789abcdef";
-  std::string out;
-  for (unsigned int i = 0; i < len; ++i) {
-    out.push_back(kHex[digest[i] >> 4]);
-    out.push_back(kHex[digest[i] & 15]);
-  }
-  return out;
-}
 
 TokenTable TokenTable::Load(const std::string& path) {
   std::ifstream in(path);

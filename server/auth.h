@@ -32,8 +32,6 @@ class TokenTable {
   std::map<std::string, Identity> by_hash_;
 };
 
-std::string Sha256Hex(std::string_view data);
-
 // Rejects calls without a known token (UNAUTHENTICATED) before any handler runs; health checks
 // and reflection are exempt. Adds the identity as auth-context properties.
 std::shared_ptr<grpc::AuthMetadataProcessor> MakeTokenProcessor(

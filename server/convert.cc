@@ -4,7 +4,7 @@
 #include <limits>
 #include <nlohmann/json.hpp>
 
-#include "auth.h"
+#include "digest.h"
 
 namespace mocapnoise::server {
 

@@ -1,7 +1,6 @@
 #include "service.h"
 
 #include <fcntl.h>
-#include <openssl/evp.h>
 #include <spdlog/spdlog.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -12,6 +11,7 @@
 
 #include "auth.h"
 #include "convert.h"
+#include "digest.h"
 #include "frames_file.h"
 #include "mocapnoise/analysis.h"
 #include "mocapnoise/io.h"
@@ -25,16 +25,6 @@ using grpc::StatusCode;
 namespace {
 
 constexpr size_t kMaxChunkBytes = size_t{1} << 20;
-
-std::string Hex(const unsigned char* d, unsigned int n) {
-  static const char* kHex = "0123456789abcdef";
-  std::string s;
-  for (unsigned int i = 0; i < n; ++i) {
-    s.push_back(kHex[d[i] >> 4]);
-    s.push_back(kHex[d[i] & 15]);
-  }
-  return s;
-}
 
 std::string UploadKey(const std::string& room, const std::string& upload_id) {
   return room + "/" + upload_id;
@@ -394,7 +384,6 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
  private:
   ~UploadReactor() override {
     if (fd_ >= 0) ::close(fd_);
-    if (sha_) EVP_MD_CTX_free(sha_);
   }
 
   void Done(const Status& st) {
@@ -477,8 +466,7 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
     spool_ =
         (fs::path(s_.options().data_dir) / "uploads" / (Sha256Hex(key_).substr(0, 32) + ".part"))
             .string();
-    sha_ = EVP_MD_CTX_new();
-    EVP_DigestInit_ex(sha_, EVP_sha256(), nullptr);
+    sha_ = std::make_unique<Sha256>();
     if (auto up = s_.store().GetUpload(key_)) {
       v1::UploadHeader old;
       old.ParseFromString(up->header);
@@ -501,7 +489,7 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
       std::vector<char> buf(size_t{1} << 20);
       ssize_t n;
       while ((n = ::read(fd_, buf.data(), buf.size())) > 0) {
-        EVP_DigestUpdate(sha_, buf.data(), static_cast<size_t>(n));
+        sha_->Update(buf.data(), static_cast<size_t>(n));
         committed_ += static_cast<uint64_t>(n);
       }
       spdlog::info("upload {} room={}: resuming at byte {}", upload_id_, room_, committed_);
@@ -548,7 +536,7 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
                 "the server cannot write to its data directory (disk "
                 "full?); retry later"};
       }
-      EVP_DigestUpdate(sha_, p, static_cast<size_t>(w));
+      sha_->Update(p, static_cast<size_t>(w));
       committed_ += static_cast<uint64_t>(w);
       if (s_.options().metrics) s_.options().metrics->UploadBytes(static_cast<uint64_t>(w));
       p += w;
@@ -565,10 +553,7 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
                   std::to_string(committed_) + " arrived; resume from byte " +
                   std::to_string(committed_)};
     }
-    unsigned char digest[EVP_MAX_MD_SIZE];
-    unsigned int len = 0;
-    EVP_DigestFinal_ex(sha_, digest, &len);
-    std::string actual = Hex(digest, len);
+    std::string actual = sha_->HexDigest();
     if (t.sha256_hex() != actual) {
       Discard();
       return {StatusCode::INVALID_ARGUMENT, "checksum mismatch: the bytes received hash to " +
@@ -630,7 +615,7 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
   bool got_header_ = false, trailer_done_ = false, finished_ = false;
   std::string upload_id_, key_, room_, hash_, spool_;
   int fd_ = -1;
-  EVP_MD_CTX* sha_ = nullptr;
+  std::unique_ptr<Sha256> sha_;
   uint64_t committed_ = 0;
 };
 

@@ -5,6 +5,8 @@
 #include <chrono>
 #include <pqxx/pqxx>
 
+#include "digest.h"
+
 namespace mocapnoise::server {
 
 struct PgJobStore::Conn {
@@ -21,24 +23,6 @@ int64_t NowMs() {
 }
 
 // Binary fields (serialized protobuf) travel as hex text: portable across libpqxx versions.
-std::string ToHex(const std::string& b) {
-  static const char* kHex = "0123456789abcdef";
-  std::string s;
-  s.reserve(b.size() * 2);
-  for (unsigned char c : b) {
-    s.push_back(kHex[c >> 4]);
-    s.push_back(kHex[c & 15]);
-  }
-  return s;
-}
-
-std::string FromHex(const std::string& h) {
-  auto nib = [](char c) { return c <= '9' ? c - '0' : c - 'a' + 10; };
-  std::string b(h.size() / 2, '\0');
-  for (size_t i = 0; i < b.size(); ++i)
-    b[i] = static_cast<char>(nib(h[2 * i]) << 4 | nib(h[2 * i + 1]));
-  return b;
-}
 
 constexpr const char* kMigrations[] = {
     // 1: the schema of the SQLite store, with leases on the database clock.
@@ -112,7 +96,7 @@ JobRecord RowToJob(const pqxx::row& r) {
   j.end_ms = r[14].as<int64_t>();
   j.recording_path = r[15].as<std::string>();
   j.size_bytes = r[16].as<uint64_t>();
-  j.meta = FromHex(r[17].as<std::string>());
+  j.meta = HexDecode(r[17].as<std::string>());
   return j;
 }
 
@@ -139,7 +123,7 @@ void NotifyJob(pqxx::transaction_base& t, int64_t id) {
 void NotifyQueue(pqxx::transaction_base& t) { t.exec("SELECT pg_notify('mocapnoise_queue', '')"); }
 
 UploadRecord RowToUpload(const pqxx::row& r) {
-  return {r[0].as<std::string>(), r[1].as<std::string>(), FromHex(r[2].as<std::string>()),
+  return {r[0].as<std::string>(), r[1].as<std::string>(), HexDecode(r[2].as<std::string>()),
           r[3].as<std::string>(), r[4].as<int64_t>(),     r[5].as<int64_t>()};
 }
 
@@ -301,7 +285,7 @@ CreateOutcome PgJobStore::CreateJob(const NewJob& nj) {
         "recording_path, size_bytes, meta_hex) VALUES ($1,$2,$3,$4,$5,$6,$7,$8,$9) "
         "ON CONFLICT (room, request_id) DO NOTHING RETURNING id",
         in.room, in.request_id, in.request_hash, std::string(JobStateName(in.state)), max_attempts_,
-        NowMs(), in.recording_path, static_cast<int64_t>(in.size_bytes), ToHex(in.meta));
+        NowMs(), in.recording_path, static_cast<int64_t>(in.size_bytes), HexEncode(in.meta));
     if (r.empty()) {
       auto e =
           t.exec_params("SELECT id, request_hash FROM jobs WHERE room = $1 AND request_id = $2",
@@ -476,7 +460,7 @@ bool PgJobStore::FinishReceiving(int64_t id, const std::string& recording_path, 
     auto r = t.exec_params(
         "UPDATE jobs SET state = 'QUEUED', recording_path = $1, size_bytes = $2, meta_hex = $3 "
         "WHERE id = $4 AND state = 'RECEIVING' RETURNING id",
-        recording_path, static_cast<int64_t>(size_bytes), ToHex(meta), id);
+        recording_path, static_cast<int64_t>(size_bytes), HexEncode(meta), id);
     if (!r.empty()) {
       NotifyJob(t, id);
       NotifyQueue(t);
@@ -513,7 +497,7 @@ void PgJobStore::PutUpload(const UploadRecord& u) {
     t.exec_params(
         "INSERT INTO uploads (upload_id, room, header_hex, spool_path, create_ms) VALUES "
         "($1,$2,$3,$4,$5) ON CONFLICT (upload_id) DO NOTHING",
-        u.upload_id, u.room, ToHex(u.header), u.spool_path, NowMs());
+        u.upload_id, u.room, HexEncode(u.header), u.spool_path, NowMs());
   });
 }
 

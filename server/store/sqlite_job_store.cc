@@ -132,6 +132,9 @@ class SqliteJobStore::Statement {
   }
   int Changes() const { return sqlite3_changes(db_); }
 
+  // Columns upload_id, room, header, spool_path, create_ms, job_id.
+  UploadRecord Upload() const { return {Text(0), Text(1), Text(2), Text(3), Int(4), Int(5)}; }
+
   JobRecord Job() const {
     JobRecord j;
     j.id = Int(0);
@@ -515,7 +518,7 @@ std::optional<UploadRecord> SqliteJobStore::GetUpload(const std::string& upload_
               "WHERE upload_id = ?");
   s.Bind(1, upload_id);
   if (!s.Step()) return std::nullopt;
-  return UploadRecord{s.Text(0), s.Text(1), s.Text(2), s.Text(3), s.Int(4), s.Int(5)};
+  return s.Upload();
 }
 
 void SqliteJobStore::DeleteUpload(const std::string& upload_id) {
@@ -530,7 +533,7 @@ std::vector<UploadRecord> SqliteJobStore::ListUploads() {
   Statement s(read_db_,
               "SELECT upload_id, room, header, spool_path, create_ms, job_id FROM uploads");
   std::vector<UploadRecord> out;
-  while (s.Step()) out.push_back({s.Text(0), s.Text(1), s.Text(2), s.Text(3), s.Int(4), s.Int(5)});
+  while (s.Step()) out.push_back(s.Upload());
   return out;
 }
 
