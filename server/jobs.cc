@@ -79,7 +79,8 @@ void Timer::Loop() {
     }
     auto first = due_.begin();
     if (first->first > std::chrono::steady_clock::now()) {
-      cv_.wait_until(lock, first->first);
+      const auto when = first->first;  // a copy: Stop() may free the node while we wait
+      cv_.wait_until(lock, when);
       continue;
     }
     auto fn = std::move(first->second);

@@ -175,7 +175,8 @@ class DeployTest(unittest.TestCase):
                 name = alt.strip().split("|")[0].split()[0].split(":")[0] if alt.strip() else ""
                 if name:
                     todo.append(name)
-        needed -= {"libc6", "libgcc-s1"}  # in every Debian image
+        # In every Debian image; and the sanitizer runtimes of a -DMOCAPNOISE_SANITIZE build.
+        needed -= {"libc6", "libgcc-s1", "libasan8", "libubsan1"}
         self.assertEqual(sorted(needed - closure), [], "missing from packages-runtime.txt")
 
 
