@@ -85,6 +85,16 @@ int Serve(const ServerConfig& c) {
                                 "authentication is for development on 127.0.0.1 only)");
   }
   std::filesystem::create_directories(c.data_dir);
+  // Readiness: false until the store is migrated and the API listens, false again on drain.
+  // The health-only port answers from the start, so probes see NOT_SERVING (not a refused
+  // connection) while a replica waits for PostgreSQL migrations.
+  std::atomic<bool> ready{false};
+  std::unique_ptr<HealthPort> health_port;
+  if (!c.health_listen.empty()) {
+    health_port = std::make_unique<HealthPort>(
+        c.health_listen, [&](const std::string& service) { return service.empty() || ready; });
+    spdlog::info("plaintext health-only port on {}", c.health_listen);
+  }
 
   char host[256] = "host";
   gethostname(host, sizeof host - 1);
@@ -179,7 +189,6 @@ int Serve(const ServerConfig& c) {
   std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
   if (!server || port == 0) throw std::runtime_error("cannot listen on " + c.listen);
   server->GetHealthCheckService()->SetServingStatus(kServiceName, true);
-  std::atomic<bool> ready{true};
   metrics.SetGaugeSource([&](Metrics& m) {
     auto counts = store.CountByState();
     for (const char* st : {"RECEIVING", "QUEUED", "RUNNING", "SUCCEEDED", "FAILED", "CANCELLED"}) {
@@ -196,13 +205,8 @@ int Serve(const ServerConfig& c) {
     spdlog::info("admin HTTP on {} (port {}): /metrics /healthz /readyz", c.admin_listen,
                  admin->port());
   }
-  std::unique_ptr<HealthPort> health_port;
-  if (!c.health_listen.empty()) {
-    health_port = std::make_unique<HealthPort>(
-        c.health_listen, [&](const std::string& service) { return service.empty() || ready; });
-    spdlog::info("plaintext health-only port on {}", c.health_listen);
-  }
   pool.Start();
+  ready = true;
   spdlog::info(
       "mocapnoised listening on {} ({}), data in {}, {} worker(s)", c.listen,
       !c.tls_cert.empty() ? (c.tls_client_ca.empty() ? "TLS" : "mTLS") : "plaintext, loopback only",

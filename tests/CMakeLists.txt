@@ -27,6 +27,7 @@ if(MOCAPNOISE_BUILD_SERVICE)
   set(py_stubs ${CMAKE_BINARY_DIR}/python-stubs)
   add_custom_command(
     OUTPUT ${py_stubs}/mocapnoise/v1/noise_analysis_service_pb2_grpc.py ${py_stubs}/health_pb2.py
+           ${py_stubs}/reflection_pb2.py
     COMMAND ${PROJECT_SOURCE_DIR}/client/python/generate.sh ${py_stubs}
     DEPENDS ${PROJECT_SOURCE_DIR}/proto/mocapnoise/v1/noise_analysis_service.proto
             ${PROJECT_SOURCE_DIR}/client/python/generate.sh

@@ -13,3 +13,7 @@ protoc -I "$here/proto" --python_out="$out" --grpc_out="$out" \
 protoc -I /usr/share/grpc-proto/grpc/health/v1 --python_out="$out" --grpc_out="$out" \
   --plugin=protoc-gen-grpc=/usr/bin/grpc_python_plugin \
   /usr/share/grpc-proto/grpc/health/v1/health.proto
+# Server reflection (v1alpha, what gRPC 1.51 serves), for tools and the tests.
+protoc -I /usr/share/grpc-proto/grpc/reflection/v1alpha --python_out="$out" --grpc_out="$out" \
+  --plugin=protoc-gen-grpc=/usr/bin/grpc_python_plugin \
+  /usr/share/grpc-proto/grpc/reflection/v1alpha/reflection.proto

@@ -221,6 +221,16 @@ class ApiTest(unittest.TestCase):
         self.assertAlmostEqual(estimates[0].adev[0], 0.02, delta=0.004)
         self.assertEqual(c.wait(seen).state, pb.JOB_STATE_SUCCEEDED)
 
+    def test_reflection_lists_the_services(self):
+        import reflection_pb2
+        import reflection_pb2_grpc
+        stub = reflection_pb2_grpc.ServerReflectionStub(self.server.client().channel)
+        responses = stub.ServerReflectionInfo(iter([reflection_pb2.ServerReflectionRequest(
+            list_services="")]), timeout=10)
+        names = {s.name for r in responses for s in r.list_services_response.service}
+        self.assertIn("mocapnoise.v1.NoiseAnalysisService", names)
+        self.assertIn("grpc.health.v1.Health", names)
+
     def test_server_status_and_health(self):
         rc, out, err = self.server.cli("server-status", "--json")
         self.assertEqual(rc, 0, err)
