@@ -34,17 +34,22 @@ Curve Make(const NoiseModel& truth, uint64_t seed) {
   PhaseData d(y, DataType::kFrequency, kTau0);
   std::vector<int64_t> m;
   for (int64_t k = 1; k <= kSamples / 4; k *= 2) m.push_back(k);
-  c.data = FitDataFromCurve(ComputeCurve(d, Estimator::kOadev, m, CurveOptions{}), kTau0, d.phase_points());
+  c.data = FitDataFromCurve(ComputeCurve(d, Estimator::kOadev, m, CurveOptions{}), kTau0,
+                            d.phase_points());
   return c;
 }
 
-double RelErr(double got, double want) { return want > 0 ? std::abs(got / want - 1) : std::abs(got); }
+double RelErr(double got, double want) {
+  return want > 0 ? std::abs(got / want - 1) : std::abs(got);
+}
 
 void Errors(const NoiseModel& got, const NoiseModel& truth) {
-  std::printf("  err h_0 %6.1f%% h_m2 %6.1f%%", 100 * RelErr(got.h_0, truth.h_0), 100 * RelErr(got.h_m2, truth.h_m2));
+  std::printf("  err h_0 %6.1f%% h_m2 %6.1f%%", 100 * RelErr(got.h_0, truth.h_0),
+              100 * RelErr(got.h_m2, truth.h_m2));
   for (size_t k = 0; k < truth.gauss_markov.size(); ++k) {
     if (k < got.gauss_markov.size()) {
-      std::printf(" GM%zu(qc %5.1f%%, Tc %6.1f%%)", k + 1, 100 * RelErr(got.gauss_markov[k].qc, truth.gauss_markov[k].qc),
+      std::printf(" GM%zu(qc %5.1f%%, Tc %6.1f%%)", k + 1,
+                  100 * RelErr(got.gauss_markov[k].qc, truth.gauss_markov[k].qc),
                   100 * RelErr(got.gauss_markov[k].tc_s, truth.gauss_markov[k].tc_s));
     } else {
       std::printf(" GM%zu(missing)", k + 1);
@@ -52,7 +57,8 @@ void Errors(const NoiseModel& got, const NoiseModel& truth) {
   }
   for (size_t k = 0; k < truth.sinusoids.size(); ++k) {
     if (k < got.sinusoids.size()) {
-      std::printf(" sin%zu(A %5.1f%%)", k + 1, 100 * RelErr(got.sinusoids[k].amplitude, truth.sinusoids[k].amplitude));
+      std::printf(" sin%zu(A %5.1f%%)", k + 1,
+                  100 * RelErr(got.sinusoids[k].amplitude, truth.sinusoids[k].amplitude));
     } else {
       std::printf(" sin%zu(missing)", k + 1);
     }
@@ -68,7 +74,8 @@ int main(int argc, char** argv) {
   all.h_0 = 1.40e-06;
   all.gauss_markov = {{1.58e-02, 0.1}, {4.72e-03, 1.0}};
   all.sinusoids = {{1.75e-03, 5.00e-02}};
-  std::printf("T40 y1 'All' row, 2^21 samples, structure fixed at 2 GM + 1 sinusoid for every solver\n");
+  std::printf(
+      "T40 y1 'All' row, 2^21 samples, structure fixed at 2 GM + 1 sinusoid for every solver\n");
   double t_varpro = 0, t_saaco = 0;
   for (int s = 1; s <= seeds; ++s) {
     Curve c = Make(all, uint64_t(100 + s));
@@ -85,7 +92,8 @@ int main(int argc, char** argv) {
       if (method == FitMethod::kSaAco) t_saaco += r.summary.seconds;
       std::printf("seed %d %-7s %8.4f s %8lld evals deviance %10.2f %s\n", s,
                   std::string(FitMethodName(method)).c_str(), r.summary.seconds,
-                  static_cast<long long>(r.summary.evaluations), r.summary.deviance, r.summary.termination.c_str());
+                  static_cast<long long>(r.summary.evaluations), r.summary.deviance,
+                  r.summary.termination.c_str());
       Errors(r.model, all);
     }
   }
@@ -117,8 +125,9 @@ int main(int argc, char** argv) {
       o.seed = uint64_t(s);
       o.f0_seeds_hz = c.f0;
       FitResult r = FitNoiseModel(c.data, o, nullptr);
-      std::printf("%-24s seed %d: K=%d J=%d (truth %zu/%zu) %.3f s deviance %.2f\n", row.name, s, r.gm, r.sin,
-                  row.m.gauss_markov.size(), row.m.sinusoids.size(), r.summary.seconds, r.summary.deviance);
+      std::printf("%-24s seed %d: K=%d J=%d (truth %zu/%zu) %.3f s deviance %.2f\n", row.name, s,
+                  r.gm, r.sin, row.m.gauss_markov.size(), row.m.sinusoids.size(), r.summary.seconds,
+                  r.summary.deviance);
       Errors(r.model, row.m);
     }
   }
