@@ -183,7 +183,7 @@ class Client {
   }
 
   pb::NoiseAnalysisService::Stub& stub() { return *stub_; }
-  grpc::Channel& channel() { return *channel_; }
+  const std::shared_ptr<grpc::Channel>& channel() const { return channel_; }
   const RemoteOptions& options() const { return o_; }
 
  private:
@@ -924,8 +924,7 @@ int RunServerStatus(const RemoteOptions& o, bool json_out) {
 int RunHealth(const RemoteOptions& o, const std::string& service) {
   return Guard([&] {
     Client c(o);
-    auto stub = grpc::health::v1::Health::NewStub(
-        std::shared_ptr<grpc::Channel>(&c.channel(), [](grpc::Channel*) {}));
+    auto stub = grpc::health::v1::Health::NewStub(c.channel());
     grpc::health::v1::HealthCheckRequest req;
     req.set_service(service);
     grpc::health::v1::HealthCheckResponse resp;

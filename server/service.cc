@@ -458,7 +458,7 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
       Done(Status::OK);
       return Status::OK;
     }
-    int64_t queued = Count(s_.store().CountByState(), "QUEUED");
+    int64_t queued = s_.store().QueuedCount();
     if (queued >= s_.options().max_queued) return QueueFull(queued);
 
     // Upload ids are the client's, unique within a room: key and spool name carry the room.
@@ -699,7 +699,7 @@ class StreamReactor final : public grpc::ServerReadReactor<v1::StreamSamplesRequ
     for (const auto& m : h.markers()) markers += m + "\n";
     std::string hash = RequestHash("stream", h.name(), v1::RECORDING_FORMAT_C3D, h.spec(), labels,
                                    h.capture_time(), markers + std::to_string(h.rate_hz()));
-    int64_t queued = Count(s_.store().CountByState(), "QUEUED");
+    int64_t queued = s_.store().QueuedCount();
     if (queued >= s_.options().max_queued) return QueueFull(queued);
     meta_.file_name = h.name().empty() ? "stream" : h.name();
     meta_.format = v1::RECORDING_FORMAT_FRAMES;

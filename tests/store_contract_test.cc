@@ -192,6 +192,7 @@ TEST_P(StoreContract, ListFiltersAndPagesNewestFirst) {
   EXPECT_EQ(page2.size(), 2u);
   EXPECT_EQ(s.ListJobs({"", std::nullopt, "camera_set", "T10"}, 0, 10).size(), 1u);
   EXPECT_EQ(s.ListJobs({"", JobState::kQueued, "", ""}, 0, 10).size(), 6u);
+  EXPECT_EQ(s.QueuedCount(), 6);
   EXPECT_EQ(s.ListJobs({"", JobState::kRunning, "", ""}, 0, 10).size(), 0u);
 }
 

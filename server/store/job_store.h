@@ -120,6 +120,8 @@ class JobStore {
 
   virtual std::optional<std::string> GetResult(int64_t id) = 0;
   virtual std::map<std::string, int64_t> CountByState() = 0;
+  // Jobs waiting for a worker (cheap: the queued-job index), checked on every submission.
+  virtual int64_t QueuedCount() = 0;
 
   // Start-up recovery of a single-node store: RUNNING jobs go back to QUEUED while attempts
   // remain, else FAILED ("interrupted N times"); RECEIVING jobs (their stream died with the

@@ -487,6 +487,12 @@ std::map<std::string, int64_t> PgJobStore::CountByState() {
   });
 }
 
+int64_t PgJobStore::QueuedCount() {
+  return With([&](pqxx::work& t) {
+    return t.exec("SELECT count(*) FROM jobs WHERE state = 'QUEUED'")[0][0].as<int64_t>();
+  });
+}
+
 int PgJobStore::RecoverInterrupted() {
   // Other replicas may be running jobs right now: only expired leases are ours to take.
   return RescueExpired();

@@ -51,6 +51,7 @@ class PgJobStore final : public JobStore {
                        const std::string& meta) override;
   std::optional<std::string> GetResult(int64_t id) override;
   std::map<std::string, int64_t> CountByState() override;
+  int64_t QueuedCount() override;
   int RecoverInterrupted() override;
   void PutUpload(const UploadRecord& upload) override;
   std::optional<UploadRecord> GetUpload(const std::string& upload_id) override;

@@ -468,6 +468,13 @@ std::map<std::string, int64_t> SqliteJobStore::CountByState() {
   return out;
 }
 
+int64_t SqliteJobStore::QueuedCount() {
+  std::lock_guard lock(read_mu_);
+  Statement s(read_db_, "SELECT count(*) FROM jobs WHERE state = 'QUEUED'");
+  s.Step();
+  return s.Int(0);
+}
+
 int SqliteJobStore::RecoverInterrupted() {
   std::lock_guard lock(mu_);
   Exec("BEGIN IMMEDIATE");
