@@ -703,19 +703,16 @@ int RunWatchDir(const RemoteOptions& o, const WatchDirArgs& a) {
 int RunStream(const RemoteOptions& o, const StreamArgs& a) {
   return Guard([&] {
     Client c(o);
+    const bool from_stdin = a.path == "-";
     Recording rec;
-    if (a.path == "-") {
+    std::vector<std::string> markers;
+    double rate_hz = 0;
+    if (from_stdin) {
+      // Live: frames are sent as they arrive on stdin, not after it ends.
       if (a.markers.empty()) throw std::invalid_argument("stream -: give --markers A,B,...");
-      if (!a.rate_hz) throw std::invalid_argument("stream -: give --rate HZ");
-      std::ostringstream text;
-      text << std::cin.rdbuf();
-      ReadOptions ro;
-      ro.format = Format::kCsv;
-      ro.rate_hz = a.rate_hz;
-      std::string header;
-      for (const auto& m : a.markers)
-        header += (header.empty() ? "" : ",") + m + ".x," + m + ".y," + m + ".z";
-      rec = ReadCsv(header + "\n" + text.str(), "stdin", ro);
+      if (!a.rate_hz || !(*a.rate_hz > 0)) throw std::invalid_argument("stream -: give --rate HZ");
+      markers = a.markers;
+      rate_hz = *a.rate_hz;
     } else {
       ReadOptions ro;
       auto f = ParseFormat(a.format);
@@ -723,14 +720,16 @@ int RunStream(const RemoteOptions& o, const StreamArgs& a) {
       ro.format = *f;
       ro.rate_hz = a.rate_hz;
       rec = ReadRecording(a.path, ro);
+      if (rec.markers.empty()) throw std::invalid_argument(a.path + ": no markers to stream");
+      for (const auto& m : rec.markers) markers.push_back(m.label);
+      rate_hz = rec.rate_hz;
     }
-    if (rec.markers.empty()) throw std::invalid_argument(a.path + ": no markers to stream");
     pb::StreamHeader h;
-    std::string name = a.name.empty() ? (a.path == "-" ? "stdin" : FileName(a.path)) : a.name;
+    std::string name = a.name.empty() ? (from_stdin ? "stdin" : FileName(a.path)) : a.name;
     h.set_name(name);
     h.set_room(a.room);
-    h.set_rate_hz(rec.rate_hz);
-    for (const auto& m : rec.markers) h.add_markers(m.label);
+    h.set_rate_hz(rate_hz);
+    for (const auto& m : markers) h.add_markers(m);
     *h.mutable_spec() = SpecToProto(a.spec, std::nullopt);
     for (const auto& [k, v] : ParseLabels(a.labels)) (*h.mutable_labels())[k] = v;
     std::string request_id = a.request_id;
@@ -746,14 +745,72 @@ int RunStream(const RemoteOptions& o, const StreamArgs& a) {
     pb::StreamSamplesRequest msg;
     *msg.mutable_header() = h;
     bool ok = writer->Write(msg);
+    const double nan = std::nan("");
+    if (from_stdin) {
+      const size_t per_frame = 3 * markers.size();
+      uint64_t sent = 0, line_no = 0;
+      pb::StreamSamplesRequest batch;
+      auto flush = [&] {
+        if (batch.frames().positions_mm_size() == 0) return;
+        batch.mutable_frames()->set_first_frame(sent);
+        sent += batch.frames().positions_mm_size() / per_frame;
+        ok = writer->Write(batch);
+        batch.Clear();
+      };
+      std::string line;
+      while (ok && std::getline(std::cin, line)) {
+        ++line_no;
+        if (line.empty() || line[0] == '#') continue;
+        // Comma-separated (empty field = occluded) or whitespace-separated; "nan" = occluded.
+        std::vector<std::string> fields;
+        if (line.find(',') != std::string::npos) {
+          std::stringstream ss(line);
+          for (std::string f; std::getline(ss, f, ',');) fields.push_back(f);
+          if (line.back() == ',') fields.emplace_back();
+        } else {
+          std::istringstream ss(line);
+          for (std::string f; ss >> f;) fields.push_back(f);
+        }
+        std::vector<double> values;
+        for (std::string field : fields) {
+          field.erase(0, field.find_first_not_of(" \t\r"));
+          field.erase(field.find_last_not_of(" \t\r") + 1);
+          if (field.empty() || field == "nan" || field == "NaN") {
+            values.push_back(nan);
+            continue;
+          }
+          char* stop = nullptr;
+          double v = std::strtod(field.c_str(), &stop);
+          if (!stop || *stop != '\0' || !std::isfinite(v)) {
+            ctx->TryCancel();
+            throw std::invalid_argument("stdin:" + std::to_string(line_no) +
+                                        ": expected a number, found '" + field + "'");
+          }
+          values.push_back(v);
+        }
+        if (values.size() != per_frame) {
+          ctx->TryCancel();
+          throw std::invalid_argument("stdin:" + std::to_string(line_no) + ": expected " +
+                                      std::to_string(per_frame) + " values (x,y,z of " +
+                                      std::to_string(markers.size()) + " marker(s)), found " +
+                                      std::to_string(values.size()));
+        }
+        for (double v : values) batch.mutable_frames()->add_positions_mm(v);
+        // Send when the batch is full or nothing more is waiting (a live source).
+        if (batch.frames().positions_mm_size() >= a.batch_frames * static_cast<int>(per_frame) ||
+            std::cin.rdbuf()->in_avail() <= 0) {
+          flush();
+        }
+      }
+      if (ok) flush();
+    }
     const auto start = std::chrono::steady_clock::now();
-    for (size_t f0 = 0; ok && f0 < rec.frames; f0 += a.batch_frames) {
+    for (size_t f0 = 0; !from_stdin && ok && f0 < rec.frames; f0 += a.batch_frames) {
       size_t f1 = std::min(rec.frames, f0 + static_cast<size_t>(a.batch_frames));
       pb::StreamSamplesRequest batch;
       auto* fb = batch.mutable_frames();
       fb->set_first_frame(f0);
       fb->mutable_positions_mm()->Reserve(static_cast<int>((f1 - f0) * 3 * rec.markers.size()));
-      const double nan = std::nan("");
       for (size_t f = f0; f < f1; ++f) {
         for (const auto& m : rec.markers) {
           bool v = m.valid(f);

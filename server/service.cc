@@ -141,15 +141,17 @@ class StreamEstimator {
     cv_.notify_all();
     thread_.join();
   }
-  // Asks for a fresh estimate. Requests come at most once a second per stream and are dropped
-  // while the last estimate is younger than 4x its own computing time, so estimates of a long
-  // stream use at most about a fifth of one core.
+  // Asks for a fresh estimate of the stream so far. It runs once the previous estimate of this
+  // stream is at least a second old and older than 4x its own computing time (so estimates of
+  // a long stream use at most about a fifth of one core); requests in between merge into one,
+  // and the last frames of a burst are never left out.
   void Request(int64_t job_id, std::shared_ptr<StreamBuffer> buffer) {
     {
       std::lock_guard lock(mu_);
-      auto it = not_before_.find(job_id);
-      if (it != not_before_.end() && std::chrono::steady_clock::now() < it->second) return;
-      pending_[job_id] = std::move(buffer);
+      auto now = std::chrono::steady_clock::now();
+      auto nb = not_before_.find(job_id);
+      auto due = nb == not_before_.end() ? now : std::max(now, nb->second);
+      pending_.try_emplace(job_id, Pending{std::move(buffer), due});
     }
     cv_.notify_all();
   }
@@ -201,8 +203,17 @@ class StreamEstimator {
         cv_.wait(lock);
         continue;
       }
-      auto [job_id, buffer] = *pending_.begin();
-      pending_.erase(pending_.begin());
+      auto next = std::min_element(
+          pending_.begin(), pending_.end(),
+          [](const auto& a, const auto& b) { return a.second.due < b.second.due; });
+      if (next->second.due > std::chrono::steady_clock::now()) {
+        const auto when = next->second.due;  // a copy: the entry may go while we wait
+        cv_.wait_until(lock, when);
+        continue;
+      }
+      const int64_t job_id = next->first;
+      std::shared_ptr<StreamBuffer> buffer = std::move(next->second.buffer);
+      pending_.erase(next);
       lock.unlock();
       std::vector<v1::RunningEstimate> est;
       const auto started = std::chrono::steady_clock::now();
@@ -228,7 +239,8 @@ class StreamEstimator {
       lock.lock();
       if (!est.empty() && buffer->open) estimates_[job_id] = std::move(est);
       auto now = std::chrono::steady_clock::now();
-      not_before_[job_id] = now + 4 * (now - started);
+      not_before_[job_id] = now + std::max<std::chrono::steady_clock::duration>(
+                                      std::chrono::seconds(1), 4 * (now - started));
       lock.unlock();
       events_.Publish(job_id);
       lock.lock();
@@ -238,7 +250,11 @@ class StreamEstimator {
   JobEvents& events_;
   std::mutex mu_;
   std::condition_variable cv_;
-  std::map<int64_t, std::shared_ptr<StreamBuffer>> pending_;
+  struct Pending {
+    std::shared_ptr<StreamBuffer> buffer;
+    std::chrono::steady_clock::time_point due;
+  };
+  std::map<int64_t, Pending> pending_;
   std::map<int64_t, std::vector<v1::RunningEstimate>> estimates_;
   std::map<int64_t, std::chrono::steady_clock::time_point> not_before_;
   bool stop_ = false;
@@ -760,11 +776,7 @@ class StreamReactor final : public grpc::ServerReadReactor<v1::StreamSamplesRequ
       buffer_->frames += n;
     }
     frames_ += n;
-    auto now = std::chrono::steady_clock::now();
-    if (now - last_estimate_ > std::chrono::seconds(1)) {
-      last_estimate_ = now;
-      s_.estimator().Request(job_id_, buffer_);
-    }
+    s_.estimator().Request(job_id_, buffer_);
     return Status::OK;
   }
 
@@ -813,7 +825,6 @@ class StreamReactor final : public grpc::ServerReadReactor<v1::StreamSamplesRequ
   int64_t job_id_ = 0;
   uint64_t frames_ = 0;
   std::shared_ptr<StreamBuffer> buffer_;
-  std::chrono::steady_clock::time_point last_estimate_{};
   bool finished_ = false;
 };
 

@@ -231,6 +231,38 @@ class ApiTest(unittest.TestCase):
         self.assertIn("mocapnoise.v1.NoiseAnalysisService", names)
         self.assertIn("grpc.health.v1.Health", names)
 
+    def test_stream_from_stdin_is_live(self):
+        import random
+        import subprocess
+        p = subprocess.Popen([harness.CLI_BIN, "stream", "-", "--markers", "A", "--rate", "100",
+                              "--name", "live-stdin", "--server", self.server.addr, "--json"],
+                             stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True)
+        rnd = random.Random(3)
+        for _ in range(3000):
+            p.stdin.write(",".join(f"{100 + rnd.gauss(0, 0.02):.5f}" for _ in range(3)) + "\n")
+        p.stdin.write("1.0,,nan\n")  # an occluded frame
+        p.stdin.flush()
+        c = self.server.client()
+        seen = None
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline and seen is None:
+            for j in c.list():
+                if j.file_name == "live-stdin" and j.state == pb.JOB_STATE_RECEIVING and \
+                        j.running_estimates:
+                    seen = j
+            time.sleep(0.1)
+        self.assertIsNotNone(seen, "frames arrive while stdin is still open")
+        out, err = p.communicate("", timeout=60)
+        self.assertEqual(p.returncode, 0, err)
+        job = c.wait(json.loads(out)["name"])
+        self.assertEqual(job.state, pb.JOB_STATE_SUCCEEDED)
+        self.assertEqual(job.frames_received, 3001)
+        rc, out, err = self.server.cli("stream", "-", "--markers", "A", "--rate", "100",
+                                       input="1,2,3\n1,2\n")
+        self.assertEqual(rc, 2)
+        self.assertIn("stdin:2: expected 3 values", err)
+
     def test_server_status_and_health(self):
         rc, out, err = self.server.cli("server-status", "--json")
         self.assertEqual(rc, 0, err)
