@@ -59,68 +59,80 @@ void WriteFramesFile(const std::string& path, const std::vector<std::string>& ma
   ::close(fd);
 }
 
-Recording ReadFramesFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::runtime_error("cannot read " + path);
-  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  size_t pos = 0;
-  auto fail = [&](const std::string& expected) -> void {
-    throw InputError(path, FilePosition::Byte(pos), expected, "something else");
-  };
-  auto get = [&]<typename T>(T* v) {
-    if (bytes.size() - pos < sizeof(T)) fail("more bytes (the file is truncated)");
-    std::memcpy(v, bytes.data() + pos, sizeof(T));
-    pos += sizeof(T);
-  };
-  if (bytes.size() < sizeof kMagic || std::memcmp(bytes.data(), kMagic, sizeof kMagic) != 0) {
-    fail("the MNFRAMES signature");
-  }
-  pos = sizeof kMagic;
-  uint32_t version = 0, markers = 0;
-  double rate_hz = 0;
-  get(&version);
-  if (version != 1) fail("version 1");
-  get(&rate_hz);
-  if (!(rate_hz > 0) || !std::isfinite(rate_hz)) fail("a positive rate in Hz");
-  get(&markers);
-  if (markers == 0 || markers > 100000) fail("a marker count of 1 to 100000");
+Recording FramesToRecording(const std::vector<std::string>& markers, double rate_hz,
+                            const double* positions_mm, uint64_t frames) {
   Recording rec;
-  rec.path = path;
-  rec.format = "frames";
   rec.rate_hz = rate_hz;
-  for (uint32_t k = 0; k < markers; ++k) {
-    uint32_t len = 0;
-    get(&len);
-    if (len > bytes.size() - pos) fail("a marker name inside the file");
-    MarkerTrack t;
-    t.label = bytes.substr(pos, len);
-    pos += len;
-    rec.markers.push_back(std::move(t));
-  }
-  uint64_t frames = 0;
-  get(&frames);
-  if (frames > (bytes.size() - pos) / (24 * markers) ||
-      (bytes.size() - pos) != frames * 24 * markers) {
-    fail(std::to_string(frames) + " frames of " + std::to_string(markers) + " markers");
-  }
   rec.frames = frames;
-  const char* data = bytes.data() + pos;
-  for (uint32_t k = 0; k < markers; ++k) {
-    MarkerTrack& t = rec.markers[k];
+  const size_t nm = markers.size();
+  for (size_t k = 0; k < nm; ++k) {
+    MarkerTrack t;
+    t.label = markers[k];
     t.x.resize(frames);
     t.y.resize(frames);
     t.z.resize(frames);
     t.flags.resize(frames);
     for (uint64_t f = 0; f < frames; ++f) {
-      double p[3];
-      std::memcpy(p, data + (f * markers + k) * 24, 24);
+      const double* p = positions_mm + (f * nm + k) * 3;
       t.x[f] = p[0];
       t.y[f] = p[1];
       t.z[f] = p[2];
-      bool ok = std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2]);
+      const bool ok = std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2]);
       t.flags[f] = ok ? kSampleValid : 0;
     }
+    rec.markers.push_back(std::move(t));
   }
+  return rec;
+}
+
+Recording ReadFramesFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary | std::ios::ate);
+  if (!in) throw std::runtime_error("cannot read " + path);
+  const uint64_t size = static_cast<uint64_t>(in.tellg());
+  in.seekg(0);
+  uint64_t pos = 0;
+  auto fail = [&](const std::string& expected) -> void {
+    throw InputError(path, FilePosition::Byte(pos), expected, "something else");
+  };
+  auto read = [&](void* out, uint64_t n) {
+    if (size - pos < n || !in.read(static_cast<char*>(out), static_cast<std::streamsize>(n))) {
+      fail("more bytes (the file is truncated)");
+    }
+    pos += n;
+  };
+  char magic[sizeof kMagic];
+  read(magic, sizeof magic);
+  if (std::memcmp(magic, kMagic, sizeof kMagic) != 0) {
+    pos = 0;
+    fail("the MNFRAMES signature");
+  }
+  uint32_t version = 0, count = 0;
+  double rate_hz = 0;
+  read(&version, sizeof version);
+  if (version != 1) fail("version 1");
+  read(&rate_hz, sizeof rate_hz);
+  if (!(rate_hz > 0) || !std::isfinite(rate_hz)) fail("a positive rate in Hz");
+  read(&count, sizeof count);
+  if (count == 0 || count > 100000) fail("a marker count of 1 to 100000");
+  std::vector<std::string> markers(count);
+  for (std::string& name : markers) {
+    uint32_t len = 0;
+    read(&len, sizeof len);
+    if (len > size - pos) fail("a marker name inside the file");
+    name.resize(len);
+    read(name.data(), len);
+  }
+  uint64_t frames = 0;
+  read(&frames, sizeof frames);
+  const uint64_t per_frame = 24 * uint64_t{count};
+  if (frames > (size - pos) / per_frame || size - pos != frames * per_frame) {
+    fail(std::to_string(frames) + " frames of " + std::to_string(count) + " markers");
+  }
+  std::vector<double> positions(frames * 3 * count);
+  read(positions.data(), frames * per_frame);
+  Recording rec = FramesToRecording(markers, rate_hz, positions.data(), frames);
+  rec.path = path;
+  rec.format = "frames";
   return rec;
 }
 

@@ -16,6 +16,11 @@ namespace mocapnoise::server {
 void WriteFramesFile(const std::string& path, const std::vector<std::string>& markers,
                      double rate_hz, const std::vector<double>& positions_mm, uint64_t frames);
 
+// Frame-major positions (per frame, per marker, x, y, z in mm) as a Recording; a sample is
+// valid when all three coordinates are finite.
+Recording FramesToRecording(const std::vector<std::string>& markers, double rate_hz,
+                            const double* positions_mm, uint64_t frames);
+
 // Throws InputError naming the byte offset when the file is not what WriteFramesFile wrote.
 Recording ReadFramesFile(const std::string& path);
 

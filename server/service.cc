@@ -169,29 +169,8 @@ class StreamEstimator {
 
   static Recording Snapshot(StreamBuffer& b) {
     std::lock_guard lock(b.mu);
-    Recording rec;
-    rec.path = "stream";
-    rec.format = "stream";
-    rec.rate_hz = b.rate_hz;
-    rec.frames = b.frames;
-    const size_t nm = b.markers.size();
-    for (size_t k = 0; k < nm; ++k) {
-      MarkerTrack t;
-      t.label = b.markers[k];
-      t.x.resize(b.frames);
-      t.y.resize(b.frames);
-      t.z.resize(b.frames);
-      t.flags.resize(b.frames);
-      for (uint64_t f = 0; f < b.frames; ++f) {
-        const double* p = &b.positions_mm[(f * nm + k) * 3];
-        t.x[f] = p[0];
-        t.y[f] = p[1];
-        t.z[f] = p[2];
-        bool ok = std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2]);
-        t.flags[f] = ok ? kSampleValid : 0;
-      }
-      rec.markers.push_back(std::move(t));
-    }
+    Recording rec = FramesToRecording(b.markers, b.rate_hz, b.positions_mm.data(), b.frames);
+    rec.path = rec.format = "stream";
     return rec;
   }
 
