@@ -12,6 +12,8 @@ build = sys.argv[1] if len(sys.argv) > 1 else "build"
 n = int(sys.argv[2]) if len(sys.argv) > 2 else 3_888_000
 rate = 120.0
 tau0 = 1.0 / rate
+# Both sides report their best of five runs: this machine's timings vary by 20 % run to run.
+REPEATS = 5
 rng = np.random.default_rng(20191008)
 # White + random-walk position noise in mm, like a static marker.
 y = 0.02 * rng.standard_normal(n) + np.cumsum(1e-4 * rng.standard_normal(n))
@@ -58,7 +60,7 @@ with tempfile.TemporaryDirectory() as tmp:
           f" {'py_peak_MiB':>11} {'ours_MiB':>9} {'max_rel_diff':>13}")
     for est, fn in (("oadev", numpy_oadev), ("mdev", numpy_mdev)):
         t_np = None
-        for _ in range(3):  # best of three, as for ours below
+        for _ in range(REPEATS):  # best of REPEATS, as for ours below
             t0 = time.perf_counter()
             ref = fn(y)
             dt = time.perf_counter() - t0
@@ -66,9 +68,9 @@ with tempfile.TemporaryDirectory() as tmp:
         np_mem = peak_rss_mib(resource.RUSAGE_SELF)
         runs = {}
         for threads in (1, 2):
-            # Best of three in one process, as numpy's best of three in this one.
+            # Best of REPEATS in one process, as numpy's best in this one.
             out = subprocess.run([os.path.join(build, "bench", "engine_timing"), path, str(rate), est,
-                                  str(threads), "3"], check=True, capture_output=True, text=True).stdout
+                                  str(threads), str(REPEATS)], check=True, capture_output=True, text=True).stdout
             runs[threads] = json.loads(out)
         ours = np.array(runs[1]["dev"])
         diff = np.max(np.abs(ours / np.array(ref) - 1))

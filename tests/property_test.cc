@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 
 #include "mocapnoise/analysis.h"
 #include "mocapnoise/signal.h"
@@ -109,6 +110,45 @@ TEST(Properties, AddingAConstantChangesNothing) {
         EXPECT_EQ(va.terms, vb.terms);
         EXPECT_NEAR(std::sqrt(vb.variance / va.variance), 1.0, 1e-7)
             << EstimatorName(e) << " m=" << m;
+      }
+    }
+  }
+}
+
+// The multi-tau passes (cache blocks, octave chains sharing loads, a staircase where the
+// longest tau of a chain runs out, thread splits) against the one-tau-at-a-time sums.
+TEST(Properties, MultiTauPassesEqualOneTauAtATime) {
+  const size_t n = 70001;  // odd, and long enough for two threads to split the blocks
+  auto y = White(n, 0.01, 11);
+  for (size_t i = 0; i < n; ++i) y[i] += 2e-6 * double(i) + 40.0;  // drift and an offset
+  auto gappy = y;
+  for (size_t i = 500; i < n; i += 997) gappy[i] = std::nan("");
+  const std::vector<std::vector<int64_t>> grids = {
+      {1, 2, 4, 8, 16, 32, 64, 128, 256, 512, 1024, 2048, 4096, 8192, 16384},  // octave
+      {1, 2, 3, 6, 12, 24, 48, 100, 200, 400, 800, 1600, 3200, 6400, 17000},   // broken chains
+      {5, 10, 20, 40},                                                         // short chain
+      {8000, 16000}};
+  for (const auto* values : {&y, &gappy}) {
+    for (DataType t : {DataType::kFrequency, DataType::kPhase}) {
+      PhaseData data(*values, t, kTau0);
+      for (Estimator e :
+           {Estimator::kOadev, Estimator::kOhdev, Estimator::kMdev, Estimator::kTotdev}) {
+        for (const auto& grid : grids) {
+          for (int threads : {1, 2, 3}) {
+            auto all = EstimateVariances(data, e, grid, threads);
+            ASSERT_EQ(all.size(), grid.size());
+            for (size_t k = 0; k < grid.size(); ++k) {
+              const VarianceEstimate one = EstimateVariance(data, e, grid[k]);
+              SCOPED_TRACE(std::string(EstimatorName(e)) + " m=" + std::to_string(grid[k]) +
+                           " threads=" + std::to_string(threads) +
+                           (values == &gappy ? " gaps" : ""));
+              EXPECT_EQ(all[k].terms, one.terms);
+              if (one.terms == 0) continue;
+              ASSERT_GT(one.variance, 0);
+              EXPECT_NEAR(all[k].variance / one.variance, 1.0, 1e-9);
+            }
+          }
+        }
       }
     }
   }

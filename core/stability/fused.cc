@@ -5,6 +5,7 @@
 #include "stability/fused.h"
 
 #include <algorithm>
+#include <cstring>
 #include <thread>
 
 #if defined(__x86_64__)
@@ -60,6 +61,81 @@ MOCAPNOISE_SUMSQ(SumSq3, MOCAPNOISE_TERM3)
 #undef MOCAPNOISE_TERM2
 #undef MOCAPNOISE_TERM3
 #undef MOCAPNOISE_SUMSQ
+
+// Octave chains share loads: tau m reads a[i], a[i+m], a[i+2m] and tau 2m reads a[i], a[i+2m],
+// a[i+4m], so G taus m, 2m, ..., 2^(G-1) m need G + 2 loads per term index instead of 3G. With
+// 20 octave taus that halves the loads, which bound the per-tau kernel.
+// Five taus per run: 7 loads for 5 terms, and 10 accumulators fit the AVX2 registers (8 taus
+// measured the same on AVX-512 and would spill on AVX2).
+constexpr int kChainTaus = 5;
+
+// Eight lanes in GCC's generic vectors: one zmm register in the AVX-512 clone, two ymm in the
+// AVX2 one; an array of them indexed by unrolled constants stays in registers (an `omp simd`
+// array reduction did not).
+using Lanes = double __attribute__((vector_size(64)));
+constexpr int kLanes = 8;
+
+// By reference: returning a 64-byte vector would change the ABI of the non-AVX-512 clones.
+[[gnu::always_inline]] inline void LoadLanes(Lanes& v, const double* p) {
+  std::memcpy(&v, p, sizeof v);
+}
+
+template <int G>
+[[gnu::always_inline]] inline void ChainSumSq2Body(const double* a, int64_t i0, int64_t i1,
+                                                   int64_t m, double* sums) {
+  static_assert(G >= 1 && G <= kChainTaus);
+  // Fewer than 4 taus leave the FMA latency exposed: two independent sets of accumulators.
+  constexpr int kSets = G < 4 ? 2 : 1;
+  Lanes acc[kSets][G] = {};
+  int64_t i = i0;
+  for (; i + kSets * kLanes <= i1; i += kSets * kLanes) {
+#pragma GCC unroll 2
+    for (int u = 0; u < kSets; ++u) {
+      const int64_t j = i + u * kLanes;
+      Lanes x0, lo;
+      LoadLanes(x0, a + j);
+      LoadLanes(lo, a + j + m);
+#pragma GCC unroll 32
+      for (int k = 0; k < G; ++k) {
+        Lanes hi;
+        LoadLanes(hi, a + j + (m << (k + 1)));
+        const Lanes d = (x0 + hi) - 2 * lo;
+        acc[u][k] += d * d;
+        lo = hi;
+      }
+    }
+  }
+  double s[G] = {};
+  for (int u = 0; u < kSets; ++u) {
+    for (int k = 0; k < G; ++k) {
+      for (int l = 0; l < kLanes; ++l) s[k] += acc[u][k][l];
+    }
+  }
+  for (; i < i1; ++i) {
+    for (int k = 0; k < G; ++k) {
+      const double d = (a[i] + a[i + (m << (k + 1))]) - 2 * a[i + (m << k)];
+      s[k] += d * d;
+    }
+  }
+  for (int k = 0; k < G; ++k) sums[k] += s[k];
+}
+
+// sums[k] += sum over i in [i0, i1) of (a[i + 2^(k+1) m] - 2 a[i + 2^k m] + a[i])^2, k < g.
+MOCAPNOISE_CLONES void ChainSumSq2(const double* a, int64_t i0, int64_t i1, int64_t m, int g,
+                                   double* sums) {
+  switch (g) {
+    case 1:
+      return ChainSumSq2Body<1>(a, i0, i1, m, sums);
+    case 2:
+      return ChainSumSq2Body<2>(a, i0, i1, m, sums);
+    case 3:
+      return ChainSumSq2Body<3>(a, i0, i1, m, sums);
+    case 4:
+      return ChainSumSq2Body<4>(a, i0, i1, m, sums);
+    default:
+      return ChainSumSq2Body<5>(a, i0, i1, m, sums);
+  }
+}
 
 MOCAPNOISE_CLONES double SumSqMasked(const double* a, const uint32_t* g, int order, int64_t i0,
                                      int64_t i1, int64_t m, int64_t* count) {
@@ -255,19 +331,49 @@ void FusedDifferenceSums(const double* a, int order, std::span<const FusedTau> t
                                              std::vector<double>(K, 0.0));
   std::vector<std::vector<int64_t>> part_terms(static_cast<size_t>(threads),
                                                std::vector<int64_t>(K, 0));
+  // Runs of up to kChainTaus taus whose m doubles, with a common start and ends that do not
+  // grow, go through the shared-load chain kernel; every other tau is a run of one.
+  struct Run {
+    size_t first;
+    int size;
+  };
+  std::vector<Run> runs;
+  const bool chains = order == 2 && !gap_prefix;
+  for (size_t k = 0; k < K;) {
+    int g = 1;
+    while (chains && g < kChainTaus && k + size_t(g) < K) {
+      const FusedTau &prev = taus[k + size_t(g) - 1], &next = taus[k + size_t(g)];
+      if (next.m != 2 * prev.m || next.lo != prev.lo || next.hi > prev.hi) break;
+      ++g;
+    }
+    runs.push_back({k, g});
+    k += size_t(g);
+  }
   Parallel(threads, begin, end, [&](int t, int64_t b, int64_t e) {
     std::vector<double>& s = part_sums[size_t(t)];
     std::vector<int64_t>& c = part_terms[size_t(t)];
     for (int64_t b0 = b; b0 < e; b0 += kDifferenceBlock) {
       const int64_t b1 = std::min(e, b0 + kDifferenceBlock);
-      for (size_t k = 0; k < K; ++k) {
-        const int64_t i0 = std::max(b0, taus[k].lo), i1 = std::min(b1, taus[k].hi);
-        if (i0 >= i1) continue;
-        if (gap_prefix) {
-          s[k] += SumSqMasked(a, gap_prefix, order, i0, i1, taus[k].m, &c[k]);
-        } else {
-          s[k] += order == 2 ? SumSq2(a, i0, i1, taus[k].m) : SumSq3(a, i0, i1, taus[k].m);
-          c[k] += i1 - i0;
+      for (const Run& run : runs) {
+        const size_t k = run.first;
+        int64_t i0 = std::max(b0, taus[k].lo);
+        // A staircase: all `size` taus up to the end of the largest, then one tau fewer.
+        for (int g = run.size; g >= 1; --g) {
+          const int64_t i1 = std::min(b1, taus[k + size_t(g) - 1].hi);
+          if (i0 >= i1) continue;
+          if (gap_prefix) {
+            s[k] += SumSqMasked(a, gap_prefix, order, i0, i1, taus[k].m, &c[k]);
+          } else if (order == 3) {
+            s[k] += SumSq3(a, i0, i1, taus[k].m);
+          } else if (g == 1) {
+            s[k] += SumSq2(a, i0, i1, taus[k].m);  // four accumulators: no FMA latency chain
+          } else {
+            ChainSumSq2(a, i0, i1, taus[k].m, g, &s[k]);
+          }
+          if (!gap_prefix) {
+            for (int j = 0; j < g; ++j) c[k + size_t(j)] += i1 - i0;
+          }
+          i0 = i1;
         }
       }
     }

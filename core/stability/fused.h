@@ -5,6 +5,7 @@
 // per-tau loop is memory-bound (about 2.5 ms a tau here). For octave factors the offsets
 // {0, m, 2m, 3m} of all taus coincide (2m of one tau is m of the next), so walking the array
 // in blocks and evaluating every tau on each block loads each region once for several taus.
+// Within a block, runs of octave taus share their loads in registers too (fused.cc).
 
 #include <cstdint>
 #include <span>
