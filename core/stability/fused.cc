@@ -218,24 +218,27 @@ __attribute__((target("avx2,fma"))) inline void Columns(const double* base, int6
 __attribute__((target("avx2,fma"))) void ChainsAvx2(const double* buf, int64_t L, double* vs,
                                                     double* acc) {
   __m256d v0 = _mm256_loadu_pd(vs), v1 = _mm256_loadu_pd(vs + 4);
-  __m256d a0 = _mm256_setzero_pd(), a1 = _mm256_setzero_pd();
+  // One accumulator per step of the unrolled 4: a single one would chain 4 FMAs (16 cycles)
+  // per iteration, longer than the chain of adds on v.
+  __m256d a0[4], a1[4];
+  for (int k = 0; k < 4; ++k) a0[k] = a1[k] = _mm256_setzero_pd();
   int64_t t = 0;
   for (; t + 4 <= L; t += 4) {
     __m256d c[4], d[4];
     Columns(buf, L, t, c);
     Columns(buf + 4 * L, L, t, d);
     for (int k = 0; k < 4; ++k) {
-      a0 = _mm256_fmadd_pd(v0, v0, a0);
+      a0[k] = _mm256_fmadd_pd(v0, v0, a0[k]);
       v0 = _mm256_add_pd(v0, c[k]);
-      a1 = _mm256_fmadd_pd(v1, v1, a1);
+      a1[k] = _mm256_fmadd_pd(v1, v1, a1[k]);
       v1 = _mm256_add_pd(v1, d[k]);
     }
   }
   double v[8], a[8];
   _mm256_storeu_pd(v, v0);
   _mm256_storeu_pd(v + 4, v1);
-  _mm256_storeu_pd(a, a0);
-  _mm256_storeu_pd(a + 4, a1);
+  _mm256_storeu_pd(a, _mm256_add_pd(_mm256_add_pd(a0[0], a0[1]), _mm256_add_pd(a0[2], a0[3])));
+  _mm256_storeu_pd(a + 4, _mm256_add_pd(_mm256_add_pd(a1[0], a1[1]), _mm256_add_pd(a1[2], a1[3])));
   for (; t < L; ++t) {
     for (int s = 0; s < kChains; ++s) {
       a[s] += v[s] * v[s];
