@@ -117,16 +117,19 @@ TEST(Properties, AddingAConstantChangesNothing) {
 
 // The multi-tau passes (cache blocks, octave chains sharing loads, a staircase where the
 // longest tau of a chain runs out, thread splits) against the one-tau-at-a-time sums.
-TEST(Properties, MultiTauPassesEqualOneTauAtATime) {
-  const size_t n = 70001;  // odd, and long enough for two threads to split the blocks
+class MultiTauPasses : public ::testing::TestWithParam<size_t> {};
+
+TEST_P(MultiTauPasses, EqualOneTauAtATime) {
+  const size_t n = GetParam();
   auto y = White(n, 0.01, 11);
   for (size_t i = 0; i < n; ++i) y[i] += 2e-6 * double(i) + 40.0;  // drift and an offset
   auto gappy = y;
-  for (size_t i = 500; i < n; i += 997) gappy[i] = std::nan("");
+  for (size_t i = n / 7; i < n; i += 997) gappy[i] = std::nan("");
   const std::vector<std::vector<int64_t>> grids = {
       {1, 2, 4, 8, 16, 32, 64, 128, 256, 512, 1024, 2048, 4096, 8192, 16384},  // octave
       {1, 2, 3, 6, 12, 24, 48, 100, 200, 400, 800, 1600, 3200, 6400, 17000},   // broken chains
       {5, 10, 20, 40},                                                         // short chain
+      {4, 16, 64, 1024, 2048},  // powers of two with levels between them skipped
       {8000, 16000}};
   for (const auto* values : {&y, &gappy}) {
     for (DataType t : {DataType::kFrequency, DataType::kPhase}) {
@@ -153,6 +156,10 @@ TEST(Properties, MultiTauPassesEqualOneTauAtATime) {
     }
   }
 }
+
+// 70001: odd, and long enough for two threads to split the blocks and for several chunks of
+// the window sums; 3001 and 100: one short block, factors longer than the data.
+INSTANTIATE_TEST_SUITE_P(Lengths, MultiTauPasses, ::testing::Values(70001, 3001, 100));
 
 TEST(Properties, TenPercentGapsStayInsideGapFreeBounds) {
   // 10 % of samples occluded, in runs of 0.1-2 s as real occlusions come.

@@ -5,6 +5,7 @@
 #include "stability/fused.h"
 
 #include <algorithm>
+#include <bit>
 #include <cstring>
 #include <thread>
 
@@ -295,6 +296,65 @@ double ModifiedBlock(const double* x, int64_t n, int64_t m, int64_t j0, int64_t 
   return total;
 }
 
+// MDEV of power-of-two factors up to kWindowMaxM by window sums instead of a running sum:
+// with W_m(j) = x_j + ... + x_{j+m-1}, v_j = W_m(j+2m) - 2 W_m(j+m) + W_m(j), and the next
+// level builds in place as W_2m(j) = W_m(j) + W_m(j+m). A tau then costs one add per term more
+// than an OADEV term, with no sequential scan; each W is a pairwise sum (rounding grows as
+// log m, not with the length of a running sum). Chunks are padded by about 3m, so larger
+// factors keep the running sum (measured on 3.9 M points: m <= 2048 with 64 Ki chunks beat
+// m <= 1024 with 32 Ki and m <= 8192 with 128 Ki; in-cache cost 0.2 ns a term against 0.33).
+constexpr int kWindowLevels = 12;  // m = 1, 2, ..., 2048
+constexpr int64_t kWindowMaxM = int64_t{1} << (kWindowLevels - 1);
+constexpr int64_t kWindowChunk = 65536;  // j's per chunk: 512 KB + 48 KB padding, in L2
+
+// Over a buffer w holding W_m: returns the sum of v^2 for t < n, and with kBuild replaces
+// w[t] by W_2m(t) for t < n. Stores trail every load (w[t] is written after w[t], w[t+m] and
+// w[t+2m] are read), so the in-place update never feeds a term.
+template <bool kBuild>
+[[gnu::always_inline]] inline double WindowPass(double* w, int64_t n, int64_t m) {
+  Lanes acc0 = {}, acc1 = {};
+  int64_t t = 0;
+  for (; t + 2 * kLanes <= n; t += 2 * kLanes) {
+    Lanes a0, b0, c0, a1, b1, c1;
+    LoadLanes(a0, w + t);
+    LoadLanes(b0, w + t + m);
+    LoadLanes(c0, w + t + 2 * m);
+    LoadLanes(a1, w + t + kLanes);
+    LoadLanes(b1, w + t + kLanes + m);
+    LoadLanes(c1, w + t + kLanes + 2 * m);
+    const Lanes d0 = (a0 + c0) - 2 * b0, d1 = (a1 + c1) - 2 * b1;
+    acc0 += d0 * d0;
+    acc1 += d1 * d1;
+    if constexpr (kBuild) {
+      const Lanes n0 = a0 + b0, n1 = a1 + b1;
+      std::memcpy(w + t, &n0, sizeof n0);
+      std::memcpy(w + t + kLanes, &n1, sizeof n1);
+    }
+  }
+  double s = 0;
+  for (int l = 0; l < kLanes; ++l) s += acc0[l] + acc1[l];
+  for (; t < n; ++t) {
+    const double d = (w[t] + w[t + 2 * m]) - 2 * w[t + m];
+    s += d * d;
+    if constexpr (kBuild) w[t] += w[t + m];
+  }
+  return s;
+}
+
+// The sum of v^2 for t < eval, and W_2m(t) into w[t] for t < build.
+MOCAPNOISE_CLONES double WindowLevel(double* w, int64_t eval, int64_t build, int64_t m) {
+  const int64_t both = std::min(eval, build);
+  double s = WindowPass<true>(w, both, m);
+  if (eval > both) s += WindowPass<false>(w + both, eval - both, m);
+  for (int64_t u = both; u < build; ++u) w[u] += w[u + m];
+  return s;
+}
+
+// sums[k] for m = 2^k, k < levels (levels <= kWindowLevels), gap-free x of n points; only
+// `wanted` levels are evaluated, the others only built.
+void WindowModifiedSums(const double* x, int64_t n, int levels, const bool* wanted, double* sums,
+                        int threads);
+
 template <typename Body>
 void Parallel(int threads, int64_t begin, int64_t end, Body body) {
   if (threads <= 1 || end - begin < 8 * kBlock) {
@@ -309,6 +369,45 @@ void Parallel(int threads, int64_t begin, int64_t end, Body body) {
     pool.emplace_back(body, t, b, e);
   }
   for (auto& th : pool) th.join();
+}
+
+void WindowModifiedSums(const double* x, int64_t n, int levels, const bool* wanted, double* sums,
+                        int threads) {
+  const int64_t top = int64_t{1} << (levels - 1);
+  // pad[k]: how far past a chunk's end level k (W_{2^k}) must be known: 2m for its own terms,
+  // and m more than the next level needs for building that one.
+  int64_t pad[kWindowLevels];
+  pad[levels - 1] = 2 * top;
+  for (int k = levels - 2; k >= 0; --k) {
+    const int64_t m = int64_t{1} << k;
+    pad[k] = std::max(2 * m, pad[k + 1] + m);
+  }
+  const int64_t end = n - 2;  // terms of m = 1: j <= n - 3
+  if (end <= 0) return;
+  std::vector<std::vector<double>> part(static_cast<size_t>(threads),
+                                        std::vector<double>(size_t(levels), 0.0));
+  Parallel(threads, 0, end, [&](int th, int64_t b, int64_t e) {
+    std::vector<double> w(size_t(kWindowChunk + pad[0]));
+    std::vector<double>& out = part[size_t(th)];
+    for (int64_t c0 = b; c0 < e; c0 += kWindowChunk) {
+      const int64_t c1 = std::min(e, c0 + kWindowChunk);
+      const int64_t have = std::min(n, c1 + pad[0]) - c0;
+      std::memcpy(w.data(), x + c0, size_t(have) * sizeof(double));
+      for (int k = 0; k < levels; ++k) {
+        const int64_t m = int64_t{1} << k;
+        const int64_t eval = wanted[k] ? std::max<int64_t>(0, std::min(c1, n - 3 * m + 1) - c0) : 0;
+        const int64_t build =
+            k + 1 < levels ? std::max<int64_t>(0, std::min(c1 + pad[k + 1], n - 2 * m + 1) - c0)
+                           : 0;
+        if (eval == 0 && build == 0) break;
+        out[size_t(k)] += WindowLevel(w.data(), eval, build, m);
+      }
+    }
+  });
+  for (int k = 0; k < levels; ++k) {
+    sums[k] = 0;
+    for (int t = 0; t < threads; ++t) sums[k] += part[size_t(t)][size_t(k)];
+  }
 }
 
 }  // namespace
@@ -391,12 +490,40 @@ void FusedDifferenceSums(const double* a, int order, std::span<const FusedTau> t
   }
 }
 
-void FusedModifiedSums(const double* x, int64_t n, std::span<const int64_t> ms,
-                       std::span<double> sums, int threads) {
+void FusedModifiedSums(const double* x, int64_t n, std::span<const int64_t> all_ms,
+                       std::span<double> all_sums, int threads) {
+  threads = ResolveThreads(threads);
+  // Powers of two up to kWindowMaxM by window sums; the rest by running sums below.
+  bool wanted[kWindowLevels] = {};
+  int levels = 0;
+  std::vector<int64_t> ms;
+  std::vector<size_t> index;
+  for (size_t k = 0; k < all_ms.size(); ++k) {
+    const int64_t m = all_ms[k];
+    if (m <= kWindowMaxM && std::has_single_bit(uint64_t(m)) && n >= 3 * m + 1) {
+      const int level = std::countr_zero(uint64_t(m));
+      wanted[level] = true;
+      levels = std::max(levels, level + 1);
+    } else {
+      ms.push_back(m);
+      index.push_back(k);
+    }
+  }
+  if (levels > 0) {
+    double level_sums[kWindowLevels] = {};
+    WindowModifiedSums(x, n, levels, wanted, level_sums, threads);
+    for (size_t k = 0; k < all_ms.size(); ++k) {
+      const int64_t m = all_ms[k];
+      if (m <= kWindowMaxM && std::has_single_bit(uint64_t(m)) && n >= 3 * m + 1) {
+        all_sums[k] = level_sums[std::countr_zero(uint64_t(m))];
+      }
+    }
+  }
   const size_t K = ms.size();
+  if (K == 0) return;
+  std::vector<double> sums(K);
   int64_t end = 0;
   for (int64_t m : ms) end = std::max(end, n - 3 * m + 1);
-  threads = ResolveThreads(threads);
   std::vector<std::vector<double>> part(static_cast<size_t>(threads), std::vector<double>(K, 0.0));
   Parallel(threads, 0, end, [&](int t, int64_t b, int64_t e) {
     std::vector<double> buf(static_cast<size_t>(kBlock));
@@ -423,6 +550,7 @@ void FusedModifiedSums(const double* x, int64_t n, std::span<const int64_t> ms,
   for (size_t k = 0; k < K; ++k) {
     sums[k] = 0;
     for (int t = 0; t < threads; ++t) sums[k] += part[size_t(t)][k];
+    all_sums[index[k]] = sums[k];
   }
 }
 
