@@ -1,4 +1,4 @@
-set(client_sources main.cc plot.cc)
+set(client_sources main.cc plot.cc table.cc)
 if(MOCAPNOISE_BUILD_SERVICE)
   list(APPEND client_sources remote.cc)
 endif()

@@ -19,6 +19,7 @@
 #include "mocapnoise/report/spec_args.h"
 #include "mocapnoise/simulate.h"
 #include "plot.h"
+#include "table.h"
 #ifdef MOCAPNOISE_WITH_REMOTE
 #include "remote.h"
 #endif
@@ -38,110 +39,6 @@ class UsageError : public std::invalid_argument {
 };
 
 json Finite(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
-
-std::string Num(double v, int precision = 5) {
-  if (!std::isfinite(v)) return "-";
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.*e", precision - 1, v);
-  return buf;
-}
-
-void WriteTable(const AnalysisResult& r, std::ostream& out) {
-  out << r.path << ": " << r.format << ", " << r.frames << " frames at " << r.rate_hz << " Hz, "
-      << r.markers.size() << " marker(s)\n";
-  for (const std::string& w : r.warnings) out << "warning: " << w << "\n";
-  for (const ChannelResult& c : r.channels) {
-    out << "\n"
-        << c.name << "  [" << (c.unit.empty() ? "unit" : c.unit) << ", "
-        << DataTypeName(c.data_type) << "-type, " << c.valid << "/" << c.samples
-        << " valid, Hampel replaced " << c.hampel_replaced << "]\n";
-    for (const auto& [e, points] : c.curves) {
-      char line[256];
-      std::snprintf(line, sizeof line, "  %10s %12s %12s %12s %12s %10s %10s %5s\n", "m", "tau_s",
-                    std::string(EstimatorName(e)).c_str(), "lo", "hi", "terms", "edf", "alpha");
-      out << line;
-      for (const DeviationPoint& p : points) {
-        std::snprintf(line, sizeof line, "  %10lld %12s %12s %12s %12s %10lld %10.4g %5d\n",
-                      static_cast<long long>(p.m), Num(p.tau_s).c_str(), Num(p.dev).c_str(),
-                      Num(p.lo).c_str(), Num(p.hi).c_str(), static_cast<long long>(p.terms), p.edf,
-                      p.alpha);
-        out << line;
-      }
-    }
-    if (c.fit) {
-      const FitResult& f = *c.fit;
-      const NoiseModel& m = f.model;
-      out << "  fit (" << FitMethodName(f.method) << ", " << FitWeightsName(f.weights)
-          << "): " << f.gm << " Gauss-Markov, " << f.sin << " sinusoid(s); "
-          << f.summary.termination << ", deviance " << Num(f.summary.deviance, 4) << ", BIC "
-          << Num(f.summary.bic, 4) << ", " << f.summary.evaluations << " evaluations, "
-          << Num(f.summary.seconds, 3) << " s\n";
-      auto line = [&](const char* name, double v, const Interval& ci, const char* unit) {
-        out << "    " << name << " = " << Num(v, 4) << " " << unit;
-        if (f.has_ci) out << "   95% [" << Num(ci.lo, 3) << ", " << Num(ci.hi, 3) << "]";
-        out << "\n";
-      };
-      line("h_m2 (random walk)", m.h_m2, f.ci_h_m2, "mm^2/s");
-      line("h_m1 (flicker)    ", m.h_m1, f.ci_h_m1, "mm^2");
-      line("h_0  (white)      ", m.h_0, f.ci_h_0, "mm^2 s");
-      line("h_1  (blue)       ", m.h_1, f.ci_h_1, "mm^2 s^2");
-      line("h_2  (violet)     ", m.h_2, f.ci_h_2, "mm^2 s^3");
-      for (size_t k = 0; k < m.gauss_markov.size(); ++k) {
-        out << "    GM" << k + 1 << ": qc = " << Num(m.gauss_markov[k].qc, 4)
-            << " mm/s^0.5, Tc = " << Num(m.gauss_markov[k].tc_s, 4) << " s";
-        if (f.has_ci) {
-          out << "   95% qc [" << Num(f.ci_gauss_markov[k].first.lo, 3) << ", "
-              << Num(f.ci_gauss_markov[k].first.hi, 3) << "], Tc ["
-              << Num(f.ci_gauss_markov[k].second.lo, 3) << ", "
-              << Num(f.ci_gauss_markov[k].second.hi, 3) << "]";
-        }
-        out << "\n";
-      }
-      for (size_t k = 0; k < m.sinusoids.size(); ++k) {
-        out << "    sin" << k + 1 << ": A = " << Num(m.sinusoids[k].amplitude, 4)
-            << " mm, f0 = " << Num(m.sinusoids[k].f0_hz, 5) << " Hz";
-        if (f.has_ci) {
-          out << "   95% A [" << Num(f.ci_sinusoids[k].first.lo, 3) << ", "
-              << Num(f.ci_sinusoids[k].first.hi, 3) << "]";
-        }
-        out << "\n";
-      }
-      if (!f.summary.message.empty()) out << "    note: " << f.summary.message << "\n";
-    }
-    if (c.psd) {
-      out << "  PSD: " << c.psd->segments << " segments, df " << Num(c.psd->df_hz, 3) << " Hz, "
-          << c.psd->peaks.size() << " line(s)";
-      for (const SpectralPeak& p : c.psd->peaks) {
-        out << "\n    f " << Num(p.f_hz) << " Hz  amplitude " << Num(p.amplitude) << "  x"
-            << Num(p.significance, 3) << " over floor";
-      }
-      out << "\n";
-    }
-  }
-  if (r.pair) {
-    const PairStats& p = *r.pair;
-    out << "\npair " << p.marker_a << "/" << p.marker_b << " along " << p.axis << " (" << p.samples
-        << " frames): mu1 " << p.mu1 << " sigma1 " << p.sigma1 << " mu2 " << p.mu2 << " sigma2 "
-        << p.sigma2 << " cov12 " << p.cov12 << " rho12 " << p.rho12 << "\n  mu_L " << p.mu_L
-        << " sigma_L " << p.sigma_L << " mu_e " << p.mu_e << " sigma_A1 " << p.sigma_A1
-        << " sigma_A2 " << p.sigma_A2 << " sigma_B " << p.sigma_B << " sigma_C " << p.sigma_C
-        << "\n";
-  }
-}
-
-void WriteCsv(const AnalysisResult& r, std::ostream& out) {
-  out << "channel,estimator,m,tau_s,dev,lo,hi,terms,edf,alpha\n";
-  out.precision(10);
-  for (const ChannelResult& c : r.channels) {
-    for (const auto& [e, points] : c.curves) {
-      for (const DeviationPoint& p : points) {
-        out << c.name << "," << EstimatorName(e) << "," << p.m << "," << p.tau_s << "," << p.dev
-            << "," << p.lo << "," << (std::isfinite(p.hi) ? std::to_string(p.hi) : "") << ","
-            << p.terms << "," << p.edf << "," << p.alpha << "\n";
-      }
-    }
-  }
-}
 
 struct CommonInput {
   std::string path;
@@ -230,9 +127,9 @@ int RunAnalyze(const CommonInput& in, const std::string& channels, const std::st
   if (json_out) {
     *out << j.dump(1) << "\n";
   } else if (csv_out) {
-    WriteCsv(result, *out);
+    cli::WriteAnalysisCsv(j, *out);
   } else {
-    WriteTable(result, *out);
+    cli::WriteAnalysisTable(j, *out);
   }
   return kExitOk;
 }

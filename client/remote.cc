@@ -22,6 +22,7 @@
 #include "mocapnoise/io.h"
 #include "mocapnoise/v1/noise_analysis_service.grpc.pb.h"
 #include "plot.h"
+#include "table.h"
 
 namespace mocapnoise::cli {
 
@@ -203,7 +204,7 @@ std::string Iso(const google::protobuf::Timestamp& t) {
   std::time_t s = t.seconds();
   std::tm tm{};
   gmtime_r(&s, &tm);
-  char buf[40];
+  char buf[64];  // room for any int fields (the compiler checks the worst case)
   std::snprintf(buf, sizeof buf, "%04d-%02d-%02dT%02d:%02d:%02d.%03dZ", tm.tm_year + 1900,
                 tm.tm_mon + 1, tm.tm_mday, tm.tm_hour, tm.tm_min, tm.tm_sec, t.nanos() / 1000000);
   return buf;
@@ -372,41 +373,6 @@ pb::Job WaitFinal(Client& c, const std::string& name, double timeout_s, bool sho
   }
 }
 
-void PrintResultTable(const pb::AnalysisResult& r, std::ostream& out) {
-  for (const auto& ch : r.channels()) {
-    out << ch.name() << "  [" << ch.unit() << ", " << ch.valid() << "/" << ch.samples()
-        << " valid, Hampel replaced " << ch.hampel_replaced() << "]\n";
-    for (const auto& curve : ch.curves()) {
-      char line[200];
-      std::snprintf(line, sizeof line, "  %10s %12s %12s %12s %12s %10s\n", "m", "tau_s",
-                    curve.estimator().c_str(), "lo", "hi", "terms");
-      out << line;
-      for (const auto& p : curve.points()) {
-        std::snprintf(line, sizeof line, "  %10lld %12.4e %12.4e %12.4e %12.4e %10lld\n",
-                      static_cast<long long>(p.m()), p.tau_s(), p.dev(), p.lo(), p.hi(),
-                      static_cast<long long>(p.terms()));
-        out << line;
-      }
-    }
-  }
-  out << "(fits, PSD lines and pair statistics: --json)\n";
-}
-
-void PrintResultCsv(const pb::AnalysisResult& r, std::ostream& out) {
-  out << "channel,estimator,m,tau_s,dev,lo,hi,terms,edf,alpha\n";
-  out.precision(10);
-  for (const auto& ch : r.channels()) {
-    for (const auto& curve : ch.curves()) {
-      for (const auto& p : curve.points()) {
-        out << ch.name() << "," << curve.estimator() << "," << p.m() << "," << p.tau_s() << ","
-            << p.dev() << "," << p.lo() << ","
-            << (std::isfinite(p.hi()) ? std::to_string(p.hi()) : "") << "," << p.terms() << ","
-            << p.edf() << "," << p.alpha() << "\n";
-      }
-    }
-  }
-}
-
 pb::AnalysisResult FetchResult(Client& c, const std::string& name) {
   pb::GetResultRequest req;
   req.set_name(name);
@@ -439,7 +405,7 @@ int FinishWithJob(Client& c, const pb::Job& job, bool wait, bool json_out, doubl
     std::cout << json::parse(r.analysis_json()).dump(1) << "\n";
   } else {
     PrintJobLine(done, std::cout);
-    PrintResultTable(r, std::cout);
+    WriteAnalysisTable(json::parse(r.analysis_json()), std::cout);
   }
   return 0;
 }
@@ -887,9 +853,9 @@ int RunResult(const RemoteOptions& o, const std::string& name, bool json_out, bo
     if (json_out) {
       std::cout << j.dump(1) << "\n";
     } else if (csv) {
-      PrintResultCsv(r, std::cout);
+      WriteAnalysisCsv(j, std::cout);
     } else {
-      PrintResultTable(r, std::cout);
+      WriteAnalysisTable(j, std::cout);
     }
     return 0;
   });

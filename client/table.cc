@@ -1,0 +1,144 @@
+#include "table.h"
+
+#include <cstdio>
+#include <string>
+
+namespace mocapnoise::cli {
+
+using nlohmann::json;
+
+namespace {
+
+// A JSON number (null = not finite) in %e with `precision` significant digits, "-" if absent.
+std::string Num(const json& v, int precision = 5) {
+  if (!v.is_number()) return "-";
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.*e", precision - 1, v.get<double>());
+  return buf;
+}
+
+std::string Cell(const json& v) {
+  if (!v.is_number()) return "";
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.10g", v.get<double>());
+  return buf;
+}
+
+void WriteFit(const json& f, std::ostream& out) {
+  const json& ci = f["ci95"];
+  const bool has_ci = ci.is_object();
+  out << "  fit (" << f.value("method", "") << ", " << f.value("weights", "")
+      << "): " << f.value("gm", 0) << " Gauss-Markov, " << f.value("sin", 0) << " sinusoid(s); "
+      << f.value("termination", "") << ", deviance " << Num(f["deviance"], 4) << ", BIC "
+      << Num(f["bic"], 4) << ", " << f.value("evaluations", 0) << " evaluations, "
+      << Num(f["seconds"], 3) << " s\n";
+  auto line = [&](const char* label, const char* key, const char* unit) {
+    out << "    " << label << " = " << Num(f[key], 4) << " " << unit;
+    if (has_ci) out << "   95% [" << Num(ci[key][0], 3) << ", " << Num(ci[key][1], 3) << "]";
+    out << "\n";
+  };
+  line("h_m2 (random walk)", "h_m2", "mm^2/s");
+  line("h_m1 (flicker)    ", "h_m1", "mm^2");
+  line("h_0  (white)      ", "h_0", "mm^2 s");
+  line("h_1  (blue)       ", "h_1", "mm^2 s^2");
+  line("h_2  (violet)     ", "h_2", "mm^2 s^3");
+  const json& gm = f["gauss_markov"];
+  for (size_t k = 0; k < gm.size(); ++k) {
+    out << "    GM" << k + 1 << ": qc = " << Num(gm[k]["qc"], 4)
+        << " mm/s^0.5, Tc = " << Num(gm[k]["tc_s"], 4) << " s";
+    if (has_ci) {
+      const json& c = ci["gauss_markov"][k];
+      out << "   95% qc [" << Num(c["qc"][0], 3) << ", " << Num(c["qc"][1], 3) << "], Tc ["
+          << Num(c["tc_s"][0], 3) << ", " << Num(c["tc_s"][1], 3) << "]";
+    }
+    out << "\n";
+  }
+  const json& sins = f["sinusoids"];
+  for (size_t k = 0; k < sins.size(); ++k) {
+    out << "    sin" << k + 1 << ": A = " << Num(sins[k]["amplitude"], 4)
+        << " mm, f0 = " << Num(sins[k]["f0_hz"], 5) << " Hz";
+    if (has_ci) {
+      const json& c = ci["sinusoids"][k];
+      out << "   95% A [" << Num(c["amplitude"][0], 3) << ", " << Num(c["amplitude"][1], 3) << "]";
+    }
+    out << "\n";
+  }
+  if (f.contains("message")) out << "    note: " << f["message"].get<std::string>() << "\n";
+}
+
+}  // namespace
+
+void WriteAnalysisTable(const json& a, std::ostream& out) {
+  const json& in = a["input"];
+  out << in.value("path", "") << ": " << in.value("format", "") << ", " << in.value("frames", 0)
+      << " frames at " << in.value("rate_hz", 0.0) << " Hz, " << in["markers"].size()
+      << " marker(s)\n";
+  for (const json& w : a.value("warnings", json::array())) {
+    out << "warning: " << w.get<std::string>() << "\n";
+  }
+  for (const json& c : a["channels"]) {
+    const std::string unit = c.value("unit", "");
+    out << "\n"
+        << c.value("name", "") << "  [" << (unit.empty() ? "unit" : unit) << ", "
+        << c.value("data_type", "") << "-type, " << c.value("valid", 0) << "/"
+        << c.value("samples", 0) << " valid, Hampel replaced " << c.value("hampel_replaced", 0)
+        << "]\n";
+    for (const auto& [estimator, points] : c["curves"].items()) {
+      char line[256];
+      std::snprintf(line, sizeof line, "  %10s %12s %12s %12s %12s %10s %10s %5s\n", "m", "tau_s",
+                    estimator.c_str(), "lo", "hi", "terms", "edf", "alpha");
+      out << line;
+      for (const json& p : points) {
+        const std::string edf = p["edf"].is_number() ? [&] {
+          char b[32];
+          std::snprintf(b, sizeof b, "%.4g", p["edf"].get<double>());
+          return std::string(b);
+        }()
+                                                     : std::string("-");
+        std::snprintf(line, sizeof line, "  %10lld %12s %12s %12s %12s %10lld %10s %5d\n",
+                      p.value("m", 0LL), Num(p["tau_s"]).c_str(), Num(p["dev"]).c_str(),
+                      Num(p["lo"]).c_str(), Num(p["hi"]).c_str(), p.value("terms", 0LL),
+                      edf.c_str(), p.value("alpha", 0));
+        out << line;
+      }
+    }
+    if (c["fit"].is_object()) WriteFit(c["fit"], out);
+    if (c["psd"].is_object()) {
+      const json& psd = c["psd"];
+      out << "  PSD: " << psd.value("segments", 0) << " segments, df " << Num(psd["df_hz"], 3)
+          << " Hz, " << psd["peaks"].size() << " line(s)";
+      for (const json& p : psd["peaks"]) {
+        out << "\n    f " << Num(p["f_hz"]) << " Hz  amplitude " << Num(p["amplitude"]) << "  x"
+            << Num(p["significance"], 3) << " over floor";
+      }
+      out << "\n";
+    }
+  }
+  if (a.contains("pair") && a["pair"].is_object()) {
+    const json& p = a["pair"];
+    auto d = [&](const char* key) { return p.value(key, 0.0); };
+    out << "\npair " << p["markers"][0].get<std::string>() << "/"
+        << p["markers"][1].get<std::string>() << " along " << p.value("axis", "") << " ("
+        << p.value("samples", 0) << " frames): mu1 " << d("mu1") << " sigma1 " << d("sigma1")
+        << " mu2 " << d("mu2") << " sigma2 " << d("sigma2") << " cov12 " << d("cov12") << " rho12 "
+        << d("rho12") << "\n  mu_L " << d("mu_L") << " sigma_L " << d("sigma_L") << " mu_e "
+        << d("mu_e") << " sigma_A1 " << d("sigma_A1") << " sigma_A2 " << d("sigma_A2")
+        << " sigma_B " << d("sigma_B") << " sigma_C " << d("sigma_C") << "\n";
+  }
+}
+
+void WriteAnalysisCsv(const json& a, std::ostream& out) {
+  out << "channel,estimator,m,tau_s,dev,lo,hi,terms,edf,alpha\n";
+  for (const json& c : a["channels"]) {
+    for (const auto& [estimator, points] : c["curves"].items()) {
+      for (const json& p : points) {
+        out << c.value("name", "") << "," << estimator << "," << p.value("m", 0LL) << ","
+            << Cell(p["tau_s"]) << "," << Cell(p["dev"]) << "," << Cell(p["lo"]) << ","
+            << Cell(p["hi"]) << "," << p.value("terms", 0LL) << "," << Cell(p["edf"]) << ","
+            << p.value("alpha", 0) << "\n";
+      }
+    }
+  }
+}
+
+}  // namespace mocapnoise::cli

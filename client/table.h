@@ -1,0 +1,19 @@
+#pragma once
+// The human-readable table and the CSV of an analysis, written from its JSON
+// (mocapnoise.analysis/1), so that `analyze` and the remote `submit --wait` / `result` print
+// the same thing for the same result.
+
+#include <nlohmann/json.hpp>
+#include <ostream>
+
+namespace mocapnoise::cli {
+
+// Input summary, warnings, then per channel its curves (m, tau_s, dev, bounds, terms, EDF, α),
+// fit and PSD lines; the pair statistics last. Missing bounds print as "-".
+void WriteAnalysisTable(const nlohmann::json& analysis, std::ostream& out);
+
+// One row per curve point: channel,estimator,m,tau_s,dev,lo,hi,terms,edf,alpha (empty cells
+// where a bound or the EDF does not exist).
+void WriteAnalysisCsv(const nlohmann::json& analysis, std::ostream& out);
+
+}  // namespace mocapnoise::cli
