@@ -52,6 +52,14 @@ if(MOCAPNOISE_BUILD_SERVICE)
     ENVIRONMENT "MOCAPNOISED=$<TARGET_FILE:mocapnoised>;MOCAPNOISE_CLI=$<TARGET_FILE:mocapnoise>")
 endif()
 
+# The README's three server commands, read from README.md and run as written.
+if(MOCAPNOISE_BUILD_SERVICE)
+  add_test(NAME readme_server COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/readme_test.py
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(readme_server PROPERTIES TIMEOUT 600
+    ENVIRONMENT "MOCAPNOISED=$<TARGET_FILE:mocapnoised>;MOCAPNOISE_CLI=$<TARGET_FILE:mocapnoise>")
+endif()
+
 # The JobStore contract against SQLite and PostgreSQL: ctest wraps the run in a throw-away
 # PostgreSQL cluster (tests/support/pg_cluster.py) so the postgres instances run too.
 if(MOCAPNOISE_BUILD_SERVICE)
