@@ -307,24 +307,27 @@ constexpr int kWindowLevels = 12;  // m = 1, 2, ..., 2048
 constexpr int64_t kWindowMaxM = int64_t{1} << (kWindowLevels - 1);
 constexpr int64_t kWindowChunk = 65536;  // j's per chunk: 512 KB + 48 KB padding, in L2
 
-// Over a buffer w holding W_m: returns the sum of v^2 for t < n, and with kBuild replaces
-// w[t] by W_2m(t) for t < n. Stores trail every load (w[t] is written after w[t], w[t+m] and
+// Over a buffer w holding W_m, for t < n: with kEval returns the sum of v^2, with kBuild
+// replaces w[t] by W_2m(t). Stores trail every load (w[t] is written after w[t], w[t+m] and
 // w[t+2m] are read), so the in-place update never feeds a term.
-template <bool kBuild>
+template <bool kEval, bool kBuild>
 [[gnu::always_inline]] inline double WindowPass(double* w, int64_t n, int64_t m) {
   Lanes acc0 = {}, acc1 = {};
   int64_t t = 0;
   for (; t + 2 * kLanes <= n; t += 2 * kLanes) {
-    Lanes a0, b0, c0, a1, b1, c1;
+    Lanes a0, b0, a1, b1;
     LoadLanes(a0, w + t);
     LoadLanes(b0, w + t + m);
-    LoadLanes(c0, w + t + 2 * m);
     LoadLanes(a1, w + t + kLanes);
     LoadLanes(b1, w + t + kLanes + m);
-    LoadLanes(c1, w + t + kLanes + 2 * m);
-    const Lanes d0 = (a0 + c0) - 2 * b0, d1 = (a1 + c1) - 2 * b1;
-    acc0 += d0 * d0;
-    acc1 += d1 * d1;
+    if constexpr (kEval) {
+      Lanes c0, c1;
+      LoadLanes(c0, w + t + 2 * m);
+      LoadLanes(c1, w + t + kLanes + 2 * m);
+      const Lanes d0 = (a0 + c0) - 2 * b0, d1 = (a1 + c1) - 2 * b1;
+      acc0 += d0 * d0;
+      acc1 += d1 * d1;
+    }
     if constexpr (kBuild) {
       const Lanes n0 = a0 + b0, n1 = a1 + b1;
       std::memcpy(w + t, &n0, sizeof n0);
@@ -334,8 +337,10 @@ template <bool kBuild>
   double s = 0;
   for (int l = 0; l < kLanes; ++l) s += acc0[l] + acc1[l];
   for (; t < n; ++t) {
-    const double d = (w[t] + w[t + 2 * m]) - 2 * w[t + m];
-    s += d * d;
+    if constexpr (kEval) {
+      const double d = (w[t] + w[t + 2 * m]) - 2 * w[t + m];
+      s += d * d;
+    }
     if constexpr (kBuild) w[t] += w[t + m];
   }
   return s;
@@ -344,16 +349,11 @@ template <bool kBuild>
 // The sum of v^2 for t < eval, and W_2m(t) into w[t] for t < build.
 MOCAPNOISE_CLONES double WindowLevel(double* w, int64_t eval, int64_t build, int64_t m) {
   const int64_t both = std::min(eval, build);
-  double s = WindowPass<true>(w, both, m);
-  if (eval > both) s += WindowPass<false>(w + both, eval - both, m);
-  for (int64_t u = both; u < build; ++u) w[u] += w[u + m];
+  double s = WindowPass<true, true>(w, both, m);
+  if (eval > both) s += WindowPass<true, false>(w + both, eval - both, m);
+  if (build > both) WindowPass<false, true>(w + both, build - both, m);
   return s;
 }
-
-// sums[k] for m = 2^k, k < levels (levels <= kWindowLevels), gap-free x of n points; only
-// `wanted` levels are evaluated, the others only built.
-void WindowModifiedSums(const double* x, int64_t n, int levels, const bool* wanted, double* sums,
-                        int threads);
 
 template <typename Body>
 void Parallel(int threads, int64_t begin, int64_t end, Body body) {
@@ -371,6 +371,8 @@ void Parallel(int threads, int64_t begin, int64_t end, Body body) {
   for (auto& th : pool) th.join();
 }
 
+// sums[k] for m = 2^k, k < levels (levels <= kWindowLevels), gap-free x of n points; only
+// `wanted` levels are evaluated, the others only built.
 void WindowModifiedSums(const double* x, int64_t n, int levels, const bool* wanted, double* sums,
                         int threads) {
   const int64_t top = int64_t{1} << (levels - 1);
