@@ -17,12 +17,15 @@ std::string Num(const json& v, int precision = 5) {
   return buf;
 }
 
-std::string Cell(const json& v) {
-  if (!v.is_number()) return "";
+// A JSON number printed with a one-value printf format, `missing` if absent.
+std::string Formatted(const json& v, const char* format, const char* missing) {
+  if (!v.is_number()) return missing;
   char buf[32];
-  std::snprintf(buf, sizeof buf, "%.10g", v.get<double>());
+  std::snprintf(buf, sizeof buf, format, v.get<double>());
   return buf;
 }
+
+std::string Cell(const json& v) { return Formatted(v, "%.10g", ""); }
 
 void WriteFit(const json& f, std::ostream& out) {
   const json& ci = f["ci95"];
@@ -89,12 +92,7 @@ void WriteAnalysisTable(const json& a, std::ostream& out) {
                     estimator.c_str(), "lo", "hi", "terms", "edf", "alpha");
       out << line;
       for (const json& p : points) {
-        const std::string edf = p["edf"].is_number() ? [&] {
-          char b[32];
-          std::snprintf(b, sizeof b, "%.4g", p["edf"].get<double>());
-          return std::string(b);
-        }()
-                                                     : std::string("-");
+        const std::string edf = Formatted(p["edf"], "%.4g", "-");
         std::snprintf(line, sizeof line, "  %10lld %12s %12s %12s %12s %10lld %10s %5d\n",
                       p.value("m", 0LL), Num(p["tau_s"]).c_str(), Num(p["dev"]).c_str(),
                       Num(p["lo"]).c_str(), Num(p["hi"]).c_str(), p.value("terms", 0LL),
