@@ -40,10 +40,12 @@ class BadInputTest(unittest.TestCase):
         cls.good_jobs = []
         cls.stop = threading.Event()
 
-        def good_uploads():  # runs through every test of this class
+        # Runs through every test of this class, and on until 3 jobs are done (on a loaded
+        # machine the tests can be over first) unless a good upload has already failed.
+        def good_uploads():
             c = cls.server.client()
             i = 0
-            while not cls.stop.is_set():
+            while not (cls.stop.is_set() and (len(cls.good_jobs) >= 3 or cls.good_errors)):
                 try:
                     job = c.upload(FIXTURE, request_id=f"good-{i}")
                     cls.good_jobs.append(c.wait(job.name))
