@@ -119,6 +119,17 @@ def cli(*args, timeout=300):
     return p.returncode, p.stdout, p.stderr
 
 
+def eventually(predicate, timeout_s=10):
+    """Polls predicate() until it holds or timeout_s passes; returns its last value. For log
+    lines: a server writes one just after the store change that a waiting client already sees."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        value = predicate()
+        if value or time.monotonic() > deadline:
+            return value
+        time.sleep(0.05)
+
+
 def strip_volatile(doc):
     """The analysis JSON without what legitimately differs between two runs of one analysis:
     the input path and wall-clock timings."""

@@ -81,6 +81,7 @@ class ReplicasTest(unittest.TestCase):
         counts = results_by_job(self.pg)
         self.assertEqual(len(counts), 200)
         self.assertEqual(set(counts.values()), {1}, "one result row per job")
+        harness.eventually(lambda: len(succeeded_on(a) | succeeded_on(b)) >= 200)
         on_a, on_b = succeeded_on(a), succeeded_on(b)
         self.assertEqual(len(on_a & on_b), 0, "no job completed on both")
         self.assertEqual(len(on_a | on_b), 200)
@@ -122,7 +123,9 @@ class ReplicasTest(unittest.TestCase):
         stopped_s = time.monotonic() - t0
         self.assertEqual(done.state, pb.JOB_STATE_CANCELLED)
         self.assertLess(stopped_s, 30)
-        self.assertIn(f"job {job.name.split('/')[1]} room=default: cancelled", runner.log())
+        line = f"job {job.name.split('/')[1]} room=default: cancelled"
+        harness.eventually(lambda: line in runner.log())
+        self.assertIn(line, runner.log())
         watch.join(30)
         self.assertEqual(events[-1].state, pb.JOB_STATE_CANCELLED,
                          "a watcher on the other replica sees the end")
