@@ -101,6 +101,7 @@ Recording ReadFramesFile(const std::string& path) {
     pos += n;
   };
   char magic[sizeof kMagic];
+  if (size < sizeof kMagic) fail("the MNFRAMES signature");
   read(magic, sizeof magic);
   if (std::memcmp(magic, kMagic, sizeof kMagic) != 0) {
     pos = 0;

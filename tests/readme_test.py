@@ -60,7 +60,9 @@ class ReadmeServerQuickStart(unittest.TestCase):
         env["HOME"] = home
 
         def argv(line):
-            words = shlex.split(os.path.expandvars(line.replace("$HOME", home)).rstrip("& "))
+            line = line.replace("$HOME", home)
+            self.assertNotIn("$", line, "the test knows only $HOME")  # nothing from this shell
+            words = shlex.split(line.rstrip("& "))
             words[0] = {"build/server/mocapnoised": SERVER,
                         "build/client/mocapnoise": CLI}[words[0]]
             return words

@@ -8,6 +8,7 @@
 #include <bit>
 #include <cstring>
 #include <thread>
+#include <utility>
 
 #if defined(__x86_64__)
 #include <immintrin.h>
@@ -500,12 +501,14 @@ void FusedModifiedSums(const double* x, int64_t n, std::span<const int64_t> all_
   int levels = 0;
   std::vector<int64_t> ms;
   std::vector<size_t> index;
+  std::vector<std::pair<size_t, int>> windowed;  // (k, level of all_ms[k])
   for (size_t k = 0; k < all_ms.size(); ++k) {
     const int64_t m = all_ms[k];
     if (m <= kWindowMaxM && std::has_single_bit(uint64_t(m)) && n >= 3 * m + 1) {
       const int level = std::countr_zero(uint64_t(m));
       wanted[level] = true;
       levels = std::max(levels, level + 1);
+      windowed.emplace_back(k, level);
     } else {
       ms.push_back(m);
       index.push_back(k);
@@ -514,12 +517,7 @@ void FusedModifiedSums(const double* x, int64_t n, std::span<const int64_t> all_
   if (levels > 0) {
     double level_sums[kWindowLevels] = {};
     WindowModifiedSums(x, n, levels, wanted, level_sums, threads);
-    for (size_t k = 0; k < all_ms.size(); ++k) {
-      const int64_t m = all_ms[k];
-      if (m <= kWindowMaxM && std::has_single_bit(uint64_t(m)) && n >= 3 * m + 1) {
-        all_sums[k] = level_sums[std::countr_zero(uint64_t(m))];
-      }
-    }
+    for (const auto& [k, level] : windowed) all_sums[k] = level_sums[level];
   }
   const size_t K = ms.size();
   if (K == 0) return;
