@@ -20,6 +20,7 @@
 
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "mocapnoise/io.h"
+#include "mocapnoise/report/escape.h"
 #include "mocapnoise/v1/noise_analysis_service.grpc.pb.h"
 #include "plot.h"
 #include "table.h"
@@ -172,8 +173,8 @@ class Client {
   }
 
   [[noreturn]] void Fail(const grpc::Status& st) const {
-    std::string msg =
-        "server " + server_ + ": " + CodeName(st.error_code()) + ": " + st.error_message();
+    std::string msg = "server " + server_ + ": " + CodeName(st.error_code()) + ": " +
+                      report::Escaped(st.error_message());
     if (st.error_code() == grpc::UNAVAILABLE) {
       msg += " (is mocapnoised running there? --server or MOCAPNOISE_SERVER)";
     }
@@ -242,13 +243,16 @@ json JobJson(const pb::Job& j) {
 }
 
 void PrintJobLine(const pb::Job& j, std::ostream& out) {
-  out << j.name() << "  " << StateName(j.state()) << "  room " << j.room() << "  " << j.file_name();
+  // Names and messages come from other people's files: escaped before they reach a terminal.
+  using report::Escaped;
+  out << j.name() << "  " << StateName(j.state()) << "  room " << Escaped(j.room()) << "  "
+      << Escaped(j.file_name());
   if (j.state() == pb::JOB_STATE_RUNNING) {
-    char buf[64];
-    std::snprintf(buf, sizeof buf, "  %.0f%% %s", 100 * j.progress_fraction(), j.stage().c_str());
-    out << buf;
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "  %.0f%% ", 100 * j.progress_fraction());
+    out << buf << Escaped(j.stage());
   }
-  if (j.has_error()) out << "  " << j.error().code() << ": " << j.error().message();
+  if (j.has_error()) out << "  " << j.error().code() << ": " << Escaped(j.error().message());
   out << "\n";
 }
 

@@ -7,8 +7,10 @@ add_library(mocapnoise_server STATIC
   frames_file.cc
   health_port.cc
   jobs.cc
+  listener_watch.cc
   metrics.cc
   service.cc
+  upload_admission.cc
   store/sqlite_job_store.cc
   store/pg_job_store.cc)
 target_include_directories(mocapnoise_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

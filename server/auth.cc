@@ -9,54 +9,32 @@
 namespace mocapnoise::server {
 
 namespace {
-constexpr char kRoomProperty[] = "mocapnoise.room";
-constexpr char kRolesProperty[] = "mocapnoise.roles";
-constexpr char kNameProperty[] = "mocapnoise.token_name";
+constexpr std::string_view kBearer = "Bearer ";
 
 class TokenProcessor final : public grpc::AuthMetadataProcessor {
  public:
   explicit TokenProcessor(std::shared_ptr<const TokenTable> tokens) : tokens_(std::move(tokens)) {}
   bool IsBlocking() const override { return false; }  // an in-memory lookup
 
-  grpc::Status Process(const InputMetadata& md, grpc::AuthContext* ctx, OutputMetadata*,
+  grpc::Status Process(const InputMetadata& md, grpc::AuthContext*, OutputMetadata*,
                        OutputMetadata*) override {
     auto path = md.find(":path");
-    if (path != md.end()) {
-      std::string_view p(path->second.data(), path->second.size());
-      if (p.starts_with("/grpc.health.v1.Health/") || p.starts_with("/grpc.reflection.")) {
-        return grpc::Status::OK;
-      }
+    if (path != md.end() && std::string_view(path->second.data(), path->second.size())
+                                .starts_with("/grpc.health.v1.Health/")) {
+      return grpc::Status::OK;
     }
     auto auth = md.find("authorization");
-    if (auth == md.end()) {
-      return {grpc::StatusCode::UNAUTHENTICATED,
-              "no bearer token: send 'authorization: Bearer <token>' (mocapnoise --token-file "
-              "or MOCAPNOISE_TOKEN)"};
-    }
-    std::string_view value(auth->second.data(), auth->second.size());
-    constexpr std::string_view kBearer = "Bearer ";
-    if (!value.starts_with(kBearer)) {
-      return {grpc::StatusCode::UNAUTHENTICATED, "authorization must be 'Bearer <token>'"};
-    }
-    const Identity* id = tokens_->Find(std::string(value.substr(kBearer.size())));
-    if (!id) return {grpc::StatusCode::UNAUTHENTICATED, "unknown token"};
-    std::string roles =
-        std::string(id->read ? "r" : "") + (id->submit ? "s" : "") + (id->admin ? "a" : "");
-    ctx->AddProperty(kRoomProperty, id->room);
-    ctx->AddProperty(kRolesProperty, roles);
-    ctx->AddProperty(kNameProperty, id->name);
-    ctx->SetPeerIdentityPropertyName(kRoomProperty);
-    return grpc::Status::OK;
+    std::string why;
+    const Identity* id = tokens_->FromHeader(
+        auth == md.end() ? std::string_view()
+                         : std::string_view(auth->second.data(), auth->second.size()),
+        &why);
+    return id ? grpc::Status::OK : grpc::Status(grpc::StatusCode::UNAUTHENTICATED, why);
   }
 
  private:
   std::shared_ptr<const TokenTable> tokens_;
 };
-
-std::string Property(const grpc::AuthContext& ctx, const char* name) {
-  auto values = ctx.FindPropertyValues(name);
-  return values.empty() ? std::string() : std::string(values[0].data(), values[0].size());
-}
 }  // namespace
 
 TokenTable TokenTable::Load(const std::string& path) {
@@ -118,9 +96,25 @@ TokenTable TokenTable::Load(const std::string& path) {
   return t;
 }
 
-const Identity* TokenTable::Find(const std::string& token) const {
+const Identity* TokenTable::Find(std::string_view token) const {
   auto it = by_hash_.find(Sha256Hex(token));
   return it == by_hash_.end() ? nullptr : &it->second;
+}
+
+const Identity* TokenTable::FromHeader(std::string_view value, std::string* why) const {
+  if (value.empty()) {
+    *why =
+        "no bearer token: send 'authorization: Bearer <token>' (mocapnoise --token-file or "
+        "MOCAPNOISE_TOKEN)";
+    return nullptr;
+  }
+  if (!value.starts_with(kBearer)) {
+    *why = "authorization must be 'Bearer <token>'";
+    return nullptr;
+  }
+  const Identity* id = Find(value.substr(kBearer.size()));
+  if (!id) *why = "unknown token";
+  return id;
 }
 
 std::shared_ptr<grpc::AuthMetadataProcessor> MakeTokenProcessor(
@@ -128,22 +122,19 @@ std::shared_ptr<grpc::AuthMetadataProcessor> MakeTokenProcessor(
   return std::make_shared<TokenProcessor>(std::move(tokens));
 }
 
-Identity CallerIdentity(const grpc::ServerContextBase& ctx, bool auth_enabled) {
+Identity CallerIdentity(const grpc::ServerContextBase& ctx, const TokenTable* tokens) {
   Identity id;
-  if (!auth_enabled) {
+  if (!tokens) {
     id.read = id.submit = id.admin = true;
     return id;
   }
-  auto auth = ctx.auth_context();
-  if (!auth) return id;
-  std::string roles = Property(*auth, kRolesProperty);
-  id.room = Property(*auth, kRoomProperty);
-  id.name = Property(*auth, kNameProperty);
-  id.read = roles.find('r') != std::string::npos;
-  id.submit = roles.find('s') != std::string::npos;
-  id.admin = roles.find('a') != std::string::npos;
-  id.authenticated = !id.room.empty();
-  return id;
+  const auto& md = ctx.client_metadata();
+  auto auth = md.find("authorization");
+  if (auth == md.end()) return id;
+  std::string why;
+  const Identity* found =
+      tokens->FromHeader(std::string_view(auth->second.data(), auth->second.size()), &why);
+  return found ? *found : id;
 }
 
 }  // namespace mocapnoise::server

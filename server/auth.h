@@ -4,6 +4,11 @@
 //                "sha256": "<hex of sha256(token)>"}]}
 // Roles: read (get, list, watch, wait, results, status), submit (upload, stream, cancel; own
 // room), admin (everything, every room). Clients send "authorization: Bearer <token>".
+//
+// Identity is decided per call from that call's own metadata. gRPC's AuthContext belongs to
+// the connection and is shared by every call on it, so nothing is ever stored there: a
+// connection that carries an admin call and then a room's read-only call (a pooling gateway)
+// must give each call its own rights.
 
 #include <grpcpp/grpcpp.h>
 #include <grpcpp/security/auth_metadata_processor.h>
@@ -11,6 +16,7 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <string_view>
 
 namespace mocapnoise::server {
 
@@ -25,19 +31,22 @@ class TokenTable {
  public:
   // Throws std::runtime_error naming the file and the entry that is wrong.
   static TokenTable Load(const std::string& path);
-  const Identity* Find(const std::string& token) const;
+  const Identity* Find(std::string_view token) const;
+  // The identity of an "authorization" header value, or nullptr with the reason in *why.
+  const Identity* FromHeader(std::string_view authorization, std::string* why) const;
   size_t size() const { return by_hash_.size(); }
 
  private:
-  std::map<std::string, Identity> by_hash_;
+  std::map<std::string, Identity, std::less<>> by_hash_;
 };
 
-// Rejects calls without a known token (UNAUTHENTICATED) before any handler runs; health checks
-// and reflection are exempt. Adds the identity as auth-context properties.
+// Rejects calls without a known token (UNAUTHENTICATED) before any handler runs; only health
+// checks are exempt (they reveal nothing). It never writes to the shared auth context.
 std::shared_ptr<grpc::AuthMetadataProcessor> MakeTokenProcessor(
     std::shared_ptr<const TokenTable> tokens);
 
-// The caller's identity; everyone is admin when auth is off.
-Identity CallerIdentity(const grpc::ServerContextBase& ctx, bool auth_enabled);
+// The caller's identity from this call's metadata; everyone is admin when `tokens` is null
+// (auth off). A call without a known token gets an identity with no roles.
+Identity CallerIdentity(const grpc::ServerContextBase& ctx, const TokenTable* tokens);
 
 }  // namespace mocapnoise::server

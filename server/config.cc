@@ -1,5 +1,7 @@
 #include "config.h"
 
+#include <arpa/inet.h>
+
 #include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -21,6 +23,18 @@ const std::vector<ConfigKey>& ConfigKeys() {
       {"max_upload_mb", "Largest upload accepted, MiB"},
       {"max_stream_frames", "Most frames one StreamSamples call may carry"},
       {"max_queued", "Queued jobs beyond which new submissions get RESOURCE_EXHAUSTED"},
+      {"max_uploads", "UploadRecording and StreamSamples calls open at once, all rooms"},
+      {"max_uploads_per_room", "UploadRecording and StreamSamples calls open at once, per room"},
+      {"idle_timeout_s",
+       "Seconds an upload or stream may send nothing before it is ended (DEADLINE_EXCEEDED)"},
+      {"min_free_disk_mb",
+       "Free space the data directory keeps: below it new uploads get RESOURCE_EXHAUSTED"},
+      {"max_stream_mb", "Most position data (8 bytes a value) one stream may carry, MiB"},
+      {"max_rate_hz", "Highest sampling rate a recording or stream may declare, Hz"},
+      {"max_channels", "Most channels (marker axes, distances, columns) one recording may have"},
+      {"max_result_mb", "Largest result a job may store, MiB (larger: the job fails)"},
+      {"max_job_memory_mb",
+       "Memory one analysis may need (estimated before it starts); larger jobs fail"},
       {"store",
        "sqlite (default: DATA_DIR/jobs.db) or postgres://USER@HOST:PORT/DB shared by replicas"},
       {"max_connection_age_s",
@@ -121,6 +135,24 @@ ServerConfig ResolveConfig(const std::map<std::string, std::string>& flags,
       c.max_stream_frames = ParseNumber<uint64_t>(key, v, src);
     else if (key == "max_queued")
       c.max_queued = ParseNumber<int64_t>(key, v, src);
+    else if (key == "max_uploads")
+      c.max_uploads = ParseNumber<int>(key, v, src);
+    else if (key == "max_uploads_per_room")
+      c.max_uploads_per_room = ParseNumber<int>(key, v, src);
+    else if (key == "idle_timeout_s")
+      c.idle_timeout_s = ParseNumber<double>(key, v, src);
+    else if (key == "min_free_disk_mb")
+      c.min_free_disk_mb = ParseNumber<uint64_t>(key, v, src);
+    else if (key == "max_stream_mb")
+      c.max_stream_mb = ParseNumber<uint64_t>(key, v, src);
+    else if (key == "max_rate_hz")
+      c.max_rate_hz = ParseNumber<double>(key, v, src);
+    else if (key == "max_channels")
+      c.max_channels = ParseNumber<int>(key, v, src);
+    else if (key == "max_result_mb")
+      c.max_result_mb = ParseNumber<uint64_t>(key, v, src);
+    else if (key == "max_job_memory_mb")
+      c.max_job_memory_mb = ParseNumber<uint64_t>(key, v, src);
     else if (key == "max_attempts")
       c.max_attempts = ParseNumber<int>(key, v, src);
     else if (key == "upload_ttl_h")
@@ -142,6 +174,21 @@ ServerConfig ResolveConfig(const std::map<std::string, std::string>& flags,
   check(c.workers >= 0 && c.workers <= 256, "workers", "expected 0..256");
   check(c.max_upload_mb >= 1, "max_upload_mb", "expected at least 1");
   check(c.max_queued >= 1, "max_queued", "expected at least 1");
+  check(c.max_uploads >= 1 && c.max_uploads <= 100000, "max_uploads", "expected 1..100000");
+  check(c.max_uploads_per_room >= 1, "max_uploads_per_room", "expected at least 1");
+  check(c.idle_timeout_s >= 0.1 && c.idle_timeout_s <= 86400, "idle_timeout_s",
+        "expected 0.1..86400 s");
+  check(c.max_stream_mb >= 1, "max_stream_mb", "expected at least 1");
+  check(c.max_rate_hz > 0 && std::isfinite(c.max_rate_hz), "max_rate_hz",
+        "expected a positive number of Hz");
+  check(c.max_channels >= 1, "max_channels", "expected at least 1");
+  check(c.max_result_mb >= 1, "max_result_mb", "expected at least 1");
+  check(c.max_job_memory_mb >= 16, "max_job_memory_mb", "expected at least 16");
+  check(c.admin_listen.empty() || IsLoopback(c.admin_listen) ||
+            (!c.tls_cert.empty() && !c.tokens.empty()),
+        "admin_listen",
+        "the admin port serves /metrics without authentication: bind it to a loopback address "
+        "(127.0.0.1:PORT) unless the server has --tls-cert and --tokens");
   check(c.max_attempts >= 1 && c.max_attempts <= 100, "max_attempts", "expected 1..100");
   check(c.upload_ttl_h > 0 && c.upload_ttl_h <= 24 * 365, "upload_ttl_h", "expected (0, 8760] h");
   check(c.store == "sqlite" || c.store.rfind("postgres://", 0) == 0 ||
@@ -183,6 +230,15 @@ std::string FormatConfig(const ServerConfig& c) {
   line("max_upload_mb", std::to_string(c.max_upload_mb));
   line("max_stream_frames", std::to_string(c.max_stream_frames));
   line("max_queued", std::to_string(c.max_queued));
+  line("max_uploads", std::to_string(c.max_uploads));
+  line("max_uploads_per_room", std::to_string(c.max_uploads_per_room));
+  line("idle_timeout_s", std::to_string(c.idle_timeout_s));
+  line("min_free_disk_mb", std::to_string(c.min_free_disk_mb));
+  line("max_stream_mb", std::to_string(c.max_stream_mb));
+  line("max_rate_hz", std::to_string(c.max_rate_hz));
+  line("max_channels", std::to_string(c.max_channels));
+  line("max_result_mb", std::to_string(c.max_result_mb));
+  line("max_job_memory_mb", std::to_string(c.max_job_memory_mb));
   line("max_attempts", std::to_string(c.max_attempts));
   line("store", RedactDsn(c.store));
   line("lease_s", std::to_string(c.lease_s));
@@ -196,9 +252,17 @@ std::string FormatConfig(const ServerConfig& c) {
 }
 
 bool IsLoopback(const std::string& listen) {
-  std::string host = listen.substr(0, listen.rfind(':'));
-  return host == "127.0.0.1" || host == "localhost" || host == "[::1]" ||
-         host.rfind("127.", 0) == 0;
+  // Literal addresses only: a name such as "127.example.org" may resolve anywhere.
+  auto colon = listen.rfind(':');
+  if (colon == std::string::npos) return false;
+  std::string host = listen.substr(0, colon);
+  if (host == "localhost" || host == "[::1]") return true;
+  in_addr a{};
+  if (host.find_first_not_of("0123456789.") != std::string::npos ||
+      inet_pton(AF_INET, host.c_str(), &a) != 1) {
+    return false;
+  }
+  return (ntohl(a.s_addr) >> 24) == 127;
 }
 
 }  // namespace mocapnoise::server

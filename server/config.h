@@ -20,6 +20,16 @@ struct ServerConfig {
   uint64_t max_upload_mb = 2048;
   uint64_t max_stream_frames = uint64_t{1} << 27;
   int64_t max_queued = 1000;
+  // Resource bounds (see ServiceOptions for what each protects against).
+  int max_uploads = 64;
+  int max_uploads_per_room = 16;
+  double idle_timeout_s = 60;
+  uint64_t min_free_disk_mb = 256;
+  uint64_t max_stream_mb = 1024;
+  double max_rate_hz = 100000;
+  int max_channels = 3000;
+  uint64_t max_result_mb = 64;
+  uint64_t max_job_memory_mb = 4096;
   int max_attempts = 3;
   // "sqlite" (jobs.db in data_dir) or a PostgreSQL URI postgres://… for several replicas.
   std::string store = "sqlite";

@@ -7,6 +7,7 @@
 #include "mocapnoise/analysis.h"
 #include "mocapnoise/error.h"
 #include "mocapnoise/io.h"
+#include "mocapnoise/report/escape.h"
 #include "mocapnoise/report/result_json.h"
 #include "mocapnoise/report/spec_args.h"
 
@@ -260,11 +261,15 @@ void WorkerPool::Loop(int index) {
                    [&] { return stopping_ || wake_generation_ != seen; });
       continue;
     }
-    events_.Publish(job->id);
     ++busy_;
-    Run(*job);
+    try {
+      events_.Publish(job->id);
+      Run(*job);
+      events_.Publish(job->id);
+    } catch (const std::exception& e) {  // a listener's store read; the job is settled already
+      spdlog::error("worker {}: job {}: {}", worker, job->id, e.what());
+    }
     --busy_;
-    events_.Publish(job->id);
   }
 }
 
@@ -273,6 +278,47 @@ void WorkerPool::Finished(const char* state, std::chrono::steady_clock::time_poi
   options_.metrics->JobFinished(
       state, std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count());
 }
+
+void WorkerPool::Settle(const JobRecord& job, const char* what,
+                        const std::function<bool()>& write) {
+  try {
+    if (!write()) {
+      spdlog::warn("job {}: attempt {} no longer owns the job; {} dropped", job.id, job.attempt,
+                   what);
+    }
+  } catch (const std::exception& e) {
+    spdlog::error("job {}: storing {} failed: {}", job.id, what, e.what());
+  }
+}
+
+namespace {
+
+// What would make this recording cost far more than its file suggests; empty when fine.
+std::string OverBudget(const Recording& rec, const WorkerOptions& o) {
+  if (!(rec.rate_hz <= o.max_rate_hz)) {
+    return "the recording's rate " + std::to_string(rec.rate_hz) + " Hz is above the server's " +
+           "limit of " + std::to_string(o.max_rate_hz) + " Hz (--max-rate-hz)";
+  }
+  size_t channels = rec.columns.size();
+  for (const MarkerTrack& m : rec.markers) channels += 3 + (m.residual.empty() ? 0 : 1);
+  if (channels > o.max_channels) {
+    return "the recording has " + std::to_string(channels) + " channels; this server analyses " +
+           "at most " + std::to_string(o.max_channels) + " (--max-channels): select markers " +
+           "or columns with --channels";
+  }
+  // Each channel is copied a few times (cleaned series, fractional-frequency series, estimator
+  // work arrays): about 8 doubles a sample, measured with heaptrack on the 9 h fixture.
+  const double need =
+      8.0 * sizeof(double) * static_cast<double>(channels) * static_cast<double>(rec.frames);
+  if (need > static_cast<double>(o.max_job_memory_bytes)) {
+    return "the analysis would need about " + std::to_string(static_cast<uint64_t>(need) >> 20) +
+           " MiB, more than the " + std::to_string(o.max_job_memory_bytes >> 20) +
+           " MiB a job may use (--max-job-memory-mb): select fewer channels";
+  }
+  return "";
+}
+
+}  // namespace
 
 void WorkerPool::Run(const JobRecord& job) {
   auto running = std::make_shared<RunningJob>();
@@ -284,9 +330,21 @@ void WorkerPool::Run(const JobRecord& job) {
     running_[job.id] = running;
   }
   JobMeta meta = ParseMeta(job);
+  const std::string shown_name = report::Escaped(meta.file_name);
   spdlog::info("job {} room={} attempt={}: analysing {} ({} bytes)", job.id, job.room, job.attempt,
-               meta.file_name, job.size_bytes);
+               shown_name, job.size_bytes);
   auto started = std::chrono::steady_clock::now();
+  auto fail = [&](const char* code, const std::string& why, bool internal) {
+    const std::string message = ForClient(why, job, meta.file_name);
+    Settle(job, "the failure", [&] { return store_.Fail(job.id, job.attempt, code, message); });
+    if (internal) {
+      spdlog::error("job {} room={}: internal error: {}", job.id, job.room,
+                    report::Escaped(message));
+    } else {
+      spdlog::info("job {} room={}: failed: {}", job.id, job.room, report::Escaped(message));
+    }
+    Finished("FAILED", started);
+  };
   try {
     report::SpecArgs args = SpecArgsFromProto(meta.spec);
     AnalysisSpec spec = report::BuildSpec(args);
@@ -297,39 +355,59 @@ void WorkerPool::Run(const JobRecord& job) {
         meta.format == pb::RECORDING_FORMAT_FRAMES
             ? ReadFramesFile(job.recording_path)
             : ReadRecording(job.recording_path, ReadOptionsFromProto(meta.format, meta.spec));
-    AnalysisResult result = Analyze(rec, spec, sink);
-    result.path = meta.file_name;
-    std::string json = report::AnalysisToJson(result).dump();
-    if (!store_.Complete(job.id, job.attempt, json)) {
-      spdlog::warn("job {}: attempt {} no longer owns the job; result dropped", job.id,
-                   job.attempt);
+    if (std::string why = OverBudget(rec, options_); !why.empty()) {
+      fail("RESOURCE_EXHAUSTED", why, false);
+    } else {
+      AnalysisResult result = Analyze(rec, spec, sink);
+      result.path = meta.file_name;
+      std::string json = report::AnalysisToJson(result).dump();
+      if (json.size() > options_.max_result_bytes) {
+        fail("RESOURCE_EXHAUSTED",
+             "the result is " + std::to_string(json.size() >> 20) + " MiB, more than the " +
+                 std::to_string(options_.max_result_bytes >> 20) +
+                 " MiB this server stores (--max-result-mb): select fewer channels or taus",
+             false);
+      } else {
+        bool stored = false;
+        try {
+          stored = store_.Complete(job.id, job.attempt, json);
+          if (!stored) {
+            spdlog::warn("job {}: attempt {} no longer owns the job; result dropped", job.id,
+                         job.attempt);
+          }
+        } catch (const std::exception& e) {
+          // Most often a full disk: the job fails with the reason rather than staying RUNNING.
+          spdlog::error("job {}: storing the result failed: {}", job.id, e.what());
+          fail("RESOURCE_EXHAUSTED",
+               std::string("the server could not store the result (") + e.what() + ")", true);
+        }
+        if (stored) {
+          double s =
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+          spdlog::info("job {} room={}: succeeded in {:.2f} s", job.id, job.room, s);
+          Finished("SUCCEEDED", started);
+        }
+      }
     }
-    double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
-    spdlog::info("job {} room={}: succeeded in {:.2f} s", job.id, job.room, s);
-    Finished("SUCCEEDED", started);
   } catch (const Cancelled&) {
     if (running->lost) {
       spdlog::info("job {} attempt {}: abandoned after losing its lease", job.id, job.attempt);
     } else if (running->cancel) {
-      store_.MarkCancelled(job.id, job.attempt);
+      Settle(job, "the cancellation", [&] { return store_.MarkCancelled(job.id, job.attempt); });
       spdlog::info("job {} room={}: cancelled", job.id, job.room);
       Finished("CANCELLED", started);
     } else {
-      store_.Requeue(job.id, job.attempt);
+      Settle(job, "the re-queue", [&] { return store_.Requeue(job.id, job.attempt); });
       spdlog::info("job {} room={}: stopped by shutdown, re-queued", job.id, job.room);
     }
   } catch (const InputError& e) {
-    store_.Fail(job.id, job.attempt, "INVALID_ARGUMENT", ForClient(e.what(), job, meta.file_name));
-    spdlog::info("job {} room={}: failed: {}", job.id, job.room, e.what());
-    Finished("FAILED", started);
+    fail("INVALID_ARGUMENT", e.what(), false);
   } catch (const std::invalid_argument& e) {
-    store_.Fail(job.id, job.attempt, "INVALID_ARGUMENT", ForClient(e.what(), job, meta.file_name));
-    spdlog::info("job {} room={}: failed: {}", job.id, job.room, e.what());
-    Finished("FAILED", started);
+    fail("INVALID_ARGUMENT", e.what(), false);
+  } catch (const std::bad_alloc&) {
+    fail("RESOURCE_EXHAUSTED", "the analysis ran out of memory", true);
   } catch (const std::exception& e) {
-    store_.Fail(job.id, job.attempt, "INTERNAL", ForClient(e.what(), job, meta.file_name));
-    spdlog::error("job {} room={}: internal error: {}", job.id, job.room, e.what());
-    Finished("FAILED", started);
+    fail("INTERNAL", e.what(), true);
   }
   std::lock_guard lock(mu_);
   running_.erase(job.id);

@@ -69,6 +69,12 @@ struct WorkerOptions {
   // Must match the store's lease duration.
   std::chrono::milliseconds lease{30000};
   Metrics* metrics = nullptr;  // optional
+  // Bounds checked after reading a recording and before analysing it, so a small file that
+  // declares a huge rate or 10^5 columns fails fast instead of taking the node's memory.
+  double max_rate_hz = 1e5;
+  size_t max_channels = 3000;
+  uint64_t max_job_memory_bytes = uint64_t{4} << 30;
+  uint64_t max_result_bytes = uint64_t{64} << 20;
 };
 
 // One analysis in progress on this node.
@@ -106,6 +112,9 @@ class WorkerPool {
   void Loop(int index);
   void Keeper();
   void Run(const JobRecord& job);
+  // Stores a job's end. A store failure here (disk full, PostgreSQL gone) is logged, never
+  // thrown: the job keeps its lease-bound RUNNING state and is rescued or recovered later.
+  void Settle(const JobRecord& job, const char* what, const std::function<bool()>& write);
   void Finished(const char* state, std::chrono::steady_clock::time_point started);
 
   JobStore& store_;

@@ -9,18 +9,22 @@
 #include <grpcpp/security/server_credentials.h>
 #include <signal.h>
 #include <spdlog/spdlog.h>
+#include <sys/statvfs.h>
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <sstream>
+#include <thread>
 
 #include "auth.h"
 #include "config.h"
 #include "health_port.h"
 #include "jobs.h"
+#include "listener_watch.h"
 #include "metrics.h"
 #include "service.h"
 #include "store/pg_job_store.h"
@@ -33,6 +37,27 @@ namespace {
 using namespace mocapnoise::server;
 
 constexpr char kServiceName[] = "mocapnoise.v1.NoiseAnalysisService";
+// Serve's result when the process should replace itself (execv) and serve again.
+constexpr int kRestartInPlace = -1;
+
+// A full disk must not keep the server from starting: unfinished uploads (resumable, but
+// the least valuable bytes on the volume) go first, so the store can write again.
+void ReclaimSpoolIfFull(const ServerConfig& c) {
+  struct statvfs fs {};
+  if (::statvfs(c.data_dir.c_str(), &fs) != 0) return;
+  const uint64_t free_bytes = static_cast<uint64_t>(fs.f_bavail) * fs.f_frsize;
+  if (free_bytes >= (c.min_free_disk_mb << 20)) return;
+  int removed = 0;
+  std::error_code ec;
+  for (const auto& e :
+       std::filesystem::directory_iterator(std::filesystem::path(c.data_dir) / "uploads", ec)) {
+    if (e.path().extension() == ".part" && std::filesystem::remove(e.path(), ec)) ++removed;
+  }
+  spdlog::warn(
+      "data directory {} has {} MiB free (reserve {} MiB): removed {} unfinished "
+      "upload(s) to start",
+      c.data_dir, free_bytes >> 20, c.min_free_disk_mb, removed);
+}
 
 std::string ReadFile(const std::string& path, const char* what) {
   std::ifstream in(path, std::ios::binary);
@@ -69,7 +94,10 @@ int Serve(const ServerConfig& c) {
   sigemptyset(&signals);
   sigaddset(&signals, SIGTERM);
   sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGUSR1);  // the listener died (WatchGrpcListener)
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  const long fd_limit = RaiseDescriptorLimit();
+  WatchGrpcListener([] { kill(getpid(), SIGUSR1); });
 
   const bool loopback = IsLoopback(c.listen);
   std::shared_ptr<const TokenTable> tokens;
@@ -85,6 +113,7 @@ int Serve(const ServerConfig& c) {
                                 "authentication is for development on 127.0.0.1 only)");
   }
   std::filesystem::create_directories(c.data_dir);
+  ReclaimSpoolIfFull(c);
   // Readiness: false until the store is migrated and the API listens, false again on drain.
   // The health-only port answers from the start, so probes see NOT_SERVING (not a refused
   // connection) while a replica waits for PostgreSQL migrations.
@@ -111,8 +140,13 @@ int Serve(const ServerConfig& c) {
     spdlog::info("store: PostgreSQL {} (node {})", RedactDsn(c.store), node);
   }
   JobStore& store = *store_owner;
-  int requeued = store.RecoverInterrupted();
-  if (requeued) spdlog::info("re-queued {} job(s) interrupted by the last stop", requeued);
+  try {
+    int requeued = store.RecoverInterrupted();
+    if (requeued) spdlog::info("re-queued {} job(s) interrupted by the last stop", requeued);
+  } catch (const StoreError& e) {
+    // Serve reads anyway; the jobs stay RUNNING until a later start or lease rescue.
+    spdlog::error("recovering interrupted jobs failed: {}", e.what());
+  }
 
   Metrics metrics;
   JobEvents events;
@@ -123,21 +157,35 @@ int Serve(const ServerConfig& c) {
   wo.metrics = &metrics;
   wo.node = node;
   wo.lease = std::chrono::milliseconds(static_cast<int64_t>(c.lease_s * 1000));
+  wo.max_rate_hz = c.max_rate_hz;
+  wo.max_channels = static_cast<size_t>(c.max_channels);
+  wo.max_job_memory_bytes = c.max_job_memory_mb << 20;
+  wo.max_result_bytes = c.max_result_mb << 20;
   wo.workers = c.workers > 0 ? c.workers
                              : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   WorkerPool pool(store, events, wo);
   ServiceOptions so;
   so.data_dir = c.data_dir;
-  so.auth_enabled = static_cast<bool>(tokens);
+  so.tokens = tokens;
   so.max_upload_bytes = c.max_upload_mb << 20;
   so.max_stream_frames = c.max_stream_frames;
   so.max_queued = c.max_queued;
+  so.max_stream_bytes = c.max_stream_mb << 20;
+  so.max_rate_hz = c.max_rate_hz;
+  so.idle_timeout = std::chrono::milliseconds(static_cast<int64_t>(c.idle_timeout_s * 1000));
+  so.max_uploads = c.max_uploads;
+  so.max_uploads_per_room = c.max_uploads_per_room;
+  so.min_free_disk_bytes = c.min_free_disk_mb << 20;
   so.metrics = &metrics;
   so.upload_ttl_s = static_cast<int64_t>(c.upload_ttl_h * 3600);
   NoiseAnalysisServiceImpl service(store, events, pool, timer, so);
   // With a shared store the data directory is shared too: spare files younger than an hour,
   // which may belong to another replica's upload in flight.
-  service.SweepSpool(pg ? std::chrono::hours(1) : std::chrono::hours(0));
+  try {
+    service.SweepSpool(pg ? std::chrono::hours(1) : std::chrono::hours(0));
+  } catch (const std::exception& e) {
+    spdlog::error("sweeping the spool failed: {}", e.what());
+  }
   // NOTIFY is a hint: with a shared store, watchers also re-read their jobs every 2 s. (The
   // function lives as long as Serve; the timer stops before it goes.)
   poll = [&] {
@@ -190,7 +238,7 @@ int Serve(const ServerConfig& c) {
   if (!server || port == 0) throw std::runtime_error("cannot listen on " + c.listen);
   server->GetHealthCheckService()->SetServingStatus(kServiceName, true);
   metrics.SetGaugeSource([&](Metrics& m) {
-    auto counts = store.CountByState();
+    auto counts = store.CountByState("");
     for (const char* st : {"RECEIVING", "QUEUED", "RUNNING", "SUCCEEDED", "FAILED", "CANCELLED"}) {
       auto it = counts.find(st);
       m.SetJobs(st, it == counts.end() ? 0 : static_cast<double>(it->second));
@@ -219,6 +267,13 @@ int Serve(const ServerConfig& c) {
 
   int sig = 0;
   sigwait(&signals, &sig);
+  const bool restart = sig == SIGUSR1;
+  if (restart) {
+    spdlog::error(
+        "the gRPC listener stopped accepting connections ({} of {} descriptors open); draining "
+        "and restarting in place",
+        OpenDescriptors(), fd_limit);
+  }
   spdlog::info("signal {}: draining (up to {} s)", sig, c.drain_s);
   ready = false;
   server->GetHealthCheckService()->Shutdown();  // NOT_SERVING for balancers and probes
@@ -232,6 +287,13 @@ int Serve(const ServerConfig& c) {
   timer.Stop();
   admin.reset();
   health_port.reset();
+  if (restart) {
+    // Calls and connections are gone now; wait (up to a minute) until descriptors are back.
+    for (int i = 0; i < 120 && OpenDescriptors() > fd_limit * 3 / 4; ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    }
+    return kRestartInPlace;
+  }
   spdlog::info("stopped cleanly");
   return 0;
 }
@@ -281,7 +343,11 @@ int main(int argc, char** argv) {
       std::cout << FormatConfig(c);
       return 0;
     }
-    return Serve(c);
+    if (int rc = Serve(c); rc != kRestartInPlace) return rc;
+    spdlog::info("restarting in place");
+    execv("/proc/self/exe", argv);
+    std::cerr << "mocapnoised: restart failed: " << std::strerror(errno) << "\n";
+    return 1;
   } catch (const std::invalid_argument& e) {
     std::cerr << "mocapnoised: " << e.what() << "\n";
     return 2;

@@ -9,6 +9,7 @@
 
 #include <map>
 #include <mutex>
+#include <set>
 #include <stdexcept>
 
 namespace mocapnoise::server {
@@ -110,6 +111,26 @@ const char* CodeName(grpc::StatusCode c) {
   return i >= 0 && i <= 16 ? kNames[i] : "UNKNOWN";
 }
 
+// A label from a fixed set: a client can call any path, and each distinct label would be a
+// new series kept for the life of the process.
+std::string MethodLabel(std::string_view path) {
+  static const std::set<std::string, std::less<>> kOurs = {
+      "UploadRecording", "GetUpload", "StreamSamples", "GetJob",    "ListJobs",
+      "WatchJob",        "WaitJob",   "CancelJob",     "GetResult", "GetServerStatus"};
+  // "/mocapnoise.v1.NoiseAnalysisService/GetJob" -> "GetJob"
+  constexpr std::string_view kService = "/mocapnoise.v1.NoiseAnalysisService/";
+  if (path.starts_with(kService)) {
+    auto it = kOurs.find(path.substr(kService.size()));
+    if (it != kOurs.end()) return *it;
+  }
+  for (std::string_view known : {"/grpc.health.v1.Health/Check", "/grpc.health.v1.Health/Watch",
+                                 "/grpc.reflection.v1alpha.ServerReflection/ServerReflectionInfo",
+                                 "/grpc.reflection.v1.ServerReflection/ServerReflectionInfo"}) {
+    if (path == known) return std::string(known);
+  }
+  return "other";
+}
+
 class CountingInterceptor final : public grpc::experimental::Interceptor {
  public:
   CountingInterceptor(Metrics& m, std::string method) : m_(m), method_(std::move(method)) {}
@@ -131,11 +152,7 @@ class CountingFactory final : public grpc::experimental::ServerInterceptorFactor
   explicit CountingFactory(Metrics& m) : m_(m) {}
   grpc::experimental::Interceptor* CreateServerInterceptor(
       grpc::experimental::ServerRpcInfo* info) override {
-    std::string method = info->method() ? info->method() : "";
-    // "/mocapnoise.v1.NoiseAnalysisService/GetJob" -> "GetJob"; other services keep the path.
-    constexpr std::string_view kOurs = "/mocapnoise.v1.NoiseAnalysisService/";
-    if (std::string_view(method).starts_with(kOurs)) method = method.substr(kOurs.size());
-    return new CountingInterceptor(m_, method);
+    return new CountingInterceptor(m_, MethodLabel(info->method() ? info->method() : ""));
   }
 
  private:

@@ -15,6 +15,7 @@
 #include "frames_file.h"
 #include "mocapnoise/analysis.h"
 #include "mocapnoise/io.h"
+#include "mocapnoise/report/escape.h"
 
 namespace mocapnoise::server {
 
@@ -52,12 +53,6 @@ int64_t Count(const std::map<std::string, int64_t>& counts, const char* state) {
   return it == counts.end() ? 0 : it->second;
 }
 
-Status QueueFull(int64_t queued) {
-  return {StatusCode::RESOURCE_EXHAUSTED,
-          "the queue is full (" + std::to_string(queued) +
-              " jobs waiting); retry in a minute, or raise --max-queued"};
-}
-
 std::map<std::string, std::string> Labels(
     const google::protobuf::Map<std::string, std::string>& m) {
   return {m.begin(), m.end()};
@@ -68,7 +63,8 @@ Status CheckLabels(const std::map<std::string, std::string>& labels) {
   for (const auto& [k, v] : labels) {
     if (k.empty() || k.size() > 64 || k.find('=') != std::string::npos || v.size() > 256) {
       return {StatusCode::INVALID_ARGUMENT,
-              "label '" + k + "': keys are 1-64 characters without '=', values at most 256"};
+              "label '" + report::Escaped(k) +
+                  "': keys are 1-64 characters without '=', values at most 256"};
     }
   }
   return Status::OK;
@@ -76,6 +72,10 @@ Status CheckLabels(const std::map<std::string, std::string>& labels) {
 
 // The room a create call acts for: the token's room, or (admin / auth off) the one asked for.
 Status RoomFor(const Identity& id, const std::string& asked, std::string* room) {
+  if (!asked.empty() && !ValidId(asked)) {
+    return {StatusCode::INVALID_ARGUMENT, "room must be 1-128 characters of [A-Za-z0-9_-], got " +
+                                              std::to_string(asked.size()) + " characters"};
+  }
   if (!id.authenticated) {
     *room = asked.empty() ? "default" : asked;
     return Status::OK;
@@ -115,6 +115,36 @@ class Link final : public JobListener {
   std::mutex mu_;
   Reactor* reactor_;
 };
+
+// Lets the timer ask a call whether it has gone idle, without keeping the call alive.
+template <typename Reactor>
+class IdleLink final {
+ public:
+  explicit IdleLink(Reactor* r) : reactor_(r) {}
+  void Check() {
+    std::lock_guard lock(mu_);
+    if (reactor_) reactor_->OnIdleCheck();
+  }
+  void Clear() {
+    std::lock_guard lock(mu_);
+    reactor_ = nullptr;
+  }
+
+ private:
+  std::mutex mu_;
+  Reactor* reactor_;
+};
+
+// Store failures become codes a client can act on: a full disk is RESOURCE_EXHAUSTED, anything
+// else (a PostgreSQL blip, a locked file) UNAVAILABLE; neither is the caller's fault.
+Status StoreStatus(const std::exception& e) {
+  std::string what = e.what();
+  if (what.find("full") != std::string::npos || what.find("No space") != std::string::npos) {
+    return {StatusCode::RESOURCE_EXHAUSTED,
+            "the server's disk is full; retry once space is freed (reads still work)"};
+  }
+  return {StatusCode::UNAVAILABLE, "the job store is unavailable (" + what + "); retry"};
+}
 
 }  // namespace
 
@@ -250,7 +280,10 @@ NoiseAnalysisServiceImpl::NoiseAnalysisServiceImpl(JobStore& store, JobEvents& e
       pool_(pool),
       timer_(timer),
       options_(std::move(options)),
-      estimator_(std::make_unique<StreamEstimator>(events)) {
+      estimator_(std::make_unique<StreamEstimator>(events)),
+      admission_(AdmissionLimits{options_.max_uploads, options_.max_uploads_per_room,
+                                 options_.min_free_disk_bytes, options_.max_queued,
+                                 options_.data_dir}) {
   fs::create_directories(fs::path(options_.data_dir) / "uploads");
   fs::create_directories(fs::path(options_.data_dir) / "recordings");
 }
@@ -305,7 +338,7 @@ v1::Job NoiseAnalysisServiceImpl::ToProto(const JobRecord& job) {
 Status NoiseAnalysisServiceImpl::Visible(const grpc::CallbackServerContext& ctx,
                                          const std::string& name, JobRecord* job,
                                          bool need_submit) {
-  Identity id = CallerIdentity(ctx, options_.auth_enabled);
+  Identity id = Caller(ctx);
   if (need_submit ? !id.submit : !id.read) {
     return {StatusCode::PERMISSION_DENIED,
             std::string("this token lacks the '") + (need_submit ? "submit" : "read") + "' role"};
@@ -330,20 +363,47 @@ namespace {
 class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRequest> {
  public:
   UploadReactor(NoiseAnalysisServiceImpl& s, grpc::CallbackServerContext* ctx, v1::Job* out)
-      : s_(s), ctx_(ctx), out_(out), id_(CallerIdentity(*ctx, s.options().auth_enabled)) {
+      : s_(s), ctx_(ctx), out_(out), id_(s.Caller(*ctx)), ticket_(s.admission()) {
+    std::lock_guard lock(mu_);
+    Status open;
     if (!id_.submit) {
       Done({StatusCode::PERMISSION_DENIED, "this token lacks the 'submit' role"});
     } else if (s_.draining()) {
       Done({StatusCode::UNAVAILABLE,
             "the server is shutting down; retry on another replica or "
             "after it restarts"});
+    } else if (open = ticket_.Open(); !open.ok()) {
+      Done(open);
     } else {
+      idle_ = std::make_shared<IdleLink<UploadReactor>>(this);
+      last_message_ = std::chrono::steady_clock::now();
+      ScheduleIdleCheck();
       StartRead(&req_);
     }
   }
 
-  void OnReadDone(bool ok) override {
+  // On the timer thread: ends a call that has sent nothing for idle_timeout_s. Its committed
+  // bytes stay for resuming.
+  void OnIdleCheck() {
+    std::lock_guard lock(mu_);
     if (finished_) return;
+    const auto idle = std::chrono::steady_clock::now() - last_message_;
+    if (idle < s_.options().idle_timeout) {
+      ScheduleIdleCheck();
+      return;
+    }
+    if (fd_ >= 0) ::close(fd_);
+    fd_ = -1;
+    Done({StatusCode::DEADLINE_EXCEEDED,
+          "no message for " + std::to_string(s_.options().idle_timeout.count() / 1000.0) +
+              " s (--idle-timeout-s); " + std::to_string(committed_) +
+              " bytes are kept: resume from there (GetUpload)"});
+  }
+
+  void OnReadDone(bool ok) override {
+    std::lock_guard lock(mu_);
+    if (finished_) return;
+    last_message_ = std::chrono::steady_clock::now();
     if (!ok && trailer_done_) {  // the client's half-close after the trailer: all read
       Done(Status::OK);
       return;
@@ -362,6 +422,9 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
     Status st;
     try {
       st = Handle();
+    } catch (const StoreError& e) {
+      spdlog::error("upload {}: {}", upload_id_, e.what());
+      st = StoreStatus(e);
     } catch (const std::exception& e) {
       spdlog::error("upload {}: {}", upload_id_, e.what());
       st = {StatusCode::INTERNAL, std::string("upload failed: ") + e.what()};
@@ -374,11 +437,21 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
     StartRead(&req_);
   }
 
-  void OnDone() override { delete this; }
+  void OnDone() override {
+    if (idle_) idle_->Clear();
+    delete this;
+  }
 
  private:
   ~UploadReactor() override {
     if (fd_ >= 0) ::close(fd_);
+  }
+
+  void ScheduleIdleCheck() {
+    std::weak_ptr<IdleLink<UploadReactor>> weak = idle_;
+    s_.timer().RunAt(last_message_ + s_.options().idle_timeout, [weak] {
+      if (auto l = weak.lock()) l->Check();
+    });
   }
 
   void Done(const Status& st) {
@@ -427,6 +500,7 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
     if (h.file_name().empty() || h.file_name().size() > 255) {
       return {StatusCode::INVALID_ARGUMENT, "header.file_name must be 1-255 characters"};
     }
+
     if (std::string why = ValidateSpec(h.format(), h.spec()); !why.empty()) {
       return {StatusCode::INVALID_ARGUMENT, "header: " + why};
     }
@@ -439,25 +513,16 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
                   " bytes; this server accepts at most " +
                   std::to_string(s_.options().max_upload_bytes) + " (--max-upload-mb)"};
     }
+    // The request is the options and the bytes: the trailer adds the file's SHA-256, so a
+    // request_id reused for another file is ALREADY_EXISTS (a retry of the same file resends
+    // it and gets the same job).
     hash_ =
         RequestHash("upload", h.file_name(), h.format(), h.spec(), labels, h.capture_time(), "");
     header_ = h;
 
-    if (auto existing = s_.store().FindByRequest(room_, h.request_id())) {
-      if (existing->request_hash != hash_) {
-        return {StatusCode::ALREADY_EXISTS, "request_id " + h.request_id() +
-                                                " was used for a different request (" +
-                                                JobName(existing->id) + "); use a new request_id"};
-      }
-      *out_ = s_.ToProto(*existing);
-      Done(Status::OK);
-      return Status::OK;
-    }
-    int64_t queued = s_.store().QueuedCount();
-    if (queued >= s_.options().max_queued) return QueueFull(queued);
-
     // Upload ids are the client's, unique within a room: key and spool name carry the room.
     key_ = UploadKey(room_, upload_id_);
+    if (Status st = ticket_.Admit(room_, key_, s_.store().QueuedCount()); !st.ok()) return st;
     spool_ =
         (fs::path(s_.options().data_dir) / "uploads" / (Sha256Hex(key_).substr(0, 32) + ".part"))
             .string();
@@ -523,13 +588,21 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
                                                   std::to_string(s_.options().max_upload_bytes) +
                                                   " bytes (--max-upload-mb)"};
     }
+    if (Status st = s_.admission().CheckDisk(); !st.ok()) {
+      Discard();  // the partial file would hold the space the store needs
+      return st;
+    }
     while (n > 0) {
       ssize_t w = ::write(fd_, p, n);
       if (w < 0) {
         if (errno == EINTR) continue;
-        return {StatusCode::UNAVAILABLE,
-                "the server cannot write to its data directory (disk "
-                "full?); retry later"};
+        const bool full = errno == ENOSPC || errno == EDQUOT;
+        Discard();
+        return {full ? StatusCode::RESOURCE_EXHAUSTED : StatusCode::UNAVAILABLE,
+                full ? std::string("the server's disk is full; the upload was discarded, send "
+                                   "it again once space is freed")
+                     : std::string("the server cannot write to its data directory (") +
+                           std::strerror(errno) + "); retry later"};
       }
       sha_->Update(p, static_cast<size_t>(w));
       committed_ += static_cast<uint64_t>(w);
@@ -559,7 +632,12 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
       Discard();
       return {StatusCode::INVALID_ARGUMENT, "the file is empty"};
     }
-    if (::fsync(fd_) != 0) return {StatusCode::UNAVAILABLE, "fsync of the upload failed; retry"};
+    if (::fsync(fd_) != 0) {
+      Discard();
+      return {StatusCode::UNAVAILABLE,
+              "the server could not store the upload (fsync: " + std::string(std::strerror(errno)) +
+                  "); it was discarded, send it again"};
+    }
     ::close(fd_);
     fd_ = -1;
     fs::path dir = fs::path(s_.options().data_dir) / "recordings";
@@ -577,7 +655,9 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
     NewJob nj;
     nj.job.room = room_;
     nj.job.request_id = header_.request_id();
-    nj.job.request_hash = hash_;
+    nj.job.request_hash =
+        RequestHash("upload", header_.file_name(), header_.format(), header_.spec(),
+                    Labels(header_.labels()), header_.capture_time(), actual);
     nj.job.state = JobState::kQueued;
     nj.job.recording_path = final_path.string();
     nj.job.size_bytes = committed_;
@@ -585,13 +665,21 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
     nj.job.meta = SerializeMeta(meta);
     nj.link_upload_id = key_;
     CreateOutcome outcome = s_.store().CreateJob(nj);
+    ticket_.Queued();
+    if (!outcome.created) {  // these bytes become no job: keep neither them nor the upload
+      std::error_code ec;
+      fs::remove(final_path, ec);
+      s_.store().DeleteUpload(key_);
+    }
     if (outcome.conflict) {
       return {StatusCode::ALREADY_EXISTS,
-              "request_id " + header_.request_id() + " was used for a different request"};
+              "request_id " + header_.request_id() + " was used for a different request (" +
+                  JobName(outcome.job.id) +
+                  ": another file or other options); use a new request_id"};
     }
     if (outcome.created && s_.options().metrics) s_.options().metrics->JobSubmitted();
     spdlog::info("job {} room={}: queued {} ({} bytes, upload {})", outcome.job.id, room_,
-                 header_.file_name(), committed_, upload_id_);
+                 report::Escaped(header_.file_name()), committed_, upload_id_);
     s_.pool().Wake();
     s_.events().Publish(outcome.job.id);
     *out_ = s_.ToProto(outcome.job);
@@ -605,6 +693,10 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
   grpc::CallbackServerContext* ctx_;
   v1::Job* out_;
   Identity id_;
+  AdmissionTicket ticket_;
+  std::mutex mu_;  // OnReadDone against the idle check on the timer thread
+  std::shared_ptr<IdleLink<UploadReactor>> idle_;
+  std::chrono::steady_clock::time_point last_message_;
   v1::UploadRecordingRequest req_;
   v1::UploadHeader header_;
   bool got_header_ = false, trailer_done_ = false, finished_ = false;
@@ -620,37 +712,81 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
 class StreamReactor final : public grpc::ServerReadReactor<v1::StreamSamplesRequest> {
  public:
   StreamReactor(NoiseAnalysisServiceImpl& s, grpc::CallbackServerContext* ctx, v1::Job* out)
-      : s_(s), ctx_(ctx), out_(out), id_(CallerIdentity(*ctx, s.options().auth_enabled)) {
+      : s_(s), ctx_(ctx), out_(out), id_(s.Caller(*ctx)), ticket_(s.admission()) {
+    std::lock_guard lock(mu_);
+    Status open;
     if (!id_.submit) {
       Done({StatusCode::PERMISSION_DENIED, "this token lacks the 'submit' role"});
     } else if (s_.draining()) {
       Done({StatusCode::UNAVAILABLE, "the server is shutting down; retry after it restarts"});
+    } else if (open = ticket_.Open(); !open.ok()) {
+      Done(open);
     } else {
+      idle_ = std::make_shared<IdleLink<StreamReactor>>(this);
+      last_message_ = std::chrono::steady_clock::now();
+      ScheduleIdleCheck();
       StartRead(&req_);
     }
   }
 
-  void OnReadDone(bool ok) override {
+  void OnIdleCheck() {
+    std::lock_guard lock(mu_);
     if (finished_) return;
+    if (std::chrono::steady_clock::now() - last_message_ < s_.options().idle_timeout) {
+      ScheduleIdleCheck();
+      return;
+    }
+    Status st{StatusCode::DEADLINE_EXCEEDED,
+              "no message for " + std::to_string(s_.options().idle_timeout.count() / 1000.0) +
+                  " s (--idle-timeout-s); the stream's job is cancelled"};
+    try {
+      Abandon();
+    } catch (const std::exception& e) {
+      spdlog::error("stream job {}: {}", job_id_, e.what());
+    }
+    Done(st);
+  }
+
+  void OnReadDone(bool ok) override {
+    std::lock_guard lock(mu_);
+    if (finished_) return;
+    last_message_ = std::chrono::steady_clock::now();
     Status st;
     try {
       st = ok ? Handle() : Close();
+    } catch (const StoreError& e) {
+      spdlog::error("stream job {}: {}", job_id_, e.what());
+      st = StoreStatus(e);
     } catch (const std::exception& e) {
       spdlog::error("stream job {}: {}", job_id_, e.what());
       st = {StatusCode::INTERNAL, std::string("stream failed: ") + e.what()};
     }
     if (finished_) return;
     if (!st.ok()) {
-      Abandon();
+      try {
+        Abandon();
+      } catch (const std::exception& e) {
+        spdlog::error("stream job {}: abandoning: {}", job_id_, e.what());
+      }
       Done(st);
       return;
     }
     StartRead(&req_);
   }
 
-  void OnDone() override { delete this; }
+  void OnDone() override {
+    if (idle_) idle_->Clear();
+    delete this;
+  }
 
  private:
+  void ScheduleIdleCheck() {
+    std::weak_ptr<IdleLink<StreamReactor>> weak = idle_;
+    s_.timer().RunAt(last_message_ + s_.options().idle_timeout, [weak] {
+      if (auto l = weak.lock()) l->Check();
+    });
+  }
+
   void Done(const Status& st) {
     finished_ = true;
     Finish(st);
@@ -680,8 +816,11 @@ class StreamReactor final : public grpc::ServerReadReactor<v1::StreamSamplesRequ
     if (h.markers().empty() || h.markers().size() > 1000) {
       return {StatusCode::INVALID_ARGUMENT, "header.markers must name 1 to 1000 markers"};
     }
-    if (!(h.rate_hz() > 0) || !std::isfinite(h.rate_hz())) {
-      return {StatusCode::INVALID_ARGUMENT, "header.rate_hz must be a positive number of Hz"};
+    if (!(h.rate_hz() > 0) || !(h.rate_hz() <= s_.options().max_rate_hz)) {
+      return {StatusCode::INVALID_ARGUMENT,
+              "header.rate_hz must be a positive number of Hz up to " +
+                  std::to_string(s_.options().max_rate_hz) + " (--max-rate-hz); got " +
+                  std::to_string(h.rate_hz())};
     }
     if (std::string why = ValidateSpec(v1::RECORDING_FORMAT_C3D, h.spec()); !why.empty()) {
       return {StatusCode::INVALID_ARGUMENT, "header: " + why};
@@ -694,8 +833,7 @@ class StreamReactor final : public grpc::ServerReadReactor<v1::StreamSamplesRequ
     for (const auto& m : h.markers()) markers += m + "\n";
     std::string hash = RequestHash("stream", h.name(), v1::RECORDING_FORMAT_C3D, h.spec(), labels,
                                    h.capture_time(), markers + std::to_string(h.rate_hz()));
-    int64_t queued = s_.store().QueuedCount();
-    if (queued >= s_.options().max_queued) return QueueFull(queued);
+    if (Status st = ticket_.Admit(room, "", s_.store().QueuedCount()); !st.ok()) return st;
     meta_.file_name = h.name().empty() ? "stream" : h.name();
     meta_.format = v1::RECORDING_FORMAT_FRAMES;
     meta_.spec = h.spec();
@@ -748,6 +886,12 @@ class StreamReactor final : public grpc::ServerReadReactor<v1::StreamSamplesRequ
                                                   std::to_string(s_.options().max_stream_frames) +
                                                   " frames"};
     }
+    // The server holds the positions (8 bytes each) until the stream closes.
+    if ((frames_ + n) * per_frame * sizeof(double) > s_.options().max_stream_bytes) {
+      return {StatusCode::RESOURCE_EXHAUSTED,
+              "a stream may carry at most " + std::to_string(s_.options().max_stream_bytes >> 20) +
+                  " MiB of positions (--max-stream-mb); close it and start another"};
+    }
     {
       std::lock_guard lock(buffer_->mu);
       buffer_->positions_mm.insert(buffer_->positions_mm.end(), b.positions_mm().begin(),
@@ -770,6 +914,7 @@ class StreamReactor final : public grpc::ServerReadReactor<v1::StreamSamplesRequ
       return {StatusCode::INVALID_ARGUMENT,
               "a stream needs at least 3 frames; got " + std::to_string(frames_)};
     }
+    if (Status st = s_.admission().CheckDisk(); !st.ok()) return st;
     fs::path dir = fs::path(s_.options().data_dir) / "recordings";
     fs::path path = dir / ("stream-" + std::to_string(job_id_) + ".mnframes");
     uint64_t size = 0;
@@ -780,11 +925,15 @@ class StreamReactor final : public grpc::ServerReadReactor<v1::StreamSamplesRequ
       size = fs::file_size(path);
     } catch (const std::exception& e) {
       spdlog::error("job {}: {}", job_id_, e.what());
-      return {StatusCode::UNAVAILABLE, "the server could not store the frames; stream again"};
+      std::error_code ec;
+      fs::remove(path, ec);
+      return {StatusCode::UNAVAILABLE,
+              "the server could not store the frames (disk full?); stream again later"};
     }
     SyncDir(dir);
     meta_.frames_received = frames_;
     s_.store().FinishReceiving(job_id_, path.string(), size, SerializeMeta(meta_));
+    ticket_.Queued();
     buffer_->open = false;
     s_.estimator().Forget(job_id_);
     s_.pool().Wake();
@@ -799,6 +948,10 @@ class StreamReactor final : public grpc::ServerReadReactor<v1::StreamSamplesRequ
   grpc::CallbackServerContext* ctx_;
   v1::Job* out_;
   Identity id_;
+  AdmissionTicket ticket_;
+  std::mutex mu_;  // OnReadDone against the idle check on the timer thread
+  std::shared_ptr<IdleLink<StreamReactor>> idle_;
+  std::chrono::steady_clock::time_point last_message_;
   v1::StreamSamplesRequest req_;
   JobMeta meta_;
   int64_t job_id_ = 0;
@@ -816,7 +969,12 @@ class WatchReactor final : public grpc::ServerWriteReactor<v1::JobEvent> {
                const std::string& name)
       : s_(s) {
     JobRecord job;
-    Status st = s_.Visible(*ctx, name, &job);
+    Status st;
+    try {
+      st = s_.Visible(*ctx, name, &job);
+    } catch (const std::exception& e) {
+      st = StoreStatus(e);
+    }
     if (!st.ok()) {
       finished_ = true;
       Finish(st);
@@ -835,7 +993,13 @@ class WatchReactor final : public grpc::ServerWriteReactor<v1::JobEvent> {
       pending_ = true;
       return;
     }
-    auto job = s_.store().GetJob(job_id_);
+    std::optional<JobRecord> job;
+    try {
+      job = s_.store().GetJob(job_id_);
+    } catch (const std::exception& e) {  // on a timer, worker or LISTEN thread: never throw
+      spdlog::warn("watch of job {}: {}", job_id_, e.what());
+      return;  // the next change or poll tries again
+    }
     if (!job) return;
     v1::Job pj = s_.ToProto(*job);
     std::string bytes = pj.SerializeAsString();
@@ -893,7 +1057,12 @@ class WaitReactor final : public grpc::ServerUnaryReactor {
               const v1::WaitJobRequest& req, v1::Job* out)
       : s_(s), out_(out) {
     JobRecord job;
-    Status st = s_.Visible(*ctx, req.name(), &job);
+    Status st;
+    try {
+      st = s_.Visible(*ctx, req.name(), &job);
+    } catch (const std::exception& e) {
+      st = StoreStatus(e);
+    }
     if (!st.ok()) {
       finished_ = true;
       Finish(st);
@@ -902,9 +1071,11 @@ class WaitReactor final : public grpc::ServerUnaryReactor {
     auto timeout = std::chrono::milliseconds(60000);
     if (req.has_timeout()) {
       const auto& d = req.timeout();
-      if (d.seconds() < 0 || d.nanos() < 0 || d.seconds() > 600) {
+      if (d.seconds() < 0 || d.nanos() < 0 || d.nanos() > 999999999 || d.seconds() > 600 ||
+          (d.seconds() == 600 && d.nanos() > 0)) {
         finished_ = true;
-        Finish({StatusCode::INVALID_ARGUMENT, "timeout must be between 0 and 600 s"});
+        Finish({StatusCode::INVALID_ARGUMENT,
+                "timeout must be between 0 and 600 s (nanos 0..999999999)"});
         return;
       }
       timeout = std::chrono::milliseconds(d.seconds() * 1000 + d.nanos() / 1000000);
@@ -916,7 +1087,15 @@ class WaitReactor final : public grpc::ServerUnaryReactor {
   void OnChanged(bool timed_out) {
     std::lock_guard lock(mu_);
     if (finished_) return;
-    auto job = s_.store().GetJob(job_id_);
+    std::optional<JobRecord> job;
+    try {
+      job = s_.store().GetJob(job_id_);
+    } catch (const std::exception& e) {
+      if (!timed_out) return;  // the next change tries again
+      finished_ = true;
+      Finish(StoreStatus(e));
+      return;
+    }
     if (!job) return;
     if (!IsFinal(job->state) && !timed_out) return;
     *out_ = s_.ToProto(*job);
@@ -956,6 +1135,25 @@ class WaitReactor final : public grpc::ServerUnaryReactor {
   bool finished_ = false;
 };
 
+// Runs a unary handler's body on gRPC's thread: a store failure becomes UNAVAILABLE or
+// RESOURCE_EXHAUSTED for the caller instead of an exception escaping into gRPC.
+template <typename Body>
+grpc::ServerUnaryReactor* Answer(grpc::CallbackServerContext* ctx, Body body) {
+  auto* r = ctx->DefaultReactor();
+  Status st;
+  try {
+    st = body();
+  } catch (const StoreError& e) {
+    spdlog::warn("store: {}", e.what());
+    st = StoreStatus(e);
+  } catch (const std::exception& e) {
+    spdlog::error("handler: {}", e.what());
+    st = {StatusCode::INTERNAL, e.what()};
+  }
+  r->Finish(st);
+  return r;
+}
+
 }  // namespace
 
 grpc::ServerReadReactor<v1::UploadRecordingRequest>* NoiseAnalysisServiceImpl::UploadRecording(
@@ -982,151 +1180,147 @@ grpc::ServerUnaryReactor* NoiseAnalysisServiceImpl::WaitJob(grpc::CallbackServer
 grpc::ServerUnaryReactor* NoiseAnalysisServiceImpl::GetUpload(grpc::CallbackServerContext* ctx,
                                                               const v1::GetUploadRequest* request,
                                                               v1::Upload* response) {
-  auto* r = ctx->DefaultReactor();
-  Identity id = CallerIdentity(*ctx, options_.auth_enabled);
-  std::string room;
-  Status st = RoomFor(id, request->room(), &room);
-  auto up = st.ok() ? store_.GetUpload(UploadKey(room, request->upload_id())) : std::nullopt;
-  if (!id.submit) {
-    r->Finish({StatusCode::PERMISSION_DENIED, "this token lacks the 'submit' role"});
-  } else if (!st.ok()) {
-    r->Finish(st);
-  } else if (!up) {
-    r->Finish({StatusCode::NOT_FOUND, "uploads/" + request->upload_id() + " does not exist"});
-  } else {
-    response->set_upload_id(request->upload_id());
-    response->set_room(up->room);
-    if (up->job_id != 0) {
-      response->set_job(JobName(up->job_id));
-      if (auto job = store_.GetJob(up->job_id)) response->set_committed_bytes(job->size_bytes);
+  return Answer(ctx, [&]() -> Status {
+    Identity id = Caller(*ctx);
+    std::string room;
+    Status st = RoomFor(id, request->room(), &room);
+    auto up = st.ok() ? store_.GetUpload(UploadKey(room, request->upload_id())) : std::nullopt;
+    if (!id.submit) {
+      return {StatusCode::PERMISSION_DENIED, "this token lacks the 'submit' role"};
+    } else if (!st.ok()) {
+      return st;
+    } else if (!up) {
+      return {StatusCode::NOT_FOUND, "uploads/" + request->upload_id() + " does not exist"};
     } else {
-      std::error_code ec;
-      auto size = fs::file_size(up->spool_path, ec);
-      response->set_committed_bytes(ec ? 0 : size);
+      response->set_upload_id(request->upload_id());
+      response->set_room(up->room);
+      if (up->job_id != 0) {
+        response->set_job(JobName(up->job_id));
+        if (auto job = store_.GetJob(up->job_id)) response->set_committed_bytes(job->size_bytes);
+      } else {
+        std::error_code ec;
+        auto size = fs::file_size(up->spool_path, ec);
+        response->set_committed_bytes(ec ? 0 : size);
+      }
+      return Status::OK;
     }
-    r->Finish(Status::OK);
-  }
-  return r;
+  });
 }
 
 grpc::ServerUnaryReactor* NoiseAnalysisServiceImpl::GetJob(grpc::CallbackServerContext* ctx,
                                                            const v1::GetJobRequest* request,
                                                            v1::Job* response) {
-  auto* r = ctx->DefaultReactor();
-  JobRecord job;
-  Status st = Visible(*ctx, request->name(), &job);
-  if (st.ok()) *response = ToProto(job);
-  r->Finish(st);
-  return r;
+  return Answer(ctx, [&]() -> Status {
+    JobRecord job;
+    Status st = Visible(*ctx, request->name(), &job);
+    if (st.ok()) *response = ToProto(job);
+    return st;
+  });
 }
 
 grpc::ServerUnaryReactor* NoiseAnalysisServiceImpl::ListJobs(grpc::CallbackServerContext* ctx,
                                                              const v1::ListJobsRequest* request,
                                                              v1::ListJobsResponse* response) {
-  auto* r = ctx->DefaultReactor();
-  Identity id = CallerIdentity(*ctx, options_.auth_enabled);
-  if (!id.read) {
-    r->Finish({StatusCode::PERMISSION_DENIED, "this token lacks the 'read' role"});
-    return r;
-  }
-  JobFilter f;
-  f.room = (id.authenticated && !id.admin) ? id.room : request->room();
-  if (request->state() != v1::JOB_STATE_UNSPECIFIED) {
-    if (!v1::JobState_IsValid(request->state())) {
-      r->Finish({StatusCode::INVALID_ARGUMENT, "unknown state value"});
-      return r;
+  return Answer(ctx, [&]() -> Status {
+    Identity id = Caller(*ctx);
+    if (!id.read) {
+      return {StatusCode::PERMISSION_DENIED, "this token lacks the 'read' role"};
     }
-    std::string name = v1::JobState_Name(request->state()).substr(10);  // after "JOB_STATE_"
-    f.state = ParseJobState(name);
-  }
-  if (!request->label().empty()) {
-    auto eq = request->label().find('=');
-    if (eq == std::string::npos || eq == 0) {
-      r->Finish({StatusCode::INVALID_ARGUMENT, "label filter must be key=value"});
-      return r;
+    JobFilter f;
+    f.room = (id.authenticated && !id.admin) ? id.room : request->room();
+    if (request->state() != v1::JOB_STATE_UNSPECIFIED) {
+      if (!v1::JobState_IsValid(request->state())) {
+        return {StatusCode::INVALID_ARGUMENT, "unknown state value"};
+      }
+      std::string name = v1::JobState_Name(request->state()).substr(10);  // after "JOB_STATE_"
+      f.state = ParseJobState(name);
     }
-    f.label_key = request->label().substr(0, eq);
-    f.label_value = request->label().substr(eq + 1);
-  }
-  int size = request->page_size() <= 0 ? 50 : std::min(request->page_size(), 1000);
-  int64_t before = 0;
-  if (!request->page_token().empty()) {
-    char* end = nullptr;
-    before = std::strtoll(request->page_token().c_str(), &end, 10);
-    if (!end || *end != '\0' || before <= 0) {
-      r->Finish({StatusCode::INVALID_ARGUMENT, "page_token is not one this server returned"});
-      return r;
+    if (!request->label().empty()) {
+      auto eq = request->label().find('=');
+      if (eq == std::string::npos || eq == 0) {
+        return {StatusCode::INVALID_ARGUMENT, "label filter must be key=value"};
+      }
+      f.label_key = request->label().substr(0, eq);
+      f.label_value = request->label().substr(eq + 1);
     }
-  }
-  auto jobs = store_.ListJobs(f, before, size + 1);
-  for (int i = 0; i < std::min<int>(size, jobs.size()); ++i)
-    *response->add_jobs() = ToProto(jobs[i]);
-  if (static_cast<int>(jobs.size()) > size) {
-    response->set_next_page_token(std::to_string(jobs[size - 1].id));
-  }
-  r->Finish(Status::OK);
-  return r;
+    int size = request->page_size() <= 0 ? 50 : std::min(request->page_size(), 1000);
+    int64_t before = 0;
+    if (!request->page_token().empty()) {
+      char* end = nullptr;
+      before = std::strtoll(request->page_token().c_str(), &end, 10);
+      if (!end || *end != '\0' || before <= 0) {
+        return {StatusCode::INVALID_ARGUMENT, "page_token is not one this server returned"};
+      }
+    }
+    auto jobs = store_.ListJobs(f, before, size + 1);
+    for (int i = 0; i < std::min<int>(size, jobs.size()); ++i)
+      *response->add_jobs() = ToProto(jobs[i]);
+    if (static_cast<int>(jobs.size()) > size) {
+      response->set_next_page_token(std::to_string(jobs[size - 1].id));
+    }
+    return Status::OK;
+  });
 }
 
 grpc::ServerUnaryReactor* NoiseAnalysisServiceImpl::CancelJob(grpc::CallbackServerContext* ctx,
                                                               const v1::CancelJobRequest* request,
                                                               v1::Job* response) {
-  auto* r = ctx->DefaultReactor();
-  JobRecord job;
-  Status st = Visible(*ctx, request->name(), &job, /*need_submit=*/true);
-  if (st.ok()) {
-    auto updated = store_.RequestCancel(job.id);
-    pool_.Cancel(job.id);
-    events_.Publish(job.id);
-    spdlog::info("job {} room={}: cancel requested", job.id, job.room);
-    *response = ToProto(updated ? *updated : job);
-  }
-  r->Finish(st);
-  return r;
+  return Answer(ctx, [&]() -> Status {
+    JobRecord job;
+    Status st = Visible(*ctx, request->name(), &job, /*need_submit=*/true);
+    if (st.ok()) {
+      auto updated = store_.RequestCancel(job.id);
+      pool_.Cancel(job.id);
+      events_.Publish(job.id);
+      spdlog::info("job {} room={}: cancel requested", job.id, job.room);
+      *response = ToProto(updated ? *updated : job);
+    }
+    return st;
+  });
 }
 
 grpc::ServerUnaryReactor* NoiseAnalysisServiceImpl::GetResult(grpc::CallbackServerContext* ctx,
                                                               const v1::GetResultRequest* request,
                                                               v1::AnalysisResult* response) {
-  auto* r = ctx->DefaultReactor();
-  JobRecord job;
-  Status st = Visible(*ctx, request->name(), &job);
-  if (st.ok()) {
-    if (job.state != JobState::kSucceeded) {
-      std::string why = job.state == JobState::kFailed ? " (" + job.error_message + ")" : "";
-      st = {StatusCode::FAILED_PRECONDITION, request->name() + " is " + JobStateName(job.state) +
-                                                 why + "; a result exists once it SUCCEEDED"};
-    } else if (auto json = store_.GetResult(job.id)) {
-      *response = ResultToProto(job.id, *json);
-    } else {
-      st = {StatusCode::INTERNAL, "the result of " + request->name() + " is missing"};
+  return Answer(ctx, [&]() -> Status {
+    JobRecord job;
+    Status st = Visible(*ctx, request->name(), &job);
+    if (st.ok()) {
+      if (job.state != JobState::kSucceeded) {
+        std::string why = job.state == JobState::kFailed ? " (" + job.error_message + ")" : "";
+        st = {StatusCode::FAILED_PRECONDITION, request->name() + " is " + JobStateName(job.state) +
+                                                   why + "; a result exists once it SUCCEEDED"};
+      } else if (auto json = store_.GetResult(job.id)) {
+        *response = ResultToProto(job.id, *json);
+      } else {
+        st = {StatusCode::INTERNAL, "the result of " + request->name() + " is missing"};
+      }
     }
-  }
-  r->Finish(st);
-  return r;
+    return st;
+  });
 }
 
 grpc::ServerUnaryReactor* NoiseAnalysisServiceImpl::GetServerStatus(
     grpc::CallbackServerContext* ctx, const v1::GetServerStatusRequest*,
     v1::ServerStatus* response) {
-  auto* r = ctx->DefaultReactor();
-  Identity id = CallerIdentity(*ctx, options_.auth_enabled);
-  if (!id.read) {
-    r->Finish({StatusCode::PERMISSION_DENIED, "this token lacks the 'read' role"});
-    return r;
-  }
-  response->set_version(options_.version);
-  auto up = std::chrono::steady_clock::now() - started_;
-  auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(up).count();
-  response->mutable_uptime()->set_seconds(ms / 1000);
-  response->mutable_uptime()->set_nanos(static_cast<int32_t>(ms % 1000) * 1000000);
-  auto counts = store_.CountByState();
-  response->set_queue_depth(Count(counts, "QUEUED"));
-  response->set_workers(pool_.size());
-  response->set_workers_busy(pool_.busy());
-  for (const auto& [k, v] : counts) (*response->mutable_jobs_by_state())[k] = v;
-  r->Finish(Status::OK);
-  return r;
+  return Answer(ctx, [&]() -> Status {
+    Identity id = Caller(*ctx);
+    if (!id.read) {
+      return {StatusCode::PERMISSION_DENIED, "this token lacks the 'read' role"};
+    }
+    response->set_version(options_.version);
+    auto up = std::chrono::steady_clock::now() - started_;
+    auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(up).count();
+    response->mutable_uptime()->set_seconds(ms / 1000);
+    response->mutable_uptime()->set_nanos(static_cast<int32_t>(ms % 1000) * 1000000);
+    // A room's token sees its room's jobs only.
+    auto counts = store_.CountByState(id.authenticated && !id.admin ? id.room : "");
+    response->set_queue_depth(Count(counts, "QUEUED"));
+    response->set_workers(pool_.size());
+    response->set_workers_busy(pool_.busy());
+    for (const auto& [k, v] : counts) (*response->mutable_jobs_by_state())[k] = v;
+    return Status::OK;
+  });
 }
 
 }  // namespace mocapnoise::server

@@ -7,18 +7,31 @@
 #include <memory>
 #include <string>
 
+#include "auth.h"
 #include "jobs.h"
 #include "mocapnoise/v1/noise_analysis_service.grpc.pb.h"
 #include "store/job_store.h"
+#include "upload_admission.h"
 
 namespace mocapnoise::server {
 
 struct ServiceOptions {
   std::string data_dir;
-  bool auth_enabled = false;
+  // Null: auth off (development on loopback), every caller is admin.
+  std::shared_ptr<const TokenTable> tokens;
   uint64_t max_upload_bytes = uint64_t{2} << 30;  // 2 GiB
   uint64_t max_stream_frames = uint64_t{1} << 27;
+  // A stream's positions are held in memory until it closes: 8 bytes a value.
+  uint64_t max_stream_bytes = uint64_t{1} << 30;
+  // Declared rates beyond this are refused: windows and buffers are sized from the rate.
+  double max_rate_hz = 1e5;
+  // An upload or stream that sends nothing this long is ended (it holds a slot and a file).
+  std::chrono::milliseconds idle_timeout{60000};
+  // Queue bound, calls open at once and the free-disk reserve (see AdmissionLimits).
   int64_t max_queued = 1000;
+  int max_uploads = 64;
+  int max_uploads_per_room = 16;
+  uint64_t min_free_disk_bytes = uint64_t{256} << 20;
   // Unfinished uploads are kept this long for resuming, then deleted.
   int64_t upload_ttl_s = 24 * 3600;
   std::string version = "0.1.0";
@@ -73,8 +86,12 @@ class NoiseAnalysisServiceImpl final
   WorkerPool& pool() { return pool_; }
   Timer& timer() { return timer_; }
   StreamEstimator& estimator() { return *estimator_; }
+  UploadAdmission& admission() { return admission_; }
   const ServiceOptions& options() const { return options_; }
   bool draining() const { return draining_; }
+  Identity Caller(const grpc::ServerContextBase& ctx) const {
+    return CallerIdentity(ctx, options_.tokens.get());
+  }
   // The job as the caller may see it: NOT_FOUND for unknown ids and for other rooms' jobs.
   grpc::Status Visible(const grpc::CallbackServerContext& ctx, const std::string& name,
                        JobRecord* job, bool need_submit = false);
@@ -87,6 +104,7 @@ class NoiseAnalysisServiceImpl final
   Timer& timer_;
   ServiceOptions options_;
   std::unique_ptr<StreamEstimator> estimator_;
+  UploadAdmission admission_;
   std::atomic<bool> draining_{false};
   std::chrono::steady_clock::time_point started_ = std::chrono::steady_clock::now();
 };

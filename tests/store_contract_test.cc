@@ -118,9 +118,17 @@ TEST_P(StoreContract, ClaimsOldestFirstOnceAndFencesAttempts) {
   EXPECT_EQ(failed->state, JobState::kFailed);
   EXPECT_EQ(failed->error_message, "bad file");
   EXPECT_FALSE(s.GetResult(second));
-  auto counts = s.CountByState();
+  auto counts = s.CountByState("");
   EXPECT_EQ(counts["SUCCEEDED"], 1);
   EXPECT_EQ(counts["FAILED"], 1);
+  s.CreateJob(Job("r3", "room-b"));
+  EXPECT_EQ(s.CountByState("")["QUEUED"], 1) << "every room";
+  auto room_a = s.CountByState("room-a");
+  EXPECT_EQ(room_a["SUCCEEDED"], 1);
+  EXPECT_EQ(room_a["FAILED"], 1);
+  EXPECT_EQ(room_a.count("QUEUED"), 0u) << "room-b's job is not room-a's";
+  EXPECT_EQ(s.CountByState("room-b")["QUEUED"], 1);
+  EXPECT_TRUE(s.CountByState("room-c").empty());
 }
 
 TEST_P(StoreContract, HeartbeatRenewsCarriesProgressAndCancellation) {

@@ -64,7 +64,10 @@ int64_t HampelFilter(std::vector<double>& x, double rate_hz, const HampelOptions
   const int64_t n = int64_t(x.size());
   // At least MATLAB's default half-window of 3 samples: a 1 s window on 1 Hz data (Stable32
   // series) would otherwise judge each sample by its two neighbours.
-  const int64_t k = std::max<int64_t>(3, std::llround(opt.window_s * rate_hz));
+  // Capped at the series length: a wider window sees the same samples, and a declared rate of
+  // 1e12 Hz must not size a buffer from the rate.
+  const double wanted = std::min(opt.window_s * rate_hz, 1e15);
+  const int64_t k = std::max<int64_t>(3, std::min<int64_t>(std::llround(wanted), n));
   std::vector<double> win;
   win.reserve(size_t(2 * k + 1));
   auto add = [&](double v) {

@@ -119,7 +119,8 @@ class JobStore {
                                const std::string& meta) = 0;
 
   virtual std::optional<std::string> GetResult(int64_t id) = 0;
-  virtual std::map<std::string, int64_t> CountByState() = 0;
+  // Jobs by state, of one room (empty: every room).
+  virtual std::map<std::string, int64_t> CountByState(const std::string& room) = 0;
   // Jobs waiting for a worker (cheap: the queued-job index), checked on every submission.
   virtual int64_t QueuedCount() = 0;
 

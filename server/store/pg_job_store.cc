@@ -477,10 +477,11 @@ std::optional<std::string> PgJobStore::GetResult(int64_t id) {
   });
 }
 
-std::map<std::string, int64_t> PgJobStore::CountByState() {
+std::map<std::string, int64_t> PgJobStore::CountByState(const std::string& room) {
   return With([&](pqxx::work& t) {
     std::map<std::string, int64_t> out;
-    for (const auto& row : t.exec("SELECT state, count(*) FROM jobs GROUP BY state")) {
+    for (const auto& row : t.exec_params(
+             "SELECT state, count(*) FROM jobs WHERE $1 = '' OR room = $1 GROUP BY state", room)) {
       out[row[0].as<std::string>()] = row[1].as<int64_t>();
     }
     return out;

@@ -50,7 +50,7 @@ class PgJobStore final : public JobStore {
   bool FinishReceiving(int64_t id, const std::string& recording_path, uint64_t size_bytes,
                        const std::string& meta) override;
   std::optional<std::string> GetResult(int64_t id) override;
-  std::map<std::string, int64_t> CountByState() override;
+  std::map<std::string, int64_t> CountByState(const std::string& room) override;
   int64_t QueuedCount() override;
   int RecoverInterrupted() override;
   void PutUpload(const UploadRecord& upload) override;

@@ -460,9 +460,11 @@ std::optional<std::string> SqliteJobStore::GetResult(int64_t id) {
   return s.Text(0);
 }
 
-std::map<std::string, int64_t> SqliteJobStore::CountByState() {
+std::map<std::string, int64_t> SqliteJobStore::CountByState(const std::string& room) {
   std::lock_guard lock(read_mu_);
-  Statement s(read_db_, "SELECT state, count(*) FROM jobs GROUP BY state");
+  Statement s(read_db_,
+              "SELECT state, count(*) FROM jobs WHERE ?1 = '' OR room = ?1 GROUP BY state");
+  s.Bind(1, room);
   std::map<std::string, int64_t> out;
   while (s.Step()) out[s.Text(0)] = s.Int(1);
   return out;

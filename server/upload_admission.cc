@@ -1,0 +1,113 @@
+#include "upload_admission.h"
+
+#include <sys/statvfs.h>
+
+namespace mocapnoise::server {
+
+using grpc::Status;
+using grpc::StatusCode;
+
+Status UploadAdmission::Open() {
+  std::lock_guard lock(mu_);
+  if (open_ >= limits_.max_open) {
+    return {StatusCode::RESOURCE_EXHAUSTED,
+            std::to_string(open_) +
+                " uploads and streams are open (the server's limit, --max-uploads); retry later"};
+  }
+  ++open_;
+  return Status::OK;
+}
+
+void UploadAdmission::Close() {
+  std::lock_guard lock(mu_);
+  --open_;
+}
+
+int UploadAdmission::open() const {
+  std::lock_guard lock(mu_);
+  return open_;
+}
+
+Status UploadAdmission::CheckDisk() const {
+  struct statvfs fs {};
+  if (::statvfs(limits_.data_dir.c_str(), &fs) != 0)
+    return Status::OK;  // cannot tell: let writes say
+  const uint64_t free_bytes = static_cast<uint64_t>(fs.f_bavail) * fs.f_frsize;
+  if (free_bytes < limits_.min_free_disk_bytes) {
+    return {StatusCode::RESOURCE_EXHAUSTED,
+            "the server's disk is nearly full (" + std::to_string(free_bytes >> 20) +
+                " MiB free, it keeps " + std::to_string(limits_.min_free_disk_bytes >> 20) +
+                " MiB for job results); new uploads are refused until space is freed, reads "
+                "still work"};
+  }
+  return Status::OK;
+}
+
+Status UploadAdmission::Admit(const std::string& room, const std::string& upload_key,
+                              int64_t queued) {
+  if (Status st = CheckDisk(); !st.ok()) return st;
+  std::lock_guard lock(mu_);
+  if (per_room_[room] >= limits_.max_open_per_room) {
+    return {StatusCode::RESOURCE_EXHAUSTED,
+            "room '" + room + "' has " + std::to_string(per_room_[room]) +
+                " uploads and streams open (the limit, --max-uploads-per-room); retry later"};
+  }
+  if (!upload_key.empty() && writers_.count(upload_key)) {
+    return {StatusCode::ABORTED,
+            "another call is writing this upload_id right now; wait for it to end (then resume "
+            "from GetUpload's committed_bytes) or use a new upload_id"};
+  }
+  if (queued + in_flight_ >= limits_.max_queued) {
+    return {StatusCode::RESOURCE_EXHAUSTED,
+            "the queue is full (" + std::to_string(queued) + " jobs waiting, " +
+                std::to_string(in_flight_) +
+                " more being uploaded); retry in a minute, or raise --max-queued"};
+  }
+  ++per_room_[room];
+  ++in_flight_;
+  if (!upload_key.empty()) writers_.insert(upload_key);
+  return Status::OK;
+}
+
+void UploadAdmission::Queued() {
+  std::lock_guard lock(mu_);
+  --in_flight_;
+}
+
+void UploadAdmission::Release(const std::string& room, const std::string& upload_key) {
+  std::lock_guard lock(mu_);
+  if (--per_room_[room] <= 0) per_room_.erase(room);
+  if (!upload_key.empty()) writers_.erase(upload_key);
+}
+
+Status AdmissionTicket::Open() {
+  Status st = a_.Open();
+  open_ = st.ok();
+  return st;
+}
+
+Status AdmissionTicket::Admit(const std::string& room, const std::string& upload_key,
+                              int64_t queued) {
+  Status st = a_.Admit(room, upload_key, queued);
+  if (st.ok()) {
+    admitted_ = reserving_ = true;
+    room_ = room;
+    key_ = upload_key;
+  }
+  return st;
+}
+
+void AdmissionTicket::Queued() {
+  if (reserving_) a_.Queued();
+  reserving_ = false;
+}
+
+void AdmissionTicket::Reset() {
+  Queued();
+  if (admitted_) a_.Release(room_, key_);
+  admitted_ = false;
+  if (open_) a_.Close();
+  open_ = false;
+}
+
+}  // namespace mocapnoise::server

@@ -1,0 +1,78 @@
+#pragma once
+// Admission of uploads and streams: how many may be open at once (all rooms and per room),
+// one writer per upload id, the queue bound counted with the uploads still in flight, and the
+// free-disk reserve. A plain class the reactors ask; it knows nothing of gRPC calls.
+
+#include <grpcpp/support/status.h>
+
+#include <cstdint>
+#include <map>
+#include <mutex>
+#include <set>
+#include <string>
+
+namespace mocapnoise::server {
+
+struct AdmissionLimits {
+  // Calls open at once. Each holds a descriptor, a reactor and (uploads) a spool file.
+  int max_open = 64;
+  int max_open_per_room = 16;
+  // New uploads are refused while the data directory's file system has less free space than
+  // this, so that the store can still write job states and results.
+  uint64_t min_free_disk_bytes = uint64_t{256} << 20;
+  // Queued jobs plus uploads that passed their header and will queue one.
+  int64_t max_queued = 1000;
+  std::string data_dir;
+};
+
+class UploadAdmission {
+ public:
+  explicit UploadAdmission(AdmissionLimits limits) : limits_(std::move(limits)) {}
+
+  // A call was opened (before its header names the room). RESOURCE_EXHAUSTED when
+  // max_open calls are open already.
+  grpc::Status Open();
+  void Close();  // the call ended (once per successful Open)
+
+  // The header named `room` and will write `upload_key` (empty for streams): checks the room's
+  // limit, the writer, the disk and the queue (with `queued` jobs in the store).
+  // ABORTED when another open call writes the same upload.
+  grpc::Status Admit(const std::string& room, const std::string& upload_key, int64_t queued);
+  // The admitted upload created its job (or will not): it no longer reserves a queue place.
+  void Queued();
+  // The call ended: releases the room's place and the writer that Admit took.
+  void Release(const std::string& room, const std::string& upload_key);
+
+  // RESOURCE_EXHAUSTED naming the disk when free space is under the reserve.
+  grpc::Status CheckDisk() const;
+  int open() const;
+
+ private:
+  AdmissionLimits limits_;
+  mutable std::mutex mu_;
+  int open_ = 0;
+  int64_t in_flight_ = 0;  // admitted uploads that have not created their job yet
+  std::map<std::string, int> per_room_;
+  std::set<std::string> writers_;
+};
+
+// Admission held by one call: releases on destruction whatever it still holds.
+class AdmissionTicket {
+ public:
+  explicit AdmissionTicket(UploadAdmission& a) : a_(a) {}
+  ~AdmissionTicket() { Reset(); }
+  AdmissionTicket(const AdmissionTicket&) = delete;
+  AdmissionTicket& operator=(const AdmissionTicket&) = delete;
+
+  grpc::Status Open();
+  grpc::Status Admit(const std::string& room, const std::string& upload_key, int64_t queued);
+  void Queued();  // the job exists: stop reserving a queue place
+  void Reset();   // the call ended
+
+ private:
+  UploadAdmission& a_;
+  bool open_ = false, admitted_ = false, reserving_ = false;
+  std::string room_, key_;
+};
+
+}  // namespace mocapnoise::server
