@@ -13,6 +13,10 @@ option(MOCAPNOISE_BUILD_SERVICE "Build the gRPC API, mocapnoised and the CLI's r
 option(MOCAPNOISE_BUILD_BENCHMARKS "Build Google Benchmark programs" ON)
 option(MOCAPNOISE_BUILD_FUZZERS "Build libFuzzer targets (needs clang)" OFF)
 option(MOCAPNOISE_SANITIZE "Build with ASan + UBSan" OFF)
+option(MOCAPNOISE_SANITIZE_THREAD "Build with ThreadSanitizer (the service tests)" OFF)
+if(MOCAPNOISE_SANITIZE AND MOCAPNOISE_SANITIZE_THREAD)
+  message(FATAL_ERROR "MOCAPNOISE_SANITIZE and MOCAPNOISE_SANITIZE_THREAD exclude each other")
+endif()
 
 find_package(Threads REQUIRED)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
@@ -24,6 +28,10 @@ if(MOCAPNOISE_SANITIZE)
   target_compile_options(mocapnoise_sanitize INTERFACE -fsanitize=address,undefined
                                                        -fno-omit-frame-pointer -fno-sanitize-recover=all)
   target_link_options(mocapnoise_sanitize INTERFACE -fsanitize=address,undefined)
+elseif(MOCAPNOISE_SANITIZE_THREAD)
+  add_library(mocapnoise_sanitize INTERFACE)
+  target_compile_options(mocapnoise_sanitize INTERFACE -fsanitize=thread -fno-omit-frame-pointer)
+  target_link_options(mocapnoise_sanitize INTERFACE -fsanitize=thread)
 endif()
 
 include(cmake/mocapnoise_helpers.cmake)

@@ -4,6 +4,8 @@ add_library(mocapnoise_server STATIC
   config.cc
   convert.cc
   digest.cc
+  disk_reserve.cc
+  executor.cc
   frames_file.cc
   health_port.cc
   jobs.cc

@@ -279,10 +279,21 @@ void WorkerPool::Finished(const char* state, std::chrono::steady_clock::time_poi
       state, std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count());
 }
 
+bool WorkerPool::WriteThrough(const std::function<bool()>& write) {
+  try {
+    return write();
+  } catch (const StoreError& e) {
+    const std::string what = e.what();
+    const bool full = what.find("full") != std::string::npos;
+    if (!full || !options_.free_disk_reserve || !options_.free_disk_reserve()) throw;
+    return write();
+  }
+}
+
 void WorkerPool::Settle(const JobRecord& job, const char* what,
                         const std::function<bool()>& write) {
   try {
-    if (!write()) {
+    if (!WriteThrough(write)) {
       spdlog::warn("job {}: attempt {} no longer owns the job; {} dropped", job.id, job.attempt,
                    what);
     }
@@ -370,7 +381,7 @@ void WorkerPool::Run(const JobRecord& job) {
       } else {
         bool stored = false;
         try {
-          stored = store_.Complete(job.id, job.attempt, json);
+          stored = WriteThrough([&] { return store_.Complete(job.id, job.attempt, json); });
           if (!stored) {
             spdlog::warn("job {}: attempt {} no longer owns the job; result dropped", job.id,
                          job.attempt);

@@ -75,6 +75,9 @@ struct WorkerOptions {
   size_t max_channels = 3000;
   uint64_t max_job_memory_bytes = uint64_t{4} << 30;
   uint64_t max_result_bytes = uint64_t{64} << 20;
+  // Called when a store write found the disk full; true when it freed space (DiskReserve), and
+  // the write is tried once more.
+  std::function<bool()> free_disk_reserve;
 };
 
 // One analysis in progress on this node.
@@ -115,6 +118,8 @@ class WorkerPool {
   // Stores a job's end. A store failure here (disk full, PostgreSQL gone) is logged, never
   // thrown: the job keeps its lease-bound RUNNING state and is rescued or recovered later.
   void Settle(const JobRecord& job, const char* what, const std::function<bool()>& write);
+  // A store write, tried once more after freeing the disk reserve when the disk is full.
+  bool WriteThrough(const std::function<bool()>& write);
   void Finished(const char* state, std::chrono::steady_clock::time_point started);
 
   JobStore& store_;

@@ -22,6 +22,7 @@
 
 #include "auth.h"
 #include "config.h"
+#include "disk_reserve.h"
 #include "health_port.h"
 #include "jobs.h"
 #include "listener_watch.h"
@@ -148,6 +149,9 @@ int Serve(const ServerConfig& c) {
     spdlog::error("recovering interrupted jobs failed: {}", e.what());
   }
 
+  // Half the free-disk reserve (at most 16 MiB) is held in a file, given back when the disk fills.
+  DiskReserve reserve((std::filesystem::path(c.data_dir) / "disk-reserve").string(),
+                      std::min<uint64_t>(c.min_free_disk_mb << 19, uint64_t{16} << 20));
   Metrics metrics;
   JobEvents events;
   // Self-rescheduling timer callbacks, declared before the timer so it stops (joins) first.
@@ -161,6 +165,7 @@ int Serve(const ServerConfig& c) {
   wo.max_channels = static_cast<size_t>(c.max_channels);
   wo.max_job_memory_bytes = c.max_job_memory_mb << 20;
   wo.max_result_bytes = c.max_result_mb << 20;
+  wo.free_disk_reserve = [&reserve] { return reserve.Release(); };
   wo.workers = c.workers > 0 ? c.workers
                              : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   WorkerPool pool(store, events, wo);
@@ -210,6 +215,7 @@ int Serve(const ServerConfig& c) {
     } catch (const std::exception& e) {
       spdlog::error("expiring uploads: {}", e.what());
     }
+    reserve.Refill(c.min_free_disk_mb << 20);
     timer.RunAt(std::chrono::steady_clock::now() + std::chrono::minutes(10), expire);
   };
   expire();
@@ -279,8 +285,10 @@ int Serve(const ServerConfig& c) {
   server->GetHealthCheckService()->Shutdown();  // NOT_SERVING for balancers and probes
   service.StartDraining();
   pool.RequestStop();  // running analyses stop at their next check and go back to QUEUED
+  // A dead listener restarts quickly: new connections are refused until it is back.
+  const double drain_s = restart ? std::min(c.drain_s, 1.0) : c.drain_s;
   auto deadline = std::chrono::system_clock::now() +
-                  std::chrono::milliseconds(static_cast<int64_t>(c.drain_s * 1000));
+                  std::chrono::milliseconds(static_cast<int64_t>(drain_s * 1000));
   server->Shutdown(deadline);
   pool.Stop();
   server->Wait();

@@ -388,7 +388,7 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
     std::lock_guard lock(mu_);
     if (finished_) return;
     const auto idle = std::chrono::steady_clock::now() - last_message_;
-    if (idle < s_.options().idle_timeout) {
+    if (busy_ || idle < s_.options().idle_timeout) {
       ScheduleIdleCheck();
       return;
     }
@@ -419,32 +419,54 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
       StartRead(&req_);
       return;
     }
-    Status st;
-    try {
-      st = Handle();
-    } catch (const StoreError& e) {
-      spdlog::error("upload {}: {}", upload_id_, e.what());
-      st = StoreStatus(e);
-    } catch (const std::exception& e) {
-      spdlog::error("upload {}: {}", upload_id_, e.what());
-      st = {StatusCode::INTERNAL, std::string("upload failed: ") + e.what()};
-    }
-    if (finished_) return;
-    if (!st.ok()) {
-      Done(st);
-      return;
-    }
-    StartRead(&req_);
+    // Hashing, writing, fsync and the store run on the service's disk threads: gRPC's
+    // threads stay free for status queries. The next read starts when this part is done.
+    busy_ = true;
+    s_.disk().Post([this] { HandleOffThread(); });
   }
 
   void OnDone() override {
     if (idle_) idle_->Clear();
-    delete this;
+    bool last;
+    {
+      std::lock_guard lock(mu_);
+      done_ = true;
+      last = !busy_;
+    }
+    if (last) delete this;  // else the disk task still running deletes it
   }
 
  private:
   ~UploadReactor() override {
     if (fd_ >= 0) ::close(fd_);
+  }
+
+  void HandleOffThread() {
+    bool last = false;
+    {
+      std::lock_guard lock(mu_);
+      Status st;
+      try {
+        st = Handle();
+      } catch (const StoreError& e) {
+        spdlog::error("upload {}: {}", upload_id_, e.what());
+        st = StoreStatus(e);
+      } catch (const std::exception& e) {
+        spdlog::error("upload {}: {}", upload_id_, e.what());
+        st = {StatusCode::INTERNAL, std::string("upload failed: ") + e.what()};
+      }
+      busy_ = false;
+      last_message_ = std::chrono::steady_clock::now();
+      if (!finished_) {
+        if (st.ok()) {
+          StartRead(&req_);
+        } else {
+          Done(st);
+        }
+      }
+      last = done_;
+    }
+    if (last) delete this;
   }
 
   void ScheduleIdleCheck() {
@@ -694,7 +716,9 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
   v1::Job* out_;
   Identity id_;
   AdmissionTicket ticket_;
-  std::mutex mu_;  // OnReadDone against the idle check on the timer thread
+  std::mutex mu_;      // reads, the disk task and the idle check on the timer thread
+  bool busy_ = false;  // a disk task for this call is queued or running
+  bool done_ = false;  // OnDone ran: the last of OnDone and the disk task deletes
   std::shared_ptr<IdleLink<UploadReactor>> idle_;
   std::chrono::steady_clock::time_point last_message_;
   v1::UploadRecordingRequest req_;

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "auth.h"
+#include "executor.h"
 #include "jobs.h"
 #include "mocapnoise/v1/noise_analysis_service.grpc.pb.h"
 #include "store/job_store.h"
@@ -87,6 +88,7 @@ class NoiseAnalysisServiceImpl final
   Timer& timer() { return timer_; }
   StreamEstimator& estimator() { return *estimator_; }
   UploadAdmission& admission() { return admission_; }
+  Executor& disk() { return disk_; }
   const ServiceOptions& options() const { return options_; }
   bool draining() const { return draining_; }
   Identity Caller(const grpc::ServerContextBase& ctx) const {
@@ -105,6 +107,8 @@ class NoiseAnalysisServiceImpl final
   ServiceOptions options_;
   std::unique_ptr<StreamEstimator> estimator_;
   UploadAdmission admission_;
+  // Upload hashing, writes and fsync; two threads keep one disk busy while one hashes.
+  Executor disk_{2};
   std::atomic<bool> draining_{false};
   std::chrono::steady_clock::time_point started_ = std::chrono::steady_clock::now();
 };

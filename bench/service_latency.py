@@ -1,0 +1,299 @@
+#!/usr/bin/python3
+"""Service-hardening acceptance benchmarks: GetJob latency under load, upload and stream rates.
+
+Prints figures (does not assert), each against a baseline measured in the same run on the
+same machine, against real mocapnoised / mocapnoise binaries on loopback:
+  1. GetJob latency under load. A server with --workers 2; 16 client threads each run
+     `mocapnoise submit` in a loop (even threads a generated ~4 MB float C3D, odd threads
+     tests/data/static_two_markers.c3d), so the 2 workers analyse the queued jobs, while one
+     poller thread with its own channel calls GetJob on an existing job back-to-back for S s.
+     Baseline: the same poller on the same server while it is idle. Also printed: uploads
+     completed, and workers_busy / queue depth sampled with GetServerStatus.
+     Goal: p99 <= 5 ms, max <= 50 ms.
+  2. Upload throughput of a ~124 MB float C3D (3 888 000 frames x 2 markers, as
+     bench/service_throughput.py) with `mocapnoise submit`. Baseline: write + fsync of the
+     same bytes to the same file system. Goal: >= 300 MB/s and >= 0.25 of write+fsync.
+  3. StreamSamples ingest of the same frames with `mocapnoise stream --batch 4096`.
+     Baseline: reading the recording locally (`mocapnoise inspect`).
+     Goal: >= 2 M frames/s and >= 0.6 of the local read.
+For 2 and 3 the best of N runs counts (N = 3; 1 with --quick) and each job is cancelled right
+after its upload/stream, so the rates are of the transfer alone. Jobs uploaded by the
+uploaders in 1 use the default analysis. The poller runs in this process but the uploaders are
+CLI processes, so this process's GIL is not part of the measured GetJob latency.
+Usage: /usr/bin/python3 bench/service_latency.py [BUILD_DIR] [--seconds S] [--quick]
+       (S = seconds of polling under load, default 30; --quick: N = 1 and S = 10)
+"""
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+ap.add_argument("build", nargs="?", default=os.path.join(ROOT, "build"), help="build directory")
+ap.add_argument("--seconds", type=float, default=None,
+                help="seconds of GetJob polling under load (default 30, 10 with --quick)")
+ap.add_argument("--quick", action="store_true", help="best of 1 and 10 s of polling")
+ARGS = ap.parse_args()
+BUILD = ARGS.build
+os.environ.setdefault("MOCAPNOISED", os.path.join(BUILD, "server/mocapnoised"))
+os.environ.setdefault("MOCAPNOISE_CLI", os.path.join(BUILD, "client/mocapnoise"))
+os.environ.setdefault("MOCAPNOISE_PY_STUBS", os.path.join(BUILD, "python-stubs"))
+sys.path.insert(0, os.path.join(ROOT, "tests/service"))
+import harness  # noqa: E402
+from harness import grpc  # noqa: E402
+
+N = 1 if ARGS.quick else 3
+SECONDS = ARGS.seconds if ARGS.seconds is not None else (10.0 if ARGS.quick else 30.0)
+IDLE_SECONDS = min(SECONDS, 10.0)
+CLIENTS = 16
+FRAMES = 3_888_000  # 9 h at 120 Hz, as bench/service_throughput.py
+LOAD_FLAGS = ["--max-queued", "100000", "--max-uploads", "64", "--max-uploads-per-room", "64"]
+
+
+def best(fn, n=N):
+    return min(fn() for _ in range(n))
+
+
+def simulate(path, duration_s):
+    subprocess.run([harness.CLI_BIN, "simulate", "--h0", "1.4e-6", "--gm", "1.58e-2,0.1",
+                    "--duration", str(duration_s), "--rate", "120", "--markers", "2", "--seed",
+                    "9", "-o", path], check=True, capture_output=True)
+
+
+def run_json(cmd, env):
+    """Runs a CLI command that prints a job as JSON; returns (seconds, job dict)."""
+    t0 = time.perf_counter()
+    p = subprocess.run(cmd, check=True, stdout=subprocess.PIPE, env=env)
+    return time.perf_counter() - t0, json.loads(p.stdout)
+
+
+def settle(client, name):
+    """Cancels a job and waits until it has ended, so the next run has the server to itself."""
+    try:
+        client.cancel(name)
+    except grpc.RpcError:
+        pass  # already finished
+    client.wait(name, timeout_s=120)
+
+
+def pct(sorted_vals, q):
+    return sorted_vals[int(q * (len(sorted_vals) - 1))]
+
+
+def poll(server, name, seconds):
+    """GetJob back-to-back on its own channel for `seconds`; returns (sorted latencies s, errors)."""
+    c = server.client()
+    c.get(name)  # connects
+    lat, errors = [], 0
+    end = time.perf_counter() + seconds
+    while True:
+        t0 = time.perf_counter()
+        try:
+            c.get(name)
+        except grpc.RpcError:
+            errors += 1
+        t1 = time.perf_counter()
+        lat.append(t1 - t0)
+        if t1 >= end:
+            break
+    c.channel.close()
+    return sorted(lat), errors
+
+
+def lat_line(lat):
+    return (f"p50 {pct(lat, 0.5) * 1e3:.2f} ms, p99 {pct(lat, 0.99) * 1e3:.2f} ms, "
+            f"max {lat[-1] * 1e3:.1f} ms over {len(lat)} calls")
+
+
+def bench_transfer(d, rec):
+    size = os.path.getsize(rec)
+    data = open(rec, "rb").read()
+
+    def write_fsync():
+        path = os.path.join(d, "copy.bin")
+        t0 = time.perf_counter()
+        with open(path, "wb") as f:
+            for i in range(0, len(data), 1 << 20):
+                f.write(data[i:i + (1 << 20)])
+            f.flush()
+            os.fsync(f.fileno())
+        dt = time.perf_counter() - t0
+        os.remove(path)
+        return dt
+
+    def inspect():
+        t0 = time.perf_counter()
+        subprocess.run([harness.CLI_BIN, "inspect", rec], check=True, stdout=subprocess.DEVNULL)
+        return time.perf_counter() - t0
+
+    disk_s = best(write_fsync)
+    del data
+    read_s = best(inspect)
+    dd = os.path.join(d, "transfer-server")
+    os.mkdir(dd)
+    with harness.Server(workers=1, data_dir=dd) as server:
+        env = dict(os.environ, MOCAPNOISE_SERVER=server.addr)
+        c = server.client()
+        runs = iter(range(1000))
+
+        def upload():
+            dt, job = run_json([harness.CLI_BIN, "submit", rec, "--request-id",
+                                f"bench-upload-{next(runs)}", "--json"], env)
+            settle(c, job["name"])
+            return dt
+
+        def stream():
+            dt, job = run_json([harness.CLI_BIN, "stream", rec, "--batch", "4096", "--json"], env)
+            if job.get("frames_received") != FRAMES:
+                print(f"  (stream job reports {job.get('frames_received')} frames, not {FRAMES})")
+            settle(c, job["name"])
+            return dt
+
+        upload_s = best(upload)
+        stream_s = best(stream)
+        c.channel.close()
+    shutil.rmtree(dd, ignore_errors=True)
+    return size, disk_s, read_s, upload_s, stream_s
+
+
+def bench_latency(d, small):
+    big = os.path.join(d, "load-4mb.c3d")
+    simulate(big, 1024)  # 122 880 frames x 2 markers, about 3.9 MB
+    recs = [big, harness.FIXTURE]
+    dd = os.path.join(d, "latency-server")
+    os.mkdir(dd)
+    with harness.Server(*LOAD_FLAGS, workers=2, data_dir=dd) as server:
+        env = dict(os.environ, MOCAPNOISE_SERVER=server.addr)
+        c0 = server.client()
+        target = c0.upload(small, request_id="poll-target").name
+        c0.wait(target, timeout_s=120)
+        # A worker is counted busy a moment after its job's state is final.
+        harness.eventually(lambda: c0.status().workers_busy == 0, timeout_s=10)
+        idle_busy = c0.status().workers_busy
+        idle_lat, idle_err = poll(server, target, IDLE_SECONDS)
+        idle_busy = max(idle_busy, c0.status().workers_busy)
+
+        stop = threading.Event()
+        lock = threading.Lock()
+        done, busy_rejections, failures = [], [0], []
+
+        def uploader(i):
+            rec = recs[i % 2]
+            k = 0
+            while not stop.is_set():
+                p = subprocess.run([harness.CLI_BIN, "submit", rec, "--request-id",
+                                    f"load-{i}-{k}", "--json"], stdout=subprocess.DEVNULL,
+                                   stderr=subprocess.PIPE, text=True, env=env)
+                k += 1
+                with lock:
+                    if p.returncode == 0:
+                        done.append((time.perf_counter(), os.path.getsize(rec)))
+                    elif p.returncode == 5:
+                        busy_rejections[0] += 1
+                    else:
+                        failures.append((p.returncode, p.stderr.strip()[-300:]))
+                if p.returncode not in (0, 5):
+                    time.sleep(0.5)
+
+        samples = []
+
+        def sampler():
+            c = server.client()
+            while not stop.is_set():
+                try:
+                    s = c.status()
+                    samples.append((s.workers_busy, s.queue_depth))
+                except grpc.RpcError:
+                    pass
+                stop.wait(0.25)
+            c.channel.close()
+
+        threads = [threading.Thread(target=uploader, args=(i,)) for i in range(CLIENTS)]
+        threads.append(threading.Thread(target=sampler))
+        for t in threads:
+            t.start()
+        time.sleep(1.0)  # let the uploads and the workers get going
+        t_start = time.perf_counter()
+        load_lat, load_err = poll(server, target, SECONDS)
+        t_end = time.perf_counter()
+        stop.set()
+        for t in threads:
+            t.join(120)
+        in_window = [sz for t, sz in done if t_start <= t <= t_end]
+        c0.channel.close()
+    shutil.rmtree(dd, ignore_errors=True)
+    return dict(idle_lat=idle_lat, idle_err=idle_err, idle_busy=idle_busy,
+                load_lat=load_lat, load_err=load_err, uploads=len(done),
+                in_window=in_window, busy_rejections=busy_rejections[0], failures=failures,
+                samples=samples, big_mb=os.path.getsize(big) / 1e6,
+                small_mb=os.path.getsize(harness.FIXTURE) / 1e6)
+
+
+def main():
+    t_all = time.perf_counter()
+    load = os.getloadavg()
+    print(f"{os.cpu_count()} cores, load average {load[0]:.2f} at start; best of {N}; "
+          f"GetJob polled {SECONDS:g} s under load, {IDLE_SECONDS:g} s idle", flush=True)
+    with tempfile.TemporaryDirectory(prefix="service-latency-",
+                                     dir=os.environ.get("TMPDIR")) as d:
+        rec = os.path.join(d, "9h.c3d")
+        simulate(rec, 32400)
+        size, disk_s, read_s, upload_s, stream_s = bench_transfer(d, rec)
+        os.remove(rec)
+        r = bench_latency(d, harness.FIXTURE)
+
+    lat, idle = r["load_lat"], r["idle_lat"]
+    p99, mx = pct(lat, 0.99) * 1e3, lat[-1] * 1e3
+    busy = [b for b, _ in r["samples"]]
+    print("\n1. GetJob latency under load (--workers 2, "
+          f"{CLIENTS} threads running `mocapnoise submit` in a loop: "
+          f"{r['big_mb']:.1f} MB and {r['small_mb']:.2f} MB float C3D)")
+    print(f"   under load: {lat_line(lat)}" + (f", {r['load_err']} errors" if r["load_err"] else ""))
+    print(f"   idle baseline (same poller, same server, workers_busy {r['idle_busy']}): "
+          f"{lat_line(idle)}" + (f", {r['idle_err']} errors" if r["idle_err"] else ""))
+    print(f"   load/idle ratio: p50 {pct(lat, 0.5) / pct(idle, 0.5):.1f}x, "
+          f"p99 {pct(lat, 0.99) / pct(idle, 0.99):.1f}x, max {lat[-1] / idle[-1]:.1f}x")
+    win_mb = sum(r["in_window"]) / 1e6
+    print(f"   uploads completed: {r['uploads']} in all, {len(r['in_window'])} during the "
+          f"{SECONDS:g} s poll ({win_mb:.0f} MB, {win_mb / SECONDS:.0f} MB/s aggregate); "
+          f"RESOURCE_EXHAUSTED {r['busy_rejections']}, other failures {len(r['failures'])}")
+    if r["failures"]:
+        print(f"   first failure: exit {r['failures'][0][0]}: {r['failures'][0][1]}")
+    if busy:
+        print(f"   workers_busy over {len(busy)} GetServerStatus samples: mean "
+              f"{sum(busy) / len(busy):.2f} of 2, both busy in "
+              f"{100 * sum(b == 2 for b in busy) / len(busy):.0f}%, max queue depth "
+              f"{max(q for _, q in r['samples'])}")
+    print(f"   goal p99 <= 5 ms and max <= 50 ms: "
+          f"{'met' if p99 <= 5 and mx <= 50 else 'NOT met'}")
+
+    mb = size / 1e6
+    up_rate, disk_rate = mb / upload_s, mb / disk_s
+    print(f"\n2. Upload throughput (mocapnoise submit, {mb:.1f} MB float C3D, "
+          f"{FRAMES} frames x 2 markers)")
+    print(f"   upload: {upload_s:.2f} s = {up_rate:.0f} MB/s")
+    print(f"   baseline write+fsync of the same bytes: {disk_s:.2f} s = {disk_rate:.0f} MB/s; "
+          f"ratio {disk_s / upload_s:.2f}")
+    print(f"   goal >= 300 MB/s and >= 0.25 of write+fsync: "
+          f"{'met' if up_rate >= 300 and disk_s / upload_s >= 0.25 else 'NOT met'}")
+
+    fps, read_fps = FRAMES / stream_s / 1e6, FRAMES / read_s / 1e6
+    print(f"\n3. StreamSamples ingest (mocapnoise stream --batch 4096, same recording)")
+    print(f"   stream: {stream_s:.2f} s = {fps:.2f} M frames/s (incl. reading the C3D)")
+    print(f"   baseline local read (mocapnoise inspect): {read_s:.2f} s = "
+          f"{read_fps:.2f} M frames/s; ratio {read_s / stream_s:.2f}")
+    print(f"   goal >= 2 M frames/s and >= 0.6 of the local read: "
+          f"{'met' if fps >= 2 and read_s / stream_s >= 0.6 else 'NOT met'}")
+    print(f"\n(total {time.perf_counter() - t_all:.0f} s; load average at end "
+          f"{os.getloadavg()[0]:.2f})")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,29 @@
+#pragma once
+// Space held back in a file of the data directory and given back when a store write finds the
+// disk full: the job that is finishing can still record its result or its failure, and the
+// server reports the full disk instead of leaving jobs RUNNING. Refilled when space returns.
+
+#include <cstdint>
+#include <mutex>
+#include <string>
+
+namespace mocapnoise::server {
+
+class DiskReserve {
+ public:
+  // Creates (or tops up) `path` to `bytes`; smaller, or empty, when the space is not there.
+  DiskReserve(std::string path, uint64_t bytes);
+  // Deletes the file; true when it held bytes (a retry of the failed write may now succeed).
+  bool Release();
+  // Re-creates the file if it was released and the disk has room for it again plus `margin`.
+  void Refill(uint64_t margin);
+
+ private:
+  void Fill();
+  std::mutex mu_;
+  std::string path_;
+  uint64_t bytes_;
+  bool held_ = false;
+};
+
+}  // namespace mocapnoise::server
