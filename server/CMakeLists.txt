@@ -14,6 +14,7 @@ add_library(mocapnoise_server STATIC
   service.cc
   upload_admission.cc
   store/sqlite_job_store.cc
+  thread_priority.cc
   store/pg_job_store.cc)
 target_include_directories(mocapnoise_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(mocapnoise_server

@@ -2,10 +2,17 @@
 
 #include <spdlog/spdlog.h>
 
+#include "thread_priority.h"
+
 namespace mocapnoise::server {
 
 Executor::Executor(int threads) {
-  for (int i = 0; i < std::max(1, threads); ++i) threads_.emplace_back([this] { Loop(); });
+  for (int i = 0; i < std::max(1, threads); ++i) {
+    threads_.emplace_back([this] {
+      SetThisThreadRole(ThreadRole::kDisk);
+      Loop();
+    });
+  }
 }
 
 Executor::~Executor() {

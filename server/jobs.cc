@@ -10,6 +10,7 @@
 #include "mocapnoise/report/escape.h"
 #include "mocapnoise/report/result_json.h"
 #include "mocapnoise/report/spec_args.h"
+#include "thread_priority.h"
 
 namespace mocapnoise::server {
 
@@ -241,6 +242,7 @@ bool WorkerPool::Cancel(int64_t job_id) {
 }
 
 void WorkerPool::Loop(int index) {
+  SetThisThreadRole(ThreadRole::kAnalysis);
   const std::string worker = options_.node + "/" + std::to_string(index);
   uint64_t seen = 0;
   while (true) {

@@ -16,6 +16,7 @@
 #include "mocapnoise/analysis.h"
 #include "mocapnoise/io.h"
 #include "mocapnoise/report/escape.h"
+#include "thread_priority.h"
 
 namespace mocapnoise::server {
 
@@ -206,6 +207,7 @@ class StreamEstimator {
 
  private:
   void Loop() {
+    SetThisThreadRole(ThreadRole::kAnalysis);
     std::unique_lock lock(mu_);
     while (!stop_) {
       if (pending_.empty()) {
