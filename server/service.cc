@@ -473,7 +473,10 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
 
   void ScheduleIdleCheck() {
     std::weak_ptr<IdleLink<UploadReactor>> weak = idle_;
-    s_.timer().RunAt(last_message_ + s_.options().idle_timeout, [weak] {
+    // Never in the past: while a disk task runs the call is not idle, and is asked again later.
+    const auto when = std::max(last_message_ + s_.options().idle_timeout,
+                               std::chrono::steady_clock::now() + std::chrono::milliseconds(100));
+    s_.timer().RunAt(when, [weak] {
       if (auto l = weak.lock()) l->Check();
     });
   }
@@ -808,7 +811,10 @@ class StreamReactor final : public grpc::ServerReadReactor<v1::StreamSamplesRequ
  private:
   void ScheduleIdleCheck() {
     std::weak_ptr<IdleLink<StreamReactor>> weak = idle_;
-    s_.timer().RunAt(last_message_ + s_.options().idle_timeout, [weak] {
+    // Never in the past: while a disk task runs the call is not idle, and is asked again later.
+    const auto when = std::max(last_message_ + s_.options().idle_timeout,
+                               std::chrono::steady_clock::now() + std::chrono::milliseconds(100));
+    s_.timer().RunAt(when, [weak] {
       if (auto l = weak.lock()) l->Check();
     });
   }
