@@ -3,6 +3,7 @@ add_library(mocapnoise_server STATIC
   auth.cc
   config.cc
   convert.cc
+  crash_blame.cc
   digest.cc
   disk_reserve.cc
   executor.cc

@@ -3,6 +3,7 @@
 #include <spdlog/spdlog.h>
 
 #include "convert.h"
+#include "crash_blame.h"
 #include "frames_file.h"
 #include "mocapnoise/analysis.h"
 #include "mocapnoise/error.h"
@@ -347,6 +348,10 @@ void WorkerPool::Run(const JobRecord& job) {
   spdlog::info("job {} room={} attempt={}: analysing {} ({} bytes)", job.id, job.room, job.attempt,
                shown_name, job.size_bytes);
   auto started = std::chrono::steady_clock::now();
+  SetCurrentJob(job.id);  // a crash from here on is this job's (poison-job guard)
+  struct ClearCurrentJob {
+    ~ClearCurrentJob() { SetCurrentJob(0); }
+  } clear_current_job;
   auto fail = [&](const char* code, const std::string& why, bool internal) {
     const std::string message = ForClient(why, job, meta.file_name);
     Settle(job, "the failure", [&] { return store_.Fail(job.id, job.attempt, code, message); });
@@ -364,6 +369,7 @@ void WorkerPool::Run(const JobRecord& job) {
     spec.threads = options_.threads_per_job;
     JobSink sink(*this, events_, *running, stop_flag_, options_.progress_interval);
     sink.Progress(0.01, "reading");
+    MaybeCrashForTest(meta.file_name);
     Recording rec =
         meta.format == pb::RECORDING_FORMAT_FRAMES
             ? ReadFramesFile(job.recording_path)

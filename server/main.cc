@@ -22,6 +22,7 @@
 
 #include "auth.h"
 #include "config.h"
+#include "crash_blame.h"
 #include "disk_reserve.h"
 #include "health_port.h"
 #include "jobs.h"
@@ -141,8 +142,11 @@ int Serve(const ServerConfig& c) {
     spdlog::info("store: PostgreSQL {} (node {})", RedactDsn(c.store), node);
   }
   JobStore& store = *store_owner;
+  const std::string blame_path = (std::filesystem::path(c.data_dir) / "crash-blame").string();
+  const CrashSuspects suspects = TakeCrashSuspects(blame_path);
+  InstallCrashBlame(blame_path);
   try {
-    int requeued = store.RecoverInterrupted();
+    int requeued = store.RecoverInterrupted([&](int64_t id) { return suspects.Suspects(id); });
     if (requeued) spdlog::info("re-queued {} job(s) interrupted by the last stop", requeued);
   } catch (const StoreError& e) {
     // Serve reads anyway; the jobs stay RUNNING until a later start or lease rescue.

@@ -256,6 +256,31 @@ TEST_P(StoreContract, ConcurrentClaimsNeverShareAJob) {
   EXPECT_EQ(std::adjacent_find(claimed.begin(), claimed.end()), claimed.end()) << "no duplicates";
 }
 
+// Single-node recovery (SQLite; a shared store leaves recovery to lease expiry): a job the
+// crash is blamed on spends its attempt and is failed at the limit; the others get it back.
+TEST_P(StoreContract, RecoverySpendsOnlyTheSuspectsAttempts) {
+  if (GetParam() != "sqlite") GTEST_SKIP() << "a shared store recovers by lease expiry";
+  JobStore& s = Store(/*max_attempts=*/2);
+  int64_t poison = s.CreateJob(Job("poison")).job.id;
+  int64_t innocent = s.CreateJob(Job("innocent")).job.id;
+  auto blamed = [&](int64_t id) { return id == poison; };
+  for (int start = 1; start <= 5; ++start) {
+    std::optional<JobRecord> c;
+    while ((c = s.ClaimNext("w"))) {
+    }
+    s.RecoverInterrupted(blamed);
+  }
+  EXPECT_EQ(s.GetJob(poison)->state, JobState::kFailed) << "blamed twice: at the limit";
+  EXPECT_NE(s.GetJob(poison)->error_message.find("poison"), std::string::npos);
+  auto job = s.GetJob(innocent);
+  EXPECT_EQ(job->state, JobState::kQueued) << "five stops that were not its fault";
+  auto again = s.ClaimNext("w");
+  ASSERT_TRUE(again);
+  EXPECT_EQ(again->id, innocent);
+  EXPECT_EQ(again->attempt, 1) << "no attempt spent by the stops";
+  EXPECT_TRUE(s.Complete(innocent, again->attempt, "{}"));
+}
+
 INSTANTIATE_TEST_SUITE_P(Backends, StoreContract, ::testing::Values("sqlite", "postgres"),
                          [](const auto& info) { return info.param; });
 

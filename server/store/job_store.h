@@ -14,6 +14,7 @@
 //  * A call that returns has made its change durable (synchronous commit).
 
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <optional>
 #include <stdexcept>
@@ -124,11 +125,12 @@ class JobStore {
   // Jobs waiting for a worker (cheap: the queued-job index), checked on every submission.
   virtual int64_t QueuedCount() = 0;
 
-  // Start-up recovery of a single-node store: RUNNING jobs go back to QUEUED while attempts
-  // remain, else FAILED ("interrupted N times"); RECEIVING jobs (their stream died with the
-  // server) are FAILED. A shared store leaves other replicas' jobs to RescueExpired.
-  // Returns the number re-queued.
-  virtual int RecoverInterrupted() = 0;
+  // Start-up recovery of a single-node store: RUNNING jobs go back to QUEUED. Only a job that
+  // `suspects` names (it crashed the server: CrashSuspects) has spent the attempt, and is
+  // FAILED ("interrupted N times", poison-job guard) once max_attempts are spent; the others
+  // get the attempt back. RECEIVING jobs (their stream died with the server) are FAILED. A
+  // shared store leaves other replicas' jobs to RescueExpired. Returns the number re-queued.
+  virtual int RecoverInterrupted(const std::function<bool(int64_t job_id)>& suspects) = 0;
 
   virtual void PutUpload(const UploadRecord& upload) = 0;  // insert, or keep the existing row
   virtual std::optional<UploadRecord> GetUpload(const std::string& upload_id) = 0;

@@ -494,7 +494,7 @@ int64_t PgJobStore::QueuedCount() {
   });
 }
 
-int PgJobStore::RecoverInterrupted() {
+int PgJobStore::RecoverInterrupted(const std::function<bool(int64_t)>&) {
   // Other replicas may be running jobs right now: only expired leases are ours to take.
   return RescueExpired();
 }

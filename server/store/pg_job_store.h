@@ -52,7 +52,7 @@ class PgJobStore final : public JobStore {
   std::optional<std::string> GetResult(int64_t id) override;
   std::map<std::string, int64_t> CountByState(const std::string& room) override;
   int64_t QueuedCount() override;
-  int RecoverInterrupted() override;
+  int RecoverInterrupted(const std::function<bool(int64_t)>& suspects) override;
   void PutUpload(const UploadRecord& upload) override;
   std::optional<UploadRecord> GetUpload(const std::string& upload_id) override;
   void DeleteUpload(const std::string& upload_id) override;

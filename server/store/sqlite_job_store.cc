@@ -477,10 +477,22 @@ int64_t SqliteJobStore::QueuedCount() {
   return s.Int(0);
 }
 
-int SqliteJobStore::RecoverInterrupted() {
+int SqliteJobStore::RecoverInterrupted(const std::function<bool(int64_t)>& suspects) {
   std::lock_guard lock(mu_);
   Exec("BEGIN IMMEDIATE");
   try {
+    std::vector<int64_t> innocent;
+    {
+      Statement running(db_, "SELECT id FROM jobs WHERE state = 'RUNNING'");
+      while (running.Step()) {
+        if (!suspects(running.Int(0))) innocent.push_back(running.Int(0));
+      }
+    }
+    for (int64_t id : innocent) {  // the stop was not this job's fault: the attempt is not spent
+      Statement back(db_, "UPDATE jobs SET attempt = attempt - 1 WHERE id = ? AND attempt > 0");
+      back.Bind(1, id);
+      back.Step();
+    }
     Statement fail(db_,
                    "UPDATE jobs SET state = 'FAILED', error_code = 'ABORTED', end_ms = ?1, "
                    "error_message = 'the server stopped during the analysis ' || attempt || "

@@ -61,6 +61,7 @@ class DurabilityTest(unittest.TestCase):
                 if running and any(j.progress_fraction > 0 for j in running):
                     break
                 time.sleep(0.01)
+            interrupted = {j.name for j in c.list() if j.state == pb.JOB_STATE_RUNNING}
             done_before = sum(1 for j in c.list() if j.state == pb.JOB_STATE_SUCCEEDED)
             server.kill()
             self.assertLess(done_before, 50, "the kill must interrupt the queue")
@@ -71,9 +72,10 @@ class DurabilityTest(unittest.TestCase):
             for n, job in jobs.items():
                 self.assertEqual(job.state, pb.JOB_STATE_SUCCEEDED, f"{n}: {job.error.message}")
                 self.assertEqual(strip_volatile(c.result(n)), self.reference, n)
-            attempts = [job.attempt for job in jobs.values()]
-            self.assertTrue(any(a == 2 for a in attempts), "some job was interrupted mid-fit")
-            self.assertTrue(all(a in (1, 2) for a in attempts))
+            self.assertTrue(interrupted, "some job was interrupted mid-fit")
+            # A SIGKILL is not the jobs' fault: the interrupted ones ran again on attempt 1.
+            self.assertEqual({job.attempt for job in jobs.values()}, {1},
+                             f"attempts spent by the kill (interrupted: {sorted(interrupted)})")
             server.stop()
             db = sqlite3.connect(os.path.join(server.data_dir, "jobs.db"))
             self.assertEqual(db.execute("SELECT count(*), count(DISTINCT job_id) FROM results")
@@ -105,17 +107,46 @@ class DurabilityTest(unittest.TestCase):
             server.close()
 
     def test_poison_job_is_failed_after_the_attempt_limit(self):
+        # A job whose analysis crashes the server (the test hook aborts on its analysis thread)
+        # is blamed for each crash and failed once its attempts are spent.
+        poison = os.path.join(self.tmp.name, "poison.c3d")
+        if not os.path.exists(poison):
+            os.link(self.recording, poison)
+        server = harness.Server("--max-attempts", "2", workers=1,
+                                env={"MOCAPNOISED_TEST_CRASH_ON_FILE": "poison.c3d"}).start()
+        try:
+            job = server.client().upload(poison, spec={"fit": "none"})
+            for crash in range(2):
+                deadline = time.monotonic() + 30
+                while server.proc.poll() is None and time.monotonic() < deadline:
+                    time.sleep(0.02)
+                self.assertEqual(server.proc.poll(), -6, f"crash {crash + 1}: died of SIGABRT")
+                server.start()
+            got = server.client().get(job.name)
+            self.assertEqual(got.state, pb.JOB_STATE_FAILED, server.log()[-2000:])
+            self.assertIn("poison", got.error.message)
+        finally:
+            server.close()
+
+    def test_kills_from_outside_spend_no_attempt(self):
+        # SIGKILL (a deploy, the OOM killer, an operator) is not the job's fault: three kills
+        # mid-analysis with --max-attempts 1 leave it to finish normally.
         server = harness.Server("--max-attempts", "1", workers=1).start()
         try:
             c = server.client()
             job = c.upload(self.recording, spec={"fit": "sa-aco", "bootstrap": 0})
-            deadline = time.monotonic() + 30
-            while c.get(job.name).state != pb.JOB_STATE_RUNNING and time.monotonic() < deadline:
-                time.sleep(0.01)
-            server.restart()
-            got = server.client().get(job.name)
-            self.assertEqual(got.state, pb.JOB_STATE_FAILED)
-            self.assertIn("poison", got.error.message)
+            for _ in range(3):
+                deadline = time.monotonic() + 30
+                while (c.get(job.name).state != pb.JOB_STATE_RUNNING
+                       and time.monotonic() < deadline):
+                    time.sleep(0.01)
+                self.assertEqual(c.get(job.name).state, pb.JOB_STATE_RUNNING)
+                server.restart()
+                c = server.client()
+                self.assertNotEqual(c.get(job.name).state, pb.JOB_STATE_FAILED,
+                                    "a SIGKILL spent the job's only attempt")
+            done = wait_all(c, [job.name])[job.name]
+            self.assertEqual(done.state, pb.JOB_STATE_SUCCEEDED, done.error.message)
         finally:
             server.close()
 
