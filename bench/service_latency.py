@@ -18,9 +18,13 @@ same machine, against real mocapnoised / mocapnoise binaries on loopback:
      Goal: >= 2 M frames/s and >= 0.6 of the local read.
 For 2 and 3 the best of N runs counts (N = 3; 1 with --quick) and each job is cancelled right
 after its upload/stream, so the rates are of the transfer alone. Jobs uploaded by the
-uploaders in 1 use the default analysis. The poller runs in this process but the uploaders are
-CLI processes, so this process's GIL is not part of the measured GetJob latency.
+uploaders in 1 use the default analysis. The poller is a one-thread Python process of its own
+and the uploaders are CLI processes, so no GIL hand-off (Python's 5 ms switch interval) is
+part of the measured GetJob latency. --client-nice 19 runs the uploaders at nice 19: on a
+2-core machine they stand in for clients on other machines (at nice 0 sixteen local client
+processes take most of the CPU the server would answer with).
 Usage: /usr/bin/python3 bench/service_latency.py [BUILD_DIR] [--seconds S] [--quick]
+                                                 [--client-nice N]
        (S = seconds of polling under load, default 30; --quick: N = 1 and S = 10)
 """
 
@@ -40,6 +44,9 @@ ap.add_argument("build", nargs="?", default=os.path.join(ROOT, "build"), help="b
 ap.add_argument("--seconds", type=float, default=None,
                 help="seconds of GetJob polling under load (default 30, 10 with --quick)")
 ap.add_argument("--quick", action="store_true", help="best of 1 and 10 s of polling")
+ap.add_argument("--client-nice", type=int, default=0,
+                help="nice value of the 16 uploader processes (19 stands in for clients on other "
+                     "machines: on 2 cores, local clients otherwise take the server's CPU)")
 ARGS = ap.parse_args()
 BUILD = ARGS.build
 os.environ.setdefault("MOCAPNOISED", os.path.join(BUILD, "server/mocapnoised"))
@@ -87,24 +94,37 @@ def pct(sorted_vals, q):
     return sorted_vals[int(q * (len(sorted_vals) - 1))]
 
 
+POLLER = r"""
+import json, sys, time
+sys.path.insert(0, sys.argv[1])
+import mocapnoise_client
+c = mocapnoise_client.Client(sys.argv[2])
+name, seconds = sys.argv[3], float(sys.argv[4])
+c.get(name)  # connects
+lat, errors = [], 0
+end = time.perf_counter() + seconds
+while True:
+    t0 = time.perf_counter()
+    try:
+        c.get(name)
+    except Exception:
+        errors += 1
+    t1 = time.perf_counter()
+    lat.append(t1 - t0)
+    if t1 >= end:
+        break
+json.dump({"lat": lat, "errors": errors}, sys.stdout)
+"""
+
+
 def poll(server, name, seconds):
-    """GetJob back-to-back on its own channel for `seconds`; returns (sorted latencies s, errors)."""
-    c = server.client()
-    c.get(name)  # connects
-    lat, errors = [], 0
-    end = time.perf_counter() + seconds
-    while True:
-        t0 = time.perf_counter()
-        try:
-            c.get(name)
-        except grpc.RpcError:
-            errors += 1
-        t1 = time.perf_counter()
-        lat.append(t1 - t0)
-        if t1 >= end:
-            break
-    c.channel.close()
-    return sorted(lat), errors
+    """GetJob back-to-back for `seconds` from a process of its own (one thread: no other
+    thread's GIL hold, up to Python's 5 ms switch interval, lands in the figures); returns
+    (sorted latencies s, errors)."""
+    p = subprocess.run([sys.executable, "-c", POLLER, os.path.join(ROOT, "client", "python"),
+                        server.addr, name, str(seconds)], check=True, stdout=subprocess.PIPE)
+    r = json.loads(p.stdout)
+    return sorted(r["lat"]), r["errors"]
 
 
 def lat_line(lat):
@@ -188,9 +208,10 @@ def bench_latency(d, small):
             rec = recs[i % 2]
             k = 0
             while not stop.is_set():
-                p = subprocess.run([harness.CLI_BIN, "submit", rec, "--request-id",
-                                    f"load-{i}-{k}", "--json"], stdout=subprocess.DEVNULL,
-                                   stderr=subprocess.PIPE, text=True, env=env)
+                p = subprocess.run(["nice", "-n", str(ARGS.client_nice), harness.CLI_BIN,
+                                    "submit", rec, "--request-id", f"load-{i}-{k}", "--json"],
+                                   stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                                   env=env)
                 k += 1
                 with lock:
                     if p.returncode == 0:
@@ -253,7 +274,7 @@ def main():
     p99, mx = pct(lat, 0.99) * 1e3, lat[-1] * 1e3
     busy = [b for b, _ in r["samples"]]
     print("\n1. GetJob latency under load (--workers 2, "
-          f"{CLIENTS} threads running `mocapnoise submit` in a loop: "
+          f"{CLIENTS} threads running `mocapnoise submit` at nice {ARGS.client_nice} in a loop: "
           f"{r['big_mb']:.1f} MB and {r['small_mb']:.2f} MB float C3D)")
     print(f"   under load: {lat_line(lat)}" + (f", {r['load_err']} errors" if r["load_err"] else ""))
     print(f"   idle baseline (same poller, same server, workers_busy {r['idle_busy']}): "
