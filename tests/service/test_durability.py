@@ -121,7 +121,9 @@ class DurabilityTest(unittest.TestCase):
                 while server.proc.poll() is None and time.monotonic() < deadline:
                     time.sleep(0.02)
                 self.assertEqual(server.proc.poll(), -6, f"crash {crash + 1}: died of SIGABRT")
-                server.start()
+                # The first restart runs the job (and dies) again; after the second the job
+                # has spent both attempts and the server stays up.
+                server.start(wait=crash == 1)
             got = server.client().get(job.name)
             self.assertEqual(got.state, pb.JOB_STATE_FAILED, server.log()[-2000:])
             self.assertIn("poison", got.error.message)
