@@ -9,6 +9,12 @@
 
 namespace mocapnoise::server {
 
+std::optional<uint64_t> FreeDiskBytes(const std::string& dir) {
+  struct statvfs fs {};
+  if (::statvfs(dir.c_str(), &fs) != 0) return std::nullopt;
+  return static_cast<uint64_t>(fs.f_bavail) * fs.f_frsize;
+}
+
 DiskReserve::DiskReserve(std::string path, uint64_t bytes) : path_(std::move(path)), bytes_(bytes) {
   std::lock_guard lock(mu_);
   Fill();
@@ -42,9 +48,8 @@ bool DiskReserve::Release() {
 void DiskReserve::Refill(uint64_t margin) {
   std::lock_guard lock(mu_);
   if (held_) return;
-  struct statvfs fs {};
-  if (::statvfs(std::filesystem::path(path_).parent_path().c_str(), &fs) != 0) return;
-  if (static_cast<uint64_t>(fs.f_bavail) * fs.f_frsize < bytes_ + margin) return;
+  auto free_bytes = FreeDiskBytes(std::filesystem::path(path_).parent_path().string());
+  if (!free_bytes || *free_bytes < bytes_ + margin) return;
   Fill();
 }
 

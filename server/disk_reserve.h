@@ -5,9 +5,14 @@
 
 #include <cstdint>
 #include <mutex>
+#include <optional>
 #include <string>
 
 namespace mocapnoise::server {
+
+// Bytes an unprivileged writer may still use on the file system holding `dir`; nullopt when
+// it cannot be told.
+std::optional<uint64_t> FreeDiskBytes(const std::string& dir);
 
 class DiskReserve {
  public:

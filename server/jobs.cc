@@ -286,9 +286,7 @@ bool WorkerPool::WriteThrough(const std::function<bool()>& write) {
   try {
     return write();
   } catch (const StoreError& e) {
-    const std::string what = e.what();
-    const bool full = what.find("full") != std::string::npos;
-    if (!full || !options_.free_disk_reserve || !options_.free_disk_reserve()) throw;
+    if (!IsDiskFull(e) || !options_.free_disk_reserve || !options_.free_disk_reserve()) throw;
     return write();
   }
 }

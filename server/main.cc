@@ -9,7 +9,6 @@
 #include <grpcpp/security/server_credentials.h>
 #include <signal.h>
 #include <spdlog/spdlog.h>
-#include <sys/statvfs.h>
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
@@ -45,10 +44,8 @@ constexpr int kRestartInPlace = -1;
 // A full disk must not keep the server from starting: unfinished uploads (resumable, but
 // the least valuable bytes on the volume) go first, so the store can write again.
 void ReclaimSpoolIfFull(const ServerConfig& c) {
-  struct statvfs fs {};
-  if (::statvfs(c.data_dir.c_str(), &fs) != 0) return;
-  const uint64_t free_bytes = static_cast<uint64_t>(fs.f_bavail) * fs.f_frsize;
-  if (free_bytes >= (c.min_free_disk_mb << 20)) return;
+  const std::optional<uint64_t> free_bytes = FreeDiskBytes(c.data_dir);
+  if (!free_bytes || *free_bytes >= (c.min_free_disk_mb << 20)) return;
   int removed = 0;
   std::error_code ec;
   for (const auto& e :
@@ -58,7 +55,7 @@ void ReclaimSpoolIfFull(const ServerConfig& c) {
   spdlog::warn(
       "data directory {} has {} MiB free (reserve {} MiB): removed {} unfinished "
       "upload(s) to start",
-      c.data_dir, free_bytes >> 20, c.min_free_disk_mb, removed);
+      c.data_dir, *free_bytes >> 20, c.min_free_disk_mb, removed);
 }
 
 std::string ReadFile(const std::string& path, const char* what) {

@@ -139,8 +139,8 @@ class IdleLink final {
 // Store failures become codes a client can act on: a full disk is RESOURCE_EXHAUSTED, anything
 // else (a PostgreSQL blip, a locked file) UNAVAILABLE; neither is the caller's fault.
 Status StoreStatus(const std::exception& e) {
-  std::string what = e.what();
-  if (what.find("full") != std::string::npos || what.find("No space") != std::string::npos) {
+  const std::string what = e.what();
+  if (IsDiskFull(e)) {
     return {StatusCode::RESOURCE_EXHAUSTED,
             "the server's disk is full; retry once space is freed (reads still work)"};
   }

@@ -1,6 +1,6 @@
 #include "upload_admission.h"
 
-#include <sys/statvfs.h>
+#include "disk_reserve.h"
 
 namespace mocapnoise::server {
 
@@ -29,13 +29,10 @@ int UploadAdmission::open() const {
 }
 
 Status UploadAdmission::CheckDisk() const {
-  struct statvfs fs {};
-  if (::statvfs(limits_.data_dir.c_str(), &fs) != 0)
-    return Status::OK;  // cannot tell: let writes say
-  const uint64_t free_bytes = static_cast<uint64_t>(fs.f_bavail) * fs.f_frsize;
-  if (free_bytes < limits_.min_free_disk_bytes) {
+  const std::optional<uint64_t> free_bytes = FreeDiskBytes(limits_.data_dir);
+  if (free_bytes && *free_bytes < limits_.min_free_disk_bytes) {  // unknown: writes will say
     return {StatusCode::RESOURCE_EXHAUSTED,
-            "the server's disk is nearly full (" + std::to_string(free_bytes >> 20) +
+            "the server's disk is nearly full (" + std::to_string(*free_bytes >> 20) +
                 " MiB free, it keeps " + std::to_string(limits_.min_free_disk_bytes >> 20) +
                 " MiB for job results); new uploads are refused until space is freed, reads "
                 "still work"};

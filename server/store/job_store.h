@@ -19,6 +19,7 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace mocapnoise::server {
@@ -81,6 +82,13 @@ class StoreError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };
+
+// A store error caused by a full disk (SQLite "database or disk is full", PostgreSQL "No
+// space left on device"), as opposed to an unreachable or broken store.
+inline bool IsDiskFull(const std::exception& e) {
+  const std::string_view what = e.what();
+  return what.find("disk is full") != what.npos || what.find("No space") != what.npos;
+}
 
 class JobStore {
  public:
