@@ -389,7 +389,7 @@ pb::AnalysisResult FetchResult(Client& c, const std::string& name) {
 int FinishWithJob(Client& c, const pb::Job& job, bool wait, bool json_out, double wait_timeout_s) {
   if (!wait) {
     if (json_out) {
-      std::cout << JobJson(job).dump(1) << "\n";
+      std::cout << JobJson(job).dump(1, ' ', true) << "\n";
     } else {
       PrintJobLine(job, std::cout);
     }
@@ -398,7 +398,7 @@ int FinishWithJob(Client& c, const pb::Job& job, bool wait, bool json_out, doubl
   pb::Job done = WaitFinal(c, job.name(), wait_timeout_s, !json_out && isatty(2));
   if (done.state() != pb::JOB_STATE_SUCCEEDED) {
     if (json_out) {
-      std::cout << JobJson(done).dump(1) << "\n";
+      std::cout << JobJson(done).dump(1, ' ', true) << "\n";
     } else {
       PrintJobLine(done, std::cerr);
     }
@@ -640,7 +640,7 @@ int RunWatchDir(const RemoteOptions& o, const WatchDirArgs& a) {
           pb::Job job = Upload(c, s, SidecarLabels(e.path()));
           line["job"] = job.name();
           if (a.json) {
-            std::cout << JobJson(job).dump() << "\n" << std::flush;
+            std::cout << JobJson(job).dump(-1, ' ', true) << "\n" << std::flush;
           } else {
             std::cout << "submitted " << name << " -> " << job.name() << "\n" << std::flush;
           }
@@ -810,7 +810,7 @@ int RunStatus(const RemoteOptions& o, const std::string& name, bool json_out) {
     auto ctx = c.Context(o.rpc_timeout_s);
     c.Check(c.stub().GetJob(ctx.get(), req, &job));
     if (json_out) {
-      std::cout << JobJson(job).dump(1) << "\n";
+      std::cout << JobJson(job).dump(1, ' ', true) << "\n";
     } else {
       PrintJobLine(job, std::cout);
     }
@@ -830,7 +830,7 @@ int RunWatch(const RemoteOptions& o, const std::string& name, bool json_out) {
     while (reader->Read(&ev)) {
       last = ev.job();
       if (json_out) {
-        std::cout << JobJson(last).dump() << "\n" << std::flush;
+        std::cout << JobJson(last).dump(-1, ' ', true) << "\n" << std::flush;
       } else {
         PrintJobLine(last, std::cout);
         std::cout.flush();
@@ -900,7 +900,7 @@ int RunList(const RemoteOptions& o, const std::string& room, const std::string& 
       if (resp.next_page_token().empty()) break;
       req.set_page_token(resp.next_page_token());
     }
-    if (json_out) std::cout << all.dump(1) << "\n";
+    if (json_out) std::cout << all.dump(1, ' ', true) << "\n";
     return 0;
   });
 }
@@ -914,7 +914,7 @@ int RunCancel(const RemoteOptions& o, const std::string& name, bool json_out) {
     auto ctx = c.Context(o.rpc_timeout_s);
     c.Check(c.stub().CancelJob(ctx.get(), req, &job));
     if (json_out) {
-      std::cout << JobJson(job).dump(1) << "\n";
+      std::cout << JobJson(job).dump(1, ' ', true) << "\n";
     } else {
       PrintJobLine(job, std::cout);
     }

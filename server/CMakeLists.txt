@@ -14,6 +14,7 @@ add_library(mocapnoise_server STATIC
   metrics.cc
   service.cc
   upload_admission.cc
+  without_reflection.cc
   store/sqlite_job_store.cc
   thread_priority.cc
   store/pg_job_store.cc)

@@ -4,9 +4,12 @@
 // server reports the full disk instead of leaving jobs RUNNING. Refilled when space returns.
 
 #include <cstdint>
+#include <functional>
 #include <mutex>
 #include <optional>
 #include <string>
+
+#include "store/job_store.h"
 
 namespace mocapnoise::server {
 
@@ -30,5 +33,17 @@ class DiskReserve {
   uint64_t bytes_;
   bool held_ = false;
 };
+
+// Runs a store write; when it fails for a full disk and `free_space` gives space back
+// (DiskReserve::Release), runs it once more.
+template <typename Write>
+auto RetryIfDiskFull(const std::function<bool()>& free_space, Write write) {
+  try {
+    return write();
+  } catch (const StoreError& e) {
+    if (!IsDiskFull(e) || !free_space || !free_space()) throw;
+    return write();
+  }
+}
 
 }  // namespace mocapnoise::server

@@ -3,6 +3,7 @@
 #include <grpcpp/grpcpp.h>
 
 #include "grpc/health/v1/health.grpc.pb.h"
+#include "without_reflection.h"
 
 namespace mocapnoise::server {
 
@@ -34,6 +35,7 @@ HealthPort::HealthPort(const std::string& listen, std::function<bool(const std::
   grpc::ServerBuilder b;
   b.AddListeningPort(listen, grpc::InsecureServerCredentials(), &port_);
   b.RegisterService(service_.get());
+  b.SetOption(WithoutReflection());  // a plaintext port for probes: health and nothing else
   server_ = b.BuildAndStart();
   if (!server_ || port_ == 0) throw std::runtime_error("cannot listen on " + listen + " (health)");
 }

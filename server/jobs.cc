@@ -2,8 +2,12 @@
 
 #include <spdlog/spdlog.h>
 
+#include <filesystem>
+#include <fstream>
+
 #include "convert.h"
 #include "crash_blame.h"
+#include "disk_reserve.h"
 #include "frames_file.h"
 #include "mocapnoise/analysis.h"
 #include "mocapnoise/error.h"
@@ -254,7 +258,7 @@ void WorkerPool::Loop(int index) {
     }
     std::optional<JobRecord> job;
     try {
-      job = store_.ClaimNext(worker);
+      job = RetryIfDiskFull(options_.free_disk_reserve, [&] { return store_.ClaimNext(worker); });
     } catch (const std::exception& e) {
       spdlog::error("worker {}: claim failed: {}", worker, e.what());
     }
@@ -283,12 +287,7 @@ void WorkerPool::Finished(const char* state, std::chrono::steady_clock::time_poi
 }
 
 bool WorkerPool::WriteThrough(const std::function<bool()>& write) {
-  try {
-    return write();
-  } catch (const StoreError& e) {
-    if (!IsDiskFull(e) || !options_.free_disk_reserve || !options_.free_disk_reserve()) throw;
-    return write();
-  }
+  return RetryIfDiskFull(options_.free_disk_reserve, write);
 }
 
 void WorkerPool::Settle(const JobRecord& job, const char* what,
@@ -304,6 +303,38 @@ void WorkerPool::Settle(const JobRecord& job, const char* what,
 }
 
 namespace {
+
+// A bound of the server (memory, result size, disk) this job cannot stay within.
+struct OverLimit : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// Memory that reading `path` takes, estimated before reading it: binary formats from their
+// size (int16 C3D: 8 bytes a point-frame become 3 doubles, a flag and a residual, 29 bytes),
+// text from its count of values (about 20 bytes each while parsing, measured with a series of
+// "0\n" lines, the densest text there is).
+double ReadingBytes(const std::string& path, pb::RecordingFormat format) {
+  std::error_code ec;
+  const double size = static_cast<double>(std::filesystem::file_size(path, ec));
+  if (ec) return 0;  // the reader will say what is wrong
+  const std::string ext = std::filesystem::path(path).extension().string();
+  if (format == pb::RECORDING_FORMAT_FRAMES) return 2 * size;
+  if (format == pb::RECORDING_FORMAT_C3D || ext == ".c3d" || ext == ".C3D") return 4 * size;
+  std::ifstream in(path, std::ios::binary);
+  std::vector<char> buf(size_t{1} << 20);
+  double values = 0;
+  bool in_value = false;
+  while (in.read(buf.data(), static_cast<std::streamsize>(buf.size())) || in.gcount() > 0) {
+    for (std::streamsize i = 0; i < in.gcount(); ++i) {
+      const char c = buf[static_cast<size_t>(i)];
+      const bool separator =
+          c == ',' || c == '\n' || c == '\t' || c == ' ' || c == ';' || c == '\r';
+      if (!separator && !in_value) ++values;
+      in_value = !separator;
+    }
+  }
+  return 20 * values;
+}
 
 // What would make this recording cost far more than its file suggests; empty when fine.
 std::string OverBudget(const Recording& rec, const WorkerOptions& o) {
@@ -368,43 +399,42 @@ void WorkerPool::Run(const JobRecord& job) {
     JobSink sink(*this, events_, *running, stop_flag_, options_.progress_interval);
     sink.Progress(0.01, "reading");
     MaybeCrashForTest(meta.file_name);
+    if (const double need = ReadingBytes(job.recording_path, meta.format);
+        need > static_cast<double>(options_.max_job_memory_bytes)) {
+      throw OverLimit("reading this file would need about " +
+                      std::to_string(static_cast<uint64_t>(need) >> 20) + " MiB, more than the " +
+                      std::to_string(options_.max_job_memory_bytes >> 20) +
+                      " MiB a job may use (--max-job-memory-mb)");
+    }
     Recording rec =
         meta.format == pb::RECORDING_FORMAT_FRAMES
             ? ReadFramesFile(job.recording_path)
             : ReadRecording(job.recording_path, ReadOptionsFromProto(meta.format, meta.spec));
-    if (std::string why = OverBudget(rec, options_); !why.empty()) {
-      fail("RESOURCE_EXHAUSTED", why, false);
-    } else {
-      AnalysisResult result = Analyze(rec, spec, sink);
-      result.path = meta.file_name;
-      std::string json = report::AnalysisToJson(result).dump();
-      if (json.size() > options_.max_result_bytes) {
-        fail("RESOURCE_EXHAUSTED",
-             "the result is " + std::to_string(json.size() >> 20) + " MiB, more than the " +
-                 std::to_string(options_.max_result_bytes >> 20) +
-                 " MiB this server stores (--max-result-mb): select fewer channels or taus",
-             false);
-      } else {
-        bool stored = false;
-        try {
-          stored = WriteThrough([&] { return store_.Complete(job.id, job.attempt, json); });
-          if (!stored) {
-            spdlog::warn("job {}: attempt {} no longer owns the job; result dropped", job.id,
-                         job.attempt);
-          }
-        } catch (const std::exception& e) {
-          // Most often a full disk: the job fails with the reason rather than staying RUNNING.
-          spdlog::error("job {}: storing the result failed: {}", job.id, e.what());
-          fail("RESOURCE_EXHAUSTED",
-               std::string("the server could not store the result (") + e.what() + ")", true);
-        }
-        if (stored) {
-          double s =
-              std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
-          spdlog::info("job {} room={}: succeeded in {:.2f} s", job.id, job.room, s);
-          Finished("SUCCEEDED", started);
-        }
+    if (std::string why = OverBudget(rec, options_); !why.empty()) throw OverLimit(why);
+    AnalysisResult result = Analyze(rec, spec, sink);
+    result.path = meta.file_name;
+    std::string json = report::AnalysisToJson(result).dump();
+    if (json.size() > options_.max_result_bytes) {
+      throw OverLimit("the result is " + std::to_string(json.size() >> 20) +
+                      " MiB, more than the " + std::to_string(options_.max_result_bytes >> 20) +
+                      " MiB this server stores (--max-result-mb): select fewer channels or taus");
+    }
+    bool stored = false;
+    try {
+      stored = WriteThrough([&] { return store_.Complete(job.id, job.attempt, json); });
+      if (!stored) {
+        spdlog::warn("job {}: attempt {} no longer owns the job; result dropped", job.id,
+                     job.attempt);
       }
+    } catch (const std::exception& e) {
+      // Most often a full disk: the job fails with the reason rather than staying RUNNING.
+      spdlog::error("job {}: storing the result failed: {}", job.id, e.what());
+      throw OverLimit(std::string("the server could not store the result (") + e.what() + ")");
+    }
+    if (stored) {
+      double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+      spdlog::info("job {} room={}: succeeded in {:.2f} s", job.id, job.room, s);
+      Finished("SUCCEEDED", started);
     }
   } catch (const Cancelled&) {
     if (running->lost) {
@@ -417,6 +447,8 @@ void WorkerPool::Run(const JobRecord& job) {
       Settle(job, "the re-queue", [&] { return store_.Requeue(job.id, job.attempt); });
       spdlog::info("job {} room={}: stopped by shutdown, re-queued", job.id, job.room);
     }
+  } catch (const OverLimit& e) {
+    fail("RESOURCE_EXHAUSTED", e.what(), false);
   } catch (const InputError& e) {
     fail("INVALID_ARGUMENT", e.what(), false);
   } catch (const std::invalid_argument& e) {

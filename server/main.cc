@@ -30,6 +30,7 @@
 #include "service.h"
 #include "store/pg_job_store.h"
 #include "store/sqlite_job_store.h"
+#include "without_reflection.h"
 
 extern char** environ;
 
@@ -113,6 +114,10 @@ int Serve(const ServerConfig& c) {
   }
   std::filesystem::create_directories(c.data_dir);
   ReclaimSpoolIfFull(c);
+  // Half the free-disk reserve (at most 16 MiB) is held in a file, given back when the disk fills.
+  DiskReserve reserve((std::filesystem::path(c.data_dir) / "disk-reserve").string(),
+                      std::min<uint64_t>(c.min_free_disk_mb << 19, uint64_t{16} << 20));
+  const std::function<bool()> free_reserve = [&reserve] { return reserve.Release(); };
   // Readiness: false until the store is migrated and the API listens, false again on drain.
   // The health-only port answers from the start, so probes see NOT_SERVING (not a refused
   // connection) while a replica waits for PostgreSQL migrations.
@@ -143,16 +148,14 @@ int Serve(const ServerConfig& c) {
   const CrashSuspects suspects = TakeCrashSuspects(blame_path);
   InstallCrashBlame(blame_path);
   try {
-    int requeued = store.RecoverInterrupted([&](int64_t id) { return suspects.Suspects(id); });
+    int requeued = RetryIfDiskFull(free_reserve, [&] {
+      return store.RecoverInterrupted([&](int64_t id) { return suspects.Suspects(id); });
+    });
     if (requeued) spdlog::info("re-queued {} job(s) interrupted by the last stop", requeued);
   } catch (const StoreError& e) {
     // Serve reads anyway; the jobs stay RUNNING until a later start or lease rescue.
     spdlog::error("recovering interrupted jobs failed: {}", e.what());
   }
-
-  // Half the free-disk reserve (at most 16 MiB) is held in a file, given back when the disk fills.
-  DiskReserve reserve((std::filesystem::path(c.data_dir) / "disk-reserve").string(),
-                      std::min<uint64_t>(c.min_free_disk_mb << 19, uint64_t{16} << 20));
   Metrics metrics;
   JobEvents events;
   // Self-rescheduling timer callbacks, declared before the timer so it stops (joins) first.
@@ -166,7 +169,7 @@ int Serve(const ServerConfig& c) {
   wo.max_channels = static_cast<size_t>(c.max_channels);
   wo.max_job_memory_bytes = c.max_job_memory_mb << 20;
   wo.max_result_bytes = c.max_result_mb << 20;
-  wo.free_disk_reserve = [&reserve] { return reserve.Release(); };
+  wo.free_disk_reserve = free_reserve;
   wo.workers = c.workers > 0 ? c.workers
                              : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   WorkerPool pool(store, events, wo);
@@ -227,6 +230,7 @@ int Serve(const ServerConfig& c) {
   int port = 0;
   builder.AddListeningPort(c.listen, Credentials(c, tokens), &port);
   builder.RegisterService(&service);
+  if (!c.reflection) builder.SetOption(WithoutReflection());
   std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> interceptors;
   interceptors.push_back(metrics.InterceptorFactory());
   builder.experimental().SetInterceptorCreators(std::move(interceptors));
@@ -276,10 +280,11 @@ int Serve(const ServerConfig& c) {
   sigwait(&signals, &sig);
   const bool restart = sig == SIGUSR1;
   if (restart) {
+    const long open_fds = OpenDescriptors();  // -1: not even /proc/self/fd could be opened
     spdlog::error(
         "the gRPC listener stopped accepting connections ({} of {} descriptors open); draining "
         "and restarting in place",
-        OpenDescriptors(), fd_limit);
+        open_fds < 0 ? std::string("all") : std::to_string(open_fds), fd_limit);
   }
   spdlog::info("signal {}: draining (up to {} s)", sig, c.drain_s);
   ready = false;

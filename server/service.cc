@@ -484,8 +484,8 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
   void Done(const Status& st) {
     finished_ = true;
     if (!st.ok() && !upload_id_.empty()) {
-      spdlog::info("upload {} room={}: {} ({})", upload_id_, room_, st.error_message(),
-                   static_cast<int>(st.error_code()));
+      spdlog::info("upload {} room={}: {} ({})", upload_id_, room_.empty() ? id_.room : room_,
+                   report::Escaped(st.error_message()), static_cast<int>(st.error_code()));
     }
     Finish(st);
   }
@@ -1179,7 +1179,7 @@ grpc::ServerUnaryReactor* Answer(grpc::CallbackServerContext* ctx, Body body) {
     spdlog::warn("store: {}", e.what());
     st = StoreStatus(e);
   } catch (const std::exception& e) {
-    spdlog::error("handler: {}", e.what());
+    spdlog::error("handler: {}", report::Escaped(e.what()));
     st = {StatusCode::INTERNAL, e.what()};
   }
   r->Finish(st);

@@ -888,8 +888,11 @@ class DescriptorExhaustionTest(unittest.TestCase):
         while time.monotonic() < deadline:
             peak = max(peak, len(os.listdir(f"/proc/{s.proc.pid}/fd")))
             time.sleep(0.05)
-        self.assertGreaterEqual(peak, 100, f"test setup: the server peaked at {peak} fds of 128 "
-                                "(EMFILE never reached)")
+        # The server may restart itself between two samples of its descriptors; its log
+        # says so when gRPC's accept failed.
+        restarted = "stopped accepting connections" in s.log()
+        self.assertTrue(peak >= 100 or restarted, f"test setup: the server peaked at {peak} fds "
+                        "of 128 and did not report EMFILE (never reached)")
         for sk in socks:
             sk.close()
         time.sleep(3)
@@ -1093,6 +1096,86 @@ class UploadIntegrityTest(unittest.TestCase):
                          f"{'(returned the old job)' if job and job.name == job1.name else ''}")
 
 
+class FullDiskRestartTest(unittest.TestCase):
+    """A server killed mid-analysis restarts on a disk that filled meanwhile: the interrupted
+    job is recovered and ends (SUCCEEDED or FAILED), never left RUNNING with nothing running."""
+
+    def test_interrupted_job_is_recovered_on_a_full_disk(self):
+        mnt = tempfile.mkdtemp(prefix="mocapnoised-tmpfs-")
+        p = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=20m", "tmpfs", mnt],
+                           capture_output=True, text=True)
+        self.assertEqual(p.returncode, 0, f"needs a tmpfs (run as root): {p.stderr}")
+        self.addCleanup(shutil.rmtree, mnt, ignore_errors=True)
+        self.addCleanup(subprocess.run, ["umount", "-l", mnt], capture_output=True)
+        logdir = tempfile.mkdtemp(prefix="mocapnoised-log-")
+        self.addCleanup(shutil.rmtree, logdir, ignore_errors=True)
+        data_dir = os.path.join(mnt, "data")
+        os.mkdir(data_dir)
+        s = start_server("--min-free-disk-mb", "2", data_dir=data_dir, workers=1,
+                         log_path=os.path.join(logdir, "server.log"))
+        self.addCleanup(s.shutdown)
+        ch, stub = stub_for(s.addr)
+        self.addCleanup(ch.close)
+        job = upload(stub, spec=LONG, request_id="long-1", upload_id="long-1")
+        wait_state(stub, job.name, (pb.JOB_STATE_RUNNING,))
+        s.proc.kill()
+        s.proc.wait(10)
+        with open(os.path.join(mnt, "filler"), "wb", buffering=0) as f:  # fills while it is down
+            try:
+                while True:
+                    f.write(b"\0" * (1 << 16))
+                    f.flush()
+            except OSError:
+                pass
+        s.start()
+        ch2, stub2 = stub_for(s.addr)
+        self.addCleanup(ch2.close)
+        deadline = time.monotonic() + 120
+        state = None
+        while time.monotonic() < deadline:
+            got = stub2.GetJob(pb.GetJobRequest(name=job.name), timeout=10)
+            state = got.state
+            if state in (pb.JOB_STATE_SUCCEEDED, pb.JOB_STATE_FAILED):
+                break
+            time.sleep(0.5)
+        self.assertIn(state, (pb.JOB_STATE_SUCCEEDED, pb.JOB_STATE_FAILED),
+                      "the interrupted job never ended on the full disk:\n" + s.log()[-3000:])
+        if state == pb.JOB_STATE_FAILED:
+            self.assertNotEqual(got.error.code, "INTERNAL", got.error.message)
+        self.assertIsNone(s.proc.poll(), "the server is up")
+
+
+class ReadingBudgetTest(unittest.TestCase):
+    """--max-job-memory-mb holds while reading: a dense text file (a series of "0\\n", about 18
+    bytes of memory per 2 bytes of file when parsed) is refused before it is read."""
+
+    def test_dense_series_is_refused_before_reading(self):
+        s = start_server("--max-job-memory-mb", "200", "--max-upload-mb", "400", workers=1)
+        self.addCleanup(s.shutdown)
+        ch, stub = stub_for(s.addr)
+        self.addCleanup(ch.close)
+        def peak_mib():  # the process's high-water mark of resident memory
+            with open(f"/proc/{s.proc.pid}/status") as f:
+                return next(int(x.split()[1]) / 1024.0 for x in f if x.startswith("VmHWM:"))
+
+        before = peak_mib()
+        data = b"0\n" * (40 << 20)  # 80 MiB of file, 40 M values
+        job = upload(stub, data=data, file_name="dense.txt", format=pb.RECORDING_FORMAT_SERIES,
+                     spec=pb.AnalysisSpec(rate_hz=100), timeout=120)
+        done = wait_final(stub, job.name, timeout_s=60)
+        peak = peak_mib()
+        self.assertEqual(done.state, pb.JOB_STATE_FAILED)
+        self.assertEqual(done.error.code, "RESOURCE_EXHAUSTED", done.error.message)
+        self.assertIn("max-job-memory-mb", done.error.message)
+        self.assertLess(peak - before, 150, f"peak RSS grew {peak - before:.0f} MiB")
+        # A small series within the budget still runs.
+        ok = upload(stub, data=b"\n".join(b"%d" % (i % 7) for i in range(20000)) + b"\n",
+                    file_name="small.txt", format=pb.RECORDING_FORMAT_SERIES,
+                    spec=pb.AnalysisSpec(rate_hz=100), request_id="small", upload_id="small")
+        self.assertEqual(wait_final(stub, ok.name, timeout_s=120).state,
+                         pb.JOB_STATE_SUCCEEDED)
+
+
 # ---------------------------------------------------------------------------------------------
 # 7: reflection behind tokens; metrics do not grow with made-up method names.
 
@@ -1110,8 +1193,10 @@ class ReflectionMetricsTest(unittest.TestCase):
         write_tokens(cls.tokens)
         cls.admin_port = harness.free_port()
         try:
+            cls.health_port = harness.free_port()
             cls.server = start_server("--tokens", cls.tokens, "--admin-listen",
-                                      f"127.0.0.1:{cls.admin_port}", workers=1)
+                                      f"127.0.0.1:{cls.admin_port}", "--health-listen",
+                                      f"127.0.0.1:{cls.health_port}", workers=1)
         except BaseException:
             cls.tmp.cleanup()
             raise
@@ -1122,6 +1207,26 @@ class ReflectionMetricsTest(unittest.TestCase):
         cls.ch.close()
         cls.server.shutdown()
         cls.tmp.cleanup()
+
+    def test_health_only_port_serves_no_reflection(self):
+        # Plaintext and tokenless for probes: health, and nothing that reveals the API.
+        import health_pb2
+        import health_pb2_grpc
+        import reflection_pb2
+        import reflection_pb2_grpc
+        ch = grpc.insecure_channel(f"127.0.0.1:{self.health_port}")
+        self.addCleanup(ch.close)
+        r = health_pb2_grpc.HealthStub(ch).Check(health_pb2.HealthCheckRequest(service=""),
+                                                 timeout=10)
+        self.assertEqual(r.status, health_pb2.HealthCheckResponse.SERVING)
+        stub = reflection_pb2_grpc.ServerReflectionStub(ch)
+        for req in (reflection_pb2.ServerReflectionRequest(list_services=""),
+                    reflection_pb2.ServerReflectionRequest(
+                        file_containing_symbol="mocapnoise.v1.NoiseAnalysisService")):
+            code, msg, responses = code_of(lambda: list(stub.ServerReflectionInfo(
+                iter([req]), timeout=10)))
+            self.assertEqual(code, grpc.StatusCode.UNIMPLEMENTED,
+                             f"reflection on the health-only port: {code} {msg} {responses}")
 
     def test_reflection_needs_a_token_health_does_not(self):
         import health_pb2

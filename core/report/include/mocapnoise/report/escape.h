@@ -8,8 +8,9 @@
 
 namespace mocapnoise::report {
 
-// Bytes below 0x20 and DEL as \n, \r, \t or \xHH, and a backslash as \\ (so the escaping can be
-// told apart from the text); everything else, UTF-8 included, unchanged.
+// Bytes below 0x20 and DEL as \n, \r, \t or \xHH, a backslash as \\ (so the escaping can be
+// told apart from the text), and the UTF-8 C1 controls, line separators and bidirectional
+// marks as \u{XXXX}; all other text, UTF-8 included, unchanged.
 std::string Escaped(std::string_view text);
 
 }  // namespace mocapnoise::report
