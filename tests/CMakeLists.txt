@@ -13,6 +13,7 @@ mocapnoise_test(simulate_test SOURCES simulate_test.cc LIBS mocapnoise_core)
 mocapnoise_test(fit_test SOURCES fit_test.cc LIBS mocapnoise_core)
 mocapnoise_test(recovery_test SOURCES recovery_test.cc LIBS mocapnoise_core)
 mocapnoise_test(property_test SOURCES property_test.cc LIBS mocapnoise_core)
+mocapnoise_test(escape_test SOURCES escape_test.cc LIBS mocapnoise_report)
 
 mocapnoise_test(cli_test SOURCES cli_test.cc LIBS mocapnoise_test_support nlohmann_json::nlohmann_json)
 add_dependencies(cli_test mocapnoise)
