@@ -11,7 +11,7 @@ same machine, against real mocapnoised / mocapnoise binaries on loopback:
      completed, and workers_busy / queue depth sampled with GetServerStatus.
      Goal: p99 <= 5 ms, max <= 50 ms.
   2. Upload throughput of a ~124 MB float C3D (3 888 000 frames x 2 markers, as
-     bench/service_throughput.py) with `mocapnoise submit`. Baseline: write + fsync of the
+     earlier service throughput benchmark) with `mocapnoise submit`. Baseline: write + fsync of the
      same bytes to the same file system. Goal: >= 300 MB/s and >= 0.25 of write+fsync.
   3. StreamSamples ingest of the same frames with `mocapnoise stream --batch 4096`.
      Baseline: reading the recording locally (`mocapnoise inspect`).
@@ -60,7 +60,7 @@ N = 1 if ARGS.quick else 3
 SECONDS = ARGS.seconds if ARGS.seconds is not None else (10.0 if ARGS.quick else 30.0)
 IDLE_SECONDS = min(SECONDS, 10.0)
 CLIENTS = 16
-FRAMES = 3_888_000  # 9 h at 120 Hz, as bench/service_throughput.py
+FRAMES = 3_888_000  # 9 h at 120 Hz
 LOAD_FLAGS = ["--max-queued", "100000", "--max-uploads", "64", "--max-uploads-per-room", "64"]
 
 
