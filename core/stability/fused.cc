@@ -28,7 +28,9 @@ constexpr int64_t kBlock = MOCAPNOISE_FUSED_BLOCK;
 // must stay in L1/L2.
 constexpr int64_t kDifferenceBlock = 65536;
 
-#if defined(__x86_64__) && !defined(__SANITIZE_ADDRESS__) && !defined(MOCAPNOISE_NO_CLONES)
+// Sanitizers: the ifunc resolvers of target clones run before their runtime is up.
+#if defined(__x86_64__) && !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__) && \
+    !defined(MOCAPNOISE_NO_CLONES)
 #define MOCAPNOISE_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
 #else
 #define MOCAPNOISE_CLONES
