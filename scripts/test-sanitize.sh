@@ -9,4 +9,6 @@ command -v ccache >/dev/null && launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
 cmake -S "$here" -B "$here/build-asan" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DMOCAPNOISE_SANITIZE=ON \
   -DMOCAPNOISE_BUILD_BENCHMARKS=OFF "${launcher[@]}"
 cmake --build "$here/build-asan" -j "${JOBS:-2}"
+# Sanitized binaries run several times slower: the service tests scale their waits by this.
+export MOCAPNOISE_TEST_TIME_SCALE=${MOCAPNOISE_TEST_TIME_SCALE:-5}
 ctest --test-dir "$here/build-asan" --output-on-failure -j "${JOBS:-2}" --timeout 900

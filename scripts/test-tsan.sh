@@ -15,6 +15,7 @@ cmake --build "$here/build-tsan" -j "${JOBS:-2}" --target mocapnoised mocapnoise
 reports="$here/build-tsan/tsan-reports"
 rm -rf "$reports" && mkdir -p "$reports"
 export TSAN_OPTIONS="exitcode=0 log_path=$reports/tsan second_deadlock_stack=1 ${TSAN_OPTIONS:-}"
+export MOCAPNOISE_TEST_TIME_SCALE=${MOCAPNOISE_TEST_TIME_SCALE:-10}
 status=0
 ctest --test-dir "$here/build-tsan" --output-on-failure -j "${JOBS:-2}" --timeout 900 \
   -R "^service_(api|security|bad_input|hardening)$" || status=$?

@@ -23,6 +23,8 @@ from harness import FIXTURE, grpc, pb, strip_volatile
 from mocapnoise_client import pb_grpc
 
 OK = grpc.StatusCode.OK
+# Sanitizer runs (scripts/test-sanitize.sh) are several times slower: waits scale by this.
+TIME_SCALE = float(os.environ.get("MOCAPNOISE_TEST_TIME_SCALE", "1"))
 RE = grpc.StatusCode.RESOURCE_EXHAUSTED
 DE = grpc.StatusCode.DEADLINE_EXCEEDED
 
@@ -723,7 +725,7 @@ class FullDiskTest(unittest.TestCase):
                       "test setup: job 2 finished before the disk was full")
         err = ""
         try:
-            job = wait_final(self.stub, self.state["job2"], timeout_s=90)
+            job = wait_final(self.stub, self.state["job2"], timeout_s=90 * TIME_SCALE)
         except grpc.RpcError as e:
             job = None
             err = f"{e.code()} {e.details()}"
@@ -768,7 +770,8 @@ class FullDiskTest(unittest.TestCase):
         if os.path.exists(self.filler):
             os.remove(self.filler)
         job = upload(stub, file_name="after.c3d", timeout=30)
-        self.assertEqual(wait_final(stub, job.name, timeout_s=60).state, pb.JOB_STATE_SUCCEEDED)
+        self.assertEqual(wait_final(stub, job.name, timeout_s=60 * TIME_SCALE).state,
+                         pb.JOB_STATE_SUCCEEDED)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -867,6 +870,12 @@ class DescriptorExhaustionTest(unittest.TestCase):
     def test_listener_accepts_again_after_emfile(self):
         s = start_server(nofile=128, workers=1)
         self.addCleanup(s.shutdown)
+        with open(f"/proc/{s.proc.pid}/maps") as f:
+            if any(lib in f.read() for lib in ("libasan", "libtsan")):
+                # The sanitizer runtimes need descriptors of their own when they check a call
+                # (UBSan's vptr check probes memory through a pipe), so at EMFILE they report
+                # errors of their own; the plain build (CI's ctest) runs this test.
+                self.skipTest("sanitized build: the sanitizer runtime itself fails at EMFILE")
         with open(f"/proc/{s.proc.pid}/limits") as f:
             lim = [line for line in f if line.startswith("Max open files")][0]
         self.assertEqual(int(lim.split()[3]), 128, f"test setup: RLIMIT_NOFILE not set: {lim}")
@@ -896,7 +905,7 @@ class DescriptorExhaustionTest(unittest.TestCase):
         for sk in socks:
             sk.close()
         time.sleep(3)
-        self.assertIsNone(s.proc.poll(), "the server died on EMFILE")
+        self.assertIsNone(s.proc.poll(), "the server died on EMFILE:\n" + s.log()[-3000:])
         ch, stub = stub_for(s.addr)
         self.addCleanup(ch.close)
         t0 = time.monotonic()
@@ -1130,7 +1139,7 @@ class FullDiskRestartTest(unittest.TestCase):
         s.start()
         ch2, stub2 = stub_for(s.addr)
         self.addCleanup(ch2.close)
-        deadline = time.monotonic() + 120
+        deadline = time.monotonic() + 120 * TIME_SCALE
         state = None
         while time.monotonic() < deadline:
             got = stub2.GetJob(pb.GetJobRequest(name=job.name), timeout=10)
@@ -1167,7 +1176,9 @@ class ReadingBudgetTest(unittest.TestCase):
         self.assertEqual(done.state, pb.JOB_STATE_FAILED)
         self.assertEqual(done.error.code, "RESOURCE_EXHAUSTED", done.error.message)
         self.assertIn("max-job-memory-mb", done.error.message)
-        self.assertLess(peak - before, 150, f"peak RSS grew {peak - before:.0f} MiB")
+        # ASan's shadow memory and quarantine add their own (scale 1: a plain build).
+        limit = 150 if TIME_SCALE == 1 else 400
+        self.assertLess(peak - before, limit, f"peak RSS grew {peak - before:.0f} MiB")
         # A small series within the budget still runs.
         ok = upload(stub, data=b"\n".join(b"%d" % (i % 7) for i in range(20000)) + b"\n",
                     file_name="small.txt", format=pb.RECORDING_FORMAT_SERIES,
