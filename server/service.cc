@@ -93,19 +93,16 @@ Status RoomFor(const Identity& id, const std::string& asked, std::string* room) 
           "this token belongs to room '" + id.room + "' and cannot act for room '" + asked + "'"};
 }
 
-// Links a reactor to the event hub without letting the hub keep it alive: the reactor clears
-// the link in OnDone, after which notifications fall on the floor.
+// A reactor as seen from another thread (the event hub, the timer) without keeping it alive:
+// the reactor clears it in OnDone, after which calls fall on the floor.
 template <typename Reactor>
-class Link final : public JobListener {
+class ReactorRef {
  public:
-  explicit Link(Reactor* r) : reactor_(r) {}
-  void Notify() override {
+  explicit ReactorRef(Reactor* r) : reactor_(r) {}
+  template <typename F>
+  void With(F f) {
     std::lock_guard lock(mu_);
-    if (reactor_) reactor_->OnChanged(false);
-  }
-  void Timeout() {
-    std::lock_guard lock(mu_);
-    if (reactor_) reactor_->OnChanged(true);
+    if (reactor_) f(*reactor_);
   }
   void Clear() {
     std::lock_guard lock(mu_);
@@ -117,23 +114,17 @@ class Link final : public JobListener {
   Reactor* reactor_;
 };
 
-// Lets the timer ask a call whether it has gone idle, without keeping the call alive.
+// Links a watching reactor to the event hub (which keeps weak references).
 template <typename Reactor>
-class IdleLink final {
+class Link final : public JobListener, public ReactorRef<Reactor> {
  public:
-  explicit IdleLink(Reactor* r) : reactor_(r) {}
-  void Check() {
-    std::lock_guard lock(mu_);
-    if (reactor_) reactor_->OnIdleCheck();
+  using ReactorRef<Reactor>::ReactorRef;
+  void Notify() override {
+    this->With([](Reactor& r) { r.OnChanged(false); });
   }
-  void Clear() {
-    std::lock_guard lock(mu_);
-    reactor_ = nullptr;
+  void Timeout() {
+    this->With([](Reactor& r) { r.OnChanged(true); });
   }
-
- private:
-  std::mutex mu_;
-  Reactor* reactor_;
 };
 
 // Store failures become codes a client can act on: a full disk is RESOURCE_EXHAUSTED, anything
@@ -377,7 +368,7 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
     } else if (open = ticket_.Open(); !open.ok()) {
       Done(open);
     } else {
-      idle_ = std::make_shared<IdleLink<UploadReactor>>(this);
+      idle_ = std::make_shared<ReactorRef<UploadReactor>>(this);
       last_message_ = std::chrono::steady_clock::now();
       ScheduleIdleCheck();
       StartRead(&req_);
@@ -472,12 +463,12 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
   }
 
   void ScheduleIdleCheck() {
-    std::weak_ptr<IdleLink<UploadReactor>> weak = idle_;
+    std::weak_ptr<ReactorRef<UploadReactor>> weak = idle_;
     // Never in the past: while a disk task runs the call is not idle, and is asked again later.
     const auto when = std::max(last_message_ + s_.options().idle_timeout,
                                std::chrono::steady_clock::now() + std::chrono::milliseconds(100));
     s_.timer().RunAt(when, [weak] {
-      if (auto l = weak.lock()) l->Check();
+      if (auto l = weak.lock()) l->With([](auto& r) { r.OnIdleCheck(); });
     });
   }
 
@@ -724,7 +715,7 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
   std::mutex mu_;      // reads, the disk task and the idle check on the timer thread
   bool busy_ = false;  // a disk task for this call is queued or running
   bool done_ = false;  // OnDone ran: the last of OnDone and the disk task deletes
-  std::shared_ptr<IdleLink<UploadReactor>> idle_;
+  std::shared_ptr<ReactorRef<UploadReactor>> idle_;
   std::chrono::steady_clock::time_point last_message_;
   v1::UploadRecordingRequest req_;
   v1::UploadHeader header_;
@@ -751,7 +742,7 @@ class StreamReactor final : public grpc::ServerReadReactor<v1::StreamSamplesRequ
     } else if (open = ticket_.Open(); !open.ok()) {
       Done(open);
     } else {
-      idle_ = std::make_shared<IdleLink<StreamReactor>>(this);
+      idle_ = std::make_shared<ReactorRef<StreamReactor>>(this);
       last_message_ = std::chrono::steady_clock::now();
       ScheduleIdleCheck();
       StartRead(&req_);
@@ -810,12 +801,12 @@ class StreamReactor final : public grpc::ServerReadReactor<v1::StreamSamplesRequ
 
  private:
   void ScheduleIdleCheck() {
-    std::weak_ptr<IdleLink<StreamReactor>> weak = idle_;
+    std::weak_ptr<ReactorRef<StreamReactor>> weak = idle_;
     // Never in the past: while a disk task runs the call is not idle, and is asked again later.
     const auto when = std::max(last_message_ + s_.options().idle_timeout,
                                std::chrono::steady_clock::now() + std::chrono::milliseconds(100));
     s_.timer().RunAt(when, [weak] {
-      if (auto l = weak.lock()) l->Check();
+      if (auto l = weak.lock()) l->With([](auto& r) { r.OnIdleCheck(); });
     });
   }
 
@@ -982,7 +973,7 @@ class StreamReactor final : public grpc::ServerReadReactor<v1::StreamSamplesRequ
   Identity id_;
   AdmissionTicket ticket_;
   std::mutex mu_;  // OnReadDone against the idle check on the timer thread
-  std::shared_ptr<IdleLink<StreamReactor>> idle_;
+  std::shared_ptr<ReactorRef<StreamReactor>> idle_;
   std::chrono::steady_clock::time_point last_message_;
   v1::StreamSamplesRequest req_;
   JobMeta meta_;
