@@ -25,6 +25,8 @@ from mocapnoise_client import pb_grpc
 OK = grpc.StatusCode.OK
 # Sanitizer runs (scripts/test-sanitize.sh) are several times slower: waits scale by this.
 TIME_SCALE = float(os.environ.get("MOCAPNOISE_TEST_TIME_SCALE", "1"))
+# tmpfs mounts need root: as another user the tests ask sudo (without a password prompt).
+AS_ROOT = [] if os.geteuid() == 0 else ["sudo", "-n"]
 RE = grpc.StatusCode.RESOURCE_EXHAUSTED
 DE = grpc.StatusCode.DEADLINE_EXCEEDED
 
@@ -585,7 +587,8 @@ class FullDiskTest(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         cls.mnt = tempfile.mkdtemp(prefix="mocapnoised-tmpfs-")
-        p = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=20m", "tmpfs", cls.mnt],
+        p = subprocess.run(AS_ROOT + ["mount", "-t", "tmpfs", "-o", "size=20m", "tmpfs",
+                                      cls.mnt],
                            capture_output=True, text=True)
         if p.returncode != 0:
             os.rmdir(cls.mnt)
@@ -611,7 +614,7 @@ class FullDiskTest(unittest.TestCase):
                 and cls.server.proc.poll() is None:
             cls.server.proc.kill()
             cls.server.proc.wait(10)
-        for args in (["umount", cls.mnt], ["umount", "-l", cls.mnt]):
+        for args in (AS_ROOT + ["umount", cls.mnt], AS_ROOT + ["umount", "-l", cls.mnt]):
             if subprocess.run(args, capture_output=True).returncode == 0:
                 break
         shutil.rmtree(cls.mnt, ignore_errors=True)
@@ -1111,11 +1114,11 @@ class FullDiskRestartTest(unittest.TestCase):
 
     def test_interrupted_job_is_recovered_on_a_full_disk(self):
         mnt = tempfile.mkdtemp(prefix="mocapnoised-tmpfs-")
-        p = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=20m", "tmpfs", mnt],
+        p = subprocess.run(AS_ROOT + ["mount", "-t", "tmpfs", "-o", "size=20m", "tmpfs", mnt],
                            capture_output=True, text=True)
         self.assertEqual(p.returncode, 0, f"needs a tmpfs (run as root): {p.stderr}")
         self.addCleanup(shutil.rmtree, mnt, ignore_errors=True)
-        self.addCleanup(subprocess.run, ["umount", "-l", mnt], capture_output=True)
+        self.addCleanup(subprocess.run, AS_ROOT + ["umount", "-l", mnt], capture_output=True)
         logdir = tempfile.mkdtemp(prefix="mocapnoised-log-")
         self.addCleanup(shutil.rmtree, logdir, ignore_errors=True)
         data_dir = os.path.join(mnt, "data")
