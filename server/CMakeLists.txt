@@ -12,7 +12,10 @@ add_library(mocapnoise_server STATIC
   jobs.cc
   listener_watch.cc
   metrics.cc
+  job_watchers.cc
   service.cc
+  stream_reactor.cc
+  upload_reactor.cc
   upload_admission.cc
   without_reflection.cc
   store/sqlite_job_store.cc

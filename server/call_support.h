@@ -1,0 +1,129 @@
+#pragma once
+// What the service's handlers and reactors share: checks of ids, labels and rooms, store
+// errors as status codes, and references to a reactor from the hub's or the timer's thread.
+
+#include <fcntl.h>
+#include <grpcpp/grpcpp.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <map>
+#include <mutex>
+#include <string>
+
+#include "auth.h"
+#include "jobs.h"
+#include "mocapnoise/report/escape.h"
+#include "store/job_store.h"
+
+namespace mocapnoise::server {
+
+using grpc::Status;
+using grpc::StatusCode;
+
+inline std::string UploadKey(const std::string& room, const std::string& upload_id) {
+  return room + "/" + upload_id;
+}
+
+inline bool ValidId(const std::string& id) {
+  if (id.empty() || id.size() > 128) return false;
+  for (char c : id) {
+    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-' && c != '_') return false;
+  }
+  return true;
+}
+
+// fsync of a directory makes a rename in it durable.
+inline void SyncDir(const std::filesystem::path& dir) {
+  int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY);
+  if (fd >= 0) {
+    ::fsync(fd);
+    ::close(fd);
+  }
+}
+
+inline std::map<std::string, std::string> Labels(
+    const google::protobuf::Map<std::string, std::string>& m) {
+  return {m.begin(), m.end()};
+}
+
+inline Status CheckLabels(const std::map<std::string, std::string>& labels) {
+  if (labels.size() > 64) return {StatusCode::INVALID_ARGUMENT, "at most 64 labels"};
+  for (const auto& [k, v] : labels) {
+    if (k.empty() || k.size() > 64 || k.find('=') != std::string::npos || v.size() > 256) {
+      return {StatusCode::INVALID_ARGUMENT,
+              "label '" + report::Escaped(k) +
+                  "': keys are 1-64 characters without '=', values at most 256"};
+    }
+  }
+  return Status::OK;
+}
+
+// The room a create call acts for: the token's room, or (admin / auth off) the one asked for.
+inline Status RoomFor(const Identity& id, const std::string& asked, std::string* room) {
+  if (!asked.empty() && !ValidId(asked)) {
+    return {StatusCode::INVALID_ARGUMENT, "room must be 1-128 characters of [A-Za-z0-9_-], got " +
+                                              std::to_string(asked.size()) + " characters"};
+  }
+  if (!id.authenticated) {
+    *room = asked.empty() ? "default" : asked;
+    return Status::OK;
+  }
+  if (asked.empty() || asked == id.room) {
+    *room = id.room;
+    return Status::OK;
+  }
+  if (id.admin) {
+    *room = asked;
+    return Status::OK;
+  }
+  return {StatusCode::PERMISSION_DENIED,
+          "this token belongs to room '" + id.room + "' and cannot act for room '" + asked + "'"};
+}
+
+// A reactor as seen from another thread (the event hub, the timer) without keeping it alive:
+// the reactor clears it in OnDone, after which calls fall on the floor.
+template <typename Reactor>
+class ReactorRef {
+ public:
+  explicit ReactorRef(Reactor* r) : reactor_(r) {}
+  template <typename F>
+  void With(F f) {
+    std::lock_guard lock(mu_);
+    if (reactor_) f(*reactor_);
+  }
+  void Clear() {
+    std::lock_guard lock(mu_);
+    reactor_ = nullptr;
+  }
+
+ private:
+  std::mutex mu_;
+  Reactor* reactor_;
+};
+
+// Links a watching reactor to the event hub (which keeps weak references).
+template <typename Reactor>
+class Link final : public JobListener, public ReactorRef<Reactor> {
+ public:
+  using ReactorRef<Reactor>::ReactorRef;
+  void Notify() override {
+    this->With([](Reactor& r) { r.OnChanged(false); });
+  }
+  void Timeout() {
+    this->With([](Reactor& r) { r.OnChanged(true); });
+  }
+};
+
+// Store failures become codes a client can act on: a full disk is RESOURCE_EXHAUSTED, anything
+// else (a PostgreSQL blip, a locked file) UNAVAILABLE; neither is the caller's fault.
+inline Status StoreStatus(const std::exception& e) {
+  const std::string what = e.what();
+  if (IsDiskFull(e)) {
+    return {StatusCode::RESOURCE_EXHAUSTED,
+            "the server's disk is full; retry once space is freed (reads still work)"};
+  }
+  return {StatusCode::UNAVAILABLE, "the job store is unavailable (" + what + "); retry"};
+}
+
+}  // namespace mocapnoise::server

@@ -1,0 +1,141 @@
+#pragma once
+// Frames of open streams, and their running estimates computed on one background thread.
+
+#include <atomic>
+#include <condition_variable>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "frames_file.h"
+#include "jobs.h"
+#include "mocapnoise/analysis.h"
+#include "mocapnoise/v1/noise_analysis_service.grpc.pb.h"
+#include "thread_priority.h"
+
+namespace mocapnoise::server {
+
+struct StreamBuffer {
+  std::mutex mu;
+  std::vector<std::string> markers;
+  double rate_hz = 0;
+  std::vector<double> positions_mm;  // frame-major x,y,z per marker
+  uint64_t frames = 0;
+  std::atomic<bool> open{true};  // false once the stream ended: no more running estimates
+};
+
+class StreamEstimator {
+ public:
+  explicit StreamEstimator(JobEvents& events) : events_(events), thread_([this] { Loop(); }) {}
+  ~StreamEstimator() {
+    {
+      std::lock_guard lock(mu_);
+      stop_ = true;
+    }
+    cv_.notify_all();
+    thread_.join();
+  }
+  // Asks for a fresh estimate of the stream so far. It runs once the previous estimate of this
+  // stream is at least a second old and older than 4x its own computing time (so estimates of
+  // a long stream use at most about a fifth of one core); requests in between merge into one,
+  // and the last frames of a burst are never left out.
+  void Request(int64_t job_id, std::shared_ptr<StreamBuffer> buffer) {
+    {
+      std::lock_guard lock(mu_);
+      auto now = std::chrono::steady_clock::now();
+      auto nb = not_before_.find(job_id);
+      auto due = nb == not_before_.end() ? now : std::max(now, nb->second);
+      pending_.try_emplace(job_id, Pending{std::move(buffer), due});
+    }
+    cv_.notify_all();
+  }
+  void Forget(int64_t job_id) {
+    std::lock_guard lock(mu_);
+    pending_.erase(job_id);
+    estimates_.erase(job_id);
+    not_before_.erase(job_id);
+  }
+  std::vector<v1::RunningEstimate> Get(int64_t job_id) {
+    std::lock_guard lock(mu_);
+    auto it = estimates_.find(job_id);
+    return it == estimates_.end() ? std::vector<v1::RunningEstimate>{} : it->second;
+  }
+
+  static Recording Snapshot(StreamBuffer& b) {
+    std::lock_guard lock(b.mu);
+    Recording rec = FramesToRecording(b.markers, b.rate_hz, b.positions_mm.data(), b.frames);
+    rec.path = rec.format = "stream";
+    return rec;
+  }
+
+ private:
+  void Loop() {
+    SetThisThreadRole(ThreadRole::kAnalysis);
+    std::unique_lock lock(mu_);
+    while (!stop_) {
+      if (pending_.empty()) {
+        cv_.wait(lock);
+        continue;
+      }
+      auto next = std::min_element(
+          pending_.begin(), pending_.end(),
+          [](const auto& a, const auto& b) { return a.second.due < b.second.due; });
+      if (next->second.due > std::chrono::steady_clock::now()) {
+        const auto when = next->second.due;  // a copy: the entry may go while we wait
+        cv_.wait_until(lock, when);
+        continue;
+      }
+      const int64_t job_id = next->first;
+      std::shared_ptr<StreamBuffer> buffer = std::move(next->second.buffer);
+      pending_.erase(next);
+      lock.unlock();
+      std::vector<v1::RunningEstimate> est;
+      const auto started = std::chrono::steady_clock::now();
+      try {
+        Recording rec = Snapshot(*buffer);
+        AnalysisSpec spec;  // octave OADEV, no cleaning: a quick look, not the result
+        spec.hampel.enabled = false;
+        spec.threads = 1;
+        ProgressSink sink;
+        AnalysisResult r = Analyze(rec, spec, sink);
+        for (const ChannelResult& c : r.channels) {
+          v1::RunningEstimate e;
+          e.set_channel(c.name);
+          for (const DeviationPoint& p : c.curves.front().second) {
+            e.add_tau_s(p.tau_s);
+            e.add_adev(p.dev);
+          }
+          est.push_back(std::move(e));
+        }
+      } catch (const std::exception&) {
+        // Too few samples so far; the next batch will try again.
+      }
+      lock.lock();
+      if (!est.empty() && buffer->open) estimates_[job_id] = std::move(est);
+      auto now = std::chrono::steady_clock::now();
+      not_before_[job_id] = now + std::max<std::chrono::steady_clock::duration>(
+                                      std::chrono::seconds(1), 4 * (now - started));
+      lock.unlock();
+      events_.Publish(job_id);
+      lock.lock();
+    }
+  }
+
+  JobEvents& events_;
+  std::mutex mu_;
+  std::condition_variable cv_;
+  struct Pending {
+    std::shared_ptr<StreamBuffer> buffer;
+    std::chrono::steady_clock::time_point due;
+  };
+  std::map<int64_t, Pending> pending_;
+  std::map<int64_t, std::vector<v1::RunningEstimate>> estimates_;
+  std::map<int64_t, std::chrono::steady_clock::time_point> not_before_;
+  bool stop_ = false;
+  std::thread thread_;
+};
+
+}  // namespace mocapnoise::server

@@ -1,0 +1,406 @@
+#include "upload_reactor.h"
+
+#include <fcntl.h>
+#include <spdlog/spdlog.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <set>
+
+#include "call_support.h"
+#include "convert.h"
+#include "digest.h"
+#include "frames_file.h"
+#include "mocapnoise/report/escape.h"
+
+namespace mocapnoise::server {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr size_t kMaxChunkBytes = size_t{1} << 20;
+
+class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRequest> {
+ public:
+  UploadReactor(NoiseAnalysisServiceImpl& s, grpc::CallbackServerContext* ctx, v1::Job* out)
+      : s_(s), ctx_(ctx), out_(out), id_(s.Caller(*ctx)), ticket_(s.admission()) {
+    std::lock_guard lock(mu_);
+    Status open;
+    if (!id_.submit) {
+      Done({StatusCode::PERMISSION_DENIED, "this token lacks the 'submit' role"});
+    } else if (s_.draining()) {
+      Done({StatusCode::UNAVAILABLE,
+            "the server is shutting down; retry on another replica or "
+            "after it restarts"});
+    } else if (open = ticket_.Open(); !open.ok()) {
+      Done(open);
+    } else {
+      idle_ = std::make_shared<ReactorRef<UploadReactor>>(this);
+      last_message_ = std::chrono::steady_clock::now();
+      ScheduleIdleCheck();
+      StartRead(&req_);
+    }
+  }
+
+  // On the timer thread: ends a call that has sent nothing for idle_timeout_s. Its committed
+  // bytes stay for resuming.
+  void OnIdleCheck() {
+    std::lock_guard lock(mu_);
+    if (finished_) return;
+    const auto idle = std::chrono::steady_clock::now() - last_message_;
+    if (busy_ || idle < s_.options().idle_timeout) {
+      ScheduleIdleCheck();
+      return;
+    }
+    if (fd_ >= 0) ::close(fd_);
+    fd_ = -1;
+    Done({StatusCode::DEADLINE_EXCEEDED,
+          "no message for " + std::to_string(s_.options().idle_timeout.count() / 1000.0) +
+              " s (--idle-timeout-s); " + std::to_string(committed_) +
+              " bytes are kept: resume from there (GetUpload)"});
+  }
+
+  void OnReadDone(bool ok) override {
+    std::lock_guard lock(mu_);
+    if (finished_) return;
+    last_message_ = std::chrono::steady_clock::now();
+    if (!ok && trailer_done_) {  // the client's half-close after the trailer: all read
+      Done(Status::OK);
+      return;
+    }
+    if (!ok) {
+      Done({StatusCode::INVALID_ARGUMENT,
+            got_header_ ? "the stream ended before the trailer; " + std::to_string(committed_) +
+                              " bytes are kept: resume from there (GetUpload)"
+                        : std::string("the stream ended before the header")});
+      return;
+    }
+    if (trailer_done_) {  // the job exists; anything after the trailer is ignored
+      StartRead(&req_);
+      return;
+    }
+    // Hashing, writing, fsync and the store run on the service's disk threads: gRPC's
+    // threads stay free for status queries. The next read starts when this part is done.
+    busy_ = true;
+    s_.disk().Post([this] { HandleOffThread(); });
+  }
+
+  void OnDone() override {
+    if (idle_) idle_->Clear();
+    bool last;
+    {
+      std::lock_guard lock(mu_);
+      done_ = true;
+      last = !busy_;
+    }
+    if (last) delete this;  // else the disk task still running deletes it
+  }
+
+ private:
+  ~UploadReactor() override {
+    if (fd_ >= 0) ::close(fd_);
+  }
+
+  void HandleOffThread() {
+    bool last = false;
+    {
+      std::lock_guard lock(mu_);
+      Status st;
+      try {
+        st = Handle();
+      } catch (const StoreError& e) {
+        spdlog::error("upload {}: {}", upload_id_, e.what());
+        st = StoreStatus(e);
+      } catch (const std::exception& e) {
+        spdlog::error("upload {}: {}", upload_id_, e.what());
+        st = {StatusCode::INTERNAL, std::string("upload failed: ") + e.what()};
+      }
+      busy_ = false;
+      last_message_ = std::chrono::steady_clock::now();
+      if (!finished_) {
+        if (st.ok()) {
+          StartRead(&req_);
+        } else {
+          Done(st);
+        }
+      }
+      last = done_;
+    }
+    if (last) delete this;
+  }
+
+  void ScheduleIdleCheck() {
+    std::weak_ptr<ReactorRef<UploadReactor>> weak = idle_;
+    // Never in the past: while a disk task runs the call is not idle, and is asked again later.
+    const auto when = std::max(last_message_ + s_.options().idle_timeout,
+                               std::chrono::steady_clock::now() + std::chrono::milliseconds(100));
+    s_.timer().RunAt(when, [weak] {
+      if (auto l = weak.lock()) l->With([](auto& r) { r.OnIdleCheck(); });
+    });
+  }
+
+  void Done(const Status& st) {
+    finished_ = true;
+    if (!st.ok() && !upload_id_.empty()) {
+      spdlog::info("upload {} room={}: {} ({})", upload_id_, room_.empty() ? id_.room : room_,
+                   report::Escaped(st.error_message()), static_cast<int>(st.error_code()));
+    }
+    Finish(st);
+  }
+
+  // Forgets the upload entirely (its bytes cannot become a job).
+  void Discard() {
+    if (fd_ >= 0) ::close(fd_);
+    fd_ = -1;
+    std::error_code ec;
+    fs::remove(spool_, ec);
+    s_.store().DeleteUpload(key_);
+  }
+
+  Status Handle() {
+    switch (req_.part_case()) {
+      case v1::UploadRecordingRequest::kHeader:
+        return Header(req_.header());
+      case v1::UploadRecordingRequest::kChunk:
+        return Chunk(req_.chunk());
+      case v1::UploadRecordingRequest::kTrailer:
+        return Trailer(req_.trailer());
+      default:
+        return {StatusCode::INVALID_ARGUMENT, "empty message: set header, chunk or trailer"};
+    }
+  }
+
+  Status Header(const v1::UploadHeader& h) {
+    if (got_header_) return {StatusCode::INVALID_ARGUMENT, "a second header in one upload"};
+    got_header_ = true;
+    if (!ValidId(h.upload_id())) {
+      return {StatusCode::INVALID_ARGUMENT,
+              "header.upload_id must be 1-128 characters of [A-Za-z0-9_-] (a UUID)"};
+    }
+    upload_id_ = h.upload_id();
+    if (!ValidId(h.request_id())) {
+      return {StatusCode::INVALID_ARGUMENT,
+              "header.request_id must be 1-128 characters of [A-Za-z0-9_-] (a UUID)"};
+    }
+    if (h.file_name().empty() || h.file_name().size() > 255) {
+      return {StatusCode::INVALID_ARGUMENT, "header.file_name must be 1-255 characters"};
+    }
+
+    if (std::string why = ValidateSpec(h.format(), h.spec()); !why.empty()) {
+      return {StatusCode::INVALID_ARGUMENT, "header: " + why};
+    }
+    auto labels = Labels(h.labels());
+    if (Status st = CheckLabels(labels); !st.ok()) return st;
+    if (Status st = RoomFor(id_, h.room(), &room_); !st.ok()) return st;
+    if (h.expected_size_bytes() > s_.options().max_upload_bytes) {
+      return {StatusCode::RESOURCE_EXHAUSTED,
+              "the file is " + std::to_string(h.expected_size_bytes()) +
+                  " bytes; this server accepts at most " +
+                  std::to_string(s_.options().max_upload_bytes) + " (--max-upload-mb)"};
+    }
+    // The request is the options and the bytes: the trailer adds the file's SHA-256, so a
+    // request_id reused for another file is ALREADY_EXISTS (a retry of the same file resends
+    // it and gets the same job).
+    hash_ =
+        RequestHash("upload", h.file_name(), h.format(), h.spec(), labels, h.capture_time(), "");
+    header_ = h;
+
+    // Upload ids are the client's, unique within a room: key and spool name carry the room.
+    key_ = UploadKey(room_, upload_id_);
+    if (Status st = ticket_.Admit(room_, key_, s_.store().QueuedCount()); !st.ok()) return st;
+    spool_ =
+        (fs::path(s_.options().data_dir) / "uploads" / (Sha256Hex(key_).substr(0, 32) + ".part"))
+            .string();
+    sha_ = std::make_unique<Sha256>();
+    if (auto up = s_.store().GetUpload(key_)) {
+      v1::UploadHeader old;
+      old.ParseFromString(up->header);
+      if (RequestHash("upload", old.file_name(), old.format(), old.spec(), Labels(old.labels()),
+                      old.capture_time(), "") != hash_ ||
+          old.request_id() != h.request_id()) {
+        return {StatusCode::ALREADY_EXISTS, "upload_id " + upload_id_ +
+                                                " belongs to a different upload; use a new "
+                                                "upload_id"};
+      }
+      if (up->job_id != 0) {
+        auto job = s_.store().GetJob(up->job_id);
+        if (job) *out_ = s_.ToProto(*job);
+        Done(Status::OK);
+        return Status::OK;
+      }
+      // Resume: keep the committed bytes and hash them again.
+      fd_ = ::open(spool_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0640);
+      if (fd_ < 0) return {StatusCode::INTERNAL, "cannot reopen the spool file of " + upload_id_};
+      std::vector<char> buf(size_t{1} << 20);
+      ssize_t n;
+      while ((n = ::read(fd_, buf.data(), buf.size())) > 0) {
+        sha_->Update(buf.data(), static_cast<size_t>(n));
+        committed_ += static_cast<uint64_t>(n);
+      }
+      spdlog::info("upload {} room={}: resuming at byte {}", upload_id_, room_, committed_);
+      return Status::OK;
+    }
+    UploadRecord rec;
+    rec.upload_id = key_;
+    rec.room = room_;
+    rec.header = h.SerializeAsString();
+    rec.spool_path = spool_;
+    s_.store().PutUpload(rec);
+    fd_ = ::open(spool_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0640);
+    if (fd_ < 0) return {StatusCode::INTERNAL, "cannot create a spool file in the data directory"};
+    return Status::OK;
+  }
+
+  Status Chunk(const v1::UploadChunk& c) {
+    if (!got_header_) return {StatusCode::INVALID_ARGUMENT, "the first message must be the header"};
+    if (c.data().size() > kMaxChunkBytes) {
+      return {StatusCode::INVALID_ARGUMENT, "chunks carry at most 1 MiB; this one has " +
+                                                std::to_string(c.data().size()) + " bytes"};
+    }
+    if (c.offset_bytes() > committed_) {
+      return {StatusCode::ABORTED, "chunk at byte " + std::to_string(c.offset_bytes()) +
+                                       " but only " + std::to_string(committed_) +
+                                       " bytes are committed: send from byte " +
+                                       std::to_string(committed_)};
+    }
+    uint64_t skip = committed_ - c.offset_bytes();  // already have these (a resend)
+    if (skip >= c.data().size()) return Status::OK;
+    const char* p = c.data().data() + skip;
+    size_t n = c.data().size() - skip;
+    if (committed_ + n > s_.options().max_upload_bytes) {
+      Discard();
+      return {StatusCode::RESOURCE_EXHAUSTED, "the upload exceeds the server's limit of " +
+                                                  std::to_string(s_.options().max_upload_bytes) +
+                                                  " bytes (--max-upload-mb)"};
+    }
+    if (Status st = s_.admission().CheckDisk(); !st.ok()) {
+      Discard();  // the partial file would hold the space the store needs
+      return st;
+    }
+    while (n > 0) {
+      ssize_t w = ::write(fd_, p, n);
+      if (w < 0) {
+        if (errno == EINTR) continue;
+        const bool full = errno == ENOSPC || errno == EDQUOT;
+        Discard();
+        return {full ? StatusCode::RESOURCE_EXHAUSTED : StatusCode::UNAVAILABLE,
+                full ? std::string("the server's disk is full; the upload was discarded, send "
+                                   "it again once space is freed")
+                     : std::string("the server cannot write to its data directory (") +
+                           std::strerror(errno) + "); retry later"};
+      }
+      sha_->Update(p, static_cast<size_t>(w));
+      committed_ += static_cast<uint64_t>(w);
+      if (s_.options().metrics) s_.options().metrics->UploadBytes(static_cast<uint64_t>(w));
+      p += w;
+      n -= static_cast<size_t>(w);
+    }
+    return Status::OK;
+  }
+
+  Status Trailer(const v1::UploadTrailer& t) {
+    if (!got_header_) return {StatusCode::INVALID_ARGUMENT, "the first message must be the header"};
+    if (t.total_size_bytes() != committed_) {
+      return {StatusCode::INVALID_ARGUMENT,
+              "the trailer says " + std::to_string(t.total_size_bytes()) + " bytes but " +
+                  std::to_string(committed_) + " arrived; resume from byte " +
+                  std::to_string(committed_)};
+    }
+    std::string actual = sha_->HexDigest();
+    if (t.sha256_hex() != actual) {
+      Discard();
+      return {StatusCode::INVALID_ARGUMENT, "checksum mismatch: the bytes received hash to " +
+                                                actual + ", the trailer says '" + t.sha256_hex() +
+                                                "'; the upload was discarded, send it again"};
+    }
+    if (committed_ == 0) {
+      Discard();
+      return {StatusCode::INVALID_ARGUMENT, "the file is empty"};
+    }
+    if (::fsync(fd_) != 0) {
+      Discard();
+      return {StatusCode::UNAVAILABLE,
+              "the server could not store the upload (fsync: " + std::string(std::strerror(errno)) +
+                  "); it was discarded, send it again"};
+    }
+    ::close(fd_);
+    fd_ = -1;
+    fs::path dir = fs::path(s_.options().data_dir) / "recordings";
+    fs::path final_path =
+        dir / (fs::path(spool_).stem().string() + SafeExtension(header_.file_name()));
+    fs::rename(spool_, final_path);
+    SyncDir(dir);
+    SyncDir(fs::path(spool_).parent_path());
+
+    JobMeta meta;
+    meta.file_name = header_.file_name();
+    meta.format = header_.format();
+    meta.spec = header_.spec();
+    meta.capture_time = header_.capture_time();
+    NewJob nj;
+    nj.job.room = room_;
+    nj.job.request_id = header_.request_id();
+    nj.job.request_hash =
+        RequestHash("upload", header_.file_name(), header_.format(), header_.spec(),
+                    Labels(header_.labels()), header_.capture_time(), actual);
+    nj.job.state = JobState::kQueued;
+    nj.job.recording_path = final_path.string();
+    nj.job.size_bytes = committed_;
+    nj.job.labels = Labels(header_.labels());
+    nj.job.meta = SerializeMeta(meta);
+    nj.link_upload_id = key_;
+    CreateOutcome outcome = s_.store().CreateJob(nj);
+    ticket_.Queued();
+    if (!outcome.created) {  // these bytes become no job: keep neither them nor the upload
+      std::error_code ec;
+      fs::remove(final_path, ec);
+      s_.store().DeleteUpload(key_);
+    }
+    if (outcome.conflict) {
+      return {StatusCode::ALREADY_EXISTS,
+              "request_id " + header_.request_id() + " was used for a different request (" +
+                  JobName(outcome.job.id) +
+                  ": another file or other options); use a new request_id"};
+    }
+    if (outcome.created && s_.options().metrics) s_.options().metrics->JobSubmitted();
+    spdlog::info("job {} room={}: queued {} ({} bytes, upload {})", outcome.job.id, room_,
+                 report::Escaped(header_.file_name()), committed_, upload_id_);
+    s_.pool().Wake();
+    s_.events().Publish(outcome.job.id);
+    *out_ = s_.ToProto(outcome.job);
+    // Finish after the client's half-close ("read until ok=false"), so the call completes
+    // on both sides and shutdown does not wait for it.
+    trailer_done_ = true;
+    return Status::OK;
+  }
+
+  NoiseAnalysisServiceImpl& s_;
+  grpc::CallbackServerContext* ctx_;
+  v1::Job* out_;
+  Identity id_;
+  AdmissionTicket ticket_;
+  std::mutex mu_;      // reads, the disk task and the idle check on the timer thread
+  bool busy_ = false;  // a disk task for this call is queued or running
+  bool done_ = false;  // OnDone ran: the last of OnDone and the disk task deletes
+  std::shared_ptr<ReactorRef<UploadReactor>> idle_;
+  std::chrono::steady_clock::time_point last_message_;
+  v1::UploadRecordingRequest req_;
+  v1::UploadHeader header_;
+  bool got_header_ = false, trailer_done_ = false, finished_ = false;
+  std::string upload_id_, key_, room_, hash_, spool_;
+  int fd_ = -1;
+  std::unique_ptr<Sha256> sha_;
+  uint64_t committed_ = 0;
+};
+
+}  // namespace
+
+grpc::ServerReadReactor<v1::UploadRecordingRequest>* NewUploadReactor(
+    NoiseAnalysisServiceImpl& s, grpc::CallbackServerContext* ctx, v1::Job* out) {
+  return new UploadReactor(s, ctx, out);
+}
+
+}  // namespace mocapnoise::server
