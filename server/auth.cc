@@ -93,6 +93,11 @@ TokenTable TokenTable::Load(const std::string& path) {
       throw std::invalid_argument(where + "the same token hash appears twice");
     }
   }
+  if (t.by_hash_.empty()) {
+    throw std::invalid_argument(path +
+                                ": no tokens: nobody could call the server (add one, or "
+                                "leave out --tokens for development on loopback)");
+  }
   return t;
 }
 

@@ -126,6 +126,13 @@ class TokenTest(unittest.TestCase):
         self.assertEqual(p.returncode, 2)
         self.assertIn("tokens[0]", p.stderr)
         self.assertIn("writer", p.stderr)
+        # A file without tokens would start a server nobody can call.
+        with open(bad, "w") as f:
+            json.dump({"tokens": []}, f)
+        p = subprocess.run([harness.SERVER_BIN, "--listen", s.addr, "--data-dir", s.data_dir,
+                            "--tokens", bad], capture_output=True, text=True, timeout=30)
+        self.assertEqual(p.returncode, 2, p.stderr)
+        self.assertIn("no tokens", p.stderr)
 
 
 class TlsTest(unittest.TestCase):
