@@ -28,12 +28,7 @@ class WatchReactor final : public grpc::ServerWriteReactor<v1::JobEvent> {
                const std::string& name)
       : s_(s) {
     JobRecord job;
-    Status st;
-    try {
-      st = s_.Visible(*ctx, name, &job);
-    } catch (const std::exception& e) {
-      st = StoreStatus(e);
-    }
+    Status st = s_.Visible(*ctx, name, &job);
     if (!st.ok()) {
       finished_ = true;
       Finish(st);
@@ -116,12 +111,7 @@ class WaitReactor final : public grpc::ServerUnaryReactor {
               const v1::WaitJobRequest& req, v1::Job* out)
       : s_(s), out_(out) {
     JobRecord job;
-    Status st;
-    try {
-      st = s_.Visible(*ctx, req.name(), &job);
-    } catch (const std::exception& e) {
-      st = StoreStatus(e);
-    }
+    Status st = s_.Visible(*ctx, req.name(), &job);
     if (!st.ok()) {
       finished_ = true;
       Finish(st);

@@ -286,14 +286,10 @@ void WorkerPool::Finished(const char* state, std::chrono::steady_clock::time_poi
       state, std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count());
 }
 
-bool WorkerPool::WriteThrough(const std::function<bool()>& write) {
-  return RetryIfDiskFull(options_.free_disk_reserve, write);
-}
-
 void WorkerPool::Settle(const JobRecord& job, const char* what,
                         const std::function<bool()>& write) {
   try {
-    if (!WriteThrough(write)) {
+    if (!RetryIfDiskFull(options_.free_disk_reserve, write)) {
       spdlog::warn("job {}: attempt {} no longer owns the job; {} dropped", job.id, job.attempt,
                    what);
     }
@@ -421,7 +417,8 @@ void WorkerPool::Run(const JobRecord& job) {
     }
     bool stored = false;
     try {
-      stored = WriteThrough([&] { return store_.Complete(job.id, job.attempt, json); });
+      stored = RetryIfDiskFull(options_.free_disk_reserve,
+                               [&] { return store_.Complete(job.id, job.attempt, json); });
       if (!stored) {
         spdlog::warn("job {}: attempt {} no longer owns the job; result dropped", job.id,
                      job.attempt);

@@ -118,8 +118,6 @@ class WorkerPool {
   // Stores a job's end. A store failure here (disk full, PostgreSQL gone) is logged, never
   // thrown: the job keeps its lease-bound RUNNING state and is rescued or recovered later.
   void Settle(const JobRecord& job, const char* what, const std::function<bool()>& write);
-  // A store write, tried once more after freeing the disk reserve when the disk is full.
-  bool WriteThrough(const std::function<bool()>& write);
   void Finished(const char* state, std::chrono::steady_clock::time_point started);
 
   JobStore& store_;

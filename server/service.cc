@@ -120,7 +120,12 @@ Status NoiseAnalysisServiceImpl::Visible(const grpc::CallbackServerContext& ctx,
   if (job_id == 0) {
     return {StatusCode::INVALID_ARGUMENT, "job name must be 'jobs/{id}', got '" + name + "'"};
   }
-  auto found = store_.GetJob(job_id);
+  std::optional<JobRecord> found;
+  try {
+    found = store_.GetJob(job_id);
+  } catch (const StoreError& e) {  // reactors call this outside Answer
+    return StoreStatus(e);
+  }
   if (!found || (id.authenticated && !id.admin && found->room != id.room)) {
     return {StatusCode::NOT_FOUND, name + " does not exist"};
   }

@@ -94,7 +94,8 @@ class NoiseAnalysisServiceImpl final
   Identity Caller(const grpc::ServerContextBase& ctx) const {
     return CallerIdentity(ctx, options_.tokens.get());
   }
-  // The job as the caller may see it: NOT_FOUND for unknown ids and for other rooms' jobs.
+  // The job as the caller may see it: NOT_FOUND for unknown ids and for other rooms' jobs,
+  // UNAVAILABLE / RESOURCE_EXHAUSTED when the store fails (it never throws).
   grpc::Status Visible(const grpc::CallbackServerContext& ctx, const std::string& name,
                        JobRecord* job, bool need_submit = false);
   v1::Job ToProto(const JobRecord& job);

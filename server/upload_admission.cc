@@ -23,11 +23,6 @@ void UploadAdmission::Close() {
   --open_;
 }
 
-int UploadAdmission::open() const {
-  std::lock_guard lock(mu_);
-  return open_;
-}
-
 Status UploadAdmission::CheckDisk() const {
   const std::optional<uint64_t> free_bytes = FreeDiskBytes(limits_.data_dir);
   if (free_bytes && *free_bytes < limits_.min_free_disk_bytes) {  // unknown: writes will say

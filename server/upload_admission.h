@@ -45,11 +45,10 @@ class UploadAdmission {
 
   // RESOURCE_EXHAUSTED naming the disk when free space is under the reserve.
   grpc::Status CheckDisk() const;
-  int open() const;
 
  private:
   AdmissionLimits limits_;
-  mutable std::mutex mu_;
+  std::mutex mu_;
   int open_ = 0;
   int64_t in_flight_ = 0;  // admitted uploads that have not created their job yet
   std::map<std::string, int> per_room_;
