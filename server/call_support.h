@@ -6,6 +6,8 @@
 #include <grpcpp/grpcpp.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <chrono>
 #include <filesystem>
 #include <map>
 #include <mutex>
@@ -101,6 +103,26 @@ class ReactorRef {
   std::mutex mu_;
   Reactor* reactor_;
 };
+
+// Asks the reactor (OnIdleCheck, on the timer thread) whether it has gone idle, once
+// `timeout` after its last message, never in the past (a call whose disk task runs long is
+// not idle and is asked again later).
+template <typename Reactor>
+void ScheduleIdleCheck(Timer& timer, const std::shared_ptr<ReactorRef<Reactor>>& ref,
+                       std::chrono::steady_clock::time_point last_message,
+                       std::chrono::milliseconds timeout) {
+  std::weak_ptr<ReactorRef<Reactor>> weak = ref;
+  const auto when = std::max(last_message + timeout,
+                             std::chrono::steady_clock::now() + std::chrono::milliseconds(100));
+  timer.RunAt(when, [weak] {
+    if (auto l = weak.lock()) l->With([](Reactor& r) { r.OnIdleCheck(); });
+  });
+}
+
+// The start of an idle call's DEADLINE_EXCEEDED message.
+inline std::string IdleMessage(std::chrono::milliseconds timeout) {
+  return "no message for " + std::to_string(timeout.count() / 1000.0) + " s (--idle-timeout-s)";
+}
 
 // Links a watching reactor to the event hub (which keeps weak references).
 template <typename Reactor>

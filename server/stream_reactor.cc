@@ -50,8 +50,7 @@ class StreamReactor final : public grpc::ServerReadReactor<v1::StreamSamplesRequ
       return;
     }
     Status st{StatusCode::DEADLINE_EXCEEDED,
-              "no message for " + std::to_string(s_.options().idle_timeout.count() / 1000.0) +
-                  " s (--idle-timeout-s); the stream's job is cancelled"};
+              IdleMessage(s_.options().idle_timeout) + "; the stream's job is cancelled"};
     try {
       Abandon();
     } catch (const std::exception& e) {
@@ -94,13 +93,7 @@ class StreamReactor final : public grpc::ServerReadReactor<v1::StreamSamplesRequ
 
  private:
   void ScheduleIdleCheck() {
-    std::weak_ptr<ReactorRef<StreamReactor>> weak = idle_;
-    // Never in the past: while a disk task runs the call is not idle, and is asked again later.
-    const auto when = std::max(last_message_ + s_.options().idle_timeout,
-                               std::chrono::steady_clock::now() + std::chrono::milliseconds(100));
-    s_.timer().RunAt(when, [weak] {
-      if (auto l = weak.lock()) l->With([](auto& r) { r.OnIdleCheck(); });
-    });
+    server::ScheduleIdleCheck(s_.timer(), idle_, last_message_, s_.options().idle_timeout);
   }
 
   void Done(const Status& st) {

@@ -57,10 +57,9 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
     }
     if (fd_ >= 0) ::close(fd_);
     fd_ = -1;
-    Done({StatusCode::DEADLINE_EXCEEDED,
-          "no message for " + std::to_string(s_.options().idle_timeout.count() / 1000.0) +
-              " s (--idle-timeout-s); " + std::to_string(committed_) +
-              " bytes are kept: resume from there (GetUpload)"});
+    Done({StatusCode::DEADLINE_EXCEEDED, IdleMessage(s_.options().idle_timeout) + "; " +
+                                             std::to_string(committed_) +
+                                             " bytes are kept: resume from there (GetUpload)"});
   }
 
   void OnReadDone(bool ok) override {
@@ -133,13 +132,7 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
   }
 
   void ScheduleIdleCheck() {
-    std::weak_ptr<ReactorRef<UploadReactor>> weak = idle_;
-    // Never in the past: while a disk task runs the call is not idle, and is asked again later.
-    const auto when = std::max(last_message_ + s_.options().idle_timeout,
-                               std::chrono::steady_clock::now() + std::chrono::milliseconds(100));
-    s_.timer().RunAt(when, [weak] {
-      if (auto l = weak.lock()) l->With([](auto& r) { r.OnIdleCheck(); });
-    });
+    server::ScheduleIdleCheck(s_.timer(), idle_, last_message_, s_.options().idle_timeout);
   }
 
   void Done(const Status& st) {
