@@ -309,13 +309,16 @@ struct OverLimit : std::runtime_error {
 // size (int16 C3D: 8 bytes a point-frame become 3 doubles, a flag and a residual, 29 bytes),
 // text from its count of values (about 20 bytes each while parsing, measured with a series of
 // "0\n" lines, the densest text there is).
-double ReadingBytes(const std::string& path, pb::RecordingFormat format) {
+double ReadingBytes(const std::string& path, pb::RecordingFormat format, double budget) {
   std::error_code ec;
   const double size = static_cast<double>(std::filesystem::file_size(path, ec));
   if (ec) return 0;  // the reader will say what is wrong
   const std::string ext = std::filesystem::path(path).extension().string();
   if (format == pb::RECORDING_FORMAT_FRAMES) return 2 * size;
   if (format == pb::RECORDING_FORMAT_C3D || ext == ".c3d" || ext == ".C3D") return 4 * size;
+  // Text holds at most a value every 2 bytes: when even that fits, skip counting (which reads
+  // the whole file once more before the reader does).
+  if (10 * size <= budget) return 10 * size;
   std::ifstream in(path, std::ios::binary);
   std::vector<char> buf(size_t{1} << 20);
   double values = 0;
@@ -395,8 +398,8 @@ void WorkerPool::Run(const JobRecord& job) {
     JobSink sink(*this, events_, *running, stop_flag_, options_.progress_interval);
     sink.Progress(0.01, "reading");
     MaybeCrashForTest(meta.file_name);
-    if (const double need = ReadingBytes(job.recording_path, meta.format);
-        need > static_cast<double>(options_.max_job_memory_bytes)) {
+    const auto budget = static_cast<double>(options_.max_job_memory_bytes);
+    if (const double need = ReadingBytes(job.recording_path, meta.format, budget); need > budget) {
       throw OverLimit("reading this file would need about " +
                       std::to_string(static_cast<uint64_t>(need) >> 20) + " MiB, more than the " +
                       std::to_string(options_.max_job_memory_bytes >> 20) +
