@@ -21,6 +21,7 @@
 #include "plot.h"
 #include "table.h"
 #ifdef MOCAPNOISE_WITH_REMOTE
+#include "mocapnoise/api/heap_tuning.h"
 #include "remote.h"
 #endif
 
@@ -319,6 +320,9 @@ int RunSimulate(const SimulateArgs& a) {
 
 int main(int argc, char** argv) {
   using namespace mocapnoise;
+#ifdef MOCAPNOISE_WITH_REMOTE
+  api::TuneHeapForLargeMessages();
+#endif
   CLI::App app{
       "mocapnoise: noise of optical motion-capture systems from static-marker recordings.\n"
       "Allan-family deviations (Stable32-exact) with confidence bounds, Hampel cleaning, PSD\n"

@@ -2,7 +2,6 @@
 
 #include <fnmatch.h>
 #include <grpcpp/grpcpp.h>
-#include <openssl/evp.h>
 #include <signal.h>
 #include <unistd.h>
 
@@ -19,6 +18,7 @@
 #include <thread>
 
 #include "grpc/health/v1/health.grpc.pb.h"
+#include "mocapnoise/api/digest.h"
 #include "mocapnoise/io.h"
 #include "mocapnoise/report/escape.h"
 #include "mocapnoise/v1/noise_analysis_service.grpc.pb.h"
@@ -260,44 +260,6 @@ bool IsFinal(pb::JobState s) {
   return s == pb::JOB_STATE_SUCCEEDED || s == pb::JOB_STATE_FAILED || s == pb::JOB_STATE_CANCELLED;
 }
 
-std::string Hex(const unsigned char* d, unsigned int n) {
-  static const char* kHex = "0123456789abcdef";
-  std::string s;
-  for (unsigned int i = 0; i < n; ++i) {
-    s.push_back(kHex[d[i] >> 4]);
-    s.push_back(kHex[d[i] & 15]);
-  }
-  return s;
-}
-
-std::string Sha256(std::string_view data) {
-  unsigned char d[EVP_MAX_MD_SIZE];
-  unsigned int n = 0;
-  EVP_Digest(data.data(), data.size(), d, &n, EVP_sha256(), nullptr);
-  return Hex(d, n);
-}
-
-std::string FileSha256(const std::string& path, uint64_t* size) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::invalid_argument("cannot read " + path);
-  EVP_MD_CTX* ctx = EVP_MD_CTX_new();
-  EVP_DigestInit_ex(ctx, EVP_sha256(), nullptr);
-  std::vector<char> buf(size_t{1} << 20);
-  *size = 0;
-  while (in) {
-    in.read(buf.data(), static_cast<std::streamsize>(buf.size()));
-    auto n = in.gcount();
-    if (n <= 0) break;
-    EVP_DigestUpdate(ctx, buf.data(), static_cast<size_t>(n));
-    *size += static_cast<uint64_t>(n);
-  }
-  unsigned char d[EVP_MAX_MD_SIZE];
-  unsigned int len = 0;
-  EVP_DigestFinal_ex(ctx, d, &len);
-  EVP_MD_CTX_free(ctx);
-  return Hex(d, len);
-}
-
 pb::AnalysisSpec SpecToProto(const report::SpecArgs& a, std::optional<double> rate_hz) {
   report::BuildSpec(a);  // usage errors before anything is sent
   pb::AnalysisSpec s;
@@ -443,6 +405,8 @@ void AddRemoteOptions(CLI::App* cmd, RemoteOptions& o) {
 }
 
 namespace {
+constexpr size_t kChunkBytes = size_t{1} << 20;  // the server's limit per chunk
+
 // Uploads one file (resuming a broken upload) and returns the job it created.
 pb::Job Upload(Client& c, const SubmitArgs& a,
                const std::map<std::string, std::string>& extra_labels) {
@@ -456,19 +420,25 @@ pb::Job Upload(Client& c, const SubmitArgs& a,
   for (const auto& [k, v] : extra_labels) labels.emplace(k, v);
   for (const auto& [k, v] : labels) (*header.mutable_labels())[k] = v;
   uint64_t size = 0;
-  std::string sha = FileSha256(a.path, &size);
   // Default request id: the same file with the same request is the same job, so a hook that
-  // runs twice (or a client restarted mid-upload) never analyses a recording twice.
-  std::string request_id = a.request_id;
+  // runs twice (or a client restarted mid-upload) never analyses a recording twice. It needs
+  // the file's hash before the header; with a given request id the file is hashed as it is
+  // sent (one read of the file instead of two).
+  std::string request_id = a.request_id, sha_before;
   if (request_id.empty()) {
-    std::string canon = sha + "\n" + a.room + "\n" + header.file_name() + "\n" +
+    sha_before = api::FileSha256Hex(a.path, &size);
+    std::string canon = sha_before + "\n" + a.room + "\n" + header.file_name() + "\n" +
                         std::to_string(header.format()) + "\n" + header.spec().SerializeAsString();
     for (const auto& [k, v] : labels) canon += "\n" + k + "=" + v;
-    request_id = Sha256(canon).substr(0, 32);
+    request_id = api::Sha256Hex(canon).substr(0, 32);
+  } else {
+    std::error_code ec;
+    size = std::filesystem::file_size(a.path, ec);
+    if (ec) throw std::invalid_argument("cannot read " + a.path + ": " + ec.message());
   }
   header.set_request_id(request_id);
   // Documented (README): upload_id = first 32 hex digits of sha256("upload:" + request_id).
-  header.set_upload_id(Sha256("upload:" + request_id).substr(0, 32));
+  header.set_upload_id(api::Sha256Hex("upload:" + request_id).substr(0, 32));
   header.set_expected_size_bytes(size);
 
   const bool show = !a.json && isatty(2);
@@ -497,19 +467,27 @@ pb::Job Upload(Client& c, const SubmitArgs& a,
     *msg.mutable_header() = header;
     bool ok = writer->Write(msg);
     std::ifstream in(a.path, std::ios::binary);
-    in.seekg(static_cast<std::streamoff>(offset));
-    std::string buf(size_t{1} << 20, '\0');
+    if (!in) throw std::invalid_argument("cannot read " + a.path);
+    // One message whose data string is read into in place: no fresh 1 MiB block per chunk.
+    pb::UploadRecordingRequest chunk;
+    std::string& data = *chunk.mutable_chunk()->mutable_data();
+    api::Sha256 hash;
+    auto read_chunk = [&](uint64_t at, uint64_t end) {
+      data.resize(static_cast<size_t>(std::min<uint64_t>(kChunkBytes, end - at)));
+      in.read(data.data(), static_cast<std::streamsize>(data.size()));
+      if (static_cast<size_t>(in.gcount()) != data.size()) {
+        throw std::runtime_error(a.path + " shrank while it was uploaded");
+      }
+      hash.Update(data.data(), data.size());
+    };
+    for (uint64_t at = 0; at < offset; at += data.size()) read_chunk(at, offset);  // resumed
     uint64_t sent = offset;
     auto last_draw = std::chrono::steady_clock::now();
     while (ok && sent < size) {
-      in.read(buf.data(), static_cast<std::streamsize>(buf.size()));
-      auto n = static_cast<size_t>(in.gcount());
-      if (n == 0) throw std::runtime_error(a.path + " shrank while it was uploaded");
-      pb::UploadRecordingRequest chunk;
+      read_chunk(sent, size);
       chunk.mutable_chunk()->set_offset_bytes(sent);
-      chunk.mutable_chunk()->set_data(buf.data(), n);
       ok = writer->Write(chunk);
-      sent += n;
+      sent += data.size();
       auto now = std::chrono::steady_clock::now();
       if (show && (now - last_draw > std::chrono::milliseconds(200) || sent == size)) {
         last_draw = now;
@@ -519,6 +497,10 @@ pb::Job Upload(Client& c, const SubmitArgs& a,
       }
     }
     if (ok) {
+      std::string sha = hash.HexDigest();
+      if (!sha_before.empty() && sha != sha_before) {
+        throw std::runtime_error(a.path + " changed while it was uploaded");
+      }
       pb::UploadRecordingRequest trailer;
       trailer.mutable_trailer()->set_total_size_bytes(size);
       trailer.mutable_trailer()->set_sha256_hex(sha);
@@ -706,7 +688,7 @@ int RunStream(const RemoteOptions& o, const StreamArgs& a) {
     if (request_id.empty()) {
       unsigned char r[16];
       std::ifstream("/dev/urandom", std::ios::binary).read(reinterpret_cast<char*>(r), 16);
-      request_id = Hex(r, 16);
+      request_id = api::HexEncode(std::string_view(reinterpret_cast<const char*>(r), 16));
     }
     h.set_request_id(request_id);
     pb::Job job;

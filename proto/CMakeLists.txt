@@ -25,3 +25,5 @@ add_custom_command(
 add_library(mocapnoise_health_proto STATIC ${health_out}/health.pb.cc ${health_out}/health.grpc.pb.cc)
 target_link_libraries(mocapnoise_health_proto PUBLIC protobuf::libprotobuf gRPC::grpc++)
 target_include_directories(mocapnoise_health_proto SYSTEM PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
+
+add_subdirectory(api)

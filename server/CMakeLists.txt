@@ -4,7 +4,6 @@ add_library(mocapnoise_server STATIC
   config.cc
   convert.cc
   crash_blame.cc
-  digest.cc
   disk_reserve.cc
   executor.cc
   frames_file.cc
@@ -14,6 +13,7 @@ add_library(mocapnoise_server STATIC
   metrics.cc
   job_watchers.cc
   service.cc
+  spool_file.cc
   stream_reactor.cc
   upload_reactor.cc
   upload_admission.cc
@@ -23,7 +23,7 @@ add_library(mocapnoise_server STATIC
   store/pg_job_store.cc)
 target_include_directories(mocapnoise_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(mocapnoise_server
-  PUBLIC mocapnoise_proto mocapnoise_health_proto mocapnoise_report gRPC::grpc++ SQLite::SQLite3 spdlog::spdlog
+  PUBLIC mocapnoise_api mocapnoise_proto mocapnoise_health_proto mocapnoise_report gRPC::grpc++ SQLite::SQLite3 spdlog::spdlog
   PRIVATE OpenSSL::Crypto Threads::Threads prometheus-cpp::core PkgConfig::HTTPLIB PkgConfig::PQXX PostgreSQL::PostgreSQL)
 target_compile_options(mocapnoise_server PRIVATE -Wall -Wextra)
 mocapnoise_apply_sanitizers(mocapnoise_server)

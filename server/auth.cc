@@ -4,7 +4,7 @@
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
-#include "digest.h"
+#include "mocapnoise/api/digest.h"
 
 namespace mocapnoise::server {
 
@@ -102,7 +102,7 @@ TokenTable TokenTable::Load(const std::string& path) {
 }
 
 const Identity* TokenTable::Find(std::string_view token) const {
-  auto it = by_hash_.find(Sha256Hex(token));
+  auto it = by_hash_.find(api::Sha256Hex(token));
   return it == by_hash_.end() ? nullptr : &it->second;
 }
 

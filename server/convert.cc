@@ -4,7 +4,7 @@
 #include <limits>
 #include <nlohmann/json.hpp>
 
-#include "digest.h"
+#include "mocapnoise/api/digest.h"
 
 namespace mocapnoise::server {
 
@@ -199,7 +199,7 @@ std::string RequestHash(const std::string& kind, const std::string& file_name,
   }
   add(capture_time.SerializeAsString());
   add(extra);
-  return Sha256Hex(canon);
+  return api::Sha256Hex(canon);
 }
 
 pb::AnalysisResult ResultToProto(int64_t job_id, const std::string& analysis_json) {

@@ -10,7 +10,6 @@
 #include <set>
 
 #include "call_support.h"
-#include "digest.h"
 #include "frames_file.h"
 #include "mocapnoise/report/escape.h"
 

@@ -27,6 +27,7 @@
 #include "jobs.h"
 #include "listener_watch.h"
 #include "metrics.h"
+#include "mocapnoise/api/heap_tuning.h"
 #include "service.h"
 #include "store/pg_job_store.h"
 #include "store/sqlite_job_store.h"
@@ -315,6 +316,7 @@ int Serve(const ServerConfig& c) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  mocapnoise::api::TuneHeapForLargeMessages();
   CLI::App app{
       "mocapnoised: the mocapnoise analysis server (gRPC API mocapnoise.v1).\n"
       "Configuration precedence: defaults < --config file (JSON, keys as below with '_') <\n"

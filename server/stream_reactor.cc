@@ -11,7 +11,6 @@
 
 #include "call_support.h"
 #include "convert.h"
-#include "digest.h"
 #include "frames_file.h"
 #include "mocapnoise/report/escape.h"
 #include "stream_estimator.h"

@@ -11,9 +11,10 @@
 
 #include "call_support.h"
 #include "convert.h"
-#include "digest.h"
 #include "frames_file.h"
+#include "mocapnoise/api/digest.h"
 #include "mocapnoise/report/escape.h"
+#include "spool_file.h"
 
 namespace mocapnoise::server {
 
@@ -55,8 +56,7 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
       ScheduleIdleCheck();
       return;
     }
-    if (fd_ >= 0) ::close(fd_);
-    fd_ = -1;
+    file_.Close();
     Done({StatusCode::DEADLINE_EXCEEDED, IdleMessage(s_.options().idle_timeout) + "; " +
                                              std::to_string(committed_) +
                                              " bytes are kept: resume from there (GetUpload)"});
@@ -66,25 +66,16 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
     std::lock_guard lock(mu_);
     if (finished_) return;
     last_message_ = std::chrono::steady_clock::now();
-    if (!ok && trailer_done_) {  // the client's half-close after the trailer: all read
-      Done(Status::OK);
-      return;
-    }
     if (!ok) {
-      Done({StatusCode::INVALID_ARGUMENT,
-            got_header_ ? "the stream ended before the trailer; " + std::to_string(committed_) +
-                              " bytes are kept: resume from there (GetUpload)"
-                        : std::string("the stream ended before the header")});
+      ended_ = true;
+      if (!busy_) EndOfStream();
       return;
     }
-    if (trailer_done_) {  // the job exists; anything after the trailer is ignored
-      StartRead(&req_);
-      return;
+    if (busy_) {
+      read_waiting_ = true;  // handled when the disk task for the previous message is done
+    } else {
+      Dispatch();
     }
-    // Hashing, writing, fsync and the store run on the service's disk threads: gRPC's
-    // threads stay free for status queries. The next read starts when this part is done.
-    busy_ = true;
-    s_.disk().Post([this] { HandleOffThread(); });
   }
 
   void OnDone() override {
@@ -99,34 +90,61 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
   }
 
  private:
-  ~UploadReactor() override {
-    if (fd_ >= 0) ::close(fd_);
+  ~UploadReactor() override = default;
+
+  // Under mu_, not busy: hands the message just read to a disk thread and reads the next one
+  // meanwhile, so receiving chunk k+1 overlaps hashing and writing chunk k. Hashing, writing,
+  // fsync and the store run on the service's disk threads: gRPC's threads stay free for
+  // status queries.
+  void Dispatch() {
+    std::swap(req_, work_);
+    busy_ = true;
+    s_.disk().Post([this] { HandleOffThread(); });
+    StartRead(&req_);
   }
 
+  // Under mu_: the client half-closed and every message before it is handled.
+  void EndOfStream() {
+    if (trailer_done_) {  // the client's half-close after the trailer: all read
+      Done(Status::OK);
+      return;
+    }
+    Done({StatusCode::INVALID_ARGUMENT,
+          got_header_ ? "the stream ended before the trailer; " + std::to_string(committed_) +
+                            " bytes are kept: resume from there (GetUpload)"
+                      : std::string("the stream ended before the header")});
+  }
+
+  // On a disk thread. Only this task touches the file, the hash and the upload's fields while
+  // busy_ is set, so it runs without mu_ (a gRPC thread delivering the next message never
+  // waits for a write or an fsync).
   void HandleOffThread() {
+    Status st;
+    try {
+      st = trailer_done_ ? Status::OK : Handle();  // anything after the trailer is ignored
+    } catch (const StoreError& e) {
+      spdlog::error("upload {}: {}", upload_id_, e.what());
+      st = StoreStatus(e);
+    } catch (const std::exception& e) {
+      spdlog::error("upload {}: {}", upload_id_, e.what());
+      st = {StatusCode::INTERNAL, std::string("upload failed: ") + e.what()};
+    }
     bool last = false;
     {
       std::lock_guard lock(mu_);
-      Status st;
-      try {
-        st = Handle();
-      } catch (const StoreError& e) {
-        spdlog::error("upload {}: {}", upload_id_, e.what());
-        st = StoreStatus(e);
-      } catch (const std::exception& e) {
-        spdlog::error("upload {}: {}", upload_id_, e.what());
-        st = {StatusCode::INTERNAL, std::string("upload failed: ") + e.what()};
-      }
       busy_ = false;
       last_message_ = std::chrono::steady_clock::now();
-      if (!finished_) {
-        if (st.ok()) {
-          StartRead(&req_);
-        } else {
+      if (!finished_ && !done_) {
+        if (!st.ok() || finish_now_) {
           Done(st);
+        } else if (read_waiting_) {
+          read_waiting_ = false;
+          Dispatch();
+        } else if (ended_) {
+          EndOfStream();
         }
       }
-      last = done_;
+      last = done_ && !busy_;
     }
     if (last) delete this;
   }
@@ -146,21 +164,20 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
 
   // Forgets the upload entirely (its bytes cannot become a job).
   void Discard() {
-    if (fd_ >= 0) ::close(fd_);
-    fd_ = -1;
+    file_.Close();
     std::error_code ec;
     fs::remove(spool_, ec);
     s_.store().DeleteUpload(key_);
   }
 
   Status Handle() {
-    switch (req_.part_case()) {
+    switch (work_.part_case()) {
       case v1::UploadRecordingRequest::kHeader:
-        return Header(req_.header());
+        return Header(work_.header());
       case v1::UploadRecordingRequest::kChunk:
-        return Chunk(req_.chunk());
+        return Chunk(work_.chunk());
       case v1::UploadRecordingRequest::kTrailer:
-        return Trailer(req_.trailer());
+        return Trailer(work_.trailer());
       default:
         return {StatusCode::INVALID_ARGUMENT, "empty message: set header, chunk or trailer"};
     }
@@ -204,10 +221,10 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
     // Upload ids are the client's, unique within a room: key and spool name carry the room.
     key_ = UploadKey(room_, upload_id_);
     if (Status st = ticket_.Admit(room_, key_, s_.store().QueuedCount()); !st.ok()) return st;
-    spool_ =
-        (fs::path(s_.options().data_dir) / "uploads" / (Sha256Hex(key_).substr(0, 32) + ".part"))
-            .string();
-    sha_ = std::make_unique<Sha256>();
+    spool_ = (fs::path(s_.options().data_dir) / "uploads" /
+              (api::Sha256Hex(key_).substr(0, 32) + ".part"))
+                 .string();
+    sha_ = std::make_unique<api::Sha256>();
     if (auto up = s_.store().GetUpload(key_)) {
       v1::UploadHeader old;
       old.ParseFromString(up->header);
@@ -221,18 +238,12 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
       if (up->job_id != 0) {
         auto job = s_.store().GetJob(up->job_id);
         if (job) *out_ = s_.ToProto(*job);
-        Done(Status::OK);
+        finish_now_ = true;  // the job exists: nothing more to read
         return Status::OK;
       }
       // Resume: keep the committed bytes and hash them again.
-      fd_ = ::open(spool_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0640);
-      if (fd_ < 0) return {StatusCode::INTERNAL, "cannot reopen the spool file of " + upload_id_};
-      std::vector<char> buf(size_t{1} << 20);
-      ssize_t n;
-      while ((n = ::read(fd_, buf.data(), buf.size())) > 0) {
-        sha_->Update(buf.data(), static_cast<size_t>(n));
-        committed_ += static_cast<uint64_t>(n);
-      }
+      file_ = SpoolFile::Resume(spool_, [this](const char* p, size_t n) { sha_->Update(p, n); });
+      committed_ = file_.size_bytes();
       spdlog::info("upload {} room={}: resuming at byte {}", upload_id_, room_, committed_);
       return Status::OK;
     }
@@ -242,8 +253,7 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
     rec.header = h.SerializeAsString();
     rec.spool_path = spool_;
     s_.store().PutUpload(rec);
-    fd_ = ::open(spool_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0640);
-    if (fd_ < 0) return {StatusCode::INTERNAL, "cannot create a spool file in the data directory"};
+    file_ = SpoolFile::Create(spool_);
     return Status::OK;
   }
 
@@ -273,24 +283,18 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
       Discard();  // the partial file would hold the space the store needs
       return st;
     }
-    while (n > 0) {
-      ssize_t w = ::write(fd_, p, n);
-      if (w < 0) {
-        if (errno == EINTR) continue;
-        const bool full = errno == ENOSPC || errno == EDQUOT;
-        Discard();
-        return {full ? StatusCode::RESOURCE_EXHAUSTED : StatusCode::UNAVAILABLE,
-                full ? std::string("the server's disk is full; the upload was discarded, send "
-                                   "it again once space is freed")
-                     : std::string("the server cannot write to its data directory (") +
-                           std::strerror(errno) + "); retry later"};
-      }
-      sha_->Update(p, static_cast<size_t>(w));
-      committed_ += static_cast<uint64_t>(w);
-      if (s_.options().metrics) s_.options().metrics->UploadBytes(static_cast<uint64_t>(w));
-      p += w;
-      n -= static_cast<size_t>(w);
+    if (int err = file_.Append(p, n); err != 0) {
+      const bool full = err == ENOSPC || err == EDQUOT;
+      Discard();
+      return {full ? StatusCode::RESOURCE_EXHAUSTED : StatusCode::UNAVAILABLE,
+              full ? std::string("the server's disk is full; the upload was discarded, send "
+                                 "it again once space is freed")
+                   : std::string("the server cannot write to its data directory (") +
+                         std::strerror(err) + "); retry later"};
     }
+    sha_->Update(p, n);
+    committed_ += n;
+    if (s_.options().metrics) s_.options().metrics->UploadBytes(n);
     return Status::OK;
   }
 
@@ -313,20 +317,14 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
       Discard();
       return {StatusCode::INVALID_ARGUMENT, "the file is empty"};
     }
-    if (::fsync(fd_) != 0) {
+    fs::path final_path = fs::path(s_.options().data_dir) / "recordings" /
+                          (fs::path(spool_).stem().string() + SafeExtension(header_.file_name()));
+    if (int err = file_.Commit(final_path.string()); err != 0) {
       Discard();
-      return {StatusCode::UNAVAILABLE,
-              "the server could not store the upload (fsync: " + std::string(std::strerror(errno)) +
-                  "); it was discarded, send it again"};
+      return {StatusCode::UNAVAILABLE, "the server could not store the upload (" +
+                                           std::string(std::strerror(err)) +
+                                           "); it was discarded, send it again"};
     }
-    ::close(fd_);
-    fd_ = -1;
-    fs::path dir = fs::path(s_.options().data_dir) / "recordings";
-    fs::path final_path =
-        dir / (fs::path(spool_).stem().string() + SafeExtension(header_.file_name()));
-    fs::rename(spool_, final_path);
-    SyncDir(dir);
-    SyncDir(fs::path(spool_).parent_path());
 
     JobMeta meta;
     meta.file_name = header_.file_name();
@@ -375,17 +373,23 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
   v1::Job* out_;
   Identity id_;
   AdmissionTicket ticket_;
-  std::mutex mu_;      // reads, the disk task and the idle check on the timer thread
-  bool busy_ = false;  // a disk task for this call is queued or running
-  bool done_ = false;  // OnDone ran: the last of OnDone and the disk task deletes
+  // mu_ guards the flags below it that gRPC's threads, the disk task and the idle check share.
+  std::mutex mu_;
+  bool busy_ = false;          // a disk task for this call is queued or running
+  bool done_ = false;          // OnDone ran: the last of OnDone and the disk task deletes
+  bool read_waiting_ = false;  // req_ holds a message read while the disk task was busy
+  bool ended_ = false;         // the client half-closed (or the call broke)
+  bool finished_ = false;      // Finish was called
   std::shared_ptr<ReactorRef<UploadReactor>> idle_;
   std::chrono::steady_clock::time_point last_message_;
-  v1::UploadRecordingRequest req_;
+  v1::UploadRecordingRequest req_;   // the read in flight
+  v1::UploadRecordingRequest work_;  // the message the disk task handles
+  // Written only by the disk task while busy_ (read by others after busy_ clears).
   v1::UploadHeader header_;
-  bool got_header_ = false, trailer_done_ = false, finished_ = false;
+  bool got_header_ = false, trailer_done_ = false, finish_now_ = false;
   std::string upload_id_, key_, room_, hash_, spool_;
-  int fd_ = -1;
-  std::unique_ptr<Sha256> sha_;
+  SpoolFile file_;
+  std::unique_ptr<api::Sha256> sha_;
   uint64_t committed_ = 0;
 };
 

@@ -71,4 +71,5 @@ if(MOCAPNOISE_BUILD_SERVICE)
            COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/support/pg_cluster.py --
                    $<TARGET_FILE:store_contract_test>)
   set_tests_properties(store_contract PROPERTIES TIMEOUT 300)
+  mocapnoise_test(spool_file_test SOURCES spool_file_test.cc LIBS mocapnoise_server)
 endif()

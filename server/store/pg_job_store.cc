@@ -5,7 +5,7 @@
 #include <chrono>
 #include <pqxx/pqxx>
 
-#include "digest.h"
+#include "mocapnoise/api/digest.h"
 
 namespace mocapnoise::server {
 
@@ -96,7 +96,7 @@ JobRecord RowToJob(const pqxx::row& r) {
   j.end_ms = r[14].as<int64_t>();
   j.recording_path = r[15].as<std::string>();
   j.size_bytes = r[16].as<uint64_t>();
-  j.meta = HexDecode(r[17].as<std::string>());
+  j.meta = api::HexDecode(r[17].as<std::string>());
   return j;
 }
 
@@ -123,7 +123,7 @@ void NotifyJob(pqxx::transaction_base& t, int64_t id) {
 void NotifyQueue(pqxx::transaction_base& t) { t.exec("SELECT pg_notify('mocapnoise_queue', '')"); }
 
 UploadRecord RowToUpload(const pqxx::row& r) {
-  return {r[0].as<std::string>(), r[1].as<std::string>(), HexDecode(r[2].as<std::string>()),
+  return {r[0].as<std::string>(), r[1].as<std::string>(), api::HexDecode(r[2].as<std::string>()),
           r[3].as<std::string>(), r[4].as<int64_t>(),     r[5].as<int64_t>()};
 }
 
@@ -285,7 +285,7 @@ CreateOutcome PgJobStore::CreateJob(const NewJob& nj) {
         "recording_path, size_bytes, meta_hex) VALUES ($1,$2,$3,$4,$5,$6,$7,$8,$9) "
         "ON CONFLICT (room, request_id) DO NOTHING RETURNING id",
         in.room, in.request_id, in.request_hash, std::string(JobStateName(in.state)), max_attempts_,
-        NowMs(), in.recording_path, static_cast<int64_t>(in.size_bytes), HexEncode(in.meta));
+        NowMs(), in.recording_path, static_cast<int64_t>(in.size_bytes), api::HexEncode(in.meta));
     if (r.empty()) {
       auto e =
           t.exec_params("SELECT id, request_hash FROM jobs WHERE room = $1 AND request_id = $2",
@@ -460,7 +460,7 @@ bool PgJobStore::FinishReceiving(int64_t id, const std::string& recording_path, 
     auto r = t.exec_params(
         "UPDATE jobs SET state = 'QUEUED', recording_path = $1, size_bytes = $2, meta_hex = $3 "
         "WHERE id = $4 AND state = 'RECEIVING' RETURNING id",
-        recording_path, static_cast<int64_t>(size_bytes), HexEncode(meta), id);
+        recording_path, static_cast<int64_t>(size_bytes), api::HexEncode(meta), id);
     if (!r.empty()) {
       NotifyJob(t, id);
       NotifyQueue(t);
@@ -504,7 +504,7 @@ void PgJobStore::PutUpload(const UploadRecord& u) {
     t.exec_params(
         "INSERT INTO uploads (upload_id, room, header_hex, spool_path, create_ms) VALUES "
         "($1,$2,$3,$4,$5) ON CONFLICT (upload_id) DO NOTHING",
-        u.upload_id, u.room, HexEncode(u.header), u.spool_path, NowMs());
+        u.upload_id, u.room, api::HexEncode(u.header), u.spool_path, NowMs());
   });
 }
 

@@ -1,8 +1,15 @@
-#include "digest.h"
+#include "mocapnoise/api/digest.h"
 
+#include <fcntl.h>
 #include <openssl/evp.h>
+#include <unistd.h>
 
-namespace mocapnoise::server {
+#include <cerrno>
+#include <cstring>
+#include <stdexcept>
+#include <vector>
+
+namespace mocapnoise::api {
 
 std::string HexEncode(std::string_view bytes) {
   static const char* kHex = "0123456789abcdef";
@@ -49,4 +56,26 @@ std::string Sha256Hex(std::string_view data) {
   return h.HexDigest();
 }
 
-}  // namespace mocapnoise::server
+std::string FileSha256Hex(const std::string& path, uint64_t* size_bytes) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) throw std::invalid_argument("cannot read " + path + ": " + std::strerror(errno));
+  Sha256 h;
+  std::vector<char> buf(size_t{1} << 20);
+  *size_bytes = 0;
+  for (;;) {
+    const ssize_t n = ::read(fd, buf.data(), buf.size());
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) {
+      const int err = errno;
+      ::close(fd);
+      throw std::invalid_argument("cannot read " + path + ": " + std::strerror(err));
+    }
+    if (n == 0) break;
+    h.Update(buf.data(), static_cast<size_t>(n));
+    *size_bytes += static_cast<uint64_t>(n);
+  }
+  ::close(fd);
+  return h.HexDigest();
+}
+
+}  // namespace mocapnoise::api
