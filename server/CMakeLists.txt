@@ -6,6 +6,7 @@ add_library(mocapnoise_server STATIC
   crash_blame.cc
   disk_reserve.cc
   executor.cc
+  frame_blocks.cc
   frames_file.cc
   health_port.cc
   jobs.cc

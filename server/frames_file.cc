@@ -1,13 +1,9 @@
 #include "frames_file.h"
 
-#include <fcntl.h>
-#include <unistd.h>
-
 #include <bit>
 #include <cmath>
 #include <cstring>
 #include <fstream>
-#include <sstream>
 #include <stdexcept>
 
 #include "mocapnoise/error.h"
@@ -16,6 +12,7 @@ namespace mocapnoise::server {
 
 namespace {
 constexpr char kMagic[8] = {'M', 'N', 'F', 'R', 'A', 'M', 'E', 'S'};
+constexpr uint64_t kAlignBytes = 4096;  // version 2: positions start on this boundary
 
 template <typename T>
 void Put(std::string& out, T v) {
@@ -24,63 +21,47 @@ void Put(std::string& out, T v) {
 }
 }  // namespace
 
-void WriteFramesFile(const std::string& path, const std::vector<std::string>& markers,
-                     double rate_hz, const std::vector<double>& positions_mm, uint64_t frames) {
+std::string FramesFileHead(const std::vector<std::string>& markers, double rate_hz, uint64_t frames,
+                           uint64_t* frames_offset) {
   std::string head(kMagic, sizeof kMagic);
-  Put<uint32_t>(head, 1);
+  Put<uint32_t>(head, 2);
   Put<double>(head, rate_hz);
   Put<uint32_t>(head, static_cast<uint32_t>(markers.size()));
   for (const std::string& m : markers) {
     Put<uint32_t>(head, static_cast<uint32_t>(m.size()));
     head += m;
   }
+  *frames_offset = head.size();
   Put<uint64_t>(head, frames);
-  int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0640);
-  if (fd < 0) throw std::runtime_error("cannot create " + path);
-  auto write_all = [&](const char* p, size_t n) {
-    while (n > 0) {
-      ssize_t w = ::write(fd, p, n);
-      if (w < 0 && errno == EINTR) continue;
-      if (w <= 0) {
-        ::close(fd);
-        throw std::runtime_error("cannot write " + path);
-      }
-      p += w;
-      n -= static_cast<size_t>(w);
-    }
-  };
-  write_all(head.data(), head.size());
-  write_all(reinterpret_cast<const char*>(positions_mm.data()),
-            positions_mm.size() * sizeof(double));
-  if (::fsync(fd) != 0) {
-    ::close(fd);
-    throw std::runtime_error("cannot fsync " + path);
-  }
-  ::close(fd);
+  head.resize((head.size() + kAlignBytes - 1) / kAlignBytes * kAlignBytes, '\0');
+  return head;
 }
 
 Recording FramesToRecording(const std::vector<std::string>& markers, double rate_hz,
-                            const double* positions_mm, uint64_t frames) {
+                            uint64_t frames, const std::function<const double*(uint64_t)>& frame) {
   Recording rec;
   rec.rate_hz = rate_hz;
   rec.frames = frames;
   const size_t nm = markers.size();
+  rec.markers.resize(nm);
   for (size_t k = 0; k < nm; ++k) {
-    MarkerTrack t;
+    MarkerTrack& t = rec.markers[k];
     t.label = markers[k];
     t.x.resize(frames);
     t.y.resize(frames);
     t.z.resize(frames);
     t.flags.resize(frames);
-    for (uint64_t f = 0; f < frames; ++f) {
-      const double* p = positions_mm + (f * nm + k) * 3;
+  }
+  for (uint64_t f = 0; f < frames; ++f) {  // frame-major: one pass over the positions
+    const double* p = frame(f);
+    for (size_t k = 0; k < nm; ++k, p += 3) {
+      MarkerTrack& t = rec.markers[k];
       t.x[f] = p[0];
       t.y[f] = p[1];
       t.z[f] = p[2];
       const bool ok = std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2]);
       t.flags[f] = ok ? kSampleValid : 0;
     }
-    rec.markers.push_back(std::move(t));
   }
   return rec;
 }
@@ -110,7 +91,7 @@ Recording ReadFramesFile(const std::string& path) {
   uint32_t version = 0, count = 0;
   double rate_hz = 0;
   read(&version, sizeof version);
-  if (version != 1) fail("version 1");
+  if (version != 1 && version != 2) fail("version 1 or 2");
   read(&rate_hz, sizeof rate_hz);
   if (!(rate_hz > 0) || !std::isfinite(rate_hz)) fail("a positive rate in Hz");
   read(&count, sizeof count);
@@ -125,13 +106,22 @@ Recording ReadFramesFile(const std::string& path) {
   }
   uint64_t frames = 0;
   read(&frames, sizeof frames);
+  if (version == 2) {
+    const uint64_t data_at = (pos + kAlignBytes - 1) / kAlignBytes * kAlignBytes;
+    if (data_at > size) fail("the head's padding to a multiple of 4096 bytes");
+    in.seekg(static_cast<std::streamoff>(data_at));
+    pos = data_at;
+  }
   const uint64_t per_frame = 24 * uint64_t{count};
   if (frames > (size - pos) / per_frame || size - pos != frames * per_frame) {
     fail(std::to_string(frames) + " frames of " + std::to_string(count) + " markers");
   }
   std::vector<double> positions(frames * 3 * count);
   read(positions.data(), frames * per_frame);
-  Recording rec = FramesToRecording(markers, rate_hz, positions.data(), frames);
+  const size_t per_frame_doubles = 3 * size_t{count};
+  Recording rec = FramesToRecording(markers, rate_hz, frames, [&](uint64_t f) {
+    return positions.data() + f * per_frame_doubles;
+  });
   rec.path = path;
   rec.format = "frames";
   return rec;

@@ -135,6 +135,20 @@ int SpoolFile::Append(const char* data, size_t n) {
   return 0;
 }
 
+int SpoolFile::Patch(uint64_t offset, const void* data, size_t n) {
+  StopDirect();  // a few bytes at an unaligned offset
+  const char* p = static_cast<const char*>(data);
+  while (n > 0) {
+    const ssize_t w = ::pwrite(fd_, p, n, static_cast<off_t>(offset));
+    if (w < 0 && errno == EINTR) continue;
+    if (w < 0) return errno;
+    p += w;
+    n -= static_cast<size_t>(w);
+    offset += static_cast<uint64_t>(w);
+  }
+  return 0;
+}
+
 int SpoolFile::Commit(const std::string& final_path) {
   if (::fsync(fd_) != 0) return errno;
   Close();

@@ -37,6 +37,10 @@ class SpoolFile {
   // final fsync finds little left to do.
   int Append(const char* data, size_t n);
 
+  // Overwrites `n` bytes at `offset` (inside what was appended), e.g. a count in a head
+  // written before the count was known. Returns 0 or the errno. Later appends are buffered.
+  int Patch(uint64_t offset, const void* data, size_t n);
+
   // fsyncs the file, closes it, renames it to `final_path` and fsyncs both directories.
   // Returns 0 or the errno of the step that failed (the file is then still at its path).
   int Commit(const std::string& final_path);

@@ -10,6 +10,7 @@
 #include <thread>
 #include <vector>
 
+#include "frame_blocks.h"
 #include "frames_file.h"
 #include "jobs.h"
 #include "mocapnoise/analysis.h"
@@ -18,12 +19,13 @@
 
 namespace mocapnoise::server {
 
+// An open stream's frames, shared by its call and the estimator.
 struct StreamBuffer {
-  std::mutex mu;
-  std::vector<std::string> markers;
-  double rate_hz = 0;
-  std::vector<double> positions_mm;  // frame-major x,y,z per marker
-  uint64_t frames = 0;
+  StreamBuffer(std::vector<std::string> marker_names, double rate)
+      : markers(std::move(marker_names)), rate_hz(rate), frames(markers.size()) {}
+  const std::vector<std::string> markers;
+  const double rate_hz;
+  FrameBlocks frames;
   std::atomic<bool> open{true};  // false once the stream ended: no more running estimates
 };
 
@@ -64,9 +66,11 @@ class StreamEstimator {
     return it == estimates_.end() ? std::vector<v1::RunningEstimate>{} : it->second;
   }
 
-  static Recording Snapshot(StreamBuffer& b) {
-    std::lock_guard lock(b.mu);
-    Recording rec = FramesToRecording(b.markers, b.rate_hz, b.positions_mm.data(), b.frames);
+  // The frames so far; copies them without holding up the stream's appends.
+  static Recording Snapshot(const StreamBuffer& b) {
+    const FrameBlocks::View v = b.frames.Snapshot();
+    Recording rec =
+        FramesToRecording(b.markers, b.rate_hz, v.frames, [&v](uint64_t f) { return v.Frame(f); });
     rec.path = rec.format = "stream";
     return rec;
   }

@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <set>
 
@@ -13,6 +14,7 @@
 #include "convert.h"
 #include "frames_file.h"
 #include "mocapnoise/report/escape.h"
+#include "spool_file.h"
 #include "stream_estimator.h"
 
 namespace mocapnoise::server {
@@ -44,17 +46,13 @@ class StreamReactor final : public grpc::ServerReadReactor<v1::StreamSamplesRequ
   void OnIdleCheck() {
     std::lock_guard lock(mu_);
     if (finished_) return;
-    if (std::chrono::steady_clock::now() - last_message_ < s_.options().idle_timeout) {
+    if (busy_ || std::chrono::steady_clock::now() - last_message_ < s_.options().idle_timeout) {
       ScheduleIdleCheck();
       return;
     }
     Status st{StatusCode::DEADLINE_EXCEEDED,
               IdleMessage(s_.options().idle_timeout) + "; the stream's job is cancelled"};
-    try {
-      Abandon();
-    } catch (const std::exception& e) {
-      spdlog::error("stream job {}: {}", job_id_, e.what());
-    }
+    AbandonLogged();
     Done(st);
   }
 
@@ -62,9 +60,48 @@ class StreamReactor final : public grpc::ServerReadReactor<v1::StreamSamplesRequ
     std::lock_guard lock(mu_);
     if (finished_) return;
     last_message_ = std::chrono::steady_clock::now();
+    if (!ok) {
+      ended_ = true;
+      if (!busy_) Dispatch();
+    } else if (busy_) {
+      read_waiting_ = true;  // handled when the disk task for the previous batch is done
+    } else {
+      Dispatch();
+    }
+  }
+
+  void OnDone() override {
+    if (idle_) idle_->Clear();
+    bool last;
+    {
+      std::lock_guard lock(mu_);
+      done_ = true;
+      last = !busy_;
+    }
+    if (last) delete this;  // else the disk task still running deletes it
+  }
+
+ private:
+  void ScheduleIdleCheck() {
+    server::ScheduleIdleCheck(s_.timer(), idle_, last_message_, s_.options().idle_timeout);
+  }
+
+  // Under mu_, not busy: hands the message just read (or the end of the stream) to a disk
+  // thread and reads the next batch meanwhile. Copying frames, writing them, fsync and the
+  // store run there; gRPC's threads stay free for status queries.
+  void Dispatch() {
+    busy_ = true;
+    const bool end = ended_;
+    if (!end) std::swap(req_, work_);
+    s_.disk().Post([this, end] { HandleOffThread(end); });
+    if (!end) StartRead(&req_);
+  }
+
+  // On a disk thread; only this task touches the job, the frames and the file while busy_.
+  void HandleOffThread(bool end) {
     Status st;
     try {
-      st = ok ? Handle() : Close();
+      st = end ? Close() : Handle();
     } catch (const StoreError& e) {
       spdlog::error("stream job {}: {}", job_id_, e.what());
       st = StoreStatus(e);
@@ -72,27 +109,25 @@ class StreamReactor final : public grpc::ServerReadReactor<v1::StreamSamplesRequ
       spdlog::error("stream job {}: {}", job_id_, e.what());
       st = {StatusCode::INTERNAL, std::string("stream failed: ") + e.what()};
     }
-    if (finished_) return;
-    if (!st.ok()) {
-      try {
-        Abandon();
-      } catch (const std::exception& e) {
-        spdlog::error("stream job {}: abandoning: {}", job_id_, e.what());
+    if (!st.ok()) AbandonLogged();
+    bool last = false;
+    {
+      std::lock_guard lock(mu_);
+      busy_ = false;
+      last_message_ = std::chrono::steady_clock::now();
+      if (!finished_ && !done_) {
+        if (!st.ok() || end || finish_now_) {
+          Done(st);
+        } else if (read_waiting_) {
+          read_waiting_ = false;
+          Dispatch();
+        } else if (ended_) {
+          Dispatch();
+        }
       }
-      Done(st);
-      return;
+      last = done_ && !busy_;
     }
-    StartRead(&req_);
-  }
-
-  void OnDone() override {
-    if (idle_) idle_->Clear();
-    delete this;
-  }
-
- private:
-  void ScheduleIdleCheck() {
-    server::ScheduleIdleCheck(s_.timer(), idle_, last_message_, s_.options().idle_timeout);
+    if (last) delete this;
   }
 
   void Done(const Status& st) {
@@ -101,17 +136,28 @@ class StreamReactor final : public grpc::ServerReadReactor<v1::StreamSamplesRequ
   }
 
   // A stream that ends in an error leaves a cancelled job, never a half-analysed one.
+  void AbandonLogged() {
+    try {
+      Abandon();
+    } catch (const std::exception& e) {
+      spdlog::error("stream job {}: abandoning: {}", job_id_, e.what());
+    }
+  }
   void Abandon() {
-    if (job_id_ == 0) return;
+    if (job_id_ == 0 || abandoned_) return;
+    abandoned_ = true;
     buffer_->open = false;
+    file_.Close();
+    std::error_code ec;
+    fs::remove(spool_, ec);
     s_.store().RequestCancel(job_id_);
     s_.estimator().Forget(job_id_);
     s_.events().Publish(job_id_);
   }
 
   Status Handle() {
-    if (req_.has_header()) return Header(req_.header());
-    if (req_.has_frames()) return Frames(req_.frames());
+    if (work_.has_header()) return Header(work_.header());
+    if (work_.has_frames()) return Frames(work_.frames());
     return {StatusCode::INVALID_ARGUMENT, "empty message: set header or frames"};
   }
 
@@ -161,17 +207,47 @@ class StreamReactor final : public grpc::ServerReadReactor<v1::StreamSamplesRequ
     }
     if (!outcome.created) {
       *out_ = s_.ToProto(outcome.job);
-      Done(Status::OK);
+      finish_now_ = true;  // the job exists: nothing more to read
       return Status::OK;
     }
     if (s_.options().metrics) s_.options().metrics->JobSubmitted();
     job_id_ = outcome.job.id;
-    buffer_ = std::make_shared<StreamBuffer>();
-    buffer_->markers.assign(h.markers().begin(), h.markers().end());
-    buffer_->rate_hz = h.rate_hz();
+    buffer_ = std::make_shared<StreamBuffer>(
+        std::vector<std::string>(h.markers().begin(), h.markers().end()), h.rate_hz());
+    // Frames go to disk as their blocks fill, so closing the stream only has to fsync.
+    spool_ = (fs::path(s_.options().data_dir) / "uploads" /
+              ("stream-" + std::to_string(job_id_) + ".part"))
+                 .string();
+    file_ = SpoolFile::Create(spool_);
+    const std::string head = FramesFileHead(buffer_->markers, h.rate_hz(), 0, &frames_offset_);
+    if (Status st = Written(file_.Append(head.data(), head.size())); !st.ok()) return st;
     spdlog::info("job {} room={}: receiving a stream of {} marker(s) at {} Hz", job_id_, room,
                  h.markers().size(), h.rate_hz());
     s_.events().Publish(job_id_);
+    return Status::OK;
+  }
+
+  Status Written(int err) {
+    if (err == 0) return Status::OK;
+    const bool full = err == ENOSPC || err == EDQUOT;
+    return {full ? StatusCode::RESOURCE_EXHAUSTED : StatusCode::UNAVAILABLE,
+            std::string(full ? "the server's disk is full" : "the server cannot store frames") +
+                " (" + std::strerror(err) + "); the stream's job is cancelled, stream again later"};
+  }
+
+  // Appends the frames of the blocks that filled since the last call (or, at the close, all
+  // of them) to the spool file.
+  Status WriteBlocks(bool all) {
+    const FrameBlocks::View v = buffer_->frames.Snapshot();
+    const uint64_t upto = all ? v.frames : v.frames / v.frames_per_block * v.frames_per_block;
+    const size_t frame_bytes = v.doubles_per_frame * sizeof(double);
+    while (frames_written_ < upto) {
+      const uint64_t in_block = frames_written_ % v.frames_per_block;
+      const uint64_t n = std::min(upto - frames_written_, v.frames_per_block - in_block);
+      const char* p = reinterpret_cast<const char*>(v.Frame(frames_written_));
+      if (Status st = Written(file_.Append(p, n * frame_bytes)); !st.ok()) return st;
+      frames_written_ += n;
+    }
     return Status::OK;
   }
 
@@ -200,45 +276,31 @@ class StreamReactor final : public grpc::ServerReadReactor<v1::StreamSamplesRequ
               "a stream may carry at most " + std::to_string(s_.options().max_stream_bytes >> 20) +
                   " MiB of positions (--max-stream-mb); close it and start another"};
     }
-    {
-      std::lock_guard lock(buffer_->mu);
-      buffer_->positions_mm.insert(buffer_->positions_mm.end(), b.positions_mm().begin(),
-                                   b.positions_mm().end());
-      buffer_->frames += n;
-    }
+    if (n == 0) return Status::OK;
+    if (Status st = s_.admission().CheckDisk(); !st.ok()) return st;
+    buffer_->frames.Append(b.positions_mm().data(), n);
     frames_ += n;
+    if (Status st = WriteBlocks(false); !st.ok()) return st;
     s_.estimator().Request(job_id_, buffer_);
     return Status::OK;
   }
 
   Status Close() {
-    if (ctx_->IsCancelled()) {
-      Abandon();
-      Done({StatusCode::CANCELLED, "the stream broke"});
-      return Status::OK;
-    }
+    if (ctx_->IsCancelled()) return {StatusCode::CANCELLED, "the stream broke"};
     if (job_id_ == 0) return {StatusCode::INVALID_ARGUMENT, "the stream ended before the header"};
     if (frames_ < 3) {
       return {StatusCode::INVALID_ARGUMENT,
               "a stream needs at least 3 frames; got " + std::to_string(frames_)};
     }
     if (Status st = s_.admission().CheckDisk(); !st.ok()) return st;
-    fs::path dir = fs::path(s_.options().data_dir) / "recordings";
-    fs::path path = dir / ("stream-" + std::to_string(job_id_) + ".mnframes");
-    uint64_t size = 0;
-    try {
-      std::lock_guard lock(buffer_->mu);
-      WriteFramesFile(path.string(), buffer_->markers, buffer_->rate_hz, buffer_->positions_mm,
-                      buffer_->frames);
-      size = fs::file_size(path);
-    } catch (const std::exception& e) {
-      spdlog::error("job {}: {}", job_id_, e.what());
-      std::error_code ec;
-      fs::remove(path, ec);
-      return {StatusCode::UNAVAILABLE,
-              "the server could not store the frames (disk full?); stream again later"};
+    if (Status st = WriteBlocks(true); !st.ok()) return st;
+    if (Status st = Written(file_.Patch(frames_offset_, &frames_, sizeof frames_)); !st.ok()) {
+      return st;
     }
-    SyncDir(dir);
+    const uint64_t size = file_.size_bytes();
+    fs::path path = fs::path(s_.options().data_dir) / "recordings" /
+                    ("stream-" + std::to_string(job_id_) + ".mnframes");
+    if (Status st = Written(file_.Commit(path.string())); !st.ok()) return st;
     meta_.frames_received = frames_;
     s_.store().FinishReceiving(job_id_, path.string(), size, SerializeMeta(meta_));
     ticket_.Queued();
@@ -248,7 +310,6 @@ class StreamReactor final : public grpc::ServerReadReactor<v1::StreamSamplesRequ
     s_.events().Publish(job_id_);
     if (auto job = s_.store().GetJob(job_id_)) *out_ = s_.ToProto(*job);
     spdlog::info("job {}: stream closed after {} frames, queued", job_id_, frames_);
-    Done(Status::OK);
     return Status::OK;
   }
 
@@ -257,15 +318,25 @@ class StreamReactor final : public grpc::ServerReadReactor<v1::StreamSamplesRequ
   v1::Job* out_;
   Identity id_;
   AdmissionTicket ticket_;
-  std::mutex mu_;  // OnReadDone against the idle check on the timer thread
+  // mu_ guards the flags below it that gRPC's threads, the disk task and the idle check share.
+  std::mutex mu_;
+  bool busy_ = false;          // a disk task for this call is queued or running
+  bool done_ = false;          // OnDone ran: the last of OnDone and the disk task deletes
+  bool read_waiting_ = false;  // req_ holds a batch read while the disk task was busy
+  bool ended_ = false;         // the client half-closed (or the call broke)
+  bool finished_ = false;      // Finish was called
   std::shared_ptr<ReactorRef<StreamReactor>> idle_;
   std::chrono::steady_clock::time_point last_message_;
-  v1::StreamSamplesRequest req_;
+  v1::StreamSamplesRequest req_;   // the read in flight
+  v1::StreamSamplesRequest work_;  // the message the disk task handles
+  // Written only by the disk task while busy_ (the idle check reads them when not busy).
   JobMeta meta_;
   int64_t job_id_ = 0;
-  uint64_t frames_ = 0;
+  uint64_t frames_ = 0, frames_written_ = 0, frames_offset_ = 0;
   std::shared_ptr<StreamBuffer> buffer_;
-  bool finished_ = false;
+  std::string spool_;
+  SpoolFile file_;
+  bool finish_now_ = false, abandoned_ = false;
 };
 
 }  // namespace

@@ -5,6 +5,8 @@
 
 #include <chrono>
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <nlohmann/json.hpp>
 
 #include "mocapnoise/error.h"
@@ -128,6 +130,30 @@ TEST(C3dManifest, CorruptParameterChainFailsCleanlyAndFast) {
   }
   double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   EXPECT_LT(seconds, 1.0);
+}
+
+// A CSV whose first column starts "SPINE" has 'P' (0x50, the C3D signature byte) second: the
+// extension must decide, not the sniff (issue 17, defect 5).
+TEST(ReadRecording, ExtensionDecidesOverTheC3dSignature) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path();
+  for (const char* ext : {".csv", ".CSV"}) {
+    const std::filesystem::path path = dir / (std::string("spine_first") + ext);
+    {
+      std::ofstream out(path);
+      out << "SPINE.x,SPINE.y,SPINE.z\n";
+      for (int i = 0; i < 100; ++i) {
+        out << 100 + 0.001 * (i % 7) << "," << 200 - 0.001 * (i % 5) << "," << 300 << "\n";
+      }
+    }
+    ASSERT_GE(std::filesystem::file_size(path), 512u);
+    ReadOptions o;
+    o.rate_hz = 100;
+    Recording rec = ReadRecording(path.string(), o);
+    std::filesystem::remove(path);
+    ASSERT_EQ(rec.markers.size(), 1u) << ext;
+    EXPECT_EQ(rec.markers[0].label, "SPINE");
+    EXPECT_EQ(rec.frames, 100u);
+  }
 }
 
 // ---- our writer ----

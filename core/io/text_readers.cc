@@ -11,6 +11,7 @@
 #include "io/text_util.h"
 #include "mocapnoise/error.h"
 #include "mocapnoise/io.h"
+#include "util/large_buffer.h"
 
 namespace mocapnoise {
 
@@ -588,8 +589,28 @@ std::vector<uint8_t> ReadFileBytes(const std::string& path) {
   return bytes;
 }
 
+namespace {
+// The whole file in an uninitialised, huge-page-backed buffer: ReadFileBytes' zero-filled
+// vector costs a memset and a 4 KiB page fault per page before read() overwrites it all
+// (measured: about a third of reading a 124 MB C3D).
+util::LargeBuffer<uint8_t> ReadWholeFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path, FilePosition::None(), "a readable file", "cannot open it");
+  in.seekg(0, std::ios::end);
+  std::streamoff size = in.tellg();
+  if (size < 0) throw InputError(path, FilePosition::None(), "a regular file", "no size");
+  in.seekg(0);
+  util::LargeBuffer<uint8_t> bytes(static_cast<size_t>(size));
+  if (size > 0 && !in.read(reinterpret_cast<char*>(bytes.data()), size)) {
+    throw InputError(path, FilePosition::None(), "a readable file", "a read error");
+  }
+  return bytes;
+}
+}  // namespace
+
 Recording ReadRecording(const std::string& path, const ReadOptions& options) {
-  std::vector<uint8_t> bytes = ReadFileBytes(path);
+  const util::LargeBuffer<uint8_t> file = ReadWholeFile(path);
+  const std::span<const uint8_t> bytes(file.data(), file.size());
   Format format = options.format;
   if (format == Format::kAuto) {
     std::string ext;
@@ -597,12 +618,17 @@ Recording ReadRecording(const std::string& path, const ReadOptions& options) {
       for (char c : path.substr(dot + 1))
         ext.push_back(char(std::tolower(static_cast<unsigned char>(c))));
     }
-    if (ext == "c3d" || (bytes.size() >= 512 && bytes[1] == 0x50)) {
+    // The extension decides; the C3D signature (parameter block number, then 0x50) is only
+    // consulted for names without a known one, so a CSV whose first column is "SPINE.x" stays
+    // a CSV.
+    if (ext == "c3d") {
       format = Format::kC3d;
     } else if (ext == "trc") {
       format = Format::kTrc;
     } else if (ext == "csv") {
       format = Format::kCsv;
+    } else if (bytes.size() >= 512 && bytes[1] == 0x50) {
+      format = Format::kC3d;
     } else {
       format = Format::kSeries;
     }
