@@ -205,11 +205,14 @@ def bench_latency(d, small):
         done, busy_rejections, failures = [], [0], []
 
         def uploader(i):
+            # The thread that forks and waits for the CLI stands in for the client too: at the
+            # clients' nice value, so its fork+exec does not compete with the poller and the
+            # server's RPC threads at nice 0 (Linux keeps a nice value per thread).
+            os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), ARGS.client_nice)
             rec = recs[i % 2]
             k = 0
             while not stop.is_set():
-                p = subprocess.run(["nice", "-n", str(ARGS.client_nice), harness.CLI_BIN,
-                                    "submit", rec, "--request-id", f"load-{i}-{k}", "--json"],
+                p = subprocess.run([harness.CLI_BIN, "submit", rec, "--request-id", f"load-{i}-{k}", "--json"],
                                    stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                                    env=env)
                 k += 1

@@ -20,6 +20,7 @@ add_library(mocapnoise_server STATIC
   upload_admission.cc
   without_reflection.cc
   store/sqlite_job_store.cc
+  store/sqlite_read_pool.cc
   thread_priority.cc
   store/pg_job_store.cc)
 target_include_directories(mocapnoise_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <chrono>
 #include <filesystem>
 #include <functional>
@@ -254,6 +255,42 @@ TEST_P(StoreContract, ConcurrentClaimsNeverShareAJob) {
   std::sort(claimed.begin(), claimed.end());
   EXPECT_EQ(claimed.size(), static_cast<size_t>(kJobs));
   EXPECT_EQ(std::adjacent_find(claimed.begin(), claimed.end()), claimed.end()) << "no duplicates";
+}
+
+// Readers on many threads while a writer creates and completes jobs: every job a reader
+// was told exists is found, with its labels, and results read back whole.
+TEST_P(StoreContract, ConcurrentReadersSeeEveryCommittedJob) {
+  JobStore& s = Store();
+  constexpr int kJobs = 80;
+  std::atomic<int64_t> last_created{0};
+  std::atomic<bool> done{false};
+  std::atomic<int> errors{0}, reads{0};
+  std::vector<std::thread> readers;
+  for (int t = 0; t < 6; ++t) {
+    readers.emplace_back([&] {
+      while (!done) {
+        const int64_t id = last_created.load();
+        if (id == 0) continue;
+        auto j = s.GetJob(id);
+        if (!j || j->labels.at("camera_set") != "T40x10") ++errors;
+        if (s.ListJobs({}, 0, 5).empty()) ++errors;
+        if (auto r = s.GetResult(id); r && *r != "{\"ok\":" + std::to_string(id) + "}") {
+          ++errors;
+        }
+        ++reads;
+      }
+    });
+  }
+  for (int i = 0; i < kJobs; ++i) {
+    CreateOutcome o = s.CreateJob(Job("r" + std::to_string(i)));
+    last_created = o.job.id;
+    if (auto j = s.ClaimNext("w"))
+      s.Complete(j->id, j->attempt, "{\"ok\":" + std::to_string(j->id) + "}");
+  }
+  done = true;
+  for (auto& t : readers) t.join();
+  EXPECT_EQ(errors.load(), 0);
+  EXPECT_GT(reads.load(), kJobs);
 }
 
 // Single-node recovery (SQLite; a shared store leaves recovery to lease expiry): a job the

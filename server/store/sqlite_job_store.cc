@@ -180,17 +180,10 @@ SqliteJobStore::SqliteJobStore(const std::string& path, int max_attempts, double
   Exec("PRAGMA synchronous=FULL");
   Exec("PRAGMA foreign_keys=ON");
   Exec(kSchema);
-  // Reads get their own connection: in WAL mode they see the last commit without waiting for
-  // the writer's fsyncs, so status queries stay fast while uploads and fits commit.
-  if (sqlite3_open_v2(path.c_str(), &read_db_, SQLITE_OPEN_READONLY | SQLITE_OPEN_FULLMUTEX,
-                      nullptr) != SQLITE_OK) {
-    throw StoreError("cannot open " + path + " for reading");
-  }
-  sqlite3_busy_timeout(read_db_, 5000);
+  reads_.Acquire();  // fails here, at start, if the database cannot be read
 }
 
 SqliteJobStore::~SqliteJobStore() {
-  if (read_db_) sqlite3_close(read_db_);
   if (db_) sqlite3_close(db_);
 }
 
@@ -267,27 +260,27 @@ CreateOutcome SqliteJobStore::CreateJob(const NewJob& nj) {
 }
 
 std::optional<JobRecord> SqliteJobStore::GetJob(int64_t id) {
-  std::lock_guard lock(read_mu_);
-  return GetJobLocked(read_db_, id);
+  SqliteReadPool::Connection read = reads_.Acquire();
+  return GetJobLocked(read.get(), id);
 }
 
 std::optional<JobRecord> SqliteJobStore::FindByRequest(const std::string& room,
                                                        const std::string& request_id) {
-  std::lock_guard lock(read_mu_);
-  Statement s(read_db_, "SELECT id FROM jobs WHERE room = ? AND request_id = ?");
+  SqliteReadPool::Connection read = reads_.Acquire();
+  Statement s(read.get(), "SELECT id FROM jobs WHERE room = ? AND request_id = ?");
   s.Bind(1, room).Bind(2, request_id);
   if (!s.Step()) return std::nullopt;
-  return GetJobLocked(read_db_, s.Int(0));
+  return GetJobLocked(read.get(), s.Int(0));
 }
 
 std::vector<JobRecord> SqliteJobStore::ListJobs(const JobFilter& f, int64_t before_id, int limit) {
-  std::lock_guard lock(read_mu_);
+  SqliteReadPool::Connection read = reads_.Acquire();
   std::string sql = std::string("SELECT ") + kJobColumns +
                     " FROM jobs WHERE (?1 = '' OR room = ?1) AND (?2 = '' OR state = ?2)"
                     " AND (?3 = 0 OR id < ?3) AND (?4 = '' OR EXISTS (SELECT 1 FROM job_labels"
                     " WHERE job_id = jobs.id AND key = ?4 AND value = ?5))"
                     " ORDER BY id DESC LIMIT ?6";
-  Statement s(read_db_, sql.c_str());
+  Statement s(read.get(), sql.c_str());
   s.Bind(1, f.room)
       .Bind(2, std::string(f.state ? JobStateName(*f.state) : ""))
       .Bind(3, before_id)
@@ -296,7 +289,7 @@ std::vector<JobRecord> SqliteJobStore::ListJobs(const JobFilter& f, int64_t befo
       .Bind(6, static_cast<int64_t>(limit));
   std::vector<JobRecord> out;
   while (s.Step()) out.push_back(s.Job());
-  for (JobRecord& j : out) LoadLabels(read_db_, j);
+  for (JobRecord& j : out) LoadLabels(read.get(), j);
   return out;
 }
 
@@ -453,16 +446,16 @@ bool SqliteJobStore::FinishReceiving(int64_t id, const std::string& recording_pa
 }
 
 std::optional<std::string> SqliteJobStore::GetResult(int64_t id) {
-  std::lock_guard lock(read_mu_);
-  Statement s(read_db_, "SELECT result FROM results WHERE job_id = ?");
+  SqliteReadPool::Connection read = reads_.Acquire();
+  Statement s(read.get(), "SELECT result FROM results WHERE job_id = ?");
   s.Bind(1, id);
   if (!s.Step()) return std::nullopt;
   return s.Text(0);
 }
 
 std::map<std::string, int64_t> SqliteJobStore::CountByState(const std::string& room) {
-  std::lock_guard lock(read_mu_);
-  Statement s(read_db_,
+  SqliteReadPool::Connection read = reads_.Acquire();
+  Statement s(read.get(),
               "SELECT state, count(*) FROM jobs WHERE ?1 = '' OR room = ?1 GROUP BY state");
   s.Bind(1, room);
   std::map<std::string, int64_t> out;
@@ -471,8 +464,8 @@ std::map<std::string, int64_t> SqliteJobStore::CountByState(const std::string& r
 }
 
 int64_t SqliteJobStore::QueuedCount() {
-  std::lock_guard lock(read_mu_);
-  Statement s(read_db_, "SELECT count(*) FROM jobs WHERE state = 'QUEUED'");
+  SqliteReadPool::Connection read = reads_.Acquire();
+  Statement s(read.get(), "SELECT count(*) FROM jobs WHERE state = 'QUEUED'");
   s.Step();
   return s.Int(0);
 }
@@ -533,8 +526,8 @@ void SqliteJobStore::PutUpload(const UploadRecord& u) {
 }
 
 std::optional<UploadRecord> SqliteJobStore::GetUpload(const std::string& upload_id) {
-  std::lock_guard lock(read_mu_);
-  Statement s(read_db_,
+  SqliteReadPool::Connection read = reads_.Acquire();
+  Statement s(read.get(),
               "SELECT upload_id, room, header, spool_path, create_ms, job_id FROM uploads "
               "WHERE upload_id = ?");
   s.Bind(1, upload_id);
@@ -550,8 +543,8 @@ void SqliteJobStore::DeleteUpload(const std::string& upload_id) {
 }
 
 std::vector<UploadRecord> SqliteJobStore::ListUploads() {
-  std::lock_guard lock(read_mu_);
-  Statement s(read_db_,
+  SqliteReadPool::Connection read = reads_.Acquire();
+  Statement s(read.get(),
               "SELECT upload_id, room, header, spool_path, create_ms, job_id FROM uploads");
   std::vector<UploadRecord> out;
   while (s.Step()) out.push_back(s.Upload());
@@ -559,8 +552,8 @@ std::vector<UploadRecord> SqliteJobStore::ListUploads() {
 }
 
 std::vector<std::string> SqliteJobStore::RecordingPaths() {
-  std::lock_guard lock(read_mu_);
-  Statement s(read_db_, "SELECT recording_path FROM jobs WHERE recording_path != ''");
+  SqliteReadPool::Connection read = reads_.Acquire();
+  Statement s(read.get(), "SELECT recording_path FROM jobs WHERE recording_path != ''");
   std::vector<std::string> out;
   while (s.Step()) out.push_back(s.Text(0));
   return out;

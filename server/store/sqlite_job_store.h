@@ -1,15 +1,17 @@
 #pragma once
 // SqliteJobStore: the embedded default store, one database file in the data directory.
 // WAL journal with synchronous=FULL, so a commit that returned survives a crash of the process
-// or of the machine. One writer connection and one reader connection, each behind a mutex:
-// statements are short (results are small JSON documents; recordings live in spool files), and
-// readers never wait for a commit's fsync.
+// or of the machine. One writer connection behind a mutex and a pool of reader connections
+// (one per concurrent reader): statements are short (results are small JSON documents;
+// recordings live in spool files), readers never wait for a commit's fsync, and no reader
+// waits for another.
 
 #include <sqlite3.h>
 
 #include <mutex>
 
 #include "store/job_store.h"
+#include "store/sqlite_read_pool.h"
 
 namespace mocapnoise::server {
 
@@ -52,9 +54,8 @@ class SqliteJobStore final : public JobStore {
 
   std::mutex mu_;  // the writer
   sqlite3* db_ = nullptr;
-  std::mutex read_mu_;
-  sqlite3* read_db_ = nullptr;
   std::string path_;
+  SqliteReadPool reads_{path_};  // after path_, which it is built from
   int max_attempts_;
   int64_t lease_ms_;
 };
