@@ -448,6 +448,7 @@ pb::Job Upload(Client& c, const SubmitArgs& a,
     {
       pb::GetUploadRequest req;
       req.set_upload_id(header.upload_id());
+      req.set_room(a.room);  // upload ids are scoped by room: probe the room uploaded into
       pb::Upload up;
       auto ctx = c.Context(o.rpc_timeout_s);
       grpc::Status st = c.stub().GetUpload(ctx.get(), req, &up);

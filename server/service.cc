@@ -159,14 +159,11 @@ grpc::ServerUnaryReactor* NoiseAnalysisServiceImpl::GetUpload(grpc::CallbackServ
                                                               v1::Upload* response) {
   return Answer(ctx, [&]() -> Status {
     Identity id = Caller(*ctx);
+    if (!id.submit) return {StatusCode::PERMISSION_DENIED, "this token lacks the 'submit' role"};
     std::string room;
-    Status st = RoomFor(id, request->room(), &room);
-    auto up = st.ok() ? store_.GetUpload(UploadKey(room, request->upload_id())) : std::nullopt;
-    if (!id.submit) {
-      return {StatusCode::PERMISSION_DENIED, "this token lacks the 'submit' role"};
-    } else if (!st.ok()) {
-      return st;
-    } else if (!up) {
+    if (Status st = RoomFor(id, request->room(), &room); !st.ok()) return st;
+    auto up = store_.GetUpload(UploadKey(room, request->upload_id()));
+    if (!up) {
       return {StatusCode::NOT_FOUND, "uploads/" + request->upload_id() + " does not exist"};
     } else {
       response->set_upload_id(request->upload_id());

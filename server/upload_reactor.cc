@@ -270,6 +270,7 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
                                        std::to_string(committed_)};
     }
     uint64_t skip = committed_ - c.offset_bytes();  // already have these (a resend)
+    resent_bytes_ += std::min<uint64_t>(skip, c.data().size());
     if (skip >= c.data().size()) return Status::OK;
     const char* p = c.data().data() + skip;
     size_t n = c.data().size() - skip;
@@ -359,6 +360,10 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
     if (outcome.created && s_.options().metrics) s_.options().metrics->JobSubmitted();
     spdlog::info("job {} room={}: queued {} ({} bytes, upload {})", outcome.job.id, room_,
                  report::Escaped(header_.file_name()), committed_, upload_id_);
+    if (resent_bytes_ > 0) {  // harmless, but a client that resumes properly sends none
+      spdlog::info("upload {}: {} bytes were sent again that the server already had", upload_id_,
+                   resent_bytes_);
+    }
     s_.pool().Wake();
     s_.events().Publish(outcome.job.id);
     *out_ = s_.ToProto(outcome.job);
@@ -391,6 +396,7 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
   SpoolFile file_;
   std::unique_ptr<api::Sha256> sha_;
   uint64_t committed_ = 0;
+  uint64_t resent_bytes_ = 0;  // bytes of chunks below committed_ (a client that started over)
 };
 
 }  // namespace

@@ -93,7 +93,8 @@ class Client:
         offset = 0
         try:
             offset = self.stub.GetUpload(
-                pb.GetUploadRequest(upload_id=header.upload_id), metadata=self._md(), timeout=30
+                pb.GetUploadRequest(upload_id=header.upload_id, room=room), metadata=self._md(),
+                timeout=30
             ).committed_bytes
         except grpc.RpcError as e:
             if e.code() != grpc.StatusCode.NOT_FOUND:

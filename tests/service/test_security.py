@@ -91,6 +91,41 @@ class TokenTest(unittest.TestCase):
         code, _ = rpc_code(lambda: ro.cancel(job.name))
         self.assertEqual(code, grpc.StatusCode.PERMISSION_DENIED)
 
+    def test_uploads_into_a_named_room_resume(self):
+        # Issue 17 defect 6: the resume probe (GetUpload) must name the room uploaded into, or
+        # an admin's (or --room) upload is probed in the token's own room, misses and is sent
+        # again from byte 0.
+        admin_file = self.token_file("tok-admin")
+        admin = self.server.client(token="tok-admin")
+        log_before = len(self.server.log())
+        for rid, resume in (("adm-resume-py", "python"), ("adm-resume-cli", "cli")):
+            code, _ = rpc_code(lambda: admin.upload(FIXTURE, room="room-b", request_id=rid,
+                                                    chunk_bytes=64 << 10,
+                                                    stop_after_bytes=200_000))
+            self.assertIn(code, (grpc.StatusCode.CANCELLED, grpc.StatusCode.UNKNOWN))
+            uid = harness.mocapnoise_client.upload_id_for(rid)
+            up = admin.stub.GetUpload(pb.GetUploadRequest(upload_id=uid, room="room-b"),
+                                      metadata=admin._md())
+            self.assertEqual(up.committed_bytes, 200_000)
+            if resume == "python":
+                job = admin.upload(FIXTURE, room="room-b", request_id=rid)
+            else:
+                rc, out, err = self.server.cli("submit", FIXTURE, "--room", "room-b",
+                                               "--request-id", rid, "--json", "--token-file",
+                                               admin_file)
+                self.assertEqual(rc, 0, err)
+                job = admin.get(json.loads(out)["name"])
+            self.assertEqual(job.room, "room-b")
+            self.assertEqual(job.size_bytes, os.path.getsize(FIXTURE))
+        log = self.server.log()[log_before:]
+        self.assertEqual(log.count("resuming at byte 200000"), 2, log[-2000:])
+        self.assertNotIn("bytes were sent again", log, "the clients resumed at byte 200000")
+        # The role is checked before anything is looked up.
+        ro = self.server.client(token="tok-a-ro")
+        code, _ = rpc_code(lambda: ro.stub.GetUpload(pb.GetUploadRequest(upload_id=uid),
+                                                     metadata=ro._md()))
+        self.assertEqual(code, grpc.StatusCode.PERMISSION_DENIED)
+
     def test_rooms_see_only_their_own_jobs(self):
         a = self.server.client(token="tok-a")
         b = self.server.client(token="tok-b")
