@@ -13,6 +13,9 @@ option(MOCAPNOISE_BUILD_SERVICE "Build the gRPC API, mocapnoised and the CLI's r
 option(MOCAPNOISE_BUILD_BENCHMARKS "Build Google Benchmark programs" ON)
 option(MOCAPNOISE_BUILD_FUZZERS "Build libFuzzer targets (needs clang)" OFF)
 option(MOCAPNOISE_SANITIZE "Build with ASan + UBSan" OFF)
+# Reference tests read ../shared/refdata beside the checkout; without it they skip, unless this
+# is ON (CI: a missing reference must fail the run, not pass it by skipping).
+option(MOCAPNOISE_REQUIRE_REFDATA "Fail, not skip, reference tests when ../shared/refdata is absent" OFF)
 option(MOCAPNOISE_SANITIZE_THREAD "Build with ThreadSanitizer (the service tests)" OFF)
 if(MOCAPNOISE_SANITIZE AND MOCAPNOISE_SANITIZE_THREAD)
   message(FATAL_ERROR "MOCAPNOISE_SANITIZE and MOCAPNOISE_SANITIZE_THREAD exclude each other")

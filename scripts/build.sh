@@ -5,5 +5,8 @@ here=$(cd "$(dirname "$0")/.." && pwd)
 "$here/scripts/setup.sh"
 launcher=()
 command -v ccache >/dev/null && launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
-cmake -S "$here" -B "$here/build" -G Ninja -DCMAKE_BUILD_TYPE=Release "${launcher[@]}" "$@"
+# MOCAPNOISE_CMAKE_ARGS: extra cache settings (CI passes -DMOCAPNOISE_REQUIRE_REFDATA=ON).
+read -r -a extra <<<"${MOCAPNOISE_CMAKE_ARGS:-}"
+cmake -S "$here" -B "$here/build" -G Ninja -DCMAKE_BUILD_TYPE=Release "${launcher[@]}" \
+  "${extra[@]}" "$@"
 cmake --build "$here/build" -j "${JOBS:-2}"

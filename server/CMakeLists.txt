@@ -19,6 +19,7 @@ add_library(mocapnoise_server STATIC
   upload_reactor.cc
   upload_admission.cc
   without_reflection.cc
+  store/job_state.cc
   store/sqlite_job_store.cc
   store/sqlite_read_pool.cc
   thread_priority.cc

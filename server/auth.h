@@ -29,7 +29,8 @@ struct Identity {
 
 class TokenTable {
  public:
-  // Throws std::runtime_error naming the file and the entry that is wrong.
+  // Throws std::invalid_argument naming the file and the entry that is wrong (main maps it to
+  // exit status 2, a bad configuration).
   static TokenTable Load(const std::string& path);
   const Identity* Find(std::string_view token) const;
   // The identity of an "authorization" header value, or nullptr with the reason in *why.

@@ -2,6 +2,13 @@ find_package(ZLIB REQUIRED)
 add_library(mocapnoise_test_support STATIC support/refdata.cc)
 target_include_directories(mocapnoise_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(mocapnoise_test_support PUBLIC mocapnoise_core ZLIB::ZLIB GTest::gtest)
+target_compile_definitions(mocapnoise_test_support
+  PUBLIC MOCAPNOISE_REFDATA_REQUIRED=$<BOOL:${MOCAPNOISE_REQUIRE_REFDATA}>)
+if(MOCAPNOISE_REQUIRE_REFDATA)
+  set(refdata_env "MOCAPNOISE_REQUIRE_REFDATA=1")
+else()
+  set(refdata_env "MOCAPNOISE_REQUIRE_REFDATA=0")
+endif()
 mocapnoise_apply_sanitizers(mocapnoise_test_support)
 
 mocapnoise_test(stable32_test SOURCES stable32_test.cc LIBS mocapnoise_test_support)
@@ -14,17 +21,20 @@ mocapnoise_test(fit_test SOURCES fit_test.cc LIBS mocapnoise_core)
 mocapnoise_test(recovery_test SOURCES recovery_test.cc LIBS mocapnoise_core)
 mocapnoise_test(property_test SOURCES property_test.cc LIBS mocapnoise_core)
 mocapnoise_test(escape_test SOURCES escape_test.cc LIBS mocapnoise_report)
+mocapnoise_test(analysis_progress_test SOURCES analysis_progress_test.cc LIBS mocapnoise_core)
 
-mocapnoise_test(cli_test SOURCES cli_test.cc LIBS mocapnoise_test_support nlohmann_json::nlohmann_json)
-add_dependencies(cli_test mocapnoise)
+if(MOCAPNOISE_BUILD_CLIENT)
+  mocapnoise_test(cli_test SOURCES cli_test.cc LIBS mocapnoise_test_support nlohmann_json::nlohmann_json)
+  add_dependencies(cli_test mocapnoise)
+endif()
 
 # Regenerates tests/data/static_two_markers.c3d (committed); not run by ctest.
 add_executable(make_fixture tools/make_fixture.cc)
 target_link_libraries(make_fixture PRIVATE mocapnoise_core)
 
 # Service tests: Python (Debian's /usr/bin/python3 with python3-grpcio) drives the real
-# mocapnoised and mocapnoise binaries on 127.0.0.1.
-if(MOCAPNOISE_BUILD_SERVICE)
+# mocapnoised and mocapnoise binaries on 127.0.0.1 (so they need both).
+if(MOCAPNOISE_BUILD_SERVICE AND MOCAPNOISE_BUILD_CLIENT)
   set(py_stubs ${CMAKE_BINARY_DIR}/python-stubs)
   add_custom_command(
     OUTPUT ${py_stubs}/mocapnoise/v1/noise_analysis_service_pb2_grpc.py ${py_stubs}/health_pb2.py
@@ -42,11 +52,11 @@ if(MOCAPNOISE_BUILD_SERVICE)
              WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
     set_tests_properties(service_${suite} PROPERTIES
       TIMEOUT 900
-      ENVIRONMENT "MOCAPNOISED=$<TARGET_FILE:mocapnoised>;MOCAPNOISE_CLI=$<TARGET_FILE:mocapnoise>;MOCAPNOISE_PY_STUBS=${py_stubs}")
+      ENVIRONMENT "MOCAPNOISED=$<TARGET_FILE:mocapnoised>;MOCAPNOISE_CLI=$<TARGET_FILE:mocapnoise>;MOCAPNOISE_PY_STUBS=${py_stubs};${refdata_env}")
   endforeach()
 endif()
 
-if(MOCAPNOISE_BUILD_SERVICE)
+if(MOCAPNOISE_BUILD_SERVICE AND MOCAPNOISE_BUILD_CLIENT)
   add_test(NAME deploy COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/deploy_test.py
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(deploy PROPERTIES
@@ -54,7 +64,7 @@ if(MOCAPNOISE_BUILD_SERVICE)
 endif()
 
 # The README's three server commands, read from README.md and run as written.
-if(MOCAPNOISE_BUILD_SERVICE)
+if(MOCAPNOISE_BUILD_SERVICE AND MOCAPNOISE_BUILD_CLIENT)
   add_test(NAME readme_server COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/readme_test.py
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(readme_server PROPERTIES TIMEOUT 600

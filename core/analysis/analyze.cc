@@ -182,8 +182,51 @@ PairStats ComputePairStats(const MarkerTrack& a, const MarkerTrack& b) {
 
 namespace {
 
+// The job's fraction done: the mean of its channels' fractions, reported to the caller's sink
+// only when it grows (channels run in parallel and each reports its own fit's progress).
+class JobProgress {
+ public:
+  JobProgress(ProgressSink& sink, size_t channels) : sink_(sink), fraction_(channels, 0.0) {}
+  void Report(size_t channel, double fraction, std::string_view stage) {
+    std::lock_guard<std::mutex> lock(mu_);
+    double& f = fraction_[channel];
+    if (!(fraction > f)) return;
+    total_ += std::min(fraction, 1.0) - f;
+    f = std::min(fraction, 1.0);
+    const double job = total_ / double(fraction_.size());
+    if (job > reported_) {
+      reported_ = job;
+      sink_.Progress(job, stage);
+    }
+  }
+  bool Cancelled() const { return sink_.Cancelled(); }
+
+ private:
+  ProgressSink& sink_;
+  std::mutex mu_;
+  std::vector<double> fraction_;
+  double total_ = 0, reported_ = 0;
+};
+
+// What one channel's analysis (its fit) sees as its sink.
+class ChannelProgress final : public ProgressSink {
+ public:
+  ChannelProgress(JobProgress& job, size_t channel) : job_(job), channel_(channel) {}
+  // The fit reaching 1 is not the channel done (its result is still assembled): cap below 1.
+  void Progress(double fraction, std::string_view stage) override {
+    job_.Report(channel_, std::min(fraction, kFitShare), stage);
+  }
+  bool Cancelled() const override { return job_.Cancelled(); }
+
+ private:
+  static constexpr double kFitShare = 0.99;
+  JobProgress& job_;
+  size_t channel_;
+};
+
 ChannelResult AnalyzeChannel(const Recording& rec, const std::string& name,
-                             const AnalysisSpec& spec, double tau0, ProgressSink& sink) {
+                             const AnalysisSpec& spec, const CurveOptions& curve_options,
+                             double tau0, ProgressSink& sink) {
   ChannelResult ch;
   ch.name = name;
   ch.unit = rec.unit;
@@ -204,11 +247,12 @@ ChannelResult AnalyzeChannel(const Recording& rec, const std::string& name,
   ch.hampel_replaced = HampelFilter(values, rec.rate_hz, spec.hampel);
   std::optional<PsdResult> psd;
   if (spec.psd || spec.fit) psd = WelchPsd(values, rec.rate_hz, spec.welch);
-  PhaseData data(std::move(values), spec.data_type, tau0);  // reuses the channel's storage
+  // Reuses the channel's storage.
+  PhaseData data(std::move(values), spec.data_type, tau0, curve_options.threads);
   for (Estimator e : spec.estimators) {
     if (sink.Cancelled()) throw Cancelled();
     std::vector<int64_t> factors = spec.taus.Factors(e, data.phase_points(), tau0);
-    auto curve = ComputeCurve(data, e, factors, spec.curve);
+    auto curve = ComputeCurve(data, e, factors, curve_options);
     if (curve.empty()) {
       throw InputError(rec.path, FilePosition::None(),
                        "enough samples in channel " + name + " for a " +
@@ -230,7 +274,7 @@ ChannelResult AnalyzeChannel(const Recording& rec, const std::string& name,
       for (const DeviationPoint& p : points) have.push_back(p.m);
       if (e == spec.fit_estimator && have == octave) curve = points;
     }
-    if (curve.empty()) curve = ComputeCurve(data, spec.fit_estimator, octave, spec.curve);
+    if (curve.empty()) curve = ComputeCurve(data, spec.fit_estimator, octave, curve_options);
     FitData fd = FitDataFromCurve(curve, tau0, data.phase_points());
     FitOptions fo = *spec.fit;
     if (fo.f0_seeds_hz.empty() && psd) {
@@ -283,31 +327,32 @@ AnalysisResult Analyze(const Recording& rec, const AnalysisSpec& spec, ProgressS
   const double tau0 = 1.0 / rec.rate_hz;
   // Channels are independent: run them on a small pool (each estimator pass is itself
   // multi-threaded, but fits and noise identification are not).
+  // One thread budget (spec.threads, 0 = every hardware thread): split between channels
+  // analysed at once and the estimator threads of each, unless spec.curve.threads says.
+  const int budget =
+      spec.threads > 0 ? spec.threads : int(std::max(1u, std::thread::hardware_concurrency()));
+  const int channel_threads = std::max(1, std::min<int>(budget, int(names.size())));
+  CurveOptions curve_options = spec.curve;
+  if (curve_options.threads <= 0) curve_options.threads = std::max(1, budget / channel_threads);
   result.channels.resize(names.size());
   std::vector<std::exception_ptr> errors(names.size());
-  std::atomic<size_t> next{0}, done{0};
-  std::mutex sink_mutex;
-  auto report = [&](const std::string& stage) {
-    std::lock_guard<std::mutex> lock(sink_mutex);
-    sink.Progress(double(++done) / double(names.size()), stage);
-  };
+  std::atomic<size_t> next{0};
+  JobProgress progress(sink, names.size());
   auto worker = [&] {
     for (size_t c; (c = next++) < names.size();) {
       try {
         if (sink.Cancelled()) throw Cancelled();
-        result.channels[c] = AnalyzeChannel(rec, names[c], spec, tau0, sink);
-        report(names[c]);
+        ChannelProgress channel_sink(progress, c);
+        result.channels[c] = AnalyzeChannel(rec, names[c], spec, curve_options, tau0, channel_sink);
+        progress.Report(c, 1.0, names[c]);
       } catch (...) {
         errors[c] = std::current_exception();
         next = names.size();  // stop handing out work
       }
     }
   };
-  int threads =
-      spec.threads > 0 ? spec.threads : int(std::max(1u, std::thread::hardware_concurrency()));
-  threads = std::min<int>(threads, int(names.size()));
   std::vector<std::thread> pool;
-  for (int t = 1; t < threads; ++t) pool.emplace_back(worker);
+  for (int t = 1; t < channel_threads; ++t) pool.emplace_back(worker);
   worker();
   for (auto& th : pool) th.join();
   for (auto& e : errors) {

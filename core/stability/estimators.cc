@@ -47,21 +47,21 @@ std::optional<Estimator> ParseEstimator(std::string_view n) {
 
 std::string_view DataTypeName(DataType t) { return t == DataType::kPhase ? "phase" : "freq"; }
 
-PhaseData::PhaseData(std::span<const double> values, DataType type, double tau0_s)
+PhaseData::PhaseData(std::span<const double> values, DataType type, double tau0_s, int threads)
     : type_(type), tau0_s_(tau0_s) {
   auto buffer = std::make_shared<util::LargeBuffer<double>>(values.size() + 1);
   std::copy(values.begin(), values.end(), buffer->data());
   x_ = std::shared_ptr<double[]>(buffer, buffer->data());
-  Transform(values.size());
+  Transform(values.size(), threads != 1);
 }
 
-PhaseData::PhaseData(std::vector<double>&& values, DataType type, double tau0_s)
+PhaseData::PhaseData(std::vector<double>&& values, DataType type, double tau0_s, int threads)
     : type_(type), tau0_s_(tau0_s) {
   const size_t n = values.size();
   values.push_back(0.0);  // the extra phase point; no reallocation when capacity > n
   auto holder = std::make_shared<std::vector<double>>(std::move(values));
   x_ = std::shared_ptr<double[]>(holder, holder->data());
-  Transform(n);
+  Transform(n, threads != 1);
 }
 
 namespace {
@@ -160,27 +160,34 @@ void ChainSums(const double* buf, size_t n, size_t seg, size_t first, double* su
   }
 }
 
-template <typename Body>
-void TwoWay(size_t n, Body body) {
-  if (n < (size_t{1} << 20)) {
-    body(0);
-    body(kChainsPerCall);
+// first() and second() at once on two threads, or one after the other.
+template <typename First, typename Second>
+void BothHalves(bool two_threads, First first, Second second) {
+  if (!two_threads) {
+    first();
+    second();
     return;
   }
-  std::thread other(body, kChainsPerCall);
-  body(0);
+  std::thread other(second);
+  first();
   other.join();
+}
+
+template <typename Body>
+void TwoWay(size_t n, bool two_threads, Body body) {
+  BothHalves(
+      two_threads && n >= (size_t{1} << 20), [&] { body(0); }, [&] { body(kChainsPerCall); });
 }
 
 }  // namespace
 
 // Turns the n values in x_ into phase points in place (frequency input: TransformFrequency).
-void PhaseData::Transform(size_t n) {
+void PhaseData::Transform(size_t n, bool two_threads) {
   if (!(tau0_s_ > 0) || !std::isfinite(tau0_s_)) {
     throw std::invalid_argument("PhaseData: tau0_s must be positive and finite");
   }
   if (type_ == DataType::kFrequency) {
-    TransformFrequency(n);
+    TransformFrequency(n, two_threads);
     return;
   }
   // Phase input: subtract the mean, summed in 8 interleaved chains (two threads for long
@@ -189,7 +196,7 @@ void PhaseData::Transform(size_t n) {
   const size_t seg = (n + kChains - 1) / kChains;
   double chain[kChains] = {};
   int64_t valid[kChains] = {};
-  TwoWay(n, [&](size_t first) { ChainSums(buf, n, seg, first, chain, valid); });
+  TwoWay(n, two_threads, [&](size_t first) { ChainSums(buf, n, seg, first, chain, valid); });
   long double sum = 0;
   for (size_t c = 0; c < kChains; ++c) {
     sum += chain[c];
@@ -222,7 +229,7 @@ void PhaseData::Transform(size_t n) {
 // constant gives the same differences; one near the data keeps X small). One pass: both halves
 // are scanned at once, the second starting from the first half's sum, which both threads
 // compute first (a read-only pass over a quarter each).
-void PhaseData::TransformFrequency(size_t n) {
+void PhaseData::TransformFrequency(size_t n, bool two_threads) {
   double* buf = x_.get();
   double ref = 0;
   for (size_t i = 0; i < n; ++i) {
@@ -238,16 +245,16 @@ void PhaseData::TransformFrequency(size_t n) {
     total = Scan(buf, 0, n, 0.0, ref, tau0, &gaps);
   } else {
     const size_t h = n / 2, q = h / 2;
-    double s_hi = 0;
-    std::thread t([&] { s_hi = SumScalar(buf, q, h, ref); });
-    const double s_lo = SumScalar(buf, 0, q, ref);
-    t.join();
+    double s_lo = 0, s_hi = 0;
+    BothHalves(
+        two_threads, [&] { s_lo = SumScalar(buf, 0, q, ref); },
+        [&] { s_hi = SumScalar(buf, q, h, ref); });
     const double first_half = s_lo + s_hi;
     std::vector<size_t> gaps_hi;
     double second_half = 0;
-    std::thread t2([&] { second_half = Scan(buf, h, n, first_half, ref, tau0, &gaps_hi); });
-    Scan(buf, 0, h, 0.0, ref, tau0, &gaps);
-    t2.join();
+    BothHalves(
+        two_threads, [&] { Scan(buf, 0, h, 0.0, ref, tau0, &gaps); },
+        [&] { second_half = Scan(buf, h, n, first_half, ref, tau0, &gaps_hi); });
     gaps.insert(gaps.end(), gaps_hi.begin(), gaps_hi.end());
     total = first_half + second_half;
   }

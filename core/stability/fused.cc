@@ -358,19 +358,31 @@ MOCAPNOISE_CLONES double WindowLevel(double* w, int64_t eval, int64_t build, int
   return s;
 }
 
+// Long inputs are split into kParts fixed parts whatever the thread count, each summed on
+// its own and then added in part order: a curve has the same bits on 1, 2 or 64 threads, on
+// any machine. The price is that one estimator pass uses at most kParts threads; an analysis
+// runs its channels in parallel beside that (Analyze), which covers the cores in practice.
+constexpr int kParts = 2;
+
+// body(part, begin, end) for each part, on up to `threads` threads.
 template <typename Body>
 void Parallel(int threads, int64_t begin, int64_t end, Body body) {
-  if (threads <= 1 || end - begin < 8 * kBlock) {
+  if (end - begin < 8 * kBlock) {
     body(0, begin, end);
     return;
   }
-  std::vector<std::thread> pool;
-  const int64_t step = (end - begin + threads - 1) / threads;
-  for (int t = 0; t < threads; ++t) {
-    int64_t b = begin + t * step, e = std::min(end, b + step);
-    if (b >= e) break;
-    pool.emplace_back(body, t, b, e);
+  const int64_t step = (end - begin + kParts - 1) / kParts;
+  auto run = [&](int p) {
+    const int64_t b = begin + p * step, e = std::min(end, b + step);
+    if (b < e) body(p, b, e);
+  };
+  if (threads <= 1) {
+    for (int p = 0; p < kParts; ++p) run(p);
+    return;
   }
+  std::vector<std::thread> pool;
+  for (int p = 1; p < kParts; ++p) pool.emplace_back(run, p);
+  run(0);
   for (auto& th : pool) th.join();
 }
 
@@ -389,8 +401,7 @@ void WindowModifiedSums(const double* x, int64_t n, int levels, const bool* want
   }
   const int64_t end = n - 2;  // terms of m = 1: j <= n - 3
   if (end <= 0) return;
-  std::vector<std::vector<double>> part(static_cast<size_t>(threads),
-                                        std::vector<double>(size_t(levels), 0.0));
+  std::vector<std::vector<double>> part(kParts, std::vector<double>(size_t(levels), 0.0));
   Parallel(threads, 0, end, [&](int th, int64_t b, int64_t e) {
     std::vector<double> w(size_t(kWindowChunk + pad[0]));
     std::vector<double>& out = part[size_t(th)];
@@ -411,7 +422,7 @@ void WindowModifiedSums(const double* x, int64_t n, int levels, const bool* want
   });
   for (int k = 0; k < levels; ++k) {
     sums[k] = 0;
-    for (int t = 0; t < threads; ++t) sums[k] += part[size_t(t)][size_t(k)];
+    for (int t = 0; t < kParts; ++t) sums[k] += part[size_t(t)][size_t(k)];
   }
 }
 
@@ -434,10 +445,8 @@ void FusedDifferenceSums(const double* a, int order, std::span<const FusedTau> t
     end = std::max(end, t.hi);
   }
   threads = ResolveThreads(threads);
-  std::vector<std::vector<double>> part_sums(static_cast<size_t>(threads),
-                                             std::vector<double>(K, 0.0));
-  std::vector<std::vector<int64_t>> part_terms(static_cast<size_t>(threads),
-                                               std::vector<int64_t>(K, 0));
+  std::vector<std::vector<double>> part_sums(kParts, std::vector<double>(K, 0.0));
+  std::vector<std::vector<int64_t>> part_terms(kParts, std::vector<int64_t>(K, 0));
   // Runs of up to kChainTaus taus whose m doubles, with a common start and ends that do not
   // grow, go through the shared-load chain kernel; every other tau is a run of one.
   struct Run {
@@ -488,7 +497,7 @@ void FusedDifferenceSums(const double* a, int order, std::span<const FusedTau> t
   for (size_t k = 0; k < K; ++k) {
     sums[k] = 0;
     terms[k] = 0;
-    for (int t = 0; t < threads; ++t) {
+    for (int t = 0; t < kParts; ++t) {
       sums[k] += part_sums[size_t(t)][k];
       terms[k] += part_terms[size_t(t)][k];
     }
@@ -526,7 +535,7 @@ void FusedModifiedSums(const double* x, int64_t n, std::span<const int64_t> all_
   std::vector<double> sums(K);
   int64_t end = 0;
   for (int64_t m : ms) end = std::max(end, n - 3 * m + 1);
-  std::vector<std::vector<double>> part(static_cast<size_t>(threads), std::vector<double>(K, 0.0));
+  std::vector<std::vector<double>> part(kParts, std::vector<double>(K, 0.0));
   Parallel(threads, 0, end, [&](int t, int64_t b, int64_t e) {
     std::vector<double> buf(static_cast<size_t>(kBlock));
     std::vector<double> v(K, 0.0);
@@ -551,7 +560,7 @@ void FusedModifiedSums(const double* x, int64_t n, std::span<const int64_t> all_
   });
   for (size_t k = 0; k < K; ++k) {
     sums[k] = 0;
-    for (int t = 0; t < threads; ++t) sums[k] += part[size_t(t)][k];
+    for (int t = 0; t < kParts; ++t) sums[k] += part[size_t(t)][k];
     all_sums[index[k]] = sums[k];
   }
 }

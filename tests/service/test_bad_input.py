@@ -139,9 +139,11 @@ class BadInputTest(unittest.TestCase):
         self.assertEqual(code, grpc.StatusCode.INVALID_ARGUMENT)
         self.assertIn("before the trailer", msg)
 
-    @unittest.skipUnless(os.path.isdir(os.path.dirname(BAD_C3D)),
+    @unittest.skipUnless(os.path.isdir(os.path.dirname(BAD_C3D)) or
+                         os.environ.get("MOCAPNOISE_REQUIRE_REFDATA") == "1",
                          "../shared/refdata/c3d is absent")
     def test_corrupt_c3d_fails_the_job_with_the_reader_message(self):
+        self.assertTrue(os.path.isfile(BAD_C3D), BAD_C3D + " is absent (required)")
         job = self.c.upload(BAD_C3D)
         done = self.c.wait(job.name)
         self.assertEqual(done.state, pb.JOB_STATE_FAILED)

@@ -1,9 +1,9 @@
-"""Issue 4 acceptance 5: 16 clients upload a 20 MB recording each while the workers fit;
-GetJob stays fast. Prints GetJob p50/p99 latency (figures, not a timed assertion)."""
+"""Issue 4 acceptance 5: 16 clients upload a 20 MB recording each while the workers fit; every
+upload becomes a job that succeeds and GetJob answers throughout without an error. Its latency
+is measured by bench/service_latency.py (figures, not a timed assertion in a test)."""
 
 import json
 import os
-import statistics
 import subprocess
 import sys
 import tempfile
@@ -19,13 +19,15 @@ POLLER = """
 import json, select, sys, time
 import mocapnoise_client
 c = mocapnoise_client.Client(sys.argv[1])
-lat = []
+calls, errors = 0, []
 while not select.select([sys.stdin], [], [], 0)[0]:
-    t0 = time.perf_counter()
-    c.get(sys.argv[2])
-    lat.append(time.perf_counter() - t0)
+    try:
+        c.get(sys.argv[2])
+    except Exception as e:
+        errors.append(repr(e)[:200])
+    calls += 1
     time.sleep(0.005)
-print(json.dumps(lat))
+print(json.dumps({"calls": calls, "errors": errors}))
 """
 
 
@@ -75,19 +77,17 @@ class LoadTest(unittest.TestCase):
                     t.join(600)
                 upload_s = time.perf_counter() - t0
                 jobs = [c0.wait(n, timeout_s=600) for n in names + busy]
-                latencies = json.loads(poller.communicate("stop\n", timeout=60)[0])
+                polled = json.loads(poller.communicate("stop\n", timeout=60)[0])
                 self.assertEqual(errors, [])
                 self.assertEqual(len(names), CLIENTS)
                 self.assertTrue(all(j.state == pb.JOB_STATE_SUCCEEDED for j in jobs),
                                 [j.error.message for j in jobs if j.error.message])
-                lat = sorted(latencies[1:])  # the first call also connects
-                p50 = statistics.median(lat) * 1e3
-                p99 = lat[int(0.99 * (len(lat) - 1))] * 1e3
+                self.assertEqual(polled["errors"], [])
+                # A call every 5 ms plus its latency: the poller kept getting answers throughout.
+                self.assertGreater(polled["calls"], upload_s / 0.05)
                 print(f"\n{CLIENTS} clients x {size_mb:.1f} MB uploaded in {upload_s:.1f} s "
                       f"({CLIENTS * size_mb / upload_s:.0f} MB/s aggregate) while 2 workers fit; "
-                      f"GetJob over {len(lat)} calls: p50 {p50:.2f} ms, p99 {p99:.2f} ms, "
-                      f"max {lat[-1] * 1e3:.1f} ms")
-
+                      f"{polled['calls']} GetJob calls answered meanwhile")
 
 if __name__ == "__main__":
     unittest.main(verbosity=2)

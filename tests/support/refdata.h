@@ -10,12 +10,21 @@
 namespace mocapnoise::testing {
 
 // ../shared/refdata relative to the repository root (ctest runs tests from there), or
-// nullopt when the folder is absent (tests then GTEST_SKIP with a message).
+// nullopt when the folder is absent.
 std::optional<std::filesystem::path> RefdataRoot();
 
-#define MOCAPNOISE_REQUIRE_REFDATA(var)                                                  \
-  auto var##_opt = ::mocapnoise::testing::RefdataRoot();                                 \
-  if (!var##_opt) GTEST_SKIP() << "../shared/refdata is absent; reference test skipped"; \
+// Binds `var` to the reference data folder. When it is absent the test skips, or fails in a
+// build configured with -DMOCAPNOISE_REQUIRE_REFDATA=ON (CI).
+#if MOCAPNOISE_REFDATA_REQUIRED
+#define MOCAPNOISE_REFDATA_ABSENT() \
+  GTEST_FAIL() << "../shared/refdata is absent (required: MOCAPNOISE_REQUIRE_REFDATA=ON)"
+#else
+#define MOCAPNOISE_REFDATA_ABSENT() \
+  GTEST_SKIP() << "../shared/refdata is absent; reference test skipped"
+#endif
+#define MOCAPNOISE_REQUIRE_REFDATA(var)                  \
+  auto var##_opt = ::mocapnoise::testing::RefdataRoot(); \
+  if (!var##_opt) MOCAPNOISE_REFDATA_ABSENT();           \
   const std::filesystem::path var = *var##_opt
 
 struct Stable32Row {

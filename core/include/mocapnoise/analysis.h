@@ -16,8 +16,9 @@
 
 namespace mocapnoise {
 
-// Progress and cancellation. Implementations must be thread-safe; Analyze calls them from
-// the thread that runs it.
+// Progress and cancellation. Implementations must be thread-safe: Analyze calls them from its
+// channel threads (Progress calls are serialised, and the fraction it reports for the whole
+// analysis never decreases and ends at 1).
 class ProgressSink {
  public:
   virtual ~ProgressSink() = default;
@@ -50,7 +51,10 @@ struct AnalysisSpec {
   // Sinusoid frequencies are seeded from the channel's Welch lines.
   std::optional<FitOptions> fit;
   Estimator fit_estimator = Estimator::kOadev;
-  // Channels analysed at once (0 = every hardware thread); results keep the channel order.
+  // Threads for the whole analysis (0 = every hardware thread): min(threads, channels)
+  // channels are analysed at once and each channel's estimators get threads / that many
+  // (unless curve.threads is set). Results are the same bits for every value; results keep
+  // the channel order.
   int threads = 0;
 
   bool IsValid(std::string* error) const;

@@ -54,7 +54,9 @@ struct C3dInfo {
 
 struct Recording {
   std::string path;
-  std::string format;  // "c3d", "csv", "trc", "series"
+  // "c3d", "csv", "trc", "series" (files); "frames" (a stream stored by the server), "stream"
+  // (a running estimate's snapshot of an open stream).
+  std::string format;
   double rate_hz = 0;  // sample rate of the frames (1/tau0)
   std::string unit = "mm";
   size_t frames = 0;

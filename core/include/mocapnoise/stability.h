@@ -50,11 +50,13 @@ struct TauGrid {
 // The prepared input of every estimator: phase points plus where the gaps are.
 class PhaseData {
  public:
-  // `values` are y (frequency) or x (phase); NaN marks a gap. tau0_s > 0.
-  PhaseData(std::span<const double> values, DataType type, double tau0_s);
+  // `values` are y (frequency) or x (phase); NaN marks a gap. tau0_s > 0. Long inputs are
+  // converted in two fixed halves, on two threads unless threads == 1 (the same bits either
+  // way).
+  PhaseData(std::span<const double> values, DataType type, double tau0_s, int threads = 0);
   // Takes the storage of `values` and converts it in place (no second copy of a long
   // recording; give it capacity size() + 1 to avoid one reallocation).
-  PhaseData(std::vector<double>&& values, DataType type, double tau0_s);
+  PhaseData(std::vector<double>&& values, DataType type, double tau0_s, int threads = 0);
 
   int64_t phase_points() const { return x_size_; }
   int64_t valid_samples() const { return valid_samples_; }
@@ -76,8 +78,8 @@ class PhaseData {
   }
 
  private:
-  void Transform(size_t n);
-  void TransformFrequency(size_t n);
+  void Transform(size_t n, bool two_threads);
+  void TransformFrequency(size_t n, bool two_threads);
 
   DataType type_;
   double tau0_s_;
@@ -104,8 +106,8 @@ struct VarianceEstimate {
 VarianceEstimate EstimateVariance(const PhaseData& data, Estimator e, int64_t m);
 
 // The same for many factors at once: overlapping estimators walk the data once in cache-sized
-// blocks for all factors, on `threads` threads (0 = every hardware thread). Same values as
-// EstimateVariance up to the order of floating-point additions.
+// blocks for all factors, on `threads` threads (0 = every hardware thread; the same bits for
+// every value). Same values as EstimateVariance up to the order of floating-point additions.
 std::vector<VarianceEstimate> EstimateVariances(const PhaseData& data, Estimator e,
                                                 std::span<const int64_t> factors, int threads = 0);
 
@@ -117,8 +119,9 @@ struct CurveOptions {
   // Divide TOTDEV by sqrt(1 - a m/Nx) where the identified alpha <= -1 (SP 1065 / Stable32
   // bias correction; a = 0.481 flicker FM, 0.750 random-walk FM). Off reports the raw value.
   bool totdev_bias_correction = false;
-  // Worker threads for the estimators (0 = every hardware thread). Results do not depend on
-  // it beyond floating-point reassociation.
+  // Worker threads for the estimators (0 = every hardware thread). Results are the same bits
+  // for every value (the data are split into fixed parts, not one part per thread); more
+  // than two threads do not speed one curve up further.
   int threads = 0;
 
   bool IsValid(std::string* error) const;
