@@ -18,6 +18,7 @@
 #include "mocapnoise/report/result_json.h"
 #include "mocapnoise/report/spec_args.h"
 #include "mocapnoise/simulate.h"
+#include "mocapnoise/version.h"
 #include "plot.h"
 #include "table.h"
 #ifdef MOCAPNOISE_WITH_REMOTE
@@ -329,6 +330,9 @@ int main(int argc, char** argv) {
       "lines, noise-model fits and the paper's marker-pair statistics.\n\nExit status: 0 ok, 2 "
       "invalid input or "
       "usage, 1 other failure."};
+  std::string version = "mocapnoise ";
+  version += kVersion;
+  app.set_version_flag("--version", version);
   app.require_subcommand(1);
 
   CommonInput analyze_in;

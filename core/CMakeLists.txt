@@ -17,8 +17,12 @@ add_library(mocapnoise_core STATIC
   fit/fit.cc
 )
 add_library(mocapnoise::core ALIAS mocapnoise_core)
+# mocapnoise/version.h: the project version, generated into the build tree.
+configure_file(${PROJECT_SOURCE_DIR}/cmake/version.h.in
+               ${CMAKE_CURRENT_BINARY_DIR}/generated/mocapnoise/version.h @ONLY)
 target_include_directories(mocapnoise_core
   PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+         $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/generated>
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(mocapnoise_core PUBLIC Eigen3::Eigen PRIVATE NLopt::nlopt)
 target_compile_features(mocapnoise_core PUBLIC cxx_std_20)

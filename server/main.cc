@@ -28,6 +28,7 @@
 #include "listener_watch.h"
 #include "metrics.h"
 #include "mocapnoise/api/heap_tuning.h"
+#include "mocapnoise/version.h"
 #include "service.h"
 #include "store/pg_job_store.h"
 #include "store/sqlite_job_store.h"
@@ -332,6 +333,9 @@ int main(int argc, char** argv) {
     std::replace(flag.begin(), flag.end(), '_', '-');
     app.add_option(flag, flag_values[k.key], k.help);
   }
+  std::string version = "mocapnoised ";
+  version += mocapnoise::kVersion;
+  app.set_version_flag("--version", version);
   app.add_flag("--print-config", print_config,
                "Print the effective configuration and where each value came from, then exit");
   try {

@@ -9,6 +9,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "mocapnoise/version.h"
 #include "support/refdata.h"
 
 namespace mocapnoise {
@@ -245,6 +246,12 @@ TEST(BadInput, UsageErrors) {
   CliRun help = RunCli("analyze --help");
   EXPECT_EQ(help.exit_code, 0);
   EXPECT_NE(help.out.find("--hampel"), std::string::npos);
+}
+
+TEST(Cli, VersionIsTheProjectVersion) {
+  CliRun v = RunCli("--version");
+  EXPECT_EQ(v.exit_code, 0);
+  EXPECT_EQ(v.out, std::string("mocapnoise ") + kVersion + "\n");
 }
 
 }  // namespace

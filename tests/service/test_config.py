@@ -23,6 +23,13 @@ def print_config(*args, env=None):
 
 
 class ConfigTest(unittest.TestCase):
+    def test_version_flag_prints_the_project_version(self):
+        cmake = open(os.path.join(harness.ROOT, "CMakeLists.txt")).read()
+        version = cmake.split("project(mocapnoise VERSION ", 1)[1].split()[0]
+        for binary, name in ((harness.SERVER_BIN, "mocapnoised"), (harness.CLI_BIN, "mocapnoise")):
+            p = subprocess.run([binary, "--version"], capture_output=True, text=True, timeout=30)
+            self.assertEqual((p.returncode, p.stdout), (0, f"{name} {version}\n"), p.stderr)
+
     def test_precedence_defaults_file_env_flags(self):
         with tempfile.TemporaryDirectory() as d:
             cfg = os.path.join(d, "c.json")
