@@ -14,6 +14,7 @@
 #include "convert.h"
 #include "frames_file.h"
 #include "mocapnoise/report/escape.h"
+#include "sequenced_reader.h"
 #include "spool_file.h"
 #include "stream_estimator.h"
 
@@ -23,116 +24,46 @@ namespace fs = std::filesystem;
 
 namespace {
 
-class StreamReactor final : public grpc::ServerReadReactor<v1::StreamSamplesRequest> {
+class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
  public:
   StreamReactor(NoiseAnalysisServiceImpl& s, grpc::CallbackServerContext* ctx, v1::Job* out)
-      : s_(s), ctx_(ctx), out_(out), id_(s.Caller(*ctx)), ticket_(s.admission()) {
-    std::lock_guard lock(mu_);
-    Status open;
+      : SequencedReader(s.disk(), s.timer(), s.options().idle_timeout),
+        s_(s),
+        ctx_(ctx),
+        out_(out),
+        id_(s.Caller(*ctx)),
+        ticket_(s.admission()) {
+    Status refusal;
     if (!id_.submit) {
-      Done({StatusCode::PERMISSION_DENIED, "this token lacks the 'submit' role"});
+      refusal = {StatusCode::PERMISSION_DENIED, "this token lacks the 'submit' role"};
     } else if (s_.draining()) {
-      Done({StatusCode::UNAVAILABLE, "the server is shutting down; retry after it restarts"});
-    } else if (open = ticket_.Open(); !open.ok()) {
-      Done(open);
+      refusal = {StatusCode::UNAVAILABLE, "the server is shutting down; retry after it restarts"};
     } else {
-      idle_ = std::make_shared<ReactorRef<StreamReactor>>(this);
-      last_message_ = std::chrono::steady_clock::now();
-      ScheduleIdleCheck();
-      StartRead(&req_);
+      refusal = ticket_.Open();
     }
-  }
-
-  void OnIdleCheck() {
-    std::lock_guard lock(mu_);
-    if (finished_) return;
-    if (busy_ || std::chrono::steady_clock::now() - last_message_ < s_.options().idle_timeout) {
-      ScheduleIdleCheck();
-      return;
-    }
-    Status st{StatusCode::DEADLINE_EXCEEDED,
-              IdleMessage(s_.options().idle_timeout) + "; the stream's job is cancelled"};
-    AbandonLogged();
-    Done(st);
-  }
-
-  void OnReadDone(bool ok) override {
-    std::lock_guard lock(mu_);
-    if (finished_) return;
-    last_message_ = std::chrono::steady_clock::now();
-    if (!ok) {
-      ended_ = true;
-      if (!busy_) Dispatch();
-    } else if (busy_) {
-      read_waiting_ = true;  // handled when the disk task for the previous batch is done
-    } else {
-      Dispatch();
-    }
-  }
-
-  void OnDone() override {
-    if (idle_) idle_->Clear();
-    bool last;
-    {
-      std::lock_guard lock(mu_);
-      done_ = true;
-      last = !busy_;
-    }
-    if (last) delete this;  // else the disk task still running deletes it
+    Start(refusal);
   }
 
  private:
-  void ScheduleIdleCheck() {
-    server::ScheduleIdleCheck(s_.timer(), idle_, last_message_, s_.options().idle_timeout);
+  Status HandleMessage(const v1::StreamSamplesRequest& m) override {
+    if (m.has_header()) return Header(m.header());
+    if (m.has_frames()) return Frames(m.frames());
+    return {StatusCode::INVALID_ARGUMENT, "empty message: set header or frames"};
   }
 
-  // Under mu_, not busy: hands the message just read (or the end of the stream) to a disk
-  // thread and reads the next batch meanwhile. Copying frames, writing them, fsync and the
-  // store run there; gRPC's threads stay free for status queries.
-  void Dispatch() {
-    busy_ = true;
-    const bool end = ended_;
-    if (!end) std::swap(req_, work_);
-    s_.disk().Post([this, end] { HandleOffThread(end); });
-    if (!end) StartRead(&req_);
+  Status HandleEnd() override { return Close(); }
+
+  Status HandleIdle() override {
+    AbandonLogged();
+    return {StatusCode::DEADLINE_EXCEEDED,
+            IdleMessage(s_.options().idle_timeout) + "; the stream's job is cancelled"};
   }
 
-  // On a disk thread; only this task touches the job, the frames and the file while busy_.
-  void HandleOffThread(bool end) {
-    Status st;
-    try {
-      st = end ? Close() : Handle();
-    } catch (const StoreError& e) {
-      spdlog::error("stream job {}: {}", job_id_, e.what());
-      st = StoreStatus(e);
-    } catch (const std::exception& e) {
-      spdlog::error("stream job {}: {}", job_id_, e.what());
-      st = {StatusCode::INTERNAL, std::string("stream failed: ") + e.what()};
+  void OnFailed(const Status& st) override {
+    if (st.error_code() == StatusCode::INTERNAL || st.error_code() == StatusCode::UNAVAILABLE) {
+      spdlog::error("stream job {}: {}", job_id_, st.error_message());
     }
-    if (!st.ok()) AbandonLogged();
-    bool last = false;
-    {
-      std::lock_guard lock(mu_);
-      busy_ = false;
-      last_message_ = std::chrono::steady_clock::now();
-      if (!finished_ && !done_) {
-        if (!st.ok() || end || finish_now_) {
-          Done(st);
-        } else if (read_waiting_) {
-          read_waiting_ = false;
-          Dispatch();
-        } else if (ended_) {
-          Dispatch();
-        }
-      }
-      last = done_ && !busy_;
-    }
-    if (last) delete this;
-  }
-
-  void Done(const Status& st) {
-    finished_ = true;
-    Finish(st);
+    AbandonLogged();
   }
 
   // A stream that ends in an error leaves a cancelled job, never a half-analysed one.
@@ -153,12 +84,6 @@ class StreamReactor final : public grpc::ServerReadReactor<v1::StreamSamplesRequ
     s_.store().RequestCancel(job_id_);
     s_.estimator().Forget(job_id_);
     s_.events().Publish(job_id_);
-  }
-
-  Status Handle() {
-    if (work_.has_header()) return Header(work_.header());
-    if (work_.has_frames()) return Frames(work_.frames());
-    return {StatusCode::INVALID_ARGUMENT, "empty message: set header or frames"};
   }
 
   Status Header(const v1::StreamHeader& h) {
@@ -207,7 +132,7 @@ class StreamReactor final : public grpc::ServerReadReactor<v1::StreamSamplesRequ
     }
     if (!outcome.created) {
       *out_ = s_.ToProto(outcome.job);
-      finish_now_ = true;  // the job exists: nothing more to read
+      FinishAfterThis();  // the job exists: nothing more to read
       return Status::OK;
     }
     if (s_.options().metrics) s_.options().metrics->JobSubmitted();
@@ -318,25 +243,14 @@ class StreamReactor final : public grpc::ServerReadReactor<v1::StreamSamplesRequ
   v1::Job* out_;
   Identity id_;
   AdmissionTicket ticket_;
-  // mu_ guards the flags below it that gRPC's threads, the disk task and the idle check share.
-  std::mutex mu_;
-  bool busy_ = false;          // a disk task for this call is queued or running
-  bool done_ = false;          // OnDone ran: the last of OnDone and the disk task deletes
-  bool read_waiting_ = false;  // req_ holds a batch read while the disk task was busy
-  bool ended_ = false;         // the client half-closed (or the call broke)
-  bool finished_ = false;      // Finish was called
-  std::shared_ptr<ReactorRef<StreamReactor>> idle_;
-  std::chrono::steady_clock::time_point last_message_;
-  v1::StreamSamplesRequest req_;   // the read in flight
-  v1::StreamSamplesRequest work_;  // the message the disk task handles
-  // Written only by the disk task while busy_ (the idle check reads them when not busy).
+  // Only the disk task touches these (one at a time); the idle check runs while none does.
   JobMeta meta_;
   int64_t job_id_ = 0;
   uint64_t frames_ = 0, frames_written_ = 0, frames_offset_ = 0;
   std::shared_ptr<StreamBuffer> buffer_;
   std::string spool_;
   SpoolFile file_;
-  bool finish_now_ = false, abandoned_ = false;
+  bool abandoned_ = false;
 };
 
 }  // namespace

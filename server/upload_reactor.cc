@@ -14,6 +14,7 @@
 #include "frames_file.h"
 #include "mocapnoise/api/digest.h"
 #include "mocapnoise/report/escape.h"
+#include "sequenced_reader.h"
 #include "spool_file.h"
 
 namespace mocapnoise::server {
@@ -24,142 +25,64 @@ namespace {
 
 constexpr size_t kMaxChunkBytes = size_t{1} << 20;
 
-class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRequest> {
+class UploadReactor final : public SequencedReader<v1::UploadRecordingRequest> {
  public:
   UploadReactor(NoiseAnalysisServiceImpl& s, grpc::CallbackServerContext* ctx, v1::Job* out)
-      : s_(s), ctx_(ctx), out_(out), id_(s.Caller(*ctx)), ticket_(s.admission()) {
-    std::lock_guard lock(mu_);
-    Status open;
+      : SequencedReader(s.disk(), s.timer(), s.options().idle_timeout),
+        s_(s),
+        out_(out),
+        id_(s.Caller(*ctx)),
+        ticket_(s.admission()) {
+    Status refusal;
     if (!id_.submit) {
-      Done({StatusCode::PERMISSION_DENIED, "this token lacks the 'submit' role"});
+      refusal = {StatusCode::PERMISSION_DENIED, "this token lacks the 'submit' role"};
     } else if (s_.draining()) {
-      Done({StatusCode::UNAVAILABLE,
-            "the server is shutting down; retry on another replica or "
-            "after it restarts"});
-    } else if (open = ticket_.Open(); !open.ok()) {
-      Done(open);
+      refusal = {StatusCode::UNAVAILABLE,
+                 "the server is shutting down; retry on another replica or after it restarts"};
     } else {
-      idle_ = std::make_shared<ReactorRef<UploadReactor>>(this);
-      last_message_ = std::chrono::steady_clock::now();
-      ScheduleIdleCheck();
-      StartRead(&req_);
+      refusal = ticket_.Open();
     }
-  }
-
-  // On the timer thread: ends a call that has sent nothing for idle_timeout_s. Its committed
-  // bytes stay for resuming.
-  void OnIdleCheck() {
-    std::lock_guard lock(mu_);
-    if (finished_) return;
-    const auto idle = std::chrono::steady_clock::now() - last_message_;
-    if (busy_ || idle < s_.options().idle_timeout) {
-      ScheduleIdleCheck();
-      return;
-    }
-    file_.Close();
-    Done({StatusCode::DEADLINE_EXCEEDED, IdleMessage(s_.options().idle_timeout) + "; " +
-                                             std::to_string(committed_) +
-                                             " bytes are kept: resume from there (GetUpload)"});
-  }
-
-  void OnReadDone(bool ok) override {
-    std::lock_guard lock(mu_);
-    if (finished_) return;
-    last_message_ = std::chrono::steady_clock::now();
-    if (!ok) {
-      ended_ = true;
-      if (!busy_) EndOfStream();
-      return;
-    }
-    if (busy_) {
-      read_waiting_ = true;  // handled when the disk task for the previous message is done
-    } else {
-      Dispatch();
-    }
-  }
-
-  void OnDone() override {
-    if (idle_) idle_->Clear();
-    bool last;
-    {
-      std::lock_guard lock(mu_);
-      done_ = true;
-      last = !busy_;
-    }
-    if (last) delete this;  // else the disk task still running deletes it
+    Start(refusal);
   }
 
  private:
-  ~UploadReactor() override = default;
-
-  // Under mu_, not busy: hands the message just read to a disk thread and reads the next one
-  // meanwhile, so receiving chunk k+1 overlaps hashing and writing chunk k. Hashing, writing,
-  // fsync and the store run on the service's disk threads: gRPC's threads stay free for
-  // status queries.
-  void Dispatch() {
-    std::swap(req_, work_);
-    busy_ = true;
-    s_.disk().Post([this] { HandleOffThread(); });
-    StartRead(&req_);
-  }
-
-  // Under mu_: the client half-closed and every message before it is handled.
-  void EndOfStream() {
-    if (trailer_done_) {  // the client's half-close after the trailer: all read
-      Done(Status::OK);
-      return;
+  Status HandleMessage(const v1::UploadRecordingRequest& m) override {
+    if (trailer_done_) return Status::OK;  // the job exists; anything after it is ignored
+    switch (m.part_case()) {
+      case v1::UploadRecordingRequest::kHeader:
+        return Header(m.header());
+      case v1::UploadRecordingRequest::kChunk:
+        return Chunk(m.chunk());
+      case v1::UploadRecordingRequest::kTrailer:
+        return Trailer(m.trailer());
+      default:
+        return {StatusCode::INVALID_ARGUMENT, "empty message: set header, chunk or trailer"};
     }
-    Done({StatusCode::INVALID_ARGUMENT,
-          got_header_ ? "the stream ended before the trailer; " + std::to_string(committed_) +
-                            " bytes are kept: resume from there (GetUpload)"
-                      : std::string("the stream ended before the header")});
   }
 
-  // On a disk thread. Only this task touches the file, the hash and the upload's fields while
-  // busy_ is set, so it runs without mu_ (a gRPC thread delivering the next message never
-  // waits for a write or an fsync).
-  void HandleOffThread() {
-    Status st;
-    try {
-      st = trailer_done_ ? Status::OK : Handle();  // anything after the trailer is ignored
-    } catch (const StoreError& e) {
-      spdlog::error("upload {}: {}", upload_id_, e.what());
-      st = StoreStatus(e);
-    } catch (const std::exception& e) {
-      spdlog::error("upload {}: {}", upload_id_, e.what());
-      st = {StatusCode::INTERNAL, std::string("upload failed: ") + e.what()};
-    }
-    bool last = false;
-    {
-      std::lock_guard lock(mu_);
-      busy_ = false;
-      last_message_ = std::chrono::steady_clock::now();
-      if (!finished_ && !done_) {
-        if (!st.ok() || finish_now_) {
-          Done(st);
-        } else if (read_waiting_) {
-          read_waiting_ = false;
-          Dispatch();
-        } else if (ended_) {
-          EndOfStream();
-        }
-      }
-      last = done_ && !busy_;
-    }
-    if (last) delete this;
+  Status HandleEnd() override {
+    if (trailer_done_) return Status::OK;  // the client's half-close after the trailer
+    return {StatusCode::INVALID_ARGUMENT,
+            got_header_ ? "the stream ended before the trailer; " + std::to_string(committed_) +
+                              " bytes are kept: resume from there (GetUpload)"
+                        : std::string("the stream ended before the header")};
   }
 
-  void ScheduleIdleCheck() {
-    server::ScheduleIdleCheck(s_.timer(), idle_, last_message_, s_.options().idle_timeout);
+  // The committed bytes stay for resuming.
+  Status HandleIdle() override {
+    file_.Close();
+    return {StatusCode::DEADLINE_EXCEEDED, IdleMessage(s_.options().idle_timeout) + "; " +
+                                               std::to_string(committed_) +
+                                               " bytes are kept: resume from there (GetUpload)"};
   }
 
-  void Done(const Status& st) {
-    finished_ = true;
+  void OnFailed(const Status&) override {}  // each handler discarded what could not be kept
+
+  void OnFinish(const Status& st) override {
     if (!st.ok() && !upload_id_.empty()) {
       spdlog::info("upload {} room={}: {} ({})", upload_id_, room_.empty() ? id_.room : room_,
                    report::Escaped(st.error_message()), static_cast<int>(st.error_code()));
     }
-    Finish(st);
   }
 
   // Forgets the upload entirely (its bytes cannot become a job).
@@ -168,19 +91,6 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
     std::error_code ec;
     fs::remove(spool_, ec);
     s_.store().DeleteUpload(key_);
-  }
-
-  Status Handle() {
-    switch (work_.part_case()) {
-      case v1::UploadRecordingRequest::kHeader:
-        return Header(work_.header());
-      case v1::UploadRecordingRequest::kChunk:
-        return Chunk(work_.chunk());
-      case v1::UploadRecordingRequest::kTrailer:
-        return Trailer(work_.trailer());
-      default:
-        return {StatusCode::INVALID_ARGUMENT, "empty message: set header, chunk or trailer"};
-    }
   }
 
   Status Header(const v1::UploadHeader& h) {
@@ -238,7 +148,7 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
       if (up->job_id != 0) {
         auto job = s_.store().GetJob(up->job_id);
         if (job) *out_ = s_.ToProto(*job);
-        finish_now_ = true;  // the job exists: nothing more to read
+        FinishAfterThis();  // the job exists: nothing more to read
         return Status::OK;
       }
       // Resume: keep the committed bytes and hash them again.
@@ -367,31 +277,20 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadRecordingRe
     s_.pool().Wake();
     s_.events().Publish(outcome.job.id);
     *out_ = s_.ToProto(outcome.job);
-    // Finish after the client's half-close ("read until ok=false"), so the call completes
-    // on both sides and shutdown does not wait for it.
+    // Finish after the client's half-close ("read until ok=false", HandleEnd), so the call
+    // completes on both sides and shutdown does not wait for it.
     trailer_done_ = true;
     return Status::OK;
   }
 
   NoiseAnalysisServiceImpl& s_;
-  grpc::CallbackServerContext* ctx_;
   v1::Job* out_;
   Identity id_;
   AdmissionTicket ticket_;
-  // mu_ guards the flags below it that gRPC's threads, the disk task and the idle check share.
-  std::mutex mu_;
-  bool busy_ = false;          // a disk task for this call is queued or running
-  bool done_ = false;          // OnDone ran: the last of OnDone and the disk task deletes
-  bool read_waiting_ = false;  // req_ holds a message read while the disk task was busy
-  bool ended_ = false;         // the client half-closed (or the call broke)
-  bool finished_ = false;      // Finish was called
-  std::shared_ptr<ReactorRef<UploadReactor>> idle_;
-  std::chrono::steady_clock::time_point last_message_;
-  v1::UploadRecordingRequest req_;   // the read in flight
-  v1::UploadRecordingRequest work_;  // the message the disk task handles
-  // Written only by the disk task while busy_ (read by others after busy_ clears).
+  // Only the disk task touches these (one at a time); the idle check and OnFinish read them
+  // while no task runs.
   v1::UploadHeader header_;
-  bool got_header_ = false, trailer_done_ = false, finish_now_ = false;
+  bool got_header_ = false, trailer_done_ = false;
   std::string upload_id_, key_, room_, hash_, spool_;
   SpoolFile file_;
   std::unique_ptr<api::Sha256> sha_;

@@ -575,20 +575,6 @@ std::string_view FormatName(Format f) {
   }
 }
 
-std::vector<uint8_t> ReadFileBytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path, FilePosition::None(), "a readable file", "cannot open it");
-  in.seekg(0, std::ios::end);
-  std::streamoff size = in.tellg();
-  if (size < 0) throw InputError(path, FilePosition::None(), "a regular file", "no size");
-  in.seekg(0);
-  std::vector<uint8_t> bytes(static_cast<size_t>(size));
-  if (size > 0 && !in.read(reinterpret_cast<char*>(bytes.data()), size)) {
-    throw InputError(path, FilePosition::None(), "a readable file", "a read error");
-  }
-  return bytes;
-}
-
 namespace {
 // The whole file in an uninitialised, huge-page-backed buffer: ReadFileBytes' zero-filled
 // vector costs a memset and a 4 KiB page fault per page before read() overwrites it all

@@ -59,7 +59,4 @@ void WriteC3d(const Recording& recording, const std::string& path,
 // Writes the Vicon Nexus "Trajectories" CSV layout (6 decimals, occlusions as empty cells).
 void WriteViconCsv(const Recording& recording, const std::string& path);
 
-// Reads a whole file into memory; throws InputError if it cannot be opened.
-std::vector<uint8_t> ReadFileBytes(const std::string& path);
-
 }  // namespace mocapnoise
