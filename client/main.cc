@@ -486,7 +486,10 @@ int main(int argc, char** argv) {
   stream->add_option("--name", stream_args.name, "Name shown for the job");
   stream->add_option("--label", stream_args.labels, "KEY=VALUE label; repeatable");
   stream->add_option("--request-id", stream_args.request_id, "Idempotency key (default random)");
-  stream->add_option("--batch", stream_args.batch_frames, "Frames per message")
+  stream
+      ->add_option("--batch", stream_args.batch_frames,
+                   "Frames per message (fewer when that many would exceed the server's 4 MiB "
+                   "message limit)")
       ->capture_default_str()
       ->check(CLI::Range(1, 20000));
   stream->add_flag("--realtime", stream_args.realtime, "Pace the frames at the recording rate");

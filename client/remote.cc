@@ -699,6 +699,11 @@ int RunStream(const RemoteOptions& o, const StreamArgs& a) {
     *msg.mutable_header() = h;
     bool ok = writer->Write(msg);
     const double nan = std::nan("");
+    // The server takes messages of at most 4 MiB: with many markers a batch is cut to fit
+    // (the frames and their order are the same; only the number of messages changes).
+    const size_t batch_frames =
+        std::min<size_t>(static_cast<size_t>(a.batch_frames),
+                         std::max<size_t>(1, ((size_t{4} << 20) - 4096) / (24 * markers.size())));
     if (from_stdin) {
       const size_t per_frame = 3 * markers.size();
       uint64_t sent = 0, line_no = 0;
@@ -750,7 +755,7 @@ int RunStream(const RemoteOptions& o, const StreamArgs& a) {
         }
         for (double v : values) batch.mutable_frames()->add_positions_mm(v);
         // Send when the batch is full or nothing more is waiting (a live source).
-        if (batch.frames().positions_mm_size() >= a.batch_frames * static_cast<int>(per_frame) ||
+        if (static_cast<size_t>(batch.frames().positions_mm_size()) >= batch_frames * per_frame ||
             std::cin.rdbuf()->in_avail() <= 0) {
           flush();
         }
@@ -758,8 +763,8 @@ int RunStream(const RemoteOptions& o, const StreamArgs& a) {
       if (ok) flush();
     }
     const auto start = std::chrono::steady_clock::now();
-    for (size_t f0 = 0; !from_stdin && ok && f0 < rec.frames; f0 += a.batch_frames) {
-      size_t f1 = std::min(rec.frames, f0 + static_cast<size_t>(a.batch_frames));
+    for (size_t f0 = 0; !from_stdin && ok && f0 < rec.frames; f0 += batch_frames) {
+      size_t f1 = std::min(rec.frames, f0 + batch_frames);
       pb::StreamSamplesRequest batch;
       auto* fb = batch.mutable_frames();
       fb->set_first_frame(f0);

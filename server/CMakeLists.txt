@@ -4,6 +4,7 @@ add_library(mocapnoise_server STATIC
   config.cc
   convert.cc
   crash_blame.cc
+  data_dir_lock.cc
   disk_reserve.cc
   executor.cc
   frame_blocks.cc

@@ -34,6 +34,7 @@ HealthPort::HealthPort(const std::string& listen, std::function<bool(const std::
     : service_(std::make_unique<Service>(std::move(ready))) {
   grpc::ServerBuilder b;
   b.AddListeningPort(listen, grpc::InsecureServerCredentials(), &port_);
+  b.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);  // a port in use is an error
   b.RegisterService(service_.get());
   b.SetOption(WithoutReflection());  // a plaintext port for probes: health and nothing else
   server_ = b.BuildAndStart();

@@ -16,12 +16,14 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <optional>
 #include <sstream>
 #include <thread>
 
 #include "auth.h"
 #include "config.h"
 #include "crash_blame.h"
+#include "data_dir_lock.h"
 #include "disk_reserve.h"
 #include "health_port.h"
 #include "jobs.h"
@@ -115,6 +117,8 @@ int Serve(const ServerConfig& c) {
                                 "authentication is for development on 127.0.0.1 only)");
   }
   std::filesystem::create_directories(c.data_dir);
+  std::optional<DataDirLock> data_dir_lock;
+  if (c.store == "sqlite") data_dir_lock.emplace(c.data_dir);
   ReclaimSpoolIfFull(c);
   // Half the free-disk reserve (at most 16 MiB) is held in a file, given back when the disk fills.
   DiskReserve reserve((std::filesystem::path(c.data_dir) / "disk-reserve").string(),
@@ -237,6 +241,9 @@ int Serve(const ServerConfig& c) {
   interceptors.push_back(metrics.InterceptorFactory());
   builder.experimental().SetInterceptorCreators(std::move(interceptors));
   builder.SetMaxReceiveMessageSize(4 << 20);
+  // gRPC binds with SO_REUSEPORT by default: a second server on the same port would start and
+  // take half the connections. Refuse instead.
+  builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
   builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS, 60000);
   builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, 20000);
   builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);

@@ -5,6 +5,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -59,6 +60,8 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
             IdleMessage(s_.options().idle_timeout) + "; the stream's job is cancelled"};
   }
 
+  void OnFinish(const Status&) override { ticket_.Reset(); }
+
   void OnFailed(const Status& st) override {
     if (st.error_code() == StatusCode::INTERNAL || st.error_code() == StatusCode::UNAVAILABLE) {
       spdlog::error("stream job {}: {}", job_id_, st.error_message());
@@ -94,6 +97,26 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
     }
     if (h.markers().empty() || h.markers().size() > 1000) {
       return {StatusCode::INVALID_ARGUMENT, "header.markers must name 1 to 1000 markers"};
+    }
+    // Marker names become channel names (M.x, dist(A,B)): they must be unique and nameable.
+    std::set<std::string> seen;
+    for (int i = 0; i < h.markers_size(); ++i) {
+      const std::string& m = h.markers(i);
+      const bool nameable =
+          !m.empty() && m.size() <= 64 && std::all_of(m.begin(), m.end(), [](char c) {
+            return static_cast<unsigned char>(c) > ' ' && c != ',' && c != '(' && c != ')' &&
+                   c != 0x7f;
+          });
+      if (!nameable) {
+        return {StatusCode::INVALID_ARGUMENT,
+                "header.markers[" + std::to_string(i) + "] '" + report::Escaped(m) +
+                    "': a marker name is 1-64 printable characters without spaces, ',', '(' "
+                    "or ')'"};
+      }
+      if (!seen.insert(m).second) {
+        return {StatusCode::INVALID_ARGUMENT,
+                "header.markers[" + std::to_string(i) + "] '" + m + "' names a marker twice"};
+      }
     }
     if (!(h.rate_hz() > 0) || !(h.rate_hz() <= s_.options().max_rate_hz)) {
       return {StatusCode::INVALID_ARGUMENT,
@@ -131,7 +154,22 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
                                               JobName(outcome.job.id) + ")"};
     }
     if (!outcome.created) {
-      *out_ = s_.ToProto(outcome.job);
+      // A stream's job exists from its header on, so a request id seen before is either a
+      // complete earlier stream (the same job, as for uploads) or one that broke or is still
+      // open: streams cannot resume, and its frames must not be taken and dropped in silence.
+      const JobRecord& old = outcome.job;
+      if (old.state == JobState::kReceiving) {
+        return {StatusCode::ABORTED, "request_id " + h.request_id() + " belongs to a stream (" +
+                                         JobName(old.id) + ") that is still open"};
+      }
+      if (old.recording_path.empty()) {
+        return {StatusCode::ALREADY_EXISTS,
+                "request_id " + h.request_id() + " belongs to a stream (" + JobName(old.id) + ", " +
+                    JobStateName(old.state) +
+                    ") that broke before it closed; streams cannot resume: stream again with a "
+                    "new request_id"};
+      }
+      *out_ = s_.ToProto(old);
       FinishAfterThis();  // the job exists: nothing more to read
       return Status::OK;
     }
@@ -202,6 +240,14 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
                   " MiB of positions (--max-stream-mb); close it and start another"};
     }
     if (n == 0) return Status::OK;
+    for (int i = 0; i < b.positions_mm_size(); ++i) {
+      if (std::isinf(b.positions_mm(i))) {  // NaN marks an occlusion; infinity is an error
+        return {StatusCode::INVALID_ARGUMENT,
+                "frames.positions_mm[" + std::to_string(i) + "] (frame " +
+                    std::to_string(frames_ + uint64_t(i) / per_frame) +
+                    ") is infinite; positions are finite mm, or NaN where occluded"};
+      }
+    }
     if (Status st = s_.admission().CheckDisk(); !st.ok()) return st;
     buffer_->frames.Append(b.positions_mm().data(), n);
     frames_ += n;

@@ -79,6 +79,9 @@ class UploadReactor final : public SequencedReader<v1::UploadRecordingRequest> {
   void OnFailed(const Status&) override {}  // each handler discarded what could not be kept
 
   void OnFinish(const Status& st) override {
+    // The client may resume the moment it sees the status: release the upload id now, not
+    // when gRPC gets round to OnDone.
+    ticket_.Reset();
     if (!st.ok() && !upload_id_.empty()) {
       spdlog::info("upload {} room={}: {} ({})", upload_id_, room_.empty() ? id_.room : room_,
                    report::Escaped(st.error_message()), static_cast<int>(st.error_code()));

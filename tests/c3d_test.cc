@@ -156,6 +156,50 @@ TEST(ReadRecording, ExtensionDecidesOverTheC3dSignature) {
   }
 }
 
+// Without a known extension the sniff decides: a text file whose first word has 'P' second is
+// not taken for C3D (whose header byte 0 must point at a parameter section with a processor
+// type); it is read as the text it is when its format is named.
+TEST(ReadRecording, TextWithPSecondIsNotSniffedAsC3d) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path();
+  for (const char* ext : {".txt", ""}) {
+    const std::filesystem::path path = dir / (std::string("spine_sniff") + ext);
+    {
+      std::ofstream out(path);
+      out << "SPINE.x,SPINE.y,SPINE.z\n";
+      for (int i = 0; i < 3000; ++i) out << 100 + 0.001 * (i % 7) << ",200,300\n";
+    }
+    ASSERT_GE(std::filesystem::file_size(path), 42000u);
+    ReadOptions o;
+    o.rate_hz = 100;
+    try {
+      ReadRecording(path.string(), o);
+      ADD_FAILURE() << ext << ": a CSV read as a one-column series";
+    } catch (const InputError& e) {
+      EXPECT_EQ(std::string(e.what()).find("processor"), std::string::npos) << e.what();
+    }
+    o.format = Format::kCsv;
+    Recording rec = ReadRecording(path.string(), o);
+    std::filesystem::remove(path);
+    EXPECT_EQ(rec.frames, 3000u) << ext;
+  }
+  // Every real C3D is still recognised without its extension.
+  MOCAPNOISE_REQUIRE_REFDATA(root);
+  int files = 0;
+  for (const auto& e : std::filesystem::directory_iterator(root / "c3d")) {
+    if (e.path().extension() != ".c3d" || e.path().stem().string().rfind("bad_", 0) == 0) continue;
+    const std::filesystem::path copy = dir / ("no_extension_" + e.path().stem().string());
+    std::filesystem::copy_file(e.path(), copy, std::filesystem::copy_options::overwrite_existing);
+    Recording named = ReadRecording(e.path().string());
+    Recording sniffed = ReadRecording(copy.string());
+    std::filesystem::remove(copy);
+    EXPECT_EQ(sniffed.format, "c3d") << e.path();
+    EXPECT_EQ(sniffed.frames, named.frames) << e.path();
+    EXPECT_EQ(sniffed.markers.size(), named.markers.size()) << e.path();
+    ++files;
+  }
+  EXPECT_GE(files, 11);  // the 12 files of the manifest but the corrupt one
+}
+
 // ---- our writer ----
 
 Recording Synthetic(size_t markers, size_t frames, double quantum) {

@@ -576,6 +576,16 @@ std::string_view FormatName(Format f) {
 }
 
 namespace {
+// The C3D signature: header byte 1 is 0x50 and byte 0 points at a parameter section inside
+// the file whose fourth byte is a processor type (84 Intel, 85 DEC, 86 MIPS). A text file
+// whose first word has 'P' second ("SPINE.x") fails the second test.
+bool LooksLikeC3d(std::span<const uint8_t> bytes) {
+  if (bytes.size() < 512 || bytes[1] != 0x50 || bytes[0] < 1) return false;
+  const size_t parameters = (size_t(bytes[0]) - 1) * 512;
+  return parameters + 4 <= bytes.size() && bytes[parameters + 3] >= 84 &&
+         bytes[parameters + 3] <= 86;
+}
+
 // The whole file in an uninitialised, huge-page-backed buffer: ReadFileBytes' zero-filled
 // vector costs a memset and a 4 KiB page fault per page before read() overwrites it all
 // (measured: about a third of reading a 124 MB C3D).
@@ -613,7 +623,7 @@ Recording ReadRecording(const std::string& path, const ReadOptions& options) {
       format = Format::kTrc;
     } else if (ext == "csv") {
       format = Format::kCsv;
-    } else if (bytes.size() >= 512 && bytes[1] == 0x50) {
+    } else if (LooksLikeC3d(bytes)) {
       format = Format::kC3d;
     } else {
       format = Format::kSeries;

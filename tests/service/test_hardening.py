@@ -285,6 +285,107 @@ def print_config(*args):
     return p.returncode, values, p.stderr
 
 
+class OutsideTesterFindingsTest(unittest.TestCase):
+    """Found by an outside tester of the pipelined upload and stream paths."""
+
+    @classmethod
+    def setUpClass(cls):
+        cls.server = start_server(workers=1)
+        cls.ch, cls.stub = stub_for(cls.server.addr)
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.ch.close()
+        cls.server.shutdown()
+
+    def test_a_second_server_on_the_same_port_or_data_dir_refuses_to_start(self):
+        for same_port in (True, False):
+            d = tempfile.mkdtemp(prefix="mocapnoised-second-")
+            self.addCleanup(shutil.rmtree, d, True)
+            listen = self.server.addr if same_port else f"127.0.0.1:{harness.free_port()}"
+            data = d if same_port else self.server.data_dir
+            p = subprocess.run([harness.SERVER_BIN, "--listen", listen, "--data-dir", data],
+                               capture_output=True, text=True, timeout=60)
+            self.assertNotEqual(p.returncode, 0, "a second server started")
+            self.assertIn("cannot listen" if same_port else "uses the data directory", p.stderr)
+        self.assertEqual(self.stub.ListJobs(pb.ListJobsRequest(), timeout=10).jobs is not None,
+                         True, "the first server still answers")
+
+    def test_resuming_right_after_a_cut_upload_is_never_aborted(self):
+        for i in range(30):
+            h = header(file_name="x.c3d")
+            code, _, _ = code_of(lambda: self.stub.UploadRecording(iter([h, chunk(0, DATA[:5000])]),
+                                                                   timeout=15))
+            self.assertEqual(code, grpc.StatusCode.INVALID_ARGUMENT)  # ended before the trailer
+            code, msg, job = code_of(lambda: self.stub.UploadRecording(iter(
+                [h, chunk(5000, DATA[5000:]), trailer(DATA)]), timeout=30))
+            self.assertEqual(code, OK, f"try {i}: {code} {msg}")
+            self.assertEqual(job.size_bytes, len(DATA))
+
+    def test_a_cut_stream_cannot_be_retried_silently_under_its_request_id(self):
+        rid = uuid.uuid4().hex
+        go = threading.Event()
+        self.addCleanup(go.set)
+
+        def cut():
+            yield stream_header(request_id=rid)
+            yield frames(0, [1.0, 2.0, 3.0] * 10)
+            go.wait(30)
+
+        f = self.stub.StreamSamples.future(cut(), timeout=60)
+        job_name = None
+        deadline = time.monotonic() + 10
+        while job_name is None and time.monotonic() < deadline:
+            for j in self.stub.ListJobs(pb.ListJobsRequest(), timeout=10).jobs:
+                if j.request_id == rid:
+                    job_name = j.name
+            time.sleep(0.05)
+        self.assertIsNotNone(job_name)
+        # While it is open, a second stream with the id is ABORTED.
+        code, msg, _ = code_of(lambda: self.stub.StreamSamples(iter(
+            [stream_header(request_id=rid), frames(0, [1.0, 2.0, 3.0] * 10)]), timeout=15))
+        self.assertEqual(code, grpc.StatusCode.ABORTED, msg)
+        f.cancel()
+        wait_state(self.stub, job_name, (pb.JOB_STATE_CANCELLED,))
+        code, msg, _ = code_of(lambda: self.stub.StreamSamples(iter(
+            [stream_header(request_id=rid), frames(0, [1.0, 2.0, 3.0] * 10)]), timeout=15))
+        self.assertEqual(code, grpc.StatusCode.ALREADY_EXISTS, msg)
+        self.assertIn("new request_id", msg)
+        # A stream that closed is the same job when sent again (idempotent, like uploads).
+        rid2 = uuid.uuid4().hex
+        msgs = [stream_header(request_id=rid2), frames(0, [1.0, 2.0, 3.0] * 10)]
+        first = self.stub.StreamSamples(iter(msgs), timeout=30)
+        again = self.stub.StreamSamples(iter(msgs), timeout=30)
+        self.assertEqual(first.name, again.name)
+
+    def test_stream_marker_names_must_be_unique_and_nameable_and_positions_finite(self):
+        for markers in (["A", "A"], [""], ["A,B"], ["dist(A"], ["has space"], ["x" * 65]):
+            code, msg, _ = code_of(lambda: self.stub.StreamSamples(iter(
+                [stream_header(markers=markers), frames(0, [1.0, 2.0, 3.0] * len(markers))]),
+                timeout=15))
+            self.assertEqual(code, grpc.StatusCode.INVALID_ARGUMENT, f"{markers}: {msg}")
+            self.assertIn("header.markers[", msg)
+        code, msg, _ = code_of(lambda: self.stub.StreamSamples(iter(
+            [stream_header(), frames(0, [1.0, 2.0, 3.0, 1.0, float("inf"), 3.0])]), timeout=15))
+        self.assertEqual(code, grpc.StatusCode.INVALID_ARGUMENT, msg)
+        self.assertIn("frame 1", msg)
+        # NaN stays an occlusion.
+        code, msg, job = code_of(lambda: self.stub.StreamSamples(iter(
+            [stream_header(), frames(0, [1.0, 2.0, 3.0, float("nan"), 2.0, 3.0] * 200)]),
+            timeout=15))
+        self.assertEqual(code, OK, msg)
+
+    def test_cli_stream_batch_larger_than_a_message_is_split(self):
+        with tempfile.TemporaryDirectory() as d:
+            rec = os.path.join(d, "m37.c3d")
+            rc, _, err = harness.cli("simulate", "--h0", "1e-4", "--markers", "37", "--duration",
+                                     "60", "--rate", "100", "-o", rec)
+            self.assertEqual(rc, 0, err)
+            rc, out, err = self.server.cli("stream", rec, "--batch", "20000", "--json")
+            self.assertEqual(rc, 0, err)
+            self.assertEqual(json.loads(out)["frames_received"], 6000)
+
+
 class NewLimitsConfigTest(unittest.TestCase):
     def test_new_limits_have_documented_defaults_in_print_config(self):
         rc, v, err = print_config()
