@@ -4,6 +4,7 @@
 
 #include <fcntl.h>
 #include <grpcpp/grpcpp.h>
+#include <spdlog/spdlog.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -12,6 +13,7 @@
 #include <map>
 #include <mutex>
 #include <string>
+#include <system_error>
 
 #include "auth.h"
 #include "jobs.h"
@@ -136,6 +138,20 @@ class Link final : public JobListener, public ReactorRef<Reactor> {
     this->With([](Reactor& r) { r.OnChanged(true); });
   }
 };
+
+// A spool file that cannot be opened: the path and the reason go to the log, the client gets
+// no server paths.
+template <typename Open>
+Status OpenSpool(Open open, const char* what) {
+  try {
+    open();
+    return Status::OK;
+  } catch (const std::system_error& e) {
+    spdlog::error("{}: {}", what, e.what());
+    return {StatusCode::UNAVAILABLE,
+            std::string("the server cannot open a spool file for this ") + what + "; retry later"};
+  }
+}
 
 // Store failures become codes a client can act on: a full disk is RESOURCE_EXHAUSTED, anything
 // else (a PostgreSQL blip, a locked file) UNAVAILABLE; neither is the caller's fault.

@@ -181,7 +181,9 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
     spool_ = (fs::path(s_.options().data_dir) / "uploads" /
               ("stream-" + std::to_string(job_id_) + ".part"))
                  .string();
-    file_ = SpoolFile::Create(spool_);
+    if (Status st = OpenSpool([&] { file_ = SpoolFile::Create(spool_); }, "stream"); !st.ok()) {
+      return st;
+    }
     const std::string head = FramesFileHead(buffer_->markers, h.rate_hz(), 0, &frames_offset_);
     if (Status st = Written(file_.Append(head.data(), head.size())); !st.ok()) return st;
     spdlog::info("job {} room={}: receiving a stream of {} marker(s) at {} Hz", job_id_, room,

@@ -11,7 +11,6 @@
 
 #include "call_support.h"
 #include "convert.h"
-#include "frames_file.h"
 #include "mocapnoise/api/digest.h"
 #include "mocapnoise/report/escape.h"
 #include "sequenced_reader.h"
@@ -155,7 +154,15 @@ class UploadReactor final : public SequencedReader<v1::UploadRecordingRequest> {
         return Status::OK;
       }
       // Resume: keep the committed bytes and hash them again.
-      file_ = SpoolFile::Resume(spool_, [this](const char* p, size_t n) { sha_->Update(p, n); });
+      if (Status st = OpenSpool(
+              [&] {
+                file_ = SpoolFile::Resume(spool_,
+                                          [this](const char* p, size_t n) { sha_->Update(p, n); });
+              },
+              "upload");
+          !st.ok()) {
+        return st;
+      }
       committed_ = file_.size_bytes();
       spdlog::info("upload {} room={}: resuming at byte {}", upload_id_, room_, committed_);
       return Status::OK;
@@ -166,7 +173,9 @@ class UploadReactor final : public SequencedReader<v1::UploadRecordingRequest> {
     rec.header = h.SerializeAsString();
     rec.spool_path = spool_;
     s_.store().PutUpload(rec);
-    file_ = SpoolFile::Create(spool_);
+    if (Status st = OpenSpool([&] { file_ = SpoolFile::Create(spool_); }, "upload"); !st.ok()) {
+      return st;
+    }
     return Status::OK;
   }
 
