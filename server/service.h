@@ -91,6 +91,18 @@ class NoiseAnalysisServiceImpl final
   Executor& disk() { return disk_; }
   const ServiceOptions& options() const { return options_; }
   bool draining() const { return draining_; }
+  // Whether a new upload or stream may start: the caller may submit, the server is not
+  // draining, and `ticket` got one of the open-call places. OK or the status to finish with.
+  grpc::Status OpenSubmission(const Identity& caller, AdmissionTicket& ticket) const {
+    if (!caller.submit) {
+      return {grpc::StatusCode::PERMISSION_DENIED, "this token lacks the 'submit' role"};
+    }
+    if (draining_) {
+      return {grpc::StatusCode::UNAVAILABLE,
+              "the server is shutting down; retry on another replica or after it restarts"};
+    }
+    return ticket.Open();
+  }
   Identity Caller(const grpc::ServerContextBase& ctx) const {
     return CallerIdentity(ctx, options_.tokens.get());
   }

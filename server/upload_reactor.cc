@@ -32,16 +32,7 @@ class UploadReactor final : public SequencedReader<v1::UploadRecordingRequest> {
         out_(out),
         id_(s.Caller(*ctx)),
         ticket_(s.admission()) {
-    Status refusal;
-    if (!id_.submit) {
-      refusal = {StatusCode::PERMISSION_DENIED, "this token lacks the 'submit' role"};
-    } else if (s_.draining()) {
-      refusal = {StatusCode::UNAVAILABLE,
-                 "the server is shutting down; retry on another replica or after it restarts"};
-    } else {
-      refusal = ticket_.Open();
-    }
-    Start(refusal);
+    Start(s_.OpenSubmission(id_, ticket_));
   }
 
  private:
