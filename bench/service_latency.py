@@ -9,7 +9,9 @@ same machine, against real mocapnoised / mocapnoise binaries on loopback:
      poller thread with its own channel calls GetJob on an existing job back-to-back for S s.
      Baseline: the same poller on the same server while it is idle. Also printed: uploads
      completed, and workers_busy / queue depth sampled with GetServerStatus.
-     Goal: p99 <= 5 ms, max <= 50 ms.
+     Goal: p99 <= 5 ms, max <= 50 ms. Second baseline, the machine's floor: how late a nice-0
+     thread that sleeps 1 ms wakes up, measured beside the poller (a GetJob waits for at least
+     two wake-ups: the server's and the client's).
   2. Upload throughput of a ~124 MB float C3D (3 888 000 frames x 2 markers, as
      earlier service throughput benchmark) with `mocapnoise submit`. Baseline: write + fsync of the
      same bytes to the same file system. Goal: >= 300 MB/s and >= 0.25 of write+fsync.
@@ -117,14 +119,30 @@ json.dump({"lat": lat, "errors": errors}, sys.stdout)
 """
 
 
+# The machine's own floor: how late a nice-0 thread that only sleeps 1 ms wakes up, measured
+# while the poller runs. A GetJob needs at least two such wake-ups (the server's poller thread
+# and the client's), so its p99 cannot be much below twice this p99 on the same machine.
+WAKER = r"""
+import json, sys, time
+late, end = [], time.perf_counter() + float(sys.argv[1])
+while time.perf_counter() < end:
+    t0 = time.perf_counter()
+    time.sleep(0.001)
+    late.append(time.perf_counter() - t0 - 0.001)
+json.dump(late, sys.stdout)
+"""
+
+
 def poll(server, name, seconds):
     """GetJob back-to-back for `seconds` from a process of its own (one thread: no other
-    thread's GIL hold, up to Python's 5 ms switch interval, lands in the figures); returns
-    (sorted latencies s, errors)."""
+    thread's GIL hold, up to Python's 5 ms switch interval, lands in the figures), with the
+    wake-up probe beside it; returns (sorted latencies s, errors, sorted wake-up lateness s)."""
+    waker = subprocess.Popen([sys.executable, "-c", WAKER, str(seconds)], stdout=subprocess.PIPE)
     p = subprocess.run([sys.executable, "-c", POLLER, os.path.join(ROOT, "client", "python"),
                         server.addr, name, str(seconds)], check=True, stdout=subprocess.PIPE)
     r = json.loads(p.stdout)
-    return sorted(r["lat"]), r["errors"]
+    late = json.loads(waker.communicate()[0])
+    return sorted(r["lat"]), r["errors"], sorted(late)
 
 
 def lat_line(lat):
@@ -197,7 +215,7 @@ def bench_latency(d, small):
         # A worker is counted busy a moment after its job's state is final.
         harness.eventually(lambda: c0.status().workers_busy == 0, timeout_s=10)
         idle_busy = c0.status().workers_busy
-        idle_lat, idle_err = poll(server, target, IDLE_SECONDS)
+        idle_lat, idle_err, idle_wake = poll(server, target, IDLE_SECONDS)
         idle_busy = max(idle_busy, c0.status().workers_busy)
 
         stop = threading.Event()
@@ -245,7 +263,7 @@ def bench_latency(d, small):
             t.start()
         time.sleep(1.0)  # let the uploads and the workers get going
         t_start = time.perf_counter()
-        load_lat, load_err = poll(server, target, SECONDS)
+        load_lat, load_err, load_wake = poll(server, target, SECONDS)
         t_end = time.perf_counter()
         stop.set()
         for t in threads:
@@ -253,7 +271,8 @@ def bench_latency(d, small):
         in_window = [sz for t, sz in done if t_start <= t <= t_end]
         c0.channel.close()
     shutil.rmtree(dd, ignore_errors=True)
-    return dict(idle_lat=idle_lat, idle_err=idle_err, idle_busy=idle_busy,
+    return dict(idle_lat=idle_lat, idle_err=idle_err, idle_busy=idle_busy, idle_wake=idle_wake,
+                load_wake=load_wake,
                 load_lat=load_lat, load_err=load_err, uploads=len(done),
                 in_window=in_window, busy_rejections=busy_rejections[0], failures=failures,
                 samples=samples, big_mb=os.path.getsize(big) / 1e6,
@@ -282,6 +301,12 @@ def main():
     print(f"   under load: {lat_line(lat)}" + (f", {r['load_err']} errors" if r["load_err"] else ""))
     print(f"   idle baseline (same poller, same server, workers_busy {r['idle_busy']}): "
           f"{lat_line(idle)}" + (f", {r['idle_err']} errors" if r["idle_err"] else ""))
+    for what, w in (("under load", r["load_wake"]), ("idle", r["idle_wake"])):
+        print(f"   machine floor {what}: a nice-0 thread sleeping 1 ms wakes p50 "
+              f"{pct(w, 0.5) * 1e3:.2f} ms, p99 {pct(w, 0.99) * 1e3:.2f} ms, "
+              f"max {w[-1] * 1e3:.1f} ms late")
+    print(f"   GetJob p99 / 2 x wake-up p99 under load: "
+          f"{pct(lat, 0.99) / (2 * pct(r['load_wake'], 0.99)):.2f}")
     print(f"   load/idle ratio: p50 {pct(lat, 0.5) / pct(idle, 0.5):.1f}x, "
           f"p99 {pct(lat, 0.99) / pct(idle, 0.99):.1f}x, max {lat[-1] / idle[-1]:.1f}x")
     win_mb = sum(r["in_window"]) / 1e6
