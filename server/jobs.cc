@@ -41,7 +41,15 @@ void JobEvents::Publish(int64_t job_id) {
       }
     }
   }
-  for (auto& l : live) l->Notify();
+  // Publishers are workers, estimators, the timer and the LISTEN thread: a listener that
+  // fails (its store read, say) must not stop them, nor the listeners after it.
+  for (auto& l : live) {
+    try {
+      l->Notify();
+    } catch (const std::exception& e) {
+      spdlog::error("job {}: a listener failed: {}", job_id, e.what());
+    }
+  }
 }
 
 void JobEvents::PublishSubscribed() {
@@ -269,13 +277,13 @@ void WorkerPool::Loop(int index) {
       continue;
     }
     ++busy_;
+    events_.Publish(job->id);
     try {
-      events_.Publish(job->id);
       Run(*job);
-      events_.Publish(job->id);
-    } catch (const std::exception& e) {  // a listener's store read; the job is settled already
+    } catch (const std::exception& e) {  // before Run's own handlers (a meta that cannot be read)
       spdlog::error("worker {}: job {}: {}", worker, job->id, e.what());
     }
+    events_.Publish(job->id);
     --busy_;
   }
 }

@@ -20,7 +20,7 @@
 namespace mocapnoise::server {
 
 // Something that wants to hear that a job changed. Notify runs on the publishing thread and
-// must be quick (a reactor starts a write or finishes).
+// must be quick (a reactor starts a write or finishes); what it throws is logged and dropped.
 class JobListener {
  public:
   virtual ~JobListener() = default;
