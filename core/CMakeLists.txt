@@ -8,6 +8,8 @@ add_library(mocapnoise_core STATIC
   stability/fused.cc
   stability/confidence.cc
   stability/tau_grid.cc
+  util/parallel.cc
+  util/cpu_features.cc
   signal/hampel.cc
   signal/welch.cc
   analysis/analyze.cc

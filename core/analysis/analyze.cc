@@ -10,6 +10,7 @@
 
 #include "mocapnoise/analysis.h"
 #include "mocapnoise/error.h"
+#include "util/parallel.h"
 
 namespace mocapnoise {
 namespace {
@@ -329,35 +330,19 @@ AnalysisResult Analyze(const Recording& rec, const AnalysisSpec& spec, ProgressS
   // multi-threaded, but fits and noise identification are not).
   // One thread budget (spec.threads, 0 = every hardware thread): split between channels
   // analysed at once and the estimator threads of each, unless spec.curve.threads says.
-  const int budget =
-      spec.threads > 0 ? spec.threads : int(std::max(1u, std::thread::hardware_concurrency()));
+  const int budget = util::ResolveThreads(spec.threads);
   const int channel_threads = std::max(1, std::min<int>(budget, int(names.size())));
   CurveOptions curve_options = spec.curve;
   if (curve_options.threads <= 0) curve_options.threads = std::max(1, budget / channel_threads);
   result.channels.resize(names.size());
-  std::vector<std::exception_ptr> errors(names.size());
-  std::atomic<size_t> next{0};
   JobProgress progress(sink, names.size());
-  auto worker = [&] {
-    for (size_t c; (c = next++) < names.size();) {
-      try {
-        if (sink.Cancelled()) throw Cancelled();
-        ChannelProgress channel_sink(progress, c);
-        result.channels[c] = AnalyzeChannel(rec, names[c], spec, curve_options, tau0, channel_sink);
-        progress.Report(c, 1.0, names[c]);
-      } catch (...) {
-        errors[c] = std::current_exception();
-        next = names.size();  // stop handing out work
-      }
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < channel_threads; ++t) pool.emplace_back(worker);
-  worker();
-  for (auto& th : pool) th.join();
-  for (auto& e : errors) {
-    if (e) std::rethrow_exception(e);  // the first failing channel, in channel order
-  }
+  // A failing channel stops the others; the first one in channel order is rethrown.
+  util::ParallelFor(names.size(), channel_threads, [&](size_t c) {
+    if (sink.Cancelled()) throw Cancelled();
+    ChannelProgress channel_sink(progress, c);
+    result.channels[c] = AnalyzeChannel(rec, names[c], spec, curve_options, tau0, channel_sink);
+    progress.Report(c, 1.0, names[c]);
+  });
   if (rec.markers.size() == 2) result.pair = ComputePairStats(rec.markers[0], rec.markers[1]);
   return result;
 }

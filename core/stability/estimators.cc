@@ -5,7 +5,6 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
-#include <thread>
 
 #if defined(__x86_64__)
 #include <immintrin.h>
@@ -13,7 +12,9 @@
 
 #include "mocapnoise/stability.h"
 #include "stability/fused.h"
+#include "util/cpu_features.h"
 #include "util/large_buffer.h"
+#include "util/parallel.h"
 
 namespace mocapnoise {
 
@@ -123,10 +124,7 @@ __attribute__((target("avx2"))) double ScanAvx2(double* buf, size_t begin, size_
   return ScanScalar(buf, i, end, acc, ref, tau0, gaps) + (acc - start);
 }
 
-bool HaveAvx2Scan() {
-  static const bool have = __builtin_cpu_supports("avx2");
-  return have;
-}
+bool HaveAvx2Scan() { return util::Cpu().avx2; }
 #endif
 
 double Scan(double* buf, size_t begin, size_t end, double start, double ref, double tau0,
@@ -163,14 +161,7 @@ void ChainSums(const double* buf, size_t n, size_t seg, size_t first, double* su
 // first() and second() at once on two threads, or one after the other.
 template <typename First, typename Second>
 void BothHalves(bool two_threads, First first, Second second) {
-  if (!two_threads) {
-    first();
-    second();
-    return;
-  }
-  std::thread other(second);
-  first();
-  other.join();
+  util::ParallelFor(2, two_threads ? 2 : 1, [&](size_t half) { half == 0 ? first() : second(); });
 }
 
 template <typename Body>

@@ -7,8 +7,10 @@
 #include <algorithm>
 #include <bit>
 #include <cstring>
-#include <thread>
 #include <utility>
+
+#include "util/cpu_features.h"
+#include "util/parallel.h"
 
 #if defined(__x86_64__)
 #include <immintrin.h>
@@ -255,10 +257,7 @@ __attribute__((target("avx2,fma"))) void ChainsAvx2(const double* buf, int64_t L
   }
 }
 
-bool HaveAvx2() {
-  static const bool have = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
-  return have;
-}
+bool HaveAvx2() { return util::Cpu().avx2 && util::Cpu().fma; }
 #endif
 
 // Sum of v_j^2 for j in [j0, j1) given v = v_{j0}; leaves v = v_{j1}. The running sum is split
@@ -376,14 +375,7 @@ void Parallel(int threads, int64_t begin, int64_t end, Body body) {
     const int64_t b = begin + p * step, e = std::min(end, b + step);
     if (b < e) body(p, b, e);
   };
-  if (threads <= 1) {
-    for (int p = 0; p < kParts; ++p) run(p);
-    return;
-  }
-  std::vector<std::thread> pool;
-  for (int p = 1; p < kParts; ++p) pool.emplace_back(run, p);
-  run(0);
-  for (auto& th : pool) th.join();
+  util::ParallelFor(kParts, threads, [&](size_t p) { run(static_cast<int>(p)); });
 }
 
 // sums[k] for m = 2^k, k < levels (levels <= kWindowLevels), gap-free x of n points; only
@@ -428,12 +420,6 @@ void WindowModifiedSums(const double* x, int64_t n, int levels, const bool* want
 
 }  // namespace
 
-int ResolveThreads(int requested) {
-  if (requested > 0) return requested;
-  unsigned hw = std::thread::hardware_concurrency();
-  return hw ? int(std::min(hw, 64u)) : 1;
-}
-
 void FusedDifferenceSums(const double* a, int order, std::span<const FusedTau> taus,
                          const uint32_t* gap_prefix, std::span<double> sums,
                          std::span<int64_t> terms, int threads) {
@@ -444,7 +430,7 @@ void FusedDifferenceSums(const double* a, int order, std::span<const FusedTau> t
     begin = std::min(begin, t.lo);
     end = std::max(end, t.hi);
   }
-  threads = ResolveThreads(threads);
+  threads = util::ResolveThreads(threads);
   std::vector<std::vector<double>> part_sums(kParts, std::vector<double>(K, 0.0));
   std::vector<std::vector<int64_t>> part_terms(kParts, std::vector<int64_t>(K, 0));
   // Runs of up to kChainTaus taus whose m doubles, with a common start and ends that do not
@@ -506,7 +492,7 @@ void FusedDifferenceSums(const double* a, int order, std::span<const FusedTau> t
 
 void FusedModifiedSums(const double* x, int64_t n, std::span<const int64_t> all_ms,
                        std::span<double> all_sums, int threads) {
-  threads = ResolveThreads(threads);
+  threads = util::ResolveThreads(threads);
   // Powers of two up to kWindowMaxM by window sums; the rest by running sums below.
   bool wanted[kWindowLevels] = {};
   int levels = 0;

@@ -32,7 +32,4 @@ void FusedDifferenceSums(const double* a, int order, std::span<const FusedTau> t
 void FusedModifiedSums(const double* x, int64_t n, std::span<const int64_t> ms,
                        std::span<double> sums, int threads);
 
-// Threads to use when the caller asks for 0 (= all hardware threads).
-int ResolveThreads(int requested);
-
 }  // namespace mocapnoise::stability_internal
