@@ -12,6 +12,8 @@ add_library(mocapnoise_core STATIC
   util/cpu_features.cc
   signal/hampel.cc
   signal/welch.cc
+  channels/channels.cc
+  signal/pair_stats.cc
   analysis/analyze.cc
   model/noise_model.cc
   simulate/simulate.cc

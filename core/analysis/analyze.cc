@@ -13,33 +13,6 @@
 #include "util/parallel.h"
 
 namespace mocapnoise {
-namespace {
-
-const MarkerTrack* FindMarker(const Recording& rec, std::string_view label) {
-  for (const MarkerTrack& m : rec.markers) {
-    if (m.label == label) return &m;
-  }
-  return nullptr;
-}
-
-std::string KnownNames(const Recording& rec) {
-  std::string s;
-  for (const MarkerTrack& m : rec.markers) s += (s.empty() ? "" : ", ") + m.label;
-  for (const SignalColumn& c : rec.columns) s += (s.empty() ? "" : ", ") + c.name;
-  if (s.size() > 200) s = s.substr(0, 200) + "...";
-  return s;
-}
-
-[[noreturn]] void UnknownChannel(const Recording& rec, const std::string& name,
-                                 const std::string& why) {
-  throw InputError(rec.path, FilePosition::None(),
-                   "a channel LABEL.x|y|z, LABEL, dist(A,B) or a column name (" + why +
-                       "; known: " + KnownNames(rec) + ")",
-                   "'" + name + "'");
-}
-
-}  // namespace
-
 bool AnalysisSpec::IsValid(std::string* error) const {
   if (estimators.empty()) {
     if (error) *error = "at least one estimator is needed";
@@ -51,134 +24,6 @@ bool AnalysisSpec::IsValid(std::string* error) const {
     return false;
   }
   return true;
-}
-
-std::vector<std::string> DefaultChannels(const Recording& rec) {
-  std::vector<std::string> out;
-  for (const MarkerTrack& m : rec.markers) {
-    for (const char* axis : {".x", ".y", ".z"}) out.push_back(m.label + axis);
-  }
-  if (rec.markers.size() == 2) {
-    out.push_back("dist(" + rec.markers[0].label + "," + rec.markers[1].label + ")");
-  }
-  for (const SignalColumn& c : rec.columns) out.push_back(c.name);
-  return out;
-}
-
-namespace {
-// A copy with room for one more element: PhaseData appends the extra phase point in place.
-std::vector<double> CopyWithSlack(const std::vector<double>& v) {
-  std::vector<double> out;
-  out.reserve(v.size() + 1);
-  out.assign(v.begin(), v.end());
-  return out;
-}
-}  // namespace
-
-std::vector<double> ExtractChannel(const Recording& rec, const std::string& name) {
-  for (const SignalColumn& c : rec.columns) {
-    if (c.name == name) return CopyWithSlack(c.values);
-  }
-  if (name.starts_with("dist(") && name.ends_with(")")) {
-    std::string inner = name.substr(5, name.size() - 6);
-    size_t comma = inner.find(',');
-    if (comma == std::string::npos) UnknownChannel(rec, name, "dist() takes two markers");
-    auto trim = [](std::string s) {
-      while (!s.empty() && s.front() == ' ') s.erase(s.begin());
-      while (!s.empty() && s.back() == ' ') s.pop_back();
-      return s;
-    };
-    const MarkerTrack* a = FindMarker(rec, trim(inner.substr(0, comma)));
-    const MarkerTrack* b = FindMarker(rec, trim(inner.substr(comma + 1)));
-    if (!a || !b) UnknownChannel(rec, name, "no such marker");
-    // Euclidean distance (METHOD §1.5 item 3: differences, not sums).
-    std::vector<double> d;
-    d.reserve(rec.frames + 1);
-    d.resize(rec.frames);
-    for (size_t f = 0; f < rec.frames; ++f) {
-      if (a->valid(f) && b->valid(f)) {
-        d[f] = std::sqrt((a->x[f] - b->x[f]) * (a->x[f] - b->x[f]) +
-                         (a->y[f] - b->y[f]) * (a->y[f] - b->y[f]) +
-                         (a->z[f] - b->z[f]) * (a->z[f] - b->z[f]));
-      } else {
-        d[f] = std::numeric_limits<double>::quiet_NaN();
-      }
-    }
-    return d;
-  }
-  size_t dot = name.rfind('.');
-  if (dot != std::string::npos && dot + 2 == name.size()) {
-    char axis = name.back();
-    const MarkerTrack* m = FindMarker(rec, name.substr(0, dot));
-    if (m && (axis == 'x' || axis == 'y' || axis == 'z')) {
-      return CopyWithSlack(axis == 'x' ? m->x : axis == 'y' ? m->y : m->z);
-    }
-  }
-  UnknownChannel(rec, name, "not found");
-}
-
-PairStats ComputePairStats(const MarkerTrack& a, const MarkerTrack& b) {
-  PairStats s;
-  s.marker_a = a.label;
-  s.marker_b = b.label;
-  const size_t n = a.x.size();
-  // Axis of largest mean separation: the paper's Table 1 is one-dimensional along the bar.
-  const std::vector<double>* ax[3] = {&a.x, &a.y, &a.z};
-  const std::vector<double>* bx[3] = {&b.x, &b.y, &b.z};
-  long double sep[3] = {0, 0, 0};
-  int64_t both = 0;
-  for (size_t f = 0; f < n; ++f) {
-    if (!a.valid(f) || !b.valid(f)) continue;
-    ++both;
-    for (int k = 0; k < 3; ++k) sep[k] += (*ax[k])[f] - (*bx[k])[f];
-  }
-  s.samples = both;
-  if (both < 2) return s;
-  int axis = 0;
-  for (int k = 1; k < 3; ++k) {
-    if (std::abs(double(sep[k])) > std::abs(double(sep[axis]))) axis = k;
-  }
-  s.axis = char('x' + axis);
-  // Two-pass moments over frames where both are valid.
-  long double m1 = 0, m2 = 0, mL = 0;
-  std::vector<double> len;
-  len.reserve(size_t(both));
-  for (size_t f = 0; f < n; ++f) {
-    if (!a.valid(f) || !b.valid(f)) continue;
-    m1 += (*ax[axis])[f];
-    m2 += (*bx[axis])[f];
-    double dx = a.x[f] - b.x[f], dy = a.y[f] - b.y[f], dz = a.z[f] - b.z[f];
-    len.push_back(std::sqrt(dx * dx + dy * dy + dz * dz));
-    mL += len.back();
-  }
-  m1 /= both;
-  m2 /= both;
-  mL /= both;
-  long double v1 = 0, v2 = 0, c12 = 0, vL = 0;
-  size_t i = 0;
-  for (size_t f = 0; f < n; ++f) {
-    if (!a.valid(f) || !b.valid(f)) continue;
-    long double d1 = (*ax[axis])[f] - m1, d2 = (*bx[axis])[f] - m2, dl = len[i++] - mL;
-    v1 += d1 * d1;
-    v2 += d2 * d2;
-    c12 += d1 * d2;
-    vL += dl * dl;
-  }
-  const double dof = double(both - 1);
-  s.mu1 = double(m1);
-  s.mu2 = double(m2);
-  s.sigma1 = std::sqrt(double(v1) / dof);
-  s.sigma2 = std::sqrt(double(v2) / dof);
-  s.cov12 = double(c12) / dof;
-  s.rho12 = s.sigma1 > 0 && s.sigma2 > 0 ? s.cov12 / (s.sigma1 * s.sigma2) : 0.0;
-  s.mu_L = double(mL);
-  s.sigma_L = std::sqrt(double(vL) / dof);
-  s.mu_e = std::abs(s.mu1 - s.mu2);
-  s.sigma_A1 = s.sigma1 * std::sqrt(2.0);
-  s.sigma_A2 = s.sigma2 * std::sqrt(2.0);
-  s.sigma_B = std::sqrt(s.sigma1 * s.sigma1 + s.sigma2 * s.sigma2);  // corrected (§1.5 item 4)
-  s.sigma_C = std::sqrt(std::max(0.0, s.sigma1 * s.sigma1 + s.sigma2 * s.sigma2 - 2 * s.cov12));
-  return s;
 }
 
 namespace {
@@ -315,16 +160,7 @@ AnalysisResult Analyze(const Recording& rec, const AnalysisSpec& spec, ProgressS
   result.warnings = rec.warnings;
   for (const MarkerTrack& m : rec.markers) result.markers.push_back(m.label);
 
-  std::vector<std::string> names =
-      spec.channels.empty() ? DefaultChannels(rec) : std::vector<std::string>{};
-  for (const std::string& c : spec.channels) {
-    // "LABEL" alone means its three axes.
-    if (FindMarker(rec, c)) {
-      for (const char* axis : {".x", ".y", ".z"}) names.push_back(c + axis);
-    } else {
-      names.push_back(c);
-    }
-  }
+  const std::vector<std::string> names = ResolveChannels(rec, spec.channels);
   const double tau0 = 1.0 / rec.rate_hz;
   // Channels are independent: run them on a small pool (each estimator pass is itself
   // multi-threaded, but fits and noise identification are not).

@@ -9,6 +9,7 @@
 #include <string_view>
 #include <vector>
 
+#include "mocapnoise/channels.h"
 #include "mocapnoise/fit.h"
 #include "mocapnoise/recording.h"
 #include "mocapnoise/signal.h"
@@ -82,14 +83,6 @@ struct AnalysisResult {
   std::optional<PairStats> pair;
   std::vector<std::string> warnings;
 };
-
-// Channel names a spec resolves to for this recording (for errors and --help output).
-std::vector<std::string> DefaultChannels(const Recording& recording);
-
-// Extracts one named channel; throws InputError naming the recording when it does not exist.
-std::vector<double> ExtractChannel(const Recording& recording, const std::string& name);
-
-PairStats ComputePairStats(const MarkerTrack& a, const MarkerTrack& b);
 
 // Throws InputError for unusable input (unknown channel, all-NaN channel, too few samples)
 // and std::invalid_argument for an invalid spec (check IsValid first). Throws Cancelled when

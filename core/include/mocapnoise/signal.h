@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include "mocapnoise/recording.h"
+
 namespace mocapnoise {
 
 // Hampel outlier filter with MATLAB's semantics: window x(i-k .. i+k) truncated at the edges,
@@ -69,5 +71,8 @@ struct PairStats {
   double mu_e = 0;               // |mu1 - mu2|
   double sigma_A1 = 0, sigma_A2 = 0, sigma_B = 0, sigma_C = 0;
 };
+
+// Table 1 over the frames where both markers are valid (samples < 2: only names and count).
+PairStats ComputePairStats(const MarkerTrack& a, const MarkerTrack& b);
 
 }  // namespace mocapnoise

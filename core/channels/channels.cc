@@ -1,0 +1,118 @@
+// The channels stage: a recording's markers and columns become named 1-D series.
+
+#include "mocapnoise/channels.h"
+
+#include <cmath>
+#include <limits>
+#include <string_view>
+
+#include "mocapnoise/error.h"
+
+namespace mocapnoise {
+namespace {
+
+const MarkerTrack* FindMarker(const Recording& rec, std::string_view label) {
+  for (const MarkerTrack& m : rec.markers) {
+    if (m.label == label) return &m;
+  }
+  return nullptr;
+}
+
+std::string KnownNames(const Recording& rec) {
+  std::string s;
+  for (const MarkerTrack& m : rec.markers) s += (s.empty() ? "" : ", ") + m.label;
+  for (const SignalColumn& c : rec.columns) s += (s.empty() ? "" : ", ") + c.name;
+  if (s.size() > 200) s = s.substr(0, 200) + "...";
+  return s;
+}
+
+[[noreturn]] void UnknownChannel(const Recording& rec, const std::string& name,
+                                 const std::string& why) {
+  throw InputError(rec.path, FilePosition::None(),
+                   "a channel LABEL.x|y|z, LABEL, dist(A,B) or a column name (" + why +
+                       "; known: " + KnownNames(rec) + ")",
+                   "'" + name + "'");
+}
+
+}  // namespace
+
+std::vector<std::string> DefaultChannels(const Recording& rec) {
+  std::vector<std::string> out;
+  for (const MarkerTrack& m : rec.markers) {
+    for (const char* axis : {".x", ".y", ".z"}) out.push_back(m.label + axis);
+  }
+  if (rec.markers.size() == 2) {
+    out.push_back("dist(" + rec.markers[0].label + "," + rec.markers[1].label + ")");
+  }
+  for (const SignalColumn& c : rec.columns) out.push_back(c.name);
+  return out;
+}
+
+namespace {
+// A copy with room for one more element: PhaseData appends the extra phase point in place.
+std::vector<double> CopyWithSlack(const std::vector<double>& v) {
+  std::vector<double> out;
+  out.reserve(v.size() + 1);
+  out.assign(v.begin(), v.end());
+  return out;
+}
+}  // namespace
+
+std::vector<double> ExtractChannel(const Recording& rec, const std::string& name) {
+  for (const SignalColumn& c : rec.columns) {
+    if (c.name == name) return CopyWithSlack(c.values);
+  }
+  if (name.starts_with("dist(") && name.ends_with(")")) {
+    std::string inner = name.substr(5, name.size() - 6);
+    size_t comma = inner.find(',');
+    if (comma == std::string::npos) UnknownChannel(rec, name, "dist() takes two markers");
+    auto trim = [](std::string s) {
+      while (!s.empty() && s.front() == ' ') s.erase(s.begin());
+      while (!s.empty() && s.back() == ' ') s.pop_back();
+      return s;
+    };
+    const MarkerTrack* a = FindMarker(rec, trim(inner.substr(0, comma)));
+    const MarkerTrack* b = FindMarker(rec, trim(inner.substr(comma + 1)));
+    if (!a || !b) UnknownChannel(rec, name, "no such marker");
+    // Euclidean distance (METHOD §1.5 item 3: differences, not sums).
+    std::vector<double> d;
+    d.reserve(rec.frames + 1);
+    d.resize(rec.frames);
+    for (size_t f = 0; f < rec.frames; ++f) {
+      if (a->valid(f) && b->valid(f)) {
+        d[f] = std::sqrt((a->x[f] - b->x[f]) * (a->x[f] - b->x[f]) +
+                         (a->y[f] - b->y[f]) * (a->y[f] - b->y[f]) +
+                         (a->z[f] - b->z[f]) * (a->z[f] - b->z[f]));
+      } else {
+        d[f] = std::numeric_limits<double>::quiet_NaN();
+      }
+    }
+    return d;
+  }
+  size_t dot = name.rfind('.');
+  if (dot != std::string::npos && dot + 2 == name.size()) {
+    char axis = name.back();
+    const MarkerTrack* m = FindMarker(rec, name.substr(0, dot));
+    if (m && (axis == 'x' || axis == 'y' || axis == 'z')) {
+      return CopyWithSlack(axis == 'x' ? m->x : axis == 'y' ? m->y : m->z);
+    }
+  }
+  UnknownChannel(rec, name, "not found");
+}
+
+std::vector<std::string> ResolveChannels(const Recording& rec,
+                                         const std::vector<std::string>& requested) {
+  std::vector<std::string> names =
+      requested.empty() ? DefaultChannels(rec) : std::vector<std::string>{};
+  for (const std::string& c : requested) {
+    // "LABEL" alone means its three axes.
+    if (FindMarker(rec, c)) {
+      for (const char* axis : {".x", ".y", ".z"}) names.push_back(c + axis);
+    } else {
+      names.push_back(c);
+    }
+  }
+  return names;
+}
+
+}  // namespace mocapnoise
