@@ -19,23 +19,53 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// WatchJob: the job now, then coalesced changes, until a final state.
+// What WatchJob and WaitJob share: the caller's view of one job, the link through which the
+// event hub (and the timer) call Self::OnChanged, and finishing exactly once.
+template <typename Self, typename Reactor>
+class JobFollower : public Reactor {
+ public:
+  void OnDone() override {
+    if (link_) link_->Clear();
+    delete static_cast<Self*>(this);
+  }
 
-class WatchReactor final : public grpc::ServerWriteReactor<v1::JobEvent> {
+ protected:
+  explicit JobFollower(NoiseAnalysisServiceImpl& s) : s_(s) {}
+
+  // The job the caller may see, or finishes the call with why not (false).
+  bool Open(grpc::CallbackServerContext& ctx, const std::string& name, JobRecord* job) {
+    Status st = s_.Visible(ctx, name, job);
+    if (!st.ok()) FinishOnce(st);
+    return st.ok();
+  }
+  // From here on every change of the job calls Self::OnChanged.
+  void Follow(int64_t id) {
+    job_id_ = id;
+    link_ = std::make_shared<Link<Self>>(static_cast<Self*>(this));
+    s_.events().Subscribe(id, link_);
+  }
+  void FinishOnce(const Status& st) {
+    finished_ = true;
+    this->Finish(st);
+  }
+
+  NoiseAnalysisServiceImpl& s_;
+  int64_t job_id_ = 0;
+  std::shared_ptr<Link<Self>> link_;
+  std::mutex mu_;
+  bool finished_ = false;
+};
+
+// WatchJob: the job now, then coalesced changes, until a final state.
+class WatchReactor final
+    : public JobFollower<WatchReactor, grpc::ServerWriteReactor<v1::JobEvent>> {
  public:
   WatchReactor(NoiseAnalysisServiceImpl& s, grpc::CallbackServerContext* ctx,
                const std::string& name)
-      : s_(s) {
+      : JobFollower(s) {
     JobRecord job;
-    Status st = s_.Visible(*ctx, name, &job);
-    if (!st.ok()) {
-      finished_ = true;
-      Finish(st);
-      return;
-    }
-    job_id_ = job.id;
-    link_ = std::make_shared<Link<WatchReactor>>(this);
-    s_.events().Subscribe(job_id_, link_);
+    if (!Open(*ctx, name, &job)) return;
+    Follow(job.id);
     OnChanged(false);
   }
 
@@ -70,8 +100,7 @@ class WatchReactor final : public grpc::ServerWriteReactor<v1::JobEvent> {
       writing_ = false;
       if (finished_) return;
       if (!ok || final_sent_) {
-        finished_ = true;
-        Finish(Status::OK);
+        FinishOnce(Status::OK);
         return;
       }
       if (!pending_) return;
@@ -82,54 +111,40 @@ class WatchReactor final : public grpc::ServerWriteReactor<v1::JobEvent> {
 
   void OnCancel() override {
     std::lock_guard lock(mu_);
-    if (!finished_ && !writing_) {
-      finished_ = true;
-      Finish(Status::CANCELLED);
-    }
-  }
-
-  void OnDone() override {
-    if (link_) link_->Clear();
-    delete this;
+    if (!finished_ && !writing_) FinishOnce(Status::CANCELLED);  // else OnWriteDone finishes
   }
 
  private:
-  NoiseAnalysisServiceImpl& s_;
-  int64_t job_id_ = 0;
-  std::shared_ptr<Link<WatchReactor>> link_;
-  std::mutex mu_;
   v1::JobEvent event_;
   std::string last_;
-  bool writing_ = false, pending_ = false, final_sent_ = false, finished_ = false;
+  bool writing_ = false, pending_ = false, final_sent_ = false;
 };
 
 // WaitJob: finishes at a final state or at the timeout, with the job as it is then.
-class WaitReactor final : public grpc::ServerUnaryReactor {
+class WaitReactor final : public JobFollower<WaitReactor, grpc::ServerUnaryReactor> {
  public:
   WaitReactor(NoiseAnalysisServiceImpl& s, grpc::CallbackServerContext* ctx,
               const v1::WaitJobRequest& req, v1::Job* out)
-      : s_(s), out_(out) {
+      : JobFollower(s), out_(out) {
     JobRecord job;
-    Status st = s_.Visible(*ctx, req.name(), &job);
-    if (!st.ok()) {
-      finished_ = true;
-      Finish(st);
-      return;
-    }
+    if (!Open(*ctx, req.name(), &job)) return;
     auto timeout = std::chrono::milliseconds(60000);
     if (req.has_timeout()) {
       const auto& d = req.timeout();
       if (d.seconds() < 0 || d.nanos() < 0 || d.nanos() > 999999999 || d.seconds() > 600 ||
           (d.seconds() == 600 && d.nanos() > 0)) {
-        finished_ = true;
-        Finish({StatusCode::INVALID_ARGUMENT,
-                "timeout must be between 0 and 600 s (nanos 0..999999999)"});
+        FinishOnce({StatusCode::INVALID_ARGUMENT,
+                    "timeout must be between 0 and 600 s (nanos 0..999999999)"});
         return;
       }
       timeout = std::chrono::milliseconds(d.seconds() * 1000 + d.nanos() / 1000000);
     }
-    link_ = std::make_shared<Link<WaitReactor>>(this);
-    Arm(job.id, timeout);
+    Follow(job.id);
+    std::weak_ptr<Link<WaitReactor>> weak = link_;
+    s_.timer().RunAt(std::chrono::steady_clock::now() + timeout, [weak] {
+      if (auto l = weak.lock()) l->Timeout();
+    });
+    OnChanged(false);
   }
 
   void OnChanged(bool timed_out) {
@@ -139,48 +154,22 @@ class WaitReactor final : public grpc::ServerUnaryReactor {
     try {
       job = s_.store().GetJob(job_id_);
     } catch (const std::exception& e) {
-      if (!timed_out) return;  // the next change tries again
-      finished_ = true;
-      Finish(StoreStatus(e));
-      return;
+      if (timed_out) FinishOnce(StoreStatus(e));
+      return;  // before the timeout, the next change tries again
     }
     if (!job) return;
     if (!IsFinal(job->state) && !timed_out) return;
     *out_ = s_.ToProto(*job);
-    finished_ = true;
-    Finish(Status::OK);
+    FinishOnce(Status::OK);
   }
 
   void OnCancel() override {
     std::lock_guard lock(mu_);
-    if (!finished_) {
-      finished_ = true;
-      Finish(Status::CANCELLED);
-    }
-  }
-
-  void OnDone() override {
-    if (link_) link_->Clear();
-    delete this;
+    if (!finished_) FinishOnce(Status::CANCELLED);
   }
 
  private:
-  void Arm(int64_t id, std::chrono::milliseconds timeout) {
-    job_id_ = id;
-    s_.events().Subscribe(id, link_);
-    std::weak_ptr<Link<WaitReactor>> weak = link_;
-    s_.timer().RunAt(std::chrono::steady_clock::now() + timeout, [weak] {
-      if (auto l = weak.lock()) l->Timeout();
-    });
-    OnChanged(false);
-  }
-
-  NoiseAnalysisServiceImpl& s_;
   v1::Job* out_;
-  int64_t job_id_ = 0;
-  std::shared_ptr<Link<WaitReactor>> link_;
-  std::mutex mu_;
-  bool finished_ = false;
 };
 
 }  // namespace
