@@ -25,6 +25,6 @@ export TSAN_OPTIONS="exitcode=0 log_path=$reports/tsan second_deadlock_stack=1 $
 export MOCAPNOISE_TEST_TIME_SCALE=${MOCAPNOISE_TEST_TIME_SCALE:-10}
 status=0
 ctest --test-dir "$here/build-tsan" --output-on-failure -j "${JOBS:-2}" --timeout 900 \
-  -R "^service_(api|security|bad_input|hardening)$" || status=$?
+  -R "^service_(api|security|bad_input|hardening_[a-z]+)$" || status=$?
 /usr/bin/python3 "$here/tests/tools/tsan_reports.py" "$reports" || status=1
 exit $status

@@ -45,7 +45,8 @@ if(MOCAPNOISE_BUILD_SERVICE AND MOCAPNOISE_BUILD_CLIENT)
     COMMENT "Generating Python stubs")
   add_custom_target(mocapnoise_python_stubs ALL
     DEPENDS ${py_stubs}/mocapnoise/v1/noise_analysis_service_pb2_grpc.py)
-  foreach(suite api durability security bad_input load config ops soak replicas hardening)
+  foreach(suite api durability security bad_input load config ops soak replicas
+                hardening_identity hardening_disk hardening_limits)
     add_test(NAME service_${suite}
              COMMAND /usr/bin/python3 -W ignore::ResourceWarning
                      ${CMAKE_CURRENT_SOURCE_DIR}/service/test_${suite}.py
