@@ -1,9 +1,19 @@
 # mocapnoise_core: readers, channels, cleaning, stability, statistics. Depends on Eigen and
 # NLopt only (no gRPC, protobuf or logging sinks).
 add_library(mocapnoise_core STATIC
-  io/c3d.cc
-  io/text_readers.cc
+  io/error.cc
+  io/text_util.cc
+  io/text_tracks.cc
+  io/csv_reader.cc
+  io/vicon_csv.cc
+  io/plain_csv.cc
+  io/trc_reader.cc
+  io/series_reader.cc
+  io/c3d_parameters.cc
+  io/c3d_reader.cc
+  io/c3d_writer.cc
   io/csv_writer.cc
+  io/read_recording.cc
   stability/estimators.cc
   stability/fused.cc
   stability/confidence.cc

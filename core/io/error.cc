@@ -1,0 +1,36 @@
+// FilePosition and InputError (mocapnoise/error.h).
+
+#include "mocapnoise/error.h"
+
+namespace mocapnoise {
+
+std::string FilePosition::ToString() const {
+  switch (kind) {
+    case Kind::kByte:
+      return "byte " + std::to_string(byte_offset);
+    case Kind::kLine:
+      return column ? "line " + std::to_string(line) + ", column " + std::to_string(column)
+                    : "line " + std::to_string(line);
+    default:
+      return "";
+  }
+}
+
+namespace {
+std::string ErrorText(const std::string& file, const FilePosition& pos, const std::string& expected,
+                      const std::string& found) {
+  std::string where = pos.ToString();
+  return file + ": " + (where.empty() ? "" : where + ": ") + "expected " + expected + ", found " +
+         found;
+}
+}  // namespace
+
+InputError::InputError(std::string file, FilePosition position, std::string expected,
+                       std::string found)
+    : std::runtime_error(ErrorText(file, position, expected, found)),
+      file_(std::move(file)),
+      position_(position),
+      expected_(std::move(expected)),
+      found_(std::move(found)) {}
+
+}  // namespace mocapnoise

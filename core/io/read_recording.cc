@@ -1,0 +1,103 @@
+// ReadRecording: reads a whole file and hands it to the reader its format names (the
+// extension first, then the C3D signature), plus the Format names.
+
+#include <fstream>
+
+#include "io/c3d_format.h"
+#include "io/text_util.h"
+#include "mocapnoise/error.h"
+#include "mocapnoise/io.h"
+#include "util/large_buffer.h"
+
+namespace mocapnoise {
+
+std::optional<Format> ParseFormat(std::string_view n) {
+  if (n == "auto") return Format::kAuto;
+  if (n == "c3d") return Format::kC3d;
+  if (n == "csv") return Format::kCsv;
+  if (n == "trc") return Format::kTrc;
+  if (n == "series") return Format::kSeries;
+  return std::nullopt;
+}
+
+std::string_view FormatName(Format f) {
+  switch (f) {
+    case Format::kC3d:
+      return "c3d";
+    case Format::kCsv:
+      return "csv";
+    case Format::kTrc:
+      return "trc";
+    case Format::kSeries:
+      return "series";
+    default:
+      return "auto";
+  }
+}
+
+namespace {
+
+// The C3D signature: header byte 1 is the key byte and byte 0 points at a parameter section
+// inside the file whose processor byte holds a processor code (84 Intel, 85 DEC, 86 MIPS). A
+// text file whose first word has 'P' second ("SPINE.x") fails the second test.
+bool LooksLikeC3d(std::span<const uint8_t> bytes) {
+  if (bytes.size() < c3d::kBlockBytes || bytes[c3d::header::kKey] != c3d::kKeyByte ||
+      bytes[c3d::header::kParameterBlock] < 1) {
+    return false;
+  }
+  const size_t parameters = (size_t(bytes[c3d::header::kParameterBlock]) - 1) * c3d::kBlockBytes;
+  const size_t processor = parameters + c3d::parameter_section::kProcessor;
+  return parameters + c3d::parameter_section::kFirstRecord <= bytes.size() &&
+         bytes[processor] >= c3d::kProcessorIntel && bytes[processor] <= c3d::kProcessorMips;
+}
+
+// The extension decides; the C3D signature is only consulted for names without a known one,
+// so a CSV whose first column is "SPINE.x" stays a CSV. Anything else is a series.
+Format ChooseFormat(const std::string& path, std::span<const uint8_t> bytes) {
+  std::string ext;
+  if (size_t dot = path.rfind('.'); dot != std::string::npos) {
+    ext = io_internal::Lower(std::string_view(path).substr(dot + 1));
+  }
+  if (ext == "c3d") return Format::kC3d;
+  if (ext == "trc") return Format::kTrc;
+  if (ext == "csv") return Format::kCsv;
+  if (LooksLikeC3d(bytes)) return Format::kC3d;
+  return Format::kSeries;
+}
+
+// The whole file in an uninitialised, huge-page-backed buffer: a zero-filled vector costs a
+// memset and a 4 KiB page fault per page before read() overwrites it all (measured: about a
+// third of reading a 124 MB C3D).
+util::LargeBuffer<uint8_t> ReadWholeFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path, FilePosition::None(), "a readable file", "cannot open it");
+  in.seekg(0, std::ios::end);
+  std::streamoff size = in.tellg();
+  if (size < 0) throw InputError(path, FilePosition::None(), "a regular file", "no size");
+  in.seekg(0);
+  util::LargeBuffer<uint8_t> bytes(static_cast<size_t>(size));
+  if (size > 0 && !in.read(reinterpret_cast<char*>(bytes.data()), size)) {
+    throw InputError(path, FilePosition::None(), "a readable file", "a read error");
+  }
+  return bytes;
+}
+
+}  // namespace
+
+Recording ReadRecording(const std::string& path, const ReadOptions& options) {
+  const util::LargeBuffer<uint8_t> file = ReadWholeFile(path);
+  const std::span<const uint8_t> bytes(file.data(), file.size());
+  const Format format =
+      options.format == Format::kAuto ? ChooseFormat(path, bytes) : options.format;
+  if (format == Format::kC3d) return ReadC3d(bytes, path, options);
+  std::string_view text(reinterpret_cast<const char*>(bytes.data()), bytes.size());
+  if (text.find('\0') != std::string_view::npos) {
+    throw InputError(path, FilePosition::Byte(text.find('\0')),
+                     "a text file for format " + std::string(FormatName(format)), "a NUL byte");
+  }
+  if (format == Format::kCsv) return ReadCsv(text, path, options);
+  if (format == Format::kTrc) return ReadTrc(text, path, options);
+  return ReadSeries(text, path, options);
+}
+
+}  // namespace mocapnoise
