@@ -5,6 +5,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -198,6 +199,60 @@ TEST(ReadRecording, TextWithPSecondIsNotSniffedAsC3d) {
     ++files;
   }
   EXPECT_GE(files, 11);  // the 12 files of the manifest but the corrupt one
+}
+
+std::vector<uint8_t> FixtureBytes() {
+  std::ifstream in("tests/data/static_two_markers.c3d", std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), {}};
+}
+
+std::filesystem::path WriteTemp(const std::string& name, const std::vector<uint8_t>& bytes) {
+  const std::filesystem::path path = std::filesystem::temp_directory_path() / name;
+  std::ofstream(path, std::ios::binary)
+      .write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()));
+  return path;
+}
+
+// The key byte is named in hex as the message says (0x51 read as "0x81" before).
+TEST(ReadC3d, AWrongKeyByteIsShownInHex) {
+  for (uint8_t key : {0x51, 0x00, 0xff, 0x0a}) {
+    std::vector<uint8_t> bytes = FixtureBytes();
+    bytes[1] = key;
+    const auto path = WriteTemp("wrong_key.c3d", bytes);
+    char want[8];
+    std::snprintf(want, sizeof want, "0x%02x", key);
+    try {
+      ReadRecording(path.string());
+      ADD_FAILURE() << "key byte " << int(key) << " accepted";
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.position().byte_offset, 1u);
+      EXPECT_EQ(e.found().rfind(want, 0), 0u) << e.what();
+    }
+    std::filesystem::remove(path);
+  }
+}
+
+// Old writers store the bare processor type (1, 2, 3) instead of 84..86; the reader takes it,
+// and so does the sniff for a file without an extension (it said "series" before).
+TEST(ReadRecording, TheSniffTakesTheBareProcessorTypeTheReaderTakes) {
+  std::vector<uint8_t> bytes = FixtureBytes();
+  const size_t processor = (size_t(bytes[0]) - 1) * 512 + 3;
+  ASSERT_EQ(bytes[processor], 84) << "the fixture is an Intel file";
+  bytes[processor] = 1;  // Intel
+  const auto named = WriteTemp("bare_processor.c3d", bytes);
+  const auto bare = WriteTemp("bare_processor", bytes);
+  Recording a = ReadRecording(named.string());
+  Recording b = ReadRecording(bare.string());
+  std::filesystem::remove(named);
+  std::filesystem::remove(bare);
+  EXPECT_EQ(b.format, "c3d");
+  EXPECT_EQ(b.frames, a.frames);
+  ASSERT_EQ(b.markers.size(), a.markers.size());
+  ASSERT_EQ(b.markers[0].x.size(), a.markers[0].x.size());
+  // The same bits, gaps (NaN) included.
+  EXPECT_EQ(std::memcmp(b.markers[0].x.data(), a.markers[0].x.data(),
+                        a.markers[0].x.size() * sizeof(double)),
+            0);
 }
 
 // ---- our writer ----

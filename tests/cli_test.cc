@@ -183,6 +183,24 @@ void ExpectRejected(const std::string& args, const std::string& must_contain) {
 
 std::string FixtureBytes() { return testing::ReadText(kFixture); }
 
+// A time column that does not increase names itself and the last row (it said "plain CSV
+// columns carry none" before), for constant, falling and NaN-ended times.
+TEST(BadInput, ATimeColumnThatDoesNotIncrease) {
+  for (const char* times : {"0,0,0", "2,1,0", "0,1,nan"}) {
+    std::string csv = "time,M1.x,M1.y,M1.z\n";
+    for (std::string t :
+         {std::string(1, times[0]), std::string(1, times[2]), std::string(times + 4)}) {
+      csv += t + ",1,2,3\n";
+    }
+    ExpectRejected("inspect " + TempFile("flat_time.csv", csv).string(),
+                   "line 4: expected a time column 'time' that increases");
+  }
+  // Given a rate, the same file is read.
+  CliRun r = RunCli("inspect --rate 100 " +
+                    TempFile("flat_time.csv", "time,M1.x,M1.y,M1.z\n0,1,2,3\n0,1,2,3\n").string());
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+}
+
 TEST(BadInput, TruncatedC3d) {
   std::string b = FixtureBytes().substr(0, 700);
   ExpectRejected("analyze " + TempFile("trunc.c3d", b).string(), "byte ");

@@ -43,11 +43,16 @@ inline constexpr uint64_t kFirstRecord = 4;
 inline constexpr uint8_t kProcessorIntel = 84;
 inline constexpr uint8_t kProcessorDec = 85;
 inline constexpr uint8_t kProcessorMips = 86;
-// Some old writers store the bare processor type instead; the reader accepts it too (the
-// format sniff does not).
+// Some old writers store the bare processor type instead; the reader and the format sniff
+// accept it too.
 inline constexpr uint8_t kProcessorTypeIntel = 1;
 inline constexpr uint8_t kProcessorTypeDec = 2;
 inline constexpr uint8_t kProcessorTypeMips = 3;
+
+inline constexpr bool IsProcessorCode(uint8_t code) {
+  return (code >= kProcessorIntel && code <= kProcessorMips) ||
+         (code >= kProcessorTypeIntel && code <= kProcessorTypeMips);
+}
 
 // Parameter data types (the byte after a parameter's next-record offset); |type| is the
 // element size in bytes.

@@ -17,6 +17,12 @@
 namespace mocapnoise {
 namespace {
 
+std::string Hex(uint8_t byte) {
+  char text[8];
+  std::snprintf(text, sizeof text, "0x%02x", byte);
+  return text;
+}
+
 using namespace c3d;
 
 std::string Fmt(double v) {
@@ -122,7 +128,7 @@ class C3dReader {
     int param_block = b_.U8(header::kParameterBlock);
     if (b_.U8(header::kKey) != kKeyByte) {
       throw InputError(name_, FilePosition::Byte(header::kKey), "the C3D key byte 0x50 ('P')",
-                       "0x" + std::to_string(b_.U8(header::kKey)) + " (not a C3D file?)");
+                       Hex(b_.U8(header::kKey)) + " (not a C3D file?)");
     }
     if (param_block < 2) {
       throw InputError(name_, FilePosition::Byte(header::kParameterBlock),

@@ -4,8 +4,10 @@
 
 #include <cctype>
 #include <cmath>
+#include <iomanip>
 #include <limits>
 #include <optional>
+#include <sstream>
 #include <utility>
 
 #include "io/csv_dialects.h"
@@ -129,7 +131,18 @@ Recording ReadPlainCsv(const std::vector<std::string_view>& lines, const std::st
   if (!rate && time_col && rec.frames > 1) {
     const auto& t = cols.values[*time_col];
     double span = t.back() - t.front();
-    if (std::isfinite(span) && span > 0) rate = double(rec.frames - 1) / span;
+    if (!(std::isfinite(span) && span > 0)) {
+      auto shown = [](double v) {
+        std::ostringstream o;
+        o << std::setprecision(9) << v;
+        return o.str();
+      };
+      throw InputError(name, FilePosition::Line(cols.end_row),
+                       "a time column '" + cols.headers[*time_col] + "'" +
+                           " that increases from the first row to the last (or pass --rate HZ)",
+                       "times from " + shown(t.front()) + " to " + shown(t.back()));
+    }
+    rate = double(rec.frames - 1) / span;
     rec.warnings.push_back("sample rate taken from column " + cols.headers[*time_col]);
   }
   if (!rate) {

@@ -48,7 +48,7 @@ bool LooksLikeC3d(std::span<const uint8_t> bytes) {
   const size_t parameters = (size_t(bytes[c3d::header::kParameterBlock]) - 1) * c3d::kBlockBytes;
   const size_t processor = parameters + c3d::parameter_section::kProcessor;
   return parameters + c3d::parameter_section::kFirstRecord <= bytes.size() &&
-         bytes[processor] >= c3d::kProcessorIntel && bytes[processor] <= c3d::kProcessorMips;
+         c3d::IsProcessorCode(bytes[processor]);
 }
 
 // The extension decides; the C3D signature is only consulted for names without a known one,
