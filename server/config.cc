@@ -8,6 +8,8 @@
 #include <set>
 #include <sstream>
 #include <stdexcept>
+#include <type_traits>
+#include <variant>
 
 namespace mocapnoise::server {
 
@@ -65,6 +67,67 @@ T ParseNumber(const std::string& key, const std::string& value, const std::strin
   return v;
 }
 
+// Where each key's value lives in ServerConfig (every ConfigKeys() entry has one).
+using Field =
+    std::variant<std::string ServerConfig::*, int ServerConfig::*, int64_t ServerConfig::*,
+                 uint64_t ServerConfig::*, double ServerConfig::*, bool ServerConfig::*>;
+
+const std::map<std::string, Field>& Fields() {
+  using C = ServerConfig;
+  static const std::map<std::string, Field> fields = {
+      {"listen", &C::listen},
+      {"data_dir", &C::data_dir},
+      {"workers", &C::workers},
+      {"tokens", &C::tokens},
+      {"tls_cert", &C::tls_cert},
+      {"tls_key", &C::tls_key},
+      {"tls_client_ca", &C::tls_client_ca},
+      {"max_upload_mb", &C::max_upload_mb},
+      {"max_stream_frames", &C::max_stream_frames},
+      {"max_queued", &C::max_queued},
+      {"max_uploads", &C::max_uploads},
+      {"max_uploads_per_room", &C::max_uploads_per_room},
+      {"idle_timeout_s", &C::idle_timeout_s},
+      {"min_free_disk_mb", &C::min_free_disk_mb},
+      {"max_stream_mb", &C::max_stream_mb},
+      {"max_rate_hz", &C::max_rate_hz},
+      {"max_channels", &C::max_channels},
+      {"max_result_mb", &C::max_result_mb},
+      {"max_job_memory_mb", &C::max_job_memory_mb},
+      {"store", &C::store},
+      {"max_connection_age_s", &C::max_connection_age_s},
+      {"lease_s", &C::lease_s},
+      {"max_attempts", &C::max_attempts},
+      {"upload_ttl_h", &C::upload_ttl_h},
+      {"drain_s", &C::drain_s},
+      {"reflection", &C::reflection},
+      {"health_listen", &C::health_listen},
+      {"admin_listen", &C::admin_listen},
+  };
+  return fields;
+}
+
+void Assign(ServerConfig& c, const Field& field, const std::string& key, const std::string& value,
+            const std::string& source) {
+  std::visit(
+      [&](auto member) {
+        auto& target = c.*member;
+        using T = std::decay_t<decltype(target)>;
+        if constexpr (std::is_same_v<T, std::string>) {
+          target = value;
+        } else if constexpr (std::is_same_v<T, bool>) {
+          if (value != "true" && value != "false") {
+            throw std::invalid_argument(key + " (" + source + "): expected true or false, got '" +
+                                        value + "'");
+          }
+          target = value == "true";
+        } else {
+          target = ParseNumber<T>(key, value, source);
+        }
+      },
+      field);
+}
+
 }  // namespace
 
 ServerConfig ResolveConfig(const std::map<std::string, std::string>& flags,
@@ -105,67 +168,7 @@ ServerConfig ResolveConfig(const std::map<std::string, std::string>& flags,
   for (const auto& [key, vs] : values) {
     const auto& [v, src] = vs;
     c.source[key] = src;
-    if (key == "listen")
-      c.listen = v;
-    else if (key == "data_dir")
-      c.data_dir = v;
-    else if (key == "workers")
-      c.workers = ParseNumber<int>(key, v, src);
-    else if (key == "tokens")
-      c.tokens = v;
-    else if (key == "tls_cert")
-      c.tls_cert = v;
-    else if (key == "tls_key")
-      c.tls_key = v;
-    else if (key == "tls_client_ca")
-      c.tls_client_ca = v;
-    else if (key == "admin_listen")
-      c.admin_listen = v;
-    else if (key == "store")
-      c.store = v;
-    else if (key == "lease_s")
-      c.lease_s = ParseNumber<double>(key, v, src);
-    else if (key == "max_connection_age_s")
-      c.max_connection_age_s = ParseNumber<double>(key, v, src);
-    else if (key == "health_listen")
-      c.health_listen = v;
-    else if (key == "max_upload_mb")
-      c.max_upload_mb = ParseNumber<uint64_t>(key, v, src);
-    else if (key == "max_stream_frames")
-      c.max_stream_frames = ParseNumber<uint64_t>(key, v, src);
-    else if (key == "max_queued")
-      c.max_queued = ParseNumber<int64_t>(key, v, src);
-    else if (key == "max_uploads")
-      c.max_uploads = ParseNumber<int>(key, v, src);
-    else if (key == "max_uploads_per_room")
-      c.max_uploads_per_room = ParseNumber<int>(key, v, src);
-    else if (key == "idle_timeout_s")
-      c.idle_timeout_s = ParseNumber<double>(key, v, src);
-    else if (key == "min_free_disk_mb")
-      c.min_free_disk_mb = ParseNumber<uint64_t>(key, v, src);
-    else if (key == "max_stream_mb")
-      c.max_stream_mb = ParseNumber<uint64_t>(key, v, src);
-    else if (key == "max_rate_hz")
-      c.max_rate_hz = ParseNumber<double>(key, v, src);
-    else if (key == "max_channels")
-      c.max_channels = ParseNumber<int>(key, v, src);
-    else if (key == "max_result_mb")
-      c.max_result_mb = ParseNumber<uint64_t>(key, v, src);
-    else if (key == "max_job_memory_mb")
-      c.max_job_memory_mb = ParseNumber<uint64_t>(key, v, src);
-    else if (key == "max_attempts")
-      c.max_attempts = ParseNumber<int>(key, v, src);
-    else if (key == "upload_ttl_h")
-      c.upload_ttl_h = ParseNumber<double>(key, v, src);
-    else if (key == "drain_s")
-      c.drain_s = ParseNumber<double>(key, v, src);
-    else if (key == "reflection") {
-      if (v != "true" && v != "false") {
-        throw std::invalid_argument("reflection (" + src + "): expected true or false, got '" + v +
-                                    "'");
-      }
-      c.reflection = v == "true";
-    }
+    Assign(c, Fields().at(key), key, v, src);
   }
   auto check = [&](bool ok, const std::string& key, const std::string& what) {
     if (!ok) throw std::invalid_argument(key + " (" + c.source[key] + "): " + what);
@@ -217,37 +220,24 @@ std::string RedactDsn(const std::string& dsn) {
 
 std::string FormatConfig(const ServerConfig& c) {
   std::ostringstream out;
-  auto line = [&](const std::string& key, const std::string& value) {
-    out << key << " = " << value << "  (" << c.source.at(key) << ")\n";
-  };
-  line("listen", c.listen);
-  line("data_dir", c.data_dir);
-  line("workers", std::to_string(c.workers));
-  line("tokens", c.tokens);
-  line("tls_cert", c.tls_cert);
-  line("tls_key", c.tls_key.empty() ? "" : "(set; not shown)");
-  line("tls_client_ca", c.tls_client_ca);
-  line("max_upload_mb", std::to_string(c.max_upload_mb));
-  line("max_stream_frames", std::to_string(c.max_stream_frames));
-  line("max_queued", std::to_string(c.max_queued));
-  line("max_uploads", std::to_string(c.max_uploads));
-  line("max_uploads_per_room", std::to_string(c.max_uploads_per_room));
-  line("idle_timeout_s", std::to_string(c.idle_timeout_s));
-  line("min_free_disk_mb", std::to_string(c.min_free_disk_mb));
-  line("max_stream_mb", std::to_string(c.max_stream_mb));
-  line("max_rate_hz", std::to_string(c.max_rate_hz));
-  line("max_channels", std::to_string(c.max_channels));
-  line("max_result_mb", std::to_string(c.max_result_mb));
-  line("max_job_memory_mb", std::to_string(c.max_job_memory_mb));
-  line("max_attempts", std::to_string(c.max_attempts));
-  line("store", RedactDsn(c.store));
-  line("lease_s", std::to_string(c.lease_s));
-  line("max_connection_age_s", std::to_string(c.max_connection_age_s));
-  line("upload_ttl_h", std::to_string(c.upload_ttl_h));
-  line("drain_s", std::to_string(c.drain_s));
-  line("reflection", c.reflection ? "true" : "false");
-  line("admin_listen", c.admin_listen);
-  line("health_listen", c.health_listen);
+  for (const auto& k : ConfigKeys()) {
+    std::string value = std::visit(
+        [&](auto member) {
+          const auto& v = c.*member;
+          using T = std::decay_t<decltype(v)>;
+          if constexpr (std::is_same_v<T, std::string>) {
+            return v;
+          } else if constexpr (std::is_same_v<T, bool>) {
+            return std::string(v ? "true" : "false");
+          } else {
+            return std::to_string(v);
+          }
+        },
+        Fields().at(k.key));
+    if (k.key == "tls_key" && !value.empty()) value = "(set; not shown)";
+    if (k.key == "store") value = RedactDsn(value);
+    out << k.key << " = " << value << "  (" << c.source.at(k.key) << ")\n";
+  }
   return out.str();
 }
 
