@@ -92,17 +92,9 @@ std::shared_ptr<grpc::ServerCredentials> Credentials(const ServerConfig& c,
   return creds;
 }
 
-int Serve(const ServerConfig& c) {
-  // Block the signals before any gRPC thread exists; one thread waits for them.
-  sigset_t signals;
-  sigemptyset(&signals);
-  sigaddset(&signals, SIGTERM);
-  sigaddset(&signals, SIGINT);
-  sigaddset(&signals, SIGUSR1);  // the listener died (WatchGrpcListener)
-  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
-  const long fd_limit = RaiseDescriptorLimit();
-  WatchGrpcListener([] { kill(getpid(), SIGUSR1); });
-
+// Off loopback the API needs TLS and tokens: plaintext without authentication is for
+// development on 127.0.0.1 only.
+std::shared_ptr<const TokenTable> LoadTokensAndCheckExposure(const ServerConfig& c) {
   const bool loopback = IsLoopback(c.listen);
   std::shared_ptr<const TokenTable> tokens;
   if (!c.tokens.empty()) tokens = std::make_shared<TokenTable>(TokenTable::Load(c.tokens));
@@ -116,6 +108,156 @@ int Serve(const ServerConfig& c) {
                                 " is not a loopback address: give --tokens (serving without "
                                 "authentication is for development on 127.0.0.1 only)");
   }
+  return tokens;
+}
+
+std::string NodeName() {
+  char host[256] = "host";
+  gethostname(host, sizeof host - 1);
+  return std::string(host) + ":" + std::to_string(getpid());
+}
+
+struct OpenedStore {
+  std::unique_ptr<JobStore> store;
+  PgJobStore* pg = nullptr;  // set when the store is shared by replicas
+};
+
+OpenedStore OpenStore(const ServerConfig& c, const std::string& node) {
+  OpenedStore out;
+  if (c.store == "sqlite") {
+    out.store = std::make_unique<SqliteJobStore>(
+        (std::filesystem::path(c.data_dir) / "jobs.db").string(), c.max_attempts, c.lease_s);
+  } else {
+    auto p = std::make_unique<PgJobStore>(c.store, node, c.max_attempts, c.lease_s);
+    out.pg = p.get();
+    out.store = std::move(p);
+    spdlog::info("store: PostgreSQL {} (node {})", RedactDsn(c.store), node);
+  }
+  return out;
+}
+
+// Jobs the last stop interrupted go back to the queue; those that were running when the
+// process crashed (the suspects) spend an attempt.
+void RequeueInterrupted(JobStore& store, const CrashSuspects& suspects,
+                        const std::function<bool()>& free_reserve) {
+  try {
+    int requeued = RetryIfDiskFull(free_reserve, [&] {
+      return store.RecoverInterrupted([&](int64_t id) { return suspects.Suspects(id); });
+    });
+    if (requeued) spdlog::info("re-queued {} job(s) interrupted by the last stop", requeued);
+  } catch (const StoreError& e) {
+    // Serve reads anyway; the jobs stay RUNNING until a later start or lease rescue.
+    spdlog::error("recovering interrupted jobs failed: {}", e.what());
+  }
+}
+
+WorkerOptions WorkerOptionsFor(const ServerConfig& c, Metrics& metrics, const std::string& node,
+                               std::function<bool()> free_reserve) {
+  WorkerOptions wo;
+  wo.metrics = &metrics;
+  wo.node = node;
+  wo.lease = std::chrono::milliseconds(static_cast<int64_t>(c.lease_s * 1000));
+  wo.max_rate_hz = c.max_rate_hz;
+  wo.max_channels = static_cast<size_t>(c.max_channels);
+  wo.max_job_memory_bytes = c.max_job_memory_mb << 20;
+  wo.max_result_bytes = c.max_result_mb << 20;
+  wo.free_disk_reserve = std::move(free_reserve);
+  wo.workers = c.workers > 0 ? c.workers
+                             : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  return wo;
+}
+
+ServiceOptions ServiceOptionsFor(const ServerConfig& c, std::shared_ptr<const TokenTable> tokens,
+                                 Metrics& metrics) {
+  ServiceOptions so;
+  so.data_dir = c.data_dir;
+  so.tokens = std::move(tokens);
+  so.max_upload_bytes = c.max_upload_mb << 20;
+  so.max_stream_frames = c.max_stream_frames;
+  so.max_queued = c.max_queued;
+  so.max_stream_bytes = c.max_stream_mb << 20;
+  so.max_rate_hz = c.max_rate_hz;
+  so.idle_timeout = std::chrono::milliseconds(static_cast<int64_t>(c.idle_timeout_s * 1000));
+  so.max_uploads = c.max_uploads;
+  so.max_uploads_per_room = c.max_uploads_per_room;
+  so.min_free_disk_bytes = c.min_free_disk_mb << 20;
+  so.metrics = &metrics;
+  so.upload_ttl_s = static_cast<int64_t>(c.upload_ttl_h * 3600);
+  return so;
+}
+
+std::unique_ptr<grpc::Server> StartGrpcServer(const ServerConfig& c,
+                                              NoiseAnalysisServiceImpl& service,
+                                              const std::shared_ptr<const TokenTable>& tokens,
+                                              Metrics& metrics) {
+  grpc::EnableDefaultHealthCheckService(true);
+  if (c.reflection) grpc::reflection::InitProtoReflectionServerBuilderPlugin();
+  grpc::ServerBuilder builder;
+  int port = 0;
+  builder.AddListeningPort(c.listen, Credentials(c, tokens), &port);
+  builder.RegisterService(&service);
+  if (!c.reflection) builder.SetOption(WithoutReflection());
+  std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> interceptors;
+  interceptors.push_back(metrics.InterceptorFactory());
+  builder.experimental().SetInterceptorCreators(std::move(interceptors));
+  builder.SetMaxReceiveMessageSize(4 << 20);
+  // gRPC binds with SO_REUSEPORT by default: a second server on the same port would start and
+  // take half the connections. Refuse instead.
+  builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS, 60000);
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, 20000);
+  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);
+  builder.AddChannelArgument(GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS, 30000);
+  if (c.max_connection_age_s > 0) {
+    // GOAWAY after the age, with a grace for calls in flight (a long upload gets 10 min).
+    builder.AddChannelArgument(GRPC_ARG_MAX_CONNECTION_AGE_MS,
+                               static_cast<int>(c.max_connection_age_s * 1000));
+    builder.AddChannelArgument(GRPC_ARG_MAX_CONNECTION_AGE_GRACE_MS, 600000);
+  }
+  std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
+  if (!server || port == 0) throw std::runtime_error("cannot listen on " + c.listen);
+  server->GetHealthCheckService()->SetServingStatus(kServiceName, true);
+  return server;
+}
+
+// Gauges read at each scrape: jobs by state, queue depth, busy workers.
+void ReportJobGauges(Metrics& metrics, JobStore& store, WorkerPool& pool) {
+  metrics.SetGaugeSource([&store, &pool](Metrics& m) {
+    auto counts = store.CountByState("");
+    for (const char* st : {"RECEIVING", "QUEUED", "RUNNING", "SUCCEEDED", "FAILED", "CANCELLED"}) {
+      auto it = counts.find(st);
+      m.SetJobs(st, it == counts.end() ? 0 : static_cast<double>(it->second));
+    }
+    auto q = counts.find("QUEUED");
+    m.SetQueueDepth(q == counts.end() ? 0 : static_cast<double>(q->second));
+    m.SetWorkersBusy(pool.busy());
+  });
+}
+
+void LogListening(const ServerConfig& c, int workers, const TokenTable* tokens) {
+  spdlog::info(
+      "mocapnoised listening on {} ({}), data in {}, {} worker(s)", c.listen,
+      !c.tls_cert.empty() ? (c.tls_client_ca.empty() ? "TLS" : "mTLS") : "plaintext, loopback only",
+      c.data_dir, workers);
+  if (!tokens) {
+    spdlog::warn("no --tokens: every caller on this machine is admin (development mode)");
+  } else {
+    spdlog::info("{} token(s) loaded from {}", tokens->size(), c.tokens);
+  }
+}
+
+int Serve(const ServerConfig& c) {
+  // Block the signals before any gRPC thread exists; one thread waits for them.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGUSR1);  // the listener died (WatchGrpcListener)
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  const long fd_limit = RaiseDescriptorLimit();
+  WatchGrpcListener([] { kill(getpid(), SIGUSR1); });
+
+  const std::shared_ptr<const TokenTable> tokens = LoadTokensAndCheckExposure(c);
   std::filesystem::create_directories(c.data_dir);
   std::optional<DataDirLock> data_dir_lock;
   if (c.store == "sqlite") data_dir_lock.emplace(c.data_dir);
@@ -135,65 +277,23 @@ int Serve(const ServerConfig& c) {
     spdlog::info("plaintext health-only port on {}", c.health_listen);
   }
 
-  char host[256] = "host";
-  gethostname(host, sizeof host - 1);
-  const std::string node = std::string(host) + ":" + std::to_string(getpid());
-  std::unique_ptr<JobStore> store_owner;
-  PgJobStore* pg = nullptr;
-  if (c.store == "sqlite") {
-    store_owner = std::make_unique<SqliteJobStore>(
-        (std::filesystem::path(c.data_dir) / "jobs.db").string(), c.max_attempts, c.lease_s);
-  } else {
-    auto p = std::make_unique<PgJobStore>(c.store, node, c.max_attempts, c.lease_s);
-    pg = p.get();
-    store_owner = std::move(p);
-    spdlog::info("store: PostgreSQL {} (node {})", RedactDsn(c.store), node);
-  }
-  JobStore& store = *store_owner;
+  const std::string node = NodeName();
+  OpenedStore opened = OpenStore(c, node);
+  JobStore& store = *opened.store;
+  PgJobStore* const pg = opened.pg;
   const std::string blame_path = (std::filesystem::path(c.data_dir) / "crash-blame").string();
   const CrashSuspects suspects = TakeCrashSuspects(blame_path);
   InstallCrashBlame(blame_path);
-  try {
-    int requeued = RetryIfDiskFull(free_reserve, [&] {
-      return store.RecoverInterrupted([&](int64_t id) { return suspects.Suspects(id); });
-    });
-    if (requeued) spdlog::info("re-queued {} job(s) interrupted by the last stop", requeued);
-  } catch (const StoreError& e) {
-    // Serve reads anyway; the jobs stay RUNNING until a later start or lease rescue.
-    spdlog::error("recovering interrupted jobs failed: {}", e.what());
-  }
+  RequeueInterrupted(store, suspects, free_reserve);
   Metrics metrics;
   JobEvents events;
   // Self-rescheduling timer callbacks, declared before the timer so it stops (joins) first.
   std::function<void()> expire, poll;
   Timer timer;
-  WorkerOptions wo;
-  wo.metrics = &metrics;
-  wo.node = node;
-  wo.lease = std::chrono::milliseconds(static_cast<int64_t>(c.lease_s * 1000));
-  wo.max_rate_hz = c.max_rate_hz;
-  wo.max_channels = static_cast<size_t>(c.max_channels);
-  wo.max_job_memory_bytes = c.max_job_memory_mb << 20;
-  wo.max_result_bytes = c.max_result_mb << 20;
-  wo.free_disk_reserve = free_reserve;
-  wo.workers = c.workers > 0 ? c.workers
-                             : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const WorkerOptions wo = WorkerOptionsFor(c, metrics, node, free_reserve);
   WorkerPool pool(store, events, wo);
-  ServiceOptions so;
-  so.data_dir = c.data_dir;
-  so.tokens = tokens;
-  so.max_upload_bytes = c.max_upload_mb << 20;
-  so.max_stream_frames = c.max_stream_frames;
-  so.max_queued = c.max_queued;
-  so.max_stream_bytes = c.max_stream_mb << 20;
-  so.max_rate_hz = c.max_rate_hz;
-  so.idle_timeout = std::chrono::milliseconds(static_cast<int64_t>(c.idle_timeout_s * 1000));
-  so.max_uploads = c.max_uploads;
-  so.max_uploads_per_room = c.max_uploads_per_room;
-  so.min_free_disk_bytes = c.min_free_disk_mb << 20;
-  so.metrics = &metrics;
-  so.upload_ttl_s = static_cast<int64_t>(c.upload_ttl_h * 3600);
-  NoiseAnalysisServiceImpl service(store, events, pool, timer, so);
+  NoiseAnalysisServiceImpl service(store, events, pool, timer,
+                                   ServiceOptionsFor(c, tokens, metrics));
   // With a shared store the data directory is shared too: spare files younger than an hour,
   // which may belong to another replica's upload in flight.
   try {
@@ -230,43 +330,8 @@ int Serve(const ServerConfig& c) {
   };
   expire();
 
-  grpc::EnableDefaultHealthCheckService(true);
-  if (c.reflection) grpc::reflection::InitProtoReflectionServerBuilderPlugin();
-  grpc::ServerBuilder builder;
-  int port = 0;
-  builder.AddListeningPort(c.listen, Credentials(c, tokens), &port);
-  builder.RegisterService(&service);
-  if (!c.reflection) builder.SetOption(WithoutReflection());
-  std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> interceptors;
-  interceptors.push_back(metrics.InterceptorFactory());
-  builder.experimental().SetInterceptorCreators(std::move(interceptors));
-  builder.SetMaxReceiveMessageSize(4 << 20);
-  // gRPC binds with SO_REUSEPORT by default: a second server on the same port would start and
-  // take half the connections. Refuse instead.
-  builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
-  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS, 60000);
-  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, 20000);
-  builder.AddChannelArgument(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);
-  builder.AddChannelArgument(GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS, 30000);
-  if (c.max_connection_age_s > 0) {
-    // GOAWAY after the age, with a grace for calls in flight (a long upload gets 10 min).
-    builder.AddChannelArgument(GRPC_ARG_MAX_CONNECTION_AGE_MS,
-                               static_cast<int>(c.max_connection_age_s * 1000));
-    builder.AddChannelArgument(GRPC_ARG_MAX_CONNECTION_AGE_GRACE_MS, 600000);
-  }
-  std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
-  if (!server || port == 0) throw std::runtime_error("cannot listen on " + c.listen);
-  server->GetHealthCheckService()->SetServingStatus(kServiceName, true);
-  metrics.SetGaugeSource([&](Metrics& m) {
-    auto counts = store.CountByState("");
-    for (const char* st : {"RECEIVING", "QUEUED", "RUNNING", "SUCCEEDED", "FAILED", "CANCELLED"}) {
-      auto it = counts.find(st);
-      m.SetJobs(st, it == counts.end() ? 0 : static_cast<double>(it->second));
-    }
-    auto q = counts.find("QUEUED");
-    m.SetQueueDepth(q == counts.end() ? 0 : static_cast<double>(q->second));
-    m.SetWorkersBusy(pool.busy());
-  });
+  std::unique_ptr<grpc::Server> server = StartGrpcServer(c, service, tokens, metrics);
+  ReportJobGauges(metrics, store, pool);
   std::unique_ptr<AdminServer> admin;
   if (!c.admin_listen.empty()) {
     admin = std::make_unique<AdminServer>(c.admin_listen, metrics, [&] { return ready.load(); });
@@ -275,15 +340,7 @@ int Serve(const ServerConfig& c) {
   }
   pool.Start();
   ready = true;
-  spdlog::info(
-      "mocapnoised listening on {} ({}), data in {}, {} worker(s)", c.listen,
-      !c.tls_cert.empty() ? (c.tls_client_ca.empty() ? "TLS" : "mTLS") : "plaintext, loopback only",
-      c.data_dir, wo.workers);
-  if (!tokens) {
-    spdlog::warn("no --tokens: every caller on this machine is admin (development mode)");
-  } else {
-    spdlog::info("{} token(s) loaded from {}", tokens->size(), c.tokens);
-  }
+  LogListening(c, wo.workers, tokens.get());
 
   int sig = 0;
   sigwait(&signals, &sig);
