@@ -93,7 +93,7 @@ int main(int argc, char** argv) {
       std::printf("seed %d %-7s %8.4f s %8lld evals deviance %10.2f %s\n", s,
                   std::string(FitMethodName(method)).c_str(), r.summary.seconds,
                   static_cast<long long>(r.summary.evaluations), r.summary.deviance,
-                  r.summary.termination.c_str());
+                  std::string(FitTerminationName(r.summary.termination)).c_str());
       Errors(r.model, all);
     }
   }

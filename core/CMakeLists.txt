@@ -14,6 +14,14 @@ add_library(mocapnoise_core STATIC
   model/noise_model.cc
   simulate/simulate.cc
   fit/nnls.cc
+  fit/problem.cc
+  fit/polish.cc
+  fit/varpro.cc
+  fit/full_params.cc
+  fit/sa_aco.cc
+  fit/lm.cc
+  fit/model_selection.cc
+  fit/bootstrap.cc
   fit/fit.cc
 )
 add_library(mocapnoise::core ALIAS mocapnoise_core)

@@ -83,7 +83,8 @@ TEST(Fit, RecoversTheAllRowStructureAndCoefficients) {
   FitOptions o;
   o.f0_seeds_hz = f0;
   FitResult r = FitNoiseModel(d, o, nullptr);
-  ASSERT_TRUE(r.summary.usable()) << r.summary.termination << " " << r.summary.message;
+  ASSERT_TRUE(r.summary.usable()) << FitTerminationName(r.summary.termination) << " "
+                                  << r.summary.message;
   EXPECT_EQ(r.gm, 2);
   EXPECT_EQ(r.sin, 1);
   ASSERT_EQ(r.model.gauss_markov.size(), size_t(r.gm));

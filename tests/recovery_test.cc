@@ -105,7 +105,7 @@ TEST(Recovery, TablesA1A3RowsWithinBootstrapIntervals) {
       }
       FitResult r = FitNoiseModel(fd, o, nullptr);
       ASSERT_TRUE(r.summary.usable())
-          << row.name << " seed " << seed << ": " << r.summary.termination;
+          << row.name << " seed " << seed << ": " << FitTerminationName(r.summary.termination);
       ASSERT_TRUE(r.has_ci);
       const Shares sh = TermShares(row.model, fd.tau_s);
       int want_gm = 0, want_sin = 0;

@@ -108,7 +108,7 @@ json FitToJson(const ChannelResult& ch, const FitResult& f, double tau0_s) {
   j["deviance"] = Finite(f.summary.deviance);
   j["bic"] = Finite(f.summary.bic);
   j["parameters"] = f.summary.parameters;
-  j["termination"] = f.summary.termination;
+  j["termination"] = std::string(FitTerminationName(f.summary.termination));
   if (!f.summary.message.empty()) j["message"] = f.summary.message;
   j["evaluations"] = f.summary.evaluations;
   json tried = json::array();

@@ -15,6 +15,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "mocapnoise/model.h"
@@ -85,11 +86,16 @@ struct Interval {
   double lo = 0, hi = 0;
 };
 
+// How a fit ended. kRoundoffLimited is usable: NLopt stopped at its precision limit with the
+// best point found; kFailed has no usable solution (FitSummary::message says why).
+enum class FitTermination { kConverged, kMaxEvaluations, kRoundoffLimited, kFailed, kCancelled };
+
+// "converged", "max_evaluations", "roundoff_limited", "failed", "cancelled" (the JSON words).
+std::string_view FitTerminationName(FitTermination t);
+
 // Like Ceres's Solver::Summary: how the fit ended, never silent garbage.
 struct FitSummary {
-  // "converged", "max_evaluations", "roundoff_limited" (usable: NLopt stopped at its precision
-  // limit), "failed" (no usable solution; see message) or "cancelled".
-  std::string termination = "failed";
+  FitTermination termination = FitTermination::kFailed;
   std::string message;
   int64_t evaluations = 0;
   double deviance = 0;   // Gamma deviance of the final model (for every objective)
@@ -98,8 +104,9 @@ struct FitSummary {
   int parameters = 0;    // p: nonzero amplitudes + correlation times + frequencies
   double seconds = 0;
   bool usable() const {
-    return termination == "converged" || termination == "roundoff_limited" ||
-           termination == "max_evaluations";
+    return termination == FitTermination::kConverged ||
+           termination == FitTermination::kRoundoffLimited ||
+           termination == FitTermination::kMaxEvaluations;
   }
 };
 
@@ -127,7 +134,7 @@ struct FitResult {
 
 // Throws std::invalid_argument for invalid options or data (fewer points than parameters,
 // non-positive AVAR or EDF, K > 4 ...). `sink` may be null; cancellation ends with
-// termination "cancelled".
+// FitTermination::kCancelled.
 FitResult FitNoiseModel(const FitData& data, const FitOptions& options, ProgressSink* sink);
 
 // Lawson-Hanson non-negative least squares, min ||A x - b|| subject to x >= 0 (Lawson & Hanson

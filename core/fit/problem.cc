@@ -1,0 +1,189 @@
+// The weighted least-squares problem (METHOD §3): objectives, and the amplitudes of given
+// nonlinear parameters by NNLS inside IRLS (§4.1).
+
+#include "fit/problem.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace mocapnoise::fit_internal {
+
+namespace {
+// Floor of the model AVAR in the EDF weights, so a zero model value gives a huge but finite
+// weight.
+constexpr double kMinWeightedAvar = 1e-300;
+}  // namespace
+
+Problem::Problem(const FitData& d, const FitOptions& o) : d_(d), o_(o) {
+  grid_.tau0_s = d.tau0_s;
+  grid_.form = o.form;
+  n_ = int(d.tau_s.size());
+  // T_c within the curve (a term's bump peaks near tau ~ 2 T_c) and above two samples; f0 above
+  // two cycles a record (FitData::samples; 1e-6 Hz without a length) and below Nyquist.
+  tc_lo_ = std::max(2 * d.tau0_s, d.tau_s.front() / 2);
+  tc_hi_ = d.tau_s.back() / 2;
+  f_lo_ = d.samples > 0 ? 2.0 / (double(d.samples) * d.tau0_s) : 1e-6;
+  f_hi_ = 0.5 / d.tau0_s;
+  for (int j = 0; j < kPowerLaws + (o.drift ? 1 : 0); ++j) {
+    std::vector<double> col(static_cast<size_t>(n_));
+    for (int i = 0; i < n_; ++i) col[size_t(i)] = PowerColumn(j, d.tau_s[size_t(i)]);
+    fixed_.push_back(std::move(col));
+  }
+}
+
+double Problem::PowerColumn(int j, double tau) const {
+  switch (j) {
+    case 0:
+      return RandomWalkAvar(tau, grid_);
+    case 1:
+      return FlickerAvar(tau, grid_);
+    case 2:
+      return WhiteAvar(tau, grid_);
+    case 3:
+      return BlueAvar(tau, grid_);
+    case 4:
+      return VioletAvar(tau, grid_);
+    default:
+      return DriftAvar(tau, grid_);
+  }
+}
+
+double Problem::Deviance(const std::vector<double>& model) const {
+  const std::vector<double>& s = this->s();
+  double dev = 0;
+  for (int i = 0; i < n_; ++i) {
+    const double m = model[size_t(i)];
+    if (!(m > 0)) return std::numeric_limits<double>::infinity();
+    const double r = s[size_t(i)] / m;
+    dev += d_.edf[size_t(i)] * (r - std::log(r) - 1);
+  }
+  return dev;
+}
+
+double Problem::Objective(const std::vector<double>& model) const {
+  const std::vector<double>& s = this->s();
+  switch (o_.weights) {
+    case FitWeights::kEdf:
+      return Deviance(model);
+    case FitWeights::kPaper: {
+      double sum = 0;
+      for (int i = 0; i < n_; ++i) sum += std::pow(1 - model[size_t(i)] / s[size_t(i)], 2);
+      return sum;
+    }
+    case FitWeights::kOls: {
+      double sum = 0, norm = 0;
+      for (int i = 0; i < n_; ++i) {
+        sum += std::pow(s[size_t(i)] - model[size_t(i)], 2);
+        norm += s[size_t(i)] * s[size_t(i)];
+      }
+      return sum / norm;
+    }
+  }
+  return 0;
+}
+
+Evaluation Problem::Evaluate(const Theta& th, int max_passes) {
+  ++evaluations_;
+  const auto& cols = Columns(th);
+  const int p = int(cols.size());
+  const std::vector<double>& s = this->s();
+  std::vector<double> w(static_cast<size_t>(n_));
+  std::vector<double> model(s);  // IRLS starts from the measured values
+  Evaluation ev;
+  const int passes = o_.weights == FitWeights::kEdf ? max_passes : 1;
+  std::vector<double> a(static_cast<size_t>(n_) * static_cast<size_t>(p)),
+      b(static_cast<size_t>(n_));
+  std::vector<double> c;
+  for (int pass = 0; pass < passes; ++pass) {
+    for (int i = 0; i < n_; ++i) {
+      switch (o_.weights) {
+        case FitWeights::kEdf:
+          w[size_t(i)] =
+              std::sqrt(d_.edf[size_t(i)] / 2) / std::max(model[size_t(i)], kMinWeightedAvar);
+          break;
+        case FitWeights::kPaper:
+          w[size_t(i)] = 1 / s[size_t(i)];
+          break;
+        case FitWeights::kOls:
+          w[size_t(i)] = 1;
+          break;
+      }
+      b[size_t(i)] = w[size_t(i)] * s[size_t(i)];
+    }
+    for (int j = 0; j < p; ++j) {
+      const bool off = j < int(excluded_.size()) && excluded_[size_t(j)];
+      for (int i = 0; i < n_; ++i) {
+        a[size_t(j) * size_t(n_) + size_t(i)] =
+            off ? 0.0 : w[size_t(i)] * cols[size_t(j)][size_t(i)];
+      }
+    }
+    c = Nnls(a, n_, p, b, pass > 0 ? &c : nullptr);
+    double change = 0;
+    for (int i = 0; i < n_; ++i) {
+      double m = 0;
+      for (int j = 0; j < p; ++j) m += c[size_t(j)] * cols[size_t(j)][size_t(i)];
+      if (model[size_t(i)] > 0) change = std::max(change, std::abs(m / model[size_t(i)] - 1));
+      model[size_t(i)] = m;
+    }
+    if (pass > 0 && change < kIrlsTolerance) break;
+  }
+  ev.c = std::move(c);
+  ev.model = model;
+  ev.deviance = Deviance(model);
+  ev.objective = Objective(model);
+  if (!std::isfinite(ev.objective)) ev.objective = std::numeric_limits<double>::infinity();
+  return ev;
+}
+
+const std::vector<std::vector<double>>& Problem::Columns(const Theta& th) {
+  const size_t p = fixed_.size() + th.tc_s.size() + th.f0_hz.size();
+  if (cache_.size() != p) {
+    cache_ = fixed_;
+    cache_.resize(p, std::vector<double>(static_cast<size_t>(n_)));
+  }
+  size_t j = fixed_.size();
+  for (double tc : th.tc_s) {
+    for (int i = 0; i < n_; ++i)
+      cache_[j][size_t(i)] = GaussMarkovAvar(d_.tau_s[size_t(i)], tc, grid_);
+    ++j;
+  }
+  for (double f : th.f0_hz) {
+    for (int i = 0; i < n_; ++i) cache_[j][size_t(i)] = SinusoidAvar(d_.tau_s[size_t(i)], f, grid_);
+    ++j;
+  }
+  return cache_;
+}
+
+std::vector<double> Problem::ModelFor(const Theta& th, const std::vector<double>& c) {
+  const auto& cols = Columns(th);
+  std::vector<double> m(static_cast<size_t>(n_), 0.0);
+  for (size_t j = 0; j < cols.size(); ++j) {
+    for (int i = 0; i < n_; ++i) m[size_t(i)] += c[j] * cols[j][size_t(i)];
+  }
+  return m;
+}
+
+NoiseModel ToModel(const StructureFit& f, bool drift) {
+  NoiseModel m;
+  const auto& c = f.eval.c;
+  m.h_m2 = c[0];
+  m.h_m1 = c[1];
+  m.h_0 = c[2];
+  m.h_1 = c[3];
+  m.h_2 = c[4];
+  size_t i = kPowerLaws;
+  if (drift) m.drift = std::sqrt(c[i++]);
+  for (int k = 0; k < f.structure.gm; ++k)
+    m.gauss_markov.push_back({std::sqrt(c[i++]), f.theta.tc_s[size_t(k)]});
+  for (int j = 0; j < f.structure.sin; ++j)
+    m.sinusoids.push_back({std::sqrt(c[i++]), f.theta.f0_hz[size_t(j)]});
+  return m;
+}
+
+int CountParameters(const StructureFit& f) {
+  int p = f.structure.gm + f.structure.sin;
+  for (double c : f.eval.c) p += c > 0;
+  return p;
+}
+
+}  // namespace mocapnoise::fit_internal
