@@ -62,11 +62,12 @@ class ReplicateCurve {
       : model_(model), rho_(model.size(), 0.0), sig_(model.size()), target_(model.size()) {
     const size_t n = model.size();
     for (size_t i = 0; i < n; ++i) {
+      // s / M has variance 2 / nu (chi-square); the log-normal with that variance.
       sig_[i] = std::sqrt(std::log(1 + 2 / data.edf[i]));
       if (i == 0) continue;
       const double mu =
           std::log(model[i] / model[i - 1]) / std::log(data.tau_s[i] / data.tau_s[i - 1]);
-      const double alpha = std::clamp(-mu - 1, -2.0, 0.0);
+      const double alpha = std::clamp(-mu - 1, -2.0, 0.0);  // random walk .. white FM
       rho_[i] = kRhoWhiteFm + (kRhoRandomWalk - kRhoWhiteFm) * (-alpha / 2);
     }
   }

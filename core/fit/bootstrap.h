@@ -3,10 +3,6 @@
 
 #include "fit/problem.h"
 
-namespace mocapnoise {
-class ProgressSink;
-}
-
 namespace mocapnoise::fit_internal {
 
 // Redraws the curve o.bootstrap times from `best`'s model, refits best.structure from its

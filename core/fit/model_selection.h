@@ -6,10 +6,6 @@
 
 #include "fit/problem.h"
 
-namespace mocapnoise {
-class ProgressSink;
-}
-
 namespace mocapnoise::fit_internal {
 
 // BIC = deviance + p ln(n_tau).

@@ -4,10 +4,6 @@
 
 #include "fit/problem.h"
 
-namespace mocapnoise {
-class ProgressSink;
-}
-
 namespace mocapnoise::fit_internal {
 
 // BOBYQA from `start` over log T_c1, log(T_c(k+1) / T_c(k)) and log f0, with at most

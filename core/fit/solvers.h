@@ -4,10 +4,6 @@
 
 #include "fit/problem.h"
 
-namespace mocapnoise {
-class ProgressSink;
-}
-
 namespace mocapnoise::fit_internal {
 
 // Variable projection: a grid over the ordered T_c, then BOBYQA from the best distinct points.
