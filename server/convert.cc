@@ -1,10 +1,13 @@
 #include "convert.h"
 
-#include <cmath>
+#include <cctype>
 #include <limits>
 #include <nlohmann/json.hpp>
 
 #include "mocapnoise/api/digest.h"
+#include "mocapnoise/api/recording_format.h"
+#include "mocapnoise/api/spec.h"
+#include "mocapnoise/api/timestamp.h"
 
 namespace mocapnoise::server {
 
@@ -64,13 +67,6 @@ pb::JobState StateToProto(JobState s) {
   return pb::JOB_STATE_UNSPECIFIED;
 }
 
-namespace {
-void SetTime(google::protobuf::Timestamp* t, int64_t ms) {
-  t->set_seconds(ms / 1000);
-  t->set_nanos(static_cast<int32_t>(ms % 1000) * 1000000);
-}
-}  // namespace
-
 pb::Job JobToProto(const JobRecord& job) {
   pb::Job j;
   j.ParseFromString(job.meta);
@@ -79,9 +75,9 @@ pb::Job JobToProto(const JobRecord& job) {
   j.set_room(job.room);
   j.set_request_id(job.request_id);
   for (const auto& [k, v] : job.labels) (*j.mutable_labels())[k] = v;
-  SetTime(j.mutable_create_time(), job.create_ms);
-  if (job.start_ms) SetTime(j.mutable_start_time(), job.start_ms);
-  if (job.end_ms) SetTime(j.mutable_end_time(), job.end_ms);
+  *j.mutable_create_time() = api::TimestampFromUnixMs(job.create_ms);
+  if (job.start_ms) *j.mutable_start_time() = api::TimestampFromUnixMs(job.start_ms);
+  if (job.end_ms) *j.mutable_end_time() = api::TimestampFromUnixMs(job.end_ms);
   j.set_progress_fraction(job.progress);
   j.set_stage(job.stage);
   j.set_attempt(job.attempt);
@@ -94,67 +90,10 @@ pb::Job JobToProto(const JobRecord& job) {
   return j;
 }
 
-report::SpecArgs SpecArgsFromProto(const pb::AnalysisSpec& s) {
-  report::SpecArgs a;
-  a.channels = s.channels();
-  if (!s.estimators().empty()) a.estimators = s.estimators();
-  if (!s.taus().empty()) a.taus = s.taus();
-  if (!s.data_type().empty()) a.data_type = s.data_type();
-  if (!s.hampel().empty()) a.hampel = s.hampel();
-  if (s.has_confidence()) a.confidence = s.confidence();
-  a.psd = s.psd();
-  a.totdev_bias_correction = s.totdev_bias_correction();
-  if (!s.fit().empty()) a.fit = s.fit();
-  if (!s.weights().empty()) a.weights = s.weights();
-  if (s.has_gm()) a.gm = s.gm();
-  if (s.has_sin()) a.sin = s.sin();
-  if (s.has_bootstrap()) a.bootstrap = s.bootstrap();
-  if (s.has_seed()) a.seed = s.seed();
-  return a;
-}
-
-ReadOptions ReadOptionsFromProto(pb::RecordingFormat format, const pb::AnalysisSpec& spec) {
-  ReadOptions o;
-  switch (format) {
-    case pb::RECORDING_FORMAT_AUTO:
-      o.format = Format::kAuto;
-      break;
-    case pb::RECORDING_FORMAT_C3D:
-      o.format = Format::kC3d;
-      break;
-    case pb::RECORDING_FORMAT_CSV:
-      o.format = Format::kCsv;
-      break;
-    case pb::RECORDING_FORMAT_TRC:
-      o.format = Format::kTrc;
-      break;
-    case pb::RECORDING_FORMAT_SERIES:
-      o.format = Format::kSeries;
-      break;
-    case pb::RECORDING_FORMAT_FRAMES:
-      throw std::invalid_argument(
-          "RECORDING_FORMAT_FRAMES is what StreamSamples stores; upload files as AUTO, C3D, CSV, "
-          "TRC or SERIES");
-    case pb::RECORDING_FORMAT_UNSPECIFIED:
-      throw std::invalid_argument(
-          "format is required: RECORDING_FORMAT_AUTO, _C3D, _CSV, _TRC or _SERIES");
-    default:
-      throw std::invalid_argument("unknown format value " + std::to_string(format) +
-                                  " (use AUTO, C3D, CSV, TRC or SERIES)");
-  }
-  if (spec.has_rate_hz()) {
-    if (!(spec.rate_hz() > 0) || !std::isfinite(spec.rate_hz())) {
-      throw std::invalid_argument("spec.rate_hz must be a positive number of Hz");
-    }
-    o.rate_hz = spec.rate_hz();
-  }
-  return o;
-}
-
 std::string ValidateSpec(pb::RecordingFormat format, const pb::AnalysisSpec& spec) {
   try {
-    ReadOptionsFromProto(format, spec);
-    report::BuildSpec(SpecArgsFromProto(spec));
+    api::ReadOptionsFromProto(format, spec);
+    report::BuildSpec(api::SpecArgsFromProto(spec));
   } catch (const std::invalid_argument& e) {
     return e.what();
   }
@@ -177,7 +116,7 @@ std::string RequestHash(const std::string& kind, const std::string& file_name,
   add(std::to_string(format));
   // The effective words (defaults filled in), so an empty field and its default are the same
   // request.
-  report::SpecArgs a = SpecArgsFromProto(spec);
+  report::SpecArgs a = api::SpecArgsFromProto(spec);
   add(a.channels);
   add(a.estimators);
   add(a.taus);

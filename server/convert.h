@@ -1,10 +1,9 @@
 #pragma once
 // The one place that translates between the v1 messages and the store and core types.
 
+#include <map>
 #include <string>
 
-#include "mocapnoise/io.h"
-#include "mocapnoise/report/spec_args.h"
 #include "mocapnoise/v1/noise_analysis_service.pb.h"
 #include "store/job_store.h"
 
@@ -31,9 +30,6 @@ int64_t ParseJobName(const std::string& name);
 
 pb::JobState StateToProto(JobState s);
 
-report::SpecArgs SpecArgsFromProto(const pb::AnalysisSpec& spec);
-// Throws std::invalid_argument for an unspecified or unknown format.
-ReadOptions ReadOptionsFromProto(pb::RecordingFormat format, const pb::AnalysisSpec& spec);
 // Checks a spec the way the worker will build it; "" when valid, else what is wrong.
 std::string ValidateSpec(pb::RecordingFormat format, const pb::AnalysisSpec& spec);
 

@@ -10,6 +10,8 @@
 #include "disk_reserve.h"
 #include "frames_file.h"
 #include "mocapnoise/analysis.h"
+#include "mocapnoise/api/recording_format.h"
+#include "mocapnoise/api/spec.h"
 #include "mocapnoise/error.h"
 #include "mocapnoise/io.h"
 #include "mocapnoise/report/escape.h"
@@ -392,7 +394,7 @@ void WorkerPool::Run(const JobRecord& job) {
     Finished("FAILED", started);
   };
   try {
-    report::SpecArgs args = SpecArgsFromProto(meta.spec);
+    report::SpecArgs args = api::SpecArgsFromProto(meta.spec);
     AnalysisSpec spec = report::BuildSpec(args);
     spec.threads = options_.threads_per_job;
     JobSink sink(*this, events_, *running, stop_flag_, options_.progress_interval);
@@ -408,7 +410,7 @@ void WorkerPool::Run(const JobRecord& job) {
     Recording rec =
         meta.format == pb::RECORDING_FORMAT_FRAMES
             ? ReadFramesFile(job.recording_path)
-            : ReadRecording(job.recording_path, ReadOptionsFromProto(meta.format, meta.spec));
+            : ReadRecording(job.recording_path, api::ReadOptionsFromProto(meta.format, meta.spec));
     if (std::string why = OverBudget(rec, options_); !why.empty()) throw OverLimit(why);
     AnalysisResult result = Analyze(rec, spec, sink);
     result.path = meta.file_name;

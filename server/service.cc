@@ -8,6 +8,7 @@
 #include "call_support.h"
 #include "convert.h"
 #include "job_watchers.h"
+#include "mocapnoise/api/job_state.h"
 #include "mocapnoise/report/escape.h"
 #include "stream_estimator.h"
 #include "stream_reactor.h"
@@ -206,8 +207,7 @@ grpc::ServerUnaryReactor* NoiseAnalysisServiceImpl::ListJobs(grpc::CallbackServe
       if (!v1::JobState_IsValid(request->state())) {
         return {StatusCode::INVALID_ARGUMENT, "unknown state value"};
       }
-      std::string name = v1::JobState_Name(request->state()).substr(10);  // after "JOB_STATE_"
-      f.state = ParseJobState(name);
+      f.state = ParseJobState(api::JobStateName(request->state()));
     }
     if (!request->label().empty()) {
       auto eq = request->label().find('=');

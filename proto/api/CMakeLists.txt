@@ -1,7 +1,14 @@
 # mocapnoise_api: hand-written code shared by the server and the CLI's remote commands (beside
-# the generated mocapnoise_proto, so edits here do not recompile generated code).
-add_library(mocapnoise_api STATIC digest.cc heap_tuning.cc)
+# the generated mocapnoise_proto, so edits here do not recompile generated code): digests, and
+# the conversions between v1 messages and core types that both sides need.
+add_library(mocapnoise_api STATIC
+  digest.cc
+  heap_tuning.cc
+  job_state.cc
+  recording_format.cc
+  spec.cc
+  timestamp.cc)
 target_include_directories(mocapnoise_api PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
-target_link_libraries(mocapnoise_api PUBLIC mocapnoise_proto PRIVATE OpenSSL::Crypto)
+target_link_libraries(mocapnoise_api PUBLIC mocapnoise_proto mocapnoise_report PRIVATE OpenSSL::Crypto)
 target_compile_options(mocapnoise_api PRIVATE -Wall -Wextra)
 mocapnoise_apply_sanitizers(mocapnoise_api)

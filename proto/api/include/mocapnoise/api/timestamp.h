@@ -1,0 +1,16 @@
+#pragma once
+// google.protobuf.Timestamp from the store's Unix milliseconds, and as ISO 8601 text.
+
+#include <cstdint>
+#include <string>
+
+#include "google/protobuf/timestamp.pb.h"
+
+namespace mocapnoise::api {
+
+google::protobuf::Timestamp TimestampFromUnixMs(int64_t unix_ms);
+
+// "2024-05-01T12:00:00.250Z" (UTC, milliseconds); "" for the unset (zero) timestamp.
+std::string IsoUtc(const google::protobuf::Timestamp& t);
+
+}  // namespace mocapnoise::api

@@ -1,0 +1,62 @@
+#include "mocapnoise/api/recording_format.h"
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+namespace mocapnoise::api {
+
+v1::RecordingFormat FormatToProto(Format format) {
+  switch (format) {
+    case Format::kAuto:
+      return v1::RECORDING_FORMAT_AUTO;
+    case Format::kC3d:
+      return v1::RECORDING_FORMAT_C3D;
+    case Format::kCsv:
+      return v1::RECORDING_FORMAT_CSV;
+    case Format::kTrc:
+      return v1::RECORDING_FORMAT_TRC;
+    case Format::kSeries:
+      return v1::RECORDING_FORMAT_SERIES;
+  }
+  return v1::RECORDING_FORMAT_UNSPECIFIED;
+}
+
+Format FormatFromProto(v1::RecordingFormat format) {
+  switch (format) {
+    case v1::RECORDING_FORMAT_AUTO:
+      return Format::kAuto;
+    case v1::RECORDING_FORMAT_C3D:
+      return Format::kC3d;
+    case v1::RECORDING_FORMAT_CSV:
+      return Format::kCsv;
+    case v1::RECORDING_FORMAT_TRC:
+      return Format::kTrc;
+    case v1::RECORDING_FORMAT_SERIES:
+      return Format::kSeries;
+    case v1::RECORDING_FORMAT_FRAMES:
+      throw std::invalid_argument(
+          "RECORDING_FORMAT_FRAMES is what StreamSamples stores; upload files as AUTO, C3D, CSV, "
+          "TRC or SERIES");
+    case v1::RECORDING_FORMAT_UNSPECIFIED:
+      throw std::invalid_argument(
+          "format is required: RECORDING_FORMAT_AUTO, _C3D, _CSV, _TRC or _SERIES");
+    default:
+      throw std::invalid_argument("unknown format value " + std::to_string(format) +
+                                  " (use AUTO, C3D, CSV, TRC or SERIES)");
+  }
+}
+
+ReadOptions ReadOptionsFromProto(v1::RecordingFormat format, const v1::AnalysisSpec& spec) {
+  ReadOptions o;
+  o.format = FormatFromProto(format);
+  if (spec.has_rate_hz()) {
+    if (!(spec.rate_hz() > 0) || !std::isfinite(spec.rate_hz())) {
+      throw std::invalid_argument("spec.rate_hz must be a positive number of Hz");
+    }
+    o.rate_hz = spec.rate_hz();
+  }
+  return o;
+}
+
+}  // namespace mocapnoise::api
