@@ -1,0 +1,79 @@
+#pragma once
+// The connection of the remote commands to a mocapnoised: address, token and TLS from flags or
+// the environment, and failed calls as RemoteError with the exit status they map to.
+
+#include <grpcpp/grpcpp.h>
+
+#include <CLI/CLI.hpp>
+#include <iostream>
+#include <memory>
+#include <stdexcept>
+#include <string>
+
+#include "mocapnoise/v1/noise_analysis_service.grpc.pb.h"
+
+namespace mocapnoise::cli {
+
+namespace pb = ::mocapnoise::v1;
+
+struct RemoteOptions {
+  std::string server;      // HOST:PORT; env MOCAPNOISE_SERVER; default 127.0.0.1:50051
+  std::string token_file;  // env MOCAPNOISE_TOKEN_FILE; or the token itself in MOCAPNOISE_TOKEN
+  std::string tls_ca, tls_cert, tls_key;  // env MOCAPNOISE_TLS_CA / _CERT / _KEY
+  double rpc_timeout_s = 30;
+};
+
+// Adds --server, --token-file, --tls-ca, --tls-cert, --tls-key, --rpc-timeout to a subcommand.
+void AddRemoteOptions(CLI::App* cmd, RemoteOptions& o);
+
+// A failed RPC, carried to the command's Guard with the exit status it maps to.
+class RemoteError : public std::runtime_error {
+ public:
+  RemoteError(int exit_code, const std::string& what)
+      : std::runtime_error(what), exit_code_(exit_code) {}
+  int exit_code() const { return exit_code_; }
+
+ private:
+  int exit_code_;
+};
+
+// "UNAVAILABLE", ... as in the gRPC status code documentation.
+const char* StatusCodeName(grpc::StatusCode c);
+
+class Client {
+ public:
+  // Throws std::invalid_argument for an unreadable token or TLS file, and for a server off this
+  // machine without --tls-ca (a token must not travel in plaintext).
+  explicit Client(const RemoteOptions& o);
+
+  // A context with the token and, when timeout_s > 0 (unary calls), a deadline.
+  std::unique_ptr<grpc::ClientContext> Context(double timeout_s) const;
+
+  [[noreturn]] void Fail(const grpc::Status& st) const;
+  void Check(const grpc::Status& st) const {
+    if (!st.ok()) Fail(st);
+  }
+
+  pb::NoiseAnalysisService::Stub& stub() { return *stub_; }
+  const std::shared_ptr<grpc::Channel>& channel() const { return channel_; }
+  const RemoteOptions& options() const { return o_; }
+
+ private:
+  RemoteOptions o_;
+  std::string server_, token_;
+  std::shared_ptr<grpc::Channel> channel_;
+  std::unique_ptr<pb::NoiseAnalysisService::Stub> stub_;
+};
+
+// Runs a remote command: a RemoteError is printed and becomes its exit status.
+template <typename F>
+int Guard(F&& f) {
+  try {
+    return f();
+  } catch (const RemoteError& e) {
+    std::cerr << "mocapnoise: " << e.what() << "\n";
+    return e.exit_code();
+  }
+}
+
+}  // namespace mocapnoise::cli

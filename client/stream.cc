@@ -1,0 +1,246 @@
+// `mocapnoise stream`: a recording's frames, or CSV frames arriving on stdin, sent as one
+// StreamSamples call.
+
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <thread>
+
+#include "client.h"
+#include "job_wait.h"
+#include "mocapnoise/api/digest.h"
+#include "mocapnoise/api/spec.h"
+#include "mocapnoise/io.h"
+#include "remote_commands.h"
+#include "request_args.h"
+
+namespace mocapnoise::cli {
+
+namespace {
+
+using StreamWriter = grpc::ClientWriter<pb::StreamSamplesRequest>;
+
+struct StreamArgs {
+  std::string path;  // a recording, or "-" for CSV frames on stdin
+  std::string format = "auto";
+  std::optional<double> rate_hz;
+  std::vector<std::string> markers;  // for stdin: names, in column order (x,y,z each)
+  std::string room, name, request_id;
+  std::vector<std::string> labels;
+  bool realtime = false, wait = false, json = false;
+  int batch_frames = 1000;
+  report::SpecArgs spec;
+};
+
+// What is streamed: a recording read whole, or (from stdin) only its marker names and rate.
+struct StreamSource {
+  bool from_stdin = false;
+  Recording rec;
+  std::vector<std::string> markers;
+  double rate_hz = 0;
+};
+
+StreamSource OpenSource(const StreamArgs& a) {
+  StreamSource s;
+  s.from_stdin = a.path == "-";
+  if (s.from_stdin) {
+    // Live: frames are sent as they arrive on stdin, not after it ends.
+    if (a.markers.empty()) throw std::invalid_argument("stream -: give --markers A,B,...");
+    if (!a.rate_hz || !(*a.rate_hz > 0)) throw std::invalid_argument("stream -: give --rate HZ");
+    s.markers = a.markers;
+    s.rate_hz = *a.rate_hz;
+    return s;
+  }
+  ReadOptions ro;
+  auto f = ParseFormat(a.format);
+  if (!f) throw std::invalid_argument("--format must be auto, c3d, csv, trc or series");
+  ro.format = *f;
+  ro.rate_hz = a.rate_hz;
+  s.rec = ReadRecording(a.path, ro);
+  if (s.rec.markers.empty()) throw std::invalid_argument(a.path + ": no markers to stream");
+  for (const auto& m : s.rec.markers) s.markers.push_back(m.label);
+  s.rate_hz = s.rec.rate_hz;
+  return s;
+}
+
+std::string RandomRequestId() {
+  unsigned char r[16];
+  std::ifstream("/dev/urandom", std::ios::binary).read(reinterpret_cast<char*>(r), 16);
+  return api::HexEncode(std::string_view(reinterpret_cast<const char*>(r), 16));
+}
+
+pb::StreamHeader BuildHeader(const StreamArgs& a, const StreamSource& s) {
+  pb::StreamHeader h;
+  h.set_name(a.name.empty() ? (s.from_stdin ? "stdin" : FileName(a.path)) : a.name);
+  h.set_room(a.room);
+  h.set_rate_hz(s.rate_hz);
+  for (const auto& m : s.markers) h.add_markers(m);
+  *h.mutable_spec() = api::SpecToProto(a.spec, std::nullopt);
+  for (const auto& [k, v] : ParseLabels(a.labels)) (*h.mutable_labels())[k] = v;
+  h.set_request_id(a.request_id.empty() ? RandomRequestId() : a.request_id);
+  return h;
+}
+
+// The server takes messages of at most 4 MiB: with many markers a batch is cut to fit (the
+// frames and their order are the same; only the number of messages changes).
+size_t BatchFrames(int requested, size_t markers) {
+  return std::min<size_t>(static_cast<size_t>(requested),
+                          std::max<size_t>(1, ((size_t{4} << 20) - 4096) / (24 * markers)));
+}
+
+// One stdin line's x,y,z values: comma-separated (empty field = occluded) or
+// whitespace-separated; "nan" = occluded. Throws std::invalid_argument naming the line.
+std::vector<double> ParseFrameLine(const std::string& line, uint64_t line_no, size_t markers) {
+  std::vector<std::string> fields;
+  if (line.find(',') != std::string::npos) {
+    std::stringstream ss(line);
+    for (std::string f; std::getline(ss, f, ',');) fields.push_back(f);
+    if (line.back() == ',') fields.emplace_back();
+  } else {
+    std::istringstream ss(line);
+    for (std::string f; ss >> f;) fields.push_back(f);
+  }
+  std::vector<double> values;
+  for (std::string field : fields) {
+    field.erase(0, field.find_first_not_of(" \t\r"));
+    field.erase(field.find_last_not_of(" \t\r") + 1);
+    if (field.empty() || field == "nan" || field == "NaN") {
+      values.push_back(std::nan(""));
+      continue;
+    }
+    char* stop = nullptr;
+    double v = std::strtod(field.c_str(), &stop);
+    if (!stop || *stop != '\0' || !std::isfinite(v)) {
+      throw std::invalid_argument("stdin:" + std::to_string(line_no) +
+                                  ": expected a number, found '" + field + "'");
+    }
+    values.push_back(v);
+  }
+  if (values.size() != 3 * markers) {
+    throw std::invalid_argument("stdin:" + std::to_string(line_no) + ": expected " +
+                                std::to_string(3 * markers) + " values (x,y,z of " +
+                                std::to_string(markers) + " marker(s)), found " +
+                                std::to_string(values.size()));
+  }
+  return values;
+}
+
+// Sends stdin's frames until it ends or the call breaks; false when a write failed. A bad line
+// cancels the call (the server keeps nothing of it) and throws.
+bool SendStdinFrames(StreamWriter& writer, grpc::ClientContext& ctx, size_t markers,
+                     size_t batch_frames) {
+  const size_t per_frame = 3 * markers;
+  bool ok = true;
+  uint64_t sent = 0, line_no = 0;
+  pb::StreamSamplesRequest batch;
+  auto flush = [&] {
+    if (batch.frames().positions_mm_size() == 0) return;
+    batch.mutable_frames()->set_first_frame(sent);
+    sent += batch.frames().positions_mm_size() / per_frame;
+    ok = writer.Write(batch);
+    batch.Clear();
+  };
+  std::string line;
+  while (ok && std::getline(std::cin, line)) {
+    ++line_no;
+    if (line.empty() || line[0] == '#') continue;
+    std::vector<double> values;
+    try {
+      values = ParseFrameLine(line, line_no, markers);
+    } catch (const std::invalid_argument&) {
+      ctx.TryCancel();
+      throw;
+    }
+    for (double v : values) batch.mutable_frames()->add_positions_mm(v);
+    // Send when the batch is full or nothing more is waiting (a live source).
+    if (static_cast<size_t>(batch.frames().positions_mm_size()) >= batch_frames * per_frame ||
+        std::cin.rdbuf()->in_avail() <= 0) {
+      flush();
+    }
+  }
+  if (ok) flush();
+  return ok;
+}
+
+// Sends a recording's frames (occluded samples as NaN), paced at its rate when realtime.
+void SendRecordingFrames(StreamWriter& writer, const Recording& rec, size_t batch_frames,
+                         bool realtime) {
+  const double nan = std::nan("");
+  const auto start = std::chrono::steady_clock::now();
+  bool ok = true;
+  for (size_t f0 = 0; ok && f0 < rec.frames; f0 += batch_frames) {
+    size_t f1 = std::min(rec.frames, f0 + batch_frames);
+    pb::StreamSamplesRequest batch;
+    auto* fb = batch.mutable_frames();
+    fb->set_first_frame(f0);
+    fb->mutable_positions_mm()->Reserve(static_cast<int>((f1 - f0) * 3 * rec.markers.size()));
+    for (size_t f = f0; f < f1; ++f) {
+      for (const auto& m : rec.markers) {
+        bool v = m.valid(f);
+        fb->add_positions_mm(v ? m.x[f] : nan);
+        fb->add_positions_mm(v ? m.y[f] : nan);
+        fb->add_positions_mm(v ? m.z[f] : nan);
+      }
+    }
+    if (realtime) {
+      std::this_thread::sleep_until(start + std::chrono::microseconds(static_cast<int64_t>(
+                                                1e6 * static_cast<double>(f0) / rec.rate_hz)));
+    }
+    ok = writer.Write(batch);
+  }
+}
+
+int RunStream(const RemoteOptions& o, const StreamArgs& a) {
+  return Guard([&] {
+    Client c(o);
+    const StreamSource source = OpenSource(a);
+    pb::StreamSamplesRequest msg;
+    *msg.mutable_header() = BuildHeader(a, source);
+    pb::Job job;
+    auto ctx = c.Context(0);
+    auto writer = c.stub().StreamSamples(ctx.get(), &job);
+    const bool ok = writer->Write(msg);
+    const size_t batch_frames = BatchFrames(a.batch_frames, source.markers.size());
+    if (ok && source.from_stdin) {
+      SendStdinFrames(*writer, *ctx, source.markers.size(), batch_frames);
+    } else if (ok) {
+      SendRecordingFrames(*writer, source.rec, batch_frames, a.realtime);
+    }
+    writer->WritesDone();
+    c.Check(writer->Finish());
+    return FinishWithJob(c, job, a.wait, a.json, 0);
+  });
+}
+
+}  // namespace
+
+void AddStreamCommand(CLI::App& app, CommandTable& commands) {
+  auto remote = std::make_shared<RemoteOptions>();
+  auto a = std::make_shared<StreamArgs>();
+  CLI::App* stream = app.add_subcommand(
+      "stream", "Send a recording's frames (or CSV frames on stdin) as live samples");
+  stream->add_option("FILE", a->path, "Recording, or - for x,y,z,... rows on stdin")->required();
+  stream->add_option("--format", a->format, "auto|c3d|csv|trc")->capture_default_str();
+  stream->add_option("--rate", a->rate_hz, "Sample rate in Hz (stdin, plain CSV)");
+  stream->add_option("--markers", a->markers, "Marker names of stdin columns")->delimiter(',');
+  stream->add_option("--room", a->room, "Room (default: the token's room)");
+  stream->add_option("--name", a->name, "Name shown for the job");
+  stream->add_option("--label", a->labels, "KEY=VALUE label; repeatable");
+  stream->add_option("--request-id", a->request_id, "Idempotency key (default random)");
+  stream
+      ->add_option("--batch", a->batch_frames,
+                   "Frames per message (fewer when that many would exceed the server's 4 MiB "
+                   "message limit)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 20000));
+  stream->add_flag("--realtime", a->realtime, "Pace the frames at the recording rate");
+  stream->add_flag("--wait", a->wait, "Wait for the analysis and print its result");
+  stream->add_flag("--json", a->json, "JSON output");
+  AddSpecOptions(stream, a->spec);
+  AddRemoteOptions(stream, *remote);
+  commands.Add(stream, [remote, a] { return RunStream(*remote, *a); });
+}
+
+}  // namespace mocapnoise::cli

@@ -1,0 +1,225 @@
+// `mocapnoise watch-dir`, the post-capture hook: submits each new, completely written file in a
+// directory once, also across restarts.
+
+#include <fnmatch.h>
+#include <signal.h>
+
+#include <atomic>
+#include <cctype>
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <thread>
+
+#include "exit_codes.h"
+#include "job_output.h"
+#include "remote_commands.h"
+#include "request_args.h"
+#include "upload.h"
+
+namespace mocapnoise::cli {
+
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+struct WatchDirArgs {
+  std::string dir;
+  std::string pattern = "*.c3d";  // shell glob on the file name
+  // A file counts as completely written when its size and mtime have not changed for this long.
+  double settle_s = 2;
+  double interval_s = 1;  // between directory scans
+  // Submitted files, one JSON line each (default DIR/.mocapnoise-submitted.jsonl); with the
+  // content-derived request ids it makes restarts resubmit nothing.
+  std::string state_file;
+  bool once = false;  // one scan (waiting for files that are still settling), then exit
+  bool json = false;
+  SubmitArgs submit;  // room, labels, format, rate and analysis options for every file
+};
+
+std::atomic<bool> g_stop{false};
+void OnStopSignal(int) { g_stop = true; }
+
+// KEY=VALUE lines of FILE.labels next to a recording ('#' starts a comment).
+std::map<std::string, std::string> SidecarLabels(const fs::path& file) {
+  std::map<std::string, std::string> out;
+  std::ifstream in(file.string() + ".labels");
+  std::string line;
+  int n = 0;
+  while (std::getline(in, line)) {
+    ++n;
+    auto hash = line.find('#');
+    if (hash != std::string::npos) line.resize(hash);
+    while (!line.empty() && std::isspace(static_cast<unsigned char>(line.back()))) line.pop_back();
+    if (line.empty()) continue;
+    auto eq = line.find('=');
+    if (eq == std::string::npos || eq == 0) {
+      throw std::invalid_argument(file.string() + ".labels:" + std::to_string(n) +
+                                  ": expected KEY=VALUE, found '" + line + "'");
+    }
+    out[line.substr(0, eq)] = line.substr(eq + 1);
+  }
+  return out;
+}
+
+// A file replaced by another recording (other size or mtime) is a new file.
+std::string FileKey(const std::string& name, uint64_t size, int64_t mtime_ns) {
+  return name + "\n" + std::to_string(size) + "\n" + std::to_string(mtime_ns);
+}
+
+std::set<std::string> LoadSubmitted(const fs::path& state_path) {
+  std::set<std::string> done;
+  std::ifstream in(state_path);
+  std::string line;
+  while (std::getline(in, line)) {
+    try {
+      json j = json::parse(line);
+      done.insert(FileKey(j.at("file"), j.at("size"), j.at("mtime_ns")));
+    } catch (const std::exception&) {
+      // A line cut by a crash: its file is submitted again, which the request id makes safe.
+    }
+  }
+  return done;
+}
+
+class DirWatcher {
+ public:
+  DirWatcher(Client& c, const WatchDirArgs& a, const fs::path& state_path)
+      : c_(c), a_(a), done_(LoadSubmitted(state_path)), state_(state_path, std::ios::app) {
+    if (!state_) throw std::invalid_argument("cannot write the state file " + state_path.string());
+  }
+
+  // One pass over the directory; returns whether files are still settling.
+  bool Scan() {
+    const auto now = std::chrono::steady_clock::now();
+    std::set<std::string> present;
+    for (const auto& e : fs::directory_iterator(a_.dir)) {
+      std::string name = e.path().filename().string();
+      if (!e.is_regular_file() || name.starts_with(".") || name.ends_with(".labels") ||
+          fnmatch(a_.pattern.c_str(), name.c_str(), 0) != 0) {
+        continue;
+      }
+      std::error_code ec;
+      uint64_t size = e.file_size(ec);
+      auto mtime = fs::last_write_time(e.path(), ec).time_since_epoch();
+      if (ec) continue;
+      int64_t mtime_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(mtime).count();
+      if (done_.count(FileKey(name, size, mtime_ns))) continue;
+      present.insert(name);
+      auto it = settling_.find(name);
+      if (it == settling_.end() || it->second.size != size || it->second.mtime_ns != mtime_ns) {
+        settling_[name] = {size, mtime_ns, now};
+        continue;
+      }
+      if (now - it->second.since < std::chrono::duration<double>(a_.settle_s)) continue;
+      if (Submit(e.path(), name, size, mtime_ns)) done_.insert(FileKey(name, size, mtime_ns));
+      settling_.erase(name);
+    }
+    for (auto it = settling_.begin(); it != settling_.end();) {
+      it = present.count(it->first) ? std::next(it) : settling_.erase(it);
+    }
+    return !settling_.empty();
+  }
+
+ private:
+  struct Seen {
+    uint64_t size;
+    int64_t mtime_ns;
+    std::chrono::steady_clock::time_point since;
+  };
+
+  // Submits a settled file and records the outcome in the state file; false when the server
+  // could not take it now (unreachable, busy), so the next scan tries again.
+  bool Submit(const fs::path& path, const std::string& name, uint64_t size, int64_t mtime_ns) {
+    SubmitArgs s = a_.submit;
+    s.path = path.string();
+    json line = {{"file", name}, {"size", size}, {"mtime_ns", mtime_ns}};
+    try {
+      pb::Job job = Upload(c_, s, SidecarLabels(path));
+      line["job"] = job.name();
+      if (a_.json) {
+        std::cout << JobJson(job).dump(-1, ' ', true) << "\n" << std::flush;
+      } else {
+        std::cout << "submitted " << name << " -> " << job.name() << "\n" << std::flush;
+      }
+    } catch (const RemoteError& err) {
+      if (err.exit_code() != kExitUsage) {
+        std::cerr << "mocapnoise: " << name << ": " << err.what() << " (will retry)\n";
+        return false;
+      }
+      line["error"] = err.what();
+      std::cerr << "mocapnoise: " << name << " rejected: " << err.what() << "\n";
+    } catch (const std::invalid_argument& err) {
+      line["error"] = err.what();
+      std::cerr << "mocapnoise: " << name << " rejected: " << err.what() << "\n";
+    }
+    state_ << line.dump() << "\n" << std::flush;
+    return true;
+  }
+
+  Client& c_;
+  const WatchDirArgs& a_;
+  std::set<std::string> done_;  // FileKey of every file submitted (or rejected) once
+  std::ofstream state_;
+  std::map<std::string, Seen> settling_;  // by file name
+};
+
+int RunWatchDir(const RemoteOptions& o, const WatchDirArgs& a) {
+  return Guard([&] {
+    if (!fs::is_directory(a.dir)) throw std::invalid_argument(a.dir + " is not a directory");
+    Client c(o);
+    const fs::path state_path = a.state_file.empty()
+                                    ? fs::path(a.dir) / ".mocapnoise-submitted.jsonl"
+                                    : fs::path(a.state_file);
+    DirWatcher watcher(c, a, state_path);
+    signal(SIGINT, OnStopSignal);
+    signal(SIGTERM, OnStopSignal);
+    std::cerr << "mocapnoise: watching " << a.dir << " for " << a.pattern << "\n";
+    while (!g_stop) {
+      const bool settling = watcher.Scan();
+      if (a.once && !settling) break;
+      std::this_thread::sleep_for(std::chrono::duration<double>(a.interval_s));
+    }
+    return kExitOk;
+  });
+}
+
+}  // namespace
+
+void AddWatchDirCommand(CLI::App& app, CommandTable& commands) {
+  auto remote = std::make_shared<RemoteOptions>();
+  auto a = std::make_shared<WatchDirArgs>();
+  CLI::App* watch_dir = app.add_subcommand(
+      "watch-dir",
+      "Post-capture hook: submit each new, completely written file in DIR once (also across "
+      "restarts)");
+  watch_dir->add_option("DIR", a->dir, "Directory the capture software exports to")->required();
+  watch_dir->add_option("--pattern", a->pattern, "Glob on file names")->capture_default_str();
+  watch_dir
+      ->add_option("--settle", a->settle_s,
+                   "Seconds a file's size and mtime must stay unchanged before it is sent")
+      ->capture_default_str();
+  watch_dir->add_option("--interval", a->interval_s, "Seconds between scans")
+      ->capture_default_str();
+  watch_dir->add_option("--state-file", a->state_file,
+                        "Where submitted files are remembered (default "
+                        "DIR/.mocapnoise-submitted.jsonl)");
+  watch_dir->add_flag("--once", a->once, "One pass over DIR, then exit");
+  watch_dir->add_flag("--json", a->json, "One JSON job per line");
+  watch_dir->add_option("--format", a->submit.format, "auto|c3d|csv|trc|series")
+      ->capture_default_str();
+  watch_dir->add_option("--rate", a->submit.rate_hz, "Sample rate in Hz");
+  watch_dir->add_option("--room", a->submit.room, "Room (default: the token's)");
+  watch_dir->add_option("--label", a->submit.labels,
+                        "KEY=VALUE for every file; repeatable (FILE.labels adds per-file ones)");
+  AddSpecOptions(watch_dir, a->submit.spec);
+  AddRemoteOptions(watch_dir, *remote);
+  commands.Add(watch_dir, [remote, a] { return RunWatchDir(*remote, *a); });
+}
+
+}  // namespace mocapnoise::cli
