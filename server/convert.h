@@ -1,5 +1,6 @@
 #pragma once
-// The one place that translates between the v1 messages and the store and core types.
+// Translation between the v1 messages and the store's types (jobs, request hashes, results); the
+// conversions to core types that the CLI needs too live in mocapnoise/api/.
 
 #include <map>
 #include <string>
