@@ -1,5 +1,5 @@
 // `mocapnoise simulate`: a synthetic static-marker recording with known noise coefficients
-// (METHOD §5), written as Vicon CSV or C3D.
+// (docs/method.md §5), written as Vicon CSV or C3D.
 
 #include <cmath>
 #include <fstream>
@@ -126,7 +126,7 @@ int RunSimulate(const SimulateArgs& a) {
 void AddSimulateCommand(CLI::App& app, CommandTable& commands) {
   auto sim = std::make_shared<SimulateArgs>();
   CLI::App* simulate = app.add_subcommand(
-      "simulate", "Synthetic static-marker recording from noise coefficients (METHOD §5)");
+      "simulate", "Synthetic static-marker recording from noise coefficients (docs/method.md §5)");
   simulate->add_option(
       "--model", sim->model_file,
       "JSON model (fit output, or {\"h_0\":..,\"gauss_markov\":[{\"qc\":..,\"tc_s\":..}],...});\n"

@@ -16,7 +16,7 @@ namespace {
 
 constexpr double kTau0 = 1.0 / 120;
 
-// The METHOD §8 'All' row, cleaned (negligible terms dropped, METHOD §1.5 item 12).
+// The docs/method.md §8 'All' row, cleaned (negligible terms dropped, docs/method.md §1.5 item 12).
 NoiseModel AllRow() {
   NoiseModel m;
   m.h_m2 = 4.59e-08;

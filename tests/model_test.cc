@@ -1,4 +1,4 @@
-// The noise model against METHOD.md §8's reference table (Table A1 b) y1 'All', T40), in its
+// The noise model against docs/method.md §8's reference table (Table A1 b) y1 'All', T40), in its
 // continuous (F1) and sampled-exact (F3) forms, plus closed-form identities of §1.
 
 #include "mocapnoise/model.h"
@@ -83,7 +83,7 @@ TEST(NoiseModel, MethodTableF3SampledExact) {
 TEST(NoiseModel, ClosedFormIdentities) {
   ModelGrid cont;
   cont.form = TermForm::kContinuous;
-  // GM peak at tau = 1.8926 Tc with AVAR 0.19057 q^2 Tc (METHOD §1.2).
+  // GM peak at tau = 1.8926 Tc with AVAR 0.19057 q^2 Tc (docs/method.md §1.2).
   const double tc = 0.7;
   double best = 0, best_tau = 0;
   for (double tau = 0.5 * tc; tau < 4 * tc; tau *= 1.0001) {

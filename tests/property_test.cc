@@ -1,4 +1,4 @@
-// Property tests over synthetic data with known truth (METHOD.md §5): slopes within EDF
+// Property tests over synthetic data with known truth (docs/method.md §5): slopes within EDF
 // bounds, scaling and offset invariance, gap awareness, Hampel bias, chi-square, Welch.
 
 #include <gtest/gtest.h>
@@ -28,7 +28,7 @@ constexpr double kTau0 = 1.0 / 120;
 constexpr double kZ999 = 3.2905;  // two-sided 99.9 % per tau, few (octave) taus
 
 TEST(Properties, WhiteNoiseAdevFallsAsTauToMinusHalf) {
-  const double sigma = 7.746e-3;  // METHOD §5 worked example: h0 = 1e-6 mm^2 s at 120 Hz
+  const double sigma = 7.746e-3;  // docs/method.md §5 worked example: h0 = 1e-6 mm^2 s at 120 Hz
   auto y = White(1 << 18, sigma, 1);
   PhaseData data(y, DataType::kFrequency, kTau0);
   std::vector<int64_t> m;
@@ -56,7 +56,8 @@ TEST(Properties, WhiteNoiseAdevFallsAsTauToMinusHalf) {
 }
 
 TEST(Properties, RandomWalkAdevRisesAsTauToPlusHalf) {
-  // y = cumulative sum of steps with variance q: exact AVAR q (2 m^2 + 1) / (6 m) (METHOD §1.4).
+  // y = cumulative sum of steps with variance q: exact AVAR q (2 m^2 + 1) / (6 m) (docs/method.md
+  // §1.4).
   const double q = 1e-8;
   auto steps = White(1 << 18, std::sqrt(q), 2);
   std::vector<double> y(steps.size());
@@ -272,7 +273,7 @@ TEST(Hampel, DefaultLeavesWhiteLevelUnbiasedPapersSettingDoesNot) {
   o.nsigma = 3;
   int64_t replaced_paper = HampelFilter(paper, 120, o);
   EXPECT_LT(std::abs(avar1(def) / clean - 1), 0.005) << replaced_default << " replaced";
-  // METHOD §6: 3 sigma replaces ~0.34 % and biases AVAR by about -3.4 %.
+  // docs/method.md §6: 3 sigma replaces ~0.34 % and biases AVAR by about -3.4 %.
   EXPECT_NEAR(double(replaced_paper) / double(y.size()), 0.0034, 0.0008);
   EXPECT_NEAR(avar1(paper) / clean - 1, -0.034, 0.01);
 }
@@ -289,7 +290,7 @@ TEST(ChiSquare, KnownQuantiles) {
 }
 
 TEST(Edf, GreenhallMatchesMethodNumbers) {
-  // METHOD §3: N = 2^21, m = 120 -> 26 212 (white FM), 20 510 (flicker FM), 16 195 (RW).
+  // docs/method.md §3: N = 2^21, m = 120 -> 26 212 (white FM), 20 510 (flicker FM), 16 195 (RW).
   const int64_t n = (1 << 21) + 1;
   EXPECT_NEAR(GreenhallEdf(0, 2, 120, n, true, false), 26212, 30);
   EXPECT_NEAR(GreenhallEdf(-1, 2, 120, n, true, false), 20510, 30);

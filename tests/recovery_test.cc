@@ -1,6 +1,6 @@
 // Recovery of known coefficients (issue acceptance): synthetic recordings from three rows of
-// the seed's Tables A1-A3, cleaned as METHOD §1.5 item 12 says (physical bounds, numerically
-// zero terms dropped), 2^21 samples, 8 seeds per row. Rows with four GM terms or with a
+// the seed's Tables A1-A3, cleaned as docs/method.md §1.5 item 12 says (physical bounds,
+// numerically zero terms dropped), 2^21 samples, 8 seeds per row. Rows with four GM terms or with a
 // sub-15 % line next to a GM bump (A1 c, A1 g) are measured by bench/fit_methods, not here:
 // at 2^21 samples their long-tau terms are not identifiable (see the closing note). Every term
 // carrying >= 15 % of the AVAR at some tau must lie inside its bootstrap 95 % interval in >= 90 %

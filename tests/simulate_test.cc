@@ -1,4 +1,4 @@
-// The generators against the exact expected AVAR of METHOD.md §1.4/§5: each term alone,
+// The generators against the exact expected AVAR of docs/method.md §1.4/§5: each term alone,
 // |ln(measured/theory)| <= z sqrt(2/nu) at 99.9 % per tau on an octave grid.
 
 #include "mocapnoise/simulate.h"
@@ -18,8 +18,8 @@ constexpr double kTau0 = 1.0 / 120;
 constexpr double kZ = 3.2905;
 
 // AVAR of y = g * w (Kasdin taps for `alpha`, var w = q_d) from the impulse response:
-// 1/2 q_d sum_k ((c * g)_k)^2 with c the m-average difference kernel (METHOD §5: "test against
-// the numeric impulse-response value").
+// 1/2 q_d sum_k ((c * g)_k)^2 with c the m-average difference kernel (docs/method.md §5: "test
+// against the numeric impulse-response value").
 double ImpulseAvar(double alpha, double q_d, int64_t m, int64_t taps) {
   std::vector<double> G(size_t(taps) + 1, 0.0);  // prefix sums of g
   double g = 1;
@@ -72,7 +72,7 @@ TEST(Simulate, WhiteRandomWalkVioletAndGaussMarkovMatchSampledTheory) {
   for (double tc : {0.01, 0.1, 1.0}) {
     NoiseModel gm;
     gm.gauss_markov = {{1.58e-2, tc}};
-    // RW-type EDF where GM dominates (METHOD §5 test bounds).
+    // RW-type EDF where GM dominates (docs/method.md §5 test bounds).
     ExpectWithinBounds(
         gm, n, -2, 4,
         [&](int64_t m) { return 1.58e-2 * 1.58e-2 * GaussMarkovAvar(m * kTau0, tc, grid); }, 4096);
@@ -91,7 +91,8 @@ TEST(Simulate, FlickerTermsMatchImpulseResponse) {
   const double qd_fpm = 1e-10 / (4 * M_PI * kTau0 * kTau0);
   ExpectWithinBounds(
       fpm, n, 1, 6, [&](int64_t m) { return ImpulseAvar(1, qd_fpm, m, n); }, 2048);
-  // And the asymptotic link to the model: flicker FM -> 2 ln2 h (1.008x at m = 12, METHOD §5).
+  // And the asymptotic link to the model: flicker FM -> 2 ln2 h (1.008x at m = 12, docs/method.md
+  // §5).
   ModelGrid grid;
   EXPECT_NEAR(ImpulseAvar(-1, qd_ffm, 128, n) / (1e-7 * FlickerAvar(1, grid)), 1.0, 0.01);
 }

@@ -108,7 +108,7 @@ ChannelResult AnalyzeChannel(const Recording& rec, const std::string& name,
     ch.curves.emplace_back(e, std::move(curve));
   }
   if (spec.fit) {
-    // Fit on the octave curve (METHOD §3) up to Stable32's OADEV stop ratio N/4: the last
+    // Fit on the octave curve (docs/method.md §3) up to Stable32's OADEV stop ratio N/4: the last
     // octave constrains the longest correlation times (T_c <= tau_max / 2).
     std::vector<int64_t> octave;
     for (int64_t m = 1; m <= std::max<int64_t>(1, data.phase_points() / 4); m *= 2) {

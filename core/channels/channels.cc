@@ -74,7 +74,7 @@ std::vector<double> ExtractChannel(const Recording& rec, const std::string& name
     const MarkerTrack* a = FindMarker(rec, trim(inner.substr(0, comma)));
     const MarkerTrack* b = FindMarker(rec, trim(inner.substr(comma + 1)));
     if (!a || !b) UnknownChannel(rec, name, "no such marker");
-    // Euclidean distance (METHOD §1.5 item 3: differences, not sums).
+    // Euclidean distance (docs/method.md §1.5 item 3: differences, not sums).
     std::vector<double> d;
     d.reserve(rec.frames + 1);
     d.resize(rec.frames);

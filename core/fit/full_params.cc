@@ -1,4 +1,4 @@
-// The log10 parameter vector of the SA + ACO_R and LM solvers, with METHOD §4.4's bounds.
+// The log10 parameter vector of the SA + ACO_R and LM solvers, with docs/method.md §4.4's bounds.
 
 #include "fit/full_params.h"
 
@@ -8,8 +8,8 @@
 namespace mocapnoise::fit_internal {
 
 namespace {
-// METHOD §4.4 paper-mode bounds: power-law h and drift R^2 in [1e-20, 1e-2], q_c in [1e-8, 1],
-// A in [1e-6, 1] mm (squared here, as the amplitudes enter the model).
+// docs/method.md §4.4 paper-mode bounds: power-law h and drift R^2 in [1e-20, 1e-2], q_c in [1e-8,
+// 1], A in [1e-6, 1] mm (squared here, as the amplitudes enter the model).
 constexpr double kPowerLawMin = 1e-20, kPowerLawMax = 1e-2;
 constexpr double kQc2Min = 1e-16, kQc2Max = 1.0;
 constexpr double kA2Min = 1e-12, kA2Max = 1.0;

@@ -1,4 +1,4 @@
-// Model-order selection (METHOD §4.5): structure enumeration, the sanity rules, BIC and the
+// Model-order selection (docs/method.md §4.5): structure enumeration, the sanity rules, BIC and the
 // likelihood-ratio step-down, and dropping negligible power-law terms.
 
 #include "fit/model_selection.h"
@@ -35,7 +35,7 @@ double MaxShare(Problem& P, const StructureFit& f, size_t j) {
   return share;
 }
 
-// METHOD §4.5: every GM / sinusoid term carries >= min_share somewhere and its T_c is not
+// docs/method.md §4.5: every GM / sinusoid term carries >= min_share somewhere and its T_c is not
 // pinned at a bound.
 bool Sane(Problem& P, const StructureFit& f, double min_share, double min_share_line) {
   if (!f.eval.model.size() || !std::isfinite(f.eval.objective)) return false;

@@ -1,6 +1,6 @@
 #pragma once
-// Model order (METHOD §4.5): which structures (K Gauss-Markov terms, J sinusoids) to try, the
-// sanity rules, BIC with a likelihood-ratio step-down, and dropping negligible power laws.
+// Model order (docs/method.md §4.5): which structures (K Gauss-Markov terms, J sinusoids) to try,
+// the sanity rules, BIC with a likelihood-ratio step-down, and dropping negligible power laws.
 
 #include <vector>
 

@@ -1,5 +1,5 @@
 // Lawson-Hanson active-set NNLS (Solving Least Squares Problems, 1974, ch. 23). Eigen 3.4 has
-// none (METHOD §4.1). Columns are scaled to unit norm first: the model's columns span ~12
+// none (docs/method.md §4.1). Columns are scaled to unit norm first: the model's columns span ~12
 // decades.
 
 #include <Eigen/Dense>

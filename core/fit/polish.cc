@@ -1,4 +1,4 @@
-// BOBYQA polish of the correlation times and frequencies (METHOD §4.3).
+// BOBYQA polish of the correlation times and frequencies (docs/method.md §4.3).
 
 #include "fit/polish.h"
 
@@ -103,7 +103,7 @@ void PolishBounds(const Problem& P, const Structure& st, const Theta& seeds,
 
 FitTermination TerminationOf(nlopt_result r, bool cancelled) {
   if (cancelled) return FitTermination::kCancelled;
-  // x still holds the best point (METHOD §4.3)
+  // x still holds the best point (docs/method.md §4.3)
   if (r == NLOPT_ROUNDOFF_LIMITED) return FitTermination::kRoundoffLimited;
   if (r == NLOPT_MAXEVAL_REACHED) return FitTermination::kMaxEvaluations;
   return r > 0 ? FitTermination::kConverged : FitTermination::kFailed;

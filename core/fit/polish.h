@@ -1,5 +1,5 @@
 #pragma once
-// Local refinement of the nonlinear parameters with NLopt's BOBYQA (METHOD §4.3); the
+// Local refinement of the nonlinear parameters with NLopt's BOBYQA (docs/method.md §4.3); the
 // amplitudes come from Problem::Evaluate at every step (variable projection).
 
 #include "fit/problem.h"

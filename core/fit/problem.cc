@@ -1,4 +1,4 @@
-// The weighted least-squares problem (METHOD §3): objectives, and the amplitudes of given
+// The weighted least-squares problem (docs/method.md §3): objectives, and the amplitudes of given
 // nonlinear parameters by NNLS inside IRLS (§4.1).
 
 #include "fit/problem.h"

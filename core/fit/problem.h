@@ -1,6 +1,6 @@
 #pragma once
-// The weighted least-squares problem shared by every solver (METHOD §3, §4.1): the curve, the
-// model's columns for given nonlinear parameters, the objectives, and the amplitudes by NNLS.
+// The weighted least-squares problem shared by every solver (docs/method.md §3, §4.1): the curve,
+// the model's columns for given nonlinear parameters, the objectives, and the amplitudes by NNLS.
 
 #include <cstdint>
 #include <limits>
@@ -14,7 +14,7 @@ namespace mocapnoise::fit_internal {
 
 constexpr int kPowerLaws = 5;  // RW, flicker, white, blue, violet
 // Sinusoid frequencies stay within a factor 1.1 (+-10 %) of their PSD seed: the sinusoid AVAR
-// is multimodal in f0 (METHOD §4.2), so frequencies are refined, never searched.
+// is multimodal in f0 (docs/method.md §4.2), so frequencies are refined, never searched.
 constexpr double kF0SeedWindow = 1.1;
 // Neighbouring Gauss-Markov correlation times differ by at least this factor; closer terms
 // are indistinguishable on an octave grid.

@@ -1,4 +1,4 @@
-// The paper's solver (METHOD §4.4): multi-start simulated annealing over every parameter in
+// The paper's solver (docs/method.md §4.4): multi-start simulated annealing over every parameter in
 // log10 space, refined by ACO_R (Socha & Dorigo 2008).
 
 #include <algorithm>

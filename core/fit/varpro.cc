@@ -1,5 +1,5 @@
-// Variable projection (METHOD §4.1-§4.3): amplitudes by NNLS at every step, a global grid only
-// over the ordered correlation times, then BOBYQA from the best distinct grid points.
+// Variable projection (docs/method.md §4.1-§4.3): amplitudes by NNLS at every step, a global grid
+// only over the ordered correlation times, then BOBYQA from the best distinct grid points.
 
 #include <algorithm>
 #include <cmath>

@@ -1,7 +1,7 @@
 #pragma once
 // C3D layout constants shared by the reader, the writer and the format sniff (internal to
 // core/io). Source: the c3d.org User Guide, cross-checked against ezc3d, BTK and py-c3d on the
-// c3d.org samples (FORMAT.md).
+// c3d.org samples (docs/c3d-format.md).
 
 #include <cstddef>
 #include <cstdint>
@@ -69,7 +69,7 @@ inline constexpr size_t kMaxByteCount = 255;
 // Header words and POINT:FRAMES are 16-bit: counts above this do not fit in them.
 inline constexpr uint32_t kMaxWord = 65535;
 
-// Long-trial marker (FORMAT.md §6): POINT:FRAMES or the header's last frame at this value
+// Long-trial marker (docs/c3d-format.md §6): POINT:FRAMES or the header's last frame at this value
 // means the real range is in TRIAL:ACTUAL_START_FIELD/ACTUAL_END_FIELD (two words each) or
 // POINT:LONG_FRAMES.
 inline constexpr uint32_t kLongTrialFrames = 65535;

@@ -28,7 +28,8 @@ inline void StoreU16(uint16_t v, C3dProcessor proc, uint8_t* p) {
 }
 
 // VAX F-float: two little-endian words, w0 = sign | exponent(8, bias 128) | fraction high 7,
-// w1 = fraction low 16; value = (0.5 + f/2^24) * 2^(e-128), zero when e == 0 (FORMAT.md §3).
+// w1 = fraction low 16; value = (0.5 + f/2^24) * 2^(e-128), zero when e == 0 (docs/c3d-format.md
+// §3).
 inline double DecodeVax(const uint8_t* p) {
   uint32_t w0 = p[0] | p[1] << 8, w1 = p[2] | p[3] << 8;
   int e = (w0 >> 7) & 0xff;

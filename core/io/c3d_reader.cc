@@ -243,7 +243,7 @@ class C3dReader {
     rec_.rate_hz = rate;
   }
 
-  // Frame count (FORMAT.md §6): POINT:FRAMES by its type, TRIAL words past 65535; never
+  // Frame count (docs/c3d-format.md §6): POINT:FRAMES by its type, TRIAL words past 65535; never
   // more than the file holds.
   void ChooseFrames() {
     uint64_t frames = info_.header_last_frame >= info_.header_first_frame

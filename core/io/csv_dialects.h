@@ -1,5 +1,6 @@
 #pragma once
-// The two CSV dialects ReadCsv chooses between (internal to core/io). Layouts: FORMAT.md §9.
+// The two CSV dialects ReadCsv chooses between (internal to core/io). Layouts: docs/c3d-format.md
+// §9.
 
 #include <string>
 #include <string_view>

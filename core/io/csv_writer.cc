@@ -1,4 +1,4 @@
-// Vicon Nexus "Trajectories" CSV writer (the layout ReadCsv reads, FORMAT.md §9).
+// Vicon Nexus "Trajectories" CSV writer (the layout ReadCsv reads, docs/c3d-format.md §9).
 
 #include <cmath>
 #include <cstdio>

@@ -1,5 +1,5 @@
-// TRC (OpenSim / Motion Analysis, FORMAT.md §10): a PathFileType line, a row of header keys
-// and one of their values, "Frame#<TAB>Time<TAB>marker...", the X1 Y1 Z1 row, then one
+// TRC (OpenSim / Motion Analysis, docs/c3d-format.md §10): a PathFileType line, a row of header
+// keys and one of their values, "Frame#<TAB>Time<TAB>marker...", the X1 Y1 Z1 row, then one
 // tab-separated row per frame.
 
 #include <algorithm>

@@ -1,4 +1,4 @@
-// Vicon Nexus CSV export, "Trajectories" section (FORMAT.md §9): a section name, the rate,
+// Vicon Nexus CSV export, "Trajectories" section (docs/c3d-format.md §9): a section name, the rate,
 // Subject:Marker names, a "Frame,Sub Frame,X,Y,Z..." row, an optional units row, then one row
 // per frame up to a blank line.
 

@@ -1,4 +1,4 @@
-// Model-term AVAR expressions: METHOD.md §1.1 (power laws, Table 2 of the paper with the
+// Model-term AVAR expressions: docs/method.md §1.1 (power laws, Table 2 of the paper with the
 // corrected blue constant), §1.2 (Eq. 9, Gauss-Markov), §1.3 (Eq. 11 with the outer square
 // restored), §1.4 (exact AVAR of the sampled processes) and §2 (drift R^2 tau^2 / 2).
 
@@ -11,7 +11,7 @@ namespace mocapnoise {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-// Blue-noise constant 3*gamma - ln 2 (METHOD §1.1; the paper rounds it to 1.038).
+// Blue-noise constant 3*gamma - ln 2 (docs/method.md §1.1; the paper rounds it to 1.038).
 constexpr double kBlueConstant = 3 * 0.57721566490153286 - 0.69314718055994531;
 
 // tau = m tau0 with m a whole number (within 1e-9 relative), else nullopt.

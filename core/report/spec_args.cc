@@ -70,7 +70,7 @@ AnalysisSpec BuildSpec(const SpecArgs& args) {
   if (args.fit != "none") {
     if (spec.data_type == DataType::kPhase) {
       throw std::invalid_argument(
-          "--fit models frequency-type data (marker positions, METHOD §2); "
+          "--fit models frequency-type data (marker positions, docs/method.md §2); "
           "it cannot be used with --data-type phase");
     }
     FitOptions fo;

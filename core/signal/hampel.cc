@@ -1,4 +1,4 @@
-// Hampel filter, MATLAB semantics (METHOD.md §6). The window is kept sorted (binary-search
+// Hampel filter, MATLAB semantics (docs/method.md §6). The window is kept sorted (binary-search
 // insert and erase); the MAD is the median of two sorted runs around the median (elements
 // below it read backwards, those above read forwards), found by a k-th-of-two-sorted-arrays
 // search in O(log w).

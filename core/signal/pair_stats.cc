@@ -1,4 +1,4 @@
-// The paper's Table 1 statistics for a marker pair (METHOD §1.5 items 3, 4).
+// The paper's Table 1 statistics for a marker pair (docs/method.md §1.5 items 3, 4).
 
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-// Welch PSD and line detection (METHOD.md §7, with a narrower floor window): Hann window, 50 %
+// Welch PSD and line detection (docs/method.md §7, with a narrower floor window): Hann window, 50 %
 // overlap, one-sided density in unit^2/Hz (its floor equals h0 for white noise); peaks are bins
 // over a running-median floor beyond the chi-square threshold with a Bonferroni correction, refined
 // by parabolic interpolation on ln P, amplitude from the integrated excess power A = sqrt(2 sum

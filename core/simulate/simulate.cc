@@ -1,4 +1,4 @@
-// Generators of METHOD.md §5 ("Synthetic data with known truth").
+// Generators of docs/method.md §5 ("Synthetic data with known truth").
 
 #include "mocapnoise/simulate.h"
 
@@ -82,7 +82,7 @@ std::vector<double> SimulateSeries(const NoiseModel& model, int64_t n, double ta
     double acc = 0;
     for (double& v : y) v += (acc += sd * r.Normal());
   }
-  // Q_d = h_alpha / (2 (2 pi)^alpha tau0^(alpha+1)) (METHOD §5).
+  // Q_d = h_alpha / (2 (2 pi)^alpha tau0^(alpha+1)) (docs/method.md §5).
   if (model.h_m1 > 0) AddPowerLaw(y, -1, kPi * model.h_m1, Mix(seed, 2));
   if (model.h_1 > 0) AddPowerLaw(y, +1, model.h_1 / (4 * kPi * tau0 * tau0), Mix(seed, 3));
   if (model.h_2 > 0) {  // white PM: y_k = w_k - w_{k-1}, var w = h2 / (8 pi^2 tau0^3)

@@ -1,6 +1,6 @@
 // EDF, chi-square bounds and noise identification.
 //  - EDF: Greenhall & Riley, "Uncertainty of stability variances based on finite
-//    differences", 35th PTTI (2003), eqs. 7-10 and Tables 1-3 (METHOD.md §3).
+//    differences", 35th PTTI (2003), eqs. 7-10 and Tables 1-3 (docs/method.md §3).
 //  - TOTDEV EDF: NIST SP 1065 Table 7.
 //  - Bounds: nu*s^2/chi2 (SP 1065 eq. 45).
 //  - Noise ID: Riley & Greenhall, "Power law noise identification using the lag 1

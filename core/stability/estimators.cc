@@ -1,4 +1,4 @@
-// O(N)-per-tau Allan-family estimators. Formulas: METHOD.md §2 (NIST SP 1065 eqs. 11, 14,
+// O(N)-per-tau Allan-family estimators. Formulas: docs/method.md §2 (NIST SP 1065 eqs. 11, 14,
 // 25 and the Hadamard forms), all on phase points x with stride m.
 
 #include <algorithm>

@@ -1,5 +1,5 @@
 #pragma once
-// Fitting the noise model (model.h) to an Allan-variance curve (METHOD.md §3-§4).
+// Fitting the noise model (model.h) to an Allan-variance curve (docs/method.md §3-§4).
 //
 // Solvers share one model and one objective:
 //  - kVarpro (default): amplitudes (h, q_c^2, A^2, R^2) by non-negative least squares inside
@@ -43,7 +43,7 @@ struct FitData {
 };
 
 // FitData from an OADEV curve. Each point's EDF is capped at the random-walk value
-// (METHOD §3: "the conservative choice is the RW-type value") because in GM and sinusoid
+// (docs/method.md §3: "the conservative choice is the RW-type value") because in GM and sinusoid
 // regions the identified alpha overstates the information; points without a usable EDF are
 // left out.
 FitData FitDataFromCurve(const std::vector<DeviationPoint>& curve, double tau0_s, int64_t samples);
@@ -52,13 +52,13 @@ struct FitOptions {
   FitMethod method = FitMethod::kVarpro;
   FitWeights weights = FitWeights::kEdf;
   // Force the structure (number of Gauss-Markov terms K and sinusoids J); unset: choose
-  // K = 0..max_gm and J = 0..max_sin by BIC with the sanity rules of METHOD §4.5.
+  // K = 0..max_gm and J = 0..max_sin by BIC with the sanity rules of docs/method.md §4.5.
   std::optional<int> gm, sin;
   int max_gm = 4;
   int max_sin = 2;
   bool drift = false;  // add the linear-drift term R^2 tau^2 / 2
   // Sinusoid frequency seeds (Hz), e.g. Welch peaks; frequencies are refined locally (+-10 %),
-  // never searched globally (the sinusoid AVAR is multimodal in f0, METHOD §4.2).
+  // never searched globally (the sinusoid AVAR is multimodal in f0, docs/method.md §4.2).
   std::vector<double> f0_seeds_hz;
   TermForm form = TermForm::kSampled;
   // Parametric bootstrap replicates for the 95 % intervals: each replicate redraws the curve

@@ -1,11 +1,11 @@
 #pragma once
-// The paper's noise model as Allan variance versus tau (METHOD.md §1, with its corrections):
+// The paper's noise model as Allan variance versus tau (docs/method.md §1, with its corrections):
 // five power-law terms, Gauss-Markov (exponentially correlated) terms, sinusoids and an
 // optional linear drift. Frequency-type convention: the marker position is the averaged
 // quantity, AVAR in mm^2.
 //
 // Invariant: every term's AVAR is >= 0 and linear in its amplitude parameter (h, q_c^2, A^2,
-// R^2), which is what the variable-projection fit relies on (METHOD §4.1).
+// R^2), which is what the variable-projection fit relies on (docs/method.md §4.1).
 
 #include <optional>
 #include <span>
@@ -40,7 +40,7 @@ struct NoiseModel {
   bool IsValid(std::string* error) const;
 };
 
-// Which formulas: the continuous-averaging forms (METHOD §8 "F1") or the exact AVAR of the
+// Which formulas: the continuous-averaging forms (docs/method.md §8 "F1") or the exact AVAR of the
 // sampled processes at tau = m tau0 (§1.4, "F3"), which the fitter uses by default because the
 // continuous forms are biased at short tau (1.5x for RW at m = 1, 1.53x for a 0.1 s GM term,
 // +5.3 % for a 15 Hz line). Sampled forms need tau to be a multiple of tau0.
@@ -48,7 +48,8 @@ enum class TermForm { kContinuous, kSampled };
 
 struct ModelGrid {
   double tau0_s = 1.0 / 120;
-  // Cut-off of the blue and violet terms; METHOD fixes f_h = 1 / (2 tau0) (60 Hz at 120 Hz).
+  // Cut-off of the blue and violet terms; docs/method.md §1.1 fixes f_h = 1 / (2 tau0) (60 Hz at
+  // 120 Hz).
   std::optional<double> f_h_hz;
   TermForm form = TermForm::kSampled;
 

@@ -1,5 +1,5 @@
 #pragma once
-// Cleaning and spectral tools: the Hampel filter (METHOD.md §6), Welch PSD with line
+// Cleaning and spectral tools: the Hampel filter (docs/method.md §6), Welch PSD with line
 // detection (§7) and the paper's Table 1 statistics for a marker pair (§1.5 items 3, 4).
 
 #include <cstdint>
@@ -21,7 +21,7 @@ struct HampelOptions {
   // Half-window in seconds (k = max(3, round(window_s * rate)) samples each side). The paper: 1 s.
   double window_s = 1.0;
   // Threshold in robust sigmas. The paper used 3, which replaces 0.34 % of Gaussian samples
-  // and biases white-noise AVAR by -3.4 % (METHOD §6). The default 5 catches gross events
+  // and biases white-noise AVAR by -3.4 % (docs/method.md §6). The default 5 catches gross events
   // (the paper's "crump") and leaves the white level unbiased (< 0.5 %, tested).
   double nsigma = 5.0;
   // Floor on sigma_i in the data unit: Vicon quantises to 0.01 mm, where MAD can be 0 and

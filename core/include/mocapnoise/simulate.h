@@ -1,8 +1,9 @@
 #pragma once
-// Synthetic static-marker recordings with known noise coefficients (METHOD.md §5): Kasdin-Walter
-// fractional differencing for flicker FM/PM, cumulative sums for random walk, differenced white
-// noise for violet, AR(1) for Gauss-Markov, sinusoids with a uniform random phase, and drift.
-// Reproducible from a seed on any standard library (own splitmix64 + Box-Muller generator).
+// Synthetic static-marker recordings with known noise coefficients (docs/method.md §5):
+// Kasdin-Walter fractional differencing for flicker FM/PM, cumulative sums for random walk,
+// differenced white noise for violet, AR(1) for Gauss-Markov, sinusoids with a uniform random
+// phase, and drift. Reproducible from a seed on any standard library (own splitmix64 + Box-Muller
+// generator).
 
 #include <cstdint>
 #include <string>

@@ -1,7 +1,7 @@
 #pragma once
 // Allan-family deviations, tau grids, equivalent degrees of freedom and confidence bounds.
 //
-// Conventions (METHOD.md §2): frequency-type input y (the paper's convention: marker position
+// Conventions (docs/method.md §2): frequency-type input y (the paper's convention: marker position
 // is the averaged quantity, deviations in the input unit) or phase-type input x. Internally
 // frequency data become phase X_k = tau0 * sum_{i<k} (y_i - y_ref), Nx = N + 1 points, as
 // Stable32 does (y_ref = the first valid sample; any constant gives the same differences).
