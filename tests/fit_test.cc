@@ -102,6 +102,22 @@ TEST(Fit, RecoversTheAllRowStructureAndCoefficients) {
   EXPECT_GT(r.summary.seconds, 0) << "the summary reports its time (speed: bench/fit_methods)";
 }
 
+// The smallest budget the options allow leaves sa-aco fewer than two evaluations a start, so
+// no annealing move is made: its answer is then the best start (ACO_R read an empty vector).
+TEST(Fit, SaAcoWithTheSmallestBudgetGivesAFiniteAnswer) {
+  FitData d = CurveOf(AllRow(), 1 << 16, 13, nullptr);
+  for (int budget : {10, 12, 26, 40}) {
+    FitOptions o;
+    o.method = FitMethod::kSaAco;
+    o.gm = 1;
+    o.sin = 0;
+    o.max_evaluations = budget;
+    FitResult r = FitNoiseModel(d, o, nullptr);
+    EXPECT_TRUE(std::isfinite(r.summary.deviance)) << budget;
+    EXPECT_TRUE(std::isfinite(r.model.h_0) && r.model.h_0 >= 0) << budget;
+  }
+}
+
 TEST(Fit, BadRequestsAreRejected) {
   FitData d = CurveOf(AllRow(), 1 << 16, 12, nullptr);
   FitOptions o;

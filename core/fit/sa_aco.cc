@@ -54,6 +54,10 @@ bool Anneal(const FullObjective& eval, const FullParams& b, int64_t per_start, R
     std::vector<double> x(D);
     for (size_t i = 0; i < D; ++i) x[i] = b.lo[i] + rng.Uniform() * (b.hi[i] - b.lo[i]);
     double f = eval(x);
+    if (f < *best_f) {  // a start no move improves on is still a candidate
+      *best_f = f;
+      *best_x = x;
+    }
     double T0 = std::max(kSaMinStartTemperature, std::abs(f)), T = T0;
     int64_t used = 1;
     while (used < per_start && T > kSaFinalTemperature * T0) {
