@@ -72,6 +72,160 @@ std::string Polyline(const Axes& a, const std::vector<double>& x, const std::vec
   return o.str();
 }
 
+// One channel's curve as the JSON has it, and its fit (when there is one).
+struct ChannelCurve {
+  std::string estimator;
+  std::vector<double> tau, dev, lo, hi;  // lo/hi 0 where the JSON has no bound
+  const json* fit = nullptr;
+  std::vector<double> model_tau, model_dev;
+};
+
+ChannelCurve ReadChannelCurve(const json& ch) {
+  ChannelCurve cc;
+  const json& curves = ch["curves"];
+  cc.estimator = curves.begin().key();
+  for (const auto& p : curves.begin().value()) {
+    cc.tau.push_back(p["tau_s"]);
+    cc.dev.push_back(p["dev"]);
+    cc.lo.push_back(p["lo"].is_number() ? p["lo"].get<double>() : 0.0);
+    cc.hi.push_back(p["hi"].is_number() ? p["hi"].get<double>() : 0.0);
+  }
+  cc.fit = ch.contains("fit") && ch["fit"].is_object() ? &ch["fit"] : nullptr;
+  if (cc.fit) {
+    for (const auto& p : (*cc.fit)["model_curve"]) {
+      cc.model_tau.push_back(p["tau_s"]);
+      cc.model_dev.push_back(p["dev"]);
+    }
+  }
+  return cc;
+}
+
+// Whole decades around the curve, its bounds and the fitted total, for panel `panel`.
+Axes AxesFor(const ChannelCurve& cc, int panel, int cols) {
+  double xmin = *std::min_element(cc.tau.begin(), cc.tau.end()),
+         xmax = *std::max_element(cc.tau.begin(), cc.tau.end());
+  double ymin = HUGE_VAL, ymax = 0;
+  for (size_t i = 0; i < cc.dev.size(); ++i) {
+    ymin = std::min(ymin, cc.lo[i] > 0 ? cc.lo[i] : cc.dev[i]);
+    ymax = std::max(ymax, cc.hi[i] > 0 ? cc.hi[i] : cc.dev[i]);
+  }
+  for (double v : cc.model_dev) ymax = std::max(ymax, v);
+  ymin /= 5;  // room for the components below the measured curve
+  Axes a{double(panel % cols) * kPanelW, 30 + double(panel / cols) * kPanelH,
+         std::floor(std::log10(xmin)),   std::ceil(std::log10(xmax)),
+         std::floor(std::log10(ymin)),   std::ceil(std::log10(ymax))};
+  if (a.ly1 - a.ly0 < 1) a.ly1 = a.ly0 + 1;
+  return a;
+}
+
+// The plot area of a panel in SVG coordinates.
+struct Area {
+  double x0, x1, y0, y1;
+};
+
+Area PlotArea(const Axes& a) {
+  return {a.x0 + kLeft, a.x0 + kPanelW - kRight, a.y0 + kTop, a.y0 + kPanelH - kBottom};
+}
+
+// Frame, clip path, decade grid with labels, axis titles and the panel title.
+void DrawFrame(std::ostream& svg, const Axes& a, int panel, const json& ch,
+               const ChannelCurve& cc) {
+  const Area p = PlotArea(a);
+  svg << "<g>\n<rect x='" << p.x0 << "' y='" << p.y0 << "' width='" << p.x1 - p.x0 << "' height='"
+      << p.y1 - p.y0 << "' fill='none' stroke='#333'/>\n";
+  svg << "<clipPath id='clip" << panel << "'><rect x='" << p.x0 << "' y='" << p.y0 << "' width='"
+      << p.x1 - p.x0 << "' height='" << p.y1 - p.y0 << "'/></clipPath>\n";
+  for (int d = int(a.lx0); d <= int(a.lx1); ++d) {
+    double x = a.X(std::pow(10.0, d));
+    svg << "<line x1='" << x << "' y1='" << p.y0 << "' x2='" << x << "' y2='" << p.y1
+        << "' stroke='#ddd'/>"
+        << "<text x='" << x << "' y='" << p.y1 + 16 << "' font-size='11' text-anchor='middle'>"
+        << TickLabel(d) << "</text>\n";
+  }
+  for (int d = int(a.ly0); d <= int(a.ly1); ++d) {
+    double y = a.Y(std::pow(10.0, d));
+    svg << "<line x1='" << p.x0 << "' y1='" << y << "' x2='" << p.x1 << "' y2='" << y
+        << "' stroke='#ddd'/>"
+        << "<text x='" << p.x0 - 6 << "' y='" << y + 4 << "' font-size='11' text-anchor='end'>"
+        << TickLabel(d) << "</text>\n";
+  }
+  const std::string unit =
+      ch["unit"].get<std::string>().empty() ? "" : " (" + ch["unit"].get<std::string>() + ")";
+  svg << "<text x='" << (p.x0 + p.x1) / 2 << "' y='" << p.y1 + 36
+      << "' font-size='12' text-anchor='middle'>τ (s)</text>\n"
+      << "<text transform='translate(" << a.x0 + 18 << "," << (p.y0 + p.y1) / 2
+      << ") rotate(-90)' font-size='12' text-anchor='middle'>" << Esc(cc.estimator) << unit
+      << "</text>\n";
+  std::string title = ch["name"].get<std::string>();
+  if (cc.fit) {
+    title += "   fit: " + std::to_string((*cc.fit)["gm"].get<int>()) + " GM, " +
+             std::to_string((*cc.fit)["sin"].get<int>()) + " sinusoid(s), " +
+             (*cc.fit)["termination"].get<std::string>();
+  }
+  svg << "<text x='" << p.x0 << "' y='" << p.y0 - 10 << "' font-size='13' font-weight='bold'>"
+      << Esc(title) << "</text>\n";
+}
+
+using Legend = std::vector<std::pair<std::string, std::string>>;  // colour, text
+
+// Band, measured curve, fit components and total, clipped to the panel; returns the legend.
+Legend DrawCurves(std::ostream& svg, const Axes& a, int panel, const ChannelCurve& cc) {
+  svg << "<g clip-path='url(#clip" << panel << ")'>\n";
+  std::ostringstream band;
+  band.precision(6);
+  for (size_t i = 0; i < cc.tau.size(); ++i) {
+    if (cc.lo[i] > 0) band << a.X(cc.tau[i]) << "," << a.Y(cc.lo[i]) << " ";
+  }
+  for (size_t i = cc.tau.size(); i-- > 0;) {
+    if (cc.hi[i] > 0) band << a.X(cc.tau[i]) << "," << a.Y(cc.hi[i]) << " ";
+  }
+  svg << "<polygon points='" << band.str()
+      << "' fill='#9ecae1' fill-opacity='0.5' stroke='none'/>\n";
+  Legend legend = {{"#9ecae1", "confidence band"}, {"#08519c", "measured " + cc.estimator}};
+  svg << "<polyline points='" << Polyline(a, cc.tau, cc.dev)
+      << "' fill='none' stroke='#08519c' stroke-width='1.5'/>\n";
+  for (size_t i = 0; i < cc.tau.size(); ++i) {
+    svg << "<circle cx='" << a.X(cc.tau[i]) << "' cy='" << a.Y(cc.dev[i])
+        << "' r='2.5' fill='#08519c'/>";
+  }
+  svg << "\n";
+  if (cc.fit && cc.fit->contains("components")) {
+    const json& comp = (*cc.fit)["components"];
+    std::vector<double> ct = comp["tau_s"].get<std::vector<double>>();
+    for (auto it = comp["dev"].begin(); it != comp["dev"].end(); ++it) {
+      std::vector<double> v = it.value().get<std::vector<double>>();
+      const char* color = ComponentColor(it.key());
+      svg << "<polyline points='" << Polyline(a, ct, v) << "' fill='none' stroke='" << color
+          << "' stroke-width='1.3' stroke-dasharray='5,3'/>\n";
+      legend.push_back({color, it.key()});
+    }
+  }
+  if (!cc.model_dev.empty()) {
+    svg << "<polyline points='" << Polyline(a, cc.model_tau, cc.model_dev)
+        << "' fill='none' stroke='#cb181d' stroke-width='2'/>\n";
+    legend.push_back({"#cb181d", "fitted total"});
+  }
+  svg << "</g>\n";
+  return legend;
+}
+
+// In the right margin, beside the panel's top: never over the curve.
+void DrawLegend(std::ostream& svg, const Axes& a, const Legend& legend) {
+  const Area p = PlotArea(a);
+  const double lx = p.x1 + 14, ly = p.y0 + 8;
+  svg << "<rect x='" << lx - 6 << "' y='" << ly - 4 << "' width='152' height='"
+      << 16 * legend.size() + 6 << "' fill='white' fill-opacity='0.85' stroke='#bbb'/>\n";
+  for (size_t i = 0; i < legend.size(); ++i) {
+    const double y = ly + 8 + 16 * double(i);
+    const bool dashed = i >= 2 && legend[i].second != "fitted total";
+    svg << "<line x1='" << lx << "' y1='" << y << "' x2='" << lx + 22 << "' y2='" << y
+        << "' stroke='" << legend[i].first << "' stroke-width='" << (i == 0 ? 8 : 2) << "'"
+        << (dashed ? " stroke-dasharray='5,3'" : "") << "/>"
+        << "<text x='" << lx + 28 << "' y='" << y + 4 << "' font-size='11'>"
+        << Esc(legend[i].second) << "</text>\n";
+  }
+}
+
 }  // namespace
 
 std::string PlotSvg(const json& analysis) {
@@ -90,123 +244,11 @@ std::string PlotSvg(const json& analysis) {
       << " frames at " << analysis["input"]["rate_hz"] << " Hz</text>\n";
   for (int c = 0; c < n; ++c) {
     const json& ch = channels[size_t(c)];
-    const json& curves = ch["curves"];
-    if (curves.empty()) continue;
-    const std::string est = curves.begin().key();
-    const json& pts = curves.begin().value();
-    std::vector<double> tau, dev, lo, hi;
-    for (const auto& p : pts) {
-      tau.push_back(p["tau_s"]);
-      dev.push_back(p["dev"]);
-      lo.push_back(p["lo"].is_number() ? p["lo"].get<double>() : 0.0);
-      hi.push_back(p["hi"].is_number() ? p["hi"].get<double>() : 0.0);
-    }
-    const json* fit = ch.contains("fit") && ch["fit"].is_object() ? &ch["fit"] : nullptr;
-    std::vector<double> mt, md;
-    if (fit) {
-      for (const auto& p : (*fit)["model_curve"]) {
-        mt.push_back(p["tau_s"]);
-        md.push_back(p["dev"]);
-      }
-    }
-    double xmin = *std::min_element(tau.begin(), tau.end()),
-           xmax = *std::max_element(tau.begin(), tau.end());
-    double ymin = HUGE_VAL, ymax = 0;
-    for (size_t i = 0; i < dev.size(); ++i) {
-      ymin = std::min(ymin, lo[i] > 0 ? lo[i] : dev[i]);
-      ymax = std::max(ymax, hi[i] > 0 ? hi[i] : dev[i]);
-    }
-    for (double v : md) ymax = std::max(ymax, v);
-    ymin /= 5;  // room for the components below the measured curve
-    Axes a{double(c % cols) * kPanelW,   30 + double(c / cols) * kPanelH,
-           std::floor(std::log10(xmin)), std::ceil(std::log10(xmax)),
-           std::floor(std::log10(ymin)), std::ceil(std::log10(ymax))};
-    if (a.ly1 - a.ly0 < 1) a.ly1 = a.ly0 + 1;
-    const double px0 = a.x0 + kLeft, px1 = a.x0 + kPanelW - kRight, py0 = a.y0 + kTop,
-                 py1 = a.y0 + kPanelH - kBottom;
-    svg << "<g>\n<rect x='" << px0 << "' y='" << py0 << "' width='" << px1 - px0 << "' height='"
-        << py1 - py0 << "' fill='none' stroke='#333'/>\n";
-    svg << "<clipPath id='clip" << c << "'><rect x='" << px0 << "' y='" << py0 << "' width='"
-        << px1 - px0 << "' height='" << py1 - py0 << "'/></clipPath>\n";
-    for (int d = int(a.lx0); d <= int(a.lx1); ++d) {
-      double x = a.X(std::pow(10.0, d));
-      svg << "<line x1='" << x << "' y1='" << py0 << "' x2='" << x << "' y2='" << py1
-          << "' stroke='#ddd'/>"
-          << "<text x='" << x << "' y='" << py1 + 16 << "' font-size='11' text-anchor='middle'>"
-          << TickLabel(d) << "</text>\n";
-    }
-    for (int d = int(a.ly0); d <= int(a.ly1); ++d) {
-      double y = a.Y(std::pow(10.0, d));
-      svg << "<line x1='" << px0 << "' y1='" << y << "' x2='" << px1 << "' y2='" << y
-          << "' stroke='#ddd'/>"
-          << "<text x='" << px0 - 6 << "' y='" << y + 4 << "' font-size='11' text-anchor='end'>"
-          << TickLabel(d) << "</text>\n";
-    }
-    const std::string unit =
-        ch["unit"].get<std::string>().empty() ? "" : " (" + ch["unit"].get<std::string>() + ")";
-    svg << "<text x='" << (px0 + px1) / 2 << "' y='" << py1 + 36
-        << "' font-size='12' text-anchor='middle'>τ (s)</text>\n"
-        << "<text transform='translate(" << a.x0 + 18 << "," << (py0 + py1) / 2
-        << ") rotate(-90)' font-size='12' text-anchor='middle'>" << Esc(est) << unit << "</text>\n";
-    std::string title = ch["name"].get<std::string>();
-    if (fit) {
-      title += "   fit: " + std::to_string((*fit)["gm"].get<int>()) + " GM, " +
-               std::to_string((*fit)["sin"].get<int>()) + " sinusoid(s), " +
-               (*fit)["termination"].get<std::string>();
-    }
-    svg << "<text x='" << px0 << "' y='" << py0 - 10 << "' font-size='13' font-weight='bold'>"
-        << Esc(title) << "</text>\n";
-    svg << "<g clip-path='url(#clip" << c << ")'>\n";
-    // Confidence band.
-    std::ostringstream band;
-    band.precision(6);
-    for (size_t i = 0; i < tau.size(); ++i) {
-      if (lo[i] > 0) band << a.X(tau[i]) << "," << a.Y(lo[i]) << " ";
-    }
-    for (size_t i = tau.size(); i-- > 0;) {
-      if (hi[i] > 0) band << a.X(tau[i]) << "," << a.Y(hi[i]) << " ";
-    }
-    svg << "<polygon points='" << band.str()
-        << "' fill='#9ecae1' fill-opacity='0.5' stroke='none'/>\n";
-    std::vector<std::pair<std::string, std::string>> legend = {{"#9ecae1", "confidence band"},
-                                                               {"#08519c", "measured " + est}};
-    svg << "<polyline points='" << Polyline(a, tau, dev)
-        << "' fill='none' stroke='#08519c' stroke-width='1.5'/>\n";
-    for (size_t i = 0; i < tau.size(); ++i) {
-      svg << "<circle cx='" << a.X(tau[i]) << "' cy='" << a.Y(dev[i])
-          << "' r='2.5' fill='#08519c'/>";
-    }
-    svg << "\n";
-    if (fit && (*fit).contains("components")) {
-      const json& comp = (*fit)["components"];
-      std::vector<double> ct = comp["tau_s"].get<std::vector<double>>();
-      for (auto it = comp["dev"].begin(); it != comp["dev"].end(); ++it) {
-        std::vector<double> v = it.value().get<std::vector<double>>();
-        const char* color = ComponentColor(it.key());
-        svg << "<polyline points='" << Polyline(a, ct, v) << "' fill='none' stroke='" << color
-            << "' stroke-width='1.3' stroke-dasharray='5,3'/>\n";
-        legend.push_back({color, it.key()});
-      }
-    }
-    if (!md.empty()) {
-      svg << "<polyline points='" << Polyline(a, mt, md)
-          << "' fill='none' stroke='#cb181d' stroke-width='2'/>\n";
-      legend.push_back({"#cb181d", "fitted total"});
-    }
-    svg << "</g>\n";
-    // Legend (top right, inside the panel).
-    const double lx = px1 + 14, ly = py0 + 8;
-    svg << "<rect x='" << lx - 6 << "' y='" << ly - 4 << "' width='152' height='"
-        << 16 * legend.size() + 6 << "' fill='white' fill-opacity='0.85' stroke='#bbb'/>\n";
-    for (size_t i = 0; i < legend.size(); ++i) {
-      const double y = ly + 8 + 16 * double(i);
-      const bool dashed = i >= 2 && legend[i].second != "fitted total";
-      svg << "<line x1='" << lx << "' y1='" << y << "' x2='" << lx + 22 << "' y2='" << y
-          << "' stroke='" << legend[i].first << "' stroke-width='" << (i == 0 ? 8 : 2) << "'"
-          << (dashed ? " stroke-dasharray='5,3'" : "") << "/>"
-          << "<text x='" << lx + 28 << "' y='" << y + 4 << "' font-size='11'>"
-          << Esc(legend[i].second) << "</text>\n";
-    }
+    if (ch["curves"].empty()) continue;
+    const ChannelCurve cc = ReadChannelCurve(ch);
+    const Axes a = AxesFor(cc, c, cols);
+    DrawFrame(svg, a, c, ch, cc);
+    DrawLegend(svg, a, DrawCurves(svg, a, c, cc));
     svg << "</g>\n";
   }
   svg << "</svg>\n";
