@@ -169,19 +169,23 @@ void SendRecordingFrames(StreamWriter& writer, const Recording& rec, size_t batc
                          bool realtime) {
   const double nan = std::nan("");
   const auto start = std::chrono::steady_clock::now();
+  const size_t per_frame = 3 * rec.markers.size();
+  // One message, refilled in place: its buffer is allocated once, not once a batch.
+  pb::StreamSamplesRequest batch;
+  auto* fb = batch.mutable_frames();
+  auto* positions = fb->mutable_positions_mm();
   bool ok = true;
   for (size_t f0 = 0; ok && f0 < rec.frames; f0 += batch_frames) {
-    size_t f1 = std::min(rec.frames, f0 + batch_frames);
-    pb::StreamSamplesRequest batch;
-    auto* fb = batch.mutable_frames();
+    const size_t f1 = std::min(rec.frames, f0 + batch_frames);
     fb->set_first_frame(f0);
-    fb->mutable_positions_mm()->Reserve(static_cast<int>((f1 - f0) * 3 * rec.markers.size()));
+    positions->Resize(static_cast<int>((f1 - f0) * per_frame), 0.0);
+    double* out = positions->mutable_data();
     for (size_t f = f0; f < f1; ++f) {
       for (const auto& m : rec.markers) {
-        bool v = m.valid(f);
-        fb->add_positions_mm(v ? m.x[f] : nan);
-        fb->add_positions_mm(v ? m.y[f] : nan);
-        fb->add_positions_mm(v ? m.z[f] : nan);
+        const bool v = m.valid(f);
+        *out++ = v ? m.x[f] : nan;
+        *out++ = v ? m.y[f] : nan;
+        *out++ = v ? m.z[f] : nan;
       }
     }
     if (realtime) {
