@@ -105,6 +105,9 @@ int NoiseAnalysisServiceImpl::ExpireUploads() {
 
 v1::Job NoiseAnalysisServiceImpl::ToProto(const JobRecord& job) {
   v1::Job j = JobToProto(job);
+  if (job.state == JobState::kReceiving) {
+    if (auto frames = estimator_->FramesReceived(job.id)) j.set_frames_received(*frames);
+  }
   for (auto& e : estimator_->Get(job.id)) *j.add_running_estimates() = std::move(e);
   return j;
 }

@@ -6,6 +6,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -27,6 +28,7 @@ struct StreamBuffer {
   const double rate_hz;
   FrameBlocks frames;
   std::atomic<bool> open{true};  // false once the stream ended: no more running estimates
+  std::atomic<uint64_t> frames_received{0};  // accepted so far (GetJob shows it while open)
 };
 
 class StreamEstimator {
@@ -54,8 +56,23 @@ class StreamEstimator {
     }
     cv_.notify_all();
   }
+  // An open stream's buffer, so status queries see how many frames it has received.
+  void Open(int64_t job_id, const std::shared_ptr<StreamBuffer>& buffer) {
+    std::lock_guard lock(mu_);
+    open_[job_id] = buffer;
+  }
+  // Frames an open stream has received; nullopt for a job that is not an open stream here.
+  std::optional<uint64_t> FramesReceived(int64_t job_id) {
+    std::lock_guard lock(mu_);
+    auto it = open_.find(job_id);
+    if (it == open_.end()) return std::nullopt;
+    auto buffer = it->second.lock();
+    if (!buffer) return std::nullopt;
+    return buffer->frames_received.load();
+  }
   void Forget(int64_t job_id) {
     std::lock_guard lock(mu_);
+    open_.erase(job_id);
     pending_.erase(job_id);
     estimates_.erase(job_id);
     not_before_.erase(job_id);
@@ -138,6 +155,7 @@ class StreamEstimator {
   std::map<int64_t, Pending> pending_;
   std::map<int64_t, std::vector<v1::RunningEstimate>> estimates_;
   std::map<int64_t, std::chrono::steady_clock::time_point> not_before_;
+  std::map<int64_t, std::weak_ptr<StreamBuffer>> open_;
   bool stop_ = false;
   std::thread thread_;
 };

@@ -169,6 +169,7 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
     job_id_ = outcome.job.id;
     buffer_ = std::make_shared<StreamBuffer>(
         std::vector<std::string>(h.markers().begin(), h.markers().end()), h.rate_hz());
+    s_.estimator().Open(job_id_, buffer_);
     // Frames go to disk as their blocks fill, so closing the stream only has to fsync.
     spool_ = (fs::path(s_.options().data_dir) / "uploads" /
               ("stream-" + std::to_string(job_id_) + ".part"))
@@ -245,6 +246,7 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
     if (Status st = s_.admission().CheckDisk(); !st.ok()) return st;
     buffer_->frames.Append(b.positions_mm().data(), n);
     frames_ += n;
+    buffer_->frames_received = frames_;
     if (Status st = WriteBlocks(false); !st.ok()) return st;
     s_.estimator().Request(job_id_, buffer_);
     return Status::OK;

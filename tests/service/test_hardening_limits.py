@@ -513,5 +513,40 @@ class QueueBoundTest(unittest.TestCase):
         jobs = stub.ListJobs(pb.ListJobsRequest(page_size=100), timeout=10).jobs
         self.assertLessEqual(len(jobs), 6, f"{len(jobs)} jobs exist")
 
+
+class OpenStreamStatusTest(unittest.TestCase):
+    """GetJob and ListJobs show how many frames an open stream has received (it said 0 until
+    the stream ended), and the finished job keeps the same count."""
+
+    def test_frames_received_while_open(self):
+        with start_server() as s:
+            channel, stub = stub_for(s.addr)
+            self.addCleanup(channel.close)
+            gate = threading.Event()
+            call = IdleCall(stub.StreamSamples,
+                            [stream_header(markers=["A", "B"]),
+                             frames(0, [1.0] * 600),      # 100 frames of 2 markers
+                             frames(100, [2.0] * 300)],   # 50 more
+                            gate)
+            try:
+                seen = None
+                deadline = time.monotonic() + 20 * TIME_SCALE
+                while time.monotonic() < deadline:
+                    open_jobs = [j for j in stub.ListJobs(pb.ListJobsRequest(), timeout=10).jobs
+                                 if j.state == pb.JOB_STATE_RECEIVING]
+                    if open_jobs and open_jobs[0].frames_received == 150:
+                        seen = open_jobs[0]
+                        break
+                    time.sleep(0.05)
+                self.assertIsNotNone(seen, "the open stream never showed 150 frames received")
+                self.assertEqual(stub.GetJob(pb.GetJobRequest(name=seen.name),
+                                             timeout=10).frames_received, 150)
+            finally:
+                gate.set()
+            job = call.future.result(timeout=30)
+            self.assertEqual(job.frames_received, 150)
+            done = wait_final(stub, job.name)
+            self.assertEqual(done.frames_received, 150)
+
 if __name__ == "__main__":
     unittest.main(verbosity=2)
