@@ -45,6 +45,13 @@ class SequencedReader : public grpc::ServerReadReactor<Request> {
     }
   }
 
+  // The client went away (or the deadline passed): the end of the stream that follows is not a
+  // malformed upload, and the status the call ends with says so (metrics, logs).
+  void OnCancel() override {
+    std::lock_guard lock(mu_);
+    cancelled_ = true;
+  }
+
   void OnDone() override {
     if (idle_) idle_->Clear();
     bool last;
@@ -133,8 +140,10 @@ class SequencedReader : public grpc::ServerReadReactor<Request> {
 
   void Done(const Status& st) {
     finished_ = true;
-    OnFinish(st);
-    this->Finish(st);
+    const Status shown =
+        cancelled_ && !st.ok() ? Status(StatusCode::CANCELLED, st.error_message()) : st;
+    OnFinish(shown);
+    this->Finish(shown);
   }
 
   Executor& disk_;
@@ -143,6 +152,7 @@ class SequencedReader : public grpc::ServerReadReactor<Request> {
   // mu_ guards the flags below it, shared by gRPC's threads, the disk task and the timer.
   std::mutex mu_;
   bool busy_ = false;          // a disk task for this call is queued or running
+  bool cancelled_ = false;     // OnCancel: the client is gone
   bool done_ = false;          // OnDone ran: the last of OnDone and the disk task deletes
   bool read_waiting_ = false;  // reading_ holds a message read while the disk task was busy
   bool ended_ = false;         // the client half-closed (or the call broke)

@@ -548,5 +548,46 @@ class OpenStreamStatusTest(unittest.TestCase):
             done = wait_final(stub, job.name)
             self.assertEqual(done.frames_received, 150)
 
+
+KILLED_UPLOADER = r"""
+import os, sys, time
+sys.path.insert(0, sys.argv[1])
+import hardening_support as h
+channel, stub = h.stub_for(sys.argv[2])
+def gen():
+    yield h.header(file_name="cut.c3d")
+    yield h.chunk(0, h.DATA[:65536])
+    time.sleep(0.5)
+    os._exit(3)  # the process dies mid-upload: the connection drops without a goodbye
+    yield None
+stub.UploadRecording(gen(), timeout=30)
+"""
+
+
+class KilledClientMetricsTest(unittest.TestCase):
+    """A client that dies mid-upload is counted CANCELLED, not INVALID_ARGUMENT (a malformed
+    request): the metrics must tell broken clients from vanished ones."""
+
+    def test_killed_uploaders_are_cancelled_calls(self):
+        admin = harness.free_port()
+        with start_server("--admin-listen", f"127.0.0.1:{admin}") as s:
+            here = os.path.dirname(os.path.abspath(__file__))
+            for _ in range(5):
+                p = subprocess.run([sys.executable, "-c", KILLED_UPLOADER, here, s.addr],
+                                   env=dict(os.environ), capture_output=True, timeout=60)
+                self.assertEqual(p.returncode, 3, p.stderr.decode()[-500:])
+
+            def counts():
+                text = scrape(admin)
+                out = {}
+                for line in text.splitlines():
+                    if line.startswith('mocapnoise_rpcs_total{') and 'UploadRecording' in line:
+                        code = line.split('code="')[1].split('"')[0]
+                        out[code] = out.get(code, 0) + float(line.rsplit(" ", 1)[1])
+                return out
+            self.assertTrue(harness.eventually(lambda: counts().get("CANCELLED", 0) >= 5,
+                                               timeout_s=20), counts())
+            self.assertEqual(counts().get("INVALID_ARGUMENT", 0), 0, counts())
+
 if __name__ == "__main__":
     unittest.main(verbosity=2)
