@@ -64,8 +64,9 @@ class SequencedReader : public grpc::ServerReadReactor<Request> {
   }
 
  protected:
-  SequencedReader(Executor& disk, Timer& timer, std::chrono::milliseconds idle_timeout)
-      : disk_(disk), timer_(timer), idle_timeout_(idle_timeout) {}
+  SequencedReader(grpc::CallbackServerContext* ctx, Executor& disk, Timer& timer,
+                  std::chrono::milliseconds idle_timeout)
+      : ctx_(ctx), disk_(disk), timer_(timer), idle_timeout_(idle_timeout) {}
   ~SequencedReader() override = default;
 
   // Call at the end of the subclass's constructor: reads the first message, or finishes at once
@@ -140,12 +141,14 @@ class SequencedReader : public grpc::ServerReadReactor<Request> {
 
   void Done(const Status& st) {
     finished_ = true;
-    const Status shown =
-        cancelled_ && !st.ok() ? Status(StatusCode::CANCELLED, st.error_message()) : st;
+    // OnCancel and the failed read that ends the stream come in either order.
+    const bool gone = cancelled_ || ctx_->IsCancelled();
+    const Status shown = gone && !st.ok() ? Status(StatusCode::CANCELLED, st.error_message()) : st;
     OnFinish(shown);
     this->Finish(shown);
   }
 
+  grpc::CallbackServerContext* const ctx_;
   Executor& disk_;
   Timer& timer_;
   const std::chrono::milliseconds idle_timeout_;

@@ -28,7 +28,7 @@ namespace {
 class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
  public:
   StreamReactor(NoiseAnalysisServiceImpl& s, grpc::CallbackServerContext* ctx, v1::Job* out)
-      : SequencedReader(s.disk(), s.timer(), s.options().idle_timeout),
+      : SequencedReader(ctx, s.disk(), s.timer(), s.options().idle_timeout),
         s_(s),
         ctx_(ctx),
         out_(out),

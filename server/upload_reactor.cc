@@ -27,7 +27,7 @@ constexpr size_t kMaxChunkBytes = size_t{1} << 20;
 class UploadReactor final : public SequencedReader<v1::UploadRecordingRequest> {
  public:
   UploadReactor(NoiseAnalysisServiceImpl& s, grpc::CallbackServerContext* ctx, v1::Job* out)
-      : SequencedReader(s.disk(), s.timer(), s.options().idle_timeout),
+      : SequencedReader(ctx, s.disk(), s.timer(), s.options().idle_timeout),
         s_(s),
         out_(out),
         id_(s.Caller(*ctx)),
