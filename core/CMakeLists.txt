@@ -23,11 +23,14 @@ configure_file(${PROJECT_SOURCE_DIR}/cmake/version.h.in
 target_include_directories(mocapnoise_core
   PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
          $<BUILD_INTERFACE:${CMAKE_CURRENT_BINARY_DIR}/generated>
+         $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(mocapnoise_core PUBLIC Eigen3::Eigen PRIVATE NLopt::nlopt)
+# No public header includes Eigen (header-only): it stays out of the exported interface.
+target_link_libraries(mocapnoise_core PRIVATE $<BUILD_INTERFACE:Eigen3::Eigen> NLopt::nlopt
+                                              Threads::Threads)
 target_compile_features(mocapnoise_core PUBLIC cxx_std_20)
-target_compile_options(mocapnoise_core PRIVATE -Wall -Wextra -Wno-sign-compare -fopenmp-simd)
-target_link_libraries(mocapnoise_core PRIVATE Threads::Threads)
+target_compile_options(mocapnoise_core PRIVATE -fopenmp-simd)
+mocapnoise_apply_warnings(mocapnoise_core)
 mocapnoise_apply_sanitizers(mocapnoise_core)
 set_target_properties(mocapnoise_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 if(MOCAPNOISE_BUILD_FUZZERS)
@@ -41,5 +44,5 @@ find_package(nlohmann_json 3.11 CONFIG REQUIRED)
 add_library(mocapnoise_report STATIC report/escape.cc report/spec_args.cc report/result_json.cc report/model_json.cc)
 target_include_directories(mocapnoise_report PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/report/include>)
 target_link_libraries(mocapnoise_report PUBLIC mocapnoise_core nlohmann_json::nlohmann_json)
-target_compile_options(mocapnoise_report PRIVATE -Wall -Wextra)
+mocapnoise_apply_warnings(mocapnoise_report)
 mocapnoise_apply_sanitizers(mocapnoise_report)

@@ -29,11 +29,11 @@ target_include_directories(mocapnoise_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(mocapnoise_server
   PUBLIC mocapnoise_api mocapnoise_proto mocapnoise_health_proto mocapnoise_report gRPC::grpc++ SQLite::SQLite3 spdlog::spdlog
   PRIVATE OpenSSL::Crypto Threads::Threads prometheus-cpp::core PkgConfig::HTTPLIB PkgConfig::PQXX PostgreSQL::PostgreSQL)
-target_compile_options(mocapnoise_server PRIVATE -Wall -Wextra)
+mocapnoise_apply_warnings(mocapnoise_server)
 mocapnoise_apply_sanitizers(mocapnoise_server)
 
 add_executable(mocapnoised main.cc)
 target_link_libraries(mocapnoised PRIVATE mocapnoise_server gRPC::grpc++_reflection CLI11::CLI11)
-target_compile_options(mocapnoised PRIVATE -Wall -Wextra)
+mocapnoise_apply_warnings(mocapnoised)
 mocapnoise_apply_sanitizers(mocapnoised)
-install(TARGETS mocapnoised RUNTIME DESTINATION bin)
+install(TARGETS mocapnoised RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT runtime)

@@ -16,7 +16,7 @@
 namespace mocapnoise {
 namespace {
 
-std::string BaseLabel(std::string label) {
+std::string BaseLabel(const std::string& label) {
   size_t hash = label.find('#');
   return hash == std::string::npos ? label : label.substr(0, hash);
 }
@@ -110,8 +110,11 @@ TEST(C3dManifest, NanCoordinatesAreGaps) {
   EXPECT_GT(rec.c3d->invalid_samples, 10000u);
   for (const auto& m : rec.markers) {
     for (size_t f = 0; f < rec.frames; ++f) {
-      if (!m.valid(f)) ASSERT_TRUE(std::isnan(m.x[f]));
-      if (m.valid(f)) ASSERT_TRUE(std::isfinite(m.x[f]));
+      if (!m.valid(f)) {
+        ASSERT_TRUE(std::isnan(m.x[f]));
+      } else {
+        ASSERT_TRUE(std::isfinite(m.x[f]));
+      }
     }
   }
 }

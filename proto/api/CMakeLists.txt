@@ -3,5 +3,5 @@
 add_library(mocapnoise_api STATIC digest.cc heap_tuning.cc)
 target_include_directories(mocapnoise_api PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(mocapnoise_api PUBLIC mocapnoise_proto PRIVATE OpenSSL::Crypto)
-target_compile_options(mocapnoise_api PRIVATE -Wall -Wextra)
+mocapnoise_apply_warnings(mocapnoise_api)
 mocapnoise_apply_sanitizers(mocapnoise_api)

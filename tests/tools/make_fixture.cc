@@ -31,7 +31,7 @@ int main(int argc, char** argv) {
         v[a] = origin[p][a] + 0.02 * Normal() + gm[a] + 0.004 * std::sin(2 * M_PI * 14.4 * t + a);
         v[a] = std::round(v[a] * 100) / 100;
       }
-      bool occluded = (f / 120) % 97 == 13 + p;  // a 1-s occlusion every ~97 s
+      bool occluded = (f / 120) % 97 == size_t(13 + p);  // a 1-s occlusion every ~97 s
       m.x.push_back(occluded ? NAN : v[0]);
       m.y.push_back(occluded ? NAN : v[1]);
       m.z.push_back(occluded ? NAN : v[2]);
