@@ -14,7 +14,7 @@ COPY . .
 RUN cmake -S . -B /build -G Ninja -DCMAKE_BUILD_TYPE=Release -DBUILD_TESTING=OFF \
       -DMOCAPNOISE_BUILD_BENCHMARKS=OFF \
  && cmake --build /build -j"$(nproc)" \
- && cmake --install /build --prefix /opt/mocapnoise
+ && cmake --install /build --prefix /opt/mocapnoise --component runtime
 
 FROM debian:bookworm-slim
 COPY deploy/packages-runtime.txt /tmp/packages-runtime.txt

@@ -1,4 +1,19 @@
 find_package(ZLIB REQUIRED)
+# The Python tests need Debian's interpreter with python3-grpcio and python3-yaml: prefer
+# /usr/bin/python3 over whatever python3 comes first on PATH (-DPython3_EXECUTABLE=... wins).
+if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+  set(Python3_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "Interpreter of the Python tests")
+endif()
+find_package(Python3 COMPONENTS Interpreter REQUIRED)
+if(MOCAPNOISE_BUILD_SERVICE AND MOCAPNOISE_BUILD_CLIENT)
+  execute_process(COMMAND ${Python3_EXECUTABLE} -c "import grpc, google.protobuf"
+                  RESULT_VARIABLE py_grpc_missing OUTPUT_QUIET ERROR_QUIET)
+  if(py_grpc_missing)
+    message(FATAL_ERROR "${Python3_EXECUTABLE} cannot import grpc and google.protobuf, which the "
+            "service tests need: install python3-grpcio and python3-protobuf (scripts/setup.sh), "
+            "pass -DPython3_EXECUTABLE=/usr/bin/python3, or configure with -DBUILD_TESTING=OFF")
+  endif()
+endif()
 add_library(mocapnoise_test_support STATIC support/refdata.cc)
 target_include_directories(mocapnoise_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(mocapnoise_test_support PUBLIC mocapnoise_core ZLIB::ZLIB GTest::gtest)
@@ -9,6 +24,7 @@ if(MOCAPNOISE_REQUIRE_REFDATA)
 else()
   set(refdata_env "MOCAPNOISE_REQUIRE_REFDATA=0")
 endif()
+mocapnoise_apply_warnings(mocapnoise_test_support)
 mocapnoise_apply_sanitizers(mocapnoise_test_support)
 
 mocapnoise_test(stable32_test SOURCES stable32_test.cc LIBS mocapnoise_test_support)
@@ -31,9 +47,10 @@ endif()
 # Regenerates tests/data/static_two_markers.c3d (committed); not run by ctest.
 add_executable(make_fixture tools/make_fixture.cc)
 target_link_libraries(make_fixture PRIVATE mocapnoise_core)
+mocapnoise_apply_warnings(make_fixture)
 
-# Service tests: Python (Debian's /usr/bin/python3 with python3-grpcio) drives the real
-# mocapnoised and mocapnoise binaries on 127.0.0.1 (so they need both).
+# Service tests: Python (Python3_EXECUTABLE: Debian's /usr/bin/python3 with python3-grpcio)
+# drives the real mocapnoised and mocapnoise binaries on 127.0.0.1 (so they need both).
 if(MOCAPNOISE_BUILD_SERVICE AND MOCAPNOISE_BUILD_CLIENT)
   set(py_stubs ${CMAKE_BINARY_DIR}/python-stubs)
   add_custom_command(
@@ -47,7 +64,7 @@ if(MOCAPNOISE_BUILD_SERVICE AND MOCAPNOISE_BUILD_CLIENT)
     DEPENDS ${py_stubs}/mocapnoise/v1/noise_analysis_service_pb2_grpc.py)
   foreach(suite api durability security bad_input load config ops soak replicas hardening)
     add_test(NAME service_${suite}
-             COMMAND /usr/bin/python3 -W ignore::ResourceWarning
+             COMMAND ${Python3_EXECUTABLE} -W ignore::ResourceWarning
                      ${CMAKE_CURRENT_SOURCE_DIR}/service/test_${suite}.py
              WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
     set_tests_properties(service_${suite} PROPERTIES
@@ -57,7 +74,7 @@ if(MOCAPNOISE_BUILD_SERVICE AND MOCAPNOISE_BUILD_CLIENT)
 endif()
 
 if(MOCAPNOISE_BUILD_SERVICE AND MOCAPNOISE_BUILD_CLIENT)
-  add_test(NAME deploy COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/deploy_test.py
+  add_test(NAME deploy COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/deploy_test.py
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(deploy PROPERTIES
     ENVIRONMENT "MOCAPNOISED=$<TARGET_FILE:mocapnoised>;MOCAPNOISE_CLI=$<TARGET_FILE:mocapnoise>")
@@ -65,7 +82,7 @@ endif()
 
 # The README's three server commands, read from README.md and run as written.
 if(MOCAPNOISE_BUILD_SERVICE AND MOCAPNOISE_BUILD_CLIENT)
-  add_test(NAME readme_server COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/readme_test.py
+  add_test(NAME readme_server COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/readme_test.py
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(readme_server PROPERTIES TIMEOUT 600
     ENVIRONMENT "MOCAPNOISED=$<TARGET_FILE:mocapnoised>;MOCAPNOISE_CLI=$<TARGET_FILE:mocapnoise>")
@@ -76,11 +93,39 @@ endif()
 if(MOCAPNOISE_BUILD_SERVICE)
   add_executable(store_contract_test store_contract_test.cc)
   target_link_libraries(store_contract_test PRIVATE mocapnoise_server PkgConfig::PQXX GTest::gtest_main)
+  mocapnoise_apply_warnings(store_contract_test)
   mocapnoise_apply_sanitizers(store_contract_test)
   add_test(NAME store_contract
-           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/support/pg_cluster.py --
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/support/pg_cluster.py --
                    $<TARGET_FILE:store_contract_test>)
   set_tests_properties(store_contract PROPERTIES TIMEOUT 300)
   mocapnoise_test(spool_file_test SOURCES spool_file_test.cc LIBS mocapnoise_server)
   mocapnoise_test(frame_blocks_test SOURCES frame_blocks_test.cc LIBS mocapnoise_server)
+endif()
+
+# The installed package as a lab would use it (like {fmt}'s find-package test): install this
+# build into a temporary prefix, then configure, build and run tests/consumer against it.
+if(MOCAPNOISE_INSTALL)
+  set(consumer_dir ${CMAKE_CURRENT_BINARY_DIR}/consumer)
+  add_test(NAME consumer_install
+           COMMAND ${CMAKE_COMMAND} --install ${PROJECT_BINARY_DIR} --prefix ${consumer_dir}/prefix)
+  set_tests_properties(consumer_install PROPERTIES FIXTURES_SETUP mocapnoise_installed)
+  # A sanitized core needs the sanitizer runtime at link time (not part of the package).
+  set(consumer_link_flags "")
+  if(MOCAPNOISE_SANITIZE)
+    set(consumer_link_flags "-fsanitize=address,undefined")
+  elseif(MOCAPNOISE_SANITIZE_THREAD)
+    set(consumer_link_flags "-fsanitize=thread")
+  endif()
+  add_test(NAME consumer
+           COMMAND ${CMAKE_CTEST_COMMAND} --build-and-test ${CMAKE_CURRENT_SOURCE_DIR}/consumer
+                   ${consumer_dir}/build --build-generator ${CMAKE_GENERATOR}
+                   --build-makeprogram ${CMAKE_MAKE_PROGRAM}
+                   --build-options -DCMAKE_PREFIX_PATH=${consumer_dir}/prefix
+                                   -DCMAKE_BUILD_TYPE=${CMAKE_BUILD_TYPE}
+                                   -DCMAKE_CXX_COMPILER=${CMAKE_CXX_COMPILER}
+                                   -DCMAKE_CXX_COMPILER_LAUNCHER=${CMAKE_CXX_COMPILER_LAUNCHER}
+                                   -DCMAKE_EXE_LINKER_FLAGS=${consumer_link_flags}
+                   --test-command ${consumer_dir}/build/consumer)
+  set_tests_properties(consumer PROPERTIES FIXTURES_REQUIRED mocapnoise_installed TIMEOUT 300)
 endif()
