@@ -1,7 +1,7 @@
 #include "crash_blame.h"
 
 #include <fcntl.h>
-#include <signal.h>
+#include <signal.h>  // NOLINT(modernize-deprecated-headers): POSIX sigaction, not <csignal>
 #include <sys/resource.h>
 #include <sys/syscall.h>
 #include <unistd.h>

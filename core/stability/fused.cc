@@ -290,7 +290,7 @@ double ModifiedBlock(const double* x, int64_t n, int64_t m, int64_t j0, int64_t 
   ChainsScalar(buf, L, vs, acc);
 #endif
   double total = 0;
-  for (int s = 0; s < kChains; ++s) total += acc[s];
+  for (double a : acc) total += a;
   for (int64_t t = kChains * L; t < len; ++t) {
     total += run * run;
     run += buf[t];
