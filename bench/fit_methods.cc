@@ -78,7 +78,7 @@ int main(int argc, char** argv) {
       "T40 y1 'All' row, 2^21 samples, structure fixed at 2 GM + 1 sinusoid for every solver\n");
   double t_varpro = 0, t_saaco = 0;
   for (int s = 1; s <= seeds; ++s) {
-    Curve c = Make(all, uint64_t(100 + s));
+    Curve c = Make(all, 100 + uint64_t(s));
     for (FitMethod method : {FitMethod::kVarpro, FitMethod::kSaAco, FitMethod::kLm}) {
       FitOptions o;
       o.method = method;
@@ -120,7 +120,7 @@ int main(int argc, char** argv) {
   rows.push_back({"T40 distance All (hard)", dist});
   for (const Row& row : rows) {
     for (int s = 1; s <= seeds; ++s) {
-      Curve c = Make(row.m, uint64_t(200 + s));
+      Curve c = Make(row.m, 200 + uint64_t(s));
       FitOptions o;
       o.seed = uint64_t(s);
       o.f0_seeds_hz = c.f0;

@@ -26,7 +26,7 @@ int main(int argc, char** argv) {
     for (int64_t k = 1; k <= n / 8; k *= 2) ms.push_back(k);
     std::vector<std::vector<double>> logs(ms.size());
     for (int r = 0; r < replicates; ++r) {
-      auto y = SimulateSeries(m, n, tau0, uint64_t(r + 1));
+      auto y = SimulateSeries(m, n, tau0, uint64_t(r) + 1);
       PhaseData d(y, DataType::kFrequency, tau0);
       auto v = EstimateVariances(d, Estimator::kOadev, ms, 1);
       for (size_t i = 0; i < ms.size(); ++i) logs[i].push_back(std::log(v[i].variance));

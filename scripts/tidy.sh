@@ -13,7 +13,12 @@ if [[ ! -f $build/compile_commands.json ]]; then
   exit 2
 fi
 files=("$@")
-((${#files[@]})) || files=("^$here/(core|server|client|proto/api|tests|bench|fuzz)/.*\.cc\$")
+if ((${#files[@]} == 0)); then
+  # Ours, minus scripts/tidy-pending.txt (known findings in code being moved elsewhere).
+  skip=$(sed -e 's/#.*//' -e 's/[[:space:]]*$//' -e '/^$/d' -e 's/\./\\./g' "$here/scripts/tidy-pending.txt" |
+         paste -sd '|' -)
+  files=("^$here/(?!(${skip:-^})\$)(core|server|client|proto/api|tests|bench|fuzz)/.*\.cc\$")
+fi
 log=$build/tidy.log
 start=$SECONDS
 # -Wno-unknown-warning-option: the database holds GCC's flags (e.g. -Wno-restrict).

@@ -385,7 +385,8 @@ std::optional<NoiseId> IdentifyNoise(const PhaseData& data, int64_t m, int dmax)
   }
   // B1 ratio with R(n) = MVAR/AVAR separating white from flicker PM.
   if (data.has_gaps()) return std::nullopt;
-  const double N = double((n - 1) / m);
+  const int64_t groups = (n - 1) / m;  // whole groups of m intervals
+  const double N = double(groups);
   if (N < 4) return std::nullopt;
   VarianceEstimate avar = EstimateVariance(data, Estimator::kAdev, m);
   if (avar.terms == 0 || !(avar.variance > 0)) return std::nullopt;

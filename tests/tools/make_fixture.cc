@@ -21,7 +21,8 @@ int main(int argc, char** argv) {
   const double phi = std::exp(-1.0 / 120 / 0.5);
   for (int p = 0; p < 2; ++p) {
     MarkerTrack m;
-    m.label = p == 0 ? "M1" : "M2";
+    m.label = std::string(p == 0 ? "M1" : "M2");  // not operator=(const char*): GCC 12 -O3 false
+                                                  // maybe-uninitialized in _M_replace
     double gm[3] = {0, 0, 0};
     for (size_t f = 0; f < rec.frames; ++f) {
       double t = double(f) / rec.rate_hz;
@@ -31,7 +32,7 @@ int main(int argc, char** argv) {
         v[a] = origin[p][a] + 0.02 * Normal() + gm[a] + 0.004 * std::sin(2 * M_PI * 14.4 * t + a);
         v[a] = std::round(v[a] * 100) / 100;
       }
-      bool occluded = (f / 120) % 97 == size_t(13 + p);  // a 1-s occlusion every ~97 s
+      bool occluded = (f / 120) % 97 == 13 + size_t(p);  // a 1-s occlusion every ~97 s
       m.x.push_back(occluded ? NAN : v[0]);
       m.y.push_back(occluded ? NAN : v[1]);
       m.z.push_back(occluded ? NAN : v[2]);
