@@ -3,8 +3,7 @@
 # sources in build/compile_commands.json (generated protobuf/gRPC code is not checked); fails
 # on any finding. Needs a configured and built build/ (scripts/build.sh: the generated headers
 # must exist). Optional arguments: regexes of the files to check (default: all of ours).
-# About 10 CPU-minutes for the whole tree (measured: 34 of 69 files in 300 s of CPU), so about
-# 5 min on 2 free cores (JOBS, default 2).
+# Measured on 2 shared cores: 63 files, 8.5 min (7 min of CPU); JOBS (default 2) instances.
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 build=${TIDY_BUILD_DIR:-$here/build}

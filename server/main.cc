@@ -7,7 +7,7 @@
 #include <grpcpp/grpcpp.h>
 #include <grpcpp/health_check_service_interface.h>
 #include <grpcpp/security/server_credentials.h>
-#include <signal.h>
+#include <signal.h>  // NOLINT(modernize-deprecated-headers): POSIX signals, not <csignal>
 #include <spdlog/spdlog.h>
 #include <unistd.h>
 
@@ -71,8 +71,8 @@ std::string ReadFile(const std::string& path, const char* what) {
   return s.str();
 }
 
-std::shared_ptr<grpc::ServerCredentials> Credentials(const ServerConfig& c,
-                                                     std::shared_ptr<const TokenTable> tokens) {
+std::shared_ptr<grpc::ServerCredentials> Credentials(
+    const ServerConfig& c, const std::shared_ptr<const TokenTable>& tokens) {
   std::shared_ptr<grpc::ServerCredentials> creds;
   if (!c.tls_cert.empty()) {
     grpc::SslServerCredentialsOptions opts(

@@ -184,7 +184,7 @@ AdminServer::AdminServer(const std::string& listen, Metrics& metrics, std::funct
   http.Get("/healthz", [](const httplib::Request&, httplib::Response& res) {
     res.set_content("ok\n", "text/plain");
   });
-  http.Get("/readyz", [ready](const httplib::Request&, httplib::Response& res) {
+  http.Get("/readyz", [ready = std::move(ready)](const httplib::Request&, httplib::Response& res) {
     bool ok = ready();
     res.status = ok ? 200 : 503;
     res.set_content(ok ? "ready\n" : "not ready (starting or draining)\n", "text/plain");

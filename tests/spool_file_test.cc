@@ -4,7 +4,7 @@
 #include "spool_file.h"
 
 #include <gtest/gtest.h>
-#include <signal.h>
+#include <signal.h>  // NOLINT(modernize-deprecated-headers): POSIX signals, not <csignal>
 #include <sys/resource.h>
 #include <unistd.h>
 

@@ -100,7 +100,7 @@ JobRecord RowToJob(const pqxx::row& r) {
   return j;
 }
 
-void LoadLabels(pqxx::transaction_base& t, std::vector<JobRecord*> jobs) {
+void LoadLabels(pqxx::transaction_base& t, const std::vector<JobRecord*>& jobs) {
   for (JobRecord* j : jobs) {
     for (const auto& row :
          t.exec_params("SELECT key, value FROM job_labels WHERE job_id = $1", j->id)) {
