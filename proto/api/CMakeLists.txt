@@ -10,5 +10,5 @@ add_library(mocapnoise_api STATIC
   timestamp.cc)
 target_include_directories(mocapnoise_api PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(mocapnoise_api PUBLIC mocapnoise_proto mocapnoise_report PRIVATE OpenSSL::Crypto)
-target_compile_options(mocapnoise_api PRIVATE -Wall -Wextra)
+mocapnoise_apply_warnings(mocapnoise_api)
 mocapnoise_apply_sanitizers(mocapnoise_api)
