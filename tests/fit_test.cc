@@ -8,6 +8,7 @@
 #include <cmath>
 
 #include "mocapnoise/analysis.h"
+#include "mocapnoise/error.h"
 #include "mocapnoise/simulate.h"
 #include "mocapnoise/stability.h"
 
@@ -106,18 +107,18 @@ TEST(Fit, BadRequestsAreRejected) {
   FitData d = CurveOf(AllRow(), 1 << 16, 12, nullptr);
   FitOptions o;
   o.gm = 5;
-  EXPECT_THROW(FitNoiseModel(d, o, nullptr), std::invalid_argument);
+  EXPECT_THROW(FitNoiseModel(d, o, nullptr), SpecError);
   o = FitOptions{};
   o.sin = 1;  // no frequency seed
-  EXPECT_THROW(FitNoiseModel(d, o, nullptr), std::invalid_argument);
+  EXPECT_THROW(FitNoiseModel(d, o, nullptr), SpecError);
   FitData bad = d;
   bad.avar[3] = std::nan("");
-  EXPECT_THROW(FitNoiseModel(bad, FitOptions{}, nullptr), std::invalid_argument);
+  EXPECT_THROW(FitNoiseModel(bad, FitOptions{}, nullptr), SpecError);
   FitData shorter = d;
   shorter.tau_s.resize(4);
   shorter.avar.resize(4);
   shorter.edf.resize(4);
-  EXPECT_THROW(FitNoiseModel(shorter, FitOptions{}, nullptr), std::invalid_argument);
+  EXPECT_THROW(FitNoiseModel(shorter, FitOptions{}, nullptr), SpecError);
 }
 
 }  // namespace

@@ -8,6 +8,8 @@
 #include <cmath>
 #include <map>
 
+#include "mocapnoise/error.h"
+
 namespace mocapnoise {
 namespace {
 
@@ -122,7 +124,7 @@ TEST(NoiseModel, InvalidModelsAreRejected) {
   EXPECT_FALSE(m.IsValid(&error));
   EXPECT_NE(error.find("gauss_markov[1]"), std::string::npos);
   std::vector<double> tau = {1.0};
-  EXPECT_THROW(TotalAvar(m, tau, ModelGrid{}), std::invalid_argument);
+  EXPECT_THROW(TotalAvar(m, tau, ModelGrid{}), SpecError);
 }
 
 }  // namespace

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <functional>
 
+#include "mocapnoise/error.h"
 #include "mocapnoise/model.h"
 #include "mocapnoise/stability.h"
 
@@ -146,10 +147,10 @@ TEST(Simulate, RecordingShapeAndBadOptions) {
   std::string error;
   o.rate_hz = -1;
   EXPECT_FALSE(o.IsValid(&error));
-  EXPECT_THROW(SimulateRecording(m, o), std::invalid_argument);
+  EXPECT_THROW(SimulateRecording(m, o), SpecError);
   NoiseModel bad;
   bad.h_0 = std::nan("");
-  EXPECT_THROW(SimulateSeries(bad, 10, kTau0, 1), std::invalid_argument);
+  EXPECT_THROW(SimulateSeries(bad, 10, kTau0, 1), SpecError);
 }
 
 }  // namespace

@@ -5,7 +5,6 @@
 #include <cmath>
 #include <exception>
 #include <mutex>
-#include <stdexcept>
 #include <thread>
 
 #include "mocapnoise/analysis.h"
@@ -145,9 +144,8 @@ ChannelResult AnalyzeChannel(const Recording& rec, const std::string& name,
 
 AnalysisResult Analyze(const Recording& rec, const AnalysisSpec& spec, ProgressSink& sink) {
   std::string error;
-  if (!spec.IsValid(&error)) throw std::invalid_argument("invalid analysis spec: " + error);
-  if (spec.fit && !spec.fit->IsValid(&error))
-    throw std::invalid_argument("invalid fit options: " + error);
+  if (!spec.IsValid(&error)) throw SpecError("invalid analysis spec: " + error);
+  if (spec.fit && !spec.fit->IsValid(&error)) throw SpecError("invalid fit options: " + error);
   if (!(rec.rate_hz > 0)) {
     throw InputError(rec.path, FilePosition::None(), "a positive sample rate", "none");
   }

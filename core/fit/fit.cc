@@ -7,12 +7,12 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <stdexcept>
 #include <string>
 
 #include "fit/bootstrap.h"
 #include "fit/model_selection.h"
 #include "fit/problem.h"
+#include "mocapnoise/error.h"
 
 namespace mocapnoise {
 
@@ -94,28 +94,27 @@ namespace {
 
 using namespace fit_internal;
 
-// Throws std::invalid_argument unless the options are valid and the curve has at least
+// Throws SpecError unless the options are valid and the curve has at least
 // kPowerLaws + 2 increasing taus with positive, finite AVAR and EDF.
 void CheckInput(const FitData& data, const FitOptions& options) {
   std::string error;
-  if (!options.IsValid(&error)) throw std::invalid_argument("fit: " + error);
+  if (!options.IsValid(&error)) throw SpecError("fit: " + error);
   const size_t n = data.tau_s.size();
   if (data.avar.size() != n || data.edf.size() != n)
-    throw std::invalid_argument("fit: tau, avar and edf lengths differ");
+    throw SpecError("fit: tau, avar and edf lengths differ");
   for (size_t i = 0; i < n; ++i) {
     if (!(data.avar[i] > 0) || !std::isfinite(data.avar[i]))
-      throw std::invalid_argument("fit: AVAR values must be positive and finite");
+      throw SpecError("fit: AVAR values must be positive and finite");
     if (!(data.edf[i] > 0) || !std::isfinite(data.edf[i]))
-      throw std::invalid_argument("fit: EDF values must be positive and finite");
+      throw SpecError("fit: EDF values must be positive and finite");
     if (!(data.tau_s[i] > 0) || (i && data.tau_s[i] <= data.tau_s[i - 1]))
-      throw std::invalid_argument("fit: taus must increase");
+      throw SpecError("fit: taus must increase");
   }
-  if (!(data.tau0_s > 0)) throw std::invalid_argument("fit: tau0 must be positive");
+  if (!(data.tau0_s > 0)) throw SpecError("fit: tau0 must be positive");
   const int min_points = kPowerLaws + 2;
   if (int(n) < min_points) {
-    throw std::invalid_argument("fit: the curve has " + std::to_string(n) +
-                                " taus; the fit needs at least " + std::to_string(min_points) +
-                                " (a longer recording)");
+    throw SpecError("fit: the curve has " + std::to_string(n) + " taus; the fit needs at least " +
+                    std::to_string(min_points) + " (a longer recording)");
   }
 }
 

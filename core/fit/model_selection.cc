@@ -5,11 +5,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <stdexcept>
 #include <string>
 
 #include "fit/solvers.h"
 #include "mocapnoise/analysis.h"
+#include "mocapnoise/error.h"
 #include "mocapnoise/stability.h"
 
 namespace mocapnoise::fit_internal {
@@ -108,8 +108,7 @@ double Bic(double deviance, int parameters, int n_tau) {
 int MaxGm(const Problem& P, const FitOptions& o) {
   if (P.tc_hi() > P.tc_lo() * kMinTcRatio) return o.max_gm;
   if (o.gm.value_or(0) > 0) {
-    throw std::invalid_argument(
-        "fit: the tau range is too short for Gauss-Markov terms; use --gm 0");
+    throw SpecError("fit: the tau range is too short for Gauss-Markov terms; use --gm 0");
   }
   return 0;
 }
@@ -134,10 +133,10 @@ std::vector<Structure> CandidateStructures(const Problem& P, const FitOptions& o
   if (o.gm || o.sin) {
     const int J = o.sin.value_or(0);
     if (J > int(seeds.f0_hz.size())) {
-      throw std::invalid_argument("fit: --sin " + std::to_string(J) + " needs " +
-                                  std::to_string(J) + " sinusoid frequency seed(s) inside (2/T, " +
-                                  std::to_string(MaxSeedHz(P, tau0_s)) + " Hz); " +
-                                  std::to_string(seeds.f0_hz.size()) + " available (PSD lines)");
+      throw SpecError("fit: --sin " + std::to_string(J) + " needs " + std::to_string(J) +
+                      " sinusoid frequency seed(s) inside (2/T, " +
+                      std::to_string(MaxSeedHz(P, tau0_s)) + " Hz); " +
+                      std::to_string(seeds.f0_hz.size()) + " available (PSD lines)");
     }
     structures.push_back({o.gm.value_or(0), J});
   } else {
@@ -151,8 +150,8 @@ std::vector<Structure> CandidateStructures(const Problem& P, const FitOptions& o
   };
   if (o.gm || o.sin) {
     if (parameters(structures[0]) > n) {
-      throw std::invalid_argument("fit: " + std::to_string(parameters(structures[0])) +
-                                  " parameters but only " + std::to_string(n) + " taus");
+      throw SpecError("fit: " + std::to_string(parameters(structures[0])) +
+                      " parameters but only " + std::to_string(n) + " taus");
     }
   } else {
     std::erase_if(structures, [&](const Structure& st) { return parameters(st) > n; });

@@ -12,7 +12,7 @@ namespace mocapnoise::fit_internal {
 double Bic(double deviance, int parameters, int n_tau);
 
 // The most GM terms the tau range allows (o.max_gm, or 0 when tc_hi < kMinTcRatio tc_lo);
-// throws std::invalid_argument when o.gm forces terms the range cannot hold.
+// throws SpecError when o.gm forces terms the range cannot hold.
 int MaxGm(const Problem& P, const FitOptions& o);
 
 // The highest sinusoid frequency a seed may have: Nyquist, or lower where the sinusoid's AVAR
@@ -23,7 +23,7 @@ double MaxSeedHz(const Problem& P, double tau0_s);
 Theta UsableSeeds(const Problem& P, const FitOptions& o, double tau0_s);
 
 // The forced structure (o.gm / o.sin), or every K <= max_gm, J <= o.max_sin with enough seeds
-// and enough taus for its parameters. Throws std::invalid_argument for a forced structure that
+// and enough taus for its parameters. Throws SpecError for a forced structure that
 // lacks seeds or taus.
 std::vector<Structure> CandidateStructures(const Problem& P, const FitOptions& o, int max_gm,
                                            const Theta& seeds, double tau0_s);

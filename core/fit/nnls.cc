@@ -5,8 +5,8 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
-#include <stdexcept>
 
+#include "mocapnoise/error.h"
 #include "mocapnoise/fit.h"
 
 namespace mocapnoise {
@@ -24,7 +24,7 @@ std::vector<double> Nnls(const std::vector<double>& a_colmajor, int n, int p,
                          const std::vector<double>& b_in, const std::vector<double>* warm) {
   if (n <= 0 || p <= 0 || p > 24 || a_colmajor.size() != size_t(n) * size_t(p) ||
       b_in.size() != size_t(n)) {
-    throw std::invalid_argument("Nnls: dimensions do not match (at most 24 columns)");
+    throw SpecError("Nnls: dimensions do not match (at most 24 columns)");
   }
   Eigen::Map<const Eigen::MatrixXd> A0(a_colmajor.data(), n, p);
   Eigen::Map<const Eigen::VectorXd> b(b_in.data(), n);

@@ -6,8 +6,8 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
-#include <stdexcept>
 
+#include "mocapnoise/error.h"
 #include "mocapnoise/recording.h"
 
 namespace mocapnoise::c3d {
@@ -39,14 +39,14 @@ inline double DecodeVax(const uint8_t* p) {
   return (w0 & 0x8000) ? -v : v;
 }
 
-// Inverse of DecodeVax for a float; throws std::invalid_argument outside the VAX range.
+// Inverse of DecodeVax for a float; throws SpecError outside the VAX range.
 inline void EncodeVax(float f, uint8_t* b) {
   std::memset(b, 0, 4);
   if (f == 0) return;
   int e;
   double mant = std::frexp(double(std::abs(f)), &e);  // [0.5, 1)
   int ve = e + 128;
-  if (ve < 1 || ve > 255) throw std::invalid_argument("value out of VAX F-float range");
+  if (ve < 1 || ve > 255) throw SpecError("value out of VAX F-float range");
   uint32_t frac = uint32_t(std::lround((mant - 0.5) * 2.0 * 8388608.0)) & 0x7fffff;
   uint16_t w0 = uint16_t((f < 0 ? 0x8000 : 0) | (ve << 7) | (frac >> 16));
   uint16_t w1 = uint16_t(frac & 0xffff);
@@ -66,7 +66,7 @@ inline double LoadF32(const uint8_t* p, C3dProcessor proc) {
   return f;
 }
 
-// Stores `value` rounded to float; throws std::invalid_argument when DEC cannot hold it.
+// Stores `value` rounded to float; throws SpecError when DEC cannot hold it.
 inline void StoreF32(double value, C3dProcessor proc, uint8_t* b) {
   float f = float(value);
   if (proc == C3dProcessor::kDec) return EncodeVax(f, b);

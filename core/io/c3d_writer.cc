@@ -8,6 +8,7 @@
 
 #include "io/c3d_format.h"
 #include "io/c3d_numbers.h"
+#include "mocapnoise/error.h"
 #include "mocapnoise/io.h"
 
 namespace mocapnoise {
@@ -120,16 +121,16 @@ class ParameterWriter {
 };
 
 void CheckEncodable(const Recording& rec, const C3dWriteOptions& options) {
-  if (rec.markers.empty()) throw std::invalid_argument("EncodeC3d: no markers to write");
-  if (rec.markers.size() > kMaxWord) throw std::invalid_argument("EncodeC3d: over 65535 markers");
-  if (!(rec.rate_hz > 0)) throw std::invalid_argument("EncodeC3d: rate_hz must be positive");
+  if (rec.markers.empty()) throw SpecError("EncodeC3d: no markers to write");
+  if (rec.markers.size() > kMaxWord) throw SpecError("EncodeC3d: over 65535 markers");
+  if (!(rec.rate_hz > 0)) throw SpecError("EncodeC3d: rate_hz must be positive");
   if (options.storage == C3dStorage::kInt16 && !(options.scale > 0)) {
-    throw std::invalid_argument("EncodeC3d: int16 storage needs a positive scale");
+    throw SpecError("EncodeC3d: int16 storage needs a positive scale");
   }
   for (const MarkerTrack& m : rec.markers) {
     if (m.x.size() != rec.frames || m.y.size() != rec.frames || m.z.size() != rec.frames ||
         m.flags.size() != rec.frames) {
-      throw std::invalid_argument("EncodeC3d: track " + m.label + " length != frames");
+      throw SpecError("EncodeC3d: track " + m.label + " length != frames");
     }
   }
 }
@@ -178,7 +179,7 @@ uint16_t WriteParameters(C3dEncoder& e, const Recording& rec, C3dProcessor proce
   e.PadTo(kBlockBytes);
   size_t param_blocks = e.bytes().size() / kBlockBytes - 1;
   if (param_blocks > kMaxByteCount) {
-    throw std::invalid_argument("EncodeC3d: parameter section too large");
+    throw SpecError("EncodeC3d: parameter section too large");
   }
   e.bytes()[nblocks_at] = uint8_t(param_blocks);
   uint16_t data_block = uint16_t(2 + param_blocks);
@@ -218,8 +219,8 @@ void WriteFrames(C3dEncoder& e, const Recording& rec, bool as_float, double scal
   auto to_int16 = [&](double v, const std::string& label) -> uint16_t {
     double q = std::round(v / scale);
     if (!(q >= -32768 && q <= 32767)) {
-      throw std::invalid_argument("EncodeC3d: " + label + " coordinate " + std::to_string(v) +
-                                  " does not fit int16 at scale " + std::to_string(scale));
+      throw SpecError("EncodeC3d: " + label + " coordinate " + std::to_string(v) +
+                      " does not fit int16 at scale " + std::to_string(scale));
     }
     return uint16_t(int16_t(q));
   };

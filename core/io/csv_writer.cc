@@ -5,12 +5,13 @@
 #include <fstream>
 #include <stdexcept>
 
+#include "mocapnoise/error.h"
 #include "mocapnoise/io.h"
 
 namespace mocapnoise {
 
 void WriteViconCsv(const Recording& rec, const std::string& path) {
-  if (rec.markers.empty()) throw std::invalid_argument("WriteViconCsv: no markers to write");
+  if (rec.markers.empty()) throw SpecError("WriteViconCsv: no markers to write");
   std::ofstream out(path, std::ios::trunc);
   if (!out) throw std::runtime_error("cannot write " + path);
   out << "Trajectories\n" << rec.rate_hz << "\n,";

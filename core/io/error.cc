@@ -1,6 +1,8 @@
-// FilePosition and InputError (mocapnoise/error.h).
+// FilePosition, InputError and KindOf (mocapnoise/error.h).
 
 #include "mocapnoise/error.h"
+
+#include <new>
 
 namespace mocapnoise {
 
@@ -27,10 +29,19 @@ std::string ErrorText(const std::string& file, const FilePosition& pos, const st
 
 InputError::InputError(std::string file, FilePosition position, std::string expected,
                        std::string found)
-    : std::runtime_error(ErrorText(file, position, expected, found)),
+    : Error(ErrorText(file, position, expected, found)),
       file_(std::move(file)),
       position_(position),
       expected_(std::move(expected)),
       found_(std::move(found)) {}
+
+ErrorKind KindOf(const std::exception& e) {
+  if (dynamic_cast<const InputError*>(&e)) return ErrorKind::kInput;
+  if (dynamic_cast<const SpecError*>(&e)) return ErrorKind::kSpec;
+  if (dynamic_cast<const ConfigError*>(&e)) return ErrorKind::kConfig;
+  if (dynamic_cast<const Cancelled*>(&e)) return ErrorKind::kCancelled;
+  if (dynamic_cast<const std::bad_alloc*>(&e)) return ErrorKind::kOutOfMemory;
+  return ErrorKind::kOther;
+}
 
 }  // namespace mocapnoise

@@ -3,8 +3,8 @@
 // restored), §1.4 (exact AVAR of the sampled processes) and §2 (drift R^2 tau^2 / 2).
 
 #include <cmath>
-#include <stdexcept>
 
+#include "mocapnoise/error.h"
 #include "mocapnoise/model.h"
 
 namespace mocapnoise {
@@ -24,7 +24,7 @@ std::optional<double> Factor(double tau_s, const ModelGrid& g) {
 
 void CheckTau(double tau_s) {
   if (!(tau_s > 0) || !std::isfinite(tau_s)) {
-    throw std::invalid_argument("noise model: tau must be positive, got " + std::to_string(tau_s));
+    throw SpecError("noise model: tau must be positive, got " + std::to_string(tau_s));
   }
 }
 
@@ -98,7 +98,7 @@ double DriftAvar(double tau, const ModelGrid&) {
 
 double GaussMarkovAvar(double tau, double tc, const ModelGrid& g) {
   CheckTau(tau);
-  if (!(tc > 0)) throw std::invalid_argument("noise model: T_c must be positive");
+  if (!(tc > 0)) throw SpecError("noise model: T_c must be positive");
   if (auto m = Factor(tau, g)) {
     // AR(1) with phi = exp(-tau0/Tc) and variance sigma^2 = Tc/2 (per unit q_c^2):
     // (sigma^2/m^2) [m (1+phi)/(1-phi) - phi (1-phi^m)(3-phi^m)/(1-phi)^2].
@@ -140,8 +140,8 @@ double SinusoidAvar(double tau, double f0, const ModelGrid& g) {
 std::vector<ComponentCurve> ComponentAvar(const NoiseModel& model, std::span<const double> tau,
                                           const ModelGrid& grid) {
   std::string error;
-  if (!model.IsValid(&error)) throw std::invalid_argument("noise model: " + error);
-  if (!(grid.tau0_s > 0)) throw std::invalid_argument("noise model: tau0 must be positive");
+  if (!model.IsValid(&error)) throw SpecError("noise model: " + error);
+  if (!(grid.tau0_s > 0)) throw SpecError("noise model: tau0 must be positive");
   std::vector<ComponentCurve> out;
   auto add = [&](const std::string& name, double amplitude, auto column) {
     if (amplitude == 0) return;

@@ -1,7 +1,8 @@
 #include "mocapnoise/report/spec_args.h"
 
 #include <cstdlib>
-#include <stdexcept>
+
+#include "mocapnoise/error.h"
 
 namespace mocapnoise::report {
 
@@ -31,20 +32,20 @@ AnalysisSpec BuildSpec(const SpecArgs& args) {
   for (const std::string& e : SplitList(args.estimators)) {
     auto est = ParseEstimator(e);
     if (!est)
-      throw std::invalid_argument("--estimator: unknown estimator '" + e +
-                                  "' (use adev, oadev, mdev, tdev, hdev, ohdev, totdev)");
+      throw SpecError("--estimator: unknown estimator '" + e +
+                      "' (use adev, oadev, mdev, tdev, hdev, ohdev, totdev)");
     spec.estimators.push_back(*est);
   }
   std::string error;
   auto grid = TauGrid::Parse(args.taus, &error);
-  if (!grid) throw std::invalid_argument("--taus: " + error);
+  if (!grid) throw SpecError("--taus: " + error);
   spec.taus = *grid;
   if (args.data_type == "freq" || args.data_type == "frequency") {
     spec.data_type = DataType::kFrequency;
   } else if (args.data_type == "phase") {
     spec.data_type = DataType::kPhase;
   } else {
-    throw std::invalid_argument("--data-type must be freq or phase (got '" + args.data_type + "')");
+    throw SpecError("--data-type must be freq or phase (got '" + args.data_type + "')");
   }
   if (args.hampel == "off") {
     spec.hampel.enabled = false;
@@ -58,18 +59,18 @@ AnalysisSpec BuildSpec(const SpecArgs& args) {
     double nsig = ok ? std::strtod(parts[1].c_str(), &end) : 0;
     ok = ok && end && *end == '\0';
     if (!ok)
-      throw std::invalid_argument(
-          "--hampel must be off or WINDOW_S,NSIGMA (e.g. 1s,5 or 1,3), got '" + args.hampel + "'");
+      throw SpecError("--hampel must be off or WINDOW_S,NSIGMA (e.g. 1s,5 or 1,3), got '" +
+                      args.hampel + "'");
     spec.hampel.window_s = window;
     spec.hampel.nsigma = nsig;
   }
   spec.curve.confidence = args.confidence;
   spec.curve.totdev_bias_correction = args.totdev_bias_correction;
   spec.psd = args.psd;
-  if (!spec.IsValid(&error)) throw std::invalid_argument(error);
+  if (!spec.IsValid(&error)) throw SpecError(error);
   if (args.fit != "none") {
     if (spec.data_type == DataType::kPhase) {
-      throw std::invalid_argument(
+      throw SpecError(
           "--fit models frequency-type data (marker positions, docs/method.md §2); "
           "it cannot be used with --data-type phase");
     }
@@ -81,8 +82,7 @@ AnalysisSpec BuildSpec(const SpecArgs& args) {
     } else if (args.fit == "lm") {
       fo.method = FitMethod::kLm;
     } else {
-      throw std::invalid_argument("--fit must be auto, varpro, sa-aco, lm or none (got '" +
-                                  args.fit + "')");
+      throw SpecError("--fit must be auto, varpro, sa-aco, lm or none (got '" + args.fit + "')");
     }
     if (args.weights == "edf") {
       fo.weights = FitWeights::kEdf;
@@ -91,17 +91,16 @@ AnalysisSpec BuildSpec(const SpecArgs& args) {
     } else if (args.weights == "ols") {
       fo.weights = FitWeights::kOls;
     } else {
-      throw std::invalid_argument("--weights must be edf, paper or ols (got '" + args.weights +
-                                  "')");
+      throw SpecError("--weights must be edf, paper or ols (got '" + args.weights + "')");
     }
     fo.gm = args.gm;
     fo.sin = args.sin;
     fo.bootstrap = args.bootstrap;
     fo.seed = args.seed;
-    if (!fo.IsValid(&error)) throw std::invalid_argument(error);
+    if (!fo.IsValid(&error)) throw SpecError(error);
     spec.fit = fo;
   } else if (args.gm || args.sin) {
-    throw std::invalid_argument("--gm/--sin need --fit (auto, varpro, sa-aco or lm)");
+    throw SpecError("--gm/--sin need --fit (auto, varpro, sa-aco or lm)");
   }
 
   return spec;

@@ -5,8 +5,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <stdexcept>
 
+#include "mocapnoise/error.h"
 #include "mocapnoise/signal.h"
 
 namespace mocapnoise {
@@ -60,7 +60,7 @@ bool HampelOptions::IsValid(std::string* error) const {
 int64_t HampelFilter(std::vector<double>& x, double rate_hz, const HampelOptions& opt) {
   if (!opt.enabled) return 0;
   std::string error;
-  if (!opt.IsValid(&error)) throw std::invalid_argument(error);
+  if (!opt.IsValid(&error)) throw SpecError(error);
   const int64_t n = int64_t(x.size());
   // At least MATLAB's default half-window of 3 samples: a 1 s window on 1 Hz data (Stable32
   // series) would otherwise judge each sample by its two neighbours.

@@ -4,8 +4,9 @@
 
 #include <cmath>
 #include <complex>
-#include <stdexcept>
 #include <unsupported/Eigen/FFT>
+
+#include "mocapnoise/error.h"
 
 namespace mocapnoise {
 namespace {
@@ -66,10 +67,9 @@ double Rng::Normal() {
 
 std::vector<double> SimulateSeries(const NoiseModel& model, int64_t n, double tau0, uint64_t seed) {
   std::string error;
-  if (!model.IsValid(&error)) throw std::invalid_argument("simulate: " + error);
-  if (n < 1) throw std::invalid_argument("simulate: need at least one sample");
-  if (!(tau0 > 0) || !std::isfinite(tau0))
-    throw std::invalid_argument("simulate: tau0 must be positive");
+  if (!model.IsValid(&error)) throw SpecError("simulate: " + error);
+  if (n < 1) throw SpecError("simulate: need at least one sample");
+  if (!(tau0 > 0) || !std::isfinite(tau0)) throw SpecError("simulate: tau0 must be positive");
   std::vector<double> y(static_cast<size_t>(n), 0.0);
   if (model.h_0 > 0) {  // white: sigma^2 = h0 / (2 tau0)
     Rng r(Mix(seed, 0));
@@ -139,7 +139,7 @@ bool SimulationOptions::IsValid(std::string* error) const {
 
 Recording SimulateRecording(const NoiseModel& model, const SimulationOptions& opt) {
   std::string error;
-  if (!opt.IsValid(&error)) throw std::invalid_argument("simulate: " + error);
+  if (!opt.IsValid(&error)) throw SpecError("simulate: " + error);
   const int64_t n = int64_t(std::llround(opt.duration_s * opt.rate_hz));
   const double tau0 = 1.0 / opt.rate_hz;
   Recording rec;

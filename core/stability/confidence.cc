@@ -10,8 +10,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <stdexcept>
 
+#include "mocapnoise/error.h"
 #include "mocapnoise/stability.h"
 
 namespace mocapnoise {
@@ -36,7 +36,7 @@ double Sw(double t, int alpha) {
     case -4:
       return std::pow(at, 7);
   }
-  throw std::invalid_argument("Sw: alpha out of range");
+  throw SpecError("Sw: alpha out of range");
 }
 
 // eq. 8; F = +inf selects the limit form s_w(t; alpha + 2).
@@ -58,7 +58,7 @@ double Sz(double t, double F, int alpha, int d) {
              6 * Sx(t - 2, F, alpha) + 6 * Sx(t + 2, F, alpha) - Sx(t - 3, F, alpha) -
              Sx(t + 3, F, alpha);
   }
-  throw std::invalid_argument("Sz: d out of range");
+  throw SpecError("Sz: d out of range");
 }
 
 // eq. 10.
@@ -114,7 +114,7 @@ double Binomial(int n, int k) {
 double GreenhallEdf(int alpha, int d, int64_t m_int, int64_t n_phase, bool overlapping,
                     bool modified) {
   const double m = double(m_int), N = double(n_phase);
-  if (alpha + 2 * d <= 1) throw std::invalid_argument("GreenhallEdf: needs alpha + 2d > 1");
+  if (alpha + 2 * d <= 1) throw SpecError("GreenhallEdf: needs alpha + 2d > 1");
   const double F = modified ? 1.0 : m;
   const double S = overlapping ? m : 1.0;
   const double L = m / F + m * d;
@@ -213,7 +213,7 @@ double EdfFor(Estimator e, int alpha, int64_t m, int64_t n_phase) {
 // ---- chi-square ----
 
 double RegularizedGammaP(double a, double x) {
-  if (!(a > 0) || !(x >= 0)) throw std::invalid_argument("RegularizedGammaP: a > 0, x >= 0");
+  if (!(a > 0) || !(x >= 0)) throw SpecError("RegularizedGammaP: a > 0, x >= 0");
   if (x == 0) return 0;
   const double log_prefix = -x + a * std::log(x) - std::lgamma(a);
   if (x < a + 1) {
@@ -245,7 +245,7 @@ double RegularizedGammaP(double a, double x) {
 
 double ChiSquareQuantile(double p, double nu) {
   if (!(p > 0 && p < 1) || !(nu > 0)) {
-    throw std::invalid_argument("ChiSquareQuantile: 0 < p < 1 and nu > 0");
+    throw SpecError("ChiSquareQuantile: 0 < p < 1 and nu > 0");
   }
   // Wilson-Hilferty start, then safeguarded Newton on P(nu/2, x/2) = p.
   double z;
@@ -449,7 +449,7 @@ std::vector<DeviationPoint> ComputeCurve(const PhaseData& data, Estimator e,
                                          std::span<const int64_t> factors,
                                          const CurveOptions& options) {
   std::string error;
-  if (!options.IsValid(&error)) throw std::invalid_argument("CurveOptions: " + error);
+  if (!options.IsValid(&error)) throw SpecError("CurveOptions: " + error);
   const double p_lo = (1 - options.confidence) / 2, p_hi = 1 - p_lo;
   const int dmax = (e == Estimator::kHdev || e == Estimator::kOhdev) ? 3 : 2;
   const int64_t nx = data.phase_points();

@@ -4,12 +4,12 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <stdexcept>
 
 #if defined(__x86_64__)
 #include <immintrin.h>
 #endif
 
+#include "mocapnoise/error.h"
 #include "mocapnoise/stability.h"
 #include "stability/fused.h"
 #include "util/cpu_features.h"
@@ -175,7 +175,7 @@ void TwoWay(size_t n, bool two_threads, Body body) {
 // Turns the n values in x_ into phase points in place (frequency input: TransformFrequency).
 void PhaseData::Transform(size_t n, bool two_threads) {
   if (!(tau0_s_ > 0) || !std::isfinite(tau0_s_)) {
-    throw std::invalid_argument("PhaseData: tau0_s must be positive and finite");
+    throw SpecError("PhaseData: tau0_s must be positive and finite");
   }
   if (type_ == DataType::kFrequency) {
     TransformFrequency(n, two_threads);
@@ -451,7 +451,7 @@ VarianceEstimate Normalize(Estimator e, int64_t m, double tau0, VarianceEstimate
 }  // namespace
 
 VarianceEstimate EstimateVariance(const PhaseData& data, Estimator e, int64_t m) {
-  if (m < 1) throw std::invalid_argument("EstimateVariance: m must be >= 1");
+  if (m < 1) throw SpecError("EstimateVariance: m must be >= 1");
   VarianceEstimate s;
   switch (e) {
     case Estimator::kAdev:
@@ -481,7 +481,7 @@ std::vector<VarianceEstimate> EstimateVariances(const PhaseData& data, Estimator
                                                 std::span<const int64_t> factors, int threads) {
   using stability_internal::FusedTau;
   for (int64_t m : factors) {
-    if (m < 1) throw std::invalid_argument("EstimateVariances: m must be >= 1");
+    if (m < 1) throw SpecError("EstimateVariances: m must be >= 1");
   }
   const int64_t n = data.phase_points();
   const double tau0 = data.tau0_s();

@@ -6,8 +6,9 @@
 
 #include <cerrno>
 #include <cstring>
-#include <stdexcept>
 #include <vector>
+
+#include "mocapnoise/error.h"
 
 namespace mocapnoise::api {
 
@@ -58,7 +59,7 @@ std::string Sha256Hex(std::string_view data) {
 
 std::string FileSha256Hex(const std::string& path, uint64_t* size_bytes) {
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) throw std::invalid_argument("cannot read " + path + ": " + std::strerror(errno));
+  if (fd < 0) throw SpecError("cannot read " + path + ": " + std::strerror(errno));
   Sha256 h;
   std::vector<char> buf(size_t{1} << 20);
   *size_bytes = 0;
@@ -68,7 +69,7 @@ std::string FileSha256Hex(const std::string& path, uint64_t* size_bytes) {
     if (n < 0) {
       const int err = errno;
       ::close(fd);
-      throw std::invalid_argument("cannot read " + path + ": " + std::strerror(err));
+      throw SpecError("cannot read " + path + ": " + std::strerror(err));
     }
     if (n == 0) break;
     h.Update(buf.data(), static_cast<size_t>(n));

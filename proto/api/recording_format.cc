@@ -1,8 +1,9 @@
 #include "mocapnoise/api/recording_format.h"
 
 #include <cmath>
-#include <stdexcept>
 #include <string>
+
+#include "mocapnoise/error.h"
 
 namespace mocapnoise::api {
 
@@ -35,15 +36,14 @@ Format FormatFromProto(v1::RecordingFormat format) {
     case v1::RECORDING_FORMAT_SERIES:
       return Format::kSeries;
     case v1::RECORDING_FORMAT_FRAMES:
-      throw std::invalid_argument(
+      throw SpecError(
           "RECORDING_FORMAT_FRAMES is what StreamSamples stores; upload files as AUTO, C3D, CSV, "
           "TRC or SERIES");
     case v1::RECORDING_FORMAT_UNSPECIFIED:
-      throw std::invalid_argument(
-          "format is required: RECORDING_FORMAT_AUTO, _C3D, _CSV, _TRC or _SERIES");
+      throw SpecError("format is required: RECORDING_FORMAT_AUTO, _C3D, _CSV, _TRC or _SERIES");
     default:
-      throw std::invalid_argument("unknown format value " + std::to_string(format) +
-                                  " (use AUTO, C3D, CSV, TRC or SERIES)");
+      throw SpecError("unknown format value " + std::to_string(format) +
+                      " (use AUTO, C3D, CSV, TRC or SERIES)");
   }
 }
 
@@ -52,7 +52,7 @@ ReadOptions ReadOptionsFromProto(v1::RecordingFormat format, const v1::AnalysisS
   o.format = FormatFromProto(format);
   if (spec.has_rate_hz()) {
     if (!(spec.rate_hz() > 0) || !std::isfinite(spec.rate_hz())) {
-      throw std::invalid_argument("spec.rate_hz must be a positive number of Hz");
+      throw SpecError("spec.rate_hz must be a positive number of Hz");
     }
     o.rate_hz = spec.rate_hz();
   }

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "mocapnoise/channels.h"
+#include "mocapnoise/error.h"  // Cancelled, SpecError
 #include "mocapnoise/fit.h"
 #include "mocapnoise/recording.h"
 #include "mocapnoise/signal.h"
@@ -25,12 +26,6 @@ class ProgressSink {
   virtual ~ProgressSink() = default;
   virtual void Progress(double /*fraction*/, std::string_view /*stage*/) {}
   virtual bool Cancelled() const { return false; }
-};
-
-// Thrown by Analyze when the sink reports cancellation.
-class Cancelled : public std::runtime_error {
- public:
-  Cancelled() : std::runtime_error("analysis cancelled") {}
 };
 
 struct AnalysisSpec {
@@ -85,7 +80,7 @@ struct AnalysisResult {
 };
 
 // Throws InputError for unusable input (unknown channel, all-NaN channel, too few samples)
-// and std::invalid_argument for an invalid spec (check IsValid first). Throws Cancelled when
+// and SpecError for an invalid spec (check IsValid first). Throws Cancelled when
 // the sink says so.
 AnalysisResult Analyze(const Recording& recording, const AnalysisSpec& spec, ProgressSink& sink);
 

@@ -1,12 +1,22 @@
 #pragma once
-// Typed errors for bad input. Every reader throws InputError; nothing is ever returned as a
-// silent zero or a NaN result.
+// The project's error family. Everything mocapnoise throws on purpose is an Error; which kind
+// says whose mistake it is, and so what the CLI's exit status and the server's gRPC code are
+// (KindOf, the one classification both use). Nothing is ever returned as a silent zero or a
+// NaN result.
 
 #include <cstdint>
+#include <exception>
 #include <stdexcept>
 #include <string>
 
 namespace mocapnoise {
+
+// Base of every error the project throws on purpose. what() is the whole message, written for
+// the person who can fix it; callers print it as it is.
+class Error : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
 
 // Where in a file something went wrong. Binary readers give a byte offset, text readers a
 // 1-based line and column (column 0 = the whole line).
@@ -27,7 +37,8 @@ struct FilePosition {
 
 // Input that cannot be used: a corrupt or truncated file, a malformed row, a channel with
 // too few valid samples. what() reads "FILE: POSITION: expected EXPECTED, found FOUND".
-class InputError : public std::runtime_error {
+// The data is at fault, not the program: report it and do not retry with the same file.
+class InputError : public Error {
  public:
   InputError(std::string file, FilePosition position, std::string expected, std::string found);
 
@@ -42,5 +53,40 @@ class InputError : public std::runtime_error {
   std::string expected_;
   std::string found_;
 };
+
+// A value the caller chose that is not valid: a spec word (--estimator, --taus, --fit), an
+// option out of range, arguments a function cannot take. what() names the option (as its CLI
+// flag where there is one) and what it accepts. The request is at fault: report it; the same
+// request fails again.
+class SpecError : public Error {
+ public:
+  using Error::Error;
+};
+
+// A deployment's configuration that is not valid: a server flag, config-file key or
+// environment variable, its token or TLS files. what() names the key and where its value came
+// from. The operator is at fault, never a client: the server refuses to start.
+class ConfigError : public Error {
+ public:
+  using Error::Error;
+};
+
+// Thrown by Analyze when its ProgressSink reports cancellation. Not a failure: the caller
+// asked for it (or is shutting down), and there is no partial result.
+class Cancelled : public Error {
+ public:
+  Cancelled() : Error("analysis cancelled") {}
+};
+
+// What kind of failure an exception is, for the mappings to exit statuses and status codes.
+enum class ErrorKind {
+  kInput,        // InputError
+  kSpec,         // SpecError
+  kConfig,       // ConfigError
+  kCancelled,    // Cancelled
+  kOutOfMemory,  // std::bad_alloc
+  kOther,        // anything else: a bug, or the system (disk, network)
+};
+ErrorKind KindOf(const std::exception& e);
 
 }  // namespace mocapnoise

@@ -132,7 +132,7 @@ struct FitResult {
   std::vector<Candidate> candidates;
 };
 
-// Throws std::invalid_argument for invalid options or data (fewer points than parameters,
+// Throws SpecError for invalid options or data (fewer points than parameters,
 // non-positive AVAR or EDF, K > 4 ...). `sink` may be null; cancellation ends with
 // FitTermination::kCancelled.
 FitResult FitNoiseModel(const FitData& data, const FitOptions& options, ProgressSink* sink);

@@ -63,7 +63,7 @@ struct ComponentCurve {
   std::vector<double> avar;  // mm^2, one per tau
 };
 
-// AVAR of each nonzero-parameter term at each tau (seconds). Throws std::invalid_argument
+// AVAR of each nonzero-parameter term at each tau (seconds). Throws SpecError
 // for an invalid model or non-positive tau.
 std::vector<ComponentCurve> ComponentAvar(const NoiseModel& model, std::span<const double> tau_s,
                                           const ModelGrid& grid);

@@ -28,7 +28,7 @@ struct SpecArgs {
   uint64_t seed = 1;
 };
 
-// Throws std::invalid_argument naming the option (as its CLI flag) and the accepted values.
+// Throws SpecError naming the option (as its CLI flag) and the accepted values.
 AnalysisSpec BuildSpec(const SpecArgs& args);
 
 // Splits on commas that are not inside parentheses, so dist(A,B) stays whole.

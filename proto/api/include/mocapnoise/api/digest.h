@@ -14,7 +14,7 @@ std::string HexEncode(std::string_view bytes);  // lower-case
 std::string HexDecode(std::string_view hex);    // expects what HexEncode wrote
 std::string Sha256Hex(std::string_view data);
 
-// SHA-256 of a file's bytes; sets *size_bytes. Throws std::invalid_argument naming the path
+// SHA-256 of a file's bytes; sets *size_bytes. Throws SpecError naming the path
 // when the file cannot be read.
 std::string FileSha256Hex(const std::string& path, uint64_t* size_bytes);
 

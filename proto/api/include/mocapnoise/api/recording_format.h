@@ -8,12 +8,12 @@ namespace mocapnoise::api {
 
 v1::RecordingFormat FormatToProto(Format format);
 
-// Throws std::invalid_argument for UNSPECIFIED, for FRAMES (a server-side format: no file
+// Throws SpecError for UNSPECIFIED, for FRAMES (a server-side format: no file
 // reader takes it) and for values this build does not know.
 Format FormatFromProto(v1::RecordingFormat format);
 
 // How to read an uploaded file: its format, and spec.rate_hz when set. Throws
-// std::invalid_argument as FormatFromProto does, or for a rate that is not a positive number.
+// SpecError as FormatFromProto does, or for a rate that is not a positive number.
 ReadOptions ReadOptionsFromProto(v1::RecordingFormat format, const v1::AnalysisSpec& spec);
 
 }  // namespace mocapnoise::api

@@ -9,7 +9,7 @@
 
 namespace mocapnoise::api {
 
-// Checks the words first (report::BuildSpec throws std::invalid_argument naming the flag), so
+// Checks the words first (report::BuildSpec throws SpecError naming the flag), so
 // a usage mistake is reported before anything is sent.
 v1::AnalysisSpec SpecToProto(const report::SpecArgs& args, std::optional<double> rate_hz);
 
