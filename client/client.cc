@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "exit_codes.h"
+#include "mocapnoise/error.h"
 #include "mocapnoise/report/escape.h"
 
 namespace mocapnoise::cli {
@@ -45,7 +46,7 @@ std::string FlagOrEnv(const std::string& flag, const char* env) {
 
 std::string ReadWhole(const std::string& path, const char* what) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::invalid_argument(std::string("cannot read ") + what + " " + path);
+  if (!in) throw SpecError(std::string("cannot read ") + what + " " + path);
   std::ostringstream s;
   s << in.rdbuf();
   return s.str();
@@ -83,9 +84,9 @@ std::shared_ptr<grpc::ChannelCredentials> Credentials(const RemoteOptions& o,
     return grpc::SslCredentials(ssl);
   }
   if (IsLoopbackTarget(server)) return grpc::experimental::LocalCredentials(LOCAL_TCP);
-  throw std::invalid_argument("server " + server +
-                              " is not on this machine: give --tls-ca (the server's CA) so "
-                              "the connection is encrypted");
+  throw SpecError("server " + server +
+                  " is not on this machine: give --tls-ca (the server's CA) so "
+                  "the connection is encrypted");
 }
 
 }  // namespace

@@ -1,15 +1,15 @@
 #pragma once
 // The connection of the remote commands to a mocapnoised: address, token and TLS from flags or
-// the environment, and failed calls as RemoteError with the exit status they map to.
+// the environment, and failed calls as RemoteError (exit_codes.h) with the exit status they map
+// to.
 
 #include <grpcpp/grpcpp.h>
 
 #include <CLI/CLI.hpp>
-#include <iostream>
 #include <memory>
-#include <stdexcept>
 #include <string>
 
+#include "exit_codes.h"  // RemoteError
 #include "mocapnoise/v1/noise_analysis_service.grpc.pb.h"
 
 namespace mocapnoise::cli {
@@ -26,23 +26,12 @@ struct RemoteOptions {
 // Adds --server, --token-file, --tls-ca, --tls-cert, --tls-key, --rpc-timeout to a subcommand.
 void AddRemoteOptions(CLI::App* cmd, RemoteOptions& o);
 
-// A failed RPC, carried to the command's Guard with the exit status it maps to.
-class RemoteError : public std::runtime_error {
- public:
-  RemoteError(int exit_code, const std::string& what)
-      : std::runtime_error(what), exit_code_(exit_code) {}
-  int exit_code() const { return exit_code_; }
-
- private:
-  int exit_code_;
-};
-
 // "UNAVAILABLE", ... as in the gRPC status code documentation.
 const char* StatusCodeName(grpc::StatusCode c);
 
 class Client {
  public:
-  // Throws std::invalid_argument for an unreadable token or TLS file, and for a server off this
+  // Throws SpecError for an unreadable token or TLS file, and for a server off this
   // machine without --tls-ca (a token must not travel in plaintext).
   explicit Client(const RemoteOptions& o);
 
@@ -64,16 +53,5 @@ class Client {
   std::shared_ptr<grpc::Channel> channel_;
   std::unique_ptr<pb::NoiseAnalysisService::Stub> stub_;
 };
-
-// Runs a remote command: a RemoteError is printed and becomes its exit status.
-template <typename F>
-int Guard(F&& f) {
-  try {
-    return f();
-  } catch (const RemoteError& e) {
-    std::cerr << "mocapnoise: " << e.what() << "\n";
-    return e.exit_code();
-  }
-}
 
 }  // namespace mocapnoise::cli

@@ -4,18 +4,18 @@
 
 #include <CLI/CLI.hpp>
 #include <optional>
-#include <stdexcept>
 #include <string>
 
+#include "mocapnoise/error.h"
 #include "mocapnoise/io.h"
 
 namespace mocapnoise::cli {
 
-// Usage mistakes; like std::invalid_argument from the core (a request it cannot take), they
-// exit with status 2.
-class UsageError : public std::invalid_argument {
+// Usage mistakes of the local commands; a SpecError like the core's own (a request it cannot
+// take), so they exit with status 2.
+class UsageError : public SpecError {
  public:
-  using std::invalid_argument::invalid_argument;
+  using SpecError::SpecError;
 };
 
 struct CommonInput {

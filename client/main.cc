@@ -8,7 +8,6 @@
 #include "command_table.h"
 #include "exit_codes.h"
 #include "local_commands.h"
-#include "mocapnoise/error.h"
 #include "mocapnoise/version.h"
 #ifdef MOCAPNOISE_WITH_REMOTE
 #include "mocapnoise/api/heap_tuning.h"
@@ -32,19 +31,13 @@ void AddCommands(CLI::App& app, CommandTable& commands) {
 #endif
 }
 
-// Bad input and usage exit with 2, anything else that escapes a command with 1.
+// An error that escapes a command is printed and becomes the exit status (ExitCodeFor).
 int RunReportingErrors(const CommandTable& commands) {
   try {
     return commands.RunParsed();
-  } catch (const InputError& e) {
-    std::cerr << "mocapnoise: " << e.what() << "\n";
-    return kExitUsage;
-  } catch (const std::invalid_argument& e) {  // UsageError, or a request the core cannot take
-    std::cerr << "mocapnoise: " << e.what() << "\n";
-    return kExitUsage;
   } catch (const std::exception& e) {
     std::cerr << "mocapnoise: " << e.what() << "\n";
-    return kExitFailure;
+    return ExitCodeFor(e);
   }
 }
 

@@ -14,6 +14,7 @@
 #include "job_output.h"
 #include "job_wait.h"
 #include "mocapnoise/api/job_state.h"
+#include "mocapnoise/error.h"
 #include "plot.h"
 #include "remote_commands.h"
 #include "table.h"
@@ -25,76 +26,68 @@ namespace {
 using nlohmann::json;
 
 int RunStatus(const RemoteOptions& o, const std::string& name, bool json_out) {
-  return Guard([&] {
-    Client c(o);
-    pb::GetJobRequest req;
-    req.set_name(name);
-    pb::Job job;
-    auto ctx = c.Context(o.rpc_timeout_s);
-    c.Check(c.stub().GetJob(ctx.get(), req, &job));
-    PrintJob(job, json_out);
-    return kExitOk;
-  });
+  Client c(o);
+  pb::GetJobRequest req;
+  req.set_name(name);
+  pb::Job job;
+  auto ctx = c.Context(o.rpc_timeout_s);
+  c.Check(c.stub().GetJob(ctx.get(), req, &job));
+  PrintJob(job, json_out);
+  return kExitOk;
 }
 
 int RunWatch(const RemoteOptions& o, const std::string& name, bool json_out) {
-  return Guard([&] {
-    Client c(o);
-    pb::WatchJobRequest req;
-    req.set_name(name);
-    auto ctx = c.Context(0);
-    auto reader = c.stub().WatchJob(ctx.get(), req);
-    pb::JobEvent ev;
-    pb::Job last;
-    while (reader->Read(&ev)) {
-      last = ev.job();
-      if (json_out) {
-        std::cout << JobJson(last).dump(-1, ' ', true) << "\n" << std::flush;
-      } else {
-        PrintJobLine(last, std::cout);
-        std::cout.flush();
-      }
+  Client c(o);
+  pb::WatchJobRequest req;
+  req.set_name(name);
+  auto ctx = c.Context(0);
+  auto reader = c.stub().WatchJob(ctx.get(), req);
+  pb::JobEvent ev;
+  pb::Job last;
+  while (reader->Read(&ev)) {
+    last = ev.job();
+    if (json_out) {
+      std::cout << JobJson(last).dump(-1, ' ', true) << "\n" << std::flush;
+    } else {
+      PrintJobLine(last, std::cout);
+      std::cout.flush();
     }
-    c.Check(reader->Finish());
-    if (last.state() == pb::JOB_STATE_SUCCEEDED) return kExitOk;
-    return api::IsFinal(last.state()) ? kExitJobFailed : kExitFailure;
-  });
+  }
+  c.Check(reader->Finish());
+  if (last.state() == pb::JOB_STATE_SUCCEEDED) return kExitOk;
+  return api::IsFinal(last.state()) ? kExitJobFailed : kExitFailure;
 }
 
 int RunResult(const RemoteOptions& o, const std::string& name, bool json_out, bool csv,
               const std::string& plot) {
-  return Guard([&] {
-    if (json_out && csv) throw std::invalid_argument("give --json or --csv, not both");
-    Client c(o);
-    pb::AnalysisResult r = FetchResult(c, name);
-    json j = json::parse(r.analysis_json());
-    if (!plot.empty()) {
-      std::ofstream svg(plot, std::ios::trunc);
-      if (!svg) throw std::runtime_error("cannot write " + plot);
-      svg << PlotSvg(j);
-    }
-    if (json_out) {
-      std::cout << j.dump(1) << "\n";
-    } else if (csv) {
-      WriteAnalysisCsv(j, std::cout);
-    } else {
-      WriteAnalysisTable(j, std::cout);
-    }
-    return kExitOk;
-  });
+  if (json_out && csv) throw SpecError("give --json or --csv, not both");
+  Client c(o);
+  pb::AnalysisResult r = FetchResult(c, name);
+  json j = json::parse(r.analysis_json());
+  if (!plot.empty()) {
+    std::ofstream svg(plot, std::ios::trunc);
+    if (!svg) throw std::runtime_error("cannot write " + plot);
+    svg << PlotSvg(j);
+  }
+  if (json_out) {
+    std::cout << j.dump(1) << "\n";
+  } else if (csv) {
+    WriteAnalysisCsv(j, std::cout);
+  } else {
+    WriteAnalysisTable(j, std::cout);
+  }
+  return kExitOk;
 }
 
 int RunCancel(const RemoteOptions& o, const std::string& name, bool json_out) {
-  return Guard([&] {
-    Client c(o);
-    pb::CancelJobRequest req;
-    req.set_name(name);
-    pb::Job job;
-    auto ctx = c.Context(o.rpc_timeout_s);
-    c.Check(c.stub().CancelJob(ctx.get(), req, &job));
-    PrintJob(job, json_out);
-    return kExitOk;
-  });
+  Client c(o);
+  pb::CancelJobRequest req;
+  req.set_name(name);
+  pb::Job job;
+  auto ctx = c.Context(o.rpc_timeout_s);
+  c.Check(c.stub().CancelJob(ctx.get(), req, &job));
+  PrintJob(job, json_out);
+  return kExitOk;
 }
 
 struct ListArgs {
@@ -110,82 +103,74 @@ void SetStateFilter(const std::string& state, pb::ListJobsRequest& req) {
   for (char ch : state) upper.push_back(static_cast<char>(std::toupper(ch)));
   std::optional<pb::JobState> s = api::JobStateFromName(upper);
   if (!s) {
-    throw std::invalid_argument(
-        "--state must be QUEUED, RUNNING, SUCCEEDED, FAILED, CANCELLED or RECEIVING");
+    throw SpecError("--state must be QUEUED, RUNNING, SUCCEEDED, FAILED, CANCELLED or RECEIVING");
   }
   req.set_state(*s);
 }
 
 int RunList(const RemoteOptions& o, const ListArgs& a) {
-  return Guard([&] {
-    Client c(o);
-    pb::ListJobsRequest req;
-    req.set_room(a.room);
-    SetStateFilter(a.state, req);
-    req.set_label(a.label);
-    json all = json::array();
-    int printed = 0;
-    while (printed < a.limit) {
-      req.set_page_size(std::min(a.limit - printed, 1000));
-      pb::ListJobsResponse resp;
-      auto ctx = c.Context(o.rpc_timeout_s);
-      c.Check(c.stub().ListJobs(ctx.get(), req, &resp));
-      for (const auto& j : resp.jobs()) {
-        if (a.json) {
-          all.push_back(JobJson(j));
-        } else {
-          PrintJobLine(j, std::cout);
-        }
-        ++printed;
+  Client c(o);
+  pb::ListJobsRequest req;
+  req.set_room(a.room);
+  SetStateFilter(a.state, req);
+  req.set_label(a.label);
+  json all = json::array();
+  int printed = 0;
+  while (printed < a.limit) {
+    req.set_page_size(std::min(a.limit - printed, 1000));
+    pb::ListJobsResponse resp;
+    auto ctx = c.Context(o.rpc_timeout_s);
+    c.Check(c.stub().ListJobs(ctx.get(), req, &resp));
+    for (const auto& j : resp.jobs()) {
+      if (a.json) {
+        all.push_back(JobJson(j));
+      } else {
+        PrintJobLine(j, std::cout);
       }
-      if (resp.next_page_token().empty()) break;
-      req.set_page_token(resp.next_page_token());
+      ++printed;
     }
-    if (a.json) std::cout << all.dump(1, ' ', true) << "\n";
-    return kExitOk;
-  });
+    if (resp.next_page_token().empty()) break;
+    req.set_page_token(resp.next_page_token());
+  }
+  if (a.json) std::cout << all.dump(1, ' ', true) << "\n";
+  return kExitOk;
 }
 
 int RunServerStatus(const RemoteOptions& o, bool json_out) {
-  return Guard([&] {
-    Client c(o);
-    pb::ServerStatus s;
-    auto ctx = c.Context(o.rpc_timeout_s);
-    c.Check(c.stub().GetServerStatus(ctx.get(), pb::GetServerStatusRequest(), &s));
-    json by_state(
-        std::map<std::string, int64_t>(s.jobs_by_state().begin(), s.jobs_by_state().end()));
-    if (json_out) {
-      std::cout << json{{"version", s.version()},
-                        {"uptime_s", s.uptime().seconds() + s.uptime().nanos() * 1e-9},
-                        {"queue_depth", s.queue_depth()},
-                        {"workers", s.workers()},
-                        {"workers_busy", s.workers_busy()},
-                        {"jobs_by_state", by_state}}
-                       .dump(1)
-                << "\n";
-    } else {
-      std::cout << "mocapnoised " << s.version() << ", up " << s.uptime().seconds() << " s, "
-                << s.queue_depth() << " queued, " << s.workers_busy() << "/" << s.workers()
-                << " workers busy, jobs " << by_state.dump() << "\n";
-    }
-    return kExitOk;
-  });
+  Client c(o);
+  pb::ServerStatus s;
+  auto ctx = c.Context(o.rpc_timeout_s);
+  c.Check(c.stub().GetServerStatus(ctx.get(), pb::GetServerStatusRequest(), &s));
+  json by_state(std::map<std::string, int64_t>(s.jobs_by_state().begin(), s.jobs_by_state().end()));
+  if (json_out) {
+    std::cout << json{{"version", s.version()},
+                      {"uptime_s", s.uptime().seconds() + s.uptime().nanos() * 1e-9},
+                      {"queue_depth", s.queue_depth()},
+                      {"workers", s.workers()},
+                      {"workers_busy", s.workers_busy()},
+                      {"jobs_by_state", by_state}}
+                     .dump(1)
+              << "\n";
+  } else {
+    std::cout << "mocapnoised " << s.version() << ", up " << s.uptime().seconds() << " s, "
+              << s.queue_depth() << " queued, " << s.workers_busy() << "/" << s.workers()
+              << " workers busy, jobs " << by_state.dump() << "\n";
+  }
+  return kExitOk;
 }
 
 int RunHealth(const RemoteOptions& o, const std::string& service) {
-  return Guard([&] {
-    Client c(o);
-    auto stub = grpc::health::v1::Health::NewStub(c.channel());
-    grpc::health::v1::HealthCheckRequest req;
-    req.set_service(service);
-    grpc::health::v1::HealthCheckResponse resp;
-    auto ctx = c.Context(std::min(o.rpc_timeout_s, 10.0));
-    c.Check(stub->Check(ctx.get(), req, &resp));
-    std::string status = grpc::health::v1::HealthCheckResponse::ServingStatus_Name(resp.status());
-    std::cout << status << "\n";
-    return resp.status() == grpc::health::v1::HealthCheckResponse::SERVING ? kExitOk
-                                                                           : kExitUnreachable;
-  });
+  Client c(o);
+  auto stub = grpc::health::v1::Health::NewStub(c.channel());
+  grpc::health::v1::HealthCheckRequest req;
+  req.set_service(service);
+  grpc::health::v1::HealthCheckResponse resp;
+  auto ctx = c.Context(std::min(o.rpc_timeout_s, 10.0));
+  c.Check(stub->Check(ctx.get(), req, &resp));
+  std::string status = grpc::health::v1::HealthCheckResponse::ServingStatus_Name(resp.status());
+  std::cout << status << "\n";
+  return resp.status() == grpc::health::v1::HealthCheckResponse::SERVING ? kExitOk
+                                                                         : kExitUnreachable;
 }
 
 // JOB as typed: "jobs/7" or just "7".

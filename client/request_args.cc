@@ -1,6 +1,6 @@
 #include "request_args.h"
 
-#include <stdexcept>
+#include "mocapnoise/error.h"
 
 namespace mocapnoise::cli {
 
@@ -26,7 +26,7 @@ std::map<std::string, std::string> ParseLabels(const std::vector<std::string>& l
   for (const std::string& l : labels) {
     auto eq = l.find('=');
     if (eq == std::string::npos || eq == 0) {
-      throw std::invalid_argument("--label must be KEY=VALUE (got '" + l + "')");
+      throw SpecError("--label must be KEY=VALUE (got '" + l + "')");
     }
     out[l.substr(0, eq)] = l.substr(eq + 1);
   }

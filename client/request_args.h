@@ -14,7 +14,7 @@ namespace mocapnoise::cli {
 // local run would.
 void AddSpecOptions(CLI::App* cmd, report::SpecArgs& s);
 
-// KEY=VALUE words of --label; throws std::invalid_argument for any other shape.
+// KEY=VALUE words of --label; throws SpecError for any other shape.
 std::map<std::string, std::string> ParseLabels(const std::vector<std::string>& labels);
 
 // The last component of a path ("a/b.c3d" -> "b.c3d").

@@ -12,6 +12,7 @@
 #include "job_wait.h"
 #include "mocapnoise/api/digest.h"
 #include "mocapnoise/api/spec.h"
+#include "mocapnoise/error.h"
 #include "mocapnoise/io.h"
 #include "remote_commands.h"
 #include "request_args.h"
@@ -47,19 +48,19 @@ StreamSource OpenSource(const StreamArgs& a) {
   s.from_stdin = a.path == "-";
   if (s.from_stdin) {
     // Live: frames are sent as they arrive on stdin, not after it ends.
-    if (a.markers.empty()) throw std::invalid_argument("stream -: give --markers A,B,...");
-    if (!a.rate_hz || !(*a.rate_hz > 0)) throw std::invalid_argument("stream -: give --rate HZ");
+    if (a.markers.empty()) throw SpecError("stream -: give --markers A,B,...");
+    if (!a.rate_hz || !(*a.rate_hz > 0)) throw SpecError("stream -: give --rate HZ");
     s.markers = a.markers;
     s.rate_hz = *a.rate_hz;
     return s;
   }
   ReadOptions ro;
   auto f = ParseFormat(a.format);
-  if (!f) throw std::invalid_argument("--format must be auto, c3d, csv, trc or series");
+  if (!f) throw SpecError("--format must be auto, c3d, csv, trc or series");
   ro.format = *f;
   ro.rate_hz = a.rate_hz;
   s.rec = ReadRecording(a.path, ro);
-  if (s.rec.markers.empty()) throw std::invalid_argument(a.path + ": no markers to stream");
+  if (s.rec.markers.empty()) throw SpecError(a.path + ": no markers to stream");
   for (const auto& m : s.rec.markers) s.markers.push_back(m.label);
   s.rate_hz = s.rec.rate_hz;
   return s;
@@ -91,7 +92,7 @@ size_t BatchFrames(int requested, size_t markers) {
 }
 
 // One stdin line's x,y,z values: comma-separated (empty field = occluded) or
-// whitespace-separated; "nan" = occluded. Throws std::invalid_argument naming the line.
+// whitespace-separated; "nan" = occluded. Throws SpecError naming the line.
 std::vector<double> ParseFrameLine(const std::string& line, uint64_t line_no, size_t markers) {
   std::vector<std::string> fields;
   if (line.find(',') != std::string::npos) {
@@ -113,16 +114,15 @@ std::vector<double> ParseFrameLine(const std::string& line, uint64_t line_no, si
     char* stop = nullptr;
     double v = std::strtod(field.c_str(), &stop);
     if (!stop || *stop != '\0' || !std::isfinite(v)) {
-      throw std::invalid_argument("stdin:" + std::to_string(line_no) +
-                                  ": expected a number, found '" + field + "'");
+      throw SpecError("stdin:" + std::to_string(line_no) + ": expected a number, found '" + field +
+                      "'");
     }
     values.push_back(v);
   }
   if (values.size() != 3 * markers) {
-    throw std::invalid_argument("stdin:" + std::to_string(line_no) + ": expected " +
-                                std::to_string(3 * markers) + " values (x,y,z of " +
-                                std::to_string(markers) + " marker(s)), found " +
-                                std::to_string(values.size()));
+    throw SpecError("stdin:" + std::to_string(line_no) + ": expected " +
+                    std::to_string(3 * markers) + " values (x,y,z of " + std::to_string(markers) +
+                    " marker(s)), found " + std::to_string(values.size()));
   }
   return values;
 }
@@ -149,7 +149,7 @@ bool SendStdinFrames(StreamWriter& writer, grpc::ClientContext& ctx, size_t mark
     std::vector<double> values;
     try {
       values = ParseFrameLine(line, line_no, markers);
-    } catch (const std::invalid_argument&) {
+    } catch (const SpecError&) {
       ctx.TryCancel();
       throw;
     }
@@ -193,25 +193,23 @@ void SendRecordingFrames(StreamWriter& writer, const Recording& rec, size_t batc
 }
 
 int RunStream(const RemoteOptions& o, const StreamArgs& a) {
-  return Guard([&] {
-    Client c(o);
-    const StreamSource source = OpenSource(a);
-    pb::StreamSamplesRequest msg;
-    *msg.mutable_header() = BuildHeader(a, source);
-    pb::Job job;
-    auto ctx = c.Context(0);
-    auto writer = c.stub().StreamSamples(ctx.get(), &job);
-    const bool ok = writer->Write(msg);
-    const size_t batch_frames = BatchFrames(a.batch_frames, source.markers.size());
-    if (ok && source.from_stdin) {
-      SendStdinFrames(*writer, *ctx, source.markers.size(), batch_frames);
-    } else if (ok) {
-      SendRecordingFrames(*writer, source.rec, batch_frames, a.realtime);
-    }
-    writer->WritesDone();
-    c.Check(writer->Finish());
-    return FinishWithJob(c, job, a.wait, a.json, 0);
-  });
+  Client c(o);
+  const StreamSource source = OpenSource(a);
+  pb::StreamSamplesRequest msg;
+  *msg.mutable_header() = BuildHeader(a, source);
+  pb::Job job;
+  auto ctx = c.Context(0);
+  auto writer = c.stub().StreamSamples(ctx.get(), &job);
+  const bool ok = writer->Write(msg);
+  const size_t batch_frames = BatchFrames(a.batch_frames, source.markers.size());
+  if (ok && source.from_stdin) {
+    SendStdinFrames(*writer, *ctx, source.markers.size(), batch_frames);
+  } else if (ok) {
+    SendRecordingFrames(*writer, source.rec, batch_frames, a.realtime);
+  }
+  writer->WritesDone();
+  c.Check(writer->Finish());
+  return FinishWithJob(c, job, a.wait, a.json, 0);
 }
 
 }  // namespace

@@ -6,12 +6,14 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <thread>
 
 #include "job_wait.h"
 #include "mocapnoise/api/digest.h"
 #include "mocapnoise/api/recording_format.h"
 #include "mocapnoise/api/spec.h"
+#include "mocapnoise/error.h"
 #include "mocapnoise/io.h"
 #include "remote_commands.h"
 #include "request_args.h"
@@ -33,7 +35,7 @@ struct UploadPlan {
 pb::RecordingFormat FormatFlagToProto(const std::string& f) {
   std::optional<Format> format = ParseFormat(f);
   if (!format) {
-    throw std::invalid_argument("--format must be auto, c3d, csv, trc or series (got '" + f + "')");
+    throw SpecError("--format must be auto, c3d, csv, trc or series (got '" + f + "')");
   }
   return api::FormatToProto(*format);
 }
@@ -68,7 +70,7 @@ UploadPlan PlanUpload(const SubmitArgs& a, const std::map<std::string, std::stri
   } else {
     std::error_code ec;
     p.size_bytes = std::filesystem::file_size(a.path, ec);
-    if (ec) throw std::invalid_argument("cannot read " + a.path + ": " + ec.message());
+    if (ec) throw SpecError("cannot read " + a.path + ": " + ec.message());
   }
   header.set_request_id(request_id);
   // Documented (README): upload_id = first 32 hex digits of sha256("upload:" + request_id).
@@ -100,7 +102,7 @@ std::optional<uint64_t> CommittedBytes(Client& c, const UploadPlan& p, const std
 class ChunkReader {
  public:
   explicit ChunkReader(const std::string& path) : path_(path), in_(path, std::ios::binary) {
-    if (!in_) throw std::invalid_argument("cannot read " + path);
+    if (!in_) throw SpecError("cannot read " + path);
   }
 
   // The next min(kChunkBytes, end - at) bytes into data.
@@ -178,11 +180,9 @@ grpc::Status SendFile(Client& c, const UploadPlan& p, const std::string& path, u
 }
 
 int RunSubmit(const RemoteOptions& o, const SubmitArgs& a) {
-  return Guard([&] {
-    Client c(o);
-    pb::Job job = Upload(c, a, {});
-    return FinishWithJob(c, job, a.wait, a.json, a.wait_timeout_s);
-  });
+  Client c(o);
+  pb::Job job = Upload(c, a, {});
+  return FinishWithJob(c, job, a.wait, a.json, a.wait_timeout_s);
 }
 
 }  // namespace

@@ -25,7 +25,7 @@ struct SubmitArgs {
 };
 
 // Uploads one file and returns the job it created. extra_labels add to a.labels (those win).
-// Throws std::invalid_argument for a bad request, RemoteError when the server refuses it.
+// Throws SpecError for a bad request, RemoteError when the server refuses it.
 pb::Job Upload(Client& c, const SubmitArgs& a,
                const std::map<std::string, std::string>& extra_labels);
 

@@ -17,6 +17,7 @@
 
 #include "exit_codes.h"
 #include "job_output.h"
+#include "mocapnoise/error.h"
 #include "remote_commands.h"
 #include "request_args.h"
 #include "upload.h"
@@ -59,8 +60,8 @@ std::map<std::string, std::string> SidecarLabels(const fs::path& file) {
     if (line.empty()) continue;
     auto eq = line.find('=');
     if (eq == std::string::npos || eq == 0) {
-      throw std::invalid_argument(file.string() + ".labels:" + std::to_string(n) +
-                                  ": expected KEY=VALUE, found '" + line + "'");
+      throw SpecError(file.string() + ".labels:" + std::to_string(n) +
+                      ": expected KEY=VALUE, found '" + line + "'");
     }
     out[line.substr(0, eq)] = line.substr(eq + 1);
   }
@@ -91,7 +92,7 @@ class DirWatcher {
  public:
   DirWatcher(Client& c, const WatchDirArgs& a, const fs::path& state_path)
       : c_(c), a_(a), done_(LoadSubmitted(state_path)), state_(state_path, std::ios::app) {
-    if (!state_) throw std::invalid_argument("cannot write the state file " + state_path.string());
+    if (!state_) throw SpecError("cannot write the state file " + state_path.string());
   }
 
   // One pass over the directory; returns whether files are still settling.
@@ -154,7 +155,7 @@ class DirWatcher {
       }
       line["error"] = err.what();
       std::cerr << "mocapnoise: " << name << " rejected: " << err.what() << "\n";
-    } catch (const std::invalid_argument& err) {
+    } catch (const SpecError& err) {
       line["error"] = err.what();
       std::cerr << "mocapnoise: " << name << " rejected: " << err.what() << "\n";
     }
@@ -170,23 +171,20 @@ class DirWatcher {
 };
 
 int RunWatchDir(const RemoteOptions& o, const WatchDirArgs& a) {
-  return Guard([&] {
-    if (!fs::is_directory(a.dir)) throw std::invalid_argument(a.dir + " is not a directory");
-    Client c(o);
-    const fs::path state_path = a.state_file.empty()
-                                    ? fs::path(a.dir) / ".mocapnoise-submitted.jsonl"
-                                    : fs::path(a.state_file);
-    DirWatcher watcher(c, a, state_path);
-    signal(SIGINT, OnStopSignal);
-    signal(SIGTERM, OnStopSignal);
-    std::cerr << "mocapnoise: watching " << a.dir << " for " << a.pattern << "\n";
-    while (!g_stop) {
-      const bool settling = watcher.Scan();
-      if (a.once && !settling) break;
-      std::this_thread::sleep_for(std::chrono::duration<double>(a.interval_s));
-    }
-    return kExitOk;
-  });
+  if (!fs::is_directory(a.dir)) throw SpecError(a.dir + " is not a directory");
+  Client c(o);
+  const fs::path state_path = a.state_file.empty() ? fs::path(a.dir) / ".mocapnoise-submitted.jsonl"
+                                                   : fs::path(a.state_file);
+  DirWatcher watcher(c, a, state_path);
+  signal(SIGINT, OnStopSignal);
+  signal(SIGTERM, OnStopSignal);
+  std::cerr << "mocapnoise: watching " << a.dir << " for " << a.pattern << "\n";
+  while (!g_stop) {
+    const bool settling = watcher.Scan();
+    if (a.once && !settling) break;
+    std::this_thread::sleep_for(std::chrono::duration<double>(a.interval_s));
+  }
+  return kExitOk;
 }
 
 }  // namespace

@@ -22,6 +22,9 @@ mocapnoise_test(recovery_test SOURCES recovery_test.cc LIBS mocapnoise_core)
 mocapnoise_test(property_test SOURCES property_test.cc LIBS mocapnoise_core)
 mocapnoise_test(escape_test SOURCES escape_test.cc LIBS mocapnoise_report)
 mocapnoise_test(analysis_progress_test SOURCES analysis_progress_test.cc LIBS mocapnoise_core)
+# exit_codes.h (header-only) is the CLI's mapping; the test needs only its directory.
+mocapnoise_test(error_test SOURCES error_test.cc LIBS mocapnoise_report)
+target_include_directories(error_test PRIVATE ${PROJECT_SOURCE_DIR}/client)
 
 if(MOCAPNOISE_BUILD_CLIENT)
   mocapnoise_test(cli_test SOURCES cli_test.cc LIBS mocapnoise_test_support nlohmann_json::nlohmann_json)

@@ -1,0 +1,115 @@
+// The error family (mocapnoise/error.h): the hierarchy, which errors the core's paths throw,
+// KindOf, and the CLI's exit status for each kind (client/exit_codes.h).
+
+#include "mocapnoise/error.h"
+
+#include <gtest/gtest.h>
+
+#include <new>
+#include <stdexcept>
+#include <string>
+#include <type_traits>
+
+#include "exit_codes.h"
+#include "mocapnoise/analysis.h"
+#include "mocapnoise/io.h"
+#include "mocapnoise/report/spec_args.h"
+
+namespace mocapnoise {
+namespace {
+
+static_assert(std::is_base_of_v<std::runtime_error, Error>);
+static_assert(std::is_base_of_v<Error, InputError>);
+static_assert(std::is_base_of_v<Error, SpecError>);
+static_assert(std::is_base_of_v<Error, ConfigError>);
+static_assert(std::is_base_of_v<Error, Cancelled>);
+// A SpecError must not be caught by a leftover catch of the standard library's type.
+static_assert(!std::is_base_of_v<std::invalid_argument, SpecError>);
+
+TEST(ErrorFamily, EachIsAnErrorAndARuntimeError) {
+  auto caught_as_both = [](auto thrown) {
+    bool as_error = false, as_runtime = false;
+    try {
+      throw thrown;
+    } catch (const Error&) {
+      as_error = true;
+    }
+    try {
+      throw thrown;
+    } catch (const std::runtime_error&) {
+      as_runtime = true;
+    }
+    return as_error && as_runtime;
+  };
+  EXPECT_TRUE(caught_as_both(InputError("f.c3d", FilePosition::Byte(3), "a header", "EOF")));
+  EXPECT_TRUE(caught_as_both(SpecError("--taus: bad")));
+  EXPECT_TRUE(caught_as_both(ConfigError("workers (flag): expected a number")));
+  EXPECT_TRUE(caught_as_both(Cancelled()));
+}
+
+TEST(ErrorFamily, MessagesAreKept) {
+  EXPECT_STREQ(InputError("f.csv", FilePosition::Line(4, 3), "a number", "'x'").what(),
+               "f.csv: line 4, column 3: expected a number, found 'x'");
+  EXPECT_STREQ(SpecError("--fit must be auto").what(), "--fit must be auto");
+  EXPECT_STREQ(Cancelled().what(), "analysis cancelled");
+}
+
+TEST(ErrorFamily, BuildSpecThrowsSpecErrorNamingTheFlag) {
+  report::SpecArgs a;
+  a.estimators = "adev,bogus";
+  try {
+    report::BuildSpec(a);
+    FAIL() << "expected a SpecError";
+  } catch (const SpecError& e) {
+    EXPECT_EQ(std::string(e.what()).rfind("--estimator: unknown estimator 'bogus'", 0), 0u)
+        << e.what();
+  }
+  report::SpecArgs bad_taus;
+  bad_taus.taus = "1,x";
+  EXPECT_THROW(report::BuildSpec(bad_taus), SpecError);
+  report::SpecArgs bad_fit;
+  bad_fit.fit = "magic";
+  EXPECT_THROW(report::BuildSpec(bad_fit), SpecError);
+  report::SpecArgs invalid;  // passes the word checks, fails AnalysisSpec::IsValid
+  invalid.confidence = 2;
+  EXPECT_THROW(report::BuildSpec(invalid), SpecError);
+}
+
+TEST(ErrorFamily, AnalyzeThrowsSpecErrorForAnInvalidSpec) {
+  AnalysisSpec spec;
+  spec.estimators.clear();
+  std::string why;
+  ASSERT_FALSE(spec.IsValid(&why));
+  ProgressSink sink;
+  EXPECT_THROW(Analyze(Recording{}, spec, sink), SpecError);
+}
+
+TEST(ErrorFamily, AnUnreadableFileIsAnInputError) {
+  EXPECT_THROW(ReadRecording("tests/data/no_such_file.c3d"), InputError);
+}
+
+TEST(ErrorFamily, KindOfClassifiesEachKind) {
+  EXPECT_EQ(KindOf(InputError("f", FilePosition::None(), "x", "y")), ErrorKind::kInput);
+  EXPECT_EQ(KindOf(SpecError("s")), ErrorKind::kSpec);
+  EXPECT_EQ(KindOf(ConfigError("c")), ErrorKind::kConfig);
+  EXPECT_EQ(KindOf(Cancelled()), ErrorKind::kCancelled);
+  EXPECT_EQ(KindOf(std::bad_alloc()), ErrorKind::kOutOfMemory);
+  EXPECT_EQ(KindOf(std::runtime_error("disk")), ErrorKind::kOther);
+  EXPECT_EQ(KindOf(Error("an Error of no kind")), ErrorKind::kOther);
+  // Not ours: the standard library's type is not taken for a spec error.
+  EXPECT_EQ(KindOf(std::invalid_argument("stoi")), ErrorKind::kOther);
+}
+
+TEST(ErrorFamily, ExitCodeForGivesTheReadmeStatuses) {
+  using cli::ExitCodeFor;
+  EXPECT_EQ(ExitCodeFor(InputError("f", FilePosition::None(), "x", "y")), cli::kExitUsage);
+  EXPECT_EQ(ExitCodeFor(SpecError("s")), cli::kExitUsage);
+  EXPECT_EQ(ExitCodeFor(Cancelled()), cli::kExitFailure);
+  EXPECT_EQ(ExitCodeFor(std::bad_alloc()), cli::kExitFailure);
+  EXPECT_EQ(ExitCodeFor(std::runtime_error("cannot write x")), cli::kExitFailure);
+  EXPECT_EQ(ExitCodeFor(cli::RemoteError(cli::kExitBusy, "busy")), cli::kExitBusy);
+  EXPECT_EQ(ExitCodeFor(cli::RemoteError(cli::kExitUnreachable, "down")), cli::kExitUnreachable);
+}
+
+}  // namespace
+}  // namespace mocapnoise
