@@ -6,6 +6,7 @@ add_library(mocapnoise_server STATIC
   crash_blame.cc
   data_dir_lock.cc
   disk_reserve.cc
+  error_status.cc
   executor.cc
   frame_blocks.cc
   frames_file.cc

@@ -2,9 +2,9 @@
 
 #include <fstream>
 #include <nlohmann/json.hpp>
-#include <stdexcept>
 
 #include "mocapnoise/api/digest.h"
+#include "mocapnoise/error.h"
 
 namespace mocapnoise::server {
 
@@ -39,36 +39,35 @@ class TokenProcessor final : public grpc::AuthMetadataProcessor {
 
 TokenTable TokenTable::Load(const std::string& path) {
   std::ifstream in(path);
-  if (!in) throw std::invalid_argument("cannot read token file " + path);
+  if (!in) throw ConfigError("cannot read token file " + path);
   nlohmann::json j;
   try {
     j = nlohmann::json::parse(in);
   } catch (const std::exception& e) {
-    throw std::invalid_argument(path + ": not valid JSON: " + e.what());
+    throw ConfigError(path + ": not valid JSON: " + e.what());
   }
   if (!j.is_object() || !j.contains("tokens") || !j["tokens"].is_array()) {
-    throw std::invalid_argument(path + ": expected {\"tokens\": [ ... ]}");
+    throw ConfigError(path + ": expected {\"tokens\": [ ... ]}");
   }
   TokenTable t;
   int index = 0;
   for (const auto& e : j["tokens"]) {
     std::string where = path + ": tokens[" + std::to_string(index++) + "]: ";
-    if (!e.is_object()) throw std::invalid_argument(where + "expected an object");
+    if (!e.is_object()) throw ConfigError(where + "expected an object");
     for (const auto& [key, value] : e.items()) {
       if (key != "name" && key != "room" && key != "roles" && key != "sha256") {
-        throw std::invalid_argument(where + "unknown key '" + key +
-                                    "' (name, room, roles, sha256)");
+        throw ConfigError(where + "unknown key '" + key + "' (name, room, roles, sha256)");
       }
     }
     Identity id;
     id.authenticated = true;
     id.name = e.value("name", "");
     if (!e.contains("room") || !e["room"].is_string() || e["room"].get<std::string>().empty()) {
-      throw std::invalid_argument(where + "\"room\" must be a non-empty string");
+      throw ConfigError(where + "\"room\" must be a non-empty string");
     }
     id.room = e["room"];
     if (!e.contains("roles") || !e["roles"].is_array() || e["roles"].empty()) {
-      throw std::invalid_argument(where + "\"roles\" must list read, submit and/or admin");
+      throw ConfigError(where + "\"roles\" must list read, submit and/or admin");
     }
     for (const auto& r : e["roles"]) {
       std::string role = r.is_string() ? r.get<std::string>() : r.dump();
@@ -79,24 +78,24 @@ TokenTable TokenTable::Load(const std::string& path) {
       } else if (role == "admin") {
         id.admin = id.submit = id.read = true;
       } else {
-        throw std::invalid_argument(where + "unknown role '" + role + "' (read, submit, admin)");
+        throw ConfigError(where + "unknown role '" + role + "' (read, submit, admin)");
       }
     }
     std::string hash = e.value("sha256", "");
     bool hex = hash.size() == 64 && hash.find_first_not_of("0123456789abcdef") == std::string::npos;
     if (!hex) {
-      throw std::invalid_argument(where +
-                                  "\"sha256\" must be 64 lower-case hex digits (printf %s TOKEN | "
-                                  "sha256sum)");
+      throw ConfigError(where +
+                        "\"sha256\" must be 64 lower-case hex digits (printf %s TOKEN | "
+                        "sha256sum)");
     }
     if (!t.by_hash_.emplace(hash, id).second) {
-      throw std::invalid_argument(where + "the same token hash appears twice");
+      throw ConfigError(where + "the same token hash appears twice");
     }
   }
   if (t.by_hash_.empty()) {
-    throw std::invalid_argument(path +
-                                ": no tokens: nobody could call the server (add one, or "
-                                "leave out --tokens for development on loopback)");
+    throw ConfigError(path +
+                      ": no tokens: nobody could call the server (add one, or "
+                      "leave out --tokens for development on loopback)");
   }
   return t;
 }

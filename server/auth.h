@@ -29,7 +29,7 @@ struct Identity {
 
 class TokenTable {
  public:
-  // Throws std::invalid_argument naming the file and the entry that is wrong (main maps it to
+  // Throws ConfigError naming the file and the entry that is wrong (main maps it to
   // exit status 2, a bad configuration).
   static TokenTable Load(const std::string& path);
   const Identity* Find(std::string_view token) const;

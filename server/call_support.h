@@ -1,6 +1,7 @@
 #pragma once
 // What the service's handlers and reactors share: checks of ids, labels and rooms, store
-// errors as status codes, and references to a reactor from the hub's or the timer's thread.
+// errors as status codes (error_status.h), and references to a reactor from the hub's or the
+// timer's thread.
 
 #include <fcntl.h>
 #include <grpcpp/grpcpp.h>
@@ -16,6 +17,7 @@
 #include <system_error>
 
 #include "auth.h"
+#include "error_status.h"
 #include "jobs.h"
 #include "mocapnoise/report/escape.h"
 #include "store/job_store.h"
@@ -151,17 +153,6 @@ Status OpenSpool(Open open, const char* what) {
     return {StatusCode::UNAVAILABLE,
             std::string("the server cannot open a spool file for this ") + what + "; retry later"};
   }
-}
-
-// Store failures become codes a client can act on: a full disk is RESOURCE_EXHAUSTED, anything
-// else (a PostgreSQL blip, a locked file) UNAVAILABLE; neither is the caller's fault.
-inline Status StoreStatus(const std::exception& e) {
-  const std::string what = e.what();
-  if (IsDiskFull(e)) {
-    return {StatusCode::RESOURCE_EXHAUSTED,
-            "the server's disk is full; retry once space is freed (reads still work)"};
-  }
-  return {StatusCode::UNAVAILABLE, "the job store is unavailable (" + what + "); retry"};
 }
 
 }  // namespace mocapnoise::server

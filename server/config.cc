@@ -7,9 +7,10 @@
 #include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
-#include <stdexcept>
 #include <type_traits>
 #include <variant>
+
+#include "mocapnoise/error.h"
 
 namespace mocapnoise::server {
 
@@ -62,7 +63,7 @@ T ParseNumber(const std::string& key, const std::string& value, const std::strin
   T v{};
   in >> v;
   if (!in || !in.eof()) {
-    throw std::invalid_argument(key + " (" + source + "): expected a number, got '" + value + "'");
+    throw ConfigError(key + " (" + source + "): expected a number, got '" + value + "'");
   }
   return v;
 }
@@ -117,8 +118,8 @@ void Assign(ServerConfig& c, const Field& field, const std::string& key, const s
           target = value;
         } else if constexpr (std::is_same_v<T, bool>) {
           if (value != "true" && value != "false") {
-            throw std::invalid_argument(key + " (" + source + "): expected true or false, got '" +
-                                        value + "'");
+            throw ConfigError(key + " (" + source + "): expected true or false, got '" + value +
+                              "'");
           }
           target = value == "true";
         } else {
@@ -139,18 +140,18 @@ ServerConfig ResolveConfig(const std::map<std::string, std::string>& flags,
 
   if (!config_file.empty()) {
     std::ifstream in(config_file);
-    if (!in) throw std::invalid_argument("cannot read config file " + config_file);
+    if (!in) throw ConfigError("cannot read config file " + config_file);
     nlohmann::json j;
     try {
       j = nlohmann::json::parse(in);
     } catch (const std::exception& e) {
-      throw std::invalid_argument(config_file + ": not valid JSON: " + e.what());
+      throw ConfigError(config_file + ": not valid JSON: " + e.what());
     }
-    if (!j.is_object()) throw std::invalid_argument(config_file + ": expected a JSON object");
+    if (!j.is_object()) throw ConfigError(config_file + ": expected a JSON object");
     for (const auto& [key, v] : j.items()) {
       if (!known.count(key)) {
-        throw std::invalid_argument(config_file + ": unknown key '" + key +
-                                    "' (mocapnoised --help lists the keys)");
+        throw ConfigError(config_file + ": unknown key '" + key +
+                          "' (mocapnoised --help lists the keys)");
       }
       std::string text = v.is_string() ? v.get<std::string>() : v.dump();
       values[key] = {text, "file " + config_file};
@@ -171,7 +172,7 @@ ServerConfig ResolveConfig(const std::map<std::string, std::string>& flags,
     Assign(c, Fields().at(key), key, v, src);
   }
   auto check = [&](bool ok, const std::string& key, const std::string& what) {
-    if (!ok) throw std::invalid_argument(key + " (" + c.source[key] + "): " + what);
+    if (!ok) throw ConfigError(key + " (" + c.source[key] + "): " + what);
   };
   check(!c.data_dir.empty(), "data_dir", "required: where jobs and uploads are kept");
   check(c.workers >= 0 && c.workers <= 256, "workers", "expected 0..256");

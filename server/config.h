@@ -54,7 +54,7 @@ struct ConfigKey {
 const std::vector<ConfigKey>& ConfigKeys();
 
 // Resolves the layers. `flags` holds the values given on the command line (by key). Throws
-// std::invalid_argument naming the key, its source and what was expected (unknown keys in the
+// ConfigError naming the key, its source and what was expected (unknown keys in the
 // file, bad numbers, missing data_dir).
 ServerConfig ResolveConfig(const std::map<std::string, std::string>& flags,
                            const std::string& config_file,

@@ -8,6 +8,7 @@
 #include "mocapnoise/api/recording_format.h"
 #include "mocapnoise/api/spec.h"
 #include "mocapnoise/api/timestamp.h"
+#include "mocapnoise/error.h"
 
 namespace mocapnoise::server {
 
@@ -94,7 +95,7 @@ std::string ValidateSpec(pb::RecordingFormat format, const pb::AnalysisSpec& spe
   try {
     api::ReadOptionsFromProto(format, spec);
     report::BuildSpec(api::SpecArgsFromProto(spec));
-  } catch (const std::invalid_argument& e) {
+  } catch (const SpecError& e) {
     return e.what();
   }
   return {};

@@ -8,6 +8,7 @@
 #include "convert.h"
 #include "crash_blame.h"
 #include "disk_reserve.h"
+#include "error_status.h"
 #include "frames_file.h"
 #include "mocapnoise/analysis.h"
 #include "mocapnoise/api/recording_format.h"
@@ -310,11 +311,6 @@ void WorkerPool::Settle(const JobRecord& job, const char* what,
 
 namespace {
 
-// A bound of the server (memory, result size, disk) this job cannot stay within.
-struct OverLimit : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
-
 // Memory that reading `path` takes, estimated before reading it: binary formats from their
 // size (int16 C3D: 8 bytes a point-frame become 3 doubles, a flag and a residual, 29 bytes),
 // text from its count of values (about 20 bytes each while parsing, measured with a series of
@@ -457,16 +453,14 @@ void WorkerPool::Run(const JobRecord& job) {
       Settle(job, "the re-queue", [&] { return store_.Requeue(job.id, job.attempt); });
       spdlog::info("job {} room={}: stopped by shutdown, re-queued", job.id, job.room);
     }
-  } catch (const OverLimit& e) {
-    fail("RESOURCE_EXHAUSTED", e.what(), false);
-  } catch (const InputError& e) {
-    fail("INVALID_ARGUMENT", e.what(), false);
-  } catch (const std::invalid_argument& e) {
-    fail("INVALID_ARGUMENT", e.what(), false);
-  } catch (const std::bad_alloc&) {
-    fail("RESOURCE_EXHAUSTED", "the analysis ran out of memory", true);
   } catch (const std::exception& e) {
-    fail("INTERNAL", e.what(), true);
+    // The job's error code is the status a call would get (StatusFor); the request's own
+    // faults and the server's bounds are logged as failures, the rest as internal errors.
+    const grpc::Status st = StatusFor(e);
+    const ErrorKind kind = KindOf(e);
+    const bool requests_fault = kind == ErrorKind::kInput || kind == ErrorKind::kSpec ||
+                                dynamic_cast<const OverLimit*>(&e) != nullptr;
+    fail(StatusCodeName(st.error_code()), st.error_message(), !requests_fault);
   }
   std::lock_guard lock(mu_);
   running_.erase(job.id);

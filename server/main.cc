@@ -30,6 +30,7 @@
 #include "listener_watch.h"
 #include "metrics.h"
 #include "mocapnoise/api/heap_tuning.h"
+#include "mocapnoise/error.h"
 #include "mocapnoise/version.h"
 #include "service.h"
 #include "store/pg_job_store.h"
@@ -41,10 +42,24 @@ extern char** environ;
 namespace {
 
 using namespace mocapnoise::server;
+using mocapnoise::ConfigError;
+using mocapnoise::ErrorKind;
 
 constexpr char kServiceName[] = "mocapnoise.v1.NoiseAnalysisService";
 // Serve's result when the process should replace itself (execv) and serve again.
 constexpr int kRestartInPlace = -1;
+
+// A configuration the operator must fix (a bad flag, key, token or TLS file) exits with 2, as
+// CLI11's usage errors do; anything else that stops the server with 1.
+int ExitCodeFor(const std::exception& e) {
+  switch (mocapnoise::KindOf(e)) {
+    case ErrorKind::kConfig:
+    case ErrorKind::kSpec:
+      return 2;
+    default:
+      return 1;
+  }
+}
 
 // A full disk must not keep the server from starting: unfinished uploads (resumable, but
 // the least valuable bytes on the volume) go first, so the store can write again.
@@ -65,7 +80,7 @@ void ReclaimSpoolIfFull(const ServerConfig& c) {
 
 std::string ReadFile(const std::string& path, const char* what) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw std::invalid_argument(std::string("cannot read ") + what + " " + path);
+  if (!in) throw ConfigError(std::string("cannot read ") + what + " " + path);
   std::ostringstream s;
   s << in.rdbuf();
   return s.str();
@@ -99,14 +114,14 @@ std::shared_ptr<const TokenTable> LoadTokensAndCheckExposure(const ServerConfig&
   std::shared_ptr<const TokenTable> tokens;
   if (!c.tokens.empty()) tokens = std::make_shared<TokenTable>(TokenTable::Load(c.tokens));
   if (!loopback && c.tls_cert.empty()) {
-    throw std::invalid_argument("listen " + c.listen +
-                                " is not a loopback address: give --tls-cert and --tls-key "
-                                "(plaintext is for development on 127.0.0.1 only)");
+    throw ConfigError("listen " + c.listen +
+                      " is not a loopback address: give --tls-cert and --tls-key "
+                      "(plaintext is for development on 127.0.0.1 only)");
   }
   if (!loopback && !tokens) {
-    throw std::invalid_argument("listen " + c.listen +
-                                " is not a loopback address: give --tokens (serving without "
-                                "authentication is for development on 127.0.0.1 only)");
+    throw ConfigError("listen " + c.listen +
+                      " is not a loopback address: give --tokens (serving without "
+                      "authentication is for development on 127.0.0.1 only)");
   }
   return tokens;
 }
@@ -432,11 +447,8 @@ int main(int argc, char** argv) {
     execv("/proc/self/exe", argv);
     std::cerr << "mocapnoised: restart failed: " << std::strerror(errno) << "\n";
     return 1;
-  } catch (const std::invalid_argument& e) {
-    std::cerr << "mocapnoised: " << e.what() << "\n";
-    return 2;
   } catch (const std::exception& e) {
     std::cerr << "mocapnoised: " << e.what() << "\n";
-    return 1;
+    return ExitCodeFor(e);
   }
 }

@@ -12,6 +12,9 @@
 #include <set>
 #include <stdexcept>
 
+#include "error_status.h"
+#include "mocapnoise/error.h"
+
 namespace mocapnoise::server {
 
 struct Metrics::Impl {
@@ -89,28 +92,6 @@ std::string Metrics::Scrape() {
 
 namespace {
 
-const char* CodeName(grpc::StatusCode c) {
-  static const char* kNames[] = {"OK",
-                                 "CANCELLED",
-                                 "UNKNOWN",
-                                 "INVALID_ARGUMENT",
-                                 "DEADLINE_EXCEEDED",
-                                 "NOT_FOUND",
-                                 "ALREADY_EXISTS",
-                                 "PERMISSION_DENIED",
-                                 "RESOURCE_EXHAUSTED",
-                                 "FAILED_PRECONDITION",
-                                 "ABORTED",
-                                 "OUT_OF_RANGE",
-                                 "UNIMPLEMENTED",
-                                 "INTERNAL",
-                                 "UNAVAILABLE",
-                                 "DATA_LOSS",
-                                 "UNAUTHENTICATED"};
-  int i = static_cast<int>(c);
-  return i >= 0 && i <= 16 ? kNames[i] : "UNKNOWN";
-}
-
 // A label from a fixed set: a client can call any path, and each distinct label would be a
 // new series kept for the life of the process.
 std::string MethodLabel(std::string_view path) {
@@ -137,7 +118,7 @@ class CountingInterceptor final : public grpc::experimental::Interceptor {
   void Intercept(grpc::experimental::InterceptorBatchMethods* methods) override {
     if (methods->QueryInterceptionHookPoint(
             grpc::experimental::InterceptionHookPoints::PRE_SEND_STATUS)) {
-      m_.Rpc(method_, CodeName(methods->GetSendStatus().error_code()));
+      m_.Rpc(method_, StatusCodeName(methods->GetSendStatus().error_code()));
     }
     methods->Proceed();
   }
@@ -173,7 +154,7 @@ struct AdminServer::Impl {
 AdminServer::AdminServer(const std::string& listen, Metrics& metrics, std::function<bool()> ready)
     : impl_(std::make_unique<Impl>()) {
   auto colon = listen.rfind(':');
-  if (colon == std::string::npos) throw std::invalid_argument("admin_listen: expected HOST:PORT");
+  if (colon == std::string::npos) throw ConfigError("admin_listen: expected HOST:PORT");
   std::string host = listen.substr(0, colon);
   if (host.size() > 2 && host.front() == '[') host = host.substr(1, host.size() - 2);
   int port = std::atoi(listen.c_str() + colon + 1);

@@ -25,8 +25,9 @@ int64_t Count(const std::map<std::string, int64_t>& counts, const char* state) {
   return it == counts.end() ? 0 : it->second;
 }
 
-// Runs a unary handler's body on gRPC's thread: a store failure becomes UNAVAILABLE or
-// RESOURCE_EXHAUSTED for the caller instead of an exception escaping into gRPC.
+// Runs a unary handler's body on gRPC's thread: an exception becomes the caller's status
+// (StatusFor: a store failure UNAVAILABLE or RESOURCE_EXHAUSTED, a bug INTERNAL) instead of
+// escaping into gRPC.
 template <typename Body>
 grpc::ServerUnaryReactor* Answer(grpc::CallbackServerContext* ctx, Body body) {
   auto* r = ctx->DefaultReactor();
@@ -35,10 +36,10 @@ grpc::ServerUnaryReactor* Answer(grpc::CallbackServerContext* ctx, Body body) {
     st = body();
   } catch (const StoreError& e) {
     spdlog::warn("store: {}", e.what());
-    st = StoreStatus(e);
+    st = StatusFor(e);
   } catch (const std::exception& e) {
     spdlog::error("handler: {}", report::Escaped(e.what()));
-    st = {StatusCode::INTERNAL, e.what()};
+    st = StatusFor(e);
   }
   r->Finish(st);
   return r;

@@ -17,10 +17,11 @@
 #include <functional>
 #include <map>
 #include <optional>
-#include <stdexcept>
 #include <string>
 #include <string_view>
 #include <vector>
+
+#include "mocapnoise/error.h"
 
 namespace mocapnoise::server {
 
@@ -78,9 +79,10 @@ struct UploadRecord {
   int64_t job_id = 0;  // 0 until the trailer was accepted
 };
 
-class StoreError : public std::runtime_error {
+// The job store failed (disk full, database unreachable): never the caller's fault.
+class StoreError : public Error {
  public:
-  using std::runtime_error::runtime_error;
+  using Error::Error;
 };
 
 // A store error caused by a full disk (SQLite "database or disk is full", PostgreSQL "No
