@@ -38,6 +38,9 @@ mocapnoise_test(recovery_test SOURCES recovery_test.cc LIBS mocapnoise_core)
 mocapnoise_test(property_test SOURCES property_test.cc LIBS mocapnoise_core)
 mocapnoise_test(escape_test SOURCES escape_test.cc LIBS mocapnoise_report)
 mocapnoise_test(analysis_progress_test SOURCES analysis_progress_test.cc LIBS mocapnoise_core)
+# exit_codes.h (header-only) is the CLI's mapping; the test needs only its directory.
+mocapnoise_test(error_test SOURCES error_test.cc LIBS mocapnoise_report)
+target_include_directories(error_test PRIVATE ${PROJECT_SOURCE_DIR}/client)
 
 if(MOCAPNOISE_BUILD_CLIENT)
   mocapnoise_test(cli_test SOURCES cli_test.cc LIBS mocapnoise_test_support nlohmann_json::nlohmann_json)
@@ -103,6 +106,7 @@ if(MOCAPNOISE_BUILD_SERVICE)
   mocapnoise_test(spool_file_test SOURCES spool_file_test.cc LIBS mocapnoise_server)
   mocapnoise_test(frame_blocks_test SOURCES frame_blocks_test.cc LIBS mocapnoise_server)
   mocapnoise_test(worker_pool_test SOURCES worker_pool_test.cc LIBS mocapnoise_server)
+  mocapnoise_test(error_status_test SOURCES error_status_test.cc LIBS mocapnoise_server)
 endif()
 
 # The installed package as a lab would use it (like {fmt}'s find-package test): install this
