@@ -111,9 +111,9 @@ Axes AxesFor(const ChannelCurve& cc, int panel, int cols) {
   }
   for (double v : cc.model_dev) ymax = std::max(ymax, v);
   ymin /= 5;  // room for the components below the measured curve
-  Axes a{double(panel % cols) * kPanelW, 30 + double(panel / cols) * kPanelH,
-         std::floor(std::log10(xmin)),   std::ceil(std::log10(xmax)),
-         std::floor(std::log10(ymin)),   std::ceil(std::log10(ymax))};
+  const int row = panel / cols;
+  Axes a{double(panel % cols) * kPanelW, 30 + double(row) * kPanelH,   std::floor(std::log10(xmin)),
+         std::ceil(std::log10(xmax)),    std::floor(std::log10(ymin)), std::ceil(std::log10(ymax))};
   if (a.ly1 - a.ly0 < 1) a.ly1 = a.ly0 + 1;
   return a;
 }

@@ -2,7 +2,7 @@
 // directory once, also across restarts.
 
 #include <fnmatch.h>
-#include <signal.h>
+#include <signal.h>  // NOLINT(modernize-deprecated-headers): POSIX sigaction
 
 #include <atomic>
 #include <cctype>

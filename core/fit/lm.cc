@@ -22,11 +22,11 @@ constexpr double kStartAmplitudeShare = 1e-3;
 constexpr int kMinMaxfev = 100;
 
 struct LmFunctor {
-  typedef double Scalar;
+  using Scalar = double;
   enum { InputsAtCompileTime = Eigen::Dynamic, ValuesAtCompileTime = Eigen::Dynamic };
-  typedef Eigen::VectorXd InputType;
-  typedef Eigen::VectorXd ValueType;
-  typedef Eigen::MatrixXd JacobianType;
+  using InputType = Eigen::VectorXd;
+  using ValueType = Eigen::VectorXd;
+  using JacobianType = Eigen::MatrixXd;
   Problem* P;
   Structure st;
   bool drift;

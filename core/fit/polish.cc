@@ -94,10 +94,10 @@ void PolishBounds(const Problem& P, const Structure& st, const Theta& seeds,
   }
   for (int j = 0; j < st.sin; ++j) {
     const double f = seeds.f0_hz[size_t(j)];
-    (*lo)[size_t(st.gm + j)] = std::log(std::max(P.f_lo(), f / kF0SeedWindow));
-    (*hi)[size_t(st.gm + j)] = std::log(std::min(P.f_hi(), f * kF0SeedWindow));
-    if (!((*hi)[size_t(st.gm + j)] > (*lo)[size_t(st.gm + j)]))
-      (*hi)[size_t(st.gm + j)] = (*lo)[size_t(st.gm + j)] + kMinF0BoxWidth;
+    const size_t k = size_t(st.gm) + size_t(j);
+    (*lo)[k] = std::log(std::max(P.f_lo(), f / kF0SeedWindow));
+    (*hi)[k] = std::log(std::min(P.f_hi(), f * kF0SeedWindow));
+    if (!((*hi)[k] > (*lo)[k])) (*hi)[k] = (*lo)[k] + kMinF0BoxWidth;
   }
 }
 

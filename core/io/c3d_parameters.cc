@@ -50,7 +50,7 @@ Parameter ParameterTable::ReadParameter(int group_id, std::string name, uint64_t
   Parameter p;
   p.group_id = group_id;
   p.name = std::move(name);
-  p.type = b_.I8(body);
+  p.type = b_.I8(body);  // NOLINT(bugprone-signed-char-misuse): a signed byte by format
   if (p.type != kTypeChar && p.type != kTypeByte && p.type != kTypeInt16 && p.type != kTypeFloat) {
     throw InputError(b_.name(), FilePosition::Byte(body),
                      "parameter type -1, 1, 2 or 4 for " + p.name, std::to_string(p.type));
@@ -82,9 +82,9 @@ uint64_t ParameterTable::Parse(uint64_t start, uint64_t end, std::vector<std::st
   std::map<int, std::string> group_names;
   std::vector<Parameter> params;
   while (pos + 2 <= end) {
-    int name_len = b_.I8(pos);
+    int name_len = b_.I8(pos);  // NOLINT(bugprone-signed-char-misuse): < 0 = locked
     if (name_len == 0) break;
-    int id = b_.I8(pos + 1);
+    int id = b_.I8(pos + 1);     // NOLINT(bugprone-signed-char-misuse): < 0 = a group
     int n = std::abs(name_len);  // negative: a locked parameter
     b_.Need(pos + 2, n + 2, "a parameter name and next-record offset");
     std::string name = ReadName(b_, pos + 2, n);
