@@ -210,7 +210,7 @@ std::vector<uint8_t> FixtureBytes() {
 }
 
 std::filesystem::path WriteTemp(const std::string& name, const std::vector<uint8_t>& bytes) {
-  const std::filesystem::path path = std::filesystem::temp_directory_path() / name;
+  std::filesystem::path path = std::filesystem::temp_directory_path() / name;
   std::ofstream(path, std::ios::binary)
       .write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()));
   return path;

@@ -188,7 +188,7 @@ std::string FixtureBytes() { return testing::ReadText(kFixture); }
 TEST(BadInput, ATimeColumnThatDoesNotIncrease) {
   for (const char* times : {"0,0,0", "2,1,0", "0,1,nan"}) {
     std::string csv = "time,M1.x,M1.y,M1.z\n";
-    for (std::string t :
+    for (const std::string& t :
          {std::string(1, times[0]), std::string(1, times[2]), std::string(times + 4)}) {
       csv += t + ",1,2,3\n";
     }
