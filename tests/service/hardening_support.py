@@ -59,11 +59,7 @@ NEW_LIMITS = {  # config key -> (flag, default)
 
 
 def write_tokens(path):
-    entries = [{"name": t, "room": room, "roles": roles,
-                "sha256": hashlib.sha256(t.encode()).hexdigest()}
-               for t, (room, roles) in TOKENS.items()]
-    with open(path, "w") as f:
-        json.dump({"tokens": entries}, f)
+    harness.write_tokens(path, TOKENS)
 
 
 def md(token):
@@ -82,15 +78,8 @@ def stub_for(addr):
     return ch, pb_grpc.NoiseAnalysisServiceStub(ch)
 
 
-def header(**kw):
-    fields = dict(upload_id=uuid.uuid4().hex, request_id=uuid.uuid4().hex, file_name="x.c3d",
-                  format=pb.RECORDING_FORMAT_AUTO)
-    fields.update(kw)
-    return pb.UploadRecordingRequest(header=pb.UploadHeader(**fields))
-
-
-def chunk(offset, data):
-    return pb.UploadRecordingRequest(chunk=pb.UploadChunk(offset_bytes=offset, data=data))
+header = harness.upload_header
+chunk = harness.upload_chunk
 
 
 def trailer(data):

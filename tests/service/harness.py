@@ -4,6 +4,7 @@ Environment (set by ctest): MOCAPNOISED, MOCAPNOISE_CLI (binaries), MOCAPNOISE_P
 (generated Python stubs). Run from the repository root.
 """
 
+import hashlib
 import json
 import os
 import shutil
@@ -13,6 +14,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import uuid
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, os.path.join(ROOT, "client", "python"))
@@ -24,6 +26,27 @@ from mocapnoise_client import pb  # noqa: E402
 SERVER_BIN = os.environ.get("MOCAPNOISED", os.path.join(ROOT, "build/server/mocapnoised"))
 CLI_BIN = os.environ.get("MOCAPNOISE_CLI", os.path.join(ROOT, "build/client/mocapnoise"))
 FIXTURE = os.path.join(ROOT, "tests/data/static_two_markers.c3d")
+
+
+def write_tokens(path, tokens):
+    """Writes a --tokens file for {token: (room, roles)}, with the SHA-256 hashes the server keeps."""
+    entries = [{"name": t, "room": room, "roles": roles,
+                "sha256": hashlib.sha256(t.encode()).hexdigest()}
+               for t, (room, roles) in tokens.items()]
+    with open(path, "w") as f:
+        json.dump({"tokens": entries}, f)
+
+
+def upload_header(**kw):
+    """The first UploadRecording message; fields not given get fresh ids and AUTO format."""
+    fields = dict(upload_id=uuid.uuid4().hex, request_id=uuid.uuid4().hex, file_name="x.c3d",
+                  format=pb.RECORDING_FORMAT_AUTO)
+    fields.update(kw)
+    return pb.UploadRecordingRequest(header=pb.UploadHeader(**fields))
+
+
+def upload_chunk(offset, data):
+    return pb.UploadRecordingRequest(chunk=pb.UploadChunk(offset_bytes=offset, data=data))
 
 
 def free_port():

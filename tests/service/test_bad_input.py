@@ -14,15 +14,8 @@ BAD_C3D = os.path.join(harness.ROOT, "..", "shared", "refdata", "c3d",
                        "bad_parameter_section.c3d")
 
 
-def header(**kw):
-    fields = dict(upload_id=uuid.uuid4().hex, request_id=uuid.uuid4().hex, file_name="x.c3d",
-                  format=pb.RECORDING_FORMAT_AUTO)
-    fields.update(kw)
-    return pb.UploadRecordingRequest(header=pb.UploadHeader(**fields))
-
-
-def chunk(offset, data):
-    return pb.UploadRecordingRequest(chunk=pb.UploadChunk(offset_bytes=offset, data=data))
+header = harness.upload_header
+chunk = harness.upload_chunk
 
 
 def trailer(size, sha):

@@ -1,6 +1,5 @@
 """Issue 4 acceptance 3: tokens, roles, rooms, TLS and mTLS (certificates made with openssl)."""
 
-import hashlib
 import json
 import os
 import subprocess
@@ -19,11 +18,7 @@ TOKENS = {
 
 
 def write_tokens(path):
-    entries = [{"name": t, "room": room, "roles": roles,
-                "sha256": hashlib.sha256(t.encode()).hexdigest()}
-               for t, (room, roles) in TOKENS.items()]
-    with open(path, "w") as f:
-        json.dump({"tokens": entries}, f)
+    harness.write_tokens(path, TOKENS)
 
 
 def openssl(*args, cwd):
