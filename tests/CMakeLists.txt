@@ -135,3 +135,13 @@ if(MOCAPNOISE_INSTALL)
                    --test-command ${consumer_dir}/build/consumer)
   set_tests_properties(consumer PROPERTIES FIXTURES_REQUIRED mocapnoise_installed TIMEOUT 300)
 endif()
+
+# The tree configures without the CLI and without the service (issue 17 defect 7: the tests
+# referred to the CLI target unconditionally). Configure only: a few seconds each.
+foreach(variant MOCAPNOISE_BUILD_CLIENT MOCAPNOISE_BUILD_SERVICE)
+  add_test(NAME configure_without_${variant}
+           COMMAND ${CMAKE_COMMAND} -S ${PROJECT_SOURCE_DIR}
+                   -B ${CMAKE_CURRENT_BINARY_DIR}/configure-without-${variant} -G Ninja
+                   -D${variant}=OFF -DMOCAPNOISE_BUILD_BENCHMARKS=OFF)
+  set_tests_properties(configure_without_${variant} PROPERTIES TIMEOUT 120)
+endforeach()
