@@ -145,3 +145,10 @@ foreach(variant MOCAPNOISE_BUILD_CLIENT MOCAPNOISE_BUILD_SERVICE)
                    -D${variant}=OFF -DMOCAPNOISE_BUILD_BENCHMARKS=OFF)
   set_tests_properties(configure_without_${variant} PROPERTIES TIMEOUT 120)
 endforeach()
+
+# Without ../shared/refdata a reference test fails in a -DMOCAPNOISE_REQUIRE_REFDATA=ON build
+# (CI) and skips otherwise (issue 17 defect 7: it passed by skipping in CI too).
+file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/no-refdata/cwd)
+add_test(NAME refdata_absent COMMAND stable32_test --gtest_filter=Hp8663a.*
+         WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/no-refdata/cwd)
+set_tests_properties(refdata_absent PROPERTIES WILL_FAIL ${MOCAPNOISE_REQUIRE_REFDATA})
