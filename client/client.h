@@ -10,6 +10,7 @@
 #include <string>
 
 #include "exit_codes.h"  // RemoteError
+#include "mocapnoise/api/status_code.h"
 #include "mocapnoise/v1/noise_analysis_service.grpc.pb.h"
 
 namespace mocapnoise::cli {
@@ -26,8 +27,7 @@ struct RemoteOptions {
 // Adds --server, --token-file, --tls-ca, --tls-cert, --tls-key, --rpc-timeout to a subcommand.
 void AddRemoteOptions(CLI::App* cmd, RemoteOptions& o);
 
-// "UNAVAILABLE", ... as in the gRPC status code documentation.
-const char* StatusCodeName(grpc::StatusCode c);
+using api::StatusCodeName;
 
 class Client {
  public:

@@ -6,6 +6,7 @@
 
 #include <exception>
 
+#include "mocapnoise/api/status_code.h"
 #include "mocapnoise/error.h"
 
 namespace mocapnoise::server {
@@ -27,8 +28,6 @@ grpc::Status StoreStatus(const std::exception& e);
 // for out-of-memory, whose what() says nothing.
 grpc::Status StatusFor(const std::exception& e);
 
-// "INVALID_ARGUMENT", ...: the code's name as the gRPC documentation spells it (job error codes,
-// metric labels).
-const char* StatusCodeName(grpc::StatusCode c);
+using api::StatusCodeName;  // job error codes, metric labels
 
 }  // namespace mocapnoise::server

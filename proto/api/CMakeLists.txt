@@ -7,6 +7,7 @@ add_library(mocapnoise_api STATIC
   job_state.cc
   recording_format.cc
   spec.cc
+  status_code.cc
   timestamp.cc)
 target_include_directories(mocapnoise_api PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
 target_link_libraries(mocapnoise_api PUBLIC mocapnoise_proto mocapnoise_report PRIVATE OpenSSL::Crypto)
