@@ -38,7 +38,7 @@ std::vector<std::string> ColumnNames(const Recording& rec) {
 json RecordingJson(const Recording& rec) {
   json j;
   j["path"] = rec.path;
-  j["format"] = rec.format;
+  j["format"] = RecordingFormatName(rec.format);
   j["rate_hz"] = rec.rate_hz;
   j["frames"] = rec.frames;
   j["points"] = rec.markers.size();
@@ -107,7 +107,7 @@ json PointSample(const Recording& rec, const std::string& spec) {
 
 void PrintSummary(const Recording& rec, const json& j, const json& samples) {
   const std::vector<std::string> labels = MarkerLabels(rec);
-  std::cout << rec.path << "\n  format     " << rec.format;
+  std::cout << rec.path << "\n  format     " << RecordingFormatName(rec.format);
   if (rec.c3d)
     std::cout << " (" << j["processor"].get<std::string>() << ", "
               << j["storage"].get<std::string>() << ")";

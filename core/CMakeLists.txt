@@ -14,6 +14,7 @@ add_library(mocapnoise_core STATIC
   io/c3d_writer.cc
   io/csv_writer.cc
   io/read_recording.cc
+  io/recording_format.cc
   stability/estimators.cc
   stability/fused.cc
   stability/confidence.cc

@@ -123,7 +123,7 @@ Recording ReadFramesFile(const std::string& path) {
     return positions.data() + f * per_frame_doubles;
   });
   rec.path = path;
-  rec.format = "frames";
+  rec.format = RecordingFormat::kFrames;
   return rec;
 }
 

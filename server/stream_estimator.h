@@ -88,7 +88,8 @@ class StreamEstimator {
     const FrameBlocks::View v = b.frames.Snapshot();
     Recording rec =
         FramesToRecording(b.markers, b.rate_hz, v.frames, [&v](uint64_t f) { return v.Frame(f); });
-    rec.path = rec.format = "stream";
+    rec.path = "stream";
+    rec.format = RecordingFormat::kStream;
     return rec;
   }
 

@@ -107,6 +107,7 @@ if(MOCAPNOISE_BUILD_SERVICE)
   mocapnoise_test(frame_blocks_test SOURCES frame_blocks_test.cc LIBS mocapnoise_server)
   mocapnoise_test(worker_pool_test SOURCES worker_pool_test.cc LIBS mocapnoise_server)
   mocapnoise_test(error_status_test SOURCES error_status_test.cc LIBS mocapnoise_server)
+  mocapnoise_test(documented_contracts_test SOURCES documented_contracts_test.cc LIBS mocapnoise_server)
 endif()
 
 # The installed package as a lab would use it (like {fmt}'s find-package test): install this

@@ -196,7 +196,7 @@ TEST(ReadRecording, TextWithPSecondIsNotSniffedAsC3d) {
     Recording named = ReadRecording(e.path().string());
     Recording sniffed = ReadRecording(copy.string());
     std::filesystem::remove(copy);
-    EXPECT_EQ(sniffed.format, "c3d") << e.path();
+    EXPECT_EQ(sniffed.format, RecordingFormat::kC3d) << e.path();
     EXPECT_EQ(sniffed.frames, named.frames) << e.path();
     EXPECT_EQ(sniffed.markers.size(), named.markers.size()) << e.path();
     ++files;
@@ -248,7 +248,7 @@ TEST(ReadRecording, TheSniffTakesTheBareProcessorTypeTheReaderTakes) {
   Recording b = ReadRecording(bare.string());
   std::filesystem::remove(named);
   std::filesystem::remove(bare);
-  EXPECT_EQ(b.format, "c3d");
+  EXPECT_EQ(b.format, RecordingFormat::kC3d);
   EXPECT_EQ(b.frames, a.frames);
   ASSERT_EQ(b.markers.size(), a.markers.size());
   ASSERT_EQ(b.markers[0].x.size(), a.markers[0].x.size());

@@ -151,7 +151,7 @@ AnalysisResult Analyze(const Recording& rec, const AnalysisSpec& spec, ProgressS
   }
   AnalysisResult result;
   result.path = rec.path;
-  result.format = rec.format;
+  result.format = RecordingFormatName(rec.format);
   result.unit = rec.unit;
   result.frames = int64_t(rec.frames);
   result.rate_hz = rec.rate_hz;

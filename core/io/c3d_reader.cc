@@ -103,7 +103,7 @@ class C3dReader {
   C3dReader(std::span<const uint8_t> bytes, const std::string& name, const ReadOptions& options)
       : name_(name), options_(options), b_(bytes, name_), params_(b_) {
     rec_.path = name;
-    rec_.format = "c3d";
+    rec_.format = RecordingFormat::kC3d;
   }
 
   Recording Read() {

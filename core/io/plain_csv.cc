@@ -119,7 +119,7 @@ Recording ReadPlainCsv(const std::vector<std::string_view>& lines, const std::st
                        const ReadOptions& options) {
   Recording rec;
   rec.path = name;
-  rec.format = "csv";
+  rec.format = RecordingFormat::kCsv;
   PlainColumns cols = ReadColumns(lines, name, options);
   rec.frames = cols.values.empty() ? 0 : cols.values[0].size();
   if (rec.frames == 0) {

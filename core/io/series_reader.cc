@@ -12,7 +12,7 @@ using namespace io_internal;
 Recording ReadSeries(std::string_view text, const std::string& name, const ReadOptions& options) {
   Recording rec;
   rec.path = name;
-  rec.format = "series";
+  rec.format = RecordingFormat::kSeries;
   rec.unit = "";
   SignalColumn col{"series", {}};
   col.values.reserve(text.size() / 8 + 1);  // a guess; avoids most regrowth on long files

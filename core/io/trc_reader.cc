@@ -70,7 +70,7 @@ Recording ReadTrc(std::string_view text, const std::string& name, const ReadOpti
   auto lines = SplitLines(text);
   Recording rec;
   rec.path = name;
-  rec.format = "trc";
+  rec.format = RecordingFormat::kTrc;
   ReadTrcHeader(lines, name, options, rec);
   const std::vector<size_t> first_column = ReadTrcMarkers(lines, name, rec);
   const size_t max_fields = first_column.back() + 3;

@@ -137,7 +137,7 @@ Recording ReadViconCsv(const std::vector<std::string_view>& lines, size_t compon
                        const std::string& name, const ReadOptions& options) {
   Recording rec;
   rec.path = name;
-  rec.format = "csv";
+  rec.format = RecordingFormat::kCsv;
   const ViconLayout layout = ReadViconHeader(lines, component_row, name, options, rec);
   const size_t end_row = ReadViconRows(lines, layout, name, options, rec);
   if (rec.frames == 0) {

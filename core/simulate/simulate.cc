@@ -144,7 +144,7 @@ Recording SimulateRecording(const NoiseModel& model, const SimulationOptions& op
   const double tau0 = 1.0 / opt.rate_hz;
   Recording rec;
   rec.path = "simulated";
-  rec.format = "simulated";
+  rec.format = RecordingFormat::kSimulated;
   rec.rate_hz = opt.rate_hz;
   rec.frames = size_t(n);
   rec.unit = "mm";
