@@ -261,14 +261,36 @@ void LogListening(const ServerConfig& c, int workers, const TokenTable* tokens) 
   }
 }
 
-int Serve(const ServerConfig& c) {
-  // Block the signals before any gRPC thread exists; one thread waits for them.
+// Blocks the signals that stop the server; called before any gRPC thread exists, so that only
+// WaitForStopSignal's thread receives them.
+sigset_t BlockStopSignals() {
   sigset_t signals;
   sigemptyset(&signals);
   sigaddset(&signals, SIGTERM);
   sigaddset(&signals, SIGINT);
   sigaddset(&signals, SIGUSR1);  // the listener died (WatchGrpcListener)
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  return signals;
+}
+
+// Waits for a stop signal; true when it is the dead listener's (restart in place).
+bool WaitForStopSignal(const sigset_t& signals, long fd_limit, double drain_s) {
+  int sig = 0;
+  sigwait(&signals, &sig);
+  const bool restart = sig == SIGUSR1;
+  if (restart) {
+    const long open_fds = OpenDescriptors();  // -1: not even /proc/self/fd could be opened
+    spdlog::error(
+        "the gRPC listener stopped accepting connections ({} of {} descriptors open); draining "
+        "and restarting in place",
+        open_fds < 0 ? std::string("all") : std::to_string(open_fds), fd_limit);
+  }
+  spdlog::info("signal {}: draining (up to {} s)", sig, drain_s);
+  return restart;
+}
+
+int Serve(const ServerConfig& c) {
+  const sigset_t signals = BlockStopSignals();
   const long fd_limit = RaiseDescriptorLimit();
   WatchGrpcListener([] { kill(getpid(), SIGUSR1); });
 
@@ -357,17 +379,7 @@ int Serve(const ServerConfig& c) {
   ready = true;
   LogListening(c, wo.workers, tokens.get());
 
-  int sig = 0;
-  sigwait(&signals, &sig);
-  const bool restart = sig == SIGUSR1;
-  if (restart) {
-    const long open_fds = OpenDescriptors();  // -1: not even /proc/self/fd could be opened
-    spdlog::error(
-        "the gRPC listener stopped accepting connections ({} of {} descriptors open); draining "
-        "and restarting in place",
-        open_fds < 0 ? std::string("all") : std::to_string(open_fds), fd_limit);
-  }
-  spdlog::info("signal {}: draining (up to {} s)", sig, c.drain_s);
+  const bool restart = WaitForStopSignal(signals, fd_limit, c.drain_s);
   ready = false;
   server->GetHealthCheckService()->Shutdown();  // NOT_SERVING for balancers and probes
   service.StartDraining();
