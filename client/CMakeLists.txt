@@ -5,7 +5,6 @@ set(client_sources
   analyze_command.cc
   inspect_command.cc
   simulate_command.cc
-  plot.cc
   table.cc)
 if(MOCAPNOISE_BUILD_SERVICE)
   list(APPEND client_sources
@@ -18,8 +17,25 @@ if(MOCAPNOISE_BUILD_SERVICE)
     watch_dir.cc
     query_commands.cc)
 endif()
+# The SVG plot (client/plot/): a library of its own so tests can link it.
+add_library(mocapnoise_plot STATIC
+  plot/plot.cc
+  plot/plot_axes.cc
+  plot/plot_components.cc
+  plot/plot_layout.cc
+  plot/plot_legend.cc
+  plot/plot_level.cc
+  plot/plot_panel.cc
+  plot/plot_sinusoid.cc
+  plot/plot_text.cc
+  plot/plot_units.cc)
+target_include_directories(mocapnoise_plot PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(mocapnoise_plot PUBLIC mocapnoise_core nlohmann_json::nlohmann_json)
+mocapnoise_apply_warnings(mocapnoise_plot)
+mocapnoise_apply_sanitizers(mocapnoise_plot)
+
 add_executable(mocapnoise ${client_sources})
-target_link_libraries(mocapnoise PRIVATE mocapnoise_report CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(mocapnoise PRIVATE mocapnoise_plot mocapnoise_report CLI11::CLI11 nlohmann_json::nlohmann_json)
 if(MOCAPNOISE_BUILD_SERVICE)
   target_link_libraries(mocapnoise PRIVATE mocapnoise_api mocapnoise_health_proto)
   target_compile_definitions(mocapnoise PRIVATE MOCAPNOISE_WITH_REMOTE=1)

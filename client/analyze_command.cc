@@ -10,7 +10,7 @@
 #include "mocapnoise/analysis.h"
 #include "mocapnoise/report/result_json.h"
 #include "mocapnoise/report/spec_args.h"
-#include "plot.h"
+#include "plot/plot.h"
 #include "table.h"
 
 namespace mocapnoise::cli {
@@ -41,9 +41,8 @@ int RunAnalyze(const AnalyzeArgs& a) {
   std::ostream* out = OpenOutput(a.output, file);
   nlohmann::json j = report::AnalysisToJson(result);
   if (!a.plot.empty()) {
-    std::ofstream svg(a.plot, std::ios::trunc);
-    if (!svg) throw std::runtime_error("cannot write " + a.plot);
-    svg << PlotSvg(j);
+    const std::string note = PagesWritten(WritePlot(j, a.plot));
+    if (!note.empty()) std::cerr << "mocapnoise: " << note << "\n";
   }
   if (a.json_out) {
     *out << j.dump(1) << "\n";
@@ -121,7 +120,7 @@ void AddAnalyzeCommand(CLI::App& app, CommandTable& commands) {
   analyze->add_flag("--csv", a->csv_out, "CSV, one row per channel, estimator and tau");
   analyze->add_option("-o,--output", a->output, "Write to FILE instead of standard output");
   AddFitOptions(analyze, a->spec);
-  analyze->add_option("--plot", a->plot, "Write an SVG plot (one panel per channel) to FILE.svg");
+  analyze->add_option("--plot", a->plot, kPlotOptionHelp);
   commands.Add(analyze, [a] { return RunAnalyze(*a); });
 }
 

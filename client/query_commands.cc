@@ -15,7 +15,7 @@
 #include "job_wait.h"
 #include "mocapnoise/api/job_state.h"
 #include "mocapnoise/error.h"
-#include "plot.h"
+#include "plot/plot.h"
 #include "remote_commands.h"
 #include "table.h"
 
@@ -65,9 +65,8 @@ int RunResult(const RemoteOptions& o, const std::string& name, bool json_out, bo
   pb::AnalysisResult r = FetchResult(c, name);
   json j = json::parse(r.analysis_json());
   if (!plot.empty()) {
-    std::ofstream svg(plot, std::ios::trunc);
-    if (!svg) throw std::runtime_error("cannot write " + plot);
-    svg << PlotSvg(j);
+    const std::string note = PagesWritten(WritePlot(j, plot));
+    if (!note.empty()) std::cerr << "mocapnoise: " << note << "\n";
   }
   if (json_out) {
     std::cout << j.dump(1) << "\n";
@@ -207,7 +206,7 @@ void AddJobCommands(CLI::App& app, CommandTable& commands) {
   auto result = std::make_shared<ResultArgs>();
   CLI::App* result_cmd = AddJobCommand(app, "result", "Print a finished job's result", *result);
   result_cmd->add_flag("--csv", result->csv, "CSV, as analyze --csv");
-  result_cmd->add_option("--plot", result->plot, "Write an SVG plot to FILE.svg");
+  result_cmd->add_option("--plot", result->plot, kPlotOptionHelp);
   commands.Add(result_cmd, [result] {
     return RunResult(result->remote, JobName(result->job), result->json, result->csv, result->plot);
   });

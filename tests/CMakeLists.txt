@@ -45,6 +45,13 @@ target_include_directories(error_test PRIVATE ${PROJECT_SOURCE_DIR}/client)
 if(MOCAPNOISE_BUILD_CLIENT)
   mocapnoise_test(cli_test SOURCES cli_test.cc LIBS mocapnoise_test_support nlohmann_json::nlohmann_json)
   add_dependencies(cli_test mocapnoise)
+  mocapnoise_test(plot_unit_test SOURCES plot_unit_test.cc LIBS mocapnoise_plot)
+  # The SVG of `analyze --plot`, parsed (Python's xml.etree): legend, curves, components,
+  # ticks, titles and the pages of a 26-marker file (issue 16 item 7).
+  add_test(NAME plot_svg COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/plot_test.py
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(plot_svg PROPERTIES TIMEOUT 900
+    ENVIRONMENT "MOCAPNOISE_CLI=$<TARGET_FILE:mocapnoise>;${refdata_env}")
 endif()
 
 # Regenerates tests/data/static_two_markers.c3d (committed); not run by ctest.

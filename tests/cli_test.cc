@@ -320,7 +320,7 @@ TEST(CliFit, SimulateAnalyzeFitRoundTrip) {
   std::string plot = testing::ReadText(svg);
   EXPECT_NE(plot.find("<svg"), std::string::npos);
   EXPECT_NE(plot.find("fitted total"), std::string::npos);
-  EXPECT_NE(plot.find("gauss_markov_1"), std::string::npos);
+  EXPECT_NE(plot.find("Gauss–Markov T_c = "), std::string::npos);  // not gauss_markov_1
   EXPECT_NE(plot.find("τ (s)"), std::string::npos);
 
   // The fit output feeds simulate --model.

@@ -1,0 +1,111 @@
+#include "plot/plot.h"
+
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+#include "plot/plot_axes.h"
+#include "plot/plot_layout.h"
+#include "plot/plot_panel.h"
+#include "plot/plot_text.h"
+
+namespace mocapnoise::cli {
+
+namespace {
+
+using nlohmann::json;
+
+constexpr double kHeaderHeight = 50;
+
+// "static_two_markers.c3d — 36000 frames at 120 Hz — page 1 of 3", file name only.
+std::string Header(const json& analysis, size_t page, size_t pages) {
+  const json& in = analysis.value("input", json::object());
+  std::string s = plot::FileName(in.value("path", std::string()));
+  if (in.contains("frames") && in.contains("rate_hz")) {
+    s += " — " + std::to_string(in.value("frames", 0)) + " frames at " +
+         plot::TrimmedValue(in.value("rate_hz", 0.0)) + " Hz";
+  }
+  if (pages > 1) s += " — page " + std::to_string(page + 1) + " of " + std::to_string(pages);
+  return s;
+}
+
+// On a plot of several pages: which files hold the pages.
+std::string PageList(const std::string& path, size_t pages) {
+  if (pages <= 1) return "";
+  std::string s = "pages: " + plot::FileName(plot::PagePath(path, 1)) + ", " +
+                  plot::FileName(plot::PagePath(path, 2));
+  if (pages > 2) s += (pages > 3 ? " … " : ", ") + plot::FileName(plot::PagePath(path, int(pages)));
+  return s + " (" + std::to_string(plot::kRowsPerPage) + " rows a page)";
+}
+
+std::string Page(const json& analysis, const plot::Layout& layout, size_t page,
+                 const std::string& path) {
+  const size_t pages = std::max<size_t>(1, layout.pages.size());
+  const auto& slots =
+      layout.pages.empty() ? std::vector<std::optional<plot::PanelRef>>{} : layout.pages[page];
+  const size_t cols = size_t(layout.columns);
+  const size_t rows = std::max<size_t>(1, (slots.size() + cols - 1) / cols);
+  const double width = double(cols) * plot::kPanelWidth;
+  const double height = kHeaderHeight + double(rows) * plot::kPanelHeight;
+  std::ostringstream svg;
+  svg.precision(6);
+  const std::string header = Header(analysis, page, pages);
+  svg << "<svg xmlns='http://www.w3.org/2000/svg' width='" << width << "' height='" << height
+      << "' viewBox='0 0 " << width << " " << height
+      << "' font-family='DejaVu Sans, Arial, sans-serif'>\n<title>" << plot::XmlEscaped(header)
+      << "</title>\n<rect width='100%' height='100%' fill='white'/>\n"
+      << "<text class='header' x='10' y='22' font-size='15' font-weight='bold'>"
+      << plot::XmlEscaped(header) << "</text>\n";
+  const std::string list = PageList(path, pages);
+  if (!list.empty()) {
+    svg << "<text class='header' x='10' y='40' font-size='11' fill='#555'>"
+        << plot::XmlEscaped(list) << "</text>\n";
+  }
+  if (slots.empty()) {
+    svg << "<text x='10' y='80' font-size='13'>no channel has a curve to plot</text>\n";
+  }
+  const json& channels = analysis.at("channels");
+  const double rate = analysis.value("input", json::object()).value("rate_hz", 0.0);
+  const double tau0_s = rate > 0 ? 1 / rate : 1.0;
+  for (size_t i = 0; i < slots.size(); ++i) {
+    if (!slots[i]) continue;
+    const plot::PanelSpec spec{&channels.at(slots[i]->channel), slots[i]->estimator, tau0_s,
+                               int(i)};
+    plot::DrawPanel(svg, spec, double(i % cols) * plot::kPanelWidth,
+                    kHeaderHeight + double(i / cols) * plot::kPanelHeight);
+  }
+  svg << "</svg>\n";
+  return svg.str();
+}
+
+}  // namespace
+
+std::vector<std::string> PlotPages(const json& analysis, const std::string& path) {
+  const plot::Layout layout = plot::LayOut(analysis);
+  std::vector<std::string> pages;
+  const size_t n = std::max<size_t>(1, layout.pages.size());
+  for (size_t p = 0; p < n; ++p) pages.push_back(Page(analysis, layout, p, path));
+  return pages;
+}
+
+std::vector<std::string> WritePlot(const json& analysis, const std::string& path) {
+  const std::vector<std::string> pages = PlotPages(analysis, path);
+  std::vector<std::string> written;
+  for (size_t p = 0; p < pages.size(); ++p) {
+    const std::string file = plot::PagePath(path, int(p + 1));
+    std::ofstream out(file, std::ios::trunc);
+    if (!out) throw std::runtime_error("cannot write " + file);
+    out << pages[p];
+    if (!out.flush()) throw std::runtime_error("cannot write " + file);
+    written.push_back(file);
+  }
+  return written;
+}
+
+std::string PagesWritten(const std::vector<std::string>& files) {
+  if (files.size() <= 1) return "";
+  return "wrote the plot in " + std::to_string(files.size()) + " pages: " + files[0] +
+         (files.size() > 2 ? ", " + files[1] + " … " : ", ") + files.back();
+}
+
+}  // namespace mocapnoise::cli

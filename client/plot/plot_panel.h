@@ -1,0 +1,24 @@
+#pragma once
+// One panel: one channel's curve of one estimator with its confidence band, slope reference
+// lines, and (on the fitted estimator) the fit's components and total, with a legend.
+
+#include <nlohmann/json.hpp>
+#include <ostream>
+#include <string>
+
+namespace mocapnoise::cli::plot {
+
+struct PanelSpec {
+  const nlohmann::json* channel = nullptr;  // an element of analysis.channels
+  std::string estimator;                    // a key of channel->curves
+  double tau0_s = 1;                        // sample period of the recording
+  int id = 0;                               // unique within the page (clip paths)
+};
+
+// Draws the panel with its top-left corner at (px, py), kPanelWidth x kPanelHeight.
+void DrawPanel(std::ostream& svg, const PanelSpec& spec, double px, double py);
+
+// The colour of an estimator's curve and band, the same in every panel.
+const char* EstimatorColor(const std::string& estimator);
+
+}  // namespace mocapnoise::cli::plot

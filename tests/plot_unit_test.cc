@@ -1,0 +1,170 @@
+// The plot's building blocks: tick and value text, units, page files, the confidence level read
+// back from the bounds, the sinusoid envelope and the page layout (client/plot/).
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "mocapnoise/model.h"
+#include "mocapnoise/stability.h"
+#include "plot/plot_components.h"
+#include "plot/plot_layout.h"
+#include "plot/plot_level.h"
+#include "plot/plot_sinusoid.h"
+#include "plot/plot_text.h"
+#include "plot/plot_units.h"
+
+namespace mocapnoise::cli::plot {
+namespace {
+
+using nlohmann::json;
+
+TEST(PlotText, OneTickStyleForEveryDecade) {
+  EXPECT_EQ(DecadeLabel(-3), "10⁻³");
+  EXPECT_EQ(DecadeLabel(0), "10⁰");
+  EXPECT_EQ(DecadeLabel(1), "10¹");
+  EXPECT_EQ(DecadeLabel(4), "10⁴");
+  EXPECT_EQ(DecadeLabel(-12), "10⁻¹²");
+}
+
+TEST(PlotText, Values) {
+  EXPECT_EQ(FormatValue(0.0201), "0.020");
+  EXPECT_EQ(FormatValue(12.3), "12");
+  EXPECT_EQ(FormatValue(5.26), "5.3");
+  EXPECT_EQ(FormatValue(6.7e-6), "6.7×10⁻⁶");
+  EXPECT_EQ(FormatValue(9.96), "10");
+  EXPECT_EQ(FormatValue(14.4, 3), "14.4");
+  EXPECT_EQ(FormatValue(12345.0), "1.2×10⁴");
+  EXPECT_EQ(FormatValue(0.0), "0");
+  EXPECT_EQ(TrimmedValue(12.0), "12");
+  EXPECT_EQ(TrimmedValue(0.5), "0.5");
+  EXPECT_EQ(TrimmedValue(2.50e-5), "2.5×10⁻⁵");
+}
+
+TEST(PlotText, UnitsAndNames) {
+  EXPECT_EQ(WithTime("mm", 2, "·s"), "mm²·s");
+  EXPECT_EQ(WithTime("mm", 1, "/√s"), "mm/√s");
+  EXPECT_EQ(WithTime("°/s", 2, "/s"), "(°/s)²/s");
+  EXPECT_EQ(WithTime("°", 2, ""), "°²");
+  EXPECT_EQ(WithTime("", 2, "·s"), "s");
+  EXPECT_EQ(FileName("/a/b/static.c3d"), "static.c3d");
+  EXPECT_EQ(XmlEscaped("a<b & 'c'"), "a&lt;b &amp; &apos;c&apos;");
+}
+
+TEST(PlotUnits, FromTheChannelWithOneDefault) {
+  EXPECT_EQ(ChannelUnit(json{{"unit", "deg"}}), "deg");
+  EXPECT_EQ(ChannelUnit(json{{"unit", ""}}), "");
+  EXPECT_EQ(ChannelUnit(json::object()), std::string(kDefaultUnit));
+  EXPECT_EQ(DeviationUnit("mm", "freq", "oadev"), "mm");
+  EXPECT_EQ(DeviationUnit("mm", "freq", "tdev"), "mm·s");
+  EXPECT_EQ(DeviationUnit("s", "phase", "oadev"), "");
+  EXPECT_EQ(DeviationUnit("mm", "phase", "tdev"), "mm");
+}
+
+TEST(PlotLayout, PageFiles) {
+  EXPECT_EQ(PagePath("out/plot.svg", 1), "out/plot.svg");
+  EXPECT_EQ(PagePath("out/plot.svg", 2), "out/plot-2.svg");
+  EXPECT_EQ(PagePath("out.d/plot", 3), "out.d/plot-3");
+  EXPECT_EQ(PagePath(".svg", 2), ".svg-2");
+}
+
+json Channels(int n, const std::vector<std::string>& estimators) {
+  json channels = json::array();
+  for (int c = 0; c < n; ++c) {
+    json curves = json::object();
+    for (const auto& e : estimators) curves[e] = json::array({{{"tau_s", 1.0}, {"dev", 1.0}}});
+    channels.push_back({{"name", "M" + std::to_string(c / 3) + ".x"}, {"curves", curves}});
+  }
+  channels.push_back({{"name", "dead"}, {"curves", json::object()}});
+  return json{{"channels", channels}};
+}
+
+TEST(PlotLayout, TwentySixMarkersAreSevenPagesOfTwelve) {
+  const Layout l = LayOut(Channels(78, {"oadev"}));
+  EXPECT_EQ(l.columns, 3);
+  ASSERT_EQ(l.pages.size(), 7u);
+  for (size_t p = 0; p + 1 < l.pages.size(); ++p) EXPECT_EQ(l.pages[p].size(), 12u);
+  EXPECT_EQ(l.pages.back().size(), 6u);
+}
+
+TEST(PlotLayout, OneColumnPerEstimatorInEnumOrder) {
+  const Layout l = LayOut(Channels(5, {"tdev", "mdev", "oadev"}));
+  EXPECT_EQ(l.columns, 3);
+  ASSERT_EQ(l.pages.size(), 2u);  // 5 rows, 4 a page
+  EXPECT_EQ(l.pages[0][0]->estimator, "oadev");
+  EXPECT_EQ(l.pages[0][1]->estimator, "mdev");
+  EXPECT_EQ(l.pages[0][2]->estimator, "tdev");
+  // Five estimators wrap at kMaxColumns; each channel starts a new row.
+  const Layout w = LayOut(Channels(1, {"adev", "oadev", "mdev", "tdev", "hdev"}));
+  EXPECT_EQ(w.columns, kMaxColumns);
+  ASSERT_EQ(w.pages[0].size(), 8u);
+  EXPECT_FALSE(w.pages[0][5].has_value());
+}
+
+TEST(PlotLevel, ReadBackFromTheBounds) {
+  for (double level : {0.683, 0.95, 0.9}) {
+    json points = json::array();
+    for (double edf : {3.5, 40.0, 900.0}) {
+      const double dev = 0.01;
+      const double p_lo = (1 - level) / 2;
+      points.push_back({{"dev", dev},
+                        {"edf", edf},
+                        {"lo", dev * std::sqrt(edf / ChiSquareQuantile(1 - p_lo, edf))},
+                        {"hi", dev * std::sqrt(edf / ChiSquareQuantile(p_lo, edf))}});
+    }
+    points.push_back({{"dev", 0.01}, {"edf", nullptr}, {"lo", nullptr}, {"hi", nullptr}});
+    auto got = BoundsLevel(points);
+    ASSERT_TRUE(got.has_value());
+    EXPECT_NEAR(*got, level, 1e-4);
+  }
+  EXPECT_EQ(BoundsLegend(0.683), "68.3 % bounds");
+  EXPECT_EQ(BoundsLegend(0.95), "95 % bounds");
+  EXPECT_FALSE(BoundsLevel(json::array()).has_value());
+  EXPECT_EQ(BoundsLegend(std::nullopt), "bounds (level not recorded)");
+}
+
+TEST(PlotSinusoid, EnvelopeTouchesTheLobesFromAbove) {
+  const double a = 2e-3, f0 = 0.5, tau0 = 1.0 / 120;
+  ModelGrid grid;
+  grid.tau0_s = tau0;
+  std::vector<double> tau;
+  for (int m = 1; m <= 12000; ++m) tau.push_back(m * tau0);
+  const std::vector<double> env = SinusoidEnvelope(a, f0, tau0, tau);
+  double peak = 0;
+  size_t at = 0;
+  for (size_t i = 0; i < tau.size(); ++i) {
+    const double dev = a * std::sqrt(SinusoidAvar(tau[i], f0, grid));
+    EXPECT_GE(env[i], dev * (1 - 1e-12)) << tau[i];
+    if (f0 * tau[i] <= 0.5) EXPECT_NEAR(env[i], dev, 1e-15) << tau[i];
+    if (env[i] > peak) {
+      peak = env[i];
+      at = i;
+    }
+    // At the lobe tops f0 tau = n + 1/2 the envelope is the curve.
+    const double n = f0 * tau[i] - 0.5;
+    if (n > 0 && std::abs(n - std::round(n)) < 1e-9) EXPECT_NEAR(env[i] / dev, 1, 1e-9);
+  }
+  for (size_t i = at + 1; i < tau.size(); ++i) EXPECT_LE(env[i], env[i - 1]);
+  EXPECT_NEAR(f0 * tau[at], 0.371, 0.005);  // the bump's maximum (docs/method.md §1.3)
+}
+
+TEST(PlotComponents, NamesAUserKnows) {
+  const json fit = {{"h_0", 6.7e-6},
+                    {"drift", 3e-4},
+                    {"gauss_markov", {{{"qc", 0.01}, {"tc_s", 12.0}}}},
+                    {"sinusoids", {{{"amplitude", 1.8e-3}, {"f0_hz", 0.5}}}}};
+  const double tau0 = 1.0 / 120;
+  EXPECT_EQ(DescribeComponent("white", fit, "mm", tau0).title, "white noise 0.020 mm per frame");
+  EXPECT_EQ(DescribeComponent("white", fit, "mm", tau0).detail,
+            "h₀ = 6.7×10⁻⁶ mm²·s; RMS at 120 Hz");
+  EXPECT_EQ(DescribeComponent("gauss_markov_1", fit, "mm", tau0).title, "Gauss–Markov T_c = 12 s");
+  EXPECT_EQ(DescribeComponent("gauss_markov_1", fit, "mm", tau0).detail,
+            "σ = 0.024 mm, q_c = 0.010 mm/√s");
+  EXPECT_EQ(DescribeComponent("sinusoid_1", fit, "mm", tau0).title, "sinusoid 0.5 Hz");
+  EXPECT_EQ(DescribeComponent("drift", fit, "mm", tau0).title, "drift 3.0×10⁻⁴ mm/s");
+  EXPECT_EQ(DescribeComponent("gauss_markov_2", fit, "mm", tau0).title, "Gauss–Markov");
+}
+
+}  // namespace
+}  // namespace mocapnoise::cli::plot
