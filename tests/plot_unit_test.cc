@@ -136,14 +136,18 @@ TEST(PlotSinusoid, EnvelopeTouchesTheLobesFromAbove) {
   for (size_t i = 0; i < tau.size(); ++i) {
     const double dev = a * std::sqrt(SinusoidAvar(tau[i], f0, grid));
     EXPECT_GE(env[i], dev * (1 - 1e-12)) << tau[i];
-    if (f0 * tau[i] <= 0.5) EXPECT_NEAR(env[i], dev, 1e-15) << tau[i];
+    if (f0 * tau[i] <= 0.5) {
+      EXPECT_NEAR(env[i], dev, 1e-15) << tau[i];
+    }
     if (env[i] > peak) {
       peak = env[i];
       at = i;
     }
     // At the lobe tops f0 tau = n + 1/2 the envelope is the curve.
     const double n = f0 * tau[i] - 0.5;
-    if (n > 0 && std::abs(n - std::round(n)) < 1e-9) EXPECT_NEAR(env[i] / dev, 1, 1e-9);
+    if (n > 0 && std::abs(n - std::round(n)) < 1e-9) {
+      EXPECT_NEAR(env[i] / dev, 1, 1e-9);
+    }
   }
   for (size_t i = at + 1; i < tau.size(); ++i) EXPECT_LE(env[i], env[i - 1]);
   EXPECT_NEAR(f0 * tau[at], 0.371, 0.005);  // the bump's maximum (docs/method.md §1.3)
