@@ -71,8 +71,9 @@ std::string Page(const json& analysis, const plot::Layout& layout, size_t page,
     if (!slots[i]) continue;
     const plot::PanelSpec spec{&channels.at(slots[i]->channel), slots[i]->estimator, tau0_s,
                                int(i)};
-    plot::DrawPanel(svg, spec, double(i % cols) * plot::kPanelWidth,
-                    kHeaderHeight + double(i / cols) * plot::kPanelHeight);
+    const size_t row = i / cols, column = i % cols;  // the grid position of slot i
+    plot::DrawPanel(svg, spec, double(column) * plot::kPanelWidth,
+                    kHeaderHeight + double(row) * plot::kPanelHeight);
   }
   svg << "</svg>\n";
   return svg.str();
