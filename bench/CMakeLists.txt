@@ -6,6 +6,12 @@ add_executable(octave_correlation octave_correlation.cc)
 target_link_libraries(octave_correlation PRIVATE mocapnoise_core)
 add_executable(fit_methods fit_methods.cc)
 target_link_libraries(fit_methods PRIVATE mocapnoise_core)
-foreach(bench engine_timing stability_benchmark octave_correlation fit_methods)
+# Issue 11's throughput figures, each beside its physical baseline measured in the same run.
+foreach(bench read_timing hampel_timing noise_id_timing)
+  add_executable(${bench} ${bench}.cc)
+  target_link_libraries(${bench} PRIVATE mocapnoise_core)
+endforeach()
+foreach(bench engine_timing stability_benchmark octave_correlation fit_methods read_timing
+              hampel_timing noise_id_timing)
   mocapnoise_apply_warnings(${bench})
 endforeach()
