@@ -60,10 +60,7 @@ int main(int argc, char** argv) {
   mocapnoise::ReadOptions options;
   if (argc > 3) {
     std::stringstream list(argv[3]);
-    for (std::string c; std::getline(list, c, ',');) {
-      std::fprintf(stderr, "CHANNELS is not supported yet (%s)\n", c.c_str());
-      return 2;
-    }
+    for (std::string c; std::getline(list, c, ',');) options.channels.push_back(c);
   }
   double ours = 1e300, cat = 1e300, copy = 1e300;
   size_t bytes = 0, frames = 0;

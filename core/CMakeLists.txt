@@ -10,6 +10,7 @@ add_library(mocapnoise_core STATIC
   io/trc_reader.cc
   io/series_reader.cc
   io/c3d_parameters.cc
+  io/c3d_decode.cc
   io/c3d_reader.cc
   io/c3d_writer.cc
   io/csv_writer.cc
@@ -18,6 +19,7 @@ add_library(mocapnoise_core STATIC
   stability/fused.cc
   stability/confidence.cc
   stability/tau_grid.cc
+  util/mapped_file.cc
   util/parallel.cc
   util/cpu_features.cc
   signal/hampel.cc

@@ -2,6 +2,7 @@
 
 #include "mocapnoise/channels.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <string_view>
@@ -98,6 +99,36 @@ std::vector<double> ExtractChannel(const Recording& rec, const std::string& name
     }
   }
   UnknownChannel(rec, name, "not found");
+}
+
+std::vector<bool> MarkersNeeded(const std::vector<std::string>& labels,
+                                const std::vector<std::string>& requested) {
+  if (requested.empty() || labels.size() == 2) return std::vector<bool>(labels.size(), true);
+  auto trim = [](std::string_view s) {
+    while (!s.empty() && s.front() == ' ') s.remove_prefix(1);
+    while (!s.empty() && s.back() == ' ') s.remove_suffix(1);
+    return s;
+  };
+  std::vector<std::string_view> names;
+  for (const std::string& c : requested) {
+    const std::string_view name = c;
+    names.push_back(name);
+    if (name.starts_with("dist(") && name.ends_with(")")) {
+      const std::string_view inner = name.substr(5, name.size() - 6);
+      const size_t comma = inner.find(',');
+      if (comma == std::string_view::npos) continue;
+      names.push_back(trim(inner.substr(0, comma)));
+      names.push_back(trim(inner.substr(comma + 1)));
+    } else if (const size_t dot = name.rfind('.');
+               dot != std::string_view::npos && dot + 2 == name.size()) {
+      names.push_back(name.substr(0, dot));
+    }
+  }
+  std::vector<bool> need(labels.size(), false);
+  for (size_t p = 0; p < labels.size(); ++p) {
+    need[p] = std::find(names.begin(), names.end(), labels[p]) != names.end();
+  }
+  return need;
 }
 
 std::vector<std::string> ResolveChannels(const Recording& rec,

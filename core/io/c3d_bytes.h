@@ -20,6 +20,7 @@ class C3dBytes {
   void set_processor(C3dProcessor p) { proc_ = p; }
   C3dProcessor processor() const { return proc_; }
   uint64_t size() const { return b_.size(); }
+  std::span<const uint8_t> bytes() const { return b_; }
   const std::string& name() const { return name_; }
 
   // Throws InputError unless [offset, offset + count) is inside the file.

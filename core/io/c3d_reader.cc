@@ -1,6 +1,8 @@
 // C3D reader (Intel, DEC and MIPS processors; int16 and float storage; LABELS2... and long
 // trials). Format facts: c3d_format.h.
 
+#include "io/c3d_reader.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -9,8 +11,10 @@
 #include <string>
 
 #include "io/c3d_bytes.h"
+#include "io/c3d_decode.h"
 #include "io/c3d_format.h"
 #include "io/c3d_parameters.h"
+#include "mocapnoise/channels.h"
 #include "mocapnoise/error.h"
 #include "mocapnoise/io.h"
 
@@ -50,35 +54,6 @@ void MakeLabelsUnique(std::vector<MarkerTrack>& markers, std::vector<std::string
   }
 }
 
-// One stored point: coordinates and the fourth word (residual and camera bits, negative when
-// the sample is invalid).
-struct StoredPoint {
-  double x, y, z;
-  int32_t w;
-  bool w_ok = true;  // false: a float fourth word that is no 16-bit integer
-};
-
-StoredPoint DecodeInt16Point(const C3dBytes& b, uint64_t off, double scale) {
-  StoredPoint s;
-  s.x = b.I16(off) * scale;
-  s.y = b.I16(off + 2) * scale;
-  s.z = b.I16(off + 4) * scale;
-  s.w = b.I16(off + 6);
-  return s;
-}
-
-StoredPoint DecodeFloatPoint(const C3dBytes& b, uint64_t off) {
-  StoredPoint s;
-  s.x = b.F32(off);
-  s.y = b.F32(off + 4);
-  s.z = b.F32(off + 8);
-  double wf = b.F32(off + 12);
-  s.w_ok = std::isfinite(wf) && wf > -32769 && wf < 32768;
-  s.w = s.w_ok ? int32_t(std::lround(wf)) : -1;
-  if (s.w > 32767) s.w = 32767;
-  return s;
-}
-
 C3dProcessor ProcessorFromCode(int code, const std::string& name, uint64_t offset) {
   switch (code) {
     case kProcessorIntel:
@@ -100,8 +75,9 @@ C3dProcessor ProcessorFromCode(int code, const std::string& name, uint64_t offse
 // uses what the earlier ones settled.
 class C3dReader {
  public:
-  C3dReader(std::span<const uint8_t> bytes, const std::string& name, const ReadOptions& options)
-      : name_(name), options_(options), b_(bytes, name_), params_(b_) {
+  C3dReader(std::span<const uint8_t> bytes, const std::string& name, const ReadOptions& options,
+            const std::function<void(uint64_t, uint64_t)>& done_with)
+      : name_(name), options_(options), done_with_(done_with), b_(bytes, name_), params_(b_) {
     rec_.path = name;
     rec_.format = "c3d";
   }
@@ -316,54 +292,28 @@ class C3dReader {
     } else {
       rec_.warnings.push_back("POINT:UNITS is missing; assuming mm");
     }
-    const uint64_t frames = rec_.frames;
     rec_.markers.resize(points_);
     for (uint32_t p = 0; p < points_; ++p) {
-      MarkerTrack& m = rec_.markers[p];
-      m.label = p < labels.size() ? labels[p] : std::string();
-      m.x.resize(frames);
-      m.y.resize(frames);
-      m.z.resize(frames);
-      m.flags.resize(frames);
-      m.residual.resize(frames);
+      rec_.markers[p].label = p < labels.size() ? labels[p] : std::string();
     }
     MakeLabelsUnique(rec_.markers, &rec_.warnings);
   }
 
-  // A sample is valid when its fourth word is non-negative and its coordinates finite; the
-  // low byte of that word is the residual in scale units, 0 meaning modelled.
+  // The points of every frame (c3d_decode.h), only of the markers options_.channels needs.
   void DecodeFrames() {
-    const double nan = std::numeric_limits<double>::quiet_NaN();
-    const uint64_t frames = rec_.frames;
-    for (uint64_t f = 0; f < frames; ++f) {
-      uint64_t base = data_start_ + f * frame_bytes_;
-      for (uint32_t p = 0; p < points_; ++p) {
-        uint64_t off = base + uint64_t(p) * 4 * word_;
-        const StoredPoint s =
-            word_ == 2 ? DecodeInt16Point(b_, off, scale_) : DecodeFloatPoint(b_, off);
-        MarkerTrack& m = rec_.markers[p];
-        bool valid =
-            s.w_ok && s.w >= 0 && std::isfinite(s.x) && std::isfinite(s.y) && std::isfinite(s.z);
-        if (valid) {
-          uint32_t residual_units = uint32_t(s.w) & 0xff;
-          m.x[f] = s.x;
-          m.y[f] = s.y;
-          m.z[f] = s.z;
-          m.residual[f] = float(residual_units * scale_);
-          m.flags[f] = kSampleValid | (residual_units == 0 ? kSampleModelled : 0);
-          if (residual_units == 0) ++info_.modelled_samples;
-        } else {
-          m.x[f] = m.y[f] = m.z[f] = nan;
-          m.residual[f] = -1.0f;
-          m.flags[f] = 0;
-          ++info_.invalid_samples;
-        }
-      }
-    }
+    std::vector<std::string> labels;
+    for (const MarkerTrack& m : rec_.markers) labels.push_back(m.label);
+    const FrameLayout layout{info_.processor, info_.storage, data_start_, frame_bytes_,
+                             rec_.frames,     points_,       scale_};
+    const DecodeCounts counts = DecodePoints(
+        b_.bytes(), layout, MarkersNeeded(labels, options_.channels), rec_.markers, done_with_);
+    info_.modelled_samples = counts.modelled;
+    info_.invalid_samples = counts.invalid;
   }
 
   const std::string& name_;
   const ReadOptions& options_;
+  const std::function<void(uint64_t, uint64_t)>& done_with_;
   C3dBytes b_;
   ParameterTable params_;
   Recording rec_;
@@ -385,7 +335,13 @@ class C3dReader {
 
 Recording ReadC3d(std::span<const uint8_t> bytes, const std::string& name,
                   const ReadOptions& options) {
-  return C3dReader(bytes, name, options).Read();
+  return C3dReader(bytes, name, options, {}).Read();
+}
+
+Recording ReadC3dReleasing(std::span<const uint8_t> bytes, const std::string& name,
+                           const ReadOptions& options,
+                           const std::function<void(uint64_t, uint64_t)>& done_with) {
+  return C3dReader(bytes, name, options, done_with).Read();
 }
 
 }  // namespace mocapnoise

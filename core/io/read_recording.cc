@@ -4,10 +4,12 @@
 #include <fstream>
 
 #include "io/c3d_format.h"
+#include "io/c3d_reader.h"
 #include "io/text_util.h"
 #include "mocapnoise/error.h"
 #include "mocapnoise/io.h"
 #include "util/large_buffer.h"
+#include "util/mapped_file.h"
 
 namespace mocapnoise {
 
@@ -85,11 +87,20 @@ util::LargeBuffer<uint8_t> ReadWholeFile(const std::string& path) {
 }  // namespace
 
 Recording ReadRecording(const std::string& path, const ReadOptions& options) {
-  const util::LargeBuffer<uint8_t> file = ReadWholeFile(path);
-  const std::span<const uint8_t> bytes(file.data(), file.size());
+  // A regular file is mapped: C3D decodes from the page cache and releases what it has read.
+  const std::optional<util::MappedFile> mapped = util::MappedFile::Open(path);
+  util::LargeBuffer<uint8_t> file;
+  if (!mapped) file = ReadWholeFile(path);
+  const std::span<const uint8_t> bytes =
+      mapped ? mapped->bytes() : std::span<const uint8_t>(file.data(), file.size());
   const Format format =
       options.format == Format::kAuto ? ChooseFormat(path, bytes) : options.format;
-  if (format == Format::kC3d) return ReadC3d(bytes, path, options);
+  if (format == Format::kC3d) {
+    if (!mapped) return ReadC3d(bytes, path, options);
+    return ReadC3dReleasing(bytes, path, options, [&](uint64_t offset, uint64_t count) {
+      mapped->Release(offset, count);
+    });
+  }
   std::string_view text(reinterpret_cast<const char*>(bytes.data()), bytes.size());
   if (text.find('\0') != std::string_view::npos) {
     throw InputError(path, FilePosition::Byte(text.find('\0')),

@@ -1,10 +1,12 @@
-// Hampel filter, MATLAB semantics (docs/method.md §6). The window is kept sorted (binary-search
-// insert and erase); the MAD is the median of two sorted runs around the median (elements
-// below it read backwards, those above read forwards), found by a k-th-of-two-sorted-arrays
-// search in O(log w).
+// Hampel filter, MATLAB semantics (docs/method.md §6). The window is kept sorted (one shift
+// per step, its two ends found by interleaved branch-free binary searches); the MAD is the median
+// of two sorted runs around the median (elements below it read backwards, those above read
+// forwards): the k-th of two sorted runs, found by moving the previous sample's split between the
+// runs (the split moves by a few places per step) instead of searching for it anew.
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "mocapnoise/error.h"
 #include "mocapnoise/signal.h"
@@ -14,29 +16,142 @@ namespace {
 
 constexpr double kMadToSigma = 1.482602218505602;  // 1 / (sqrt(2) erfinv(1/2))
 
-// k-th smallest (0-based) of the union of A(i) = m - w[p-1-i] (i < p) and
-// B(j) = w[p+j] - m (j < n-p); both ascending.
-double KthDistance(const std::vector<double>& w, size_t p, double m, size_t k) {
-  const size_t na = p, nb = w.size() - p;
-  auto A = [&](size_t i) { return m - w[p - 1 - i]; };
-  auto B = [&](size_t j) { return w[p + j] - m; };
-  // Choose i elements from A (and k + 1 - i from B) so that the (k+1) smallest are taken.
-  size_t lo = k + 1 > nb ? k + 1 - nb : 0, hi = std::min(k + 1, na);
-  while (lo < hi) {
-    size_t i = (lo + hi) / 2;  // i from A, k+1-i from B
-    size_t j = k + 1 - i;
-    // If A(i) (the next A) is smaller than B(j-1) (the last taken B), take more from A.
-    if (i < na && j > 0 && A(i) < B(j - 1)) {
-      lo = i + 1;
+// Branch-free lower_bound (kUpper: upper_bound) as a narrowing [base, base + n] that holds the
+// answer. A four-way step compares three probes loaded together, so the chain of dependent
+// loads is half as long as a halving search's; then halving steps for the last three.
+template <bool kUpper>
+bool Below(double v, double x) {
+  return kUpper ? v <= x : v < x;
+}
+
+template <bool kUpper>
+size_t Bound(const double* v, size_t n, double x) {
+  if (n == 0) return 0;
+  const double* base = v;
+  while (n >= 4) {
+    const size_t q = n / 4;
+    base += q * (size_t(Below<kUpper>(base[q], x)) + size_t(Below<kUpper>(base[2 * q], x)) +
+                 size_t(Below<kUpper>(base[3 * q], x)));
+    n -= 3 * q;
+  }
+  while (n > 1) {
+    const size_t half = n / 2;
+    base += Below<kUpper>(base[half], x) ? half : 0;
+    n -= half;
+  }
+  return size_t(base - v) + (Below<kUpper>(*base, x) ? 1 : 0);
+}
+
+// lower_bound(a) and upper_bound(b) at once: the two searches interleaved (the steps of
+// Bound), so that their chains of dependent loads overlap.
+void BoundPair(const double* v, size_t n, double a, double b, size_t* lower_a, size_t* upper_b) {
+  if (n == 0) {
+    *lower_a = *upper_b = 0;
+    return;
+  }
+  const double *base_a = v, *base_b = v;
+  while (n >= 4) {
+    const size_t q = n / 4;
+    base_a += q * (size_t(Below<false>(base_a[q], a)) + size_t(Below<false>(base_a[2 * q], a)) +
+                   size_t(Below<false>(base_a[3 * q], a)));
+    base_b += q * (size_t(Below<true>(base_b[q], b)) + size_t(Below<true>(base_b[2 * q], b)) +
+                   size_t(Below<true>(base_b[3 * q], b)));
+    n -= 3 * q;
+  }
+  while (n > 1) {
+    const size_t half = n / 2;
+    base_a += Below<false>(base_a[half], a) ? half : 0;
+    base_b += Below<true>(base_b[half], b) ? half : 0;
+    n -= half;
+  }
+  *lower_a = size_t(base_a - v) + (Below<false>(*base_a, a) ? 1 : 0);
+  *upper_b = size_t(base_b - v) + (Below<true>(*base_b, b) ? 1 : 0);
+}
+
+// The sorted non-NaN values of the current window.
+class SortedWindow {
+ public:
+  explicit SortedWindow(size_t capacity) { v_.reserve(capacity); }
+  size_t size() const { return v_.size(); }
+  const double* data() const { return v_.data(); }
+  double operator[](size_t i) const { return v_[i]; }
+
+  void Add(double x) {
+    if (std::isnan(x)) return;
+    v_.insert(v_.begin() + ptrdiff_t(Bound<true>(v_.data(), v_.size(), x)), x);
+  }
+  void Remove(double x) {
+    if (std::isnan(x)) return;
+    v_.erase(v_.begin() + ptrdiff_t(Bound<false>(v_.data(), v_.size(), x)));
+  }
+  // One shift instead of an erase and an insert: only the elements between the two positions
+  // move (about w/3 for stationary data instead of w).
+  void Replace(double old_v, double new_v) {
+    if (std::isnan(old_v) || std::isnan(new_v)) {
+      Remove(old_v);
+      Add(new_v);
+      return;
+    }
+    size_t i = 0, j = 0;
+    BoundPair(v_.data(), v_.size(), old_v, new_v, &i, &j);
+    if (j > i) {
+      std::copy(v_.begin() + ptrdiff_t(i) + 1, v_.begin() + ptrdiff_t(j),
+                v_.begin() + ptrdiff_t(i));
+      v_[j - 1] = new_v;
     } else {
-      hi = i;
+      std::copy_backward(v_.begin() + ptrdiff_t(j), v_.begin() + ptrdiff_t(i),
+                         v_.begin() + ptrdiff_t(i) + 1);
+      v_[j] = new_v;
     }
   }
-  size_t i = lo, j = k + 1 - i;
-  double a = i > 0 ? A(i - 1) : -1.0;
-  double b = j > 0 ? B(j - 1) : -1.0;
-  return std::max(a, b);
+
+ private:
+  std::vector<double> v_;
+};
+
+// lower_bound(med) in the sorted window: the median's own place or a few ties below it.
+size_t MedianPosition(const SortedWindow& w, double med) {
+  size_t q = w.size() / 2;
+  if (!(w[q] >= med)) return Bound<false>(w.data(), w.size(), med);
+  for (int steps = 0; q > 0 && w[q - 1] >= med; ++steps) {
+    if (steps == 8) return Bound<false>(w.data(), q, med);
+    --q;
+  }
+  return q;
 }
+
+// The distances |w - m| as two ascending runs around p = lower_bound(m): A(i) = m - w[p-1-i]
+// (i < p) and B(j) = w[p+j] - m (j < n - p). Taking the k + 1 smallest means i from A and
+// k + 1 - i from B, with i the first in [lo, hi] where "the next A is below the last taken B"
+// fails; that test is monotone in i, so walking from any start finds the same i as a search.
+class MadSplit {
+ public:
+  // The (k+1)-th smallest distance (0-based k), and when `next` the (k+2)-th as well.
+  double Kth(const SortedWindow& w, size_t p, double m, size_t k, double* next) {
+    const size_t na = p, nb = w.size() - p;
+    auto A = [&](size_t i) { return m - w[p - 1 - i]; };
+    auto B = [&](size_t j) { return w[p + j] - m; };
+    auto more_a = [&](size_t i) { return i < na && k + 1 - i > 0 && A(i) < B(k - i); };
+    const size_t lo = k + 1 > nb ? k + 1 - nb : 0, hi = std::min(k + 1, na);
+    size_t i = std::clamp(i_, lo, hi);
+    if (more_a(i)) {
+      while (more_a(++i)) {
+      }
+    } else {
+      while (i > lo && !more_a(i - 1)) --i;
+    }
+    i_ = i;
+    const size_t j = k + 1 - i;
+    if (next) {
+      const double inf = std::numeric_limits<double>::infinity();
+      *next = std::min(i < na ? A(i) : inf, j < nb ? B(j) : inf);
+    }
+    return std::max(i > 0 ? A(i - 1) : -1.0, j > 0 ? B(j - 1) : -1.0);
+  }
+
+ private:
+  size_t i_ = 0;  // the previous split
+};
 
 }  // namespace
 
@@ -68,63 +183,44 @@ int64_t HampelFilter(std::vector<double>& x, double rate_hz, const HampelOptions
   // 1e12 Hz must not size a buffer from the rate.
   const double wanted = std::min(opt.window_s * rate_hz, 1e15);
   const int64_t k = std::max<int64_t>(3, std::min<int64_t>(std::llround(wanted), n));
-  std::vector<double> win;
-  win.reserve(size_t(2 * k + 1));
-  auto add = [&](double v) {
-    if (std::isnan(v)) return;
-    win.insert(std::upper_bound(win.begin(), win.end(), v), v);
-  };
-  auto remove = [&](double v) {
-    if (std::isnan(v)) return;
-    win.erase(std::lower_bound(win.begin(), win.end(), v));
-  };
-  // One shift instead of an erase and an insert: only the elements between the two positions
-  // move (about w/3 for stationary data instead of w).
-  auto replace = [&](double old_v, double new_v) {
-    if (std::isnan(old_v) || std::isnan(new_v)) {
-      remove(old_v);
-      add(new_v);
-      return;
-    }
-    size_t i = size_t(std::lower_bound(win.begin(), win.end(), old_v) - win.begin());
-    size_t j = size_t(std::upper_bound(win.begin(), win.end(), new_v) - win.begin());
-    if (j > i) {
-      std::copy(win.begin() + i + 1, win.begin() + j, win.begin() + i);
-      win[j - 1] = new_v;
-    } else {
-      std::copy_backward(win.begin() + j, win.begin() + i, win.begin() + i + 1);
-      win[j] = new_v;
-    }
-  };
+  SortedWindow win(size_t(2 * k + 1));
+  MadSplit split;
   // Windows read original values; x[i] is overwritten at step i, so the originals of the last
   // k + 1 positions (the ones still leaving the window) are kept in a ring instead of a copy
-  // of the whole channel.
+  // of the whole channel. ring[slot] holds x[i - k - 1] when step i reads it.
   std::vector<double> ring(static_cast<size_t>(k + 1));
-  auto original = [&](int64_t i) { return ring[size_t(i % (k + 1))]; };
-  for (int64_t i = 0; i <= std::min(k, n - 1); ++i) add(x[size_t(i)]);
+  size_t slot = 0;
+  for (int64_t i = 0; i <= std::min(k, n - 1); ++i) win.Add(x[size_t(i)]);
   int64_t replaced = 0;
+  const double floor_dev = opt.nsigma * opt.sigma_floor;
   for (int64_t i = 0; i < n; ++i) {
     if (i > 0) {
       const bool enter = i + k < n, leave = i - k - 1 >= 0;
       if (enter && leave) {
-        replace(original(i - k - 1), x[size_t(i + k)]);
+        win.Replace(ring[slot], x[size_t(i + k)]);
       } else if (enter) {
-        add(x[size_t(i + k)]);
+        win.Add(x[size_t(i + k)]);
       } else if (leave) {
-        remove(original(i - k - 1));
+        win.Remove(ring[slot]);
       }
     }
     const double v = x[size_t(i)];
-    ring[size_t(i % (k + 1))] = v;
+    ring[slot] = v;
+    slot = slot == size_t(k) ? 0 : slot + 1;
     if (std::isnan(v) || win.size() < 3) continue;
     const size_t w = win.size();
     const double med = w % 2 ? win[w / 2] : 0.5 * (win[w / 2 - 1] + win[w / 2]);
     const double dev = std::abs(v - med);
-    if (dev <= opt.nsigma * opt.sigma_floor) continue;  // within the floor: never an outlier
-    const size_t p = size_t(std::lower_bound(win.begin(), win.end(), med) - win.begin());
-    double mad =
-        w % 2 ? KthDistance(win, p, med, w / 2)
-              : 0.5 * (KthDistance(win, p, med, w / 2 - 1) + KthDistance(win, p, med, w / 2));
+    if (dev <= floor_dev) continue;  // within the floor: never an outlier
+    const size_t p = MedianPosition(win, med);
+    double mad;
+    if (w % 2) {
+      mad = split.Kth(win, p, med, w / 2, nullptr);
+    } else {
+      double upper = 0;
+      const double lower = split.Kth(win, p, med, w / 2 - 1, &upper);
+      mad = 0.5 * (lower + upper);
+    }
     const double sigma = std::max(kMadToSigma * mad, opt.sigma_floor);
     if (dev > opt.nsigma * sigma) {
       x[size_t(i)] = med;

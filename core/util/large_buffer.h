@@ -5,6 +5,7 @@
 // an OADEV curve on 3.9 M samples). Elements are not value-initialised.
 
 #include <cstddef>
+#include <cstdint>
 #include <cstdlib>
 #include <new>
 #include <utility>
@@ -14,6 +15,23 @@
 #endif
 
 namespace mocapnoise::util {
+
+// Marks the 2 MiB-aligned interior of [p, p + bytes) of an untouched allocation (a reserved
+// std::vector) for transparent huge pages, as LargeBuffer does for its own: its first-touch
+// faults then come 2 MiB at a time. A no-op below 4 MiB and where madvise is unavailable.
+inline void AdviseHugePages(const void* p, size_t bytes) {
+#if defined(__linux__) && defined(MADV_HUGEPAGE)
+  constexpr uintptr_t kHuge = uintptr_t{2} << 20;
+  if (p == nullptr || bytes < 2 * kHuge) return;
+  const uintptr_t begin = (reinterpret_cast<uintptr_t>(p) + kHuge - 1) & ~(kHuge - 1);
+  const uintptr_t end = (reinterpret_cast<uintptr_t>(p) + bytes) & ~(kHuge - 1);
+  // NOLINTNEXTLINE(performance-no-int-to-ptr): the aligned interior of the caller's block.
+  if (end > begin) madvise(reinterpret_cast<void*>(begin), end - begin, MADV_HUGEPAGE);
+#else
+  (void)p;
+  (void)bytes;
+#endif
+}
 
 template <typename T>
 class LargeBuffer {

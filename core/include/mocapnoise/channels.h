@@ -17,6 +17,12 @@ std::vector<std::string> DefaultChannels(const Recording& recording);
 std::vector<std::string> ResolveChannels(const Recording& recording,
                                          const std::vector<std::string>& requested);
 
+// Which of the markers `labels` (in file order) the channels `requested` need (empty: all):
+// "LABEL", "LABEL.x|y|z" and both markers of "dist(A,B)"; both markers of a two-marker
+// recording, whose pair statistics the analysis reports. A reader decodes only these.
+std::vector<bool> MarkersNeeded(const std::vector<std::string>& labels,
+                                const std::vector<std::string>& requested);
+
 // Extracts one named channel, with room for one more element at its end; throws InputError
 // naming the recording when it does not exist.
 std::vector<double> ExtractChannel(const Recording& recording, const std::string& name);

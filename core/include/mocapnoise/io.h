@@ -27,6 +27,9 @@ struct ReadOptions {
   // Upper bound on frames a reader will allocate for; larger files are rejected with an
   // InputError rather than exhausting memory. 2^31 frames x 8 bytes per axis is 16 GiB.
   uint64_t max_frames = uint64_t{1} << 31;
+  // The channels the caller will extract (see MarkersNeeded; empty: all). The C3D reader
+  // decodes only the markers they need; the others keep their labels and empty tracks.
+  std::vector<std::string> channels;
 };
 
 // Reads a whole file, choosing the reader from options.format or, for kAuto, from the

@@ -17,7 +17,8 @@ enum SampleFlag : uint8_t {
 
 // One marker's trajectory. Coordinates are in Recording::unit; an invalid sample holds NaN
 // in all three axes and has kSampleValid cleared. Invariant: x, y, z and flags have the
-// same length as Recording::frames.
+// same length as Recording::frames, or are all empty for a marker the reader was asked not
+// to decode (ReadOptions::channels).
 struct MarkerTrack {
   std::string label;
   std::vector<double> x, y, z;

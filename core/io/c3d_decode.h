@@ -1,0 +1,37 @@
+#pragma once
+// Decoding the 3D points of a C3D data section straight into marker tracks (internal to
+// core/io). The caller has checked that every frame lies inside the bytes; the loads here are
+// unchecked and specialised per processor and storage.
+
+#include <cstdint>
+#include <functional>
+#include <span>
+#include <vector>
+
+#include "mocapnoise/recording.h"
+
+namespace mocapnoise::c3d {
+
+struct FrameLayout {
+  C3dProcessor processor = C3dProcessor::kIntel;
+  C3dStorage storage = C3dStorage::kFloat;
+  uint64_t data_start = 0;   // byte offset of the first frame
+  uint64_t frame_bytes = 0;  // one frame: points and analog samples
+  uint64_t frames = 0;
+  uint32_t points = 0;
+  double scale = 0;  // |scale| applied to int16 coordinates and residuals
+};
+
+struct DecodeCounts {
+  uint32_t modelled = 0;  // valid samples with residual 0
+  uint32_t invalid = 0;
+};
+
+// Fills markers[p] (x, y, z, flags, residual; appended, never zero-filled first) for every p
+// with want[p]; the other tracks stay empty. `done_with(offset, bytes)` is told when a range of
+// the data section has been decoded and is not read again (may be empty).
+DecodeCounts DecodePoints(std::span<const uint8_t> bytes, const FrameLayout& layout,
+                          const std::vector<bool>& want, std::vector<MarkerTrack>& markers,
+                          const std::function<void(uint64_t, uint64_t)>& done_with);
+
+}  // namespace mocapnoise::c3d

@@ -1,0 +1,18 @@
+#pragma once
+// Internal entry of the C3D reader for a mapped file (read_recording.cc).
+
+#include <cstdint>
+#include <functional>
+#include <span>
+#include <string>
+
+#include "mocapnoise/io.h"
+
+namespace mocapnoise {
+
+// ReadC3d, telling `done_with(offset, bytes)` about data-section ranges it has decoded.
+Recording ReadC3dReleasing(std::span<const uint8_t> bytes, const std::string& name,
+                           const ReadOptions& options,
+                           const std::function<void(uint64_t, uint64_t)>& done_with);
+
+}  // namespace mocapnoise

@@ -1,0 +1,144 @@
+// Reading only the markers some channels need (ReadOptions::channels) gives exactly the values
+// of reading them all, for every C3D processor and storage: files made by our writer, and the
+// real files of ../shared/refdata/c3d/ (each processor type is among them).
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "mocapnoise/channels.h"
+#include "mocapnoise/io.h"
+#include "support/refdata.h"
+
+namespace mocapnoise {
+namespace {
+
+// Bitwise, so that NaN gaps compare equal.
+template <typename T>
+bool SameBits(const std::vector<T>& a, const std::vector<T>& b) {
+  return a.size() == b.size() &&
+         (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0);
+}
+
+void ExpectSubsetMatches(const Recording& all, const std::vector<std::string>& channels,
+                         const Recording& some, const std::string& what) {
+  ASSERT_EQ(all.markers.size(), some.markers.size()) << what;
+  ASSERT_EQ(all.frames, some.frames) << what;
+  std::vector<std::string> labels;
+  for (const MarkerTrack& m : all.markers) labels.push_back(m.label);
+  const std::vector<bool> need = MarkersNeeded(labels, channels);
+  int decoded = 0;
+  for (size_t p = 0; p < all.markers.size(); ++p) {
+    const MarkerTrack &a = all.markers[p], &s = some.markers[p];
+    EXPECT_EQ(a.label, s.label) << what;
+    if (!need[p]) {
+      EXPECT_TRUE(s.x.empty() && s.y.empty() && s.z.empty() && s.flags.empty()) << what;
+      continue;
+    }
+    ++decoded;
+    EXPECT_TRUE(SameBits(a.x, s.x) && SameBits(a.y, s.y) && SameBits(a.z, s.z))
+        << what << " " << a.label;
+    EXPECT_TRUE(SameBits(a.flags, s.flags) && SameBits(a.residual, s.residual)) << what;
+  }
+  EXPECT_GT(decoded, 0) << what;
+  for (const std::string& c : ResolveChannels(all, channels)) {
+    EXPECT_TRUE(SameBits(ExtractChannel(all, c), ExtractChannel(some, c))) << what << " " << c;
+  }
+}
+
+// Channel lists that need one marker, a pair (dist), a whole marker and the last marker.
+std::vector<std::vector<std::string>> SubsetsOf(const Recording& rec) {
+  const size_t n = rec.markers.size();
+  const std::string& first = rec.markers[0].label;
+  const std::string& last = rec.markers[n - 1].label;
+  std::vector<std::vector<std::string>> out = {{first + ".x"}, {last}, {last + ".z", first + ".y"}};
+  if (n > 2) out.push_back({"dist(" + rec.markers[1].label + ", " + last + ")"});
+  return out;
+}
+
+Recording Synthetic(size_t markers, size_t frames) {
+  Recording rec;
+  rec.rate_hz = 100;
+  rec.frames = frames;
+  for (size_t p = 0; p < markers; ++p) {
+    MarkerTrack m;
+    m.label = "M" + std::to_string(p + 1);
+    for (size_t f = 0; f < frames; ++f) {
+      const bool gap = (f * 7 + p) % 13 == 0;
+      const double v = gap ? std::nan("") : 10.0 * double(p) + 0.01 * double((f * 31 + p) % 997);
+      m.x.push_back(v);
+      m.y.push_back(gap ? v : -v);
+      m.z.push_back(gap ? v : v + 100);
+      m.flags.push_back(gap ? 0 : (f % 5 == 0 ? kSampleValid | kSampleModelled : kSampleValid));
+      m.residual.push_back(gap ? -1.0f : (f % 5 == 0 ? 0.0f : 0.5f));
+    }
+    rec.markers.push_back(std::move(m));
+  }
+  return rec;
+}
+
+TEST(C3dSubset, EveryProcessorAndStorageFromOurWriter) {
+  const Recording source = Synthetic(5, 3001);  // more than one block of frames
+  for (C3dProcessor proc : {C3dProcessor::kIntel, C3dProcessor::kDec, C3dProcessor::kMips}) {
+    for (C3dStorage storage : {C3dStorage::kInt16, C3dStorage::kFloat}) {
+      C3dWriteOptions w;
+      w.processor = proc;
+      w.storage = storage;
+      const std::vector<uint8_t> bytes = EncodeC3d(source, w);
+      const std::string what =
+          "processor " + std::to_string(int(proc)) + " storage " + std::to_string(int(storage));
+      const Recording all = ReadC3d(bytes, what);
+      for (const auto& channels : SubsetsOf(all)) {
+        ReadOptions o;
+        o.channels = channels;
+        ExpectSubsetMatches(all, channels, ReadC3d(bytes, what, o), what);
+      }
+    }
+  }
+}
+
+TEST(C3dSubset, RealFilesThroughTheMappedReader) {
+  MOCAPNOISE_REQUIRE_REFDATA(root);
+  int files = 0;
+  bool seen_proc[3] = {false, false, false}, seen_storage[2] = {false, false};
+  for (const auto& e : std::filesystem::directory_iterator(root / "c3d")) {
+    if (e.path().extension() != ".c3d" || e.path().filename() == "bad_parameter_section.c3d") {
+      continue;
+    }
+    const std::string path = e.path().string();
+    const Recording all = ReadRecording(path);
+    ASSERT_TRUE(all.c3d.has_value());
+    seen_proc[int(all.c3d->processor)] = true;
+    seen_storage[int(all.c3d->storage)] = true;
+    for (const auto& channels : SubsetsOf(all)) {
+      ReadOptions o;
+      o.channels = channels;
+      ExpectSubsetMatches(all, channels, ReadRecording(path, o), path);
+    }
+    ++files;
+  }
+  EXPECT_GE(files, 10);
+  EXPECT_TRUE(seen_proc[0] && seen_proc[1] && seen_proc[2]);
+  EXPECT_TRUE(seen_storage[0] && seen_storage[1]);
+}
+
+// The mapped reader and the in-memory one agree (same values, same warnings).
+TEST(C3dSubset, MappedAndInMemoryReadersAgree) {
+  const Recording source = Synthetic(3, 70000);  // long trial words
+  const std::filesystem::path path =
+      std::filesystem::temp_directory_path() / "mocapnoise_c3d_subset_test.c3d";
+  WriteC3d(source, path.string());
+  const std::vector<uint8_t> bytes = EncodeC3d(source);
+  const Recording mapped = ReadRecording(path.string());
+  const Recording memory = ReadC3d(bytes, path.string());
+  std::filesystem::remove(path);
+  ExpectSubsetMatches(memory, {}, mapped, "mapped");
+  EXPECT_EQ(mapped.warnings, memory.warnings);
+}
+
+}  // namespace
+}  // namespace mocapnoise

@@ -1,0 +1,143 @@
+// HampelFilter against a straightforward implementation of the same semantics (MATLAB
+// `hampel` with a MAD floor, docs/method.md §6): for each sample, the original values of the
+// window [i-k, i+k] clipped to the series, NaN skipped, at least 3 values; median m,
+// MAD = median |w - m|, sigma = max(1.4826 MAD, floor); replaced by m when |x_i - m| > n sigma.
+// Values must agree exactly (same doubles, same replacement count).
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <random>
+#include <vector>
+
+#include "mocapnoise/signal.h"
+
+namespace mocapnoise {
+namespace {
+
+double SortedMedian(std::vector<double>& v) {
+  std::sort(v.begin(), v.end());
+  const size_t w = v.size();
+  return w % 2 ? v[w / 2] : 0.5 * (v[w / 2 - 1] + v[w / 2]);
+}
+
+int64_t ReferenceHampel(std::vector<double>& x, double rate_hz, const HampelOptions& opt) {
+  const int64_t n = int64_t(x.size());
+  const int64_t k =
+      std::max<int64_t>(3, std::min<int64_t>(std::llround(opt.window_s * rate_hz), n));
+  const std::vector<double> original = x;
+  int64_t replaced = 0;
+  for (int64_t i = 0; i < n; ++i) {
+    if (std::isnan(original[size_t(i)])) continue;
+    std::vector<double> w;
+    for (int64_t j = std::max<int64_t>(0, i - k); j <= std::min(n - 1, i + k); ++j) {
+      if (!std::isnan(original[size_t(j)])) w.push_back(original[size_t(j)]);
+    }
+    if (w.size() < 3) continue;
+    const double med = SortedMedian(w);
+    std::vector<double> d;
+    for (double v : w) d.push_back(std::abs(v - med));
+    const double mad = SortedMedian(d);
+    const double sigma = std::max(1.482602218505602 * mad, opt.sigma_floor);
+    if (std::abs(original[size_t(i)] - med) > opt.nsigma * sigma) {
+      x[size_t(i)] = med;
+      ++replaced;
+    }
+  }
+  return replaced;
+}
+
+void ExpectSame(const std::vector<double>& input, double rate_hz, const HampelOptions& opt,
+                const std::string& what) {
+  std::vector<double> ours = input, ref = input;
+  const int64_t n_ours = HampelFilter(ours, rate_hz, opt);
+  const int64_t n_ref = ReferenceHampel(ref, rate_hz, opt);
+  ASSERT_EQ(n_ours, n_ref) << what;
+  for (size_t i = 0; i < input.size(); ++i) {
+    if (std::isnan(ref[i])) {
+      ASSERT_TRUE(std::isnan(ours[i])) << what << " i=" << i;
+    } else {
+      ASSERT_EQ(ours[i], ref[i]) << what << " i=" << i;
+    }
+  }
+}
+
+// Gaussian noise with spikes, optional quantisation (ties, MAD at the floor) and NaN gaps.
+std::vector<double> Series(std::mt19937_64& rng, size_t n, double quantum, double gap_rate) {
+  std::normal_distribution<double> g(0, 1);
+  std::uniform_real_distribution<double> u(0, 1);
+  std::vector<double> v(n);
+  double walk = 0;
+  for (size_t i = 0; i < n; ++i) {
+    walk += 0.05 * g(rng);
+    double s = g(rng) + walk + (u(rng) < 0.02 ? 20 * g(rng) : 0);
+    if (quantum > 0) s = std::round(s / quantum) * quantum;
+    v[i] = s;
+  }
+  for (size_t i = 0; i < n; ++i) {
+    if (u(rng) < gap_rate) {
+      const size_t len = 1 + size_t(u(rng) * 40);
+      for (size_t j = i; j < std::min(n, i + len); ++j) {
+        v[j] = std::numeric_limits<double>::quiet_NaN();
+      }
+    }
+  }
+  return v;
+}
+
+TEST(HampelFilter, MatchesTheStraightforwardFilterOnRandomSeries) {
+  int cases = 0;
+  for (uint64_t seed = 1; seed <= 60; ++seed) {
+    std::mt19937_64 rng(seed);
+    const size_t n = 1 + size_t(rng() % 3000);
+    const double half_windows_s[] = {0.01, 0.05, 0.2, 1.0, 30.0};
+    const double quanta[] = {0.0, 0.5, 2.0, 10.0};  // 10: nearly constant, MAD 0
+    const double gap_rates[] = {0.0, 0.001, 0.05};
+    const double window_s = half_windows_s[seed % 5];
+    const double quantum = quanta[(seed / 5) % 4];
+    const double gaps = gap_rates[(seed / 20) % 3];
+    std::vector<double> v = Series(rng, n, quantum, gaps);
+    HampelOptions opt;
+    opt.window_s = window_s;
+    opt.nsigma = seed % 2 ? 3.0 : 5.0;
+    opt.sigma_floor = seed % 3 == 0 ? 0.0 : (seed % 3 == 1 ? 0.1 : 1.0);
+    ExpectSame(v, 100.0, opt,
+               "seed " + std::to_string(seed) + " n " + std::to_string(n) + " window_s " +
+                   std::to_string(window_s) + " quantum " + std::to_string(quantum));
+    ++cases;
+  }
+  EXPECT_EQ(cases, 60);
+}
+
+TEST(HampelFilter, MatchesTheStraightforwardFilterOnEdgeCases) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  HampelOptions opt;
+  opt.window_s = 0.03;  // k = 3 at 100 Hz
+  const std::vector<std::vector<double>> inputs = {
+      {},
+      {1.0},
+      {1.0, 2.0},
+      {1.0, 2.0, 100.0},
+      {nan, nan, nan, nan},
+      {1, nan, 1, nan, 50, nan, 1, nan, 1},
+      {5, 5, 5, 5, 5, 5, 5, 6, 5, 5, 5, 5},        // MAD 0: the floor decides
+      {0, 0, 0, 1, 1, 1, 0, 0, 0, 1, 1, 1, 9, 9},  // ties, even windows
+      {1e300, -1e300, 0, 1, 2, 3, 4, 5, 6},
+      {-0.0, 0.0, -0.0, 0.0, 1e-9, 0.0, -0.0},
+  };
+  for (double floor : {0.0, 0.0029, 10.0}) {
+    opt.sigma_floor = floor;
+    for (size_t c = 0; c < inputs.size(); ++c) {
+      ExpectSame(inputs[c], 100.0, opt, "edge case " + std::to_string(c));
+    }
+  }
+  // A window wider than the series, and the default window on a short series.
+  std::mt19937_64 rng(7);
+  ExpectSame(Series(rng, 50, 0.0, 0.0), 120.0, HampelOptions{}, "window > series");
+  ExpectSame(Series(rng, 2000, 0.01, 0.01), 120.0, HampelOptions{}, "default window");
+}
+
+}  // namespace
+}  // namespace mocapnoise
