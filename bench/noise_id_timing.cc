@@ -66,7 +66,11 @@ int main(int argc, char** argv) {
     EstimateVariances(data, Estimator::kOadev, m, 1);
     EstimateVariances(data, Estimator::kMdev, m, 1);
   });
-  const double shared = 0;  // NoiseIdCache: not yet
+  const double shared = Best(repeats, [&] {
+    NoiseIdCache ids;
+    ComputeCurve(data, Estimator::kOadev, m, ident, &ids);
+    ComputeCurve(data, Estimator::kMdev, m, ident, &ids);
+  });
   std::printf(
       "{\"samples\": %zu, \"taus\": %zu, \"estimator_s\": %.4f, \"curve_fixed_alpha_s\": %.4f, "
       "\"curve_identified_s\": %.4f, \"id_plus_bounds_over_estimator\": %.2f, "

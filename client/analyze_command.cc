@@ -34,7 +34,9 @@ std::ostream* OpenOutput(const std::string& path, std::ofstream& file) {
 int RunAnalyze(const AnalyzeArgs& a) {
   AnalysisSpec spec = report::BuildSpec(a.spec);
   if (a.json_out && a.csv_out) throw UsageError("give --json or --csv, not both");
-  Recording rec = ReadRecording(a.in.path, a.in.Options());
+  ReadOptions read_options = a.in.Options();
+  read_options.channels = spec.channels;  // decode only the markers these need
+  Recording rec = ReadRecording(a.in.path, read_options);
   ProgressSink sink;
   AnalysisResult result = Analyze(rec, spec, sink);
   std::ofstream file;
@@ -82,6 +84,11 @@ void AddCurveOptions(CLI::App* analyze, report::SpecArgs& s) {
       ->add_option("--confidence", s.confidence,
                    "Two-sided confidence of lo/hi (chi-square, Greenhall EDF)")
       ->capture_default_str();
+  analyze->add_option(
+      "--alpha", s.alpha,
+      "Noise type for the EDF and bounds, S_y ~ f^alpha: 2 white PM, 1 flicker PM,\n"
+      "0 white FM, -1 flicker FM, -2 random-walk FM (-3, -4 for hdev/ohdev).\n"
+      "Default: identified per tau (lag-1 autocorrelation; docs/method.md)");
   analyze->add_flag("--psd", s.psd, "Welch PSD with automatic line detection per channel");
   analyze->add_flag("--totdev-bias-correction", s.totdev_bias_correction,
                     "Apply Stable32's TOTDEV bias correction where alpha <= -1");

@@ -38,6 +38,7 @@ mocapnoise_test(recovery_test SOURCES recovery_test.cc LIBS mocapnoise_core)
 mocapnoise_test(property_test SOURCES property_test.cc LIBS mocapnoise_core)
 mocapnoise_test(hampel_test SOURCES hampel_test.cc LIBS mocapnoise_core)
 mocapnoise_test(c3d_subset_test SOURCES c3d_subset_test.cc LIBS mocapnoise_test_support)
+mocapnoise_test(noise_id_cache_test SOURCES noise_id_cache_test.cc LIBS mocapnoise_report)
 mocapnoise_test(escape_test SOURCES escape_test.cc LIBS mocapnoise_report)
 mocapnoise_test(analysis_progress_test SOURCES analysis_progress_test.cc LIBS mocapnoise_core)
 # exit_codes.h (header-only) is the CLI's mapping; the test needs only its directory.

@@ -94,10 +94,11 @@ ChannelResult AnalyzeChannel(const Recording& rec, const std::string& name,
   if (spec.psd || spec.fit) psd = WelchPsd(values, rec.rate_hz, spec.welch);
   // Reuses the channel's storage.
   PhaseData data(std::move(values), spec.data_type, tau0, curve_options.threads);
+  NoiseIdCache ids;  // one identification per factor for all the curves below
   for (Estimator e : spec.estimators) {
     if (sink.Cancelled()) throw Cancelled();
     std::vector<int64_t> factors = spec.taus.Factors(e, data.phase_points(), tau0);
-    auto curve = ComputeCurve(data, e, factors, curve_options);
+    auto curve = ComputeCurve(data, e, factors, curve_options, &ids);
     if (curve.empty()) {
       throw InputError(rec.path, FilePosition::None(),
                        "enough samples in channel " + name + " for a " +
@@ -119,7 +120,9 @@ ChannelResult AnalyzeChannel(const Recording& rec, const std::string& name,
       for (const DeviationPoint& p : points) have.push_back(p.m);
       if (e == spec.fit_estimator && have == octave) curve = points;
     }
-    if (curve.empty()) curve = ComputeCurve(data, spec.fit_estimator, octave, curve_options);
+    if (curve.empty()) {
+      curve = ComputeCurve(data, spec.fit_estimator, octave, curve_options, &ids);
+    }
     FitData fd = FitDataFromCurve(curve, tau0, data.phase_points());
     FitOptions fo = *spec.fit;
     if (fo.f0_seeds_hz.empty() && psd) {

@@ -66,6 +66,12 @@ AnalysisSpec BuildSpec(const SpecArgs& args) {
   }
   spec.curve.confidence = args.confidence;
   spec.curve.totdev_bias_correction = args.totdev_bias_correction;
+  if (args.alpha && (*args.alpha < -4 || *args.alpha > 2)) {
+    throw SpecError(
+        "--alpha must be an integer from -4 to 2 (S_y ~ f^alpha: 2 white PM, 1 "
+        "flicker PM, 0 white FM, -1 flicker FM, -2 random-walk FM)");
+  }
+  spec.curve.fixed_alpha = args.alpha;
   spec.psd = args.psd;
   if (!spec.IsValid(&error)) throw SpecError(error);
   if (args.fit != "none") {

@@ -13,6 +13,7 @@
 
 #include "mocapnoise/error.h"
 #include "mocapnoise/stability.h"
+#include "util/large_buffer.h"
 
 namespace mocapnoise {
 namespace {
@@ -353,6 +354,7 @@ std::optional<NoiseId> IdentifyNoise(const PhaseData& data, int64_t m, int dmax)
   const bool phase = data.type() == DataType::kPhase;
   std::vector<double> v;
   v.reserve(size_t(n / m + 1));
+  util::AdviseHugePages(v.data(), v.capacity() * sizeof(double));
   if (phase) {
     for (int64_t i = 0; i < n; i += m) {
       if (data.PointOk(i)) v.push_back(x[size_t(i)]);
@@ -430,6 +432,12 @@ std::optional<NoiseId> IdentifyNoise(const PhaseData& data, int64_t m, int dmax)
   return id;
 }
 
+std::optional<NoiseId> NoiseIdCache::Get(const PhaseData& data, int64_t m, int dmax) {
+  const auto key = std::make_pair(m, dmax);
+  if (auto it = ids_.find(key); it != ids_.end()) return it->second;
+  return ids_[key] = IdentifyNoise(data, m, dmax);
+}
+
 bool CurveOptions::IsValid(std::string* error) const {
   if (!(confidence > 0 && confidence < 1)) {
     if (error) *error = "confidence must be strictly between 0 and 1";
@@ -448,7 +456,7 @@ bool CurveOptions::IsValid(std::string* error) const {
 
 std::vector<DeviationPoint> ComputeCurve(const PhaseData& data, Estimator e,
                                          std::span<const int64_t> factors,
-                                         const CurveOptions& options) {
+                                         const CurveOptions& options, NoiseIdCache* ids) {
   std::string error;
   if (!options.IsValid(&error)) throw SpecError("CurveOptions: " + error);
   const double p_lo = (1 - options.confidence) / 2, p_hi = 1 - p_lo;
@@ -466,7 +474,7 @@ std::vector<DeviationPoint> ComputeCurve(const PhaseData& data, Estimator e,
     pt.terms = v.terms;
     if (options.fixed_alpha) {
       pt.alpha = *options.fixed_alpha;
-    } else if (auto id = IdentifyNoise(data, m, dmax)) {
+    } else if (auto id = ids ? ids->Get(data, m, dmax) : IdentifyNoise(data, m, dmax)) {
       pt.alpha = id->alpha;
       pt.alpha_identified = true;
     } else {

@@ -12,6 +12,7 @@
 // changes nothing; white FM ADEV falls as tau^-1/2.
 
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <optional>
 #include <span>
@@ -139,10 +140,14 @@ struct DeviationPoint {
   bool bias_corrected = false;
 };
 
+struct NoiseId;
+class NoiseIdCache;
+
 // Deviations at every factor in `factors` that has at least one term (others are skipped).
+// `ids` (optional) shares the noise identifications between the curves of one PhaseData.
 std::vector<DeviationPoint> ComputeCurve(const PhaseData& data, Estimator e,
                                          std::span<const int64_t> factors,
-                                         const CurveOptions& options);
+                                         const CurveOptions& options, NoiseIdCache* ids = nullptr);
 
 // ---- statistics used by the curve (exposed for tests) ----
 
@@ -167,5 +172,15 @@ struct NoiseId {
 };
 // dmax = 2 for the Allan family, 3 for Hadamard. Gap samples are left out.
 std::optional<NoiseId> IdentifyNoise(const PhaseData& data, int64_t m, int dmax);
+
+// IdentifyNoise results of one PhaseData by (m, dmax), so that the curves of one analysis
+// (every estimator, the fit's curve) identify each factor once. One per PhaseData and thread.
+class NoiseIdCache {
+ public:
+  std::optional<NoiseId> Get(const PhaseData& data, int64_t m, int dmax);
+
+ private:
+  std::map<std::pair<int64_t, int>, std::optional<NoiseId>> ids_;
+};
 
 }  // namespace mocapnoise
