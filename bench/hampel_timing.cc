@@ -3,12 +3,11 @@
 // REPEATS runs each, in one process, in CPU seconds of the thread (per core). Usage: hampel_timing
 // [SAMPLES] [REPEATS] [WINDOW_S] Prints one JSON line.
 
-#include <time.h>
-
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <ctime>
 #include <string>
 #include <vector>
 

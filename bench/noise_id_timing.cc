@@ -7,10 +7,9 @@
 //   shared     two curves (OADEV, MDEV) sharing one NoiseIdCache, against two without.
 // Usage: noise_id_timing [SAMPLES] [REPEATS]. Prints one JSON line.
 
-#include <time.h>
-
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <functional>
 #include <string>
 #include <vector>

@@ -5,11 +5,11 @@
 // Prints one JSON line: bytes, best seconds and GB/s of each, peak RSS.
 
 #include <fcntl.h>
-#include <time.h>
 #include <unistd.h>
 
 #include <cstdio>
 #include <cstring>
+#include <ctime>
 #include <fstream>
 #include <sstream>
 #include <string>
