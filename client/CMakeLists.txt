@@ -2,17 +2,20 @@ set(client_sources
   main.cc
   command_table.cc
   local_input.cc
+  request_args.cc
+  output_args.cc
   analyze_command.cc
   inspect_command.cc
   simulate_command.cc
   plot.cc
-  table.cc)
+  table.cc
+  channel_summary.cc
+  analysis_csv.cc)
 if(MOCAPNOISE_BUILD_SERVICE)
   list(APPEND client_sources
     client.cc
     job_output.cc
     job_wait.cc
-    request_args.cc
     upload.cc
     stream.cc
     watch_dir.cc

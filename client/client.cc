@@ -2,6 +2,7 @@
 
 #include <cctype>
 #include <chrono>
+#include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
@@ -105,6 +106,10 @@ void AddRemoteOptions(CLI::App* cmd, RemoteOptions& o) {
   cmd->add_option("--tls-key", o.tls_key, "Client key for mTLS (env MOCAPNOISE_TLS_KEY)");
   cmd->add_option("--rpc-timeout", o.rpc_timeout_s, "Deadline of each short call, s")
       ->capture_default_str();
+  cmd->add_option("--connect-timeout", o.connect_timeout_s,
+                  "Seconds to reach the server before it is reported unreachable (exit 4)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
 }
 
 Client::Client(const RemoteOptions& o) : o_(o) {
@@ -114,8 +119,23 @@ Client::Client(const RemoteOptions& o) : o_(o) {
   grpc::ChannelArguments args;
   args.SetMaxReceiveMessageSize(256 << 20);
   args.SetInt(GRPC_ARG_KEEPALIVE_TIME_MS, 60000);
+  // Short reconnect backoff: a server that is still starting is reached within the connect
+  // timeout, not after gRPC's default 1 s, 1.6 s, 2.6 s ... steps.
+  args.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, 100);
+  args.SetInt(GRPC_ARG_MIN_RECONNECT_BACKOFF_MS, 100);
+  args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, 500);
   channel_ = grpc::CreateCustomChannel(server_, Credentials(o, server_), args);
   stub_ = pb::NoiseAnalysisService::NewStub(channel_);
+  const auto deadline = std::chrono::system_clock::now() +
+                        std::chrono::milliseconds(static_cast<int64_t>(o.connect_timeout_s * 1000));
+  if (o.connect_timeout_s > 0 && !channel_->WaitForConnected(deadline)) {
+    char seconds[32];
+    std::snprintf(seconds, sizeof seconds, "%g", o.connect_timeout_s);
+    throw RemoteError(kExitUnreachable,
+                      "server " + server_ + ": UNAVAILABLE: no connection within " + seconds +
+                          " s (--connect-timeout; is mocapnoised running there, and do "
+                          "--server, --tls-ca and the client certificate match it?)");
+  }
 }
 
 std::unique_ptr<grpc::ClientContext> Client::Context(double timeout_s) const {

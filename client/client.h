@@ -22,17 +22,22 @@ struct RemoteOptions {
   std::string token_file;  // env MOCAPNOISE_TOKEN_FILE; or the token itself in MOCAPNOISE_TOKEN
   std::string tls_ca, tls_cert, tls_key;  // env MOCAPNOISE_TLS_CA / _CERT / _KEY
   double rpc_timeout_s = 30;
+  // How long the first connection may take before the server counts as unreachable; 0: no
+  // wait (watch-dir, which retries a server that is down at its next scan).
+  double connect_timeout_s = 2.5;  // so a server that is down is reported within 3 s
 };
 
-// Adds --server, --token-file, --tls-ca, --tls-cert, --tls-key, --rpc-timeout to a subcommand.
+// Adds --server, --token-file, --tls-ca, --tls-cert, --tls-key, --rpc-timeout and
+// --connect-timeout to a subcommand.
 void AddRemoteOptions(CLI::App* cmd, RemoteOptions& o);
 
 using api::StatusCodeName;
 
 class Client {
  public:
-  // Throws SpecError for an unreadable token or TLS file, and for a server off this
-  // machine without --tls-ca (a token must not travel in plaintext).
+  // Connects within o.connect_timeout_s. Throws SpecError for an unreadable token or TLS file,
+  // and for a server off this machine without --tls-ca (a token must not travel in
+  // plaintext); RemoteError (exit 4) when no connection was made in time.
   explicit Client(const RemoteOptions& o);
 
   // A context with the token and, when timeout_s > 0 (unary calls), a deadline.

@@ -11,7 +11,6 @@
 #include "exit_codes.h"
 #include "job_output.h"
 #include "mocapnoise/api/job_state.h"
-#include "table.h"
 
 namespace mocapnoise::cli {
 
@@ -59,14 +58,21 @@ pb::AnalysisResult FetchResult(Client& c, const std::string& name) {
   return r;
 }
 
-int FinishWithJob(Client& c, const pb::Job& job, bool wait, bool json_out, double wait_timeout_s) {
-  if (!wait) {
-    PrintJob(job, json_out);
+int FinishWithJob(Client& c, const pb::Job& job, bool wait, const OutputArgs& out,
+                  double wait_timeout_s) {
+  if (!wait && !out.NeedsResult()) {
+    WriteOutput(out, [&](std::ostream& o) {
+      if (out.json) {
+        o << JobJson(job).dump(1, ' ', true) << "\n";
+      } else {
+        PrintJobLine(job, o);
+      }
+    });
     return kExitOk;
   }
-  pb::Job done = WaitFinal(c, job.name(), wait_timeout_s, !json_out && isatty(2));
+  pb::Job done = WaitFinal(c, job.name(), wait_timeout_s, !out.json && isatty(2));
   if (done.state() != pb::JOB_STATE_SUCCEEDED) {
-    if (json_out) {
+    if (out.json) {
       std::cout << JobJson(done).dump(1, ' ', true) << "\n";
     } else {
       PrintJobLine(done, std::cerr);
@@ -74,12 +80,10 @@ int FinishWithJob(Client& c, const pb::Job& job, bool wait, bool json_out, doubl
     return kExitJobFailed;
   }
   pb::AnalysisResult r = FetchResult(c, done.name());
-  if (json_out) {
-    std::cout << json::parse(r.analysis_json()).dump(1) << "\n";
-  } else {
+  if (!out.json && !out.csv && (out.output.empty() || out.output == "-")) {
     PrintJobLine(done, std::cout);
-    WriteAnalysisTable(json::parse(r.analysis_json()), std::cout);
   }
+  WriteAnalysis(json::parse(r.analysis_json()), out);
   return kExitOk;
 }
 

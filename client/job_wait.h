@@ -4,6 +4,7 @@
 #include <string>
 
 #include "client.h"
+#include "output_args.h"
 
 namespace mocapnoise::cli {
 
@@ -13,8 +14,11 @@ pb::Job WaitFinal(Client& c, const std::string& name, double timeout_s, bool sho
 
 pb::AnalysisResult FetchResult(Client& c, const std::string& name);
 
-// What submit and stream print: the job, or with wait its result (the analyze table, or the
-// analyze --json document); kExitJobFailed when the job did not succeed.
-int FinishWithJob(Client& c, const pb::Job& job, bool wait, bool json_out, double wait_timeout_s);
+// What submit and stream print: the job, or with wait (implied by --csv and --plot) its result
+// as analyze prints it (WriteAnalysis: table, --json, --csv, -o, --plot). kExitJobFailed when
+// the job did not succeed: the job is printed (JSON on stdout, else its line on stderr) and
+// -o and --plot are left as they were.
+int FinishWithJob(Client& c, const pb::Job& job, bool wait, const OutputArgs& out,
+                  double wait_timeout_s);
 
 }  // namespace mocapnoise::cli

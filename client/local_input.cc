@@ -23,15 +23,19 @@ ReadOptions CommonInput::Options() const {
   return o;
 }
 
-void AddInputOptions(CLI::App* cmd, CommonInput& in) {
-  cmd->add_option("FILE", in.path,
-                  "Recording: C3D, Vicon CSV or plain CSV, TRC, or a series (one value per line)")
-      ->required();
+void AddReadOptions(CLI::App* cmd, CommonInput& in) {
   cmd->add_option("--format", in.format, "auto|c3d|csv|trc|series (auto: by content and extension)")
       ->capture_default_str();
   cmd->add_option("--rate", in.rate_hz,
                   "Sample rate in Hz (plain CSV and series; overrides the file's rate)");
   cmd->add_option("--tau0", in.tau0_s, "Sample interval in s (alternative to --rate)");
+}
+
+void AddInputOptions(CLI::App* cmd, CommonInput& in) {
+  cmd->add_option("FILE", in.path,
+                  "Recording: C3D, Vicon CSV or plain CSV, TRC, or a series (one value per line)")
+      ->required();
+  AddReadOptions(cmd, in);
 }
 
 }  // namespace mocapnoise::cli

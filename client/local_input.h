@@ -1,6 +1,7 @@
 #pragma once
-// What the local commands (analyze, inspect) share: the recording argument and its reading
-// options, and the usage error they report.
+// What the commands that read a recording share: the recording argument and its reading
+// options (analyze and inspect read it here; submit, stream and watch-dir send them along),
+// and the usage error they report.
 
 #include <CLI/CLI.hpp>
 #include <optional>
@@ -27,7 +28,10 @@ struct CommonInput {
   ReadOptions Options() const;
 };
 
-// FILE, --format, --rate, --tau0.
+// --format, --rate, --tau0: how a recording is read, for every command that reads one.
+void AddReadOptions(CLI::App* cmd, CommonInput& in);
+
+// FILE and AddReadOptions.
 void AddInputOptions(CLI::App* cmd, CommonInput& in);
 
 }  // namespace mocapnoise::cli

@@ -15,9 +15,8 @@
 #include "job_wait.h"
 #include "mocapnoise/api/job_state.h"
 #include "mocapnoise/error.h"
-#include "plot.h"
+#include "output_args.h"
 #include "remote_commands.h"
-#include "table.h"
 
 namespace mocapnoise::cli {
 
@@ -58,24 +57,11 @@ int RunWatch(const RemoteOptions& o, const std::string& name, bool json_out) {
   return api::IsFinal(last.state()) ? kExitJobFailed : kExitFailure;
 }
 
-int RunResult(const RemoteOptions& o, const std::string& name, bool json_out, bool csv,
-              const std::string& plot) {
-  if (json_out && csv) throw SpecError("give --json or --csv, not both");
+int RunResult(const RemoteOptions& o, const std::string& name, const OutputArgs& out) {
+  out.Check();
   Client c(o);
   pb::AnalysisResult r = FetchResult(c, name);
-  json j = json::parse(r.analysis_json());
-  if (!plot.empty()) {
-    std::ofstream svg(plot, std::ios::trunc);
-    if (!svg) throw std::runtime_error("cannot write " + plot);
-    svg << PlotSvg(j);
-  }
-  if (json_out) {
-    std::cout << j.dump(1) << "\n";
-  } else if (csv) {
-    WriteAnalysisCsv(j, std::cout);
-  } else {
-    WriteAnalysisTable(j, std::cout);
-  }
+  WriteAnalysis(json::parse(r.analysis_json()), out);
   return kExitOk;
 }
 
@@ -200,17 +186,18 @@ void AddJobCommands(CLI::App& app, CommandTable& commands) {
   auto watch = std::make_shared<JobArgs>();
   commands.Add(AddJobCommand(app, "watch", "Follow a job's progress until it ends", *watch),
                [watch] { return RunWatch(watch->remote, JobName(watch->job), watch->json); });
-  struct ResultArgs : JobArgs {
-    bool csv = false;
-    std::string plot;
+  struct ResultArgs {
+    RemoteOptions remote;
+    std::string job;
+    OutputArgs out;
   };
   auto result = std::make_shared<ResultArgs>();
-  CLI::App* result_cmd = AddJobCommand(app, "result", "Print a finished job's result", *result);
-  result_cmd->add_flag("--csv", result->csv, "CSV, as analyze --csv");
-  result_cmd->add_option("--plot", result->plot, "Write an SVG plot to FILE.svg");
-  commands.Add(result_cmd, [result] {
-    return RunResult(result->remote, JobName(result->job), result->json, result->csv, result->plot);
-  });
+  CLI::App* result_cmd = app.add_subcommand("result", "Print a finished job's result");
+  result_cmd->add_option("JOB", result->job, "jobs/ID (or just ID)")->required();
+  AddOutputOptions(result_cmd, result->out, "JSON (schema mocapnoise.analysis/1)");
+  AddRemoteOptions(result_cmd, result->remote);
+  commands.Add(result_cmd,
+               [result] { return RunResult(result->remote, JobName(result->job), result->out); });
   auto cancel = std::make_shared<JobArgs>();
   commands.Add(AddJobCommand(app, "cancel", "Cancel a job (best effort)", *cancel),
                [cancel] { return RunCancel(cancel->remote, JobName(cancel->job), cancel->json); });

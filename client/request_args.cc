@@ -4,21 +4,63 @@
 
 namespace mocapnoise::cli {
 
+namespace {
+
+// --channels ... --totdev-bias-correction: the curves and how the data are cleaned.
+void AddCurveOptions(CLI::App* cmd, report::SpecArgs& s) {
+  cmd->add_option("--channels", s.channels,
+                  "Comma list: LABEL.x|y|z, LABEL (its 3 axes), dist(A,B), or a column name.\n"
+                  "Default: every axis of every marker, plus dist() for exactly two markers");
+  cmd->add_option("--estimator", s.estimators,
+                  "Comma list of adev, oadev, mdev, tdev, hdev, ohdev, totdev")
+      ->capture_default_str();
+  cmd->add_option("--taus", s.taus,
+                  "octave | decade | all | per-decade:N | m:1,2,5,... | s:0.1,1,...")
+      ->capture_default_str();
+  cmd->add_option("--data-type", s.data_type,
+                  "freq: values are the averaged quantity (positions, the paper's convention);\n"
+                  "phase: values are integrated (time error)")
+      ->capture_default_str();
+  cmd->add_option("--hampel", s.hampel,
+                  "off | WINDOW_S,NSIGMA. Default 1s,5 (unbiased white level);\n"
+                  "the paper's 1s,3 biases white-noise AVAR by about -3.4 %")
+      ->capture_default_str();
+  cmd->add_option("--confidence", s.confidence,
+                  "Two-sided confidence of lo/hi (chi-square, Greenhall EDF)")
+      ->capture_default_str();
+  cmd->add_flag("--psd", s.psd, "Welch PSD with automatic line detection per channel");
+  cmd->add_flag("--totdev-bias-correction", s.totdev_bias_correction,
+                "Apply Stable32's TOTDEV bias correction where alpha <= -1");
+}
+
+// --fit ... --seed: the noise-model fit.
+void AddFitOptions(CLI::App* cmd, report::SpecArgs& s) {
+  cmd->add_option("--fit", s.fit,
+                  "Noise-model fit per channel: auto|varpro (variable projection, the default\n"
+                  "method), sa-aco (the paper's annealing + ACO_R), lm (OLS baseline), none")
+      ->capture_default_str();
+  cmd->add_option("--gm", s.gm, "Force K Gauss-Markov terms (0..4); default: choose by BIC");
+  cmd->add_option("--sin", s.sin, "Force J sinusoids (0..2), seeded from PSD lines; default: BIC");
+  cmd->add_option("--weights", s.weights,
+                  "edf: Gamma deviance with EDF weights (maximum likelihood); paper: Eq. 13\n"
+                  "relative least squares; ols: ordinary least squares")
+      ->capture_default_str();
+  cmd->add_option("--bootstrap", s.bootstrap,
+                  "Parametric bootstrap replicates for 95 % intervals (0 = none)")
+      ->capture_default_str();
+  cmd->add_option("--seed", s.seed, "Seed of the bootstrap and of sa-aco")->capture_default_str();
+}
+
+}  // namespace
+
 void AddSpecOptions(CLI::App* cmd, report::SpecArgs& s) {
-  cmd->add_option("--channels", s.channels, "As analyze --channels");
-  cmd->add_option("--estimator", s.estimators, "As analyze --estimator")->capture_default_str();
-  cmd->add_option("--taus", s.taus, "As analyze --taus")->capture_default_str();
-  cmd->add_option("--data-type", s.data_type, "As analyze --data-type")->capture_default_str();
-  cmd->add_option("--hampel", s.hampel, "As analyze --hampel")->capture_default_str();
-  cmd->add_option("--confidence", s.confidence, "As analyze --confidence")->capture_default_str();
-  cmd->add_flag("--psd", s.psd, "As analyze --psd");
-  cmd->add_flag("--totdev-bias-correction", s.totdev_bias_correction, "As analyze");
-  cmd->add_option("--fit", s.fit, "As analyze --fit")->capture_default_str();
-  cmd->add_option("--gm", s.gm, "As analyze --gm");
-  cmd->add_option("--sin", s.sin, "As analyze --sin");
-  cmd->add_option("--weights", s.weights, "As analyze --weights")->capture_default_str();
-  cmd->add_option("--bootstrap", s.bootstrap, "As analyze --bootstrap")->capture_default_str();
-  cmd->add_option("--seed", s.seed, "As analyze --seed")->capture_default_str();
+  AddCurveOptions(cmd, s);
+  AddFitOptions(cmd, s);
+}
+
+void AddAnalysisOptions(CLI::App* cmd, CommonInput& in, report::SpecArgs& s) {
+  AddReadOptions(cmd, in);
+  AddSpecOptions(cmd, s);
 }
 
 std::map<std::string, std::string> ParseLabels(const std::vector<std::string>& labels) {

@@ -24,15 +24,14 @@ namespace {
 using StreamWriter = grpc::ClientWriter<pb::StreamSamplesRequest>;
 
 struct StreamArgs {
-  std::string path;  // a recording, or "-" for CSV frames on stdin
-  std::string format = "auto";
-  std::optional<double> rate_hz;
+  CommonInput in;  // a recording, or "-" for CSV frames on stdin; --format, --rate, --tau0
   std::vector<std::string> markers;  // for stdin: names, in column order (x,y,z each)
   std::string room, name, request_id;
   std::vector<std::string> labels;
-  bool realtime = false, wait = false, json = false;
+  bool realtime = false, wait = false;
   int batch_frames = 1000;
   report::SpecArgs spec;
+  OutputArgs out;
 };
 
 // What is streamed: a recording read whole, or (from stdin) only its marker names and rate.
@@ -45,22 +44,18 @@ struct StreamSource {
 
 StreamSource OpenSource(const StreamArgs& a) {
   StreamSource s;
-  s.from_stdin = a.path == "-";
+  s.from_stdin = a.in.path == "-";
+  const ReadOptions ro = a.in.Options();  // --rate or --tau0 checked once, for both sources
   if (s.from_stdin) {
     // Live: frames are sent as they arrive on stdin, not after it ends.
     if (a.markers.empty()) throw SpecError("stream -: give --markers A,B,...");
-    if (!a.rate_hz || !(*a.rate_hz > 0)) throw SpecError("stream -: give --rate HZ");
+    if (!ro.rate_hz) throw SpecError("stream -: give --rate HZ (or --tau0 S)");
     s.markers = a.markers;
-    s.rate_hz = *a.rate_hz;
+    s.rate_hz = *ro.rate_hz;
     return s;
   }
-  ReadOptions ro;
-  auto f = ParseFormat(a.format);
-  if (!f) throw SpecError("--format must be auto, c3d, csv, trc or series");
-  ro.format = *f;
-  ro.rate_hz = a.rate_hz;
-  s.rec = ReadRecording(a.path, ro);
-  if (s.rec.markers.empty()) throw SpecError(a.path + ": no markers to stream");
+  s.rec = ReadRecording(a.in.path, ro);
+  if (s.rec.markers.empty()) throw SpecError(a.in.path + ": no markers to stream");
   for (const auto& m : s.rec.markers) s.markers.push_back(m.label);
   s.rate_hz = s.rec.rate_hz;
   return s;
@@ -74,7 +69,7 @@ std::string RandomRequestId() {
 
 pb::StreamHeader BuildHeader(const StreamArgs& a, const StreamSource& s) {
   pb::StreamHeader h;
-  h.set_name(a.name.empty() ? (s.from_stdin ? "stdin" : FileName(a.path)) : a.name);
+  h.set_name(a.name.empty() ? (s.from_stdin ? "stdin" : FileName(a.in.path)) : a.name);
   h.set_room(a.room);
   h.set_rate_hz(s.rate_hz);
   for (const auto& m : s.markers) h.add_markers(m);
@@ -197,8 +192,10 @@ void SendRecordingFrames(StreamWriter& writer, const Recording& rec, size_t batc
 }
 
 int RunStream(const RemoteOptions& o, const StreamArgs& a) {
+  a.out.Check();
+  const StreamSource source =
+      OpenSource(a);  // a bad file is exit 2 whether or not the server is up
   Client c(o);
-  const StreamSource source = OpenSource(a);
   pb::StreamSamplesRequest msg;
   *msg.mutable_header() = BuildHeader(a, source);
   pb::Job job;
@@ -213,7 +210,7 @@ int RunStream(const RemoteOptions& o, const StreamArgs& a) {
   }
   writer->WritesDone();
   c.Check(writer->Finish());
-  return FinishWithJob(c, job, a.wait, a.json, 0);
+  return FinishWithJob(c, job, a.wait, a.out, 0);
 }
 
 }  // namespace
@@ -223,9 +220,8 @@ void AddStreamCommand(CLI::App& app, CommandTable& commands) {
   auto a = std::make_shared<StreamArgs>();
   CLI::App* stream = app.add_subcommand(
       "stream", "Send a recording's frames (or CSV frames on stdin) as live samples");
-  stream->add_option("FILE", a->path, "Recording, or - for x,y,z,... rows on stdin")->required();
-  stream->add_option("--format", a->format, "auto|c3d|csv|trc")->capture_default_str();
-  stream->add_option("--rate", a->rate_hz, "Sample rate in Hz (stdin, plain CSV)");
+  stream->add_option("FILE", a->in.path, "Recording, or - for x,y,z,... rows on stdin")->required();
+  AddAnalysisOptions(stream, a->in, a->spec);
   stream->add_option("--markers", a->markers, "Marker names of stdin columns")->delimiter(',');
   stream->add_option("--room", a->room, "Room (default: the token's room)");
   stream->add_option("--name", a->name, "Name shown for the job");
@@ -238,9 +234,10 @@ void AddStreamCommand(CLI::App& app, CommandTable& commands) {
       ->capture_default_str()
       ->check(CLI::Range(1, 20000));
   stream->add_flag("--realtime", a->realtime, "Pace the frames at the recording rate");
-  stream->add_flag("--wait", a->wait, "Wait for the analysis and print its result");
-  stream->add_flag("--json", a->json, "JSON output");
-  AddSpecOptions(stream, a->spec);
+  stream->add_flag("--wait", a->wait,
+                   "Wait for the analysis and print its result (implied by --csv and --plot)");
+  AddOutputOptions(stream, a->out,
+                   "JSON: the job, or with --wait the result in the analyze --json schema");
   AddRemoteOptions(stream, *remote);
   commands.Add(stream, [remote, a] { return RunStream(*remote, *a); });
 }

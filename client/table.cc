@@ -3,6 +3,8 @@
 #include <cstdio>
 #include <string>
 
+#include "channel_summary.h"
+
 namespace mocapnoise::cli {
 
 using nlohmann::json;
@@ -25,9 +27,29 @@ std::string Formatted(const json& v, const char* format, const char* missing) {
   return buf;
 }
 
-std::string Cell(const json& v) { return Formatted(v, "%.10g", ""); }
+// The model in physical form: sigma per frame = sqrt(h_0 / (2 tau0)), K = pi sqrt(2 h_m2),
+// sigma_GM = qc sqrt(Tc / 2), sinusoid RMS = A / sqrt 2 (derived in docs/method.md §9).
+void WritePhysical(const json& p, const std::string& u, std::ostream& out) {
+  out << "    physical: white " << Num(p["white_rms_per_frame"], 3) << " " << u
+      << " RMS per frame = sqrt(h_0/(2 tau0)); random walk K " << Num(p["random_walk_k"], 3) << " "
+      << u << "/s^0.5 = pi sqrt(2 h_m2); flicker floor " << Num(p["flicker_floor"], 3) << " " << u
+      << "; drift " << Num(p["drift_rate"], 3) << " " << u << "/s\n";
+  for (size_t k = 0; k < p["gauss_markov"].size(); ++k) {
+    const json& g = p["gauss_markov"][k];
+    out << "    physical: GM" << k + 1 << " sigma_GM = qc sqrt(Tc/2) = " << Num(g["sigma"], 3)
+        << " " << u << " RMS, correlation time " << Num(g["tc_s"], 3) << " s\n";
+  }
+  for (size_t k = 0; k < p["sinusoids"].size(); ++k) {
+    const json& s = p["sinusoids"][k];
+    out << "    physical: sin" << k + 1 << " " << Num(s["amplitude"], 3) << " " << u << " peak ("
+        << Num(s["rms"], 3) << " " << u << " RMS) at " << Num(s["f0_hz"], 4) << " Hz, period "
+        << Num(s["period_s"], 4) << " s\n";
+  }
+}
 
-void WriteFit(const json& f, std::ostream& out) {
+// The fit's coefficients with their units in the channel's unit u, then in physical form
+// (docs/method.md §9).
+void WriteFit(const json& f, const std::string& u, std::ostream& out) {
   const json& ci = f["ci95"];
   const bool has_ci = ci.is_object();
   out << "  fit (" << f.value("method", "") << ", " << f.value("weights", "")
@@ -35,20 +57,20 @@ void WriteFit(const json& f, std::ostream& out) {
       << f.value("termination", "") << ", deviance " << Num(f["deviance"], 4) << ", BIC "
       << Num(f["bic"], 4) << ", " << f.value("evaluations", 0) << " evaluations, "
       << Num(f["seconds"], 3) << " s\n";
-  auto line = [&](const char* label, const char* key, const char* unit) {
+  auto line = [&](const char* label, const char* key, const std::string& unit) {
     out << "    " << label << " = " << Num(f[key], 4) << " " << unit;
     if (has_ci) out << "   95% [" << Num(ci[key][0], 3) << ", " << Num(ci[key][1], 3) << "]";
     out << "\n";
   };
-  line("h_m2 (random walk)", "h_m2", "mm^2/s");
-  line("h_m1 (flicker)    ", "h_m1", "mm^2");
-  line("h_0  (white)      ", "h_0", "mm^2 s");
-  line("h_1  (blue)       ", "h_1", "mm^2 s^2");
-  line("h_2  (violet)     ", "h_2", "mm^2 s^3");
+  line("h_m2 (random walk)", "h_m2", u + "^2/s");
+  line("h_m1 (flicker)    ", "h_m1", u + "^2");
+  line("h_0  (white)      ", "h_0", u + "^2 s");
+  line("h_1  (blue)       ", "h_1", u + "^2 s^2");
+  line("h_2  (violet)     ", "h_2", u + "^2 s^3");
   const json& gm = f["gauss_markov"];
   for (size_t k = 0; k < gm.size(); ++k) {
-    out << "    GM" << k + 1 << ": qc = " << Num(gm[k]["qc"], 4)
-        << " mm/s^0.5, Tc = " << Num(gm[k]["tc_s"], 4) << " s";
+    out << "    GM" << k + 1 << ": qc = " << Num(gm[k]["qc"], 4) << " " << u
+        << "/s^0.5, Tc = " << Num(gm[k]["tc_s"], 4) << " s";
     if (has_ci) {
       const json& c = ci["gauss_markov"][k];
       out << "   95% qc [" << Num(c["qc"][0], 3) << ", " << Num(c["qc"][1], 3) << "], Tc ["
@@ -58,8 +80,8 @@ void WriteFit(const json& f, std::ostream& out) {
   }
   const json& sins = f["sinusoids"];
   for (size_t k = 0; k < sins.size(); ++k) {
-    out << "    sin" << k + 1 << ": A = " << Num(sins[k]["amplitude"], 4)
-        << " mm, f0 = " << Num(sins[k]["f0_hz"], 5) << " Hz";
+    out << "    sin" << k + 1 << ": A = " << Num(sins[k]["amplitude"], 4) << " " << u
+        << " (peak), f0 = " << Num(sins[k]["f0_hz"], 5) << " Hz";
     if (has_ci) {
       const json& c = ci["sinusoids"][k];
       out << "   95% A [" << Num(c["amplitude"][0], 3) << ", " << Num(c["amplitude"][1], 3) << "]";
@@ -67,6 +89,7 @@ void WriteFit(const json& f, std::ostream& out) {
     out << "\n";
   }
   if (f.contains("message")) out << "    note: " << f["message"].get<std::string>() << "\n";
+  if (f.contains("physical")) WritePhysical(f["physical"], u, out);
 }
 
 }  // namespace
@@ -86,6 +109,8 @@ void WriteAnalysisTable(const json& a, std::ostream& out) {
         << c.value("data_type", "") << "-type, " << c.value("valid", 0) << "/"
         << c.value("samples", 0) << " valid, Hampel replaced " << c.value("hampel_replaced", 0)
         << "]\n";
+    const std::string summary = ChannelSummary(c, in.value("rate_hz", 0.0));
+    if (!summary.empty()) out << "  " << summary << "\n";
     for (const auto& [estimator, points] : c["curves"].items()) {
       char line[256];
       std::snprintf(line, sizeof line, "  %10s %12s %12s %12s %12s %10s %10s %5s\n", "m", "tau_s",
@@ -100,7 +125,7 @@ void WriteAnalysisTable(const json& a, std::ostream& out) {
         out << line;
       }
     }
-    if (c["fit"].is_object()) WriteFit(c["fit"], out);
+    if (c["fit"].is_object()) WriteFit(c["fit"], unit.empty() ? "(unit)" : unit, out);
     if (c["psd"].is_object()) {
       const json& psd = c["psd"];
       out << "  PSD: " << psd.value("segments", 0) << " segments, df " << Num(psd["df_hz"], 3)
@@ -122,20 +147,6 @@ void WriteAnalysisTable(const json& a, std::ostream& out) {
         << d("rho12") << "\n  mu_L " << d("mu_L") << " sigma_L " << d("sigma_L") << " mu_e "
         << d("mu_e") << " sigma_A1 " << d("sigma_A1") << " sigma_A2 " << d("sigma_A2")
         << " sigma_B " << d("sigma_B") << " sigma_C " << d("sigma_C") << "\n";
-  }
-}
-
-void WriteAnalysisCsv(const json& a, std::ostream& out) {
-  out << "channel,estimator,m,tau_s,dev,lo,hi,terms,edf,alpha\n";
-  for (const json& c : a["channels"]) {
-    for (const auto& [estimator, points] : c["curves"].items()) {
-      for (const json& p : points) {
-        out << c.value("name", "") << "," << estimator << "," << p.value("m", 0LL) << ","
-            << Cell(p["tau_s"]) << "," << Cell(p["dev"]) << "," << Cell(p["lo"]) << ","
-            << Cell(p["hi"]) << "," << p.value("terms", 0LL) << "," << Cell(p["edf"]) << ","
-            << p.value("alpha", 0) << "\n";
-      }
-    }
   }
 }
 

@@ -13,7 +13,9 @@ namespace mocapnoise::cli {
 void WriteAnalysisTable(const nlohmann::json& analysis, std::ostream& out);
 
 // One row per curve point: channel,estimator,m,tau_s,dev,lo,hi,terms,edf,alpha (empty cells
-// where a bound or the EDF does not exist).
+// where a bound or the EDF does not exist). With a fit, a blank line, "# fit" and rows
+// channel,parameter,value,unit,ci95_lo,ci95_hi; with a PSD, a blank line, "# psd" and rows
+// channel,kind(line|spectrum),f_hz,value,unit (analysis_csv.cc).
 void WriteAnalysisCsv(const nlohmann::json& analysis, std::ostream& out);
 
 }  // namespace mocapnoise::cli

@@ -1,9 +1,13 @@
 #include "upload.h"
 
+#include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -54,9 +58,9 @@ std::string DefaultRequestId(const std::string& file_sha, const std::string& roo
 UploadPlan PlanUpload(const SubmitArgs& a, const std::map<std::string, std::string>& extra_labels) {
   UploadPlan p;
   pb::UploadHeader& header = p.header;
-  header.set_file_name(FileName(a.path));
-  header.set_format(FormatFlagToProto(a.format));
-  *header.mutable_spec() = api::SpecToProto(a.spec, a.rate_hz);
+  header.set_file_name(FileName(a.in.path));
+  header.set_format(FormatFlagToProto(a.in.format));
+  *header.mutable_spec() = api::SpecToProto(a.spec, a.in.Options().rate_hz);
   header.set_room(a.room);
   auto labels = ParseLabels(a.labels);
   for (const auto& [k, v] : extra_labels) labels.emplace(k, v);
@@ -65,12 +69,12 @@ UploadPlan PlanUpload(const SubmitArgs& a, const std::map<std::string, std::stri
   // the file is hashed as it is sent (one read of the file instead of two).
   std::string request_id = a.request_id;
   if (request_id.empty()) {
-    p.sha_before = api::FileSha256Hex(a.path, &p.size_bytes);
+    p.sha_before = api::FileSha256Hex(a.in.path, &p.size_bytes);
     request_id = DefaultRequestId(p.sha_before, a.room, header, labels);
   } else {
     std::error_code ec;
-    p.size_bytes = std::filesystem::file_size(a.path, ec);
-    if (ec) throw SpecError("cannot read " + a.path + ": " + ec.message());
+    p.size_bytes = std::filesystem::file_size(a.in.path, ec);
+    if (ec) throw SpecError("cannot read " + a.in.path + ": " + ec.message());
   }
   header.set_request_id(request_id);
   // Documented (README): upload_id = first 32 hex digits of sha256("upload:" + request_id).
@@ -179,10 +183,26 @@ grpc::Status SendFile(Client& c, const UploadPlan& p, const std::string& path, u
   return writer->Finish();
 }
 
+// The checks analyze makes before reading (core/io/read_recording.cc), made before
+// connecting, so a wrong path is exit 2 with the OS's reason whether or not the server is up.
+void CheckRecordingPath(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) {
+    throw SpecError(path + ": expected a readable file, found open (" + std::strerror(errno) + ")");
+  }
+  struct stat st {};
+  const bool dir = ::fstat(fd, &st) == 0 && S_ISDIR(st.st_mode);
+  ::close(fd);
+  if (dir) throw SpecError(path + ": expected a recording file, found a directory");
+}
+
 int RunSubmit(const RemoteOptions& o, const SubmitArgs& a) {
+  a.out.Check();
+  a.in.Options();  // usage errors (--rate with --tau0, a bad format) before connecting
+  CheckRecordingPath(a.in.path);
   Client c(o);
   pb::Job job = Upload(c, a, {});
-  return FinishWithJob(c, job, a.wait, a.json, a.wait_timeout_s);
+  return FinishWithJob(c, job, a.wait, a.out, a.wait_timeout_s);
 }
 
 }  // namespace
@@ -190,12 +210,12 @@ int RunSubmit(const RemoteOptions& o, const SubmitArgs& a) {
 pb::Job Upload(Client& c, const SubmitArgs& a,
                const std::map<std::string, std::string>& extra_labels) {
   const UploadPlan plan = PlanUpload(a, extra_labels);
-  const bool show = !a.json && isatty(2);
+  const bool show = !a.out.json && isatty(2);
   pb::Job job;
   for (int attempt = 1;; ++attempt) {
     std::optional<uint64_t> offset = CommittedBytes(c, plan, a.room, attempt);
     if (!offset) continue;
-    grpc::Status st = SendFile(c, plan, a.path, *offset, show, &job);
+    grpc::Status st = SendFile(c, plan, a.in.path, *offset, show, &job);
     if (show) std::fprintf(stderr, "\n");
     if (st.ok()) break;
     bool retry = (st.error_code() == grpc::UNAVAILABLE || st.error_code() == grpc::ABORTED) &&
@@ -215,19 +235,18 @@ void AddSubmitCommand(CLI::App& app, CommandTable& commands) {
       "submit",
       "Upload a recording to a mocapnoised and queue its analysis (exit 0 ok, 2 invalid "
       "input, 3 job failed, 4 unreachable/unauthenticated, 5 server busy)");
-  submit->add_option("FILE", a->path, "Recording (C3D, CSV, TRC, series)")->required();
-  submit->add_option("--format", a->format, "auto|c3d|csv|trc|series")->capture_default_str();
-  submit->add_option("--rate", a->rate_hz, "Sample rate in Hz (plain CSV and series)");
+  submit->add_option("FILE", a->in.path, "Recording (C3D, CSV, TRC, series)")->required();
+  AddAnalysisOptions(submit, a->in, a->spec);
   submit->add_option("--room", a->room, "Room (default: the token's room)");
   submit->add_option("--label", a->labels, "KEY=VALUE label; repeatable");
   submit->add_option("--request-id", a->request_id,
                      "Idempotency key (default: derived from the file and the request, so the "
                      "same submission twice is one job)");
-  submit->add_flag("--wait", a->wait, "Wait for the analysis and print its result");
+  submit->add_flag("--wait", a->wait,
+                   "Wait for the analysis and print its result (implied by --csv and --plot)");
   submit->add_option("--wait-timeout", a->wait_timeout_s, "Give up waiting after S s");
-  submit->add_flag("--json", a->json,
+  AddOutputOptions(submit, a->out,
                    "JSON: the job, or with --wait the result in the analyze --json schema");
-  AddSpecOptions(submit, a->spec);
   AddRemoteOptions(submit, *remote);
   commands.Add(submit, [remote, a] { return RunSubmit(*remote, *a); });
 }

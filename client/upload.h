@@ -8,20 +8,21 @@
 #include <vector>
 
 #include "client.h"
+#include "local_input.h"
 #include "mocapnoise/report/spec_args.h"
+#include "output_args.h"
 
 namespace mocapnoise::cli {
 
 struct SubmitArgs {
-  std::string path;
-  std::string format = "auto";
-  std::optional<double> rate_hz;
+  CommonInput in;  // FILE and how it is read (--format, --rate, --tau0)
   std::string room;
   std::vector<std::string> labels;  // K=V
   std::string request_id;           // default: derived from the file and the request
-  bool wait = false, json = false;
+  bool wait = false;
   double wait_timeout_s = 0;  // 0: no limit
   report::SpecArgs spec;
+  OutputArgs out;  // --json, --csv, -o, --plot
 };
 
 // Uploads one file and returns the job it created. extra_labels add to a.labels (those win).

@@ -138,7 +138,7 @@ class DirWatcher {
   // could not take it now (unreachable, busy), so the next scan tries again.
   bool Submit(const fs::path& path, const std::string& name, uint64_t size, int64_t mtime_ns) {
     SubmitArgs s = a_.submit;
-    s.path = path.string();
+    s.in.path = path.string();
     json line = {{"file", name}, {"size", size}, {"mtime_ns", mtime_ns}};
     try {
       pb::Job job = Upload(c_, s, SidecarLabels(path));
@@ -172,7 +172,9 @@ class DirWatcher {
 
 int RunWatchDir(const RemoteOptions& o, const WatchDirArgs& a) {
   if (!fs::is_directory(a.dir)) throw SpecError(a.dir + " is not a directory");
-  Client c(o);
+  RemoteOptions lasting = o;
+  lasting.connect_timeout_s = 0;  // a server that is down now is tried again at the next scan
+  Client c(lasting);
   const fs::path state_path = a.state_file.empty() ? fs::path(a.dir) / ".mocapnoise-submitted.jsonl"
                                                    : fs::path(a.state_file);
   DirWatcher watcher(c, a, state_path);
@@ -209,13 +211,10 @@ void AddWatchDirCommand(CLI::App& app, CommandTable& commands) {
                         "DIR/.mocapnoise-submitted.jsonl)");
   watch_dir->add_flag("--once", a->once, "One pass over DIR, then exit");
   watch_dir->add_flag("--json", a->json, "One JSON job per line");
-  watch_dir->add_option("--format", a->submit.format, "auto|c3d|csv|trc|series")
-      ->capture_default_str();
-  watch_dir->add_option("--rate", a->submit.rate_hz, "Sample rate in Hz");
   watch_dir->add_option("--room", a->submit.room, "Room (default: the token's)");
   watch_dir->add_option("--label", a->submit.labels,
                         "KEY=VALUE for every file; repeatable (FILE.labels adds per-file ones)");
-  AddSpecOptions(watch_dir, a->submit.spec);
+  AddAnalysisOptions(watch_dir, a->submit.in, a->submit.spec);
   AddRemoteOptions(watch_dir, *remote);
   commands.Add(watch_dir, [remote, a] { return RunWatchDir(*remote, *a); });
 }

@@ -65,7 +65,7 @@ if(MOCAPNOISE_BUILD_SERVICE AND MOCAPNOISE_BUILD_CLIENT)
     COMMENT "Generating Python stubs")
   add_custom_target(mocapnoise_python_stubs ALL
     DEPENDS ${py_stubs}/mocapnoise/v1/noise_analysis_service_pb2_grpc.py)
-  foreach(suite api durability security bad_input load config ops soak replicas
+  foreach(suite api options errors durability security bad_input load config ops soak replicas
                 hardening_identity hardening_disk hardening_limits)
     add_test(NAME service_${suite}
              COMMAND ${Python3_EXECUTABLE} -W ignore::ResourceWarning
@@ -81,15 +81,15 @@ if(MOCAPNOISE_BUILD_SERVICE AND MOCAPNOISE_BUILD_CLIENT)
   add_test(NAME deploy COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/deploy_test.py
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(deploy PROPERTIES
-    ENVIRONMENT "MOCAPNOISED=$<TARGET_FILE:mocapnoised>;MOCAPNOISE_CLI=$<TARGET_FILE:mocapnoise>")
+    ENVIRONMENT "MOCAPNOISED=$<TARGET_FILE:mocapnoised>;MOCAPNOISE_CLI=$<TARGET_FILE:mocapnoise>;MOCAPNOISE_PY_STUBS=${py_stubs}")
 endif()
 
 # The README's three server commands, read from README.md and run as written.
 if(MOCAPNOISE_BUILD_SERVICE AND MOCAPNOISE_BUILD_CLIENT)
   add_test(NAME readme_server COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/readme_test.py
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-  set_tests_properties(readme_server PROPERTIES TIMEOUT 600
-    ENVIRONMENT "MOCAPNOISED=$<TARGET_FILE:mocapnoised>;MOCAPNOISE_CLI=$<TARGET_FILE:mocapnoise>")
+  set_tests_properties(readme_server PROPERTIES TIMEOUT 900
+    ENVIRONMENT "MOCAPNOISED=$<TARGET_FILE:mocapnoised>;MOCAPNOISE_CLI=$<TARGET_FILE:mocapnoise>;MOCAPNOISE_PY_STUBS=${py_stubs}")
 endif()
 
 # The JobStore contract against SQLite and PostgreSQL: ctest wraps the run in a throw-away

@@ -4,10 +4,12 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <numbers>
 
 #include "mocapnoise/version.h"
 #include "support/refdata.h"
@@ -365,3 +367,66 @@ TEST(CliFit, BadRequestsExitTwo) {
 
 }  // namespace
 }  // namespace mocapnoise
+
+// Issue 16 item 6: a plain summary per channel, the coefficients in physical form (derived in
+// docs/method.md §9), the fit and the PSD as CSV sections, and the spectrum in the PSD JSON.
+TEST(CliOutputs, SummaryPhysicalFormCsvSectionsAndSpectrum) {
+  fs::path dir = fs::temp_directory_path() / ("mocapnoise_out_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const std::string c3d = (dir / "white.c3d").string();
+  // White noise of h0 = 6.7e-6 mm^2 s at 120 Hz: sqrt(h0 * 60) = 0.02005 mm RMS per frame;
+  // with the random walk the OADEV has its minimum near 7 s.
+  ASSERT_EQ(RunCli("simulate --h0 6.7e-6 --hm2 1e-8 --duration 1200 --rate 120 --markers 1 "
+                   "--seed 11 -o " +
+                   c3d)
+                .exit_code,
+            0);
+  const std::string args = "analyze " + c3d + " --channels M1.z --fit auto --bootstrap 0 --psd";
+  CliRun j = RunCli(args + " --json");
+  ASSERT_EQ(j.exit_code, 0) << j.err;
+  const auto ch = nlohmann::json::parse(j.out)["channels"][0];
+  const auto& fit = ch["fit"];
+  const auto& phys = fit["physical"];
+  const double tau0 = 1.0 / 120;
+  EXPECT_NEAR(phys["white_rms_per_frame"].get<double>(), 0.02005, 0.02005 * 0.05);
+  EXPECT_DOUBLE_EQ(phys["white_rms_per_frame"].get<double>(),
+                   std::sqrt(fit["h_0"].get<double>() / (2 * tau0)));
+  EXPECT_DOUBLE_EQ(phys["random_walk_k"].get<double>(),
+                   std::numbers::pi * std::sqrt(2 * fit["h_m2"].get<double>()));
+  ASSERT_EQ(phys["gauss_markov"].size(), fit["gauss_markov"].size());
+  for (size_t k = 0; k < fit["gauss_markov"].size(); ++k) {
+    const auto& g = fit["gauss_markov"][k];
+    EXPECT_DOUBLE_EQ(phys["gauss_markov"][k]["sigma"].get<double>(),
+                     g["qc"].get<double>() * std::sqrt(g["tc_s"].get<double>() / 2));
+  }
+  // The spectrum: decimated to at most 257 points, increasing in f, and on the white floor
+  // (the Welch density of white noise equals h0, docs/method.md §7) at high frequencies.
+  const auto& f = ch["psd"]["spectrum"]["f_hz"];
+  const auto& d = ch["psd"]["spectrum"]["density"];
+  ASSERT_EQ(f.size(), d.size());
+  EXPECT_GT(f.size(), 50u);
+  EXPECT_LE(f.size(), 257u);
+  for (size_t i = 1; i < f.size(); ++i) EXPECT_GT(f[i].get<double>(), f[i - 1].get<double>());
+  EXPECT_NEAR(d[d.size() - 10].get<double>(), 6.7e-6, 6.7e-6 * 0.2);
+  EXPECT_NEAR(f[f.size() - 1].get<double>(), 60, 1);
+
+  CliRun t = RunCli(args);
+  ASSERT_EQ(t.exit_code, 0) << t.err;
+  EXPECT_NE(t.out.find("  white noise 0.02"), std::string::npos) << t.out;
+  EXPECT_NE(t.out.find(" mm RMS per frame at 120 Hz"), std::string::npos) << t.out;
+  EXPECT_NE(t.out.find("best averaging time "), std::string::npos) << t.out;
+  EXPECT_NE(t.out.find("physical: white "), std::string::npos) << t.out;
+  EXPECT_NE(t.out.find("h_0  (white)       = "), std::string::npos) << t.out;
+
+  CliRun c = RunCli(args + " --csv");
+  ASSERT_EQ(c.exit_code, 0) << c.err;
+  EXPECT_EQ(c.out.rfind("channel,estimator,m,tau_s,dev,lo,hi,terms,edf,alpha\n", 0), 0u);
+  EXPECT_NE(c.out.find("\n\n# fit\nchannel,parameter,value,unit,ci95_lo,ci95_hi\n"),
+            std::string::npos);
+  EXPECT_NE(c.out.find("\nM1.z,h_0,"), std::string::npos);
+  EXPECT_NE(c.out.find(",mm^2 s,"), std::string::npos);
+  EXPECT_NE(c.out.find("\nM1.z,white_rms_per_frame,0.02"), std::string::npos) << c.out;
+  EXPECT_NE(c.out.find("\n\n# psd\nchannel,kind,f_hz,value,unit\n"), std::string::npos);
+  EXPECT_NE(c.out.find(",mm^2/Hz\n"), std::string::npos);
+  fs::remove_all(dir);
+}

@@ -9,6 +9,7 @@ import os
 import re
 import shutil
 import subprocess
+import sys
 import tempfile
 import unittest
 
@@ -178,6 +179,115 @@ class DeployTest(unittest.TestCase):
         # In every Debian image; and the sanitizer runtimes of a -DMOCAPNOISE_SANITIZE build.
         needed -= {"libc6", "libgcc-s1", "libasan8", "libubsan1"}
         self.assertEqual(sorted(needed - closure), [], "missing from packages-runtime.txt")
+
+
+HOOKS = os.path.join(DEPLOY, "hooks")
+
+
+class PostTrialHook(unittest.TestCase):
+    """Issue 16 item 8 / acceptance 4: deploy/hooks/post-trial.sh against a real server on
+    127.0.0.1. TRIAL.noise.json holds an analysis or its previous content: a server that is
+    down and a job that fails leave the previous result, a job that succeeds replaces it."""
+
+    PREVIOUS = '{"previous": "result"}\n'
+
+    def setUp(self):
+        sys.path.insert(0, os.path.join(ROOT, "tests", "service"))
+        import harness  # noqa: E402 (needs MOCAPNOISE_PY_STUBS, set by ctest)
+        self.harness = harness
+        self.dir = tempfile.mkdtemp(prefix="mocapnoise-hook-")
+        self.result = os.path.join(self.dir, "T01_static.noise.json")
+        with open(self.result, "w") as f:
+            f.write(self.PREVIOUS)
+
+    def tearDown(self):
+        shutil.rmtree(self.dir, ignore_errors=True)
+
+    def trial(self, content):
+        with open(os.path.join(self.dir, "T01_static.c3d"), "wb") as f:
+            f.write(content)
+
+    def hook(self, server):
+        env = dict(os.environ, MOCAPNOISE=CLI_BIN, MOCAPNOISE_SERVER=server)
+        return subprocess.run(["sh", os.path.join(HOOKS, "post-trial.sh"), self.dir], env=env,
+                              capture_output=True, text=True, timeout=300)
+
+    def assert_previous_kept(self):
+        self.assertEqual(open(self.result).read(), self.PREVIOUS)
+        self.assertEqual([n for n in os.listdir(self.dir) if ".tmp" in n], [], "no temp left")
+
+    def test_server_down_keeps_the_previous_result(self):
+        self.trial(open(self.harness.FIXTURE, "rb").read())
+        p = self.hook(f"127.0.0.1:{self.harness.free_port()}")
+        self.assertEqual(p.returncode, 4, p.stderr)
+        self.assertIn("left as it was", p.stderr)
+        self.assert_previous_kept()
+
+    def test_failed_job_keeps_the_previous_result(self):
+        self.trial(b"not a C3D file\n" * 100)  # uploaded, then rejected by the reader
+        with self.harness.Server() as server:
+            p = self.hook(server.addr)
+        self.assertEqual(p.returncode, 3, p.stderr)
+        self.assertIn("FAILED", p.stderr)  # the job and its error are shown, not filed
+        self.assert_previous_kept()
+
+    def test_succeeded_job_replaces_it_with_the_analysis(self):
+        self.trial(open(self.harness.FIXTURE, "rb").read())
+        with self.harness.Server() as server:
+            p = self.hook(server.addr)
+        self.assertEqual(p.returncode, 0, p.stderr)
+        doc = json.load(open(self.result))
+        self.assertEqual(doc["schema"], "mocapnoise.analysis/1")
+        self.assertEqual(doc["input"]["path"], "T01_static.c3d")
+        self.assertEqual([n for n in os.listdir(self.dir) if ".tmp" in n], [])
+
+    def test_shell_hooks_are_clean(self):
+        if not shutil.which("shellcheck"):
+            self.skipTest("shellcheck is not installed")
+        p = subprocess.run(["shellcheck", os.path.join(HOOKS, "post-trial.sh"),
+                            os.path.join(ROOT, "scripts", "demo.sh")], capture_output=True,
+                           text=True, timeout=60)
+        self.assertEqual(p.returncode, 0, p.stdout)
+
+    def test_powershell_hook_parses(self):
+        path = os.path.join(HOOKS, "post-trial.ps1")
+        pwsh = shutil.which("pwsh") or shutil.which("powershell")
+        if pwsh:
+            check = ("$e = $null; [System.Management.Automation.Language.Parser]::ParseFile("
+                     f"'{path}', [ref]$null, [ref]$e) > $null; exit $e.Count")
+            p = subprocess.run([pwsh, "-NoProfile", "-Command", check], capture_output=True,
+                               text=True, timeout=60)
+            self.assertEqual(p.returncode, 0, p.stdout + p.stderr)
+            return
+        # No PowerShell on this machine: the structure a parser would reject first, checked
+        # by hand — brackets balance outside strings and comments, the parameters are declared,
+        # every exit path gives a status, and the result is renamed only after a success.
+        text = open(path, encoding="utf-8").read()
+        self.assertTrue(text.isascii(), "Windows PowerShell 5 reads BOM-less files as ANSI")
+        stack, pairs, quote = [], {")": "(", "]": "[", "}": "{"}, None
+        for n, line in enumerate(text.splitlines(), 1):
+            i = 0
+            while i < len(line):
+                ch = line[i]
+                if quote:
+                    if ch == "`" and quote == '"':
+                        i += 1
+                    elif ch == quote:
+                        quote = None
+                elif ch == "#":
+                    break
+                elif ch in "'\"":
+                    quote = ch
+                elif ch in "([{":
+                    stack.append((ch, n))
+                elif ch in ")]}":
+                    self.assertTrue(stack and stack.pop()[0] == pairs[ch], f"line {n}: {ch}")
+                i += 1
+            self.assertIsNone(quote, f"line {n}: unterminated string")
+        self.assertEqual(stack, [], "unclosed brackets")
+        self.assertRegex(text, r"(?m)^param\(")
+        self.assertIn("[Parameter(Mandatory = $true)][string]$ExportDir", text)
+        self.assertLess(text.index("$status -ne 0"), text.index("Move-Item"))
 
 
 if __name__ == "__main__":

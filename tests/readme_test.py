@@ -1,15 +1,20 @@
 #!/usr/bin/python3
-"""Issue 5 acceptance 5: the README's "A server and a first remote job" commands, run as written.
+"""Issue 5 acceptance 5 and issue 16 acceptance 3: the README's command blocks, run as written.
 
-The block is read from README.md itself, so the test breaks when the README drifts from what
-works. Its first line (`scripts/build.sh`) is what the test command has just done and is not
+The blocks are read from README.md itself, so the test breaks when the README drifts from what
+works. Every ```sh and ```python block is either run here (in a fresh directory holding the
+files it names, with `mocapnoise` and `mocapnoised` on PATH) or listed in NOT_RUN with the
+reason and the test that covers it instead. First, "A server and a first remote job": Its first line (`scripts/build.sh`) is what the test command has just done and is not
 repeated; `build/…` paths map to the binaries ctest built. $HOME is a fresh directory, as on a
 new machine. The submitted result must equal a local `mocapnoise analyze` of the same file.
 """
 
+import hashlib
+import json
 import os
 import re
 import shlex
+import shutil
 import socket
 import subprocess
 import sys
@@ -32,6 +37,33 @@ def readme_block(heading):
         if line:
             lines.append(line)
     return lines
+
+
+def readme_blocks():
+    """[(heading, language, text)] of every ```sh and ```python block, under its nearest
+    heading (numbered when a heading has several)."""
+    text = open(os.path.join(ROOT, "README.md"), encoding="utf-8").read()
+    blocks, heading, seen = [], "", {}
+    for m in re.finditer(r"^(#+ [^\n]*)$|^```(sh|python)\n(.*?)^```", text, re.M | re.S):
+        if m.group(1):
+            heading = m.group(1).lstrip("# ").strip()
+            continue
+        seen[heading] = seen.get(heading, 0) + 1
+        name = heading if seen[heading] == 1 else f"{heading} #{seen[heading]}"
+        blocks.append((name, m.group(2), m.group(3)))
+    return blocks
+
+
+# Blocks no test can run as written, each with what covers it.
+NOT_RUN = {
+    "Post-capture hooks": "a watcher that runs until stopped; service_ops runs watch-dir",
+    "Post-capture hooks #2": "an excerpt of deploy/hooks/post-trial.sh, which the deploy test "
+                             "runs against a real server (server down, job failed, succeeded)",
+    "Several replicas on PostgreSQL": "needs a PostgreSQL cluster; service_replicas runs it",
+}
+RUN = ("Quick start (fresh Debian 12)", "A server and a first remote job (three commands)",
+       "Analysing a recording", "Remote commands (`mocapnoise`)",
+       "The API (`proto/mocapnoise/v1/noise_analysis_service.proto`)")
 
 
 def port_free(port):
@@ -96,6 +128,138 @@ class ReadmeServerQuickStart(unittest.TestCase):
 
         self.assertGreater(len(curves(local)), 20)
         self.assertEqual(curves(got.stdout), curves(local))
+
+
+class ReadmeBlocks(unittest.TestCase):
+    """The other blocks, each run whole by bash (or Python) in a directory holding the files
+    it names; `…` in the remote block stands for the token and is the only substitution."""
+
+    def setUp(self):
+        self.dir = tempfile.mkdtemp(prefix="mocapnoise-readme-blocks-")
+        self.bin = os.path.join(self.dir, "bin")
+        os.mkdir(self.bin)
+        os.symlink(CLI, os.path.join(self.bin, "mocapnoise"))
+        os.symlink(SERVER, os.path.join(self.bin, "mocapnoised"))
+        self.env = {k: v for k, v in os.environ.items()
+                    if not k.startswith(("MOCAPNOISE_", "MOCAPNOISED_"))}
+        self.env.update(HOME=self.dir, PATH=self.bin + os.pathsep + os.environ["PATH"])
+        if "MOCAPNOISE_PY_STUBS" in os.environ:
+            self.env["MOCAPNOISE_PY_STUBS"] = os.environ["MOCAPNOISE_PY_STUBS"]
+        self.blocks = {name: (lang, text) for name, lang, text in readme_blocks()}
+
+    def tearDown(self):
+        shutil.rmtree(self.dir, ignore_errors=True)
+
+    def run_block(self, name, text=None, cwd=None, env=None, python=False):
+        text = text if text is not None else self.blocks[name][1]
+        argv = [sys.executable, "-c", text] if python else ["bash", "-euo", "pipefail", "-c", text]
+        p = subprocess.run(argv, cwd=cwd or self.dir, env=env or self.env, capture_output=True,
+                           text=True, timeout=600)
+        self.assertEqual(p.returncode, 0, f"README block '{name}':\n{text}\n{p.stderr}")
+        return p
+
+    def cli(self, *args):
+        return subprocess.run([CLI, *args], cwd=self.dir, capture_output=True, text=True,
+                              check=True, timeout=300)
+
+    def test_every_block_is_run_or_excused(self):
+        for name, lang, _ in readme_blocks():
+            self.assertTrue(name in RUN or name in NOT_RUN, f"README block '{name}' is not tested")
+        for name in RUN + tuple(NOT_RUN):
+            self.assertIn(name, self.blocks, "a block this test names is gone from the README")
+
+    def test_quick_start_demo(self):
+        # scripts/test.sh is the suite this test belongs to: its line is the one not run here.
+        lang, text = self.blocks["Quick start (fresh Debian 12)"]
+        lines = [l for l in text.splitlines() if not l.startswith("scripts/test.sh")]
+        self.assertEqual(len(lines), len(text.splitlines()) - 1)
+        env = dict(self.env, MOCAPNOISE_CLI=CLI, DEMO_DIR=self.dir)
+        p = self.run_block("Quick start", "\n".join(lines), cwd=ROOT, env=env)
+        self.assertIn("dist(M1,M2)", p.stdout)
+        self.assertIn("<svg", open(os.path.join(self.dir, "fit.svg")).read())
+
+    def test_demo_on_other_marker_names_with_json(self):
+        trial = os.path.join(self.dir, "sim.csv")
+        self.cli("simulate", "--h0", "1.4e-6", "--duration", "60", "--rate", "120", "--markers",
+                 "2", "--seed", "3", "-o", trial)
+        lines = open(trial).read().splitlines(True)
+        head = [re.sub(r"\bM1\b", "LASI", re.sub(r"\bM2\b", "RASI", l)) for l in lines[:5]]
+        other = os.path.join(self.dir, "nexus.csv")
+        open(other, "w").write("".join(head + lines[5:]))
+        env = dict(self.env, MOCAPNOISE_CLI=CLI, DEMO_DIR=self.dir)
+        p = subprocess.run([os.path.join(ROOT, "scripts", "demo.sh"), other, "--json"], cwd=ROOT,
+                           env=env, capture_output=True, text=True, timeout=300)
+        self.assertEqual(p.returncode, 0, p.stderr)
+        doc = json.loads(p.stdout)  # standard output is the JSON alone
+        self.assertEqual([c["name"] for c in doc["channels"]], ["LASI.z", "dist(LASI,RASI)"])
+        self.assertIn("fit.svg", p.stderr)
+
+    def test_analysing_a_recording(self):
+        shutil.copy(os.path.join(ROOT, "tests/data/static_two_markers.c3d"),
+                    os.path.join(self.dir, "capture.c3d"))
+        self.cli("simulate", "--h0", "1.4e-6", "--duration", "120", "--rate", "120",
+                 "--markers", "2", "--seed", "2", "-o", os.path.join(self.dir, "trial.csv"))
+        phase = os.path.join(ROOT, "..", "shared", "refdata", "frequency-stability", "PHASE.DAT")
+        if os.path.exists(phase):
+            shutil.copy(phase, os.path.join(self.dir, "PHASE.DAT"))
+        else:  # a random-walk phase series of the same shape (one value per line)
+            x, lines = 0.0, []
+            for k in range(1000):
+                x += (hashlib.sha256(str(k).encode()).digest()[0] - 127.5) / 1e3
+                lines.append(f"{x:.6f}\n")
+            open(os.path.join(self.dir, "PHASE.DAT"), "w").write("".join(lines))
+        self.run_block("Analysing a recording")
+        self.assertEqual(json.load(open(os.path.join(self.dir, "result.json")))["schema"],
+                         "mocapnoise.analysis/1")
+
+    def with_server(self, run):
+        """Runs run(token) with a mocapnoised on the README's 127.0.0.1:50051 with one admin
+        token."""
+        if not port_free(50051):
+            self.skipTest("127.0.0.1:50051 (the README's address) is in use on this machine")
+        token = "readme-" + hashlib.sha256(self.dir.encode()).hexdigest()[:16]
+        tokens = os.path.join(self.dir, "tokens.json")
+        json.dump({"tokens": [{"name": "readme", "room": "lab", "roles": ["admin"],
+                               "sha256": hashlib.sha256(token.encode()).hexdigest()}]},
+                  open(tokens, "w"))
+        log = open(os.path.join(self.dir, "server.log"), "w")
+        server = subprocess.Popen([SERVER, "--listen", "127.0.0.1:50051", "--data-dir",
+                                   os.path.join(self.dir, "data"), "--tokens", tokens],
+                                  env=self.env, stdout=log, stderr=log)
+        try:
+            deadline = time.monotonic() + 20
+            while port_free(50051) and time.monotonic() < deadline:
+                time.sleep(0.05)
+            run(token)
+        finally:
+            server.terminate()
+            server.wait(timeout=60)
+            log.close()
+
+    def test_remote_commands_and_python(self):
+        self.cli("simulate", "--h0", "1.4e-6", "--duration", "5", "--rate", "120", "--markers",
+                 "2", "--seed", "4", "-o", os.path.join(self.dir, "trial.c3d"))
+        rows = "".join(f"{0.01 * k:.3f},0,0,{0.02 * k:.3f},1,1\n" for k in range(600))
+        open(os.path.join(self.dir, "frames.csv"), "w").write(rows)
+        os.symlink(os.path.join(ROOT, "client"), os.path.join(self.dir, "client"))
+
+        def run(token):
+            name = "Remote commands (`mocapnoise`)"
+            lang, text = self.blocks[name]
+            self.assertEqual(text.count("…"), 1, "the token is the block's only placeholder")
+            self.run_block(name, text.replace("…", token))
+            self.assertEqual(json.load(open(os.path.join(self.dir, "trial.json")))["schema"],
+                             "mocapnoise.analysis/1")
+            self.assertIn("<svg", open(os.path.join(self.dir, "result.svg")).read())
+            name = "The API (`proto/mocapnoise/v1/noise_analysis_service.proto`)"
+            lang, text = self.blocks[name]
+            self.assertEqual(lang, "python")
+            env = dict(self.env, MOCAPNOISE_TOKEN=token)
+            self.run_block(name, text + "\nassert analysis['schema'] == 'mocapnoise.analysis/1'"
+                           "\nassert str(job.state) == 'SUCCEEDED', job.state\n",
+                           env=env, python=True)
+
+        self.with_server(run)
 
 
 if __name__ == "__main__":

@@ -8,9 +8,17 @@ python3-protobuf). Generate the stubs first:  client/python/generate.sh [OUT]
     c = Client("127.0.0.1:50051", token="...")
     job = c.upload("trial.c3d", spec={"estimators": "oadev", "taus": "octave"})
     job = c.wait(job.name)
+    print(job.state)                   # SUCCEEDED (a JobState: compares equal to pb.JOB_STATE_*)
     analysis = c.result(job.name)      # dict in the `mocapnoise analyze --json` schema
+
+Jobs come back as Job (the v1 Job message with `state` as a JobState name); a refused call
+raises a MocapnoiseError subclass named after its status (NotFound, InvalidArgument,
+Unavailable, ...) whose message is the server's. They are grpc.RpcError too (code(),
+details()), so code written against the raw stubs keeps working.
 """
 
+import enum
+import functools
 import hashlib
 import json
 import os
@@ -35,6 +43,134 @@ _FORMATS = {
     "trc": pb.RECORDING_FORMAT_TRC,
     "series": pb.RECORDING_FORMAT_SERIES,
 }
+
+
+class JobState(enum.IntEnum):
+    """A job's state by its API name; equal to the pb.JOB_STATE_* number it stands for."""
+
+    UNSPECIFIED = pb.JOB_STATE_UNSPECIFIED
+    QUEUED = pb.JOB_STATE_QUEUED
+    RUNNING = pb.JOB_STATE_RUNNING
+    SUCCEEDED = pb.JOB_STATE_SUCCEEDED
+    FAILED = pb.JOB_STATE_FAILED
+    CANCELLED = pb.JOB_STATE_CANCELLED
+    RECEIVING = pb.JOB_STATE_RECEIVING
+
+    def __str__(self):
+        return self.name
+
+    def __format__(self, spec):  # f"{state}" shows the name, as str() and print() do
+        return format(self.name, spec)
+
+    @property
+    def final(self):
+        return self in (JobState.SUCCEEDED, JobState.FAILED, JobState.CANCELLED)
+
+
+class Job:
+    """A v1 Job whose `state` is a JobState; every other field reads through to the message
+    (`proto` is the message itself)."""
+
+    def __init__(self, proto):
+        self.proto = proto
+
+    @property
+    def state(self):
+        return JobState(self.proto.state)
+
+    def __getattr__(self, name):
+        return getattr(self.proto, name)
+
+    def __repr__(self):
+        return f"Job({self.proto.name}, {self.state})"
+
+
+class MocapnoiseError(grpc.RpcError):
+    """A call the server refused (or could not be made): `code` is the grpc.StatusCode,
+    `message` the server's own text. str() is "CODE: message"."""
+
+    def __init__(self, code, message):
+        super().__init__(f"{code.name}: {message}")
+        self._code = code
+        self.message = message
+
+    def code(self):
+        return self._code
+
+    def details(self):
+        return self.message
+
+    def __str__(self):
+        return f"{self._code.name}: {self.message}"
+
+
+class InvalidArgument(MocapnoiseError):
+    pass
+
+
+class NotFound(MocapnoiseError):
+    pass
+
+
+class AlreadyExists(MocapnoiseError):
+    pass
+
+
+class FailedPrecondition(MocapnoiseError):
+    pass
+
+
+class Unauthenticated(MocapnoiseError):
+    pass
+
+
+class PermissionDenied(MocapnoiseError):
+    pass
+
+
+class ResourceExhausted(MocapnoiseError):
+    pass
+
+
+class Unavailable(MocapnoiseError):
+    pass
+
+
+class DeadlineExceeded(MocapnoiseError):
+    pass
+
+
+_ERRORS = {
+    grpc.StatusCode.INVALID_ARGUMENT: InvalidArgument,
+    grpc.StatusCode.OUT_OF_RANGE: InvalidArgument,
+    grpc.StatusCode.NOT_FOUND: NotFound,
+    grpc.StatusCode.ALREADY_EXISTS: AlreadyExists,
+    grpc.StatusCode.FAILED_PRECONDITION: FailedPrecondition,
+    grpc.StatusCode.UNAUTHENTICATED: Unauthenticated,
+    grpc.StatusCode.PERMISSION_DENIED: PermissionDenied,
+    grpc.StatusCode.RESOURCE_EXHAUSTED: ResourceExhausted,
+    grpc.StatusCode.UNAVAILABLE: Unavailable,
+    grpc.StatusCode.DEADLINE_EXCEEDED: DeadlineExceeded,
+}
+
+
+def _typed(e):
+    """The MocapnoiseError for a raw grpc.RpcError (already typed ones pass through)."""
+    if isinstance(e, MocapnoiseError) or not hasattr(e, "code"):
+        return e
+    code = e.code()
+    return _ERRORS.get(code, MocapnoiseError)(code, e.details() or "")
+
+
+def _raises_typed(method):
+    @functools.wraps(method)
+    def call(*args, **kw):
+        try:
+            return method(*args, **kw)
+        except grpc.RpcError as e:
+            raise _typed(e) from None
+
+    return call
 
 
 def _is_loopback(target):
@@ -74,6 +210,7 @@ class Client:
         """An AnalysisSpec from the words of `mocapnoise analyze` (estimators="oadev,mdev", ...)."""
         return pb.AnalysisSpec(**fields)
 
+    @_raises_typed
     def upload(self, path, spec=None, fmt="auto", room="", labels=None, request_id=None,
                chunk_bytes=CHUNK_BYTES, stop_after_bytes=None):
         """Uploads a file and returns the queued Job. Resumes a broken upload of the same
@@ -119,11 +256,13 @@ class Client:
                 )
             )
 
-        return self.stub.UploadRecording(messages(), metadata=self._md())
+        return Job(self.stub.UploadRecording(messages(), metadata=self._md()))
 
+    @_raises_typed
     def get(self, name):
-        return self.stub.GetJob(pb.GetJobRequest(name=name), metadata=self._md(), timeout=30)
+        return Job(self.stub.GetJob(pb.GetJobRequest(name=name), metadata=self._md(), timeout=30))
 
+    @_raises_typed
     def wait(self, name, timeout_s=600):
         deadline = time.monotonic() + timeout_s
         while True:
@@ -133,12 +272,14 @@ class Client:
                 timeout=60,
             )
             if job.state in FINAL_STATES or time.monotonic() > deadline:
-                return job
+                return Job(job)
 
+    @_raises_typed
     def result(self, name):
         r = self.stub.GetResult(pb.GetResultRequest(name=name), metadata=self._md(), timeout=60)
         return json.loads(r.analysis_json)
 
+    @_raises_typed
     def list(self, room="", state=pb.JOB_STATE_UNSPECIFIED, label="", page_size=100):
         jobs, token = [], ""
         while True:
@@ -148,14 +289,17 @@ class Client:
                 metadata=self._md(),
                 timeout=30,
             )
-            jobs.extend(resp.jobs)
+            jobs.extend(Job(j) for j in resp.jobs)
             token = resp.next_page_token
             if not token:
                 return jobs
 
+    @_raises_typed
     def cancel(self, name):
-        return self.stub.CancelJob(pb.CancelJobRequest(name=name), metadata=self._md(), timeout=30)
+        return Job(self.stub.CancelJob(pb.CancelJobRequest(name=name), metadata=self._md(),
+                                       timeout=30))
 
+    @_raises_typed
     def status(self):
         return self.stub.GetServerStatus(pb.GetServerStatusRequest(), metadata=self._md(),
                                          timeout=30)

@@ -1,7 +1,12 @@
 // ReadRecording: reads a whole file and hands it to the reader its format names (the
 // extension first, then the C3D signature), plus the Format names.
 
-#include <fstream>
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
 
 #include "io/c3d_format.h"
 #include "io/text_util.h"
@@ -65,19 +70,44 @@ Format ChooseFormat(const std::string& path, std::span<const uint8_t> bytes) {
   return Format::kSeries;
 }
 
+// What the OS said about a failed call on the file (strerror of errno), for the error text.
+std::string OsReason(const char* what) {
+  return std::string(what) + " (" + std::strerror(errno) + ")";
+}
+
 // The whole file in an uninitialised, huge-page-backed buffer: a zero-filled vector costs a
 // memset and a 4 KiB page fault per page before read() overwrites it all (measured: about a
-// third of reading a 124 MB C3D).
+// third of reading a 124 MB C3D). A directory, a missing or unreadable file is an InputError
+// with the OS's reason, not a read of whatever size a directory stream reports.
 util::LargeBuffer<uint8_t> ReadWholeFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path, FilePosition::None(), "a readable file", "cannot open it");
-  in.seekg(0, std::ios::end);
-  std::streamoff size = in.tellg();
-  if (size < 0) throw InputError(path, FilePosition::None(), "a regular file", "no size");
-  in.seekg(0);
-  util::LargeBuffer<uint8_t> bytes(static_cast<size_t>(size));
-  if (size > 0 && !in.read(reinterpret_cast<char*>(bytes.data()), size)) {
-    throw InputError(path, FilePosition::None(), "a readable file", "a read error");
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) throw InputError(path, FilePosition::None(), "a readable file", OsReason("open"));
+  struct FdCloser {
+    int fd;
+    ~FdCloser() { ::close(fd); }
+  } closer{fd};
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) {
+    throw InputError(path, FilePosition::None(), "a readable file", OsReason("stat"));
+  }
+  if (S_ISDIR(st.st_mode)) {
+    throw InputError(path, FilePosition::None(), "a recording file", "a directory");
+  }
+  if (!S_ISREG(st.st_mode)) {
+    throw InputError(path, FilePosition::None(), "a regular file (a recording)",
+                     "a device, pipe or socket");
+  }
+  const auto size = static_cast<size_t>(st.st_size);
+  util::LargeBuffer<uint8_t> bytes(size);
+  for (size_t at = 0; at < size;) {
+    const ssize_t n = ::read(fd, bytes.data() + at, size - at);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) throw InputError(path, FilePosition::Byte(at), "a readable file", OsReason("read"));
+    if (n == 0) {
+      throw InputError(path, FilePosition::Byte(at), std::to_string(size) + " bytes",
+                       "the end of the file (it shrank while it was read)");
+    }
+    at += static_cast<size_t>(n);
   }
   return bytes;
 }

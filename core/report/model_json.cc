@@ -4,6 +4,8 @@
 #include <set>
 #include <stdexcept>
 
+#include "mocapnoise/report/physical.h"
+
 namespace mocapnoise::report {
 
 using nlohmann::json;
@@ -51,7 +53,7 @@ NoiseModel ModelFromJson(const json& in) {
       // fields of a fit object that are not model parameters
       "method", "weights", "estimator", "gm", "sin", "ci95", "deviance", "bic", "termination",
       "evaluations", "seconds", "model_curve", "components", "message", "parameters",
-      "structures_tried"};
+      "structures_tried", "physical"};
   for (auto it = j->begin(); it != j->end(); ++it) {
     if (!known.count(it.key())) throw std::runtime_error("unknown model field '" + it.key() + "'");
   }
@@ -92,6 +94,7 @@ json FitToJson(const ChannelResult& ch, const FitResult& f, double tau0_s) {
   j["estimator"] = "oadev";
   j["gm"] = f.gm;
   j["sin"] = f.sin;
+  j["physical"] = PhysicalJson(f.model, tau0_s);
   if (f.has_ci) {
     json ci = {{"h_m2", Pair(f.ci_h_m2)}, {"h_m1", Pair(f.ci_h_m1)}, {"h_0", Pair(f.ci_h_0)},
                {"h_1", Pair(f.ci_h_1)},   {"h_2", Pair(f.ci_h_2)},   {"drift", Pair(f.ci_drift)}};

@@ -1,6 +1,8 @@
 #include "mocapnoise/report/result_json.h"
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include "mocapnoise/report/model_json.h"
 
@@ -10,6 +12,33 @@ using nlohmann::json;
 
 namespace {
 json Finite(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+// At most this many points of a channel's spectrum in the JSON (a 2^14-sample Welch segment
+// has 8193 bins).
+constexpr int kSpectrumPoints = 256;
+
+// The Welch density decimated for size: bins 1 .. n-1 grouped into bands of equal width in
+// log f, each given as its mean frequency and mean density (unit^2/Hz); low bins narrower than
+// a band stay single. DC is left out (each segment's mean is removed).
+json SpectrumJson(const PsdResult& psd) {
+  const size_t n = psd.density.size();
+  std::vector<double> f_hz, density;
+  const double ratio = n > 2 ? std::pow(static_cast<double>(n - 1), 1.0 / kSpectrumPoints) : 2;
+  double edge = 1;
+  for (size_t lo = 1; lo < n;) {
+    edge *= ratio;
+    const size_t hi = std::max(lo + 1, std::min(n, static_cast<size_t>(std::ceil(edge))));
+    double f = 0, d = 0;
+    for (size_t k = lo; k < hi; ++k) {
+      f += static_cast<double>(k) * psd.df_hz;
+      d += psd.density[k];
+    }
+    f_hz.push_back(f / static_cast<double>(hi - lo));
+    density.push_back(d / static_cast<double>(hi - lo));
+    lo = hi;
+  }
+  return {{"f_hz", f_hz}, {"density", density}};
+}
 }  // namespace
 
 json AnalysisToJson(const AnalysisResult& r) {
@@ -51,7 +80,10 @@ json AnalysisToJson(const AnalysisResult& r) {
         peaks.push_back(
             {{"f_hz", p.f_hz}, {"amplitude", p.amplitude}, {"significance", p.significance}});
       }
-      ch["psd"] = {{"df_hz", c.psd->df_hz}, {"segments", c.psd->segments}, {"peaks", peaks}};
+      ch["psd"] = {{"df_hz", c.psd->df_hz},
+                   {"segments", c.psd->segments},
+                   {"peaks", peaks},
+                   {"spectrum", SpectrumJson(*c.psd)}};
     } else {
       ch["psd"] = nullptr;
     }

@@ -1,15 +1,39 @@
 #!/bin/sh
 # Post-trial hook for a capture pipeline that runs a command after each trial (Vicon Nexus
-# "Run external program", a Shogun post-capture script, a cron job ...). Submits the newest
-# export, waits for the analysis, writes the result next to the file, and exits non-zero when
-# the analysis failed (3), the server could not be reached (4) or was busy (5).
+# "Run external program", a Shogun post-capture script, a cron job ...) on the machine that
+# sees the export folder. Submits the newest export, waits for the analysis and writes it to
+# TRIAL.noise.json next to the file. The result is written to a temporary file and renamed
+# only when the analysis succeeded, so TRIAL.noise.json holds an analysis or its previous
+# content, never a job object or a half-written file. Exit status: that of `mocapnoise submit`
+# (3 the analysis failed, 4 the server could not be reached, 5 busy, 2 invalid input).
 #   MOCAPNOISE_SERVER=lab-server:50051 MOCAPNOISE_TOKEN_FILE=/etc/mocapnoise/room-a.token \
 #   MOCAPNOISE_TLS_CA=/etc/mocapnoise/ca.pem post-trial.sh /data/exports
+# MOCAPNOISE names the CLI (default: mocapnoise on PATH).
 set -eu
 dir=${1:?usage: post-trial.sh EXPORT_DIR}
-latest=$(ls -t "$dir"/*.c3d 2>/dev/null | head -n 1)
+cli=${MOCAPNOISE:-mocapnoise}
+latest=
+for f in "$dir"/*.c3d; do
+  [ -f "$f" ] || continue
+  if [ -z "$latest" ] || [ -n "$(find "$f" -prune -newer "$latest")" ]; then latest=$f; fi
+done
 [ -n "$latest" ] || { echo "post-trial: no .c3d in $dir" >&2; exit 2; }
+out="${latest%.c3d}.noise.json"
+tmp="$out.tmp.$$"
+trap 'rm -f "$tmp"' EXIT
 # Re-running the hook for the same file returns the same job (request ids derive from the
 # file), so retries are safe.
-exec mocapnoise submit "$latest" --label trial="$(basename "$latest" .c3d)" \
-  --wait --json > "${latest%.c3d}.noise.json"
+status=0
+"$cli" submit "$latest" --label trial="$(basename "$latest" .c3d)" --wait --json >"$tmp" ||
+  status=$?
+if [ "$status" -ne 0 ]; then
+  # A failed job prints the job (with its error) instead of an analysis: show it, keep $out.
+  [ -s "$tmp" ] && cat "$tmp" >&2
+  echo "post-trial: $latest: not analysed (exit $status); $out left as it was" >&2
+  exit "$status"
+fi
+if ! grep -q '"schema": *"mocapnoise.analysis/' "$tmp"; then
+  echo "post-trial: $latest: the server's answer is not an analysis; $out left as it was" >&2
+  exit 1
+fi
+mv -f "$tmp" "$out"

@@ -1,0 +1,123 @@
+// WriteAnalysisCsv (table.h): the curves, then the fit and the PSD as further sections.
+// Channel names are written as they are (dist(A,B) included), as in the curve rows.
+
+#include <cstdio>
+#include <string>
+
+#include "table.h"
+
+namespace mocapnoise::cli {
+
+using nlohmann::json;
+
+namespace {
+
+std::string Cell(const json& v) {
+  if (!v.is_number()) return "";
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.10g", v.get<double>());
+  return buf;
+}
+
+// j[key], or null when j is not an object or has no such key.
+json Get(const json& j, const char* key) {
+  return j.is_object() && j.contains(key) ? j[key] : json();
+}
+
+bool AnyChannelHas(const json& a, const char* key) {
+  for (const json& c : a["channels"]) {
+    if (c.contains(key) && c[key].is_object()) return true;
+  }
+  return false;
+}
+
+// One row per fitted quantity: its value, unit and 95 % interval where the bootstrap gave one.
+void WriteFitSection(const json& a, std::ostream& out) {
+  out << "\n# fit\nchannel,parameter,value,unit,ci95_lo,ci95_hi\n";
+  for (const json& c : a["channels"]) {
+    const json& f = c["fit"];
+    if (!f.is_object()) continue;
+    const std::string ch = c.value("name", ""), u = c.value("unit", "");
+    const json& ci = f["ci95"];
+    auto row = [&](const std::string& name, const json& v, const std::string& unit,
+                   const json& interval) {
+      out << ch << "," << name << "," << Cell(v) << "," << unit << ",";
+      if (interval.is_array() && interval.size() == 2) {
+        out << Cell(interval[0]) << "," << Cell(interval[1]);
+      } else {
+        out << ",";
+      }
+      out << "\n";
+    };
+    auto ci_of = [&](const char* key) { return Get(ci, key); };
+    row("h_m2", f["h_m2"], u + "^2/s", ci_of("h_m2"));
+    row("h_m1", f["h_m1"], u + "^2", ci_of("h_m1"));
+    row("h_0", f["h_0"], u + "^2 s", ci_of("h_0"));
+    row("h_1", f["h_1"], u + "^2 s^2", ci_of("h_1"));
+    row("h_2", f["h_2"], u + "^2 s^3", ci_of("h_2"));
+    row("drift", f["drift"], u + "/s", ci_of("drift"));
+    for (size_t k = 0; k < f["gauss_markov"].size(); ++k) {
+      const std::string gm = "gm" + std::to_string(k + 1);
+      const json cg = Get(ci, "gauss_markov").is_array() ? ci["gauss_markov"][k] : json();
+      row(gm + "_qc", f["gauss_markov"][k]["qc"], u + "/s^0.5", Get(cg, "qc"));
+      row(gm + "_tc_s", f["gauss_markov"][k]["tc_s"], "s", Get(cg, "tc_s"));
+    }
+    for (size_t k = 0; k < f["sinusoids"].size(); ++k) {
+      const std::string sn = "sin" + std::to_string(k + 1);
+      const json cs = Get(ci, "sinusoids").is_array() ? ci["sinusoids"][k] : json();
+      row(sn + "_amplitude", f["sinusoids"][k]["amplitude"], u, Get(cs, "amplitude"));
+      row(sn + "_f0_hz", f["sinusoids"][k]["f0_hz"], "Hz", Get(cs, "f0_hz"));
+    }
+    const json p = Get(f, "physical");
+    row("white_rms_per_frame", Get(p, "white_rms_per_frame"), u, json());
+    row("random_walk_k", Get(p, "random_walk_k"), u + "/s^0.5", json());
+    row("flicker_floor", Get(p, "flicker_floor"), u, json());
+    const json gms = Get(p, "gauss_markov"), sins = Get(p, "sinusoids");
+    for (size_t k = 0; gms.is_array() && k < gms.size(); ++k) {
+      row("gm" + std::to_string(k + 1) + "_sigma", Get(gms[k], "sigma"), u, json());
+    }
+    for (size_t k = 0; sins.is_array() && k < sins.size(); ++k) {
+      row("sin" + std::to_string(k + 1) + "_rms", Get(sins[k], "rms"), u, json());
+    }
+    row("deviance", f["deviance"], "", json());
+    row("bic", f["bic"], "", json());
+  }
+}
+
+// The detected lines (amplitude in the unit) and the decimated spectrum (density, unit^2/Hz).
+void WritePsdSection(const json& a, std::ostream& out) {
+  out << "\n# psd\nchannel,kind,f_hz,value,unit\n";
+  for (const json& c : a["channels"]) {
+    const json& psd = c["psd"];
+    if (!psd.is_object()) continue;
+    const std::string ch = c.value("name", ""), u = c.value("unit", "");
+    for (const json& p : psd["peaks"]) {
+      out << ch << ",line," << Cell(p["f_hz"]) << "," << Cell(p["amplitude"]) << "," << u << "\n";
+    }
+    const json sp = Get(psd, "spectrum");
+    const json f = Get(sp, "f_hz"), d = Get(sp, "density");
+    for (size_t i = 0; f.is_array() && d.is_array() && i < f.size() && i < d.size(); ++i) {
+      out << ch << ",spectrum," << Cell(f[i]) << "," << Cell(d[i]) << "," << u << "^2/Hz\n";
+    }
+  }
+}
+
+}  // namespace
+
+void WriteAnalysisCsv(const json& a, std::ostream& out) {
+  out << "channel,estimator,m,tau_s,dev,lo,hi,terms,edf,alpha\n";
+  for (const json& c : a["channels"]) {
+    for (const auto& [estimator, points] : c["curves"].items()) {
+      for (const json& p : points) {
+        out << c.value("name", "") << "," << estimator << "," << p.value("m", 0LL) << ","
+            << Cell(p["tau_s"]) << "," << Cell(p["dev"]) << "," << Cell(p["lo"]) << ","
+            << Cell(p["hi"]) << "," << p.value("terms", 0LL) << "," << Cell(p["edf"]) << ","
+            << p.value("alpha", 0) << "\n";
+      }
+    }
+  }
+  if (AnyChannelHas(a, "fit")) WriteFitSection(a, out);
+  if (AnyChannelHas(a, "psd")) WritePsdSection(a, out);
+}
+
+}  // namespace mocapnoise::cli

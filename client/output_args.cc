@@ -1,0 +1,86 @@
+#include "output_args.h"
+
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <iostream>
+
+#include "local_input.h"
+#include "plot.h"
+#include "table.h"
+
+namespace mocapnoise::cli {
+
+namespace {
+
+// Writes FILE through FILE.tmp-PID and a rename, so readers never see a partial file.
+void WriteReplacing(const std::string& path, const std::function<void(std::ostream&)>& write) {
+  const std::string tmp = path + ".tmp-" + std::to_string(getpid());
+  {
+    std::ofstream file(tmp, std::ios::trunc | std::ios::binary);
+    if (!file) throw std::runtime_error("cannot write " + tmp + ": " + std::strerror(errno));
+    try {
+      write(file);
+      file.close();
+    } catch (...) {
+      std::remove(tmp.c_str());
+      throw;
+    }
+    if (!file) {
+      std::remove(tmp.c_str());
+      throw std::runtime_error("cannot write " + tmp + " (disk full?)");
+    }
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    const std::string reason = std::strerror(errno);
+    std::remove(tmp.c_str());
+    throw std::runtime_error("cannot replace " + path + ": " + reason);
+  }
+}
+
+}  // namespace
+
+void OutputArgs::Check() const {
+  if (json && csv) throw UsageError("give --json or --csv, not both");
+}
+
+void AddOutputOptions(CLI::App* cmd, OutputArgs& o, const std::string& json_help) {
+  cmd->add_flag("--json", o.json, json_help);
+  cmd->add_flag("--csv", o.csv,
+                "CSV: the curves (one row per channel, estimator and tau), then the fit and the "
+                "PSD as further sections (docs/method.md §9.5)");
+  cmd->add_option("-o,--output", o.output,
+                  "Write to FILE instead of standard output (replaced whole, via a temporary "
+                  "file, only when the output is complete)");
+  cmd->add_option("--plot", o.plot, "Write an SVG plot (one panel per channel) to FILE.svg");
+}
+
+void WriteOutput(const OutputArgs& o, const std::function<void(std::ostream&)>& write) {
+  if (o.output.empty() || o.output == "-") {
+    write(std::cout);
+    std::cout.flush();
+  } else {
+    WriteReplacing(o.output, write);
+  }
+}
+
+void WriteAnalysis(const nlohmann::json& analysis, const OutputArgs& o) {
+  o.Check();
+  if (!o.plot.empty()) {
+    WriteReplacing(o.plot, [&](std::ostream& svg) { svg << PlotSvg(analysis); });
+  }
+  WriteOutput(o, [&](std::ostream& out) {
+    if (o.json) {
+      out << analysis.dump(1) << "\n";
+    } else if (o.csv) {
+      WriteAnalysisCsv(analysis, out);
+    } else {
+      WriteAnalysisTable(analysis, out);
+    }
+  });
+}
+
+}  // namespace mocapnoise::cli

@@ -1,0 +1,142 @@
+"""Issue 16 item 9: errors a user can act on. A directory, a missing or unreadable file and a
+file of the wrong format are named with the reason (the OS's own words, the byte in hex); an
+unreachable server is reported within 3 s by default (--connect-timeout); the Python client
+gives job states by name and raises typed errors carrying the server's message."""
+
+import errno
+import os
+import re
+import tempfile
+import time
+import unittest
+
+import harness
+import mocapnoise_client
+from harness import FIXTURE, pb
+
+
+class FileErrors(unittest.TestCase):
+    def test_directory_is_named_not_bad_alloc(self):
+        with tempfile.TemporaryDirectory() as d:
+            rc, out, err = harness.cli("analyze", d)
+        self.assertEqual(rc, 2, err)
+        self.assertIn(f"{d}: expected a recording file, found a directory", err)
+        self.assertNotIn("bad_alloc", err)
+        self.assertEqual(out, "")
+
+    def test_missing_file_gives_the_os_reason(self):
+        rc, out, err = harness.cli("analyze", "/nonexistent/trial.c3d")
+        self.assertEqual(rc, 2, err)
+        self.assertIn("/nonexistent/trial.c3d: expected a readable file, found open ("
+                      + os.strerror(errno.ENOENT) + ")", err)
+
+    def test_unopenable_path_gives_the_os_reason(self):
+        # A file used as a directory: refused by the OS even for root (ENOTDIR).
+        rc, out, err = harness.cli("analyze", FIXTURE + "/x.c3d")
+        self.assertEqual(rc, 2, err)
+        self.assertIn(os.strerror(errno.ENOTDIR), err)
+
+    @unittest.skipIf(os.geteuid() == 0, "root reads a file of mode 000")
+    def test_unreadable_file_gives_the_os_reason(self):
+        with tempfile.TemporaryDirectory() as d:
+            path = os.path.join(d, "locked.c3d")
+            open(path, "wb").write(open(FIXTURE, "rb").read(4096))
+            os.chmod(path, 0)
+            rc, out, err = harness.cli("analyze", path)
+        self.assertEqual(rc, 2, err)
+        self.assertIn(os.strerror(errno.EACCES), err)
+
+    def test_wrong_format_shows_the_byte_in_hex(self):
+        with tempfile.TemporaryDirectory() as d:
+            path = os.path.join(d, "notes.c3d")
+            open(path, "w").write("Mx is a text file, not a C3D\n" * 40)
+            rc, out, err = harness.cli("analyze", path)
+        self.assertEqual(rc, 2, err)
+        # Byte 1 is 'x' = 120 = 0x78: printed as hex, never as "0x120".
+        self.assertIn("byte 1: expected the C3D key byte 0x50 ('P'), found 0x78", err)
+
+    def test_submit_of_a_directory_is_refused_before_any_upload(self):
+        with tempfile.TemporaryDirectory() as d:
+            rc, out, err = harness.cli("submit", d, "--server",
+                                       f"127.0.0.1:{harness.free_port()}")
+        self.assertEqual(rc, 2, err)
+        self.assertIn("directory", err)
+
+
+class Unreachable(unittest.TestCase):
+    def timed(self, *args):
+        start = time.monotonic()
+        rc, out, err = harness.cli(*args)
+        return rc, err, time.monotonic() - start
+
+    def test_reported_within_three_seconds_by_default(self):
+        addr = f"127.0.0.1:{harness.free_port()}"
+        for command in (["submit", FIXTURE, "--wait"], ["status", "jobs/1"], ["list"]):
+            rc, err, seconds = self.timed(*command, "--server", addr)
+            self.assertEqual(rc, 4, err)
+            self.assertIn(f"server {addr}: UNAVAILABLE", err)
+            self.assertIn("no connection within 2.5 s", err)
+            # 2.5 s of connection attempts plus the process's start: within 3 s (0.5 s of
+            # slack for a loaded test machine).
+            self.assertLess(seconds, 3.5, f"{command[0]}: {seconds:.1f} s")
+
+    def test_connect_timeout_sets_the_wait(self):
+        addr = f"127.0.0.1:{harness.free_port()}"
+        rc, err, seconds = self.timed("submit", FIXTURE, "--server", addr, "--connect-timeout",
+                                      "0.5")
+        self.assertEqual(rc, 4, err)
+        self.assertIn("within 0.5 s", err)
+        self.assertLess(seconds, 1.5)
+
+    def test_a_server_that_comes_up_within_the_timeout_is_reached(self):
+        with harness.Server() as s:
+            rc, out, err = s.cli("health")
+            self.assertEqual(rc, 0, err)
+
+
+class PythonClient(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.server = harness.Server().start()
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.server.close()
+
+    def test_states_by_name(self):
+        c = self.server.client()
+        job = c.wait(c.upload(FIXTURE, spec={"channels": "M1.z"}).name)
+        self.assertEqual(str(job.state), "SUCCEEDED")
+        self.assertEqual(f"{job.state}", "SUCCEEDED")
+        self.assertEqual(job.state, pb.JOB_STATE_SUCCEEDED)  # still the API's number
+        self.assertIs(job.state, mocapnoise_client.JobState.SUCCEEDED)
+        self.assertTrue(job.state.final)
+        self.assertEqual([j.state.name for j in c.list() if j.name == job.name], ["SUCCEEDED"])
+
+    def test_typed_errors_with_the_servers_message(self):
+        c = self.server.client()
+        with self.assertRaises(mocapnoise_client.NotFound) as e:
+            c.get("jobs/999999")
+        self.assertIn("jobs/999999", e.exception.message)
+        self.assertTrue(str(e.exception).startswith("NOT_FOUND: "), str(e.exception))
+        with self.assertRaises(mocapnoise_client.InvalidArgument) as e:
+            c.get("job-1")
+        self.assertIn("jobs/{id}", e.exception.message)
+        with tempfile.TemporaryDirectory() as d:
+            bad = os.path.join(d, "two.txt")
+            open(bad, "w").write("1.0\n2.0\n")
+            job = c.wait(c.upload(bad, fmt="series", spec={"rate_hz": 10}).name)
+        self.assertEqual(str(job.state), "FAILED")
+        with self.assertRaises(mocapnoise_client.FailedPrecondition) as e:
+            c.result(job.name)
+        self.assertIsInstance(e.exception, mocapnoise_client.MocapnoiseError)
+
+    def test_unreachable_is_unavailable(self):
+        c = mocapnoise_client.Client(f"127.0.0.1:{harness.free_port()}")
+        with self.assertRaises(mocapnoise_client.Unavailable) as e:
+            c.get("jobs/1")
+        self.assertTrue(re.match(r"UNAVAILABLE: ", str(e.exception)), str(e.exception))
+
+
+if __name__ == "__main__":
+    unittest.main(verbosity=2)
