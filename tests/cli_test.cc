@@ -262,7 +262,10 @@ TEST(BadInput, UsageErrors) {
   ExpectRejected(std::string("analyze ") + kFixture + " --estimator nope", "unknown estimator");
   ExpectRejected(std::string("analyze ") + kFixture + " --channels Q.x", "'Q.x'");
   ExpectRejected(std::string("analyze ") + kFixture + " --confidence 1.5", "confidence");
-  ExpectRejected("analyze /nonexistent.c3d", "cannot open");
+  // The OS's reason (issue 16 item 9), not a bare "cannot open it".
+  ExpectRejected("analyze /nonexistent.c3d",
+                 "/nonexistent.c3d: expected a readable file, found open (No such file or "
+                 "directory)");
   CliRun help = RunCli("analyze --help");
   EXPECT_EQ(help.exit_code, 0);
   EXPECT_NE(help.out.find("--hampel"), std::string::npos);
@@ -365,9 +368,6 @@ TEST(CliFit, BadRequestsExitTwo) {
       "long enough to fit");
 }
 
-}  // namespace
-}  // namespace mocapnoise
-
 // Issue 16 item 6: a plain summary per channel, the coefficients in physical form (derived in
 // docs/method.md §9), the fit and the PSD as CSV sections, and the spectrum in the PSD JSON.
 TEST(CliOutputs, SummaryPhysicalFormCsvSectionsAndSpectrum) {
@@ -408,7 +408,9 @@ TEST(CliOutputs, SummaryPhysicalFormCsvSectionsAndSpectrum) {
   EXPECT_LE(f.size(), 257u);
   for (size_t i = 1; i < f.size(); ++i) EXPECT_GT(f[i].get<double>(), f[i - 1].get<double>());
   EXPECT_NEAR(d[d.size() - 10].get<double>(), 6.7e-6, 6.7e-6 * 0.2);
-  EXPECT_NEAR(f[f.size() - 1].get<double>(), 60, 1);
+  // The last band's mean frequency lies just below the Nyquist frequency.
+  EXPECT_GT(f[f.size() - 1].get<double>(), 55);
+  EXPECT_LE(f[f.size() - 1].get<double>(), 60);
 
   CliRun t = RunCli(args);
   ASSERT_EQ(t.exit_code, 0) << t.err;
@@ -430,3 +432,6 @@ TEST(CliOutputs, SummaryPhysicalFormCsvSectionsAndSpectrum) {
   EXPECT_NE(c.out.find(",mm^2/Hz\n"), std::string::npos);
   fs::remove_all(dir);
 }
+
+}  // namespace
+}  // namespace mocapnoise
