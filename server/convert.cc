@@ -133,6 +133,8 @@ std::string RequestHash(const std::string& kind, const std::string& file_name,
   add(std::to_string(a.bootstrap));
   add(std::to_string(a.seed));
   add(spec.has_rate_hz() ? std::to_string(spec.rate_hz()) : "-");
+  // Only when given, so the hashes of requests without it stay what they were.
+  if (a.alpha) add("alpha=" + std::to_string(*a.alpha));
   for (const auto& [k, v] : labels) {
     add(k);
     add(v);

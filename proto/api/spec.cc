@@ -19,6 +19,7 @@ v1::AnalysisSpec SpecToProto(const report::SpecArgs& a, std::optional<double> ra
   if (a.sin) s.set_sin(*a.sin);
   s.set_bootstrap(a.bootstrap);
   s.set_seed(a.seed);
+  if (a.alpha) s.set_alpha(*a.alpha);
   if (rate_hz) s.set_rate_hz(*rate_hz);
   return s;
 }
@@ -39,6 +40,7 @@ report::SpecArgs SpecArgsFromProto(const v1::AnalysisSpec& s) {
   if (s.has_sin()) a.sin = s.sin();
   if (s.has_bootstrap()) a.bootstrap = s.bootstrap();
   if (s.has_seed()) a.seed = s.seed();
+  if (s.has_alpha()) a.alpha = s.alpha();
   return a;
 }
 
