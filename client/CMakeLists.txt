@@ -2,6 +2,7 @@ set(client_sources
   main.cc
   command_table.cc
   local_input.cc
+  recording_options.cc
   analyze_command.cc
   inspect_command.cc
   simulate_command.cc

@@ -11,6 +11,7 @@
 #include "mocapnoise/report/result_json.h"
 #include "mocapnoise/report/spec_args.h"
 #include "plot.h"
+#include "recording_options.h"
 #include "table.h"
 
 namespace mocapnoise::cli {
@@ -22,6 +23,7 @@ struct AnalyzeArgs {
   report::SpecArgs spec;
   bool json_out = false, csv_out = false;
   std::string output, plot;
+  bool strict = false;
 };
 
 std::ostream* OpenOutput(const std::string& path, std::ofstream& file) {
@@ -34,7 +36,9 @@ std::ostream* OpenOutput(const std::string& path, std::ofstream& file) {
 int RunAnalyze(const AnalyzeArgs& a) {
   AnalysisSpec spec = report::BuildSpec(a.spec);
   if (a.json_out && a.csv_out) throw UsageError("give --json or --csv, not both");
-  Recording rec = ReadRecording(a.in.path, a.in.Options());
+  ReadOptions read = a.in.Options();
+  report::ApplyReadArgs(a.spec, read);
+  Recording rec = ReadRecording(a.in.path, read);
   ProgressSink sink;
   AnalysisResult result = Analyze(rec, spec, sink);
   std::ofstream file;
@@ -52,7 +56,7 @@ int RunAnalyze(const AnalyzeArgs& a) {
   } else {
     WriteAnalysisTable(j, *out);
   }
-  return kExitOk;
+  return ResultExitCode(j, a.strict, a.strict);
 }
 
 // --channels ... --totdev-bias-correction: the curves and how the data are cleaned.
@@ -121,6 +125,10 @@ void AddAnalyzeCommand(CLI::App& app, CommandTable& commands) {
   analyze->add_flag("--csv", a->csv_out, "CSV, one row per channel, estimator and tau");
   analyze->add_option("-o,--output", a->output, "Write to FILE instead of standard output");
   AddFitOptions(analyze, a->spec);
+  AddRecordingOptions(analyze, a->spec);
+  analyze->add_flag("--strict", a->strict,
+                    "Exit 7 when a channel was not analysed in full (dead, too short) or a C3D "
+                    "model output was skipped, and 6 when the recording is not static");
   analyze->add_option("--plot", a->plot, "Write an SVG plot (one panel per channel) to FILE.svg");
   commands.Add(analyze, [a] { return RunAnalyze(*a); });
 }

@@ -16,6 +16,9 @@ constexpr int kExitUsage = 2;    // invalid input or usage
 constexpr int kExitJobFailed = 3;    // the job failed or was cancelled
 constexpr int kExitUnreachable = 4;  // server unreachable, unauthenticated or not allowed
 constexpr int kExitBusy = 5;         // RESOURCE_EXHAUSTED: retry later
+// Analysed, but the result needs a person (recording_options.h).
+constexpr int kExitNotStatic = 6;  // static_check not_static: motion, not noise
+constexpr int kExitWarnings = 7;   // --strict: a channel was not analysed in full
 
 // A failed RPC or job, carrying the exit status its gRPC code maps to (client.cc).
 class RemoteError : public Error {

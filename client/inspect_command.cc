@@ -124,7 +124,9 @@ void PrintSummary(const Recording& rec, const json& j, const json& samples) {
 }
 
 int RunInspect(const InspectArgs& a) {
-  Recording rec = ReadRecording(a.in.path, a.in.Options());
+  ReadOptions read = a.in.Options();
+  read.model_outputs = true;  // every stored point, so --point-at indexes the file's points
+  Recording rec = ReadRecording(a.in.path, read);
   json j = RecordingJson(rec);
   json samples = json::array();
   for (const std::string& spec : a.point_at) samples.push_back(PointSample(rec, spec));

@@ -11,6 +11,7 @@
 #include "exit_codes.h"
 #include "job_output.h"
 #include "mocapnoise/api/job_state.h"
+#include "recording_options.h"
 #include "table.h"
 
 namespace mocapnoise::cli {
@@ -74,13 +75,15 @@ int FinishWithJob(Client& c, const pb::Job& job, bool wait, bool json_out, doubl
     return kExitJobFailed;
   }
   pb::AnalysisResult r = FetchResult(c, done.name());
+  const json analysis = json::parse(r.analysis_json());
   if (json_out) {
-    std::cout << json::parse(r.analysis_json()).dump(1) << "\n";
+    std::cout << analysis.dump(1) << "\n";
   } else {
     PrintJobLine(done, std::cout);
-    WriteAnalysisTable(json::parse(r.analysis_json()), std::cout);
+    WriteAnalysisTable(analysis, std::cout);
   }
-  return kExitOk;
+  // A recording that moved is no noise measurement: hooks see it (README "Exit status").
+  return ResultExitCode(analysis, /*motion_fails=*/true, /*strict=*/false);
 }
 
 }  // namespace mocapnoise::cli

@@ -1,6 +1,7 @@
 #include "request_args.h"
 
 #include "mocapnoise/error.h"
+#include "recording_options.h"
 
 namespace mocapnoise::cli {
 
@@ -19,6 +20,7 @@ void AddSpecOptions(CLI::App* cmd, report::SpecArgs& s) {
   cmd->add_option("--weights", s.weights, "As analyze --weights")->capture_default_str();
   cmd->add_option("--bootstrap", s.bootstrap, "As analyze --bootstrap")->capture_default_str();
   cmd->add_option("--seed", s.seed, "As analyze --seed")->capture_default_str();
+  AddRecordingOptions(cmd, s);
 }
 
 std::map<std::string, std::string> ParseLabels(const std::vector<std::string>& labels) {

@@ -27,7 +27,7 @@ std::string Formatted(const json& v, const char* format, const char* missing) {
 
 std::string Cell(const json& v) { return Formatted(v, "%.10g", ""); }
 
-void WriteFit(const json& f, std::ostream& out) {
+void WriteFit(const json& f, const std::string& u, std::ostream& out) {
   const json& ci = f["ci95"];
   const bool has_ci = ci.is_object();
   out << "  fit (" << f.value("method", "") << ", " << f.value("weights", "")
@@ -35,20 +35,20 @@ void WriteFit(const json& f, std::ostream& out) {
       << f.value("termination", "") << ", deviance " << Num(f["deviance"], 4) << ", BIC "
       << Num(f["bic"], 4) << ", " << f.value("evaluations", 0) << " evaluations, "
       << Num(f["seconds"], 3) << " s\n";
-  auto line = [&](const char* label, const char* key, const char* unit) {
+  auto line = [&](const char* label, const char* key, const std::string& unit) {
     out << "    " << label << " = " << Num(f[key], 4) << " " << unit;
     if (has_ci) out << "   95% [" << Num(ci[key][0], 3) << ", " << Num(ci[key][1], 3) << "]";
     out << "\n";
   };
-  line("h_m2 (random walk)", "h_m2", "mm^2/s");
-  line("h_m1 (flicker)    ", "h_m1", "mm^2");
-  line("h_0  (white)      ", "h_0", "mm^2 s");
-  line("h_1  (blue)       ", "h_1", "mm^2 s^2");
-  line("h_2  (violet)     ", "h_2", "mm^2 s^3");
+  line("h_m2 (random walk)", "h_m2", u + "^2/s");
+  line("h_m1 (flicker)    ", "h_m1", u + "^2");
+  line("h_0  (white)      ", "h_0", u + "^2 s");
+  line("h_1  (blue)       ", "h_1", u + "^2 s^2");
+  line("h_2  (violet)     ", "h_2", u + "^2 s^3");
   const json& gm = f["gauss_markov"];
   for (size_t k = 0; k < gm.size(); ++k) {
-    out << "    GM" << k + 1 << ": qc = " << Num(gm[k]["qc"], 4)
-        << " mm/s^0.5, Tc = " << Num(gm[k]["tc_s"], 4) << " s";
+    out << "    GM" << k + 1 << ": qc = " << Num(gm[k]["qc"], 4) << " " << u
+        << "/s^0.5, Tc = " << Num(gm[k]["tc_s"], 4) << " s";
     if (has_ci) {
       const json& c = ci["gauss_markov"][k];
       out << "   95% qc [" << Num(c["qc"][0], 3) << ", " << Num(c["qc"][1], 3) << "], Tc ["
@@ -58,8 +58,8 @@ void WriteFit(const json& f, std::ostream& out) {
   }
   const json& sins = f["sinusoids"];
   for (size_t k = 0; k < sins.size(); ++k) {
-    out << "    sin" << k + 1 << ": A = " << Num(sins[k]["amplitude"], 4)
-        << " mm, f0 = " << Num(sins[k]["f0_hz"], 5) << " Hz";
+    out << "    sin" << k + 1 << ": A = " << Num(sins[k]["amplitude"], 4) << " " << u
+        << ", f0 = " << Num(sins[k]["f0_hz"], 5) << " Hz";
     if (has_ci) {
       const json& c = ci["sinusoids"][k];
       out << "   95% A [" << Num(c["amplitude"][0], 3) << ", " << Num(c["amplitude"][1], 3) << "]";
@@ -67,6 +67,32 @@ void WriteFit(const json& f, std::ostream& out) {
     out << "\n";
   }
   if (f.contains("message")) out << "    note: " << f["message"].get<std::string>() << "\n";
+  const json& g = f.value("goodness_of_fit", json());
+  if (g.is_object()) {
+    out << "    goodness of fit: p = " << Num(g["p_value"], 2) << " on " << g.value("dof", 0)
+        << " degrees of freedom"
+        << (g.value("describes_curve", true) ? ""
+                                             : "; WARNING: the model does not describe the curve")
+        << "\n";
+  }
+}
+
+void WriteStaticCheck(const json& s, std::ostream& out) {
+  if (!s.is_object()) return;
+  const std::string verdict = s.value("verdict", "");
+  out << "static check: " << verdict;
+  if (verdict != "not_checked") {
+    out << ", largest movement " << Formatted(s["max_displacement_mm"], "%.3g", "-") << " mm ("
+        << s.value("worst_marker", "") << ", limit " << Formatted(s["limit_mm"], "%.3g", "-")
+        << " mm)";
+  } else if (s.contains("reason")) {
+    out << " (" << s["reason"].get<std::string>() << ")";
+  }
+  if (verdict == "not_static") {
+    out << (s.value("allow_motion", false) ? "; motion allowed (--allow-motion)"
+                                           : "; WARNING: these curves describe motion, not noise");
+  }
+  out << "\n";
 }
 
 }  // namespace
@@ -76,8 +102,25 @@ void WriteAnalysisTable(const json& a, std::ostream& out) {
   out << in.value("path", "") << ": " << in.value("format", "") << ", " << in.value("frames", 0)
       << " frames at " << in.value("rate_hz", 0.0) << " Hz, " << in["markers"].size()
       << " marker(s)\n";
+  WriteStaticCheck(a.value("static_check", json()), out);
+  if (in.contains("timing")) {
+    const json& t = in["timing"];
+    out << "time column " << t.value("column", "") << " (" << t.value("unit", "")
+        << "): median interval " << Formatted(t["median_interval_s"], "%.4g", "-") << " s, mean "
+        << Formatted(t["mean_interval_s"], "%.4g", "-") << " s, max "
+        << Formatted(t["max_interval_s"], "%.4g", "-") << " s, " << t.value("off_grid", 0)
+        << " off the grid";
+    if (t["resampled_hz"].is_number()) {
+      out << "; resampled onto " << Formatted(t["resampled_hz"], "%g", "-") << " Hz";
+    }
+    out << "\n";
+  }
   for (const json& w : a.value("warnings", json::array())) {
     out << "warning: " << w.get<std::string>() << "\n";
+  }
+  for (const json& sk : a.value("skipped_channels", json::array())) {
+    out << "skipped: " << sk.value("name", "") << " [" << sk.value("unit", "")
+        << "]: " << sk.value("reason", "") << "\n";
   }
   for (const json& c : a["channels"]) {
     const std::string unit = c.value("unit", "");
@@ -86,6 +129,10 @@ void WriteAnalysisTable(const json& a, std::ostream& out) {
         << c.value("data_type", "") << "-type, " << c.value("valid", 0) << "/"
         << c.value("samples", 0) << " valid, Hampel replaced " << c.value("hampel_replaced", 0)
         << "]\n";
+    if (c.value("status", "ok") != "ok") {
+      out << "  WARNING: " << c.value("status", "") << ": "
+          << (c["reason"].is_string() ? c["reason"].get<std::string>() : "") << "\n";
+    }
     for (const auto& [estimator, points] : c["curves"].items()) {
       char line[256];
       std::snprintf(line, sizeof line, "  %10s %12s %12s %12s %12s %10s %10s %5s\n", "m", "tau_s",
@@ -100,7 +147,7 @@ void WriteAnalysisTable(const json& a, std::ostream& out) {
         out << line;
       }
     }
-    if (c["fit"].is_object()) WriteFit(c["fit"], out);
+    if (c["fit"].is_object()) WriteFit(c["fit"], unit.empty() ? "unit" : unit, out);
     if (c["psd"].is_object()) {
       const json& psd = c["psd"];
       out << "  PSD: " << psd.value("segments", 0) << " segments, df " << Num(psd["df_hz"], 3)

@@ -12,12 +12,15 @@
 #include <iostream>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <set>
 #include <thread>
 
 #include "exit_codes.h"
 #include "job_output.h"
 #include "mocapnoise/error.h"
+#include "mocapnoise/io.h"
+#include "mocapnoise/static_check.h"
 #include "remote_commands.h"
 #include "request_args.h"
 #include "upload.h"
@@ -88,6 +91,25 @@ std::set<std::string> LoadSubmitted(const fs::path& state_path) {
   return done;
 }
 
+// The static check of a file, read here before it is sent: a recording whose markers moved is
+// reported instead of filed as noise. nullopt when it is static, when motion is allowed, or
+// when this client cannot read it (the server then reports why).
+std::optional<StaticCheck> MovedLocally(const fs::path& path, const SubmitArgs& s) {
+  if (s.spec.allow_motion) return std::nullopt;
+  try {
+    ReadOptions o;
+    if (auto f = ParseFormat(s.format)) o.format = *f;
+    o.rate_hz = s.rate_hz;
+    report::ApplyReadArgs(s.spec, o);
+    StaticCheckOptions options;
+    options.limit_mm = s.spec.static_limit_mm;
+    StaticCheck c = CheckStatic(ReadRecording(path.string(), o), options);
+    if (c.verdict == StaticVerdict::kNotStatic) return c;
+  } catch (const std::exception&) {
+  }
+  return std::nullopt;
+}
+
 class DirWatcher {
  public:
   DirWatcher(Client& c, const WatchDirArgs& a, const fs::path& state_path)
@@ -140,6 +162,25 @@ class DirWatcher {
     SubmitArgs s = a_.submit;
     s.path = path.string();
     json line = {{"file", name}, {"size", size}, {"mtime_ns", mtime_ns}};
+    if (auto moved = MovedLocally(path, s)) {
+      line["not_static"] = {{"max_displacement_mm", moved->max_displacement_mm},
+                            {"worst_marker", moved->worst_marker},
+                            {"limit_mm", moved->limit_mm}};
+      if (a_.json) {
+        std::cout << json({{"file", name},
+                           {"static_check", "not_static"},
+                           {"reason", moved->reason}})
+                         .dump(-1, ' ', true)
+                  << "\n"
+                  << std::flush;
+      } else {
+        std::cout << "not static, not submitted: " << name << ": " << moved->reason
+                  << " (--allow-motion submits it)\n"
+                  << std::flush;
+      }
+      state_ << line.dump() << "\n" << std::flush;
+      return true;
+    }
     try {
       pb::Job job = Upload(c_, s, SidecarLabels(path));
       line["job"] = job.name();

@@ -11,6 +11,9 @@ add_library(mocapnoise_core STATIC
   io/series_reader.cc
   io/c3d_parameters.cc
   io/c3d_reader.cc
+  io/c3d_units.cc
+  io/time_column.cc
+  io/column_units.cc
   io/c3d_writer.cc
   io/csv_writer.cc
   io/read_recording.cc
@@ -25,6 +28,7 @@ add_library(mocapnoise_core STATIC
   channels/channels.cc
   signal/pair_stats.cc
   analysis/analyze.cc
+  analysis/static_check.cc
   model/noise_model.cc
   simulate/simulate.cc
   fit/nnls.cc

@@ -133,6 +133,12 @@ std::string RequestHash(const std::string& kind, const std::string& file_name,
   add(std::to_string(a.bootstrap));
   add(std::to_string(a.seed));
   add(spec.has_rate_hz() ? std::to_string(spec.rate_hz()) : "-");
+  add(a.allow_motion ? "motion" : "");
+  add(std::to_string(a.static_limit_mm));
+  add(a.unit);
+  add(a.model_outputs ? "model" : "");
+  add(a.resample_hz ? std::to_string(*a.resample_hz) : "-");
+  add(std::to_string(a.max_gap_s));
   for (const auto& [k, v] : labels) {
     add(k);
     add(v);
@@ -150,8 +156,15 @@ pb::AnalysisResult ResultToProto(int64_t job_id, const std::string& analysis_jso
   auto num = [](const nlohmann::json& v) {
     return v.is_number() ? v.get<double>() : std::numeric_limits<double>::quiet_NaN();
   };
+  if (j.contains("static_check") && j["static_check"].is_object()) {
+    r.set_static_verdict(j["static_check"].value("verdict", ""));
+    r.set_max_displacement_mm(
+        num(j["static_check"].value("max_displacement_mm", nlohmann::json())));
+  }
   for (const auto& ch : j.at("channels")) {
     pb::ChannelResult* c = r.add_channels();
+    c->set_status(ch.value("status", "ok"));
+    if (ch.contains("reason") && ch["reason"].is_string()) c->set_reason(ch["reason"]);
     c->set_name(ch.value("name", ""));
     c->set_unit(ch.value("unit", ""));
     c->set_samples(ch.value("samples", int64_t{0}));

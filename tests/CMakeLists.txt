@@ -45,7 +45,10 @@ target_include_directories(error_test PRIVATE ${PROJECT_SOURCE_DIR}/client)
 if(MOCAPNOISE_BUILD_CLIENT)
   mocapnoise_test(cli_test SOURCES cli_test.cc LIBS mocapnoise_test_support nlohmann_json::nlohmann_json)
   add_dependencies(cli_test mocapnoise)
+  mocapnoise_test(cli_realdata_test SOURCES cli_realdata_test.cc LIBS mocapnoise_test_support nlohmann_json::nlohmann_json)
+  add_dependencies(cli_realdata_test mocapnoise)
 endif()
+mocapnoise_test(realdata_test SOURCES realdata_test.cc LIBS mocapnoise_core)
 
 # Regenerates tests/data/static_two_markers.c3d (committed); not run by ctest.
 add_executable(make_fixture tools/make_fixture.cc)

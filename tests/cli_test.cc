@@ -358,9 +358,15 @@ TEST(CliFit, BadRequestsExitTwo) {
                  "sinusoid frequency seed");
   std::string shortseries;
   for (int i = 0; i < 100; ++i) shortseries += std::to_string(i % 7) + "\n";
-  ExpectRejected(
-      "analyze " + TempFile("short.txt", shortseries).string() + " --format series --fit auto",
-      "long enough to fit");
+  // Too short to fit is the channel's outcome, not the run's (issue 16): curves, no fit.
+  CliRun short_fit = RunCli("analyze " + TempFile("short.txt", shortseries).string() +
+                            " --format series --fit auto --json");
+  ASSERT_EQ(short_fit.exit_code, 0) << short_fit.err;
+  const auto shortj = nlohmann::json::parse(short_fit.out);
+  EXPECT_EQ(shortj["channels"][0]["status"], "too_short_to_fit");
+  EXPECT_NE(shortj["channels"][0]["reason"].get<std::string>().find("256 valid samples"),
+            std::string::npos);
+  EXPECT_TRUE(shortj["channels"][0]["fit"].is_null());
 }
 
 }  // namespace

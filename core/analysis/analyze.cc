@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstdio>
 #include <exception>
 #include <mutex>
 #include <thread>
@@ -22,13 +23,34 @@ bool AnalysisSpec::IsValid(std::string* error) const {
     if (error) *error = "min_valid_samples must be >= 3";
     return false;
   }
+  if (!static_check.IsValid(error)) return false;
   return true;
+}
+
+std::string_view ChannelStatusName(ChannelStatus s) {
+  switch (s) {
+    case ChannelStatus::kOk:
+      return "ok";
+    case ChannelStatus::kNoValidSamples:
+      return "no_valid_samples";
+    case ChannelStatus::kTooFewSamples:
+      return "too_few_samples";
+    case ChannelStatus::kTooShortToFit:
+      return "too_short_to_fit";
+  }
+  return "ok";
 }
 
 namespace {
 
 // The job's fraction done: the mean of its channels' fractions, reported to the caller's sink
 // only when it grows (channels run in parallel and each reports its own fit's progress).
+std::string Fmt(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3g", v);
+  return buf;
+}
+
 class JobProgress {
  public:
   JobProgress(ProgressSink& sink, size_t channels) : sink_(sink), fraction_(channels, 0.0) {}
@@ -69,27 +91,140 @@ class ChannelProgress final : public ProgressSink {
   size_t channel_;
 };
 
+std::string Percent(double fraction) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3g %%", 100 * fraction);
+  return buf;
+}
+
+// The unit of a channel: its marker's or column's own, else the recording's.
+std::string ChannelUnit(const Recording& rec, const std::string& name) {
+  for (const SignalColumn& c : rec.columns) {
+    if (c.name == name) return c.unit;
+  }
+  for (const MarkerTrack& m : rec.markers) {
+    if (!m.unit.empty() && name.size() == m.label.size() + 2 && name.starts_with(m.label) &&
+        name[m.label.size()] == '.') {
+      return m.unit;
+    }
+  }
+  return rec.unit;
+}
+
+// The Hampel options of one channel: the sigma floor from the data's own resolution.
+HampelOptions ChannelHampel(const Recording& rec, const std::vector<double>& values,
+                            const std::string& name, const AnalysisSpec& spec, ChannelResult& ch) {
+  HampelOptions h = spec.hampel;
+  if (!h.enabled) {
+    ch.hampel_floor_source = "off";
+    return h;
+  }
+  if (!h.floor_from_data) {
+    ch.hampel_floor_source = "given";
+  } else {
+    // The file's resolution of this channel's values, else the channel's own smallest step.
+    double q = rec.resolution;
+    bool stated = rec.resolution_stated;
+    for (const SignalColumn& c : rec.columns) {
+      if (c.name == name) {
+        q = c.resolution;
+        stated = false;
+      }
+    }
+    if (!(q > 0)) {
+      q = SmallestStep(values);
+      stated = false;
+    }
+    ch.hampel_floor_source = stated ? "scale factor" : "smallest step";
+    h.sigma_floor = q / std::sqrt(12.0);
+  }
+  ch.hampel_floor = h.sigma_floor;
+  return h;
+}
+
+GoodnessOfFit Goodness(const FitResult& fit, size_t taus) {
+  GoodnessOfFit g;
+  g.dof = int(taus) - fit.summary.parameters;
+  if (g.dof < 1 || !std::isfinite(fit.summary.deviance)) return g;
+  g.p_value = 1.0 - RegularizedGammaP(0.5 * g.dof, 0.5 * std::max(0.0, fit.summary.deviance));
+  g.describes_curve = g.p_value >= 0.01;
+  return g;
+}
+
+// The fit of one channel's octave curve (docs/method.md §3), or its status when it is too short.
+void FitChannel(const AnalysisSpec& spec, const CurveOptions& curve_options, const PhaseData& data,
+                const std::optional<PsdResult>& psd, double tau0, ProgressSink& sink,
+                ChannelResult& ch) {
+  // Fit on the octave curve up to Stable32's OADEV stop ratio N/4: the last octave constrains
+  // the longest correlation times (T_c <= tau_max / 2).
+  std::vector<int64_t> octave;
+  for (int64_t m = 1; m <= std::max<int64_t>(1, data.phase_points() / 4); m *= 2) {
+    octave.push_back(m);
+  }
+  std::vector<DeviationPoint> curve;
+  for (const auto& [e, points] : ch.curves) {  // reuse the requested curve when it is this one
+    std::vector<int64_t> have;
+    for (const DeviationPoint& p : points) have.push_back(p.m);
+    if (e == spec.fit_estimator && have == octave) curve = points;
+  }
+  if (curve.empty()) curve = ComputeCurve(data, spec.fit_estimator, octave, curve_options);
+  FitData fd = FitDataFromCurve(curve, tau0, data.phase_points());
+  if (int(fd.tau_s.size()) < 7) {
+    ch.status = ChannelStatus::kTooShortToFit;
+    ch.reason = "too short to fit: " + std::to_string(fd.tau_s.size()) + " octave taus from " +
+                std::to_string(ch.valid) +
+                " valid samples (a fit needs 7 up to N/4, i.e. 256 valid samples)";
+    return;
+  }
+  FitOptions fo = *spec.fit;
+  if (fo.f0_seeds_hz.empty() && psd) {
+    for (const SpectralPeak& pk : psd->peaks) fo.f0_seeds_hz.push_back(pk.f_hz);
+  }
+  ch.fit = FitNoiseModel(fd, fo, &sink);
+  ch.fit_tau_s = fd.tau_s;
+  if (ch.fit->summary.usable()) {
+    ch.goodness_of_fit = Goodness(*ch.fit, fd.tau_s.size());
+    if (!ch.goodness_of_fit->describes_curve) {
+      char buf[200];
+      std::snprintf(buf, sizeof buf,
+                    "the fitted model does not describe the curve (goodness of fit p = %.2g, "
+                    "deviance %.3g on %d degrees of freedom)",
+                    ch.goodness_of_fit->p_value, ch.fit->summary.deviance, ch.goodness_of_fit->dof);
+      ch.warnings.push_back(ch.name + ": " + buf);
+    }
+  }
+}
+
 ChannelResult AnalyzeChannel(const Recording& rec, const std::string& name,
                              const AnalysisSpec& spec, const CurveOptions& curve_options,
                              double tau0, ProgressSink& sink) {
   ChannelResult ch;
   ch.name = name;
-  ch.unit = rec.unit;
+  ch.unit = ChannelUnit(rec, name);
   ch.data_type = spec.data_type;
   std::vector<double> values = ExtractChannel(rec, name);
   ch.samples = int64_t(values.size());
   for (double v : values) ch.valid += std::isnan(v) ? 0 : 1;
   if (ch.valid == 0) {
-    throw InputError(rec.path, FilePosition::None(), "valid samples in channel " + name,
-                     "only gaps (every sample is NaN)");
+    ch.status = ChannelStatus::kNoValidSamples;
+    ch.reason = "no valid samples: only gaps (every sample is NaN)";
+    return ch;
   }
   if (ch.valid < spec.min_valid_samples) {
-    throw InputError(
-        rec.path, FilePosition::None(),
-        "at least " + std::to_string(spec.min_valid_samples) + " valid samples in channel " + name,
-        std::to_string(ch.valid));
+    ch.status = ChannelStatus::kTooFewSamples;
+    ch.reason = std::to_string(ch.valid) + " valid samples; an Allan variance needs at least " +
+                std::to_string(spec.min_valid_samples) + " valid samples";
+    return ch;
   }
-  ch.hampel_replaced = HampelFilter(values, rec.rate_hz, spec.hampel);
+  const HampelOptions hampel = ChannelHampel(rec, values, name, spec, ch);
+  ch.hampel_replaced = HampelFilter(values, rec.rate_hz, hampel);
+  if (double(ch.hampel_replaced) > spec.hampel_warn_fraction * double(ch.valid)) {
+    ch.warnings.push_back(name + ": the Hampel filter replaced " +
+                          Percent(double(ch.hampel_replaced) / double(ch.valid)) +
+                          " of the valid samples (floor " + Fmt(ch.hampel_floor) + " " + ch.unit +
+                          " from the " + ch.hampel_floor_source +
+                          "): more than outliers; check the data or --hampel");
+  }
   std::optional<PsdResult> psd;
   if (spec.psd || spec.fit) psd = WelchPsd(values, rec.rate_hz, spec.welch);
   // Reuses the channel's storage.
@@ -99,45 +234,44 @@ ChannelResult AnalyzeChannel(const Recording& rec, const std::string& name,
     std::vector<int64_t> factors = spec.taus.Factors(e, data.phase_points(), tau0);
     auto curve = ComputeCurve(data, e, factors, curve_options);
     if (curve.empty()) {
-      throw InputError(rec.path, FilePosition::None(),
-                       "enough samples in channel " + name + " for a " +
-                           std::string(EstimatorName(e)) + " term at the requested taus",
-                       std::to_string(ch.valid) + " valid samples");
+      ch.status = ChannelStatus::kTooFewSamples;
+      ch.reason = std::to_string(ch.valid) + " valid samples: too few for a " +
+                  std::string(EstimatorName(e)) + " term at the requested taus";
+      ch.curves.clear();
+      return ch;
     }
     ch.curves.emplace_back(e, std::move(curve));
   }
-  if (spec.fit) {
-    // Fit on the octave curve (docs/method.md §3) up to Stable32's OADEV stop ratio N/4: the last
-    // octave constrains the longest correlation times (T_c <= tau_max / 2).
-    std::vector<int64_t> octave;
-    for (int64_t m = 1; m <= std::max<int64_t>(1, data.phase_points() / 4); m *= 2) {
-      octave.push_back(m);
-    }
-    std::vector<DeviationPoint> curve;
-    for (const auto& [e, points] : ch.curves) {  // reuse the requested curve when it is this one
-      std::vector<int64_t> have;
-      for (const DeviationPoint& p : points) have.push_back(p.m);
-      if (e == spec.fit_estimator && have == octave) curve = points;
-    }
-    if (curve.empty()) curve = ComputeCurve(data, spec.fit_estimator, octave, curve_options);
-    FitData fd = FitDataFromCurve(curve, tau0, data.phase_points());
-    FitOptions fo = *spec.fit;
-    if (fo.f0_seeds_hz.empty() && psd) {
-      for (const SpectralPeak& pk : psd->peaks) fo.f0_seeds_hz.push_back(pk.f_hz);
-    }
-    if (int(fd.tau_s.size()) < 7) {
-      throw InputError(rec.path, FilePosition::None(),
-                       "a channel long enough to fit (at least 7 octave taus up to N/4, i.e. "
-                       "256 valid samples) in " +
-                           name,
-                       std::to_string(fd.tau_s.size()) + " taus from " + std::to_string(ch.valid) +
-                           " valid samples");
-    }
-    ch.fit = FitNoiseModel(fd, fo, &sink);
-    ch.fit_tau_s = fd.tau_s;
-  }
+  if (spec.fit) FitChannel(spec, curve_options, data, psd, tau0, sink, ch);
   if (spec.psd) ch.psd = std::move(psd);
   return ch;
+}
+
+// Channel outcomes into warnings, the static check, the pair statistics; throws when no channel
+// gave a curve.
+void FinishResult(const Recording& rec, const AnalysisSpec& spec, AnalysisResult& result) {
+  size_t usable = 0;
+  std::string reasons;
+  for (const ChannelResult& c : result.channels) {
+    if (!c.curves.empty()) ++usable;
+    if (c.status != ChannelStatus::kOk) {
+      result.warnings.push_back(c.name + " " + std::string(ChannelStatusName(c.status)) + ": " +
+                                c.reason);
+      if (reasons.size() < 300) reasons += (reasons.empty() ? "" : "; ") + c.name + ": " + c.reason;
+    }
+    result.warnings.insert(result.warnings.end(), c.warnings.begin(), c.warnings.end());
+  }
+  if (usable == 0) {
+    throw InputError(rec.path, FilePosition::None(),
+                     "at least one channel with enough valid samples for the requested taus",
+                     "none of " + std::to_string(result.channels.size()) + " (" + reasons + ")");
+  }
+  result.static_check = CheckStatic(rec, spec.static_check);
+  if (result.static_check.verdict == StaticVerdict::kNotStatic && !spec.static_check.allow_motion) {
+    result.warnings.push_back("not static: " + result.static_check.reason +
+                              " (--allow-motion if the motion is expected)");
+  }
+  if (rec.markers.size() == 2) result.pair = ComputePairStats(rec.markers[0], rec.markers[1]);
 }
 
 }  // namespace
@@ -156,6 +290,8 @@ AnalysisResult Analyze(const Recording& rec, const AnalysisSpec& spec, ProgressS
   result.frames = int64_t(rec.frames);
   result.rate_hz = rec.rate_hz;
   result.warnings = rec.warnings;
+  result.skipped = rec.skipped;
+  result.timing = rec.timing;
   for (const MarkerTrack& m : rec.markers) result.markers.push_back(m.label);
 
   const std::vector<std::string> names = ResolveChannels(rec, spec.channels);
@@ -177,7 +313,7 @@ AnalysisResult Analyze(const Recording& rec, const AnalysisSpec& spec, ProgressS
     result.channels[c] = AnalyzeChannel(rec, names[c], spec, curve_options, tau0, channel_sink);
     progress.Report(c, 1.0, names[c]);
   });
-  if (rec.markers.size() == 2) result.pair = ComputePairStats(rec.markers[0], rec.markers[1]);
+  FinishResult(rec, spec, result);
   return result;
 }
 

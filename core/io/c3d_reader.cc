@@ -11,6 +11,7 @@
 #include "io/c3d_bytes.h"
 #include "io/c3d_format.h"
 #include "io/c3d_parameters.h"
+#include "io/c3d_units.h"
 #include "mocapnoise/error.h"
 #include "mocapnoise/io.h"
 
@@ -118,6 +119,7 @@ class C3dReader {
     NameMarkers();
     DecodeFrames();
     rec_.c3d = info_;
+    ApplyPointUnits(params_, options_, scale_, rec_);
     return std::move(rec_);
   }
 
@@ -298,7 +300,8 @@ class C3dReader {
     if (info_.analog_channels == 0) info_.analog_rate_hz = 0;
   }
 
-  // Labels (POINT:LABELS, then LABELS2, LABELS3...), units, and the sized marker tracks.
+  // Labels (POINT:LABELS, then LABELS2, LABELS3...) and the sized marker tracks (the units:
+  // c3d_units.h).
   void NameMarkers() {
     std::vector<std::string> labels = params_.Strings("POINT:LABELS");
     for (int k = 2; labels.size() < points_; ++k) {
@@ -309,12 +312,6 @@ class C3dReader {
     if (labels.size() < points_) {
       rec_.warnings.push_back("POINT:LABELS names " + std::to_string(labels.size()) + " of " +
                               std::to_string(points_) + " points; the rest are named P<n>");
-    }
-    std::vector<std::string> units = params_.Strings("POINT:UNITS");
-    if (!units.empty() && !units[0].empty()) {
-      rec_.unit = units[0];
-    } else {
-      rec_.warnings.push_back("POINT:UNITS is missing; assuming mm");
     }
     const uint64_t frames = rec_.frames;
     rec_.markers.resize(points_);

@@ -1,19 +1,23 @@
 // Plain numeric CSV columns with an optional header row. NAME.x/NAME.y/NAME.z (or _x, X...)
-// triples become markers; a column named time/t (in s) gives the rate when --rate is absent;
-// the other columns (but frame/index) become SignalColumns.
+// triples become markers; a time column (time_column.h) gives the rate and the intervals
+// when --rate is absent; the other columns (but frame/index) become SignalColumns with the
+// unit their header names (column_units.h) or --unit.
 
 #include <cctype>
 #include <cmath>
-#include <iomanip>
+#include <cstdint>
+#include <cstdio>
 #include <limits>
 #include <optional>
-#include <sstream>
 #include <utility>
 
+#include "io/column_units.h"
 #include "io/csv_dialects.h"
 #include "io/text_tracks.h"
 #include "io/text_util.h"
+#include "io/time_column.h"
 #include "mocapnoise/error.h"
+#include "mocapnoise/signal.h"
 
 namespace mocapnoise::io_internal {
 namespace {
@@ -22,6 +26,7 @@ struct PlainColumns {
   std::vector<std::string> headers;         // from the header row, else col1, col2...
   std::vector<std::vector<double>> values;  // per column; NaN for an empty cell
   size_t end_row = 0;                       // index one past the last line read
+  std::vector<double> resolution;           // per column, when measured before resampling
 };
 
 bool IsSkipped(std::string_view line) { return IsBlank(line, ',') || Trim(line).starts_with("#"); }
@@ -66,16 +71,6 @@ PlainColumns ReadColumns(const std::vector<std::string_view>& lines, const std::
   return out;
 }
 
-std::optional<size_t> FindTimeColumn(const std::vector<std::string>& headers) {
-  std::optional<size_t> time_col;
-  for (size_t c = 0; c < headers.size(); ++c) {
-    std::string h = Lower(headers[c]);
-    if (h == "time" || h == "t" || h == "time_s" || h == "time (s)" || h == "timestamp")
-      time_col = c;  // the last one wins
-  }
-  return time_col;
-}
-
 // "NAME.x" -> {"NAME", 0}; {"", -1} for a header that is no marker axis.
 std::pair<std::string, int> SplitAxis(const std::string& h) {
   if (h.size() < 3) return {"", -1};
@@ -88,7 +83,8 @@ std::pair<std::string, int> SplitAxis(const std::string& h) {
 }
 
 // Moves x, y, z triples into rec.markers and the other data columns into rec.columns.
-void AssignColumns(PlainColumns& cols, std::optional<size_t> time_col, Recording& rec) {
+// time_index: the time column's index, or SIZE_MAX for none.
+void AssignColumns(PlainColumns& cols, size_t time_index, const std::string& unit, Recording& rec) {
   const size_t ncols = cols.headers.size();
   std::vector<bool> used(ncols, false);
   for (size_t c = 0; c + 2 < ncols; ++c) {
@@ -97,6 +93,11 @@ void AssignColumns(PlainColumns& cols, std::optional<size_t> time_col, Recording
     auto [b1, a1] = SplitAxis(cols.headers[c + 1]);
     auto [b2, a2] = SplitAxis(cols.headers[c + 2]);
     if (b1 == base && b2 == base && a1 == 1 && a2 == 2) {
+      for (size_t k = c; k < c + 3; ++k) {
+        const double q =
+            k < cols.resolution.size() ? cols.resolution[k] : SmallestStep(cols.values[k]);
+        if (q > 0 && (rec.resolution == 0 || q < rec.resolution)) rec.resolution = q;
+      }
       MarkerTrack m = EmptyTrack(base);
       for (size_t f = 0; f < rec.frames; ++f) {
         AppendSample(m, cols.values[c][f], cols.values[c + 1][f], cols.values[c + 2][f]);
@@ -106,11 +107,102 @@ void AssignColumns(PlainColumns& cols, std::optional<size_t> time_col, Recording
     }
   }
   for (size_t c = 0; c < ncols; ++c) {
-    if (used[c] || (time_col && c == *time_col)) continue;
+    if (used[c] || c == time_index) continue;
     std::string h = Lower(cols.headers[c]);
     if (h == "frame" || h == "frame#" || h == "index") continue;
-    rec.columns.push_back({cols.headers[c], std::move(cols.values[c])});
+    std::string column_unit = UnitFromHeader(cols.headers[c]).unit;
+    if (column_unit.empty()) column_unit = unit;
+    const double q = c < cols.resolution.size() ? cols.resolution[c] : SmallestStep(cols.values[c]);
+    rec.columns.push_back({cols.headers[c], std::move(cols.values[c]), column_unit, q});
   }
+}
+
+std::string Number(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
+
+// Every column but the time column on the grid `g` (regular data: samples at their grid
+// points, the rest gaps).
+void SpreadOntoGrid(PlainColumns& cols, size_t time_index, const GridPlacement& g) {
+  for (size_t c = 0; c < cols.values.size(); ++c) {
+    if (c == time_index) continue;
+    std::vector<double> out(size_t(g.grid_points), std::numeric_limits<double>::quiet_NaN());
+    for (size_t i = 0; i < g.grid_index.size(); ++i)
+      out[size_t(g.grid_index[i])] = cols.values[c][i];
+    cols.values[c] = std::move(out);
+  }
+}
+
+// The rate from --rate or the time column, and the samples on a regular grid: regular times
+// are used as they are (missing grid points are gaps), irregular ones are refused with their
+// interval statistics unless --resample puts them on a grid.
+void ApplyTimeColumn(PlainColumns& cols, const std::optional<TimeColumn>& time_col,
+                     const std::string& name, const ReadOptions& options, Recording& rec) {
+  if (!time_col || (options.rate_hz && time_col->unit != "frames" && !options.resample_hz)) {
+    if (!options.rate_hz) {
+      throw InputError(name, FilePosition::Line(1),
+                       "a sample rate: plain CSV columns carry none, pass --rate HZ or --tau0 S "
+                       "(or name a time column t_s, time_ms, Time (s), ...)",
+                       "no rate");
+    }
+    if (time_col)
+      rec.warnings.push_back("--rate given: column " + cols.headers[time_col->index] +
+                             " is not used for the rate");
+    rec.rate_hz = *options.rate_hz;
+    return;
+  }
+  const std::string& header = cols.headers[time_col->index];
+  if (time_col->unit == "frames" && !options.rate_hz) {
+    throw InputError(name, FilePosition::Line(1),
+                     "a rate for the frame numbers of column '" + header + "' (--rate HZ)",
+                     "no rate");
+  }
+  // The resolution of the values as the file holds them, before any resampling.
+  for (size_t c = 0; c < cols.values.size(); ++c)
+    cols.resolution.push_back(SmallestStep(cols.values[c]));
+  std::vector<double> t_s = cols.values[time_col->index];
+  for (double& t : t_s) t = time_col->unit == "frames" ? t / *options.rate_hz : t * time_col->to_s;
+  GridPlacement g = PlaceOnGrid(t_s, name, FilePosition::Line(cols.end_row), header);
+  g.timing.unit = time_col->unit;
+  if (options.resample_hz) {
+    const int64_t points = ResampledPoints(t_s, *options.resample_hz);
+    if (uint64_t(points) > options.max_frames) {
+      throw InputError(name, FilePosition::None(),
+                       "at most " + std::to_string(options.max_frames) + " resampled points",
+                       std::to_string(points));
+    }
+    for (size_t c = 0; c < cols.values.size(); ++c) {
+      if (c == time_col->index) continue;
+      cols.values[c] =
+          ResampleOntoGrid(t_s, cols.values[c], *options.resample_hz, options.max_gap_s);
+    }
+    rec.frames = size_t(points);
+    rec.rate_hz = *options.resample_hz;
+    g.timing.resampled_hz = *options.resample_hz;
+    g.timing.method = "cell means on a " + Number(*options.resample_hz) +
+                      " Hz grid; runs of empty cells up to " + Number(options.max_gap_s) +
+                      " s bridged linearly, longer ones kept as gaps";
+    rec.warnings.push_back("column " + header + ": " + DescribeIntervals(g.timing) +
+                           "; resampled onto " + Number(*options.resample_hz) + " Hz");
+  } else if (!g.regular) {
+    throw InputError(name, FilePosition::Line(cols.end_row),
+                     "regular sample times in column '" + header +
+                         "' (each interval within 20 % of a whole multiple of the median), or "
+                         "--resample HZ to put them on a grid",
+                     DescribeIntervals(g.timing));
+  } else {
+    rec.rate_hz = time_col->unit == "frames" ? *options.rate_hz : g.rate_hz;
+    if (g.timing.missing_samples > 0) {
+      SpreadOntoGrid(cols, time_col->index, g);
+      rec.frames = size_t(g.grid_points);
+      rec.warnings.push_back(std::to_string(g.timing.missing_samples) +
+                             " missing sample(s) in column " + header + " are gaps");
+    }
+    rec.warnings.push_back("sample rate taken from column " + header);
+  }
+  rec.timing = g.timing;
 }
 
 }  // namespace
@@ -126,34 +218,13 @@ Recording ReadPlainCsv(const std::vector<std::string_view>& lines, const std::st
     throw InputError(name, FilePosition::Line(cols.end_row + 1), "data rows", "none");
   }
 
-  const std::optional<size_t> time_col = FindTimeColumn(cols.headers);
-  std::optional<double> rate = options.rate_hz;
-  if (!rate && time_col && rec.frames > 1) {
-    const auto& t = cols.values[*time_col];
-    double span = t.back() - t.front();
-    if (!(std::isfinite(span) && span > 0)) {
-      auto shown = [](double v) {
-        std::ostringstream o;
-        o << std::setprecision(9) << v;
-        return o.str();
-      };
-      throw InputError(name, FilePosition::Line(cols.end_row),
-                       "a time column '" + cols.headers[*time_col] + "'" +
-                           " that increases from the first row to the last (or pass --rate HZ)",
-                       "times from " + shown(t.front()) + " to " + shown(t.back()));
-    }
-    rate = double(rec.frames - 1) / span;
-    rec.warnings.push_back("sample rate taken from column " + cols.headers[*time_col]);
-  }
-  if (!rate) {
-    throw InputError(name, FilePosition::Line(1),
-                     "a sample rate: plain CSV columns carry none, pass --rate HZ or --tau0 S",
-                     "no rate");
-  }
-  rec.rate_hz = *rate;
+  const std::optional<TimeColumn> time_col = FindTimeColumn(cols.headers);
+  ApplyTimeColumn(cols, time_col, name, options, rec);
   CheckRate(name, rec.rate_hz, FilePosition::Line(1));
-
-  AssignColumns(cols, time_col, rec);
+  rec.unit = options.unit.empty() ? "mm" : options.unit;
+  const size_t time_index = time_col ? time_col->index : SIZE_MAX;
+  AssignColumns(cols, time_index, options.unit, rec);
+  if (rec.markers.empty()) rec.unit = options.unit;  // columns carry their own units
   if (rec.markers.empty() && rec.columns.empty()) {
     throw InputError(name, FilePosition::Line(1), "at least one data column", "none");
   }

@@ -13,8 +13,8 @@ Recording ReadSeries(std::string_view text, const std::string& name, const ReadO
   Recording rec;
   rec.path = name;
   rec.format = "series";
-  rec.unit = "";
-  SignalColumn col{"series", {}};
+  rec.unit = options.unit;
+  SignalColumn col{"series", {}, options.unit};
   col.values.reserve(text.size() / 8 + 1);  // a guess; avoids most regrowth on long files
   text = DropByteOrderMark(text);
   size_t line_no = 0;

@@ -51,7 +51,7 @@ NoiseModel ModelFromJson(const json& in) {
       // fields of a fit object that are not model parameters
       "method", "weights", "estimator", "gm", "sin", "ci95", "deviance", "bic", "termination",
       "evaluations", "seconds", "model_curve", "components", "message", "parameters",
-      "structures_tried"};
+      "structures_tried", "units", "goodness_of_fit"};
   for (auto it = j->begin(); it != j->end(); ++it) {
     if (!known.count(it.key())) throw std::runtime_error("unknown model field '" + it.key() + "'");
   }
@@ -142,6 +142,18 @@ json FitToJson(const ChannelResult& ch, const FitResult& f, double tau0_s) {
     j["components"] = {{"tau_s", tau}, {"dev", comps}};
   }
   j["model_curve"] = curve;
+  const std::string& u = ch.unit.empty() ? std::string("unit") : ch.unit;
+  j["units"] = {{"h_m2", u + "^2/s"},  {"h_m1", u + "^2"},    {"h_0", u + "^2 s"},
+                {"h_1", u + "^2 s^2"}, {"h_2", u + "^2 s^3"}, {"drift", u + "/s"},
+                {"qc", u + "/s^0.5"},  {"tc_s", "s"},         {"amplitude", u},
+                {"f0_hz", "Hz"},       {"model_curve.dev", u}};
+  if (ch.goodness_of_fit) {
+    j["goodness_of_fit"] = {{"p_value", Finite(ch.goodness_of_fit->p_value)},
+                            {"dof", ch.goodness_of_fit->dof},
+                            {"describes_curve", ch.goodness_of_fit->describes_curve}};
+  } else {
+    j["goodness_of_fit"] = nullptr;
+  }
   return j;
 }
 

@@ -10,6 +10,43 @@ using nlohmann::json;
 
 namespace {
 json Finite(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+json StaticCheckToJson(const StaticCheck& c) {
+  json j = {{"verdict", std::string(StaticVerdictName(c.verdict))},
+            {"allow_motion", c.allow_motion}};
+  if (!c.reason.empty()) j["reason"] = c.reason;
+  if (c.verdict == StaticVerdict::kNotChecked) return j;  // no positions: no mm fields
+  j["limit_mm"] = c.limit_mm;
+  j["max_displacement_mm"] = Finite(c.max_displacement_mm);
+  j["worst_marker"] = c.worst_marker;
+  j["block_s"] = 0.1;
+  json markers = json::array();
+  for (const MarkerMotion& m : c.markers) {
+    markers.push_back({{"label", m.label},
+                       {"valid", m.valid},
+                       {"displacement_mm", Finite(m.displacement_mm)},
+                       {"drift_mm_per_s", Finite(m.drift_mm_per_s)},
+                       {"excursion_mm", Finite(m.excursion_mm)}});
+  }
+  j["markers"] = markers;
+  return j;
+}
+
+json TimingToJson(const SampleTiming& t) {
+  json j = {{"column", t.column},
+            {"unit", t.unit},
+            {"intervals", t.intervals},
+            {"median_interval_s", Finite(t.median_interval_s)},
+            {"mean_interval_s", Finite(t.mean_interval_s)},
+            {"min_interval_s", Finite(t.min_interval_s)},
+            {"max_interval_s", Finite(t.max_interval_s)},
+            {"off_grid", t.off_grid},
+            {"long_intervals", t.long_intervals},
+            {"missing_samples", t.missing_samples}};
+  j["resampled_hz"] = t.resampled_hz ? json(*t.resampled_hz) : json(nullptr);
+  if (!t.method.empty()) j["method"] = t.method;
+  return j;
+}
 }  // namespace
 
 json AnalysisToJson(const AnalysisResult& r) {
@@ -18,7 +55,14 @@ json AnalysisToJson(const AnalysisResult& r) {
   j["schema"] = "mocapnoise.analysis/1";
   j["input"] = {{"path", r.path},       {"format", r.format},   {"frames", r.frames},
                 {"rate_hz", r.rate_hz}, {"markers", r.markers}, {"unit", r.unit}};
+  if (r.timing) j["input"]["timing"] = TimingToJson(*r.timing);
   j["warnings"] = r.warnings;
+  j["static_check"] = StaticCheckToJson(r.static_check);
+  json skipped = json::array();
+  for (const SkippedChannel& s : r.skipped) {
+    skipped.push_back({{"name", s.name}, {"unit", s.unit}, {"reason", s.reason}});
+  }
+  j["skipped_channels"] = skipped;
   json channels = json::array();
   for (const ChannelResult& c : r.channels) {
     json ch = {{"name", c.name},
@@ -26,7 +70,12 @@ json AnalysisToJson(const AnalysisResult& r) {
                {"samples", c.samples},
                {"valid", c.valid},
                {"hampel_replaced", c.hampel_replaced},
-               {"data_type", std::string(DataTypeName(c.data_type))}};
+               {"data_type", std::string(DataTypeName(c.data_type))},
+               {"status", std::string(ChannelStatusName(c.status))},
+               {"reason", c.reason.empty() ? json(nullptr) : json(c.reason)},
+               {"hampel_floor", Finite(c.hampel_floor)},
+               {"hampel_floor_source", c.hampel_floor_source},
+               {"warnings", c.warnings}};
     json curves = json::object();
     for (const auto& [e, points] : c.curves) {
       json arr = json::array();

@@ -1,5 +1,6 @@
 #include "mocapnoise/report/spec_args.h"
 
+#include <cmath>
 #include <cstdlib>
 
 #include "mocapnoise/error.h"
@@ -23,6 +24,19 @@ std::vector<std::string> SplitList(const std::string& s) {
   }
   if (!cur.empty()) out.push_back(cur);
   return out;
+}
+
+void ApplyReadArgs(const SpecArgs& args, ReadOptions& options) {
+  if (args.resample_hz && !(*args.resample_hz > 0 && std::isfinite(*args.resample_hz))) {
+    throw SpecError("--resample must be a positive number of Hz");
+  }
+  if (!(args.max_gap_s >= 0) || !std::isfinite(args.max_gap_s)) {
+    throw SpecError("--max-gap must be a number of seconds >= 0");
+  }
+  options.unit = args.unit;
+  options.model_outputs = args.model_outputs;
+  options.resample_hz = args.resample_hz;
+  options.max_gap_s = args.max_gap_s;
 }
 
 AnalysisSpec BuildSpec(const SpecArgs& args) {
@@ -67,6 +81,11 @@ AnalysisSpec BuildSpec(const SpecArgs& args) {
   spec.curve.confidence = args.confidence;
   spec.curve.totdev_bias_correction = args.totdev_bias_correction;
   spec.psd = args.psd;
+  spec.static_check.allow_motion = args.allow_motion;
+  spec.static_check.limit_mm = args.static_limit_mm;
+  if (!spec.static_check.IsValid(&error)) throw SpecError("--static-limit: " + error);
+  ReadOptions read;
+  ApplyReadArgs(args, read);  // checks the reading words too
   if (!spec.IsValid(&error)) throw SpecError(error);
   if (args.fit != "none") {
     if (spec.data_type == DataType::kPhase) {

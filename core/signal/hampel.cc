@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "mocapnoise/error.h"
 #include "mocapnoise/signal.h"
@@ -55,6 +56,18 @@ bool HampelOptions::IsValid(std::string* error) const {
     return false;
   }
   return true;
+}
+
+double SmallestStep(std::span<const double> values) {
+  double step = 0;
+  double previous = std::numeric_limits<double>::quiet_NaN();
+  for (double v : values) {
+    if (std::isnan(v)) continue;
+    const double d = std::abs(v - previous);
+    if (d > 0 && (step == 0 || d < step)) step = d;  // NaN d (the first value) fails d > 0
+    previous = v;
+  }
+  return step;
 }
 
 int64_t HampelFilter(std::vector<double>& x, double rate_hz, const HampelOptions& opt) {

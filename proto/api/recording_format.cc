@@ -3,7 +3,9 @@
 #include <cmath>
 #include <string>
 
+#include "mocapnoise/api/spec.h"
 #include "mocapnoise/error.h"
+#include "mocapnoise/report/spec_args.h"
 
 namespace mocapnoise::api {
 
@@ -56,6 +58,7 @@ ReadOptions ReadOptionsFromProto(v1::RecordingFormat format, const v1::AnalysisS
     }
     o.rate_hz = spec.rate_hz();
   }
+  report::ApplyReadArgs(SpecArgsFromProto(spec), o);
   return o;
 }
 

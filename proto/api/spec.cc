@@ -20,6 +20,12 @@ v1::AnalysisSpec SpecToProto(const report::SpecArgs& a, std::optional<double> ra
   s.set_bootstrap(a.bootstrap);
   s.set_seed(a.seed);
   if (rate_hz) s.set_rate_hz(*rate_hz);
+  s.set_allow_motion(a.allow_motion);
+  s.set_static_limit_mm(a.static_limit_mm);
+  s.set_unit(a.unit);
+  s.set_model_outputs(a.model_outputs);
+  if (a.resample_hz) s.set_resample_hz(*a.resample_hz);
+  s.set_max_gap_s(a.max_gap_s);
   return s;
 }
 
@@ -39,6 +45,12 @@ report::SpecArgs SpecArgsFromProto(const v1::AnalysisSpec& s) {
   if (s.has_sin()) a.sin = s.sin();
   if (s.has_bootstrap()) a.bootstrap = s.bootstrap();
   if (s.has_seed()) a.seed = s.seed();
+  a.allow_motion = s.allow_motion();
+  if (s.has_static_limit_mm()) a.static_limit_mm = s.static_limit_mm();
+  a.unit = s.unit();
+  a.model_outputs = s.model_outputs();
+  if (s.has_resample_hz()) a.resample_hz = s.resample_hz();
+  if (s.has_max_gap_s()) a.max_gap_s = s.max_gap_s();
   return a;
 }
 

@@ -15,6 +15,7 @@
 #include "mocapnoise/recording.h"
 #include "mocapnoise/signal.h"
 #include "mocapnoise/stability.h"
+#include "mocapnoise/static_check.h"
 
 namespace mocapnoise {
 
@@ -52,21 +53,44 @@ struct AnalysisSpec {
   // (unless curve.threads is set). Results are the same bits for every value; results keep
   // the channel order.
   int threads = 0;
+  StaticCheckOptions static_check;
+  // A Hampel filter that replaces more than this fraction of a channel's valid samples warns.
+  double hampel_warn_fraction = 0.01;
 
   bool IsValid(std::string* error) const;
+};
+
+// What became of a channel. Only kOk and kTooShortToFit carry curves; the others are
+// reported with their reason and the rest of the recording is analysed.
+enum class ChannelStatus { kOk, kNoValidSamples, kTooFewSamples, kTooShortToFit };
+std::string_view ChannelStatusName(ChannelStatus s);  // "ok", "no_valid_samples", ...
+
+// The fit's goodness of fit: the Gamma deviance against chi-square with n_tau - p degrees of
+// freedom (docs/method.md §3; the octave points are treated as independent, so the p-value is
+// nominal). describes_curve is false below p = 0.01.
+struct GoodnessOfFit {
+  double p_value = 1;
+  int dof = 0;
+  bool describes_curve = true;
 };
 
 struct ChannelResult {
   std::string name;
   std::string unit;
+  ChannelStatus status = ChannelStatus::kOk;
+  std::string reason;  // why the status is not kOk
   int64_t samples = 0;
   int64_t valid = 0;
   int64_t hampel_replaced = 0;
+  double hampel_floor = 0;          // the sigma floor used, in unit
+  std::string hampel_floor_source;  // "scale factor", "smallest step", "given", "off"
+  std::vector<std::string> warnings;
   DataType data_type = DataType::kFrequency;
   std::vector<std::pair<Estimator, std::vector<DeviationPoint>>> curves;
   std::optional<PsdResult> psd;
   std::optional<FitResult> fit;
   std::vector<double> fit_tau_s;  // taus of the fitted curve (octave)
+  std::optional<GoodnessOfFit> goodness_of_fit;
 };
 
 struct AnalysisResult {
@@ -77,11 +101,15 @@ struct AnalysisResult {
   std::vector<ChannelResult> channels;
   std::optional<PairStats> pair;
   std::vector<std::string> warnings;
+  std::vector<SkippedChannel> skipped;  // left out by the reader (model outputs)
+  std::optional<SampleTiming> timing;   // the time column of a text file
+  StaticCheck static_check;
 };
 
-// Throws InputError for unusable input (unknown channel, all-NaN channel, too few samples)
-// and SpecError for an invalid spec (check IsValid first). Throws Cancelled when
-// the sink says so.
+// A channel that has no valid samples, too few for the asked taus or too few to fit is
+// reported in its ChannelResult (status, reason, a warning) and the others are analysed.
+// Throws InputError for an unknown channel and when no channel yields a curve, SpecError for
+// an invalid spec (check IsValid first), and Cancelled when the sink says so.
 AnalysisResult Analyze(const Recording& recording, const AnalysisSpec& spec, ProgressSink& sink);
 
 }  // namespace mocapnoise

@@ -24,6 +24,18 @@ struct ReadOptions {
   // Sample rate for inputs that carry none (plain CSV columns, series). Overrides the
   // file's own rate when given.
   std::optional<double> rate_hz;
+  // Unit of the values where the file names none (plain CSV columns, series, a C3D without
+  // POINT:UNITS); the file's own unit wins where it has one.
+  std::string unit;
+  // C3D: include the model outputs (POINT:ANGLES, FORCES, MOMENTS, POWERS, SCALARS) as
+  // markers in their own units; by default they are listed in Recording::skipped.
+  bool model_outputs = false;
+  // Text files with a time column whose intervals are irregular: put the samples on a grid
+  // of this rate (time_column.h states the method) instead of refusing the file.
+  std::optional<double> resample_hz;
+  // With resample_hz: runs of empty grid cells up to this long are bridged; longer ones
+  // stay gaps.
+  double max_gap_s = 0.05;
   // Upper bound on frames a reader will allocate for; larger files are rejected with an
   // InputError rather than exhausting memory. 2^31 frames x 8 bytes per axis is 16 GiB.
   uint64_t max_frames = uint64_t{1} << 31;

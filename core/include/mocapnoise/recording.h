@@ -23,6 +23,9 @@ struct MarkerTrack {
   std::vector<double> x, y, z;
   std::vector<uint8_t> flags;
   std::vector<float> residual;  // C3D only (in unit); empty for text formats
+  // Unit of the coordinates when it is not Recording::unit (C3D model outputs included on
+  // request: POINT:ANGLE_UNITS, ...); empty = Recording::unit.
+  std::string unit;
 
   bool valid(size_t frame) const { return (flags[frame] & kSampleValid) != 0; }
 };
@@ -30,6 +33,30 @@ struct MarkerTrack {
 struct SignalColumn {
   std::string name;
   std::vector<double> values;
+  std::string unit;  // from the header (gyro_x_dps: deg/s) or --unit; empty = unknown
+  // Smallest non-zero step between the values as the file holds them (before any
+  // resampling): the resolution of quantised data; 0 = unknown.
+  double resolution = 0;
+};
+
+// A channel the reader found and left out, with the reason (C3D model outputs by default).
+struct SkippedChannel {
+  std::string name;
+  std::string unit;
+  std::string reason;
+};
+
+// What the time column of a text file said about the sampling (time_column.h).
+struct SampleTiming {
+  std::string column;  // header of the time column
+  std::string unit;    // of that column: s, ms, us or frames
+  int64_t intervals = 0;
+  double median_interval_s = 0, mean_interval_s = 0, min_interval_s = 0, max_interval_s = 0;
+  int64_t off_grid = 0;                // intervals that are no whole multiple of the median (10 %)
+  int64_t long_intervals = 0;          // intervals over 5 median intervals
+  int64_t missing_samples = 0;         // grid points without a sample (regular data: gaps)
+  std::optional<double> resampled_hz;  // set when --resample put the data on a grid
+  std::string method;                  // how the samples were placed on the grid
 };
 
 enum class C3dProcessor { kIntel, kDec, kMips };
@@ -69,6 +96,13 @@ struct Recording {
 
   std::optional<C3dInfo> c3d;
   std::vector<std::string> warnings;  // things a person should know (scale mismatch, ...)
+  std::vector<SkippedChannel> skipped;
+  // Quantisation step of marker coordinates in `unit`: stated by the file (C3D int16:
+  // |POINT:SCALE|, resolution_stated) or the smallest step of the values as read (text files);
+  // 0 = unknown (the Hampel floor then comes from the channel's smallest step).
+  double resolution = 0;
+  bool resolution_stated = false;
+  std::optional<SampleTiming> timing;  // things a person should know (scale mismatch, ...)
 };
 
 }  // namespace mocapnoise

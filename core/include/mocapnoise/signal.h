@@ -24,12 +24,20 @@ struct HampelOptions {
   // and biases white-noise AVAR by -3.4 % (docs/method.md §6). The default 5 catches gross events
   // (the paper's "crump") and leaves the white level unbiased (< 0.5 %, tested).
   double nsigma = 5.0;
-  // Floor on sigma_i in the data unit: Vicon quantises to 0.01 mm, where MAD can be 0 and
-  // would flag every non-median sample; 0.01/sqrt(12) = 0.0029 mm is the quantisation SD.
+  // Floor on sigma_i in the data unit: quantised data (Vicon's 0.01 mm) can have MAD 0,
+  // which would flag every non-median sample; the floor is the quantisation SD q/sqrt(12).
   double sigma_floor = 0.01 / 3.4641016151377544;
+  // Analyze sets sigma_floor per channel from the data's own resolution q (the file's scale
+  // factor where it states one, else the smallest non-zero step between samples,
+  // SmallestStep); false keeps sigma_floor as given.
+  bool floor_from_data = true;
 
   bool IsValid(std::string* error) const;
 };
+
+// The smallest non-zero difference between consecutive non-NaN values (the resolution of
+// quantised data); 0 when all values are equal or there are fewer than two.
+double SmallestStep(std::span<const double> values);
 
 // Filters `values` in place; returns how many samples were replaced.
 int64_t HampelFilter(std::vector<double>& values, double rate_hz, const HampelOptions& options);

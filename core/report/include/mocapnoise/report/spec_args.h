@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "mocapnoise/analysis.h"
+#include "mocapnoise/io.h"
 
 namespace mocapnoise::report {
 
@@ -26,10 +27,22 @@ struct SpecArgs {
   std::optional<int> gm, sin;
   int bootstrap = 200;
   uint64_t seed = 1;
+  // The static check (static_check.h).
+  bool allow_motion = false;
+  double static_limit_mm = 5.0;
+  // How the file is read (ReadOptions): --unit, --model-outputs, --resample, --max-gap.
+  std::string unit;
+  bool model_outputs = false;
+  std::optional<double> resample_hz;
+  double max_gap_s = 0.05;
 };
 
 // Throws SpecError naming the option (as its CLI flag) and the accepted values.
 AnalysisSpec BuildSpec(const SpecArgs& args);
+
+// Copies the reading words (--unit, --model-outputs, --resample, --max-gap) into `options`;
+// throws SpecError for a bad rate or gap.
+void ApplyReadArgs(const SpecArgs& args, ReadOptions& options);
 
 // Splits on commas that are not inside parentheses, so dist(A,B) stays whole.
 std::vector<std::string> SplitList(const std::string& s);
