@@ -63,8 +63,11 @@ double SmallestStep(std::span<const double> values) {
   double previous = std::numeric_limits<double>::quiet_NaN();
   for (double v : values) {
     if (std::isnan(v)) continue;
+    // Steps below 1e-6 of the values are rounding (float32 storage, decimal text), not the
+    // data's resolution. NaN d (the first value) fails the test.
     const double d = std::abs(v - previous);
-    if (d > 0 && (step == 0 || d < step)) step = d;  // NaN d (the first value) fails d > 0
+    const double rounding = 1e-6 * std::max(std::abs(v), std::abs(previous));
+    if (d > rounding && (step == 0 || d < step)) step = d;
     previous = v;
   }
   return step;

@@ -66,7 +66,7 @@ enum class ChannelStatus { kOk, kNoValidSamples, kTooFewSamples, kTooShortToFit 
 std::string_view ChannelStatusName(ChannelStatus s);  // "ok", "no_valid_samples", ...
 
 // The fit's goodness of fit: the Gamma deviance against chi-square with n_tau - p degrees of
-// freedom (docs/method.md §3; the octave points are treated as independent, so the p-value is
+// freedom (docs/method.md §9; the octave points are treated as independent, so the p-value is
 // nominal). describes_curve is false below p = 0.01.
 struct GoodnessOfFit {
   double p_value = 1;

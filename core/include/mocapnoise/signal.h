@@ -35,8 +35,9 @@ struct HampelOptions {
   bool IsValid(std::string* error) const;
 };
 
-// The smallest non-zero difference between consecutive non-NaN values (the resolution of
-// quantised data); 0 when all values are equal or there are fewer than two.
+// The smallest difference between consecutive non-NaN values that is more than rounding
+// (1e-6 of the values): the resolution of quantised data; 0 when all values are equal or
+// there are fewer than two.
 double SmallestStep(std::span<const double> values);
 
 // Filters `values` in place; returns how many samples were replaced.

@@ -2,7 +2,7 @@
 // Is the recording static? Noise analysis assumes markers at rest: per marker, how far it
 // moved (start to end), how fast it drifted and how far it strayed from where it mostly was,
 // from medians of 0.1 s blocks so that single-frame spikes do not count as motion
-// (docs/method.md §8). A recording whose markers move more than the limit is flagged.
+// (docs/method.md §9). A recording whose markers move more than the limit is flagged.
 
 #include <cstdint>
 #include <string>
