@@ -4,6 +4,7 @@ set(client_sources
   local_input.cc
   request_args.cc
   output_args.cc
+  recording_options.cc
   analyze_command.cc
   inspect_command.cc
   simulate_command.cc

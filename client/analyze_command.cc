@@ -7,6 +7,7 @@
 #include "mocapnoise/report/result_json.h"
 #include "mocapnoise/report/spec_args.h"
 #include "output_args.h"
+#include "recording_options.h"
 #include "request_args.h"
 
 namespace mocapnoise::cli {
@@ -17,18 +18,21 @@ struct AnalyzeArgs {
   CommonInput in;
   report::SpecArgs spec;
   OutputArgs out;
+  bool strict = false;
 };
 
 int RunAnalyze(const AnalyzeArgs& a) {
   AnalysisSpec spec = report::BuildSpec(a.spec);
   a.out.Check();
   ReadOptions read_options = a.in.Options();
+  report::ApplyReadArgs(a.spec, read_options);
   read_options.channels = spec.channels;  // decode only the markers these need
   Recording rec = ReadRecording(a.in.path, read_options);
   ProgressSink sink;
   AnalysisResult result = Analyze(rec, spec, sink);
-  WriteAnalysis(report::AnalysisToJson(result), a.out);
-  return kExitOk;
+  const nlohmann::json j = report::AnalysisToJson(result);
+  WriteAnalysis(j, a.out);
+  return ResultExitCode(j, a.strict, a.strict);
 }
 
 }  // namespace
@@ -43,6 +47,9 @@ void AddAnalyzeCommand(CLI::App& app, CommandTable& commands) {
       ->required();
   AddAnalysisOptions(analyze, a->in, a->spec);
   AddOutputOptions(analyze, a->out, "JSON (schema mocapnoise.analysis/1)");
+  analyze->add_flag("--strict", a->strict,
+                    "Exit 7 when a channel was not analysed in full (dead, too short) or a C3D "
+                    "model output was skipped, and 6 when the recording is not static");
   commands.Add(analyze, [a] { return RunAnalyze(*a); });
 }
 

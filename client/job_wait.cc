@@ -11,6 +11,7 @@
 #include "exit_codes.h"
 #include "job_output.h"
 #include "mocapnoise/api/job_state.h"
+#include "recording_options.h"
 
 namespace mocapnoise::cli {
 
@@ -83,8 +84,10 @@ int FinishWithJob(Client& c, const pb::Job& job, bool wait, const OutputArgs& ou
   if (!out.json && !out.csv && (out.output.empty() || out.output == "-")) {
     PrintJobLine(done, std::cout);
   }
-  WriteAnalysis(json::parse(r.analysis_json()), out);
-  return kExitOk;
+  const json analysis = json::parse(r.analysis_json());
+  WriteAnalysis(analysis, out);
+  // A recording that moved is no noise measurement: hooks see it (README "Exit status").
+  return ResultExitCode(analysis, /*motion_fails=*/true, /*strict=*/false);
 }
 
 }  // namespace mocapnoise::cli

@@ -1,6 +1,7 @@
 #include "request_args.h"
 
 #include "mocapnoise/error.h"
+#include "recording_options.h"
 
 namespace mocapnoise::cli {
 
@@ -60,6 +61,7 @@ void AddFitOptions(CLI::App* cmd, report::SpecArgs& s) {
 void AddSpecOptions(CLI::App* cmd, report::SpecArgs& s) {
   AddCurveOptions(cmd, s);
   AddFitOptions(cmd, s);
+  AddRecordingOptions(cmd, s);
 }
 
 void AddAnalysisOptions(CLI::App* cmd, CommonInput& in, report::SpecArgs& s) {

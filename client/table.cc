@@ -90,6 +90,32 @@ void WriteFit(const json& f, const std::string& u, std::ostream& out) {
   }
   if (f.contains("message")) out << "    note: " << f["message"].get<std::string>() << "\n";
   if (f.contains("physical")) WritePhysical(f["physical"], u, out);
+  const json& g = f.value("goodness_of_fit", json());
+  if (g.is_object()) {
+    out << "    goodness of fit: p = " << Num(g["p_value"], 2) << " on " << g.value("dof", 0)
+        << " degrees of freedom"
+        << (g.value("describes_curve", true) ? ""
+                                             : "; WARNING: the model does not describe the curve")
+        << "\n";
+  }
+}
+
+void WriteStaticCheck(const json& s, std::ostream& out) {
+  if (!s.is_object()) return;
+  const std::string verdict = s.value("verdict", "");
+  out << "static check: " << verdict;
+  if (verdict != "not_checked") {
+    out << ", largest movement " << Formatted(s["max_displacement_mm"], "%.3g", "-") << " mm ("
+        << s.value("worst_marker", "") << ", limit " << Formatted(s["limit_mm"], "%.3g", "-")
+        << " mm)";
+  } else if (s.contains("reason")) {
+    out << " (" << s["reason"].get<std::string>() << ")";
+  }
+  if (verdict == "not_static") {
+    out << (s.value("allow_motion", false) ? "; motion allowed (--allow-motion)"
+                                           : "; WARNING: these curves describe motion, not noise");
+  }
+  out << "\n";
 }
 
 }  // namespace
@@ -99,8 +125,25 @@ void WriteAnalysisTable(const json& a, std::ostream& out) {
   out << in.value("path", "") << ": " << in.value("format", "") << ", " << in.value("frames", 0)
       << " frames at " << in.value("rate_hz", 0.0) << " Hz, " << in["markers"].size()
       << " marker(s)\n";
+  WriteStaticCheck(a.value("static_check", json()), out);
+  if (in.contains("timing")) {
+    const json& t = in["timing"];
+    out << "time column " << t.value("column", "") << " (" << t.value("unit", "")
+        << "): median interval " << Formatted(t["median_interval_s"], "%.4g", "-") << " s, mean "
+        << Formatted(t["mean_interval_s"], "%.4g", "-") << " s, max "
+        << Formatted(t["max_interval_s"], "%.4g", "-") << " s, " << t.value("off_grid", 0)
+        << " off the grid";
+    if (t["resampled_hz"].is_number()) {
+      out << "; resampled onto " << Formatted(t["resampled_hz"], "%g", "-") << " Hz";
+    }
+    out << "\n";
+  }
   for (const json& w : a.value("warnings", json::array())) {
     out << "warning: " << w.get<std::string>() << "\n";
+  }
+  for (const json& sk : a.value("skipped_channels", json::array())) {
+    out << "skipped: " << sk.value("name", "") << " [" << sk.value("unit", "")
+        << "]: " << sk.value("reason", "") << "\n";
   }
   for (const json& c : a["channels"]) {
     const std::string unit = c.value("unit", "");
@@ -109,6 +152,10 @@ void WriteAnalysisTable(const json& a, std::ostream& out) {
         << c.value("data_type", "") << "-type, " << c.value("valid", 0) << "/"
         << c.value("samples", 0) << " valid, Hampel replaced " << c.value("hampel_replaced", 0)
         << "]\n";
+    if (c.value("status", "ok") != "ok") {
+      out << "  WARNING: " << c.value("status", "") << ": "
+          << (c["reason"].is_string() ? c["reason"].get<std::string>() : "") << "\n";
+    }
     const std::string summary = ChannelSummary(c, in.value("rate_hz", 0.0));
     if (!summary.empty()) out << "  " << summary << "\n";
     for (const auto& [estimator, points] : c["curves"].items()) {

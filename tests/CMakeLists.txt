@@ -55,7 +55,10 @@ if(MOCAPNOISE_BUILD_CLIENT)
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(plot_svg PROPERTIES TIMEOUT 900
     ENVIRONMENT "MOCAPNOISE_CLI=$<TARGET_FILE:mocapnoise>;${refdata_env}")
+  mocapnoise_test(cli_realdata_test SOURCES cli_realdata_test.cc LIBS mocapnoise_test_support nlohmann_json::nlohmann_json)
+  add_dependencies(cli_realdata_test mocapnoise)
 endif()
+mocapnoise_test(realdata_test SOURCES realdata_test.cc LIBS mocapnoise_core)
 
 # Regenerates tests/data/static_two_markers.c3d (committed); not run by ctest.
 add_executable(make_fixture tools/make_fixture.cc)

@@ -172,6 +172,21 @@ bool HampelOptions::IsValid(std::string* error) const {
   return true;
 }
 
+double SmallestStep(std::span<const double> values) {
+  double step = 0;
+  double previous = std::numeric_limits<double>::quiet_NaN();
+  for (double v : values) {
+    if (std::isnan(v)) continue;
+    // Steps below 1e-6 of the values are rounding (float32 storage, decimal text), not the
+    // data's resolution. NaN d (the first value) fails the test.
+    const double d = std::abs(v - previous);
+    const double rounding = 1e-6 * std::max(std::abs(v), std::abs(previous));
+    if (d > rounding && (step == 0 || d < step)) step = d;
+    previous = v;
+  }
+  return step;
+}
+
 int64_t HampelFilter(std::vector<double>& x, double rate_hz, const HampelOptions& opt) {
   if (!opt.enabled) return 0;
   std::string error;
