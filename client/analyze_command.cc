@@ -18,7 +18,6 @@ struct AnalyzeArgs {
   CommonInput in;
   report::SpecArgs spec;
   OutputArgs out;
-  bool strict = false;
 };
 
 int RunAnalyze(const AnalyzeArgs& a) {
@@ -32,7 +31,7 @@ int RunAnalyze(const AnalyzeArgs& a) {
   AnalysisResult result = Analyze(rec, spec, sink);
   const nlohmann::json j = report::AnalysisToJson(result);
   WriteAnalysis(j, a.out);
-  return ResultExitCode(j, a.strict, a.strict);
+  return ResultExitCode(j, a.out.strict, a.out.strict);
 }
 
 }  // namespace
@@ -47,9 +46,6 @@ void AddAnalyzeCommand(CLI::App& app, CommandTable& commands) {
       ->required();
   AddAnalysisOptions(analyze, a->in, a->spec);
   AddOutputOptions(analyze, a->out, "JSON (schema mocapnoise.analysis/1)");
-  analyze->add_flag("--strict", a->strict,
-                    "Exit 7 when a channel was not analysed in full (dead, too short) or a C3D "
-                    "model output was skipped, and 6 when the recording is not static");
   commands.Add(analyze, [a] { return RunAnalyze(*a); });
 }
 

@@ -87,7 +87,7 @@ int FinishWithJob(Client& c, const pb::Job& job, bool wait, const OutputArgs& ou
   const json analysis = json::parse(r.analysis_json());
   WriteAnalysis(analysis, out);
   // A recording that moved is no noise measurement: hooks see it (README "Exit status").
-  return ResultExitCode(analysis, /*motion_fails=*/true, /*strict=*/false);
+  return ResultExitCode(analysis, /*motion_fails=*/true, out.strict);
 }
 
 }  // namespace mocapnoise::cli

@@ -57,6 +57,9 @@ void AddOutputOptions(CLI::App* cmd, OutputArgs& o, const std::string& json_help
                   "Write to FILE instead of standard output (replaced whole, via a temporary "
                   "file, only when the output is complete)");
   cmd->add_option("--plot", o.plot, kPlotOptionHelp);
+  cmd->add_flag("--strict", o.strict,
+                "Exit 7 when a channel was not analysed in full (dead, too short) or a C3D "
+                "model output was skipped, and 6 when the recording is not static");
 }
 
 void WriteOutput(const OutputArgs& o, const std::function<void(std::ostream&)>& write) {

@@ -15,14 +15,17 @@ struct OutputArgs {
   bool json = false, csv = false;
   std::string output;  // -o FILE; empty or "-": standard output
   std::string plot;    // --plot FILE.svg
+  // --strict: the exit status says when a channel was not analysed in full (7) or the
+  // recording is not static (6); see ResultExitCode.
+  bool strict = false;
 
   // Throws UsageError for --json with --csv.
   void Check() const;
   // --csv and --plot describe a result: a remote command given them waits for it.
-  bool NeedsResult() const { return csv || !plot.empty(); }
+  bool NeedsResult() const { return csv || !plot.empty() || strict; }
 };
 
-// --json, --csv, -o/--output, --plot. json_help says what --json prints for this command.
+// --json, --csv, -o/--output, --plot, --strict. json_help says what --json prints for this command.
 void AddOutputOptions(CLI::App* cmd, OutputArgs& o, const std::string& json_help);
 
 // Calls write with standard output, or with a temporary file beside -o FILE that replaces FILE

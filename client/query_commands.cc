@@ -16,6 +16,7 @@
 #include "mocapnoise/api/job_state.h"
 #include "mocapnoise/error.h"
 #include "output_args.h"
+#include "recording_options.h"
 #include "remote_commands.h"
 
 namespace mocapnoise::cli {
@@ -61,8 +62,9 @@ int RunResult(const RemoteOptions& o, const std::string& name, const OutputArgs&
   out.Check();
   Client c(o);
   pb::AnalysisResult r = FetchResult(c, name);
-  WriteAnalysis(json::parse(r.analysis_json()), out);
-  return kExitOk;
+  const json analysis = json::parse(r.analysis_json());
+  WriteAnalysis(analysis, out);
+  return ResultExitCode(analysis, out.strict, out.strict);
 }
 
 int RunCancel(const RemoteOptions& o, const std::string& name, bool json_out) {

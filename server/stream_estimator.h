@@ -124,6 +124,7 @@ class StreamEstimator {
         ProgressSink sink;
         AnalysisResult r = Analyze(rec, spec, sink);
         for (const ChannelResult& c : r.channels) {
+          if (c.curves.empty()) continue;  // not analysed yet (too few valid samples so far)
           v1::RunningEstimate e;
           e.set_channel(c.name);
           for (const DeviationPoint& p : c.curves.front().second) {

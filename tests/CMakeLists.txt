@@ -102,7 +102,7 @@ if(MOCAPNOISE_BUILD_SERVICE AND MOCAPNOISE_BUILD_CLIENT)
   add_test(NAME readme_server COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/readme_test.py
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(readme_server PROPERTIES TIMEOUT 900
-    ENVIRONMENT "MOCAPNOISED=$<TARGET_FILE:mocapnoised>;MOCAPNOISE_CLI=$<TARGET_FILE:mocapnoise>;MOCAPNOISE_PY_STUBS=${py_stubs}")
+    ENVIRONMENT "MOCAPNOISED=$<TARGET_FILE:mocapnoised>;MOCAPNOISE_CLI=$<TARGET_FILE:mocapnoise>;MOCAPNOISE_PY_STUBS=${py_stubs};${refdata_env}")
 endif()
 
 # The JobStore contract against SQLite and PostgreSQL: ctest wraps the run in a throw-away

@@ -117,6 +117,8 @@ StaticCheck CheckStatic(const Recording& rec, const StaticCheckOptions& options)
   c.limit_mm = options.limit_mm;
   c.allow_motion = options.allow_motion;
   for (const MarkerTrack& m : rec.markers) {
+    // A marker the reader was told not to decode (ReadOptions::channels) has no track.
+    if (m.flags.size() != rec.frames) continue;
     const double mm = MillimetresPer(m.unit.empty() ? rec.unit : m.unit);
     if (mm == 0 || !(rec.rate_hz > 0)) continue;
     std::vector<double> t;
