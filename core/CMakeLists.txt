@@ -31,6 +31,7 @@ add_library(mocapnoise_core STATIC
   channels/channels.cc
   signal/pair_stats.cc
   analysis/analyze.cc
+  analysis/job_progress.cc
   analysis/static_check.cc
   model/noise_model.cc
   simulate/simulate.cc

@@ -39,15 +39,6 @@ inline bool ValidId(const std::string& id) {
   return true;
 }
 
-// fsync of a directory makes a rename in it durable.
-inline void SyncDir(const std::filesystem::path& dir) {
-  int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY);
-  if (fd >= 0) {
-    ::fsync(fd);
-    ::close(fd);
-  }
-}
-
 inline std::map<std::string, std::string> Labels(
     const google::protobuf::Map<std::string, std::string>& m) {
   return {m.begin(), m.end()};

@@ -297,16 +297,16 @@ void WorkerPool::Finished(const char* state, std::chrono::steady_clock::time_poi
       state, std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count());
 }
 
-void WorkerPool::Settle(const JobRecord& job, const char* what,
+bool WorkerPool::Settle(const JobRecord& job, const char* what,
                         const std::function<bool()>& write) {
   try {
-    if (!RetryIfDiskFull(options_.free_disk_reserve, write)) {
-      spdlog::warn("job {}: attempt {} no longer owns the job; {} dropped", job.id, job.attempt,
-                   what);
-    }
+    if (RetryIfDiskFull(options_.free_disk_reserve, write)) return true;
+    spdlog::warn("job {}: attempt {} no longer owns the job; {} dropped", job.id, job.attempt,
+                 what);
   } catch (const std::exception& e) {
     spdlog::error("job {}: storing {} failed: {}", job.id, what, e.what());
   }
+  return false;
 }
 
 namespace {
@@ -388,14 +388,15 @@ void WorkerPool::Run(const JobRecord& job) {
   } clear_current_job;
   auto fail = [&](const char* code, const std::string& why, bool internal) {
     const std::string message = ForClient(why, job, meta.file_name);
-    Settle(job, "the failure", [&] { return store_.Fail(job.id, job.attempt, code, message); });
+    const bool recorded =
+        Settle(job, "the failure", [&] { return store_.Fail(job.id, job.attempt, code, message); });
     if (internal) {
       spdlog::error("job {} room={}: internal error: {}", job.id, job.room,
                     report::Escaped(message));
     } else {
       spdlog::info("job {} room={}: failed: {}", job.id, job.room, report::Escaped(message));
     }
-    Finished("FAILED", started);
+    if (recorded) Finished("FAILED", started);  // the metrics count what the store holds
   };
   try {
     report::SpecArgs args = api::SpecArgsFromProto(meta.spec);
@@ -446,9 +447,11 @@ void WorkerPool::Run(const JobRecord& job) {
     if (running->lost) {
       spdlog::info("job {} attempt {}: abandoned after losing its lease", job.id, job.attempt);
     } else if (running->cancel) {
-      Settle(job, "the cancellation", [&] { return store_.MarkCancelled(job.id, job.attempt); });
-      spdlog::info("job {} room={}: cancelled", job.id, job.room);
-      Finished("CANCELLED", started);
+      if (Settle(job, "the cancellation",
+                 [&] { return store_.MarkCancelled(job.id, job.attempt); })) {
+        spdlog::info("job {} room={}: cancelled", job.id, job.room);
+        Finished("CANCELLED", started);
+      }
     } else {
       Settle(job, "the re-queue", [&] { return store_.Requeue(job.id, job.attempt); });
       spdlog::info("job {} room={}: stopped by shutdown, re-queued", job.id, job.room);

@@ -117,7 +117,9 @@ class WorkerPool {
   void Run(const JobRecord& job);
   // Stores a job's end. A store failure here (disk full, PostgreSQL gone) is logged, never
   // thrown: the job keeps its lease-bound RUNNING state and is rescued or recovered later.
-  void Settle(const JobRecord& job, const char* what, const std::function<bool()>& write);
+  // Writes a job's end (write() returns false when the attempt was fenced out); true when the
+  // store took it. Store errors are logged, never thrown (this runs inside catch handlers).
+  bool Settle(const JobRecord& job, const char* what, const std::function<bool()>& write);
   void Finished(const char* state, std::chrono::steady_clock::time_point started);
 
   JobStore& store_;

@@ -14,6 +14,7 @@
 #include <utility>
 
 #include "call_support.h"
+#include "error_status.h"
 #include "executor.h"
 #include "jobs.h"
 
@@ -115,10 +116,8 @@ class SequencedReader : public grpc::ServerReadReactor<Request> {
     Status st;
     try {
       st = end ? HandleEnd() : HandleMessage(handling_);
-    } catch (const StoreError& e) {
-      st = StoreStatus(e);
     } catch (const std::exception& e) {
-      st = {StatusCode::INTERNAL, std::string("the call failed: ") + e.what()};
+      st = StatusFor(e);  // the one mapping: store, input, spec, limits, out of memory, bugs
     }
     if (!st.ok()) OnFailed(st);
     bool last = false;

@@ -15,6 +15,7 @@
 #include <thread>
 #include <vector>
 
+#include "analysis/job_progress.h"
 #include "mocapnoise/analysis.h"
 #include "mocapnoise/simulate.h"
 
@@ -58,13 +59,56 @@ TEST(AnalysisProgress, NeverDecreasesAndEndsAtOne) {
       for (size_t i = 1; i < sink.fractions.size(); ++i) {
         EXPECT_GT(sink.fractions[i], sink.fractions[i - 1]) << where << ", report " << i;
       }
-      EXPECT_DOUBLE_EQ(sink.fractions.back(), 1.0) << where;
+      EXPECT_EQ(sink.fractions.back(), 1.0) << where;  // exactly, not within ulps
       for (double f : sink.fractions) {
         EXPECT_GT(f, 0.0);
         EXPECT_LE(f, 1.0);
       }
       // Not done before the last channel is: 1.0 appears exactly once, at the end.
       EXPECT_EQ(std::count(sink.fractions.begin(), sink.fractions.end(), 1.0), 1) << where;
+    }
+  }
+}
+
+// The job's fraction from its channels' own: with S structures tried a channel reports
+// min((s+1)/S, 0.99) for s < S, then 1. Summing those increments rounds: one channel after
+// another, 7 channels of 15 structures ended at 0.9999999999999983 and 3 of 13 at
+// 1.0000000000000002 before "done" came from counting the channels.
+TEST(AnalysisProgress, JobFractionIsExactlyOneOnlyWhenEveryChannelIsDone) {
+  for (int structures = 1; structures <= 30; ++structures) {
+    for (size_t channels : {1u, 2u, 3u, 4u, 6u, 7u, 12u, 13u, 78u}) {
+      for (bool interleaved : {false, true}) {
+        RecordingSink sink;
+        analysis::JobProgress job(sink, channels);
+        std::vector<double> steps;
+        for (int s = 0; s < structures; ++s) steps.push_back(std::min((s + 1.0) / structures, 1.0));
+        auto report = [&](size_t c, size_t k) {
+          if (k < steps.size()) {
+            analysis::ChannelProgress(job, c).Progress(steps[k], "fit");
+          } else {
+            job.Report(c, 1.0, "done");
+          }
+        };
+        if (interleaved) {
+          for (size_t k = 0; k <= steps.size(); ++k) {
+            for (size_t c = 0; c < channels; ++c) report(c, k);
+          }
+        } else {
+          for (size_t c = 0; c < channels; ++c) {
+            for (size_t k = 0; k <= steps.size(); ++k) report(c, k);
+          }
+        }
+        const std::string where = std::to_string(channels) + " channels, " +
+                                  std::to_string(structures) + " structures" +
+                                  (interleaved ? ", interleaved" : "");
+        ASSERT_FALSE(sink.fractions.empty()) << where;
+        EXPECT_EQ(sink.fractions.back(), 1.0) << where;
+        EXPECT_EQ(std::count(sink.fractions.begin(), sink.fractions.end(), 1.0), 1) << where;
+        for (size_t i = 1; i < sink.fractions.size(); ++i) {
+          ASSERT_GT(sink.fractions[i], sink.fractions[i - 1]) << where;
+        }
+        ASSERT_LE(*std::max_element(sink.fractions.begin(), sink.fractions.end()), 1.0) << where;
+      }
     }
   }
 }

@@ -210,7 +210,9 @@ TEST_F(WorkerPoolFaults, AStoreErrorWhileFailingABadRecordingIsCaught) {
   StartPool();
   WaitForSettle(1);
   EXPECT_EQ(store_->real().GetJob(a)->state, JobState::kRunning);
-  EXPECT_EQ(Finished("FAILED"), 1);  // the analysis did fail; the store just did not hear it
+  // The analysis did fail, but the store did not hear it: the job is still RUNNING there (its
+  // lease will bring it back), so the metrics do not count it as FAILED (as for SUCCEEDED).
+  EXPECT_EQ(Finished("FAILED"), 0);
 }
 
 // Defect 1, the listeners: a watcher reading the job when the store is down throws on the

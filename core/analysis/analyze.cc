@@ -8,6 +8,7 @@
 #include <mutex>
 #include <thread>
 
+#include "analysis/job_progress.h"
 #include "mocapnoise/analysis.h"
 #include "mocapnoise/error.h"
 #include "util/parallel.h"
@@ -43,53 +44,11 @@ std::string_view ChannelStatusName(ChannelStatus s) {
 
 namespace {
 
-// The job's fraction done: the mean of its channels' fractions, reported to the caller's sink
-// only when it grows (channels run in parallel and each reports its own fit's progress).
 std::string Fmt(double v) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.3g", v);
   return buf;
 }
-
-class JobProgress {
- public:
-  JobProgress(ProgressSink& sink, size_t channels) : sink_(sink), fraction_(channels, 0.0) {}
-  void Report(size_t channel, double fraction, std::string_view stage) {
-    std::lock_guard<std::mutex> lock(mu_);
-    double& f = fraction_[channel];
-    if (!(fraction > f)) return;
-    total_ += std::min(fraction, 1.0) - f;
-    f = std::min(fraction, 1.0);
-    const double job = total_ / double(fraction_.size());
-    if (job > reported_) {
-      reported_ = job;
-      sink_.Progress(job, stage);
-    }
-  }
-  bool Cancelled() const { return sink_.Cancelled(); }
-
- private:
-  ProgressSink& sink_;
-  std::mutex mu_;
-  std::vector<double> fraction_;
-  double total_ = 0, reported_ = 0;
-};
-
-// What one channel's analysis (its fit) sees as its sink.
-class ChannelProgress final : public ProgressSink {
- public:
-  ChannelProgress(JobProgress& job, size_t channel) : job_(job), channel_(channel) {}
-  // The fit reaching 1 is not the channel done (its result is still assembled): cap below 1.
-  void Progress(double fraction, std::string_view stage) override {
-    job_.Report(channel_, std::min(fraction, kFitShare), stage);
-  }
-  bool Cancelled() const override { return job_.Cancelled(); }
-
- private:
-  static constexpr double kFitShare = 0.99;
-  JobProgress& job_;
-  size_t channel_;
-};
 
 std::string Percent(double fraction) {
   char buf[32];
@@ -306,11 +265,11 @@ AnalysisResult Analyze(const Recording& rec, const AnalysisSpec& spec, ProgressS
   CurveOptions curve_options = spec.curve;
   if (curve_options.threads <= 0) curve_options.threads = std::max(1, budget / channel_threads);
   result.channels.resize(names.size());
-  JobProgress progress(sink, names.size());
+  analysis::JobProgress progress(sink, names.size());
   // A failing channel stops the others; the first one in channel order is rethrown.
   util::ParallelFor(names.size(), channel_threads, [&](size_t c) {
     if (sink.Cancelled()) throw Cancelled();
-    ChannelProgress channel_sink(progress, c);
+    analysis::ChannelProgress channel_sink(progress, c);
     result.channels[c] = AnalyzeChannel(rec, names[c], spec, curve_options, tau0, channel_sink);
     progress.Report(c, 1.0, names[c]);
   });
