@@ -8,6 +8,9 @@ Prints time, peak memory and the ratio for each estimator; checks the values agr
 import json, os, resource, statistics, subprocess, sys, tempfile, time
 import numpy as np
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import numpy_reference as npref  # noqa: E402
+
 build = sys.argv[1] if len(sys.argv) > 1 else "build"
 n = int(sys.argv[2]) if len(sys.argv) > 2 else 3_888_000
 rate = 120.0
@@ -21,33 +24,14 @@ rng = np.random.default_rng(20191008)
 y = 0.02 * rng.standard_normal(n) + np.cumsum(1e-4 * rng.standard_normal(n))
 
 
-def octave(nx, stop):
-    m, out = 1, []
-    while m <= nx // stop:
-        out.append(m)
-        m *= 2
-    return out
-
-
 def numpy_oadev(y):
-    x = np.concatenate(([0.0], np.cumsum(y - y.mean()))) * tau0
-    res = []
-    for m in octave(len(x), 4):
-        d = x[2 * m:] - 2 * x[m:-m] + x[:-2 * m]
-        res.append(np.sqrt(np.sum(d * d) / (2 * m * m * tau0 * tau0 * len(d))))
-    return res
+    x = npref.phase(y, tau0)
+    return [npref.oadev(x, m, tau0) for m in npref.octave(len(x), 4)]
 
 
 def numpy_mdev(y):
-    x = np.concatenate(([0.0], np.cumsum(y - y.mean()))) * tau0
-    res = []
-    for m in octave(len(x), 4):
-        # v_j = sum_{i=j}^{j+m-1} (x_{i+2m} - 2 x_{i+m} + x_i), by a per-tau cumulative sum.
-        d = x[2 * m:] - 2 * x[m:-m] + x[:-2 * m]
-        c = np.concatenate(([0.0], np.cumsum(d)))
-        v = c[m:] - c[:-m]
-        res.append(np.sqrt(np.sum(v * v) / (2 * m ** 4 * tau0 * tau0 * len(v))))
-    return res
+    x = npref.phase(y, tau0)
+    return [npref.mdev(x, m, tau0) for m in npref.octave(len(x), 4)]
 
 
 def peak_rss_mib(who):

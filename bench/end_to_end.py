@@ -14,6 +14,9 @@ Usage: /usr/bin/python3 bench/end_to_end.py [BUILD_DIR] [FRAMES] [ROUNDS] [STORA
 import os, resource, statistics, subprocess, sys, tempfile, time
 import numpy as np
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import numpy_reference as npref  # noqa: E402
+
 build = sys.argv[1] if len(sys.argv) > 1 else "build"
 frames = int(sys.argv[2]) if len(sys.argv) > 2 else 3_888_000
 rounds = int(sys.argv[3]) if len(sys.argv) > 3 else 3
@@ -23,23 +26,11 @@ tau0 = 1.0 / rate
 cli = os.path.join(build, "client", "mocapnoise")
 
 
-def octave(nx, stop):
-    m, out = 1, []
-    while m <= nx // stop:
-        out.append(m)
-        m *= 2
-    return out
-
-
 def numpy_oadev_mdev(y):
-    x = np.concatenate(([0.0], np.cumsum(y - y.mean()))) * tau0
+    x = npref.phase(y, tau0)
     res = []
-    for m in octave(len(x), 4):
-        d = x[2 * m:] - 2 * x[m:-m] + x[:-2 * m]
-        res.append(np.sqrt(np.sum(d * d) / (2 * m * m * tau0 * tau0 * len(d))))
-        c = np.concatenate(([0.0], np.cumsum(d)))
-        v = c[m:] - c[:-m]
-        res.append(np.sqrt(np.sum(v * v) / (2 * m ** 4 * tau0 * tau0 * len(v))))
+    for m in npref.octave(len(x), 4):
+        res += [npref.oadev(x, m, tau0), npref.mdev(x, m, tau0)]
     return res
 
 
