@@ -25,6 +25,7 @@ add_library(mocapnoise_core STATIC
   stability/tau_grid.cc
   util/mapped_file.cc
   util/parallel.cc
+  util/format.cc
   util/cpu_features.cc
   signal/hampel.cc
   signal/welch.cc

@@ -11,6 +11,7 @@
 #include "analysis/job_progress.h"
 #include "mocapnoise/analysis.h"
 #include "mocapnoise/error.h"
+#include "util/format.h"
 #include "util/parallel.h"
 
 namespace mocapnoise {
@@ -44,17 +45,9 @@ std::string_view ChannelStatusName(ChannelStatus s) {
 
 namespace {
 
-std::string Fmt(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.3g", v);
-  return buf;
-}
+std::string Fmt(double v) { return util::FormatNumber("%.3g", v); }
 
-std::string Percent(double fraction) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.3g %%", 100 * fraction);
-  return buf;
-}
+std::string Percent(double fraction) { return util::FormatNumber("%.3g %%", 100 * fraction); }
 
 // The unit of a channel: its marker's or column's own, else the recording's.
 std::string ChannelUnit(const Recording& rec, const std::string& name) {

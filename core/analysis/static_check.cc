@@ -5,6 +5,8 @@
 #include <cmath>
 #include <cstdio>
 
+#include "util/format.h"
+
 namespace mocapnoise {
 
 bool StaticCheckOptions::IsValid(std::string* error) const {
@@ -104,11 +106,7 @@ MarkerMotion Motion(const MarkerTrack& m, const std::vector<double>& t, std::vec
   return out;
 }
 
-std::string Mm(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.3g mm", v);
-  return buf;
-}
+std::string Mm(double v) { return util::FormatNumber("%.3g mm", v); }
 
 }  // namespace
 

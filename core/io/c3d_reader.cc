@@ -18,6 +18,7 @@
 #include "mocapnoise/channels.h"
 #include "mocapnoise/error.h"
 #include "mocapnoise/io.h"
+#include "util/format.h"
 
 namespace mocapnoise {
 namespace {
@@ -30,11 +31,7 @@ std::string Hex(uint8_t byte) {
 
 using namespace c3d;
 
-std::string Fmt(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.6g", v);
-  return buf;
-}
+std::string Fmt(double v) { return util::FormatNumber("%.6g", v); }
 
 void MakeLabelsUnique(std::vector<MarkerTrack>& markers, std::vector<std::string>* warnings) {
   std::map<std::string, int> seen;

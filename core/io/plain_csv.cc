@@ -18,6 +18,7 @@
 #include "io/time_column.h"
 #include "mocapnoise/error.h"
 #include "mocapnoise/signal.h"
+#include "util/format.h"
 
 namespace mocapnoise::io_internal {
 namespace {
@@ -117,11 +118,7 @@ void AssignColumns(PlainColumns& cols, size_t time_index, const std::string& uni
   }
 }
 
-std::string Number(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%g", v);
-  return buf;
-}
+std::string Number(double v) { return util::FormatNumber("%g", v); }
 
 // Every column but the time column on the grid `g` (regular data: samples at their grid
 // points, the rest gaps).

@@ -8,6 +8,7 @@
 #include "io/column_units.h"
 #include "io/text_util.h"
 #include "mocapnoise/error.h"
+#include "util/format.h"
 
 namespace mocapnoise::io_internal {
 namespace {
@@ -24,17 +25,9 @@ bool IsFrameName(const std::string& base) {
   return base == "frame" || base == "frame#" || base == "frames" || base == "index";
 }
 
-std::string Ms(double s) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.4g ms", s * 1e3);
-  return buf;
-}
+std::string Ms(double s) { return util::FormatNumber("%.4g ms", s * 1e3); }
 
-std::string Seconds(double s) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.9g s", s);
-  return buf;
-}
+std::string Seconds(double s) { return util::FormatNumber("%.9g s", s); }
 
 }  // namespace
 
