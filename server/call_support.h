@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <map>
 #include <mutex>
+#include <sstream>
 #include <string>
 #include <system_error>
 
@@ -116,7 +117,9 @@ void ScheduleIdleCheck(Timer& timer, const std::shared_ptr<ReactorRef<Reactor>>&
 
 // The start of an idle call's DEADLINE_EXCEEDED message.
 inline std::string IdleMessage(std::chrono::milliseconds timeout) {
-  return "no message for " + std::to_string(timeout.count() / 1000.0) + " s (--idle-timeout-s)";
+  std::ostringstream seconds;  // "60", "0.5": not to_string's "60.000000"
+  seconds << static_cast<double>(timeout.count()) / 1000.0;
+  return "no message for " + seconds.str() + " s (--idle-timeout-s)";
 }
 
 // Links a watching reactor to the event hub (which keeps weak references).

@@ -247,7 +247,7 @@ grpc::ServerUnaryReactor* NoiseAnalysisServiceImpl::CancelJob(grpc::CallbackServ
     JobRecord job;
     Status st = Visible(*ctx, request->name(), &job, /*need_submit=*/true);
     if (st.ok()) {
-      auto updated = store_.RequestCancel(job.id);
+      auto updated = store_.RequestCancel(job.id, "requested with CancelJob");
       pool_.Cancel(job.id);
       events_.Publish(job.id);
       spdlog::info("job {} room={}: cancel requested", job.id, job.room);

@@ -47,9 +47,9 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
   Status HandleEnd() override { return Close(); }
 
   Status HandleIdle() override {
-    AbandonLogged();
-    return {StatusCode::DEADLINE_EXCEEDED,
-            IdleMessage(s_.options().idle_timeout) + "; the stream's job is cancelled"};
+    const std::string idle = IdleMessage(s_.options().idle_timeout);
+    AbandonLogged(idle);
+    return {StatusCode::DEADLINE_EXCEEDED, idle + "; the stream's job is cancelled"};
   }
 
   void OnFinish(const Status&) override { ticket_.Reset(); }
@@ -58,25 +58,26 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
     if (st.error_code() == StatusCode::INTERNAL || st.error_code() == StatusCode::UNAVAILABLE) {
       spdlog::error("stream job {}: {}", job_id_, st.error_message());
     }
-    AbandonLogged();
+    AbandonLogged(st.error_message());
   }
 
-  // A stream that ends in an error leaves a cancelled job, never a half-analysed one.
-  void AbandonLogged() {
+  // A stream that ends in an error leaves a cancelled job, never a half-analysed one; its stage
+  // says why (the status the stream ended with).
+  void AbandonLogged(const std::string& reason) {
     try {
-      Abandon();
+      Abandon(reason);
     } catch (const std::exception& e) {
       spdlog::error("stream job {}: abandoning: {}", job_id_, e.what());
     }
   }
-  void Abandon() {
+  void Abandon(const std::string& reason) {
     if (job_id_ == 0 || abandoned_) return;
     abandoned_ = true;
     buffer_->open = false;
     file_.Close();
     std::error_code ec;
     fs::remove(spool_, ec);
-    s_.store().RequestCancel(job_id_);
+    s_.store().RequestCancel(job_id_, "the stream ended: " + reason);
     s_.estimator().Forget(job_id_);
     s_.events().Publish(job_id_);
   }

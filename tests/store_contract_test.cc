@@ -141,15 +141,21 @@ TEST_P(StoreContract, HeartbeatRenewsCarriesProgressAndCancellation) {
   EXPECT_FALSE(l.cancel_requested);
   EXPECT_DOUBLE_EQ(s.GetJob(id)->progress, 0.5);
   EXPECT_EQ(s.GetJob(id)->stage, "fitting");
-  EXPECT_EQ(s.RequestCancel(id)->state, JobState::kRunning) << "running: flagged, not ended";
+  EXPECT_EQ(s.RequestCancel(id, "by CancelJob")->state, JobState::kRunning)
+      << "running: flagged, not ended";
   l = s.Heartbeat(id, c->attempt, 0.6, "fitting");
   EXPECT_TRUE(l.cancel_requested);
   EXPECT_TRUE(s.MarkCancelled(id, c->attempt));
   EXPECT_FALSE(s.Heartbeat(id, c->attempt, 0.7, "x").owned);
   // A queued job is cancelled at once.
   int64_t q = s.CreateJob(Job("r2")).job.id;
-  EXPECT_EQ(s.RequestCancel(q)->state, JobState::kCancelled);
+  const auto cancelled = s.RequestCancel(q, "the stream went idle for 30 s");
+  EXPECT_EQ(cancelled->state, JobState::kCancelled);
+  EXPECT_EQ(cancelled->stage, "cancelled: the stream went idle for 30 s") << "the reason is kept";
+  EXPECT_EQ(s.GetJob(q)->stage, "cancelled: the stream went idle for 30 s");
   EXPECT_FALSE(s.ClaimNext("w1"));
+  int64_t no_reason = s.CreateJob(Job("r3")).job.id;
+  EXPECT_EQ(s.RequestCancel(no_reason, "")->stage, "cancelled");
 }
 
 TEST_P(StoreContract, ExpiredLeasesAreRescuedAndTheZombieIsFenced) {

@@ -63,7 +63,9 @@ class FaultyStore : public JobStore {
   }
   bool Requeue(int64_t id, int attempt) override { return real_.Requeue(id, attempt); }
   bool MarkCancelled(int64_t id, int attempt) override { return real_.MarkCancelled(id, attempt); }
-  std::optional<JobRecord> RequestCancel(int64_t id) override { return real_.RequestCancel(id); }
+  std::optional<JobRecord> RequestCancel(int64_t id, const std::string& reason) override {
+    return real_.RequestCancel(id, reason);
+  }
   bool FinishReceiving(int64_t id, const std::string& recording_path, uint64_t size_bytes,
                        const std::string& meta) override {
     return real_.FinishReceiving(id, recording_path, size_bytes, meta);

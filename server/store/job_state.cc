@@ -28,4 +28,8 @@ std::optional<JobState> ParseJobState(const std::string& name) {
   return std::nullopt;
 }
 
+std::string CancelledStage(const std::string& reason) {
+  return reason.empty() ? "cancelled" : "cancelled: " + reason;
+}
+
 }  // namespace mocapnoise::server

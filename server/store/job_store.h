@@ -28,6 +28,8 @@ namespace mocapnoise::server {
 enum class JobState { kReceiving, kQueued, kRunning, kSucceeded, kFailed, kCancelled };
 const char* JobStateName(JobState s);  // "QUEUED", ...
 std::optional<JobState> ParseJobState(const std::string& name);
+// The stage a job cancelled before it ran shows: "cancelled: <reason>", or "cancelled".
+std::string CancelledStage(const std::string& reason);
 inline bool IsFinal(JobState s) {
   return s == JobState::kSucceeded || s == JobState::kFailed || s == JobState::kCancelled;
 }
@@ -123,8 +125,9 @@ class JobStore {
   // Back to QUEUED without spending the attempt (graceful shutdown).
   virtual bool Requeue(int64_t id, int attempt) = 0;
   virtual bool MarkCancelled(int64_t id, int attempt) = 0;
-  // QUEUED/RECEIVING -> CANCELLED at once; RUNNING -> cancel_requested. Final: unchanged.
-  virtual std::optional<JobRecord> RequestCancel(int64_t id) = 0;
+  // QUEUED/RECEIVING -> CANCELLED at once, with stage "cancelled: <reason>" (who or what
+  // cancelled it, e.g. a stream that went idle); RUNNING -> cancel_requested. Final: unchanged.
+  virtual std::optional<JobRecord> RequestCancel(int64_t id, const std::string& reason) = 0;
   // RECEIVING -> QUEUED once a stream's recording is on disk.
   virtual bool FinishReceiving(int64_t id, const std::string& recording_path, uint64_t size_bytes,
                                const std::string& meta) = 0;

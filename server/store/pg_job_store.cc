@@ -440,15 +440,15 @@ bool PgJobStore::MarkCancelled(int64_t id, int attempt) {
   });
 }
 
-std::optional<JobRecord> PgJobStore::RequestCancel(int64_t id) {
+std::optional<JobRecord> PgJobStore::RequestCancel(int64_t id, const std::string& reason) {
   return With([&](pqxx::work& t) {
     t.exec_params(
         "UPDATE jobs SET state = CASE WHEN state IN ('QUEUED', 'RECEIVING') THEN 'CANCELLED' "
         "ELSE state END, end_ms = CASE WHEN state IN ('QUEUED', 'RECEIVING') THEN $1 ELSE end_ms "
-        "END, stage = CASE WHEN state IN ('QUEUED', 'RECEIVING') THEN 'cancelled' ELSE stage "
+        "END, stage = CASE WHEN state IN ('QUEUED', 'RECEIVING') THEN $3 ELSE stage "
         "END, cancel_requested = true WHERE id = $2 AND state IN ('QUEUED', 'RECEIVING', "
         "'RUNNING')",
-        NowMs(), id);
+        NowMs(), id, CancelledStage(reason));
     NotifyJob(t, id);
     return GetJobIn(t, id);
   });

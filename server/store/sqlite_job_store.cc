@@ -391,13 +391,13 @@ bool SqliteJobStore::MarkCancelled(int64_t id, int attempt) {
   return s.Changes() == 1;
 }
 
-std::optional<JobRecord> SqliteJobStore::RequestCancel(int64_t id) {
+std::optional<JobRecord> SqliteJobStore::RequestCancel(int64_t id, const std::string& reason) {
   std::lock_guard lock(mu_);
   {
     Statement s(db_,
-                "UPDATE jobs SET state = 'CANCELLED', end_ms = ?, stage = 'cancelled', "
+                "UPDATE jobs SET state = 'CANCELLED', end_ms = ?, stage = ?, "
                 "cancel_requested = 1 WHERE id = ? AND state IN ('QUEUED', 'RECEIVING')");
-    s.Bind(1, NowMs()).Bind(2, id);
+    s.Bind(1, NowMs()).Bind(2, CancelledStage(reason)).Bind(3, id);
     s.Step();
   }
   {

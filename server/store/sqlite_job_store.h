@@ -33,7 +33,7 @@ class SqliteJobStore final : public JobStore {
   bool Fail(int64_t id, int attempt, const std::string& code, const std::string& message) override;
   bool Requeue(int64_t id, int attempt) override;
   bool MarkCancelled(int64_t id, int attempt) override;
-  std::optional<JobRecord> RequestCancel(int64_t id) override;
+  std::optional<JobRecord> RequestCancel(int64_t id, const std::string& reason) override;
   bool FinishReceiving(int64_t id, const std::string& recording_path, uint64_t size_bytes,
                        const std::string& meta) override;
   std::optional<std::string> GetResult(int64_t id) override;
