@@ -6,6 +6,7 @@
 #include <sys/syscall.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -59,7 +60,7 @@ void InstallCrashBlame(const std::string& path) {
 
 void SetCurrentJob(int64_t job_id) { current_job = job_id; }
 
-CrashSuspects TakeCrashSuspects(const std::string& path) {
+CrashSuspects ReadCrashSuspects(const std::string& path) {
   CrashSuspects out;
   std::ifstream in(path);
   std::string line;
@@ -72,10 +73,31 @@ CrashSuspects TakeCrashSuspects(const std::string& path) {
       if (end && *end == '\0' && id > 0) out.jobs.insert(id);
     }
   }
-  in.close();
+  return out;
+}
+
+CrashSuspects TakeCrashSuspects(const std::string& path) {
+  CrashSuspects out = ReadCrashSuspects(path);
   std::error_code ec;
   std::filesystem::remove(path, ec);
   return out;
+}
+
+std::string BlameFileFor(const std::string& dir, const std::string& node) {
+  std::string name = node;
+  std::replace(name.begin(), name.end(), '/', '_');  // a file name, whatever the host is called
+  return (std::filesystem::path(dir) / name).string();
+}
+
+void SweepBlameFiles(const std::string& dir, std::chrono::hours max_age) {
+  std::error_code ec;
+  const auto cutoff = std::filesystem::file_time_type::clock::now() - max_age;
+  for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
+    std::error_code stat_ec;
+    if (entry.is_regular_file(stat_ec) && entry.last_write_time(stat_ec) < cutoff && !stat_ec) {
+      std::filesystem::remove(entry.path(), stat_ec);
+    }
+  }
 }
 
 void MaybeCrashForTest(const std::string& file_name) {

@@ -5,6 +5,7 @@
 // thread records that job in DATA_DIR/crash-blame before the process dies; start-up recovery
 // reads it (poison-job guard) and removes it.
 
+#include <chrono>
 #include <cstdint>
 #include <set>
 #include <string>
@@ -26,6 +27,15 @@ void SetCurrentJob(int64_t job_id);
 
 // Reads and removes the blame file of an earlier run.
 CrashSuspects TakeCrashSuspects(const std::string& path);
+
+// A shared store (PostgreSQL) outlives any one replica, and another replica rescues a dead
+// one's expired leases, so each process writes its own blame file, DIR/<node> (node: the
+// `host:pid` that its leases name). A file names only jobs that process ran, so old files never
+// blame a later attempt elsewhere; SweepBlameFiles removes those older than `max_age`.
+std::string BlameFileFor(const std::string& dir, const std::string& node);
+// Reads a blame file and leaves it; a missing file blames nothing (a kill from outside).
+CrashSuspects ReadCrashSuspects(const std::string& path);
+void SweepBlameFiles(const std::string& dir, std::chrono::hours max_age);
 
 // Test hook: a job whose file name equals the environment variable
 // MOCAPNOISED_TEST_CRASH_ON_FILE aborts the process on its analysis thread (a poison job).

@@ -151,6 +151,30 @@ OpenedStore OpenStore(const ServerConfig& c, const std::string& node) {
   return out;
 }
 
+// Where this process records the job it dies of, and the suspects of the run before it. SQLite
+// (one process): one file, read and removed at start. PostgreSQL (replicas, a shared data
+// directory): a file per process, read by whichever replica rescues its expired leases.
+CrashSuspects SetUpCrashBlame(const std::string& data_dir, const std::string& node,
+                              PgJobStore* pg) {
+  const std::filesystem::path data(data_dir);
+  if (!pg) {
+    const std::string path = (data / "crash-blame").string();
+    CrashSuspects suspects = TakeCrashSuspects(path);
+    InstallCrashBlame(path);
+    return suspects;
+  }
+  const std::string dir = (data / "crash-blame.d").string();
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) spdlog::warn("crash blame: cannot create {}: {}", dir, ec.message());
+  SweepBlameFiles(dir, std::chrono::hours(24 * 7));
+  InstallCrashBlame(BlameFileFor(dir, node));
+  pg->SetCrashBlame([dir](const std::string& owner_node, int64_t job_id) {
+    return ReadCrashSuspects(BlameFileFor(dir, owner_node)).Suspects(job_id);
+  });
+  return {};
+}
+
 // Jobs the last stop interrupted go back to the queue; those that were running when the
 // process crashed (the suspects) spend an attempt.
 void RequeueInterrupted(JobStore& store, const CrashSuspects& suspects,
@@ -318,10 +342,7 @@ int Serve(const ServerConfig& c) {
   OpenedStore opened = OpenStore(c, node);
   JobStore& store = *opened.store;
   PgJobStore* const pg = opened.pg;
-  const std::string blame_path = (std::filesystem::path(c.data_dir) / "crash-blame").string();
-  const CrashSuspects suspects = TakeCrashSuspects(blame_path);
-  InstallCrashBlame(blame_path);
-  RequeueInterrupted(store, suspects, free_reserve);
+  RequeueInterrupted(store, SetUpCrashBlame(c.data_dir, node, pg), free_reserve);
   Metrics metrics;
   JobEvents events;
   // Self-rescheduling timer callbacks, declared before the timer so it stops (joins) first.

@@ -374,6 +374,19 @@ JobStore::Lease PgJobStore::Heartbeat(int64_t id, int attempt, double fraction,
 
 int PgJobStore::RescueExpired() {
   return With([&](pqxx::work& t) {
+    if (blamed_) {
+      // Leases name "<node>/..." (node: host:pid); a job its owner did not die of gets its attempt
+      // back.
+      for (const auto& row :
+           t.exec("SELECT id, coalesce(lease_owner, '') FROM jobs WHERE state = 'RUNNING' AND "
+                  "lease_expires < now() FOR UPDATE")) {
+        const auto id = row[0].as<int64_t>();
+        const auto owner = row[1].as<std::string>();
+        if (!blamed_(owner.substr(0, owner.find('/')), id)) {
+          t.exec_params("UPDATE jobs SET max_attempts = max_attempts + 1 WHERE id = $1", id);
+        }
+      }
+    }
     auto failed = t.exec_params(
         "UPDATE jobs SET state = 'FAILED', error_code = 'ABORTED', end_ms = $1, error_message = "
         "'the worker running it stopped answering ' || attempt || ' times; not retried again "

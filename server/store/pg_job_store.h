@@ -4,7 +4,10 @@
 //  * claims take the oldest QUEUED row with FOR UPDATE SKIP LOCKED, so replicas never claim
 //    the same job and never wait for each other;
 //  * a claim holds a lease (lease_expires, database clock) renewed by Heartbeat; RescueExpired
-//    (any replica) re-queues jobs whose worker died, within max_attempts;
+//    (any replica) re-queues jobs whose worker died, within max_attempts. A job spends an
+//    attempt only for its own failures: when the crash blame (SetCrashBlame) clears it of its
+//    owner's death (a SIGKILL, a deploy, a lost network), its max_attempts grows by one, so the
+//    attempt number stays a fencing token that only ever increases;
 //  * every write that ends or renews an attempt names (id, attempt, lease_owner): a zombie
 //    worker whose lease was taken changes nothing (fencing);
 //  * changes NOTIFY 'mocapnoise_jobs' (payload: job id) and new work 'mocapnoise_queue', so other
@@ -33,6 +36,11 @@ class PgJobStore final : public JobStore {
   // Starts a thread that LISTENs and calls job_changed(id) / queue_changed().
   void Listen(std::function<void(int64_t)> job_changed, std::function<void()> queue_changed);
   void StopListening();  // joins the LISTEN thread (idempotent; the destructor calls it)
+
+  // Whether the process `owner_node` (the `host:pid` of a lease) died of job `job_id`. Until it
+  // is set every expired lease counts as the job's failure. Called inside RescueExpired.
+  using CrashBlame = std::function<bool(const std::string& owner_node, int64_t job_id)>;
+  void SetCrashBlame(CrashBlame blamed) { blamed_ = std::move(blamed); }
 
   CreateOutcome CreateJob(const NewJob& job) override;
   std::optional<JobRecord> GetJob(int64_t id) override;
@@ -81,6 +89,7 @@ class PgJobStore final : public JobStore {
   std::function<void()> queue_changed_;
   std::thread listener_;
   std::atomic<bool> stop_{false};
+  CrashBlame blamed_;
 };
 
 }  // namespace mocapnoise::server

@@ -50,9 +50,9 @@ class ReplicasTest(unittest.TestCase):
         self.pg.stop()
         shutil.rmtree(self.data, ignore_errors=True)
 
-    def replica(self, workers=1):
-        s = harness.Server("--store", self.pg.dsn, "--lease-s", LEASE_S, data_dir=self.data,
-                           workers=workers)
+    def replica(self, *flags, workers=1, env=None):
+        s = harness.Server("--store", self.pg.dsn, "--lease-s", LEASE_S, *flags,
+                           data_dir=self.data, workers=workers, env=env)
         s.log_path = os.path.join(self.data, f"server-{s.port}.log")
         self.servers.append(s.start())
         return s
@@ -106,6 +106,44 @@ class ReplicasTest(unittest.TestCase):
         self.assertEqual(done.attempt, 2)
         self.assertEqual(results_by_job(self.pg), {int(job.name.split("/")[1]): 1})
         self.assertIn("whose worker stopped renewing its lease", survivor.log())
+
+    def test_a_replica_killed_from_outside_spends_no_attempt(self):
+        # With --max-attempts 1 the SIGKILLed replica's expired lease used to fail the job
+        # ("stopped answering 1 times"): a kill is not the job's fault.
+        a, b = self.replica("--max-attempts", "1"), self.replica("--max-attempts", "1")
+        job = a.client().upload(FIXTURE, spec=LONG_SPEC, request_id="killed-once")
+        victim = self.running_on(job.name)
+        survivor = b if victim is a else a
+        victim.kill()
+        done = survivor.client().wait(job.name, timeout_s=120)
+        self.assertEqual(done.state, pb.JOB_STATE_SUCCEEDED, done.error.message)
+        self.assertEqual(done.attempt, 2)
+
+    def test_a_job_that_crashes_every_replica_is_failed_after_its_attempts(self):
+        # The poison-job guard still holds on a shared store: each replica the job crashes
+        # records it, and the rescue of its lease counts the attempt.
+        poison = os.path.join(self.data, "poison.c3d")
+        shutil.copyfile(FIXTURE, poison)
+        env = {"MOCAPNOISED_TEST_CRASH_ON_FILE": "poison.c3d"}
+        a = self.replica("--max-attempts", "2", env=env)
+        b = self.replica("--max-attempts", "2", env=env)
+        job = a.client().upload(poison, spec={"fit": "none"}, request_id="poison")
+        deadline = time.monotonic() + 60
+        while (a.proc.poll() is None or b.proc.poll() is None) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        self.assertEqual((a.proc.poll(), b.proc.poll()), (-6, -6),
+                         "the job crashed the first replica, then the one that rescued it")
+        a.start()  # rescues the second lease once it expires: the last attempt is spent
+        c = a.client()
+        deadline = time.monotonic() + 30
+        got = c.get(job.name)
+        while got.state != pb.JOB_STATE_FAILED and time.monotonic() < deadline:
+            time.sleep(0.1)
+            self.assertIsNone(a.proc.poll(), "the job crashed a third time:\n" + a.log()[-3000:])
+            got = c.get(job.name)
+        self.assertEqual(got.state, pb.JOB_STATE_FAILED, a.log()[-2000:])
+        self.assertIn("poison", got.error.message)
+        self.assertEqual(got.attempt, 2)
 
     def test_cancel_on_one_replica_stops_the_fit_on_the_other(self):
         a, b = self.replica(), self.replica()
