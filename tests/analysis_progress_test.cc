@@ -144,21 +144,26 @@ TEST(AnalysisThreads, OneThreadMeansOneThreadEstimatorsIncluded) {
   spec.channels = {"M1.x"};
   spec.estimators = {Estimator::kOadev, Estimator::kMdev, Estimator::kHdev};
   spec.threads = 1;
-  const int before = ThreadsOfThisProcess();
-  ASSERT_GT(before, 0);
   std::atomic<bool> done{false};
   std::atomic<int> most{0};
-  std::thread sampler([&] {  // itself one more thread
+  std::atomic<int> samples{0};
+  std::thread sampler([&] {
     while (!done) {
       most = std::max(most.load(), ThreadsOfThisProcess());
+      ++samples;
       std::this_thread::sleep_for(std::chrono::microseconds(200));
     }
   });
+  // Counted once the sampler runs: it is one more thread, and a sanitizer's runtime may start
+  // a background thread of its own with the first thread the process creates.
+  while (samples < 2) std::this_thread::yield();
+  const int before = ThreadsOfThisProcess();
+  EXPECT_GT(before, 0);
   ProgressSink sink;
   Analyze(rec, spec, sink);
   done = true;
   sampler.join();
-  EXPECT_LE(most.load(), before + 1) << "threads = 1 started estimator threads";
+  EXPECT_LE(most.load(), before) << "threads = 1 started estimator threads";
 }
 
 TEST(AnalysisThreads, ResultsAreTheSameBitsForEveryThreadCount) {

@@ -213,10 +213,17 @@ double EdfFor(Estimator e, int alpha, int64_t m, int64_t n_phase) {
 
 // ---- chi-square ----
 
+// ln Γ(a) without std::lgamma's write of the global `signgam` (a data race when channels run
+// on several threads; ThreadSanitizer reports it). a > 0 here, so the sign is always +.
+static double LogGamma(double a) {
+  int sign = 0;
+  return ::lgamma_r(a, &sign);
+}
+
 double RegularizedGammaP(double a, double x) {
   if (!(a > 0) || !(x >= 0)) throw SpecError("RegularizedGammaP: a > 0, x >= 0");
   if (x == 0) return 0;
-  const double log_prefix = -x + a * std::log(x) - std::lgamma(a);
+  const double log_prefix = -x + a * std::log(x) - LogGamma(a);
   if (x < a + 1) {
     double term = 1.0 / a, sum = term;
     for (int n = 1; n < 1000000; ++n) {
@@ -270,7 +277,7 @@ double ChiSquareQuantile(double p, double nu) {
       lo = x;
     else
       hi = x;
-    double log_pdf = (a - 1) * std::log(x / 2) - x / 2 - std::lgamma(a) - std::log(2.0);
+    double log_pdf = (a - 1) * std::log(x / 2) - x / 2 - LogGamma(a) - std::log(2.0);
     double pdf = std::exp(log_pdf);
     double next = pdf > 0 ? x - f / pdf : 0.5 * (lo + hi);
     if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
