@@ -8,6 +8,10 @@ protobuf_generate(TARGET mocapnoise_proto LANGUAGE cpp)
 protobuf_generate(TARGET mocapnoise_proto LANGUAGE grpc
   GENERATE_EXTENSIONS .grpc.pb.h .grpc.pb.cc
   PLUGIN "protoc-gen-grpc=$<TARGET_FILE:gRPC::grpc_cpp_plugin>")
+# Sanitized like the code that includes its headers: under ThreadSanitizer protobuf's
+# MapFieldBase grows two counters, so a plain pb.cc and an instrumented caller disagree on the
+# layout of every message after a map field (Job.labels) and corrupt it.
+mocapnoise_apply_sanitizers(mocapnoise_proto)
 
 # grpc.health.v1 client stubs (for `mocapnoise health`), generated from Debian's grpc-proto
 # package rather than a copy in this tree.
@@ -25,5 +29,6 @@ add_custom_command(
 add_library(mocapnoise_health_proto STATIC ${health_out}/health.pb.cc ${health_out}/health.grpc.pb.cc)
 target_link_libraries(mocapnoise_health_proto PUBLIC protobuf::libprotobuf gRPC::grpc++)
 target_include_directories(mocapnoise_health_proto SYSTEM PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
+mocapnoise_apply_sanitizers(mocapnoise_health_proto)
 
 add_subdirectory(api)
