@@ -107,7 +107,9 @@ void AddRemoteOptions(CLI::App* cmd, RemoteOptions& o) {
   cmd->add_option("--rpc-timeout", o.rpc_timeout_s, "Deadline of each short call, s")
       ->capture_default_str();
   cmd->add_option("--connect-timeout", o.connect_timeout_s,
-                  "Seconds to reach the server before it is reported unreachable (exit 4)")
+                  "Seconds to reach the server before it is reported unreachable (exit 4; env "
+                  "MOCAPNOISE_CONNECT_TIMEOUT)")
+      ->envname("MOCAPNOISE_CONNECT_TIMEOUT")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
 }

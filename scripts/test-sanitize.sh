@@ -10,5 +10,7 @@ cmake -S "$here" -B "$here/build-asan" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInf
   -DMOCAPNOISE_BUILD_BENCHMARKS=OFF "${launcher[@]}"
 cmake --build "$here/build-asan" -j "${JOBS:-2}"
 # Sanitized binaries run several times slower: the service tests scale their waits by this.
+# The sanitized CLI and server start and answer several times slower than 2.5 s allows.
+export MOCAPNOISE_CONNECT_TIMEOUT=${MOCAPNOISE_CONNECT_TIMEOUT:-30}
 export MOCAPNOISE_TEST_TIME_SCALE=${MOCAPNOISE_TEST_TIME_SCALE:-5}
 ctest --test-dir "$here/build-asan" --output-on-failure -j "${JOBS:-2}" --timeout 900

@@ -22,6 +22,8 @@ TSAN_OPTIONS="halt_on_error=1 exitcode=66 ${TSAN_OPTIONS:-}" \
 reports="$here/build-tsan/tsan-reports"
 rm -rf "$reports" && mkdir -p "$reports"
 export TSAN_OPTIONS="exitcode=0 log_path=$reports/tsan second_deadlock_stack=1 ${TSAN_OPTIONS:-}"
+# The sanitized CLI and server start and answer several times slower than 2.5 s allows.
+export MOCAPNOISE_CONNECT_TIMEOUT=${MOCAPNOISE_CONNECT_TIMEOUT:-30}
 export MOCAPNOISE_TEST_TIME_SCALE=${MOCAPNOISE_TEST_TIME_SCALE:-10}
 status=0
 ctest --test-dir "$here/build-tsan" --output-on-failure -j "${JOBS:-2}" --timeout 900 \

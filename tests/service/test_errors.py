@@ -6,6 +6,7 @@ gives job states by name and raises typed errors carrying the server's message."
 import errno
 import os
 import re
+import subprocess
 import tempfile
 import time
 import unittest
@@ -64,6 +65,13 @@ class FileErrors(unittest.TestCase):
 
 
 class Unreachable(unittest.TestCase):
+    def setUp(self):
+        # The sanitizer scripts raise the default through the environment; these tests are
+        # about the default itself.
+        saved = os.environ.pop("MOCAPNOISE_CONNECT_TIMEOUT", None)
+        if saved is not None:
+            self.addCleanup(os.environ.__setitem__, "MOCAPNOISE_CONNECT_TIMEOUT", saved)
+
     def timed(self, *args):
         start = time.monotonic()
         rc, out, err = harness.cli(*args)
@@ -87,6 +95,17 @@ class Unreachable(unittest.TestCase):
         self.assertEqual(rc, 4, err)
         self.assertIn("within 0.5 s", err)
         self.assertLess(seconds, 1.5)
+
+    def test_the_environment_sets_the_default_and_the_flag_wins(self):
+        addr = f"127.0.0.1:{harness.free_port()}"
+        env = dict(os.environ, MOCAPNOISE_CONNECT_TIMEOUT="0.5")
+        p = subprocess.run([harness.CLI_BIN, "list", "--server", addr], env=env,
+                           capture_output=True, text=True, timeout=60)
+        self.assertEqual(p.returncode, 4, p.stderr)
+        self.assertIn("within 0.5 s", p.stderr)
+        p = subprocess.run([harness.CLI_BIN, "list", "--server", addr, "--connect-timeout", "0.3"],
+                           env=env, capture_output=True, text=True, timeout=60)
+        self.assertIn("within 0.3 s", p.stderr)
 
     def test_a_server_that_comes_up_within_the_timeout_is_reached(self):
         with harness.Server() as s:
