@@ -99,9 +99,15 @@ class TokenTest(unittest.TestCase):
                                                     stop_after_bytes=200_000))
             self.assertIn(code, (grpc.StatusCode.CANCELLED, grpc.StatusCode.UNKNOWN))
             uid = harness.mocapnoise_client.upload_id_for(rid)
-            up = admin.stub.GetUpload(pb.GetUploadRequest(upload_id=uid, room="room-b"),
-                                      metadata=admin._md())
-            self.assertEqual(up.committed_bytes, 200_000)
+
+            def committed():
+                return admin.stub.GetUpload(pb.GetUploadRequest(upload_id=uid, room="room-b"),
+                                            metadata=admin._md()).committed_bytes
+            # The server writes the chunks it received after the call ends (off the RPC
+            # threads): the count reaches what was sent, never more (slow under sanitizers).
+            scale = float(os.environ.get("MOCAPNOISE_TEST_TIME_SCALE", "1"))
+            harness.eventually(lambda: committed() == 200_000, timeout_s=10 * scale)
+            self.assertEqual(committed(), 200_000)
             if resume == "python":
                 job = admin.upload(FIXTURE, room="room-b", request_id=rid)
             else:
