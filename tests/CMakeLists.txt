@@ -59,6 +59,12 @@ if(MOCAPNOISE_BUILD_CLIENT)
     ENVIRONMENT "MOCAPNOISE_CLI=$<TARGET_FILE:mocapnoise>;${refdata_env}")
   mocapnoise_test(cli_realdata_test SOURCES cli_realdata_test.cc LIBS mocapnoise_test_support nlohmann_json::nlohmann_json)
   add_dependencies(cli_realdata_test mocapnoise)
+  # The fixture's analysis JSON (plain, --psd, --fit auto) to the last bit against
+  # tests/data/golden/ (tests/golden_test.py --regenerate after a deliberate numeric change).
+  add_test(NAME golden_analysis COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/golden_test.py
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(golden_analysis PROPERTIES TIMEOUT 600
+    ENVIRONMENT "MOCAPNOISE_CLI=$<TARGET_FILE:mocapnoise>")
 endif()
 mocapnoise_test(realdata_test SOURCES realdata_test.cc LIBS mocapnoise_core)
 
