@@ -1,6 +1,6 @@
 #pragma once
-// Exit status of the CLI (README "Exit status", for hooks), and the one mapping of an error
-// that escapes a command to it.
+// Exit status of the CLI (README "Exit status", for hooks): the statuses of mocapnoise/error.h
+// that both programs share, and those of remote commands and results.
 
 #include <exception>
 #include <string>
@@ -9,9 +9,9 @@
 
 namespace mocapnoise::cli {
 
-constexpr int kExitOk = 0;
-constexpr int kExitFailure = 1;  // anything else
-constexpr int kExitUsage = 2;    // invalid input or usage
+using mocapnoise::kExitFailure;  // anything else
+using mocapnoise::kExitOk;
+using mocapnoise::kExitUsage;  // invalid input or usage
 // Remote commands only.
 constexpr int kExitJobFailed = 3;    // the job failed or was cancelled
 constexpr int kExitUnreachable = 4;  // server unreachable, unauthenticated or not allowed
@@ -30,18 +30,12 @@ class RemoteError : public Error {
   int exit_code_;
 };
 
-// Bad input or a bad option value is the user's to fix (2); a remote failure keeps the status
-// its code maps to; anything else, a cancelled analysis included, is 1.
+// A remote failure keeps the status its code maps to; any other error gets its kind's status
+// (mocapnoise::ExitCodeFor, shared with mocapnoised: bad input or a bad option value is 2,
+// anything else, a cancelled analysis included, 1).
 inline int ExitCodeFor(const std::exception& e) {
   if (const auto* remote = dynamic_cast<const RemoteError*>(&e)) return remote->exit_code();
-  switch (KindOf(e)) {
-    case ErrorKind::kInput:
-    case ErrorKind::kSpec:
-    case ErrorKind::kConfig:
-      return kExitUsage;
-    default:
-      return kExitFailure;
-  }
+  return mocapnoise::ExitCodeFor(KindOf(e));
 }
 
 }  // namespace mocapnoise::cli

@@ -1,7 +1,8 @@
 // mocapnoised: the lab's analysis server. See README "Running a lab server".
 //   mocapnoised --listen ADDR --data-dir DIR [--workers N] [--tokens FILE]
 //               [--tls-cert F --tls-key F [--tls-client-ca F]] [--config FILE]
-// Exit status: 0 after a clean shutdown, 2 bad configuration, 1 other failure.
+// Exit status: 0 after a clean shutdown, 2 bad configuration, 1 other failure (the statuses
+// and mapping of mocapnoise/error.h, which the CLI shares).
 
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/grpcpp.h>
@@ -43,23 +44,10 @@ namespace {
 
 using namespace mocapnoise::server;
 using mocapnoise::ConfigError;
-using mocapnoise::ErrorKind;
 
 constexpr char kServiceName[] = "mocapnoise.v1.NoiseAnalysisService";
 // Serve's result when the process should replace itself (execv) and serve again.
 constexpr int kRestartInPlace = -1;
-
-// A configuration the operator must fix (a bad flag, key, token or TLS file) exits with 2, as
-// CLI11's usage errors do; anything else that stops the server with 1.
-int ExitCodeFor(const std::exception& e) {
-  switch (mocapnoise::KindOf(e)) {
-    case ErrorKind::kConfig:
-    case ErrorKind::kSpec:
-      return 2;
-    default:
-      return 1;
-  }
-}
 
 // A full disk must not keep the server from starting: unfinished uploads (resumable, but
 // the least valuable bytes on the volume) go first, so the store can write again.
@@ -433,7 +421,7 @@ int main(int argc, char** argv) {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     int code = app.exit(e);
-    return code == 0 ? 0 : 2;
+    return code == 0 ? mocapnoise::kExitOk : mocapnoise::kExitUsage;
   }
   for (const auto& k : ConfigKeys()) {
     std::string flag = "--" + k.key;
@@ -458,9 +446,11 @@ int main(int argc, char** argv) {
     spdlog::info("restarting in place");
     execv("/proc/self/exe", argv);
     std::cerr << "mocapnoised: restart failed: " << std::strerror(errno) << "\n";
-    return 1;
+    return mocapnoise::kExitFailure;
   } catch (const std::exception& e) {
     std::cerr << "mocapnoised: " << e.what() << "\n";
-    return ExitCodeFor(e);
+    // A configuration the operator must fix (a bad flag, key, token or TLS file) exits with 2,
+    // as CLI11's usage errors do, by the mapping the CLI uses too; anything else with 1.
+    return mocapnoise::ExitCodeFor(mocapnoise::KindOf(e));
   }
 }

@@ -1,14 +1,17 @@
 // The error family (mocapnoise/error.h): the hierarchy, which errors the core's paths throw,
-// KindOf, and the CLI's exit status for each kind (client/exit_codes.h).
+// KindOf, the exit status of each kind (ExitCodeFor, both programs) and the CLI's
+// (client/exit_codes.h).
 
 #include "mocapnoise/error.h"
 
 #include <gtest/gtest.h>
 
+#include <initializer_list>
 #include <new>
 #include <stdexcept>
 #include <string>
 #include <type_traits>
+#include <utility>
 
 #include "exit_codes.h"
 #include "mocapnoise/analysis.h"
@@ -109,6 +112,31 @@ TEST(ErrorFamily, ExitCodeForGivesTheReadmeStatuses) {
   EXPECT_EQ(ExitCodeFor(std::runtime_error("cannot write x")), cli::kExitFailure);
   EXPECT_EQ(ExitCodeFor(cli::RemoteError(cli::kExitBusy, "busy")), cli::kExitBusy);
   EXPECT_EQ(ExitCodeFor(cli::RemoteError(cli::kExitUnreachable, "down")), cli::kExitUnreachable);
+}
+
+// The one mapping of an error kind to an exit status, which mocapnoised (main.cc) and the CLI
+// (exit_codes.h) both use: README "Exit status" (2 invalid input or usage, 1 other failure)
+// and mocapnoised's "2 bad configuration, 1 other failure". The server used to map an
+// InputError to 1 where the CLI gave 2.
+TEST(ErrorFamily, OneExitStatusPerKindForBothPrograms) {
+  EXPECT_EQ(kExitOk, 0);
+  EXPECT_EQ(kExitFailure, 1);
+  EXPECT_EQ(kExitUsage, 2);
+  const std::pair<ErrorKind, int> expected[] = {
+      {ErrorKind::kInput, 2},     {ErrorKind::kSpec, 2},        {ErrorKind::kConfig, 2},
+      {ErrorKind::kCancelled, 1}, {ErrorKind::kOutOfMemory, 1}, {ErrorKind::kOther, 1},
+  };
+  for (const auto& [kind, status] : expected) {
+    EXPECT_EQ(ExitCodeFor(kind), status) << static_cast<int>(kind);
+  }
+  // The CLI's mapping is this one for every error that is not a remote call's.
+  const InputError input("f", FilePosition::None(), "x", "y");
+  const ConfigError config("workers (flag): expected 0..256");
+  for (const std::exception* e : std::initializer_list<const std::exception*>{&input, &config}) {
+    EXPECT_EQ(cli::ExitCodeFor(*e), ExitCodeFor(KindOf(*e))) << e->what();
+  }
+  EXPECT_EQ(ExitCodeFor(KindOf(input)), kExitUsage);
+  EXPECT_EQ(ExitCodeFor(KindOf(config)), kExitUsage);
 }
 
 }  // namespace

@@ -1,4 +1,4 @@
-// FilePosition, InputError and KindOf (mocapnoise/error.h).
+// FilePosition, InputError, KindOf and ExitCodeFor (mocapnoise/error.h).
 
 #include "mocapnoise/error.h"
 
@@ -42,6 +42,20 @@ ErrorKind KindOf(const std::exception& e) {
   if (dynamic_cast<const Cancelled*>(&e)) return ErrorKind::kCancelled;
   if (dynamic_cast<const std::bad_alloc*>(&e)) return ErrorKind::kOutOfMemory;
   return ErrorKind::kOther;
+}
+
+int ExitCodeFor(ErrorKind kind) {
+  switch (kind) {  // no default: a new kind must be given its status here
+    case ErrorKind::kInput:
+    case ErrorKind::kSpec:
+    case ErrorKind::kConfig:
+      return kExitUsage;
+    case ErrorKind::kCancelled:
+    case ErrorKind::kOutOfMemory:
+    case ErrorKind::kOther:
+      return kExitFailure;
+  }
+  return kExitFailure;
 }
 
 }  // namespace mocapnoise

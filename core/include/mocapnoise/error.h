@@ -1,8 +1,8 @@
 #pragma once
 // The project's error family. Everything mocapnoise throws on purpose is an Error; which kind
-// says whose mistake it is, and so what the CLI's exit status and the server's gRPC code are
-// (KindOf, the one classification both use). Nothing is ever returned as a silent zero or a
-// NaN result.
+// says whose mistake it is, and so what the programs' exit status (ExitCodeFor) and the
+// server's gRPC code are (KindOf, the one classification both use). Nothing is ever returned as a
+// silent zero or a NaN result.
 
 #include <cstdint>
 #include <exception>
@@ -88,5 +88,16 @@ enum class ErrorKind {
   kOther,        // anything else: a bug, or the system (disk, network)
 };
 ErrorKind KindOf(const std::exception& e);
+
+// Process exit statuses that both programs give an error (README "Exit status"; the CLI adds
+// its remote and result statuses, client/exit_codes.h).
+constexpr int kExitOk = 0;
+constexpr int kExitFailure = 1;  // anything else: a bug, the system, a cancelled analysis
+constexpr int kExitUsage = 2;    // invalid input or usage, or a bad server configuration
+
+// The one mapping of an error kind to the exit status of `mocapnoise` and `mocapnoised`: what
+// the user or operator must fix (input, spec, configuration) is kExitUsage, the rest
+// kExitFailure.
+int ExitCodeFor(ErrorKind kind);
 
 }  // namespace mocapnoise
