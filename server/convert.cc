@@ -1,5 +1,7 @@
 #include "convert.h"
 
+#include <spdlog/spdlog.h>
+
 #include <cctype>
 #include <limits>
 #include <nlohmann/json.hpp>
@@ -24,7 +26,11 @@ std::string SerializeMeta(const JobMeta& meta) {
 
 JobMeta ParseMeta(const JobRecord& job) {
   pb::Job j;
-  j.ParseFromString(job.meta);
+  if (!j.ParseFromString(job.meta)) {
+    throw CorruptRecord(JobName(job.id) + ": the stored request (meta, " +
+                        std::to_string(job.meta.size()) +
+                        " bytes) is not a serialized mocapnoise.v1.Job; the job cannot run");
+  }
   JobMeta m;
   m.file_name = j.file_name();
   m.format = j.format();
@@ -70,7 +76,14 @@ pb::JobState StateToProto(JobState s) {
 
 pb::Job JobToProto(const JobRecord& job) {
   pb::Job j;
-  j.ParseFromString(job.meta);
+  if (!j.ParseFromString(job.meta)) {
+    // Shown with the store's fields only; the worker fails such a job (ParseMeta).
+    spdlog::warn(
+        "{}: the stored request (meta, {} bytes) is not a serialized mocapnoise.v1.Job; "
+        "showing the job without its file name, format and spec",
+        JobName(job.id), job.meta.size());
+    j.Clear();
+  }
   j.set_name(JobName(job.id));
   j.set_state(StateToProto(job.state));
   j.set_room(job.room);

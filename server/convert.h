@@ -5,6 +5,7 @@
 #include <map>
 #include <string>
 
+#include "mocapnoise/error.h"
 #include "mocapnoise/v1/noise_analysis_service.pb.h"
 #include "store/job_store.h"
 
@@ -21,9 +22,19 @@ struct JobMeta {
   uint64_t frames_received = 0;
 };
 
+// A record of the store that does not parse (data corruption, never the caller's fault):
+// what() names the job and what was expected. Retrying does not help, so a job whose meta is
+// corrupt is failed with INTERNAL and the error is logged.
+class CorruptRecord : public Error {
+ public:
+  using Error::Error;
+};
+
 std::string SerializeMeta(const JobMeta& meta);
+// Throws CorruptRecord when job.meta is not a serialized mocapnoise.v1.Job.
 JobMeta ParseMeta(const JobRecord& job);
 
+// A job whose meta is corrupt is shown without the request fields (logged as a warning).
 pb::Job JobToProto(const JobRecord& job);
 std::string JobName(int64_t id);  // "jobs/{id}"
 // 0 when `name` is not "jobs/{positive integer}".

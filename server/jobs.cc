@@ -281,13 +281,19 @@ void WorkerPool::Loop(int index) {
     }
     ++busy_;
     events_.Publish(job->id);
+    bool store_failed = false;
     try {
-      Run(*job);
-    } catch (const std::exception& e) {  // before Run's own handlers (a meta that cannot be read)
+      store_failed = Run(*job);
+    } catch (const std::exception& e) {  // Run settles its own errors; this is a last resort
       spdlog::error("worker {}: job {}: {}", worker, job->id, e.what());
     }
     events_.Publish(job->id);
     --busy_;
+    if (store_failed) {
+      // Give the store a moment before claiming (most likely the same job) again.
+      std::unique_lock lock(mu_);
+      cv_.wait_for(lock, options_.store_retry_delay, [&] { return stopping_; });
+    }
   }
 }
 
@@ -366,9 +372,61 @@ std::string OverBudget(const Recording& rec, const WorkerOptions& o) {
   return "";
 }
 
+// Reads and analyses a job's recording within the server's bounds: the result's JSON.
+std::string AnalyseJob(const JobRecord& job, const JobMeta& meta, ProgressSink& sink,
+                       const WorkerOptions& o) {
+  report::SpecArgs args = api::SpecArgsFromProto(meta.spec);
+  AnalysisSpec spec = report::BuildSpec(args);
+  spec.threads = o.threads_per_job;
+  sink.Progress(0.01, "reading");
+  MaybeCrashForTest(meta.file_name);
+  const auto budget = static_cast<double>(o.max_job_memory_bytes);
+  if (const double need = ReadingBytes(job.recording_path, meta.format, budget); need > budget) {
+    throw OverLimit("reading this file would need about " +
+                    std::to_string(static_cast<uint64_t>(need) >> 20) + " MiB, more than the " +
+                    std::to_string(o.max_job_memory_bytes >> 20) +
+                    " MiB a job may use (--max-job-memory-mb)");
+  }
+  Recording rec =
+      meta.format == pb::RECORDING_FORMAT_FRAMES
+          ? ReadFramesFile(job.recording_path)
+          : ReadRecording(job.recording_path, api::ReadOptionsFromProto(meta.format, meta.spec));
+  if (std::string why = OverBudget(rec, o); !why.empty()) throw OverLimit(why);
+  AnalysisResult result = Analyze(rec, spec, sink);
+  result.path = meta.file_name;
+  std::string json = report::AnalysisToJson(result).dump();
+  if (json.size() > o.max_result_bytes) {
+    throw OverLimit("the result is " + std::to_string(json.size() >> 20) + " MiB, more than the " +
+                    std::to_string(o.max_result_bytes >> 20) +
+                    " MiB this server stores (--max-result-mb): select fewer channels or taus");
+  }
+  return json;
+}
+
 }  // namespace
 
-void WorkerPool::Run(const JobRecord& job) {
+bool WorkerPool::StoreResult(const JobRecord& job, const std::string& json) {
+  for (int retry = 1;; ++retry) {
+    try {
+      const bool stored = RetryIfDiskFull(
+          options_.free_disk_reserve, [&] { return store_.Complete(job.id, job.attempt, json); });
+      if (!stored) {
+        spdlog::warn("job {}: attempt {} no longer owns the job; result dropped", job.id,
+                     job.attempt);
+      }
+      return stored;
+    } catch (const StoreError& e) {
+      if (retry > options_.store_retries || stop_flag_) throw;
+      spdlog::warn("job {}: storing the result failed ({}); retry {} of {} in {} ms", job.id,
+                   e.what(), retry, options_.store_retries, options_.store_retry_delay.count());
+      std::unique_lock lock(mu_);
+      cv_.wait_for(lock, options_.store_retry_delay, [&] { return stopping_; });
+    }
+  }
+}
+
+bool WorkerPool::Run(const JobRecord& job) {
+  bool store_failed = false;
   auto running = std::make_shared<RunningJob>();
   running->id = job.id;
   running->attempt = job.attempt;
@@ -377,10 +435,7 @@ void WorkerPool::Run(const JobRecord& job) {
     std::lock_guard lock(mu_);
     running_[job.id] = running;
   }
-  JobMeta meta = ParseMeta(job);
-  const std::string shown_name = report::Escaped(meta.file_name);
-  spdlog::info("job {} room={} attempt={}: analysing {} ({} bytes)", job.id, job.room, job.attempt,
-               shown_name, job.size_bytes);
+  JobMeta meta;  // its file name is empty until ParseMeta read it
   auto started = std::chrono::steady_clock::now();
   SetCurrentJob(job.id);  // a crash from here on is this job's (poison-job guard)
   struct ClearCurrentJob {
@@ -399,46 +454,11 @@ void WorkerPool::Run(const JobRecord& job) {
     if (recorded) Finished("FAILED", started);  // the metrics count what the store holds
   };
   try {
-    report::SpecArgs args = api::SpecArgsFromProto(meta.spec);
-    AnalysisSpec spec = report::BuildSpec(args);
-    spec.threads = options_.threads_per_job;
+    meta = ParseMeta(job);  // a corrupt one (CorruptRecord) fails the job as INTERNAL
+    spdlog::info("job {} room={} attempt={}: analysing {} ({} bytes)", job.id, job.room,
+                 job.attempt, report::Escaped(meta.file_name), job.size_bytes);
     JobSink sink(*this, events_, *running, stop_flag_, options_.progress_interval);
-    sink.Progress(0.01, "reading");
-    MaybeCrashForTest(meta.file_name);
-    const auto budget = static_cast<double>(options_.max_job_memory_bytes);
-    if (const double need = ReadingBytes(job.recording_path, meta.format, budget); need > budget) {
-      throw OverLimit("reading this file would need about " +
-                      std::to_string(static_cast<uint64_t>(need) >> 20) + " MiB, more than the " +
-                      std::to_string(options_.max_job_memory_bytes >> 20) +
-                      " MiB a job may use (--max-job-memory-mb)");
-    }
-    Recording rec =
-        meta.format == pb::RECORDING_FORMAT_FRAMES
-            ? ReadFramesFile(job.recording_path)
-            : ReadRecording(job.recording_path, api::ReadOptionsFromProto(meta.format, meta.spec));
-    if (std::string why = OverBudget(rec, options_); !why.empty()) throw OverLimit(why);
-    AnalysisResult result = Analyze(rec, spec, sink);
-    result.path = meta.file_name;
-    std::string json = report::AnalysisToJson(result).dump();
-    if (json.size() > options_.max_result_bytes) {
-      throw OverLimit("the result is " + std::to_string(json.size() >> 20) +
-                      " MiB, more than the " + std::to_string(options_.max_result_bytes >> 20) +
-                      " MiB this server stores (--max-result-mb): select fewer channels or taus");
-    }
-    bool stored = false;
-    try {
-      stored = RetryIfDiskFull(options_.free_disk_reserve,
-                               [&] { return store_.Complete(job.id, job.attempt, json); });
-      if (!stored) {
-        spdlog::warn("job {}: attempt {} no longer owns the job; result dropped", job.id,
-                     job.attempt);
-      }
-    } catch (const std::exception& e) {
-      // Most often a full disk: the job fails with the reason rather than staying RUNNING.
-      spdlog::error("job {}: storing the result failed: {}", job.id, e.what());
-      throw OverLimit(std::string("the server could not store the result (") + e.what() + ")");
-    }
-    if (stored) {
+    if (StoreResult(job, AnalyseJob(job, meta, sink, options_))) {
       double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
       spdlog::info("job {} room={}: succeeded in {:.2f} s", job.id, job.room, s);
       Finished("SUCCEEDED", started);
@@ -456,6 +476,15 @@ void WorkerPool::Run(const JobRecord& job) {
       Settle(job, "the re-queue", [&] { return store_.Requeue(job.id, job.attempt); });
       spdlog::info("job {} room={}: stopped by shutdown, re-queued", job.id, job.room);
     }
+  } catch (const StoreError& e) {
+    // The store failed, not the job (a PostgreSQL blip, a full disk): the job goes back to the
+    // queue without spending its attempt; when the store cannot take even that, it stays
+    // RUNNING and its lease brings it back (RescueExpired).
+    spdlog::error("job {} room={}: the store failed: {}", job.id, job.room, e.what());
+    if (Settle(job, "the re-queue", [&] { return store_.Requeue(job.id, job.attempt); })) {
+      spdlog::info("job {} room={}: re-queued after the store failure", job.id, job.room);
+    }
+    store_failed = true;
   } catch (const std::exception& e) {
     // The job's error code is the status a call would get (StatusFor); the request's own
     // faults and the server's bounds are logged as failures, the rest as internal errors.
@@ -467,6 +496,7 @@ void WorkerPool::Run(const JobRecord& job) {
   }
   std::lock_guard lock(mu_);
   running_.erase(job.id);
+  return store_failed;
 }
 
 }  // namespace mocapnoise::server

@@ -78,6 +78,12 @@ struct WorkerOptions {
   // Called when a store write found the disk full; true when it freed space (DiskReserve), and
   // the write is tried once more.
   std::function<bool()> free_disk_reserve;
+  // A store error while storing a result (a PostgreSQL blip, a full disk) is the store's
+  // fault, not the job's: the write is retried this many times, store_retry_delay apart, and
+  // then the job goes back to the queue without spending its attempt (the worker waits
+  // store_retry_delay before it claims again). It is never failed for it.
+  int store_retries = 2;
+  std::chrono::milliseconds store_retry_delay{1000};
 };
 
 // One analysis in progress on this node.
@@ -114,11 +120,15 @@ class WorkerPool {
  private:
   void Loop(int index);
   void Keeper();
-  void Run(const JobRecord& job);
-  // Stores a job's end. A store failure here (disk full, PostgreSQL gone) is logged, never
-  // thrown: the job keeps its lease-bound RUNNING state and is rescued or recovered later.
+  // Runs and settles one claimed job; true when the store failed (the job was given back).
+  bool Run(const JobRecord& job);
+  // Complete with store_retries retries; false when the attempt was fenced out. Throws the
+  // last StoreError when every retry failed (or the pool is stopping).
+  bool StoreResult(const JobRecord& job, const std::string& json);
   // Writes a job's end (write() returns false when the attempt was fenced out); true when the
-  // store took it. Store errors are logged, never thrown (this runs inside catch handlers).
+  // store took it. A store failure here (disk full, PostgreSQL gone) is logged, never thrown
+  // (this runs inside catch handlers): the job keeps its lease-bound RUNNING state and is
+  // rescued or recovered later.
   bool Settle(const JobRecord& job, const char* what, const std::function<bool()>& write);
   void Finished(const char* state, std::chrono::steady_clock::time_point started);
 

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <optional>
 #include <string>
 #include <thread>
 
@@ -26,8 +27,11 @@ class FaultyStore : public JobStore {
   explicit FaultyStore(const std::string& path) : real_(path, 3, 30) {}
 
   std::atomic<bool> complete_throws{false};
+  std::atomic<int> complete_failures{0};     // the next this many Complete calls throw
   std::atomic<bool> complete_fenced{false};  // Complete returns false: attempt superseded
   std::atomic<bool> fail_throws{false};
+  std::atomic<bool> requeue_throws{false};
+  std::atomic<int> complete_calls{0}, fail_calls{0}, requeue_calls{0};
   std::atomic<bool> get_throws{false};
   std::atomic<int> settle_calls{0};
 
@@ -52,16 +56,27 @@ class FaultyStore : public JobStore {
   int RescueExpired() override { return real_.RescueExpired(); }
   bool Complete(int64_t id, int attempt, const std::string& result_json) override {
     ++settle_calls;
+    ++complete_calls;
     if (complete_throws) throw StoreError("injected: could not commit the result");
+    if (complete_failures > 0) {
+      --complete_failures;
+      throw StoreError("injected: PostgreSQL connection lost");
+    }
     if (complete_fenced) return false;
     return real_.Complete(id, attempt, result_json);
   }
   bool Fail(int64_t id, int attempt, const std::string& code, const std::string& message) override {
     ++settle_calls;
+    ++fail_calls;
     if (fail_throws) throw StoreError("injected: could not store the failure");
     return real_.Fail(id, attempt, code, message);
   }
-  bool Requeue(int64_t id, int attempt) override { return real_.Requeue(id, attempt); }
+  bool Requeue(int64_t id, int attempt) override {
+    ++settle_calls;
+    ++requeue_calls;
+    if (requeue_throws) throw StoreError("injected: could not re-queue");
+    return real_.Requeue(id, attempt);
+  }
   bool MarkCancelled(int64_t id, int attempt) override { return real_.MarkCancelled(id, attempt); }
   std::optional<JobRecord> RequestCancel(int64_t id) override { return real_.RequestCancel(id); }
   bool FinishReceiving(int64_t id, const std::string& recording_path, uint64_t size_bytes,
@@ -121,8 +136,10 @@ class WorkerPoolFaults : public ::testing::Test {
     std::filesystem::remove_all(dir_);
   }
 
-  // Queues the two-marker fixture (or `bytes` as a CSV when given) with a fast analysis.
-  int64_t Queue(const std::string& request_id, const std::string& csv_bytes = "") {
+  // Queues the two-marker fixture (or `bytes` as a CSV when given) with a fast analysis;
+  // `raw_meta`, when given, is stored as the job's meta instead of the serialized request.
+  int64_t Queue(const std::string& request_id, const std::string& csv_bytes = "",
+                const std::optional<std::string>& raw_meta = std::nullopt) {
     JobMeta meta;
     std::filesystem::path rec = dir_ / (request_id + (csv_bytes.empty() ? ".c3d" : ".csv"));
     if (csv_bytes.empty()) {
@@ -142,7 +159,7 @@ class WorkerPoolFaults : public ::testing::Test {
     n.job.state = JobState::kQueued;
     n.job.recording_path = rec.string();
     n.job.size_bytes = std::filesystem::file_size(rec);
-    n.job.meta = SerializeMeta(meta);
+    n.job.meta = raw_meta ? *raw_meta : SerializeMeta(meta);
     return store_->CreateJob(n).job.id;
   }
 
@@ -151,6 +168,7 @@ class WorkerPoolFaults : public ::testing::Test {
     o.workers = 1;
     o.threads_per_job = 1;
     o.metrics = &metrics_;
+    o.store_retry_delay = std::chrono::milliseconds(10);
     pool_ = std::make_unique<WorkerPool>(*store_, events_, o);
     pool_->Start();
     pool_->Wake();
@@ -165,6 +183,16 @@ class WorkerPoolFaults : public ::testing::Test {
     }
     ASSERT_GE(store_->settle_calls, calls) << "the worker never settled the job";
     ASSERT_EQ(pool_->busy(), 0);
+  }
+
+  // Waits until job `id` is in `state` in the real store and the worker is idle.
+  void WaitForState(int64_t id, JobState state) {
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+    while ((store_->real().GetJob(id)->state != state || pool_->busy() > 0) &&
+           std::chrono::steady_clock::now() < deadline) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    ASSERT_EQ(JobStateName(store_->real().GetJob(id)->state), std::string(JobStateName(state)));
   }
 
   // The value of mocapnoise_jobs_finished_total{state=STATE}, 0 when the series is absent.
@@ -182,24 +210,60 @@ class WorkerPoolFaults : public ::testing::Test {
   std::unique_ptr<WorkerPool> pool_;
 };
 
-// Issue 17, defect 1: a store error while storing a result reached std::terminate.
-TEST_F(WorkerPoolFaults, AStoreErrorOnCompleteAndOnFailLeavesTheProcessRunning) {
+// Issue 17, defect 1: a store error while storing a result reached std::terminate. Here the
+// store is down for good: Complete (and its two retries) and the re-queue all throw.
+TEST_F(WorkerPoolFaults, AStoreErrorOnCompleteAndOnRequeueLeavesTheProcessRunning) {
   const int64_t a = Queue("a");
   store_->complete_throws = true;
-  store_->fail_throws = true;
+  store_->requeue_throws = true;
   StartPool();
-  WaitForSettle(2);  // Complete threw, then Fail (with the reason) threw as well
+  WaitForSettle(4);  // Complete threw three times, then the re-queue threw as well
   // The job is still the store's RUNNING job, to be rescued when its lease runs out.
   EXPECT_EQ(store_->real().GetJob(a)->state, JobState::kRunning);
+  EXPECT_EQ(store_->fail_calls, 0) << "a store failure is not the job's";
   EXPECT_EQ(Finished("SUCCEEDED"), 0);
+  EXPECT_EQ(Finished("FAILED"), 0);
 
   // The pool still works once the store is back.
   store_->complete_throws = false;
-  store_->fail_throws = false;
+  store_->requeue_throws = false;
   const int64_t b = Queue("b");
   pool_->Wake();
-  WaitForSettle(3);
-  EXPECT_EQ(store_->real().GetJob(b)->state, JobState::kSucceeded);
+  WaitForState(b, JobState::kSucceeded);
+  EXPECT_EQ(Finished("SUCCEEDED"), 1);
+}
+
+// A store blip while storing the result (the job used to fail for good, with
+// RESOURCE_EXHAUSTED "the server could not store the result"): the write is retried and the
+// job succeeds in the same attempt.
+TEST_F(WorkerPoolFaults, AStoreBlipOnCompleteIsRetriedAndTheJobSucceeds) {
+  const int64_t a = Queue("a");
+  store_->complete_failures = 1;
+  StartPool();
+  WaitForState(a, JobState::kSucceeded);
+  EXPECT_EQ(store_->complete_calls, 2);
+  EXPECT_EQ(store_->fail_calls, 0);
+  EXPECT_EQ(store_->requeue_calls, 0);
+  EXPECT_EQ(store_->real().GetJob(a)->attempt, 1);
+  EXPECT_EQ(store_->real().GetJob(a)->error_code, "");
+  EXPECT_EQ(Finished("FAILED"), 0);
+  EXPECT_EQ(Finished("SUCCEEDED"), 1);
+}
+
+// A store that stays down longer than the retries: the job goes back to the queue without
+// spending its attempt (it is not the job's failure) and succeeds when the store is back,
+// even with max_attempts 3 and more failed writes than that.
+TEST_F(WorkerPoolFaults, AStoreOutageOnCompleteRequeuesWithoutSpendingTheAttempt) {
+  const int64_t a = Queue("a");
+  store_->complete_failures = 3 * 4;  // four rounds of a write and its two retries
+  StartPool();
+  WaitForState(a, JobState::kSucceeded);
+  EXPECT_EQ(store_->requeue_calls, 4);
+  EXPECT_EQ(store_->fail_calls, 0);
+  const JobRecord done = *store_->real().GetJob(a);
+  EXPECT_EQ(done.attempt, 1) << "each re-queue gave the attempt back";
+  EXPECT_EQ(done.error_code, "");
+  EXPECT_EQ(Finished("FAILED"), 0);
   EXPECT_EQ(Finished("SUCCEEDED"), 1);
 }
 
@@ -213,6 +277,36 @@ TEST_F(WorkerPoolFaults, AStoreErrorWhileFailingABadRecordingIsCaught) {
   // The analysis did fail, but the store did not hear it: the job is still RUNNING there (its
   // lease will bring it back), so the metrics do not count it as FAILED (as for SUCCEEDED).
   EXPECT_EQ(Finished("FAILED"), 0);
+}
+
+// A job whose stored request (meta) does not parse used to run with an empty spec, format
+// auto and no file name (ParseMeta ignored the parse error). It fails now, as INTERNAL,
+// naming the job and what its meta should be, and the worker goes on with the next job.
+TEST_F(WorkerPoolFaults, AJobWithACorruptMetaFailsNamingItAndWhatWasExpected) {
+  const int64_t a = Queue("corrupt", "", std::string("not a protobuf message"));
+  JobRecord record = *store_->real().GetJob(a);
+  try {
+    ParseMeta(record);
+    ADD_FAILURE() << "ParseMeta accepted a corrupt meta";
+  } catch (const CorruptRecord& e) {
+    EXPECT_NE(std::string(e.what()).find("jobs/" + std::to_string(a)), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("not a serialized mocapnoise.v1.Job"), std::string::npos);
+  }
+  StartPool();
+  WaitForState(a, JobState::kFailed);
+  record = *store_->real().GetJob(a);
+  EXPECT_EQ(record.error_code, "INTERNAL");
+  EXPECT_NE(record.error_message.find("jobs/" + std::to_string(a) + ": the stored request (meta, " +
+                                      "22 bytes) is not a serialized mocapnoise.v1.Job"),
+            std::string::npos)
+      << record.error_message;
+  // JobToProto shows it without the request fields rather than with a half-parsed message.
+  EXPECT_EQ(JobToProto(record).file_name(), "");
+  EXPECT_EQ(JobToProto(record).name(), "jobs/" + std::to_string(a));
+
+  const int64_t b = Queue("b");
+  pool_->Wake();
+  WaitForState(b, JobState::kSucceeded);
 }
 
 // Defect 1, the listeners: a watcher reading the job when the store is down throws on the
