@@ -15,6 +15,7 @@ add_library(mocapnoise_server STATIC
   listener_watch.cc
   metrics.cc
   job_watchers.cc
+  require_role.cc
   service.cc
   spool_file.cc
   stream_reactor.cc

@@ -11,6 +11,7 @@
 #include <variant>
 
 #include "mocapnoise/error.h"
+#include "upload_admission.h"
 
 namespace mocapnoise::server {
 
@@ -239,6 +240,9 @@ std::string FormatConfig(const ServerConfig& c) {
     if (k.key == "store") value = RedactDsn(value);
     out << k.key << " = " << value << "  (" << c.source.at(k.key) << ")\n";
   }
+  // The limits that are not keys, beside those that are (upload_admission.h).
+  out << "stream_max_markers = " << kMaxStreamMarkers << "  (fixed)\n";
+  out << "stream_max_marker_name_chars = " << kMaxMarkerNameChars << "  (fixed)\n";
   return out.str();
 }
 

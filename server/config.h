@@ -60,7 +60,9 @@ ServerConfig ResolveConfig(const std::map<std::string, std::string>& flags,
                            const std::string& config_file,
                            const std::map<std::string, std::string>& env);
 
-std::string FormatConfig(const ServerConfig& c);  // key = value  (source), secrets redacted
+// "key = value  (source)" a line, secrets redacted, then the fixed limits that are no keys
+// ("stream_max_markers = 1000  (fixed)").
+std::string FormatConfig(const ServerConfig& c);
 
 bool IsLoopback(const std::string& listen);
 std::string RedactDsn(const std::string& dsn);  // hides a password in a URI

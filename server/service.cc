@@ -114,13 +114,9 @@ v1::Job NoiseAnalysisServiceImpl::ToProto(const JobRecord& job) {
 }
 
 Status NoiseAnalysisServiceImpl::Visible(const grpc::CallbackServerContext& ctx,
-                                         const std::string& name, JobRecord* job,
-                                         bool need_submit) {
+                                         const std::string& name, JobRecord* job, Role need) {
   Identity id = Caller(ctx);
-  if (need_submit ? !id.submit : !id.read) {
-    return {StatusCode::PERMISSION_DENIED,
-            std::string("this token lacks the '") + (need_submit ? "submit" : "read") + "' role"};
-  }
+  if (Status st = RequireRole(id, need); !st.ok()) return st;
   int64_t job_id = ParseJobName(name);
   if (job_id == 0) {
     return {StatusCode::INVALID_ARGUMENT, "job name must be 'jobs/{id}', got '" + name + "'"};
@@ -164,7 +160,7 @@ grpc::ServerUnaryReactor* NoiseAnalysisServiceImpl::GetUpload(grpc::CallbackServ
                                                               v1::Upload* response) {
   return Answer(ctx, [&]() -> Status {
     Identity id = Caller(*ctx);
-    if (!id.submit) return {StatusCode::PERMISSION_DENIED, "this token lacks the 'submit' role"};
+    if (Status st = RequireRole(id, Role::kSubmit); !st.ok()) return st;
     std::string room;
     if (Status st = RoomFor(id, request->room(), &room); !st.ok()) return st;
     auto up = store_.GetUpload(UploadKey(room, request->upload_id()));
@@ -202,9 +198,7 @@ grpc::ServerUnaryReactor* NoiseAnalysisServiceImpl::ListJobs(grpc::CallbackServe
                                                              v1::ListJobsResponse* response) {
   return Answer(ctx, [&]() -> Status {
     Identity id = Caller(*ctx);
-    if (!id.read) {
-      return {StatusCode::PERMISSION_DENIED, "this token lacks the 'read' role"};
-    }
+    if (Status st = RequireRole(id, Role::kRead); !st.ok()) return st;
     JobFilter f;
     f.room = (id.authenticated && !id.admin) ? id.room : request->room();
     if (request->state() != v1::JOB_STATE_UNSPECIFIED) {
@@ -245,7 +239,7 @@ grpc::ServerUnaryReactor* NoiseAnalysisServiceImpl::CancelJob(grpc::CallbackServ
                                                               v1::Job* response) {
   return Answer(ctx, [&]() -> Status {
     JobRecord job;
-    Status st = Visible(*ctx, request->name(), &job, /*need_submit=*/true);
+    Status st = Visible(*ctx, request->name(), &job, Role::kSubmit);
     if (st.ok()) {
       auto updated = store_.RequestCancel(job.id);
       pool_.Cancel(job.id);
@@ -283,9 +277,7 @@ grpc::ServerUnaryReactor* NoiseAnalysisServiceImpl::GetServerStatus(
     v1::ServerStatus* response) {
   return Answer(ctx, [&]() -> Status {
     Identity id = Caller(*ctx);
-    if (!id.read) {
-      return {StatusCode::PERMISSION_DENIED, "this token lacks the 'read' role"};
-    }
+    if (Status st = RequireRole(id, Role::kRead); !st.ok()) return st;
     response->set_version(options_.version);
     auto up = std::chrono::steady_clock::now() - started_;
     auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(up).count();

@@ -11,6 +11,7 @@
 #include "executor.h"
 #include "jobs.h"
 #include "mocapnoise/v1/noise_analysis_service.grpc.pb.h"
+#include "require_role.h"
 #include "store/job_store.h"
 #include "upload_admission.h"
 
@@ -94,9 +95,7 @@ class NoiseAnalysisServiceImpl final
   // Whether a new upload or stream may start: the caller may submit, the server is not
   // draining, and `ticket` got one of the open-call places. OK or the status to finish with.
   grpc::Status OpenSubmission(const Identity& caller, AdmissionTicket& ticket) const {
-    if (!caller.submit) {
-      return {grpc::StatusCode::PERMISSION_DENIED, "this token lacks the 'submit' role"};
-    }
+    if (grpc::Status st = RequireRole(caller, Role::kSubmit); !st.ok()) return st;
     if (draining_) {
       return {grpc::StatusCode::UNAVAILABLE,
               "the server is shutting down; retry on another replica or after it restarts"};
@@ -106,10 +105,11 @@ class NoiseAnalysisServiceImpl final
   Identity Caller(const grpc::ServerContextBase& ctx) const {
     return CallerIdentity(ctx, options_.tokens.get());
   }
-  // The job as the caller may see it: NOT_FOUND for unknown ids and for other rooms' jobs,
+  // The job as the caller may see it with role `need`: PERMISSION_DENIED without the role,
+  // NOT_FOUND for unknown ids and for other rooms' jobs,
   // UNAVAILABLE / RESOURCE_EXHAUSTED when the store fails (it never throws).
   grpc::Status Visible(const grpc::CallbackServerContext& ctx, const std::string& name,
-                       JobRecord* job, bool need_submit = false);
+                       JobRecord* job, Role need = Role::kRead);
   v1::Job ToProto(const JobRecord& job);
 
  private:

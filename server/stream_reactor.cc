@@ -87,23 +87,24 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
       return {StatusCode::INVALID_ARGUMENT,
               "header.request_id must be 1-128 characters of [A-Za-z0-9_-] (a UUID)"};
     }
-    if (h.markers().empty() || h.markers().size() > 1000) {
-      return {StatusCode::INVALID_ARGUMENT, "header.markers must name 1 to 1000 markers"};
+    if (h.markers().empty() || h.markers().size() > kMaxStreamMarkers) {
+      return {StatusCode::INVALID_ARGUMENT,
+              "header.markers must name 1 to " + std::to_string(kMaxStreamMarkers) + " markers"};
     }
     // Marker names become channel names (M.x, dist(A,B)): they must be unique and nameable.
     std::set<std::string> seen;
     for (int i = 0; i < h.markers_size(); ++i) {
       const std::string& m = h.markers(i);
-      const bool nameable =
-          !m.empty() && m.size() <= 64 && std::all_of(m.begin(), m.end(), [](char c) {
-            return static_cast<unsigned char>(c) > ' ' && c != ',' && c != '(' && c != ')' &&
-                   c != 0x7f;
-          });
+      const bool nameable = !m.empty() && m.size() <= kMaxMarkerNameChars &&
+                            std::all_of(m.begin(), m.end(), [](char c) {
+                              return static_cast<unsigned char>(c) > ' ' && c != ',' && c != '(' &&
+                                     c != ')' && c != 0x7f;
+                            });
       if (!nameable) {
         return {StatusCode::INVALID_ARGUMENT,
                 "header.markers[" + std::to_string(i) + "] '" + report::Escaped(m) +
-                    "': a marker name is 1-64 printable characters without spaces, ',', '(' "
-                    "or ')'"};
+                    "': a marker name is 1-" + std::to_string(kMaxMarkerNameChars) +
+                    " printable characters without spaces, ',', '(' or ')'"};
       }
       if (!seen.insert(m).second) {
         return {StatusCode::INVALID_ARGUMENT,

@@ -5,6 +5,7 @@
 
 #include <grpcpp/support/status.h>
 
+#include <cstddef>
 #include <cstdint>
 #include <map>
 #include <mutex>
@@ -24,6 +25,12 @@ struct AdmissionLimits {
   int64_t max_queued = 1000;
   std::string data_dir;
 };
+
+// Fixed bounds of a StreamSamples header (not configurable; --print-config shows them as
+// "fixed"). The marker names become channel names (M.x, dist(A,B)) in results, logs and
+// metrics, so their number and length are bounded before the stream's job is created.
+constexpr int kMaxStreamMarkers = 1000;
+constexpr size_t kMaxMarkerNameChars = 64;
 
 class UploadAdmission {
  public:

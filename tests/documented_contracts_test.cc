@@ -16,6 +16,7 @@
 #include "mocapnoise/io.h"
 #include "mocapnoise/model.h"
 #include "mocapnoise/simulate.h"
+#include "require_role.h"
 #include "store/job_store.h"
 
 namespace mocapnoise {
@@ -50,6 +51,25 @@ TEST(DocumentedContracts, TokenTableLoadThrowsConfigErrorNamingFileAndEntry) {
     std::filesystem::remove(path);
   }
   EXPECT_THROW(server::TokenTable::Load("/nonexistent/tokens.json"), ConfigError);
+}
+
+// auth.h: "Roles: read (get, list, watch, wait, results, status), submit (upload, stream,
+// cancel; own room), admin (everything, every room)", checked in one place (RequireRole).
+TEST(DocumentedContracts, RequireRoleGivesAdminBothRolesAndNamesTheMissingOne) {
+  using server::Role;
+  server::Identity none, reader, submitter, admin;
+  reader.read = true;
+  submitter.submit = true;
+  admin.admin = admin.read = admin.submit = true;  // as TokenTable::Load sets an admin token
+  EXPECT_TRUE(server::RequireRole(reader, Role::kRead).ok());
+  EXPECT_TRUE(server::RequireRole(submitter, Role::kSubmit).ok());
+  EXPECT_TRUE(server::RequireRole(admin, Role::kRead).ok());
+  EXPECT_TRUE(server::RequireRole(admin, Role::kSubmit).ok());
+  const grpc::Status denied = server::RequireRole(reader, Role::kSubmit);
+  EXPECT_EQ(denied.error_code(), grpc::StatusCode::PERMISSION_DENIED);
+  EXPECT_EQ(denied.error_message(), "this token lacks the 'submit' role");
+  EXPECT_EQ(server::RequireRole(none, Role::kRead).error_message(),
+            "this token lacks the 'read' role");
 }
 
 // recording.h: every reader states where its recording came from, and every origin has its

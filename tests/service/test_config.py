@@ -69,6 +69,13 @@ class ConfigTest(unittest.TestCase):
         self.assertEqual(rc, 0, err)
         self.assertEqual(v["tls_key"][0], "(set; not shown)")
 
+    def test_fixed_stream_header_limits_are_shown_beside_the_others(self):
+        rc, v, err = print_config("--data-dir", "/x")
+        self.assertEqual(rc, 0, err)
+        self.assertEqual(v["stream_max_markers"], ("1000", "fixed"))
+        self.assertEqual(v["stream_max_marker_name_chars"], ("64", "fixed"))
+        self.assertEqual(v["max_uploads"], ("64", "default"))
+
 
 if __name__ == "__main__":
     unittest.main(verbosity=2)
