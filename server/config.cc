@@ -19,7 +19,7 @@ const std::vector<ConfigKey>& ConfigKeys() {
   static const std::vector<ConfigKey> keys = {
       {"listen", "Address to serve gRPC on (HOST:PORT)"},
       {"data_dir", "Directory for the job database and spool files (created if missing)"},
-      {"workers", "Analyses run at once (0 = one per core)"},
+      {"workers", "Analyses run at once (0 = one per core, at most 64)"},
       {"tokens", "Token file (JSON with SHA-256 hashes and roles); required off loopback"},
       {"tls_cert", "PEM certificate chain of the server"},
       {"tls_key", "PEM private key of the server"},

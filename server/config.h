@@ -14,7 +14,7 @@ namespace mocapnoise::server {
 struct ServerConfig {
   std::string listen = "127.0.0.1:50051";
   std::string data_dir;
-  int workers = 0;  // 0: one per core
+  int workers = 0;  // 0: one per core (ResolveThreads: at most 64)
   std::string tokens;
   std::string tls_cert, tls_key, tls_client_ca;
   uint64_t max_upload_mb = 2048;

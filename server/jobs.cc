@@ -18,6 +18,7 @@
 #include "mocapnoise/report/escape.h"
 #include "mocapnoise/report/result_json.h"
 #include "mocapnoise/report/spec_args.h"
+#include "mocapnoise/threads.h"
 #include "thread_priority.h"
 
 namespace mocapnoise::server {
@@ -160,8 +161,7 @@ WorkerPool::WorkerPool(JobStore& store, JobEvents& events, WorkerOptions options
     : store_(store), events_(events), options_(std::move(options)) {
   if (options_.workers < 1) options_.workers = 1;
   if (options_.threads_per_job <= 0) {
-    int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-    options_.threads_per_job = std::max(1, cores / options_.workers);
+    options_.threads_per_job = std::max(1, ResolveThreads(0) / options_.workers);
   }
 }
 
@@ -451,7 +451,8 @@ bool WorkerPool::Run(const JobRecord& job) {
     } else {
       spdlog::info("job {} room={}: failed: {}", job.id, job.room, report::Escaped(message));
     }
-    if (recorded) Finished("FAILED", started);  // the metrics count what the store holds
+    // The metrics count what the store holds.
+    if (recorded) Finished(JobStateName(JobState::kFailed), started);
   };
   try {
     meta = ParseMeta(job);  // a corrupt one (CorruptRecord) fails the job as INTERNAL
@@ -461,7 +462,7 @@ bool WorkerPool::Run(const JobRecord& job) {
     if (StoreResult(job, AnalyseJob(job, meta, sink, options_))) {
       double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
       spdlog::info("job {} room={}: succeeded in {:.2f} s", job.id, job.room, s);
-      Finished("SUCCEEDED", started);
+      Finished(JobStateName(JobState::kSucceeded), started);
     }
   } catch (const Cancelled&) {
     if (running->lost) {
@@ -470,7 +471,7 @@ bool WorkerPool::Run(const JobRecord& job) {
       if (Settle(job, "the cancellation",
                  [&] { return store_.MarkCancelled(job.id, job.attempt); })) {
         spdlog::info("job {} room={}: cancelled", job.id, job.room);
-        Finished("CANCELLED", started);
+        Finished(JobStateName(JobState::kCancelled), started);
       }
     } else {
       Settle(job, "the re-queue", [&] { return store_.Requeue(job.id, job.attempt); });

@@ -31,7 +31,9 @@
 #include "listener_watch.h"
 #include "metrics.h"
 #include "mocapnoise/api/heap_tuning.h"
+#include "mocapnoise/api/job_state.h"
 #include "mocapnoise/error.h"
+#include "mocapnoise/threads.h"
 #include "mocapnoise/version.h"
 #include "service.h"
 #include "store/pg_job_store.h"
@@ -165,8 +167,7 @@ WorkerOptions WorkerOptionsFor(const ServerConfig& c, Metrics& metrics, const st
   wo.max_job_memory_bytes = c.max_job_memory_mb << 20;
   wo.max_result_bytes = c.max_result_mb << 20;
   wo.free_disk_reserve = std::move(free_reserve);
-  wo.workers = c.workers > 0 ? c.workers
-                             : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  wo.workers = mocapnoise::ResolveThreads(c.workers);  // 0: one per core
   return wo;
 }
 
@@ -227,11 +228,12 @@ std::unique_ptr<grpc::Server> StartGrpcServer(const ServerConfig& c,
 void ReportJobGauges(Metrics& metrics, JobStore& store, WorkerPool& pool) {
   metrics.SetGaugeSource([&store, &pool](Metrics& m) {
     auto counts = store.CountByState("");
-    for (const char* st : {"RECEIVING", "QUEUED", "RUNNING", "SUCCEEDED", "FAILED", "CANCELLED"}) {
+    for (mocapnoise::v1::JobState s : mocapnoise::api::JobStates()) {
+      const std::string st = mocapnoise::api::JobStateName(s);
       auto it = counts.find(st);
       m.SetJobs(st, it == counts.end() ? 0 : static_cast<double>(it->second));
     }
-    auto q = counts.find("QUEUED");
+    auto q = counts.find(JobStateName(JobState::kQueued));
     m.SetQueueDepth(q == counts.end() ? 0 : static_cast<double>(q->second));
     m.SetWorkersBusy(pool.busy());
   });

@@ -13,6 +13,7 @@
 #include <stdexcept>
 
 #include "error_status.h"
+#include "mocapnoise/api/job_state.h"
 #include "mocapnoise/error.h"
 
 namespace mocapnoise::server {
@@ -63,7 +64,9 @@ struct Metrics::Impl {
 Metrics::Metrics() : impl_(std::make_unique<Impl>()) {
   impl_->submitted.Add({});
   impl_->upload_bytes.Add({});
-  for (const char* s : {"SUCCEEDED", "FAILED", "CANCELLED"}) impl_->finished.Add({{"state", s}});
+  for (v1::JobState s : api::JobStates()) {
+    if (api::IsFinal(s)) impl_->finished.Add({{"state", api::JobStateName(s)}});
+  }
 }
 Metrics::~Metrics() = default;
 

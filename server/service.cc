@@ -285,7 +285,7 @@ grpc::ServerUnaryReactor* NoiseAnalysisServiceImpl::GetServerStatus(
     response->mutable_uptime()->set_nanos(static_cast<int32_t>(ms % 1000) * 1000000);
     // A room's token sees its room's jobs only.
     auto counts = store_.CountByState(id.authenticated && !id.admin ? id.room : "");
-    response->set_queue_depth(Count(counts, "QUEUED"));
+    response->set_queue_depth(Count(counts, JobStateName(JobState::kQueued)));
     response->set_workers(pool_.size());
     response->set_workers_busy(pool_.busy());
     for (const auto& [k, v] : counts) (*response->mutable_jobs_by_state())[k] = v;

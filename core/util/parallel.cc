@@ -6,13 +6,22 @@
 #include <thread>
 #include <vector>
 
-namespace mocapnoise::util {
+namespace mocapnoise {
+
+namespace {
+// The most hardware threads a budget of 0 takes (a larger machine still gets this many).
+constexpr unsigned kMaxHardwareThreads = 64;
+}  // namespace
 
 int ResolveThreads(int requested) {
   if (requested > 0) return requested;
   const unsigned hw = std::thread::hardware_concurrency();
-  return hw ? static_cast<int>(std::min(hw, 64u)) : 1;
+  return hw ? static_cast<int>(std::min(hw, kMaxHardwareThreads)) : 1;
 }
+
+}  // namespace mocapnoise
+
+namespace mocapnoise::util {
 
 void ParallelFor(size_t tasks, int threads, const std::function<void(size_t)>& task) {
   std::vector<std::exception_ptr> errors(tasks);

@@ -5,10 +5,11 @@
 #include <cstddef>
 #include <functional>
 
+#include "mocapnoise/threads.h"
+
 namespace mocapnoise::util {
 
-// Threads for a budget of `requested` (0 or less: every hardware thread, at most 64).
-int ResolveThreads(int requested);
+using mocapnoise::ResolveThreads;  // the public CPU probe (mocapnoise/threads.h)
 
 // Runs task(i) for every i in [0, tasks) on up to `threads` threads, the calling one among
 // them (threads <= 1: in index order on the caller). When a task throws, tasks not yet begun
