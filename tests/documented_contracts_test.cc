@@ -7,10 +7,14 @@
 
 #include <filesystem>
 #include <fstream>
+#include <iterator>
+#include <optional>
+#include <regex>
 #include <set>
 #include <string>
 
 #include "auth.h"
+#include "convert.h"
 #include "mocapnoise/api/job_state.h"
 #include "mocapnoise/error.h"
 #include "mocapnoise/io.h"
@@ -110,7 +114,9 @@ TEST(DocumentedContracts, EveryReaderSetsItsRecordingFormat) {
   EXPECT_EQ(names.count("unknown"), 0u);
 }
 
-// The store's state names (job_store.h, defined in store/job_state.cc) are the API's.
+// The store's state names (job_store.h, defined in store/job_state.cc) are the API's. (Defect
+// 8 was a link-time one, JobStateName declared in one library and defined in another, which
+// no test linking both libraries can see; this one and the next check what can go wrong.)
 TEST(DocumentedContracts, StoreStateNamesAreTheApiNames) {
   using server::JobState;
   const std::pair<JobState, v1::JobState> pairs[] = {
@@ -126,6 +132,51 @@ TEST(DocumentedContracts, StoreStateNamesAreTheApiNames) {
     EXPECT_EQ(server::ParseJobState(api::JobStateName(api)), store);
   }
   EXPECT_FALSE(server::ParseJobState("DONE").has_value());
+}
+
+// The store's states are exactly those of the proto enum (its descriptor, not a list written
+// here), StateToProto maps each to its own value, and the README's list of states a job
+// shows (`state` (`QUEUED|RUNNING|…`, `RECEIVING` …)) names them all. Fails when a state is
+// added to the proto but not to the store or the README, or when a mapping is crossed.
+TEST(DocumentedContracts, StoreStatesAreTheProtoEnumAndTheReadmeList) {
+  const google::protobuf::EnumDescriptor* d = v1::JobState_descriptor();
+  std::set<std::string> proto_names;
+  for (int i = 0; i < d->value_count(); ++i) {
+    const google::protobuf::EnumValueDescriptor* v = d->value(i);
+    if (v->number() == v1::JOB_STATE_UNSPECIFIED) continue;
+    const std::string prefix = "JOB_STATE_";
+    ASSERT_EQ(v->name().rfind(prefix, 0), 0u) << v->name();
+    const std::string name = v->name().substr(prefix.size());
+    proto_names.insert(name);
+    const std::optional<server::JobState> store = server::ParseJobState(name);
+    ASSERT_TRUE(store.has_value()) << name << " is a state of the proto the store does not know";
+    EXPECT_EQ(server::JobStateName(*store), name);
+    EXPECT_EQ(static_cast<int>(server::StateToProto(*store)), v->number()) << name;
+  }
+  // The store's enum, walked until JobStateName no longer knows the value.
+  std::set<std::string> store_names;
+  for (int i = 0; i < 64; ++i) {
+    const std::string name = server::JobStateName(static_cast<server::JobState>(i));
+    if (name == "UNKNOWN") break;
+    store_names.insert(name);
+  }
+  EXPECT_EQ(store_names, proto_names);
+  std::set<std::string> api_names;
+  for (v1::JobState s : api::JobStates()) api_names.insert(api::JobStateName(s));
+  EXPECT_EQ(api_names, proto_names);
+
+  std::ifstream readme("README.md");
+  ASSERT_TRUE(readme) << "run from the source directory (ctest does)";
+  const std::string text((std::istreambuf_iterator<char>(readme)), {});
+  const size_t at = text.find("`state` (`");
+  ASSERT_NE(at, std::string::npos) << "README: the list of job states is gone";
+  const std::string list = text.substr(at, text.find(')', at) - at);
+  std::set<std::string> documented;
+  const std::regex word("[A-Z]{4,}");
+  for (std::sregex_iterator it(list.begin(), list.end(), word), end; it != end; ++it) {
+    documented.insert(it->str());
+  }
+  EXPECT_EQ(documented, proto_names) << "README: " << list;
 }
 
 }  // namespace
