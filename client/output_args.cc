@@ -9,6 +9,7 @@
 #include <iostream>
 
 #include "local_input.h"
+#include "mocapnoise/error.h"
 #include "plot/plot.h"
 #include "plot/plot_layout.h"
 #include "table.h"
@@ -22,7 +23,7 @@ void WriteReplacing(const std::string& path, const std::function<void(std::ostre
   const std::string tmp = path + ".tmp-" + std::to_string(getpid());
   {
     std::ofstream file(tmp, std::ios::trunc | std::ios::binary);
-    if (!file) throw std::runtime_error("cannot write " + tmp + ": " + std::strerror(errno));
+    if (!file) throw Error("cannot write " + tmp + ": " + std::strerror(errno));
     try {
       write(file);
       file.close();
@@ -32,13 +33,13 @@ void WriteReplacing(const std::string& path, const std::function<void(std::ostre
     }
     if (!file) {
       std::remove(tmp.c_str());
-      throw std::runtime_error("cannot write " + tmp + " (disk full?)");
+      throw Error("cannot write " + tmp + " (disk full?)");
     }
   }
   if (std::rename(tmp.c_str(), path.c_str()) != 0) {
     const std::string reason = std::strerror(errno);
     std::remove(tmp.c_str());
-    throw std::runtime_error("cannot replace " + path + ": " + reason);
+    throw Error("cannot replace " + path + ": " + reason);
   }
 }
 

@@ -114,7 +114,7 @@ class ChunkReader {
     data.resize(static_cast<size_t>(std::min<uint64_t>(kChunkBytes, end - at)));
     in_.read(data.data(), static_cast<std::streamsize>(data.size()));
     if (static_cast<size_t>(in_.gcount()) != data.size()) {
-      throw std::runtime_error(path_ + " shrank while it was uploaded");
+      throw Error(path_ + " shrank while it was uploaded");
     }
     hash_.Update(data.data(), data.size());
   }
@@ -172,7 +172,7 @@ grpc::Status SendFile(Client& c, const UploadPlan& p, const std::string& path, u
   if (ok) {
     std::string sha = reader.HexDigest();
     if (!p.sha_before.empty() && sha != p.sha_before) {
-      throw std::runtime_error(path + " changed while it was uploaded");
+      throw Error(path + " changed while it was uploaded");
     }
     pb::UploadRecordingRequest trailer;
     trailer.mutable_trailer()->set_total_size_bytes(size);

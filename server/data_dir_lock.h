@@ -10,7 +10,7 @@ namespace mocapnoise::server {
 class DataDirLock {
  public:
   // Locks DIR/mocapnoised.lock (flock, released when the process ends, even by SIGKILL).
-  // Throws std::runtime_error naming the directory and the pid holding it.
+  // Throws mocapnoise::Error naming the directory and the pid holding it.
   explicit DataDirLock(const std::string& dir);
   ~DataDirLock();
   DataDirLock(const DataDirLock&) = delete;

@@ -4,7 +4,6 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
-#include <stdexcept>
 
 #include "mocapnoise/error.h"
 
@@ -68,7 +67,7 @@ Recording FramesToRecording(const std::vector<std::string>& markers, double rate
 
 Recording ReadFramesFile(const std::string& path) {
   std::ifstream in(path, std::ios::binary | std::ios::ate);
-  if (!in) throw std::runtime_error("cannot read " + path);
+  if (!in) throw Error("cannot read " + path);
   const uint64_t size = static_cast<uint64_t>(in.tellg());
   in.seekg(0);
   uint64_t pos = 0;

@@ -3,6 +3,7 @@
 #include <grpcpp/grpcpp.h>
 
 #include "grpc/health/v1/health.grpc.pb.h"
+#include "mocapnoise/error.h"
 #include "without_reflection.h"
 
 namespace mocapnoise::server {
@@ -38,7 +39,7 @@ HealthPort::HealthPort(const std::string& listen, std::function<bool(const std::
   b.RegisterService(service_.get());
   b.SetOption(WithoutReflection());  // a plaintext port for probes: health and nothing else
   server_ = b.BuildAndStart();
-  if (!server_ || port_ == 0) throw std::runtime_error("cannot listen on " + listen + " (health)");
+  if (!server_ || port_ == 0) throw Error("cannot listen on " + listen + " (health)");
 }
 
 HealthPort::~HealthPort() {

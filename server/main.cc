@@ -219,7 +219,7 @@ std::unique_ptr<grpc::Server> StartGrpcServer(const ServerConfig& c,
     builder.AddChannelArgument(GRPC_ARG_MAX_CONNECTION_AGE_GRACE_MS, 600000);
   }
   std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
-  if (!server || port == 0) throw std::runtime_error("cannot listen on " + c.listen);
+  if (!server || port == 0) throw mocapnoise::Error("cannot listen on " + c.listen);
   server->GetHealthCheckService()->SetServingStatus(kServiceName, true);
   return server;
 }

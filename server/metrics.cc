@@ -10,7 +10,6 @@
 #include <map>
 #include <mutex>
 #include <set>
-#include <stdexcept>
 
 #include "error_status.h"
 #include "mocapnoise/api/job_state.h"
@@ -178,7 +177,7 @@ AdminServer::AdminServer(const std::string& listen, Metrics& metrics, std::funct
   } else {
     port_ = http.bind_to_port(host.c_str(), port) ? port : -1;
   }
-  if (port_ <= 0) throw std::runtime_error("cannot listen on " + listen + " (admin port)");
+  if (port_ <= 0) throw Error("cannot listen on " + listen + " (admin port)");
   thread_ = std::thread([this] { impl_->http.listen_after_bind(); });
 }
 

@@ -48,7 +48,7 @@ class Metrics {
 
 class AdminServer {
  public:
-  // Starts listening on HOST:PORT in a thread; throws std::runtime_error when it cannot bind.
+  // Starts listening on HOST:PORT in a thread; throws mocapnoise::Error when it cannot bind.
   AdminServer(const std::string& listen, Metrics& metrics, std::function<bool()> ready);
   ~AdminServer();
   int port() const { return port_; }

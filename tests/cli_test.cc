@@ -355,6 +355,13 @@ TEST(CliFit, BadRequestsExitTwo) {
   ExpectRejected("simulate --h0 1e-6 --duration 0 -o " + out, "duration");
   ExpectRejected("simulate --h0 1e-6 -o " + (dir / "x.txt").string(), ".csv or .c3d");
   ExpectRejected(std::string("analyze ") + kFixture + " --fit auto --gm 5", "--gm must be 0..4");
+  // A bad --model file is the user's to fix (2), not an internal error (1).
+  ExpectRejected(
+      "simulate --model " + TempFile("m.json", R"({"h_0": "x"})").string() + " -o " + out,
+      "h_0 must be a number, got \"x\"");
+  ExpectRejected(
+      "simulate --model " + TempFile("m2.json", R"({"colour": 1})").string() + " -o " + out,
+      "unknown model field 'colour'");
   ExpectRejected(std::string("analyze ") + kFixture + " --fit bogus", "--fit must be");
   ExpectRejected(std::string("analyze ") + kFixture + " --gm 2", "need --fit");
   ExpectRejected(std::string("analyze ") + kFixture + " --fit auto --data-type phase",

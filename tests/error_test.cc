@@ -16,6 +16,7 @@
 #include "exit_codes.h"
 #include "mocapnoise/analysis.h"
 #include "mocapnoise/io.h"
+#include "mocapnoise/report/model_json.h"
 #include "mocapnoise/report/spec_args.h"
 
 namespace mocapnoise {
@@ -112,6 +113,32 @@ TEST(ErrorFamily, ExitCodeForGivesTheReadmeStatuses) {
   EXPECT_EQ(ExitCodeFor(std::runtime_error("cannot write x")), cli::kExitFailure);
   EXPECT_EQ(ExitCodeFor(cli::RemoteError(cli::kExitBusy, "busy")), cli::kExitBusy);
   EXPECT_EQ(ExitCodeFor(cli::RemoteError(cli::kExitUnreachable, "down")), cli::kExitUnreachable);
+}
+
+// A model file (simulate --model) is the caller's choice: what is wrong with it is a SpecError,
+// so both programs give it the usage status (it was a std::runtime_error: kOther, status 1).
+// The messages are as they were.
+TEST(ErrorFamily, ABadModelJsonIsASpecError) {
+  const std::pair<const char*, const char*> cases[] = {
+      {R"({"h_0": "x"})", R"(h_0 must be a number, got "x")"},
+      {R"({"colour": 1})", "unknown model field 'colour'"},
+      {R"({"gauss_markov": [{"qc": 1}]})", "gauss_markov[0]. needs qc and tc_s"},
+      {R"({"sinusoids": [{"f0_hz": 1}]})", "sinusoids[0]. needs amplitude and f0_hz"},
+      {R"({"channels": [{"name": "M1.x"}]})",
+       "the analysis JSON has no fitted channel (run analyze --fit)"},
+      {R"({"fit": 3})", "a model must be a JSON object"},
+      {R"({"h_0": -1})", "invalid model: "},
+  };
+  for (const auto& [text, message] : cases) {
+    try {
+      report::ModelFromJson(nlohmann::json::parse(text));
+      ADD_FAILURE() << "accepted " << text;
+    } catch (const std::exception& e) {
+      EXPECT_EQ(KindOf(e), ErrorKind::kSpec) << text;
+      EXPECT_EQ(ExitCodeFor(KindOf(e)), kExitUsage) << text;
+      EXPECT_EQ(std::string(e.what()).rfind(message, 0), 0u) << e.what();
+    }
+  }
 }
 
 // The one mapping of an error kind to an exit status, which mocapnoised (main.cc) and the CLI

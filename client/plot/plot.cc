@@ -2,8 +2,8 @@
 
 #include <fstream>
 #include <sstream>
-#include <stdexcept>
 
+#include "mocapnoise/error.h"
 #include "plot/plot_axes.h"
 #include "plot/plot_layout.h"
 #include "plot/plot_panel.h"
@@ -95,9 +95,9 @@ std::vector<std::string> WritePlot(const json& analysis, const std::string& path
   for (size_t p = 0; p < pages.size(); ++p) {
     const std::string file = plot::PagePath(path, int(p + 1));
     std::ofstream out(file, std::ios::trunc);
-    if (!out) throw std::runtime_error("cannot write " + file);
+    if (!out) throw Error("cannot write " + file);
     out << pages[p];
-    if (!out.flush()) throw std::runtime_error("cannot write " + file);
+    if (!out.flush()) throw Error("cannot write " + file);
     written.push_back(file);
   }
   return written;

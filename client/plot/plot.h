@@ -21,7 +21,7 @@ inline constexpr const char* kPlotOptionHelp =
 std::vector<std::string> PlotPages(const nlohmann::json& analysis, const std::string& path);
 
 // Writes the pages to `path`, then `path` with -2, -3, ... before the extension; returns the
-// files written. Throws std::runtime_error when a file cannot be written.
+// files written. Throws mocapnoise::Error when a file cannot be written.
 std::vector<std::string> WritePlot(const nlohmann::json& analysis, const std::string& path);
 
 // For standard error after WritePlot: "" for one file, else "wrote the plot in 7 pages: p.svg,

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
-#include <stdexcept>
 #include <string>
 
 #include "io/c3d_format.h"
@@ -267,7 +266,7 @@ void WriteC3d(const Recording& recording, const std::string& path, const C3dWrit
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   if (!out ||
       !out.write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()))) {
-    throw std::runtime_error("cannot write " + path);
+    throw Error("cannot write " + path);
   }
 }
 

@@ -3,7 +3,6 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
-#include <stdexcept>
 
 #include "mocapnoise/error.h"
 #include "mocapnoise/io.h"
@@ -13,7 +12,7 @@ namespace mocapnoise {
 void WriteViconCsv(const Recording& rec, const std::string& path) {
   if (rec.markers.empty()) throw SpecError("WriteViconCsv: no markers to write");
   std::ofstream out(path, std::ios::trunc);
-  if (!out) throw std::runtime_error("cannot write " + path);
+  if (!out) throw Error("cannot write " + path);
   out << "Trajectories\n" << rec.rate_hz << "\n,";
   for (const MarkerTrack& m : rec.markers) out << ",Sim:" << m.label << ",,";
   out << "\nFrame,Sub Frame";
@@ -39,7 +38,7 @@ void WriteViconCsv(const Recording& rec, const std::string& path) {
     line += '\n';
     out << line;
   }
-  if (!out) throw std::runtime_error("write error on " + path);
+  if (!out) throw Error("write error on " + path);
 }
 
 }  // namespace mocapnoise

@@ -2,8 +2,8 @@
 
 #include <cmath>
 #include <set>
-#include <stdexcept>
 
+#include "mocapnoise/error.h"
 #include "mocapnoise/report/physical.h"
 
 namespace mocapnoise::report {
@@ -17,7 +17,7 @@ json Pair(const Interval& i) { return json::array({Finite(i.lo), Finite(i.hi)});
 double Number(const json& j, const std::string& key, const std::string& where) {
   if (!j.contains(key)) return 0.0;
   const json& v = j.at(key);
-  if (!v.is_number()) throw std::runtime_error(where + key + " must be a number, got " + v.dump());
+  if (!v.is_number()) throw SpecError(where + key + " must be a number, got " + v.dump());
   return v.get<double>();
 }
 }  // namespace
@@ -43,11 +43,11 @@ NoiseModel ModelFromJson(const json& in) {
         break;
       }
     }
-    if (!j) throw std::runtime_error("the analysis JSON has no fitted channel (run analyze --fit)");
+    if (!j) throw SpecError("the analysis JSON has no fitted channel (run analyze --fit)");
   } else if (in.contains("fit")) {
     j = &in["fit"];
   }
-  if (!j->is_object()) throw std::runtime_error("a model must be a JSON object");
+  if (!j->is_object()) throw SpecError("a model must be a JSON object");
   static const std::set<std::string> known = {
       "h_m2", "h_m1", "h_0", "h_1", "h_2", "drift", "gauss_markov", "sinusoids",
       // fields of a fit object that are not model parameters
@@ -55,7 +55,7 @@ NoiseModel ModelFromJson(const json& in) {
       "evaluations", "seconds", "model_curve", "components", "message", "parameters",
       "structures_tried", "physical", "units", "goodness_of_fit"};
   for (auto it = j->begin(); it != j->end(); ++it) {
-    if (!known.count(it.key())) throw std::runtime_error("unknown model field '" + it.key() + "'");
+    if (!known.count(it.key())) throw SpecError("unknown model field '" + it.key() + "'");
   }
   NoiseModel m;
   m.h_m2 = Number(*j, "h_m2", "");
@@ -68,8 +68,7 @@ NoiseModel ModelFromJson(const json& in) {
     size_t k = 0;
     for (const auto& g : j->at("gauss_markov")) {
       std::string where = "gauss_markov[" + std::to_string(k++) + "].";
-      if (!g.contains("qc") || !g.contains("tc_s"))
-        throw std::runtime_error(where + " needs qc and tc_s");
+      if (!g.contains("qc") || !g.contains("tc_s")) throw SpecError(where + " needs qc and tc_s");
       m.gauss_markov.push_back({Number(g, "qc", where), Number(g, "tc_s", where)});
     }
   }
@@ -78,12 +77,12 @@ NoiseModel ModelFromJson(const json& in) {
     for (const auto& s : j->at("sinusoids")) {
       std::string where = "sinusoids[" + std::to_string(k++) + "].";
       if (!s.contains("amplitude") || !s.contains("f0_hz"))
-        throw std::runtime_error(where + " needs amplitude and f0_hz");
+        throw SpecError(where + " needs amplitude and f0_hz");
       m.sinusoids.push_back({Number(s, "amplitude", where), Number(s, "f0_hz", where)});
     }
   }
   std::string error;
-  if (!m.IsValid(&error)) throw std::runtime_error("invalid model: " + error);
+  if (!m.IsValid(&error)) throw SpecError("invalid model: " + error);
   return m;
 }
 
