@@ -56,13 +56,33 @@ std::string_view FitWeightsName(FitWeights w) {
   return "?";
 }
 
+namespace {
+// OADEV's EDF for random-walk FM (alpha = -2) caps each point's EDF: in GM- and
+// sinusoid-dominated regions the identified alpha overstates the information (docs/method.md
+// §3, "the conservative choice is the RW-type value").
+constexpr int kRandomWalkFmAlpha = -2;
+// The largest structures FitOptions accepts: four Gauss-Markov terms, the paper's model (its
+// 13 parameters are five power laws and four (q_c, T_c) pairs), and two sinusoids.
+constexpr int kMaxGmTerms = 4;
+constexpr int kMaxSinusoids = 2;
+// Bootstrap replicates at most: each refits the curve, so the cost of a request grows with
+// them; 10^5 bounds it (the default is 200).
+constexpr int kMaxBootstrap = 100000;
+// The smallest max_evaluations accepted: a smaller budget is taken for a mistake (no solver
+// gets a search out of it).
+constexpr int kMinEvaluations = 10;
+// Taus a curve needs beyond one per power-law column, so a fit of all five leaves residual
+// degrees of freedom (CheckInput).
+constexpr int kMinExtraTaus = 2;
+}  // namespace
+
 FitData FitDataFromCurve(const std::vector<DeviationPoint>& curve, double tau0_s, int64_t samples) {
   FitData fd;
   fd.tau0_s = tau0_s;
   fd.samples = samples;
   for (const DeviationPoint& p : curve) {
     if (!(p.dev > 0) || !(p.edf > 0) || !std::isfinite(p.edf)) continue;
-    const double rw = EdfFor(Estimator::kOadev, -2, p.m, samples);
+    const double rw = EdfFor(Estimator::kOadev, kRandomWalkFmAlpha, p.m, samples);
     fd.tau_s.push_back(p.tau_s);
     fd.avar.push_back(p.dev * p.dev);
     fd.edf.push_back(rw > 0 ? std::min(p.edf, rw) : p.edf);
@@ -75,15 +95,20 @@ bool FitOptions::IsValid(std::string* error) const {
     if (error) *error = e;
     return false;
   };
-  if (gm && (*gm < 0 || *gm > 4)) return bad("--gm must be 0..4 (at most four Gauss-Markov terms)");
-  if (sin && (*sin < 0 || *sin > 2)) return bad("--sin must be 0..2");
-  if (max_gm < 0 || max_gm > 4) return bad("max_gm must be 0..4");
-  if (max_sin < 0 || max_sin > 2) return bad("max_sin must be 0..2");
-  if (bootstrap < 0 || bootstrap > 100000) return bad("--bootstrap must be 0..100000");
+  const std::string gm_range = "0.." + std::to_string(kMaxGmTerms);
+  const std::string sin_range = "0.." + std::to_string(kMaxSinusoids);
+  if (gm && (*gm < 0 || *gm > kMaxGmTerms))
+    return bad("--gm must be " + gm_range + " (at most four Gauss-Markov terms)");
+  if (sin && (*sin < 0 || *sin > kMaxSinusoids)) return bad("--sin must be " + sin_range);
+  if (max_gm < 0 || max_gm > kMaxGmTerms) return bad("max_gm must be " + gm_range);
+  if (max_sin < 0 || max_sin > kMaxSinusoids) return bad("max_sin must be " + sin_range);
+  if (bootstrap < 0 || bootstrap > kMaxBootstrap)
+    return bad("--bootstrap must be 0.." + std::to_string(kMaxBootstrap));
   if (!(min_share >= 0 && min_share < 1)) return bad("min_share must be in [0, 1)");
   if (!(min_share_psd_line >= 0 && min_share_psd_line < 1))
     return bad("min_share_psd_line must be in [0, 1)");
-  if (max_evaluations < 10) return bad("max_evaluations must be >= 10");
+  if (max_evaluations < kMinEvaluations)
+    return bad("max_evaluations must be >= " + std::to_string(kMinEvaluations));
   for (double f : f0_seeds_hz) {
     if (!(f > 0) || !std::isfinite(f)) return bad("sinusoid frequency seeds must be positive");
   }
@@ -95,7 +120,7 @@ namespace {
 using namespace fit_internal;
 
 // Throws SpecError unless the options are valid and the curve has at least
-// kPowerLaws + 2 increasing taus with positive, finite AVAR and EDF.
+// kPowerLaws + kMinExtraTaus increasing taus with positive, finite AVAR and EDF.
 void CheckInput(const FitData& data, const FitOptions& options) {
   std::string error;
   if (!options.IsValid(&error)) throw SpecError("fit: " + error);
@@ -111,7 +136,7 @@ void CheckInput(const FitData& data, const FitOptions& options) {
       throw SpecError("fit: taus must increase");
   }
   if (!(data.tau0_s > 0)) throw SpecError("fit: tau0 must be positive");
-  const int min_points = kPowerLaws + 2;
+  const int min_points = kPowerLaws + kMinExtraTaus;
   if (int(n) < min_points) {
     throw SpecError("fit: the curve has " + std::to_string(n) + " taus; the fit needs at least " +
                     std::to_string(min_points) + " (a longer recording)");

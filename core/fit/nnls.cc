@@ -5,6 +5,7 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <string>
 
 #include "mocapnoise/error.h"
 #include "mocapnoise/fit.h"
@@ -12,9 +13,24 @@
 namespace mocapnoise {
 
 namespace {
-// Small dense matrices without heap allocation (the fit has at most 12 columns).
-using Small = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 24, 24>;
-using SmallVec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 24, 1>;
+// Most columns Nnls takes (docs/method.md §4.1): the fit has at most 12 (five power laws,
+// drift, four Gauss-Markov terms, two sinusoids), and the fixed-size buffers below leave
+// room for twice that without a heap allocation.
+constexpr int kMaxColumns = 24;
+// Small dense matrices without heap allocation.
+using Small = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxColumns, kMaxColumns>;
+using SmallVec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxColumns, 1>;
+// A column enters the passive set only when its gradient h - G x exceeds this times the
+// largest |h| (at least 1): a smaller gradient is taken for round-off of the unit-norm Gram
+// products (about 1e-16 relative each), with a wide margin.
+constexpr double kGradientTolerance = 1e-12;
+// Outer (columns added) and inner (step-back) iterations, each at most 3 p + 10: Lawson and
+// Hanson's iteration limit of 3 p, plus a few for the smallest problems.
+constexpr int kIterationsPerColumn = 3;
+constexpr int kExtraIterations = 10;
+// A passive coefficient at most this times the largest |x| (at least 1) after a step back is
+// zero to round-off (a few ulps of the largest): it leaves the passive set.
+constexpr double kDropTolerance = 1e-15;
 }  // namespace
 
 // The active-set iterations of Lawson-Hanson run on the Gram matrix A^T A of the unit-norm
@@ -22,9 +38,10 @@ using SmallVec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 24, 1>;
 // solve is a k x k LDLT instead of an n x k QR.
 std::vector<double> Nnls(const std::vector<double>& a_colmajor, int n, int p,
                          const std::vector<double>& b_in, const std::vector<double>* warm) {
-  if (n <= 0 || p <= 0 || p > 24 || a_colmajor.size() != size_t(n) * size_t(p) ||
+  if (n <= 0 || p <= 0 || p > kMaxColumns || a_colmajor.size() != size_t(n) * size_t(p) ||
       b_in.size() != size_t(n)) {
-    throw SpecError("Nnls: dimensions do not match (at most 24 columns)");
+    throw SpecError("Nnls: dimensions do not match (at most " + std::to_string(kMaxColumns) +
+                    " columns)");
   }
   Eigen::Map<const Eigen::MatrixXd> A0(a_colmajor.data(), n, p);
   Eigen::Map<const Eigen::VectorXd> b(b_in.data(), n);
@@ -39,11 +56,11 @@ std::vector<double> Nnls(const std::vector<double>& a_colmajor, int n, int p,
     h(j) = scale(j) * A0.col(j).dot(b);
     for (int k = 0; k <= j; ++k) G(j, k) = G(k, j) = scale(j) * scale(k) * A0.col(j).dot(A0.col(k));
   }
-  const double tol = 1e-12 * std::max(1.0, h.cwiseAbs().maxCoeff());
+  const double tol = kGradientTolerance * std::max(1.0, h.cwiseAbs().maxCoeff());
   SmallVec x = SmallVec::Zero(p);
-  bool passive[24] = {};
+  bool passive[kMaxColumns] = {};
   auto solve_passive = [&](SmallVec& z) {
-    int idx[24], k = 0;
+    int idx[kMaxColumns], k = 0;
     for (int j = 0; j < p; ++j) {
       if (passive[j]) idx[k++] = j;
     }
@@ -73,7 +90,7 @@ std::vector<double> Nnls(const std::vector<double>& a_colmajor, int n, int p,
       for (int j = 0; j < p; ++j) passive[j] = false;
     }
   }
-  for (int outer = 0; outer < 3 * p + 10; ++outer) {
+  for (int outer = 0; outer < kIterationsPerColumn * p + kExtraIterations; ++outer) {
     SmallVec w = h - G * x;
     int best = -1;
     double best_w = tol;
@@ -85,7 +102,7 @@ std::vector<double> Nnls(const std::vector<double>& a_colmajor, int n, int p,
     }
     if (best < 0) break;
     passive[best] = true;
-    for (int inner = 0; inner < 3 * p + 10; ++inner) {
+    for (int inner = 0; inner < kIterationsPerColumn * p + kExtraIterations; ++inner) {
       SmallVec z;
       solve_passive(z);
       bool all_positive = true;
@@ -104,7 +121,7 @@ std::vector<double> Nnls(const std::vector<double>& a_colmajor, int n, int p,
       x += alpha * (z - x);
       const double big = std::max(1.0, x.cwiseAbs().maxCoeff());
       for (int j = 0; j < p; ++j) {
-        if (passive[j] && x(j) <= 1e-15 * big) {
+        if (passive[j] && x(j) <= kDropTolerance * big) {
           passive[j] = false;
           x(j) = 0;
         }

@@ -24,6 +24,10 @@ constexpr double kFtolAbs = 1e-10;
 constexpr double kTcPenalty = 1e4;
 // Width given to an f0 box that the frequency bounds squeeze to nothing (BOBYQA needs lo < hi).
 constexpr double kMinF0BoxWidth = 1e-9;
+// The upper bound of a T_c ratio is at least this factor above ln kMinTcRatio, so the box has
+// nonzero width even where the range holds no more than the minimum ratio (BOBYQA needs
+// lo < hi); 1e-4 relative is far below the grid's spacing.
+constexpr double kMinRatioBoxFactor = 1.0001;
 
 // Owns an nlopt_opt, so every return path frees it.
 struct NloptDestroy {
@@ -81,15 +85,15 @@ double PolishObjective(unsigned n, const double* x, double*, void* data) {
 // kMinTcRatio above the previous one, f0 within kF0SeedWindow of its seed.
 void PolishBounds(const Problem& P, const Structure& st, const Theta& seeds,
                   std::vector<double>* lo, std::vector<double>* hi) {
-  const double log3 = std::log(kMinTcRatio);
+  const double log_min_ratio = std::log(kMinTcRatio);
   for (int k = 0; k < st.gm; ++k) {
     if (k == 0) {
       (*lo)[0] = std::log(P.tc_lo());
       (*hi)[0] = std::log(P.tc_hi());
     } else {
-      (*lo)[size_t(k)] = log3;
-      // a box of nonzero width even where the range holds no more than the minimum ratio
-      (*hi)[size_t(k)] = std::max(log3 * 1.0001, std::log(P.tc_hi() / P.tc_lo()));
+      (*lo)[size_t(k)] = log_min_ratio;
+      (*hi)[size_t(k)] =
+          std::max(log_min_ratio * kMinRatioBoxFactor, std::log(P.tc_hi() / P.tc_lo()));
     }
   }
   for (int j = 0; j < st.sin; ++j) {

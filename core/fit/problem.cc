@@ -12,18 +12,31 @@ namespace {
 // Floor of the model AVAR in the EDF weights, so a zero model value gives a huge but finite
 // weight.
 constexpr double kMinWeightedAvar = 1e-300;
+// Bounds of the nonlinear parameters (docs/method.md §4.2). A GM term's AVAR bump peaks near
+// tau ~ 2 T_c, so T_c within the curve is [tau_min, tau_max] / kBumpTauPerTc; below that a
+// term is white noise, above it random walk.
+constexpr double kBumpTauPerTc = 2;
+// T_c at least two sample intervals: a GM term with a shorter one is white noise already at
+// tau0.
+constexpr double kMinTcSamples = 2;
+// f0 from two cycles a record (T_record = samples * tau0) up to Nyquist (kNyquistPerRate of
+// the sample rate), docs/method.md §4.2.
+constexpr double kMinCyclesPerRecord = 2;
+constexpr double kNyquistPerRate = 0.5;
+// The f0 floor when FitData::samples gives no record length.
+constexpr double kF0FloorWithoutLengthHz = 1e-6;
 }  // namespace
 
 Problem::Problem(const FitData& d, const FitOptions& o) : d_(d), o_(o) {
   grid_.tau0_s = d.tau0_s;
   grid_.form = o.form;
   n_ = int(d.tau_s.size());
-  // T_c within the curve (a term's bump peaks near tau ~ 2 T_c) and above two samples; f0 above
-  // two cycles a record (FitData::samples; 1e-6 Hz without a length) and below Nyquist.
-  tc_lo_ = std::max(2 * d.tau0_s, d.tau_s.front() / 2);
-  tc_hi_ = d.tau_s.back() / 2;
-  f_lo_ = d.samples > 0 ? 2.0 / (double(d.samples) * d.tau0_s) : 1e-6;
-  f_hi_ = 0.5 / d.tau0_s;
+  // T_c within the curve and above two samples; f0 above two cycles a record and below Nyquist.
+  tc_lo_ = std::max(kMinTcSamples * d.tau0_s, d.tau_s.front() / kBumpTauPerTc);
+  tc_hi_ = d.tau_s.back() / kBumpTauPerTc;
+  f_lo_ = d.samples > 0 ? kMinCyclesPerRecord / (double(d.samples) * d.tau0_s)
+                        : kF0FloorWithoutLengthHz;
+  f_hi_ = kNyquistPerRate / d.tau0_s;
   for (int j = 0; j < kPowerLaws + (o.drift ? 1 : 0); ++j) {
     std::vector<double> col(static_cast<size_t>(n_));
     for (int i = 0; i < n_; ++i) col[size_t(i)] = PowerColumn(j, d.tau_s[size_t(i)]);

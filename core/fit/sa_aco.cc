@@ -20,6 +20,8 @@ namespace {
 // 10000 D for ACO_R (FitOptions::max_evaluations caps it lower); SA gets 3/4 of the budget.
 constexpr int64_t kEvaluationsPerDim = 40000;
 constexpr int kSaStarts = 10;
+// SA's share of the budget, kSaBudgetNumerator / kSaBudgetDenominator: 30000 of the 40000 D.
+constexpr int64_t kSaBudgetNumerator = 3, kSaBudgetDenominator = 4;
 // Geometric cooling T <- 0.95 T every 20 D moves, down to 1e-9 of the start temperature
 // (itself at least 1e-12, so a zero objective still anneals).
 constexpr int kSaMovesPerDim = 20;
@@ -142,8 +144,8 @@ StructureFit SaAcoFit(Problem& P, const Structure& st, const Theta& seeds, const
   const FullObjective eval{P, st, o.drift};
   const int64_t budget =
       std::min<int64_t>(o.max_evaluations, kEvaluationsPerDim * int64_t(D)) + P.evaluations();
-  const int64_t sa_budget =
-      std::min<int64_t>(o.max_evaluations, kEvaluationsPerDim * int64_t(D)) * 3 / 4;
+  const int64_t sa_budget = std::min<int64_t>(o.max_evaluations, kEvaluationsPerDim * int64_t(D)) *
+                            kSaBudgetNumerator / kSaBudgetDenominator;
   std::vector<double> best_x;
   double best_f = HUGE_VAL;
   bool cancelled = !Anneal(eval, b, sa_budget / kSaStarts, rng, sink, &best_x, &best_f);

@@ -14,9 +14,16 @@ namespace mocapnoise::fit_internal {
 
 namespace {
 
-// Grid points over [tc_lo, tc_hi] by number of GM terms: the ordered combinations grow as
-// C(points, K), so more terms get a coarser grid.
-int GridPoints(int gm) { return gm <= 2 ? 24 : gm == 3 ? 16 : 12; }
+// Grid points over [tc_lo, tc_hi] by number of GM terms (docs/method.md §4.3): the ordered
+// combinations grow as C(points, K), so more terms get a coarser grid and the ranking stays
+// at a few hundred evaluations: for 9 h at 120 Hz (T_c over 5 decades, neighbours at least
+// kMinTcRatio apart) K = 2, 3 and 4 rank 231, 364 and 126 combinations.
+constexpr int kGridPointsUpToTwoGm = 24;
+constexpr int kGridPointsThreeGm = 16;
+constexpr int kGridPointsFourGm = 12;
+int GridPoints(int gm) {
+  return gm <= 2 ? kGridPointsUpToTwoGm : gm == 3 ? kGridPointsThreeGm : kGridPointsFourGm;
+}
 // The grid may use half of FitOptions::max_evaluations; the polish gets the rest.
 constexpr int kGridBudgetDivisor = 2;
 // IRLS passes when ranking grid points (the ranking needs no converged amplitudes).
