@@ -87,6 +87,18 @@ if(MOCAPNOISE_BUILD_BENCHMARKS)
 endif()
 if(MOCAPNOISE_BUILD_FUZZERS)
   add_subdirectory(fuzz)
+else()
+  # Never built (EXCLUDE_FROM_ALL), only listed in compile_commands.json so that
+  # scripts/tidy.sh checks the fuzz target and the package consumer too: the first is built
+  # only by a clang fuzz build (scripts/fuzz.sh), the second only against an installed package
+  # (ctest -R consumer), so neither is in this build's database otherwise.
+  add_library(mocapnoise_tidy_fuzz OBJECT EXCLUDE_FROM_ALL fuzz/reader_fuzz.cc)
+  target_compile_definitions(mocapnoise_tidy_fuzz PRIVATE MOCAPNOISE_FUZZ_READER=0)
+  target_link_libraries(mocapnoise_tidy_fuzz PRIVATE mocapnoise_core)
+  mocapnoise_apply_warnings(mocapnoise_tidy_fuzz)
+  add_library(mocapnoise_tidy_consumer OBJECT EXCLUDE_FROM_ALL tests/consumer/consumer.cc)
+  target_link_libraries(mocapnoise_tidy_consumer PRIVATE mocapnoise_core)
+  mocapnoise_apply_warnings(mocapnoise_tidy_consumer)
 endif()
 if(MOCAPNOISE_INSTALL)
   include(cmake/mocapnoise_install.cmake)

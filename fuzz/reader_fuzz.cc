@@ -8,6 +8,9 @@
 #include "mocapnoise/error.h"
 #include "mocapnoise/io.h"
 
+// libFuzzer's entry point (declared first: it is called from libFuzzer's main, not from here).
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size);
+
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   mocapnoise::ReadOptions options;
   options.max_frames = 1 << 20;

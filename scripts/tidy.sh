@@ -2,7 +2,9 @@
 # clang-tidy (.clang-tidy: bugprone, performance, modernize subsets) over the project's own
 # sources in build/compile_commands.json (generated protobuf/gRPC code is not checked); fails
 # on any finding. Needs a configured and built build/ (scripts/build.sh: the generated headers
-# must exist). Optional arguments: regexes of the files to check (default: all of ours).
+# must exist). Optional arguments: regexes of the files to check (default: all of ours, with
+# fuzz/reader_fuzz.cc and tests/consumer/consumer.cc, which the build lists in its database
+# without building them: CMakeLists.txt, mocapnoise_tidy_fuzz and mocapnoise_tidy_consumer).
 # Measured on 2 shared cores: 63 files, 8.5 min (7 min of CPU); JOBS (default 2) instances.
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
