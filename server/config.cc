@@ -11,6 +11,7 @@
 #include <variant>
 
 #include "mocapnoise/error.h"
+#include "upload_admission.h"
 
 namespace mocapnoise::server {
 
@@ -18,7 +19,7 @@ const std::vector<ConfigKey>& ConfigKeys() {
   static const std::vector<ConfigKey> keys = {
       {"listen", "Address to serve gRPC on (HOST:PORT)"},
       {"data_dir", "Directory for the job database and spool files (created if missing)"},
-      {"workers", "Analyses run at once (0 = one per core)"},
+      {"workers", "Analyses run at once (0 = one per core, at most 64)"},
       {"tokens", "Token file (JSON with SHA-256 hashes and roles); required off loopback"},
       {"tls_cert", "PEM certificate chain of the server"},
       {"tls_key", "PEM private key of the server"},
@@ -239,6 +240,9 @@ std::string FormatConfig(const ServerConfig& c) {
     if (k.key == "store") value = RedactDsn(value);
     out << k.key << " = " << value << "  (" << c.source.at(k.key) << ")\n";
   }
+  // The limits that are not keys, beside those that are (upload_admission.h).
+  out << "stream_max_markers = " << kMaxStreamMarkers << "  (fixed)\n";
+  out << "stream_max_marker_name_chars = " << kMaxMarkerNameChars << "  (fixed)\n";
   return out.str();
 }
 

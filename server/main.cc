@@ -1,7 +1,8 @@
 // mocapnoised: the lab's analysis server. See README "Running a lab server".
 //   mocapnoised --listen ADDR --data-dir DIR [--workers N] [--tokens FILE]
 //               [--tls-cert F --tls-key F [--tls-client-ca F]] [--config FILE]
-// Exit status: 0 after a clean shutdown, 2 bad configuration, 1 other failure.
+// Exit status: 0 after a clean shutdown, 2 bad configuration, 1 other failure (the statuses
+// and mapping of mocapnoise/error.h, which the CLI shares).
 
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/grpcpp.h>
@@ -30,7 +31,9 @@
 #include "listener_watch.h"
 #include "metrics.h"
 #include "mocapnoise/api/heap_tuning.h"
+#include "mocapnoise/api/job_state.h"
 #include "mocapnoise/error.h"
+#include "mocapnoise/threads.h"
 #include "mocapnoise/version.h"
 #include "service.h"
 #include "store/pg_job_store.h"
@@ -43,23 +46,10 @@ namespace {
 
 using namespace mocapnoise::server;
 using mocapnoise::ConfigError;
-using mocapnoise::ErrorKind;
 
 constexpr char kServiceName[] = "mocapnoise.v1.NoiseAnalysisService";
 // Serve's result when the process should replace itself (execv) and serve again.
 constexpr int kRestartInPlace = -1;
-
-// A configuration the operator must fix (a bad flag, key, token or TLS file) exits with 2, as
-// CLI11's usage errors do; anything else that stops the server with 1.
-int ExitCodeFor(const std::exception& e) {
-  switch (mocapnoise::KindOf(e)) {
-    case ErrorKind::kConfig:
-    case ErrorKind::kSpec:
-      return 2;
-    default:
-      return 1;
-  }
-}
 
 // A full disk must not keep the server from starting: unfinished uploads (resumable, but
 // the least valuable bytes on the volume) go first, so the store can write again.
@@ -201,8 +191,7 @@ WorkerOptions WorkerOptionsFor(const ServerConfig& c, Metrics& metrics, const st
   wo.max_job_memory_bytes = c.max_job_memory_mb << 20;
   wo.max_result_bytes = c.max_result_mb << 20;
   wo.free_disk_reserve = std::move(free_reserve);
-  wo.workers = c.workers > 0 ? c.workers
-                             : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  wo.workers = mocapnoise::ResolveThreads(c.workers);  // 0: one per core
   return wo;
 }
 
@@ -254,7 +243,7 @@ std::unique_ptr<grpc::Server> StartGrpcServer(const ServerConfig& c,
     builder.AddChannelArgument(GRPC_ARG_MAX_CONNECTION_AGE_GRACE_MS, 600000);
   }
   std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
-  if (!server || port == 0) throw std::runtime_error("cannot listen on " + c.listen);
+  if (!server || port == 0) throw mocapnoise::Error("cannot listen on " + c.listen);
   server->GetHealthCheckService()->SetServingStatus(kServiceName, true);
   return server;
 }
@@ -263,11 +252,12 @@ std::unique_ptr<grpc::Server> StartGrpcServer(const ServerConfig& c,
 void ReportJobGauges(Metrics& metrics, JobStore& store, WorkerPool& pool) {
   metrics.SetGaugeSource([&store, &pool](Metrics& m) {
     auto counts = store.CountByState("");
-    for (const char* st : {"RECEIVING", "QUEUED", "RUNNING", "SUCCEEDED", "FAILED", "CANCELLED"}) {
+    for (mocapnoise::v1::JobState s : mocapnoise::api::JobStates()) {
+      const std::string st = mocapnoise::api::JobStateName(s);
       auto it = counts.find(st);
       m.SetJobs(st, it == counts.end() ? 0 : static_cast<double>(it->second));
     }
-    auto q = counts.find("QUEUED");
+    auto q = counts.find(JobStateName(JobState::kQueued));
     m.SetQueueDepth(q == counts.end() ? 0 : static_cast<double>(q->second));
     m.SetWorkersBusy(pool.busy());
   });
@@ -454,7 +444,7 @@ int main(int argc, char** argv) {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     int code = app.exit(e);
-    return code == 0 ? 0 : 2;
+    return code == 0 ? mocapnoise::kExitOk : mocapnoise::kExitUsage;
   }
   for (const auto& k : ConfigKeys()) {
     std::string flag = "--" + k.key;
@@ -479,9 +469,11 @@ int main(int argc, char** argv) {
     spdlog::info("restarting in place");
     execv("/proc/self/exe", argv);
     std::cerr << "mocapnoised: restart failed: " << std::strerror(errno) << "\n";
-    return 1;
+    return mocapnoise::kExitFailure;
   } catch (const std::exception& e) {
     std::cerr << "mocapnoised: " << e.what() << "\n";
-    return ExitCodeFor(e);
+    // A configuration the operator must fix (a bad flag, key, token or TLS file) exits with 2,
+    // as CLI11's usage errors do, by the mapping the CLI uses too; anything else with 1.
+    return mocapnoise::ExitCodeFor(mocapnoise::KindOf(e));
   }
 }

@@ -7,15 +7,20 @@
 
 #include <filesystem>
 #include <fstream>
+#include <iterator>
+#include <optional>
+#include <regex>
 #include <set>
 #include <string>
 
 #include "auth.h"
+#include "convert.h"
 #include "mocapnoise/api/job_state.h"
 #include "mocapnoise/error.h"
 #include "mocapnoise/io.h"
 #include "mocapnoise/model.h"
 #include "mocapnoise/simulate.h"
+#include "require_role.h"
 #include "store/job_store.h"
 
 namespace mocapnoise {
@@ -50,6 +55,25 @@ TEST(DocumentedContracts, TokenTableLoadThrowsConfigErrorNamingFileAndEntry) {
     std::filesystem::remove(path);
   }
   EXPECT_THROW(server::TokenTable::Load("/nonexistent/tokens.json"), ConfigError);
+}
+
+// auth.h: "Roles: read (get, list, watch, wait, results, status), submit (upload, stream,
+// cancel; own room), admin (everything, every room)", checked in one place (RequireRole).
+TEST(DocumentedContracts, RequireRoleGivesAdminBothRolesAndNamesTheMissingOne) {
+  using server::Role;
+  server::Identity none, reader, submitter, admin;
+  reader.read = true;
+  submitter.submit = true;
+  admin.admin = admin.read = admin.submit = true;  // as TokenTable::Load sets an admin token
+  EXPECT_TRUE(server::RequireRole(reader, Role::kRead).ok());
+  EXPECT_TRUE(server::RequireRole(submitter, Role::kSubmit).ok());
+  EXPECT_TRUE(server::RequireRole(admin, Role::kRead).ok());
+  EXPECT_TRUE(server::RequireRole(admin, Role::kSubmit).ok());
+  const grpc::Status denied = server::RequireRole(reader, Role::kSubmit);
+  EXPECT_EQ(denied.error_code(), grpc::StatusCode::PERMISSION_DENIED);
+  EXPECT_EQ(denied.error_message(), "this token lacks the 'submit' role");
+  EXPECT_EQ(server::RequireRole(none, Role::kRead).error_message(),
+            "this token lacks the 'read' role");
 }
 
 // recording.h: every reader states where its recording came from, and every origin has its
@@ -90,7 +114,9 @@ TEST(DocumentedContracts, EveryReaderSetsItsRecordingFormat) {
   EXPECT_EQ(names.count("unknown"), 0u);
 }
 
-// The store's state names (job_store.h, defined in store/job_state.cc) are the API's.
+// The store's state names (job_store.h, defined in store/job_state.cc) are the API's. (Defect
+// 8 was a link-time one, JobStateName declared in one library and defined in another, which
+// no test linking both libraries can see; this one and the next check what can go wrong.)
 TEST(DocumentedContracts, StoreStateNamesAreTheApiNames) {
   using server::JobState;
   const std::pair<JobState, v1::JobState> pairs[] = {
@@ -106,6 +132,51 @@ TEST(DocumentedContracts, StoreStateNamesAreTheApiNames) {
     EXPECT_EQ(server::ParseJobState(api::JobStateName(api)), store);
   }
   EXPECT_FALSE(server::ParseJobState("DONE").has_value());
+}
+
+// The store's states are exactly those of the proto enum (its descriptor, not a list written
+// here), StateToProto maps each to its own value, and the README's list of states a job
+// shows (`state` (`QUEUED|RUNNING|…`, `RECEIVING` …)) names them all. Fails when a state is
+// added to the proto but not to the store or the README, or when a mapping is crossed.
+TEST(DocumentedContracts, StoreStatesAreTheProtoEnumAndTheReadmeList) {
+  const google::protobuf::EnumDescriptor* d = v1::JobState_descriptor();
+  std::set<std::string> proto_names;
+  for (int i = 0; i < d->value_count(); ++i) {
+    const google::protobuf::EnumValueDescriptor* v = d->value(i);
+    if (v->number() == v1::JOB_STATE_UNSPECIFIED) continue;
+    const std::string prefix = "JOB_STATE_";
+    ASSERT_EQ(v->name().rfind(prefix, 0), 0u) << v->name();
+    const std::string name = v->name().substr(prefix.size());
+    proto_names.insert(name);
+    const std::optional<server::JobState> store = server::ParseJobState(name);
+    ASSERT_TRUE(store.has_value()) << name << " is a state of the proto the store does not know";
+    EXPECT_EQ(server::JobStateName(*store), name);
+    EXPECT_EQ(static_cast<int>(server::StateToProto(*store)), v->number()) << name;
+  }
+  // The store's enum, walked until JobStateName no longer knows the value.
+  std::set<std::string> store_names;
+  for (int i = 0; i < 64; ++i) {
+    const std::string name = server::JobStateName(static_cast<server::JobState>(i));
+    if (name == "UNKNOWN") break;
+    store_names.insert(name);
+  }
+  EXPECT_EQ(store_names, proto_names);
+  std::set<std::string> api_names;
+  for (v1::JobState s : api::JobStates()) api_names.insert(api::JobStateName(s));
+  EXPECT_EQ(api_names, proto_names);
+
+  std::ifstream readme("README.md");
+  ASSERT_TRUE(readme) << "run from the source directory (ctest does)";
+  const std::string text((std::istreambuf_iterator<char>(readme)), {});
+  const size_t at = text.find("`state` (`");
+  ASSERT_NE(at, std::string::npos) << "README: the list of job states is gone";
+  const std::string list = text.substr(at, text.find(')', at) - at);
+  std::set<std::string> documented;
+  const std::regex word("[A-Z]{4,}");
+  for (std::sregex_iterator it(list.begin(), list.end(), word), end; it != end; ++it) {
+    documented.insert(it->str());
+  }
+  EXPECT_EQ(documented, proto_names) << "README: " << list;
 }
 
 }  // namespace
