@@ -32,7 +32,8 @@ void AddCurveOptions(CLI::App* cmd, report::SpecArgs& s) {
   cmd->add_option("--alpha", s.alpha,
                   "Noise type for the EDF and bounds, S_y ~ f^alpha: 2 white PM, 1 flicker PM,\n"
                   "0 white FM, -1 flicker FM, -2 random-walk FM (-3, -4 for hdev/ohdev).\n"
-                  "Default: identified per tau (lag-1 autocorrelation; docs/method.md)");
+                  "Default: identified on octaves (lag-1 autocorrelation, B1) and held across tau\n"
+                  "unless a change is significant (docs/method.md §3)");
   cmd->add_flag("--psd", s.psd, "Welch PSD with automatic line detection per channel");
   cmd->add_flag("--totdev-bias-correction", s.totdev_bias_correction,
                 "Apply Stable32's TOTDEV bias correction where alpha <= -1");

@@ -22,6 +22,7 @@ add_library(mocapnoise_core STATIC
   stability/estimators.cc
   stability/fused.cc
   stability/confidence.cc
+  stability/noise_id.cc
   stability/tau_grid.cc
   util/mapped_file.cc
   util/parallel.cc

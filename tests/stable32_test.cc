@@ -8,7 +8,9 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <iostream>
 #include <map>
+#include <optional>
 #include <sstream>
 
 #include "mocapnoise/stability.h"
@@ -293,6 +295,103 @@ TEST(Stable32OcxoOctave, DiscrepancyIsStable32sOwnRounding) {
     double dev = std::sqrt(sum / (2.0 * double(m) * double(m) * double(n)));
     EXPECT_NEAR(dev / row.dev, 1.0, 1e-4) << "m=" << m;
   }
+}
+
+}  // namespace
+}  // namespace mocapnoise
+
+namespace mocapnoise {
+namespace {
+
+// Stable32 agreement of the bounds with alpha forced to Stable32's column (the table test
+// above), with the default alpha (identified on octaves and held unless a change is
+// significant, docs/method.md §3) and with the per-tau identification Stable32 itself uses.
+// Prints one line per run with bounds and the totals; run stable32_test directly (or
+// ctest -V -R stable32) to read it.
+TEST(Stable32DefaultAlpha, ReportsBoundAgreement) {
+  MOCAPNOISE_REQUIRE_REFDATA(root);
+  const auto dir = root / "frequency-stability";
+  struct Tally {
+    int rows = 0, forced = 0, held = 0, per_tau = 0, held_alpha = 0, per_tau_alpha = 0;
+  } total, phasedat;
+  std::ostringstream report;
+  report << "Stable32 bounds met to 1e-3 (rows): forced alpha | default (held) | per-tau; "
+            "alpha equal to Stable32's: default | per-tau\n";
+  for (const Case& c : AllCases()) {
+    auto table = ReadStable32Table(dir / c.table);
+    if (table.rows.empty() || table.rows[0].lo == 0) continue;  // a run without bounds
+    std::vector<double> data = ReadNumbers(dir / c.data);
+    if (c.ocxo_hz) {
+      for (double& v : data) v = (v - 1.0e7) / 1.0e7;
+    }
+    PhaseData phase(data, c.type, c.tau0_s);
+    std::vector<int64_t> factors;
+    for (const auto& row : table.rows) factors.push_back(row.m);
+    auto curve_with = [&](std::span<const int64_t> m, std::optional<int> alpha,
+                          CurveOptions::NoiseIdRule rule) {
+      CurveOptions o;
+      o.totdev_bias_correction = true;
+      o.fixed_alpha = alpha;
+      o.noise_id = rule;
+      return ComputeCurve(phase, c.estimator, m, o);
+    };
+    const auto held = curve_with(factors, std::nullopt, CurveOptions::NoiseIdRule::kHeld);
+    const auto per_tau = curve_with(factors, std::nullopt, CurveOptions::NoiseIdRule::kPerTau);
+    ASSERT_EQ(held.size(), table.rows.size()) << c.table;
+    ASSERT_EQ(per_tau.size(), table.rows.size()) << c.table;
+    Tally t;
+    std::string alphas[3];
+    for (size_t i = 0; i < table.rows.size(); ++i) {
+      alphas[0] += " " + std::to_string(table.rows[i].alpha);
+      alphas[1] += " " + std::to_string(held[i].alpha);
+      alphas[2] += " " + std::to_string(per_tau[i].alpha);
+    }
+    for (size_t i = 0; i < table.rows.size(); ++i) {
+      const auto& row = table.rows[i];
+      if (!(row.lo > 0 && row.hi > 0)) continue;
+      auto meets = [&](const DeviationPoint& p) {
+        const double tol =
+            (c.estimator == Estimator::kTotdev && row.m > phase.phase_points() / 4) ? 5e-3 : 1e-3;
+        return std::abs(p.dev / row.dev - 1) <= DeviationTolerance(c) &&
+               std::abs((p.lo / p.dev) / (row.lo / row.dev) - 1) <= tol &&
+               std::abs((p.hi / p.dev) / (row.hi / row.dev) - 1) <= tol;
+      };
+      const auto forced =
+          curve_with(std::span(&row.m, 1), row.alpha, CurveOptions::NoiseIdRule::kHeld);
+      ++t.rows;
+      t.forced += meets(forced.at(0));
+      t.held += meets(held[i]);
+      t.per_tau += meets(per_tau[i]);
+      t.held_alpha += held[i].alpha == row.alpha;
+      t.per_tau_alpha += per_tau[i].alpha == row.alpha;
+    }
+    report << "  " << c.table << ": " << t.forced << " | " << t.held << " | " << t.per_tau << " of "
+           << t.rows << "; alpha " << t.held_alpha << " | " << t.per_tau_alpha << "\n"
+           << "    alpha Stable32" << alphas[0] << "\n    default" << alphas[1] << "\n    per-tau"
+           << alphas[2] << "\n";
+    for (Tally* sum : {&total, &phasedat}) {
+      if (sum == &phasedat && !c.table.starts_with("phasedat/")) continue;
+      sum->rows += t.rows;
+      sum->forced += t.forced;
+      sum->held += t.held;
+      sum->per_tau += t.per_tau;
+      sum->held_alpha += t.held_alpha;
+      sum->per_tau_alpha += t.per_tau_alpha;
+    }
+  }
+  for (auto [name, t] : {std::pair{"PHASE.DAT", phasedat}, std::pair{"all runs", total}}) {
+    report << name << ": bounds met " << t.forced << " | " << t.held << " | " << t.per_tau << " of "
+           << t.rows << "; alpha equal " << t.held_alpha << " | " << t.per_tau_alpha << "\n";
+  }
+  std::cout << report.str();
+  RecordProperty("rows", total.rows);
+  RecordProperty("forced", total.forced);
+  RecordProperty("default", total.held);
+  RecordProperty("per_tau", total.per_tau);
+  EXPECT_EQ(total.forced, total.rows) << report.str();
+  // PHASE.DAT: Stable32 reads white FM at every octave, and so does the default.
+  EXPECT_EQ(phasedat.held, phasedat.rows) << report.str();
+  EXPECT_GE(total.rows, 150) << report.str();
 }
 
 }  // namespace

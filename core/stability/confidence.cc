@@ -1,19 +1,15 @@
-// EDF, chi-square bounds and noise identification.
+// EDF and chi-square bounds (noise identification: noise_id.cc).
 //  - EDF: Greenhall & Riley, "Uncertainty of stability variances based on finite
 //    differences", 35th PTTI (2003), eqs. 7-10 and Tables 1-3 (docs/method.md §3).
 //  - TOTDEV EDF: NIST SP 1065 Table 7.
 //  - Bounds: nu*s^2/chi2 (SP 1065 eq. 45).
-//  - Noise ID: Riley & Greenhall, "Power law noise identification using the lag 1
-//    autocorrelation" (2004); B1 ratio (Barnes 1969) below 30 points.
 
-#include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
 #include <limits>
 
 #include "mocapnoise/error.h"
 #include "mocapnoise/stability.h"
-#include "util/large_buffer.h"
 
 namespace mocapnoise {
 namespace {
@@ -280,164 +276,6 @@ double ChiSquareQuantile(double p, double nu) {
   return x;
 }
 
-// ---- noise identification ----
-
-namespace {
-
-// Removes a least-squares polynomial of degree `deg` (1 or 2) in t = 0..n-1, with t scaled to
-// [-1, 1] so the 3x3 normal equations are well conditioned; one pass, no n x 3 matrix.
-void Detrend(std::vector<double>& v, int deg) {
-  const int64_t n = int64_t(v.size());
-  if (n <= deg + 1) return;
-  const int k = deg + 1;
-  double ata[3][3] = {}, atb[3] = {};
-  const double scale = 2.0 / double(n - 1);
-  for (int64_t i = 0; i < n; ++i) {
-    const double t = double(i) * scale - 1.0;
-    const double p[3] = {1.0, t, t * t};
-    for (int r = 0; r < k; ++r) {
-      atb[r] += p[r] * v[size_t(i)];
-      for (int c = 0; c < k; ++c) ata[r][c] += p[r] * p[c];
-    }
-  }
-  Eigen::Matrix3d A = Eigen::Matrix3d::Identity();
-  Eigen::Vector3d b = Eigen::Vector3d::Zero();
-  for (int r = 0; r < k; ++r) {
-    b(r) = atb[r];
-    for (int c = 0; c < k; ++c) A(r, c) = ata[r][c];
-  }
-  const Eigen::Vector3d coef = A.ldlt().solve(b);
-  for (int64_t i = 0; i < n; ++i) {
-    const double t = double(i) * scale - 1.0;
-    v[size_t(i)] -= coef(0) + coef(1) * t + (deg == 2 ? coef(2) * t * t : 0.0);
-  }
-}
-
-// Riley 2004 eq. 2. Double sums (relative error ~eps sqrt(n)), vectorisable.
-double Lag1Acf(const std::vector<double>& v) {
-  const size_t n = v.size();
-  double mu = 0;
-#pragma omp simd reduction(+ : mu)
-  for (size_t i = 0; i < n; ++i) mu += v[i];
-  mu /= double(n);
-  double a = 0, b = 0;
-  const size_t pairs = n > 0 ? n - 1 : 0;
-#pragma omp simd reduction(+ : a)
-  for (size_t i = 0; i < pairs; ++i) a += (v[i] - mu) * (v[i + 1] - mu);
-#pragma omp simd reduction(+ : b)
-  for (size_t i = 0; i < n; ++i) b += (v[i] - mu) * (v[i] - mu);
-  return b > 0 ? a / b : 0.0;
-}
-
-// B1 = (standard variance of m-averages) / AVAR; theory by mu (SP 1065 §5.2.3).
-double B1Theory(double N, int mu) {
-  switch (mu) {
-    case 2:
-      return N * (N + 1) / 6.0;
-    case 1:
-      return N / 2.0;
-    case 0:
-      return N * std::log(N) / (2.0 * (N - 1) * std::log(2.0));
-    case -1:
-      return 1.0;
-    case -2:
-      return (N * N - 1) / (1.5 * N * (N - 1));
-  }
-  return N * (1 - std::pow(N, mu)) / (2 * (N - 1) * (1 - std::pow(2.0, mu)));
-}
-
-}  // namespace
-
-std::optional<NoiseId> IdentifyNoise(const PhaseData& data, int64_t m, int dmax) {
-  const std::span<const double> x = data.x();
-  const int64_t n = data.phase_points();
-  const bool phase = data.type() == DataType::kPhase;
-  std::vector<double> v;
-  v.reserve(size_t(n / m + 1));
-  util::AdviseHugePages(v.data(), v.capacity() * sizeof(double));
-  if (phase) {
-    for (int64_t i = 0; i < n; i += m) {
-      if (data.PointOk(i)) v.push_back(x[size_t(i)]);
-    }
-  } else {
-    // m-averages of y from phase differences: (X_{(j+1)m} - X_{jm}) / (m tau0).
-    const double scale = 1.0 / (double(m) * data.tau0_s());
-    for (int64_t j = 0; (j + 1) * m < n; ++j) {
-      if (data.SpanOk(j * m, (j + 1) * m)) v.push_back((x[(j + 1) * m] - x[j * m]) * scale);
-    }
-  }
-  const int add = phase ? 2 : 0;
-  if (v.size() >= 30) {
-    Detrend(v, phase ? 2 : 1);
-    for (int d = 0;; ++d) {
-      double r1 = Lag1Acf(v);
-      double rho = r1 / (1 + r1);
-      if (rho < 0.25 || d >= dmax) {
-        NoiseId id;
-        id.alpha_real = -2 * (rho + d) + add;
-        // The Allan family cannot tell anything below random-walk FM (its EDF needs alpha > -3).
-        id.alpha = std::clamp(int(-std::nearbyint(2 * rho) - 2 * d) + add, dmax == 2 ? -2 : -4, 2);
-        id.by_acf = true;
-        return id;
-      }
-      for (size_t i = 0; i + 1 < v.size(); ++i) v[i] = v[i + 1] - v[i];
-      v.pop_back();
-      if (v.size() < 3) return std::nullopt;
-    }
-  }
-  // B1 ratio with R(n) = MVAR/AVAR separating white from flicker PM.
-  if (data.has_gaps()) return std::nullopt;
-  const int64_t groups = (n - 1) / m;  // whole groups of m intervals
-  const double N = double(groups);
-  if (N < 4) return std::nullopt;
-  VarianceEstimate avar = EstimateVariance(data, Estimator::kAdev, m);
-  if (avar.terms == 0 || !(avar.variance > 0)) return std::nullopt;
-  std::vector<double> ybar;
-  const double scale = 1.0 / (double(m) * data.tau0_s());
-  for (int64_t j = 0; (j + 1) * m < n; ++j) ybar.push_back((x[(j + 1) * m] - x[j * m]) * scale);
-  long double mean = 0;
-  for (double y : ybar) mean += y;
-  mean /= ybar.size();
-  long double ss = 0;
-  for (double y : ybar) ss += (y - mean) * (y - mean);
-  double b1 = double(ss / (ybar.size() - 1)) / avar.variance;
-  // Boundaries between successive mu (geometric means of the theoretical values).
-  const int mus[4] = {-2, -1, 0, 1};
-  const int alphas[4] = {1, 0, -1, -2};  // alpha for mu (mu=-2 refined below)
-  int pick = 3;
-  for (int k = 0; k < 3; ++k) {
-    double bound = std::sqrt(B1Theory(N, mus[k]) * B1Theory(N, mus[k + 1]));
-    if (b1 < bound) {
-      pick = k;
-      break;
-    }
-  }
-  NoiseId id;
-  id.by_acf = false;
-  id.alpha = alphas[pick];
-  if (pick == 0) {
-    VarianceEstimate mvar = EstimateVariance(data, Estimator::kMdev, m);
-    VarianceEstimate oavar = EstimateVariance(data, Estimator::kOadev, m);
-    if (mvar.terms > 0 && oavar.variance > 0) {
-      double rn = mvar.variance / oavar.variance;
-      double md = double(m);
-      double avar_fpm = (1.038 + 3 * std::log(M_PI * md)) / (4 * M_PI * M_PI);
-      double mvar_fpm = 3 * std::log(256.0 / 27.0) / (8 * M_PI * M_PI);
-      double bound = std::sqrt((1.0 / md) * (mvar_fpm / avar_fpm));
-      id.alpha = rn < bound ? 2 : 1;
-    }
-  }
-  if (dmax == 2) id.alpha = std::max(id.alpha, -2);
-  id.alpha_real = id.alpha;
-  return id;
-}
-
-std::optional<NoiseId> NoiseIdCache::Get(const PhaseData& data, int64_t m, int dmax) {
-  const auto key = std::make_pair(m, dmax);
-  if (auto it = ids_.find(key); it != ids_.end()) return it->second;
-  return ids_[key] = IdentifyNoise(data, m, dmax);
-}
-
 bool CurveOptions::IsValid(std::string* error) const {
   if (!(confidence > 0 && confidence < 1)) {
     if (error) *error = "confidence must be strictly between 0 and 1";
@@ -464,6 +302,8 @@ std::vector<DeviationPoint> ComputeCurve(const PhaseData& data, Estimator e,
   const int64_t nx = data.phase_points();
   std::vector<DeviationPoint> out;
   const std::vector<VarianceEstimate> all = EstimateVariances(data, e, factors, options.threads);
+  NoiseIdCache own;
+  NoiseIdCache& cache = ids ? *ids : own;
   for (size_t k = 0; k < factors.size(); ++k) {
     const int64_t m = factors[k];
     const VarianceEstimate& v = all[k];
@@ -472,12 +312,18 @@ std::vector<DeviationPoint> ComputeCurve(const PhaseData& data, Estimator e,
     pt.m = m;
     pt.tau_s = double(m) * data.tau0_s();
     pt.terms = v.terms;
+    std::optional<int> alpha;
     if (options.fixed_alpha) {
       pt.alpha = *options.fixed_alpha;
-    } else if (auto id = ids ? ids->Get(data, m, dmax) : IdentifyNoise(data, m, dmax)) {
-      pt.alpha = id->alpha;
-      pt.alpha_identified = true;
+    } else if (options.noise_id == CurveOptions::NoiseIdRule::kPerTau) {
+      if (auto id = cache.Get(data, m, dmax)) alpha = id->alpha;
     } else {
+      alpha = cache.DefaultAlpha(data, m, dmax);
+    }
+    if (alpha) {
+      pt.alpha = *alpha;
+      pt.alpha_identified = true;
+    } else if (!options.fixed_alpha) {
       pt.alpha = 0;  // too few points to tell; white FM is the neutral choice
     }
     double var = v.variance;

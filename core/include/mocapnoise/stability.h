@@ -115,8 +115,14 @@ std::vector<VarianceEstimate> EstimateVariances(const PhaseData& data, Estimator
 struct CurveOptions {
   // Two-sided confidence of the lo/hi bounds (0.683 = Stable32's 1-sigma default).
   double confidence = 0.683;
-  // Fix the power-law alpha used for the EDF instead of identifying it per tau.
+  // Fix the power-law alpha used for the EDF instead of identifying it.
   std::optional<int> fixed_alpha;
+  // Without fixed_alpha: kHeld (default) identifies alpha on the octave grid and holds it from
+  // one octave to the next unless the change is significant (NoiseIdCache::DefaultAlpha);
+  // kPerTau identifies it at every tau on its own, as Stable32 does (few-point
+  // identifications at long tau can then make the EDF jump).
+  enum class NoiseIdRule { kHeld, kPerTau };
+  NoiseIdRule noise_id = NoiseIdRule::kHeld;
   // Divide TOTDEV by sqrt(1 - a m/Nx) where the identified alpha <= -1 (SP 1065 / Stable32
   // bias correction; a = 0.481 flicker FM, 0.750 random-walk FM). Off reports the raw value.
   bool totdev_bias_correction = false;
@@ -134,9 +140,10 @@ struct DeviationPoint {
   double dev = 0;
   int64_t terms = 0;
   double edf = 0;
-  int alpha = 0;                  // power-law exponent used for the EDF (S_y ~ f^alpha)
-  bool alpha_identified = false;  // false: fixed by the caller or defaulted (too few points)
-  double lo = 0, hi = 0;          // confidence bounds on dev
+  int alpha = 0;  // power-law exponent used for the EDF (S_y ~ f^alpha)
+  // false: fixed by the caller, or defaulted to 0 (nothing identifiable up to this tau)
+  bool alpha_identified = false;
+  double lo = 0, hi = 0;  // confidence bounds on dev
   bool bias_corrected = false;
 };
 
@@ -169,18 +176,40 @@ struct NoiseId {
   int alpha = 0;
   double alpha_real = 0;
   bool by_acf = true;
+  int64_t points = 0;   // lag-1 ACF: values of the (differenced) series; B1: groups N
+  double alpha_se = 0;  // lag-1 ACF: standard error of alpha_real, 2 / ((1 + r1)^2 sqrt(n))
+  double b1 = 0;        // B1 path: the measured ratio
+  // B1 path, white vs flicker PM: R(n) = MVAR/OAVAR, the boundary between the two (geometric
+  // mean of their theoretical ratios) and se(ln R) = sqrt(2/nu_MVAR + 2/nu_OAVAR).
+  double rn = 0, rn_bound = 0, rn_se = 0;
 };
 // dmax = 2 for the Allan family, 3 for Hadamard. Gap samples are left out.
 std::optional<NoiseId> IdentifyNoise(const PhaseData& data, int64_t m, int dmax);
+
+// The evidence that the noise is id.alpha rather than `held_alpha`, in standard errors beyond
+// the boundary between held_alpha and its neighbour towards id.alpha: lag-1 ACF
+// (|alpha_real - held| - 1/2) / se; B1 the distance of ln B1 beyond the geometric mean of the
+// two theoretical values over se(ln B1); between white and flicker PM, ln R(n) beyond its
+// boundary over se(ln R). -inf when id.alpha == held_alpha.
+double ChangeZ(const NoiseId& id, int held_alpha);
+// The evidence a change of the held alpha needs (docs/method.md §3): z on its own, or z for
+// two neighbouring octaves that both point to the same new alpha, (z1 + z2) / sqrt(2).
+inline constexpr double kNoiseChangeZ = 2.0;
 
 // IdentifyNoise results of one PhaseData by (m, dmax), so that the curves of one analysis
 // (every estimator, the fit's curve) identify each factor once. One per PhaseData and thread.
 class NoiseIdCache {
  public:
   std::optional<NoiseId> Get(const PhaseData& data, int64_t m, int dmax);
+  // The default alpha at factor m: that of the nearest octave 2^k (in log tau), where octave 1
+  // takes its own identification and each next octave keeps the alpha of the one below unless
+  // the evidence for its own is kNoiseChangeZ (or it has none). nullopt only when nothing is
+  // identifiable up to that octave. The same for every tau grid.
+  std::optional<int> DefaultAlpha(const PhaseData& data, int64_t m, int dmax);
 
  private:
   std::map<std::pair<int64_t, int>, std::optional<NoiseId>> ids_;
+  std::map<int, std::vector<std::optional<int>>> held_;  // by dmax, octave k = 0, 1, ...
 };
 
 }  // namespace mocapnoise

@@ -22,7 +22,7 @@ struct SpecArgs {
   double confidence = 0.683;
   bool psd = false;
   bool totdev_bias_correction = false;
-  std::optional<int> alpha;  // fixed power-law alpha for the EDF; empty = identified per tau
+  std::optional<int> alpha;  // fixed power-law alpha for the EDF; empty = identified (held)
   std::string fit = "none";  // none | auto | varpro | sa-aco | lm
   std::string weights = "edf";
   std::optional<int> gm, sin;
