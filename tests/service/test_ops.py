@@ -1,6 +1,8 @@
 """Issue 5 acceptance 1 and 2: /metrics moves after a submission; watch-dir submits each
-completely written file exactly once, across restarts of the watcher."""
+completely written file exactly once, across restarts of the watcher. Real recordings: a walking
+trial is reported by watch-dir instead of filed as noise, and submit --wait exits 6 for it."""
 
+import json
 import os
 import shutil
 import signal
@@ -136,6 +138,74 @@ class WatchDirTest(unittest.TestCase):
             self.assertEqual(p.returncode, 0, p.stderr)
             self.assertEqual(p.stdout.count("submitted"), 3)
             self.assertEqual(len(c.list()), 3, "exactly once")
+
+
+
+def walking_trial(path):
+    """A recording whose markers move (a 5 mm/s drift over 20 s, ~170 mm): not_static."""
+    rc, out, err = harness.cli("simulate", "--h0", "1e-4", "--drift", "5", "--duration", "20",
+                               "--seed", "3", "-o", path)
+    assert rc == 0, err
+
+
+class NotStaticTest(unittest.TestCase):
+    """A walking trial is reported as motion, not filed as noise (README "Real recordings")."""
+
+    def test_watch_dir_reports_a_walking_trial_instead_of_submitting_it(self):
+        with harness.Server() as s, tempfile.TemporaryDirectory() as d:
+            shutil.copy(FIXTURE, os.path.join(d, "static.c3d"))
+            walking_trial(os.path.join(d, "walk.c3d"))
+            args = [harness.CLI_BIN, "watch-dir", d, "--settle", "0.3", "--interval", "0.1",
+                    "--once", "--server", s.addr]
+            p = subprocess.run(args, capture_output=True, text=True, timeout=120)
+            self.assertEqual(p.returncode, 0, p.stderr)
+            self.assertIn("not static, not submitted: walk.c3d", p.stdout)
+            self.assertIn("--allow-motion", p.stdout)
+            self.assertIn("submitted static.c3d", p.stdout)
+            c = s.client()
+            self.assertEqual([j.file_name for j in c.list()], ["static.c3d"])
+            with open(os.path.join(d, ".mocapnoise-submitted.jsonl")) as f:
+                lines = [json.loads(line) for line in f]
+            walk = [x for x in lines if x["file"] == "walk.c3d"]
+            self.assertEqual(len(walk), 1)
+            self.assertGreater(walk[0]["not_static"]["max_displacement_mm"], 50)
+            self.assertEqual(walk[0]["not_static"]["limit_mm"], 5)
+            self.assertNotIn("job", walk[0])
+            # Reported once: the next pass neither reports nor submits it again.
+            p = subprocess.run(args, capture_output=True, text=True, timeout=120)
+            self.assertEqual(p.returncode, 0, p.stderr)
+            self.assertNotIn("walk.c3d", p.stdout)
+            # --json: one line naming the verdict.
+            os.remove(os.path.join(d, ".mocapnoise-submitted.jsonl"))
+            p = subprocess.run(args + ["--json"], capture_output=True, text=True, timeout=120)
+            self.assertEqual(p.returncode, 0, p.stderr)
+            docs = [json.loads(line) for line in p.stdout.splitlines()]
+            verdicts = [x for x in docs if x.get("file") == "walk.c3d"]
+            self.assertEqual(len(verdicts), 1, p.stdout)
+            self.assertEqual(verdicts[0]["static_check"], "not_static")
+            self.assertIn("moved", verdicts[0]["reason"])
+            # With --allow-motion it is submitted like any other recording.
+            os.remove(os.path.join(d, ".mocapnoise-submitted.jsonl"))
+            p = subprocess.run(args + ["--allow-motion"], capture_output=True, text=True,
+                               timeout=120)
+            self.assertEqual(p.returncode, 0, p.stderr)
+            self.assertIn("submitted walk.c3d", p.stdout)
+
+    def test_submit_wait_exits_6_for_a_walking_trial(self):
+        with harness.Server() as s, tempfile.TemporaryDirectory() as d:
+            walk = os.path.join(d, "walk.c3d")
+            walking_trial(walk)
+            rc, out, err = s.cli("submit", walk, "--wait", "--json")
+            self.assertEqual(rc, 6, err)
+            doc = json.loads(out)
+            self.assertEqual(doc["static_check"]["verdict"], "not_static")
+            self.assertGreater(doc["static_check"]["max_displacement_mm"], 50)
+            # The static fixture exits 0; the walking trial with --allow-motion too.
+            rc, _, err = s.cli("submit", FIXTURE, "--wait")
+            self.assertEqual(rc, 0, err)
+            rc, out, err = s.cli("submit", walk, "--wait", "--allow-motion", "--json")
+            self.assertEqual(rc, 0, err)
+            self.assertTrue(json.loads(out)["static_check"]["allow_motion"])
 
 
 if __name__ == "__main__":
