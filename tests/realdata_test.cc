@@ -1,6 +1,6 @@
 // Real-recording handling against synthetic truth: time columns (names, units, regular with
 // missing samples, irregular refused, resampling), units from headers, the static check and
-// per-channel outcomes.
+// per-channel outcomes; TRC Time columns checked the same way.
 
 #include <gtest/gtest.h>
 
@@ -113,6 +113,102 @@ TEST(TimeColumn, IrregularTimesAreRefusedOrResampled) {
   EXPECT_NEAR(bridged.columns[0].values[2], 0.4, 1e-12);
   ASSERT_TRUE(bridged.timing && bridged.timing->resampled_hz);
   EXPECT_FALSE(bridged.timing->method.empty());
+}
+
+// A TRC of one marker at DataRate 100 with the given times; value = row number (an empty time
+// list leaves the Time fields empty).
+std::string Trc(const std::vector<double>& t, size_t rows) {
+  std::string s =
+      "PathFileType\t4\t(X/Y/Z)\tt.trc\nDataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\n"
+      "100\t100\t" +
+      std::to_string(rows) + "\t1\tmm\nFrame#\tTime\tA\t\t\n\t\tX1\tY1\tZ1\n\n";
+  char buf[128];
+  for (size_t i = 0; i < rows; ++i) {
+    std::snprintf(buf, sizeof buf, "%zu\t%s\t%zu\t1\t2\n", i + 1,
+                  t.empty() ? "" : std::to_string(t[i]).c_str(), i);
+    s += buf;
+  }
+  return s;
+}
+
+TEST(TimeColumn, TrcTimesAreCheckedLikeCsvOnes) {
+  // Regular: the file's rate, the interval statistics in `timing`.
+  std::vector<double> t;
+  for (int i = 0; i < 50; ++i) t.push_back(1 + i * 0.01);
+  Recording rec = ReadTrc(Trc(t, t.size()), "t.trc");
+  EXPECT_EQ(rec.rate_hz, 100);
+  EXPECT_EQ(rec.frames, 50u);
+  ASSERT_TRUE(rec.timing);
+  EXPECT_EQ(rec.timing->column, "Time");
+  EXPECT_NEAR(rec.timing->median_interval_s, 0.01, 1e-9);
+  EXPECT_EQ(rec.timing->missing_samples, 0);
+  // Two missing frames (a 30 ms step): gaps on the grid.
+  std::vector<double> missing = t;
+  missing.erase(missing.begin() + 10, missing.begin() + 12);
+  rec = ReadTrc(Trc(missing, missing.size()), "t.trc");
+  EXPECT_EQ(rec.frames, 50u);
+  EXPECT_EQ(rec.timing->missing_samples, 2);
+  EXPECT_FALSE(rec.markers[0].valid(10));
+  EXPECT_FALSE(rec.markers[0].valid(11));
+  EXPECT_EQ(rec.markers[0].x[12], 10);  // row 10 sits at its own time
+  // Regular, but at 50 Hz against a DataRate of 100: read at the DataRate, with a warning.
+  std::vector<double> slow;
+  for (int i = 0; i < 50; ++i) slow.push_back(i * 0.02);
+  rec = ReadTrc(Trc(slow, slow.size()), "t.trc");
+  EXPECT_EQ(rec.rate_hz, 100);
+  ASSERT_FALSE(rec.warnings.empty());
+  EXPECT_NE(rec.warnings.back().find("spaced at 50 Hz"), std::string::npos) << rec.warnings.back();
+  // Irregular (bursts of 2 ms in a 49 ms period): refused with the statistics...
+  std::vector<double> burst;
+  for (int b = 0; b < 40; ++b) {
+    for (int k = 0; k < 3; ++k) burst.push_back(0.049 * b + 0.002 * k);
+  }
+  try {
+    ReadTrc(Trc(burst, burst.size()), "burst.trc");
+    FAIL() << "irregular TRC times were accepted";
+  } catch (const InputError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("burst.trc"), std::string::npos) << what;
+    EXPECT_NE(what.find("column 'Time'"), std::string::npos) << what;
+    EXPECT_NE(what.find("median 2 ms"), std::string::npos) << what;
+    EXPECT_NE(what.find("max 45 ms"), std::string::npos) << what;
+    EXPECT_NE(what.find("--resample"), std::string::npos) << what;
+  }
+  // ... or resampled onto a grid with --resample.
+  ReadOptions o;
+  o.resample_hz = 100;
+  o.max_gap_s = 0.03;
+  rec = ReadTrc(Trc(burst, burst.size()), "burst.trc", o);
+  EXPECT_EQ(rec.rate_hz, 100);
+  ASSERT_EQ(rec.frames, 193u);  // 0 .. 1.915 s at 10 ms
+  ASSERT_EQ(rec.markers[0].x.size(), 193u);
+  EXPECT_EQ(rec.markers[0].x[0], 1);  // the mean of rows 0, 1, 2
+  EXPECT_TRUE(rec.markers[0].valid(0));
+  EXPECT_FALSE(rec.markers[0].valid(2));  // 20-40 ms: no sample, longer than --max-gap
+  EXPECT_TRUE(std::isnan(rec.markers[0].y[2]));
+  EXPECT_EQ(rec.markers[0].x[5], 4);  // 49-53 ms: rows 3, 4, 5
+  ASSERT_TRUE(rec.timing && rec.timing->resampled_hz);
+  EXPECT_EQ(rec.resolution, 1);  // the rows' step before resampling
+  // --rate overrides the file: the times are not used (as for CSV).
+  o = ReadOptions{};
+  o.rate_hz = 100;
+  rec = ReadTrc(Trc(burst, burst.size()), "burst.trc", o);
+  EXPECT_EQ(rec.frames, burst.size());
+  // A regular jump of 10^4 frames puts more grid points than max_frames: refused, not
+  // allocated.
+  std::vector<double> jump = t;
+  jump.back() += 100;
+  o = ReadOptions{};
+  o.max_frames = 5000;
+  EXPECT_THROW(ReadTrc(Trc(jump, jump.size()), "t.trc", o), InputError);
+  // No times at all: nothing to check; a time on some rows only, or not a number: refused.
+  EXPECT_EQ(ReadTrc(Trc({}, 20), "t.trc").frames, 20u);
+  std::string partial = Trc(t, t.size());
+  partial += "51\t\t50\t1\t2\n";
+  EXPECT_THROW(ReadTrc(partial, "t.trc"), InputError);
+  std::string text = Trc(t, t.size());
+  text += "51\tsoon\t50\t1\t2\n";
+  EXPECT_THROW(ReadTrc(text, "t.trc"), InputError);
 }
 
 Recording Still(size_t frames, double rate_hz, double noise_mm, uint32_t seed) {

@@ -192,6 +192,11 @@ void ApplyTimeColumn(PlainColumns& cols, const std::optional<TimeColumn>& time_c
   } else {
     rec.rate_hz = time_col->unit == "frames" ? *options.rate_hz : g.rate_hz;
     if (g.timing.missing_samples > 0) {
+      if (uint64_t(g.grid_points) > options.max_frames) {
+        throw InputError(name, FilePosition::Line(cols.end_row),
+                         "at most " + std::to_string(options.max_frames) + " frames on the grid",
+                         std::to_string(g.grid_points));
+      }
       SpreadOntoGrid(cols, time_col->index, g);
       rec.frames = size_t(g.grid_points);
       rec.warnings.push_back(std::to_string(g.timing.missing_samples) +

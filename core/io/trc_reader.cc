@@ -1,14 +1,20 @@
 // TRC (OpenSim / Motion Analysis, docs/c3d-format.md §10): a PathFileType line, a row of header
 // keys and one of their values, "Frame#<TAB>Time<TAB>marker...", the X1 Y1 Z1 row, then one
-// tab-separated row per frame.
+// tab-separated row per frame. The Time column is checked like a CSV time column
+// (time_column.h): irregular intervals are refused with their statistics unless --resample.
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
 #include <map>
 
 #include "io/text_tracks.h"
 #include "io/text_util.h"
+#include "io/time_column.h"
 #include "mocapnoise/error.h"
 #include "mocapnoise/io.h"
+#include "mocapnoise/signal.h"
+#include "util/format.h"
 
 namespace mocapnoise {
 
@@ -64,6 +70,78 @@ std::vector<size_t> ReadTrcMarkers(const std::vector<std::string_view>& lines,
   return first_column;
 }
 
+std::string Number(double v) { return util::FormatNumber("%g", v); }
+
+// The smallest non-zero step of any coordinate as the file holds it (the Hampel floor's
+// resolution, taken before resampling).
+double TracksResolution(const std::vector<MarkerTrack>& markers) {
+  double q = 0;
+  for (const MarkerTrack& m : markers) {
+    for (const std::vector<double>* v : {&m.x, &m.y, &m.z}) {
+      const double step = SmallestStep(*v);
+      if (step > 0 && (q == 0 || step < q)) q = step;
+    }
+  }
+  return q;
+}
+
+// The Time column (seconds) of every data row: regular times keep the file's rate and put
+// missing frames in as gaps; irregular ones are refused with their interval statistics, or put
+// on a grid of --resample HZ. Not checked when --rate overrides the file (as for CSV) or when
+// the rows carry no times.
+void ApplyTrcTimes(const std::vector<double>& t_s, size_t last_line, const std::string& name,
+                   const ReadOptions& options, Recording& rec) {
+  if (t_s.size() < 2) return;
+  if (options.rate_hz && !options.resample_hz) {
+    rec.warnings.push_back("--rate given: column Time is not used for the rate");
+    return;
+  }
+  GridPlacement g = PlaceOnGrid(t_s, name, FilePosition::Line(last_line), "Time");
+  g.timing.unit = "s";
+  if (options.resample_hz) {
+    const int64_t points = ResampledPoints(t_s, *options.resample_hz);
+    if (uint64_t(points) > options.max_frames) {
+      throw InputError(name, FilePosition::None(),
+                       "at most " + std::to_string(options.max_frames) + " resampled points",
+                       std::to_string(points));
+    }
+    rec.resolution = TracksResolution(rec.markers);
+    rec.resolution_stated = false;
+    ResampleTracks(rec.markers, t_s, *options.resample_hz, options.max_gap_s);
+    rec.frames = size_t(points);
+    rec.rate_hz = *options.resample_hz;
+    g.timing.resampled_hz = *options.resample_hz;
+    g.timing.method = "cell means on a " + Number(*options.resample_hz) +
+                      " Hz grid; runs of empty cells up to " + Number(options.max_gap_s) +
+                      " s bridged linearly, longer ones kept as gaps";
+    rec.warnings.push_back("column Time: " + DescribeIntervals(g.timing) + "; resampled onto " +
+                           Number(*options.resample_hz) + " Hz");
+  } else if (!g.regular) {
+    throw InputError(name, FilePosition::Line(last_line),
+                     "regular sample times in column 'Time' (each interval within 20 % of a "
+                     "whole multiple of the median), or --resample HZ to put them on a grid",
+                     DescribeIntervals(g.timing));
+  } else {
+    if (std::abs(g.rate_hz / rec.rate_hz - 1) > 0.01) {
+      rec.warnings.push_back("DataRate " + Number(rec.rate_hz) +
+                             " Hz, but column Time is spaced at " + Number(g.rate_hz) +
+                             " Hz; the DataRate is used");
+    }
+    if (g.timing.missing_samples > 0) {
+      if (uint64_t(g.grid_points) > options.max_frames) {
+        throw InputError(name, FilePosition::Line(last_line),
+                         "at most " + std::to_string(options.max_frames) + " frames on the grid",
+                         std::to_string(g.grid_points));
+      }
+      SpreadTracksOntoGrid(rec.markers, g.grid_index, g.grid_points);
+      rec.frames = size_t(g.grid_points);
+      rec.warnings.push_back(std::to_string(g.timing.missing_samples) +
+                             " missing frame(s) in column Time are gaps");
+    }
+  }
+  rec.timing = g.timing;
+}
+
 }  // namespace
 
 Recording ReadTrc(std::string_view text, const std::string& name, const ReadOptions& options) {
@@ -74,6 +152,8 @@ Recording ReadTrc(std::string_view text, const std::string& name, const ReadOpti
   ReadTrcHeader(lines, name, options, rec);
   const std::vector<size_t> first_column = ReadTrcMarkers(lines, name, rec);
   const size_t max_fields = first_column.back() + 3;
+  std::vector<double> t_s;
+  size_t last_line = 0;
   for (size_t row = 5; row < lines.size(); ++row) {
     std::string_view line = lines[row];
     if (IsBlank(line, '\t')) continue;
@@ -90,6 +170,21 @@ Recording ReadTrc(std::string_view text, const std::string& name, const ReadOpti
       throw InputError(name, FilePosition::Line(row + 1, 1), "a frame number", Quote(fields[0]));
     }
     if (rec.frames == 0) rec.first_frame_number = uint64_t(std::max(0.0, *frame));
+    // The time of the row: every row has one, or none has (then nothing is checked).
+    const std::string_view time = fields.size() > 1 ? Trim(fields[1]) : std::string_view();
+    if (rec.frames > 0 && time.empty() != t_s.empty()) {
+      throw InputError(name, FilePosition::Line(row + 1, ColumnOfField(line, '\t', 1)),
+                       "a time on every row or on none", time.empty() ? "none" : Quote(time));
+    }
+    if (!time.empty()) {
+      auto t = ParseNumber(time);
+      if (!t || !std::isfinite(*t)) {
+        throw InputError(name, FilePosition::Line(row + 1, ColumnOfField(line, '\t', 1)),
+                         "a time in seconds", Quote(time));
+      }
+      t_s.push_back(*t);
+    }
+    last_line = row + 1;
     for (size_t k = 0; k < rec.markers.size(); ++k) {
       size_t c = first_column[k];
       auto x = Cell(name, line, '\t', fields, c, row + 1);
@@ -103,6 +198,7 @@ Recording ReadTrc(std::string_view text, const std::string& name, const ReadOpti
     }
   }
   if (rec.frames == 0) throw InputError(name, FilePosition::Line(6), "data rows", "none");
+  ApplyTrcTimes(t_s, last_line, name, options, rec);
   return rec;
 }
 
