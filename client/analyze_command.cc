@@ -25,7 +25,6 @@ int RunAnalyze(const AnalyzeArgs& a) {
   a.out.Check();
   ReadOptions read_options = a.in.Options();
   report::ApplyReadArgs(a.spec, read_options);
-  read_options.channels = spec.channels;  // decode only the markers these need
   Recording rec = ReadRecording(a.in.path, read_options);
   ProgressSink sink;
   AnalysisResult result = Analyze(rec, spec, sink);

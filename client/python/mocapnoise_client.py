@@ -6,7 +6,8 @@ python3-protobuf). Generate the stubs first:  client/python/generate.sh [OUT]
 
     from mocapnoise_client import Client
     c = Client("127.0.0.1:50051", token="...")
-    job = c.upload("trial.c3d", spec={"estimators": "oadev", "taus": "octave"})
+    job = c.upload("trial.c3d", spec={"estimator": "oadev", "taus": "octave", "alpha": 0,
+                                      "static_limit": 10})   # the words of `analyze` flags
     job = c.wait(job.name)
     print(job.state)                   # SUCCEEDED (a JobState: compares equal to pb.JOB_STATE_*)
     analysis = c.result(job.name)      # dict in the `mocapnoise analyze --json` schema
@@ -43,6 +44,60 @@ _FORMATS = {
     "trc": pb.RECORDING_FORMAT_TRC,
     "series": pb.RECORDING_FORMAT_SERIES,
 }
+
+
+# AnalysisSpec fields by the `mocapnoise analyze` flag they stand for (README "CLI"): each
+# flag's name with dashes as underscores, or the proto field's own name. Lists are joined with
+# commas ("channels": ["M1.x", "dist(M1,M2)"]). Fields left out take the flag's default.
+_SPEC_FIELDS = {
+    "channels": "channels",                    # --channels
+    "estimator": "estimators",                 # --estimator oadev,mdev
+    "estimators": "estimators",
+    "taus": "taus",                            # --taus octave | decade | all | m:1,2,...
+    "data_type": "data_type",                  # --data-type freq | phase
+    "hampel": "hampel",                        # --hampel off | WINDOW_S,NSIGMA
+    "confidence": "confidence",                # --confidence 0.683
+    "psd": "psd",                              # --psd
+    "totdev_bias_correction": "totdev_bias_correction",
+    "fit": "fit",                              # --fit none | auto | varpro | sa-aco | lm
+    "weights": "weights",                      # --weights edf | paper | ols
+    "gm": "gm",
+    "sin": "sin",
+    "bootstrap": "bootstrap",
+    "seed": "seed",
+    "rate": "rate_hz",                         # --rate HZ (plain CSV, series)
+    "rate_hz": "rate_hz",
+    "alpha": "alpha",                          # --alpha: noise type of the bounds, -4..2
+    "allow_motion": "allow_motion",            # --allow-motion
+    "static_limit": "static_limit_mm",         # --static-limit MM (default 5)
+    "static_limit_mm": "static_limit_mm",
+    "unit": "unit",                            # --unit where the file names none
+    "model_outputs": "model_outputs",          # --model-outputs (C3D angles, forces, ...)
+    "resample": "resample_hz",                 # --resample HZ (irregular time columns)
+    "resample_hz": "resample_hz",
+    "max_gap": "max_gap_s",                    # --max-gap S (default 0.05)
+    "max_gap_s": "max_gap_s",
+}
+
+
+def analysis_spec(**words):
+    """An AnalysisSpec from the words of `mocapnoise analyze` flags, e.g.
+    analysis_spec(estimator="oadev,mdev", alpha=0, static_limit=10, resample=100).
+    Unknown names raise TypeError (listing the known ones); the server checks the values."""
+    fields = {}
+    for name, value in words.items():
+        field = _SPEC_FIELDS.get(name.replace("-", "_"))
+        if field is None:
+            raise TypeError(f"unknown AnalysisSpec word {name!r}; known: "
+                            + ", ".join(sorted(_SPEC_FIELDS)))
+        if field in fields:
+            raise TypeError(f"{name!r} repeats AnalysisSpec field {field!r}")
+        if value is None:
+            continue  # the flag's default
+        if isinstance(value, (list, tuple)):
+            value = ",".join(str(v) for v in value)
+        fields[field] = value
+    return pb.AnalysisSpec(**fields)
 
 
 class JobState(enum.IntEnum):
@@ -206,9 +261,9 @@ class Client:
     def _md(self):
         return [("authorization", "Bearer " + self.token)] if self.token else []
 
-    def spec(self, **fields):
-        """An AnalysisSpec from the words of `mocapnoise analyze` (estimators="oadev,mdev", ...)."""
-        return pb.AnalysisSpec(**fields)
+    def spec(self, **words):
+        """An AnalysisSpec from the words of `mocapnoise analyze` (see analysis_spec)."""
+        return analysis_spec(**words)
 
     @_raises_typed
     def upload(self, path, spec=None, fmt="auto", room="", labels=None, request_id=None,
@@ -223,7 +278,7 @@ class Client:
             room=room,
             file_name=os.path.basename(path),
             format=_FORMATS[fmt],
-            spec=spec if isinstance(spec, pb.AnalysisSpec) else pb.AnalysisSpec(**(spec or {})),
+            spec=spec if isinstance(spec, pb.AnalysisSpec) else analysis_spec(**(spec or {})),
             labels=labels or {},
             expected_size_bytes=len(data),
         )

@@ -37,6 +37,9 @@ void ApplyReadArgs(const SpecArgs& args, ReadOptions& options) {
   options.model_outputs = args.model_outputs;
   options.resample_hz = args.resample_hz;
   options.max_gap_s = args.max_gap_s;
+  // Only the markers the channels need are decoded, and so statically checked: the same for
+  // analyze, watch-dir's local check and a server job of the same words.
+  options.channels = SplitList(args.channels);
 }
 
 AnalysisSpec BuildSpec(const SpecArgs& args) {

@@ -41,8 +41,8 @@ struct SpecArgs {
 // Throws SpecError naming the option (as its CLI flag) and the accepted values.
 AnalysisSpec BuildSpec(const SpecArgs& args);
 
-// Copies the reading words (--unit, --model-outputs, --resample, --max-gap) into `options`;
-// throws SpecError for a bad rate or gap.
+// Copies the reading words (--unit, --model-outputs, --resample, --max-gap, and --channels as
+// the markers to decode) into `options`; throws SpecError for a bad rate or gap.
 void ApplyReadArgs(const SpecArgs& args, ReadOptions& options);
 
 // Splits on commas that are not inside parentheses, so dist(A,B) stays whole.
