@@ -1,14 +1,26 @@
 // WriteAnalysisCsv (table.h): the curves, then the fit and the PSD as further sections.
-// Channel names are written as they are (dist(A,B) included), as in the curve rows.
+// Text fields (channel names such as dist(A,B), units) are quoted per RFC 4180 when they hold a
+// comma, a double quote or a line break (CsvField, table.h).
 
 #include <cstdio>
 #include <string>
+#include <string_view>
 
 #include "table.h"
 
 namespace mocapnoise::cli {
 
 using nlohmann::json;
+
+std::string CsvField(std::string_view text) {
+  if (text.find_first_of(",\"\r\n") == std::string_view::npos) return std::string(text);
+  std::string out = "\"";
+  for (char c : text) {
+    if (c == '"') out += '"';  // a quote inside a quoted field is doubled
+    out += c;
+  }
+  return out + "\"";
+}
 
 namespace {
 
@@ -37,11 +49,11 @@ void WriteFitSection(const json& a, std::ostream& out) {
   for (const json& c : a["channels"]) {
     const json& f = c["fit"];
     if (!f.is_object()) continue;
-    const std::string ch = c.value("name", ""), u = c.value("unit", "");
+    const std::string ch = CsvField(c.value("name", "")), u = c.value("unit", "");
     const json& ci = f["ci95"];
     auto row = [&](const std::string& name, const json& v, const std::string& unit,
                    const json& interval) {
-      out << ch << "," << name << "," << Cell(v) << "," << unit << ",";
+      out << ch << "," << name << "," << Cell(v) << "," << CsvField(unit) << ",";
       if (interval.is_array() && interval.size() == 2) {
         out << Cell(interval[0]) << "," << Cell(interval[1]);
       } else {
@@ -90,14 +102,16 @@ void WritePsdSection(const json& a, std::ostream& out) {
   for (const json& c : a["channels"]) {
     const json& psd = c["psd"];
     if (!psd.is_object()) continue;
-    const std::string ch = c.value("name", ""), u = c.value("unit", "");
+    const std::string ch = CsvField(c.value("name", "")), u = c.value("unit", "");
+    const std::string line_unit = CsvField(u), density_unit = CsvField(u + "^2/Hz");
     for (const json& p : psd["peaks"]) {
-      out << ch << ",line," << Cell(p["f_hz"]) << "," << Cell(p["amplitude"]) << "," << u << "\n";
+      out << ch << ",line," << Cell(p["f_hz"]) << "," << Cell(p["amplitude"]) << "," << line_unit
+          << "\n";
     }
     const json sp = Get(psd, "spectrum");
     const json f = Get(sp, "f_hz"), d = Get(sp, "density");
     for (size_t i = 0; f.is_array() && d.is_array() && i < f.size() && i < d.size(); ++i) {
-      out << ch << ",spectrum," << Cell(f[i]) << "," << Cell(d[i]) << "," << u << "^2/Hz\n";
+      out << ch << ",spectrum," << Cell(f[i]) << "," << Cell(d[i]) << "," << density_unit << "\n";
     }
   }
 }
@@ -107,12 +121,12 @@ void WritePsdSection(const json& a, std::ostream& out) {
 void WriteAnalysisCsv(const json& a, std::ostream& out) {
   out << "channel,estimator,m,tau_s,dev,lo,hi,terms,edf,alpha\n";
   for (const json& c : a["channels"]) {
+    const std::string ch = CsvField(c.value("name", ""));
     for (const auto& [estimator, points] : c["curves"].items()) {
       for (const json& p : points) {
-        out << c.value("name", "") << "," << estimator << "," << p.value("m", 0LL) << ","
-            << Cell(p["tau_s"]) << "," << Cell(p["dev"]) << "," << Cell(p["lo"]) << ","
-            << Cell(p["hi"]) << "," << p.value("terms", 0LL) << "," << Cell(p["edf"]) << ","
-            << p.value("alpha", 0) << "\n";
+        out << ch << "," << estimator << "," << p.value("m", 0LL) << "," << Cell(p["tau_s"]) << ","
+            << Cell(p["dev"]) << "," << Cell(p["lo"]) << "," << Cell(p["hi"]) << ","
+            << p.value("terms", 0LL) << "," << Cell(p["edf"]) << "," << p.value("alpha", 0) << "\n";
       }
     }
   }

@@ -113,8 +113,9 @@ TEST(Cli, TableAndCsvOutputs) {
       RunCli(std::string("analyze ") + kFixture + " --channels 'dist(M1,M2)' --taus s:0.1,1 --csv");
   ASSERT_EQ(c.exit_code, 0) << c.err;
   EXPECT_EQ(c.out.substr(0, 8), "channel,");
-  EXPECT_NE(c.out.find("dist(M1,M2),oadev,12,"), std::string::npos) << c.out;
-  EXPECT_NE(c.out.find("dist(M1,M2),oadev,120,"), std::string::npos) << c.out;
+  // dist(M1,M2) holds a comma: quoted per RFC 4180, so every row keeps its 10 fields.
+  EXPECT_NE(c.out.find("\"dist(M1,M2)\",oadev,12,"), std::string::npos) << c.out;
+  EXPECT_NE(c.out.find("\"dist(M1,M2)\",oadev,120,"), std::string::npos) << c.out;
 }
 
 TEST(Cli, InspectPointAt) {
