@@ -83,6 +83,13 @@ void WriteAnalysis(const nlohmann::json& analysis, const OutputArgs& o) {
     if (const std::string note = PagesWritten(files); !note.empty()) {
       std::cerr << "mocapnoise: " << note << "\n";
     }
+    // An earlier plot at this path with more pages: its further pages would look current.
+    const std::vector<std::string> stale = RemoveStalePages(o.plot, pages.size());
+    if (!stale.empty()) {
+      std::cerr << "mocapnoise: removed " << stale.size()
+                << " page(s) of an earlier plot: " << stale.front()
+                << (stale.size() > 1 ? " … " + stale.back() : "") << "\n";
+    }
   }
   WriteOutput(o, [&](std::ostream& out) {
     if (o.json) {

@@ -118,6 +118,30 @@ TEST(Cli, TableAndCsvOutputs) {
   EXPECT_NE(c.out.find("\"dist(M1,M2)\",oadev,120,"), std::string::npos) << c.out;
 }
 
+// A second plot at the same path with fewer pages removes the first one's further pages (which
+// would otherwise look current) and nothing else.
+TEST(Cli, PlotRemovesStalePagesOfAnEarlierRun) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("mocapnoise_plot_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string svg = (dir / "x.svg").string();
+  CliRun r = RunCli(std::string("analyze ") + kFixture +
+                    " --estimator adev,oadev,mdev,hdev --plot " + svg);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  ASSERT_TRUE(fs::exists(dir / "x-2.svg")) << r.err;
+  std::ofstream(dir / "x-2.svg.txt") << "notes";
+  std::ofstream(dir / "y-3.svg") << "another plot";
+  r = RunCli(std::string("analyze ") + kFixture + " --channels M1.x --plot " + svg);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(fs::exists(dir / "x.svg"));
+  EXPECT_FALSE(fs::exists(dir / "x-2.svg"));
+  EXPECT_NE(r.err.find("removed 1 page(s) of an earlier plot"), std::string::npos) << r.err;
+  EXPECT_TRUE(fs::exists(dir / "x-2.svg.txt"));
+  EXPECT_TRUE(fs::exists(dir / "y-3.svg"));
+  fs::remove_all(dir);
+}
+
 TEST(Cli, InspectPointAt) {
   MOCAPNOISE_REQUIRE_REFDATA(root);
   CliRun r = RunCli("inspect " + (root / "c3d" / "Eb015si.c3d").string() +

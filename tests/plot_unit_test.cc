@@ -1,13 +1,20 @@
 // The plot's building blocks: tick and value text, units, page files, the confidence level read
-// back from the bounds, the sinusoid envelope and the page layout (client/plot/).
+// back from the bounds, the sinusoid envelope, the page layout and the removal of stale pages
+// (client/plot/).
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
 
 #include "mocapnoise/model.h"
 #include "mocapnoise/stability.h"
+#include "plot/plot.h"
 #include "plot/plot_components.h"
 #include "plot/plot_layout.h"
 #include "plot/plot_level.h"
@@ -67,6 +74,37 @@ TEST(PlotLayout, PageFiles) {
   EXPECT_EQ(PagePath("out/plot.svg", 2), "out/plot-2.svg");
   EXPECT_EQ(PagePath("out.d/plot", 3), "out.d/plot-3");
   EXPECT_EQ(PagePath(".svg", 2), ".svg-2");
+}
+
+// The pages after the last one written go; files that only look alike stay.
+TEST(PlotLayout, StalePagesOfALongerPlotAreRemoved) {
+  namespace fs = std::filesystem;
+  const fs::path dir =
+      fs::temp_directory_path() / ("mocapnoise_pages_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::vector<std::string> names = {
+      "p.svg",   "p-2.svg", "p-3.svg",  "p-4.svg",     "p-11.svg", "p-02.svg", "p-x.svg",
+      "p-3.png", "q-3.svg", "pp-3.svg", "p-3.svg.bak", "p",        "p-3"};
+  for (const std::string& n : names) std::ofstream(dir / n) << "x";
+  fs::create_directories(dir / "p-5.svg");  // a directory of that name is not a page file
+  const std::vector<std::string> removed = RemoveStalePages((dir / "p.svg").string(), 2);
+  EXPECT_EQ(removed,
+            (std::vector<std::string>{(dir / "p-3.svg").string(), (dir / "p-4.svg").string(),
+                                      (dir / "p-11.svg").string()}));
+  for (const std::string& n : names) {
+    const bool gone = n == "p-3.svg" || n == "p-4.svg" || n == "p-11.svg";
+    EXPECT_EQ(fs::exists(dir / n), !gone) << n;
+  }
+  EXPECT_TRUE(fs::is_directory(dir / "p-5.svg"));
+  // A path without an extension: its pages are p-K.
+  EXPECT_EQ(RemoveStalePages((dir / "p").string(), 1),
+            (std::vector<std::string>{(dir / "p-3").string()}));
+  EXPECT_TRUE(fs::exists(dir / "p-2.svg"));
+  // One page written: every further page goes.
+  EXPECT_EQ(RemoveStalePages((dir / "p.svg").string(), 1),
+            (std::vector<std::string>{(dir / "p-2.svg").string()}));
+  fs::remove_all(dir);
 }
 
 json Channels(int n, const std::vector<std::string>& estimators) {

@@ -1,5 +1,8 @@
 #include "plot/plot.h"
 
+#include <algorithm>
+#include <cctype>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
@@ -100,7 +103,43 @@ std::vector<std::string> WritePlot(const json& analysis, const std::string& path
     if (!out.flush()) throw std::runtime_error("cannot write " + file);
     written.push_back(file);
   }
+  RemoveStalePages(path, pages.size());
   return written;
+}
+
+std::vector<std::string> RemoveStalePages(const std::string& path, size_t pages) {
+  namespace fs = std::filesystem;
+  // The page pattern of PagePath: page K of "dir/p.svg" is "dir/p-K.svg" (K >= 2, written
+  // without leading zeros); split page 2's name around its "2".
+  const fs::path page2 = plot::PagePath(path, 2);
+  const std::string name2 = page2.filename().string();
+  const size_t at = name2.rfind("-2");
+  if (at == std::string::npos) return {};
+  const std::string prefix = name2.substr(0, at + 1), suffix = name2.substr(at + 2);
+  const fs::path dir = page2.has_parent_path() ? page2.parent_path() : fs::path(".");
+  std::vector<std::pair<unsigned long, std::string>> removed;  // by page number
+  std::error_code ec;
+  for (const fs::directory_entry& e : fs::directory_iterator(dir, ec)) {
+    const std::string name = e.path().filename().string();
+    if (name.size() <= prefix.size() + suffix.size() || !name.starts_with(prefix) ||
+        !name.ends_with(suffix)) {
+      continue;
+    }
+    const std::string digits =
+        name.substr(prefix.size(), name.size() - prefix.size() - suffix.size());
+    bool number = !digits.empty() && digits[0] != '0' && digits.size() < 10;
+    for (char c : digits) number = number && std::isdigit(static_cast<unsigned char>(c));
+    if (!number) continue;
+    const unsigned long page = std::stoul(digits);
+    std::error_code file_ec;
+    if (page <= std::max<size_t>(pages, 1) || !e.is_regular_file(file_ec)) continue;
+    const fs::path stale = page2.has_parent_path() ? dir / name : fs::path(name);
+    if (fs::remove(stale, file_ec)) removed.emplace_back(page, stale.string());
+  }
+  std::sort(removed.begin(), removed.end());
+  std::vector<std::string> files;
+  for (auto& [page, file] : removed) files.push_back(std::move(file));
+  return files;
 }
 
 std::string PagesWritten(const std::vector<std::string>& files) {

@@ -20,9 +20,14 @@ inline constexpr const char* kPlotOptionHelp =
 // the further pages (PagePath) appear, in the page header.
 std::vector<std::string> PlotPages(const nlohmann::json& analysis, const std::string& path);
 
-// Writes the pages to `path`, then `path` with -2, -3, ... before the extension; returns the
+// Writes the pages to `path`, then `path` with -2, -3, ... before the extension, and removes
+// the stale pages of an earlier, longer plot at the same path (RemoveStalePages); returns the
 // files written. Throws std::runtime_error when a file cannot be written.
 std::vector<std::string> WritePlot(const nlohmann::json& analysis, const std::string& path);
+
+// Removes the files beside `path` named as its pages after `pages` (PagePath(path, K) for
+// K > pages, K written without leading zeros) and nothing else; returns them, by page.
+std::vector<std::string> RemoveStalePages(const std::string& path, size_t pages);
 
 // For standard error after WritePlot: "" for one file, else "wrote the plot in 7 pages: p.svg,
 // p-2.svg … p-7.svg".
