@@ -3,7 +3,7 @@
 // best of REPEATS in CPU seconds:
 //   estimator  EstimateVariances alone;
 //   bounds     ComputeCurve with alpha fixed (EDF and chi-square bounds, no identification);
-//   default    ComputeCurve identifying alpha per tau;
+//   default    ComputeCurve identifying alpha (on octaves, held across tau);
 //   shared     two curves (OADEV, MDEV) sharing one NoiseIdCache, against two without.
 // Usage: noise_id_timing [SAMPLES] [REPEATS]. Prints one JSON line.
 

@@ -1,7 +1,8 @@
 // Every Stable32 table in ../shared/refdata/frequency-stability/ for an estimator we ship:
 // deviations to <= 1e-4 relative with identical term counts, and the printed confidence
-// bounds to <= 1e-3 with alpha set to Stable32's column. Also the NBS14 published values and
-// a non-integer-tau0 cross-check.
+// bounds to <= 1e-3 with alpha set to Stable32's column. Also the NBS14 published values, a
+// non-integer-tau0 cross-check, and a report of the bounds' agreement with the default alpha
+// (held across tau) and the per-tau identification beside the forced one.
 
 #include <gtest/gtest.h>
 
