@@ -118,8 +118,6 @@ void AssignColumns(PlainColumns& cols, size_t time_index, const std::string& uni
   }
 }
 
-std::string Number(double v) { return util::FormatNumber("%g", v); }
-
 // Every column but the time column on the grid `g` (regular data: samples at their grid
 // points, the rest gaps).
 void SpreadOntoGrid(PlainColumns& cols, size_t time_index, const GridPlacement& g) {
@@ -164,12 +162,8 @@ void ApplyTimeColumn(PlainColumns& cols, const std::optional<TimeColumn>& time_c
   GridPlacement g = PlaceOnGrid(t_s, name, FilePosition::Line(cols.end_row), header);
   g.timing.unit = time_col->unit;
   if (options.resample_hz) {
-    const int64_t points = ResampledPoints(t_s, *options.resample_hz);
-    if (uint64_t(points) > options.max_frames) {
-      throw InputError(name, FilePosition::None(),
-                       "at most " + std::to_string(options.max_frames) + " resampled points",
-                       std::to_string(points));
-    }
+    const int64_t points =
+        CheckedResampledPoints(t_s, *options.resample_hz, options.max_frames, name);
     for (size_t c = 0; c < cols.values.size(); ++c) {
       if (c == time_col->index) continue;
       cols.values[c] =
@@ -177,26 +171,13 @@ void ApplyTimeColumn(PlainColumns& cols, const std::optional<TimeColumn>& time_c
     }
     rec.frames = size_t(points);
     rec.rate_hz = *options.resample_hz;
-    g.timing.resampled_hz = *options.resample_hz;
-    g.timing.method = "cell means on a " + Number(*options.resample_hz) +
-                      " Hz grid; runs of empty cells up to " + Number(options.max_gap_s) +
-                      " s bridged linearly, longer ones kept as gaps";
-    rec.warnings.push_back("column " + header + ": " + DescribeIntervals(g.timing) +
-                           "; resampled onto " + Number(*options.resample_hz) + " Hz");
+    NoteResampling(g, header, *options.resample_hz, options.max_gap_s, rec.warnings);
   } else if (!g.regular) {
-    throw InputError(name, FilePosition::Line(cols.end_row),
-                     "regular sample times in column '" + header +
-                         "' (each interval within 20 % of a whole multiple of the median), or "
-                         "--resample HZ to put them on a grid",
-                     DescribeIntervals(g.timing));
+    RefuseIrregularTimes(g, header, name, FilePosition::Line(cols.end_row));
   } else {
     rec.rate_hz = time_col->unit == "frames" ? *options.rate_hz : g.rate_hz;
     if (g.timing.missing_samples > 0) {
-      if (uint64_t(g.grid_points) > options.max_frames) {
-        throw InputError(name, FilePosition::Line(cols.end_row),
-                         "at most " + std::to_string(options.max_frames) + " frames on the grid",
-                         std::to_string(g.grid_points));
-      }
+      CheckGridPoints(g, options.max_frames, name, FilePosition::Line(cols.end_row));
       SpreadOntoGrid(cols, time_col->index, g);
       rec.frames = size_t(g.grid_points);
       rec.warnings.push_back(std::to_string(g.timing.missing_samples) +

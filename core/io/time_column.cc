@@ -155,4 +155,43 @@ std::string DescribeIntervals(const SampleTiming& t) {
          " of " + std::to_string(t.intervals) + " off the median's grid (20 %)";
 }
 
+int64_t CheckedResampledPoints(const std::vector<double>& t_s, double resample_hz,
+                               uint64_t max_frames, const std::string& file) {
+  const int64_t points = ResampledPoints(t_s, resample_hz);
+  if (uint64_t(points) > max_frames) {
+    throw InputError(file, FilePosition::None(),
+                     "at most " + std::to_string(max_frames) + " resampled points",
+                     std::to_string(points));
+  }
+  return points;
+}
+
+void NoteResampling(GridPlacement& g, const std::string& column, double resample_hz,
+                    double max_gap_s, std::vector<std::string>& warnings) {
+  const auto number = [](double v) { return util::FormatNumber("%g", v); };
+  g.timing.resampled_hz = resample_hz;
+  g.timing.method = "cell means on a " + number(resample_hz) +
+                    " Hz grid; runs of empty cells up to " + number(max_gap_s) +
+                    " s bridged linearly, longer ones kept as gaps";
+  warnings.push_back("column " + column + ": " + DescribeIntervals(g.timing) + "; resampled onto " +
+                     number(resample_hz) + " Hz");
+}
+
+void RefuseIrregularTimes(const GridPlacement& g, const std::string& column,
+                          const std::string& file, FilePosition last) {
+  throw InputError(file, last,
+                   "regular sample times in column '" + column +
+                       "' (each interval within 20 % of a whole multiple of the median), or "
+                       "--resample HZ to put them on a grid",
+                   DescribeIntervals(g.timing));
+}
+
+void CheckGridPoints(const GridPlacement& g, uint64_t max_frames, const std::string& file,
+                     FilePosition last) {
+  if (uint64_t(g.grid_points) > max_frames) {
+    throw InputError(file, last, "at most " + std::to_string(max_frames) + " frames on the grid",
+                     std::to_string(g.grid_points));
+  }
+}
+
 }  // namespace mocapnoise::io_internal

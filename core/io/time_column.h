@@ -54,6 +54,19 @@ std::vector<double> ResampleOntoGrid(const std::vector<double>& t_s,
 // Number of grid points ResampleOntoGrid produces for these times.
 int64_t ResampledPoints(const std::vector<double>& t_s, double rate_hz);
 
+// What the time column of `file` (ending at `last`) makes of the samples, shared by the CSV
+// and TRC readers: the --resample grid's size, refused past `max_frames` (a small file must
+// not allocate a huge grid); the resampling recorded on `g.timing` with a warning; irregular
+// times refused naming the column; a gappy regular grid refused past `max_frames`.
+int64_t CheckedResampledPoints(const std::vector<double>& t_s, double resample_hz,
+                               uint64_t max_frames, const std::string& file);
+void NoteResampling(GridPlacement& g, const std::string& column, double resample_hz,
+                    double max_gap_s, std::vector<std::string>& warnings);
+[[noreturn]] void RefuseIrregularTimes(const GridPlacement& g, const std::string& column,
+                                       const std::string& file, FilePosition last);
+void CheckGridPoints(const GridPlacement& g, uint64_t max_frames, const std::string& file,
+                     FilePosition last);
+
 // "median 2.000 ms, mean 10.07 ms, min 0.001 ms, max 497.0 ms; 2860 over 5 medians, 31000 of
 // 65066 off the grid" for messages.
 std::string DescribeIntervals(const SampleTiming& timing);

@@ -99,28 +99,16 @@ void ApplyTrcTimes(const std::vector<double>& t_s, size_t last_line, const std::
   GridPlacement g = PlaceOnGrid(t_s, name, FilePosition::Line(last_line), "Time");
   g.timing.unit = "s";
   if (options.resample_hz) {
-    const int64_t points = ResampledPoints(t_s, *options.resample_hz);
-    if (uint64_t(points) > options.max_frames) {
-      throw InputError(name, FilePosition::None(),
-                       "at most " + std::to_string(options.max_frames) + " resampled points",
-                       std::to_string(points));
-    }
+    const int64_t points =
+        CheckedResampledPoints(t_s, *options.resample_hz, options.max_frames, name);
     rec.resolution = TracksResolution(rec.markers);
     rec.resolution_stated = false;
     ResampleTracks(rec.markers, t_s, *options.resample_hz, options.max_gap_s);
     rec.frames = size_t(points);
     rec.rate_hz = *options.resample_hz;
-    g.timing.resampled_hz = *options.resample_hz;
-    g.timing.method = "cell means on a " + Number(*options.resample_hz) +
-                      " Hz grid; runs of empty cells up to " + Number(options.max_gap_s) +
-                      " s bridged linearly, longer ones kept as gaps";
-    rec.warnings.push_back("column Time: " + DescribeIntervals(g.timing) + "; resampled onto " +
-                           Number(*options.resample_hz) + " Hz");
+    NoteResampling(g, "Time", *options.resample_hz, options.max_gap_s, rec.warnings);
   } else if (!g.regular) {
-    throw InputError(name, FilePosition::Line(last_line),
-                     "regular sample times in column 'Time' (each interval within 20 % of a "
-                     "whole multiple of the median), or --resample HZ to put them on a grid",
-                     DescribeIntervals(g.timing));
+    RefuseIrregularTimes(g, "Time", name, FilePosition::Line(last_line));
   } else {
     if (std::abs(g.rate_hz / rec.rate_hz - 1) > 0.01) {
       rec.warnings.push_back("DataRate " + Number(rec.rate_hz) +
@@ -128,11 +116,7 @@ void ApplyTrcTimes(const std::vector<double>& t_s, size_t last_line, const std::
                              " Hz; the DataRate is used");
     }
     if (g.timing.missing_samples > 0) {
-      if (uint64_t(g.grid_points) > options.max_frames) {
-        throw InputError(name, FilePosition::Line(last_line),
-                         "at most " + std::to_string(options.max_frames) + " frames on the grid",
-                         std::to_string(g.grid_points));
-      }
+      CheckGridPoints(g, options.max_frames, name, FilePosition::Line(last_line));
       SpreadTracksOntoGrid(rec.markers, g.grid_index, g.grid_points);
       rec.frames = size_t(g.grid_points);
       rec.warnings.push_back(std::to_string(g.timing.missing_samples) +
