@@ -62,16 +62,17 @@ void WriteFitSection(const json& a, std::ostream& out) {
       out << "\n";
     };
     auto ci_of = [&](const char* key) { return Get(ci, key); };
-    row("h_m2", f["h_m2"], u + "^2/s", ci_of("h_m2"));
-    row("h_m1", f["h_m1"], u + "^2", ci_of("h_m1"));
-    row("h_0", f["h_0"], u + "^2 s", ci_of("h_0"));
-    row("h_1", f["h_1"], u + "^2 s^2", ci_of("h_1"));
-    row("h_2", f["h_2"], u + "^2 s^3", ci_of("h_2"));
-    row("drift", f["drift"], u + "/s", ci_of("drift"));
+    // The coefficients' units as the analysis states them (fit.units).
+    const json units = Get(f, "units");
+    auto unit_of = [&](const char* key) {
+      return units.is_object() ? units.value(key, std::string()) : std::string();
+    };
+    for (const char* key : {"h_m2", "h_m1", "h_0", "h_1", "h_2", "drift"})
+      row(key, f[key], unit_of(key), ci_of(key));
     for (size_t k = 0; k < f["gauss_markov"].size(); ++k) {
       const std::string gm = "gm" + std::to_string(k + 1);
       const json cg = Get(ci, "gauss_markov").is_array() ? ci["gauss_markov"][k] : json();
-      row(gm + "_qc", f["gauss_markov"][k]["qc"], u + "/s^0.5", Get(cg, "qc"));
+      row(gm + "_qc", f["gauss_markov"][k]["qc"], unit_of("qc"), Get(cg, "qc"));
       row(gm + "_tc_s", f["gauss_markov"][k]["tc_s"], "s", Get(cg, "tc_s"));
     }
     for (size_t k = 0; k < f["sinusoids"].size(); ++k) {
@@ -82,7 +83,7 @@ void WriteFitSection(const json& a, std::ostream& out) {
     }
     const json p = Get(f, "physical");
     row("white_rms_per_frame", Get(p, "white_rms_per_frame"), u, json());
-    row("random_walk_k", Get(p, "random_walk_k"), u + "/s^0.5", json());
+    row("random_walk_k", Get(p, "random_walk_k"), unit_of("qc"), json());
     row("flicker_floor", Get(p, "flicker_floor"), u, json());
     const json gms = Get(p, "gauss_markov"), sins = Get(p, "sinusoids");
     for (size_t k = 0; gms.is_array() && k < gms.size(); ++k) {

@@ -29,11 +29,12 @@ std::string Formatted(const json& v, const char* format, const char* missing) {
 
 // The model in physical form: sigma per frame = sqrt(h_0 / (2 tau0)), K = pi sqrt(2 h_m2),
 // sigma_GM = qc sqrt(Tc / 2), sinusoid RMS = A / sqrt 2 (derived in docs/method.md §9).
-void WritePhysical(const json& p, const std::string& u, std::ostream& out) {
+void WritePhysical(const json& p, const std::string& u, const json& units, std::ostream& out) {
+  auto unit_of = [&](const char* key) { return units.value(key, std::string()); };
   out << "    physical: white " << Num(p["white_rms_per_frame"], 3) << " " << u
       << " RMS per frame = sqrt(h_0/(2 tau0)); random walk K " << Num(p["random_walk_k"], 3) << " "
-      << u << "/s^0.5 = pi sqrt(2 h_m2); flicker floor " << Num(p["flicker_floor"], 3) << " " << u
-      << "; drift " << Num(p["drift_rate"], 3) << " " << u << "/s\n";
+      << unit_of("qc") << " = pi sqrt(2 h_m2); flicker floor " << Num(p["flicker_floor"], 3) << " "
+      << u << "; drift " << Num(p["drift_rate"], 3) << " " << unit_of("drift") << "\n";
   for (size_t k = 0; k < p["gauss_markov"].size(); ++k) {
     const json& g = p["gauss_markov"][k];
     out << "    physical: GM" << k + 1 << " sigma_GM = qc sqrt(Tc/2) = " << Num(g["sigma"], 3)
@@ -62,15 +63,18 @@ void WriteFit(const json& f, const std::string& u, std::ostream& out) {
     if (has_ci) out << "   95% [" << Num(ci[key][0], 3) << ", " << Num(ci[key][1], 3) << "]";
     out << "\n";
   };
-  line("h_m2 (random walk)", "h_m2", u + "^2/s");
-  line("h_m1 (flicker)    ", "h_m1", u + "^2");
-  line("h_0  (white)      ", "h_0", u + "^2 s");
-  line("h_1  (blue)       ", "h_1", u + "^2 s^2");
-  line("h_2  (violet)     ", "h_2", u + "^2 s^3");
+  // The coefficients' units as the analysis states them (fit.units).
+  const json& units = f.contains("units") && f["units"].is_object() ? f["units"] : json::object();
+  auto unit_of = [&](const char* key) { return units.value(key, std::string()); };
+  line("h_m2 (random walk)", "h_m2", unit_of("h_m2"));
+  line("h_m1 (flicker)    ", "h_m1", unit_of("h_m1"));
+  line("h_0  (white)      ", "h_0", unit_of("h_0"));
+  line("h_1  (blue)       ", "h_1", unit_of("h_1"));
+  line("h_2  (violet)     ", "h_2", unit_of("h_2"));
   const json& gm = f["gauss_markov"];
   for (size_t k = 0; k < gm.size(); ++k) {
-    out << "    GM" << k + 1 << ": qc = " << Num(gm[k]["qc"], 4) << " " << u
-        << "/s^0.5, Tc = " << Num(gm[k]["tc_s"], 4) << " s";
+    out << "    GM" << k + 1 << ": qc = " << Num(gm[k]["qc"], 4) << " " << unit_of("qc")
+        << ", Tc = " << Num(gm[k]["tc_s"], 4) << " s";
     if (has_ci) {
       const json& c = ci["gauss_markov"][k];
       out << "   95% qc [" << Num(c["qc"][0], 3) << ", " << Num(c["qc"][1], 3) << "], Tc ["
@@ -89,7 +93,7 @@ void WriteFit(const json& f, const std::string& u, std::ostream& out) {
     out << "\n";
   }
   if (f.contains("message")) out << "    note: " << f["message"].get<std::string>() << "\n";
-  if (f.contains("physical")) WritePhysical(f["physical"], u, out);
+  if (f.contains("physical")) WritePhysical(f["physical"], u, units, out);
   const json& g = f.value("goodness_of_fit", json());
   if (g.is_object()) {
     out << "    goodness of fit: p = " << Num(g["p_value"], 2) << " on " << g.value("dof", 0)

@@ -219,7 +219,10 @@ TEST(RealImuCsv, ResampledWithUnitsFromTheHeaderAndAFloorFromTheData) {
   ASSERT_EQ(table.exit_code, 0) << table.err;
   EXPECT_EQ(table.out.find("mm"), std::string::npos) << table.out;
   EXPECT_NE(table.out.find("gyro_x_dps  [°/s"), std::string::npos);
-  EXPECT_NE(table.out.find("°/s^2 s"), std::string::npos);  // h_0 of the gyro fit
+  // h_0 of the gyro fit: the compound unit bracketed, never "°/s^2 s" (an acceleration).
+  EXPECT_NE(table.out.find("(°/s)^2 s"), std::string::npos);
+  EXPECT_EQ(table.out.find(" °/s^2"), std::string::npos) << table.out;
+  EXPECT_NE(table.out.find("(°/s)/s^0.5"), std::string::npos);  // GM q_c, random walk K
   EXPECT_NE(table.out.find("time column t_s (s)"), std::string::npos);
 }
 

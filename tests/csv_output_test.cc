@@ -27,6 +27,7 @@ TEST(AnalysisCsv, QuotesNamesWithCommasAndQuotes) {
          {"curves", {{"oadev", {{{"m", 1}, {"tau_s", 0.01}, {"dev", 1.5}, {"terms", 9}}}}}},
          {"fit",
           {{"h_0", 2.0},
+           {"units", {{"h_0", "mm^2 s"}}},  // as the analysis states them (fit.units)
            {"gauss_markov", nlohmann::json::array()},
            {"sinusoids", nlohmann::json::array()}}},
          {"psd", {{"peaks", {{{"f_hz", 15.0}, {"amplitude", 0.1}}}}}}},

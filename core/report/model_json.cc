@@ -14,6 +14,28 @@ namespace {
 json Finite(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 json Pair(const Interval& i) { return json::array({Finite(i.lo), Finite(i.hi)}); }
 
+// The units of the coefficients of a channel in `unit`: a compound unit is bracketed before a
+// power ("(°/s)^2 s", not "°/s^2 s", which reads as an acceleration), and a dimensionless
+// channel (no unit) gives "s", "1/s", "1".
+json CoefficientUnits(const std::string& unit) {
+  const bool compound = unit.find_first_of("/ *^") != std::string::npos;
+  const std::string base = compound ? "(" + unit + ")" : unit;
+  const std::string squared = unit.empty() ? "" : base + "^2";
+  auto times = [](const std::string& a, const std::string& b) {
+    return a.empty() ? b : a + " " + b;
+  };
+  auto per = [](const std::string& a, const std::string& b) {
+    return (a.empty() ? std::string("1") : a) + "/" + b;
+  };
+  const std::string plain = unit.empty() ? std::string("1") : unit;
+  return {{"h_m2", per(squared, "s")},    {"h_m1", squared.empty() ? "1" : squared},
+          {"h_0", times(squared, "s")},   {"h_1", times(squared, "s^2")},
+          {"h_2", times(squared, "s^3")}, {"drift", per(base, "s")},
+          {"qc", per(base, "s^0.5")},     {"tc_s", "s"},
+          {"amplitude", plain},           {"f0_hz", "Hz"},
+          {"model_curve.dev", plain}};
+}
+
 double Number(const json& j, const std::string& key, const std::string& where) {
   if (!j.contains(key)) return 0.0;
   const json& v = j.at(key);
@@ -144,11 +166,7 @@ json FitToJson(const ChannelResult& ch, const FitResult& f, double tau0_s) {
     j["components"] = {{"tau_s", tau}, {"dev", comps}};
   }
   j["model_curve"] = curve;
-  const std::string& u = ch.unit.empty() ? std::string("unit") : ch.unit;
-  j["units"] = {{"h_m2", u + "^2/s"},  {"h_m1", u + "^2"},    {"h_0", u + "^2 s"},
-                {"h_1", u + "^2 s^2"}, {"h_2", u + "^2 s^3"}, {"drift", u + "/s"},
-                {"qc", u + "/s^0.5"},  {"tc_s", "s"},         {"amplitude", u},
-                {"f0_hz", "Hz"},       {"model_curve.dev", u}};
+  j["units"] = CoefficientUnits(ch.unit);
   if (ch.goodness_of_fit) {
     j["goodness_of_fit"] = {{"p_value", Finite(ch.goodness_of_fit->p_value)},
                             {"dof", ch.goodness_of_fit->dof},
