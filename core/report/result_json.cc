@@ -109,15 +109,17 @@ json AnalysisToJson(const AnalysisResult& r) {
     for (const auto& [e, points] : c.curves) {
       json arr = json::array();
       for (const DeviationPoint& p : points) {
+        // Without an EDF (too few terms) there are no bounds: null, not a lower bound of 0.
+        const bool bounded = p.edf > 0 && std::isfinite(p.edf);
         arr.push_back({{"m", p.m},
                        {"tau_s", p.tau_s},
                        {"dev", p.dev},
                        {"terms", p.terms},
-                       {"edf", Finite(p.edf)},
+                       {"edf", bounded ? Finite(p.edf) : json(nullptr)},
                        {"alpha", p.alpha},
                        {"alpha_identified", p.alpha_identified},
-                       {"lo", Finite(p.lo)},
-                       {"hi", Finite(p.hi)},
+                       {"lo", bounded ? Finite(p.lo) : json(nullptr)},
+                       {"hi", bounded ? Finite(p.hi) : json(nullptr)},
                        {"bias_corrected", p.bias_corrected}});
       }
       curves[std::string(EstimatorName(e))] = arr;
