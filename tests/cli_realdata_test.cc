@@ -177,6 +177,23 @@ TEST(RealImuCsv, IrregularTimesAreRefusedWithTheirStatistics) {
   }
 }
 
+TEST(RealImuCsv, APsdThatCannotBeComputedSaysWhy) {
+  MOCAPNOISE_REQUIRE_REFDATA(root);
+  // Resampled with the default --max-gap the record has no gap-free 256-sample segment: the
+  // PSD is null, and a warning says why (it was null without a word).
+  const fs::path imu = root / "static" / "mpu6050_static_10min.csv";
+  const CliRun r =
+      RunCli("analyze " + imu.string() + " --resample 100 --psd --channels gyro_x_dps --json");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const json ch = json::parse(r.out)["channels"][0];
+  EXPECT_TRUE(ch["psd"].is_null());
+  EXPECT_NE(ch["warnings"].dump().find("no PSD"), std::string::npos) << ch["warnings"];
+  const CliRun bridged = RunCli("analyze " + imu.string() +
+                                " --resample 100 --max-gap 0.6 --psd --channels gyro_x_dps --json");
+  ASSERT_EQ(bridged.exit_code, 0) << bridged.err;
+  EXPECT_TRUE(json::parse(bridged.out)["channels"][0]["psd"].is_object());
+}
+
 TEST(RealImuCsv, ResampledWithUnitsFromTheHeaderAndAFloorFromTheData) {
   MOCAPNOISE_REQUIRE_REFDATA(root);
   const fs::path imu = root / "static" / "mpu6050_static_10min.csv";
