@@ -180,9 +180,10 @@ ChannelResult AnalyzeChannel(const Recording& rec, const std::string& name,
   std::optional<PsdResult> psd;
   if (spec.psd || spec.fit) psd = WelchPsd(values, rec.rate_hz, spec.welch);
   if (spec.psd && !psd) {
-    ch.warnings.push_back(name +
-                          ": no PSD: no segment of 256 samples is free of gaps (the shortest "
-                          "Welch segment); with --resample, a longer --max-gap bridges more");
+    ch.warnings.push_back(name + ": no PSD: no segment of " +
+                          std::to_string(kWelchMinGapFreeSegment) +
+                          " samples (fewer in a short record) is free of gaps; with --resample, "
+                          "a longer --max-gap bridges more");
   }
   // Reuses the channel's storage.
   PhaseData data(std::move(values), spec.data_type, tau0, curve_options.threads);

@@ -132,7 +132,7 @@ std::optional<PsdResult> WelchPsd(std::span<const double> x, double rate_hz,
       count += gaps_before[size_t(s + len)] == gaps_before[size_t(s)];
     return count;
   };
-  while (nper > 256 && usable(nper) < 8) nper /= 2;
+  while (nper > kWelchMinGapFreeSegment && usable(nper) < 8) nper /= 2;
   std::optional<PsdResult> out = Periodogram(x, nper, rate_hz);
   if (!out) return out;
   std::vector<SpectralPeak> peaks;

@@ -65,6 +65,10 @@ struct WelchOptions {
   int max_peaks = 10;
 };
 
+// The shortest segment WelchPsd falls back to when gaps split the record (shorter records
+// start below it, at N/4).
+inline constexpr int64_t kWelchMinGapFreeSegment = 256;
+
 // Welch PSD (Hann, 50 % overlap, per-segment mean removal); segments touching a gap are
 // skipped. nullopt when no whole segment is available.
 std::optional<PsdResult> WelchPsd(std::span<const double> values, double rate_hz,
