@@ -378,7 +378,8 @@ int Serve(const ServerConfig& c) {
   };
   expire();
 
-  std::unique_ptr<grpc::Server> server = StartGrpcServer(c, service, tokens, metrics);
+  // The admin port is bound before the gRPC port accepts, so that a caller who waits for the
+  // gRPC port (a probe, a test, a deploy script) finds /metrics and /healthz already there.
   ReportJobGauges(metrics, store, pool);
   std::unique_ptr<AdminServer> admin;
   if (!c.admin_listen.empty()) {
@@ -386,6 +387,7 @@ int Serve(const ServerConfig& c) {
     spdlog::info("admin HTTP on {} (port {}): /metrics /healthz /readyz", c.admin_listen,
                  admin->port());
   }
+  std::unique_ptr<grpc::Server> server = StartGrpcServer(c, service, tokens, metrics);
   pool.Start();
   ready = true;
   LogListening(c, wo.workers, tokens.get());
