@@ -46,6 +46,9 @@ ap.add_argument("build", nargs="?", default=os.path.join(ROOT, "build"), help="b
 ap.add_argument("--seconds", type=float, default=None,
                 help="seconds of GetJob polling under load (default 30, 10 with --quick)")
 ap.add_argument("--quick", action="store_true", help="best of 1 and 10 s of polling")
+ap.add_argument("--client-idle", action="store_true",
+                help="run the 16 uploader processes under SCHED_IDLE: they only take CPU that "
+                     "nothing else wants, closer still to clients on other machines")
 ap.add_argument("--client-nice", type=int, default=0,
                 help="nice value of the 16 uploader processes (19 stands in for clients on other "
                      "machines: on 2 cores, local clients otherwise take the server's CPU)")
@@ -227,6 +230,8 @@ def bench_latency(d, small):
             # clients' nice value, so its fork+exec does not compete with the poller and the
             # server's RPC threads at nice 0 (Linux keeps a nice value per thread).
             os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), ARGS.client_nice)
+            if ARGS.client_idle:
+                os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))  # this thread only
             rec = recs[i % 2]
             k = 0
             while not stop.is_set():
