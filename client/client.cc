@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "exit_codes.h"
+#include "mocapnoise/api/loopback.h"
 #include "mocapnoise/error.h"
 #include "mocapnoise/report/escape.h"
 
@@ -53,12 +54,6 @@ std::string ReadWhole(const std::string& path, const char* what) {
   return s.str();
 }
 
-bool IsLoopbackTarget(const std::string& target) {
-  std::string host = target.substr(0, target.rfind(':'));
-  return host == "127.0.0.1" || host == "localhost" || host == "[::1]" ||
-         host.rfind("127.", 0) == 0;
-}
-
 std::string ReadToken(const RemoteOptions& o) {
   std::string token_file = FlagOrEnv(o.token_file, "MOCAPNOISE_TOKEN_FILE");
   if (token_file.empty()) return Env("MOCAPNOISE_TOKEN");
@@ -84,7 +79,7 @@ std::shared_ptr<grpc::ChannelCredentials> Credentials(const RemoteOptions& o,
     }
     return grpc::SslCredentials(ssl);
   }
-  if (IsLoopbackTarget(server)) return grpc::experimental::LocalCredentials(LOCAL_TCP);
+  if (api::IsLoopbackAddress(server)) return grpc::experimental::LocalCredentials(LOCAL_TCP);
   throw SpecError("server " + server +
                   " is not on this machine: give --tls-ca (the server's CA) so "
                   "the connection is encrypted");
@@ -150,13 +145,15 @@ std::unique_ptr<grpc::ClientContext> Client::Context(double timeout_s) const {
   return ctx;
 }
 
-void Client::Fail(const grpc::Status& st) const {
+void Client::Fail(const grpc::Status& st) const { Fail(st, ExitFor(st.error_code())); }
+
+void Client::Fail(const grpc::Status& st, int exit_code) const {
   std::string msg = "server " + server_ + ": " + StatusCodeName(st.error_code()) + ": " +
                     report::Escaped(st.error_message());
   if (st.error_code() == grpc::UNAVAILABLE) {
     msg += " (is mocapnoised running there? --server or MOCAPNOISE_SERVER)";
   }
-  throw RemoteError(ExitFor(st.error_code()), msg);
+  throw RemoteError(exit_code, msg);
 }
 
 }  // namespace mocapnoise::cli

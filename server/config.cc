@@ -1,7 +1,5 @@
 #include "config.h"
 
-#include <arpa/inet.h>
-
 #include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -10,6 +8,7 @@
 #include <type_traits>
 #include <variant>
 
+#include "mocapnoise/api/loopback.h"
 #include "mocapnoise/error.h"
 #include "upload_admission.h"
 
@@ -189,7 +188,7 @@ ServerConfig ResolveConfig(const std::map<std::string, std::string>& flags,
   check(c.max_channels >= 1, "max_channels", "expected at least 1");
   check(c.max_result_mb >= 1, "max_result_mb", "expected at least 1");
   check(c.max_job_memory_mb >= 16, "max_job_memory_mb", "expected at least 16");
-  check(c.admin_listen.empty() || IsLoopback(c.admin_listen) ||
+  check(c.admin_listen.empty() || mocapnoise::api::IsLoopbackAddress(c.admin_listen) ||
             (!c.tls_cert.empty() && !c.tokens.empty()),
         "admin_listen",
         "the admin port serves /metrics without authentication: bind it to a loopback address "
@@ -244,20 +243,6 @@ std::string FormatConfig(const ServerConfig& c) {
   out << "stream_max_markers = " << kMaxStreamMarkers << "  (fixed)\n";
   out << "stream_max_marker_name_chars = " << kMaxMarkerNameChars << "  (fixed)\n";
   return out.str();
-}
-
-bool IsLoopback(const std::string& listen) {
-  // Literal addresses only: a name such as "127.example.org" may resolve anywhere.
-  auto colon = listen.rfind(':');
-  if (colon == std::string::npos) return false;
-  std::string host = listen.substr(0, colon);
-  if (host == "localhost" || host == "[::1]") return true;
-  in_addr a{};
-  if (host.find_first_not_of("0123456789.") != std::string::npos ||
-      inet_pton(AF_INET, host.c_str(), &a) != 1) {
-    return false;
-  }
-  return (ntohl(a.s_addr) >> 24) == 127;
 }
 
 }  // namespace mocapnoise::server

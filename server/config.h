@@ -64,7 +64,6 @@ ServerConfig ResolveConfig(const std::map<std::string, std::string>& flags,
 // ("stream_max_markers = 1000  (fixed)").
 std::string FormatConfig(const ServerConfig& c);
 
-bool IsLoopback(const std::string& listen);
 std::string RedactDsn(const std::string& dsn);  // hides a password in a URI
 
 }  // namespace mocapnoise::server

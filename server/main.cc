@@ -32,6 +32,7 @@
 #include "metrics.h"
 #include "mocapnoise/api/heap_tuning.h"
 #include "mocapnoise/api/job_state.h"
+#include "mocapnoise/api/loopback.h"
 #include "mocapnoise/error.h"
 #include "mocapnoise/threads.h"
 #include "mocapnoise/version.h"
@@ -100,7 +101,7 @@ std::shared_ptr<grpc::ServerCredentials> Credentials(
 // Off loopback the API needs TLS and tokens: plaintext without authentication is for
 // development on 127.0.0.1 only.
 std::shared_ptr<const TokenTable> LoadTokensAndCheckExposure(const ServerConfig& c) {
-  const bool loopback = IsLoopback(c.listen);
+  const bool loopback = mocapnoise::api::IsLoopbackAddress(c.listen);
   std::shared_ptr<const TokenTable> tokens;
   if (!c.tokens.empty()) tokens = std::make_shared<TokenTable>(TokenTable::Load(c.tokens));
   if (!loopback && c.tls_cert.empty()) {

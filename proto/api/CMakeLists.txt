@@ -5,6 +5,7 @@ add_library(mocapnoise_api STATIC
   digest.cc
   heap_tuning.cc
   job_state.cc
+  loopback.cc
   recording_format.cc
   spec.cc
   status_code.cc
