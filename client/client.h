@@ -44,6 +44,8 @@ class Client {
   std::unique_ptr<grpc::ClientContext> Context(double timeout_s) const;
 
   [[noreturn]] void Fail(const grpc::Status& st) const;
+  // With the exit status a command knows better than the code's default mapping.
+  [[noreturn]] void Fail(const grpc::Status& st, int exit_code) const;
   void Check(const grpc::Status& st) const {
     if (!st.ok()) Fail(st);
   }

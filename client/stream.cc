@@ -1,8 +1,13 @@
 // `mocapnoise stream`: a recording's frames, or CSV frames arriving on stdin, sent as one
 // StreamSamples call.
 
+#include <poll.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <iostream>
 #include <sstream>
@@ -122,6 +127,58 @@ std::vector<double> ParseFrameLine(const std::string& line, uint64_t line_no, si
   return values;
 }
 
+// Lines of stdin, read with read(2) so that waiting for one can time out: std::getline cannot,
+// and its buffer would hide from poll(2) the lines it already holds.
+class StdinLines {
+ public:
+  enum class Got { kLine, kTimeout, kEnd };
+
+  // The next line, without its '\n'; kTimeout when none was completed within timeout_ms.
+  Got Next(std::string* line, int timeout_ms) {
+    for (;;) {
+      const size_t nl = buf_.find('\n', pos_);
+      if (nl != std::string::npos) {
+        line->assign(buf_, pos_, nl - pos_);
+        pos_ = nl + 1;
+        return Got::kLine;
+      }
+      if (eof_) {
+        if (pos_ == buf_.size()) return Got::kEnd;
+        line->assign(buf_, pos_, std::string::npos);  // a last line without '\n'
+        pos_ = buf_.size();
+        return Got::kLine;
+      }
+      buf_.erase(0, pos_);
+      pos_ = 0;
+      pollfd p{STDIN_FILENO, POLLIN, 0};
+      const int ready = ::poll(&p, 1, timeout_ms);
+      if (ready == 0) return Got::kTimeout;
+      if (ready < 0 && errno != EINTR) throw Error(std::string("stdin: ") + std::strerror(errno));
+      if (ready < 0) continue;
+      char chunk[1 << 16];
+      const ssize_t n = ::read(STDIN_FILENO, chunk, sizeof chunk);
+      if (n < 0 && errno != EINTR && errno != EAGAIN) {
+        throw Error(std::string("stdin: ") + std::strerror(errno));
+      }
+      if (n == 0) eof_ = true;
+      if (n > 0) buf_.append(chunk, static_cast<size_t>(n));
+    }
+  }
+
+  // A whole line is already read: the source is ahead, so a batch may wait to fill.
+  bool LineWaiting() const { return buf_.find('\n', pos_) != std::string::npos; }
+
+ private:
+  std::string buf_;
+  size_t pos_ = 0;
+  bool eof_ = false;
+};
+
+// How long stdin may be quiet before an empty batch asks whether the call is still alive. The
+// server does not count it as activity, so its idle timeout still ends a quiet stream, and this
+// command then learns it at once instead of when the next line comes (or never).
+constexpr int kStdinProbeIntervalMs = 1000;
+
 // Sends stdin's frames until it ends or the call breaks; false when a write failed. A bad line
 // cancels the call (the server keeps nothing of it) and throws.
 bool SendStdinFrames(StreamWriter& writer, grpc::ClientContext& ctx, size_t markers,
@@ -137,8 +194,17 @@ bool SendStdinFrames(StreamWriter& writer, grpc::ClientContext& ctx, size_t mark
     ok = writer.Write(batch);
     batch.Clear();
   };
+  StdinLines in;
   std::string line;
-  while (ok && std::getline(std::cin, line)) {
+  while (ok) {
+    const StdinLines::Got got = in.Next(&line, kStdinProbeIntervalMs);
+    if (got == StdinLines::Got::kEnd) break;
+    if (got == StdinLines::Got::kTimeout) {
+      pb::StreamSamplesRequest probe;
+      probe.mutable_frames()->set_first_frame(sent);
+      ok = writer.Write(probe);
+      continue;
+    }
     ++line_no;
     if (line.empty() || line[0] == '#') continue;
     std::vector<double> values;
@@ -151,7 +217,7 @@ bool SendStdinFrames(StreamWriter& writer, grpc::ClientContext& ctx, size_t mark
     for (double v : values) batch.mutable_frames()->add_positions_mm(v);
     // Send when the batch is full or nothing more is waiting (a live source).
     if (static_cast<size_t>(batch.frames().positions_mm_size()) >= batch_frames * per_frame ||
-        std::cin.rdbuf()->in_avail() <= 0) {
+        !in.LineWaiting()) {
       flush();
     }
   }
@@ -209,7 +275,11 @@ int RunStream(const RemoteOptions& o, const StreamArgs& a) {
     SendRecordingFrames(*writer, source.rec, batch_frames, a.realtime);
   }
   writer->WritesDone();
-  c.Check(writer->Finish());
+  const grpc::Status st = writer->Finish();
+  // The call has no deadline of its own, so DEADLINE_EXCEEDED is the server's idle timeout,
+  // which cancels the stream's job: exit 3 like any cancelled job, not 4 (unreachable).
+  if (st.error_code() == grpc::DEADLINE_EXCEEDED) c.Fail(st, kExitJobFailed);
+  c.Check(st);
   return FinishWithJob(c, job, a.wait, a.out, 0);
 }
 

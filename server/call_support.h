@@ -119,7 +119,7 @@ void ScheduleIdleCheck(Timer& timer, const std::shared_ptr<ReactorRef<Reactor>>&
 inline std::string IdleMessage(std::chrono::milliseconds timeout) {
   std::ostringstream seconds;  // "60", "0.5": not to_string's "60.000000"
   seconds << static_cast<double>(timeout.count()) / 1000.0;
-  return "no message for " + seconds.str() + " s (--idle-timeout-s)";
+  return "no new data for " + seconds.str() + " s (--idle-timeout-s)";
 }
 
 // Links a watching reactor to the event hub (which keeps weak references).

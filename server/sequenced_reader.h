@@ -37,7 +37,8 @@ class SequencedReader : public grpc::ServerReadReactor<Request> {
   void OnReadDone(bool ok) override {
     std::lock_guard lock(mu_);
     if (finished_) return;
-    last_message_ = std::chrono::steady_clock::now();
+    // The idle clock is reset when the message has been handled and moved the call on (below);
+    // no idle check runs in between, because the message is then being or waiting to be handled.
     if (!ok) ended_ = true;
     if (busy_) {
       read_waiting_ = ok;  // handled when the disk task for the previous message is done
@@ -100,6 +101,10 @@ class SequencedReader : public grpc::ServerReadReactor<Request> {
 
   // From a handler: the call is complete (e.g. its job already exists); nothing more is read.
   void FinishAfterThis() { finish_now_ = true; }
+  // From a handler: the message carried nothing new (an empty batch, a resent chunk), so it
+  // does not reset the idle clock. A client cannot hold a call open by sending empty messages,
+  // and a client can still send one to learn whether its call is alive.
+  void NoProgress() { no_progress_ = true; }
 
  private:
   // Under mu_, not busy: hands the message just read (or the end of the stream) to a disk
@@ -124,7 +129,8 @@ class SequencedReader : public grpc::ServerReadReactor<Request> {
     {
       std::lock_guard lock(mu_);
       busy_ = false;
-      last_message_ = std::chrono::steady_clock::now();
+      if (!no_progress_) last_message_ = std::chrono::steady_clock::now();
+      no_progress_ = false;
       if (!finished_ && !done_) {
         if (!st.ok() || end || finish_now_) {
           Done(st);
@@ -160,8 +166,9 @@ class SequencedReader : public grpc::ServerReadReactor<Request> {
   bool ended_ = false;         // the client half-closed (or the call broke)
   bool finished_ = false;      // Finish was called
   std::shared_ptr<ReactorRef<SequencedReader>> idle_;
-  std::chrono::steady_clock::time_point last_message_;
-  Request reading_;          // the read in flight
+  std::chrono::steady_clock::time_point last_message_;  // of the last message that moved on
+  bool no_progress_ = false;                            // set by the handler running now
+  Request reading_;                                     // the read in flight
   Request handling_;         // the message the disk task handles (only it touches it while busy_)
   bool finish_now_ = false;  // set by the disk task
 };

@@ -236,7 +236,10 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
               "a stream may carry at most " + std::to_string(s_.options().max_stream_bytes >> 20) +
                   " MiB of positions (--max-stream-mb); close it and start another"};
     }
-    if (n == 0) return Status::OK;
+    if (n == 0) {
+      NoProgress();
+      return Status::OK;
+    }
     for (int i = 0; i < b.positions_mm_size(); ++i) {
       if (std::isinf(b.positions_mm(i))) {  // NaN marks an occlusion; infinity is an error
         return {StatusCode::INVALID_ARGUMENT,

@@ -184,7 +184,10 @@ class UploadReactor final : public SequencedReader<v1::UploadRecordingRequest> {
     }
     uint64_t skip = committed_ - c.offset_bytes();  // already have these (a resend)
     resent_bytes_ += std::min<uint64_t>(skip, c.data().size());
-    if (skip >= c.data().size()) return Status::OK;
+    if (skip >= c.data().size()) {
+      NoProgress();
+      return Status::OK;
+    }
     const char* p = c.data().data() + skip;
     size_t n = c.data().size() - skip;
     if (committed_ + n > s_.options().max_upload_bytes) {

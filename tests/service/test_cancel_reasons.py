@@ -40,6 +40,27 @@ class CancelReasonTest(unittest.TestCase):
         self.assertIn("idle", done.stage, "the stage names the idle timeout")
         self.assertIn("1 s", done.stage, "and how long it was")
 
+    def test_the_cli_exits_3_when_its_idle_stream_is_cancelled(self):
+        # README: 3 = the job failed or was cancelled; 4 is for a server that cannot be reached.
+        env = dict(os.environ, MOCAPNOISE_SERVER=self.server.addr)
+        p = subprocess.Popen([harness.CLI_BIN, "stream", "-", "--markers", "A", "--rate", "120"],
+                             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             text=True, env=env)
+        p.stdin.write("1,2,3\n")
+        p.stdin.flush()  # and then nothing, with stdin left open: a source that went quiet
+        try:
+            p.wait(timeout=30 * TIME_SCALE)  # not communicate(): it would close stdin
+        finally:
+            if p.poll() is None:
+                p.kill()
+            p.stdin.close()
+        err = p.stderr.read()
+        p.stdout.close()
+        p.stderr.close()
+        self.assertEqual(p.returncode, 3, err)
+        self.assertIn("--idle-timeout-s", err)
+        self.assertIn("cancelled", err)
+
     def test_a_stream_that_sends_a_bad_message_leaves_a_job_that_names_the_error(self):
         def gen():
             yield stream_header(markers=["A", "B"])
