@@ -2,6 +2,7 @@
 
 #include <cctype>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -85,6 +86,19 @@ std::shared_ptr<grpc::ChannelCredentials> Credentials(const RemoteOptions& o,
                   "the connection is encrypted");
 }
 
+// CLI::PositiveNumber would print its range's upper end, DBL_MAX, in full.
+CLI::Validator PositiveSeconds() {
+  return CLI::Validator(
+      [](std::string& text) -> std::string {
+        double v = 0;
+        if (!CLI::detail::lexical_cast(text, v) || !std::isfinite(v) || v <= 0) {
+          return "expected a number of seconds > 0, found " + text;
+        }
+        return "";
+      },
+      "SECONDS>0");
+}
+
 }  // namespace
 
 void AddRemoteOptions(CLI::App* cmd, RemoteOptions& o) {
@@ -106,7 +120,7 @@ void AddRemoteOptions(CLI::App* cmd, RemoteOptions& o) {
                   "MOCAPNOISE_CONNECT_TIMEOUT)")
       ->envname("MOCAPNOISE_CONNECT_TIMEOUT")
       ->capture_default_str()
-      ->check(CLI::PositiveNumber);
+      ->check(PositiveSeconds());
 }
 
 Client::Client(const RemoteOptions& o) : o_(o) {

@@ -1,6 +1,11 @@
 #include "recording_options.h"
 
+#include <iostream>
+#include <string>
+#include <vector>
+
 #include "exit_codes.h"
+#include "mocapnoise/report/escape.h"
 
 namespace mocapnoise::cli {
 
@@ -23,17 +28,47 @@ void AddRecordingOptions(CLI::App* cmd, report::SpecArgs& s) {
       ->capture_default_str();
 }
 
+namespace {
+
+// Stderr says why the status is not 0, also under --json, where stdout holds only the JSON.
+void SayWhy(const nlohmann::json& a, int status, const std::string& why) {
+  const nlohmann::json& in = a.contains("input") ? a["input"] : nlohmann::json::object();
+  std::cerr << "mocapnoise: " << report::Escaped(in.value("path", std::string("input")))
+            << ": exit " << status << ": " << report::Escaped(why) << "\n";
+}
+
+}  // namespace
+
 int ResultExitCode(const nlohmann::json& a, bool motion_fails, bool strict) {
   const nlohmann::json& s = a.contains("static_check") ? a["static_check"] : nlohmann::json();
   if (motion_fails && s.is_object() && s.value("verdict", "") == "not_static" &&
       !s.value("allow_motion", false)) {
+    SayWhy(a, kExitNotStatic,
+           "not static: " + s.value("reason", std::string("the markers moved")) +
+               " (--allow-motion if the motion is expected)");
     return kExitNotStatic;
   }
   if (strict) {
+    std::vector<std::string> partial;
     for (const nlohmann::json& c : a.value("channels", nlohmann::json::array())) {
-      if (c.value("status", "ok") != "ok") return kExitWarnings;
+      if (c.value("status", "ok") != "ok") {
+        partial.push_back(c.value("name", std::string("?")) + " (" + c.value("status", "") + ")");
+      }
     }
-    if (!a.value("skipped_channels", nlohmann::json::array()).empty()) return kExitWarnings;
+    const nlohmann::json skipped = a.value("skipped_channels", nlohmann::json::array());
+    if (!partial.empty() || !skipped.empty()) {
+      std::string why = "--strict: ";
+      if (!partial.empty()) {
+        why += std::to_string(partial.size()) + " channel(s) not analysed in full, first " +
+               partial.front();
+      }
+      if (!skipped.empty()) {
+        if (!partial.empty()) why += "; ";
+        why += std::to_string(skipped.size()) + " channel(s) skipped";
+      }
+      SayWhy(a, kExitWarnings, why + " (the warnings in the output say why)");
+      return kExitWarnings;
+    }
   }
   return kExitOk;
 }

@@ -134,8 +134,16 @@ TEST(RealC3d, DeadChannelsAndModelOutputsAreNamed) {
   EXPECT_NE(t.out.find("WARNING: no_valid_samples"), std::string::npos) << t.out;
   EXPECT_NE(t.out.find("skipped: LHipAngles [deg]"), std::string::npos);
   EXPECT_NE(t.out.find("static check: not_static"), std::string::npos);
-  EXPECT_EQ(RunCli("analyze " + py.string() + " --taus m:1 --strict --allow-motion").exit_code, 7);
-  EXPECT_EQ(RunCli("analyze " + py.string() + " --taus m:1 --strict").exit_code, 6);
+  // Stderr says why, also under --json (stdout is then only the JSON).
+  const CliRun strict7 = RunCli("analyze " + py.string() + " --taus m:1 --strict --allow-motion");
+  EXPECT_EQ(strict7.exit_code, 7);
+  EXPECT_NE(strict7.err.find("exit 7: --strict"), std::string::npos) << strict7.err;
+  EXPECT_NE(strict7.err.find("(no_valid_samples)"), std::string::npos) << strict7.err;
+  EXPECT_NE(strict7.err.find("skipped"), std::string::npos) << strict7.err;
+  const CliRun strict6 = RunCli("analyze " + py.string() + " --taus m:1 --strict --json");
+  EXPECT_EQ(strict6.exit_code, 6);
+  EXPECT_NE(strict6.err.find("exit 6: not static: marker"), std::string::npos) << strict6.err;
+  EXPECT_EQ(json::parse(strict6.out)["static_check"]["verdict"], "not_static");
   // On request the model outputs are analysed in their own units.
   const CliRun m = RunCli("analyze " + py.string() +
                           " --model-outputs --channels LHipAngles.x,LHipPower.z --taus m:1 --json");

@@ -107,6 +107,13 @@ class Unreachable(unittest.TestCase):
                            env=env, capture_output=True, text=True, timeout=60)
         self.assertIn("within 0.3 s", p.stderr)
 
+    def test_a_bad_timeout_is_a_usage_error_that_says_what_was_expected(self):
+        for value in ("-1", "0", "abc", "inf"):
+            rc, out, err = harness.cli("list", "--connect-timeout", value)
+            self.assertEqual(rc, 2, err)
+            self.assertIn(f"expected a number of seconds > 0, found {value}", err)
+            self.assertLess(len(err), 200, "no range printed in full (DBL_MAX): " + err)
+
     def test_a_server_that_comes_up_within_the_timeout_is_reached(self):
         with harness.Server() as s:
             rc, out, err = s.cli("health")
