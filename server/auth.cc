@@ -23,6 +23,11 @@ class TokenProcessor final : public grpc::AuthMetadataProcessor {
                                 .starts_with("/grpc.health.v1.Health/")) {
       return grpc::Status::OK;
     }
+    // Two tokens would make the identity depend on which one a reader takes first.
+    if (md.count("authorization") > 1) {
+      return {grpc::StatusCode::UNAUTHENTICATED,
+              "more than one authorization header: send one 'Bearer <token>'"};
+    }
     auto auth = md.find("authorization");
     std::string why;
     const Identity* id = tokens_->FromHeader(

@@ -61,7 +61,7 @@ inline Status CheckLabels(const std::map<std::string, std::string>& labels) {
 inline Status RoomFor(const Identity& id, const std::string& asked, std::string* room) {
   if (!asked.empty() && !ValidId(asked)) {
     return {StatusCode::INVALID_ARGUMENT, "room must be 1-128 characters of [A-Za-z0-9_-], got " +
-                                              std::to_string(asked.size()) + " characters"};
+                                              std::to_string(asked.size()) + " bytes"};
   }
   if (!id.authenticated) {
     *room = asked.empty() ? "default" : asked;

@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <cerrno>
 #include <filesystem>
 #include <set>
 
@@ -200,7 +201,10 @@ grpc::ServerUnaryReactor* NoiseAnalysisServiceImpl::ListJobs(grpc::CallbackServe
     Identity id = Caller(*ctx);
     if (Status st = RequireRole(id, Role::kRead); !st.ok()) return st;
     JobFilter f;
-    f.room = (id.authenticated && !id.admin) ? id.room : request->room();
+    // Empty: every room the caller may see (its own, or all for admin and without auth).
+    if (!request->room().empty() || (id.authenticated && !id.admin)) {
+      if (Status st = RoomFor(id, request->room(), &f.room); !st.ok()) return st;
+    }
     if (request->state() != v1::JOB_STATE_UNSPECIFIED) {
       if (!v1::JobState_IsValid(request->state())) {
         return {StatusCode::INVALID_ARGUMENT, "unknown state value"};
@@ -215,12 +219,17 @@ grpc::ServerUnaryReactor* NoiseAnalysisServiceImpl::ListJobs(grpc::CallbackServe
       f.label_key = request->label().substr(0, eq);
       f.label_value = request->label().substr(eq + 1);
     }
-    int size = request->page_size() <= 0 ? 50 : std::min(request->page_size(), 1000);
+    if (request->page_size() < 0) {
+      return {StatusCode::INVALID_ARGUMENT,
+              "page_size must be 0 (50) to 1000, got " + std::to_string(request->page_size())};
+    }
+    int size = request->page_size() == 0 ? 50 : std::min(request->page_size(), 1000);
     int64_t before = 0;
     if (!request->page_token().empty()) {
       char* end = nullptr;
+      errno = 0;
       before = std::strtoll(request->page_token().c_str(), &end, 10);
-      if (!end || *end != '\0' || before <= 0) {
+      if (!end || *end != '\0' || before <= 0 || errno == ERANGE) {
         return {StatusCode::INVALID_ARGUMENT, "page_token is not one this server returned"};
       }
     }

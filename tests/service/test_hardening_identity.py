@@ -224,6 +224,42 @@ class TokenRoomTest(unittest.TestCase):
             self.cleanup_jobs.append(job.name)
         self.assertEqual(code, OK, f"a 128-byte room was refused: {msg}")
 
+    # Outside tester, second round --------------------------------------------------------
+    def test_list_jobs_naming_another_room_is_refused_not_answered_with_ones_own(self):
+        stub = self.stub
+        code, msg, _ = code_of(lambda: stub.ListJobs(pb.ListJobsRequest(room="room-b"),
+                                                     metadata=md("tok-a-ro"), timeout=10))
+        self.assertEqual(code, grpc.StatusCode.PERMISSION_DENIED, msg)
+        self.assertIn("room-a", msg)
+        own = stub.ListJobs(pb.ListJobsRequest(room="room-a", page_size=1000),
+                            metadata=md("tok-a-ro"), timeout=10).jobs
+        self.assertIn(self.a_done, [j.name for j in own])
+        self.assertEqual({j.room for j in own}, {"room-a"})
+        # An admin names any room and sees that room only.
+        b = stub.ListJobs(pb.ListJobsRequest(room="room-b", page_size=1000),
+                          metadata=md("tok-admin"), timeout=10).jobs
+        self.assertIn(self.b_done, [j.name for j in b])
+        self.assertEqual({j.room for j in b}, {"room-b"})
+        code, msg, _ = code_of(lambda: stub.ListJobs(pb.ListJobsRequest(room="r" * 100000),
+                                                     metadata=md("tok-admin"), timeout=10))
+        self.assertEqual(code, grpc.StatusCode.INVALID_ARGUMENT, msg)
+
+    def test_list_jobs_refuses_a_negative_page_size_and_an_overflowing_page_token(self):
+        for req in (pb.ListJobsRequest(page_size=-1),
+                    pb.ListJobsRequest(page_token="99999999999999999999"),
+                    pb.ListJobsRequest(page_token="-1")):
+            code, msg, _ = code_of(lambda: self.stub.ListJobs(req, metadata=md("tok-admin"),
+                                                              timeout=10))
+            self.assertEqual(code, grpc.StatusCode.INVALID_ARGUMENT, f"{req}: {msg}")
+
+    def test_two_authorization_headers_are_refused_in_either_order(self):
+        for first, second in (("tok-b-ro", "tok-admin"), ("tok-admin", "tok-b-ro")):
+            both = (("authorization", "Bearer " + first), ("authorization", "Bearer " + second))
+            code, msg, _ = code_of(lambda: self.stub.GetJob(pb.GetJobRequest(name=self.a_done),
+                                                            metadata=both, timeout=10))
+            self.assertEqual(code, grpc.StatusCode.UNAUTHENTICATED, f"{first}, {second}: {msg}")
+            self.assertIn("more than one authorization header", msg)
+
     # 11 ----------------------------------------------------------------------------------
     def test_server_status_with_room_token_counts_only_its_room(self):
         self.queued_b_job()
