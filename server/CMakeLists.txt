@@ -9,6 +9,7 @@ add_library(mocapnoise_server STATIC
   error_status.cc
   executor.cc
   frame_blocks.cc
+  memory_budget.cc
   frames_file.cc
   health_port.cc
   jobs.cc

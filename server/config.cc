@@ -33,6 +33,9 @@ const std::vector<ConfigKey>& ConfigKeys() {
       {"min_free_disk_mb",
        "Free space the data directory keeps: below it new uploads get RESOURCE_EXHAUSTED"},
       {"max_stream_mb", "Most position data (8 bytes a value) one stream may carry, MiB"},
+      {"max_streams_mb",
+       "Position data all open streams may hold in memory together, MiB (beyond it a stream "
+       "gets RESOURCE_EXHAUSTED)"},
       {"max_rate_hz", "Highest sampling rate a recording or stream may declare, Hz"},
       {"max_channels", "Most channels (marker axes, distances, columns) one recording may have"},
       {"max_result_mb", "Largest result a job may store, MiB (larger: the job fails)"},
@@ -91,6 +94,7 @@ const std::map<std::string, Field>& Fields() {
       {"idle_timeout_s", &C::idle_timeout_s},
       {"min_free_disk_mb", &C::min_free_disk_mb},
       {"max_stream_mb", &C::max_stream_mb},
+      {"max_streams_mb", &C::max_streams_mb},
       {"max_rate_hz", &C::max_rate_hz},
       {"max_channels", &C::max_channels},
       {"max_result_mb", &C::max_result_mb},
@@ -183,6 +187,7 @@ ServerConfig ResolveConfig(const std::map<std::string, std::string>& flags,
   check(c.idle_timeout_s >= 0.1 && c.idle_timeout_s <= 86400, "idle_timeout_s",
         "expected 0.1..86400 s");
   check(c.max_stream_mb >= 1, "max_stream_mb", "expected at least 1");
+  check(c.max_streams_mb >= 16, "max_streams_mb", "expected at least 16");
   check(c.max_rate_hz > 0 && std::isfinite(c.max_rate_hz), "max_rate_hz",
         "expected a positive number of Hz");
   check(c.max_channels >= 1, "max_channels", "expected at least 1");

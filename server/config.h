@@ -26,6 +26,7 @@ struct ServerConfig {
   double idle_timeout_s = 60;
   uint64_t min_free_disk_mb = 256;
   uint64_t max_stream_mb = 1024;
+  uint64_t max_streams_mb = 4096;
   double max_rate_hz = 100000;
   int max_channels = 3000;
   uint64_t max_result_mb = 64;

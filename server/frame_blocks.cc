@@ -3,10 +3,15 @@
 #include <sys/mman.h>
 
 #include <algorithm>
+#include <cstdint>
 #include <cstdlib>
 #include <cstring>
 #include <new>
 #include <numeric>
+#include <string>
+
+#include "error_status.h"
+#include "memory_budget.h"
 
 namespace mocapnoise::server {
 
@@ -22,25 +27,52 @@ uint64_t FramesPerBlock(size_t doubles_per_frame) {
   const size_t units = std::max<size_t>(1, kTargetBlockBytes / unit_bytes);
   return units * unit_bytes / frame_bytes;
 }
+
+// A huge-page-aligned mapping of `bytes` (a multiple of kHugePageBytes): over-maps by one huge
+// page and unmaps the unaligned ends.
+double* MapBlock(size_t bytes) {
+  const size_t span = bytes + kHugePageBytes;
+  void* p = ::mmap(nullptr, span, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+  if (p == MAP_FAILED) throw std::bad_alloc();
+  const auto start = reinterpret_cast<uintptr_t>(p);
+  const uintptr_t aligned = (start + kHugePageBytes - 1) & ~(uintptr_t{kHugePageBytes} - 1);
+  if (aligned > start) ::munmap(p, aligned - start);
+  const uintptr_t tail = aligned + bytes;
+  if (start + span > tail) ::munmap(reinterpret_cast<void*>(tail), start + span - tail);
+  auto* block = reinterpret_cast<double*>(aligned);
+  ::madvise(block, bytes, MADV_HUGEPAGE);  // fewer, cheaper first-touch faults
+  return block;
+}
+
 }  // namespace
 
-void FrameBlocks::FreeBlock::operator()(double* p) const { std::free(p); }
+void FrameBlocks::FreeBlock::operator()(double* p) const { ::munmap(p, mapped_bytes); }
 
-FrameBlocks::FrameBlocks(size_t markers)
-    : doubles_per_frame_(3 * markers), frames_per_block_(FramesPerBlock(3 * markers)) {}
+FrameBlocks::FrameBlocks(size_t markers, MemoryBudget* budget)
+    : doubles_per_frame_(3 * markers),
+      frames_per_block_(FramesPerBlock(3 * markers)),
+      mapped_bytes_((block_bytes() + kHugePageBytes - 1) / kHugePageBytes * kHugePageBytes),
+      budget_(budget) {}
+
+FrameBlocks::~FrameBlocks() {
+  blocks_.clear();
+  if (budget_) budget_->Release(charged_bytes_);
+}
 
 void FrameBlocks::Append(const double* values, uint64_t frames) {
   uint64_t stored = frames_;  // only this thread changes frames_
   while (frames > 0) {
     const uint64_t in_block = stored % frames_per_block_;
     if (in_block == 0 && stored / frames_per_block_ == blocks_.size()) {
-      // Size rounded up to whole huge pages so aligned_alloc's contract holds.
-      const size_t bytes = (block_bytes() + kHugePageBytes - 1) / kHugePageBytes * kHugePageBytes;
-      auto* block = static_cast<double*>(std::aligned_alloc(kHugePageBytes, bytes));
-      if (!block) throw std::bad_alloc();
-      ::madvise(block, bytes, MADV_HUGEPAGE);  // fewer, cheaper first-touch faults
+      if (budget_ && !budget_->TryReserve(mapped_bytes_)) {
+        throw OverLimit("open streams hold " + std::to_string(budget_->held_bytes() >> 20) +
+                        " MiB of positions together, the server's limit (--max-streams-mb); "
+                        "close a stream or stream again later");
+      }
+      charged_bytes_ += budget_ ? mapped_bytes_ : 0;
+      double* block = MapBlock(mapped_bytes_);
       std::lock_guard lock(mu_);
-      blocks_.emplace_back(block);
+      blocks_.emplace_back(block, FreeBlock{mapped_bytes_});
     }
     const uint64_t n = std::min(frames, frames_per_block_ - in_block);
     double* dst = blocks_[stored / frames_per_block_].get() + in_block * doubles_per_frame_;

@@ -14,15 +14,23 @@
 
 namespace mocapnoise::server {
 
+class MemoryBudget;
+
 class FrameBlocks {
  public:
-  explicit FrameBlocks(size_t markers);
+  // `budget` (optional, outlives this) is charged for each block as it is mapped and credited
+  // when this is destroyed; a block it refuses makes Append throw OverLimit.
+  explicit FrameBlocks(size_t markers, MemoryBudget* budget = nullptr);
+  ~FrameBlocks();
+  FrameBlocks(const FrameBlocks&) = delete;
+  FrameBlocks& operator=(const FrameBlocks&) = delete;
 
   size_t doubles_per_frame() const { return doubles_per_frame_; }
   uint64_t frames_per_block() const { return frames_per_block_; }
   size_t block_bytes() const { return frames_per_block_ * doubles_per_frame_ * sizeof(double); }
 
-  // Appends `frames` whole frames. One appender at a time (the stream's call).
+  // Appends `frames` whole frames. One appender at a time (the stream's call). Throws
+  // OverLimit when the budget refuses a new block (the frames stored so far stay).
   void Append(const double* values, uint64_t frames);
 
   // The frames stored when it was taken.
@@ -38,12 +46,18 @@ class FrameBlocks {
   View Snapshot() const;
 
  private:
+  // Blocks are mapped on their own (not from the heap), so a closed stream's memory goes back
+  // to the system at once instead of staying in a fragmented heap.
   struct FreeBlock {
+    size_t mapped_bytes;
     void operator()(double* p) const;
   };
   const size_t doubles_per_frame_;
   const uint64_t frames_per_block_;
-  mutable std::mutex mu_;  // blocks_ and frames_ against Snapshot
+  const size_t mapped_bytes_;   // of each block: whole huge pages
+  MemoryBudget* const budget_;  // may be null
+  uint64_t charged_bytes_ = 0;  // to budget_
+  mutable std::mutex mu_;       // blocks_ and frames_ against Snapshot
   std::vector<std::unique_ptr<double, FreeBlock>> blocks_;
   uint64_t frames_ = 0;
 };

@@ -205,6 +205,7 @@ ServiceOptions ServiceOptionsFor(const ServerConfig& c, std::shared_ptr<const To
   so.max_stream_frames = c.max_stream_frames;
   so.max_queued = c.max_queued;
   so.max_stream_bytes = c.max_stream_mb << 20;
+  so.max_streams_bytes = c.max_streams_mb << 20;
   so.max_rate_hz = c.max_rate_hz;
   so.idle_timeout = std::chrono::milliseconds(static_cast<int64_t>(c.idle_timeout_s * 1000));
   so.max_uploads = c.max_uploads;
@@ -250,8 +251,9 @@ std::unique_ptr<grpc::Server> StartGrpcServer(const ServerConfig& c,
 }
 
 // Gauges read at each scrape: jobs by state, queue depth, busy workers.
-void ReportJobGauges(Metrics& metrics, JobStore& store, WorkerPool& pool) {
-  metrics.SetGaugeSource([&store, &pool](Metrics& m) {
+void ReportJobGauges(Metrics& metrics, JobStore& store, WorkerPool& pool,
+                     const MemoryBudget& stream_memory) {
+  metrics.SetGaugeSource([&store, &pool, &stream_memory](Metrics& m) {
     auto counts = store.CountByState("");
     for (mocapnoise::v1::JobState s : mocapnoise::api::JobStates()) {
       const std::string st = mocapnoise::api::JobStateName(s);
@@ -261,6 +263,7 @@ void ReportJobGauges(Metrics& metrics, JobStore& store, WorkerPool& pool) {
     auto q = counts.find(JobStateName(JobState::kQueued));
     m.SetQueueDepth(q == counts.end() ? 0 : static_cast<double>(q->second));
     m.SetWorkersBusy(pool.busy());
+    m.SetStreamMemory(static_cast<double>(stream_memory.held_bytes()));
   });
 }
 
@@ -381,7 +384,7 @@ int Serve(const ServerConfig& c) {
 
   // The admin port is bound before the gRPC port accepts, so that a caller who waits for the
   // gRPC port (a probe, a test, a deploy script) finds /metrics and /healthz already there.
-  ReportJobGauges(metrics, store, pool);
+  ReportJobGauges(metrics, store, pool, service.stream_memory());
   std::unique_ptr<AdminServer> admin;
   if (!c.admin_listen.empty()) {
     admin = std::make_unique<AdminServer>(c.admin_listen, metrics, [&] { return ready.load(); });

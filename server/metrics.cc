@@ -57,6 +57,13 @@ struct Metrics::Impl {
                                         .Help("Workers running an analysis")
                                         .Register(*registry)
                                         .Add({});
+  prometheus::Gauge& stream_memory = prometheus::BuildGauge()
+                                         .Name("mocapnoise_stream_memory_bytes")
+                                         .Help(
+                                             "Positions all open streams hold in memory "
+                                             "(against --max-streams-mb)")
+                                         .Register(*registry)
+                                         .Add({});
   std::mutex scrape_mu;
 };
 
@@ -85,6 +92,7 @@ void Metrics::SetJobs(const std::string& state, double n) {
 }
 void Metrics::SetQueueDepth(double n) { impl_->queue_depth.Set(n); }
 void Metrics::SetWorkersBusy(double n) { impl_->workers_busy.Set(n); }
+void Metrics::SetStreamMemory(double bytes) { impl_->stream_memory.Set(bytes); }
 
 std::string Metrics::Scrape() {
   std::lock_guard lock(impl_->scrape_mu);

@@ -34,6 +34,7 @@ class Metrics {
   void SetJobs(const std::string& state, double n);
   void SetQueueDepth(double n);
   void SetWorkersBusy(double n);
+  void SetStreamMemory(double bytes);
 
   std::string Scrape();
 

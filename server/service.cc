@@ -56,6 +56,7 @@ NoiseAnalysisServiceImpl::NoiseAnalysisServiceImpl(JobStore& store, JobEvents& e
       pool_(pool),
       timer_(timer),
       options_(std::move(options)),
+      stream_memory_(options_.max_streams_bytes),
       estimator_(std::make_unique<StreamEstimator>(events)),
       admission_(AdmissionLimits{options_.max_uploads, options_.max_uploads_per_room,
                                  options_.min_free_disk_bytes, options_.max_queued,

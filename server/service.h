@@ -10,6 +10,7 @@
 #include "auth.h"
 #include "executor.h"
 #include "jobs.h"
+#include "memory_budget.h"
 #include "mocapnoise/v1/noise_analysis_service.grpc.pb.h"
 #include "require_role.h"
 #include "store/job_store.h"
@@ -25,6 +26,8 @@ struct ServiceOptions {
   uint64_t max_stream_frames = uint64_t{1} << 27;
   // A stream's positions are held in memory until it closes: 8 bytes a value.
   uint64_t max_stream_bytes = uint64_t{1} << 30;
+  // All open streams together (their blocks of positions, as mapped).
+  uint64_t max_streams_bytes = uint64_t{4} << 30;
   // Declared rates beyond this are refused: windows and buffers are sized from the rate.
   double max_rate_hz = 1e5;
   // An upload or stream that sends nothing this long is ended (it holds a slot and a file).
@@ -89,6 +92,7 @@ class NoiseAnalysisServiceImpl final
   Timer& timer() { return timer_; }
   StreamEstimator& estimator() { return *estimator_; }
   UploadAdmission& admission() { return admission_; }
+  MemoryBudget& stream_memory() { return stream_memory_; }
   Executor& disk() { return disk_; }
   const ServiceOptions& options() const { return options_; }
   bool draining() const { return draining_; }
@@ -118,6 +122,8 @@ class NoiseAnalysisServiceImpl final
   WorkerPool& pool_;
   Timer& timer_;
   ServiceOptions options_;
+  // Before the estimator: the stream buffers it holds credit this budget when destroyed.
+  MemoryBudget stream_memory_;  // positions of all open streams (max_streams_bytes)
   std::unique_ptr<StreamEstimator> estimator_;
   UploadAdmission admission_;
   // Upload hashing, writes and fsync; two threads keep one disk busy while one hashes.

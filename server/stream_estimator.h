@@ -14,6 +14,7 @@
 #include "frame_blocks.h"
 #include "frames_file.h"
 #include "jobs.h"
+#include "memory_budget.h"
 #include "mocapnoise/analysis.h"
 #include "mocapnoise/v1/noise_analysis_service.grpc.pb.h"
 #include "thread_priority.h"
@@ -22,8 +23,8 @@ namespace mocapnoise::server {
 
 // An open stream's frames, shared by its call and the estimator.
 struct StreamBuffer {
-  StreamBuffer(std::vector<std::string> marker_names, double rate)
-      : markers(std::move(marker_names)), rate_hz(rate), frames(markers.size()) {}
+  StreamBuffer(std::vector<std::string> marker_names, double rate, MemoryBudget* budget)
+      : markers(std::move(marker_names)), rate_hz(rate), frames(markers.size(), budget) {}
   const std::vector<std::string> markers;
   const double rate_hz;
   FrameBlocks frames;

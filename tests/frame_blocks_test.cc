@@ -16,7 +16,10 @@
 #include <random>
 #include <thread>
 
+#include "error_status.h"
 #include "frames_file.h"
+#include "memory_budget.h"
+#include "mocapnoise/api/heap_tuning.h"
 #include "mocapnoise/error.h"
 
 namespace mocapnoise::server {
@@ -32,6 +35,51 @@ std::vector<double> Positions(std::mt19937_64& rng, uint64_t frames, size_t mark
 
 bool SameBits(double a, double b) {
   return std::bit_cast<uint64_t>(a) == std::bit_cast<uint64_t>(b);
+}
+
+TEST(FrameBlocks, ABudgetIsChargedPerBlockRefusesPastItsLimitAndIsCreditedOnDestruction) {
+  MemoryBudget budget(uint64_t{20} << 20);
+  std::mt19937_64 rng(7);
+  {
+    FrameBlocks first(1, &budget);
+    const std::vector<double> v = Positions(rng, first.frames_per_block(), 1);
+    first.Append(v.data(), first.frames_per_block());  // one block: 8 MiB
+    first.Append(v.data(), first.frames_per_block());  // two: 16 MiB
+    EXPECT_EQ(budget.held_bytes(), uint64_t{16} << 20);
+    FrameBlocks second(1, &budget);
+    EXPECT_THROW(second.Append(v.data(), 1), OverLimit);  // 8 MiB more would be 24 > 20
+    EXPECT_EQ(budget.held_bytes(), uint64_t{16} << 20) << "a refused block is not charged";
+    EXPECT_EQ(second.Snapshot().frames, 0u);
+    EXPECT_EQ(first.Snapshot().frames, 2 * first.frames_per_block());
+    EXPECT_TRUE(SameBits(first.Snapshot().Frame(first.frames_per_block())[0], v[0]));
+  }
+  EXPECT_EQ(budget.held_bytes(), 0u);
+  EXPECT_FALSE(budget.TryReserve(uint64_t{21} << 20));
+  EXPECT_TRUE(budget.TryReserve(uint64_t{20} << 20));
+  EXPECT_FALSE(budget.TryReserve(1));
+}
+
+// VmRSS of this process, MiB.
+double RssMib() {
+  std::ifstream in("/proc/self/status");
+  for (std::string line; std::getline(in, line);) {
+    if (line.rfind("VmRSS:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;
+  }
+  return -1;
+}
+
+// With the server's heap settings (blocks under 32 MiB from the heap, trimmed only past 256 MiB
+// free), heap-allocated blocks stayed resident after their stream closed.
+TEST(FrameBlocks, DestroyedBlocksGoBackToTheSystemUnderTheServersHeapSettings) {
+  api::TuneHeapForLargeMessages();
+  const double before = RssMib();
+  {
+    FrameBlocks b(1);
+    std::vector<double> v(b.frames_per_block() * 3, 1.5);
+    for (int i = 0; i < 12; ++i) b.Append(v.data(), b.frames_per_block());  // 96 MiB
+    EXPECT_GT(RssMib() - before, 80) << "the blocks were not touched";
+  }
+  EXPECT_LT(RssMib() - before, 16) << "destroyed blocks stayed resident";
 }
 
 TEST(FrameBlocks, BlocksAreWholeFramesAndWholePages) {

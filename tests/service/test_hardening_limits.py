@@ -386,6 +386,61 @@ class StreamSizeLimitTest(unittest.TestCase):
         self.assertEqual(code, RE, f"a 2 MiB stream under --max-stream-mb 1: {code} {msg}")
 
 
+class StreamsTogetherLimitTest(unittest.TestCase):
+    """Outside tester: six concurrent 400 MB streams from two tokens took the server to 3.3 GB,
+    and the idle server kept 1.5 GB after they ended. All open streams share one budget now
+    (shown on /metrics), and a closed stream's blocks are unmapped (frame_blocks_test)."""
+
+    def test_streams_share_max_streams_mb_and_credit_it_back_when_they_close(self):
+        admin = harness.free_port()
+        s = start_server("--max-streams-mb", "24", "--admin-listen", f"127.0.0.1:{admin}",
+                         workers=1)
+        self.addCleanup(s.shutdown)
+        ch, stub = stub_for(s.addr)
+        self.addCleanup(ch.close)
+        per_batch = 3 * 2048  # 48 KiB of positions
+
+        def msgs(total_bytes):
+            yield stream_header(rate_hz=100.0, spec=pb.AnalysisSpec(estimators="oadev"))
+            for i in range(total_bytes // (per_batch * 8)):
+                yield frames(i * (per_batch // 3), [0.5 + 1e-3 * (i % 7)] * per_batch)
+
+        def cancel(job):
+            if job is not None:
+                code_of(lambda: stub.CancelJob(pb.CancelJobRequest(name=job.name), timeout=5))
+
+        def held_mib():
+            with urllib.request.urlopen(f"http://127.0.0.1:{admin}/metrics", timeout=10) as r:
+                for line in r.read().decode().splitlines():
+                    if line.startswith("mocapnoise_stream_memory_bytes "):
+                        return float(line.split()[-1]) / (1 << 20)
+            return None
+
+        self.assertEqual(held_mib(), 0)
+        gate = threading.Event()
+        self.addCleanup(gate.set)
+        # A holds 12 MiB of positions in two 8 MiB blocks (16 MiB of the 24) and stays open.
+        a = IdleCall(stub.StreamSamples, list(msgs(12 << 20)), gate)
+        self.assertEqual(harness.eventually(lambda: held_mib() == 16, 30 * TIME_SCALE), True,
+                         f"stream A holds {held_mib()} MiB")
+        code, msg, job = code_of(lambda: stub.StreamSamples(msgs(12 << 20), timeout=60))
+        cancel(job)
+        self.assertEqual(code, RE, f"a second 12 MiB stream beside A under 24 MiB: {code} {msg}")
+        self.assertIn("--max-streams-mb", msg)
+        self.assertEqual(harness.eventually(lambda: held_mib() == 16, 10 * TIME_SCALE), True,
+                         f"after the refused stream {held_mib()} MiB are held, not A's 16")
+        gate.set()
+        code, msg, _ = a.outcome(30 * TIME_SCALE)
+        self.assertEqual(code, OK, f"stream A, once it closed: {msg}")
+        for j in stub.ListJobs(pb.ListJobsRequest(), timeout=10).jobs:
+            cancel(j)
+        self.assertEqual(harness.eventually(lambda: held_mib() == 0, 10 * TIME_SCALE), True,
+                         f"closed streams still hold {held_mib()} MiB")
+        code, msg, job = code_of(lambda: stub.StreamSamples(msgs(12 << 20), timeout=60))
+        cancel(job)
+        self.assertEqual(code, OK, f"a 12 MiB stream after A closed: {msg}")
+
+
 # ---------------------------------------------------------------------------------------------
 # 6: upload integrity.
 
