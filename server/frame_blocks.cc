@@ -34,14 +34,14 @@ double* MapBlock(size_t bytes) {
   const size_t span = bytes + kHugePageBytes;
   void* p = ::mmap(nullptr, span, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
   if (p == MAP_FAILED) throw std::bad_alloc();
-  const auto start = reinterpret_cast<uintptr_t>(p);
-  const uintptr_t aligned = (start + kHugePageBytes - 1) & ~(uintptr_t{kHugePageBytes} - 1);
-  if (aligned > start) ::munmap(p, aligned - start);
-  const uintptr_t tail = aligned + bytes;
-  if (start + span > tail) ::munmap(reinterpret_cast<void*>(tail), start + span - tail);
-  auto* block = reinterpret_cast<double*>(aligned);
+  char* base = static_cast<char*>(p);
+  const size_t head =
+      (kHugePageBytes - reinterpret_cast<uintptr_t>(base) % kHugePageBytes) % kHugePageBytes;
+  if (head > 0) ::munmap(base, head);
+  char* block = base + head;
+  if (span - head > bytes) ::munmap(block + bytes, span - head - bytes);
   ::madvise(block, bytes, MADV_HUGEPAGE);  // fewer, cheaper first-touch faults
-  return block;
+  return reinterpret_cast<double*>(block);
 }
 
 }  // namespace
