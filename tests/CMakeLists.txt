@@ -46,6 +46,7 @@ mocapnoise_test(analysis_progress_test SOURCES analysis_progress_test.cc LIBS mo
 target_include_directories(analysis_progress_test PRIVATE ${PROJECT_SOURCE_DIR}/core)
 # exit_codes.h (header-only) is the CLI's mapping; the test needs only its directory.
 mocapnoise_test(error_test SOURCES error_test.cc LIBS mocapnoise_report)
+mocapnoise_test(csv_header_test SOURCES csv_header_test.cc LIBS mocapnoise_core)
 target_include_directories(error_test PRIVATE ${PROJECT_SOURCE_DIR}/client)
 
 if(MOCAPNOISE_BUILD_CLIENT)

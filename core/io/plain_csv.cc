@@ -44,8 +44,18 @@ PlainColumns ReadColumns(const std::vector<std::string_view>& lines, const std::
   for (auto f : first) {
     if (!Trim(f).empty() && !ParseNumber(f)) has_header = true;
   }
-  for (size_t i = 0; i < first.size(); ++i) {
-    out.headers.push_back(has_header ? std::string(Trim(first[i])) : "col" + std::to_string(i + 1));
+  if (has_header) {
+    // Names may be quoted as our own CSV output quotes them (RFC 4180): "pos,a [mm]".
+    uint64_t bad_column = 0;
+    auto names = SplitQuotedFields(lines[row], ',', &bad_column);
+    if (!names) {
+      throw InputError(name, FilePosition::Line(row + 1, bad_column),
+                       R"(a header field quoted as "name" ("" for a quote inside))",
+                       "an unterminated quote or text after the closing quote");
+    }
+    for (const std::string& n : *names) out.headers.emplace_back(Trim(n));
+  } else {
+    for (size_t i = 0; i < first.size(); ++i) out.headers.push_back("col" + std::to_string(i + 1));
   }
   if (has_header) ++row;
   const size_t ncols = out.headers.size();

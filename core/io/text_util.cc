@@ -42,6 +42,46 @@ std::vector<std::string_view> SplitFields(std::string_view line, char delimiter)
   return fields;
 }
 
+std::optional<std::vector<std::string>> SplitQuotedFields(std::string_view line, char delimiter,
+                                                          uint64_t* bad_column) {
+  std::vector<std::string> fields;
+  size_t i = 0;
+  for (;;) {
+    while (i < line.size() && (line[i] == ' ' || line[i] == '\t')) ++i;
+    std::string field;
+    if (i < line.size() && line[i] == '"') {
+      const size_t open = i++;
+      for (;;) {
+        if (i >= line.size()) {
+          *bad_column = open + 1;
+          return std::nullopt;
+        }
+        if (line[i] == '"' && i + 1 < line.size() && line[i + 1] == '"') {
+          field += '"';
+          i += 2;
+        } else if (line[i] == '"') {
+          ++i;
+          break;
+        } else {
+          field += line[i++];
+        }
+      }
+      while (i < line.size() && (line[i] == ' ' || line[i] == '\t' || line[i] == '\r')) ++i;
+      if (i < line.size() && line[i] != delimiter) {
+        *bad_column = i + 1;
+        return std::nullopt;
+      }
+    } else {
+      const size_t end = std::min(line.find(delimiter, i), line.size());
+      field = std::string(line.substr(i, end - i));
+      i = end;
+    }
+    fields.push_back(std::move(field));
+    if (i >= line.size()) return fields;
+    ++i;  // the delimiter
+  }
+}
+
 std::string_view Trim(std::string_view s) {
   while (!s.empty() && std::isspace(static_cast<unsigned char>(s.front()))) s.remove_prefix(1);
   while (!s.empty() && std::isspace(static_cast<unsigned char>(s.back()))) s.remove_suffix(1);

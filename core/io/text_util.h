@@ -21,6 +21,12 @@ std::vector<std::string_view> SplitLines(std::string_view text);
 // Splits on one delimiter character; keeps empty fields.
 std::vector<std::string_view> SplitFields(std::string_view line, char delimiter);
 
+// Splits a header row as RFC 4180 quotes it: a field may be quoted ("pos,a [mm]"), with ""
+// for a quote inside; white space around a quoted field is dropped. Returns nullopt and sets
+// *bad_column (1-based) at an unterminated quote or text after a closing quote.
+std::optional<std::vector<std::string>> SplitQuotedFields(std::string_view line, char delimiter,
+                                                          uint64_t* bad_column);
+
 std::string_view Trim(std::string_view s);
 
 // ASCII lower case (header names, file extensions).
