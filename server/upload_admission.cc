@@ -29,7 +29,8 @@ Status UploadAdmission::CheckDisk() const {
     return {StatusCode::RESOURCE_EXHAUSTED,
             "the server's disk is nearly full (" + std::to_string(*free_bytes >> 20) +
                 " MiB free, it keeps " + std::to_string(limits_.min_free_disk_bytes >> 20) +
-                " MiB for job results); new uploads are refused until space is freed, reads "
+                " MiB for job results, --min-free-disk-mb); new uploads are refused until space is "
+                "freed, reads "
                 "still work"};
   }
   return Status::OK;

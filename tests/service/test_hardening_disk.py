@@ -195,6 +195,7 @@ class FullDiskTest(unittest.TestCase):
         self.assertIsNone(job, "an upload was accepted with less than --min-free-disk-mb free")
         self.assertEqual(code, RE, f"upload below --min-free-disk-mb: {code} {msg}")
         self.assertTrue(names_limit(msg, ("disk", "space")), msg)
+        self.assertIn("--min-free-disk-mb", msg, "the refusal does not name its flag")
         # Space back: uploads work again.
         if os.path.exists(self.filler):
             os.remove(self.filler)
