@@ -9,6 +9,7 @@
 #include <grpcpp/health_check_service_interface.h>
 #include <grpcpp/security/server_credentials.h>
 #include <signal.h>  // NOLINT(modernize-deprecated-headers): POSIX signals, not <csignal>
+#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 #include <unistd.h>
 
@@ -423,6 +424,10 @@ int Serve(const ServerConfig& c) {
 
 int main(int argc, char** argv) {
   mocapnoise::api::TuneHeapForLargeMessages();
+  // Logs go to stderr (README "Operations"); stdout is for what was asked for (--print-config,
+  // --help, --version). The logger keeps the default's empty name, so lines look as before.
+  spdlog::set_default_logger(std::make_shared<spdlog::logger>(
+      "", std::make_shared<spdlog::sinks::stderr_color_sink_mt>()));
   CLI::App app{
       "mocapnoised: the mocapnoise analysis server (gRPC API mocapnoise.v1).\n"
       "Configuration precedence: defaults < --config file (JSON, keys as below with '_') <\n"

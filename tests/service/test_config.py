@@ -2,8 +2,11 @@
 
 import json
 import os
+import signal
+import socket
 import subprocess
 import tempfile
+import time
 import unittest
 
 import harness
@@ -63,6 +66,31 @@ class ConfigTest(unittest.TestCase):
             rc, v, err = print_config("--data-dir", "/x", "--tls-cert", "a.pem")
             self.assertEqual(rc, 2)
             self.assertIn("tls_key", err)
+
+    def test_logs_go_to_stderr_and_print_config_to_stdout(self):
+        with tempfile.TemporaryDirectory() as d:
+            port = harness.free_port()
+            p = subprocess.Popen([harness.SERVER_BIN, "--listen", f"127.0.0.1:{port}",
+                                  "--data-dir", d, "--workers", "1"],
+                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            try:
+                deadline = time.monotonic() + 20
+                up = False
+                while time.monotonic() < deadline and p.poll() is None and not up:
+                    with socket.socket() as sk:
+                        up = sk.connect_ex(("127.0.0.1", port)) == 0
+                    time.sleep(0.05)
+                self.assertTrue(up, "the server did not start")
+            finally:
+                p.send_signal(signal.SIGTERM)
+                out, err = p.communicate(timeout=30)
+            self.assertEqual(p.returncode, 0, err)
+            self.assertIn("mocapnoised listening on", err)
+            self.assertIn("stopped cleanly", err)
+            self.assertEqual(out, "", "README: logs go to stderr")
+        rc, v, err = print_config("--data-dir", "/x")
+        self.assertEqual(rc, 0, err)
+        self.assertIn("workers", v, "--print-config prints to stdout")
 
     def test_secrets_are_not_printed(self):
         rc, v, err = print_config("--data-dir", "/x", "--tls-cert", "c.pem", "--tls-key", "k.pem")
