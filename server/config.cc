@@ -175,7 +175,8 @@ ServerConfig ResolveConfig(const std::map<std::string, std::string>& flags,
     if (!ok) throw ConfigError(key + " (" + c.source[key] + "): " + what);
   };
   check(!c.data_dir.empty(), "data_dir", "required: where jobs and uploads are kept");
-  check(c.workers >= 0 && c.workers <= 256, "workers", "expected 0..256");
+  check(c.workers >= 0 && c.workers <= 64, "workers",
+        "expected 0..64 (0 = one per core); got " + std::to_string(c.workers));
   check(c.max_upload_mb >= 1, "max_upload_mb", "expected at least 1");
   check(c.max_queued >= 1, "max_queued", "expected at least 1");
   check(c.max_uploads >= 1 && c.max_uploads <= 100000, "max_uploads", "expected 1..100000");

@@ -67,6 +67,14 @@ class ConfigTest(unittest.TestCase):
             self.assertEqual(rc, 2)
             self.assertIn("tls_key", err)
 
+    def test_workers_above_64_are_refused_as_help_and_readme_say(self):
+        rc, v, err = print_config("--data-dir", "/x", "--workers", "200")
+        self.assertEqual(rc, 2, "--workers 200 was accepted")
+        self.assertIn("workers (flag): expected 0..64", err)
+        rc, v, err = print_config("--data-dir", "/x", "--workers", "64")
+        self.assertEqual(rc, 0, err)
+        self.assertEqual(v["workers"], ("64", "flag"))
+
     def test_logs_go_to_stderr_and_print_config_to_stdout(self):
         with tempfile.TemporaryDirectory() as d:
             port = harness.free_port()
