@@ -1,5 +1,7 @@
 #include "config.h"
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -129,6 +131,53 @@ void Assign(ServerConfig& c, const Field& field, const std::string& key, const s
       field);
 }
 
+// Levenshtein distance, for "did you mean" on a mistyped variable.
+size_t EditDistance(const std::string& a, const std::string& b) {
+  std::vector<size_t> row(b.size() + 1);
+  for (size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (size_t i = 1; i <= a.size(); ++i) {
+    size_t diagonal = row[0];
+    row[0] = i;
+    for (size_t j = 1; j <= b.size(); ++j) {
+      const size_t above = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diagonal = above;
+    }
+  }
+  return row[b.size()];
+}
+
+std::string EnvName(const std::string& key) {
+  std::string name = "MOCAPNOISED_";
+  for (char c : key) name.push_back(static_cast<char>(std::toupper(static_cast<unsigned char>(c))));
+  return name;
+}
+
+// A MOCAPNOISED_* variable that is no key is a typo (MOCAPNOISED_MAX_UPLOADZ): refused like an
+// unknown key of the config file, with the closest variable. MOCAPNOISED_TEST_* are the test
+// hooks (crash_blame.h), not configuration.
+void CheckEnvNames(const std::map<std::string, std::string>& env) {
+  for (const auto& [name, value] : env) {
+    if (name.rfind("MOCAPNOISED_", 0) != 0 || name.rfind("MOCAPNOISED_TEST_", 0) == 0) continue;
+    std::string closest;
+    size_t best = std::string::npos;
+    bool known = false;
+    for (const auto& k : ConfigKeys()) {
+      const std::string candidate = EnvName(k.key);
+      if (candidate == name) known = true;
+      if (const size_t d = EditDistance(name, candidate); d < best) {
+        best = d;
+        closest = candidate;
+      }
+    }
+    if (known) continue;
+    std::string msg = "unknown environment variable " + name +
+                      " (every MOCAPNOISED_<KEY> is a key of mocapnoised --help";
+    if (best <= 3) msg += "; did you mean " + closest + "?";
+    throw ConfigError(msg + ")");
+  }
+}
+
 }  // namespace
 
 ServerConfig ResolveConfig(const std::map<std::string, std::string>& flags,
@@ -157,9 +206,9 @@ ServerConfig ResolveConfig(const std::map<std::string, std::string>& flags,
       values[key] = {text, "file " + config_file};
     }
   }
+  CheckEnvNames(env);
   for (const auto& k : ConfigKeys()) {
-    std::string name = "MOCAPNOISED_";
-    for (char c : k.key) name.push_back(static_cast<char>(std::toupper(c)));
+    const std::string name = EnvName(k.key);
     if (auto it = env.find(name); it != env.end()) values[k.key] = {it->second, "env " + name};
   }
   for (const auto& [key, v] : flags) values[key] = {v, "flag"};

@@ -75,6 +75,20 @@ class ConfigTest(unittest.TestCase):
         self.assertEqual(rc, 0, err)
         self.assertEqual(v["workers"], ("64", "flag"))
 
+    def test_unknown_environment_variables_are_errors_naming_the_closest_key(self):
+        rc, v, err = print_config("--data-dir", "/x", env={"MOCAPNOISED_MAX_UPLOADZ": "3"})
+        self.assertEqual(rc, 2, "a mistyped MOCAPNOISED_ variable was ignored")
+        self.assertIn("MOCAPNOISED_MAX_UPLOADZ", err)
+        self.assertIn("did you mean MOCAPNOISED_MAX_UPLOADS?", err)
+        rc, v, err = print_config("--data-dir", "/x", env={"MOCAPNOISED_FOO_BAR_BAZ_QUUX": "1"})
+        self.assertEqual(rc, 2)
+        self.assertIn("unknown environment variable MOCAPNOISED_FOO_BAR_BAZ_QUUX", err)
+        # Not configuration: the test hook and the harness's binary path (no '_' after it).
+        rc, v, err = print_config("--data-dir", "/x",
+                                  env={"MOCAPNOISED_TEST_CRASH_ON_FILE": "none.c3d",
+                                       "MOCAPNOISED": harness.SERVER_BIN})
+        self.assertEqual(rc, 0, err)
+
     def test_logs_go_to_stderr_and_print_config_to_stdout(self):
         with tempfile.TemporaryDirectory() as d:
             port = harness.free_port()
