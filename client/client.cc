@@ -126,6 +126,11 @@ void AddRemoteOptions(CLI::App* cmd, RemoteOptions& o) {
 Client::Client(const RemoteOptions& o) : o_(o) {
   server_ = FlagOrEnv(o.server, "MOCAPNOISE_SERVER");
   if (server_.empty()) server_ = "127.0.0.1:50051";
+  // gRPC would wrap a port above 65535 round (99999 is 34463) and reach another server.
+  if (const auto port = api::PortOf(server_); port && (*port == 0 || *port > 65535)) {
+    throw SpecError("--server " + report::Escaped(server_) +
+                    ": expected HOST:PORT with a port 1..65535 (or MOCAPNOISE_SERVER)");
+  }
   token_ = ReadToken(o);
   grpc::ChannelArguments args;
   args.SetMaxReceiveMessageSize(256 << 20);

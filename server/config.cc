@@ -178,6 +178,13 @@ void CheckEnvNames(const std::map<std::string, std::string>& env) {
   }
 }
 
+// HOST:PORT with a port gRPC and the HTTP server take as written: above 65535 gRPC would
+// wrap the number round and listen on another port.
+bool ValidListenAddress(const std::string& address) {
+  const auto port = mocapnoise::api::PortOf(address);
+  return port && *port <= 65535;
+}
+
 }  // namespace
 
 ServerConfig ResolveConfig(const std::map<std::string, std::string>& flags,
@@ -255,7 +262,12 @@ ServerConfig ResolveConfig(const std::map<std::string, std::string>& flags,
   check(c.tls_cert.empty() == c.tls_key.empty(), "tls_cert", "tls_cert and tls_key go together");
   check(c.tls_client_ca.empty() || !c.tls_cert.empty(), "tls_client_ca",
         "mTLS needs tls_cert and tls_key too");
-  check(c.listen.rfind(':') != std::string::npos, "listen", "expected HOST:PORT");
+  check(ValidListenAddress(c.listen), "listen",
+        "--listen expects HOST:PORT with a port 0..65535, got '" + c.listen + "'");
+  check(c.admin_listen.empty() || ValidListenAddress(c.admin_listen), "admin_listen",
+        "--admin-listen expects HOST:PORT with a port 0..65535, got '" + c.admin_listen + "'");
+  check(c.health_listen.empty() || ValidListenAddress(c.health_listen), "health_listen",
+        "--health-listen expects HOST:PORT with a port 0..65535, got '" + c.health_listen + "'");
   return c;
 }
 

@@ -23,5 +23,18 @@ TEST(Loopback, NamesOtherAddressesAndMalformedOnesAreNot) {
   }
 }
 
+TEST(Loopback, PortOfIsTheNumberAfterTheLastColonUnbounded) {
+  EXPECT_EQ(PortOf("127.0.0.1:50051"), 50051U);
+  EXPECT_EQ(PortOf("[::1]:0"), 0U);
+  EXPECT_EQ(PortOf("127.0.0.1:65535"), 65535U);
+  // Above 65535 the number is kept as written (gRPC would wrap 99999 to 34463).
+  EXPECT_EQ(PortOf("127.0.0.1:99999"), 99999U);
+  EXPECT_EQ(PortOf("127.0.0.1:123456"), 123456U);
+  for (const char* a : {"127.0.0.1", "127.0.0.1:", "127.0.0.1:80a", "127.0.0.1:-1", "127.0.0.1:+80",
+                        "[::1]", "127.0.0.1:9999999999", ""}) {
+    EXPECT_FALSE(PortOf(a).has_value()) << a;
+  }
+}
+
 }  // namespace
 }  // namespace mocapnoise::api

@@ -19,4 +19,15 @@ bool IsLoopbackAddress(const std::string& host_port) {
   return (ntohl(a.s_addr) >> 24) == 127;
 }
 
+std::optional<uint32_t> PortOf(const std::string& host_port) {
+  const auto colon = host_port.rfind(':');
+  if (colon == std::string::npos) return std::nullopt;
+  const std::string digits = host_port.substr(colon + 1);
+  if (digits.empty() || digits.size() > 9 ||
+      digits.find_first_not_of("0123456789") != std::string::npos) {
+    return std::nullopt;
+  }
+  return static_cast<uint32_t>(std::stoul(digits));
+}
+
 }  // namespace mocapnoise::api

@@ -89,6 +89,31 @@ class ConfigTest(unittest.TestCase):
                                        "MOCAPNOISED": harness.SERVER_BIN})
         self.assertEqual(rc, 0, err)
 
+    def test_listen_ports_above_65535_are_refused_not_wrapped(self):
+        for flag, key in (("--listen", "listen"), ("--admin-listen", "admin_listen"),
+                          ("--health-listen", "health_listen")):
+            for port in ("99999", "70000", "123456", "65536"):
+                rc, v, err = print_config("--data-dir", "/x", flag, f"127.0.0.1:{port}")
+                self.assertEqual(rc, 2, f"{flag} 127.0.0.1:{port} was accepted")
+                self.assertIn(f"{key} (flag): {flag} expects HOST:PORT with a port 0..65535", err)
+            rc, v, err = print_config("--data-dir", "/x", flag, "127.0.0.1:65535")
+            self.assertEqual(rc, 0, err)
+        # From the environment too, and the server itself refuses to start (not --print-config).
+        rc, v, err = print_config("--data-dir", "/x", env={"MOCAPNOISED_LISTEN": "127.0.0.1:99999"})
+        self.assertEqual(rc, 2)
+        self.assertIn("listen (env MOCAPNOISED_LISTEN)", err)
+        with tempfile.TemporaryDirectory() as d:
+            for flag in ("--listen", "--admin-listen", "--health-listen"):
+                args = [harness.SERVER_BIN, "--data-dir", d, flag, "127.0.0.1:99999"]
+                if flag != "--listen":
+                    args += ["--listen", f"127.0.0.1:{harness.free_port()}"]
+                try:
+                    p = subprocess.run(args, capture_output=True, text=True, timeout=15)
+                except subprocess.TimeoutExpired:
+                    self.fail(f"mocapnoised {flag} 127.0.0.1:99999 started and kept running")
+                self.assertEqual(p.returncode, 2, p.stderr)
+                self.assertIn("a port 0..65535", p.stderr)
+
     def test_logs_go_to_stderr_and_print_config_to_stdout(self):
         with tempfile.TemporaryDirectory() as d:
             port = harness.free_port()

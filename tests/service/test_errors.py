@@ -107,6 +107,14 @@ class Unreachable(unittest.TestCase):
                            env=env, capture_output=True, text=True, timeout=60)
         self.assertIn("within 0.3 s", p.stderr)
 
+    def test_a_server_port_above_65535_is_a_usage_error_not_wrapped(self):
+        # gRPC takes port 99999 as 34463 (99999 - 65536): a server listening there was reached.
+        for addr in ("127.0.0.1:99999", "127.0.0.1:65536", "127.0.0.1:0"):
+            rc, out, err = harness.cli("list", "--server", addr)
+            self.assertEqual(rc, 2, f"{addr}: {err}")
+            self.assertIn(f"--server {addr}", err)
+            self.assertIn("a port 1..65535", err)
+
     def test_a_bad_timeout_is_a_usage_error_that_says_what_was_expected(self):
         for value in ("-1", "0", "abc", "inf"):
             rc, out, err = harness.cli("list", "--connect-timeout", value)
