@@ -12,6 +12,7 @@
 
 #include "mocapnoise/api/loopback.h"
 #include "mocapnoise/error.h"
+#include "rate_bounds.h"
 #include "upload_admission.h"
 
 namespace mocapnoise::server {
@@ -240,8 +241,8 @@ ServerConfig ResolveConfig(const std::map<std::string, std::string>& flags,
   check(c.idle_timeout_s >= 0.1 && c.idle_timeout_s <= 86400, "idle_timeout_s",
         "expected 0.1..86400 s");
   check(c.max_stream_mb >= 1, "max_stream_mb", "expected at least 1");
-  check(c.max_rate_hz > 0 && std::isfinite(c.max_rate_hz), "max_rate_hz",
-        "expected a positive number of Hz");
+  check(c.max_rate_hz >= kMinRateHz && std::isfinite(c.max_rate_hz), "max_rate_hz",
+        "expected a number of Hz of at least min_rate_hz (" + RateText(kMinRateHz) + ")");
   check(c.max_channels >= 1, "max_channels", "expected at least 1");
   check(c.max_result_mb >= 1, "max_result_mb", "expected at least 1");
   check(c.max_job_memory_mb >= 16, "max_job_memory_mb", "expected at least 16");
@@ -304,6 +305,7 @@ std::string FormatConfig(const ServerConfig& c) {
   // The limits that are not keys, beside those that are (upload_admission.h).
   out << "stream_max_markers = " << kMaxStreamMarkers << "  (fixed)\n";
   out << "stream_max_marker_name_chars = " << kMaxMarkerNameChars << "  (fixed)\n";
+  out << "min_rate_hz = " << kMinRateHz << "  (fixed)\n";
   return out.str();
 }
 

@@ -19,6 +19,7 @@
 #include "mocapnoise/report/result_json.h"
 #include "mocapnoise/report/spec_args.h"
 #include "mocapnoise/threads.h"
+#include "rate_bounds.h"
 #include "thread_priority.h"
 
 namespace mocapnoise::server {
@@ -352,6 +353,10 @@ std::string OverBudget(const Recording& rec, const WorkerOptions& o) {
   if (!(rec.rate_hz <= o.max_rate_hz)) {
     return "the recording's rate " + std::to_string(rec.rate_hz) + " Hz is above the server's " +
            "limit of " + std::to_string(o.max_rate_hz) + " Hz (--max-rate-hz)";
+  }
+  if (!(rec.rate_hz >= kMinRateHz)) {
+    return "the recording's rate " + RateText(rec.rate_hz) + " Hz is below the lowest this " +
+           "server analyses, " + RateText(kMinRateHz) + " Hz (min_rate_hz)";
   }
   size_t channels = rec.columns.size();
   for (const MarkerTrack& m : rec.markers) channels += 3 + (m.residual.empty() ? 0 : 1);

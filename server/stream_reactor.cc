@@ -15,6 +15,7 @@
 #include "convert.h"
 #include "frames_file.h"
 #include "mocapnoise/report/escape.h"
+#include "rate_bounds.h"
 #include "sequenced_reader.h"
 #include "spool_file.h"
 #include "stream_estimator.h"
@@ -112,11 +113,11 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
                 "header.markers[" + std::to_string(i) + "] '" + m + "' names a marker twice"};
       }
     }
-    if (!(h.rate_hz() > 0) || !(h.rate_hz() <= s_.options().max_rate_hz)) {
-      return {StatusCode::INVALID_ARGUMENT,
-              "header.rate_hz must be a positive number of Hz up to " +
-                  std::to_string(s_.options().max_rate_hz) + " (--max-rate-hz); got " +
-                  std::to_string(h.rate_hz())};
+    if (!(h.rate_hz() >= kMinRateHz) || !(h.rate_hz() <= s_.options().max_rate_hz)) {
+      return {StatusCode::INVALID_ARGUMENT, "header.rate_hz must be a number of Hz from " +
+                                                RateText(kMinRateHz) + " (min_rate_hz) up to " +
+                                                RateText(s_.options().max_rate_hz) +
+                                                " (--max-rate-hz); got " + RateText(h.rate_hz())};
     }
     if (std::string why = ValidateSpec(v1::RECORDING_FORMAT_C3D, h.spec()); !why.empty()) {
       return {StatusCode::INVALID_ARGUMENT, "header: " + why};

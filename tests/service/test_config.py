@@ -149,6 +149,7 @@ class ConfigTest(unittest.TestCase):
         self.assertEqual(rc, 0, err)
         self.assertEqual(v["stream_max_markers"], ("1000", "fixed"))
         self.assertEqual(v["stream_max_marker_name_chars"], ("64", "fixed"))
+        self.assertEqual(v["min_rate_hz"], ("0.001", "fixed"))
         self.assertEqual(v["max_uploads"], ("64", "default"))
 
 

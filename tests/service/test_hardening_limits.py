@@ -3,6 +3,8 @@ descriptor exhaustion, amplification (rate, columns, stream size), upload integr
 bound under concurrent uploads, and the outside tester's findings. Black-box, against the real
 binaries."""
 
+import random
+
 from hardening_support import *  # noqa: F401,F403 (the suites' shared helpers)
 
 
@@ -316,15 +318,25 @@ class AmplificationTest(unittest.TestCase):
                          f"rate_hz 1e8 stream: {code} {msg}")
         self.assertTrue(names_limit(msg, RATE_WORDS), f"message {msg!r} names no rate limit")
         self.assertLess(growth, 100, f"RSS grew {growth:.0f} MiB")
-        for rate in (-5.0, float("inf"), float("nan"), 100000.5):
+        for rate in (-5.0, float("inf"), float("nan"), 100000.5, 1e-300, 0.0009):
             code, msg, job = code_of(lambda: self.stub.StreamSamples(msgs(rate), timeout=30))
             if job is not None:
                 self.cancel(job.name)
             self.assertEqual(code, grpc.StatusCode.INVALID_ARGUMENT, f"rate_hz {rate}: {code}")
-        # The limit itself is allowed.
-        code, msg, job = code_of(lambda: self.stub.StreamSamples(msgs(100000.0), timeout=30))
-        self.assertEqual(code, OK, f"rate_hz = --max-rate-hz was refused: {msg}")
-        self.cancel(job.name)
+            self.assertIn("min_rate_hz", msg, f"rate_hz {rate}: {msg}")
+        # The limits themselves are allowed.
+        for rate in (100000.0, 0.001):
+            code, msg, job = code_of(lambda: self.stub.StreamSamples(msgs(rate), timeout=30))
+            self.assertEqual(code, OK, f"rate_hz {rate} (a limit) was refused: {msg}")
+            self.cancel(job.name)
+
+    def test_file_rate_below_min_rate_hz_fails_the_job(self):
+        data = ("\n".join(["x"] + [str(i % 7) for i in range(300)]) + "\n").encode()
+        job = upload(self.stub, data, file_name="slow.csv", format=pb.RECORDING_FORMAT_CSV,
+                     spec=pb.AnalysisSpec(rate_hz=1e-300), timeout=30)
+        done = wait_final(self.stub, job.name, timeout_s=30)
+        self.assertEqual(done.state, pb.JOB_STATE_FAILED, "a 1e-300 Hz recording was analysed")
+        self.assertIn("min_rate_hz", done.error.message)
 
     def test_csv_with_100000_columns_fails_fast_naming_channel_limit(self):
         n = 100000
