@@ -349,7 +349,8 @@ double ReadingBytes(const std::string& path, pb::RecordingFormat format, double 
 }
 
 // What would make this recording cost far more than its file suggests; empty when fine.
-std::string OverBudget(const Recording& rec, const WorkerOptions& o) {
+std::string OverBudget(const Recording& rec, const std::vector<std::string>& selected,
+                       const WorkerOptions& o) {
   if (!(rec.rate_hz <= o.max_rate_hz)) {
     return "the recording's rate " + std::to_string(rec.rate_hz) + " Hz is above the server's " +
            "limit of " + std::to_string(o.max_rate_hz) + " Hz (--max-rate-hz)";
@@ -358,12 +359,19 @@ std::string OverBudget(const Recording& rec, const WorkerOptions& o) {
     return "the recording's rate " + RateText(rec.rate_hz) + " Hz is below the lowest this " +
            "server analyses, " + RateText(kMinRateHz) + " Hz (min_rate_hz)";
   }
-  size_t channels = rec.columns.size();
-  for (const MarkerTrack& m : rec.markers) channels += 3 + (m.residual.empty() ? 0 : 1);
+  // With a selection (--channels) only the selected channels are analysed and counted.
+  size_t channels = 0;
+  if (!selected.empty()) {
+    channels = ResolveChannels(rec, selected).size();
+  } else {
+    channels = rec.columns.size();
+    for (const MarkerTrack& m : rec.markers) channels += 3 + (m.residual.empty() ? 0 : 1);
+  }
   if (channels > o.max_channels) {
-    return "the recording has " + std::to_string(channels) + " channels; this server analyses " +
-           "at most " + std::to_string(o.max_channels) + " (--max-channels): select markers " +
-           "or columns with --channels";
+    return (selected.empty() ? "the recording has " : "the selection names ") +
+           std::to_string(channels) + " channels; this server analyses at most " +
+           std::to_string(o.max_channels) + " (--max-channels): select " +
+           (selected.empty() ? "markers or columns" : "fewer") + " with --channels";
   }
   // Each channel is copied a few times (cleaned series, fractional-frequency series, estimator
   // work arrays): about 8 doubles a sample, measured with heaptrack on the 9 h fixture.
@@ -396,7 +404,7 @@ std::string AnalyseJob(const JobRecord& job, const JobMeta& meta, ProgressSink& 
       meta.format == pb::RECORDING_FORMAT_FRAMES
           ? ReadFramesFile(job.recording_path)
           : ReadRecording(job.recording_path, api::ReadOptionsFromProto(meta.format, meta.spec));
-  if (std::string why = OverBudget(rec, o); !why.empty()) throw OverLimit(why);
+  if (std::string why = OverBudget(rec, spec.channels, o); !why.empty()) throw OverLimit(why);
   AnalysisResult result = Analyze(rec, spec, sink);
   result.path = meta.file_name;
   std::string json = report::AnalysisToJson(result).dump();

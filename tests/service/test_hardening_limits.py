@@ -338,6 +338,26 @@ class AmplificationTest(unittest.TestCase):
         self.assertEqual(done.state, pb.JOB_STATE_FAILED, "a 1e-300 Hz recording was analysed")
         self.assertIn("min_rate_hz", done.error.message)
 
+    def test_max_channels_counts_only_the_selected_channels(self):
+        # 5000 columns (over the default --max-channels 3000); selecting two of them is fine.
+        rng = random.Random(7)
+        n = 5000
+        rows = [",".join(f"c{i}" for i in range(n))]
+        rows += [",".join(f"{rng.gauss(0, 1):.3f}" for _ in range(n)) for _ in range(300)]
+        data = ("\n".join(rows) + "\n").encode()
+        job = upload(self.stub, data, file_name="wide.csv", format=pb.RECORDING_FORMAT_CSV,
+                     spec=pb.AnalysisSpec(rate_hz=100, channels="c1,c4999"), timeout=60)
+        done = wait_final(self.stub, job.name, timeout_s=60)
+        self.assertEqual(done.state, pb.JOB_STATE_SUCCEEDED,
+                         f"two selected channels of 5000: {done.error.code} {done.error.message}")
+        # Without a selection the limit holds and its hint is one the user can follow.
+        job = upload(self.stub, data, file_name="wide.csv", format=pb.RECORDING_FORMAT_CSV,
+                     spec=pb.AnalysisSpec(rate_hz=100), timeout=60)
+        done = wait_final(self.stub, job.name, timeout_s=60)
+        self.assertEqual(done.state, pb.JOB_STATE_FAILED)
+        self.assertIn("--max-channels", done.error.message)
+        self.assertIn("--channels", done.error.message)
+
     def test_csv_with_100000_columns_fails_fast_naming_channel_limit(self):
         n = 100000
         rows = [",".join(f"c{i}" for i in range(n))] + [",".join("1" for _ in range(n))] * 3
