@@ -49,6 +49,8 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
 
   Status HandleIdle() override {
     const std::string idle = IdleMessage(s_.options().idle_timeout);
+    // Before the header there is no job to cancel.
+    if (job_id_ == 0) return {StatusCode::DEADLINE_EXCEEDED, idle + " before sending its header"};
     AbandonLogged(idle);
     return {StatusCode::DEADLINE_EXCEEDED, idle + "; the stream's job is cancelled"};
   }

@@ -58,11 +58,12 @@ class UploadReactor final : public SequencedReader<v1::UploadRecordingRequest> {
                         : std::string("the stream ended before the header")};
   }
 
-  // The committed bytes stay for resuming.
+  // The committed bytes stay for resuming. Before the header there is no upload to resume.
   Status HandleIdle() override {
     file_.Close();
-    return {StatusCode::DEADLINE_EXCEEDED, IdleMessage(s_.options().idle_timeout) + "; " +
-                                               std::to_string(committed_) +
+    const std::string idle = IdleMessage(s_.options().idle_timeout);
+    if (!got_header_) return {StatusCode::DEADLINE_EXCEEDED, idle + " before sending its header"};
+    return {StatusCode::DEADLINE_EXCEEDED, idle + "; " + std::to_string(committed_) +
                                                " bytes are kept: resume from there (GetUpload)"};
   }
 

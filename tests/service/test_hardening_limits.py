@@ -213,6 +213,24 @@ class IdleUploadTest(unittest.TestCase):
         self.assertGreaterEqual(len(accepted), 1)
         self.assert_idle_ended(accepted, "idle uploads in one room")
 
+    def test_idle_calls_without_a_header_say_only_that_they_were_idle(self):
+        # No header: there is no upload to resume and no job to cancel.
+        gate = threading.Event()
+        self.addCleanup(gate.set)
+        res = self.outcomes([IdleCall(self.stub.UploadRecording, [], gate),
+                             IdleCall(self.stub.StreamSamples, [], gate)])
+        self.assert_idle_ended(res, "idle calls without a header")
+        for (code, msg, _), what in zip(res, ("upload", "stream")):
+            self.assertIn("--idle-timeout-s", msg, f"{what}: {msg}")
+            for promise in ("bytes are kept", "resume", "GetUpload", "job"):
+                self.assertNotIn(promise, msg, f"{what} without a header: {msg}")
+        # With a header and a chunk the upload is there to resume: the message says so.
+        gate2 = threading.Event()
+        self.addCleanup(gate2.set)
+        (code, msg, _), = self.outcomes(self.open_uploads(["h"], gate2))
+        self.assertEqual(code, DE, msg)
+        self.assertIn("resume from there (GetUpload)", msg)
+
     def test_streams_count_toward_max_uploads_and_time_out(self):
         gate = threading.Event()
         self.addCleanup(gate.set)
