@@ -61,7 +61,29 @@ int RunWatch(const RemoteOptions& o, const std::string& name, bool json_out) {
 int RunResult(const RemoteOptions& o, const std::string& name, const OutputArgs& out) {
   out.Check();
   Client c(o);
-  pb::AnalysisResult r = FetchResult(c, name);
+  pb::GetResultRequest req;
+  req.set_name(name);
+  pb::AnalysisResult r;
+  auto ctx = c.Context(o.rpc_timeout_s);
+  const grpc::Status st = c.stub().GetResult(ctx.get(), req, &r);
+  if (st.error_code() == grpc::FAILED_PRECONDITION) {
+    // No result because the job failed or was cancelled: exit 3 with the job and its error
+    // (README "Exit status for hooks"), as submit --wait does. A job still running stays 2.
+    pb::GetJobRequest jreq;
+    jreq.set_name(name);
+    pb::Job job;
+    auto jctx = c.Context(o.rpc_timeout_s);
+    if (c.stub().GetJob(jctx.get(), jreq, &job).ok() && api::IsFinal(job.state()) &&
+        job.state() != pb::JOB_STATE_SUCCEEDED) {
+      if (out.json) {
+        std::cout << JobJson(job).dump(1, ' ', true) << "\n";
+      } else {
+        PrintJobLine(job, std::cerr);
+      }
+      return kExitJobFailed;
+    }
+  }
+  c.Check(st);
   const json analysis = json::parse(r.analysis_json());
   WriteAnalysis(analysis, out);
   return ResultExitCode(analysis, out.strict, out.strict);

@@ -4,6 +4,7 @@ unreachable server is reported within 3 s by default (--connect-timeout); the Py
 gives job states by name and raises typed errors carrying the server's message."""
 
 import errno
+import json
 import os
 import re
 import subprocess
@@ -164,6 +165,26 @@ class PythonClient(unittest.TestCase):
         with self.assertRaises(mocapnoise_client.FailedPrecondition) as e:
             c.result(job.name)
         self.assertIsInstance(e.exception, mocapnoise_client.MocapnoiseError)
+
+    def test_cli_result_of_a_failed_job_exits_3_with_its_error(self):
+        c = self.server.client()
+        with tempfile.TemporaryDirectory() as d:
+            bad = os.path.join(d, "two.txt")
+            open(bad, "w").write("1.0\n2.0\n")
+            job = c.wait(c.upload(bad, fmt="series", spec={"rate_hz": 10}).name)
+        self.assertEqual(str(job.state), "FAILED")
+        rc, out, err = self.server.cli("result", job.name)
+        self.assertEqual(rc, 3, f"README: 3 = the job failed or was cancelled; {err}")
+        self.assertIn(job.name, err)
+        self.assertIn("FAILED", err)
+        self.assertIn(job.error.message[:40], err)
+        self.assertEqual(out, "")
+        rc, out, err = self.server.cli("result", job.name, "--json")
+        self.assertEqual(rc, 3, err)
+        self.assertEqual(json.loads(out)["state"], "FAILED")
+        # A job still without a result for another reason, or none at all, stays exit 2.
+        rc, out, err = self.server.cli("result", "jobs/999999")
+        self.assertEqual(rc, 2, err)
 
     def test_unreachable_is_unavailable(self):
         c = mocapnoise_client.Client(f"127.0.0.1:{harness.free_port()}")
