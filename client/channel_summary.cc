@@ -3,6 +3,8 @@
 #include <cstdio>
 #include <limits>
 
+#include "mocapnoise/report/escape.h"
+
 namespace mocapnoise::cli {
 
 using nlohmann::json;
@@ -82,7 +84,7 @@ std::string BestAveraging(const json& c, const std::string& unit) {
 }  // namespace
 
 std::string ChannelSummary(const json& c, const double rate_hz) {
-  std::string unit = c.value("unit", "");
+  std::string unit = report::Escaped(c.value("unit", std::string()));  // the file's own text
   if (unit.empty()) unit = "(unit)";
   std::string out = PerFrame(c, unit, rate_hz) + Wander(c, unit) + BestAveraging(c, unit);
   if (out.starts_with("; ")) out.erase(0, 2);

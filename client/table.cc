@@ -4,12 +4,21 @@
 #include <string>
 
 #include "channel_summary.h"
+#include "mocapnoise/report/escape.h"
 
 namespace mocapnoise::cli {
 
 using nlohmann::json;
 
 namespace {
+
+using report::Escaped;
+
+// A string field of the result, escaped: names, units and messages come from the recording
+// (or, for a job, from whoever uploaded it) and must not reach the terminal raw.
+std::string Text(const json& obj, const char* key) {
+  return Escaped(obj.value(key, std::string()));
+}
 
 // A JSON number (null = not finite) in %e with `precision` significant digits, "-" if absent.
 std::string Num(const json& v, int precision = 5) {
@@ -92,7 +101,7 @@ void WriteFit(const json& f, const std::string& u, std::ostream& out) {
     }
     out << "\n";
   }
-  if (f.contains("message")) out << "    note: " << f["message"].get<std::string>() << "\n";
+  if (f.contains("message")) out << "    note: " << Text(f, "message") << "\n";
   if (f.contains("physical")) WritePhysical(f["physical"], u, units, out);
   const json& g = f.value("goodness_of_fit", json());
   if (g.is_object()) {
@@ -110,10 +119,9 @@ void WriteStaticCheck(const json& s, std::ostream& out) {
   out << "static check: " << verdict;
   if (verdict != "not_checked") {
     out << ", largest movement " << Formatted(s["max_displacement_mm"], "%.3g", "-") << " mm ("
-        << s.value("worst_marker", "") << ", limit " << Formatted(s["limit_mm"], "%.3g", "-")
-        << " mm)";
+        << Text(s, "worst_marker") << ", limit " << Formatted(s["limit_mm"], "%.3g", "-") << " mm)";
   } else if (s.contains("reason")) {
-    out << " (" << s["reason"].get<std::string>() << ")";
+    out << " (" << Text(s, "reason") << ")";
   }
   if (verdict == "not_static") {
     out << (s.value("allow_motion", false) ? "; motion allowed (--allow-motion)"
@@ -126,14 +134,14 @@ void WriteStaticCheck(const json& s, std::ostream& out) {
 
 void WriteAnalysisTable(const json& a, std::ostream& out) {
   const json& in = a["input"];
-  out << in.value("path", "") << ": " << in.value("format", "") << ", " << in.value("frames", 0)
+  out << Text(in, "path") << ": " << Text(in, "format") << ", " << in.value("frames", 0)
       << " frames at " << in.value("rate_hz", 0.0) << " Hz, " << in["markers"].size()
       << " marker(s)\n";
   WriteStaticCheck(a.value("static_check", json()), out);
   if (in.contains("timing")) {
     const json& t = in["timing"];
-    out << "time column " << t.value("column", "") << " (" << t.value("unit", "")
-        << "): median interval " << Formatted(t["median_interval_s"], "%.4g", "-") << " s, mean "
+    out << "time column " << Text(t, "column") << " (" << Text(t, "unit") << "): median interval "
+        << Formatted(t["median_interval_s"], "%.4g", "-") << " s, mean "
         << Formatted(t["mean_interval_s"], "%.4g", "-") << " s, max "
         << Formatted(t["max_interval_s"], "%.4g", "-") << " s, " << t.value("off_grid", 0)
         << " off the grid";
@@ -143,22 +151,22 @@ void WriteAnalysisTable(const json& a, std::ostream& out) {
     out << "\n";
   }
   for (const json& w : a.value("warnings", json::array())) {
-    out << "warning: " << w.get<std::string>() << "\n";
+    out << "warning: " << Escaped(w.get<std::string>()) << "\n";
   }
   for (const json& sk : a.value("skipped_channels", json::array())) {
-    out << "skipped: " << sk.value("name", "") << " [" << sk.value("unit", "")
-        << "]: " << sk.value("reason", "") << "\n";
+    out << "skipped: " << Text(sk, "name") << " [" << Text(sk, "unit")
+        << "]: " << Text(sk, "reason") << "\n";
   }
   for (const json& c : a["channels"]) {
-    const std::string unit = c.value("unit", "");
+    const std::string unit = Text(c, "unit");
     out << "\n"
-        << c.value("name", "") << "  [" << (unit.empty() ? "unit" : unit) << ", "
+        << Text(c, "name") << "  [" << (unit.empty() ? "unit" : unit) << ", "
         << c.value("data_type", "") << "-type, " << c.value("valid", 0) << "/"
         << c.value("samples", 0) << " valid, Hampel replaced " << c.value("hampel_replaced", 0)
         << "]\n";
     if (c.value("status", "ok") != "ok") {
       out << "  WARNING: " << c.value("status", "") << ": "
-          << (c["reason"].is_string() ? c["reason"].get<std::string>() : "") << "\n";
+          << (c["reason"].is_string() ? Escaped(c["reason"].get<std::string>()) : "") << "\n";
     }
     const std::string summary = ChannelSummary(c, in.value("rate_hz", 0.0));
     if (!summary.empty()) out << "  " << summary << "\n";
@@ -191,8 +199,8 @@ void WriteAnalysisTable(const json& a, std::ostream& out) {
   if (a.contains("pair") && a["pair"].is_object()) {
     const json& p = a["pair"];
     auto d = [&](const char* key) { return p.value(key, 0.0); };
-    out << "\npair " << p["markers"][0].get<std::string>() << "/"
-        << p["markers"][1].get<std::string>() << " along " << p.value("axis", "") << " ("
+    out << "\npair " << Escaped(p["markers"][0].get<std::string>()) << "/"
+        << Escaped(p["markers"][1].get<std::string>()) << " along " << p.value("axis", "") << " ("
         << p.value("samples", 0) << " frames): mu1 " << d("mu1") << " sigma1 " << d("sigma1")
         << " mu2 " << d("mu2") << " sigma2 " << d("sigma2") << " cov12 " << d("cov12") << " rho12 "
         << d("rho12") << "\n  mu_L " << d("mu_L") << " sigma_L " << d("sigma_L") << " mu_e "

@@ -7,6 +7,7 @@ import errno
 import json
 import os
 import re
+import shutil
 import subprocess
 import tempfile
 import time
@@ -185,6 +186,25 @@ class PythonClient(unittest.TestCase):
         # A job still without a result for another reason, or none at all, stays exit 2.
         rc, out, err = self.server.cli("result", "jobs/999999")
         self.assertEqual(rc, 2, err)
+
+    def test_cli_text_output_escapes_names_from_the_file(self):
+        evil = "a\x1b[31mred\x07.c3d"
+        with tempfile.TemporaryDirectory() as d:
+            path = os.path.join(d, evil)
+            shutil.copy(FIXTURE, path)
+            for args in (("analyze", path, "--channels", "M1.z"),
+                         ("submit", path, "--wait", "--channels", "M1.z")):
+                rc, out, err = self.server.cli(*args)
+                self.assertEqual(rc, 0, f"{args[0]}: {err}")
+                self.assertNotIn("\x1b", out + err, f"{args[0]}: an escape reached the terminal")
+                self.assertNotIn("\x07", out + err, f"{args[0]}: a BEL reached the terminal")
+                self.assertIn("a\\x1b[31mred\\x07.c3d", out, f"{args[0]}: {out[:300]}")
+            rc, out, err = self.server.cli("submit", path, "--json", "--channels", "M1.z")
+            self.assertEqual(rc, 0, err)
+            rc, out, err = self.server.cli("result", json.loads(out)["name"])
+            self.assertEqual(rc, 0, err)
+            self.assertNotIn("\x1b", out)
+            self.assertIn("a\\x1b[31mred\\x07.c3d", out)
 
     def test_unreachable_is_unavailable(self):
         c = mocapnoise_client.Client(f"127.0.0.1:{harness.free_port()}")
