@@ -164,6 +164,19 @@ std::unique_ptr<grpc::ClientContext> Client::Context(double timeout_s) const {
   return ctx;
 }
 
+grpc::Status InTermsOfRequestIdFlag(const grpc::Status& st, const std::string& given_request_id) {
+  if (given_request_id.empty() || st.error_code() != grpc::ALREADY_EXISTS) return st;
+  const std::string& m = st.error_message();
+  if (m.find("belongs to a different upload") == std::string::npos &&
+      m.find("was used for a different request") == std::string::npos) {
+    return st;
+  }
+  return {grpc::ALREADY_EXISTS,
+          "--request-id " + given_request_id +
+              " was used for a different request (another file or other options): give a new "
+              "--request-id, or none (the default id is derived from the file and options)"};
+}
+
 void Client::Fail(const grpc::Status& st) const { Fail(st, ExitFor(st.error_code())); }
 
 void Client::Fail(const grpc::Status& st, int exit_code) const {

@@ -33,6 +33,12 @@ void AddRemoteOptions(CLI::App* cmd, RemoteOptions& o);
 
 using api::StatusCodeName;
 
+// The server's ALREADY_EXISTS for a request id used before with another file or other options
+// speaks of request_id and upload_id, which a CLI user never chose: they gave --request-id
+// (the upload id is derived from it). With `given_request_id` set, says so in the CLI's
+// terms; any other status is returned unchanged.
+grpc::Status InTermsOfRequestIdFlag(const grpc::Status& st, const std::string& given_request_id);
+
 class Client {
  public:
   // Connects within o.connect_timeout_s. Throws SpecError for an unreadable token or TLS file,

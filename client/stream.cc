@@ -279,7 +279,7 @@ int RunStream(const RemoteOptions& o, const StreamArgs& a) {
   // The call has no deadline of its own, so DEADLINE_EXCEEDED is the server's idle timeout,
   // which cancels the stream's job: exit 3 like any cancelled job, not 4 (unreachable).
   if (st.error_code() == grpc::DEADLINE_EXCEEDED) c.Fail(st, kExitJobFailed);
-  c.Check(st);
+  c.Check(InTermsOfRequestIdFlag(st, a.request_id));
   return FinishWithJob(c, job, a.wait, a.out, 0);
 }
 

@@ -220,7 +220,7 @@ pb::Job Upload(Client& c, const SubmitArgs& a,
     if (st.ok()) break;
     bool retry = (st.error_code() == grpc::UNAVAILABLE || st.error_code() == grpc::ABORTED) &&
                  attempt < kAttempts;
-    if (!retry) c.Fail(st);
+    if (!retry) c.Fail(InTermsOfRequestIdFlag(st, a.request_id));
     std::cerr << "mocapnoise: upload interrupted (" << StatusCodeName(st.error_code()) << ": "
               << st.error_message() << "); resuming\n";
     std::this_thread::sleep_for(std::chrono::seconds(attempt));

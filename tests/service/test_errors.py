@@ -12,6 +12,7 @@ import subprocess
 import tempfile
 import time
 import unittest
+import uuid
 
 import harness
 import mocapnoise_client
@@ -205,6 +206,22 @@ class PythonClient(unittest.TestCase):
             self.assertEqual(rc, 0, err)
             self.assertNotIn("\x1b", out)
             self.assertIn("a\\x1b[31mred\\x07.c3d", out)
+
+    def test_cli_request_id_reused_with_another_file_speaks_of_request_id(self):
+        rid = "reused-" + uuid.uuid4().hex[:8]
+        rc, out, err = self.server.cli("submit", FIXTURE, "--json", "--request-id", rid)
+        self.assertEqual(rc, 0, err)
+        with tempfile.TemporaryDirectory() as d:
+            other = os.path.join(d, "other.c3d")
+            data = bytearray(open(FIXTURE, "rb").read())
+            data[-1500] ^= 1
+            open(other, "wb").write(bytes(data))
+            rc, out, err = self.server.cli("submit", other, "--json", "--request-id", rid)
+        self.assertEqual(rc, 2, err)
+        self.assertIn("ALREADY_EXISTS", err)
+        self.assertIn(f"--request-id {rid} was used for a different request", err)
+        self.assertIn("new --request-id", err)
+        self.assertNotIn("upload_id", err)
 
     def test_unreachable_is_unavailable(self):
         c = mocapnoise_client.Client(f"127.0.0.1:{harness.free_port()}")
