@@ -131,9 +131,12 @@ class ApiTest(unittest.TestCase):
             self.assertEqual(job["state"], "FAILED")
             self.assertEqual(job["error"]["code"], "INVALID_ARGUMENT")
             self.assertIn("two.txt", job["error"]["message"])
+            # No result: exit 3 as for hooks (README), the job and its error on stderr.
             rc, out, err = self.server.cli("result", job["name"])
-            self.assertEqual(rc, 2)
-            self.assertIn("FAILED_PRECONDITION", err)
+            self.assertEqual(rc, 3, err)
+            self.assertIn("FAILED", err)
+            self.assertIn("INVALID_ARGUMENT", err)
+            self.assertIn("two.txt", err)
 
     def test_watch_and_cancel(self):
         c = self.server.client()
