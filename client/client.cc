@@ -126,6 +126,11 @@ void AddRemoteOptions(CLI::App* cmd, RemoteOptions& o) {
 Client::Client(const RemoteOptions& o) : o_(o) {
   server_ = FlagOrEnv(o.server, "MOCAPNOISE_SERVER");
   if (server_.empty()) server_ = "127.0.0.1:50051";
+  // gRPC would wrap a port above 65535 round (99999 is 34463) and reach another server.
+  if (const auto port = api::PortOf(server_); port && (*port == 0 || *port > 65535)) {
+    throw SpecError("--server " + report::Escaped(server_) +
+                    ": expected HOST:PORT with a port 1..65535 (or MOCAPNOISE_SERVER)");
+  }
   token_ = ReadToken(o);
   grpc::ChannelArguments args;
   args.SetMaxReceiveMessageSize(256 << 20);
@@ -157,6 +162,19 @@ std::unique_ptr<grpc::ClientContext> Client::Context(double timeout_s) const {
                       std::chrono::milliseconds(static_cast<int64_t>(timeout_s * 1000)));
   }
   return ctx;
+}
+
+grpc::Status InTermsOfRequestIdFlag(const grpc::Status& st, const std::string& given_request_id) {
+  if (given_request_id.empty() || st.error_code() != grpc::ALREADY_EXISTS) return st;
+  const std::string& m = st.error_message();
+  if (m.find("belongs to a different upload") == std::string::npos &&
+      m.find("was used for a different request") == std::string::npos) {
+    return st;
+  }
+  return {grpc::ALREADY_EXISTS,
+          "--request-id " + given_request_id +
+              " was used for a different request (another file or other options): give a new "
+              "--request-id, or none (the default id is derived from the file and options)"};
 }
 
 void Client::Fail(const grpc::Status& st) const { Fail(st, ExitFor(st.error_code())); }

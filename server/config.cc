@@ -1,5 +1,7 @@
 #include "config.h"
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -10,6 +12,7 @@
 
 #include "mocapnoise/api/loopback.h"
 #include "mocapnoise/error.h"
+#include "rate_bounds.h"
 #include "upload_admission.h"
 
 namespace mocapnoise::server {
@@ -133,6 +136,60 @@ void Assign(ServerConfig& c, const Field& field, const std::string& key, const s
       field);
 }
 
+// Levenshtein distance, for "did you mean" on a mistyped variable.
+size_t EditDistance(const std::string& a, const std::string& b) {
+  std::vector<size_t> row(b.size() + 1);
+  for (size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (size_t i = 1; i <= a.size(); ++i) {
+    size_t diagonal = row[0];
+    row[0] = i;
+    for (size_t j = 1; j <= b.size(); ++j) {
+      const size_t above = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diagonal = above;
+    }
+  }
+  return row[b.size()];
+}
+
+std::string EnvName(const std::string& key) {
+  std::string name = "MOCAPNOISED_";
+  for (char c : key) name.push_back(static_cast<char>(std::toupper(static_cast<unsigned char>(c))));
+  return name;
+}
+
+// A MOCAPNOISED_* variable that is no key is a typo (MOCAPNOISED_MAX_UPLOADZ): refused like an
+// unknown key of the config file, with the closest variable. MOCAPNOISED_TEST_* are the test
+// hooks (crash_blame.h), not configuration.
+void CheckEnvNames(const std::map<std::string, std::string>& env) {
+  for (const auto& [name, value] : env) {
+    if (name.rfind("MOCAPNOISED_", 0) != 0 || name.rfind("MOCAPNOISED_TEST_", 0) == 0) continue;
+    std::string closest;
+    size_t best = std::string::npos;
+    bool known = false;
+    for (const auto& k : ConfigKeys()) {
+      const std::string candidate = EnvName(k.key);
+      if (candidate == name) known = true;
+      if (const size_t d = EditDistance(name, candidate); d < best) {
+        best = d;
+        closest = candidate;
+      }
+    }
+    if (known) continue;
+    std::string msg = "unknown environment variable " + name +
+                      " (every MOCAPNOISED_<KEY> is a key of mocapnoised --help";
+    if (best <= 3) msg += "; did you mean " + closest + "?";
+    throw ConfigError(msg + ")");
+  }
+}
+
+// HOST:PORT with a port gRPC and the HTTP server take as written: above 65535 gRPC would
+// wrap the number round and listen on another port.
+bool ValidListenAddress(const std::string& address) {
+  const auto port = mocapnoise::api::PortOf(address);
+  return port && *port <= 65535;
+}
+
 }  // namespace
 
 ServerConfig ResolveConfig(const std::map<std::string, std::string>& flags,
@@ -161,9 +218,9 @@ ServerConfig ResolveConfig(const std::map<std::string, std::string>& flags,
       values[key] = {text, "file " + config_file};
     }
   }
+  CheckEnvNames(env);
   for (const auto& k : ConfigKeys()) {
-    std::string name = "MOCAPNOISED_";
-    for (char c : k.key) name.push_back(static_cast<char>(std::toupper(c)));
+    const std::string name = EnvName(k.key);
     if (auto it = env.find(name); it != env.end()) values[k.key] = {it->second, "env " + name};
   }
   for (const auto& [key, v] : flags) values[key] = {v, "flag"};
@@ -179,7 +236,8 @@ ServerConfig ResolveConfig(const std::map<std::string, std::string>& flags,
     if (!ok) throw ConfigError(key + " (" + c.source[key] + "): " + what);
   };
   check(!c.data_dir.empty(), "data_dir", "required: where jobs and uploads are kept");
-  check(c.workers >= 0 && c.workers <= 256, "workers", "expected 0..256");
+  check(c.workers >= 0 && c.workers <= 64, "workers",
+        "expected 0..64 (0 = one per core); got " + std::to_string(c.workers));
   check(c.max_upload_mb >= 1, "max_upload_mb", "expected at least 1");
   check(c.max_queued >= 1, "max_queued", "expected at least 1");
   check(c.max_uploads >= 1 && c.max_uploads <= 100000, "max_uploads", "expected 1..100000");
@@ -188,8 +246,8 @@ ServerConfig ResolveConfig(const std::map<std::string, std::string>& flags,
         "expected 0.1..86400 s");
   check(c.max_stream_mb >= 1, "max_stream_mb", "expected at least 1");
   check(c.max_streams_mb >= 16, "max_streams_mb", "expected at least 16");
-  check(c.max_rate_hz > 0 && std::isfinite(c.max_rate_hz), "max_rate_hz",
-        "expected a positive number of Hz");
+  check(c.max_rate_hz >= kMinRateHz && std::isfinite(c.max_rate_hz), "max_rate_hz",
+        "expected a number of Hz of at least min_rate_hz (" + RateText(kMinRateHz) + ")");
   check(c.max_channels >= 1, "max_channels", "expected at least 1");
   check(c.max_result_mb >= 1, "max_result_mb", "expected at least 1");
   check(c.max_job_memory_mb >= 16, "max_job_memory_mb", "expected at least 16");
@@ -210,7 +268,12 @@ ServerConfig ResolveConfig(const std::map<std::string, std::string>& flags,
   check(c.tls_cert.empty() == c.tls_key.empty(), "tls_cert", "tls_cert and tls_key go together");
   check(c.tls_client_ca.empty() || !c.tls_cert.empty(), "tls_client_ca",
         "mTLS needs tls_cert and tls_key too");
-  check(c.listen.rfind(':') != std::string::npos, "listen", "expected HOST:PORT");
+  check(ValidListenAddress(c.listen), "listen",
+        "--listen expects HOST:PORT with a port 0..65535, got '" + c.listen + "'");
+  check(c.admin_listen.empty() || ValidListenAddress(c.admin_listen), "admin_listen",
+        "--admin-listen expects HOST:PORT with a port 0..65535, got '" + c.admin_listen + "'");
+  check(c.health_listen.empty() || ValidListenAddress(c.health_listen), "health_listen",
+        "--health-listen expects HOST:PORT with a port 0..65535, got '" + c.health_listen + "'");
   return c;
 }
 
@@ -247,6 +310,7 @@ std::string FormatConfig(const ServerConfig& c) {
   // The limits that are not keys, beside those that are (upload_admission.h).
   out << "stream_max_markers = " << kMaxStreamMarkers << "  (fixed)\n";
   out << "stream_max_marker_name_chars = " << kMaxMarkerNameChars << "  (fixed)\n";
+  out << "min_rate_hz = " << kMinRateHz << "  (fixed)\n";
   return out.str();
 }
 

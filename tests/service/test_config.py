@@ -2,8 +2,11 @@
 
 import json
 import os
+import signal
+import socket
 import subprocess
 import tempfile
+import time
 import unittest
 
 import harness
@@ -64,6 +67,78 @@ class ConfigTest(unittest.TestCase):
             self.assertEqual(rc, 2)
             self.assertIn("tls_key", err)
 
+    def test_workers_above_64_are_refused_as_help_and_readme_say(self):
+        rc, v, err = print_config("--data-dir", "/x", "--workers", "200")
+        self.assertEqual(rc, 2, "--workers 200 was accepted")
+        self.assertIn("workers (flag): expected 0..64", err)
+        rc, v, err = print_config("--data-dir", "/x", "--workers", "64")
+        self.assertEqual(rc, 0, err)
+        self.assertEqual(v["workers"], ("64", "flag"))
+
+    def test_unknown_environment_variables_are_errors_naming_the_closest_key(self):
+        rc, v, err = print_config("--data-dir", "/x", env={"MOCAPNOISED_MAX_UPLOADZ": "3"})
+        self.assertEqual(rc, 2, "a mistyped MOCAPNOISED_ variable was ignored")
+        self.assertIn("MOCAPNOISED_MAX_UPLOADZ", err)
+        self.assertIn("did you mean MOCAPNOISED_MAX_UPLOADS?", err)
+        rc, v, err = print_config("--data-dir", "/x", env={"MOCAPNOISED_FOO_BAR_BAZ_QUUX": "1"})
+        self.assertEqual(rc, 2)
+        self.assertIn("unknown environment variable MOCAPNOISED_FOO_BAR_BAZ_QUUX", err)
+        # Not configuration: the test hook and the harness's binary path (no '_' after it).
+        rc, v, err = print_config("--data-dir", "/x",
+                                  env={"MOCAPNOISED_TEST_CRASH_ON_FILE": "none.c3d",
+                                       "MOCAPNOISED": harness.SERVER_BIN})
+        self.assertEqual(rc, 0, err)
+
+    def test_listen_ports_above_65535_are_refused_not_wrapped(self):
+        for flag, key in (("--listen", "listen"), ("--admin-listen", "admin_listen"),
+                          ("--health-listen", "health_listen")):
+            for port in ("99999", "70000", "123456", "65536"):
+                rc, v, err = print_config("--data-dir", "/x", flag, f"127.0.0.1:{port}")
+                self.assertEqual(rc, 2, f"{flag} 127.0.0.1:{port} was accepted")
+                self.assertIn(f"{key} (flag): {flag} expects HOST:PORT with a port 0..65535", err)
+            rc, v, err = print_config("--data-dir", "/x", flag, "127.0.0.1:65535")
+            self.assertEqual(rc, 0, err)
+        # From the environment too, and the server itself refuses to start (not --print-config).
+        rc, v, err = print_config("--data-dir", "/x", env={"MOCAPNOISED_LISTEN": "127.0.0.1:99999"})
+        self.assertEqual(rc, 2)
+        self.assertIn("listen (env MOCAPNOISED_LISTEN)", err)
+        with tempfile.TemporaryDirectory() as d:
+            for flag in ("--listen", "--admin-listen", "--health-listen"):
+                args = [harness.SERVER_BIN, "--data-dir", d, flag, "127.0.0.1:99999"]
+                if flag != "--listen":
+                    args += ["--listen", f"127.0.0.1:{harness.free_port()}"]
+                try:
+                    p = subprocess.run(args, capture_output=True, text=True, timeout=15)
+                except subprocess.TimeoutExpired:
+                    self.fail(f"mocapnoised {flag} 127.0.0.1:99999 started and kept running")
+                self.assertEqual(p.returncode, 2, p.stderr)
+                self.assertIn("a port 0..65535", p.stderr)
+
+    def test_logs_go_to_stderr_and_print_config_to_stdout(self):
+        with tempfile.TemporaryDirectory() as d:
+            port = harness.free_port()
+            p = subprocess.Popen([harness.SERVER_BIN, "--listen", f"127.0.0.1:{port}",
+                                  "--data-dir", d, "--workers", "1"],
+                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            try:
+                deadline = time.monotonic() + 20
+                up = False
+                while time.monotonic() < deadline and p.poll() is None and not up:
+                    with socket.socket() as sk:
+                        up = sk.connect_ex(("127.0.0.1", port)) == 0
+                    time.sleep(0.05)
+                self.assertTrue(up, "the server did not start")
+            finally:
+                p.send_signal(signal.SIGTERM)
+                out, err = p.communicate(timeout=30)
+            self.assertEqual(p.returncode, 0, err)
+            self.assertIn("mocapnoised listening on", err)
+            self.assertIn("stopped cleanly", err)
+            self.assertEqual(out, "", "README: logs go to stderr")
+        rc, v, err = print_config("--data-dir", "/x")
+        self.assertEqual(rc, 0, err)
+        self.assertIn("workers", v, "--print-config prints to stdout")
+
     def test_secrets_are_not_printed(self):
         rc, v, err = print_config("--data-dir", "/x", "--tls-cert", "c.pem", "--tls-key", "k.pem")
         self.assertEqual(rc, 0, err)
@@ -74,6 +149,7 @@ class ConfigTest(unittest.TestCase):
         self.assertEqual(rc, 0, err)
         self.assertEqual(v["stream_max_markers"], ("1000", "fixed"))
         self.assertEqual(v["stream_max_marker_name_chars"], ("64", "fixed"))
+        self.assertEqual(v["min_rate_hz"], ("0.001", "fixed"))
         self.assertEqual(v["max_uploads"], ("64", "default"))
 
 

@@ -4,12 +4,15 @@ unreachable server is reported within 3 s by default (--connect-timeout); the Py
 gives job states by name and raises typed errors carrying the server's message."""
 
 import errno
+import json
 import os
 import re
+import shutil
 import subprocess
 import tempfile
 import time
 import unittest
+import uuid
 
 import harness
 import mocapnoise_client
@@ -107,6 +110,14 @@ class Unreachable(unittest.TestCase):
                            env=env, capture_output=True, text=True, timeout=60)
         self.assertIn("within 0.3 s", p.stderr)
 
+    def test_a_server_port_above_65535_is_a_usage_error_not_wrapped(self):
+        # gRPC takes port 99999 as 34463 (99999 - 65536): a server listening there was reached.
+        for addr in ("127.0.0.1:99999", "127.0.0.1:65536", "127.0.0.1:0"):
+            rc, out, err = harness.cli("list", "--server", addr)
+            self.assertEqual(rc, 2, f"{addr}: {err}")
+            self.assertIn(f"--server {addr}", err)
+            self.assertIn("a port 1..65535", err)
+
     def test_a_bad_timeout_is_a_usage_error_that_says_what_was_expected(self):
         for value in ("-1", "0", "abc", "inf"):
             rc, out, err = harness.cli("list", "--connect-timeout", value)
@@ -156,6 +167,61 @@ class PythonClient(unittest.TestCase):
         with self.assertRaises(mocapnoise_client.FailedPrecondition) as e:
             c.result(job.name)
         self.assertIsInstance(e.exception, mocapnoise_client.MocapnoiseError)
+
+    def test_cli_result_of_a_failed_job_exits_3_with_its_error(self):
+        c = self.server.client()
+        with tempfile.TemporaryDirectory() as d:
+            bad = os.path.join(d, "two.txt")
+            open(bad, "w").write("1.0\n2.0\n")
+            job = c.wait(c.upload(bad, fmt="series", spec={"rate_hz": 10}).name)
+        self.assertEqual(str(job.state), "FAILED")
+        rc, out, err = self.server.cli("result", job.name)
+        self.assertEqual(rc, 3, f"README: 3 = the job failed or was cancelled; {err}")
+        self.assertIn(job.name, err)
+        self.assertIn("FAILED", err)
+        self.assertIn(job.error.message[:40], err)
+        self.assertEqual(out, "")
+        rc, out, err = self.server.cli("result", job.name, "--json")
+        self.assertEqual(rc, 3, err)
+        self.assertEqual(json.loads(out)["state"], "FAILED")
+        # A job still without a result for another reason, or none at all, stays exit 2.
+        rc, out, err = self.server.cli("result", "jobs/999999")
+        self.assertEqual(rc, 2, err)
+
+    def test_cli_text_output_escapes_names_from_the_file(self):
+        evil = "a\x1b[31mred\x07.c3d"
+        with tempfile.TemporaryDirectory() as d:
+            path = os.path.join(d, evil)
+            shutil.copy(FIXTURE, path)
+            for args in (("analyze", path, "--channels", "M1.z"),
+                         ("submit", path, "--wait", "--channels", "M1.z")):
+                rc, out, err = self.server.cli(*args)
+                self.assertEqual(rc, 0, f"{args[0]}: {err}")
+                self.assertNotIn("\x1b", out + err, f"{args[0]}: an escape reached the terminal")
+                self.assertNotIn("\x07", out + err, f"{args[0]}: a BEL reached the terminal")
+                self.assertIn("a\\x1b[31mred\\x07.c3d", out, f"{args[0]}: {out[:300]}")
+            rc, out, err = self.server.cli("submit", path, "--json", "--channels", "M1.z")
+            self.assertEqual(rc, 0, err)
+            rc, out, err = self.server.cli("result", json.loads(out)["name"])
+            self.assertEqual(rc, 0, err)
+            self.assertNotIn("\x1b", out)
+            self.assertIn("a\\x1b[31mred\\x07.c3d", out)
+
+    def test_cli_request_id_reused_with_another_file_speaks_of_request_id(self):
+        rid = "reused-" + uuid.uuid4().hex[:8]
+        rc, out, err = self.server.cli("submit", FIXTURE, "--json", "--request-id", rid)
+        self.assertEqual(rc, 0, err)
+        with tempfile.TemporaryDirectory() as d:
+            other = os.path.join(d, "other.c3d")
+            data = bytearray(open(FIXTURE, "rb").read())
+            data[-1500] ^= 1
+            open(other, "wb").write(bytes(data))
+            rc, out, err = self.server.cli("submit", other, "--json", "--request-id", rid)
+        self.assertEqual(rc, 2, err)
+        self.assertIn("ALREADY_EXISTS", err)
+        self.assertIn(f"--request-id {rid} was used for a different request", err)
+        self.assertIn("new --request-id", err)
+        self.assertNotIn("upload_id", err)
 
     def test_unreachable_is_unavailable(self):
         c = mocapnoise_client.Client(f"127.0.0.1:{harness.free_port()}")

@@ -3,6 +3,8 @@ descriptor exhaustion, amplification (rate, columns, stream size), upload integr
 bound under concurrent uploads, and the outside tester's findings. Black-box, against the real
 binaries."""
 
+import random
+
 from hardening_support import *  # noqa: F401,F403 (the suites' shared helpers)
 
 
@@ -211,6 +213,24 @@ class IdleUploadTest(unittest.TestCase):
         self.assertGreaterEqual(len(accepted), 1)
         self.assert_idle_ended(accepted, "idle uploads in one room")
 
+    def test_idle_calls_without_a_header_say_only_that_they_were_idle(self):
+        # No header: there is no upload to resume and no job to cancel.
+        gate = threading.Event()
+        self.addCleanup(gate.set)
+        res = self.outcomes([IdleCall(self.stub.UploadRecording, [], gate),
+                             IdleCall(self.stub.StreamSamples, [], gate)])
+        self.assert_idle_ended(res, "idle calls without a header")
+        for (code, msg, _), what in zip(res, ("upload", "stream")):
+            self.assertIn("--idle-timeout-s", msg, f"{what}: {msg}")
+            for promise in ("bytes are kept", "resume", "GetUpload", "job"):
+                self.assertNotIn(promise, msg, f"{what} without a header: {msg}")
+        # With a header and a chunk the upload is there to resume: the message says so.
+        gate2 = threading.Event()
+        self.addCleanup(gate2.set)
+        (code, msg, _), = self.outcomes(self.open_uploads(["h"], gate2))
+        self.assertEqual(code, DE, msg)
+        self.assertIn("resume from there (GetUpload)", msg)
+
     def test_streams_count_toward_max_uploads_and_time_out(self):
         gate = threading.Event()
         self.addCleanup(gate.set)
@@ -316,15 +336,45 @@ class AmplificationTest(unittest.TestCase):
                          f"rate_hz 1e8 stream: {code} {msg}")
         self.assertTrue(names_limit(msg, RATE_WORDS), f"message {msg!r} names no rate limit")
         self.assertLess(growth, 100, f"RSS grew {growth:.0f} MiB")
-        for rate in (-5.0, float("inf"), float("nan"), 100000.5):
+        for rate in (-5.0, float("inf"), float("nan"), 100000.5, 1e-300, 0.0009):
             code, msg, job = code_of(lambda: self.stub.StreamSamples(msgs(rate), timeout=30))
             if job is not None:
                 self.cancel(job.name)
             self.assertEqual(code, grpc.StatusCode.INVALID_ARGUMENT, f"rate_hz {rate}: {code}")
-        # The limit itself is allowed.
-        code, msg, job = code_of(lambda: self.stub.StreamSamples(msgs(100000.0), timeout=30))
-        self.assertEqual(code, OK, f"rate_hz = --max-rate-hz was refused: {msg}")
-        self.cancel(job.name)
+            self.assertIn("min_rate_hz", msg, f"rate_hz {rate}: {msg}")
+        # The limits themselves are allowed.
+        for rate in (100000.0, 0.001):
+            code, msg, job = code_of(lambda: self.stub.StreamSamples(msgs(rate), timeout=30))
+            self.assertEqual(code, OK, f"rate_hz {rate} (a limit) was refused: {msg}")
+            self.cancel(job.name)
+
+    def test_file_rate_below_min_rate_hz_fails_the_job(self):
+        data = ("\n".join(["x"] + [str(i % 7) for i in range(300)]) + "\n").encode()
+        job = upload(self.stub, data, file_name="slow.csv", format=pb.RECORDING_FORMAT_CSV,
+                     spec=pb.AnalysisSpec(rate_hz=1e-300), timeout=30)
+        done = wait_final(self.stub, job.name, timeout_s=30)
+        self.assertEqual(done.state, pb.JOB_STATE_FAILED, "a 1e-300 Hz recording was analysed")
+        self.assertIn("min_rate_hz", done.error.message)
+
+    def test_max_channels_counts_only_the_selected_channels(self):
+        # 5000 columns (over the default --max-channels 3000); selecting two of them is fine.
+        rng = random.Random(7)
+        n = 5000
+        rows = [",".join(f"c{i}" for i in range(n))]
+        rows += [",".join(f"{rng.gauss(0, 1):.3f}" for _ in range(n)) for _ in range(300)]
+        data = ("\n".join(rows) + "\n").encode()
+        job = upload(self.stub, data, file_name="wide.csv", format=pb.RECORDING_FORMAT_CSV,
+                     spec=pb.AnalysisSpec(rate_hz=100, channels="c1,c4999"), timeout=60)
+        done = wait_final(self.stub, job.name, timeout_s=60)
+        self.assertEqual(done.state, pb.JOB_STATE_SUCCEEDED,
+                         f"two selected channels of 5000: {done.error.code} {done.error.message}")
+        # Without a selection the limit holds and its hint is one the user can follow.
+        job = upload(self.stub, data, file_name="wide.csv", format=pb.RECORDING_FORMAT_CSV,
+                     spec=pb.AnalysisSpec(rate_hz=100), timeout=60)
+        done = wait_final(self.stub, job.name, timeout_s=60)
+        self.assertEqual(done.state, pb.JOB_STATE_FAILED)
+        self.assertIn("--max-channels", done.error.message)
+        self.assertIn("--channels", done.error.message)
 
     def test_csv_with_100000_columns_fails_fast_naming_channel_limit(self):
         n = 100000
