@@ -138,8 +138,9 @@ class TokenTest(unittest.TestCase):
             code, msg = rpc_code(call)
             self.assertEqual(code, grpc.StatusCode.NOT_FOUND, msg)
         self.assertNotIn(job.name, [j.name for j in b.list()])
-        self.assertNotIn(job.name, [j.name for j in b.list(room="room-a")],
-                         "a room filter cannot widen what a room sees")
+        # A room filter cannot widen what a room sees: naming another room is refused.
+        code, msg = rpc_code(lambda: b.list(room="room-a"))
+        self.assertEqual(code, grpc.StatusCode.PERMISSION_DENIED, msg)
         self.assertIn(job.name, [j.name for j in admin.list()])
         self.assertEqual(admin.get(job.name).room, "room-a")
         code, msg = rpc_code(lambda: a.upload(FIXTURE, room="room-b"))
