@@ -25,6 +25,7 @@ int RunAnalyze(const AnalyzeArgs& a) {
   a.out.Check();
   ReadOptions read_options = a.in.Options();
   report::ApplyReadArgs(a.spec, read_options);
+  read_options.residuals = false;  // the analysis does not use them
   Recording rec = ReadRecording(a.in.path, read_options);
   ProgressSink sink;
   AnalysisResult result = Analyze(rec, spec, sink);

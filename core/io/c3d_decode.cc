@@ -45,10 +45,12 @@ void DecodeBlock(const uint8_t* first, uint64_t frame_bytes, size_t n, double sc
       x = LoadF32(q, P);
       y = LoadF32(q + 4, P);
       z = LoadF32(q + 8, P);
+      // lround(wf) >= 0 exactly when wf > -0.5 (NaN and infinities fail the comparisons), and
+      // then lround(wf) is trunc(wf + 0.5): wf is a float, so the sum is exact in double.
       const double wf = LoadF32(q + 12, P);
-      w_ok = std::isfinite(wf) && wf > -32769 && wf < 32768;
-      w = w_ok ? int32_t(std::lround(wf)) : -1;
-      if (w > 32767) w = 32767;
+      w_ok = wf > -0.5 && wf < 32768;
+      // NOLINTNEXTLINE(bugprone-incorrect-roundings): exact for these values (above).
+      w = w_ok ? std::min(int32_t(wf + 0.5), int32_t{32767}) : -1;
     }
     const bool valid = w_ok && w >= 0 && std::isfinite(x) && std::isfinite(y) && std::isfinite(z);
     if (valid) {
@@ -98,7 +100,7 @@ DecodeCounts DecodeAll(std::span<const uint8_t> bytes, const FrameLayout& l,
       Append(m.x, scratch->x, n);
       Append(m.y, scratch->y, n);
       Append(m.z, scratch->z, n);
-      Append(m.residual, scratch->residual, n);
+      if (l.residuals) Append(m.residual, scratch->residual, n);
       Append(m.flags, scratch->flags, n);
     }
     // Released in pieces of at least kReleaseBytes: each release costs a TLB flush.
@@ -133,7 +135,7 @@ DecodeCounts DecodePoints(std::span<const uint8_t> bytes, const FrameLayout& lay
     Reserve(m.x, frames);
     Reserve(m.y, frames);
     Reserve(m.z, frames);
-    Reserve(m.residual, frames);
+    if (layout.residuals) Reserve(m.residual, frames);
     Reserve(m.flags, frames);
   }
   switch (layout.processor) {

@@ -19,7 +19,8 @@ struct FrameLayout {
   uint64_t frame_bytes = 0;  // one frame: points and analog samples
   uint64_t frames = 0;
   uint32_t points = 0;
-  double scale = 0;  // |scale| applied to int16 coordinates and residuals
+  double scale = 0;       // |scale| applied to int16 coordinates and residuals
+  bool residuals = true;  // false: the residual tracks stay empty (ReadOptions::residuals)
 };
 
 struct DecodeCounts {
@@ -27,9 +28,10 @@ struct DecodeCounts {
   uint32_t invalid = 0;
 };
 
-// Fills markers[p] (x, y, z, flags, residual; appended, never zero-filled first) for every p
-// with want[p]; the other tracks stay empty. `done_with(offset, bytes)` is told when a range of
-// the data section has been decoded and is not read again (may be empty).
+// Fills markers[p] (x, y, z, flags, and residual with layout.residuals; appended, never
+// zero-filled first) for every p with want[p]; the other tracks stay empty.
+// `done_with(offset, bytes)` is told when a range of the data section has been decoded and is
+// not read again (may be empty).
 DecodeCounts DecodePoints(std::span<const uint8_t> bytes, const FrameLayout& layout,
                           const std::vector<bool>& want, std::vector<MarkerTrack>& markers,
                           const std::function<void(uint64_t, uint64_t)>& done_with);

@@ -298,7 +298,7 @@ class C3dReader {
     std::vector<std::string> labels;
     for (const MarkerTrack& m : rec_.markers) labels.push_back(m.label);
     const FrameLayout layout{info_.processor, info_.storage, data_start_, frame_bytes_,
-                             rec_.frames,     points_,       scale_};
+                             rec_.frames,     points_,       scale_,      options_.residuals};
     const DecodeCounts counts = DecodePoints(
         b_.bytes(), layout, MarkersNeeded(labels, options_.channels), rec_.markers, done_with_);
     info_.modelled_samples = counts.modelled;

@@ -42,6 +42,9 @@ struct ReadOptions {
   // The channels the caller will extract (see MarkersNeeded; empty: all). The C3D reader
   // decodes only the markers they need; the others keep their labels and empty tracks.
   std::vector<std::string> channels;
+  // C3D: decode the per-sample residuals (MarkerTrack::residual). The analysis does not use
+  // them; `analyze` turns them off (15 % of a marker's memory: 4 of its 29 bytes a frame).
+  bool residuals = true;
 };
 
 // Reads a whole file, choosing the reader from options.format or, for kAuto, from the

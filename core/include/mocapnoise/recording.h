@@ -36,7 +36,8 @@ struct MarkerTrack {
   std::string label;
   std::vector<double> x, y, z;
   std::vector<uint8_t> flags;
-  std::vector<float> residual;  // C3D only (in unit); empty for text formats
+  std::vector<float> residual;  // C3D only (in unit); empty for text formats and without
+                                // ReadOptions::residuals
   // Unit of the coordinates when it is not Recording::unit (C3D model outputs included on
   // request: POINT:ANGLE_UNITS, ...); empty = Recording::unit.
   std::string unit;
