@@ -111,8 +111,39 @@ TEST(HampelFilter, MatchesTheStraightforwardFilterOnRandomSeries) {
   EXPECT_EQ(cases, 60);
 }
 
+// The default window (241 samples at 120 Hz) on skewed and heavy-tailed noise, where the MAD's
+// lower bound (two order statistics near the quartiles) is well below the MAD, so that many
+// samples lie between the two thresholds and take the exact path; with gaps, quantised values
+// (MAD 0 and ties at the floor) and floors on either side of the noise.
+TEST(HampelFilter, MatchesTheStraightforwardFilterWithTheDefaultWindowOnSkewedNoise) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  int cases = 0;
+  for (uint64_t seed = 100; seed < 140; ++seed) {
+    std::mt19937_64 rng(seed);
+    std::exponential_distribution<double> e(1.0);
+    std::student_t_distribution<double> t(2.0);
+    std::uniform_real_distribution<double> u(0, 1);
+    const size_t n = 2000 + size_t(rng() % 4000);
+    const double quantum = (seed % 4 == 0) ? 0.25 : 0.0;
+    std::vector<double> v(n);
+    for (size_t i = 0; i < n; ++i) {
+      double s = seed % 2 ? e(rng) : t(rng);  // one-sided or heavy tails
+      if (u(rng) < 0.3) s *= 0.1;             // a mixture: quartiles far from symmetric
+      if (quantum > 0) s = std::round(s / quantum) * quantum;
+      v[i] = (u(rng) < 0.01) ? nan : s + 1e-3 * double(i);
+    }
+    HampelOptions opt;  // window 1 s: k = 120
+    opt.nsigma = (seed % 3 == 0) ? 2.0 : (seed % 3 == 1 ? 3.0 : 5.0);
+    opt.sigma_floor = (seed % 5 == 0) ? 0.0 : (seed % 5 == 1 ? 0.05 : 0.3);
+    ExpectSame(v, 120.0, opt, "seed " + std::to_string(seed) + " n " + std::to_string(n));
+    ++cases;
+  }
+  EXPECT_EQ(cases, 40);
+}
+
 TEST(HampelFilter, MatchesTheStraightforwardFilterOnEdgeCases) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double inf = std::numeric_limits<double>::infinity();
   HampelOptions opt;
   opt.window_s = 0.03;  // k = 3 at 100 Hz
   const std::vector<std::vector<double>> inputs = {
@@ -126,6 +157,7 @@ TEST(HampelFilter, MatchesTheStraightforwardFilterOnEdgeCases) {
       {0, 0, 0, 1, 1, 1, 0, 0, 0, 1, 1, 1, 9, 9},  // ties, even windows
       {1e300, -1e300, 0, 1, 2, 3, 4, 5, 6},
       {-0.0, 0.0, -0.0, 0.0, 1e-9, 0.0, -0.0},
+      {1, 2, inf, 3, 4, -inf, 5, 6, 7, inf, 8},  // infinite values (the medians stay finite)
   };
   for (double floor : {0.0, 0.0029, 10.0}) {
     opt.sigma_floor = floor;

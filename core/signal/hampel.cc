@@ -120,6 +120,21 @@ size_t MedianPosition(const SortedWindow& w, double med) {
   return q;
 }
 
+// A lower bound on the MAD of the sorted window around its (finite) median m, from two of its
+// values. The MAD (for an even window, the lower of the two middle distances, which the mean
+// of the two is not below) is the r-th smallest distance, r = (w - 1) / 2 + 1 or w / 2. The
+// distances fall then rise along the sorted window, so the r smallest are a run of r
+// neighbours; a run either starts at or before u, or ends at or after u + r. Their largest
+// distance, the MAD, is thus at least min(m - w[u], w[u + r] - m), each clamped at 0 (the
+// same floating-point expressions as the exact distances, so rounding keeps the order).
+// u = (w - r) / 2 puts both near the quartiles, where the MAD itself lies for symmetric data.
+double MadLowerBound(const SortedWindow& win, double m) {
+  const size_t w = win.size();
+  const size_t r = w % 2 ? w / 2 + 1 : w / 2;
+  const size_t u = (w - r) / 2;
+  return std::max(0.0, std::min(m - win[u], win[u + r] - m));
+}
+
 // The distances |w - m| as two ascending runs around p = lower_bound(m): A(i) = m - w[p-1-i]
 // (i < p) and B(j) = w[p+j] - m (j < n - p). Taking the k + 1 smallest means i from A and
 // k + 1 - i from B, with i the first in [lo, hi] where "the next A is below the last taken B"
@@ -227,6 +242,14 @@ int64_t HampelFilter(std::vector<double>& x, double rate_hz, const HampelOptions
     const double med = w % 2 ? win[w / 2] : 0.5 * (win[w / 2 - 1] + win[w / 2]);
     const double dev = std::abs(v - med);
     if (dev <= floor_dev) continue;  // within the floor: never an outlier
+    // Most samples are decided by a lower bound on the MAD read from two order statistics
+    // (MadLowerBound): the threshold is monotone in the MAD, so a sample within the bound's
+    // threshold is within the exact one. Only the rest (outliers, and samples near the
+    // threshold) need the exact MAD.
+    if (std::isfinite(med) &&
+        dev <= opt.nsigma * std::max(kMadToSigma * MadLowerBound(win, med), opt.sigma_floor)) {
+      continue;
+    }
     const size_t p = MedianPosition(win, med);
     double mad;
     if (w % 2) {
