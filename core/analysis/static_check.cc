@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 
 #include "util/format.h"
 
@@ -40,7 +41,51 @@ namespace {
 
 constexpr double kBlockS = 0.1;
 
+// Batcher's odd-even merge sort network on 16 inputs (63 compare-exchanges), as index pairs.
+constexpr int kNetworkInputs = 16;
+struct NetworkPairs {
+  int a[64] = {}, b[64] = {};
+  int count = 0;
+};
+constexpr NetworkPairs MakeNetwork() {
+  NetworkPairs n;
+  for (int p = 1; p < kNetworkInputs; p *= 2) {
+    for (int k = p; k >= 1; k /= 2) {
+      for (int j = k % p; j + k < kNetworkInputs; j += 2 * k) {
+        for (int i = 0; i < k && i + j + k < kNetworkInputs; ++i) {
+          if ((i + j) / (2 * p) == (i + j + k) / (2 * p)) {
+            n.a[n.count] = i + j;
+            n.b[n.count] = i + j + k;
+            ++n.count;
+          }
+        }
+      }
+    }
+  }
+  return n;
+}
+constexpr NetworkPairs kNetwork = MakeNetwork();
+
+// The median of up to 16 values (a 0.1 s block at up to 165 Hz) by the sorting network: min and
+// max without branches, where nth_element mispredicts on every block. The order statistics are
+// the same values whatever sorts them, so the median is too.
+double SmallMedian(const std::vector<double>& v) {
+  double s[kNetworkInputs];
+  const double inf = std::numeric_limits<double>::infinity();
+  for (int i = 0; i < kNetworkInputs; ++i) s[i] = size_t(i) < v.size() ? v[size_t(i)] : inf;
+#pragma GCC unroll 64
+  for (int c = 0; c < kNetwork.count; ++c) {
+    const double lo = std::min(s[kNetwork.a[c]], s[kNetwork.b[c]]);
+    const double hi = std::max(s[kNetwork.a[c]], s[kNetwork.b[c]]);
+    s[kNetwork.a[c]] = lo;
+    s[kNetwork.b[c]] = hi;
+  }
+  const size_t h = v.size() / 2;
+  return v.size() % 2 ? s[h] : 0.5 * (s[h - 1] + s[h]);
+}
+
 double Median(std::vector<double>& v) {
+  if (!v.empty() && v.size() <= size_t(kNetworkInputs)) return SmallMedian(v);
   const size_t h = v.size() / 2;
   std::nth_element(v.begin(), v.begin() + h, v.end());
   if (v.size() % 2) return v[h];
