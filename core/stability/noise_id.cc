@@ -19,31 +19,57 @@ namespace mocapnoise {
 namespace {
 
 // Removes a least-squares polynomial of degree `deg` (1 or 2) in t = 0..n-1, with t scaled to
-// [-1, 1] so the 3x3 normal equations are well conditioned; one pass, no n x 3 matrix.
-void Detrend(std::vector<double>& v, int deg) {
+// [-1, 1] so the 3x3 normal equations are well conditioned; one pass, no n x 3 matrix. The
+// sums of the normal equations are kept in named locals (an array indexed by a runtime degree
+// went through the stack on every sample): each is summed in the same order as before, and the
+// equal ones (t^2 in A00..A22, the symmetric entries) are summed once and copied.
+template <int kDeg>
+void DetrendDegree(std::vector<double>& v) {
   const int64_t n = int64_t(v.size());
-  if (n <= deg + 1) return;
-  const int k = deg + 1;
-  double ata[3][3] = {}, atb[3] = {};
+  if (n <= kDeg + 1) return;
+  double s0 = 0, s1 = 0, s2 = 0, s3 = 0, s4 = 0;  // sums of 1, t, t^2, t^3, t^4
+  double b0 = 0, b1 = 0, b2 = 0;                  // sums of v, t v, t^2 v
   const double scale = 2.0 / double(n - 1);
   for (int64_t i = 0; i < n; ++i) {
     const double t = double(i) * scale - 1.0;
-    const double p[3] = {1.0, t, t * t};
-    for (int r = 0; r < k; ++r) {
-      atb[r] += p[r] * v[size_t(i)];
-      for (int c = 0; c < k; ++c) ata[r][c] += p[r] * p[c];
+    const double y = v[size_t(i)];
+    const double t2 = t * t;
+    s0 += 1.0;
+    s1 += t;
+    s2 += t2;
+    b0 += y;
+    b1 += t * y;
+    if constexpr (kDeg == 2) {
+      s3 += t * t2;
+      s4 += t2 * t2;
+      b2 += t2 * y;
     }
   }
   Eigen::Matrix3d A = Eigen::Matrix3d::Identity();
   Eigen::Vector3d b = Eigen::Vector3d::Zero();
-  for (int r = 0; r < k; ++r) {
-    b(r) = atb[r];
-    for (int c = 0; c < k; ++c) A(r, c) = ata[r][c];
+  A(0, 0) = s0;
+  A(0, 1) = A(1, 0) = s1;
+  A(1, 1) = s2;
+  b(0) = b0;
+  b(1) = b1;
+  if constexpr (kDeg == 2) {
+    A(0, 2) = A(2, 0) = s2;
+    A(1, 2) = A(2, 1) = s3;
+    A(2, 2) = s4;
+    b(2) = b2;
   }
   const Eigen::Vector3d coef = A.ldlt().solve(b);
   for (int64_t i = 0; i < n; ++i) {
     const double t = double(i) * scale - 1.0;
-    v[size_t(i)] -= coef(0) + coef(1) * t + (deg == 2 ? coef(2) * t * t : 0.0);
+    v[size_t(i)] -= coef(0) + coef(1) * t + (kDeg == 2 ? coef(2) * t * t : 0.0);
+  }
+}
+
+void Detrend(std::vector<double>& v, int deg) {
+  if (deg == 2) {
+    DetrendDegree<2>(v);
+  } else {
+    DetrendDegree<1>(v);
   }
 }
 
