@@ -2,7 +2,9 @@
 // per step, its two ends found by interleaved branch-free binary searches); the MAD is the median
 // of two sorted runs around the median (elements below it read backwards, those above read
 // forwards): the k-th of two sorted runs, found by moving the previous sample's split between the
-// runs (the split moves by a few places per step) instead of searching for it anew.
+// runs (the split moves by a few places per step) instead of searching for it anew. Most
+// samples need no MAD: a lower bound from two order statistics (MadLowerBound) already puts
+// them within the threshold.
 
 #include <algorithm>
 #include <cmath>
@@ -24,14 +26,21 @@ bool Below(double v, double x) {
   return kUpper ? v <= x : v < x;
 }
 
+// The four-way step's advance, q times the probes below x, by masks: a multiply would add its
+// latency to every step of the chain of dependent loads.
+inline size_t Step(size_t q, bool c1, bool c2, bool c3) {
+  return (q & (size_t{0} - size_t(c1))) + (q & (size_t{0} - size_t(c2))) +
+         (q & (size_t{0} - size_t(c3)));
+}
+
 template <bool kUpper>
 size_t Bound(const double* v, size_t n, double x) {
   if (n == 0) return 0;
   const double* base = v;
   while (n >= 4) {
     const size_t q = n / 4;
-    base += q * (size_t(Below<kUpper>(base[q], x)) + size_t(Below<kUpper>(base[2 * q], x)) +
-                 size_t(Below<kUpper>(base[3 * q], x)));
+    base += Step(q, Below<kUpper>(base[q], x), Below<kUpper>(base[2 * q], x),
+                 Below<kUpper>(base[3 * q], x));
     n -= 3 * q;
   }
   while (n > 1) {
@@ -52,10 +61,10 @@ void BoundPair(const double* v, size_t n, double a, double b, size_t* lower_a, s
   const double *base_a = v, *base_b = v;
   while (n >= 4) {
     const size_t q = n / 4;
-    base_a += q * (size_t(Below<false>(base_a[q], a)) + size_t(Below<false>(base_a[2 * q], a)) +
-                   size_t(Below<false>(base_a[3 * q], a)));
-    base_b += q * (size_t(Below<true>(base_b[q], b)) + size_t(Below<true>(base_b[2 * q], b)) +
-                   size_t(Below<true>(base_b[3 * q], b)));
+    base_a += Step(q, Below<false>(base_a[q], a), Below<false>(base_a[2 * q], a),
+                   Below<false>(base_a[3 * q], a));
+    base_b += Step(q, Below<true>(base_b[q], b), Below<true>(base_b[2 * q], b),
+                   Below<true>(base_b[3 * q], b));
     n -= 3 * q;
   }
   while (n > 1) {
@@ -222,7 +231,7 @@ int64_t HampelFilter(std::vector<double>& x, double rate_hz, const HampelOptions
   size_t slot = 0;
   for (int64_t i = 0; i <= std::min(k, n - 1); ++i) win.Add(x[size_t(i)]);
   int64_t replaced = 0;
-  const double floor_dev = opt.nsigma * opt.sigma_floor;
+  const double nan = std::numeric_limits<double>::quiet_NaN();
   for (int64_t i = 0; i < n; ++i) {
     if (i > 0) {
       const bool enter = i + k < n, leave = i - k - 1 >= 0;
@@ -241,15 +250,14 @@ int64_t HampelFilter(std::vector<double>& x, double rate_hz, const HampelOptions
     const size_t w = win.size();
     const double med = w % 2 ? win[w / 2] : 0.5 * (win[w / 2 - 1] + win[w / 2]);
     const double dev = std::abs(v - med);
-    if (dev <= floor_dev) continue;  // within the floor: never an outlier
     // Most samples are decided by a lower bound on the MAD read from two order statistics
     // (MadLowerBound): the threshold is monotone in the MAD, so a sample within the bound's
-    // threshold is within the exact one. Only the rest (outliers, and samples near the
-    // threshold) need the exact MAD.
-    if (std::isfinite(med) &&
-        dev <= opt.nsigma * std::max(kMadToSigma * MadLowerBound(win, med), opt.sigma_floor)) {
-      continue;
-    }
+    // threshold is within the exact one, and the floor's threshold (nsigma * sigma_floor) is
+    // never above it. Only the rest (outliers, samples near the threshold, and an infinite
+    // median, whose NaN bound fails the test) need the exact MAD. One test for both, rarely
+    // failed, instead of the floor's own (a coin toss for noise near the floor).
+    const double mad_at_least = std::isfinite(med) ? MadLowerBound(win, med) : nan;
+    if (dev <= opt.nsigma * std::max(kMadToSigma * mad_at_least, opt.sigma_floor)) continue;
     const size_t p = MedianPosition(win, med);
     double mad;
     if (w % 2) {
