@@ -126,6 +126,53 @@ TEST(C3dSubset, RealFilesThroughTheMappedReader) {
   EXPECT_TRUE(seen_storage[0] && seen_storage[1]);
 }
 
+// Without residuals (ReadOptions::residuals, as analyze reads): the same coordinates, flags,
+// counts and warnings, and empty residual tracks, for every processor and storage.
+TEST(C3dSubset, WithoutResidualsTheRestIsTheSame) {
+  const Recording source = Synthetic(4, 2500);
+  for (C3dProcessor proc : {C3dProcessor::kIntel, C3dProcessor::kDec, C3dProcessor::kMips}) {
+    for (C3dStorage storage : {C3dStorage::kInt16, C3dStorage::kFloat}) {
+      C3dWriteOptions w;
+      w.processor = proc;
+      w.storage = storage;
+      const std::vector<uint8_t> bytes = EncodeC3d(source, w);
+      const std::string what =
+          "processor " + std::to_string(int(proc)) + " storage " + std::to_string(int(storage));
+      const Recording all = ReadC3d(bytes, what);
+      for (const std::vector<std::string>& channels :
+           std::vector<std::vector<std::string>>{{}, {"M2.y"}}) {
+        ReadOptions o;
+        o.channels = channels;
+        // The sample counts cover the decoded markers: compared with the same channels.
+        const Recording with = ReadC3d(bytes, what, o);
+        o.residuals = false;
+        const Recording some = ReadC3d(bytes, what, o);
+        ASSERT_EQ(all.markers.size(), some.markers.size()) << what;
+        EXPECT_EQ(all.warnings, some.warnings) << what;
+        ASSERT_TRUE(with.c3d && some.c3d) << what;
+        EXPECT_EQ(with.c3d->modelled_samples, some.c3d->modelled_samples) << what;
+        EXPECT_EQ(with.c3d->invalid_samples, some.c3d->invalid_samples) << what;
+        const std::vector<bool> need = MarkersNeeded(
+            [&] {
+              std::vector<std::string> labels;
+              for (const MarkerTrack& m : all.markers) labels.push_back(m.label);
+              return labels;
+            }(),
+            channels);
+        for (size_t p = 0; p < all.markers.size(); ++p) {
+          const MarkerTrack &a = all.markers[p], &s = some.markers[p];
+          EXPECT_TRUE(s.residual.empty()) << what;
+          if (!need[p]) continue;
+          EXPECT_FALSE(a.residual.empty()) << what;
+          EXPECT_TRUE(SameBits(a.x, s.x) && SameBits(a.y, s.y) && SameBits(a.z, s.z) &&
+                      SameBits(a.flags, s.flags))
+              << what << " " << a.label;
+        }
+      }
+    }
+  }
+}
+
 // The mapped reader and the in-memory one agree (same values, same warnings).
 TEST(C3dSubset, MappedAndInMemoryReadersAgree) {
   const Recording source = Synthetic(3, 70000);  // long trial words
