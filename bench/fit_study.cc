@@ -18,7 +18,7 @@ using namespace mocapnoise::study;
 namespace {
 
 void PrintRow(const CleanedRow& row, const std::vector<RecordingScore>& scores, size_t first,
-              int seeds) {
+              int seeds, bool verbose) {
   const RecordingScore& a = scores[first];
   int right = 0, coef = 0, inside = 0;
   double seconds = 0;
@@ -36,6 +36,9 @@ void PrintRow(const CleanedRow& row, const std::vector<RecordingScore>& scores, 
               fitted.c_str(), right, seeds, inside, coef, seconds / seeds);
   for (int s = 0; s < seeds; ++s) {
     const RecordingScore& r = scores[first + size_t(s)];
+    if (verbose)
+      std::printf("    seed %llu fit: %s\n", static_cast<unsigned long long>(r.seed),
+                  r.fitted.c_str());
     if (!r.misses.empty() || !r.structure_right) {
       std::printf("    seed %llu K=%d J=%d%s: %s\n", static_cast<unsigned long long>(r.seed),
                   r.fit_gm, r.fit_sin, r.structure_right ? "" : " (structure wrong)",
@@ -49,7 +52,7 @@ void PrintRow(const CleanedRow& row, const std::vector<RecordingScore>& scores, 
 int main(int argc, char** argv) {
   StudyOptions o;
   std::string filter;
-  bool check = false;
+  bool check = false, verbose = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     const bool more = i + 1 < argc;
@@ -65,12 +68,14 @@ int main(int argc, char** argv) {
       o.fit.bootstrap = std::atoi(argv[++i]);
     } else if (a == "--first-seed" && more) {
       o.first_seed = std::strtoull(argv[++i], nullptr, 10);
+    } else if (a == "--verbose") {
+      verbose = true;
     } else if (a == "--check") {
       check = true;
     } else {
       std::fprintf(stderr,
                    "usage: fit_study [--seeds N] [--rows SUBSTRING] [--samples N] "
-                   "[--threads N] [--bootstrap B] [--first-seed S] [--check]\n");
+                   "[--threads N] [--bootstrap B] [--first-seed S] [--verbose] [--check]\n");
       return 2;
     }
   }
@@ -87,7 +92,8 @@ int main(int argc, char** argv) {
   std::printf("%zu rows x %d seeds, %lld samples at %.0f Hz, bootstrap %d\n", rows.size(), o.seeds,
               static_cast<long long>(o.samples), o.rate_hz, o.fit.bootstrap);
   const std::vector<RecordingScore> scores = RunStudy(rows, o);
-  for (size_t r = 0; r < rows.size(); ++r) PrintRow(rows[r], scores, r * size_t(o.seeds), o.seeds);
+  for (size_t r = 0; r < rows.size(); ++r)
+    PrintRow(rows[r], scores, r * size_t(o.seeds), o.seeds, verbose);
   const StudySummary s = Summarise(scores);
   std::printf(
       "structure right %d/%d (%.1f %%); inside 95 %% interval %d/%d (%.1f %%); "

@@ -94,13 +94,16 @@ void AddFitOptions(CLI::App* analyze, report::SpecArgs& s) {
                    "Noise-model fit per channel: auto|varpro (variable projection, the default\n"
                    "method), sa-aco (the paper's annealing + ACO_R), lm (OLS baseline), none")
       ->capture_default_str();
-  analyze->add_option("--gm", s.gm, "Force K Gauss-Markov terms (0..4); default: choose by BIC");
+  analyze->add_option("--gm", s.gm,
+                      "Force K Gauss-Markov terms (0..4); default: choose (docs/method.md 4.5)");
   analyze->add_option("--sin", s.sin,
-                      "Force J sinusoids (0..2), seeded from PSD lines; default: BIC");
+                      "Force J sinusoids (0..2), seeded from PSD lines; default: choose");
   analyze
       ->add_option("--weights", s.weights,
-                   "edf: Gamma deviance with EDF weights (maximum likelihood); paper: Eq. 13\n"
-                   "relative least squares; ols: ordinary least squares")
+                   "gls: Gamma deviance residuals weighted by the inverse correlation of the AVAR\n"
+                   "estimates across tau (GMWM-style); edf: Gamma deviance with EDF weights\n"
+                   "(octaves taken as independent); paper: Eq. 13 relative least squares; ols:\n"
+                   "ordinary least squares")
       ->capture_default_str();
   analyze
       ->add_option("--bootstrap", s.bootstrap,

@@ -189,8 +189,8 @@ Legend DrawCurves(std::ostream& svg, const Axes& a, int panel, const ChannelCurv
         << "' r='2.5' fill='#08519c'/>";
   }
   svg << "\n";
-  if (cc.fit && cc.fit->contains("components")) {
-    const json& comp = (*cc.fit)["components"];
+  if (cc.fit && cc.fit->contains("component_curves")) {
+    const json& comp = (*cc.fit)["component_curves"];
     std::vector<double> ct = comp["tau_s"].get<std::vector<double>>();
     for (auto it = comp["dev"].begin(); it != comp["dev"].end(); ++it) {
       std::vector<double> v = it.value().get<std::vector<double>>();

@@ -27,6 +27,16 @@ std::string Formatted(const json& v, const char* format, const char* missing) {
 
 std::string Cell(const json& v) { return Formatted(v, "%.10g", ""); }
 
+// ", detectability D" (with "marginal" below 5 standard errors) for the fit component `name`.
+std::string Detectability(const json& f, const std::string& name) {
+  for (const json& c : f.value("components", json::array())) {
+    if (c.value("name", "") != name || !c["detectability"].is_number()) continue;
+    const double d = c["detectability"].get<double>();
+    return "   detectability " + Num(c["detectability"], 3) + (d < 5 ? " (marginal)" : "");
+  }
+  return "";
+}
+
 void WriteFit(const json& f, std::ostream& out) {
   const json& ci = f["ci95"];
   const bool has_ci = ci.is_object();
@@ -35,16 +45,16 @@ void WriteFit(const json& f, std::ostream& out) {
       << f.value("termination", "") << ", deviance " << Num(f["deviance"], 4) << ", BIC "
       << Num(f["bic"], 4) << ", " << f.value("evaluations", 0) << " evaluations, "
       << Num(f["seconds"], 3) << " s\n";
-  auto line = [&](const char* label, const char* key, const char* unit) {
+  auto line = [&](const char* label, const char* key, const char* unit, const char* kind) {
     out << "    " << label << " = " << Num(f[key], 4) << " " << unit;
     if (has_ci) out << "   95% [" << Num(ci[key][0], 3) << ", " << Num(ci[key][1], 3) << "]";
-    out << "\n";
+    out << Detectability(f, kind) << "\n";
   };
-  line("h_m2 (random walk)", "h_m2", "mm^2/s");
-  line("h_m1 (flicker)    ", "h_m1", "mm^2");
-  line("h_0  (white)      ", "h_0", "mm^2 s");
-  line("h_1  (blue)       ", "h_1", "mm^2 s^2");
-  line("h_2  (violet)     ", "h_2", "mm^2 s^3");
+  line("h_m2 (random walk)", "h_m2", "mm^2/s", "random_walk");
+  line("h_m1 (flicker)    ", "h_m1", "mm^2", "flicker");
+  line("h_0  (white)      ", "h_0", "mm^2 s", "white");
+  line("h_1  (blue)       ", "h_1", "mm^2 s^2", "blue");
+  line("h_2  (violet)     ", "h_2", "mm^2 s^3", "violet");
   const json& gm = f["gauss_markov"];
   for (size_t k = 0; k < gm.size(); ++k) {
     out << "    GM" << k + 1 << ": qc = " << Num(gm[k]["qc"], 4)
@@ -54,7 +64,7 @@ void WriteFit(const json& f, std::ostream& out) {
       out << "   95% qc [" << Num(c["qc"][0], 3) << ", " << Num(c["qc"][1], 3) << "], Tc ["
           << Num(c["tc_s"][0], 3) << ", " << Num(c["tc_s"][1], 3) << "]";
     }
-    out << "\n";
+    out << Detectability(f, "gauss_markov_" + std::to_string(k + 1)) << "\n";
   }
   const json& sins = f["sinusoids"];
   for (size_t k = 0; k < sins.size(); ++k) {
@@ -62,9 +72,10 @@ void WriteFit(const json& f, std::ostream& out) {
         << " mm, f0 = " << Num(sins[k]["f0_hz"], 5) << " Hz";
     if (has_ci) {
       const json& c = ci["sinusoids"][k];
-      out << "   95% A [" << Num(c["amplitude"][0], 3) << ", " << Num(c["amplitude"][1], 3) << "]";
+      out << "   95% A [" << Num(c["amplitude"][0], 3) << ", " << Num(c["amplitude"][1], 3)
+          << "], f0 [" << Num(c["f0_hz"][0], 4) << ", " << Num(c["f0_hz"][1], 4) << "]";
     }
-    out << "\n";
+    out << Detectability(f, "sinusoid_" + std::to_string(k + 1)) << "\n";
   }
   if (f.contains("message")) out << "    note: " << f["message"].get<std::string>() << "\n";
 }

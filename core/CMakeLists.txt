@@ -36,6 +36,8 @@ add_library(mocapnoise_core STATIC
   fit/lm.cc
   fit/model_selection.cc
   fit/bootstrap.cc
+  fit/avar_correlation.cc
+  fit/asymptotic.cc
   fit/fit.cc
 )
 add_library(mocapnoise::core ALIAS mocapnoise_core)

@@ -308,7 +308,13 @@ TEST(CliFit, SimulateAnalyzeFitRoundTrip) {
     EXPECT_TRUE(fit.contains(k)) << k;
   }
   EXPECT_EQ(fit["method"], "varpro");
-  EXPECT_EQ(fit["weights"], "edf");
+  EXPECT_EQ(fit["weights"], "gls");  // the default since issue 10
+  EXPECT_EQ(fit["fit_schema"], "mocapnoise.fit/2");
+  ASSERT_TRUE(fit["components"].is_array());
+  for (const auto& c : fit["components"]) {
+    EXPECT_TRUE(c.contains("kind") && c.contains("detectability") && c.contains("parameters"));
+    for (const auto& p : c["parameters"]) EXPECT_EQ(p["ci95"].size(), 2u) << c["name"];
+  }
   EXPECT_EQ(fit["termination"], "converged");
   EXPECT_EQ(fit["gm"], 2);
   EXPECT_EQ(fit["sin"], 1);

@@ -100,6 +100,42 @@ class Scorer {
   RecordingScore* s_;
 };
 
+std::string Describe(const FitResult& r) {
+  std::string out;
+  char buf[200];
+  const double* h = &r.model.h_m2;
+  const Interval* ci[] = {&r.ci_h_m2, &r.ci_h_m1, &r.ci_h_0, &r.ci_h_1, &r.ci_h_2};
+  const char* names[] = {"h_m2", "h_m1", "h_0", "h_1", "h_2"};
+  for (size_t j = 0; j < 5; ++j) {
+    if (!(h[j] > 0)) continue;
+    std::snprintf(buf, sizeof buf, "%s %.3g [%.3g, %.3g] d=%.1f; ", names[j], h[j], ci[j]->lo,
+                  ci[j]->hi, j < r.detectability.size() ? r.detectability[j] : -1.0);
+    out += buf;
+  }
+  for (size_t k = 0; k < r.model.gauss_markov.size(); ++k) {
+    const auto& g = r.model.gauss_markov[k];
+    const bool c = k < r.ci_gauss_markov.size();
+    std::snprintf(buf, sizeof buf, "GM(%.3g [%.3g, %.3g], %.3g [%.3g, %.3g]) d=%.1f; ", g.qc,
+                  c ? r.ci_gauss_markov[k].first.lo : 0, c ? r.ci_gauss_markov[k].first.hi : 0,
+                  g.tc_s, c ? r.ci_gauss_markov[k].second.lo : 0,
+                  c ? r.ci_gauss_markov[k].second.hi : 0,
+                  6 + k < r.detectability.size() ? r.detectability[6 + k] : -1.0);
+    out += buf;
+  }
+  for (const auto& sn : r.model.sinusoids) {
+    std::snprintf(buf, sizeof buf, "sin(%.3g, %.3g Hz); ", sn.amplitude, sn.f0_hz);
+    out += buf;
+  }
+  std::snprintf(buf, sizeof buf, "objective %.1f deviance %.1f; tried", r.summary.objective,
+                r.summary.deviance);
+  out += buf;
+  for (const auto& c : r.candidates) {
+    std::snprintf(buf, sizeof buf, " %d/%d:%.1f%s", c.gm, c.sin, c.bic, c.sane ? "" : "x");
+    out += buf;
+  }
+  return out;
+}
+
 void ScoreCoefficients(const NoiseModel& truth, const std::vector<TermTruth>& det,
                        const FitResult& r, RecordingScore* s) {
   Scorer sc(r, s);
@@ -165,24 +201,34 @@ std::vector<TermTruth> TruthDetectability(const NoiseModel& truth, int64_t sampl
   return out;
 }
 
-RecordingScore RunRecording(const CleanedRow& row, uint64_t seed, const StudyOptions& o) {
-  const auto start = std::chrono::steady_clock::now();
+FitData SimulateCurve(const NoiseModel& truth, uint64_t seed, const StudyOptions& o,
+                      std::vector<double>* f0_seeds_hz) {
   const double tau0_s = 1 / o.rate_hz;
-  RecordingScore s;
-  s.row = row.name;
-  s.seed = seed;
-  std::vector<double> y = SimulateSeries(row.model, o.samples, tau0_s, seed);
-  FitOptions fo = o.fit;
-  fo.seed = seed;
+  const std::vector<double> y = SimulateSeries(truth, o.samples, tau0_s, seed);
   if (auto psd = WelchPsd(y, o.rate_hz)) {
-    for (const SpectralPeak& p : psd->peaks) fo.f0_seeds_hz.push_back(p.f_hz);
+    for (const SpectralPeak& p : psd->peaks) f0_seeds_hz->push_back(p.f_hz);
   }
   const PhaseData data(y, DataType::kFrequency, tau0_s, 1);
   CurveOptions co;
   co.threads = 1;
   const std::vector<int64_t> m = OctaveFactors(data.phase_points());
-  const FitData fd =
-      FitDataFromCurve(ComputeCurve(data, Estimator::kOadev, m, co), tau0_s, data.phase_points());
+  return FitDataFromCurve(ComputeCurve(data, Estimator::kOadev, m, co), tau0_s,
+                          data.phase_points());
+}
+
+RecordingScore RunRecording(const CleanedRow& row, uint64_t seed, const StudyOptions& o) {
+  const auto start = std::chrono::steady_clock::now();
+  RecordingScore s;
+  s.row = row.name;
+  s.seed = seed;
+  FitOptions fo = o.fit;
+  fo.seed = seed;
+  // Each row's recordings get their own noise: the generator's term streams depend only on the
+  // seed, so equal seeds would give every row the same white-noise and GM innovations.
+  uint64_t salt = 1469598103934665603ull;  // FNV-1a of the row name
+  for (char ch : row.name)
+    salt = (salt ^ uint64_t(static_cast<unsigned char>(ch))) * 1099511628211ull;
+  const FitData fd = SimulateCurve(row.model, seed ^ salt, o, &fo.f0_seeds_hz);
   const FitResult r = FitNoiseModel(fd, fo, nullptr);
   const std::vector<TermTruth> det = TruthDetectability(row.model, o.samples, o.rate_hz);
   s.visible_gm = CountPrefix(det, "gauss_markov", kVisible, HUGE_VAL);
@@ -197,6 +243,7 @@ RecordingScore RunRecording(const CleanedRow& row, uint64_t seed, const StudyOpt
                       s.fit_gm <= s.visible_gm + s.marginal_gm && s.fit_sin >= s.visible_sin &&
                       s.fit_sin <= s.visible_sin + s.marginal_sin && rw_ok && white_ok;
   ScoreCoefficients(row.model, det, r, &s);
+  s.fitted = Describe(r);
   s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return s;
 }

@@ -55,7 +55,13 @@ struct RecordingScore {
   double h0_relative_width = -1;  // (hi - lo) / truth when h_0 is visible and has an interval
   double seconds = 0;
   std::string misses;  // one "; "-separated note per coefficient outside its interval
+  std::string fitted;  // the fitted terms with their intervals and detectabilities
 };
+
+// One synthetic recording of `truth` through the pipeline up to the fit's input: the octave
+// OADEV curve and the Welch peak frequencies (the fit's f0 seeds).
+FitData SimulateCurve(const NoiseModel& truth, uint64_t seed, const StudyOptions& o,
+                      std::vector<double>* f0_seeds_hz);
 
 RecordingScore RunRecording(const CleanedRow& row, uint64_t seed, const StudyOptions& o);
 

@@ -9,6 +9,8 @@
 #include <cmath>
 #include <string>
 
+#include "fit/asymptotic.h"
+#include "fit/avar_correlation.h"
 #include "fit/bootstrap.h"
 #include "fit/model_selection.h"
 #include "fit/problem.h"
@@ -46,6 +48,8 @@ std::string_view FitTerminationName(FitTermination t) {
 
 std::string_view FitWeightsName(FitWeights w) {
   switch (w) {
+    case FitWeights::kGls:
+      return "gls";
     case FitWeights::kEdf:
       return "edf";
     case FitWeights::kPaper:
@@ -140,6 +144,25 @@ void Summarise(const StructureFit& best, bool drift, int n_tau, FitResult* resul
   result->summary.bic = Bic(best.eval.deviance, result->summary.parameters, n_tau);
 }
 
+// GLS weighting (docs/method.md §4.7): the correlation of the AVAR estimates across tau under a
+// preliminary EDF-deviance fit of the most flexible candidate structure (over-fitting it is
+// harmless: only the PSD's shape matters), factored once for every structure.
+void SetGlsCorrelation(const FitData& data, const FitOptions& options,
+                       const std::vector<Structure>& structures, const Theta& seeds, Problem* P) {
+  FitOptions pre = options;
+  pre.weights = FitWeights::kEdf;
+  pre.method = FitMethod::kVarpro;
+  Problem P0(data, pre);
+  Structure widest = structures.front();
+  for (const Structure& st : structures) {
+    if (st.gm + st.sin > widest.gm + widest.sin) widest = st;
+  }
+  const StructureFit f = FitStructure(P0, widest, seeds, pre, nullptr);
+  if (!std::isfinite(f.eval.objective)) return;
+  const std::vector<double> r = AvarCorrelation(ToModel(f, options.drift), data.tau_s, data.tau0_s);
+  P->set_correlation_factor(CholeskyLower(r, P->n()));
+}
+
 }  // namespace
 
 FitResult FitNoiseModel(const FitData& data, const FitOptions& options, ProgressSink* sink) {
@@ -153,6 +176,7 @@ FitResult FitNoiseModel(const FitData& data, const FitOptions& options, Progress
   FitResult result;
   result.method = options.method;
   result.weights = options.weights;
+  if (options.weights == FitWeights::kGls) SetGlsCorrelation(data, options, structures, seeds, &P);
   Selection selection = SelectStructure(P, structures, seeds, options, sink, &result.candidates);
   if (selection.cancelled)
     return Ended(std::move(result), FitTermination::kCancelled, "cancelled by the caller", P);
@@ -165,8 +189,14 @@ FitResult FitNoiseModel(const FitData& data, const FitOptions& options, Progress
   if (structures.size() > 1 && options.method != FitMethod::kVarpro)
     best = FitStructure(P, best.structure, seeds, options, sink);
   Summarise(best, options.drift, P.n(), &result);
-  if (options.bootstrap > 0 && result.summary.usable() && options.method == FitMethod::kVarpro)
+  P.excluded() = best.excluded;
+  if (result.summary.usable()) result.detectability = Detectabilities(P, best, options.drift);
+  if (options.bootstrap > 0 && result.summary.usable() && options.weights == FitWeights::kGls) {
+    AddAsymptoticIntervals(P, best, options.drift, &result);
+  } else if (options.bootstrap > 0 && result.summary.usable() &&
+             options.method == FitMethod::kVarpro) {
     AddBootstrapIntervals(P, best, data, options, sink, &result);
+  }
   result.summary.evaluations = P.evaluations();
   result.summary.seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();

@@ -24,6 +24,22 @@ constexpr double kPinnedLogDistance = 0.01;
 // puts its bump below tau0, where no point can see it.
 constexpr double kSinusoidPeakTauF0 = 0.371;
 
+// GLS selection (docs/method.md §4.5): the penalty on the GLS objective per GM term and per
+// sinusoid, 2 per parameter (Akaike). A Davies-type bound for an absent GM term (the maximum of
+// ~8 half-chi-square(1) over the resolvable T_c, 99.9 % point 13.4) missed every long-T_c term
+// that a random walk can half mimic in bench/fit_study, while no recording there gained a term
+// the truth lacks at 4; the sanity rules (detectability >= 2, T_c not pinned) stay.
+constexpr double kGmPenalty = 4.0;
+constexpr double kSinPenalty = 4.0;
+// A GLS-fitted sinusoid below kMinTermDetectability, or GM term below kMinGmDetectability, is not
+// kept: a GM term has a free T_c to chase a long-tau fluctuation with (in bench/fit_study every
+// invented GM term had detectability 3.9-4.2, every visible one found had > 10), a sinusoid's
+// f0 is pinned by its PSD line.
+constexpr double kMinTermDetectability = 2.0;
+constexpr double kMinGmDetectability = 5.0;
+// A power law must lower the GLS objective by the 99 % point of chi-square(1).
+constexpr double kPowerLawPenalty = 6.63;
+
 // Largest share of the model AVAR that column j carries over the taus.
 double MaxShare(Problem& P, const StructureFit& f, size_t j) {
   const auto& cols = P.Columns(f.theta);
@@ -37,14 +53,19 @@ double MaxShare(Problem& P, const StructureFit& f, size_t j) {
 
 // docs/method.md §4.5: every GM / sinusoid term carries >= min_share somewhere and its T_c is not
 // pinned at a bound.
+// With GLS weights the share rule is replaced by detectability (kMinGmDetectability,
+// kMinTermDetectability).
 bool Sane(Problem& P, const StructureFit& f, double min_share, double min_share_line) {
   if (!f.eval.model.size() || !std::isfinite(f.eval.objective)) return false;
   const size_t first = size_t(P.fixed_columns());
+  const bool gls = P.weights() == FitWeights::kGls;
   for (int k = 0; k < f.structure.gm + f.structure.sin; ++k) {
     const size_t j = first + size_t(k);
     const double need =
         k < f.structure.gm ? min_share : min_share_line;  // sinusoids come from PSD lines
-    if (!(f.eval.c[j] > 0) || MaxShare(P, f, j) < need) return false;
+    if (!(f.eval.c[j] > 0)) return false;
+    const double need_d = k < f.structure.gm ? kMinGmDetectability : kMinTermDetectability;
+    if (gls ? TermDetectability(P, f, j) < need_d : MaxShare(P, f, j) < need) return false;
   }
   for (double tc : f.theta.tc_s) {
     if (std::abs(std::log(tc / P.tc_lo())) < kPinnedLogDistance ||
@@ -54,11 +75,36 @@ bool Sane(Problem& P, const StructureFit& f, double min_share, double min_share_
   return true;
 }
 
+// GLS: a power law stays only where leaving it out raises the GLS objective by at least
+// kPowerLawPenalty (a likelihood-ratio step for one amplitude); tried from the least detectable
+// up, each drop re-evaluated, so a term is never dropped that the others cannot stand in for.
+void DropPowerLawsByObjective(Problem& P, StructureFit& f) {
+  std::vector<std::pair<double, size_t>> order;
+  for (size_t j = 0; j < size_t(P.fixed_columns()); ++j) {
+    if (f.eval.c[j] > 0) order.emplace_back(TermDetectability(P, f, j), j);
+  }
+  std::sort(order.begin(), order.end());
+  for (const auto& [d, j] : order) {
+    P.excluded()[j] = true;
+    Evaluation e = P.Evaluate(f.theta);
+    if (std::isfinite(e.objective) && e.objective < f.eval.objective + kPowerLawPenalty) {
+      f.eval = e;
+    } else {
+      P.excluded()[j] = false;
+    }
+  }
+  f.excluded = P.excluded();
+}
+
 // Drops power-law terms that never reach min_share (SigmaTheta's rule) and re-evaluates, so
 // negligible terms come out as exact zeros rather than 1e-157.
 void DropNegligiblePowerLaws(Problem& P, StructureFit& f, double min_share) {
   if (!std::isfinite(f.eval.objective)) return;
   P.excluded().assign(size_t(P.fixed_columns()), false);
+  if (P.weights() == FitWeights::kGls) {
+    DropPowerLawsByObjective(P, f);
+    return;
+  }
   bool any = false;
   for (int j = 0; j < P.fixed_columns(); ++j) {
     if (f.eval.c[size_t(j)] > 0 && MaxShare(P, f, size_t(j)) < min_share) {
@@ -99,7 +145,25 @@ void StepDown(const std::vector<StructureFit>& fits, StructureFit* best) {
   }
 }
 
+// The score structures are ranked by: BIC on the deviance, or with GLS weights the GLS
+// objective plus the per-term penalties.
+double Score(const Problem& P, const StructureFit& f) {
+  if (P.weights() != FitWeights::kGls) return Bic(f.eval.deviance, CountParameters(f), P.n());
+  return f.eval.objective + kGmPenalty * f.structure.gm + kSinPenalty * f.structure.sin;
+}
+
 }  // namespace
+
+double TermDetectability(Problem& P, const StructureFit& f, size_t j) {
+  const auto& cols = P.Columns(f.theta);
+  double d = 0;
+  for (int i = 0; i < P.n(); ++i) {
+    const double m = f.eval.model[size_t(i)];
+    const double se = m * std::sqrt(2 / P.edf()[size_t(i)]);  // Var(s) = 2 M^2 / nu (§3)
+    if (se > 0) d = std::max(d, f.eval.c[j] * cols[j][size_t(i)] / se);
+  }
+  return d;
+}
 
 double Bic(double deviance, int parameters, int n_tau) {
   return deviance + parameters * std::log(double(n_tau));
@@ -191,7 +255,7 @@ Selection SelectStructure(Problem& P, const std::vector<Structure>& structures, 
       break;
     }
     DropNegligiblePowerLaws(P, f, o.min_share);
-    const double bic = Bic(f.eval.deviance, CountParameters(f), P.n());
+    const double bic = Score(P, f);
     const bool sane = structures.size() == 1 || (Sane(P, f, o.min_share, o.min_share_psd_line) &&
                                                  f.termination != FitTermination::kFailed);
     candidates->push_back({st.gm, st.sin, bic, sane});
@@ -202,7 +266,8 @@ Selection SelectStructure(Problem& P, const std::vector<Structure>& structures, 
     }
     if (sink) sink->Progress(double(s + 1) / double(structures.size()), "fit");
   }
-  if (!out.cancelled && structures.size() > 1) StepDown(fits, &out.best);
+  if (!out.cancelled && structures.size() > 1 && o.weights != FitWeights::kGls)
+    StepDown(fits, &out.best);
   out.found = std::isfinite(best_bic);
   return out;
 }

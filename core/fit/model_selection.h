@@ -8,6 +8,10 @@
 
 namespace mocapnoise::fit_internal {
 
+// Detectability of column j of fit f: the largest, over the taus, of its AVAR divided by the
+// standard error of the AVAR estimate there, M sqrt(2 / nu).
+double TermDetectability(Problem& P, const StructureFit& f, size_t j);
+
 // BIC = deviance + p ln(n_tau).
 double Bic(double deviance, int parameters, int n_tau);
 
@@ -39,7 +43,8 @@ struct Selection {
 };
 
 // Fits every structure (with varpro when there are several), keeps the sane one of least BIC,
-// then steps down while an extra GM term fails the likelihood-ratio check. Appends every
+// then steps down while an extra GM term fails the likelihood-ratio check; with GLS weights
+// keeps the sane one of least GLS objective + per-term penalty (no step-down). Appends every
 // structure tried to `candidates`.
 Selection SelectStructure(Problem& P, const std::vector<Structure>& structures, const Theta& seeds,
                           const FitOptions& o, ProgressSink* sink,

@@ -60,9 +60,35 @@ double Problem::Deviance(const std::vector<double>& model) const {
   return dev;
 }
 
+void Problem::Whiten(std::vector<double>& v) const {
+  if (chol_.empty()) return;
+  const size_t n = v.size();
+  for (size_t i = 0; i < n; ++i) {
+    double x = v[i];
+    for (size_t k = 0; k < i; ++k) x -= chol_[i * n + k] * v[k];
+    v[i] = x / chol_[i * n + i];
+  }
+}
+
 double Problem::Objective(const std::vector<double>& model) const {
   const std::vector<double>& s = this->s();
   switch (o_.weights) {
+    case FitWeights::kGls: {
+      // Deviance residuals sign(r - 1) sqrt(nu (r - ln r - 1)), r = s / M, whitened: their sum of
+      // squares is the deviance when the taus are uncorrelated (docs/method.md §4.7).
+      std::vector<double> z(static_cast<size_t>(n_));
+      for (int i = 0; i < n_; ++i) {
+        const double m = model[size_t(i)];
+        if (!(m > 0)) return std::numeric_limits<double>::infinity();
+        const double r = s[size_t(i)] / m;
+        z[size_t(i)] = std::copysign(
+            std::sqrt(std::max(0.0, d_.edf[size_t(i)] * (r - std::log(r) - 1))), r - 1);
+      }
+      Whiten(z);
+      double q = 0;
+      for (double v : z) q += v * v;
+      return q;
+    }
     case FitWeights::kEdf:
       return Deviance(model);
     case FitWeights::kPaper: {
@@ -90,13 +116,15 @@ Evaluation Problem::Evaluate(const Theta& th, int max_passes) {
   std::vector<double> w(static_cast<size_t>(n_));
   std::vector<double> model(s);  // IRLS starts from the measured values
   Evaluation ev;
-  const int passes = o_.weights == FitWeights::kEdf ? max_passes : 1;
+  const bool gls = o_.weights == FitWeights::kGls;
+  const int passes = o_.weights == FitWeights::kEdf || gls ? max_passes : 1;
   std::vector<double> a(static_cast<size_t>(n_) * static_cast<size_t>(p)),
       b(static_cast<size_t>(n_));
   std::vector<double> c;
   for (int pass = 0; pass < passes; ++pass) {
     for (int i = 0; i < n_; ++i) {
       switch (o_.weights) {
+        case FitWeights::kGls:
         case FitWeights::kEdf:
           w[size_t(i)] =
               std::sqrt(d_.edf[size_t(i)] / 2) / std::max(model[size_t(i)], kMinWeightedAvar);
@@ -110,13 +138,15 @@ Evaluation Problem::Evaluate(const Theta& th, int max_passes) {
       }
       b[size_t(i)] = w[size_t(i)] * s[size_t(i)];
     }
+    std::vector<double> col(static_cast<size_t>(n_));
     for (int j = 0; j < p; ++j) {
       const bool off = j < int(excluded_.size()) && excluded_[size_t(j)];
-      for (int i = 0; i < n_; ++i) {
-        a[size_t(j) * size_t(n_) + size_t(i)] =
-            off ? 0.0 : w[size_t(i)] * cols[size_t(j)][size_t(i)];
-      }
+      for (int i = 0; i < n_; ++i)
+        col[size_t(i)] = off ? 0.0 : w[size_t(i)] * cols[size_t(j)][size_t(i)];
+      if (gls) Whiten(col);  // generalised least squares: L^-1 W G c ~ L^-1 W s
+      std::copy(col.begin(), col.end(), a.begin() + std::ptrdiff_t(size_t(j) * size_t(n_)));
     }
+    if (gls) Whiten(b);
     c = Nnls(a, n_, p, b, pass > 0 ? &c : nullptr);
     double change = 0;
     for (int i = 0; i < n_; ++i) {

@@ -54,6 +54,15 @@ class Problem {
   void set_target(const std::vector<double>* s) { s_ = s; }
   // Columns left out (power laws dropped by the share rule).
   std::vector<bool>& excluded() { return excluded_; }
+  const std::vector<double>& tau_s() const { return d_.tau_s; }
+  const std::vector<double>& edf() const { return d_.edf; }
+  FitWeights weights() const { return o_.weights; }
+
+  // FitWeights::kGls: the lower Cholesky factor L (row-major n x n) of the correlation of the
+  // AVAR estimates across tau (avar_correlation.h); until it is set, kGls is the EDF deviance.
+  void set_correlation_factor(std::vector<double> l) { chol_ = std::move(l); }
+  // Solves L z = v in place (nothing without a factor).
+  void Whiten(std::vector<double>& v) const;
 
   double PowerColumn(int j, double tau) const;
   double Deviance(const std::vector<double>& model) const;
@@ -85,6 +94,7 @@ class Problem {
   std::vector<bool> excluded_;
   std::vector<std::vector<double>> cache_;
   const std::vector<double>* s_ = nullptr;
+  std::vector<double> chol_;
   int64_t evaluations_ = 0;
 };
 

@@ -51,7 +51,7 @@ NoiseModel ModelFromJson(const json& in) {
       // fields of a fit object that are not model parameters
       "method", "weights", "estimator", "gm", "sin", "ci95", "deviance", "bic", "termination",
       "evaluations", "seconds", "model_curve", "components", "message", "parameters",
-      "structures_tried"};
+      "structures_tried", "fit_schema", "component_curves"};
   for (auto it = j->begin(); it != j->end(); ++it) {
     if (!known.count(it.key())) throw std::runtime_error("unknown model field '" + it.key() + "'");
   }
@@ -85,8 +85,68 @@ NoiseModel ModelFromJson(const json& in) {
   return m;
 }
 
+namespace {
+
+// fit.components[]: every term the fit kept, with its detectability and each parameter's
+// estimate and 95 % interval (null without intervals).
+json Components(const FitResult& f) {
+  auto det = [&](size_t i) {
+    return i < f.detectability.size() ? Finite(f.detectability[i]) : json(nullptr);
+  };
+  auto param = [&](const char* name, double v, const Interval* ci) {
+    return json{
+        {"name", name}, {"value", Finite(v)}, {"ci95", f.has_ci && ci ? Pair(*ci) : json(nullptr)}};
+  };
+  json out = json::array();
+  const struct {
+    const char* kind;
+    const char* param;
+    double value;
+    const Interval* ci;
+  } power[] = {{"random_walk", "h_m2", f.model.h_m2, &f.ci_h_m2},
+               {"flicker", "h_m1", f.model.h_m1, &f.ci_h_m1},
+               {"white", "h_0", f.model.h_0, &f.ci_h_0},
+               {"blue", "h_1", f.model.h_1, &f.ci_h_1},
+               {"violet", "h_2", f.model.h_2, &f.ci_h_2},
+               {"drift", "drift", f.model.drift, &f.ci_drift}};
+  for (size_t i = 0; i < 6; ++i) {
+    if (!(power[i].value > 0)) continue;
+    out.push_back(
+        {{"kind", power[i].kind},
+         {"name", power[i].kind},
+         {"detectability", det(i)},
+         {"parameters", json::array({param(power[i].param, power[i].value, power[i].ci)})}});
+  }
+  for (size_t k = 0; k < f.model.gauss_markov.size(); ++k) {
+    const auto& g = f.model.gauss_markov[k];
+    const bool c = k < f.ci_gauss_markov.size();
+    out.push_back(
+        {{"kind", "gauss_markov"},
+         {"name", "gauss_markov_" + std::to_string(k + 1)},
+         {"detectability", det(6 + k)},
+         {"parameters",
+          json::array({param("qc", g.qc, c ? &f.ci_gauss_markov[k].first : nullptr),
+                       param("tc_s", g.tc_s, c ? &f.ci_gauss_markov[k].second : nullptr)})}});
+  }
+  for (size_t k = 0; k < f.model.sinusoids.size(); ++k) {
+    const auto& sn = f.model.sinusoids[k];
+    const bool c = k < f.ci_sinusoids.size();
+    out.push_back(
+        {{"kind", "sinusoid"},
+         {"name", "sinusoid_" + std::to_string(k + 1)},
+         {"detectability", det(6 + f.model.gauss_markov.size() + k)},
+         {"parameters",
+          json::array({param("amplitude", sn.amplitude, c ? &f.ci_sinusoids[k].first : nullptr),
+                       param("f0_hz", sn.f0_hz, c ? &f.ci_sinusoids[k].second : nullptr)})}});
+  }
+  return out;
+}
+
+}  // namespace
+
 json FitToJson(const ChannelResult& ch, const FitResult& f, double tau0_s) {
   json j = ModelToJson(f.model);
+  j["fit_schema"] = "mocapnoise.fit/2";
   j["method"] = std::string(FitMethodName(f.method));
   j["weights"] = std::string(FitWeightsName(f.weights));
   j["estimator"] = "oadev";
@@ -116,6 +176,7 @@ json FitToJson(const ChannelResult& ch, const FitResult& f, double tau0_s) {
     tried.push_back({{"gm", c.gm}, {"sin", c.sin}, {"bic", Finite(c.bic)}, {"sane", c.sane}});
   }
   j["structures_tried"] = tried;
+  j["components"] = Components(f);
   j["seconds"] = f.summary.seconds;
   // The model on a dense grid (20 taus a decade) for plots, and per component.
   json curve = json::array();
@@ -139,7 +200,7 @@ json FitToJson(const ChannelResult& ch, const FitResult& f, double tau0_s) {
       for (double v : c.avar) arr.push_back(std::sqrt(v));
       comps[c.name] = arr;
     }
-    j["components"] = {{"tau_s", tau}, {"dev", comps}};
+    j["component_curves"] = {{"tau_s", tau}, {"dev", comps}};
   }
   j["model_curve"] = curve;
   return j;

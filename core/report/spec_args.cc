@@ -84,14 +84,16 @@ AnalysisSpec BuildSpec(const SpecArgs& args) {
     } else {
       throw SpecError("--fit must be auto, varpro, sa-aco, lm or none (got '" + args.fit + "')");
     }
-    if (args.weights == "edf") {
+    if (args.weights == "gls") {
+      fo.weights = FitWeights::kGls;
+    } else if (args.weights == "edf") {
       fo.weights = FitWeights::kEdf;
     } else if (args.weights == "paper") {
       fo.weights = FitWeights::kPaper;
     } else if (args.weights == "ols") {
       fo.weights = FitWeights::kOls;
     } else {
-      throw SpecError("--weights must be edf, paper or ols (got '" + args.weights + "')");
+      throw SpecError("--weights must be gls, edf, paper or ols (got '" + args.weights + "')");
     }
     fo.gm = args.gm;
     fo.sin = args.sin;

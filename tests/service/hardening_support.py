@@ -31,8 +31,9 @@ RE = grpc.StatusCode.RESOURCE_EXHAUSTED
 DE = grpc.StatusCode.DEADLINE_EXCEEDED
 
 DATA = open(FIXTURE, "rb").read()
-# Fits long enough (several seconds on one worker) to keep a job RUNNING while a test acts.
-LONG = pb.AnalysisSpec(fit="varpro", gm=4, bootstrap=2000)
+# Fits long enough (several seconds on one worker) to keep a job RUNNING while a test acts: the
+# 2000-replicate curve bootstrap of the edf weights (the default gls intervals cost nothing).
+LONG = pb.AnalysisSpec(fit="varpro", gm=4, bootstrap=2000, weights="edf")
 
 TOKENS = {
     "tok-a": ("room-a", ["submit", "read"]),

@@ -8,9 +8,11 @@
 //  - kSaAco: the paper's multi-start simulated annealing refined by ACO_R (Socha & Dorigo
 //    2008), over every parameter in log space with physical bounds; seeded.
 //  - kLm: ordinary least squares by Levenberg-Marquardt (Eigen), the paper's baseline.
-// Objectives: kEdf, the EDF-weighted Gamma deviance D = sum nu [s/M - ln(s/M) - 1] (the
-// maximum-likelihood fit for s ~ Gamma(nu/2, 2M/nu)); kPaper, Eq. 13's sum (1 - M/s)^2;
-// kOls, sum (s - M)^2.
+// Objectives: kGls (default), the Gamma deviance residuals weighted by the inverse correlation of
+// the AVAR estimates across tau under a preliminary fit of the model (GMWM-style generalised
+// least squares, docs/method.md §4.7); kEdf, the EDF-weighted Gamma deviance D = sum nu [s/M -
+// ln(s/M) - 1] (the maximum-likelihood fit for s ~ Gamma(nu/2, 2M/nu)); kPaper, Eq. 13's sum (1 -
+// M/s)^2; kOls, sum (s - M)^2.
 
 #include <cstdint>
 #include <optional>
@@ -26,10 +28,10 @@ namespace mocapnoise {
 class ProgressSink;
 
 enum class FitMethod { kVarpro, kSaAco, kLm };
-enum class FitWeights { kEdf, kPaper, kOls };
+enum class FitWeights { kGls, kEdf, kPaper, kOls };
 
 std::string_view FitMethodName(FitMethod m);    // "varpro", "sa-aco", "lm"
-std::string_view FitWeightsName(FitWeights w);  // "edf", "paper", "ols"
+std::string_view FitWeightsName(FitWeights w);  // "gls", "edf", "paper", "ols"
 
 // The curve to fit: AVAR (not ADEV) per tau with its EDF. Fit on an octave grid: neighbouring
 // overlapping estimates are strongly correlated, octave-spaced ones nearly independent
@@ -50,7 +52,7 @@ FitData FitDataFromCurve(const std::vector<DeviationPoint>& curve, double tau0_s
 
 struct FitOptions {
   FitMethod method = FitMethod::kVarpro;
-  FitWeights weights = FitWeights::kEdf;
+  FitWeights weights = FitWeights::kGls;
   // Force the structure (number of Gauss-Markov terms K and sinusoids J); unset: choose
   // K = 0..max_gm and J = 0..max_sin by BIC with the sanity rules of docs/method.md §4.5.
   std::optional<int> gm, sin;
@@ -61,7 +63,10 @@ struct FitOptions {
   // never searched globally (the sinusoid AVAR is multimodal in f0, docs/method.md §4.2).
   std::vector<double> f0_seeds_hz;
   TermForm form = TermForm::kSampled;
-  // Parametric bootstrap replicates for the 95 % intervals: each replicate redraws the curve
+  // 95 % intervals: 0 switches them off. With the default kGls weights any value > 0 gives the
+  // asymptotic GLS intervals (docs/method.md §4.6; no replicates, validated by series-level
+  // simulation in bench/fit_study). With kEdf, kPaper or kOls weights it is the number of
+  // parametric bootstrap replicates of the curve: each replicate redraws the curve
   // from the fitted model with each point's EDF (log-normal, correlated between adjacent
   // octaves as measured: 0.5 for white FM up to 0.88 for random walk) and refits the chosen
   // structure from the fitted correlation times. 200 replicates give 2.5/97.5 % percentiles
@@ -114,7 +119,7 @@ struct FitResult {
   NoiseModel model;
   int gm = 0, sin = 0;
   FitMethod method = FitMethod::kVarpro;
-  FitWeights weights = FitWeights::kEdf;
+  FitWeights weights = FitWeights::kGls;
   FitSummary summary;
   // 95 % bootstrap intervals (absent when bootstrap = 0): h_m2, h_m1, h_0, h_1, h_2, drift,
   // then q_c and T_c of each GM term, then A and f0 of each sinusoid.
@@ -123,6 +128,11 @@ struct FitResult {
   std::vector<std::pair<Interval, Interval>> ci_gauss_markov;  // (qc, tc_s)
   std::vector<std::pair<Interval, Interval>> ci_sinusoids;     // (amplitude, f0_hz)
   std::vector<double> model_avar;                              // at FitData::tau_s
+  // Each term's detectability: the largest, over the fit's taus, of its fitted AVAR divided by
+  // the standard error of the AVAR estimate there, M(tau) sqrt(2 / nu(tau)). >= 5: plainly in
+  // the record; 2..5: marginal; < 2: the record cannot tell it from the others' noise. Order:
+  // h_m2, h_m1, h_0, h_1, h_2, drift, the GM terms, the sinusoids (0 for a zero amplitude).
+  std::vector<double> detectability;
   // Every structure tried during model-order selection: (K, J, BIC, kept).
   struct Candidate {
     int gm, sin;

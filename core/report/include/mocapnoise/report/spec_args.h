@@ -22,7 +22,7 @@ struct SpecArgs {
   bool psd = false;
   bool totdev_bias_correction = false;
   std::string fit = "none";  // none | auto | varpro | sa-aco | lm
-  std::string weights = "edf";
+  std::string weights = "gls";
   std::optional<int> gm, sin;
   int bootstrap = 200;
   uint64_t seed = 1;

@@ -1,0 +1,116 @@
+// Asymptotic GLS intervals (docs/method.md §4.6): sigma^2 of the log parameters from (J^T J)^-1.
+
+#include "fit/asymptotic.h"
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <vector>
+
+#include "fit/model_selection.h"
+
+namespace mocapnoise::fit_internal {
+
+namespace {
+
+// Two-sided 95 % normal quantile.
+constexpr double kZ95 = 1.959963984540054;
+// Step in log T_c / log f0 for the central difference of a column.
+constexpr double kLogStep = 1e-4;
+
+// dM / d log(theta) of the column that theta enters, times its amplitude.
+std::vector<double> NonlinearDerivative(Problem& P, const StructureFit& best, size_t column,
+                                        double* theta) {
+  const double keep = *theta;
+  *theta = keep * std::exp(kLogStep);
+  const std::vector<double> up = P.Columns(best.theta)[column];
+  *theta = keep * std::exp(-kLogStep);
+  const std::vector<double> down = P.Columns(best.theta)[column];
+  *theta = keep;
+  std::vector<double> d(up.size());
+  for (size_t i = 0; i < d.size(); ++i)
+    d[i] = best.eval.c[column] * (up[i] - down[i]) / (2 * kLogStep);
+  return d;
+}
+
+Interval LogInterval(double value, double sigma_log) {
+  return {value * std::exp(-kZ95 * sigma_log), value * std::exp(kZ95 * sigma_log)};
+}
+
+}  // namespace
+
+void AddAsymptoticIntervals(Problem& P, const StructureFit& best, bool drift, FitResult* result) {
+  const int n = P.n();
+  StructureFit f = best;  // Columns() reads f.theta, which the derivatives perturb
+  const auto& cols0 = P.Columns(f.theta);
+  const size_t p = cols0.size();
+  std::vector<std::vector<double>> deriv;  // dM/dphi per parameter
+  std::vector<int> amp_index(p, -1);       // parameter of each column's log amplitude
+  for (size_t j = 0; j < p; ++j) {
+    const bool off = j < P.excluded().size() && P.excluded()[j];
+    if (off || !(f.eval.c[j] > 0)) continue;
+    std::vector<double> d(static_cast<size_t>(n));
+    for (int i = 0; i < n; ++i) d[size_t(i)] = f.eval.c[j] * cols0[j][size_t(i)];
+    amp_index[j] = int(deriv.size());
+    deriv.push_back(std::move(d));
+  }
+  const size_t gm0 = size_t(P.fixed_columns());
+  std::vector<int> tc_index, f0_index;
+  for (size_t k = 0; k < f.theta.tc_s.size(); ++k) {
+    tc_index.push_back(int(deriv.size()));
+    deriv.push_back(NonlinearDerivative(P, f, gm0 + k, &f.theta.tc_s[k]));
+  }
+  for (size_t k = 0; k < f.theta.f0_hz.size(); ++k) {
+    f0_index.push_back(int(deriv.size()));
+    deriv.push_back(NonlinearDerivative(P, f, gm0 + f.theta.tc_s.size() + k, &f.theta.f0_hz[k]));
+  }
+  const Eigen::Index q = Eigen::Index(deriv.size());
+  Eigen::MatrixXd jac(n, q);
+  for (Eigen::Index a = 0; a < q; ++a) {
+    std::vector<double> v(static_cast<size_t>(n));
+    for (int i = 0; i < n; ++i) {
+      const double m = f.eval.model[size_t(i)];
+      v[size_t(i)] = deriv[size_t(a)][size_t(i)] / (m * std::sqrt(2 / P.edf()[size_t(i)]));
+    }
+    P.Whiten(v);
+    for (int i = 0; i < n; ++i) jac(i, a) = v[size_t(i)];
+  }
+  const Eigen::MatrixXd info = jac.transpose() * jac;
+  if (!info.allFinite()) return;
+  const Eigen::MatrixXd cov = info.completeOrthogonalDecomposition().pseudoInverse();
+  auto sigma = [&](int a) { return std::sqrt(std::max(0.0, cov(a, a))); };
+  auto amplitude = [&](size_t j, bool square_root) {
+    if (amp_index[j] < 0) return Interval{0, 0};
+    const double c = f.eval.c[j];
+    return square_root ? LogInterval(std::sqrt(c), sigma(amp_index[j]) / 2)
+                       : LogInterval(c, sigma(amp_index[j]));
+  };
+  result->has_ci = true;
+  result->ci_h_m2 = amplitude(0, false);
+  result->ci_h_m1 = amplitude(1, false);
+  result->ci_h_0 = amplitude(2, false);
+  result->ci_h_1 = amplitude(3, false);
+  result->ci_h_2 = amplitude(4, false);
+  result->ci_drift = drift ? amplitude(size_t(kPowerLaws), true) : Interval{0, 0};
+  result->ci_gauss_markov.clear();
+  result->ci_sinusoids.clear();
+  for (size_t k = 0; k < f.theta.tc_s.size(); ++k) {
+    result->ci_gauss_markov.push_back(
+        {amplitude(gm0 + k, true), LogInterval(f.theta.tc_s[k], sigma(tc_index[k]))});
+  }
+  for (size_t k = 0; k < f.theta.f0_hz.size(); ++k) {
+    result->ci_sinusoids.push_back({amplitude(gm0 + f.theta.tc_s.size() + k, true),
+                                    LogInterval(f.theta.f0_hz[k], sigma(f0_index[k]))});
+  }
+}
+
+std::vector<double> Detectabilities(Problem& P, const StructureFit& best, bool drift) {
+  std::vector<double> d;
+  for (size_t j = 0; j < size_t(kPowerLaws); ++j) d.push_back(TermDetectability(P, best, j));
+  d.push_back(drift ? TermDetectability(P, best, size_t(kPowerLaws)) : 0.0);
+  const size_t first = size_t(P.fixed_columns());
+  for (size_t k = 0; k < best.theta.tc_s.size() + best.theta.f0_hz.size(); ++k)
+    d.push_back(TermDetectability(P, best, first + k));
+  return d;
+}
+
+}  // namespace mocapnoise::fit_internal
