@@ -100,6 +100,10 @@ int main(int argc, char** argv) {
       "median relative width of h_0 %.2f %%\n",
       s.structure_right, s.recordings, 100 * s.structure_rate(), s.inside, s.coefficients,
       100 * s.coverage(), 100 * s.median_h0_width);
+  std::printf(
+      "goodness of fit on the %d right structures: p < 0.01 for %d (GLS objective), %d "
+      "(deviance as if independent)\n",
+      s.gof_tested, s.gof_rejected, s.gof_rejected_deviance);
   if (check && !MeetsAcceptance(s)) {
     std::printf("acceptance 1 NOT met\n");
     return 1;

@@ -3,6 +3,8 @@
 #include <cstdio>
 #include <string>
 
+#include "channel_summary.h"
+
 namespace mocapnoise::cli {
 
 using nlohmann::json;
@@ -25,11 +27,29 @@ std::string Formatted(const json& v, const char* format, const char* missing) {
   return buf;
 }
 
-std::string Cell(const json& v) { return Formatted(v, "%.10g", ""); }
+// The model in physical form: sigma per frame = sqrt(h_0 / (2 tau0)), K = pi sqrt(2 h_m2),
+// sigma_GM = qc sqrt(Tc / 2), sinusoid RMS = A / sqrt 2 (derived in docs/method.md §9).
+void WritePhysical(const json& p, const std::string& u, std::ostream& out) {
+  out << "    physical: white " << Num(p["white_rms_per_frame"], 3) << " " << u
+      << " RMS per frame = sqrt(h_0/(2 tau0)); random walk K " << Num(p["random_walk_k"], 3) << " "
+      << u << "/s^0.5 = pi sqrt(2 h_m2); flicker floor " << Num(p["flicker_floor"], 3) << " " << u
+      << "; drift " << Num(p["drift_rate"], 3) << " " << u << "/s\n";
+  for (size_t k = 0; k < p["gauss_markov"].size(); ++k) {
+    const json& g = p["gauss_markov"][k];
+    out << "    physical: GM" << k + 1 << " sigma_GM = qc sqrt(Tc/2) = " << Num(g["sigma"], 3)
+        << " " << u << " RMS, correlation time " << Num(g["tc_s"], 3) << " s\n";
+  }
+  for (size_t k = 0; k < p["sinusoids"].size(); ++k) {
+    const json& s = p["sinusoids"][k];
+    out << "    physical: sin" << k + 1 << " " << Num(s["amplitude"], 3) << " " << u << " peak ("
+        << Num(s["rms"], 3) << " " << u << " RMS) at " << Num(s["f0_hz"], 4) << " Hz, period "
+        << Num(s["period_s"], 4) << " s\n";
+  }
+}
 
-// ", detectability D" (with "marginal" below 5 standard errors) for the fit component `name`.
+// ", detectability D" (with "marginal" below 5 standard errors) for the fit term `name`.
 std::string Detectability(const json& f, const std::string& name) {
-  for (const json& c : f.value("components", json::array())) {
+  for (const json& c : f.value("terms", json::array())) {
     if (c.value("name", "") != name || !c["detectability"].is_number()) continue;
     const double d = c["detectability"].get<double>();
     return "   detectability " + Num(c["detectability"], 3) + (d < 5 ? " (marginal)" : "");
@@ -37,7 +57,9 @@ std::string Detectability(const json& f, const std::string& name) {
   return "";
 }
 
-void WriteFit(const json& f, std::ostream& out) {
+// The fit's coefficients with their units in the channel's unit u, then in physical form
+// (docs/method.md §9).
+void WriteFit(const json& f, const std::string& u, std::ostream& out) {
   const json& ci = f["ci95"];
   const bool has_ci = ci.is_object();
   out << "  fit (" << f.value("method", "") << ", " << f.value("weights", "")
@@ -45,20 +67,20 @@ void WriteFit(const json& f, std::ostream& out) {
       << f.value("termination", "") << ", deviance " << Num(f["deviance"], 4) << ", BIC "
       << Num(f["bic"], 4) << ", " << f.value("evaluations", 0) << " evaluations, "
       << Num(f["seconds"], 3) << " s\n";
-  auto line = [&](const char* label, const char* key, const char* unit, const char* kind) {
+  auto line = [&](const char* label, const char* key, const std::string& unit, const char* kind) {
     out << "    " << label << " = " << Num(f[key], 4) << " " << unit;
     if (has_ci) out << "   95% [" << Num(ci[key][0], 3) << ", " << Num(ci[key][1], 3) << "]";
     out << Detectability(f, kind) << "\n";
   };
-  line("h_m2 (random walk)", "h_m2", "mm^2/s", "random_walk");
-  line("h_m1 (flicker)    ", "h_m1", "mm^2", "flicker");
-  line("h_0  (white)      ", "h_0", "mm^2 s", "white");
-  line("h_1  (blue)       ", "h_1", "mm^2 s^2", "blue");
-  line("h_2  (violet)     ", "h_2", "mm^2 s^3", "violet");
+  line("h_m2 (random walk)", "h_m2", u + "^2/s", "random_walk");
+  line("h_m1 (flicker)    ", "h_m1", u + "^2", "flicker");
+  line("h_0  (white)      ", "h_0", u + "^2 s", "white");
+  line("h_1  (blue)       ", "h_1", u + "^2 s^2", "blue");
+  line("h_2  (violet)     ", "h_2", u + "^2 s^3", "violet");
   const json& gm = f["gauss_markov"];
   for (size_t k = 0; k < gm.size(); ++k) {
-    out << "    GM" << k + 1 << ": qc = " << Num(gm[k]["qc"], 4)
-        << " mm/s^0.5, Tc = " << Num(gm[k]["tc_s"], 4) << " s";
+    out << "    GM" << k + 1 << ": qc = " << Num(gm[k]["qc"], 4) << " " << u
+        << "/s^0.5, Tc = " << Num(gm[k]["tc_s"], 4) << " s";
     if (has_ci) {
       const json& c = ci["gauss_markov"][k];
       out << "   95% qc [" << Num(c["qc"][0], 3) << ", " << Num(c["qc"][1], 3) << "], Tc ["
@@ -68,8 +90,8 @@ void WriteFit(const json& f, std::ostream& out) {
   }
   const json& sins = f["sinusoids"];
   for (size_t k = 0; k < sins.size(); ++k) {
-    out << "    sin" << k + 1 << ": A = " << Num(sins[k]["amplitude"], 4)
-        << " mm, f0 = " << Num(sins[k]["f0_hz"], 5) << " Hz";
+    out << "    sin" << k + 1 << ": A = " << Num(sins[k]["amplitude"], 4) << " " << u
+        << " (peak), f0 = " << Num(sins[k]["f0_hz"], 5) << " Hz";
     if (has_ci) {
       const json& c = ci["sinusoids"][k];
       out << "   95% A [" << Num(c["amplitude"][0], 3) << ", " << Num(c["amplitude"][1], 3)
@@ -78,6 +100,33 @@ void WriteFit(const json& f, std::ostream& out) {
     out << Detectability(f, "sinusoid_" + std::to_string(k + 1)) << "\n";
   }
   if (f.contains("message")) out << "    note: " << f["message"].get<std::string>() << "\n";
+  if (f.contains("physical")) WritePhysical(f["physical"], u, out);
+  const json& g = f.value("goodness_of_fit", json());
+  if (g.is_object()) {
+    out << "    goodness of fit: p = " << Num(g["p_value"], 2) << " (" << g.value("statistic", "")
+        << " " << Num(g["value"], 3) << " on " << g.value("dof", 0) << " degrees of freedom)"
+        << (g.value("describes_curve", true) ? ""
+                                             : "; WARNING: the model does not describe the curve")
+        << "\n";
+  }
+}
+
+void WriteStaticCheck(const json& s, std::ostream& out) {
+  if (!s.is_object()) return;
+  const std::string verdict = s.value("verdict", "");
+  out << "static check: " << verdict;
+  if (verdict != "not_checked") {
+    out << ", largest movement " << Formatted(s["max_displacement_mm"], "%.3g", "-") << " mm ("
+        << s.value("worst_marker", "") << ", limit " << Formatted(s["limit_mm"], "%.3g", "-")
+        << " mm)";
+  } else if (s.contains("reason")) {
+    out << " (" << s["reason"].get<std::string>() << ")";
+  }
+  if (verdict == "not_static") {
+    out << (s.value("allow_motion", false) ? "; motion allowed (--allow-motion)"
+                                           : "; WARNING: these curves describe motion, not noise");
+  }
+  out << "\n";
 }
 
 }  // namespace
@@ -87,8 +136,25 @@ void WriteAnalysisTable(const json& a, std::ostream& out) {
   out << in.value("path", "") << ": " << in.value("format", "") << ", " << in.value("frames", 0)
       << " frames at " << in.value("rate_hz", 0.0) << " Hz, " << in["markers"].size()
       << " marker(s)\n";
+  WriteStaticCheck(a.value("static_check", json()), out);
+  if (in.contains("timing")) {
+    const json& t = in["timing"];
+    out << "time column " << t.value("column", "") << " (" << t.value("unit", "")
+        << "): median interval " << Formatted(t["median_interval_s"], "%.4g", "-") << " s, mean "
+        << Formatted(t["mean_interval_s"], "%.4g", "-") << " s, max "
+        << Formatted(t["max_interval_s"], "%.4g", "-") << " s, " << t.value("off_grid", 0)
+        << " off the grid";
+    if (t["resampled_hz"].is_number()) {
+      out << "; resampled onto " << Formatted(t["resampled_hz"], "%g", "-") << " Hz";
+    }
+    out << "\n";
+  }
   for (const json& w : a.value("warnings", json::array())) {
     out << "warning: " << w.get<std::string>() << "\n";
+  }
+  for (const json& sk : a.value("skipped_channels", json::array())) {
+    out << "skipped: " << sk.value("name", "") << " [" << sk.value("unit", "")
+        << "]: " << sk.value("reason", "") << "\n";
   }
   for (const json& c : a["channels"]) {
     const std::string unit = c.value("unit", "");
@@ -97,6 +163,12 @@ void WriteAnalysisTable(const json& a, std::ostream& out) {
         << c.value("data_type", "") << "-type, " << c.value("valid", 0) << "/"
         << c.value("samples", 0) << " valid, Hampel replaced " << c.value("hampel_replaced", 0)
         << "]\n";
+    if (c.value("status", "ok") != "ok") {
+      out << "  WARNING: " << c.value("status", "") << ": "
+          << (c["reason"].is_string() ? c["reason"].get<std::string>() : "") << "\n";
+    }
+    const std::string summary = ChannelSummary(c, in.value("rate_hz", 0.0));
+    if (!summary.empty()) out << "  " << summary << "\n";
     for (const auto& [estimator, points] : c["curves"].items()) {
       char line[256];
       std::snprintf(line, sizeof line, "  %10s %12s %12s %12s %12s %10s %10s %5s\n", "m", "tau_s",
@@ -111,7 +183,7 @@ void WriteAnalysisTable(const json& a, std::ostream& out) {
         out << line;
       }
     }
-    if (c["fit"].is_object()) WriteFit(c["fit"], out);
+    if (c["fit"].is_object()) WriteFit(c["fit"], unit.empty() ? "(unit)" : unit, out);
     if (c["psd"].is_object()) {
       const json& psd = c["psd"];
       out << "  PSD: " << psd.value("segments", 0) << " segments, df " << Num(psd["df_hz"], 3)
@@ -133,20 +205,6 @@ void WriteAnalysisTable(const json& a, std::ostream& out) {
         << d("rho12") << "\n  mu_L " << d("mu_L") << " sigma_L " << d("sigma_L") << " mu_e "
         << d("mu_e") << " sigma_A1 " << d("sigma_A1") << " sigma_A2 " << d("sigma_A2")
         << " sigma_B " << d("sigma_B") << " sigma_C " << d("sigma_C") << "\n";
-  }
-}
-
-void WriteAnalysisCsv(const json& a, std::ostream& out) {
-  out << "channel,estimator,m,tau_s,dev,lo,hi,terms,edf,alpha\n";
-  for (const json& c : a["channels"]) {
-    for (const auto& [estimator, points] : c["curves"].items()) {
-      for (const json& p : points) {
-        out << c.value("name", "") << "," << estimator << "," << p.value("m", 0LL) << ","
-            << Cell(p["tau_s"]) << "," << Cell(p["dev"]) << "," << Cell(p["lo"]) << ","
-            << Cell(p["hi"]) << "," << p.value("terms", 0LL) << "," << Cell(p["edf"]) << ","
-            << p.value("alpha", 0) << "\n";
-      }
-    }
   }
 }
 

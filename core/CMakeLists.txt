@@ -10,21 +10,30 @@ add_library(mocapnoise_core STATIC
   io/trc_reader.cc
   io/series_reader.cc
   io/c3d_parameters.cc
+  io/c3d_decode.cc
   io/c3d_reader.cc
+  io/c3d_units.cc
+  io/time_column.cc
+  io/column_units.cc
   io/c3d_writer.cc
   io/csv_writer.cc
   io/read_recording.cc
+  io/recording_format.cc
   stability/estimators.cc
   stability/fused.cc
   stability/confidence.cc
   stability/tau_grid.cc
+  util/mapped_file.cc
   util/parallel.cc
+  util/format.cc
   util/cpu_features.cc
   signal/hampel.cc
   signal/welch.cc
   channels/channels.cc
   signal/pair_stats.cc
   analysis/analyze.cc
+  analysis/job_progress.cc
+  analysis/static_check.cc
   model/noise_model.cc
   simulate/simulate.cc
   fit/nnls.cc
@@ -66,7 +75,8 @@ endif()
 # mocapnoise_report: the spec words and the analysis JSON shared by the CLI and the server
 # (kept out of mocapnoise_core so the numerical library needs no JSON library).
 find_package(nlohmann_json 3.11 CONFIG REQUIRED)
-add_library(mocapnoise_report STATIC report/escape.cc report/spec_args.cc report/result_json.cc report/model_json.cc)
+add_library(mocapnoise_report STATIC report/escape.cc report/spec_args.cc report/result_json.cc report/model_json.cc
+            report/physical.cc)
 target_include_directories(mocapnoise_report PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/report/include>)
 target_link_libraries(mocapnoise_report PUBLIC mocapnoise_core nlohmann_json::nlohmann_json)
 mocapnoise_apply_warnings(mocapnoise_report)

@@ -151,6 +151,30 @@ OpenedStore OpenStore(const ServerConfig& c, const std::string& node) {
   return out;
 }
 
+// Where this process records the job it dies of, and the suspects of the run before it. SQLite
+// (one process): one file, read and removed at start. PostgreSQL (replicas, a shared data
+// directory): a file per process, read by whichever replica rescues its expired leases.
+CrashSuspects SetUpCrashBlame(const std::string& data_dir, const std::string& node,
+                              PgJobStore* pg) {
+  const std::filesystem::path data(data_dir);
+  if (!pg) {
+    const std::string path = (data / "crash-blame").string();
+    CrashSuspects suspects = TakeCrashSuspects(path);
+    InstallCrashBlame(path);
+    return suspects;
+  }
+  const std::string dir = (data / "crash-blame.d").string();
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) spdlog::warn("crash blame: cannot create {}: {}", dir, ec.message());
+  SweepBlameFiles(dir, std::chrono::hours(24 * 7));
+  InstallCrashBlame(BlameFileFor(dir, node));
+  pg->SetCrashBlame([dir](const std::string& owner_node, int64_t job_id) {
+    return ReadCrashSuspects(BlameFileFor(dir, owner_node)).Suspects(job_id);
+  });
+  return {};
+}
+
 // Jobs the last stop interrupted go back to the queue; those that were running when the
 // process crashed (the suspects) spend an attempt.
 void RequeueInterrupted(JobStore& store, const CrashSuspects& suspects,
@@ -261,14 +285,36 @@ void LogListening(const ServerConfig& c, int workers, const TokenTable* tokens) 
   }
 }
 
-int Serve(const ServerConfig& c) {
-  // Block the signals before any gRPC thread exists; one thread waits for them.
+// Blocks the signals that stop the server; called before any gRPC thread exists, so that only
+// WaitForStopSignal's thread receives them.
+sigset_t BlockStopSignals() {
   sigset_t signals;
   sigemptyset(&signals);
   sigaddset(&signals, SIGTERM);
   sigaddset(&signals, SIGINT);
   sigaddset(&signals, SIGUSR1);  // the listener died (WatchGrpcListener)
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  return signals;
+}
+
+// Waits for a stop signal; true when it is the dead listener's (restart in place).
+bool WaitForStopSignal(const sigset_t& signals, long fd_limit, double drain_s) {
+  int sig = 0;
+  sigwait(&signals, &sig);
+  const bool restart = sig == SIGUSR1;
+  if (restart) {
+    const long open_fds = OpenDescriptors();  // -1: not even /proc/self/fd could be opened
+    spdlog::error(
+        "the gRPC listener stopped accepting connections ({} of {} descriptors open); draining "
+        "and restarting in place",
+        open_fds < 0 ? std::string("all") : std::to_string(open_fds), fd_limit);
+  }
+  spdlog::info("signal {}: draining (up to {} s)", sig, drain_s);
+  return restart;
+}
+
+int Serve(const ServerConfig& c) {
+  const sigset_t signals = BlockStopSignals();
   const long fd_limit = RaiseDescriptorLimit();
   WatchGrpcListener([] { kill(getpid(), SIGUSR1); });
 
@@ -296,10 +342,7 @@ int Serve(const ServerConfig& c) {
   OpenedStore opened = OpenStore(c, node);
   JobStore& store = *opened.store;
   PgJobStore* const pg = opened.pg;
-  const std::string blame_path = (std::filesystem::path(c.data_dir) / "crash-blame").string();
-  const CrashSuspects suspects = TakeCrashSuspects(blame_path);
-  InstallCrashBlame(blame_path);
-  RequeueInterrupted(store, suspects, free_reserve);
+  RequeueInterrupted(store, SetUpCrashBlame(c.data_dir, node, pg), free_reserve);
   Metrics metrics;
   JobEvents events;
   // Self-rescheduling timer callbacks, declared before the timer so it stops (joins) first.
@@ -357,17 +400,7 @@ int Serve(const ServerConfig& c) {
   ready = true;
   LogListening(c, wo.workers, tokens.get());
 
-  int sig = 0;
-  sigwait(&signals, &sig);
-  const bool restart = sig == SIGUSR1;
-  if (restart) {
-    const long open_fds = OpenDescriptors();  // -1: not even /proc/self/fd could be opened
-    spdlog::error(
-        "the gRPC listener stopped accepting connections ({} of {} descriptors open); draining "
-        "and restarting in place",
-        open_fds < 0 ? std::string("all") : std::to_string(open_fds), fd_limit);
-  }
-  spdlog::info("signal {}: draining (up to {} s)", sig, c.drain_s);
+  const bool restart = WaitForStopSignal(signals, fd_limit, c.drain_s);
   ready = false;
   server->GetHealthCheckService()->Shutdown();  // NOT_SERVING for balancers and probes
   service.StartDraining();

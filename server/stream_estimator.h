@@ -88,7 +88,8 @@ class StreamEstimator {
     const FrameBlocks::View v = b.frames.Snapshot();
     Recording rec =
         FramesToRecording(b.markers, b.rate_hz, v.frames, [&v](uint64_t f) { return v.Frame(f); });
-    rec.path = rec.format = "stream";
+    rec.path = "stream";
+    rec.format = RecordingFormat::kStream;
     return rec;
   }
 
@@ -123,6 +124,7 @@ class StreamEstimator {
         ProgressSink sink;
         AnalysisResult r = Analyze(rec, spec, sink);
         for (const ChannelResult& c : r.channels) {
+          if (c.curves.empty()) continue;  // not analysed yet (too few valid samples so far)
           v1::RunningEstimate e;
           e.set_channel(c.name);
           for (const DeviationPoint& p : c.curves.front().second) {

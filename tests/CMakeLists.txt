@@ -39,8 +39,13 @@ mocapnoise_test(avar_correlation_test SOURCES avar_correlation_test.cc LIBS moca
 target_include_directories(avar_correlation_test PRIVATE ${PROJECT_SOURCE_DIR}/core)
 mocapnoise_test(study_test SOURCES study_test.cc LIBS mocapnoise_fit_study)
 mocapnoise_test(property_test SOURCES property_test.cc LIBS mocapnoise_core)
+mocapnoise_test(hampel_test SOURCES hampel_test.cc LIBS mocapnoise_core)
+mocapnoise_test(c3d_subset_test SOURCES c3d_subset_test.cc LIBS mocapnoise_test_support)
+mocapnoise_test(noise_id_cache_test SOURCES noise_id_cache_test.cc LIBS mocapnoise_report)
 mocapnoise_test(escape_test SOURCES escape_test.cc LIBS mocapnoise_report)
 mocapnoise_test(analysis_progress_test SOURCES analysis_progress_test.cc LIBS mocapnoise_core)
+# JobProgress is internal to core: the test reaches its header (core/analysis/job_progress.h).
+target_include_directories(analysis_progress_test PRIVATE ${PROJECT_SOURCE_DIR}/core)
 # exit_codes.h (header-only) is the CLI's mapping; the test needs only its directory.
 mocapnoise_test(error_test SOURCES error_test.cc LIBS mocapnoise_report)
 target_include_directories(error_test PRIVATE ${PROJECT_SOURCE_DIR}/client)
@@ -48,7 +53,17 @@ target_include_directories(error_test PRIVATE ${PROJECT_SOURCE_DIR}/client)
 if(MOCAPNOISE_BUILD_CLIENT)
   mocapnoise_test(cli_test SOURCES cli_test.cc LIBS mocapnoise_test_support nlohmann_json::nlohmann_json)
   add_dependencies(cli_test mocapnoise)
+  mocapnoise_test(plot_unit_test SOURCES plot_unit_test.cc LIBS mocapnoise_plot)
+  # The SVG of `analyze --plot`, parsed (Python's xml.etree): legend, curves, components,
+  # ticks, titles and the pages of a 26-marker file (issue 16 item 7).
+  add_test(NAME plot_svg COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/plot_test.py
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(plot_svg PROPERTIES TIMEOUT 900
+    ENVIRONMENT "MOCAPNOISE_CLI=$<TARGET_FILE:mocapnoise>;${refdata_env}")
+  mocapnoise_test(cli_realdata_test SOURCES cli_realdata_test.cc LIBS mocapnoise_test_support nlohmann_json::nlohmann_json)
+  add_dependencies(cli_realdata_test mocapnoise)
 endif()
+mocapnoise_test(realdata_test SOURCES realdata_test.cc LIBS mocapnoise_core)
 
 # Regenerates tests/data/static_two_markers.c3d (committed); not run by ctest.
 add_executable(make_fixture tools/make_fixture.cc)
@@ -68,7 +83,8 @@ if(MOCAPNOISE_BUILD_SERVICE AND MOCAPNOISE_BUILD_CLIENT)
     COMMENT "Generating Python stubs")
   add_custom_target(mocapnoise_python_stubs ALL
     DEPENDS ${py_stubs}/mocapnoise/v1/noise_analysis_service_pb2_grpc.py)
-  foreach(suite api durability security bad_input load config ops soak replicas
+  foreach(suite api options errors durability security bad_input load config ops soak replicas
+                cancel_reasons
                 hardening_identity hardening_disk hardening_limits)
     add_test(NAME service_${suite}
              COMMAND ${Python3_EXECUTABLE} -W ignore::ResourceWarning
@@ -84,15 +100,15 @@ if(MOCAPNOISE_BUILD_SERVICE AND MOCAPNOISE_BUILD_CLIENT)
   add_test(NAME deploy COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/deploy_test.py
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(deploy PROPERTIES
-    ENVIRONMENT "MOCAPNOISED=$<TARGET_FILE:mocapnoised>;MOCAPNOISE_CLI=$<TARGET_FILE:mocapnoise>")
+    ENVIRONMENT "MOCAPNOISED=$<TARGET_FILE:mocapnoised>;MOCAPNOISE_CLI=$<TARGET_FILE:mocapnoise>;MOCAPNOISE_PY_STUBS=${py_stubs}")
 endif()
 
 # The README's three server commands, read from README.md and run as written.
 if(MOCAPNOISE_BUILD_SERVICE AND MOCAPNOISE_BUILD_CLIENT)
   add_test(NAME readme_server COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/readme_test.py
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-  set_tests_properties(readme_server PROPERTIES TIMEOUT 600
-    ENVIRONMENT "MOCAPNOISED=$<TARGET_FILE:mocapnoised>;MOCAPNOISE_CLI=$<TARGET_FILE:mocapnoise>")
+  set_tests_properties(readme_server PROPERTIES TIMEOUT 900
+    ENVIRONMENT "MOCAPNOISED=$<TARGET_FILE:mocapnoised>;MOCAPNOISE_CLI=$<TARGET_FILE:mocapnoise>;MOCAPNOISE_PY_STUBS=${py_stubs};${refdata_env}")
 endif()
 
 # The JobStore contract against SQLite and PostgreSQL: ctest wraps the run in a throw-away
@@ -110,6 +126,7 @@ if(MOCAPNOISE_BUILD_SERVICE)
   mocapnoise_test(frame_blocks_test SOURCES frame_blocks_test.cc LIBS mocapnoise_server)
   mocapnoise_test(worker_pool_test SOURCES worker_pool_test.cc LIBS mocapnoise_server)
   mocapnoise_test(error_status_test SOURCES error_status_test.cc LIBS mocapnoise_server)
+  mocapnoise_test(documented_contracts_test SOURCES documented_contracts_test.cc LIBS mocapnoise_server)
 endif()
 
 # The installed package as a lab would use it (like {fmt}'s find-package test): install this

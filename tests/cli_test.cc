@@ -4,10 +4,12 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <numbers>
 
 #include "mocapnoise/version.h"
 #include "support/refdata.h"
@@ -260,7 +262,10 @@ TEST(BadInput, UsageErrors) {
   ExpectRejected(std::string("analyze ") + kFixture + " --estimator nope", "unknown estimator");
   ExpectRejected(std::string("analyze ") + kFixture + " --channels Q.x", "'Q.x'");
   ExpectRejected(std::string("analyze ") + kFixture + " --confidence 1.5", "confidence");
-  ExpectRejected("analyze /nonexistent.c3d", "cannot open");
+  // The OS's reason (issue 16 item 9), not a bare "cannot open it".
+  ExpectRejected("analyze /nonexistent.c3d",
+                 "/nonexistent.c3d: expected a readable file, found open (No such file or "
+                 "directory)");
   CliRun help = RunCli("analyze --help");
   EXPECT_EQ(help.exit_code, 0);
   EXPECT_NE(help.out.find("--hampel"), std::string::npos);
@@ -308,12 +313,20 @@ TEST(CliFit, SimulateAnalyzeFitRoundTrip) {
     EXPECT_TRUE(fit.contains(k)) << k;
   }
   EXPECT_EQ(fit["method"], "varpro");
-  EXPECT_EQ(fit["weights"], "gls");  // the default since issue 10
-  EXPECT_EQ(fit["fit_schema"], "mocapnoise.fit/2");
-  ASSERT_TRUE(fit["components"].is_array());
-  for (const auto& c : fit["components"]) {
+  EXPECT_EQ(fit["weights"], "gls");            // the default since issue 10
+  ASSERT_TRUE(fit["components"].is_object());  // the component curves, as before issue 10
+  EXPECT_TRUE(fit["components"]["dev"].is_object());
+  ASSERT_TRUE(fit["terms"].is_array());
+  for (const auto& c : fit["terms"]) {
     EXPECT_TRUE(c.contains("kind") && c.contains("detectability") && c.contains("parameters"));
     for (const auto& p : c["parameters"]) EXPECT_EQ(p["ci95"].size(), 2u) << c["name"];
+  }
+  // GLS weights: the p-value comes from the whitened GLS objective (docs/method.md §10), and
+  // structures_tried keeps bic (deviance + p ln n) beside the score the selection ranked by.
+  EXPECT_EQ(fit["goodness_of_fit"]["statistic"], "gls_objective");
+  EXPECT_GT(fit["goodness_of_fit"]["value"].get<double>(), 0.0);
+  for (const auto& c : fit["structures_tried"]) {
+    EXPECT_TRUE(c["bic"].is_number() && c["score"].is_number()) << c.dump();
   }
   EXPECT_EQ(fit["termination"], "converged");
   EXPECT_EQ(fit["gm"], 2);
@@ -326,7 +339,7 @@ TEST(CliFit, SimulateAnalyzeFitRoundTrip) {
   std::string plot = testing::ReadText(svg);
   EXPECT_NE(plot.find("<svg"), std::string::npos);
   EXPECT_NE(plot.find("fitted total"), std::string::npos);
-  EXPECT_NE(plot.find("gauss_markov_1"), std::string::npos);
+  EXPECT_NE(plot.find("Gauss–Markov T_c = "), std::string::npos);  // not gauss_markov_1
   EXPECT_NE(plot.find("τ (s)"), std::string::npos);
 
   // The fit output feeds simulate --model.
@@ -364,9 +377,83 @@ TEST(CliFit, BadRequestsExitTwo) {
                  "sinusoid frequency seed");
   std::string shortseries;
   for (int i = 0; i < 100; ++i) shortseries += std::to_string(i % 7) + "\n";
-  ExpectRejected(
-      "analyze " + TempFile("short.txt", shortseries).string() + " --format series --fit auto",
-      "long enough to fit");
+  // Too short to fit is the channel's outcome, not the run's (issue 16): curves, no fit.
+  CliRun short_fit = RunCli("analyze " + TempFile("short.txt", shortseries).string() +
+                            " --format series --fit auto --json");
+  ASSERT_EQ(short_fit.exit_code, 0) << short_fit.err;
+  const auto shortj = nlohmann::json::parse(short_fit.out);
+  EXPECT_EQ(shortj["channels"][0]["status"], "too_short_to_fit");
+  EXPECT_NE(shortj["channels"][0]["reason"].get<std::string>().find("256 valid samples"),
+            std::string::npos);
+  EXPECT_TRUE(shortj["channels"][0]["fit"].is_null());
+}
+
+// Issue 16 item 6: a plain summary per channel, the coefficients in physical form (derived in
+// docs/method.md §9), the fit and the PSD as CSV sections, and the spectrum in the PSD JSON.
+TEST(CliOutputs, SummaryPhysicalFormCsvSectionsAndSpectrum) {
+  fs::path dir = fs::temp_directory_path() / ("mocapnoise_out_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const std::string c3d = (dir / "white.c3d").string();
+  // White noise of h0 = 6.7e-6 mm^2 s at 120 Hz: sqrt(h0 * 60) = 0.02005 mm RMS per frame;
+  // with the random walk the OADEV has its minimum near 7 s.
+  ASSERT_EQ(RunCli("simulate --h0 6.7e-6 --hm2 1e-8 --duration 1200 --rate 120 --markers 1 "
+                   "--seed 11 -o " +
+                   c3d)
+                .exit_code,
+            0);
+  const std::string args = "analyze " + c3d + " --channels M1.z --fit auto --bootstrap 0 --psd";
+  CliRun j = RunCli(args + " --json");
+  ASSERT_EQ(j.exit_code, 0) << j.err;
+  const auto ch = nlohmann::json::parse(j.out)["channels"][0];
+  const auto& fit = ch["fit"];
+  const auto& phys = fit["physical"];
+  const double tau0 = 1.0 / 120;
+  EXPECT_NEAR(phys["white_rms_per_frame"].get<double>(), 0.02005, 0.02005 * 0.05);
+  EXPECT_DOUBLE_EQ(phys["white_rms_per_frame"].get<double>(),
+                   std::sqrt(fit["h_0"].get<double>() / (2 * tau0)));
+  EXPECT_DOUBLE_EQ(phys["random_walk_k"].get<double>(),
+                   std::numbers::pi * std::sqrt(2 * fit["h_m2"].get<double>()));
+  ASSERT_EQ(phys["gauss_markov"].size(), fit["gauss_markov"].size());
+  for (size_t k = 0; k < fit["gauss_markov"].size(); ++k) {
+    const auto& g = fit["gauss_markov"][k];
+    EXPECT_DOUBLE_EQ(phys["gauss_markov"][k]["sigma"].get<double>(),
+                     g["qc"].get<double>() * std::sqrt(g["tc_s"].get<double>() / 2));
+  }
+  // The spectrum: decimated to at most 257 points, increasing in f, and on the white floor
+  // (the Welch density of white noise equals h0, docs/method.md §7) at high frequencies.
+  const auto& f = ch["psd"]["spectrum"]["f_hz"];
+  const auto& d = ch["psd"]["spectrum"]["density"];
+  ASSERT_EQ(f.size(), d.size());
+  EXPECT_GT(f.size(), 50u);
+  EXPECT_LE(f.size(), 257u);
+  for (size_t i = 1; i < f.size(); ++i) EXPECT_GT(f[i].get<double>(), f[i - 1].get<double>());
+  EXPECT_NEAR(d[d.size() - 10].get<double>(), 6.7e-6, 6.7e-6 * 0.2);
+  // The last band's mean frequency lies just below the Nyquist frequency.
+  EXPECT_GT(f[f.size() - 1].get<double>(), 55);
+  EXPECT_LE(f[f.size() - 1].get<double>(), 60);
+
+  CliRun t = RunCli(args);
+  ASSERT_EQ(t.exit_code, 0) << t.err;
+  EXPECT_NE(t.out.find("  white noise 0.02"), std::string::npos) << t.out;
+  EXPECT_NE(t.out.find(" mm RMS per frame at 120 Hz"), std::string::npos) << t.out;
+  EXPECT_NE(t.out.find("best averaging time "), std::string::npos) << t.out;
+  EXPECT_NE(t.out.find("physical: white "), std::string::npos) << t.out;
+  EXPECT_NE(t.out.find("h_0  (white)       = "), std::string::npos) << t.out;
+
+  CliRun c = RunCli(args + " --csv");
+  ASSERT_EQ(c.exit_code, 0) << c.err;
+  EXPECT_EQ(c.out.rfind("channel,estimator,m,tau_s,dev,lo,hi,terms,edf,alpha\n", 0), 0u);
+  EXPECT_NE(c.out.find("\n\n# fit\nchannel,parameter,value,unit,ci95_lo,ci95_hi\n"),
+            std::string::npos);
+  EXPECT_NE(c.out.find("\nM1.z,h_0,"), std::string::npos);
+  EXPECT_NE(c.out.find(",mm^2 s,"), std::string::npos);
+  EXPECT_NE(c.out.find("\nM1.z,white_rms_per_frame,0.02"), std::string::npos) << c.out;
+  EXPECT_NE(c.out.find("\nM1.z,white_detectability,"), std::string::npos) << c.out;
+  EXPECT_NE(c.out.find("\nM1.z,goodness_of_fit_p,"), std::string::npos) << c.out;
+  EXPECT_NE(c.out.find("\nM1.z,goodness_of_fit_gls_objective,"), std::string::npos) << c.out;
+  EXPECT_NE(c.out.find("\n\n# psd\nchannel,kind,f_hz,value,unit\n"), std::string::npos);
+  EXPECT_NE(c.out.find(",mm^2/Hz\n"), std::string::npos);
+  fs::remove_all(dir);
 }
 
 }  // namespace

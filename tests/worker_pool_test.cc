@@ -63,7 +63,9 @@ class FaultyStore : public JobStore {
   }
   bool Requeue(int64_t id, int attempt) override { return real_.Requeue(id, attempt); }
   bool MarkCancelled(int64_t id, int attempt) override { return real_.MarkCancelled(id, attempt); }
-  std::optional<JobRecord> RequestCancel(int64_t id) override { return real_.RequestCancel(id); }
+  std::optional<JobRecord> RequestCancel(int64_t id, const std::string& reason) override {
+    return real_.RequestCancel(id, reason);
+  }
   bool FinishReceiving(int64_t id, const std::string& recording_path, uint64_t size_bytes,
                        const std::string& meta) override {
     return real_.FinishReceiving(id, recording_path, size_bytes, meta);
@@ -210,7 +212,9 @@ TEST_F(WorkerPoolFaults, AStoreErrorWhileFailingABadRecordingIsCaught) {
   StartPool();
   WaitForSettle(1);
   EXPECT_EQ(store_->real().GetJob(a)->state, JobState::kRunning);
-  EXPECT_EQ(Finished("FAILED"), 1);  // the analysis did fail; the store just did not hear it
+  // The analysis did fail, but the store did not hear it: the job is still RUNNING there (its
+  // lease will bring it back), so the metrics do not count it as FAILED (as for SUCCEEDED).
+  EXPECT_EQ(Finished("FAILED"), 0);
 }
 
 // Defect 1, the listeners: a watcher reading the job when the store is down throws on the

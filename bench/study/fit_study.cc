@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <mutex>
 
+#include "mocapnoise/analysis.h"
 #include "mocapnoise/signal.h"
 #include "mocapnoise/simulate.h"
 #include "mocapnoise/stability.h"
@@ -130,7 +131,7 @@ std::string Describe(const FitResult& r) {
                 r.summary.deviance);
   out += buf;
   for (const auto& c : r.candidates) {
-    std::snprintf(buf, sizeof buf, " %d/%d:%.1f%s", c.gm, c.sin, c.bic, c.sane ? "" : "x");
+    std::snprintf(buf, sizeof buf, " %d/%d:%.1f%s", c.gm, c.sin, c.score, c.sane ? "" : "x");
     out += buf;
   }
   return out;
@@ -243,6 +244,13 @@ RecordingScore RunRecording(const CleanedRow& row, uint64_t seed, const StudyOpt
                       s.fit_gm <= s.visible_gm + s.marginal_gm && s.fit_sin >= s.visible_sin &&
                       s.fit_sin <= s.visible_sin + s.marginal_sin && rw_ok && white_ok;
   ScoreCoefficients(row.model, det, r, &s);
+  if (r.summary.usable()) {
+    const int n = int(fd.tau_s.size());
+    s.gof_p = FitGoodness(r, n).p_value;
+    const int dof = n - r.summary.parameters;
+    if (dof >= 1)
+      s.gof_p_deviance = 1 - RegularizedGammaP(0.5 * dof, 0.5 * std::max(0.0, r.summary.deviance));
+  }
   s.fitted = Describe(r);
   s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return s;
@@ -271,6 +279,11 @@ StudySummary Summarise(const std::vector<RecordingScore>& scores) {
     s.coefficients += r.coefficients;
     s.inside += r.inside;
     if (r.h0_relative_width >= 0) widths.push_back(r.h0_relative_width);
+    if (r.structure_right && r.gof_p >= 0) {
+      ++s.gof_tested;
+      s.gof_rejected += r.gof_p < 0.01;
+      s.gof_rejected_deviance += r.gof_p_deviance >= 0 && r.gof_p_deviance < 0.01;
+    }
   }
   if (!widths.empty()) {
     std::sort(widths.begin(), widths.end());

@@ -54,6 +54,9 @@ struct RecordingScore {
   int coefficients = 0, inside = 0;
   double h0_relative_width = -1;  // (hi - lo) / truth when h_0 is visible and has an interval
   double seconds = 0;
+  // Goodness-of-fit p-values (FitGoodness, docs/method.md §10) and, for comparison, the deviance
+  // against chi-square(n - p) as if the octave points were independent; -1 without a fit.
+  double gof_p = -1, gof_p_deviance = -1;
   std::string misses;  // one "; "-separated note per coefficient outside its interval
   std::string fitted;  // the fitted terms with their intervals and detectabilities
 };
@@ -71,6 +74,9 @@ std::vector<RecordingScore> RunStudy(const std::vector<CleanedRow>& rows, const 
 struct StudySummary {
   int recordings = 0, structure_right = 0, coefficients = 0, inside = 0;
   double median_h0_width = -1;  // over recordings with a visible h_0 and an interval
+  // Over recordings whose structure is right: how many, and how many the goodness of fit rejects
+  // at p < 0.01 (about 1 % if it is calibrated), with FitGoodness and with the naive deviance.
+  int gof_tested = 0, gof_rejected = 0, gof_rejected_deviance = 0;
   double structure_rate() const { return recordings ? double(structure_right) / recordings : 0; }
   double coverage() const { return coefficients ? double(inside) / coefficients : 0; }
 };

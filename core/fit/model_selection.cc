@@ -255,10 +255,11 @@ Selection SelectStructure(Problem& P, const std::vector<Structure>& structures, 
       break;
     }
     DropNegligiblePowerLaws(P, f, o.min_share);
-    const double bic = Score(P, f);
+    const double bic = Score(P, f);  // what the structures are ranked by
     const bool sane = structures.size() == 1 || (Sane(P, f, o.min_share, o.min_share_psd_line) &&
                                                  f.termination != FitTermination::kFailed);
-    candidates->push_back({st.gm, st.sin, bic, sane});
+    candidates->push_back(
+        {st.gm, st.sin, Bic(f.eval.deviance, CountParameters(f), P.n()), bic, sane});
     if (sane) fits.push_back(f);
     if (sane && bic < best_bic) {
       best_bic = bic;

@@ -12,9 +12,9 @@ using namespace io_internal;
 Recording ReadSeries(std::string_view text, const std::string& name, const ReadOptions& options) {
   Recording rec;
   rec.path = name;
-  rec.format = "series";
-  rec.unit = "";
-  SignalColumn col{"series", {}};
+  rec.format = RecordingFormat::kSeries;
+  rec.unit = options.unit;
+  SignalColumn col{"series", {}, options.unit};
   col.values.reserve(text.size() / 8 + 1);  // a guess; avoids most regrowth on long files
   text = DropByteOrderMark(text);
   size_t line_no = 0;

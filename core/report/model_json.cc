@@ -4,6 +4,8 @@
 #include <set>
 #include <stdexcept>
 
+#include "mocapnoise/report/physical.h"
+
 namespace mocapnoise::report {
 
 using nlohmann::json;
@@ -51,7 +53,7 @@ NoiseModel ModelFromJson(const json& in) {
       // fields of a fit object that are not model parameters
       "method", "weights", "estimator", "gm", "sin", "ci95", "deviance", "bic", "termination",
       "evaluations", "seconds", "model_curve", "components", "message", "parameters",
-      "structures_tried", "fit_schema", "component_curves"};
+      "structures_tried", "physical", "units", "goodness_of_fit", "terms"};
   for (auto it = j->begin(); it != j->end(); ++it) {
     if (!known.count(it.key())) throw std::runtime_error("unknown model field '" + it.key() + "'");
   }
@@ -87,9 +89,9 @@ NoiseModel ModelFromJson(const json& in) {
 
 namespace {
 
-// fit.components[]: every term the fit kept, with its detectability and each parameter's
+// fit.terms[]: every term the fit kept, with its detectability and each parameter's
 // estimate and 95 % interval (null without intervals).
-json Components(const FitResult& f) {
+json Terms(const FitResult& f) {
   auto det = [&](size_t i) {
     return i < f.detectability.size() ? Finite(f.detectability[i]) : json(nullptr);
   };
@@ -146,12 +148,12 @@ json Components(const FitResult& f) {
 
 json FitToJson(const ChannelResult& ch, const FitResult& f, double tau0_s) {
   json j = ModelToJson(f.model);
-  j["fit_schema"] = "mocapnoise.fit/2";
   j["method"] = std::string(FitMethodName(f.method));
   j["weights"] = std::string(FitWeightsName(f.weights));
   j["estimator"] = "oadev";
   j["gm"] = f.gm;
   j["sin"] = f.sin;
+  j["physical"] = PhysicalJson(f.model, tau0_s);
   if (f.has_ci) {
     json ci = {{"h_m2", Pair(f.ci_h_m2)}, {"h_m1", Pair(f.ci_h_m1)}, {"h_0", Pair(f.ci_h_0)},
                {"h_1", Pair(f.ci_h_1)},   {"h_2", Pair(f.ci_h_2)},   {"drift", Pair(f.ci_drift)}};
@@ -173,10 +175,14 @@ json FitToJson(const ChannelResult& ch, const FitResult& f, double tau0_s) {
   j["evaluations"] = f.summary.evaluations;
   json tried = json::array();
   for (const auto& c : f.candidates) {
-    tried.push_back({{"gm", c.gm}, {"sin", c.sin}, {"bic", Finite(c.bic)}, {"sane", c.sane}});
+    tried.push_back({{"gm", c.gm},
+                     {"sin", c.sin},
+                     {"bic", Finite(c.bic)},
+                     {"score", Finite(c.score)},
+                     {"sane", c.sane}});
   }
   j["structures_tried"] = tried;
-  j["components"] = Components(f);
+  j["terms"] = Terms(f);
   j["seconds"] = f.summary.seconds;
   // The model on a dense grid (20 taus a decade) for plots, and per component.
   json curve = json::array();
@@ -200,9 +206,23 @@ json FitToJson(const ChannelResult& ch, const FitResult& f, double tau0_s) {
       for (double v : c.avar) arr.push_back(std::sqrt(v));
       comps[c.name] = arr;
     }
-    j["component_curves"] = {{"tau_s", tau}, {"dev", comps}};
+    j["components"] = {{"tau_s", tau}, {"dev", comps}};
   }
   j["model_curve"] = curve;
+  const std::string& u = ch.unit.empty() ? std::string("unit") : ch.unit;
+  j["units"] = {{"h_m2", u + "^2/s"},  {"h_m1", u + "^2"},    {"h_0", u + "^2 s"},
+                {"h_1", u + "^2 s^2"}, {"h_2", u + "^2 s^3"}, {"drift", u + "/s"},
+                {"qc", u + "/s^0.5"},  {"tc_s", "s"},         {"amplitude", u},
+                {"f0_hz", "Hz"},       {"model_curve.dev", u}};
+  if (ch.goodness_of_fit) {
+    j["goodness_of_fit"] = {{"p_value", Finite(ch.goodness_of_fit->p_value)},
+                            {"dof", ch.goodness_of_fit->dof},
+                            {"describes_curve", ch.goodness_of_fit->describes_curve},
+                            {"statistic", ch.goodness_of_fit->statistic},
+                            {"value", Finite(ch.goodness_of_fit->value)}};
+  } else {
+    j["goodness_of_fit"] = nullptr;
+  }
   return j;
 }
 

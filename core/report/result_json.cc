@@ -1,6 +1,8 @@
 #include "mocapnoise/report/result_json.h"
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include "mocapnoise/report/model_json.h"
 
@@ -10,6 +12,70 @@ using nlohmann::json;
 
 namespace {
 json Finite(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+// At most this many points of a channel's spectrum in the JSON (a 2^14-sample Welch segment
+// has 8193 bins).
+constexpr int kSpectrumPoints = 256;
+
+// The Welch density decimated for size: bins 1 .. n-1 grouped into bands of equal width in
+// log f, each given as its mean frequency and mean density (unit^2/Hz); low bins narrower than
+// a band stay single. DC is left out (each segment's mean is removed).
+json SpectrumJson(const PsdResult& psd) {
+  const size_t n = psd.density.size();
+  std::vector<double> f_hz, density;
+  const double ratio = n > 2 ? std::pow(static_cast<double>(n - 1), 1.0 / kSpectrumPoints) : 2;
+  double edge = 1;
+  for (size_t lo = 1; lo < n;) {
+    edge *= ratio;
+    const size_t hi = std::max(lo + 1, std::min(n, static_cast<size_t>(std::ceil(edge))));
+    double f = 0, d = 0;
+    for (size_t k = lo; k < hi; ++k) {
+      f += static_cast<double>(k) * psd.df_hz;
+      d += psd.density[k];
+    }
+    f_hz.push_back(f / static_cast<double>(hi - lo));
+    density.push_back(d / static_cast<double>(hi - lo));
+    lo = hi;
+  }
+  return {{"f_hz", f_hz}, {"density", density}};
+}
+
+json StaticCheckToJson(const StaticCheck& c) {
+  json j = {{"verdict", std::string(StaticVerdictName(c.verdict))},
+            {"allow_motion", c.allow_motion}};
+  if (!c.reason.empty()) j["reason"] = c.reason;
+  if (c.verdict == StaticVerdict::kNotChecked) return j;  // no positions: no mm fields
+  j["limit_mm"] = c.limit_mm;
+  j["max_displacement_mm"] = Finite(c.max_displacement_mm);
+  j["worst_marker"] = c.worst_marker;
+  j["block_s"] = 0.1;
+  json markers = json::array();
+  for (const MarkerMotion& m : c.markers) {
+    markers.push_back({{"label", m.label},
+                       {"valid", m.valid},
+                       {"displacement_mm", Finite(m.displacement_mm)},
+                       {"drift_mm_per_s", Finite(m.drift_mm_per_s)},
+                       {"excursion_mm", Finite(m.excursion_mm)}});
+  }
+  j["markers"] = markers;
+  return j;
+}
+
+json TimingToJson(const SampleTiming& t) {
+  json j = {{"column", t.column},
+            {"unit", t.unit},
+            {"intervals", t.intervals},
+            {"median_interval_s", Finite(t.median_interval_s)},
+            {"mean_interval_s", Finite(t.mean_interval_s)},
+            {"min_interval_s", Finite(t.min_interval_s)},
+            {"max_interval_s", Finite(t.max_interval_s)},
+            {"off_grid", t.off_grid},
+            {"long_intervals", t.long_intervals},
+            {"missing_samples", t.missing_samples}};
+  j["resampled_hz"] = t.resampled_hz ? json(*t.resampled_hz) : json(nullptr);
+  if (!t.method.empty()) j["method"] = t.method;
+  return j;
+}
 }  // namespace
 
 json AnalysisToJson(const AnalysisResult& r) {
@@ -18,7 +84,14 @@ json AnalysisToJson(const AnalysisResult& r) {
   j["schema"] = "mocapnoise.analysis/1";
   j["input"] = {{"path", r.path},       {"format", r.format},   {"frames", r.frames},
                 {"rate_hz", r.rate_hz}, {"markers", r.markers}, {"unit", r.unit}};
+  if (r.timing) j["input"]["timing"] = TimingToJson(*r.timing);
   j["warnings"] = r.warnings;
+  j["static_check"] = StaticCheckToJson(r.static_check);
+  json skipped = json::array();
+  for (const SkippedChannel& s : r.skipped) {
+    skipped.push_back({{"name", s.name}, {"unit", s.unit}, {"reason", s.reason}});
+  }
+  j["skipped_channels"] = skipped;
   json channels = json::array();
   for (const ChannelResult& c : r.channels) {
     json ch = {{"name", c.name},
@@ -26,7 +99,12 @@ json AnalysisToJson(const AnalysisResult& r) {
                {"samples", c.samples},
                {"valid", c.valid},
                {"hampel_replaced", c.hampel_replaced},
-               {"data_type", std::string(DataTypeName(c.data_type))}};
+               {"data_type", std::string(DataTypeName(c.data_type))},
+               {"status", std::string(ChannelStatusName(c.status))},
+               {"reason", c.reason.empty() ? json(nullptr) : json(c.reason)},
+               {"hampel_floor", Finite(c.hampel_floor)},
+               {"hampel_floor_source", c.hampel_floor_source},
+               {"warnings", c.warnings}};
     json curves = json::object();
     for (const auto& [e, points] : c.curves) {
       json arr = json::array();
@@ -51,7 +129,10 @@ json AnalysisToJson(const AnalysisResult& r) {
         peaks.push_back(
             {{"f_hz", p.f_hz}, {"amplitude", p.amplitude}, {"significance", p.significance}});
       }
-      ch["psd"] = {{"df_hz", c.psd->df_hz}, {"segments", c.psd->segments}, {"peaks", peaks}};
+      ch["psd"] = {{"df_hz", c.psd->df_hz},
+                   {"segments", c.psd->segments},
+                   {"peaks", peaks},
+                   {"spectrum", SpectrumJson(*c.psd)}};
     } else {
       ch["psd"] = nullptr;
     }

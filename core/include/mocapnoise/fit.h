@@ -133,10 +133,12 @@ struct FitResult {
   // the record; 2..5: marginal; < 2: the record cannot tell it from the others' noise. Order:
   // h_m2, h_m1, h_0, h_1, h_2, drift, the GM terms, the sinusoids (0 for a zero amplitude).
   std::vector<double> detectability;
-  // Every structure tried during model-order selection: (K, J, BIC, kept).
+  // Every structure tried during model-order selection: K, J, BIC (deviance + p ln n_tau), the
+  // score they were ranked by (BIC, or with kGls the GLS objective plus the per-term penalties of
+  // docs/method.md §4.5), and whether it passed the sanity rules.
   struct Candidate {
     int gm, sin;
-    double bic;
+    double bic, score;
     bool sane;
   };
   std::vector<Candidate> candidates;
