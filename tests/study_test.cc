@@ -1,11 +1,13 @@
 // The fast subset of the issue-10 simulation study (bench/fit_study runs all rows): three cleaned
 // 'All' rows of the paper, one per camera type, 2 seeds each at the study's 2^21 samples and
-// 120 Hz, the default pipeline, held to acceptance 1's thresholds (>= 90 % structures right over
-// the visible terms, >= 90 % of visible coefficients inside their 95 % interval, median relative
-// width of h_0 <= 5 %). Seeds 11 and 12 are not the ones bench/fit_study reports by default.
-// DISABLED until the fit meets acceptance 1: bench/fit_study --seeds 2 measured 80.6 % of
-// structures right and 79.4 % coverage at the branch's last commit (issue 10 remains open);
-// run it with --gtest_also_run_disabled_tests.
+// 120 Hz, the default pipeline. Seeds 11 and 12 are not the ones bench/fit_study reports by
+// default. This is a regression guard, not acceptance 1 (>= 90 % structures right, >= 90 %
+// coverage, median h_0 width <= 5 % over all rows at >= 8 seeds, which `bench/fit_study --seeds 8
+// --check` tests and the fit does not meet yet): at least 4 of the 6 structures right, at least
+// 85 % of the visible coefficients inside their 95 % interval, median relative h_0 width <= 5 %.
+// Measured on this subset: 5/6 right, 40/40 inside. Before the dropped random walk and flicker
+// were carried in the intervals (docs/method.md §4.6) the whole study's coverage at 2 seeds was
+// 79.4 %.
 
 #include <gtest/gtest.h>
 
@@ -16,7 +18,7 @@
 namespace mocapnoise::study {
 namespace {
 
-TEST(FitStudy, DISABLED_FastSubsetMeetsAcceptanceOne) {
+TEST(FitStudy, FastSubsetRegressionGuard) {
   StudyOptions o;
   o.seeds = 2;
   o.first_seed = 11;
@@ -38,8 +40,8 @@ TEST(FitStudy, DISABLED_FastSubsetMeetsAcceptanceOne) {
                 r.structure_right ? "right" : "WRONG", r.inside, r.coefficients, r.misses.c_str());
   }
   const StudySummary s = Summarise(scores);
-  EXPECT_GE(s.structure_rate(), 0.90);
-  EXPECT_GE(s.coverage(), 0.90);
+  EXPECT_GE(s.structure_right, 4);
+  EXPECT_GE(s.coverage(), 0.85);
   EXPECT_GE(s.median_h0_width, 0.0);
   EXPECT_LE(s.median_h0_width, 0.05);
   EXPECT_GE(s.coefficients, 6 * 4);

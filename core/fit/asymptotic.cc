@@ -14,6 +14,9 @@ namespace {
 
 // Two-sided 95 % normal quantile.
 constexpr double kZ95 = 1.959963984540054;
+// Power laws (columns 0 .. kLongTauPowerLaws - 1: random walk, flicker) that stay free at zero
+// in the covariance: they are the ones a long-T_c Gauss-Markov term trades against.
+constexpr size_t kLongTauPowerLaws = 2;
 // Step in log T_c / log f0 for the central difference of a column.
 constexpr double kLogStep = 1e-4;
 
@@ -36,6 +39,20 @@ Interval LogInterval(double value, double sigma_log) {
   return {value * std::exp(-kZ95 * sigma_log), value * std::exp(kZ95 * sigma_log)};
 }
 
+// Pseudo-inverse of J^T J with J's columns scaled to unit norm first (the amplitudes of the
+// dropped power laws enter linearly and differ from the log parameters by many decades).
+Eigen::MatrixXd Covariance(const Eigen::MatrixXd& jac) {
+  Eigen::VectorXd scale = jac.colwise().norm().transpose();
+  for (Eigen::Index a = 0; a < scale.size(); ++a) {
+    if (!(scale(a) > 0)) scale(a) = 1;
+  }
+  const Eigen::MatrixXd js = jac * scale.cwiseInverse().asDiagonal();
+  const Eigen::MatrixXd info = js.transpose() * js;
+  if (!info.allFinite()) return {};
+  const Eigen::MatrixXd cov = info.completeOrthogonalDecomposition().pseudoInverse();
+  return scale.cwiseInverse().asDiagonal() * cov * scale.cwiseInverse().asDiagonal();
+}
+
 }  // namespace
 
 void AddAsymptoticIntervals(Problem& P, const StructureFit& best, bool drift, FitResult* result) {
@@ -45,15 +62,18 @@ void AddAsymptoticIntervals(Problem& P, const StructureFit& best, bool drift, Fi
   const size_t p = cols0.size();
   std::vector<std::vector<double>> deriv;  // dM/dphi per parameter
   std::vector<int> amp_index(p, -1);       // parameter of each column's log amplitude
+  std::vector<int> zero_index(p, -1);      // parameter of a zero power law's linear amplitude
+  const size_t gm0 = size_t(P.fixed_columns());
   for (size_t j = 0; j < p; ++j) {
-    const bool off = j < P.excluded().size() && P.excluded()[j];
-    if (off || !(f.eval.c[j] > 0)) continue;
+    const bool zero = (j < P.excluded().size() && P.excluded()[j]) || !(f.eval.c[j] > 0);
+    // A power law the selection dropped (or NNLS put at zero) stays a free linear amplitude
+    // here, so the others' intervals carry what it could have taken from them (§4.6).
+    if (zero && j >= kLongTauPowerLaws) continue;
     std::vector<double> d(static_cast<size_t>(n));
-    for (int i = 0; i < n; ++i) d[size_t(i)] = f.eval.c[j] * cols0[j][size_t(i)];
-    amp_index[j] = int(deriv.size());
+    for (int i = 0; i < n; ++i) d[size_t(i)] = (zero ? 1.0 : f.eval.c[j]) * cols0[j][size_t(i)];
+    (zero ? zero_index : amp_index)[j] = int(deriv.size());
     deriv.push_back(std::move(d));
   }
-  const size_t gm0 = size_t(P.fixed_columns());
   std::vector<int> tc_index, f0_index;
   for (size_t k = 0; k < f.theta.tc_s.size(); ++k) {
     tc_index.push_back(int(deriv.size()));
@@ -74,11 +94,14 @@ void AddAsymptoticIntervals(Problem& P, const StructureFit& best, bool drift, Fi
     P.Whiten(v);
     for (int i = 0; i < n; ++i) jac(i, a) = v[size_t(i)];
   }
-  const Eigen::MatrixXd info = jac.transpose() * jac;
-  if (!info.allFinite()) return;
-  const Eigen::MatrixXd cov = info.completeOrthogonalDecomposition().pseudoInverse();
+  const Eigen::MatrixXd cov = Covariance(jac);
+  if (cov.size() == 0 || !cov.allFinite()) return;
   auto sigma = [&](int a) { return std::sqrt(std::max(0.0, cov(a, a))); };
   auto amplitude = [&](size_t j, bool square_root) {
+    if (zero_index[j] >= 0) {  // [0, 1.96 sigma] for an amplitude at zero
+      const double hi = kZ95 * sigma(zero_index[j]);
+      return Interval{0, square_root ? std::sqrt(hi) : hi};
+    }
     if (amp_index[j] < 0) return Interval{0, 0};
     const double c = f.eval.c[j];
     return square_root ? LogInterval(std::sqrt(c), sigma(amp_index[j]) / 2)

@@ -8,7 +8,9 @@
 namespace mocapnoise::fit_internal {
 
 // Fills result->has_ci and the ci_* intervals for `best` (with `drift` as in the options):
-// exp(+-1.96 sigma) around each estimate in log space; [0, 0] for amplitudes NNLS set to zero.
+// exp(+-1.96 sigma) around each estimate in log space. A random walk or flicker amplitude at zero
+// (dropped, or set to zero by NNLS) stays free as a linear amplitude in the covariance and gets
+// [0, 1.96 sigma]; other zero amplitudes get [0, 0].
 // Leaves them unset when the information matrix is not finite.
 void AddAsymptoticIntervals(Problem& P, const StructureFit& best, bool drift, FitResult* result);
 
