@@ -14,7 +14,7 @@ namespace mocapnoise::server {
 struct ServerConfig {
   std::string listen = "127.0.0.1:50051";
   std::string data_dir;
-  int workers = 0;  // 0: one per core
+  int workers = 0;  // 0: one per core (ResolveThreads: at most 64)
   std::string tokens;
   std::string tls_cert, tls_key, tls_client_ca;
   uint64_t max_upload_mb = 2048;
@@ -60,7 +60,9 @@ ServerConfig ResolveConfig(const std::map<std::string, std::string>& flags,
                            const std::string& config_file,
                            const std::map<std::string, std::string>& env);
 
-std::string FormatConfig(const ServerConfig& c);  // key = value  (source), secrets redacted
+// "key = value  (source)" a line, secrets redacted, then the fixed limits that are no keys
+// ("stream_max_markers = 1000  (fixed)").
+std::string FormatConfig(const ServerConfig& c);
 
 bool IsLoopback(const std::string& listen);
 std::string RedactDsn(const std::string& dsn);  // hides a password in a URI

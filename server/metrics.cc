@@ -10,9 +10,9 @@
 #include <map>
 #include <mutex>
 #include <set>
-#include <stdexcept>
 
 #include "error_status.h"
+#include "mocapnoise/api/job_state.h"
 #include "mocapnoise/error.h"
 
 namespace mocapnoise::server {
@@ -63,7 +63,9 @@ struct Metrics::Impl {
 Metrics::Metrics() : impl_(std::make_unique<Impl>()) {
   impl_->submitted.Add({});
   impl_->upload_bytes.Add({});
-  for (const char* s : {"SUCCEEDED", "FAILED", "CANCELLED"}) impl_->finished.Add({{"state", s}});
+  for (v1::JobState s : api::JobStates()) {
+    if (api::IsFinal(s)) impl_->finished.Add({{"state", api::JobStateName(s)}});
+  }
 }
 Metrics::~Metrics() = default;
 
@@ -175,7 +177,7 @@ AdminServer::AdminServer(const std::string& listen, Metrics& metrics, std::funct
   } else {
     port_ = http.bind_to_port(host.c_str(), port) ? port : -1;
   }
-  if (port_ <= 0) throw std::runtime_error("cannot listen on " + listen + " (admin port)");
+  if (port_ <= 0) throw Error("cannot listen on " + listen + " (admin port)");
   thread_ = std::thread([this] { impl_->http.listen_after_bind(); });
 }
 

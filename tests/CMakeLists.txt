@@ -42,6 +42,7 @@ mocapnoise_test(property_test SOURCES property_test.cc LIBS mocapnoise_core)
 mocapnoise_test(hampel_test SOURCES hampel_test.cc LIBS mocapnoise_core)
 mocapnoise_test(c3d_subset_test SOURCES c3d_subset_test.cc LIBS mocapnoise_test_support)
 mocapnoise_test(noise_id_cache_test SOURCES noise_id_cache_test.cc LIBS mocapnoise_report)
+mocapnoise_test(noise_id_stability_test SOURCES noise_id_stability_test.cc LIBS mocapnoise_test_support)
 mocapnoise_test(escape_test SOURCES escape_test.cc LIBS mocapnoise_report)
 mocapnoise_test(analysis_progress_test SOURCES analysis_progress_test.cc LIBS mocapnoise_core)
 # JobProgress is internal to core: the test reaches its header (core/analysis/job_progress.h).
@@ -54,6 +55,9 @@ if(MOCAPNOISE_BUILD_CLIENT)
   mocapnoise_test(cli_test SOURCES cli_test.cc LIBS mocapnoise_test_support nlohmann_json::nlohmann_json)
   add_dependencies(cli_test mocapnoise)
   mocapnoise_test(plot_unit_test SOURCES plot_unit_test.cc LIBS mocapnoise_plot)
+  mocapnoise_test(csv_output_test SOURCES csv_output_test.cc ${PROJECT_SOURCE_DIR}/client/analysis_csv.cc
+                  LIBS nlohmann_json::nlohmann_json)
+  target_include_directories(csv_output_test PRIVATE ${PROJECT_SOURCE_DIR}/client)
   # The SVG of `analyze --plot`, parsed (Python's xml.etree): legend, curves, components,
   # ticks, titles and the pages of a 26-marker file (issue 16 item 7).
   add_test(NAME plot_svg COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/plot_test.py
@@ -62,6 +66,12 @@ if(MOCAPNOISE_BUILD_CLIENT)
     ENVIRONMENT "MOCAPNOISE_CLI=$<TARGET_FILE:mocapnoise>;${refdata_env}")
   mocapnoise_test(cli_realdata_test SOURCES cli_realdata_test.cc LIBS mocapnoise_test_support nlohmann_json::nlohmann_json)
   add_dependencies(cli_realdata_test mocapnoise)
+  # The fixture's analysis JSON (plain, --psd, --fit auto) to the last bit against
+  # tests/data/golden/ (tests/golden_test.py --regenerate after a deliberate numeric change).
+  add_test(NAME golden_analysis COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/golden_test.py
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(golden_analysis PROPERTIES TIMEOUT 600
+    ENVIRONMENT "MOCAPNOISE_CLI=$<TARGET_FILE:mocapnoise>")
 endif()
 mocapnoise_test(realdata_test SOURCES realdata_test.cc LIBS mocapnoise_core)
 

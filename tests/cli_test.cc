@@ -113,8 +113,33 @@ TEST(Cli, TableAndCsvOutputs) {
       RunCli(std::string("analyze ") + kFixture + " --channels 'dist(M1,M2)' --taus s:0.1,1 --csv");
   ASSERT_EQ(c.exit_code, 0) << c.err;
   EXPECT_EQ(c.out.substr(0, 8), "channel,");
-  EXPECT_NE(c.out.find("dist(M1,M2),oadev,12,"), std::string::npos) << c.out;
-  EXPECT_NE(c.out.find("dist(M1,M2),oadev,120,"), std::string::npos) << c.out;
+  // dist(M1,M2) holds a comma: quoted per RFC 4180, so every row keeps its 10 fields.
+  EXPECT_NE(c.out.find("\"dist(M1,M2)\",oadev,12,"), std::string::npos) << c.out;
+  EXPECT_NE(c.out.find("\"dist(M1,M2)\",oadev,120,"), std::string::npos) << c.out;
+}
+
+// A second plot at the same path with fewer pages removes the first one's further pages (which
+// would otherwise look current) and nothing else.
+TEST(Cli, PlotRemovesStalePagesOfAnEarlierRun) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("mocapnoise_plot_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string svg = (dir / "x.svg").string();
+  CliRun r = RunCli(std::string("analyze ") + kFixture +
+                    " --estimator adev,oadev,mdev,hdev --plot " + svg);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  ASSERT_TRUE(fs::exists(dir / "x-2.svg")) << r.err;
+  std::ofstream(dir / "x-2.svg.txt") << "notes";
+  std::ofstream(dir / "y-3.svg") << "another plot";
+  r = RunCli(std::string("analyze ") + kFixture + " --channels M1.x --plot " + svg);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(fs::exists(dir / "x.svg"));
+  EXPECT_FALSE(fs::exists(dir / "x-2.svg"));
+  EXPECT_NE(r.err.find("removed 1 page(s) of an earlier plot"), std::string::npos) << r.err;
+  EXPECT_TRUE(fs::exists(dir / "x-2.svg.txt"));
+  EXPECT_TRUE(fs::exists(dir / "y-3.svg"));
+  fs::remove_all(dir);
 }
 
 TEST(Cli, InspectPointAt) {
@@ -369,6 +394,13 @@ TEST(CliFit, BadRequestsExitTwo) {
   ExpectRejected("simulate --h0 1e-6 --duration 0 -o " + out, "duration");
   ExpectRejected("simulate --h0 1e-6 -o " + (dir / "x.txt").string(), ".csv or .c3d");
   ExpectRejected(std::string("analyze ") + kFixture + " --fit auto --gm 5", "--gm must be 0..4");
+  // A bad --model file is the user's to fix (2), not an internal error (1).
+  ExpectRejected(
+      "simulate --model " + TempFile("m.json", R"({"h_0": "x"})").string() + " -o " + out,
+      "h_0 must be a number, got \"x\"");
+  ExpectRejected(
+      "simulate --model " + TempFile("m2.json", R"({"colour": 1})").string() + " -o " + out,
+      "unknown model field 'colour'");
   ExpectRejected(std::string("analyze ") + kFixture + " --fit bogus", "--fit must be");
   ExpectRejected(std::string("analyze ") + kFixture + " --gm 2", "need --fit");
   ExpectRejected(std::string("analyze ") + kFixture + " --fit auto --data-type phase",
