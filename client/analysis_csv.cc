@@ -43,7 +43,18 @@ bool AnyChannelHas(const json& a, const char* key) {
   return false;
 }
 
-// One row per fitted quantity: its value, unit and 95 % interval where the bootstrap gave one.
+// A fit term's row prefix, as in the coefficient rows: white, random_walk, ..., gm1, sin1.
+std::string TermRowName(const json& t) {
+  std::string name = t.value("name", "");
+  for (const char* kind : {"gauss_markov_", "sinusoid_"}) {
+    const std::string k = kind;
+    if (name.rfind(k, 0) == 0) return (k[0] == 'g' ? "gm" : "sin") + name.substr(k.size());
+  }
+  return name;
+}
+
+// One row per fitted quantity: its value, unit and 95 % interval where the fit gave one; then
+// each term's detectability and the goodness of fit.
 void WriteFitSection(const json& a, std::ostream& out) {
   out << "\n# fit\nchannel,parameter,value,unit,ci95_lo,ci95_hi\n";
   for (const json& c : a["channels"]) {
@@ -94,6 +105,15 @@ void WriteFitSection(const json& a, std::ostream& out) {
     }
     row("deviance", f["deviance"], "", json());
     row("bic", f["bic"], "", json());
+    for (const json& t : Get(f, "terms").is_array() ? f["terms"] : json::array()) {
+      row(TermRowName(t) + "_detectability", Get(t, "detectability"), "", json());
+    }
+    const json g = Get(f, "goodness_of_fit");
+    if (g.is_object()) {
+      row("goodness_of_fit_p", Get(g, "p_value"), "", json());
+      row("goodness_of_fit_" + g.value("statistic", std::string("statistic")), Get(g, "value"), "",
+          json());
+    }
   }
 }
 

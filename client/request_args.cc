@@ -45,14 +45,20 @@ void AddFitOptions(CLI::App* cmd, report::SpecArgs& s) {
                   "Noise-model fit per channel: auto|varpro (variable projection, the default\n"
                   "method), sa-aco (the paper's annealing + ACO_R), lm (OLS baseline), none")
       ->capture_default_str();
-  cmd->add_option("--gm", s.gm, "Force K Gauss-Markov terms (0..4); default: choose by BIC");
-  cmd->add_option("--sin", s.sin, "Force J sinusoids (0..2), seeded from PSD lines; default: BIC");
+  cmd->add_option("--gm", s.gm,
+                  "Force K Gauss-Markov terms (0..4); default: choose (docs/method.md 4.5)");
+  cmd->add_option("--sin", s.sin,
+                  "Force J sinusoids (0..2), seeded from PSD lines; default: choose");
   cmd->add_option("--weights", s.weights,
-                  "edf: Gamma deviance with EDF weights (maximum likelihood); paper: Eq. 13\n"
-                  "relative least squares; ols: ordinary least squares")
+                  "gls: Gamma deviance residuals weighted by the inverse correlation of the AVAR\n"
+                  "estimates across tau (GMWM-style); edf: Gamma deviance with EDF weights\n"
+                  "(octaves taken as independent); paper: Eq. 13 relative least squares; ols:\n"
+                  "ordinary least squares")
       ->capture_default_str();
-  cmd->add_option("--bootstrap", s.bootstrap,
-                  "Parametric bootstrap replicates for 95 % intervals (0 = none)")
+  cmd->add_option(
+         "--bootstrap", s.bootstrap,
+         "95 % intervals: with gls weights any value > 0 gives the asymptotic GLS\n"
+         "intervals; with edf, paper or ols the parametric bootstrap replicates (0 = none)")
       ->capture_default_str();
   cmd->add_option("--seed", s.seed, "Seed of the bootstrap and of sa-aco")->capture_default_str();
 }

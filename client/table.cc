@@ -57,6 +57,16 @@ void WritePhysical(const json& p, const std::string& u, const json& units, std::
   }
 }
 
+// ", detectability D" (with "marginal" below 5 standard errors) for the fit term `name`.
+std::string Detectability(const json& f, const std::string& name) {
+  for (const json& c : f.value("terms", json::array())) {
+    if (c.value("name", "") != name || !c["detectability"].is_number()) continue;
+    const double d = c["detectability"].get<double>();
+    return "   detectability " + Num(c["detectability"], 3) + (d < 5 ? " (marginal)" : "");
+  }
+  return "";
+}
+
 // The fit's coefficients with their units in the channel's unit u, then in physical form
 // (docs/method.md §9).
 void WriteFit(const json& f, const std::string& u, std::ostream& out) {
@@ -67,19 +77,19 @@ void WriteFit(const json& f, const std::string& u, std::ostream& out) {
       << f.value("termination", "") << ", deviance " << Num(f["deviance"], 4) << ", BIC "
       << Num(f["bic"], 4) << ", " << f.value("evaluations", 0) << " evaluations, "
       << Num(f["seconds"], 3) << " s\n";
-  auto line = [&](const char* label, const char* key, const std::string& unit) {
+  auto line = [&](const char* label, const char* key, const std::string& unit, const char* kind) {
     out << "    " << label << " = " << Num(f[key], 4) << " " << unit;
     if (has_ci) out << "   95% [" << Num(ci[key][0], 3) << ", " << Num(ci[key][1], 3) << "]";
-    out << "\n";
+    out << Detectability(f, kind) << "\n";
   };
   // The coefficients' units as the analysis states them (fit.units).
   const json& units = f.contains("units") && f["units"].is_object() ? f["units"] : json::object();
   auto unit_of = [&](const char* key) { return units.value(key, std::string()); };
-  line("h_m2 (random walk)", "h_m2", unit_of("h_m2"));
-  line("h_m1 (flicker)    ", "h_m1", unit_of("h_m1"));
-  line("h_0  (white)      ", "h_0", unit_of("h_0"));
-  line("h_1  (blue)       ", "h_1", unit_of("h_1"));
-  line("h_2  (violet)     ", "h_2", unit_of("h_2"));
+  line("h_m2 (random walk)", "h_m2", unit_of("h_m2"), "random_walk");
+  line("h_m1 (flicker)    ", "h_m1", unit_of("h_m1"), "flicker");
+  line("h_0  (white)      ", "h_0", unit_of("h_0"), "white");
+  line("h_1  (blue)       ", "h_1", unit_of("h_1"), "blue");
+  line("h_2  (violet)     ", "h_2", unit_of("h_2"), "violet");
   const json& gm = f["gauss_markov"];
   for (size_t k = 0; k < gm.size(); ++k) {
     out << "    GM" << k + 1 << ": qc = " << Num(gm[k]["qc"], 4) << " " << unit_of("qc")
@@ -89,7 +99,7 @@ void WriteFit(const json& f, const std::string& u, std::ostream& out) {
       out << "   95% qc [" << Num(c["qc"][0], 3) << ", " << Num(c["qc"][1], 3) << "], Tc ["
           << Num(c["tc_s"][0], 3) << ", " << Num(c["tc_s"][1], 3) << "]";
     }
-    out << "\n";
+    out << Detectability(f, "gauss_markov_" + std::to_string(k + 1)) << "\n";
   }
   const json& sins = f["sinusoids"];
   for (size_t k = 0; k < sins.size(); ++k) {
@@ -97,16 +107,17 @@ void WriteFit(const json& f, const std::string& u, std::ostream& out) {
         << " (peak), f0 = " << Num(sins[k]["f0_hz"], 5) << " Hz";
     if (has_ci) {
       const json& c = ci["sinusoids"][k];
-      out << "   95% A [" << Num(c["amplitude"][0], 3) << ", " << Num(c["amplitude"][1], 3) << "]";
+      out << "   95% A [" << Num(c["amplitude"][0], 3) << ", " << Num(c["amplitude"][1], 3)
+          << "], f0 [" << Num(c["f0_hz"][0], 4) << ", " << Num(c["f0_hz"][1], 4) << "]";
     }
-    out << "\n";
+    out << Detectability(f, "sinusoid_" + std::to_string(k + 1)) << "\n";
   }
   if (f.contains("message")) out << "    note: " << Text(f, "message") << "\n";
   if (f.contains("physical")) WritePhysical(f["physical"], u, units, out);
   const json& g = f.value("goodness_of_fit", json());
   if (g.is_object()) {
-    out << "    goodness of fit: p = " << Num(g["p_value"], 2) << " on " << g.value("dof", 0)
-        << " degrees of freedom"
+    out << "    goodness of fit: p = " << Num(g["p_value"], 2) << " (" << g.value("statistic", "")
+        << " " << Num(g["value"], 3) << " on " << g.value("dof", 0) << " degrees of freedom)"
         << (g.value("describes_curve", true) ? ""
                                              : "; WARNING: the model does not describe the curve")
         << "\n";

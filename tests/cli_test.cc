@@ -338,7 +338,21 @@ TEST(CliFit, SimulateAnalyzeFitRoundTrip) {
     EXPECT_TRUE(fit.contains(k)) << k;
   }
   EXPECT_EQ(fit["method"], "varpro");
-  EXPECT_EQ(fit["weights"], "edf");
+  EXPECT_EQ(fit["weights"], "gls");            // the default since issue 10
+  ASSERT_TRUE(fit["components"].is_object());  // the component curves, as before issue 10
+  EXPECT_TRUE(fit["components"]["dev"].is_object());
+  ASSERT_TRUE(fit["terms"].is_array());
+  for (const auto& c : fit["terms"]) {
+    EXPECT_TRUE(c.contains("kind") && c.contains("detectability") && c.contains("parameters"));
+    for (const auto& p : c["parameters"]) EXPECT_EQ(p["ci95"].size(), 2u) << c["name"];
+  }
+  // GLS weights: the p-value comes from the whitened GLS objective (docs/method.md §10), and
+  // structures_tried keeps bic (deviance + p ln n) beside the score the selection ranked by.
+  EXPECT_EQ(fit["goodness_of_fit"]["statistic"], "gls_objective");
+  EXPECT_GT(fit["goodness_of_fit"]["value"].get<double>(), 0.0);
+  for (const auto& c : fit["structures_tried"]) {
+    EXPECT_TRUE(c["bic"].is_number() && c["score"].is_number()) << c.dump();
+  }
   EXPECT_EQ(fit["termination"], "converged");
   EXPECT_EQ(fit["gm"], 2);
   EXPECT_EQ(fit["sin"], 1);
@@ -466,6 +480,9 @@ TEST(CliOutputs, SummaryPhysicalFormCsvSectionsAndSpectrum) {
   EXPECT_NE(c.out.find("\nM1.z,h_0,"), std::string::npos);
   EXPECT_NE(c.out.find(",mm^2 s,"), std::string::npos);
   EXPECT_NE(c.out.find("\nM1.z,white_rms_per_frame,0.02"), std::string::npos) << c.out;
+  EXPECT_NE(c.out.find("\nM1.z,white_detectability,"), std::string::npos) << c.out;
+  EXPECT_NE(c.out.find("\nM1.z,goodness_of_fit_p,"), std::string::npos) << c.out;
+  EXPECT_NE(c.out.find("\nM1.z,goodness_of_fit_gls_objective,"), std::string::npos) << c.out;
   EXPECT_NE(c.out.find("\n\n# psd\nchannel,kind,f_hz,value,unit\n"), std::string::npos);
   EXPECT_NE(c.out.find(",mm^2/Hz\n"), std::string::npos);
   fs::remove_all(dir);

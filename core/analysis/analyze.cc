@@ -15,6 +15,18 @@
 #include "util/parallel.h"
 
 namespace mocapnoise {
+
+GoodnessOfFit FitGoodness(const FitResult& fit, int n_tau) {
+  GoodnessOfFit g;
+  const bool gls = fit.weights == FitWeights::kGls;
+  g.statistic = gls ? "gls_objective" : "deviance";
+  g.value = gls ? fit.summary.objective : fit.summary.deviance;
+  g.dof = n_tau - fit.summary.parameters;
+  if (g.dof < 1 || !std::isfinite(g.value)) return g;
+  g.p_value = 1.0 - RegularizedGammaP(0.5 * g.dof, 0.5 * std::max(0.0, g.value));
+  g.describes_curve = g.p_value >= 0.01;
+  return g;
+}
 bool AnalysisSpec::IsValid(std::string* error) const {
   if (estimators.empty()) {
     if (error) *error = "at least one estimator is needed";
@@ -94,15 +106,6 @@ HampelOptions ChannelHampel(const Recording& rec, const std::vector<double>& val
   return h;
 }
 
-GoodnessOfFit Goodness(const FitResult& fit, size_t taus) {
-  GoodnessOfFit g;
-  g.dof = int(taus) - fit.summary.parameters;
-  if (g.dof < 1 || !std::isfinite(fit.summary.deviance)) return g;
-  g.p_value = 1.0 - RegularizedGammaP(0.5 * g.dof, 0.5 * std::max(0.0, fit.summary.deviance));
-  g.describes_curve = g.p_value >= 0.01;
-  return g;
-}
-
 // The fit of one channel's octave curve (docs/method.md §3), or its status when it is too short.
 void FitChannel(const AnalysisSpec& spec, const CurveOptions& curve_options, const PhaseData& data,
                 const std::optional<PsdResult>& psd, double tau0, NoiseIdCache* ids,
@@ -135,13 +138,14 @@ void FitChannel(const AnalysisSpec& spec, const CurveOptions& curve_options, con
   ch.fit = FitNoiseModel(fd, fo, &sink);
   ch.fit_tau_s = fd.tau_s;
   if (ch.fit->summary.usable()) {
-    ch.goodness_of_fit = Goodness(*ch.fit, fd.tau_s.size());
+    ch.goodness_of_fit = FitGoodness(*ch.fit, int(fd.tau_s.size()));
     if (!ch.goodness_of_fit->describes_curve) {
       char buf[200];
       std::snprintf(buf, sizeof buf,
                     "the fitted model does not describe the curve (goodness of fit p = %.2g, "
-                    "deviance %.3g on %d degrees of freedom)",
-                    ch.goodness_of_fit->p_value, ch.fit->summary.deviance, ch.goodness_of_fit->dof);
+                    "%s %.3g on %d degrees of freedom)",
+                    ch.goodness_of_fit->p_value, ch.goodness_of_fit->statistic.c_str(),
+                    ch.goodness_of_fit->value, ch.goodness_of_fit->dof);
       ch.warnings.push_back(ch.name + ": " + buf);
     }
   }

@@ -75,7 +75,7 @@ NoiseModel ModelFromJson(const json& in) {
       // fields of a fit object that are not model parameters
       "method", "weights", "estimator", "gm", "sin", "ci95", "deviance", "bic", "termination",
       "evaluations", "seconds", "model_curve", "components", "message", "parameters",
-      "structures_tried", "physical", "units", "goodness_of_fit"};
+      "structures_tried", "physical", "units", "goodness_of_fit", "terms"};
   for (auto it = j->begin(); it != j->end(); ++it) {
     if (!known.count(it.key())) throw SpecError("unknown model field '" + it.key() + "'");
   }
@@ -108,6 +108,65 @@ NoiseModel ModelFromJson(const json& in) {
   return m;
 }
 
+namespace {
+
+// fit.terms[]: every term the fit kept, with its detectability and each parameter's
+// estimate and 95 % interval (null without intervals).
+json Terms(const FitResult& f) {
+  auto det = [&](size_t i) {
+    return i < f.detectability.size() ? Finite(f.detectability[i]) : json(nullptr);
+  };
+  auto param = [&](const char* name, double v, const Interval* ci) {
+    return json{
+        {"name", name}, {"value", Finite(v)}, {"ci95", f.has_ci && ci ? Pair(*ci) : json(nullptr)}};
+  };
+  json out = json::array();
+  const struct {
+    const char* kind;
+    const char* param;
+    double value;
+    const Interval* ci;
+  } power[] = {{"random_walk", "h_m2", f.model.h_m2, &f.ci_h_m2},
+               {"flicker", "h_m1", f.model.h_m1, &f.ci_h_m1},
+               {"white", "h_0", f.model.h_0, &f.ci_h_0},
+               {"blue", "h_1", f.model.h_1, &f.ci_h_1},
+               {"violet", "h_2", f.model.h_2, &f.ci_h_2},
+               {"drift", "drift", f.model.drift, &f.ci_drift}};
+  for (size_t i = 0; i < 6; ++i) {
+    if (!(power[i].value > 0)) continue;
+    out.push_back(
+        {{"kind", power[i].kind},
+         {"name", power[i].kind},
+         {"detectability", det(i)},
+         {"parameters", json::array({param(power[i].param, power[i].value, power[i].ci)})}});
+  }
+  for (size_t k = 0; k < f.model.gauss_markov.size(); ++k) {
+    const auto& g = f.model.gauss_markov[k];
+    const bool c = k < f.ci_gauss_markov.size();
+    out.push_back(
+        {{"kind", "gauss_markov"},
+         {"name", "gauss_markov_" + std::to_string(k + 1)},
+         {"detectability", det(6 + k)},
+         {"parameters",
+          json::array({param("qc", g.qc, c ? &f.ci_gauss_markov[k].first : nullptr),
+                       param("tc_s", g.tc_s, c ? &f.ci_gauss_markov[k].second : nullptr)})}});
+  }
+  for (size_t k = 0; k < f.model.sinusoids.size(); ++k) {
+    const auto& sn = f.model.sinusoids[k];
+    const bool c = k < f.ci_sinusoids.size();
+    out.push_back(
+        {{"kind", "sinusoid"},
+         {"name", "sinusoid_" + std::to_string(k + 1)},
+         {"detectability", det(6 + f.model.gauss_markov.size() + k)},
+         {"parameters",
+          json::array({param("amplitude", sn.amplitude, c ? &f.ci_sinusoids[k].first : nullptr),
+                       param("f0_hz", sn.f0_hz, c ? &f.ci_sinusoids[k].second : nullptr)})}});
+  }
+  return out;
+}
+
+}  // namespace
+
 json FitToJson(const ChannelResult& ch, const FitResult& f, double tau0_s) {
   json j = ModelToJson(f.model);
   j["method"] = std::string(FitMethodName(f.method));
@@ -137,9 +196,14 @@ json FitToJson(const ChannelResult& ch, const FitResult& f, double tau0_s) {
   j["evaluations"] = f.summary.evaluations;
   json tried = json::array();
   for (const auto& c : f.candidates) {
-    tried.push_back({{"gm", c.gm}, {"sin", c.sin}, {"bic", Finite(c.bic)}, {"sane", c.sane}});
+    tried.push_back({{"gm", c.gm},
+                     {"sin", c.sin},
+                     {"bic", Finite(c.bic)},
+                     {"score", Finite(c.score)},
+                     {"sane", c.sane}});
   }
   j["structures_tried"] = tried;
+  j["terms"] = Terms(f);
   j["seconds"] = f.summary.seconds;
   // The model on a dense grid (20 taus a decade) for plots, and per component.
   json curve = json::array();
@@ -170,7 +234,9 @@ json FitToJson(const ChannelResult& ch, const FitResult& f, double tau0_s) {
   if (ch.goodness_of_fit) {
     j["goodness_of_fit"] = {{"p_value", Finite(ch.goodness_of_fit->p_value)},
                             {"dof", ch.goodness_of_fit->dof},
-                            {"describes_curve", ch.goodness_of_fit->describes_curve}};
+                            {"describes_curve", ch.goodness_of_fit->describes_curve},
+                            {"statistic", ch.goodness_of_fit->statistic},
+                            {"value", Finite(ch.goodness_of_fit->value)}};
   } else {
     j["goodness_of_fit"] = nullptr;
   }

@@ -65,14 +65,20 @@ struct AnalysisSpec {
 enum class ChannelStatus { kOk, kNoValidSamples, kTooFewSamples, kTooShortToFit };
 std::string_view ChannelStatusName(ChannelStatus s);  // "ok", "no_valid_samples", ...
 
-// The fit's goodness of fit: the Gamma deviance against chi-square with n_tau - p degrees of
-// freedom (docs/method.md §10; the octave points are treated as independent, so the p-value is
-// nominal). describes_curve is false below p = 0.01.
+// The fit's goodness of fit (docs/method.md §10): a statistic against chi-square with
+// n_tau - p degrees of freedom. With GLS weights (the default) the statistic is the GLS
+// objective, the deviance residuals whitened by the correlation of the AVAR estimates across tau,
+// which is chi-square(n_tau - p) for the correlated points; with edf, paper or ols weights it is
+// the Gamma deviance with the octave points treated as independent (a nominal p-value).
+// describes_curve is false below p = 0.01.
 struct GoodnessOfFit {
   double p_value = 1;
   int dof = 0;
   bool describes_curve = true;
+  std::string statistic = "deviance";  // "gls_objective" or "deviance"
+  double value = 0;                    // the statistic's value
 };
+GoodnessOfFit FitGoodness(const FitResult& fit, int n_tau);
 
 struct ChannelResult {
   std::string name;

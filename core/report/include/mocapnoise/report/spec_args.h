@@ -24,7 +24,7 @@ struct SpecArgs {
   bool totdev_bias_correction = false;
   std::optional<int> alpha;  // fixed power-law alpha for the EDF; empty = identified (held)
   std::string fit = "none";  // none | auto | varpro | sa-aco | lm
-  std::string weights = "edf";
+  std::string weights = "gls";
   std::optional<int> gm, sin;
   int bootstrap = 200;
   uint64_t seed = 1;
