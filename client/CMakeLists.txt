@@ -8,6 +8,7 @@ set(client_sources
   analyze_command.cc
   inspect_command.cc
   simulate_command.cc
+  compare_command.cc
   table.cc
   channel_summary.cc
   analysis_csv.cc)
@@ -31,6 +32,7 @@ add_library(mocapnoise_plot STATIC
   plot/plot_level.cc
   plot/plot_panel.cc
   plot/plot_sinusoid.cc
+  plot/plot_study.cc
   plot/plot_text.cc
   plot/plot_units.cc)
 target_include_directories(mocapnoise_plot PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

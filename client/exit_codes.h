@@ -19,6 +19,8 @@ constexpr int kExitBusy = 5;         // RESOURCE_EXHAUSTED: retry later
 // Analysed, but the result needs a person (recording_options.h).
 constexpr int kExitNotStatic = 6;  // static_check not_static: motion, not noise
 constexpr int kExitWarnings = 7;   // --strict: a channel was not analysed in full
+// compare: a step up the study's label made the noise larger (more_is_worse anomaly).
+constexpr int kExitAnomaly = 8;
 
 // A failed RPC or job, carrying the exit status its gRPC code maps to (client.cc).
 class RemoteError : public Error {

@@ -11,5 +11,6 @@ namespace mocapnoise::cli {
 void AddAnalyzeCommand(CLI::App& app, CommandTable& commands);   // analyze_command.cc
 void AddInspectCommand(CLI::App& app, CommandTable& commands);   // inspect_command.cc
 void AddSimulateCommand(CLI::App& app, CommandTable& commands);  // simulate_command.cc
+void AddCompareCommand(CLI::App& app, CommandTable& commands);   // compare_command.cc
 
 }  // namespace mocapnoise::cli

@@ -1,6 +1,6 @@
-// mocapnoise: the command-line client. Local: analyze, inspect, simulate. Remote (a mocapnoised):
-// submit, stream, watch-dir, status, watch, result, cancel, list, server-status, health.
-// Exit status: exit_codes.h.
+// mocapnoise: the command-line client. Local: analyze, inspect, simulate, compare. Remote (a
+// mocapnoised): submit, stream, watch-dir, status, watch, result, cancel, list, server-status,
+// health. Exit status: exit_codes.h.
 
 #include <CLI/CLI.hpp>
 #include <iostream>
@@ -21,6 +21,7 @@ void AddCommands(CLI::App& app, CommandTable& commands) {
   AddAnalyzeCommand(app, commands);
   AddInspectCommand(app, commands);
   AddSimulateCommand(app, commands);
+  AddCompareCommand(app, commands);
 #ifdef MOCAPNOISE_WITH_REMOTE
   // The analysis options of submit, stream and watch-dir take the words of `analyze`, so a
   // remote job computes what a local run would.
@@ -53,7 +54,7 @@ int main(int argc, char** argv) {
       "Allan-family deviations (Stable32-exact) with confidence bounds, Hampel cleaning, PSD\n"
       "lines, noise-model fits and the paper's marker-pair statistics.\n\nExit status: 0 ok, 2 "
       "invalid input or "
-      "usage, 1 other failure."};
+      "usage, 1 other failure, 8 compare found a more-is-worse anomaly."};
   app.set_version_flag("--version", std::string("mocapnoise ") + mocapnoise::kVersion);
   app.require_subcommand(1);
   mocapnoise::cli::CommandTable commands;

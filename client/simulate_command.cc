@@ -1,7 +1,9 @@
 // `mocapnoise simulate`: a synthetic static-marker recording with known noise coefficients
-// (docs/method.md §5), written as Vicon CSV or C3D.
+// (docs/method.md §5), written as Vicon CSV or C3D; with --family, one recording per member of
+// a JSON list of coefficient sets (a study with known truth, README "Comparing camera setups").
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -18,7 +20,8 @@ namespace mocapnoise::cli {
 namespace {
 
 struct SimulateArgs {
-  std::string model_file, output;
+  std::string model_file, output, family_file;
+  std::string family_format = "c3d";
   std::optional<double> h_m2, h_m1, h_0, h_1, h_2, drift;
   std::vector<std::string> gm, sin;
   double duration_s = 600, rate_hz = 120;
@@ -82,9 +85,10 @@ std::string OutputExtension(const std::string& output) {
   return ext;
 }
 
-void WriteRecording(const Recording& rec, const SimulateArgs& a, const std::string& ext) {
+void WriteRecording(const Recording& rec, const SimulateArgs& a, const std::string& ext,
+                    const std::string& path) {
   if (ext == ".csv") {
-    WriteViconCsv(rec, a.output);
+    WriteViconCsv(rec, path);
     return;
   }
   C3dWriteOptions wo;
@@ -94,11 +98,10 @@ void WriteRecording(const Recording& rec, const SimulateArgs& a, const std::stri
   } else if (a.storage != "float") {
     throw UsageError("--storage must be float or int16");
   }
-  WriteC3d(rec, a.output, wo);
+  WriteC3d(rec, path, wo);
 }
 
-int RunSimulate(const SimulateArgs& a) {
-  NoiseModel m = BuildModel(a);
+SimulationOptions CheckedOptions(const SimulateArgs& a, const NoiseModel& m) {
   SimulationOptions so;
   so.duration_s = a.duration_s;
   so.rate_hz = a.rate_hz;
@@ -113,9 +116,89 @@ int RunSimulate(const SimulateArgs& a) {
                        " Hz");
     }
   }
+  return so;
+}
+
+// One member of --family: {"name":..., "labels":{...}, "seed":..., model fields}.
+struct FamilyMember {
+  std::string name;
+  std::string labels;  // KEY=VALUE,... as compare takes them
+  std::optional<uint64_t> seed;
+  NoiseModel model;
+};
+
+std::vector<FamilyMember> ReadFamily(const std::string& file) {
+  std::ifstream in(file);
+  if (!in) throw UsageError("cannot open --family " + file);
+  nlohmann::json j;
+  try {
+    in >> j;
+  } catch (const std::exception& e) {
+    throw UsageError(file + ": " + e.what());
+  }
+  if (!j.is_array() || j.empty()) throw UsageError(file + ": a family is a non-empty JSON list");
+  std::vector<FamilyMember> out;
+  for (size_t k = 0; k < j.size(); ++k) {
+    nlohmann::json m = j[k];
+    const std::string where = file + " [" + std::to_string(k) + "]: ";
+    if (!m.is_object()) throw UsageError(where + "a member is a JSON object");
+    FamilyMember f;
+    f.name = m.value("name", "member" + std::to_string(k + 1));
+    if (f.name.empty() || f.name.find_first_of("/:,") != std::string::npos)
+      throw UsageError(where + "a name must be non-empty without / : ,");
+    const nlohmann::json labels = m.value("labels", nlohmann::json::object());
+    if (!labels.is_object()) throw UsageError(where + "labels is a JSON object");
+    for (const auto& [key, v] : labels.items()) {
+      const std::string text = v.is_string() ? v.get<std::string>() : v.dump();
+      if (key.find_first_of("=,") != std::string::npos || text.find(',') != std::string::npos)
+        throw UsageError(where + "labels cannot hold '=' in a key or ',' anywhere");
+      f.labels += (f.labels.empty() ? "" : ",") + key + "=" + text;
+    }
+    if (m.contains("seed")) f.seed = m["seed"].get<uint64_t>();
+    m.erase("name");
+    m.erase("labels");
+    m.erase("seed");
+    try {
+      f.model = report::ModelFromJson(m);
+    } catch (const std::exception& e) {
+      throw UsageError(where + e.what());
+    }
+    out.push_back(std::move(f));
+  }
+  return out;
+}
+
+// --family: DIR/NAME.c3d|csv per member, seeded --seed + its index unless it names a seed;
+// prints each file as a compare member word (FILE:LABELS) on standard output.
+int RunFamily(const SimulateArgs& a) {
+  if (a.family_format != "c3d" && a.family_format != "csv")
+    throw UsageError("--family-format must be c3d or csv");
+  const std::vector<FamilyMember> family = ReadFamily(a.family_file);
+  std::filesystem::create_directories(a.output);
+  for (size_t k = 0; k < family.size(); ++k) {
+    SimulationOptions so = CheckedOptions(a, family[k].model);
+    so.seed = family[k].seed ? *family[k].seed : a.seed + k;
+    const std::string path =
+        (std::filesystem::path(a.output) / (family[k].name + "." + a.family_format)).string();
+    WriteRecording(SimulateRecording(family[k].model, so), a, "." + a.family_format, path);
+    std::cout << path << (family[k].labels.empty() ? "" : ":" + family[k].labels) << "\n";
+  }
+  std::cerr << "mocapnoise: wrote " << family.size() << " recordings into " << a.output << "\n";
+  return kExitOk;
+}
+
+int RunSimulate(const SimulateArgs& a) {
+  if (!a.family_file.empty()) {
+    if (!a.model_file.empty() || a.h_m2 || a.h_m1 || a.h_0 || a.h_1 || a.h_2 || a.drift ||
+        !a.gm.empty() || !a.sin.empty())
+      throw UsageError("--family gives every member's coefficients: no --model or term flags");
+    return RunFamily(a);
+  }
+  NoiseModel m = BuildModel(a);
+  SimulationOptions so = CheckedOptions(a, m);
   const std::string ext = OutputExtension(a.output);
   Recording rec = SimulateRecording(m, so);
-  WriteRecording(rec, a, ext);
+  WriteRecording(rec, a, ext, a.output);
   std::cerr << "mocapnoise: wrote " << a.output << " (" << rec.markers.size() << " markers, "
             << rec.frames << " frames at " << rec.rate_hz << " Hz)\n";
   return kExitOk;
@@ -148,7 +231,15 @@ void AddSimulateCommand(CLI::App& app, CommandTable& commands) {
       ->capture_default_str();
   simulate->add_option("--storage", sim->storage, "C3D storage: float or int16 (0.01 mm)")
       ->capture_default_str();
-  simulate->add_option("-o,--output", sim->output, "FILE.csv (Vicon Trajectories) or FILE.c3d")
+  simulate->add_option("--family", sim->family_file,
+                       "JSON list of members [{\"name\":..,\"labels\":{\"cameras\":5},"
+                       "\"seed\":..,\"h_0\":..,...}]:\n"
+                       "one recording per member into -o DIR, its compare word on stdout");
+  simulate->add_option("--family-format", sim->family_format, "--family files: c3d or csv")
+      ->capture_default_str();
+  simulate
+      ->add_option("-o,--output", sim->output,
+                   "FILE.csv (Vicon Trajectories) or FILE.c3d; with --family, a directory")
       ->required();
   commands.Add(simulate, [sim] { return RunSimulate(*sim); });
 }

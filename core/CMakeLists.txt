@@ -47,6 +47,7 @@ add_library(mocapnoise_core STATIC
   fit/model_selection.cc
   fit/bootstrap.cc
   fit/fit.cc
+  study/study.cc
 )
 add_library(mocapnoise::core ALIAS mocapnoise_core)
 # mocapnoise/version.h: the project version, generated into the build tree.
@@ -75,7 +76,7 @@ endif()
 # (kept out of mocapnoise_core so the numerical library needs no JSON library).
 find_package(nlohmann_json 3.11 CONFIG REQUIRED)
 add_library(mocapnoise_report STATIC report/escape.cc report/spec_args.cc report/result_json.cc report/model_json.cc
-            report/physical.cc)
+            report/physical.cc report/study_json.cc)
 target_include_directories(mocapnoise_report PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/report/include>)
 target_link_libraries(mocapnoise_report PUBLIC mocapnoise_core nlohmann_json::nlohmann_json)
 mocapnoise_apply_warnings(mocapnoise_report)

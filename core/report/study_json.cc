@@ -1,0 +1,165 @@
+#include "mocapnoise/report/study_json.h"
+
+#include <cmath>
+
+#include "mocapnoise/error.h"
+#include "mocapnoise/report/model_json.h"
+
+namespace mocapnoise::report {
+
+using nlohmann::json;
+
+namespace {
+
+double NumberOr(const json& j, const char* key, double fallback) {
+  return j.contains(key) && j[key].is_number() ? j[key].get<double>() : fallback;
+}
+
+DeviationPoint PointFromJson(const json& p) {
+  DeviationPoint d;
+  d.m = p.value("m", int64_t{0});
+  d.tau_s = NumberOr(p, "tau_s", 0);
+  d.dev = NumberOr(p, "dev", 0);
+  d.terms = p.value("terms", int64_t{0});
+  d.edf = NumberOr(p, "edf", 0);  // null: no EDF
+  d.alpha = p.value("alpha", 0);
+  d.alpha_identified = p.value("alpha_identified", false);
+  d.lo = NumberOr(p, "lo", 0);
+  d.hi = NumberOr(p, "hi", 0);
+  d.bias_corrected = p.value("bias_corrected", false);
+  return d;
+}
+
+const json& ChannelOf(const json& analysis, const std::string& name) {
+  for (const json& c : analysis["channels"]) {
+    if (c.value("name", "") == name) return c;
+  }
+  throw std::logic_error("study channel " + name + " is not in its member's analysis");
+}
+
+// The fit's coefficient `key` of every member (null without a fit) and its 95 % interval.
+json Series(const std::vector<const json*>& fits, const char* key) {
+  json value = json::array(), ci = json::array();
+  for (const json* f : fits) {
+    if (!f) {
+      value.push_back(nullptr);
+      ci.push_back(nullptr);
+      continue;
+    }
+    value.push_back((*f)[key]);
+    const json& c = (*f)["ci95"];
+    ci.push_back(c.is_object() && c.contains(key) ? c[key] : json(nullptr));
+  }
+  return {{"value", value}, {"ci95", ci}};
+}
+
+json Coefficients(const std::vector<const json*>& fits) {
+  json j = json::object();
+  for (const char* key : {"h_m2", "h_m1", "h_0", "h_1", "h_2", "drift"}) j[key] = Series(fits, key);
+  // The Gauss-Markov and sinusoid terms of each member as fitted (ordered by T_c, f0).
+  json gm = json::array(), sn = json::array(), units = nullptr;
+  for (const json* f : fits) {
+    gm.push_back(f ? (*f)["gauss_markov"] : json(nullptr));
+    sn.push_back(f ? (*f)["sinusoids"] : json(nullptr));
+    if (f && units.is_null() && f->contains("units")) units = (*f)["units"];
+  }
+  j["gauss_markov"] = gm;
+  j["sinusoids"] = sn;
+  j["units"] = units;
+  return j;
+}
+
+json ChannelJson(const Study& s, const std::string& estimator, const std::string& name,
+                 const std::vector<json>& analyses) {
+  json curves = json::array();
+  std::vector<const json*> fits;
+  std::string unit;
+  for (size_t k = 0; k < s.members.size(); ++k) {
+    const json& ch = ChannelOf(analyses[s.order[k]], name);
+    unit = ch.value("unit", "");
+    curves.push_back({{"member", s.members[k].name}, {"points", ch["curves"][estimator]}});
+    const bool fitted = ch.contains("fit") && ch["fit"].is_object();
+    fits.push_back(fitted ? &ch["fit"] : nullptr);
+  }
+  return {{"name", name},
+          {"unit", unit},
+          {"estimator", estimator},
+          {"curves", curves},
+          {"coefficients", Coefficients(fits)}};
+}
+
+}  // namespace
+
+StudyMember StudyMemberFromJson(std::string name, std::map<std::string, std::string> labels,
+                                const json& a, Estimator estimator) {
+  if (!a.is_object() || a.value("schema", "") != "mocapnoise.analysis/1" ||
+      !a.contains("channels")) {
+    throw SpecError(name + ": not an analysis document (schema mocapnoise.analysis/1)");
+  }
+  StudyMember m;
+  m.name = std::move(name);
+  m.labels = std::move(labels);
+  m.rate_hz = NumberOr(a["input"], "rate_hz", 0);
+  const std::string e(EstimatorName(estimator));
+  for (const json& c : a["channels"]) {
+    const std::string ch = c.value("name", "");
+    const json* curve = c.contains("curves") && c["curves"].contains(e) ? &c["curves"][e] : nullptr;
+    if (!curve || curve->empty()) {
+      m.failed_channels[ch] = c.contains("reason") && c["reason"].is_string()
+                                  ? c["reason"].get<std::string>()
+                                  : "no " + e + " curve";
+      continue;
+    }
+    StudyChannel sc{ch, c.value("unit", ""), {}, std::nullopt};
+    for (const json& p : *curve) sc.curve.push_back(PointFromJson(p));
+    if (c.contains("fit") && c["fit"].is_object()) sc.fit = ModelFromJson(c["fit"]);
+    m.channels.push_back(std::move(sc));
+  }
+  return m;
+}
+
+json StudyToJson(const Study& s, const StudyOptions& o, const std::vector<json>& analyses) {
+  json j;
+  j["schema"] = "mocapnoise.study/1";
+  j["by"] = o.by;
+  j["order"] = o.numeric ? "numeric" : "categorical";
+  json members = json::array();
+  for (size_t k = 0; k < s.members.size(); ++k) {
+    const StudyMember& m = s.members[k];
+    members.push_back({{"name", m.name},
+                       {"labels", m.labels},
+                       {"value", o.numeric ? json(s.values[k]) : json(m.labels.at(o.by))},
+                       {"rate_hz", m.rate_hz}});
+  }
+  j["members"] = members;
+  const std::string e(EstimatorName(o.estimator));
+  json channels = json::array();
+  for (const std::string& name : s.channels) channels.push_back(ChannelJson(s, e, name, analyses));
+  j["channels"] = channels;
+  json anomalies = json::array();
+  for (const MoreIsWorse& a : s.anomalies) {
+    anomalies.push_back({{"kind", "more_is_worse"},
+                         {"channel", a.channel},
+                         {"tau_s", a.tau_s},
+                         {"from", s.members[a.from].name},
+                         {"to", s.members[a.to].name},
+                         {"from_value", s.values[a.from]},
+                         {"to_value", s.values[a.to]},
+                         {"ratio", a.ratio},
+                         {"z", a.z},
+                         {"taus_s", a.taus_s}});
+  }
+  j["anomalies"] = anomalies;
+  j["test"] = {{"kind", "more_is_worse"},
+               {"statistic", "log chi-square difference, EDF of the curves"},
+               {"min_ratio", o.min_ratio},
+               {"false_alarm", o.false_alarm},
+               {"correction", "sidak"},
+               {"tests", s.test.tests},
+               {"per_test_alpha", s.test.per_test_alpha},
+               {"z_critical", s.test.z_critical}};
+  if (!o.numeric) j["test"]["skipped"] = "the order is categorical";
+  return j;
+}
+
+}  // namespace mocapnoise::report
