@@ -34,6 +34,7 @@ mocapnoise_test(c3d_test SOURCES c3d_test.cc LIBS mocapnoise_test_support nlohma
 mocapnoise_test(model_test SOURCES model_test.cc LIBS mocapnoise_core)
 mocapnoise_test(simulate_test SOURCES simulate_test.cc LIBS mocapnoise_core)
 mocapnoise_test(fit_test SOURCES fit_test.cc LIBS mocapnoise_core)
+mocapnoise_test(study_test SOURCES study_test.cc LIBS mocapnoise_report)
 mocapnoise_test(recovery_test SOURCES recovery_test.cc LIBS mocapnoise_core)
 mocapnoise_test(property_test SOURCES property_test.cc LIBS mocapnoise_core)
 mocapnoise_test(hampel_test SOURCES hampel_test.cc LIBS mocapnoise_core)

@@ -222,7 +222,7 @@ StudyMember StudyMemberFromAnalysis(std::string name, std::map<std::string, std:
 
 double Digamma(double x) {
   double r = 0;
-  while (x < 6) {
+  while (x < 12) {
     r -= 1 / x;
     x += 1;
   }
@@ -233,7 +233,7 @@ double Digamma(double x) {
 
 double Trigamma(double x) {
   double r = 0;
-  while (x < 6) {
+  while (x < 12) {
     r += 1 / (x * x);
     x += 1;
   }

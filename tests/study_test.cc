@@ -1,0 +1,238 @@
+// Studies (issue 12): the more-is-worse test's statistics, the checks of BuildStudy, and the
+// acceptance rates on families simulated from the paper's Table A1 b) (T40, y1) rows for 3..10
+// cameras: a planted fault (white level h_0 x 1.3 at one step; separately an added
+// Gauss-Markov term) found at that step and channel, and no anomaly without a fault, each in
+// >= 95 % of 20 seeds. Members are 2^15 samples (273 s at 120 Hz) so ctest stays fast;
+// MOCAPNOISE_STUDY_SAMPLES=1048576 runs the same rates on 2^20-sample members (README
+// "Comparing camera setups").
+
+#include "mocapnoise/study.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <numbers>
+
+#include "mocapnoise/error.h"
+#include "mocapnoise/report/model_json.h"
+#include "mocapnoise/simulate.h"
+
+namespace mocapnoise {
+namespace {
+
+TEST(StudyStatistics, DigammaTrigammaAndNormalQuantile) {
+  EXPECT_NEAR(Digamma(1), -0.57721566490153286, 1e-12);
+  EXPECT_NEAR(Digamma(0.5), -1.9635100260214235, 1e-12);
+  EXPECT_NEAR(Trigamma(1), std::numbers::pi * std::numbers::pi / 6, 1e-12);
+  EXPECT_NEAR(Trigamma(0.5), std::numbers::pi * std::numbers::pi / 2, 1e-11);
+  EXPECT_NEAR(NormalUpperQuantile(0.025), 1.959963984540054, 1e-9);
+  EXPECT_NEAR(NormalUpperQuantile(1e-6), 4.753424308822899, 1e-8);
+}
+
+StudyMember Member(const std::string& name, const std::string& cameras, double dev) {
+  StudyMember m;
+  m.name = name;
+  m.labels = {{"cameras", cameras}};
+  m.rate_hz = 120;
+  StudyChannel c{"M1.x", "mm", {}, std::nullopt};
+  for (int64_t k = 1; k <= 64; k *= 2) {
+    DeviationPoint p;
+    p.m = k;
+    p.tau_s = double(k) / 120;
+    p.dev = dev / std::sqrt(double(k));
+    p.terms = 10000 / k;
+    p.edf = 5000.0 / double(k);
+    c.curve.push_back(p);
+  }
+  m.channels.push_back(c);
+  return m;
+}
+
+StudyOptions ByCameras() {
+  StudyOptions o;
+  o.by = "cameras";
+  return o;
+}
+
+TEST(Study, OrdersByTheNumberAndFindsTheStepThatGrew) {
+  // Given out of order; 5 cameras are 30 % noisier than 4 at every tau.
+  Study s =
+      BuildStudy({Member("c5", "5", 1.3), Member("c2", "2", 2), Member("c4", "4", 1)}, ByCameras());
+  ASSERT_EQ(s.members.size(), 3u);
+  EXPECT_EQ(s.members[0].name, "c2");
+  EXPECT_EQ(s.values, (std::vector<double>{2, 4, 5}));
+  EXPECT_EQ(s.order, (std::vector<size_t>{1, 2, 0}));
+  ASSERT_EQ(s.anomalies.size(), 1u);
+  EXPECT_EQ(s.members[s.anomalies[0].from].name, "c4");
+  EXPECT_EQ(s.members[s.anomalies[0].to].name, "c5");
+  EXPECT_NEAR(s.anomalies[0].ratio, 1.3, 1e-12);
+  EXPECT_EQ(s.test.tests, 14);  // 2 steps x 7 octaves
+  // Below the minimum ratio: not reported, however significant.
+  StudyOptions o = ByCameras();
+  o.min_ratio = 1.4;
+  EXPECT_TRUE(BuildStudy({Member("c5", "5", 1.3), Member("c4", "4", 1)}, o).anomalies.empty());
+}
+
+TEST(Study, BadMembersAreErrorsThatNameThem) {
+  auto message = [](std::vector<StudyMember> m, StudyOptions o = ByCameras()) {
+    try {
+      BuildStudy(std::move(m), o);
+    } catch (const SpecError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  StudyMember fast = Member("fast", "3", 1);
+  fast.rate_hz = 100;
+  EXPECT_NE(message({Member("a", "2", 1), fast}).find("sample rates"), std::string::npos);
+  EXPECT_NE(message({Member("a", "2", 1), Member("b", "many", 1)}).find("'many' is not a number"),
+            std::string::npos);
+  StudyOptions other = ByCameras();
+  other.by = "room";
+  EXPECT_NE(message({Member("a", "2", 1), Member("b", "3", 1)}, other).find("no label 'room'"),
+            std::string::npos);
+  EXPECT_NE(message({Member("a", "2", 1), Member("b", "2", 1)}).find("both have cameras=2"),
+            std::string::npos);
+  StudyMember dead = Member("dead", "3", 1);
+  dead.channels.clear();
+  dead.failed_channels["M1.x"] = "no valid samples";
+  EXPECT_NE(message({Member("a", "2", 1), dead})
+                .find("dead has no curve for channel M1.x (no "
+                      "valid samples)"),
+            std::string::npos);
+  StudyMember cm = Member("cm", "3", 1);
+  cm.channels[0].unit = "cm";
+  EXPECT_NE(message({Member("a", "2", 1), cm}).find("in 'cm' in cm"), std::string::npos);
+  // Categorical: ordered by text, no test.
+  StudyOptions cat = ByCameras();
+  cat.numeric = false;
+  Study s = BuildStudy({Member("b", "vantage", 2), Member("a", "bonita", 1)}, cat);
+  EXPECT_EQ(s.members[0].name, "a");
+  EXPECT_TRUE(s.anomalies.empty());
+  EXPECT_EQ(s.test.tests, 0);
+}
+
+// ---- acceptance rates on simulated families ----
+
+// The rows of tests/data/study/t40_y1.json for 3..10 cameras, with the fits' numerical zeros
+// (h_-1 ~ 1e-19, h_2 ~ 1e-69, q_c3 ~ 1e-11) dropped: they change no curve and cost time.
+std::vector<std::pair<int, NoiseModel>> T40Rows() {
+  std::ifstream in("tests/data/study/t40_y1.json");
+  nlohmann::json j;
+  in >> j;
+  std::vector<std::pair<int, NoiseModel>> rows;
+  for (nlohmann::json m : j) {
+    const int cameras = m["labels"]["cameras"];
+    if (cameras < 3) continue;  // 2 cameras: a different noise shape (see the README)
+    m.erase("name");
+    m.erase("labels");
+    NoiseModel model = report::ModelFromJson(m);
+    if (model.h_m1 < 1e-15) model.h_m1 = 0;
+    if (model.h_2 < 1e-20) model.h_2 = 0;
+    std::erase_if(model.gauss_markov, [](const GaussMarkovTerm& g) { return g.qc < 1e-8; });
+    rows.emplace_back(cameras, model);
+  }
+  return rows;
+}
+
+int64_t Samples() {
+  const char* env = std::getenv("MOCAPNOISE_STUDY_SAMPLES");
+  return env ? std::atoll(env) : int64_t{1} << 15;
+}
+
+constexpr int kFaultyCameras = 5;  // the step 4 -> 5 cameras
+
+// A member: two independent channels "x" and "y" of `model` (columns of a recording, so the
+// test simulates only what it compares).
+StudyMember SimulatedMember(const NoiseModel& model, int cameras, uint64_t seed) {
+  Recording rec;
+  rec.path = "simulated";
+  rec.format = RecordingFormat::kSimulated;
+  rec.rate_hz = 120;
+  rec.frames = size_t(Samples());
+  for (uint64_t axis = 0; axis < 2; ++axis) {
+    rec.columns.push_back({axis == 0 ? "x" : "y",
+                           SimulateSeries(model, Samples(), 1 / rec.rate_hz,
+                                          seed * 100000 + uint64_t(cameras) * 10 + axis),
+                           "mm", 0});
+  }
+  AnalysisSpec spec;
+  spec.threads = 2;
+  ProgressSink sink;
+  return StudyMemberFromAnalysis("cam" + std::to_string(cameras),
+                                 {{"cameras", std::to_string(cameras)}}, Analyze(rec, spec, sink),
+                                 Estimator::kOadev);
+}
+
+// Found: an anomaly at 4 -> 5 cameras on channel x, and none at another step.
+bool FoundAtTheStep(const Study& s) {
+  bool at_step = false;
+  for (const MoreIsWorse& a : s.anomalies) {
+    if (s.values[a.to] != kFaultyCameras) return false;
+    at_step = at_step || a.channel == "x";
+  }
+  return at_step;
+}
+
+std::string Describe(const Study& s) {
+  std::string d;
+  for (const MoreIsWorse& a : s.anomalies) {
+    d += " " + a.channel + " " + s.members[a.from].name + "->" + s.members[a.to].name + " x" +
+         std::to_string(a.ratio) + " at " + std::to_string(a.tau_s) + " s z " +
+         std::to_string(a.z) + ";";
+  }
+  return d;
+}
+
+// The three families of each seed share the members without a fault. Prints the rates
+// ("[study rates] ...") and the anomalies of every seed that missed.
+TEST(StudyRates, FaultsFoundAtTheirStepAndNoAnomalyWithoutOne) {
+  constexpr int kSeeds = 20;
+  const auto rows = T40Rows();
+  int clean = 0, white = 0, gm = 0;
+  std::string misses;
+  for (uint64_t seed = 1; seed <= kSeeds; ++seed) {
+    std::vector<StudyMember> members;
+    NoiseModel faulty;
+    for (const auto& [cameras, model] : rows) {
+      members.push_back(SimulatedMember(model, cameras, seed));
+      if (cameras == kFaultyCameras) faulty = model;
+    }
+    const Study none = BuildStudy(members, ByCameras());
+    clean += none.anomalies.empty();
+    if (!none.anomalies.empty())
+      misses += "\n  no fault, seed " + std::to_string(seed) + ":" + Describe(none);
+    auto with = [&](const NoiseModel& m) {
+      std::vector<StudyMember> f = members;
+      for (StudyMember& x : f) {
+        if (x.labels["cameras"] == std::to_string(kFaultyCameras))
+          x = SimulatedMember(m, kFaultyCameras, seed);
+      }
+      return BuildStudy(std::move(f), ByCameras());
+    };
+    NoiseModel w = faulty;
+    w.h_0 *= 1.3;  // the white level of the 5-camera reconstruction x 1.3
+    const Study sw = with(w);
+    white += FoundAtTheStep(sw);
+    if (!FoundAtTheStep(sw))
+      misses += "\n  white, seed " + std::to_string(seed) + ":" + Describe(sw);
+    NoiseModel g = faulty;
+    g.gauss_markov.push_back({2.0e-2, 0.3});  // a correlated 0.3 s wobble (sigma 7.7 um)
+    const Study sg = with(g);
+    gm += FoundAtTheStep(sg);
+    if (!FoundAtTheStep(sg)) misses += "\n  GM, seed " + std::to_string(seed) + ":" + Describe(sg);
+  }
+  std::cout << "[study rates] " << Samples() << " samples a member, " << kSeeds
+            << " seeds: no anomaly without a fault " << clean << "/" << kSeeds
+            << "; h_0 x 1.3 at 5 cameras found at 4->5 " << white << "/" << kSeeds
+            << "; added GM (q_c 2e-2, T_c 0.3 s) found at 4->5 " << gm << "/" << kSeeds << misses
+            << "\n";
+  EXPECT_GE(clean, 19);
+  EXPECT_GE(white, 19);
+  EXPECT_GE(gm, 19);
+}
+
+}  // namespace
+}  // namespace mocapnoise
