@@ -62,6 +62,12 @@ if(MOCAPNOISE_BUILD_CLIENT)
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(plot_svg PROPERTIES TIMEOUT 900
     ENVIRONMENT "MOCAPNOISE_CLI=$<TARGET_FILE:mocapnoise>;${refdata_env}")
+  # compare and simulate --family (issue 12): curves and fits as analyze gives them, exit
+  # codes, the study SVG.
+  add_test(NAME study_cli COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/study_cli_test.py
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(study_cli PROPERTIES TIMEOUT 600
+    ENVIRONMENT "MOCAPNOISE_CLI=$<TARGET_FILE:mocapnoise>")
   mocapnoise_test(cli_realdata_test SOURCES cli_realdata_test.cc LIBS mocapnoise_test_support nlohmann_json::nlohmann_json)
   add_dependencies(cli_realdata_test mocapnoise)
   # The fixture's analysis JSON (plain, --psd, --fit auto) to the last bit against

@@ -83,10 +83,10 @@ void FamilyPanel(std::ostream& svg, const json& study, const json& ch, double px
     }
   }
   svg << "</g>\n";
-  const std::string level = "bands: the curves' confidence bounds";
   const bool any = std::any_of(study["anomalies"].begin(), study["anomalies"].end(),
                                [&](const json& an) { return an["channel"] == ch["name"]; });
-  DrawLegend(svg, a, legend, any ? "red ring: more is worse (" + level + ")" : level);
+  DrawLegend(svg, a, legend,
+             any ? "bands: bounds; red ring: more is worse" : "bands: the curves' bounds");
 }
 
 // The power-law coefficients of the fits against the label: log y (decades) or linear y,
@@ -194,9 +194,8 @@ void CoefficientPanel(std::ostream& svg, const json& study, const json& ch, doub
   svg << "<text x='" << (p.x0 + p.x1) / 2 << "' y='" << p.y1 + 38
       << "' font-size='12' text-anchor='middle'>" << XmlEscaped(study["by"].get<std::string>())
       << "</text>\n";
-  const std::string unit = ch.value("unit", "mm");
-  const std::string y_title = log_y ? "coefficient (" + UnitPower(unit, 2) + "·sᵏ, see legend)"
-                                    : "coefficient / its family maximum (linear)";
+  const std::string y_title =
+      log_y ? "coefficient (units in the legend)" : "coefficient / its family maximum (linear)";
   svg << "<text transform='translate(" << px + 22 << "," << (p.y0 + p.y1) / 2
       << ") rotate(-90)' font-size='12' text-anchor='middle'>" << XmlEscaped(y_title)
       << "</text>\n";
@@ -218,14 +217,17 @@ void CoefficientPanel(std::ostream& svg, const json& study, const json& ch, doub
     }
     svg << "<polyline class='coefficient' points='" << line.str() << "' fill='none' stroke='"
         << s.color << "' stroke-width='1.5'/>\n";
-    legend.push_back({LegendEntry::Kind::kMeasured, s.color, s.title, ""});
+    const json& units = ch["coefficients"]["units"];
+    legend.push_back(
+        {LegendEntry::Kind::kMeasured, s.color, s.title,
+         units.is_object() && units.contains(s.key) ? units[s.key].get<std::string>() : ""});
   }
   svg << "</g>\n";
   DrawLegend(svg, a, legend,
-             series.empty() ? "no fit: run compare --fit auto"
-                            : (log_y ? "bars: 95 % bootstrap intervals; below 10" +
-                                           Superscript(int(ly0)) + " not drawn"
-                                     : "bars: 95 % bootstrap intervals"));
+             series.empty()
+                 ? "no fit: run compare --fit auto"
+                 : (log_y ? "bars: 95 % intervals; < 10" + Superscript(int(ly0)) + " not drawn"
+                          : "bars: 95 % bootstrap intervals"));
 }
 
 }  // namespace

@@ -1,0 +1,126 @@
+#!/usr/bin/python3
+"""Issue 12 acceptance 1, 4 and 5 through the CLI: `simulate --family` writes a family of known
+truth; `compare` reproduces each member's curve exactly as `analyze` gives it and its
+coefficient series equal the members' fits; exit 0 / 8 / 2; the SVG parses, its legend is in
+label order and it has log-log axes with units. Short members (2^14 samples) keep it fast; the
+acceptance rates on 20 seeds are tests/study_test.cc."""
+
+import json
+import os
+import shutil
+import subprocess
+import tempfile
+import unittest
+import xml.etree.ElementTree as ET
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+CLI = os.environ.get("MOCAPNOISE_CLI", os.path.join(ROOT, "build/client/mocapnoise"))
+FAMILY = os.path.join(ROOT, "tests/data/study/t40_y1.json")
+
+
+def run(*args, check=True):
+    p = subprocess.run([CLI, *args], capture_output=True, text=True, timeout=600)
+    if check and p.returncode not in (0, 8):
+        raise AssertionError(f"{args}: exit {p.returncode}\n{p.stderr}")
+    return p
+
+
+class StudyCli(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.dir = tempfile.mkdtemp(prefix="mocapnoise-study-")
+        words = run("simulate", "--family", FAMILY, "--duration", "136.54", "--markers", "1",
+                    "-o", os.path.join(cls.dir, "fam")).stdout.split()
+        cls.words = words
+        cls.members = [w.rsplit(":", 1)[0] for w in words]
+
+    @classmethod
+    def tearDownClass(cls):
+        shutil.rmtree(cls.dir, ignore_errors=True)
+
+    def test_family_files_and_words(self):
+        self.assertEqual(len(self.words), 7)
+        self.assertTrue(self.words[0].endswith("fam/t40_2.c3d:cameras=2,type=T40"), self.words[0])
+        for f in self.members:
+            self.assertTrue(os.path.getsize(f) > 0)
+
+    def test_compare_reproduces_analyze_curves_and_fits(self):
+        opts = ["--channels", "M1.x,M1.z", "--fit", "auto"]
+        p = run("compare", *self.words, "--by", "cameras", "--json", *opts)
+        study = json.loads(p.stdout)
+        self.assertEqual(study["schema"], "mocapnoise.study/1")
+        self.assertEqual([m["value"] for m in study["members"]], [2, 3, 4, 5, 6, 8, 10])
+        self.assertEqual(study["members"][0]["labels"], {"cameras": "2", "type": "T40"})
+        self.assertEqual(p.returncode, 8 if study["anomalies"] else 0)
+        for k, path in enumerate(self.members):
+            a = json.loads(run("analyze", path, "--json", *opts).stdout)
+            for ch in study["channels"]:
+                mine = next(c for c in a["channels"] if c["name"] == ch["name"])
+                self.assertEqual(ch["curves"][k]["member"], os.path.basename(path))
+                self.assertEqual(ch["curves"][k]["points"], mine["curves"]["oadev"])
+                for key in ("h_m2", "h_m1", "h_0", "h_1", "h_2", "drift"):
+                    self.assertEqual(ch["coefficients"][key]["value"][k], mine["fit"][key])
+                    self.assertEqual(ch["coefficients"][key]["ci95"][k], mine["fit"]["ci95"][key])
+                self.assertEqual(ch["coefficients"]["gauss_markov"][k], mine["fit"]["gauss_markov"])
+
+    def test_planted_fault_exit_8_and_clean_exit_0(self):
+        with open(FAMILY, encoding="utf-8") as f:
+            fam = json.load(f)[1:]  # 3..10 cameras
+        fam[2]["h_0"] *= 1.69  # 5 cameras: white deviation x 1.3
+        path = os.path.join(self.dir, "faulty.json")
+        with open(path, "w", encoding="utf-8") as f:
+            json.dump(fam, f)
+        words = run("simulate", "--family", path, "--duration", "136.54", "--markers", "1",
+                    "--seed", "7", "-o", os.path.join(self.dir, "faulty")).stdout.split()
+        p = run("compare", *words, "--by", "cameras", "--channels", "M1.x", "--json")
+        self.assertEqual(p.returncode, 8, p.stderr)
+        a = json.loads(p.stdout)["anomalies"]
+        self.assertEqual({(x["from"], x["to"], x["channel"]) for x in a},
+                         {("t40_4.c3d", "t40_5.c3d", "M1.x")})
+        self.assertEqual(a[0]["kind"], "more_is_worse")
+        self.assertGreater(a[0]["ratio"], 1.1)
+        table = run("compare", *words, "--by", "cameras", "--channels", "M1.x").stdout
+        self.assertIn("ANOMALY M1.x: t40_4.c3d -> t40_5.c3d", table)
+        clean = run("compare", *self.words[1:], "--by", "cameras", "--channels", "M1.x")
+        self.assertEqual(clean.returncode, 0, clean.stdout)
+        self.assertIn("no anomaly", clean.stdout)
+
+    def test_bad_input_exits_2_with_a_reason(self):
+        odd = os.path.join(self.dir, "odd100.c3d")
+        run("simulate", "--h0", "1e-6", "--duration", "60", "--rate", "100", "--markers", "1",
+            "-o", odd)
+        cases = [
+            ([*self.words[:2], odd + ":cameras=9"], "different sample rates"),
+            ([*self.words[:2]], "no label 'room'", "room"),
+            ([self.members[0] + ":cameras=two", self.words[1]], "'two' is not a number"),
+            ([self.members[0] + ":cameras=3", self.words[1]], "both have cameras=3"),
+            ([self.words[0]], "at least two members"),
+            ([self.members[0]] + self.words[1:2], "FILE:KEY=VALUE"),
+        ]
+        for words, expect, *by in cases:
+            p = run("compare", *words, "--by", by[0] if by else "cameras", "--channels", "M1.x",
+                    check=False)
+            self.assertEqual(p.returncode, 2, (words, p.stderr))
+            self.assertIn(expect, p.stderr)
+            self.assertEqual(p.stdout, "")
+
+    def test_svg_legend_in_label_order_with_units(self):
+        svg = os.path.join(self.dir, "study.svg")
+        run("compare", *self.words, "--by", "cameras", "--channels", "M1.x", "--plot", svg)
+        root = ET.parse(svg).getroot()
+        ns = "{http://www.w3.org/2000/svg}"
+        texts = ["".join(t.itertext()) for t in root.iter(ns + "text")]
+        legend = [t for t in texts if t.startswith("cameras = ")]
+        self.assertEqual(legend, [f"cameras = {n}" for n in (2, 3, 4, 5, 6, 8, 10)])
+        self.assertIn("τ (s)", texts)
+        self.assertIn("oadev (mm)", texts)
+        self.assertEqual(len([p for p in root.iter(ns + "polygon") if p.get("class") == "band"]), 7)
+        # DIR: one SVG per channel.
+        out = os.path.join(self.dir, "plots")
+        run("compare", *self.words[:3], "--by", "cameras", "--channels", "M1.x,M1.y",
+            "--plot", out)
+        self.assertEqual(sorted(os.listdir(out)), ["study-M1.x.svg", "study-M1.y.svg"])
+
+
+if __name__ == "__main__":
+    unittest.main()
