@@ -61,6 +61,12 @@ std::string Fixed(double v, int digits = 3) {
   return s.str();
 }
 
+// A label value as given: 5 cameras, not 5.0.
+std::string ValueText(const nlohmann::json& v) {
+  if (v.is_string()) return v.get<std::string>();
+  return Fixed(v.get<double>(), 6);
+}
+
 // The member's deviation at the octave point nearest tau (log distance), or NaN.
 double DevNear(const nlohmann::json& points, double tau) {
   double best = NAN, dist = HUGE_VAL;
@@ -90,7 +96,7 @@ void WriteStudyTable(const nlohmann::json& s, std::ostream& out) {
       const auto& pts = ch["curves"][k]["points"];
       const auto& h0 = ch["coefficients"]["h_0"]["value"][k];
       out << "  " << std::setw(28) << ch["curves"][k]["member"].get<std::string>() << std::setw(10)
-          << s["members"][k]["value"].dump() << std::setw(12) << Fixed(DevNear(pts, tau0))
+          << ValueText(s["members"][k]["value"]) << std::setw(12) << Fixed(DevNear(pts, tau0))
           << std::setw(12) << Fixed(DevNear(pts, 1)) << std::setw(12) << Fixed(DevNear(pts, 10))
           << (h0.is_null() ? "-" : Fixed(h0.get<double>())) << "\n";
     }

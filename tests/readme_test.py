@@ -64,7 +64,8 @@ NOT_RUN = {
 RUN = ("Quick start (fresh Debian 12)", "A server and a first remote job (three commands)",
        "Analysing a recording", "Remote commands (`mocapnoise`)",
        "The API (`proto/mocapnoise/v1/noise_analysis_service.proto`)",
-       "Real recordings: dead channels, model outputs, units, time columns, motion")
+       "Real recordings: dead channels, model outputs, units, time columns, motion",
+       "Comparing camera setups")
 
 
 def port_free(port):
@@ -194,6 +195,17 @@ class ReadmeBlocks(unittest.TestCase):
         doc = json.loads(p.stdout)  # standard output is the JSON alone
         self.assertEqual([c["name"] for c in doc["channels"]], ["LASI.z", "dist(LASI,RASI)"])
         self.assertIn("fit.svg", p.stderr)
+
+    def test_comparing_camera_setups(self):
+        shutil.copy(os.path.join(ROOT, "tests/data/study/t40_y1_failing10.json"), self.dir)
+        p = self.run_block("Comparing camera setups")
+        self.assertIn("exit 8", p.stdout)
+        self.assertIn("ANOMALY M1.z: t40_8.c3d -> t40_10.c3d", p.stdout)
+        study = json.load(open(os.path.join(self.dir, "study.json"), encoding="utf-8"))
+        self.assertEqual({(a["from"], a["to"]) for a in study["anomalies"]},
+                         {("t40_8.c3d", "t40_10.c3d")})
+        self.assertEqual(sorted(os.listdir(os.path.join(self.dir, "study"))),
+                         ["study-M1.z.svg", "study-dist_M1_M2_.svg"])
 
     def test_analysing_a_recording(self):
         shutil.copy(os.path.join(ROOT, "tests/data/static_two_markers.c3d"),
