@@ -76,7 +76,7 @@ TEST(Study, OrdersByTheNumberAndFindsTheStepThatGrew) {
 }
 
 TEST(Study, BadMembersAreErrorsThatNameThem) {
-  auto message = [](std::vector<StudyMember> m, StudyOptions o = ByCameras()) {
+  auto message = [](std::vector<StudyMember> m, const StudyOptions& o = ByCameras()) {
     try {
       BuildStudy(std::move(m), o);
     } catch (const SpecError& e) {
