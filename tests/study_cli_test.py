@@ -2,8 +2,9 @@
 """Issue 12 acceptance 1, 4 and 5 through the CLI: `simulate --family` writes a family of known
 truth; `compare` reproduces each member's curve exactly as `analyze` gives it and its
 coefficient series equal the members' fits; exit 0 / 8 / 2; the SVG parses, its legend is in
-label order and it has log-log axes with units. Short members (2^14 samples) keep it fast; the
-acceptance rates on 20 seeds are tests/study_test.cc."""
+label order and it has log-log axes with units. Short members (2^14 samples) keep it fast
+(MOCAPNOISE_STUDY_SAMPLES=1048576 for the issue's 2^20); the acceptance rates on 20 seeds are
+tests/study_test.cc."""
 
 import json
 import os
@@ -16,6 +17,8 @@ import xml.etree.ElementTree as ET
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CLI = os.environ.get("MOCAPNOISE_CLI", os.path.join(ROOT, "build/client/mocapnoise"))
 FAMILY = os.path.join(ROOT, "tests/data/study/t40_y1.json")
+# Members of 2^14 samples at 120 Hz; MOCAPNOISE_STUDY_SAMPLES=1048576 runs it on 2^20.
+DURATION = str(int(os.environ.get("MOCAPNOISE_STUDY_SAMPLES", "16384")) / 120)
 
 
 def run(*args, check=True):
@@ -29,7 +32,7 @@ class StudyCli(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         cls.dir = tempfile.mkdtemp(prefix="mocapnoise-study-")
-        words = run("simulate", "--family", FAMILY, "--duration", "136.54", "--markers", "1",
+        words = run("simulate", "--family", FAMILY, "--duration", DURATION, "--markers", "1",
                     "-o", os.path.join(cls.dir, "fam")).stdout.split()
         cls.words = words
         cls.members = [w.rsplit(":", 1)[0] for w in words]
@@ -70,7 +73,7 @@ class StudyCli(unittest.TestCase):
         path = os.path.join(self.dir, "faulty.json")
         with open(path, "w", encoding="utf-8") as f:
             json.dump(fam, f)
-        words = run("simulate", "--family", path, "--duration", "136.54", "--markers", "1",
+        words = run("simulate", "--family", path, "--duration", DURATION, "--markers", "1",
                     "--seed", "7", "-o", os.path.join(self.dir, "faulty")).stdout.split()
         p = run("compare", *words, "--by", "cameras", "--channels", "M1.x", "--json")
         self.assertEqual(p.returncode, 8, p.stderr)
