@@ -88,6 +88,20 @@ class StudyCli(unittest.TestCase):
         self.assertEqual(clean.returncode, 0, clean.stdout)
         self.assertIn("no anomaly", clean.stdout)
 
+    def test_paper_vantage_rows_find_the_failing_camera(self):
+        # Table A3 c) (Vantage, z1), 'All' taken as 10 cameras: its white level 1.96e-4 beside
+        # 1.01e-4 for 9 (the paper's Fig. 11, 10 cameras noisier than 9). The model ADEV of
+        # these rows rises x1.5-1.6 at 9 -> 10, x1.9 at 8 -> 9 and 4 -> 5, and falls at every
+        # tau at 3 -> 4 and 6 -> 8.
+        family = os.path.join(ROOT, "tests/data/study/vantage_z1.json")
+        words = run("simulate", "--family", family, "--duration", str(32768 / 120), "--markers",
+                    "1", "-o", os.path.join(self.dir, "vantage")).stdout.split()
+        p = run("compare", *words, "--by", "cameras", "--channels", "M1.z", "--json")
+        self.assertEqual(p.returncode, 8)
+        steps = {(a["from_value"], a["to_value"]) for a in json.loads(p.stdout)["anomalies"]}
+        self.assertLessEqual({(9, 10), (8, 9), (4, 5)}, steps)
+        self.assertFalse(steps & {(3, 4), (6, 8)}, steps)
+
     def test_bad_input_exits_2_with_a_reason(self):
         odd = os.path.join(self.dir, "odd100.c3d")
         run("simulate", "--h0", "1e-6", "--duration", "60", "--rate", "100", "--markers", "1",
