@@ -34,6 +34,7 @@ mocapnoise_test(c3d_test SOURCES c3d_test.cc LIBS mocapnoise_test_support nlohma
 mocapnoise_test(model_test SOURCES model_test.cc LIBS mocapnoise_core)
 mocapnoise_test(simulate_test SOURCES simulate_test.cc LIBS mocapnoise_core)
 mocapnoise_test(fit_test SOURCES fit_test.cc LIBS mocapnoise_core)
+mocapnoise_test(compare_study_test SOURCES compare_study_test.cc LIBS mocapnoise_report)
 mocapnoise_test(recovery_test SOURCES recovery_test.cc LIBS mocapnoise_core)
 mocapnoise_test(avar_correlation_test SOURCES avar_correlation_test.cc LIBS mocapnoise_core)
 target_include_directories(avar_correlation_test PRIVATE ${PROJECT_SOURCE_DIR}/core)
@@ -65,6 +66,12 @@ if(MOCAPNOISE_BUILD_CLIENT)
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(plot_svg PROPERTIES TIMEOUT 900
     ENVIRONMENT "MOCAPNOISE_CLI=$<TARGET_FILE:mocapnoise>;${refdata_env}")
+  # compare and simulate --family (issue 12): curves and fits as analyze gives them, exit
+  # codes, the study SVG.
+  add_test(NAME study_cli COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/study_cli_test.py
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(study_cli PROPERTIES TIMEOUT 600
+    ENVIRONMENT "MOCAPNOISE_CLI=$<TARGET_FILE:mocapnoise>")
   mocapnoise_test(cli_realdata_test SOURCES cli_realdata_test.cc LIBS mocapnoise_test_support nlohmann_json::nlohmann_json)
   add_dependencies(cli_realdata_test mocapnoise)
   # The fixture's analysis JSON (plain, --psd, --fit auto) to the last bit against
