@@ -6,8 +6,6 @@
 // MOCAPNOISE_STUDY_SAMPLES=1048576 runs the same rates on 2^20-sample members (README
 // "Comparing camera setups").
 
-#include "mocapnoise/study.h"
-
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -18,6 +16,7 @@
 #include "mocapnoise/error.h"
 #include "mocapnoise/report/model_json.h"
 #include "mocapnoise/simulate.h"
+#include "mocapnoise/study.h"
 
 namespace mocapnoise {
 namespace {

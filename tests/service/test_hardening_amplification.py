@@ -1,0 +1,199 @@
+"""Hardening, amplification: a small input must not cost large resources. Declared rates,
+columns and channels, one stream's size and all open streams' memory together. Black-box,
+against the real binaries."""
+
+import random
+
+from hardening_support import *  # noqa: F401,F403 (the suites' shared helpers)
+
+# ---------------------------------------------------------------------------------------------
+# 5: amplification.
+
+
+class AmplificationTest(unittest.TestCase):
+    """Default limits (--max-rate-hz 100000, --max-channels 3000)."""
+
+    def setUp(self):
+        self.server = start_server(workers=1)
+        self.addCleanup(self.server.shutdown)
+        self.ch, self.stub = stub_for(self.server.addr)
+        self.addCleanup(self.ch.close)
+
+    def cancel(self, name):
+        code_of(lambda: self.stub.CancelJob(pb.CancelJobRequest(name=name), timeout=5))
+
+    def test_stream_rate_above_max_rate_hz_is_invalid_argument_at_header(self):
+        watch = RssWatch(self.server.proc, kill_above_mib=1500)
+
+        def msgs(rate):
+            yield stream_header(rate_hz=rate, name="fast")
+            for b in range(4):
+                yield frames(b * 500, [1.0, 2.0, 3.0] * 500)
+
+        code, msg, job = code_of(lambda: self.stub.StreamSamples(msgs(1e8), timeout=30))
+        if job is not None:
+            self.cancel(job.name)
+        time.sleep(2)
+        growth = watch.stop()
+        self.assertFalse(watch.killed, "the server passed 1.5 GB RSS and was killed")
+        self.assertEqual(code, grpc.StatusCode.INVALID_ARGUMENT,
+                         f"rate_hz 1e8 stream: {code} {msg}")
+        self.assertTrue(names_limit(msg, RATE_WORDS), f"message {msg!r} names no rate limit")
+        self.assertLess(growth, 100, f"RSS grew {growth:.0f} MiB")
+        for rate in (-5.0, float("inf"), float("nan"), 100000.5, 1e-300, 0.0009):
+            code, msg, job = code_of(lambda: self.stub.StreamSamples(msgs(rate), timeout=30))
+            if job is not None:
+                self.cancel(job.name)
+            self.assertEqual(code, grpc.StatusCode.INVALID_ARGUMENT, f"rate_hz {rate}: {code}")
+            self.assertIn("min_rate_hz", msg, f"rate_hz {rate}: {msg}")
+        # The limits themselves are allowed.
+        for rate in (100000.0, 0.001):
+            code, msg, job = code_of(lambda: self.stub.StreamSamples(msgs(rate), timeout=30))
+            self.assertEqual(code, OK, f"rate_hz {rate} (a limit) was refused: {msg}")
+            self.cancel(job.name)
+
+    def test_file_rate_below_min_rate_hz_fails_the_job(self):
+        data = ("\n".join(["x"] + [str(i % 7) for i in range(300)]) + "\n").encode()
+        job = upload(self.stub, data, file_name="slow.csv", format=pb.RECORDING_FORMAT_CSV,
+                     spec=pb.AnalysisSpec(rate_hz=1e-300), timeout=30)
+        done = wait_final(self.stub, job.name, timeout_s=30)
+        self.assertEqual(done.state, pb.JOB_STATE_FAILED, "a 1e-300 Hz recording was analysed")
+        self.assertIn("min_rate_hz", done.error.message)
+
+    def test_max_channels_counts_only_the_selected_channels(self):
+        # 5000 columns (over the default --max-channels 3000); selecting two of them is fine.
+        rng = random.Random(7)
+        n = 5000
+        rows = [",".join(f"c{i}" for i in range(n))]
+        rows += [",".join(f"{rng.gauss(0, 1):.3f}" for _ in range(n)) for _ in range(300)]
+        data = ("\n".join(rows) + "\n").encode()
+        job = upload(self.stub, data, file_name="wide.csv", format=pb.RECORDING_FORMAT_CSV,
+                     spec=pb.AnalysisSpec(rate_hz=100, channels="c1,c4999"), timeout=60)
+        done = wait_final(self.stub, job.name, timeout_s=60)
+        self.assertEqual(done.state, pb.JOB_STATE_SUCCEEDED,
+                         f"two selected channels of 5000: {done.error.code} {done.error.message}")
+        # Without a selection the limit holds and its hint is one the user can follow.
+        job = upload(self.stub, data, file_name="wide.csv", format=pb.RECORDING_FORMAT_CSV,
+                     spec=pb.AnalysisSpec(rate_hz=100), timeout=60)
+        done = wait_final(self.stub, job.name, timeout_s=60)
+        self.assertEqual(done.state, pb.JOB_STATE_FAILED)
+        self.assertIn("--max-channels", done.error.message)
+        self.assertIn("--channels", done.error.message)
+
+    def test_csv_with_100000_columns_fails_fast_naming_channel_limit(self):
+        n = 100000
+        rows = [",".join(f"c{i}" for i in range(n))] + [",".join("1" for _ in range(n))] * 3
+        data = ("\n".join(rows) + "\n").encode()
+        watch = RssWatch(self.server.proc, kill_above_mib=1500)
+        t0 = time.monotonic()
+        code, msg, job = code_of(lambda: upload(self.stub, data, file_name="wide.csv",
+                                                format=pb.RECORDING_FORMAT_CSV,
+                                                spec=pb.AnalysisSpec(rate_hz=100), timeout=30))
+        try:
+            if code == OK:
+                done = wait_final(self.stub, job.name, timeout_s=10)
+            else:
+                done = None
+        except grpc.RpcError as e:
+            done = None
+            code, msg = e.code(), e.details()
+        elapsed = time.monotonic() - t0
+        time.sleep(0.5)
+        growth = watch.stop()
+        if job is not None and (done is None or done.state not in
+                                (pb.JOB_STATE_FAILED, pb.JOB_STATE_SUCCEEDED)):
+            self.cancel(job.name)
+        self.assertFalse(watch.killed, "the server passed 1.5 GB RSS and was killed")
+        self.assertEqual(code, OK, f"the upload itself: {code} {msg}")
+        self.assertIsNotNone(done)
+        self.assertEqual(done.state, pb.JOB_STATE_FAILED,
+                         f"100 000-column job after {elapsed:.1f} s: state {done.state}")
+        self.assertLess(elapsed, 10)
+        self.assertIn(done.error.code, ("INVALID_ARGUMENT", "RESOURCE_EXHAUSTED"),
+                      done.error.message)
+        self.assertTrue(names_limit(done.error.message, CHANNEL_WORDS),
+                        f"error {done.error.message!r} does not name the channel limit")
+        self.assertLess(growth, 100, f"RSS grew {growth:.0f} MiB")
+
+
+class StreamSizeLimitTest(unittest.TestCase):
+    def test_stream_beyond_max_stream_mb_is_resource_exhausted(self):
+        s = start_server("--max-stream-mb", "1", workers=1)
+        self.addCleanup(s.shutdown)
+        ch, stub = stub_for(s.addr)
+        self.addCleanup(ch.close)
+        per_batch = 3 * 2048  # 48 KiB of positions
+
+        def msgs(total_bytes):
+            yield stream_header(rate_hz=100.0, spec=pb.AnalysisSpec(estimators="oadev"))
+            sent, frame = 0, 0
+            while sent < total_bytes:
+                yield frames(frame, [0.5] * per_batch)
+                sent += per_batch * 8
+                frame += per_batch // 3
+
+        code, msg, job = code_of(lambda: stub.StreamSamples(msgs(512 << 10), timeout=60))
+        self.assertEqual(code, OK, f"a 0.5 MiB stream under --max-stream-mb 1: {msg}")
+        code, msg, job = code_of(lambda: stub.StreamSamples(msgs(2 << 20), timeout=60))
+        if job is not None:
+            code_of(lambda: stub.CancelJob(pb.CancelJobRequest(name=job.name), timeout=5))
+        self.assertEqual(code, RE, f"a 2 MiB stream under --max-stream-mb 1: {code} {msg}")
+
+
+class StreamsTogetherLimitTest(unittest.TestCase):
+    """Outside tester: six concurrent 400 MB streams from two tokens took the server to 3.3 GB,
+    and the idle server kept 1.5 GB after they ended. All open streams share one budget now
+    (shown on /metrics), and a closed stream's blocks are unmapped (frame_blocks_test)."""
+
+    def test_streams_share_max_streams_mb_and_credit_it_back_when_they_close(self):
+        admin = harness.free_port()
+        s = start_server("--max-streams-mb", "24", "--admin-listen", f"127.0.0.1:{admin}",
+                         workers=1)
+        self.addCleanup(s.shutdown)
+        ch, stub = stub_for(s.addr)
+        self.addCleanup(ch.close)
+        per_batch = 3 * 2048  # 48 KiB of positions
+
+        def msgs(total_bytes):
+            yield stream_header(rate_hz=100.0, spec=pb.AnalysisSpec(estimators="oadev"))
+            for i in range(total_bytes // (per_batch * 8)):
+                yield frames(i * (per_batch // 3), [0.5 + 1e-3 * (i % 7)] * per_batch)
+
+        def cancel(job):
+            if job is not None:
+                code_of(lambda: stub.CancelJob(pb.CancelJobRequest(name=job.name), timeout=5))
+
+        def held_mib():
+            with urllib.request.urlopen(f"http://127.0.0.1:{admin}/metrics", timeout=10) as r:
+                for line in r.read().decode().splitlines():
+                    if line.startswith("mocapnoise_stream_memory_bytes "):
+                        return float(line.split()[-1]) / (1 << 20)
+            return None
+
+        self.assertEqual(held_mib(), 0)
+        gate = threading.Event()
+        self.addCleanup(gate.set)
+        # A holds 12 MiB of positions in two 8 MiB blocks (16 MiB of the 24) and stays open.
+        a = IdleCall(stub.StreamSamples, list(msgs(12 << 20)), gate)
+        self.assertEqual(harness.eventually(lambda: held_mib() == 16, 30 * TIME_SCALE), True,
+                         f"stream A holds {held_mib()} MiB")
+        code, msg, job = code_of(lambda: stub.StreamSamples(msgs(12 << 20), timeout=60))
+        cancel(job)
+        self.assertEqual(code, RE, f"a second 12 MiB stream beside A under 24 MiB: {code} {msg}")
+        self.assertIn("--max-streams-mb", msg)
+        self.assertEqual(harness.eventually(lambda: held_mib() == 16, 10 * TIME_SCALE), True,
+                         f"after the refused stream {held_mib()} MiB are held, not A's 16")
+        gate.set()
+        code, msg, _ = a.outcome(30 * TIME_SCALE)
+        self.assertEqual(code, OK, f"stream A, once it closed: {msg}")
+        for j in stub.ListJobs(pb.ListJobsRequest(), timeout=10).jobs:
+            cancel(j)
+        self.assertEqual(harness.eventually(lambda: held_mib() == 0, 10 * TIME_SCALE), True,
+                         f"closed streams still hold {held_mib()} MiB")
+        code, msg, job = code_of(lambda: stub.StreamSamples(msgs(12 << 20), timeout=60))
+        cancel(job)
+        self.assertEqual(code, OK, f"a 12 MiB stream after A closed: {msg}")
+
+
+if __name__ == "__main__":
+    unittest.main(verbosity=2)
