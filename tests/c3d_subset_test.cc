@@ -81,8 +81,10 @@ Recording Synthetic(size_t markers, size_t frames) {
   return rec;
 }
 
-TEST(C3dSubset, EveryProcessorAndStorageFromOurWriter) {
-  const Recording source = Synthetic(5, 3001);  // more than one block of frames
+// Calls f(bytes, what) with the source written by our writer for every processor type and
+// storage.
+template <typename F>
+void ForEachEncoding(const Recording& source, F f) {
   for (C3dProcessor proc : {C3dProcessor::kIntel, C3dProcessor::kDec, C3dProcessor::kMips}) {
     for (C3dStorage storage : {C3dStorage::kInt16, C3dStorage::kFloat}) {
       C3dWriteOptions w;
@@ -91,14 +93,21 @@ TEST(C3dSubset, EveryProcessorAndStorageFromOurWriter) {
       const std::vector<uint8_t> bytes = EncodeC3d(source, w);
       const std::string what =
           "processor " + std::to_string(int(proc)) + " storage " + std::to_string(int(storage));
-      const Recording all = ReadC3d(bytes, what);
-      for (const auto& channels : SubsetsOf(all)) {
-        ReadOptions o;
-        o.channels = channels;
-        ExpectSubsetMatches(all, channels, ReadC3d(bytes, what, o), what);
-      }
+      f(bytes, what);
     }
   }
+}
+
+TEST(C3dSubset, EveryProcessorAndStorageFromOurWriter) {
+  const Recording source = Synthetic(5, 3001);  // more than one block of frames
+  ForEachEncoding(source, [](const std::vector<uint8_t>& bytes, const std::string& what) {
+    const Recording all = ReadC3d(bytes, what);
+    for (const auto& channels : SubsetsOf(all)) {
+      ReadOptions o;
+      o.channels = channels;
+      ExpectSubsetMatches(all, channels, ReadC3d(bytes, what, o), what);
+    }
+  });
 }
 
 TEST(C3dSubset, RealFilesThroughTheMappedReader) {
@@ -130,47 +139,39 @@ TEST(C3dSubset, RealFilesThroughTheMappedReader) {
 // counts and warnings, and empty residual tracks, for every processor and storage.
 TEST(C3dSubset, WithoutResidualsTheRestIsTheSame) {
   const Recording source = Synthetic(4, 2500);
-  for (C3dProcessor proc : {C3dProcessor::kIntel, C3dProcessor::kDec, C3dProcessor::kMips}) {
-    for (C3dStorage storage : {C3dStorage::kInt16, C3dStorage::kFloat}) {
-      C3dWriteOptions w;
-      w.processor = proc;
-      w.storage = storage;
-      const std::vector<uint8_t> bytes = EncodeC3d(source, w);
-      const std::string what =
-          "processor " + std::to_string(int(proc)) + " storage " + std::to_string(int(storage));
-      const Recording all = ReadC3d(bytes, what);
-      for (const std::vector<std::string>& channels :
-           std::vector<std::vector<std::string>>{{}, {"M2.y"}}) {
-        ReadOptions o;
-        o.channels = channels;
-        // The sample counts cover the decoded markers: compared with the same channels.
-        const Recording with = ReadC3d(bytes, what, o);
-        o.residuals = false;
-        const Recording some = ReadC3d(bytes, what, o);
-        ASSERT_EQ(all.markers.size(), some.markers.size()) << what;
-        EXPECT_EQ(all.warnings, some.warnings) << what;
-        ASSERT_TRUE(with.c3d && some.c3d) << what;
-        EXPECT_EQ(with.c3d->modelled_samples, some.c3d->modelled_samples) << what;
-        EXPECT_EQ(with.c3d->invalid_samples, some.c3d->invalid_samples) << what;
-        const std::vector<bool> need = MarkersNeeded(
-            [&] {
-              std::vector<std::string> labels;
-              for (const MarkerTrack& m : all.markers) labels.push_back(m.label);
-              return labels;
-            }(),
-            channels);
-        for (size_t p = 0; p < all.markers.size(); ++p) {
-          const MarkerTrack &a = all.markers[p], &s = some.markers[p];
-          EXPECT_TRUE(s.residual.empty()) << what;
-          if (!need[p]) continue;
-          EXPECT_FALSE(a.residual.empty()) << what;
-          EXPECT_TRUE(SameBits(a.x, s.x) && SameBits(a.y, s.y) && SameBits(a.z, s.z) &&
-                      SameBits(a.flags, s.flags))
-              << what << " " << a.label;
-        }
+  ForEachEncoding(source, [](const std::vector<uint8_t>& bytes, const std::string& what) {
+    const Recording all = ReadC3d(bytes, what);
+    for (const std::vector<std::string>& channels :
+         std::vector<std::vector<std::string>>{{}, {"M2.y"}}) {
+      ReadOptions o;
+      o.channels = channels;
+      // The sample counts cover the decoded markers: compared with the same channels.
+      const Recording with = ReadC3d(bytes, what, o);
+      o.residuals = false;
+      const Recording some = ReadC3d(bytes, what, o);
+      ASSERT_EQ(all.markers.size(), some.markers.size()) << what;
+      EXPECT_EQ(all.warnings, some.warnings) << what;
+      ASSERT_TRUE(with.c3d && some.c3d) << what;
+      EXPECT_EQ(with.c3d->modelled_samples, some.c3d->modelled_samples) << what;
+      EXPECT_EQ(with.c3d->invalid_samples, some.c3d->invalid_samples) << what;
+      const std::vector<bool> need = MarkersNeeded(
+          [&] {
+            std::vector<std::string> labels;
+            for (const MarkerTrack& m : all.markers) labels.push_back(m.label);
+            return labels;
+          }(),
+          channels);
+      for (size_t p = 0; p < all.markers.size(); ++p) {
+        const MarkerTrack &a = all.markers[p], &s = some.markers[p];
+        EXPECT_TRUE(s.residual.empty()) << what;
+        if (!need[p]) continue;
+        EXPECT_FALSE(a.residual.empty()) << what;
+        EXPECT_TRUE(SameBits(a.x, s.x) && SameBits(a.y, s.y) && SameBits(a.z, s.z) &&
+                    SameBits(a.flags, s.flags))
+            << what << " " << a.label;
       }
     }
-  }
+  });
 }
 
 // The mapped reader and the in-memory one agree (same values, same warnings).

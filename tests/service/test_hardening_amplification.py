@@ -116,21 +116,19 @@ class AmplificationTest(unittest.TestCase):
         self.assertLess(growth, 100, f"RSS grew {growth:.0f} MiB")
 
 
+def msgs(total_bytes, per_batch=3 * 2048):
+    """A one-marker stream of at least total_bytes of positions, in 48 KiB batches."""
+    yield stream_header(rate_hz=100.0, spec=pb.AnalysisSpec(estimators="oadev"))
+    for i in range(-(-total_bytes // (per_batch * 8))):
+        yield frames(i * (per_batch // 3), [0.5 + 1e-3 * (i % 7)] * per_batch)
+
+
 class StreamSizeLimitTest(unittest.TestCase):
     def test_stream_beyond_max_stream_mb_is_resource_exhausted(self):
         s = start_server("--max-stream-mb", "1", workers=1)
         self.addCleanup(s.shutdown)
         ch, stub = stub_for(s.addr)
         self.addCleanup(ch.close)
-        per_batch = 3 * 2048  # 48 KiB of positions
-
-        def msgs(total_bytes):
-            yield stream_header(rate_hz=100.0, spec=pb.AnalysisSpec(estimators="oadev"))
-            sent, frame = 0, 0
-            while sent < total_bytes:
-                yield frames(frame, [0.5] * per_batch)
-                sent += per_batch * 8
-                frame += per_batch // 3
 
         code, msg, job = code_of(lambda: stub.StreamSamples(msgs(512 << 10), timeout=60))
         self.assertEqual(code, OK, f"a 0.5 MiB stream under --max-stream-mb 1: {msg}")
@@ -152,12 +150,6 @@ class StreamsTogetherLimitTest(unittest.TestCase):
         self.addCleanup(s.shutdown)
         ch, stub = stub_for(s.addr)
         self.addCleanup(ch.close)
-        per_batch = 3 * 2048  # 48 KiB of positions
-
-        def msgs(total_bytes):
-            yield stream_header(rate_hz=100.0, spec=pb.AnalysisSpec(estimators="oadev"))
-            for i in range(total_bytes // (per_batch * 8)):
-                yield frames(i * (per_batch // 3), [0.5 + 1e-3 * (i % 7)] * per_batch)
 
         def cancel(job):
             if job is not None:
