@@ -45,13 +45,20 @@ inline std::map<std::string, std::string> Labels(
   return {m.begin(), m.end()};
 }
 
+// A client's string quoted in an error message: escaped and cut to 64 bytes, so that a huge
+// name cannot make the status (sent as trailing metadata) larger than a client accepts.
+inline std::string Shown(const std::string& s) {
+  constexpr size_t kShownBytes = 64;
+  if (s.size() <= kShownBytes) return report::Escaped(s);
+  return report::Escaped(s.substr(0, kShownBytes)) + "... (" + std::to_string(s.size()) + " bytes)";
+}
+
 inline Status CheckLabels(const std::map<std::string, std::string>& labels) {
   if (labels.size() > 64) return {StatusCode::INVALID_ARGUMENT, "at most 64 labels"};
   for (const auto& [k, v] : labels) {
     if (k.empty() || k.size() > 64 || k.find('=') != std::string::npos || v.size() > 256) {
       return {StatusCode::INVALID_ARGUMENT,
-              "label '" + report::Escaped(k) +
-                  "': keys are 1-64 characters without '=', values at most 256"};
+              "label '" + Shown(k) + "': keys are 1-64 characters without '=', values at most 256"};
     }
   }
   return Status::OK;

@@ -106,13 +106,13 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
                             });
       if (!nameable) {
         return {StatusCode::INVALID_ARGUMENT,
-                "header.markers[" + std::to_string(i) + "] '" + report::Escaped(m) +
+                "header.markers[" + std::to_string(i) + "] '" + Shown(m) +
                     "': a marker name is 1-" + std::to_string(kMaxMarkerNameChars) +
                     " printable characters without spaces, ',', '(' or ')'"};
       }
       if (!seen.insert(m).second) {
-        return {StatusCode::INVALID_ARGUMENT,
-                "header.markers[" + std::to_string(i) + "] '" + m + "' names a marker twice"};
+        return {StatusCode::INVALID_ARGUMENT, "header.markers[" + std::to_string(i) + "] '" +
+                                                  Shown(m) + "' names a marker twice"};
       }
     }
     if (!(h.rate_hz() >= kMinRateHz) || !(h.rate_hz() <= s_.options().max_rate_hz)) {

@@ -116,6 +116,31 @@ class AmplificationTest(unittest.TestCase):
         self.assertLess(growth, 100, f"RSS grew {growth:.0f} MiB")
 
 
+class HugeNamesTest(unittest.TestCase):
+    """Outside tester: a 100 KB label made the client see 'received initial metadata size
+    exceeds limit' instead of the refusal; the refusal quoted the whole name."""
+
+    def test_huge_label_keys_and_marker_names_are_refused_with_a_short_message(self):
+        s = start_server(workers=1)
+        self.addCleanup(s.shutdown)
+        ch, stub = stub_for(s.addr)
+        self.addCleanup(ch.close)
+        huge = "k" * 100_000
+        for labels in ({huge: "v"}, {"k": huge}):
+            code, msg, job = code_of(lambda: upload(stub, labels=labels, timeout=30))
+            self.assertIsNone(job)
+            self.assertEqual(code, grpc.StatusCode.INVALID_ARGUMENT, msg[:300])
+            self.assertLess(len(msg), 400, msg[:400])
+        for markers in ([huge], ["A", "A" * 1000, "A" * 1000]):
+            code, msg, job = code_of(lambda: stub.StreamSamples(iter([
+                stream_header(markers=markers), frames(0, [1.0, 2.0, 3.0] * len(markers))]),
+                timeout=30))
+            self.assertIsNone(job)
+            self.assertEqual(code, grpc.StatusCode.INVALID_ARGUMENT, msg[:300])
+            self.assertLess(len(msg), 400, msg[:400])
+            self.assertIn("bytes)", msg)
+
+
 def msgs(total_bytes, per_batch=3 * 2048):
     """A one-marker stream of at least total_bytes of positions, in 48 KiB batches."""
     yield stream_header(rate_hz=100.0, spec=pb.AnalysisSpec(estimators="oadev"))
