@@ -1,6 +1,7 @@
 // `mocapnoise compare`: a study of local recordings (the paper's 2..N cameras): each member
 // analysed with the usual analysis options, then compared (mocapnoise/study.h).
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <iomanip>
@@ -11,6 +12,7 @@
 #include "local_commands.h"
 #include "local_input.h"
 #include "mocapnoise/analysis.h"
+#include "mocapnoise/report/escape.h"
 #include "mocapnoise/report/result_json.h"
 #include "mocapnoise/report/spec_args.h"
 #include "mocapnoise/report/study_json.h"
@@ -51,7 +53,23 @@ MemberArg ParseMember(const std::string& word) {
   if (colon == std::string::npos || colon == 0 || word.find('=', colon) == std::string::npos) {
     throw UsageError("a member is FILE:KEY=VALUE[,KEY=VALUE...] (got '" + word + "')");
   }
-  MemberArg m{word.substr(0, colon), ParseLabels(report::SplitList(word.substr(colon + 1)))};
+  MemberArg m{word.substr(0, colon), {}};
+  const std::string labels = word.substr(colon + 1);
+  size_t start = 0;
+  for (;;) {
+    const size_t comma = std::min(labels.find(',', start), labels.size());
+    const std::string item = labels.substr(start, comma - start);
+    const size_t eq = item.find('=');
+    if (eq == std::string::npos || eq == 0) {
+      throw UsageError("member '" + word + "': a label is KEY=VALUE (got '" + item + "')");
+    }
+    if (!m.labels.emplace(item.substr(0, eq), item.substr(eq + 1)).second) {
+      throw UsageError("member '" + word + "': the label '" + item.substr(0, eq) +
+                       "' is given twice");
+    }
+    if (comma == labels.size()) break;
+    start = comma + 1;
+  }
   return m;
 }
 
@@ -78,6 +96,41 @@ double DevNear(const nlohmann::json& points, double tau) {
     }
   }
   return dist < std::log(2.0) ? best : NAN;
+}
+
+// What a reader of the study should know about its members: their own warnings (a truncated
+// file, a channel Hampel rewrote), members of different lengths, and channels that do not
+// move at all, whose steps the test cannot judge.
+void ReportMembers(const std::vector<MemberArg>& args, const std::vector<nlohmann::json>& analyses,
+                   const nlohmann::json& study) {
+  double shortest_s = HUGE_VAL, longest_s = 0;
+  for (size_t k = 0; k < args.size(); ++k) {
+    for (const auto& w : analyses[k].value("warnings", nlohmann::json::array())) {
+      std::cerr << "mocapnoise: " << report::Escaped(args[k].path)
+                << ": warning: " << report::Escaped(w.get<std::string>()) << "\n";
+    }
+    const auto& in = analyses[k]["input"];
+    const double length_s = in.value("frames", 0.0) / in.value("rate_hz", 1.0);
+    shortest_s = std::min(shortest_s, length_s);
+    longest_s = std::max(longest_s, length_s);
+  }
+  if (longest_s > 1.5 * shortest_s) {
+    std::cerr << "mocapnoise: note: the members are " << Fixed(shortest_s) << " to "
+              << Fixed(longest_s)
+              << " s long; a step is tested only at the tau both of its members reach\n";
+  }
+  for (const auto& ch : study["channels"]) {
+    for (const auto& c : ch["curves"]) {
+      bool moves = false;
+      for (const auto& p : c["points"]) moves = moves || p.value("dev", 0.0) > 0;
+      if (!moves) {
+        std::cerr << "mocapnoise: warning: " << report::Escaped(c["member"].get<std::string>())
+                  << ": channel " << report::Escaped(ch["name"].get<std::string>())
+                  << " has no non-zero deviation (a frozen or empty channel?); the steps to "
+                     "and from it are not tested\n";
+      }
+    }
+  }
 }
 
 void WriteStudyTable(const nlohmann::json& s, std::ostream& out) {
@@ -161,6 +214,7 @@ int RunCompare(const CompareArgs& a) {
   }
   const Study study = BuildStudy(std::move(members), so);
   const nlohmann::json j = report::StudyToJson(study, so, analyses);
+  ReportMembers(args, analyses, j);
   if (!a.plot.empty()) WriteStudyPlots(j, a.plot);
   WriteOutput(ToFile(a.output), [&](std::ostream& out) {
     if (a.json) {

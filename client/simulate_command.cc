@@ -146,6 +146,12 @@ std::vector<FamilyMember> ReadFamily(const std::string& file) {
     f.name = m.value("name", "member" + std::to_string(k + 1));
     if (f.name.empty() || f.name.find_first_of("/:,") != std::string::npos)
       throw UsageError(where + "a name must be non-empty without / : ,");
+    for (const FamilyMember& earlier : out) {
+      if (earlier.name == f.name) {
+        throw UsageError(where + "the name '" + f.name +
+                         "' is taken by an earlier member (one file a member)");
+      }
+    }
     const nlohmann::json labels = m.value("labels", nlohmann::json::object());
     if (!labels.is_object()) throw UsageError(where + "labels is a JSON object");
     for (const auto& [key, v] : labels.items()) {

@@ -113,6 +113,10 @@ class StudyCli(unittest.TestCase):
             ([self.members[0] + ":cameras=3", self.words[1]], "both have cameras=3"),
             ([self.words[0]], "at least two members"),
             ([self.members[0]] + self.words[1:2], "FILE:KEY=VALUE"),
+            # Outside tester: the last of two values won, and '=3' named a --label option.
+            ([self.members[0] + ":cameras=3,cameras=4", self.words[1]], "given twice"),
+            ([self.members[0] + ":=3", self.words[1]], "a label is KEY=VALUE (got '=3')"),
+            ([self.members[0] + ":cameras=3,,x=1", self.words[1]], "a label is KEY=VALUE"),
         ]
         for words, expect, *by in cases:
             p = run("compare", *words, "--by", by[0] if by else "cameras", "--channels", "M1.x",
@@ -120,6 +124,33 @@ class StudyCli(unittest.TestCase):
             self.assertEqual(p.returncode, 2, (words, p.stderr))
             self.assertIn(expect, p.stderr)
             self.assertEqual(p.stdout, "")
+
+    def test_members_warnings_and_frozen_channels_are_reported(self):
+        # Outside tester: a truncated member went through with exit 0 and nothing on stderr.
+        with open(self.members[2], "rb") as f:
+            head = f.read(30000)
+        cut = os.path.join(self.dir, "cut.c3d")
+        with open(cut, "wb") as f:
+            f.write(head)
+        p = run("compare", self.words[0], self.words[1], cut + ":cameras=99", "--by", "cameras",
+                "--channels", "M1.x")
+        self.assertIn("cut.c3d: warning: file holds", p.stderr)
+        self.assertIn("s long; a step is tested only at the tau both", p.stderr)
+        frozen = os.path.join(self.dir, "frozen.csv")
+        with open(frozen, "w") as f:
+            f.write("M1.x,M1.y,M1.z\n" + "1.5,2.5,3.5\n" * 16384)
+        p = run("compare", self.words[0], frozen + ":cameras=99", "--by", "cameras",
+                "--channels", "M1.x", "--rate", "120", "--unit", "mm")
+        self.assertIn("frozen.csv: channel M1.x has no non-zero deviation", p.stderr)
+
+    def test_simulate_family_refuses_a_name_twice(self):
+        path = os.path.join(self.dir, "twice.json")
+        with open(path, "w") as f:
+            json.dump([{"name": "x", "h_0": 1e-6}, {"name": "x", "h_0": 2e-6}], f)
+        p = run("simulate", "--family", path, "--duration", "10", "-o",
+                os.path.join(self.dir, "twice"), check=False)
+        self.assertEqual(p.returncode, 2, p.stderr)
+        self.assertIn("'x' is taken by an earlier member", p.stderr)
 
     def test_svg_legend_in_label_order_with_units(self):
         svg = os.path.join(self.dir, "study.svg")

@@ -147,9 +147,10 @@ void CoefficientPanel(std::ostream& svg, const json& study, const json& ch, doub
   // Log: decades from the largest value down to at most 8 decades (numerical zeros of a
   // fit, 1e-20 beside 1e-6, would flatten every other series); linear: 0 .. 1.05 of each
   // series' maximum.
+  // The values set the axis, not the bars: a term the fit can hardly see has an interval
+  // spanning tens of decades, which would push every value off the bottom. Bars are clipped.
   double top = 0;
   for (const CoefSeries& s : series) {
-    for (double v : s.hi) top = std::max(top, std::isfinite(v) ? v : 0.0);
     for (double v : s.value) top = std::max(top, std::isfinite(v) ? v : 0.0);
   }
   double floor_v = top;
@@ -211,7 +212,8 @@ void CoefficientPanel(std::ostream& svg, const json& study, const json& ch, doub
       if (s.lo[k] > 0 && s.hi[k] > 0) {
         svg << "<line class='ci' x1='" << x << "' y1='"
             << y_of(s, std::max(s.lo[k], std::pow(10.0, ly0))) << "' x2='" << x << "' y2='"
-            << y_of(s, s.hi[k]) << "' stroke='" << s.color << "' stroke-opacity='0.6'/>";
+            << y_of(s, log_y ? std::min(s.hi[k], std::pow(10.0, ly1)) : s.hi[k]) << "' stroke='"
+            << s.color << "' stroke-opacity='0.6'/>";
       }
       svg << "<circle cx='" << x << "' cy='" << y << "' r='3' fill='" << s.color << "'/>\n";
     }
@@ -227,7 +229,7 @@ void CoefficientPanel(std::ostream& svg, const json& study, const json& ch, doub
              series.empty()
                  ? "no fit: run compare --fit auto"
                  : (log_y ? "bars: 95 % intervals; < 10" + Superscript(int(ly0)) + " not drawn"
-                          : "bars: 95 % bootstrap intervals"));
+                          : "bars: 95 % intervals"));
 }
 
 }  // namespace
