@@ -154,6 +154,10 @@ void WriteStudyTable(const nlohmann::json& s, std::ostream& out) {
           << (h0.is_null() ? "-" : Fixed(h0.get<double>())) << "\n";
     }
   }
+  if (s["order"] == "categorical") {
+    out << "\nno more-is-worse test (--categorical orders by the label's text)\n";
+    return;
+  }
   const auto& t = s["test"];
   out << "\nmore-is-worse test: " << t["tests"].get<int64_t>() << " comparisons, ratio > "
       << t["min_ratio"].get<double>() << ", family-wise false alarm "
@@ -215,6 +219,11 @@ int RunCompare(const CompareArgs& a) {
   const Study study = BuildStudy(std::move(members), so);
   const nlohmann::json j = report::StudyToJson(study, so, analyses);
   ReportMembers(args, analyses, j);
+  if (so.numeric && a.spec.taus != "octave") {
+    std::cerr << "mocapnoise: note: the more-is-worse test uses the octave tau among the "
+                 "analysed ones (--taus "
+              << report::Escaped(a.spec.taus) << "); --taus octave tests every octave\n";
+  }
   if (!a.plot.empty()) WriteStudyPlots(j, a.plot);
   WriteOutput(ToFile(a.output), [&](std::ostream& out) {
     if (a.json) {

@@ -143,6 +143,17 @@ class StudyCli(unittest.TestCase):
                 "--channels", "M1.x", "--rate", "120", "--unit", "mm")
         self.assertIn("frozen.csv: channel M1.x has no non-zero deviation", p.stderr)
 
+    def test_what_the_test_covers_is_said(self):
+        # Outside tester: --categorical printed a "0 comparisons" test line, and --taus decade
+        # narrowed the test without a word.
+        p = run("compare", *self.words[:3], "--by", "cameras", "--channels", "M1.x",
+                "--categorical")
+        self.assertIn("no more-is-worse test (--categorical", p.stdout)
+        self.assertNotIn("comparisons", p.stdout)
+        p = run("compare", *self.words[:3], "--by", "cameras", "--channels", "M1.x",
+                "--taus", "decade")
+        self.assertIn("uses the octave tau among the analysed ones (--taus decade)", p.stderr)
+
     def test_simulate_family_refuses_a_name_twice(self):
         path = os.path.join(self.dir, "twice.json")
         with open(path, "w") as f:
