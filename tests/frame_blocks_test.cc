@@ -137,6 +137,9 @@ TEST(FrameBlocks, ConcurrentSnapshotsSeeAConsistentPrefix) {
       ++snapshots;
     }
   });
+  // On a loaded machine the reader may start only after the last Append: wait for its first
+  // snapshot, so that snapshots are taken while frames are appended.
+  while (snapshots.load() == 0) std::this_thread::yield();
   for (uint64_t done = 0; done < frames;) {
     const uint64_t n = std::min<uint64_t>(frames - done, 777);
     b.Append(all.data() + done * 3 * markers, n);
