@@ -53,24 +53,11 @@ MemberArg ParseMember(const std::string& word) {
   if (colon == std::string::npos || colon == 0 || word.find('=', colon) == std::string::npos) {
     throw UsageError("a member is FILE:KEY=VALUE[,KEY=VALUE...] (got '" + word + "')");
   }
-  MemberArg m{word.substr(0, colon), {}};
-  const std::string labels = word.substr(colon + 1);
-  size_t start = 0;
-  for (;;) {
-    const size_t comma = std::min(labels.find(',', start), labels.size());
-    const std::string item = labels.substr(start, comma - start);
-    const size_t eq = item.find('=');
-    if (eq == std::string::npos || eq == 0) {
-      throw UsageError("member '" + word + "': a label is KEY=VALUE (got '" + item + "')");
-    }
-    if (!m.labels.emplace(item.substr(0, eq), item.substr(eq + 1)).second) {
-      throw UsageError("member '" + word + "': the label '" + item.substr(0, eq) +
-                       "' is given twice");
-    }
-    if (comma == labels.size()) break;
-    start = comma + 1;
-  }
-  return m;
+  // Every item, empty ones too (SplitList drops them; an empty label is an error here).
+  std::vector<std::string> items;
+  std::stringstream labels(word.substr(colon + 1) + ",");
+  for (std::string item; std::getline(labels, item, ',');) items.push_back(item);
+  return {word.substr(0, colon), ParseLabels(items, "member '" + word + "'")};
 }
 
 std::string Fixed(double v, int digits = 3) {

@@ -76,14 +76,17 @@ void AddAnalysisOptions(CLI::App* cmd, CommonInput& in, report::SpecArgs& s) {
   AddSpecOptions(cmd, s);
 }
 
-std::map<std::string, std::string> ParseLabels(const std::vector<std::string>& labels) {
+std::map<std::string, std::string> ParseLabels(const std::vector<std::string>& labels,
+                                               const std::string& source) {
   std::map<std::string, std::string> out;
   for (const std::string& l : labels) {
     auto eq = l.find('=');
     if (eq == std::string::npos || eq == 0) {
-      throw SpecError("--label must be KEY=VALUE (got '" + l + "')");
+      throw SpecError(source + ": a label is KEY=VALUE (got '" + l + "')");
     }
-    out[l.substr(0, eq)] = l.substr(eq + 1);
+    if (!out.emplace(l.substr(0, eq), l.substr(eq + 1)).second) {
+      throw SpecError(source + ": the label '" + l.substr(0, eq) + "' is given twice");
+    }
   }
   return out;
 }

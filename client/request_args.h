@@ -22,7 +22,9 @@ void AddSpecOptions(CLI::App* cmd, report::SpecArgs& s);
 void AddAnalysisOptions(CLI::App* cmd, CommonInput& in, report::SpecArgs& s);
 
 // KEY=VALUE words of --label; throws SpecError for any other shape.
-std::map<std::string, std::string> ParseLabels(const std::vector<std::string>& labels);
+// KEY=VALUE items; a malformed item or a key given twice is a SpecError naming `source`.
+std::map<std::string, std::string> ParseLabels(const std::vector<std::string>& labels,
+                                               const std::string& source = "--label");
 
 // The last component of a path ("a/b.c3d" -> "b.c3d").
 std::string FileName(const std::string& path);
