@@ -8,6 +8,7 @@
 #include <iostream>
 #include <sstream>
 
+#include "client.h"
 #include "exit_codes.h"
 #include "local_commands.h"
 #include "local_input.h"
@@ -34,6 +35,11 @@ struct CompareArgs {
   double false_alarm = 0.01, min_ratio = 1.1;
   bool json = false;
   std::string output, plot;
+  // Remote: a study of a server's finished jobs instead of local files.
+  RemoteOptions remote;
+  std::string room;
+  std::vector<std::string> labels;
+  std::vector<const CLI::Option*> analysis_options;  // those a remote study cannot apply
 };
 
 OutputArgs ToFile(const std::string& path) {
@@ -176,6 +182,20 @@ void WriteStudyPlots(const nlohmann::json& study, const std::string& where) {
             << "\n";
 }
 
+// The study as asked (plots, JSON or the table) and its exit status: 8 with an anomaly.
+int WriteStudy(const CompareArgs& a, const nlohmann::json& j) {
+  if (!a.plot.empty()) WriteStudyPlots(j, a.plot);
+  WriteOutput(ToFile(a.output), [&](std::ostream& out) {
+    if (a.json) {
+      out << j.dump(1) << "\n";
+    } else {
+      WriteStudyTable(j, out);
+    }
+  });
+  const auto anomalies = j.find("anomalies");
+  return anomalies == j.end() || anomalies->empty() ? kExitOk : kExitAnomaly;
+}
+
 int RunCompare(const CompareArgs& a) {
   AnalysisSpec spec = report::BuildSpec(a.spec);
   StudyOptions so;
@@ -211,15 +231,41 @@ int RunCompare(const CompareArgs& a) {
                  "analysed ones (--taus "
               << report::Escaped(a.spec.taus) << "); --taus octave tests every octave\n";
   }
-  if (!a.plot.empty()) WriteStudyPlots(j, a.plot);
-  WriteOutput(ToFile(a.output), [&](std::ostream& out) {
-    if (a.json) {
-      out << j.dump(1) << "\n";
-    } else {
-      WriteStudyTable(j, out);
+  return WriteStudy(a, j);
+}
+
+// A study of the server's finished jobs: the server builds it from the stored results, so
+// nothing is uploaded or analysed again.
+int RunRemoteCompare(const CompareArgs& a) {
+  for (const CLI::Option* o : a.analysis_options) {
+    if (o->count() > 0 && o->get_name() != "--estimator" && o->get_name() != "--channels") {
+      throw UsageError(o->get_name() +
+                       ": the jobs were analysed when they were submitted; a study of jobs "
+                       "takes only --estimator and --channels of the analysis options");
     }
-  });
-  return study.anomalies.empty() ? kExitOk : kExitAnomaly;
+  }
+  pb::CompareJobsRequest req;
+  req.set_room(a.room);
+  for (const auto& [k, v] : ParseLabels(a.labels)) req.add_labels(k + "=" + v);
+  req.set_by(a.by);
+  req.set_categorical(a.categorical);
+  const std::vector<std::string> estimators = report::SplitList(a.spec.estimators);
+  if (estimators.size() != 1) {
+    throw UsageError("--estimator: a study of jobs compares one estimator's curves, got '" +
+                     report::Escaped(a.spec.estimators) + "'");
+  }
+  req.set_estimator(estimators.front());
+  for (const std::string& c : report::SplitList(a.spec.channels)) req.add_channels(c);
+  req.set_false_alarm(a.false_alarm);
+  req.set_min_ratio(a.min_ratio);
+  Client c(a.remote);
+  pb::Study study;
+  auto ctx = c.Context(a.remote.rpc_timeout_s);
+  c.Check(c.stub().CompareJobs(ctx.get(), req, &study));
+  for (const std::string& e : study.excluded()) {
+    std::cerr << "mocapnoise: not a member: " << report::Escaped(e) << "\n";
+  }
+  return WriteStudy(a, nlohmann::json::parse(study.study_json()));
 }
 
 }  // namespace
@@ -231,8 +277,8 @@ void AddCompareCommand(CLI::App& app, CommandTable& commands) {
       "A study: recordings of one scene under several setups, compared (exit 8: a "
       "step up the label made the noise larger)");
   cmd->add_option("MEMBER", a->members,
-                  "FILE:KEY=VALUE[,KEY=VALUE...], e.g. t40_5cams.c3d:cameras=5; two or more")
-      ->required();
+                  "FILE:KEY=VALUE[,KEY=VALUE...], e.g. t40_5cams.c3d:cameras=5; two or more "
+                  "(or, instead, --label/--room: a study of a server's finished jobs)");
   cmd->add_option("--by", a->by, "The label that orders the members (numeric unless --categorical)")
       ->required();
   cmd->add_flag("--categorical", a->categorical,
@@ -244,14 +290,41 @@ void AddCompareCommand(CLI::App& app, CommandTable& commands) {
   cmd->add_option("--min-ratio", a->min_ratio,
                   "Smallest ADEV ratio (next member / this one) reported as more-is-worse")
       ->capture_default_str();
+  const size_t before_analysis = cmd->get_options().size();
   AddAnalysisOptions(cmd, a->in, a->spec);
+  const auto all = cmd->get_options();
+  a->analysis_options.assign(all.begin() + static_cast<std::ptrdiff_t>(before_analysis), all.end());
   cmd->add_flag("--json", a->json, "JSON (schema mocapnoise.study/1)");
   cmd->add_option("-o,--output", a->output,
                   "Write to FILE instead of standard output (replaced whole when complete)");
   cmd->add_option("--plot", a->plot,
                   "FILE.svg: every channel's family and coefficients in one SVG; DIR: one SVG "
                   "a channel (DIR/study-CHANNEL.svg)");
-  commands.Add(cmd, [a] { return RunCompare(*a); });
+  auto* jobs = cmd->add_option_group(
+      "Study of finished jobs",
+      "Instead of FILE members: the server's SUCCEEDED jobs of one room that carry every "
+      "--label, compared from their stored results (no upload, no new analysis; --estimator "
+      "and --channels choose what is compared)");
+  jobs->add_option("--label", a->labels,
+                   "KEY=VALUE the member jobs carry (as given to submit --label); repeatable");
+  jobs->add_option("--room", a->room, "The jobs' room (default: the token's room)");
+  AddRemoteOptions(jobs, a->remote);
+  commands.Add(cmd, [a] {
+    const bool remote = !a->labels.empty() || !a->room.empty() || !a->remote.server.empty() ||
+                        !a->remote.token_file.empty();
+    if (remote && !a->members.empty()) {
+      throw UsageError(
+          "FILE members are analysed here; --label, --room and --server select a server's "
+          "finished jobs instead: give one or the other");
+    }
+    if (remote) return RunRemoteCompare(*a);
+    if (a->members.empty()) {
+      throw UsageError(
+          "give two or more FILE:KEY=VALUE members, or --label KEY=VALUE (with --server, "
+          "--room) for a study of a server's finished jobs");
+    }
+    return RunCompare(*a);
+  });
 }
 
 }  // namespace mocapnoise::cli

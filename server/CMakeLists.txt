@@ -1,6 +1,7 @@
 # mocapnoise_server: everything of mocapnoised except main(), so tests can link it.
 add_library(mocapnoise_server STATIC
   auth.cc
+  compare_call.cc
   config.cc
   convert.cc
   crash_blame.cc
@@ -16,6 +17,7 @@ add_library(mocapnoise_server STATIC
   listener_watch.cc
   metrics.cc
   job_watchers.cc
+  job_study.cc
   require_role.cc
   service.cc
   spool_file.cc

@@ -4,6 +4,7 @@
 // timer's thread.
 
 #include <fcntl.h>
+#include <google/protobuf/map.h>
 #include <grpcpp/grpcpp.h>
 #include <spdlog/spdlog.h>
 #include <unistd.h>

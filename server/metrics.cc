@@ -106,8 +106,8 @@ namespace {
 // new series kept for the life of the process.
 std::string MethodLabel(std::string_view path) {
   static const std::set<std::string, std::less<>> kOurs = {
-      "UploadRecording", "GetUpload", "StreamSamples", "GetJob",    "ListJobs",
-      "WatchJob",        "WaitJob",   "CancelJob",     "GetResult", "GetServerStatus"};
+      "UploadRecording", "GetUpload", "StreamSamples", "GetJob",          "ListJobs",   "WatchJob",
+      "WaitJob",         "CancelJob", "GetResult",     "GetServerStatus", "CompareJobs"};
   // "/mocapnoise.v1.NoiseAnalysisService/GetJob" -> "GetJob"
   constexpr std::string_view kService = "/mocapnoise.v1.NoiseAnalysisService/";
   if (path.starts_with(kService)) {

@@ -84,6 +84,9 @@ class NoiseAnalysisServiceImpl final
   grpc::ServerUnaryReactor* GetServerStatus(grpc::CallbackServerContext* ctx,
                                             const v1::GetServerStatusRequest* request,
                                             v1::ServerStatus* response) override;
+  grpc::ServerUnaryReactor* CompareJobs(grpc::CallbackServerContext* ctx,
+                                        const v1::CompareJobsRequest* request,
+                                        v1::Study* response) override;  // compare_call.cc
 
   // Shared with the reactors (service.cc).
   JobStore& store() { return store_; }
@@ -130,6 +133,11 @@ class NoiseAnalysisServiceImpl final
   Executor disk_{2};
   std::atomic<bool> draining_{false};
   std::chrono::steady_clock::time_point started_ = std::chrono::steady_clock::now();
+  // Studies waiting for or running on studies_; more are refused (each reads every member's
+  // stored result). Last, so queued studies finish while everything they use is alive.
+  static constexpr int kMaxWaitingStudies = 8;
+  std::atomic<int> studies_waiting_{0};
+  Executor studies_{1};
 };
 
 }  // namespace mocapnoise::server

@@ -355,6 +355,20 @@ class Client:
                                        timeout=30))
 
     @_raises_typed
+    def compare(self, by, labels=None, room="", estimator="", channels=None, categorical=False,
+                false_alarm=0.0, min_ratio=0.0, timeout=300):
+        """A study of the room's finished jobs that carry every label (CompareJobs), as
+        `mocapnoise compare --label ... --by BY` prints it: (study dict in the
+        mocapnoise.study/1 schema, member job names in its order, excluded jobs with why)."""
+        r = self.stub.CompareJobs(
+            pb.CompareJobsRequest(room=room, labels=[f"{k}={v}" for k, v in (labels or {}).items()],
+                                  by=by, categorical=categorical, estimator=estimator,
+                                  channels=channels or [], false_alarm=false_alarm,
+                                  min_ratio=min_ratio),
+            metadata=self._md(), timeout=timeout)
+        return json.loads(r.study_json), list(r.jobs), list(r.excluded)
+
+    @_raises_typed
     def status(self):
         return self.stub.GetServerStatus(pb.GetServerStatusRequest(), metadata=self._md(),
                                          timeout=30)

@@ -1,0 +1,108 @@
+// CompareJobs: a study of a room's finished jobs (job_study.h), built on the study executor so
+// that reading hundreds of stored results never occupies a gRPC thread.
+
+#include <spdlog/spdlog.h>
+
+#include "call_support.h"
+#include "convert.h"
+#include "job_study.h"
+#include "mocapnoise/report/escape.h"
+#include "service.h"
+
+namespace mocapnoise::server {
+
+namespace {
+
+// The request as a query; INVALID_ARGUMENT naming the field that is wrong.
+Status ParseCompareRequest(const v1::CompareJobsRequest& r, JobStudyQuery* q) {
+  if (r.labels_size() > kMaxStudyLabels) {
+    return {StatusCode::INVALID_ARGUMENT, "at most " + std::to_string(kMaxStudyLabels) +
+                                              " labels select a study, got " +
+                                              std::to_string(r.labels_size())};
+  }
+  std::map<std::string, std::string> seen;
+  for (const std::string& kv : r.labels()) {
+    const auto eq = kv.find('=');
+    if (eq == std::string::npos || eq == 0 || eq > 64 || kv.size() - eq - 1 > 256) {
+      return {StatusCode::INVALID_ARGUMENT,
+              "labels: '" + Shown(kv) +
+                  "' is not key=value (keys 1-64 characters without '=', values at most 256)"};
+    }
+    std::string key = kv.substr(0, eq), value = kv.substr(eq + 1);
+    if (!seen.emplace(key, value).second) {
+      return {StatusCode::INVALID_ARGUMENT, "labels: key '" + Shown(key) + "' is given twice"};
+    }
+    q->labels.emplace_back(std::move(key), std::move(value));
+  }
+  StudyOptions& o = q->options;
+  if (r.by().empty() || r.by().size() > 64 || r.by().find('=') != std::string::npos) {
+    return {StatusCode::INVALID_ARGUMENT,
+            "by: the label that orders the members is required (1-64 characters without '='), "
+            "got '" +
+                Shown(r.by()) + "'"};
+  }
+  o.by = r.by();
+  o.numeric = !r.categorical();
+  const std::string estimator = r.estimator().empty() ? "oadev" : r.estimator();
+  auto e = ParseEstimator(estimator);
+  if (!e) return {StatusCode::INVALID_ARGUMENT, "estimator: unknown '" + Shown(estimator) + "'"};
+  o.estimator = *e;
+  if (r.channels_size() > 256) {
+    return {StatusCode::INVALID_ARGUMENT, "channels: at most 256 compared channels"};
+  }
+  for (const std::string& c : r.channels()) {
+    if (c.empty() || c.size() > 128) {
+      return {StatusCode::INVALID_ARGUMENT, "channels: '" + Shown(c) + "' is not a channel name"};
+    }
+    o.channels.push_back(c);
+  }
+  if (r.false_alarm() != 0) o.false_alarm = r.false_alarm();
+  if (r.min_ratio() != 0) o.min_ratio = r.min_ratio();
+  std::string error;
+  if (!o.IsValid(&error)) return {StatusCode::INVALID_ARGUMENT, error};
+  return Status::OK;
+}
+
+}  // namespace
+
+grpc::ServerUnaryReactor* NoiseAnalysisServiceImpl::CompareJobs(
+    grpc::CallbackServerContext* ctx, const v1::CompareJobsRequest* request, v1::Study* response) {
+  auto* reactor = ctx->DefaultReactor();
+  auto query = std::make_shared<JobStudyQuery>();
+  Status st = [&]() -> Status {
+    Identity id = Caller(*ctx);
+    if (Status s = RequireRole(id, Role::kRead); !s.ok()) return s;
+    if (Status s = RoomFor(id, request->room(), &query->room); !s.ok()) return s;
+    return ParseCompareRequest(*request, query.get());
+  }();
+  if (st.ok() && studies_waiting_.fetch_add(1) >= kMaxWaitingStudies) {
+    --studies_waiting_;
+    st = {StatusCode::RESOURCE_EXHAUSTED,
+          std::to_string(kMaxWaitingStudies) + " studies are being built; retry when one is done"};
+  }
+  if (!st.ok()) {
+    reactor->Finish(st);
+    return reactor;
+  }
+  studies_.Post([this, reactor, query, response] {
+    Status done;
+    try {
+      JobStudy s = BuildJobStudy(store_, *query);
+      for (int64_t id : s.job_ids) response->add_jobs(JobName(id));
+      response->set_study_json(s.study.dump());
+      for (std::string& e : s.excluded) response->add_excluded(std::move(e));
+      spdlog::info("study of room={} by {}: {} members, {} excluded", query->room,
+                   report::Escaped(query->options.by), s.job_ids.size(), s.excluded.size());
+    } catch (const StoreError& e) {
+      spdlog::warn("store: {}", e.what());
+      done = StatusFor(e);
+    } catch (const std::exception& e) {
+      done = StatusFor(e);
+    }
+    --studies_waiting_;
+    reactor->Finish(done);
+  });
+  return reactor;
+}
+
+}  // namespace mocapnoise::server
