@@ -65,7 +65,7 @@ RUN = ("Quick start (fresh Debian 12)", "A server and a first remote job (three 
        "Analysing a recording", "Remote commands (`mocapnoise`)",
        "The API (`proto/mocapnoise/v1/noise_analysis_service.proto`)",
        "Real recordings: dead channels, model outputs, units, time columns, motion",
-       "Comparing camera setups")
+       "Comparing camera setups", "Studies of a server's jobs")
 
 
 def port_free(port):
@@ -264,6 +264,22 @@ class ReadmeBlocks(unittest.TestCase):
             server.terminate()
             server.wait(timeout=60)
             log.close()
+
+    def test_studies_of_a_servers_jobs(self):
+        # The block's files: the T40 family (2..10 cameras) named as a lab would export them.
+        fam = os.path.join(self.dir, "fam")
+        self.cli("simulate", "--family", os.path.join(ROOT, "tests/data/study/t40_y1.json"),
+                 "--duration", "137", "-o", fam)
+        for f in os.listdir(fam):
+            os.rename(os.path.join(fam, f), os.path.join(self.dir, f.replace(".c3d", "cams.c3d")))
+
+        def run(token):
+            self.run_block("Studies of a server's jobs", env=dict(self.env, MOCAPNOISE_TOKEN=token))
+            study = json.load(open(os.path.join(self.dir, "study.json"), encoding="utf-8"))
+            self.assertEqual([m["value"] for m in study["members"]], [2, 3, 4, 5, 6, 8, 10])
+            self.assertEqual(study["members"][0]["name"], "t40_2cams.c3d")
+
+        self.with_server(run)
 
     def test_remote_commands_and_python(self):
         self.cli("simulate", "--h0", "1.4e-6", "--duration", "5", "--rate", "120", "--markers",
