@@ -50,6 +50,7 @@ add_library(mocapnoise_core STATIC
   fit/asymptotic.cc
   fit/fit.cc
   study/study.cc
+  monitor/room_check.cc
 )
 add_library(mocapnoise::core ALIAS mocapnoise_core)
 # mocapnoise/version.h: the project version, generated into the build tree.

@@ -1,0 +1,98 @@
+#pragma once
+// Watching a room over time (docs/method.md §13): a session's fingerprint (ADEV at fixed tau
+// per channel kind), a baseline made from reference sessions of the room, and the check of a
+// later session against it with a verdict ok | warn | alert.
+//
+// The rule, for every fingerprint value k of the baseline (n members, mean m_k and SD s_k of
+// ln value across the members, so the spread between sessions is measured, not assumed):
+//   r_k = (ln v_k - m_k) / s_k                  standardised deviation of this session
+//   t_k = r_k / sqrt(1 + 1/n)                   ~ Student t, n - 1 dof, when in control
+//   EWMA over the sessions checked since the baseline, e_j = lambda r_j + (1 - lambda) e_{j-1},
+//   e_0 = 0, with in-control variance V_j = lambda/(2 - lambda) (1 - (1 - lambda)^{2j}) +
+//   (1 - (1 - lambda)^j)^2 / n (the baseline's own error is shared by every session), so
+//   u_k = e_j / sqrt(V_j) ~ t_{n-1} (NIST/SEMATECH e-Handbook §6.3.2.4, EWMA control charts).
+// Alert: some t_k or u_k above the one-sided t critical value for alert_alpha (Sidak over the
+// K values, for each of the two statistics): the noise grew. Warn: the same at warn_alpha, or
+// some t_k below minus that value (noise clearly lower than the baseline: another setup or
+// filtering?). A session's false-alert chance is at most about 2 alert_alpha.
+
+#include <cstddef>
+#include <string>
+#include <vector>
+
+#include "mocapnoise/study.h"
+
+namespace mocapnoise {
+
+struct FingerprintValue {
+  std::string key;    // "x adev@1s": channel kind, estimator, nominal tau
+  double value = 0;   // > 0, in the channel's unit (mm)
+  double log_se = 0;  // within-session standard error of ln(value), from the curve's EDF
+};
+
+struct Fingerprint {
+  std::vector<FingerprintValue> values;
+};
+
+// Nominal taus of a fingerprint: tau0 (the sample interval), 1, 10 and 100 s, each taken at the
+// curve's point nearest in log tau (within a factor sqrt(2)) where the record reaches it.
+// Channels are grouped by kind: "M1.x" -> x (y, z alike), "dist(A,B)" -> distance, any other
+// name is its own kind; a kind's value is the geometric mean over its channels.
+Fingerprint FingerprintOf(const StudyMember& session);
+
+struct BaselineValue {
+  std::string key;
+  double mean_log = 0;  // mean of ln value over the members
+  double sd_log = 0;    // between-session SD of ln value (at least the members' mean log_se)
+  int members = 0;
+};
+
+struct Baseline {
+  int members = 0;
+  std::vector<BaselineValue> values;  // the keys every member has
+};
+
+struct CheckOptions {
+  int min_members = 5;  // a baseline of fewer sessions cannot estimate its spread
+  double lambda = 0.2;  // EWMA weight of the newest session (0 < lambda <= 1)
+  // Family-wise chance per session and statistic of a false alert / warning.
+  double alert_alpha = 0.002;
+  double warn_alpha = 0.05;
+
+  bool IsValid(std::string* error) const;
+};
+
+// Throws SpecError for fewer than options.min_members members or members with no key in common.
+Baseline BuildBaseline(const std::vector<Fingerprint>& members, const CheckOptions& options);
+
+enum class Verdict { kOk, kWarn, kAlert };
+const char* VerdictName(Verdict v);  // "ok", "warn", "alert"
+
+struct CheckedValue {
+  std::string key;
+  double value = 0;
+  double ratio = 0;   // value / the baseline's geometric mean
+  double t = 0;       // this session alone
+  double ewma_t = 0;  // the EWMA including this session
+  Verdict verdict = Verdict::kOk;
+};
+
+struct RoomCheck {
+  Verdict verdict = Verdict::kOk;
+  std::vector<CheckedValue> values;  // the baseline's keys this session has
+  std::string reason;                // the value that decided a warn or alert, in words
+  double alert_t = 0, warn_t = 0;    // the critical values used
+};
+
+// Checks `sessions.back()` against the baseline; `sessions` are the sessions checked since the
+// baseline was made, oldest first (the EWMA runs over them). Throws SpecError when sessions is
+// empty or the last one has no baseline key.
+RoomCheck CheckSession(const Baseline& baseline, const std::vector<Fingerprint>& sessions,
+                       const CheckOptions& options);
+
+// Exposed for tests: the upper quantile of Student's t with `dof` degrees of freedom
+// (t with P(T > t) = p, 0 < p < 1, dof > 0) and its upper tail.
+double StudentTUpperQuantile(double p, double dof);
+double StudentTUpperTail(double t, double dof);
+
+}  // namespace mocapnoise

@@ -1,0 +1,232 @@
+#include <algorithm>
+#include <cmath>
+#include <map>
+
+#include "mocapnoise/error.h"
+#include "mocapnoise/monitor.h"
+
+namespace mocapnoise {
+
+namespace {
+
+// Regularised incomplete beta I_x(a, b) by its continued fraction, evaluated with the modified
+// Lentz method (Press et al., Numerical Recipes 3rd ed. §6.4).
+double BetaContinuedFraction(double a, double b, double x) {
+  constexpr double kTiny = 1e-300, kEps = 1e-15;
+  const double qab = a + b, qap = a + 1, qam = a - 1;
+  double c = 1, d = 1 - qab * x / qap;
+  if (std::abs(d) < kTiny) d = kTiny;
+  d = 1 / d;
+  double h = d;
+  for (int m = 1; m <= 500; ++m) {
+    const double m2 = 2.0 * m;
+    double aa = m * (b - m) * x / ((qam + m2) * (a + m2));
+    d = 1 + aa * d;
+    if (std::abs(d) < kTiny) d = kTiny;
+    c = 1 + aa / c;
+    if (std::abs(c) < kTiny) c = kTiny;
+    d = 1 / d;
+    h *= d * c;
+    aa = -(a + m) * (qab + m) * x / ((a + m2) * (qap + m2));
+    d = 1 + aa * d;
+    if (std::abs(d) < kTiny) d = kTiny;
+    c = 1 + aa / c;
+    if (std::abs(c) < kTiny) c = kTiny;
+    d = 1 / d;
+    const double step = d * c;
+    h *= step;
+    if (std::abs(step - 1) < kEps) break;
+  }
+  return h;
+}
+
+double RegularizedBeta(double x, double a, double b) {
+  if (x <= 0) return 0;
+  if (x >= 1) return 1;
+  const double front = std::exp(std::lgamma(a + b) - std::lgamma(a) - std::lgamma(b) +
+                                a * std::log(x) + b * std::log1p(-x));
+  if (x < (a + 1) / (a + b + 2)) return front * BetaContinuedFraction(a, b, x) / a;
+  return 1 - front * BetaContinuedFraction(b, a, 1 - x) / b;
+}
+
+// One-sided critical value of the largest of k statistics at family-wise level alpha (Sidak).
+double SidakCritical(double alpha, size_t k, double dof) {
+  const double per = -std::expm1(std::log1p(-alpha) / static_cast<double>(std::max<size_t>(k, 1)));
+  return StudentTUpperQuantile(per, dof);
+}
+
+// "M1.x" -> "x", "dist(M1,M2)" -> "distance", anything else as it is.
+std::string KindOf(const std::string& channel) {
+  if (channel.rfind("dist(", 0) == 0) return "distance";
+  const auto dot = channel.rfind('.');
+  if (dot != std::string::npos && channel.size() - dot == 2) return channel.substr(dot + 1);
+  return channel;
+}
+
+std::string TauName(double tau_s, bool is_tau0) {
+  if (is_tau0) return "tau0";
+  return std::to_string(static_cast<int>(std::lround(tau_s))) + "s";
+}
+
+}  // namespace
+
+double StudentTUpperTail(double t, double dof) {
+  // P(T > t) = I_{dof/(dof+t^2)}(dof/2, 1/2) / 2 for t >= 0 (Abramowitz & Stegun 26.7.1).
+  const double tail = 0.5 * RegularizedBeta(dof / (dof + t * t), dof / 2, 0.5);
+  return t >= 0 ? tail : 1 - tail;
+}
+
+double StudentTUpperQuantile(double p, double dof) {
+  if (!(p > 0 && p < 1) || !(dof > 0)) throw SpecError("t quantile needs 0 < p < 1 and dof > 0");
+  if (p > 0.5) return -StudentTUpperQuantile(1 - p, dof);
+  double lo = 0, hi = 1;
+  while (StudentTUpperTail(hi, dof) > p) hi *= 2;
+  for (int i = 0; i < 200 && hi - lo > 1e-12 * hi; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (StudentTUpperTail(mid, dof) > p ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
+bool CheckOptions::IsValid(std::string* error) const {
+  auto fail = [&](const char* what) {
+    if (error) *error = what;
+    return false;
+  };
+  if (min_members < 3) return fail("a baseline needs at least 3 members (min_members >= 3)");
+  if (!(lambda > 0 && lambda <= 1)) return fail("the EWMA weight lambda must be in (0, 1]");
+  if (!(alert_alpha > 0 && alert_alpha < warn_alpha && warn_alpha < 0.5)) {
+    return fail("need 0 < alert_alpha < warn_alpha < 0.5");
+  }
+  return true;
+}
+
+const char* VerdictName(Verdict v) {
+  switch (v) {
+    case Verdict::kOk:
+      return "ok";
+    case Verdict::kWarn:
+      return "warn";
+    case Verdict::kAlert:
+      return "alert";
+  }
+  return "ok";
+}
+
+Fingerprint FingerprintOf(const StudyMember& session) {
+  if (!(session.rate_hz > 0)) throw SpecError(session.name + ": no sample rate to find tau0");
+  const double tau0_s = 1 / session.rate_hz;
+  struct Sum {
+    double log_dev = 0, log_var = 0;
+    int count = 0;
+  };
+  std::map<std::string, Sum> sums;
+  for (const StudyChannel& c : session.channels) {
+    for (const double target_s : {tau0_s, 1.0, 10.0, 100.0}) {
+      const DeviationPoint* best = nullptr;
+      double dist = std::log(std::sqrt(2.0));
+      for (const DeviationPoint& p : c.curve) {
+        const double d = std::abs(std::log(p.tau_s / target_s));
+        if (p.dev > 0 && std::isfinite(p.dev) && d <= dist) best = &p, dist = d;
+      }
+      if (!best) continue;
+      Sum& s = sums[KindOf(c.name) + " adev@" + TauName(target_s, target_s == tau0_s)];
+      s.log_dev += std::log(best->dev);
+      // ln(dev^2) of chi^2_nu / nu has variance psi'(nu/2), so ln(dev) a quarter of it.
+      s.log_var += best->edf > 0 ? Trigamma(best->edf / 2) / 4 : 0;
+      ++s.count;
+    }
+  }
+  Fingerprint f;
+  for (const auto& [key, s] : sums) {
+    f.values.push_back({key, std::exp(s.log_dev / s.count), std::sqrt(s.log_var) / s.count});
+  }
+  return f;
+}
+
+Baseline BuildBaseline(const std::vector<Fingerprint>& members, const CheckOptions& options) {
+  std::string error;
+  if (!options.IsValid(&error)) throw SpecError(error);
+  if (static_cast<int>(members.size()) < options.min_members) {
+    throw SpecError("a baseline needs " + std::to_string(options.min_members) +
+                    " sessions or more to measure the spread between sessions, got " +
+                    std::to_string(members.size()));
+  }
+  std::map<std::string, std::vector<const FingerprintValue*>> by_key;
+  for (const Fingerprint& f : members) {
+    for (const FingerprintValue& v : f.values) by_key[v.key].push_back(&v);
+  }
+  Baseline b;
+  b.members = static_cast<int>(members.size());
+  for (const auto& [key, vs] : by_key) {
+    if (vs.size() != members.size()) continue;  // a value every member has
+    double mean = 0, within = 0;
+    for (const FingerprintValue* v : vs)
+      mean += std::log(v->value), within += v->log_se * v->log_se;
+    mean /= static_cast<double>(vs.size());
+    within /= static_cast<double>(vs.size());
+    double var = 0;
+    for (const FingerprintValue* v : vs) var += std::pow(std::log(v->value) - mean, 2);
+    var /= static_cast<double>(vs.size() - 1);
+    b.values.push_back({key, mean, std::sqrt(std::max(var, within)), b.members});
+  }
+  if (b.values.empty())
+    throw SpecError("the baseline's sessions have no fingerprint value in common");
+  return b;
+}
+
+RoomCheck CheckSession(const Baseline& baseline, const std::vector<Fingerprint>& sessions,
+                       const CheckOptions& options) {
+  std::string error;
+  if (!options.IsValid(&error)) throw SpecError(error);
+  if (sessions.empty()) throw SpecError("no session to check");
+  const double n = baseline.members, dof = n - 1, lambda = options.lambda;
+  RoomCheck out;
+  for (const BaselineValue& b : baseline.values) {
+    double ewma = 0, value = 0;
+    int j = 0;
+    bool present = false;
+    for (const Fingerprint& f : sessions) {
+      auto it = std::find_if(f.values.begin(), f.values.end(),
+                             [&](const FingerprintValue& v) { return v.key == b.key; });
+      present = it != f.values.end();
+      if (!present) continue;
+      ewma = lambda * (std::log(it->value) - b.mean_log) / b.sd_log + (1 - lambda) * ewma;
+      value = it->value;
+      ++j;
+    }
+    if (!present) continue;  // the checked session lacks this value
+    const double r = (std::log(value) - b.mean_log) / b.sd_log;
+    const double decay = std::pow(1 - lambda, j);
+    const double v_ewma =
+        lambda / (2 - lambda) * (1 - decay * decay) + (1 - decay) * (1 - decay) / n;
+    out.values.push_back({b.key, value, std::exp(std::log(value) - b.mean_log),
+                          r / std::sqrt(1 + 1 / n), ewma / std::sqrt(v_ewma), Verdict::kOk});
+  }
+  if (out.values.empty()) throw SpecError("the session has none of the baseline's values");
+  out.alert_t = SidakCritical(options.alert_alpha, out.values.size(), dof);
+  out.warn_t = SidakCritical(options.warn_alpha, out.values.size(), dof);
+  const CheckedValue* decisive = nullptr;
+  auto up = [](const CheckedValue& v) { return std::max(v.t, v.ewma_t); };
+  for (CheckedValue& v : out.values) {
+    v.verdict = up(v) > out.alert_t                       ? Verdict::kAlert
+                : up(v) > out.warn_t || v.t < -out.warn_t ? Verdict::kWarn
+                                                          : Verdict::kOk;
+    if (v.verdict == Verdict::kOk) continue;
+    if (!decisive || v.verdict > decisive->verdict ||
+        (v.verdict == decisive->verdict && up(v) > up(*decisive))) {
+      decisive = &v;
+    }
+  }
+  out.verdict = decisive ? decisive->verdict : Verdict::kOk;
+  if (decisive) {
+    const bool low = up(*decisive) <= out.warn_t;
+    out.reason = decisive->key + (low ? " is lower than the baseline: x" : " grew: x") +
+                 std::to_string(decisive->ratio) + " of the baseline (session t " +
+                 std::to_string(decisive->t) + ", EWMA t " + std::to_string(decisive->ewma_t) +
+                 ", alert above " + std::to_string(out.alert_t) + ")";
+  }
+  return out;
+}
+
+}  // namespace mocapnoise

@@ -1,0 +1,176 @@
+// Issue 13 acceptance 1 (the room check, docs/method.md §13), on simulated sessions analysed
+// by the real pipeline (2^14 samples at 120 Hz, one marker): a baseline of 30 in-control
+// sessions, 25 more in control, then 5 after a shift (white h_0 x 1.2, or an added
+// Gauss-Markov term). The stated spread between sessions: h_0 and h_-2 x exp(N(0, 0.05^2)),
+// each GM q_c x exp(N(0, 0.025^2)) (5 % in the variances). Over 20 seeds a scenario: the alert
+// fires within 5 sessions of the shift in >= 90 % and in-control sessions give <= 1 false
+// alert per 100. Also the t distribution against tabulated values and the verdict's
+// invariants. The check's power is set by the shift in units of the between-session spread
+// (docs/method.md §13): h_0 x 1.2 with a 10 % spread and a 10-session baseline is found within 5
+// sessions in 2 of 20 seeds.
+
+#include "mocapnoise/monitor.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+
+#include "mocapnoise/analysis.h"
+#include "mocapnoise/model.h"
+#include "mocapnoise/simulate.h"
+
+namespace mocapnoise {
+namespace {
+
+TEST(StudentT, MatchesTabulatedQuantiles) {
+  // Upper quantiles (any statistics table, e.g. NIST/SEMATECH e-Handbook §1.3.6.7.2).
+  EXPECT_NEAR(StudentTUpperQuantile(0.05, 1), 6.314, 1e-3);
+  EXPECT_NEAR(StudentTUpperQuantile(0.025, 9), 2.262, 1e-3);
+  EXPECT_NEAR(StudentTUpperQuantile(0.005, 9), 3.250, 1e-3);
+  EXPECT_NEAR(StudentTUpperQuantile(0.001, 29), 3.396, 1e-3);
+  EXPECT_NEAR(StudentTUpperQuantile(0.05, 1e6), 1.645, 1e-3);
+  EXPECT_NEAR(StudentTUpperQuantile(0.95, 9), -1.833, 1e-3);
+  for (double dof : {2.0, 5.0, 30.0}) {
+    for (double p : {1e-6, 0.01, 0.3}) {
+      EXPECT_NEAR(StudentTUpperTail(StudentTUpperQuantile(p, dof), dof), p, p * 1e-9);
+    }
+  }
+}
+
+// The room's nominal session: the paper's Table A1 b) T40 y1 3-camera row without its
+// negligible flicker and violet terms.
+NoiseModel RoomModel() {
+  NoiseModel m;
+  m.h_m2 = 6.34e-8;
+  m.h_0 = 2.06e-6;
+  m.gauss_markov = {{2.03e-2, 0.1}, {5.74e-3, 3.62}};
+  return m;
+}
+
+constexpr double kSpread = 0.05;  // log-SD of h_0 and h_-2 between sessions
+
+enum class Shift { kNone, kWhite, kAddedGaussMarkov };
+// Raises the nominal ADEV by at most 20 % at any octave tau (AddedTermRaisesAdevBy20PercentAtMost).
+constexpr GaussMarkovTerm kAddedTerm{7.5e-3, 0.5};
+
+TEST(RoomCheck, AddedTermRaisesAdevBy20PercentAtMost) {
+  NoiseModel shifted = RoomModel();
+  shifted.gauss_markov.push_back(kAddedTerm);
+  std::vector<double> taus;
+  for (double tau = 1 / 120.0; tau < 100; tau *= 2) taus.push_back(tau);
+  const ModelGrid grid;
+  const std::vector<double> base = TotalAvar(RoomModel(), taus, grid);
+  const std::vector<double> more = TotalAvar(shifted, taus, grid);
+  double largest = 0;
+  for (size_t k = 0; k < taus.size(); ++k)
+    largest = std::max(largest, std::sqrt(more[k] / base[k]));
+  std::printf("the added term raises ADEV by x%.3f at most\n", largest);
+  EXPECT_LE(largest, 1.2);
+  EXPECT_GE(largest, 1.05);
+}
+
+Fingerprint Session(uint64_t seed, int index, Shift shift) {
+  Rng rng(seed * 1000003u + static_cast<uint64_t>(index));
+  NoiseModel m = RoomModel();
+  m.h_m2 *= std::exp(kSpread * rng.Normal());
+  m.h_0 *= std::exp(kSpread * rng.Normal());
+  for (GaussMarkovTerm& g : m.gauss_markov) g.qc *= std::exp(kSpread / 2 * rng.Normal());
+  if (shift == Shift::kWhite) m.h_0 *= 1.2;
+  if (shift == Shift::kAddedGaussMarkov) m.gauss_markov.push_back(kAddedTerm);
+  SimulationOptions so;
+  so.duration_s = 16384 / so.rate_hz;
+  so.markers = 1;
+  so.seed = rng.Next();
+  const Recording rec = SimulateRecording(m, so);
+  AnalysisSpec spec;
+  spec.threads = 1;
+  ProgressSink sink;
+  const AnalysisResult r = Analyze(rec, spec, sink);
+  return FingerprintOf(StudyMemberFromAnalysis("session", {}, r, Estimator::kOadev));
+}
+
+struct Rates {
+  int detected = 0, seeds = 0, false_alerts = 0, in_control = 0, warnings = 0;
+};
+
+Rates RunScenario(Shift shift, uint64_t first_seed, int seeds) {
+  Rates rates;
+  const CheckOptions options;
+  for (uint64_t seed = first_seed; seed < first_seed + static_cast<uint64_t>(seeds); ++seed) {
+    std::vector<Fingerprint> reference;
+    for (int k = 0; k < 30; ++k) reference.push_back(Session(seed, k, Shift::kNone));
+    const Baseline baseline = BuildBaseline(reference, options);
+    std::vector<Fingerprint> checked;
+    bool detected = false;
+    for (int k = 30; k < 60; ++k) {
+      checked.push_back(Session(seed, k, k < 55 ? Shift::kNone : shift));
+      const RoomCheck c = CheckSession(baseline, checked, options);
+      if (k < 55) {
+        ++rates.in_control;
+        rates.false_alerts += c.verdict == Verdict::kAlert;
+        rates.warnings += c.verdict == Verdict::kWarn;
+        if (c.verdict == Verdict::kAlert)
+          std::printf("seed %llu session %d: false alert: %s\n",
+                      static_cast<unsigned long long>(seed), k, c.reason.c_str());
+      } else if (c.verdict == Verdict::kAlert && !detected) {
+        detected = true;
+        std::printf("seed %llu: alert %d session(s) after the shift: %s\n",
+                    static_cast<unsigned long long>(seed), k - 54, c.reason.c_str());
+      }
+    }
+    rates.detected += detected;
+    ++rates.seeds;
+  }
+  std::printf("detected in %d/%d seeds, false alerts %d in %d in-control sessions, warnings %d\n",
+              rates.detected, rates.seeds, rates.false_alerts, rates.in_control, rates.warnings);
+  return rates;
+}
+
+TEST(RoomCheck, WhiteNoiseTimes1Point2IsAlertedWithin5SessionsWithFewFalseAlerts) {
+  const Rates r = RunScenario(Shift::kWhite, 1, 20);
+  EXPECT_GE(r.detected, 18);                              // >= 90 %
+  EXPECT_LE(100.0 * r.false_alerts / r.in_control, 1.0);  // <= 1 per 100
+}
+
+TEST(RoomCheck, AnAddedGaussMarkovTermIsAlertedWithin5SessionsWithFewFalseAlerts) {
+  const Rates r = RunScenario(Shift::kAddedGaussMarkov, 101, 20);
+  EXPECT_GE(r.detected, 18);
+  EXPECT_LE(100.0 * r.false_alerts / r.in_control, 1.0);
+}
+
+TEST(RoomCheck, VerdictsAndTheirReasons) {
+  const CheckOptions options;
+  std::vector<Fingerprint> reference;
+  for (int k = 0; k < 10; ++k) {
+    // ln value = 0 +- 0.1 alternating: mean 1 mm, SD about 0.105.
+    reference.push_back({{{"x adev@1s", std::exp(k % 2 ? 0.1 : -0.1), 0.01}}});
+  }
+  const Baseline b = BuildBaseline(reference, options);
+  ASSERT_EQ(b.values.size(), 1u);
+  EXPECT_NEAR(b.values[0].mean_log, 0, 1e-12);
+  auto check = [&](double value) {
+    return CheckSession(b, {Fingerprint{{{"x adev@1s", value, 0.01}}}}, options);
+  };
+  EXPECT_EQ(check(1.0).verdict, Verdict::kOk);
+  const RoomCheck high = check(std::exp(1.0));  // ~9.5 SD up
+  EXPECT_EQ(high.verdict, Verdict::kAlert);
+  EXPECT_NE(high.reason.find("x adev@1s grew"), std::string::npos) << high.reason;
+  const RoomCheck low = check(std::exp(-1.0));  // noise much lower: a warning, never an alert
+  EXPECT_EQ(low.verdict, Verdict::kWarn);
+  EXPECT_NE(low.reason.find("lower than the baseline"), std::string::npos) << low.reason;
+  // Scaling every value by k moves nothing: the check is on ln value against ln baseline.
+  std::vector<Fingerprint> scaled = reference;
+  for (Fingerprint& f : scaled) f.values[0].value *= 7;
+  const Baseline bs = BuildBaseline(scaled, options);
+  const RoomCheck hs =
+      CheckSession(bs, {Fingerprint{{{"x adev@1s", 7 * std::exp(1.0), 0.01}}}}, options);
+  EXPECT_NEAR(hs.values[0].t, high.values[0].t, 1e-9);
+  // Too few sessions, and nothing in common, are errors that say so.
+  reference.resize(4);
+  EXPECT_THROW(BuildBaseline(reference, options), SpecError);
+  EXPECT_THROW(CheckSession(b, {Fingerprint{{{"y adev@1s", 1.0, 0.01}}}}, options), SpecError);
+}
+
+}  // namespace
+}  // namespace mocapnoise
