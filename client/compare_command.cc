@@ -126,6 +126,17 @@ void ReportMembers(const std::vector<MemberArg>& args, const std::vector<nlohman
   }
 }
 
+// The best member of each channel at tau0, 1 s and 10 s.
+void WriteRanking(const nlohmann::json& s, std::ostream& out) {
+  if (s["ranking"].empty()) return;
+  out << "\nbest member (lowest deviation):\n";
+  for (const auto& r : s["ranking"]) {
+    out << "  " << std::left << std::setw(16) << r["channel"].get<std::string>() << "tau "
+        << std::setw(10) << Fixed(r["tau_s"].get<double>()) << r["best"].get<std::string>() << " ("
+        << Fixed(r["dev"].get<double>()) << ")\n";
+  }
+}
+
 void WriteStudyTable(const nlohmann::json& s, std::ostream& out) {
   out << "study of " << s["members"].size() << " members by " << s["by"].get<std::string>() << " ("
       << s["order"].get<std::string>() << ")\n";
@@ -147,6 +158,7 @@ void WriteStudyTable(const nlohmann::json& s, std::ostream& out) {
           << (h0.is_null() ? "-" : Fixed(h0.get<double>())) << "\n";
     }
   }
+  WriteRanking(s, out);
   if (s["order"] == "categorical") {
     out << "\nno more-is-worse test (--categorical orders by the label's text)\n";
     return;
@@ -162,6 +174,16 @@ void WriteStudyTable(const nlohmann::json& s, std::ostream& out) {
         << " -> " << a["to"].get<std::string>() << " made the deviation larger, x"
         << Fixed(a["ratio"].get<double>()) << " at tau " << Fixed(a["tau_s"].get<double>())
         << " s (z " << Fixed(a["z"].get<double>()) << ", " << a["taus_s"].size() << " tau)\n";
+  }
+  for (const char* kind : {"drops", "outliers"}) {
+    for (const auto& e : s[kind]) {
+      out << (std::string(kind) == "drops" ? "DROP " : "OUTLIER ")
+          << e["channel"].get<std::string>() << ": " << e["member"].get<std::string>()
+          << (std::string(kind) == "drops" ? " is lower" : " is higher")
+          << " than both neighbours at tau " << Fixed(e["tau_s"].get<double>()) << " s (x"
+          << Fixed(e["ratio_prev"].get<double>()) << " and x"
+          << Fixed(e["ratio_next"].get<double>()) << ", z " << Fixed(e["z"].get<double>()) << ")\n";
+    }
   }
 }
 

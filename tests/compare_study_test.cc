@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
@@ -113,6 +114,37 @@ TEST(Study, BadMembersAreErrorsThatNameThem) {
   EXPECT_EQ(s.test.tests, 0);
 }
 
+TEST(Study, RanksMembersAndFindsDropsAndOutliers) {
+  auto study = [](std::vector<double> devs) {
+    std::vector<StudyMember> ms;
+    for (size_t k = 0; k < devs.size(); ++k) {
+      ms.push_back(Member("c" + std::to_string(k + 2), std::to_string(k + 2), devs[k]));
+    }
+    return BuildStudy(ms, ByCameras());
+  };
+  const Study flat = study({1, 1, 1, 1, 1});
+  EXPECT_TRUE(flat.extremes.empty());
+  EXPECT_GT(flat.extremes_test.tests, 0);
+  const Study drop = study({1, 1, 0.6, 1, 1});
+  ASSERT_EQ(drop.extremes.size(), 1u);
+  EXPECT_EQ(drop.extremes[0].kind, Extremum::Kind::kDrop);
+  EXPECT_EQ(drop.members[drop.extremes[0].member].name, "c4");
+  EXPECT_NEAR(drop.extremes[0].ratio_prev, 0.6, 1e-12);
+  // The best member at every nominal tau the curves reach (tau0 and 1/120 * 2^k up to 64/120 s:
+  // only tau0 here), and none at 1 s or 10 s.
+  ASSERT_EQ(drop.ranking.size(), 1u);
+  EXPECT_EQ(drop.members[drop.ranking[0].member].name, "c4");
+  EXPECT_NEAR(drop.ranking[0].dev, 0.6, 1e-12);
+  const Study peak = study({1, 1, 1.6, 1, 1});
+  ASSERT_EQ(peak.extremes.size(), 1u);
+  EXPECT_EQ(peak.extremes[0].kind, Extremum::Kind::kOutlier);
+  EXPECT_EQ(peak.members[peak.extremes[0].member].name, "c4");
+  // A member between a lower and a higher one is neither: the family's trend.
+  EXPECT_TRUE(study({1.6, 1.3, 1, 0.8, 0.6}).extremes.empty());
+  // Below min_ratio (x1.05 against 1.1) nothing is reported, however precise the curves.
+  EXPECT_TRUE(study({1, 1, 0.95, 1, 1}).extremes.empty());
+}
+
 // ---- acceptance rates on simulated families ----
 
 // The rows of tests/data/study/t40_y1.json for 3..10 cameras, with the fits' numerical zeros
@@ -190,7 +222,7 @@ std::string Describe(const Study& s) {
 TEST(StudyRates, FaultsFoundAtTheirStepAndNoAnomalyWithoutOne) {
   constexpr int kSeeds = 20;
   const auto rows = T40Rows();
-  int clean = 0, white = 0, gm = 0;
+  int clean = 0, white = 0, gm = 0, no_extreme = 0, drop = 0;
   std::string misses;
   for (uint64_t seed = 1; seed <= kSeeds; ++seed) {
     std::vector<StudyMember> members;
@@ -201,6 +233,12 @@ TEST(StudyRates, FaultsFoundAtTheirStepAndNoAnomalyWithoutOne) {
     }
     const Study none = BuildStudy(members, ByCameras());
     clean += none.anomalies.empty();
+    no_extreme += none.extremes.empty();
+    if (!none.extremes.empty()) {
+      misses += "\n  extreme without a fault, seed " + std::to_string(seed) + ": " +
+                none.members[none.extremes[0].member].name + " at " +
+                std::to_string(none.extremes[0].tau_s) + " s";
+    }
     if (!none.anomalies.empty())
       misses += "\n  no fault, seed " + std::to_string(seed) + ":" + Describe(none);
     auto with = [&](const NoiseModel& m) {
@@ -219,6 +257,15 @@ TEST(StudyRates, FaultsFoundAtTheirStepAndNoAnomalyWithoutOne) {
       misses += "\n  white, seed " + std::to_string(seed) + ":" + Describe(sw);
     NoiseModel g = faulty;
     g.gauss_markov.push_back({2.0e-2, 0.3});  // a correlated 0.3 s wobble (sigma 7.7 um)
+    NoiseModel d = faulty;
+    d.h_0 *= 0.5;  // a notably better 5-camera reconstruction: a drop
+    const Study sd = with(d);
+    const bool dropped =
+        std::any_of(sd.extremes.begin(), sd.extremes.end(), [&](const Extremum& e) {
+          return e.kind == Extremum::Kind::kDrop && sd.values[e.member] == kFaultyCameras;
+        });
+    drop += dropped;
+    if (!dropped) misses += "\n  drop missed, seed " + std::to_string(seed);
     const Study sg = with(g);
     gm += FoundAtTheStep(sg);
     if (!FoundAtTheStep(sg)) misses += "\n  GM, seed " + std::to_string(seed) + ":" + Describe(sg);
@@ -226,11 +273,15 @@ TEST(StudyRates, FaultsFoundAtTheirStepAndNoAnomalyWithoutOne) {
   std::cout << "[study rates] " << Samples() << " samples a member, " << kSeeds
             << " seeds: no anomaly without a fault " << clean << "/" << kSeeds
             << "; h_0 x 1.3 at 5 cameras found at 4->5 " << white << "/" << kSeeds
-            << "; added GM (q_c 2e-2, T_c 0.3 s) found at 4->5 " << gm << "/" << kSeeds << misses
+            << "; added GM (q_c 2e-2, T_c 0.3 s) found at 4->5 " << gm << "/" << kSeeds
+            << "; no drop or outlier without a fault " << no_extreme << "/" << kSeeds
+            << "; h_0 x 0.5 at 5 cameras found as a drop " << drop << "/" << kSeeds << misses
             << "\n";
   EXPECT_GE(clean, 19);
   EXPECT_GE(white, 19);
   EXPECT_GE(gm, 19);
+  EXPECT_GE(no_extreme, 19);
+  EXPECT_GE(drop, 19);
 }
 
 }  // namespace

@@ -159,6 +159,34 @@ json StudyToJson(const Study& s, const StudyOptions& o, const std::vector<json>&
                {"per_test_alpha", s.test.per_test_alpha},
                {"z_critical", s.test.z_critical}};
   if (!o.numeric) j["test"]["skipped"] = "the order is categorical";
+  json ranking = json::array();
+  for (const RankEntry& r : s.ranking) {
+    ranking.push_back({{"channel", r.channel},
+                       {"nominal_tau_s", r.nominal_tau_s},
+                       {"tau_s", r.tau_s},
+                       {"best", s.members[r.member].name},
+                       {"dev", r.dev}});
+  }
+  j["ranking"] = ranking;
+  json drops = json::array(), outliers = json::array();
+  for (const Extremum& e : s.extremes) {
+    const bool drop = e.kind == Extremum::Kind::kDrop;
+    (drop ? drops : outliers)
+        .push_back({{"kind", drop ? "drop" : "outlier"},
+                    {"channel", e.channel},
+                    {"member", s.members[e.member].name},
+                    {"value", s.values[e.member]},
+                    {"tau_s", e.tau_s},
+                    {"ratio_prev", e.ratio_prev},
+                    {"ratio_next", e.ratio_next},
+                    {"z", e.z}});
+  }
+  j["drops"] = drops;
+  j["outliers"] = outliers;
+  j["extremes_test"] = {{"kind", "both_neighbours"},
+                        {"tests", s.extremes_test.tests},
+                        {"per_test_alpha", s.extremes_test.per_test_alpha},
+                        {"z_critical", s.extremes_test.z_critical}};
   return j;
 }
 

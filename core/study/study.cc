@@ -2,8 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <numeric>
 #include <set>
+#include <tuple>
 
 #include "mocapnoise/error.h"
 
@@ -134,6 +136,82 @@ void RunMoreIsWorse(Study& s, const StudyOptions& o) {
   }
 }
 
+// The point of `curve` nearest to tau_s in log tau, within a factor sqrt(2), or null.
+const DeviationPoint* NearestPoint(const StudyChannel& c, double tau_s) {
+  const DeviationPoint* best = nullptr;
+  double dist = 0.5 * std::log(2.0);
+  for (const DeviationPoint& p : c.curve) {
+    const double d = std::abs(std::log(p.tau_s / tau_s));
+    if (p.dev > 0 && std::isfinite(p.dev) && d <= dist) best = &p, dist = d;
+  }
+  return best;
+}
+
+void Rank(Study& s) {
+  const double tau0_s = 1 / s.members.front().rate_hz;
+  for (const std::string& ch : s.channels) {
+    for (const double nominal : {tau0_s, 1.0, 10.0}) {
+      RankEntry best{ch, nominal, 0, 0, HUGE_VAL};
+      for (size_t k = 0; k < s.members.size(); ++k) {
+        const DeviationPoint* p = NearestPoint(*FindChannel(s.members[k], ch), nominal);
+        if (p && p->dev < best.dev) best.tau_s = p->tau_s, best.member = k, best.dev = p->dev;
+      }
+      if (std::isfinite(best.dev)) s.ranking.push_back(best);
+    }
+  }
+}
+
+// The point of `c` at factor m that the test can use, or null.
+const DeviationPoint* TestablePoint(const StudyChannel& c, int64_t m) {
+  for (const DeviationPoint& p : c.curve) {
+    if (p.m == m && Testable(p)) return &p;
+  }
+  return nullptr;
+}
+
+void FindExtremes(Study& s, const StudyOptions& o) {
+  struct Triple {
+    size_t k;
+    const std::string* ch;
+    const DeviationPoint *prev, *mid, *next;
+  };
+  std::vector<Triple> triples;
+  for (size_t k = 1; k + 1 < s.members.size(); ++k) {
+    for (const std::string& ch : s.channels) {
+      for (const DeviationPoint& p : FindChannel(s.members[k], ch)->curve) {
+        if (!Testable(p)) continue;
+        const DeviationPoint* a = TestablePoint(*FindChannel(s.members[k - 1], ch), p.m);
+        const DeviationPoint* b = TestablePoint(*FindChannel(s.members[k + 1], ch), p.m);
+        if (a && b) triples.push_back({k, &ch, a, &p, b});
+      }
+    }
+  }
+  s.extremes_test.tests = 2 * static_cast<int64_t>(triples.size());  // both directions
+  if (triples.empty()) return;
+  s.extremes_test.per_test_alpha =
+      -std::expm1(std::log1p(-o.false_alarm) / static_cast<double>(s.extremes_test.tests));
+  s.extremes_test.z_critical = NormalUpperQuantile(s.extremes_test.per_test_alpha);
+  // The tau of the largest z, per (member, channel, drop or outlier).
+  std::map<std::tuple<size_t, std::string, bool>, Extremum> found;
+  for (const Triple& t : triples) {
+    for (const Extremum::Kind kind : {Extremum::Kind::kDrop, Extremum::Kind::kOutlier}) {
+      const bool drop = kind == Extremum::Kind::kDrop;
+      // A drop: from the member up to each neighbour the deviation grew; an outlier: from each
+      // neighbour up to the member.
+      const double z = std::min(
+          drop ? StepZ({t.mid, t.prev}, o.min_ratio) : StepZ({t.prev, t.mid}, o.min_ratio),
+          drop ? StepZ({t.mid, t.next}, o.min_ratio) : StepZ({t.next, t.mid}, o.min_ratio));
+      if (z <= s.extremes_test.z_critical) continue;
+      auto [it, fresh] = found.try_emplace({t.k, *t.ch, drop});
+      if (fresh || z > it->second.z) {
+        it->second = {
+            kind, *t.ch, t.k, t.mid->tau_s, t.mid->dev / t.prev->dev, t.mid->dev / t.next->dev, z};
+      }
+    }
+  }
+  for (auto& [key, e] : found) s.extremes.push_back(e);
+}
+
 }  // namespace
 
 bool StudyOptions::IsValid(std::string* error) const {
@@ -193,7 +271,11 @@ Study BuildStudy(std::vector<StudyMember> members, const StudyOptions& o) {
   }
   if (s.channels.empty()) throw SpecError("the members have no channel to compare");
   CheckCompatible(s.members, s.channels);
-  if (o.numeric) RunMoreIsWorse(s, o);
+  Rank(s);
+  if (o.numeric) {
+    RunMoreIsWorse(s, o);
+    FindExtremes(s, o);
+  }
   return s;
 }
 

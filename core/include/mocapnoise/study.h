@@ -69,6 +69,31 @@ struct MoreIsWorse {
   std::vector<double> taus_s;
 };
 
+// The member with the lowest deviation of `channel` at a nominal tau (tau0, 1 s, 10 s; the
+// curve point nearest in log tau, within a factor sqrt(2)).
+struct RankEntry {
+  std::string channel;
+  double nominal_tau_s = 0;  // tau0 (1 / rate), 1 or 10
+  double tau_s = 0;          // the curve's point
+  size_t member = 0;         // index into Study::members
+  double dev = 0;
+};
+
+// A member notably better ("drop", the paper's §4.2) or worse ("outlier": a configuration worse
+// than both its neighbours) than both neighbours along a numeric label: at some octave tau,
+// the steps to the member from each neighbour pass the more-is-worse statistic (with its
+// min_ratio) in the same direction, beyond a Sidak critical value over every (member, channel,
+// tau, direction) tested, so a family without such a member shows one with chance at most
+// false_alarm. Reported at the tau of the largest z (the smaller of the two steps' z).
+struct Extremum {
+  enum class Kind { kDrop, kOutlier } kind = Kind::kDrop;
+  std::string channel;
+  size_t member = 0;
+  double tau_s = 0;
+  double ratio_prev = 0, ratio_next = 0;  // dev(member) / dev(neighbour below / above)
+  double z = 0;
+};
+
 struct StudyTest {
   int64_t tests = 0;  // (step, channel, tau) comparisons made
   double per_test_alpha = 0;
@@ -82,6 +107,9 @@ struct Study {
   std::vector<std::string> channels;
   std::vector<MoreIsWorse> anomalies;  // numeric studies only
   StudyTest test;
+  std::vector<RankEntry> ranking;  // per channel and nominal tau
+  std::vector<Extremum> extremes;  // numeric studies of 3 or more members only
+  StudyTest extremes_test;
 };
 
 // Orders and checks the members and runs the test. Throws SpecError (the member set is the
