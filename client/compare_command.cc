@@ -72,9 +72,13 @@ std::string Fixed(double v, int digits = 3) {
   return s.str();
 }
 
+// A string of the study as the table shows it: control characters escaped (labels and names
+// are the user's, or another lab member's through the server).
+std::string Shown(const nlohmann::json& s) { return report::Escaped(s.get<std::string>()); }
+
 // A label value as given: 5 cameras, not 5.0.
 std::string ValueText(const nlohmann::json& v) {
-  if (v.is_string()) return v.get<std::string>();
+  if (v.is_string()) return Shown(v);
   return Fixed(v.get<double>(), 6);
 }
 
@@ -91,68 +95,31 @@ double DevNear(const nlohmann::json& points, double tau) {
   return dist < std::log(2.0) ? best : NAN;
 }
 
-// What a reader of the study should know about its members: their own warnings (a truncated
-// file, a channel Hampel rewrote), members of different lengths, and channels that do not
-// move at all, whose steps the test cannot judge.
-void ReportMembers(const std::vector<MemberArg>& args, const std::vector<nlohmann::json>& analyses,
-                   const nlohmann::json& study) {
-  double shortest_s = HUGE_VAL, longest_s = 0;
-  for (size_t k = 0; k < args.size(); ++k) {
-    for (const auto& w : analyses[k].value("warnings", nlohmann::json::array())) {
-      std::cerr << "mocapnoise: " << report::Escaped(args[k].path)
-                << ": warning: " << report::Escaped(w.get<std::string>()) << "\n";
-    }
-    const auto& in = analyses[k]["input"];
-    const double length_s = in.value("frames", 0.0) / in.value("rate_hz", 1.0);
-    shortest_s = std::min(shortest_s, length_s);
-    longest_s = std::max(longest_s, length_s);
-  }
-  if (longest_s > 1.5 * shortest_s) {
-    std::cerr << "mocapnoise: note: the members are " << Fixed(shortest_s) << " to "
-              << Fixed(longest_s)
-              << " s long; a step is tested only at the tau both of its members reach\n";
-  }
-  for (const auto& ch : study["channels"]) {
-    for (const auto& c : ch["curves"]) {
-      bool moves = false;
-      for (const auto& p : c["points"]) moves = moves || p.value("dev", 0.0) > 0;
-      if (!moves) {
-        std::cerr << "mocapnoise: warning: " << report::Escaped(c["member"].get<std::string>())
-                  << ": channel " << report::Escaped(ch["name"].get<std::string>())
-                  << " has no non-zero deviation (a frozen or empty channel?); the steps to "
-                     "and from it are not tested\n";
-      }
-    }
-  }
-}
-
 // The best member of each channel at tau0, 1 s and 10 s.
 void WriteRanking(const nlohmann::json& s, std::ostream& out) {
   if (s["ranking"].empty()) return;
   out << "\nbest member (lowest deviation):\n";
   for (const auto& r : s["ranking"]) {
-    out << "  " << std::left << std::setw(16) << r["channel"].get<std::string>() << "tau "
-        << std::setw(10) << Fixed(r["tau_s"].get<double>()) << r["best"].get<std::string>() << " ("
+    out << "  " << std::left << std::setw(16) << Shown(r["channel"]) << "tau " << std::setw(10)
+        << Fixed(r["tau_s"].get<double>()) << Shown(r["best"]) << " ("
         << Fixed(r["dev"].get<double>()) << ")\n";
   }
 }
 
 void WriteStudyTable(const nlohmann::json& s, std::ostream& out) {
-  out << "study of " << s["members"].size() << " members by " << s["by"].get<std::string>() << " ("
-      << s["order"].get<std::string>() << ")\n";
+  out << "study of " << s["members"].size() << " members by " << Shown(s["by"]) << " ("
+      << Shown(s["order"]) << ")\n";
   const double tau0 = 1 / s["members"][0]["rate_hz"].get<double>();
   for (const auto& ch : s["channels"]) {
     const std::string unit = ch["unit"];
-    out << "\n"
-        << ch["name"].get<std::string>() << " (" << ch["estimator"].get<std::string>() << ", "
-        << unit << ")\n";
+    out << "\n" << Shown(ch["name"]) << " (" << Shown(ch["estimator"]) << ", " << unit << ")\n";
     out << "  " << std::left << std::setw(28) << "member" << std::setw(10) << "value"
         << std::setw(12) << "dev@tau0" << std::setw(12) << "dev@1s" << std::setw(12) << "dev@10s"
         << "h_0\n";
     for (size_t k = 0; k < ch["curves"].size(); ++k) {
       const auto& pts = ch["curves"][k]["points"];
       const auto& h0 = ch["coefficients"]["h_0"]["value"][k];
-      out << "  " << std::setw(28) << ch["curves"][k]["member"].get<std::string>() << std::setw(10)
+      out << "  " << std::setw(28) << Shown(ch["curves"][k]["member"]) << std::setw(10)
           << ValueText(s["members"][k]["value"]) << std::setw(12) << Fixed(DevNear(pts, tau0))
           << std::setw(12) << Fixed(DevNear(pts, 1)) << std::setw(12) << Fixed(DevNear(pts, 10))
           << (h0.is_null() ? "-" : Fixed(h0.get<double>())) << "\n";
@@ -170,16 +137,15 @@ void WriteStudyTable(const nlohmann::json& s, std::ostream& out) {
       << ")\n";
   if (s["anomalies"].empty()) out << "no anomaly\n";
   for (const auto& a : s["anomalies"]) {
-    out << "ANOMALY " << a["channel"].get<std::string>() << ": " << a["from"].get<std::string>()
-        << " -> " << a["to"].get<std::string>() << " made the deviation larger, x"
-        << Fixed(a["ratio"].get<double>()) << " at tau " << Fixed(a["tau_s"].get<double>())
-        << " s (z " << Fixed(a["z"].get<double>()) << ", " << a["taus_s"].size() << " tau)\n";
+    out << "ANOMALY " << Shown(a["channel"]) << ": " << Shown(a["from"]) << " -> " << Shown(a["to"])
+        << " made the deviation larger, x" << Fixed(a["ratio"].get<double>()) << " at tau "
+        << Fixed(a["tau_s"].get<double>()) << " s (z " << Fixed(a["z"].get<double>()) << ", "
+        << a["taus_s"].size() << " tau)\n";
   }
   for (const char* kind : {"drops", "outliers"}) {
     for (const auto& e : s[kind]) {
-      out << (std::string(kind) == "drops" ? "DROP " : "OUTLIER ")
-          << e["channel"].get<std::string>() << ": " << e["member"].get<std::string>()
-          << (std::string(kind) == "drops" ? " is lower" : " is higher")
+      out << (std::string(kind) == "drops" ? "DROP " : "OUTLIER ") << Shown(e["channel"]) << ": "
+          << Shown(e["member"]) << (std::string(kind) == "drops" ? " is lower" : " is higher")
           << " than both neighbours at tau " << Fixed(e["tau_s"].get<double>()) << " s (x"
           << Fixed(e["ratio_prev"].get<double>()) << " and x"
           << Fixed(e["ratio_next"].get<double>()) << ", z " << Fixed(e["z"].get<double>()) << ")\n";
@@ -241,13 +207,14 @@ int RunCompare(const CompareArgs& a) {
     analyses.push_back(report::AnalysisToJson(result));
     members.push_back(
         report::StudyMemberFromJson(FileName(m.path), m.labels, analyses.back(), so.estimator));
-    if (analyses.back()["static_check"].value("verdict", "") == "not_static") {
-      std::cerr << "mocapnoise: " << m.path << " is not static (motion, not noise)\n";
-    }
   }
   const Study study = BuildStudy(std::move(members), so);
   const nlohmann::json j = report::StudyToJson(study, so, analyses);
-  ReportMembers(args, analyses, j);
+  std::vector<std::string> paths;
+  for (const MemberArg& m : args) paths.push_back(m.path);
+  for (const std::string& note : report::StudyNotes(paths, analyses, j)) {
+    std::cerr << "mocapnoise: " << note << "\n";
+  }
   if (so.numeric && a.spec.taus != "octave") {
     std::cerr << "mocapnoise: note: the more-is-worse test uses the octave tau among the "
                  "analysed ones (--taus "
@@ -286,6 +253,9 @@ int RunRemoteCompare(const CompareArgs& a) {
   c.Check(c.stub().CompareJobs(ctx.get(), req, &study));
   for (const std::string& e : study.excluded()) {
     std::cerr << "mocapnoise: not a member: " << report::Escaped(e) << "\n";
+  }
+  for (const std::string& note : study.notes()) {
+    std::cerr << "mocapnoise: " << note << "\n";  // escaped by the server
   }
   return WriteStudy(a, nlohmann::json::parse(study.study_json()));
 }

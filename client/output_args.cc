@@ -1,5 +1,6 @@
 #include "output_args.h"
 
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -18,8 +19,19 @@ namespace mocapnoise::cli {
 
 namespace {
 
-// Writes FILE through FILE.tmp-PID and a rename, so readers never see a partial file.
+// Writes FILE through FILE.tmp-PID and a rename, so readers never see a partial file. A path
+// that exists and is not a regular file (/dev/null, a FIFO, a terminal) is written as it is:
+// renaming over it would replace the device with a file (as root, /dev/null itself).
 void WriteReplacing(const std::string& path, const std::function<void(std::ostream&)>& write) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) == 0 && !S_ISREG(st.st_mode)) {
+    std::ofstream out(path, std::ios::binary);
+    if (!out) throw Error("cannot write " + path + ": " + std::strerror(errno));
+    write(out);
+    out.flush();
+    if (!out) throw Error("cannot write " + path);
+    return;
+  }
   const std::string tmp = path + ".tmp-" + std::to_string(getpid());
   {
     std::ofstream file(tmp, std::ios::trunc | std::ios::binary);

@@ -78,7 +78,8 @@ grpc::ServerUnaryReactor* NoiseAnalysisServiceImpl::CompareJobs(
   if (st.ok() && studies_waiting_.fetch_add(1) >= kMaxWaitingStudies) {
     --studies_waiting_;
     st = {StatusCode::RESOURCE_EXHAUSTED,
-          std::to_string(kMaxWaitingStudies) + " studies are being built; retry when one is done"};
+          std::to_string(kMaxWaitingStudies) +
+              " studies are being built or waiting; retry when one is done"};
   }
   if (!st.ok()) {
     reactor->Finish(st);
@@ -91,6 +92,7 @@ grpc::ServerUnaryReactor* NoiseAnalysisServiceImpl::CompareJobs(
       for (int64_t id : s.job_ids) response->add_jobs(JobName(id));
       response->set_study_json(s.study.dump());
       for (std::string& e : s.excluded) response->add_excluded(std::move(e));
+      for (std::string& n : s.notes) response->add_notes(std::move(n));
       spdlog::info("study of room={} by {}: {} members, {} excluded", query->room,
                    report::Escaped(query->options.by), s.job_ids.size(), s.excluded.size());
     } catch (const StoreError& e) {

@@ -4,6 +4,7 @@
 #include <map>
 
 #include "convert.h"
+#include "mocapnoise/api/spec.h"
 #include "mocapnoise/error.h"
 #include "mocapnoise/report/escape.h"
 #include "mocapnoise/report/study_json.h"
@@ -50,6 +51,24 @@ std::string Described(const JobRecord& job, const std::string& file_name) {
   return JobName(job.id) + (file_name.empty() ? "" : " (" + file_name + ")");
 }
 
+// The analysis words that change a curve, as the CLI spells them, with the defaults filled in
+// (SpecArgsFromProto), so a job that left one out and a job that gave the default compare
+// equal. Channels, estimators, fit and static-check words do not change the compared curve.
+std::vector<std::pair<std::string, std::string>> CurveWords(const pb::AnalysisSpec& spec) {
+  const report::SpecArgs a = api::SpecArgsFromProto(spec);
+  auto number = [](std::optional<double> v) { return v ? std::to_string(*v) : "(not given)"; };
+  return {{"--taus", a.taus},
+          {"--data-type", a.data_type},
+          {"--hampel", a.hampel},
+          {"--confidence", std::to_string(a.confidence)},
+          {"--totdev-bias-correction", a.totdev_bias_correction ? "on" : "off"},
+          {"--alpha", a.alpha ? std::to_string(*a.alpha) : "(identified)"},
+          {"--unit", a.unit.empty() ? "(from the file)" : a.unit},
+          {"--rate", number(spec.has_rate_hz() ? std::optional(spec.rate_hz()) : std::nullopt)},
+          {"--resample", number(a.resample_hz)},
+          {"--max-gap", std::to_string(a.max_gap_s)}};
+}
+
 }  // namespace
 
 JobStudy BuildJobStudy(JobStore& store, const JobStudyQuery& q) {
@@ -87,24 +106,41 @@ JobStudy BuildJobStudy(JobStore& store, const JobStudyQuery& q) {
                     " among the jobs of " + Selection(q) + ", found " +
                     std::to_string(members.size()) + seen);
   }
+  // Members analysed differently would differ by how they were analysed, not by their setup.
+  const auto words0 = CurveWords(ParseMeta(members.front()).spec);
+  for (size_t k = 1; k < members.size(); ++k) {
+    const auto words = CurveWords(ParseMeta(members[k]).spec);
+    for (size_t w = 0; w < words.size(); ++w) {
+      if (words[w] == words0[w]) continue;
+      throw SpecError(Described(members[k], file_names[k]) + " was analysed with " +
+                      words[w].first + " " + report::Escaped(words[w].second) + " but " +
+                      Described(members.front(), file_names.front()) + " with " + words0[w].first +
+                      " " + report::Escaped(words0[w].second) +
+                      ": a study compares curves computed alike (narrow the labels, or "
+                      "resubmit with the same analysis options)");
+    }
+  }
   std::map<std::string, int> uses;
   for (const std::string& n : file_names) ++uses[n];
   std::vector<nlohmann::json> analyses;
   std::vector<StudyMember> study_members;
+  std::vector<std::string> names;
   for (size_t k = 0; k < members.size(); ++k) {
     const JobRecord& job = members[k];
     std::optional<std::string> result = store.GetResult(job.id);
     if (!result) throw StoreError("the stored result of " + JobName(job.id) + " is missing");
     analyses.push_back(nlohmann::json::parse(*result));
-    std::string name = file_names[k].empty() || uses[file_names[k]] > 1
-                           ? Described(job, file_names[k])
-                           : file_names[k];
+    std::string name = file_names[k].empty()     ? JobName(job.id)
+                       : uses[file_names[k]] > 1 ? file_names[k] + " (" + JobName(job.id) + ")"
+                                                 : file_names[k];
+    names.push_back(name);
     study_members.push_back(report::StudyMemberFromJson(std::move(name), job.labels,
                                                         analyses.back(), q.options.estimator));
   }
   const Study study = BuildStudy(std::move(study_members), q.options);
   for (size_t input : study.order) out.job_ids.push_back(members[input].id);
   out.study = report::StudyToJson(study, q.options, analyses);
+  out.notes = report::StudyNotes(names, analyses, out.study);
   return out;
 }
 

@@ -30,13 +30,15 @@ struct JobStudy {
   nlohmann::json study;          // mocapnoise.study/1
   // Jobs with the labels that are not members, with why: "jobs/7 (a.c3d): FAILED (...)".
   std::vector<std::string> excluded;
+  std::vector<std::string> notes;  // report::StudyNotes of the members
 };
 
 // The room's jobs carrying every label: SUCCEEDED ones with the `by` label are the members
 // (oldest first before BuildStudy orders them); members are named by their file name, with
 // " (jobs/ID)" added where two share one. Throws SpecError for a query that cannot make a study
-// (fewer than two members, more than kMaxStudyMembers, members BuildStudy refuses) and
-// StoreError when the store fails.
+// (fewer than two members, more than kMaxStudyMembers, members analysed with different
+// curve options — CurveWords — and members BuildStudy refuses) and StoreError when the store
+// fails.
 JobStudy BuildJobStudy(JobStore& store, const JobStudyQuery& query);
 
 }  // namespace mocapnoise::server

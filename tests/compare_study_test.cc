@@ -89,6 +89,15 @@ TEST(Study, BadMembersAreErrorsThatNameThem) {
   EXPECT_NE(message({Member("a", "2", 1), fast}).find("sample rates"), std::string::npos);
   EXPECT_NE(message({Member("a", "2", 1), Member("b", "many", 1)}).find("'many' is not a number"),
             std::string::npos);
+  // strtod reads hexadecimal; a label is decimal or not a number.
+  EXPECT_NE(message({Member("a", "2", 1), Member("b", "0x10", 1)}).find("'0x10' is not a number"),
+            std::string::npos);
+  // A first member without the compared estimator's curve: the hint is --estimator.
+  StudyMember no_oadev = Member("m", "2", 1);
+  no_oadev.channels.clear();
+  no_oadev.failed_channels["M1.x"] = "no oadev curve";
+  EXPECT_NE(message({no_oadev, Member("b", "3", 1)}).find("compare an --estimator"),
+            std::string::npos);
   StudyOptions other = ByCameras();
   other.by = "room";
   EXPECT_NE(message({Member("a", "2", 1), Member("b", "3", 1)}, other).find("no label 'room'"),

@@ -28,6 +28,29 @@ def run(*args, check=True):
     return p
 
 
+class OutputToSpecialFiles(unittest.TestCase):
+    """-o onto a FIFO or a device writes into it: the temporary file and rename that protect a
+    regular file would replace the device (as root: /dev/null itself became a regular file)."""
+
+    def test_fifo_is_written_not_replaced(self):
+        d = tempfile.mkdtemp(prefix="mocapnoise-fifo-")
+        try:
+            fifo = os.path.join(d, "out")
+            os.mkfifo(fifo)
+            got = []
+            reader = __import__("threading").Thread(
+                target=lambda: got.append(open(fifo, encoding="utf-8").read()))
+            reader.start()
+            fixture = os.path.join(ROOT, "tests/data/static_two_markers.c3d")
+            run("analyze", fixture, "--channels", "M1.x", "--json", "-o", fifo)
+            reader.join(timeout=60)
+            self.assertTrue(__import__("stat").S_ISFIFO(os.stat(fifo).st_mode))
+            self.assertEqual(json.loads(got[0])["schema"], "mocapnoise.analysis/1")
+            self.assertEqual(os.listdir(d), ["out"])  # no temporary file left beside it
+        finally:
+            shutil.rmtree(d, ignore_errors=True)
+
+
 class StudyCli(unittest.TestCase):
     @classmethod
     def setUpClass(cls):

@@ -1,8 +1,11 @@
 #include "mocapnoise/report/study_json.h"
 
+#include <algorithm>
 #include <cmath>
+#include <sstream>
 
 #include "mocapnoise/error.h"
+#include "mocapnoise/report/escape.h"
 #include "mocapnoise/report/model_json.h"
 
 namespace mocapnoise::report {
@@ -188,6 +191,54 @@ json StudyToJson(const Study& s, const StudyOptions& o, const std::vector<json>&
                         {"per_test_alpha", s.extremes_test.per_test_alpha},
                         {"z_critical", s.extremes_test.z_critical}};
   return j;
+}
+
+namespace {
+
+std::string ThreeDigits(double v) {
+  std::ostringstream s;
+  s.precision(3);
+  s << v;
+  return s.str();
+}
+
+}  // namespace
+
+std::vector<std::string> StudyNotes(const std::vector<std::string>& names,
+                                    const std::vector<json>& analyses, const json& study) {
+  std::vector<std::string> notes;
+  double shortest_s = HUGE_VAL, longest_s = 0;
+  for (size_t k = 0; k < analyses.size(); ++k) {
+    for (const json& w : analyses[k].value("warnings", json::array())) {
+      notes.push_back(Escaped(names[k]) + ": warning: " + Escaped(w.get<std::string>()));
+    }
+    if (analyses[k].contains("static_check") &&
+        analyses[k]["static_check"].value("verdict", "") == "not_static") {
+      notes.push_back(Escaped(names[k]) + " is not static (motion, not noise)");
+    }
+    const json& in = analyses[k]["input"];
+    const double length_s = in.value("frames", 0.0) / in.value("rate_hz", 1.0);
+    shortest_s = std::min(shortest_s, length_s);
+    longest_s = std::max(longest_s, length_s);
+  }
+  if (longest_s > 1.5 * shortest_s) {
+    notes.push_back("note: the members are " + ThreeDigits(shortest_s) + " to " +
+                    ThreeDigits(longest_s) +
+                    " s long; a step is tested only at the tau both of its members reach");
+  }
+  for (const json& ch : study["channels"]) {
+    for (const json& c : ch["curves"]) {
+      bool moves = false;
+      for (const json& p : c["points"]) moves = moves || NumberOr(p, "dev", 0) > 0;
+      if (!moves) {
+        notes.push_back("warning: " + Escaped(c["member"].get<std::string>()) + ": channel " +
+                        Escaped(ch["name"].get<std::string>()) +
+                        " has no non-zero deviation (a frozen or empty channel?); the steps to "
+                        "and from it are not tested");
+      }
+    }
+  }
+  return notes;
 }
 
 }  // namespace mocapnoise::report

@@ -39,7 +39,9 @@ std::vector<double> NumericValues(const std::vector<StudyMember>& members, const
     const std::string& text = m.labels.at(by);
     char* end = nullptr;
     const double v = std::strtod(text.c_str(), &end);
-    if (text.empty() || *end != '\0' || !std::isfinite(v)) {
+    // strtod also reads hexadecimal ("0x10" = 16): a label is a decimal number or not one.
+    if (text.empty() || *end != '\0' || !std::isfinite(v) ||
+        text.find_first_of("xXpP") != std::string::npos) {
       throw SpecError("member " + m.name + ": label " + by + "=" + Quoted(text) +
                       " is not a number, and --by " + by +
                       " orders numerically (--categorical orders by the text)");
@@ -64,7 +66,7 @@ void CheckCompatible(const std::vector<StudyMember>& members,
         auto failed = m.failed_channels.find(name);
         throw SpecError("member " + m.name + " has no curve for channel " + name +
                         (failed != m.failed_channels.end() ? " (" + failed->second + ")"
-                                                           : " (not in the recording)"));
+                                                           : " (not among its analysed channels)"));
       }
       const StudyChannel* c0 = FindChannel(first, name);
       if (c->unit != c0->unit) {
@@ -263,8 +265,11 @@ Study BuildStudy(std::vector<StudyMember> members, const StudyOptions& o) {
   if (o.channels.empty()) {
     for (const StudyChannel& c : s.members.front().channels) s.channels.push_back(c.name);
     for (const auto& [name, reason] : s.members.front().failed_channels) {
+      const bool estimator_missing = reason.rfind("no ", 0) == 0 && reason.ends_with(" curve");
       throw SpecError("member " + s.members.front().name + " has no curve for channel " + name +
-                      " (" + reason + "); leave it out with --channels");
+                      " (" + reason + "); " +
+                      (estimator_missing ? "compare an --estimator the members computed"
+                                         : "leave it out with --channels"));
     }
   } else {
     s.channels = o.channels;

@@ -48,16 +48,34 @@ class JobStudyTest(unittest.TestCase):
                                     expect=pb.JOB_STATE_FAILED)
             cls.unlabelled = cls.submit(cls.good[0].rsplit(":", 1)[0] + ":type=T40", "tok-a",
                                         ["set=good"])
+            # Two members analysed differently (--data-type phase): not comparable.
+            cls.submit(cls.good[0], "tok-a", ["set=mixed"])
+            cls.submit(cls.good[1], "tok-a", ["set=mixed"],
+                       opts=["--channels", "M1.x,M1.z", "--data-type", "phase"])
+            # A 1 s member beside a 137 s one: the local compare's notes come through too.
+            short = os.path.join(cls.tmp.name, "short.c3d")
+            rc, _, err = harness.cli("simulate", "--h0", "2e-6", "--duration", "1", "--markers",
+                                     "1", "-o", short)
+            assert rc == 0, err
+            cls.short_words = [cls.good[0], short + ":cameras=11,type=T40"]
+            for w in cls.short_words:
+                cls.submit(w, "tok-a", ["set=short"])
+            cls.dups = [cls.submit(cls.good[0].rsplit(":", 1)[0] + f":cameras={k}", "tok-a",
+                                   ["set=dup"]) for k in (1, 2)]
+            # Categorical labels with control characters.
+            for k, w in enumerate(cls.good[:2]):
+                cls.submit(w.rsplit(":", 1)[0] + f":cameras={k},kind=\x1b[31mred{k}\nx", "tok-a",
+                           ["set=weird"])
         except BaseException:
             cls.tearDownClass()
             raise
 
     @classmethod
-    def submit(cls, word, token, extra, expect=pb.JOB_STATE_SUCCEEDED):
+    def submit(cls, word, token, extra, expect=pb.JOB_STATE_SUCCEEDED, opts=OPTS):
         """Submits FILE:KEY=VALUE... with the extra labels; the job's name once it is final."""
         path = word.rsplit(":", 1)[0]
         labels = [a for kv in labels_of(word) + extra for a in ("--label", kv)]
-        rc, out, err = cls.server.cli("submit", path, *labels, *OPTS, "--json",
+        rc, out, err = cls.server.cli("submit", path, *labels, *opts, "--json",
                                       env={"MOCAPNOISE_TOKEN": token})
         assert rc == 0, (word, rc, err)
         name = json.loads(out)["name"]
@@ -170,6 +188,34 @@ class JobStudyTest(unittest.TestCase):
         rc, _, err = self.remote("--label", "set=none", "--by", "cameras")
         self.assertEqual(rc, 2, err)
         self.assertIn("found 0", err)
+
+    def test_members_analysed_differently_are_refused(self):
+        rc, _, err = self.remote("--label", "set=mixed", "--by", "cameras")
+        self.assertEqual(rc, 2, err)
+        self.assertIn("--data-type phase", err)
+        self.assertIn("--data-type freq", err)
+        self.assertIn("computed alike", err)
+
+    def test_notes_as_the_local_compare_prints_them(self):
+        _, _, local = self.local(self.short_words, "--by", "cameras", *OPTS)
+        rc, _, remote = self.remote("--label", "set=short", "--by", "cameras")
+        self.assertIn(rc, (0, 8), remote)
+        notes = lambda err: sorted(l.split(": ", 1)[1].rsplit("/", 1)[-1] for l in
+                                   err.splitlines() if "warning" in l or "note:" in l)
+        self.assertIn("note: the members are 1 to 137 s long", remote)
+        self.assertGreater(len(notes(remote)), 1, remote)
+        # The same lines, the local ones naming paths where the server names file names.
+        self.assertEqual(len(notes(remote)), len(notes(local)), (remote, local))
+
+    def test_table_escapes_labels_and_tells_same_named_jobs_apart(self):
+        rc, out, err = self.remote("--label", "set=weird", "--by", "kind", "--categorical")
+        self.assertEqual(rc, 0, err)
+        self.assertNotIn("\x1b", out)
+        self.assertIn("\\x1b[31mred0", out)
+        rc, out, err = self.remote("--label", "set=dup", "--by", "cameras", "--json")
+        self.assertIn(rc, (0, 8), err)
+        names = [m["name"] for m in json.loads(out)["members"]]
+        self.assertEqual(names, [f"t40_2.c3d ({n})" for n in self.dups])
 
     def test_concurrent_studies_are_bounded_and_answered(self):
         ch, stub = stub_for(self.server.addr)

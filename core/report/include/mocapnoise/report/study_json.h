@@ -24,4 +24,13 @@ StudyMember StudyMemberFromJson(std::string name, std::map<std::string, std::str
 nlohmann::json StudyToJson(const Study& study, const StudyOptions& options,
                            const std::vector<nlohmann::json>& analyses);
 
+// What a reader of the study should know about its members, one line each (no prefix): their
+// own warnings (a truncated file, a channel Hampel rewrote), a member that is not static,
+// members of very different lengths, and channels that do not move at all, whose steps the test
+// cannot judge. names[i] and analyses[i] are input member i as the user knows it (a path, or
+// a job's file name); `study` is StudyToJson's document.
+std::vector<std::string> StudyNotes(const std::vector<std::string>& names,
+                                    const std::vector<nlohmann::json>& analyses,
+                                    const nlohmann::json& study);
+
 }  // namespace mocapnoise::report
