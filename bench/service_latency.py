@@ -26,8 +26,9 @@ part of the measured GetJob latency. --client-nice 19 runs the uploaders at nice
 2-core machine they stand in for clients on other machines (at nice 0 sixteen local client
 processes take most of the CPU the server would answer with).
 Usage: /usr/bin/python3 bench/service_latency.py [BUILD_DIR] [--seconds S] [--quick]
-                                                 [--client-nice N]
-       (S = seconds of polling under load, default 30; --quick: N = 1 and S = 10)
+                                                 [--client-nice N] [--only latency|upload|stream]
+       (S = seconds of polling under load, default 30; --quick: N = 1 and S = 10;
+       --only: just that item, with its own baseline)
 """
 
 import argparse
@@ -49,6 +50,8 @@ ap.add_argument("--quick", action="store_true", help="best of 1 and 10 s of poll
 ap.add_argument("--client-idle", action="store_true",
                 help="run the 16 uploader processes under SCHED_IDLE: they only take CPU that "
                      "nothing else wants, closer still to clients on other machines")
+ap.add_argument("--only", choices=["latency", "upload", "stream"],
+                help="run only item 1 (latency), 2 (upload) or 3 (stream)")
 ap.add_argument("--client-nice", type=int, default=0,
                 help="nice value of the 16 uploader processes (19 stands in for clients on other "
                      "machines: on 2 cores, local clients otherwise take the server's CPU)")
@@ -153,7 +156,12 @@ def lat_line(lat):
             f"max {lat[-1] * 1e3:.1f} ms over {len(lat)} calls")
 
 
+def want(item):
+    return ARGS.only in (None, item)
+
+
 def bench_transfer(d, rec):
+    """Items 2 and 3 (those --only asks for); the figures of one skipped are None."""
     size = os.path.getsize(rec)
     data = open(rec, "rb").read()
 
@@ -174,9 +182,9 @@ def bench_transfer(d, rec):
         subprocess.run([harness.CLI_BIN, "inspect", rec], check=True, stdout=subprocess.DEVNULL)
         return time.perf_counter() - t0
 
-    disk_s = best(write_fsync)
+    disk_s = best(write_fsync) if want("upload") else None
     del data
-    read_s = best(inspect)
+    read_s = best(inspect) if want("stream") else None
     dd = os.path.join(d, "transfer-server")
     os.mkdir(dd)
     with harness.Server(workers=1, data_dir=dd) as server:
@@ -197,8 +205,8 @@ def bench_transfer(d, rec):
             settle(c, job["name"])
             return dt
 
-        upload_s = best(upload)
-        stream_s = best(stream)
+        upload_s = best(upload) if want("upload") else None
+        stream_s = best(stream) if want("stream") else None
         c.channel.close()
     shutil.rmtree(dd, ignore_errors=True)
     return size, disk_s, read_s, upload_s, stream_s
@@ -292,11 +300,22 @@ def main():
     with tempfile.TemporaryDirectory(prefix="service-latency-",
                                      dir=os.environ.get("TMPDIR")) as d:
         rec = os.path.join(d, "9h.c3d")
-        simulate(rec, 32400)
-        size, disk_s, read_s, upload_s, stream_s = bench_transfer(d, rec)
-        os.remove(rec)
-        r = bench_latency(d, harness.FIXTURE)
+        size, disk_s, read_s, upload_s, stream_s = None, None, None, None, None
+        if want("upload") or want("stream"):
+            simulate(rec, 32400)
+            size, disk_s, read_s, upload_s, stream_s = bench_transfer(d, rec)
+            os.remove(rec)
+        if want("latency"):
+            print_latency(bench_latency(d, harness.FIXTURE))
+    if want("upload"):
+        print_upload(size, disk_s, upload_s)
+    if want("stream"):
+        print_stream(read_s, stream_s)
+    print(f"\n(total {time.perf_counter() - t_all:.0f} s; load average at end "
+          f"{os.getloadavg()[0]:.2f})")
 
+
+def print_latency(r):
     lat, idle = r["load_lat"], r["idle_lat"]
     p99, mx = pct(lat, 0.99) * 1e3, lat[-1] * 1e3
     busy = [b for b, _ in r["samples"]]
@@ -328,6 +347,8 @@ def main():
     print(f"   goal p99 <= 5 ms and max <= 50 ms: "
           f"{'met' if p99 <= 5 and mx <= 50 else 'NOT met'}")
 
+
+def print_upload(size, disk_s, upload_s):
     mb = size / 1e6
     up_rate, disk_rate = mb / upload_s, mb / disk_s
     print(f"\n2. Upload throughput (mocapnoise submit, {mb:.1f} MB float C3D, "
@@ -338,6 +359,8 @@ def main():
     print(f"   goal >= 300 MB/s and >= 0.25 of write+fsync: "
           f"{'met' if up_rate >= 300 and disk_s / upload_s >= 0.25 else 'NOT met'}")
 
+
+def print_stream(read_s, stream_s):
     fps, read_fps = FRAMES / stream_s / 1e6, FRAMES / read_s / 1e6
     print(f"\n3. StreamSamples ingest (mocapnoise stream --batch 4096, same recording)")
     print(f"   stream: {stream_s:.2f} s = {fps:.2f} M frames/s (incl. reading the C3D)")
@@ -345,8 +368,6 @@ def main():
           f"{read_fps:.2f} M frames/s; ratio {read_s / stream_s:.2f}")
     print(f"   goal >= 2 M frames/s and >= 0.6 of the local read: "
           f"{'met' if fps >= 2 and read_s / stream_s >= 0.6 else 'NOT met'}")
-    print(f"\n(total {time.perf_counter() - t_all:.0f} s; load average at end "
-          f"{os.getloadavg()[0]:.2f})")
 
 
 if __name__ == "__main__":
