@@ -7,11 +7,15 @@
 #include <cerrno>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <cstring>
+#include <deque>
 #include <fstream>
 #include <iostream>
+#include <mutex>
 #include <sstream>
 #include <thread>
+#include <type_traits>
 
 #include "client.h"
 #include "job_wait.h"
@@ -59,7 +63,9 @@ StreamSource OpenSource(const StreamArgs& a) {
     s.rate_hz = *ro.rate_hz;
     return s;
   }
-  s.rec = ReadRecording(a.in.path, ro);
+  ReadOptions file_ro = ro;
+  file_ro.residuals = false;  // a stream carries positions only
+  s.rec = ReadRecording(a.in.path, file_ro);
   if (s.rec.markers.empty()) throw SpecError(a.in.path + ": no markers to stream");
   for (const auto& m : s.rec.markers) s.markers.push_back(m.label);
   s.rate_hz = s.rec.rate_hz;
@@ -225,36 +231,96 @@ bool SendStdinFrames(StreamWriter& writer, grpc::ClientContext& ctx, size_t mark
   return ok;
 }
 
-// Sends a recording's frames (occluded samples as NaN), paced at its rate when realtime.
-void SendRecordingFrames(StreamWriter& writer, const Recording& rec, size_t batch_frames,
-                         bool realtime) {
-  const double nan = std::nan("");
-  const auto start = std::chrono::steady_clock::now();
+// Whether float32 holds this value exactly (NaN, an occlusion, stays NaN).
+bool ExactFloat(double v) {
+  return std::isnan(v) || static_cast<double>(static_cast<float>(v)) == v;
+}
+
+// Fills `fb` with frames [f0, f1) of `rec` (occluded samples as NaN): in positions_mm_f32 when
+// every value of the batch is exactly a float32 (C3D float markers are), which halves the
+// bytes sent, else in positions_mm. The server widens float32 values back exactly.
+void FillBatch(const Recording& rec, size_t f0, size_t f1, pb::FrameBatch* fb) {
   const size_t per_frame = 3 * rec.markers.size();
-  // One message, refilled in place: its buffer is allocated once, not once a batch.
-  pb::StreamSamplesRequest batch;
-  auto* fb = batch.mutable_frames();
-  auto* positions = fb->mutable_positions_mm();
-  bool ok = true;
-  for (size_t f0 = 0; ok && f0 < rec.frames; f0 += batch_frames) {
-    const size_t f1 = std::min(rec.frames, f0 + batch_frames);
-    fb->set_first_frame(f0);
-    positions->Resize(static_cast<int>((f1 - f0) * per_frame), 0.0);
-    double* out = positions->mutable_data();
+  const int count = static_cast<int>((f1 - f0) * per_frame);
+  const double nan = std::nan("");
+  fb->set_first_frame(f0);
+  bool exact = true;
+  for (const auto& m : rec.markers) {
+    for (size_t f = f0; f < f1; ++f) {
+      exact &= !m.valid(f) || (ExactFloat(m.x[f]) && ExactFloat(m.y[f]) && ExactFloat(m.z[f]));
+    }
+  }
+  // Resize keeps the field's buffer, so a refilled message allocates once, not once a batch.
+  auto fill = [&](auto* field) {
+    field->Resize(count, 0);
+    auto* out = field->mutable_data();
+    using T = std::remove_reference_t<decltype(*out)>;
     for (size_t f = f0; f < f1; ++f) {
       for (const auto& m : rec.markers) {
         const bool v = m.valid(f);
-        *out++ = v ? m.x[f] : nan;
-        *out++ = v ? m.y[f] : nan;
-        *out++ = v ? m.z[f] : nan;
+        *out++ = static_cast<T>(v ? m.x[f] : nan);
+        *out++ = static_cast<T>(v ? m.y[f] : nan);
+        *out++ = static_cast<T>(v ? m.z[f] : nan);
       }
+    }
+  };
+  if (exact) {
+    fb->clear_positions_mm();
+    fill(fb->mutable_positions_mm_f32());
+  } else {
+    fb->clear_positions_mm_f32();
+    fill(fb->mutable_positions_mm());
+  }
+}
+
+// Sends a recording's frames, paced at its rate when realtime. A second thread fills the next
+// batches while one is written, so converting does not wait for the network (nor it for us).
+void SendRecordingFrames(StreamWriter& writer, const Recording& rec, size_t batch_frames,
+                         bool realtime) {
+  const auto start = std::chrono::steady_clock::now();
+  constexpr int kInFlight = 3;  // messages, refilled in place: each allocates its buffer once
+  std::vector<pb::StreamSamplesRequest> slots(kInFlight);
+  std::mutex mu;
+  std::condition_variable cv;
+  std::deque<pb::StreamSamplesRequest*> spare, ready;  // under mu
+  bool stop = false;                                   // under mu: a write failed
+  for (auto& m : slots) spare.push_back(&m);
+  std::thread filler([&] {
+    for (size_t f0 = 0; f0 < rec.frames; f0 += batch_frames) {
+      pb::StreamSamplesRequest* m;
+      {
+        std::unique_lock lock(mu);
+        cv.wait(lock, [&] { return stop || !spare.empty(); });
+        if (stop) return;
+        m = spare.front();
+        spare.pop_front();
+      }
+      FillBatch(rec, f0, std::min(rec.frames, f0 + batch_frames), m->mutable_frames());
+      std::lock_guard lock(mu);
+      ready.push_back(m);
+      cv.notify_all();
+    }
+  });
+  bool ok = true;
+  for (size_t f0 = 0; ok && f0 < rec.frames; f0 += batch_frames) {
+    pb::StreamSamplesRequest* m;
+    {
+      std::unique_lock lock(mu);
+      cv.wait(lock, [&] { return !ready.empty(); });
+      m = ready.front();
+      ready.pop_front();
     }
     if (realtime) {
       std::this_thread::sleep_until(start + std::chrono::microseconds(static_cast<int64_t>(
                                                 1e6 * static_cast<double>(f0) / rec.rate_hz)));
     }
-    ok = writer.Write(batch);
+    ok = writer.Write(*m);
+    std::lock_guard lock(mu);
+    spare.push_back(m);
+    stop = !ok;
+    cv.notify_all();
   }
+  filler.join();
 }
 
 int RunStream(const RemoteOptions& o, const StreamArgs& a) {

@@ -1,6 +1,7 @@
 # mocapnoise_server: everything of mocapnoised except main(), so tests can link it.
 add_library(mocapnoise_server STATIC
   auth.cc
+  block_spooler.cc
   config.cc
   convert.cc
   crash_blame.cc

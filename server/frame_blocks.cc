@@ -9,6 +9,7 @@
 #include <new>
 #include <numeric>
 #include <string>
+#include <type_traits>
 
 #include "error_status.h"
 #include "memory_budget.h"
@@ -59,7 +60,11 @@ FrameBlocks::~FrameBlocks() {
   if (budget_) budget_->Release(charged_bytes_);
 }
 
-void FrameBlocks::Append(const double* values, uint64_t frames) {
+void FrameBlocks::Append(const double* values, uint64_t frames) { AppendValues(values, frames); }
+void FrameBlocks::Append(const float* values, uint64_t frames) { AppendValues(values, frames); }
+
+template <typename T>
+void FrameBlocks::AppendValues(const T* values, uint64_t frames) {
   uint64_t stored = frames_;  // only this thread changes frames_
   while (frames > 0) {
     const uint64_t in_block = stored % frames_per_block_;
@@ -76,7 +81,11 @@ void FrameBlocks::Append(const double* values, uint64_t frames) {
     }
     const uint64_t n = std::min(frames, frames_per_block_ - in_block);
     double* dst = blocks_[stored / frames_per_block_].get() + in_block * doubles_per_frame_;
-    std::memcpy(dst, values, n * doubles_per_frame_ * sizeof(double));
+    if constexpr (std::is_same_v<T, double>) {
+      std::memcpy(dst, values, n * doubles_per_frame_ * sizeof(double));
+    } else {
+      std::copy(values, values + n * doubles_per_frame_, dst);  // float -> double is exact
+    }
     values += n * doubles_per_frame_;
     frames -= n;
     stored += n;

@@ -32,6 +32,8 @@ class FrameBlocks {
   // Appends `frames` whole frames. One appender at a time (the stream's call). Throws
   // OverLimit when the budget refuses a new block (the frames stored so far stay).
   void Append(const double* values, uint64_t frames);
+  // The same from float32 values, each widened to the double it is exactly.
+  void Append(const float* values, uint64_t frames);
 
   // The frames stored when it was taken.
   struct View {
@@ -48,6 +50,8 @@ class FrameBlocks {
  private:
   // Blocks are mapped on their own (not from the heap), so a closed stream's memory goes back
   // to the system at once instead of staying in a fragmented heap.
+  template <typename T>
+  void AppendValues(const T* values, uint64_t frames);
   struct FreeBlock {
     size_t mapped_bytes;
     void operator()(double* p) const;

@@ -10,7 +10,9 @@
 #include <cstring>
 #include <filesystem>
 #include <set>
+#include <type_traits>
 
+#include "block_spooler.h"
 #include "call_support.h"
 #include "convert.h"
 #include "frames_file.h"
@@ -77,6 +79,7 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
     if (job_id_ == 0 || abandoned_) return;
     abandoned_ = true;
     buffer_->open = false;
+    if (spooler_) spooler_->Stop();
     file_.Close();
     std::error_code ec;
     fs::remove(spool_, ec);
@@ -185,6 +188,7 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
     }
     const std::string head = FramesFileHead(buffer_->markers, h.rate_hz(), 0, &frames_offset_);
     if (Status st = Written(file_.Append(head.data(), head.size())); !st.ok()) return st;
+    spooler_ = std::make_unique<BlockSpooler>(file_, buffer_->frames, 0);
     spdlog::info("job {} room={}: receiving a stream of {} marker(s) at {} Hz", job_id_, room,
                  h.markers().size(), h.rate_hz());
     s_.events().Publish(job_id_);
@@ -199,11 +203,12 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
                 " (" + std::strerror(err) + "); the stream's job is cancelled, stream again later"};
   }
 
-  // Appends the frames of the blocks that filled since the last call (or, at the close, all
-  // of them) to the spool file.
-  Status WriteBlocks(bool all) {
+  // At the close: waits for the spooler's blocks, then appends the frames after them (the
+  // last block, not full) to the spool file.
+  Status WriteRest() {
+    if (Status st = Written(spooler_->Finish(&frames_written_)); !st.ok()) return st;
     const FrameBlocks::View v = buffer_->frames.Snapshot();
-    const uint64_t upto = all ? v.frames : v.frames / v.frames_per_block * v.frames_per_block;
+    const uint64_t upto = v.frames;
     const size_t frame_bytes = v.doubles_per_frame * sizeof(double);
     while (frames_written_ < upto) {
       const uint64_t in_block = frames_written_ % v.frames_per_block;
@@ -217,10 +222,25 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
 
   Status Frames(const v1::FrameBatch& b) {
     if (job_id_ == 0) return {StatusCode::INVALID_ARGUMENT, "the first message must be the header"};
-    const uint64_t per_frame = 3 * buffer_->markers.size();
-    if (b.positions_mm_size() % per_frame != 0) {
+    if (b.positions_mm_size() > 0 && b.positions_mm_f32_size() > 0) {
       return {StatusCode::INVALID_ARGUMENT,
-              "frames.positions_mm has " + std::to_string(b.positions_mm_size()) +
+              "frames sets both positions_mm and positions_mm_f32; send a batch's positions in "
+              "one of them"};
+    }
+    if (b.positions_mm_f32_size() > 0)
+      return Positions(b, b.positions_mm_f32(), "positions_mm_f32");
+    return Positions(b, b.positions_mm(), "positions_mm");
+  }
+
+  // A batch's positions, from whichever field carries them (double or float32).
+  template <typename T>
+  Status Positions(const v1::FrameBatch& b, const google::protobuf::RepeatedField<T>& values,
+                   const char* field) {
+    const uint64_t per_frame = 3 * buffer_->markers.size();
+    const auto count = static_cast<uint64_t>(values.size());
+    if (count % per_frame != 0) {
+      return {StatusCode::INVALID_ARGUMENT,
+              std::string("frames.") + field + " has " + std::to_string(count) +
                   " values, not a multiple of 3 x " + std::to_string(buffer_->markers.size()) +
                   " markers"};
     }
@@ -228,13 +248,14 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
       return {StatusCode::ABORTED, "batch starts at frame " + std::to_string(b.first_frame()) +
                                        " but " + std::to_string(frames_) + " frames were received"};
     }
-    uint64_t n = b.positions_mm_size() / per_frame;
+    const uint64_t n = count / per_frame;
     if (frames_ + n > s_.options().max_stream_frames) {
       return {StatusCode::RESOURCE_EXHAUSTED, "a stream may carry at most " +
                                                   std::to_string(s_.options().max_stream_frames) +
                                                   " frames"};
     }
-    // The server holds the positions (8 bytes each) until the stream closes.
+    // The server holds the positions (8 bytes each, float32 ones widened) until the stream
+    // closes.
     if ((frames_ + n) * per_frame * sizeof(double) > s_.options().max_stream_bytes) {
       return {StatusCode::RESOURCE_EXHAUSTED,
               "a stream may carry at most " + std::to_string(s_.options().max_stream_bytes >> 20) +
@@ -244,19 +265,27 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
       NoProgress();
       return Status::OK;
     }
-    for (int i = 0; i < b.positions_mm_size(); ++i) {
-      if (std::isinf(b.positions_mm(i))) {  // NaN marks an occlusion; infinity is an error
-        return {StatusCode::INVALID_ARGUMENT,
-                "frames.positions_mm[" + std::to_string(i) + "] (frame " +
-                    std::to_string(frames_ + uint64_t(i) / per_frame) +
-                    ") is infinite; positions are finite mm, or NaN where occluded"};
-      }
+    const T* v = values.data();
+    // NaN marks an occlusion; infinity is an error. One pass without an early exit (it
+    // vectorises); the position is looked up only when there is one.
+    bool any_inf = false;
+    for (uint64_t i = 0; i < count; ++i) any_inf |= std::isinf(v[i]);
+    if (any_inf) {
+      const uint64_t i =
+          static_cast<uint64_t>(std::find_if(v, v + count, [](T x) { return std::isinf(x); }) - v);
+      return {StatusCode::INVALID_ARGUMENT,
+              std::string("frames.") + field + "[" + std::to_string(i) + "] (frame " +
+                  std::to_string(frames_ + i / per_frame) +
+                  ") is infinite; positions are finite mm, or NaN where occluded"};
     }
     if (Status st = s_.admission().CheckDisk(); !st.ok()) return st;
-    buffer_->frames.Append(b.positions_mm().data(), n);
+    buffer_->frames.Append(v, n);
+    ++(std::is_same_v<T, float> ? f32_batches_ : f64_batches_);
     frames_ += n;
     buffer_->frames_received = frames_;
-    if (Status st = WriteBlocks(false); !st.ok()) return st;
+    // Full blocks go to disk on the spooler's thread; a failed write ends the stream at the
+    // next batch or the close.
+    if (Status st = Written(spooler_->Stored(frames_)); !st.ok()) return st;
     s_.estimator().Request(job_id_, buffer_);
     return Status::OK;
   }
@@ -269,7 +298,7 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
               "a stream needs at least 3 frames; got " + std::to_string(frames_)};
     }
     if (Status st = s_.admission().CheckDisk(); !st.ok()) return st;
-    if (Status st = WriteBlocks(true); !st.ok()) return st;
+    if (Status st = WriteRest(); !st.ok()) return st;
     if (Status st = Written(file_.Patch(frames_offset_, &frames_, sizeof frames_)); !st.ok()) {
       return st;
     }
@@ -285,7 +314,8 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
     s_.pool().Wake();
     s_.events().Publish(job_id_);
     if (auto job = s_.store().GetJob(job_id_)) *out_ = s_.ToProto(*job);
-    spdlog::info("job {}: stream closed after {} frames, queued", job_id_, frames_);
+    spdlog::info("job {}: stream closed after {} frames ({} batches float32, {} double), queued",
+                 job_id_, frames_, f32_batches_, f64_batches_);
     return Status::OK;
   }
 
@@ -298,9 +328,11 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
   JobMeta meta_;
   int64_t job_id_ = 0;
   uint64_t frames_ = 0, frames_written_ = 0, frames_offset_ = 0;
+  uint64_t f32_batches_ = 0, f64_batches_ = 0;  // batches with frames, by field (the log)
   std::shared_ptr<StreamBuffer> buffer_;
   std::string spool_;
   SpoolFile file_;
+  std::unique_ptr<BlockSpooler> spooler_;  // writes file_ until WriteRest or Abandon
   bool abandoned_ = false;
 };
 

@@ -1,0 +1,72 @@
+#include "block_spooler.h"
+
+#include <algorithm>
+
+namespace mocapnoise::server {
+
+BlockSpooler::BlockSpooler(SpoolFile& file, const FrameBlocks& frames, uint64_t written)
+    : file_(file), frames_(frames), written_(written), wanted_(written) {
+  thread_ = std::thread([this] { Loop(); });
+}
+
+BlockSpooler::~BlockSpooler() { Stop(); }
+
+int BlockSpooler::Stored(uint64_t frames) {
+  const uint64_t whole = frames / frames_.frames_per_block() * frames_.frames_per_block();
+  std::lock_guard lock(mu_);
+  if (whole > wanted_) {
+    wanted_ = whole;
+    cv_.notify_all();
+  }
+  return error_;
+}
+
+int BlockSpooler::Finish(uint64_t* written) {
+  {
+    std::lock_guard lock(mu_);
+    finishing_ = true;
+    cv_.notify_all();
+  }
+  if (thread_.joinable()) thread_.join();
+  std::lock_guard lock(mu_);
+  *written = written_;
+  return error_;
+}
+
+void BlockSpooler::Stop() {
+  {
+    std::lock_guard lock(mu_);
+    stop_ = true;
+    cv_.notify_all();
+  }
+  if (thread_.joinable()) thread_.join();
+}
+
+void BlockSpooler::Loop() {
+  std::unique_lock lock(mu_);
+  for (;;) {
+    cv_.wait(lock, [&] { return stop_ || finishing_ || (wanted_ > written_ && error_ == 0); });
+    if (stop_ || error_ != 0 || (finishing_ && written_ == wanted_)) return;
+    const uint64_t from = written_, upto = wanted_;
+    lock.unlock();
+    // Blocks are written whole and in order; the frames up to `upto` do not change.
+    const FrameBlocks::View v = frames_.Snapshot();
+    const size_t frame_bytes = v.doubles_per_frame * sizeof(double);
+    uint64_t done = from;
+    int err = 0;
+    while (done < upto && err == 0) {
+      const uint64_t n = std::min(upto - done, v.frames_per_block - done % v.frames_per_block);
+      err = file_.Append(reinterpret_cast<const char*>(v.Frame(done)), n * frame_bytes);
+      if (err == 0) done += n;
+      lock.lock();
+      const bool stop = stop_;
+      written_ = done;
+      error_ = err;
+      lock.unlock();
+      if (stop) break;
+    }
+    lock.lock();
+  }
+}
+
+}  // namespace mocapnoise::server
