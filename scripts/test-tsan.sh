@@ -13,12 +13,12 @@ command -v ccache >/dev/null && launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
 cmake -S "$here" -B "$here/build-tsan" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DMOCAPNOISE_SANITIZE_THREAD=ON -DMOCAPNOISE_BUILD_BENCHMARKS=OFF "${launcher[@]}"
 cmake --build "$here/build-tsan" -j "${JOBS:-2}" --target mocapnoised mocapnoise mocapnoise_python_stubs \
-  frame_blocks_test spool_file_test analysis_progress_test store_contract_test worker_pool_test
+  frame_blocks_test block_spooler_test spool_file_test analysis_progress_test store_contract_test worker_pool_test
 # Our own concurrency without gRPC in the picture (stream frames read while appended, the
 # thread budget, SQLite readers beside the writer): any report fails the test.
 TSAN_OPTIONS="halt_on_error=1 exitcode=66 ${TSAN_OPTIONS:-}" \
   ctest --test-dir "$here/build-tsan" --output-on-failure -j "${JOBS:-2}" --timeout 900 \
-  -R "^(FrameBlocks|FramesFileTest|SpoolFile|FileSystems/SpoolFileTest|AnalysisThreads|AnalysisProgress|WorkerPoolFaults)\.|^store_contract$"
+  -R "^(FrameBlocks|BlockSpoolerTest|FramesFileTest|SpoolFile|FileSystems/SpoolFileTest|AnalysisThreads|AnalysisProgress|WorkerPoolFaults)\.|^store_contract$"
 reports="$here/build-tsan/tsan-reports"
 rm -rf "$reports" && mkdir -p "$reports"
 export TSAN_OPTIONS="exitcode=0 log_path=$reports/tsan second_deadlock_stack=1 ${TSAN_OPTIONS:-}"

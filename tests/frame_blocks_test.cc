@@ -115,6 +115,40 @@ TEST(FrameBlocks, SnapshotsReturnExactlyTheAppendedFrames) {
   }
 }
 
+// Float32 batches (FrameBatch.positions_mm_f32) are stored as the doubles they are exactly,
+// NaN occlusions included, between double batches of the same stream.
+TEST(FrameBlocks, FloatAppendsStoreTheExactDoubleOfEachValue) {
+  for (uint64_t seed = 1; seed <= 6; ++seed) {
+    std::mt19937_64 rng(seed);
+    const size_t markers = 1 + rng() % 5;
+    FrameBlocks b(markers);
+    const uint64_t frames = b.frames_per_block() + rng() % 20000;
+    std::vector<double> all = Positions(rng, frames, markers);
+    uint64_t done = 0;
+    while (done < frames) {
+      const uint64_t n = std::min<uint64_t>(frames - done, 1 + rng() % 9000);
+      double* d = all.data() + done * 3 * markers;
+      if (rng() % 2 == 0) {
+        std::vector<float> f(d, d + n * 3 * markers);
+        for (size_t i = 0; i < f.size(); ++i) d[i] = static_cast<double>(f[i]);  // expected
+        b.Append(f.data(), n);
+      } else {
+        b.Append(static_cast<const double*>(d), n);
+      }
+      done += n;
+    }
+    const FrameBlocks::View v = b.Snapshot();
+    ASSERT_EQ(v.frames, frames);
+    for (uint64_t f = 0; f < frames; ++f) {
+      for (size_t i = 0; i < 3 * markers; ++i) {
+        ASSERT_TRUE(SameBits(v.Frame(f)[i], all[f * 3 * markers + i]))
+            << "seed " << seed << " frame " << f;
+      }
+    }
+    EXPECT_TRUE(std::isnan(v.Frame(7 / (3 * markers))[7 % (3 * markers)]));  // value 7: NaN
+  }
+}
+
 // The estimator's thread snapshots while the stream's call appends: every snapshot is a
 // prefix of what was sent, bit for bit.
 TEST(FrameBlocks, ConcurrentSnapshotsSeeAConsistentPrefix) {
