@@ -103,7 +103,7 @@ if(MOCAPNOISE_BUILD_SERVICE AND MOCAPNOISE_BUILD_CLIENT)
   add_custom_target(mocapnoise_python_stubs ALL
     DEPENDS ${py_stubs}/mocapnoise/v1/noise_analysis_service_pb2_grpc.py)
   foreach(suite api options errors durability security bad_input load config ops soak replicas
-                cancel_reasons
+                cancel_reasons stream_float
                 hardening_identity hardening_disk hardening_limits hardening_amplification study)
     add_test(NAME service_${suite}
              COMMAND ${Python3_EXECUTABLE} -W ignore::ResourceWarning
@@ -143,6 +143,7 @@ if(MOCAPNOISE_BUILD_SERVICE)
   set_tests_properties(store_contract PROPERTIES TIMEOUT 300)
   mocapnoise_test(spool_file_test SOURCES spool_file_test.cc LIBS mocapnoise_server)
   mocapnoise_test(frame_blocks_test SOURCES frame_blocks_test.cc LIBS mocapnoise_server)
+  mocapnoise_test(block_spooler_test SOURCES block_spooler_test.cc LIBS mocapnoise_server)
   mocapnoise_test(worker_pool_test SOURCES worker_pool_test.cc LIBS mocapnoise_server)
   mocapnoise_test(error_status_test SOURCES error_status_test.cc LIBS mocapnoise_server)
   mocapnoise_test(documented_contracts_test SOURCES documented_contracts_test.cc LIBS mocapnoise_server)
