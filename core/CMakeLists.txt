@@ -48,6 +48,7 @@ add_library(mocapnoise_core STATIC
   fit/bootstrap.cc
   fit/avar_correlation.cc
   fit/asymptotic.cc
+  fit/model_average.cc
   fit/fit.cc
   study/study.cc
 )

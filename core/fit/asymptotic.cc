@@ -96,7 +96,13 @@ void AddAsymptoticIntervals(Problem& P, const StructureFit& best, bool drift, Fi
   }
   const Eigen::MatrixXd cov = Covariance(jac);
   if (cov.size() == 0 || !cov.allFinite()) return;
-  auto sigma = [&](int a) { return std::sqrt(std::max(0.0, cov(a, a))); };
+  // Birge ratio (the Particle Data Group's scale factor, PDG Review "Statistics"): where the
+  // GLS objective exceeds its degrees of freedom the model misses part of the curve (a term
+  // below detectability, an EDF off), and the errors grow by sqrt(Q / (n - p)); never shrunk.
+  const Eigen::Index dof = Eigen::Index(n) - q;
+  const double birge =
+      dof >= 1 ? std::sqrt(std::max(1.0, f.eval.objective / double(dof))) : 1.0;
+  auto sigma = [&](int a) { return birge * std::sqrt(std::max(0.0, cov(a, a))); };
   auto amplitude = [&](size_t j, bool square_root) {
     if (zero_index[j] >= 0) {  // [0, 1.96 sigma] for an amplitude at zero
       const double hi = kZ95 * sigma(zero_index[j]);

@@ -12,6 +12,7 @@
 #include "fit/asymptotic.h"
 #include "fit/avar_correlation.h"
 #include "fit/bootstrap.h"
+#include "fit/model_average.h"
 #include "fit/model_selection.h"
 #include "fit/problem.h"
 #include "mocapnoise/error.h"
@@ -218,6 +219,8 @@ FitResult FitNoiseModel(const FitData& data, const FitOptions& options, Progress
   if (result.summary.usable()) result.detectability = Detectabilities(P, best, options.drift);
   if (options.bootstrap > 0 && result.summary.usable() && options.weights == FitWeights::kGls) {
     AddAsymptoticIntervals(P, best, options.drift, &result);
+    if (structures.size() > 1)
+      AddStructureUncertainty(P, best, selection.sane, options.drift, &result);
   } else if (options.bootstrap > 0 && result.summary.usable() &&
              options.method == FitMethod::kVarpro) {
     AddBootstrapIntervals(P, best, data, options, sink, &result);

@@ -260,7 +260,10 @@ Selection SelectStructure(Problem& P, const std::vector<Structure>& structures, 
                                                  f.termination != FitTermination::kFailed);
     candidates->push_back(
         {st.gm, st.sin, Bic(f.eval.deviance, CountParameters(f), P.n()), bic, sane});
-    if (sane) fits.push_back(f);
+    if (sane) {
+      fits.push_back(f);
+      out.sane.emplace_back(bic, f);
+    }
     if (sane && bic < best_bic) {
       best_bic = bic;
       out.best = f;
@@ -270,6 +273,7 @@ Selection SelectStructure(Problem& P, const std::vector<Structure>& structures, 
   if (!out.cancelled && structures.size() > 1 && o.weights != FitWeights::kGls)
     StepDown(fits, &out.best);
   out.found = std::isfinite(best_bic);
+  out.best_score = best_bic;
   return out;
 }
 

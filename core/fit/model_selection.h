@@ -2,6 +2,7 @@
 // Model order (docs/method.md §4.5): which structures (K Gauss-Markov terms, J sinusoids) to try,
 // the sanity rules, BIC with a likelihood-ratio step-down, and dropping negligible power laws.
 
+#include <utility>
 #include <vector>
 
 #include "fit/problem.h"
@@ -40,6 +41,10 @@ struct Selection {
   StructureFit best;
   bool cancelled = false;
   bool found = false;  // some sane structure has a finite BIC
+  double best_score = 0;  // the ranking score of `best`
+  // Every sane structure fitted, with its ranking score (for the structure-averaged intervals
+  // of model_average.h).
+  std::vector<std::pair<double, StructureFit>> sane;
 };
 
 // Fits every structure (with varpro when there are several), keeps the sane one of least BIC,
