@@ -92,8 +92,8 @@ TEST(ModelAverage, WidensByTheUnconditionalStandardErrorAndNeverNarrows) {
       EXPECT_GE(got.hi, own.hi) << what << " seed " << seed;
       widened += got.hi > own.hi;
     };
-    expect_widened(two.result.model.h_0, two.result.ci_h_0, one.result.model.h_0,
-                   one.result.ci_h_0, r.ci_h_0, "h_0");
+    expect_widened(two.result.model.h_0, two.result.ci_h_0, one.result.model.h_0, one.result.ci_h_0,
+                   r.ci_h_0, "h_0");
     expect_widened(two.result.model.gauss_markov[0].qc, two.result.ci_gauss_markov[0].first,
                    one.result.model.gauss_markov[0].qc, one.result.ci_gauss_markov[0].first,
                    r.ci_gauss_markov[0].first, "GM1 q_c");

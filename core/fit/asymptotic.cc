@@ -100,8 +100,7 @@ void AddAsymptoticIntervals(Problem& P, const StructureFit& best, bool drift, Fi
   // GLS objective exceeds its degrees of freedom the model misses part of the curve (a term
   // below detectability, an EDF off), and the errors grow by sqrt(Q / (n - p)); never shrunk.
   const Eigen::Index dof = Eigen::Index(n) - q;
-  const double birge =
-      dof >= 1 ? std::sqrt(std::max(1.0, f.eval.objective / double(dof))) : 1.0;
+  const double birge = dof >= 1 ? std::sqrt(std::max(1.0, f.eval.objective / double(dof))) : 1.0;
   auto sigma = [&](int a) { return birge * std::sqrt(std::max(0.0, cov(a, a))); };
   auto amplitude = [&](size_t j, bool square_root) {
     if (zero_index[j] >= 0) {  // [0, 1.96 sigma] for an amplitude at zero

@@ -40,7 +40,7 @@ StructureFit FitStructure(Problem& P, const Structure& st, const Theta& seeds, c
 struct Selection {
   StructureFit best;
   bool cancelled = false;
-  bool found = false;  // some sane structure has a finite BIC
+  bool found = false;     // some sane structure has a finite BIC
   double best_score = 0;  // the ranking score of `best`
   // Every sane structure fitted, with its ranking score (for the structure-averaged intervals
   // of model_average.h).
