@@ -99,7 +99,9 @@ int main(int argc, char** argv) {
   }
   std::printf("sa-aco / varpro time ratio: %.0fx\n\n", t_saaco / t_varpro);
 
-  std::printf("varpro with automatic structure (BIC + sanity + LR) and 200 bootstrap replicates\n");
+  std::printf(
+      "varpro with automatic structure (GLS score + sanity), asymptotic intervals widened over "
+      "the sane structures (docs/method.md §4.6)\n");
   struct Row {
     const char* name;
     NoiseModel m;
@@ -118,6 +120,7 @@ int main(int argc, char** argv) {
   dist.gauss_markov = {{1.63e-02, 0.163}, {1.77e-03, 4.95}, {2.78e-04, 218}};
   dist.sinusoids = {{1.56e-03, 3.14}};
   rows.push_back({"T40 distance All (hard)", dist});
+  double t_auto = 0, t_auto_bare = 0;
   for (const Row& row : rows) {
     for (int s = 1; s <= seeds; ++s) {
       Curve c = Make(row.m, 200 + uint64_t(s));
@@ -125,10 +128,23 @@ int main(int argc, char** argv) {
       o.seed = uint64_t(s);
       o.f0_seeds_hz = c.f0;
       FitResult r = FitNoiseModel(c.data, o, nullptr);
-      std::printf("%-24s seed %d: K=%d J=%d (truth %zu/%zu) %.3f s deviance %.2f\n", row.name, s,
-                  r.gm, r.sin, row.m.gauss_markov.size(), row.m.sinusoids.size(), r.summary.seconds,
-                  r.summary.deviance);
+      // The same channel without intervals, so their cost shows as a ratio in the same run.
+      FitOptions bare = o;
+      bare.bootstrap = 0;
+      const double t_bare = FitNoiseModel(c.data, bare, nullptr).summary.seconds;
+      t_auto += r.summary.seconds;
+      t_auto_bare += t_bare;
+      std::printf(
+          "%-24s seed %d: K=%d J=%d (truth %zu/%zu) %.3f s (%.3f s without intervals) deviance "
+          "%.2f\n",
+          row.name, s, r.gm, r.sin, row.m.gauss_markov.size(), row.m.sinusoids.size(),
+          r.summary.seconds, t_bare, r.summary.deviance);
       Errors(r.model, row.m);
     }
   }
+  std::printf(
+      "fit per channel, automatic structure: %.3f s with the intervals, %.3f s without "
+      "(ratio %.3f)\n",
+      t_auto / (double(rows.size()) * seeds), t_auto_bare / (double(rows.size()) * seeds),
+      t_auto / t_auto_bare);
 }
