@@ -27,6 +27,7 @@ add_library(mocapnoise_plot STATIC
   plot/plot.cc
   plot/plot_axes.cc
   plot/plot_components.cc
+  plot/plot_dynamic.cc
   plot/plot_layout.cc
   plot/plot_legend.cc
   plot/plot_level.cc

@@ -11,6 +11,7 @@
 #include "local_input.h"
 #include "mocapnoise/error.h"
 #include "plot/plot.h"
+#include "plot/plot_dynamic.h"
 #include "plot/plot_layout.h"
 #include "table.h"
 
@@ -90,6 +91,11 @@ void WriteAnalysis(const nlohmann::json& analysis, const OutputArgs& o) {
       std::cerr << "mocapnoise: removed " << stale.size()
                 << " page(s) of an earlier plot: " << stale.front()
                 << (stale.size() > 1 ? " … " + stale.back() : "") << "\n";
+    }
+    if (plot::HasDynamic(analysis)) {  // --dynamic: the noise over time, beside the pages
+      const std::string file = plot::DynamicPlotPath(o.plot);
+      WriteReplacing(file, [&](std::ostream& svg) { svg << plot::DynamicPlot(analysis); });
+      std::cerr << "mocapnoise: wrote the dynamic Allan deviation plot " << file << "\n";
     }
   }
   WriteOutput(o, [&](std::ostream& out) {

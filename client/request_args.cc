@@ -35,6 +35,15 @@ void AddCurveOptions(CLI::App* cmd, report::SpecArgs& s) {
                   "Default: identified on octaves (lag-1 autocorrelation, B1) and held across tau\n"
                   "unless a change is significant (docs/method.md §3)");
   cmd->add_flag("--psd", s.psd, "Welch PSD with automatic line detection per channel");
+  cmd->add_option(
+      "--dynamic", s.dynamic,
+      "WINDOW_S[,STEP_S]: dynamic Allan deviation. The estimators' curves in windows of\n"
+      "WINDOW_S seconds every STEP_S (default WINDOW_S/4), each as analyze gives for that\n"
+      "stretch cut out (gaps, noise identification, EDF bounds); change points where the\n"
+      "noise at some tau changes significantly (first estimator, each window against the\n"
+      "next one not overlapping it, 1 % family-wise false alarms per channel), located to\n"
+      "one step; and the gross events the Hampel filter replaced, with their times.\n"
+      "JSON: channels[].dynamic (docs/method.md §12)");
   cmd->add_flag("--totdev-bias-correction", s.totdev_bias_correction,
                 "Apply Stable32's TOTDEV bias correction where alpha <= -1");
 }

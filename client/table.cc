@@ -141,6 +141,35 @@ void WriteStaticCheck(const json& s, std::ostream& out) {
   out << "\n";
 }
 
+// The dynamic ADEV in brief: the windows, the test, each change point and gross event.
+void WriteDynamic(const json& d, std::ostream& out) {
+  const json& test = d["change_test"];
+  out << "  dynamic: " << d["windows"].size() << " windows of "
+      << Formatted(d["window_s"], "%g", "-") << " s every " << Formatted(d["step_s"], "%g", "-")
+      << " s; " << d["change_points"].size() << " change point(s) (" << test.value("estimator", "")
+      << ", " << test.value("tests", 0) << " tests, |z| > "
+      << Formatted(test["z_threshold"], "%.3g", "-") << ")\n";
+  for (const json& c : d["change_points"]) {
+    out << "    at " << Formatted(c["t_s"], "%g", "-") << " s: " << test.value("estimator", "")
+        << " x" << Formatted(c["ratio"], "%.3g", "-") << " at tau "
+        << Formatted(c["tau_s"], "%g", "-") << " s (z " << Formatted(c["z"], "%.3g", "-")
+        << ", significant at " << c["taus_s"].size() << " tau)\n";
+  }
+  if (d.value("gross_events_total", 0) > 0) {
+    out << "    gross events replaced by the Hampel filter: " << d.value("gross_events_total", 0)
+        << ", at";
+    size_t shown = 0;
+    for (const json& g : d["gross_events"]) {
+      if (shown++ == 10) {
+        out << " ...";
+        break;
+      }
+      out << " " << Formatted(g["t_start_s"], "%g", "-") << " s";
+    }
+    out << "\n";
+  }
+}
+
 }  // namespace
 
 void WriteAnalysisTable(const json& a, std::ostream& out) {
@@ -206,6 +235,7 @@ void WriteAnalysisTable(const json& a, std::ostream& out) {
       }
       out << "\n";
     }
+    if (c.contains("dynamic") && c["dynamic"].is_object()) WriteDynamic(c["dynamic"], out);
   }
   if (a.contains("pair") && a["pair"].is_object()) {
     const json& p = a["pair"];

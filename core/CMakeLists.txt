@@ -24,6 +24,8 @@ add_library(mocapnoise_core STATIC
   stability/confidence.cc
   stability/noise_id.cc
   stability/tau_grid.cc
+  stability/dynamic.cc
+  stability/change_points.cc
   util/mapped_file.cc
   util/parallel.cc
   util/format.cc

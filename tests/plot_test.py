@@ -201,5 +201,46 @@ class PlotChecks(unittest.TestCase):
         self.assertIn("plot-7.svg", header[1])
 
 
+class DynamicPlot(unittest.TestCase):
+    """`analyze --dynamic --plot p.svg` also writes p-dynamic.svg: one line per tau over time
+    and the change point where the noise grew x1.5 (a 2 h series, the change at 1 h)."""
+
+    def test_lines_per_tau_and_the_change_point(self):
+        with tempfile.TemporaryDirectory() as d:
+            csv = os.path.join(d, "s.csv")
+            subprocess.run([CLI, "simulate", "--h0", "2e-4", "--duration", "7200", "--markers",
+                            "1", "--seed", "4", "-o", csv], check=True, capture_output=True)
+            series = [line.split(",")[2] for line in open(csv).read().splitlines()[5:]]
+            with open(os.path.join(d, "x.txt"), "w") as f:
+                for k, v in enumerate(series):
+                    f.write(f"{(1.5 if k >= 432000 else 1) * (float(v) - 166.5863):.6f}\n")
+            p = subprocess.run([CLI, "analyze", os.path.join(d, "x.txt"), "--rate", "120",
+                                "--dynamic", "600", "--json", "--plot",
+                                os.path.join(d, "p.svg")], capture_output=True, text=True)
+            self.assertEqual(p.returncode, 0, p.stderr)
+            self.assertIn("p-dynamic.svg", p.stderr)
+            dyn = json.loads(p.stdout)["channels"][0]["dynamic"]
+            root = ET.parse(os.path.join(d, "p-dynamic.svg")).getroot()
+        lines = [l for l in root.iter(NS + "polyline") if l.get("class") == "tau-line"]
+        # m = 1, 4, 16, ..., 16384: every other octave up to the window's N/4 = 18000
+        self.assertEqual(len(lines), 8)
+        legend = texts(root, "legend")
+        self.assertEqual(legend[0], "τ = 0.00833 s")
+        for line in lines:
+            self.assertEqual(len(points(line)), len(dyn["windows"]))
+        # The tau0 line steps up by x1.5 at the change: the y of its last point is higher
+        # (smaller SVG y) than of its first by log10(1.5) of a decade.
+        first, last = points(lines[0])[0], points(lines[0])[-1]
+        self.assertLess(last[1], first[1])
+        changes = [l for l in root.iter(NS + "line") if l.get("class") == "change-point"]
+        self.assertEqual(len(changes), len(dyn["change_points"]))
+        self.assertEqual(len(changes), 1)
+        # The change point's x is at 3600 s of the 7200 s axis (half way) within one step.
+        xs = [x for x, _ in points(lines[0])]
+        t_of = lambda x: (x - 78) / (780 - 280 - 78) * 7200
+        self.assertLessEqual(abs(t_of(float(changes[0].get("x1"))) - 3600), dyn["step_s"])
+        self.assertTrue(all(78 <= x <= 780 - 280 for x in xs))
+
+
 if __name__ == "__main__":
     unittest.main()

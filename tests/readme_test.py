@@ -65,7 +65,7 @@ RUN = ("Quick start (fresh Debian 12)", "A server and a first remote job (three 
        "Analysing a recording", "Remote commands (`mocapnoise`)",
        "The API (`proto/mocapnoise/v1/noise_analysis_service.proto`)",
        "Real recordings: dead channels, model outputs, units, time columns, motion",
-       "Comparing camera setups")
+       "Comparing camera setups", "Reading a dynamic ADEV (`--dynamic`)")
 
 
 def port_free(port):
@@ -206,6 +206,16 @@ class ReadmeBlocks(unittest.TestCase):
                          {("t40_8.c3d", "t40_10.c3d")})
         self.assertEqual(sorted(os.listdir(os.path.join(self.dir, "study"))),
                          ["study-M1.z.svg", "study-dist_M1_M2_.svg"])
+
+    def test_reading_a_dynamic_adev(self):
+        p = self.run_block("Reading a dynamic ADEV (`--dynamic`)")
+        self.assertIn("dynamic: 45 windows of 600 s every 150 s; 1 change point(s)", p.stdout)
+        d = json.load(open(os.path.join(self.dir, "dynamic.json")))["channels"][0]["dynamic"]
+        self.assertEqual(len(d["windows"]), 45)
+        self.assertEqual(len(d["change_points"]), 1)
+        change = d["change_points"][0]
+        self.assertLessEqual(abs(change["t_s"] - 3600), d["step_s"])  # the change is at 1 h
+        self.assertAlmostEqual(change["ratio"], 1.5, delta=0.1)
 
     def test_analysing_a_recording(self):
         shutil.copy(os.path.join(ROOT, "tests/data/static_two_markers.c3d"),

@@ -77,6 +77,7 @@ _SPEC_FIELDS = {
     "resample_hz": "resample_hz",
     "max_gap": "max_gap_s",                    # --max-gap S (default 0.05)
     "max_gap_s": "max_gap_s",
+    "dynamic": "dynamic",                      # --dynamic WINDOW_S[,STEP_S]
 }
 
 

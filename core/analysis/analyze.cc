@@ -38,6 +38,7 @@ bool AnalysisSpec::IsValid(std::string* error) const {
     return false;
   }
   if (!static_check.IsValid(error)) return false;
+  if (dynamic && !dynamic->IsValid(error)) return false;
   return true;
 }
 
@@ -151,6 +152,24 @@ void FitChannel(const AnalysisSpec& spec, const CurveOptions& curve_options, con
   }
 }
 
+// The dynamic ADEV of the cleaned channel (docs/method.md §12).
+DynamicResult DynamicChannel(const std::vector<double>& values, const Recording& rec,
+                             const AnalysisSpec& spec, const CurveOptions& curve_options,
+                             const HampelOptions& hampel, std::span<const int64_t> replaced,
+                             ProgressSink& sink) {
+  const DynamicPlan plan = PlanDynamic(*spec.dynamic, int64_t(values.size()), rec.rate_hz);
+  DynamicResult d;
+  d.plan = plan;
+  d.window_s = double(plan.window_samples) / rec.rate_hz;
+  d.step_s = double(plan.step_samples) / rec.rate_hz;
+  d.windows = ComputeDynamicWindows(values, rec.rate_hz, spec.data_type, spec.estimators, spec.taus,
+                                    curve_options, plan, &sink);
+  FindChangePoints(plan, rec.rate_hz, spec.estimators.front(), spec.dynamic->false_alarm, d);
+  const int64_t k = HampelHalfWindow(rec.rate_hz, int64_t(values.size()), hampel);
+  d.gross_events = GroupGrossEvents(replaced, rec.rate_hz, k, &d.gross_events_total);
+  return d;
+}
+
 ChannelResult AnalyzeChannel(const Recording& rec, const std::string& name,
                              const AnalysisSpec& spec, const CurveOptions& curve_options,
                              double tau0, ProgressSink& sink) {
@@ -173,7 +192,9 @@ ChannelResult AnalyzeChannel(const Recording& rec, const std::string& name,
     return ch;
   }
   const HampelOptions hampel = ChannelHampel(rec, values, name, spec, ch);
-  ch.hampel_replaced = HampelFilter(values, rec.rate_hz, hampel);
+  std::vector<int64_t> replaced;
+  ch.hampel_replaced =
+      HampelFilter(values, rec.rate_hz, hampel, spec.dynamic ? &replaced : nullptr);
   if (double(ch.hampel_replaced) > spec.hampel_warn_fraction * double(ch.valid)) {
     ch.warnings.push_back(name + ": the Hampel filter replaced " +
                           Percent(double(ch.hampel_replaced) / double(ch.valid)) +
@@ -188,6 +209,9 @@ ChannelResult AnalyzeChannel(const Recording& rec, const std::string& name,
                           std::to_string(kWelchMinGapFreeSegment) +
                           " samples (fewer in a short record) is free of gaps; with --resample, "
                           "a longer --max-gap bridges more");
+  }
+  if (spec.dynamic) {
+    ch.dynamic = DynamicChannel(values, rec, spec, curve_options, hampel, replaced, sink);
   }
   // Reuses the channel's storage.
   PhaseData data(std::move(values), spec.data_type, tau0, curve_options.threads);
@@ -257,6 +281,13 @@ AnalysisResult Analyze(const Recording& rec, const AnalysisSpec& spec, ProgressS
   result.timing = rec.timing;
   for (const MarkerTrack& m : rec.markers) result.markers.push_back(m.label);
 
+  if (spec.dynamic) {
+    try {  // every channel has the recording's frames: refuse a window that does not fit once
+      PlanDynamic(*spec.dynamic, int64_t(rec.frames), rec.rate_hz);
+    } catch (const SpecError& e) {
+      throw SpecError(rec.path + ": " + e.what());
+    }
+  }
   const std::vector<std::string> names = ResolveChannels(rec, spec.channels);
   const double tau0 = 1.0 / rec.rate_hz;
   // Channels are independent: run them on a small pool (each estimator pass is itself

@@ -76,6 +76,66 @@ json TimingToJson(const SampleTiming& t) {
   if (!t.method.empty()) j["method"] = t.method;
   return j;
 }
+// One channel's curves: {estimator: [points]}.
+json CurvesJson(const std::vector<std::pair<Estimator, std::vector<DeviationPoint>>>& curves) {
+  json out = json::object();
+  for (const auto& [e, points] : curves) {
+    json arr = json::array();
+    for (const DeviationPoint& p : points) {
+      // Without an EDF (too few terms) there are no bounds: null, not a lower bound of 0.
+      const bool bounded = p.edf > 0 && std::isfinite(p.edf);
+      arr.push_back({{"m", p.m},
+                     {"tau_s", p.tau_s},
+                     {"dev", p.dev},
+                     {"terms", p.terms},
+                     {"edf", bounded ? Finite(p.edf) : json(nullptr)},
+                     {"alpha", p.alpha},
+                     {"alpha_identified", p.alpha_identified},
+                     {"lo", bounded ? Finite(p.lo) : json(nullptr)},
+                     {"hi", bounded ? Finite(p.hi) : json(nullptr)},
+                     {"bias_corrected", p.bias_corrected}});
+    }
+    out[std::string(EstimatorName(e))] = arr;
+  }
+  return out;
+}
+
+json DynamicJson(const DynamicResult& d) {
+  json windows = json::array();
+  for (const DynamicWindow& w : d.windows) {
+    windows.push_back({{"t_start_s", w.t_start_s},
+                       {"t_end_s", w.t_end_s},
+                       {"valid", w.valid},
+                       {"curves", CurvesJson(w.curves)}});
+  }
+  json changes = json::array();
+  for (const ChangePoint& c : d.change_points) {
+    changes.push_back({{"t_s", c.t_s},
+                       {"tau_s", c.tau_s},
+                       {"m", c.m},
+                       {"ratio", Finite(c.ratio)},
+                       {"z", Finite(c.z)},
+                       {"taus_s", c.taus_s}});
+  }
+  json events = json::array();
+  for (const GrossEvent& g : d.gross_events) {
+    events.push_back({{"t_start_s", g.t_start_s}, {"t_end_s", g.t_end_s}, {"samples", g.samples}});
+  }
+  return {{"window_s", d.window_s},
+          {"step_s", d.step_s},
+          {"window_samples", d.plan.window_samples},
+          {"step_samples", d.plan.step_samples},
+          {"change_test",
+           {{"estimator", std::string(EstimatorName(d.tested))},
+            {"false_alarm", d.false_alarm},
+            {"min_edf", kMinChangeEdf},
+            {"tests", d.tests},
+            {"z_threshold", Finite(d.z_threshold)}}},
+          {"windows", windows},
+          {"change_points", changes},
+          {"gross_events", events},
+          {"gross_events_total", d.gross_events_total}};
+}
 }  // namespace
 
 json AnalysisToJson(const AnalysisResult& r) {
@@ -105,26 +165,7 @@ json AnalysisToJson(const AnalysisResult& r) {
                {"hampel_floor", Finite(c.hampel_floor)},
                {"hampel_floor_source", c.hampel_floor_source},
                {"warnings", c.warnings}};
-    json curves = json::object();
-    for (const auto& [e, points] : c.curves) {
-      json arr = json::array();
-      for (const DeviationPoint& p : points) {
-        // Without an EDF (too few terms) there are no bounds: null, not a lower bound of 0.
-        const bool bounded = p.edf > 0 && std::isfinite(p.edf);
-        arr.push_back({{"m", p.m},
-                       {"tau_s", p.tau_s},
-                       {"dev", p.dev},
-                       {"terms", p.terms},
-                       {"edf", bounded ? Finite(p.edf) : json(nullptr)},
-                       {"alpha", p.alpha},
-                       {"alpha_identified", p.alpha_identified},
-                       {"lo", bounded ? Finite(p.lo) : json(nullptr)},
-                       {"hi", bounded ? Finite(p.hi) : json(nullptr)},
-                       {"bias_corrected", p.bias_corrected}});
-      }
-      curves[std::string(EstimatorName(e))] = arr;
-    }
-    ch["curves"] = curves;
+    ch["curves"] = CurvesJson(c.curves);
     if (c.psd) {
       json peaks = json::array();
       for (const SpectralPeak& p : c.psd->peaks) {
@@ -139,6 +180,7 @@ json AnalysisToJson(const AnalysisResult& r) {
       ch["psd"] = nullptr;
     }
     ch["fit"] = c.fit ? FitToJson(c, *c.fit, tau0) : json(nullptr);
+    if (c.dynamic) ch["dynamic"] = DynamicJson(*c.dynamic);  // only when asked: schema unchanged
     channels.push_back(ch);
   }
   j["channels"] = channels;

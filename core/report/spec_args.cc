@@ -42,6 +42,33 @@ void ApplyReadArgs(const SpecArgs& args, ReadOptions& options) {
   options.channels = SplitList(args.channels);
 }
 
+namespace {
+// "WINDOW_S[,STEP_S]", each a number of seconds with an optional trailing 's'.
+DynamicOptions ParseDynamic(const std::string& text) {
+  const auto parts = SplitList(text);
+  auto seconds = [&](std::string w, const char* what) {
+    if (!w.empty() && w.back() == 's') w.pop_back();
+    char* end = nullptr;
+    const double v = std::strtod(w.c_str(), &end);
+    if (w.empty() || !end || *end != '\0') {
+      throw SpecError("--dynamic must be WINDOW_S[,STEP_S] in seconds (e.g. 600 or 600,60); '" +
+                      text + "' has no number for the " + what);
+    }
+    return v;
+  };
+  if (parts.empty() || parts.size() > 2 || text.back() == ',') {
+    throw SpecError("--dynamic must be WINDOW_S[,STEP_S] in seconds (e.g. 600 or 600,60), got '" +
+                    text + "'");
+  }
+  DynamicOptions d;
+  d.window_s = seconds(parts[0], "window");
+  if (parts.size() == 2) d.step_s = seconds(parts[1], "step");
+  std::string error;
+  if (!d.IsValid(&error)) throw SpecError(error);
+  return d;
+}
+}  // namespace
+
 AnalysisSpec BuildSpec(const SpecArgs& args) {
   AnalysisSpec spec;
   if (!args.channels.empty()) spec.channels = SplitList(args.channels);
@@ -90,6 +117,7 @@ AnalysisSpec BuildSpec(const SpecArgs& args) {
   }
   spec.curve.fixed_alpha = args.alpha;
   spec.psd = args.psd;
+  if (!args.dynamic.empty()) spec.dynamic = ParseDynamic(args.dynamic);
   spec.static_check.allow_motion = args.allow_motion;
   spec.static_check.limit_mm = args.static_limit_mm;
   if (!spec.static_check.IsValid(&error)) throw SpecError("--static-limit: " + error);

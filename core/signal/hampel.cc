@@ -211,17 +211,22 @@ double SmallestStep(std::span<const double> values) {
   return step;
 }
 
-int64_t HampelFilter(std::vector<double>& x, double rate_hz, const HampelOptions& opt) {
-  if (!opt.enabled) return 0;
-  std::string error;
-  if (!opt.IsValid(&error)) throw SpecError(error);
-  const int64_t n = int64_t(x.size());
+int64_t HampelHalfWindow(double rate_hz, int64_t n, const HampelOptions& opt) {
   // At least MATLAB's default half-window of 3 samples: a 1 s window on 1 Hz data (Stable32
   // series) would otherwise judge each sample by its two neighbours.
   // Capped at the series length: a wider window sees the same samples, and a declared rate of
   // 1e12 Hz must not size a buffer from the rate.
   const double wanted = std::min(opt.window_s * rate_hz, 1e15);
-  const int64_t k = std::max<int64_t>(3, std::min<int64_t>(std::llround(wanted), n));
+  return std::max<int64_t>(3, std::min<int64_t>(std::llround(wanted), n));
+}
+
+int64_t HampelFilter(std::vector<double>& x, double rate_hz, const HampelOptions& opt,
+                     std::vector<int64_t>* replaced_at) {
+  if (!opt.enabled) return 0;
+  std::string error;
+  if (!opt.IsValid(&error)) throw SpecError(error);
+  const int64_t n = int64_t(x.size());
+  const int64_t k = HampelHalfWindow(rate_hz, n, opt);
   SortedWindow win(size_t(2 * k + 1));
   MadSplit split;
   // Windows read original values; x[i] is overwritten at step i, so the originals of the last
@@ -271,6 +276,7 @@ int64_t HampelFilter(std::vector<double>& x, double rate_hz, const HampelOptions
     if (dev > opt.nsigma * sigma) {
       x[size_t(i)] = med;
       ++replaced;
+      if (replaced_at) replaced_at->push_back(i);
     }
   }
   return replaced;

@@ -27,6 +27,7 @@ v1::AnalysisSpec SpecToProto(const report::SpecArgs& a, std::optional<double> ra
   s.set_model_outputs(a.model_outputs);
   if (a.resample_hz) s.set_resample_hz(*a.resample_hz);
   s.set_max_gap_s(a.max_gap_s);
+  s.set_dynamic(a.dynamic);
   return s;
 }
 
@@ -53,6 +54,7 @@ report::SpecArgs SpecArgsFromProto(const v1::AnalysisSpec& s) {
   a.model_outputs = s.model_outputs();
   if (s.has_resample_hz()) a.resample_hz = s.resample_hz();
   if (s.has_max_gap_s()) a.max_gap_s = s.max_gap_s();
+  a.dynamic = s.dynamic();
   return a;
 }
 

@@ -16,7 +16,8 @@ from harness import FIXTURE, strip_volatile
 # Values for options whose help shows no default and whose type alone does not give a
 # meaningful one; any other option gets its default, or 1 for a number.
 EXAMPLES = {"--channels": "M1.z,dist(M1,M2)", "--rate": "120", "--tau0": "0.00833333333333",
-            "--gm": "1", "--sin": "0", "--bootstrap": "20", "--fit": "auto"}
+            "--gm": "1", "--sin": "0", "--bootstrap": "20", "--fit": "auto",
+            "--dynamic": "60,15"}
 OUTPUT_OPTIONS = ("--json", "--csv", "--output", "--plot")
 PARSE_ERROR = "Run with --help for more information"
 

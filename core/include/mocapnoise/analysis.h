@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "mocapnoise/channels.h"
+#include "mocapnoise/dynamic.h"
 #include "mocapnoise/error.h"  // Cancelled, SpecError
 #include "mocapnoise/fit.h"
 #include "mocapnoise/recording.h"
@@ -56,6 +57,9 @@ struct AnalysisSpec {
   StaticCheckOptions static_check;
   // A Hampel filter that replaces more than this fraction of a channel's valid samples warns.
   double hampel_warn_fraction = 0.01;
+  // The dynamic Allan deviation of every channel (dynamic.h): the estimators' curves in
+  // sliding windows, change points tested on the first estimator, the Hampel events.
+  std::optional<DynamicOptions> dynamic;
 
   bool IsValid(std::string* error) const;
 };
@@ -97,6 +101,7 @@ struct ChannelResult {
   std::optional<FitResult> fit;
   std::vector<double> fit_tau_s;  // taus of the fitted curve (octave)
   std::optional<GoodnessOfFit> goodness_of_fit;
+  std::optional<DynamicResult> dynamic;
 };
 
 struct AnalysisResult {
@@ -115,7 +120,8 @@ struct AnalysisResult {
 // A channel that has no valid samples, too few for the asked taus or too few to fit is
 // reported in its ChannelResult (status, reason, a warning) and the others are analysed.
 // Throws InputError for an unknown channel and when no channel yields a curve, SpecError for
-// an invalid spec (check IsValid first), and Cancelled when the sink says so.
+// an invalid spec (check IsValid first) or a dynamic window that does not fit the record, and
+// Cancelled when the sink says so.
 AnalysisResult Analyze(const Recording& recording, const AnalysisSpec& spec, ProgressSink& sink);
 
 }  // namespace mocapnoise

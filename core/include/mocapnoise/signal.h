@@ -40,8 +40,12 @@ struct HampelOptions {
 // there are fewer than two.
 double SmallestStep(std::span<const double> values);
 
-// Filters `values` in place; returns how many samples were replaced.
-int64_t HampelFilter(std::vector<double>& values, double rate_hz, const HampelOptions& options);
+// Filters `values` in place; returns how many samples were replaced. `replaced_at` (optional)
+// receives their indices in increasing order.
+int64_t HampelFilter(std::vector<double>& values, double rate_hz, const HampelOptions& options,
+                     std::vector<int64_t>* replaced_at = nullptr);
+// The half-window k in samples that HampelFilter uses on `samples` values at rate_hz.
+int64_t HampelHalfWindow(double rate_hz, int64_t samples, const HampelOptions& options);
 
 struct SpectralPeak {
   double f_hz = 0;

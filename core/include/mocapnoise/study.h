@@ -1,12 +1,12 @@
 #pragma once
 // Studies: recordings of one scene under several configurations (the paper's 2..N cameras of a
-// type, §3.3), ordered by one label and compared curve by curve (docs/method.md §11).
+// type, §3.3), ordered by one label and compared curve by curve (docs/method.md §12).
 //
 // A member is given as plain curves and fitted models (StudyMember), not as an analysis run, so
 // the same study is built from a fresh analysis (StudyMemberFromAnalysis) or from stored
 // results (report::StudyMemberFromJson, the analysis JSON a server keeps for a job).
 //
-// The "more is worse" test (docs/method.md §11): for a numeric label, between each member and
+// The "more is worse" test (docs/method.md §12): for a numeric label, between each member and
 // the next one up, at every octave tau (m = 1, 2, 4, ...) both curves have an EDF for, on
 // every compared channel, H0: sigma_to <= r0 sigma_from (r0 = min_ratio) against
 // sigma_to > r0 sigma_from. With s = d^2 ~ sigma^2 chi2_nu / nu, ln s has mean
