@@ -59,7 +59,7 @@ int main(int argc, char** argv) {
   for (int s = 1; s <= seeds; ++s) {
     ProgressSink sink;
     const AnalysisResult r =
-        Analyze(White(stationary_h * 3600, 0, 1, uint64_t(1000 + s)), spec, sink);
+        Analyze(White(stationary_h * 3600, 0, 1, 1000 + uint64_t(s)), spec, sink);
     false_points += int(r.channels[0].dynamic->change_points.size());
   }
   const double wall_s =
