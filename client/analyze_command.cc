@@ -28,7 +28,7 @@ int RunAnalyze(const AnalyzeArgs& a) {
   read_options.residuals = false;  // the analysis does not use them
   Recording rec = ReadRecording(a.in.path, read_options);
   ProgressSink sink;
-  AnalysisResult result = Analyze(rec, spec, sink);
+  AnalysisResult result = Analyze(std::move(rec), spec, sink);
   const nlohmann::json j = report::AnalysisToJson(result);
   WriteAnalysis(j, a.out);
   return ResultExitCode(j, a.out.strict, a.out.strict);

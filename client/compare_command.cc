@@ -195,7 +195,7 @@ int RunCompare(const CompareArgs& a) {
     report::ApplyReadArgs(a.spec, read_options);
     Recording rec = ReadRecording(m.path, read_options);
     ProgressSink sink;
-    AnalysisResult result = Analyze(rec, spec, sink);
+    AnalysisResult result = Analyze(std::move(rec), spec, sink);
     analyses.push_back(report::AnalysisToJson(result));
     members.push_back(
         report::StudyMemberFromJson(FileName(m.path), m.labels, analyses.back(), so.estimator));

@@ -405,7 +405,7 @@ std::string AnalyseJob(const JobRecord& job, const JobMeta& meta, ProgressSink& 
           ? ReadFramesFile(job.recording_path)
           : ReadRecording(job.recording_path, api::ReadOptionsFromProto(meta.format, meta.spec));
   if (std::string why = OverBudget(rec, spec.channels, o); !why.empty()) throw OverLimit(why);
-  AnalysisResult result = Analyze(rec, spec, sink);
+  AnalysisResult result = Analyze(std::move(rec), spec, sink);
   result.path = meta.file_name;
   std::string json = report::AnalysisToJson(result).dump();
   if (json.size() > o.max_result_bytes) {

@@ -151,14 +151,15 @@ void FitChannel(const AnalysisSpec& spec, const CurveOptions& curve_options, con
   }
 }
 
+// `given`: the channel's values, taken over from the recording; null: copied from it.
 ChannelResult AnalyzeChannel(const Recording& rec, const std::string& name,
-                             const AnalysisSpec& spec, const CurveOptions& curve_options,
-                             double tau0, ProgressSink& sink) {
+                             std::vector<double>* given, const AnalysisSpec& spec,
+                             const CurveOptions& curve_options, double tau0, ProgressSink& sink) {
   ChannelResult ch;
   ch.name = name;
   ch.unit = ChannelUnit(rec, name);
   ch.data_type = spec.data_type;
-  std::vector<double> values = ExtractChannel(rec, name);
+  std::vector<double> values = given ? std::move(*given) : ExtractChannel(rec, name);
   ch.samples = int64_t(values.size());
   for (double v : values) ch.valid += std::isnan(v) ? 0 : 1;
   if (ch.valid == 0) {
@@ -210,9 +211,19 @@ ChannelResult AnalyzeChannel(const Recording& rec, const std::string& name,
   return ch;
 }
 
+// What Analyze(Recording&&) settles before it takes channels over from the recording: the
+// static check and pair statistics read whole tracks, and the series of each channel.
+struct Prepared {
+  StaticCheck static_check;
+  std::optional<PairStats> pair;
+  std::vector<std::vector<double>> values;  // per channel; empty: copy from the recording
+  std::vector<bool> given;
+};
+
 // Channel outcomes into warnings, the static check, the pair statistics; throws when no channel
 // gave a curve.
-void FinishResult(const Recording& rec, const AnalysisSpec& spec, AnalysisResult& result) {
+void FinishResult(const Recording& rec, const AnalysisSpec& spec, const Prepared* prepared,
+                  AnalysisResult& result) {
   size_t usable = 0;
   std::string reasons;
   for (const ChannelResult& c : result.channels) {
@@ -229,23 +240,30 @@ void FinishResult(const Recording& rec, const AnalysisSpec& spec, AnalysisResult
                      "at least one channel with enough valid samples for the requested taus",
                      "none of " + std::to_string(result.channels.size()) + " (" + reasons + ")");
   }
-  result.static_check = CheckStatic(rec, spec.static_check);
+  result.static_check =
+      prepared ? prepared->static_check : CheckStatic(rec, spec.static_check);
   if (result.static_check.verdict == StaticVerdict::kNotStatic && !spec.static_check.allow_motion) {
     result.warnings.push_back("not static: " + result.static_check.reason +
                               " (--allow-motion if the motion is expected)");
   }
-  if (rec.markers.size() == 2) result.pair = ComputePairStats(rec.markers[0], rec.markers[1]);
+  if (prepared) {
+    result.pair = prepared->pair;
+  } else if (rec.markers.size() == 2) {
+    result.pair = ComputePairStats(rec.markers[0], rec.markers[1]);
+  }
 }
 
-}  // namespace
-
-AnalysisResult Analyze(const Recording& rec, const AnalysisSpec& spec, ProgressSink& sink) {
+void CheckSpec(const Recording& rec, const AnalysisSpec& spec) {
   std::string error;
   if (!spec.IsValid(&error)) throw SpecError("invalid analysis spec: " + error);
   if (spec.fit && !spec.fit->IsValid(&error)) throw SpecError("invalid fit options: " + error);
   if (!(rec.rate_hz > 0)) {
     throw InputError(rec.path, FilePosition::None(), "a positive sample rate", "none");
   }
+}
+
+AnalysisResult Run(const Recording& rec, const std::vector<std::string>& names,
+                   const AnalysisSpec& spec, Prepared* prepared, ProgressSink& sink) {
   AnalysisResult result;
   result.path = rec.path;
   result.format = RecordingFormatName(rec.format);
@@ -257,7 +275,6 @@ AnalysisResult Analyze(const Recording& rec, const AnalysisSpec& spec, ProgressS
   result.timing = rec.timing;
   for (const MarkerTrack& m : rec.markers) result.markers.push_back(m.label);
 
-  const std::vector<std::string> names = ResolveChannels(rec, spec.channels);
   const double tau0 = 1.0 / rec.rate_hz;
   // Channels are independent: run them on a small pool (each estimator pass is itself
   // multi-threaded, but fits and noise identification are not).
@@ -273,11 +290,47 @@ AnalysisResult Analyze(const Recording& rec, const AnalysisSpec& spec, ProgressS
   util::ParallelFor(names.size(), channel_threads, [&](size_t c) {
     if (sink.Cancelled()) throw Cancelled();
     analysis::ChannelProgress channel_sink(progress, c);
-    result.channels[c] = AnalyzeChannel(rec, names[c], spec, curve_options, tau0, channel_sink);
+    std::vector<double>* given = prepared && prepared->given[c] ? &prepared->values[c] : nullptr;
+    result.channels[c] =
+        AnalyzeChannel(rec, names[c], given, spec, curve_options, tau0, channel_sink);
     progress.Report(c, 1.0, names[c]);
   });
-  FinishResult(rec, spec, result);
+  FinishResult(rec, spec, prepared, result);
   return result;
+}
+
+}  // namespace
+
+AnalysisResult Analyze(const Recording& rec, const AnalysisSpec& spec, ProgressSink& sink) {
+  CheckSpec(rec, spec);
+  return Run(rec, ResolveChannels(rec, spec.channels), spec, nullptr, sink);
+}
+
+AnalysisResult Analyze(Recording&& rec, const AnalysisSpec& spec, ProgressSink& sink) {
+  CheckSpec(rec, spec);
+  const std::vector<std::string> names = ResolveChannels(rec, spec.channels);
+  Prepared prepared;
+  prepared.static_check = CheckStatic(rec, spec.static_check);
+  if (rec.markers.size() == 2) prepared.pair = ComputePairStats(rec.markers[0], rec.markers[1]);
+  prepared.values.resize(names.size());
+  prepared.given.assign(names.size(), false);
+  // Derived channels (dist) first, while every axis is still in place.
+  std::vector<std::vector<double>*> storage(names.size());
+  for (size_t c = 0; c < names.size(); ++c) {
+    storage[c] = ChannelStorage(rec, names[c]);
+    if (!storage[c] && names[c].starts_with("dist(")) {
+      prepared.values[c] = ExtractChannel(rec, names[c]);
+      prepared.given[c] = true;
+    }
+  }
+  // A series only one channel reads is taken over, not copied; one read twice is copied.
+  for (size_t c = 0; c < names.size(); ++c) {
+    if (!storage[c] || std::count(storage.begin(), storage.end(), storage[c]) != 1) continue;
+    prepared.values[c] = std::move(*storage[c]);
+    storage[c]->clear();
+    prepared.given[c] = true;
+  }
+  return Run(rec, names, spec, &prepared, sink);
 }
 
 }  // namespace mocapnoise

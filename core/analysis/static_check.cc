@@ -100,32 +100,9 @@ double Distance(const Point& a, const Point& b) {
                    (a[2] - b[2]) * (a[2] - b[2]));
 }
 
-// Block medians (time of the block centre, position) of one marker's valid frames.
-void BlockMedians(const MarkerTrack& m, size_t frames, double rate_hz, std::vector<double>* t_s,
-                  std::vector<Point>* p) {
-  const auto block = size_t(std::max<long long>(1, std::llround(kBlockS * rate_hz)));
-  std::array<std::vector<double>, 3> axis;
-  for (size_t start = 0; start < frames; start += block) {
-    const size_t end = std::min(frames, start + block);
-    for (auto& a : axis) a.clear();
-    for (size_t f = start; f < end; ++f) {
-      if (!m.valid(f)) continue;
-      axis[0].push_back(m.x[f]);
-      axis[1].push_back(m.y[f]);
-      axis[2].push_back(m.z[f]);
-    }
-    if (axis[0].empty()) continue;
-    t_s->push_back(0.5 * double(start + end - 1) / rate_hz);
-    p->push_back({Median(axis[0]), Median(axis[1]), Median(axis[2])});
-  }
-}
-
-MarkerMotion Motion(const MarkerTrack& m, const std::vector<double>& t, std::vector<Point>& p,
-                    double mm) {
-  MarkerMotion out;
-  out.label = m.label;
-  for (uint8_t f : m.flags) out.valid += (f & kSampleValid) ? 1 : 0;
-  out.displacement_mm = mm * Distance(p.front(), p.back());
+// The figures from the block medians p at times t (two or more), in the coordinate unit.
+void Figures(const std::vector<double>& t, const std::vector<Point>& p, TrackStillness& out) {
+  out.displacement = Distance(p.front(), p.back());
   Point ref;
   std::vector<double> v(p.size());
   for (int a = 0; a < 3; ++a) {
@@ -146,14 +123,43 @@ MarkerMotion Motion(const MarkerTrack& m, const std::vector<double>& t, std::vec
     const double s = stt > 0 ? stp / stt : 0;
     slope2 += s * s;
   }
-  out.drift_mm_per_s = mm * std::sqrt(slope2);
-  for (const Point& q : p) out.excursion_mm = std::max(out.excursion_mm, mm * Distance(q, ref));
-  return out;
+  out.drift_per_s = std::sqrt(slope2);
+  for (const Point& q : p) out.excursion = std::max(out.excursion, Distance(q, ref));
+}
+
+TrackStillness StillnessOf(const MarkerTrack& m, size_t frames, double rate_hz) {
+  StillnessBuilder b(rate_hz);
+  for (size_t f = 0; f < frames; ++f) b.Add(m.valid(f), m.x[f], m.y[f], m.z[f]);
+  return b.Finish();
 }
 
 std::string Mm(double v) { return util::FormatNumber("%.3g mm", v); }
 
 }  // namespace
+
+StillnessBuilder::StillnessBuilder(double rate_hz)
+    : block_(size_t(std::max<long long>(1, std::llround(kBlockS * rate_hz)))), rate_hz_(rate_hz) {
+  for (auto& a : block_axis_) a.reserve(block_);
+}
+
+void StillnessBuilder::EndBlock() {
+  const size_t start = frame_ - in_block_;
+  in_block_ = 0;
+  if (block_axis_[0].empty()) return;
+  valid_ += int64_t(block_axis_[0].size());
+  t_s_.push_back(0.5 * double(start + frame_ - 1) / rate_hz_);
+  medians_.push_back({Median(block_axis_[0]), Median(block_axis_[1]), Median(block_axis_[2])});
+  for (auto& a : block_axis_) a.clear();
+}
+
+TrackStillness StillnessBuilder::Finish() {
+  if (in_block_ > 0) EndBlock();
+  TrackStillness out;
+  out.valid = valid_;
+  out.blocks = medians_.size();
+  if (out.blocks >= 2) Figures(t_s_, medians_, out);
+  return out;
+}
 
 StaticCheck CheckStatic(const Recording& rec, const StaticCheckOptions& options) {
   StaticCheck c;
@@ -164,12 +170,20 @@ StaticCheck CheckStatic(const Recording& rec, const StaticCheckOptions& options)
     if (m.flags.size() != rec.frames) continue;
     const double mm = MillimetresPer(m.unit.empty() ? rec.unit : m.unit);
     if (mm == 0 || !(rec.rate_hz > 0)) continue;
-    std::vector<double> t;
-    std::vector<Point> p;
-    BlockMedians(m, rec.frames, rec.rate_hz, &t, &p);
-    if (p.size() < 2) continue;
-    c.markers.push_back(Motion(m, t, p, mm));
-    const MarkerMotion& mo = c.markers.back();
+    const bool whole = m.x.size() == rec.frames && m.y.size() == rec.frames &&
+                       m.z.size() == rec.frames;
+    if (!m.stillness && !whole) continue;  // axes left out, and no figures from the reader
+    const TrackStillness still =
+        m.stillness ? *m.stillness : StillnessOf(m, rec.frames, rec.rate_hz);
+    if (still.blocks < 2) continue;
+    MarkerMotion mo;
+    mo.label = m.label;
+    mo.valid = still.valid;
+    mo.displacement_mm = mm * still.displacement;
+    mo.drift_mm_per_s = mm * still.drift_per_s;
+    // max(mm * d) = mm * max(d): rounding is monotone, so this is the old figure exactly.
+    mo.excursion_mm = mm * still.excursion;
+    c.markers.push_back(mo);
     const double moved = std::max(mo.displacement_mm, mo.excursion_mm);
     if (c.worst_marker.empty() || moved > c.max_displacement_mm) {
       c.max_displacement_mm = moved;

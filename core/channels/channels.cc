@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 #include <string_view>
+#include <utility>
 
 #include "mocapnoise/error.h"
 
@@ -101,33 +102,73 @@ std::vector<double> ExtractChannel(const Recording& rec, const std::string& name
   UnknownChannel(rec, name, "not found");
 }
 
-std::vector<bool> MarkersNeeded(const std::vector<std::string>& labels,
+std::vector<double>* ChannelStorage(Recording& rec, const std::string& name) {
+  for (SignalColumn& c : rec.columns) {
+    if (c.name == name) return &c.values;
+  }
+  if (name.starts_with("dist(") && name.ends_with(")")) return nullptr;
+  const size_t dot = name.rfind('.');
+  if (dot == std::string::npos || dot + 2 != name.size()) return nullptr;
+  const std::string_view label = std::string_view(name).substr(0, dot);
+  for (MarkerTrack& m : rec.markers) {
+    if (m.label != label) continue;
+    switch (name.back()) {
+      case 'x':
+        return &m.x;
+      case 'y':
+        return &m.y;
+      case 'z':
+        return &m.z;
+      default:
+        return nullptr;
+    }
+  }
+  return nullptr;
+}
+
+std::vector<uint8_t> AxesNeeded(const std::vector<std::string>& labels,
                                 const std::vector<std::string>& requested) {
-  if (requested.empty() || labels.size() == 2) return std::vector<bool>(labels.size(), true);
+  if (requested.empty() || labels.size() == 2) return std::vector<uint8_t>(labels.size(), kAllAxes);
   auto trim = [](std::string_view s) {
     while (!s.empty() && s.front() == ' ') s.remove_prefix(1);
     while (!s.empty() && s.back() == ' ') s.remove_suffix(1);
     return s;
   };
-  std::vector<std::string_view> names;
+  // (marker label, axes) pairs the channels read.
+  std::vector<std::pair<std::string_view, uint8_t>> reads;
   for (const std::string& c : requested) {
     const std::string_view name = c;
-    names.push_back(name);
+    reads.emplace_back(name, kAllAxes);
     if (name.starts_with("dist(") && name.ends_with(")")) {
       const std::string_view inner = name.substr(5, name.size() - 6);
       const size_t comma = inner.find(',');
       if (comma == std::string_view::npos) continue;
-      names.push_back(trim(inner.substr(0, comma)));
-      names.push_back(trim(inner.substr(comma + 1)));
+      reads.emplace_back(trim(inner.substr(0, comma)), kAllAxes);
+      reads.emplace_back(trim(inner.substr(comma + 1)), kAllAxes);
     } else if (const size_t dot = name.rfind('.');
                dot != std::string_view::npos && dot + 2 == name.size()) {
-      names.push_back(name.substr(0, dot));
+      const char axis = name.back();
+      // Another letter names no axis; its marker is decoded whole, as ExtractChannel refuses it.
+      reads.emplace_back(name.substr(0, dot), axis == 'x'   ? kAxisX
+                                              : axis == 'y' ? kAxisY
+                                              : axis == 'z' ? kAxisZ
+                                                            : kAllAxes);
     }
   }
-  std::vector<bool> need(labels.size(), false);
+  std::vector<uint8_t> need(labels.size(), 0);
   for (size_t p = 0; p < labels.size(); ++p) {
-    need[p] = std::find(names.begin(), names.end(), labels[p]) != names.end();
+    for (const auto& [label, axes] : reads) {
+      if (label == labels[p]) need[p] |= axes;
+    }
   }
+  return need;
+}
+
+std::vector<bool> MarkersNeeded(const std::vector<std::string>& labels,
+                                const std::vector<std::string>& requested) {
+  const std::vector<uint8_t> axes = AxesNeeded(labels, requested);
+  std::vector<bool> need(axes.size());
+  for (size_t p = 0; p < axes.size(); ++p) need[p] = axes[p] != 0;
   return need;
 }
 

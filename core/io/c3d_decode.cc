@@ -11,6 +11,8 @@
 #include <memory>
 
 #include "io/c3d_numbers.h"
+#include "mocapnoise/channels.h"
+#include "mocapnoise/static_check.h"
 #include "util/large_buffer.h"
 
 namespace mocapnoise::c3d {
@@ -84,22 +86,26 @@ void Append(std::vector<T>& v, const std::array<T, N>& from, size_t n) {
 
 template <C3dProcessor P, C3dStorage S>
 DecodeCounts DecodeAll(std::span<const uint8_t> bytes, const FrameLayout& l,
-                       const std::vector<bool>& want, std::vector<MarkerTrack>& markers,
+                       const std::vector<uint8_t>& want, std::vector<MarkerTrack>& markers,
                        const std::function<void(uint64_t, uint64_t)>& done_with) {
   DecodeCounts counts;
   const uint64_t point_bytes = S == C3dStorage::kFloat ? 16 : 8;
   auto scratch = std::make_unique<Scratch>();
+  std::vector<StillnessBuilder> still(l.points, StillnessBuilder(l.rate_hz));
   uint64_t released = l.data_start;
   for (uint64_t f0 = 0; f0 < l.frames; f0 += kBlockFrames) {
     const size_t n = size_t(std::min<uint64_t>(kBlockFrames, l.frames - f0));
     const uint8_t* block = bytes.data() + l.data_start + f0 * l.frame_bytes;
     for (uint32_t p = 0; p < l.points; ++p) {
-      if (!want[p]) continue;
+      if (want[p] == 0) continue;
       DecodeBlock<P, S>(block + p * point_bytes, l.frame_bytes, n, l.scale, *scratch, counts);
       MarkerTrack& m = markers[p];
-      Append(m.x, scratch->x, n);
-      Append(m.y, scratch->y, n);
-      Append(m.z, scratch->z, n);
+      for (size_t f = 0; f < n; ++f) {
+        still[p].Add((scratch->flags[f] & kSampleValid) != 0, scratch->x[f], scratch->y[f], scratch->z[f]);
+      }
+      if (want[p] & kAxisX) Append(m.x, scratch->x, n);
+      if (want[p] & kAxisY) Append(m.y, scratch->y, n);
+      if (want[p] & kAxisZ) Append(m.z, scratch->z, n);
       if (l.residuals) Append(m.residual, scratch->residual, n);
       Append(m.flags, scratch->flags, n);
     }
@@ -110,12 +116,15 @@ DecodeCounts DecodeAll(std::span<const uint8_t> bytes, const FrameLayout& l,
       released = decoded_end;
     }
   }
+  for (uint32_t p = 0; p < l.points; ++p) {
+    if (want[p] != 0) markers[p].stillness = still[p].Finish();
+  }
   return counts;
 }
 
 template <C3dProcessor P>
 DecodeCounts DecodeFor(std::span<const uint8_t> bytes, const FrameLayout& l,
-                       const std::vector<bool>& want, std::vector<MarkerTrack>& markers,
+                       const std::vector<uint8_t>& want, std::vector<MarkerTrack>& markers,
                        const std::function<void(uint64_t, uint64_t)>& done_with) {
   if (l.storage == C3dStorage::kFloat) {
     return DecodeAll<P, C3dStorage::kFloat>(bytes, l, want, markers, done_with);
@@ -126,15 +135,16 @@ DecodeCounts DecodeFor(std::span<const uint8_t> bytes, const FrameLayout& l,
 }  // namespace
 
 DecodeCounts DecodePoints(std::span<const uint8_t> bytes, const FrameLayout& layout,
-                          const std::vector<bool>& want, std::vector<MarkerTrack>& markers,
+                          const std::vector<uint8_t>& want, std::vector<MarkerTrack>& markers,
                           const std::function<void(uint64_t, uint64_t)>& done_with) {
   const size_t frames = size_t(layout.frames);
   for (uint32_t p = 0; p < layout.points; ++p) {
     MarkerTrack& m = markers[p];
-    if (!want[p]) continue;
-    Reserve(m.x, frames);
-    Reserve(m.y, frames);
-    Reserve(m.z, frames);
+    if (want[p] == 0) continue;
+    // One more: the analysis takes an axis over and appends a phase point in place.
+    if (want[p] & kAxisX) Reserve(m.x, frames + 1);
+    if (want[p] & kAxisY) Reserve(m.y, frames + 1);
+    if (want[p] & kAxisZ) Reserve(m.z, frames + 1);
     if (layout.residuals) Reserve(m.residual, frames);
     Reserve(m.flags, frames);
   }

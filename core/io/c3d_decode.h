@@ -21,6 +21,7 @@ struct FrameLayout {
   uint32_t points = 0;
   double scale = 0;       // |scale| applied to int16 coordinates and residuals
   bool residuals = true;  // false: the residual tracks stay empty (ReadOptions::residuals)
+  double rate_hz = 0;     // of the frames: the static check's blocks (TrackStillness)
 };
 
 struct DecodeCounts {
@@ -28,12 +29,13 @@ struct DecodeCounts {
   uint32_t invalid = 0;
 };
 
-// Fills markers[p] (x, y, z, flags, and residual with layout.residuals; appended, never
-// zero-filled first) for every p with want[p]; the other tracks stay empty.
+// Fills markers[p] for every p with want[p] != 0: flags, stillness, the axes whose AxisBit
+// want[p] has (with room for one more value), and residual with layout.residuals; appended,
+// never zero-filled first. The other tracks stay empty.
 // `done_with(offset, bytes)` is told when a range of the data section has been decoded and is
 // not read again (may be empty).
 DecodeCounts DecodePoints(std::span<const uint8_t> bytes, const FrameLayout& layout,
-                          const std::vector<bool>& want, std::vector<MarkerTrack>& markers,
+                          const std::vector<uint8_t>& want, std::vector<MarkerTrack>& markers,
                           const std::function<void(uint64_t, uint64_t)>& done_with);
 
 }  // namespace mocapnoise::c3d

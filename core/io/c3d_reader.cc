@@ -293,14 +293,15 @@ class C3dReader {
     MakeLabelsUnique(rec_.markers, &rec_.warnings);
   }
 
-  // The points of every frame (c3d_decode.h), only of the markers options_.channels needs.
+  // The points of every frame (c3d_decode.h), only the axes options_.channels needs.
   void DecodeFrames() {
     std::vector<std::string> labels;
     for (const MarkerTrack& m : rec_.markers) labels.push_back(m.label);
-    const FrameLayout layout{info_.processor, info_.storage, data_start_, frame_bytes_,
-                             rec_.frames,     points_,       scale_,      options_.residuals};
+    const FrameLayout layout{info_.processor, info_.storage,      data_start_,
+                             frame_bytes_,    rec_.frames,        points_,
+                             scale_,          options_.residuals, rec_.rate_hz};
     const DecodeCounts counts = DecodePoints(
-        b_.bytes(), layout, MarkersNeeded(labels, options_.channels), rec_.markers, done_with_);
+        b_.bytes(), layout, AxesNeeded(labels, options_.channels), rec_.markers, done_with_);
     info_.modelled_samples = counts.modelled;
     info_.invalid_samples = counts.invalid;
   }

@@ -117,5 +117,8 @@ struct AnalysisResult {
 // Throws InputError for an unknown channel and when no channel yields a curve, SpecError for
 // an invalid spec (check IsValid first), and Cancelled when the sink says so.
 AnalysisResult Analyze(const Recording& recording, const AnalysisSpec& spec, ProgressSink& sink);
+// The same result; takes the channels' series over from the recording instead of copying them
+// (the recording is left with those axes and columns empty).
+AnalysisResult Analyze(Recording&& recording, const AnalysisSpec& spec, ProgressSink& sink);
 
 }  // namespace mocapnoise

@@ -1,6 +1,7 @@
 #pragma once
 // The channels stage: named 1-D series from a recording ("M1.x", "dist(M1,M2)", a column).
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -23,8 +24,22 @@ std::vector<std::string> ResolveChannels(const Recording& recording,
 std::vector<bool> MarkersNeeded(const std::vector<std::string>& labels,
                                 const std::vector<std::string>& requested);
 
+// Bits of AxesNeeded: the axes of a marker that some channel reads.
+enum AxisBit : uint8_t { kAxisX = 1, kAxisY = 2, kAxisZ = 4, kAllAxes = 7 };
+
+// Per marker of `labels`, the axes the channels `requested` read (empty: all): "LABEL.x" its
+// x only; "LABEL", "dist(A,B)" and a two-marker recording all three. Nonzero exactly where
+// MarkersNeeded is true; a reader stores only these axes.
+std::vector<uint8_t> AxesNeeded(const std::vector<std::string>& labels,
+                                const std::vector<std::string>& requested);
+
 // Extracts one named channel, with room for one more element at its end; throws InputError
 // naming the recording when it does not exist.
 std::vector<double> ExtractChannel(const Recording& recording, const std::string& name);
+
+// The stored series ExtractChannel copies for `name` (a column or a marker axis); nullptr for
+// a derived channel (dist) or an unknown name. Lets a caller that owns the recording take the
+// series over instead of copying it.
+std::vector<double>* ChannelStorage(Recording& recording, const std::string& name);
 
 }  // namespace mocapnoise

@@ -28,14 +28,28 @@ enum class RecordingFormat {
 };
 const char* RecordingFormatName(RecordingFormat format);  // "c3d", "csv", ...
 
+// The static check's figures of one marker (static_check.h) in its coordinate unit, from the
+// medians of its valid positions in 0.1 s blocks. The C3D reader computes them while it
+// decodes, so that the axes no channel needs are never stored.
+struct TrackStillness {
+  int64_t valid = 0;        // valid frames
+  size_t blocks = 0;        // 0.1 s blocks with a valid frame (the check needs two)
+  double displacement = 0;  // first block median to last
+  double drift_per_s = 0;   // least-squares slope of the block medians (magnitude)
+  double excursion = 0;     // largest block median distance from the marker's median
+};
+
 // One marker's trajectory. Coordinates are in Recording::unit; an invalid sample holds NaN
-// in all three axes and has kSampleValid cleared. Invariant: x, y, z and flags have the
-// same length as Recording::frames, or are all empty for a marker the reader was asked not
-// to decode (ReadOptions::channels).
+// in all three axes and has kSampleValid cleared. Invariant: flags has the length
+// Recording::frames, or is empty for a marker the reader was asked not to decode
+// (ReadOptions::channels); each of x, y, z has that length too, or is empty when no channel
+// asked for it needs that axis (AxesNeeded).
 struct MarkerTrack {
   std::string label;
   std::vector<double> x, y, z;
   std::vector<uint8_t> flags;
+  // Set by a reader that computed it while decoding; else CheckStatic computes it from x, y, z.
+  std::optional<TrackStillness> stillness;
   std::vector<float> residual;  // C3D only (in unit); empty for text formats and without
                                 // ReadOptions::residuals
   // Unit of the coordinates when it is not Recording::unit (C3D model outputs included on

@@ -4,6 +4,7 @@
 // from medians of 0.1 s blocks so that single-frame spikes do not count as motion
 // (docs/method.md §10). A recording whose markers move more than the limit is flagged.
 
+#include <array>
 #include <cstdint>
 #include <string>
 #include <string_view>
@@ -48,6 +49,36 @@ struct StaticCheck {
 
 // Millimetres per `unit` for length units (mm, cm, m, in); 0 for anything else.
 double MillimetresPer(std::string_view unit);
+
+// One marker's frames, fed in order, into the figures CheckStatic uses (TrackStillness: 0.1 s
+// block medians of the valid positions); a reader feeds it while decoding. The same figures,
+// bit for bit, as CheckStatic computes from the whole track.
+class StillnessBuilder {
+ public:
+  explicit StillnessBuilder(double rate_hz);
+  void Add(bool valid, double x, double y, double z) {
+    if (valid) {
+      block_axis_[0].push_back(x);
+      block_axis_[1].push_back(y);
+      block_axis_[2].push_back(z);
+    }
+    ++frame_;
+    if (++in_block_ == block_) EndBlock();
+  }
+  TrackStillness Finish();  // after the last frame
+
+ private:
+  void EndBlock();
+
+  size_t block_ = 1;     // frames per block
+  double rate_hz_ = 0;
+  size_t frame_ = 0;     // frames fed so far
+  size_t in_block_ = 0;  // of them in the open block
+  int64_t valid_ = 0;
+  std::array<std::vector<double>, 3> block_axis_;  // the open block's valid coordinates
+  std::vector<double> t_s_;                        // block centres
+  std::vector<std::array<double, 3>> medians_;
+};
 
 // Position markers only (markers whose unit is a length); columns and model outputs in other
 // units are not checked. Markers with fewer than two valid blocks are left out.
