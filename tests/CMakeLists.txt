@@ -45,6 +45,7 @@ mocapnoise_test(c3d_subset_test SOURCES c3d_subset_test.cc LIBS mocapnoise_test_
 mocapnoise_test(noise_id_cache_test SOURCES noise_id_cache_test.cc LIBS mocapnoise_report)
 mocapnoise_test(noise_id_stability_test SOURCES noise_id_stability_test.cc LIBS mocapnoise_test_support)
 mocapnoise_test(escape_test SOURCES escape_test.cc LIBS mocapnoise_report)
+mocapnoise_test(analyze_owned_test SOURCES analyze_owned_test.cc LIBS mocapnoise_report)
 mocapnoise_test(analysis_progress_test SOURCES analysis_progress_test.cc LIBS mocapnoise_core)
 # JobProgress is internal to core: the test reaches its header (core/analysis/job_progress.h).
 target_include_directories(analysis_progress_test PRIVATE ${PROJECT_SOURCE_DIR}/core)

@@ -1,6 +1,7 @@
-// Reading only the markers some channels need (ReadOptions::channels) gives exactly the values
-// of reading them all, for every C3D processor and storage: files made by our writer, and the
-// real files of ../shared/refdata/c3d/ (each processor type is among them).
+// Reading only the markers and axes some channels need (ReadOptions::channels) gives exactly the
+// values of reading them all, and the same static-check figures, for every C3D processor and
+// storage: files made by our writer, and the real files of ../shared/refdata/c3d/ (each
+// processor type is among them).
 
 #include <gtest/gtest.h>
 
@@ -12,6 +13,7 @@
 
 #include "mocapnoise/channels.h"
 #include "mocapnoise/io.h"
+#include "mocapnoise/static_check.h"
 #include "support/refdata.h"
 
 namespace mocapnoise {
@@ -24,6 +26,42 @@ bool SameBits(const std::vector<T>& a, const std::vector<T>& b) {
          (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0);
 }
 
+void ExpectSameStillness(const TrackStillness& a, const TrackStillness& b,
+                         const std::string& what) {
+  EXPECT_EQ(a.valid, b.valid) << what;
+  EXPECT_EQ(a.blocks, b.blocks) << what;
+  // Bitwise: the same operations on the same medians.
+  EXPECT_EQ(a.displacement, b.displacement) << what;
+  EXPECT_EQ(a.drift_per_s, b.drift_per_s) << what;
+  EXPECT_EQ(a.excursion, b.excursion) << what;
+}
+
+void ExpectSameCheck(const StaticCheck& a, const StaticCheck& b, const std::string& what) {
+  EXPECT_EQ(a.verdict, b.verdict) << what;
+  EXPECT_EQ(a.reason, b.reason) << what;
+  EXPECT_EQ(a.worst_marker, b.worst_marker) << what;
+  EXPECT_EQ(a.max_displacement_mm, b.max_displacement_mm) << what;
+  ASSERT_EQ(a.markers.size(), b.markers.size()) << what;
+  for (size_t i = 0; i < a.markers.size(); ++i) {
+    EXPECT_EQ(a.markers[i].label, b.markers[i].label) << what;
+    EXPECT_EQ(a.markers[i].valid, b.markers[i].valid) << what;
+    EXPECT_EQ(a.markers[i].displacement_mm, b.markers[i].displacement_mm) << what;
+    EXPECT_EQ(a.markers[i].drift_mm_per_s, b.markers[i].drift_mm_per_s) << what;
+    EXPECT_EQ(a.markers[i].excursion_mm, b.markers[i].excursion_mm) << what;
+  }
+}
+
+// The figures the reader computed while decoding are those CheckStatic computes from the
+// whole tracks.
+void ExpectReaderStillnessIsTheChecks(const Recording& all, const std::string& what) {
+  Recording tracks_only = all;
+  for (MarkerTrack& m : tracks_only.markers) {
+    ASSERT_TRUE(m.stillness.has_value()) << what << " " << m.label;
+    m.stillness.reset();
+  }
+  ExpectSameCheck(CheckStatic(tracks_only, {}), CheckStatic(all, {}), what);
+}
+
 void ExpectSubsetMatches(const Recording& all, const std::vector<std::string>& channels,
                          const Recording& some, const std::string& what) {
   ASSERT_EQ(all.markers.size(), some.markers.size()) << what;
@@ -31,31 +69,47 @@ void ExpectSubsetMatches(const Recording& all, const std::vector<std::string>& c
   std::vector<std::string> labels;
   for (const MarkerTrack& m : all.markers) labels.push_back(m.label);
   const std::vector<bool> need = MarkersNeeded(labels, channels);
+  const std::vector<uint8_t> axes = AxesNeeded(labels, channels);
   int decoded = 0;
   for (size_t p = 0; p < all.markers.size(); ++p) {
     const MarkerTrack &a = all.markers[p], &s = some.markers[p];
     EXPECT_EQ(a.label, s.label) << what;
+    EXPECT_EQ(need[p], axes[p] != 0) << what;
     if (!need[p]) {
       EXPECT_TRUE(s.x.empty() && s.y.empty() && s.z.empty() && s.flags.empty()) << what;
+      EXPECT_FALSE(s.stillness.has_value()) << what;
       continue;
     }
     ++decoded;
-    EXPECT_TRUE(SameBits(a.x, s.x) && SameBits(a.y, s.y) && SameBits(a.z, s.z))
+    // An axis no channel reads is left empty; the others are the full read's, bit for bit.
+    EXPECT_TRUE(SameBits((axes[p] & kAxisX) ? a.x : std::vector<double>(), s.x) &&
+                SameBits((axes[p] & kAxisY) ? a.y : std::vector<double>(), s.y) &&
+                SameBits((axes[p] & kAxisZ) ? a.z : std::vector<double>(), s.z))
         << what << " " << a.label;
     EXPECT_TRUE(SameBits(a.flags, s.flags) && SameBits(a.residual, s.residual)) << what;
+    ASSERT_TRUE(a.stillness && s.stillness) << what;
+    ExpectSameStillness(*a.stillness, *s.stillness, what + " " + a.label);
   }
   EXPECT_GT(decoded, 0) << what;
   for (const std::string& c : ResolveChannels(all, channels)) {
     EXPECT_TRUE(SameBits(ExtractChannel(all, c), ExtractChannel(some, c))) << what << " " << c;
   }
+  // The static check of the subset: the decoded markers' figures of the full read.
+  Recording decoded_only = all;
+  std::erase_if(decoded_only.markers, [&](const MarkerTrack& m) {
+    return !need[size_t(&m - decoded_only.markers.data())];
+  });
+  ExpectSameCheck(CheckStatic(decoded_only, {}), CheckStatic(some, {}), what);
 }
 
-// Channel lists that need one marker, a pair (dist), a whole marker and the last marker.
+// Channel lists that need one axis, two axes of one marker, a pair (dist), a whole marker and
+// the last marker.
 std::vector<std::vector<std::string>> SubsetsOf(const Recording& rec) {
   const size_t n = rec.markers.size();
   const std::string& first = rec.markers[0].label;
   const std::string& last = rec.markers[n - 1].label;
-  std::vector<std::vector<std::string>> out = {{first + ".x"}, {last}, {last + ".z", first + ".y"}};
+  std::vector<std::vector<std::string>> out = {
+      {first + ".x"}, {first + ".z", first + ".y"}, {last}, {last + ".z", first + ".y"}};
   if (n > 2) out.push_back({"dist(" + rec.markers[1].label + ", " + last + ")"});
   return out;
 }
@@ -102,6 +156,7 @@ TEST(C3dSubset, EveryProcessorAndStorageFromOurWriter) {
   const Recording source = Synthetic(5, 3001);  // more than one block of frames
   ForEachEncoding(source, [](const std::vector<uint8_t>& bytes, const std::string& what) {
     const Recording all = ReadC3d(bytes, what);
+    ExpectReaderStillnessIsTheChecks(all, what);
     for (const auto& channels : SubsetsOf(all)) {
       ReadOptions o;
       o.channels = channels;
@@ -123,6 +178,7 @@ TEST(C3dSubset, RealFilesThroughTheMappedReader) {
     ASSERT_TRUE(all.c3d.has_value());
     seen_proc[int(all.c3d->processor)] = true;
     seen_storage[int(all.c3d->storage)] = true;
+    ExpectReaderStillnessIsTheChecks(all, path);
     for (const auto& channels : SubsetsOf(all)) {
       ReadOptions o;
       o.channels = channels;
@@ -162,7 +218,7 @@ TEST(C3dSubset, WithoutResidualsTheRestIsTheSame) {
           }(),
           channels);
       for (size_t p = 0; p < all.markers.size(); ++p) {
-        const MarkerTrack &a = all.markers[p], &s = some.markers[p];
+        const MarkerTrack &a = with.markers[p], &s = some.markers[p];
         EXPECT_TRUE(s.residual.empty()) << what;
         if (!need[p]) continue;
         EXPECT_FALSE(a.residual.empty()) << what;
