@@ -240,8 +240,7 @@ void FinishResult(const Recording& rec, const AnalysisSpec& spec, const Prepared
                      "at least one channel with enough valid samples for the requested taus",
                      "none of " + std::to_string(result.channels.size()) + " (" + reasons + ")");
   }
-  result.static_check =
-      prepared ? prepared->static_check : CheckStatic(rec, spec.static_check);
+  result.static_check = prepared ? prepared->static_check : CheckStatic(rec, spec.static_check);
   if (result.static_check.verdict == StaticVerdict::kNotStatic && !spec.static_check.allow_motion) {
     result.warnings.push_back("not static: " + result.static_check.reason +
                               " (--allow-motion if the motion is expected)");

@@ -170,8 +170,8 @@ StaticCheck CheckStatic(const Recording& rec, const StaticCheckOptions& options)
     if (m.flags.size() != rec.frames) continue;
     const double mm = MillimetresPer(m.unit.empty() ? rec.unit : m.unit);
     if (mm == 0 || !(rec.rate_hz > 0)) continue;
-    const bool whole = m.x.size() == rec.frames && m.y.size() == rec.frames &&
-                       m.z.size() == rec.frames;
+    const bool whole =
+        m.x.size() == rec.frames && m.y.size() == rec.frames && m.z.size() == rec.frames;
     if (!m.stillness && !whole) continue;  // axes left out, and no figures from the reader
     const TrackStillness still =
         m.stillness ? *m.stillness : StillnessOf(m, rec.frames, rec.rate_hz);

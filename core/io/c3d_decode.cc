@@ -101,7 +101,8 @@ DecodeCounts DecodeAll(std::span<const uint8_t> bytes, const FrameLayout& l,
       DecodeBlock<P, S>(block + p * point_bytes, l.frame_bytes, n, l.scale, *scratch, counts);
       MarkerTrack& m = markers[p];
       for (size_t f = 0; f < n; ++f) {
-        still[p].Add((scratch->flags[f] & kSampleValid) != 0, scratch->x[f], scratch->y[f], scratch->z[f]);
+        still[p].Add((scratch->flags[f] & kSampleValid) != 0, scratch->x[f], scratch->y[f],
+                     scratch->z[f]);
       }
       if (want[p] & kAxisX) Append(m.x, scratch->x, n);
       if (want[p] & kAxisY) Append(m.y, scratch->y, n);

@@ -70,7 +70,7 @@ class StillnessBuilder {
  private:
   void EndBlock();
 
-  size_t block_ = 1;     // frames per block
+  size_t block_ = 1;  // frames per block
   double rate_hz_ = 0;
   size_t frame_ = 0;     // frames fed so far
   size_t in_block_ = 0;  // of them in the open block
