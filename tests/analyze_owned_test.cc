@@ -74,6 +74,8 @@ TEST(AnalyzeOwned, TakingTheSeriesOverChangesNothing) {
         const std::string moved =
             report::AnalysisToJson(Analyze(std::move(owned), spec, sink)).dump();
         if (channels == std::vector<std::string>{"M1.x"}) {
+          // What the move left behind is the point: the series was taken, not copied.
+          // NOLINTNEXTLINE(bugprone-use-after-move)
           EXPECT_TRUE(owned.markers[0].x.empty()) << "the series was copied, not taken over";
         }
         EXPECT_EQ(copied, moved) << "seed " << seed << ", " << markers << " markers, "
