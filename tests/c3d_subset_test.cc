@@ -26,16 +26,6 @@ bool SameBits(const std::vector<T>& a, const std::vector<T>& b) {
          (a.empty() || std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0);
 }
 
-void ExpectSameStillness(const TrackStillness& a, const TrackStillness& b,
-                         const std::string& what) {
-  EXPECT_EQ(a.valid, b.valid) << what;
-  EXPECT_EQ(a.blocks, b.blocks) << what;
-  // Bitwise: the same operations on the same medians.
-  EXPECT_EQ(a.displacement, b.displacement) << what;
-  EXPECT_EQ(a.drift_per_s, b.drift_per_s) << what;
-  EXPECT_EQ(a.excursion, b.excursion) << what;
-}
-
 void ExpectSameCheck(const StaticCheck& a, const StaticCheck& b, const std::string& what) {
   EXPECT_EQ(a.verdict, b.verdict) << what;
   EXPECT_EQ(a.reason, b.reason) << what;
@@ -49,17 +39,6 @@ void ExpectSameCheck(const StaticCheck& a, const StaticCheck& b, const std::stri
     EXPECT_EQ(a.markers[i].drift_mm_per_s, b.markers[i].drift_mm_per_s) << what;
     EXPECT_EQ(a.markers[i].excursion_mm, b.markers[i].excursion_mm) << what;
   }
-}
-
-// The figures the reader computed while decoding are those CheckStatic computes from the
-// whole tracks.
-void ExpectReaderStillnessIsTheChecks(const Recording& all, const std::string& what) {
-  Recording tracks_only = all;
-  for (MarkerTrack& m : tracks_only.markers) {
-    ASSERT_TRUE(m.stillness.has_value()) << what << " " << m.label;
-    m.stillness.reset();
-  }
-  ExpectSameCheck(CheckStatic(tracks_only, {}), CheckStatic(all, {}), what);
 }
 
 void ExpectSubsetMatches(const Recording& all, const std::vector<std::string>& channels,
@@ -87,8 +66,10 @@ void ExpectSubsetMatches(const Recording& all, const std::vector<std::string>& c
                 SameBits((axes[p] & kAxisZ) ? a.z : std::vector<double>(), s.z))
         << what << " " << a.label;
     EXPECT_TRUE(SameBits(a.flags, s.flags) && SameBits(a.residual, s.residual)) << what;
-    ASSERT_TRUE(a.stillness && s.stillness) << what;
-    ExpectSameStillness(*a.stillness, *s.stillness, what + " " + a.label);
+    // The reader computes the static check's figures where it leaves an axis out (checked
+    // against CheckStatic on the whole tracks below); a whole track needs none.
+    EXPECT_FALSE(a.stillness.has_value()) << what;
+    EXPECT_EQ(s.stillness.has_value(), axes[p] != kAllAxes) << what;
   }
   EXPECT_GT(decoded, 0) << what;
   for (const std::string& c : ResolveChannels(all, channels)) {
@@ -156,7 +137,6 @@ TEST(C3dSubset, EveryProcessorAndStorageFromOurWriter) {
   const Recording source = Synthetic(5, 3001);  // more than one block of frames
   ForEachEncoding(source, [](const std::vector<uint8_t>& bytes, const std::string& what) {
     const Recording all = ReadC3d(bytes, what);
-    ExpectReaderStillnessIsTheChecks(all, what);
     for (const auto& channels : SubsetsOf(all)) {
       ReadOptions o;
       o.channels = channels;
@@ -178,7 +158,6 @@ TEST(C3dSubset, RealFilesThroughTheMappedReader) {
     ASSERT_TRUE(all.c3d.has_value());
     seen_proc[int(all.c3d->processor)] = true;
     seen_storage[int(all.c3d->storage)] = true;
-    ExpectReaderStillnessIsTheChecks(all, path);
     for (const auto& channels : SubsetsOf(all)) {
       ReadOptions o;
       o.channels = channels;

@@ -100,7 +100,7 @@ DecodeCounts DecodeAll(std::span<const uint8_t> bytes, const FrameLayout& l,
       if (want[p] == 0) continue;
       DecodeBlock<P, S>(block + p * point_bytes, l.frame_bytes, n, l.scale, *scratch, counts);
       MarkerTrack& m = markers[p];
-      for (size_t f = 0; f < n; ++f) {
+      for (size_t f = 0; f < n && want[p] != kAllAxes; ++f) {
         still[p].Add((scratch->flags[f] & kSampleValid) != 0, scratch->x[f], scratch->y[f],
                      scratch->z[f]);
       }
@@ -118,7 +118,8 @@ DecodeCounts DecodeAll(std::span<const uint8_t> bytes, const FrameLayout& l,
     }
   }
   for (uint32_t p = 0; p < l.points; ++p) {
-    if (want[p] != 0) markers[p].stillness = still[p].Finish();
+    // A whole track: CheckStatic computes the same figures from it, when it is asked.
+    if (want[p] != 0 && want[p] != kAllAxes) markers[p].stillness = still[p].Finish();
   }
   return counts;
 }

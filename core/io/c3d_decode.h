@@ -29,8 +29,8 @@ struct DecodeCounts {
   uint32_t invalid = 0;
 };
 
-// Fills markers[p] for every p with want[p] != 0: flags, stillness, the axes whose AxisBit
-// want[p] has (with room for one more value), and residual with layout.residuals; appended,
+// Fills markers[p] for every p with want[p] != 0: flags, the axes whose AxisBit want[p]
+// has, stillness when it leaves one out (with room for one more value), and residual with layout.residuals; appended,
 // never zero-filled first. The other tracks stay empty.
 // `done_with(offset, bytes)` is told when a range of the data section has been decoded and is
 // not read again (may be empty).

@@ -30,7 +30,7 @@ const char* RecordingFormatName(RecordingFormat format);  // "c3d", "csv", ...
 
 // The static check's figures of one marker (static_check.h) in its coordinate unit, from the
 // medians of its valid positions in 0.1 s blocks. The C3D reader computes them while it
-// decodes, so that the axes no channel needs are never stored.
+// decodes a marker some of whose axes no channel needs, so that those are never stored.
 struct TrackStillness {
   int64_t valid = 0;        // valid frames
   size_t blocks = 0;        // 0.1 s blocks with a valid frame (the check needs two)
