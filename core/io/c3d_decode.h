@@ -30,8 +30,8 @@ struct DecodeCounts {
 };
 
 // Fills markers[p] for every p with want[p] != 0: flags, the axes whose AxisBit want[p]
-// has, stillness when it leaves one out (with room for one more value), and residual with layout.residuals; appended,
-// never zero-filled first. The other tracks stay empty.
+// has, stillness when it leaves one out (with room for one more value), and residual with
+// layout.residuals; appended, never zero-filled first. The other tracks stay empty.
 // `done_with(offset, bytes)` is told when a range of the data section has been decoded and is
 // not read again (may be empty).
 DecodeCounts DecodePoints(std::span<const uint8_t> bytes, const FrameLayout& layout,
