@@ -123,5 +123,8 @@ struct AnalysisResult {
 // an invalid spec (check IsValid first) or a dynamic window that does not fit the record, and
 // Cancelled when the sink says so.
 AnalysisResult Analyze(const Recording& recording, const AnalysisSpec& spec, ProgressSink& sink);
+// The same result; takes the channels' series over from the recording instead of copying them
+// (the recording is left with those axes and columns empty).
+AnalysisResult Analyze(Recording&& recording, const AnalysisSpec& spec, ProgressSink& sink);
 
 }  // namespace mocapnoise
