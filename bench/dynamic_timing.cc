@@ -10,13 +10,10 @@
 
 #include "mocapnoise/dynamic.h"
 #include "mocapnoise/simulate.h"
+#include "thread_cpu_time.h"
 
 namespace {
-double Now() {
-  timespec t{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
-  return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
-}
+double Now() { return ThreadCpuSeconds(); }
 }  // namespace
 
 int main(int argc, char** argv) {

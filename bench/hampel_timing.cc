@@ -12,14 +12,10 @@
 #include <vector>
 
 #include "mocapnoise/signal.h"
+#include "thread_cpu_time.h"
 
 namespace {
-// This thread's CPU time: the machine is shared, and wall time counts other processes' turns.
-double Now() {
-  timespec t{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
-  return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
-}
+double Now() { return ThreadCpuSeconds(); }
 }  // namespace
 
 int main(int argc, char** argv) {

@@ -15,13 +15,10 @@
 #include <vector>
 
 #include "mocapnoise/stability.h"
+#include "thread_cpu_time.h"
 
 namespace {
-double Cpu() {
-  timespec t{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
-  return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
-}
+double Cpu() { return ThreadCpuSeconds(); }
 double Best(int repeats, const std::function<void()>& f) {
   double best = 1e300;
   for (int r = 0; r < repeats; ++r) {

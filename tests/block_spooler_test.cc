@@ -17,15 +17,14 @@
 #include <string>
 #include <vector>
 
+#include "support/read_file.h"
+
 namespace mocapnoise::server {
 namespace {
 
 namespace fs = std::filesystem;
 
-std::string ReadAll(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
+using mocapnoise::testing::ReadAll;
 
 class BlockSpoolerTest : public ::testing::Test {
  protected:

@@ -14,15 +14,14 @@
 #include <random>
 #include <string>
 
+#include "support/read_file.h"
+
 namespace mocapnoise::server {
 namespace {
 
 namespace fs = std::filesystem;
 
-std::string ReadAll(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
+using mocapnoise::testing::ReadAll;
 
 std::string RandomBytes(std::mt19937_64& rng, size_t n) {
   std::string s(n, '\0');
