@@ -88,6 +88,34 @@ class StudyCli(unittest.TestCase):
                     self.assertEqual(ch["coefficients"][key]["value"][k], mine["fit"][key])
                     self.assertEqual(ch["coefficients"][key]["ci95"][k], mine["fit"]["ci95"][key])
                 self.assertEqual(ch["coefficients"]["gauss_markov"][k], mine["fit"]["gauss_markov"])
+                # Every fitted GM term is in exactly one track, at its member's place.
+                tracked = sorted((t["tc_s"][k], t["qc"][k])
+                                 for t in ch["coefficients"]["gauss_markov_tracks"]
+                                 if t["tc_s"][k] is not None)
+                self.assertEqual(tracked, sorted((g["tc_s"], g["qc"])
+                                                 for g in mine["fit"]["gauss_markov"]))
+            self.assertIsNone(a["pair"])  # one marker: no pair statistics
+        self.assertIsNone(study["pair"])
+        # A track holds terms whose T_c differ by at most a factor 3 from one member to the next.
+        for ch in study["channels"]:
+            for t in ch["coefficients"]["gauss_markov_tracks"]:
+                tcs = [v for v in t["tc_s"] if v is not None]
+                for a_tc, b_tc in zip(tcs, tcs[1:]):
+                    self.assertLessEqual(max(a_tc / b_tc, b_tc / a_tc), 3.0, t)
+
+    def test_pair_statistics_against_the_label(self):
+        # Two markers: the Table-1 statistics of each member as analyze gives them (Fig. 5).
+        d = os.path.join(self.dir, "pairs")
+        words = run("simulate", "--family", FAMILY, "--duration", "30", "--markers", "2",
+                    "-o", d).stdout.split()[:3]
+        study = json.loads(run("compare", *words, "--by", "cameras", "--channels", "M1.x",
+                               "--json").stdout)
+        for k, w in enumerate(words):
+            a = json.loads(run("analyze", w.rsplit(":", 1)[0], "--channels", "M1.x",
+                               "--json").stdout)
+            for key in ("sigma1", "sigma2", "rho12", "mu_L", "sigma_L", "sigma_A1", "sigma_C"):
+                self.assertEqual(study["pair"][key][k], a["pair"][key], key)
+            self.assertEqual(study["pair"]["markers"][k], ["M1", "M2"])
 
     def test_planted_fault_exit_8_and_clean_exit_0(self):
         with open(FAMILY, encoding="utf-8") as f:
@@ -193,7 +221,9 @@ class StudyCli(unittest.TestCase):
         ns = "{http://www.w3.org/2000/svg}"
         texts = ["".join(t.itertext()) for t in root.iter(ns + "text")]
         legend = [t for t in texts if t.startswith("cameras = ")]
-        self.assertEqual(legend, [f"cameras = {n}" for n in (2, 3, 4, 5, 6, 8, 10)])
+        # The family's legend, then the q_c-T_c panel's: both in label order.
+        self.assertEqual(legend, [f"cameras = {n}" for n in (2, 3, 4, 5, 6, 8, 10)] * 2)
+        self.assertIn("T_c (s)", texts)
         self.assertIn("τ (s)", texts)
         self.assertIn("oadev (mm)", texts)
         self.assertEqual(len([p for p in root.iter(ns + "polygon") if p.get("class") == "band"]), 7)

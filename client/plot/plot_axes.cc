@@ -65,7 +65,7 @@ Axes AxesCovering(double px, double py, const std::vector<double>& xs,
 }
 
 void DrawAxes(std::ostream& svg, const Axes& a, const std::string& clip_id,
-              const std::string& y_title) {
+              const std::string& y_title, const std::string& x_title) {
   const Area p = a.PlotArea();
   svg << "<rect x='" << p.x0 << "' y='" << p.y0 << "' width='" << p.x1 - p.x0 << "' height='"
       << p.y1 - p.y0 << "' fill='none' stroke='#333'/>\n";
@@ -84,7 +84,7 @@ void DrawAxes(std::ostream& svg, const Axes& a, const std::string& clip_id,
         << "' font-size='11' text-anchor='end'>" << DecadeLabel(d) << "</text>\n";
   }
   svg << "<text x='" << (p.x0 + p.x1) / 2 << "' y='" << p.y1 + 38
-      << "' font-size='12' text-anchor='middle'>τ (s)</text>\n"
+      << "' font-size='12' text-anchor='middle'>" << XmlEscaped(x_title) << "</text>\n"
       << "<text transform='translate(" << a.px + 22 << "," << (p.y0 + p.y1) / 2
       << ") rotate(-90)' font-size='12' text-anchor='middle'>" << XmlEscaped(y_title)
       << "</text>\n";

@@ -34,6 +34,6 @@ Axes AxesCovering(double px, double py, const std::vector<double>& xs,
 
 // Frame, decade grid, tick labels (class 'tick'), axis titles and the clip path `clip_id`.
 void DrawAxes(std::ostream& svg, const Axes& a, const std::string& clip_id,
-              const std::string& y_title);
+              const std::string& y_title, const std::string& x_title = "τ (s)");
 
 }  // namespace mocapnoise::cli::plot

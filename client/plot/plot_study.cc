@@ -232,6 +232,60 @@ void CoefficientPanel(std::ostream& svg, const json& study, const json& ch, doub
                           : "bars: 95 % intervals"));
 }
 
+// Every member's fitted Gauss-Markov terms, q_c against T_c on log-log axes (the paper's
+// Fig. 16), in the member's colour; terms of one track (matched across members by T_c) joined.
+void GaussMarkovPanel(std::ostream& svg, const json& study, const json& ch, double px, double py,
+                      const std::string& id) {
+  const json& gm = ch["coefficients"]["gauss_markov"];
+  std::vector<double> xs, ys;
+  for (const json& terms : gm) {
+    if (!terms.is_array()) continue;
+    for (const json& g : terms) {
+      if (Num(g["tc_s"]) > 0 && Num(g["qc"]) > 0) {
+        xs.push_back(Num(g["tc_s"]));
+        ys.push_back(Num(g["qc"]));
+      }
+    }
+  }
+  const Axes a = AxesCovering(px, py, xs, ys);
+  const json& units = ch["coefficients"]["units"];
+  const std::string qc_unit =
+      units.is_object() && units.contains("qc") ? units["qc"].get<std::string>() : "";
+  DrawAxes(svg, a, id, "q_c" + (qc_unit.empty() ? "" : " (" + qc_unit + ")"), "T_c (s)");
+  svg << "<g clip-path='url(#" << id << ")'>\n";
+  const size_t n = gm.size();
+  if (ch["coefficients"].contains("gauss_markov_tracks")) {
+    for (const json& t : ch["coefficients"]["gauss_markov_tracks"]) {
+      std::ostringstream line;
+      for (size_t k = 0; k < t["tc_s"].size(); ++k) {
+        if (Num(t["tc_s"][k]) > 0)
+          line << a.X(Num(t["tc_s"][k])) << "," << a.Y(Num(t["qc"][k])) << " ";
+      }
+      svg << "<polyline class='track' points='" << line.str()
+          << "' fill='none' stroke='#999' stroke-width='1' stroke-dasharray='3,3'/>\n";
+    }
+  }
+  std::vector<LegendEntry> legend;
+  for (size_t k = 0; k < n; ++k) {
+    const std::string color = MemberColor(k, n);
+    if (gm[k].is_array()) {
+      for (const json& g : gm[k]) {
+        if (!(Num(g["tc_s"]) > 0 && Num(g["qc"]) > 0)) continue;
+        svg << "<circle class='gm' cx='" << a.X(Num(g["tc_s"])) << "' cy='" << a.Y(Num(g["qc"]))
+            << "' r='4' fill='" << color << "'/>\n";
+      }
+    }
+    const json& m = study["members"][k];
+    legend.push_back({LegendEntry::Kind::kMeasured, color,
+                      study["by"].get<std::string>() + " = " + ValueText(m["value"]),
+                      m["name"].get<std::string>()});
+  }
+  svg << "</g>\n";
+  DrawLegend(svg, a, legend,
+             xs.empty() ? "no Gauss-Markov term fitted (compare --fit auto)"
+                        : "dashed: one term across members");
+}
+
 }  // namespace
 
 std::string StudySvg(const json& study, const std::vector<std::string>& channels) {
@@ -241,7 +295,7 @@ std::string StudySvg(const json& study, const std::vector<std::string>& channels
                                       ch["name"].get<std::string>()) != channels.end())
       rows.push_back(&ch);
   }
-  const double width = 3 * kPanelWidth, height = kHeader + kPanelHeight * double(rows.size());
+  const double width = 4 * kPanelWidth, height = kHeader + kPanelHeight * double(rows.size());
   std::ostringstream svg;
   svg.precision(6);
   svg << "<svg xmlns='http://www.w3.org/2000/svg' width='" << width << "' height='" << height
@@ -254,9 +308,10 @@ std::string StudySvg(const json& study, const std::vector<std::string>& channels
     const json& ch = *rows[r];
     const double py = kHeader + kPanelHeight * double(r);
     const std::string title = ch["name"].get<std::string>();
-    for (int col = 0; col < 3; ++col) {
+    for (int col = 0; col < 4; ++col) {
       static const char* kTitles[] = {"", " — fitted coefficients (log)",
-                                      " — fitted coefficients (linear)"};
+                                      " — fitted coefficients (linear)",
+                                      " — Gauss-Markov terms, q_c against T_c"};
       svg << "<text class='title' x='" << col * kPanelWidth + kMarginLeft << "' y='" << py + 24
           << "' font-size='14'>" << XmlEscaped(title + kTitles[col]) << "</text>\n";
     }
@@ -264,6 +319,7 @@ std::string StudySvg(const json& study, const std::vector<std::string>& channels
     FamilyPanel(svg, study, ch, 0, py, id + "f");
     CoefficientPanel(svg, study, ch, kPanelWidth, py, true, id + "l");
     CoefficientPanel(svg, study, ch, 2 * kPanelWidth, py, false, id + "n");
+    GaussMarkovPanel(svg, study, ch, 3 * kPanelWidth, py, id + "g");
   }
   svg << "</svg>\n";
   return svg.str();

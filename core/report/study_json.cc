@@ -56,6 +56,45 @@ json Series(const std::vector<const json*>& fits, const char* key) {
   return {{"value", value}, {"ci95", ci}};
 }
 
+// The members' Gauss-Markov terms matched across the label order into tracks by T_c (the paper
+// compares a term across camera counts, Figs. 14-16): a term joins the track whose last T_c is
+// nearest in log T_c within a factor 3, each track taking at most one term a member; any other
+// term starts a track. Each track lists q_c and T_c a member (null where it has none).
+json GaussMarkovTracks(const std::vector<const json*>& fits) {
+  struct Track {
+    double last_log_tc;
+    size_t last_member;
+    json qc, tc;
+  };
+  std::vector<Track> tracks;
+  const size_t n = fits.size();
+  for (size_t k = 0; k < n; ++k) {
+    if (!fits[k] || !(*fits[k]).contains("gauss_markov")) continue;
+    for (const json& g : (*fits[k])["gauss_markov"]) {
+      const double tc = NumberOr(g, "tc_s", 0), qc = NumberOr(g, "qc", 0);
+      if (!(tc > 0) || !(qc > 0)) continue;
+      Track* best = nullptr;
+      double dist = std::log(3.0);
+      for (Track& t : tracks) {
+        const double d = std::abs(std::log(tc) - t.last_log_tc);
+        if (t.last_member != k && d <= dist) best = &t, dist = d;
+      }
+      if (!best) {
+        tracks.push_back(
+            {0, n, json(std::vector<std::nullptr_t>(n)), json(std::vector<std::nullptr_t>(n))});
+        best = &tracks.back();
+      }
+      best->last_log_tc = std::log(tc);
+      best->last_member = k;
+      best->qc[k] = qc;
+      best->tc[k] = tc;
+    }
+  }
+  json out = json::array();
+  for (const Track& t : tracks) out.push_back({{"qc", t.qc}, {"tc_s", t.tc}});
+  return out;
+}
+
 json Coefficients(const std::vector<const json*>& fits) {
   json j = json::object();
   for (const char* key : {"h_m2", "h_m1", "h_0", "h_1", "h_2", "drift"}) j[key] = Series(fits, key);
@@ -67,9 +106,29 @@ json Coefficients(const std::vector<const json*>& fits) {
     if (f && units.is_null() && f->contains("units")) units = (*f)["units"];
   }
   j["gauss_markov"] = gm;
+  j["gauss_markov_tracks"] = GaussMarkovTracks(fits);
   j["sinusoids"] = sn;
   j["units"] = units;
   return j;
+}
+
+// Table-1 statistics of the first two markers a member (mocapnoise.analysis/1 "pair"), one
+// series a statistic in the study's order, null where a member has no pair.
+json PairSeries(const Study& s, const std::vector<json>& analyses) {
+  static const char* kKeys[] = {"sigma1", "sigma2",   "cov12",    "rho12",   "mu_L",   "sigma_L",
+                                "mu_e",   "sigma_A1", "sigma_A2", "sigma_B", "sigma_C"};
+  json out = json::object();
+  bool any = false;
+  for (const char* key : kKeys) out[key] = json::array();
+  out["markers"] = json::array();
+  for (size_t k = 0; k < s.members.size(); ++k) {
+    const json& a = analyses[s.order[k]];
+    const bool has = a.contains("pair") && a["pair"].is_object();
+    any = any || has;
+    out["markers"].push_back(has ? a["pair"]["markers"] : json(nullptr));
+    for (const char* key : kKeys) out[key].push_back(has ? a["pair"][key] : json(nullptr));
+  }
+  return any ? out : json(nullptr);
 }
 
 json ChannelJson(const Study& s, const std::string& estimator, const std::string& name,
@@ -139,6 +198,7 @@ json StudyToJson(const Study& s, const StudyOptions& o, const std::vector<json>&
   json channels = json::array();
   for (const std::string& name : s.channels) channels.push_back(ChannelJson(s, e, name, analyses));
   j["channels"] = channels;
+  j["pair"] = PairSeries(s, analyses);
   json anomalies = json::array();
   for (const MoreIsWorse& a : s.anomalies) {
     anomalies.push_back({{"kind", "more_is_worse"},
