@@ -51,8 +51,8 @@ double RegularizedBeta(double x, double a, double b) {
 
 // One-sided critical value of the largest of k statistics at family-wise level alpha (Sidak).
 double SidakCritical(double alpha, size_t k, double dof) {
-  const double per = -std::expm1(std::log1p(-alpha) / static_cast<double>(std::max<size_t>(k, 1)));
-  return StudentTUpperQuantile(per, dof);
+  return StudentTUpperQuantile(
+      SidakPerTestAlpha(alpha, static_cast<double>(std::max<size_t>(k, 1))), dof);
 }
 
 // "M1.x" -> "x", "dist(M1,M2)" -> "distance", anything else as it is.

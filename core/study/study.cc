@@ -111,8 +111,7 @@ void RunMoreIsWorse(Study& s, const StudyOptions& o) {
   }
   s.test.tests = tests;
   if (tests == 0) return;
-  // Sidak: 1 - (1 - a)^(1/n), computed without cancellation.
-  s.test.per_test_alpha = -std::expm1(std::log1p(-o.false_alarm) / static_cast<double>(tests));
+  s.test.per_test_alpha = SidakPerTestAlpha(o.false_alarm, static_cast<double>(tests));
   s.test.z_critical = NormalUpperQuantile(s.test.per_test_alpha);
   for (size_t k = 0; k + 1 < s.members.size(); ++k) {
     for (const std::string& ch : s.channels) {
@@ -191,7 +190,7 @@ void FindExtremes(Study& s, const StudyOptions& o) {
   s.extremes_test.tests = 2 * static_cast<int64_t>(triples.size());  // both directions
   if (triples.empty()) return;
   s.extremes_test.per_test_alpha =
-      -std::expm1(std::log1p(-o.false_alarm) / static_cast<double>(s.extremes_test.tests));
+      SidakPerTestAlpha(o.false_alarm, static_cast<double>(s.extremes_test.tests));
   s.extremes_test.z_critical = NormalUpperQuantile(s.extremes_test.per_test_alpha);
   // The tau of the largest z, per (member, channel, drop or outlier).
   std::map<std::tuple<size_t, std::string, bool>, Extremum> found;
@@ -215,6 +214,10 @@ void FindExtremes(Study& s, const StudyOptions& o) {
 }
 
 }  // namespace
+
+double SidakPerTestAlpha(double family_alpha, double tests) {
+  return -std::expm1(std::log1p(-family_alpha) / tests);
+}
 
 bool StudyOptions::IsValid(std::string* error) const {
   auto fail = [&](const std::string& why) {

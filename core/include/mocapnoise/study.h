@@ -128,5 +128,8 @@ StudyMember StudyMemberFromAnalysis(std::string name, std::map<std::string, std:
 double Digamma(double x);
 double Trigamma(double x);
 double NormalUpperQuantile(double p);
+// Sidak: the per-test level 1 - (1 - family_alpha)^(1/tests) that holds the chance of any false
+// alarm among `tests` independent tests at family_alpha (computed without cancellation).
+double SidakPerTestAlpha(double family_alpha, double tests);
 
 }  // namespace mocapnoise
