@@ -110,6 +110,17 @@ TEST(DynamicAdev, StationaryRecordsStayQuiet) {
   EXPECT_LE(false_points, 1) << "false change points in 20 stationary records";
 }
 
+// TOTDEV's EDF at short tau overstates the spread between windows (an outside tester saw 11
+// of 48 stationary channels fire with totdev first): the test runs on the next estimator.
+TEST(DynamicAdev, TheChangeTestDoesNotRunOnTotdev) {
+  AnalysisSpec spec = DynamicSpec(600);
+  spec.estimators = {Estimator::kTotdev, Estimator::kOadev};
+  ProgressSink sink;
+  const AnalysisResult r = Analyze(WhiteRecord(2 * 3600, 0, 1, 7), spec, sink);
+  EXPECT_EQ(OnlyDynamic(r).tested, Estimator::kOadev);
+  EXPECT_TRUE(OnlyDynamic(r).change_points.empty());
+}
+
 // Paulson's approximation against closed-form F quantiles: F(10, 10) upper 1 % point is
 // 4.849 (Abramowitz & Stegun Table 26.9), F(inf-like) via the chi-square.
 TEST(DynamicAdev, ChangeZMatchesFQuantiles) {

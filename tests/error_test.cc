@@ -79,6 +79,25 @@ TEST(ErrorFamily, BuildSpecThrowsSpecErrorNamingTheFlag) {
   EXPECT_THROW(report::BuildSpec(invalid), SpecError);
 }
 
+TEST(ErrorFamily, DynamicWordsAreWindowThenStepWithNoPartLeftOut) {
+  auto dynamic = [](const std::string& words) {
+    report::SpecArgs a;
+    a.dynamic = words;
+    return report::BuildSpec(a).dynamic;
+  };
+  EXPECT_EQ(dynamic("600")->window_s, 600);
+  EXPECT_EQ(dynamic(" 100 , 25s ")->step_s, 25);  // spaces around either number
+  for (const char* bad : {",10", ",,10", "600,", "100,25,5", "0x10", "abc", "100,abc", " , "}) {
+    EXPECT_THROW(dynamic(bad), SpecError) << bad;
+  }
+  try {
+    dynamic(",10");
+  } catch (const SpecError& e) {
+    EXPECT_NE(std::string(e.what()).find("no number of seconds for the window"), std::string::npos)
+        << e.what();
+  }
+}
+
 TEST(ErrorFamily, AnalyzeThrowsSpecErrorForAnInvalidSpec) {
   AnalysisSpec spec;
   spec.estimators.clear();

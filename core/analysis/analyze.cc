@@ -164,7 +164,13 @@ DynamicResult DynamicChannel(const std::vector<double>& values, const Recording&
   d.step_s = double(plan.step_samples) / rec.rate_hz;
   d.windows = ComputeDynamicWindows(values, rec.rate_hz, spec.data_type, spec.estimators, spec.taus,
                                     curve_options, plan, &sink);
-  FindChangePoints(plan, rec.rate_hz, spec.estimators.front(), spec.dynamic->false_alarm, d);
+  // TOTDEV's EDF at short tau is about twice the spread seen between windows (measured), which
+  // would make the test see changes in stationary noise: test the first other estimator.
+  const auto tested = std::find_if(spec.estimators.begin(), spec.estimators.end(),
+                                   [](Estimator e) { return e != Estimator::kTotdev; });
+  FindChangePoints(plan, rec.rate_hz,
+                   tested != spec.estimators.end() ? *tested : spec.estimators.front(),
+                   spec.dynamic->false_alarm, d);
   const int64_t k = HampelHalfWindow(rec.rate_hz, int64_t(values.size()), hampel);
   d.gross_events = GroupGrossEvents(replaced, rec.rate_hz, k, &d.gross_events_total);
   return d;

@@ -43,23 +43,31 @@ void ApplyReadArgs(const SpecArgs& args, ReadOptions& options) {
 }
 
 namespace {
-// "WINDOW_S[,STEP_S]", each a number of seconds with an optional trailing 's'.
+// "WINDOW_S[,STEP_S]", each a decimal number of seconds with an optional trailing 's' and
+// spaces around it; an empty part (",10", "600,") is an error, not a default.
 DynamicOptions ParseDynamic(const std::string& text) {
-  const auto parts = SplitList(text);
+  const std::string usage =
+      "--dynamic must be WINDOW_S[,STEP_S] in seconds (e.g. 600 or 600,60), got '" + text + "'";
+  std::vector<std::string> parts(1);
+  for (char c : text) {
+    if (c == ',') {
+      parts.emplace_back();
+    } else {
+      parts.back().push_back(c);
+    }
+  }
+  if (parts.size() > 2) throw SpecError(usage);
   auto seconds = [&](std::string w, const char* what) {
+    const auto first = w.find_first_not_of(' ');
+    w = first == std::string::npos ? "" : w.substr(first, w.find_last_not_of(' ') - first + 1);
     if (!w.empty() && w.back() == 's') w.pop_back();
     char* end = nullptr;
     const double v = std::strtod(w.c_str(), &end);
-    if (w.empty() || !end || *end != '\0') {
-      throw SpecError("--dynamic must be WINDOW_S[,STEP_S] in seconds (e.g. 600 or 600,60); '" +
-                      text + "' has no number for the " + what);
+    if (w.empty() || !end || *end != '\0' || w.find_first_of("xXpP") != std::string::npos) {
+      throw SpecError(usage + ": no number of seconds for the " + what);
     }
     return v;
   };
-  if (parts.empty() || parts.size() > 2 || text.back() == ',') {
-    throw SpecError("--dynamic must be WINDOW_S[,STEP_S] in seconds (e.g. 600 or 600,60), got '" +
-                    text + "'");
-  }
   DynamicOptions d;
   d.window_s = seconds(parts[0], "window");
   if (parts.size() == 2) d.step_s = seconds(parts[1], "step");
