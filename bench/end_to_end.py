@@ -16,6 +16,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import numpy_reference as npref  # noqa: E402
+from process_timing import timed  # noqa: E402
 
 build = sys.argv[1] if len(sys.argv) > 1 else "build"
 frames = int(sys.argv[2]) if len(sys.argv) > 2 else 3_888_000
@@ -32,16 +33,6 @@ def numpy_oadev_mdev(y):
     for m in npref.octave(len(x), 4):
         res += [npref.oadev(x, m, tau0), npref.mdev(x, m, tau0)]
     return res
-
-
-def timed(cmd):
-    """Wall seconds, CPU seconds (user + sys) and peak RSS (MiB) of one command, via GNU time."""
-    t0 = time.perf_counter()
-    out = subprocess.run(["/usr/bin/time", "-f", "%U %S %M"] + cmd, check=True,
-                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    dt = time.perf_counter() - t0
-    user, sys_s, kib = out.stderr.strip().splitlines()[-1].split()
-    return dt, float(user) + float(sys_s), int(kib) / 1024.0
 
 
 with tempfile.TemporaryDirectory() as tmp:

@@ -11,7 +11,10 @@ is also shown beside the one channel's own bytes (8 per frame) plus 64 MiB (goal
 Usage: /usr/bin/python3 bench/scaling.py [BUILD_DIR] [BASE_FRAMES] [ROUNDS] [FACTORS]
 (FACTORS comma-separated, default 1,4,16; the 16x file of the default base is 1 GB in $TMPDIR).
 """
-import os, statistics, subprocess, sys, tempfile, time
+import os, statistics, subprocess, sys, tempfile
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from process_timing import timed  # noqa: E402
 
 build = sys.argv[1] if len(sys.argv) > 1 else "build"
 base = int(sys.argv[2]) if len(sys.argv) > 2 else 3_888_000
@@ -19,16 +22,6 @@ rounds = int(sys.argv[3]) if len(sys.argv) > 3 else 3
 factors = [int(f) for f in (sys.argv[4] if len(sys.argv) > 4 else "1,4,16").split(",")]
 rate = 120.0
 cli = os.path.join(build, "client", "mocapnoise")
-
-
-def timed(cmd):
-    """Wall seconds, CPU seconds (user + sys) and peak RSS (MiB) of one command, via GNU time."""
-    t0 = time.perf_counter()
-    out = subprocess.run(["/usr/bin/time", "-f", "%U %S %M"] + cmd, check=True,
-                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    dt = time.perf_counter() - t0
-    user, sys_s, kib = out.stderr.strip().splitlines()[-1].split()
-    return dt, float(user) + float(sys_s), int(kib) / 1024.0
 
 
 # The fixed part of the RSS (the binary and its libraries): `mocapnoise --version`.

@@ -75,14 +75,16 @@ JobStudy BuildJobStudy(JobStore& store, const JobStudyQuery& q) {
   JobStudy out;
   std::vector<JobRecord> members;
   std::vector<std::string> file_names;
+  std::vector<std::vector<std::pair<std::string, std::string>>> curve_words;
   for (JobRecord& job : Matching(store, q)) {
-    std::string file_name;
+    JobMeta meta;
     try {
-      file_name = ParseMeta(job).file_name;
+      meta = ParseMeta(job);
     } catch (const CorruptRecord&) {
       out.excluded.push_back(JobName(job.id) + ": its stored request does not parse");
       continue;
     }
+    std::string& file_name = meta.file_name;
     if (job.state != JobState::kSucceeded) {
       std::string why = job.error_message.empty() ? "" : " (" + job.error_message + ")";
       out.excluded.push_back(Described(job, file_name) + ": " + JobStateName(job.state) + why);
@@ -91,6 +93,7 @@ JobStudy BuildJobStudy(JobStore& store, const JobStudyQuery& q) {
     } else {
       members.push_back(std::move(job));
       file_names.push_back(std::move(file_name));
+      curve_words.push_back(CurveWords(meta.spec));
     }
   }
   if (members.size() > static_cast<size_t>(kMaxStudyMembers)) {
@@ -107,9 +110,9 @@ JobStudy BuildJobStudy(JobStore& store, const JobStudyQuery& q) {
                     std::to_string(members.size()) + seen);
   }
   // Members analysed differently would differ by how they were analysed, not by their setup.
-  const auto words0 = CurveWords(ParseMeta(members.front()).spec);
+  const auto& words0 = curve_words.front();
   for (size_t k = 1; k < members.size(); ++k) {
-    const auto words = CurveWords(ParseMeta(members[k]).spec);
+    const auto& words = curve_words[k];
     for (size_t w = 0; w < words.size(); ++w) {
       if (words[w] == words0[w]) continue;
       throw SpecError(Described(members[k], file_names[k]) + " was analysed with " +

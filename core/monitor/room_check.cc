@@ -123,12 +123,7 @@ Fingerprint FingerprintOf(const StudyMember& session) {
   std::map<std::string, Sum> sums;
   for (const StudyChannel& c : session.channels) {
     for (const double target_s : {tau0_s, 1.0, 10.0, 100.0}) {
-      const DeviationPoint* best = nullptr;
-      double dist = std::log(std::sqrt(2.0));
-      for (const DeviationPoint& p : c.curve) {
-        const double d = std::abs(std::log(p.tau_s / target_s));
-        if (p.dev > 0 && std::isfinite(p.dev) && d <= dist) best = &p, dist = d;
-      }
+      const DeviationPoint* best = NearestPoint(c.curve, target_s);
       if (!best) continue;
       Sum& s = sums[KindOf(c.name) + " adev@" + TauName(target_s, target_s == tau0_s)];
       s.log_dev += std::log(best->dev);

@@ -137,24 +137,13 @@ void RunMoreIsWorse(Study& s, const StudyOptions& o) {
   }
 }
 
-// The point of `curve` nearest to tau_s in log tau, within a factor sqrt(2), or null.
-const DeviationPoint* NearestPoint(const StudyChannel& c, double tau_s) {
-  const DeviationPoint* best = nullptr;
-  double dist = 0.5 * std::log(2.0);
-  for (const DeviationPoint& p : c.curve) {
-    const double d = std::abs(std::log(p.tau_s / tau_s));
-    if (p.dev > 0 && std::isfinite(p.dev) && d <= dist) best = &p, dist = d;
-  }
-  return best;
-}
-
 void Rank(Study& s) {
   const double tau0_s = 1 / s.members.front().rate_hz;
   for (const std::string& ch : s.channels) {
     for (const double nominal : {tau0_s, 1.0, 10.0}) {
       RankEntry best{ch, nominal, 0, 0, HUGE_VAL};
       for (size_t k = 0; k < s.members.size(); ++k) {
-        const DeviationPoint* p = NearestPoint(*FindChannel(s.members[k], ch), nominal);
+        const DeviationPoint* p = NearestPoint(FindChannel(s.members[k], ch)->curve, nominal);
         if (p && p->dev < best.dev) best.tau_s = p->tau_s, best.member = k, best.dev = p->dev;
       }
       if (std::isfinite(best.dev)) s.ranking.push_back(best);
@@ -214,6 +203,16 @@ void FindExtremes(Study& s, const StudyOptions& o) {
 }
 
 }  // namespace
+
+const DeviationPoint* NearestPoint(const std::vector<DeviationPoint>& curve, double tau_s) {
+  const DeviationPoint* best = nullptr;
+  double dist = 0.5 * std::log(2.0);
+  for (const DeviationPoint& p : curve) {
+    const double d = std::abs(std::log(p.tau_s / tau_s));
+    if (p.dev > 0 && std::isfinite(p.dev) && d <= dist) best = &p, dist = d;
+  }
+  return best;
+}
 
 double SidakPerTestAlpha(double family_alpha, double tests) {
   return -std::expm1(std::log1p(-family_alpha) / tests);

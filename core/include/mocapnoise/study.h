@@ -123,6 +123,10 @@ Study BuildStudy(std::vector<StudyMember> members, const StudyOptions& options);
 StudyMember StudyMemberFromAnalysis(std::string name, std::map<std::string, std::string> labels,
                                     const AnalysisResult& result, Estimator estimator);
 
+// The point of `curve` with a positive finite deviation nearest to tau_s in log tau, within a
+// factor sqrt(2), or null (a nominal tau of a ranking or a fingerprint).
+const DeviationPoint* NearestPoint(const std::vector<DeviationPoint>& curve, double tau_s);
+
 // Exposed for tests: digamma and trigamma of x > 0, and the standard normal upper quantile
 // (z with P(Z > z) = p, 0 < p < 1).
 double Digamma(double x);
