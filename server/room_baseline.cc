@@ -78,22 +78,16 @@ std::string NothingInCommon(const std::vector<Fingerprint>& members,
 }
 
 // "jobs/N": the first job of this recording (`digest`) among the baseline's members and the
-// checks stored against it before this job's, or "" for a new session.
+// checks stored against it before this job's, or "" for a new session. The checks by one
+// indexed read: a room's n-th check costs no more than its first.
 std::string RepeatOf(JobStore& store, const BaselineRecord& active, const pb::Baseline& b,
                      const JobRecord& job, const std::string& digest) {
   if (digest.empty()) return "";
   for (int k = 0; k < b.member_recordings_size() && k < b.jobs_size(); ++k) {
     if (b.member_recordings(k) == digest) return b.jobs(k);
   }
-  for (const CheckRecord& earlier : store.ListChecks(active.id)) {
-    pb::RoomCheck c;
-    if (earlier.job_id == job.id || earlier.verdict == "not_checked" ||
-        !CheckToProto(earlier, &c)) {
-      continue;
-    }
-    if (c.recording_sha256() == digest) return JobName(earlier.job_id);
-  }
-  return "";
+  const std::optional<CheckRecord> first = store.FirstCheckOfRecording(active.id, digest, job.id);
+  return first ? JobName(first->job_id) : "";
 }
 
 pb::RoomCheck NotChecked(const std::string& baseline, const std::string& why) {
@@ -366,6 +360,16 @@ void ExportCheck(Metrics& metrics, const std::string& room, int64_t job_id,
 
 void RestoreRoomChecks(JobStore& store, Metrics& metrics) {
   try {
+    // A store from before the digests had their column: from each check's body, once.
+    const int filled = store.FillCheckDigests([](const CheckRecord& record) {
+      pb::RoomCheck c;
+      return CheckToProto(record, &c) ? c.recording_sha256() : std::string();
+    });
+    if (filled > 0) spdlog::info("store: the recording digests of {} stored checks filled", filled);
+  } catch (const StoreError& e) {
+    spdlog::error("store: filling the stored checks' recording digests: {}", e.what());
+  }
+  try {
     std::set<std::string> done;
     for (const BaselineRecord& b : store.ListBaselines("")) {  // newest first
       if (!done.insert(b.room).second) continue;
@@ -420,6 +424,7 @@ std::optional<CheckRecord> CheckJob(JobStore& store, const JobRecord& job, const
   record.baseline_id = active.id;
   record.verdict = check->verdict();
   record.body = check->SerializeAsString();
+  record.recording_sha256 = check->recording_sha256();
   return record;
 }
 

@@ -56,8 +56,9 @@ std::optional<CheckRecord> CheckJob(JobStore& store, const JobRecord& job, const
 void ExportCheck(Metrics& metrics, const std::string& room, int64_t job_id,
                  const pb::RoomCheck& check, bool counted = true);
 
-// After a restart: each room's gauges from the latest check against its newest baseline. A
-// store failure is logged (the gauges then wait for the next check).
+// After a restart: the digests of checks stored before they had a column (FillCheckDigests),
+// and each room's gauges from the latest check against its newest baseline. A store failure is
+// logged (the gauges then wait for the next check).
 void RestoreRoomChecks(JobStore& store, Metrics& metrics);
 
 // The stored check as the API shows it; false (and a warning in the log) when it is corrupt.

@@ -2,8 +2,13 @@
 
 #include <sqlite3.h>
 
+#include <algorithm>
+#include <filesystem>
+#include <functional>
 #include <map>
 #include <set>
+#include <string>
+#include <vector>
 
 #include "support/store_contract_fixture.h"
 
@@ -24,13 +29,43 @@ BaselineRecord Baseline(const std::string& room, const std::string& name,
   return b;
 }
 
-CheckRecord Check(int64_t job_id, int64_t baseline_id, const std::string& verdict) {
+CheckRecord Check(int64_t job_id, int64_t baseline_id, const std::string& verdict,
+                  const std::string& digest = "") {
   CheckRecord c;
   c.job_id = job_id;
   c.baseline_id = baseline_id;
   c.verdict = verdict;
   c.body = std::string("\0\x03 check ", 9) + std::to_string(job_id);
+  if (!digest.empty()) c.body += " of " + digest;  // what FillCheckDigests reads back below
+  c.recording_sha256 = digest;
   return c;
+}
+
+// The digest inside a body made by Check (the server parses its RoomCheck the same way).
+std::string DigestInBody(const CheckRecord& c) {
+  const auto of = c.body.find(" of ");
+  return of == std::string::npos ? "" : c.body.substr(of + 4);
+}
+
+// Ten recordings per family (k and k + 10 are one recording).
+std::string Digest(int k, char family = 'a') {
+  return std::string(63, family) + std::to_string(k % 10);
+}
+
+// Completes `n` new jobs like `job` (request ids prefix0, prefix1, ...), in id order, each with
+// check(k, job_id).
+std::vector<int64_t> CompleteCheckedJobs(JobStore& s, NewJob job, const std::string& prefix, int n,
+                                         const std::function<CheckRecord(int, int64_t)>& check) {
+  std::vector<int64_t> jobs;
+  for (int k = 0; k < n; ++k) {
+    job.job.request_id = prefix + std::to_string(k);
+    jobs.push_back(s.CreateJob(job).job.id);
+    auto claimed = s.ClaimNext("w");
+    EXPECT_TRUE(claimed && claimed->id == jobs.back());
+    if (!claimed) return jobs;
+    EXPECT_TRUE(s.CompleteChecked(jobs.back(), claimed->attempt, "{}", check(k, jobs.back())));
+  }
+  return jobs;
 }
 
 TEST_P(StoreContract, BaselinesAreNamedOncePerRoomAndKeptPerRoom) {
@@ -184,6 +219,166 @@ TEST_P(StoreContract, BaselinesAndChecksSurviveReopening) {
   ASSERT_TRUE(j && j->check);
   EXPECT_EQ(j->check->verdict, "warn");
   EXPECT_EQ(reopened.ListChecks(baseline).size(), 1u);
+}
+
+// The columns of index `name`, in order, as the store created it.
+std::vector<std::string> IndexColumns(const std::string& backend, const std::filesystem::path& dir,
+                                      const std::string& name) {
+  std::vector<std::string> out;
+  if (backend == "postgres") {
+    pqxx::connection c(PgDsn());
+    pqxx::nontransaction n(c);
+    for (const auto& row :
+         n.exec_params("SELECT a.attname FROM pg_index i JOIN pg_class c ON c.oid = i.indexrelid "
+                       "JOIN LATERAL unnest(i.indkey) WITH ORDINALITY AS k(attnum, ord) ON true "
+                       "JOIN pg_attribute a ON a.attrelid = i.indrelid AND a.attnum = k.attnum "
+                       "WHERE c.relname = $1 ORDER BY k.ord",
+                       name)) {
+      out.push_back(row[0].as<std::string>());
+    }
+    return out;
+  }
+  sqlite3* db = nullptr;
+  EXPECT_EQ(sqlite3_open((dir / "jobs.db").string().c_str(), &db), SQLITE_OK);
+  sqlite3_stmt* st = nullptr;
+  const std::string sql = "SELECT name FROM pragma_index_info('" + name + "') ORDER BY seqno";
+  EXPECT_EQ(sqlite3_prepare_v2(db, sql.c_str(), -1, &st, nullptr), SQLITE_OK);
+  while (sqlite3_step(st) == SQLITE_ROW) {
+    out.emplace_back(reinterpret_cast<const char*>(sqlite3_column_text(st, 0)));
+  }
+  sqlite3_finalize(st);
+  sqlite3_close(db);
+  return out;
+}
+
+// The repeat rule's lookup: the oldest stored (not the lowest id) check of a recording against
+// one baseline that was checked, never the job's own, by the index on (baseline, digest, seq).
+TEST_P(StoreContract, ARecordingsFirstCheckIsFoundByItsDigest) {
+  JobStore& s = Store();
+  const int64_t b1 = s.CreateBaseline(Baseline("room-a", "dec", {1}))->id;
+  const int64_t b2 = s.CreateBaseline(Baseline("room-a", "jan", {1}))->id;
+  EXPECT_FALSE(s.FirstCheckOfRecording(b1, Digest(1), 0)) << "no check yet";
+  std::vector<int64_t> jobs;
+  for (const char* r : {"r0", "r1", "r2", "r3", "r4"}) jobs.push_back(s.CreateJob(Job(r)).job.id);
+  std::map<int64_t, int> attempts;
+  for (int k = 0; k < 5; ++k) {
+    auto c = s.ClaimNext("w");
+    ASSERT_TRUE(c);
+    attempts[c->id] = c->attempt;
+  }
+  struct Stored {
+    int k;
+    int64_t baseline;
+    const char* verdict;
+    std::string digest;
+  };
+  const Stored order[] = {{3, b1, "not_checked", Digest(1)},
+                          {2, b1, "ok", Digest(1)},
+                          {0, b1, "alert", Digest(1)},
+                          {1, b2, "ok", Digest(2)},
+                          {4, b1, "ok", ""}};
+  for (const Stored& o : order) {
+    ASSERT_TRUE(s.CompleteChecked(jobs[o.k], attempts[jobs[o.k]], "{}",
+                                  Check(jobs[o.k], o.baseline, o.verdict, o.digest)));
+  }
+  auto first = s.FirstCheckOfRecording(b1, Digest(1), 0);
+  ASSERT_TRUE(first);
+  EXPECT_EQ(first->job_id, jobs[2]) << "stored before jobs[0]; not_checked jobs[3] skipped";
+  EXPECT_EQ(first->verdict, "ok");
+  EXPECT_EQ(first->recording_sha256, Digest(1));
+  EXPECT_EQ(first->body, Check(jobs[2], b1, "", Digest(1)).body);
+  EXPECT_GT(first->create_ms, 0);
+  EXPECT_EQ(s.FirstCheckOfRecording(b1, Digest(1), jobs[2])->job_id, jobs[0]) << "not itself";
+  EXPECT_FALSE(s.FirstCheckOfRecording(b1, Digest(2), 0)) << "jobs[1] was checked against b2";
+  EXPECT_EQ(s.FirstCheckOfRecording(b2, Digest(2), 0)->job_id, jobs[1]);
+  EXPECT_FALSE(s.FirstCheckOfRecording(b2, Digest(2), jobs[1]));
+  EXPECT_FALSE(s.FirstCheckOfRecording(b1, "", 0)) << "no digest is no recording";
+  EXPECT_FALSE(s.FirstCheckOfRecording(b1, Digest(3), 0));
+  EXPECT_FALSE(s.FirstCheckOfRecording(b1 + 1000, Digest(1), 0));
+  EXPECT_EQ(s.GetJob(jobs[0])->check->recording_sha256, Digest(1)) << "read with the job";
+  EXPECT_EQ(s.GetJob(jobs[4])->check->recording_sha256, "");
+  for (const CheckRecord& c : s.ListChecks(b1)) EXPECT_EQ(c.recording_sha256, DigestInBody(c));
+
+  // Among many checks of other recordings (and later ones of the same): still the first.
+  const std::vector<int64_t> more =
+      CompleteCheckedJobs(s, Job("x"), "more", 300, [&](int k, int64_t id) {
+        return Check(id, k % 3 ? b1 : b2, k % 7 ? "ok" : "not_checked", Digest(k, 'b'));
+      });
+  EXPECT_EQ(s.FirstCheckOfRecording(b1, Digest(1), 0)->job_id, jobs[2]);
+  for (int k = 0; k < 30; ++k) {  // each recording against each baseline: its first checked
+    const int64_t b = k < 15 ? b1 : b2;
+    int64_t want = 0;
+    for (int m = 0; m < 300 && !want; ++m) {
+      if ((m % 3 ? b1 : b2) == b && m % 7 && m % 10 == k % 10) want = more[m];
+    }
+    auto got = s.FirstCheckOfRecording(b, Digest(k, 'b'), 0);
+    ASSERT_EQ(got.has_value(), want != 0) << k;
+    if (got) {
+      EXPECT_EQ(got->job_id, want) << k;
+    }
+  }
+  EXPECT_EQ(IndexColumns(GetParam(), dir_, "job_checks_recording"),
+            (std::vector<std::string>{"baseline_id", "recording_sha256", "seq"}))
+      << "one indexed read, however many checks the baseline has";
+}
+
+// A store whose checks were stored before the digest had its column: opening it adds the
+// column and its index, FillCheckDigests fills the old rows from their bodies once, and the
+// lookup then finds them.
+TEST_P(StoreContract, AStoreFromBeforeTheCheckDigestsIsMigrated) {
+  int64_t baseline = 0;
+  std::vector<int64_t> old_jobs;
+  {
+    JobStore& s = Store();
+    baseline = s.CreateBaseline(Baseline("room-a", "dec", {1}))->id;
+    old_jobs = CompleteCheckedJobs(s, Job("x"), "old", 6, [&](int k, int64_t id) {
+      return Check(id, baseline, k == 5 ? "not_checked" : "warn", k == 5 ? "" : Digest(k % 2));
+    });
+  }
+  store_.reset();
+  if (GetParam() == "postgres") {
+    pqxx::connection c(PgDsn());
+    pqxx::work t(c);
+    t.exec("DROP INDEX job_checks_recording");
+    t.exec("ALTER TABLE job_checks DROP COLUMN recording_sha256");
+    t.exec("DELETE FROM schema_migrations WHERE version >= 3");
+    t.commit();
+  } else {
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open((dir_ / "jobs.db").string().c_str(), &db), SQLITE_OK);
+    ASSERT_EQ(sqlite3_exec(db,
+                           "DROP INDEX job_checks_recording; "
+                           "ALTER TABLE job_checks DROP COLUMN recording_sha256;",
+                           nullptr, nullptr, nullptr),
+              SQLITE_OK)
+        << sqlite3_errmsg(db);
+    sqlite3_close(db);
+  }
+  EXPECT_TRUE(IndexColumns(GetParam(), dir_, "job_checks_recording").empty()) << "the old shape";
+  JobStore& s = Store();
+  EXPECT_EQ(IndexColumns(GetParam(), dir_, "job_checks_recording"),
+            (std::vector<std::string>{"baseline_id", "recording_sha256", "seq"}));
+  EXPECT_EQ(s.GetJob(old_jobs[0])->check->verdict, "warn") << "the old checks are kept";
+  EXPECT_EQ(s.GetJob(old_jobs[0])->check->recording_sha256, "") << "not known yet";
+  EXPECT_FALSE(s.FirstCheckOfRecording(baseline, Digest(0), 0));
+  std::vector<int64_t> seen;
+  EXPECT_EQ(s.FillCheckDigests([&](const CheckRecord& c) {
+    seen.push_back(c.job_id);
+    return DigestInBody(c);
+  }),
+            6);
+  std::sort(seen.begin(), seen.end());
+  EXPECT_EQ(seen, old_jobs) << "each old check once, the not_checked one too";
+  EXPECT_EQ(s.FillCheckDigests([](const CheckRecord&) { return std::string("x"); }), 0)
+      << "filled once";
+  EXPECT_EQ(s.FirstCheckOfRecording(baseline, Digest(0), 0)->job_id, old_jobs[0]);
+  EXPECT_EQ(s.FirstCheckOfRecording(baseline, Digest(1), old_jobs[1])->job_id, old_jobs[3]);
+  EXPECT_EQ(s.GetJob(old_jobs[5])->check->recording_sha256, "");
+  const std::vector<int64_t> fresh = CompleteCheckedJobs(
+      s, Job("x"), "new", 1, [&](int, int64_t id) { return Check(id, baseline, "ok", Digest(7)); });
+  EXPECT_EQ(s.FirstCheckOfRecording(baseline, Digest(7), 0)->job_id, fresh[0]);
+  EXPECT_EQ(s.FillCheckDigests([](const CheckRecord&) { return std::string("x"); }), 0)
+      << "a check stored now has its digest";
 }
 
 // A data dir (or database) made before baselines existed: opening it adds their tables and

@@ -126,6 +126,14 @@ class FaultyStore : public JobStore {
   std::optional<CheckRecord> LatestCheck(int64_t baseline_id, int64_t except_job_id) override {
     return real_.LatestCheck(baseline_id, except_job_id);
   }
+  std::optional<CheckRecord> FirstCheckOfRecording(int64_t baseline_id,
+                                                   const std::string& recording_sha256,
+                                                   int64_t except_job_id) override {
+    return real_.FirstCheckOfRecording(baseline_id, recording_sha256, except_job_id);
+  }
+  int FillCheckDigests(const std::function<std::string(const CheckRecord&)>& digest_of) override {
+    return real_.FillCheckDigests(digest_of);
+  }
 
   SqliteJobStore& real() { return real_; }
 

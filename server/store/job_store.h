@@ -42,6 +42,9 @@ struct CheckRecord {
   std::string verdict;  // ok | warn | alert | not_checked
   std::string body;     // serialized mocapnoise.v1.RoomCheck; opaque to the store
   int64_t create_ms = 0;
+  // Hex SHA-256 of the checked recording ("" when the check saw none): the repeat rule's key,
+  // indexed per baseline.
+  std::string recording_sha256;
 };
 
 // A room baseline: its members and the values built from them.
@@ -192,6 +195,16 @@ class JobStore {
   // checked again must not count itself): one indexed read, what the next check continues
   // the EWMA from.
   virtual std::optional<CheckRecord> LatestCheck(int64_t baseline_id, int64_t except_job_id) = 0;
+  // The oldest stored check against the baseline of the recording `recording_sha256` (not
+  // empty) whose verdict is not not_checked, leaving out except_job_id's: one indexed read,
+  // whether a job re-analyses a recording already checked (the repeat rule).
+  virtual std::optional<CheckRecord> FirstCheckOfRecording(int64_t baseline_id,
+                                                           const std::string& recording_sha256,
+                                                           int64_t except_job_id) = 0;
+  // A store from before the digest had its column keeps the digest only inside each check's
+  // body: each such check gets digest_of(check) stored (once; later calls find none). Returns
+  // how many were filled.
+  virtual int FillCheckDigests(const std::function<std::string(const CheckRecord&)>& digest_of) = 0;
 };
 
 }  // namespace mocapnoise::server

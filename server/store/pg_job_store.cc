@@ -66,6 +66,8 @@ CREATE TABLE uploads (
 )sql",
     // 2: room baselines and job checks (pg_monitor_store.cc).
     kPgMonitorMigration,
+    // 3: the checks' recording digests (pg_monitor_store.cc).
+    kPgCheckDigestMigration,
 };
 
 constexpr int64_t kMigrationLock = 0x6d6f6361706e6f;  // "mocapno"

@@ -77,6 +77,10 @@ class PgJobStore final : public JobStore {
   bool DeleteBaseline(const std::string& room, const std::string& name) override;
   std::vector<CheckRecord> ListChecks(int64_t baseline_id) override;
   std::optional<CheckRecord> LatestCheck(int64_t baseline_id, int64_t except_job_id) override;
+  std::optional<CheckRecord> FirstCheckOfRecording(int64_t baseline_id,
+                                                   const std::string& recording_sha256,
+                                                   int64_t except_job_id) override;
+  int FillCheckDigests(const std::function<std::string(const CheckRecord&)>& digest_of) override;
 
  private:
   bool CompleteWith(int64_t id, int attempt, const std::string& result_json,

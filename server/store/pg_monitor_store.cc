@@ -1,6 +1,7 @@
-// PgJobStore: room baselines and job checks (job_store.h), schema migration 2.
+// PgJobStore: room baselines and job checks (job_store.h), schema migrations 2 and 3.
 
 #include <chrono>
+#include <functional>
 #include <sstream>
 
 #include "mocapnoise/api/digest.h"
@@ -18,7 +19,8 @@ int64_t NowMs() {
 
 constexpr const char* kBaselineColumns =
     "id, room, name, member_ids, selection, body_hex, create_ms";
-constexpr const char* kCheckColumns = "job_id, baseline_id, verdict, body_hex, create_ms";
+constexpr const char* kCheckColumns =
+    "job_id, baseline_id, verdict, body_hex, create_ms, recording_sha256";
 
 BaselineRecord RowToBaseline(const pqxx::row& r) {
   BaselineRecord b;
@@ -37,8 +39,12 @@ BaselineRecord RowToBaseline(const pqxx::row& r) {
 }
 
 CheckRecord RowToCheck(const pqxx::row& r) {
-  return {r[0].as<int64_t>(), r[1].as<int64_t>(), r[2].as<std::string>(),
-          api::HexDecode(r[3].as<std::string>()), r[4].as<int64_t>()};
+  return {r[0].as<int64_t>(),
+          r[1].as<int64_t>(),
+          r[2].as<std::string>(),
+          api::HexDecode(r[3].as<std::string>()),
+          r[4].as<int64_t>(),
+          r[5].is_null() ? std::string() : r[5].as<std::string>()};  // NULL: not yet filled
 }
 
 std::string JoinIds(const std::vector<int64_t>& ids) {
@@ -69,6 +75,13 @@ CREATE TABLE job_checks (
 CREATE INDEX job_checks_baseline ON job_checks (baseline_id, seq);
 )sql";
 
+// The repeat lookup's index (FirstCheckOfRecording); the checks stored before it are NULL
+// until FillCheckDigests.
+const char* const kPgCheckDigestMigration = R"sql(
+ALTER TABLE job_checks ADD COLUMN recording_sha256 TEXT;
+CREATE INDEX job_checks_recording ON job_checks (baseline_id, recording_sha256, seq);
+)sql";
+
 void LoadChecks(pqxx::transaction_base& t, const std::vector<JobRecord*>& jobs) {
   for (JobRecord* j : jobs) {
     auto r = t.exec_params(
@@ -79,9 +92,10 @@ void LoadChecks(pqxx::transaction_base& t, const std::vector<JobRecord*>& jobs) 
 
 void InsertCheck(pqxx::transaction_base& t, int64_t job_id, const CheckRecord& check) {
   t.exec_params(
-      "INSERT INTO job_checks (job_id, baseline_id, verdict, body_hex, create_ms) "
-      "VALUES ($1, $2, $3, $4, $5)",
-      job_id, check.baseline_id, check.verdict, api::HexEncode(check.body), NowMs());
+      "INSERT INTO job_checks (job_id, baseline_id, verdict, body_hex, create_ms, "
+      "recording_sha256) VALUES ($1, $2, $3, $4, $5, $6)",
+      job_id, check.baseline_id, check.verdict, api::HexEncode(check.body), NowMs(),
+      check.recording_sha256);
 }
 
 std::optional<BaselineRecord> PgJobStore::CreateBaseline(const BaselineRecord& b) {
@@ -149,6 +163,36 @@ std::optional<CheckRecord> PgJobStore::LatestCheck(int64_t baseline_id, int64_t 
                            baseline_id, except_job_id);
     if (r.empty()) return std::nullopt;
     return RowToCheck(r[0]);
+  });
+}
+
+std::optional<CheckRecord> PgJobStore::FirstCheckOfRecording(int64_t baseline_id,
+                                                             const std::string& recording_sha256,
+                                                             int64_t except_job_id) {
+  if (recording_sha256.empty()) return std::nullopt;
+  return With([&](pqxx::work& t) -> std::optional<CheckRecord> {
+    // The (baseline_id, recording_sha256, seq) index read forwards.
+    auto r = t.exec_params(std::string("SELECT ") + kCheckColumns +
+                               " FROM job_checks WHERE baseline_id = $1 AND recording_sha256 = "
+                               "$2 AND verdict <> 'not_checked' AND job_id <> $3 ORDER BY seq "
+                               "LIMIT 1",
+                           baseline_id, recording_sha256, except_job_id);
+    if (r.empty()) return std::nullopt;
+    return RowToCheck(r[0]);
+  });
+}
+
+int PgJobStore::FillCheckDigests(const std::function<std::string(const CheckRecord&)>& digest_of) {
+  return With([&](pqxx::work& t) {
+    // FOR UPDATE: replicas starting together fill each row once.
+    auto r = t.exec(std::string("SELECT ") + kCheckColumns +
+                    " FROM job_checks WHERE recording_sha256 IS NULL FOR UPDATE");
+    for (const auto& row : r) {
+      const CheckRecord c = RowToCheck(row);
+      t.exec_params("UPDATE job_checks SET recording_sha256 = $1 WHERE job_id = $2", digest_of(c),
+                    c.job_id);
+    }
+    return static_cast<int>(r.size());
   });
 }
 

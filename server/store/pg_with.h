@@ -48,6 +48,8 @@ auto PgJobStore::With(F&& f) {
 
 // Schema migration 2: baselines and job checks.
 extern const char* const kPgMonitorMigration;
+// Schema migration 3: each check's recording digest, indexed per baseline.
+extern const char* const kPgCheckDigestMigration;
 
 // Each job's check, when it has one.
 void LoadChecks(pqxx::transaction_base& t, const std::vector<JobRecord*>& jobs);

@@ -87,7 +87,8 @@ SqliteJobStore::SqliteJobStore(const std::string& path, int max_attempts, double
   Exec("PRAGMA foreign_keys=ON");
   Exec(kSchema);
   Exec(kMonitorSchema);  // baselines and checks: added to an existing data dir as it opens
-  reads_.Acquire();      // fails here, at start, if the database cannot be read
+  MigrateChecks();
+  reads_.Acquire();  // fails here, at start, if the database cannot be read
 }
 
 SqliteJobStore::~SqliteJobStore() {

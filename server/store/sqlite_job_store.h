@@ -56,9 +56,14 @@ class SqliteJobStore final : public JobStore {
   bool DeleteBaseline(const std::string& room, const std::string& name) override;
   std::vector<CheckRecord> ListChecks(int64_t baseline_id) override;
   std::optional<CheckRecord> LatestCheck(int64_t baseline_id, int64_t except_job_id) override;
+  std::optional<CheckRecord> FirstCheckOfRecording(int64_t baseline_id,
+                                                   const std::string& recording_sha256,
+                                                   int64_t except_job_id) override;
+  int FillCheckDigests(const std::function<std::string(const CheckRecord&)>& digest_of) override;
 
  private:
   static const char* const kMonitorSchema;
+  void MigrateChecks();
   void Exec(const char* sql);
   std::optional<JobRecord> GetJobLocked(sqlite3* db, int64_t id);
   void LoadLabels(sqlite3* db, JobRecord& job);
