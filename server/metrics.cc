@@ -185,7 +185,7 @@ void Metrics::SetRoomCheck(const std::string& room, const RoomCheckGauges& check
   }
   if (check.verdict < 0 || check.verdict > 2) return;
   m.CountFromZero(room);
-  if (counted)
+  if (counted && !check.repeat)
     m.checks.Add({{"room", room}, {"verdict", kVerdictNames[check.verdict]}}).Increment();
 
   auto latest = m.latest_job.find(room);
@@ -205,7 +205,7 @@ void Metrics::SetRoomCheck(const std::string& room, const RoomCheckGauges& check
   }
 
   auto alerted = m.alert_time_s.find(room);
-  if (check.verdict == 2 &&
+  if (check.verdict == 2 && !check.repeat &&
       (alerted == m.alert_time_s.end() || check.check_time_s >= alerted->second)) {
     m.alert_time_s[room] = check.check_time_s;
     m.last_alert_time.Add({{"room", room}}).Set(check.check_time_s);

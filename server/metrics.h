@@ -52,6 +52,7 @@ class Metrics {
   //   mocapnoise_room_last_alert_timestamp_seconds{room} and, per value at or over alert_t,
   //   mocapnoise_room_last_alert_t{room, kind, estimator, tau} (max of t and EWMA t);
   // - mocapnoise_room_checks_total{room, verdict}, counted from this process's start.
+  // Repeats (RoomCheckGauges::repeat) are neither counted nor taken as the newest alert.
   // Label values stay bounded: only rooms of SetCheckRooms (the rooms of --tokens), or without
   // that the first kMaxCheckRooms rooms, and at most kMaxCheckKeys values a room.
   struct CheckedGauge {
@@ -64,6 +65,9 @@ class Metrics {
     int verdict = 0;          // 0 ok, 1 warn, 2 alert
     double alert_t = 0;
     std::vector<CheckedGauge> values;
+    // A re-analysis of an already checked recording: shown as the room's latest check, but not
+    // counted again nor taken as a new alert (the first analysis was).
+    bool repeat = false;
   };
   static constexpr size_t kMaxCheckRooms = 64, kMaxCheckKeys = 64;
   void SetCheckRooms(std::set<std::string> rooms);

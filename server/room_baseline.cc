@@ -6,7 +6,7 @@
 #include <cmath>
 #include <map>
 #include <nlohmann/json.hpp>
-#include <set>
+#include <optional>
 
 #include "baseline_members.h"
 #include "job_study.h"
@@ -345,6 +345,7 @@ void ExportCheck(Metrics& metrics, const std::string& room, int64_t job_id,
     return;
   }
   g.job_id = job_id;
+  g.repeat = !check.repeat_of().empty();
   g.check_time_s = double(check.check_time().seconds()) + 1e-9 * check.check_time().nanos();
   g.alert_t = check.alert_t();
   for (const pb::CheckedValue& v : check.values()) {
@@ -370,24 +371,29 @@ void RestoreRoomChecks(JobStore& store, Metrics& metrics) {
     spdlog::error("store: filling the stored checks' recording digests: {}", e.what());
   }
   try {
-    std::set<std::string> done;
-    for (const BaselineRecord& b : store.ListBaselines("")) {  // newest first
-      if (!done.insert(b.room).second) continue;
-      // The newest job's check and the newest alert, as SetRoomCheck orders them.
-      const CheckRecord* latest = nullptr;
-      const CheckRecord* alerted = nullptr;
-      const std::vector<CheckRecord> checks = store.ListChecks(b.id);
-      for (const CheckRecord& check : checks) {
+    // Over every baseline of a room, not only the active one: a baseline created after an alert
+    // must not hide that alert, nor the room's newest check, until the next job.
+    struct Newest {
+      std::optional<CheckRecord> latest, alerted;
+    };
+    std::map<std::string, Newest> rooms;
+    for (const BaselineRecord& b : store.ListBaselines("")) {
+      Newest& room = rooms[b.room];
+      for (CheckRecord& check : store.ListChecks(b.id)) {
         if (check.verdict == "not_checked") continue;
-        if (!latest || check.job_id > latest->job_id) latest = &check;
-        if (check.verdict == "alert" && (!alerted || check.create_ms >= alerted->create_ms)) {
-          alerted = &check;
+        if (check.verdict == "alert" &&
+            (!room.alerted || check.create_ms >= room.alerted->create_ms)) {
+          pb::RoomCheck c;
+          if (CheckToProto(check, &c) && c.repeat_of().empty()) room.alerted = check;
         }
+        if (!room.latest || check.job_id > room.latest->job_id) room.latest = std::move(check);
       }
-      for (const CheckRecord* check : {alerted, latest}) {
+    }
+    for (const auto& [room, newest] : rooms) {
+      for (const std::optional<CheckRecord>* check : {&newest.alerted, &newest.latest}) {
         pb::RoomCheck c;
-        if (check && CheckToProto(*check, &c)) {
-          ExportCheck(metrics, b.room, check->job_id, c, /*counted=*/false);
+        if (*check && CheckToProto(**check, &c)) {
+          ExportCheck(metrics, room, (*check)->job_id, c, /*counted=*/false);
         }
       }
     }
@@ -419,6 +425,8 @@ std::optional<CheckRecord> CheckJob(JobStore& store, const JobRecord& job, const
   } catch (const std::exception& e) {  // SpecError, CorruptRecord, a result without the curve
     *check = NotChecked(active.name, e.what());
   }
+  // The store stamps its own time on the record; this is the live copy /metrics reads.
+  *check->mutable_check_time() = api::TimestampFromUnixMs(api::NowUnixMs());
   CheckRecord record;
   record.job_id = job.id;
   record.baseline_id = active.id;

@@ -142,6 +142,16 @@ TEST(RoomMetrics, AnAlertOutlivesTheJobsCheckedAfterIt) {
   EXPECT_EQ(Series(s, "mocapnoise_room_last_alert_t"), 1) << s;
   EXPECT_TRUE(Has(s, "mocapnoise_room_checks_total{room=\"room-a\",verdict=\"alert\"} 2")) << s;
 
+  // A re-analysis of jobs/94's recording is the room's latest check, but neither a new alert
+  // nor a new check (an outside tester's find: re-analyses counted as alerts in increase()).
+  Metrics::RoomCheckGauges repeat{95, 5004, 2, 5.0, {{"y", "adev", "tau0", 0.03, 9.0, 1.0}}};
+  repeat.repeat = true;
+  m.SetRoomCheck("room-a", repeat);
+  s = m.Scrape();
+  EXPECT_TRUE(Has(s, "mocapnoise_room_check_verdict{room=\"room-a\"} 2")) << s;
+  EXPECT_TRUE(Has(s, "mocapnoise_room_last_alert_timestamp_seconds{room=\"room-a\"} 5003")) << s;
+  EXPECT_TRUE(Has(s, "mocapnoise_room_checks_total{room=\"room-a\",verdict=\"alert\"} 2")) << s;
+
   // Restoring at start sets the gauges without counting a check.
   Metrics restored;
   restored.SetRoomCheck("room-b", {7, 100, 2, 5.0, {{"x", "adev", "1s", 0.02, 6, 1}}},

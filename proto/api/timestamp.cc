@@ -1,5 +1,6 @@
 #include "mocapnoise/api/timestamp.h"
 
+#include <chrono>
 #include <cstdio>
 #include <ctime>
 
@@ -10,6 +11,12 @@ google::protobuf::Timestamp TimestampFromUnixMs(int64_t unix_ms) {
   t.set_seconds(unix_ms / 1000);
   t.set_nanos(static_cast<int32_t>(unix_ms % 1000) * 1000000);
   return t;
+}
+
+int64_t NowUnixMs() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
 }
 
 std::string IsoUtc(const google::protobuf::Timestamp& t) {

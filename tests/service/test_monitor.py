@@ -449,6 +449,70 @@ class RoomMonitorTest(unittest.TestCase):
         rc, out, err = self.cli("tok-a", "baseline", "list", "--json")
         self.assertNotIn("everything", [x["name"] for x in json.loads(out)])
 
+    def test_4_the_newest_alert_on_metrics_is_live_restored_and_not_repeated(self):
+        # An outside tester's finds: a live alert set mocapnoise_room_last_alert_timestamp_seconds
+        # to 0 (the rule's `time() - ts < 3600` never fired); after a restart a newer alert
+        # replaced neither it nor last_alert_t; a baseline created after an alert hid it at the
+        # next start; a re-analysis of an alerted recording counted as a new alert.
+        def shifted_session(name, seed):
+            path = os.path.join(self.tmp.name, name + ".c3d")
+            simulate(path, self.shifted_h0, seed)
+            before_s = time.time()
+            rc, out, err = self.cli("tok-a", "submit", path, "--label", "session=" + name,
+                                    "--wait", "--json")
+            self.assertEqual(rc, EXIT_ALERT, out + err)
+            return path, before_s, json.loads(out)["room_check"]
+
+        def newest_alert(text):
+            return (gauge(text, "mocapnoise_room_last_alert_timestamp_seconds", room="room-a"),
+                    gauge(text, "mocapnoise_room_last_alert_t", room="room-a", kind="x",
+                          estimator="oadev", tau="tau0"))
+
+        def expected_t(check):
+            v = [v for v in check["values"] if v["key"] == "x oadev@tau0"][0]
+            return max(v["t"], v["ewma_t"])
+
+        rc, _, err = self.cli("tok-a", "baseline", "create", "t4a", "--last", "5", "--label",
+                              "baseline=2026-12")
+        self.assertEqual(rc, 0, err)
+        path, before_s, check = shifted_session("t4-first", 340)
+        text = scrape(self.admin_port)
+        ts, t = newest_alert(text)
+        self.assertGreaterEqual(ts, before_s - 1, text)
+        self.assertLessEqual(ts, time.time() + 1, text)
+        self.assertAlmostEqual(t, expected_t(check), places=6)
+        alerts = gauge(text, "mocapnoise_room_checks_total", room="room-a", verdict="alert")
+
+        # The same bytes again: a repeat, shown as the latest check, neither counted nor new.
+        rc, out, err = self.cli("tok-a", "submit", path, "--wait", "--json")
+        self.assertEqual(rc, EXIT_ALERT, out + err)
+        self.assertTrue(json.loads(out)["room_check"]["repeat_of"], out)
+        text = scrape(self.admin_port)
+        self.assertEqual(newest_alert(text)[0], ts)
+        self.assertEqual(gauge(text, "mocapnoise_room_checks_total", room="room-a",
+                               verdict="alert"), alerts)
+
+        # A newer baseline (no checks yet), then a restart: the alert is still there.
+        rc, _, err = self.cli("tok-a", "baseline", "create", "t4b", "--last", "5", "--label",
+                              "baseline=2026-12")
+        self.assertEqual(rc, 0, err)
+        self.server.kill()
+        self.server.start()
+        restored_ts, restored_t = newest_alert(scrape(self.admin_port))
+        self.assertIsNotNone(restored_ts, "the alert is restored beside a newer baseline")
+        self.assertAlmostEqual(restored_ts, ts, delta=5)
+        self.assertAlmostEqual(restored_t, t, places=6)
+
+        # A newer alert after the restart replaces the restored one.
+        time.sleep(0.05)
+        _, before_s, check = shifted_session("t4-second", 341)
+        ts2, t2 = newest_alert(scrape(self.admin_port))
+        self.assertGreaterEqual(ts2, max(before_s - 1, restored_ts))
+        self.assertAlmostEqual(t2, expected_t(check), places=6)
+        for name in ("t4b", "t4a"):
+            rc, _, err = self.cli("tok-a", "baseline", "delete", name)
+            self.assertEqual(rc, 0, err)
+
 
 @unittest.skipUnless(pg_cluster.available(), "PostgreSQL 15 is not installed")
 class RoomMonitorOnPostgresTest(RoomMonitorTest):

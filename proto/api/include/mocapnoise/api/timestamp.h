@@ -10,6 +10,9 @@ namespace mocapnoise::api {
 
 google::protobuf::Timestamp TimestampFromUnixMs(int64_t unix_ms);
 
+// The wall clock now, in the store's Unix milliseconds.
+int64_t NowUnixMs();
+
 // "2024-05-01T12:00:00.250Z" (UTC, milliseconds); "" for the unset (zero) timestamp.
 std::string IsoUtc(const google::protobuf::Timestamp& t);
 
