@@ -37,6 +37,7 @@ add_library(mocapnoise_core STATIC
   util/cpu_features.cc
   signal/hampel.cc
   signal/welch.cc
+  signal/real_fft.cc
   channels/channels.cc
   body/so3.cc
   body/kabsch.cc
@@ -87,6 +88,10 @@ target_include_directories(mocapnoise_core
 # No public header includes Eigen (header-only): it stays out of the exported interface.
 target_link_libraries(mocapnoise_core PRIVATE $<BUILD_INTERFACE:Eigen3::Eigen> NLopt::nlopt
                                               Threads::Threads)
+# FFTW for the Welch PSD (signal/real_fft.cc): Debian ships fftw3.pc and no CMake package.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(FFTW3 REQUIRED IMPORTED_TARGET fftw3)
+target_link_libraries(mocapnoise_core PRIVATE PkgConfig::FFTW3)
 target_compile_features(mocapnoise_core PUBLIC cxx_std_20)
 target_compile_options(mocapnoise_core PRIVATE -fopenmp-simd)
 mocapnoise_apply_warnings(mocapnoise_core)

@@ -46,6 +46,7 @@ target_include_directories(whittle_test PRIVATE ${PROJECT_SOURCE_DIR}/core)
 mocapnoise_test(study_test SOURCES study_test.cc LIBS mocapnoise_fit_study)
 mocapnoise_test(global_stage_test SOURCES global_stage_test.cc LIBS mocapnoise_fit_study)
 mocapnoise_test(property_test SOURCES property_test.cc LIBS mocapnoise_core)
+mocapnoise_test(welch_reference_test SOURCES welch_reference_test.cc LIBS mocapnoise_core)
 mocapnoise_test(hampel_test SOURCES hampel_test.cc LIBS mocapnoise_core)
 # Rigid bodies (issue 15): SO(3) maps, Kabsch, invariances, gaps, bad definitions; the internal
 # headers of core/body are reached through the core directory.

@@ -7,19 +7,44 @@
 #include <algorithm>
 #include <cmath>
 #include <complex>
-#include <unsupported/Eigen/FFT>
+#include <stdexcept>
+#include <string>
 
 #include "mocapnoise/signal.h"
 #include "mocapnoise/stability.h"
+#include "signal/real_fft.h"
 
 namespace mocapnoise {
 
 namespace {
 
-// Averaged Hann periodogram with segments of `nper` samples; segments touching a gap skipped.
-std::optional<PsdResult> Periodogram(std::span<const double> x, int64_t nper, double rate_hz) {
+// Sums of the record's consecutive blocks of `length` samples (NaN where a block holds a gap),
+// in long double as the segment means were: every segment of every periodogram below is a run of
+// whole blocks, so the record is summed once, not twice per segment length.
+struct BlockSums {
+  int64_t length = 0;
+  std::vector<long double> sums;
+};
+
+BlockSums SumBlocks(std::span<const double> x, int64_t length) {
+  BlockSums blocks;
+  blocks.length = length;
+  blocks.sums.resize(x.size() / size_t(length));
+  for (size_t j = 0; j < blocks.sums.size(); ++j) {
+    long double sum = 0;
+    for (const double v : x.subspan(j * size_t(length), size_t(length))) sum += v;
+    blocks.sums[j] = sum;
+  }
+  return blocks;
+}
+
+// Averaged Hann periodogram with segments of `nper` samples (a multiple of 2 * blocks.length);
+// segments touching a gap skipped.
+std::optional<PsdResult> Periodogram(std::span<const double> x, int64_t nper, double rate_hz,
+                                     const BlockSums& blocks) {
   const int64_t n = int64_t(x.size());
   const int64_t step = nper / 2;
+  const int64_t blocks_per_segment = nper / blocks.length;
   std::vector<double> window(static_cast<size_t>(nper));
   double wss = 0;
   for (int64_t i = 0; i < nper; ++i) {
@@ -30,26 +55,19 @@ std::optional<PsdResult> Periodogram(std::span<const double> x, int64_t nper, do
   PsdResult out;
   out.df_hz = rate_hz / double(nper);
   out.density.assign(size_t(bins), 0.0);
-  Eigen::FFT<double> fft;
-  std::vector<double> seg(static_cast<size_t>(nper));
-  std::vector<std::complex<double>> spec;
+  signal_internal::RealFft fft(nper);
+  const std::span<double> seg = fft.input();
   for (int64_t start = 0; start + nper <= n; start += step) {
-    bool gap = false;
     long double mean = 0;
-    for (int64_t i = 0; i < nper; ++i) {
-      double v = x[size_t(start + i)];
-      if (std::isnan(v)) {
-        gap = true;
-        break;
-      }
-      mean += v;
+    for (int64_t j = start / blocks.length, end = j + blocks_per_segment; j < end; ++j) {
+      mean += blocks.sums[size_t(j)];
     }
-    if (gap) continue;
+    if (std::isnan(mean)) continue;  // a gap
     mean /= nper;
     for (int64_t i = 0; i < nper; ++i) {
       seg[size_t(i)] = (x[size_t(start + i)] - double(mean)) * window[size_t(i)];
     }
-    fft.fwd(spec, seg);
+    const std::span<const std::complex<double>> spec = fft.Forward();
     for (int64_t b = 0; b < bins; ++b) out.density[size_t(b)] += std::norm(spec[size_t(b)]);
     ++out.segments;
   }
@@ -120,6 +138,10 @@ std::optional<PsdResult> WelchPsd(std::span<const double> x, double rate_hz,
                                   const WelchOptions& options) {
   const int64_t n = int64_t(x.size());
   int64_t nper = options.nperseg;
+  if (nper < 16 || (nper & (nper - 1)) != 0) {
+    throw std::invalid_argument("WelchPsd: nperseg " + std::to_string(nper) +
+                                " is not a power of two >= 16");
+  }
   while (nper > 16 && nper * 4 > n) nper /= 2;
   if (nper < 16 || n < nper) return std::nullopt;
   // Gaps (occlusions) split the record: shorten segments until at least 8 fit between them.
@@ -139,7 +161,8 @@ std::optional<PsdResult> WelchPsd(std::span<const double> x, double rate_hz,
     return count;
   };
   while (nper > kWelchMinGapFreeSegment && usable(nper) < 8) nper /= 2;
-  std::optional<PsdResult> out = Periodogram(x, nper, rate_hz);
+  const BlockSums blocks = SumBlocks(x, nper / 2);  // the longer segments are multiples of nper
+  std::optional<PsdResult> out = Periodogram(x, nper, rate_hz, blocks);
   if (!out) return out;
   std::vector<SpectralPeak> peaks;
   DetectLines(*out, options, rate_hz, peaks);
@@ -147,7 +170,7 @@ std::optional<PsdResult> WelchPsd(std::span<const double> x, double rate_hz,
   // (finer bins) while at least 8 of them fit, so slow lines (the paper's 0.05 Hz) are found.
   double below = 28 * out->df_hz;
   for (int64_t longer = nper * 4; longer * 4 <= n && usable(longer) >= 8; longer *= 4) {
-    auto fine = Periodogram(x, longer, rate_hz);
+    auto fine = Periodogram(x, longer, rate_hz, blocks);
     if (!fine) break;
     std::vector<SpectralPeak> slow;
     DetectLines(*fine, options, below, slow);

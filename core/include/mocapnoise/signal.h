@@ -61,8 +61,8 @@ struct PsdResult {
 };
 
 struct WelchOptions {
-  // Segment length (power of two); 2^14 gives 7.3 mHz bins at 120 Hz. Shorter records use
-  // the largest power of two <= N/4.
+  // Segment length, a power of two >= 16 (else WelchPsd throws std::invalid_argument); 2^14
+  // gives 7.3 mHz bins at 120 Hz. Shorter records use the largest power of two <= N/4.
   int64_t nperseg = 1 << 14;
   // Family-wise false-alarm rate of the line detector (Bonferroni over bins).
   double false_alarm = 1e-3;
