@@ -73,6 +73,9 @@ if(MOCAPNOISE_BUILD_SERVICE)
 endif()
 
 add_subdirectory(core)
+if(MOCAPNOISE_BUILD_CLIENT OR MOCAPNOISE_BUILD_SERVICE)
+  add_subdirectory(client/plot)  # drawn by the CLI and by the web interface
+endif()
 if(MOCAPNOISE_BUILD_SERVICE)
   add_subdirectory(proto)
   add_subdirectory(server)

@@ -11,8 +11,7 @@ set(client_sources
   compare_command.cc
   noisemap_command.cc
   table.cc
-  channel_summary.cc
-  analysis_csv.cc)
+  channel_summary.cc)
 if(MOCAPNOISE_BUILD_SERVICE)
   list(APPEND client_sources
     client.cc
@@ -25,26 +24,7 @@ if(MOCAPNOISE_BUILD_SERVICE)
     baseline_command.cc
     check_output.cc)
 endif()
-# The SVG plot (client/plot/): a library of its own so tests can link it.
-add_library(mocapnoise_plot STATIC
-  plot/plot.cc
-  plot/plot_axes.cc
-  plot/plot_baseline.cc
-  plot/plot_components.cc
-  plot/plot_dynamic.cc
-  plot/plot_layout.cc
-  plot/plot_legend.cc
-  plot/plot_level.cc
-  plot/plot_map.cc
-  plot/plot_panel.cc
-  plot/plot_sinusoid.cc
-  plot/plot_study.cc
-  plot/plot_text.cc
-  plot/plot_units.cc)
-target_include_directories(mocapnoise_plot PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(mocapnoise_plot PUBLIC mocapnoise_core nlohmann_json::nlohmann_json)
-mocapnoise_apply_warnings(mocapnoise_plot)
-mocapnoise_apply_sanitizers(mocapnoise_plot)
+# The SVG plot: client/plot/CMakeLists.txt (mocapnoise_plot, also drawn by the web interface).
 
 add_executable(mocapnoise ${client_sources})
 target_link_libraries(mocapnoise PRIVATE mocapnoise_plot mocapnoise_report CLI11::CLI11 nlohmann_json::nlohmann_json)

@@ -8,21 +8,16 @@
 #include <string>
 #include <string_view>
 
+#include "mocapnoise/report/analysis_csv.h"
+
 namespace mocapnoise::cli {
 
 // Input summary, warnings, then per channel its curves (m, tau_s, dev, bounds, terms, EDF, α),
 // fit and PSD lines; the pair statistics last. Missing bounds print as "-".
 void WriteAnalysisTable(const nlohmann::json& analysis, std::ostream& out);
 
-// One row per curve point: channel,estimator,m,tau_s,dev,lo,hi,terms,edf,alpha (empty cells
-// where a bound or the EDF does not exist). With a fit, a blank line, "# fit" and rows
-// channel,parameter,value,unit,ci95_lo,ci95_hi; with a PSD, a blank line, "# psd" and rows
-// channel,kind(line|spectrum),f_hz,value,unit (analysis_csv.cc). Channel names and units are
-// CsvField-quoted.
-void WriteAnalysisCsv(const nlohmann::json& analysis, std::ostream& out);
-
-// `text` as one RFC 4180 field: as it is, or in double quotes (inner quotes doubled) when it
-// holds a comma, a double quote, CR or LF.
-std::string CsvField(std::string_view text);
+// The CSV: one writer for the CLI and the web interface (mocapnoise/report/analysis_csv.h).
+using report::CsvField;
+using report::WriteAnalysisCsv;
 
 }  // namespace mocapnoise::cli

@@ -102,7 +102,7 @@ endif()
 # (kept out of mocapnoise_core so the numerical library needs no JSON library).
 find_package(nlohmann_json 3.11 CONFIG REQUIRED)
 add_library(mocapnoise_report STATIC report/escape.cc report/spec_args.cc report/result_json.cc report/model_json.cc
-            report/physical.cc report/study_json.cc report/noise_map_json.cc)
+            report/physical.cc report/study_json.cc report/noise_map_json.cc report/analysis_csv.cc)
 target_include_directories(mocapnoise_report PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/report/include>)
 target_link_libraries(mocapnoise_report PUBLIC mocapnoise_core nlohmann_json::nlohmann_json)
 mocapnoise_apply_warnings(mocapnoise_report)

@@ -78,8 +78,7 @@ if(MOCAPNOISE_BUILD_CLIENT)
   mocapnoise_test(cli_body_test SOURCES cli_body_test.cc LIBS mocapnoise_test_support nlohmann_json::nlohmann_json)
   add_dependencies(cli_body_test mocapnoise)
   mocapnoise_test(plot_unit_test SOURCES plot_unit_test.cc LIBS mocapnoise_plot)
-  mocapnoise_test(csv_output_test SOURCES csv_output_test.cc ${PROJECT_SOURCE_DIR}/client/analysis_csv.cc
-                  LIBS nlohmann_json::nlohmann_json)
+  mocapnoise_test(csv_output_test SOURCES csv_output_test.cc LIBS mocapnoise_report nlohmann_json::nlohmann_json)
   target_include_directories(csv_output_test PRIVATE ${PROJECT_SOURCE_DIR}/client)
   # The SVG of `analyze --plot`, parsed (Python's xml.etree): legend, curves, components,
   # ticks, titles and the pages of a 26-marker file (issue 16 item 7).

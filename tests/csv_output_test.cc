@@ -1,4 +1,4 @@
-// The analysis CSV (client/analysis_csv.cc) as RFC 4180 text: channel names and units with
+// The analysis CSV (core/report/analysis_csv.cc) as RFC 4180 text: channel names and units with
 // commas, quotes or line breaks are quoted, so every record splits into its section's columns.
 
 #include <gtest/gtest.h>

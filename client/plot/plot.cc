@@ -2,12 +2,14 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 
 #include "mocapnoise/error.h"
 #include "plot/plot_axes.h"
+#include "plot/plot_dynamic.h"
 #include "plot/plot_layout.h"
 #include "plot/plot_panel.h"
 #include "plot/plot_text.h"
@@ -97,6 +99,42 @@ std::vector<std::string> PlotPages(const json& analysis, const std::string& path
   const size_t n = std::max<size_t>(1, layout.pages.size());
   for (size_t p = 0; p < n; ++p) pages.push_back(Page(analysis, layout, p, path));
   return pages;
+}
+
+std::string JobPlot(const json& analysis, const std::string& path) {
+  plot::Layout layout = plot::LayOut(analysis);
+  if (layout.pages.size() > 1) {
+    // Every page's grid, rows kept whole, as the one page of a tall plot.
+    const size_t cols = size_t(layout.columns);
+    std::vector<std::optional<plot::PanelRef>> all;
+    for (auto& page : layout.pages) {
+      all.insert(all.end(), page.begin(), page.end());
+      all.resize((all.size() + cols - 1) / cols * cols);
+    }
+    layout.pages = {std::move(all)};
+  }
+  const std::string adev = Page(analysis, layout, 0, path);
+  if (!plot::HasDynamic(analysis)) return adev;
+  // Both documents side by side in one: each keeps its own coordinates as a nested <svg> at
+  // its place (SVG 1.1 §5.1.2); only the ADEV panels have ids (clip0, clip1, ...).
+  const std::string dynamic = plot::DynamicPlot(analysis);
+  auto size = [](const std::string& doc, const char* attr) {
+    const size_t at = doc.find(std::string(" ") + attr + "='");
+    return at == std::string::npos ? 0.0 : std::stod(doc.substr(at + std::strlen(attr) + 3));
+  };
+  auto nested = [](const std::string& doc, double x) {
+    std::ostringstream at;
+    at << "<svg x='" << x << "' y='0'";
+    return at.str() + doc.substr(doc.find("<svg") + 4);
+  };
+  const double w1 = size(adev, "width"), w2 = size(dynamic, "width");
+  const double height = std::max(size(adev, "height"), size(dynamic, "height"));
+  std::ostringstream svg;
+  svg.precision(6);
+  svg << "<svg xmlns='http://www.w3.org/2000/svg' width='" << w1 + w2 << "' height='" << height
+      << "' viewBox='0 0 " << w1 + w2 << " " << height << "'>\n"
+      << nested(adev, 0) << nested(dynamic, w1) << "</svg>\n";
+  return svg.str();
 }
 
 std::vector<std::string> WritePlot(const json& analysis, const std::string& path) {

@@ -20,6 +20,11 @@ inline constexpr const char* kPlotOptionHelp =
 // the further pages (PagePath) appear, in the page header.
 std::vector<std::string> PlotPages(const nlohmann::json& analysis, const std::string& path);
 
+// The whole plot as one SVG document (the web interface's job download): with one page and no
+// dynamic ADEV exactly what `result --plot path` writes to `path`; else every page's panels on
+// one tall page, with the dynamic Allan deviation (plot_dynamic.h) beside them.
+std::string JobPlot(const nlohmann::json& analysis, const std::string& path);
+
 // Writes the pages to `path`, then `path` with -2, -3, ... before the extension, and removes
 // the stale pages of an earlier, longer plot at the same path (RemoveStalePages); returns the
 // files written. Throws mocapnoise::Error when a file cannot be written.

@@ -2,6 +2,7 @@
 # the generated mocapnoise_proto, so edits here do not recompile generated code): digests, and
 # the conversions between v1 messages and core types that both sides need.
 add_library(mocapnoise_api STATIC
+  check_json.cc
   digest.cc
   heap_tuning.cc
   job_state.cc

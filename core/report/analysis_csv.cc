@@ -1,14 +1,14 @@
-// WriteAnalysisCsv (table.h): the curves, then the fit and the PSD as further sections.
+// WriteAnalysisCsv (analysis_csv.h): the curves, then the fit and the PSD as further sections.
 // Text fields (channel names such as dist(A,B), units) are quoted per RFC 4180 when they hold a
-// comma, a double quote or a line break (CsvField, table.h).
+// comma, a double quote or a line break (CsvField).
+
+#include "mocapnoise/report/analysis_csv.h"
 
 #include <cstdio>
 #include <string>
 #include <string_view>
 
-#include "table.h"
-
-namespace mocapnoise::cli {
+namespace mocapnoise::report {
 
 using nlohmann::json;
 
@@ -155,4 +155,4 @@ void WriteAnalysisCsv(const json& a, std::ostream& out) {
   if (AnyChannelHas(a, "psd")) WritePsdSection(a, out);
 }
 
-}  // namespace mocapnoise::cli
+}  // namespace mocapnoise::report

@@ -1,0 +1,24 @@
+#pragma once
+// The CSV of an analysis, written from its JSON (mocapnoise.analysis/1): one writer for
+// `analyze --csv`, `result --csv` and the web interface's CSV download, so all three are the
+// same bytes for the same result (README "--csv").
+
+#include <nlohmann/json.hpp>
+#include <ostream>
+#include <string>
+#include <string_view>
+
+namespace mocapnoise::report {
+
+// One row per curve point: channel,estimator,m,tau_s,dev,lo,hi,terms,edf,alpha (empty cells
+// where a bound or the EDF does not exist). With a fit, a blank line, "# fit" and rows
+// channel,parameter,value,unit,ci95_lo,ci95_hi; with a PSD, a blank line, "# psd" and rows
+// channel,kind(line|spectrum),f_hz,value,unit (analysis_csv.cc). Channel names and units are
+// CsvField-quoted.
+void WriteAnalysisCsv(const nlohmann::json& analysis, std::ostream& out);
+
+// `text` as one RFC 4180 field: as it is, or in double quotes (inner quotes doubled) when it
+// holds a comma, a double quote, CR or LF.
+std::string CsvField(std::string_view text);
+
+}  // namespace mocapnoise::report
