@@ -43,8 +43,12 @@ add_library(mocapnoise_server STATIC
   web/web_asset_lookup.cc
   web/web_auth.cc
   web/web_compress.cc
+  web/web_downloads.cc
+  web/web_error_page.cc
   web/web_jobs_api.cc
+  web/web_login_throttle.cc
   web/web_server.cc
+  web/web_query.cc
   web/web_session.cc
   web/web_study.cc
   web/web_upload.cc
@@ -61,7 +65,7 @@ add_custom_command(
   VERBATIM)
 target_include_directories(mocapnoise_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(mocapnoise_server
-  PUBLIC mocapnoise_api mocapnoise_proto mocapnoise_health_proto mocapnoise_report gRPC::grpc++ SQLite::SQLite3 spdlog::spdlog
+  PUBLIC mocapnoise_api mocapnoise_proto mocapnoise_health_proto mocapnoise_report mocapnoise_plot gRPC::grpc++ SQLite::SQLite3 spdlog::spdlog
   PRIVATE OpenSSL::Crypto Threads::Threads prometheus-cpp::core PkgConfig::HTTPLIB PkgConfig::PQXX PostgreSQL::PostgreSQL
           ZLIB::ZLIB)
 mocapnoise_apply_warnings(mocapnoise_server)

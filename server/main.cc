@@ -266,7 +266,7 @@ std::unique_ptr<grpc::Server> StartGrpcServer(const ServerConfig& c,
 std::unique_ptr<web::WebServer> StartWebServer(const ServerConfig& c,
                                                const std::shared_ptr<const TokenTable>& tokens,
                                                JobStore& store, JobEvents& events, WorkerPool& pool,
-                                               grpc::Server& server) {
+                                               grpc::Server& server, Metrics& metrics) {
   if (c.web_listen.empty()) return nullptr;
   auto web_server = std::make_unique<web::WebServer>(
       web::WebOptions{.listen = c.web_listen,
@@ -275,7 +275,8 @@ std::unique_ptr<web::WebServer> StartWebServer(const ServerConfig& c,
                       .tls_client_ca = c.tls_client_ca,
                       .tokens = tokens,
                       .service = server.InProcessChannel(grpc::ChannelArguments()),
-                      .max_upload_bytes = c.max_upload_mb << 20},
+                      .max_upload_bytes = c.max_upload_mb << 20,
+                      .metrics = &metrics},
       store, events, pool);
   spdlog::info("web interface on {}://{} (port {})", c.tls_cert.empty() ? "http" : "https",
                c.web_listen, web_server->port());
@@ -440,7 +441,7 @@ int Serve(const ServerConfig& c) {
   std::unique_ptr<grpc::Server> server = StartGrpcServer(c, service, tokens, metrics);
   // After the gRPC server: the page's uploads go through it, in-process.
   std::unique_ptr<web::WebServer> web_server =
-      StartWebServer(c, tokens, store, events, pool, *server);
+      StartWebServer(c, tokens, store, events, pool, *server, metrics);
   pool.Start();
   ready = true;
   LogListening(c, wo.workers, tokens.get());

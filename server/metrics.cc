@@ -43,6 +43,11 @@ struct Metrics::Impl {
           .Name("mocapnoise_upload_bytes_total")
           .Help("Recording bytes received by UploadRecording")
           .Register(*registry);
+  prometheus::Family<prometheus::Counter>& web_login_failures =
+      prometheus::BuildCounter()
+          .Name("mocapnoise_web_login_failures_total")
+          .Help("Refused web logins (POST /login, Bearer tokens) by channel and reason")
+          .Register(*registry);
   prometheus::Family<prometheus::Counter>& rpcs = prometheus::BuildCounter()
                                                       .Name("mocapnoise_rpcs_total")
                                                       .Help("RPCs by method and status code")
@@ -124,8 +129,24 @@ Metrics::Metrics() : impl_(std::make_unique<Impl>()) {
   for (v1::JobState s : api::JobStates()) {
     if (api::IsFinal(s)) impl_->finished.Add({{"state", api::JobStateName(s)}});
   }
+  // Every series from the start at 0, so that a rate() sees the first failure.
+  for (const char* via : kWebLoginVia) {
+    for (const char* reason : kWebLoginReasons) {
+      impl_->web_login_failures.Add({{"via", via}, {"reason", reason}});
+    }
+  }
 }
 Metrics::~Metrics() = default;
+
+void Metrics::WebLoginFailed(std::string_view via, std::string_view reason) {
+  // Only the fixed label values: anything else is a bug here, counted as the closest fit.
+  auto known = [](std::string_view v, const auto& set) {
+    return std::find(std::begin(set), std::end(set), v) != std::end(set);
+  };
+  const std::string v(known(via, kWebLoginVia) ? via : "login");
+  const std::string r(known(reason, kWebLoginReasons) ? reason : "malformed");
+  impl_->web_login_failures.Add({{"via", v}, {"reason", r}}).Increment();
+}
 
 void Metrics::JobSubmitted() { impl_->submitted.Add({}).Increment(); }
 void Metrics::JobFinished(const std::string& state, double seconds) {

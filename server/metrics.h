@@ -34,6 +34,15 @@ class Metrics {
   // labels as the interceptor's.
   void Refused(std::string_view path, const std::string& code);
 
+  // A refused web login, mocapnoise_web_login_failures_total{via, reason}: via "login"
+  // (POST /login) or "bearer" (an Authorization header); reason "unknown_token", "malformed"
+  // (not a JSON {"token"}), "cross_origin" (another site's page) or "throttled" (refused
+  // unread during the address's backoff, web_login_throttle.h).
+  static constexpr const char* kWebLoginVia[] = {"login", "bearer"};
+  static constexpr const char* kWebLoginReasons[] = {"unknown_token", "malformed", "cross_origin",
+                                                     "throttled"};
+  void WebLoginFailed(std::string_view via, std::string_view reason);
+
   // Gauges read at each scrape (jobs by state, queue depth, busy workers).
   using GaugeSource = std::function<void(Metrics&)>;
   void SetGaugeSource(GaugeSource source) { gauge_source_ = std::move(source); }

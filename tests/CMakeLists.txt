@@ -190,6 +190,8 @@ if(MOCAPNOISE_BUILD_SERVICE)
   mocapnoise_test(web_auth_test SOURCES web_auth_test.cc LIBS mocapnoise_server)
   mocapnoise_test(web_compress_test SOURCES web_compress_test.cc LIBS mocapnoise_server ZLIB::ZLIB)
   mocapnoise_test(web_jobs_api_test SOURCES web_jobs_api_test.cc LIBS mocapnoise_server)
+  mocapnoise_test(web_query_test SOURCES web_query_test.cc LIBS mocapnoise_server)
+  mocapnoise_test(web_login_throttle_test SOURCES web_login_throttle_test.cc LIBS mocapnoise_server)
   mocapnoise_test(loopback_test SOURCES loopback_test.cc LIBS mocapnoise_api)
 endif()
 

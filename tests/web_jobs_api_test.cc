@@ -130,5 +130,46 @@ TEST_F(RoomsApi, OnlyNotCheckedJobsShowNotChecked) {
   EXPECT_EQ(room["check"]["check"]["verdict"], "not_checked");
 }
 
+// The state as the CLI names it (`status --json`: "QUEUED"), in every reply that carries a job;
+// a label or a file name that looks like the proto's name is left as it is.
+TEST_F(RoomsApi, JobsCarryTheCliStateNames) {
+  NewJob n = Queued("lab", 0);
+  n.job.labels = {{"state", "JOB_STATE_QUEUED"}, {"\"state\":\"JOB_STATE_", "x"}};
+  v1::Job meta;  // the request's fields (JobRecord::meta)
+  meta.set_file_name("\"state\":\"JOB_STATE_RUNNING\".c3d");
+  n.job.meta = meta.SerializeAsString();
+  store_->CreateJob(n);
+  for (int k = 1; k <= 3; ++k) store_->CreateJob(Queued("lab", k));
+  const int64_t done = SucceedChecked("ok", 1000);  // the oldest: the labelled job
+  Identity lab{"lab", true, true, false, true, "lab"};
+  Reply one = api_->Job(lab, done);
+  ASSERT_EQ(one.status, 200) << one.body;
+  json job = json::parse(one.body);
+  EXPECT_EQ(job["state"], "SUCCEEDED");
+  EXPECT_EQ(job["labels"]["state"], "JOB_STATE_QUEUED");
+  EXPECT_EQ(job["labels"]["\"state\":\"JOB_STATE_"], "x");
+  EXPECT_EQ(job["file_name"], "\"state\":\"JOB_STATE_RUNNING\".c3d");
+  EXPECT_EQ(job["id"], done);
+  // Filtered by any spelling of a state; every listed job named as the CLI names it.
+  for (const char* spelling : {"queued", "QUEUED", "JOB_STATE_QUEUED", "Job_State_Queued"}) {
+    Reply list = api_->List(lab, "", spelling, "", 50);
+    ASSERT_EQ(list.status, 200) << list.body;
+    const json jobs = json::parse(list.body)["jobs"];
+    EXPECT_EQ(jobs.size(), 3u) << spelling;
+    for (const json& j : jobs) EXPECT_EQ(j["state"], "QUEUED") << spelling;
+  }
+  Reply bad = api_->List(lab, "", "DONE", "", 50);
+  EXPECT_EQ(bad.status, 400);
+  EXPECT_NE(bad.body.find("state must be one of receiving, queued, running"), std::string::npos)
+      << bad.body;
+  for (const json& j : Rooms(lab)[0]["jobs"]) {
+    EXPECT_TRUE(j["state"] == "QUEUED" || j["state"] == "SUCCEEDED") << j.dump();
+  }
+  Reply cancelled = api_->Cancel(lab, done + 1);
+  ASSERT_EQ(cancelled.status, 200) << cancelled.body;
+  const std::string state = json::parse(cancelled.body)["state"];
+  EXPECT_TRUE(state == "CANCELLED" || state == "QUEUED") << state;
+}
+
 }  // namespace
 }  // namespace mocapnoise::server::web

@@ -3,11 +3,14 @@
 #include <google/protobuf/util/json_util.h>
 #include <spdlog/spdlog.h>
 
+#include <cctype>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <string_view>
 
 #include "call_support.h"
 #include "convert.h"
+#include "mocapnoise/api/job_state.h"
 #include "require_role.h"
 #include "web/web_compress.h"
 
@@ -39,34 +42,37 @@ int HttpStatus(grpc::StatusCode code) {
   }
 }
 
-// The job as GetJob returns it, as JSON with the proto's field names (times in RFC 3339 UTC;
-// the page shows them in the browser's zone).
-json JobJson(const JobRecord& record) {
-  std::string text;
-  google::protobuf::util::JsonPrintOptions opts;
-  opts.preserve_proto_field_names = true;
-  opts.always_print_primitive_fields = true;
-  if (!google::protobuf::util::MessageToJsonString(JobToProto(record), &text, opts).ok()) {
-    return json{{"name", JobName(record.id)}, {"room", record.room}};
-  }
-  json j = json::parse(text);
-  j["id"] = record.id;
-  return j;
-}
-
-// JobJson as text, without parsing the printed proto back (the list prints 50 of them).
+// The job as GetJob returns it, as text: JSON with the proto's field names (times in RFC 3339
+// UTC; the page shows them in the browser's zone), "id" first, and the state named as the CLI
+// names it (api::JobStateName, `mocapnoise status --json`): "SUCCEEDED", not the proto JSON's
+// "JOB_STATE_SUCCEEDED". Not parsed back: the list prints 50 of them.
 std::string JobText(const JobRecord& record) {
+  const v1::Job proto = JobToProto(record);
   std::string text;
   google::protobuf::util::JsonPrintOptions opts;
   opts.preserve_proto_field_names = true;
   opts.always_print_primitive_fields = true;
-  if (!google::protobuf::util::MessageToJsonString(JobToProto(record), &text, opts).ok() ||
-      text.size() < 2 || text.front() != '{') {
-    return JobJson(record).dump();
+  if (!google::protobuf::util::MessageToJsonString(proto, &text, opts).ok() || text.size() < 2 ||
+      text.front() != '{') {
+    return json{{"id", record.id},
+                {"name", JobName(record.id)},
+                {"state", api::JobStateName(proto.state())},
+                {"room", record.room}}
+        .dump();
+  }
+  // The proto prints its fields in field order: "name" (a string, its quotes escaped) and then
+  // "state", so the first `"state":"` is the job's own, never a label's or the check's.
+  constexpr std::string_view kState = "\"state\":\"";
+  const size_t at = text.find(kState);
+  const std::string printed = v1::JobState_Name(proto.state());
+  if (at != std::string::npos && text.compare(at + kState.size(), printed.size(), printed) == 0) {
+    text.replace(at + kState.size(), printed.size(), api::JobStateName(proto.state()));
   }
   // The printed object always has "name", so it is never empty: "{" + "id", + the rest.
   return "{\"id\":" + std::to_string(record.id) + "," + text.substr(1);
 }
+
+json JobJson(const JobRecord& record) { return json::parse(JobText(record)); }
 
 // The store failing is never the caller's fault: 503 with what failed, logged.
 template <typename F>
@@ -164,11 +170,16 @@ Reply JobsApi::List(const Identity& caller, const std::string& room, const std::
       if (grpc::Status st = RoomFor(caller, room, &f.room); !st.ok()) return FromStatus(st);
     }
     if (!state.empty()) {
-      f.state = ParseJobState(state);
+      // Any spelling of a state: as the jobs' JSON has it (JOB_STATE_RUNNING), as the CLI's
+      // JSON and --state have it (RUNNING), or as the pages show it (running).
+      std::string name;
+      for (char ch : state) name += static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
+      if (name.starts_with("JOB_STATE_")) name = name.substr(std::string_view("JOB_STATE_").size());
+      f.state = ParseJobState(name);
       if (!f.state) {
         return ErrorReply(400,
-                          "state must be one of RECEIVING, QUEUED, RUNNING, SUCCEEDED, "
-                          "FAILED, CANCELLED; got '" +
+                          "state must be one of receiving, queued, running, succeeded, "
+                          "failed, cancelled (any case, JOB_STATE_ prefix allowed); got '" +
                               Shown(state) + "'");
       }
     }

@@ -7,6 +7,8 @@
 //   GET  /api/jobs?room=&state=&label=k=v  newest first (at most `limit`, 50 by default)
 //   GET  /api/jobs/{id}                   the job (mocapnoise.v1.Job as JSON) with progress
 //   GET  /api/jobs/{id}/result            the stored analysis JSON (mocapnoise.analysis/1)
+//   GET  /api/jobs/{id}/result.csv        the CSV `mocapnoise result --csv` writes (README --csv)
+//   GET  /api/jobs/{id}/plot.svg          the plot as one SVG, `result --plot` (plot/plot.h)
 //   POST /api/jobs/{id}/cancel            as CancelJob (role submit)
 
 #include <grpcpp/support/status.h>
@@ -30,7 +32,10 @@ struct Reply {
   std::string content_type = "application/json";
   // `body` gzipped already (a cached result), sent as it is to a client that takes gzip.
   std::shared_ptr<const std::string> gzipped = nullptr;
+  std::string attachment = "";  // a file name: sent as a download (Content-Disposition)
 };
+
+enum class DownloadKind { kCsv, kSvg };
 
 // {"error": message} with `status`.
 Reply ErrorReply(int status, const std::string& message);
@@ -49,6 +54,8 @@ class JobsApi {
   Reply Job(const Identity& caller, int64_t id);
   Reply Result(const Identity& caller, int64_t id);
   Reply Cancel(const Identity& caller, int64_t id);
+  // The CSV or the SVG of a job that SUCCEEDED (web_downloads.cc).
+  Reply Download(const Identity& caller, int64_t id, DownloadKind kind);
 
  private:
   // The job if `caller` may see it with `submit` rights (or read); else the reply to give.

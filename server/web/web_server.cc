@@ -11,8 +11,11 @@
 #include "web/web_assets.h"
 #include "web/web_auth.h"
 #include "web/web_compress.h"
+#include "web/web_error_page.h"
 #include "web/web_headers.h"
 #include "web/web_jobs_api.h"
+#include "web/web_login_throttle.h"
+#include "web/web_query.h"
 #include "web/web_session.h"
 #include "web/web_study.h"
 #include "web/web_upload.h"
@@ -25,7 +28,7 @@ using nlohmann::json;
 
 // The pages: one HTML shell each; their scripts fetch the data (web_jobs_api.h).
 constexpr std::pair<const char*, const char*> kPages[] = {
-    {"/", "rooms.html"},      {"/jobs", "jobs.html"},     {R"(/jobs/\d+)", "job.html"},
+    {"/", "rooms.html"},      {"/jobs", "jobs.html"},     {R"(/jobs/(\d+))", "job.html"},
     {"/login", "login.html"}, {"/upload", "upload.html"}, {"/studies", "study.html"},
 };
 
@@ -68,6 +71,18 @@ void Send(const httplib::Request& req, httplib::Response& res, std::string body,
 
 void Write(const httplib::Request& req, httplib::Response& res, const Reply& reply) {
   res.status = reply.status;
+  if (reply.status >= 400 && !JsonErrors(req.path)) {  // a browser's page: an HTML error page
+    const json body = json::parse(reply.body, nullptr, false);
+    const std::string message =
+        body.is_object() && body.contains("error") && body["error"].is_string()
+            ? body["error"].get<std::string>()
+            : reply.body;
+    res.set_content(ErrorPage(reply.status, message), "text/html; charset=utf-8");
+    return;
+  }
+  if (!reply.attachment.empty()) {  // a name of digits, letters, '-' and '.': no quoting needed
+    res.set_header("Content-Disposition", "attachment; filename=\"" + reply.attachment + "\"");
+  }
   Send(req, res, reply.body, reply.content_type, reply.gzipped);
 }
 
@@ -93,6 +108,13 @@ bool IsLoopbackHost(const std::string& host) {
   if (h.empty()) return true;
   if (h[0] != ':' || h.size() == 1) return false;
   return h.substr(1).find_first_not_of("0123456789") == std::string_view::npos;
+}
+
+// The first value of query parameter `name`, "" when absent (web_query.h: "label=k=v" keeps
+// its key).
+std::string Param(const httplib::Request& req, std::string_view name) {
+  std::vector<std::string> v = QueryValues(req.target, name);
+  return v.empty() ? "" : std::move(v.front());
 }
 
 int64_t IdOf(const httplib::Request& req) {
@@ -127,11 +149,59 @@ struct WebServer::Impl {
     return r;
   }
 
+  // A refused login: counted, logged (what the client sent escaped; never the token; at most
+  // LoginLogBudget's lines a minute) and, for an unknown token, one more failure of the
+  // address's backoff.
+  void LoginFailed(const httplib::Request& req, const char* via, const char* reason,
+                   const std::string& why) {
+    if (options.metrics) options.metrics->WebLoginFailed(via, reason);
+    const bool guessed = std::string_view(reason) == "unknown_token";
+    const int failures = guessed ? throttle.Failed(req.remote_addr, Now()) : 0;
+    const auto wait = LoginThrottle::Backoff(failures);
+    int skipped = 0;
+    if (!log_budget.Allow(Now(), &skipped)) return;
+    spdlog::warn(
+        "web login refused ({}, {}) from {}: {}{}; User-Agent '{}'{}", via, reason,
+        report::Escaped(req.remote_addr), report::Escaped(why),
+        failures ? fmt::format(
+                       " ({} in a row from this address{})", failures,
+                       wait.count() ? fmt::format(", the next try waits {} ms", wait.count()) : "")
+                 : "",
+        report::Escaped(req.get_header_value("User-Agent").substr(0, 200)),
+        skipped ? fmt::format(" ({} more refused logins not logged before this)", skipped) : "");
+  }
+
+  // 429 while the address's backoff runs, before its token is looked at; logged once a backoff.
+  bool Throttled(const httplib::Request& req, httplib::Response& res, const char* via) {
+    const auto wait = throttle.Wait(req.remote_addr, Now());
+    if (wait.count() == 0) return false;
+    if (options.metrics) options.metrics->WebLoginFailed(via, "throttled");
+    if (int skipped = 0;
+        throttle.FirstThrottled(req.remote_addr) && log_budget.Allow(Now(), &skipped)) {
+      spdlog::warn(
+          "web login refused ({}, throttled) from {}: too many unknown tokens, "
+          "{} ms to wait; further tries are refused unlogged until then{}",
+          via, report::Escaped(req.remote_addr), wait.count(),
+          skipped ? fmt::format(" ({} more refused logins not logged before this)", skipped) : "");
+    }
+    const auto seconds = std::chrono::ceil<std::chrono::seconds>(wait).count();
+    res.set_header("Retry-After", std::to_string(seconds));
+    Write(req, res,
+          ErrorReply(429, "too many unknown tokens from this address: try again in " +
+                              std::to_string(seconds) + " s"));
+    return true;
+  }
+
+  static LoginThrottle::Clock::time_point Now() { return LoginThrottle::Clock::now(); }
+
   // Runs `f(identity)` for an identified caller, else writes the refusal.
   template <typename F>
   void Authorized(const httplib::Request& req, httplib::Response& res, F f) {
+    const bool bearer = !req.get_header_value("Authorization").empty();
+    if (bearer && auth.enabled() && Throttled(req, res, "bearer")) return;
     const Caller caller = auth.Identify(Credentials(req));
     if (caller.status != 200) {
+      if (bearer && caller.status == 401) LoginFailed(req, "bearer", "unknown_token", caller.why);
       Write(req, res, ErrorReply(caller.status, caller.why));
       return;
     }
@@ -143,17 +213,24 @@ struct WebServer::Impl {
     // A form on another site cannot send application/json without a CORS preflight, which
     // this server never grants: a cross-site login (login CSRF) fails here.
     if (req.get_header_value("Content-Type").rfind("application/json", 0) != 0) {
+      LoginFailed(req, "login", "malformed", "not application/json");
       return ErrorReply(415, "POST /login expects Content-Type: application/json");
     }
     if (std::string why = CrossOriginRefusal(Credentials(req)); !why.empty()) {
+      LoginFailed(req, "login", "cross_origin", why);
       return ErrorReply(403, why);
     }
     json body = json::parse(req.body, nullptr, false);
     if (!body.is_object() || !body.contains("token") || !body["token"].is_string()) {
+      LoginFailed(req, "login", "malformed", "not a JSON {\"token\"}");
       return ErrorReply(400, R"(POST /login expects {"token": "..."})");
     }
     const Identity* id = auth.Login(body["token"].get<std::string>());
-    if (!id) return ErrorReply(401, "unknown token");
+    if (!id) {
+      LoginFailed(req, "login", "unknown_token", "unknown token");
+      return ErrorReply(401, "unknown token");
+    }
+    throttle.Succeeded(req.remote_addr);
     const std::string sid = sessions.Create(*id, body["token"].get<std::string>());
     std::string cookie =
         std::string(kSessionCookie) + "=" + sid +
@@ -169,13 +246,12 @@ struct WebServer::Impl {
     if (!uploads) return ErrorReply(503, "uploads are not available on this server");
     UploadRequest u;
     u.token = c.token;
-    u.room = req.get_param_value("room");
-    u.file_name = req.get_param_value("file_name");
-    u.request_id = req.get_param_value("request_id");
-    u.fit = req.get_param_value("fit");
+    u.room = Param(req, "room");
+    u.file_name = Param(req, "file_name");
+    u.request_id = Param(req, "request_id");
+    u.fit = Param(req, "fit");
     u.size_bytes = ContentLength(req);
-    for (size_t i = 0; i < req.get_param_value_count("label"); ++i) {
-      const std::string kv = req.get_param_value("label", i);
+    for (const std::string& kv : QueryValues(req.target, "label")) {
       const size_t eq = kv.find('=');
       if (eq == std::string::npos || eq == 0) return ErrorReply(400, "label must be key=value");
       u.labels[kv.substr(0, eq)] = kv.substr(eq + 1);
@@ -189,13 +265,11 @@ struct WebServer::Impl {
     if (!studies) return ErrorReply(503, "studies are not available on this server");
     StudyRequest s;
     s.token = c.token;
-    s.room = req.get_param_value("room");
-    s.by = req.get_param_value("by");
-    s.estimator = req.get_param_value("estimator");
-    s.categorical = req.get_param_value("categorical") == "1";
-    for (size_t i = 0; i < req.get_param_value_count("label"); ++i) {
-      s.labels.push_back(req.get_param_value("label", i));
-    }
+    s.room = Param(req, "room");
+    s.by = Param(req, "by");
+    s.estimator = Param(req, "estimator");
+    s.categorical = Param(req, "categorical") == "1";
+    s.labels = QueryValues(req.target, "label");
     return studies->Compare(s);
   }
 
@@ -247,7 +321,18 @@ struct WebServer::Impl {
           return httplib::Server::HandlerResponse::Unhandled;
         });
     for (const auto& [path, file] : kPages) {
-      http->Get(path, [file = file](const httplib::Request& req, httplib::Response& res) {
+      http->Get(path, [this, file = file](const httplib::Request& req, httplib::Response& res) {
+        // A job the caller cannot see (none, or another room's): the 404 page at once. Without
+        // a session the page is sent and sends the browser to the login.
+        if (std::string_view(file) == "job.html") {
+          const Caller caller = auth.Identify(Credentials(req));
+          if (caller.status == 200) {
+            if (Reply r = jobs.Job(caller.identity, IdOf(req)); r.status == 404) {
+              Write(req, res, r);
+              return;
+            }
+          }
+        }
         const Asset* a = FindAsset(file);
         Send(req, res, std::string(a->bytes), ContentType(file));
       });
@@ -257,13 +342,13 @@ struct WebServer::Impl {
                 const std::string name = req.matches[1].str();
                 const Asset* a = name.ends_with(".html") ? nullptr : FindAsset(name);
                 if (!a) {
-                  res.status = 404;
-                  res.set_content("no such asset\n", "text/plain");
+                  Write(req, res, ErrorReply(404, "there is no file " + req.path));
                   return;
                 }
                 Send(req, res, std::string(a->bytes), ContentType(name));
               });
     http->Post("/login", [this](const httplib::Request& req, httplib::Response& res) {
+      if (auth.enabled() && Throttled(req, res, "login")) return;
       Write(req, res, Login(req, res));
     });
     http->Post("/logout", [this](const httplib::Request& req, httplib::Response& res) {
@@ -283,15 +368,15 @@ struct WebServer::Impl {
     http->Get("/api/jobs", [this](const httplib::Request& req, httplib::Response& res) {
       Authorized(req, res, [&](const Caller& c) {
         int limit = 50;
-        if (req.has_param("limit")) {
+        if (const std::vector<std::string> l = QueryValues(req.target, "limit"); !l.empty()) {
           try {
-            limit = std::stoi(req.get_param_value("limit"));
+            limit = std::stoi(l.front());
           } catch (const std::exception&) {
             limit = -1;  // refused by List with the range
           }
         }
-        return jobs.List(c.identity, req.get_param_value("room"), req.get_param_value("state"),
-                         req.get_param_value("label"), limit);
+        return jobs.List(c.identity, Param(req, "room"), Param(req, "state"), Param(req, "label"),
+                         limit);
       });
     });
     http->Get(R"(/api/jobs/(\d+))", [this](const httplib::Request& req, httplib::Response& res) {
@@ -301,6 +386,18 @@ struct WebServer::Impl {
         R"(/api/jobs/(\d+)/result)", [this](const httplib::Request& req, httplib::Response& res) {
           Authorized(req, res, [&](const Caller& c) { return jobs.Result(c.identity, IdOf(req)); });
         });
+    http->Get(R"(/api/jobs/(\d+)/result\.csv)",
+              [this](const httplib::Request& req, httplib::Response& res) {
+                Authorized(req, res, [&](const Caller& c) {
+                  return jobs.Download(c.identity, IdOf(req), DownloadKind::kCsv);
+                });
+              });
+    http->Get(R"(/api/jobs/(\d+)/plot\.svg)",
+              [this](const httplib::Request& req, httplib::Response& res) {
+                Authorized(req, res, [&](const Caller& c) {
+                  return jobs.Download(c.identity, IdOf(req), DownloadKind::kSvg);
+                });
+              });
     http->Post(
         R"(/api/jobs/(\d+)/cancel)", [this](const httplib::Request& req, httplib::Response& res) {
           Authorized(req, res, [&](const Caller& c) { return jobs.Cancel(c.identity, IdOf(req)); });
@@ -312,10 +409,15 @@ struct WebServer::Impl {
                                      const httplib::ContentReader& reader) {
       Authorized(req, res, [&](const Caller& c) { return Upload(req, c, reader); });
     });
-    http->set_error_handler([](const httplib::Request&, httplib::Response& res) {
-      if (res.body.empty()) {
-        res.set_content(json{{"error", "HTTP " + std::to_string(res.status)}}.dump(),
-                        "application/json");
+    // No route (404), or httplib refused the request: JSON for scripts, a page for browsers.
+    http->set_error_handler([](const httplib::Request& req, httplib::Response& res) {
+      if (!res.body.empty()) return;  // an error of a handler, written already
+      const std::string message =
+          res.status == 404 ? "there is no page " + req.path : "HTTP " + std::to_string(res.status);
+      if (JsonErrors(req.path)) {
+        res.set_content(json{{"error", message}}.dump(), "application/json");
+      } else {
+        res.set_content(ErrorPage(res.status, message), "text/html; charset=utf-8");
       }
     });
   }
@@ -327,6 +429,8 @@ struct WebServer::Impl {
   JobsApi jobs;
   std::unique_ptr<UploadForwarder> uploads;
   std::unique_ptr<StudyForwarder> studies;
+  LoginThrottle throttle;
+  LoginLogBudget log_budget;
 };
 
 WebServer::WebServer(const WebOptions& options, JobStore& store, JobEvents& events,

@@ -13,6 +13,7 @@
 
 #include "auth.h"
 #include "jobs.h"
+#include "metrics.h"
 #include "store/job_store.h"
 
 namespace mocapnoise::server::web {
@@ -25,6 +26,7 @@ struct WebOptions {
   // The gRPC service, in-process, that uploads go through (null: uploads are refused).
   std::shared_ptr<grpc::Channel> service;
   uint64_t max_upload_bytes = uint64_t{2} << 30;  // larger bodies: 413 before any byte is read
+  Metrics* metrics = nullptr;                     // counts refused logins (null: not counted)
 };
 
 class WebServer {

@@ -1,0 +1,48 @@
+// JobsApi::Download (web_jobs_api.h): the job's CSV and SVG, written from its stored result by
+// the CLI's own writers, so that the web's files are the bytes `result --csv` and
+// `result --plot` give for the same job.
+
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+
+#include "mocapnoise/api/check_json.h"
+#include "mocapnoise/report/analysis_csv.h"
+#include "plot/plot.h"
+#include "room_baseline.h"
+#include "web/web_jobs_api.h"
+
+namespace mocapnoise::server::web {
+
+Reply JobsApi::Download(const Identity& caller, int64_t id, DownloadKind kind) {
+  Reply result = Result(caller, id);  // the rights, the state and the cache of GET .../result
+  if (result.status != 200) return result;
+  nlohmann::json analysis = nlohmann::json::parse(result.body, nullptr, false);
+  if (!analysis.is_object() || !analysis.contains("channels")) {
+    return ErrorReply(500, "the stored result of " + JobName(id) + " is not an analysis");
+  }
+  // As `result` does (client/query_commands.cc): the check against the room's baseline goes
+  // with the result, and the plot draws its band.
+  if (std::optional<JobRecord> job = store_.GetJob(id); job && job->check) {
+    v1::RoomCheck check;
+    if (CheckToProto(*job->check, &check) && api::HasCheck(check)) {
+      analysis["room_check"] = api::CheckJson(check);
+    }
+  }
+  const std::string base = "job-" + std::to_string(id);
+  Reply r;
+  if (kind == DownloadKind::kCsv) {
+    std::ostringstream csv;
+    report::WriteAnalysisCsv(analysis, csv);
+    r.body = csv.str();
+    r.content_type = "text/csv; charset=utf-8";
+    r.attachment = base + ".csv";
+  } else {
+    r.body = cli::JobPlot(analysis, base + ".svg");
+    r.content_type = "image/svg+xml";
+    r.attachment = base + ".svg";
+  }
+  return r;
+}
+
+}  // namespace mocapnoise::server::web
