@@ -133,10 +133,11 @@ TEST_F(RoomsApi, OnlyNotCheckedJobsShowNotChecked) {
 // The state as the CLI names it (`status --json`: "QUEUED"), in every reply that carries a job;
 // a label or a file name that looks like the proto's name is left as it is.
 TEST_F(RoomsApi, JobsCarryTheCliStateNames) {
+  const std::string kFileName = R"("state":"JOB_STATE_RUNNING".c3d)";
   NewJob n = Queued("lab", 0);
-  n.job.labels = {{"state", "JOB_STATE_QUEUED"}, {"\"state\":\"JOB_STATE_", "x"}};
+  n.job.labels = {{"state", "JOB_STATE_QUEUED"}, {R"("state":"JOB_STATE_)", "x"}};
   v1::Job meta;  // the request's fields (JobRecord::meta)
-  meta.set_file_name("\"state\":\"JOB_STATE_RUNNING\".c3d");
+  meta.set_file_name(kFileName);
   n.job.meta = meta.SerializeAsString();
   store_->CreateJob(n);
   for (int k = 1; k <= 3; ++k) store_->CreateJob(Queued("lab", k));
@@ -147,8 +148,8 @@ TEST_F(RoomsApi, JobsCarryTheCliStateNames) {
   json job = json::parse(one.body);
   EXPECT_EQ(job["state"], "SUCCEEDED");
   EXPECT_EQ(job["labels"]["state"], "JOB_STATE_QUEUED");
-  EXPECT_EQ(job["labels"]["\"state\":\"JOB_STATE_"], "x");
-  EXPECT_EQ(job["file_name"], "\"state\":\"JOB_STATE_RUNNING\".c3d");
+  EXPECT_EQ(job["labels"][R"("state":"JOB_STATE_)"], "x");
+  EXPECT_EQ(job["file_name"], kFileName);
   EXPECT_EQ(job["id"], done);
   // Filtered by any spelling of a state; every listed job named as the CLI names it.
   for (const char* spelling : {"queued", "QUEUED", "JOB_STATE_QUEUED", "Job_State_Queued"}) {

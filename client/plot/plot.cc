@@ -113,7 +113,7 @@ std::string JobPlot(const json& analysis, const std::string& path) {
     }
     layout.pages = {std::move(all)};
   }
-  const std::string adev = Page(analysis, layout, 0, path);
+  std::string adev = Page(analysis, layout, 0, path);
   if (!plot::HasDynamic(analysis)) return adev;
   // Both documents side by side in one: each keeps its own coordinates as a nested <svg> at
   // its place (SVG 1.1 §5.1.2); only the ADEV panels have ids (clip0, clip1, ...).
@@ -133,6 +133,7 @@ std::string JobPlot(const json& analysis, const std::string& path) {
   svg.precision(6);
   svg << "<svg xmlns='http://www.w3.org/2000/svg' width='" << w1 + w2 << "' height='" << height
       << "' viewBox='0 0 " << w1 + w2 << " " << height << "'>\n"
+      << "<rect width='100%' height='100%' fill='white'/>\n"
       << nested(adev, 0) << nested(dynamic, w1) << "</svg>\n";
   return svg.str();
 }

@@ -65,7 +65,7 @@ std::string ErrorPage(int status, std::string_view message) {
          title + " · mocapnoise</title>\n<link rel=\"stylesheet\" href=\"/assets/app.css\">\n" +
          "<link rel=\"icon\" href=\"/assets/favicon.svg\" type=\"image/svg+xml\">\n</head>\n" +
          "<body>\n<header id=\"top\"><a class=\"brand\" href=\"/\">mocapnoise</a></header>\n" +
-         "<main id=\"main\" class=\"error-page\" data-status=\"" + std::to_string(status) +
+         R"(<main id="main" class="error-page" data-status=")" + std::to_string(status) +
          "\">\n<h1>" + title + "</h1>\n<p id=\"error-message\">" + HtmlEscaped(message) +
          " (HTTP " + std::to_string(status) + ")</p>\n" +
          "<p><a href=\"/\">Rooms</a> · <a href=\"/jobs\">Jobs</a> · <a href=\"/login\">Log in</a>" +

@@ -62,7 +62,7 @@ std::string JobText(const JobRecord& record) {
   }
   // The proto prints its fields in field order: "name" (a string, its quotes escaped) and then
   // "state", so the first `"state":"` is the job's own, never a label's or the check's.
-  constexpr std::string_view kState = "\"state\":\"";
+  constexpr std::string_view kState = R"("state":")";
   const size_t at = text.find(kState);
   const std::string printed = v1::JobState_Name(proto.state());
   if (at != std::string::npos && text.compare(at + kState.size(), printed.size(), printed) == 0) {

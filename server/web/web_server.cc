@@ -284,42 +284,8 @@ struct WebServer::Impl {
                      .dump()};
   }
 
-  void Routes() {
-    httplib::Headers headers;
-    for (const auto& [k, v] : SecurityHeaders()) headers.emplace(k, v);
-    http->set_default_headers(headers);
-    // A reply is written as headers, then body: with Nagle's algorithm the body waits for the
-    // ACK of the headers, which the client delays by 40 ms (measured: every request of a
-    // keep-alive connection took 44 ms, bench/web_latency.py).
-    http->set_tcp_nodelay(true);
-    // httplib closes a keep-alive connection after 5 requests; a page with its scripts and its
-    // polling makes more than that each few seconds.
-    http->set_keep_alive_max_count(1000);
-    // Only an upload may have a large body; every other request is read whole into memory.
-    http->set_payload_max_length(options.max_upload_bytes + (size_t{1} << 20));
-    const bool loopback_only = options.tokens == nullptr;
-    http->set_pre_routing_handler(
-        [loopback_only](const httplib::Request& req, httplib::Response& res) {
-          // Without --tokens anyone who reaches the port is admin, and only this machine can: but
-          // a page of any site can reach it through a name that resolves to 127.0.0.1 (DNS
-          // rebinding). Its requests carry that name as Host: only loopback names are answered.
-          if (loopback_only && !IsLoopbackHost(req.get_header_value("Host"))) {
-            Write(req, res,
-                  ErrorReply(421,
-                             "without --tokens this server answers only requests to "
-                             "localhost, 127.0.0.1 or [::1] (Host was '" +
-                                 report::Escaped(req.get_header_value("Host")) + "')"));
-            return httplib::Server::HandlerResponse::Handled;
-          }
-          constexpr uint64_t kMaxSmallBody = uint64_t{1} << 16;
-          if (req.path != "/api/upload" &&
-              (ContentLength(req) > kMaxSmallBody || req.has_header("Transfer-Encoding"))) {
-            Write(req, res,
-                  ErrorReply(413, "a request body of more than 64 KiB is for /api/upload only"));
-            return httplib::Server::HandlerResponse::Handled;
-          }
-          return httplib::Server::HandlerResponse::Unhandled;
-        });
+  // The pages' HTML shells and their assets.
+  void PageRoutes() {
     for (const auto& [path, file] : kPages) {
       http->Get(path, [this, file = file](const httplib::Request& req, httplib::Response& res) {
         // A job the caller cannot see (none, or another room's): the 404 page at once. Without
@@ -347,6 +313,10 @@ struct WebServer::Impl {
                 }
                 Send(req, res, std::string(a->bytes), ContentType(name));
               });
+  }
+
+  // The login and the JSON API (web_jobs_api.h).
+  void ApiRoutes() {
     http->Post("/login", [this](const httplib::Request& req, httplib::Response& res) {
       if (auth.enabled() && Throttled(req, res, "login")) return;
       Write(req, res, Login(req, res));
@@ -409,6 +379,46 @@ struct WebServer::Impl {
                                      const httplib::ContentReader& reader) {
       Authorized(req, res, [&](const Caller& c) { return Upload(req, c, reader); });
     });
+  }
+
+  void Routes() {
+    httplib::Headers headers;
+    for (const auto& [k, v] : SecurityHeaders()) headers.emplace(k, v);
+    http->set_default_headers(headers);
+    // A reply is written as headers, then body: with Nagle's algorithm the body waits for the
+    // ACK of the headers, which the client delays by 40 ms (measured: every request of a
+    // keep-alive connection took 44 ms, bench/web_latency.py).
+    http->set_tcp_nodelay(true);
+    // httplib closes a keep-alive connection after 5 requests; a page with its scripts and its
+    // polling makes more than that each few seconds.
+    http->set_keep_alive_max_count(1000);
+    // Only an upload may have a large body; every other request is read whole into memory.
+    http->set_payload_max_length(options.max_upload_bytes + (size_t{1} << 20));
+    const bool loopback_only = options.tokens == nullptr;
+    http->set_pre_routing_handler(
+        [loopback_only](const httplib::Request& req, httplib::Response& res) {
+          // Without --tokens anyone who reaches the port is admin, and only this machine can: but
+          // a page of any site can reach it through a name that resolves to 127.0.0.1 (DNS
+          // rebinding). Its requests carry that name as Host: only loopback names are answered.
+          if (loopback_only && !IsLoopbackHost(req.get_header_value("Host"))) {
+            Write(req, res,
+                  ErrorReply(421,
+                             "without --tokens this server answers only requests to "
+                             "localhost, 127.0.0.1 or [::1] (Host was '" +
+                                 report::Escaped(req.get_header_value("Host")) + "')"));
+            return httplib::Server::HandlerResponse::Handled;
+          }
+          constexpr uint64_t kMaxSmallBody = uint64_t{1} << 16;
+          if (req.path != "/api/upload" &&
+              (ContentLength(req) > kMaxSmallBody || req.has_header("Transfer-Encoding"))) {
+            Write(req, res,
+                  ErrorReply(413, "a request body of more than 64 KiB is for /api/upload only"));
+            return httplib::Server::HandlerResponse::Handled;
+          }
+          return httplib::Server::HandlerResponse::Unhandled;
+        });
+    PageRoutes();
+    ApiRoutes();
     // No route (404), or httplib refused the request: JSON for scripts, a page for browsers.
     http->set_error_handler([](const httplib::Request& req, httplib::Response& res) {
       if (!res.body.empty()) return;  // an error of a handler, written already
