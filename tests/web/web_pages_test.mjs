@@ -63,7 +63,7 @@ async function api(p) {
   return JSON.parse(await r.text());
 }
 
-const done = (id) => eventually(async () => ['JOB_STATE_SUCCEEDED', 'JOB_STATE_FAILED'].includes((await api('/api/jobs/' + id)).state), 'jobs/' + id, 300);
+const done = (id) => eventually(async () => ['SUCCEEDED', 'FAILED'].includes((await api('/api/jobs/' + id)).state), 'jobs/' + id, 300);
 
 async function loggedIn(options = {}) {
   const context = await browser.newContext({ viewport: { width: 1280, height: 800 }, locale: 'en-US', ...options });
@@ -309,7 +309,7 @@ test('the keyboard reaches every control with a visible focus, and Enter on Canc
   await page.screenshot({ path: path.join(SHOTS, 'keyboard-cancel.png') });
   await page.keyboard.press('Enter');
   await page.waitForSelector('dd[data-fact="state"] .state-cancelled', { timeout: 60000 });
-  assert.equal((await api('/api/jobs/' + jobs.queued)).state, 'JOB_STATE_CANCELLED');
+  assert.equal((await api('/api/jobs/' + jobs.queued)).state, 'CANCELLED');
   // Cancel keeps the focus across the page's polls (each second).
   await page.goto(web + '/jobs/' + jobs.queued2);
   await page.waitForSelector('button.cancel');

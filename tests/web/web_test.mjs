@@ -103,7 +103,7 @@ before(async () => {
   const xssFile = path.join(tmp, XSS_FILE);
   fs.copyFileSync(FIXTURE, xssFile);
   jobs.fit = submit(tokens.a, xssFile, '--fit', 'auto', '--label', 'site=' + XSS_LABEL);
-  await eventually(async () => JSON.parse((await api('/api/jobs/' + jobs.fit, { token: tokens.a })).body).state === 'JOB_STATE_SUCCEEDED', 'the fit job', 300);
+  await eventually(async () => JSON.parse((await api('/api/jobs/' + jobs.fit, { token: tokens.a })).body).state === 'SUCCEEDED', 'the fit job', 300);
   jobs.b = submit(tokens.b, FIXTURE, '--label', 'secret=room-b-only');
   // Two long jobs (2 h at 120 Hz of 6 markers, the annealing fit on every channel): progress,
   // cancel, CSRF.
@@ -196,9 +196,10 @@ test("room A's token sees room A's jobs and not room B's, in the pages and the A
     assert.equal(r, 404, p);
   }
   assert.equal(await page.evaluate(async () => (await fetch('/api/jobs?room=room-b')).status), 403);
-  await page.goto(web + '/jobs/' + jobs.b);
-  await page.waitForSelector('#status.error');
-  assert.match(await page.textContent('#status'), /does not exist/);
+  // Room B's job page is the 404 page, as for a job that does not exist.
+  const notFound = await page.goto(web + '/jobs/' + jobs.b);
+  assert.equal(notFound.status(), 404);
+  assert.match(await page.textContent('#error-message'), /does not exist/);
   assert.doesNotMatch(await page.textContent('body'), /room-b-only/);
   // Bearer tokens for scripts: room B's token lists room B only.
   const listB = JSON.parse((await api('/api/jobs', { token: tokens.b })).body).jobs.map((j) => String(j.id));
@@ -267,7 +268,7 @@ test("a running job's progress rises on its page, and Cancel cancels it", async 
   await page.click('button.cancel');
   await page.waitForSelector('dd[data-fact="state"] .state-cancelled', { timeout: 180000 });
   const job = JSON.parse((await api('/api/jobs/' + jobs.long, { token: tokens.a })).body);
-  assert.equal(job.state, 'JOB_STATE_CANCELLED');
+  assert.equal(job.state, 'CANCELLED');
   await context.close();
 });
 
@@ -310,10 +311,10 @@ test('a state change without the CSRF token, or from another site, is refused', 
   const forged = await api('/api/jobs/' + jobs.victim + '/cancel', { method: 'POST', headers: { Cookie: cookies, 'X-CSRF-Token': csrf, Origin: 'http://evil.example' } });
   assert.equal(forged.status, 403);
   const job = JSON.parse((await api('/api/jobs/' + jobs.victim, { token: tokens.a })).body);
-  assert.ok(!job.cancel_requested && job.state !== 'JOB_STATE_CANCELLED', JSON.stringify(job));
+  assert.ok(!job.cancel_requested && job.state !== 'CANCELLED', JSON.stringify(job));
   // The same request from this server's page, with the token, is accepted.
   assert.equal(await post({ 'X-CSRF-Token': csrf }), 200);
-  await eventually(async () => JSON.parse((await api('/api/jobs/' + jobs.victim, { token: tokens.a })).body).state === 'JOB_STATE_CANCELLED', 'the victim cancelled', 180);
+  await eventually(async () => JSON.parse((await api('/api/jobs/' + jobs.victim, { token: tokens.a })).body).state === 'CANCELLED', 'the victim cancelled', 180);
   await context.close();
 });
 

@@ -84,18 +84,23 @@ const MN = (() => {
       }));
   }
 
-  // "JOB_STATE_RUNNING" -> "RUNNING".
+  // The state as the API and the CLI name it: "RUNNING".
   function stateName(job) {
-    return String(job.state || '').replace(/^JOB_STATE_/, '');
+    return String(job.state || '');
   }
 
   function isFinal(job) {
     return ['SUCCEEDED', 'FAILED', 'CANCELLED'].includes(stateName(job));
   }
 
+  // The state as the pages show it: a word ("running").
+  function stateWord(job) {
+    return stateName(job).toLowerCase();
+  }
+
   function stateBadge(job) {
     const s = stateName(job);
-    return el('span', { class: 'state state-' + s.toLowerCase(), text: s });
+    return el('span', { class: 'state state-' + s.toLowerCase(), 'data-state': s, text: stateWord(job) });
   }
 
   // A timestamp in the browser's zone, with the zone shown.
@@ -163,17 +168,8 @@ const MN = (() => {
     if (again && again !== document.activeElement) again.focus();
   }
 
-  function download(name, type, text) {
-    const url = URL.createObjectURL(new Blob([text], { type }));
-    const a = el('a', { href: url, download: name });
-    document.body.append(a);
-    a.click();
-    a.remove();
-    setTimeout(() => URL.revokeObjectURL(url), 1000);
-  }
-
   return {
-    call, start, el, stateName, isFinal, stateBadge, when, num, jobId, labelsText, progress, status,
-    canCancel, cancelButton, keepFocus, download, session: () => session,
+    call, start, el, stateName, stateWord, isFinal, stateBadge, when, num, jobId, labelsText, progress, status,
+    canCancel, cancelButton, keepFocus, session: () => session,
   };
 })();

@@ -2,7 +2,7 @@
 // baseline, and once it succeeded the result: the analysis' warnings, per channel the ADEV
 // plot, the coefficient table with 95 % intervals and detectability, the PSD lines and the
 // dynamic-ADEV map when computed (panels.js) and the warnings; the Table-1 pair statistics;
-// downloads of the JSON, a CSV and the SVGs.
+// downloads of the JSON, the CSV and the SVG (written by the server as the CLI writes them).
 'use strict';
 
 (async () => {
@@ -75,47 +75,13 @@
         el('tbody', {}, el('tr', {}, ...keys.map((k) => el('td', { class: 'num', 'data-stat': k, 'data-value': pair[k], text: fmt(pair[k]) })))))));
   }
 
-  function csvOf(analysis) {
-    const lines = ['channel,estimator,tau_s,dev,lo,hi,edf'];
-    const q = (s) => '"' + String(s).replace(/"/g, '""') + '"';
-    for (const ch of analysis.channels || []) {
-      for (const [est, pts] of Object.entries(ch.curves || {})) {
-        for (const p of pts) lines.push([q(ch.name), est, p.tau_s, p.dev, p.lo, p.hi, p.edf].join(','));
-      }
-    }
-    // As `analyze --csv`: a blank line and "# fit", then "# psd" (README "JSON" and "--csv").
-    const fits = [];
-    for (const ch of analysis.channels || []) {
-      const units = (ch.fit && ch.fit.units) || {};
-      for (const term of (ch.fit && ch.fit.terms) || []) {
-        for (const p of term.parameters || []) {
-          const ci = Array.isArray(p.ci95) ? p.ci95 : ['', ''];
-          fits.push([q(ch.name), q(p.name), p.value, q(units[p.name] || ''), ci[0], ci[1]].join(','));
-        }
-      }
-    }
-    if (fits.length) lines.push('', '# fit', 'channel,parameter,value,unit,ci95_lo,ci95_hi', ...fits);
-    const psd = [];
-    for (const ch of analysis.channels || []) {
-      if (!ch.psd) continue;
-      for (const pk of ch.psd.peaks || []) psd.push([q(ch.name), 'line', pk.f_hz, pk.amplitude, q(ch.unit || '')].join(','));
-      const sp = ch.psd.spectrum || { f_hz: [], density: [] };
-      sp.f_hz.forEach((f, i) => psd.push([q(ch.name), 'spectrum', f, sp.density[i], q((ch.unit || '') + '^2/Hz')].join(',')));
-    }
-    if (psd.length) lines.push('', '# psd', 'channel,kind,f_hz,value,unit', ...psd);
-    return lines.join('\n') + '\n';
-  }
-
-  async function showResult() {
+  // The result, its plots with the band of the job's check (`job.check`) as `result --plot`.
+  async function showResult(job) {
     const analysis = await call('/api/jobs/' + id + '/result');
-    const svgs = [];
     const sections = (analysis.channels || []).map((ch, i) => {
-      const svg = Plot.draw(ch, i);
-      svgs.push([ch.name, svg]);
+      const svg = Plot.draw(ch, i, job.check);
       const warnings = (ch.warnings || []).map((w) => el('li', { text: typeof w === 'string' ? w : JSON.stringify(w) }));
       const psd = Panels.psd(ch, i), dyn = Panels.dynamicMap(ch, i);
-      if (psd) svgs.push([ch.name + '-psd', psd.querySelector('svg')]);
-      if (dyn) svgs.push([ch.name + '-dynamic', dyn.querySelector('svg')]);
       return el('section', { class: 'channel', 'data-channel': ch.name },
         el('h2', { text: ch.name + (ch.status && ch.status !== 'ok' ? ' (' + ch.status + ')' : '') }),
         ch.reason ? el('p', { class: 'error', text: ch.reason }) : null,
@@ -123,13 +89,13 @@
         psd, dyn,
         warnings.length ? el('div', { class: 'warnings' }, el('h3', { text: 'Warnings' }), el('ul', {}, ...warnings)) : null);
     });
-    const base = 'job-' + id;
+    // The server writes the CSV and the SVG with the CLI's writers: the files `result --csv`
+    // and `result --plot` give (one SVG of every panel, the dynamic ADEV beside them).
+    const base = 'job-' + id, api = '/api/jobs/' + id;
     const downloads = el('div', { class: 'downloads' },
-      el('a', { href: '/api/jobs/' + id + '/result', download: base + '.json', id: 'download-json', text: 'Download JSON' }),
-      el('button', { type: 'button', class: 'link', id: 'download-csv', text: 'Download CSV', onclick: () => MN.download(base + '.csv', 'text/csv', csvOf(analysis)) }),
-      el('button', { type: 'button', class: 'link', id: 'download-svg', text: 'Download SVG', onclick: () => {
-        for (const [name, svg] of svgs) MN.download(base + '-' + name.replace(/[^A-Za-z0-9_.-]/g, '_') + '.svg', 'image/svg+xml', new XMLSerializer().serializeToString(svg));
-      } }));
+      el('a', { href: api + '/result', download: base + '.json', id: 'download-json', text: 'Download JSON' }),
+      el('a', { href: api + '/result.csv', download: base + '.csv', id: 'download-csv', text: 'Download CSV' }),
+      el('a', { href: api + '/plot.svg', download: base + '.svg', id: 'download-svg', text: 'Download SVG' }));
     const top = (analysis.warnings || []).map((w) => el('li', { text: typeof w === 'string' ? w : JSON.stringify(w) }));
     const sc = analysis.static_check;
     const skipped = (analysis.skipped_channels || []).map((c) => el('li', { text: typeof c === 'string' ? c : (c.name || '') + (c.reason ? ': ' + c.reason : '') }));
@@ -153,7 +119,7 @@
     if (MN.stateName(job) === 'SUCCEEDED' && !shown) {
       shown = true;
       try {
-        await showResult();
+        await showResult(job);
       } catch (e) {
         status('Cannot load the result: ' + e.message, true);
       }

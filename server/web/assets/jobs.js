@@ -9,8 +9,8 @@
   const room = el('input', { id: 'f-room', name: 'room', value: params.get('room') || '', placeholder: 'any' });
   const label = el('input', { id: 'f-label', name: 'label', value: params.get('label') || '', placeholder: 'key=value' });
   const state = el('select', { id: 'f-state', name: 'state' },
-    ...['', 'RECEIVING', 'QUEUED', 'RUNNING', 'SUCCEEDED', 'FAILED', 'CANCELLED'].map((s) =>
-      el('option', { value: s, text: s || 'any', selected: s === (params.get('state') || '') })));
+    ...['', 'receiving', 'queued', 'running', 'succeeded', 'failed', 'cancelled'].map((s) =>
+      el('option', { value: s, text: s || 'any', selected: s === (params.get('state') || '').toLowerCase().replace(/^job_state_/, '') })));
   const form = el('form', { class: 'filters', id: 'filters' },
     el('label', {}, 'Room', room), el('label', {}, 'State', state), el('label', {}, 'Label', label),
     el('button', { type: 'submit', text: 'Filter' }));

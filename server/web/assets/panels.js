@@ -175,6 +175,20 @@ const Panels = (() => {
           d.windows.map((w, wi) => [w.t_start_s, w.t_end_s, ...taus.map((t) => cell.get(wi + ' ' + t))])))))));
   }
 
+  // Centred labels (x, text) at `fontPx` each given the lowest row (0, 1, ...) where it keeps a
+  // gap from every label already there; a label's width is taken generously (0.62 em a
+  // character, digits and the minus of a sans-serif face are narrower).
+  function placeLabels(labels, fontPx) {
+    const gap = 4, rowEnds = [];
+    return labels.slice().sort((a, b) => a.x - b.x).map((lab) => {
+      const half = (lab.text.length * 0.62 * fontPx) / 2;
+      let row = rowEnds.findIndex((end) => lab.x - half >= end + gap);
+      if (row < 0) row = rowEnds.push(-Infinity) - 1;
+      rowEnds[row] = lab.x + half;
+      return { ...lab, row };
+    });
+  }
+
   // The job's check against its room's baseline: per checked value its t (this session) and
   // EWMA t on a band whose zones are the warn and alert bounds (RoomCheck.warn_t, alert_t).
   function checkBand(check) {
@@ -185,15 +199,24 @@ const Panels = (() => {
     // of 60 (an alerted session).
     const g10 = (t) => Math.sign(t) * Math.log10(1 + Math.abs(t));
     const span = Math.max(g10(alert * 1.5), ...values.flatMap((v) => [Math.abs(g10(v.t || 0)), Math.abs(g10(v.ewma_t || 0))]).map((x) => x * 1.05), 1);
-    const rowH = 20, l = 150, r = W - 90, top = 24;
-    const H = top + rowH * values.length + 30;
+    const rowH = 20, l = 150, r = W - 90;
     const X = (t) => l + (Math.max(-span, Math.min(span, g10(t))) + span) / (2 * span) * (r - l);
+    // The bounds' labels over the band, in as many rows as it takes for none to overlap
+    // another: close bounds (warn 2, alert 2.5) stack rather than print over each other.
+    const bounds = placeLabels([-alert, -warn, 0, warn, alert].filter((t, k, all) => all.indexOf(t) === k)
+      .map((t) => ({ x: X(t), text: String(Number(t.toPrecision(3))) })), 11);
+    const rows = Math.max(...bounds.map((b) => b.row)) + 1;
+    const top = 12 + 15 * rows;
+    const H = top + rowH * values.length + 30;
     const svg = node('svg', { class: 'band', width: W, height: H, viewBox: `0 0 ${W} ${H}`, role: 'img', 'aria-labelledby': 'band-title' });
     svg.append(node('title', { id: 'band-title' }, `Check against baseline ${check.baseline}: ${check.verdict}; t of ${values.length} value(s) against warn ${fmt(warn)} and alert ${fmt(alert)}`));
     const zones = [[-span, -alert, '#f8d7d7'], [-alert, -warn, '#fbefc5'], [-warn, warn, '#d8f0dd'], [warn, alert, '#fbefc5'], [alert, span, '#f8d7d7']];
     for (const [a, b, fill] of zones) if (b > a) svg.append(node('rect', { class: 'zone', x: X(a), y: top, width: X(b) - X(a), height: rowH * values.length, fill }));
     const g = node('g', { 'font-size': 11, fill: '#333' });
-    for (const t of [-alert, -warn, 0, warn, alert]) g.append(node('text', { x: X(t), y: top - 6, 'text-anchor': 'middle' }, Number(t.toPrecision(3))));
+    for (const b of bounds) {
+      g.append(node('text', { class: 'bound', x: b.x, y: top - 6 - 15 * b.row, 'text-anchor': 'middle' }, b.text));
+      g.append(node('line', { class: 'bound-tick', x1: b.x, x2: b.x, y1: top - 3, y2: top, stroke: '#666', 'stroke-width': 1 }));
+    }
     for (const [i, v] of values.entries()) {
       const y = top + i * rowH + rowH / 2;
       g.append(node('text', { x: l - 6, y: y + 4, 'text-anchor': 'end' }, v.key));

@@ -1,6 +1,9 @@
 // The ADEV plot of one channel as SVG, drawn from the result JSON (mocapnoise.analysis/1):
 // the estimator's deviations with their 95 % bounds, the fitted model and its components on
-// log-log axes. Built with DOM calls only; the numbers are in the tables beside it.
+// log-log axes, and the job's check against the room's baseline as `result --plot` draws it
+// (client/plot/plot_baseline.cc): at each checked value's τ the baseline's band (band_low to
+// band_high, mm) with its geometric mean, and the value as a diamond in its verdict's colour.
+// Built with DOM calls only; the numbers are in the tables beside it.
 'use strict';
 
 const Plot = (() => {
@@ -22,8 +25,46 @@ const Plot = (() => {
     return Object.keys(curves)[0];
   }
 
-  function draw(channel, index) {
+  // The channel kind a check's value belongs to, as the CLI's ChannelKind: "distance" for
+  // dist(A,B), the axis of M1.x, else the name.
+  function channelKind(name) {
+    if (name.startsWith('dist(')) return 'distance';
+    const dot = name.lastIndexOf('.');
+    return dot >= 0 && name.length - dot === 2 ? name.slice(dot + 1) : name;
+  }
+
+  // The check's values drawn on this channel's plot (BaselineMarks in plot_baseline.cc): of
+  // its kind and estimator, with a τ, a value and a band.
+  function baselineMarks(check, channelName, est) {
+    if (!check || !['ok', 'warn', 'alert'].includes(check.verdict)) return [];
+    const kind = channelKind(channelName);
+    return (check.values || []).filter((v) => v.kind === kind && v.estimator === est &&
+      v.tau_s > 0 && v.value > 0 && v.band_low > 0 && v.band_high > v.band_low);
+  }
+
+  const VERDICT_COLORS = { ok: '#238b45', warn: '#ec7014', alert: '#cb181d' };
+  const BAND_COLOR = '#636363';
+
+  function drawBaseline(svg, marks, X, Y) {
+    const g = node('g', { class: 'baseline' });
+    const half = 6;
+    for (const m of marks) {
+      const x = X(m.tau_s);
+      g.append(node('rect', { class: 'baseline-band', 'data-key': m.key, 'data-tau-s': m.tau_s, 'data-low-mm': m.band_low, 'data-high-mm': m.band_high,
+        x: x - half, y: Y(m.band_high), width: 2 * half, height: Y(m.band_low) - Y(m.band_high), fill: BAND_COLOR, 'fill-opacity': 0.3, stroke: BAND_COLOR, 'stroke-width': 0.8 }));
+      g.append(node('line', { class: 'baseline-geomean', 'data-key': m.key, 'data-mm': m.baseline_geomean, x1: x - half, x2: x + half, y1: Y(m.baseline_geomean), y2: Y(m.baseline_geomean), stroke: BAND_COLOR, 'stroke-width': 1.5 }));
+    }
+    for (const m of marks) {  // the values last: on top of the curve
+      const x = X(m.tau_s), y = Y(m.value);
+      g.append(node('path', { class: 'checked-value', 'data-key': m.key, 'data-verdict': m.verdict, 'data-mm': m.value,
+        d: `M${x},${y - 5} L${x + 5},${y} L${x},${y + 5} L${x - 5},${y} Z`, fill: VERDICT_COLORS[m.verdict] || VERDICT_COLORS.ok, stroke: 'white', 'stroke-width': 0.8 }));
+    }
+    svg.append(g);
+  }
+
+  function draw(channel, index, check) {
     const est = estimatorOf(channel);
+    const marks = baselineMarks(check, channel.name || '', est);
     const points = ((channel.curves || {})[est] || []).filter((p) => p.dev > 0 && p.tau_s > 0);
     const fit = channel.fit || null;
     const lines = [];
@@ -40,11 +81,13 @@ const Plot = (() => {
       svg.append(node('text', { x: W / 2, y: H / 2, 'text-anchor': 'middle' }, 'no deviations to plot'));
       return svg;
     }
-    const xs = points.map((p) => p.tau_s);
-    // The y range is the data's (bounds included) and the model's; components far below it
-    // (a sinusoid's nulls) are clipped rather than squashing the data into a corner.
+    const xs = points.map((p) => p.tau_s).concat(marks.map((m) => m.tau_s));
+    // The y range is the data's (bounds included), the model's and the baseline's whole band;
+    // components far below it (a sinusoid's nulls) are clipped rather than squashing the data
+    // into a corner.
     const ys = points.flatMap((p) => [p.dev, p.lo, p.hi]).filter((v) => v > 0);
     if (fit && fit.model_curve) for (const p of fit.model_curve) if (p.dev > 0) ys.push(p.dev);
+    for (const m of marks) ys.push(m.band_low, m.band_high, m.value);
     const lx0 = Math.floor(Math.log10(Math.min(...xs))), lx1 = Math.ceil(Math.log10(Math.max(...xs)));
     const ly0 = Math.floor(Math.log10(Math.min(...ys))), ly1 = Math.ceil(Math.log10(Math.max(...ys)));
     const X = (t) => M.l + (Math.log10(t) - lx0) / Math.max(lx1 - lx0, 1) * (W - M.l - M.r);
@@ -82,9 +125,18 @@ const Plot = (() => {
       legend.append(node('line', { x1: W - M.r + 8, x2: W - M.r + 22, y1: ly - 4, y2: ly - 4, stroke: l.color, 'stroke-width': 2, 'stroke-dasharray': l.dash }));
       legend.append(node('text', { x: W - M.r + 26, y: ly }, l.name));
     }
+    if (marks.length) {
+      drawBaseline(svg, marks, X, Y);
+      ly += 16;
+      legend.append(node('rect', { x: W - M.r + 8, y: ly - 9, width: 14, height: 10, fill: BAND_COLOR, 'fill-opacity': 0.3, stroke: BAND_COLOR }));
+      legend.append(node('text', { x: W - M.r + 26, y: ly }, 'baseline band'));
+      ly += 16;
+      legend.append(node('path', { d: `M${W - M.r + 15},${ly - 9} l5,5 l-5,5 l-5,-5 Z`, fill: VERDICT_COLORS[check.verdict] || VERDICT_COLORS.ok }));
+      legend.append(node('text', { x: W - M.r + 26, y: ly }, 'checked: ' + check.verdict));
+    }
     svg.append(legend);
     return svg;
   }
 
-  return { draw, estimatorOf };
+  return { draw, estimatorOf, channelKind };
 })();

@@ -41,6 +41,30 @@
     if (!pos.length) return [0, 1];
     return [Math.floor(Math.log10(Math.min(...pos))), Math.ceil(Math.log10(Math.max(...pos)))];
   }
+  // A log axis for positive `vals`: {lo, hi} in decades and the ticks between. The data's span
+  // padded by 5 % each side and widened to at least one decade about its middle, so that equal
+  // values and zero-width intervals sit inside the box with a tick above and below them, not on
+  // its edge with one label; ticks at every decade, or at 1, 2 and 5 times one when the range
+  // is under three decades.
+  function logRange(vals) {
+    const logs = vals.filter((v) => v > 0 && Number.isFinite(v)).map(Math.log10);
+    if (!logs.length) return { lo: 0, hi: 1, ticks: [1, 10] };
+    let lo = Math.min(...logs), hi = Math.max(...logs);
+    const pad = Math.max(0.05 * (hi - lo), (1 - (hi - lo)) / 2);
+    lo -= pad;
+    hi += pad;
+    const steps = hi - lo < 3 ? [1, 2, 5] : [1];
+    const every = Math.max(1, Math.ceil((hi - lo) / 8));  // at most about 8 decade ticks
+    const ticks = [];
+    for (let e = Math.floor(lo); e <= Math.ceil(hi); e += every) {
+      for (const m of steps) {
+        const v = Number((m * 10 ** e).toPrecision(1));
+        if (Math.log10(v) >= lo - 1e-9 && Math.log10(v) <= hi + 1e-9) ticks.push(v);
+      }
+    }
+    return { lo, hi, ticks };
+  }
+
   // Dark to light along the label, as the CLI's study plot colours a family.
   function shade(k, n) {
     const f = n > 1 ? k / (n - 1) : 0;
@@ -90,12 +114,13 @@
     const svg = node('svg', { class: 'coefficients-plot', width: W, height: H, viewBox: `0 0 ${W} ${H}`, role: 'img', 'aria-labelledby': 'coef-title-' + index });
     svg.append(node('title', { id: 'coef-title-' + index }, `Fitted ${series.join(', ')} of ${ch.name} against the label`));
     const ys = series.flatMap((k) => co[k].value.concat((co[k].ci95 || []).flat()));
-    const ly = decades(ys);
+    const ly = logRange(ys);
     const x0 = Math.min(...xs), x1 = Math.max(...xs);
-    const X = (x) => box.l + 10 + (x - x0) / Math.max(x1 - x0, 1e-9) * (box.r - box.l - 20);
-    const Y = (v) => box.b - (Math.log10(v) - ly[0]) / Math.max(ly[1] - ly[0], 1) * (box.b - box.t);
+    // One x (a single member, or all with one label value): in the middle.
+    const X = (x) => (x1 > x0 ? box.l + 10 + (x - x0) / (x1 - x0) * (box.r - box.l - 20) : (box.l + box.r) / 2);
+    const Y = (v) => box.b - (Math.log10(v) - ly.lo) / (ly.hi - ly.lo) * (box.b - box.t);
     const g = node('g', { stroke: '#888', 'font-size': 11 });
-    for (let e = ly[0]; e <= ly[1]; e++) g.append(node('line', { x1: box.l, x2: box.r, y1: Y(10 ** e), y2: Y(10 ** e), 'stroke-opacity': 0.3 }), node('text', { x: box.l - 6, y: Y(10 ** e) + 4, 'text-anchor': 'end', stroke: 'none', fill: '#333' }, '1e' + e));
+    for (const v of ly.ticks) g.append(node('line', { x1: box.l, x2: box.r, y1: Y(v), y2: Y(v), 'stroke-opacity': 0.3 }), node('text', { class: 'y-tick', 'data-value': v, x: box.l - 6, y: Y(v) + 4, 'text-anchor': 'end', stroke: 'none', fill: '#333' }, v.toExponential(0)));
     members.forEach((m, k) => g.append(node('text', { x: X(xs[k]), y: box.b + 16, 'text-anchor': 'middle', stroke: 'none', fill: '#333' }, numeric ? m.value : (m.labels || {})[ch.by] ?? k)));
     svg.append(g);
     series.forEach((key, s) => {

@@ -1,0 +1,416 @@
+// Browser tests of the outside tester's findings on the web interface (issue 14, part 3), run
+// by ctest (web_browser) after the other two suites: the CSV and SVG downloads are the CLI's
+// own files (one click, one file), label filters written `label=k=v`, the study's coefficient
+// axis for equal values, the baseline band's bound labels apart for any warn and alert, the
+// check's band on the ADEV plots from the API's band numbers as `result --plot` draws it,
+// failed logins logged, counted in /metrics and slowed, the CLI's state names in /api, and an
+// HTML 404 page for a browser. Screenshots into SCREENSHOTS.
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { spawn, execFileSync } from 'node:child_process';
+import crypto from 'node:crypto';
+import fs from 'node:fs';
+import net from 'node:net';
+import os from 'node:os';
+import path from 'node:path';
+import { chromium } from 'playwright-core';
+
+const SERVER = process.env.MOCAPNOISED || 'build/server/mocapnoised';
+const CLI = process.env.MOCAPNOISE_CLI || 'build/client/mocapnoise';
+const SHOTS = process.env.SCREENSHOTS || path.resolve('build/web-screenshots');
+const FIXTURE = path.resolve('tests/data/static_two_markers.c3d');
+const tmp = fs.mkdtempSync(path.join(os.tmpdir(), 'mocapnoise-web3-'));
+const token = crypto.randomBytes(16).toString('hex');
+const tokenFile = path.join(tmp, 'token');
+let server, grpcAddr, web, admin, browser;
+let serverLog = '';
+const jobs = {};
+const pageErrors = [];
+
+function freePort() {
+  return new Promise((resolve) => {
+    const s = net.createServer().listen(0, '127.0.0.1', () => {
+      const { port } = s.address();
+      s.close(() => resolve(port));
+    });
+  });
+}
+
+function cli(...args) {
+  return execFileSync(CLI, [...args, '--server', grpcAddr, '--token-file', tokenFile], { encoding: 'utf8', maxBuffer: 1 << 28 });
+}
+
+function submit(file, ...args) {
+  return JSON.parse(cli('submit', file, '--json', ...args)).name.replace('jobs/', '');
+}
+
+function simulate(name, ...args) {
+  const file = path.join(tmp, name);
+  execFileSync(CLI, ['simulate', ...args, '-o', file]);
+  return file;
+}
+
+async function eventually(f, what, seconds = 120) {
+  const end = Date.now() + seconds * 1000;
+  for (;;) {
+    const v = await f();
+    if (v) return v;
+    if (Date.now() > end) throw new Error('timed out waiting for ' + what);
+    await new Promise((r) => setTimeout(r, 200));
+  }
+}
+
+async function get(p, headers = { Authorization: 'Bearer ' + token }) {
+  const r = await fetch(web + p, { headers });
+  return { status: r.status, type: r.headers.get('content-type') || '', headers: r.headers, body: await r.text() };
+}
+const api = async (p) => JSON.parse((await get(p)).body);
+const done = (id) => eventually(async () => ['SUCCEEDED', 'FAILED'].includes((await api('/api/jobs/' + id)).state), 'jobs/' + id, 300);
+
+async function loggedIn(options = {}) {
+  const context = await browser.newContext({ viewport: { width: 1280, height: 800 }, locale: 'en-US', acceptDownloads: true, ...options });
+  const page = await context.newPage();
+  page.on('pageerror', (e) => pageErrors.push(page.url() + ': ' + e.message));
+  page.on('console', (m) => m.type() === 'error' && !/status of 40[1349]/.test(m.text()) && pageErrors.push(page.url() + ': console: ' + m.text()));
+  await page.goto(web + '/login');
+  await page.fill('#token', token);
+  await Promise.all([page.waitForURL(web + '/'), page.click('#login-button')]);
+  return { context, page };
+}
+
+// The boxes of `selector`'s elements in the page, and every pair of them that overlaps.
+async function overlaps(page, selector) {
+  return page.evaluate((sel) => {
+    const boxes = [...document.querySelectorAll(sel)].map((e) => ({ text: e.textContent, r: e.getBoundingClientRect() }));
+    const out = [];
+    for (let i = 0; i < boxes.length; i++) {
+      for (let j = i + 1; j < boxes.length; j++) {
+        const a = boxes[i].r, b = boxes[j].r;
+        if (a.left < b.right && b.left < a.right && a.top < b.bottom && b.top < a.bottom) out.push(boxes[i].text + ' × ' + boxes[j].text);
+      }
+    }
+    return { count: boxes.length, out };
+  }, selector);
+}
+
+before(async () => {
+  fs.mkdirSync(SHOTS, { recursive: true });
+  fs.writeFileSync(tokenFile, token);
+  grpcAddr = '127.0.0.1:' + await freePort();
+  const webPort = await freePort(), adminPort = await freePort();
+  web = 'http://127.0.0.1:' + webPort;
+  admin = 'http://127.0.0.1:' + adminPort;
+  fs.writeFileSync(path.join(tmp, 'tokens.json'), JSON.stringify({ tokens: [
+    { name: 'lab', room: 'lab-3', roles: ['read', 'submit'], sha256: crypto.createHash('sha256').update(token).digest('hex') }] }));
+  server = spawn(SERVER, ['--listen', grpcAddr, '--web-listen', '127.0.0.1:' + webPort, '--admin-listen', '127.0.0.1:' + adminPort,
+    '--data-dir', path.join(tmp, 'data'), '--workers', '2', '--tokens', path.join(tmp, 'tokens.json')], { stdio: ['ignore', 'inherit', 'pipe'] });
+  server.stderr.on('data', (d) => {
+    serverLog += d;
+    process.stderr.write(d);
+  });
+  await eventually(async () => (await fetch(web + '/api/session').catch(() => ({}))).status === 401, 'the web port');
+  // A fitted job with its PSD (CSV of three sections), one with a dynamic ADEV (a second SVG
+  // document beside the panels), five reference sessions by camera count and their baseline,
+  // and a session checked against it.
+  jobs.fit = submit(FIXTURE, '--fit', 'auto', '--psd', '--label', 'kind=fit');
+  jobs.dynamic = submit(simulate('dyn.c3d', '--h0', '4e-4', '--duration', '900', '--markers', '1', '--seed', '4'), '--dynamic', '120', '--label', 'kind=dynamic');
+  jobs.refs = [];
+  for (let k = 0; k < 5; k++) {
+    const f = simulate(`ref${k}.c3d`, '--h0', '4e-6', '--duration', '60', '--markers', '1', '--seed', String(20 + k));
+    jobs.refs.push(submit(f, '--fit', 'auto', '--label', 'set=ref', '--label', 'cameras=' + (4 + k)));
+  }
+  for (const id of [jobs.fit, jobs.dynamic, ...jobs.refs]) await done(id);
+  cli('baseline', 'create', 'ref', '--label', 'set=ref');
+  jobs.checked = submit(simulate('checked.c3d', '--h0', '9e-6', '--duration', '60', '--markers', '1', '--seed', '40'), '--label', 'session=checked');
+  await done(jobs.checked);
+  browser = await chromium.launch({
+    executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
+    args: ['--no-sandbox', '--disable-gpu', '--no-first-run', '--disable-background-networking', '--disable-component-update', '--disable-sync'],
+  });
+});
+
+after(async () => {
+  if (browser) await browser.close();
+  if (server) {
+    server.kill('SIGTERM');
+    await new Promise((r) => server.once('exit', r));
+  }
+  fs.rmSync(tmp, { recursive: true, force: true });
+});
+
+test('the CSV download is the file `result --csv` writes, byte for byte', async () => {
+  const { context, page } = await loggedIn();
+  for (const id of [jobs.fit, jobs.checked]) {
+    await page.goto(web + '/jobs/' + id);
+    await page.waitForSelector('#download-csv');
+    const [download] = await Promise.all([page.waitForEvent('download'), page.click('#download-csv')]);
+    assert.equal(download.suggestedFilename(), 'job-' + id + '.csv');
+    const csv = fs.readFileSync(await download.path(), 'utf8');
+    assert.equal(csv, cli('result', id, '--csv'), 'jobs/' + id);
+  }
+  const csv = cli('result', jobs.fit, '--csv');
+  assert.match(csv, /^channel,estimator,m,tau_s,dev,lo,hi,terms,edf,alpha\n/);
+  assert.match(csv, /\n# fit\nchannel,parameter,value,unit,ci95_lo,ci95_hi\n/);
+  assert.match(csv, /\n# psd\nchannel,kind,f_hz,value,unit\n/);
+  await context.close();
+});
+
+test('Download SVG is one click, one file: the whole plot, as `result --plot` draws it', async () => {
+  const { context, page } = await loggedIn();
+  for (const id of [jobs.fit, jobs.checked, jobs.dynamic]) {
+    await page.goto(web + '/jobs/' + id);
+    await page.waitForSelector('svg.adev');
+    const downloads = [];
+    page.on('download', (d) => downloads.push(d));
+    await page.click('#download-svg');
+    await eventually(async () => downloads.length > 0, 'the SVG download', 30);
+    await new Promise((r) => setTimeout(r, 1500));  // any further download would have started
+    page.removeAllListeners('download');
+    assert.equal(downloads.length, 1, 'jobs/' + id);
+    assert.equal(downloads[0].suggestedFilename(), 'job-' + id + '.svg');
+    const svg = fs.readFileSync(await downloads[0].path(), 'utf8');
+    fs.writeFileSync(path.join(SHOTS, `download-${id === jobs.dynamic ? 'dynamic' : id === jobs.checked ? 'checked' : 'fit'}.svg`), svg);
+    const mine = path.join(tmp, `plot-${id}.svg`);
+    execFileSync(CLI, ['result', id, '--plot', path.join(tmp, 'job-' + id + '.svg'), '--server', grpcAddr, '--token-file', tokenFile, '-o', path.join(tmp, 'out.txt')]);
+    fs.renameSync(path.join(tmp, 'job-' + id + '.svg'), mine);
+    const cliSvg = fs.readFileSync(mine, 'utf8');
+    if (id !== jobs.dynamic) {
+      assert.equal(svg, cliSvg, 'one page without a dynamic ADEV: the same bytes as result --plot');
+    } else {
+      // The CLI's panels and its dynamic-ADEV file, both in the one document.
+      const dyn = fs.readFileSync(path.join(tmp, `job-${id}-dynamic.svg`), 'utf8');
+      assert.ok(svg.includes(cliSvg.slice(cliSvg.indexOf('>') + 1, cliSvg.lastIndexOf('</svg>'))), 'the panels');
+      assert.ok(svg.includes(dyn.slice(dyn.indexOf('>') + 1, dyn.lastIndexOf('</svg>'))), 'the dynamic ADEV');
+    }
+    // A well-formed document the browser draws.
+    const parsed = await page.evaluate((text) => {
+      const d = new DOMParser().parseFromString(text, 'image/svg+xml');
+      return { error: d.querySelector('parsererror') ? d.querySelector('parsererror').textContent : '', panels: d.querySelectorAll('svg').length };
+    }, svg);
+    assert.equal(parsed.error, '', 'jobs/' + id);
+    assert.equal(parsed.panels, id === jobs.dynamic ? 3 : 1);
+  }
+  await context.close();
+});
+
+test('a label filter may be written label=k=v as well as label=k%3Dv', async () => {
+  for (const q of ['label=kind=fit', 'label=kind%3Dfit']) {
+    const listed = (await api('/api/jobs?' + q)).jobs.map((j) => String(j.id));
+    assert.deepEqual(listed, [jobs.fit], q);
+  }
+  for (const q of ['label=set=ref&by=cameras', 'label=set%3Dref&by=cameras']) {
+    const r = await get('/api/study?' + q);
+    assert.equal(r.status, 200, r.body);
+    assert.equal(JSON.parse(r.body).study.members.length, jobs.refs.length, q);
+  }
+  assert.match((await get('/api/jobs?label=kind')).body, /label filter must be key=value/);
+});
+
+test("the study's coefficient axis has a padded range for equal values and zero-width intervals", async () => {
+  const { context, page } = await loggedIn();
+  const real = await api('/api/study?label=set=ref&by=cameras');
+  // As the server's, then every member with the same h_0 and an interval of no width, and the
+  // other coefficients gone; then two members' h_0 one part in a million apart.
+  const variants = {
+    real: (s) => s,
+    equal: (s) => {
+      for (const ch of s.study.channels) {
+        const v = ch.coefficients.h_0.value[0];
+        ch.coefficients = { units: ch.coefficients.units, h_0: { value: ch.coefficients.h_0.value.map(() => v), ci95: ch.coefficients.h_0.value.map(() => [v, v]) } };
+      }
+      return s;
+    },
+    close: (s) => {
+      for (const ch of s.study.channels) {
+        const v = 3.7e-6;
+        ch.coefficients = { h_0: { value: ch.coefficients.h_0.value.map((x, k) => v * (1 + 1e-6 * k)), ci95: [] } };
+      }
+      return s;
+    },
+  };
+  for (const [name, change] of Object.entries(variants)) {
+    await page.unroute('**/api/study*');
+    await page.route('**/api/study*', (route) => route.fulfill({ status: 200, contentType: 'application/json', body: JSON.stringify(change(structuredClone(real))) }));
+    await page.goto(web + '/studies?label=set%3Dref&by=cameras');
+    await page.waitForSelector('svg.coefficients-plot');
+    for (const svg of await page.locator('svg.coefficients-plot').all()) {
+      const ticks = await svg.locator('text.y-tick').evaluateAll((ts) => ts.map((t) => ({ text: t.textContent, y: Number(t.getAttribute('y')) - 4 })));
+      const dots = await svg.locator('circle').evaluateAll((cs) => cs.map((c) => Number(c.getAttribute('cy'))));
+      assert.ok(ticks.length >= 2, `${name}: ${JSON.stringify(ticks)}`);
+      assert.equal(new Set(ticks.map((t) => t.text)).size, ticks.length, `${name}: the tick labels differ`);
+      for (const y of dots) {
+        assert.ok(y > 15 + 5 && y < 270 - 5, `${name}: a dot at ${y} is inside the box, off its edges`);
+        if (name !== 'real') {
+          assert.ok(ticks.some((t) => t.y < y) && ticks.some((t) => t.y > y), `${name}: a tick above and below ${y}: ${JSON.stringify(ticks)}`);
+        }
+      }
+      assert.deepEqual((await overlaps(page, 'svg.coefficients-plot text.y-tick')).out, [], name);
+    }
+    await page.locator('section.study-channel').first().screenshot({ path: path.join(SHOTS, `study-axis-${name}.png`) });
+  }
+  await context.close();
+});
+
+test("the band's bound labels never overlap, for any warn and alert bounds", async () => {
+  const { context, page } = await loggedIn();
+  await page.goto(web + '/jobs/' + jobs.checked);
+  await page.waitForSelector('#check svg.band');
+  const real = await overlaps(page, '#check svg.band text.bound');
+  assert.deepEqual(real, { count: 5, out: [] });
+  await page.locator('#check').screenshot({ path: path.join(SHOTS, 'check-band.png') });
+  // Many bounds, close and far, drawn by the page's own code.
+  const check = (await api('/api/jobs/' + jobs.checked)).check;
+  let seed = 7;
+  const rand = () => ((seed = (seed * 1103515245 + 12345) % 2147483648) / 2147483648);
+  const cases = [[2, 2.2], [2.5, 3], [0.01, 0.02], [0.2, 60], [3, 3], [0, 3]];
+  for (let k = 0; k < 200; k++) {
+    const warn = 10 ** (rand() * 3 - 1.5);
+    cases.push([warn, warn * (1 + rand() * (rand() < 0.5 ? 0.2 : 5))]);
+  }
+  const bad = await page.evaluate(([c, cs]) => {
+    const out = [];
+    for (const [warn, alert] of cs) {
+      const band = Panels.checkBand({ ...c, warn_t: warn, alert_t: alert });
+      document.body.append(band);
+      const boxes = [...band.querySelectorAll('text.bound')].map((e) => e.getBBox());
+      if (boxes.length !== new Set([-alert, -warn, 0, warn, alert]).size) out.push(['labels', boxes.length, warn, alert]);
+      for (let i = 0; i < boxes.length; i++) {
+        for (let j = i + 1; j < boxes.length; j++) {
+          const a = boxes[i], b = boxes[j];
+          if (a.x < b.x + b.width && b.x < a.x + a.width && a.y < b.y + b.height && b.y < a.y + a.height) out.push([warn, alert]);
+        }
+        if (boxes[i].y < 0) out.push(['above the picture', warn, alert]);
+      }
+      band.remove();
+    }
+    return out;
+  }, [check, cases]);
+  assert.deepEqual(bad, []);
+  // The close case, drawn to look at.
+  await page.route('**/api/jobs/' + jobs.checked, async (route) => {
+    const r = await route.fetch();
+    const j = await r.json();
+    j.check.warn_t = 2;
+    j.check.alert_t = 2.3;
+    await route.fulfill({ response: r, body: JSON.stringify(j) });
+  });
+  await page.goto(web + '/jobs/' + jobs.checked);
+  await page.waitForSelector('#check svg.band');
+  assert.deepEqual(await overlaps(page, '#check svg.band text.bound'), { count: 5, out: [] });
+  await page.locator('#check').screenshot({ path: path.join(SHOTS, 'check-band-close.png') });
+  await context.close();
+});
+
+test("the ADEV plots draw the check's band from band_low, band_high and tau_s as `result --plot` does", async () => {
+  const { context, page } = await loggedIn();
+  await page.goto(web + '/jobs/' + jobs.checked);
+  await page.waitForSelector('svg.adev rect.baseline-band');
+  const check = (await api('/api/jobs/' + jobs.checked)).check;
+  assert.ok(['ok', 'warn', 'alert'].includes(check.verdict), JSON.stringify(check));
+  const shown = await page.locator('svg.adev rect.baseline-band').evaluateAll((rs) => rs.map((r) => ({
+    key: r.dataset.key, tau_s: Number(r.dataset.tauS), low: Number(r.dataset.lowMm), high: Number(r.dataset.highMm), h: Number(r.getAttribute('height')) })));
+  assert.ok(shown.length > 0);
+  for (const s of shown) {
+    const v = check.values.find((x) => x.key === s.key);
+    assert.ok(v, s.key);
+    assert.deepEqual([s.tau_s, s.low, s.high], [v.tau_s, v.band_low, v.band_high], s.key);
+    assert.ok(s.h > 0, s.key);
+  }
+  // The same values banded on the same channels as the CLI's plot of the job.
+  const file = path.join(tmp, 'checked-plot.svg');
+  execFileSync(CLI, ['result', jobs.checked, '--plot', file, '--server', grpcAddr, '--token-file', tokenFile, '-o', path.join(tmp, 'out.txt')]);
+  const cliBands = [...fs.readFileSync(file, 'utf8').matchAll(/<rect class='baseline-band' data-key='([^']*)'/g)].map((m) => m[1]).sort();
+  assert.deepEqual(shown.map((s) => s.key).sort(), cliBands);
+  // Each value's diamond sits between its band's edges exactly when it is inside the band.
+  for (const sec of await page.locator('section.channel').all()) {
+    const marks = await sec.locator('svg.adev').evaluate((svg) => [...svg.querySelectorAll('path.checked-value')].map((p) => {
+      const r = svg.querySelector(`rect.baseline-band[data-key="${p.dataset.key}"]`);
+      const y = Number(p.getAttribute('d').split(/[ ,ML]+/)[2]) + 5;
+      return { mm: Number(p.dataset.mm), low: Number(r.dataset.lowMm), high: Number(r.dataset.highMm), y, top: Number(r.getAttribute('y')), bottom: Number(r.getAttribute('y')) + Number(r.getAttribute('height')) };
+    }));
+    for (const m of marks) assert.equal(m.y >= m.top && m.y <= m.bottom, m.mm >= m.low && m.mm <= m.high, JSON.stringify(m));
+  }
+  await page.locator('section.channel').first().screenshot({ path: path.join(SHOTS, 'job-band.png') });
+  await context.close();
+});
+
+test("/api names states as the CLI does, and a browser gets an HTML 404 page", async () => {
+  const job = await api('/api/jobs/' + jobs.fit);
+  const cliJob = JSON.parse(cli('status', jobs.fit, '--json'));
+  assert.equal(job.state, 'SUCCEEDED');
+  assert.equal(job.state, cliJob.state);
+  for (const s of ['succeeded', 'SUCCEEDED', 'JOB_STATE_SUCCEEDED']) {
+    const listed = (await api('/api/jobs?state=' + s)).jobs;
+    assert.ok(listed.length >= 7 && listed.every((j) => j.state === 'SUCCEEDED'), s);
+  }
+  const rooms = (await api('/api/rooms')).rooms;
+  assert.ok(rooms[0].jobs.every((j) => /^[A-Z]+$/.test(j.state)), JSON.stringify(rooms[0].jobs.map((j) => j.state)));
+  // JSON for scripts, a page for browsers.
+  const missing = await get('/api/jobs/999999');
+  assert.equal(missing.status, 404);
+  assert.match(missing.type, /application\/json/);
+  assert.match(JSON.parse(missing.body).error, /jobs\/999999 does not exist/);
+  assert.match((await get('/api/nope')).type, /application\/json/);
+  const { context, page } = await loggedIn();
+  for (const [p, want] of [['/jobs/999999', /jobs\/999999 does not exist/], ['/no-such-page', /there is no page \/no-such-page/], ['/jobs/12abc', /there is no page/]]) {
+    const r = await page.goto(web + p);
+    assert.equal(r.status(), 404, p);
+    assert.match(r.headers()['content-type'], /text\/html/, p);
+    assert.equal(await page.getAttribute('main', 'data-status'), '404', p);
+    assert.match(await page.textContent('#error-message'), want, p);
+    assert.equal(await page.locator('a[href="/jobs"]').count(), 1, p);
+  }
+  await page.screenshot({ path: path.join(SHOTS, 'not-found.png') });
+  // A script in a label of a missing page's address is text.
+  const r = await page.goto(web + '/%3Cimg%20src=x%20onerror=window.__xss=1%3E');
+  assert.equal(r.status(), 404);
+  assert.equal(await page.evaluate(() => window.__xss), undefined);
+  assert.equal(await page.locator('img').count(), 0);
+  // Without a session the job's page still sends the browser to the login.
+  const anon = await browser.newContext();
+  const p2 = await anon.newPage();
+  await p2.goto(web + '/jobs/' + jobs.fit);
+  await p2.waitForURL(/\/login\?next=/);
+  await anon.close();
+  await context.close();
+});
+
+test('failed logins are logged, counted in /metrics and slowed per address', async () => {
+  const metric = async (via, reason) => {
+    const text = await (await fetch(admin + '/metrics')).text();
+    const m = text.match(new RegExp(`^mocapnoise_web_login_failures_total\\{(?=[^}]*reason="${reason}")(?=[^}]*via="${via}")[^}]*\\} (\\S+)$`, 'm'));
+    return m ? Number(m[1]) : NaN;
+  };
+  assert.equal(await metric('login', 'unknown_token'), 0);
+  const login = (t) => fetch(web + '/login', { method: 'POST', headers: { 'Content-Type': 'application/json', Origin: web }, body: JSON.stringify({ token: t }) });
+  // The free failures, then the first backoff (1 s): refused unread, even the right token.
+  const statuses = [];
+  for (let k = 0; k < 4; k++) statuses.push((await login('wrong-' + k)).status);
+  assert.deepEqual(statuses, [401, 401, 401, 401]);
+  const throttled = await login(token);
+  assert.equal(throttled.status, 429);
+  assert.equal(throttled.headers.get('retry-after'), '1');
+  assert.match(await throttled.text(), /too many unknown tokens/);
+  assert.equal((await login('wrong-again')).status, 429);
+  assert.equal(await metric('login', 'unknown_token'), 4);
+  assert.equal(await metric('login', 'throttled'), 2);
+  // After the wait the right token is let in, and the address starts afresh.
+  await new Promise((r) => setTimeout(r, 1100));
+  assert.equal((await login(token)).status, 200);
+  assert.equal((await login('wrong-after')).status, 401);
+  // Unknown Bearer tokens count too; a malformed body is counted as such.
+  assert.equal((await get('/api/jobs', { Authorization: 'Bearer nope' })).status, 401);
+  assert.equal(await metric('bearer', 'unknown_token'), 1);
+  assert.equal((await fetch(web + '/login', { method: 'POST', headers: { 'Content-Type': 'application/json' }, body: '[]' })).status, 400);
+  assert.equal(await metric('login', 'malformed'), 1);
+  // Logged with the address and never the token; the throttled tries once a backoff.
+  await eventually(async () => /web login refused \(bearer, unknown_token\)/.test(serverLog), 'the log lines', 10);
+  const lines = serverLog.split('\n').filter((l) => l.includes('web login refused'));
+  assert.equal(lines.filter((l) => l.includes('(login, unknown_token) from 127.0.0.1')).length, 5, lines.join('\n'));
+  assert.equal(lines.filter((l) => l.includes('(login, throttled)')).length, 1, lines.join('\n'));
+  assert.ok(lines.every((l) => !l.includes('wrong-') && !l.includes(token)), lines.join('\n'));
+});
+
+test('no page had a script error or a CSP violation', () => {
+  assert.deepEqual(pageErrors, []);
+});
