@@ -1,6 +1,8 @@
 # mocapnoise_plot: the SVG plots of analysis results, a library of its own so that tests and
 # mocapnoised's web interface (the job's SVG download) draw what `result --plot` draws. Its
-# headers are included as "plot/plot.h".
+# headers are included as "plot/plot.h". Its own find_package: a service-only build
+# (-DMOCAPNOISE_BUILD_CLIENT=OFF) finds nlohmann_json in core/ only, out of this directory's view.
+find_package(nlohmann_json 3.11 CONFIG REQUIRED)
 add_library(mocapnoise_plot STATIC
   plot.cc
   plot_axes.cc
