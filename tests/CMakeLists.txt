@@ -79,8 +79,7 @@ if(MOCAPNOISE_BUILD_CLIENT)
   mocapnoise_test(cli_body_test SOURCES cli_body_test.cc LIBS mocapnoise_test_support nlohmann_json::nlohmann_json)
   add_dependencies(cli_body_test mocapnoise)
   mocapnoise_test(plot_unit_test SOURCES plot_unit_test.cc LIBS mocapnoise_plot)
-  mocapnoise_test(csv_output_test SOURCES csv_output_test.cc ${PROJECT_SOURCE_DIR}/client/analysis_csv.cc
-                  LIBS nlohmann_json::nlohmann_json)
+  mocapnoise_test(csv_output_test SOURCES csv_output_test.cc LIBS mocapnoise_report nlohmann_json::nlohmann_json)
   target_include_directories(csv_output_test PRIVATE ${PROJECT_SOURCE_DIR}/client)
   # The SVG of `analyze --plot`, parsed (Python's xml.etree): legend, curves, components,
   # ticks, titles and the pages of a 26-marker file (issue 16 item 7).
@@ -192,6 +191,8 @@ if(MOCAPNOISE_BUILD_SERVICE)
   mocapnoise_test(web_auth_test SOURCES web_auth_test.cc LIBS mocapnoise_server)
   mocapnoise_test(web_compress_test SOURCES web_compress_test.cc LIBS mocapnoise_server ZLIB::ZLIB)
   mocapnoise_test(web_jobs_api_test SOURCES web_jobs_api_test.cc LIBS mocapnoise_server)
+  mocapnoise_test(web_query_test SOURCES web_query_test.cc LIBS mocapnoise_server)
+  mocapnoise_test(web_login_throttle_test SOURCES web_login_throttle_test.cc LIBS mocapnoise_server)
   mocapnoise_test(loopback_test SOURCES loopback_test.cc LIBS mocapnoise_api)
 endif()
 
