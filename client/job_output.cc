@@ -65,9 +65,11 @@ void PrintJobLine(const v1::Job& j, std::ostream& out) {
     out << buf << Escaped(j.stage());
   }
   if (j.has_error()) out << "  " << j.error().code() << ": " << Escaped(j.error().message());
-  // The check column: "check ok", "check alert: x oadev@1s grew: ..." (the reason when not ok).
+  // The check column: "check ok", "check alert: x oadev@1s grew: ..." (the reason when not ok),
+  // "check ok (repeat of jobs/12)": a repeat is marked whatever its verdict.
   if (HasCheck(j.check())) {
     out << "  check " << j.check().verdict();
+    if (!j.check().repeat_of().empty()) out << " (repeat of " << Escaped(j.check().repeat_of()) << ")";
     if (j.check().verdict() != "ok" && !j.check().reason().empty()) {
       out << ": " << Escaped(j.check().reason());
     }

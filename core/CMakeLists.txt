@@ -73,6 +73,7 @@ add_library(mocapnoise_core STATIC
   study/study.cc
   monitor/channel_fingerprint.cc
   monitor/channel_match.cc
+  monitor/not_compared.cc
   monitor/room_check.cc
 )
 add_library(mocapnoise::core ALIAS mocapnoise_core)

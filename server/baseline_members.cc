@@ -3,7 +3,9 @@
 #include <algorithm>
 #include <cstdio>
 #include <map>
+#include <optional>
 #include <set>
+#include <string>
 
 #include "job_study.h"
 #include "mocapnoise/api/digest.h"
@@ -43,19 +45,17 @@ LeftOut Left(int64_t id, const std::string& why, std::string category) {
   return LeftOut{id, JobName(id) + " (" + why + ")", std::move(category)};
 }
 
-bool HasCurve(const nlohmann::json& analysis, const std::string& estimator) {
-  const nlohmann::json channels = analysis.value("channels", nlohmann::json::array());
-  return std::any_of(channels.begin(), channels.end(), [&](const nlohmann::json& c) {
-    return c.is_object() && c.value("curves", nlohmann::json::object()).contains(estimator);
-  });
-}
-
 // One job of the selection: a candidate member, or why it is none.
 std::optional<LeftOut> Examine(JobStore& store, const JobRecord& job, const BaselineQuery& q,
                                Examined* out) {
   if (job.state != JobState::kSucceeded) {
     const std::string state = JobStateName(job.state);
-    return Left(job.id, state + (job.error_message.empty() ? "" : ": " + job.error_message), state);
+    // QUEUED, RUNNING, RECEIVING: not analysed yet; a member once it has succeeded and the
+    // baseline is made again.
+    const std::string why = !IsFinal(job.state) ? "not analysed yet: create the baseline again "
+                                                  "once it has SUCCEEDED"
+                                                : job.error_message;
+    return Left(job.id, state + (why.empty() ? "" : ": " + why), state);
   }
   if (job.check && job.check->verdict == "alert") {
     return Left(job.id, "its check was alert: a faulty session is no reference", "alerted");
@@ -86,11 +86,11 @@ std::optional<LeftOut> Examine(JobStore& store, const JobRecord& job, const Base
   if (!HasCurve(out->analysis, estimator)) {
     const std::string asked = meta.spec.estimators().empty() ? "oadev" : meta.spec.estimators();
     return Left(job.id,
-                "no " + estimator + " curve: analysed with --estimator " + report::Escaped(asked),
+                "no " + estimator + " curve: analysed with --estimator " + asked,
                 "without a " + estimator + " curve");
   }
   out->job = job;
-  out->words = FingerprintWords(meta.spec, q.estimator);
+  out->words = FingerprintWords(EffectiveWords(SpecWords(meta.spec), out->analysis), q.estimator);
   out->digest = RecordingDigest(job, meta);
   return std::nullopt;
 }
@@ -118,6 +118,63 @@ std::string Summary(const BaselineQuery& q, size_t matched, const std::vector<Le
 
 }  // namespace
 
+bool HasCurve(const nlohmann::json& analysis, const std::string& estimator) {
+  const nlohmann::json channels = analysis.value("channels", nlohmann::json::array());
+  return std::any_of(channels.begin(), channels.end(), [&](const nlohmann::json& c) {
+    return c.is_object() && c.value("curves", nlohmann::json::object()).contains(estimator);
+  });
+}
+
+std::vector<std::string> SpecWords(const pb::AnalysisSpec& spec) {
+  std::vector<std::string> words;
+  for (const auto& [word, value] : CurveWords(spec)) words.push_back(word + " " + value);
+  return words;
+}
+
+std::vector<std::string> EffectiveWords(const std::vector<std::string>& words,
+                                        const nlohmann::json& analysis) {
+  const nlohmann::json input = analysis.value("input", nlohmann::json::object());
+  std::string unit;
+  double rate_hz = 0;
+  if (input.is_object()) {
+    if (input.contains("unit") && input["unit"].is_string()) unit = input["unit"];
+    if (input.contains("rate_hz") && input["rate_hz"].is_number()) rate_hz = input["rate_hz"];
+  }
+  auto value_of = [&](const std::string& name) {
+    for (const std::string& w : words) {
+      if (WordName(w) == name) return w.substr(std::min(w.size(), name.size() + 1));
+    }
+    return std::string();
+  };
+  const bool resampled = value_of("--resample") != "(not given)";
+  std::optional<double> alpha;
+  try {
+    if (const std::string a = value_of("--alpha"); !a.empty() && a != "(identified)")
+      alpha = std::stod(a);
+  } catch (const std::exception&) {  // an unreadable word is compared as it is
+  }
+  std::vector<std::string> out;
+  for (const std::string& w : words) {
+    const std::string name = WordName(w);
+    if (name == "--unit" && !unit.empty()) {
+      out.push_back("--unit " + unit);
+    } else if (name == "--rate" && rate_hz > 0) {
+      char buf[64];
+      std::snprintf(buf, sizeof buf, "--rate %g", rate_hz);
+      out.push_back(buf);
+    } else if (name == "--max-gap" && !resampled) {
+      continue;
+    } else if (name == "--totdev-bias-correction" && alpha && *alpha > -1) {
+      out.push_back("--totdev-bias-correction off");
+    } else if (name == "--alpha" && alpha && *alpha < -1) {
+      out.push_back("--alpha -2 or below");  // 0.750 for every alpha < -1
+    } else {
+      out.push_back(w);
+    }
+  }
+  return out;
+}
+
 std::vector<std::string> FingerprintWords(const std::vector<std::string>& words,
                                           Estimator estimator) {
   const bool totdev = estimator == Estimator::kTotdev;
@@ -135,9 +192,7 @@ std::vector<std::string> FingerprintWords(const std::vector<std::string>& words,
 }
 
 std::vector<std::string> FingerprintWords(const pb::AnalysisSpec& spec, Estimator estimator) {
-  std::vector<std::string> words;
-  for (const auto& [word, value] : CurveWords(spec)) words.push_back(word + " " + value);
-  return FingerprintWords(words, estimator);
+  return FingerprintWords(SpecWords(spec), estimator);
 }
 
 std::string DifferingWord(const std::vector<std::string>& words,
@@ -153,7 +208,7 @@ std::string DifferingWord(const std::vector<std::string>& words,
       const std::string name = WordName(w);
       const std::string mine = value_of(words, name), theirs = value_of(base_words, name);
       if (mine != theirs) {
-        return report::Escaped(mine) + " where " + base_has + " " + report::Escaped(theirs);
+        return mine + " where " + base_has + " " + theirs;
       }
     }
   }
@@ -168,7 +223,7 @@ std::string NotStatic(const nlohmann::json& analysis) {
 
 std::string Selection(const BaselineQuery& q) {
   std::string s;
-  for (const auto& [k, v] : q.labels) s += (s.empty() ? "" : ", ") + report::Escaped(k + "=" + v);
+  for (const auto& [k, v] : q.labels) s += (s.empty() ? "" : ", ") + k + "=" + v;
   if (s.empty()) s = "room " + q.room;
   if (q.last_n > 0) s += ", the last " + std::to_string(q.last_n);
   return s;

@@ -28,10 +28,25 @@ struct BaselineQuery;
 // bounds, and every other option (fit, PSD, static check, dynamic) no curve at all.
 std::vector<std::string> FingerprintWords(const pb::AnalysisSpec& spec, Estimator estimator);
 
+// CurveWords(spec) as "--word value" strings.
+std::vector<std::string> SpecWords(const pb::AnalysisSpec& spec);
+
 // The same filter over stored "--word value" strings (a baseline stored before it was
 // narrowed keeps every curve word).
 std::vector<std::string> FingerprintWords(const std::vector<std::string>& words,
                                           Estimator estimator);
+
+// The fingerprint words as the analysis used them, so an option that changes no value does not
+// switch a check off: --unit and --rate name the unit and rate the analysis read (`analysis`'
+// input.unit and input.rate_hz: "--unit mm" whether given or from the file; left as they are
+// when the document lacks them), --max-gap is dropped without --resample (it bridges resampled
+// cells only), and a totdev bias correction with a fixed --alpha above -1 is off (it applies at
+// alpha <= -1 only, core/stability/confidence.cc; alpha -2 and below share one factor).
+std::vector<std::string> EffectiveWords(const std::vector<std::string>& words,
+                                        const nlohmann::json& analysis);
+
+// Whether the analysis computed a curve of `estimator` ("oadev") for some channel.
+bool HasCurve(const nlohmann::json& analysis, const std::string& estimator);
 
 // "" when the two lists agree, else the first word that differs: "--hampel off where the
 // baseline has --hampel 1s,5" (`base_has` names the other side: "the baseline has").

@@ -48,12 +48,16 @@ inline std::map<std::string, std::string> Labels(
   return {m.begin(), m.end()};
 }
 
-// A client's string quoted in an error message: escaped and cut to 64 bytes, so that a huge
-// name cannot make the status (sent as trailing metadata) larger than a client accepts.
+// A client's string quoted in an error message: cut to 64 bytes (at a UTF-8 character's start),
+// so that a huge name cannot make the status (sent as trailing metadata) larger than a client
+// accepts. Not escaped: a message is escaped once, where it is output (the CLI, the server's
+// log), as file names in messages are; escaping here too showed "a\\tb" for a name "a<TAB>b".
 inline std::string Shown(const std::string& s) {
   constexpr size_t kShownBytes = 64;
-  if (s.size() <= kShownBytes) return report::Escaped(s);
-  return report::Escaped(s.substr(0, kShownBytes)) + "... (" + std::to_string(s.size()) + " bytes)";
+  if (s.size() <= kShownBytes) return s;
+  size_t cut = kShownBytes;
+  while (cut > 0 && (static_cast<unsigned char>(s[cut]) & 0xc0) == 0x80) --cut;
+  return s.substr(0, cut) + "... (" + std::to_string(s.size()) + " bytes)";
 }
 
 inline Status CheckLabels(const std::map<std::string, std::string>& labels) {

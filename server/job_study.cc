@@ -22,7 +22,7 @@ bool CarriesAll(const JobRecord& job, const JobStudyQuery& q) {
 
 std::string Selection(const JobStudyQuery& q) {
   std::string s = "room " + q.room;
-  for (const auto& [k, v] : q.labels) s += ", " + report::Escaped(k + "=" + v);
+  for (const auto& [k, v] : q.labels) s += ", " + k + "=" + v;
   return s;
 }
 
@@ -113,9 +113,9 @@ JobStudy BuildJobStudy(JobStore& store, const JobStudyQuery& q) {
     for (size_t w = 0; w < words.size(); ++w) {
       if (words[w] == words0[w]) continue;
       throw SpecError(Described(members[k], file_names[k]) + " was analysed with " +
-                      words[w].first + " " + report::Escaped(words[w].second) + " but " +
+                      words[w].first + " " + words[w].second + " but " +
                       Described(members.front(), file_names.front()) + " with " + words0[w].first +
-                      " " + report::Escaped(words0[w].second) +
+                      " " + words0[w].second +
                       ": a study compares curves computed alike (narrow the labels, or "
                       "resubmit with the same analysis options)");
     }

@@ -19,11 +19,34 @@ namespace mocapnoise::server {
 
 namespace {
 
+std::vector<std::vector<ChannelValue>> MemberChannels(const pb::Baseline& b);
+
+// The members' RMS within-session log_se per key, from their stored channel values as the
+// baseline combined them (a baseline stored before it kept within_log_se).
+std::map<std::string, double> MembersWithin(const pb::Baseline& b) {
+  std::map<std::string, double> sum;
+  std::map<std::string, int> count;
+  for (const auto& m : SharedChannelValues(MemberChannels(b), nullptr)) {
+    for (const FingerprintValue& v : CombineChannels(m).values) {
+      sum[v.key] += v.log_se * v.log_se;
+      ++count[v.key];
+    }
+  }
+  for (auto& [key, s] : sum) s = std::sqrt(s / count[key]);
+  return sum;
+}
+
 Baseline CoreBaseline(const pb::Baseline& b) {
   Baseline out;
   out.members = b.jobs_size();
+  const bool stored = std::any_of(b.values().begin(), b.values().end(),
+                                  [](const pb::BaselineValue& v) { return v.within_log_se() > 0; });
+  const std::map<std::string, double> within =
+      stored ? std::map<std::string, double>() : MembersWithin(b);
   for (const pb::BaselineValue& v : b.values()) {
-    out.values.push_back({v.key(), v.mean_log(), v.sd_log(), v.members()});
+    const auto w = within.find(v.key());
+    out.values.push_back({v.key(), v.mean_log(), v.sd_log(), v.members(),
+                          stored ? v.within_log_se() : w == within.end() ? 0 : w->second});
   }
   return out;
 }
@@ -72,7 +95,7 @@ std::string NothingInCommon(const std::vector<Fingerprint>& members,
     std::string keys;
     for (const FingerprintValue& v : members[k].values) keys += (keys.empty() ? "" : ", ") + v.key;
     out += (out.empty() ? "" : "; ") + JobName(ids[k]) + " has " +
-           (keys.empty() ? "none (no curve point at tau0, 1, 10 or 100 s)" : report::Escaped(keys));
+           (keys.empty() ? "none (no curve point at tau0, 1, 10 or 100 s)" : keys);
   }
   return out + (members.size() > 3 ? "; ..." : "");
 }
@@ -94,6 +117,29 @@ std::string RepeatOf(JobStore& store, const BaselineRecord& active, const pb::Ba
     if (c.recording_sha256() == digest) return JobName(earlier.job_id);
   }
   return "";
+}
+
+// The baseline's stored words as its members' analyses used them (EffectiveWords). A baseline
+// stored before kept the flags as given ("--unit (from the file)"): those are read from its
+// newest member's stored result, which analysed alike.
+std::vector<std::string> StoredWordsAsUsed(JobStore& store, const pb::Baseline& b,
+                                           std::vector<std::string> words) {
+  const bool as_given = std::any_of(words.begin(), words.end(), [](const std::string& w) {
+    return w == "--unit (from the file)" || w == "--rate (not given)";
+  });
+  nlohmann::json analysis = nlohmann::json::object();
+  if (as_given && b.jobs_size() > 0) {
+    try {
+      const int64_t id = ParseJobName(b.jobs(b.jobs_size() - 1));
+      if (const std::optional<std::string> r = id > 0 ? store.GetResult(id) : std::nullopt) {
+        analysis = nlohmann::json::parse(*r);
+      }
+    } catch (const StoreError&) {
+      throw;
+    } catch (const std::exception&) {  // a member gone or unreadable: the words as stored
+    }
+  }
+  return EffectiveWords(words, analysis);
 }
 
 pb::RoomCheck NotChecked(const std::string& baseline, const std::string& why) {
@@ -170,16 +216,25 @@ pb::RoomCheck CheckAgainst(JobStore& store, const BaselineRecord& active, const 
   if (!estimator) {
     return NotChecked(b.name(), "the baseline names an unknown estimator " + b.estimator());
   }
-  // Only the words that move a fingerprint value (a baseline stored before that kept more).
+  const nlohmann::json analysis = nlohmann::json::parse(result_json);
+  if (!HasCurve(analysis, b.estimator())) {
+    const std::string asked = meta.spec.estimators().empty() ? "oadev" : meta.spec.estimators();
+    return NotChecked(b.name(), "the estimator differs: the baseline is of " + b.estimator() +
+                                    ", this job was analysed with --estimator " + asked +
+                                    " (no " + b.estimator() + " curve to compare)");
+  }
+  // Only the words that move a fingerprint value, with the values the analyses used (a
+  // baseline stored before that kept more, and the flags as given).
   const std::vector<std::string> want = FingerprintWords(
-      std::vector<std::string>(b.analysis_options().begin(), b.analysis_options().end()),
+      StoredWordsAsUsed(store, b,
+                        {b.analysis_options().begin(), b.analysis_options().end()}),
       *estimator);
-  if (const std::string differs =
-          DifferingWord(FingerprintWords(meta.spec, *estimator), want, "the baseline has");
+  if (const std::string differs = DifferingWord(
+          FingerprintWords(EffectiveWords(SpecWords(meta.spec), analysis), *estimator), want,
+          "the baseline has");
       !differs.empty()) {
     return NotChecked(b.name(), "analysed with " + differs);
   }
-  const nlohmann::json analysis = nlohmann::json::parse(result_json);
   if (const std::string why = NotStatic(analysis); !why.empty()) return NotChecked(b.name(), why);
   const std::string digest = RecordingDigest(job, meta);
   const std::string repeat_of = RepeatOf(store, active, b, job, digest);
@@ -209,6 +264,10 @@ pb::RoomCheck CheckAgainst(JobStore& store, const BaselineRecord& active, const 
   out.set_repeat_of(repeat_of);
   if (match) {
     for (const std::string& n : match->notes) out.add_notes(n);
+  }
+  // The baseline's kinds and taus this job has no value of: named, not dropped in silence.
+  for (const std::string& n : NotComparedNotes(core, FingerprintOf(member, *estimator))) {
+    out.add_notes(n);
   }
   return out;
 }
@@ -316,6 +375,7 @@ std::optional<pb::Baseline> CreateRoomBaseline(JobStore& store, const BaselineQu
     p->set_mean_log(v.mean_log);
     p->set_sd_log(v.sd_log);
     p->set_members(v.members);
+    p->set_within_log_se(v.within_log_se);
   }
   record.room = q.room;
   record.name = q.name;

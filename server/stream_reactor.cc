@@ -61,7 +61,7 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
 
   void OnFailed(const Status& st) override {
     if (st.error_code() == StatusCode::INTERNAL || st.error_code() == StatusCode::UNAVAILABLE) {
-      spdlog::error("stream job {}: {}", job_id_, st.error_message());
+      spdlog::error("stream job {}: {}", job_id_, report::Escaped(st.error_message()));
     }
     AbandonLogged(st.error_message());
   }

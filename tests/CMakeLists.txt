@@ -36,6 +36,7 @@ mocapnoise_test(simulate_test SOURCES simulate_test.cc LIBS mocapnoise_core)
 mocapnoise_test(fit_test SOURCES fit_test.cc LIBS mocapnoise_core)
 mocapnoise_test(compare_study_test SOURCES compare_study_test.cc LIBS mocapnoise_report)
 mocapnoise_test(monitor_test SOURCES monitor_test.cc LIBS mocapnoise_core)
+mocapnoise_test(room_short_session_test SOURCES room_short_session_test.cc LIBS mocapnoise_core)
 mocapnoise_test(recovery_test SOURCES recovery_test.cc LIBS mocapnoise_core)
 mocapnoise_test(avar_correlation_test SOURCES avar_correlation_test.cc LIBS mocapnoise_core)
 mocapnoise_test(model_average_test SOURCES model_average_test.cc LIBS mocapnoise_core)
@@ -123,7 +124,7 @@ if(MOCAPNOISE_BUILD_SERVICE AND MOCAPNOISE_BUILD_CLIENT)
   add_custom_target(mocapnoise_python_stubs ALL
     DEPENDS ${py_stubs}/mocapnoise/v1/noise_analysis_service_pb2_grpc.py)
   foreach(suite api options errors durability security bad_input load config ops soak replicas
-                monitor_findings
+                monitor_findings monitor_tester
                 cancel_reasons stream_float stream_files web
                 hardening_identity hardening_disk hardening_limits hardening_amplification
                 hardening_connections study
@@ -187,6 +188,7 @@ if(MOCAPNOISE_BUILD_SERVICE)
   mocapnoise_test(dynamic_cost_test SOURCES dynamic_cost_test.cc LIBS mocapnoise_server)
   mocapnoise_test(documented_contracts_test SOURCES documented_contracts_test.cc LIBS mocapnoise_server)
   mocapnoise_test(room_metrics_test SOURCES room_metrics_test.cc LIBS mocapnoise_server)
+  mocapnoise_test(room_words_test SOURCES room_words_test.cc LIBS mocapnoise_server)
   mocapnoise_test(disk_reserve_test SOURCES disk_reserve_test.cc LIBS mocapnoise_server)
   mocapnoise_test(web_auth_test SOURCES web_auth_test.cc LIBS mocapnoise_server)
   mocapnoise_test(web_compress_test SOURCES web_compress_test.cc LIBS mocapnoise_server ZLIB::ZLIB)

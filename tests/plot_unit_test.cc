@@ -208,5 +208,63 @@ TEST(PlotComponents, NamesAUserKnows) {
   EXPECT_EQ(DescribeComponent("gauss_markov_2", fit, "mm", tau0).title, "Gauss–Markov");
 }
 
+// Issue 13, outside tester's finding 8: at 100 Hz tau0 is 10^-2, a whole decade, so the axis
+// began at it and the baseline's band and the checked value's diamond there were half clipped
+// by the panel's frame. Each mark now lies wholly inside the plot area, at 100 Hz and 120 Hz,
+// and at a whole decade on the right (100 s) too.
+TEST(PlotBaseline, TheBandAndDiamondAtTau0AreInsideThePanel) {
+  for (const double rate_hz : {100.0, 120.0, 1000.0}) {
+    const double tau0_s = 1 / rate_hz;
+    json curve = json::array();
+    for (double tau = tau0_s; tau <= 100.0 * 1.0001; tau *= 10) {
+      curve.push_back({{"tau_s", tau}, {"dev", 0.02}, {"lo", 0.018}, {"hi", 0.022}});
+    }
+    curve.push_back({{"tau_s", 100.0}, {"dev", 0.02}, {"lo", 0.01}, {"hi", 0.04}});
+    json values = json::array();
+    for (const double tau : {tau0_s, 100.0}) {
+      values.push_back({{"key", tau == 100.0 ? "x oadev@100s" : "x oadev@tau0"},
+                        {"kind", "x"},
+                        {"estimator", "oadev"},
+                        {"verdict", "ok"},
+                        {"tau_s", tau},
+                        {"value_mm", 0.02},
+                        {"baseline_geomean_mm", 0.02},
+                        {"band_low_mm", 0.016},
+                        {"band_high_mm", 0.025}});
+    }
+    const json analysis = {
+        {"input", {{"rate_hz", rate_hz}}},
+        {"channels", json::array({{{"name", "M1.x"}, {"unit", "mm"}, {"curves", {{"oadev", curve}}}}})},
+        {"room_check",
+         {{"verdict", "ok"}, {"baseline", "ref"}, {"alert_t", 5.0}, {"values", values}}}};
+    const std::vector<std::string> pages = PlotPages(analysis, "p.svg");
+    ASSERT_EQ(pages.size(), 1u);
+    const std::string& svg = pages[0];
+    auto number_after = [&](size_t from, const std::string& attr) {
+      const size_t at = svg.find(attr + "='", from);
+      EXPECT_NE(at, std::string::npos) << attr;
+      return std::stod(svg.substr(at + attr.size() + 2));
+    };
+    const size_t clip = svg.find("<clipPath");
+    ASSERT_NE(clip, std::string::npos);
+    const double x0 = number_after(clip, "x"), x1 = x0 + number_after(clip, "width");
+    int bands = 0, diamonds = 0;
+    for (size_t at = svg.find("class='baseline-band'"); at != std::string::npos;
+         at = svg.find("class='baseline-band'", at + 1), ++bands) {
+      const double x = number_after(at, "x"), w = number_after(at, "width");
+      EXPECT_GE(x, x0) << rate_hz << " Hz: a band starts left of the frame";
+      EXPECT_LE(x + w, x1) << rate_hz << " Hz: a band ends right of the frame";
+    }
+    for (size_t at = svg.find("class='checked-value'"); at != std::string::npos;
+         at = svg.find("class='checked-value'", at + 1), ++diamonds) {
+      const double x = number_after(at, "data-x");
+      EXPECT_GE(x - 5, x0) << rate_hz << " Hz: a diamond crosses the left edge";
+      EXPECT_LE(x + 5, x1) << rate_hz << " Hz: a diamond crosses the right edge";
+    }
+    EXPECT_EQ(bands, 2);
+    EXPECT_EQ(diamonds, 2);
+  }
+}
+
 }  // namespace
 }  // namespace mocapnoise::cli::plot

@@ -60,7 +60,7 @@ std::vector<BaselineMark> BaselineMarks(const json& analysis, const std::string&
 std::vector<LegendEntry> DrawBaseline(std::ostream& svg, const Axes& a,
                                       const std::vector<BaselineMark>& marks, const json& check) {
   if (marks.empty()) return {};
-  constexpr double kHalfWidth = 6;
+  constexpr double kHalfWidth = kBaselineMarkHalfWidthPx;
   for (const BaselineMark& m : marks) {
     const double x = a.X(m.tau_s), top = a.Y(m.high_mm), bottom = a.Y(m.low_mm);
     svg << "<rect class='baseline-band' data-key='" << XmlEscaped(m.key) << "' data-tau-s='"

@@ -14,6 +14,9 @@
 
 namespace mocapnoise::cli::plot {
 
+// The band and the checked value's diamond reach this far either side of the value's tau.
+inline constexpr double kBaselineMarkHalfWidthPx = 6;
+
 struct BaselineMark {
   std::string key, verdict;
   double tau_s = 0, value_mm = 0, geomean_mm = 0, low_mm = 0, high_mm = 0;

@@ -192,7 +192,15 @@ Axes PanelAxes(double px, double py, const Curve& c, const FitView& f,
   }
   if (std::isfinite(low)) ys.push_back(low / 5);  // room for components below the curve
   ys.insert(ys.end(), f.total_dev.begin(), f.total_dev.end());
-  return AxesCovering(px, py, xs, ys);
+  Axes a = AxesCovering(px, py, xs, ys);
+  // A mark is drawn kBaselineMarkHalfWidthPx either side of its tau: at a whole decade (tau0 of
+  // 100 Hz is 10^-2) it would sit on the frame, half clipped, so the axis gets a decade more.
+  for (const BaselineMark& m : baseline) {
+    const Area p = a.PlotArea();
+    if (a.X(m.tau_s) - kBaselineMarkHalfWidthPx < p.x0 + 1) a.lx0 -= 1;
+    if (a.X(m.tau_s) + kBaselineMarkHalfWidthPx > p.x1 - 1) a.lx1 += 1;
+  }
+  return a;
 }
 
 }  // namespace

@@ -180,10 +180,17 @@ ChannelMatch MatchChannels(const Baseline& baseline,
                                 [&](const BaselineValue& b) { return b.key == v.key; });
     const auto b = std::find_if(baseline.values.begin(), baseline.values.end(),
                                 [&](const BaselineValue& x) { return x.key == v.key; });
-    // The same standardised deviation r = (ln v - m) / s against the baseline's own m and s.
+    // The same standardised deviation r = (ln v - m) / s against the baseline's own m and s,
+    // and the session's own error beyond the members' (q = (se^2 - w^2) / s^2) the same in
+    // units of s: its log_se on the baseline's scale is sqrt(w^2 + q s^2).
     const double r = (std::log(v.value) - m->mean_log) / m->sd_log;
-    out.on_scale.values.push_back(
-        {v.key, std::exp(b->mean_log + r * b->sd_log), v.log_se, v.tau_s});
+    double log_se = v.log_se;
+    if (m->within_log_se > 0 && b->within_log_se > 0) {
+      const double q = std::max(0.0, v.log_se * v.log_se - m->within_log_se * m->within_log_se) /
+                       (m->sd_log * m->sd_log);
+      log_se = std::sqrt(b->within_log_se * b->within_log_se + q * b->sd_log * b->sd_log);
+    }
+    out.on_scale.values.push_back({v.key, std::exp(b->mean_log + r * b->sd_log), log_se, v.tau_s});
   }
   return out;
 }

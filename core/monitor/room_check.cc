@@ -125,7 +125,7 @@ Baseline BuildBaseline(const std::vector<Fingerprint>& members, const CheckOptio
     double var = 0;
     for (const FingerprintValue* v : vs) var += std::pow(std::log(v->value) - mean, 2);
     var /= static_cast<double>(vs.size() - 1);
-    b.values.push_back({key, mean, std::sqrt(std::max(var, within)), b.members});
+    b.values.push_back({key, mean, std::sqrt(std::max(var, within)), b.members, std::sqrt(within)});
   }
   if (b.values.empty())
     throw SpecError("the baseline's sessions have no fingerprint value in common");
@@ -146,8 +146,10 @@ std::string Fixed(double v, int decimals) {
 double Excess(const CheckedValue& v) { return std::max({v.t, v.ewma_t, -v.t}); }
 
 // The verdicts of one session's values against the critical values of its value count.
-RoomCheck Judge(std::vector<CheckedValue> values, const CheckOptions& options, double dof) {
+RoomCheck Judge(std::vector<CheckedValue> values, const CheckOptions& options, double dof,
+                bool repeat) {
   RoomCheck out;
+  out.repeat = repeat;
   out.values = std::move(values);
   out.alert_t = SidakCritical(options.alert_alpha, out.values.size(), dof);
   out.warn_t = SidakCritical(options.warn_alpha, out.values.size(), dof);
@@ -173,15 +175,35 @@ RoomCheck Judge(std::vector<CheckedValue> values, const CheckOptions& options, d
     const bool alert = d.verdict == Verdict::kAlert;
     const bool low = !alert && -d.t >= std::max(d.t, d.ewma_t);
     const bool by_ewma = !low && d.ewma_t > d.t;
+    // A repeat moves no chart: its EWMA t is the chart's state (0 after a restart), not this
+    // session's, so the reason names the chart as unchanged instead of quoting it.
+    const std::string ewma =
+        !repeat   ? "EWMA t " + Fixed(d.ewma_t, 1)
+        : by_ewma ? "the chart stands at EWMA t " + Fixed(d.ewma_t, 1) + ", unchanged by a repeat"
+                  : "repeat: chart unchanged";
     out.reason = d.key + (low ? " is lower than the baseline: x" : " grew: x") +
                  Fixed(d.ratio, d.ratio < 10 ? 2 : 1) + " of the baseline (" +
-                 (by_ewma ? "EWMA t " + Fixed(d.ewma_t, 1) + ", session t " + Fixed(d.t, 1)
-                          : "session t " + Fixed(d.t, 1) + ", EWMA t " + Fixed(d.ewma_t, 1)) +
+                 (by_ewma ? ewma + ", session t " + Fixed(d.t, 1)
+                          : "session t " + Fixed(d.t, 1) + ", " + ewma) +
                  (alert ? ", alert above " + Fixed(out.alert_t, 1)
                         : ", warning beyond " + Fixed(out.warn_t, 1)) +
                  ")";
   }
   return out;
+}
+
+// The session's deviation from a baseline value: r (unit variance in control, the EWMA's input)
+// and t (Student t), with the session's own estimation error beyond the members' (the
+// header's q) added to the between-session spread.
+struct Deviation {
+  double r = 0, t = 0;
+};
+Deviation DeviationOf(const BaselineValue& b, const FingerprintValue& v, double n) {
+  const double d = std::log(v.value) - b.mean_log;
+  const double extra = b.within_log_se > 0 ? v.log_se * v.log_se - b.within_log_se * b.within_log_se
+                                           : 0;
+  const double q = std::max(0.0, extra) / (b.sd_log * b.sd_log);
+  return {d / (b.sd_log * std::sqrt(1 + q)), d / (b.sd_log * std::sqrt(1 + q + 1 / n))};
 }
 
 // In-control variance of the EWMA after j sessions (the header's V_j).
@@ -229,17 +251,17 @@ RoomCheck CheckNextSession(const Baseline& baseline, const Fingerprint& session,
     const auto it = std::find_if(session.values.begin(), session.values.end(),
                                  [&](const FingerprintValue& v) { return v.key == b.key; });
     if (it != session.values.end()) {  // a value the session lacks keeps its chart
-      const double r = (std::log(it->value) - b.mean_log) / b.sd_log;
-      c.ewma = lambda * r + (1 - lambda) * c.ewma;
+      const Deviation dev = DeviationOf(b, *it, n);
+      c.ewma = lambda * dev.r + (1 - lambda) * c.ewma;
       ++c.sessions;
-      values.push_back(
-          {b.key, it->value, std::exp(std::log(it->value) - b.mean_log), r / std::sqrt(1 + 1 / n),
-           c.ewma / std::sqrt(EwmaVariance(lambda, n, c.sessions)), Verdict::kOk, it->tau_s});
+      values.push_back({b.key, it->value, std::exp(std::log(it->value) - b.mean_log), dev.t,
+                        c.ewma / std::sqrt(EwmaVariance(lambda, n, c.sessions)), Verdict::kOk,
+                        it->tau_s});
     }
     next.push_back(std::move(c));
   }
   if (values.empty()) throw SpecError("the session has none of the baseline's values");
-  RoomCheck out = Judge(std::move(values), options, dof);
+  RoomCheck out = Judge(std::move(values), options, dof, false);
   SetBands(baseline, &out);
   // Control-chart practice: an alert is the signal, so the chart restarts after it and runs
   // over the sessions since the last alert (a room that was fixed is ok at once).
@@ -270,7 +292,6 @@ RoomCheck CheckRepeat(const Baseline& baseline, const Fingerprint& repeat,
   for (const BaselineValue& b : baseline.values) {
     for (const FingerprintValue& v : repeat.values) {
       if (v.key != b.key) continue;
-      const double r = (std::log(v.value) - b.mean_log) / b.sd_log;
       // The EWMA t as the counted sessions left it (0 for a chart not started or restarted).
       const auto c = std::find_if(charts.begin(), charts.end(),
                                   [&](const EwmaChart& e) { return e.key == b.key; });
@@ -278,11 +299,11 @@ RoomCheck CheckRepeat(const Baseline& baseline, const Fingerprint& repeat,
                                 ? 0
                                 : c->ewma / std::sqrt(EwmaVariance(options.lambda, n, c->sessions));
       values.push_back({b.key, v.value, std::exp(std::log(v.value) - b.mean_log),
-                        r / std::sqrt(1 + 1 / n), ewma_t, Verdict::kOk, v.tau_s});
+                        DeviationOf(b, v, n).t, ewma_t, Verdict::kOk, v.tau_s});
     }
   }
   if (values.empty()) throw SpecError("the session has none of the baseline's values");
-  RoomCheck out = Judge(std::move(values), options, n - 1);
+  RoomCheck out = Judge(std::move(values), options, n - 1, true);
   SetBands(baseline, &out);
   out.charts = charts;  // a repeat is no new session: the charts stay as they were
   return out;

@@ -5,8 +5,13 @@
 //
 // The rule, for every fingerprint value k of the baseline (n members, mean m_k and SD s_k of
 // ln value across the members, so the spread between sessions is measured, not assumed):
-//   r_k = (ln v_k - m_k) / s_k                  standardised deviation of this session
-//   t_k = r_k / sqrt(1 + 1/n)                   ~ Student t, n - 1 dof, when in control
+//   q_k = max(0, se_k^2 - w_k^2) / s_k^2        the session's own estimation error beyond the
+//                                               members' (se_k its log_se from the curve's EDF,
+//                                               w_k the members' RMS log_se): s_k holds the
+//                                               error of a member's length, a shorter session
+//                                               scatters more
+//   r_k = (ln v_k - m_k) / (s_k sqrt(1 + q_k))  standardised deviation of this session
+//   t_k = (ln v_k - m_k) / (s_k sqrt(1 + q_k + 1/n))  ~ Student t, n - 1 dof, when in control
 //   EWMA over the sessions checked since the baseline, e_j = lambda r_j + (1 - lambda) e_{j-1},
 //   e_0 = 0, with in-control variance V_j = lambda/(2 - lambda) (1 - (1 - lambda)^{2j}) +
 //   (1 - (1 - lambda)^j)^2 / n (the baseline's own error is shared by every session), so
@@ -61,6 +66,9 @@ struct BaselineValue {
   double mean_log = 0;  // mean of ln value over the members
   double sd_log = 0;    // between-session SD of ln value (at least the members' mean log_se)
   int members = 0;
+  // RMS over the members of their within-session log_se: the part of sd_log a session of the
+  // members' length brings itself (0: unknown, a session's own error is then not added).
+  double within_log_se = 0;
 };
 
 struct Baseline {
@@ -112,6 +120,9 @@ struct RoomCheck {
   // The charts after this session, one per baseline value in the baseline's order; all zero
   // after an alert (control-chart practice: the chart restarts, so a fixed room is ok at once).
   std::vector<EwmaChart> charts;
+  // CheckRepeat: no new session, the charts are left as they were (the reason says so instead
+  // of quoting an EWMA t that is only the chart's state, 0 after a restart).
+  bool repeat = false;
 };
 
 // Checks `sessions.back()` against the baseline; `sessions` are the sessions checked since the
@@ -129,6 +140,11 @@ RoomCheck CheckNextSession(const Baseline& baseline, const Fingerprint& session,
 // Whether the session has some value of the baseline (a session without is not checked and
 // leaves the charts as they are).
 bool HasBaselineValue(const Baseline& baseline, const Fingerprint& session);
+
+// One note per baseline kind the session has no value of ("y: not compared: the job has no y
+// channel") and per key of a kind it has but whose tau it does not reach ("x oadev@10s: not
+// compared: the job's curve does not reach 10 s"), so no row disappears in silence.
+std::vector<std::string> NotComparedNotes(const Baseline& baseline, const Fingerprint& session);
 
 // A job whose recording was checked against the baseline before (or is one of its members) is
 // no new session: its check has this session's t, and the EWMA as it stood after the counted
