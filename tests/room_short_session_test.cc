@@ -79,7 +79,7 @@ void Count(const RoomCheck& c, bool shifted, Rates* r, bool* detected) {
   }
 }
 
-Both Run(uint64_t first_seed, int seeds) {
+Both RunShortSessions(uint64_t first_seed, int seeds) {
   Both out;
   const CheckOptions options;
   for (uint64_t seed = first_seed; seed < first_seed + static_cast<uint64_t>(seeds); ++seed) {
@@ -115,7 +115,7 @@ Both Run(uint64_t first_seed, int seeds) {
 }
 
 TEST(RoomCheckShortSessions, GoodShortSessionsAreOkAndAShiftIsStillAlerted) {
-  const Both r = Run(1, 20);
+  const Both r = RunShortSessions(1, 20);
   EXPECT_LE(100.0 * r.own_error.false_alerts / r.own_error.in_control, 1.0);
   EXPECT_LE(100.0 * r.own_error.false_warnings / r.own_error.in_control, 10.0);
   EXPECT_GE(r.own_error.detected, 18);  // >= 90 % of 20 seeds
