@@ -57,9 +57,8 @@ void PrintCheck(const v1::RoomCheck& c, std::ostream& out) {
   for (const v1::CheckedValue& v : c.values()) {
     char ewma[32];
     std::snprintf(ewma, sizeof ewma, "%8.2f", v.ewma_t());
-    std::snprintf(buf, sizeof buf, "  %-24s %12.4g %8.3f %8.2f %8s  %s\n",
-                  Escaped(v.key()).c_str(), v.value(), v.ratio(), v.t(), repeat ? "-" : ewma,
-                  v.verdict().c_str());
+    std::snprintf(buf, sizeof buf, "  %-24s %12.4g %8.3f %8.2f %8s  %s\n", Escaped(v.key()).c_str(),
+                  v.value(), v.ratio(), v.t(), repeat ? "-" : ewma, v.verdict().c_str());
     out << buf;
   }
   if (repeat) {

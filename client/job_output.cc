@@ -69,7 +69,8 @@ void PrintJobLine(const v1::Job& j, std::ostream& out) {
   // "check ok (repeat of jobs/12)": a repeat is marked whatever its verdict.
   if (HasCheck(j.check())) {
     out << "  check " << j.check().verdict();
-    if (!j.check().repeat_of().empty()) out << " (repeat of " << Escaped(j.check().repeat_of()) << ")";
+    if (!j.check().repeat_of().empty())
+      out << " (repeat of " << Escaped(j.check().repeat_of()) << ")";
     if (j.check().verdict() != "ok" && !j.check().reason().empty()) {
       out << ": " << Escaped(j.check().reason());
     }

@@ -85,8 +85,7 @@ std::optional<LeftOut> Examine(JobStore& store, const JobRecord& job, const Base
   const std::string estimator(EstimatorName(q.estimator));
   if (!HasCurve(out->analysis, estimator)) {
     const std::string asked = meta.spec.estimators().empty() ? "oadev" : meta.spec.estimators();
-    return Left(job.id,
-                "no " + estimator + " curve: analysed with --estimator " + asked,
+    return Left(job.id, "no " + estimator + " curve: analysed with --estimator " + asked,
                 "without a " + estimator + " curve");
   }
   out->job = job;

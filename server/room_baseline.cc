@@ -46,7 +46,9 @@ Baseline CoreBaseline(const pb::Baseline& b) {
   for (const pb::BaselineValue& v : b.values()) {
     const auto w = within.find(v.key());
     out.values.push_back({v.key(), v.mean_log(), v.sd_log(), v.members(),
-                          stored ? v.within_log_se() : w == within.end() ? 0 : w->second});
+                          stored              ? v.within_log_se()
+                          : w == within.end() ? 0
+                                              : w->second});
   }
   return out;
 }
@@ -214,14 +216,13 @@ pb::RoomCheck CheckAgainst(JobStore& store, const BaselineRecord& active, const 
   if (!HasCurve(analysis, b.estimator())) {
     const std::string asked = meta.spec.estimators().empty() ? "oadev" : meta.spec.estimators();
     return NotChecked(b.name(), "the estimator differs: the baseline is of " + b.estimator() +
-                                    ", this job was analysed with --estimator " + asked +
-                                    " (no " + b.estimator() + " curve to compare)");
+                                    ", this job was analysed with --estimator " + asked + " (no " +
+                                    b.estimator() + " curve to compare)");
   }
   // Only the words that move a fingerprint value, with the values the analyses used (a
   // baseline stored before that kept more, and the flags as given).
   const std::vector<std::string> want = FingerprintWords(
-      StoredWordsAsUsed(store, b,
-                        {b.analysis_options().begin(), b.analysis_options().end()}),
+      StoredWordsAsUsed(store, b, {b.analysis_options().begin(), b.analysis_options().end()}),
       *estimator);
   if (const std::string differs = DifferingWord(
           FingerprintWords(EffectiveWords(SpecWords(meta.spec), analysis), *estimator), want,

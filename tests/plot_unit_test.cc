@@ -234,7 +234,8 @@ TEST(PlotBaseline, TheBandAndDiamondAtTau0AreInsideThePanel) {
     }
     const json analysis = {
         {"input", {{"rate_hz", rate_hz}}},
-        {"channels", json::array({{{"name", "M1.x"}, {"unit", "mm"}, {"curves", {{"oadev", curve}}}}})},
+        {"channels",
+         json::array({{{"name", "M1.x"}, {"unit", "mm"}, {"curves", {{"oadev", curve}}}}})},
         {"room_check",
          {{"verdict", "ok"}, {"baseline", "ref"}, {"alert_t", 5.0}, {"values", values}}}};
     const std::vector<std::string> pages = PlotPages(analysis, "p.svg");

@@ -58,10 +58,11 @@ Fingerprint Session(uint64_t seed, int index, double duration_s, bool shifted) {
 struct Rates {
   int seeds = 0, detected = 0, in_control = 0, false_alerts = 0, false_warnings = 0;
   void Print(const char* what) const {
-    std::printf("%s: shift alerted within 5 sessions in %d/%d seeds; of %d good sessions %d "
-                "false alerts (%.1f per 100), %d false warnings (%.1f per 100)\n",
-                what, detected, seeds, in_control, false_alerts, 100.0 * false_alerts / in_control,
-                false_warnings, 100.0 * false_warnings / in_control);
+    std::printf(
+        "%s: shift alerted within 5 sessions in %d/%d seeds; of %d good sessions %d "
+        "false alerts (%.1f per 100), %d false warnings (%.1f per 100)\n",
+        what, detected, seeds, in_control, false_alerts, 100.0 * false_alerts / in_control,
+        false_warnings, 100.0 * false_warnings / in_control);
   }
 };
 
@@ -127,7 +128,8 @@ TEST(RoomCheckShortSessions, GoodShortSessionsAreOkAndAShiftIsStillAlerted) {
 TEST(RoomCheckShortSessions, TheOwnErrorIsAddedOnlyBeyondTheMembers) {
   // t = (ln v - m) / (s sqrt(1 + q + 1/n)), q = max(0, se^2 - w^2) / s^2 (mocapnoise/monitor.h).
   std::vector<Fingerprint> members;
-  for (int k = 0; k < 10; ++k) members.push_back({{{"x oadev@1s", std::exp(k % 2 ? 0.1 : -0.1), 0.03}}});
+  for (int k = 0; k < 10; ++k)
+    members.push_back({{{"x oadev@1s", std::exp(k % 2 ? 0.1 : -0.1), 0.03}}});
   const Baseline b = BuildBaseline(members, CheckOptions{});
   ASSERT_NEAR(b.values[0].within_log_se, 0.03, 1e-12);
   const double s = b.values[0].sd_log, n = 10, d = 0.3;

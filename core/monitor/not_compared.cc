@@ -13,7 +13,7 @@ std::string KindOfKey(const std::string& key) { return key.substr(0, key.rfind('
 
 // "x oadev@10s" -> "10 s", "x oadev@tau0" -> "tau0".
 std::string TauOfKey(const std::string& key) {
-  const std::string tau = key.substr(key.rfind('@') + 1);
+  std::string tau = key.substr(key.rfind('@') + 1);
   if (tau == "tau0" || tau.empty() || tau.back() != 's') return tau;
   return tau.substr(0, tau.size() - 1) + " s";
 }

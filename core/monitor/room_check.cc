@@ -200,8 +200,8 @@ struct Deviation {
 };
 Deviation DeviationOf(const BaselineValue& b, const FingerprintValue& v, double n) {
   const double d = std::log(v.value) - b.mean_log;
-  const double extra = b.within_log_se > 0 ? v.log_se * v.log_se - b.within_log_se * b.within_log_se
-                                           : 0;
+  const double extra =
+      b.within_log_se > 0 ? v.log_se * v.log_se - b.within_log_se * b.within_log_se : 0;
   const double q = std::max(0.0, extra) / (b.sd_log * b.sd_log);
   return {d / (b.sd_log * std::sqrt(1 + q)), d / (b.sd_log * std::sqrt(1 + q + 1 / n))};
 }
