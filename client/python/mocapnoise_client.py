@@ -379,8 +379,9 @@ class Client:
 
     @_raises_typed
     def check(self, name):
-        """The job's check against its room's baseline (a RoomCheck: verdict ok | warn | alert
-        | not_checked, reason, values), or None when the room had no baseline."""
+        """The job's check against its room's baseline: a mocapnoise.v1.RoomCheck protobuf
+        message (verdict ok | warn | alert | not_checked, reason, values, repeat_of, notes;
+        json_format.MessageToDict for a dict), or None when the room had no baseline."""
         job = self.stub.GetJob(pb.GetJobRequest(name=name), metadata=self._md(), timeout=30)
         return job.check if job.check.verdict else None
 
