@@ -117,6 +117,9 @@ class MonitorTesterTest(unittest.TestCase):
         self.assertEqual(rep["check"]["verdict"], "ok", rep["check"])
         self.assertIn(f"check ok (repeat of {j['name']})", self.list_line(rep["name"]))
         self.assertNotIn("repeat of", self.list_line(j["name"]))
+        rc, out, err = self.cli("status", rep["name"])
+        self.assertEqual(rc, 0, err)
+        self.assertIn(f"check ok (repeat of {j['name']})", out.splitlines()[0])
         # An alerted file's chart restarts; its repeat does not quote the restarted 0.
         bad = self.recording("bad", 751, h0=4 * H0)
         a = self.submit(bad)
