@@ -18,6 +18,10 @@ namespace {
 using testing_support::kLeaseS;
 using testing_support::StoreContract;
 
+// Checks, after the last test, that no test left its directory behind.
+[[maybe_unused]] ::testing::Environment* const kNoTempLeftovers =
+    ::testing::AddGlobalTestEnvironment(new testing_support::NoTempLeftovers);
+
 TEST_P(StoreContract, CreateIsIdempotentAndDetectsConflicts) {
   JobStore& s = Store();
   CreateOutcome a = s.CreateJob(Job("r1"));

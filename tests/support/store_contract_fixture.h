@@ -6,12 +6,14 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <functional>
 #include <memory>
 #include <pqxx/pqxx>
 #include <string>
+#include <vector>
 
 #include "store/pg_job_store.h"
 #include "store/sqlite_job_store.h"
@@ -25,6 +27,11 @@ inline std::string PgDsn() {
   return dsn ? dsn : "";
 }
 
+// The prefix of this process's test directories in the temporary directory.
+inline std::string TempPrefix() {
+  return "mocapnoise-contract-" + std::to_string(::getpid()) + "-";
+}
+
 class StoreContract : public ::testing::TestWithParam<std::string> {
  protected:
   void SetUp() override {
@@ -35,13 +42,16 @@ class StoreContract : public ::testing::TestWithParam<std::string> {
       n.exec("DROP SCHEMA public CASCADE");
       n.exec("CREATE SCHEMA public");
     } else {
-      dir_ = std::filesystem::temp_directory_path() /
-             ("mocapnoise-contract-" + std::to_string(::getpid()) + "-" +
-              ::testing::UnitTest::GetInstance()->current_test_info()->name());
+      // One directory per test, named without the '/' of "Test/sqlite": with it the test
+      // made a nested directory and removed only the inner one, leaving the outer behind.
+      std::string name = ::testing::UnitTest::GetInstance()->current_test_info()->name();
+      std::replace(name.begin(), name.end(), '/', '-');
+      dir_ = std::filesystem::temp_directory_path() / (TempPrefix() + name);
       std::filesystem::remove_all(dir_);
       std::filesystem::create_directories(dir_);
     }
   }
+  // Runs after a failed assertion too (gtest calls TearDown whatever the test body did).
   void TearDown() override {
     store_.reset();
     if (!dir_.empty()) std::filesystem::remove_all(dir_);
@@ -72,6 +82,26 @@ class StoreContract : public ::testing::TestWithParam<std::string> {
 
   std::filesystem::path dir_;
   std::unique_ptr<JobStore> store_;
+};
+
+// Registered once by the suite: fails the run if a test left a directory of this process in
+// the temporary directory (hundreds had piled up), and removes what it finds.
+class NoTempLeftovers : public ::testing::Environment {
+ public:
+  void TearDown() override {
+    std::vector<std::filesystem::path> left;
+    std::error_code ec;
+    for (const auto& e :
+         std::filesystem::directory_iterator(std::filesystem::temp_directory_path(), ec)) {
+      if (e.path().filename().string().rfind(TempPrefix(), 0) == 0) {
+        left.push_back(e.path());
+      }
+    }
+    for (const auto& p : left) {
+      ADD_FAILURE() << "a store contract test left " << p << " behind";
+      std::filesystem::remove_all(p, ec);
+    }
+  }
 };
 
 }  // namespace mocapnoise::server::testing_support
