@@ -36,6 +36,7 @@ add_library(mocapnoise_server STATIC
   store/job_state.cc
   store/sqlite_job_store.cc
   store/sqlite_read_pool.cc
+  store/sqlite_connection.cc
   store/sqlite_monitor_store.cc
   store/pg_monitor_store.cc
   thread_priority.cc

@@ -174,6 +174,25 @@ TEST_P(StoreContract, ReceivingJobsAndUploads) {
   EXPECT_EQ(j->state, JobState::kQueued);
   EXPECT_EQ(j->meta, "meta2");
   EXPECT_EQ(j->size_bytes, 99u);
+  EXPECT_FALSE(s.CancelReceiving(id, "late", "meta3")) << "only a RECEIVING job";
+  EXPECT_EQ(s.GetJob(id)->meta, "meta2");
+
+  // A stream that broke: cancelled with its reason and the meta it had (its frame count).
+  NewJob broken = Job("s2");
+  broken.job.state = JobState::kReceiving;
+  broken.job.recording_path = "";
+  const int64_t broken_id = s.CreateJob(broken).job.id;
+  EXPECT_TRUE(s.CancelReceiving(broken_id, "the stream ended: over the limit",
+                                std::string("\0frames=7", 9)));
+  auto b = s.GetJob(broken_id);
+  EXPECT_EQ(b->state, JobState::kCancelled);
+  EXPECT_EQ(b->stage, CancelledStage("the stream ended: over the limit"));
+  EXPECT_EQ(b->meta, std::string("\0frames=7", 9));
+  EXPECT_GT(b->end_ms, 0);
+  auto claimed = s.ClaimNext("w");
+  ASSERT_TRUE(claimed);
+  EXPECT_EQ(claimed->id, id) << "the finished stream is the only work, not the broken one";
+  EXPECT_FALSE(s.ClaimNext("w"));
 
   UploadRecord u{"room-a/u1", "room-a", std::string("\0hdr", 4), "/data/u1.part", 0, 0};
   s.PutUpload(u);

@@ -85,6 +85,9 @@ class FaultyStore : public JobStore {
   std::optional<JobRecord> RequestCancel(int64_t id, const std::string& reason) override {
     return real_.RequestCancel(id, reason);
   }
+  bool CancelReceiving(int64_t id, const std::string& reason, const std::string& meta) override {
+    return real_.CancelReceiving(id, reason, meta);
+  }
   bool FinishReceiving(int64_t id, const std::string& recording_path, uint64_t size_bytes,
                        const std::string& meta) override {
     return real_.FinishReceiving(id, recording_path, size_bytes, meta);

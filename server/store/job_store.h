@@ -155,6 +155,9 @@ class JobStore {
   // QUEUED/RECEIVING -> CANCELLED at once, with stage "cancelled: <reason>" (who or what
   // cancelled it, e.g. a stream that went idle); RUNNING -> cancel_requested. Final: unchanged.
   virtual std::optional<JobRecord> RequestCancel(int64_t id, const std::string& reason) = 0;
+  // RECEIVING -> CANCELLED with stage "cancelled: <reason>" and the stream's `meta` (how many
+  // frames it had taken in), when a stream ends in an error. False when it was not RECEIVING.
+  virtual bool CancelReceiving(int64_t id, const std::string& reason, const std::string& meta) = 0;
   // RECEIVING -> QUEUED once a stream's recording is on disk.
   virtual bool FinishReceiving(int64_t id, const std::string& recording_path, uint64_t size_bytes,
                                const std::string& meta) = 0;

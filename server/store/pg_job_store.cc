@@ -100,17 +100,26 @@ JobRecord RowToJob(const pqxx::row& r) {
   return j;
 }
 
+}  // namespace
+
+void PrepareJobReads(pqxx::connection& c) {
+  c.prepare("job_by_id", std::string("SELECT ") + kJobColumns + " FROM jobs WHERE id = $1");
+  c.prepare("labels_of_job", "SELECT key, value FROM job_labels WHERE job_id = $1");
+  c.prepare("check_of_job", PgCheckOfJobSql());
+}
+
+namespace {
+
 void LoadLabels(pqxx::transaction_base& t, const std::vector<JobRecord*>& jobs) {
   for (JobRecord* j : jobs) {
-    for (const auto& row :
-         t.exec_params("SELECT key, value FROM job_labels WHERE job_id = $1", j->id)) {
+    for (const auto& row : t.exec_prepared("labels_of_job", j->id)) {
       j->labels[row[0].as<std::string>()] = row[1].as<std::string>();
     }
   }
 }
 
 std::optional<JobRecord> GetJobIn(pqxx::transaction_base& t, int64_t id) {
-  auto r = t.exec_params(std::string("SELECT ") + kJobColumns + " FROM jobs WHERE id = $1", id);
+  auto r = t.exec_prepared("job_by_id", id);
   if (r.empty()) return std::nullopt;
   JobRecord j = RowToJob(r[0]);
   LoadLabels(t, {&j});
@@ -447,6 +456,17 @@ std::optional<JobRecord> PgJobStore::RequestCancel(int64_t id, const std::string
         NowMs(), id, CancelledStage(reason));
     NotifyJob(t, id);
     return GetJobIn(t, id);
+  });
+}
+
+bool PgJobStore::CancelReceiving(int64_t id, const std::string& reason, const std::string& meta) {
+  return With([&](pqxx::work& t) {
+    auto r = t.exec_params(
+        "UPDATE jobs SET state = 'CANCELLED', end_ms = $1, stage = $2, cancel_requested = true, "
+        "meta_hex = $3 WHERE id = $4 AND state = 'RECEIVING' RETURNING id",
+        NowMs(), CancelledStage(reason), api::HexEncode(meta), id);
+    if (!r.empty()) NotifyJob(t, id);
+    return !r.empty();
   });
 }
 

@@ -82,10 +82,13 @@ ALTER TABLE job_checks ADD COLUMN recording_sha256 TEXT;
 CREATE INDEX job_checks_recording ON job_checks (baseline_id, recording_sha256, seq);
 )sql";
 
+std::string PgCheckOfJobSql() {
+  return std::string("SELECT ") + kCheckColumns + " FROM job_checks WHERE job_id = $1";
+}
+
 void LoadChecks(pqxx::transaction_base& t, const std::vector<JobRecord*>& jobs) {
   for (JobRecord* j : jobs) {
-    auto r = t.exec_params(
-        std::string("SELECT ") + kCheckColumns + " FROM job_checks WHERE job_id = $1", j->id);
+    auto r = t.exec_prepared("check_of_job", j->id);
     if (!r.empty()) j->check = RowToCheck(r[0]);
   }
 }

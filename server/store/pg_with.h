@@ -11,8 +11,12 @@
 
 namespace mocapnoise::server {
 
+// Declares on `c` the statements every GetJob runs (the job's row, labels and check), so the
+// server parses them once per connection, not on every status query.
+void PrepareJobReads(pqxx::connection& c);
+
 struct PgJobStore::Conn {
-  explicit Conn(const std::string& dsn) : c(dsn) {}
+  explicit Conn(const std::string& dsn) : c(dsn) { PrepareJobReads(c); }
   pqxx::connection c;
 };
 
@@ -50,6 +54,9 @@ auto PgJobStore::With(F&& f) {
 extern const char* const kPgMonitorMigration;
 // Schema migration 3: each check's recording digest, indexed per baseline.
 extern const char* const kPgCheckDigestMigration;
+
+// The SQL of a job's check by job id ($1), prepared as "check_of_job" (PrepareJobReads).
+std::string PgCheckOfJobSql();
 
 // Each job's check, when it has one.
 void LoadChecks(pqxx::transaction_base& t, const std::vector<JobRecord*>& jobs);

@@ -69,17 +69,29 @@ constexpr const char* kJobColumns =
 
 using Statement = SqliteStatement;
 
-SqliteJobStore::SqliteJobStore(const std::string& path, int max_attempts, double lease_s)
-    : path_(path), max_attempts_(max_attempts), lease_ms_(static_cast<int64_t>(lease_s * 1000)) {
-  if (sqlite3_open_v2(path.c_str(), &db_,
+namespace {
+
+// The writer connection. FULLMUTEX although mu_ serializes its users: it costs nothing here.
+sqlite3* OpenWriter(const std::string& path) {
+  sqlite3* db = nullptr;
+  if (sqlite3_open_v2(path.c_str(), &db,
                       SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_FULLMUTEX,
                       nullptr) != SQLITE_OK) {
-    std::string msg = db_ ? sqlite3_errmsg(db_) : "out of memory";
-    sqlite3_close(db_);
-    db_ = nullptr;
+    std::string msg = db ? sqlite3_errmsg(db) : "out of memory";
+    sqlite3_close(db);
     throw StoreError("cannot open " + path + ": " + msg);
   }
-  sqlite3_busy_timeout(db_, 5000);
+  sqlite3_busy_timeout(db, 5000);
+  return db;
+}
+
+}  // namespace
+
+SqliteJobStore::SqliteJobStore(const std::string& path, int max_attempts, double lease_s)
+    : db_(OpenWriter(path)),
+      path_(path),
+      max_attempts_(max_attempts),
+      lease_ms_(static_cast<int64_t>(lease_s * 1000)) {
   // FULL: WAL with NORMAL can lose the last commits on power loss; "an accepted job is never
   // lost" needs the fsync at every commit (SQLite docs, "PRAGMA synchronous").
   Exec("PRAGMA journal_mode=WAL");
@@ -91,26 +103,24 @@ SqliteJobStore::SqliteJobStore(const std::string& path, int max_attempts, double
   reads_.Acquire();  // fails here, at start, if the database cannot be read
 }
 
-SqliteJobStore::~SqliteJobStore() {
-  if (db_) sqlite3_close(db_);
-}
+SqliteJobStore::~SqliteJobStore() = default;
 
 void SqliteJobStore::Exec(const char* sql) {
   char* err = nullptr;
-  if (sqlite3_exec(db_, sql, nullptr, nullptr, &err) != SQLITE_OK) {
+  if (sqlite3_exec(db_.get(), sql, nullptr, nullptr, &err) != SQLITE_OK) {
     std::string msg = err ? err : "unknown error";
     sqlite3_free(err);
     throw StoreError("sqlite (" + path_ + "): " + msg);
   }
 }
 
-void SqliteJobStore::LoadLabels(sqlite3* db, JobRecord& job) {
+void SqliteJobStore::LoadLabels(SqliteConnection& db, JobRecord& job) {
   Statement s(db, "SELECT key, value FROM job_labels WHERE job_id = ?");
   s.Bind(1, job.id);
   while (s.Step()) job.labels[s.Text(0)] = s.Text(1);
 }
 
-std::optional<JobRecord> SqliteJobStore::GetJobLocked(sqlite3* db, int64_t id) {
+std::optional<JobRecord> SqliteJobStore::GetJobLocked(SqliteConnection& db, int64_t id) {
   std::string sql = std::string("SELECT ") + kJobColumns + " FROM jobs WHERE id = ?";
   Statement s(db, sql.c_str());
   s.Bind(1, id);
@@ -149,7 +159,7 @@ CreateOutcome SqliteJobStore::CreateJob(const NewJob& nj) {
         .Bind(8, static_cast<int64_t>(in.size_bytes))
         .BindBlob(9, in.meta);
     ins.Step();
-    int64_t id = sqlite3_last_insert_rowid(db_);
+    int64_t id = sqlite3_last_insert_rowid(db_.get());
     for (const auto& [k, v] : in.labels) {
       Statement l(db_, "INSERT INTO job_labels (job_id, key, value) VALUES (?,?,?)");
       l.Bind(1, id).Bind(2, k).Bind(3, v);
@@ -163,7 +173,7 @@ CreateOutcome SqliteJobStore::CreateJob(const NewJob& nj) {
     Exec("COMMIT");
     return {*GetJobLocked(db_, id), true, false};
   } catch (...) {
-    sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
+    sqlite3_exec(db_.get(), "ROLLBACK", nullptr, nullptr, nullptr);
     throw;
   }
 }
@@ -261,7 +271,7 @@ int SqliteJobStore::RescueExpired() {
     Exec("COMMIT");
     return n;
   } catch (...) {
-    sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
+    sqlite3_exec(db_.get(), "ROLLBACK", nullptr, nullptr, nullptr);
     throw;
   }
 }
@@ -296,7 +306,7 @@ bool SqliteJobStore::CompleteWith(int64_t id, int attempt, const std::string& re
     Exec("COMMIT");
     return true;
   } catch (...) {
-    sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
+    sqlite3_exec(db_.get(), "ROLLBACK", nullptr, nullptr, nullptr);
     throw;
   }
 }
@@ -352,6 +362,17 @@ std::optional<JobRecord> SqliteJobStore::RequestCancel(int64_t id, const std::st
     s.Step();
   }
   return GetJobLocked(db_, id);
+}
+
+bool SqliteJobStore::CancelReceiving(int64_t id, const std::string& reason,
+                                     const std::string& meta) {
+  std::lock_guard lock(mu_);
+  Statement s(db_,
+              "UPDATE jobs SET state = 'CANCELLED', end_ms = ?, stage = ?, cancel_requested = 1, "
+              "meta = ? WHERE id = ? AND state = 'RECEIVING'");
+  s.Bind(1, NowMs()).Bind(2, CancelledStage(reason)).BindBlob(3, meta).Bind(4, id);
+  s.Step();
+  return s.Changes() == 1;
 }
 
 bool SqliteJobStore::FinishReceiving(int64_t id, const std::string& recording_path,
@@ -435,7 +456,7 @@ int SqliteJobStore::RecoverInterrupted(const std::function<bool(int64_t)>& suspe
     Exec("COMMIT");
     return n;
   } catch (...) {
-    sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
+    sqlite3_exec(db_.get(), "ROLLBACK", nullptr, nullptr, nullptr);
     throw;
   }
 }

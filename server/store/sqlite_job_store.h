@@ -11,6 +11,7 @@
 #include <mutex>
 
 #include "store/job_store.h"
+#include "store/sqlite_connection.h"
 #include "store/sqlite_read_pool.h"
 
 namespace mocapnoise::server {
@@ -36,6 +37,7 @@ class SqliteJobStore final : public JobStore {
   bool Requeue(int64_t id, int attempt) override;
   bool MarkCancelled(int64_t id, int attempt) override;
   std::optional<JobRecord> RequestCancel(int64_t id, const std::string& reason) override;
+  bool CancelReceiving(int64_t id, const std::string& reason, const std::string& meta) override;
   bool FinishReceiving(int64_t id, const std::string& recording_path, uint64_t size_bytes,
                        const std::string& meta) override;
   std::optional<std::string> GetResult(int64_t id) override;
@@ -65,15 +67,15 @@ class SqliteJobStore final : public JobStore {
   static const char* const kMonitorSchema;
   void MigrateChecks();
   void Exec(const char* sql);
-  std::optional<JobRecord> GetJobLocked(sqlite3* db, int64_t id);
-  void LoadLabels(sqlite3* db, JobRecord& job);
-  static void LoadCheck(sqlite3* db, JobRecord& job);
+  std::optional<JobRecord> GetJobLocked(SqliteConnection& db, int64_t id);
+  void LoadLabels(SqliteConnection& db, JobRecord& job);
+  static void LoadCheck(SqliteConnection& db, JobRecord& job);
   bool CompleteWith(int64_t id, int attempt, const std::string& result_json,
                     const CheckRecord* check);
   void InsertCheck(int64_t job_id, const CheckRecord& check);  // inside the writer's transaction
 
-  std::mutex mu_;  // the writer
-  sqlite3* db_ = nullptr;
+  std::mutex mu_;        // the writer
+  SqliteConnection db_;  // the writer, with its prepared statements
   std::string path_;
   SqliteReadPool reads_{path_};  // after path_, which it is built from
   int max_attempts_;

@@ -104,7 +104,7 @@ void SqliteJobStore::MigrateChecks() {
       "ON job_checks(baseline_id, recording_sha256, seq)");
 }
 
-void SqliteJobStore::LoadCheck(sqlite3* db, JobRecord& job) {
+void SqliteJobStore::LoadCheck(SqliteConnection& db, JobRecord& job) {
   Statement s(db, SelectChecks("WHERE job_id = ?").c_str());
   s.Bind(1, job.id);
   if (s.Step()) job.check = RowToCheck(s);
@@ -227,7 +227,7 @@ int SqliteJobStore::FillCheckDigests(
     }
     Exec("COMMIT");
   } catch (...) {
-    sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
+    sqlite3_exec(db_.get(), "ROLLBACK", nullptr, nullptr, nullptr);
     throw;
   }
   return static_cast<int>(missing.size());

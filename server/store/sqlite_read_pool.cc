@@ -4,17 +4,13 @@
 
 namespace mocapnoise::server {
 
-SqliteReadPool::~SqliteReadPool() {
-  for (sqlite3* db : idle_) sqlite3_close(db);
-}
-
 SqliteReadPool::Connection SqliteReadPool::Acquire() {
   {
     std::lock_guard lock(mu_);
     if (!idle_.empty()) {
-      sqlite3* db = idle_.back();
+      std::unique_ptr<SqliteConnection> db = std::move(idle_.back());
       idle_.pop_back();
-      return Connection(*this, db);
+      return Connection(*this, std::move(db));
     }
   }
   sqlite3* db = nullptr;
@@ -26,12 +22,12 @@ SqliteReadPool::Connection SqliteReadPool::Acquire() {
     throw StoreError("cannot open " + path_ + " for reading: " + msg);
   }
   sqlite3_busy_timeout(db, 5000);
-  return Connection(*this, db);
+  return Connection(*this, std::make_unique<SqliteConnection>(db));
 }
 
-void SqliteReadPool::Release(sqlite3* db) {
+void SqliteReadPool::Release(std::unique_ptr<SqliteConnection> db) {
   std::lock_guard lock(mu_);
-  idle_.push_back(db);
+  idle_.push_back(std::move(db));
 }
 
 }  // namespace mocapnoise::server

@@ -6,31 +6,34 @@
 
 #include <sqlite3.h>
 
+#include <memory>
 #include <mutex>
 #include <string>
 #include <vector>
+
+#include "store/sqlite_connection.h"
 
 namespace mocapnoise::server {
 
 class SqliteReadPool {
  public:
   explicit SqliteReadPool(std::string path) : path_(std::move(path)) {}
-  ~SqliteReadPool();
   SqliteReadPool(const SqliteReadPool&) = delete;
   SqliteReadPool& operator=(const SqliteReadPool&) = delete;
 
   // A connection for the lifetime of this object, returned to the pool afterwards.
   class Connection {
    public:
-    Connection(SqliteReadPool& pool, sqlite3* db) : pool_(pool), db_(db) {}
-    ~Connection() { pool_.Release(db_); }
+    Connection(SqliteReadPool& pool, std::unique_ptr<SqliteConnection> db)
+        : pool_(pool), db_(std::move(db)) {}
+    ~Connection() { pool_.Release(std::move(db_)); }
     Connection(const Connection&) = delete;
     Connection& operator=(const Connection&) = delete;
-    sqlite3* get() const { return db_; }
+    SqliteConnection& get() const { return *db_; }
 
    private:
     SqliteReadPool& pool_;
-    sqlite3* db_;
+    std::unique_ptr<SqliteConnection> db_;
   };
 
   // Reuses an idle connection or opens one (as many as there are concurrent readers; idle
@@ -38,10 +41,10 @@ class SqliteReadPool {
   Connection Acquire();
 
  private:
-  void Release(sqlite3* db);
+  void Release(std::unique_ptr<SqliteConnection> db);
   const std::string path_;
   std::mutex mu_;
-  std::vector<sqlite3*> idle_;
+  std::vector<std::unique_ptr<SqliteConnection>> idle_;  // each with its prepared statements
 };
 
 }  // namespace mocapnoise::server

@@ -1,24 +1,41 @@
 #pragma once
 // A prepared SQLite statement (RAII, 1-based binds) and the row readers of the job tables,
-// shared by the files of SqliteJobStore.
+// shared by the files of SqliteJobStore. Statements come from the connection's cache
+// (SqliteConnection) and go back to it reset, so each SQL text is parsed once per connection.
 
 #include <sqlite3.h>
 
 #include <string>
 
 #include "store/job_store.h"
+#include "store/sqlite_connection.h"
 
 namespace mocapnoise::server {
 
 // RAII prepared statement with 1-based binds.
 class SqliteStatement {
  public:
-  SqliteStatement(sqlite3* db, const char* sql) : db_(db) {
-    if (sqlite3_prepare_v2(db, sql, -1, &stmt_, nullptr) != SQLITE_OK) {
-      throw StoreError(std::string("sqlite prepare: ") + sqlite3_errmsg(db) + " in: " + sql);
+  SqliteStatement(SqliteConnection& conn, const char* sql)
+      : db_(conn.get()), cached_(conn.Take(sql)) {
+    if (cached_) {
+      stmt_ = cached_->stmt;
+    } else if (sqlite3_prepare_v2(db_, sql, -1, &stmt_, nullptr) != SQLITE_OK) {
+      throw StoreError(std::string("sqlite prepare: ") + sqlite3_errmsg(db_) + " in: " + sql);
     }
   }
-  ~SqliteStatement() { sqlite3_finalize(stmt_); }
+  // A cached statement is reset (ending its read transaction: WAL readers would otherwise
+  // keep an old snapshot) and its values unbound before the next use.
+  ~SqliteStatement() {
+    if (!cached_) {
+      sqlite3_finalize(stmt_);
+      return;
+    }
+    sqlite3_reset(stmt_);
+    sqlite3_clear_bindings(stmt_);
+    cached_->in_use = false;
+  }
+  SqliteStatement(const SqliteStatement&) = delete;
+  SqliteStatement& operator=(const SqliteStatement&) = delete;
   SqliteStatement& Bind(int i, int64_t v) {
     sqlite3_bind_int64(stmt_, i, v);
     return *this;
@@ -79,6 +96,7 @@ class SqliteStatement {
 
  private:
   sqlite3* db_;
+  SqliteConnection::Cached* cached_;  // null: stmt_ is this object's own
   sqlite3_stmt* stmt_ = nullptr;
 };
 
