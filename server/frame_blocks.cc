@@ -65,32 +65,46 @@ FrameBlocks::FrameBlocks(size_t markers, MemoryBudget* budget)
     : values_per_frame_(3 * markers),
       frames_per_block_(FramesPerBlock(3 * markers)),
       mapped_bytes_((block_bytes() + kHugePageBytes - 1) / kHugePageBytes * kHugePageBytes),
+      f32_bytes_(std::min(mapped_bytes_, (block_bytes() / 2 + kHugePageBytes - 1) / kHugePageBytes *
+                                             kHugePageBytes)),
       budget_(budget) {}
 
-FrameBlocks::~FrameBlocks() {
+FrameBlocks::~FrameBlocks() { Clear(); }
+
+void FrameBlocks::Clear() {
+  std::lock_guard lock(mu_);
   blocks_.clear();
+  frames_ = 0;
   if (budget_) budget_->Release(charged_bytes_);
+  charged_bytes_ = 0;
+}
+
+void FrameBlocks::Charge(uint64_t bytes) {
+  if (budget_ && !budget_->TryReserve(bytes)) {
+    throw OverLimit("open streams hold " + std::to_string(budget_->held_bytes() >> 20) +
+                    " MiB of positions together, the server's limit (--max-streams-mb); "
+                    "close a stream or stream again later");
+  }
+  charged_bytes_ += budget_ ? bytes : 0;
 }
 
 void FrameBlocks::Append(const double* values, uint64_t frames) { AppendValues(values, frames); }
 void FrameBlocks::Append(const float* values, uint64_t frames) { AppendValues(values, frames); }
 
-void FrameBlocks::MapNewBlock() {
-  if (budget_ && !budget_->TryReserve(mapped_bytes_)) {
-    throw OverLimit("open streams hold " + std::to_string(budget_->held_bytes() >> 20) +
-                    " MiB of positions together, the server's limit (--max-streams-mb); "
-                    "close a stream or stream again later");
-  }
-  charged_bytes_ += budget_ ? mapped_bytes_ : 0;
+// A block is charged for the pages it will touch: the float32 half of its mapping while it
+// holds float32, all of it once it holds doubles (three 32 MiB float32 streams are 96 MiB, not
+// the 192 MiB their doubles would be).
+void FrameBlocks::MapNewBlock(bool f32) {
+  Charge(f32 ? f32_bytes_ : mapped_bytes_);
   std::shared_ptr<void> block = MapBlock(mapped_bytes_);
   std::lock_guard lock(mu_);
-  blocks_.push_back({std::move(block), true});
+  blocks_.push_back({std::move(block), f32});
 }
 
 // A float32 block that is to take a value no float32 holds becomes a new block of doubles
-// (Views taken before keep the old one; the budget is charged per block at its double size
-// already).
+// (Views taken before keep the old one).
 void FrameBlocks::Widen(size_t block, uint64_t frames_in_block) {
+  Charge(mapped_bytes_ - f32_bytes_);
   std::shared_ptr<void> wide = MapBlock(mapped_bytes_);
   CopyValues(static_cast<const float*>(blocks_[block].values.get()),
              frames_in_block * values_per_frame_, static_cast<double*>(wide.get()));
@@ -104,11 +118,14 @@ void FrameBlocks::AppendValues(const T* values, uint64_t frames) {
   while (frames > 0) {
     const uint64_t in_block = stored % frames_per_block_;
     const size_t b = stored / frames_per_block_;
-    if (in_block == 0 && b == blocks_.size()) MapNewBlock();
     const uint64_t n = std::min(frames, frames_per_block_ - in_block);
     const size_t count = n * values_per_frame_;
-    if constexpr (std::is_same_v<T, double>) {
-      if (blocks_[b].f32 && !AllExactFloat(values, count)) Widen(b, in_block);
+    bool exact = true;  // whether these values are all float32 values
+    if constexpr (std::is_same_v<T, double>) exact = AllExactFloat(values, count);
+    if (in_block == 0 && b == blocks_.size()) {
+      MapNewBlock(exact);
+    } else if (blocks_[b].f32 && !exact) {
+      Widen(b, in_block);
     }
     void* block = blocks_[b].values.get();
     const size_t at = in_block * values_per_frame_;

@@ -22,8 +22,8 @@ class MemoryBudget;
 class FrameBlocks {
  public:
   // `budget` (optional, outlives this) is charged for each block as it is mapped (at its
-  // size as doubles) and credited when this is destroyed; a block it refuses makes Append
-  // throw OverLimit.
+  // size as float32 or as doubles, and the difference when it is widened) and credited by
+  // Clear or when this is destroyed; a charge it refuses makes Append throw OverLimit.
   explicit FrameBlocks(size_t markers, MemoryBudget* budget = nullptr);
   ~FrameBlocks();
   FrameBlocks(const FrameBlocks&) = delete;
@@ -57,15 +57,21 @@ class FrameBlocks {
   };
   View Snapshot() const;
 
+  // Drops every frame and credits the budget at once (a stream that ended in an error gives
+  // its memory back before its call is gone; Views taken before keep their blocks alive).
+  void Clear();
+
  private:
   template <typename T>
   void AppendValues(const T* values, uint64_t frames);
-  void MapNewBlock();
+  void MapNewBlock(bool f32);
+  void Charge(uint64_t bytes);  // throws OverLimit
   void Widen(size_t block, uint64_t frames_in_block);
 
   const size_t values_per_frame_;
   const uint64_t frames_per_block_;
   const size_t mapped_bytes_;   // of each block: whole huge pages, room for doubles
+  const size_t f32_bytes_;      // the huge pages of a block that holds float32
   MemoryBudget* const budget_;  // may be null
   uint64_t charged_bytes_ = 0;  // to budget_
   mutable std::mutex mu_;       // blocks_ (the vector and its entries) and frames_ against Snapshot

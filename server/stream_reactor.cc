@@ -15,6 +15,7 @@
 #include "block_spooler.h"
 #include "call_support.h"
 #include "convert.h"
+#include "error_status.h"
 #include "frames_file.h"
 #include "mocapnoise/report/escape.h"
 #include "rate_bounds.h"
@@ -80,10 +81,15 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
     abandoned_ = true;
     buffer_->open = false;
     if (spooler_) spooler_->Stop();
+    // The memory goes back to --max-streams-mb now, not when gRPC deletes the call: the other
+    // open streams must not be refused for the blocks of one that was.
+    buffer_->frames.Clear();
     file_.Close();
     std::error_code ec;
     fs::remove(spool_, ec);
-    s_.store().RequestCancel(job_id_, "the stream ended: " + reason);
+    // GetJob of the cancelled job shows the frames it took in.
+    meta_.frames_received = frames_;
+    s_.store().CancelReceiving(job_id_, "the stream ended: " + reason, SerializeMeta(meta_));
     s_.estimator().Forget(job_id_);
     s_.events().Publish(job_id_);
   }
@@ -195,6 +201,15 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
     return Status::OK;
   }
 
+  // A limit that ends the stream. The status says how many frames its cancelled job took in
+  // (GetJob's frames_received): those before the refused batch. The client cannot tell that
+  // from what it sent, as gRPC lets it send ahead of what the server has read.
+  Status LimitHit(const std::string& why) const {
+    return {StatusCode::RESOURCE_EXHAUSTED,
+            why + "; " + JobName(job_id_) + " is cancelled with the " + std::to_string(frames_) +
+                " frames received before this batch"};
+  }
+
   Status Written(int err) {
     if (err == 0) return Status::OK;
     const bool full = err == ENOSPC || err == EDQUOT;
@@ -245,16 +260,15 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
     }
     const uint64_t n = count / per_frame;
     if (frames_ + n > s_.options().max_stream_frames) {
-      return {StatusCode::RESOURCE_EXHAUSTED, "a stream may carry at most " +
-                                                  std::to_string(s_.options().max_stream_frames) +
-                                                  " frames"};
+      return LimitHit("a stream may carry at most " +
+                      std::to_string(s_.options().max_stream_frames) + " frames");
     }
     // The server holds the positions (up to 8 bytes each: frame_blocks.h) until the stream
     // closes.
     if ((frames_ + n) * per_frame * sizeof(double) > s_.options().max_stream_bytes) {
-      return {StatusCode::RESOURCE_EXHAUSTED,
-              "a stream may carry at most " + std::to_string(s_.options().max_stream_bytes >> 20) +
-                  " MiB of positions (--max-stream-mb); close it and start another"};
+      return LimitHit("a stream may carry at most " +
+                      std::to_string(s_.options().max_stream_bytes >> 20) +
+                      " MiB of positions (--max-stream-mb); close it and start another");
     }
     if (n == 0) {
       NoProgress();
@@ -273,8 +287,12 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
                   std::to_string(frames_ + i / per_frame) +
                   ") is infinite; positions are finite mm, or NaN where occluded"};
     }
-    if (Status st = s_.admission().CheckDisk(); !st.ok()) return st;
-    buffer_->frames.Append(v, n);
+    if (Status st = s_.admission().CheckDisk(); !st.ok()) return LimitHit(st.error_message());
+    try {
+      buffer_->frames.Append(v, n);  // refused whole: none of the batch's frames are taken
+    } catch (const OverLimit& e) {   // --max-streams-mb, all open streams together
+      return LimitHit(e.what());
+    }
     ++(std::is_same_v<T, float> ? f32_batches_ : f64_batches_);
     frames_ += n;
     buffer_->frames_received = frames_;

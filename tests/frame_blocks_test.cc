@@ -236,5 +236,46 @@ TEST(FrameBlocks, Float32BlocksTakeHalfTheMemory) {
   EXPECT_LT(narrow, 0.6 * wide) << "as float32: 48 MiB";
 }
 
+// The budget is charged for the pages a block touches: half for float32, the rest when a
+// double widens it; Clear credits all of it at once (a refused stream gives its memory back
+// before gRPC deletes its call). Three float32 streams fit where three of doubles would not.
+TEST(FrameBlocks, Float32BlocksAreChargedHalfWideningChargesTheRestAndClearCreditsAll) {
+  MemoryBudget budget(uint64_t{16} << 20);
+  {
+    FrameBlocks a(1, &budget), b(1, &budget), c(1, &budget), w(1, &budget);
+    const uint64_t n = a.frames_per_block();
+    const std::vector<double> exact(n * 3, 0.5);  // a float32 value
+    std::mt19937_64 rng(3);
+    const std::vector<double> wide = Positions(rng, 2, 1);  // no float32 holds these
+    a.Append(exact.data(), n);
+    b.Append(exact.data(), n);
+    c.Append(exact.data(), n);
+    EXPECT_EQ(budget.held_bytes(), uint64_t{12} << 20) << "three float32 blocks: 3 x 4 MiB";
+    w.Append(exact.data(), 1);
+    EXPECT_EQ(budget.held_bytes(), uint64_t{16} << 20);
+    EXPECT_THROW(w.Append(wide.data(), 1), OverLimit) << "widening needs 4 MiB more: 20 > 16";
+    EXPECT_EQ(budget.held_bytes(), uint64_t{16} << 20) << "a refused widening is not charged";
+    EXPECT_EQ(w.Snapshot().frames, 1u);
+    c.Clear();
+    EXPECT_EQ(budget.held_bytes(), uint64_t{12} << 20);
+    EXPECT_EQ(c.Snapshot().frames, 0u);
+    w.Append(wide.data(), 1);  // now granted: w's block holds doubles (8 MiB)
+    EXPECT_EQ(budget.held_bytes(), uint64_t{16} << 20);
+    const FrameBlocks::View wv = w.Snapshot();
+    ASSERT_EQ(wv.frames, 2u);
+    EXPECT_EQ(wv.Value(0, 0), 0.5);
+    EXPECT_TRUE(SameBits(wv.Value(1, 0), wide[0]));
+    const FrameBlocks::View bv = b.Snapshot();
+    b.Clear();  // a View taken before keeps its block
+    EXPECT_EQ(budget.held_bytes(), uint64_t{12} << 20);
+    EXPECT_EQ(bv.frames, n);
+    EXPECT_EQ(bv.Value(n - 1, 2), 0.5);
+    c.Append(exact.data(), 2);  // a cleared FrameBlocks takes frames again
+    EXPECT_EQ(budget.held_bytes(), uint64_t{16} << 20);
+    EXPECT_EQ(c.Snapshot().frames, 2u);
+  }
+  EXPECT_EQ(budget.held_bytes(), 0u);
+}
+
 }  // namespace
 }  // namespace mocapnoise::server

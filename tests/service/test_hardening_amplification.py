@@ -3,6 +3,7 @@ columns and channels, one stream's size and all open streams' memory together. B
 against the real binaries."""
 
 import random
+import re
 
 from hardening_support import *  # noqa: F401,F403 (the suites' shared helpers)
 
@@ -222,6 +223,77 @@ class StreamsTogetherLimitTest(unittest.TestCase):
         code, msg, job = code_of(lambda: stub.StreamSamples(msgs(12 << 20), timeout=60))
         cancel(job)
         self.assertEqual(code, OK, f"a 12 MiB stream after A closed: {msg}")
+
+
+class ParallelStreamsAtTheLimitTest(unittest.TestCase):
+    """Outside tester: after a limit cancel a live stream's job said frames_received 0 (the
+    header's count) whatever the server had taken in, and of 3 parallel streams past
+    --max-streams-mb one was refused only after the others had let go of memory they no longer
+    held. Each is refused with RESOURCE_EXHAUSTED naming the limit and the frames its job took
+    in, GetJob shows that count, and the memory is credited back at once."""
+
+    def test_three_streams_past_max_streams_mb_are_all_cancelled_with_their_counts(self):
+        admin = harness.free_port()
+        s = start_server("--max-streams-mb", "16", "--admin-listen", f"127.0.0.1:{admin}",
+                         workers=1)
+        self.addCleanup(s.shutdown)
+        ch, stub = stub_for(s.addr)
+        self.addCleanup(ch.close)
+
+        def held_bytes():
+            for line in scrape(admin).splitlines():
+                if line.startswith("mocapnoise_stream_memory_bytes "):
+                    return float(line.split()[-1])
+            return None
+
+        def stream(seed, out):
+            # 40 MiB of doubles (no float32 holds them) in batches of a seed's size: each
+            # stream alone needs more than the 16 MiB all streams may hold.
+            per = random.Random(seed).choice((1000, 2048, 3333, 5000))
+            rid = uuid.uuid4().hex
+            batches = [[0.5 + 1e-3 * ((j + k) % 7) for k in range(3 * per)] for j in range(7)]
+
+            def gen():
+                yield stream_header(request_id=rid,
+                                    spec=pb.AnalysisSpec(estimators="oadev"))
+                for i in range(-(-(40 << 20) // (per * 24))):
+                    yield frames(i * per, batches[i % 7])
+
+            out[seed] = (per, rid) + code_of(lambda: stub.StreamSamples(gen(), timeout=120))
+
+        for round_ in range(3):  # several batch sizes and orders
+            out = {}
+            threads = [threading.Thread(target=stream, args=(10 * round_ + i, out))
+                       for i in range(3)]
+            for t in threads:
+                t.start()
+            for t in threads:
+                t.join(timeout=180)
+            self.assertEqual(len(out), 3, "a stream did not end")
+            taken = []
+            for seed, (per, rid, code, msg, job) in out.items():
+                self.assertIsNone(job, "a 40 MiB stream under --max-streams-mb 16 closed")
+                self.assertEqual(code, RE, f"stream {seed}: {code} {msg}")
+                self.assertIn("--max-streams-mb", msg)
+                m = re.search(r"(jobs/\d+) is cancelled with the (\d+) frames received", msg)
+                self.assertIsNotNone(m, msg)
+                name, frames_in = m.group(1), int(m.group(2))
+                self.assertEqual(frames_in % per, 0, f"not whole batches of {per}: {msg}")
+                self.assertLessEqual(frames_in * 24, 16 << 20, msg)
+                done = stub.GetJob(pb.GetJobRequest(name=name), timeout=10)
+                self.assertEqual(done.state, pb.JOB_STATE_CANCELLED, msg)
+                self.assertEqual(done.frames_received, frames_in,
+                                 f"GetJob says {done.frames_received} frames, the stream's "
+                                 f"status {frames_in}")
+                self.assertIn("--max-streams-mb", done.stage)
+                taken.append(frames_in)
+            self.assertGreater(max(taken), 0, "no stream took any frames in")
+            self.assertEqual(harness.eventually(lambda: held_bytes() == 0, 10 * TIME_SCALE),
+                             True, f"{held_bytes()} bytes still held after all streams ended")
+        # The budget is whole again: a stream that fits closes.
+        code, msg, job = code_of(lambda: stub.StreamSamples(msgs(4 << 20), timeout=60))
+        self.assertEqual(code, OK, msg)
+        code_of(lambda: stub.CancelJob(pb.CancelJobRequest(name=job.name), timeout=5))
 
 
 class DynamicCostTest(unittest.TestCase):
