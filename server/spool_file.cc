@@ -149,6 +149,13 @@ int SpoolFile::Patch(uint64_t offset, const void* data, size_t n) {
   return 0;
 }
 
+int SpoolFile::Truncate(uint64_t size_bytes) {
+  if (::ftruncate(fd_, static_cast<off_t>(size_bytes)) != 0) return errno;
+  size_bytes_ = size_bytes;
+  writeback_from_ = std::min(writeback_from_, size_bytes);
+  return 0;
+}
+
 int SpoolFile::Commit(const std::string& final_path) {
   if (::fsync(fd_) != 0) return errno;
   Close();

@@ -41,6 +41,10 @@ class SpoolFile {
   // written before the count was known. Returns 0 or the errno. Later appends are buffered.
   int Patch(uint64_t offset, const void* data, size_t n);
 
+  // Cuts the file back to `size_bytes` (what was committed before a write that failed part
+  // way, e.g. on a full disk). Returns 0 or the errno.
+  int Truncate(uint64_t size_bytes);
+
   // fsyncs the file, closes it, renames it to `final_path` and fsyncs both directories.
   // Returns 0 or the errno of the step that failed (the file is then still at its path).
   int Commit(const std::string& final_path);

@@ -1,6 +1,8 @@
 #include "upload_admission.h"
 
 #include <algorithm>
+#include <cstdio>
+#include <string>
 
 #include "disk_reserve.h"
 
@@ -27,15 +29,38 @@ void UploadAdmission::Close() {
   --open_;
 }
 
+namespace {
+
+// MiB with one decimal, as `df -m` would round it rather than to whole MiB down.
+std::string MiB(uint64_t bytes) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.1f", static_cast<double>(bytes) / (1 << 20));
+  return buf;
+}
+
+}  // namespace
+
+// The free figure is statvfs's f_bavail, what df shows as available (the reserve file the
+// server holds, disk-reserve, is already taken from it).
 Status UploadAdmission::CheckDisk() const {
   const std::optional<uint64_t> free_bytes = FreeDiskBytes(limits_.data_dir);
   if (free_bytes && *free_bytes < limits_.min_free_disk_bytes) {  // unknown: writes will say
     return {StatusCode::RESOURCE_EXHAUSTED,
-            "the server's disk is nearly full (" + std::to_string(*free_bytes >> 20) +
-                " MiB free, it keeps " + std::to_string(limits_.min_free_disk_bytes >> 20) +
-                " MiB for job results, --min-free-disk-mb); new uploads are refused until space is "
-                "freed, reads "
-                "still work"};
+            "the server's disk is nearly full (" + MiB(*free_bytes) + " MiB free, it keeps " +
+                MiB(limits_.min_free_disk_bytes) +
+                " MiB for job results, --min-free-disk-mb); new uploads are refused until space "
+                "is freed, reads still work"};
+  }
+  return Status::OK;
+}
+
+Status UploadAdmission::CheckFits(uint64_t need_bytes) const {
+  const std::optional<uint64_t> free_bytes = FreeDiskBytes(limits_.data_dir);
+  if (free_bytes && need_bytes + limits_.min_free_disk_bytes > *free_bytes) {
+    return {StatusCode::RESOURCE_EXHAUSTED,
+            "the upload needs " + MiB(need_bytes) + " MiB, the server's disk has " +
+                MiB(*free_bytes) + " MiB free and keeps " + MiB(limits_.min_free_disk_bytes) +
+                " MiB for job results (--min-free-disk-mb); send it once space is freed"};
   }
   return Status::OK;
 }

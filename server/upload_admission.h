@@ -56,6 +56,9 @@ class UploadAdmission {
 
   // RESOURCE_EXHAUSTED naming the disk when free space is under the reserve.
   grpc::Status CheckDisk() const;
+  // RESOURCE_EXHAUSTED when `need_bytes` more would take free space under the reserve: an
+  // upload that declares its size is refused at its header, before a byte is spooled.
+  grpc::Status CheckFits(uint64_t need_bytes) const;
 
  private:
   AdmissionLimits limits_;

@@ -160,7 +160,18 @@ class UploadReactor final : public SequencedReader<v1::UploadRecordingRequest> {
         replay_of_ = std::move(job);
         return Status::OK;
       }
-      // Resume: keep the committed bytes and hash them again.
+      // Resume: keep the committed bytes and hash them again, if the rest fits on the disk.
+      if (h.expected_size_bytes() != 0) {
+        std::error_code ec;
+        const uint64_t have = fs::file_size(spool_, ec);
+        const uint64_t kept = ec ? 0 : have;
+        if (Status st = s_.admission().CheckFits(
+                h.expected_size_bytes() > kept ? h.expected_size_bytes() - kept : 0);
+            !st.ok()) {
+          return {st.error_code(), st.error_message() + "; the " + std::to_string(kept) +
+                                       " bytes received are kept"};
+        }
+      }
       if (Status st = OpenSpool(
               [&] {
                 file_ = SpoolFile::Resume(spool_,
@@ -173,6 +184,10 @@ class UploadReactor final : public SequencedReader<v1::UploadRecordingRequest> {
       committed_ = file_.size_bytes();
       spdlog::info("upload {} room={}: resuming at byte {}", upload_id_, room_, committed_);
       return Status::OK;
+    }
+    // A declared size that cannot fit is refused now, not after spooling most of it.
+    if (h.expected_size_bytes() != 0) {
+      if (Status st = s_.admission().CheckFits(h.expected_size_bytes()); !st.ok()) return st;
     }
     UploadRecord rec;
     rec.upload_id = key_;
@@ -213,23 +228,32 @@ class UploadReactor final : public SequencedReader<v1::UploadRecordingRequest> {
                                                   std::to_string(s_.options().max_upload_bytes) +
                                                   " bytes (--max-upload-mb)"};
     }
-    if (Status st = s_.admission().CheckDisk(); !st.ok()) {
-      Discard();  // the partial file would hold the space the store needs
-      return st;
-    }
+    // Refused for disk space, an upload keeps what it committed (the reserve stays free for
+    // the store: the check comes before each chunk), resumable like a broken connection.
+    if (Status st = s_.admission().CheckDisk(); !st.ok()) return KeptForDisk(st.error_message());
     if (int err = file_.Append(p, n); err != 0) {
-      const bool full = err == ENOSPC || err == EDQUOT;
+      if (err == ENOSPC || err == EDQUOT) {
+        if (file_.Truncate(committed_) == 0) {  // drops the part of the chunk that was written
+          return KeptForDisk("the server's disk is full");
+        }
+      }
       Discard();
-      return {full ? StatusCode::RESOURCE_EXHAUSTED : StatusCode::UNAVAILABLE,
-              full ? std::string("the server's disk is full; the upload was discarded, send "
-                                 "it again once space is freed")
-                   : std::string("the server cannot write to its data directory (") +
-                         std::strerror(err) + "); retry later"};
+      return {
+          err == ENOSPC || err == EDQUOT ? StatusCode::RESOURCE_EXHAUSTED : StatusCode::UNAVAILABLE,
+          std::string("the server cannot write to its data directory (") + std::strerror(err) +
+              "); the upload was discarded, send it again later"};
     }
     sha_->Update(p, n);
     committed_ += n;
     if (s_.options().metrics) s_.options().metrics->UploadBytes(n);
     return Status::OK;
+  }
+
+  Status KeptForDisk(const std::string& why) {
+    file_.Close();
+    return {StatusCode::RESOURCE_EXHAUSTED,
+            why + "; the " + std::to_string(committed_) +
+                " bytes received are kept: resume from there (GetUpload) once space is freed"};
   }
 
   Status ReusedFor(const JobRecord& job) const {

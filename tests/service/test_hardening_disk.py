@@ -2,6 +2,8 @@
 clear codes, restarts, keeps earlier results and leaves no stale spool; the reading budget.
 Black-box, against the real binaries."""
 
+import random
+
 from hardening_support import *  # noqa: F401,F403 (the suites' shared helpers)
 
 
@@ -202,6 +204,121 @@ class FullDiskTest(unittest.TestCase):
         job = upload(stub, file_name="after.c3d", timeout=30)
         self.assertEqual(wait_final(stub, job.name, timeout_s=60 * TIME_SCALE).state,
                          pb.JOB_STATE_SUCCEEDED)
+
+
+class UploadThatCannotFitTest(unittest.TestCase):
+    """Outside tester: a 40 MiB upload (declared size) on an 18.5 MiB-free tmpfs with
+    --min-free-disk-mb 2 was refused after 0.6 s with "1 MiB free" while df showed 19 MiB, and
+    the ~17 MiB received were deleted. A declared size that cannot fit is refused at the header,
+    naming what df shows; an upload refused part way for disk keeps its bytes for resuming."""
+
+    @classmethod
+    def setUpClass(cls):
+        cls.mnt = tempfile.mkdtemp(prefix="mocapnoised-tmpfs-")
+        p = subprocess.run(AS_ROOT + ["mount", "-t", "tmpfs", "-o", "size=20m", "tmpfs",
+                                      cls.mnt], capture_output=True, text=True)
+        if p.returncode != 0:
+            os.rmdir(cls.mnt)
+            raise AssertionError(f"needs a 20 MiB tmpfs (run as root): {p.stderr.strip()}")
+        cls.data_dir = os.path.join(cls.mnt, "data")
+        os.mkdir(cls.data_dir)
+        try:
+            cls.server = start_server("--min-free-disk-mb", "2", data_dir=cls.data_dir,
+                                      workers=1)
+        except BaseException:
+            cls.tearDownClass()
+            raise
+
+    @classmethod
+    def tearDownClass(cls):
+        server = getattr(cls, "server", None)
+        if server is not None:
+            server.shutdown()
+        for args in (AS_ROOT + ["umount", cls.mnt], AS_ROOT + ["umount", "-l", cls.mnt]):
+            if subprocess.run(args, capture_output=True).returncode == 0:
+                break
+        shutil.rmtree(cls.mnt, ignore_errors=True)
+
+    def setUp(self):
+        self.ch, self.stub = stub_for(self.server.addr)
+        self.addCleanup(self.ch.close)
+
+    def free_mib(self):
+        st = os.statvfs(self.mnt)  # what df shows as available
+        return st.f_bavail * st.f_frsize / (1 << 20)
+
+    def spooled(self):
+        d = os.path.join(self.data_dir, "uploads")
+        return {f: os.path.getsize(os.path.join(d, f)) for f in os.listdir(d)}
+
+    def test_declared_size_that_cannot_fit_is_refused_at_the_header(self):
+        before = self.spooled()
+        for mib in (40, 17, 30):
+            free = self.free_mib()
+            data = os.urandom(mib << 20)
+            sent = []
+
+            def messages():
+                for m in upload_messages(data, expected_size_bytes=len(data), upload_id=uid):
+                    sent.append(m)
+                    yield m
+
+            uid = uuid.uuid4().hex
+            code, msg, job = code_of(lambda: self.stub.UploadRecording(messages(), timeout=60))
+            self.assertIsNone(job, f"{mib} MiB on {free:.1f} MiB free was accepted")
+            self.assertEqual(code, RE, f"{mib} MiB: {code} {msg}")
+            self.assertIn(f"needs {mib}.0 MiB", msg)
+            self.assertIn("keeps 2.0 MiB", msg)
+            self.assertIn("--min-free-disk-mb", msg)
+            shown = float(msg.split(" MiB free")[0].split()[-1])
+            self.assertAlmostEqual(shown, free, delta=0.15,
+                                   msg=f"the message says {shown} MiB free, df {free:.1f}: {msg}")
+            self.assertEqual(self.spooled(), before, f"{mib} MiB: bytes were spooled")
+            c, _, _ = code_of(lambda: self.stub.GetUpload(pb.GetUploadRequest(upload_id=uid),
+                                                          timeout=10))
+            self.assertEqual(c, grpc.StatusCode.NOT_FOUND, "a refused upload left a record")
+        # One that fits (with the reserve kept) is taken.
+        data = os.urandom(4 << 20)
+        job = upload(self.stub, data, file_name="fits.csv", expected_size_bytes=len(data))
+        self.stub.CancelJob(pb.CancelJobRequest(name=job.name), timeout=10)
+
+    def make_room(self, leave_mib):
+        """Removes the recordings of earlier jobs (cancelled) and fills the tmpfs with a file
+        of ours up to about leave_mib MiB free."""
+        rec = os.path.join(self.data_dir, "recordings")
+        for f in os.listdir(rec):
+            os.remove(os.path.join(rec, f))
+        with open(self.filler, "wb") as f:
+            f.write(b"\0" * (int((self.free_mib() - leave_mib) * (1 << 20)) // 4096 * 4096))
+
+    def test_upload_refused_part_way_keeps_its_bytes_and_resumes(self):
+        self.filler = os.path.join(self.mnt, "filler")
+        self.addCleanup(lambda: os.path.exists(self.filler) and os.remove(self.filler))
+        for seed in range(3):  # several sizes and cut points
+            self.make_room(leave_mib=5 + 0.3 * seed)
+            data = random.Random(seed).randbytes((8 << 20) + seed * 123457)
+            uid, rid = uuid.uuid4().hex, uuid.uuid4().hex
+            code, msg, job = code_of(lambda: upload(self.stub, data, upload_id=uid,
+                                                    request_id=rid, file_name="s.csv"))
+            self.assertIsNone(job)
+            self.assertEqual(code, RE, f"{code} {msg}")
+            self.assertIn("--min-free-disk-mb", msg)
+            up = self.stub.GetUpload(pb.GetUploadRequest(upload_id=uid), timeout=10)
+            kept = up.committed_bytes
+            self.assertGreater(kept, 1 << 20, f"the bytes received were not kept: {msg}")
+            self.assertLess(kept, len(data))
+            self.assertIn(f"the {kept} bytes received are kept", msg)
+            self.assertIn(kept, self.spooled().values(), "the spool does not hold them")
+            self.assertGreaterEqual(self.free_mib(), 1.0, "the reserve was spooled away")
+            # Space freed: resuming from committed_bytes completes the upload, and the job's
+            # SHA-256 check covered the kept bytes too.
+            os.remove(self.filler)
+            msgs = [header(upload_id=uid, request_id=rid, file_name="s.csv")]
+            msgs += [chunk(p, data[p:p + (1 << 20)]) for p in range(kept, len(data), 1 << 20)]
+            msgs.append(trailer(data))
+            job = self.stub.UploadRecording(iter(msgs), timeout=60)
+            self.assertEqual(job.size_bytes, len(data))
+            self.stub.CancelJob(pb.CancelJobRequest(name=job.name), timeout=10)
 
 
 class FullDiskRestartTest(unittest.TestCase):
