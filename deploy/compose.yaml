@@ -14,13 +14,15 @@ services:
       - --tls-key=/run/secrets/tls_key
       - --tokens=/run/secrets/tokens
       - --admin-listen=0.0.0.0:9464
+      # /metrics needs Authorization: Bearer <this file's token> (openssl rand -hex 32).
+      - --admin-token-file=/run/secrets/metrics_token
       - --web-listen=0.0.0.0:8443
     environment:
       MOCAPNOISED_DATA_DIR: /var/lib/mocapnoised
       MOCAPNOISED_WORKERS: "0"
     volumes:
       - mocapnoise-data:/var/lib/mocapnoised
-    secrets: [tls_cert, tls_key, tokens]
+    secrets: [tls_cert, tls_key, tokens, metrics_token]
     ports:
       - "127.0.0.1:50051:50051"
       - "127.0.0.1:9464:9464"
@@ -43,3 +45,5 @@ secrets:
     file: ./secrets/server.key
   tokens:
     file: ./secrets/tokens.json
+  metrics_token:
+    file: ./secrets/metrics.token

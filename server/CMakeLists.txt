@@ -1,6 +1,7 @@
 # mocapnoise_server: everything of mocapnoised except main(), so tests can link it.
 add_library(mocapnoise_server STATIC
   accept_guard.cc
+  admin_token.cc
   auth.cc
   block_spooler.cc
   baseline_call.cc

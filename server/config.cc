@@ -63,7 +63,14 @@ const std::vector<ConfigKey>& ConfigKeys() {
       {"health_listen",
        "HOST:PORT of a plaintext port serving only grpc.health.v1 (probes); off when empty"},
       {"admin_listen",
-       "HOST:PORT of the admin HTTP port (/metrics, /healthz, /readyz); off when empty"},
+       "HOST:PORT of the admin HTTP port (/metrics, /healthz, /readyz); off when empty. "
+       "Off loopback it needs admin_token_file or admin_without_auth"},
+      {"admin_token_file",
+       "File holding the bearer token /metrics then requires (Authorization: Bearer TOKEN; "
+       "Prometheus: authorization credentials_file); none when empty"},
+      {"admin_without_auth",
+       "Serve /metrics without a token off loopback too (true/false): only on a network "
+       "where anyone who reaches the port may read it"},
       {"web_listen",
        "HOST:PORT of the web interface (HTTPS with --tls-cert, the same tokens); off when empty"},
   };
@@ -122,6 +129,8 @@ const std::map<std::string, Field>& Fields() {
       {"reflection", &C::reflection},
       {"health_listen", &C::health_listen},
       {"admin_listen", &C::admin_listen},
+      {"admin_token_file", &C::admin_token_file},
+      {"admin_without_auth", &C::admin_without_auth},
       {"web_listen", &C::web_listen},
   };
   return fields;
@@ -263,11 +272,17 @@ ServerConfig ResolveConfig(const std::map<std::string, std::string>& flags,
   check(c.max_channels >= 1, "max_channels", "expected at least 1");
   check(c.max_result_mb >= 1, "max_result_mb", "expected at least 1");
   check(c.max_job_memory_mb >= 16, "max_job_memory_mb", "expected at least 16");
+  // The admin port is plaintext HTTP whatever the gRPC port has (--tls-cert and --tokens do
+  // not cover it): off loopback, /metrics needs its own token or an explicit opt-in.
   check(c.admin_listen.empty() || mocapnoise::api::IsLoopbackAddress(c.admin_listen) ||
-            (!c.tls_cert.empty() && !c.tokens.empty()),
+            !c.admin_token_file.empty() || c.admin_without_auth,
         "admin_listen",
-        "the admin port serves /metrics without authentication: bind it to a loopback address "
-        "(127.0.0.1:PORT) unless the server has --tls-cert and --tokens");
+        "the admin port serves /metrics in plaintext HTTP: off a loopback address (" +
+            c.admin_listen +
+            ") give --admin-token-file FILE (scrapers then send Authorization: Bearer TOKEN) "
+            "or, to let anyone who reaches the port read it, --admin-without-auth true");
+  check(!c.admin_without_auth || c.admin_token_file.empty(), "admin_without_auth",
+        "true contradicts --admin-token-file (" + c.admin_token_file + "): give one of them");
   check(c.max_attempts >= 1 && c.max_attempts <= 100, "max_attempts", "expected 1..100");
   check(c.upload_ttl_h > 0 && c.upload_ttl_h <= 24 * 365, "upload_ttl_h", "expected (0, 8760] h");
   check(c.store == "sqlite" || c.store.rfind("postgres://", 0) == 0 ||

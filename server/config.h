@@ -44,9 +44,11 @@ struct ServerConfig {
   double upload_ttl_h = 24;
   double drain_s = 5;
   bool reflection = true;
-  std::string admin_listen;   // empty: no admin HTTP port
-  std::string health_listen;  // empty: no plaintext health-only port
-  std::string web_listen;     // empty: no web interface (server/web/)
+  std::string admin_listen;         // empty: no admin HTTP port
+  std::string admin_token_file;     // empty: /metrics without a bearer token (loopback only)
+  bool admin_without_auth = false;  // the explicit opt-in to an open /metrics off loopback
+  std::string health_listen;        // empty: no plaintext health-only port
+  std::string web_listen;           // empty: no web interface (server/web/)
 
   // Where each value came from ("default", "file", "env", "flag"), by key.
   std::map<std::string, std::string> source;

@@ -357,6 +357,8 @@ int Serve(const ServerConfig& c) {
   WatchGrpcListener([] { kill(getpid(), SIGUSR1); });
 
   const std::shared_ptr<const TokenTable> tokens = LoadTokensAndCheckExposure(c);
+  const AdminToken admin_token =
+      c.admin_token_file.empty() ? AdminToken() : AdminToken::FromFile(c.admin_token_file);
   std::filesystem::create_directories(c.data_dir);
   std::optional<DataDirLock> data_dir_lock;
   if (c.store == "sqlite") data_dir_lock.emplace(c.data_dir);
@@ -433,9 +435,10 @@ int Serve(const ServerConfig& c) {
   ReportJobGauges(metrics, store, pool, service.stream_memory());
   std::unique_ptr<AdminServer> admin;
   if (!c.admin_listen.empty()) {
-    admin = std::make_unique<AdminServer>(c.admin_listen, metrics, [&] { return ready.load(); });
-    spdlog::info("admin HTTP on {} (port {}): /metrics /healthz /readyz", c.admin_listen,
-                 admin->port());
+    admin = std::make_unique<AdminServer>(
+        c.admin_listen, metrics, [&] { return ready.load(); }, admin_token);
+    spdlog::info("admin HTTP on {} (port {}): /metrics{} /healthz /readyz", c.admin_listen,
+                 admin->port(), admin_token.required() ? " (bearer token)" : "");
   }
   std::unique_ptr<grpc::Server> server = StartGrpcServer(c, service, tokens, metrics);
   // After the gRPC server: the page's uploads go through it, in-process.

@@ -293,7 +293,8 @@ struct AdminServer::Impl {
   httplib::Server http;
 };
 
-AdminServer::AdminServer(const std::string& listen, Metrics& metrics, std::function<bool()> ready)
+AdminServer::AdminServer(const std::string& listen, Metrics& metrics, std::function<bool()> ready,
+                         AdminToken token)
     : impl_(std::make_unique<Impl>()) {
   auto colon = listen.rfind(':');
   if (colon == std::string::npos) throw ConfigError("admin_listen: expected HOST:PORT");
@@ -301,7 +302,18 @@ AdminServer::AdminServer(const std::string& listen, Metrics& metrics, std::funct
   if (host.size() > 2 && host.front() == '[') host = host.substr(1, host.size() - 2);
   int port = std::atoi(listen.c_str() + colon + 1);
   auto& http = impl_->http;
-  http.Get("/metrics", [&metrics](const httplib::Request&, httplib::Response& res) {
+  http.Get("/metrics", [&metrics, token = std::move(token)](const httplib::Request& req,
+                                                            httplib::Response& res) {
+    if (!token.Allows(req.get_header_value("Authorization"))) {
+      // RFC 6750 section 3: the challenge names the scheme the client is to use.
+      res.status = 401;
+      res.set_header("WWW-Authenticate", "Bearer realm=\"mocapnoised admin\"");
+      res.set_content(
+          "/metrics needs Authorization: Bearer TOKEN, the token of the server's "
+          "--admin-token-file\n",
+          "text/plain");
+      return;
+    }
     res.set_content(metrics.Scrape(), "text/plain; version=0.0.4; charset=utf-8");
   });
   http.Get("/healthz", [](const httplib::Request&, httplib::Response& res) {

@@ -1,7 +1,8 @@
 #pragma once
 // Prometheus metrics of mocapnoised and the admin HTTP port that serves them
 // (`--admin-listen ADDR`, off by default): /metrics (text format 0.0.4), /healthz (the process
-// answers), /readyz (serving and not draining).
+// answers), /readyz (serving and not draining). With `--admin-token-file`, /metrics needs
+// `Authorization: Bearer TOKEN` (admin_token.h).
 
 #include <grpcpp/support/server_interceptor.h>
 
@@ -13,6 +14,8 @@
 #include <string_view>
 #include <thread>
 #include <vector>
+
+#include "admin_token.h"
 
 namespace prometheus {
 class Registry;
@@ -88,7 +91,9 @@ class Metrics {
 class AdminServer {
  public:
   // Starts listening on HOST:PORT in a thread; throws mocapnoise::Error when it cannot bind.
-  AdminServer(const std::string& listen, Metrics& metrics, std::function<bool()> ready);
+  // /metrics answers 401 to a request `token` does not allow.
+  AdminServer(const std::string& listen, Metrics& metrics, std::function<bool()> ready,
+              AdminToken token = {});
   ~AdminServer();
   int port() const { return port_; }
 

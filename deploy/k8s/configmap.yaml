@@ -11,6 +11,7 @@ data:
       "tls_key": "/etc/mocapnoised/secret/tls.key",
       "tokens": "/etc/mocapnoised/secret/tokens.json",
       "admin_listen": "0.0.0.0:9464",
+      "admin_token_file": "/etc/mocapnoised/secret/metrics.token",
       "health_listen": "0.0.0.0:8081",
       "web_listen": "0.0.0.0:8443",
       "workers": 0

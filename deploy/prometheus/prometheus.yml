@@ -8,5 +8,8 @@ rule_files:
 scrape_configs:
   - job_name: mocapnoise
     metrics_path: /metrics
+    # When mocapnoised has --admin-token-file (required off loopback), send its token:
+    # authorization:
+    #   credentials_file: /etc/prometheus/mocapnoise-metrics.token
     static_configs:
       - targets: ["127.0.0.1:9464"]

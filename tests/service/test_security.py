@@ -5,6 +5,8 @@ import os
 import subprocess
 import tempfile
 import unittest
+import urllib.error
+import urllib.request
 
 import harness
 from harness import FIXTURE, grpc, pb, rpc_code
@@ -228,6 +230,101 @@ class TlsTest(unittest.TestCase):
                                 self.p("server.key")], capture_output=True, text=True, timeout=30)
             self.assertEqual(p.returncode, 2)
             self.assertIn("--tokens", p.stderr)
+
+
+class AdminPortTest(unittest.TestCase):
+    """Issue 18: with --tls-cert and --tokens, --admin-listen on 0.0.0.0 served /metrics in
+    plaintext to anyone. Off loopback it now needs a bearer token file or an explicit opt-in."""
+
+    TOKEN = "0123456789abcdef-metrics"
+
+    @classmethod
+    def setUpClass(cls):
+        cls.tmp = tempfile.TemporaryDirectory()
+        cls.d = cls.tmp.name
+        make_pki(cls.d)
+        cls.tokens = os.path.join(cls.d, "tokens.json")
+        write_tokens(cls.tokens)
+        cls.token_file = os.path.join(cls.d, "metrics.token")
+        with open(cls.token_file, "w") as f:
+            f.write(cls.TOKEN + "\n")  # as `openssl rand -hex 32 > FILE` writes it
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.tmp.cleanup()
+
+    def secured(self, *extra):
+        return ["--tls-cert", os.path.join(self.d, "server.pem"), "--tls-key",
+                os.path.join(self.d, "server.key"), "--tokens", self.tokens, *extra]
+
+    def refused(self, *args):
+        with tempfile.TemporaryDirectory() as data:
+            p = subprocess.run([harness.SERVER_BIN, "--listen", f"0.0.0.0:{harness.free_port()}",
+                                "--data-dir", data, *args], capture_output=True, text=True,
+                               timeout=30)
+        self.assertEqual(p.returncode, 2, f"started or failed otherwise: {p.stderr}")
+        return p.stderr
+
+    @staticmethod
+    def get(port, path, authorization=None):
+        req = urllib.request.Request(f"http://127.0.0.1:{port}{path}")
+        if authorization is not None:
+            req.add_header("Authorization", authorization)
+        try:
+            with urllib.request.urlopen(req, timeout=10) as r:
+                return r.status, dict(r.headers), r.read().decode()
+        except urllib.error.HTTPError as e:
+            return e.code, dict(e.headers), e.read().decode()
+
+    def test_off_loopback_without_token_or_opt_in_refuses_to_start(self):
+        err = self.refused(*self.secured("--admin-listen", f"0.0.0.0:{harness.free_port()}"))
+        self.assertIn("admin_listen (flag)", err)
+        self.assertIn("--admin-token-file", err)
+        self.assertIn("--admin-without-auth true", err)
+        err = self.refused(*self.secured("--admin-listen", f"0.0.0.0:{harness.free_port()}",
+                                         "--admin-without-auth", "true", "--admin-token-file",
+                                         self.token_file))
+        self.assertIn("admin_without_auth", err)
+
+    def test_bad_token_files_refuse_to_start(self):
+        for text, words in (("short\n", "at least 16"), ("two words in a token\n", "space"),
+                            ("", "0 characters")):
+            path = os.path.join(self.d, "bad.token")
+            with open(path, "w") as f:
+                f.write(text)
+            err = self.refused(*self.secured("--admin-listen", f"0.0.0.0:{harness.free_port()}",
+                                             "--admin-token-file", path))
+            self.assertIn(path, err)
+            self.assertIn(words, err)
+        err = self.refused(*self.secured("--admin-listen", f"0.0.0.0:{harness.free_port()}",
+                                         "--admin-token-file", os.path.join(self.d, "missing")))
+        self.assertIn("cannot read", err)
+
+    def test_metrics_need_the_bearer_token(self):
+        port = harness.free_port()
+        with harness.Server(*self.secured("--admin-listen", f"0.0.0.0:{port}",
+                                          "--admin-token-file", self.token_file)):
+            for auth in (None, "Bearer wrong-token-of-enough-chars", f"Basic {self.TOKEN}",
+                         f"Bearer {self.TOKEN}x", f"Bearer {self.TOKEN[:-1]}", "Bearer "):
+                code, headers, body = self.get(port, "/metrics", auth)
+                self.assertEqual(code, 401, f"Authorization {auth!r}: {body[:200]}")
+                self.assertTrue(headers.get("WWW-Authenticate", "").startswith("Bearer"), headers)
+                self.assertNotIn("mocapnoise_", body)
+            for auth in (f"Bearer {self.TOKEN}", f"bearer {self.TOKEN}"):
+                code, _, body = self.get(port, "/metrics", auth)
+                self.assertEqual(code, 200, auth)
+                self.assertIn("mocapnoise_queue_depth", body)
+            # Probes stay open: they say up and ready, nothing else.
+            self.assertEqual(self.get(port, "/healthz")[0], 200)
+            self.assertEqual(self.get(port, "/readyz")[0], 200)
+
+    def test_explicit_opt_in_serves_metrics_open(self):
+        port = harness.free_port()
+        with harness.Server(*self.secured("--admin-listen", f"0.0.0.0:{port}",
+                                          "--admin-without-auth", "true")):
+            code, _, body = self.get(port, "/metrics")
+            self.assertEqual(code, 200)
+            self.assertIn("mocapnoise_queue_depth", body)
 
 
 if __name__ == "__main__":
