@@ -151,6 +151,9 @@ int SpoolFile::Patch(uint64_t offset, const void* data, size_t n) {
 
 int SpoolFile::Truncate(uint64_t size_bytes) {
   if (::ftruncate(fd_, static_cast<off_t>(size_bytes)) != 0) return errno;
+  // ftruncate leaves the file offset where the failed write ended: the next append would
+  // leave a hole of zeros.
+  if (::lseek(fd_, static_cast<off_t>(size_bytes), SEEK_SET) < 0) return errno;
   size_bytes_ = size_bytes;
   writeback_from_ = std::min(writeback_from_, size_bytes);
   return 0;

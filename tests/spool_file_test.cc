@@ -153,6 +153,28 @@ TEST(SpoolFile, CreateInAMissingDirectoryThrowsNamingThePath) {
   }
 }
 
+// A write that failed part way (a full disk) is cut back to what was committed: later
+// appends continue from there, direct or buffered, and the file holds exactly those bytes.
+TEST_P(SpoolFileTest, TruncateCutsBackToTheCommittedBytesAndAppendsContinueThere) {
+  for (uint64_t seed = 0; seed < 6; ++seed) {
+    std::mt19937_64 rng(seed);
+    const std::string kept = RandomBytes(rng, 4096 * (1 + seed) + seed * 777);
+    const std::string dropped = RandomBytes(rng, 70000 + seed * 4096);
+    const std::string rest = RandomBytes(rng, 300000 + seed);
+    const fs::path spool = dir_ / "uploads" / ("t" + std::to_string(seed) + ".part");
+    SpoolFile f = SpoolFile::Create(spool.string());
+    ASSERT_EQ(f.Append(kept.data(), kept.size()), 0);
+    ASSERT_EQ(f.Append(dropped.data(), dropped.size()), 0);
+    ASSERT_EQ(f.Truncate(kept.size()), 0);
+    EXPECT_EQ(f.size_bytes(), kept.size());
+    EXPECT_EQ(fs::file_size(spool), kept.size());
+    ASSERT_EQ(f.Append(rest.data(), rest.size()), 0);
+    const fs::path out = dir_ / "recordings" / ("t" + std::to_string(seed) + ".bin");
+    ASSERT_EQ(f.Commit(out.string()), 0);
+    EXPECT_EQ(ReadAll(out), kept + rest) << "seed " << seed;
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(FileSystems, SpoolFileTest, ::testing::Values("build", "tmpfs"));
 
 }  // namespace
