@@ -299,6 +299,17 @@ void ReportJobGauges(Metrics& metrics, JobStore& store, WorkerPool& pool,
   });
 }
 
+// The admin HTTP port when --admin-listen is set (null otherwise).
+std::unique_ptr<AdminServer> StartAdminServer(const ServerConfig& c, const AdminToken& token,
+                                              Metrics& metrics, const std::atomic<bool>& ready) {
+  if (c.admin_listen.empty()) return nullptr;
+  auto admin = std::make_unique<AdminServer>(
+      c.admin_listen, metrics, [&ready] { return ready.load(); }, token);
+  spdlog::info("admin HTTP on {} (port {}): /metrics{} /healthz /readyz", c.admin_listen,
+               admin->port(), token.required() ? " (bearer token)" : "");
+  return admin;
+}
+
 void LogListening(const ServerConfig& c, int workers, const TokenTable* tokens) {
   spdlog::info(
       "mocapnoised listening on {} ({}), data in {}, {} worker(s)", c.listen,
@@ -433,13 +444,7 @@ int Serve(const ServerConfig& c) {
   // The admin port is bound before the gRPC port accepts, so that a caller who waits for the
   // gRPC port (a probe, a test, a deploy script) finds /metrics and /healthz already there.
   ReportJobGauges(metrics, store, pool, service.stream_memory());
-  std::unique_ptr<AdminServer> admin;
-  if (!c.admin_listen.empty()) {
-    admin = std::make_unique<AdminServer>(
-        c.admin_listen, metrics, [&] { return ready.load(); }, admin_token);
-    spdlog::info("admin HTTP on {} (port {}): /metrics{} /healthz /readyz", c.admin_listen,
-                 admin->port(), admin_token.required() ? " (bearer token)" : "");
-  }
+  std::unique_ptr<AdminServer> admin = StartAdminServer(c, admin_token, metrics, ready);
   std::unique_ptr<grpc::Server> server = StartGrpcServer(c, service, tokens, metrics);
   // After the gRPC server: the page's uploads go through it, in-process.
   std::unique_ptr<web::WebServer> web_server =
