@@ -26,9 +26,9 @@ mocapnoise_apply_warnings(fit_global)
 add_executable(getjob_floor_server getjob_floor_server.cc)
 target_link_libraries(getjob_floor_server PRIVATE mocapnoise_proto)
 mocapnoise_apply_warnings(getjob_floor_server)
-# GetJob in the SQLite store, prepared statements against preparing on every call.
+# GetJob in the SQLite (and PostgreSQL) store, prepared statements against preparing on every call.
 if(MOCAPNOISE_BUILD_SERVICE)
   add_executable(store_getjob store_getjob.cc)
-  target_link_libraries(store_getjob PRIVATE mocapnoise_server)
+  target_link_libraries(store_getjob PRIVATE mocapnoise_server PkgConfig::PQXX)
   mocapnoise_apply_warnings(store_getjob)
 endif()
