@@ -1,6 +1,7 @@
 # mocapnoise_server: everything of mocapnoised except main(), so tests can link it.
 add_library(mocapnoise_server STATIC
   accept_guard.cc
+  admin_token.cc
   auth.cc
   block_spooler.cc
   baseline_call.cc
@@ -36,6 +37,7 @@ add_library(mocapnoise_server STATIC
   store/job_state.cc
   store/sqlite_job_store.cc
   store/sqlite_read_pool.cc
+  store/sqlite_connection.cc
   store/sqlite_monitor_store.cc
   store/pg_monitor_store.cc
   thread_priority.cc

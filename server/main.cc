@@ -300,6 +300,17 @@ void ReportJobGauges(Metrics& metrics, JobStore& store, WorkerPool& pool,
   });
 }
 
+// The admin HTTP port when --admin-listen is set (null otherwise).
+std::unique_ptr<AdminServer> StartAdminServer(const ServerConfig& c, const AdminToken& token,
+                                              Metrics& metrics, const std::atomic<bool>& ready) {
+  if (c.admin_listen.empty()) return nullptr;
+  auto admin = std::make_unique<AdminServer>(
+      c.admin_listen, metrics, [&ready] { return ready.load(); }, token);
+  spdlog::info("admin HTTP on {} (port {}): /metrics{} /healthz /readyz", c.admin_listen,
+               admin->port(), token.required() ? " (bearer token)" : "");
+  return admin;
+}
+
 void LogListening(const ServerConfig& c, int workers, const TokenTable* tokens) {
   spdlog::info(
       "mocapnoised listening on {} ({}), data in {}, {} worker(s)", c.listen,
@@ -358,6 +369,8 @@ int Serve(const ServerConfig& c) {
   WatchGrpcListener([] { kill(getpid(), SIGUSR1); });
 
   const std::shared_ptr<const TokenTable> tokens = LoadTokensAndCheckExposure(c);
+  const AdminToken admin_token =
+      c.admin_token_file.empty() ? AdminToken() : AdminToken::FromFile(c.admin_token_file);
   std::filesystem::create_directories(c.data_dir);
   std::optional<DataDirLock> data_dir_lock;
   if (c.store == "sqlite") data_dir_lock.emplace(c.data_dir);
@@ -432,12 +445,7 @@ int Serve(const ServerConfig& c) {
   // The admin port is bound before the gRPC port accepts, so that a caller who waits for the
   // gRPC port (a probe, a test, a deploy script) finds /metrics and /healthz already there.
   ReportJobGauges(metrics, store, pool, service.stream_memory());
-  std::unique_ptr<AdminServer> admin;
-  if (!c.admin_listen.empty()) {
-    admin = std::make_unique<AdminServer>(c.admin_listen, metrics, [&] { return ready.load(); });
-    spdlog::info("admin HTTP on {} (port {}): /metrics /healthz /readyz", c.admin_listen,
-                 admin->port());
-  }
+  std::unique_ptr<AdminServer> admin = StartAdminServer(c, admin_token, metrics, ready);
   std::unique_ptr<grpc::Server> server = StartGrpcServer(c, service, tokens, metrics);
   // After the gRPC server: the page's uploads go through it, in-process.
   std::unique_ptr<web::WebServer> web_server =
