@@ -21,10 +21,15 @@ void AddRecordingOptions(CLI::App* cmd, report::SpecArgs& s) {
                   "runs of empty cells up to --max-gap bridged linearly, longer ones gaps");
   cmd->add_option("--max-gap", s.max_gap_s, "Longest run of empty cells --resample bridges (s)")
       ->capture_default_str();
-  cmd->add_flag("--allow-motion", s.allow_motion,
-                "The markers may move: a not_static verdict is no warning and no exit status 6");
+  cmd->add_flag(
+      "--allow-motion", s.allow_motion,
+      "The markers and bodies may move: a not_static verdict is no warning and no exit status 6");
   cmd->add_option("--static-limit", s.static_limit_mm,
                   "Movement (mm, 0.1 s block medians) above which a recording is not_static")
+      ->capture_default_str();
+  cmd->add_option("--static-limit-mrad", s.static_limit_mrad,
+                  "Turn of a rigid body (mrad, 0.1 s block medians of NAME.rx|ry|rz) above which "
+                  "a recording is not_static")
       ->capture_default_str();
 }
 

@@ -129,8 +129,17 @@ void WriteStaticCheck(const json& s, std::ostream& out) {
   const std::string verdict = s.value("verdict", "");
   out << "static check: " << verdict;
   if (verdict != "not_checked") {
-    out << ", largest movement " << Formatted(s["max_displacement_mm"], "%.3g", "-") << " mm ("
-        << Text(s, "worst_marker") << ", limit " << Formatted(s["limit_mm"], "%.3g", "-") << " mm)";
+    const bool markers = s.contains("markers") && !s["markers"].empty();
+    if (markers) {
+      out << ", largest movement " << Formatted(s["max_displacement_mm"], "%.3g", "-") << " mm ("
+          << Text(s, "worst_marker") << ", limit " << Formatted(s["limit_mm"], "%.3g", "-")
+          << " mm)";
+    }
+    if (s.contains("bodies") && !s["bodies"].empty()) {
+      out << (markers ? "; " : ", ") << "largest turn "
+          << Formatted(s["max_rotation_mrad"], "%.3g", "-") << " mrad (" << Text(s, "worst_body")
+          << ", limit " << Formatted(s["limit_mrad"], "%.3g", "-") << " mrad)";
+    }
   } else if (s.contains("reason")) {
     out << " (" << Text(s, "reason") << ")";
   }

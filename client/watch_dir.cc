@@ -107,6 +107,7 @@ std::optional<StaticCheck> MovedLocally(const fs::path& path, const SubmitArgs& 
     report::ApplyReadArgs(s.spec, o);
     StaticCheckOptions options;
     options.limit_mm = s.spec.static_limit_mm;
+    options.limit_mrad = s.spec.static_limit_mrad;
     StaticCheck c = CheckStatic(ReadRecording(path.string(), o), options);
     if (c.verdict == StaticVerdict::kNotStatic) return c;
   } catch (const std::exception&) {
@@ -173,6 +174,11 @@ class DirWatcher {
       line["not_static"] = {{"max_displacement_mm", moved->max_displacement_mm},
                             {"worst_marker", moved->worst_marker},
                             {"limit_mm", moved->limit_mm}};
+      if (!moved->bodies.empty()) {  // a rigid body's turn (6DOF files)
+        line["not_static"]["max_rotation_mrad"] = moved->max_rotation_mrad;
+        line["not_static"]["worst_body"] = moved->worst_body;
+        line["not_static"]["limit_mrad"] = moved->limit_mrad;
+      }
       if (a_.json) {
         std::cout << json({{"file", name},
                            {"static_check", "not_static"},

@@ -51,6 +51,7 @@ add_library(mocapnoise_core STATIC
   analysis/analyze.cc
   analysis/job_progress.cc
   analysis/static_check.cc
+  analysis/body_stillness.cc
   analysis/noise_map.cc
   model/noise_model.cc
   simulate/simulate.cc

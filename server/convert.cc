@@ -160,6 +160,8 @@ std::string RequestHash(const std::string& kind, const std::string& file_name,
   if (a.alpha) add("alpha=" + std::to_string(*a.alpha));
   if (!a.dynamic.empty()) add("dynamic=" + a.dynamic);
   for (const std::string& b : a.bodies) add("body=" + b);
+  // Only when not the default, so the hashes of earlier requests stay what they were.
+  if (a.static_limit_mrad != 20.0) add("static_limit_mrad=" + std::to_string(a.static_limit_mrad));
   for (const auto& [k, v] : labels) {
     add(k);
     add(v);

@@ -54,6 +54,7 @@ target_include_directories(body_test PRIVATE ${PROJECT_SOURCE_DIR}/core)
 mocapnoise_test(body_recovery_test SOURCES body_recovery_test.cc LIBS mocapnoise_core Eigen3::Eigen)
 mocapnoise_test(pose_input_test SOURCES pose_input_test.cc LIBS mocapnoise_core Eigen3::Eigen)
 mocapnoise_test(noise_map_test SOURCES noise_map_test.cc LIBS mocapnoise_report)
+mocapnoise_test(rotation_motion_test SOURCES rotation_motion_test.cc LIBS mocapnoise_core Eigen3::Eigen)
 mocapnoise_test(body_realdata_test SOURCES body_realdata_test.cc LIBS mocapnoise_test_support Eigen3::Eigen)
 # Dynamic ADEV (issue 13 item 4): change points over seeds, windows against cut-out files.
 mocapnoise_test(dynamic_test SOURCES dynamic_test.cc LIBS mocapnoise_core)

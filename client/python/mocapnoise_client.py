@@ -72,6 +72,7 @@ _SPEC_FIELDS = {
     "allow_motion": "allow_motion",            # --allow-motion
     "static_limit": "static_limit_mm",         # --static-limit MM (default 5)
     "static_limit_mm": "static_limit_mm",
+    "static_limit_mrad": "static_limit_mrad",  # --static-limit-mrad MRAD (default 20)
     "unit": "unit",                            # --unit where the file names none
     "model_outputs": "model_outputs",          # --model-outputs (C3D angles, forces, ...)
     "resample": "resample_hz",                 # --resample HZ (irregular time columns)

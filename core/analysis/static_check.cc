@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <limits>
 
+#include "analysis/body_stillness.h"
 #include "util/format.h"
 
 namespace mocapnoise {
@@ -13,6 +14,10 @@ namespace mocapnoise {
 bool StaticCheckOptions::IsValid(std::string* error) const {
   if (!(limit_mm > 0) || !std::isfinite(limit_mm)) {
     if (error) *error = "the static limit must be a positive number of mm";
+    return false;
+  }
+  if (!(limit_mrad > 0) || !std::isfinite(limit_mrad)) {
+    if (error) *error = "the orientation limit must be a positive number of mrad";
     return false;
   }
   return true;
@@ -134,6 +139,23 @@ TrackStillness StillnessOf(const MarkerTrack& m, size_t frames, double rate_hz) 
 }
 
 std::string Mm(double v) { return util::FormatNumber("%.3g mm", v); }
+std::string Mrad(double v) { return util::FormatNumber("%.3g mrad", v); }
+
+// "body B turned 350 mrad (limit 20 mrad) in frames 120-860", "" when it stayed within limits.
+std::string BodyMoved(const BodyStillness& b, const StaticCheck& c) {
+  const double turned = std::max(b.displacement_mrad, b.excursion_mrad);
+  std::string what;
+  if (turned > c.limit_mrad) {
+    what = "turned " + Mrad(turned) + " (limit " + Mrad(c.limit_mrad) + ")";
+  }
+  if (b.origin_moved_mm > c.limit_mm) {
+    what += std::string(what.empty() ? "" : " and ") + "moved its origin " + Mm(b.origin_moved_mm) +
+            " (limit " + Mm(c.limit_mm) + ")";
+  }
+  if (what.empty()) return what;
+  return "body " + b.name + " " + what + " in frames " + std::to_string(b.moved_from_frame) + "-" +
+         std::to_string(b.moved_to_frame);
+}
 
 }  // namespace
 
@@ -162,6 +184,7 @@ void StillnessBuilder::EndBlock() {
   if (block_axis_[0].empty()) return;
   valid_ += int64_t(block_axis_[0].size());
   t_s_.push_back(0.5 * double(start + frame_ - 1) / rate_hz_);
+  frames_.push_back({start, frame_ - 1});
   medians_.push_back({Median(block_axis_[0]), Median(block_axis_[1]), Median(block_axis_[2])});
   for (auto& a : block_axis_) a.clear();
 }
@@ -178,6 +201,7 @@ TrackStillness StillnessBuilder::Finish() {
 StaticCheck CheckStatic(const Recording& rec, const StaticCheckOptions& options) {
   StaticCheck c;
   c.limit_mm = options.limit_mm;
+  c.limit_mrad = options.limit_mrad;
   c.allow_motion = options.allow_motion;
   for (const MarkerTrack& m : rec.markers) {
     // A marker the reader was told not to decode (ReadOptions::channels) has no track.
@@ -204,15 +228,31 @@ StaticCheck CheckStatic(const Recording& rec, const StaticCheckOptions& options)
       c.worst_marker = mo.label;
     }
   }
-  if (c.markers.empty()) {
+  c.bodies = analysis::BodiesStillness(rec, options);
+  for (const BodyStillness& b : c.bodies) {
+    const double turned = std::max(b.displacement_mrad, b.excursion_mrad);
+    if (c.worst_body.empty() || turned > c.max_rotation_mrad) {
+      c.max_rotation_mrad = turned;
+      c.worst_body = b.name;
+    }
+  }
+  if (c.markers.empty() && c.bodies.empty()) {
     c.verdict = StaticVerdict::kNotChecked;
-    c.reason = "no marker positions in a length unit with two valid 0.1 s blocks";
+    c.reason = "no marker positions in a length unit and no body poses with two valid 0.1 s blocks";
     return c;
   }
+  std::string moved;
   if (c.max_displacement_mm > c.limit_mm) {
+    moved = "marker " + c.worst_marker + " moved " + Mm(c.max_displacement_mm) + " (limit " +
+            Mm(c.limit_mm) + ")";
+  }
+  for (const BodyStillness& b : c.bodies) {
+    const std::string body = BodyMoved(b, c);
+    if (!body.empty()) moved += (moved.empty() ? "" : "; ") + body;
+  }
+  if (!moved.empty()) {
     c.verdict = StaticVerdict::kNotStatic;
-    c.reason = "marker " + c.worst_marker + " moved " + Mm(c.max_displacement_mm) + " (limit " +
-               Mm(c.limit_mm) + "): the curves describe motion, not noise";
+    c.reason = moved + ": the curves describe motion, not noise";
   } else {
     c.verdict = StaticVerdict::kStatic;
   }

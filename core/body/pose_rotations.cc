@@ -7,6 +7,7 @@
 
 #include "body/so3.h"
 #include "mocapnoise/pose.h"
+#include "util/format.h"
 
 namespace mocapnoise {
 
@@ -80,6 +81,22 @@ std::optional<RotationMatrix> NearestRotation(const RotationMatrix& m, double* d
   Eigen::Matrix3d d = Eigen::Matrix3d::Identity();
   d(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1 : 1;
   return RowMajor(svd.matrixU() * d * svd.matrixV().transpose());
+}
+
+std::string WhyNoRotation(const RotationMatrix& m) {
+  Eigen::Matrix3d a;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) a(i, j) = m[3 * size_t(i) + size_t(j)];
+  }
+  if (!a.allFinite()) return "an entry that is not a number";
+  const double off = (a.transpose() * a - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+  const double det = a.determinant();
+  const std::string d = util::FormatNumber("%.3g", det);
+  if (off <= 0.01 && det > 0) return "";
+  // An orthonormal matrix has determinant +1 or -1; -1 is a mirror image (a left-handed axis set).
+  if (off <= 0.01) return "determinant " + d + ": a reflection, not a rotation";
+  return "not orthonormal: largest |R^T R - I| entry " + util::FormatNumber("%.3g", off) +
+         " (determinant " + d + ")";
 }
 
 }  // namespace mocapnoise

@@ -28,9 +28,13 @@ void FillPoseSeries(const std::vector<Eigen::Matrix3d>& rotations,
   for (auto* v : {&m.rx_rad, &m.ry_rad, &m.rz_rad, &m.tx_mm, &m.ty_mm, &m.tz_mm}) {
     v->assign(frames, nan);
   }
+  Eigen::Vector3d previous = Eigen::Vector3d::Zero();
   for (size_t j = 0; j < fitted.size(); ++j) {
     const size_t k = fitted[j];
-    const Eigen::Vector3d phi = Log(mean.mean.transpose() * rotations[j]);
+    // Continuous through a half turn from the mean (a turning body): no jumps of 2 pi, so the
+    // static check sees the whole turn and the curves no wrap (docs/method.md §14.3).
+    const Eigen::Vector3d phi = NearestTurn(Log(mean.mean.transpose() * rotations[j]), previous);
+    previous = phi;
     const Eigen::Vector3d t = mean.mean.transpose() * (origins[j] - origin);
     m.rx_rad[k] = phi.x();
     m.ry_rad[k] = phi.y();

@@ -27,6 +27,16 @@ Eigen::Vector3d Log(const Eigen::Matrix3d& r) {
   return scale * v;
 }
 
+Eigen::Vector3d NearestTurn(const Eigen::Vector3d& phi, const Eigen::Vector3d& previous) {
+  const double theta = phi.norm();
+  if (!(theta > 1e-12)) return phi;
+  const Eigen::Vector3d u = phi / theta;
+  constexpr double kTurn = 2 * 3.14159265358979323846;
+  // |(theta + n turn) u - previous| is least for the n nearest (u . previous - theta) / turn.
+  const double n = std::round((u.dot(previous) - theta) / kTurn);
+  return n == 0 ? phi : Eigen::Vector3d((theta + n * kTurn) * u);
+}
+
 KarcherMean MeanRotation(std::span<const Eigen::Matrix3d> rotations) {
   KarcherMean k;
   if (rotations.empty()) return k;

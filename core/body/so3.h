@@ -17,6 +17,12 @@ Eigen::Matrix3d Exp(const Eigen::Vector3d& phi);
 // where acos((trace R - 1) / 2) loses half the digits (1e-6 rad would come out to ~1e-4).
 Eigen::Vector3d Log(const Eigen::Matrix3d& r);
 
+// The rotation vector of the same rotation as `phi` nearest to `previous`: phi's angle moved by
+// whole turns along its axis ((theta + 2 pi n) u is one rotation for every n). Log jumps to the
+// opposite side where a rotation passes a half turn (|phi| = pi); this keeps a series of
+// rotation vectors continuous there. phi itself below 1e-12 rad (no axis to move along).
+Eigen::Vector3d NearestTurn(const Eigen::Vector3d& phi, const Eigen::Vector3d& previous);
+
 struct KarcherMean {
   Eigen::Matrix3d mean = Eigen::Matrix3d::Identity();
   int iterations = 0;

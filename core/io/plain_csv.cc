@@ -30,6 +30,9 @@ struct PlainColumns {
   size_t end_row = 0;                       // index one past the last line read
   std::vector<double> resolution;           // per column, when measured before resampling
   size_t header_line = 0;                   // 1-based line of the header row; 0 = none
+  // Per frame, the 1-based line of its data row (0: a frame no single row gives, resampled
+  // or a missing grid point), for the positions of errors found after the reading.
+  std::vector<size_t> frame_line;
 };
 
 bool IsSkipped(std::string_view line) { return IsBlank(line, ',') || Trim(line).starts_with("#"); }
@@ -76,6 +79,7 @@ PlainColumns ReadColumns(const std::vector<std::string_view>& lines, const std::
       auto v = Cell(name, line, ',', fields, c, row + 1);
       out.values[c].push_back(v ? *v : std::numeric_limits<double>::quiet_NaN());
     }
+    out.frame_line.push_back(row + 1);
     if (out.values[0].size() > options.max_frames) {
       throw InputError(name, FilePosition::Line(row + 1),
                        "at most " + std::to_string(options.max_frames) + " rows", "more");
@@ -141,6 +145,10 @@ void SpreadOntoGrid(PlainColumns& cols, size_t time_index, const GridPlacement& 
       out[size_t(g.grid_index[i])] = cols.values[c][i];
     cols.values[c] = std::move(out);
   }
+  std::vector<size_t> lines(size_t(g.grid_points), 0);
+  for (size_t i = 0; i < g.grid_index.size(); ++i)
+    lines[size_t(g.grid_index[i])] = cols.frame_line[i];
+  cols.frame_line = std::move(lines);
 }
 
 // The rate from --rate or the time column, and the samples on a regular grid: regular times
@@ -177,12 +185,14 @@ void ApplyTimeColumn(PlainColumns& cols, const std::optional<TimeColumn>& time_c
   if (options.resample_hz) {
     const int64_t points =
         CheckedResampledPoints(t_s, *options.resample_hz, options.max_frames, name);
+    ContinuePoseColumns(cols.headers, cols.values);  // cell means of rotations, not of numbers
     for (size_t c = 0; c < cols.values.size(); ++c) {
       if (c == time_col->index) continue;
       cols.values[c] =
           ResampleOntoGrid(t_s, cols.values[c], *options.resample_hz, options.max_gap_s);
     }
     rec.frames = size_t(points);
+    cols.frame_line.assign(rec.frames, 0);  // cell means: no one row per frame
     rec.rate_hz = *options.resample_hz;
     NoteResampling(g, header, *options.resample_hz, options.max_gap_s, rec.warnings);
   } else if (!g.regular) {
@@ -220,7 +230,9 @@ Recording ReadPlainCsv(const std::vector<std::string_view>& lines, const std::st
   rec.unit = options.unit.empty() ? "mm" : options.unit;
   const size_t time_index = time_col ? time_col->index : SIZE_MAX;
   AssignColumns(cols, time_index, options.unit, rec);
-  if (cols.header_line > 0) ExtractPoseColumns(cols.headers, cols.header_line, name, rec);
+  if (cols.header_line > 0) {
+    ExtractPoseColumns(cols.headers, cols.header_line, cols.frame_line, name, rec);
+  }
   if (rec.markers.empty()) rec.unit = options.unit;  // columns carry their own units
   if (rec.markers.empty() && rec.columns.empty()) {
     throw InputError(name, FilePosition::Line(1), "at least one data column", "none");

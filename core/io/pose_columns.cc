@@ -4,15 +4,20 @@
 #include "io/pose_columns.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstdint>
+#include <limits>
 #include <map>
 #include <numbers>
 #include <optional>
+#include <string_view>
 
 #include "io/column_units.h"
 #include "io/text_util.h"
 #include "mocapnoise/error.h"
 #include "mocapnoise/pose.h"
+#include "util/format.h"
 
 namespace mocapnoise::io_internal {
 namespace {
@@ -48,6 +53,7 @@ double UnitScale(const std::string& unit, bool angle, bool* ok) {
 struct PoseColumns {
   const std::vector<std::string>& headers;
   size_t header_line;
+  const std::vector<size_t>& frame_line;
   const std::string& name;
   Recording& rec;
 
@@ -55,7 +61,62 @@ struct PoseColumns {
   double Value(const PoseGroup& g, const std::string& role, size_t k) const {
     return rec.columns[g.parts.at(role)].values[k];
   }
+  // Frame k's data row; the header's line for a frame no single row gives (resampled).
+  FilePosition Row(size_t k) const {
+    const size_t line = k < frame_line.size() ? frame_line[k] : 0;
+    return FilePosition::Line(line > 0 ? line : header_line);
+  }
+  std::string RowWords(size_t k) const {
+    const size_t line = k < frame_line.size() ? frame_line[k] : 0;
+    return line > 0 ? "" : " (frame " + std::to_string(k + 1) + ", resampled from several rows)";
+  }
+  // "columns B.qw, B.qx, B.qy, B.qz (fields 2-5)": the named roles' headers and field numbers.
+  std::string Columns(const PoseGroup& g, std::initializer_list<std::string> roles) const {
+    std::string names;
+    size_t lo = SIZE_MAX, hi = 0;
+    for (const std::string& r : roles) {
+      const std::string& column = rec.columns[g.parts.at(r)].name;
+      names += (names.empty() ? "" : ", ") + column;
+      const size_t f = size_t(std::find(headers.begin(), headers.end(), column) - headers.begin());
+      lo = std::min(lo, f + 1);
+      hi = std::max(hi, f + 1);
+    }
+    const std::string fields = lo == hi ? "field " + std::to_string(lo)
+                                        : "fields " + std::to_string(lo) + "-" + std::to_string(hi);
+    return "columns " + names + " (" + fields + ")";
+  }
 };
+
+// Frame k's values of `roles`: true when all are numbers, false when all are empty or NaN (no
+// pose); throws naming the row and columns when only some are, or one is infinite.
+bool AllOrNone(const PoseColumns& pc, const std::string& body, const PoseGroup& g,
+               std::initializer_list<std::string> roles, const std::string& what, size_t k) {
+  size_t numbers = 0;
+  std::string odd;
+  for (const std::string& r : roles) {
+    const double v = pc.Value(g, r, k);
+    if (std::isfinite(v)) ++numbers;
+    if (std::isinf(v) && odd.empty()) odd = pc.rec.columns[g.parts.at(r)].name + " is infinite";
+  }
+  if (numbers == 0 && odd.empty()) return false;
+  if (numbers == roles.size()) return true;
+  if (odd.empty()) {
+    for (const std::string& r : roles) {
+      if (!std::isfinite(pc.Value(g, r, k)) && odd.empty()) {
+        odd = pc.rec.columns[g.parts.at(r)].name + " is empty or NaN while the others are numbers";
+      }
+    }
+  }
+  throw InputError(pc.name, pc.Row(k),
+                   what + " of body '" + body + "' in " + pc.Columns(g, roles) +
+                       ": all numbers, or all empty for a frame without a pose",
+                   odd + pc.RowWords(k));
+}
+
+const std::initializer_list<std::string> kQuaternion = {"qw", "qx", "qy", "qz"};
+const std::initializer_list<std::string> kMatrix = {"R11", "R12", "R13", "R21", "R22",
+                                                    "R23", "R31", "R32", "R33"};
+const std::initializer_list<std::string> kEuler = {"euler_1", "euler_2", "euler_3"};
 
 // Columns NAME.PART of the pose parts, grouped by NAME.
 std::map<std::string, PoseGroup> FindGroups(const PoseColumns& pc) {
@@ -145,22 +206,40 @@ double ScaleOf(const PoseColumns& pc, const PoseGroup& g, const char* role, bool
 // The rotation of frame k written as a matrix: projected onto SO(3), NaN when blank.
 RotationMatrix MatrixRotation(const PoseColumns& pc, const std::string& body, const PoseGroup& g,
                               size_t k) {
+  if (!AllOrNone(pc, body, g, kMatrix, "a rotation matrix", k)) {
+    return RotationFromQuaternion(0, 0, 0, 0);  // no pose
+  }
   RotationMatrix m{};
   for (size_t i = 0; i < 9; ++i) {
     m[i] = pc.Value(g, "R" + std::to_string(i / 3 + 1) + std::to_string(i % 3 + 1), k);
   }
-  if (std::all_of(m.begin(), m.end(), [](double v) { return std::isnan(v); })) {
-    return RotationFromQuaternion(0, 0, 0, 0);  // no pose
-  }
-  double off = 0;
-  const std::optional<RotationMatrix> r = NearestRotation(m, &off);
+  const std::optional<RotationMatrix> r = NearestRotation(m);
   if (!r) {
-    throw InputError(
-        pc.name, pc.At(),
-        "a rotation matrix in " + body + ".R11..R33 (orthonormal within 0.01, determinant +1)",
-        "data row " + std::to_string(k + 1) + ": largest |R^T R - I| entry " + std::to_string(off));
+    throw InputError(pc.name, pc.Row(k),
+                     "a rotation matrix of body '" + body + "' in " + pc.Columns(g, kMatrix) +
+                         " (R_ij row i, column j; orthonormal within 0.01, determinant +1)",
+                     WhyNoRotation(m) + pc.RowWords(k));
   }
   return *r;
+}
+
+RotationMatrix QuaternionRotation(const PoseColumns& pc, const std::string& body,
+                                  const PoseGroup& g, size_t k) {
+  if (!AllOrNone(pc, body, g, kQuaternion, "a quaternion", k)) {
+    return RotationFromQuaternion(0, 0, 0, 0);  // no pose
+  }
+  const double w = pc.Value(g, "qw", k), x = pc.Value(g, "qx", k), y = pc.Value(g, "qy", k),
+               z = pc.Value(g, "qz", k);
+  const RotationMatrix r = RotationFromQuaternion(w, x, y, z);
+  if (std::isnan(r[0])) {  // finite components, so a norm below 1e-6
+    throw InputError(pc.name, pc.Row(k),
+                     "a quaternion of body '" + body + "' in " + pc.Columns(g, kQuaternion) +
+                         " (any norm but zero; it is normalised)",
+                     "zero norm (" +
+                         util::FormatNumber("%.3g", std::sqrt(w * w + x * x + y * y + z * z)) +
+                         "): no rotation" + pc.RowWords(k));
+  }
+  return r;
 }
 
 PoseTrack GroupPoses(const PoseColumns& pc, const std::string& body, const PoseGroup& g) {
@@ -194,13 +273,14 @@ PoseTrack GroupPoses(const PoseColumns& pc, const std::string& body, const PoseG
                       t_scale * pc.Value(g, "tz", k)};
     switch (rep) {
       case Representation::kQuaternion:
-        p.rotation[k] = RotationFromQuaternion(pc.Value(g, "qw", k), pc.Value(g, "qx", k),
-                                               pc.Value(g, "qy", k), pc.Value(g, "qz", k));
+        p.rotation[k] = QuaternionRotation(pc, body, g, k);
         break;
       case Representation::kEuler:
-        p.rotation[k] = RotationFromEuler(*sequence, e_scale * pc.Value(g, "euler_1", k),
-                                          e_scale * pc.Value(g, "euler_2", k),
-                                          e_scale * pc.Value(g, "euler_3", k));
+        p.rotation[k] = AllOrNone(pc, body, g, kEuler, "Euler angles " + g.euler, k)
+                            ? RotationFromEuler(*sequence, e_scale * pc.Value(g, "euler_1", k),
+                                                e_scale * pc.Value(g, "euler_2", k),
+                                                e_scale * pc.Value(g, "euler_3", k))
+                            : RotationFromQuaternion(0, 0, 0, 0);  // no pose
         break;
       case Representation::kMatrix:
         p.rotation[k] = MatrixRotation(pc, body, g, k);
@@ -212,9 +292,57 @@ PoseTrack GroupPoses(const PoseColumns& pc, const std::string& body, const PoseG
 
 }  // namespace
 
+void ContinuePoseColumns(const std::vector<std::string>& headers,
+                         std::vector<std::vector<double>>& values) {
+  std::map<std::string, std::array<size_t, 4>> quaternions;  // body -> qw, qx, qy, qz columns
+  std::map<std::string, int> quaternion_parts;
+  for (size_t c = 0; c < headers.size() && c < values.size(); ++c) {
+    const HeaderUnit h = UnitFromHeader(headers[c]);
+    const size_t dot = h.base.rfind('.');
+    if (dot == std::string::npos || dot == 0) continue;
+    const std::string part = h.base.substr(dot + 1), body = h.base.substr(0, dot);
+    if (part.size() == 2 && part[0] == 'q' && std::string_view("wxyz").find(part[1]) <= 3) {
+      quaternions[body][std::string_view("wxyz").find(part[1])] = c;
+      ++quaternion_parts[body];
+      continue;
+    }
+    if (!(part.starts_with("euler_") && part.size() == 11)) continue;
+    bool ok = false;
+    const double turn = 2 * std::numbers::pi / UnitScale(h.unit, true, &ok);
+    if (!ok) continue;  // ExtractPoseColumns names the unit
+    double previous = std::numeric_limits<double>::quiet_NaN(), shift = 0;
+    for (double& v : values[c]) {
+      if (!std::isfinite(v)) continue;
+      if (std::isfinite(previous)) shift -= turn * std::round((v + shift - previous) / turn);
+      v += shift;
+      previous = v;
+    }
+  }
+  for (const auto& [body, q] : quaternions) {
+    if (quaternion_parts[body] != 4) continue;
+    std::array<double, 4> previous{};
+    bool have = false;
+    for (size_t k = 0; k < values[q[0]].size(); ++k) {
+      std::array<double, 4> v{};
+      double dot = 0;
+      for (size_t i = 0; i < 4; ++i) {
+        v[i] = values[q[i]][k];
+        dot += v[i] * previous[i];
+      }
+      if (!std::all_of(v.begin(), v.end(), [](double x) { return std::isfinite(x); })) continue;
+      if (have && dot < 0) {
+        for (size_t i = 0; i < 4; ++i) values[q[i]][k] = v[i] = -v[i];
+      }
+      previous = v;
+      have = true;
+    }
+  }
+}
+
 void ExtractPoseColumns(const std::vector<std::string>& headers, size_t header_line,
-                        const std::string& name, Recording& rec) {
-  const PoseColumns pc{headers, header_line, name, rec};
+                        const std::vector<size_t>& frame_line, const std::string& name,
+                        Recording& rec) {
+  const PoseColumns pc{headers, header_line, frame_line, name, rec};
   const std::map<std::string, PoseGroup> groups = FindGroups(pc);
   if (groups.empty()) return;
   std::vector<PoseTrack> poses;

@@ -12,9 +12,18 @@ namespace mocapnoise::io_internal {
 // Plain CSV: moves the columns of each 6DOF body (NAME.tx|ty|tz with NAME.qw|qx|qy|qz,
 // NAME.R11..R33 or NAME.euler_SEQ_1|2|3) out of rec.columns into its pose channels
 // (AddPoseChannels). `headers` are the header row's fields, at line `header_line` (1-based),
-// for error positions.
+// and frame_line[k] the line of frame k's row (0: none, e.g. resampled), for error positions.
 void ExtractPoseColumns(const std::vector<std::string>& headers, size_t header_line,
-                        const std::string& name, Recording& rec);
+                        const std::vector<size_t>& frame_line, const std::string& name,
+                        Recording& rec);
+
+// Before --resample takes cell means of the plain CSV's columns (`values[c]` under
+// `headers[c]`): each NAME.euler_SEQ_i column in deg or rad made continuous (a step of more than
+// half a turn moved by whole turns: the same rotation) and each NAME.qw|qx|qy|qz row put on the
+// previous row's side (q and -q are one rotation), so that a mean or a bridge lies between
+// neighbouring rotations instead of across +-180 deg or between q and -q.
+void ContinuePoseColumns(const std::vector<std::string>& headers,
+                         std::vector<std::vector<double>>& values);
 
 // Vicon Nexus "Segments" section, whose "Frame,Sub Frame,RX,RY,RZ,TX,TY,TZ..." row is
 // lines[component_row]: its poses appended to `rec` (whose frames, rate and first frame number

@@ -131,13 +131,12 @@ Recording ReadQtm6d(const std::vector<std::string_view>& lines, const std::strin
       }
       // A body QTM did not find: NaN (or empty) cells, or an all-zero matrix.
       const bool lost = std::all_of(m.begin(), m.end(), [](double x) { return !(x != 0); });
-      double off = 0;
-      const std::optional<RotationMatrix> r = lost ? std::nullopt : NearestRotation(m, &off);
+      const std::optional<RotationMatrix> r = lost ? std::nullopt : NearestRotation(m);
       if (!lost && !r) {
         throw InputError(name, FilePosition::Line(row + 1, ColumnOfField(line, '\t', c + 7)),
                          "a rotation matrix in Rot[0..8] of body '" + bodies[b] +
                              "' (orthonormal within 0.01, determinant +1)",
-                         "largest |R^T R - I| entry " + std::to_string(off));
+                         WhyNoRotation(m));
       }
       poses[b].rotation.push_back(r ? *r : RotationFromQuaternion(0, 0, 0, 0));
       if (lost) {

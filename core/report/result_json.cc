@@ -40,6 +40,8 @@ json SpectrumJson(const PsdResult& psd) {
   return {{"f_hz", f_hz}, {"density", density}};
 }
 
+}  // namespace
+
 json StaticCheckToJson(const StaticCheck& c) {
   json j = {{"verdict", std::string(StaticVerdictName(c.verdict))},
             {"allow_motion", c.allow_motion}};
@@ -58,8 +60,28 @@ json StaticCheckToJson(const StaticCheck& c) {
                        {"excursion_mm", Finite(m.excursion_mm)}});
   }
   j["markers"] = markers;
+  if (c.bodies.empty()) return j;  // the orientation figures only where there are bodies
+  j["limit_mrad"] = c.limit_mrad;
+  j["max_rotation_mrad"] = Finite(c.max_rotation_mrad);
+  j["worst_body"] = c.worst_body;
+  json bodies = json::array();
+  for (const BodyStillness& b : c.bodies) {
+    json jb = {{"name", b.name},
+               {"valid", b.valid},
+               {"displacement_mrad", Finite(b.displacement_mrad)},
+               {"drift_mrad_per_s", Finite(b.drift_mrad_per_s)},
+               {"excursion_mrad", Finite(b.excursion_mrad)},
+               {"origin_moved_mm", Finite(b.origin_moved_mm)}};
+    if (b.moved_to_frame > 0 || b.moved_from_frame > 0) {
+      jb["moved_frames"] = {b.moved_from_frame, b.moved_to_frame};
+    }
+    bodies.push_back(jb);
+  }
+  j["bodies"] = bodies;
   return j;
 }
+
+namespace {
 
 json TimingToJson(const SampleTiming& t) {
   json j = {{"column", t.column},

@@ -137,7 +137,13 @@ AnalysisSpec BuildSpec(const SpecArgs& args) {
   if (!args.dynamic.empty()) spec.dynamic = ParseDynamic(args.dynamic);
   spec.static_check.allow_motion = args.allow_motion;
   spec.static_check.limit_mm = args.static_limit_mm;
-  if (!spec.static_check.IsValid(&error)) throw SpecError("--static-limit: " + error);
+  spec.static_check.limit_mrad = args.static_limit_mrad;
+  if (!spec.static_check.IsValid(&error)) {
+    const bool mrad = !(args.static_limit_mrad > 0) || !std::isfinite(args.static_limit_mrad);
+    const bool mm = !(args.static_limit_mm > 0) || !std::isfinite(args.static_limit_mm);
+    throw SpecError(std::string(mrad && !mm ? "--static-limit-mrad: " : "--static-limit: ") +
+                    error);
+  }
   ReadOptions read;
   ApplyReadArgs(args, read);  // checks the reading words too
   if (!spec.IsValid(&error)) throw SpecError(error);

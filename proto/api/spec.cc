@@ -23,6 +23,7 @@ v1::AnalysisSpec SpecToProto(const report::SpecArgs& a, std::optional<double> ra
   if (rate_hz) s.set_rate_hz(*rate_hz);
   s.set_allow_motion(a.allow_motion);
   s.set_static_limit_mm(a.static_limit_mm);
+  s.set_static_limit_mrad(a.static_limit_mrad);
   s.set_unit(a.unit);
   s.set_model_outputs(a.model_outputs);
   if (a.resample_hz) s.set_resample_hz(*a.resample_hz);
@@ -51,6 +52,7 @@ report::SpecArgs SpecArgsFromProto(const v1::AnalysisSpec& s) {
   if (s.has_alpha()) a.alpha = s.alpha();
   a.allow_motion = s.allow_motion();
   if (s.has_static_limit_mm()) a.static_limit_mm = s.static_limit_mm();
+  if (s.has_static_limit_mrad()) a.static_limit_mrad = s.static_limit_mrad();
   a.unit = s.unit();
   a.model_outputs = s.model_outputs();
   if (s.has_resample_hz()) a.resample_hz = s.resample_hz();

@@ -49,6 +49,10 @@ RotationMatrix RotationFromVector(double x_rad, double y_rad, double z_rad);
 // Higham 1986), for matrices written with few decimals. nullopt when m is not within 0.01 of
 // a rotation (max |M^T M - I| entry), which is no rotation matrix but a wrong layout.
 std::optional<RotationMatrix> NearestRotation(const RotationMatrix& m, double* deviation = nullptr);
+// Why NearestRotation refuses `m`, for an error message: "an entry that is not a number",
+// "not orthonormal: largest |R^T R - I| entry 0.31", or "determinant -1: a reflection, not a
+// rotation"; "" when it accepts m.
+std::string WhyNoRotation(const RotationMatrix& m);
 
 // The motion of one pose track: as FitRigidBody, with shape_mm, markers and fit_rms_mm empty.
 // Throws InputError naming `path` when fewer than 3 frames have a pose.

@@ -10,4 +10,7 @@ namespace mocapnoise::report {
 
 nlohmann::json AnalysisToJson(const AnalysisResult& result);
 
+// The document's "static_check" object.
+nlohmann::json StaticCheckToJson(const StaticCheck& check);
+
 }  // namespace mocapnoise::report

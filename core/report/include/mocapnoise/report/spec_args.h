@@ -33,6 +33,7 @@ struct SpecArgs {
   // The static check (static_check.h).
   bool allow_motion = false;
   double static_limit_mm = 5.0;
+  double static_limit_mrad = 20.0;  // a rigid body's orientation
   // How the file is read (ReadOptions): --unit, --model-outputs, --resample, --max-gap.
   std::string unit;
   bool model_outputs = false;
