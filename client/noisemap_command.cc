@@ -140,6 +140,26 @@ void WriteTable(const NoiseMap& map, std::ostream& out) {
   }
 }
 
+// As analyze's (recording_options.h): with --strict, 6 when a recording is not static (unless
+// --allow-motion), else 7 when the map is not complete; stderr says why.
+int StrictExitCode(const NoiseMap& map, bool strict) {
+  if (!strict) return kExitOk;
+  for (const auto& [path, check] : map.static_checks) {
+    if (check.verdict == StaticVerdict::kNotStatic && !check.allow_motion) {
+      std::cerr << "mocapnoise: " << report::Escaped(path) << ": exit " << kExitNotStatic
+                << ": not static: " << report::Escaped(check.reason)
+                << " (--allow-motion if the motion is expected)\n";
+      return kExitNotStatic;
+    }
+  }
+  if (!map.incomplete.empty()) {
+    std::cerr << "mocapnoise: exit " << kExitWarnings << ": --strict: " << map.incomplete.size()
+              << " gap(s) in the map, first " << report::Escaped(map.incomplete.front()) << "\n";
+    return kExitWarnings;
+  }
+  return kExitOk;
+}
+
 int RunNoiseMap(const NoiseMapArgs& a) {
   const AnalysisSpec spec = report::BuildSpec(a.spec);
   std::vector<Recording> recs;
@@ -167,7 +187,7 @@ int RunNoiseMap(const NoiseMapArgs& a) {
       WriteTable(map, out);
     }
   });
-  return kExitOk;
+  return StrictExitCode(map, a.out.strict);
 }
 
 }  // namespace
@@ -194,6 +214,14 @@ void AddNoiseMapCommand(CLI::App& app, CommandTable& commands) {
                   "Fit each axis (auto|varpro|sa-aco|lm|none) to report h_0 and h_-2 per place")
       ->capture_default_str();
   cmd->add_option("--seed", a->spec.seed, "Seed of the fit's bootstrap")->capture_default_str();
+  cmd->add_flag("--allow-motion", a->spec.allow_motion,
+                "The markers may move: a not_static verdict is no warning and no exit status 6");
+  cmd->add_option("--static-limit", a->spec.static_limit_mm,
+                  "Movement (mm, 0.1 s block medians) above which a recording is not_static")
+      ->capture_default_str();
+  cmd->add_flag("--strict", a->out.strict,
+                "Exit 6 when a recording is not static, and 7 when a marker was left out of the "
+                "map or a C3D model output was skipped");
   cmd->add_option("--cameras", a->cameras,
                   "CSV of camera positions (x,y,z in mm, a row each, optionally after a name) "
                   "drawn on the views");

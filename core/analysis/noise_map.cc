@@ -91,6 +91,7 @@ NoiseMap MapNoise(const std::vector<Recording>& recordings, const AnalysisSpec& 
       MeanPosition(m, &valid);
       if (valid == 0) {
         map.warnings.push_back(rec.path + ": marker " + m.label + " has no valid frame");
+        map.incomplete.push_back(map.warnings.back());
         continue;
       }
       used.push_back(&m);
@@ -99,6 +100,11 @@ NoiseMap MapNoise(const std::vector<Recording>& recordings, const AnalysisSpec& 
     if (used.empty()) continue;
     const AnalysisResult r = Analyze(rec, spec, sink);
     map.warnings.insert(map.warnings.end(), r.warnings.begin(), r.warnings.end());
+    map.static_checks.emplace_back(rec.path, r.static_check);
+    if (!r.skipped.empty()) {
+      map.incomplete.push_back(rec.path + ": " + std::to_string(r.skipped.size()) +
+                               " channel(s) skipped");
+    }
     const double tau0_s = 1 / rec.rate_hz;
     for (size_t i = 0; i < used.size(); ++i) {
       NoiseMapPlace p;
@@ -137,6 +143,7 @@ NoiseMap MapNoise(const std::vector<Recording>& recordings, const AnalysisSpec& 
         map.warnings.push_back(p.label +
                                ": left out of the map (an axis has no deviation at "
                                "every --at tau)");
+        map.incomplete.push_back(map.warnings.back());
         continue;
       }
       for (const auto& axes : p.adev_axes_mm) {

@@ -1,5 +1,7 @@
 #include "mocapnoise/report/noise_map_json.h"
 
+#include "mocapnoise/report/result_json.h"
+
 namespace mocapnoise::report {
 
 namespace {
@@ -50,6 +52,14 @@ nlohmann::json NoiseMapToJson(const NoiseMap& map) {
   j["h_0_spread_mm2_s"] = map.h_0 ? SpreadJson(*map.h_0, map) : nlohmann::json();
   j["h_m2_spread_mm2_per_s"] = map.h_m2 ? SpreadJson(*map.h_m2, map) : nlohmann::json();
   j["cameras_mm"] = map.cameras_mm;
+  nlohmann::json checks = nlohmann::json::array();
+  for (const auto& [path, check] : map.static_checks) {
+    nlohmann::json c = StaticCheckToJson(check);
+    c["path"] = path;
+    checks.push_back(std::move(c));
+  }
+  j["static_checks"] = std::move(checks);
+  j["incomplete"] = map.incomplete;
   j["warnings"] = map.warnings;
   return j;
 }

@@ -7,6 +7,7 @@
 #include <array>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "mocapnoise/analysis.h"
@@ -44,6 +45,11 @@ struct NoiseMap {
   std::optional<NoiseMapSpread> h_0, h_m2;
   std::string estimator;  // the estimator of the deviations ("oadev", ...)
   std::vector<std::string> warnings;
+  // Per recording (in order): its path and static check, as Analyze gives it.
+  std::vector<std::pair<std::string, StaticCheck>> static_checks;
+  // Why the map is not complete (what --strict fails on, as analyze's): markers left out
+  // (no valid frame, an axis without a deviation at some tau) and skipped channels.
+  std::vector<std::string> incomplete;
   // Camera positions (mm, lab frame) when the caller has them: drawn on the plan views.
   std::vector<std::array<double, 3>> cameras_mm;
 };
