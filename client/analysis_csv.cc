@@ -140,14 +140,16 @@ void WritePsdSection(const json& a, std::ostream& out) {
 }  // namespace
 
 void WriteAnalysisCsv(const json& a, std::ostream& out) {
-  out << "channel,estimator,m,tau_s,dev,lo,hi,terms,edf,alpha\n";
+  // unit last: the columns before it keep the places they had before it was added.
+  out << "channel,estimator,m,tau_s,dev,lo,hi,terms,edf,alpha,unit\n";
   for (const json& c : a["channels"]) {
-    const std::string ch = CsvField(c.value("name", ""));
+    const std::string ch = CsvField(c.value("name", "")), u = CsvField(c.value("unit", ""));
     for (const auto& [estimator, points] : c["curves"].items()) {
       for (const json& p : points) {
         out << ch << "," << estimator << "," << p.value("m", 0LL) << "," << Cell(p["tau_s"]) << ","
             << Cell(p["dev"]) << "," << Cell(p["lo"]) << "," << Cell(p["hi"]) << ","
-            << p.value("terms", 0LL) << "," << Cell(p["edf"]) << "," << p.value("alpha", 0) << "\n";
+            << p.value("terms", 0LL) << "," << Cell(p["edf"]) << "," << p.value("alpha", 0) << ","
+            << u << "\n";
       }
     }
   }

@@ -78,6 +78,8 @@ if(MOCAPNOISE_BUILD_CLIENT)
   add_dependencies(cli_test mocapnoise)
   mocapnoise_test(cli_body_test SOURCES cli_body_test.cc LIBS mocapnoise_test_support nlohmann_json::nlohmann_json)
   add_dependencies(cli_body_test mocapnoise)
+  mocapnoise_test(cli_rotation_test SOURCES cli_rotation_test.cc LIBS mocapnoise_test_support nlohmann_json::nlohmann_json Eigen3::Eigen)
+  add_dependencies(cli_rotation_test mocapnoise)
   mocapnoise_test(plot_unit_test SOURCES plot_unit_test.cc LIBS mocapnoise_plot)
   mocapnoise_test(csv_output_test SOURCES csv_output_test.cc ${PROJECT_SOURCE_DIR}/client/analysis_csv.cc
                   LIBS nlohmann_json::nlohmann_json)

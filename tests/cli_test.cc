@@ -474,7 +474,7 @@ TEST(CliOutputs, SummaryPhysicalFormCsvSectionsAndSpectrum) {
 
   CliRun c = RunCli(args + " --csv");
   ASSERT_EQ(c.exit_code, 0) << c.err;
-  EXPECT_EQ(c.out.rfind("channel,estimator,m,tau_s,dev,lo,hi,terms,edf,alpha\n", 0), 0u);
+  EXPECT_EQ(c.out.rfind("channel,estimator,m,tau_s,dev,lo,hi,terms,edf,alpha,unit\n", 0), 0u);
   EXPECT_NE(c.out.find("\n\n# fit\nchannel,parameter,value,unit,ci95_lo,ci95_hi\n"),
             std::string::npos);
   EXPECT_NE(c.out.find("\nM1.z,h_0,"), std::string::npos);

@@ -66,6 +66,11 @@ TEST(AnalysisCsv, QuotesNamesWithCommasAndQuotes) {
   }
   EXPECT_GE(rows, 5);
   EXPECT_NE(out.str().find("\"dist(A,B)\",oadev,1,"), std::string::npos) << out.str();
+  // The curve rows end in the channel's unit (quoted like any field).
+  EXPECT_EQ(out.str().rfind("channel,estimator,m,tau_s,dev,lo,hi,terms,edf,alpha,unit\n", 0), 0U);
+  EXPECT_NE(out.str().find("\"dist(A,B)\",oadev,1,0.01,1.5,,,9,,0,mm\n"), std::string::npos)
+      << out.str();
+  EXPECT_NE(out.str().find(",oadev,2,0.02,0.5,,,8,,0,\"deg,s\"\n"), std::string::npos) << out.str();
   EXPECT_NE(out.str().find("\"gyro \"\"x\"\", raw\",oadev,2,"), std::string::npos) << out.str();
   EXPECT_NE(out.str().find("\"dist(A,B)\",h_0,2,mm^2 s,,"), std::string::npos) << out.str();
   EXPECT_NE(out.str().find("\"gyro \"\"x\"\", raw\",line,16,0.2,\"deg,s\""), std::string::npos)

@@ -96,7 +96,7 @@ class ApiTest(unittest.TestCase):
         self.assertTrue(all(j["state"] == "SUCCEEDED" for j in json.loads(out)))
         rc, out, err = self.server.cli("result", names[0], "--csv")
         self.assertEqual(rc, 0, err)
-        self.assertTrue(out.startswith("channel,estimator,m,tau_s,dev,lo,hi,terms,edf,alpha\n"))
+        self.assertTrue(out.startswith("channel,estimator,m,tau_s,dev,lo,hi,terms,edf,alpha,unit\n"))
         with tempfile.TemporaryDirectory() as d:
             svg = os.path.join(d, "r.svg")
             rc, out, err = self.server.cli("result", names[0], "--plot", svg)

@@ -76,11 +76,11 @@
   }
 
   function csvOf(analysis) {
-    const lines = ['channel,estimator,tau_s,dev,lo,hi,edf'];
+    const lines = ['channel,estimator,tau_s,dev,lo,hi,edf,unit'];
     const q = (s) => '"' + String(s).replace(/"/g, '""') + '"';
     for (const ch of analysis.channels || []) {
       for (const [est, pts] of Object.entries(ch.curves || {})) {
-        for (const p of pts) lines.push([q(ch.name), est, p.tau_s, p.dev, p.lo, p.hi, p.edf].join(','));
+        for (const p of pts) lines.push([q(ch.name), est, p.tau_s, p.dev, p.lo, p.hi, p.edf, q(ch.unit || '')].join(','));
       }
     }
     // As `analyze --csv`: a blank line and "# fit", then "# psd" (README "JSON" and "--csv").
