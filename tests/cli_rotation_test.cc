@@ -31,8 +31,7 @@ struct CliRun {
 };
 
 fs::path Dir() {
-  const fs::path dir =
-      fs::temp_directory_path() / ("mocapnoise_rotation_" + std::to_string(::getpid()));
+  fs::path dir = fs::temp_directory_path() / ("mocapnoise_rotation_" + std::to_string(::getpid()));
   fs::create_directories(dir);
   return dir;
 }
@@ -47,7 +46,7 @@ CliRun RunCli(const std::string& args) {
 }
 
 std::string WriteText(const std::string& name, const std::string& text) {
-  const std::string path = (Dir() / name).string();
+  std::string path = (Dir() / name).string();
   std::ofstream(path) << text;
   return path;
 }
@@ -118,9 +117,10 @@ std::string FloorCsv(bool moving, bool dead) {
     for (int i = 1; i <= 6; ++i) {
       const double sigma = 0.01 * i;
       const double slide = moving && i == 6 ? 30.0 * k / 2000 : 0;
+      const int column = i % 3, row = i / 3;  // on a 1 m grid
       std::snprintf(cell, sizeof cell, ",%.5f,%.5f,%.5f",
-                    1000.0 * (i % 3) + slide + sigma * rng.Normal(),
-                    1000.0 * (i / 3) + sigma * rng.Normal(), 15 + sigma * rng.Normal());
+                    1000.0 * column + slide + sigma * rng.Normal(),
+                    1000.0 * row + sigma * rng.Normal(), 15 + sigma * rng.Normal());
       s += cell;
     }
     if (dead) s += ",,,";
