@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_rng.h"
 #include "mocapnoise/signal.h"
 #include "thread_cpu_time.h"
 
@@ -25,16 +26,12 @@ int main(int argc, char** argv) {
   if (argc > 3) opt.window_s = std::stod(argv[3]);
   // White + random walk in mm with 0.1 % spikes (a static marker with ghost samples).
   std::vector<double> y(n);
-  uint64_t s = 20191008;
-  auto uniform = [&] {
-    s = s * 6364136223846793005ull + 1442695040888963407ull;
-    return (double(s >> 11) + 0.5) * 0x1.0p-53;
-  };
+  BenchRng rng(20191008);
   double walk = 0;
   for (size_t i = 0; i < n; ++i) {
-    const double g = std::sqrt(-2 * std::log(uniform())) * std::cos(6.283185307179586 * uniform());
+    const double g = rng.Normal();
     walk += 1e-4 * g;
-    y[i] = 0.02 * g + walk + (uniform() < 1e-3 ? 1.0 : 0.0);
+    y[i] = 0.02 * g + walk + (rng.Uniform() < 1e-3 ? 1.0 : 0.0);
   }
   double hampel = 1e300, copy = 1e300;
   int64_t replaced = 0;

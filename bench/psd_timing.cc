@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_rng.h"
 #include "mocapnoise/signal.h"
 #include "mocapnoise/stability.h"
 #include "thread_cpu_time.h"
@@ -19,14 +20,10 @@ int main(int argc, char** argv) {
   const int repeats = argc > 2 ? std::stoi(argv[2]) : 3;
   constexpr double kRateHz = 120.0;
   std::vector<double> y(n);
-  uint64_t s = 20191008;
-  auto uniform = [&] {
-    s = s * 6364136223846793005ull + 1442695040888963407ull;
-    return (double(s >> 11) + 0.5) * 0x1.0p-53;
-  };
+  BenchRng rng(20191008);
   double walk = 0;
   for (size_t i = 0; i < n; ++i) {
-    const double g = std::sqrt(-2 * std::log(uniform())) * std::cos(6.283185307179586 * uniform());
+    const double g = rng.Normal();
     walk += 1e-5 * g;
     y[i] = 0.02 * g + walk + 2e-3 * std::sin(2 * M_PI * 0.05 * double(i) / kRateHz);
   }

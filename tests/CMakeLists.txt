@@ -14,7 +14,7 @@ if(MOCAPNOISE_BUILD_SERVICE AND MOCAPNOISE_BUILD_CLIENT)
             "pass -DPython3_EXECUTABLE=/usr/bin/python3, or configure with -DBUILD_TESTING=OFF")
   endif()
 endif()
-add_library(mocapnoise_test_support STATIC support/refdata.cc)
+add_library(mocapnoise_test_support STATIC support/refdata.cc support/run_cli.cc)
 target_include_directories(mocapnoise_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(mocapnoise_test_support PUBLIC mocapnoise_core ZLIB::ZLIB GTest::gtest)
 target_compile_definitions(mocapnoise_test_support

@@ -18,28 +18,15 @@
 #include "mocapnoise/simulate.h"
 #include "mocapnoise/simulate_body.h"
 #include "support/refdata.h"
+#include "support/run_cli.h"
 
 namespace mocapnoise {
 namespace {
 
 namespace fs = std::filesystem;
 
-struct CliRun {
-  int exit_code;
-  std::string out, err;
-};
-
-CliRun RunCli(const std::string& args) {
-  const char* env = std::getenv("MOCAPNOISE_CLI");
-  const std::string cli = env ? env : "build/client/mocapnoise";
-  const fs::path dir =
-      fs::temp_directory_path() / ("mocapnoise_body_" + std::to_string(::getpid()));
-  fs::create_directories(dir);
-  const std::string out = (dir / "out").string(), err = (dir / "err").string();
-  const int status = std::system((cli + " " + args + " >" + out + " 2>" + err).c_str());
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, testing::ReadText(out),
-          testing::ReadText(err)};
-}
+using testing::CliRun;
+using testing::RunCli;
 
 // A static 4-marker body with white rotation and marker noise, written as a float C3D; with
 // `collinear`, marker M3 sits on the line through M1 and M2.

@@ -19,30 +19,20 @@
 
 #include "mocapnoise/simulate.h"
 #include "support/refdata.h"
+#include "support/run_cli.h"
 
 namespace mocapnoise {
 namespace {
 
 namespace fs = std::filesystem;
 
-struct CliRun {
-  int exit_code;
-  std::string out, err;
-};
+using testing::CliRun;
+using testing::RunCli;
 
 fs::path Dir() {
   fs::path dir = fs::temp_directory_path() / ("mocapnoise_rotation_" + std::to_string(::getpid()));
   fs::create_directories(dir);
   return dir;
-}
-
-CliRun RunCli(const std::string& args) {
-  const char* env = std::getenv("MOCAPNOISE_CLI");
-  const std::string cli = env ? env : "build/client/mocapnoise";
-  const std::string out = (Dir() / "out").string(), err = (Dir() / "err").string();
-  const int status = std::system((cli + " " + args + " >" + out + " 2>" + err).c_str());
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, testing::ReadText(out),
-          testing::ReadText(err)};
 }
 
 std::string WriteText(const std::string& name, const std::string& text) {

@@ -13,32 +13,15 @@
 
 #include "mocapnoise/version.h"
 #include "support/refdata.h"
+#include "support/run_cli.h"
 
 namespace mocapnoise {
 namespace {
 
 namespace fs = std::filesystem;
 
-struct CliRun {
-  int exit_code;
-  std::string out, err;
-};
-
-std::string Cli() {
-  const char* env = std::getenv("MOCAPNOISE_CLI");
-  return env ? env : "build/client/mocapnoise";
-}
-
-CliRun RunCli(const std::string& args) {
-  fs::path dir = fs::temp_directory_path() / ("mocapnoise_cli_" + std::to_string(::getpid()));
-  fs::create_directories(dir);
-  std::string out = (dir / "out").string(), err = (dir / "err").string();
-  std::string cmd = Cli() + " " + args + " >" + out + " 2>" + err;
-  int status = std::system(cmd.c_str());
-  CliRun r{WIFEXITED(status) ? WEXITSTATUS(status) : -1, testing::ReadText(out),
-           testing::ReadText(err)};
-  return r;
-}
+using testing::CliRun;
+using testing::RunCli;
 
 fs::path TempFile(const std::string& name, const std::string& content) {
   fs::path dir = fs::temp_directory_path() / ("mocapnoise_in_" + std::to_string(::getpid()));

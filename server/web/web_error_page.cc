@@ -1,5 +1,7 @@
 #include "web/web_error_page.h"
 
+#include "plot/plot_text.h"
+
 namespace mocapnoise::server::web {
 
 namespace {
@@ -31,32 +33,7 @@ bool JsonErrors(std::string_view path) {
   return path.starts_with("/api/") || path == "/api" || path == "/login" || path == "/logout";
 }
 
-std::string HtmlEscaped(std::string_view text) {
-  std::string out;
-  out.reserve(text.size());
-  for (char c : text) {
-    switch (c) {
-      case '&':
-        out += "&amp;";
-        break;
-      case '<':
-        out += "&lt;";
-        break;
-      case '>':
-        out += "&gt;";
-        break;
-      case '"':
-        out += "&quot;";
-        break;
-      case '\'':
-        out += "&#39;";
-        break;
-      default:
-        out += c;
-    }
-  }
-  return out;
-}
+std::string HtmlEscaped(std::string_view text) { return cli::plot::XmlEscaped(text); }
 
 std::string ErrorPage(int status, std::string_view message) {
   const std::string title = Title(status);

@@ -11,7 +11,8 @@ namespace mocapnoise::server::web {
 // True for the paths whose errors are JSON.
 bool JsonErrors(std::string_view path);
 
-// `text` with & < > " ' as character references (HTML 5 §13.1.2.6).
+// `text` with & < > " ' as character references (HTML 5 §13.1.2.6): the SVG writer's
+// escaping (cli::plot::XmlEscaped), whose &apos; HTML 5 knows too.
 std::string HtmlEscaped(std::string_view text);
 
 // A whole page (the pages' style, no script: the CSP allows none inline) saying what went

@@ -12,7 +12,7 @@ for tool in node npm; do
 done
 [[ -x ${CHROMIUM:-/usr/bin/chromium} ]] || { echo "web_browser: ${CHROMIUM:-/usr/bin/chromium} is missing (scripts/setup.sh installs Debian's chromium)" >&2; exit 1; }
 mkdir -p "$work"
-cp "$here/package.json" "$here/package-lock.json" "$here/web_test.mjs" "$here/web_pages_test.mjs" \
+cp "$here/package.json" "$here/package-lock.json" "$here/support.mjs" "$here/web_test.mjs" "$here/web_pages_test.mjs" \
   "$here/web_fixes_test.mjs" "$work/"
 export PLAYWRIGHT_SKIP_BROWSER_DOWNLOAD=1
 (cd "$work" && npm ci --no-audit --no-fund --loglevel=error)

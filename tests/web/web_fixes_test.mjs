@@ -10,10 +10,10 @@ import assert from 'node:assert/strict';
 import { spawn, execFileSync } from 'node:child_process';
 import crypto from 'node:crypto';
 import fs from 'node:fs';
-import net from 'node:net';
 import os from 'node:os';
 import path from 'node:path';
 import { chromium } from 'playwright-core';
+import { eventually, freePort } from './support.mjs';
 
 const SERVER = process.env.MOCAPNOISED || 'build/server/mocapnoised';
 const CLI = process.env.MOCAPNOISE_CLI || 'build/client/mocapnoise';
@@ -27,15 +27,6 @@ let serverLog = '';
 const jobs = {};
 const pageErrors = [];
 
-function freePort() {
-  return new Promise((resolve) => {
-    const s = net.createServer().listen(0, '127.0.0.1', () => {
-      const { port } = s.address();
-      s.close(() => resolve(port));
-    });
-  });
-}
-
 function cli(...args) {
   return execFileSync(CLI, [...args, '--server', grpcAddr, '--token-file', tokenFile], { encoding: 'utf8', maxBuffer: 1 << 28 });
 }
@@ -48,16 +39,6 @@ function simulate(name, ...args) {
   const file = path.join(tmp, name);
   execFileSync(CLI, ['simulate', ...args, '-o', file]);
   return file;
-}
-
-async function eventually(f, what, seconds = 120) {
-  const end = Date.now() + seconds * 1000;
-  for (;;) {
-    const v = await f();
-    if (v) return v;
-    if (Date.now() > end) throw new Error('timed out waiting for ' + what);
-    await new Promise((r) => setTimeout(r, 200));
-  }
 }
 
 async function get(p, headers = { Authorization: 'Bearer ' + token }) {
@@ -149,7 +130,7 @@ test('the CSV download is the file `result --csv` writes, byte for byte', async 
     assert.equal(csv, cli('result', id, '--csv'), 'jobs/' + id);
   }
   const csv = cli('result', jobs.fit, '--csv');
-  assert.match(csv, /^channel,estimator,m,tau_s,dev,lo,hi,terms,edf,alpha\n/);
+  assert.match(csv, /^channel,estimator,m,tau_s,dev,lo,hi,terms,edf,alpha,unit\n/);
   assert.match(csv, /\n# fit\nchannel,parameter,value,unit,ci95_lo,ci95_hi\n/);
   assert.match(csv, /\n# psd\nchannel,kind,f_hz,value,unit\n/);
   await context.close();

@@ -10,10 +10,10 @@ import assert from 'node:assert/strict';
 import { spawn, execFileSync } from 'node:child_process';
 import crypto from 'node:crypto';
 import fs from 'node:fs';
-import net from 'node:net';
 import os from 'node:os';
 import path from 'node:path';
 import { chromium } from 'playwright-core';
+import { eventually, freePort } from './support.mjs';
 
 const SERVER = process.env.MOCAPNOISED || 'build/server/mocapnoised';
 const CLI = process.env.MOCAPNOISE_CLI || 'build/client/mocapnoise';
@@ -24,15 +24,6 @@ const tokenFile = path.join(tmp, 'token');
 let server, grpcAddr, web, browser;
 const jobs = {};
 const pageErrors = [];
-
-function freePort() {
-  return new Promise((resolve) => {
-    const s = net.createServer().listen(0, '127.0.0.1', () => {
-      const { port } = s.address();
-      s.close(() => resolve(port));
-    });
-  });
-}
 
 function cli(...args) {
   return execFileSync(CLI, [...args, '--server', grpcAddr, '--token-file', tokenFile], { encoding: 'utf8', maxBuffer: 1 << 28 });
@@ -46,16 +37,6 @@ function simulate(name, ...args) {
   const file = path.join(tmp, name);
   execFileSync(CLI, ['simulate', ...args, '-o', file]);
   return file;
-}
-
-async function eventually(f, what, seconds = 120) {
-  const end = Date.now() + seconds * 1000;
-  for (;;) {
-    const v = await f();
-    if (v) return v;
-    if (Date.now() > end) throw new Error('timed out waiting for ' + what);
-    await new Promise((r) => setTimeout(r, 200));
-  }
 }
 
 async function api(p) {

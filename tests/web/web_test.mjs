@@ -10,10 +10,10 @@ import { spawn, execFileSync } from 'node:child_process';
 import crypto from 'node:crypto';
 import fs from 'node:fs';
 import http from 'node:http';
-import net from 'node:net';
 import os from 'node:os';
 import path from 'node:path';
 import { chromium } from 'playwright-core';
+import { eventually, freePort } from './support.mjs';
 
 const SERVER = process.env.MOCAPNOISED || 'build/server/mocapnoised';
 const CLI = process.env.MOCAPNOISE_CLI || 'build/client/mocapnoise';
@@ -32,15 +32,6 @@ const tokens = {
 let server, grpcAddr, web, browser, attacker, attackerUrl;
 const jobs = {};
 
-function freePort() {
-  return new Promise((resolve) => {
-    const s = net.createServer().listen(0, '127.0.0.1', () => {
-      const { port } = s.address();
-      s.close(() => resolve(port));
-    });
-  });
-}
-
 function cli(token, ...args) {
   const tf = path.join(tmp, 'token-' + crypto.createHash('sha256').update(token).digest('hex').slice(0, 8));
   fs.writeFileSync(tf, token);
@@ -49,16 +40,6 @@ function cli(token, ...args) {
 
 function submit(token, file, ...args) {
   return JSON.parse(cli(token, 'submit', file, '--json', ...args)).name.replace('jobs/', '');
-}
-
-async function eventually(f, what, seconds = 60) {
-  const end = Date.now() + seconds * 1000;
-  for (;;) {
-    const v = await f();
-    if (v) return v;
-    if (Date.now() > end) throw new Error('timed out waiting for ' + what);
-    await new Promise((r) => setTimeout(r, 200));
-  }
 }
 
 async function api(p, { token, method = 'GET', headers = {} } = {}) {
