@@ -29,7 +29,7 @@ const tokens = {
   aRead: crypto.randomBytes(16).toString('hex'),
   b: crypto.randomBytes(16).toString('hex'),
 };
-let server, grpcAddr, web, browser, attacker, attackerUrl;
+let server, grpcAddr, web, browser, attacker, attackerUrl, victimStream;
 const jobs = {};
 
 function cli(token, ...args) {
@@ -91,7 +91,17 @@ before(async () => {
   execFileSync(CLI, ['simulate', '--h0', '4e-4', '--gm', '0.01,5', '--duration', '7200', '--markers', '6', '--seed', '3', '-o', path.join(tmp, 'long.c3d')]);
   const long = ['--fit', 'sa-aco', '--estimator', 'oadev'];
   jobs.long = submit(tokens.a, path.join(tmp, 'long.c3d'), ...long, '--label', 'kind=long');
-  jobs.victim = submit(tokens.a, path.join(tmp, 'long.c3d'), ...long, '--label', 'kind=victim');
+  // The victim of the cancel tests is a stream paced at the recording's rate: RECEIVING for
+  // its 2 h until cancelled, however fast the machine analyses (a queued analysis could finish
+  // before those tests run).
+  const victimToken = path.join(tmp, 'token-victim');
+  fs.writeFileSync(victimToken, tokens.a);
+  victimStream = spawn(CLI, ['stream', path.join(tmp, 'long.c3d'), '--realtime', '--label', 'kind=victim',
+    '--server', grpcAddr, '--token-file', victimToken], { stdio: 'ignore' });
+  jobs.victim = await eventually(async () => {
+    const listed = JSON.parse((await api('/api/jobs?label=kind%3Dvictim', { token: tokens.a })).body).jobs || [];
+    return listed.length > 0 && String(listed[0].id);
+  }, 'the victim stream job', 120);
   jobs.fitResult = JSON.parse(cli(tokens.a, 'result', jobs.fit, '--json'));
   browser = await chromium.launch({
     executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
@@ -111,6 +121,7 @@ before(async () => {
 after(async () => {
   if (browser) await browser.close();
   if (attacker) attacker.close();
+  if (victimStream && victimStream.exitCode === null) victimStream.kill('SIGTERM');
   if (server) {
     server.kill('SIGTERM');
     await new Promise((r) => server.once('exit', r));
