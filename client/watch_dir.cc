@@ -4,6 +4,7 @@
 #include <fnmatch.h>
 #include <signal.h>  // NOLINT(modernize-deprecated-headers): POSIX sigaction
 
+#include <algorithm>
 #include <atomic>
 #include <cctype>
 #include <chrono>
@@ -15,6 +16,8 @@
 #include <optional>
 #include <set>
 #include <thread>
+#include <tuple>
+#include <vector>
 
 #include "check_output.h"
 #include "exit_codes.h"
@@ -122,10 +125,19 @@ class DirWatcher {
     if (!state_) throw SpecError("cannot write the state file " + state_path.string());
   }
 
-  // One pass over the directory; returns whether files are still settling.
+  // One pass over the directory; returns whether files are still settling. The files that
+  // settled in this pass are submitted in recording order (mtime, then name), so the room's
+  // EWMA chart and its latest job follow the sessions, not the directory's order.
   bool Scan() {
     const auto now = std::chrono::steady_clock::now();
     std::set<std::string> present;
+    struct Settled {
+      int64_t mtime_ns;
+      std::string name;
+      fs::path path;
+      uint64_t size;
+    };
+    std::vector<Settled> settled;
     for (const auto& e : fs::directory_iterator(a_.dir)) {
       std::string name = e.path().filename().string();
       if (!e.is_regular_file() || name.starts_with(".") || name.ends_with(".labels") ||
@@ -145,8 +157,17 @@ class DirWatcher {
         continue;
       }
       if (now - it->second.since < std::chrono::duration<double>(a_.settle_s)) continue;
-      if (Submit(e.path(), name, size, mtime_ns)) done_.insert(FileKey(name, size, mtime_ns));
-      settling_.erase(name);
+      settled.push_back({mtime_ns, name, e.path(), size});
+    }
+    std::sort(settled.begin(), settled.end(), [](const Settled& x, const Settled& y) {
+      return std::tie(x.mtime_ns, x.name) < std::tie(y.mtime_ns, y.name);
+    });
+    for (const Settled& f : settled) {
+      // A file the server could not take now stops the pass: the later ones wait for it, so
+      // the next scan keeps the order.
+      if (!Submit(f.path, f.name, f.size, f.mtime_ns)) break;
+      done_.insert(FileKey(f.name, f.size, f.mtime_ns));
+      settling_.erase(f.name);
     }
     for (auto it = settling_.begin(); it != settling_.end();) {
       it = present.count(it->first) ? std::next(it) : settling_.erase(it);
@@ -260,7 +281,7 @@ void AddWatchDirCommand(CLI::App& app, CommandTable& commands) {
   CLI::App* watch_dir = app.add_subcommand(
       "watch-dir",
       "Post-capture hook: submit each new, completely written file in DIR once (also across "
-      "restarts)");
+      "restarts), in recording order: oldest mtime first, equal mtimes by name");
   watch_dir->add_option("DIR", a->dir, "Directory the capture software exports to")->required();
   watch_dir->add_option("--pattern", a->pattern, "Glob on file names")->capture_default_str();
   watch_dir

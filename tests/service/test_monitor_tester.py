@@ -10,6 +10,7 @@ binaries on loopback; one room, one baseline of six sessions analysed with oadev
 5. A baseline value the job has none of is named in a note (a 6 s job reaches no 10 s).
 6. `list` marks a repeat whatever its verdict.
 7. A repeat of an alerted file does not quote the restarted chart's "EWMA t 0.0".
+8. `watch-dir` submits a pass's files in recording order (mtime, then name).
 9. A rejected name or label is escaped once in the CLI's message.
 """
 
@@ -134,6 +135,27 @@ class MonitorTesterTest(unittest.TestCase):
         self.assertNotIn("EWMA t 0.0", out)
         self.assertIn(f"ewma_t -: a repeat of {a['name']} leaves the EWMA chart unchanged", out)
         self.assertRegex(out, r"x oadev@tau0 +\S+ +\S+ +\S+ +- +alert")
+
+    def test_8_watch_dir_submits_in_recording_order(self):
+        # Issue 13 (third tester, 1): names in the reverse of the recording order, two files
+        # with one mtime (ordered by name), in room c so room a's chart is left alone.
+        d = os.path.join(self.tmp.name, "order")
+        os.makedirs(d)
+        mtimes = {"e": 100, "d": 200, "b": 300, "c": 300, "a": 400, "f": 50}
+        for k, (name, _) in enumerate(sorted(mtimes.items())):
+            os.replace(self.recording(f"order-{name}", 770 + k, duration_s=10),
+                       os.path.join(d, name + ".c3d"))
+        base = 1_700_000_000
+        for name, t in mtimes.items():
+            os.utime(os.path.join(d, name + ".c3d"), (base + t, base + t))
+        rc, out, err = self.server.cli("watch-dir", d, "--once", "--settle", "0.2",
+                                       "--interval", "0.1", "--json",
+                                       env={"MOCAPNOISE_TOKEN": "tok-c"})
+        self.assertEqual(rc, 0, err)
+        files = [json.loads(line)["file_name"] for line in out.splitlines()]
+        self.assertEqual(files, ["f.c3d", "e.c3d", "d.c3d", "b.c3d", "c.c3d", "a.c3d"], out)
+        rc, _, err = self.server.cli("watch-dir", "--help")
+        self.assertIn("oldest mtime first, equal mtimes by name", _)
 
     def test_9_rejected_names_are_escaped_once(self):
         rc, _, err = self.cli("baseline", "create", "a\tb\x1b", "--last", "5")
