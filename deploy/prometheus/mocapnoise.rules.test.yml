@@ -1,6 +1,7 @@
 # `promtool test rules mocapnoise.rules.test.yml` (run by ctest: prometheus_rules).
 # Room a is in control. Room b's job checked at 2m was judged "alert" on x at 1 s (t) and on z
 # at 10 s (EWMA only). Room c's latest job is a warning with a noise level below its baseline.
+# Room e's warning comes from an EWMA (z at 10 s), while another value has the larger session t.
 # Room d's job checked at 0m alerted and a good job followed at 4m: the alert stays for the
 # hour after the alerted check, then ends (the server keeps the newest alert's series).
 rule_files:
@@ -49,6 +50,18 @@ tests:
         values: '-2.5x70'
       - series: 'mocapnoise_room_check_t{room="c",kind="x",estimator="oadev",tau="1s"}'
         values: '1.0x70'
+      - series: 'mocapnoise_room_check_alert_t{room="e"}'
+        values: '3.4x70'
+      - series: 'mocapnoise_room_check_verdict{room="e"}'
+        values: '1x70'
+      - series: 'mocapnoise_room_check_t{room="e",kind="x",estimator="oadev",tau="1s"}'
+        values: '2.8 2.8 2.8 3.0 3.0 3.0 2.8x64'
+      - series: 'mocapnoise_room_check_ewma_t{room="e",kind="x",estimator="oadev",tau="1s"}'
+        values: '0.5 0.5 0.5 3.9 3.9 3.9 0.5x64'
+      - series: 'mocapnoise_room_check_t{room="e",kind="z",estimator="oadev",tau="10s"}'
+        values: '2.3x70'
+      - series: 'mocapnoise_room_check_ewma_t{room="e",kind="z",estimator="oadev",tau="10s"}'
+        values: '3.7x70'
       - series: 'mocapnoise_room_check_alert_t{room="d"}'
         values: '3.4x70'
       - series: 'mocapnoise_room_check_verdict{room="d"}'
@@ -73,6 +86,8 @@ tests:
             value: 0.29411764705882354
           - labels: 'room:mocapnoise_check_t_over_alert:max{room="d"}'
             value: 0.14705882352941177
+          - labels: 'room:mocapnoise_check_t_over_alert:max{room="e"}'
+            value: 0.8823529411764706
       # Only room b had an alerted check this day.
       - expr: room:mocapnoise_checks_alert:increase1d > bool 0
         eval_time: 10m
@@ -152,14 +167,19 @@ tests:
       - eval_time: 4m
         alertname: MocapRoomNoiseOffBaseline
         exp_alerts: []
+      # Room c's warning names its negative deviation. Room e's warn comes from the EWMA of z
+      # at 10 s (session t 2.3, EWMA t 3.7), not from x's larger session t 2.8; from 3m to 5m
+      # x's EWMA was on top, and the alert still fires at 6m: its timer is the room's.
       - eval_time: 6m
         alertname: MocapRoomNoiseOffBaseline
         exp_alerts:
           - exp_labels:
               severity: warning
               room: c
-              kind: z
-              estimator: oadev
-              tau: 10s
             exp_annotations:
-              summary: "Room c: z oadev at tau 10s is off the room's baseline (t = 2.5)"
+              summary: "Room c: z oadev at tau 10s is off the room's baseline (|t| or |EWMA t| = 2.5)"
+          - exp_labels:
+              severity: warning
+              room: e
+            exp_annotations:
+              summary: "Room e: z oadev at tau 10s is off the room's baseline (|t| or |EWMA t| = 3.7)"

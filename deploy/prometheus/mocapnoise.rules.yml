@@ -60,16 +60,20 @@ groups:
             A job of room {{ $labels.room }} was checked against the room's baseline within
             the last hour and judged "alert". `mocapnoise list --room {{ $labels.room }}` shows
             it in the check column; `mocapnoise result JOB` shows every checked value.
-      # A warning names the room's largest deviation (either sign: a noise level clearly below
-      # the baseline is a warning too, it usually means another setup or filtering).
+      # A warning is one alert per room judged warn; it keys on the room's verdict alone, so
+      # its `for:` timer runs on while the value that decides it moves (a new warn job, another
+      # tau on top). The summary names the value the server judged: the largest of |t| and
+      # |EWMA t| over the room's values (either sign: a noise level clearly below the baseline
+      # is a warning too, it usually means another setup or filtering).
       - alert: MocapRoomNoiseOffBaseline
         expr: >
-          topk by (room) (1, abs(mocapnoise_room_check_t))
-          and on (room) (mocapnoise_room_check_verdict == 1)
+          max by (room) (mocapnoise_room_check_verdict) == 1
         for: 5m
         labels:
           severity: warning
         annotations:
           summary: >-
-            Room {{ $labels.room }}: {{ $labels.kind }} {{ $labels.estimator }} at tau
-            {{ $labels.tau }} is off the room's baseline (t = {{ printf "%.1f" $value }})
+            Room {{ $labels.room }}:
+            {{- with printf `topk(1, max by (kind, estimator, tau) (abs(mocapnoise_room_check_t{room="%s"}) or label_replace(abs(mocapnoise_room_check_ewma_t{room="%s"}), "stat", "ewma", "", "")))` $labels.room $labels.room | query }}
+            {{- with first . }} {{ .Labels.kind }} {{ .Labels.estimator }} at tau {{ .Labels.tau }} is off the room's baseline (|t| or |EWMA t| = {{ printf "%.1f" .Value }})
+            {{- end }}{{ end }}
