@@ -170,6 +170,8 @@ grpc::ServerUnaryReactor* NoiseAnalysisServiceImpl::DeleteBaseline(
     if (Status st = BaselineRoom(id, request->room(), &room); !st.ok()) return st;
     if (Status st = CheckName(request->name()); !st.ok()) return st;
     if (!store_.DeleteBaseline(room, request->name())) return NotFound(room, request->name());
+    // Its checks' gauges leave /metrics now, as they would at a restart.
+    if (options_.metrics) ReexportRoomChecks(store_, *options_.metrics, room);
     spdlog::info("baseline {} of room={}: deleted", request->name(), room);
     return Status::OK;
   });

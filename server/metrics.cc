@@ -242,6 +242,20 @@ void Metrics::SetRoomCheck(const std::string& room, const RoomCheckGauges& check
   }
 }
 
+void Metrics::ClearRoomCheck(const std::string& room) {
+  Impl& m = *impl_;
+  std::lock_guard lock(m.check_mu);
+  if (m.latest_job.erase(room) > 0) {
+    m.check_verdict.Remove(&m.check_verdict.Add({{"room", room}}));
+    m.check_alert_t.Remove(&m.check_alert_t.Add({{"room", room}}));
+  }
+  RemoveSeries(m.room_series[room], m.check_t, m.check_ewma_t, m.fingerprint_mm);
+  if (m.alert_time_s.erase(room) > 0) {
+    m.last_alert_time.Remove(&m.last_alert_time.Add({{"room", room}}));
+  }
+  RemoveSeries(m.alert_series[room], m.last_alert_t);
+}
+
 std::string Metrics::Scrape() {
   std::lock_guard lock(impl_->scrape_mu);
   if (gauge_source_) gauge_source_(*this);

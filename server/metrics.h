@@ -85,6 +85,9 @@ class Metrics {
   void SetCheckRooms(std::set<std::string> rooms);
   // `counted`: false when restoring the gauges from the store at start (no new check).
   void SetRoomCheck(const std::string& room, const RoomCheckGauges& check, bool counted = true);
+  // Drops the room's latest-check and newest-alert gauges (not its counters), for a deleted
+  // baseline: the caller then sets them again from the room's remaining checks.
+  void ClearRoomCheck(const std::string& room);
 
   std::string Scrape();
 

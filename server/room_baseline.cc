@@ -420,17 +420,10 @@ void ExportCheck(Metrics& metrics, const std::string& room, int64_t job_id,
   metrics.SetRoomCheck(room, g, counted);
 }
 
-void RestoreRoomChecks(JobStore& store, Metrics& metrics) {
-  try {
-    // A store from before the digests had their column: from each check's body, once.
-    const int filled = store.FillCheckDigests([](const CheckRecord& record) {
-      pb::RoomCheck c;
-      return CheckToProto(record, &c) ? c.recording_sha256() : std::string();
-    });
-    if (filled > 0) spdlog::info("store: the recording digests of {} stored checks filled", filled);
-  } catch (const StoreError& e) {
-    spdlog::error("store: filling the stored checks' recording digests: {}", e.what());
-  }
+namespace {
+
+// Each room's (or only `room`'s; empty: every room's) gauges from its stored checks.
+void ExportStoredChecks(JobStore& store, Metrics& metrics, const std::string& room_only) {
   try {
     // Over every baseline of a room, not only the active one: a baseline created after an alert
     // must not hide that alert, nor the room's newest check, until the next job.
@@ -438,7 +431,7 @@ void RestoreRoomChecks(JobStore& store, Metrics& metrics) {
       std::optional<CheckRecord> latest, alerted;
     };
     std::map<std::string, Newest> rooms;
-    for (const BaselineRecord& b : store.ListBaselines("")) {
+    for (const BaselineRecord& b : store.ListBaselines(room_only)) {
       Newest& room = rooms[b.room];
       for (CheckRecord& check : store.ListChecks(b.id)) {
         if (check.verdict == "not_checked") continue;
@@ -461,6 +454,27 @@ void RestoreRoomChecks(JobStore& store, Metrics& metrics) {
   } catch (const StoreError& e) {
     spdlog::error("store: reading the rooms' latest checks for /metrics: {}", e.what());
   }
+}
+
+}  // namespace
+
+void RestoreRoomChecks(JobStore& store, Metrics& metrics) {
+  try {
+    // A store from before the digests had their column: from each check's body, once.
+    const int filled = store.FillCheckDigests([](const CheckRecord& record) {
+      pb::RoomCheck c;
+      return CheckToProto(record, &c) ? c.recording_sha256() : std::string();
+    });
+    if (filled > 0) spdlog::info("store: the recording digests of {} stored checks filled", filled);
+  } catch (const StoreError& e) {
+    spdlog::error("store: filling the stored checks' recording digests: {}", e.what());
+  }
+  ExportStoredChecks(store, metrics, "");
+}
+
+void ReexportRoomChecks(JobStore& store, Metrics& metrics, const std::string& room) {
+  metrics.ClearRoomCheck(room);
+  ExportStoredChecks(store, metrics, room);
 }
 
 bool CheckToProto(const CheckRecord& record, pb::RoomCheck* check) {

@@ -60,6 +60,9 @@ void ExportCheck(Metrics& metrics, const std::string& room, int64_t job_id,
 // and each room's gauges from the latest check against its newest baseline. A store failure is
 // logged (the gauges then wait for the next check).
 void RestoreRoomChecks(JobStore& store, Metrics& metrics);
+// The room's gauges again from the checks against its remaining baselines, as at a restart
+// (after DeleteBaseline: the deleted baseline's checks leave /metrics at once).
+void ReexportRoomChecks(JobStore& store, Metrics& metrics, const std::string& room);
 
 // The stored check as the API shows it; false (and a warning in the log) when it is corrupt.
 bool CheckToProto(const CheckRecord& record, pb::RoomCheck* check);

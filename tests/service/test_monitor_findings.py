@@ -10,6 +10,7 @@ B. A truncated recording (a 12 s prefix of a 60 s session) is left out of a base
 C. A job of fewer channels (--channels M1) is compared with the members' values over M1.
 D. Keys and /metrics labels name the estimator (mdev@1s, estimator="mdev").
 E. An admin names --room for every baseline command; an unknown room is NOT_FOUND.
+F. Deleting a baseline takes its checks' gauges off /metrics at once, as a restart does.
 """
 
 import math
@@ -231,6 +232,41 @@ class MonitorFindingsTest(unittest.TestCase):
         # A room a token names is known, with or without baselines.
         rc, out, err = self.cli("tok-admin", "baseline", "list", "--room", "room-c", "--json")
         self.assertEqual(rc, 0, err)
+
+    def test_f_a_deleted_baselines_gauges_leave_metrics_live_as_at_restart(self):
+        # Issue 13 (third tester, 3): the deleted baseline's checks left /metrics only at the
+        # next start. Room c: an alert against f1, then a good job against the newer f2.
+        def room_c_gauges():
+            return sorted(line for line in scrape(self.admin_port).splitlines()
+                          if line.startswith("mocapnoise_room_") and 'room="room-c"' in line
+                          and not line.startswith("mocapnoise_room_checks_total"))
+
+        for k in range(6):
+            self.submit("tok-c", self.recording(f"f-ref{k}", 600 + k, markers=1), "--label",
+                        "ref=f")
+        self.create("tok-c", "f1", "--label", "ref=f")
+        bad = os.path.join(self.tmp.name, "f-bad.c3d")
+        simulate(bad, 4 * H0, 610, markers=1)
+        self.assertEqual(self.submit("tok-c", bad)["check"]["verdict"], "alert")
+        self.assertTrue([g for g in room_c_gauges()
+                         if g.startswith("mocapnoise_room_last_alert_t{")])
+        self.create("tok-c", "f2", "--label", "ref=f")
+        good = self.submit("tok-c", self.recording("f-good", 611, markers=1))
+        self.assertEqual(good["check"]["baseline"], "f2")
+        rc, _, err = self.cli("tok-c", "baseline", "delete", "f1")
+        self.assertEqual(rc, 0, err)
+        live = room_c_gauges()
+        self.assertFalse([g for g in live if "last_alert" in g], live)
+        self.assertIn('mocapnoise_room_check_verdict{room="room-c"} 0', live)
+        self.server.kill()
+        self.server.start()
+        self.assertEqual(room_c_gauges(), live)
+        rc, _, err = self.cli("tok-c", "baseline", "delete", "f2")
+        self.assertEqual(rc, 0, err)
+        self.assertEqual(room_c_gauges(), [])
+        self.server.kill()
+        self.server.start()
+        self.assertEqual(room_c_gauges(), [])
 
 
 if __name__ == "__main__":
