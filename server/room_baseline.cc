@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -14,10 +15,14 @@
 #include "mocapnoise/error.h"
 #include "mocapnoise/report/escape.h"
 #include "mocapnoise/report/study_json.h"
+#include "mocapnoise/study.h"
 
 namespace mocapnoise::server {
 
 namespace {
+
+// Below this many members a baseline's limits are wide (README "How many members").
+constexpr int kRecommendedMembers = 10;
 
 std::vector<std::vector<ChannelValue>> MemberChannels(const pb::Baseline& b);
 
@@ -363,6 +368,19 @@ std::optional<pb::Baseline> CreateRoomBaseline(JobStore& store, const BaselineQu
   for (std::string& n : notes) out.add_notes(std::move(n));
   for (const std::string& why : left_out) out.add_left_out(why);
   const Baseline built = BuildBaseline(fingerprints, options);
+  if (built.members < kRecommendedMembers && !built.values.empty()) {
+    // The alert limit a session's t must pass: Student t with members - 1 degrees of freedom,
+    // Sidak-corrected over the values (as room_check.cc's Judge; docs/method.md section 13).
+    const double alert_t = StudentTUpperQuantile(
+        SidakPerTestAlpha(options.alert_alpha, static_cast<double>(built.values.size())),
+        built.members - 1);
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.2f", alert_t);
+    out.add_notes(std::to_string(built.members) + " members: a session alerts only above t " + buf +
+                  " over these " + std::to_string(built.values.size()) + " values; " +
+                  std::to_string(kRecommendedMembers) +
+                  " or more members are recommended (the limits shrink with more members)");
+  }
   for (const BaselineValue& v : built.values) {
     pb::BaselineValue* p = out.add_values();
     p->set_key(v.key);

@@ -80,6 +80,12 @@ class MonitorTesterTest(unittest.TestCase):
 
     def test_2_flags_equal_to_the_files_values_are_checked(self):
         self.assertEqual(len(self.baseline["jobs"]), 6, self.baseline)
+        # Issue 13 (third tester, 4): fewer than 10 members are named with their alert limit.
+        k = len(self.baseline["values"])
+        self.assertIn("6 members: a session alerts only above t ", " ".join(self.baseline["notes"]))
+        self.assertRegex(" ".join(self.baseline["notes"]),
+                         rf"above t \d+\.\d\d over these {k} values; 10 or more members are "
+                         "recommended")
         path = self.recording("unit-rate", 720)
         for flags in (("--unit", "mm"), ("--rate", "100"), ("--unit", "mm", "--rate", "100")):
             c = self.submit(path, *flags)["check"]
