@@ -60,6 +60,14 @@ std::optional<LeftOut> Examine(JobStore& store, const JobRecord& job, const Base
   if (job.check && job.check->verdict == "alert") {
     return Left(job.id, "its check was alert: a faulty session is no reference", "alerted");
   }
+  // A warned session is suspect too: --last N passes over it; a --label selection names its
+  // sessions, so a labelled one stays a member.
+  if (job.check && job.check->verdict == "warn" && q.labels.empty()) {
+    return Left(job.id,
+                "its check was warn: a suspect session is no reference for --last (label it "
+                "and select with --label to keep it)",
+                "warned");
+  }
   JobMeta meta;
   std::optional<std::string> result;
   try {
@@ -384,6 +392,49 @@ std::vector<Candidate> OfOneLength(std::vector<Candidate> candidates,
       continue;
     }
     out.push_back(std::move(c));
+  }
+  return out;
+}
+
+std::vector<Candidate> OfMostChannels(std::vector<Candidate> candidates,
+                                      std::vector<std::string>* left_out) {
+  std::vector<std::set<std::string>> channels;
+  std::map<size_t, int> by_count;  // channels a member has -> members with that many
+  for (const Candidate& c : candidates) {
+    std::set<std::string> mine;
+    for (const ChannelValue& v : c.values) mine.insert(v.channel);
+    ++by_count[mine.size()];
+    channels.push_back(std::move(mine));
+  }
+  size_t most = 0;  // the majority's channel count (ties: the larger)
+  int members = 0;
+  for (const auto& [n, k] : by_count) {
+    if (k >= members) most = n, members = k;
+  }
+  std::set<std::string> theirs;  // the channels of the members with that many
+  for (const std::set<std::string>& c : channels) {
+    if (c.size() == most) theirs.insert(c.begin(), c.end());
+  }
+  std::vector<Candidate> out;
+  for (size_t i = 0; i < candidates.size(); ++i) {
+    if (channels[i].size() < most) {
+      std::string lacks;
+      int listed = 0;
+      for (const std::string& ch : theirs) {
+        if (channels[i].count(ch)) continue;
+        if (listed++ == 4) {
+          lacks += ", ...";
+          break;
+        }
+        lacks += (lacks.empty() ? "" : ", ") + ch;
+      }
+      left_out->push_back(
+          JobName(candidates[i].job_id) + " (" + std::to_string(channels[i].size()) +
+          " channels where most members have " + std::to_string(most) + ": it lacks " + lacks +
+          "; analysed with fewer channels, e.g. --channels)");
+      continue;
+    }
+    out.push_back(std::move(candidates[i]));
   }
   return out;
 }

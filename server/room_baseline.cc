@@ -3,11 +3,13 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <string_view>
 
 #include "baseline_members.h"
 #include "job_study.h"
@@ -233,6 +235,20 @@ pb::RoomCheck CheckAgainst(JobStore& store, const BaselineRecord& active, const 
           FingerprintWords(EffectiveWords(SpecWords(meta.spec), analysis), *estimator), want,
           "the baseline has");
       !differs.empty()) {
+    // A rate read from the file is no flag of this job: say how it was recorded.
+    constexpr std::string_view kRate = "--rate ", kTheirs = " where the baseline has --rate ";
+    const size_t theirs = differs.find(kTheirs);
+    const auto is_number = [](const std::string& v) {
+      return !v.empty() && std::isdigit(static_cast<unsigned char>(v.front()));
+    };
+    const std::string mine_hz = theirs == std::string::npos || !differs.starts_with(kRate)
+                                    ? ""
+                                    : differs.substr(kRate.size(), theirs - kRate.size());
+    const std::string members_hz = mine_hz.empty() ? "" : differs.substr(theirs + kTheirs.size());
+    if (!meta.spec.has_rate_hz() && is_number(mine_hz) && is_number(members_hz)) {
+      return NotChecked(b.name(), "recorded at " + mine_hz + " Hz; the members are " + members_hz +
+                                      " Hz (a check compares sessions of one rate)");
+    }
     return NotChecked(b.name(), "analysed with " + differs);
   }
   if (const std::string why = NotStatic(analysis); !why.empty()) return NotChecked(b.name(), why);
@@ -294,7 +310,8 @@ std::optional<pb::Baseline> CreateRoomBaseline(JobStore& store, const BaselineQu
   std::vector<std::string> left_out;
   std::vector<Candidate> candidates;
   size_t static_count = 0;
-  // --last N counts members: a job left out for its length is replaced by the next older one.
+  // --last N counts members: a job left out for its length or channels is replaced by the next
+  // older one.
   for (BaselineQuery round = q;;) {
     members = ChooseMembers(store, round);
     left_out = members.left_out;
@@ -308,6 +325,7 @@ std::optional<pb::Baseline> CreateRoomBaseline(JobStore& store, const BaselineQu
     }
     static_count = candidates.size();
     candidates = OfOneLength(std::move(candidates), &left_out);
+    candidates = OfMostChannels(std::move(candidates), &left_out);
     const int missing = q.last_n - static_cast<int>(candidates.size());
     if (q.last_n == 0 || missing <= 0 || !members.stopped_at_last ||
         round.last_n >= kMaxBaselineMembers) {

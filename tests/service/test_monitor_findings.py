@@ -10,6 +10,8 @@ B. A truncated recording (a 12 s prefix of a 60 s session) is left out of a base
 C. A job of fewer channels (--channels M1) is compared with the members' values over M1.
 D. Keys and /metrics labels name the estimator (mdev@1s, estimator="mdev").
 E. An admin names --room for every baseline command; an unknown room is NOT_FOUND.
+G. --last N leaves out a job whose own check was warn (a --label selection keeps it), and a
+   job with fewer channels than most members is left out instead of narrowing every value.
 F. Deleting a baseline takes its checks' gauges off /metrics at once, as a restart does.
 """
 
@@ -267,6 +269,38 @@ class MonitorFindingsTest(unittest.TestCase):
         self.server.kill()
         self.server.start()
         self.assertEqual(room_c_gauges(), [])
+
+    def test_g_warned_and_fewer_channel_jobs_are_left_out(self):
+        # Issue 13 (third tester, 5): --last N took a job whose own check was warn, and one job
+        # analysed with --channels M1 narrowed every value of the baseline to M1.
+        for k in range(6):
+            self.submit("tok-c", self.recording(f"g-ref{k}", 620 + k), "--label", "ref=g")
+        self.create("tok-c", "g1", "--label", "ref=g")
+        quiet = os.path.join(self.tmp.name, "g-quiet.c3d")
+        simulate(quiet, H0 / 4, 630)  # clearly less noise: warn, never alert
+        low = self.submit("tok-c", quiet, "--label", "ref=g")
+        self.assertEqual(low["check"]["verdict"], "warn", low["check"])
+        m1 = self.submit("tok-c", self.recording("g-m1", 631), "--label", "ref=g",
+                         "--channels", "M1")
+        lacks = (f"{m1['name']} (3 channels where most members have 7: it lacks M2.x, M2.y, "
+                 "M2.z, dist(M1,M2)")
+        # Named by its label, the warned job is a member; the M1 job is left out.
+        g2 = self.create("tok-c", "g2", "--label", "ref=g")
+        self.assertIn(low["name"], g2["jobs"])
+        self.assertNotIn(m1["name"], g2["jobs"])
+        self.assertTrue([w for w in g2["left_out"] if w.startswith(lacks)], g2["left_out"])
+        self.assertFalse([n for n in g2["notes"] if "M2." in n], g2["notes"])
+        # --last passes over both.
+        g3 = self.create("tok-c", "g3", "--last", "6")
+        self.assertEqual(len(g3["jobs"]), 6, g3)
+        self.assertNotIn(low["name"], g3["jobs"])
+        self.assertNotIn(m1["name"], g3["jobs"])
+        self.assertIn(f"{low['name']} (its check was warn: a suspect session is no reference "
+                      "for --last", " ".join(g3["left_out"]))
+        self.assertTrue([w for w in g3["left_out"] if w.startswith(lacks)], g3["left_out"])
+        for name in ("g3", "g2", "g1"):
+            rc, _, err = self.cli("tok-c", "baseline", "delete", name)
+            self.assertEqual(rc, 0, err)
 
 
 if __name__ == "__main__":

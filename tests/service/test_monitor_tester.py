@@ -6,6 +6,7 @@ binaries on loopback; one room, one baseline of six sessions analysed with oadev
 2. `--unit mm` / `--rate 100` equal to the file's own values, and `--alpha 0
    --totdev-bias-correction` on a totdev baseline, are checked (the values the analysis used are
    compared, not whether a flag was given).
+   A file recorded at another rate is "recorded at 50 Hz; the members are 100 Hz".
 4. An `--estimator mdev` job against an oadev baseline: the reason names both estimators.
 5. A baseline value the job has none of is named in a note (a 6 s job reaches no 10 s).
 6. `list` marks a repeat whatever its verdict.
@@ -47,11 +48,11 @@ class MonitorTesterTest(unittest.TestCase):
         return cls.server.cli(*args, env={"MOCAPNOISE_TOKEN": TOKEN})
 
     @classmethod
-    def recording(cls, name, seed, h0=None, duration_s=60):
+    def recording(cls, name, seed, h0=None, duration_s=60, rate_hz=100):
         path = os.path.join(cls.tmp.name, name + ".c3d")
         h0 = h0 if h0 is not None else H0 * math.exp(cls.rng.gauss(0, SPREAD_LN_H0))
         rc, _, err = harness.cli("simulate", "--h0", repr(h0), "--duration", str(duration_s),
-                                 "--rate", "100", "--markers", "1", "--seed", str(seed), "-o", path)
+                                 "--rate", str(rate_hz), "--markers", "1", "--seed", str(seed), "-o", path)
         assert rc == 0, err
         return path
 
@@ -94,6 +95,11 @@ class MonitorTesterTest(unittest.TestCase):
         c = self.submit(path, "--rate", "50")["check"]
         self.assertEqual(c["verdict"], "not_checked", c)
         self.assertIn("--rate 50 where the baseline has --rate 100", c["reason"])
+        # Issue 13 (third tester, 6): a file recorded at another rate names no flag.
+        c = self.submit(self.recording("rate50", 721, rate_hz=50))["check"]
+        self.assertEqual(c["verdict"], "not_checked", c)
+        self.assertIn("recorded at 50 Hz; the members are 100 Hz", c["reason"])
+        self.assertNotIn("--rate", c["reason"])
 
     def test_4_another_estimator_is_named(self):
         c = self.submit(self.recording("mdev", 730), "--estimator", "mdev")["check"]
