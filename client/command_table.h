@@ -24,4 +24,8 @@ class CommandTable {
   std::vector<std::pair<CLI::App*, Action>> commands_;
 };
 
+// Sets each subcommand's help footer to the exit statuses it can return (exit_codes.h, README
+// "Exit status for hooks"), and the app's to all of them.
+void AddExitStatusHelp(CLI::App& app);
+
 }  // namespace mocapnoise::cli

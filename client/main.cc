@@ -54,13 +54,12 @@ int main(int argc, char** argv) {
   CLI::App app{
       "mocapnoise: noise of optical motion-capture systems from static-marker recordings.\n"
       "Allan-family deviations (Stable32-exact) with confidence bounds, Hampel cleaning, PSD\n"
-      "lines, noise-model fits and the paper's marker-pair statistics.\n\nExit status: 0 ok, 2 "
-      "invalid input or "
-      "usage, 1 other failure, 8 compare found a more-is-worse anomaly."};
+      "lines, noise-model fits and the paper's marker-pair statistics."};
   app.set_version_flag("--version", std::string("mocapnoise ") + mocapnoise::kVersion);
   app.require_subcommand(1);
   mocapnoise::cli::CommandTable commands;
   mocapnoise::cli::AddCommands(app, commands);
+  mocapnoise::cli::AddExitStatusHelp(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -231,10 +231,8 @@ pb::Job Upload(Client& c, const SubmitArgs& a,
 void AddSubmitCommand(CLI::App& app, CommandTable& commands) {
   auto remote = std::make_shared<RemoteOptions>();
   auto a = std::make_shared<SubmitArgs>();
-  CLI::App* submit = app.add_subcommand(
-      "submit",
-      "Upload a recording to a mocapnoised and queue its analysis (exit 0 ok, 2 invalid "
-      "input, 3 job failed, 4 unreachable/unauthenticated, 5 server busy)");
+  CLI::App* submit =
+      app.add_subcommand("submit", "Upload a recording to a mocapnoised and queue its analysis");
   submit->add_option("FILE", a->in.path, "Recording (C3D, CSV, TRC, series)")->required();
   AddAnalysisOptions(submit, a->in, a->spec);
   submit->add_option("--room", a->room, "Room (default: the token's room)");

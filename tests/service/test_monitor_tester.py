@@ -12,11 +12,13 @@ binaries on loopback; one room, one baseline of six sessions analysed with oadev
 6. `list` marks a repeat whatever its verdict.
 7. A repeat of an alerted file does not quote the restarted chart's "EWMA t 0.0".
 8. `watch-dir` submits a pass's files in recording order (mtime, then name).
+   Every command's --help lists the exit statuses it can return.
 9. A rejected name or label is escaped once in the CLI's message.
 """
 
 import math
 import random
+import re
 
 from hardening_support import *  # noqa: F401,F403 (the suites' shared helpers)
 
@@ -168,6 +170,28 @@ class MonitorTesterTest(unittest.TestCase):
         self.assertEqual(files, ["f.c3d", "e.c3d", "d.c3d", "b.c3d", "c.c3d", "a.c3d"], out)
         rc, _, err = self.server.cli("watch-dir", "--help")
         self.assertIn("oldest mtime first, equal mtimes by name", _)
+
+    def test_8b_every_help_lists_its_exit_statuses(self):
+        # Issue 13 (third tester, 7): submit's help lacked 6 and 9, the top-level help more.
+        def codes(text):
+            m = re.search(r"Exit status:(.*?)\.(\s|$)", " ".join(text.split()))
+            self.assertIsNotNone(m, text)
+            return {int(c) for c in re.findall(r"(?:^|, ) ?(\d) ", m.group(1))}
+
+        rc, top, _ = harness.cli("--help")
+        self.assertEqual(codes(top), set(range(10)))
+        commands = re.findall(r"^  ([a-z-]+) ", top.split("Subcommands:")[1], re.M)
+        self.assertIn("watch-dir", commands)
+        want = {"submit": {0, 1, 2, 3, 4, 5, 6, 7, 9}, "stream": {0, 1, 2, 3, 4, 5, 6, 7, 9},
+                "watch-dir": {0, 1, 2, 9}, "result": {0, 1, 2, 3, 4, 5, 6, 7},
+                "analyze": {0, 1, 2, 6, 7}, "compare": {0, 1, 2, 4, 5, 8}}
+        for cmd in commands + ["baseline create"]:
+            rc, out, err = harness.cli(*cmd.split(), "--help")
+            self.assertEqual(rc, 0, (cmd, err))
+            got = codes(out)
+            self.assertTrue({0, 1, 2} <= got, (cmd, got))
+            if cmd in want:
+                self.assertEqual(got, want[cmd], cmd)
 
     def test_9_rejected_names_are_escaped_once(self):
         rc, _, err = self.cli("baseline", "create", "a\tb\x1b", "--last", "5")
