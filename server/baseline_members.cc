@@ -397,7 +397,7 @@ std::vector<Candidate> OfOneLength(std::vector<Candidate> candidates,
 }
 
 std::vector<Candidate> OfMostChannels(std::vector<Candidate> candidates,
-                                      std::vector<std::string>* left_out) {
+                                      std::vector<std::string>* left_out, size_t* majority) {
   std::vector<std::set<std::string>> channels;
   std::map<size_t, int> by_count;  // channels a member has -> members with that many
   for (const Candidate& c : candidates) {
@@ -406,11 +406,13 @@ std::vector<Candidate> OfMostChannels(std::vector<Candidate> candidates,
     ++by_count[mine.size()];
     channels.push_back(std::move(mine));
   }
-  size_t most = 0;  // the majority's channel count (ties: the larger)
-  int members = 0;
-  for (const auto& [n, k] : by_count) {
-    if (k >= members) most = n, members = k;
+  if (*majority == 0) {  // the majority's channel count (ties: the larger)
+    int members = 0;
+    for (const auto& [n, k] : by_count) {
+      if (k >= members) *majority = n, members = k;
+    }
   }
+  const size_t most = *majority;
   std::set<std::string> theirs;  // the channels of the members with that many
   for (const std::set<std::string>& c : channels) {
     if (c.size() == most) theirs.insert(c.begin(), c.end());

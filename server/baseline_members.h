@@ -103,9 +103,11 @@ std::vector<Candidate> OfOneLength(std::vector<Candidate> candidates,
 
 // Leaves out the candidates with fewer channels than most have (a member analysed with
 // --channels M1 beside members of M1 and M2), each with why in `left_out`, so one such job does
-// not narrow every value of the baseline to its channels.
+// not narrow every value of the baseline to its channels. `majority`: the channel count of
+// most candidates, found when 0 and kept, so the older jobs a --last N walk adds are judged by
+// the newest N's majority.
 std::vector<Candidate> OfMostChannels(std::vector<Candidate> candidates,
-                                      std::vector<std::string>* left_out);
+                                      std::vector<std::string>* left_out, size_t* majority);
 
 // "x oadev@10s: 7 of 8 members reach 10 s (not in the baseline)" for each key some members lack.
 std::vector<std::string> MissingValueNotes(const std::vector<Fingerprint>& members);

@@ -310,6 +310,7 @@ std::optional<pb::Baseline> CreateRoomBaseline(JobStore& store, const BaselineQu
   std::vector<std::string> left_out;
   std::vector<Candidate> candidates;
   size_t static_count = 0;
+  size_t channels = 0;  // the newest members' channel count (OfMostChannels)
   // --last N counts members: a job left out for its length or channels is replaced by the next
   // older one.
   for (BaselineQuery round = q;;) {
@@ -325,7 +326,7 @@ std::optional<pb::Baseline> CreateRoomBaseline(JobStore& store, const BaselineQu
     }
     static_count = candidates.size();
     candidates = OfOneLength(std::move(candidates), &left_out);
-    candidates = OfMostChannels(std::move(candidates), &left_out);
+    candidates = OfMostChannels(std::move(candidates), &left_out, &channels);
     const int missing = q.last_n - static_cast<int>(candidates.size());
     if (q.last_n == 0 || missing <= 0 || !members.stopped_at_last ||
         round.last_n >= kMaxBaselineMembers) {

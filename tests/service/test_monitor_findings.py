@@ -265,10 +265,11 @@ class MonitorFindingsTest(unittest.TestCase):
         self.assertEqual(room_c_gauges(), live)
         rc, _, err = self.cli("tok-c", "baseline", "delete", "f2")
         self.assertEqual(rc, 0, err)
-        self.assertEqual(room_c_gauges(), [])
+        live = room_c_gauges()  # test_c's baseline "two" may still be there
+        self.assertFalse([g for g in live if "last_alert" in g], live)
         self.server.kill()
         self.server.start()
-        self.assertEqual(room_c_gauges(), [])
+        self.assertEqual(room_c_gauges(), live)
 
     def test_g_warned_and_fewer_channel_jobs_are_left_out(self):
         # Issue 13 (third tester, 5): --last N took a job whose own check was warn, and one job
