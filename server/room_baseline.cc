@@ -3,10 +3,13 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
+#include <cstdio>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <string_view>
 
 #include "baseline_members.h"
 #include "job_study.h"
@@ -14,10 +17,14 @@
 #include "mocapnoise/error.h"
 #include "mocapnoise/report/escape.h"
 #include "mocapnoise/report/study_json.h"
+#include "mocapnoise/study.h"
 
 namespace mocapnoise::server {
 
 namespace {
+
+// Below this many members a baseline's limits are wide (README "How many members").
+constexpr int kRecommendedMembers = 10;
 
 std::vector<std::vector<ChannelValue>> MemberChannels(const pb::Baseline& b);
 
@@ -228,6 +235,20 @@ pb::RoomCheck CheckAgainst(JobStore& store, const BaselineRecord& active, const 
           FingerprintWords(EffectiveWords(SpecWords(meta.spec), analysis), *estimator), want,
           "the baseline has");
       !differs.empty()) {
+    // A rate read from the file is no flag of this job: say how it was recorded.
+    constexpr std::string_view kRate = "--rate ", kTheirs = " where the baseline has --rate ";
+    const size_t theirs = differs.find(kTheirs);
+    const auto is_number = [](const std::string& v) {
+      return !v.empty() && std::isdigit(static_cast<unsigned char>(v.front()));
+    };
+    const std::string mine_hz = theirs == std::string::npos || !differs.starts_with(kRate)
+                                    ? ""
+                                    : differs.substr(kRate.size(), theirs - kRate.size());
+    const std::string members_hz = mine_hz.empty() ? "" : differs.substr(theirs + kTheirs.size());
+    if (!meta.spec.has_rate_hz() && is_number(mine_hz) && is_number(members_hz)) {
+      return NotChecked(b.name(), "recorded at " + mine_hz + " Hz; the members are " + members_hz +
+                                      " Hz (a check compares sessions of one rate)");
+    }
     return NotChecked(b.name(), "analysed with " + differs);
   }
   if (const std::string why = NotStatic(analysis); !why.empty()) return NotChecked(b.name(), why);
@@ -289,7 +310,9 @@ std::optional<pb::Baseline> CreateRoomBaseline(JobStore& store, const BaselineQu
   std::vector<std::string> left_out;
   std::vector<Candidate> candidates;
   size_t static_count = 0;
-  // --last N counts members: a job left out for its length is replaced by the next older one.
+  size_t channels = 0;  // the newest members' channel count (OfMostChannels)
+  // --last N counts members: a job left out for its length or channels is replaced by the next
+  // older one.
   for (BaselineQuery round = q;;) {
     members = ChooseMembers(store, round);
     left_out = members.left_out;
@@ -303,6 +326,7 @@ std::optional<pb::Baseline> CreateRoomBaseline(JobStore& store, const BaselineQu
     }
     static_count = candidates.size();
     candidates = OfOneLength(std::move(candidates), &left_out);
+    candidates = OfMostChannels(std::move(candidates), &left_out, &channels);
     const int missing = q.last_n - static_cast<int>(candidates.size());
     if (q.last_n == 0 || missing <= 0 || !members.stopped_at_last ||
         round.last_n >= kMaxBaselineMembers) {
@@ -363,6 +387,19 @@ std::optional<pb::Baseline> CreateRoomBaseline(JobStore& store, const BaselineQu
   for (std::string& n : notes) out.add_notes(std::move(n));
   for (const std::string& why : left_out) out.add_left_out(why);
   const Baseline built = BuildBaseline(fingerprints, options);
+  if (built.members < kRecommendedMembers && !built.values.empty()) {
+    // The alert limit a session's t must pass: Student t with members - 1 degrees of freedom,
+    // Sidak-corrected over the values (as room_check.cc's Judge; docs/method.md section 13).
+    const double alert_t = StudentTUpperQuantile(
+        SidakPerTestAlpha(options.alert_alpha, static_cast<double>(built.values.size())),
+        built.members - 1);
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.2f", alert_t);
+    out.add_notes(std::to_string(built.members) + " members: a session alerts only above t " + buf +
+                  " over these " + std::to_string(built.values.size()) + " values; " +
+                  std::to_string(kRecommendedMembers) +
+                  " or more members are recommended (the limits shrink with more members)");
+  }
   for (const BaselineValue& v : built.values) {
     pb::BaselineValue* p = out.add_values();
     p->set_key(v.key);
@@ -420,17 +457,10 @@ void ExportCheck(Metrics& metrics, const std::string& room, int64_t job_id,
   metrics.SetRoomCheck(room, g, counted);
 }
 
-void RestoreRoomChecks(JobStore& store, Metrics& metrics) {
-  try {
-    // A store from before the digests had their column: from each check's body, once.
-    const int filled = store.FillCheckDigests([](const CheckRecord& record) {
-      pb::RoomCheck c;
-      return CheckToProto(record, &c) ? c.recording_sha256() : std::string();
-    });
-    if (filled > 0) spdlog::info("store: the recording digests of {} stored checks filled", filled);
-  } catch (const StoreError& e) {
-    spdlog::error("store: filling the stored checks' recording digests: {}", e.what());
-  }
+namespace {
+
+// Each room's (or only `room`'s; empty: every room's) gauges from its stored checks.
+void ExportStoredChecks(JobStore& store, Metrics& metrics, const std::string& room_only) {
   try {
     // Over every baseline of a room, not only the active one: a baseline created after an alert
     // must not hide that alert, nor the room's newest check, until the next job.
@@ -438,7 +468,7 @@ void RestoreRoomChecks(JobStore& store, Metrics& metrics) {
       std::optional<CheckRecord> latest, alerted;
     };
     std::map<std::string, Newest> rooms;
-    for (const BaselineRecord& b : store.ListBaselines("")) {
+    for (const BaselineRecord& b : store.ListBaselines(room_only)) {
       Newest& room = rooms[b.room];
       for (CheckRecord& check : store.ListChecks(b.id)) {
         if (check.verdict == "not_checked") continue;
@@ -461,6 +491,27 @@ void RestoreRoomChecks(JobStore& store, Metrics& metrics) {
   } catch (const StoreError& e) {
     spdlog::error("store: reading the rooms' latest checks for /metrics: {}", e.what());
   }
+}
+
+}  // namespace
+
+void RestoreRoomChecks(JobStore& store, Metrics& metrics) {
+  try {
+    // A store from before the digests had their column: from each check's body, once.
+    const int filled = store.FillCheckDigests([](const CheckRecord& record) {
+      pb::RoomCheck c;
+      return CheckToProto(record, &c) ? c.recording_sha256() : std::string();
+    });
+    if (filled > 0) spdlog::info("store: the recording digests of {} stored checks filled", filled);
+  } catch (const StoreError& e) {
+    spdlog::error("store: filling the stored checks' recording digests: {}", e.what());
+  }
+  ExportStoredChecks(store, metrics, "");
+}
+
+void ReexportRoomChecks(JobStore& store, Metrics& metrics, const std::string& room) {
+  metrics.ClearRoomCheck(room);
+  ExportStoredChecks(store, metrics, room);
 }
 
 bool CheckToProto(const CheckRecord& record, pb::RoomCheck* check) {
