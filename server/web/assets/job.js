@@ -1,6 +1,7 @@
 // The job page: state and live progress (polled), cancel, the check against the room's
 // baseline, and once it succeeded the result: the analysis' warnings, per channel the ADEV
-// plot, the coefficient table with 95 % intervals and detectability, the PSD lines and the
+// plot and its numbers with the bounds at the job's --confidence (labelled with that level), the
+// coefficient table with 95 % intervals and detectability, the PSD lines and the
 // dynamic-ADEV map when computed (panels.js) and the warnings; the Table-1 pair statistics;
 // downloads of the JSON, the CSV and the SVG (written by the server as the CLI writes them).
 'use strict';
@@ -57,12 +58,12 @@
       el('tbody', {}, ...rows));
   }
 
-  function curveTable(channel) {
+  function curveTable(channel, level) {
     const est = Plot.estimatorOf(channel);
     const pts = (channel.curves || {})[est] || [];
     return el('details', {}, el('summary', { text: `The plotted numbers (${est}, ${pts.length} points)` }),
       el('table', { class: 'curve' },
-        el('thead', {}, el('tr', {}, ...['τ (s)', 'σ', '95 % low', '95 % high', 'EDF'].map((h) => el('th', { scope: 'col', text: h })))),
+        el('thead', {}, el('tr', {}, ...['τ (s)', 'σ', level + ' low', level + ' high', 'EDF'].map((h) => el('th', { scope: 'col', text: h })))),
         el('tbody', {}, ...pts.map((p) => el('tr', {}, ...[p.tau_s, p.dev, p.lo, p.hi, p.edf].map((v) => el('td', { class: 'num', text: fmt(v) })))))));
   }
 
@@ -78,14 +79,15 @@
   // The result, its plots with the band of the job's check (`job.check`) as `result --plot`.
   async function showResult(job) {
     const analysis = await call('/api/jobs/' + id + '/result');
+    const level = Plot.levelText(job);
     const sections = (analysis.channels || []).map((ch, i) => {
-      const svg = Plot.draw(ch, i, job.check);
+      const svg = Plot.draw(ch, i, job.check, level);
       const warnings = (ch.warnings || []).map((w) => el('li', { text: typeof w === 'string' ? w : JSON.stringify(w) }));
       const psd = Panels.psd(ch, i), dyn = Panels.dynamicMap(ch, i);
       return el('section', { class: 'channel', 'data-channel': ch.name },
         el('h2', { text: ch.name + (ch.status && ch.status !== 'ok' ? ' (' + ch.status + ')' : '') }),
         ch.reason ? el('p', { class: 'error', text: ch.reason }) : null,
-        el('div', { class: 'channel-body' }, svg, el('div', { class: 'scroll' }, coefficientTable(ch), curveTable(ch))),
+        el('div', { class: 'channel-body' }, svg, el('div', { class: 'scroll' }, coefficientTable(ch), curveTable(ch, level))),
         psd, dyn,
         warnings.length ? el('div', { class: 'warnings' }, el('h3', { text: 'Warnings' }), el('ul', {}, ...warnings)) : null);
     });

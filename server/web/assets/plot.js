@@ -1,5 +1,6 @@
 // The ADEV plot of one channel as SVG, drawn from the result JSON (mocapnoise.analysis/1):
-// the estimator's deviations with their 95 % bounds, the fitted model and its components on
+// the estimator's deviations with their bounds at the job's --confidence (68.3 % unless set; the
+// legend names the level as the CLI's SVG does), the fitted model and its components on
 // log-log axes, and the job's check against the room's baseline as `result --plot` draws it
 // (client/plot/plot_baseline.cc): at each checked value's τ the baseline's band (band_low to
 // band_high, mm) with its geometric mean, and the value as a diamond in its verdict's colour.
@@ -62,7 +63,15 @@ const Plot = (() => {
     svg.append(g);
   }
 
-  function draw(channel, index, check) {
+  // The job's --confidence as the legends and headers print it ("68.3 %", "95 %"), as the
+  // CLI's BoundsLegend (client/plot/plot_level.cc) rounds it; unset is the default 0.683
+  // (report::SpecArgs).
+  function levelText(job) {
+    const c = job && job.spec && typeof job.spec.confidence === 'number' ? job.spec.confidence : 0.683;
+    return String(Math.round(c * 1000) / 10) + ' %';
+  }
+
+  function draw(channel, index, check, level = '68.3 %') {
     const est = estimatorOf(channel);
     const marks = baselineMarks(check, channel.name || '', est);
     const points = ((channel.curves || {})[est] || []).filter((p) => p.dev > 0 && p.tau_s > 0);
@@ -117,7 +126,7 @@ const Plot = (() => {
     const legend = node('g', { class: 'legend', 'font-size': 11 });
     let ly = M.t + 10;
     legend.append(node('circle', { cx: W - M.r + 16, cy: ly - 4, r: 3, fill: '#1f77b4' }));
-    legend.append(node('text', { x: W - M.r + 26, y: ly }, `${est} ± 95 %`));
+    legend.append(node('text', { x: W - M.r + 26, y: ly }, `${est} ± ${level} bounds`));
     for (const l of lines) {
       const pts = l.pts.filter((p) => p.dev > 0 && p.tau_s > 0).map((p) => ({ tau_s: p.tau_s, dev: Math.max(p.dev, 10 ** (ly0 - 1)) })).map((p) => `${X(p.tau_s).toFixed(1)},${Y(p.dev).toFixed(1)}`);
       svg.append(node('polyline', { 'clip-path': `url(#plot-clip-${index})`, class: 'line-' + l.name, points: pts.join(' '), fill: 'none', stroke: l.color, 'stroke-width': l.name === 'model' ? 2 : 1.3, 'stroke-dasharray': l.dash }));
@@ -138,5 +147,5 @@ const Plot = (() => {
     return svg;
   }
 
-  return { draw, estimatorOf, channelKind };
+  return { draw, estimatorOf, channelKind, levelText };
 })();
