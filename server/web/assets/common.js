@@ -4,6 +4,9 @@
 
 const MN = (() => {
   let session = null;
+  // Set when a call gets 401 after the page started: the session ended (server restart, logout
+  // elsewhere, expiry). The page then says so and stops polling instead of showing stale data.
+  let ended = false;
 
   class ApiError extends Error {
     constructor(status, message) {
@@ -12,7 +15,19 @@ const MN = (() => {
     }
   }
 
+  // The banner of an ended session, with the link back to the login page (and to here after).
+  function sessionEnded() {
+    if (ended) return;
+    ended = true;
+    const next = '/login?next=' + encodeURIComponent(location.pathname + location.search);
+    const banner = el('div', { id: 'session-ended', class: 'error banner', role: 'alert' },
+      'Session ended — ', el('a', { href: next, text: 'log in again' }), '. This page no longer updates.');
+    document.getElementById('main').prepend(banner);
+    status('');
+  }
+
   async function call(path, options = {}) {
+    if (ended) throw new ApiError(401, 'session ended — log in again');
     const headers = Object.assign({ Accept: 'application/json' }, options.headers || {});
     const method = options.method || 'GET';
     if (method !== 'GET' && session) headers['X-CSRF-Token'] = session.csrf;
@@ -25,6 +40,10 @@ const MN = (() => {
       body = JSON.parse(text);
     } catch (e) {
       body = { error: text };
+    }
+    if (response.status === 401 && session) {
+      sessionEnded();
+      throw new ApiError(401, 'session ended — log in again');
     }
     if (!response.ok) throw new ApiError(response.status, body.error || ('HTTP ' + response.status));
     return body;
@@ -42,6 +61,12 @@ const MN = (() => {
     }
     nav(active);
     return session;
+  }
+
+  // Runs `f` every `ms` until the session ended (the polling of the rooms and jobs pages).
+  function every(f, ms) {
+    const timer = setInterval(() => (ended ? clearInterval(timer) : f()), ms);
+    return timer;
   }
 
   function el(tag, attrs, ...children) {
@@ -170,6 +195,6 @@ const MN = (() => {
 
   return {
     call, start, el, stateName, stateWord, isFinal, stateBadge, when, num, jobId, labelsText, progress, status,
-    canCancel, cancelButton, keepFocus, session: () => session,
+    canCancel, cancelButton, keepFocus, every, session: () => session, ended: () => ended,
   };
 })();

@@ -55,5 +55,5 @@
     status(data.jobs.length ? data.jobs.length + ' job(s)' : 'No jobs match.');
   }
   await refresh();
-  setInterval(refresh, 2000);
+  MN.every(refresh, 2000);
 })();

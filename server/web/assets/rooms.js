@@ -56,5 +56,5 @@
     status(data.rooms.length ? '' : 'No jobs in any room you may see.');
   }
   await refresh();
-  setInterval(refresh, 3000);
+  MN.every(refresh, 3000);
 })();
