@@ -94,13 +94,14 @@ before(async () => {
   // document beside the panels), five reference sessions by camera count and their baseline,
   // and a session checked against it.
   jobs.fit = submit(FIXTURE, '--fit', 'auto', '--psd', '--label', 'kind=fit');
+  jobs.conf90 = submit(FIXTURE, '--confidence', '0.9', '--label', 'kind=conf90');
   jobs.dynamic = submit(simulate('dyn.c3d', '--h0', '4e-4', '--duration', '900', '--markers', '1', '--seed', '4'), '--dynamic', '120', '--label', 'kind=dynamic');
   jobs.refs = [];
   for (let k = 0; k < 5; k++) {
     const f = simulate(`ref${k}.c3d`, '--h0', '4e-6', '--duration', '60', '--markers', '1', '--seed', String(20 + k));
     jobs.refs.push(submit(f, '--fit', 'auto', '--label', 'set=ref', '--label', 'cameras=' + (4 + k)));
   }
-  for (const id of [jobs.fit, jobs.dynamic, ...jobs.refs]) await done(id);
+  for (const id of [jobs.fit, jobs.conf90, jobs.dynamic, ...jobs.refs]) await done(id);
   cli('baseline', 'create', 'ref', '--label', 'set=ref');
   jobs.checked = submit(simulate('checked.c3d', '--h0', '9e-6', '--duration', '60', '--markers', '1', '--seed', '40'), '--label', 'session=checked');
   await done(jobs.checked);
@@ -390,6 +391,40 @@ test('failed logins are logged, counted in /metrics and slowed per address', asy
   assert.equal(lines.filter((l) => l.includes('(login, unknown_token) from 127.0.0.1')).length, 5, lines.join('\n'));
   assert.equal(lines.filter((l) => l.includes('(login, throttled)')).length, 1, lines.join('\n'));
   assert.ok(lines.every((l) => !l.includes('wrong-') && !l.includes(token)), lines.join('\n'));
+});
+
+test("the job page labels the curve's bounds with the job's --confidence, not 95 %", async () => {
+  const { context, page } = await loggedIn();
+  for (const [id, level] of [[jobs.fit, '68.3 %'], [jobs.conf90, '90 %']]) {
+    await page.goto(web + '/jobs/' + id);
+    await page.waitForSelector('svg.adev g.legend text');
+    const legends = await page.locator('svg.adev g.legend text').allTextContents();
+    assert.ok(legends.some((t) => t.endsWith(' ± ' + level + ' bounds')), id + ': ' + legends.join(' | '));
+    assert.ok(legends.every((t) => !t.includes('95 %')), id + ': ' + legends.join(' | '));
+    const heads = await page.locator('table.curve thead th').allTextContents();
+    assert.deepEqual(heads.slice(2, 4), [level + ' low', level + ' high'], id);
+  }
+  await context.close();
+});
+
+test('a page whose session ended says so, links to /login and stops polling', async () => {
+  for (const where of ['/jobs', '/']) {
+    const { context, page } = await loggedIn();
+    await page.goto(web + where);
+    await page.waitForSelector('#nav a');
+    await context.clearCookies(); // as a server restart, a logout elsewhere or expiry would
+    const banner = page.locator('#session-ended');
+    await banner.waitFor({ timeout: 10000 });
+    assert.match(await banner.textContent(), /Session ended — log in again/);
+    assert.match(await banner.locator('a').getAttribute('href'), /^\/login\?next=/);
+    let calls = 0;
+    page.on('request', (r) => r.url().includes('/api/') && calls++);
+    await page.waitForTimeout(5000);
+    assert.equal(calls, 0, where + ': the page went on polling after the 401');
+    await page.click('#session-ended a');
+    await page.waitForURL(/\/login\?next=/);
+    await context.close();
+  }
 });
 
 test('no page had a script error or a CSP violation', () => {
