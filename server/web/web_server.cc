@@ -4,6 +4,7 @@
 #include <spdlog/spdlog.h>
 
 #include <nlohmann/json.hpp>
+#include <regex>
 #include <string_view>
 
 #include "mocapnoise/error.h"
@@ -95,21 +96,6 @@ uint64_t ContentLength(const httplib::Request& req) {
 }
 
 // "localhost", "127.0.0.1" or "[::1]", with or without ":PORT" (RFC 7230 §5.4 Host).
-bool IsLoopbackHost(const std::string& host) {
-  std::string_view h = host;
-  if (h.starts_with("[::1]")) {
-    h.remove_prefix(5);
-  } else {
-    const size_t colon = h.find(':');
-    const std::string_view name = h.substr(0, colon);
-    if (name != "localhost" && name != "127.0.0.1") return false;
-    h.remove_prefix(name.size());
-  }
-  if (h.empty()) return true;
-  if (h[0] != ':' || h.size() == 1) return false;
-  return h.substr(1).find_first_not_of("0123456789") == std::string_view::npos;
-}
-
 // The first value of query parameter `name`, "" when absent (web_query.h: "label=k=v" keeps
 // its key).
 std::string Param(const httplib::Request& req, std::string_view name) {
@@ -121,7 +107,7 @@ int64_t IdOf(const httplib::Request& req) {
   try {
     return std::stoll(req.matches[1].str());
   } catch (const std::exception&) {
-    return 0;  // out of range: no such job
+    return -1;  // out of range: an invalid id (JobsApi says so), not jobs/0
   }
 }
 
@@ -212,13 +198,14 @@ struct WebServer::Impl {
     if (!auth.enabled()) return Reply{200, json{{"authenticated", false}}.dump()};
     // A form on another site cannot send application/json without a CORS preflight, which
     // this server never grants: a cross-site login (login CSRF) fails here.
-    if (req.get_header_value("Content-Type").rfind("application/json", 0) != 0) {
-      LoginFailed(req, "login", "malformed", "not application/json");
-      return ErrorReply(415, "POST /login expects Content-Type: application/json");
-    }
+    // The origin first: a cross-site form (urlencoded) is cross_origin, not malformed.
     if (std::string why = CrossOriginRefusal(Credentials(req)); !why.empty()) {
       LoginFailed(req, "login", "cross_origin", why);
       return ErrorReply(403, why);
+    }
+    if (req.get_header_value("Content-Type").rfind("application/json", 0) != 0) {
+      LoginFailed(req, "login", "malformed", "not application/json");
+      return ErrorReply(415, "POST /login expects Content-Type: application/json");
     }
     json body = json::parse(req.body, nullptr, false);
     if (!body.is_object() || !body.contains("token") || !body["token"].is_string()) {
@@ -251,6 +238,13 @@ struct WebServer::Impl {
     u.request_id = Param(req, "request_id");
     u.fit = Param(req, "fit");
     u.size_bytes = ContentLength(req);
+    // Too large is 413 (Payload Too Large), not the service's RESOURCE_EXHAUSTED (429, which
+    // says "retry later"): known from Content-Length before any byte is read.
+    if (u.size_bytes > options.max_upload_bytes) {
+      return ErrorReply(413, "the file is " + std::to_string(u.size_bytes) +
+                                 " bytes; this server accepts at most " +
+                                 std::to_string(options.max_upload_bytes) + " (--max-upload-mb)");
+    }
     for (const std::string& kv : QueryValues(req.target, "label")) {
       const size_t eq = kv.find('=');
       if (eq == std::string::npos || eq == 0) return ErrorReply(400, "label must be key=value");
@@ -273,14 +267,16 @@ struct WebServer::Impl {
     return studies->Compare(s);
   }
 
-  static Reply Session(const Caller& c) {
+  // With the upload limit, so the upload page refuses a larger file before sending it.
+  Reply Session(const Caller& c) const {
     const Identity& id = c.identity;
     return Reply{200,
                  json{{"authenticated", id.authenticated},
                       {"room", id.room},
                       {"name", id.name},
                       {"roles", {{"read", id.read}, {"submit", id.submit}, {"admin", id.admin}}},
-                      {"csrf", c.csrf}}
+                      {"csrf", c.csrf},
+                      {"max_upload_bytes", options.max_upload_bytes}}
                      .dump()};
   }
 
@@ -330,7 +326,7 @@ struct WebServer::Impl {
       });
     });
     http->Get("/api/session", [this](const httplib::Request& req, httplib::Response& res) {
-      Authorized(req, res, [](const Caller& c) { return Session(c); });
+      Authorized(req, res, [this](const Caller& c) { return Session(c); });
     });
     http->Get("/api/rooms", [this](const httplib::Request& req, httplib::Response& res) {
       Authorized(req, res, [this](const Caller& c) { return jobs.Rooms(c.identity); });
@@ -396,7 +392,7 @@ struct WebServer::Impl {
     http->set_payload_max_length(options.max_upload_bytes + (size_t{1} << 20));
     const bool loopback_only = options.tokens == nullptr;
     http->set_pre_routing_handler(
-        [loopback_only](const httplib::Request& req, httplib::Response& res) {
+        [this, loopback_only](const httplib::Request& req, httplib::Response& res) {
           // Without --tokens anyone who reaches the port is admin, and only this machine can: but
           // a page of any site can reach it through a name that resolves to 127.0.0.1 (DNS
           // rebinding). Its requests carry that name as Host: only loopback names are answered.
@@ -413,6 +409,22 @@ struct WebServer::Impl {
               (ContentLength(req) > kMaxSmallBody || req.has_header("Transfer-Encoding"))) {
             Write(req, res,
                   ErrorReply(413, "a request body of more than 64 KiB is for /api/upload only"));
+            return httplib::Server::HandlerResponse::Handled;
+          }
+          // httplib answers a POST with neither Content-Length nor Transfer-Encoding with a bare
+          // 400 before routing it; a cancel has no body, so it is answered here with its real
+          // reason (401, 403, 404) or done.
+          static const std::regex kCancel(R"(/api/jobs/(\d+)/cancel)");
+          std::smatch m;
+          if (req.method == "POST" && !req.has_header("Content-Length") &&
+              !req.has_header("Transfer-Encoding") && std::regex_match(req.path, m, kCancel)) {
+            int64_t id = -1;
+            try {
+              id = std::stoll(m[1].str());
+            } catch (const std::exception&) {
+              id = -1;  // out of range: an invalid id, as IdOf
+            }
+            Authorized(req, res, [&](const Caller& c) { return jobs.Cancel(c.identity, id); });
             return httplib::Server::HandlerResponse::Handled;
           }
           return httplib::Server::HandlerResponse::Unhandled;

@@ -2,7 +2,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include "call_support.h"
 #include "mocapnoise/api/digest.h"
+#include "mocapnoise/api/job_state.h"
 #include "mocapnoise/api/spec.h"
 #include "mocapnoise/error.h"
 #include "web/web_session.h"
@@ -17,6 +19,19 @@ UploadForwarder::UploadForwarder(const std::shared_ptr<grpc::Channel>& service)
     : stub_(v1::NoiseAnalysisService::NewStub(service)) {}
 
 Reply UploadForwarder::Upload(const UploadRequest& r, const BodyReader& body) {
+  // Checked here so the refusal names the query parameters, not the gRPC header's fields. The
+  // body is streamed to the service as it arrives, so no id can be derived from its SHA-256
+  // before the header is sent: request_id is required (the page sends the SHA-256 of the file
+  // and its options, README "The web interface").
+  if (!ValidId(r.request_id)) {
+    return ErrorReply(400,
+                      "the query parameter request_id is required: 1-128 characters of "
+                      "[A-Za-z0-9_-] (a UUID, or the file's SHA-256 in hex); the same id with "
+                      "the same file and options is the same job");
+  }
+  if (r.file_name.empty() || r.file_name.size() > 255) {
+    return ErrorReply(400, "the query parameter file_name must be 1-255 characters");
+  }
   report::SpecArgs args;
   if (!r.fit.empty()) args.fit = r.fit;
   v1::UploadRecordingRequest header;
@@ -69,7 +84,7 @@ Reply UploadForwarder::Upload(const UploadRequest& r, const BodyReader& body) {
   if (!st.ok()) return FromStatus(st);
   if (!complete) return ErrorReply(400, "the upload's body ended early");
   return Reply{
-      200, nlohmann::json{{"name", job.name()}, {"state", v1::JobState_Name(job.state())}}.dump()};
+      200, nlohmann::json{{"name", job.name()}, {"state", api::JobStateName(job.state())}}.dump()};
 }
 
 }  // namespace mocapnoise::server::web

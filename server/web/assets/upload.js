@@ -47,6 +47,11 @@
       status('Choose or drop a file first.', true);
       return;
     }
+    // The server's --max-upload-mb (from /api/session): a larger file is refused here, unsent.
+    if (typeof session.max_upload_bytes === 'number' && chosen.size > session.max_upload_bytes) {
+      status(`${chosen.name} is ${chosen.size} bytes; this server accepts at most ${session.max_upload_bytes} (--max-upload-mb). Not sent.`, true);
+      return;
+    }
     const q = new URLSearchParams({ file_name: chosen.name, fit: fit.value });
     for (const kv of labels.value.split(',').map((s) => s.trim()).filter(Boolean)) q.append('label', kv);
     q.set('request_id', await requestId(chosen, q.toString()));
