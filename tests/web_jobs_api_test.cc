@@ -172,5 +172,19 @@ TEST_F(RoomsApi, JobsCarryTheCliStateNames) {
   EXPECT_TRUE(state == "CANCELLED" || state == "QUEUED") << state;
 }
 
+// An id too long for int64 (the route's IdOf gives -1) is said to be invalid, not "jobs/0
+// does not exist"; a well-formed unknown id is still "does not exist".
+TEST_F(RoomsApi, AnOverflowingIdIsInvalidNotJobZero) {
+  Identity lab{"lab", true, true, false, true, "lab"};
+  for (Reply r : {api_->Job(lab, -1), api_->Result(lab, -1), api_->Cancel(lab, -1)}) {
+    EXPECT_EQ(r.status, 404) << r.body;
+    EXPECT_NE(r.body.find("invalid job id"), std::string::npos) << r.body;
+    EXPECT_EQ(r.body.find("jobs/0"), std::string::npos) << r.body;
+  }
+  Reply missing = api_->Job(lab, 12345);
+  EXPECT_EQ(missing.status, 404);
+  EXPECT_NE(missing.body.find("jobs/12345 does not exist"), std::string::npos) << missing.body;
+}
+
 }  // namespace
 }  // namespace mocapnoise::server::web

@@ -71,4 +71,16 @@ TEST(WebQuery, EveryValueSurvivesEncodingForManySeeds) {
 }
 
 }  // namespace
+
+TEST(WebQuery, LoopbackHostNamesAreCaseInsensitive) {
+  for (const char* h : {"localhost", "LOCALHOST", "LocalHost:8080", "127.0.0.1", "127.0.0.1:80",
+                        "[::1]", "[::1]:8080"}) {
+    EXPECT_TRUE(IsLoopbackHost(h)) << h;
+  }
+  for (const char* h : {"", "evil.example", "localhost.evil.example", "LOCALHOST:", "localhost:8x",
+                        "127.0.0.2", "[::2]", "localhostx"}) {
+    EXPECT_FALSE(IsLoopbackHost(h)) << h;
+  }
+}
+
 }  // namespace mocapnoise::server::web

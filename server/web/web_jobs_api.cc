@@ -101,6 +101,12 @@ bool JobsApi::Visible(const Identity& caller, int64_t id, bool submit, JobRecord
     *refusal = FromStatus(st);
     return false;
   }
+  if (id < 0) {  // IdOf: more digits than an int64 holds
+    *refusal = ErrorReply(404,
+                          "invalid job id: a job id is a whole number of at most 19 digits "
+                          "(up to 9223372036854775807)");
+    return false;
+  }
   std::optional<JobRecord> found = id > 0 ? store_.GetJob(id) : std::nullopt;
   // Another room's job is not found, exactly as the gRPC API answers (service.cc Visible).
   if (!found || (caller.authenticated && !caller.admin && found->room != caller.room)) {

@@ -1,5 +1,8 @@
 #include "web/web_query.h"
 
+#include <algorithm>
+#include <cctype>
+
 namespace mocapnoise::server::web {
 
 namespace {
@@ -48,6 +51,24 @@ std::vector<std::string> QueryValues(std::string_view target, std::string_view n
     values.push_back(eq == std::string_view::npos ? "" : UrlDecoded(part.substr(eq + 1)));
   }
   return values;
+}
+
+bool IsLoopbackHost(std::string_view host) {
+  std::string lower(host);
+  std::transform(lower.begin(), lower.end(), lower.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  std::string_view h = lower;
+  if (h.starts_with("[::1]")) {
+    h.remove_prefix(5);
+  } else {
+    const size_t colon = h.find(':');
+    const std::string_view name = h.substr(0, colon);
+    if (name != "localhost" && name != "127.0.0.1") return false;
+    h.remove_prefix(name.size());
+  }
+  if (h.empty()) return true;
+  if (h[0] != ':' || h.size() == 1) return false;
+  return h.substr(1).find_first_not_of("0123456789") == std::string_view::npos;
 }
 
 }  // namespace mocapnoise::server::web

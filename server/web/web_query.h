@@ -18,4 +18,8 @@ std::string UrlDecoded(std::string_view text);
 // decoded; a parameter without '=' has the value "".
 std::vector<std::string> QueryValues(std::string_view target, std::string_view name);
 
+// Whether a Host header names this machine: localhost, 127.0.0.1 or [::1], with an optional
+// numeric port. Host names are case-insensitive (RFC 3986 §3.2.2): LOCALHOST is localhost.
+bool IsLoopbackHost(std::string_view host);
+
 }  // namespace mocapnoise::server::web
