@@ -155,6 +155,14 @@ const MN = (() => {
       el('span', { class: 'pct', text: pct + ' %' }));
   }
 
+  // The job's room-check verdict (ok / warn / alert, or not checked) as a badge: the lists show
+  // it per job, so an alert stays visible after later ok jobs.
+  function checkCell(job) {
+    const v = job.check && job.check.verdict;
+    if (!v) return el('span', { class: 'muted', 'data-verdict': 'none', text: '—' });
+    return el('span', { class: 'verdict verdict-' + v, 'data-verdict': v }, el('span', { class: 'badge', text: v.replace('_', ' ') }));
+  }
+
   function status(text, isError) {
     const s = document.getElementById('status');
     s.textContent = text;
@@ -194,7 +202,7 @@ const MN = (() => {
   }
 
   return {
-    call, start, el, stateName, stateWord, isFinal, stateBadge, when, num, jobId, labelsText, progress, status,
+    call, start, el, stateName, stateWord, isFinal, stateBadge, when, num, jobId, labelsText, progress, checkCell, status,
     canCancel, cancelButton, keepFocus, every, session: () => session, ended: () => ended,
   };
 })();

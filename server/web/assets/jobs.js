@@ -18,7 +18,7 @@
   const studyLink = el('p', { id: 'study-slot' });
   main.prepend(el('h1', { text: 'Jobs' }), form, studyLink,
     el('div', { class: 'scroll' }, el('table', { class: 'jobs' },
-      el('thead', {}, el('tr', {}, ...['Job', 'Room', 'File', 'Labels', 'State', 'Progress', 'Stage', 'Created', ''].map((h) => el('th', { scope: 'col', text: h })))),
+      el('thead', {}, el('tr', {}, ...['Job', 'Room', 'File', 'Labels', 'State', 'Check', 'Progress', 'Stage', 'Created', ''].map((h) => el('th', { scope: 'col', text: h })))),
       body)));
   form.addEventListener('submit', (ev) => {
     ev.preventDefault();
@@ -45,6 +45,7 @@
         el('td', { class: 'file', text: job.file_name || '' }),
         el('td', { class: 'labels', text: MN.labelsText(job) }),
         el('td', { class: 'state-cell' }, MN.stateBadge(job)),
+        el('td', { class: 'check-cell' }, MN.checkCell(job)),
         el('td', {}, MN.progress(job)),
         el('td', { class: 'stage', text: job.stage || '' }),
         el('td', { class: 'when', text: MN.when(job.create_time) }),

@@ -17,6 +17,7 @@
       el('td', { class: 'file', text: job.file_name || '' }),
       el('td', { class: 'labels', text: MN.labelsText(job) }),
       el('td', {}, MN.stateBadge(job)),
+      el('td', { class: 'check-cell' }, MN.checkCell(job)),
       el('td', {}, MN.progress(job)),
       el('td', { class: 'when', text: MN.when(job.create_time) }));
   }
@@ -50,7 +51,7 @@
         verdict(room),
         el('p', { class: 'muted', text: counts || 'no jobs yet' }),
         el('div', { class: 'scroll' }, el('table', {},
-          el('thead', {}, el('tr', {}, ...['Job', 'File', 'Labels', 'State', 'Progress', 'Created'].map((h) => el('th', { scope: 'col', text: h })))),
+          el('thead', {}, el('tr', {}, ...['Job', 'File', 'Labels', 'State', 'Check', 'Progress', 'Created'].map((h) => el('th', { scope: 'col', text: h })))),
           el('tbody', {}, ...room.jobs.map(jobRow)))));
     })));
     status(data.rooms.length ? '' : 'No jobs in any room you may see.');
