@@ -104,7 +104,9 @@
   }
 
   // The fitted coefficients against the label's value (numeric) or rank (categorical), with
-  // their 95 % intervals, on a log axis.
+  // their 95 % intervals, on a log axis scaled to the values and to the intervals that end
+  // within kCiDecades of them: an undetectable term's interval (1e-44..1e40, or down to 0) is
+  // clipped at the axis and marked (dashed, an arrowhead at each cut end), not the axis' range.
   function coefficientPlot(ch, members, numeric, index) {
     const W = 640, H = 320, box = { l: 70, r: 500, t: 15, b: 270 };
     const co = ch.coefficients || {};
@@ -113,8 +115,13 @@
     if (!series.length) return el('p', { class: 'muted', text: 'No fitted coefficients (the jobs ran without --fit).' });
     const svg = node('svg', { class: 'coefficients-plot', width: W, height: H, viewBox: `0 0 ${W} ${H}`, role: 'img', 'aria-labelledby': 'coef-title-' + index });
     svg.append(node('title', { id: 'coef-title-' + index }, `Fitted ${series.join(', ')} of ${ch.name} against the label`));
-    const ys = series.flatMap((k) => co[k].value.concat((co[k].ci95 || []).flat()));
+    const vals = series.flatMap((k) => co[k].value.filter((v) => v > 0 && Number.isFinite(v)));
+    const kCiDecades = 2;
+    const vmin = Math.min(...vals) / 10 ** kCiDecades, vmax = Math.max(...vals) * 10 ** kCiDecades;
+    const near = (c) => Array.isArray(c) && c[0] > 0 && c[1] > 0 && c[0] >= vmin && c[1] <= vmax;
+    const ys = vals.concat(series.flatMap((k) => (co[k].ci95 || []).filter(near).flat()));
     const ly = logRange(ys);
+    const axisLo = 10 ** ly.lo, axisHi = 10 ** ly.hi;
     const x0 = Math.min(...xs), x1 = Math.max(...xs);
     // One x (a single member, or all with one label value): in the middle.
     const X = (x) => (x1 > x0 ? box.l + 10 + (x - x0) / (x1 - x0) * (box.r - box.l - 20) : (box.l + box.r) / 2);
@@ -131,7 +138,16 @@
         if (!(y > 0)) return;
         const dx = (s - series.length / 2) * 3;  // side by side, so the bars do not hide each other
         pts.push(`${(X(xs[k]) + dx).toFixed(1)},${Y(y).toFixed(1)}`);
-        if (Array.isArray(ci[k]) && ci[k][0] > 0 && ci[k][1] > 0) svg.append(node('line', { x1: X(xs[k]) + dx, x2: X(xs[k]) + dx, y1: Y(ci[k][0]), y2: Y(ci[k][1]), stroke: color }));
+        const c = ci[k];
+        if (Array.isArray(c) && c.length === 2 && c[1] > 0) {
+          // A bound of 0, null or beyond the axis is cut at the axis' edge and marked.
+          const lo = c[0] > axisLo ? Math.min(c[0], axisHi) : axisLo, hi = c[1] > 0 && c[1] < axisHi ? Math.max(c[1], axisLo) : axisHi;
+          const cutLo = !(c[0] > axisLo), cutHi = !(c[1] > 0 && c[1] < axisHi);
+          const x = X(xs[k]) + dx;
+          svg.append(node('line', { class: 'ci' + (cutLo || cutHi ? ' ci-clipped' : ''), 'data-lo': c[0], 'data-hi': c[1], x1: x, x2: x, y1: Y(lo), y2: Y(hi), stroke: color, ...(cutLo || cutHi ? { 'stroke-dasharray': '3 2' } : {}) }));
+          if (cutLo) svg.append(node('path', { class: 'ci-cut', d: `M${x - 3},${Y(lo) - 5} L${x},${Y(lo)} L${x + 3},${Y(lo) - 5}`, fill: 'none', stroke: color }));
+          if (cutHi) svg.append(node('path', { class: 'ci-cut', d: `M${x - 3},${Y(hi) + 5} L${x},${Y(hi)} L${x + 3},${Y(hi) + 5}`, fill: 'none', stroke: color }));
+        }
         svg.append(node('circle', { class: 'coef-' + key, cx: X(xs[k]) + dx, cy: Y(y), r: 3, fill: color }));
       });
       svg.append(node('polyline', { points: pts.join(' '), fill: 'none', stroke: color, 'stroke-opacity': 0.5 }));
