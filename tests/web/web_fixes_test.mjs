@@ -11,6 +11,7 @@ import { spawn, execFileSync } from 'node:child_process';
 import crypto from 'node:crypto';
 import fs from 'node:fs';
 import os from 'node:os';
+import http from 'node:http';
 import path from 'node:path';
 import { chromium } from 'playwright-core';
 import { eventually, freePort } from './support.mjs';
@@ -425,6 +426,143 @@ test('a page whose session ended says so, links to /login and stops polling', as
     await page.waitForURL(/\/login\?next=/);
     await context.close();
   }
+});
+
+const bearer = { Authorization: 'Bearer ' + token };
+async function post(p, body, headers = bearer) {
+  const r = await fetch(web + p, { method: 'POST', headers, body });
+  return { status: r.status, body: await r.text() };
+}
+
+// A POST with a Content-Length but no body sent: the server must answer from the headers.
+function postHeadersOnly(p, headers) {
+  return new Promise((resolve, reject) => {
+    const req = http.request(web + p, { method: 'POST', headers }, (res) => {
+      let body = '';
+      res.on('data', (d) => (body += d));
+      res.on('end', () => resolve({ status: res.statusCode, body }));
+    });
+    req.on('error', reject);
+    req.flushHeaders();
+  });
+}
+
+test('POST /api/upload names its query parameters, answers the CLI state names and 413 when too large', async () => {
+  const file = fs.readFileSync(FIXTURE);
+  const missing = await post('/api/upload?file_name=a.c3d', file);
+  assert.equal(missing.status, 400, missing.body);
+  assert.match(JSON.parse(missing.body).error, /the query parameter request_id is required/);
+  assert.doesNotMatch(missing.body, /header\./);
+  const noName = await post('/api/upload?request_id=fix14-noname', file);
+  assert.equal(noName.status, 400, noName.body);
+  assert.match(JSON.parse(noName.body).error, /the query parameter file_name/);
+  const ok = await post('/api/upload?file_name=a.c3d&request_id=fix14-state&fit=none', file);
+  assert.equal(ok.status, 200, ok.body);
+  const state = JSON.parse(ok.body).state;
+  assert.ok(['QUEUED', 'RUNNING', 'SUCCEEDED'].includes(state), ok.body);
+  // Over --max-upload-mb (2048 MiB by default): 413 from the Content-Length, before any byte.
+  const big = await postHeadersOnly('/api/upload?file_name=big.c3d&request_id=fix14-big', { ...bearer, 'Content-Length': String(3 * 2 ** 30) });
+  assert.equal(big.status, 413, big.body);
+  assert.match(JSON.parse(big.body).error, /accepts at most 2147483648 \(--max-upload-mb\)/);
+  assert.equal(JSON.parse((await get('/api/session')).body).max_upload_bytes, 2 ** 31);
+});
+
+test('the upload page refuses a file over the server limit before sending it', async () => {
+  const { context, page } = await loggedIn();
+  await page.route('**/api/session', async (route) => {
+    const r = await route.fetch();
+    await route.fulfill({ response: r, json: { ...(await r.json()), max_upload_bytes: 1000 } });
+  });
+  let sent = 0;
+  page.on('request', (r) => r.url().includes('/api/upload') && sent++);
+  await page.goto(web + '/upload');
+  await page.waitForSelector('#upload-form');
+  await page.setInputFiles('#file', FIXTURE);
+  await page.click('#upload-button');
+  await page.waitForFunction(() => /accepts at most 1000/.test(document.getElementById('status').textContent));
+  assert.equal(sent, 0);
+  await context.close();
+});
+
+test('cancel without a body, an overflowing id, and a cross-site form login get their real answers', async () => {
+  // No Content-Length at all (curl -X POST): the real 401 / 404, not a bare "HTTP 400".
+  const bare = (p, headers = {}) => new Promise((resolve, reject) => {
+    const req = http.request(web + p, { method: 'POST', headers }, (res) => {
+      let body = '';
+      res.on('data', (d) => (body += d));
+      res.on('end', () => resolve({ status: res.statusCode, body }));
+    });
+    req.on('error', reject);
+    req.end();
+  });
+  const anonymous = await bare('/api/jobs/' + jobs.fit + '/cancel');
+  assert.equal(anonymous.status, 401, anonymous.body);
+  assert.match(anonymous.body, /not logged in/);
+  const unknown = await bare('/api/jobs/987654/cancel', bearer);
+  assert.equal(unknown.status, 404, unknown.body);
+  assert.match(unknown.body, /jobs\/987654 does not exist/);
+  const finished = await bare('/api/jobs/' + jobs.fit + '/cancel', bearer);
+  assert.equal(finished.status, 200, finished.body);
+  assert.equal(JSON.parse(finished.body).state, 'SUCCEEDED');
+  for (const p of ['/api/jobs/99999999999999999999999', '/api/jobs/99999999999999999999999/result']) {
+    const r = await get(p);
+    assert.equal(r.status, 404, p);
+    assert.match(JSON.parse(r.body).error, /invalid job id/, p);
+    assert.doesNotMatch(r.body, /jobs\/0/, p);
+  }
+  const metric = async () => Number(/mocapnoise_web_login_failures_total\{reason="cross_origin",via="login"\} (\d+)/.exec(await (await fetch(admin + '/metrics')).text())[1]);
+  const before = await metric();
+  const form = await post('/login', 'token=x', { Origin: 'http://evil.example', 'Content-Type': 'application/x-www-form-urlencoded' });
+  assert.equal(form.status, 403, form.body);
+  assert.equal(await metric(), before + 1);
+});
+
+test("the jobs list and the rooms page show each job's room-check verdict", async () => {
+  const { context, page } = await loggedIn();
+  const verdict = (await api('/api/jobs/' + jobs.checked)).check.verdict;
+  assert.ok(['ok', 'warn', 'alert'].includes(verdict), verdict);
+  for (const where of ['/jobs', '/']) {
+    await page.goto(web + where);
+    const cell = page.locator(`tr[data-job="${jobs.checked}"] td.check-cell [data-verdict]`).first();
+    await cell.waitFor();
+    assert.equal(await cell.getAttribute('data-verdict'), verdict, where);
+    assert.equal((await cell.textContent()).trim(), verdict, where);
+    assert.ok((await page.locator('thead th').allTextContents()).includes('Check'), where);
+  }
+  await page.goto(web + '/jobs?label=kind=fit');
+  const unchecked = page.locator(`tr[data-job="${jobs.fit}"] td.check-cell [data-verdict]`);
+  await unchecked.waitFor();
+  const fitCheck = (await api('/api/jobs/' + jobs.fit)).check;
+  assert.equal(await unchecked.getAttribute('data-verdict'), (fitCheck && fitCheck.verdict) || 'none');
+  await context.close();
+});
+
+test("the study's coefficient axis is scaled to the values, an undetectable term's interval clipped and marked", async () => {
+  const { context, page } = await loggedIn();
+  const real = await api('/api/study?label=set=ref&by=cameras');
+  const wide = structuredClone(real);
+  for (const ch of wide.study.channels) {
+    // h_0 as fitted; h_m2 an undetectable term: a value near h_0, its interval 1e-44..1e40.
+    const h0 = ch.coefficients.h_0.value;
+    ch.coefficients = { units: ch.coefficients.units, h_0: { value: h0, ci95: h0.map((v) => [v * 0.8, v * 1.25]) },
+      h_m2: { value: h0.map((v) => v / 3), ci95: h0.map((v, k) => (k % 2 ? [0, 1e40] : [1e-44, 1e40])) } };
+  }
+  await page.route('**/api/study*', (route) => route.fulfill({ status: 200, contentType: 'application/json', body: JSON.stringify(wide) }));
+  await page.goto(web + '/studies?label=set%3Dref&by=cameras');
+  await page.waitForSelector('svg.coefficients-plot');
+  for (const [c, ch] of wide.study.channels.entries()) {
+    const svg = page.locator('svg.coefficients-plot').nth(c);
+    const ticks = (await svg.locator('text.y-tick').evaluateAll((ts) => ts.map((t) => Number(t.dataset.value))));
+    const vals = [...ch.coefficients.h_0.value, ...ch.coefficients.h_m2.value];
+    const decades = Math.log10(Math.max(...ticks)) - Math.log10(Math.min(...ticks));
+    assert.ok(decades <= Math.log10(Math.max(...vals) / Math.min(...vals)) + 2, `${ch.name}: ticks ${ticks}`);
+    // Every h_m2 interval is cut and marked, no h_0 one is.
+    assert.equal(await svg.locator('line.ci-clipped').count(), ch.coefficients.h_m2.value.length, ch.name);
+    assert.ok(await svg.locator('path.ci-cut').count() >= ch.coefficients.h_m2.value.length, ch.name);
+    assert.equal(await svg.locator('line.ci').count(), 2 * ch.coefficients.h_0.value.length, ch.name);
+  }
+  await page.locator('section.study-channel').first().screenshot({ path: path.join(SHOTS, 'study-axis-clipped.png') });
+  await context.close();
 });
 
 test('no page had a script error or a CSP violation', () => {
