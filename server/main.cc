@@ -42,6 +42,7 @@
 #include "service.h"
 #include "store/pg_job_store.h"
 #include "store/sqlite_job_store.h"
+#include "stream_estimator.h"
 #include "web/web_server.h"
 #include "without_reflection.h"
 
@@ -266,17 +267,20 @@ std::unique_ptr<grpc::Server> StartGrpcServer(const ServerConfig& c,
 std::unique_ptr<web::WebServer> StartWebServer(const ServerConfig& c,
                                                const std::shared_ptr<const TokenTable>& tokens,
                                                JobStore& store, JobEvents& events, WorkerPool& pool,
-                                               grpc::Server& server, Metrics& metrics) {
+                                               grpc::Server& server, Metrics& metrics,
+                                               NoiseAnalysisServiceImpl& service) {
   if (c.web_listen.empty()) return nullptr;
   auto web_server = std::make_unique<web::WebServer>(
-      web::WebOptions{.listen = c.web_listen,
-                      .tls_cert = c.tls_cert,
-                      .tls_key = c.tls_key,
-                      .tls_client_ca = c.tls_client_ca,
-                      .tokens = tokens,
-                      .service = server.InProcessChannel(grpc::ChannelArguments()),
-                      .max_upload_bytes = c.max_upload_mb << 20,
-                      .metrics = &metrics},
+      web::WebOptions{
+          .listen = c.web_listen,
+          .tls_cert = c.tls_cert,
+          .tls_key = c.tls_key,
+          .tls_client_ca = c.tls_client_ca,
+          .tokens = tokens,
+          .service = server.InProcessChannel(grpc::ChannelArguments()),
+          .max_upload_bytes = c.max_upload_mb << 20,
+          .metrics = &metrics,
+          .live_frames = [&service](int64_t id) { return service.estimator().FramesReceived(id); }},
       store, events, pool);
   spdlog::info("web interface on {}://{} (port {})", c.tls_cert.empty() ? "http" : "https",
                c.web_listen, web_server->port());
@@ -449,7 +453,7 @@ int Serve(const ServerConfig& c) {
   std::unique_ptr<grpc::Server> server = StartGrpcServer(c, service, tokens, metrics);
   // After the gRPC server: the page's uploads go through it, in-process.
   std::unique_ptr<web::WebServer> web_server =
-      StartWebServer(c, tokens, store, events, pool, *server, metrics);
+      StartWebServer(c, tokens, store, events, pool, *server, metrics, service);
   pool.Start();
   ready = true;
   LogListening(c, wo.workers, tokens.get());

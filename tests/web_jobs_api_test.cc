@@ -176,7 +176,7 @@ TEST_F(RoomsApi, JobsCarryTheCliStateNames) {
 // does not exist"; a well-formed unknown id is still "does not exist".
 TEST_F(RoomsApi, AnOverflowingIdIsInvalidNotJobZero) {
   Identity lab{"lab", true, true, false, true, "lab"};
-  for (Reply r : {api_->Job(lab, -1), api_->Result(lab, -1), api_->Cancel(lab, -1)}) {
+  for (const Reply& r : {api_->Job(lab, -1), api_->Result(lab, -1), api_->Cancel(lab, -1)}) {
     EXPECT_EQ(r.status, 404) << r.body;
     EXPECT_NE(r.body.find("invalid job id"), std::string::npos) << r.body;
     EXPECT_EQ(r.body.find("jobs/0"), std::string::npos) << r.body;
@@ -184,6 +184,31 @@ TEST_F(RoomsApi, AnOverflowingIdIsInvalidNotJobZero) {
   Reply missing = api_->Job(lab, 12345);
   EXPECT_EQ(missing.status, 404);
   EXPECT_NE(missing.body.find("jobs/12345 does not exist"), std::string::npos) << missing.body;
+}
+
+// A RECEIVING stream's frames are in the store only once it closes: the page's job and list
+// show the live count (GetJob's), not 0; other states keep the stored count.
+TEST_F(RoomsApi, AReceivingStreamShowsItsLiveFrameCount) {
+  NewJob n = Queued("lab", 0);
+  n.job.state = JobState::kReceiving;
+  const int64_t stream = store_->CreateJob(n).job.id;
+  const int64_t queued = store_->CreateJob(Queued("lab", 1)).job.id;
+  Identity lab{"lab", true, true, false, true, "lab"};
+  auto frames = [&](const Reply& r) {
+    EXPECT_EQ(r.status, 200) << r.body;
+    return json::parse(r.body)["frames_received"].get<std::string>();
+  };
+  EXPECT_EQ(frames(api_->Job(lab, stream)), "0");
+  for (uint64_t live : {1u, 240u, 123456789u}) {
+    api_->SetLiveFrames([&, live](int64_t id) -> std::optional<uint64_t> {
+      return id == stream || id == queued ? std::optional<uint64_t>(live) : std::nullopt;
+    });
+    EXPECT_EQ(frames(api_->Job(lab, stream)), std::to_string(live));
+    EXPECT_EQ(frames(api_->Job(lab, queued)), "0") << "only a RECEIVING job is live";
+    Reply list = api_->List(lab, "", "receiving", "", 50);
+    ASSERT_EQ(list.status, 200) << list.body;
+    EXPECT_EQ(json::parse(list.body)["jobs"][0]["frames_received"], std::to_string(live));
+  }
 }
 
 }  // namespace

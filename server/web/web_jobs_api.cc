@@ -46,8 +46,9 @@ int HttpStatus(grpc::StatusCode code) {
 // UTC; the page shows them in the browser's zone), "id" first, and the state named as the CLI
 // names it (api::JobStateName, `mocapnoise status --json`): "SUCCEEDED", not the proto JSON's
 // "JOB_STATE_SUCCEEDED". Not parsed back: the list prints 50 of them.
-std::string JobText(const JobRecord& record) {
-  const v1::Job proto = JobToProto(record);
+std::string JobText(const JobRecord& record, std::optional<uint64_t> frames_received) {
+  v1::Job proto = JobToProto(record);
+  if (frames_received) proto.set_frames_received(*frames_received);
   std::string text;
   google::protobuf::util::JsonPrintOptions opts;
   opts.preserve_proto_field_names = true;
@@ -72,8 +73,6 @@ std::string JobText(const JobRecord& record) {
   return "{\"id\":" + std::to_string(record.id) + "," + text.substr(1);
 }
 
-json JobJson(const JobRecord& record) { return json::parse(JobText(record)); }
-
 // The store failing is never the caller's fault: 503 with what failed, logged.
 template <typename F>
 Reply Guarded(const char* what, F f) {
@@ -86,6 +85,12 @@ Reply Guarded(const char* what, F f) {
 }
 
 }  // namespace
+
+std::string JobsApi::Text(const JobRecord& record) const {
+  std::optional<uint64_t> live;
+  if (record.state == JobState::kReceiving && live_frames_) live = live_frames_(record.id);
+  return JobText(record, live);
+}
 
 Reply ErrorReply(int status, const std::string& message) {
   return {status, json{{"error", message}}.dump()};
@@ -135,7 +140,7 @@ Reply JobsApi::Rooms(const Identity& caller) {
       f.room = name;
       json room{{"room", name}, {"counts", by_state}, {"jobs", json::array()}};
       for (const JobRecord& r : store_.ListJobs(f, 0, kLatestPerRoom)) {
-        room["jobs"].push_back(JobJson(r));
+        room["jobs"].push_back(json::parse(Text(r)));
       }
       if (json check = LatestCheck(name); !check.is_null()) room["check"] = std::move(check);
       out.push_back(std::move(room));
@@ -163,7 +168,7 @@ json JobsApi::LatestCheck(const std::string& room) {
   }
   const JobRecord* chosen = best ? best : unchecked;
   if (!chosen) return nullptr;
-  json j = JobJson(*chosen);
+  json j = json::parse(JobText(*chosen, std::nullopt));
   return json{{"job", j["id"]}, {"file_name", j["file_name"]}, {"check", j["check"]}};
 }
 
@@ -203,7 +208,7 @@ Reply JobsApi::List(const Identity& caller, const std::string& room, const std::
     std::string body = "{\"jobs\":[";
     for (const JobRecord& r : store_.ListJobs(f, 0, limit)) {
       if (body.back() != '[') body += ',';
-      body += JobText(r);
+      body += Text(r);
     }
     return Reply{200, body + "]}"};
   });
@@ -214,7 +219,7 @@ Reply JobsApi::Job(const Identity& caller, int64_t id) {
     JobRecord job;
     Reply refusal;
     if (!Visible(caller, id, false, &job, &refusal)) return refusal;
-    return Reply{200, JobText(job)};
+    return Reply{200, Text(job)};
   });
 }
 
@@ -257,7 +262,7 @@ Reply JobsApi::Cancel(const Identity& caller, int64_t id) {
     pool_.Cancel(id);
     events_.Publish(id);
     spdlog::info("job {} room={}: cancel requested from the web page", id, job.room);
-    return Reply{200, JobJson(updated ? *updated : job).dump()};
+    return Reply{200, Text(updated ? *updated : job)};
   });
 }
 

@@ -15,9 +15,11 @@
 
 #include <cstdint>
 #include <deque>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 
 #include "auth.h"
@@ -56,8 +58,15 @@ class JobsApi {
   Reply Cancel(const Identity& caller, int64_t id);
   // The CSV or the SVG of a job that SUCCEEDED (web_downloads.cc).
   Reply Download(const Identity& caller, int64_t id, DownloadKind kind);
+  // The frames a RECEIVING stream has received so far (the store holds them only when the
+  // stream closes), as GetJob reports them; unset: the stored count.
+  using LiveFrames = std::function<std::optional<uint64_t>(int64_t job_id)>;
+  void SetLiveFrames(LiveFrames f) { live_frames_ = std::move(f); }
 
  private:
+  // The job as text (JobText) with a RECEIVING stream's live frame count.
+  std::string Text(const JobRecord& record) const;
+  LiveFrames live_frames_;
   // The job if `caller` may see it with `submit` rights (or read); else the reply to give.
   bool Visible(const Identity& caller, int64_t id, bool submit, JobRecord* job, Reply* refusal);
   // The room's baseline verdict: {job, file_name, check} of its newest check, or null.

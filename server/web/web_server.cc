@@ -121,7 +121,9 @@ struct WebServer::Impl {
         auth(o.tokens, sessions),
         jobs(store, events, pool),
         uploads(o.service ? std::make_unique<UploadForwarder>(o.service) : nullptr),
-        studies(o.service ? std::make_unique<StudyForwarder>(o.service) : nullptr) {}
+        studies(o.service ? std::make_unique<StudyForwarder>(o.service) : nullptr) {
+    jobs.SetLiveFrames(o.live_frames);
+  }
 
   RequestCredentials Credentials(const httplib::Request& req) const {
     RequestCredentials r;

@@ -7,7 +7,10 @@
 #include <grpcpp/channel.h>
 
 #include <chrono>
+#include <cstdint>
+#include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <thread>
 
@@ -27,6 +30,8 @@ struct WebOptions {
   std::shared_ptr<grpc::Channel> service;
   uint64_t max_upload_bytes = uint64_t{2} << 30;  // larger bodies: 413 before any byte is read
   Metrics* metrics = nullptr;                     // counts refused logins (null: not counted)
+  // A RECEIVING stream's frames so far, as GetJob reports them (null: the stored count, 0).
+  std::function<std::optional<uint64_t>(int64_t job_id)> live_frames;
 };
 
 class WebServer {

@@ -149,6 +149,11 @@ const MN = (() => {
   }
 
   function progress(job) {
+    // A stream has no known length while it is received: the frames so far (GetJob's count).
+    if (stateName(job) === 'RECEIVING') {
+      const frames = Number(job.frames_received || 0);
+      return el('span', { class: 'progress-cell receiving', 'data-frames': frames }, el('span', { class: 'pct', text: frames.toLocaleString('en-US') + ' frames received' }));
+    }
     const pct = Math.round((job.progress_fraction || 0) * 100);
     return el('span', { class: 'progress-cell' },
       el('progress', { max: 100, value: pct, 'aria-label': 'progress of job ' + jobId(job) }),
