@@ -165,7 +165,7 @@ const MN = (() => {
   function checkCell(job) {
     const v = job.check && job.check.verdict;
     if (!v) return el('span', { class: 'muted', 'data-verdict': 'none', text: '—' });
-    return el('span', { class: 'verdict verdict-' + v, 'data-verdict': v }, el('span', { class: 'badge', text: v.replace('_', ' ') }));
+    return el('span', { class: 'job-verdict verdict-' + v, 'data-verdict': v }, el('span', { class: 'badge', text: v.replace('_', ' ') }));
   }
 
   function status(text, isError) {
