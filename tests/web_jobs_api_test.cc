@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -209,6 +210,35 @@ TEST_F(RoomsApi, AReceivingStreamShowsItsLiveFrameCount) {
     ASSERT_EQ(list.status, 200) << list.body;
     EXPECT_EQ(json::parse(list.body)["jobs"][0]["frames_received"], std::to_string(live));
   }
+}
+
+// The list pages through before=ID: each page says whether older jobs exist and, without a
+// label filter, how many match in all; the pages together are every job once.
+TEST_F(RoomsApi, TheListPagesThroughOlderJobsWithTheTotal) {
+  for (int k = 0; k < 7; ++k) store_->CreateJob(Queued("lab", k));
+  store_->CreateJob(Queued("other", 99));
+  Identity lab{"lab", true, true, false, true, "lab"};
+  for (int limit : {1, 2, 3, 7, 50}) {
+    std::vector<int64_t> seen;
+    int64_t before = 0;
+    for (int page = 0; page < 20; ++page) {
+      Reply r = api_->List(lab, "", "", "", limit, before);
+      ASSERT_EQ(r.status, 200) << r.body;
+      const json j = json::parse(r.body);
+      EXPECT_EQ(j["total"], 7) << r.body;
+      for (const json& job : j["jobs"]) seen.push_back(job["id"].get<int64_t>());
+      ASSERT_FALSE(j["jobs"].empty());
+      EXPECT_EQ(j["more"].get<bool>(), seen.size() < 7u) << limit << " " << r.body;
+      if (!j["more"].get<bool>()) break;
+      before = seen.back();
+    }
+    ASSERT_EQ(seen.size(), 7u) << limit;
+    EXPECT_TRUE(std::is_sorted(seen.rbegin(), seen.rend())) << limit;
+  }
+  const json queued = json::parse(api_->List(lab, "", "queued", "", 2).body);
+  EXPECT_EQ(queued["total"], 7);
+  EXPECT_FALSE(json::parse(api_->List(lab, "", "", "a=b", 2).body).contains("total"));
+  EXPECT_EQ(api_->List(lab, "", "", "", 2, -1).status, 400);
 }
 
 }  // namespace

@@ -173,7 +173,7 @@ json JobsApi::LatestCheck(const std::string& room) {
 }
 
 Reply JobsApi::List(const Identity& caller, const std::string& room, const std::string& state,
-                    const std::string& label, int limit) {
+                    const std::string& label, int limit, int64_t before_id) {
   return Guarded("list", [&] {
     if (grpc::Status st = RequireRole(caller, Role::kRead); !st.ok()) return FromStatus(st);
     JobFilter f;
@@ -205,12 +205,33 @@ Reply JobsApi::List(const Identity& caller, const std::string& room, const std::
     if (limit < 1 || limit > 1000) {
       return ErrorReply(400, "limit must be 1..1000, got " + std::to_string(limit));
     }
+    if (before_id < 0) return ErrorReply(400, "before must be a job id (a whole number)");
+    // One more than shown: whether older jobs exist.
+    std::vector<JobRecord> found = store_.ListJobs(f, before_id, limit + 1);
+    const bool more = found.size() > static_cast<size_t>(limit);
+    if (more) found.pop_back();
     std::string body = "{\"jobs\":[";
-    for (const JobRecord& r : store_.ListJobs(f, 0, limit)) {
+    for (const JobRecord& r : found) {
       if (body.back() != '[') body += ',';
       body += Text(r);
     }
-    return Reply{200, body + "]}"};
+    body += "],\"more\":" + std::string(more ? "true" : "false");
+    if (f.label_key.empty()) {  // the counts by state know no labels
+      std::map<std::string, int64_t> counts;
+      if (f.room.empty()) {
+        for (const auto& [room_name, by_state] : store_.CountByRoom()) {
+          for (const auto& [st, n] : by_state) counts[st] += n;
+        }
+      } else {
+        counts = store_.CountByState(f.room);
+      }
+      int64_t total = 0;
+      for (const auto& [st, n] : counts) {
+        if (!f.state || st == JobStateName(*f.state)) total += n;
+      }
+      body += ",\"total\":" + std::to_string(total);
+    }
+    return Reply{200, body + "}"};
   });
 }
 

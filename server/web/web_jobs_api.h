@@ -50,9 +50,11 @@ class JobsApi {
       : store_(store), events_(events), pool_(pool) {}
 
   Reply Rooms(const Identity& caller);
-  // `room`, `state` and `label` as the query gives them ("" when absent); `limit` 1..1000.
+  // `room`, `state` and `label` as the query gives them ("" when absent); `limit` 1..1000;
+  // jobs older than `before_id` (0: from the newest). The reply has "more" (older jobs exist,
+  // the next page is before= the last id) and, without a label filter, "total".
   Reply List(const Identity& caller, const std::string& room, const std::string& state,
-             const std::string& label, int limit);
+             const std::string& label, int limit, int64_t before_id = 0);
   Reply Job(const Identity& caller, int64_t id);
   Reply Result(const Identity& caller, int64_t id);
   Reply Cancel(const Identity& caller, int64_t id);

@@ -343,8 +343,16 @@ struct WebServer::Impl {
             limit = -1;  // refused by List with the range
           }
         }
+        int64_t before = 0;
+        if (const std::string b = Param(req, "before"); !b.empty()) {
+          try {
+            before = std::stoll(b);
+          } catch (const std::exception&) {
+            before = -1;  // refused by List
+          }
+        }
         return jobs.List(c.identity, Param(req, "room"), Param(req, "state"), Param(req, "label"),
-                         limit);
+                         limit, before);
       });
     });
     http->Get(R"(/api/jobs/(\d+))", [this](const httplib::Request& req, httplib::Response& res) {

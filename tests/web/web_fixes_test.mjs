@@ -565,6 +565,25 @@ test("the study's coefficient axis is scaled to the values, an undetectable term
   await context.close();
 });
 
+test('the jobs page shows "N of TOTAL" and pages to older jobs', async () => {
+  const all = (await api('/api/jobs?limit=1000')).jobs.map((j) => String(j.id));
+  assert.equal((await api('/api/jobs?limit=2')).total, all.length);
+  const { context, page } = await loggedIn();
+  await page.goto(web + '/jobs?limit=2');
+  const seen = [];
+  for (let k = 0; k < all.length; k++) {
+    await page.waitForFunction(() => /^\d+ of \d+ job/.test(document.getElementById('status').textContent));
+    assert.match(await page.textContent('#status'), new RegExp(`^\\d+ of ${all.length} job`));
+    seen.push(...await page.locator('#jobs tr').evaluateAll((rs) => rs.map((r) => r.dataset.job)));
+    if (!(await page.locator('#older-jobs').count())) break;
+    const next = web + await page.getAttribute('#older-jobs', 'href');
+    await Promise.all([page.waitForURL(next), page.click('#older-jobs')]);
+    await page.waitForSelector('#newest-jobs');
+  }
+  assert.deepEqual(seen, all);
+  await context.close();
+});
+
 test('no page had a script error or a CSP violation', () => {
   assert.deepEqual(pageErrors, []);
 });

@@ -16,10 +16,11 @@
     el('button', { type: 'submit', text: 'Filter' }));
   const body = el('tbody', { id: 'jobs' });
   const studyLink = el('p', { id: 'study-slot' });
+  const pager = el('p', { id: 'pager' });
   main.prepend(el('h1', { text: 'Jobs' }), form, studyLink,
     el('div', { class: 'scroll' }, el('table', { class: 'jobs' },
       el('thead', {}, el('tr', {}, ...['Job', 'Room', 'File', 'Labels', 'State', 'Check', 'Progress', 'Stage', 'Created', ''].map((h) => el('th', { scope: 'col', text: h })))),
-      body)));
+      body)), pager);
   form.addEventListener('submit', (ev) => {
     ev.preventDefault();
     const q = new URLSearchParams();
@@ -53,7 +54,17 @@
     })));
     const lf = new URLSearchParams(location.search).get('label');
     studyLink.replaceChildren(lf ? el('a', { href: '/studies?' + new URLSearchParams({ label: lf }), id: 'study-link', text: 'Compare the jobs labelled ' + lf + ' in a study…' }) : '');
-    status(data.jobs.length ? data.jobs.length + ' job(s)' : 'No jobs match.');
+    // A page of the newest 50 (or those before=ID): "50 of N" and a link to the older ones.
+    const before = q.get('before');
+    const of = typeof data.total === 'number' ? ' of ' + data.total : (data.more ? ' of more' : '');
+    status(data.jobs.length ? data.jobs.length + of + ' job(s)' + (before ? ' older than jobs/' + before : '') : 'No jobs match.');
+    const older = new URLSearchParams(q), newest = new URLSearchParams(q);
+    newest.delete('before');
+    if (data.jobs.length) older.set('before', MN.jobId(data.jobs[data.jobs.length - 1]));
+    pager.replaceChildren(
+      before ? el('a', { href: '/jobs' + (newest.toString() ? '?' + newest : ''), id: 'newest-jobs', text: '← newest jobs' }) : '',
+      before && data.more ? ' · ' : '',
+      data.more ? el('a', { href: '/jobs?' + older, id: 'older-jobs', text: 'older jobs →' }) : '');
   }
   await refresh();
   MN.every(refresh, 2000);
