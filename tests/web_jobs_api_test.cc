@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -170,6 +171,74 @@ TEST_F(RoomsApi, JobsCarryTheCliStateNames) {
   ASSERT_EQ(cancelled.status, 200) << cancelled.body;
   const std::string state = json::parse(cancelled.body)["state"];
   EXPECT_TRUE(state == "CANCELLED" || state == "QUEUED") << state;
+}
+
+// An id too long for int64 (the route's IdOf gives -1) is said to be invalid, not "jobs/0
+// does not exist"; a well-formed unknown id is still "does not exist".
+TEST_F(RoomsApi, AnOverflowingIdIsInvalidNotJobZero) {
+  Identity lab{"lab", true, true, false, true, "lab"};
+  for (const Reply& r : {api_->Job(lab, -1), api_->Result(lab, -1), api_->Cancel(lab, -1)}) {
+    EXPECT_EQ(r.status, 404) << r.body;
+    EXPECT_NE(r.body.find("invalid job id"), std::string::npos) << r.body;
+    EXPECT_EQ(r.body.find("jobs/0"), std::string::npos) << r.body;
+  }
+  Reply missing = api_->Job(lab, 12345);
+  EXPECT_EQ(missing.status, 404);
+  EXPECT_NE(missing.body.find("jobs/12345 does not exist"), std::string::npos) << missing.body;
+}
+
+// A RECEIVING stream's frames are in the store only once it closes: the page's job and list
+// show the live count (GetJob's), not 0; other states keep the stored count.
+TEST_F(RoomsApi, AReceivingStreamShowsItsLiveFrameCount) {
+  NewJob n = Queued("lab", 0);
+  n.job.state = JobState::kReceiving;
+  const int64_t stream = store_->CreateJob(n).job.id;
+  const int64_t queued = store_->CreateJob(Queued("lab", 1)).job.id;
+  Identity lab{"lab", true, true, false, true, "lab"};
+  auto frames = [&](const Reply& r) {
+    EXPECT_EQ(r.status, 200) << r.body;
+    return json::parse(r.body)["frames_received"].get<std::string>();
+  };
+  EXPECT_EQ(frames(api_->Job(lab, stream)), "0");
+  for (uint64_t live : {1u, 240u, 123456789u}) {
+    api_->SetLiveFrames([&, live](int64_t id) -> std::optional<uint64_t> {
+      return id == stream || id == queued ? std::optional<uint64_t>(live) : std::nullopt;
+    });
+    EXPECT_EQ(frames(api_->Job(lab, stream)), std::to_string(live));
+    EXPECT_EQ(frames(api_->Job(lab, queued)), "0") << "only a RECEIVING job is live";
+    Reply list = api_->List(lab, "", "receiving", "", 50);
+    ASSERT_EQ(list.status, 200) << list.body;
+    EXPECT_EQ(json::parse(list.body)["jobs"][0]["frames_received"], std::to_string(live));
+  }
+}
+
+// The list pages through before=ID: each page says whether older jobs exist and, without a
+// label filter, how many match in all; the pages together are every job once.
+TEST_F(RoomsApi, TheListPagesThroughOlderJobsWithTheTotal) {
+  for (int k = 0; k < 7; ++k) store_->CreateJob(Queued("lab", k));
+  store_->CreateJob(Queued("other", 99));
+  Identity lab{"lab", true, true, false, true, "lab"};
+  for (int limit : {1, 2, 3, 7, 50}) {
+    std::vector<int64_t> seen;
+    int64_t before = 0;
+    for (int page = 0; page < 20; ++page) {
+      Reply r = api_->List(lab, "", "", "", limit, before);
+      ASSERT_EQ(r.status, 200) << r.body;
+      const json j = json::parse(r.body);
+      EXPECT_EQ(j["total"], 7) << r.body;
+      for (const json& job : j["jobs"]) seen.push_back(job["id"].get<int64_t>());
+      ASSERT_FALSE(j["jobs"].empty());
+      EXPECT_EQ(j["more"].get<bool>(), seen.size() < 7u) << limit << " " << r.body;
+      if (!j["more"].get<bool>()) break;
+      before = seen.back();
+    }
+    ASSERT_EQ(seen.size(), 7u) << limit;
+    EXPECT_TRUE(std::is_sorted(seen.rbegin(), seen.rend())) << limit;
+  }
+  const json queued = json::parse(api_->List(lab, "", "queued", "", 2).body);
+  EXPECT_EQ(queued["total"], 7);
+  EXPECT_FALSE(json::parse(api_->List(lab, "", "", "a=b", 2).body).contains("total"));
+  EXPECT_EQ(api_->List(lab, "", "", "", 2, -1).status, 400);
 }
 
 }  // namespace

@@ -46,8 +46,9 @@ int HttpStatus(grpc::StatusCode code) {
 // UTC; the page shows them in the browser's zone), "id" first, and the state named as the CLI
 // names it (api::JobStateName, `mocapnoise status --json`): "SUCCEEDED", not the proto JSON's
 // "JOB_STATE_SUCCEEDED". Not parsed back: the list prints 50 of them.
-std::string JobText(const JobRecord& record) {
-  const v1::Job proto = JobToProto(record);
+std::string JobText(const JobRecord& record, std::optional<uint64_t> frames_received) {
+  v1::Job proto = JobToProto(record);
+  if (frames_received) proto.set_frames_received(*frames_received);
   std::string text;
   google::protobuf::util::JsonPrintOptions opts;
   opts.preserve_proto_field_names = true;
@@ -72,8 +73,6 @@ std::string JobText(const JobRecord& record) {
   return "{\"id\":" + std::to_string(record.id) + "," + text.substr(1);
 }
 
-json JobJson(const JobRecord& record) { return json::parse(JobText(record)); }
-
 // The store failing is never the caller's fault: 503 with what failed, logged.
 template <typename F>
 Reply Guarded(const char* what, F f) {
@@ -87,6 +86,12 @@ Reply Guarded(const char* what, F f) {
 
 }  // namespace
 
+std::string JobsApi::Text(const JobRecord& record) const {
+  std::optional<uint64_t> live;
+  if (record.state == JobState::kReceiving && live_frames_) live = live_frames_(record.id);
+  return JobText(record, live);
+}
+
 Reply ErrorReply(int status, const std::string& message) {
   return {status, json{{"error", message}}.dump()};
 }
@@ -99,6 +104,12 @@ bool JobsApi::Visible(const Identity& caller, int64_t id, bool submit, JobRecord
                       Reply* refusal) {
   if (grpc::Status st = RequireRole(caller, submit ? Role::kSubmit : Role::kRead); !st.ok()) {
     *refusal = FromStatus(st);
+    return false;
+  }
+  if (id < 0) {  // IdOf: more digits than an int64 holds
+    *refusal = ErrorReply(404,
+                          "invalid job id: a job id is a whole number of at most 19 digits "
+                          "(up to 9223372036854775807)");
     return false;
   }
   std::optional<JobRecord> found = id > 0 ? store_.GetJob(id) : std::nullopt;
@@ -129,7 +140,7 @@ Reply JobsApi::Rooms(const Identity& caller) {
       f.room = name;
       json room{{"room", name}, {"counts", by_state}, {"jobs", json::array()}};
       for (const JobRecord& r : store_.ListJobs(f, 0, kLatestPerRoom)) {
-        room["jobs"].push_back(JobJson(r));
+        room["jobs"].push_back(json::parse(Text(r)));
       }
       if (json check = LatestCheck(name); !check.is_null()) room["check"] = std::move(check);
       out.push_back(std::move(room));
@@ -157,12 +168,12 @@ json JobsApi::LatestCheck(const std::string& room) {
   }
   const JobRecord* chosen = best ? best : unchecked;
   if (!chosen) return nullptr;
-  json j = JobJson(*chosen);
+  json j = json::parse(JobText(*chosen, std::nullopt));
   return json{{"job", j["id"]}, {"file_name", j["file_name"]}, {"check", j["check"]}};
 }
 
 Reply JobsApi::List(const Identity& caller, const std::string& room, const std::string& state,
-                    const std::string& label, int limit) {
+                    const std::string& label, int limit, int64_t before_id) {
   return Guarded("list", [&] {
     if (grpc::Status st = RequireRole(caller, Role::kRead); !st.ok()) return FromStatus(st);
     JobFilter f;
@@ -194,12 +205,33 @@ Reply JobsApi::List(const Identity& caller, const std::string& room, const std::
     if (limit < 1 || limit > 1000) {
       return ErrorReply(400, "limit must be 1..1000, got " + std::to_string(limit));
     }
+    if (before_id < 0) return ErrorReply(400, "before must be a job id (a whole number)");
+    // One more than shown: whether older jobs exist.
+    std::vector<JobRecord> found = store_.ListJobs(f, before_id, limit + 1);
+    const bool more = found.size() > static_cast<size_t>(limit);
+    if (more) found.pop_back();
     std::string body = "{\"jobs\":[";
-    for (const JobRecord& r : store_.ListJobs(f, 0, limit)) {
+    for (const JobRecord& r : found) {
       if (body.back() != '[') body += ',';
-      body += JobText(r);
+      body += Text(r);
     }
-    return Reply{200, body + "]}"};
+    body += "],\"more\":" + std::string(more ? "true" : "false");
+    if (f.label_key.empty()) {  // the counts by state know no labels
+      std::map<std::string, int64_t> counts;
+      if (f.room.empty()) {
+        for (const auto& [room_name, by_state] : store_.CountByRoom()) {
+          for (const auto& [st, n] : by_state) counts[st] += n;
+        }
+      } else {
+        counts = store_.CountByState(f.room);
+      }
+      int64_t total = 0;
+      for (const auto& [st, n] : counts) {
+        if (!f.state || st == JobStateName(*f.state)) total += n;
+      }
+      body += ",\"total\":" + std::to_string(total);
+    }
+    return Reply{200, body + "}"};
   });
 }
 
@@ -208,7 +240,7 @@ Reply JobsApi::Job(const Identity& caller, int64_t id) {
     JobRecord job;
     Reply refusal;
     if (!Visible(caller, id, false, &job, &refusal)) return refusal;
-    return Reply{200, JobText(job)};
+    return Reply{200, Text(job)};
   });
 }
 
@@ -251,7 +283,7 @@ Reply JobsApi::Cancel(const Identity& caller, int64_t id) {
     pool_.Cancel(id);
     events_.Publish(id);
     spdlog::info("job {} room={}: cancel requested from the web page", id, job.room);
-    return Reply{200, JobJson(updated ? *updated : job).dump()};
+    return Reply{200, Text(updated ? *updated : job)};
   });
 }
 

@@ -15,9 +15,11 @@
 
 #include <cstdint>
 #include <deque>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 
 #include "auth.h"
@@ -48,16 +50,25 @@ class JobsApi {
       : store_(store), events_(events), pool_(pool) {}
 
   Reply Rooms(const Identity& caller);
-  // `room`, `state` and `label` as the query gives them ("" when absent); `limit` 1..1000.
+  // `room`, `state` and `label` as the query gives them ("" when absent); `limit` 1..1000;
+  // jobs older than `before_id` (0: from the newest). The reply has "more" (older jobs exist,
+  // the next page is before= the last id) and, without a label filter, "total".
   Reply List(const Identity& caller, const std::string& room, const std::string& state,
-             const std::string& label, int limit);
+             const std::string& label, int limit, int64_t before_id = 0);
   Reply Job(const Identity& caller, int64_t id);
   Reply Result(const Identity& caller, int64_t id);
   Reply Cancel(const Identity& caller, int64_t id);
   // The CSV or the SVG of a job that SUCCEEDED (web_downloads.cc).
   Reply Download(const Identity& caller, int64_t id, DownloadKind kind);
+  // The frames a RECEIVING stream has received so far (the store holds them only when the
+  // stream closes), as GetJob reports them; unset: the stored count.
+  using LiveFrames = std::function<std::optional<uint64_t>(int64_t job_id)>;
+  void SetLiveFrames(LiveFrames f) { live_frames_ = std::move(f); }
 
  private:
+  // The job as text (JobText) with a RECEIVING stream's live frame count.
+  std::string Text(const JobRecord& record) const;
+  LiveFrames live_frames_;
   // The job if `caller` may see it with `submit` rights (or read); else the reply to give.
   bool Visible(const Identity& caller, int64_t id, bool submit, JobRecord* job, Reply* refusal);
   // The room's baseline verdict: {job, file_name, check} of its newest check, or null.

@@ -4,6 +4,9 @@
 
 const MN = (() => {
   let session = null;
+  // Set when a call gets 401 after the page started: the session ended (server restart, logout
+  // elsewhere, expiry). The page then says so and stops polling instead of showing stale data.
+  let ended = false;
 
   class ApiError extends Error {
     constructor(status, message) {
@@ -12,7 +15,19 @@ const MN = (() => {
     }
   }
 
+  // The banner of an ended session, with the link back to the login page (and to here after).
+  function sessionEnded() {
+    if (ended) return;
+    ended = true;
+    const next = '/login?next=' + encodeURIComponent(location.pathname + location.search);
+    const banner = el('div', { id: 'session-ended', class: 'error banner', role: 'alert' },
+      'Session ended — ', el('a', { href: next, text: 'log in again' }), '. This page no longer updates.');
+    document.getElementById('main').prepend(banner);
+    status('');
+  }
+
   async function call(path, options = {}) {
+    if (ended) throw new ApiError(401, 'session ended — log in again');
     const headers = Object.assign({ Accept: 'application/json' }, options.headers || {});
     const method = options.method || 'GET';
     if (method !== 'GET' && session) headers['X-CSRF-Token'] = session.csrf;
@@ -25,6 +40,10 @@ const MN = (() => {
       body = JSON.parse(text);
     } catch (e) {
       body = { error: text };
+    }
+    if (response.status === 401 && session) {
+      sessionEnded();
+      throw new ApiError(401, 'session ended — log in again');
     }
     if (!response.ok) throw new ApiError(response.status, body.error || ('HTTP ' + response.status));
     return body;
@@ -42,6 +61,12 @@ const MN = (() => {
     }
     nav(active);
     return session;
+  }
+
+  // Runs `f` every `ms` until the session ended (the polling of the rooms and jobs pages).
+  function every(f, ms) {
+    const timer = setInterval(() => (ended ? clearInterval(timer) : f()), ms);
+    return timer;
   }
 
   function el(tag, attrs, ...children) {
@@ -124,10 +149,23 @@ const MN = (() => {
   }
 
   function progress(job) {
+    // A stream has no known length while it is received: the frames so far (GetJob's count).
+    if (stateName(job) === 'RECEIVING') {
+      const frames = Number(job.frames_received || 0);
+      return el('span', { class: 'progress-cell receiving', 'data-frames': frames }, el('span', { class: 'pct', text: frames.toLocaleString('en-US') + ' frames received' }));
+    }
     const pct = Math.round((job.progress_fraction || 0) * 100);
     return el('span', { class: 'progress-cell' },
       el('progress', { max: 100, value: pct, 'aria-label': 'progress of job ' + jobId(job) }),
       el('span', { class: 'pct', text: pct + ' %' }));
+  }
+
+  // The job's room-check verdict (ok / warn / alert, or not checked) as a badge: the lists show
+  // it per job, so an alert stays visible after later ok jobs.
+  function checkCell(job) {
+    const v = job.check && job.check.verdict;
+    if (!v) return el('span', { class: 'muted', 'data-verdict': 'none', text: '—' });
+    return el('span', { class: 'job-verdict verdict-' + v, 'data-verdict': v }, el('span', { class: 'badge', text: v.replace('_', ' ') }));
   }
 
   function status(text, isError) {
@@ -169,7 +207,7 @@ const MN = (() => {
   }
 
   return {
-    call, start, el, stateName, stateWord, isFinal, stateBadge, when, num, jobId, labelsText, progress, status,
-    canCancel, cancelButton, keepFocus, session: () => session,
+    call, start, el, stateName, stateWord, isFinal, stateBadge, when, num, jobId, labelsText, progress, checkCell, status,
+    canCancel, cancelButton, keepFocus, every, session: () => session, ended: () => ended,
   };
 })();
