@@ -5,10 +5,12 @@
 
 #include <filesystem>
 #include <fstream>
+#include <random>
 #include <string>
 
 #include "mocapnoise/error.h"
 #include "mocapnoise/io.h"
+#include "mocapnoise/recording.h"
 
 namespace mocapnoise {
 namespace {
@@ -49,6 +51,64 @@ TEST(CsvHeader, AnUnterminatedQuoteNamesTheLineAndColumn) {
     EXPECT_NE(what.find("unterminated quote"), std::string::npos) << what;
   }
   EXPECT_THROW(ReadRecording(WriteCsv("after.csv", "t_s,\"a\"b\n0,1\n0.01,2\n")), InputError);
+}
+
+// Outside tester, issue 15: "M1.x [m]" and "M1.x (m)" were loose columns, so --body found no
+// marker. A unit in brackets, in parentheses or as a suffix now forms the marker, in mm.
+TEST(CsvHeader, MarkerAxesWithALengthUnitFormMarkersInMm) {
+  const std::string forms[][2] = {{"M1.x [m]", "[m]"}, {"M1.x (m)", "(m)"}, {"M1.x_m", "_m"}};
+  for (uint32_t seed = 1; seed <= 6; ++seed) {
+    for (const auto& form : forms) {
+      std::mt19937 rng(seed);
+      std::normal_distribution<double> noise_m(0.0, 2e-5);
+      const std::string suffix = form[1] == "_m" ? "_m" : " " + form[1];
+      std::string body = "t_s";
+      for (const char* m : {"M1", "M2"}) {
+        for (const char* a : {".x", ".y", ".z"}) body += std::string(",") + m + a + suffix;
+      }
+      body += ",P.x [mm],acc_x_g,acc_y_g,acc_z_g\n";
+      std::vector<double> written_m;
+      for (int i = 0; i < 300; ++i) {
+        body += std::to_string(i * 0.01);
+        for (int k = 0; k < 6; ++k) {
+          const double v = 0.05 * k + noise_m(rng);  // written to 1e-9 m: 5e-7 mm
+          written_m.push_back(v);
+          char cell[32];
+          std::snprintf(cell, sizeof cell, ",%.9f", v);
+          body += cell;
+        }
+        body += ",1.5,0.1,0.2,9.8\n";
+      }
+      const Recording rec = ReadRecording(WriteCsv("units.csv", body));
+      ASSERT_EQ(rec.markers.size(), 2u) << form[0] << " seed " << seed;
+      EXPECT_EQ(rec.unit, "mm");
+      EXPECT_EQ(rec.markers[0].label, "M1");
+      EXPECT_EQ(rec.markers[1].label, "M2");
+      for (size_t i = 0; i < 300; ++i) {
+        EXPECT_NEAR(rec.markers[0].x[i], 1000 * written_m[6 * i], 6e-7);
+        EXPECT_NEAR(rec.markers[1].z[i], 1000 * written_m[6 * i + 5], 6e-7);
+      }
+      // A lone axis and axes in a unit that is no length stay columns.
+      ASSERT_EQ(rec.columns.size(), 4u);
+      EXPECT_EQ(rec.columns[0].name, "P.x [mm]");
+      EXPECT_EQ(rec.columns[1].unit, "g");
+    }
+  }
+}
+
+TEST(CsvHeader, ALengthHeaderBesideANonLengthUnitIsAnErrorAtTheHeader) {
+  const std::string path =
+      WriteCsv("deg.csv", "t_s,M1.x [m],M1.y [m],M1.z [m]\n0,1,2,3\n0.01,1,2,3\n0.02,1,2,3\n");
+  ReadOptions options;
+  options.unit = "deg";
+  try {
+    ReadRecording(path, options);
+    FAIL() << "read markers in m as deg";
+  } catch (const InputError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("line 1"), std::string::npos) << what;
+    EXPECT_NE(what.find("M1.x [m]"), std::string::npos) << what;
+  }
 }
 
 }  // namespace

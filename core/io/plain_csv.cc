@@ -100,20 +100,64 @@ std::pair<std::string, int> SplitAxis(const std::string& h) {
   return {"", -1};
 }
 
+// Millimetres per length unit; 0 for a unit that is no length.
+double MmPerLength(const std::string& unit) {
+  if (unit == "mm") return 1;
+  if (unit == "cm") return 10;
+  if (unit == "m") return 1000;
+  return 0;
+}
+
+// A marker axis header, bare ("M1.x") or with a length unit ("M1.x [m]", "M1.x (m)",
+// "M1.x_m"); `mm_per_unit` is 0 for a bare one (the recording's unit applies).
+struct AxisHeader {
+  std::string base;
+  int axis = -1;
+  double mm_per_unit = 0;
+};
+
+AxisHeader ParseAxisHeader(const std::string& h) {
+  auto [base, axis] = SplitAxis(h);
+  if (axis >= 0) return {base, axis, 0};
+  const HeaderUnit hu = UnitFromHeader(h);
+  const double mm = MmPerLength(hu.unit);
+  if (mm == 0) return {};
+  auto [b, a] = SplitAxis(hu.base);
+  if (a < 0) return {};
+  return {b, a, mm};
+}
+
 // Moves x, y, z triples into rec.markers and the other data columns into rec.columns.
 // time_index: the time column's index, or SIZE_MAX for none.
-void AssignColumns(PlainColumns& cols, size_t time_index, const std::string& unit, Recording& rec) {
+// A triple whose headers name a length unit ("M1.x [m]") is converted to the recording's unit
+// (rec.unit, which must then be a length).
+void AssignColumns(PlainColumns& cols, size_t time_index, const std::string& unit,
+                   const std::string& name, Recording& rec) {
   const size_t ncols = cols.headers.size();
   std::vector<bool> used(ncols, false);
   for (size_t c = 0; c + 2 < ncols; ++c) {
-    auto [base, axis] = SplitAxis(cols.headers[c]);
-    if (axis != 0) continue;
-    auto [b1, a1] = SplitAxis(cols.headers[c + 1]);
-    auto [b2, a2] = SplitAxis(cols.headers[c + 2]);
-    if (b1 == base && b2 == base && a1 == 1 && a2 == 2) {
+    const AxisHeader h0 = ParseAxisHeader(cols.headers[c]);
+    if (h0.axis != 0) continue;
+    const AxisHeader h1 = ParseAxisHeader(cols.headers[c + 1]);
+    const AxisHeader h2 = ParseAxisHeader(cols.headers[c + 2]);
+    const std::string& base = h0.base;
+    if (h1.base == base && h2.base == base && h1.axis == 1 && h2.axis == 2) {
       for (size_t k = c; k < c + 3; ++k) {
+        const double mm_per_unit = ParseAxisHeader(cols.headers[k]).mm_per_unit;
+        double scale = 1;  // header unit -> rec.unit
+        if (mm_per_unit > 0) {
+          const double target = MmPerLength(rec.unit);
+          if (target == 0) {
+            throw InputError(name, FilePosition::Line(cols.header_line),
+                             "--unit mm, cm or m beside marker column '" + cols.headers[k] +
+                                 "' (its header names a length)",
+                             "--unit " + rec.unit);
+          }
+          scale = mm_per_unit / target;
+          for (double& v : cols.values[k]) v *= scale;
+        }
         const double q =
-            k < cols.resolution.size() ? cols.resolution[k] : SmallestStep(cols.values[k]);
+            k < cols.resolution.size() ? cols.resolution[k] * scale : SmallestStep(cols.values[k]);
         if (q > 0 && (rec.resolution == 0 || q < rec.resolution)) rec.resolution = q;
       }
       MarkerTrack m = EmptyTrack(base);
@@ -229,7 +273,7 @@ Recording ReadPlainCsv(const std::vector<std::string_view>& lines, const std::st
   CheckRate(name, rec.rate_hz, FilePosition::Line(1));
   rec.unit = options.unit.empty() ? "mm" : options.unit;
   const size_t time_index = time_col ? time_col->index : SIZE_MAX;
-  AssignColumns(cols, time_index, options.unit, rec);
+  AssignColumns(cols, time_index, options.unit, name, rec);
   if (cols.header_line > 0) {
     ExtractPoseColumns(cols.headers, cols.header_line, cols.frame_line, name, rec);
   }
