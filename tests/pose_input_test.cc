@@ -377,6 +377,25 @@ TEST(PoseInput, UnrecognisedLayoutsAreRejectedWithWhereAndWhat) {
   ExpectInputError(no_translation, "line 1", ".tx, .ty, .tz");
 }
 
+// Outside tester, issue 15: an extra column beside a complete group (B.qq, B.q5, a lone B.x)
+// became a channel with unit "unit"; §12.3 makes it an error at the header naming the column.
+TEST(PoseInput, AnExtraColumnInAPoseGroupIsAnErrorNamingIt) {
+  for (uint32_t seed = 1; seed <= 4; ++seed) {
+    const Poses p = Simulate({White(2e-4), White(3e-4), White(1e-4)}, White(0.05), 50, seed);
+    for (const char* extra : {"B.qq", "B.q5", "B.x", "B.tw [mm]"}) {
+      const std::string clean = QuaternionCsv(p);
+      std::string text;
+      bool header = true;
+      for (size_t at = 0, end; (end = clean.find('\n', at)) != std::string::npos; at = end + 1) {
+        text += clean.substr(at, end - at) + "," + (header ? extra : "0.5") + "\n";
+        header = false;
+      }
+      ExpectInputError(text, "line 1", std::string("column ") + extra + " (header field 9)");
+    }
+    EXPECT_NO_THROW(Read(QuaternionCsv(p)));  // the group alone reads
+  }
+}
+
 TEST(PoseInput, NexusFileWithTrajectoriesAndSegmentsGivesBoth) {
   const Poses p = Simulate({White(2e-4), White(3e-4), White(1e-4)}, White(0.05), 200, 4);
   std::string text = "Trajectories\n100\n,,Subj:M1,,\nFrame,Sub Frame,X,Y,Z\n,,mm,mm,mm\n";

@@ -153,6 +153,22 @@ std::map<std::string, PoseGroup> FindGroups(const PoseColumns& pc) {
       throw InputError(pc.name, pc.At(), "one column " + body + "." + part, "two");
     }
   }
+  // §12.3: a group with an extra column (B.qq, B.q5, a lone B.x) is an error, not a channel.
+  for (const SignalColumn& col : pc.rec.columns) {
+    const std::string base = UnitFromHeader(col.name).base;
+    const size_t dot = base.rfind('.');
+    if (dot == std::string::npos || dot == 0) continue;
+    const std::string body = base.substr(0, dot), part = base.substr(dot + 1);
+    if (groups.count(body) == 0 || IsPart(part) || part.starts_with("euler_")) continue;
+    const size_t field =
+        size_t(std::find(pc.headers.begin(), pc.headers.end(), col.name) - pc.headers.begin());
+    throw InputError(pc.name, pc.At(),
+                     "a 6DOF layout for body '" + body + "' with only its pose columns (" + body +
+                         ".tx, .ty, .tz with " + body +
+                         ".qw .. .qz, .R11 .. .R33 or .euler_SEQ_1 .. _3)",
+                     "column " + col.name + " (header field " + std::to_string(field + 1) +
+                         "), which is no pose part");
+  }
   return groups;
 }
 
