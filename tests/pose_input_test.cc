@@ -346,7 +346,10 @@ TEST(PoseInput, UnrecognisedLayoutsAreRejectedWithWhereAndWhat) {
   ExpectInputError(qtm, "line 11, column", "Rot[8]");
   std::string qtm3d = Qtm(p);
   qtm3d.replace(qtm3d.find("DATA_INCLUDED\t6D"), 16, "DATA_INCLUDED\t3D");
-  ExpectInputError(qtm3d, "line 1", "DATA_INCLUDED 6D");
+  ExpectInputError(qtm3d, "line 9:", "DATA_INCLUDED 6D");  // its own line (issue 15), not 1
+  ExpectInputError(qtm3d.substr(0, qtm3d.find("DATA_INCLUDED")) +
+                       qtm3d.substr(qtm3d.find('\n', qtm3d.find("DATA_INCLUDED")) + 1),
+                   "line 1:", "no DATA_INCLUDED line");
   // QTM: a matrix that is no rotation.
   std::string bad_rot = QtmHeader(3);
   for (int k = 1; k <= 3; ++k) {

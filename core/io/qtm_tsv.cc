@@ -46,18 +46,25 @@ Recording ReadQtm6d(const std::vector<std::string_view>& lines, const std::strin
   std::optional<double> rate;
   std::vector<std::string> bodies;
   std::string data_included;
+  size_t data_included_line = 1, frequency_line = 1;  // 1-based, for the errors' positions
   size_t row = 0;
   for (; row < lines.size() && !StartsWithNoCase(lines[row], "Frame\t"); ++row) {
     const auto f = Fields(lines[row]);
     const std::string key(Trim(f[0]));
-    if (key == "FREQUENCY" && f.size() > 1) rate = ParseNumber(Trim(f[1]));
-    if (key == "DATA_INCLUDED" && f.size() > 1) data_included = std::string(Trim(f[1]));
+    if (key == "FREQUENCY" && f.size() > 1) {
+      rate = ParseNumber(Trim(f[1]));
+      frequency_line = row + 1;
+    }
+    if (key == "DATA_INCLUDED" && f.size() > 1) {
+      data_included = std::string(Trim(f[1]));
+      data_included_line = row + 1;
+    }
     if (key == "BODY_NAMES") {
       for (size_t i = 1; i < f.size(); ++i) bodies.emplace_back(Trim(f[i]));
     }
   }
   if (data_included != "6D") {
-    throw InputError(name, FilePosition::Line(1),
+    throw InputError(name, FilePosition::Line(data_included_line),
                      "a QTM 6DOF export (DATA_INCLUDED 6D; QTM's 3D marker TSV is not read)",
                      data_included.empty() ? "no DATA_INCLUDED line" : Quote(data_included));
   }
@@ -69,7 +76,7 @@ Recording ReadQtm6d(const std::vector<std::string_view>& lines, const std::strin
     throw InputError(name, FilePosition::Line(1), "a FREQUENCY line with the rate in Hz", "none");
   }
   rec.rate_hz = options.rate_hz.value_or(*rate);
-  CheckRate(name, rec.rate_hz, FilePosition::Line(1));
+  CheckRate(name, rec.rate_hz, FilePosition::Line(options.rate_hz ? 1 : frequency_line));
   const std::vector<std::string_view> header = Fields(lines[row]);
   const size_t header_line = row + 1;
   auto header_error = [&](size_t field, const std::string& expected) {
