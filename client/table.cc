@@ -239,8 +239,9 @@ void WriteAnalysisTable(const json& a, std::ostream& out) {
       out << "  PSD: " << psd.value("segments", 0) << " segments, df " << Num(psd["df_hz"], 3)
           << " Hz, " << psd["peaks"].size() << " line(s)";
       for (const json& p : psd["peaks"]) {
-        out << "\n    f " << Num(p["f_hz"]) << " Hz  amplitude " << Num(p["amplitude"]) << "  x"
-            << Num(p["significance"], 3) << " over floor";
+        out << "\n    f " << Num(p["f_hz"]) << " Hz  amplitude " << Num(p["amplitude"]) << " "
+            << (unit.empty() ? "(unit)" : unit) << " peak  x" << Num(p["significance"], 3)
+            << " over floor";
       }
       out << "\n";
     }

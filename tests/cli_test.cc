@@ -471,5 +471,24 @@ TEST(CliOutputs, SummaryPhysicalFormCsvSectionsAndSpectrum) {
   fs::remove_all(dir);
 }
 
+// Outside tester, issue 15: the PSD line in the table ("amplitude 3.0063e-01") had no unit.
+TEST(CliOutputs, PsdLinesCarryTheirUnit) {
+  const fs::path dir = fs::temp_directory_path() / ("mocapnoise_psd_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  for (const int seed : {3, 4, 5}) {
+    const std::string c3d = (dir / ("sin" + std::to_string(seed) + ".c3d")).string();
+    ASSERT_EQ(RunCli("simulate --h0 6.7e-6 --sin 0.3,2.5 --duration 300 --rate 120 --markers 1 "
+                     "--seed " +
+                     std::to_string(seed) + " -o " + c3d)
+                  .exit_code,
+              0);
+    const CliRun t = RunCli("analyze " + c3d + " --channels M1.z --psd");
+    ASSERT_EQ(t.exit_code, 0) << t.err;
+    EXPECT_NE(t.out.find(" Hz  amplitude "), std::string::npos) << t.out;
+    EXPECT_NE(t.out.find(" mm peak  x"), std::string::npos) << t.out;
+  }
+  fs::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace mocapnoise
