@@ -206,6 +206,13 @@ void WriteAnalysisTable(const json& a, std::ostream& out) {
     out << "skipped: " << Text(sk, "name") << " [" << Text(sk, "unit")
         << "]: " << Text(sk, "reason") << "\n";
   }
+  for (const json& b : a.value("bodies", json::array())) {
+    // The level of NAME.fit_rms (its curves are the ADEV of that series): sigma*sqrt((3n-6)/n)
+    // for white marker noise sigma (docs/method.md §14.1).
+    out << "body " << Text(b, "name") << ": " << b.value("fitted_frames", 0) << " frames fitted ("
+        << b.value("partial_frames", 0) << " partial), fit_rms "
+        << Formatted(b["fit_rms_mm"], "%.4g", "-") << " mm (RMS over the frames)\n";
+  }
   for (const json& c : a["channels"]) {
     const std::string unit = Text(c, "unit");
     out << "\n"

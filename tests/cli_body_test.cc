@@ -80,6 +80,35 @@ TEST(CliBody, SevenChannelsWithUnitsAndTheBodyBlock) {
   EXPECT_NE(table.out.find("B.rx  [mrad"), std::string::npos) << table.out;
 }
 
+// Outside tester, issue 15: README's reading guide gives fit_rms about sigma*sqrt((3n - 6)/n),
+// but only its ADEV was printed. bodies[].fit_rms_mm and the table's body line give the level.
+TEST(CliBody, FitRmsLevelMatchesWhiteMarkerNoise) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("mocapnoise_fitrms_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  for (uint64_t seed = 1; seed <= 5; ++seed) {
+    RigidBodySimulation sim;
+    sim.shape_mm = {{-60, -20, 0}, {70, -10, 5}, {10, 55, -8}, {-15, 5, 40}};
+    for (NoiseModel& m : sim.rotation) m.h_0 = 2 * 1e-8 / 120;
+    sim.marker_noise_mm = 0.01 * double(seed);
+    sim.frames = 3000;
+    sim.seed = seed;
+    const std::string file = (dir / ("b" + std::to_string(seed) + ".c3d")).string();
+    WriteC3d(SimulateRigidBody(sim), file);
+    const CliRun r = RunCli("analyze " + file + " --body B=M1,M2,M3,M4 --json");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const auto body = nlohmann::json::parse(r.out)["bodies"][0];
+    // 3n coordinates less 6 pose parameters (docs/method.md §14.1); 18000 degrees of freedom.
+    const double expected_mm = sim.marker_noise_mm * std::sqrt((3.0 * 4 - 6) / 4);
+    EXPECT_NEAR(body["fit_rms_mm"].get<double>(), expected_mm, 0.03 * expected_mm) << seed;
+    const CliRun table = RunCli("analyze " + file + " --body B=M1,M2,M3,M4 --channels B.rx");
+    ASSERT_EQ(table.exit_code, 0) << table.err;
+    EXPECT_NE(table.out.find("body B: 3000 frames fitted (0 partial), fit_rms "), std::string::npos)
+        << table.out;
+  }
+  fs::remove_all(dir);
+}
+
 TEST(CliBody, BadBodiesExitTwoNamingWhatIsWrong) {
   const std::string file = BodyFile("body.c3d", false);
   const std::string line = BodyFile("line.c3d", true);

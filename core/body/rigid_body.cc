@@ -139,6 +139,9 @@ BodyMotion FitRigidBody(const Recording& rec, const BodyDefinition& body) {
     if (mask != all) ++m.partial_frames;
   }
   m.fitted_frames = int64_t(fitted.size());
+  double sum_sq_mm2 = 0;
+  for (const size_t k : fitted) sum_sq_mm2 += m.fit_rms_mm[k] * m.fit_rms_mm[k];
+  if (!fitted.empty()) m.overall_fit_rms_mm = std::sqrt(sum_sq_mm2 / double(fitted.size()));
   if (fitted.size() < 3) {
     Fail(rec, body, "at least 3 frames with 3 valid markers spanning a plane",
          std::to_string(fitted.size()));

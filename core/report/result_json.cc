@@ -171,6 +171,7 @@ json BodiesJson(const std::vector<BodyMotion>& bodies) {
                    {"mean_origin_mm", b.mean_origin_mm},
                    {"fitted_frames", b.fitted_frames},
                    {"partial_frames", b.partial_frames},
+                   {"fit_rms_mm", Finite(b.overall_fit_rms_mm)},
                    {"shape_iterations", b.shape_iterations},
                    {"channels", BodyChannelNames(b.name)}});
   }

@@ -5,6 +5,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -43,6 +44,9 @@ struct BodyMotion {
   std::vector<double> tx_mm, ty_mm, tz_mm;
   // RMS over the frame's valid markers of |R_k s_i + t_k - p_i|, mm.
   std::vector<double> fit_rms_mm;
+  // Root mean square of fit_rms_mm over the fitted frames: white marker noise sigma gives
+  // sigma*sqrt((3n - 6)/n) (docs/method.md §14.1). NaN for a pose export (no markers).
+  double overall_fit_rms_mm = std::numeric_limits<double>::quiet_NaN();
   int64_t fitted_frames = 0;   // frames with a fit
   int64_t partial_frames = 0;  // of those, frames with some marker missing
   int shape_iterations = 0;    // reference-shape refinements until it stopped changing
