@@ -73,6 +73,12 @@ int AlertExitCode(const pb::Job& job) {
   return kExitAlert;
 }
 
+int FailedJobExitCode(const pb::Job& job) {
+  const bool bad_input =
+      job.state() == pb::JOB_STATE_FAILED && job.error().code() == "INVALID_ARGUMENT";
+  return bad_input ? kExitUsage : kExitJobFailed;
+}
+
 int FinishWithJob(Client& c, const pb::Job& job, bool wait, const OutputArgs& out,
                   double wait_timeout_s) {
   if (!wait && !out.NeedsResult()) {
@@ -92,7 +98,7 @@ int FinishWithJob(Client& c, const pb::Job& job, bool wait, const OutputArgs& ou
     } else {
       PrintJobLine(done, std::cerr);
     }
-    return kExitJobFailed;
+    return FailedJobExitCode(done);
   }
   pb::AnalysisResult r = FetchResult(c, done.name());
   if (!out.json && !out.csv && (out.output.empty() || out.output == "-")) {

@@ -227,7 +227,7 @@ class PostTrialHook(unittest.TestCase):
         self.trial(b"not a C3D file\n" * 100)  # uploaded, then rejected by the reader
         with self.harness.Server() as server:
             p = self.hook(server.addr)
-        self.assertEqual(p.returncode, 3, p.stderr)
+        self.assertEqual(p.returncode, 2, p.stderr)  # a job failed on its input (INVALID_ARGUMENT)
         self.assertIn("FAILED", p.stderr)  # the job and its error are shown, not filed
         self.assert_previous_kept()
 

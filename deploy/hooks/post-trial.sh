@@ -5,7 +5,8 @@
 # TRIAL.noise.json next to the file. The result is written to a temporary file and renamed
 # only when the analysis succeeded, so TRIAL.noise.json holds an analysis or its previous
 # content, never a job object or a half-written file. Exit status: that of `mocapnoise submit`
-# (3 the analysis failed, 4 the server could not be reached, 5 busy, 2 invalid input); 6
+# (3 the analysis failed, 4 the server could not be reached, 5 busy, 2 invalid input, also
+# a job the server failed on its input); 6
 # when the recording is not static (markers moved more than --static-limit): its analysis is
 # written, with static_check.verdict "not_static", but it measures motion, not noise; 9 when
 # the room check alerted (the noise is above the room's baseline): its analysis is written,

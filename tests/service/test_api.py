@@ -126,7 +126,7 @@ class ApiTest(unittest.TestCase):
             open(bad, "w").write("1.0\n2.0\n")
             rc, out, err = self.server.cli("submit", bad, "--format", "series", "--rate", "10",
                                            "--wait", "--json")
-            self.assertEqual(rc, 3, err)
+            self.assertEqual(rc, 2, err)  # INVALID_ARGUMENT for its input: 2 (issue 15)
             job = json.loads(out)
             self.assertEqual(job["state"], "FAILED")
             self.assertEqual(job["error"]["code"], "INVALID_ARGUMENT")

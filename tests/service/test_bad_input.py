@@ -143,9 +143,24 @@ class BadInputTest(unittest.TestCase):
         self.assertEqual(done.error.code, "INVALID_ARGUMENT")
         self.assertIn("bad_parameter_section.c3d: byte 5773", done.error.message)
         self.assertNotIn(self.server.data_dir, done.error.message, "no server paths leak")
+        # INVALID_ARGUMENT for its input: exit 2, as analyze exits for the file (issue 15).
         rc, out, err = self.server.cli("submit", BAD_C3D, "--wait")
-        self.assertEqual(rc, 3)
+        self.assertEqual(rc, 2, err)
         self.assertIn("byte 5773", err)
+
+    def test_a_job_failed_on_its_input_exits_2_as_analyze_does(self):
+        # Outside tester, issue 15: submit --body with an unknown marker exited 3 (job failed)
+        # where analyze exits 2; the job fails with INVALID_ARGUMENT naming the marker.
+        rc, _, analyze_err = self.server.cli("analyze", FIXTURE, "--body", "W=M1,M2,X")
+        self.assertEqual(rc, 2, analyze_err)
+        rc, out, err = self.server.cli("submit", FIXTURE, "--body", "W=M1,M2,X", "--wait",
+                                       "--request-id", "body-unknown-" + uuid.uuid4().hex)
+        self.assertEqual(rc, 2, (out, err))
+        self.assertIn("'X'", err)
+        rc, out, _ = self.server.cli("submit", FIXTURE, "--body", "W=M1,M2,X", "--wait", "--json",
+                                     "--request-id", "body-unknown-" + uuid.uuid4().hex)
+        self.assertEqual(rc, 2, out)
+        self.assertIn("INVALID_ARGUMENT", out)
 
     def test_bad_streams(self):
         def stream(*messages):
