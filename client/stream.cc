@@ -401,7 +401,10 @@ int StreamFile(const RemoteOptions& o, const StreamArgs& a) {
   }
   end_sender();
   if (!writer) {
-    throw SpecError(a.in.path + (rec.markers.empty() ? ": no markers to stream" : ": no frames"));
+    throw SpecError(a.in.path + (rec.markers.empty()
+                                     ? ": no markers to stream (streaming takes marker positions "
+                                       "only; submit takes 6DOF files)"
+                                     : ": no frames"));
   }
   writer->WritesDone();
   const grpc::Status st = writer->Finish();

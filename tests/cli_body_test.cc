@@ -181,6 +181,15 @@ TEST(CliBody, Qtm6dofExportGivesTheBodyChannelsAndABadLayoutExitsTwo) {
   EXPECT_NE(b.err.find("bad_6D.tsv: line 11, column"), std::string::npos) << b.err;
   EXPECT_NE(b.err.find("expected Rot[8]"), std::string::npos) << b.err;
   EXPECT_EQ(b.out, "");
+  // noisemap maps markers: a 6DOF export says so (issue 15: it said "found unit ''").
+  const CliRun map = RunCli("noisemap " + good);
+  EXPECT_EQ(map.exit_code, 2) << map.err;
+  EXPECT_NE(map.err.find("a file with no markers"), std::string::npos) << map.err;
+  EXPECT_NE(map.err.find("bodies are not mapped"), std::string::npos) << map.err;
+  // stream takes markers only, before any connection, and says submit takes the file.
+  const CliRun stream = RunCli("stream " + good + " --server 127.0.0.1:1");
+  EXPECT_EQ(stream.exit_code, 2) << stream.err;
+  EXPECT_NE(stream.err.find("submit takes 6DOF files"), std::string::npos) << stream.err;
 }
 
 // `noisemap` on a C3D floor of 9 static markers whose white level grows along x: the JSON

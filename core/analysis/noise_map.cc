@@ -75,6 +75,12 @@ NoiseMap MapNoise(const std::vector<Recording>& recordings, const AnalysisSpec& 
   map.taus_s.resize(taus_s.size());
   const bool several = recordings.size() > 1;
   for (const Recording& rec : recordings) {
+    if (rec.markers.empty()) {  // a 6DOF export: its bodies have no place to map (issue 15)
+      throw InputError(rec.path, FilePosition::None(),
+                       "marker positions (noisemap maps markers; a 6DOF export's bodies are not "
+                       "mapped: analyze it)",
+                       "a file with no markers");
+    }
     const double mm = MillimetresPer(rec.unit);
     if (mm == 0) {
       throw InputError(rec.path, FilePosition::None(), "marker positions in mm, cm or m",
