@@ -227,6 +227,17 @@ TEST(CliNoiseMap, WorstPlaceInTheJsonAndBadTausExitTwo) {
   EXPECT_EQ(j["adev_spread_mm"][0]["best"], "P0");
   EXPECT_NEAR(j["adev_spread_mm"][0]["max_over_min"].get<double>(), 9, 0.9);
   EXPECT_NE(testing::ReadText(svg).find("worst: P8"), std::string::npos);
+  EXPECT_EQ(testing::ReadText(svg).find("not static"), std::string::npos);
+  // A marker sliding 50 mm: the figure says the recording is not static (issue 15).
+  Recording moving = rec;
+  for (size_t k = 0; k < moving.frames; ++k)
+    moving.markers[0].x[k] += 50.0 * double(k) / double(moving.frames);
+  const std::string moved = (dir / "moved.c3d").string(), moved_svg = (dir / "moved.svg").string();
+  WriteC3d(moving, moved);
+  const CliRun m = RunCli("noisemap " + moved + " --at tau0 --allow-motion --plot " + moved_svg);
+  ASSERT_EQ(m.exit_code, 0) << m.err;
+  EXPECT_NE(testing::ReadText(moved_svg).find("not static: "), std::string::npos);
+  EXPECT_NE(testing::ReadText(moved_svg).find("motion, not noise"), std::string::npos);
   // Cameras: named rows without a header keep their first row (an outside tester's find), a
   // header row and blank lines are skipped; each camera is drawn in both views.
   for (const std::string& cams : {std::string("camA,3000,3000,2500\ncamB,-3000,3000,2500\n"

@@ -147,6 +147,18 @@ std::string NoiseMapSvg(const NoiseMap& map, size_t t) {
       << (map.cameras_mm.empty() ? "" : "; triangles: cameras") << "</text>\n";
   DrawView(svg, xy, map, t, lo, hi);
   DrawView(svg, xz, map, t, lo, hi);
+  // A recording that moved maps motion, not noise: said on the figure too (issue 15).
+  std::string moved;
+  for (const auto& [path, check] : map.static_checks) {
+    if (check.verdict != StaticVerdict::kNotStatic) continue;
+    moved += (moved.empty() ? "" : ", ") + path + " (moved " +
+             FormatValue(check.max_displacement_mm, 3) + " mm)";
+  }
+  if (!moved.empty()) {
+    svg << "<text x='" << kLeft << "' y='" << kTop + kView + 66
+        << "' fill='#d00000' font-weight='bold'>not static: " << XmlEscaped(moved)
+        << ": the map shows motion, not noise</text>\n";
+  }
   // Colour bar: low at the bottom.
   const double bx = xz.px + kView + 30;
   for (int i = 0; i < 50; ++i) {
