@@ -43,6 +43,22 @@ double MillimetresPer(const std::string& unit) {
   return 0;
 }
 
+// Millimetres per unit of rec's markers; throws for a file without markers or in no length.
+double MappableMillimetresPer(const Recording& rec) {
+  if (rec.markers.empty()) {  // a 6DOF export: its bodies have no place to map (issue 15)
+    throw InputError(rec.path, FilePosition::None(),
+                     "marker positions (noisemap maps markers; a 6DOF export's bodies are not "
+                     "mapped: analyze it)",
+                     "a file with no markers");
+  }
+  const double mm = MillimetresPer(rec.unit);
+  if (mm == 0) {
+    throw InputError(rec.path, FilePosition::None(), "marker positions in mm, cm or m",
+                     "unit '" + rec.unit + "'");
+  }
+  return mm;
+}
+
 }  // namespace
 
 NoiseMapSpread SpreadOf(const std::vector<double>& values) {
@@ -75,17 +91,7 @@ NoiseMap MapNoise(const std::vector<Recording>& recordings, const AnalysisSpec& 
   map.taus_s.resize(taus_s.size());
   const bool several = recordings.size() > 1;
   for (const Recording& rec : recordings) {
-    if (rec.markers.empty()) {  // a 6DOF export: its bodies have no place to map (issue 15)
-      throw InputError(rec.path, FilePosition::None(),
-                       "marker positions (noisemap maps markers; a 6DOF export's bodies are not "
-                       "mapped: analyze it)",
-                       "a file with no markers");
-    }
-    const double mm = MillimetresPer(rec.unit);
-    if (mm == 0) {
-      throw InputError(rec.path, FilePosition::None(), "marker positions in mm, cm or m",
-                       "unit '" + rec.unit + "'");
-    }
+    const double mm = MappableMillimetresPer(rec);
     AnalysisSpec spec = spec_in;
     spec.bodies.clear();
     spec.channels.clear();
