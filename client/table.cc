@@ -206,6 +206,13 @@ void WriteAnalysisTable(const json& a, std::ostream& out) {
     out << "skipped: " << Text(sk, "name") << " [" << Text(sk, "unit")
         << "]: " << Text(sk, "reason") << "\n";
   }
+  for (const json& b : a.value("bodies", json::array())) {
+    // The level of NAME.fit_rms (its curves are the ADEV of that series): sigma*sqrt((3n-6)/n)
+    // for white marker noise sigma (docs/method.md §14.1).
+    out << "body " << Text(b, "name") << ": " << b.value("fitted_frames", 0) << " frames fitted ("
+        << b.value("partial_frames", 0) << " partial), fit_rms "
+        << Formatted(b["fit_rms_mm"], "%.4g", "-") << " mm (RMS over the frames)\n";
+  }
   for (const json& c : a["channels"]) {
     const std::string unit = Text(c, "unit");
     out << "\n"
@@ -239,8 +246,9 @@ void WriteAnalysisTable(const json& a, std::ostream& out) {
       out << "  PSD: " << psd.value("segments", 0) << " segments, df " << Num(psd["df_hz"], 3)
           << " Hz, " << psd["peaks"].size() << " line(s)";
       for (const json& p : psd["peaks"]) {
-        out << "\n    f " << Num(p["f_hz"]) << " Hz  amplitude " << Num(p["amplitude"]) << "  x"
-            << Num(p["significance"], 3) << " over floor";
+        out << "\n    f " << Num(p["f_hz"]) << " Hz  amplitude " << Num(p["amplitude"]) << " "
+            << (unit.empty() ? "(unit)" : unit) << " peak  x" << Num(p["significance"], 3)
+            << " over floor";
       }
       out << "\n";
     }

@@ -80,6 +80,35 @@ TEST(CliBody, SevenChannelsWithUnitsAndTheBodyBlock) {
   EXPECT_NE(table.out.find("B.rx  [mrad"), std::string::npos) << table.out;
 }
 
+// Outside tester, issue 15: README's reading guide gives fit_rms about sigma*sqrt((3n - 6)/n),
+// but only its ADEV was printed. bodies[].fit_rms_mm and the table's body line give the level.
+TEST(CliBody, FitRmsLevelMatchesWhiteMarkerNoise) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("mocapnoise_fitrms_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  for (uint64_t seed = 1; seed <= 5; ++seed) {
+    RigidBodySimulation sim;
+    sim.shape_mm = {{-60, -20, 0}, {70, -10, 5}, {10, 55, -8}, {-15, 5, 40}};
+    for (NoiseModel& m : sim.rotation) m.h_0 = 2 * 1e-8 / 120;
+    sim.marker_noise_mm = 0.01 * double(seed);
+    sim.frames = 3000;
+    sim.seed = seed;
+    const std::string file = (dir / ("b" + std::to_string(seed) + ".c3d")).string();
+    WriteC3d(SimulateRigidBody(sim), file);
+    const CliRun r = RunCli("analyze " + file + " --body B=M1,M2,M3,M4 --json");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const auto body = nlohmann::json::parse(r.out)["bodies"][0];
+    // 3n coordinates less 6 pose parameters (docs/method.md §14.1); 18000 degrees of freedom.
+    const double expected_mm = sim.marker_noise_mm * std::sqrt((3.0 * 4 - 6) / 4);
+    EXPECT_NEAR(body["fit_rms_mm"].get<double>(), expected_mm, 0.03 * expected_mm) << seed;
+    const CliRun table = RunCli("analyze " + file + " --body B=M1,M2,M3,M4 --channels B.rx");
+    ASSERT_EQ(table.exit_code, 0) << table.err;
+    EXPECT_NE(table.out.find("body B: 3000 frames fitted (0 partial), fit_rms "), std::string::npos)
+        << table.out;
+  }
+  fs::remove_all(dir);
+}
+
 TEST(CliBody, BadBodiesExitTwoNamingWhatIsWrong) {
   const std::string file = BodyFile("body.c3d", false);
   const std::string line = BodyFile("line.c3d", true);
@@ -152,6 +181,15 @@ TEST(CliBody, Qtm6dofExportGivesTheBodyChannelsAndABadLayoutExitsTwo) {
   EXPECT_NE(b.err.find("bad_6D.tsv: line 11, column"), std::string::npos) << b.err;
   EXPECT_NE(b.err.find("expected Rot[8]"), std::string::npos) << b.err;
   EXPECT_EQ(b.out, "");
+  // noisemap maps markers: a 6DOF export says so (issue 15: it said "found unit ''").
+  const CliRun map = RunCli("noisemap " + good);
+  EXPECT_EQ(map.exit_code, 2) << map.err;
+  EXPECT_NE(map.err.find("a file with no markers"), std::string::npos) << map.err;
+  EXPECT_NE(map.err.find("bodies are not mapped"), std::string::npos) << map.err;
+  // stream takes markers only, before any connection, and says submit takes the file.
+  const CliRun stream = RunCli("stream " + good + " --server 127.0.0.1:1");
+  EXPECT_EQ(stream.exit_code, 2) << stream.err;
+  EXPECT_NE(stream.err.find("submit takes 6DOF files"), std::string::npos) << stream.err;
 }
 
 // `noisemap` on a C3D floor of 9 static markers whose white level grows along x: the JSON
@@ -189,6 +227,17 @@ TEST(CliNoiseMap, WorstPlaceInTheJsonAndBadTausExitTwo) {
   EXPECT_EQ(j["adev_spread_mm"][0]["best"], "P0");
   EXPECT_NEAR(j["adev_spread_mm"][0]["max_over_min"].get<double>(), 9, 0.9);
   EXPECT_NE(testing::ReadText(svg).find("worst: P8"), std::string::npos);
+  EXPECT_EQ(testing::ReadText(svg).find("not static"), std::string::npos);
+  // A marker sliding 50 mm: the figure says the recording is not static (issue 15).
+  Recording moving = rec;
+  for (size_t k = 0; k < moving.frames; ++k)
+    moving.markers[0].x[k] += 50.0 * double(k) / double(moving.frames);
+  const std::string moved = (dir / "moved.c3d").string(), moved_svg = (dir / "moved.svg").string();
+  WriteC3d(moving, moved);
+  const CliRun m = RunCli("noisemap " + moved + " --at tau0 --allow-motion --plot " + moved_svg);
+  ASSERT_EQ(m.exit_code, 0) << m.err;
+  EXPECT_NE(testing::ReadText(moved_svg).find("not static: "), std::string::npos);
+  EXPECT_NE(testing::ReadText(moved_svg).find("motion, not noise"), std::string::npos);
   // Cameras: named rows without a header keep their first row (an outside tester's find), a
   // header row and blank lines are skipped; each camera is drawn in both views.
   for (const std::string& cams : {std::string("camA,3000,3000,2500\ncamB,-3000,3000,2500\n"

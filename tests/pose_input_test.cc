@@ -346,7 +346,10 @@ TEST(PoseInput, UnrecognisedLayoutsAreRejectedWithWhereAndWhat) {
   ExpectInputError(qtm, "line 11, column", "Rot[8]");
   std::string qtm3d = Qtm(p);
   qtm3d.replace(qtm3d.find("DATA_INCLUDED\t6D"), 16, "DATA_INCLUDED\t3D");
-  ExpectInputError(qtm3d, "line 1", "DATA_INCLUDED 6D");
+  ExpectInputError(qtm3d, "line 9:", "DATA_INCLUDED 6D");  // its own line (issue 15), not 1
+  ExpectInputError(qtm3d.substr(0, qtm3d.find("DATA_INCLUDED")) +
+                       qtm3d.substr(qtm3d.find('\n', qtm3d.find("DATA_INCLUDED")) + 1),
+                   "line 1:", "no DATA_INCLUDED line");
   // QTM: a matrix that is no rotation.
   std::string bad_rot = QtmHeader(3);
   for (int k = 1; k <= 3; ++k) {
@@ -375,6 +378,25 @@ TEST(PoseInput, UnrecognisedLayoutsAreRejectedWithWhereAndWhat) {
   std::string no_translation = QuaternionCsv(p);
   no_translation.replace(no_translation.find("B.tz"), 4, "B.tw");
   ExpectInputError(no_translation, "line 1", ".tx, .ty, .tz");
+}
+
+// Outside tester, issue 15: an extra column beside a complete group (B.qq, B.q5, a lone B.x)
+// became a channel with unit "unit"; §12.3 makes it an error at the header naming the column.
+TEST(PoseInput, AnExtraColumnInAPoseGroupIsAnErrorNamingIt) {
+  for (uint32_t seed = 1; seed <= 4; ++seed) {
+    const Poses p = Simulate({White(2e-4), White(3e-4), White(1e-4)}, White(0.05), 50, seed);
+    for (const char* extra : {"B.qq", "B.q5", "B.x", "B.tw [mm]"}) {
+      const std::string clean = QuaternionCsv(p);
+      std::string text;
+      bool header = true;
+      for (size_t at = 0, end; (end = clean.find('\n', at)) != std::string::npos; at = end + 1) {
+        text += clean.substr(at, end - at) + "," + (header ? extra : "0.5") + "\n";
+        header = false;
+      }
+      ExpectInputError(text, "line 1", std::string("column ") + extra + " (header field 9)");
+    }
+    EXPECT_NO_THROW(Read(QuaternionCsv(p)));  // the group alone reads
+  }
 }
 
 TEST(PoseInput, NexusFileWithTrajectoriesAndSegmentsGivesBoth) {
