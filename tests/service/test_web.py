@@ -165,7 +165,8 @@ class WebHttpsTest(unittest.TestCase):
                                      "Origin": "https://evil.example"})
         self.assertEqual(status, 403)
         status, _, body = self.request("GET", "/api/jobs", headers={"Authorization": "Bearer web-a"})
-        self.assertEqual((status, json.loads(body)), (200, {"jobs": []}))
+        # A bearer token still works: the room's (empty) first page.
+        self.assertEqual((status, json.loads(body)), (200, {"jobs": [], "more": False, "total": 0}))
 
 
 class WebMtlsTest(unittest.TestCase):
