@@ -127,7 +127,12 @@ class ReplicasTest(unittest.TestCase):
         env = {"MOCAPNOISED_TEST_CRASH_ON_FILE": "poison.c3d"}
         a = self.replica("--max-attempts", "2", env=env)
         b = self.replica("--max-attempts", "2", env=env)
-        job = a.client().upload(poison, spec={"fit": "none"}, request_id="poison")
+        try:
+            job_name = a.client().upload(poison, spec={"fit": "none"}, request_id="poison").name
+        except harness.mocapnoise_client.Unavailable:
+            # The job is stored before the reply leaves, and a worker may crash the replica
+            # first: then the name is read back below, once a replica runs again.
+            job_name = None
         deadline = time.monotonic() + 60
         while (a.proc.poll() is None or b.proc.poll() is None) and time.monotonic() < deadline:
             time.sleep(0.05)
@@ -135,12 +140,14 @@ class ReplicasTest(unittest.TestCase):
                          "the job crashed the first replica, then the one that rescued it")
         a.start()  # rescues the second lease once it expires: the last attempt is spent
         c = a.client()
+        if job_name is None:
+            job_name = [j.name for j in c.list() if j.file_name == "poison.c3d"][0]
         deadline = time.monotonic() + 30
-        got = c.get(job.name)
+        got = c.get(job_name)
         while got.state != pb.JOB_STATE_FAILED and time.monotonic() < deadline:
             time.sleep(0.1)
             self.assertIsNone(a.proc.poll(), "the job crashed a third time:\n" + a.log()[-3000:])
-            got = c.get(job.name)
+            got = c.get(job_name)
         self.assertEqual(got.state, pb.JOB_STATE_FAILED, a.log()[-2000:])
         self.assertIn("poison", got.error.message)
         self.assertEqual(got.attempt, 2)
