@@ -6,17 +6,12 @@
 #include <pqxx/pqxx>
 
 #include "mocapnoise/api/digest.h"
+#include "mocapnoise/api/timestamp.h"
 #include "store/pg_with.h"
 
 namespace mocapnoise::server {
 
 namespace {
-
-int64_t NowMs() {
-  return std::chrono::duration_cast<std::chrono::milliseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
 
 // Binary fields (serialized protobuf) travel as hex text: portable across libpqxx versions.
 
@@ -265,7 +260,8 @@ CreateOutcome PgJobStore::CreateJob(const NewJob& nj) {
         "recording_path, size_bytes, meta_hex) VALUES ($1,$2,$3,$4,$5,$6,$7,$8,$9) "
         "ON CONFLICT (room, request_id) DO NOTHING RETURNING id",
         in.room, in.request_id, in.request_hash, std::string(JobStateName(in.state)), max_attempts_,
-        NowMs(), in.recording_path, static_cast<int64_t>(in.size_bytes), api::HexEncode(in.meta));
+        api::NowUnixMs(), in.recording_path, static_cast<int64_t>(in.size_bytes),
+        api::HexEncode(in.meta));
     if (r.empty()) {
       auto e =
           t.exec_params("SELECT id, request_hash FROM jobs WHERE room = $1 AND request_id = $2",
@@ -328,7 +324,7 @@ std::optional<JobRecord> PgJobStore::ClaimNext(const std::string& worker) {
         "lease_expires = now() + make_interval(secs => $2), start_ms = $3, progress = 0, "
         "stage = 'starting' WHERE id = (SELECT id FROM jobs WHERE state = 'QUEUED' ORDER BY id "
         "FOR UPDATE SKIP LOCKED LIMIT 1) RETURNING id",
-        node_ + "/" + worker, lease_s_, NowMs());
+        node_ + "/" + worker, lease_s_, api::NowUnixMs());
     if (r.empty()) return std::nullopt;
     int64_t id = r[0][0].as<int64_t>();
     NotifyJob(t, id);
@@ -373,7 +369,7 @@ int PgJobStore::RescueExpired() {
         "'the worker running it stopped answering ' || attempt || ' times; not retried again "
         "(poison-job limit)', lease_owner = NULL WHERE state = 'RUNNING' AND lease_expires < "
         "now() AND attempt >= max_attempts RETURNING id",
-        NowMs());
+        api::NowUnixMs());
     auto requeued = t.exec(
         "UPDATE jobs SET state = 'QUEUED', lease_owner = NULL, progress = 0, stage = 'requeued: "
         "lease expired' WHERE state = 'RUNNING' AND lease_expires < now() RETURNING id");
@@ -399,7 +395,7 @@ bool PgJobStore::CompleteWith(int64_t id, int attempt, const std::string& result
     auto r = t.exec_params(
         "UPDATE jobs SET state = 'SUCCEEDED', progress = 1, stage = 'done', end_ms = $1, "
         "lease_owner = NULL WHERE id = $2 AND attempt = $3 AND state = 'RUNNING' RETURNING id",
-        NowMs(), id, attempt);
+        api::NowUnixMs(), id, attempt);
     if (r.empty()) return false;
     t.exec_params("INSERT INTO results (job_id, result) VALUES ($1, $2)", id, result_json);
     if (check) InsertCheck(t, id, *check);
@@ -414,7 +410,7 @@ bool PgJobStore::Fail(int64_t id, int attempt, const std::string& code,
     auto r = t.exec_params(
         "UPDATE jobs SET state = 'FAILED', error_code = $1, error_message = $2, end_ms = $3, "
         "lease_owner = NULL WHERE id = $4 AND attempt = $5 AND state = 'RUNNING' RETURNING id",
-        code, message, NowMs(), id, attempt);
+        code, message, api::NowUnixMs(), id, attempt);
     if (!r.empty()) NotifyJob(t, id);
     return !r.empty();
   });
@@ -439,7 +435,7 @@ bool PgJobStore::MarkCancelled(int64_t id, int attempt) {
     auto r = t.exec_params(
         "UPDATE jobs SET state = 'CANCELLED', end_ms = $1, lease_owner = NULL, stage = "
         "'cancelled' WHERE id = $2 AND attempt = $3 AND state = 'RUNNING' RETURNING id",
-        NowMs(), id, attempt);
+        api::NowUnixMs(), id, attempt);
     if (!r.empty()) NotifyJob(t, id);
     return !r.empty();
   });
@@ -453,7 +449,7 @@ std::optional<JobRecord> PgJobStore::RequestCancel(int64_t id, const std::string
         "END, stage = CASE WHEN state IN ('QUEUED', 'RECEIVING') THEN $3 ELSE stage "
         "END, cancel_requested = true WHERE id = $2 AND state IN ('QUEUED', 'RECEIVING', "
         "'RUNNING')",
-        NowMs(), id, CancelledStage(reason));
+        api::NowUnixMs(), id, CancelledStage(reason));
     NotifyJob(t, id);
     return GetJobIn(t, id);
   });
@@ -464,7 +460,7 @@ bool PgJobStore::CancelReceiving(int64_t id, const std::string& reason, const st
     auto r = t.exec_params(
         "UPDATE jobs SET state = 'CANCELLED', end_ms = $1, stage = $2, cancel_requested = true, "
         "meta_hex = $3 WHERE id = $4 AND state = 'RECEIVING' RETURNING id",
-        NowMs(), CancelledStage(reason), api::HexEncode(meta), id);
+        api::NowUnixMs(), CancelledStage(reason), api::HexEncode(meta), id);
     if (!r.empty()) NotifyJob(t, id);
     return !r.empty();
   });
@@ -530,7 +526,7 @@ void PgJobStore::PutUpload(const UploadRecord& u) {
     t.exec_params(
         "INSERT INTO uploads (upload_id, room, header_hex, spool_path, create_ms) VALUES "
         "($1,$2,$3,$4,$5) ON CONFLICT (upload_id) DO NOTHING",
-        u.upload_id, u.room, api::HexEncode(u.header), u.spool_path, NowMs());
+        u.upload_id, u.room, api::HexEncode(u.header), u.spool_path, api::NowUnixMs());
   });
 }
 

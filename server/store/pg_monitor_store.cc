@@ -1,21 +1,15 @@
 // PgJobStore: room baselines and job checks (job_store.h), schema migrations 2 and 3.
 
-#include <chrono>
 #include <functional>
 #include <sstream>
 
 #include "mocapnoise/api/digest.h"
+#include "mocapnoise/api/timestamp.h"
 #include "store/pg_with.h"
 
 namespace mocapnoise::server {
 
 namespace {
-
-int64_t NowMs() {
-  return std::chrono::duration_cast<std::chrono::milliseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
 
 constexpr const char* kBaselineColumns =
     "id, room, name, member_ids, selection, body_hex, create_ms";
@@ -97,7 +91,7 @@ void InsertCheck(pqxx::transaction_base& t, int64_t job_id, const CheckRecord& c
   t.exec_params(
       "INSERT INTO job_checks (job_id, baseline_id, verdict, body_hex, create_ms, "
       "recording_sha256) VALUES ($1, $2, $3, $4, $5, $6)",
-      job_id, check.baseline_id, check.verdict, api::HexEncode(check.body), NowMs(),
+      job_id, check.baseline_id, check.verdict, api::HexEncode(check.body), api::NowUnixMs(),
       check.recording_sha256);
 }
 
@@ -107,7 +101,8 @@ std::optional<BaselineRecord> PgJobStore::CreateBaseline(const BaselineRecord& b
         "INSERT INTO baselines (room, name, member_ids, selection, body_hex, create_ms) "
         "VALUES ($1, $2, $3, $4, $5, $6) ON CONFLICT (room, name) DO NOTHING "
         "RETURNING id, create_ms",
-        b.room, b.name, JoinIds(b.member_ids), b.selection, api::HexEncode(b.body), NowMs());
+        b.room, b.name, JoinIds(b.member_ids), b.selection, api::HexEncode(b.body),
+        api::NowUnixMs());
     if (r.empty()) return std::nullopt;
     BaselineRecord out = b;
     out.id = r[0][0].as<int64_t>();

@@ -1,18 +1,11 @@
 #include "store/sqlite_job_store.h"
 
-#include <chrono>
-
+#include "mocapnoise/api/timestamp.h"
 #include "store/sqlite_statement.h"
 
 namespace mocapnoise::server {
 
 namespace {
-
-int64_t NowMs() {
-  return std::chrono::duration_cast<std::chrono::milliseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
 
 constexpr const char* kSchema = R"sql(
 CREATE TABLE IF NOT EXISTS jobs (
@@ -154,7 +147,7 @@ CreateOutcome SqliteJobStore::CreateJob(const NewJob& nj) {
         .Bind(3, in.request_hash)
         .Bind(4, std::string(JobStateName(in.state)))
         .Bind(5, static_cast<int64_t>(max_attempts_))
-        .Bind(6, NowMs())
+        .Bind(6, api::NowUnixMs())
         .Bind(7, in.recording_path)
         .Bind(8, static_cast<int64_t>(in.size_bytes))
         .BindBlob(9, in.meta);
@@ -219,7 +212,7 @@ std::optional<JobRecord> SqliteJobStore::ClaimNext(const std::string& worker) {
               "UPDATE jobs SET state = 'RUNNING', attempt = attempt + 1, lease_owner = ?, "
               "lease_expires_ms = ?, start_ms = ?, progress = 0, stage = 'starting' WHERE id = "
               "(SELECT id FROM jobs WHERE state = 'QUEUED' ORDER BY id LIMIT 1) RETURNING id");
-  int64_t now = NowMs();
+  int64_t now = api::NowUnixMs();
   s.Bind(1, worker).Bind(2, now + lease_ms_).Bind(3, now);
   if (!s.Step()) return std::nullopt;
   int64_t id = s.Int(0);
@@ -236,7 +229,7 @@ JobStore::Lease SqliteJobStore::Heartbeat(int64_t id, int attempt, double fracti
               "attempt = ? AND state = 'RUNNING' RETURNING cancel_requested");
   s.Bind(1, fraction)
       .Bind(2, stage)
-      .Bind(3, NowMs() + lease_ms_)
+      .Bind(3, api::NowUnixMs() + lease_ms_)
       .Bind(4, id)
       .Bind(5, static_cast<int64_t>(attempt));
   Lease lease;
@@ -251,7 +244,7 @@ JobStore::Lease SqliteJobStore::Heartbeat(int64_t id, int attempt, double fracti
 
 int SqliteJobStore::RescueExpired() {
   std::lock_guard lock(mu_);
-  const int64_t now = NowMs();
+  const int64_t now = api::NowUnixMs();
   Exec("BEGIN IMMEDIATE");
   try {
     Statement fail(db_,
@@ -293,7 +286,7 @@ bool SqliteJobStore::CompleteWith(int64_t id, int attempt, const std::string& re
     Statement s(db_,
                 "UPDATE jobs SET state = 'SUCCEEDED', progress = 1, stage = 'done', end_ms = ?, "
                 "lease_owner = NULL WHERE id = ? AND attempt = ? AND state = 'RUNNING'");
-    s.Bind(1, NowMs()).Bind(2, id).Bind(3, static_cast<int64_t>(attempt));
+    s.Bind(1, api::NowUnixMs()).Bind(2, id).Bind(3, static_cast<int64_t>(attempt));
     s.Step();
     if (s.Changes() != 1) {
       Exec("ROLLBACK");
@@ -319,7 +312,7 @@ bool SqliteJobStore::Fail(int64_t id, int attempt, const std::string& code,
               "lease_owner = NULL WHERE id = ? AND attempt = ? AND state = 'RUNNING'");
   s.Bind(1, code)
       .Bind(2, message)
-      .Bind(3, NowMs())
+      .Bind(3, api::NowUnixMs())
       .Bind(4, id)
       .Bind(5, static_cast<int64_t>(attempt));
   s.Step();
@@ -342,7 +335,7 @@ bool SqliteJobStore::MarkCancelled(int64_t id, int attempt) {
   Statement s(db_,
               "UPDATE jobs SET state = 'CANCELLED', end_ms = ?, lease_owner = NULL, "
               "stage = 'cancelled' WHERE id = ? AND attempt = ? AND state = 'RUNNING'");
-  s.Bind(1, NowMs()).Bind(2, id).Bind(3, static_cast<int64_t>(attempt));
+  s.Bind(1, api::NowUnixMs()).Bind(2, id).Bind(3, static_cast<int64_t>(attempt));
   s.Step();
   return s.Changes() == 1;
 }
@@ -353,7 +346,7 @@ std::optional<JobRecord> SqliteJobStore::RequestCancel(int64_t id, const std::st
     Statement s(db_,
                 "UPDATE jobs SET state = 'CANCELLED', end_ms = ?, stage = ?, "
                 "cancel_requested = 1 WHERE id = ? AND state IN ('QUEUED', 'RECEIVING')");
-    s.Bind(1, NowMs()).Bind(2, CancelledStage(reason)).Bind(3, id);
+    s.Bind(1, api::NowUnixMs()).Bind(2, CancelledStage(reason)).Bind(3, id);
     s.Step();
   }
   {
@@ -370,7 +363,7 @@ bool SqliteJobStore::CancelReceiving(int64_t id, const std::string& reason,
   Statement s(db_,
               "UPDATE jobs SET state = 'CANCELLED', end_ms = ?, stage = ?, cancel_requested = 1, "
               "meta = ? WHERE id = ? AND state = 'RECEIVING'");
-  s.Bind(1, NowMs()).Bind(2, CancelledStage(reason)).BindBlob(3, meta).Bind(4, id);
+  s.Bind(1, api::NowUnixMs()).Bind(2, CancelledStage(reason)).BindBlob(3, meta).Bind(4, id);
   s.Step();
   return s.Changes() == 1;
 }
@@ -440,13 +433,13 @@ int SqliteJobStore::RecoverInterrupted(const std::function<bool(int64_t)>& suspe
                    "error_message = 'the server stopped during the analysis ' || attempt || "
                    "' times; not retried again (poison-job limit)', lease_owner = NULL "
                    "WHERE state = 'RUNNING' AND attempt >= max_attempts");
-    fail.Bind(1, NowMs());
+    fail.Bind(1, api::NowUnixMs());
     fail.Step();
     Statement lost(db_,
                    "UPDATE jobs SET state = 'FAILED', error_code = 'ABORTED', end_ms = ?1, "
                    "error_message = 'the server stopped while the samples were streamed; "
                    "stream them again' WHERE state = 'RECEIVING'");
-    lost.Bind(1, NowMs());
+    lost.Bind(1, api::NowUnixMs());
     lost.Step();
     Statement requeue(db_,
                       "UPDATE jobs SET state = 'QUEUED', lease_owner = NULL, progress = 0, "
@@ -470,7 +463,7 @@ void SqliteJobStore::PutUpload(const UploadRecord& u) {
       .Bind(2, u.room)
       .BindBlob(3, u.header)
       .Bind(4, u.spool_path)
-      .Bind(5, NowMs());
+      .Bind(5, api::NowUnixMs());
   s.Step();
 }
 

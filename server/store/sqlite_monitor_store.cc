@@ -2,11 +2,11 @@
 // IF NOT EXISTS as the store opens, so a data dir made before them gains them unchanged; one
 // made before job_checks had recording_sha256 gains the column (NULL until FillCheckDigests).
 
-#include <chrono>
 #include <functional>
 #include <sstream>
 #include <vector>
 
+#include "mocapnoise/api/timestamp.h"
 #include "store/sqlite_job_store.h"
 #include "store/sqlite_statement.h"
 
@@ -15,12 +15,6 @@ namespace mocapnoise::server {
 namespace {
 
 using Statement = SqliteStatement;
-
-int64_t NowMs() {
-  return std::chrono::duration_cast<std::chrono::milliseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
 
 constexpr const char* kBaselineColumns = "id, room, name, member_ids, selection, body, create_ms";
 
@@ -118,7 +112,7 @@ void SqliteJobStore::InsertCheck(int64_t job_id, const CheckRecord& check) {
       .Bind(2, check.baseline_id)
       .Bind(3, check.verdict)
       .BindBlob(4, check.body)
-      .Bind(5, NowMs())
+      .Bind(5, api::NowUnixMs())
       .Bind(6, check.recording_sha256);
   s.Step();
 }
@@ -133,7 +127,7 @@ std::optional<BaselineRecord> SqliteJobStore::CreateBaseline(const BaselineRecor
       .Bind(3, JoinIds(b.member_ids))
       .Bind(4, b.selection)
       .BindBlob(5, b.body)
-      .Bind(6, NowMs());
+      .Bind(6, api::NowUnixMs());
   if (!s.Step()) return std::nullopt;
   BaselineRecord out = b;
   out.id = s.Int(0);
