@@ -160,6 +160,14 @@ TEST_P(StoreContract, ListFiltersAndPagesNewestFirst) {
   EXPECT_EQ(s.ListJobs({"", JobState::kQueued, "", ""}, 0, 10).size(), 6u);
   EXPECT_EQ(s.QueuedCount(), 6);
   EXPECT_EQ(s.ListJobs({"", JobState::kRunning, "", ""}, 0, 10).size(), 0u);
+  // CountJobs counts what ListJobs lists, whatever the filter.
+  EXPECT_EQ(s.CountJobs({"", std::nullopt, "", ""}), 6);
+  EXPECT_EQ(s.CountJobs({"room-a", std::nullopt, "", ""}), 5);
+  EXPECT_EQ(s.CountJobs({"", std::nullopt, "camera_set", "T10"}), 1);
+  EXPECT_EQ(s.CountJobs({"room-a", std::nullopt, "camera_set", "T10"}), 0);
+  EXPECT_EQ(s.CountJobs({"", std::nullopt, "camera_set", "T11"}), 0);
+  EXPECT_EQ(s.CountJobs({"room-b", JobState::kQueued, "camera_set", "T10"}), 1);
+  EXPECT_EQ(s.CountJobs({"", JobState::kRunning, "", ""}), 0);
 }
 
 TEST_P(StoreContract, ReceivingJobsAndUploads) {

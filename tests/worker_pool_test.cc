@@ -93,6 +93,7 @@ class FaultyStore : public JobStore {
     return real_.FinishReceiving(id, recording_path, size_bytes, meta);
   }
   std::optional<std::string> GetResult(int64_t id) override { return real_.GetResult(id); }
+  int64_t CountJobs(const JobFilter& filter) override { return real_.CountJobs(filter); }
   std::map<std::string, int64_t> CountByState(const std::string& room) override {
     return real_.CountByState(room);
   }

@@ -129,6 +129,8 @@ class JobStore {
   // Newest first, ids below before_id (0: from the newest).
   virtual std::vector<JobRecord> ListJobs(const JobFilter& filter, int64_t before_id,
                                           int limit) = 0;
+  // How many jobs ListJobs would give for `filter` without a limit or before_id.
+  virtual int64_t CountJobs(const JobFilter& filter) = 0;
 
   // Oldest QUEUED job -> RUNNING with attempt + 1 and a lease of lease_s, or nothing.
   virtual std::optional<JobRecord> ClaimNext(const std::string& worker) = 0;

@@ -316,6 +316,17 @@ std::vector<JobRecord> PgJobStore::ListJobs(const JobFilter& f, int64_t before_i
   });
 }
 
+int64_t PgJobStore::CountJobs(const JobFilter& f) {
+  return With([&](pqxx::work& t) {
+    auto r = t.exec_params(
+        "SELECT count(*) FROM jobs WHERE ($1 = '' OR room = $1) AND ($2 = '' OR state = $2) AND "
+        "($3 = '' OR EXISTS (SELECT 1 FROM job_labels WHERE job_id = jobs.id AND key = $3 AND "
+        "value = $4))",
+        f.room, std::string(f.state ? JobStateName(*f.state) : ""), f.label_key, f.label_value);
+    return r[0][0].as<int64_t>();
+  });
+}
+
 std::optional<JobRecord> PgJobStore::ClaimNext(const std::string& worker) {
   return With([&](pqxx::work& t) -> std::optional<JobRecord> {
     // SKIP LOCKED: replicas claiming at the same moment take different rows, never wait.

@@ -47,6 +47,7 @@ class PgJobStore final : public JobStore {
   std::optional<JobRecord> FindByRequest(const std::string& room,
                                          const std::string& request_id) override;
   std::vector<JobRecord> ListJobs(const JobFilter& filter, int64_t before_id, int limit) override;
+  int64_t CountJobs(const JobFilter& filter) override;
   std::optional<JobRecord> ClaimNext(const std::string& worker) override;
   Lease Heartbeat(int64_t id, int attempt, double fraction, const std::string& stage) override;
   int RescueExpired() override;

@@ -205,6 +205,19 @@ std::vector<JobRecord> SqliteJobStore::ListJobs(const JobFilter& f, int64_t befo
   return out;
 }
 
+int64_t SqliteJobStore::CountJobs(const JobFilter& f) {
+  SqliteReadPool::Connection read = reads_.Acquire();
+  Statement s(read.get(),
+              "SELECT count(*) FROM jobs WHERE (?1 = '' OR room = ?1) AND (?2 = '' OR state = ?2)"
+              " AND (?3 = '' OR EXISTS (SELECT 1 FROM job_labels WHERE job_id = jobs.id"
+              " AND key = ?3 AND value = ?4))");
+  s.Bind(1, f.room)
+      .Bind(2, std::string(f.state ? JobStateName(*f.state) : ""))
+      .Bind(3, f.label_key)
+      .Bind(4, f.label_value);
+  return s.Step() ? s.Int(0) : 0;
+}
+
 std::optional<JobRecord> SqliteJobStore::ClaimNext(const std::string& worker) {
   std::lock_guard lock(mu_);
   // One writer connection, so the subquery and the update cannot interleave with another claim.

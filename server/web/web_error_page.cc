@@ -35,7 +35,7 @@ bool JsonErrors(std::string_view path) {
 
 std::string HtmlEscaped(std::string_view text) { return cli::plot::XmlEscaped(text); }
 
-std::string ErrorPage(int status, std::string_view message) {
+std::string ErrorPage(int status, std::string_view message, bool signed_in) {
   const std::string title = Title(status);
   return "<!doctype html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
          "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n<title>" +
@@ -45,8 +45,8 @@ std::string ErrorPage(int status, std::string_view message) {
          R"(<main id="main" class="error-page" data-status=")" + std::to_string(status) +
          "\">\n<h1>" + title + "</h1>\n<p id=\"error-message\">" + HtmlEscaped(message) +
          " (HTTP " + std::to_string(status) + ")</p>\n" +
-         "<p><a href=\"/\">Rooms</a> · <a href=\"/jobs\">Jobs</a> · <a href=\"/login\">Log in</a>" +
-         "</p>\n</main>\n</body>\n</html>\n";
+         "<p><a href=\"/\">Rooms</a> · <a href=\"/jobs\">Jobs</a>" +
+         (signed_in ? "" : " · <a href=\"/login\">Log in</a>") + "</p>\n</main>\n</body>\n</html>\n";
 }
 
 }  // namespace mocapnoise::server::web

@@ -16,7 +16,8 @@ bool JsonErrors(std::string_view path);
 std::string HtmlEscaped(std::string_view text);
 
 // A whole page (the pages' style, no script: the CSP allows none inline) saying what went
-// wrong with the status, `message` escaped, and links to the rooms and jobs pages.
-std::string ErrorPage(int status, std::string_view message);
+// wrong with the status, `message` escaped, and links to the rooms and jobs pages; a link to
+// the login only for a caller who is not logged in (`signed_in` false).
+std::string ErrorPage(int status, std::string_view message, bool signed_in);
 
 }  // namespace mocapnoise::server::web

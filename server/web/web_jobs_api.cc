@@ -216,7 +216,9 @@ Reply JobsApi::List(const Identity& caller, const std::string& room, const std::
       body += Text(r);
     }
     body += "],\"more\":" + std::string(more ? "true" : "false");
-    if (f.label_key.empty()) {  // the counts by state know no labels
+    if (!f.label_key.empty()) {  // the counts by state know no labels
+      body += ",\"total\":" + std::to_string(store_.CountJobs(f));
+    } else {
       std::map<std::string, int64_t> counts;
       if (f.room.empty()) {
         for (const auto& [room_name, by_state] : store_.CountByRoom()) {

@@ -70,7 +70,9 @@ void Send(const httplib::Request& req, httplib::Response& res, std::string body,
                            });
 }
 
-void Write(const httplib::Request& req, httplib::Response& res, const Reply& reply) {
+// `signed_in`: the caller's session is known good (an error page then offers no login).
+void Write(const httplib::Request& req, httplib::Response& res, const Reply& reply,
+           bool signed_in = false) {
   res.status = reply.status;
   if (reply.status >= 400 && !JsonErrors(req.path)) {  // a browser's page: an HTML error page
     const json body = json::parse(reply.body, nullptr, false);
@@ -78,7 +80,7 @@ void Write(const httplib::Request& req, httplib::Response& res, const Reply& rep
         body.is_object() && body.contains("error") && body["error"].is_string()
             ? body["error"].get<std::string>()
             : reply.body;
-    res.set_content(ErrorPage(reply.status, message), "text/html; charset=utf-8");
+    res.set_content(ErrorPage(reply.status, message, signed_in), "text/html; charset=utf-8");
     return;
   }
   if (!reply.attachment.empty()) {  // a name of digits, letters, '-' and '.': no quoting needed
@@ -193,7 +195,7 @@ struct WebServer::Impl {
       Write(req, res, ErrorReply(caller.status, caller.why));
       return;
     }
-    Write(req, res, f(caller));
+    Write(req, res, f(caller), true);
   }
 
   Reply Login(const httplib::Request& req, httplib::Response& res) {
@@ -292,7 +294,7 @@ struct WebServer::Impl {
           const Caller caller = auth.Identify(Credentials(req));
           if (caller.status == 200) {
             if (Reply r = jobs.Job(caller.identity, IdOf(req)); r.status == 404) {
-              Write(req, res, r);
+              Write(req, res, r, true);
               return;
             }
           }
@@ -389,7 +391,7 @@ struct WebServer::Impl {
 
   void Routes() {
     httplib::Headers headers;
-    for (const auto& [k, v] : SecurityHeaders()) headers.emplace(k, v);
+    for (const auto& [k, v] : SecurityHeaders(!options.tls_cert.empty())) headers.emplace(k, v);
     http->set_default_headers(headers);
     // A reply is written as headers, then body: with Nagle's algorithm the body waits for the
     // ACK of the headers, which the client delays by 40 ms (measured: every request of a
@@ -442,14 +444,15 @@ struct WebServer::Impl {
     PageRoutes();
     ApiRoutes();
     // No route (404), or httplib refused the request: JSON for scripts, a page for browsers.
-    http->set_error_handler([](const httplib::Request& req, httplib::Response& res) {
+    http->set_error_handler([this](const httplib::Request& req, httplib::Response& res) {
       if (!res.body.empty()) return;  // an error of a handler, written already
       const std::string message =
           res.status == 404 ? "there is no page " + req.path : "HTTP " + std::to_string(res.status);
       if (JsonErrors(req.path)) {
         res.set_content(json{{"error", message}}.dump(), "application/json");
       } else {
-        res.set_content(ErrorPage(res.status, message), "text/html; charset=utf-8");
+        const bool signed_in = !auth.enabled() || auth.Identify(Credentials(req)).status == 200;
+        res.set_content(ErrorPage(res.status, message, signed_in), "text/html; charset=utf-8");
       }
     });
   }

@@ -84,6 +84,15 @@ class WebDnsRebindingTest(unittest.TestCase):
                 self.assertEqual(status, 421, f"{host!r}: {body}")
                 self.assertIn("--tokens", body)
             self.assertEqual(get(f"evil.example:{web_port}", "/jobs")[0], 421)
+            # Plain HTTP sends no HSTS (browsers ignore it there, RFC 6797 §8.1); without
+            # --tokens nobody logs in, so an error page offers no login either.
+            c = http.client.HTTPConnection("127.0.0.1", web_port, timeout=10)
+            c.request("GET", "/no-such-page")
+            r = c.getresponse()
+            body = r.read().decode()
+            self.assertEqual(r.status, 404)
+            self.assertIsNone(r.getheader("Strict-Transport-Security"))
+            self.assertNotIn('href="/login"', body)
             self.assertIsNone(server.proc.poll())
 
 
@@ -123,6 +132,9 @@ class WebHttpsTest(unittest.TestCase):
             self.assertIn("frame-ancestors 'none'", h["content-security-policy"], path)
             self.assertIn("script-src 'self';", h["content-security-policy"], path)
             self.assertEqual(h["x-content-type-options"], "nosniff", path)
+            # Over TLS the browser keeps to https for this host (a later http:// link cannot
+            # strip TLS).
+            self.assertEqual(h["strict-transport-security"], "max-age=31536000", path)
         status, headers, body = self.request("GET", "/assets/../../etc/passwd")
         self.assertEqual(status, 404)
 
@@ -142,6 +154,15 @@ class WebHttpsTest(unittest.TestCase):
         session = cookie.split(";")[0]
         status, _, body = self.request("GET", "/api/session", headers={"Cookie": session})
         self.assertEqual(status, 200, body)
+        # A page that does not exist offers the login only to a caller who is not logged in.
+        status, _, body = self.request("GET", "/no-such-page", headers={"Cookie": session})
+        self.assertEqual(status, 404)
+        self.assertIn('href="/jobs"', body)
+        self.assertNotIn('href="/login"', body)
+        status, _, body = self.request("GET", "/no-such-page")
+        self.assertEqual(status, 404)
+        self.assertIn('href="/login"', body)
+        status, _, body = self.request("GET", "/api/session", headers={"Cookie": session})
         s = json.loads(body)
         self.assertEqual((s["room"], s["roles"]["read"], s["roles"]["submit"]), ("room-b", True, False))
         self.assertEqual(len(s["csrf"]), 64)

@@ -568,6 +568,11 @@ test("the study's coefficient axis is scaled to the values, an undetectable term
 test('the jobs page shows "N of TOTAL" and pages to older jobs', async () => {
   const all = (await api('/api/jobs?limit=1000')).jobs.map((j) => String(j.id));
   assert.equal((await api('/api/jobs?limit=2')).total, all.length);
+  // Under a label filter too: the total of the jobs carrying that label.
+  const fits = (await api('/api/jobs?limit=1000&label=kind=fit')).jobs.length;
+  assert.ok(fits >= 1 && fits < all.length, `${fits} of ${all.length}`);
+  assert.equal((await api('/api/jobs?limit=1&label=kind=fit')).total, fits);
+  assert.equal((await api('/api/jobs?label=kind=no-such-kind')).total, 0);
   const { context, page } = await loggedIn();
   await page.goto(web + '/jobs?limit=2');
   const seen = [];

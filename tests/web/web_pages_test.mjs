@@ -268,6 +268,15 @@ test('the keyboard reaches every control with a visible focus, and Enter on Canc
   jobs.queued = submit(jobs.longFile, ...long, '--label', 'kind=queued');
   jobs.queued2 = submit(jobs.longFile, ...long, '--label', 'kind=queued2');
   const { context, page } = await loggedIn();
+  // On a tablet the jobs table scrolls sideways, but each row's Cancel stays in view.
+  await page.setViewportSize({ width: 768, height: 1024 });
+  await page.goto(web + '/jobs');
+  const rowCancel = page.locator(`tr[data-job="${jobs.queued2}"] button.cancel`);
+  await rowCancel.waitFor();
+  const box = await rowCancel.boundingBox();
+  assert.ok(box.x >= 0 && box.x + box.width <= 768, `Cancel at x ${box.x}..${box.x + box.width} of 768`);
+  await page.screenshot({ path: path.join(SHOTS, 'tablet-jobs-cancel.png') });
+  await page.setViewportSize({ width: 1280, height: 800 });
   await page.goto(web + '/jobs/' + jobs.queued);
   await page.waitForSelector('button.cancel');
   // Tab through the page: every link, button and input is reached, each with a focus outline.
@@ -288,6 +297,7 @@ test('the keyboard reaches every control with a visible focus, and Enter on Canc
   assert.ok(cancel, 'Tab never reached Cancel');
   assert.equal(reached.size, controls, [...reached].join('\n'));
   await page.screenshot({ path: path.join(SHOTS, 'keyboard-cancel.png') });
+  page.once('dialog', (d) => d.accept());  // Cancel asks first (web_test checks the dismissal)
   await page.keyboard.press('Enter');
   await page.waitForSelector('dd[data-fact="state"] .state-cancelled', { timeout: 60000 });
   assert.equal((await api('/api/jobs/' + jobs.queued)).state, 'CANCELLED');

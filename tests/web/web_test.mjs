@@ -257,6 +257,15 @@ test("a running job's progress rises on its page, and Cancel cancels it", async 
   const first = await eventually(async () => (await value()) > 0 && (await value()), 'progress above 0', 120);
   await eventually(async () => (await value()) > first, `progress above ${first} %`, 120);
   await page.screenshot({ path: path.join(SHOTS, 'job-running.png'), fullPage: true });
+  // Cancel asks first: dismissed, the job runs on; accepted, it is cancelled.
+  const asked = [];
+  page.once('dialog', (d) => { asked.push(d.message()); d.dismiss(); });
+  await page.click('button.cancel');
+  await eventually(async () => asked.length === 1, 'the confirmation dialog', 20);
+  assert.match(asked[0], new RegExp('Cancel jobs/' + jobs.long + '\\b.*cannot be resumed'));
+  assert.equal(JSON.parse((await api('/api/jobs/' + jobs.long, { token: tokens.a })).body).state, 'RUNNING');
+  assert.equal(await page.locator('button.cancel').isEnabled(), true);
+  page.once('dialog', (d) => d.accept());
   await page.click('button.cancel');
   await page.waitForSelector('dd[data-fact="state"] .state-cancelled', { timeout: 180000 });
   const job = JSON.parse((await api('/api/jobs/' + jobs.long, { token: tokens.a })).body);

@@ -183,6 +183,9 @@ const MN = (() => {
       type: 'button', class: 'cancel', text: 'Cancel',
       'aria-label': 'cancel job ' + jobId(job),
       onclick: async (ev) => {
+        // A cancelled analysis cannot be resumed: the job has to be submitted again.
+        if (!window.confirm('Cancel jobs/' + jobId(job) + (job.file_name ? ' (' + job.file_name + ')' : '') +
+          '? A cancelled job cannot be resumed; it has to be submitted again.')) return;
         ev.target.disabled = true;
         try {
           await call('/api/jobs/' + jobId(job) + '/cancel', { method: 'POST' });
