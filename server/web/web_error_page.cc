@@ -46,7 +46,8 @@ std::string ErrorPage(int status, std::string_view message, bool signed_in) {
          "\">\n<h1>" + title + "</h1>\n<p id=\"error-message\">" + HtmlEscaped(message) +
          " (HTTP " + std::to_string(status) + ")</p>\n" +
          "<p><a href=\"/\">Rooms</a> · <a href=\"/jobs\">Jobs</a>" +
-         (signed_in ? "" : " · <a href=\"/login\">Log in</a>") + "</p>\n</main>\n</body>\n</html>\n";
+         (signed_in ? "" : " · <a href=\"/login\">Log in</a>") +
+         "</p>\n</main>\n</body>\n</html>\n";
 }
 
 }  // namespace mocapnoise::server::web
