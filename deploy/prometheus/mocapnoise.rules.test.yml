@@ -4,6 +4,8 @@
 # Room e's warning comes from an EWMA (z at 10 s), while another value has the larger session t.
 # Room d's job checked at 0m alerted and a good job followed at 4m: the alert stays for the
 # hour after the alerted check, then ends (the server keeps the newest alert's series).
+# The second test: room r scraped from two replicas of one store (instance r1 and r2): one
+# series per room and value, one alert per value.
 rule_files:
   - mocapnoise.rules.yml
 evaluation_interval: 1m
@@ -183,3 +185,68 @@ tests:
               room: e
             exp_annotations:
               summary: "Room e: z oadev at tau 10s is off the room's baseline (|t| or |EWMA t| = 3.7)"
+  - interval: 1m
+    input_series:
+      - series: 'mocapnoise_room_check_alert_t{room="r",instance="r1:9100"}'
+        values: '4x20'
+      - series: 'mocapnoise_room_check_alert_t{room="r",instance="r2:9100"}'
+        values: '4x20'
+      - series: 'mocapnoise_room_check_verdict{room="r",instance="r1:9100"}'
+        values: '2x20'
+      - series: 'mocapnoise_room_check_verdict{room="r",instance="r2:9100"}'
+        values: '2x20'
+      - series: 'mocapnoise_room_check_t{room="r",kind="x",estimator="oadev",tau="1s",instance="r1:9100"}'
+        values: '2x20'
+      - series: 'mocapnoise_room_check_t{room="r",kind="x",estimator="oadev",tau="1s",instance="r2:9100"}'
+        values: '2x20'
+      - series: 'mocapnoise_room_check_ewma_t{room="r",kind="x",estimator="oadev",tau="1s",instance="r1:9100"}'
+        values: '5x20'
+      - series: 'mocapnoise_room_check_ewma_t{room="r",kind="x",estimator="oadev",tau="1s",instance="r2:9100"}'
+        values: '5x20'
+      - series: 'mocapnoise_room_fingerprint_mm{room="r",kind="x",estimator="oadev",tau="1s",instance="r1:9100"}'
+        values: '0.02x20'
+      - series: 'mocapnoise_room_fingerprint_mm{room="r",kind="x",estimator="oadev",tau="1s",instance="r2:9100"}'
+        values: '0.02x20'
+      - series: 'mocapnoise_room_last_alert_timestamp_seconds{room="r",instance="r1:9100"}'
+        values: '0x20'
+      - series: 'mocapnoise_room_last_alert_timestamp_seconds{room="r",instance="r2:9100"}'
+        values: '0x20'
+      - series: 'mocapnoise_room_last_alert_t{room="r",kind="x",estimator="oadev",tau="1s",instance="r1:9100"}'
+        values: '5x20'
+      - series: 'mocapnoise_room_last_alert_t{room="r",kind="x",estimator="oadev",tau="1s",instance="r2:9100"}'
+        values: '5x20'
+      # r1 ran the alerted check, r2 none: the sum is the room's one alert.
+      - series: 'mocapnoise_room_checks_total{room="r",verdict="alert",instance="r1:9100"}'
+        values: '0 1x19'
+      - series: 'mocapnoise_room_checks_total{room="r",verdict="alert",instance="r2:9100"}'
+        values: '0x20'
+    promql_expr_test:
+      # An EWMA-decided alert: the session t is half the limit, the EWMA t over it.
+      - expr: room:mocapnoise_check_t_over_alert:max
+        eval_time: 5m
+        exp_samples:
+          - labels: 'room:mocapnoise_check_t_over_alert:max{room="r"}'
+            value: 0.5
+      - expr: room:mocapnoise_check_ewma_t_over_alert:max
+        eval_time: 5m
+        exp_samples:
+          - labels: 'room:mocapnoise_check_ewma_t_over_alert:max{room="r"}'
+            value: 1.25
+      - expr: room:mocapnoise_checks_alert:increase1d > bool 0
+        eval_time: 10m
+        exp_samples:
+          - labels: '{room="r"}'
+            value: 1
+    alert_rule_test:
+      - eval_time: 5m
+        alertname: MocapRoomNoiseAboveBaseline
+        exp_alerts:
+          - exp_labels:
+              severity: critical
+              room: r
+              kind: x
+              estimator: oadev
+              tau: 1s
+            exp_annotations:
+              summary: "Room r: x oadev at tau 1s is above the room's baseline (t = 5.0)"
+              description: "A job of room r was checked against the room's baseline within the last hour and judged \"alert\". `mocapnoise list --room r` shows it in the check column; `mocapnoise result JOB` shows every checked value."

@@ -11,33 +11,40 @@
 # "Latest" is the newest job checked (by job id), not the last to finish. The verdict is decided
 # by the server (t or EWMA above the alert value); the alerts below only report it and name the
 # fingerprint value that decided it.
+# Replicas on one PostgreSQL store each export the store's checks (an instance label apart):
+# every rule aggregates by room (and value) before it joins or alerts, so two scraped replicas
+# give one series and one alert, not "duplicate series for the match group".
 groups:
   - name: mocapnoise-room-records
     rules:
-      # How far the worst value of a room is from its baseline, in units of the alert limit:
-      # >= 1 means the server's alert rule is met. One series per room for dashboards.
+      # How far the worst value of the room's latest job is from its baseline, in units of the
+      # alert limit, one series per room for dashboards: the session t alone (>= 1: the job
+      # alerted on its own deviation) and the EWMA t (>= 1: the job alerted on the drift over
+      # the sessions since the baseline). The server's alert is either of them: a job whose
+      # EWMA alone crossed has t_over_alert below 1 and ewma_t_over_alert at 1 or more.
       - record: room:mocapnoise_check_t_over_alert:max
         expr: >
           max by (room) (
             max by (room, kind, estimator, tau) (mocapnoise_room_check_t)
-            / on (room) group_left mocapnoise_room_check_alert_t
+            / on (room) group_left max by (room) (mocapnoise_room_check_alert_t)
           )
       - record: room:mocapnoise_check_ewma_t_over_alert:max
         expr: >
           max by (room) (
             max by (room, kind, estimator, tau) (mocapnoise_room_check_ewma_t)
-            / on (room) group_left mocapnoise_room_check_alert_t
+            / on (room) group_left max by (room) (mocapnoise_room_check_alert_t)
           )
       # Checks judged alert in the last day, per room (the counter restarts with the server;
-      # increase() takes care of that).
+      # increase() takes care of that). Each replica counts the checks it ran: the sum is the
+      # room's.
       - record: room:mocapnoise_checks_alert:increase1d
         expr: >
           sum by (room) (increase(mocapnoise_room_checks_total{verdict="alert"}[1d]))
       # Fingerprint change over a week, as a ratio (1 = unchanged), for drift dashboards.
       - record: room_kind_tau:mocapnoise_fingerprint_mm:ratio_7d
         expr: >
-          mocapnoise_room_fingerprint_mm
-          / (mocapnoise_room_fingerprint_mm offset 7d)
+          max by (room, kind, estimator, tau) (mocapnoise_room_fingerprint_mm)
+          / max by (room, kind, estimator, tau) (mocapnoise_room_fingerprint_mm offset 7d)
 
   - name: mocapnoise-room-alerts
     rules:
@@ -48,8 +55,9 @@ groups:
       # lab engineer can still act on the session (change it here to suit the lab).
       - alert: MocapRoomNoiseAboveBaseline
         expr: >
-          mocapnoise_room_last_alert_t
-          and on (room) (time() - mocapnoise_room_last_alert_timestamp_seconds < 3600)
+          max by (room, kind, estimator, tau) (mocapnoise_room_last_alert_t)
+          and on (room)
+          (time() - max by (room) (mocapnoise_room_last_alert_timestamp_seconds) < 3600)
         labels:
           severity: critical
         annotations:
