@@ -72,8 +72,10 @@ void AddExitStatusHelp(CLI::App& app) {
       {"compare", {kExitOk, kExitUsage, kExitUnreachable, kExitBusy, kExitAnomaly, kExitFailure}},
       {"submit", job},
       {"stream", job},
-      // A server that is down or refuses a file is tried again at the next scan, not an exit.
-      {"watch-dir", {kExitOk, kExitUsage, kExitAlert, kExitFailure}},
+      // A server that is down or busy is tried again at the next scan; --once exits 4 or 5.
+      {"watch-dir",
+       {kExitOk, kExitUsage, kExitJobFailed, kExitUnreachable, kExitBusy, kExitAlert,
+        kExitFailure}},
       {"status", remote},
       {"watch", {kExitOk, kExitUsage, kExitJobFailed, kExitUnreachable, kExitBusy, kExitFailure}},
       {"result",

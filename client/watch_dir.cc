@@ -47,9 +47,12 @@ struct WatchDirArgs {
   // Submitted files, one JSON line each (default DIR/.mocapnoise-submitted.jsonl); with the
   // content-derived request ids it makes restarts resubmit nothing.
   std::string state_file;
-  bool once = false;  // one scan (waiting for files that are still settling), then exit
+  // One scan (waiting for files that are still settling), then exit; a server that cannot
+  // take a file now ends the pass with its status (4 unreachable, 5 busy): for cron.
+  bool once = false;
   // Follow each submitted job to its end and show it with its check; an alert makes the
-  // command exit kExitAlert (when it ends: with --once after the pass, else at SIGINT/SIGTERM).
+  // command exit kExitAlert, a job that did not succeed kExitJobFailed (kExitUsage for its
+  // input), when it ends: with --once after the pass, else at SIGINT/SIGTERM (WatchExitCode).
   bool wait = false;
   bool json = false;
   SubmitArgs submit;  // room, labels, format, rate and analysis options for every file
@@ -175,8 +178,18 @@ class DirWatcher {
     return !settling_.empty();
   }
 
-  // With --wait: some job's check was alert.
-  bool alerted() const { return alerted_; }
+  // The exit status of the jobs seen (README "Exit status"): kExitAlert when some check was
+  // alert (the hook must stop the session), else kExitJobFailed when some job failed or was
+  // cancelled for other than its input, else kExitUsage when some job FAILED for its input,
+  // else kExitOk. With --once, a file the server could not take ends the pass first.
+  int WatchExitCode() const {
+    if (unavailable_ != kExitOk) return unavailable_;
+    if (alerted_) return kExitAlert;
+    if (failed_ != kExitOk) return failed_;
+    return kExitOk;
+  }
+  // --once: the status of the server's refusal that stopped the pass (kExitOk: none).
+  int unavailable() const { return unavailable_; }
 
  private:
   struct Seen {
@@ -222,7 +235,12 @@ class DirWatcher {
         job = WaitFinal(c_, job.name(), 0, false);
         line["state"] = api::JobStateName(job.state());
         if (HasCheck(job.check())) line["check"] = job.check().verdict();
-        if (AlertExitCode(job) == kExitAlert) alerted_ = true;
+        if (job.state() != pb::JOB_STATE_SUCCEEDED) {
+          const int rc = FailedJobExitCode(job);
+          if (rc == kExitJobFailed || failed_ == kExitOk) failed_ = rc;  // 3 before 2
+        } else if (AlertExitCode(job) == kExitAlert) {
+          alerted_ = true;
+        }
       }
       if (a_.json) {
         std::cout << JobJson(job).dump(-1, ' ', true) << "\n" << std::flush;
@@ -233,7 +251,13 @@ class DirWatcher {
       }
     } catch (const RemoteError& err) {
       if (err.exit_code() != kExitUsage) {
-        std::cerr << "mocapnoise: " << name << ": " << err.what() << " (will retry)\n";
+        if (a_.once) {  // one pass: the caller (cron) runs it again
+          std::cerr << "mocapnoise: " << name << ": " << err.what()
+                    << " (--once: not submitted; the next run tries again)\n";
+          unavailable_ = err.exit_code();
+        } else {
+          std::cerr << "mocapnoise: " << name << ": " << err.what() << " (will retry)\n";
+        }
         return false;
       }
       line["error"] = err.what();
@@ -249,6 +273,8 @@ class DirWatcher {
   Client& c_;
   const WatchDirArgs& a_;
   bool alerted_ = false;
+  int failed_ = kExitOk;        // FailedJobExitCode of the jobs that did not succeed
+  int unavailable_ = kExitOk;   // --once: why the pass stopped
   std::set<std::string> done_;  // FileKey of every file submitted (or rejected) once
   std::ofstream state_;
   std::map<std::string, Seen> settling_;  // by file name
@@ -257,7 +283,8 @@ class DirWatcher {
 int RunWatchDir(const RemoteOptions& o, const WatchDirArgs& a) {
   if (!fs::is_directory(a.dir)) throw SpecError(a.dir + " is not a directory");
   RemoteOptions lasting = o;
-  lasting.connect_timeout_s = 0;  // a server that is down now is tried again at the next scan
+  // A server that is down now is tried again at the next scan (--once: the pass ends there).
+  lasting.connect_timeout_s = 0;
   Client c(lasting);
   const fs::path state_path = a.state_file.empty() ? fs::path(a.dir) / ".mocapnoise-submitted.jsonl"
                                                    : fs::path(a.state_file);
@@ -267,10 +294,10 @@ int RunWatchDir(const RemoteOptions& o, const WatchDirArgs& a) {
   std::cerr << "mocapnoise: watching " << a.dir << " for " << a.pattern << "\n";
   while (!g_stop) {
     const bool settling = watcher.Scan();
-    if (a.once && !settling) break;
+    if (a.once && (!settling || watcher.unavailable() != kExitOk)) break;
     std::this_thread::sleep_for(std::chrono::duration<double>(a.interval_s));
   }
-  return watcher.alerted() ? kExitAlert : kExitOk;
+  return watcher.WatchExitCode();
 }
 
 }  // namespace
@@ -293,11 +320,15 @@ void AddWatchDirCommand(CLI::App& app, CommandTable& commands) {
   watch_dir->add_option("--state-file", a->state_file,
                         "Where submitted files are remembered (default "
                         "DIR/.mocapnoise-submitted.jsonl)");
-  watch_dir->add_flag("--once", a->once, "One pass over DIR, then exit");
+  watch_dir->add_flag("--once", a->once,
+                      "One pass over DIR, then exit (for cron); a server that is unreachable or "
+                      "busy ends the pass with exit 4 or 5, the file is tried at the next run");
   watch_dir->add_flag("--json", a->json, "One JSON job per line");
   watch_dir->add_flag("--wait", a->wait,
                       "Wait for each job to finish and show it with its check against the "
-                      "room's baseline; exit 9 at the end when some check was alert");
+                      "room's baseline; at the end exit 9 when some check was alert, else 3 "
+                      "when some job failed or was cancelled, else 2 when some job FAILED for "
+                      "its input (as submit --wait)");
   watch_dir->add_option("--room", a->submit.room, "Room (default: the token's)");
   watch_dir->add_option("--label", a->submit.labels,
                         "KEY=VALUE for every file; repeatable (FILE.labels adds per-file ones)");

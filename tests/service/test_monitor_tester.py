@@ -183,7 +183,7 @@ class MonitorTesterTest(unittest.TestCase):
         commands = re.findall(r"^  ([a-z-]+) ", top.split("Subcommands:")[1], re.M)
         self.assertIn("watch-dir", commands)
         want = {"submit": {0, 1, 2, 3, 4, 5, 6, 7, 9}, "stream": {0, 1, 2, 3, 4, 5, 6, 7, 9},
-                "watch-dir": {0, 1, 2, 9}, "result": {0, 1, 2, 3, 4, 5, 6, 7},
+                "watch-dir": {0, 1, 2, 3, 4, 5, 9}, "result": {0, 1, 2, 3, 4, 5, 6, 7},
                 "analyze": {0, 1, 2, 6, 7}, "compare": {0, 1, 2, 4, 5, 8}}
         for cmd in commands + ["baseline create"]:
             rc, out, err = harness.cli(*cmd.split(), "--help")
