@@ -1,6 +1,7 @@
 #include "baseline_members.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cstdio>
 #include <map>
 #include <optional>
@@ -32,7 +33,8 @@ struct Examined {
   JobRecord job;
   nlohmann::json analysis;
   std::vector<std::string> words;
-  std::string digest;  // its recording ("" when unknown: a recording of its own)
+  std::string digest;       // its recording ("" when unknown: a recording of its own)
+  bool rate_given = false;  // --rate was given (else its rate is the file's)
 };
 
 struct LeftOut {
@@ -99,6 +101,7 @@ std::optional<LeftOut> Examine(JobStore& store, const JobRecord& job, const Base
   out->job = job;
   out->words = FingerprintWords(EffectiveWords(SpecWords(meta.spec), out->analysis), q.estimator);
   out->digest = RecordingDigest(job, meta);
+  out->rate_given = meta.spec.has_rate_hz();
   return std::nullopt;
 }
 
@@ -222,6 +225,44 @@ std::string DifferingWord(const std::vector<std::string>& words,
   return "";
 }
 
+std::string AnalysedDifferently(const std::vector<std::string>& words,
+                                const std::vector<std::string>& base_words,
+                                const std::string& base_has, const std::string& base,
+                                bool rate_given) {
+  auto value_of = [](const std::vector<std::string>& ws, const std::string& name) {
+    for (const std::string& w : ws) {
+      if (WordName(w) == name) return w.substr(std::min(w.size(), name.size() + 1));
+    }
+    return std::string("(not given)");
+  };
+  const auto is_number = [](const std::string& v) {
+    return !v.empty() && std::isdigit(static_cast<unsigned char>(v.front()));
+  };
+  const std::string mine_hz = value_of(words, "--rate"), base_hz = value_of(base_words, "--rate");
+  // A rate read from the file is no flag of this job: say how it was recorded.
+  if (!rate_given && mine_hz != base_hz && is_number(mine_hz) && is_number(base_hz)) {
+    return "recorded at " + mine_hz + " Hz; " + base + " are " + base_hz +
+           " Hz (a check compares sessions of one rate)";
+  }
+  const std::string differs = DifferingWord(words, base_words, base_has);
+  if (differs.empty()) return "";
+  // "--unit (from the file)" stays where the file named no unit (a series file: its values are
+  // taken as they are, in no unit the server can compare with a named one).
+  constexpr const char* kNoUnit = "(from the file)";
+  const std::string mine_unit = value_of(words, "--unit"),
+                    base_unit = value_of(base_words, "--unit");
+  if (differs.starts_with("--unit ") && (mine_unit == kNoUnit) != (base_unit == kNoUnit)) {
+    return mine_unit == kNoUnit
+               ? "this job's file names no unit (and no --unit was given); " + base + " are in " +
+                     base_unit + " (give --unit " + base_unit + ")"
+               : base +
+                     " name no unit (their files give none and no --unit was given); this "
+                     "job is in " +
+                     mine_unit + " (--unit or its file): analyse both alike";
+  }
+  return "analysed with " + differs;
+}
+
 std::string NotStatic(const nlohmann::json& analysis) {
   const nlohmann::json s = analysis.value("static_check", nlohmann::json::object());
   if (!s.is_object() || s.value("verdict", "") != "not_static") return "";
@@ -298,9 +339,10 @@ BaselineMembers ChooseMembers(JobStore& store, const BaselineQuery& q) {
   std::map<std::string, int64_t> newest;  // recording -> its member
   for (Examined& c : candidates) {        // newest first
     if (c.words != words) {
-      left.push_back(Left(c.job.id,
-                          "analysed with " + DifferingWord(c.words, words, "the members have"),
-                          "analysed with other options"));
+      left.push_back(
+          Left(c.job.id,
+               AnalysedDifferently(c.words, words, "the members have", "the members", c.rate_given),
+               "analysed with other options"));
       continue;
     }
     if (!c.digest.empty()) {

@@ -53,6 +53,15 @@ bool HasCurve(const nlohmann::json& analysis, const std::string& estimator);
 std::string DifferingWord(const std::vector<std::string>& words,
                           const std::vector<std::string>& base_words, const std::string& base_has);
 
+// Why a job's fingerprint words differ from a baseline's, "" when they agree: "recorded at
+// 120 Hz; the members are 100 Hz" when the rates differ and the job gave no --rate (the rate is
+// the file's), the units named plainly when one side's files name none, else "analysed with "
+// + DifferingWord(words, base_words, base_has). `base` names the other side ("the members").
+std::string AnalysedDifferently(const std::vector<std::string>& words,
+                                const std::vector<std::string>& base_words,
+                                const std::string& base_has, const std::string& base,
+                                bool rate_given);
+
 struct BaselineMembers {
   std::vector<int64_t> ids;              // oldest first
   std::vector<nlohmann::json> analyses;  // their stored results, alike

@@ -18,6 +18,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <memory>
 #include <optional>
 #include <sstream>
 #include <thread>
@@ -287,10 +288,13 @@ std::unique_ptr<web::WebServer> StartWebServer(const ServerConfig& c,
   return web_server;
 }
 
-// Gauges read at each scrape: jobs by state, queue depth, busy workers.
+// Gauges read at each scrape: jobs by state, queue depth, busy workers; with a shared store
+// (`shared`: replicas), the rooms' check gauges as the store has them (StoredCheckRefresher).
 void ReportJobGauges(Metrics& metrics, JobStore& store, WorkerPool& pool,
-                     const MemoryBudget& stream_memory) {
-  metrics.SetGaugeSource([&store, &pool, &stream_memory](Metrics& m) {
+                     const MemoryBudget& stream_memory, bool shared) {
+  auto refresher = shared ? std::make_shared<StoredCheckRefresher>() : nullptr;
+  metrics.SetGaugeSource([&store, &pool, &stream_memory, refresher](Metrics& m) {
+    if (refresher) refresher->Refresh(store, m);
     auto counts = store.CountByState("");
     for (mocapnoise::v1::JobState s : mocapnoise::api::JobStates()) {
       const std::string st = mocapnoise::api::JobStateName(s);
@@ -448,7 +452,7 @@ int Serve(const ServerConfig& c) {
 
   // The admin port is bound before the gRPC port accepts, so that a caller who waits for the
   // gRPC port (a probe, a test, a deploy script) finds /metrics and /healthz already there.
-  ReportJobGauges(metrics, store, pool, service.stream_memory());
+  ReportJobGauges(metrics, store, pool, service.stream_memory(), pg != nullptr);
   std::unique_ptr<AdminServer> admin = StartAdminServer(c, admin_token, metrics, ready);
   std::unique_ptr<grpc::Server> server = StartGrpcServer(c, service, tokens, metrics);
   // After the gRPC server: the page's uploads go through it, in-process.

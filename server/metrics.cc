@@ -6,6 +6,7 @@
 #include <prometheus/histogram.h>
 #include <prometheus/registry.h>
 #include <prometheus/text_serializer.h>
+#include <spdlog/spdlog.h>
 
 #include <algorithm>
 #include <map>
@@ -16,6 +17,7 @@
 #include "error_status.h"
 #include "mocapnoise/api/job_state.h"
 #include "mocapnoise/error.h"
+#include "mocapnoise/report/escape.h"
 
 namespace mocapnoise::server {
 
@@ -114,6 +116,8 @@ struct Metrics::Impl {
   std::mutex check_mu;
   std::optional<std::set<std::string>> check_rooms;  // unset: the first kMaxCheckRooms seen
   std::set<std::string> rooms_seen;
+  // Rooms left out of the gauges (development mode, beyond kMaxCheckRooms), each logged once.
+  std::set<std::string> rooms_left_out;
   // Per room, the series of its fingerprint values now exported (to remove when replaced).
   std::map<std::string, std::vector<prometheus::Labels>> room_series, alert_series;
   std::map<std::string, int64_t> latest_job;   // per room, the job the latest gauges show
@@ -202,6 +206,28 @@ void Metrics::SetRoomCheck(const std::string& room, const RoomCheckGauges& check
   std::lock_guard lock(m.check_mu);
   if (m.check_rooms ? !m.check_rooms->count(room)
                     : !m.rooms_seen.count(room) && m.rooms_seen.size() >= kMaxCheckRooms) {
+    // Said once per room (and the set bounded as the labels are), not dropped in silence.
+    constexpr size_t kMaxLogged = 1000;
+    if (m.rooms_left_out.size() < kMaxLogged && m.rooms_left_out.insert(room).second) {
+      if (m.check_rooms) {
+        spdlog::warn(
+            "/metrics: room {} has no room-check gauges: it is none of the rooms of "
+            "--tokens",
+            report::Escaped(room));
+      } else {
+        spdlog::warn(
+            "/metrics: room {} has no room-check gauges: without --tokens only the first "
+            "{} rooms checked get them (label values stay bounded; --tokens names the "
+            "rooms); {} rooms left out so far",
+            report::Escaped(room), kMaxCheckRooms, m.rooms_left_out.size());
+      }
+      if (m.rooms_left_out.size() == kMaxLogged) {
+        spdlog::warn(
+            "/metrics: {} rooms left out of the room-check gauges; further ones are not "
+            "logged",
+            kMaxLogged);
+      }
+    }
     return;
   }
   if (check.verdict < 0 || check.verdict > 2) return;

@@ -3,13 +3,11 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
-#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
-#include <string_view>
 
 #include "baseline_members.h"
 #include "job_study.h"
@@ -153,29 +151,36 @@ pb::RoomCheck NotChecked(const std::string& baseline, const std::string& why) {
   return c;
 }
 
-// The EWMA charts the room's previous check left; nothing for a fresh chart. A check stored
-// before the charts were kept has none: its EWMA is rebuilt from every earlier check once.
+// The fingerprint a stored check entered the charts with: as it was stored, or for a check
+// stored before it kept it, from its values' t (CheckedFingerprint).
+Fingerprint ChartedFingerprint(const pb::RoomCheck& c, const pb::Baseline& b) {
+  if (c.session().empty()) return CheckedFingerprint(c, b);
+  Fingerprint f;
+  for (const pb::ChannelFingerprintValue& v : c.session()) {
+    f.values.push_back({CurrentKey(v.key(), b.estimator()), v.value(), v.log_se()});
+  }
+  return f;
+}
+
+// The EWMA charts job `job_id` continues: the baseline's checks of lower job ids (the order
+// watch-dir submits a room's recordings in) replayed in id order, whatever order they were
+// stored in (two workers, a job re-queued after a crash: a short recording submitted after a
+// long one is checked first). A check stored late is thus charted at its place for every later
+// check; a later job checked before it keeps the verdict it was given (README "Watching a room
+// over time"). Repeats and not_checked jobs are no sessions.
 std::vector<EwmaChart> PreviousCharts(JobStore& store, const BaselineRecord& active,
                                       const pb::Baseline& b, const Baseline& baseline,
                                       int64_t job_id) {
-  const std::optional<CheckRecord> latest = store.LatestCheck(active.id, job_id);
-  pb::RoomCheck c;
-  if (!latest || !CheckToProto(*latest, &c)) return {};
-  std::vector<EwmaChart> charts;
-  for (const pb::EwmaChart& e : c.charts()) charts.push_back({e.key(), e.ewma(), e.sessions()});
-  if (!charts.empty() || c.values().empty()) return charts;
-  std::vector<EwmaChart> replayed;
+  std::vector<ChartedSession> sessions;
   for (const CheckRecord& earlier : store.ListChecks(active.id)) {
     pb::RoomCheck e;
-    if (earlier.job_id == job_id || earlier.verdict == "not_checked" ||
+    if (earlier.job_id >= job_id || earlier.verdict == "not_checked" ||
         !CheckToProto(earlier, &e) || !e.repeat_of().empty()) {
       continue;
     }
-    if (const Fingerprint f = CheckedFingerprint(e, b); HasBaselineValue(baseline, f)) {
-      replayed = CheckNextSession(baseline, f, replayed, CheckOptions{}).charts;
-    }
+    sessions.push_back({earlier.job_id, ChartedFingerprint(e, b)});
   }
-  return replayed;
+  return ChartsBefore(baseline, std::move(sessions), job_id, CheckOptions{});
 }
 
 pb::RoomCheck CheckToApi(const RoomCheck& c, const pb::Baseline& b) {
@@ -231,25 +236,12 @@ pb::RoomCheck CheckAgainst(JobStore& store, const BaselineRecord& active, const 
   const std::vector<std::string> want = FingerprintWords(
       StoredWordsAsUsed(store, b, {b.analysis_options().begin(), b.analysis_options().end()}),
       *estimator);
-  if (const std::string differs = DifferingWord(
-          FingerprintWords(EffectiveWords(SpecWords(meta.spec), analysis), *estimator), want,
-          "the baseline has");
-      !differs.empty()) {
-    // A rate read from the file is no flag of this job: say how it was recorded.
-    constexpr std::string_view kRate = "--rate ", kTheirs = " where the baseline has --rate ";
-    const size_t theirs = differs.find(kTheirs);
-    const auto is_number = [](const std::string& v) {
-      return !v.empty() && std::isdigit(static_cast<unsigned char>(v.front()));
-    };
-    const std::string mine_hz = theirs == std::string::npos || !differs.starts_with(kRate)
-                                    ? ""
-                                    : differs.substr(kRate.size(), theirs - kRate.size());
-    const std::string members_hz = mine_hz.empty() ? "" : differs.substr(theirs + kTheirs.size());
-    if (!meta.spec.has_rate_hz() && is_number(mine_hz) && is_number(members_hz)) {
-      return NotChecked(b.name(), "recorded at " + mine_hz + " Hz; the members are " + members_hz +
-                                      " Hz (a check compares sessions of one rate)");
-    }
-    return NotChecked(b.name(), "analysed with " + differs);
+  const std::vector<std::string> mine =
+      FingerprintWords(EffectiveWords(SpecWords(meta.spec), analysis), *estimator);
+  if (const std::string why = AnalysedDifferently(mine, want, "the baseline has", "the members",
+                                                  meta.spec.has_rate_hz());
+      !why.empty()) {
+    return NotChecked(b.name(), why);
   }
   if (const std::string why = NotStatic(analysis); !why.empty()) return NotChecked(b.name(), why);
   const std::string digest = RecordingDigest(job, meta);
@@ -278,6 +270,12 @@ pb::RoomCheck CheckAgainst(JobStore& store, const BaselineRecord& active, const 
   }
   out.set_recording_sha256(digest);
   out.set_repeat_of(repeat_of);
+  for (const FingerprintValue& v : session.values) {
+    pb::ChannelFingerprintValue* p = out.add_session();
+    p->set_key(v.key);
+    p->set_value(v.value);
+    p->set_log_se(v.log_se);
+  }
   if (match) {
     for (const std::string& n : match->notes) out.add_notes(n);
   }
@@ -512,6 +510,27 @@ void RestoreRoomChecks(JobStore& store, Metrics& metrics) {
 void ReexportRoomChecks(JobStore& store, Metrics& metrics, const std::string& room) {
   metrics.ClearRoomCheck(room);
   ExportStoredChecks(store, metrics, room);
+}
+
+void StoredCheckRefresher::Refresh(JobStore& store, Metrics& metrics) {
+  std::map<std::string, std::vector<std::array<int64_t, 3>>> now;
+  try {
+    for (const BaselineRecord& b : store.ListBaselines("")) {
+      const std::optional<CheckRecord> latest = store.LatestCheck(b.id, 0);
+      now[b.room].push_back({b.id, latest ? latest->job_id : 0, latest ? latest->create_ms : 0});
+    }
+  } catch (const StoreError& e) {
+    spdlog::error("store: reading the rooms' newest checks for /metrics: {}", e.what());
+    return;
+  }
+  for (const auto& [room, state] : seen_) {
+    if (!now.count(room)) metrics.ClearRoomCheck(room);  // its last baseline was deleted
+  }
+  for (const auto& [room, state] : now) {
+    const auto was = seen_.find(room);
+    if (was == seen_.end() || was->second != state) ReexportRoomChecks(store, metrics, room);
+  }
+  seen_ = std::move(now);
 }
 
 bool CheckToProto(const CheckRecord& record, pb::RoomCheck* check) {

@@ -4,7 +4,9 @@
 // that succeeds afterwards is checked against the room's newest baseline before its result is
 // stored, so the check is there as soon as the job is SUCCEEDED.
 
+#include <array>
 #include <cstdint>
+#include <map>
 #include <optional>
 #include <string>
 #include <utility>
@@ -63,6 +65,20 @@ void RestoreRoomChecks(JobStore& store, Metrics& metrics);
 // The room's gauges again from the checks against its remaining baselines, as at a restart
 // (after DeleteBaseline: the deleted baseline's checks leave /metrics at once).
 void ReexportRoomChecks(JobStore& store, Metrics& metrics, const std::string& room);
+
+// The rooms' gauges as the store has them, for replicas sharing one store (PostgreSQL), where
+// each replica sees only the checks it ran: at each call (each scrape), a room whose baselines
+// or newest stored check changed since the last call (another replica checked a job or deleted
+// a baseline) gets its gauges again from the store (ReexportRoomChecks); otherwise one indexed
+// read per baseline. A store failure is logged and the gauges stay. One caller at a time.
+class StoredCheckRefresher {
+ public:
+  void Refresh(JobStore& store, Metrics& metrics);
+
+ private:
+  // Per room, each baseline's id and its newest stored check (job id, time): what changed.
+  std::map<std::string, std::vector<std::array<int64_t, 3>>> seen_;
+};
 
 // The stored check as the API shows it; false (and a warning in the log) when it is corrupt.
 bool CheckToProto(const CheckRecord& record, pb::RoomCheck* check);

@@ -37,6 +37,8 @@ mocapnoise_test(fit_test SOURCES fit_test.cc LIBS mocapnoise_core)
 mocapnoise_test(compare_study_test SOURCES compare_study_test.cc LIBS mocapnoise_report)
 mocapnoise_test(monitor_test SOURCES monitor_test.cc LIBS mocapnoise_core)
 mocapnoise_test(room_short_session_test SOURCES room_short_session_test.cc LIBS mocapnoise_core)
+mocapnoise_test(room_chart_order_test SOURCES room_chart_order_test.cc LIBS mocapnoise_core)
+mocapnoise_test(room_warn_rate_test SOURCES room_warn_rate_test.cc LIBS mocapnoise_core)
 mocapnoise_test(recovery_test SOURCES recovery_test.cc LIBS mocapnoise_core)
 mocapnoise_test(avar_correlation_test SOURCES avar_correlation_test.cc LIBS mocapnoise_core)
 mocapnoise_test(model_average_test SOURCES model_average_test.cc LIBS mocapnoise_core)
@@ -127,7 +129,7 @@ if(MOCAPNOISE_BUILD_SERVICE AND MOCAPNOISE_BUILD_CLIENT)
   add_custom_target(mocapnoise_python_stubs ALL
     DEPENDS ${py_stubs}/mocapnoise/v1/noise_analysis_service_pb2_grpc.py)
   foreach(suite api options errors durability security bad_input load config ops soak replicas
-                monitor_findings monitor_tester
+                monitor_findings monitor_tester monitor_outside
                 cancel_reasons stream_float stream_files web
                 hardening_identity hardening_disk hardening_limits hardening_amplification
                 hardening_connections study

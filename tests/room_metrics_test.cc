@@ -3,8 +3,12 @@
 // values, and a room's series replaced by its next check.
 
 #include <gtest/gtest.h>
+#include <spdlog/sinks/ostream_sink.h>
+#include <spdlog/spdlog.h>
 
+#include <memory>
 #include <regex>
+#include <sstream>
 #include <string>
 
 #include "baseline_members.h"
@@ -100,6 +104,33 @@ TEST(RoomMetrics, WithoutTokensTheRoomsAndValuesAreBounded) {
             static_cast<int>(Metrics::kMaxCheckRooms * Metrics::kMaxCheckKeys));
   m.SetRoomCheck("room0", {2, 1010, 2, 5, many});  // a room already shown keeps being updated
   EXPECT_TRUE(Has(m.Scrape(), "mocapnoise_room_check_verdict{room=\"room0\"} 2"));
+}
+
+// Issue 13 (outside tester, 10): the rooms beyond kMaxCheckRooms were dropped in silence. Each
+// is logged once, naming the room, the limit and --tokens.
+TEST(RoomMetrics, ARoomLeftOutIsLoggedOnce) {
+  std::ostringstream log;
+  auto sink = std::make_shared<spdlog::sinks::ostream_sink_mt>(log);
+  const std::shared_ptr<spdlog::logger> before = spdlog::default_logger();
+  spdlog::set_default_logger(std::make_shared<spdlog::logger>("test", sink));
+  Metrics m;
+  for (size_t r = 0; r < Metrics::kMaxCheckRooms + 2; ++r) {
+    for (int again = 0; again < 3; ++again) {
+      m.SetRoomCheck("room" + std::to_string(r), {1, 1000, 1, 5, {{"x", "adev", "1s", 1, 0, 0}}});
+    }
+  }
+  spdlog::set_default_logger(before);
+  const std::string text = log.str();
+  const std::string first = "room" + std::to_string(Metrics::kMaxCheckRooms);
+  EXPECT_EQ(text.find("room63 "), std::string::npos) << text;
+  for (const std::string& room : {first, "room" + std::to_string(Metrics::kMaxCheckRooms + 1)}) {
+    const size_t at = text.find("room " + room + " has no room-check gauges");
+    ASSERT_NE(at, std::string::npos) << text;
+    EXPECT_EQ(text.find("room " + room + " has", at + 1), std::string::npos) << "once: " << text;
+  }
+  EXPECT_NE(text.find("without --tokens only the first 64 rooms checked get them"),
+            std::string::npos)
+      << text;
 }
 
 // An outside tester's find: an alerted job followed within the rules' `for:` by another job of

@@ -70,5 +70,45 @@ TEST(EffectiveWords, TotdevBiasCorrectionAtAlphaZeroIsOff) {
             "");
 }
 
+// Issue 13 (outside tester, 6 and 7): why a job is left out of a baseline (--last) or not
+// checked, in the words of what happened: a C3D recorded at 120 Hz, not a --rate nobody gave,
+// and a unit against members whose files name none.
+TEST(AnalysedDifferently, ARateFromTheFileIsSaidAsRecorded) {
+  const auto none = Words("(from the file)", "(not given)", "(identified)", false);
+  const nlohmann::json c3d120 = {{"input", {{"unit", "mm"}, {"rate_hz", 120.0}}}};
+  const auto job = FingerprintWords(EffectiveWords(none, c3d120), Estimator::kOadev);
+  const auto members = FingerprintWords(EffectiveWords(none, kFileMm100), Estimator::kOadev);
+  EXPECT_EQ(AnalysedDifferently(job, members, "the members have", "the members", false),
+            "recorded at 120 Hz; the members are 100 Hz (a check compares sessions of one rate)");
+  // A --rate given is the flag that differs.
+  EXPECT_EQ(AnalysedDifferently(job, members, "the members have", "the members", true),
+            "analysed with --rate 120 where the members have --rate 100");
+  EXPECT_EQ(AnalysedDifferently(members, members, "the members have", "the members", false), "");
+}
+
+TEST(AnalysedDifferently, AUnitAgainstMembersWithoutOneIsSaidPlainly) {
+  const auto none = Words("(from the file)", "(not given)", "(identified)", false);
+  // A series file names no unit: its analysis has none, the word stays as given.
+  const nlohmann::json series = {{"input", {{"unit", ""}, {"rate_hz", 100.0}}}};
+  const auto members = FingerprintWords(EffectiveWords(none, series), Estimator::kOadev);
+  const auto job = FingerprintWords(
+      EffectiveWords(Words("mm", "(not given)", "(identified)", false), kFileMm100),
+      Estimator::kOadev);
+  const std::string why =
+      AnalysedDifferently(job, members, "the baseline has", "the members", false);
+  EXPECT_EQ(why,
+            "the members name no unit (their files give none and no --unit was given); this job "
+            "is in mm (--unit or its file): analyse both alike");
+  EXPECT_EQ(why.find("(from the file)"), std::string::npos) << why;
+  EXPECT_EQ(AnalysedDifferently(members, job, "the baseline has", "the members", false),
+            "this job's file names no unit (and no --unit was given); the members are in mm "
+            "(give --unit mm)");
+  // Two named units: the flags.
+  const nlohmann::json cm = {{"input", {{"unit", "cm"}, {"rate_hz", 100.0}}}};
+  EXPECT_EQ(AnalysedDifferently(FingerprintWords(EffectiveWords(none, cm), Estimator::kOadev), job,
+                                "the baseline has", "the members", false),
+            "analysed with --unit cm where the baseline has --unit mm");
+}
+
 }  // namespace
 }  // namespace mocapnoise::server

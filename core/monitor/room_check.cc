@@ -272,6 +272,20 @@ RoomCheck CheckNextSession(const Baseline& baseline, const Fingerprint& session,
   return out;
 }
 
+std::vector<EwmaChart> ChartsBefore(const Baseline& baseline, std::vector<ChartedSession> sessions,
+                                    int64_t job_id, const CheckOptions& options) {
+  std::erase_if(sessions, [&](const ChartedSession& s) { return s.job_id >= job_id; });
+  std::stable_sort(
+      sessions.begin(), sessions.end(),
+      [](const ChartedSession& a, const ChartedSession& b) { return a.job_id < b.job_id; });
+  std::vector<EwmaChart> charts;
+  for (const ChartedSession& s : sessions) {
+    if (!HasBaselineValue(baseline, s.fingerprint)) continue;  // checked nothing, moved nothing
+    charts = CheckNextSession(baseline, s.fingerprint, charts, options).charts;
+  }
+  return charts;
+}
+
 RoomCheck CheckSession(const Baseline& baseline, const std::vector<Fingerprint>& sessions,
                        const CheckOptions& options) {
   if (sessions.empty()) throw SpecError("no session to check");

@@ -22,6 +22,7 @@
 // filtering?). A session's false-alert chance is at most about 2 alert_alpha.
 
 #include <cstddef>
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
@@ -136,6 +137,19 @@ RoomCheck CheckSession(const Baseline& baseline, const std::vector<Fingerprint>&
 // SpecError when the session has no baseline key.
 RoomCheck CheckNextSession(const Baseline& baseline, const Fingerprint& session,
                            const std::vector<EwmaChart>& charts, const CheckOptions& options);
+
+// A session as a chart counts it: its job's id (the order the charts run in: watch-dir submits
+// a room's recordings in recording order) and its fingerprint on the baseline's scale.
+struct ChartedSession {
+  int64_t job_id = 0;
+  Fingerprint fingerprint;
+};
+// The charts the next check of job `job_id` starts from: the sessions of lower job id replayed
+// in id order (CheckNextSession: lambda, a restart after an alerted session), however late
+// their checks were stored (two workers, a job re-queued after a crash). Sessions with none of
+// the baseline's values move nothing; those of job_id or higher are left out.
+std::vector<EwmaChart> ChartsBefore(const Baseline& baseline, std::vector<ChartedSession> sessions,
+                                    int64_t job_id, const CheckOptions& options);
 
 // Whether the session has some value of the baseline (a session without is not checked and
 // leaves the charts as they are).
