@@ -79,7 +79,7 @@ class MonitorOutsideTest(unittest.TestCase):
     def test_1_the_chart_runs_in_job_id_order(self):
         # A long recording (a slow fit) submitted first, a short one while it runs: the short
         # one is checked first. Room b gets the same recordings one after the other.
-        long = self.recording("long", 950, duration_s=1800)
+        long = self.recording("long", 950, duration_s=3600)
         short = self.recording("short", 951)
         third = self.recording("third", 952)
         in_order = {}
