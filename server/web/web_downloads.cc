@@ -6,10 +6,9 @@
 #include <sstream>
 #include <string>
 
-#include "mocapnoise/api/check_json.h"
+#include "convert.h"
 #include "mocapnoise/report/analysis_csv.h"
 #include "plot/plot.h"
-#include "room_baseline.h"
 #include "web/web_jobs_api.h"
 
 namespace mocapnoise::server::web {
@@ -21,14 +20,8 @@ Reply JobsApi::Download(const Identity& caller, int64_t id, DownloadKind kind) {
   if (!analysis.is_object() || !analysis.contains("channels")) {
     return ErrorReply(500, "the stored result of " + JobName(id) + " is not an analysis");
   }
-  // As `result` does (client/query_commands.cc): the check against the room's baseline goes
-  // with the result, and the plot draws its band.
-  if (std::optional<JobRecord> job = store_.GetJob(id); job && job->check) {
-    v1::RoomCheck check;
-    if (CheckToProto(*job->check, &check) && api::HasCheck(check)) {
-      analysis["room_check"] = api::CheckJson(check);
-    }
-  }
+  // Result gave the check against the room's baseline under "room_check" (as `result` does):
+  // the CSV has its block, the plot draws its band.
   const std::string base = "job-" + std::to_string(id);
   Reply r;
   if (kind == DownloadKind::kCsv) {

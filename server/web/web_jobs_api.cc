@@ -10,8 +10,10 @@
 
 #include "call_support.h"
 #include "convert.h"
+#include "mocapnoise/api/check_json.h"
 #include "mocapnoise/api/job_state.h"
 #include "require_role.h"
+#include "room_baseline.h"
 #include "web/web_compress.h"
 
 namespace mocapnoise::server::web {
@@ -34,6 +36,8 @@ int HttpStatus(grpc::StatusCode code) {
     case grpc::StatusCode::NOT_FOUND:
       return 404;
     case grpc::StatusCode::FAILED_PRECONDITION:
+    case grpc::StatusCode::ALREADY_EXISTS:  // a request_id reused for another file: a conflict
+    case grpc::StatusCode::ABORTED:
       return 409;
     case grpc::StatusCode::RESOURCE_EXHAUSTED:
       return 429;
@@ -108,8 +112,8 @@ bool JobsApi::Visible(const Identity& caller, int64_t id, bool submit, JobRecord
   }
   if (id < 0) {  // IdOf: more digits than an int64 holds
     *refusal = ErrorReply(404,
-                          "invalid job id: a job id is a whole number of at most 19 digits "
-                          "(up to 9223372036854775807)");
+                          "invalid job id: a job id is a whole number from 1 to "
+                          "9223372036854775807 (leading zeros allowed)");
     return false;
   }
   std::optional<JobRecord> found = id > 0 ? store_.GetJob(id) : std::nullopt;
@@ -255,20 +259,40 @@ Reply JobsApi::Result(const Identity& caller, int64_t id) {
       return ErrorReply(409, JobName(id) + " is " + JobStateName(job.state) +
                                  "; a result exists once it SUCCEEDED");
     }
+    // As `result --json` (client/query_commands.cc): the check against the room's baseline
+    // goes with the result under "room_check". A check may come after the job SUCCEEDED: the
+    // cached copy is the one made with the same check.
+    std::string check_json;
+    if (job.check) {
+      v1::RoomCheck check;
+      if (CheckToProto(*job.check, &check) && api::HasCheck(check)) {
+        check_json = api::CheckJson(check).dump();
+      }
+    }
     {
       std::lock_guard lock(cache_mu_);
       for (const CachedResult& c : cache_) {
-        if (c.id == id) return Reply{200, *c.plain, "application/json", c.gzipped};
+        if (c.id == id && c.check_json == check_json) {
+          return Reply{200, *c.plain, "application/json", c.gzipped};
+        }
       }
     }
     std::optional<std::string> result = store_.GetResult(id);
     if (!result) return ErrorReply(500, "the result of " + JobName(id) + " is missing");
+    if (!check_json.empty()) {
+      nlohmann::json analysis = nlohmann::json::parse(*result, nullptr, false);
+      if (!analysis.is_object()) {
+        return ErrorReply(500, "the stored result of " + JobName(id) + " is not an analysis");
+      }
+      analysis["room_check"] = nlohmann::json::parse(check_json);
+      *result = analysis.dump();
+    }
     auto plain = std::make_shared<const std::string>(std::move(*result));
     auto gzipped = std::make_shared<const std::string>(Gzip(*plain));
     {
       std::lock_guard lock(cache_mu_);
       std::erase_if(cache_, [id](const CachedResult& c) { return c.id == id; });
-      cache_.push_front({id, plain, gzipped});
+      cache_.push_front({id, check_json, plain, gzipped});
       if (cache_.size() > kCachedResults) cache_.pop_back();
     }
     return Reply{200, *plain, "application/json", gzipped};

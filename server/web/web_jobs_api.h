@@ -82,6 +82,7 @@ class JobsApi {
   // SUCCEEDED, and a job page (600 kB for 7 channels with --dynamic) is opened again and again.
   struct CachedResult {
     int64_t id = 0;
+    std::string check_json;  // the room check it carries under "room_check" ("" none)
     std::shared_ptr<const std::string> plain, gzipped;
   };
   static constexpr size_t kCachedResults = 8;

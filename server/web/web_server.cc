@@ -33,6 +33,12 @@ constexpr std::pair<const char*, const char*> kPages[] = {
     {"/login", "login.html"}, {"/upload", "upload.html"}, {"/studies", "study.html"},
 };
 
+// Connections served at once (one thread each), the idle time after which a keep-alive
+// connection is closed and the longest wait for any read or write of a request.
+constexpr size_t kWebThreads = 64;
+constexpr std::chrono::seconds kKeepAliveTimeout{2};
+constexpr std::chrono::seconds kReadTimeout{5};
+
 std::unique_ptr<httplib::Server> MakeHttp(const WebOptions& o) {
   if (o.tls_cert.empty()) return std::make_unique<httplib::Server>();
   auto https = std::make_unique<httplib::SSLServer>(
@@ -188,8 +194,10 @@ struct WebServer::Impl {
   template <typename F>
   void Authorized(const httplib::Request& req, httplib::Response& res, F f) {
     const bool bearer = !req.get_header_value("Authorization").empty();
-    if (bearer && auth.enabled() && Throttled(req, res, "bearer")) return;
     const Caller caller = auth.Identify(Credentials(req));
+    // Only unknown tokens are slowed: a script with a valid token from an address that also
+    // sent unknown ones (a colleague's typo on the same host) is let through.
+    if (bearer && auth.enabled() && caller.status == 401 && Throttled(req, res, "bearer")) return;
     if (caller.status != 200) {
       if (bearer && caller.status == 401) LoginFailed(req, "bearer", "unknown_token", caller.why);
       Write(req, res, ErrorReply(caller.status, caller.why));
@@ -232,6 +240,68 @@ struct WebServer::Impl {
     return Reply{200, json{{"authenticated", true}, {"room", id->room}}.dump()};
   }
 
+  void LoginRoute(const httplib::Request& req, httplib::Response& res) {
+    if (auth.enabled() && Throttled(req, res, "login")) return;
+    Write(req, res, Login(req, res));
+  }
+
+  void Logout(const httplib::Request& req, httplib::Response& res) {
+    Authorized(req, res, [&](const Caller&) {
+      sessions.Remove(CookieValue(req.get_header_value("Cookie"), kSessionCookie));
+      res.set_header("Set-Cookie", std::string(kSessionCookie) +
+                                       "=; Path=/; HttpOnly; SameSite=Strict; Max-Age=0");
+      return Reply{200, "{}"};
+    });
+  }
+
+  // A request httplib would refuse with a bare 400 before routing, answered with its reason:
+  // a POST with neither Content-Length nor Transfer-Encoding (curl -X POST) to a route that
+  // needs no body, or a multipart body without its boundary. False: not such a request.
+  bool BodylessOrMalformed(const httplib::Request& req, httplib::Response& res) {
+    if (req.method != "POST") return false;
+    const std::string type = req.get_header_value("Content-Type");
+    if (type.rfind("multipart/form-data", 0) == 0 && type.find("boundary=") == std::string::npos) {
+      if (req.path == "/login") LoginFailed(req, "login", "malformed", "multipart, no boundary");
+      Write(req, res,
+            ErrorReply(400, "a multipart/form-data body without its boundary cannot be read; " +
+                                std::string(req.path == "/login"
+                                                ? "POST /login expects application/json"
+                                                : "this server takes JSON, and the file itself "
+                                                  "as the body of /api/upload")));
+      return true;
+    }
+    if (req.has_header("Content-Length") || req.has_header("Transfer-Encoding")) return false;
+    // A cancel, a logout and a login without a body get the answer they would get with one.
+    static const std::regex kCancel(R"(/api/jobs/(\d+)/cancel)");
+    std::smatch m;
+    if (std::regex_match(req.path, m, kCancel)) {
+      int64_t id = -1;
+      try {
+        id = std::stoll(m[1].str());
+      } catch (const std::exception&) {
+        id = -1;  // out of range: an invalid id, as IdOf
+      }
+      Authorized(req, res, [&](const Caller& c) { return jobs.Cancel(c.identity, id); });
+    } else if (req.path == "/logout") {
+      Logout(req, res);
+    } else if (req.path == "/login") {
+      LoginRoute(req, res);
+    } else if (req.path == "/api/upload") {
+      Write(req, res,
+            ErrorReply(411,
+                       "POST /api/upload needs the file as its body, with Content-Length "
+                       "or Transfer-Encoding: chunked"));
+    } else {
+      return false;
+    }
+    return true;
+  }
+
+  static Reply EmptyUpload() {
+    return ErrorReply(400,
+                      "the upload is empty: POST /api/upload takes the file's bytes as its body");
+  }
+
   // The body is the file; what the gRPC header carries comes in the query.
   Reply Upload(const httplib::Request& req, const Caller& c, const httplib::ContentReader& reader) {
     if (!uploads) return ErrorReply(503, "uploads are not available on this server");
@@ -249,14 +319,29 @@ struct WebServer::Impl {
                                  " bytes; this server accepts at most " +
                                  std::to_string(options.max_upload_bytes) + " (--max-upload-mb)");
     }
+    if (req.has_header("Content-Length") && u.size_bytes == 0) return EmptyUpload();
     for (const std::string& kv : QueryValues(req.target, "label")) {
       const size_t eq = kv.find('=');
       if (eq == std::string::npos || eq == 0) return ErrorReply(400, "label must be key=value");
       u.labels[kv.substr(0, eq)] = kv.substr(eq + 1);
     }
-    return uploads->Upload(u, [&reader](const std::function<bool(const char*, size_t)>& receive) {
-      return reader([&receive](const char* data, size_t n) { return receive(data, n); });
-    });
+    // A chunked body declares no length: counted as it comes, and 413 once over the limit.
+    uint64_t received = 0;
+    const uint64_t limit = options.max_upload_bytes;
+    Reply r = uploads->Upload(
+        u, [&reader, &received, limit](const std::function<bool(const char*, size_t)>& receive) {
+          return reader([&](const char* data, size_t n) {
+            received += n;
+            return received <= limit && receive(data, n);
+          });
+        });
+    // No byte at all: said as the web's, not the service's gRPC message (which names GetUpload).
+    if (received == 0 && r.status != 200) return EmptyUpload();
+    if (received > limit) {
+      return ErrorReply(413, "the file is more than " + std::to_string(limit) +
+                                 " bytes, the most this server accepts (--max-upload-mb)");
+    }
+    return r;
   }
 
   Reply Study(const httplib::Request& req, const Caller& c) {
@@ -318,17 +403,10 @@ struct WebServer::Impl {
   // The login and the JSON API (web_jobs_api.h).
   void ApiRoutes() {
     http->Post("/login", [this](const httplib::Request& req, httplib::Response& res) {
-      if (auth.enabled() && Throttled(req, res, "login")) return;
-      Write(req, res, Login(req, res));
+      LoginRoute(req, res);
     });
-    http->Post("/logout", [this](const httplib::Request& req, httplib::Response& res) {
-      Authorized(req, res, [&](const Caller&) {
-        sessions.Remove(CookieValue(req.get_header_value("Cookie"), kSessionCookie));
-        res.set_header("Set-Cookie", std::string(kSessionCookie) +
-                                         "=; Path=/; HttpOnly; SameSite=Strict; Max-Age=0");
-        return Reply{200, "{}"};
-      });
-    });
+    http->Post("/logout",
+               [this](const httplib::Request& req, httplib::Response& res) { Logout(req, res); });
     http->Get("/api/session", [this](const httplib::Request& req, httplib::Response& res) {
       Authorized(req, res, [this](const Caller& c) { return Session(c); });
     });
@@ -400,6 +478,15 @@ struct WebServer::Impl {
     // httplib closes a keep-alive connection after 5 requests; a page with its scripts and its
     // polling makes more than that each few seconds.
     http->set_keep_alive_max_count(1000);
+    // Each open connection holds one of httplib's threads until it closes, idle or not (its
+    // default pool: 8 threads on this 2-core machine, so 8 idle keep-alive or trickling clients
+    // stalled every other one). A larger pool, idle connections closed after 2 s (a page polls
+    // every 1 to 3 s and reconnects at once) and a 5 s read timeout bound what a few hostile or
+    // forgotten clients can hold (README "Web interface": limits).
+    http->new_task_queue = [] { return new httplib::ThreadPool(kWebThreads); };
+    http->set_keep_alive_timeout(kKeepAliveTimeout.count());
+    http->set_read_timeout(kReadTimeout);
+    http->set_write_timeout(kReadTimeout);
     // Only an upload may have a large body; every other request is read whole into memory.
     http->set_payload_max_length(options.max_upload_bytes + (size_t{1} << 20));
     const bool loopback_only = options.tokens == nullptr;
@@ -423,22 +510,7 @@ struct WebServer::Impl {
                   ErrorReply(413, "a request body of more than 64 KiB is for /api/upload only"));
             return httplib::Server::HandlerResponse::Handled;
           }
-          // httplib answers a POST with neither Content-Length nor Transfer-Encoding with a bare
-          // 400 before routing it; a cancel has no body, so it is answered here with its real
-          // reason (401, 403, 404) or done.
-          static const std::regex kCancel(R"(/api/jobs/(\d+)/cancel)");
-          std::smatch m;
-          if (req.method == "POST" && !req.has_header("Content-Length") &&
-              !req.has_header("Transfer-Encoding") && std::regex_match(req.path, m, kCancel)) {
-            int64_t id = -1;
-            try {
-              id = std::stoll(m[1].str());
-            } catch (const std::exception&) {
-              id = -1;  // out of range: an invalid id, as IdOf
-            }
-            Authorized(req, res, [&](const Caller& c) { return jobs.Cancel(c.identity, id); });
-            return httplib::Server::HandlerResponse::Handled;
-          }
+          if (BodylessOrMalformed(req, res)) return httplib::Server::HandlerResponse::Handled;
           return httplib::Server::HandlerResponse::Unhandled;
         });
     PageRoutes();

@@ -5,6 +5,7 @@ The pages themselves are tested in Chromium (tests/web/, ctest web_browser)."""
 import http.client
 import json
 import os
+import socket
 import ssl
 import tempfile
 import time
@@ -215,6 +216,182 @@ class WebMtlsTest(unittest.TestCase):
                 c = http.client.HTTPSConnection("127.0.0.1", web_port, context=with_cert, timeout=5)
                 c.request("GET", "/login")
                 self.assertEqual(c.getresponse().status, 200)
+
+
+FIXTURE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "data",
+                       "static_two_markers.c3d")
+
+
+def raw_request(port, data, timeout_s=10):
+    """Sends `data` as it is and returns (status, body) of the reply."""
+    with socket.create_connection(("127.0.0.1", port), timeout=timeout_s) as s:
+        s.sendall(data)
+        reply = b""
+        while b"\r\n\r\n" not in reply:
+            part = s.recv(65536)
+            if not part:
+                break
+            reply += part
+        head, _, body = reply.partition(b"\r\n\r\n")
+        length = [int(line.split(b":")[1]) for line in head.split(b"\r\n")
+                  if line.lower().startswith(b"content-length:")]
+        while length and len(body) < length[0]:
+            part = s.recv(65536)
+            if not part:
+                break
+            body += part
+        return int(head.split(b" ")[1]), body.decode()
+
+
+class WebLimitsTest(unittest.TestCase):
+    """An outside tester's finds on the plain-HTTP web port with tokens: idle and trickling
+    connections stalled everybody, upload refusals had retry codes, bodyless POSTs a bare 400."""
+
+    @classmethod
+    def setUpClass(cls):
+        cls.tmp = tempfile.TemporaryDirectory()
+        tokens = os.path.join(cls.tmp.name, "tokens.json")
+        harness.write_tokens(tokens, TOKENS)
+        cls.web_port, cls.admin_port = harness.free_port(), harness.free_port()
+        cls.server = harness.Server("--tokens", tokens, "--web-listen", f"127.0.0.1:{cls.web_port}",
+                                    "--admin-listen", f"127.0.0.1:{cls.admin_port}",
+                                    "--max-upload-mb", "1").start()
+        wait_port(cls.web_port)
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.server.close()
+        cls.tmp.cleanup()
+
+    def request(self, method, path, body=None, headers=None, **kw):
+        c = http.client.HTTPConnection("127.0.0.1", self.web_port, timeout=20)
+        c.request(method, path, body=body, headers=headers or {}, **kw)
+        r = c.getresponse()
+        return r.status, r.read().decode()
+
+    def test_idle_and_trickling_connections_do_not_stall_a_new_request(self):
+        # 16 idle keep-alive connections and 16 sending one header line a second (slowloris):
+        # httplib's default pool (8 threads here) had every new request wait for them.
+        idle = []
+        for _ in range(16):
+            c = http.client.HTTPConnection("127.0.0.1", self.web_port, timeout=20)
+            c.request("GET", "/api/session", headers={"Authorization": "Bearer web-b"})
+            c.getresponse().read()
+            idle.append(c)
+        slow = []
+        for _ in range(16):
+            s = socket.create_connection(("127.0.0.1", self.web_port))
+            s.sendall(b"GET / HTTP/1.1\r\nHost: 127.0.0.1\r\n")
+            slow.append(s)
+        try:
+            for k in range(4):
+                time.sleep(1)
+                for s in slow:
+                    s.sendall(f"X-Slow-{k}: a\r\n".encode())
+                t = time.monotonic()
+                status, _ = self.request("GET", "/login")
+                took_s = time.monotonic() - t
+                self.assertEqual(status, 200)
+                self.assertLess(took_s, 1.0, f"GET /login took {took_s:.2f} s")
+            # An idle keep-alive connection is closed by the server after 2 s.
+            with socket.create_connection(("127.0.0.1", self.web_port), timeout=10) as s:
+                s.sendall(b"GET /login HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n")
+                t = time.monotonic()
+                while s.recv(65536):
+                    pass
+                self.assertLess(time.monotonic() - t, 4.0)
+        finally:
+            for s in slow:
+                s.close()
+            for c in idle:
+                c.close()
+
+    def test_upload_refusals_say_conflict_and_too_large_not_retry_later(self):
+        data = open(FIXTURE, "rb").read()
+        auth = {"Authorization": "Bearer web-a"}
+        q = "/api/upload?file_name=a.c3d&request_id=limits-reused"
+        status, body = self.request("POST", q, data, auth)
+        self.assertEqual(status, 200, body)
+        # The same request_id with another file: 409 with the reason (503 made scripts retry).
+        status, body = self.request("POST", q, data[:-512] + bytes(512), auth)
+        self.assertEqual(status, 409, body)
+        self.assertIn("request_id limits-reused", json.loads(body)["error"])
+        # A chunked body over --max-upload-mb 1: 413 (429 said "retry later").
+        chunks = (bytes(64 << 10) for _ in range(40))
+        status, body = self.request("POST", "/api/upload?file_name=b.c3d&request_id=limits-big",
+                                    chunks, auth, encode_chunked=True)
+        self.assertEqual(status, 413, body)
+        self.assertIn("--max-upload-mb", json.loads(body)["error"])
+        # No byte: the web's words, not the service's gRPC message.
+        for extra in ({"Content-Length": "0"}, {"Transfer-Encoding": "chunked"}):
+            status, body = self.request("POST", "/api/upload?file_name=c.c3d&request_id=limits-0",
+                                        iter([]) if "Transfer-Encoding" in extra else b"",
+                                        dict(auth, **extra),
+                                        encode_chunked="Transfer-Encoding" in extra)
+            self.assertEqual(status, 400, f"{extra}: {body}")
+            self.assertIn("the upload is empty", body)
+            self.assertNotIn("GetUpload", body)
+
+    def metric(self, reason, via="login"):
+        c = http.client.HTTPConnection("127.0.0.1", self.admin_port, timeout=10)
+        c.request("GET", "/metrics")
+        text = c.getresponse().read().decode()
+        key = f'mocapnoise_web_login_failures_total{{reason="{reason}",via="{via}"}} '
+        lines = [line for line in text.splitlines() if line.startswith(key)]
+        return float(lines[0].split()[-1]) if lines else 0.0
+
+    def test_bodyless_and_boundaryless_posts_get_their_real_answers(self):
+        host = f"Host: 127.0.0.1:{self.web_port}\r\n".encode()
+        status, body = raw_request(self.web_port, b"POST /logout HTTP/1.1\r\n" + host + b"\r\n")
+        self.assertEqual(status, 401, body)
+        self.assertIn("not logged in", body)
+        status, body = raw_request(self.web_port, b"POST /login HTTP/1.1\r\n" + host + b"\r\n")
+        self.assertEqual(status, 415, body)
+        self.assertIn("application/json", body)
+        status, body = raw_request(self.web_port, b"POST /api/upload?file_name=a&request_id=x "
+                                   b"HTTP/1.1\r\nAuthorization: Bearer web-a\r\n" + host + b"\r\n")
+        self.assertEqual(status, 411, body)
+        before = self.metric("malformed")
+        status, body = self.request("POST", "/login", "--x--",
+                                    {"Content-Type": "multipart/form-data"})
+        self.assertEqual(status, 400, body)
+        self.assertIn("without its boundary", body)
+        self.assertEqual(self.metric("malformed"), before + 1)
+        self.assertNotIn('"HTTP 400"', body)
+
+    def test_job_ids_with_leading_zeros_are_accepted_as_the_message_says(self):
+        auth = {"Authorization": "Bearer web-a"}
+        status, body = self.request("GET", "/api/jobs/" + "0" * 24 + "1", headers=auth)
+        self.assertEqual(status, 404, body)
+        self.assertIn("jobs/1 does not exist", body)
+        status, body = self.request("GET", "/api/jobs/" + "9" * 25, headers=auth)
+        self.assertEqual(status, 404, body)
+        self.assertIn("from 1 to 9223372036854775807 (leading zeros allowed)", body)
+        self.assertNotIn("19 digits", body)
+
+
+class WebThrottleTest(unittest.TestCase):
+    def test_a_valid_bearer_token_passes_while_unknown_ones_from_its_address_are_slowed(self):
+        with tempfile.TemporaryDirectory() as d:
+            tokens = os.path.join(d, "tokens.json")
+            harness.write_tokens(tokens, TOKENS)
+            web_port = harness.free_port()
+            with harness.Server("--tokens", tokens, "--web-listen", f"127.0.0.1:{web_port}"):
+                wait_port(web_port)
+
+                def get(token):
+                    c = http.client.HTTPConnection("127.0.0.1", web_port, timeout=10)
+                    c.request("GET", "/api/session", headers={"Authorization": "Bearer " + token})
+                    r = c.getresponse()
+                    return r.status, r.read().decode()
+
+                statuses = [get(f"guess-{k}")[0] for k in range(6)]
+                self.assertIn(429, statuses, statuses)
+                self.assertEqual(get("guess-again")[0], 429)
+                status, body = get("web-a")
+                self.assertEqual(status, 200, body)
+                self.assertEqual(json.loads(body)["room"], "room-a")
+                self.assertEqual(get("guess-more")[0], 429, "unknown tokens are still slowed")
 
 
 if __name__ == "__main__":
