@@ -327,16 +327,18 @@ struct WebServer::Impl {
     }
     // A chunked body declares no length: counted as it comes, and 413 once over the limit.
     uint64_t received = 0;
+    bool read_to_end = false;  // the body was read (not refused before), to its end
     const uint64_t limit = options.max_upload_bytes;
-    Reply r = uploads->Upload(
-        u, [&reader, &received, limit](const std::function<bool(const char*, size_t)>& receive) {
-          return reader([&](const char* data, size_t n) {
-            received += n;
-            return received <= limit && receive(data, n);
-          });
-        });
+    Reply r = uploads->Upload(u, [&reader, &received, &read_to_end,
+                                  limit](const std::function<bool(const char*, size_t)>& receive) {
+      read_to_end = reader([&](const char* data, size_t n) {
+        received += n;
+        return received <= limit && receive(data, n);
+      });
+      return read_to_end;
+    });
     // No byte at all: said as the web's, not the service's gRPC message (which names GetUpload).
-    if (received == 0 && r.status != 200) return EmptyUpload();
+    if (read_to_end && received == 0 && r.status != 200) return EmptyUpload();
     if (received > limit) {
       return ErrorReply(413, "the file is more than " + std::to_string(limit) +
                                  " bytes, the most this server accepts (--max-upload-mb)");
