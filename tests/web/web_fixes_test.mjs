@@ -565,7 +565,42 @@ test("the study's coefficient axis is scaled to the values, an undetectable term
   await context.close();
 });
 
-test('the jobs page shows "N of TOTAL" and pages to older jobs', async () => {
+test("an open-ended interval (ci95 [0, null]) is drawn cut and marked, off the axis' range, unjoined", async () => {
+  const { context, page } = await loggedIn();
+  const real = await api('/api/study?label=set=ref&by=cameras');
+  const open = structuredClone(real);
+  for (const ch of open.study.channels) {
+    // The tester's study: h_m2 fitted in most members, one undetectable (3e-14, [0, null]).
+    const h0 = ch.coefficients.h_0.value;
+    ch.coefficients = { units: ch.coefficients.units, h_0: { value: h0, ci95: h0.map((v) => [v * 0.9, v * 1.1]) },
+      h_m2: { value: h0.map((v, k) => (k === 1 ? 3.03e-14 : v / 20)), ci95: h0.map((v, k) => (k === 1 ? [0, null] : [v / 25, v / 15])) } };
+  }
+  await page.route('**/api/study*', (route) => route.fulfill({ status: 200, contentType: 'application/json', body: JSON.stringify(open) }));
+  await page.goto(web + '/studies?label=set%3Dref&by=cameras');
+  await page.waitForSelector('svg.coefficients-plot');
+  for (const [c, ch] of open.study.channels.entries()) {
+    const svg = page.locator('svg.coefficients-plot').nth(c);
+    const ticks = await svg.locator('text.y-tick').evaluateAll((ts) => ts.map((t) => Number(t.dataset.value)));
+    const detectable = [...ch.coefficients.h_0.value, ...ch.coefficients.h_m2.value.filter((v, k) => k !== 1)];
+    const span = Math.log10(Math.max(...detectable) / Math.min(...detectable));
+    assert.ok(Math.log10(Math.max(...ticks) / Math.min(...ticks)) <= span + 1.5, `${ch.name}: ticks ${ticks}, detectable span ${span}`);
+    assert.equal(await svg.locator('circle.undetectable').count(), 1, ch.name);
+    assert.equal(await svg.locator('line.ci-clipped').count(), 1, ch.name);
+    assert.equal(await svg.locator('line.ci-clipped').getAttribute('stroke-dasharray'), '3 2');
+    assert.equal(await svg.locator('path.ci-cut').count(), 2, ch.name + ': arrowheads at both cut ends');
+    // The undetectable point is not joined: the h_m2 line has one point fewer than members.
+    const lines = await svg.locator('polyline').evaluateAll((ps) => ps.map((p) => p.getAttribute('points').split(' ').filter(Boolean).length));
+    assert.ok(lines.includes(ch.coefficients.h_m2.value.length - 1), `${ch.name}: ${lines}`);
+    assert.deepEqual(await svg.locator('text.axis-title').allTextContents(), ['cameras', 'coefficient (unit in the legend)']);
+  }
+  const cells = await page.locator('section.study-channel').first().locator('table.study-coefficients tbody tr').nth(1).locator('td').allTextContents();
+  assert.ok(cells.some((t) => /3\.030e-14 \(95 %: 0\.000 – open\)/.test(t)), cells.join(' | '));
+  assert.ok(cells.some((t) => /^[\d.e-]+ \(95 %: [\d.e-]+ – [\d.e-]+\)$/.test(t)), cells.join(' | '));
+  await page.locator('section.study-channel').first().screenshot({ path: path.join(SHOTS, 'study-open-interval.png') });
+  await context.close();
+});
+
+test('the jobs page shows "jobs A–B of TOTAL, newest first" and pages to older jobs', async () => {
   const all = (await api('/api/jobs?limit=1000')).jobs.map((j) => String(j.id));
   assert.equal((await api('/api/jobs?limit=2')).total, all.length);
   // Under a label filter too: the total of the jobs carrying that label.
@@ -577,8 +612,11 @@ test('the jobs page shows "N of TOTAL" and pages to older jobs', async () => {
   await page.goto(web + '/jobs?limit=2');
   const seen = [];
   for (let k = 0; k < all.length; k++) {
-    await page.waitForFunction(() => /^\d+ of \d+ job/.test(document.getElementById('status').textContent));
-    assert.match(await page.textContent('#status'), new RegExp(`^\\d+ of ${all.length} job`));
+    await page.waitForFunction(() => /^jobs \d+–\d+ of \d+/.test(document.getElementById('status').textContent));
+    // "jobs 3–4 of 9, newest first": the place of the page's jobs among all.
+    const [, first, last] = /^jobs (\d+)–(\d+) of (\d+), newest first$/.exec(await page.textContent('#status')).map(Number);
+    assert.equal(first, seen.length + 1);
+    assert.match(await page.textContent('#status'), new RegExp(`^jobs ${first}–${last} of ${all.length}, newest first$`));
     seen.push(...await page.locator('#jobs tr').evaluateAll((rs) => rs.map((r) => r.dataset.job)));
     if (!(await page.locator('#older-jobs').count())) break;
     const next = web + await page.getAttribute('#older-jobs', 'href');
@@ -587,6 +625,41 @@ test('the jobs page shows "N of TOTAL" and pages to older jobs', async () => {
   }
   assert.deepEqual(seen, all);
   await context.close();
+});
+
+test("the dynamic-ADEV map's columns are centred on their window's middle, as the CLI's SVG and the change points", async () => {
+  const { context, page } = await loggedIn();
+  const result = await api('/api/jobs/' + jobs.dynamic + '/result');
+  const d = result.channels.find((c) => c.dynamic).dynamic;
+  await page.goto(web + '/jobs/' + jobs.dynamic);
+  await page.waitForSelector('svg.dynamic g.cells rect');
+  const got = await page.locator('svg.dynamic').first().evaluate((svg) => ({
+    ticks: [...svg.querySelectorAll('g.axes text[text-anchor="middle"]')].slice(0, 6).map((t) => Number(t.getAttribute('x'))),
+    cells: [...svg.querySelectorAll('g.cells rect')].map((r) => ({ mid: Number(r.dataset.tMidS), x: Number(r.getAttribute('x')), w: Number(r.getAttribute('width')) })),
+  }));
+  const t0 = Math.min(...d.windows.map((w) => w.t_start_s)), t1 = Math.max(...d.windows.map((w) => w.t_end_s));
+  const X = (t) => got.ticks[0] + (t - t0) / (t1 - t0) * (got.ticks[5] - got.ticks[0]);
+  const mids = d.windows.map((w) => (w.t_start_s + w.t_end_s) / 2);
+  let inner = 0;
+  for (const c of got.cells) {
+    assert.ok(mids.some((m) => Math.abs(m - c.mid) < 1e-6), 'a column at a window middle ' + c.mid);
+    if (c.mid - d.step_s / 2 < t0 || c.mid + d.step_s / 2 > t1) continue;  // cut at the ends
+    inner += 1;
+    assert.ok(Math.abs(c.x + c.w / 2 - X(c.mid)) < 0.2, `column of t=${c.mid} s: centre ${c.x + c.w / 2}, window middle at ${X(c.mid)}`);
+  }
+  assert.ok(inner > 0);
+  await context.close();
+});
+
+test('GET /api/jobs/ID/result is the document `result --json` gives, room_check included', async () => {
+  for (const id of [jobs.checked, jobs.fit]) {
+    const served = JSON.parse((await get('/api/jobs/' + id + '/result')).body);
+    const printed = JSON.parse(cli('result', id, '--json'));
+    assert.deepEqual(Object.keys(served).sort(), Object.keys(printed).sort(), 'jobs/' + id);
+    assert.deepEqual(served, printed, 'jobs/' + id);
+  }
+  const checked = JSON.parse((await get('/api/jobs/' + jobs.checked + '/result')).body);
+  assert.ok(checked.room_check && checked.room_check.verdict, JSON.stringify(checked.room_check));
 });
 
 test('no page had a script error or a CSP violation', () => {

@@ -65,8 +65,48 @@ const MN = (() => {
 
   // Runs `f` every `ms` until the session ended (the polling of the rooms and jobs pages).
   function every(f, ms) {
-    const timer = setInterval(() => (ended ? clearInterval(timer) : f()), ms);
+    const timer = setInterval(() => {
+      if (ended) {
+        clearInterval(timer);
+        return;
+      }
+      f();
+      recheck();
+    }, ms);
     return timer;
+  }
+
+  // Another tab may log in with another token: the cookie (shared by the tabs) then names
+  // another room or identity, and this page's room label and data are another session's. The
+  // session is asked again at most every 5 s while the page polls; another identity ends this
+  // page (a banner with a reload link), the same one with a new login only renews the CSRF token.
+  let lastCheck = Date.now();
+  async function recheck() {
+    if (ended || !session || !session.authenticated || Date.now() - lastCheck < 5000) return;
+    lastCheck = Date.now();
+    let now;
+    try {
+      const r = await fetch('/api/session', { headers: { Accept: 'application/json' }, credentials: 'same-origin', cache: 'no-store' });
+      if (r.status === 401) {
+        sessionEnded();
+        return;
+      }
+      if (!r.ok) return;
+      now = await r.json();
+    } catch (e) {
+      return;  // the page's own calls say when the server cannot be reached
+    }
+    if (now.room === session.room && now.name === session.name) {
+      session.csrf = now.csrf;
+      return;
+    }
+    ended = true;
+    const banner = el('div', { id: 'session-changed', class: 'error banner', role: 'alert' },
+      `Logged in as room ${shown(now.room)} in another tab — this page showed room ${shown(session.room)}. `,
+      el('a', { href: location.pathname + location.search, text: 'Reload' }), ' to see room ' + shown(now.room) + '. This page no longer updates.');
+    document.getElementById('main').prepend(banner);
+    const who = document.getElementById('who');
+    if (who) who.replaceChildren(el('span', { class: 'error', text: 'room changed in another tab' }));
   }
 
   function el(tag, attrs, ...children) {
@@ -99,7 +139,7 @@ const MN = (() => {
     }
     const roles = Object.entries(session.roles).filter(([, v]) => v).map(([k]) => k).join(', ');
     who.replaceChildren(
-      el('span', { text: 'room ' + session.room + ' (' + roles + ')' }),
+      el('span', { text: 'room ' + shown(session.room) + ' (' + roles + ')' }),
       el('button', {
         type: 'button', class: 'link', text: 'Log out',
         onclick: async () => {
@@ -143,9 +183,25 @@ const MN = (() => {
     return String(job.name || '').replace(/^jobs\//, '');
   }
 
+  // A user-supplied string (file name, label, room) as the CLI prints it (report::Escaped,
+  // core/report/escape.cc): control characters as \x1b (\n, \r, \t), the C1 controls, line
+  // and paragraph separators and the bidi controls (U+202E turns the text around) as \u{202e},
+  // and "\" as "\\", so that what is shown is what the name holds.
+  function shown(text) {
+    return String(text ?? '').replace(/[\u0000-\u001f\u007f\\]|[\u0080-\u009f\u061c\u200e\u200f\u2028-\u202e\u2066-\u2069]/g, (c) => {
+      const cp = c.codePointAt(0);
+      if (c === '\\') return '\\\\';
+      if (c === '\n') return '\\n';
+      if (c === '\r') return '\\r';
+      if (c === '\t') return '\\t';
+      if (cp < 0x20 || cp === 0x7f) return '\\x' + cp.toString(16).padStart(2, '0');
+      return '\\u{' + cp.toString(16).padStart(4, '0') + '}';
+    });
+  }
+
   function labelsText(job) {
     // By key: the JSON object's order is the server's map order, which means nothing.
-    return Object.entries(job.labels || {}).sort(([a], [b]) => (a < b ? -1 : a > b ? 1 : 0)).map(([k, v]) => k + '=' + v).join(', ');
+    return Object.entries(job.labels || {}).sort(([a], [b]) => (a < b ? -1 : a > b ? 1 : 0)).map(([k, v]) => shown(k) + '=' + shown(v)).join(', ');
   }
 
   function progress(job) {
@@ -184,7 +240,7 @@ const MN = (() => {
       'aria-label': 'cancel job ' + jobId(job),
       onclick: async (ev) => {
         // A cancelled analysis cannot be resumed: the job has to be submitted again.
-        if (!window.confirm('Cancel jobs/' + jobId(job) + (job.file_name ? ' (' + job.file_name + ')' : '') +
+        if (!window.confirm('Cancel jobs/' + jobId(job) + (job.file_name ? ' (' + shown(job.file_name) + ')' : '') +
           '? A cancelled job cannot be resumed; it has to be submitted again.')) return;
         ev.target.disabled = true;
         try {
@@ -210,7 +266,7 @@ const MN = (() => {
   }
 
   return {
-    call, start, el, stateName, stateWord, isFinal, stateBadge, when, num, jobId, labelsText, progress, checkCell, status,
-    canCancel, cancelButton, keepFocus, every, session: () => session, ended: () => ended,
+    call, start, el, shown, stateName, stateWord, isFinal, stateBadge, when, num, jobId, labelsText, progress, checkCell, status,
+    canCancel, cancelButton, keepFocus, every, recheck, session: () => session, ended: () => ended,
   };
 })();

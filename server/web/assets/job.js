@@ -24,7 +24,7 @@
   function showJob(job) {
     const facts = [
       ['State', MN.stateBadge(job)], ['Progress', MN.progress(job)], ['Stage', job.stage || ''],
-      ['Room', job.room], ['File', job.file_name || ''], ['Labels', MN.labelsText(job)],
+      ['Room', MN.shown(job.room)], ['File', MN.shown(job.file_name)], ['Labels', MN.labelsText(job)],
       ['Created', MN.when(job.create_time)], ['Started', MN.when(job.start_time)], ['Ended', MN.when(job.end_time)],
     ];
     if (job.error && job.error.message) facts.push(['Error', el('span', { class: 'error', text: job.error.code + ': ' + job.error.message })]);
@@ -58,10 +58,14 @@
       el('tbody', {}, ...rows));
   }
 
-  function curveTable(channel, level) {
-    const est = Plot.estimatorOf(channel);
+  // The numbers of every estimator's curve, one table each (the fitted one first).
+  function curveTables(channel, level) {
+    return Plot.estimatorsOf(channel).map((est) => curveTable(channel, est, level));
+  }
+
+  function curveTable(channel, est, level) {
     const pts = (channel.curves || {})[est] || [];
-    return el('details', {}, el('summary', { text: `The plotted numbers (${est}, ${pts.length} points)` }),
+    return el('details', { 'data-estimator': est }, el('summary', { text: `The plotted numbers (${est}, ${pts.length} points)` }),
       el('table', { class: 'curve' },
         el('thead', {}, el('tr', {}, ...['τ (s)', 'σ', level + ' low', level + ' high', 'EDF'].map((h) => el('th', { scope: 'col', text: h })))),
         el('tbody', {}, ...pts.map((p) => el('tr', {}, ...[p.tau_s, p.dev, p.lo, p.hi, p.edf].map((v) => el('td', { class: 'num', text: fmt(v) })))))));
@@ -76,6 +80,15 @@
         el('tbody', {}, el('tr', {}, ...keys.map((k) => el('td', { class: 'num', 'data-stat': k, 'data-value': pair[k], text: fmt(pair[k]) })))))));
   }
 
+  // The check that the markers stood still; "not checked" with its reason (IMU data has no
+  // marker positions), not a verdict with "—" for the numbers it does not have.
+  function staticCheck(sc) {
+    if (sc.verdict === 'not_checked') {
+      return el('p', { id: 'static-check', class: 'muted', text: 'Static check: not checked' + (sc.reason ? ' — ' + sc.reason : '') + '.' });
+    }
+    return el('p', { id: 'static-check', class: sc.verdict === 'static' ? 'muted' : 'error', text: `Static check: ${sc.verdict}, largest displacement ${fmt(sc.max_displacement_mm)} mm (limit ${fmt(sc.limit_mm)} mm${sc.worst_marker ? ', marker ' + MN.shown(sc.worst_marker) : ''})` });
+  }
+
   // The result, its plots with the band of the job's check (`job.check`) as `result --plot`.
   async function showResult(job) {
     const analysis = await call('/api/jobs/' + id + '/result');
@@ -84,10 +97,15 @@
       const svg = Plot.draw(ch, i, job.check, level);
       const warnings = (ch.warnings || []).map((w) => el('li', { text: typeof w === 'string' ? w : JSON.stringify(w) }));
       const psd = Panels.psd(ch, i), dyn = Panels.dynamicMap(ch, i);
+      // A channel without a single valid sample (a dead marker: every sample NaN) has nothing
+      // to plot or tabulate: it says so instead of an empty plot and "0 points".
+      const empty = !Plot.estimatorsOf(ch).some((e) => Plot.pointsOf(ch, e).length);
       return el('section', { class: 'channel', 'data-channel': ch.name },
-        el('h2', { text: ch.name + (ch.status && ch.status !== 'ok' ? ' (' + ch.status + ')' : '') }),
+        el('h2', { text: ch.name + (ch.status && ch.status !== 'ok' ? ' (' + ch.status.replaceAll('_', ' ') + ')' : '') }),
         ch.reason ? el('p', { class: 'error', text: ch.reason }) : null,
-        el('div', { class: 'channel-body' }, svg, el('div', { class: 'scroll' }, coefficientTable(ch), curveTable(ch, level))),
+        empty ?
+          el('p', { class: 'muted no-samples', text: ch.status === 'no_valid_samples' || !(ch.valid > 0) ? 'No valid samples: nothing to plot.' : 'No deviations to plot.' }) :
+          el('div', { class: 'channel-body' }, svg, el('div', { class: 'scroll' }, coefficientTable(ch), ...curveTables(ch, level))),
         psd, dyn,
         warnings.length ? el('div', { class: 'warnings' }, el('h3', { text: 'Warnings' }), el('ul', {}, ...warnings)) : null);
     });
@@ -103,9 +121,30 @@
     const skipped = (analysis.skipped_channels || []).map((c) => el('li', { text: typeof c === 'string' ? c : (c.name || '') + (c.reason ? ': ' + c.reason : '') }));
     result.replaceChildren(downloads,
       top.length ? el('div', { class: 'warnings', id: 'analysis-warnings' }, el('h2', { text: 'Warnings' }), el('ul', {}, ...top)) : '',
-      sc ? el('p', { id: 'static-check', class: sc.verdict === 'static' ? 'muted' : 'error', text: `Static check: ${sc.verdict}, largest displacement ${fmt(sc.max_displacement_mm)} mm (limit ${fmt(sc.limit_mm)} mm${sc.worst_marker ? ', marker ' + sc.worst_marker : ''})` }) : '',
+      sc ? staticCheck(sc) : '',
       skipped.length ? el('div', { class: 'warnings' }, el('h2', { text: 'Channels not analysed' }), el('ul', {}, ...skipped)) : '',
       analysis.pair ? pairTable(analysis.pair) : '', ...sections);
+  }
+
+  // A failed poll (network error, server restart, 5xx) is retried with a doubling wait (1 s to
+  // 15 s) while the page says its numbers are stale; 401 ends the session (common.js says so),
+  // 404 ends the polling (the job does not exist for this session).
+  let failures = 0, lastOk = new Date();
+  function stale(message) {
+    head.classList.add('stale');
+    let banner = document.getElementById('connection-lost');
+    if (!banner) {
+      banner = el('div', { id: 'connection-lost', class: 'error banner', role: 'alert' });
+      main.prepend(banner);
+    }
+    banner.textContent = `Connection lost — retrying… (${message}; the numbers below are from ${lastOk.toLocaleTimeString()})`;
+  }
+  function fresh() {
+    failures = 0;
+    lastOk = new Date();
+    head.classList.remove('stale');
+    const banner = document.getElementById('connection-lost');
+    if (banner) banner.remove();
   }
 
   async function poll() {
@@ -113,9 +152,18 @@
     try {
       job = await call('/api/jobs/' + id);
     } catch (e) {
-      status(e.status === 404 ? 'jobs/' + id + ' does not exist (or belongs to another room).' : 'Cannot load the job: ' + e.message, true);
+      if (e.status === 401 || MN.ended()) return;
+      if (e.status === 404) {
+        status('jobs/' + id + ' does not exist (or belongs to another room).', true);
+        return;
+      }
+      failures += 1;
+      stale(e.message);
+      setTimeout(poll, Math.min(15000, 1000 * 2 ** Math.min(failures - 1, 4)));
       return;
     }
+    fresh();
+    MN.recheck();
     showJob(job);
     status('');
     if (MN.stateName(job) === 'SUCCEEDED' && !shown) {

@@ -42,25 +42,34 @@
       const id = MN.jobId(job);
       return el('tr', { 'data-job': id },
         el('td', {}, el('a', { href: '/jobs/' + id, text: 'jobs/' + id })),
-        el('td', { class: 'nowrap', text: job.room }),
-        el('td', { class: 'file', text: job.file_name || '' }),
+        el('td', { class: 'nowrap', text: MN.shown(job.room) }),
+        el('td', { class: 'file', text: MN.shown(job.file_name) }),
         el('td', { class: 'labels', text: MN.labelsText(job) }),
         el('td', { class: 'state-cell' }, MN.stateBadge(job)),
         el('td', { class: 'check-cell' }, MN.checkCell(job)),
         el('td', {}, MN.progress(job)),
-        el('td', { class: 'stage', text: job.stage || '' }),
+        el('td', { class: 'stage', title: job.stage || null, text: job.stage || '' }),
         el('td', { class: 'when', text: MN.when(job.create_time) }),
         el('td', {}, MN.canCancel(job) ? MN.cancelButton(job, refresh) : null));
     })));
     const lf = new URLSearchParams(location.search).get('label');
     studyLink.replaceChildren(lf ? el('a', { href: '/studies?' + new URLSearchParams({ label: lf }), id: 'study-link', text: 'Compare the jobs labelled ' + lf + ' in a study…' }) : '');
-    // A page of the newest 50 (or those before=ID): "50 of N" and a link to the older ones.
+    // A page of the newest 50 (or those before=ID), newest first: "jobs 1–50 of 233", and a
+    // link to the older ones that carries the place of their first (from=51). A hand-made
+    // before= without from= says "33 jobs older than jobs/37 (233 in all)".
     const before = q.get('before');
-    const of = typeof data.total === 'number' ? ' of ' + data.total : (data.more ? ' of more' : '');
-    status(data.jobs.length ? data.jobs.length + of + ' job(s)' + (before ? ' older than jobs/' + before : '') : 'No jobs match.');
+    const n = data.jobs.length;
+    const all = typeof data.total === 'number' ? String(data.total) : (data.more ? 'more' : '');
+    const from = before ? Number(q.get('from')) : 1;
+    let text = 'No jobs match.';
+    if (n && Number.isInteger(from) && from >= 1) text = `jobs ${from}–${from + n - 1}` + (all ? ' of ' + all : '') + ', newest first';
+    else if (n) text = `${n} job${n === 1 ? '' : 's'} older than jobs/${before}` + (all ? ` (${all} in all)` : '');
+    status(text);
     const older = new URLSearchParams(q), newest = new URLSearchParams(q);
     newest.delete('before');
-    if (data.jobs.length) older.set('before', MN.jobId(data.jobs[data.jobs.length - 1]));
+    newest.delete('from');
+    if (n) older.set('before', MN.jobId(data.jobs[n - 1]));
+    if (n && Number.isInteger(from) && from >= 1) older.set('from', String(from + n));
     pager.replaceChildren(
       before ? el('a', { href: '/jobs' + (newest.toString() ? '?' + newest : ''), id: 'newest-jobs', text: '← newest jobs' }) : '',
       before && data.more ? ' · ' : '',

@@ -131,12 +131,15 @@ const Panels = (() => {
     const cells = node('g', { class: 'cells' });
     const step = d.step_s || (t1 - t0);
     for (const [wi, w] of d.windows.entries()) {
-      // A column spans one step from its window's start (windows overlap), the last its window.
-      const x0 = X(w.t_start_s), x1 = X(wi === d.windows.length - 1 ? w.t_end_s : Math.min(w.t_start_s + step, w.t_end_s));
+      // A window's value belongs to its middle, where the change points and the CLI's SVG
+      // (client/plot/plot_dynamic.cc) put it: its column spans one step centred there (the
+      // windows overlap), cut at the recording's ends.
+      const mid = (w.t_start_s + w.t_end_s) / 2;
+      const x0 = X(Math.max(t0, mid - step / 2)), x1 = X(Math.min(t1, mid + step / 2));
       for (const [ti, t] of taus.entries()) {
         const dev = cell.get(wi + ' ' + t);
         if (!(dev > 0) || !(median[ti] > 0)) continue;
-        cells.append(node('rect', { x: x0.toFixed(1), y: (box.b - (ti + 1) * rowH).toFixed(1), width: Math.max(x1 - x0, 1).toFixed(1), height: rowH, fill: ratioColor(dev / median[ti]) }));
+        cells.append(node('rect', { 'data-t-mid-s': mid, x: x0.toFixed(1), y: (box.b - (ti + 1) * rowH).toFixed(1), width: Math.max(x1 - x0, 1).toFixed(1), height: rowH, fill: ratioColor(dev / median[ti]) }));
       }
     }
     svg.append(cells);
@@ -146,7 +149,7 @@ const Panels = (() => {
       const t = t0 + (t1 - t0) * k / 5;
       g.append(node('text', { x: X(t), y: box.b + 14, 'text-anchor': 'middle' }, Math.round(t) + ' s'));
     }
-    g.append(node('text', { x: (box.l + box.r) / 2, y: box.b + 30, 'text-anchor': 'middle' }, 'time in the recording (s); rows: τ'));
+    g.append(node('text', { x: (box.l + box.r) / 2, y: box.b + 30, 'text-anchor': 'middle' }, 'time in the recording (s, window mid); rows: τ'));
     svg.append(g);
     const events = node('g', { class: 'gross-events', stroke: '#ff7f0e', 'stroke-width': 2 });
     for (const e of d.gross_events || []) events.append(node('line', { x1: X(e.t_start_s), x2: X(e.t_start_s), y1: box.b + 1, y2: box.b + 6 }));

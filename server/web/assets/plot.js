@@ -9,7 +9,10 @@
 
 const Plot = (() => {
   const NS = 'http://www.w3.org/2000/svg';
-  const W = 640, H = 400, M = { l: 70, r: 150, t: 20, b: 50 };
+  // The right margin holds the legend: "totdev ± 68.3 % bounds" fits in it (150 px cut it).
+  const W = 690, H = 400, M = { l: 70, r: 200, t: 20, b: 50 };
+  // One colour per estimator, the fitted one first (blue as before).
+  const EST_COLORS = ['#1f77b4', '#ff7f0e', '#17becf', '#7f7f7f', '#bcbd22', '#e377c2'];
   const COLORS = ['#d62728', '#2ca02c', '#9467bd', '#8c564b', '#e377c2', '#17becf', '#bcbd22'];
 
   function node(tag, attrs, text) {
@@ -24,6 +27,17 @@ const Plot = (() => {
     const curves = channel.curves || {};
     if (channel.fit && curves[channel.fit.estimator]) return channel.fit.estimator;
     return Object.keys(curves)[0];
+  }
+
+  // Every estimator computed (--estimator oadev,mdev,hdev,totdev), the fitted one first.
+  function estimatorsOf(channel) {
+    const first = estimatorOf(channel);
+    return first === undefined ? [] : [first, ...Object.keys(channel.curves || {}).filter((e) => e !== first)];
+  }
+
+  // The points of estimator `est` that a log-log plot can show.
+  function pointsOf(channel, est) {
+    return ((channel.curves || {})[est] || []).filter((p) => p.dev > 0 && p.tau_s > 0);
   }
 
   // The channel kind a check's value belongs to, as the CLI's ChannelKind: "distance" for
@@ -74,7 +88,9 @@ const Plot = (() => {
   function draw(channel, index, check, level = '68.3 %') {
     const est = estimatorOf(channel);
     const marks = baselineMarks(check, channel.name || '', est);
-    const points = ((channel.curves || {})[est] || []).filter((p) => p.dev > 0 && p.tau_s > 0);
+    const ests = estimatorsOf(channel);
+    const points = pointsOf(channel, est);
+    const every = ests.flatMap((e) => pointsOf(channel, e));
     const fit = channel.fit || null;
     const lines = [];
     if (fit && fit.model_curve) lines.push({ name: 'model', color: '#000', dash: '', pts: fit.model_curve });
@@ -85,16 +101,16 @@ const Plot = (() => {
       }
     }
     const svg = node('svg', { class: 'adev', width: W, height: H, viewBox: `0 0 ${W} ${H}`, role: 'img', 'aria-labelledby': 'plot-title-' + index });
-    svg.append(node('title', { id: 'plot-title-' + channel.name }, `${est || 'ADEV'} of ${channel.name}: ${points.length} points` + (fit ? ', fitted model and components' : '')));
-    if (!points.length) {
+    svg.append(node('title', { id: 'plot-title-' + channel.name }, `${ests.join(', ') || 'ADEV'} of ${channel.name}: ${points.length} points` + (fit ? ', fitted model and components' : '')));
+    if (!every.length) {
       svg.append(node('text', { x: W / 2, y: H / 2, 'text-anchor': 'middle' }, 'no deviations to plot'));
       return svg;
     }
-    const xs = points.map((p) => p.tau_s).concat(marks.map((m) => m.tau_s));
+    const xs = every.map((p) => p.tau_s).concat(marks.map((m) => m.tau_s));
     // The y range is the data's (bounds included), the model's and the baseline's whole band;
     // components far below it (a sinusoid's nulls) are clipped rather than squashing the data
     // into a corner.
-    const ys = points.flatMap((p) => [p.dev, p.lo, p.hi]).filter((v) => v > 0);
+    const ys = every.flatMap((p) => [p.dev, p.lo, p.hi]).filter((v) => v > 0);
     if (fit && fit.model_curve) for (const p of fit.model_curve) if (p.dev > 0) ys.push(p.dev);
     for (const m of marks) ys.push(m.band_low, m.band_high, m.value);
     const lx0 = Math.floor(Math.log10(Math.min(...xs))), lx1 = Math.ceil(Math.log10(Math.max(...xs)));
@@ -113,20 +129,28 @@ const Plot = (() => {
     axes.append(node('text', { x: (M.l + W - M.r) / 2, y: H - 10, 'text-anchor': 'middle', stroke: 'none', fill: '#333' }, 'τ (s)'));
     axes.append(node('text', { x: 14, y: (M.t + H - M.b) / 2, 'text-anchor': 'middle', stroke: 'none', fill: '#333', transform: `rotate(-90 14 ${(M.t + H - M.b) / 2})` }, `σ (${channel.unit || ''})`));
     svg.append(axes);
-    const bars = node('g', { class: 'bounds', stroke: '#1f77b4', 'stroke-width': 1 });
-    const dots = node('g', { class: 'points', fill: '#1f77b4' });
-    for (const p of points) {
-      if (p.lo > 0 && p.hi > 0) bars.append(node('line', { x1: X(p.tau_s), x2: X(p.tau_s), y1: Y(p.lo), y2: Y(p.hi) }));
-      dots.append(node('circle', { cx: X(p.tau_s), cy: Y(p.dev), r: 2.6 }));
-    }
-    svg.append(bars, dots);
+    ests.forEach((e, k) => {
+      const color = EST_COLORS[k % EST_COLORS.length];
+      // The others a little aside in τ, so that equal values and bounds do not hide each other.
+      const dx = k * 2.5;
+      const bars = node('g', { class: 'bounds', 'data-estimator': e, stroke: color, 'stroke-width': 1 });
+      const dots = node('g', { class: 'points', 'data-estimator': e, fill: color });
+      for (const p of pointsOf(channel, e)) {
+        if (p.lo > 0 && p.hi > 0) bars.append(node('line', { x1: X(p.tau_s) + dx, x2: X(p.tau_s) + dx, y1: Y(p.lo), y2: Y(p.hi) }));
+        dots.append(node('circle', { cx: X(p.tau_s) + dx, cy: Y(p.dev), r: 2.6 }));
+      }
+      svg.append(bars, dots);
+    });
     const clip = node('clipPath', { id: 'plot-clip-' + index });
     clip.append(node('rect', { x: M.l, y: M.t, width: W - M.l - M.r, height: H - M.t - M.b }));
     svg.append(clip);
     const legend = node('g', { class: 'legend', 'font-size': 11 });
-    let ly = M.t + 10;
-    legend.append(node('circle', { cx: W - M.r + 16, cy: ly - 4, r: 3, fill: '#1f77b4' }));
-    legend.append(node('text', { x: W - M.r + 26, y: ly }, `${est} ± ${level} bounds`));
+    let ly = M.t + 10 - 16;
+    ests.forEach((e, k) => {
+      ly += 16;
+      legend.append(node('circle', { cx: W - M.r + 16, cy: ly - 4, r: 3, fill: EST_COLORS[k % EST_COLORS.length] }));
+      legend.append(node('text', { class: 'legend-estimator', x: W - M.r + 26, y: ly }, `${e} ± ${level} bounds`));
+    });
     for (const l of lines) {
       const pts = l.pts.filter((p) => p.dev > 0 && p.tau_s > 0).map((p) => ({ tau_s: p.tau_s, dev: Math.max(p.dev, 10 ** (ly0 - 1)) })).map((p) => `${X(p.tau_s).toFixed(1)},${Y(p.dev).toFixed(1)}`);
       svg.append(node('polyline', { 'clip-path': `url(#plot-clip-${index})`, class: 'line-' + l.name, points: pts.join(' '), fill: 'none', stroke: l.color, 'stroke-width': l.name === 'model' ? 2 : 1.3, 'stroke-dasharray': l.dash }));
@@ -147,5 +171,5 @@ const Plot = (() => {
     return svg;
   }
 
-  return { draw, estimatorOf, channelKind, levelText };
+  return { draw, estimatorOf, estimatorsOf, pointsOf, channelKind, levelText };
 })();

@@ -14,7 +14,7 @@
     const id = MN.jobId(job);
     return el('tr', { 'data-job': id },
       el('td', {}, el('a', { href: '/jobs/' + id, text: 'jobs/' + id })),
-      el('td', { class: 'file', text: job.file_name || '' }),
+      el('td', { class: 'file', text: MN.shown(job.file_name) }),
       el('td', { class: 'labels', text: MN.labelsText(job) }),
       el('td', {}, MN.stateBadge(job)),
       el('td', { class: 'check-cell' }, MN.checkCell(job)),
@@ -47,7 +47,7 @@
     MN.keepFocus(grid, () => grid.replaceChildren(...data.rooms.map((room) => {
       const counts = Object.entries(room.counts).map(([k, v]) => k.toLowerCase() + ' ' + v).join(' · ');
       return el('section', { class: 'room', 'data-room': room.room, 'aria-label': 'room ' + room.room },
-        el('h2', {}, el('a', { href: '/jobs?room=' + encodeURIComponent(room.room), text: room.room })),
+        el('h2', {}, el('a', { href: '/jobs?room=' + encodeURIComponent(room.room), text: MN.shown(room.room) })),
         verdict(room),
         el('p', { class: 'muted', text: counts || 'no jobs yet' }),
         el('div', { class: 'scroll' }, el('table', {},

@@ -65,6 +65,18 @@
     return { lo, hi, ticks };
   }
 
+  // A coefficient's 95 % interval that does not show it apart from 0: open-ended (null upper
+  // bound), down to 0, or absent.
+  function undetectable(c) {
+    return !(Array.isArray(c) && c[0] > 0 && Number.isFinite(c[1]) && c[1] > 0);
+  }
+  // "value (95 %: low – high)", "open" for an open-ended bound.
+  function withInterval(v, c) {
+    if (v === null || v === undefined) return '—';
+    if (!Array.isArray(c)) return fmt(v);
+    return `${fmt(v)} (95 %: ${fmt(c[0])} – ${Number.isFinite(c[1]) ? fmt(c[1]) : 'open'})`;
+  }
+
   // Dark to light along the label, as the CLI's study plot colours a family.
   function shade(k, n) {
     const f = n > 1 ? k / (n - 1) : 0;
@@ -115,7 +127,12 @@
     if (!series.length) return el('p', { class: 'muted', text: 'No fitted coefficients (the jobs ran without --fit).' });
     const svg = node('svg', { class: 'coefficients-plot', width: W, height: H, viewBox: `0 0 ${W} ${H}`, role: 'img', 'aria-labelledby': 'coef-title-' + index });
     svg.append(node('title', { id: 'coef-title-' + index }, `Fitted ${series.join(', ')} of ${ch.name} against the label`));
-    const vals = series.flatMap((k) => co[k].value.filter((v) => v > 0 && Number.isFinite(v)));
+    // The axis is scaled to the detectable values: an undetectable one (its interval open-ended
+    // or down to 0, as ci95 [0, null] of a term with detectability 0.001) is drawn cut at the
+    // axis, not the axis' range (a 3e-14 among 1e-6 values stretched it by 4 decades).
+    const all = series.flatMap((k) => co[k].value.filter((v) => v > 0 && Number.isFinite(v)));
+    const detectable = series.flatMap((k) => co[k].value.filter((v, m) => v > 0 && Number.isFinite(v) && !undetectable((co[k].ci95 || [])[m])));
+    const vals = detectable.length ? detectable : all;
     const kCiDecades = 2;
     const vmin = Math.min(...vals) / 10 ** kCiDecades, vmax = Math.max(...vals) * 10 ** kCiDecades;
     const near = (c) => Array.isArray(c) && c[0] > 0 && c[1] > 0 && c[0] >= vmin && c[1] <= vmax;
@@ -129,6 +146,8 @@
     const g = node('g', { stroke: '#888', 'font-size': 11 });
     for (const v of ly.ticks) g.append(node('line', { x1: box.l, x2: box.r, y1: Y(v), y2: Y(v), 'stroke-opacity': 0.3 }), node('text', { class: 'y-tick', 'data-value': v, x: box.l - 6, y: Y(v) + 4, 'text-anchor': 'end', stroke: 'none', fill: '#333' }, v.toExponential(0)));
     members.forEach((m, k) => g.append(node('text', { x: X(xs[k]), y: box.b + 16, 'text-anchor': 'middle', stroke: 'none', fill: '#333' }, numeric ? m.value : (m.labels || {})[ch.by] ?? k)));
+    g.append(node('text', { class: 'axis-title', x: (box.l + box.r) / 2, y: box.b + 36, 'text-anchor': 'middle', stroke: 'none', fill: '#333' }, ch.by + (numeric ? '' : ' (in order)')));
+    g.append(node('text', { class: 'axis-title', x: 14, y: (box.t + box.b) / 2, 'text-anchor': 'middle', stroke: 'none', fill: '#333', transform: `rotate(-90 14 ${(box.t + box.b) / 2})` }, 'coefficient (unit in the legend)'));
     svg.append(g);
     series.forEach((key, s) => {
       const color = COLORS[s % COLORS.length];
@@ -137,18 +156,24 @@
       v.forEach((y, k) => {
         if (!(y > 0)) return;
         const dx = (s - series.length / 2) * 3;  // side by side, so the bars do not hide each other
-        pts.push(`${(X(xs[k]) + dx).toFixed(1)},${Y(y).toFixed(1)}`);
         const c = ci[k];
-        if (Array.isArray(c) && c.length === 2 && c[1] > 0) {
-          // A bound of 0, null or beyond the axis is cut at the axis' edge and marked.
-          const lo = c[0] > axisLo ? Math.min(c[0], axisHi) : axisLo, hi = c[1] > 0 && c[1] < axisHi ? Math.max(c[1], axisLo) : axisHi;
-          const cutLo = !(c[0] > axisLo), cutHi = !(c[1] > 0 && c[1] < axisHi);
+        const hidden = undetectable(c);
+        // An undetectable value is not joined to its neighbours; one off the axis sits on its edge.
+        const yy = Math.min(Math.max(y, axisLo), axisHi);
+        if (!hidden) pts.push(`${(X(xs[k]) + dx).toFixed(1)},${Y(y).toFixed(1)}`);
+        if (Array.isArray(c) && c.length === 2 && (c[1] > 0 || c[1] === null)) {
+          // A bound of 0, null (open-ended) or beyond the axis is cut at the axis' edge and marked.
+          const open = !(Number.isFinite(c[1]) && c[1] > 0);
+          const lo = c[0] > axisLo ? Math.min(c[0], axisHi) : axisLo, hi = !open && c[1] < axisHi ? Math.max(c[1], axisLo) : axisHi;
+          const cutLo = !(c[0] > axisLo), cutHi = open || !(c[1] < axisHi);
           const x = X(xs[k]) + dx;
           svg.append(node('line', { class: 'ci' + (cutLo || cutHi ? ' ci-clipped' : ''), 'data-lo': c[0], 'data-hi': c[1], x1: x, x2: x, y1: Y(lo), y2: Y(hi), stroke: color, ...(cutLo || cutHi ? { 'stroke-dasharray': '3 2' } : {}) }));
           if (cutLo) svg.append(node('path', { class: 'ci-cut', d: `M${x - 3},${Y(lo) - 5} L${x},${Y(lo)} L${x + 3},${Y(lo) - 5}`, fill: 'none', stroke: color }));
           if (cutHi) svg.append(node('path', { class: 'ci-cut', d: `M${x - 3},${Y(hi) + 5} L${x},${Y(hi)} L${x + 3},${Y(hi) + 5}`, fill: 'none', stroke: color }));
         }
-        svg.append(node('circle', { class: 'coef-' + key, cx: X(xs[k]) + dx, cy: Y(y), r: 3, fill: color }));
+        svg.append(node('circle', hidden ?
+          { class: 'coef-' + key + ' undetectable', 'data-value': y, cx: X(xs[k]) + dx, cy: Y(yy), r: 3, fill: '#fff', stroke: color } :
+          { class: 'coef-' + key, 'data-value': y, cx: X(xs[k]) + dx, cy: Y(y), r: 3, fill: color }));
       });
       svg.append(node('polyline', { points: pts.join(' '), fill: 'none', stroke: color, 'stroke-opacity': 0.5 }));
       svg.append(node('line', { x1: 515, x2: 530, y1: 24 + s * 16, y2: 24 + s * 16, stroke: color, 'stroke-width': 3 }), node('text', { x: 535, y: 28 + s * 16, 'font-size': 11 }, key + (co.units && co.units[key] ? ` (${co.units[key]})` : '')));
@@ -163,7 +188,7 @@
     const anomalies = [...(s.anomalies || []), ...(s.drops || []), ...(s.outliers || [])];
     const memberRows = members.map((m, k) => {
       const id = String(data.jobs[k] || '').replace(/^jobs\//, '');
-      return [el('a', { href: '/jobs/' + id, text: 'jobs/' + id }), m.name, (m.labels || {})[s.by] ?? '', MN.labelsText(m), m.rate_hz];
+      return [el('a', { href: '/jobs/' + id, text: 'jobs/' + id }), MN.shown(m.name), (m.labels || {})[s.by] ?? '', MN.labelsText(m), m.rate_hz];
     });
     const parts = [
       el('p', { id: 'study-summary', text: `${members.length} members ordered by ${s.by} (${s.order}); ${anomalies.length} anomal${anomalies.length === 1 ? 'y' : 'ies'}` + (s.test ? ` (more-is-worse: ${s.test.tests} tests, ratio > ${s.test.min_ratio}, false alarm ${s.test.false_alarm})` : '') }),
@@ -179,7 +204,7 @@
     (s.channels || []).forEach((ch, i) => {
       ch.by = s.by;
       const co = ch.coefficients || {};
-      const coefRows = members.map((m, k) => [m.name, (m.labels || {})[s.by] ?? '', ...COEFFS.map((c) => (co[c] && co[c].value ? co[c].value[k] : null))]);
+      const coefRows = members.map((m, k) => [m.name, (m.labels || {})[s.by] ?? '', ...COEFFS.map((c) => (co[c] && co[c].value ? withInterval(co[c].value[k], (co[c].ci95 || [])[k]) : '—'))]);
       parts.push(el('section', { class: 'study-channel', 'data-channel': ch.name },
         el('h2', { text: `${ch.name}: ${ch.estimator} of every member` }),
         el('div', { class: 'channel-body' }, familyPlot(ch, members, anomalies, i), coefficientPlot(ch, members, numeric, i)),
