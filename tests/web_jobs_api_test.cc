@@ -187,6 +187,41 @@ TEST_F(RoomsApi, AnOverflowingIdIsInvalidNotJobZero) {
   EXPECT_NE(missing.body.find("jobs/12345 does not exist"), std::string::npos) << missing.body;
 }
 
+// GET /api/jobs/ID/result is what `result --json` prints: the stored analysis with the check
+// against the room's baseline under "room_check" (the download once lacked it), from the cache
+// as well; a job without a check has none.
+TEST_F(RoomsApi, TheResultCarriesTheRoomCheckAsResultJsonDoes) {
+  for (int k = 0; k < 2; ++k) store_->CreateJob(Queued("lab", k));
+  Identity lab{"lab", true, false, false, true, "lab"};
+  const int64_t checked = SucceedChecked("alert", 1000);
+  Reply r = api_->Result(lab, checked);
+  ASSERT_EQ(r.status, 200) << r.body;
+  json doc = json::parse(r.body);
+  ASSERT_TRUE(doc.contains("room_check")) << r.body;
+  EXPECT_EQ(doc["room_check"]["verdict"], "alert");
+  EXPECT_EQ(doc["room_check"]["reason"], "because alert");
+  EXPECT_EQ(doc["room_check"]["baseline"], "ref");
+  EXPECT_EQ(json::parse(api_->Result(lab, checked).body), doc) << "the cached copy is the same";
+  std::optional<JobRecord> plain = store_->ClaimNext("w");
+  ASSERT_TRUE(plain);
+  ASSERT_TRUE(store_->Complete(plain->id, plain->attempt, "{\"channels\": []}"));
+  Reply unchecked = api_->Result(lab, plain->id);
+  ASSERT_EQ(unchecked.status, 200) << unchecked.body;
+  EXPECT_FALSE(json::parse(unchecked.body).contains("room_check")) << unchecked.body;
+}
+
+// A request_id reused for another file is a conflict (409 with the service's reason), not 503
+// (which scripts retry); a full queue stays 429.
+TEST(WebStatus, AReusedRequestIdIsAConflictNotUnavailable) {
+  Reply reused = FromStatus({grpc::StatusCode::ALREADY_EXISTS,
+                             "request_id r1 was used for a "
+                             "different request"});
+  EXPECT_EQ(reused.status, 409);
+  EXPECT_NE(reused.body.find("request_id r1 was used"), std::string::npos) << reused.body;
+  EXPECT_EQ(FromStatus({grpc::StatusCode::RESOURCE_EXHAUSTED, "the queue is full"}).status, 429);
+  EXPECT_EQ(FromStatus({grpc::StatusCode::UNAVAILABLE, "shutting down"}).status, 503);
+}
+
 // A RECEIVING stream's frames are in the store only once it closes: the page's job and list
 // show the live count (GetJob's), not 0; other states keep the stored count.
 TEST_F(RoomsApi, AReceivingStreamShowsItsLiveFrameCount) {
@@ -237,7 +272,8 @@ TEST_F(RoomsApi, TheListPagesThroughOlderJobsWithTheTotal) {
   }
   const json queued = json::parse(api_->List(lab, "", "queued", "", 2).body);
   EXPECT_EQ(queued["total"], 7);
-  EXPECT_FALSE(json::parse(api_->List(lab, "", "", "a=b", 2).body).contains("total"));
+  // Under a label filter too (JobStore::CountJobs): no job has a=b.
+  EXPECT_EQ(json::parse(api_->List(lab, "", "", "a=b", 2).body)["total"], 0);
   EXPECT_EQ(api_->List(lab, "", "", "", 2, -1).status, 400);
 }
 

@@ -52,7 +52,7 @@ class JobsApi {
   Reply Rooms(const Identity& caller);
   // `room`, `state` and `label` as the query gives them ("" when absent); `limit` 1..1000;
   // jobs older than `before_id` (0: from the newest). The reply has "more" (older jobs exist,
-  // the next page is before= the last id) and, without a label filter, "total".
+  // the next page is before= the last id) and "total" (label filter included).
   Reply List(const Identity& caller, const std::string& room, const std::string& state,
              const std::string& label, int limit, int64_t before_id = 0);
   Reply Job(const Identity& caller, int64_t id);
