@@ -45,6 +45,7 @@ add_library(mocapnoise_server STATIC
   web/web_asset_lookup.cc
   web/web_auth.cc
   web/web_compress.cc
+  web/web_connections.cc
   web/web_downloads.cc
   web/web_error_page.cc
   web/web_jobs_api.cc

@@ -12,6 +12,7 @@
 #include "web/web_assets.h"
 #include "web/web_auth.h"
 #include "web/web_compress.h"
+#include "web/web_connections.h"
 #include "web/web_error_page.h"
 #include "web/web_headers.h"
 #include "web/web_jobs_api.h"
@@ -38,6 +39,9 @@ constexpr std::pair<const char*, const char*> kPages[] = {
 constexpr size_t kWebThreads = 64;
 constexpr std::chrono::seconds kKeepAliveTimeout{2};
 constexpr std::chrono::seconds kReadTimeout{5};
+// The longest a connection may wait for a whole request line and headers, since its accept or
+// its last reply (web_connections.h): a client trickling header lines is cut after it.
+constexpr std::chrono::seconds kHeaderDeadline{5};
 
 std::unique_ptr<httplib::Server> MakeHttp(const WebOptions& o) {
   if (o.tls_cert.empty()) return std::make_unique<httplib::Server>();
@@ -489,11 +493,16 @@ struct WebServer::Impl {
     http->set_keep_alive_timeout(kKeepAliveTimeout.count());
     http->set_read_timeout(kReadTimeout);
     http->set_write_timeout(kReadTimeout);
+    // Every reply written (routed, refused by httplib, or an error page) ends a request.
+    http->set_logger([this](const httplib::Request& req, const httplib::Response&) {
+      if (watch) watch->RequestDone(req.remote_addr, req.remote_port);
+    });
     // Only an upload may have a large body; every other request is read whole into memory.
     http->set_payload_max_length(options.max_upload_bytes + (size_t{1} << 20));
     const bool loopback_only = options.tokens == nullptr;
     http->set_pre_routing_handler(
         [this, loopback_only](const httplib::Request& req, httplib::Response& res) {
+          if (watch) watch->RequestStarted(req.remote_addr, req.remote_port);
           // Without --tokens anyone who reaches the port is admin, and only this machine can: but
           // a page of any site can reach it through a name that resolves to 127.0.0.1 (DNS
           // rebinding). Its requests carry that name as Host: only loopback names are answered.
@@ -540,6 +549,7 @@ struct WebServer::Impl {
   std::unique_ptr<StudyForwarder> studies;
   LoginThrottle throttle;
   LoginLogBudget log_budget;
+  std::unique_ptr<ConnectionWatch> watch;  // set before the listener thread starts
 };
 
 WebServer::WebServer(const WebOptions& options, JobStore& store, JobEvents& events,
@@ -559,6 +569,7 @@ WebServer::WebServer(const WebOptions& options, JobStore& store, JobEvents& even
     port_ = http.bind_to_port(host.c_str(), port) ? port : -1;
   }
   if (port_ <= 0) throw Error("cannot listen on " + listen + " (web interface)");
+  impl_->watch = std::make_unique<ConnectionWatch>(port_, kHeaderDeadline);
   thread_ = std::thread([this] { impl_->http->listen_after_bind(); });
 }
 

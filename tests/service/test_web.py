@@ -293,6 +293,16 @@ class WebLimitsTest(unittest.TestCase):
                 took_s = time.monotonic() - t
                 self.assertEqual(status, 200)
                 self.assertLess(took_s, 1.0, f"GET /login took {took_s:.2f} s")
+            # Trickling header lines does not hold a connection past the 5 s header deadline.
+            t = time.monotonic()
+            for s in slow:
+                s.settimeout(max(0.1, t + 6.0 - time.monotonic()))
+                try:
+                    s.sendall(b"X-Late: a\r\n")
+                    self.assertEqual(s.recv(65536), b"", "the server closed it without a reply")
+                except (ConnectionResetError, BrokenPipeError):
+                    pass
+            self.assertLess(time.monotonic() - t, 6.0)
             # An idle keep-alive connection is closed by the server after 2 s.
             with socket.create_connection(("127.0.0.1", self.web_port), timeout=10) as s:
                 s.sendall(b"GET /login HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n")
@@ -305,6 +315,23 @@ class WebLimitsTest(unittest.TestCase):
                 s.close()
             for c in idle:
                 c.close()
+
+    def test_a_slow_upload_body_is_not_cut_by_the_header_deadline(self):
+        # Headers at once, then the body in 8 pieces 1 s apart (7 s in all): a request being
+        # served is never cut, only one waiting for its headers.
+        data = open(FIXTURE, "rb").read()
+        piece = -(-len(data) // 8)
+        c = http.client.HTTPConnection("127.0.0.1", self.web_port, timeout=30)
+        c.putrequest("POST", "/api/upload?file_name=slow.c3d&request_id=limits-slow")
+        c.putheader("Authorization", "Bearer web-a")
+        c.putheader("Content-Length", str(len(data)))
+        c.endheaders()
+        for k in range(8):
+            if k:
+                time.sleep(1)
+            c.send(data[k * piece:(k + 1) * piece])
+        r = c.getresponse()
+        self.assertEqual(r.status, 200, r.read().decode())
 
     def test_upload_refusals_say_conflict_and_too_large_not_retry_later(self):
         data = open(FIXTURE, "rb").read()
@@ -361,9 +388,9 @@ class WebLimitsTest(unittest.TestCase):
 
     def test_job_ids_with_leading_zeros_are_accepted_as_the_message_says(self):
         auth = {"Authorization": "Bearer web-a"}
-        status, body = self.request("GET", "/api/jobs/" + "0" * 24 + "1", headers=auth)
+        status, body = self.request("GET", "/api/jobs/" + "0" * 20 + "98765", headers=auth)
         self.assertEqual(status, 404, body)
-        self.assertIn("jobs/1 does not exist", body)
+        self.assertIn("jobs/98765 does not exist", body)
         status, body = self.request("GET", "/api/jobs/" + "9" * 25, headers=auth)
         self.assertEqual(status, 404, body)
         self.assertIn("from 1 to 9223372036854775807 (leading zeros allowed)", body)
