@@ -105,10 +105,19 @@ void ConnectionWatch::Scan(Clock::time_point now) {
       shutdown(c.fd, SHUT_RDWR);
       it->second.cut = true;  // kept until httplib closes the descriptor: cut once
       ++cut_;
-      spdlog::warn(
-          "web: closed the connection from {}: no complete request within {} ms (too slow "
-          "headers, or idle)",
-          it->first, deadline_.count());
+      // One line per 10 s at most: a flood of slow clients does not flood the log.
+      if (now - last_log_ >= std::chrono::seconds(10)) {
+        spdlog::warn(
+            "web: closed the connection from {}: no complete request within {} ms (too slow "
+            "headers, or idle){}",
+            it->first, deadline_.count(),
+            unlogged_ ? " (" + std::to_string(unlogged_) + " more closed before, not logged)"
+                      : std::string());
+        last_log_ = now;
+        unlogged_ = 0;
+      } else {
+        ++unlogged_;
+      }
     }
     ++it;
   }

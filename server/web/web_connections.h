@@ -51,6 +51,8 @@ class ConnectionWatch {
   std::condition_variable wake_;
   bool stop_ = false;
   int cut_ = 0;
+  Clock::time_point last_log_;                 // of the last "closed the connection" line
+  int unlogged_ = 0;                           // cut since then, not logged
   std::map<std::string, Connection> by_peer_;  // "addr port"
   std::thread thread_;
 };
