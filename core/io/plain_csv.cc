@@ -229,7 +229,8 @@ void ApplyTimeColumn(PlainColumns& cols, const std::optional<TimeColumn>& time_c
   if (options.resample_hz) {
     const int64_t points =
         CheckedResampledPoints(t_s, *options.resample_hz, options.max_frames, name);
-    ContinuePoseColumns(cols.headers, cols.values);  // cell means of rotations, not of numbers
+    // Cell means of rotations, not of numbers (Euler groups become quaternion columns).
+    ContinuePoseColumns(cols.headers, cols.values, name, cols.frame_line);
     for (size_t c = 0; c < cols.values.size(); ++c) {
       if (c == time_col->index) continue;
       cols.values[c] =

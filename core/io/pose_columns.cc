@@ -3,6 +3,7 @@
 
 #include "io/pose_columns.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -71,7 +72,7 @@ struct PoseColumns {
     return line > 0 ? "" : " (frame " + std::to_string(k + 1) + ", resampled from several rows)";
   }
   // "columns B.qw, B.qx, B.qy, B.qz (fields 2-5)": the named roles' headers and field numbers.
-  std::string Columns(const PoseGroup& g, std::initializer_list<std::string> roles) const {
+  std::string Columns(const PoseGroup& g, const std::vector<std::string>& roles) const {
     std::string names;
     size_t lo = SIZE_MAX, hi = 0;
     for (const std::string& r : roles) {
@@ -90,7 +91,7 @@ struct PoseColumns {
 // Frame k's values of `roles`: true when all are numbers, false when all are empty or NaN (no
 // pose); throws naming the row and columns when only some are, or one is infinite.
 bool AllOrNone(const PoseColumns& pc, const std::string& body, const PoseGroup& g,
-               std::initializer_list<std::string> roles, const std::string& what, size_t k) {
+               const std::vector<std::string>& roles, const std::string& what, size_t k) {
   size_t numbers = 0;
   std::string odd;
   for (const std::string& r : roles) {
@@ -113,10 +114,17 @@ bool AllOrNone(const PoseColumns& pc, const std::string& body, const PoseGroup& 
                    odd + pc.RowWords(k));
 }
 
-const std::initializer_list<std::string> kQuaternion = {"qw", "qx", "qy", "qz"};
-const std::initializer_list<std::string> kMatrix = {"R11", "R12", "R13", "R21", "R22",
-                                                    "R23", "R31", "R32", "R33"};
-const std::initializer_list<std::string> kEuler = {"euler_1", "euler_2", "euler_3"};
+const std::vector<std::string> kTranslation = {"tx", "ty", "tz"};
+const std::vector<std::string> kQuaternion = {"qw", "qx", "qy", "qz"};
+const std::vector<std::string> kMatrix = {"R11", "R12", "R13", "R21", "R22",
+                                          "R23", "R31", "R32", "R33"};
+const std::vector<std::string> kEuler = {"euler_1", "euler_2", "euler_3"};
+
+// "euler_SEQ_i": "euler_" (6), three axis letters, '_', the angle's index 1, 2 or 3.
+bool IsEulerPart(const std::string& part) {
+  return part.starts_with("euler_") && part.size() == 11 && part[9] == '_' && part[10] >= '1' &&
+         part[10] <= '3';
+}
 
 // Columns NAME.PART of the pose parts, grouped by NAME.
 std::map<std::string, PoseGroup> FindGroups(const PoseColumns& pc) {
@@ -129,9 +137,7 @@ std::map<std::string, PoseGroup> FindGroups(const PoseColumns& pc) {
     const std::string body = base.substr(0, dot), part = base.substr(dot + 1);
     std::string role = part;
     std::string euler;
-    // euler_SEQ_i: "euler_" (6), three axis letters, '_', the angle's index.
-    if (part.starts_with("euler_") && part.size() == 11 && part[9] == '_' && part[10] >= '1' &&
-        part[10] <= '3') {
+    if (IsEulerPart(part)) {
       euler = part.substr(6, 3);
       role = std::string("euler_") + part[10];
     } else if (!IsPart(part)) {
@@ -153,13 +159,14 @@ std::map<std::string, PoseGroup> FindGroups(const PoseColumns& pc) {
       throw InputError(pc.name, pc.At(), "one column " + body + "." + part, "two");
     }
   }
-  // §12.3: a group with an extra column (B.qq, B.q5, a lone B.x) is an error, not a channel.
+  // §12.3: a group with an extra column (B.qq, B.q5, a lone B.x, B.euler_XYZ_4) is an error,
+  // not a channel.
   for (const SignalColumn& col : pc.rec.columns) {
     const std::string base = UnitFromHeader(col.name).base;
     const size_t dot = base.rfind('.');
     if (dot == std::string::npos || dot == 0) continue;
     const std::string body = base.substr(0, dot), part = base.substr(dot + 1);
-    if (groups.count(body) == 0 || IsPart(part) || part.starts_with("euler_")) continue;
+    if (groups.count(body) == 0 || IsPart(part) || IsEulerPart(part)) continue;
     const size_t field =
         size_t(std::find(pc.headers.begin(), pc.headers.end(), col.name) - pc.headers.begin());
     throw InputError(pc.name, pc.At(),
@@ -247,13 +254,17 @@ RotationMatrix QuaternionRotation(const PoseColumns& pc, const std::string& body
   const double w = pc.Value(g, "qw", k), x = pc.Value(g, "qx", k), y = pc.Value(g, "qy", k),
                z = pc.Value(g, "qz", k);
   const RotationMatrix r = RotationFromQuaternion(w, x, y, z);
-  if (std::isnan(r[0])) {  // finite components, so a norm below 1e-6
-    throw InputError(pc.name, pc.Row(k),
-                     "a quaternion of body '" + body + "' in " + pc.Columns(g, kQuaternion) +
-                         " (any norm but zero; it is normalised)",
-                     "zero norm (" +
-                         util::FormatNumber("%.3g", std::sqrt(w * w + x * x + y * y + z * z)) +
-                         "): no rotation" + pc.RowWords(k));
+  if (std::isnan(r[0])) {  // finite components: a norm below 1e-6, or one too large to square
+    const double norm = std::sqrt(w * w + x * x + y * y + z * z);
+    const double largest = std::max({std::abs(w), std::abs(x), std::abs(y), std::abs(z)});
+    throw InputError(
+        pc.name, pc.Row(k),
+        "a quaternion of body '" + body + "' in " + pc.Columns(g, kQuaternion) +
+            " (any finite, non-zero norm; it is normalised)",
+        (std::isfinite(norm) ? "zero norm (" + util::FormatNumber("%.3g", norm) + "): no rotation"
+                             : "a norm too large to compute (a component of " +
+                                   util::FormatNumber("%.3g", largest) + ")") +
+            pc.RowWords(k));
   }
   return r;
 }
@@ -285,6 +296,7 @@ PoseTrack GroupPoses(const PoseColumns& pc, const std::string& body, const PoseG
   p.rotation.resize(pc.rec.frames);
   p.origin_mm.resize(pc.rec.frames);
   for (size_t k = 0; k < pc.rec.frames; ++k) {
+    const bool translation = AllOrNone(pc, body, g, kTranslation, "a translation", k);
     p.origin_mm[k] = {t_scale * pc.Value(g, "tx", k), t_scale * pc.Value(g, "ty", k),
                       t_scale * pc.Value(g, "tz", k)};
     switch (rep) {
@@ -302,14 +314,109 @@ PoseTrack GroupPoses(const PoseColumns& pc, const std::string& body, const PoseG
         p.rotation[k] = MatrixRotation(pc, body, g, k);
         break;
     }
+    // A frame without a pose has neither; a translation beside an empty rotation, or a rotation
+    // beside an empty translation, is a broken row, not a gap (issue 15, outside tester).
+    if (translation == std::isnan(p.rotation[k][0])) {
+      std::vector<std::string> roles = kTranslation;
+      const std::vector<std::string>& rotation = rep == Representation::kQuaternion ? kQuaternion
+                                                 : rep == Representation::kMatrix   ? kMatrix
+                                                                                    : kEuler;
+      roles.insert(roles.end(), rotation.begin(), rotation.end());
+      throw InputError(pc.name, pc.Row(k),
+                       "a pose of body '" + body + "' in " + pc.Columns(g, roles) +
+                           ": all numbers, or all empty for a frame without a pose",
+                       std::string(translation ? "the rotation is empty or NaN beside a translation"
+                                               : "the translation " + pc.Columns(g, kTranslation) +
+                                                     " is empty or NaN beside a rotation") +
+                           pc.RowWords(k));
+    }
   }
   return p;
 }
 
+// Before resampling, each complete Euler group (B.euler_SEQ_1..3 in one known angle unit, no
+// other rotation columns) becomes quaternion columns: B.qx, B.qy, B.qz in place of the angles
+// and B.qw appended, so that cell means are taken of rotations (issue 15: near gimbal lock the
+// mean of the angles is far from the mean rotation). A row with only some angles is an error.
+void EulerToQuaternionColumns(std::vector<std::string>& headers,
+                              std::vector<std::vector<double>>& values, const std::string& name,
+                              const std::vector<size_t>& frame_line) {
+  struct Euler {
+    std::string sequence, unit;
+    std::array<size_t, 3> column{SIZE_MAX, SIZE_MAX, SIZE_MAX};
+    bool other_rotation = false, mixed = false;
+  };
+  std::map<std::string, Euler> groups;
+  for (size_t c = 0; c < headers.size() && c < values.size(); ++c) {
+    const HeaderUnit h = UnitFromHeader(headers[c]);
+    const size_t dot = h.base.rfind('.');
+    if (dot == std::string::npos || dot == 0) continue;
+    const std::string part = h.base.substr(dot + 1), body = h.base.substr(0, dot);
+    if (IsEulerPart(part)) {
+      Euler& e = groups[body];
+      const std::string sequence = part.substr(6, 3);
+      if ((!e.sequence.empty() && (e.sequence != sequence || e.unit != h.unit)) ||
+          e.column[size_t(part[10] - '1')] != SIZE_MAX) {
+        e.mixed = true;  // ExtractPoseColumns names what is wrong
+      }
+      e.sequence = sequence;
+      e.unit = h.unit;
+      e.column[size_t(part[10] - '1')] = c;
+    } else if (IsPart(part) && part[0] != 't') {
+      groups[body].other_rotation = true;
+    }
+  }
+  for (const auto& [body, e] : groups) {
+    bool ok = false;
+    const double scale = UnitScale(e.unit, true, &ok);
+    const std::optional<EulerSequence> sequence = ParseEulerSequence(e.sequence);
+    if (e.other_rotation || e.mixed || !ok || !sequence ||
+        std::count(e.column.begin(), e.column.end(), SIZE_MAX) > 0) {
+      continue;  // not one Euler group: ExtractPoseColumns refuses it
+    }
+    const size_t rows = values[e.column[0]].size();
+    std::vector<double> qw(rows);
+    for (size_t k = 0; k < rows; ++k) {
+      double angle[3];
+      size_t numbers = 0;
+      for (size_t i = 0; i < 3; ++i) {
+        angle[i] = scale * values[e.column[i]][k];
+        numbers += std::isfinite(angle[i]) ? 1 : 0;
+      }
+      if (numbers != 0 && numbers != 3) {
+        const size_t line = k < frame_line.size() ? frame_line[k] : 0;
+        throw InputError(name, FilePosition::Line(line),
+                         "Euler angles " + e.sequence + " of body '" + body + "' in " +
+                             headers[e.column[0]] + ", " + headers[e.column[1]] + ", " +
+                             headers[e.column[2]] +
+                             ": all numbers, or all empty for a frame without a pose",
+                         std::to_string(numbers) + " of 3 numbers");
+      }
+      std::array<double, 4> q;  // w, x, y, z
+      q.fill(std::numeric_limits<double>::quiet_NaN());
+      if (numbers == 3) {
+        const RotationMatrix r = RotationFromEuler(*sequence, angle[0], angle[1], angle[2]);
+        const Eigen::Quaterniond e_q(
+            Eigen::Matrix3d(Eigen::Matrix<double, 3, 3, Eigen::RowMajor>(r.data())));
+        q = {e_q.w(), e_q.x(), e_q.y(), e_q.z()};
+      }
+      qw[k] = q[0];
+      for (size_t i = 0; i < 3; ++i) values[e.column[i]][k] = q[i + 1];
+    }
+    headers[e.column[0]] = body + ".qx";
+    headers[e.column[1]] = body + ".qy";
+    headers[e.column[2]] = body + ".qz";
+    headers.push_back(body + ".qw");
+    values.push_back(std::move(qw));
+  }
+}
+
 }  // namespace
 
-void ContinuePoseColumns(const std::vector<std::string>& headers,
-                         std::vector<std::vector<double>>& values) {
+void ContinuePoseColumns(std::vector<std::string>& headers,
+                         std::vector<std::vector<double>>& values, const std::string& name,
+                         const std::vector<size_t>& frame_line) {
+  EulerToQuaternionColumns(headers, values, name, frame_line);
   std::map<std::string, std::array<size_t, 4>> quaternions;  // body -> qw, qx, qy, qz columns
   std::map<std::string, int> quaternion_parts;
   for (size_t c = 0; c < headers.size() && c < values.size(); ++c) {
@@ -320,18 +427,6 @@ void ContinuePoseColumns(const std::vector<std::string>& headers,
     if (part.size() == 2 && part[0] == 'q' && std::string_view("wxyz").find(part[1]) <= 3) {
       quaternions[body][std::string_view("wxyz").find(part[1])] = c;
       ++quaternion_parts[body];
-      continue;
-    }
-    if (!(part.starts_with("euler_") && part.size() == 11)) continue;
-    bool ok = false;
-    const double turn = 2 * std::numbers::pi / UnitScale(h.unit, true, &ok);
-    if (!ok) continue;  // ExtractPoseColumns names the unit
-    double previous = std::numeric_limits<double>::quiet_NaN(), shift = 0;
-    for (double& v : values[c]) {
-      if (!std::isfinite(v)) continue;
-      if (std::isfinite(previous)) shift -= turn * std::round((v + shift - previous) / turn);
-      v += shift;
-      previous = v;
     }
   }
   for (const auto& [body, q] : quaternions) {

@@ -18,12 +18,14 @@ void ExtractPoseColumns(const std::vector<std::string>& headers, size_t header_l
                         Recording& rec);
 
 // Before --resample takes cell means of the plain CSV's columns (`values[c]` under
-// `headers[c]`): each NAME.euler_SEQ_i column in deg or rad made continuous (a step of more than
-// half a turn moved by whole turns: the same rotation) and each NAME.qw|qx|qy|qz row put on the
-// previous row's side (q and -q are one rotation), so that a mean or a bridge lies between
-// neighbouring rotations instead of across +-180 deg or between q and -q.
-void ContinuePoseColumns(const std::vector<std::string>& headers,
-                         std::vector<std::vector<double>>& values);
+// `headers[c]`): each complete NAME.euler_SEQ_1..3 group becomes quaternion columns (NAME.qx,
+// .qy, .qz in the angles' places, NAME.qw appended to headers and values), and each
+// NAME.qw|qx|qy|qz row is put on the previous row's side (q and -q are one rotation), so that a
+// mean or a bridge is one of rotations, lying between neighbouring ones. Throws InputError
+// naming `name` and frame_line[k] for a row with only some of a group's Euler angles.
+void ContinuePoseColumns(std::vector<std::string>& headers,
+                         std::vector<std::vector<double>>& values, const std::string& name,
+                         const std::vector<size_t>& frame_line);
 
 // Vicon Nexus "Segments" section, whose "Frame,Sub Frame,RX,RY,RZ,TX,TY,TZ..." row is
 // lines[component_row]: its poses appended to `rec` (whose frames, rate and first frame number

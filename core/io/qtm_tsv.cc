@@ -106,7 +106,10 @@ Recording ReadQtm6d(const std::vector<std::string_view>& lines, const std::strin
   for (++row; row < lines.size(); ++row) {
     const std::string_view line = lines[row];
     if (IsBlank(line, '\t')) continue;
-    const auto fields = Fields(line);
+    // QTM may end a row with a tab: one empty field more than the header is tolerated, but a
+    // lost last body's empty cells are fields, not a trailing tab.
+    std::vector<std::string_view> fields = SplitFields(line, '\t');
+    if (fields.size() == header.size() + 1 && Trim(fields.back()).empty()) fields.pop_back();
     if (fields.size() != header.size()) {
       throw InputError(name, FilePosition::Line(row + 1),
                        std::to_string(header.size()) + " tab-separated fields",
@@ -136,8 +139,23 @@ Recording ReadQtm6d(const std::vector<std::string_view>& lines, const std::strin
       for (size_t i = 0; i < 3; ++i) {
         for (size_t j = 0; j < 3; ++j) m[3 * i + j] = v[7 + 3 * j + i];  // column-major
       }
-      // A body QTM did not find: NaN (or empty) cells, or an all-zero matrix.
-      const bool lost = std::all_of(m.begin(), m.end(), [](double x) { return !(x != 0); });
+      // A body QTM did not find (§12.2): NaN or empty cells in X, Y, Z or in all of Rot[0..8],
+      // or an all-zero matrix, is a gap; a matrix or origin only partly numbers is an error.
+      const auto numbers = [](const double* x, size_t n) {
+        return size_t(std::count_if(x, x + n, [](double y) { return std::isfinite(y); }));
+      };
+      const size_t rot_numbers = numbers(v + 7, 9), origin_numbers = numbers(v, 3);
+      const bool zero = std::all_of(m.begin(), m.end(), [](double x) { return x == 0; });
+      if ((rot_numbers != 0 && rot_numbers != 9) || (origin_numbers != 0 && origin_numbers != 3)) {
+        const bool rot = rot_numbers != 0 && rot_numbers != 9;
+        throw InputError(name,
+                         FilePosition::Line(row + 1, ColumnOfField(line, '\t', c + (rot ? 7 : 0))),
+                         std::string(rot ? "Rot[0..8]" : "X, Y, Z") + " of body '" + bodies[b] +
+                             "' all numbers, or all empty or NaN for a frame without the body",
+                         std::to_string(rot ? rot_numbers : origin_numbers) + " of " +
+                             (rot ? "9" : "3") + " cells numbers");
+      }
+      const bool lost = rot_numbers == 0 || zero || origin_numbers == 0;
       const std::optional<RotationMatrix> r = lost ? std::nullopt : NearestRotation(m);
       if (!lost && !r) {
         throw InputError(name, FilePosition::Line(row + 1, ColumnOfField(line, '\t', c + 7)),

@@ -28,6 +28,25 @@ double Scale(std::string_view unit, bool angle) {
   return 0;
 }
 
+// The scale of the units under RX, RY, RZ (angle) or TX, TY, TZ of the segment at field `c`:
+// all three cells must name the same unit (issue 15: mixed cells were read from RX or TX alone).
+double GroupScale(const std::string& name, const std::vector<std::string_view>& lines,
+                  size_t units_row, const std::vector<std::string_view>& units, size_t c,
+                  std::string_view label, bool angle) {
+  std::string_view cell[3];
+  for (size_t i = 0; i < 3; ++i) cell[i] = c + i < units.size() ? Trim(units[c + i]) : "";
+  const double scale = Scale(cell[0], angle);
+  if (scale != 0 && cell[1] == cell[0] && cell[2] == cell[0]) return scale;
+  const std::string_view line = units_row < lines.size() ? lines[units_row] : "";
+  throw InputError(name, FilePosition::Line(units_row + 1, ColumnOfField(line, ',', c)),
+                   std::string("a units row with one ") +
+                       (angle ? "angle unit, deg or rad, under RX, RY, RZ"
+                              : "length unit, mm, cm or m, under TX, TY, TZ") +
+                       " of segment " + Quote(label),
+                   Quote(cell[0]) + ", " + Quote(cell[1]) + ", " + Quote(cell[2]) + " (fields " +
+                       std::to_string(c + 1) + "-" + std::to_string(c + 3) + ")");
+}
+
 }  // namespace
 
 void ReadViconSegments(const std::vector<std::string_view>& lines, size_t component_row,
@@ -70,16 +89,17 @@ void ReadViconSegments(const std::vector<std::string_view>& lines, size_t compon
             c + i < comps.size() ? Quote(comps[c + i]) : "the end of the row");
       }
     }
-    const std::string_view angle_unit = c < units.size() ? Trim(units[c]) : "";
-    const std::string_view length_unit = c + 3 < units.size() ? Trim(units[c + 3]) : "";
-    const double a = Scale(angle_unit, true), l = Scale(length_unit, false);
-    if (a == 0 || l == 0) {
-      throw InputError(name,
-                       FilePosition::Line(units_row + 1,
-                                          ColumnOfField(lines[units_row], ',', a == 0 ? c : c + 3)),
-                       "a units row with deg or rad under RX and mm, cm or m under TX",
-                       Quote(a == 0 ? angle_unit : length_unit));
+    // §12.1 names exactly six components; a seventh (RW) before the next segment is an error.
+    for (size_t i = c + 6; i < comps.size() && (i >= names.size() || Trim(names[i]).empty()); ++i) {
+      if (Trim(comps[i]).empty()) continue;
+      throw InputError(
+          name, FilePosition::Line(component_row + 1, ColumnOfField(lines[component_row], ',', i)),
+          "exactly RX,RY,RZ,TX,TY,TZ under segment " + Quote(label) +
+              " (the Vicon Segments layout: helical rotation and origin)",
+          "a further component " + Quote(comps[i]) + " (field " + std::to_string(i + 1) + ")");
     }
+    const double a = GroupScale(name, lines, units_row, units, c, label, true);
+    const double l = GroupScale(name, lines, units_row, units, c + 3, label, false);
     const size_t colon = label.rfind(':');
     segments.push_back(
         {std::string(colon == std::string_view::npos ? label : label.substr(colon + 1)), c, a, l});
