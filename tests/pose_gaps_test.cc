@@ -199,13 +199,13 @@ TEST(PoseGaps, ViconSegmentsSeventhComponentAndMixedUnitsAreErrors) {
   ExpectError(Segments("RX,RY,RZ,TX,TY,TZ,RW", "deg,deg,deg,mm,mm,mm,deg", 7), "line 4, column 35",
               {"exactly RX,RY,RZ,TX,TY,TZ under segment \"Subj:Plate\"", "\"RW\" (field 9)"});
   ExpectError(Segments("RX,RY,RZ,TX,TY,TZ", "rad,deg,deg,mm,mm,mm", 6), "line 5, column 3",
-              {"one angle unit", "\"rad\", \"deg\", \"deg\" (fields 3-5)"});
+              {"one angle unit", R"("rad", "deg", "deg" (fields 3-5))"});
   ExpectError(Segments("RX,RY,RZ,TX,TY,TZ", "deg,deg,rad,mm,mm,mm", 6), "line 5, column 3",
-              {"one angle unit", "\"deg\", \"deg\", \"rad\" (fields 3-5)"});
+              {"one angle unit", R"("deg", "deg", "rad" (fields 3-5))"});
   ExpectError(Segments("RX,RY,RZ,TX,TY,TZ", "deg,deg,deg,m,mm,mm", 6), "line 5, column",
-              {"one length unit", "\"m\", \"mm\", \"mm\" (fields 6-8)"});
+              {"one length unit", R"("m", "mm", "mm" (fields 6-8))"});
   ExpectError(Segments("RX,RY,RZ,TX,TY,TZ", "deg,deg,deg,mm,mm,", 6), "line 5, column",
-              {"one length unit", "\"mm\", \"mm\", \"\" (fields 6-8)"});
+              {"one length unit", R"("mm", "mm", "" (fields 6-8))"});
 }
 
 // Quaternion CSV of body B; rows [lo, hi) with the cells `blank` (0-based fields) emptied.
@@ -234,15 +234,16 @@ TEST(PoseGaps, AnEmptyTranslationBesideARotationIsAnError) {
     ExpectError(QuaternionCsv(84, 150, {1, 2, 3}, seed), "line 86",
                 {"a pose of body 'B'", "the translation columns B.tx, B.ty, B.tz (fields 2-4)",
                  "beside a rotation"});
-    // A translation beside an empty quaternion.
-    ExpectError(QuaternionCsv(84, 150, {4, 5, 6, 7}, seed), "line 86",
-                {"a pose of body 'B'", "the rotation is empty or NaN beside a translation"});
-    // A whole empty pose row stays a gap.
-    const Recording rec = Read(QuaternionCsv(84, 150, {1, 2, 3, 4, 5, 6, 7}, seed));
-    for (const char* ch : {"B.rx", "B.tz"}) {
-      const std::vector<double>& v = Column(rec, ch);
-      ASSERT_EQ(v.size(), 200U);
-      for (size_t k = 0; k < v.size(); ++k) EXPECT_EQ(std::isnan(v[k]), k >= 84 && k < 150) << k;
+    // A whole empty pose row stays a gap, and so does an empty quaternion beside a translation
+    // (no rotation: no pose; rotation_motion_test's empty matrix).
+    for (const std::vector<size_t>& blank :
+         {std::vector<size_t>{1, 2, 3, 4, 5, 6, 7}, std::vector<size_t>{4, 5, 6, 7}}) {
+      const Recording rec = Read(QuaternionCsv(84, 150, blank, seed));
+      for (const char* ch : {"B.rx", "B.tz"}) {
+        const std::vector<double>& v = Column(rec, ch);
+        ASSERT_EQ(v.size(), 200U);
+        for (size_t k = 0; k < v.size(); ++k) EXPECT_EQ(std::isnan(v[k]), k >= 84 && k < 150) << k;
+      }
     }
   }
 }

@@ -314,9 +314,10 @@ PoseTrack GroupPoses(const PoseColumns& pc, const std::string& body, const PoseG
         p.rotation[k] = MatrixRotation(pc, body, g, k);
         break;
     }
-    // A frame without a pose has neither; a translation beside an empty rotation, or a rotation
-    // beside an empty translation, is a broken row, not a gap (issue 15, outside tester).
-    if (translation == std::isnan(p.rotation[k][0])) {
+    // An empty translation beside a rotation is a broken row, not a gap (issue 15, outside
+    // tester); an empty rotation is a frame without a pose whatever the translation (as QTM
+    // writes a lost body's last origin beside an empty matrix).
+    if (!translation && !std::isnan(p.rotation[k][0])) {
       std::vector<std::string> roles = kTranslation;
       const std::vector<std::string>& rotation = rep == Representation::kQuaternion ? kQuaternion
                                                  : rep == Representation::kMatrix   ? kMatrix
@@ -325,10 +326,8 @@ PoseTrack GroupPoses(const PoseColumns& pc, const std::string& body, const PoseG
       throw InputError(pc.name, pc.Row(k),
                        "a pose of body '" + body + "' in " + pc.Columns(g, roles) +
                            ": all numbers, or all empty for a frame without a pose",
-                       std::string(translation ? "the rotation is empty or NaN beside a translation"
-                                               : "the translation " + pc.Columns(g, kTranslation) +
-                                                     " is empty or NaN beside a rotation") +
-                           pc.RowWords(k));
+                       "the translation " + pc.Columns(g, kTranslation) +
+                           " is empty or NaN beside a rotation" + pc.RowWords(k));
     }
   }
   return p;

@@ -32,6 +32,51 @@ std::vector<std::string_view> Fields(std::string_view line) {
   return f;
 }
 
+// Frame `line_no`'s pose of the body whose 16 fields start at field c, appended to `pose`: a
+// body QTM did not find (§12.2) is a gap (NaN or empty cells in X, Y, Z or in all of
+// Rot[0..8], or an all-zero matrix); a matrix or origin only partly numbers is an error.
+void AppendPose(const std::string& name, std::string_view line,
+                const std::vector<std::string_view>& fields, size_t c, size_t line_no,
+                PoseTrack& pose) {
+  double v[kBodyColumns];
+  for (size_t i = 0; i < kBodyColumns; ++i) {
+    const auto cell = Cell(name, line, '\t', fields, c + i, line_no);
+    v[i] = cell ? *cell : std::nan("");
+  }
+  RotationMatrix m{};
+  for (size_t i = 0; i < 3; ++i) {
+    for (size_t j = 0; j < 3; ++j) m[3 * i + j] = v[7 + 3 * j + i];  // column-major
+  }
+  const auto numbers = [](const double* x, size_t n) {
+    return size_t(std::count_if(x, x + n, [](double y) { return std::isfinite(y); }));
+  };
+  const size_t rot_numbers = numbers(v + 7, 9), origin_numbers = numbers(v, 3);
+  const bool zero = std::all_of(m.begin(), m.end(), [](double x) { return x == 0; });
+  if ((rot_numbers != 0 && rot_numbers != 9) || (origin_numbers != 0 && origin_numbers != 3)) {
+    const bool rot = rot_numbers != 0 && rot_numbers != 9;
+    throw InputError(name,
+                     FilePosition::Line(line_no, ColumnOfField(line, '\t', c + (rot ? 7 : 0))),
+                     std::string(rot ? "Rot[0..8]" : "X, Y, Z") + " of body '" + pose.name +
+                         "' all numbers, or all empty or NaN for a frame without the body",
+                     std::to_string(rot ? rot_numbers : origin_numbers) + " of " +
+                         (rot ? "9" : "3") + " cells numbers");
+  }
+  const bool lost = rot_numbers == 0 || zero || origin_numbers == 0;
+  const std::optional<RotationMatrix> r = lost ? std::nullopt : NearestRotation(m);
+  if (!lost && !r) {
+    throw InputError(name, FilePosition::Line(line_no, ColumnOfField(line, '\t', c + 7)),
+                     "a rotation matrix in Rot[0..8] of body '" + pose.name +
+                         "' (orthonormal within 0.01, determinant +1)",
+                     WhyNoRotation(m));
+  }
+  pose.rotation.push_back(r ? *r : RotationFromQuaternion(0, 0, 0, 0));
+  if (lost) {
+    pose.origin_mm.push_back({std::nan(""), std::nan(""), std::nan("")});
+  } else {
+    pose.origin_mm.push_back({v[0], v[1], v[2]});  // QTM writes mm
+  }
+}
+
 }  // namespace
 
 bool LooksLikeQtmTsv(std::string_view text) {
@@ -129,46 +174,7 @@ Recording ReadQtm6d(const std::vector<std::string_view>& lines, const std::strin
                        "at most " + std::to_string(options.max_frames) + " frames", "more");
     }
     for (size_t b = 0; b < bodies.size(); ++b) {
-      const size_t c = 2 + kBodyColumns * b;
-      double v[kBodyColumns];
-      for (size_t i = 0; i < kBodyColumns; ++i) {
-        const auto cell = Cell(name, line, '\t', fields, c + i, row + 1);
-        v[i] = cell ? *cell : std::nan("");
-      }
-      RotationMatrix m{};
-      for (size_t i = 0; i < 3; ++i) {
-        for (size_t j = 0; j < 3; ++j) m[3 * i + j] = v[7 + 3 * j + i];  // column-major
-      }
-      // A body QTM did not find (§12.2): NaN or empty cells in X, Y, Z or in all of Rot[0..8],
-      // or an all-zero matrix, is a gap; a matrix or origin only partly numbers is an error.
-      const auto numbers = [](const double* x, size_t n) {
-        return size_t(std::count_if(x, x + n, [](double y) { return std::isfinite(y); }));
-      };
-      const size_t rot_numbers = numbers(v + 7, 9), origin_numbers = numbers(v, 3);
-      const bool zero = std::all_of(m.begin(), m.end(), [](double x) { return x == 0; });
-      if ((rot_numbers != 0 && rot_numbers != 9) || (origin_numbers != 0 && origin_numbers != 3)) {
-        const bool rot = rot_numbers != 0 && rot_numbers != 9;
-        throw InputError(name,
-                         FilePosition::Line(row + 1, ColumnOfField(line, '\t', c + (rot ? 7 : 0))),
-                         std::string(rot ? "Rot[0..8]" : "X, Y, Z") + " of body '" + bodies[b] +
-                             "' all numbers, or all empty or NaN for a frame without the body",
-                         std::to_string(rot ? rot_numbers : origin_numbers) + " of " +
-                             (rot ? "9" : "3") + " cells numbers");
-      }
-      const bool lost = rot_numbers == 0 || zero || origin_numbers == 0;
-      const std::optional<RotationMatrix> r = lost ? std::nullopt : NearestRotation(m);
-      if (!lost && !r) {
-        throw InputError(name, FilePosition::Line(row + 1, ColumnOfField(line, '\t', c + 7)),
-                         "a rotation matrix in Rot[0..8] of body '" + bodies[b] +
-                             "' (orthonormal within 0.01, determinant +1)",
-                         WhyNoRotation(m));
-      }
-      poses[b].rotation.push_back(r ? *r : RotationFromQuaternion(0, 0, 0, 0));
-      if (lost) {
-        poses[b].origin_mm.push_back({std::nan(""), std::nan(""), std::nan("")});
-      } else {
-        poses[b].origin_mm.push_back({v[0], v[1], v[2]});  // QTM writes mm
-      }
+      AppendPose(name, line, fields, 2 + kBodyColumns * b, row + 1, poses[b]);
     }
   }
   if (rec.frames == 0) throw InputError(name, FilePosition::Line(row + 1), "data rows", "none");
