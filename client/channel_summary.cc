@@ -1,8 +1,10 @@
 #include "channel_summary.h"
 
+#include <cmath>
 #include <cstdio>
 #include <limits>
 
+#include "mocapnoise/report/analysis_csv.h"
 #include "mocapnoise/report/escape.h"
 
 namespace mocapnoise::cli {
@@ -26,10 +28,21 @@ std::string PerFrame(const json& c, const std::string& unit, double rate_hz) {
     return "white noise " + Short(fit["physical"].value("white_rms_per_frame", 0.0)) + " " + unit +
            " RMS" + at;
   }
-  for (const auto& [estimator, points] : c["curves"].items()) {
-    if (!points.empty() && points[0].value("m", 0) == 1 && points[0]["dev"].is_number()) {
-      return "noise " + Short(points[0]["dev"].get<double>()) + " " + unit + at + " (" + estimator +
-             " at one frame)";
+  // TDEV is in unit·s and is no per-frame figure: another estimator's value at one frame first;
+  // from TDEV alone the ADEV at one frame, sqrt(3) TDEV(tau0) / tau0 (TDEV = tau MDEV / sqrt(3),
+  // IEEE Std 1139-2008 §3.2, and MDEV = ADEV at m = 1).
+  for (const bool tdev : {false, true}) {
+    for (const auto& [estimator, points] : c["curves"].items()) {
+      if ((estimator == "tdev") != tdev || points.empty() || points[0].value("m", 0) != 1 ||
+          !points[0]["dev"].is_number()) {
+        continue;
+      }
+      if (!tdev) {
+        return "noise " + Short(points[0]["dev"].get<double>()) + " " + unit + at + " (" +
+               estimator + " at one frame)";
+      }
+      return "noise " + Short(std::sqrt(3.0) * points[0]["dev"].get<double>() * rate_hz) + " " +
+             unit + at + " (adev at one frame, sqrt(3) tdev / tau0)";
     }
   }
   return "";
@@ -71,11 +84,13 @@ std::string BestAveraging(const json& c, const std::string& unit) {
       }
     }
     if (tau <= 0) return "";
+    const std::string dev_unit =
+        report::DeviationUnit(unit, c.value("data_type", std::string("freq")), estimator);
     if (at + 1 == points.size() && points.size() > 1) {
       return "; " + estimator + " still falling at the longest tau, " + Short(tau) +
-             " s: " + Short(best) + " " + unit;
+             " s: " + Short(best) + " " + dev_unit;
     }
-    return "; best averaging time " + Short(tau) + " s at " + Short(best) + " " + unit + " (" +
+    return "; best averaging time " + Short(tau) + " s at " + Short(best) + " " + dev_unit + " (" +
            estimator + ")";
   }
   return "";

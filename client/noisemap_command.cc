@@ -115,7 +115,8 @@ std::string SpreadWords(const NoiseMapSpread& s, const NoiseMap& map) {
 }
 
 void WriteTable(const NoiseMap& map, std::ostream& out) {
-  out << "noise map: " << map.places.size() << " places, " << map.estimator << " (mm)\n\n";
+  out << "noise map: " << map.places.size() << " places, " << map.estimator << " (" << map.unit
+      << ")\n\n";
   out << "  " << std::left << std::setw(24) << "place" << std::setw(30) << "mean x, y, z (mm)";
   for (double t : map.taus_s) out << std::setw(14) << ("tau " + Fixed(t) + " s");
   out << (map.h_0 ? "h_0 (mm2 s)   h_-2 (mm2/s)" : "") << "\n";
@@ -129,8 +130,8 @@ void WriteTable(const NoiseMap& map, std::ostream& out) {
   out << "\n";
   for (size_t t = 0; t < map.taus_s.size(); ++t) {
     const NoiseMapSpread& s = map.adev[t];
-    out << "tau " << Fixed(map.taus_s[t]) << " s: " << Fixed(s.min) << " to " << Fixed(s.max)
-        << " mm (x" << Fixed(s.ratio) << ", median " << Fixed(s.median)
+    out << "tau " << Fixed(map.taus_s[t]) << " s: " << Fixed(s.min) << " to " << Fixed(s.max) << " "
+        << map.unit << " (x" << Fixed(s.ratio) << ", median " << Fixed(s.median)
         << "); worst place: " << report::Escaped(map.places[s.worst].label) << " at ("
         << Position(map.places[s.worst].mean_mm) << ") mm\n";
   }

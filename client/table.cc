@@ -139,6 +139,19 @@ void WriteStaticCheck(const json& s, std::ostream& out) {
       out << (markers ? "; " : ", ") << "largest turn "
           << Formatted(s["max_rotation_mrad"], "%.3g", "-") << " mrad (" << Text(s, "worst_body")
           << ", limit " << Formatted(s["limit_mrad"], "%.3g", "-") << " mrad)";
+      // The origins' largest move (issue 15: a body whose origin moved 8 mm read as still).
+      const json* worst = nullptr;
+      for (const json& b : s["bodies"]) {
+        if (!b.value("origin_moved_mm", json()).is_number()) continue;
+        if (!worst ||
+            b["origin_moved_mm"].get<double>() > (*worst)["origin_moved_mm"].get<double>())
+          worst = &b;
+      }
+      if (worst) {
+        out << ", largest origin move " << Formatted((*worst)["origin_moved_mm"], "%.3g", "-")
+            << " mm (" << Text(*worst, "name") << ", limit "
+            << Formatted(s["limit_mm"], "%.3g", "-") << " mm)";
+      }
     }
   } else if (s.contains("reason")) {
     out << " (" << Text(s, "reason") << ")";
@@ -207,6 +220,11 @@ void WriteAnalysisTable(const json& a, std::ostream& out) {
         << "]: " << Text(sk, "reason") << "\n";
   }
   for (const json& b : a.value("bodies", json::array())) {
+    if (b.value("markers", json::array()).empty()) {  // a 6DOF export's body
+      out << "body " << Text(b, "name") << ": " << b.value("fitted_frames", 0)
+          << " frames with a pose (6DOF input: no markers, no fit_rms)\n";
+      continue;
+    }
     // The level of NAME.fit_rms (its curves are the ADEV of that series): sigma*sqrt((3n-6)/n)
     // for white marker noise sigma (docs/method.md §14.1).
     out << "body " << Text(b, "name") << ": " << b.value("fitted_frames", 0) << " frames fitted ("

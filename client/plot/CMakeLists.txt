@@ -19,6 +19,6 @@ add_library(mocapnoise_plot STATIC
   plot_text.cc
   plot_units.cc)
 target_include_directories(mocapnoise_plot PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
-target_link_libraries(mocapnoise_plot PUBLIC mocapnoise_core nlohmann_json::nlohmann_json)
+target_link_libraries(mocapnoise_plot PUBLIC mocapnoise_core mocapnoise_report nlohmann_json::nlohmann_json)
 mocapnoise_apply_warnings(mocapnoise_plot)
 mocapnoise_apply_sanitizers(mocapnoise_plot)

@@ -103,7 +103,7 @@ void DrawView(std::ostream& svg, const View& v, const NoiseMap& map, size_t t, d
     const double f = hi > lo ? (p.adev_mm[t] - lo) / (hi - lo) : 0.5;
     svg << "<circle cx='" << x << "' cy='" << y << "' r='8' fill='" << Colour(f)
         << "' stroke='#222' stroke-width='0.6'><title>" << XmlEscaped(p.label) << ": "
-        << FormatValue(p.adev_mm[t], 3) << " mm</title></circle>\n";
+        << FormatValue(p.adev_mm[t], 3) << " " << map.unit << "</title></circle>\n";
     if (i == worst) {
       svg << "<circle cx='" << x << "' cy='" << y << "' r='13' fill='none' stroke='#d00000' "
           << "stroke-width='2.5'/>\n<text x='" << x + 16 << "' y='" << y - 10
@@ -140,8 +140,8 @@ std::string NoiseMapSvg(const NoiseMap& map, size_t t) {
   svg << "<text x='" << kLeft
       << "' y='24' font-size='16' font-weight='bold'>Noise map: " << XmlEscaped(map.estimator)
       << " at τ = " << TrimmedValue(map.taus_s[t], 3) << " s, " << map.places.size()
-      << " places; spread " << FormatValue(lo, 3) << " to " << FormatValue(hi, 3) << " mm (×"
-      << TrimmedValue(map.adev[t].ratio, 3) << ")</text>\n";
+      << " places; spread " << FormatValue(lo, 3) << " to " << FormatValue(hi, 3) << " " << map.unit
+      << " (×" << TrimmedValue(map.adev[t].ratio, 3) << ")</text>\n";
   svg << "<text x='" << kLeft << "' y='44'>plan view (x-y)"
       << "</text><text x='" << xz.px << "' y='44'>side view (x-z)"
       << (map.cameras_mm.empty() ? "" : "; triangles: cameras") << "</text>\n";
@@ -170,7 +170,8 @@ std::string NoiseMapSvg(const NoiseMap& map, size_t t) {
       << "' fill='none' stroke='#444'/>\n<text class='tick' x='" << bx + kBarWidth + 4 << "' y='"
       << kTop + 10 << "'>" << FormatValue(hi, 3) << "</text>\n<text class='tick' x='"
       << bx + kBarWidth + 4 << "' y='" << kTop + kView << "'>" << FormatValue(lo, 3)
-      << "</text>\n<text x='" << bx << "' y='" << kTop + kView + 36 << "'>ADEV (mm)</text>\n";
+      << "</text>\n<text x='" << bx << "' y='" << kTop + kView + 36 << "'>"
+      << XmlEscaped(map.estimator) << " (" << map.unit << ")</text>\n";
   svg << "</svg>\n";
   return svg.str();
 }

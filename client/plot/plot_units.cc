@@ -1,5 +1,7 @@
 #include "plot/plot_units.h"
 
+#include "mocapnoise/report/analysis_csv.h"
+
 namespace mocapnoise::cli::plot {
 
 std::string ChannelUnit(const nlohmann::json& channel) {
@@ -10,14 +12,7 @@ std::string ChannelUnit(const nlohmann::json& channel) {
 
 std::string DeviationUnit(const std::string& unit, const std::string& data_type,
                           const std::string& estimator) {
-  const bool tdev = estimator == "tdev";
-  if (data_type != "phase") {
-    if (!tdev) return unit;
-    return unit.empty() ? "s" : unit + "·s";
-  }
-  if (tdev) return unit;
-  if (unit == "s") return "";  // time error in seconds: fractional frequency
-  return unit.empty() ? "1/s" : unit + "/s";
+  return report::DeviationUnit(unit, data_type, estimator);  // one rule for CSV and plot
 }
 
 }  // namespace mocapnoise::cli::plot

@@ -283,6 +283,14 @@ void FinishResult(const Recording& rec, const AnalysisSpec& spec, const Prepared
   } else if (rec.markers.size() == 2) {
     result.pair = ComputePairStats(rec, 0, 1);
   }
+  for (const PoseBody& p : rec.pose_bodies) {  // 6DOF bodies: no markers, no fit_rms
+    BodyMotion m;
+    m.name = p.name;
+    m.mean_rotation = p.mean_rotation;
+    m.mean_origin_mm = p.mean_origin_mm;
+    m.fitted_frames = p.fitted_frames;
+    result.bodies.push_back(std::move(m));
+  }
 }
 
 void CheckSpec(const Recording& rec, const AnalysisSpec& spec) {

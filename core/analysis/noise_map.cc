@@ -7,6 +7,7 @@
 #include <numeric>
 
 #include "mocapnoise/error.h"
+#include "mocapnoise/stability.h"
 #include "util/format.h"
 
 namespace mocapnoise {
@@ -76,6 +77,28 @@ NoiseMapSpread SpreadOf(const std::vector<double>& values) {
   return s;
 }
 
+namespace {
+
+// A tau longer than the recording allows gives no place a deviation: said as such, not as "no
+// marker with a deviation at every tau" (issue 15). Frequency data: N + 1 phase points, and the
+// estimator's stop ratio (MaxAveragingFactor).
+void CheckTausReach(const Recording& rec, Estimator estimator, const std::vector<double>& taus_s) {
+  const int64_t longest_m =
+      std::max<int64_t>(MaxAveragingFactor(estimator, int64_t(rec.frames) + 1), 1);
+  for (double t : taus_s) {
+    if (std::llround(t * rec.rate_hz) <= longest_m) continue;
+    throw InputError(
+        rec.path, FilePosition::None(),
+        "--at taus up to " + util::FormatNumber("%g", double(longest_m) / rec.rate_hz) +
+            " s: the " + std::string(EstimatorName(estimator)) + " of " +
+            std::to_string(rec.frames) + " frames at " + util::FormatNumber("%g", rec.rate_hz) +
+            " Hz reaches no further (Stable32's stop ratio)",
+        "--at " + util::FormatNumber("%g", t) + " s, longer than this recording allows");
+  }
+}
+
+}  // namespace
+
 NoiseMap MapNoise(const std::vector<Recording>& recordings, const AnalysisSpec& spec_in,
                   const std::vector<double>& taus_s, ProgressSink& sink) {
   if (recordings.empty()) throw SpecError("noise map: no recording");
@@ -88,10 +111,12 @@ NoiseMap MapNoise(const std::vector<Recording>& recordings, const AnalysisSpec& 
   }
   NoiseMap map;
   map.estimator = std::string(EstimatorName(spec_in.estimators.front()));
+  if (map.estimator == "tdev") map.unit = "mm·s";  // TDEV = tau MDEV / sqrt(3) (IEEE 1139)
   map.taus_s.resize(taus_s.size());
   const bool several = recordings.size() > 1;
   for (const Recording& rec : recordings) {
     const double mm = MappableMillimetresPer(rec);
+    CheckTausReach(rec, spec_in.estimators.front(), taus_s);
     AnalysisSpec spec = spec_in;
     spec.bodies.clear();
     spec.channels.clear();

@@ -57,6 +57,7 @@ void AddPoseChannels(Recording& rec, const std::vector<PoseTrack>& poses) {
       }
     }
     BodyMotion m = MotionFromPoses(p, rec.path);
+    rec.pose_bodies.push_back({p.name, m.mean_rotation, m.mean_origin_mm, m.fitted_frames});
     for (double& x : m.rx_rad) x *= 1000;  // mrad, as for marker bodies
     for (double& x : m.ry_rad) x *= 1000;
     for (double& x : m.rz_rad) x *= 1000;

@@ -43,6 +43,14 @@ body::BodyFrames Gather(const Recording& rec, const BodyDefinition& body) {
     for (const MarkerTrack& m : rec.markers) {
       if (m.label == body.markers[i]) track = &m;
     }
+    if (!track && rec.markers.empty()) {
+      Fail(rec, body,
+           "a marker label of the recording (--body fits markers; this file has no markers" +
+               std::string(rec.pose_bodies.empty() ? ")"
+                                                   : ": its 6DOF bodies are already channels "
+                                                     "NAME.rx .. .tz)"),
+           "'" + body.markers[i] + "'");
+    }
     if (!track) {
       std::string known;
       for (const MarkerTrack& m : rec.markers) known += (known.empty() ? "" : ", ") + m.label;
@@ -90,6 +98,28 @@ body::BodyFrames Gather(const Recording& rec, const BodyDefinition& body) {
        "collinear markers: RMS spread " + Fmt(std::sqrt(p.spread_mm2(1) / most)) +
            " mm off their common line against " + Fmt(std::sqrt(p.spread_mm2(0) / most)) +
            " mm along it (frame " + std::to_string(best + rec.first_frame_number) + ")");
+}
+
+// Above this many times the markers' own noise, fit_rms says the set is not rigid.
+constexpr double kNonRigidRatio = 20;
+
+// The markers' own position noise: the Hadamard deviation at tau0 per axis, HVAR(tau0) =
+// <(p_{k+1} - 2 p_k + p_{k-1})^2> / 6 (Baugh 1971; sigma^2 for white noise sigma), pooled over
+// the axes and markers (|d2p|^2 / 18 per three consecutive valid frames). Second differences, so
+// that a steady motion does not count as noise; NaN without three such frames.
+double MarkerHdevAtTau0(const body::BodyFrames& f) {
+  double sum_mm2 = 0;
+  size_t triples = 0;
+  for (size_t k = 1; k + 1 < f.frames; ++k) {
+    const uint64_t all = f.valid[k - 1] & f.valid[k] & f.valid[k + 1];
+    for (size_t i = 0; i < f.markers; ++i) {
+      if (!body::Uses(all, i)) continue;
+      const auto p = [&](size_t frame) { return f.position_mm[frame * f.markers + i]; };
+      sum_mm2 += (p(k + 1) - 2 * p(k) + p(k - 1)).squaredNorm();
+      ++triples;
+    }
+  }
+  return triples ? std::sqrt(sum_mm2 / (18 * double(triples))) : std::nan("");
 }
 
 }  // namespace
@@ -145,6 +175,17 @@ BodyMotion FitRigidBody(const Recording& rec, const BodyDefinition& body) {
   if (fitted.size() < 3) {
     Fail(rec, body, "at least 3 frames with 3 valid markers spanning a plane",
          std::to_string(fitted.size()));
+  }
+  // Rigid markers with white noise sigma give fit_rms <= sigma sqrt(3) (docs/method.md §14.1);
+  // 20 times the markers' noise is no noise but a set that deforms (issue 15: RSHO, RHIP, RTHI,
+  // RHEE of a walking subject, fit_rms 16 mm).
+  const double noise_mm = MarkerHdevAtTau0(frames);
+  if (m.overall_fit_rms_mm > kNonRigidRatio * noise_mm) {
+    m.warnings.push_back(body.name + ": fit_rms " + Fmt(m.overall_fit_rms_mm) +
+                         " mm is more than " + Fmt(kNonRigidRatio) +
+                         " times the markers' own noise (HDEV at tau0 " + Fmt(noise_mm) +
+                         " mm): the markers do not move as one rigid body, so " + body.name +
+                         ".rx .. .tz hold its deformation, not orientation noise");
   }
   body::FillPoseSeries(rotations, origins, fitted, rec.frames, m);
   return m;

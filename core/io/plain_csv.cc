@@ -135,6 +135,7 @@ void AssignColumns(PlainColumns& cols, size_t time_index, const std::string& uni
                    const std::string& name, Recording& rec) {
   const size_t ncols = cols.headers.size();
   std::vector<bool> used(ncols, false);
+  std::vector<std::string> bare;  // markers whose headers name no unit, with no --unit
   for (size_t c = 0; c + 2 < ncols; ++c) {
     const AxisHeader h0 = ParseAxisHeader(cols.headers[c]);
     if (h0.axis != 0) continue;
@@ -160,6 +161,7 @@ void AssignColumns(PlainColumns& cols, size_t time_index, const std::string& uni
             k < cols.resolution.size() ? cols.resolution[k] * scale : SmallestStep(cols.values[k]);
         if (q > 0 && (rec.resolution == 0 || q < rec.resolution)) rec.resolution = q;
       }
+      if (unit.empty() && ParseAxisHeader(cols.headers[c]).mm_per_unit == 0) bare.push_back(base);
       MarkerTrack m = EmptyTrack(base);
       for (size_t f = 0; f < rec.frames; ++f) {
         AppendSample(m, cols.values[c][f], cols.values[c + 1][f], cols.values[c + 2][f]);
@@ -167,6 +169,12 @@ void AssignColumns(PlainColumns& cols, size_t time_index, const std::string& uni
       rec.markers.push_back(std::move(m));
       used[c] = used[c + 1] = used[c + 2] = true;
     }
+  }
+  if (!bare.empty()) {  // as the C3D reader says for a missing POINT:UNITS
+    rec.warnings.push_back(
+        "marker columns " + bare[0] + ".x, .y, .z" +
+        (bare.size() > 1 ? " and " + std::to_string(bare.size() - 1) + " more marker(s)" : "") +
+        " name no unit, taken as mm (--unit names it, or a header unit: " + bare[0] + ".x [mm])");
   }
   for (size_t c = 0; c < ncols; ++c) {
     if (used[c] || c == time_index) continue;

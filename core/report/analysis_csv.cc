@@ -22,6 +22,18 @@ std::string CsvField(std::string_view text) {
   return out + "\"";
 }
 
+std::string DeviationUnit(const std::string& unit, const std::string& data_type,
+                          const std::string& estimator) {
+  const bool tdev = estimator == "tdev";
+  if (data_type != "phase") {
+    if (!tdev) return unit;
+    return unit.empty() ? "s" : unit + "·s";
+  }
+  if (tdev) return unit;
+  if (unit == "s") return "";  // time error in seconds: fractional frequency
+  return unit.empty() ? "1/s" : unit + "/s";
+}
+
 namespace {
 
 std::string Cell(const json& v) {
@@ -143,8 +155,10 @@ void WriteAnalysisCsv(const json& a, std::ostream& out) {
   // unit last: the columns before it keep the places they had before it was added.
   out << "channel,estimator,m,tau_s,dev,lo,hi,terms,edf,alpha,unit\n";
   for (const json& c : a["channels"]) {
-    const std::string ch = CsvField(c.value("name", "")), u = CsvField(c.value("unit", ""));
+    const std::string ch = CsvField(c.value("name", ""));
     for (const auto& [estimator, points] : c["curves"].items()) {
+      const std::string u = CsvField(
+          DeviationUnit(c.value("unit", ""), c.value("data_type", std::string("freq")), estimator));
       for (const json& p : points) {
         out << ch << "," << estimator << "," << p.value("m", 0LL) << "," << Cell(p["tau_s"]) << ","
             << Cell(p["dev"]) << "," << Cell(p["lo"]) << "," << Cell(p["hi"]) << ","

@@ -31,7 +31,7 @@ nlohmann::json NoiseMapToJson(const NoiseMap& map) {
   j["schema"] = "mocapnoise.noise_map/1";
   j["estimator"] = map.estimator;
   j["taus_s"] = map.taus_s;
-  j["unit"] = "mm";
+  j["unit"] = map.unit;  // of adev_mm, adev_axes_mm and adev_spread_mm: mm·s for TDEV
   nlohmann::json places = nlohmann::json::array();
   for (const NoiseMapPlace& p : map.places) {
     nlohmann::json e = {{"label", p.label},     {"source", p.source},

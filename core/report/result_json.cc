@@ -164,6 +164,8 @@ json BodiesJson(const std::vector<BodyMotion>& bodies) {
   for (const BodyMotion& b : bodies) {
     json shape = json::object();
     for (size_t i = 0; i < b.markers.size(); ++i) shape[b.markers[i]] = b.shape_mm[i];
+    std::vector<std::string> channels = BodyChannelNames(b.name);
+    if (b.markers.empty()) channels.pop_back();  // a 6DOF export's body: no NAME.fit_rms
     out.push_back({{"name", b.name},
                    {"markers", b.markers},
                    {"shape_mm", shape},
@@ -173,7 +175,7 @@ json BodiesJson(const std::vector<BodyMotion>& bodies) {
                    {"partial_frames", b.partial_frames},
                    {"fit_rms_mm", Finite(b.overall_fit_rms_mm)},
                    {"shape_iterations", b.shape_iterations},
-                   {"channels", BodyChannelNames(b.name)}});
+                   {"channels", channels}});
   }
   return out;
 }
@@ -225,7 +227,8 @@ json AnalysisToJson(const AnalysisResult& r) {
     channels.push_back(ch);
   }
   j["channels"] = channels;
-  if (!r.bodies.empty()) j["bodies"] = BodiesJson(r.bodies);  // only with --body
+  // With --body, and for the bodies of a 6DOF export.
+  if (!r.bodies.empty()) j["bodies"] = BodiesJson(r.bodies);
   if (r.pair) {
     const PairStats& p = *r.pair;
     j["pair"] = {{"markers", {p.marker_a, p.marker_b}},

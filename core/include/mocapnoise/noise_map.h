@@ -44,6 +44,8 @@ struct NoiseMap {
   std::vector<NoiseMapSpread> adev;   // per tau
   std::optional<NoiseMapSpread> h_0, h_m2;
   std::string estimator;  // the estimator of the deviations ("oadev", ...)
+  // The deviations' unit (adev_mm, adev_axes_mm, adev spreads): mm, or mm·s for TDEV.
+  std::string unit = "mm";
   std::vector<std::string> warnings;
   // Per recording (in order): its path and static check, as Analyze gives it.
   std::vector<std::pair<std::string, StaticCheck>> static_checks;

@@ -2,6 +2,7 @@
 // A recording as the readers deliver it: markers x frames x {x, y, z} with a validity mask,
 // or a single 1-D series (the frequency-stability text layout).
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -124,6 +125,15 @@ class DeferredAxes {
   virtual void Release(uint64_t begin, uint64_t end) const = 0;
 };
 
+// A 6DOF body a reader turned into the columns NAME.rx .. .tz (AddPoseChannels): its mean
+// pose, for the result's bodies[].
+struct PoseBody {
+  std::string name;
+  std::array<double, 9> mean_rotation{};  // lab from body, row-major
+  std::array<double, 3> mean_origin_mm{};
+  int64_t fitted_frames = 0;  // frames with a pose
+};
+
 struct Recording {
   std::string path;
   RecordingFormat format = RecordingFormat::kC3d;
@@ -136,6 +146,7 @@ struct Recording {
   // 1-D signals that are not marker axes: the single column of a series file (named
   // "series") or plain CSV columns that do not form NAME.x/.y/.z triples. NaN marks a gap.
   std::vector<SignalColumn> columns;
+  std::vector<PoseBody> pose_bodies;  // the 6DOF bodies among the columns
 
   std::optional<C3dInfo> c3d;
   std::vector<std::string> warnings;  // things a person should know (scale mismatch, ...)
