@@ -20,6 +20,7 @@
 #include "mocapnoise/analysis.h"
 #include "mocapnoise/model.h"
 #include "mocapnoise/simulate.h"
+#include "support/simulated_room.h"
 
 namespace mocapnoise {
 namespace {
@@ -39,17 +40,8 @@ TEST(StudentT, MatchesTabulatedQuantiles) {
   }
 }
 
-// The room's nominal session: the paper's Table A1 b) T40 y1 3-camera row without its
-// negligible flicker and violet terms.
-NoiseModel RoomModel() {
-  NoiseModel m;
-  m.h_m2 = 6.34e-8;
-  m.h_0 = 2.06e-6;
-  m.gauss_markov = {{2.03e-2, 0.1}, {5.74e-3, 3.62}};
-  return m;
-}
-
-constexpr double kSpread = 0.05;  // log-SD of h_0 and h_-2 between sessions
+using test::RoomModel;
+constexpr double kSpread = test::kSessionSpread;
 
 enum class Shift { kNone, kWhite, kAddedGaussMarkov };
 // Raises the nominal ADEV by at most 20 % at any octave tau (AddedTermRaisesAdevBy20PercentAtMost).

@@ -17,21 +17,13 @@
 #include "mocapnoise/model.h"
 #include "mocapnoise/monitor.h"
 #include "mocapnoise/simulate.h"
+#include "support/simulated_room.h"
 
 namespace mocapnoise {
 namespace {
 
-// monitor_test's room: the paper's Table A1 b) T40 y1 3-camera row without its negligible
-// flicker and violet terms.
-NoiseModel RoomModel() {
-  NoiseModel m;
-  m.h_m2 = 6.34e-8;
-  m.h_0 = 2.06e-6;
-  m.gauss_markov = {{2.03e-2, 0.1}, {5.74e-3, 3.62}};
-  return m;
-}
-
-constexpr double kSpread = 0.05;  // log-SD of h_0 and h_-2 between sessions
+using test::RoomModel;
+constexpr double kSpread = test::kSessionSpread;
 constexpr double kSessionS = 120;
 
 Fingerprint Session(uint64_t seed, int index) {
