@@ -41,7 +41,6 @@ TEST(StudentT, MatchesTabulatedQuantiles) {
 }
 
 using test::RoomModel;
-constexpr double kSpread = test::kSessionSpread;
 
 enum class Shift { kNone, kWhite, kAddedGaussMarkov };
 // Raises the nominal ADEV by at most 20 % at any octave tau (AddedTermRaisesAdevBy20PercentAtMost).
@@ -65,23 +64,10 @@ TEST(RoomCheck, AddedTermRaisesAdevBy20PercentAtMost) {
 
 Fingerprint Session(uint64_t seed, int index, Shift shift) {
   Rng rng(seed * 1000003u + static_cast<uint64_t>(index));
-  NoiseModel m = RoomModel();
-  m.h_m2 *= std::exp(kSpread * rng.Normal());
-  m.h_0 *= std::exp(kSpread * rng.Normal());
-  for (GaussMarkovTerm& g : m.gauss_markov) g.qc *= std::exp(kSpread / 2 * rng.Normal());
+  NoiseModel m = test::VariedSession(rng);
   if (shift == Shift::kWhite) m.h_0 *= 1.2;
   if (shift == Shift::kAddedGaussMarkov) m.gauss_markov.push_back(kAddedTerm);
-  SimulationOptions so;
-  so.duration_s = 16384 / so.rate_hz;
-  so.markers = 1;
-  so.seed = rng.Next();
-  const Recording rec = SimulateRecording(m, so);
-  AnalysisSpec spec;
-  spec.threads = 1;
-  ProgressSink sink;
-  const AnalysisResult r = Analyze(rec, spec, sink);
-  return FingerprintOf(StudyMemberFromAnalysis("session", {}, r, Estimator::kOadev),
-                       Estimator::kOadev);
+  return test::SessionFingerprint(m, 16384 / SimulationOptions{}.rate_hz, rng.Next());
 }
 
 struct Rates {

@@ -23,28 +23,13 @@
 namespace mocapnoise {
 namespace {
 
-using test::RoomModel;
-constexpr double kSpread = test::kSessionSpread;
 constexpr double kMemberS = 120, kShortS = 30;
 
 Fingerprint Session(uint64_t seed, int index, double duration_s, bool shifted) {
   Rng rng(seed * 1000003u + static_cast<uint64_t>(index));
-  NoiseModel m = RoomModel();
-  m.h_m2 *= std::exp(kSpread * rng.Normal());
-  m.h_0 *= std::exp(kSpread * rng.Normal());
-  for (GaussMarkovTerm& g : m.gauss_markov) g.qc *= std::exp(kSpread / 2 * rng.Normal());
+  NoiseModel m = test::VariedSession(rng);
   if (shifted) m.h_0 *= 1.2;
-  SimulationOptions so;
-  so.duration_s = duration_s;
-  so.markers = 1;
-  so.seed = rng.Next();
-  const Recording rec = SimulateRecording(m, so);
-  AnalysisSpec spec;
-  spec.threads = 1;
-  ProgressSink sink;
-  const AnalysisResult r = Analyze(rec, spec, sink);
-  return FingerprintOf(StudyMemberFromAnalysis("session", {}, r, Estimator::kOadev),
-                       Estimator::kOadev);
+  return test::SessionFingerprint(m, duration_s, rng.Next());
 }
 
 struct Rates {

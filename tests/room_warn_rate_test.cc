@@ -22,27 +22,12 @@
 namespace mocapnoise {
 namespace {
 
-using test::RoomModel;
-constexpr double kSpread = test::kSessionSpread;
 constexpr double kSessionS = 120;
 
 Fingerprint Session(uint64_t seed, int index) {
   Rng rng(seed * 1000033u + static_cast<uint64_t>(index));
-  NoiseModel m = RoomModel();
-  m.h_m2 *= std::exp(kSpread * rng.Normal());
-  m.h_0 *= std::exp(kSpread * rng.Normal());
-  for (GaussMarkovTerm& g : m.gauss_markov) g.qc *= std::exp(kSpread / 2 * rng.Normal());
-  SimulationOptions so;
-  so.duration_s = kSessionS;
-  so.markers = 1;
-  so.seed = rng.Next();
-  const Recording rec = SimulateRecording(m, so);
-  AnalysisSpec spec;
-  spec.threads = 1;
-  ProgressSink sink;
-  const AnalysisResult r = Analyze(rec, spec, sink);
-  return FingerprintOf(StudyMemberFromAnalysis("session", {}, r, Estimator::kOadev),
-                       Estimator::kOadev);
+  const NoiseModel m = test::VariedSession(rng);
+  return test::SessionFingerprint(m, kSessionS, rng.Next());
 }
 
 TEST(RoomCheckWarnRate, GoodSessionsOfTheMembersLengthWarnAsREADMEStates) {
