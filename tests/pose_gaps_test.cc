@@ -208,6 +208,30 @@ TEST(PoseGaps, ViconSegmentsSeventhComponentAndMixedUnitsAreErrors) {
               {"one length unit", R"("mm", "mm", "" (fields 6-8))"});
 }
 
+// A Segments row with some of a segment's six cells empty is damaged (an error naming the
+// line, the segment and the empty components); all six empty is a frame without a pose.
+TEST(PoseGaps, ViconSegmentsRowsAreAllOrNothing) {
+  const std::string good = Segments("RX,RY,RZ,TX,TY,TZ", "deg,deg,deg,mm,mm,mm", 6);
+  // Data row of frame 11 is line 16 of the file; its cells after "11,0,".
+  const auto with_row = [&](const std::string& cells) {
+    std::string s = good;
+    const size_t at = s.find("\n11,0,") + 1;
+    const size_t end = s.find('\n', at);
+    return s.replace(at, end - at, "11,0," + cells);
+  };
+  const Recording gap = Read(with_row(",,,,,"));
+  for (const char* ch : {"Plate.rx", "Plate.ry", "Plate.tz"}) {
+    const std::vector<double>& v = Column(gap, ch);
+    ASSERT_EQ(v.size(), 30U) << ch;
+    for (size_t k = 0; k < v.size(); ++k) EXPECT_EQ(std::isnan(v[k]), k == 10) << ch << " " << k;
+  }
+  ExpectError(with_row("5.7,11.4,17.2,,300,1000"), "line 16, column 6",
+              {"RX,RY,RZ,TX,TY,TZ of segment \"Plate\" all numbers, or all empty", "(fields 3-8)",
+               "empty TX"});
+  ExpectError(with_row(",,,500,300,1000"), "line 16", {"empty RX, RY, RZ"});
+  ExpectError(with_row("5.7,NaN,17.2,500,300,1000"), "line 16", {"empty RY"});
+}
+
 // Quaternion CSV of body B; rows [lo, hi) with the cells `blank` (0-based fields) emptied.
 std::string QuaternionCsv(size_t lo, size_t hi, const std::vector<size_t>& blank, uint32_t seed) {
   std::string s = "t_s,B.tx,B.ty,B.tz,B.qw,B.qx,B.qy,B.qz\n";

@@ -135,9 +135,27 @@ void ReadViconSegments(const std::vector<std::string_view>& lines, size_t compon
     }
     for (size_t s = 0; s < segments.size(); ++s) {
       double v[6];
+      size_t present = 0;
       for (size_t i = 0; i < 6; ++i) {
         const auto cell = Cell(name, line, ',', fields, segments[s].column + i, row + 1);
         v[i] = cell ? *cell : std::nan("");
+        present += std::isnan(v[i]) ? 0 : 1;
+      }
+      // Nexus leaves all six cells empty where a segment is not reconstructed (a gap); some of
+      // them empty is a damaged row, not a pose.
+      if (present != 0 && present != 6) {
+        std::string empty;
+        for (size_t i = 0; i < 6; ++i) {
+          if (!std::isnan(v[i])) continue;
+          empty += std::string(empty.empty() ? "" : ", ") + kComponents[i];
+        }
+        throw InputError(name,
+                         FilePosition::Line(row + 1, ColumnOfField(line, ',', segments[s].column)),
+                         "RX,RY,RZ,TX,TY,TZ of segment " + Quote(segments[s].label) +
+                             " all numbers, or all empty for a frame without a pose (fields " +
+                             std::to_string(segments[s].column + 1) + "-" +
+                             std::to_string(segments[s].column + 6) + ")",
+                         "empty " + empty);
       }
       const double a = segments[s].angle_scale, l = segments[s].length_scale;
       poses[s].rotation.push_back(RotationFromVector(a * v[0], a * v[1], a * v[2]));
