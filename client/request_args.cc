@@ -21,6 +21,12 @@ void AddCurveOptions(CLI::App* cmd, report::SpecArgs& s) {
                   "--channels means its seven (docs/method.md §14)")
       ->expected(1)
       ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+  cmd->add_option("--body-min-markers", s.body_min_markers,
+                  "N | all: fewest valid markers a body's frame is fitted with; frames with\n"
+                  "fewer are gaps. 3 keeps the most frames, but a thin subset of a body's\n"
+                  "markers gives a noisier orientation (a warning says when that raises\n"
+                  "NAME.rx|ry|rz by more than 5 %; bodies[].visible_sets in --json)")
+      ->capture_default_str();
   cmd->add_option("--estimator", s.estimators,
                   "Comma list of adev, oadev, mdev, tdev, hdev, ohdev, totdev")
       ->capture_default_str();

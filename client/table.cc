@@ -230,6 +230,28 @@ void WriteAnalysisTable(const json& a, std::ostream& out) {
     out << "body " << Text(b, "name") << ": " << b.value("fitted_frames", 0) << " frames fitted ("
         << b.value("partial_frames", 0) << " partial), fit_rms "
         << Formatted(b["fit_rms_mm"], "%.4g", "-") << " mm (RMS over the frames)\n";
+    if (b.value("below_min_frames", 0) > 0) {
+      out << "  " << b.value("below_min_frames", 0) << " frames with fewer than "
+          << b.value("min_markers", 3) << " markers are gaps (--body-min-markers)\n";
+    }
+    // The frames fitted with fewer markers, and how much noisier their orientation is
+    // (docs/method.md §14.4): measured where the set has consecutive frames, else predicted.
+    const json sets = b.value("visible_sets", json::array());
+    for (size_t i = 1; i < sets.size(); ++i) {
+      const json& v = sets[i];
+      std::string names;
+      for (const json& m : v.value("markers", json::array())) {
+        names += (names.empty() ? "" : ",") + Escaped(m.get<std::string>());
+      }
+      const json& measured = v["orientation_noise_gain_measured"];
+      const bool has_measured =
+          measured.is_array() && measured.size() == 3 && measured[0].is_number();
+      const json& gain = has_measured ? measured : v["orientation_noise_gain_predicted"];
+      out << "  " << v.value("frames", 0) << " frames fitted with " << names
+          << ": orientation noise about x, y, z " << Formatted(gain[0], "%.2f", "-") << ", "
+          << Formatted(gain[1], "%.2f", "-") << ", " << Formatted(gain[2], "%.2f", "-")
+          << " times that with all markers (" << (has_measured ? "measured" : "predicted") << ")\n";
+    }
   }
   for (const json& c : a["channels"]) {
     const std::string unit = Text(c, "unit");

@@ -48,6 +48,7 @@ add_library(mocapnoise_core STATIC
   body/pose_series.cc
   body/pose_rotations.cc
   body/pose_channels.cc
+  body/visible_sets.cc
   signal/pair_stats.cc
   analysis/analyze.cc
   analysis/job_progress.cc

@@ -59,6 +59,7 @@ mocapnoise_test(body_recovery_test SOURCES body_recovery_test.cc LIBS mocapnoise
 mocapnoise_test(pose_input_test SOURCES pose_input_test.cc LIBS mocapnoise_core Eigen3::Eigen)
 mocapnoise_test(pose_gaps_test SOURCES pose_gaps_test.cc LIBS mocapnoise_core Eigen3::Eigen)
 mocapnoise_test(body_rigidity_test SOURCES body_rigidity_test.cc LIBS mocapnoise_core Eigen3::Eigen)
+mocapnoise_test(body_visible_sets_test SOURCES body_visible_sets_test.cc LIBS mocapnoise_report Eigen3::Eigen)
 mocapnoise_test(noise_map_test SOURCES noise_map_test.cc LIBS mocapnoise_report)
 mocapnoise_test(rotation_motion_test SOURCES rotation_motion_test.cc LIBS mocapnoise_core Eigen3::Eigen)
 mocapnoise_test(body_realdata_test SOURCES body_realdata_test.cc LIBS mocapnoise_test_support Eigen3::Eigen)

@@ -80,6 +80,55 @@ TEST(CliBody, SevenChannelsWithUnitsAndTheBodyBlock) {
   EXPECT_NE(table.out.find("B.rx  [mrad"), std::string::npos) << table.out;
 }
 
+// Issue 15, outside tester: frames fitted on a thin subset of a body's markers. The table
+// prints a line per reduced set with its gain and the warning, and --body-min-markers
+// makes those frames gaps (the table says how many).
+TEST(CliBody, ThinSubsetFramesAreReportedAndCanBeGaps) {
+  RigidBodySimulation sim;
+  sim.shape_mm = {{-50, -15, 0}, {50, -15, 0}, {0, -12, 1}, {0, 45, 8}};
+  sim.marker_noise_mm = 0.05;
+  sim.frames = 3000;
+  Recording rec = SimulateRigidBody(sim);
+  MarkerTrack& m4 = rec.markers[3];
+  for (size_t k = 0; k < rec.frames; ++k) {
+    if (k % 100 >= 10) continue;  // hidden 10 frames in 100
+    m4.x[k] = m4.y[k] = m4.z[k] = NAN;
+    m4.flags[k] = 0;
+  }
+  const fs::path dir =
+      fs::temp_directory_path() / ("mocapnoise_body_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const std::string file = (dir / "thin.c3d").string();
+  WriteC3d(rec, file);
+  const CliRun table = RunCli("analyze " + file + " --body B=M1,M2,M3,M4 --channels B.rx");
+  ASSERT_EQ(table.exit_code, 0) << table.err;
+  EXPECT_NE(table.out.find("body B: 3000 frames fitted (300 partial)"), std::string::npos)
+      << table.out;
+  EXPECT_NE(table.out.find("  300 frames fitted with M1,M2,M3: orientation noise about x, y, z "),
+            std::string::npos)
+      << table.out;
+  EXPECT_NE(table.out.find("times that with all markers (measured)"), std::string::npos);
+  EXPECT_NE(
+      table.out.find("warning: B: 300 frames (10.0 %) are fitted with fewer than its 4 markers; "
+                     "with only M1,M2,M3 the orientation about x is"),
+      std::string::npos)
+      << table.out;
+  const CliRun gaps =
+      RunCli("analyze " + file + " --body B=M1,M2,M3,M4 --body-min-markers all --channels B.rx");
+  ASSERT_EQ(gaps.exit_code, 0) << gaps.err;
+  EXPECT_NE(gaps.out.find("  300 frames with fewer than 4 markers are gaps (--body-min-markers)"),
+            std::string::npos)
+      << gaps.out;
+  EXPECT_NE(gaps.out.find("2700/3000 valid"), std::string::npos) << gaps.out;
+  EXPECT_EQ(gaps.out.find("with only M1,M2,M3"), std::string::npos) << gaps.out;
+  const CliRun bad = RunCli("analyze " + file + " --body B=M1,M2,M3,M4 --body-min-markers 2");
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find("--body-min-markers '2': expected a number of markers from 3 to 64"),
+            std::string::npos)
+      << bad.err;
+  EXPECT_EQ(bad.out, "");
+}
+
 // Outside tester, issue 15: README's reading guide gives fit_rms about sigma*sqrt((3n - 6)/n),
 // but only its ADEV was printed. bodies[].fit_rms_mm and the table's body line give the level.
 TEST(CliBody, FitRmsLevelMatchesWhiteMarkerNoise) {

@@ -80,6 +80,9 @@ _SPEC_FIELDS = {
     "max_gap": "max_gap_s",                    # --max-gap S (default 0.05)
     "max_gap_s": "max_gap_s",
     "dynamic": "dynamic",                      # --dynamic WINDOW_S[,STEP_S]
+    "body": "bodies",                          # --body NAME=M1,M2,M3 (a list: one per body)
+    "bodies": "bodies",
+    "body_min_markers": "body_min_markers",    # --body-min-markers N | all (default 3)
 }
 
 
@@ -97,7 +100,9 @@ def analysis_spec(**words):
             raise TypeError(f"{name!r} repeats AnalysisSpec field {field!r}")
         if value is None:
             continue  # the flag's default
-        if isinstance(value, (list, tuple)):
+        if field == "bodies":  # repeated: one NAME=M1,M2,M3 text per body
+            value = [value] if isinstance(value, str) else [str(v) for v in value]
+        elif isinstance(value, (list, tuple)):
             value = ",".join(str(v) for v in value)
         fields[field] = value
     return pb.AnalysisSpec(**fields)

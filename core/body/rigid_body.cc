@@ -9,6 +9,7 @@
 #include "body/kabsch.h"
 #include "body/pose_series.h"
 #include "body/reference_shape.h"
+#include "body/visible_sets.h"
 #include "mocapnoise/body.h"
 #include "mocapnoise/error.h"
 #include "util/format.h"
@@ -129,6 +130,11 @@ BodyMotion FitRigidBody(const Recording& rec, const BodyDefinition& body) {
     throw SpecError("body '" + body.name + "': a rigid body needs 3 to 64 markers (got " +
                     std::to_string(body.markers.size()) + ")");
   }
+  if (body.min_markers < 3 || body.min_markers > body.markers.size()) {
+    throw SpecError("--body-min-markers " + std::to_string(body.min_markers) + ": body '" +
+                    body.name + "' has " + std::to_string(body.markers.size()) +
+                    " markers; the minimum must be 3 to " + std::to_string(body.markers.size()));
+  }
   const body::BodyFrames frames = Gather(rec, body);
   const body::ShapeEstimate shape = body::EstimateShape(frames);
   if (shape.known == 0) NoShape(rec, body, frames);
@@ -155,16 +161,23 @@ BodyMotion FitRigidBody(const Recording& rec, const BodyDefinition& body) {
   std::vector<Eigen::Matrix3d> rotations;
   std::vector<Eigen::Vector3d> origins;
   std::vector<size_t> fitted;
+  std::vector<uint64_t> masks;
   body::FrameUsability usable(shape.shape_mm, all);
   const double nan = std::numeric_limits<double>::quiet_NaN();
   m.fit_rms_mm.assign(rec.frames, nan);
+  m.min_markers = body.min_markers;
   for (size_t k = 0; k < rec.frames; ++k) {
     const uint64_t mask = usable.Fitted(frames.valid[k]);
     if (mask == 0) continue;
+    if (size_t(std::popcount(mask)) < body.min_markers) {
+      ++m.below_min_frames;
+      continue;
+    }
     const body::RigidFit fit = body::FitRigid(shape.shape_mm, frames.Positions(k), mask);
     rotations.push_back(fit.rotation);
     origins.push_back(fit.translation);
     fitted.push_back(k);
+    masks.push_back(mask);
     m.fit_rms_mm[k] = fit.rms;
     if (mask != all) ++m.partial_frames;
   }
@@ -173,9 +186,15 @@ BodyMotion FitRigidBody(const Recording& rec, const BodyDefinition& body) {
   for (const size_t k : fitted) sum_sq_mm2 += m.fit_rms_mm[k] * m.fit_rms_mm[k];
   if (!fitted.empty()) m.overall_fit_rms_mm = std::sqrt(sum_sq_mm2 / double(fitted.size()));
   if (fitted.size() < 3) {
-    Fail(rec, body, "at least 3 frames with 3 valid markers spanning a plane",
+    Fail(rec, body,
+         "at least 3 frames with " + std::to_string(body.min_markers) +
+             " valid markers spanning a plane" +
+             (body.min_markers > 3 ? " (--body-min-markers)" : ""),
          std::to_string(fitted.size()));
   }
+  m.visible_sets =
+      body::DescribeVisibleSets(shape.shape_mm, body.markers, all, masks, fitted, rotations);
+  if (auto w = body::VisibleSetWarning(body.name, m.visible_sets)) m.warnings.push_back(*w);
   // Rigid markers with white noise sigma give fit_rms <= sigma sqrt(3) (docs/method.md §14.1);
   // 20 times the markers' noise is no noise but a set that deforms (issue 15: RSHO, RHIP, RTHI,
   // RHEE of a walking subject, fit_rms 16 mm).

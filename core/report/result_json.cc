@@ -166,6 +166,16 @@ json BodiesJson(const std::vector<BodyMotion>& bodies) {
     for (size_t i = 0; i < b.markers.size(); ++i) shape[b.markers[i]] = b.shape_mm[i];
     std::vector<std::string> channels = BodyChannelNames(b.name);
     if (b.markers.empty()) channels.pop_back();  // a 6DOF export's body: no NAME.fit_rms
+    json sets = json::array();
+    for (const VisibleSet& v : b.visible_sets) {
+      sets.push_back(
+          {{"markers", v.markers},
+           {"frames", v.frames},
+           {"orientation_noise_gain_predicted", v.predicted_gain},
+           {"orientation_noise_gain_measured",
+            {Finite(v.measured_gain[0]), Finite(v.measured_gain[1]), Finite(v.measured_gain[2])}},
+           {"measured_pairs", v.measured_pairs}});
+    }
     out.push_back({{"name", b.name},
                    {"markers", b.markers},
                    {"shape_mm", shape},
@@ -175,6 +185,9 @@ json BodiesJson(const std::vector<BodyMotion>& bodies) {
                    {"partial_frames", b.partial_frames},
                    {"fit_rms_mm", Finite(b.overall_fit_rms_mm)},
                    {"shape_iterations", b.shape_iterations},
+                   {"min_markers", b.markers.empty() ? json(nullptr) : json(b.min_markers)},
+                   {"below_min_frames", b.below_min_frames},
+                   {"visible_sets", sets},
                    {"channels", channels}});
   }
   return out;

@@ -2,6 +2,8 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <stdexcept>
+#include <string>
 
 #include "mocapnoise/body.h"
 #include "mocapnoise/error.h"
@@ -80,6 +82,33 @@ DynamicOptions ParseDynamic(const std::string& text) {
   if (!d.IsValid(&error)) throw SpecError(error);
   return d;
 }
+// --body-min-markers N | all: the fewest valid markers a frame of each body is fitted with.
+void ApplyBodyMinMarkers(const std::string& text, std::vector<BodyDefinition>& bodies) {
+  const std::string flag = "--body-min-markers '" + text + "'";
+  if (text == "all") {
+    for (BodyDefinition& b : bodies) b.min_markers = b.markers.size();
+    return;
+  }
+  size_t used = 0;
+  int n = 0;
+  try {
+    n = std::stoi(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used == 0 || used != text.size() || n < 3 || n > 64) {
+    throw SpecError(flag + ": expected a number of markers from 3 to 64, or 'all'");
+  }
+  for (BodyDefinition& b : bodies) {
+    if (size_t(n) > b.markers.size()) {
+      throw SpecError(flag + ": body '" + b.name + "' has only " +
+                      std::to_string(b.markers.size()) +
+                      " markers (use 'all' for every body's own count)");
+    }
+    b.min_markers = size_t(n);
+  }
+}
+
 }  // namespace
 
 AnalysisSpec BuildSpec(const SpecArgs& args) {
@@ -89,6 +118,7 @@ AnalysisSpec BuildSpec(const SpecArgs& args) {
     throw SpecError("--body: at most 64 bodies (got " + std::to_string(args.bodies.size()) + ")");
   }
   for (const std::string& b : args.bodies) spec.bodies.push_back(ParseBodyDefinition(b));
+  ApplyBodyMinMarkers(args.body_min_markers, spec.bodies);
   spec.estimators.clear();
   for (const std::string& e : SplitList(args.estimators)) {
     auto est = ParseEstimator(e);

@@ -30,6 +30,7 @@ v1::AnalysisSpec SpecToProto(const report::SpecArgs& a, std::optional<double> ra
   s.set_max_gap_s(a.max_gap_s);
   s.set_dynamic(a.dynamic);
   for (const std::string& b : a.bodies) s.add_bodies(b);
+  s.set_body_min_markers(a.body_min_markers);
   return s;
 }
 
@@ -59,6 +60,7 @@ report::SpecArgs SpecArgsFromProto(const v1::AnalysisSpec& s) {
   if (s.has_max_gap_s()) a.max_gap_s = s.max_gap_s();
   a.dynamic = s.dynamic();
   a.bodies.assign(s.bodies().begin(), s.bodies().end());
+  if (!s.body_min_markers().empty()) a.body_min_markers = s.body_min_markers();
   return a;
 }
 

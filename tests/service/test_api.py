@@ -59,6 +59,57 @@ class ApiTest(unittest.TestCase):
         labelled = c.list(label="camera_set=T40x10")
         self.assertIn(job.name, [j.name for j in labelled])
 
+    def test_body_min_markers_travels_with_the_job(self):
+        # Issue 15: a 4-marker body whose fourth marker (the one off the line of the other
+        # three) is hidden in runs; --body-min-markers reaches the server from the CLI and from
+        # the Python client's words, and the job's numbers are those of analyze.
+        import random
+        rng = random.Random(7)
+        shape = [(-50, -15, 0), (50, -15, 0), (0, -12, 1), (0, 45, 8)]
+        lines = ["t_s," + ",".join(f"B{i}.x [mm],B{i}.y [mm],B{i}.z [mm]" for i in range(1, 5))]
+        hidden_until = -1
+        for k in range(2400):
+            if k > hidden_until and rng.random() < 0.004:
+                hidden_until = k + rng.randint(5, 40)
+            cells = [f"{k / 120:.6f}"]
+            for i, (x, y, z) in enumerate(shape):
+                if i == 3 and k <= hidden_until:
+                    cells += ["", "", ""]
+                else:
+                    cells += [f"{c + 500 + rng.gauss(0, 0.05):.4f}" for c in (x, y, z)]
+            lines.append(",".join(cells))
+        with tempfile.TemporaryDirectory() as tmp:
+            path = os.path.join(tmp, "thin_body.csv")
+            with open(path, "w") as f:
+                f.write("\n".join(lines) + "\n")
+            words = ["--body", "B=B1,B2,B3,B4", "--body-min-markers", "4", "--taus", "m:1,2"]
+            rc, out, err = harness.cli("analyze", path, "--json", *words)
+            self.assertEqual(rc, 0, err)
+            local = json.loads(out)
+            body = local["bodies"][0]
+            self.assertEqual(body["min_markers"], 4)
+            self.assertGreater(body["below_min_frames"], 50)
+            self.assertEqual(len(body["visible_sets"]), 1)
+            rc, out, err = self.server.cli("submit", path, "--wait", "--json", *words)
+            self.assertEqual(rc, 0, err)
+            self.assertEqual(strip_volatile(json.loads(out)), strip_volatile(local))
+            c = self.server.client()
+            job = c.wait(c.upload(path, spec={"body": "B=B1,B2,B3,B4", "body_min_markers": "4",
+                                              "taus": "m:1,2"}).name)
+            self.assertEqual(job.state, pb.JOB_STATE_SUCCEEDED)
+            self.assertEqual(strip_volatile(c.result(job.name)), strip_volatile(local))
+            # The default fits those frames on three markers, and says how much noisier they are.
+            rc, out, err = self.server.cli("submit", path, "--wait", "--json", "--body",
+                                           "B=B1,B2,B3,B4", "--taus", "m:1,2")
+            self.assertEqual(rc, 0, err)
+            remote = json.loads(out)
+            self.assertEqual(remote["bodies"][0]["below_min_frames"], 0)
+            self.assertIn("with only B1,B2,B3", " ".join(remote["warnings"]))
+            rc, out, err = self.server.cli("submit", path, "--wait", "--body", "B=B1,B2,B3,B4",
+                                           "--body-min-markers", "5")
+            self.assertEqual(rc, 2, (out, err))
+            self.assertIn("--body-min-markers '5': body 'B' has only 4 markers", err)
+
     def test_submit_json_shape_and_idempotency(self):
         rc, out, err = self.server.cli("submit", FIXTURE, "--json", "--label", "trial=idem")
         self.assertEqual(rc, 0, err)

@@ -17,6 +17,10 @@ namespace mocapnoise {
 struct BodyDefinition {
   std::string name;
   std::vector<std::string> markers;
+  // Frames with fewer valid markers are gaps (--body-min-markers; 3 to markers.size()). Fewer
+  // markers fit a noisier orientation where their shape is thin (VisibleSet); a higher minimum
+  // trades those frames for gaps.
+  size_t min_markers = 3;
 };
 
 // "NAME=M1,M2,M3[,...]" (spaces around names ignored). Throws SpecError quoting the text and
@@ -25,6 +29,24 @@ BodyDefinition ParseBodyDefinition(const std::string& text);
 
 // A body's seven channels, in this order: NAME.rx, .ry, .rz, .tx, .ty, .tz, .fit_rms.
 std::vector<std::string> BodyChannelNames(const std::string& body);
+
+// The frames a body was fitted with one set of its markers, and how noisy their orientation is
+// against the frames fitted with all markers (docs/method.md §14.4).
+struct VisibleSet {
+  std::vector<std::string> markers;  // the markers fitted, in definition order
+  int64_t frames = 0;
+  // Per body axis x, y, z: the rotation noise white marker noise gives this set over the noise
+  // it gives all markers, sqrt of the diagonal of (sum_i |s_i|^2 I - s_i s_i^T)^-1 (s_i about
+  // the set's centroid; small angles, isotropic noise). 1 for all markers.
+  std::array<double, 3> predicted_gain{};
+  // Measured: RMS of the step Log(R_k^T R_k+1) between consecutive frames both fitted with this
+  // set, over that of consecutive frames fitted with all markers. NaN with fewer than
+  // kMinGainPairs such pairs of either kind.
+  std::array<double, 3> measured_gain{};
+  int64_t measured_pairs = 0;  // consecutive pairs of this set behind measured_gain
+
+  static constexpr int64_t kMinGainPairs = 30;
+};
 
 // The rigid-body motion of one body over a recording. Frames with fewer than 3 valid markers
 // (or whose valid markers are collinear) are gaps: NaN in every per-frame series.
@@ -47,9 +69,13 @@ struct BodyMotion {
   // Root mean square of fit_rms_mm over the fitted frames: white marker noise sigma gives
   // sigma*sqrt((3n - 6)/n) (docs/method.md §14.1). NaN for a pose export (no markers).
   double overall_fit_rms_mm = std::numeric_limits<double>::quiet_NaN();
-  int64_t fitted_frames = 0;   // frames with a fit
-  int64_t partial_frames = 0;  // of those, frames with some marker missing
-  int shape_iterations = 0;    // reference-shape refinements until it stopped changing
+  int64_t fitted_frames = 0;     // frames with a fit
+  int64_t partial_frames = 0;    // of those, frames with some marker missing
+  int shape_iterations = 0;      // reference-shape refinements until it stopped changing
+  size_t min_markers = 3;        // BodyDefinition::min_markers
+  int64_t below_min_frames = 0;  // frames with 3 or more valid markers gapped by min_markers
+  // Every marker set fitted in some frame, all markers first, then by frames (most first).
+  std::vector<VisibleSet> visible_sets;
   std::vector<std::string> warnings;
 };
 

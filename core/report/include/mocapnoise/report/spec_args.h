@@ -14,9 +14,10 @@
 namespace mocapnoise::report {
 
 struct SpecArgs {
-  std::string channels;              // comma list; empty = default channels
-  std::vector<std::string> bodies;   // --body NAME=M1,M2,M3[,...], one per body
-  std::string estimators = "oadev";  // comma list
+  std::string channels;                // comma list; empty = default channels
+  std::vector<std::string> bodies;     // --body NAME=M1,M2,M3[,...], one per body
+  std::string body_min_markers = "3";  // --body-min-markers N | all
+  std::string estimators = "oadev";    // comma list
   std::string taus = "octave";
   std::string data_type = "freq";  // freq | phase
   std::string hampel = "1s,5";     // off | WINDOW_S,NSIGMA

@@ -1,0 +1,39 @@
+#pragma once
+// The marker sets a body's frames were fitted with, and how much noisier a smaller set makes
+// the orientation (internal to core/body; docs/method.md §14.4).
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "mocapnoise/body.h"
+
+namespace mocapnoise::body {
+
+// One VisibleSet per distinct mask in `masks` (the fitted frames' marker masks; `frames` their
+// frame indices, ascending; `rotations` their poses), all markers (`all`) first, then by frame
+// count. A set whose frames never meet consecutively has measured_gain NaN.
+std::vector<VisibleSet> DescribeVisibleSets(std::span<const Eigen::Vector3d> shape_mm,
+                                            const std::vector<std::string>& markers, uint64_t all,
+                                            std::span<const uint64_t> masks,
+                                            std::span<const size_t> frames,
+                                            std::span<const Eigen::Matrix3d> rotations);
+
+// The factor by which the frames fitted with fewer markers raise the white orientation noise
+// about each axis: sqrt((1 - f) + sum_S f_S g_S^2), f_S a set's share of the fitted frames,
+// g_S its measured gain (the predicted one where none was measured).
+Eigen::Vector3d OrientationNoiseInflation(const std::vector<VisibleSet>& sets);
+
+// A warning when the inflation about some axis exceeds kInflationWarning, naming the sets,
+// their share, their gain and --body-min-markers; nullopt otherwise.
+std::optional<std::string> VisibleSetWarning(const std::string& body,
+                                             const std::vector<VisibleSet>& sets);
+
+// 5 % on the ADEV at tau0: above the scatter of a 1-minute recording's estimate (edf ~ 7000,
+// 1 %) and well below what a thin triangle does (issue 15 tester: 3.8 times about one axis).
+inline constexpr double kInflationWarning = 1.05;
+
+}  // namespace mocapnoise::body

@@ -1,0 +1,238 @@
+// A body fitted on fewer markers in some frames (issue 15, outside tester): where the markers
+// left are thin about an axis, those frames' orientation is far noisier. bodies[].visible_sets
+// measures and predicts how much, a warning says when it raises the white orientation noise,
+// and --body-min-markers makes such frames gaps so that the curves describe the full set again
+// (docs/method.md §14.4).
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/LU>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "mocapnoise/analysis.h"
+#include "mocapnoise/body.h"
+#include "mocapnoise/error.h"
+#include "mocapnoise/report/spec_args.h"
+#include "mocapnoise/simulate.h"
+#include "mocapnoise/simulate_body.h"
+
+namespace mocapnoise {
+namespace {
+
+constexpr double kMarkerNoiseMm = 0.05;
+
+// B1, B2, B3 nearly in a line along x (3 mm off it), B4 60 mm off it: with B4 missing, the
+// rotation about x is set by 3 mm of width instead of ~60.
+const std::vector<std::array<double, 3>> kThinShape = {
+    {-50, -15, 0}, {50, -15, 0}, {0, -12, 1}, {0, 45, 8}};
+
+RigidBodySimulation ThinBody(uint64_t seed, double rotation_white_rad) {
+  RigidBodySimulation sim;
+  sim.shape_mm = kThinShape;
+  sim.label_prefix = "B";
+  for (NoiseModel& m : sim.rotation) m.h_0 = 2 * rotation_white_rad * rotation_white_rad / 120;
+  sim.marker_noise_mm = kMarkerNoiseMm;
+  sim.frames = 14400;  // 2 min at 120 Hz
+  sim.seed = seed;
+  return sim;
+}
+
+// Marker B4 hidden in runs of 1-60 frames until 10 % of the frames (as an occlusion behind a
+// limb would); `hidden[k]` says which.
+Recording OccludeFourth(const Recording& full, uint64_t seed, std::vector<bool>* hidden) {
+  Recording rec = full;
+  Rng rng(500 + seed);
+  hidden->assign(rec.frames, false);
+  size_t count = 0;
+  while (double(count) < 0.10 * double(rec.frames)) {
+    const auto start = size_t(rng.Uniform() * double(rec.frames));
+    const auto length = 1 + size_t(rng.Uniform() * 60);
+    for (size_t k = start; k < std::min(rec.frames, start + length); ++k) {
+      count += (*hidden)[k] ? 0 : 1;
+      (*hidden)[k] = true;
+    }
+  }
+  MarkerTrack& m = rec.markers[3];
+  for (size_t k = 0; k < rec.frames; ++k) {
+    if (!(*hidden)[k]) continue;
+    m.x[k] = m.y[k] = m.z[k] = NAN;
+    m.flags[k] = 0;
+  }
+  return rec;
+}
+
+BodyDefinition Body(size_t min_markers = 3) {
+  BodyDefinition b{"B", {"B1", "B2", "B3", "B4"}};
+  b.min_markers = min_markers;
+  return b;
+}
+
+// Variance of one rotation channel over the frames with (partial) or without B4.
+double Variance(const std::vector<double>& v, const std::vector<bool>& hidden, bool partial) {
+  double sum = 0, sum_sq = 0;
+  int64_t n = 0;
+  for (size_t k = 0; k < v.size(); ++k) {
+    if (hidden[k] != partial || std::isnan(v[k])) continue;
+    sum += v[k];
+    sum_sq += v[k] * v[k];
+    ++n;
+  }
+  const double mean = sum / double(n);
+  return sum_sq / double(n) - mean * mean;
+}
+
+// With marker noise only, the gain of the 3-marker set is the ratio of the orientation
+// channels' spread in those frames to that in the full frames (a level, not the steps the code
+// measures), and least squares predicts it from the shape: both figures match it per axis.
+TEST(VisibleSets, GainOfAThinSubsetMatchesTheChannelsAndTheShape) {
+  for (uint64_t seed = 1; seed <= 8; ++seed) {
+    const Recording full = SimulateRigidBody(ThinBody(seed, 0));
+    std::vector<bool> hidden;
+    const Recording rec = OccludeFourth(full, seed, &hidden);
+    const BodyMotion b = FitRigidBody(rec, Body());
+    ASSERT_EQ(b.visible_sets.size(), 2U);
+    EXPECT_EQ(b.visible_sets[0].markers, (std::vector<std::string>{"B1", "B2", "B3", "B4"}));
+    const VisibleSet& three = b.visible_sets[1];
+    EXPECT_EQ(three.markers, (std::vector<std::string>{"B1", "B2", "B3"}));
+    EXPECT_EQ(three.frames, int64_t(std::count(hidden.begin(), hidden.end(), true)));
+    EXPECT_EQ(b.visible_sets[0].frames + three.frames, int64_t(rec.frames));
+    const std::vector<double>* series[] = {&b.rx_rad, &b.ry_rad, &b.rz_rad};
+    for (size_t a = 0; a < 3; ++a) {
+      const double level =
+          std::sqrt(Variance(*series[a], hidden, true) / Variance(*series[a], hidden, false));
+      EXPECT_NEAR(three.measured_gain[a] / level, 1, 0.08) << "seed " << seed << " axis " << a;
+      EXPECT_NEAR(three.predicted_gain[a] / level, 1, 0.08) << "seed " << seed << " axis " << a;
+    }
+    EXPECT_GT(three.measured_gain[0], 10);  // about the line of B1, B2, B3
+    ASSERT_EQ(b.warnings.size(), 1U);
+    const std::string& w = b.warnings[0];
+    for (const char* part :
+         {"B: ", "(10.", "fewer than its 4 markers", "with only B1,B2,B3", "orientation about x",
+          "(measured)", "B.rx's white noise", "--body-min-markers 4"}) {
+      EXPECT_NE(w.find(part), std::string::npos) << part << " in " << w;
+    }
+  }
+}
+
+// --body-min-markers 4: the frames without B4 are gaps (exactly those), and the ADEV at tau0
+// is back inside the 95 % bounds of the same recording never occluded, where fitting those
+// frames on three markers leaves it far above them.
+TEST(VisibleSets, MinMarkersMakesThinFramesGapsAndRestoresTheGapFreeAdev) {
+  int inside_gapped = 0, inside_fitted = 0, cases = 0;
+  for (uint64_t seed = 1; seed <= 20; ++seed) {
+    const Recording full = SimulateRigidBody(ThinBody(seed, 0));
+    std::vector<bool> hidden;
+    const Recording rec = OccludeFourth(full, seed, &hidden);
+    AnalysisSpec spec;
+    spec.channels = {"B.rx", "B.ry", "B.rz"};
+    spec.curve.confidence = 0.95;
+    spec.threads = 1;
+    spec.hampel.enabled = false;  // the thin frames' noise is the point, not outliers
+    ProgressSink sink;
+    spec.bodies = {Body()};
+    const AnalysisResult free = Analyze(full, spec, sink);
+    const AnalysisResult fitted = Analyze(rec, spec, sink);
+    spec.bodies = {Body(4)};
+    const AnalysisResult gapped = Analyze(rec, spec, sink);
+    ASSERT_EQ(gapped.bodies.at(0).below_min_frames,
+              int64_t(std::count(hidden.begin(), hidden.end(), true)));
+    EXPECT_TRUE(
+        gapped.warnings.empty() ||
+        std::none_of(gapped.warnings.begin(), gapped.warnings.end(),
+                     [](const std::string& w) { return w.find("fewer than its") != w.npos; }));
+    for (size_t c = 0; c < 3; ++c) {
+      EXPECT_EQ(gapped.channels[c].valid,
+                int64_t(rec.frames) - gapped.bodies.at(0).below_min_frames);
+      const DeviationPoint& want = free.channels[c].curves.at(0).second.at(0);
+      const double got = gapped.channels[c].curves.at(0).second.at(0).dev;
+      const double three = fitted.channels[c].curves.at(0).second.at(0).dev;
+      ++cases;
+      inside_gapped += got >= want.lo && got <= want.hi;
+      if (c == 0) inside_fitted += three >= want.lo && three <= want.hi;
+    }
+  }
+  std::printf(
+      "min markers 4: %d/%d tau0 ADEV inside the gap-free 95%% bounds; fitted on 3: %d/20 (rx)\n",
+      inside_gapped, cases, inside_fitted);
+  EXPECT_GE(inside_gapped, int(0.9 * cases));
+  EXPECT_EQ(inside_fitted, 0);
+}
+
+// Where the body's own orientation noise dominates (2 mrad against the marker noise's 0.2
+// mrad about x with three markers), losing B4 changes nothing measurable: the measured gain is
+// about 1, though the shape predicts 20, and nothing warns.
+TEST(VisibleSets, DominantBodyNoiseMeasuresNoGainAndDoesNotWarn) {
+  for (uint64_t seed = 1; seed <= 5; ++seed) {
+    RigidBodySimulation sim = ThinBody(seed, 2e-3);
+    sim.marker_noise_mm = 0.0005;
+    std::vector<bool> hidden;
+    const Recording rec = OccludeFourth(SimulateRigidBody(sim), seed, &hidden);
+    const BodyMotion b = FitRigidBody(rec, Body());
+    ASSERT_EQ(b.visible_sets.size(), 2U);
+    for (size_t a = 0; a < 3; ++a) EXPECT_NEAR(b.visible_sets[1].measured_gain[a], 1, 0.08);
+    EXPECT_GT(b.visible_sets[1].predicted_gain[0], 10);
+    EXPECT_TRUE(b.warnings.empty()) << b.warnings.at(0);
+  }
+}
+
+// A well spread body losing any one marker in 10 % of frames raises its noise by less than
+// 5 %: no warning, every gain below 1.6, and the sets counted without a measurement say NaN.
+TEST(VisibleSets, AWideBodyLosingAMarkerDoesNotWarn) {
+  RigidBodySimulation sim = ThinBody(3, 0);
+  sim.shape_mm = {{-50, -40, -20}, {50, -40, 20}, {-40, 50, 20}, {45, 45, -20}};
+  const Recording full = SimulateRigidBody(sim);
+  std::vector<bool> hidden;
+  Recording rec = OccludeFourth(full, 3, &hidden);
+  // And B1 once, alone, in a frame where B4 is seen: a set of one frame, counted, not measured.
+  const size_t once_at = size_t(std::find(hidden.begin(), hidden.end(), false) - hidden.begin());
+  rec.markers[0].x[once_at] = NAN;
+  rec.markers[0].flags[once_at] = 0;
+  const BodyMotion b = FitRigidBody(rec, Body());
+  EXPECT_TRUE(b.warnings.empty()) << b.warnings.at(0);
+  ASSERT_GE(b.visible_sets.size(), 3U);
+  for (const VisibleSet& s : b.visible_sets) {
+    for (size_t a = 0; a < 3; ++a) EXPECT_LT(s.predicted_gain[a], 1.6);
+  }
+  const VisibleSet& once = b.visible_sets.back();
+  EXPECT_EQ(once.frames, 1);
+  EXPECT_EQ(once.markers, (std::vector<std::string>{"B2", "B3", "B4"}));
+  EXPECT_TRUE(std::isnan(once.measured_gain[0]));
+}
+
+// --body-min-markers: 3 to each body's count, or 'all'; anything else names the flag.
+TEST(VisibleSets, MinMarkersWordsAreChecked) {
+  report::SpecArgs args;
+  args.bodies = {"A=M1,M2,M3,M4", "C=M5,M6,M7"};
+  EXPECT_EQ(report::BuildSpec(args).bodies.at(0).min_markers, 3U);
+  args.body_min_markers = "all";
+  const AnalysisSpec all = report::BuildSpec(args);
+  EXPECT_EQ(all.bodies.at(0).min_markers, 4U);
+  EXPECT_EQ(all.bodies.at(1).min_markers, 3U);
+  for (const char* bad : {"2", "65", "4x", "", "four", "-3"}) {
+    args.body_min_markers = bad;
+    try {
+      report::BuildSpec(args);
+      ADD_FAILURE() << bad;
+    } catch (const SpecError& e) {
+      EXPECT_NE(std::string(e.what()).find("--body-min-markers"), std::string::npos) << e.what();
+    }
+  }
+  args.body_min_markers = "4";
+  try {
+    report::BuildSpec(args);
+    ADD_FAILURE() << "body C has 3 markers";
+  } catch (const SpecError& e) {
+    EXPECT_NE(std::string(e.what()).find("body 'C' has only 3 markers"), std::string::npos)
+        << e.what();
+  }
+  const Recording rec = SimulateRigidBody(ThinBody(1, 0));
+  EXPECT_THROW(FitRigidBody(rec, Body(5)), SpecError);
+}
+
+}  // namespace
+}  // namespace mocapnoise
