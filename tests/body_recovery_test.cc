@@ -4,7 +4,8 @@
 // propagation of marker noise (rotation sigma^2 (J^-1)_aa, J = sum |s|^2 I - s s^T over the
 // centred shape; translation sigma^2 / n), not from our own earlier output. The orientation
 // and translation ADEV at tau0 and the fitted h_0 must hold the truth inside their own 95 %
-// intervals in >= 90 % of cases, and the mean squared fit residual match sigma^2 (3n - 6) / n.
+// intervals in >= 90 % of cases (and the orientation ADEV at m >= 1024, where the random walk
+// dominates), and the mean squared fit residual match sigma^2 (3n - 6) / n.
 
 #include <gtest/gtest.h>
 
@@ -72,7 +73,7 @@ struct Counts {
 };
 
 TEST(RigidBodyRecovery, OrientationAndTranslationNoiseWithinTheirOwnIntervals) {
-  Counts rot_adev, rot_h0, trans_adev, trans_h0;
+  Counts rot_adev, rot_h0, trans_adev, trans_h0, rot_long;
   ModelGrid grid;
   grid.tau0_s = 1 / kRateHz;
   const double tau0[] = {grid.tau0_s};
@@ -132,6 +133,16 @@ TEST(RigidBodyRecovery, OrientationAndTranslationNoiseWithinTheirOwnIntervals) {
           .Check(dev0 >= p.lo && dev0 <= p.hi, tag + ": ADEV(tau0) truth " + std::to_string(dev0) +
                                                    " outside [" + std::to_string(p.lo) + ", " +
                                                    std::to_string(p.hi) + "]");
+      // The bounds at long tau too, where the random walk dominates and few terms are left
+      // (outside tester: 88-92 % at m = 1024-8192 in 60 cases; the claim is 95 %).
+      for (const DeviationPoint& q : ch.curves.at(0).second) {
+        if (!rot || q.m < 1024) continue;
+        const double tau[] = {q.tau_s};
+        const double dev = std::sqrt(scale * (TotalAvar(model, tau, grid)[0] + marker_var / q.m));
+        rot_long.Check(dev >= q.lo && dev <= q.hi,
+                       tag + ": ADEV(m=" + std::to_string(q.m) + ") truth " + std::to_string(dev) +
+                           " outside [" + std::to_string(q.lo) + ", " + std::to_string(q.hi) + "]");
+      }
       ASSERT_TRUE(ch.fit && ch.fit->has_ci) << tag;
       const Interval ci = ch.fit->ci_h_0;
       (rot ? rot_h0 : trans_h0)
@@ -152,7 +163,8 @@ TEST(RigidBodyRecovery, OrientationAndTranslationNoiseWithinTheirOwnIntervals) {
   const std::pair<const char*, const Counts*> all[] = {{"orientation ADEV(tau0)", &rot_adev},
                                                        {"orientation h0", &rot_h0},
                                                        {"translation ADEV(tau0)", &trans_adev},
-                                                       {"translation h0", &trans_h0}};
+                                                       {"translation h0", &trans_h0},
+                                                       {"orientation ADEV(m >= 1024)", &rot_long}};
   for (const auto& [what, c] : all) {
     std::printf("%s: %d/%d inside%s\n", what, c->inside, c->cases, c->misses.c_str());
     EXPECT_GE(c->inside, int(0.9 * c->cases));
