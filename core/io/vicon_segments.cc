@@ -3,6 +3,7 @@
 // Frame" then RX,RY,RZ,TX,TY,TZ per segment (RX..RZ the helical, axis-times-angle, rotation; TX..TZ
 // the segment origin), a units row, then one row per frame up to a blank line.
 
+#include <array>
 #include <cmath>
 #include <numbers>
 
@@ -45,6 +46,27 @@ double GroupScale(const std::string& name, const std::vector<std::string_view>& 
                        " of segment " + Quote(label),
                    Quote(cell[0]) + ", " + Quote(cell[1]) + ", " + Quote(cell[2]) + " (fields " +
                        std::to_string(c + 1) + "-" + std::to_string(c + 3) + ")");
+}
+
+// Nexus leaves all six cells of a segment empty where it is not reconstructed (a gap); some of
+// them empty is a damaged row, not a pose (issue 15 outside tester).
+void CheckWholePose(const std::string& name, std::string_view line, size_t line_no,
+                    const std::string& label, size_t column, const std::array<double, 6>& v) {
+  std::string empty;
+  size_t present = 0;
+  for (size_t i = 0; i < 6; ++i) {
+    if (!std::isnan(v[i])) {
+      ++present;
+      continue;
+    }
+    empty += std::string(empty.empty() ? "" : ", ") + kComponents[i];
+  }
+  if (present == 0 || present == 6) return;
+  throw InputError(name, FilePosition::Line(line_no, ColumnOfField(line, ',', column)),
+                   "RX,RY,RZ,TX,TY,TZ of segment " + Quote(label) +
+                       " all numbers, or all empty for a frame without a pose (fields " +
+                       std::to_string(column + 1) + "-" + std::to_string(column + 6) + ")",
+                   "empty " + empty);
 }
 
 }  // namespace
@@ -134,29 +156,12 @@ void ReadViconSegments(const std::vector<std::string_view>& lines, size_t compon
                        "at most " + std::to_string(options.max_frames) + " frames", "more");
     }
     for (size_t s = 0; s < segments.size(); ++s) {
-      double v[6];
-      size_t present = 0;
+      std::array<double, 6> v{};
       for (size_t i = 0; i < 6; ++i) {
         const auto cell = Cell(name, line, ',', fields, segments[s].column + i, row + 1);
         v[i] = cell ? *cell : std::nan("");
-        present += std::isnan(v[i]) ? 0 : 1;
       }
-      // Nexus leaves all six cells empty where a segment is not reconstructed (a gap); some of
-      // them empty is a damaged row, not a pose.
-      if (present != 0 && present != 6) {
-        std::string empty;
-        for (size_t i = 0; i < 6; ++i) {
-          if (!std::isnan(v[i])) continue;
-          empty += std::string(empty.empty() ? "" : ", ") + kComponents[i];
-        }
-        throw InputError(name,
-                         FilePosition::Line(row + 1, ColumnOfField(line, ',', segments[s].column)),
-                         "RX,RY,RZ,TX,TY,TZ of segment " + Quote(segments[s].label) +
-                             " all numbers, or all empty for a frame without a pose (fields " +
-                             std::to_string(segments[s].column + 1) + "-" +
-                             std::to_string(segments[s].column + 6) + ")",
-                         "empty " + empty);
-      }
+      CheckWholePose(name, line, row + 1, segments[s].label, segments[s].column, v);
       const double a = segments[s].angle_scale, l = segments[s].length_scale;
       poses[s].rotation.push_back(RotationFromVector(a * v[0], a * v[1], a * v[2]));
       poses[s].origin_mm.push_back({l * v[3], l * v[4], l * v[5]});
