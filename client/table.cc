@@ -234,8 +234,8 @@ void WriteAnalysisTable(const json& a, std::ostream& out) {
       out << "  " << b.value("below_min_frames", 0) << " frames with fewer than "
           << b.value("min_markers", 3) << " markers are gaps (--body-min-markers)\n";
     }
-    // The frames fitted with fewer markers, and how much noisier their orientation is
-    // (docs/method.md §14.4): measured where the set has consecutive frames, else predicted.
+    // The frames fitted with fewer markers, and how much noisier their pose is
+    // (docs/method.md §14.4).
     const json sets = b.value("visible_sets", json::array());
     for (size_t i = 1; i < sets.size(); ++i) {
       const json& v = sets[i];
@@ -243,14 +243,17 @@ void WriteAnalysisTable(const json& a, std::ostream& out) {
       for (const json& m : v.value("markers", json::array())) {
         names += (names.empty() ? "" : ",") + Escaped(m.get<std::string>());
       }
-      const json& measured = v["orientation_noise_gain_measured"];
-      const bool has_measured =
-          measured.is_array() && measured.size() == 3 && measured[0].is_number();
-      const json& gain = has_measured ? measured : v["orientation_noise_gain_predicted"];
+      // Measured where the set has consecutive frames, else predicted from the shape.
+      const auto gains = [&](const char* kind) {
+        const json& measured = v[std::string(kind) + "_noise_gain_measured"];
+        const bool has = measured.is_array() && measured.size() == 3 && measured[0].is_number();
+        const json& g = has ? measured : v[std::string(kind) + "_noise_gain_predicted"];
+        return Formatted(g[0], "%.2f", "-") + ", " + Formatted(g[1], "%.2f", "-") + ", " +
+               Formatted(g[2], "%.2f", "-") + (has ? " (measured)" : " (predicted)");
+      };
       out << "  " << v.value("frames", 0) << " frames fitted with " << names
-          << ": orientation noise about x, y, z " << Formatted(gain[0], "%.2f", "-") << ", "
-          << Formatted(gain[1], "%.2f", "-") << ", " << Formatted(gain[2], "%.2f", "-")
-          << " times that with all markers (" << (has_measured ? "measured" : "predicted") << ")\n";
+          << ": noise times that with all markers: orientation about x, y, z "
+          << gains("orientation") << "; origin " << gains("origin") << "\n";
     }
   }
   for (const json& c : a["channels"]) {
@@ -268,8 +271,13 @@ void WriteAnalysisTable(const json& a, std::ostream& out) {
     if (!summary.empty()) out << "  " << summary << "\n";
     for (const auto& [estimator, points] : c["curves"].items()) {
       char line[256];
+      // A deviation in another unit than the channel's (TDEV: unit·s) says so in its column.
+      const std::string curve_unit =
+          c.contains("curve_units") ? c["curve_units"].value(estimator, unit) : unit;
+      const std::string heading =
+          curve_unit == unit ? estimator : estimator + " (" + curve_unit + ")";
       std::snprintf(line, sizeof line, "  %10s %12s %12s %12s %12s %10s %10s %5s\n", "m", "tau_s",
-                    estimator.c_str(), "lo", "hi", "terms", "edf", "alpha");
+                    heading.c_str(), "lo", "hi", "terms", "edf", "alpha");
       out << line;
       for (const json& p : points) {
         const std::string edf = Formatted(p["edf"], "%.4g", "-");

@@ -1,7 +1,8 @@
 // A marker set that is not rigid (outside tester of issue 15: RSHO, RHIP, RTHI, RHEE of a
 // walking subject gave fit_rms 16 mm and no word of it): FitRigidBody warns when fit_rms is more
 // than 20 times the markers' own noise (their HDEV at tau0), and stays quiet for rigid bodies,
-// still or turning and walking smoothly, over many seeds.
+// still or turning and walking smoothly, over many seeds. And a shape whose axes the recording
+// does not fix (a square plate) is warned of.
 
 #include <gtest/gtest.h>
 
@@ -81,6 +82,40 @@ TEST(BodyRigidity, AMarkerSlidingOnTheBodyIsWarnedOf) {
             << b.warnings.back();
       }
     }
+  }
+}
+
+// A square plate (two equal principal spreads) leaves its x and y axes to the noise of each
+// recording, so B.rx and B.ry split the noise arbitrarily (outside tester of issue 15: compare
+// raised false alarms between four recordings of one plate): a warning says so. A plate 2 %
+// off square, the precision of a hand-made one, has axes the recording fixes: no warning.
+std::string LooseAxesWarning(double y_stretch, uint64_t seed) {
+  RigidBodySimulation s;
+  s.shape_mm = {{-50, -50 * y_stretch, 0},
+                {50, -50 * y_stretch, 0},
+                {50, 50 * y_stretch, 0},
+                {-50, 50 * y_stretch, 0}};
+  s.marker_noise_mm = 0.02;
+  s.frames = 3000;
+  s.seed = seed;
+  const BodyMotion b = FitRigidBody(SimulateRigidBody(s), Definition());
+  for (const std::string& w : b.warnings) {
+    if (w.find("spread almost equally") != std::string::npos) return w;
+  }
+  return "";
+}
+
+TEST(BodyRigidity, AxesASymmetricShapeDoesNotFixAreWarnedOf) {
+  for (uint64_t seed = 1; seed <= 10; ++seed) {
+    const std::string square = LooseAxesWarning(1.0, seed);
+    EXPECT_NE(square.find("B: its markers spread almost equally along its x and y axes (RMS 50 and "
+                          "50 mm)"),
+              std::string::npos)
+        << "seed " << seed << ": " << square;
+    EXPECT_NE(square.find("how the noise splits between B.rx and B.ry"), std::string::npos)
+        << square;
+    EXPECT_EQ(LooseAxesWarning(0.98, seed), "") << "seed " << seed;
+    EXPECT_EQ(LooseAxesWarning(0.9, seed), "") << "seed " << seed;
   }
 }
 

@@ -101,14 +101,19 @@ TEST(VisibleSets, GainOfAThinSubsetMatchesTheChannelsAndTheShape) {
     EXPECT_EQ(three.markers, (std::vector<std::string>{"B1", "B2", "B3"}));
     EXPECT_EQ(three.frames, int64_t(std::count(hidden.begin(), hidden.end(), true)));
     EXPECT_EQ(b.visible_sets[0].frames + three.frames, int64_t(rec.frames));
-    const std::vector<double>* series[] = {&b.rx_rad, &b.ry_rad, &b.rz_rad};
-    for (size_t a = 0; a < 3; ++a) {
+    const std::vector<double>* series[] = {&b.rx_rad, &b.ry_rad, &b.rz_rad,
+                                           &b.tx_mm,  &b.ty_mm,  &b.tz_mm};
+    for (size_t c = 0; c < 6; ++c) {
       const double level =
-          std::sqrt(Variance(*series[a], hidden, true) / Variance(*series[a], hidden, false));
-      EXPECT_NEAR(three.measured_gain[a] / level, 1, 0.08) << "seed " << seed << " axis " << a;
-      EXPECT_NEAR(three.predicted_gain[a] / level, 1, 0.08) << "seed " << seed << " axis " << a;
+          std::sqrt(Variance(*series[c], hidden, true) / Variance(*series[c], hidden, false));
+      const double measured = c < 3 ? three.measured_gain[c] : three.origin_measured_gain[c - 3];
+      const double predicted = c < 3 ? three.predicted_gain[c] : three.origin_predicted_gain[c - 3];
+      EXPECT_NEAR(measured / level, 1, 0.08) << "seed " << seed << " channel " << c;
+      EXPECT_NEAR(predicted / level, 1, 0.08) << "seed " << seed << " channel " << c;
     }
     EXPECT_GT(three.measured_gain[0], 10);  // about the line of B1, B2, B3
+    // The origin (all four markers' centroid) is 15 mm off the three's: the rotation's lever.
+    EXPECT_GT(three.origin_measured_gain[2], 5);
     ASSERT_EQ(b.warnings.size(), 1U);
     const std::string& w = b.warnings[0];
     for (const char* part :
@@ -164,17 +169,22 @@ TEST(VisibleSets, MinMarkersMakesThinFramesGapsAndRestoresTheGapFreeAdev) {
 }
 
 // Where the body's own orientation noise dominates (2 mrad against the marker noise's 0.2
-// mrad about x with three markers), losing B4 changes nothing measurable: the measured gain is
-// about 1, though the shape predicts 20, and nothing warns.
+// mrad about x with three markers, and 0.05 mm of the origin's own against 0.003 mm), losing B4
+// changes nothing measurable: the measured gains are about 1, though the shape predicts 20, and
+// nothing warns.
 TEST(VisibleSets, DominantBodyNoiseMeasuresNoGainAndDoesNotWarn) {
   for (uint64_t seed = 1; seed <= 5; ++seed) {
     RigidBodySimulation sim = ThinBody(seed, 2e-3);
+    for (NoiseModel& m : sim.translation) m.h_0 = 2 * 0.05 * 0.05 / 120;  // 0.05 mm per frame
     sim.marker_noise_mm = 0.0005;
     std::vector<bool> hidden;
     const Recording rec = OccludeFourth(SimulateRigidBody(sim), seed, &hidden);
     const BodyMotion b = FitRigidBody(rec, Body());
     ASSERT_EQ(b.visible_sets.size(), 2U);
-    for (size_t a = 0; a < 3; ++a) EXPECT_NEAR(b.visible_sets[1].measured_gain[a], 1, 0.08);
+    for (size_t a = 0; a < 3; ++a) {
+      EXPECT_NEAR(b.visible_sets[1].measured_gain[a], 1, 0.08);
+      EXPECT_NEAR(b.visible_sets[1].origin_measured_gain[a], 1, 0.08);
+    }
     EXPECT_GT(b.visible_sets[1].predicted_gain[0], 10);
     EXPECT_TRUE(b.warnings.empty()) << b.warnings.at(0);
   }

@@ -78,6 +78,19 @@ TEST(CliBody, SevenChannelsWithUnitsAndTheBodyBlock) {
   const CliRun table = RunCli("analyze " + file + " --body B=M1,M2,M3,M4 --channels B.rx");
   ASSERT_EQ(table.exit_code, 0) << table.err;
   EXPECT_NE(table.out.find("B.rx  [mrad"), std::string::npos) << table.out;
+  // TDEV is in mrad·s: its column and the JSON's curve_units say so (outside tester).
+  const CliRun tdev =
+      RunCli("analyze " + file + " --body B=M1,M2,M3,M4 --channels B.rx --estimator oadev,tdev");
+  ASSERT_EQ(tdev.exit_code, 0) << tdev.err;
+  EXPECT_NE(tdev.out.find("tdev (mrad·s)"), std::string::npos) << tdev.out;
+  EXPECT_EQ(tdev.out.find("oadev (mrad)"), std::string::npos) << tdev.out;
+  const CliRun tdev_json = RunCli("analyze " + file +
+                                  " --body B=M1,M2,M3,M4 --channels B.rx,B.tx "
+                                  "--estimator oadev,tdev --json");
+  ASSERT_EQ(tdev_json.exit_code, 0) << tdev_json.err;
+  const auto units = nlohmann::json::parse(tdev_json.out)["channels"];
+  EXPECT_EQ(units[0]["curve_units"], (nlohmann::json{{"oadev", "mrad"}, {"tdev", "mrad·s"}}));
+  EXPECT_EQ(units[1]["curve_units"], (nlohmann::json{{"oadev", "mm"}, {"tdev", "mm·s"}}));
 }
 
 // Issue 15, outside tester: frames fitted on a thin subset of a body's markers. The table
@@ -104,10 +117,11 @@ TEST(CliBody, ThinSubsetFramesAreReportedAndCanBeGaps) {
   ASSERT_EQ(table.exit_code, 0) << table.err;
   EXPECT_NE(table.out.find("body B: 3000 frames fitted (300 partial)"), std::string::npos)
       << table.out;
-  EXPECT_NE(table.out.find("  300 frames fitted with M1,M2,M3: orientation noise about x, y, z "),
+  EXPECT_NE(table.out.find("  300 frames fitted with M1,M2,M3: noise times that with all "
+                           "markers: orientation about x, y, z "),
             std::string::npos)
       << table.out;
-  EXPECT_NE(table.out.find("times that with all markers (measured)"), std::string::npos);
+  EXPECT_NE(table.out.find(" (measured); origin "), std::string::npos) << table.out;
   EXPECT_NE(
       table.out.find("warning: B: 300 frames (10.0 %) are fitted with fewer than its 4 markers; "
                      "with only M1,M2,M3 the orientation about x is"),

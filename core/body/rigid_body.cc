@@ -1,9 +1,11 @@
 // FitRigidBody: a body's pose per frame and its orientation noise (docs/method.md §14).
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <bit>
 #include <cmath>
 #include <limits>
+#include <numbers>
 
 #include "body/body_frames.h"
 #include "body/kabsch.h"
@@ -123,6 +125,47 @@ double MarkerHdevAtTau0(const body::BodyFrames& f) {
   return triples ? std::sqrt(sum_mm2 / (18 * double(triples))) : std::nan("");
 }
 
+// Warns where two of the shape's principal spreads are so close that the recording fixes the
+// axes between them only loosely: an error dS_ab of the scatter's off-diagonal turns the axes by
+// dS_ab / (S_a - S_b), and dS_ab has the standard error sqrt(sum_i (a_i^2 + b_i^2)) sigma_s, with
+// sigma_s the error of a mean marker position (marker noise / sqrt(frames)). Across recordings
+// the split of the noise between the two channels then differs (issue 15 outside tester: a
+// square plate's rx and ry).
+constexpr double kLooseAxesRad = 0.05;  // 3 degrees: a 0.25 % mix of two axes' variances
+void WarnLooseAxes(const BodyMotion& m, const std::vector<Eigen::Vector3d>& shape,
+                   std::vector<std::string>& warnings) {
+  const size_t n = shape.size();
+  // White marker noise from the fit residual: E[fit_rms^2] = sigma^2 (3n - 6) / n (§14.1).
+  const double sigma_mm = m.overall_fit_rms_mm * std::sqrt(double(n) / double(3 * n - 6));
+  const double sigma_shape_mm = sigma_mm / std::sqrt(double(std::max<int64_t>(m.fitted_frames, 1)));
+  const char* axis = "xyz";
+  for (int a = 0; a < 2; ++a) {
+    const int b = a + 1;
+    double spread_a = 0, spread_b = 0;
+    for (const Eigen::Vector3d& p : shape) {
+      spread_a += p(a) * p(a);
+      spread_b += p(b) * p(b);
+    }
+    const double gap = spread_a - spread_b;  // principal axes: spread_a >= spread_b
+    const double se_rad = gap > 1e-9 * spread_a
+                              ? std::sqrt(spread_a + spread_b) * sigma_shape_mm / gap
+                              : std::numeric_limits<double>::infinity();
+    if (!(se_rad > kLooseAxesRad)) continue;
+    const std::string pa = std::string(1, axis[a]), pb = std::string(1, axis[b]);
+    warnings.push_back(
+        m.name + ": its markers spread almost equally along its " + pa + " and " + pb +
+        " axes (RMS " + util::FormatNumber("%.4g", std::sqrt(spread_a / double(n))) + " and " +
+        util::FormatNumber("%.4g", std::sqrt(spread_b / double(n))) + " mm), so the shape " +
+        (se_rad < 0.5 ? "fixes those axes only to within about " +
+                            util::FormatNumber("%.2g", se_rad * 180 / std::numbers::pi) + " degrees"
+                      : "does not fix those axes") +
+        ": how the noise splits between " + m.name + ".r" + pa + " and " + m.name + ".r" + pb +
+        " (and " + m.name + ".t" + pa + ", .t" + pb +
+        ") is arbitrary and can differ between recordings of the same body; the sum of their "
+        "variances does not");
+  }
+}
+
 }  // namespace
 
 BodyMotion FitRigidBody(const Recording& rec, const BodyDefinition& body) {
@@ -192,9 +235,10 @@ BodyMotion FitRigidBody(const Recording& rec, const BodyDefinition& body) {
              (body.min_markers > 3 ? " (--body-min-markers)" : ""),
          std::to_string(fitted.size()));
   }
-  m.visible_sets =
-      body::DescribeVisibleSets(shape.shape_mm, body.markers, all, masks, fitted, rotations);
+  m.visible_sets = body::DescribeVisibleSets(shape.shape_mm, body.markers, all, masks, fitted,
+                                             rotations, origins);
   if (auto w = body::VisibleSetWarning(body.name, m.visible_sets)) m.warnings.push_back(*w);
+  WarnLooseAxes(m, shape.shape_mm, m.warnings);
   // Rigid markers with white noise sigma give fit_rms <= sigma sqrt(3) (docs/method.md §14.1);
   // 20 times the markers' noise is no noise but a set that deforms (issue 15: RSHO, RHIP, RTHI,
   // RHEE of a walking subject, fit_rms 16 mm).

@@ -18,9 +18,14 @@ namespace {
 
 constexpr double kNan = std::numeric_limits<double>::quiet_NaN();
 
-// diag(J^-1), J = sum_i |r_i|^2 I - r_i r_i^T over the markers in `mask` about their centroid:
-// the orientation variance per unit marker variance (least squares, small angles; §14.4).
-Eigen::Vector3d InverseInertiaDiagonal(std::span<const Eigen::Vector3d> shape, uint64_t mask) {
+// Per unit white marker variance, the fit's noise with the markers in `mask`: rotation
+// covariance J_S^-1, J_S = sum_i |r_i|^2 I - r_i r_i^T about the set's centroid c (least
+// squares, small angles), and origin covariance I / n_S + [c]x J_S^-1 [c]x^T (t = p_c - R c:
+// the centroid's noise plus the rotation's lever on the offset c of the set from the origin).
+struct UnitNoise {
+  Eigen::Vector3d rotation, origin;  // diagonals, rad^2 and mm^2 per mm^2
+};
+UnitNoise PropagatedNoise(std::span<const Eigen::Vector3d> shape, uint64_t mask) {
   Eigen::Vector3d c = Eigen::Vector3d::Zero();
   int n = 0;
   for (size_t i = 0; i < shape.size(); ++i) {
@@ -35,15 +40,28 @@ Eigen::Vector3d InverseInertiaDiagonal(std::span<const Eigen::Vector3d> shape, u
     const Eigen::Vector3d r = shape[i] - c;
     j += r.squaredNorm() * Eigen::Matrix3d::Identity() - r * r.transpose();
   }
-  return j.inverse().diagonal();
+  const Eigen::Matrix3d j_inv = j.inverse();
+  Eigen::Matrix3d cross;
+  cross << 0, -c.z(), c.y(), c.z(), 0, -c.x(), -c.y(), c.x(), 0;
+  const Eigen::Matrix3d origin =
+      Eigen::Matrix3d::Identity() / n + cross * j_inv * cross.transpose();
+  return {j_inv.diagonal(), origin.diagonal()};
 }
 
 struct StepSums {
-  Eigen::Vector3d sum_sq = Eigen::Vector3d::Zero();  // rad^2 per body axis
+  Eigen::Matrix<double, 6, 1> sum_sq = Eigen::Matrix<double, 6, 1>::Zero();  // rad^2, mm^2
   int64_t pairs = 0;
 };
 
 std::string Fmt(const char* format, double v) { return util::FormatNumber(format, v); }
+
+double Gain(const VisibleSet& s, size_t channel) {
+  const double measured =
+      channel < 3 ? s.measured_gain[channel] : s.origin_measured_gain[channel - 3];
+  const double predicted =
+      channel < 3 ? s.predicted_gain[channel] : s.origin_predicted_gain[channel - 3];
+  return std::isfinite(measured) ? measured : predicted;
+}
 
 }  // namespace
 
@@ -51,19 +69,22 @@ std::vector<VisibleSet> DescribeVisibleSets(std::span<const Eigen::Vector3d> sha
                                             const std::vector<std::string>& markers, uint64_t all,
                                             std::span<const uint64_t> masks,
                                             std::span<const size_t> frames,
-                                            std::span<const Eigen::Matrix3d> rotations) {
+                                            std::span<const Eigen::Matrix3d> rotations,
+                                            std::span<const Eigen::Vector3d> origins_mm) {
   std::map<uint64_t, int64_t> count;
   std::map<uint64_t, StepSums> steps;
   for (size_t j = 0; j < masks.size(); ++j) {
     ++count[masks[j]];
     if (j > 0 && frames[j] == frames[j - 1] + 1 && masks[j] == masks[j - 1]) {
-      const Eigen::Vector3d step = Log(rotations[j - 1].transpose() * rotations[j]);
+      Eigen::Matrix<double, 6, 1> step;
+      step << Log(rotations[j - 1].transpose() * rotations[j]),
+          rotations[j - 1].transpose() * (origins_mm[j] - origins_mm[j - 1]);
       StepSums& s = steps[masks[j]];
       s.sum_sq += step.cwiseProduct(step);
       ++s.pairs;
     }
   }
-  const Eigen::Vector3d full = InverseInertiaDiagonal(shape_mm, all);
+  const UnitNoise full = PropagatedNoise(shape_mm, all);
   const StepSums& full_steps = steps[all];
   std::vector<VisibleSet> sets;
   for (const auto& [mask, frames_of_set] : count) {
@@ -72,20 +93,27 @@ std::vector<VisibleSet> DescribeVisibleSets(std::span<const Eigen::Vector3d> sha
       if (Uses(mask, i)) v.markers.push_back(markers[i]);
     }
     v.frames = frames_of_set;
-    const Eigen::Vector3d own = InverseInertiaDiagonal(shape_mm, mask);
+    const UnitNoise own = PropagatedNoise(shape_mm, mask);
     const StepSums& s = steps[mask];
     v.measured_pairs = s.pairs;
     const bool measurable =
         s.pairs >= VisibleSet::kMinGainPairs && full_steps.pairs >= VisibleSet::kMinGainPairs;
-    for (int a = 0; a < 3; ++a) {
-      v.predicted_gain[size_t(a)] = std::sqrt(own(a) / full(a));
-      const double full_ms = full_steps.sum_sq(a) / double(full_steps.pairs);
-      v.measured_gain[size_t(a)] =
-          measurable && full_ms > 0 ? std::sqrt(s.sum_sq(a) / double(s.pairs) / full_ms) : kNan;
+    for (Eigen::Index c = 0; c < 6; ++c) {
+      const double full_ms = full_steps.sum_sq(c) / double(full_steps.pairs);
+      const double measured =
+          measurable && full_ms > 0 ? std::sqrt(s.sum_sq(c) / double(s.pairs) / full_ms) : kNan;
+      const auto a = size_t(c % 3);
+      if (c < 3) {
+        v.predicted_gain[a] = std::sqrt(own.rotation(c) / full.rotation(c));
+        v.measured_gain[a] = measured;
+      } else {
+        v.origin_predicted_gain[a] = std::sqrt(own.origin(c - 3) / full.origin(c - 3));
+        v.origin_measured_gain[a] = measured;
+      }
     }
     if (mask == all) {
-      v.predicted_gain = {1, 1, 1};
-      if (measurable) v.measured_gain = {1, 1, 1};
+      v.predicted_gain = v.origin_predicted_gain = {1, 1, 1};
+      if (measurable) v.measured_gain = v.origin_measured_gain = {1, 1, 1};
     }
     sets.push_back(std::move(v));
   }
@@ -98,15 +126,15 @@ std::vector<VisibleSet> DescribeVisibleSets(std::span<const Eigen::Vector3d> sha
   return sets;
 }
 
-Eigen::Vector3d OrientationNoiseInflation(const std::vector<VisibleSet>& sets) {
+Eigen::Matrix<double, 6, 1> NoiseInflation(const std::vector<VisibleSet>& sets) {
   int64_t total = 0;
   for (const VisibleSet& s : sets) total += s.frames;
-  Eigen::Vector3d variance = Eigen::Vector3d::Zero();
+  Eigen::Matrix<double, 6, 1> variance = Eigen::Matrix<double, 6, 1>::Zero();
   for (const VisibleSet& s : sets) {
     const double share = total ? double(s.frames) / double(total) : 0;
-    for (size_t a = 0; a < 3; ++a) {
-      const double g = std::isfinite(s.measured_gain[a]) ? s.measured_gain[a] : s.predicted_gain[a];
-      variance(Eigen::Index(a)) += share * g * g;
+    for (size_t c = 0; c < 6; ++c) {
+      const double g = Gain(s, c);
+      variance(Eigen::Index(c)) += share * g * g;
     }
   }
   return variance.cwiseSqrt();
@@ -115,10 +143,11 @@ Eigen::Vector3d OrientationNoiseInflation(const std::vector<VisibleSet>& sets) {
 std::optional<std::string> VisibleSetWarning(const std::string& body,
                                              const std::vector<VisibleSet>& sets) {
   if (sets.size() < 2) return std::nullopt;
-  const Eigen::Vector3d inflation = OrientationNoiseInflation(sets);
-  Eigen::Index axis = 0;
-  if (inflation.maxCoeff(&axis) <= kInflationWarning) return std::nullopt;
-  const char* names[] = {"x", "y", "z"};
+  const Eigen::Matrix<double, 6, 1> inflation = NoiseInflation(sets);
+  Eigen::Index worst_channel = 0;
+  if (inflation.maxCoeff(&worst_channel) <= kInflationWarning) return std::nullopt;
+  const char* channels[] = {"rx", "ry", "rz", "tx", "ty", "tz"};
+  const auto channel = size_t(worst_channel);
   const size_t all = sets[0].markers.size();
   int64_t total = 0, partial = 0;
   for (const VisibleSet& s : sets) total += s.frames;
@@ -129,24 +158,34 @@ std::optional<std::string> VisibleSetWarning(const std::string& body,
   for (size_t i = 1; i < sets.size(); ++i) {
     const VisibleSet& s = sets[i];
     partial += s.frames;
-    const bool m = std::isfinite(s.measured_gain[size_t(axis)]);
-    const double g = m ? s.measured_gain[size_t(axis)] : s.predicted_gain[size_t(axis)];
+    const double g = Gain(s, channel);
     if (g > worst_gain) {
       worst_gain = g;
       worst_count = s.markers.size();
-      measured = m;
+      measured = std::isfinite(channel < 3 ? s.measured_gain[channel]
+                                           : s.origin_measured_gain[channel - 3]);
       worst.clear();
       for (const std::string& name : s.markers) worst += (worst.empty() ? "" : ",") + name;
     }
   }
+  std::string others;
+  for (size_t c = 0; c < 6; ++c) {
+    if (c == channel || inflation(Eigen::Index(c)) <= kInflationWarning) continue;
+    others += std::string(others.empty() ? "" : ", ") + body + "." + channels[c] + "'s by " +
+              Fmt("%.0f", 100 * (inflation(Eigen::Index(c)) - 1)) + " %";
+  }
+  const std::string what = channel < 3 ? std::string("the orientation about ") + "xyz"[channel]
+                                       : std::string("the origin along ") + "xyz"[channel - 3];
   const std::string share = Fmt("%.1f", 100.0 * double(partial) / double(total));
   return body + ": " + std::to_string(partial) + " frames (" + share +
          " %) are fitted with fewer than its " + std::to_string(all) + " markers; with only " +
-         worst + " the orientation about " + names[axis] + " is " + Fmt("%.2g", worst_gain) +
-         " times as noisy as with all (" + (measured ? "measured" : "predicted from the shape") +
-         "), which raises " + body + ".r" + names[axis] + "'s white noise by about " +
-         Fmt("%.0f", 100 * (inflation(axis) - 1)) +
-         " %. bodies[].visible_sets in --json lists every set; --body-min-markers " +
+         worst + " " + what + " is " + Fmt("%.2g", worst_gain) + " times as noisy as with all (" +
+         (measured ? "measured" : "predicted from the shape") + "), which raises " + body + "." +
+         channels[channel] + "'s white noise by about " +
+         Fmt("%.0f", 100 * (inflation(worst_channel) - 1)) + " %" +
+         (others.empty() ? "" : " (" + others + ")") +
+         " before the Hampel filter, which may replace some such frames as outliers. "
+         "bodies[].visible_sets in --json lists every set; --body-min-markers " +
          std::to_string(worst_count + 1) + " makes frames with fewer markers gaps instead";
 }
 

@@ -14,21 +14,23 @@
 namespace mocapnoise::body {
 
 // One VisibleSet per distinct mask in `masks` (the fitted frames' marker masks; `frames` their
-// frame indices, ascending; `rotations` their poses), all markers (`all`) first, then by frame
-// count. A set whose frames never meet consecutively has measured_gain NaN.
+// frame indices, ascending; `rotations` and `origins_mm` their poses), all markers (`all`)
+// first, then by frame count. A set whose frames never meet consecutively has measured gains
+// NaN.
 std::vector<VisibleSet> DescribeVisibleSets(std::span<const Eigen::Vector3d> shape_mm,
                                             const std::vector<std::string>& markers, uint64_t all,
                                             std::span<const uint64_t> masks,
                                             std::span<const size_t> frames,
-                                            std::span<const Eigen::Matrix3d> rotations);
+                                            std::span<const Eigen::Matrix3d> rotations,
+                                            std::span<const Eigen::Vector3d> origins_mm);
 
-// The factor by which the frames fitted with fewer markers raise the white orientation noise
-// about each axis: sqrt((1 - f) + sum_S f_S g_S^2), f_S a set's share of the fitted frames,
-// g_S its measured gain (the predicted one where none was measured).
-Eigen::Vector3d OrientationNoiseInflation(const std::vector<VisibleSet>& sets);
+// The factor by which the frames fitted with fewer markers raise the white noise of each of
+// the six channels rx, ry, rz, tx, ty, tz: sqrt((1 - f) + sum_S f_S g_S^2), f_S a set's share
+// of the fitted frames, g_S its measured gain (the predicted one where none was measured).
+Eigen::Matrix<double, 6, 1> NoiseInflation(const std::vector<VisibleSet>& sets);
 
-// A warning when the inflation about some axis exceeds kInflationWarning, naming the sets,
-// their share, their gain and --body-min-markers; nullopt otherwise.
+// A warning when the inflation of some channel exceeds kInflationWarning, naming the worst set,
+// its share and gain, the other channels above it, and --body-min-markers; nullopt otherwise.
 std::optional<std::string> VisibleSetWarning(const std::string& body,
                                              const std::vector<VisibleSet>& sets);
 

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <vector>
 
+#include "mocapnoise/report/analysis_csv.h"
 #include "mocapnoise/report/model_json.h"
 
 namespace mocapnoise::report {
@@ -174,6 +175,10 @@ json BodiesJson(const std::vector<BodyMotion>& bodies) {
            {"orientation_noise_gain_predicted", v.predicted_gain},
            {"orientation_noise_gain_measured",
             {Finite(v.measured_gain[0]), Finite(v.measured_gain[1]), Finite(v.measured_gain[2])}},
+           {"origin_noise_gain_predicted", v.origin_predicted_gain},
+           {"origin_noise_gain_measured",
+            {Finite(v.origin_measured_gain[0]), Finite(v.origin_measured_gain[1]),
+             Finite(v.origin_measured_gain[2])}},
            {"measured_pairs", v.measured_pairs}});
     }
     out.push_back({{"name", b.name},
@@ -222,6 +227,14 @@ json AnalysisToJson(const AnalysisResult& r) {
                {"hampel_floor_source", c.hampel_floor_source},
                {"warnings", c.warnings}};
     ch["curves"] = CurvesJson(c.curves);
+    // Each curve's unit: the channel's, unit·s for TDEV (unit/s for phase-type data's others),
+    // as the CSV's unit column and the plot's axis.
+    json curve_units = json::object();
+    for (const auto& [e, points] : c.curves) {
+      curve_units[std::string(EstimatorName(e))] = DeviationUnit(
+          c.unit, std::string(DataTypeName(c.data_type)), std::string(EstimatorName(e)));
+    }
+    ch["curve_units"] = curve_units;
     if (c.psd) {
       json peaks = json::array();
       for (const SpectralPeak& p : c.psd->peaks) {

@@ -43,7 +43,12 @@ struct VisibleSet {
   // set, over that of consecutive frames fitted with all markers. NaN with fewer than
   // kMinGainPairs such pairs of either kind.
   std::array<double, 3> measured_gain{};
-  int64_t measured_pairs = 0;  // consecutive pairs of this set behind measured_gain
+  // The same for the origin (NAME.tx|ty|tz): the fit moves the centroid of the set, so the
+  // origin (the centroid of all markers) also carries the rotation noise times the set's
+  // offset c: sigma^2 (I / n_S + [c]x J_S^-1 [c]x^T) over sigma^2 / n.
+  std::array<double, 3> origin_predicted_gain{};
+  std::array<double, 3> origin_measured_gain{};  // steps R_k^T (t_k+1 - t_k); NaN as above
+  int64_t measured_pairs = 0;  // consecutive pairs of this set behind the measured gains
 
   static constexpr int64_t kMinGainPairs = 30;
 };
