@@ -8,6 +8,8 @@
 #include <iostream>
 #include <memory>
 #include <sstream>
+#include <string>
+#include <utility>
 
 #include "exit_codes.h"
 #include "local_commands.h"
@@ -60,21 +62,29 @@ std::vector<double> ParseTaus(const std::string& text, double rate_hz) {
   return taus;
 }
 
-// CSV rows "x,y,z" in mm (a header row and a leading name column are allowed).
+// A camera farther than this from the origin on any axis is a typo or a unit slip (m for mm):
+// 100 m is larger than any capture volume.
+constexpr double kMaxCameraCoordinateMm = 1e5;
+
+// CSV rows "x,y,z" in mm (a header row and a leading name column are allowed); every
+// coordinate finite and within +-kMaxCameraCoordinateMm.
 std::vector<std::array<double, 3>> ReadCameras(const std::string& path) {
-  Recording rec;
   std::vector<std::array<double, 3>> cams;
   std::ifstream in(path);
   if (!in) throw InputError(path, FilePosition::None(), "a readable camera file", "none");
   std::string line;
   for (uint64_t n = 1; std::getline(in, line); ++n) {
     std::vector<double> v;
+    std::vector<std::pair<size_t, std::string>> cell;  // each number's 1-based field, text
     std::stringstream s(line);
     bool text = false;
+    size_t field = 0;
     for (std::string f; std::getline(s, f, ',');) {
+      ++field;
       try {
         size_t used = 0;
         v.push_back(std::stod(f, &used));
+        cell.emplace_back(field, f);
         if (used != f.size() && f.find_first_not_of(" \r", used) != std::string::npos) text = true;
       } catch (const std::exception&) {
         text = true;
@@ -87,7 +97,17 @@ std::vector<std::array<double, 3>> ReadCameras(const std::string& path) {
       throw InputError(path, FilePosition::Line(n),
                        "a camera row x,y,z in mm (optionally after a name)", "'" + line + "'");
     }
-    cams.push_back({v[v.size() - 3], v[v.size() - 2], v[v.size() - 1]});
+    const size_t first = v.size() - 3;
+    for (size_t i = first; i < v.size(); ++i) {
+      if (!std::isfinite(v[i]) || std::abs(v[i]) > kMaxCameraCoordinateMm) {
+        const std::string axis(1, "xyz"[i - first]);
+        throw InputError(path, FilePosition::Line(n),
+                         "camera coordinates in mm, finite and within +-1e5 mm (100 m)",
+                         "'" + report::Escaped(cell[i].second) + "' in cell " +
+                             std::to_string(cell[i].first) + " (" + axis + ")");
+      }
+    }
+    cams.push_back({v[first], v[first + 1], v[first + 2]});
   }
   return cams;
 }
@@ -163,6 +183,9 @@ int StrictExitCode(const NoiseMap& map, bool strict) {
 
 int RunNoiseMap(const NoiseMapArgs& a) {
   const AnalysisSpec spec = report::BuildSpec(a.spec);
+  // The camera file first: a bad row fails before the analysis, not after it.
+  std::vector<std::array<double, 3>> cameras_mm;
+  if (!a.cameras.empty()) cameras_mm = ReadCameras(a.cameras);
   std::vector<Recording> recs;
   for (const std::string& path : a.files) {
     ReadOptions o = a.in.Options();
@@ -172,7 +195,7 @@ int RunNoiseMap(const NoiseMapArgs& a) {
   }
   ProgressSink sink;
   NoiseMap map = MapNoise(recs, spec, ParseTaus(a.at, recs.front().rate_hz), sink);
-  if (!a.cameras.empty()) map.cameras_mm = ReadCameras(a.cameras);
+  map.cameras_mm = cameras_mm;
   for (const std::string& w : map.warnings)
     std::cerr << "mocapnoise: " << report::Escaped(w) << "\n";
   if (!a.out.plot.empty()) {

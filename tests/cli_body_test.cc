@@ -302,6 +302,21 @@ TEST(CliNoiseMap, WorstPlaceInTheJsonAndBadTausExitTwo) {
     ASSERT_EQ(cj["cameras_mm"].size(), 3U) << cams;
     EXPECT_EQ(cj["cameras_mm"][0][0].get<double>(), 3000) << cams;
   }
+  // A non-finite or absurd camera coordinate (beyond 1e5 mm = 100 m) is an error naming the
+  // file, line and cell, not a null in the JSON and a plot scaled to it (issue 15).
+  for (const auto& [row, cell] :
+       {std::pair<std::string, std::string>{"C2,1e9,nan,0", "'1e9' in cell 2 (x)"},
+        {"C2,1,nan,0", "'nan' in cell 3 (y)"},
+        {"5,6,inf", "'inf' in cell 3 (z)"},
+        {"-100001,0,0", "'-100001' in cell 1 (x)"}}) {
+    const std::string cam_file = (dir / "cam_bad.csv").string();
+    std::ofstream(cam_file) << "C1,100,200,3000\n" << row << "\n";
+    const CliRun c = RunCli("noisemap " + file + " --at tau0 --json --cameras " + cam_file);
+    EXPECT_EQ(c.exit_code, 2) << row << ": " << c.err;
+    EXPECT_NE(c.err.find(cam_file + ": line 2"), std::string::npos) << c.err;
+    EXPECT_NE(c.err.find(cell), std::string::npos) << c.err;
+    EXPECT_EQ(c.out, "") << row;
+  }
   const CliRun bad = RunCli("noisemap " + file + " --at 0.1,-2");
   EXPECT_EQ(bad.exit_code, 2) << bad.err;
   EXPECT_NE(bad.err.find("--at"), std::string::npos) << bad.err;
