@@ -162,6 +162,18 @@ TEST(NoiseMap, SeveralRecordingsAreOneMapAndBadInputIsRefused) {
   EXPECT_THROW(MapNoise({}, spec, {0.01}, sink), SpecError);
   EXPECT_THROW(MapNoise({a.rec}, spec, {}, sink), SpecError);
   EXPECT_THROW(MapNoise({a.rec}, spec, {-1}, sink), SpecError);
+  // The second file's marker slides 50 mm: its not-static warning names that file (issue 15).
+  Recording moving = b.rec;
+  for (size_t k = 0; k < moving.frames; ++k)
+    moving.markers[3].x[k] += 50.0 * double(k) / double(moving.frames);
+  const NoiseMap moved = MapNoise({a.rec, moving}, spec, {0.01}, sink);
+  bool named = false;
+  for (const std::string& w : moved.warnings) {
+    if (w.find("not static") == std::string::npos) continue;
+    EXPECT_EQ(w.rfind("second.c3d: ", 0), 0U) << w;
+    named = true;
+  }
+  EXPECT_TRUE(named) << testing::PrintToString(moved.warnings);
   Recording one = a.rec;
   one.markers.resize(1);
   EXPECT_THROW(MapNoise({one}, spec, {0.01}, sink), InputError);

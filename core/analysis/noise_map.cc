@@ -136,7 +136,11 @@ NoiseMap MapNoise(const std::vector<Recording>& recordings, const AnalysisSpec& 
     }
     if (used.empty()) continue;
     const AnalysisResult r = Analyze(rec, spec, sink);
-    map.warnings.insert(map.warnings.end(), r.warnings.begin(), r.warnings.end());
+    // With several files, each warning names its file ("not static: marker B moved ..." of
+    // which place?), as the place labels and the exit-6 line do.
+    for (const std::string& w : r.warnings) {
+      map.warnings.push_back(several && w.rfind(rec.path + ": ", 0) != 0 ? rec.path + ": " + w : w);
+    }
     map.static_checks.emplace_back(rec.path, r.static_check);
     if (!r.skipped.empty()) {
       map.incomplete.push_back(rec.path + ": " + std::to_string(r.skipped.size()) +
