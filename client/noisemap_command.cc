@@ -127,13 +127,6 @@ std::string Fixed(double v) {
   return s.str();
 }
 
-// "x4.3, worst P8"; a figure that is 0 somewhere has no ratio, and 0 everywhere no worst place.
-std::string SpreadWords(const NoiseMapSpread& s, const NoiseMap& map) {
-  if (!(s.max > 0)) return "0 at every place";
-  std::string ratio = s.min > 0 ? "x" + Fixed(s.ratio) : "0 at " + map.places[s.best].label;
-  return report::Escaped(ratio) + ", worst " + report::Escaped(map.places[s.worst].label);
-}
-
 void WriteTable(const NoiseMap& map, std::ostream& out) {
   out << "noise map: " << map.places.size() << " places, " << map.estimator << " (" << map.unit
       << ")\n\n";
@@ -150,14 +143,19 @@ void WriteTable(const NoiseMap& map, std::ostream& out) {
   out << "\n";
   for (size_t t = 0; t < map.taus_s.size(); ++t) {
     const NoiseMapSpread& s = map.adev[t];
+    if (!(s.max > 0)) {  // as report::SpreadWords: no place to name
+      out << "tau " << Fixed(map.taus_s[t]) << " s: " << report::SpreadWords(s, map, map.estimator)
+          << "\n";
+      continue;
+    }
     out << "tau " << Fixed(map.taus_s[t]) << " s: " << Fixed(s.min) << " to " << Fixed(s.max) << " "
         << map.unit << " (x" << Fixed(s.ratio) << ", median " << Fixed(s.median)
         << "); worst place: " << report::Escaped(map.places[s.worst].label) << " at ("
         << Position(map.places[s.worst].mean_mm) << ") mm\n";
   }
   if (map.h_0) {
-    out << "h_0: " << SpreadWords(*map.h_0, map) << "; h_-2: " << SpreadWords(*map.h_m2, map)
-        << "\n";
+    out << "h_0: " << report::SpreadWords(*map.h_0, map, "h_0")
+        << "; h_-2: " << report::SpreadWords(*map.h_m2, map, "h_-2") << "\n";
   }
 }
 

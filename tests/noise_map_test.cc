@@ -199,6 +199,11 @@ TEST(NoiseMap, ASpreadWithAZeroHasNoRatioAndAllZeroNoWorstPlace) {
   map.h_m2 = NoiseMapSpread{0, 0, 0, 0, 0, 0};
   j = report::NoiseMapToJson(map);
   EXPECT_TRUE(j["h_m2_spread_mm2_per_s"]["worst"].is_null()) << j.dump();
+  // The table's words (issue 15): no place named when there is nothing to be worst at.
+  EXPECT_EQ(report::SpreadWords(*map.h_0, map, "h_0"), "x4, worst C");
+  EXPECT_EQ(report::SpreadWords(NoiseMapSpread{0, 1e-9, 3e-9, 0, 1, 0}, map, "h_-2"),
+            "0 at A, worst B");
+  EXPECT_EQ(report::SpreadWords(*map.h_m2, map, "h_-2"), "no worst place: every h_-2 is 0");
 }
 
 }  // namespace

@@ -1,5 +1,8 @@
 #include "mocapnoise/report/noise_map_json.h"
 
+#include <sstream>
+
+#include "mocapnoise/report/escape.h"
 #include "mocapnoise/report/result_json.h"
 
 namespace mocapnoise::report {
@@ -25,6 +28,15 @@ nlohmann::json SpreadJson(const NoiseMapSpread& s, const NoiseMap& map) {
 }
 
 }  // namespace
+
+std::string SpreadWords(const NoiseMapSpread& s, const NoiseMap& map, const std::string& figure) {
+  if (!(s.max > 0)) return "no worst place: every " + figure + " is 0";
+  std::ostringstream ratio;
+  ratio << std::setprecision(3) << s.ratio;
+  const std::string head =
+      s.min > 0 ? "x" + ratio.str() : "0 at " + Escaped(map.places[s.best].label);
+  return head + ", worst " + Escaped(map.places[s.worst].label);
+}
 
 nlohmann::json NoiseMapToJson(const NoiseMap& map) {
   nlohmann::json j;
