@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -18,6 +19,7 @@
 #include "plot/plot_components.h"
 #include "plot/plot_layout.h"
 #include "plot/plot_level.h"
+#include "plot/plot_map.h"
 #include "plot/plot_sinusoid.h"
 #include "plot/plot_text.h"
 #include "plot/plot_units.h"
@@ -264,6 +266,48 @@ TEST(PlotBaseline, TheBandAndDiamondAtTau0AreInsideThePanel) {
     }
     EXPECT_EQ(bands, 2);
     EXPECT_EQ(diamonds, 2);
+  }
+}
+
+// An outside tester's find (issue 15): the plan view's "worst: place1.csv:D" ran past the
+// view's right edge under the side view. Every worst label, wherever the worst place is
+// (right edge, top, left, a long name), ends inside its own view (8 px a character, as drawn).
+TEST(PlotMap, TheWorstLabelStaysInsideItsView) {
+  constexpr double kLeft = 70, kTop = 60, kView = 420, kGap = 90;  // plot_map.cc
+  const std::vector<std::array<double, 3>> spots = {
+      {0, 0, 0}, {2000, 2000, 500}, {-130, 90, 40}, {1900, 150, -130}};
+  for (size_t worst = 0; worst < spots.size(); ++worst) {
+    for (const std::string name : {"place1.csv:D", "/a/long/directory/path/of/the/place.csv:D"}) {
+      NoiseMap map;
+      map.estimator = "oadev";
+      map.taus_s = {0.01};
+      for (size_t i = 0; i < spots.size(); ++i) {
+        NoiseMapPlace p;
+        p.label = i == worst ? name : "P" + std::to_string(i);
+        p.mean_mm = spots[i];
+        p.adev_mm = {i == worst ? 0.03 : 0.01 + 0.001 * double(i)};
+        map.places.push_back(p);
+      }
+      map.adev = {NoiseMapSpread{0.01, 0.0115, 0.03, 3, worst, 0}};
+      const std::string svg = plot::NoiseMapSvg(map, 0);
+      int labels = 0;
+      for (size_t at = 0; (at = svg.find(">worst: ", at)) != std::string::npos; ++at) {
+        const size_t open = svg.rfind("<text x='", at);
+        const double x = std::stod(svg.substr(open + 9));
+        const double y = std::stod(svg.substr(svg.find("y='", open) + 3));
+        const std::string text = svg.substr(at + 1, svg.find("</text>", at) - at - 1);
+        size_t chars = 0;
+        for (char c : text) chars += (c & 0xC0) != 0x80 ? 1 : 0;
+        const double px = labels == 0 ? kLeft : kLeft + kView + kGap;
+        EXPECT_GE(x, px) << text;
+        EXPECT_LE(x + 8.0 * double(chars), px + kView) << text;
+        EXPECT_GE(y - 13, kTop) << text;
+        EXPECT_LE(y, kTop + kView) << text;
+        EXPECT_NE(text.find(":D"), std::string::npos) << text;  // the marker's name is kept
+        ++labels;
+      }
+      EXPECT_EQ(labels, 2) << name;
+    }
   }
 }
 

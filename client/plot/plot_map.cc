@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <sstream>
+#include <string>
 #include <vector>
 
 #include "plot/plot_text.h"
@@ -58,6 +59,39 @@ struct View {
   double Y(double v) const { return py + kView * (0.5 - (v - c1) / (2 * half)); }
 };
 
+// "worst: LABEL" beside the ring, inside the view: right of the ring where it fits, else left
+// of it, else against the view's right edge; below the ring when above it would leave the view.
+// A label longer than the view keeps its end (the marker's name). Widths are estimated at
+// kBoldCharPx per character (13 px bold sans-serif); the halo keeps it readable over discs.
+struct WorstLabel {
+  double x, y;
+  std::string text;
+};
+constexpr double kBoldCharPx = 8, kLabelPad = 4;
+
+size_t Characters(const std::string& s) {  // UTF-8 code points
+  return size_t(std::count_if(s.begin(), s.end(), [](char c) { return (c & 0xC0) != 0x80; }));
+}
+
+WorstLabel PlaceWorstLabel(const View& v, double x, double y, const std::string& label) {
+  WorstLabel l{x + 16, y - 10, "worst: " + label};
+  const auto max_chars = size_t((kView - 2 * kLabelPad) / kBoldCharPx);
+  if (Characters(l.text) > max_chars) {
+    std::string tail = label;
+    while (Characters(tail) + 8 > max_chars) {
+      tail.erase(0, 1);
+      while (!tail.empty() && (tail[0] & 0xC0) == 0x80) tail.erase(0, 1);
+    }
+    l.text = "worst: …" + tail;
+  }
+  const double width = kBoldCharPx * double(Characters(l.text));
+  const double left = v.px + kLabelPad, right = v.px + kView - kLabelPad;
+  if (l.x + width > right) l.x = x - 16 - width;
+  if (l.x < left) l.x = std::max(left, right - width);
+  if (l.y < v.py + 16) l.y = y + 26;
+  return l;
+}
+
 void DrawView(std::ostream& svg, const View& v, const NoiseMap& map, size_t t, double lo,
               double hi) {
   const char* names[] = {"x", "y", "z"};
@@ -105,9 +139,11 @@ void DrawView(std::ostream& svg, const View& v, const NoiseMap& map, size_t t, d
         << "' stroke='#222' stroke-width='0.6'><title>" << XmlEscaped(p.label) << ": "
         << FormatValue(p.adev_mm[t], 3) << " " << map.unit << "</title></circle>\n";
     if (i == worst) {
+      const WorstLabel l = PlaceWorstLabel(v, x, y, p.label);
       svg << "<circle cx='" << x << "' cy='" << y << "' r='13' fill='none' stroke='#d00000' "
-          << "stroke-width='2.5'/>\n<text x='" << x + 16 << "' y='" << y - 10
-          << "' fill='#d00000' font-weight='bold'>worst: " << XmlEscaped(p.label) << "</text>\n";
+          << "stroke-width='2.5'/>\n<text x='" << l.x << "' y='" << l.y
+          << "' fill='#d00000' font-weight='bold' stroke='white' stroke-width='3' "
+          << "paint-order='stroke'>" << XmlEscaped(l.text) << "</text>\n";
     }
   }
 }
