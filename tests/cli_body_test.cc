@@ -158,6 +158,15 @@ TEST(CliBody, FitRmsLevelMatchesWhiteMarkerNoise) {
   fs::remove_all(dir);
 }
 
+std::string WriteText(const std::string& name, const std::string& text) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("mocapnoise_body_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  std::string path = (dir / name).string();
+  std::ofstream(path) << text;
+  return path;
+}
+
 TEST(CliBody, BadBodiesExitTwoNamingWhatIsWrong) {
   const std::string file = BodyFile("body.c3d", false);
   const std::string line = BodyFile("line.c3d", true);
@@ -177,15 +186,25 @@ TEST(CliBody, BadBodiesExitTwoNamingWhatIsWrong) {
   rejected("analyze " + line + " --body L=M1,M2,M3", "collinear markers");
   // The fourth marker off the line makes the body usable again.
   EXPECT_EQ(RunCli("analyze " + line + " --body L=M1,M2,M3,M4 --json").exit_code, 0);
-}
-
-std::string WriteText(const std::string& name, const std::string& text) {
-  const fs::path dir =
-      fs::temp_directory_path() / ("mocapnoise_body_" + std::to_string(::getpid()));
-  fs::create_directories(dir);
-  std::string path = (dir / name).string();
-  std::ofstream(path) << text;
-  return path;
+  // D is valid only in frames without A (an outside tester's g_never.csv): said in words, not
+  // "found marker D never is" (issue 15).
+  std::string never = "t_s";
+  for (const char* m : {"A", "B", "C", "D"}) {
+    for (const char* axis : {".x [mm]", ".y [mm]", ".z [mm]"}) never += std::string(",") + m + axis;
+  }
+  never += "\n";
+  Rng rng(11);
+  for (int k = 0; k < 600; ++k) {
+    never += std::to_string(k / 100.0);
+    const double at[4][3] = {{0, 0, 0}, {100, 0, 0}, {0, 100, 0}, {0, 0, 100}};
+    for (int m = 0; m < 4; ++m) {
+      const bool gap = (m == 0 && k % 2 == 1) || (m == 3 && k % 2 == 0);
+      for (double c : at[m]) never += "," + (gap ? "" : std::to_string(c + 0.02 * rng.Normal()));
+    }
+    never += "\n";
+  }
+  rejected("analyze " + WriteText("never.csv", never) + " --body P=A,B,C,D",
+           "marker D is never valid in the same frame as 3 other markers of the body");
 }
 
 // A QTM 6DOF TSV export of a static body with white rotation noise about x.

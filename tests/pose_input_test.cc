@@ -371,7 +371,23 @@ TEST(PoseInput, UnrecognisedLayoutsAreRejectedWithWhereAndWhat) {
   for (size_t at; (at = sequence.find("euler_XYZ")) != std::string::npos;) {
     sequence.replace(at, 9, "euler_XXZ");
   }
+  // The sequence's own columns and fields (issue 15: it said "header field 1", B.tx's field
+  // in a file without a time column).
   ExpectInputError(sequence, "line 1", "Euler sequence");
+  ExpectInputError(sequence, "line 1",
+                   "in columns B.euler_XXZ_1 [deg], B.euler_XXZ_2 [deg], "
+                   "B.euler_XXZ_3 [deg] (fields 5-7)");
+  // Without the time column, and mixed case (XyZ): fields 4-6.
+  std::string mixed;
+  const std::string euler = EulerCsv(p, false, true);
+  for (size_t at = 0, end; (end = euler.find('\n', at)) != std::string::npos; at = end + 1) {
+    const size_t comma = euler.find(',', at);
+    mixed += euler.substr(comma + 1, end - comma);
+  }
+  for (size_t at; (at = mixed.find("euler_XYZ")) != std::string::npos;) {
+    mixed.replace(at, 9, "euler_XyZ");
+  }
+  ExpectInputError(mixed, "line 1", "(fields 4-6), found euler_XyZ (body 'B')");
   std::string no_unit = EulerCsv(p, false, true);
   for (size_t at; (at = no_unit.find(" [deg]")) != std::string::npos;) no_unit.erase(at, 6);
   ExpectInputError(no_unit, "line 1", "angle unit");

@@ -141,7 +141,8 @@ BodyMotion FitRigidBody(const Recording& rec, const BodyDefinition& body) {
   for (size_t i = 0; i < body.markers.size(); ++i) {
     if (!body::Uses(shape.known, i)) {
       Fail(rec, body, "every marker valid in some frame together with 3 others of the body",
-           "marker " + body.markers[i] + " never is");
+           "marker " + body.markers[i] +
+               " is never valid in the same frame as 3 other markers of the body");
     }
   }
   const uint64_t all = shape.known;

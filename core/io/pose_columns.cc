@@ -278,9 +278,9 @@ PoseTrack GroupPoses(const PoseColumns& pc, const std::string& body, const PoseG
     if (!sequence) {
       throw InputError(pc.name, pc.At(),
                        "an Euler sequence of three axes, no two in a row the same, upper case "
-                       "for rotated axes (XYZ, ZYX, ZXZ...) or lower case for fixed ones (xyz) "
-                       "(header field " +
-                           std::to_string(g.first_header + 1) + ")",
+                       "for rotated axes (XYZ, ZYX, ZXZ...) or lower case for fixed ones (xyz), "
+                       "in " +
+                           pc.Columns(g, kEuler),
                        "euler_" + g.euler + " (body '" + body + "')");
     }
     e_scale = ScaleOf(pc, g, "euler_1", true);
