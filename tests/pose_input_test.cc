@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstdio>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "mocapnoise/analysis.h"
@@ -198,6 +199,51 @@ TEST(PoseInput, SignFlippedQuaternionsChangeNothingBitForBit) {
     EXPECT_EQ(a.columns.size(), 6U);
     EXPECT_EQ(a.columns.at(0).unit, "mrad");
     EXPECT_EQ(a.columns.at(3).unit, "mm");
+  }
+}
+
+// The header line of `text` with each `from` replaced by its `to`.
+std::string Renamed(std::string text,
+                    const std::vector<std::pair<std::string, std::string>>& names) {
+  const size_t end = text.find('\n');
+  std::string header = text.substr(0, end);
+  for (const auto& [from, to] : names) {
+    for (size_t at = 0; (at = header.find(from, at)) != std::string::npos; at += to.size()) {
+      header.replace(at, from.size(), to);
+    }
+  }
+  return header + text.substr(end);
+}
+
+// An outside tester's find (issue 15): B.TX, B.QW ... were read as seven unit-less plain
+// columns. Pose parts are read whatever their case, as marker axes (B.X) are; an Euler
+// sequence keeps its case (rotated or fixed axes), sign flips are continued as for lower case.
+TEST(PoseInput, UpperCasePartsAreThePoseColumns) {
+  for (uint64_t seed = 1; seed <= 4; ++seed) {
+    const Poses p = Simulate({White(2e-4), White(3e-4), White(1e-4)}, White(0.05), 500, seed);
+    Rng rng(seed);
+    std::vector<bool> flip(p.r.size());
+    for (auto&& f : flip) f = rng.Uniform() < 0.5;
+    const Recording lower = Read(QuaternionCsv(p));
+    const Recording upper = Read(Renamed(QuaternionCsv(p, flip), {{".qw", ".QW"},
+                                                                  {".qx", ".QX"},
+                                                                  {".qy", ".Qy"},
+                                                                  {".qz", ".QZ"},
+                                                                  {".tx", ".TX"},
+                                                                  {".ty", ".TY"},
+                                                                  {".tz", ".tZ"}}));
+    ASSERT_EQ(upper.columns.size(), 6U) << "seed " << seed;
+    EXPECT_EQ(MaxDifference(lower, upper), 0.0) << "seed " << seed;
+    EXPECT_EQ(upper.columns.at(0).unit, "mrad");
+    const Recording matrix = Read(MatrixCsv(p));
+    EXPECT_EQ(MaxDifference(matrix, Read(Renamed(MatrixCsv(p), {{".R", ".r"}, {".t", ".T"}}))),
+              0.0);
+    for (const bool zyx : {false, true}) {
+      const std::string euler = EulerCsv(p, zyx, true);
+      const Recording e = Read(euler);
+      EXPECT_EQ(MaxDifference(e, Read(Renamed(euler, {{".euler_", ".EULER_"}, {".t", ".T"}}))), 0.0)
+          << "seed " << seed << (zyx ? " zyx" : " XYZ");
+    }
   }
 }
 

@@ -126,6 +126,19 @@ bool IsEulerPart(const std::string& part) {
          part[10] <= '3';
 }
 
+// A part as §12.3 spells it, whatever its case (B.TX, B.QW, B.r11, B.EULER_XYZ_1, as marker
+// axes B.X are read): tx .. qz lower case, R11 .. R33 with an upper R; an Euler sequence keeps
+// its letters, whose case is its meaning (rotated or fixed axes).
+std::string CanonicalPart(const std::string& part) {
+  const std::string lower = Lower(part);
+  if (IsPart(lower)) return lower;
+  if (lower.size() == 3 && lower[0] == 'r' && IsPart("R" + lower.substr(1))) {
+    return "R" + lower.substr(1);
+  }
+  if (IsEulerPart(lower)) return "euler_" + part.substr(6, 3) + lower.substr(9);
+  return part;
+}
+
 // Columns NAME.PART of the pose parts, grouped by NAME.
 std::map<std::string, PoseGroup> FindGroups(const PoseColumns& pc) {
   std::map<std::string, PoseGroup> groups;
@@ -134,7 +147,7 @@ std::map<std::string, PoseGroup> FindGroups(const PoseColumns& pc) {
     const std::string base = UnitFromHeader(column).base;
     const size_t dot = base.rfind('.');
     if (dot == std::string::npos || dot == 0) continue;
-    const std::string body = base.substr(0, dot), part = base.substr(dot + 1);
+    const std::string body = base.substr(0, dot), part = CanonicalPart(base.substr(dot + 1));
     std::string role = part;
     std::string euler;
     if (IsEulerPart(part)) {
@@ -165,7 +178,7 @@ std::map<std::string, PoseGroup> FindGroups(const PoseColumns& pc) {
     const std::string base = UnitFromHeader(col.name).base;
     const size_t dot = base.rfind('.');
     if (dot == std::string::npos || dot == 0) continue;
-    const std::string body = base.substr(0, dot), part = base.substr(dot + 1);
+    const std::string body = base.substr(0, dot), part = CanonicalPart(base.substr(dot + 1));
     if (groups.count(body) == 0 || IsPart(part) || IsEulerPart(part)) continue;
     const size_t field =
         size_t(std::find(pc.headers.begin(), pc.headers.end(), col.name) - pc.headers.begin());
@@ -350,7 +363,7 @@ void EulerToQuaternionColumns(std::vector<std::string>& headers,
     const HeaderUnit h = UnitFromHeader(headers[c]);
     const size_t dot = h.base.rfind('.');
     if (dot == std::string::npos || dot == 0) continue;
-    const std::string part = h.base.substr(dot + 1), body = h.base.substr(0, dot);
+    const std::string part = CanonicalPart(h.base.substr(dot + 1)), body = h.base.substr(0, dot);
     if (IsEulerPart(part)) {
       Euler& e = groups[body];
       const std::string sequence = part.substr(6, 3);
@@ -422,7 +435,7 @@ void ContinuePoseColumns(std::vector<std::string>& headers,
     const HeaderUnit h = UnitFromHeader(headers[c]);
     const size_t dot = h.base.rfind('.');
     if (dot == std::string::npos || dot == 0) continue;
-    const std::string part = h.base.substr(dot + 1), body = h.base.substr(0, dot);
+    const std::string part = CanonicalPart(h.base.substr(dot + 1)), body = h.base.substr(0, dot);
     if (part.size() == 2 && part[0] == 'q' && std::string_view("wxyz").find(part[1]) <= 3) {
       quaternions[body][std::string_view("wxyz").find(part[1])] = c;
       ++quaternion_parts[body];
