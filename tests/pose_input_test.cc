@@ -203,7 +203,7 @@ TEST(PoseInput, SignFlippedQuaternionsChangeNothingBitForBit) {
 }
 
 // The header line of `text` with each `from` replaced by its `to`.
-std::string Renamed(std::string text,
+std::string Renamed(const std::string& text,
                     const std::vector<std::pair<std::string, std::string>>& names) {
   const size_t end = text.find('\n');
   std::string header = text.substr(0, end);

@@ -97,6 +97,13 @@ void CheckTausReach(const Recording& rec, Estimator estimator, const std::vector
   }
 }
 
+// With several files, a warning names its file ("not static: marker B moved ..." of which
+// place?), as the place labels and the exit-6 line do.
+std::string NamedFor(const Recording& rec, const std::string& warning, bool several) {
+  if (!several || warning.starts_with(rec.path + ": ")) return warning;
+  return rec.path + ": " + warning;
+}
+
 }  // namespace
 
 NoiseMap MapNoise(const std::vector<Recording>& recordings, const AnalysisSpec& spec_in,
@@ -136,11 +143,7 @@ NoiseMap MapNoise(const std::vector<Recording>& recordings, const AnalysisSpec& 
     }
     if (used.empty()) continue;
     const AnalysisResult r = Analyze(rec, spec, sink);
-    // With several files, each warning names its file ("not static: marker B moved ..." of
-    // which place?), as the place labels and the exit-6 line do.
-    for (const std::string& w : r.warnings) {
-      map.warnings.push_back(several && w.rfind(rec.path + ": ", 0) != 0 ? rec.path + ": " + w : w);
-    }
+    for (const std::string& w : r.warnings) map.warnings.push_back(NamedFor(rec, w, several));
     map.static_checks.emplace_back(rec.path, r.static_check);
     if (!r.skipped.empty()) {
       map.incomplete.push_back(rec.path + ": " + std::to_string(r.skipped.size()) +

@@ -130,7 +130,7 @@ bool IsEulerPart(const std::string& part) {
 // axes B.X are read): tx .. qz lower case, R11 .. R33 with an upper R; an Euler sequence keeps
 // its letters, whose case is its meaning (rotated or fixed axes).
 std::string CanonicalPart(const std::string& part) {
-  const std::string lower = Lower(part);
+  std::string lower = Lower(part);
   if (IsPart(lower)) return lower;
   if (lower.size() == 3 && lower[0] == 'r' && IsPart("R" + lower.substr(1))) {
     return "R" + lower.substr(1);
