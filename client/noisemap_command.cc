@@ -8,6 +8,8 @@
 #include <iostream>
 #include <memory>
 #include <sstream>
+#include <string>
+#include <utility>
 
 #include "exit_codes.h"
 #include "local_commands.h"
@@ -60,21 +62,29 @@ std::vector<double> ParseTaus(const std::string& text, double rate_hz) {
   return taus;
 }
 
-// CSV rows "x,y,z" in mm (a header row and a leading name column are allowed).
+// A camera farther than this from the origin on any axis is a typo or a unit slip (m for mm):
+// 100 m is larger than any capture volume.
+constexpr double kMaxCameraCoordinateMm = 1e5;
+
+// CSV rows "x,y,z" in mm (a header row and a leading name column are allowed); every
+// coordinate finite and within +-kMaxCameraCoordinateMm.
 std::vector<std::array<double, 3>> ReadCameras(const std::string& path) {
-  Recording rec;
   std::vector<std::array<double, 3>> cams;
   std::ifstream in(path);
   if (!in) throw InputError(path, FilePosition::None(), "a readable camera file", "none");
   std::string line;
   for (uint64_t n = 1; std::getline(in, line); ++n) {
     std::vector<double> v;
+    std::vector<std::pair<size_t, std::string>> cell;  // each number's 1-based field, text
     std::stringstream s(line);
     bool text = false;
+    size_t field = 0;
     for (std::string f; std::getline(s, f, ',');) {
+      ++field;
       try {
         size_t used = 0;
         v.push_back(std::stod(f, &used));
+        cell.emplace_back(field, f);
         if (used != f.size() && f.find_first_not_of(" \r", used) != std::string::npos) text = true;
       } catch (const std::exception&) {
         text = true;
@@ -87,7 +97,17 @@ std::vector<std::array<double, 3>> ReadCameras(const std::string& path) {
       throw InputError(path, FilePosition::Line(n),
                        "a camera row x,y,z in mm (optionally after a name)", "'" + line + "'");
     }
-    cams.push_back({v[v.size() - 3], v[v.size() - 2], v[v.size() - 1]});
+    const size_t first = v.size() - 3;
+    for (size_t i = first; i < v.size(); ++i) {
+      if (!std::isfinite(v[i]) || std::abs(v[i]) > kMaxCameraCoordinateMm) {
+        const std::string axis(1, "xyz"[i - first]);
+        throw InputError(path, FilePosition::Line(n),
+                         "camera coordinates in mm, finite and within +-1e5 mm (100 m)",
+                         "'" + report::Escaped(cell[i].second) + "' in cell " +
+                             std::to_string(cell[i].first) + " (" + axis + ")");
+      }
+    }
+    cams.push_back({v[first], v[first + 1], v[first + 2]});
   }
   return cams;
 }
@@ -107,13 +127,6 @@ std::string Fixed(double v) {
   return s.str();
 }
 
-// "x4.3, worst P8"; a figure that is 0 somewhere has no ratio, and 0 everywhere no worst place.
-std::string SpreadWords(const NoiseMapSpread& s, const NoiseMap& map) {
-  if (!(s.max > 0)) return "0 at every place";
-  std::string ratio = s.min > 0 ? "x" + Fixed(s.ratio) : "0 at " + map.places[s.best].label;
-  return report::Escaped(ratio) + ", worst " + report::Escaped(map.places[s.worst].label);
-}
-
 void WriteTable(const NoiseMap& map, std::ostream& out) {
   out << "noise map: " << map.places.size() << " places, " << map.estimator << " (" << map.unit
       << ")\n\n";
@@ -130,14 +143,19 @@ void WriteTable(const NoiseMap& map, std::ostream& out) {
   out << "\n";
   for (size_t t = 0; t < map.taus_s.size(); ++t) {
     const NoiseMapSpread& s = map.adev[t];
+    if (!(s.max > 0)) {  // as report::SpreadWords: no place to name
+      out << "tau " << Fixed(map.taus_s[t]) << " s: " << report::SpreadWords(s, map, map.estimator)
+          << "\n";
+      continue;
+    }
     out << "tau " << Fixed(map.taus_s[t]) << " s: " << Fixed(s.min) << " to " << Fixed(s.max) << " "
         << map.unit << " (x" << Fixed(s.ratio) << ", median " << Fixed(s.median)
         << "); worst place: " << report::Escaped(map.places[s.worst].label) << " at ("
         << Position(map.places[s.worst].mean_mm) << ") mm\n";
   }
   if (map.h_0) {
-    out << "h_0: " << SpreadWords(*map.h_0, map) << "; h_-2: " << SpreadWords(*map.h_m2, map)
-        << "\n";
+    out << "h_0: " << report::SpreadWords(*map.h_0, map, "h_0")
+        << "; h_-2: " << report::SpreadWords(*map.h_m2, map, "h_-2") << "\n";
   }
 }
 
@@ -163,6 +181,9 @@ int StrictExitCode(const NoiseMap& map, bool strict) {
 
 int RunNoiseMap(const NoiseMapArgs& a) {
   const AnalysisSpec spec = report::BuildSpec(a.spec);
+  // The camera file first: a bad row fails before the analysis, not after it.
+  std::vector<std::array<double, 3>> cameras_mm;
+  if (!a.cameras.empty()) cameras_mm = ReadCameras(a.cameras);
   std::vector<Recording> recs;
   for (const std::string& path : a.files) {
     ReadOptions o = a.in.Options();
@@ -172,7 +193,7 @@ int RunNoiseMap(const NoiseMapArgs& a) {
   }
   ProgressSink sink;
   NoiseMap map = MapNoise(recs, spec, ParseTaus(a.at, recs.front().rate_hz), sink);
-  if (!a.cameras.empty()) map.cameras_mm = ReadCameras(a.cameras);
+  map.cameras_mm = cameras_mm;
   for (const std::string& w : map.warnings)
     std::cerr << "mocapnoise: " << report::Escaped(w) << "\n";
   if (!a.out.plot.empty()) {

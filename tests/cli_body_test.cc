@@ -172,6 +172,15 @@ TEST(CliBody, FitRmsLevelMatchesWhiteMarkerNoise) {
   fs::remove_all(dir);
 }
 
+std::string WriteText(const std::string& name, const std::string& text) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("mocapnoise_body_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  std::string path = (dir / name).string();
+  std::ofstream(path) << text;
+  return path;
+}
+
 TEST(CliBody, BadBodiesExitTwoNamingWhatIsWrong) {
   const std::string file = BodyFile("body.c3d", false);
   const std::string line = BodyFile("line.c3d", true);
@@ -191,15 +200,25 @@ TEST(CliBody, BadBodiesExitTwoNamingWhatIsWrong) {
   rejected("analyze " + line + " --body L=M1,M2,M3", "collinear markers");
   // The fourth marker off the line makes the body usable again.
   EXPECT_EQ(RunCli("analyze " + line + " --body L=M1,M2,M3,M4 --json").exit_code, 0);
-}
-
-std::string WriteText(const std::string& name, const std::string& text) {
-  const fs::path dir =
-      fs::temp_directory_path() / ("mocapnoise_body_" + std::to_string(::getpid()));
-  fs::create_directories(dir);
-  std::string path = (dir / name).string();
-  std::ofstream(path) << text;
-  return path;
+  // D is valid only in frames without A (an outside tester's g_never.csv): said in words, not
+  // "found marker D never is" (issue 15).
+  std::string never = "t_s";
+  for (const char* m : {"A", "B", "C", "D"}) {
+    for (const char* axis : {".x [mm]", ".y [mm]", ".z [mm]"}) never += std::string(",") + m + axis;
+  }
+  never += "\n";
+  Rng rng(11);
+  for (int k = 0; k < 600; ++k) {
+    never += std::to_string(k / 100.0);
+    const double at[4][3] = {{0, 0, 0}, {100, 0, 0}, {0, 100, 0}, {0, 0, 100}};
+    for (int m = 0; m < 4; ++m) {
+      const bool gap = (m == 0 && k % 2 == 1) || (m == 3 && k % 2 == 0);
+      for (double c : at[m]) never += "," + (gap ? "" : std::to_string(c + 0.02 * rng.Normal()));
+    }
+    never += "\n";
+  }
+  rejected("analyze " + WriteText("never.csv", never) + " --body P=A,B,C,D",
+           "marker D is never valid in the same frame as 3 other markers of the body");
 }
 
 // A QTM 6DOF TSV export of a static body with white rotation noise about x.
@@ -315,6 +334,21 @@ TEST(CliNoiseMap, WorstPlaceInTheJsonAndBadTausExitTwo) {
     const auto cj = nlohmann::json::parse(c.out);
     ASSERT_EQ(cj["cameras_mm"].size(), 3U) << cams;
     EXPECT_EQ(cj["cameras_mm"][0][0].get<double>(), 3000) << cams;
+  }
+  // A non-finite or absurd camera coordinate (beyond 1e5 mm = 100 m) is an error naming the
+  // file, line and cell, not a null in the JSON and a plot scaled to it (issue 15).
+  for (const auto& [row, cell] :
+       {std::pair<std::string, std::string>{"C2,1e9,nan,0", "'1e9' in cell 2 (x)"},
+        {"C2,1,nan,0", "'nan' in cell 3 (y)"},
+        {"5,6,inf", "'inf' in cell 3 (z)"},
+        {"-100001,0,0", "'-100001' in cell 1 (x)"}}) {
+    const std::string cam_file = (dir / "cam_bad.csv").string();
+    std::ofstream(cam_file) << "C1,100,200,3000\n" << row << "\n";
+    const CliRun c = RunCli("noisemap " + file + " --at tau0 --json --cameras " + cam_file);
+    EXPECT_EQ(c.exit_code, 2) << row << ": " << c.err;
+    EXPECT_NE(c.err.find(cam_file + ": line 2"), std::string::npos) << c.err;
+    EXPECT_NE(c.err.find(cell), std::string::npos) << c.err;
+    EXPECT_EQ(c.out, "") << row;
   }
   const CliRun bad = RunCli("noisemap " + file + " --at 0.1,-2");
   EXPECT_EQ(bad.exit_code, 2) << bad.err;

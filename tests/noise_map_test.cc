@@ -162,6 +162,18 @@ TEST(NoiseMap, SeveralRecordingsAreOneMapAndBadInputIsRefused) {
   EXPECT_THROW(MapNoise({}, spec, {0.01}, sink), SpecError);
   EXPECT_THROW(MapNoise({a.rec}, spec, {}, sink), SpecError);
   EXPECT_THROW(MapNoise({a.rec}, spec, {-1}, sink), SpecError);
+  // The second file's marker slides 50 mm: its not-static warning names that file (issue 15).
+  Recording moving = b.rec;
+  for (size_t k = 0; k < moving.frames; ++k)
+    moving.markers[3].x[k] += 50.0 * double(k) / double(moving.frames);
+  const NoiseMap moved = MapNoise({a.rec, moving}, spec, {0.01}, sink);
+  bool named = false;
+  for (const std::string& w : moved.warnings) {
+    if (w.find("not static") == std::string::npos) continue;
+    EXPECT_EQ(w.rfind("second.c3d: ", 0), 0U) << w;
+    named = true;
+  }
+  EXPECT_TRUE(named) << testing::PrintToString(moved.warnings);
   Recording one = a.rec;
   one.markers.resize(1);
   EXPECT_THROW(MapNoise({one}, spec, {0.01}, sink), InputError);
@@ -187,6 +199,11 @@ TEST(NoiseMap, ASpreadWithAZeroHasNoRatioAndAllZeroNoWorstPlace) {
   map.h_m2 = NoiseMapSpread{0, 0, 0, 0, 0, 0};
   j = report::NoiseMapToJson(map);
   EXPECT_TRUE(j["h_m2_spread_mm2_per_s"]["worst"].is_null()) << j.dump();
+  // The table's words (issue 15): no place named when there is nothing to be worst at.
+  EXPECT_EQ(report::SpreadWords(*map.h_0, map, "h_0"), "x4, worst C");
+  EXPECT_EQ(report::SpreadWords(NoiseMapSpread{0, 1e-9, 3e-9, 0, 1, 0}, map, "h_-2"),
+            "0 at A, worst B");
+  EXPECT_EQ(report::SpreadWords(*map.h_m2, map, "h_-2"), "no worst place: every h_-2 is 0");
 }
 
 }  // namespace

@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstdio>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "mocapnoise/analysis.h"
@@ -201,6 +202,51 @@ TEST(PoseInput, SignFlippedQuaternionsChangeNothingBitForBit) {
   }
 }
 
+// The header line of `text` with each `from` replaced by its `to`.
+std::string Renamed(const std::string& text,
+                    const std::vector<std::pair<std::string, std::string>>& names) {
+  const size_t end = text.find('\n');
+  std::string header = text.substr(0, end);
+  for (const auto& [from, to] : names) {
+    for (size_t at = 0; (at = header.find(from, at)) != std::string::npos; at += to.size()) {
+      header.replace(at, from.size(), to);
+    }
+  }
+  return header + text.substr(end);
+}
+
+// An outside tester's find (issue 15): B.TX, B.QW ... were read as seven unit-less plain
+// columns. Pose parts are read whatever their case, as marker axes (B.X) are; an Euler
+// sequence keeps its case (rotated or fixed axes), sign flips are continued as for lower case.
+TEST(PoseInput, UpperCasePartsAreThePoseColumns) {
+  for (uint64_t seed = 1; seed <= 4; ++seed) {
+    const Poses p = Simulate({White(2e-4), White(3e-4), White(1e-4)}, White(0.05), 500, seed);
+    Rng rng(seed);
+    std::vector<bool> flip(p.r.size());
+    for (auto&& f : flip) f = rng.Uniform() < 0.5;
+    const Recording lower = Read(QuaternionCsv(p));
+    const Recording upper = Read(Renamed(QuaternionCsv(p, flip), {{".qw", ".QW"},
+                                                                  {".qx", ".QX"},
+                                                                  {".qy", ".Qy"},
+                                                                  {".qz", ".QZ"},
+                                                                  {".tx", ".TX"},
+                                                                  {".ty", ".TY"},
+                                                                  {".tz", ".tZ"}}));
+    ASSERT_EQ(upper.columns.size(), 6U) << "seed " << seed;
+    EXPECT_EQ(MaxDifference(lower, upper), 0.0) << "seed " << seed;
+    EXPECT_EQ(upper.columns.at(0).unit, "mrad");
+    const Recording matrix = Read(MatrixCsv(p));
+    EXPECT_EQ(MaxDifference(matrix, Read(Renamed(MatrixCsv(p), {{".R", ".r"}, {".t", ".T"}}))),
+              0.0);
+    for (const bool zyx : {false, true}) {
+      const std::string euler = EulerCsv(p, zyx, true);
+      const Recording e = Read(euler);
+      EXPECT_EQ(MaxDifference(e, Read(Renamed(euler, {{".euler_", ".EULER_"}, {".t", ".T"}}))), 0.0)
+          << "seed " << seed << (zyx ? " zyx" : " XYZ");
+    }
+  }
+}
+
 TEST(PoseInput, QuaternionMatrixEulerHelicalAndQtmGiveTheSameChannels) {
   for (uint64_t seed = 1; seed <= 8; ++seed) {
     const Poses p = Simulate({White(2e-4), White(3e-4), White(1e-4)}, White(0.05), 1500, seed,
@@ -371,7 +417,23 @@ TEST(PoseInput, UnrecognisedLayoutsAreRejectedWithWhereAndWhat) {
   for (size_t at; (at = sequence.find("euler_XYZ")) != std::string::npos;) {
     sequence.replace(at, 9, "euler_XXZ");
   }
+  // The sequence's own columns and fields (issue 15: it said "header field 1", B.tx's field
+  // in a file without a time column).
   ExpectInputError(sequence, "line 1", "Euler sequence");
+  ExpectInputError(sequence, "line 1",
+                   "in columns B.euler_XXZ_1 [deg], B.euler_XXZ_2 [deg], "
+                   "B.euler_XXZ_3 [deg] (fields 5-7)");
+  // Without the time column, and mixed case (XyZ): fields 4-6.
+  std::string mixed;
+  const std::string euler = EulerCsv(p, false, true);
+  for (size_t at = 0, end; (end = euler.find('\n', at)) != std::string::npos; at = end + 1) {
+    const size_t comma = euler.find(',', at);
+    mixed += euler.substr(comma + 1, end - comma);
+  }
+  for (size_t at; (at = mixed.find("euler_XYZ")) != std::string::npos;) {
+    mixed.replace(at, 9, "euler_XyZ");
+  }
+  ExpectInputError(mixed, "line 1", "(fields 4-6), found euler_XyZ (body 'B')");
   std::string no_unit = EulerCsv(p, false, true);
   for (size_t at; (at = no_unit.find(" [deg]")) != std::string::npos;) no_unit.erase(at, 6);
   ExpectInputError(no_unit, "line 1", "angle unit");
