@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <random>
 #include <vector>
@@ -169,6 +170,86 @@ TEST(HampelFilter, MatchesTheStraightforwardFilterOnEdgeCases) {
   std::mt19937_64 rng(7);
   ExpectSame(Series(rng, 50, 0.0, 0.0), 120.0, HampelOptions{}, "window > series");
   ExpectSame(Series(rng, 2000, 0.01, 0.01), 120.0, HampelOptions{}, "default window");
+}
+
+// The straightforward filter with the window sorted stably (equal values, -0.0 and 0.0
+// among them, in time order, as the filter's sorted window holds them), so that a median of
+// signed zeros has the same sign bit.
+int64_t StableReferenceHampel(std::vector<double>& x, double rate_hz, const HampelOptions& opt) {
+  const int64_t n = int64_t(x.size());
+  const int64_t k = HampelHalfWindow(rate_hz, n, opt);
+  const std::vector<double> original = x;
+  int64_t replaced = 0;
+  std::vector<double> w, d;
+  for (int64_t i = 0; i < n; ++i) {
+    if (std::isnan(original[size_t(i)])) continue;
+    w.clear();
+    for (int64_t j = std::max<int64_t>(0, i - k); j <= std::min(n - 1, i + k); ++j) {
+      if (!std::isnan(original[size_t(j)])) w.push_back(original[size_t(j)]);
+    }
+    if (w.size() < 3) continue;
+    std::stable_sort(w.begin(), w.end());
+    const size_t m = w.size();
+    const double med = m % 2 ? w[m / 2] : 0.5 * (w[m / 2 - 1] + w[m / 2]);
+    d.clear();
+    for (double v : w) d.push_back(std::abs(v - med));
+    const double mad = SortedMedian(d);
+    const double sigma = std::max(1.482602218505602 * mad, opt.sigma_floor);
+    if (std::abs(original[size_t(i)] - med) > opt.nsigma * sigma) {
+      x[size_t(i)] = med;
+      ++replaced;
+    }
+  }
+  return replaced;
+}
+
+// Bit for bit (sign of zero, NaN gaps kept) against the stable reference on many seeds: window
+// sizes odd and even (the series edges and NaN gaps make them even), from 7 values to past
+// the two-level search's limit (512: half-windows 255 and 256) and to the whole series, on
+// ties, constant runs, signed zeros and infinities.
+TEST(HampelFilter, MatchesTheStableReferenceBitForBit) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double inf = std::numeric_limits<double>::infinity();
+  const int64_t half_windows[] = {3, 4, 7, 8, 15, 16, 17, 31, 32, 120, 255, 256, 300, 2000};
+  int cases = 0;
+  for (uint64_t seed = 1; seed <= 84; ++seed) {
+    std::mt19937_64 rng(1000 + seed);
+    std::normal_distribution<double> g(0, 1);
+    std::uniform_real_distribution<double> u(0, 1);
+    const int64_t k = half_windows[seed % 14];
+    const size_t n = size_t(k) / 2 + size_t(rng() % uint64_t(std::min<int64_t>(4 * k, 1200) + 600));
+    const int kind = int(seed / 14) % 6;
+    std::vector<double> v(n);
+    double walk = 0;
+    for (size_t i = 0; i < n; ++i) {
+      walk += 0.05 * g(rng);
+      double s = g(rng) + walk + (u(rng) < 0.02 ? 20 * g(rng) : 0);
+      if (kind == 1) s = std::round(s);                // ties
+      if (kind == 2) s = (i / 97) % 3 == 0 ? 2.5 : s;  // constant runs
+      if (kind == 3) s = u(rng) < 0.7 ? (u(rng) < 0.5 ? -0.0 : 0.0) : std::round(s);
+      if (kind == 4 && u(rng) < 0.01) s = u(rng) < 0.5 ? inf : -inf;  // medians stay finite
+      v[i] = s;
+    }
+    if (seed % 2 == 0) {  // NaN gaps: windows of every size near the edges of a gap
+      for (size_t i = 0; i < n; ++i) {
+        if (u(rng) < 0.004) {
+          const size_t len = 1 + size_t(u(rng) * double(2 * k));
+          for (size_t j = i; j < std::min(n, i + len); ++j) v[j] = nan;
+        }
+      }
+    }
+    HampelOptions opt;
+    opt.window_s = double(k) / 100.0;
+    opt.nsigma = seed % 3 == 0 ? 2.0 : 3.0;
+    opt.sigma_floor = kind == 3 ? 0.0 : (seed % 5 == 0 ? 0.0 : 0.2);
+    std::vector<double> ours = v, ref = v;
+    const std::string what = "seed " + std::to_string(seed) + " k " + std::to_string(k) + " n " +
+                             std::to_string(n) + " kind " + std::to_string(kind);
+    ASSERT_EQ(HampelFilter(ours, 100.0, opt), StableReferenceHampel(ref, 100.0, opt)) << what;
+    ASSERT_EQ(std::memcmp(ours.data(), ref.data(), n * sizeof(double)), 0) << what;
+    ++cases;
+  }
+  EXPECT_EQ(cases, 84);
 }
 
 }  // namespace

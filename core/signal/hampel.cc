@@ -1,5 +1,6 @@
 // Hampel filter, MATLAB semantics (docs/method.md §6). The window is kept sorted (one shift
-// per step, its two ends found by interleaved branch-free binary searches); the MAD is the median
+// per step, its two ends found by a two-level search of packed compares, or for windows over
+// kTwoLevelMax values by interleaved branch-free binary searches); the MAD is the median
 // of two sorted runs around the median (elements below it read backwards, those above read
 // forwards): the k-th of two sorted runs, found by moving the previous sample's split between the
 // runs (the split moves by a few places per step) instead of searching for it anew. Most
@@ -8,6 +9,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <limits>
 
 #include "mocapnoise/error.h"
@@ -77,21 +80,77 @@ void BoundPair(const double* v, size_t n, double a, double b, size_t* lower_a, s
   *upper_b = size_t(base_b - v) + (Below<true>(*base_b, b) ? 1 : 0);
 }
 
-// The sorted non-NaN values of the current window.
+// Two lanes of doubles and of their comparison masks (-1 where true), as GCC and Clang vector
+// extensions: packed compares on any target.
+using Lanes = double __attribute__((vector_size(16)));
+using MaskLanes = int64_t __attribute__((vector_size(16)));
+
+constexpr size_t kSegment = 16;       // values per segment of the two-level search
+constexpr size_t kTwoLevelMax = 512;  // window sizes searched in two levels
+
+// How many of the kSegment values at v are below x (kUpper: not above x).
+template <bool kUpper>
+size_t CountInSegment(const double* v, double x) {
+  MaskLanes a = {0, 0}, b = {0, 0};
+  for (size_t t = 0; t < kSegment; t += 4) {
+    Lanes p, q;
+    std::memcpy(&p, v + t, sizeof p);
+    std::memcpy(&q, v + t + 2, sizeof q);
+    if constexpr (kUpper) {
+      a += p <= x;
+      b += q <= x;
+    } else {
+      a += p < x;
+      b += q < x;
+    }
+  }
+  const MaskLanes s = a + b;
+  return size_t(-(s[0] + s[1]));
+}
+
+// lower_bound(a) and upper_bound(b) in the sorted v[0 .. n), n <= kTwoLevelMax, padded with
+// +inf to a whole segment past the last one begun: the segment from the count of segments
+// whose last value is below (not above) the key, then the place in that segment by a packed
+// count. Independent loads and compares instead of a chain of dependent ones.
+void TwoLevelBoundPair(const double* v, size_t n, double a, double b, size_t* lower_a,
+                       size_t* upper_b) {
+  const size_t segments = (n + kSegment - 1) / kSegment;
+  size_t sa = 0, sb = 0;
+  for (size_t t = 0; t < segments; ++t) {
+    const double last = v[kSegment * t + kSegment - 1];
+    sa += size_t(last < a);
+    sb += size_t(last <= b);
+  }
+  // The padding counts for b = +inf only; min() puts that at n.
+  *lower_a = kSegment * sa + CountInSegment<false>(v + kSegment * sa, a);
+  *upper_b = std::min(n, kSegment * sb + CountInSegment<true>(v + kSegment * sb, b));
+}
+
+// The sorted non-NaN values of the current window, followed by +inf up to capacity (a whole
+// segment past the window's last).
 class SortedWindow {
  public:
-  explicit SortedWindow(size_t capacity) { v_.reserve(capacity); }
-  size_t size() const { return v_.size(); }
+  explicit SortedWindow(size_t max_size)
+      : v_((max_size + 2 * kSegment) / kSegment * kSegment,
+           std::numeric_limits<double>::infinity()),
+        two_level_(max_size <= kTwoLevelMax) {}
+  size_t size() const { return n_; }
   const double* data() const { return v_.data(); }
   double operator[](size_t i) const { return v_[i]; }
 
   void Add(double x) {
     if (std::isnan(x)) return;
-    v_.insert(v_.begin() + ptrdiff_t(Bound<true>(v_.data(), v_.size(), x)), x);
+    const size_t j = Bound<true>(v_.data(), n_, x);
+    std::copy_backward(v_.begin() + ptrdiff_t(j), v_.begin() + ptrdiff_t(n_),
+                       v_.begin() + ptrdiff_t(n_) + 1);
+    v_[j] = x;
+    ++n_;
   }
   void Remove(double x) {
     if (std::isnan(x)) return;
-    v_.erase(v_.begin() + ptrdiff_t(Bound<false>(v_.data(), v_.size(), x)));
+    const size_t i = Bound<false>(v_.data(), n_, x);
+    std::copy(v_.begin() + ptrdiff_t(i) + 1, v_.begin() + ptrdiff_t(n_), v_.begin() + ptrdiff_t(i));
+    v_[--n_] = std::numeric_limits<double>::infinity();
   }
   // One shift instead of an erase and an insert: only the elements between the two positions
   // move (about w/3 for stationary data instead of w).
@@ -102,7 +161,11 @@ class SortedWindow {
       return;
     }
     size_t i = 0, j = 0;
-    BoundPair(v_.data(), v_.size(), old_v, new_v, &i, &j);
+    if (two_level_) {
+      TwoLevelBoundPair(v_.data(), n_, old_v, new_v, &i, &j);
+    } else {
+      BoundPair(v_.data(), n_, old_v, new_v, &i, &j);
+    }
     if (j > i) {
       std::copy(v_.begin() + ptrdiff_t(i) + 1, v_.begin() + ptrdiff_t(j),
                 v_.begin() + ptrdiff_t(i));
@@ -116,6 +179,8 @@ class SortedWindow {
 
  private:
   std::vector<double> v_;
+  size_t n_ = 0;
+  bool two_level_;
 };
 
 // lower_bound(med) in the sorted window: the median's own place or a few ties below it.
