@@ -51,6 +51,7 @@ mocapnoise_test(global_stage_test SOURCES global_stage_test.cc LIBS mocapnoise_f
 mocapnoise_test(property_test SOURCES property_test.cc LIBS mocapnoise_core)
 mocapnoise_test(welch_reference_test SOURCES welch_reference_test.cc LIBS mocapnoise_core)
 mocapnoise_test(hampel_test SOURCES hampel_test.cc LIBS mocapnoise_core)
+mocapnoise_test(stillness_builder_test SOURCES stillness_builder_test.cc LIBS mocapnoise_core)
 # Rigid bodies (issue 15): SO(3) maps, Kabsch, invariances, gaps, bad definitions; the internal
 # headers of core/body are reached through the core directory.
 mocapnoise_test(body_test SOURCES body_test.cc LIBS mocapnoise_core Eigen3::Eigen)

@@ -37,6 +37,7 @@ struct Series {
 
   Series(double rate_hz, const std::array<const SignalColumn*, 3>& axes, size_t frames)
       : builder(rate_hz) {
+    builder.ReserveFrames(frames);
     for (size_t k = 0; k < frames; ++k) {
       const double x = axes[0]->values[k], y = axes[1]->values[k], z = axes[2]->values[k];
       builder.Add(std::isfinite(x) && std::isfinite(y) && std::isfinite(z), x, y, z);
@@ -45,6 +46,7 @@ struct Series {
     const auto& m = builder.BlockMedians();
     for (size_t a = 0; a < 3; ++a) {
       std::vector<double> v;
+      v.reserve(m.size());
       for (const auto& p : m) v.push_back(p[a]);
       if (!v.empty()) median[a] = MedianOf(v);
     }

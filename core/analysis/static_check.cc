@@ -109,9 +109,11 @@ double Distance(const Point& a, const Point& b) {
 void Figures(const std::vector<double>& t, const std::vector<Point>& p, TrackStillness& out) {
   out.displacement = Distance(p.front(), p.back());
   Point ref;
-  std::vector<double> v(p.size());
+  std::vector<double> v;  // filled for each axis: not zeroed first
+  v.reserve(p.size());
   for (int a = 0; a < 3; ++a) {
-    for (size_t i = 0; i < p.size(); ++i) v[i] = p[i][a];
+    v.clear();
+    for (const Point& q : p) v.push_back(q[a]);
     ref[a] = Median(v);
   }
   double tm = 0;
@@ -134,6 +136,7 @@ void Figures(const std::vector<double>& t, const std::vector<Point>& p, TrackSti
 
 TrackStillness StillnessOf(const MarkerTrack& m, size_t frames, double rate_hz) {
   StillnessBuilder b(rate_hz);
+  b.ReserveFrames(frames);
   for (size_t f = 0; f < frames; ++f) b.Add(m.valid(f), m.x[f], m.y[f], m.z[f]);
   return b.Finish();
 }
@@ -176,6 +179,13 @@ StillnessBuilder::StillnessBuilder(double rate_hz)
   // Reserve no more than a plausible block: the vectors grow if a block is longer.
   constexpr size_t kMaxReserve = 1 << 14;
   for (auto& a : block_axis_) a.reserve(std::min(block_, kMaxReserve));
+}
+
+void StillnessBuilder::ReserveFrames(size_t frames) {
+  const size_t blocks = frames / block_ + 1;
+  t_s_.reserve(blocks);
+  frames_.reserve(blocks);
+  medians_.reserve(blocks);
 }
 
 void StillnessBuilder::EndBlock() {

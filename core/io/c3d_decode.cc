@@ -92,6 +92,11 @@ DecodeCounts DecodeAll(std::span<const uint8_t> bytes, const FrameLayout& l,
   const uint64_t point_bytes = S == C3dStorage::kFloat ? 16 : 8;
   auto scratch = std::make_unique<Scratch>();
   std::vector<StillnessBuilder> still(l.points, StillnessBuilder(l.rate_hz));
+  for (uint32_t p = 0; p < l.points; ++p) {
+    if (want[p] != 0 && (want[p] != kAllAxes || !l.store_axes)) {
+      still[p].ReserveFrames(size_t(l.frames));
+    }
+  }
   uint64_t released = l.data_start;
   for (uint64_t f0 = 0; f0 < l.frames; f0 += kBlockFrames) {
     const size_t n = size_t(std::min<uint64_t>(kBlockFrames, l.frames - f0));

@@ -80,6 +80,9 @@ double MillimetresPer(std::string_view unit);
 class StillnessBuilder {
  public:
   explicit StillnessBuilder(double rate_hz);
+  // Room for the blocks of `frames` frames (as many as the caller holds and will feed), so that
+  // the per-block figures are not grown and copied block by block (a 9 h track has 324 000).
+  void ReserveFrames(size_t frames);
   void Add(bool valid, double x, double y, double z) {
     if (valid) {
       block_axis_[0].push_back(x);
