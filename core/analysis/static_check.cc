@@ -5,6 +5,8 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <utility>
+#include <vector>
 
 #include "analysis/body_stillness.h"
 #include "util/format.h"
@@ -88,6 +90,77 @@ double SmallMedian(const std::vector<double>& v) {
   const size_t h = v.size() / 2;
   return v.size() % 2 ? s[h] : 0.5 * (s[h - 1] + s[h]);
 }
+
+// The compare-exchanges of kNetwork that decide the median of n <= 16 values: positions n ..
+// 15 would hold +inf, which no pair moves (the pair's minimum stays where it is), so pairs
+// reaching them are left out; so are pairs that no later kept pair and neither middle position
+// reads (the network pruned backwards from its outputs).
+struct MedianNetwork {
+  int a[64] = {}, b[64] = {};
+  int count = 0;
+};
+constexpr MedianNetwork MakeMedianNetwork(int n) {
+  MedianNetwork m;
+  bool needed[kNetworkInputs] = {};
+  needed[n / 2] = true;
+  if (n % 2 == 0) needed[n / 2 - 1] = true;
+  int kept[64] = {};
+  int count = 0;
+  for (int c = kNetwork.count - 1; c >= 0; --c) {
+    const int a = kNetwork.a[c], b = kNetwork.b[c];
+    if (b >= n || (!needed[a] && !needed[b])) continue;
+    needed[a] = needed[b] = true;
+    kept[count++] = c;
+  }
+  for (int t = count - 1; t >= 0; --t) {
+    m.a[m.count] = kNetwork.a[kept[t]];
+    m.b[m.count] = kNetwork.b[kept[t]];
+    ++m.count;
+  }
+  return m;
+}
+
+using Medians3 = std::array<double, 3>;
+using Axes3 = std::array<std::vector<double>, 3>;
+
+// The medians of three axes' N values each (1 <= N <= 16) at once: each compare-exchange of
+// the pruned network on (x, y, z) lanes, which compile to packed min and max. The same order
+// statistics as SmallMedian's, so the same medians (a zero's sign aside, which no figure of
+// the check keeps: they use distances and squares).
+template <int N>
+Medians3 SmallMedians3(const Axes3& v) {
+  static constexpr MedianNetwork kNet = MakeMedianNetwork(N);
+  using Lanes = double __attribute__((vector_size(16)));
+  Lanes xy[N];
+  double z[N];
+  for (size_t i = 0; i < size_t(N); ++i) {
+    xy[i] = Lanes{v[0][i], v[1][i]};
+    z[i] = v[2][i];
+  }
+#pragma GCC unroll 64
+  for (int c = 0; c < kNet.count; ++c) {
+    const int a = kNet.a[c], b = kNet.b[c];
+    const Lanes p = xy[a], q = xy[b];
+    xy[a] = q < p ? q : p;  // std::min and std::max, lane by lane
+    xy[b] = p < q ? q : p;
+    const double lo = std::min(z[a], z[b]), hi = std::max(z[a], z[b]);
+    z[a] = lo;
+    z[b] = hi;
+  }
+  constexpr int h = N / 2;
+  if constexpr (N % 2 == 1) {
+    return {xy[h][0], xy[h][1], z[h]};
+  } else {
+    return {0.5 * (xy[h - 1][0] + xy[h][0]), 0.5 * (xy[h - 1][1] + xy[h][1]),
+            0.5 * (z[h - 1] + z[h])};
+  }
+}
+
+template <size_t... I>
+constexpr auto MakeMedians3Table(std::index_sequence<I...> /*unused*/) {
+  return std::array<Medians3 (*)(const Axes3&), sizeof...(I)>{&SmallMedians3<int(I) + 1>...};
+}
+constexpr auto kMedians3 = MakeMedians3Table(std::make_index_sequence<kNetworkInputs>());
 
 double Median(std::vector<double>& v) {
   if (!v.empty() && v.size() <= size_t(kNetworkInputs)) return SmallMedian(v);
@@ -195,7 +268,11 @@ void StillnessBuilder::EndBlock() {
   valid_ += int64_t(block_axis_[0].size());
   t_s_.push_back(0.5 * double(start + frame_ - 1) / rate_hz_);
   frames_.push_back({start, frame_ - 1});
-  medians_.push_back({Median(block_axis_[0]), Median(block_axis_[1]), Median(block_axis_[2])});
+  const size_t n = block_axis_[0].size();  // the three axes hold the same frames
+  medians_.push_back(
+      n <= size_t(kNetworkInputs)
+          ? kMedians3[n - 1](block_axis_)
+          : Medians3{Median(block_axis_[0]), Median(block_axis_[1]), Median(block_axis_[2])});
   for (auto& a : block_axis_) a.clear();
 }
 
