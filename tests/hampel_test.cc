@@ -206,13 +206,14 @@ int64_t StableReferenceHampel(std::vector<double>& x, double rate_hz, const Hamp
 // Bit for bit (sign of zero, NaN gaps kept) against the stable reference on many seeds: window
 // sizes odd and even (the series edges and NaN gaps make them even), from 7 values to past
 // the two-level search's limit (512: half-windows 255 and 256) and to the whole series, on
-// ties, constant runs, signed zeros and infinities.
+// ties, constant runs, signed zeros, infinities and a few distinct values (a sample entering
+// the window often equals the one that left it the step before).
 TEST(HampelFilter, MatchesTheStableReferenceBitForBit) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   const double inf = std::numeric_limits<double>::infinity();
   const int64_t half_windows[] = {3, 4, 7, 8, 15, 16, 17, 31, 32, 120, 255, 256, 300, 2000};
   int cases = 0;
-  for (uint64_t seed = 1; seed <= 84; ++seed) {
+  for (uint64_t seed = 1; seed <= 168; ++seed) {
     std::mt19937_64 rng(1000 + seed);
     std::normal_distribution<double> g(0, 1);
     std::uniform_real_distribution<double> u(0, 1);
@@ -228,6 +229,7 @@ TEST(HampelFilter, MatchesTheStableReferenceBitForBit) {
       if (kind == 2) s = (i / 97) % 3 == 0 ? 2.5 : s;  // constant runs
       if (kind == 3) s = u(rng) < 0.7 ? (u(rng) < 0.5 ? -0.0 : 0.0) : std::round(s);
       if (kind == 4 && u(rng) < 0.01) s = u(rng) < 0.5 ? inf : -inf;  // medians stay finite
+      if (kind == 5) s = std::round(s / 3);  // few values: the entering equals the leaving
       v[i] = s;
     }
     if (seed % 2 == 0) {  // NaN gaps: windows of every size near the edges of a gap
@@ -240,7 +242,7 @@ TEST(HampelFilter, MatchesTheStableReferenceBitForBit) {
     }
     HampelOptions opt;
     opt.window_s = double(k) / 100.0;
-    opt.nsigma = seed % 3 == 0 ? 2.0 : 3.0;
+    opt.nsigma = kind == 5 ? 1.0 : (seed % 3 == 0 ? 2.0 : 3.0);
     opt.sigma_floor = kind == 3 ? 0.0 : (seed % 5 == 0 ? 0.0 : 0.2);
     std::vector<double> ours = v, ref = v;
     const std::string what = "seed " + std::to_string(seed) + " k " + std::to_string(k) + " n " +
@@ -249,7 +251,7 @@ TEST(HampelFilter, MatchesTheStableReferenceBitForBit) {
     ASSERT_EQ(std::memcmp(ours.data(), ref.data(), n * sizeof(double)), 0) << what;
     ++cases;
   }
-  EXPECT_EQ(cases, 84);
+  EXPECT_EQ(cases, 168);
 }
 
 }  // namespace

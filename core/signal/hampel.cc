@@ -1,6 +1,7 @@
 // Hampel filter, MATLAB semantics (docs/method.md §6). The window is kept sorted (one shift
 // per step, its two ends found by a two-level search of packed compares, or for windows over
-// kTwoLevelMax values by interleaved branch-free binary searches); the MAD is the median
+// kTwoLevelMax values by interleaved branch-free binary searches, one step ahead so that the
+// search overlaps the previous step's shift); the MAD is the median
 // of two sorted runs around the median (elements below it read backwards, those above read
 // forwards): the k-th of two sorted runs, found by moving the previous sample's split between the
 // runs (the split moves by a few places per step) instead of searching for it anew. Most
@@ -140,6 +141,7 @@ class SortedWindow {
 
   void Add(double x) {
     if (std::isnan(x)) return;
+    ahead_ = false;
     const size_t j = Bound<true>(v_.data(), n_, x);
     std::copy_backward(v_.begin() + ptrdiff_t(j), v_.begin() + ptrdiff_t(n_),
                        v_.begin() + ptrdiff_t(n_) + 1);
@@ -148,23 +150,37 @@ class SortedWindow {
   }
   void Remove(double x) {
     if (std::isnan(x)) return;
+    ahead_ = false;
     const size_t i = Bound<false>(v_.data(), n_, x);
     std::copy(v_.begin() + ptrdiff_t(i) + 1, v_.begin() + ptrdiff_t(n_), v_.begin() + ptrdiff_t(i));
     v_[--n_] = std::numeric_limits<double>::infinity();
   }
   // One shift instead of an erase and an insert: only the elements between the two positions
-  // move (about w/3 for stationary data instead of w).
-  void Replace(double old_v, double new_v) {
+  // move (about w/3 for stationary data instead of w). When the next step replaces next_old
+  // by next_new (`next`), that step's places are found here already, in the window before
+  // this step's shift, so that the search and the shift overlap: the counts below and not
+  // above a value change by the one value that left (old_v) and the one that came (new_v).
+  void Replace(double old_v, double new_v, bool next = false, double next_old = 0,
+               double next_new = 0) {
     if (std::isnan(old_v) || std::isnan(new_v)) {
       Remove(old_v);
       Add(new_v);
       return;
     }
     size_t i = 0, j = 0;
-    if (two_level_) {
-      TwoLevelBoundPair(v_.data(), n_, old_v, new_v, &i, &j);
+    if (ahead_ && ahead_old_ == old_v && ahead_new_ == new_v) {
+      i = ahead_i_;
+      j = ahead_j_;
     } else {
-      BoundPair(v_.data(), n_, old_v, new_v, &i, &j);
+      Find(old_v, new_v, &i, &j);
+    }
+    ahead_ = next && !std::isnan(next_old) && !std::isnan(next_new);
+    if (ahead_) {
+      Find(next_old, next_new, &ahead_i_, &ahead_j_);
+      ahead_i_ = ahead_i_ - size_t(old_v < next_old) + size_t(new_v < next_old);
+      ahead_j_ = ahead_j_ - size_t(old_v <= next_new) + size_t(new_v <= next_new);
+      ahead_old_ = next_old;
+      ahead_new_ = next_new;
     }
     if (j > i) {
       std::copy(v_.begin() + ptrdiff_t(i) + 1, v_.begin() + ptrdiff_t(j),
@@ -178,9 +194,22 @@ class SortedWindow {
   }
 
  private:
+  // lower_bound(a) and upper_bound(b).
+  void Find(double a, double b, size_t* lower_a, size_t* upper_b) const {
+    if (two_level_) {
+      TwoLevelBoundPair(v_.data(), n_, a, b, lower_a, upper_b);
+    } else {
+      BoundPair(v_.data(), n_, a, b, lower_a, upper_b);
+    }
+  }
+
   std::vector<double> v_;
   size_t n_ = 0;
   bool two_level_;
+  // The next Replace's places, for ahead_old_ and ahead_new_, when ahead_.
+  bool ahead_ = false;
+  size_t ahead_i_ = 0, ahead_j_ = 0;
+  double ahead_old_ = 0, ahead_new_ = 0;
 };
 
 // lower_bound(med) in the sorted window: the median's own place or a few ties below it.
@@ -306,7 +335,10 @@ int64_t HampelFilter(std::vector<double>& x, double rate_hz, const HampelOptions
     if (i > 0) {
       const bool enter = i + k < n, leave = i - k - 1 >= 0;
       if (enter && leave) {
-        win.Replace(ring[slot], x[size_t(i + k)]);
+        // The next step replaces too while its entering sample exists.
+        const bool next = i + 1 + k < n;
+        win.Replace(ring[slot], x[size_t(i + k)], next, ring[slot == size_t(k) ? 0 : slot + 1],
+                    next ? x[size_t(i + 1 + k)] : 0.0);
       } else if (enter) {
         win.Add(x[size_t(i + k)]);
       } else if (leave) {
