@@ -24,7 +24,11 @@ double SortedMedian(std::vector<double>& v) {
   return w % 2 ? v[w / 2] : 0.5 * (v[w / 2 - 1] + v[w / 2]);
 }
 
-int64_t ReferenceHampel(std::vector<double>& x, double rate_hz, const HampelOptions& opt) {
+// `stable`: the window sorted stably (equal values, -0.0 and 0.0 among them, in time order, as
+// the filter's sorted window holds them), so that a median of signed zeros has the same sign
+// bit (MatchesTheStableReferenceBitForBit).
+int64_t ReferenceHampel(std::vector<double>& x, double rate_hz, const HampelOptions& opt,
+                        bool stable = false) {
   const int64_t n = int64_t(x.size());
   const int64_t k =
       std::max<int64_t>(3, std::min<int64_t>(std::llround(opt.window_s * rate_hz), n));
@@ -37,7 +41,13 @@ int64_t ReferenceHampel(std::vector<double>& x, double rate_hz, const HampelOpti
       if (!std::isnan(original[size_t(j)])) w.push_back(original[size_t(j)]);
     }
     if (w.size() < 3) continue;
-    const double med = SortedMedian(w);
+    if (stable) {
+      std::stable_sort(w.begin(), w.end());
+    } else {
+      std::sort(w.begin(), w.end());
+    }
+    const size_t m = w.size();
+    const double med = m % 2 ? w[m / 2] : 0.5 * (w[m / 2 - 1] + w[m / 2]);
     std::vector<double> d;
     for (double v : w) d.push_back(std::abs(v - med));
     const double mad = SortedMedian(d);
@@ -172,42 +182,6 @@ TEST(HampelFilter, MatchesTheStraightforwardFilterOnEdgeCases) {
   ExpectSame(Series(rng, 2000, 0.01, 0.01), 120.0, HampelOptions{}, "default window");
 }
 
-// The straightforward filter with the window sorted stably (equal values, -0.0 and 0.0
-// among them, in time order, as the filter's sorted window holds them), so that a median of
-// signed zeros has the same sign bit.
-int64_t StableReferenceHampel(std::vector<double>& x, double rate_hz, const HampelOptions& opt) {
-  const int64_t n = int64_t(x.size());
-  const int64_t k = HampelHalfWindow(rate_hz, n, opt);
-  const std::vector<double> original = x;
-  int64_t replaced = 0;
-  std::vector<double> w, d;
-  for (int64_t i = 0; i < n; ++i) {
-    if (std::isnan(original[size_t(i)])) continue;
-    w.clear();
-    for (int64_t j = std::max<int64_t>(0, i - k); j <= std::min(n - 1, i + k); ++j) {
-      if (!std::isnan(original[size_t(j)])) w.push_back(original[size_t(j)]);
-    }
-    if (w.size() < 3) continue;
-    std::stable_sort(w.begin(), w.end());
-    const size_t m = w.size();
-    const double med = m % 2 ? w[m / 2] : 0.5 * (w[m / 2 - 1] + w[m / 2]);
-    d.clear();
-    for (double v : w) d.push_back(std::abs(v - med));
-    const double mad = SortedMedian(d);
-    const double sigma = std::max(1.482602218505602 * mad, opt.sigma_floor);
-    if (std::abs(original[size_t(i)] - med) > opt.nsigma * sigma) {
-      x[size_t(i)] = med;
-      ++replaced;
-    }
-  }
-  return replaced;
-}
-
-// Bit for bit (sign of zero, NaN gaps kept) against the stable reference on many seeds: window
-// sizes odd and even (the series edges and NaN gaps make them even), from 7 values to past
-// the two-level search's limit (512: half-windows 255 and 256) and to the whole series, on
-// ties, constant runs, signed zeros, infinities and a few distinct values (a sample entering
-// the window often equals the one that left it the step before).
 TEST(HampelFilter, MatchesTheStableReferenceBitForBit) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   const double inf = std::numeric_limits<double>::infinity();
@@ -247,7 +221,8 @@ TEST(HampelFilter, MatchesTheStableReferenceBitForBit) {
     std::vector<double> ours = v, ref = v;
     const std::string what = "seed " + std::to_string(seed) + " k " + std::to_string(k) + " n " +
                              std::to_string(n) + " kind " + std::to_string(kind);
-    ASSERT_EQ(HampelFilter(ours, 100.0, opt), StableReferenceHampel(ref, 100.0, opt)) << what;
+    ASSERT_EQ(HampelFilter(ours, 100.0, opt), ReferenceHampel(ref, 100.0, opt, /*stable=*/true))
+        << what;
     ASSERT_EQ(std::memcmp(ours.data(), ref.data(), n * sizeof(double)), 0) << what;
     ++cases;
   }
