@@ -63,6 +63,27 @@ double Gain(const VisibleSet& s, size_t channel) {
   return std::isfinite(measured) ? measured : predicted;
 }
 
+// 5 % on the ADEV at tau0: above the scatter of a 1-minute recording's estimate (edf ~ 7000,
+// 1 %) and well below what a thin triangle does (issue 15 tester: 3.8 times about one axis).
+constexpr double kInflationWarning = 1.05;
+
+// The factor by which the frames fitted with fewer markers raise the white noise of each of
+// the six channels rx, ry, rz, tx, ty, tz: sqrt((1 - f) + sum_S f_S g_S^2), f_S a set's share
+// of the fitted frames, g_S its measured gain (the predicted one where none was measured).
+Eigen::Matrix<double, 6, 1> NoiseInflation(const std::vector<VisibleSet>& sets) {
+  int64_t total = 0;
+  for (const VisibleSet& s : sets) total += s.frames;
+  Eigen::Matrix<double, 6, 1> variance = Eigen::Matrix<double, 6, 1>::Zero();
+  for (const VisibleSet& s : sets) {
+    const double share = total ? double(s.frames) / double(total) : 0;
+    for (size_t c = 0; c < 6; ++c) {
+      const double g = Gain(s, c);
+      variance(Eigen::Index(c)) += share * g * g;
+    }
+  }
+  return variance.cwiseSqrt();
+}
+
 }  // namespace
 
 std::vector<VisibleSet> DescribeVisibleSets(std::span<const Eigen::Vector3d> shape_mm,
@@ -124,20 +145,6 @@ std::vector<VisibleSet> DescribeVisibleSets(std::span<const Eigen::Vector3d> sha
     return a.frames > b.frames;
   });
   return sets;
-}
-
-Eigen::Matrix<double, 6, 1> NoiseInflation(const std::vector<VisibleSet>& sets) {
-  int64_t total = 0;
-  for (const VisibleSet& s : sets) total += s.frames;
-  Eigen::Matrix<double, 6, 1> variance = Eigen::Matrix<double, 6, 1>::Zero();
-  for (const VisibleSet& s : sets) {
-    const double share = total ? double(s.frames) / double(total) : 0;
-    for (size_t c = 0; c < 6; ++c) {
-      const double g = Gain(s, c);
-      variance(Eigen::Index(c)) += share * g * g;
-    }
-  }
-  return variance.cwiseSqrt();
 }
 
 std::optional<std::string> VisibleSetWarning(const std::string& body,

@@ -24,18 +24,10 @@ std::vector<VisibleSet> DescribeVisibleSets(std::span<const Eigen::Vector3d> sha
                                             std::span<const Eigen::Matrix3d> rotations,
                                             std::span<const Eigen::Vector3d> origins_mm);
 
-// The factor by which the frames fitted with fewer markers raise the white noise of each of
-// the six channels rx, ry, rz, tx, ty, tz: sqrt((1 - f) + sum_S f_S g_S^2), f_S a set's share
-// of the fitted frames, g_S its measured gain (the predicted one where none was measured).
-Eigen::Matrix<double, 6, 1> NoiseInflation(const std::vector<VisibleSet>& sets);
-
-// A warning when the inflation of some channel exceeds kInflationWarning, naming the worst set,
-// its share and gain, the other channels above it, and --body-min-markers; nullopt otherwise.
+// A warning when the frames fitted with fewer markers raise the white noise of some channel
+// (rx .. tz) by more than 5 %, naming the worst set, its share and gain, the other channels
+// above it, and --body-min-markers; nullopt otherwise.
 std::optional<std::string> VisibleSetWarning(const std::string& body,
                                              const std::vector<VisibleSet>& sets);
-
-// 5 % on the ADEV at tau0: above the scatter of a 1-minute recording's estimate (edf ~ 7000,
-// 1 %) and well below what a thin triangle does (issue 15 tester: 3.8 times about one axis).
-inline constexpr double kInflationWarning = 1.05;
 
 }  // namespace mocapnoise::body

@@ -1,8 +1,8 @@
 #include "mocapnoise/report/spec_args.h"
 
+#include <charconv>
 #include <cmath>
 #include <cstdlib>
-#include <stdexcept>
 #include <string>
 
 #include "mocapnoise/body.h"
@@ -89,14 +89,9 @@ void ApplyBodyMinMarkers(const std::string& text, std::vector<BodyDefinition>& b
     for (BodyDefinition& b : bodies) b.min_markers = b.markers.size();
     return;
   }
-  size_t used = 0;
   int n = 0;
-  try {
-    n = std::stoi(text, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used == 0 || used != text.size() || n < 3 || n > 64) {
+  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), n);
+  if (ec != std::errc() || end != text.data() + text.size() || n < 3 || n > 64) {
     throw SpecError(flag + ": expected a number of markers from 3 to 64, or 'all'");
   }
   for (BodyDefinition& b : bodies) {
