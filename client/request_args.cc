@@ -61,6 +61,13 @@ void AddCurveOptions(CLI::App* cmd, report::SpecArgs& s) {
       "JSON: channels[].dynamic (docs/method.md §12)");
   cmd->add_flag("--totdev-bias-correction", s.totdev_bias_correction,
                 "Apply Stable32's TOTDEV bias correction where alpha <= -1");
+  cmd->add_option("--edf", s.edf,
+                  "EDF of the bounds of adev/oadev/hdev/ohdev at m <= 33 (alpha <= 0):\n"
+                  "sampled: the data are samples of the process, one per frame (exact for\n"
+                  "white noise at m = 1, 2N/3); stable32: Greenhall & Riley's phase averaged\n"
+                  "over each sample interval, as Stable32 computes it (17 % larger at m = 1,\n"
+                  "14 % smaller at m = 4 for frame-by-frame white noise)")
+      ->capture_default_str();
 }
 
 // --fit ... --seed: the noise-model fit.

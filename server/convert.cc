@@ -163,6 +163,7 @@ std::string RequestHash(const std::string& kind, const std::string& file_name,
   // Only when not the default, so the hashes of earlier requests stay what they were.
   if (a.static_limit_mrad != 20.0) add("static_limit_mrad=" + std::to_string(a.static_limit_mrad));
   if (a.body_min_markers != "3") add("body_min_markers=" + a.body_min_markers);
+  if (a.edf != "sampled") add("edf=" + a.edf);
   for (const auto& [k, v] : labels) {
     add(k);
     add(v);

@@ -61,6 +61,7 @@ std::vector<std::pair<std::string, std::string>> CurveWords(const pb::AnalysisSp
           {"--hampel", a.hampel},
           {"--confidence", std::to_string(a.confidence)},
           {"--totdev-bias-correction", a.totdev_bias_correction ? "on" : "off"},
+          {"--edf", a.edf},
           {"--alpha", a.alpha ? std::to_string(*a.alpha) : "(identified)"},
           {"--unit", a.unit.empty() ? "(from the file)" : a.unit},
           {"--rate", number(spec.has_rate_hz() ? std::optional(spec.rate_hz()) : std::nullopt)},

@@ -75,8 +75,9 @@ TEST(Cli, AnalyzeJsonContract) {
 TEST(Cli, SeriesMatchesStable32) {
   MOCAPNOISE_REQUIRE_REFDATA(root);
   auto path = root / "frequency-stability" / "phasedat" / "PHASE.DAT";
-  CliRun r = RunCli("analyze " + path.string() +
-                    " --format series --data-type phase --tau0 1 --hampel off --json");
+  CliRun r =
+      RunCli("analyze " + path.string() +
+             " --format series --data-type phase --tau0 1 --hampel off --json --edf stable32");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   auto j = nlohmann::json::parse(r.out);
   ASSERT_EQ(j["channels"].size(), 1u);
@@ -85,6 +86,15 @@ TEST(Cli, SeriesMatchesStable32) {
   EXPECT_EQ(p["terms"], 999);
   EXPECT_NEAR(p["dev"].get<double>(), 2.9223e-01, 2.9223e-5);
   EXPECT_NEAR(p["lo"].get<double>(), 2.8515e-01, 3e-4);  // Stable32 alpha 0 here too
+  // The default EDF (sampled data) is the exact 2(N-2)/3 at m = 1 for white FM, not Stable32's.
+  CliRun d = RunCli("analyze " + path.string() +
+                    " --format series --data-type phase --tau0 1 --hampel off --json --alpha 0");
+  ASSERT_EQ(d.exit_code, 0) << d.err;
+  const auto q = nlohmann::json::parse(d.out)["channels"][0]["curves"]["oadev"][0];
+  EXPECT_NEAR(q["edf"].get<double>(), 2.0 * 999 / 3, 3);
+  CliRun bad = RunCli("analyze " + path.string() + " --format series --edf averaged");
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find("--edf must be sampled or stable32"), std::string::npos) << bad.err;
 }
 
 TEST(Cli, TableAndCsvOutputs) {

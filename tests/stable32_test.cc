@@ -102,6 +102,7 @@ TEST_P(Stable32Table, DeviationsTermsAndBoundsAgree) {
     CurveOptions opts;
     opts.fixed_alpha = row.alpha;
     opts.totdev_bias_correction = true;
+    opts.edf_model = EdfModel::kStable32;  // Stable32's F = m at small factors
     std::vector<int64_t> m = {row.m};
     auto curve = ComputeCurve(phase, c.estimator, m, opts);
     ASSERT_EQ(curve.size(), 1u) << c.table << " m=" << row.m;
@@ -332,6 +333,7 @@ TEST(Stable32DefaultAlpha, ReportsBoundAgreement) {
                           CurveOptions::NoiseIdRule rule) {
       CurveOptions o;
       o.totdev_bias_correction = true;
+      o.edf_model = EdfModel::kStable32;
       o.fixed_alpha = alpha;
       o.noise_id = rule;
       return ComputeCurve(phase, c.estimator, m, o);

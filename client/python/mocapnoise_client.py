@@ -60,6 +60,7 @@ _SPEC_FIELDS = {
     "confidence": "confidence",                # --confidence 0.683
     "psd": "psd",                              # --psd
     "totdev_bias_correction": "totdev_bias_correction",
+    "edf": "edf",                              # --edf sampled | stable32
     "fit": "fit",                              # --fit none | auto | varpro | sa-aco | lm
     "weights": "weights",                      # --weights edf | paper | ols
     "gm": "gm",

@@ -152,6 +152,13 @@ AnalysisSpec BuildSpec(const SpecArgs& args) {
   }
   spec.curve.confidence = args.confidence;
   spec.curve.totdev_bias_correction = args.totdev_bias_correction;
+  if (args.edf == "sampled") {
+    spec.curve.edf_model = EdfModel::kSampled;
+  } else if (args.edf == "stable32") {
+    spec.curve.edf_model = EdfModel::kStable32;
+  } else {
+    throw SpecError("--edf must be sampled or stable32 (got '" + args.edf + "')");
+  }
   if (args.alpha && (*args.alpha < -4 || *args.alpha > 2)) {
     throw SpecError(
         "--alpha must be an integer from -4 to 2 (S_y ~ f^alpha: 2 white PM, 1 "

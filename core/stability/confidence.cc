@@ -108,8 +108,12 @@ double Binomial(int n, int k) {
 
 }  // namespace
 
+std::string_view EdfModelName(EdfModel m) {
+  return m == EdfModel::kSampled ? "sampled" : "stable32";
+}
+
 double GreenhallEdf(int alpha, int d, int64_t m_int, int64_t n_phase, bool overlapping,
-                    bool modified) {
+                    bool modified, EdfModel model) {
   const double m = double(m_int), N = double(n_phase);
   if (alpha + 2 * d <= 1) throw SpecError("GreenhallEdf: needs alpha + 2d > 1");
   const double F = modified ? 1.0 : m;
@@ -135,7 +139,10 @@ double GreenhallEdf(int alpha, int d, int64_t m_int, int64_t n_phase, bool overl
   }
   if (alpha <= 0) {
     if (J <= J_max) {
-      double mp = m * (d + 1) <= J_max ? m : std::numeric_limits<double>::infinity();
+      // Greenhall & Riley's F = m below J_max (phase averaged over tau0); instantaneous
+      // samples are their F = infinity limit, which the paper itself takes beyond J_max.
+      const bool averaged = model == EdfModel::kStable32 && m * (d + 1) <= J_max;
+      double mp = averaged ? m : std::numeric_limits<double>::infinity();
       double s0 = Sz(0, mp, alpha, d);
       return 1.0 / (BasicSum(J, M, S, mp, alpha, d) / (s0 * s0 * M));
     }
@@ -187,20 +194,20 @@ double TotdevEdf(int alpha, int64_t m, int64_t n_phase) {
   return std::exp(std::sqrt(std::log((N - 1) / (2 * md)) * std::log((2 * md + 1) * (N - 1) / 4)));
 }
 
-double EdfFor(Estimator e, int alpha, int64_t m, int64_t n_phase) {
+double EdfFor(Estimator e, int alpha, int64_t m, int64_t n_phase, EdfModel model) {
   auto clip = [](int a, int lo, int hi) { return std::clamp(a, lo, hi); };
   switch (e) {
     case Estimator::kAdev:
-      return GreenhallEdf(clip(alpha, -2, 2), 2, m, n_phase, false, false);
+      return GreenhallEdf(clip(alpha, -2, 2), 2, m, n_phase, false, false, model);
     case Estimator::kOadev:
-      return GreenhallEdf(clip(alpha, -2, 2), 2, m, n_phase, true, false);
+      return GreenhallEdf(clip(alpha, -2, 2), 2, m, n_phase, true, false, model);
     case Estimator::kMdev:
     case Estimator::kTdev:
-      return GreenhallEdf(clip(alpha, -2, 2), 2, m, n_phase, true, true);
+      return GreenhallEdf(clip(alpha, -2, 2), 2, m, n_phase, true, true, model);
     case Estimator::kHdev:
-      return GreenhallEdf(clip(alpha, -4, 2), 3, m, n_phase, false, false);
+      return GreenhallEdf(clip(alpha, -4, 2), 3, m, n_phase, false, false, model);
     case Estimator::kOhdev:
-      return GreenhallEdf(clip(alpha, -4, 2), 3, m, n_phase, true, false);
+      return GreenhallEdf(clip(alpha, -4, 2), 3, m, n_phase, true, false, model);
     case Estimator::kTotdev:
       return TotdevEdf(clip(alpha, -2, 2), m, n_phase);
   }
@@ -372,7 +379,7 @@ std::vector<DeviationPoint> ComputeCurve(const PhaseData& data, Estimator e,
         n_eff = std::max<int64_t>(1, int64_t(double(nx) * double(v.terms) / double(ideal)));
       }
     }
-    pt.edf = EdfFor(e, pt.alpha, m, n_eff);
+    pt.edf = EdfFor(e, pt.alpha, m, n_eff, options.edf_model);
     if (pt.edf > 0 && std::isfinite(pt.edf)) {
       double chi_lo = ChiSquareQuantile(p_lo, pt.edf);
       double chi_hi = ChiSquareQuantile(p_hi, pt.edf);

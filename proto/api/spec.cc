@@ -31,6 +31,7 @@ v1::AnalysisSpec SpecToProto(const report::SpecArgs& a, std::optional<double> ra
   s.set_dynamic(a.dynamic);
   for (const std::string& b : a.bodies) s.add_bodies(b);
   s.set_body_min_markers(a.body_min_markers);
+  s.set_edf(a.edf);
   return s;
 }
 
@@ -61,6 +62,7 @@ report::SpecArgs SpecArgsFromProto(const v1::AnalysisSpec& s) {
   a.dynamic = s.dynamic();
   a.bodies.assign(s.bodies().begin(), s.bodies().end());
   if (!s.body_min_markers().empty()) a.body_min_markers = s.body_min_markers();
+  if (!s.edf().empty()) a.edf = s.edf();
   return a;
 }
 

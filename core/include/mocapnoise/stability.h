@@ -112,6 +112,19 @@ VarianceEstimate EstimateVariance(const PhaseData& data, Estimator e, int64_t m)
 std::vector<VarianceEstimate> EstimateVariances(const PhaseData& data, Estimator e,
                                                 std::span<const int64_t> factors, int threads = 0);
 
+// What the EDF of the unmodified estimators (ADEV, OADEV, HDEV, OHDEV) assumes about the
+// phase at the factors m <= 100/(d+1) and alpha <= 0 (Greenhall & Riley's F; beyond those
+// factors both are the same, and the modified estimators are unaffected):
+//  - kSampled: the data are instantaneous samples of the process (a marker's position every
+//    frame; F = infinity). Exact for discrete white FM at m = 1, 2(N-2)/3, and within 3 % of
+//    Monte Carlo at m = 2..8 (tests/edf_model_test.cc).
+//  - kStable32: the phase averaged over each sample interval (F = m), Greenhall & Riley's
+//    choice and Stable32's, which reproduces its tables; for sampled white noise it is 17 %
+//    too large at m = 1 and 14 % too small at m = 4, so its bounds cover too little at tau0
+//    and too much a few octaves on.
+enum class EdfModel { kSampled, kStable32 };
+std::string_view EdfModelName(EdfModel m);  // "sampled", "stable32"
+
 struct CurveOptions {
   // Two-sided confidence of the lo/hi bounds (0.683 = Stable32's 1-sigma default).
   double confidence = 0.683;
@@ -123,6 +136,9 @@ struct CurveOptions {
   // identifications at long tau can then make the EDF jump).
   enum class NoiseIdRule { kHeld, kPerTau };
   NoiseIdRule noise_id = NoiseIdRule::kHeld;
+  // The EDF behind the bounds (EdfModel): kSampled fits frame-by-frame data; kStable32
+  // reproduces Stable32's bounds.
+  EdfModel edf_model = EdfModel::kSampled;
   // Divide TOTDEV by sqrt(1 - a m/Nx) where the identified alpha <= -1 (SP 1065 / Stable32
   // bias correction; a = 0.481 flicker FM, 0.750 random-walk FM). Off reports the raw value.
   bool totdev_bias_correction = false;
@@ -158,12 +174,15 @@ std::vector<DeviationPoint> ComputeCurve(const PhaseData& data, Estimator e,
 
 // ---- statistics used by the curve (exposed for tests) ----
 
-// Greenhall & Riley (PTTI 2003) EDF. d = 2 Allan, 3 Hadamard; F = m (unmodified) or 1
-// (modified); S = m (overlapping) or 1. N = number of phase points.
-double GreenhallEdf(int alpha, int d, int64_t m, int64_t n_phase, bool overlapping, bool modified);
+// Greenhall & Riley (PTTI 2003) EDF. d = 2 Allan, 3 Hadamard; F = m (unmodified, kStable32;
+// infinity with kSampled where alpha <= 0) or 1 (modified); S = m (overlapping) or 1.
+// N = number of phase points.
+double GreenhallEdf(int alpha, int d, int64_t m, int64_t n_phase, bool overlapping, bool modified,
+                    EdfModel model = EdfModel::kSampled);
 // SP 1065 Table 7 for TOTDEV (alpha 0, -1, -2); Table 5 (Howe) for alpha 1 and 2.
 double TotdevEdf(int alpha, int64_t m, int64_t n_phase);
-double EdfFor(Estimator e, int alpha, int64_t m, int64_t n_phase);
+double EdfFor(Estimator e, int alpha, int64_t m, int64_t n_phase,
+              EdfModel model = EdfModel::kSampled);
 
 // Regularised lower incomplete gamma P(a, x) and the chi-square quantile (nu may be fractional).
 double RegularizedGammaP(double a, double x);

@@ -24,9 +24,10 @@ struct SpecArgs {
   double confidence = 0.683;
   bool psd = false;
   bool totdev_bias_correction = false;
-  std::string dynamic;       // --dynamic WINDOW_S[,STEP_S]; empty = none
-  std::optional<int> alpha;  // fixed power-law alpha for the EDF; empty = identified (held)
-  std::string fit = "none";  // none | auto | varpro | sa-aco | lm
+  std::string edf = "sampled";  // sampled | stable32 (EdfModel)
+  std::string dynamic;          // --dynamic WINDOW_S[,STEP_S]; empty = none
+  std::optional<int> alpha;     // fixed power-law alpha for the EDF; empty = identified (held)
+  std::string fit = "none";     // none | auto | varpro | sa-aco | lm
   std::string weights = "gls";
   std::optional<int> gm, sin;
   int bootstrap = 200;
