@@ -15,6 +15,7 @@
 #include "fit/model_average.h"
 #include "fit/model_selection.h"
 #include "fit/problem.h"
+#include "fit/refine.h"
 #include "mocapnoise/error.h"
 
 namespace mocapnoise {
@@ -180,8 +181,10 @@ void Summarise(const StructureFit& best, bool drift, int n_tau, FitResult* resul
 }
 
 // GLS weighting (docs/method.md §4.7): the correlation of the AVAR estimates across tau under a
-// preliminary EDF-deviance fit of the most flexible candidate structure (over-fitting it is
-// harmless: only the PSD's shape matters), factored once for every structure.
+// preliminary EDF-deviance fit of the power laws (and the candidates' sinusoids), converged,
+// factored once for every structure. Not the widest structure: its over-fitted Gauss-Markov
+// terms have near-equal local minima, so curves equal to 1e-11 gave pilots 1 % apart and fits
+// 5e-4 apart; the power-law pilot is one minimum that moves with the curve.
 void SetGlsCorrelation(const FitData& data, const FitOptions& options,
                        const std::vector<Structure>& structures, const Theta& seeds, Problem* P) {
   FitOptions pre = options;
@@ -192,8 +195,11 @@ void SetGlsCorrelation(const FitData& data, const FitOptions& options,
   for (const Structure& st : structures) {
     if (st.gm + st.sin > widest.gm + widest.sin) widest = st;
   }
-  const StructureFit f = FitStructure(P0, widest, seeds, pre, nullptr);
+  widest.gm = 0;
+  StructureFit f = FitStructure(P0, widest, seeds, pre, nullptr);
   if (!std::isfinite(f.eval.objective)) return;
+  // To its stationary point, so L does not depend on where the polish stopped.
+  RefineJointly(P0, seeds, nullptr, &f, /*deviance_too=*/true);
   const std::vector<double> r = AvarCorrelation(ToModel(f, options.drift), data.tau_s, data.tau0_s);
   P->set_correlation_factor(CholeskyLower(r, P->n()));
 }

@@ -27,6 +27,18 @@ constexpr double kNyquistPerRate = 0.5;
 constexpr double kF0FloorWithoutLengthHz = 1e-6;
 }  // namespace
 
+double GammaDevianceTerm(double r) {
+  const double u = r - 1;
+  if (std::abs(u) >= 0.1) return u - std::log(r);
+  // u - log1p(u) = sum_{k>=2} (-1)^k u^k / k; |u| < 0.1: 16 terms reach 1e-17 relative.
+  double term = u * u, sum = 0;
+  for (int k = 2; k < 18; ++k) {
+    sum += (k % 2 == 0 ? term : -term) / k;
+    term *= u;
+  }
+  return sum;
+}
+
 Problem::Problem(const FitData& d, const FitOptions& o)
     : d_(d), o_(o), lf_(o.weights == FitWeights::kGls && !o.drift ? d : FitData{}) {
   grid_.tau0_s = d.tau0_s;
@@ -69,7 +81,7 @@ double Problem::Deviance(const std::vector<double>& model) const {
     const double m = model[size_t(i)];
     if (!(m > 0)) return std::numeric_limits<double>::infinity();
     const double r = s[size_t(i)] / m;
-    dev += d_.edf[size_t(i)] * (r - std::log(r) - 1);
+    dev += d_.edf[size_t(i)] * GammaDevianceTerm(r);
   }
   return dev;
 }
@@ -84,21 +96,28 @@ void Problem::Whiten(std::vector<double>& v) const {
   }
 }
 
+bool Problem::GlsResiduals(const std::vector<double>& model, std::vector<double>* z) const {
+  // Deviance residuals sign(r - 1) sqrt(nu (r - ln r - 1)), r = s / M, whitened: their sum of
+  // squares is the deviance when the taus are uncorrelated (docs/method.md §4.7).
+  const std::vector<double>& s = this->s();
+  z->resize(static_cast<size_t>(n_));
+  for (int i = 0; i < n_; ++i) {
+    const double m = model[size_t(i)];
+    if (!(m > 0)) return false;
+    const double r = s[size_t(i)] / m;
+    (*z)[size_t(i)] =
+        std::copysign(std::sqrt(std::max(0.0, d_.edf[size_t(i)] * GammaDevianceTerm(r))), r - 1);
+  }
+  Whiten(*z);
+  return true;
+}
+
 double Problem::Objective(const std::vector<double>& model) const {
   const std::vector<double>& s = this->s();
   switch (o_.weights) {
     case FitWeights::kGls: {
-      // Deviance residuals sign(r - 1) sqrt(nu (r - ln r - 1)), r = s / M, whitened: their sum of
-      // squares is the deviance when the taus are uncorrelated (docs/method.md §4.7).
-      std::vector<double> z(static_cast<size_t>(n_));
-      for (int i = 0; i < n_; ++i) {
-        const double m = model[size_t(i)];
-        if (!(m > 0)) return std::numeric_limits<double>::infinity();
-        const double r = s[size_t(i)] / m;
-        z[size_t(i)] = std::copysign(
-            std::sqrt(std::max(0.0, d_.edf[size_t(i)] * (r - std::log(r) - 1))), r - 1);
-      }
-      Whiten(z);
+      std::vector<double> z;
+      if (!GlsResiduals(model, &z)) return std::numeric_limits<double>::infinity();
       double q = 0;
       for (double v : z) q += v * v;
       return q;

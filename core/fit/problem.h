@@ -23,6 +23,11 @@ constexpr double kMinTcRatio = 3.0;
 // What a solver reports for a non-finite objective: finite, so the optimisers keep going.
 constexpr double kNonFiniteObjective = 1e300;
 
+// r - ln r - 1, the Gamma deviance of one point per unit EDF, without the cancellation of the
+// direct form near r = 1 (there it is (r-1)^2/2 - (r-1)^3/3 + ...; the direct form loses
+// ~1e-16/(r-1)^2 relative, which flattens Q to 1e-11 and stalls a Newton finish).
+double GammaDevianceTerm(double r);
+
 struct Structure {
   int gm = 0, sin = 0;
 };
@@ -71,6 +76,9 @@ class Problem {
   double PowerColumn(int j, double tau) const;
   double Deviance(const std::vector<double>& model) const;
   double Objective(const std::vector<double>& model) const;
+  // The whitened deviance residuals whose sum of squares is the kGls objective; false where
+  // the model is not positive at every tau.
+  bool GlsResiduals(const std::vector<double>& model, std::vector<double>* z) const;
 
   // Amplitudes by NNLS for fixed nonlinear parameters; IRLS for the Gamma deviance.
   // `max_passes` IRLS passes at most (the grid ranks with 2); stops early once the model

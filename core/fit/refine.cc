@@ -5,8 +5,10 @@
 
 #include <nlopt.h>
 
+#include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include "fit/polish.h"
@@ -26,6 +28,20 @@ constexpr int kEvaluationsPerParameter = 150;
 constexpr double kLogAmplitudeBox = 3.0;
 // First steps: a few per cent in each log parameter.
 constexpr double kInitialStep = 0.05;
+// The Levenberg-Marquardt finish: BOBYQA stops where Q no longer falls by kFtolAbs, which in
+// the log amplitudes is ~1e-6 from the minimum (Q's curvature there is the EDF, 1e2-1e4), so
+// two curves equal to 1e-11 could give amplitudes 1e-5 apart. Newton steps on the residuals
+// take it to round-off: a result then depends on the curve, not on where BOBYQA stopped.
+constexpr int kNewtonIterations = 40;
+constexpr double kNewtonStepTol = 1e-12;  // |step| in the log parameters
+constexpr double kDifferenceStep = 1e-6;  // central differences of the residuals
+constexpr double kInitialDamping = 1e-6;  // Marquardt's lambda, relative to diag(J^T J)
+constexpr double kMaxDamping = 1e12;
+constexpr double kHessianStep = 1e-4;  // central differences of the gradient
+// Newton steps are taken while each shrinks the gradient, is under kContraction of the step
+// before, and Q stays within kFlatQ (relative) of its value.
+constexpr double kContraction = 0.9;
+constexpr double kFlatQ = 1e-10;
 
 struct Context {
   Problem* problem;
@@ -62,10 +78,226 @@ double Objective(unsigned, const double* x, double*, void* data) {
   return q + kTcPenalty * excess * excess * (1 + q);
 }
 
+// BOBYQA over x within [lo, hi]; false when cancelled or NLopt failed.
+bool Bobyqa(Context& ctx, const std::vector<double>& lo, const std::vector<double>& hi,
+            size_t amplitudes, std::vector<double>* x) {
+  const unsigned dim = unsigned(x->size());
+  const NloptHandle opt(nlopt_create(NLOPT_LN_BOBYQA, dim));
+  nlopt_set_lower_bounds(opt.get(), lo.data());
+  nlopt_set_upper_bounds(opt.get(), hi.data());
+  nlopt_set_min_objective(opt.get(), Objective, &ctx);
+  nlopt_set_xtol_rel(opt.get(), kXtolRel);
+  nlopt_set_ftol_abs(opt.get(), kFtolAbs);
+  nlopt_set_maxeval(opt.get(), kEvaluationsPerParameter * int(dim));
+  std::vector<double> step(dim, kInitialStep);
+  for (size_t i = amplitudes; i < dim; ++i) step[i] = std::min(kInitialStep, 0.5 * (hi[i] - lo[i]));
+  nlopt_set_initial_step(opt.get(), step.data());
+  double q = 0;
+  const nlopt_result r = nlopt_optimize(opt.get(), x->data(), &q);
+  return !(ctx.cancelled || r < 0);
+}
+
+// Whitened residuals at x, or false where the model is not positive or the last T_c is above
+// the curve's (the BOBYQA objective's penalty region, never entered here).
+bool Residuals(Context& ctx, const double* x, std::vector<double>* z) {
+  Theta th;
+  std::vector<double> c;
+  Split(ctx, x, &th, &c);
+  if (!th.tc_s.empty() && std::log(th.tc_s.back()) > ctx.log_tc_hi) return false;
+  ctx.problem->CountEvaluation();
+  if (!ctx.problem->GlsResiduals(ctx.problem->ModelFor(th, c), z)) return false;
+  for (double v : *z) {
+    if (!std::isfinite(v)) return false;
+  }
+  return true;
+}
+
+// d(residual_i)/dx_k at x: the amplitudes' columns exactly (M is linear in exp(x_k)), the
+// nonlinear parameters' by central differences of the model; through the deviance residual's
+// derivative and the whitening.
+bool Jacobian(Context& ctx, const std::vector<double>& x, Eigen::MatrixXd* jac) {
+  Problem& P = *ctx.problem;
+  const size_t dim = x.size(), n = size_t(P.n());
+  Theta th;
+  std::vector<double> c;
+  Split(ctx, x.data(), &th, &c);
+  const std::vector<double> model = P.ModelFor(th, c);
+  const auto& cols = P.Columns(th);
+  // dd/dM for d = sign(r - 1) sqrt(nu (r - ln r - 1)), r = s / M: nu (1 - 1/r) / (2 d) dr/dM,
+  // which tends to sqrt(nu / 2) dr/dM at r = 1.
+  std::vector<double> dd_dm(n);
+  for (size_t i = 0; i < n; ++i) {
+    if (!(model[i] > 0)) return false;
+    const double nu = P.edf()[i], r = P.s()[i] / model[i];
+    const double d = std::copysign(std::sqrt(std::max(0.0, nu * GammaDevianceTerm(r))), r - 1);
+    const double dd_dr = std::abs(r - 1) < 1e-6 ? std::sqrt(nu / 2) * (1 - 2 * (r - 1) / 3)
+                                                : nu * (1 - 1 / r) / (2 * d);
+    dd_dm[i] = dd_dr * (-r / model[i]);
+  }
+  jac->resize(Eigen::Index(n), Eigen::Index(dim));
+  std::vector<double> column(n), xp = x;
+  for (size_t k = 0; k < dim; ++k) {
+    if (k < ctx.active.size()) {
+      const size_t j = ctx.active[k];
+      for (size_t i = 0; i < n; ++i) column[i] = c[j] * cols[j][i];
+    } else {
+      const double h = kDifferenceStep * std::max(1.0, std::abs(x[k]));
+      Theta tp, tm;
+      std::vector<double> cp, cm;
+      xp[k] = x[k] + h;
+      Split(ctx, xp.data(), &tp, &cp);
+      const std::vector<double> up = P.ModelFor(tp, cp);
+      xp[k] = x[k] - h;
+      Split(ctx, xp.data(), &tm, &cm);
+      const std::vector<double> down = P.ModelFor(tm, cm);
+      xp[k] = x[k];
+      for (size_t i = 0; i < n; ++i) column[i] = (up[i] - down[i]) / (2 * h);
+      P.Columns(th);  // ModelFor reuses the column buffer
+    }
+    for (size_t i = 0; i < n; ++i) column[i] *= dd_dm[i];
+    P.Whiten(column);
+    for (size_t i = 0; i < n; ++i) (*jac)(Eigen::Index(i), Eigen::Index(k)) = column[i];
+  }
+  return true;
+}
+
+// J^T r at x (the gradient of Q/2).
+bool Gradient(Context& ctx, const std::vector<double>& x, Eigen::VectorXd* g) {
+  std::vector<double> z;
+  Eigen::MatrixXd jac;
+  if (!Residuals(ctx, x.data(), &z) || !Jacobian(ctx, x, &jac)) return false;
+  *g = jac.transpose() * Eigen::Map<const Eigen::VectorXd>(z.data(), Eigen::Index(z.size()));
+  return true;
+}
+
+// The Hessian of Q/2 over the `free` coordinates by central differences of the gradient,
+// symmetrised; false where a probe leaves the valid region.
+bool HalfHessian(Context& ctx, const std::vector<double>& x, const std::vector<Eigen::Index>& free,
+                 Eigen::MatrixXd* h) {
+  const Eigen::Index nf = Eigen::Index(free.size());
+  h->resize(nf, nf);
+  std::vector<double> xp = x;
+  Eigen::VectorXd gp, gm;
+  for (Eigen::Index a = 0; a < nf; ++a) {
+    const size_t k = size_t(free[size_t(a)]);
+    const double step = kHessianStep * std::max(1.0, std::abs(x[k]));
+    xp[k] = x[k] + step;
+    const bool up = Gradient(ctx, xp, &gp);
+    xp[k] = x[k] - step;
+    const bool down = Gradient(ctx, xp, &gm);
+    xp[k] = x[k];
+    if (!up || !down) return false;
+    for (Eigen::Index b = 0; b < nf; ++b) {
+      (*h)(b, a) = (gp(free[size_t(b)]) - gm(free[size_t(b)])) / (2 * step);
+    }
+  }
+  *h = 0.5 * (*h + h->transpose()).eval();
+  return true;
+}
+
+double SumOfSquares(const std::vector<double>& z) {
+  double q = 0;
+  for (double v : z) q += v * v;
+  return q;
+}
+
+// Projected Levenberg-Marquardt from x within [lo, hi]: coordinates on a bound whose gradient
+// points out of the box stay there.
+void NewtonFinish(Context& ctx, const std::vector<double>& lo, const std::vector<double>& hi,
+                  std::vector<double>* x) {
+  const size_t dim = x->size();
+  std::vector<double> z, zp, trial;
+  if (!Residuals(ctx, x->data(), &z)) return;
+  const size_t n = z.size();
+  double q = SumOfSquares(z);
+  double lambda = kInitialDamping;
+  Eigen::MatrixXd jac;
+  double previous_step = std::numeric_limits<double>::infinity();
+  bool newton = false;  // after Marquardt stalls: undamped steps while they contract
+  for (int it = 0; it < kNewtonIterations; ++it) {
+    if (ctx.sink && ctx.sink->Cancelled()) return;
+    if (!Jacobian(ctx, *x, &jac)) return;
+    const Eigen::Map<const Eigen::VectorXd> r(z.data(), Eigen::Index(n));
+    const Eigen::VectorXd g = jac.transpose() * r;
+    std::vector<Eigen::Index> free;
+    for (size_t k = 0; k < dim; ++k) {
+      const bool pinned_lo = (*x)[k] <= lo[k] && g(Eigen::Index(k)) > 0;
+      const bool pinned_hi = (*x)[k] >= hi[k] && g(Eigen::Index(k)) < 0;
+      if (!pinned_lo && !pinned_hi) free.push_back(Eigen::Index(k));
+    }
+    if (free.empty()) return;
+    const Eigen::Index nf = Eigen::Index(free.size());
+    Eigen::MatrixXd jf(Eigen::Index(n), nf);
+    Eigen::VectorXd gf(nf);
+    for (Eigen::Index a = 0; a < nf; ++a) {
+      jf.col(a) = jac.col(free[size_t(a)]);
+      gf(a) = g(free[size_t(a)]);
+    }
+    Eigen::MatrixXd jtj = jf.transpose() * jf;
+    // Gauss-Newton leaves out sum r_i d2r_i, which with O(1) deviance residuals at the long
+    // taus can make its steps circle the minimum instead of converging; the Newton phase uses
+    // the Hessian of Q/2 from central differences of the exact-amplitude gradient instead.
+    if (newton && !HalfHessian(ctx, *x, free, &jtj)) return;
+    bool accepted = false;
+    while (!accepted && lambda <= kMaxDamping) {
+      Eigen::MatrixXd a = jtj;
+      const double damping = newton ? 0.0 : lambda;
+      for (Eigen::Index k = 0; k < nf; ++k) a(k, k) += damping * std::max(jtj(k, k), 1e-300);
+      const Eigen::VectorXd step = a.ldlt().solve(-gf);
+      trial = *x;
+      double moved = 0;
+      for (Eigen::Index k = 0; k < nf; ++k) {
+        const size_t i = size_t(free[size_t(k)]);
+        trial[i] = std::clamp((*x)[i] + step(k), lo[i], hi[i]);
+        moved = std::max(moved, std::abs(trial[i] - (*x)[i]));
+      }
+      if (!std::isfinite(moved)) return;
+      if (moved < kNewtonStepTol) {
+        if (newton || lambda <= kInitialDamping) return;  // converged
+        break;                                            // only damping keeps the steps this small
+      }
+      if (!Residuals(ctx, trial.data(), &zp)) {
+        if (newton) return;
+        lambda *= 10;
+        continue;
+      }
+      const double qp = SumOfSquares(zp);
+      if (newton) {
+        // Q is flat to round-off here; the gradient says whether x still moves towards the
+        // stationary point: each step must shrink it (and the steps with it).
+        Eigen::VectorXd gt;
+        if (!Gradient(ctx, trial, &gt) || qp > q * (1 + kFlatQ)) return;
+        double before = 0, after = 0;
+        for (Eigen::Index k : free) {
+          before += g(k) * g(k);
+          after += gt(k) * gt(k);
+        }
+        if (!(after < before) || !(moved < kContraction * previous_step)) return;
+        previous_step = moved;
+      } else if (!(qp < q)) {
+        lambda *= 10;
+        continue;
+      }
+      *x = trial;
+      z = zp;
+      q = qp;
+      lambda = std::max(lambda / 10, 1e-12);
+      accepted = true;
+    }
+    if (!accepted) {  // Marquardt can no longer lower Q: finish with Newton steps
+      if (newton) return;
+      newton = true;
+    }
+  }
+}
+
 }  // namespace
 
-void RefineJointly(Problem& P, const Theta& seeds, ProgressSink* sink, StructureFit* f) {
-  if (P.weights() != FitWeights::kGls || !std::isfinite(f->eval.objective)) return;
+void RefineJointly(Problem& P, const Theta& seeds, ProgressSink* sink, StructureFit* f,
+                   bool deviance_too) {
+  const bool refined =
+      P.weights() == FitWeights::kGls || (deviance_too && P.weights() == FitWeights::kEdf);
+  if (!refined || !std::isfinite(f->eval.objective)) return;
   Context ctx{&P, f->structure, {}, f->eval.c.size(), std::log(P.tc_hi()), sink};
   std::vector<double> x, lo, hi;
   for (size_t j = 0; j < f->eval.c.size(); ++j) {
@@ -87,20 +319,11 @@ void RefineJointly(Problem& P, const Theta& seeds, ProgressSink* sink, Structure
     hi.push_back(thi[i]);
   }
   const unsigned dim = unsigned(x.size());
-  if (dim < 2) return;  // BOBYQA needs two dimensions; a lone amplitude is NNLS's already
-  const NloptHandle opt(nlopt_create(NLOPT_LN_BOBYQA, dim));
-  nlopt_set_lower_bounds(opt.get(), lo.data());
-  nlopt_set_upper_bounds(opt.get(), hi.data());
-  nlopt_set_min_objective(opt.get(), Objective, &ctx);
-  nlopt_set_xtol_rel(opt.get(), kXtolRel);
-  nlopt_set_ftol_abs(opt.get(), kFtolAbs);
-  nlopt_set_maxeval(opt.get(), kEvaluationsPerParameter * int(dim));
-  std::vector<double> step(dim, kInitialStep);
-  for (size_t i = amplitudes; i < dim; ++i) step[i] = std::min(kInitialStep, 0.5 * (hi[i] - lo[i]));
-  nlopt_set_initial_step(opt.get(), step.data());
-  double q = 0;
-  const nlopt_result r = nlopt_optimize(opt.get(), x.data(), &q);
-  if (ctx.cancelled || r < 0) return;
+  if (dim == 0) return;
+  if (dim >= 2) {  // BOBYQA needs two dimensions; a lone amplitude goes to Newton directly
+    if (!Bobyqa(ctx, lo, hi, amplitudes, &x)) return;
+  }
+  NewtonFinish(ctx, lo, hi, &x);
   StructureFit g = *f;
   Split(ctx, x.data(), &g.theta, &g.eval.c);
   if (!g.theta.tc_s.empty()) g.theta.tc_s.back() = std::min(g.theta.tc_s.back(), P.tc_hi());

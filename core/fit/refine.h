@@ -12,7 +12,10 @@ namespace mocapnoise::fit_internal {
 
 // BOBYQA from `f` over the log of every nonzero amplitude (zero ones stay zero), log T_c1,
 // log(T_c(k+1) / T_c(k)) and log f0 (each f0 within kF0SeedWindow of its entry in `seeds`);
-// replaces f's parameters and evaluation when Q is lower. Nothing for weights other than kGls.
-void RefineJointly(Problem& P, const Theta& seeds, ProgressSink* sink, StructureFit* f);
+// replaces f's parameters and evaluation when Q is lower. Nothing for weights other than kGls,
+// unless `deviance_too`: then a kEdf problem (no whitening, Q = the deviance) is refined the
+// same way (the GLS pilot fit, fit.cc).
+void RefineJointly(Problem& P, const Theta& seeds, ProgressSink* sink, StructureFit* f,
+                   bool deviance_too = false);
 
 }  // namespace mocapnoise::fit_internal
