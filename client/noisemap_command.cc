@@ -245,8 +245,8 @@ void AddNoiseMapCommand(CLI::App& app, CommandTable& commands) {
                 "Exit 6 when a recording is not static, and 7 when a marker was left out of the "
                 "map or a C3D model output was skipped");
   cmd->add_option("--cameras", a->cameras,
-                  "CSV of camera positions (x,y,z in mm, a row each, optionally after a name) "
-                  "drawn on the views");
+                  "CSV of camera positions (x,y,z in mm, a row each, optionally after a name; "
+                  "finite and within +-1e5 mm) drawn on the views");
   cmd->add_flag("--json", a->out.json, "JSON (schema mocapnoise.noise_map/1)");
   cmd->add_option("-o,--output", a->out.output,
                   "Write to FILE instead of standard output (replaced whole when complete)");
