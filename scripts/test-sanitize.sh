@@ -13,4 +13,7 @@ cmake --build "$here/build-asan" -j "${JOBS:-2}"
 # The sanitized CLI and server start and answer several times slower than 2.5 s allows.
 export MOCAPNOISE_CONNECT_TIMEOUT=${MOCAPNOISE_CONNECT_TIMEOUT:-30}
 export MOCAPNOISE_TEST_TIME_SCALE=${MOCAPNOISE_TEST_TIME_SCALE:-5}
-ctest --test-dir "$here/build-asan" --output-on-failure -j "${JOBS:-2}" --timeout 900
+# golden_analysis compares JSON to the last bit of the Release build's arithmetic (-O3
+# vectorises the sums in another order than this -O2 build); every other numeric test holds
+# the sanitized build to its tolerance.
+ctest --test-dir "$here/build-asan" --output-on-failure -j "${JOBS:-2}" --timeout 900 -E '^golden_analysis$'

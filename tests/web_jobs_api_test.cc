@@ -164,7 +164,8 @@ TEST_F(RoomsApi, JobsCarryTheCliStateNames) {
   EXPECT_EQ(bad.status, 400);
   EXPECT_NE(bad.body.find("state must be one of receiving, queued, running"), std::string::npos)
       << bad.body;
-  for (const json& j : Rooms(lab)[0]["jobs"]) {
+  const json rooms = Rooms(lab);  // a range-for over a temporary's member would dangle
+  for (const json& j : rooms[0]["jobs"]) {
     EXPECT_TRUE(j["state"] == "QUEUED" || j["state"] == "SUCCEEDED") << j.dump();
   }
   Reply cancelled = api_->Cancel(lab, done + 1);

@@ -67,6 +67,11 @@ class FileErrors(unittest.TestCase):
         self.assertIn("directory", err)
 
 
+# Sanitized builds start and run several times slower (scripts/test-sanitize.sh sets this); the
+# slack for the process's own start scales with it, the connection wait itself does not.
+TIME_SCALE = float(os.environ.get("MOCAPNOISE_TEST_TIME_SCALE", "1"))
+
+
 class Unreachable(unittest.TestCase):
     def setUp(self):
         # The sanitizer scripts raise the default through the environment; these tests are
@@ -88,8 +93,8 @@ class Unreachable(unittest.TestCase):
             self.assertIn(f"server {addr}: UNAVAILABLE", err)
             self.assertIn("no connection within 2.5 s", err)
             # 2.5 s of connection attempts plus the process's start: within 3 s (0.5 s of
-            # slack for a loaded test machine).
-            self.assertLess(seconds, 3.5, f"{command[0]}: {seconds:.1f} s")
+            # slack for a loaded test machine, more for a sanitized build).
+            self.assertLess(seconds, 3.0 + 0.5 * TIME_SCALE, f"{command[0]}: {seconds:.1f} s")
 
     def test_connect_timeout_sets_the_wait(self):
         addr = f"127.0.0.1:{harness.free_port()}"
@@ -97,7 +102,7 @@ class Unreachable(unittest.TestCase):
                                       "0.5")
         self.assertEqual(rc, 4, err)
         self.assertIn("within 0.5 s", err)
-        self.assertLess(seconds, 1.5)
+        self.assertLess(seconds, 1.0 + 0.5 * TIME_SCALE)
 
     def test_the_environment_sets_the_default_and_the_flag_wins(self):
         addr = f"127.0.0.1:{harness.free_port()}"
