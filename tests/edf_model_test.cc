@@ -79,20 +79,33 @@ void ExpectSampledModelMatches(Estimator e) {
                   measured[i], sampled, stable32);
       worst_sampled = std::max(worst_sampled, std::abs(std::log(sampled / measured[i])));
       worst_stable32 = std::max(worst_stable32, std::abs(std::log(stable32 / measured[i])));
-      EXPECT_NEAR(sampled / measured[i], 1.0, Tolerance(c.alpha, m)) << c.name << " m=" << m;
+      // MDEV from m = 2 keeps F = 1, a continuous average where the estimator averages m
+      // samples: 9 % low at m = 2 for white noise (bounds a little wide).
+      const double extra = e == Estimator::kMdev && m >= 2 ? 0.04 : 0.0;
+      EXPECT_NEAR(sampled / measured[i], 1.0, Tolerance(c.alpha, m) + extra)
+          << c.name << " m=" << m;
     }
     // The reason the sampled model is the default: Greenhall's averaged phase misses by more.
     if (c.alpha == 0) {
       EXPECT_GT(worst_stable32, 0.12) << c.name;
-      EXPECT_LT(worst_sampled, 0.06) << c.name;
+      EXPECT_LT(worst_sampled, e == Estimator::kMdev ? 0.10 : 0.06) << c.name;
     }
-    EXPECT_LT(worst_sampled, worst_stable32) << c.name;
+    // (For a random walk at m = 1-2 neither model is right; see Tolerance.)
+    if (c.alpha >= -1) {
+      EXPECT_LT(worst_sampled, worst_stable32) << c.name;
+    }
   }
 }
 
 TEST(EdfModel, SampledMatchesMonteCarloForOadev) { ExpectSampledModelMatches(Estimator::kOadev); }
 
 TEST(EdfModel, SampledMatchesMonteCarloForOhdev) { ExpectSampledModelMatches(Estimator::kOhdev); }
+
+// At m = 1 MDEV and TOTDEV are OADEV (outside tester: TOTDEV's Table 7 EDF 1.5 N gave 80 %
+// coverage of a 95 % bound, MDEV's F = 1 92.7 %).
+TEST(EdfModel, SampledMatchesMonteCarloForMdev) { ExpectSampledModelMatches(Estimator::kMdev); }
+
+TEST(EdfModel, SampledMatchesMonteCarloForTotdev) { ExpectSampledModelMatches(Estimator::kTotdev); }
 
 // What the EDF is for: a nominal 95 % bound of white position noise at tau0 holds the truth
 // (sigma^2 = h0 / (2 tau0), simulate.h) in 95 % of recordings, and the Stable32 model's in
@@ -137,7 +150,7 @@ TEST(EdfModel, SampledWhiteFmAtTau0IsTwoThirdsOfN) {
 }
 
 // Beyond Greenhall & Riley's J_max the two models are the same formula; the modified
-// estimators never depend on the model.
+// estimators depend on the model only at m = 1, where they are OADEV.
 TEST(EdfModel, ModelsAgreeWhereTheyShould) {
   const int64_t n = 100001;
   for (int alpha : {0, -1, -2}) {
@@ -146,10 +159,14 @@ TEST(EdfModel, ModelsAgreeWhereTheyShould) {
                 EdfFor(Estimator::kOadev, alpha, m, n, EdfModel::kStable32))
           << alpha << " " << m;
     }
-    for (int64_t m : {1, 4, 16}) {
+    for (int64_t m : {2, 4, 16}) {
       EXPECT_EQ(EdfFor(Estimator::kMdev, alpha, m, n, EdfModel::kSampled),
                 EdfFor(Estimator::kMdev, alpha, m, n, EdfModel::kStable32));
     }
+    // At m = 1 the three are one estimator.
+    const double oadev = EdfFor(Estimator::kOadev, alpha, 1, n, EdfModel::kSampled);
+    EXPECT_EQ(EdfFor(Estimator::kMdev, alpha, 1, n, EdfModel::kSampled), oadev);
+    EXPECT_EQ(EdfFor(Estimator::kTotdev, alpha, 1, n, EdfModel::kSampled), oadev);
   }
   // Phase noise (alpha 1, 2) needs the averaging bandwidth in either model.
   for (int alpha : {1, 2}) {

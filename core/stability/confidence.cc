@@ -203,12 +203,23 @@ double EdfFor(Estimator e, int alpha, int64_t m, int64_t n_phase, EdfModel model
       return GreenhallEdf(clip(alpha, -2, 2), 2, m, n_phase, true, false, model);
     case Estimator::kMdev:
     case Estimator::kTdev:
+      // At m = 1 MVAR is AVAR (the same N - 2 terms); F = 1 would average the phase over tau0.
+      if (model == EdfModel::kSampled && m == 1) {
+        return GreenhallEdf(clip(alpha, -2, 2), 2, m, n_phase, true, false, model);
+      }
       return GreenhallEdf(clip(alpha, -2, 2), 2, m, n_phase, true, true, model);
     case Estimator::kHdev:
       return GreenhallEdf(clip(alpha, -4, 2), 3, m, n_phase, false, false, model);
     case Estimator::kOhdev:
       return GreenhallEdf(clip(alpha, -4, 2), 3, m, n_phase, true, false, model);
     case Estimator::kTotdev:
+      // Sampled data, alpha <= 0: OADEV's EDF over the reflected record, N + 2m - 2 phase
+      // points, so that it has TOTDEV's N - 2 terms. At m = 1 TOTDEV is OADEV; for large m
+      // it tends to SP 1065 Table 7 (b N/m, the same b as Greenhall's asymptotes), whose
+      // 1.5 N at m = 1 is more than twice the exact 2N/3.
+      if (model == EdfModel::kSampled && alpha <= 0) {
+        return GreenhallEdf(clip(alpha, -2, 2), 2, m, n_phase + 2 * m - 2, true, false, model);
+      }
       return TotdevEdf(clip(alpha, -2, 2), m, n_phase);
   }
   return 0;
