@@ -287,6 +287,7 @@ void NewtonFinish(Context& ctx, const std::vector<double>& lo, const std::vector
     if (!accepted) {  // Marquardt can no longer lower Q: finish with Newton steps
       if (newton) return;
       newton = true;
+      lambda = kInitialDamping;  // the step loop runs only while lambda <= kMaxDamping
     }
   }
 }

@@ -20,6 +20,9 @@ import pg_cluster  # noqa: E402
 
 LEASE_S = "3"
 LONG_SPEC = {"fit": "sa-aco", "bootstrap": 400}  # several seconds of fitting
+# Sanitized builds fit several times slower (scripts/test-sanitize.sh); the waits for a job
+# scale with them, within ctest's 900 s.
+JOB_WAIT_S = 120 * min(float(os.environ.get("MOCAPNOISE_TEST_TIME_SCALE", "1")), 6)
 
 
 def results_by_job(pg):
@@ -101,7 +104,7 @@ class ReplicasTest(unittest.TestCase):
             time.sleep(0.05)
         self.assertGreater(c.get(job.name).progress_fraction, 0)
         victim.kill()
-        done = c.wait(job.name, timeout_s=120)
+        done = c.wait(job.name, timeout_s=JOB_WAIT_S)
         self.assertEqual(done.state, pb.JOB_STATE_SUCCEEDED, done.error.message)
         self.assertEqual(done.attempt, 2)
         self.assertEqual(results_by_job(self.pg), {int(job.name.split("/")[1]): 1})
@@ -115,7 +118,7 @@ class ReplicasTest(unittest.TestCase):
         victim = self.running_on(job.name)
         survivor = b if victim is a else a
         victim.kill()
-        done = survivor.client().wait(job.name, timeout_s=120)
+        done = survivor.client().wait(job.name, timeout_s=JOB_WAIT_S)
         self.assertEqual(done.state, pb.JOB_STATE_SUCCEEDED, done.error.message)
         self.assertEqual(done.attempt, 2)
 
