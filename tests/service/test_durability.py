@@ -82,9 +82,17 @@ class DurabilityTest(unittest.TestCase):
                              .fetchone(), (50, 50), "exactly one result row per job")
             self.assertEqual(db.execute("SELECT count(*) FROM jobs").fetchone(), (50,))
             db.close()
+            # Logged as succeeded at most once each (never run to the end twice). A job whose
+            # result was committed just before the SIGKILL may lack its line (the line follows
+            # the commit): at most one such job per worker.
             log = server.log()
+            unlogged = []
             for n in names:
-                self.assertEqual(log.count(f"job {n.split('/')[1]} room=default: succeeded"), 1, n)
+                count = log.count(f"job {n.split('/')[1]} room=default: succeeded")
+                self.assertLessEqual(count, 1, n)
+                if count == 0:
+                    unlogged.append(n)
+            self.assertLessEqual(len(unlogged), 2, f"no 'succeeded' line: {unlogged}")
         finally:
             server.close()
 
