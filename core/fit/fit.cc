@@ -191,12 +191,13 @@ void SetGlsCorrelation(const FitData& data, const FitOptions& options,
   pre.weights = FitWeights::kEdf;
   pre.method = FitMethod::kVarpro;
   Problem P0(data, pre);
-  Structure widest = structures.front();
+  // The power laws with the sinusoids of the widest candidate (most GM + sinusoid terms).
+  Structure pilot = structures.front();
   for (const Structure& st : structures) {
-    if (st.gm + st.sin > widest.gm + widest.sin) widest = st;
+    if (st.gm + st.sin > pilot.gm + pilot.sin) pilot = st;
   }
-  widest.gm = 0;
-  StructureFit f = FitStructure(P0, widest, seeds, pre, nullptr);
+  pilot.gm = 0;
+  StructureFit f = FitStructure(P0, pilot, seeds, pre, nullptr);
   if (!std::isfinite(f.eval.objective)) return;
   // To its stationary point, so L does not depend on where the polish stopped.
   RefineJointly(P0, seeds, nullptr, &f, /*deviance_too=*/true);

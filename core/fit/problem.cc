@@ -39,6 +39,15 @@ double GammaDevianceTerm(double r) {
   return sum;
 }
 
+double DevianceResidual(double nu, double r) {
+  return std::copysign(std::sqrt(std::max(0.0, nu * GammaDevianceTerm(r))), r - 1);
+}
+
+double DevianceResidualSlope(double nu, double r) {
+  if (std::abs(r - 1) < 1e-6) return std::sqrt(nu / 2) * (1 - 2 * (r - 1) / 3);
+  return nu * (1 - 1 / r) / (2 * DevianceResidual(nu, r));
+}
+
 Problem::Problem(const FitData& d, const FitOptions& o)
     : d_(d), o_(o), lf_(o.weights == FitWeights::kGls && !o.drift ? d : FitData{}) {
   grid_.tau0_s = d.tau0_s;
@@ -105,8 +114,7 @@ bool Problem::GlsResiduals(const std::vector<double>& model, std::vector<double>
     const double m = model[size_t(i)];
     if (!(m > 0)) return false;
     const double r = s[size_t(i)] / m;
-    (*z)[size_t(i)] =
-        std::copysign(std::sqrt(std::max(0.0, d_.edf[size_t(i)] * GammaDevianceTerm(r))), r - 1);
+    (*z)[size_t(i)] = DevianceResidual(d_.edf[size_t(i)], r);
   }
   Whiten(*z);
   return true;

@@ -27,6 +27,10 @@ constexpr double kNonFiniteObjective = 1e300;
 // direct form near r = 1 (there it is (r-1)^2/2 - (r-1)^3/3 + ...; the direct form loses
 // ~1e-16/(r-1)^2 relative, which flattens Q to 1e-11 and stalls a Newton finish).
 double GammaDevianceTerm(double r);
+// The deviance residual of one point, sign(r - 1) sqrt(nu (r - ln r - 1)) with r = s / M, and
+// its derivative in r, nu (1 - 1/r) / (2 d), which tends to sqrt(nu / 2) at r = 1.
+double DevianceResidual(double nu, double r);
+double DevianceResidualSlope(double nu, double r);
 
 struct Structure {
   int gm = 0, sin = 0;

@@ -123,16 +123,11 @@ bool Jacobian(Context& ctx, const std::vector<double>& x, Eigen::MatrixXd* jac) 
   Split(ctx, x.data(), &th, &c);
   const std::vector<double> model = P.ModelFor(th, c);
   const auto& cols = P.Columns(th);
-  // dd/dM for d = sign(r - 1) sqrt(nu (r - ln r - 1)), r = s / M: nu (1 - 1/r) / (2 d) dr/dM,
-  // which tends to sqrt(nu / 2) dr/dM at r = 1.
-  std::vector<double> dd_dm(n);
+  std::vector<double> dd_dm(n);  // d(residual)/dM = slope in r times dr/dM = -r/M
   for (size_t i = 0; i < n; ++i) {
     if (!(model[i] > 0)) return false;
-    const double nu = P.edf()[i], r = P.s()[i] / model[i];
-    const double d = std::copysign(std::sqrt(std::max(0.0, nu * GammaDevianceTerm(r))), r - 1);
-    const double dd_dr = std::abs(r - 1) < 1e-6 ? std::sqrt(nu / 2) * (1 - 2 * (r - 1) / 3)
-                                                : nu * (1 - 1 / r) / (2 * d);
-    dd_dm[i] = dd_dr * (-r / model[i]);
+    const double r = P.s()[i] / model[i];
+    dd_dm[i] = DevianceResidualSlope(P.edf()[i], r) * (-r / model[i]);
   }
   jac->resize(Eigen::Index(n), Eigen::Index(dim));
   std::vector<double> column(n), xp = x;
