@@ -282,14 +282,30 @@ class UploadThatCannotFitTest(unittest.TestCase):
         job = upload(self.stub, data, file_name="fits.csv", expected_size_bytes=len(data))
         self.stub.CancelJob(pb.CancelJobRequest(name=job.name), timeout=10)
 
+    def settled_free_mib(self):
+        """Free space once it stops changing (a cancelled job's worker may still hold its
+        deleted recording open, whose space a tmpfs frees only at the close)."""
+        last, deadline = self.free_mib(), time.monotonic() + 30 * TIME_SCALE
+        while time.monotonic() < deadline:
+            time.sleep(0.2)
+            now = self.free_mib()
+            if now == last:
+                return now
+            last = now
+        self.fail("free space on the data volume did not settle")
+
     def make_room(self, leave_mib):
-        """Removes the recordings of earlier jobs (cancelled) and fills the tmpfs with a file
-        of ours up to about leave_mib MiB free."""
+        """Removes the recordings of earlier jobs (all final first, so none holds one open)
+        and fills the tmpfs with a file of ours up to about leave_mib MiB free."""
+        for j in self.stub.ListJobs(pb.ListJobsRequest(), timeout=10).jobs:
+            wait_final(self.stub, j.name)
         rec = os.path.join(self.data_dir, "recordings")
         for f in os.listdir(rec):
             os.remove(os.path.join(rec, f))
         with open(self.filler, "wb") as f:
-            f.write(b"\0" * (int((self.free_mib() - leave_mib) * (1 << 20)) // 4096 * 4096))
+            f.write(b"\0" * (int((self.settled_free_mib() - leave_mib) * (1 << 20)) // 4096 * 4096))
+        free = self.settled_free_mib()
+        self.assertLess(abs(free - leave_mib), 0.5, f"made room for {leave_mib} MiB, {free:.2f} free")
 
     def test_upload_refused_part_way_keeps_its_bytes_and_resumes(self):
         self.filler = os.path.join(self.mnt, "filler")
