@@ -58,7 +58,7 @@ ap.add_argument("--client-nice", type=int, default=0,
                 help="nice value of the 16 uploader processes (19 stands in for clients on other "
                      "machines: on 2 cores, local clients otherwise take the server's CPU)")
 ap.add_argument("--server-flag", action="append", default=[],
-                help="extra flag of the latency item's mocapnoised (repeatable), e.g. "
+                help="extra flag of every mocapnoised the benchmark starts (repeatable), e.g. "
                      "--server-flag=--idle-timeout-s=30")
 ap.add_argument("--server-session", choices=["own", "shared"], default="shared",
                 help="shared (default): the latency item's mocapnoised (and the floor server) "
@@ -266,7 +266,7 @@ def bench_transfer(d, rec):
     read_s = best(inspect) if want("stream") else None
     dd = os.path.join(d, "transfer-server")
     os.mkdir(dd)
-    with harness.Server(workers=1, data_dir=dd) as server:
+    with harness.Server(*ARGS.server_flag, workers=1, data_dir=dd) as server:
         env = dict(os.environ, MOCAPNOISE_SERVER=server.addr)
         c = server.client()
         runs = iter(range(1000))

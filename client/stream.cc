@@ -223,11 +223,6 @@ bool SendStdinFrames(StreamWriter& writer, grpc::ClientContext& ctx, size_t mark
   return ok;
 }
 
-// Whether float32 holds this value exactly (NaN, an occlusion, stays NaN).
-bool ExactFloat(double v) {
-  return std::isnan(v) || static_cast<double>(static_cast<float>(v)) == v;
-}
-
 // Fills `fb` with frames [f0, f1) of `markers` (occluded samples as NaN): in positions_mm_f32
 // when every value of the batch is exactly a float32 (C3D float markers are), which halves the
 // bytes sent, else in positions_mm. The server widens float32 values back exactly.
@@ -237,33 +232,33 @@ void FillBatch(const FrameRun& run, uint64_t f0, uint64_t f1, pb::FrameBatch* fb
   const double nan = std::nan("");
   fb->set_first_frame(f0);
   const uint64_t i0 = f0 - run.stored_first, i1 = f1 - run.stored_first;  // track indices
-  bool exact = true;
-  for (const MarkerTrack* m : run.markers) {
-    for (uint64_t i = i0; i < i1; ++i) {
-      exact &= !m->valid(i) || (ExactFloat(m->x[i]) && ExactFloat(m->y[i]) && ExactFloat(m->z[i]));
-    }
-  }
-  // Resize keeps the field's buffer, so a refilled message allocates once, not once a batch.
+  // Writes every value as T; returns whether each one survived the conversion (NaN does).
   auto fill = [&](auto* field) {
+    // A refilled message keeps its buffer (its size is set once, not once a batch).
     field->Resize(count, 0);
     auto* out = field->mutable_data();
     using T = std::remove_reference_t<decltype(*out)>;
+    bool exact = true;
+    auto put = [&](double v) {
+      const T t = static_cast<T>(v);
+      exact &= static_cast<double>(t) == v || v != v;
+      *out++ = t;
+    };
     for (uint64_t i = i0; i < i1; ++i) {
       for (const MarkerTrack* m : run.markers) {
         const bool v = m->valid(i);
-        *out++ = static_cast<T>(v ? m->x[i] : nan);
-        *out++ = static_cast<T>(v ? m->y[i] : nan);
-        *out++ = static_cast<T>(v ? m->z[i] : nan);
+        put(v ? m->x[i] : nan);
+        put(v ? m->y[i] : nan);
+        put(v ? m->z[i] : nan);
       }
     }
+    return exact;
   };
-  if (exact) {
-    fb->clear_positions_mm();
-    fill(fb->mutable_positions_mm_f32());
-  } else {
-    fb->clear_positions_mm_f32();
-    fill(fb->mutable_positions_mm());
-  }
+  // One pass as float32 (C3D float markers all are); doubles only when a value is not.
+  fb->clear_positions_mm();
+  if (fill(fb->mutable_positions_mm_f32())) return;
+  fb->clear_positions_mm_f32();
+  fill(fb->mutable_positions_mm());
 }
 
 // Batches handed from the reading thread (which fills them as frames are decoded) to the

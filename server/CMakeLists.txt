@@ -14,6 +14,7 @@ add_library(mocapnoise_server STATIC
   dynamic_cost.cc
   error_status.cc
   executor.cc
+  block_cache.cc
   frame_blocks.cc
   memory_budget.cc
   frames_file.cc

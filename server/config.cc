@@ -41,6 +41,9 @@ const std::vector<ConfigKey>& ConfigKeys() {
       {"max_streams_mb",
        "Position data all open streams may hold in memory together, MiB (beyond it a stream "
        "gets RESOURCE_EXHAUSTED)"},
+      {"stream_cache_mb",
+       "Memory of ended streams kept for the next one (for a minute at most), MiB: faster "
+       "ingest, held while idle (0 = none)"},
       {"max_rate_hz", "Highest sampling rate a recording or stream may declare, Hz"},
       {"max_channels", "Most channels (marker axes, distances, columns) one recording may have"},
       {"max_result_mb", "Largest result a job may store, MiB (larger: the job fails)"},
@@ -114,6 +117,7 @@ const std::map<std::string, Field>& Fields() {
       {"min_free_disk_mb", &C::min_free_disk_mb},
       {"max_stream_mb", &C::max_stream_mb},
       {"max_streams_mb", &C::max_streams_mb},
+      {"stream_cache_mb", &C::stream_cache_mb},
       {"max_rate_hz", &C::max_rate_hz},
       {"max_channels", &C::max_channels},
       {"max_result_mb", &C::max_result_mb},

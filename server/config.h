@@ -27,6 +27,7 @@ struct ServerConfig {
   uint64_t min_free_disk_mb = 256;
   uint64_t max_stream_mb = 1024;
   uint64_t max_streams_mb = 4096;
+  uint64_t stream_cache_mb = 256;
   double max_rate_hz = 100000;
   int max_channels = 3000;
   uint64_t max_result_mb = 64;

@@ -1,16 +1,14 @@
 #include "frame_blocks.h"
 
-#include <sys/mman.h>
-
 #include <algorithm>
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>
-#include <new>
 #include <numeric>
 #include <string>
 #include <type_traits>
 
+#include "block_cache.h"
 #include "error_status.h"
 #include "frames_file.h"
 #include "memory_budget.h"
@@ -20,7 +18,6 @@ namespace mocapnoise::server {
 namespace {
 constexpr size_t kTargetBlockBytes = size_t{8} << 20;
 constexpr size_t kDirectAlignBytes = 4096;
-constexpr size_t kHugePageBytes = size_t{2} << 20;
 
 // The smallest block that is whole frames and whole 4 KiB pages both as doubles and as
 // float32, repeated up to ~8 MiB of doubles.
@@ -30,22 +27,6 @@ uint64_t FramesPerBlock(size_t values_per_frame) {
   const size_t unit_bytes = unit_frames * values_per_frame * sizeof(double);
   const size_t units = std::max<size_t>(1, kTargetBlockBytes / unit_bytes);
   return units * unit_frames;
-}
-
-// A huge-page-aligned mapping of `bytes` (a multiple of kHugePageBytes): over-maps by one huge
-// page and unmaps the unaligned ends. Pages are only faulted in (and zeroed) when written.
-std::shared_ptr<void> MapBlock(size_t bytes) {
-  const size_t span = bytes + kHugePageBytes;
-  void* p = ::mmap(nullptr, span, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
-  if (p == MAP_FAILED) throw std::bad_alloc();
-  char* base = static_cast<char*>(p);
-  const size_t head =
-      (kHugePageBytes - reinterpret_cast<uintptr_t>(base) % kHugePageBytes) % kHugePageBytes;
-  if (head > 0) ::munmap(base, head);
-  char* block = base + head;
-  if (span - head > bytes) ::munmap(block + bytes, span - head - bytes);
-  ::madvise(block, bytes, MADV_HUGEPAGE);  // fewer, cheaper first-touch faults
-  return {block, [bytes](void* q) { ::munmap(q, bytes); }};
 }
 
 // Copies n values, converting (float -> double is exact; double -> float only for values
@@ -61,13 +42,14 @@ void CopyValues(const From* from, size_t n, To* to) {
 
 }  // namespace
 
-FrameBlocks::FrameBlocks(size_t markers, MemoryBudget* budget)
+FrameBlocks::FrameBlocks(size_t markers, MemoryBudget* budget, BlockCache* cache)
     : values_per_frame_(3 * markers),
       frames_per_block_(FramesPerBlock(3 * markers)),
       mapped_bytes_((block_bytes() + kHugePageBytes - 1) / kHugePageBytes * kHugePageBytes),
       f32_bytes_(std::min(mapped_bytes_, (block_bytes() / 2 + kHugePageBytes - 1) / kHugePageBytes *
                                              kHugePageBytes)),
-      budget_(budget) {}
+      budget_(budget),
+      cache_(cache) {}
 
 FrameBlocks::~FrameBlocks() { Clear(); }
 
@@ -96,16 +78,20 @@ void FrameBlocks::Append(const float* values, uint64_t frames) { AppendValues(va
 // the 192 MiB their doubles would be).
 void FrameBlocks::MapNewBlock(bool f32) {
   Charge(f32 ? f32_bytes_ : mapped_bytes_);
-  std::shared_ptr<void> block = MapBlock(mapped_bytes_);
+  std::shared_ptr<void> block = Map();
   std::lock_guard lock(mu_);
   blocks_.push_back({std::move(block), f32});
+}
+
+std::shared_ptr<void> FrameBlocks::Map() const {
+  return cache_ ? cache_->Map(mapped_bytes_) : MapHugePageBlock(mapped_bytes_);
 }
 
 // A float32 block that is to take a value no float32 holds becomes a new block of doubles
 // (Views taken before keep the old one).
 void FrameBlocks::Widen(size_t block, uint64_t frames_in_block) {
   Charge(mapped_bytes_ - f32_bytes_);
-  std::shared_ptr<void> wide = MapBlock(mapped_bytes_);
+  std::shared_ptr<void> wide = Map();
   CopyValues(static_cast<const float*>(blocks_[block].values.get()),
              frames_in_block * values_per_frame_, static_cast<double*>(wide.get()));
   std::lock_guard lock(mu_);

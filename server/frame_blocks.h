@@ -8,7 +8,8 @@
 // keeps its blocks alive (a block widened to doubles later is a new block), so a View's frames
 // stay valid and unchanged while it lives; every block but the last is full, and a full block
 // is a multiple of 4 KiB (as float32 and as doubles) at a 2 MiB-aligned address (O_DIRECT-ready,
-// transparent huge pages).
+// transparent huge pages). Nothing reads a block past the frames appended to it (a block from
+// a BlockCache holds an earlier stream's values there).
 
 #include <cstdint>
 #include <memory>
@@ -17,6 +18,7 @@
 
 namespace mocapnoise::server {
 
+class BlockCache;
 class MemoryBudget;
 
 class FrameBlocks {
@@ -24,7 +26,8 @@ class FrameBlocks {
   // `budget` (optional, outlives this) is charged for each block as it is mapped (at its
   // size as float32 or as doubles, and the difference when it is widened) and credited by
   // Clear or when this is destroyed; a charge it refuses makes Append throw OverLimit.
-  explicit FrameBlocks(size_t markers, MemoryBudget* budget = nullptr);
+  // `cache` (optional, outlives this) supplies the blocks' mappings and takes them back.
+  explicit FrameBlocks(size_t markers, MemoryBudget* budget = nullptr, BlockCache* cache = nullptr);
   ~FrameBlocks();
   FrameBlocks(const FrameBlocks&) = delete;
   FrameBlocks& operator=(const FrameBlocks&) = delete;
@@ -65,7 +68,8 @@ class FrameBlocks {
   template <typename T>
   void AppendValues(const T* values, uint64_t frames);
   void MapNewBlock(bool f32);
-  void Charge(uint64_t bytes);  // throws OverLimit
+  std::shared_ptr<void> Map() const;  // a block's mapping, from cache_ when there is one
+  void Charge(uint64_t bytes);        // throws OverLimit
   void Widen(size_t block, uint64_t frames_in_block);
 
   const size_t values_per_frame_;
@@ -73,10 +77,12 @@ class FrameBlocks {
   const size_t mapped_bytes_;   // of each block: whole huge pages, room for doubles
   const size_t f32_bytes_;      // the huge pages of a block that holds float32
   MemoryBudget* const budget_;  // may be null
+  BlockCache* const cache_;     // may be null
   uint64_t charged_bytes_ = 0;  // to budget_
   mutable std::mutex mu_;       // blocks_ (the vector and its entries) and frames_ against Snapshot
   // Mapped on their own (not from the heap), so a closed stream's memory goes back to the
-  // system at once instead of staying in a fragmented heap. The appender writes their values.
+  // system (or to cache_) at once instead of staying in a fragmented heap. The appender
+  // writes their values.
   struct OwnBlock {
     std::shared_ptr<void> values;
     bool f32 = true;

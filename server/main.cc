@@ -212,6 +212,7 @@ ServiceOptions ServiceOptionsFor(const ServerConfig& c, std::shared_ptr<const To
   so.max_queued = c.max_queued;
   so.max_stream_bytes = c.max_stream_mb << 20;
   so.max_streams_bytes = c.max_streams_mb << 20;
+  so.stream_cache_bytes = c.stream_cache_mb << 20;
   so.max_rate_hz = c.max_rate_hz;
   so.idle_timeout = std::chrono::milliseconds(static_cast<int64_t>(c.idle_timeout_s * 1000));
   so.max_uploads = c.max_uploads;
@@ -425,6 +426,7 @@ int Serve(const ServerConfig& c) {
   // function lives as long as Serve; the timer stops before it goes.)
   poll = [&] {
     events.PublishSubscribed();
+    service.stream_blocks().Trim();
     timer.RunAt(std::chrono::steady_clock::now() + std::chrono::seconds(2), poll);
   };
   // The LISTEN thread calls into events and pool: stop it before they go.

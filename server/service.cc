@@ -38,6 +38,7 @@ NoiseAnalysisServiceImpl::NoiseAnalysisServiceImpl(JobStore& store, JobEvents& e
       timer_(timer),
       options_(std::move(options)),
       stream_memory_(options_.max_streams_bytes),
+      stream_blocks_(options_.stream_cache_bytes, std::chrono::minutes(1)),
       estimator_(std::make_unique<StreamEstimator>(events)),
       admission_(AdmissionLimits{options_.max_uploads, options_.max_uploads_per_room,
                                  options_.min_free_disk_bytes, options_.max_queued,

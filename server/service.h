@@ -9,6 +9,7 @@
 #include <string>
 
 #include "auth.h"
+#include "block_cache.h"
 #include "executor.h"
 #include "jobs.h"
 #include "memory_budget.h"
@@ -29,6 +30,9 @@ struct ServiceOptions {
   uint64_t max_stream_bytes = uint64_t{1} << 30;
   // All open streams together (their blocks of positions, as mapped).
   uint64_t max_streams_bytes = uint64_t{4} << 30;
+  // Blocks of ended streams kept for the next one (block_cache.h), released after a minute
+  // unused: memory held while idle against the kernel's zero-filling of fresh pages.
+  uint64_t stream_cache_bytes = uint64_t{256} << 20;
   // Declared rates beyond this are refused: windows and buffers are sized from the rate.
   double max_rate_hz = 1e5;
   // An upload or stream that sends nothing this long is ended (it holds a slot and a file).
@@ -110,6 +114,7 @@ class NoiseAnalysisServiceImpl final
   StreamEstimator& estimator() { return *estimator_; }
   UploadAdmission& admission() { return admission_; }
   MemoryBudget& stream_memory() { return stream_memory_; }
+  BlockCache& stream_blocks() { return stream_blocks_; }
   Executor& disk() { return disk_; }
   const ServiceOptions& options() const { return options_; }
   bool draining() const { return draining_; }
@@ -149,8 +154,10 @@ class NoiseAnalysisServiceImpl final
   WorkerPool& pool_;
   Timer& timer_;
   ServiceOptions options_;
-  // Before the estimator: the stream buffers it holds credit this budget when destroyed.
+  // Before the estimator: the stream buffers it holds credit this budget, and give their
+  // blocks back to this cache, when destroyed.
   MemoryBudget stream_memory_;  // positions of all open streams (max_streams_bytes)
+  BlockCache stream_blocks_;    // of ended streams (stream_cache_bytes)
   std::unique_ptr<StreamEstimator> estimator_;
   UploadAdmission admission_;
   // Upload hashing, writes and fsync; two threads keep one disk busy while one hashes.

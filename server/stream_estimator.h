@@ -12,6 +12,7 @@
 #include <thread>
 #include <vector>
 
+#include "block_cache.h"
 #include "frame_blocks.h"
 #include "frames_file.h"
 #include "jobs.h"
@@ -24,8 +25,9 @@ namespace mocapnoise::server {
 
 // An open stream's frames, shared by its call and the estimator.
 struct StreamBuffer {
-  StreamBuffer(std::vector<std::string> marker_names, double rate, MemoryBudget* budget)
-      : markers(std::move(marker_names)), rate_hz(rate), frames(markers.size(), budget) {}
+  StreamBuffer(std::vector<std::string> marker_names, double rate, MemoryBudget* budget,
+               BlockCache* cache)
+      : markers(std::move(marker_names)), rate_hz(rate), frames(markers.size(), budget, cache) {}
   const std::vector<std::string> markers;
   const double rate_hz;
   FrameBlocks frames;

@@ -183,7 +183,7 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
     job_id_ = outcome.job.id;
     buffer_ = std::make_shared<StreamBuffer>(
         std::vector<std::string>(h.markers().begin(), h.markers().end()), h.rate_hz(),
-        &s_.stream_memory());
+        &s_.stream_memory(), &s_.stream_blocks());
     s_.estimator().Open(job_id_, buffer_);
     // Frames go to disk as their blocks fill, so closing the stream only has to fsync.
     spool_ = (fs::path(s_.options().data_dir) / "uploads" /
