@@ -341,11 +341,11 @@ int StreamFile(const RemoteOptions& o, const StreamArgs& a) {
     pb::StreamSamplesRequest msg;
     *msg.mutable_header() = BuildHeader(a, source);
     batch_frames = BatchFrames(a.batch_frames, source.markers.size());
-    // The C3D reader hands over a few MB of frames at a time: room for more than that, so it
-    // decodes on while they are sent, within 32 MiB of messages.
+    // The C3D reader hands over ~1 MB of the file's frames at a time: room for several such
+    // runs, so it decodes on while they are sent, within 8 MiB of messages (each message's
+    // memory is touched, and zero-filled by the kernel, once).
     const size_t batch_bytes = batch_frames * 24 * source.markers.size();
-    pipe =
-        std::make_unique<BatchPipe>(std::clamp<size_t>((size_t{32} << 20) / batch_bytes, 4, 512));
+    pipe = std::make_unique<BatchPipe>(std::clamp<size_t>((size_t{8} << 20) / batch_bytes, 4, 512));
     if (!writer->Write(msg)) pipe->Stop();
     const double rate_hz = run.rate_hz;
     sender = std::thread([&pipe = *pipe, &writer, rate_hz, realtime = a.realtime] {

@@ -19,7 +19,6 @@ namespace mocapnoise::c3d {
 namespace {
 
 constexpr size_t kBlockFrames = 1024;
-constexpr uint64_t kReleaseBytes = uint64_t{8} << 20;
 
 struct Scratch {
   std::array<double, kBlockFrames> x, y, z;
@@ -116,9 +115,8 @@ DecodeCounts DecodeAll(std::span<const uint8_t> bytes, const FrameLayout& l,
       if (l.residuals) Append(m.residual, scratch->residual, n);
       Append(m.flags, scratch->flags, n);
     }
-    // Released in pieces of at least kReleaseBytes: each release costs a TLB flush.
     const uint64_t decoded_end = l.data_start + (f0 + n) * l.frame_bytes;
-    if (done_with && (decoded_end - released >= kReleaseBytes || f0 + n == l.frames)) {
+    if (done_with && (decoded_end - released >= l.done_bytes || f0 + n == l.frames)) {
       done_with(released, decoded_end - released);
       released = decoded_end;
     }

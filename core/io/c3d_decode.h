@@ -24,6 +24,10 @@ struct FrameLayout {
   double rate_hz = 0;     // of the frames: the static check's blocks (TrackStillness)
   // false: no axis is stored, and every decoded marker gets its stillness (deferred axes).
   bool store_axes = true;
+  // done_with is told of at least this much of the data section at a time (but the last):
+  // each call costs the file mapping a TLB flush, and a caller that empties the tracks at
+  // each call (ReadOptions::keep_frames false) touches memory for this many bytes of frames.
+  uint64_t done_bytes = uint64_t{8} << 20;
 };
 
 struct DecodeCounts {

@@ -321,6 +321,9 @@ class C3dReader {
     layout_ = FrameLayout{info_.processor, info_.storage,    data_start_, frame_bytes_,
                           rec_.frames,     points_,          scale_,      options_.residuals,
                           rec_.rate_hz,    owner_ == nullptr};
+    // Runs whose tracks are emptied after each call reuse one run's memory: small runs touch
+    // (and have the kernel zero) less of it, for ~4 TLB flushes per MB of frames.
+    if (options_.on_frames && !options_.keep_frames) layout_.done_bytes = uint64_t{1} << 20;
     const FrameLayout& layout = layout_;
     FrameRun run;
     run.rate_hz = rec_.rate_hz;
