@@ -2,8 +2,9 @@
 // the cleaned paper rows with K = 2..4 Gauss-Markov terms, the structure forced to the truth
 // (--gm K --sin J, or --sin J for every row), the default solver's objective against the lowest
 // that sa-aco reaches with 5 seeds on the same curve and structure (same objective: the default
-// GLS weights). Prints one table row per recording (objective and Gamma deviance of both) and the
-// worst ratio; exit 1 when a ratio exceeds 1.001.
+// GLS weights; less kDropPenalty a power law the default dropped and sa-aco kept,
+// global_stage.h). Prints one table row per recording (objective and Gamma deviance of both)
+// and the worst ratio; exit 1 when a ratio exceeds 1.001.
 // Usage: fit_global [--seeds N] [--first-seed S] [--rows SUBSTRING] [--sin J] [--samples N]
 //                   [--threads N]
 #include <algorithm>

@@ -30,7 +30,11 @@ constexpr int64_t kFrames = 6000;  // 50 s
 constexpr double kCurveTolerance = 1e-9;
 constexpr double kFitTolerance = 1e-8;
 
-RigidBodySimulation Body(uint64_t seed) {
+// Rotation noise beside white and random walk: none, a Gauss-Markov term per axis (the fit
+// then chooses GM terms, whose T_c enter nonlinearly), or a sinusoid per axis.
+enum class Extra { kNone, kGaussMarkov, kSinusoid };
+
+RigidBodySimulation Body(uint64_t seed, Extra extra = Extra::kNone) {
   Rng rng(seed);
   RigidBodySimulation sim;
   const int n = 3 + int(seed % 4);
@@ -41,11 +45,17 @@ RigidBodySimulation Body(uint64_t seed) {
   for (int a = 0; a < 3; ++a) {
     sim.rotation[a].h_0 = 2 * std::pow(1e-3 * (a + 1), 2) / kRateHz;  // rad^2 s
     sim.rotation[a].h_m2 = 1e-5 * (a + 1);
+    if (extra == Extra::kGaussMarkov) {
+      // T_c 0.5-4 s and q_c such that the term dominates the curve around T_c.
+      sim.rotation[a].gauss_markov = {{0.03 + 0.03 * rng.Uniform(), 0.3 + 2.7 * rng.Uniform()}};
+    } else if (extra == Extra::kSinusoid) {
+      sim.rotation[a].sinusoids = {{1e-2 * (1 + rng.Uniform()), 0.2 + 2 * rng.Uniform()}};
+    }
     sim.translation[a].h_0 = 2 * std::pow(0.02, 2) / kRateHz;  // mm^2 s
   }
   sim.marker_noise_mm = 0.01;
   sim.rate_hz = kRateHz;
-  sim.frames = kFrames;
+  sim.frames = extra == Extra::kNone ? kFrames : 4 * kFrames;
   sim.seed = 31 * seed + 7;
   return sim;
 }
@@ -113,14 +123,20 @@ double WorstDifference(const AnalysisResult& a, const AnalysisResult& b, std::st
       note(Rel(p.gauss_markov[k].qc, q.gauss_markov[k].qc), x.name + " qc");
       note(Rel(p.gauss_markov[k].tc_s, q.gauss_markov[k].tc_s), x.name + " tc_s");
     }
+    for (size_t k = 0; k < p.sinusoids.size(); ++k) {
+      note(Rel(p.sinusoids[k].amplitude, q.sinusoids[k].amplitude), x.name + " A");
+      note(Rel(p.sinusoids[k].f0_hz, q.sinusoids[k].f0_hz), x.name + " f0_hz");
+    }
   }
   return worst;
 }
 
-TEST(BodyInvariance, FittedModelsUnchangedByGlobalMotionAndRelabelling) {
+// Worst over `seeds` bodies with `extra` rotation noise, in tolerance units; prints it.
+void CheckInvariance(Extra extra, uint64_t seeds, const char* what) {
   double worst_moved = 0, worst_relabelled = 0;
-  for (uint64_t seed = 1; seed <= 16; ++seed) {
-    Recording rec = SimulateRigidBody(Body(seed));
+  int gm_fits = 0, sin_fits = 0;
+  for (uint64_t seed = 1; seed <= seeds; ++seed) {
+    Recording rec = SimulateRigidBody(Body(seed, extra));
     Occlude(rec, seed);
     std::vector<std::string> names;
     for (const MarkerTrack& m : rec.markers) names.push_back(m.label);
@@ -155,6 +171,10 @@ TEST(BodyInvariance, FittedModelsUnchangedByGlobalMotionAndRelabelling) {
     std::rotate(renamed.begin(), renamed.begin() + 1, renamed.end());
 
     const AnalysisResult base = AnalyzeBody(rec, names);
+    for (const ChannelResult& c : base.channels) {
+      gm_fits += c.fit && c.fit->gm > 0;
+      sin_fits += c.fit && c.fit->sin > 0;
+    }
     std::string where;
     const double dm = WorstDifference(base, AnalyzeBody(moved, names), &where);
     EXPECT_LE(dm, 1.0) << "seed " << seed << " moved: " << where;
@@ -164,9 +184,29 @@ TEST(BodyInvariance, FittedModelsUnchangedByGlobalMotionAndRelabelling) {
     worst_relabelled = std::max(worst_relabelled, dr);
   }
   std::printf(
-      "worst difference in tolerance units (curves 1e-9, fit 1e-8): moved %.3f, "
-      "relabelled %.3f\n",
-      worst_moved, worst_relabelled);
+      "%s: worst difference in tolerance units (curves 1e-9, fit 1e-8): moved %.3f, "
+      "relabelled %.3f; %d channel fits with GM terms, %d with sinusoids\n",
+      what, worst_moved, worst_relabelled, gm_fits, sin_fits);
+  if (extra == Extra::kGaussMarkov) {
+    EXPECT_GE(gm_fits, int(seeds)) << "too few GM fits to test";
+  }
+  if (extra == Extra::kSinusoid) {
+    EXPECT_GE(sin_fits, int(seeds)) << "too few sinusoid fits to test";
+  }
+}
+
+TEST(BodyInvariance, FittedModelsUnchangedByGlobalMotionAndRelabelling) {
+  CheckInvariance(Extra::kNone, 16, "white + random walk");
+}
+
+// The fit's T_c enter nonlinearly: invariance needs the refinement to converge to round-off,
+// which needs GaussMarkovAvar smooth to round-off and its T_c slope exact (noise_model_test).
+TEST(BodyInvariance, FittedGaussMarkovTermsUnchangedByGlobalMotionAndRelabelling) {
+  CheckInvariance(Extra::kGaussMarkov, 10, "with Gauss-Markov terms");
+}
+
+TEST(BodyInvariance, FittedSinusoidsUnchangedByGlobalMotionAndRelabelling) {
+  CheckInvariance(Extra::kSinusoid, 10, "with sinusoids");
 }
 
 }  // namespace

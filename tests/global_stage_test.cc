@@ -3,7 +3,8 @@
 // 5.09 against sa-aco's 4.60) and the Bonita y1 row (three GM terms; before the joint refinement
 // of docs/method.md §4.3 the default reached 7.36 against sa-aco's 3.97 at seed 1), the default
 // solver's GLS objective is within 0.1 % of the lowest that sa-aco reaches with 5 seeds on the
-// same curve and forced structure. Seeds 1-3, which bench/fit_global also runs by default.
+// same curve and forced structure (less kDropPenalty a power law the default dropped and sa-aco
+// kept). Seeds 1-3, which bench/fit_global also runs by default.
 
 #include "study/global_stage.h"
 
@@ -38,9 +39,12 @@ TEST(GlobalStage, DefaultWithinATenthPercentOfSaAcoOnThreeGmRows) {
   }
   RunGlobalCases(cases, o);
   for (const GlobalCase& c : cases) {
-    std::printf("%s seed %llu: default %.6g, sa-aco best %.6g, ratio %.5f (T_c%s / %s)\n",
-                c.row->name.c_str(), static_cast<unsigned long long>(c.seed), c.def_objective,
-                c.best_saaco, c.ratio(), c.def_tc.c_str(), c.saaco_tc.c_str());
+    std::printf(
+        "%s seed %llu: default %.6g (%d parameters), sa-aco best %.6g (%d), ratio %.5f "
+        "(T_c%s / %s)\n",
+        c.row->name.c_str(), static_cast<unsigned long long>(c.seed), c.def_objective,
+        c.def_parameters, c.best_saaco, c.saaco_parameters, c.ratio(), c.def_tc.c_str(),
+        c.saaco_tc.c_str());
     EXPECT_TRUE(c.note.empty()) << c.note;
     EXPECT_LE(c.ratio(), kAllowedObjectiveRatio) << c.row->name << " seed " << c.seed;
   }

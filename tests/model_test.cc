@@ -5,7 +5,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <map>
 
 #include "mocapnoise/error.h"
@@ -110,6 +112,81 @@ TEST(NoiseModel, ClosedFormIdentities) {
   EXPECT_LT(SinusoidAvar(2.0 / 0.05, 0.05, cont), 1e-30);
   EXPECT_NEAR(SinusoidAvar(0.3710 / 2.0, 2.0, cont), 0.52506, 1e-4);
   EXPECT_NEAR(SinusoidAvar(3.0 / 120, 15, s) / SinusoidAvar(3.0 / 120, 15, cont), 1.0530, 5e-4);
+}
+
+// The AR(1) Allan variance from its definition, (1/(2 m^2)) E[(sum of the second m samples -
+// sum of the first m)^2] = (1/(2 m^2)) sum_ij h_i h_j R(|i - j|), R(k) = (Tc/2) phi^k, summed in
+// long double: an independent check of GaussMarkovAvar's closed form. The sum cancels to
+// ~(tau/Tc)^2 of its terms, so it is a reference only where tau/Tc is not small.
+double DirectGaussMarkovAvar(int m, double tau0, double tc) {
+  const long double phi = std::exp(-static_cast<long double>(tau0) / tc);
+  long double sum = 0;
+  for (int i = 0; i < 2 * m; ++i) {
+    for (int j = 0; j < 2 * m; ++j) {
+      const int hi = i < m ? -1 : 1, hj = j < m ? -1 : 1;
+      sum += hi * hj * std::pow(phi, std::abs(i - j));
+    }
+  }
+  return static_cast<double>(sum * tc / 2 / (2.0L * m * m));
+}
+
+TEST(NoiseModel, SampledGaussMarkovIsTheAr1AllanVarianceToRoundOff) {
+  ModelGrid s;  // 120 Hz
+  double worst = 0;
+  for (int m : {1, 2, 3, 5, 8, 16, 40}) {
+    for (double tc_over_tau0 : {0.01, 0.2, 0.5, 1.0, 1.3, 3.0, 10.0, 40.0}) {
+      const double tc = tc_over_tau0 * s.tau0_s;
+      const double ours = GaussMarkovAvar(m * s.tau0_s, tc, s);
+      const double direct = DirectGaussMarkovAvar(m, s.tau0_s, tc);
+      worst = std::max(worst, std::abs(ours / direct - 1));
+      EXPECT_NEAR(ours / direct, 1.0, 1e-13) << "m " << m << " Tc/tau0 " << tc_over_tau0;
+    }
+  }
+  std::printf("worst relative difference from the direct sum: %.2e\n", worst);
+  // Tc >> tau: the random walk it tends to, less its first-order correction (the direct forms
+  // lost up to 3 % here to cancellation): (tau0/m) (1/6 + m^2/3 - m^3 a / 4), a = tau0/Tc.
+  for (int m : {1, 2, 10, 100}) {
+    for (double a : {1e-10, 1e-9}) {  // (m a)^2, the next order, below 1e-14
+      const double first_order = s.tau0_s / m * (1.0 / 6 + m * m / 3.0 - m * m * m * a / 4);
+      EXPECT_NEAR(GaussMarkovAvar(m * s.tau0_s, s.tau0_s / a, s) / first_order, 1.0, 1e-13)
+          << "m " << m << " a " << a;
+    }
+  }
+}
+
+// Richardson-extrapolated central differences in ln p of f (p = T_c or f0): error O(h^4),
+// h = 1e-3 / `cycles` (a sinusoid's AVAR turns over ~f0 tau times per unit of ln f0).
+template <typename F>
+double LogSlope(F f, double p, double cycles = 1) {
+  const double h = 1e-3 / std::max(1.0, cycles);
+  auto d = [&](double h) { return (f(p * std::exp(h)) - f(p * std::exp(-h))) / (2 * h); };
+  return (4 * d(h) - d(2 * h)) / 3;
+}
+
+TEST(NoiseModel, TermSlopesMatchDifferencesAcrossForms) {
+  ModelGrid s, cont;
+  cont.form = TermForm::kContinuous;
+  for (const ModelGrid* g : {&s, &cont}) {
+    for (double tau : {1.0 / 120, 2.0 / 120, 5.0 / 120, 0.1, 1.0, 30.0, 1000.0}) {
+      for (double tc : {1e-3, 0.01, 0.1, 1.0, 10.0, 300.0, 1e5}) {
+        const double want = LogSlope([&](double t) { return GaussMarkovAvar(tau, t, *g); }, tc);
+        const double got = GaussMarkovAvarDlnTc(tau, tc, *g);
+        EXPECT_NEAR(got, want, 1e-8 * std::max(std::abs(want), GaussMarkovAvar(tau, tc, *g)))
+            << "GM tau " << tau << " Tc " << tc;
+      }
+      for (double f0 : {0.013, 0.2, 1.0, 7.3, 29.0}) {
+        const double want =
+            LogSlope([&](double f) { return SinusoidAvar(tau, f, *g); }, f0, M_PI * f0 * tau);
+        const double got = SinusoidAvarDlnF0(tau, f0, *g);
+        // Near its zeros (f0 tau whole) the slope is 0 and the differences ~1e-14: against
+        // the envelope A^2 / (pi f0 tau)^2 there (the slope itself is ~pi f0 tau of that).
+        const double x = M_PI * f0 * tau;
+        const double tolerance = 1e-7 * std::max(std::abs(want), SinusoidAvar(tau, f0, *g)) +
+                                 1e-9 * std::min(1.0, 1 / (x * x));
+        EXPECT_NEAR(got, want, tolerance) << "sinusoid tau " << tau << " f0 " << f0;
+      }
+    }
+  }
 }
 
 TEST(NoiseModel, InvalidModelsAreRejected) {

@@ -35,6 +35,7 @@ void RunGlobalCase(GlobalCase& c, const StudyOptions& o) {
   try {
     const FitResult d = FitNoiseModel(fd, fo, nullptr);
     c.def_objective = d.summary.objective;
+    c.def_parameters = d.summary.parameters;
     c.def_deviance = d.summary.deviance;
     c.def_seconds = d.summary.seconds;
     c.def_tc = Tcs(d);
@@ -46,6 +47,7 @@ void RunGlobalCase(GlobalCase& c, const StudyOptions& o) {
       const FitResult r = FitNoiseModel(fd, so, nullptr);
       if (r.summary.usable() && r.summary.objective < c.best_saaco) {
         c.best_saaco = r.summary.objective;
+        c.saaco_parameters = r.summary.parameters;
         c.best_saaco_deviance = r.summary.deviance;
         c.saaco_tc = Tcs(r);
       }

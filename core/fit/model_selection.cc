@@ -103,6 +103,18 @@ void DropPowerLawsByObjective(Problem& P, StructureFit& f, const Theta& seeds) {
   if (dropped) {
     f.eval = std::move(base);
     RefineJointly(P, seeds, nullptr, &f);
+    // Without the dropped terms the correlation times may belong in another basin: the
+    // global stage again, on the reduced columns, and the lower of the two.
+    if (f.structure.gm > 0) {
+      Theta st_seeds;
+      st_seeds.f0_hz = f.theta.f0_hz;
+      FitOptions o;
+      StructureFit again = VarproFit(P, f.structure, st_seeds, o, nullptr);
+      again.excluded = P.excluded();
+      if (std::isfinite(again.eval.objective) && again.eval.objective < f.eval.objective) {
+        f = std::move(again);
+      }
+    }
   }
 }
 

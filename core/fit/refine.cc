@@ -32,14 +32,14 @@ constexpr double kInitialStep = 0.05;
 // the log amplitudes is ~1e-6 from the minimum (Q's curvature there is the EDF, 1e2-1e4), so
 // two curves equal to 1e-11 could give amplitudes 1e-5 apart. Newton steps on the residuals
 // take it to round-off: a result then depends on the curve, not on where BOBYQA stopped.
-constexpr int kNewtonIterations = 40;
+constexpr int kNewtonIterations = 60;
+constexpr int kMarquardtIterations = 12;  // then Newton steps
 constexpr double kNewtonStepTol = 1e-12;  // |step| in the log parameters
-constexpr double kDifferenceStep = 1e-6;  // central differences of the residuals
 constexpr double kInitialDamping = 1e-6;  // Marquardt's lambda, relative to diag(J^T J)
 constexpr double kMaxDamping = 1e12;
 constexpr double kHessianStep = 1e-4;  // central differences of the gradient
-// Newton steps are taken while each shrinks the gradient, is under kContraction of the step
-// before, and Q stays within kFlatQ (relative) of its value.
+// A Newton step is taken when it lowers Q or, where Q is flat to round-off (within kFlatQ
+// relative), when it shrinks the gradient and is under kContraction of the step before.
 constexpr double kContraction = 0.9;
 constexpr double kFlatQ = 1e-10;
 
@@ -112,9 +112,10 @@ bool Residuals(Context& ctx, const double* x, std::vector<double>* z) {
   return true;
 }
 
-// d(residual_i)/dx_k at x: the amplitudes' columns exactly (M is linear in exp(x_k)), the
-// nonlinear parameters' by central differences of the model; through the deviance residual's
-// derivative and the whitening.
+// d(residual_i)/dx_k at x, exactly: the amplitudes' columns (M is linear in exp(x_k)), the
+// T_c and f0 slopes in closed form (GaussMarkovAvarDlnTc, SinusoidAvarDlnF0); through the
+// deviance residual's derivative and the whitening. (Central differences of the model kept
+// ~1e-10 of it: a floor under the gradient that left fits 1e-7 apart for equal curves.)
 bool Jacobian(Context& ctx, const std::vector<double>& x, Eigen::MatrixXd* jac) {
   Problem& P = *ctx.problem;
   const size_t dim = x.size(), n = size_t(P.n());
@@ -130,24 +131,30 @@ bool Jacobian(Context& ctx, const std::vector<double>& x, Eigen::MatrixXd* jac) 
     dd_dm[i] = DevianceResidualSlope(P.edf()[i], r) * (-r / model[i]);
   }
   jac->resize(Eigen::Index(n), Eigen::Index(dim));
-  std::vector<double> column(n), xp = x;
+  // The GM columns' T_c slopes in closed form: x holds ln T_1 and ln(T_k / T_k-1), so
+  // coordinate k moves ln T_j for every j >= k.
+  const size_t gm = th.tc_s.size(), first_gm = cols.size() - gm - th.f0_hz.size();
+  std::vector<std::vector<double>> slopes(gm, std::vector<double>(n));
+  for (size_t j = 0; j < gm; ++j) {
+    for (size_t i = 0; i < n; ++i) {
+      slopes[j][i] = c[first_gm + j] * GaussMarkovAvarDlnTc(P.tau_s()[i], th.tc_s[j], P.grid());
+    }
+  }
+  std::vector<double> column(n);
   for (size_t k = 0; k < dim; ++k) {
     if (k < ctx.active.size()) {
       const size_t j = ctx.active[k];
       for (size_t i = 0; i < n; ++i) column[i] = c[j] * cols[j][i];
+    } else if (k - ctx.active.size() < gm) {
+      std::fill(column.begin(), column.end(), 0.0);
+      for (size_t j = k - ctx.active.size(); j < gm; ++j) {
+        for (size_t i = 0; i < n; ++i) column[i] += slopes[j][i];
+      }
     } else {
-      const double h = kDifferenceStep * std::max(1.0, std::abs(x[k]));
-      Theta tp, tm;
-      std::vector<double> cp, cm;
-      xp[k] = x[k] + h;
-      Split(ctx, xp.data(), &tp, &cp);
-      const std::vector<double> up = P.ModelFor(tp, cp);
-      xp[k] = x[k] - h;
-      Split(ctx, xp.data(), &tm, &cm);
-      const std::vector<double> down = P.ModelFor(tm, cm);
-      xp[k] = x[k];
-      for (size_t i = 0; i < n; ++i) column[i] = (up[i] - down[i]) / (2 * h);
-      P.Columns(th);  // ModelFor reuses the column buffer
+      const size_t j = k - ctx.active.size() - gm;  // x holds ln f0_j
+      for (size_t i = 0; i < n; ++i) {
+        column[i] = c[first_gm + gm + j] * SinusoidAvarDlnF0(P.tau_s()[i], th.f0_hz[j], P.grid());
+      }
     }
     for (size_t i = 0; i < n; ++i) column[i] *= dd_dm[i];
     P.Whiten(column);
@@ -196,8 +203,8 @@ double SumOfSquares(const std::vector<double>& z) {
   return q;
 }
 
-// Projected Levenberg-Marquardt from x within [lo, hi]: coordinates on a bound whose gradient
-// points out of the box stay there.
+// Projected Levenberg-Marquardt from x within [lo, hi], then damped Newton steps: coordinates
+// on a bound whose gradient points out of the box stay there.
 void NewtonFinish(Context& ctx, const std::vector<double>& lo, const std::vector<double>& hi,
                   std::vector<double>* x) {
   const size_t dim = x->size();
@@ -205,10 +212,11 @@ void NewtonFinish(Context& ctx, const std::vector<double>& lo, const std::vector
   if (!Residuals(ctx, x->data(), &z)) return;
   const size_t n = z.size();
   double q = SumOfSquares(z);
-  double lambda = kInitialDamping;
+  double lambda = kInitialDamping;  // Marquardt's; relative to diag(J^T J)
+  double mu = 0;                    // the Newton phase's; relative to |diag(H)|
   Eigen::MatrixXd jac;
   double previous_step = std::numeric_limits<double>::infinity();
-  bool newton = false;  // after Marquardt stalls: undamped steps while they contract
+  bool newton = false;
   for (int it = 0; it < kNewtonIterations; ++it) {
     if (ctx.sink && ctx.sink->Cancelled()) return;
     if (!Jacobian(ctx, *x, &jac)) return;
@@ -228,16 +236,19 @@ void NewtonFinish(Context& ctx, const std::vector<double>& lo, const std::vector
       jf.col(a) = jac.col(free[size_t(a)]);
       gf(a) = g(free[size_t(a)]);
     }
-    Eigen::MatrixXd jtj = jf.transpose() * jf;
+    Eigen::MatrixXd curvature = jf.transpose() * jf;
     // Gauss-Newton leaves out sum r_i d2r_i, which with O(1) deviance residuals at the long
-    // taus can make its steps circle the minimum instead of converging; the Newton phase uses
-    // the Hessian of Q/2 from central differences of the exact-amplitude gradient instead.
-    if (newton && !HalfHessian(ctx, *x, free, &jtj)) return;
+    // taus makes its steps converge linearly (slowly where a T_c is weakly determined); the
+    // Newton phase uses the Hessian of Q/2 from central differences of the exact gradient.
+    if (newton && !HalfHessian(ctx, *x, free, &curvature)) return;
     bool accepted = false;
-    while (!accepted && lambda <= kMaxDamping) {
-      Eigen::MatrixXd a = jtj;
-      const double damping = newton ? 0.0 : lambda;
-      for (Eigen::Index k = 0; k < nf; ++k) a(k, k) += damping * std::max(jtj(k, k), 1e-300);
+    for (;;) {
+      const double damping = newton ? mu : lambda;
+      if (damping > kMaxDamping) break;
+      Eigen::MatrixXd a = curvature;
+      for (Eigen::Index k = 0; k < nf; ++k) {
+        a(k, k) += damping * std::max(std::abs(curvature(k, k)), 1e-300);
+      }
       const Eigen::VectorXd step = a.ldlt().solve(-gf);
       trial = *x;
       double moved = 0;
@@ -251,38 +262,51 @@ void NewtonFinish(Context& ctx, const std::vector<double>& lo, const std::vector
         if (newton || lambda <= kInitialDamping) return;  // converged
         break;                                            // only damping keeps the steps this small
       }
-      if (!Residuals(ctx, trial.data(), &zp)) {
-        if (newton) return;
-        lambda *= 10;
-        continue;
-      }
-      const double qp = SumOfSquares(zp);
-      if (newton) {
+      bool better = Residuals(ctx, trial.data(), &zp);
+      const double qp = better ? SumOfSquares(zp) : q;
+      if (better && newton && !(qp < q)) {
         // Q is flat to round-off here; the gradient says whether x still moves towards the
-        // stationary point: each step must shrink it (and the steps with it).
+        // stationary point: the step must shrink it, and be shorter than the one before.
         Eigen::VectorXd gt;
-        if (!Gradient(ctx, trial, &gt) || qp > q * (1 + kFlatQ)) return;
-        double before = 0, after = 0;
-        for (Eigen::Index k : free) {
-          before += g(k) * g(k);
-          after += gt(k) * gt(k);
+        better = Gradient(ctx, trial, &gt) && qp <= q * (1 + kFlatQ) &&
+                 moved < kContraction * previous_step;
+        if (better) {
+          double before = 0, after = 0;
+          for (Eigen::Index k : free) {
+            before += g(k) * g(k);
+            after += gt(k) * gt(k);
+          }
+          better = after < before;
         }
-        if (!(after < before) || !(moved < kContraction * previous_step)) return;
-        previous_step = moved;
-      } else if (!(qp < q)) {
-        lambda *= 10;
+      } else if (better) {
+        better = qp < q;
+      }
+      if (!better) {
+        if (newton) {
+          mu = mu == 0 ? kInitialDamping : 10 * mu;
+        } else {
+          lambda *= 10;
+        }
         continue;
       }
       *x = trial;
       z = zp;
       q = qp;
-      lambda = std::max(lambda / 10, 1e-12);
+      previous_step = moved;
+      if (newton) {
+        mu = mu <= kInitialDamping ? 0 : mu / 10;
+      } else {
+        lambda = std::max(lambda / 10, 1e-12);
+      }
       accepted = true;
+      break;
     }
-    if (!accepted) {  // Marquardt can no longer lower Q: finish with Newton steps
-      if (newton) return;
+    // Marquardt hands over to Newton when it can no longer lower Q or has had its iterations.
+    if (!newton && (!accepted || it + 1 >= kMarquardtIterations)) {
       newton = true;
-      lambda = kInitialDamping;  // the step loop runs only while lambda <= kMaxDamping
+      previous_step = std::numeric_limits<double>::infinity();
+    } else if (!accepted) {
+      return;
     }
   }
 }

@@ -82,5 +82,10 @@ double VioletAvar(double tau_s, const ModelGrid& grid);                    // pe
 double DriftAvar(double tau_s, const ModelGrid& grid);                     // per unit R^2
 double GaussMarkovAvar(double tau_s, double tc_s, const ModelGrid& grid);  // per unit q_c^2
 double SinusoidAvar(double tau_s, double f0_hz, const ModelGrid& grid);    // per unit A^2
+// d GaussMarkovAvar / d ln T_c, in closed form (a fit's Jacobian; accurate to a few ulp of
+// GaussMarkovAvar, where central differences keep ~1e-10 of it).
+double GaussMarkovAvarDlnTc(double tau_s, double tc_s, const ModelGrid& grid);
+// d SinusoidAvar / d ln f0, in closed form.
+double SinusoidAvarDlnF0(double tau_s, double f0_hz, const ModelGrid& grid);
 
 }  // namespace mocapnoise
