@@ -8,6 +8,7 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <cstdio>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -279,8 +280,9 @@ TEST(PoseGaps, AQuaternionTooLargeToNormaliseIsSaidSo) {
   size_t qw = row;
   for (int f = 0; f < 4; ++f) qw = text.find(',', qw) + 1;
   text.replace(qw, text.find(',', qw) - qw, "1e300");
-  ExpectError(text, "line 7",
-              {"a quaternion of body 'B'", "a norm too large to compute", "a component of 1e+300"});
+  ExpectError(
+      text, "line 7",
+      {"a unit quaternion of body 'B'", "a norm too large to compute", "a component of 1e+300"});
   EXPECT_EQ(std::string::npos, [&] {
     try {
       Read(text);
@@ -289,6 +291,37 @@ TEST(PoseGaps, AQuaternionTooLargeToNormaliseIsSaidSo) {
     }
     return size_t{0};
   }());
+}
+
+// A quaternion whose norm is not 1 within 0.01 is a wrong column or unit, not rounding: refused
+// at its line with its norm (normalising it would analyse whatever the columns hold).
+TEST(PoseGaps, AQuaternionFarFromUnitNormIsRefusedAtItsLine) {
+  for (const double factor : {2.0, 0.5, 1.02, 0.985}) {
+    std::string text = QuaternionCsv(0, 0, {}, 3);
+    const size_t row = text.find("\n0.05,") + 1;  // frame 6, line 7
+    size_t at = row;
+    for (int f = 0; f < 4; ++f) at = text.find(',', at) + 1;  // B.qw, the first quaternion column
+    const size_t end = text.find('\n', at);                   // qw, qx, qy, qz end the row
+    std::string scaled, cell;
+    std::istringstream cells(text.substr(at, end - at));
+    while (std::getline(cells, cell, ',')) {
+      scaled += (scaled.empty() ? "" : ",") + std::to_string(std::stod(cell) * factor);
+    }
+    text.replace(at, end - at, scaled);
+    ExpectError(
+        text, "line 7",
+        {"a unit quaternion of body 'B'", "norm within 0.01 of 1", "not a unit quaternion"});
+  }
+  // Rounding in an export passes (and is normalised).
+  for (const double factor : {1.004, 0.996}) {
+    std::string text = QuaternionCsv(0, 0, {}, 3);
+    const size_t row = text.find("\n0.05,") + 1;
+    size_t at = row;
+    for (int f = 0; f < 4; ++f) at = text.find(',', at) + 1;
+    const size_t next = text.find(',', at);
+    text.replace(at, next - at, std::to_string(std::stod(text.substr(at, next - at)) * factor));
+    EXPECT_NO_THROW(Read(text)) << factor;
+  }
 }
 
 // --resample: Euler angles are averaged as rotations (quaternion cell means), so a row with

@@ -239,6 +239,10 @@ double ScaleOf(const PoseColumns& pc, const PoseGroup& g, const char* role, bool
   return s;
 }
 
+// How far from 1 a quaternion's norm may be (it is normalised): rounding in an export, not a
+// wrong column or unit.
+constexpr double kQuaternionNormTolerance = 0.01;
+
 // The rotation of frame k written as a matrix: projected onto SO(3), NaN when blank.
 RotationMatrix MatrixRotation(const PoseColumns& pc, const std::string& body, const PoseGroup& g,
                               size_t k) {
@@ -267,17 +271,20 @@ RotationMatrix QuaternionRotation(const PoseColumns& pc, const std::string& body
   const double w = pc.Value(g, "qw", k), x = pc.Value(g, "qx", k), y = pc.Value(g, "qy", k),
                z = pc.Value(g, "qz", k);
   const RotationMatrix r = RotationFromQuaternion(w, x, y, z);
-  if (std::isnan(r[0])) {  // finite components: a norm below 1e-6, or one too large to square
-    const double norm = std::sqrt(w * w + x * x + y * y + z * z);
+  const double norm = std::sqrt(w * w + x * x + y * y + z * z);
+  // Exports round a unit quaternion (norm 1 within ~1e-4); a norm further off is a wrong column
+  // or unit, as a matrix that is not orthonormal within 0.01 is (MatrixRotation).
+  if (std::isnan(r[0]) || !(std::abs(norm - 1) <= kQuaternionNormTolerance)) {
     const double largest = std::max({std::abs(w), std::abs(x), std::abs(y), std::abs(z)});
-    throw InputError(
-        pc.name, pc.Row(k),
-        "a quaternion of body '" + body + "' in " + pc.Columns(g, kQuaternion) +
-            " (any finite, non-zero norm; it is normalised)",
-        (std::isfinite(norm) ? "zero norm (" + util::FormatNumber("%.3g", norm) + "): no rotation"
-                             : "a norm too large to compute (a component of " +
-                                   util::FormatNumber("%.3g", largest) + ")") +
-            pc.RowWords(k));
+    const std::string got =
+        !std::isfinite(norm) ? "a norm too large to compute (a component of " +
+                                   util::FormatNumber("%.3g", largest) + ")"
+        : std::isnan(r[0]) ? "zero norm (" + util::FormatNumber("%.3g", norm) + "): no rotation"
+                           : "norm " + util::FormatNumber("%.6g", norm) + ", not a unit quaternion";
+    throw InputError(pc.name, pc.Row(k),
+                     "a unit quaternion of body '" + body + "' in " + pc.Columns(g, kQuaternion) +
+                         " (w, x, y, z; norm within 0.01 of 1, then normalised)",
+                     got + pc.RowWords(k));
   }
   return r;
 }
