@@ -308,6 +308,35 @@ TEST(ChannelOutcome, ADeadChannelIsReportedAndTheRestAnalysed) {
   r = Analyze(rec, spec, sink);
   EXPECT_EQ(r.channels[0].status, ChannelStatus::kTooShortToFit);
   EXPECT_FALSE(r.channels[0].curves.empty());
+  EXPECT_NE(r.channels[0].reason.find("256 valid samples"), std::string::npos);
+  // Enough valid samples but scattered gaps: the reason is the gaps, with the longest run.
+  {
+    Recording gappy = rec;
+    gappy.frames = 6000;
+    std::mt19937_64 rng(5);
+    std::normal_distribution<double> normal(0.0, 0.01);
+    MarkerTrack& a = gappy.markers[0];
+    a.x.resize(6000);
+    a.y.resize(6000);
+    a.z.resize(6000);
+    a.flags.assign(6000, kSampleValid);
+    for (size_t k = 0; k < 6000; ++k) {
+      a.x[k] = normal(rng);
+      a.y[k] = normal(rng);
+      a.z[k] = normal(rng);
+      if (k % 10 == 9) {  // every tenth frame occluded: runs of 9 samples
+        a.x[k] = a.y[k] = a.z[k] = NAN;
+        a.flags[k] = 0;
+      }
+    }
+    r = Analyze(gappy, spec, sink);
+    ASSERT_EQ(r.channels[0].status, ChannelStatus::kTooShortToFit) << r.channels[0].reason;
+    EXPECT_NE(r.channels[0].reason.find("gaps leave"), std::string::npos) << r.channels[0].reason;
+    EXPECT_NE(r.channels[0].reason.find("5400 of 6000 samples are valid"), std::string::npos)
+        << r.channels[0].reason;
+    EXPECT_NE(r.channels[0].reason.find("longest gap-free run is 9 samples"), std::string::npos)
+        << r.channels[0].reason;
+  }
   // No usable channel at all is an error naming the reasons.
   spec.channels = {"B.x"};
   EXPECT_THROW(Analyze(rec, spec, sink), InputError);

@@ -107,6 +107,17 @@ HampelOptions ChannelHampel(const Recording& rec, const std::vector<double>& val
   return h;
 }
 
+// The longest stretch of samples with no gap inside (phase intervals).
+int64_t LongestGapFreeRun(const PhaseData& d) {
+  if (!d.has_gaps()) return std::max<int64_t>(0, d.phase_points() - 1);
+  int64_t best = 0, run = 0;
+  for (int64_t i = 0; i + 1 < d.phase_points(); ++i) {
+    run = d.SpanOk(i, i + 1) ? run + 1 : 0;
+    best = std::max(best, run);
+  }
+  return best;
+}
+
 // The fit of one channel's octave curve (docs/method.md §3), or its status when it is too short.
 void FitChannel(const AnalysisSpec& spec, const CurveOptions& curve_options, const PhaseData& data,
                 const std::optional<PsdResult>& psd, double tau0, NoiseIdCache* ids,
@@ -131,6 +142,16 @@ void FitChannel(const AnalysisSpec& spec, const CurveOptions& curve_options, con
     ch.reason = "too short to fit: " + std::to_string(fd.tau_s.size()) + " octave taus from " +
                 std::to_string(ch.valid) +
                 " valid samples (a fit needs 7 up to N/4, i.e. 256 valid samples)";
+    // Enough samples, but scattered: each tau's terms need 2m gap-free samples.
+    if (ch.valid >= 256 && data.has_gaps()) {
+      const int64_t run = LongestGapFreeRun(data);
+      ch.reason = "too short to fit: gaps leave " + std::to_string(fd.tau_s.size()) +
+                  " octave taus with terms although " + std::to_string(ch.valid) + " of " +
+                  std::to_string(ch.samples) + " samples are valid: the longest gap-free run is " +
+                  std::to_string(run) +
+                  " samples, and an octave tau of m samples needs runs of 2m (a fit needs 7 "
+                  "octave taus, m up to 64)";
+    }
     return;
   }
   FitOptions fo = *spec.fit;
