@@ -81,8 +81,10 @@ int main(int argc, char** argv) {
                 c.row->name.c_str(), static_cast<unsigned long long>(c.seed), c.gm, c.sin,
                 c.def_objective, c.best_saaco, ratio, c.def_deviance, c.best_saaco_deviance,
                 c.def_seconds, c.saaco_seconds, c.note.c_str());
-    if (!c.ok())
-      std::printf("    T_c default:%s; sa-aco:%s\n", c.def_tc.c_str(), c.saaco_tc.c_str());
+    if (!c.ok()) {
+      std::printf("    T_c default:%s; sa-aco:%s; parameters %d / %d\n", c.def_tc.c_str(),
+                  c.saaco_tc.c_str(), c.def_parameters, c.saaco_parameters);
+    }
   }
   std::printf("%zu recordings; worst default / best sa-aco objective %.5f; %d above %.3f\n",
               cases.size(), worst, failed, kAllowedObjectiveRatio);
