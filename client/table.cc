@@ -57,12 +57,14 @@ void WritePhysical(const json& p, const std::string& u, const json& units, std::
   }
 }
 
-// ", detectability D" (with "marginal" below 5 standard errors) for the fit term `name`.
+// ", detectability D" for the fit term `name`, read as the README reads it: "marginal" from 2
+// to 5 standard errors, "not seen" below 2.
 std::string Detectability(const json& f, const std::string& name) {
   for (const json& c : f.value("terms", json::array())) {
     if (c.value("name", "") != name || !c["detectability"].is_number()) continue;
     const double d = c["detectability"].get<double>();
-    return "   detectability " + Num(c["detectability"], 3) + (d < 5 ? " (marginal)" : "");
+    const char* reading = d < 2 ? " (not seen)" : d < 5 ? " (marginal)" : "";
+    return "   detectability " + Num(c["detectability"], 3) + reading;
   }
   return "";
 }

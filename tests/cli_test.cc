@@ -339,6 +339,22 @@ TEST(CliFit, SimulateAnalyzeFitRoundTrip) {
     EXPECT_TRUE(c.contains("kind") && c.contains("detectability") && c.contains("parameters"));
     for (const auto& p : c["parameters"]) EXPECT_EQ(p["ci95"].size(), 2u) << c["name"];
   }
+  // The table reads each detectability as the README does: below 2 not seen, 2-5 marginal.
+  CliRun t = RunCli("analyze " + c3d + " --channels M1.x,M1.y,M1.z --fit auto");
+  ASSERT_EQ(t.exit_code, 0) << t.err;
+  std::istringstream lines(t.out);
+  int labelled = 0;
+  for (std::string line; std::getline(lines, line);) {
+    const size_t at = line.find("detectability ");
+    if (at == std::string::npos) continue;
+    const double d = std::stod(line.substr(at + 14));
+    const bool not_seen = line.find("(not seen)") != std::string::npos;
+    const bool marginal = line.find("(marginal)") != std::string::npos;
+    EXPECT_EQ(not_seen, d < 2) << line;
+    EXPECT_EQ(marginal, d >= 2 && d < 5) << line;
+    ++labelled;
+  }
+  EXPECT_GT(labelled, 0) << t.out;
   // GLS weights: the p-value comes from the whitened GLS objective (docs/method.md §10), and
   // structures_tried keeps bic (deviance + p ln n) beside the score the selection ranked by.
   EXPECT_EQ(fit["goodness_of_fit"]["statistic"], "gls_objective");
