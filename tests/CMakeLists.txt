@@ -59,6 +59,7 @@ mocapnoise_test(body_test SOURCES body_test.cc LIBS mocapnoise_core Eigen3::Eige
 target_include_directories(body_test PRIVATE ${PROJECT_SOURCE_DIR}/core)
 mocapnoise_test(body_recovery_test SOURCES body_recovery_test.cc LIBS mocapnoise_core Eigen3::Eigen)
 mocapnoise_test(body_invariance_test SOURCES body_invariance_test.cc LIBS mocapnoise_core Eigen3::Eigen)
+mocapnoise_test(weak_term_interval_test SOURCES weak_term_interval_test.cc LIBS mocapnoise_core)
 mocapnoise_test(pose_input_test SOURCES pose_input_test.cc LIBS mocapnoise_core Eigen3::Eigen)
 mocapnoise_test(pose_gaps_test SOURCES pose_gaps_test.cc LIBS mocapnoise_core Eigen3::Eigen)
 mocapnoise_test(body_rigidity_test SOURCES body_rigidity_test.cc LIBS mocapnoise_core Eigen3::Eigen)

@@ -3,6 +3,7 @@
 #include "fit/asymptotic.h"
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -18,25 +19,25 @@ constexpr double kZ95 = 1.959963984540054;
 // Power laws (columns 0 .. kLongTauPowerLaws - 1: random walk, flicker) that stay free at zero
 // in the covariance: they are the ones a long-T_c Gauss-Markov term trades against.
 constexpr size_t kLongTauPowerLaws = 2;
-// Step in log T_c / log f0 for the central difference of a column.
-constexpr double kLogStep = 1e-4;
+// A fitted power law below this detectability ("not seen", README) gets a linear interval,
+// [max(0, c - 1.96 sigma), c + 1.96 sigma]: in log form its sigma of tens to hundreds gave
+// intervals like [1e-133, 1e120].
+constexpr double kLinearBelowDetectability = 2.0;
 // An absent long-T_c Gauss-Markov term at tc_hi / kMinTcRatio (about tau_max / 6) stays free at
 // zero too: its rising q_c^2 tau / 3 is what a random walk absorbs when the selection misses
 // such a term (bench/fit_study: h_m2 biased up 20-300 % beside missed 280-2000 s terms).
 constexpr double kPhantomTcBelowHi = kMinTcRatio;
 
-// dM / d log(theta) of the column that theta enters, times its amplitude.
+// dM / d log(theta) of the column that theta enters, times its amplitude, in closed form
+// (the model's slopes, so the intervals are as smooth in the curve as the fit is).
 std::vector<double> NonlinearDerivative(Problem& P, const StructureFit& best, size_t column,
-                                        double* theta) {
-  const double keep = *theta;
-  *theta = keep * std::exp(kLogStep);
-  const std::vector<double> up = P.Columns(best.theta)[column];
-  *theta = keep * std::exp(-kLogStep);
-  const std::vector<double> down = P.Columns(best.theta)[column];
-  *theta = keep;
-  std::vector<double> d(up.size());
-  for (size_t i = 0; i < d.size(); ++i)
-    d[i] = best.eval.c[column] * (up[i] - down[i]) / (2 * kLogStep);
+                                        double theta, bool tc) {
+  std::vector<double> d(static_cast<size_t>(P.n()));
+  for (size_t i = 0; i < d.size(); ++i) {
+    const double tau = P.tau_s()[i];
+    d[i] = best.eval.c[column] * (tc ? GaussMarkovAvarDlnTc(tau, theta, P.grid())
+                                     : SinusoidAvarDlnF0(tau, theta, P.grid()));
+  }
   return d;
 }
 
@@ -62,21 +63,29 @@ Eigen::MatrixXd Covariance(const Eigen::MatrixXd& jac) {
 
 void AddAsymptoticIntervals(Problem& P, const StructureFit& best, bool drift, FitResult* result) {
   const int n = P.n();
-  StructureFit f = best;  // Columns() reads f.theta, which the derivatives perturb
+  const StructureFit& f = best;
+  std::vector<bool> weak(static_cast<size_t>(kPowerLaws));
+  for (size_t j = 0; j < weak.size(); ++j) {
+    weak[j] = f.eval.c[j] > 0 && TermDetectability(P, f, j) < kLinearBelowDetectability;
+  }
   const auto& cols0 = P.Columns(f.theta);
   const size_t p = cols0.size();
   std::vector<std::vector<double>> deriv;  // dM/dphi per parameter
   std::vector<int> amp_index(p, -1);       // parameter of each column's log amplitude
   std::vector<int> zero_index(p, -1);      // parameter of a zero power law's linear amplitude
+  std::vector<int> linear_index(p, -1);    // parameter of a weak power law's linear amplitude
   const size_t gm0 = size_t(P.fixed_columns());
   for (size_t j = 0; j < p; ++j) {
     const bool zero = (j < P.excluded().size() && P.excluded()[j]) || !(f.eval.c[j] > 0);
     // A power law the selection dropped (or NNLS put at zero) stays a free linear amplitude
     // here, so the others' intervals carry what it could have taken from them (§4.6).
     if (zero && j >= kLongTauPowerLaws) continue;
+    const bool linear = !zero && j < weak.size() && weak[j];
     std::vector<double> d(static_cast<size_t>(n));
-    for (int i = 0; i < n; ++i) d[size_t(i)] = (zero ? 1.0 : f.eval.c[j]) * cols0[j][size_t(i)];
-    (zero ? zero_index : amp_index)[j] = int(deriv.size());
+    for (int i = 0; i < n; ++i) {
+      d[size_t(i)] = (zero || linear ? 1.0 : f.eval.c[j]) * cols0[j][size_t(i)];
+    }
+    (zero ? zero_index : linear ? linear_index : amp_index)[j] = int(deriv.size());
     deriv.push_back(std::move(d));
   }
   // The phantom long-T_c term, unless a fitted one is already within kMinTcRatio of it.
@@ -92,11 +101,12 @@ void AddAsymptoticIntervals(Problem& P, const StructureFit& best, bool drift, Fi
   std::vector<int> tc_index, f0_index;
   for (size_t k = 0; k < f.theta.tc_s.size(); ++k) {
     tc_index.push_back(int(deriv.size()));
-    deriv.push_back(NonlinearDerivative(P, f, gm0 + k, &f.theta.tc_s[k]));
+    deriv.push_back(NonlinearDerivative(P, f, gm0 + k, f.theta.tc_s[k], true));
   }
   for (size_t k = 0; k < f.theta.f0_hz.size(); ++k) {
     f0_index.push_back(int(deriv.size()));
-    deriv.push_back(NonlinearDerivative(P, f, gm0 + f.theta.tc_s.size() + k, &f.theta.f0_hz[k]));
+    deriv.push_back(
+        NonlinearDerivative(P, f, gm0 + f.theta.tc_s.size() + k, f.theta.f0_hz[k], false));
   }
   const Eigen::Index q = Eigen::Index(deriv.size());
   Eigen::MatrixXd jac(n, q);
@@ -121,6 +131,10 @@ void AddAsymptoticIntervals(Problem& P, const StructureFit& best, bool drift, Fi
     if (zero_index[j] >= 0) {  // [0, 1.96 sigma] for an amplitude at zero
       const double hi = kZ95 * sigma(zero_index[j]);
       return Interval{0, square_root ? std::sqrt(hi) : hi};
+    }
+    if (linear_index[j] >= 0) {  // a weak power law: linear, clipped at 0
+      const double c = f.eval.c[j], s = kZ95 * sigma(linear_index[j]);
+      return Interval{std::max(0.0, c - s), c + s};
     }
     if (amp_index[j] < 0) return Interval{0, 0};
     const double c = f.eval.c[j];
