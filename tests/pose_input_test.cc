@@ -9,6 +9,7 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <cstdio>
+#include <sstream>
 #include <string>
 #include <utility>
 #include <vector>
@@ -384,6 +385,29 @@ void ExpectInputError(const std::string& text, const std::string& position,
   }
 }
 
+// `text` without the CSV column whose header cell starts with `name`.
+std::string DropColumn(const std::string& text, const std::string& name) {
+  std::istringstream in(text);
+  std::string line, out;
+  size_t drop = std::string::npos;
+  while (std::getline(in, line)) {
+    std::vector<std::string> cells;
+    std::istringstream row(line);
+    for (std::string c; std::getline(row, c, ',');) cells.push_back(c);
+    if (drop == std::string::npos) {
+      for (size_t i = 0; i < cells.size(); ++i) {
+        if (cells[i].rfind(name, 0) == 0) drop = i;
+      }
+    }
+    std::string kept;
+    for (size_t i = 0; i < cells.size(); ++i) {
+      if (i != drop) kept += (kept.empty() ? "" : ",") + cells[i];
+    }
+    out += kept + "\n";
+  }
+  return out;
+}
+
 TEST(PoseInput, UnrecognisedLayoutsAreRejectedWithWhereAndWhat) {
   const Poses p = Simulate({White(2e-4), White(3e-4), White(1e-4)}, White(0.05), 50, 3);
   // QTM: a header column that is not the layout's.
@@ -413,6 +437,10 @@ TEST(PoseInput, UnrecognisedLayoutsAreRejectedWithWhereAndWhat) {
   std::string partial = QuaternionCsv(p);
   partial.replace(partial.find("B.qz"), 4, "B.qq");
   ExpectInputError(partial, "line 1", "6DOF layout for body 'B'");
+  // A layout with a part missing names what is missing.
+  ExpectInputError(DropColumn(QuaternionCsv(p), "B.qz"), "line 1", "; missing B.qz");
+  ExpectInputError(DropColumn(DropColumn(QuaternionCsv(p), "B.tx"), "B.tz"), "line 1",
+                   "; missing B.tx, B.tz");
   std::string sequence = EulerCsv(p, false, true);
   for (size_t at; (at = sequence.find("euler_XYZ")) != std::string::npos;) {
     sequence.replace(at, 9, "euler_XXZ");

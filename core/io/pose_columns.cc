@@ -211,12 +211,32 @@ Representation CheckGroup(const PoseColumns& pc, const std::string& body, const 
     for (const auto& part : g.parts) {
       found += (found.empty() ? "" : ", ") + pc.rec.columns[part.second].name;
     }
+    // What the layout the columns started is missing (the translation, and the rotation form
+    // of which some part is there).
+    std::vector<std::string> wanted = {"tx", "ty", "tz"};
+    auto started = [&](std::initializer_list<const char*> parts) {
+      for (const char* p : parts) {
+        if (g.parts.count(p)) return true;
+      }
+      return false;
+    };
+    if (started({"qw", "qx", "qy", "qz"})) {
+      wanted.insert(wanted.end(), {"qw", "qx", "qy", "qz"});
+    } else if (started({"R11", "R12", "R13", "R21", "R22", "R23", "R31", "R32", "R33"})) {
+      wanted.insert(wanted.end(), {"R11", "R12", "R13", "R21", "R22", "R23", "R31", "R32", "R33"});
+    } else if (started({"euler_1", "euler_2", "euler_3"})) {
+      wanted.insert(wanted.end(), {"euler_1", "euler_2", "euler_3"});
+    }
+    std::string missing;
+    for (const std::string& w : wanted) {
+      if (!g.parts.count(w)) missing += (missing.empty() ? "" : ", ") + body + "." + w;
+    }
     throw InputError(pc.name, pc.At(),
                      "a 6DOF layout for body '" + body + "': " + body +
                          ".tx, .ty, .tz with one of " + body + ".qw, .qx, .qy, .qz; " + body +
                          ".R11 ... .R33; or " + body + ".euler_SEQ_1, _2, _3 (header field " +
                          std::to_string(g.first_header + 1) + ")",
-                     "columns " + found);
+                     "columns " + found + (missing.empty() ? "" : "; missing " + missing));
   }
   return quaternion ? Representation::kQuaternion
          : matrix   ? Representation::kMatrix
