@@ -141,7 +141,11 @@ TEST(NoiseMap, FittedWhiteLevelMapsToo) {
       EXPECT_NEAR(*map.places[i].h_0 / truth, 1.0, 0.1) << map.places[i].label;
     }
     EXPECT_GT(Spearman(h0, f.sigma_mm), 0.97);
+    // The floor has no random walk: a fitted h_-2 the fit does not see counts as 0, so the map
+    // names no worst place for it (the outside tester's map named one for 7e-9 mm^2/s).
+    EXPECT_EQ(map.h_m2->max, 0.0) << "seed " << seed;
     const nlohmann::json j = report::NoiseMapToJson(map);
+    EXPECT_TRUE(j["h_m2_spread_mm2_per_s"]["worst"].is_null()) << j["h_m2_spread_mm2_per_s"];
     EXPECT_EQ(j["schema"], "mocapnoise.noise_map/1");
     EXPECT_EQ(j["adev_spread_mm"][0]["worst"], f.rec.markers[f.worst].label);
     EXPECT_EQ(j["places"].size(), 25U);

@@ -62,6 +62,11 @@ double MappableMillimetresPer(const Recording& rec) {
 
 }  // namespace
 
+namespace {
+// Below this detectability a fitted term is "not seen" (README, "Reading detectability").
+constexpr double kSeenDetectability = 2.0;
+}  // namespace
+
 NoiseMapSpread SpreadOf(const std::vector<double>& values) {
   NoiseMapSpread s;
   if (values.empty()) return s;
@@ -178,7 +183,11 @@ NoiseMap MapNoise(const std::vector<Recording>& recordings, const AnalysisSpec& 
         }
         if (ch.fit && ch.fit->summary.usable()) {
           h0 += mm * mm * ch.fit->model.h_0 / 3;
-          hm2 += mm * mm * ch.fit->model.h_m2 / 3;
+          // A random walk the fit does not see (detectability below 2) counts as 0: otherwise
+          // a map without one names a "worst place" for spurious 1e-9 values.
+          const bool seen =
+              !ch.fit->detectability.empty() && ch.fit->detectability[0] >= kSeenDetectability;
+          hm2 += seen ? mm * mm * ch.fit->model.h_m2 / 3 : 0;
         } else {
           fitted = false;
         }
