@@ -158,7 +158,7 @@
         const dx = (s - series.length / 2) * 3;  // side by side, so the bars do not hide each other
         const c = ci[k];
         const hidden = undetectable(c);
-        // An undetectable value is not joined to its neighbours; one off the axis sits on its edge.
+        // An undetectable value is not joined to its neighbours.
         const yy = Math.min(Math.max(y, axisLo), axisHi);
         if (!hidden) pts.push(`${(X(xs[k]) + dx).toFixed(1)},${Y(y).toFixed(1)}`);
         if (Array.isArray(c) && c.length === 2 && (c[1] > 0 || c[1] === null)) {
@@ -171,8 +171,10 @@
           if (cutLo) svg.append(node('path', { class: 'ci-cut', d: `M${x - 3},${Y(lo) - 5} L${x},${Y(lo)} L${x + 3},${Y(lo) - 5}`, fill: 'none', stroke: color }));
           if (cutHi) svg.append(node('path', { class: 'ci-cut', d: `M${x - 3},${Y(hi) + 5} L${x},${Y(hi)} L${x + 3},${Y(hi) + 5}`, fill: 'none', stroke: color }));
         }
+        // One off the axis sits just inside its edge (the edge is the cut intervals' arrowheads).
+        const cy = y < axisLo ? box.b - 6 : y > axisHi ? box.t + 6 : Y(yy);
         svg.append(node('circle', hidden ?
-          { class: 'coef-' + key + ' undetectable', 'data-value': y, cx: X(xs[k]) + dx, cy: Y(yy), r: 3, fill: '#fff', stroke: color } :
+          { class: 'coef-' + key + ' undetectable', 'data-value': y, cx: X(xs[k]) + dx, cy, r: 3, fill: '#fff', stroke: color } :
           { class: 'coef-' + key, 'data-value': y, cx: X(xs[k]) + dx, cy: Y(y), r: 3, fill: color }));
       });
       svg.append(node('polyline', { points: pts.join(' '), fill: 'none', stroke: color, 'stroke-opacity': 0.5 }));
