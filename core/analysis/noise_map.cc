@@ -65,6 +65,13 @@ double MappableMillimetresPer(const Recording& rec) {
 namespace {
 // Below this detectability a fitted term is "not seen" (README, "Reading detectability").
 constexpr double kSeenDetectability = 2.0;
+
+// The fitted h_-2, or 0 where the fit does not see it: otherwise a map without a random walk
+// names a "worst place" for spurious 1e-9 values.
+double SeenRandomWalk(const FitResult& fit) {
+  const bool seen = !fit.detectability.empty() && fit.detectability[0] >= kSeenDetectability;
+  return seen ? fit.model.h_m2 : 0;
+}
 }  // namespace
 
 NoiseMapSpread SpreadOf(const std::vector<double>& values) {
@@ -183,11 +190,7 @@ NoiseMap MapNoise(const std::vector<Recording>& recordings, const AnalysisSpec& 
         }
         if (ch.fit && ch.fit->summary.usable()) {
           h0 += mm * mm * ch.fit->model.h_0 / 3;
-          // A random walk the fit does not see (detectability below 2) counts as 0: otherwise
-          // a map without one names a "worst place" for spurious 1e-9 values.
-          const bool seen =
-              !ch.fit->detectability.empty() && ch.fit->detectability[0] >= kSeenDetectability;
-          hm2 += seen ? mm * mm * ch.fit->model.h_m2 / 3 : 0;
+          hm2 += mm * mm * SeenRandomWalk(*ch.fit) / 3;
         } else {
           fitted = false;
         }
