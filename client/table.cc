@@ -4,6 +4,7 @@
 #include <string>
 
 #include "channel_summary.h"
+#include "mocapnoise/fit.h"
 #include "mocapnoise/report/escape.h"
 
 namespace mocapnoise::cli {
@@ -63,7 +64,7 @@ std::string Detectability(const json& f, const std::string& name) {
   for (const json& c : f.value("terms", json::array())) {
     if (c.value("name", "") != name || !c["detectability"].is_number()) continue;
     const double d = c["detectability"].get<double>();
-    const char* reading = d < 2 ? " (not seen)" : d < 5 ? " (marginal)" : "";
+    const char* reading = d < kNotSeenDetectability ? " (not seen)" : d < 5 ? " (marginal)" : "";
     return "   detectability " + Num(c["detectability"], 3) + reading;
   }
   return "";

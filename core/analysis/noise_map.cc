@@ -63,13 +63,11 @@ double MappableMillimetresPer(const Recording& rec) {
 }  // namespace
 
 namespace {
-// Below this detectability a fitted term is "not seen" (README, "Reading detectability").
-constexpr double kSeenDetectability = 2.0;
 
 // The fitted h_-2, or 0 where the fit does not see it: otherwise a map without a random walk
 // names a "worst place" for spurious 1e-9 values.
 double SeenRandomWalk(const FitResult& fit) {
-  const bool seen = !fit.detectability.empty() && fit.detectability[0] >= kSeenDetectability;
+  const bool seen = !fit.detectability.empty() && fit.detectability[0] >= kNotSeenDetectability;
   return seen ? fit.model.h_m2 : 0;
 }
 }  // namespace

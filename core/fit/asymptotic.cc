@@ -19,10 +19,6 @@ constexpr double kZ95 = 1.959963984540054;
 // Power laws (columns 0 .. kLongTauPowerLaws - 1: random walk, flicker) that stay free at zero
 // in the covariance: they are the ones a long-T_c Gauss-Markov term trades against.
 constexpr size_t kLongTauPowerLaws = 2;
-// A fitted power law below this detectability ("not seen", README) gets a linear interval,
-// [max(0, c - 1.96 sigma), c + 1.96 sigma]: in log form its sigma of tens to hundreds gave
-// intervals like [1e-133, 1e120].
-constexpr double kLinearBelowDetectability = 2.0;
 // An absent long-T_c Gauss-Markov term at tc_hi / kMinTcRatio (about tau_max / 6) stays free at
 // zero too: its rising q_c^2 tau / 3 is what a random walk absorbs when the selection misses
 // such a term (bench/fit_study: h_m2 biased up 20-300 % beside missed 280-2000 s terms).
@@ -66,7 +62,9 @@ void AddAsymptoticIntervals(Problem& P, const StructureFit& best, bool drift, Fi
   const StructureFit& f = best;
   std::vector<bool> weak(static_cast<size_t>(kPowerLaws));
   for (size_t j = 0; j < weak.size(); ++j) {
-    weak[j] = f.eval.c[j] > 0 && TermDetectability(P, f, j) < kLinearBelowDetectability;
+    // Not seen: a linear interval, [max(0, c - 1.96 sigma), c + 1.96 sigma]; in log form its
+    // sigma of tens to hundreds gave intervals like [1e-133, 1e120].
+    weak[j] = f.eval.c[j] > 0 && TermDetectability(P, f, j) < kNotSeenDetectability;
   }
   const auto& cols0 = P.Columns(f.theta);
   const size_t p = cols0.size();

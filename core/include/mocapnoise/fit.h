@@ -127,6 +127,11 @@ struct FitSummary {
   }
 };
 
+// Below this detectability (FitResult::detectability) the record cannot tell a term from the
+// others' noise: "not seen" in the table (README), a linear interval from 0 for a power law,
+// and no random walk on a noise map.
+inline constexpr double kNotSeenDetectability = 2.0;
+
 struct FitResult {
   NoiseModel model;
   int gm = 0, sin = 0;
@@ -144,6 +149,7 @@ struct FitResult {
   // the standard error of the AVAR estimate there, M(tau) sqrt(2 / nu(tau)). >= 5: plainly in
   // the record; 2..5: marginal; < 2: the record cannot tell it from the others' noise. Order:
   // h_m2, h_m1, h_0, h_1, h_2, drift, the GM terms, the sinusoids (0 for a zero amplitude).
+  // Below kNotSeenDetectability a term is read as not seen.
   std::vector<double> detectability;
   // Every structure tried during model-order selection: K, J, BIC (deviance + p ln n_tau), the
   // score they were ranked by (BIC, or with kGls the GLS objective plus the per-term penalties of
