@@ -20,8 +20,9 @@ same machine, against real mocapnoised / mocapnoise binaries on loopback:
   3. StreamSamples ingest of the same frames with `mocapnoise stream --batch 4096`.
      Baseline: reading the recording locally (`mocapnoise inspect`).
      Goal: >= 2 M frames/s and >= 0.6 of the local read.
-For 2 and 3 the best of N runs counts (N = 3; 1 with --quick) and each job is cancelled right
-after its upload/stream, so the rates are of the transfer alone. Jobs uploaded by the
+For 2 the best of N runs counts (N = 3; 1 with --quick); for 3 the best of 5 turns (1 with
+--quick), each a local read and then a stream, so that both see the same machine. Each job is
+cancelled right after its upload/stream, so the rates are of the transfer alone. Jobs uploaded by the
 uploaders in 1 use the default analysis. The poller is a one-thread Python process of its own
 and the uploaders are CLI processes, so no GIL hand-off (Python's 5 ms switch interval) is
 part of the measured GetJob latency. --client-nice 19 runs the uploaders at nice 19: on a
@@ -76,6 +77,7 @@ import harness  # noqa: E402
 from harness import grpc  # noqa: E402
 
 N = 1 if ARGS.quick else 3
+STREAM_TURNS = 1 if ARGS.quick else 5  # item 3: alternating local reads and streams
 SECONDS = ARGS.seconds if ARGS.seconds is not None else (10.0 if ARGS.quick else 30.0)
 IDLE_SECONDS = min(SECONDS, 10.0)
 CLIENTS = 16
@@ -263,7 +265,6 @@ def bench_transfer(d, rec):
 
     disk_s = best(write_fsync) if want("upload") else None
     del data
-    read_s = best(inspect) if want("stream") else None
     dd = os.path.join(d, "transfer-server")
     os.mkdir(dd)
     with harness.Server(*ARGS.server_flag, workers=1, data_dir=dd) as server:
@@ -285,7 +286,15 @@ def bench_transfer(d, rec):
             return dt
 
         upload_s = best(upload) if want("upload") else None
-        stream_s = best(stream) if want("stream") else None
+        read_s, stream_s = None, None
+        if want("stream"):
+            # Turns alternate, so the baseline and the stream see the same machine (its speed
+            # here drifts by 2x within a minute); the best of each counts.
+            reads, streams = [], []
+            for _ in range(STREAM_TURNS):
+                reads.append(inspect())
+                streams.append(stream())
+            read_s, stream_s = min(reads), min(streams)
         c.channel.close()
     shutil.rmtree(dd, ignore_errors=True)
     return size, disk_s, read_s, upload_s, stream_s

@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <bit>
 #include <cerrno>
 #include <chrono>
 #include <cmath>
@@ -13,6 +14,7 @@
 #include <deque>
 #include <fstream>
 #include <iostream>
+#include <limits>
 #include <memory>
 #include <mutex>
 #include <sstream>
@@ -223,42 +225,50 @@ bool SendStdinFrames(StreamWriter& writer, grpc::ClientContext& ctx, size_t mark
   return ok;
 }
 
+// Writes frames [i0, i1) of the run's tracks (track indices) frame-major as T, occluded
+// samples as NaN; returns whether every value survived the conversion bit for bit (the
+// canonical NaN does). Marker by marker, so the inner loop walks three arrays and a flag
+// array; the check XORs bits (no comparison's NaN rules, no branch).
+template <typename T>
+[[gnu::noinline]] bool FillValues(const FrameRun& run, uint64_t i0, uint64_t i1, T* out) {
+  const size_t per_frame = 3 * run.markers.size();
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  uint64_t changed_bits = 0;
+  for (size_t j = 0; j < run.markers.size(); ++j) {
+    const MarkerTrack& m = *run.markers[j];
+    const double* axes[3] = {m.x.data(), m.y.data(), m.z.data()};
+    const uint8_t* flags = m.flags.data();
+    T* o = out + 3 * j;
+    for (uint64_t i = i0; i < i1; ++i, o += per_frame) {
+      const bool valid = (flags[i] & kSampleValid) != 0;
+      for (int k = 0; k < 3; ++k) {
+        const double v = valid ? axes[k][i] : nan;
+        o[k] = static_cast<T>(v);
+        changed_bits |=
+            std::bit_cast<uint64_t>(static_cast<double>(o[k])) ^ std::bit_cast<uint64_t>(v);
+      }
+    }
+  }
+  return changed_bits == 0;
+}
+
 // Fills `fb` with frames [f0, f1) of `markers` (occluded samples as NaN): in positions_mm_f32
 // when every value of the batch is exactly a float32 (C3D float markers are), which halves the
 // bytes sent, else in positions_mm. The server widens float32 values back exactly.
 void FillBatch(const FrameRun& run, uint64_t f0, uint64_t f1, pb::FrameBatch* fb) {
-  const size_t per_frame = 3 * run.markers.size();
-  const int count = static_cast<int>((f1 - f0) * per_frame);
-  const double nan = std::nan("");
+  const int count = static_cast<int>((f1 - f0) * 3 * run.markers.size());
   fb->set_first_frame(f0);
   const uint64_t i0 = f0 - run.stored_first, i1 = f1 - run.stored_first;  // track indices
-  // Writes every value as T; returns whether each one survived the conversion (NaN does).
-  auto fill = [&](auto* field) {
-    // A refilled message keeps its buffer (its size is set once, not once a batch).
-    field->Resize(count, 0);
-    auto* out = field->mutable_data();
-    using T = std::remove_reference_t<decltype(*out)>;
-    bool exact = true;
-    auto put = [&](double v) {
-      const T t = static_cast<T>(v);
-      exact &= static_cast<double>(t) == v || v != v;
-      *out++ = t;
-    };
-    for (uint64_t i = i0; i < i1; ++i) {
-      for (const MarkerTrack* m : run.markers) {
-        const bool v = m->valid(i);
-        put(v ? m->x[i] : nan);
-        put(v ? m->y[i] : nan);
-        put(v ? m->z[i] : nan);
-      }
-    }
-    return exact;
-  };
-  // One pass as float32 (C3D float markers all are); doubles only when a value is not.
+  // One pass as float32 (C3D float markers all are); doubles only when a value is not. A
+  // refilled message keeps its buffer (its size is set once, not once a batch).
   fb->clear_positions_mm();
-  if (fill(fb->mutable_positions_mm_f32())) return;
+  auto* f32 = fb->mutable_positions_mm_f32();
+  f32->Resize(count, 0);
+  if (FillValues(run, i0, i1, f32->mutable_data())) return;
   fb->clear_positions_mm_f32();
-  fill(fb->mutable_positions_mm());
+  auto* f64 = fb->mutable_positions_mm();
+  f64->Resize(count, 0);
+  FillValues(run, i0, i1, f64->mutable_data());
 }
 
 // Batches handed from the reading thread (which fills them as frames are decoded) to the

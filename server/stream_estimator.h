@@ -51,14 +51,17 @@ class StreamEstimator {
   // a long stream use at most about a fifth of one core); requests in between merge into one,
   // and the last frames of a burst are never left out.
   void Request(int64_t job_id, std::shared_ptr<StreamBuffer> buffer) {
+    bool added;
     {
       std::lock_guard lock(mu_);
       auto now = std::chrono::steady_clock::now();
       auto nb = not_before_.find(job_id);
       auto due = nb == not_before_.end() ? now : std::max(now, nb->second);
-      pending_.try_emplace(job_id, Pending{std::move(buffer), due});
+      added = pending_.try_emplace(job_id, Pending{std::move(buffer), due}).second;
     }
-    cv_.notify_all();
+    // A request already pending keeps its due time, which the thread is waiting for: waking
+    // it for every batch (thousands a second) would only put it back to sleep.
+    if (added) cv_.notify_all();
   }
   // An open stream's buffer, so status queries see how many frames it has received.
   void Open(int64_t job_id, const std::shared_ptr<StreamBuffer>& buffer) {

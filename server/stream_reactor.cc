@@ -50,6 +50,12 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
 
   Status HandleEnd() override { return Close(); }
 
+  // A batch of frames is copied into memory blocks (the spooler's thread writes them): no
+  // disk or store wait on gRPC's thread. The header (the job) and the close (fsync) are not.
+  bool HandlesInline(const v1::StreamSamplesRequest& m) const override {
+    return m.has_frames() && !m.has_header();
+  }
+
   Status HandleIdle() override {
     const std::string idle = IdleMessage(s_.options().idle_timeout);
     // Before the header there is no job to cancel.

@@ -9,6 +9,7 @@ import random
 import re
 import struct
 import tempfile
+import threading
 import unittest
 
 import harness
@@ -150,6 +151,55 @@ class StreamFloatTest(unittest.TestCase):
                             pb.FrameBatch(first_frame=1, positions_mm=[1.0] * 3))
         self.assertEqual(code, grpc.StatusCode.ABORTED, msg)
         self.assertIn("batch starts at frame 1 but 2 frames were received", msg)
+
+    def test_a_bad_batch_anywhere_in_concurrent_streams_cancels_its_job_and_leaves_no_spool(self):
+        # Batches of frames are handled on the thread that received them, the header and the
+        # close on disk threads: a refusal from either must undo the same way, with streams
+        # in flight beside it.
+        frames_per_batch = 500
+
+        def run(seed, results):
+            rnd = random.Random(seed)
+            request_id = f"bad-batch-{seed}"
+            bad_at = rnd.randrange(0, 40)  # the batch that is refused
+            msgs = [stream_header(markers=["A", "B"], request_id=request_id)]
+            for k in range(40):
+                values = [as_float32(rnd.gauss(10.0, 0.1)) for _ in range(frames_per_batch * 6)]
+                first = k * frames_per_batch
+                if k == bad_at:
+                    if seed % 2:
+                        values[rnd.randrange(len(values))] = float("inf")
+                    else:
+                        first += 1  # out of sequence
+                msgs.append(pb.StreamSamplesRequest(
+                    frames=pb.FrameBatch(first_frame=first, positions_mm_f32=values)))
+            code, msg, _ = code_of(lambda: self.c.stub.StreamSamples(iter(msgs), timeout=60))
+            results[seed] = (code, msg, request_id)
+
+        results = {}
+        threads = [threading.Thread(target=run, args=(seed, results)) for seed in range(8)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        for seed, (code, msg, request_id) in sorted(results.items()):
+            expected = INVALID if seed % 2 else grpc.StatusCode.ABORTED
+            self.assertEqual(code, expected, f"seed {seed}: {msg}")
+            jobs = [j for j in self.c.list() if j.request_id == request_id]
+            self.assertEqual(len(jobs), 1, f"seed {seed}")
+            state = harness.eventually(lambda: self.c.get(jobs[0].name).state.final
+                                       and self.c.get(jobs[0].name).state)
+            self.assertEqual(state, pb.JOB_STATE_CANCELLED, f"seed {seed}")
+        uploads = os.path.join(self.server.data_dir, "uploads")
+        harness.eventually(lambda: not [f for f in os.listdir(uploads) if f.startswith("stream-")])
+        self.assertEqual([f for f in os.listdir(uploads) if f.startswith("stream-")], [])
+        # The server goes on: a good stream after them succeeds.
+        rec = os.path.join(tempfile.mkdtemp(), "after.c3d")
+        rc, _, err = self.server.cli("simulate", "--h0", "1e-6", "--duration", "60", "--rate", "120",
+                                     "--markers", "2", "--seed", "3", "-o", rec)
+        self.assertEqual(rc, 0, err)
+        job = self.run_cli("stream", rec, "--wait", "--json")
+        self.assertGreaterEqual(len(job["channels"]), 6)  # x, y, z of both markers (+ pair)
 
 
 if __name__ == "__main__":
