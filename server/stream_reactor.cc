@@ -6,9 +6,12 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <filesystem>
+#include <limits>
 #include <set>
 #include <type_traits>
 
@@ -28,6 +31,18 @@ namespace mocapnoise::server {
 namespace fs = std::filesystem;
 
 namespace {
+
+// Whether any of values[0, n) is +-infinity: exponent all ones and mantissa zero, compared as
+// unsigned integers of the value's width.
+template <typename T>
+bool AnyInfinite(const T* values, uint64_t n) {
+  using Bits = std::conditional_t<sizeof(T) == 4, uint32_t, uint64_t>;
+  constexpr Bits kSign = Bits{1} << (8 * sizeof(T) - 1);
+  const Bits inf = std::bit_cast<Bits>(std::numeric_limits<T>::infinity());
+  Bits found = 0;
+  for (uint64_t i = 0; i < n; ++i) found |= Bits((std::bit_cast<Bits>(values[i]) & ~kSign) == inf);
+  return found != 0;
+}
 
 class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
  public:
@@ -281,11 +296,10 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
       return Status::OK;
     }
     const T* v = values.data();
-    // NaN marks an occlusion; infinity is an error. One pass without an early exit (it
-    // vectorises); the position is looked up only when there is one.
-    bool any_inf = false;
-    for (uint64_t i = 0; i < count; ++i) any_inf |= std::isinf(v[i]);
-    if (any_inf) {
+    // NaN marks an occlusion; infinity is an error. One pass without an early exit, on the
+    // bits (integer compares vectorise, std::isinf's float compare stayed scalar: a tenth of
+    // the server's time per batch); the position is looked up only when there is one.
+    if (AnyInfinite(v, count)) {
       const uint64_t i =
           static_cast<uint64_t>(std::find_if(v, v + count, [](T x) { return std::isinf(x); }) - v);
       return {StatusCode::INVALID_ARGUMENT,
