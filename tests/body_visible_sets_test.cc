@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <numbers>
 #include <string>
 #include <vector>
 
@@ -86,6 +87,15 @@ double Variance(const std::vector<double>& v, const std::vector<bool>& hidden, b
   return sum_sq / double(n) - mean * mean;
 }
 
+// The fit_rms level warning (FitRmsLevelWarning): 3 of 4 markers give sqrt(1 / 1.5) = 0.82
+// times the level of all four.
+void ExpectFitRmsLevelWarning(const std::string& w, const char* ratio) {
+  for (const char* part : {"B.fit_rms: ", "(10.", "fewer of its 4 markers", ratio,
+                           "steps with the visibility", "--body-min-markers 4"}) {
+    EXPECT_NE(w.find(part), std::string::npos) << part << " in " << w;
+  }
+}
+
 // With marker noise only, the gain of the 3-marker set is the ratio of the orientation
 // channels' spread in those frames to that in the full frames (a level, not the steps the code
 // measures), and least squares predicts it from the shape: both figures match it per axis.
@@ -114,13 +124,14 @@ TEST(VisibleSets, GainOfAThinSubsetMatchesTheChannelsAndTheShape) {
     EXPECT_GT(three.measured_gain[0], 10);  // about the line of B1, B2, B3
     // The origin (all four markers' centroid) is 15 mm off the three's: the rotation's lever.
     EXPECT_GT(three.origin_measured_gain[2], 5);
-    ASSERT_EQ(b.warnings.size(), 1U);
+    ASSERT_EQ(b.warnings.size(), 2U);
     const std::string& w = b.warnings[0];
     for (const char* part :
          {"B: ", "(10.", "fewer than its 4 markers", "with only B1,B2,B3", "orientation about x",
           "(measured)", "B.rx's white noise", "--body-min-markers 4"}) {
       EXPECT_NE(w.find(part), std::string::npos) << part << " in " << w;
     }
+    ExpectFitRmsLevelWarning(b.warnings[1], "0.82 times with 3");
   }
 }
 
@@ -186,7 +197,9 @@ TEST(VisibleSets, DominantBodyNoiseMeasuresNoGainAndDoesNotWarn) {
       EXPECT_NEAR(b.visible_sets[1].origin_measured_gain[a], 1, 0.08);
     }
     EXPECT_GT(b.visible_sets[1].predicted_gain[0], 10);
-    EXPECT_TRUE(b.warnings.empty()) << b.warnings.at(0);
+    // No orientation warning; fit_rms (marker noise only) still steps with the visibility.
+    ASSERT_EQ(b.warnings.size(), 1U);
+    ExpectFitRmsLevelWarning(b.warnings[0], "0.82 times with 3");
   }
 }
 
@@ -203,7 +216,8 @@ TEST(VisibleSets, AWideBodyLosingAMarkerDoesNotWarn) {
   rec.markers[0].x[once_at] = NAN;
   rec.markers[0].flags[once_at] = 0;
   const BodyMotion b = FitRigidBody(rec, Body());
-  EXPECT_TRUE(b.warnings.empty()) << b.warnings.at(0);
+  ASSERT_EQ(b.warnings.size(), 1U);  // not the orientation's, only fit_rms's level
+  ExpectFitRmsLevelWarning(b.warnings[0], "0.82 times with 3");
   ASSERT_GE(b.visible_sets.size(), 3U);
   for (const VisibleSet& s : b.visible_sets) {
     for (size_t a = 0; a < 3; ++a) EXPECT_LT(s.predicted_gain[a], 1.6);
@@ -212,6 +226,54 @@ TEST(VisibleSets, AWideBodyLosingAMarkerDoesNotWarn) {
   EXPECT_EQ(once.frames, 1);
   EXPECT_EQ(once.markers, (std::vector<std::string>{"B2", "B3", "B4"}));
   EXPECT_TRUE(std::isnan(once.measured_gain[0]));
+}
+
+// fit_rms's level with k markers is sigma sqrt((3k - 6) / k): measured over the frames of each
+// set it matches (so the warning's ratio is right), and the warning comes only where the level
+// moves by more than 5 % in at least 1 % of the frames: not for 9 of 10 markers (0.986), not
+// for 0.5 % of the frames, with --body-min-markers 4 not at all.
+TEST(VisibleSets, FitRmsLevelFollowsTheMarkerCountAndWarnsOnlyWhereItMatters) {
+  const auto rms_level = [](const BodyMotion& b, const std::vector<bool>& hidden, bool partial) {
+    double sum_sq = 0;
+    int64_t n = 0;
+    for (size_t k = 0; k < b.fit_rms_mm.size(); ++k) {
+      if (hidden[k] != partial || std::isnan(b.fit_rms_mm[k])) continue;
+      sum_sq += b.fit_rms_mm[k] * b.fit_rms_mm[k];
+      ++n;
+    }
+    return std::sqrt(sum_sq / double(n));
+  };
+  for (uint64_t seed = 1; seed <= 4; ++seed) {
+    std::vector<bool> hidden;
+    const Recording rec = OccludeFourth(SimulateRigidBody(ThinBody(seed, 0)), seed, &hidden);
+    const BodyMotion b = FitRigidBody(rec, Body());
+    EXPECT_NEAR(rms_level(b, hidden, false) / kMarkerNoiseMm, std::sqrt(6.0 / 4), 0.02);
+    EXPECT_NEAR(rms_level(b, hidden, true) / kMarkerNoiseMm, 1.0, 0.03);
+    EXPECT_TRUE(FitRigidBody(rec, Body(4)).warnings.empty());
+  }
+  // Ten markers, one of them hidden in 10 % of the frames: 0.986 of the level, no warning.
+  RigidBodySimulation ten = ThinBody(5, 0);
+  ten.shape_mm.clear();
+  for (int i = 0; i < 10; ++i) {
+    const double a = 2 * std::numbers::pi * i / 10;
+    ten.shape_mm.push_back({60 * std::cos(a), 60 * std::sin(a), 10.0 * (i % 3)});
+  }
+  std::vector<bool> hidden;
+  const Recording rec10 = OccludeFourth(SimulateRigidBody(ten), 5, &hidden);
+  BodyDefinition b10{"B", {}};
+  for (int i = 1; i <= 10; ++i) b10.markers.push_back("B" + std::to_string(i));
+  for (const std::string& w : FitRigidBody(rec10, b10).warnings) {
+    EXPECT_EQ(w.find("fit_rms"), std::string::npos) << w;
+  }
+  // Four markers, B4 hidden in 0.5 % of the frames (one run): no warning.
+  Recording rare = SimulateRigidBody(ThinBody(6, 0));
+  for (size_t k = 1000; k < 1000 + rare.frames / 200; ++k) {
+    rare.markers[3].x[k] = rare.markers[3].y[k] = rare.markers[3].z[k] = NAN;
+    rare.markers[3].flags[k] = 0;
+  }
+  for (const std::string& w : FitRigidBody(rare, Body()).warnings) {
+    EXPECT_EQ(w.find("fit_rms"), std::string::npos) << w;
+  }
 }
 
 // --body-min-markers: 3 to each body's count, or 'all'; anything else names the flag.

@@ -239,6 +239,7 @@ BodyMotion FitRigidBody(const Recording& rec, const BodyDefinition& body) {
   m.visible_sets = body::DescribeVisibleSets(shape.shape_mm, body.markers, all, masks, fitted,
                                              rotations, origins);
   if (auto w = body::VisibleSetWarning(body.name, m.visible_sets)) m.warnings.push_back(*w);
+  if (auto w = body::FitRmsLevelWarning(body.name, m.visible_sets)) m.warnings.push_back(*w);
   WarnLooseAxes(m, shape.shape_mm, m.warnings);
   // Rigid markers with white noise sigma give fit_rms <= sigma sqrt(3) (docs/method.md §14.1);
   // 20 times the markers' noise is no noise but a set that deforms (issue 15: RSHO, RHIP, RTHI,

@@ -196,4 +196,43 @@ std::optional<std::string> VisibleSetWarning(const std::string& body,
          std::to_string(worst_count + 1) + " makes frames with fewer markers gaps instead";
 }
 
+namespace {
+
+// fit_rms level of k markers relative to white marker noise: its mean square is
+// sigma^2 (3k - 6) / k (3k coordinates, 6 pose parameters; docs/method.md §14.1).
+double FitRmsLevel(size_t k) { return std::sqrt(double(3 * k - 6) / double(k)); }
+
+// Thresholds of FitRmsLevelWarning: a level 5 % off in at least 1 % of the frames.
+constexpr double kFitRmsLevelChange = 0.05;
+constexpr double kFitRmsMinShare = 0.01;
+
+}  // namespace
+
+std::optional<std::string> FitRmsLevelWarning(const std::string& body,
+                                              const std::vector<VisibleSet>& sets) {
+  if (sets.size() < 2) return std::nullopt;
+  const size_t all = sets[0].markers.size();
+  int64_t total = 0, partial = 0;
+  for (const VisibleSet& s : sets) total += s.frames;
+  const VisibleSet* largest = nullptr;
+  for (size_t i = 1; i < sets.size(); ++i) {
+    const VisibleSet& s = sets[i];
+    if (std::abs(FitRmsLevel(s.markers.size()) / FitRmsLevel(all) - 1) <= kFitRmsLevelChange)
+      continue;
+    partial += s.frames;
+    if (!largest || s.frames > largest->frames) largest = &s;
+  }
+  if (!largest || double(partial) < kFitRmsMinShare * double(total)) return std::nullopt;
+  const size_t k = largest->markers.size();
+  return body + ".fit_rms: " + std::to_string(partial) + " frames (" +
+         Fmt("%.1f", 100.0 * double(partial) / double(total)) +
+         " %) are fitted with fewer of its " + std::to_string(all) +
+         " markers, where the same marker noise gives another fit_rms level (" +
+         Fmt("%.2f", FitRmsLevel(k) / FitRmsLevel(all)) + " times with " + std::to_string(k) +
+         ": sqrt((3k - 6) / k) per marker noise): " + body +
+         ".fit_rms steps with the visibility and its deviations count the steps as noise. "
+         "Compare it between recordings with the same visibility; --body-min-markers " +
+         std::to_string(all) + " makes such frames gaps (in every channel of " + body + ")";
+}
+
 }  // namespace mocapnoise::body

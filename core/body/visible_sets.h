@@ -30,4 +30,11 @@ std::vector<VisibleSet> DescribeVisibleSets(std::span<const Eigen::Vector3d> sha
 std::optional<std::string> VisibleSetWarning(const std::string& body,
                                              const std::vector<VisibleSet>& sets);
 
+// A warning when at least 1 % of the fitted frames use a set of k markers whose fit_rms level,
+// sigma sqrt((3k - 6) / k) for white marker noise sigma (docs/method.md §14.1), differs from
+// that of all n markers by more than 5 %: NAME.fit_rms then steps between levels with the
+// visibility, and its deviations take the steps for noise. Names the largest such set.
+std::optional<std::string> FitRmsLevelWarning(const std::string& body,
+                                              const std::vector<VisibleSet>& sets);
+
 }  // namespace mocapnoise::body
