@@ -47,16 +47,21 @@ struct StreamArgs {
   OutputArgs out;
 };
 
-// What is streamed from stdin: the marker names and rate the command line gives.
+// What is streamed: the marker names and rate (from the file, or the command line for stdin)
+// and the file's quantisation step (none for stdin: each channel's own smallest step).
 struct StreamSource {
   bool from_stdin = false;
   std::vector<std::string> markers;
   double rate_hz = 0;
+  double resolution_mm = 0;
+  bool resolution_stated = false;
+  bool resolution_from_values = false;  // stdin rows: as a CSV of them (the server finds it)
 };
 
 StreamSource StdinSource(const StreamArgs& a) {
   StreamSource s;
   s.from_stdin = true;
+  s.resolution_from_values = true;
   const ReadOptions ro = a.in.Options();  // --rate or --tau0
   // Live: frames are sent as they arrive on stdin, not after it ends.
   if (a.markers.empty()) throw SpecError("stream -: give --markers A,B,...");
@@ -77,6 +82,9 @@ pb::StreamHeader BuildHeader(const StreamArgs& a, const StreamSource& s) {
   h.set_name(a.name.empty() ? (s.from_stdin ? "stdin" : FileName(a.in.path)) : a.name);
   h.set_room(a.room);
   h.set_rate_hz(s.rate_hz);
+  h.set_resolution_mm(s.resolution_mm);
+  h.set_resolution_stated(s.resolution_stated);
+  h.set_resolution_from_values(s.resolution_from_values);
   for (const auto& m : s.markers) h.add_markers(m);
   *h.mutable_spec() = api::SpecToProto(a.spec, std::nullopt);
   for (const auto& [k, v] : ParseLabels(a.labels)) (*h.mutable_labels())[k] = v;
@@ -345,6 +353,8 @@ int StreamFile(const RemoteOptions& o, const StreamArgs& a) {
     StreamSource source;
     for (const MarkerTrack* m : run.markers) source.markers.push_back(m->label);
     source.rate_hz = run.rate_hz;
+    source.resolution_mm = run.resolution;
+    source.resolution_stated = run.resolution_stated;
     c = std::make_unique<Client>(o);
     ctx = c->Context(0);
     writer = c->stub().StreamSamples(ctx.get(), &job);
@@ -414,8 +424,10 @@ int StreamFile(const RemoteOptions& o, const StreamArgs& a) {
   writer->WritesDone();
   const grpc::Status st = writer->Finish();
   // The call has no deadline of its own, so DEADLINE_EXCEEDED is the server's idle timeout,
-  // which cancels the stream's job: exit 3 like any cancelled job, not 4 (unreachable).
-  if (st.error_code() == grpc::DEADLINE_EXCEEDED) c->Fail(st, kExitJobFailed);
+  // which cancels the stream's job, and CANCELLED is CancelJob's: exit 3 like any cancelled
+  // job, not 4 (unreachable) or 1.
+  if (st.error_code() == grpc::DEADLINE_EXCEEDED || st.error_code() == grpc::CANCELLED)
+    c->Fail(st, kExitJobFailed);
   c->Check(InTermsOfRequestIdFlag(st, a.request_id));
   return FinishWithJob(*c, job, a.wait, a.out, 0);
 }
@@ -436,7 +448,8 @@ int RunStream(const RemoteOptions& o, const StreamArgs& a) {
   }
   writer->WritesDone();
   const grpc::Status st = writer->Finish();
-  if (st.error_code() == grpc::DEADLINE_EXCEEDED) c.Fail(st, kExitJobFailed);  // as StreamFile
+  if (st.error_code() == grpc::DEADLINE_EXCEEDED || st.error_code() == grpc::CANCELLED)
+    c.Fail(st, kExitJobFailed);  // as StreamFile
   c.Check(InTermsOfRequestIdFlag(st, a.request_id));
   return FinishWithJob(c, job, a.wait, a.out, 0);
 }

@@ -35,14 +35,15 @@ std::shared_ptr<void> MapHugePageBlock(size_t bytes) {
 }
 
 struct BlockCache::State {
-  State(uint64_t capacity, std::chrono::seconds idle) : capacity_bytes(capacity), max_idle(idle) {}
+  State(uint64_t capacity, std::chrono::milliseconds idle)
+      : capacity_bytes(capacity), max_idle(idle) {}
   struct Kept {
     void* at;
     size_t bytes;
     Clock::time_point since;
   };
   const uint64_t capacity_bytes;
-  const std::chrono::seconds max_idle;
+  const std::chrono::milliseconds max_idle;
   std::mutex mu;
   std::vector<Kept> kept;   // under mu, oldest first
   uint64_t held_bytes = 0;  // under mu
@@ -60,7 +61,7 @@ struct BlockCache::State {
   }
 };
 
-BlockCache::BlockCache(uint64_t capacity_bytes, std::chrono::seconds max_idle)
+BlockCache::BlockCache(uint64_t capacity_bytes, std::chrono::milliseconds max_idle)
     : state_(std::make_shared<State>(capacity_bytes, max_idle)) {}
 
 // Mappings still handed out keep state_ alive through their deleters, and are unmapped when

@@ -26,7 +26,7 @@ std::shared_ptr<void> MapHugePageBlock(size_t bytes);
 
 class BlockCache {
  public:
-  BlockCache(uint64_t capacity_bytes, std::chrono::seconds max_idle);
+  BlockCache(uint64_t capacity_bytes, std::chrono::milliseconds max_idle);
   ~BlockCache();
   BlockCache(const BlockCache&) = delete;
   BlockCache& operator=(const BlockCache&) = delete;

@@ -42,8 +42,11 @@ const std::vector<ConfigKey>& ConfigKeys() {
        "Position data all open streams may hold in memory together, MiB (beyond it a stream "
        "gets RESOURCE_EXHAUSTED)"},
       {"stream_cache_mb",
-       "Memory of ended streams kept for the next one (for a minute at most), MiB: faster "
-       "ingest, held while idle (0 = none)"},
+       "Memory of ended streams kept for the next one (for stream_cache_idle_s at most), MiB: "
+       "faster ingest, held while idle (0 = none)"},
+      {"stream_cache_idle_s",
+       "How long the kept memory of an ended stream waits for the next stream before it is "
+       "given back, s"},
       {"max_rate_hz", "Highest sampling rate a recording or stream may declare, Hz"},
       {"max_channels", "Most channels (marker axes, distances, columns) one recording may have"},
       {"max_result_mb", "Largest result a job may store, MiB (larger: the job fails)"},
@@ -118,6 +121,7 @@ const std::map<std::string, Field>& Fields() {
       {"max_stream_mb", &C::max_stream_mb},
       {"max_streams_mb", &C::max_streams_mb},
       {"stream_cache_mb", &C::stream_cache_mb},
+      {"stream_cache_idle_s", &C::stream_cache_idle_s},
       {"max_rate_hz", &C::max_rate_hz},
       {"max_channels", &C::max_channels},
       {"max_result_mb", &C::max_result_mb},
@@ -271,6 +275,8 @@ ServerConfig ResolveConfig(const std::map<std::string, std::string>& flags,
         "expected 0.1..86400 s");
   check(c.max_stream_mb >= 1, "max_stream_mb", "expected at least 1");
   check(c.max_streams_mb >= 16, "max_streams_mb", "expected at least 16");
+  check(c.stream_cache_idle_s >= 0.1 && c.stream_cache_idle_s <= 3600, "stream_cache_idle_s",
+        "expected 0.1..3600 s");
   check(c.max_rate_hz >= kMinRateHz && std::isfinite(c.max_rate_hz), "max_rate_hz",
         "expected a number of Hz of at least min_rate_hz (" + RateText(kMinRateHz) + ")");
   check(c.max_channels >= 1, "max_channels", "expected at least 1");

@@ -28,6 +28,7 @@ struct ServerConfig {
   uint64_t max_stream_mb = 1024;
   uint64_t max_streams_mb = 4096;
   uint64_t stream_cache_mb = 256;
+  double stream_cache_idle_s = 60;
   double max_rate_hz = 100000;
   int max_channels = 3000;
   uint64_t max_result_mb = 64;

@@ -6,13 +6,14 @@
 #include <fstream>
 
 #include "mocapnoise/error.h"
+#include "mocapnoise/signal.h"
 
 namespace mocapnoise::server {
 
 namespace {
 constexpr char kMagic[8] = {'M', 'N', 'F', 'R', 'A', 'M', 'E', 'S'};
 constexpr char kSegmentMagic[8] = {'M', 'N', 'S', 'E', 'G', 'M', 'N', 'T'};
-constexpr uint32_t kVersion = 3;
+constexpr uint32_t kVersion = 4;
 
 template <typename T>
 void Put(std::string& out, T v) {
@@ -43,7 +44,7 @@ void Fill(Recording& rec, uint64_t first, uint64_t n, const T* p) {
 }  // namespace
 
 std::string FramesFileHead(const std::vector<std::string>& markers, double rate_hz, uint64_t frames,
-                           uint64_t* frames_offset) {
+                           uint64_t* frames_offset, FramesResolution resolution) {
   std::string head(kMagic, sizeof kMagic);
   Put<uint32_t>(head, kVersion);
   Put<double>(head, rate_hz);
@@ -54,6 +55,8 @@ std::string FramesFileHead(const std::vector<std::string>& markers, double rate_
   }
   *frames_offset = head.size();
   Put<uint64_t>(head, frames);
+  Put<double>(head, resolution.mm);
+  Put<uint32_t>(head, static_cast<uint32_t>(resolution.kind));
   head.resize(AlignUp(head.size()), '\0');
   return head;
 }
@@ -136,7 +139,7 @@ Recording ReadFramesFile(const std::string& path) {
   read(&version, sizeof version);
   if (version < 1 || version > kVersion) {
     pos -= sizeof version;
-    fail("version 1, 2 or 3 (got " + std::to_string(version) + "; a newer server wrote it?)");
+    fail("version 1 to 4 (got " + std::to_string(version) + "; a newer server wrote it?)");
   }
   read(&rate_hz, sizeof rate_hz);
   if (!(rate_hz > 0) || !std::isfinite(rate_hz)) fail("a positive rate in Hz");
@@ -152,6 +155,20 @@ Recording ReadFramesFile(const std::string& path) {
   }
   uint64_t frames = 0;
   read(&frames, sizeof frames);
+  double resolution_mm = 0;
+  uint32_t resolution_kind = 0;
+  if (version >= 4) {
+    read(&resolution_mm, sizeof resolution_mm);
+    if (!(resolution_mm >= 0) || !std::isfinite(resolution_mm)) {
+      pos -= sizeof resolution_mm;
+      fail("a resolution of 0 or more mm");
+    }
+    read(&resolution_kind, sizeof resolution_kind);
+    if (resolution_kind > uint32_t(FramesResolution::Kind::kFromValues)) {
+      pos -= sizeof resolution_kind;
+      fail("a resolution kind of 0 to 3");
+    }
+  }
   if (version >= 2) skip_to(AlignUp(pos));
   const uint64_t per_frame = 3 * uint64_t{count};  // values
   // Even at 4 bytes a value, the file must hold every frame it declares (before allocating).
@@ -209,6 +226,18 @@ Recording ReadFramesFile(const std::string& path) {
       f += n;
     }
     if (pos != size) fail("the end of the file after " + std::to_string(frames) + " frames");
+  }
+  switch (FramesResolution::Kind(resolution_kind)) {
+    case FramesResolution::Kind::kNone:
+      break;
+    case FramesResolution::Kind::kValue:
+    case FramesResolution::Kind::kStated:
+      rec.resolution = resolution_mm;
+      rec.resolution_stated = resolution_kind == uint32_t(FramesResolution::Kind::kStated);
+      break;
+    case FramesResolution::Kind::kFromValues:
+      rec.resolution = MarkersSmallestStep(rec.markers);  // as the CSV of the rows gives it
+      break;
   }
   rec.path = path;
   rec.format = RecordingFormat::kFrames;

@@ -213,6 +213,8 @@ ServiceOptions ServiceOptionsFor(const ServerConfig& c, std::shared_ptr<const To
   so.max_stream_bytes = c.max_stream_mb << 20;
   so.max_streams_bytes = c.max_streams_mb << 20;
   so.stream_cache_bytes = c.stream_cache_mb << 20;
+  so.stream_cache_idle =
+      std::chrono::milliseconds(static_cast<int64_t>(c.stream_cache_idle_s * 1000));
   so.max_rate_hz = c.max_rate_hz;
   so.idle_timeout = std::chrono::milliseconds(static_cast<int64_t>(c.idle_timeout_s * 1000));
   so.max_uploads = c.max_uploads;
@@ -409,7 +411,7 @@ int Serve(const ServerConfig& c) {
   RestoreRoomChecks(store, metrics);
   JobEvents events;
   // Self-rescheduling timer callbacks, declared before the timer so it stops (joins) first.
-  std::function<void()> expire, poll;
+  std::function<void()> expire, poll, trim;
   Timer timer;
   const WorkerOptions wo = WorkerOptionsFor(c, metrics, node, free_reserve);
   WorkerPool pool(store, events, wo);
@@ -426,7 +428,6 @@ int Serve(const ServerConfig& c) {
   // function lives as long as Serve; the timer stops before it goes.)
   poll = [&] {
     events.PublishSubscribed();
-    service.stream_blocks().Trim();
     timer.RunAt(std::chrono::steady_clock::now() + std::chrono::seconds(2), poll);
   };
   // The LISTEN thread calls into events and pool: stop it before they go.
@@ -440,6 +441,17 @@ int Serve(const ServerConfig& c) {
     pg->Listen([&events](int64_t id) { events.Publish(id); }, [&pool] { pool.Wake(); });
     poll();
   }
+  // Ended streams' kept blocks go back to the system once idle (block_cache.h), whether or
+  // not another stream comes: checked every tenth of the idle time, at least once a second.
+  const auto trim_every = std::max<std::chrono::steady_clock::duration>(
+      std::chrono::milliseconds(100),
+      std::min<std::chrono::steady_clock::duration>(std::chrono::seconds(1),
+                                                    service.options().stream_cache_idle / 10));
+  trim = [&] {
+    service.stream_blocks().Trim();
+    timer.RunAt(std::chrono::steady_clock::now() + trim_every, trim);
+  };
+  trim();
   // Expire abandoned uploads now and every 10 minutes.
   expire = [&] {
     try {

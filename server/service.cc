@@ -38,7 +38,7 @@ NoiseAnalysisServiceImpl::NoiseAnalysisServiceImpl(JobStore& store, JobEvents& e
       timer_(timer),
       options_(std::move(options)),
       stream_memory_(options_.max_streams_bytes),
-      stream_blocks_(options_.stream_cache_bytes, std::chrono::minutes(1)),
+      stream_blocks_(options_.stream_cache_bytes, options_.stream_cache_idle),
       estimator_(std::make_unique<StreamEstimator>(events)),
       admission_(AdmissionLimits{options_.max_uploads, options_.max_uploads_per_room,
                                  options_.min_free_disk_bytes, options_.max_queued,
@@ -235,6 +235,7 @@ grpc::ServerUnaryReactor* NoiseAnalysisServiceImpl::CancelJob(grpc::CallbackServ
     if (st.ok()) {
       auto updated = store_.RequestCancel(job.id, "requested with CancelJob");
       pool_.Cancel(job.id);
+      estimator_->CancelOpen(job.id);
       events_.Publish(job.id);
       spdlog::info("job {} room={}: cancel requested", job.id, job.room);
       *response = ToProto(updated ? *updated : job);

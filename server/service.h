@@ -30,9 +30,11 @@ struct ServiceOptions {
   uint64_t max_stream_bytes = uint64_t{1} << 30;
   // All open streams together (their blocks of positions, as mapped).
   uint64_t max_streams_bytes = uint64_t{4} << 30;
-  // Blocks of ended streams kept for the next one (block_cache.h), released after a minute
-  // unused: memory held while idle against the kernel's zero-filling of fresh pages.
+  // Blocks of ended streams kept for the next one (block_cache.h), released after
+  // stream_cache_idle unused: memory held while idle against the kernel's zero-filling of
+  // fresh pages.
   uint64_t stream_cache_bytes = uint64_t{256} << 20;
+  std::chrono::milliseconds stream_cache_idle{60000};
   // Declared rates beyond this are refused: windows and buffers are sized from the rate.
   double max_rate_hz = 1e5;
   // An upload or stream that sends nothing this long is ended (it holds a slot and a file).

@@ -33,6 +33,7 @@ struct StreamBuffer {
   FrameBlocks frames;
   std::atomic<bool> open{true};  // false once the stream ended: no more running estimates
   std::atomic<uint64_t> frames_received{0};  // accepted so far (GetJob shows it while open)
+  std::atomic<bool> cancelled{false};  // CancelJob: the stream's next message ends its call
 };
 
 class StreamEstimator {
@@ -67,6 +68,17 @@ class StreamEstimator {
   void Open(int64_t job_id, const std::shared_ptr<StreamBuffer>& buffer) {
     std::lock_guard lock(mu_);
     open_[job_id] = buffer;
+  }
+  // CancelJob of an open stream: its call ends at its next message (or probe). False when the
+  // job is not an open stream here.
+  bool CancelOpen(int64_t job_id) {
+    std::lock_guard lock(mu_);
+    auto it = open_.find(job_id);
+    if (it == open_.end()) return false;
+    auto buffer = it->second.lock();
+    if (!buffer) return false;
+    buffer->cancelled = true;
+    return true;
   }
   // Frames an open stream has received; nullopt for a job that is not an open stream here.
   std::optional<uint64_t> FramesReceived(int64_t job_id) {

@@ -9,6 +9,7 @@
 #include <bit>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <limits>
@@ -31,6 +32,18 @@ namespace mocapnoise::server {
 namespace fs = std::filesystem;
 
 namespace {
+
+// A quantisation step beyond a metre is no resolution of positions in mm.
+constexpr double kMaxResolutionMm = 1000;
+
+// The header's resolution fields (validated) as the frames file keeps them.
+FramesResolution ResolutionOf(const v1::StreamHeader& h) {
+  using Kind = FramesResolution::Kind;
+  if (h.resolution_from_values()) return {Kind::kFromValues, 0};
+  if (h.resolution_mm() > 0)
+    return {h.resolution_stated() ? Kind::kStated : Kind::kValue, h.resolution_mm()};
+  return {};
+}
 
 // Whether any of values[0, n) is +-infinity: exponent all ones and mantissa zero, compared as
 // unsigned integers of the value's width.
@@ -154,14 +167,33 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
     if (std::string why = ValidateSpec(v1::RECORDING_FORMAT_C3D, h.spec()); !why.empty()) {
       return {StatusCode::INVALID_ARGUMENT, "header: " + why};
     }
+    if (!(h.resolution_mm() >= 0 && h.resolution_mm() <= kMaxResolutionMm)) {
+      return {StatusCode::INVALID_ARGUMENT,
+              "header.resolution_mm must be the positions' quantisation step in mm, 0 (none) to " +
+                  std::to_string(int(kMaxResolutionMm)) + "; got " + RateText(h.resolution_mm())};
+    }
+    if (h.resolution_from_values() && (h.resolution_mm() > 0 || h.resolution_stated())) {
+      return {StatusCode::INVALID_ARGUMENT,
+              "header: resolution_from_values takes the step from the positions; leave "
+              "resolution_mm 0 and resolution_stated false with it"};
+    }
     auto labels = Labels(h.labels());
     if (Status st = CheckLabels(labels); !st.ok()) return st;
     std::string room;
     if (Status st = RoomFor(id_, h.room(), &room); !st.ok()) return st;
     std::string markers;
     for (const auto& m : h.markers()) markers += m + "\n";
-    std::string hash = RequestHash("stream", h.name(), v1::RECORDING_FORMAT_C3D, h.spec(), labels,
-                                   h.capture_time(), markers + std::to_string(h.rate_hz()));
+    // The resolution joins the hash only when set, so a stream without one hashes as before.
+    const FramesResolution res = ResolutionOf(h);
+    std::string resolution;
+    if (res.kind != FramesResolution::Kind::kNone) {
+      char exact[48];
+      std::snprintf(exact, sizeof exact, "\nresolution %u %.17g", unsigned(res.kind), res.mm);
+      resolution = exact;
+    }
+    std::string hash =
+        RequestHash("stream", h.name(), v1::RECORDING_FORMAT_C3D, h.spec(), labels,
+                    h.capture_time(), markers + std::to_string(h.rate_hz()) + resolution);
     if (Status st = ticket_.Admit(room, "", s_.store().QueuedCount()); !st.ok()) return st;
     meta_.file_name = h.name().empty() ? "stream" : h.name();
     meta_.format = v1::RECORDING_FORMAT_FRAMES;
@@ -213,7 +245,8 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
     if (Status st = OpenSpool([&] { file_ = SpoolFile::Create(spool_); }, "stream"); !st.ok()) {
       return st;
     }
-    const std::string head = FramesFileHead(buffer_->markers, h.rate_hz(), 0, &frames_offset_);
+    const std::string head =
+        FramesFileHead(buffer_->markers, h.rate_hz(), 0, &frames_offset_, ResolutionOf(h));
     if (Status st = Written(file_.Append(head.data(), head.size())); !st.ok()) return st;
     spooler_ = std::make_unique<BlockSpooler>(file_, buffer_->frames, 0);
     spdlog::info("job {} room={}: receiving a stream of {} marker(s) at {} Hz", job_id_, room,
@@ -253,6 +286,11 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
 
   Status Frames(const v1::FrameBatch& b) {
     if (job_id_ == 0) return {StatusCode::INVALID_ARGUMENT, "the first message must be the header"};
+    if (buffer_->cancelled) {
+      return {StatusCode::CANCELLED, JobName(job_id_) +
+                                         " was cancelled (CancelJob) while it was streamed; "
+                                         "frames sent after that are not kept"};
+    }
     if (b.positions_mm_size() > 0 && b.positions_mm_f32_size() > 0) {
       return {StatusCode::INVALID_ARGUMENT,
               "frames sets both positions_mm and positions_mm_f32; send a batch's positions in "
@@ -282,7 +320,8 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
     const uint64_t n = count / per_frame;
     if (frames_ + n > s_.options().max_stream_frames) {
       return LimitHit("a stream may carry at most " +
-                      std::to_string(s_.options().max_stream_frames) + " frames");
+                      std::to_string(s_.options().max_stream_frames) +
+                      " frames (--max-stream-frames); close it and start another");
     }
     // The server holds the positions (up to 8 bytes each: frame_blocks.h) until the stream
     // closes.

@@ -229,11 +229,55 @@ void ExpectRefused(const std::string& path, uint64_t at, const std::string& word
 
 TEST_F(FramesFileTest, ANewerVersionIsRefusedNamingIt) {
   std::string bytes = OldHead(2, {"A"}, 100.0, 4);
-  const uint32_t four = 4;
-  std::memcpy(bytes.data() + 8, &four, sizeof four);
+  const uint32_t five = 5;
+  std::memcpy(bytes.data() + 8, &five, sizeof five);
   bytes.append(4 * 24, '\0');
   Write(bytes);
-  ExpectRefused(path_, 8, "version 1, 2 or 3 (got 4");
+  ExpectRefused(path_, 8, "version 1 to 4 (got 5");
+}
+
+// Version 4 keeps the stream's resolution (StreamHeader.resolution_mm): none, a value, a
+// stated value, or the smallest step of all the positions (rows of text, as their CSV's
+// reader finds it); an unknown kind or a negative step is refused at its byte.
+TEST_F(FramesFileTest, Version4KeepsTheStreamsResolution) {
+  const std::vector<double> values = {10.0, 20.0, 30.0, 10.1, 20.0, 30.0,
+                                      10.0, 20.0, 30.25, 10.1, 20.0, 30.0};
+  using Kind = FramesResolution::Kind;
+  struct Case {
+    FramesResolution in;
+    double resolution;
+    bool stated;
+  };
+  for (const Case& c : {Case{{Kind::kNone, 0}, 0, false}, Case{{Kind::kValue, 0.01}, 0.01, false},
+                        Case{{Kind::kStated, 0.02}, 0.02, true},
+                        Case{{Kind::kFromValues, 0}, 0.1, false}}) {
+    uint64_t count_at = 0;
+    std::string head = FramesFileHead({"A"}, 100.0, 4, &count_at, c.in);
+    std::string segment;
+    ASSERT_EQ(EmitSegment(values.data(), false, 4, 3,
+                          [&](const char* p, size_t n) {
+                            segment.append(p, n);
+                            return 0;
+                          }),
+              0);
+    Write(head + segment);
+    const Recording rec = ReadFramesFile(path_);
+    // The smallest step of x: 0.1 (in rounding: 10.1 - 10.0), z's 0.25 is larger.
+    EXPECT_NEAR(rec.resolution, c.resolution, 1e-12) << int(c.in.kind);
+    EXPECT_EQ(rec.resolution_stated, c.stated) << int(c.in.kind);
+    EXPECT_EQ(rec.markers[0].z[2], 30.25);
+    if (c.in.kind != Kind::kFromValues) continue;
+    std::string bad_kind = head;
+    const uint32_t nine = 9;
+    std::memcpy(bad_kind.data() + count_at + 16, &nine, sizeof nine);
+    Write(bad_kind + segment);
+    ExpectRefused(path_, count_at + 16, "a resolution kind of 0 to 3");
+    std::string bad_step = head;
+    const double negative = -1;
+    std::memcpy(bad_step.data() + count_at + 8, &negative, sizeof negative);
+    Write(bad_step + segment);
+    ExpectRefused(path_, count_at + 8, "a resolution of 0 or more mm");
+  }
 }
 
 TEST_F(FramesFileTest, ATruncatedOrCorruptSegmentNamesTheByte) {

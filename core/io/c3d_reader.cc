@@ -328,6 +328,10 @@ class C3dReader {
     FrameRun run;
     run.rate_hz = rec_.rate_hz;
     run.recording_frames = rec_.frames;
+    if (info_.storage == C3dStorage::kInt16) {  // as ApplyPointUnits sets the recording's
+      run.resolution = scale_;
+      run.resolution_stated = true;
+    }
     if (options_.on_frames) {
       const std::vector<bool> kept = KeptMarkers(params_, options_, rec_.markers);
       for (size_t p = 0; p < kept.size(); ++p) {

@@ -129,6 +129,8 @@ Recording WithOneRun(Recording rec, const ReadOptions& options) {
   run.rate_hz = rec.rate_hz;
   run.recording_frames = rec.frames;
   run.count = rec.frames;
+  run.resolution = rec.resolution;
+  run.resolution_stated = rec.resolution_stated;
   options.on_frames(run);
   return rec;
 }

@@ -72,19 +72,6 @@ std::vector<size_t> ReadTrcMarkers(const std::vector<std::string_view>& lines,
 
 std::string Number(double v) { return util::FormatNumber("%g", v); }
 
-// The smallest non-zero step of any coordinate as the file holds it (the Hampel floor's
-// resolution, taken before resampling).
-double TracksResolution(const std::vector<MarkerTrack>& markers) {
-  double q = 0;
-  for (const MarkerTrack& m : markers) {
-    for (const std::vector<double>* v : {&m.x, &m.y, &m.z}) {
-      const double step = SmallestStep(*v);
-      if (step > 0 && (q == 0 || step < q)) q = step;
-    }
-  }
-  return q;
-}
-
 // The Time column (seconds) of every data row: regular times keep the file's rate and put
 // missing frames in as gaps; irregular ones are refused with their interval statistics, or put
 // on a grid of --resample HZ. Not checked when --rate overrides the file (as for CSV) or when
@@ -101,7 +88,7 @@ void ApplyTrcTimes(const std::vector<double>& t_s, size_t last_line, const std::
   if (options.resample_hz) {
     const int64_t points =
         CheckedResampledPoints(t_s, *options.resample_hz, options.max_frames, name);
-    rec.resolution = TracksResolution(rec.markers);
+    rec.resolution = MarkersSmallestStep(rec.markers);
     rec.resolution_stated = false;
     ResampleTracks(rec.markers, t_s, *options.resample_hz, options.max_gap_s);
     rec.frames = size_t(points);

@@ -305,6 +305,17 @@ double SmallestStep(std::span<const double> values) {
   return step;
 }
 
+double MarkersSmallestStep(const std::vector<MarkerTrack>& markers) {
+  double q = 0;
+  for (const MarkerTrack& m : markers) {
+    for (const std::vector<double>* v : {&m.x, &m.y, &m.z}) {
+      const double step = SmallestStep(*v);
+      if (step > 0 && (q == 0 || step < q)) q = step;
+    }
+  }
+  return q;
+}
+
 int64_t HampelHalfWindow(double rate_hz, int64_t n, const HampelOptions& opt) {
   // At least MATLAB's default half-window of 3 samples: a 1 s window on 1 Hz data (Stable32
   // series) would otherwise judge each sample by its two neighbours.

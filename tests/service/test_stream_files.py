@@ -6,7 +6,10 @@ streamed) and a simulated one large enough to arrive in several runs."""
 
 import json
 import os
+import random
+import subprocess
 import tempfile
+import time
 import unittest
 
 import harness
@@ -23,9 +26,19 @@ def real_c3d_files():
 
 
 def curves(result):
-    """Per channel: its valid count and every curve's (tau, deviation) points, exactly."""
-    return {c["name"]: (c["valid"], json.dumps(c["curves"], sort_keys=True))
+    """Per channel: its valid count, the Hampel filter's floor (and where it came from) and
+    replacements, and every curve's (tau, deviation) points, exactly."""
+    return {c["name"]: (c["valid"], c.get("hampel_floor"), c.get("hampel_floor_source"),
+                        c.get("hampel_replaced"), json.dumps(c["curves"], sort_keys=True))
             for c in result["channels"]}
+
+
+def rss_mib(pid):
+    with open(f"/proc/{pid}/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024
+    raise AssertionError(f"no VmRSS for {pid}")
 
 
 class StreamFilesTest(unittest.TestCase):
@@ -86,6 +99,122 @@ class StreamFilesTest(unittest.TestCase):
                 self.assertEqual(job["frames_received"], 144000)
                 self.assertEqual(curves(streamed), curves(local), f"--batch {batch}")
                 self.assertEqual(streamed["pair"], local["pair"], f"--batch {batch}")
+
+    def test_quantised_text_streams_with_the_floor_of_its_upload(self):
+        # 0.1 mm text values (mostly still, single-frame 0.1 mm steps on x and z): the upload
+        # takes the file's step (0.1 mm) as the Hampel floor's resolution for every channel,
+        # so must a stream of the file and a stream of its rows on stdin (where a channel's own
+        # smallest step would floor the constant ones at 0 and replace 3 % of the distance).
+        for seed in (11, 12):
+            rnd = random.Random(seed)
+            rows = []
+            for _ in range(20000):
+                x, y, z = 100.1, 200.2, 300.3
+                r = rnd.random()
+                if r < 0.03:
+                    x += rnd.choice([-0.1, 0.1])
+                elif r < 0.06:
+                    z += rnd.choice([-0.1, 0.1])
+                rows.append(f"{x:.1f},{y:.1f},{z:.1f},0.0,0.0,0.0")
+            with tempfile.TemporaryDirectory() as d:
+                path = os.path.join(d, "q.csv")
+                with open(path, "w") as f:
+                    f.write("M1.x,M1.y,M1.z,M2.x,M2.y,M2.z\n" + "\n".join(rows) + "\n")
+                args = ("--rate", "120", "--unit", "mm")
+                rc, out, err = harness.cli("analyze", path, "--json", *args)
+                self.assertEqual(rc, 0, err)
+                local = json.loads(out)
+                _, from_file = self.streamed(path, *args)
+                rc, out, err = self.server.cli("stream", "-", "--markers", "M1,M2", "--json", *args,
+                                               input="\n".join(rows) + "\n")
+                self.assertEqual(rc, 0, err)
+                job = json.loads(out)
+                self.assertEqual(self.c.wait(job["name"]).state, harness.pb.JOB_STATE_SUCCEEDED)
+                from_stdin = self.c.result(job["name"])
+                want = curves(local)
+                self.assertAlmostEqual(want["M1.y"][1], 0.1 / 12 ** 0.5, delta=1e-9)
+                self.assertEqual(curves(from_file), want, f"seed {seed}: stream FILE")
+                self.assertEqual(curves(from_stdin), want, f"seed {seed}: stream -")
+
+    def test_an_int16_c3d_streams_with_its_scale_as_the_floor(self):
+        with tempfile.TemporaryDirectory() as d:
+            path = os.path.join(d, "i16.c3d")
+            rc, _, err = harness.cli("simulate", "--h0", "1e-4", "--duration", "120", "--rate",
+                                     "120", "--markers", "2", "--storage", "int16", "--seed", "5",
+                                     "-o", path)
+            self.assertEqual(rc, 0, err)
+            rc, out, err = harness.cli("analyze", path, "--json")
+            self.assertEqual(rc, 0, err)
+            local = json.loads(out)
+            _, streamed = self.streamed(path)
+            self.assertEqual({c[2] for c in curves(local).values()}, {"scale factor"})
+            self.assertEqual(curves(streamed), curves(local))
+
+    def test_cancel_job_ends_a_live_stream_and_its_command(self):
+        with tempfile.TemporaryDirectory() as d:
+            path = os.path.join(d, "live.c3d")
+            rc, _, err = harness.cli("simulate", "--h0", "1e-4", "--duration", "120", "--rate",
+                                     "120", "--markers", "2", "--seed", "6", "-o", path)
+            self.assertEqual(rc, 0, err)
+            env = dict(os.environ, MOCAPNOISE_SERVER=self.server.addr)
+            cmd = [harness.CLI_BIN, "stream", path, "--realtime", "--batch", "60", "--json"]
+            proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                    env=env)
+            try:
+                receiving = harness.eventually(
+                    lambda: [j for j in self.c.list() if j.file_name == "live.c3d"
+                             and j.state == harness.pb.JOB_STATE_RECEIVING and j.frames_received],
+                    timeout_s=20)
+                self.assertTrue(receiving, "the stream's job never showed up RECEIVING")
+                self.c.cancel(receiving[0].name)
+                t0 = time.monotonic()
+                _, err = proc.communicate(timeout=30)
+                ended_s = time.monotonic() - t0
+            finally:
+                if proc.poll() is None:
+                    proc.kill()
+            self.assertEqual(proc.returncode, 3, err)  # a cancelled job, as the README lists
+            self.assertIn("CANCELLED", err)
+            self.assertIn("CancelJob", err)
+            self.assertLess(ended_s, 5, "the stream went on after CancelJob")
+            self.assertEqual(self.c.get(receiving[0].name).state, harness.pb.JOB_STATE_CANCELLED)
+            uploads = os.path.join(self.server.data_dir, "uploads")
+            harness.eventually(lambda: not [f for f in os.listdir(uploads)
+                                            if f.startswith("stream-")])
+            self.assertEqual([f for f in os.listdir(uploads) if f.startswith("stream-")], [])
+
+    def test_an_idle_servers_stream_cache_goes_back_after_its_idle_time(self):
+        # The blocks of ended streams are kept for --stream-cache-idle-s, then unmapped even
+        # when no other stream comes (they were given back only by the next stream).
+        with tempfile.TemporaryDirectory() as d, \
+                harness.Server("--stream-cache-idle-s", "2", workers=1) as server:
+            path = os.path.join(d, "cache.c3d")
+            rc, _, err = harness.cli("simulate", "--h0", "1e-4", "--duration", "3600", "--rate",
+                                     "120", "--markers", "4", "--seed", "7", "-o", path)
+            self.assertEqual(rc, 0, err)
+            c = server.client()
+            before = rss_mib(server.proc.pid)
+            rc, out, err = server.cli("stream", path, "--json")
+            self.assertEqual(rc, 0, err)
+            c.cancel(json.loads(out)["name"])  # only the stream's memory is measured
+            c.wait(json.loads(out)["name"])
+            held = rss_mib(server.proc.pid)
+            # 432 000 frames x 12 float32 values: about 20 MiB of blocks kept, given back
+            # (unmapped) after the idle time; the rest of the rise is the call's and the
+            # cancelled job's memory, which the allocator may keep.
+            self.assertGreater(held - before, 15, f"RSS {before:.0f} -> {held:.0f} MiB")
+            back = harness.eventually(lambda: held - rss_mib(server.proc.pid) > 15, timeout_s=10)
+            self.assertTrue(back, f"RSS {before:.0f} -> {held:.0f} -> "
+                                  f"{rss_mib(server.proc.pid):.0f} MiB after the idle time")
+
+    def test_the_frame_limit_names_its_flag(self):
+        with harness.Server("--max-stream-frames", "100", workers=1) as server:
+            rows = "\n".join(f"{i * 0.001:.3f},0,0" for i in range(300)) + "\n"
+            rc, _, err = server.cli("stream", "-", "--markers", "M1", "--rate", "120", "--batch",
+                                    "50", "--json", input=rows)
+            self.assertEqual(rc, 5, err)  # RESOURCE_EXHAUSTED: busy, retry later
+            self.assertIn("at most 100 frames (--max-stream-frames)", err)
+            self.assertIn("the 100 frames received before this batch", err)
 
 
 if __name__ == "__main__":

@@ -30,6 +30,11 @@ struct FrameRun {
   uint64_t recording_frames = 0;
   uint64_t first = 0, count = 0;
   uint64_t stored_first = 0;
+  // Recording::resolution and resolution_stated as the file gives them (C3D int16: its scale,
+  // known before the frames; text: the whole file's, which is read before its one run), so a
+  // stream of the frames is analysed with the Hampel floor of the file.
+  double resolution = 0;
+  bool resolution_stated = false;
 };
 
 struct ReadOptions {

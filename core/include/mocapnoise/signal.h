@@ -40,6 +40,10 @@ struct HampelOptions {
 // there are fewer than two.
 double SmallestStep(std::span<const double> values);
 
+// The smallest SmallestStep of any coordinate (x, y, z) of `markers`, 0 when none has one:
+// a text recording's resolution (Recording::resolution), taken before resampling.
+double MarkersSmallestStep(const std::vector<MarkerTrack>& markers);
+
 // Filters `values` in place; returns how many samples were replaced. `replaced_at` (optional)
 // receives their indices in increasing order.
 int64_t HampelFilter(std::vector<double>& values, double rate_hz, const HampelOptions& options,
