@@ -33,7 +33,7 @@ struct StreamBuffer {
   FrameBlocks frames;
   std::atomic<bool> open{true};  // false once the stream ended: no more running estimates
   std::atomic<uint64_t> frames_received{0};  // accepted so far (GetJob shows it while open)
-  std::atomic<bool> cancelled{false};  // CancelJob: the stream's next message ends its call
+  std::atomic<bool> cancelled{false};        // CancelJob: the stream's next message ends its call
 };
 
 class StreamEstimator {

@@ -240,7 +240,7 @@ TEST_F(FramesFileTest, ANewerVersionIsRefusedNamingIt) {
 // stated value, or the smallest step of all the positions (rows of text, as their CSV's
 // reader finds it); an unknown kind or a negative step is refused at its byte.
 TEST_F(FramesFileTest, Version4KeepsTheStreamsResolution) {
-  const std::vector<double> values = {10.0, 20.0, 30.0, 10.1, 20.0, 30.0,
+  const std::vector<double> values = {10.0, 20.0, 30.0,  10.1, 20.0, 30.0,
                                       10.0, 20.0, 30.25, 10.1, 20.0, 30.0};
   using Kind = FramesResolution::Kind;
   struct Case {
@@ -248,9 +248,9 @@ TEST_F(FramesFileTest, Version4KeepsTheStreamsResolution) {
     double resolution;
     bool stated;
   };
-  for (const Case& c : {Case{{Kind::kNone, 0}, 0, false}, Case{{Kind::kValue, 0.01}, 0.01, false},
-                        Case{{Kind::kStated, 0.02}, 0.02, true},
-                        Case{{Kind::kFromValues, 0}, 0.1, false}}) {
+  for (const Case& c :
+       {Case{{Kind::kNone, 0}, 0, false}, Case{{Kind::kValue, 0.01}, 0.01, false},
+        Case{{Kind::kStated, 0.02}, 0.02, true}, Case{{Kind::kFromValues, 0}, 0.1, false}}) {
     uint64_t count_at = 0;
     std::string head = FramesFileHead({"A"}, 100.0, 4, &count_at, c.in);
     std::string segment;
