@@ -313,6 +313,14 @@ TEST(ChannelOutcome, ADeadChannelIsReportedAndTheRestAnalysed) {
   {
     Recording gappy = rec;
     gappy.frames = 6000;
+    // Every track as long as the recording (Recording's invariant; the pair statistics read
+    // the other markers too): those not analysed here occluded throughout.
+    for (MarkerTrack& m : gappy.markers) {
+      m.x.resize(6000, NAN);
+      m.y.resize(6000, NAN);
+      m.z.resize(6000, NAN);
+      m.flags.resize(6000, 0);
+    }
     std::mt19937_64 rng(5);
     std::normal_distribution<double> normal(0.0, 0.01);
     MarkerTrack& a = gappy.markers[0];
