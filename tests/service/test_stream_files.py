@@ -33,6 +33,20 @@ def curves(result):
             for c in result["channels"]}
 
 
+def simulate(path, *args):
+    """A simulated float (or --storage int16) C3D at `path`: `mocapnoise simulate` with args."""
+    rc, _, err = harness.cli("simulate", *args, "-o", path)
+    assert rc == 0, err
+    return path
+
+
+def local_analysis(path, *args):
+    """`mocapnoise analyze PATH --json` here, as the server analyses the same frames."""
+    rc, out, err = harness.cli("analyze", path, "--json", *args)
+    assert rc == 0, err
+    return json.loads(out)
+
+
 def rss_mib(pid):
     with open(f"/proc/{pid}/status") as f:
         for line in f:
@@ -87,13 +101,9 @@ class StreamFilesTest(unittest.TestCase):
         with tempfile.TemporaryDirectory() as d:
             path = os.path.join(d, "long.c3d")
             # 4 markers x 16 bytes x 144 000 frames: 9.2 MB of data, two runs of the reader.
-            rc, _, err = harness.cli("simulate", "--h0", "1e-3", "--gm", "0.02,1", "--duration",
-                                     "1200", "--rate", "120", "--markers", "4", "--seed", "3",
-                                     "-o", path)
-            self.assertEqual(rc, 0, err)
-            rc, out, err = harness.cli("analyze", path, "--json")
-            self.assertEqual(rc, 0, err)
-            local = json.loads(out)
+            simulate(path, "--h0", "1e-3", "--gm", "0.02,1", "--duration",
+                     "1200", "--rate", "120", "--markers", "4", "--seed", "3")
+            local = local_analysis(path)
             for batch in ("4096", "777"):
                 job, streamed = self.streamed(path, "--batch", batch)
                 self.assertEqual(job["frames_received"], 144000)
@@ -121,9 +131,7 @@ class StreamFilesTest(unittest.TestCase):
                 with open(path, "w") as f:
                     f.write("M1.x,M1.y,M1.z,M2.x,M2.y,M2.z\n" + "\n".join(rows) + "\n")
                 args = ("--rate", "120", "--unit", "mm")
-                rc, out, err = harness.cli("analyze", path, "--json", *args)
-                self.assertEqual(rc, 0, err)
-                local = json.loads(out)
+                local = local_analysis(path, *args)
                 _, from_file = self.streamed(path, *args)
                 rc, out, err = self.server.cli("stream", "-", "--markers", "M1,M2", "--json", *args,
                                                input="\n".join(rows) + "\n")
@@ -139,13 +147,9 @@ class StreamFilesTest(unittest.TestCase):
     def test_an_int16_c3d_streams_with_its_scale_as_the_floor(self):
         with tempfile.TemporaryDirectory() as d:
             path = os.path.join(d, "i16.c3d")
-            rc, _, err = harness.cli("simulate", "--h0", "1e-4", "--duration", "120", "--rate",
-                                     "120", "--markers", "2", "--storage", "int16", "--seed", "5",
-                                     "-o", path)
-            self.assertEqual(rc, 0, err)
-            rc, out, err = harness.cli("analyze", path, "--json")
-            self.assertEqual(rc, 0, err)
-            local = json.loads(out)
+            simulate(path, "--h0", "1e-4", "--duration", "120", "--rate",
+                     "120", "--markers", "2", "--storage", "int16", "--seed", "5")
+            local = local_analysis(path)
             _, streamed = self.streamed(path)
             self.assertEqual({c[2] for c in curves(local).values()}, {"scale factor"})
             self.assertEqual(curves(streamed), curves(local))
@@ -153,9 +157,8 @@ class StreamFilesTest(unittest.TestCase):
     def test_cancel_job_ends_a_live_stream_and_its_command(self):
         with tempfile.TemporaryDirectory() as d:
             path = os.path.join(d, "live.c3d")
-            rc, _, err = harness.cli("simulate", "--h0", "1e-4", "--duration", "120", "--rate",
-                                     "120", "--markers", "2", "--seed", "6", "-o", path)
-            self.assertEqual(rc, 0, err)
+            simulate(path, "--h0", "1e-4", "--duration", "120", "--rate",
+                     "120", "--markers", "2", "--seed", "6")
             env = dict(os.environ, MOCAPNOISE_SERVER=self.server.addr)
             cmd = [harness.CLI_BIN, "stream", path, "--realtime", "--batch", "60", "--json"]
             proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
@@ -189,9 +192,8 @@ class StreamFilesTest(unittest.TestCase):
         with tempfile.TemporaryDirectory() as d, \
                 harness.Server("--stream-cache-idle-s", "2", workers=1) as server:
             path = os.path.join(d, "cache.c3d")
-            rc, _, err = harness.cli("simulate", "--h0", "1e-4", "--duration", "3600", "--rate",
-                                     "120", "--markers", "4", "--seed", "7", "-o", path)
-            self.assertEqual(rc, 0, err)
+            simulate(path, "--h0", "1e-4", "--duration", "3600", "--rate",
+                     "120", "--markers", "4", "--seed", "7")
             c = server.client()
             before = rss_mib(server.proc.pid)
             rc, out, err = server.cli("stream", path, "--json")
