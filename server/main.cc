@@ -294,9 +294,10 @@ std::unique_ptr<web::WebServer> StartWebServer(const ServerConfig& c,
 // Gauges read at each scrape: jobs by state, queue depth, busy workers; with a shared store
 // (`shared`: replicas), the rooms' check gauges as the store has them (StoredCheckRefresher).
 void ReportJobGauges(Metrics& metrics, JobStore& store, WorkerPool& pool,
-                     const MemoryBudget& stream_memory, bool shared) {
+                     const MemoryBudget& stream_memory, const BlockCache& stream_cache,
+                     bool shared) {
   auto refresher = shared ? std::make_shared<StoredCheckRefresher>() : nullptr;
-  metrics.SetGaugeSource([&store, &pool, &stream_memory, refresher](Metrics& m) {
+  metrics.SetGaugeSource([&store, &pool, &stream_memory, &stream_cache, refresher](Metrics& m) {
     if (refresher) refresher->Refresh(store, m);
     auto counts = store.CountByState("");
     for (mocapnoise::v1::JobState s : mocapnoise::api::JobStates()) {
@@ -308,6 +309,7 @@ void ReportJobGauges(Metrics& metrics, JobStore& store, WorkerPool& pool,
     m.SetQueueDepth(q == counts.end() ? 0 : static_cast<double>(q->second));
     m.SetWorkersBusy(pool.busy());
     m.SetStreamMemory(static_cast<double>(stream_memory.held_bytes()));
+    m.SetStreamCache(static_cast<double>(stream_cache.held_bytes()));
   });
 }
 
@@ -466,7 +468,8 @@ int Serve(const ServerConfig& c) {
 
   // The admin port is bound before the gRPC port accepts, so that a caller who waits for the
   // gRPC port (a probe, a test, a deploy script) finds /metrics and /healthz already there.
-  ReportJobGauges(metrics, store, pool, service.stream_memory(), pg != nullptr);
+  ReportJobGauges(metrics, store, pool, service.stream_memory(), service.stream_blocks(),
+                  pg != nullptr);
   std::unique_ptr<AdminServer> admin = StartAdminServer(c, admin_token, metrics, ready);
   std::unique_ptr<grpc::Server> server = StartGrpcServer(c, service, tokens, metrics);
   // After the gRPC server: the page's uploads go through it, in-process.

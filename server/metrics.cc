@@ -73,6 +73,13 @@ struct Metrics::Impl {
                                              "(against --max-streams-mb)")
                                          .Register(*registry)
                                          .Add({});
+  prometheus::Gauge& stream_cache = prometheus::BuildGauge()
+                                        .Name("mocapnoise_stream_cache_bytes")
+                                        .Help(
+                                            "Memory of ended streams kept for the next one "
+                                            "(--stream-cache-mb, --stream-cache-idle-s)")
+                                        .Register(*registry)
+                                        .Add({});
   prometheus::Family<prometheus::Gauge>& check_verdict =
       prometheus::BuildGauge()
           .Name("mocapnoise_room_check_verdict")
@@ -169,6 +176,7 @@ void Metrics::SetJobs(const std::string& state, double n) {
 void Metrics::SetQueueDepth(double n) { impl_->queue_depth.Set(n); }
 void Metrics::SetWorkersBusy(double n) { impl_->workers_busy.Set(n); }
 void Metrics::SetStreamMemory(double bytes) { impl_->stream_memory.Set(bytes); }
+void Metrics::SetStreamCache(double bytes) { impl_->stream_cache.Set(bytes); }
 
 namespace {
 constexpr const char* kVerdictNames[] = {"ok", "warn", "alert"};

@@ -53,6 +53,7 @@ class Metrics {
   void SetQueueDepth(double n);
   void SetWorkersBusy(double n);
   void SetStreamMemory(double bytes);
+  void SetStreamCache(double bytes);
 
   // The checks of a room (room_baseline.h) as gauges the Prometheus rules read:
   // - of the room's latest job (the newest job id checked, not the last to finish: a job queued
