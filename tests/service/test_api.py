@@ -231,13 +231,10 @@ class ApiTest(unittest.TestCase):
         remote = json.loads(out)
         local = strip_volatile(self.local)
         got = strip_volatile(remote)
-        # A stream carries samples, not the file's scale factor: its Hampel floor comes from
-        # the samples' smallest step (float rounding makes it no larger than the file's 0.01 mm
-        # quantum); the cleaned samples (hampel_replaced) and curves are the same.
-        for g, l in zip(got["channels"], local["channels"]):
-            self.assertEqual(g.pop("hampel_floor_source"), "smallest step")
-            self.assertEqual(l.pop("hampel_floor_source"), "scale factor")
-            self.assertLessEqual(g.pop("hampel_floor"), l.pop("hampel_floor") * (1 + 1e-6))
+        # The stream's header carries the file's scale factor (StreamHeader.resolution_mm,
+        # stated), so its Hampel floor is the upload's: every channel field the same.
+        for g in got["channels"]:
+            self.assertEqual(g["hampel_floor_source"], "scale factor")
         self.assertEqual(got["channels"], local["channels"])
         self.assertEqual(got["pair"], local["pair"])
         # While the stream is open, WatchJob shows running OADEV estimates.
