@@ -55,13 +55,11 @@ struct StreamSource {
   double rate_hz = 0;
   double resolution_mm = 0;
   bool resolution_stated = false;
-  bool resolution_from_values = false;  // stdin rows: as a CSV of them (the server finds it)
 };
 
 StreamSource StdinSource(const StreamArgs& a) {
   StreamSource s;
   s.from_stdin = true;
-  s.resolution_from_values = true;
   const ReadOptions ro = a.in.Options();  // --rate or --tau0
   // Live: frames are sent as they arrive on stdin, not after it ends.
   if (a.markers.empty()) throw SpecError("stream -: give --markers A,B,...");
@@ -84,7 +82,8 @@ pb::StreamHeader BuildHeader(const StreamArgs& a, const StreamSource& s) {
   h.set_rate_hz(s.rate_hz);
   h.set_resolution_mm(s.resolution_mm);
   h.set_resolution_stated(s.resolution_stated);
-  h.set_resolution_from_values(s.resolution_from_values);
+  // Rows of text: the server takes the step from all of them, as a CSV of the rows gives it.
+  h.set_resolution_from_values(s.from_stdin);
   for (const auto& m : s.markers) h.add_markers(m);
   *h.mutable_spec() = api::SpecToProto(a.spec, std::nullopt);
   for (const auto& [k, v] : ParseLabels(a.labels)) (*h.mutable_labels())[k] = v;

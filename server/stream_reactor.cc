@@ -80,9 +80,7 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
 
   // A batch of frames is copied into memory blocks (the spooler's thread writes them): no
   // disk or store wait on gRPC's thread. The header (the job) and the close (fsync) are not.
-  bool HandlesInline(const v1::StreamSamplesRequest& m) const override {
-    return m.has_frames() && !m.has_header();
-  }
+  bool HandlesInline(const v1::StreamSamplesRequest& m) const override { return m.has_frames(); }
 
   Status HandleIdle() override {
     const std::string idle = IdleMessage(s_.options().idle_timeout);
