@@ -107,138 +107,191 @@ void FillFrames(Recording& rec, uint64_t first, uint64_t n, const double* values
   Fill(rec, first, n, values);
 }
 
-Recording ReadFramesFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary | std::ios::ate);
-  if (!in) throw Error("cannot read " + path);
-  const uint64_t size = static_cast<uint64_t>(in.tellg());
-  in.seekg(0);
-  uint64_t pos = 0;
-  auto fail = [&](const std::string& expected) -> void {
-    throw InputError(path, FilePosition::Byte(pos), expected, "something else");
-  };
-  auto read = [&](void* out, uint64_t n) {
-    if (size - pos < n || !in.read(static_cast<char*>(out), static_cast<std::streamsize>(n))) {
-      fail("more bytes (the file is truncated)");
+namespace {
+
+// A frames file read front to back; every failure names the byte it stopped at.
+class FramesFileReader {
+ public:
+  explicit FramesFileReader(const std::string& path)
+      : path_(path), in_(path, std::ios::binary | std::ios::ate) {
+    if (!in_) throw Error("cannot read " + path);
+    size_ = static_cast<uint64_t>(in_.tellg());
+    in_.seekg(0);
+  }
+
+  [[noreturn]] void Fail(const std::string& expected) const {
+    throw InputError(path_, FilePosition::Byte(pos_), expected, "something else");
+  }
+  void Read(void* out, uint64_t n) {
+    if (size_ - pos_ < n || !in_.read(static_cast<char*>(out), static_cast<std::streamsize>(n))) {
+      Fail("more bytes (the file is truncated)");
     }
-    pos += n;
-  };
-  auto skip_to = [&](uint64_t at) {
-    if (at > size) fail("the head's padding to a multiple of 4096 bytes");
-    in.seekg(static_cast<std::streamoff>(at));
-    pos = at;
-  };
-  char magic[sizeof kMagic];
-  if (size < sizeof kMagic) fail("the MNFRAMES signature");
-  read(magic, sizeof magic);
-  if (std::memcmp(magic, kMagic, sizeof kMagic) != 0) {
-    pos = 0;
-    fail("the MNFRAMES signature");
+    pos_ += n;
   }
-  uint32_t version = 0, count = 0;
+  void SkipTo(uint64_t at) {
+    if (at > size_) Fail("the head's padding to a multiple of 4096 bytes");
+    in_.seekg(static_cast<std::streamoff>(at));
+    pos_ = at;
+  }
+  // Steps back over what was just read, so that the failure names its start.
+  void Back(uint64_t n) { pos_ -= n; }
+  uint64_t pos() const { return pos_; }
+  uint64_t left() const { return size_ - pos_; }
+
+ private:
+  std::string path_;
+  std::ifstream in_;
+  uint64_t size_ = 0;
+  uint64_t pos_ = 0;
+};
+
+struct FramesHead {
+  uint32_t version = 0;
   double rate_hz = 0;
-  read(&version, sizeof version);
-  if (version < 1 || version > kVersion) {
-    pos -= sizeof version;
-    fail("version 1 to 4 (got " + std::to_string(version) + "; a newer server wrote it?)");
-  }
-  read(&rate_hz, sizeof rate_hz);
-  if (!(rate_hz > 0) || !std::isfinite(rate_hz)) fail("a positive rate in Hz");
-  read(&count, sizeof count);
-  if (count == 0 || count > 100000) fail("a marker count of 1 to 100000");
-  std::vector<std::string> markers(count);
-  for (std::string& name : markers) {
-    uint32_t len = 0;
-    read(&len, sizeof len);
-    if (len > size - pos) fail("a marker name inside the file");
-    name.resize(len);
-    read(name.data(), len);
-  }
+  std::vector<std::string> markers;
   uint64_t frames = 0;
-  read(&frames, sizeof frames);
   double resolution_mm = 0;
   uint32_t resolution_kind = 0;
-  if (version >= 4) {
-    read(&resolution_mm, sizeof resolution_mm);
-    if (!(resolution_mm >= 0) || !std::isfinite(resolution_mm)) {
-      pos -= sizeof resolution_mm;
-      fail("a resolution of 0 or more mm");
+};
+
+FramesHead ReadHead(FramesFileReader& r) {
+  FramesHead h;
+  char magic[sizeof kMagic];
+  if (r.left() < sizeof kMagic) r.Fail("the MNFRAMES signature");
+  r.Read(magic, sizeof magic);
+  if (std::memcmp(magic, kMagic, sizeof kMagic) != 0) {
+    r.Back(sizeof magic);
+    r.Fail("the MNFRAMES signature");
+  }
+  r.Read(&h.version, sizeof h.version);
+  if (h.version < 1 || h.version > kVersion) {
+    r.Back(sizeof h.version);
+    r.Fail("version 1 to 4 (got " + std::to_string(h.version) + "; a newer server wrote it?)");
+  }
+  r.Read(&h.rate_hz, sizeof h.rate_hz);
+  if (!(h.rate_hz > 0) || !std::isfinite(h.rate_hz)) r.Fail("a positive rate in Hz");
+  uint32_t count = 0;
+  r.Read(&count, sizeof count);
+  if (count == 0 || count > 100000) r.Fail("a marker count of 1 to 100000");
+  h.markers.resize(count);
+  for (std::string& name : h.markers) {
+    uint32_t len = 0;
+    r.Read(&len, sizeof len);
+    if (len > r.left()) r.Fail("a marker name inside the file");
+    name.resize(len);
+    r.Read(name.data(), len);
+  }
+  r.Read(&h.frames, sizeof h.frames);
+  if (h.version >= 4) {
+    r.Read(&h.resolution_mm, sizeof h.resolution_mm);
+    if (!(h.resolution_mm >= 0) || !std::isfinite(h.resolution_mm)) {
+      r.Back(sizeof h.resolution_mm);
+      r.Fail("a resolution of 0 or more mm");
     }
-    read(&resolution_kind, sizeof resolution_kind);
-    if (resolution_kind > uint32_t(FramesResolution::Kind::kFromValues)) {
-      pos -= sizeof resolution_kind;
-      fail("a resolution kind of 0 to 3");
+    r.Read(&h.resolution_kind, sizeof h.resolution_kind);
+    if (h.resolution_kind > uint32_t(FramesResolution::Kind::kFromValues)) {
+      r.Back(sizeof h.resolution_kind);
+      r.Fail("a resolution kind of 0 to 3");
     }
   }
-  if (version >= 2) skip_to(AlignUp(pos));
-  const uint64_t per_frame = 3 * uint64_t{count};  // values
-  // Even at 4 bytes a value, the file must hold every frame it declares (before allocating).
-  if (frames > (size - pos) / (4 * per_frame)) {
-    fail(std::to_string(frames) + " frames of " + std::to_string(count) + " markers");
+  if (h.version >= 2) r.SkipTo(AlignUp(r.pos()));
+  return h;
+}
+
+std::string FramesOfMarkers(uint64_t frames, size_t markers) {
+  return std::to_string(frames) + " frames of " + std::to_string(markers) + " markers";
+}
+
+// Versions 1 and 2: doubles, frame-major, to the end of the file.
+void ReadDoubles(FramesFileReader& r, Recording& rec) {
+  const uint64_t per_frame = 3 * uint64_t{rec.markers.size()};  // values
+  if (r.left() != rec.frames * per_frame * sizeof(double)) {
+    r.Fail(FramesOfMarkers(rec.frames, rec.markers.size()));
   }
-  Recording rec = SizedRecording(markers, rate_hz, frames);
-  if (version < 3) {
-    if (size - pos != frames * per_frame * sizeof(double)) {
-      fail(std::to_string(frames) + " frames of " + std::to_string(count) + " markers");
+  constexpr uint64_t kChunkFrames = 1 << 14;
+  std::vector<double> chunk;
+  for (uint64_t f = 0; f < rec.frames; f += kChunkFrames) {
+    const uint64_t n = std::min(kChunkFrames, rec.frames - f);
+    chunk.resize(n * per_frame);
+    r.Read(chunk.data(), n * per_frame * sizeof(double));
+    Fill(rec, f, n, chunk.data());
+  }
+}
+
+// Version 3 on: segments of float or double frames, each behind an aligned head.
+void ReadSegments(FramesFileReader& r, Recording& rec) {
+  const uint64_t frames = rec.frames;
+  const uint64_t per_frame = 3 * uint64_t{rec.markers.size()};  // values
+  std::vector<double> f64;
+  std::vector<float> f32;
+  for (uint64_t f = 0; f < frames;) {
+    char seg_magic[sizeof kSegmentMagic];
+    uint32_t value_bytes = 0, zero = 0;
+    uint64_t n = 0;
+    const uint64_t seg_at = r.pos();
+    r.Read(seg_magic, sizeof seg_magic);
+    if (std::memcmp(seg_magic, kSegmentMagic, sizeof kSegmentMagic) != 0) {
+      r.Back(sizeof seg_magic);
+      r.Fail("a segment head (MNSEGMNT) after frame " + std::to_string(f));
     }
-    constexpr uint64_t kChunkFrames = 1 << 14;
-    std::vector<double> chunk;
-    for (uint64_t f = 0; f < frames; f += kChunkFrames) {
-      const uint64_t n = std::min(kChunkFrames, frames - f);
-      chunk.resize(n * per_frame);
-      read(chunk.data(), n * per_frame * sizeof(double));
-      Fill(rec, f, n, chunk.data());
-    }
-  } else {
-    std::vector<double> f64;
-    std::vector<float> f32;
-    for (uint64_t f = 0; f < frames;) {
-      char seg_magic[sizeof kSegmentMagic];
-      uint32_t value_bytes = 0, zero = 0;
-      uint64_t n = 0;
-      const uint64_t seg_at = pos;
-      read(seg_magic, sizeof seg_magic);
-      if (std::memcmp(seg_magic, kSegmentMagic, sizeof kSegmentMagic) != 0) {
-        pos = seg_at;
-        fail("a segment head (MNSEGMNT) after frame " + std::to_string(f));
-      }
-      read(&value_bytes, sizeof value_bytes);
-      if (value_bytes != 4 && value_bytes != 8) fail("4 or 8 bytes a value");
-      read(&zero, sizeof zero);
-      read(&n, sizeof n);
-      if (n == 0 || n > frames - f) {
-        fail("a segment of 1 to " + std::to_string(frames - f) + " frames (the head declares " +
+    r.Read(&value_bytes, sizeof value_bytes);
+    if (value_bytes != 4 && value_bytes != 8) r.Fail("4 or 8 bytes a value");
+    r.Read(&zero, sizeof zero);
+    r.Read(&n, sizeof n);
+    if (n == 0 || n > frames - f) {
+      r.Fail("a segment of 1 to " + std::to_string(frames - f) + " frames (the head declares " +
              std::to_string(frames) + ")");
-      }
-      skip_to(seg_at + kFramesFileAlignBytes);
-      if (n * per_frame > (size - pos) / value_bytes) {
-        fail(std::to_string(n) + " frames of " + std::to_string(count) + " markers (" +
-             std::to_string(value_bytes) + " bytes a value)");
-      }
-      if (value_bytes == 4) {
-        f32.resize(n * per_frame);
-        read(f32.data(), n * per_frame * sizeof(float));
-        Fill(rec, f, n, f32.data());
-      } else {
-        f64.resize(n * per_frame);
-        read(f64.data(), n * per_frame * sizeof(double));
-        Fill(rec, f, n, f64.data());
-      }
-      f += n;
     }
-    if (pos != size) fail("the end of the file after " + std::to_string(frames) + " frames");
+    r.SkipTo(seg_at + kFramesFileAlignBytes);
+    if (n * per_frame > r.left() / value_bytes) {
+      r.Fail(FramesOfMarkers(n, rec.markers.size()) + " (" + std::to_string(value_bytes) +
+             " bytes a value)");
+    }
+    if (value_bytes == 4) {
+      f32.resize(n * per_frame);
+      r.Read(f32.data(), n * per_frame * sizeof(float));
+      Fill(rec, f, n, f32.data());
+    } else {
+      f64.resize(n * per_frame);
+      r.Read(f64.data(), n * per_frame * sizeof(double));
+      Fill(rec, f, n, f64.data());
+    }
+    f += n;
   }
-  switch (FramesResolution::Kind(resolution_kind)) {
+  if (r.left() != 0) r.Fail("the end of the file after " + std::to_string(frames) + " frames");
+}
+
+void SetResolution(const FramesHead& h, Recording& rec) {
+  switch (FramesResolution::Kind(h.resolution_kind)) {
     case FramesResolution::Kind::kNone:
       break;
     case FramesResolution::Kind::kValue:
     case FramesResolution::Kind::kStated:
-      rec.resolution = resolution_mm;
-      rec.resolution_stated = resolution_kind == uint32_t(FramesResolution::Kind::kStated);
+      rec.resolution = h.resolution_mm;
+      rec.resolution_stated = h.resolution_kind == uint32_t(FramesResolution::Kind::kStated);
       break;
     case FramesResolution::Kind::kFromValues:
       rec.resolution = MarkersSmallestStep(rec.markers);  // as the CSV of the rows gives it
       break;
   }
+}
+
+}  // namespace
+
+Recording ReadFramesFile(const std::string& path) {
+  FramesFileReader r(path);
+  const FramesHead h = ReadHead(r);
+  // Even at 4 bytes a value, the file must hold every frame it declares (before allocating).
+  if (h.frames > r.left() / (12 * uint64_t{h.markers.size()})) {
+    r.Fail(FramesOfMarkers(h.frames, h.markers.size()));
+  }
+  Recording rec = SizedRecording(h.markers, h.rate_hz, h.frames);
+  if (h.version < 3) {
+    ReadDoubles(r, rec);
+  } else {
+    ReadSegments(r, rec);
+  }
+  SetResolution(h, rec);
   rec.path = path;
   rec.format = RecordingFormat::kFrames;
   return rec;

@@ -376,6 +376,38 @@ long GuardConnections(const ServerConfig& c) {
   return fd_limit;
 }
 
+// Ended streams' kept blocks go back to the system once idle (block_cache.h), whether or not
+// another stream comes: checked every tenth of the idle time, at least once a second. `trim`
+// holds the self-rescheduling callback and outlives the timer's use of it.
+void ScheduleStreamCacheTrim(NoiseAnalysisServiceImpl& service, Timer& timer,
+                             std::function<void()>& trim) {
+  const auto every = std::max<std::chrono::steady_clock::duration>(
+      std::chrono::milliseconds(100),
+      std::min<std::chrono::steady_clock::duration>(std::chrono::seconds(1),
+                                                    service.options().stream_cache_idle / 10));
+  trim = [&service, &timer, &trim, every] {
+    service.stream_blocks().Trim();
+    timer.RunAt(std::chrono::steady_clock::now() + every, trim);
+  };
+  trim();
+}
+
+// Expires abandoned uploads now and every 10 minutes, and refills the disk reserve to
+// `min_free_bytes` (held as a file) once the disk has room again.
+void ScheduleUploadExpiry(NoiseAnalysisServiceImpl& service, DiskReserve& reserve,
+                          uint64_t min_free_bytes, Timer& timer, std::function<void()>& expire) {
+  expire = [&service, &reserve, min_free_bytes, &timer, &expire] {
+    try {
+      service.ExpireUploads();
+    } catch (const std::exception& e) {
+      spdlog::error("expiring uploads: {}", e.what());
+    }
+    reserve.Refill(min_free_bytes);
+    timer.RunAt(std::chrono::steady_clock::now() + std::chrono::minutes(10), expire);
+  };
+  expire();
+}
+
 int Serve(const ServerConfig& c) {
   const sigset_t signals = BlockStopSignals();
   const long fd_limit = GuardConnections(c);
@@ -443,28 +475,8 @@ int Serve(const ServerConfig& c) {
     pg->Listen([&events](int64_t id) { events.Publish(id); }, [&pool] { pool.Wake(); });
     poll();
   }
-  // Ended streams' kept blocks go back to the system once idle (block_cache.h), whether or
-  // not another stream comes: checked every tenth of the idle time, at least once a second.
-  const auto trim_every = std::max<std::chrono::steady_clock::duration>(
-      std::chrono::milliseconds(100),
-      std::min<std::chrono::steady_clock::duration>(std::chrono::seconds(1),
-                                                    service.options().stream_cache_idle / 10));
-  trim = [&] {
-    service.stream_blocks().Trim();
-    timer.RunAt(std::chrono::steady_clock::now() + trim_every, trim);
-  };
-  trim();
-  // Expire abandoned uploads now and every 10 minutes.
-  expire = [&] {
-    try {
-      service.ExpireUploads();
-    } catch (const std::exception& e) {
-      spdlog::error("expiring uploads: {}", e.what());
-    }
-    reserve.Refill(c.min_free_disk_mb << 20);
-    timer.RunAt(std::chrono::steady_clock::now() + std::chrono::minutes(10), expire);
-  };
-  expire();
+  ScheduleStreamCacheTrim(service, timer, trim);
+  ScheduleUploadExpiry(service, reserve, c.min_free_disk_mb << 20, timer, expire);
 
   // The admin port is bound before the gRPC port accepts, so that a caller who waits for the
   // gRPC port (a probe, a test, a deploy script) finds /metrics and /healthz already there.

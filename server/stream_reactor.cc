@@ -13,6 +13,7 @@
 #include <cstring>
 #include <filesystem>
 #include <limits>
+#include <map>
 #include <set>
 #include <type_traits>
 
@@ -55,6 +56,75 @@ bool AnyInfinite(const T* values, uint64_t n) {
   Bits found = 0;
   for (uint64_t i = 0; i < n; ++i) found |= Bits((std::bit_cast<Bits>(values[i]) & ~kSign) == inf);
   return found != 0;
+}
+
+// The header's own fields (not the room, labels or limits that need the service's state).
+Status CheckStreamHeader(const v1::StreamHeader& h, double max_rate_hz) {
+  if (!ValidId(h.request_id())) {
+    return {StatusCode::INVALID_ARGUMENT,
+            "header.request_id must be 1-128 characters of [A-Za-z0-9_-] (a UUID)"};
+  }
+  if (h.markers().empty() || h.markers().size() > kMaxStreamMarkers) {
+    return {StatusCode::INVALID_ARGUMENT,
+            "header.markers must name 1 to " + std::to_string(kMaxStreamMarkers) + " markers"};
+  }
+  // Marker names become channel names (M.x, dist(A,B)): they must be unique and nameable.
+  std::set<std::string> seen;
+  for (int i = 0; i < h.markers_size(); ++i) {
+    const std::string& m = h.markers(i);
+    const bool nameable = !m.empty() && m.size() <= kMaxMarkerNameChars &&
+                          std::all_of(m.begin(), m.end(), [](char c) {
+                            return static_cast<unsigned char>(c) > ' ' && c != ',' && c != '(' &&
+                                   c != ')' && c != 0x7f;
+                          });
+    if (!nameable) {
+      return {StatusCode::INVALID_ARGUMENT,
+              "header.markers[" + std::to_string(i) + "] '" + Shown(m) + "': a marker name is 1-" +
+                  std::to_string(kMaxMarkerNameChars) +
+                  " printable characters without spaces, ',', '(' or ')'"};
+    }
+    if (!seen.insert(m).second) {
+      return {StatusCode::INVALID_ARGUMENT,
+              "header.markers[" + std::to_string(i) + "] '" + Shown(m) + "' names a marker twice"};
+    }
+  }
+  if (!(h.rate_hz() >= kMinRateHz) || !(h.rate_hz() <= max_rate_hz)) {
+    return {StatusCode::INVALID_ARGUMENT, "header.rate_hz must be a number of Hz from " +
+                                              RateText(kMinRateHz) + " (min_rate_hz) up to " +
+                                              RateText(max_rate_hz) + " (--max-rate-hz); got " +
+                                              RateText(h.rate_hz())};
+  }
+  if (std::string why = ValidateSpec(v1::RECORDING_FORMAT_C3D, h.spec()); !why.empty()) {
+    return {StatusCode::INVALID_ARGUMENT, "header: " + why};
+  }
+  if (!(h.resolution_mm() >= 0 && h.resolution_mm() <= kMaxResolutionMm)) {
+    return {StatusCode::INVALID_ARGUMENT,
+            "header.resolution_mm must be the positions' quantisation step in mm, 0 (none) to " +
+                std::to_string(int(kMaxResolutionMm)) + "; got " + RateText(h.resolution_mm())};
+  }
+  if (h.resolution_from_values() && (h.resolution_mm() > 0 || h.resolution_stated())) {
+    return {StatusCode::INVALID_ARGUMENT,
+            "header: resolution_from_values takes the step from the positions; leave "
+            "resolution_mm 0 and resolution_stated false with it"};
+  }
+  return Status::OK;
+}
+
+// What identifies a stream's request (a request id reused for another one is refused).
+std::string StreamRequestHash(const v1::StreamHeader& h,
+                              const std::map<std::string, std::string>& labels) {
+  std::string markers;
+  for (const auto& m : h.markers()) markers += m + "\n";
+  // The resolution joins the hash only when set, so a stream without one hashes as before.
+  const FramesResolution res = ResolutionOf(h);
+  std::string resolution;
+  if (res.kind != FramesResolution::Kind::kNone) {
+    char exact[48];
+    std::snprintf(exact, sizeof exact, "\nresolution %u %.17g", unsigned(res.kind), res.mm);
+    resolution = exact;
+  }
+  return RequestHash("stream", h.name(), v1::RECORDING_FORMAT_C3D, h.spec(), labels,
+                     h.capture_time(), markers + std::to_string(h.rate_hz()) + resolution);
 }
 
 class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
@@ -128,70 +198,12 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
 
   Status Header(const v1::StreamHeader& h) {
     if (job_id_ != 0) return {StatusCode::INVALID_ARGUMENT, "a second header in one stream"};
-    if (!ValidId(h.request_id())) {
-      return {StatusCode::INVALID_ARGUMENT,
-              "header.request_id must be 1-128 characters of [A-Za-z0-9_-] (a UUID)"};
-    }
-    if (h.markers().empty() || h.markers().size() > kMaxStreamMarkers) {
-      return {StatusCode::INVALID_ARGUMENT,
-              "header.markers must name 1 to " + std::to_string(kMaxStreamMarkers) + " markers"};
-    }
-    // Marker names become channel names (M.x, dist(A,B)): they must be unique and nameable.
-    std::set<std::string> seen;
-    for (int i = 0; i < h.markers_size(); ++i) {
-      const std::string& m = h.markers(i);
-      const bool nameable = !m.empty() && m.size() <= kMaxMarkerNameChars &&
-                            std::all_of(m.begin(), m.end(), [](char c) {
-                              return static_cast<unsigned char>(c) > ' ' && c != ',' && c != '(' &&
-                                     c != ')' && c != 0x7f;
-                            });
-      if (!nameable) {
-        return {StatusCode::INVALID_ARGUMENT,
-                "header.markers[" + std::to_string(i) + "] '" + Shown(m) +
-                    "': a marker name is 1-" + std::to_string(kMaxMarkerNameChars) +
-                    " printable characters without spaces, ',', '(' or ')'"};
-      }
-      if (!seen.insert(m).second) {
-        return {StatusCode::INVALID_ARGUMENT, "header.markers[" + std::to_string(i) + "] '" +
-                                                  Shown(m) + "' names a marker twice"};
-      }
-    }
-    if (!(h.rate_hz() >= kMinRateHz) || !(h.rate_hz() <= s_.options().max_rate_hz)) {
-      return {StatusCode::INVALID_ARGUMENT, "header.rate_hz must be a number of Hz from " +
-                                                RateText(kMinRateHz) + " (min_rate_hz) up to " +
-                                                RateText(s_.options().max_rate_hz) +
-                                                " (--max-rate-hz); got " + RateText(h.rate_hz())};
-    }
-    if (std::string why = ValidateSpec(v1::RECORDING_FORMAT_C3D, h.spec()); !why.empty()) {
-      return {StatusCode::INVALID_ARGUMENT, "header: " + why};
-    }
-    if (!(h.resolution_mm() >= 0 && h.resolution_mm() <= kMaxResolutionMm)) {
-      return {StatusCode::INVALID_ARGUMENT,
-              "header.resolution_mm must be the positions' quantisation step in mm, 0 (none) to " +
-                  std::to_string(int(kMaxResolutionMm)) + "; got " + RateText(h.resolution_mm())};
-    }
-    if (h.resolution_from_values() && (h.resolution_mm() > 0 || h.resolution_stated())) {
-      return {StatusCode::INVALID_ARGUMENT,
-              "header: resolution_from_values takes the step from the positions; leave "
-              "resolution_mm 0 and resolution_stated false with it"};
-    }
+    if (Status st = CheckStreamHeader(h, s_.options().max_rate_hz); !st.ok()) return st;
     auto labels = Labels(h.labels());
     if (Status st = CheckLabels(labels); !st.ok()) return st;
     std::string room;
     if (Status st = RoomFor(id_, h.room(), &room); !st.ok()) return st;
-    std::string markers;
-    for (const auto& m : h.markers()) markers += m + "\n";
-    // The resolution joins the hash only when set, so a stream without one hashes as before.
-    const FramesResolution res = ResolutionOf(h);
-    std::string resolution;
-    if (res.kind != FramesResolution::Kind::kNone) {
-      char exact[48];
-      std::snprintf(exact, sizeof exact, "\nresolution %u %.17g", unsigned(res.kind), res.mm);
-      resolution = exact;
-    }
-    std::string hash =
-        RequestHash("stream", h.name(), v1::RECORDING_FORMAT_C3D, h.spec(), labels,
-                    h.capture_time(), markers + std::to_string(h.rate_hz()) + resolution);
+    const std::string hash = StreamRequestHash(h, labels);
     if (Status st = ticket_.Admit(room, "", s_.store().QueuedCount()); !st.ok()) return st;
     meta_.file_name = h.name().empty() ? "stream" : h.name();
     meta_.format = v1::RECORDING_FORMAT_FRAMES;
