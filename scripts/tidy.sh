@@ -6,6 +6,10 @@
 # fuzz/reader_fuzz.cc and tests/consumer/consumer.cc, which the build lists in its database
 # without building them: CMakeLists.txt, mocapnoise_tidy_fuzz and mocapnoise_tidy_consumer).
 # Measured on 2 shared cores: 63 files, 8.5 min (7 min of CPU); JOBS (default 2) instances.
+# The whole tree (about 280 units) took 20 min on CI's machine, so CI passes --since COMMIT
+# with scripts/tidy-clean-at: only the units whose source or included files changed since a
+# commit on which the whole tree was clean (scripts/tidy_affected.py; everything when a
+# .clang-tidy, CMake file or .proto changed). After a clean whole-tree run, put its commit there.
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 build=${TIDY_BUILD_DIR:-$here/build}
@@ -13,7 +17,24 @@ if [[ ! -f $build/compile_commands.json ]]; then
   echo "tidy: $build/compile_commands.json is missing: run scripts/build.sh first" >&2
   exit 2
 fi
+since=
+if [[ ${1:-} == --since ]]; then
+  since=${2:?--since needs a commit}
+  shift 2
+fi
 files=("$@")
+if [[ -n $since ]]; then
+  affected=$(/usr/bin/python3 "$here/scripts/tidy_affected.py" "$here" "$build" "$since")
+  if [[ $affected == ALL ]]; then
+    echo "tidy: the change since $since can reach every unit: checking the whole tree"
+  elif [[ -z $affected ]]; then
+    echo "tidy: no unit of ours changed since $since (clean there)"
+    exit 0
+  else
+    echo "tidy: $(wc -l <<<"$affected") unit(s) changed since $since (clean there)"
+    files=("^($(sed -e 's/[][\.^$*+?(){}|]/\\&/g' <<<"$affected" | paste -sd '|' -))\$")
+  fi
+fi
 if ((${#files[@]} == 0)); then
   # Ours, minus scripts/tidy-pending.txt (known findings in code being moved elsewhere).
   skip=$(sed -e 's/#.*//' -e 's/[[:space:]]*$//' -e '/^$/d' -e 's/\./\\./g' "$here/scripts/tidy-pending.txt" |
