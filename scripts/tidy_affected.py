@@ -7,8 +7,8 @@ A unit is affected when its own source or any file it includes (ninja's dependen
 build in BUILD) changed between BASE and the work tree. Units the build lists without building
 (no dependency record) are always affected. Prints ALL instead of a list when the change can
 reach every unit in ways the dependency log does not show: a .clang-tidy, a CMakeLists.txt or
-cmake/ file (flags, generated headers), a .proto, or this script and scripts/tidy.sh; also
-when BASE is not an ancestor of HEAD or the log is missing.
+cmake/ file (flags, generated headers), a .proto, or this script and scripts/tidy.sh (not the
+baseline scripts/tidy-clean-at); also when BASE is not an ancestor of HEAD or the log is missing.
 """
 import json
 import os
@@ -57,7 +57,8 @@ def main():
         print("ALL")
         return
     changed = changed_files(repo, base)
-    if any(("/" + p).endswith(EVERYTHING) or p.startswith(("cmake/", "scripts/tidy"))
+    tidy_scripts = ("scripts/tidy.sh", "scripts/tidy_affected.py")
+    if any(("/" + p).endswith(EVERYTHING) or p.startswith("cmake/") or p in tidy_scripts
            for p in changed):
         print("ALL")
         return
