@@ -1,7 +1,8 @@
 // Issue 15 acceptance 2 through the whole analysis: a fixed global rotation and translation of
 // every frame, and relabelling and reordering a body's markers, change neither a body channel's
 // curve nor its fitted noise model (default fit: variable projection, GLS weights, structure
-// chosen) by more than 1e-9 relative. The channels themselves agree to ~1e-11 (body_test), so
+// chosen), nor its 95 % intervals (asymptotic, widened by the other sane structures), by more
+// than 1e-9 relative. The channels themselves agree to ~1e-11 (body_test), so
 // this holds only if the fit is a continuous function of its curve, converged to round-off
 // rather than to where an optimiser happened to stop (docs/method.md §4.3, §4.7).
 
@@ -32,7 +33,10 @@ constexpr double kFitTolerance = 1e-8;
 
 // Rotation noise beside white and random walk: none, a Gauss-Markov term per axis (the fit
 // then chooses GM terms, whose T_c enter nonlinearly), or a sinusoid per axis.
-enum class Extra { kNone, kGaussMarkov, kSinusoid };
+// Or both: a GM term six times the white level beside a sinusoid at 1.6 times it (an outside
+// tester's facility-like body), where structures with a second, barely visible sinusoid are
+// among the sane rivals that widen the intervals.
+enum class Extra { kNone, kGaussMarkov, kSinusoid, kGaussMarkovAndSinusoid };
 
 RigidBodySimulation Body(uint64_t seed, Extra extra = Extra::kNone) {
   Rng rng(seed);
@@ -50,12 +54,19 @@ RigidBodySimulation Body(uint64_t seed, Extra extra = Extra::kNone) {
       sim.rotation[a].gauss_markov = {{0.03 + 0.03 * rng.Uniform(), 0.3 + 2.7 * rng.Uniform()}};
     } else if (extra == Extra::kSinusoid) {
       sim.rotation[a].sinusoids = {{1e-2 * (1 + rng.Uniform()), 0.2 + 2 * rng.Uniform()}};
+    } else if (extra == Extra::kGaussMarkovAndSinusoid) {
+      const double white_rad = 1e-3 * (a + 1), tc_s = 0.5 + 2.5 * rng.Uniform();
+      sim.rotation[a].h_m2 = 0;
+      // sigma^2 = q_c^2 T_c / 2 (model.h)
+      sim.rotation[a].gauss_markov = {{6 * white_rad * std::sqrt(2 / tc_s), tc_s}};
+      sim.rotation[a].sinusoids = {{1.6 * white_rad, 2.3 * (1 + 0.1 * a)}};
     }
     sim.translation[a].h_0 = 2 * std::pow(0.02, 2) / kRateHz;  // mm^2 s
   }
   sim.marker_noise_mm = 0.01;
   sim.rate_hz = kRateHz;
   sim.frames = extra == Extra::kNone ? kFrames : 4 * kFrames;
+  if (extra == Extra::kGaussMarkovAndSinusoid) sim.frames = 21600;  // 3 min
   sim.seed = 31 * seed + 7;
   return sim;
 }
@@ -75,8 +86,7 @@ AnalysisResult AnalyzeBody(const Recording& rec, const std::vector<std::string>&
   AnalysisSpec spec;
   spec.bodies = {{"B", markers}};
   spec.channels = {"B.rx", "B.ry", "B.rz", "B.tx", "B.ty", "B.tz", "B.fit_rms"};
-  spec.fit = FitOptions{};
-  spec.fit->bootstrap = 0;
+  spec.fit = FitOptions{};  // with intervals: structure-averaged ones mix in other structures
   ProgressSink sink;
   return Analyze(rec, spec, sink);
 }
@@ -84,6 +94,29 @@ AnalysisResult AnalyzeBody(const Recording& rec, const std::vector<std::string>&
 double Rel(double a, double b) {
   if (a == b) return 0;
   return std::abs(a - b) / std::max(std::abs(a), std::abs(b));
+}
+
+// Notes the relative difference of every interval bound of `a` and `b` (the same structure).
+template <typename Note>
+void NoteIntervals(const FitResult& a, const FitResult& b, const std::string& name, Note note) {
+  ASSERT_TRUE(a.has_ci && b.has_ci) << name << ": no intervals";
+  auto both = [&](const Interval& x, const Interval& y, const std::string& what) {
+    note(Rel(x.lo, y.lo), name + " ci " + what + " lo");
+    note(Rel(x.hi, y.hi), name + " ci " + what + " hi");
+  };
+  both(a.ci_h_m2, b.ci_h_m2, "h_m2");
+  both(a.ci_h_m1, b.ci_h_m1, "h_m1");
+  both(a.ci_h_0, b.ci_h_0, "h_0");
+  both(a.ci_h_1, b.ci_h_1, "h_1");
+  both(a.ci_h_2, b.ci_h_2, "h_2");
+  for (size_t k = 0; k < a.ci_gauss_markov.size(); ++k) {
+    both(a.ci_gauss_markov[k].first, b.ci_gauss_markov.at(k).first, "qc");
+    both(a.ci_gauss_markov[k].second, b.ci_gauss_markov.at(k).second, "tc_s");
+  }
+  for (size_t k = 0; k < a.ci_sinusoids.size(); ++k) {
+    both(a.ci_sinusoids[k].first, b.ci_sinusoids.at(k).first, "A");
+    both(a.ci_sinusoids[k].second, b.ci_sinusoids.at(k).second, "f0_hz");
+  }
 }
 
 // Largest relative difference over the curves and the fitted model of every channel.
@@ -127,6 +160,7 @@ double WorstDifference(const AnalysisResult& a, const AnalysisResult& b, std::st
       note(Rel(p.sinusoids[k].amplitude, q.sinusoids[k].amplitude), x.name + " A");
       note(Rel(p.sinusoids[k].f0_hz, q.sinusoids[k].f0_hz), x.name + " f0_hz");
     }
+    NoteIntervals(*x.fit, *y.fit, x.name, note);
   }
   return worst;
 }
@@ -190,7 +224,7 @@ void CheckInvariance(Extra extra, uint64_t seeds, const char* what) {
   if (extra == Extra::kGaussMarkov) {
     EXPECT_GE(gm_fits, int(seeds)) << "too few GM fits to test";
   }
-  if (extra == Extra::kSinusoid) {
+  if (extra == Extra::kSinusoid || extra == Extra::kGaussMarkovAndSinusoid) {
     EXPECT_GE(sin_fits, int(seeds)) << "too few sinusoid fits to test";
   }
 }
@@ -207,6 +241,10 @@ TEST(BodyInvariance, FittedGaussMarkovTermsUnchangedByGlobalMotionAndRelabelling
 
 TEST(BodyInvariance, FittedSinusoidsUnchangedByGlobalMotionAndRelabelling) {
   CheckInvariance(Extra::kSinusoid, 10, "with sinusoids");
+}
+
+TEST(BodyInvariance, FittedGaussMarkovAndSinusoidUnchangedByGlobalMotionAndRelabelling) {
+  CheckInvariance(Extra::kGaussMarkovAndSinusoid, 12, "with a Gauss-Markov term and a sinusoid");
 }
 
 }  // namespace

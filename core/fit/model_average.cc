@@ -73,6 +73,23 @@ Flat Flatten(const NoiseModel& m, const FitResult& r) {
   return f;
 }
 
+// A GM term or sinusoid of another structure must be plainly in the record (FitResult's
+// detectability >= 5) for that structure to widen the chosen one's intervals.
+constexpr double kRivalDetectability = 5.0;
+
+// Whether `f` has a GM term or sinusoid below kRivalDetectability. Such a structure is a nested
+// one plus a term the record barely shows: the nested structure, also among the sane ones,
+// already carries its explanation of the curve, and the weak term's optimum is so loosely
+// determined that round-off in the data moves it, and with it the other parameters' estimates
+// in that structure (a rotated copy of a rigid body's frames widened intervals differently).
+bool HasWeakTerm(Problem& P, const StructureFit& f, bool drift) {
+  const std::vector<double> d = Detectabilities(P, f, drift);
+  for (size_t k = size_t(kPowerLaws) + 1; k < d.size(); ++k) {
+    if (!(d[k] >= kRivalDetectability)) return true;
+  }
+  return false;
+}
+
 // Accumulates, for one parameter of the chosen fit, the weighted unconditional SE.
 class Widener {
  public:
@@ -140,11 +157,12 @@ void AddStructureUncertainty(Problem& P, const StructureFit& best,
     if (f.structure.gm == best.structure.gm && f.structure.sin == best.structure.sin) continue;
     const double w = std::exp(-(score - best_score) / 2) / total;
     if (w < kMinWeight) continue;
+    P.excluded() = f.excluded;
+    if (HasWeakTerm(P, f, drift)) continue;
     FitResult alt;
     alt.model = ToModel(f, drift);
     alt.gm = f.structure.gm;
     alt.sin = f.structure.sin;
-    P.excluded() = f.excluded;
     AddAsymptoticIntervals(P, f, drift, &alt);
     if (!alt.has_ci) continue;
     any = true;

@@ -19,6 +19,8 @@ namespace mocapnoise::fit_internal {
 // exp(-(score_k - score_best) / 2) over those k (best included); the interval becomes
 // exp(phi +- 1.96 sigma_u) where that is wider. An amplitude at zero in `best` keeps its
 // [0, hi] interval, hi raised to the weighted upper bound of the structures where it is not zero.
+// A structure with a GM term or sinusoid of detectability below 5 is left out: it is a nested
+// structure plus a term the record barely shows, whose optimum moves with round-off.
 void AddStructureUncertainty(Problem& P, const StructureFit& best,
                              const std::vector<std::pair<double, StructureFit>>& sane, bool drift,
                              FitResult* result);
