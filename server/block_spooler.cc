@@ -24,6 +24,11 @@ BlockSpooler::BlockSpooler(SpoolFile& file, const FrameBlocks& frames, uint64_t 
 
 BlockSpooler::~BlockSpooler() { Stop(); }
 
+uint64_t BlockSpooler::Written() {
+  std::lock_guard lock(mu_);
+  return written_;
+}
+
 int BlockSpooler::Stored(uint64_t frames) {
   const uint64_t whole = frames / frames_.frames_per_block() * frames_.frames_per_block();
   std::lock_guard lock(mu_);

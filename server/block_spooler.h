@@ -32,6 +32,8 @@ class BlockSpooler {
   // The stream holds `frames` frames now: the whole blocks among them are to be written.
   // Returns the errno of a write that failed (the first; nothing is written after it), else 0.
   int Stored(uint64_t frames);
+  // Frames in the file now (the rest of those Stored are in memory only).
+  uint64_t Written();
   // Waits until the whole blocks of the frames Stored so far are written and ends the thread;
   // *written receives the frames in the file. Returns the errno of a failed write, else 0.
   int Finish(uint64_t* written);

@@ -186,6 +186,7 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
     // The memory goes back to --max-streams-mb now, not when gRPC deletes the call: the other
     // open streams must not be refused for the blocks of one that was.
     buffer_->frames.Clear();
+    disk_claim_.Release();
     file_.Close();
     std::error_code ec;
     fs::remove(spool_, ec);
@@ -356,7 +357,9 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
                   std::to_string(frames_ + i / per_frame) +
                   ") is infinite; positions are finite mm, or NaN where occluded"};
     }
-    if (Status st = s_.admission().CheckDisk(); !st.ok()) return LimitHit(st.error_message());
+    // What the spool file will take of the frames held in memory, this batch's included.
+    const uint64_t unwritten = (frames_ + n - spooler_->Written()) * per_frame * sizeof(T);
+    if (Status st = disk_claim_.Claim(unwritten); !st.ok()) return LimitHit(st.error_message());
     try {
       buffer_->frames.Append(v, n);  // refused whole: none of the batch's frames are taken
     } catch (const OverLimit& e) {   // --max-streams-mb, all open streams together
@@ -388,6 +391,7 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
     fs::path path = fs::path(s_.options().data_dir) / "recordings" /
                     ("stream-" + std::to_string(job_id_) + ".mnframes");
     if (Status st = Written(file_.Commit(path.string())); !st.ok()) return st;
+    disk_claim_.Release();
     meta_.frames_received = frames_;
     s_.store().FinishReceiving(job_id_, path.string(), size, SerializeMeta(meta_));
     ticket_.Queued();
@@ -406,6 +410,7 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
   v1::Job* out_;
   Identity id_;
   AdmissionTicket ticket_;
+  StreamDiskClaim disk_claim_{s_.admission()};
   // Only the disk task touches these (one at a time); the idle check runs while none does.
   JobMeta meta_;
   int64_t job_id_ = 0;

@@ -44,14 +44,44 @@ std::string MiB(uint64_t bytes) {
 // server holds, disk-reserve, is already taken from it).
 Status UploadAdmission::CheckDisk() const {
   const std::optional<uint64_t> free_bytes = FreeDiskBytes(limits_.data_dir);
-  if (free_bytes && *free_bytes < limits_.min_free_disk_bytes) {  // unknown: writes will say
+  uint64_t claimed = 0;
+  {
+    std::lock_guard lock(mu_);
+    claimed = stream_claims_;
+  }
+  // unknown: writes will say
+  if (free_bytes && *free_bytes < limits_.min_free_disk_bytes + claimed) {
     return {StatusCode::RESOURCE_EXHAUSTED,
-            "the server's disk is nearly full (" + MiB(*free_bytes) + " MiB free, it keeps " +
-                MiB(limits_.min_free_disk_bytes) +
+            "the server's disk is nearly full (" + MiB(*free_bytes) + " MiB free" +
+                (claimed ? ", " + MiB(claimed) + " MiB of it promised to open streams" : "") +
+                ", it keeps " + MiB(limits_.min_free_disk_bytes) +
                 " MiB for job results, --min-free-disk-mb); new uploads are refused until space "
                 "is freed, reads still work"};
   }
   return Status::OK;
+}
+
+Status UploadAdmission::ClaimStreamBytes(uint64_t* held, uint64_t claim_bytes) {
+  const std::optional<uint64_t> free_bytes = FreeDiskBytes(limits_.data_dir);
+  std::lock_guard lock(mu_);
+  const uint64_t others = stream_claims_ - *held;
+  if (claim_bytes > *held && free_bytes &&
+      *free_bytes < limits_.min_free_disk_bytes + others + claim_bytes) {
+    return {StatusCode::RESOURCE_EXHAUSTED,
+            "the server's disk is nearly full (" + MiB(*free_bytes) + " MiB free; open streams " +
+                "will write " + MiB(others + claim_bytes) + " MiB of frames they hold; it keeps " +
+                MiB(limits_.min_free_disk_bytes) +
+                " MiB for job results, --min-free-disk-mb); stream again once space is freed"};
+  }
+  stream_claims_ = others + claim_bytes;
+  *held = claim_bytes;
+  return Status::OK;
+}
+
+void UploadAdmission::ReleaseStreamBytes(uint64_t* held) {
+  std::lock_guard lock(mu_);
+  stream_claims_ -= *held;
+  *held = 0;
 }
 
 Status UploadAdmission::CheckFits(uint64_t need_bytes) const {

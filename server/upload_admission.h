@@ -54,15 +54,23 @@ class UploadAdmission {
   // The call ended: releases the room's place and the writer that Admit took.
   void Release(const std::string& room, const std::string& upload_key);
 
-  // RESOURCE_EXHAUSTED naming the disk when free space is under the reserve.
+  // RESOURCE_EXHAUSTED naming the disk when free space, less what open streams have claimed,
+  // is under the reserve.
   grpc::Status CheckDisk() const;
+  // An open stream holds `*held` bytes of frames in memory that its spool file will take (it
+  // writes whole blocks, up to 8 MiB, after the batches that filled them were admitted) and
+  // asks to hold `claim_bytes`: RESOURCE_EXHAUSTED when that, with every other stream's claim,
+  // would take free space under the reserve; else *held becomes claim_bytes. Concurrent
+  // streams so cannot each pass the check and then write their blocks into the reserve.
+  grpc::Status ClaimStreamBytes(uint64_t* held, uint64_t claim_bytes);
+  void ReleaseStreamBytes(uint64_t* held);  // *held becomes 0
   // RESOURCE_EXHAUSTED when `need_bytes` more would take free space under the reserve: an
   // upload that declares its size is refused at its header, before a byte is spooled.
   grpc::Status CheckFits(uint64_t need_bytes) const;
 
  private:
   AdmissionLimits limits_;
-  std::mutex mu_;
+  mutable std::mutex mu_;
   int open_ = 0;
   int64_t in_flight_ = 0;  // admitted uploads that have not created their job yet
   // The same by room: one room's uploads in progress may reserve at most half the queue
@@ -70,6 +78,7 @@ class UploadAdmission {
   std::map<std::string, int64_t> in_flight_per_room_;
   std::map<std::string, int> per_room_;
   std::set<std::string> writers_;
+  uint64_t stream_claims_ = 0;  // under mu_: the sum of the open streams' claims
 };
 
 // Admission held by one call: releases on destruction whatever it still holds.
@@ -89,6 +98,25 @@ class AdmissionTicket {
   UploadAdmission& a_;
   bool open_ = false, admitted_ = false, reserving_ = false;
   std::string room_, key_;
+};
+
+// One stream's claim on the disk (UploadAdmission::ClaimStreamBytes), given back on destruction.
+class StreamDiskClaim {
+ public:
+  explicit StreamDiskClaim(UploadAdmission& a) : a_(a) {}
+  ~StreamDiskClaim() { Release(); }
+  StreamDiskClaim(const StreamDiskClaim&) = delete;
+  StreamDiskClaim& operator=(const StreamDiskClaim&) = delete;
+
+  // The stream now holds `bytes` that its spool file has yet to take.
+  grpc::Status Claim(uint64_t bytes) { return a_.ClaimStreamBytes(&held_, bytes); }
+  void Release() {
+    if (held_ != 0) a_.ReleaseStreamBytes(&held_);
+  }
+
+ private:
+  UploadAdmission& a_;
+  uint64_t held_ = 0;
 };
 
 }  // namespace mocapnoise::server

@@ -158,7 +158,8 @@ class JobStore {
   // cancelled it, e.g. a stream that went idle); RUNNING -> cancel_requested. Final: unchanged.
   virtual std::optional<JobRecord> RequestCancel(int64_t id, const std::string& reason) = 0;
   // RECEIVING -> CANCELLED with stage "cancelled: <reason>" and the stream's `meta` (how many
-  // frames it had taken in), when a stream ends in an error. False when it was not RECEIVING.
+  // frames it had taken in), when a stream ends in an error; a stream CancelJob cancelled
+  // already gets its `meta` and keeps its stage. False when it was neither.
   virtual bool CancelReceiving(int64_t id, const std::string& reason, const std::string& meta) = 0;
   // RECEIVING -> QUEUED once a stream's recording is on disk.
   virtual bool FinishReceiving(int64_t id, const std::string& recording_path, uint64_t size_bytes,

@@ -469,8 +469,10 @@ std::optional<JobRecord> PgJobStore::RequestCancel(int64_t id, const std::string
 bool PgJobStore::CancelReceiving(int64_t id, const std::string& reason, const std::string& meta) {
   return With([&](pqxx::work& t) {
     auto r = t.exec_params(
-        "UPDATE jobs SET state = 'CANCELLED', end_ms = $1, stage = $2, cancel_requested = true, "
-        "meta_hex = $3 WHERE id = $4 AND state = 'RECEIVING' RETURNING id",
+        "UPDATE jobs SET end_ms = CASE WHEN state = 'RECEIVING' THEN $1 ELSE end_ms END, "
+        "stage = CASE WHEN state = 'RECEIVING' THEN $2 ELSE stage END, state = 'CANCELLED', "
+        "cancel_requested = true, meta_hex = $3 WHERE id = $4 AND state IN ('RECEIVING', "
+        "'CANCELLED') RETURNING id",
         api::NowUnixMs(), CancelledStage(reason), api::HexEncode(meta), id);
     if (!r.empty()) NotifyJob(t, id);
     return !r.empty();

@@ -374,8 +374,10 @@ bool SqliteJobStore::CancelReceiving(int64_t id, const std::string& reason,
                                      const std::string& meta) {
   std::lock_guard lock(mu_);
   Statement s(db_,
-              "UPDATE jobs SET state = 'CANCELLED', end_ms = ?, stage = ?, cancel_requested = 1, "
-              "meta = ? WHERE id = ? AND state = 'RECEIVING'");
+              "UPDATE jobs SET end_ms = CASE state WHEN 'RECEIVING' THEN ?1 ELSE end_ms END, "
+              "stage = CASE state WHEN 'RECEIVING' THEN ?2 ELSE stage END, state = 'CANCELLED', "
+              "cancel_requested = 1, meta = ?3 WHERE id = ?4 AND state IN ('RECEIVING', "
+              "'CANCELLED')");
   s.Bind(1, api::NowUnixMs()).Bind(2, CancelledStage(reason)).BindBlob(3, meta).Bind(4, id);
   s.Step();
   return s.Changes() == 1;

@@ -418,5 +418,81 @@ class ReadingBudgetTest(unittest.TestCase):
         self.assertEqual(wait_final(stub, ok.name, timeout_s=120).state,
                          pb.JOB_STATE_SUCCEEDED)
 
+class ConcurrentStreamsKeepTheReserveTest(unittest.TestCase):
+    """Outside tester (M3): concurrent streams each passed the free-disk check per batch, then
+    wrote their 8 MiB blocks into the reserve (2 MiB kept, 1.1 MiB left). A stream now claims
+    the bytes it holds for its spool file: free space never falls under the reserve, and the
+    streams that do not fit are refused RESOURCE_EXHAUSTED naming the disk."""
+
+    RESERVE_MIB = 4
+
+    def test_concurrent_streams_never_write_into_the_reserve(self):
+        mnt = tempfile.mkdtemp(prefix="mocapnoised-tmpfs-")
+        p = subprocess.run(AS_ROOT + ["mount", "-t", "tmpfs", "-o", "size=40m", "tmpfs", mnt],
+                           capture_output=True, text=True)
+        self.assertEqual(p.returncode, 0, f"needs a tmpfs (run as root): {p.stderr}")
+        self.addCleanup(shutil.rmtree, mnt, ignore_errors=True)
+        self.addCleanup(subprocess.run, AS_ROOT + ["umount", "-l", mnt], capture_output=True)
+        data_dir = os.path.join(mnt, "data")
+        os.mkdir(data_dir)
+        server = start_server("--min-free-disk-mb", str(self.RESERVE_MIB), data_dir=data_dir,
+                              workers=1)
+        self.addCleanup(server.close)
+
+        def free_bytes():
+            st = os.statvfs(mnt)
+            return st.f_bavail * st.f_frsize
+
+        # Leave about 16 MiB free: room for one stream's 10 MiB, not for three.
+        with open(os.path.join(mnt, "filler"), "wb") as f:
+            f.write(b"\0" * max(0, free_bytes() - (16 << 20)))
+        lowest = [free_bytes()]
+        sampling = threading.Event()
+
+        def sample():
+            while not sampling.is_set():
+                lowest[0] = min(lowest[0], free_bytes())
+                time.sleep(0.001)
+
+        frames_per_batch, batches = 4096, 107  # 438 272 frames x 24 bytes: 10.0 MiB a stream
+        values = [float(i % 97) for i in range(3 * frames_per_batch)]
+
+        def messages():
+            yield stream_header(rate_hz=120.0)
+            for b in range(batches):
+                yield frames(b * frames_per_batch, values)
+
+        outcomes = [None] * 3
+
+        def stream(k):
+            ch, stub = stub_for(server.addr)
+            try:
+                outcomes[k] = code_of(lambda: stub.StreamSamples(messages(), timeout=120))
+            finally:
+                ch.close()
+
+        sampler = threading.Thread(target=sample)
+        sampler.start()
+        threads = [threading.Thread(target=stream, args=(k,)) for k in range(3)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        sampling.set()
+        sampler.join()
+        codes = [o[0] for o in outcomes]
+        refused = [o for o in outcomes if o[0] != grpc.StatusCode.OK]
+        self.assertTrue(refused, f"all three 10 MiB streams fitted in 16 MiB: {codes}")
+        for code, msg, _ in refused:
+            self.assertEqual(code, RE, msg)
+            self.assertIn("disk", msg)
+        self.assertGreaterEqual(lowest[0], (self.RESERVE_MIB << 20) - (256 << 10),
+                                f"free space fell to {lowest[0] / 2**20:.2f} MiB under the "
+                                f"{self.RESERVE_MIB} MiB reserve; outcomes {codes}")
+        ch, stub = stub_for(server.addr)
+        self.addCleanup(ch.close)
+        stub.GetServerStatus(pb.GetServerStatusRequest(), timeout=10)
+
+
 if __name__ == "__main__":
     unittest.main(verbosity=2)

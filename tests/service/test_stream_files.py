@@ -174,7 +174,11 @@ class StreamFilesTest(unittest.TestCase):
             self.assertIn("CancelJob", err)
             # The recording is 120 s long: the stream ends seconds after the cancel, not with it.
             self.assertLess(ended_s, 20, "the stream went on after CancelJob")
-            self.assertEqual(self.c.get(receiving[0].name).state, harness.pb.JOB_STATE_CANCELLED)
+            cancelled = self.c.get(receiving[0].name)
+            self.assertEqual(cancelled.state, harness.pb.JOB_STATE_CANCELLED)
+            self.assertIn("CancelJob", cancelled.stage)  # who cancelled it, not how the call ended
+            # The frames it took in stay visible (they read 0 once CancelJob had ended it).
+            self.assertGreaterEqual(cancelled.frames_received, receiving[0].frames_received)
             uploads = os.path.join(self.server.data_dir, "uploads")
             harness.eventually(lambda: not [f for f in os.listdir(uploads)
                                             if f.startswith("stream-")])
