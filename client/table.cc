@@ -237,6 +237,10 @@ void WriteAnalysisTable(const json& a, std::ostream& out) {
       out << "  " << b.value("below_min_frames", 0) << " frames with fewer than "
           << b.value("min_markers", 3) << " markers are gaps (--body-min-markers)\n";
     }
+    if (b.value("collinear_frames", 0) > 0) {
+      out << "  " << b.value("collinear_frames", 0)
+          << " frames whose valid markers are collinear are gaps\n";
+    }
     // The frames fitted with fewer markers, and how much noisier their pose is
     // (docs/method.md §14.4).
     const json sets = b.value("visible_sets", json::array());

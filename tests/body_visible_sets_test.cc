@@ -277,6 +277,33 @@ TEST(VisibleSets, FitRmsLevelFollowsTheMarkerCountAndWarnsOnlyWhereItMatters) {
 }
 
 // --body-min-markers: 3 to each body's count, or 'all'; anything else names the flag.
+// An outside tester's body: B1-B3 on one line, B4 off it. Frames without B4 have 3 valid
+// markers but no rotation about the line: gaps, as before, but now counted and warned about
+// (they vanished silently, below_min_frames 0).
+TEST(VisibleSets, FramesWhoseValidMarkersAreCollinearAreCountedAndWarned) {
+  RigidBodySimulation sim = ThinBody(11, 1e-3);
+  sim.shape_mm = {{-50, 0, 0}, {50, 0, 0}, {10, 0, 0}, {0, 45, 8}};
+  std::vector<bool> hidden;
+  const Recording rec = OccludeFourth(SimulateRigidBody(sim), 11, &hidden);
+  const int64_t without_b4 = std::count(hidden.begin(), hidden.end(), true);
+  const BodyMotion m = FitRigidBody(rec, Body());
+  EXPECT_EQ(m.collinear_frames, without_b4);
+  EXPECT_EQ(m.fitted_frames, int64_t(rec.frames) - without_b4);
+  EXPECT_EQ(m.below_min_frames, 0);
+  const auto warned = std::find_if(m.warnings.begin(), m.warnings.end(), [](const auto& w) {
+    return w.find("collinear") != std::string::npos;
+  });
+  ASSERT_NE(warned, m.warnings.end()) << "no warning about the collinear frames";
+  EXPECT_NE(warned->find(std::to_string(without_b4) + " frames"), std::string::npos) << *warned;
+  for (size_t k = 0; k < rec.frames; ++k) {
+    ASSERT_EQ(std::isnan(m.rx_rad[k]), bool(hidden[k])) << "frame " << k;
+  }
+  // The whole body visible: nothing to count or warn.
+  const BodyMotion full = FitRigidBody(SimulateRigidBody(sim), Body());
+  EXPECT_EQ(full.collinear_frames, 0);
+  for (const std::string& w : full.warnings) EXPECT_EQ(w.find("collinear"), std::string::npos) << w;
+}
+
 TEST(VisibleSets, MinMarkersWordsAreChecked) {
   report::SpecArgs args;
   args.bodies = {"A=M1,M2,M3,M4", "C=M5,M6,M7"};

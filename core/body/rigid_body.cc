@@ -212,7 +212,10 @@ BodyMotion FitRigidBody(const Recording& rec, const BodyDefinition& body) {
   m.min_markers = body.min_markers;
   for (size_t k = 0; k < rec.frames; ++k) {
     const uint64_t mask = usable.Fitted(frames.valid[k]);
-    if (mask == 0) continue;
+    if (mask == 0) {
+      m.collinear_frames += std::popcount(frames.valid[k] & all) >= 3;
+      continue;
+    }
     if (size_t(std::popcount(mask)) < body.min_markers) {
       ++m.below_min_frames;
       continue;
@@ -235,6 +238,12 @@ BodyMotion FitRigidBody(const Recording& rec, const BodyDefinition& body) {
              " valid markers spanning a plane" +
              (body.min_markers > 3 ? " (--body-min-markers)" : ""),
          std::to_string(fitted.size()));
+  }
+  if (m.collinear_frames > 0) {
+    m.warnings.push_back(body.name + ": " + std::to_string(m.collinear_frames) + " frames (" +
+                         Fmt(100.0 * double(m.collinear_frames) / double(rec.frames)) +
+                         " %) have 3 or more valid markers, but collinear in the reference "
+                         "shape (the rotation about their line is undetermined): they are gaps");
   }
   m.visible_sets = body::DescribeVisibleSets(shape.shape_mm, body.markers, all, masks, fitted,
                                              rotations, origins);

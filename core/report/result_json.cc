@@ -192,6 +192,7 @@ json BodiesJson(const std::vector<BodyMotion>& bodies) {
                    {"shape_iterations", b.shape_iterations},
                    {"min_markers", b.markers.empty() ? json(nullptr) : json(b.min_markers)},
                    {"below_min_frames", b.below_min_frames},
+                   {"collinear_frames", b.collinear_frames},
                    {"visible_sets", sets},
                    {"channels", channels}});
   }

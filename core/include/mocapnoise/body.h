@@ -79,6 +79,9 @@ struct BodyMotion {
   int shape_iterations = 0;      // reference-shape refinements until it stopped changing
   size_t min_markers = 3;        // BodyDefinition::min_markers
   int64_t below_min_frames = 0;  // frames with 3 or more valid markers gapped by min_markers
+  // Frames with 3 or more valid markers that lie on one line of the reference shape (the
+  // rotation about it is undetermined): gaps, counted and warned about.
+  int64_t collinear_frames = 0;
   // Every marker set fitted in some frame, all markers first, then by frames (most first).
   std::vector<VisibleSet> visible_sets;
   std::vector<std::string> warnings;
