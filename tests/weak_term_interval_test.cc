@@ -1,8 +1,10 @@
-// A fitted power law below detectability 2 ("not seen") gets a linear 95 % interval
-// [max(0, c - 1.96 sigma), c + 1.96 sigma] (docs/method.md §4.6): in log form its sigma of tens
-// to hundreds gave intervals like [1e-133, 1e120] (outside tester, issue 15). Over many seeds of
-// white noise with weak flicker and blue terms, every such interval holds its estimate, starts
-// at or above 0 and ends where the term's AVAR stays within the measured curve's reach.
+// A power law the record cannot show gets a bounded 95 % interval: fitted below detectability 2
+// ("not seen"), the linear [max(0, c - 1.96 sigma), c + 1.96 sigma] (docs/method.md §4.6; in log
+// form its sigma of tens to hundreds gave intervals like [1e-133, 1e120], outside tester, issue
+// 15); dropped by the selection (at zero), [0, hi]. Since the selection also tries the columns
+// NNLS holds at zero, such terms are nearly always dropped. Over many seeds of white noise with
+// weak flicker and blue terms, every such interval holds its estimate, starts at or above 0 and
+// ends where the term's AVAR stays within the measured curve's reach.
 
 #include <gtest/gtest.h>
 
@@ -47,7 +49,11 @@ TEST(WeakTermIntervals, NotSeenPowerLawsGetFiniteIntervalsWithinTheCurve) {
         for (const DeviationPoint& p : points) largest_avar = std::max(largest_avar, p.dev * p.dev);
       }
       for (size_t j = 0; j < 5; ++j) {
-        if (!(values[j] > 0) || !(f.detectability.at(j) < 2)) continue;
+        // Fitted below detectability 2, or left at zero with an upper bound (the selection
+        // drops a not-seen power law; its interval still says how much it could hold).
+        const bool weak_fitted = values[j] > 0 && f.detectability.at(j) < 2;
+        const bool zero_bounded = values[j] == 0 && cis[j].hi > 0;
+        if (!weak_fitted && !zero_bounded) continue;
         ++weak_terms;
         const Interval& ci = cis[j];
         EXPECT_GE(ci.lo, 0.0) << ch.name << " term " << j;
@@ -64,7 +70,8 @@ TEST(WeakTermIntervals, NotSeenPowerLawsGetFiniteIntervalsWithinTheCurve) {
       }
     }
   }
-  std::printf("%d power-law terms fitted below detectability 2\n", weak_terms);
+  std::printf("%d power-law terms not seen (below detectability 2 or at zero) with an interval\n",
+              weak_terms);
   EXPECT_GE(weak_terms, 3) << "too few weak terms to test";
 }
 

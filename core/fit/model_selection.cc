@@ -82,9 +82,13 @@ bool Sane(Problem& P, const StructureFit& f, double min_share, double min_share_
 // The trials compare IRLS evaluations with each other (a joint refinement per trial would cost
 // one per power law); what is kept is refined jointly once more (refine.h).
 void DropPowerLawsByObjective(Problem& P, StructureFit& f, const Theta& seeds) {
+  // Every column, those NNLS holds at zero too (detectability 0, tried first): whether a
+  // negligible term sits at zero or at 1e-12 is a matter of round-off, and a zero column left
+  // in could come back once another term is dropped (a translated rigid body's rx then kept a
+  // blue term that the original dropped).
   std::vector<std::pair<double, size_t>> order;
   for (size_t j = 0; j < size_t(P.fixed_columns()); ++j) {
-    if (f.eval.c[j] > 0) order.emplace_back(TermDetectability(P, f, j), j);
+    order.emplace_back(f.eval.c[j] > 0 ? TermDetectability(P, f, j) : 0.0, j);
   }
   std::sort(order.begin(), order.end());
   Evaluation base = P.Evaluate(f.theta);
