@@ -7,6 +7,17 @@ import random
 from hardening_support import *  # noqa: F401,F403 (the suites' shared helpers)
 
 
+def mounted_tmpfs(test, size_mib):
+    """A fresh tmpfs of size_mib MiB, unmounted and removed when `test` ends."""
+    mnt = tempfile.mkdtemp(prefix="mocapnoised-tmpfs-")
+    p = subprocess.run(AS_ROOT + ["mount", "-t", "tmpfs", "-o", f"size={size_mib}m", "tmpfs", mnt],
+                       capture_output=True, text=True)
+    test.assertEqual(p.returncode, 0, f"needs a tmpfs (run as root): {p.stderr}")
+    test.addCleanup(shutil.rmtree, mnt, ignore_errors=True)
+    test.addCleanup(subprocess.run, AS_ROOT + ["umount", "-l", mnt], capture_output=True)
+    return mnt
+
+
 # ---------------------------------------------------------------------------------------------
 # 3: a full disk.
 
@@ -342,12 +353,7 @@ class FullDiskRestartTest(unittest.TestCase):
     job is recovered and ends (SUCCEEDED or FAILED), never left RUNNING with nothing running."""
 
     def test_interrupted_job_is_recovered_on_a_full_disk(self):
-        mnt = tempfile.mkdtemp(prefix="mocapnoised-tmpfs-")
-        p = subprocess.run(AS_ROOT + ["mount", "-t", "tmpfs", "-o", "size=20m", "tmpfs", mnt],
-                           capture_output=True, text=True)
-        self.assertEqual(p.returncode, 0, f"needs a tmpfs (run as root): {p.stderr}")
-        self.addCleanup(shutil.rmtree, mnt, ignore_errors=True)
-        self.addCleanup(subprocess.run, AS_ROOT + ["umount", "-l", mnt], capture_output=True)
+        mnt = mounted_tmpfs(self, 20)
         logdir = tempfile.mkdtemp(prefix="mocapnoised-log-")
         self.addCleanup(shutil.rmtree, logdir, ignore_errors=True)
         data_dir = os.path.join(mnt, "data")
@@ -427,12 +433,7 @@ class ConcurrentStreamsKeepTheReserveTest(unittest.TestCase):
     RESERVE_MIB = 4
 
     def test_concurrent_streams_never_write_into_the_reserve(self):
-        mnt = tempfile.mkdtemp(prefix="mocapnoised-tmpfs-")
-        p = subprocess.run(AS_ROOT + ["mount", "-t", "tmpfs", "-o", "size=40m", "tmpfs", mnt],
-                           capture_output=True, text=True)
-        self.assertEqual(p.returncode, 0, f"needs a tmpfs (run as root): {p.stderr}")
-        self.addCleanup(shutil.rmtree, mnt, ignore_errors=True)
-        self.addCleanup(subprocess.run, AS_ROOT + ["umount", "-l", mnt], capture_output=True)
+        mnt = mounted_tmpfs(self, 40)
         data_dir = os.path.join(mnt, "data")
         os.mkdir(data_dir)
         server = start_server("--min-free-disk-mb", str(self.RESERVE_MIB), data_dir=data_dir,
