@@ -392,6 +392,18 @@ void ScheduleStreamCacheTrim(NoiseAnalysisServiceImpl& service, Timer& timer,
   trim();
 }
 
+// With a shared store: renews the open streams' leases every third of the lease (--lease-s), so
+// that another replica ends them only when this one has stopped.
+void ScheduleStreamLeases(NoiseAnalysisServiceImpl& service, Timer& timer, double lease_s,
+                          std::function<void()>& keep) {
+  const auto every = std::chrono::milliseconds(static_cast<int64_t>(lease_s * 1000 / 3));
+  keep = [&service, &timer, &keep, every] {
+    service.KeepStreamsReceiving();
+    timer.RunAt(std::chrono::steady_clock::now() + every, keep);
+  };
+  keep();
+}
+
 // Expires abandoned uploads now and every 10 minutes, and refills the disk reserve to
 // `min_free_bytes` (held as a file) once the disk has room again.
 void ScheduleUploadExpiry(NoiseAnalysisServiceImpl& service, DiskReserve& reserve,
@@ -445,7 +457,7 @@ int Serve(const ServerConfig& c) {
   RestoreRoomChecks(store, metrics);
   JobEvents events;
   // Self-rescheduling timer callbacks, declared before the timer so it stops (joins) first.
-  std::function<void()> expire, poll, trim;
+  std::function<void()> expire, poll, trim, keep_streams;
   Timer timer;
   const WorkerOptions wo = WorkerOptionsFor(c, metrics, node, free_reserve);
   WorkerPool pool(store, events, wo);
@@ -474,6 +486,7 @@ int Serve(const ServerConfig& c) {
   if (pg) {
     pg->Listen([&events](int64_t id) { events.Publish(id); }, [&pool] { pool.Wake(); });
     poll();
+    ScheduleStreamLeases(service, timer, c.lease_s, keep_streams);
   }
   ScheduleStreamCacheTrim(service, timer, trim);
   ScheduleUploadExpiry(service, reserve, c.min_free_disk_mb << 20, timer, expire);

@@ -71,6 +71,14 @@ void NoiseAnalysisServiceImpl::SweepSpool(std::chrono::seconds min_age) {
   if (removed) spdlog::info("removed {} spool file(s) that no upload or job refers to", removed);
 }
 
+void NoiseAnalysisServiceImpl::KeepStreamsReceiving() {
+  try {
+    store_.KeepReceiving(estimator_->OpenJobs());
+  } catch (const std::exception& e) {
+    spdlog::warn("renewing the leases of open streams failed: {}", e.what());
+  }
+}
+
 int NoiseAnalysisServiceImpl::ExpireUploads() {
   auto now_ms = std::chrono::duration_cast<std::chrono::milliseconds>(
                     std::chrono::system_clock::now().time_since_epoch())

@@ -63,6 +63,8 @@ class NoiseAnalysisServiceImpl final
   void SweepSpool(std::chrono::seconds min_age = std::chrono::seconds(0));
   // Deletes uploads that were never finished within upload_ttl_s (their bytes and their row).
   int ExpireUploads();
+  // Renews the lease of this process's open streams in a shared store (JobStore::KeepReceiving).
+  void KeepStreamsReceiving();
   // New uploads and streams are refused with UNAVAILABLE from now on (graceful shutdown).
   void StartDraining() { draining_ = true; }
 

@@ -80,6 +80,15 @@ class StreamEstimator {
     buffer->cancelled = true;
     return true;
   }
+  // The jobs of the streams open here.
+  std::vector<int64_t> OpenJobs() {
+    std::lock_guard lock(mu_);
+    std::vector<int64_t> ids;
+    for (const auto& [id, buffer] : open_) {
+      if (!buffer.expired()) ids.push_back(id);
+    }
+    return ids;
+  }
   // Frames an open stream has received; nullopt for a job that is not an open stream here.
   std::optional<uint64_t> FramesReceived(int64_t job_id) {
     std::lock_guard lock(mu_);

@@ -143,8 +143,14 @@ class JobStore {
   };
   virtual Lease Heartbeat(int64_t id, int attempt, double fraction, const std::string& stage) = 0;
   // RUNNING jobs whose lease expired go back to QUEUED (or FAILED once max_attempts were
-  // spent). Returns how many were re-queued.
+  // spent); a shared store also FAILs RECEIVING jobs whose lease expired (the replica
+  // receiving the stream stopped). Returns how many were re-queued.
   virtual int RescueExpired() = 0;
+  // The streams this process has open (RECEIVING jobs) are still being received: a shared
+  // store renews their lease (taken at CreateJob), so that another replica's RescueExpired
+  // ends them only once this process has stopped. Nothing for a store only this process uses
+  // (its restart ends them: RecoverInterrupted).
+  virtual void KeepReceiving(const std::vector<int64_t>& ids) { (void)ids; }
   virtual bool Complete(int64_t id, int attempt, const std::string& result_json) = 0;
   // Complete, and the job's check (check.job_id == id) in the same transaction.
   virtual bool CompleteChecked(int64_t id, int attempt, const std::string& result_json,

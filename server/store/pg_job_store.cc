@@ -257,11 +257,13 @@ CreateOutcome PgJobStore::CreateJob(const NewJob& nj) {
     // ON CONFLICT keeps a retried request idempotent even when two replicas race.
     auto r = t.exec_params(
         "INSERT INTO jobs (room, request_id, request_hash, state, max_attempts, create_ms, "
-        "recording_path, size_bytes, meta_hex) VALUES ($1,$2,$3,$4,$5,$6,$7,$8,$9) "
+        "recording_path, size_bytes, meta_hex, lease_owner, lease_expires) VALUES "
+        "($1,$2,$3,$4,$5,$6,$7,$8,$9, CASE WHEN $4 = 'RECEIVING' THEN $10 END, "
+        "CASE WHEN $4 = 'RECEIVING' THEN now() + make_interval(secs => $11) END) "
         "ON CONFLICT (room, request_id) DO NOTHING RETURNING id",
         in.room, in.request_id, in.request_hash, std::string(JobStateName(in.state)), max_attempts_,
         api::NowUnixMs(), in.recording_path, static_cast<int64_t>(in.size_bytes),
-        api::HexEncode(in.meta));
+        api::HexEncode(in.meta), node_, lease_s_);
     if (r.empty()) {
       auto e =
           t.exec_params("SELECT id, request_hash FROM jobs WHERE room = $1 AND request_id = $2",
@@ -360,6 +362,19 @@ JobStore::Lease PgJobStore::Heartbeat(int64_t id, int attempt, double fraction,
   });
 }
 
+void PgJobStore::KeepReceiving(const std::vector<int64_t>& ids) {
+  if (ids.empty()) return;
+  std::string array = "{";
+  for (size_t i = 0; i < ids.size(); ++i) array += (i ? "," : "") + std::to_string(ids[i]);
+  array += "}";
+  With([&](pqxx::work& t) {
+    t.exec_params(
+        "UPDATE jobs SET lease_expires = now() + make_interval(secs => $1) WHERE state = "
+        "'RECEIVING' AND id = ANY($2::bigint[])",
+        lease_s_, array);
+  });
+}
+
 int PgJobStore::RescueExpired() {
   return With([&](pqxx::work& t) {
     if (blamed_) {
@@ -384,7 +399,16 @@ int PgJobStore::RescueExpired() {
     auto requeued = t.exec(
         "UPDATE jobs SET state = 'QUEUED', lease_owner = NULL, progress = 0, stage = 'requeued: "
         "lease expired' WHERE state = 'RUNNING' AND lease_expires < now() RETURNING id");
+    // A stream's job is held by the replica receiving it (KeepReceiving): once its lease runs
+    // out that replica has stopped, and the stream cannot resume anywhere.
+    auto lost = t.exec_params(
+        "UPDATE jobs SET state = 'FAILED', error_code = 'ABORTED', end_ms = $1, error_message = "
+        "'the server receiving the stream stopped (' || coalesce(lease_owner, '?') || ' renewed "
+        "its lease no more); stream the samples again', lease_owner = NULL WHERE state = "
+        "'RECEIVING' AND lease_expires < now() RETURNING id",
+        api::NowUnixMs());
     for (const auto& row : failed) NotifyJob(t, row[0].as<int64_t>());
+    for (const auto& row : lost) NotifyJob(t, row[0].as<int64_t>());
     for (const auto& row : requeued) NotifyJob(t, row[0].as<int64_t>());
     if (!requeued.empty()) NotifyQueue(t);
     return static_cast<int>(requeued.size());

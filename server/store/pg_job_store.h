@@ -51,6 +51,7 @@ class PgJobStore final : public JobStore {
   std::optional<JobRecord> ClaimNext(const std::string& worker) override;
   Lease Heartbeat(int64_t id, int attempt, double fraction, const std::string& stage) override;
   int RescueExpired() override;
+  void KeepReceiving(const std::vector<int64_t>& ids) override;
   bool Complete(int64_t id, int attempt, const std::string& result_json) override;
   bool CompleteChecked(int64_t id, int attempt, const std::string& result_json,
                        const CheckRecord& check) override;

@@ -110,6 +110,55 @@ class ReplicasTest(unittest.TestCase):
         self.assertEqual(results_by_job(self.pg), {int(job.name.split("/")[1]): 1})
         self.assertIn("whose worker stopped renewing its lease", survivor.log())
 
+    def test_a_stream_open_on_a_killed_replica_ends_failed_not_receiving(self):
+        # A stream's job is RECEIVING while its replica takes the frames; with a shared store
+        # nothing ended it when that replica died (only RUNNING jobs had a lease), so it stayed
+        # RECEIVING for ever. The receiving replica now renews a lease the survivor rescues.
+        a, b = self.replica(), self.replica()
+        header = pb.StreamSamplesRequest(header=pb.StreamHeader(
+            request_id="stream-on-a", markers=["A"], rate_hz=100.0, name="live"))
+        batches = threading.Event()
+
+        def messages():
+            yield header
+            first = 0
+            while not batches.is_set():
+                yield pb.StreamSamplesRequest(frames=pb.FrameBatch(
+                    first_frame=first, positions_mm=[0.1 * (first % 7), 1.0, 2.0] * 10))
+                first += 10
+                time.sleep(0.2)
+
+        stub = a.client().stub
+        call = threading.Thread(target=lambda: self._ignore(lambda: stub.StreamSamples(
+            messages(), timeout=120)))
+        call.start()
+        self.addCleanup(call.join)
+        self.addCleanup(batches.set)
+        c = b.client()
+        job = harness.eventually(lambda: [j for j in c.list() if j.file_name == "live"],
+                                 timeout_s=20)
+        self.assertTrue(job, "the stream's job never showed up")
+        name = job[0].name
+        # Held past several leases while its replica lives: renewed, not rescued.
+        time.sleep(3 * float(LEASE_S))
+        self.assertEqual(c.get(name).state, pb.JOB_STATE_RECEIVING, c.get(name).error.message)
+        a.kill()
+        batches.set()
+        deadline = time.monotonic() + 10 * float(LEASE_S) + 30
+        while c.get(name).state == pb.JOB_STATE_RECEIVING and time.monotonic() < deadline:
+            time.sleep(0.2)
+        done = c.get(name)
+        self.assertEqual(done.state, pb.JOB_STATE_FAILED, "still RECEIVING after its replica died")
+        self.assertIn("stream", done.error.message)
+        self.assertIn("again", done.error.message)
+
+    @staticmethod
+    def _ignore(call):
+        try:
+            call()
+        except grpc.RpcError:
+            pass  # the replica was killed under it
+
     def test_a_replica_killed_from_outside_spends_no_attempt(self):
         # With --max-attempts 1 the SIGKILLed replica's expired lease used to fail the job
         # ("stopped answering 1 times"): a kill is not the job's fault.
