@@ -195,34 +195,9 @@ void WriteDynamic(const json& d, std::ostream& out) {
   }
 }
 
-}  // namespace
-
-void WriteAnalysisTable(const json& a, std::ostream& out) {
-  const json& in = a["input"];
-  out << Text(in, "path") << ": " << Text(in, "format") << ", " << in.value("frames", 0)
-      << " frames at " << in.value("rate_hz", 0.0) << " Hz, " << in["markers"].size()
-      << " marker(s)\n";
-  WriteStaticCheck(a.value("static_check", json()), out);
-  if (in.contains("timing")) {
-    const json& t = in["timing"];
-    out << "time column " << Text(t, "column") << " (" << Text(t, "unit") << "): median interval "
-        << Formatted(t["median_interval_s"], "%.4g", "-") << " s, mean "
-        << Formatted(t["mean_interval_s"], "%.4g", "-") << " s, max "
-        << Formatted(t["max_interval_s"], "%.4g", "-") << " s, " << t.value("off_grid", 0)
-        << " off the grid";
-    if (t["resampled_hz"].is_number()) {
-      out << "; resampled onto " << Formatted(t["resampled_hz"], "%g", "-") << " Hz";
-    }
-    out << "\n";
-  }
-  for (const json& w : a.value("warnings", json::array())) {
-    out << "warning: " << Escaped(w.get<std::string>()) << "\n";
-  }
-  for (const json& sk : a.value("skipped_channels", json::array())) {
-    out << "skipped: " << Text(sk, "name") << " [" << Text(sk, "unit")
-        << "]: " << Text(sk, "reason") << "\n";
-  }
-  for (const json& b : a.value("bodies", json::array())) {
+// Each body's fitted frames, gaps and the frames fitted with fewer markers.
+void WriteBodies(const json& bodies, std::ostream& out) {
+  for (const json& b : bodies) {
     if (b.value("markers", json::array()).empty()) {  // a 6DOF export's body
       out << "body " << Text(b, "name") << ": " << b.value("fitted_frames", 0)
           << " frames with a pose (6DOF input: no markers, no fit_rms)\n";
@@ -263,6 +238,36 @@ void WriteAnalysisTable(const json& a, std::ostream& out) {
           << gains("orientation") << "; origin " << gains("origin") << "\n";
     }
   }
+}
+
+}  // namespace
+
+void WriteAnalysisTable(const json& a, std::ostream& out) {
+  const json& in = a["input"];
+  out << Text(in, "path") << ": " << Text(in, "format") << ", " << in.value("frames", 0)
+      << " frames at " << in.value("rate_hz", 0.0) << " Hz, " << in["markers"].size()
+      << " marker(s)\n";
+  WriteStaticCheck(a.value("static_check", json()), out);
+  if (in.contains("timing")) {
+    const json& t = in["timing"];
+    out << "time column " << Text(t, "column") << " (" << Text(t, "unit") << "): median interval "
+        << Formatted(t["median_interval_s"], "%.4g", "-") << " s, mean "
+        << Formatted(t["mean_interval_s"], "%.4g", "-") << " s, max "
+        << Formatted(t["max_interval_s"], "%.4g", "-") << " s, " << t.value("off_grid", 0)
+        << " off the grid";
+    if (t["resampled_hz"].is_number()) {
+      out << "; resampled onto " << Formatted(t["resampled_hz"], "%g", "-") << " Hz";
+    }
+    out << "\n";
+  }
+  for (const json& w : a.value("warnings", json::array())) {
+    out << "warning: " << Escaped(w.get<std::string>()) << "\n";
+  }
+  for (const json& sk : a.value("skipped_channels", json::array())) {
+    out << "skipped: " << Text(sk, "name") << " [" << Text(sk, "unit")
+        << "]: " << Text(sk, "reason") << "\n";
+  }
+  WriteBodies(a.value("bodies", json::array()), out);
   for (const json& c : a["channels"]) {
     const std::string unit = Text(c, "unit");
     out << "\n"

@@ -43,13 +43,9 @@ std::string MiB(uint64_t bytes) {
 // The free figure is statvfs's f_bavail, what df shows as available (the reserve file the
 // server holds, disk-reserve, is already taken from it).
 Status UploadAdmission::CheckDisk() const {
-  const std::optional<uint64_t> free_bytes = FreeDiskBytes(limits_.data_dir);
-  uint64_t claimed = 0;
-  {
-    std::lock_guard lock(mu_);
-    claimed = stream_claims_;
-  }
-  // unknown: writes will say
+  const std::optional<uint64_t> free_bytes =
+      FreeDiskBytes(limits_.data_dir);  // unknown: writes say
+  const uint64_t claimed = StreamClaims();
   if (free_bytes && *free_bytes < limits_.min_free_disk_bytes + claimed) {
     return {StatusCode::RESOURCE_EXHAUSTED,
             "the server's disk is nearly full (" + MiB(*free_bytes) + " MiB free" +
@@ -78,6 +74,11 @@ Status UploadAdmission::ClaimStreamBytes(uint64_t* held, uint64_t claim_bytes) {
   return Status::OK;
 }
 
+uint64_t UploadAdmission::StreamClaims() const {
+  std::lock_guard lock(mu_);
+  return stream_claims_;
+}
+
 void UploadAdmission::ReleaseStreamBytes(uint64_t* held) {
   std::lock_guard lock(mu_);
   stream_claims_ -= *held;
@@ -86,7 +87,7 @@ void UploadAdmission::ReleaseStreamBytes(uint64_t* held) {
 
 Status UploadAdmission::CheckFits(uint64_t need_bytes) const {
   const std::optional<uint64_t> free_bytes = FreeDiskBytes(limits_.data_dir);
-  if (free_bytes && need_bytes + limits_.min_free_disk_bytes > *free_bytes) {
+  if (free_bytes && need_bytes + limits_.min_free_disk_bytes + StreamClaims() > *free_bytes) {
     return {StatusCode::RESOURCE_EXHAUSTED,
             "the upload needs " + MiB(need_bytes) + " MiB, the server's disk has " +
                 MiB(*free_bytes) + " MiB free and keeps " + MiB(limits_.min_free_disk_bytes) +

@@ -64,8 +64,10 @@ class UploadAdmission {
   // streams so cannot each pass the check and then write their blocks into the reserve.
   grpc::Status ClaimStreamBytes(uint64_t* held, uint64_t claim_bytes);
   void ReleaseStreamBytes(uint64_t* held);  // *held becomes 0
-  // RESOURCE_EXHAUSTED when `need_bytes` more would take free space under the reserve: an
-  // upload that declares its size is refused at its header, before a byte is spooled.
+  uint64_t StreamClaims() const;            // the open streams' claims together
+  // RESOURCE_EXHAUSTED when `need_bytes` more (with the streams' claims) would take free space
+  // under the reserve: an upload that declares its size is refused at its header, before a
+  // byte is spooled.
   grpc::Status CheckFits(uint64_t need_bytes) const;
 
  private:
