@@ -43,6 +43,7 @@ add_library(mocapnoise_server STATIC
   store/pg_monitor_store.cc
   thread_priority.cc
   store/pg_job_store.cc
+  store/pg_schema.cc
   web/web_asset_lookup.cc
   web/web_auth.cc
   web/web_compress.cc
