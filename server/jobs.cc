@@ -95,6 +95,20 @@ void Timer::RunAt(std::chrono::steady_clock::time_point when, std::function<void
   cv_.notify_all();
 }
 
+void Timer::RunEvery(std::chrono::steady_clock::duration period, std::function<void()> fn) {
+  auto shared = std::make_shared<const std::function<void()>>(std::move(fn));
+  (*shared)();
+  RunAgain(period, shared);
+}
+
+void Timer::RunAgain(std::chrono::steady_clock::duration period,
+                     const std::shared_ptr<const std::function<void()>>& fn) {
+  RunAt(std::chrono::steady_clock::now() + period, [this, period, fn] {
+    (*fn)();
+    RunAgain(period, fn);
+  });
+}
+
 void Timer::Loop() {
   std::unique_lock lock(mu_);
   while (!stop_) {

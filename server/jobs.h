@@ -46,11 +46,16 @@ class Timer {
   Timer();
   ~Timer();
   void RunAt(std::chrono::steady_clock::time_point when, std::function<void()> fn);
+  // Runs `fn` now, on the calling thread, then on the timer thread `period` after each run
+  // ended, until Stop. What `fn` refers to must outlive the timer's thread.
+  void RunEvery(std::chrono::steady_clock::duration period, std::function<void()> fn);
   // Drops what is still due and joins the thread (idempotent; the destructor calls it).
   void Stop();
 
  private:
   void Loop();
+  void RunAgain(std::chrono::steady_clock::duration period,
+                const std::shared_ptr<const std::function<void()>>& fn);
   std::mutex mu_;
   std::condition_variable cv_;
   std::multimap<std::chrono::steady_clock::time_point, std::function<void()>> due_;

@@ -377,47 +377,11 @@ long GuardConnections(const ServerConfig& c) {
 }
 
 // Ended streams' kept blocks go back to the system once idle (block_cache.h), whether or not
-// another stream comes: checked every tenth of the idle time, at least once a second. `trim`
-// holds the self-rescheduling callback and outlives the timer's use of it.
-void ScheduleStreamCacheTrim(NoiseAnalysisServiceImpl& service, Timer& timer,
-                             std::function<void()>& trim) {
-  const auto every = std::max<std::chrono::steady_clock::duration>(
-      std::chrono::milliseconds(100),
-      std::min<std::chrono::steady_clock::duration>(std::chrono::seconds(1),
-                                                    service.options().stream_cache_idle / 10));
-  trim = [&service, &timer, &trim, every] {
-    service.stream_blocks().Trim();
-    timer.RunAt(std::chrono::steady_clock::now() + every, trim);
-  };
-  trim();
-}
-
-// With a shared store: renews the open streams' leases every third of the lease (--lease-s), so
-// that another replica ends them only when this one has stopped.
-void ScheduleStreamLeases(NoiseAnalysisServiceImpl& service, Timer& timer, double lease_s,
-                          std::function<void()>& keep) {
-  const auto every = std::chrono::milliseconds(static_cast<int64_t>(lease_s * 1000 / 3));
-  keep = [&service, &timer, &keep, every] {
-    service.KeepStreamsReceiving();
-    timer.RunAt(std::chrono::steady_clock::now() + every, keep);
-  };
-  keep();
-}
-
-// Expires abandoned uploads now and every 10 minutes, and refills the disk reserve to
-// `min_free_bytes` (held as a file) once the disk has room again.
-void ScheduleUploadExpiry(NoiseAnalysisServiceImpl& service, DiskReserve& reserve,
-                          uint64_t min_free_bytes, Timer& timer, std::function<void()>& expire) {
-  expire = [&service, &reserve, min_free_bytes, &timer, &expire] {
-    try {
-      service.ExpireUploads();
-    } catch (const std::exception& e) {
-      spdlog::error("expiring uploads: {}", e.what());
-    }
-    reserve.Refill(min_free_bytes);
-    timer.RunAt(std::chrono::steady_clock::now() + std::chrono::minutes(10), expire);
-  };
-  expire();
+// another stream comes: checked every tenth of the idle time, at least once a second.
+std::chrono::steady_clock::duration StreamCacheTrimPeriod(const ServiceOptions& o) {
+  return std::max<std::chrono::steady_clock::duration>(
+      std::chrono::milliseconds(100), std::min<std::chrono::steady_clock::duration>(
+                                          std::chrono::seconds(1), o.stream_cache_idle / 10));
 }
 
 int Serve(const ServerConfig& c) {
@@ -456,8 +420,6 @@ int Serve(const ServerConfig& c) {
   if (tokens) metrics.SetCheckRooms(tokens->Rooms());
   RestoreRoomChecks(store, metrics);
   JobEvents events;
-  // Self-rescheduling timer callbacks, declared before the timer so it stops (joins) first.
-  std::function<void()> expire, poll, trim, keep_streams;
   Timer timer;
   const WorkerOptions wo = WorkerOptionsFor(c, metrics, node, free_reserve);
   WorkerPool pool(store, events, wo);
@@ -470,12 +432,6 @@ int Serve(const ServerConfig& c) {
   } catch (const std::exception& e) {
     spdlog::error("sweeping the spool failed: {}", e.what());
   }
-  // NOTIFY is a hint: with a shared store, watchers also re-read their jobs every 2 s. (The
-  // function lives as long as Serve; the timer stops before it goes.)
-  poll = [&] {
-    events.PublishSubscribed();
-    timer.RunAt(std::chrono::steady_clock::now() + std::chrono::seconds(2), poll);
-  };
   // The LISTEN thread calls into events and pool: stop it before they go.
   struct StopListening {
     PgJobStore* pg;
@@ -485,11 +441,24 @@ int Serve(const ServerConfig& c) {
   } stop_listening{pg};
   if (pg) {
     pg->Listen([&events](int64_t id) { events.Publish(id); }, [&pool] { pool.Wake(); });
-    poll();
-    ScheduleStreamLeases(service, timer, c.lease_s, keep_streams);
+    // NOTIFY is a hint: watchers also re-read their jobs every 2 s.
+    timer.RunEvery(std::chrono::seconds(2), [&events] { events.PublishSubscribed(); });
+    // The open streams' leases, renewed every third of --lease-s: another replica ends them
+    // only once this one has stopped.
+    timer.RunEvery(std::chrono::milliseconds(static_cast<int64_t>(c.lease_s * 1000 / 3)),
+                   [&service] { service.KeepStreamsReceiving(); });
   }
-  ScheduleStreamCacheTrim(service, timer, trim);
-  ScheduleUploadExpiry(service, reserve, c.min_free_disk_mb << 20, timer, expire);
+  timer.RunEvery(StreamCacheTrimPeriod(service.options()),
+                 [&service] { service.stream_blocks().Trim(); });
+  // Abandoned uploads expire, and the disk reserve is refilled once the disk has room again.
+  timer.RunEvery(std::chrono::minutes(10), [&service, &reserve, &c] {
+    try {
+      service.ExpireUploads();
+    } catch (const std::exception& e) {
+      spdlog::error("expiring uploads: {}", e.what());
+    }
+    reserve.Refill(c.min_free_disk_mb << 20);
+  });
 
   // The admin port is bound before the gRPC port accepts, so that a caller who waits for the
   // gRPC port (a probe, a test, a deploy script) finds /metrics and /healthz already there.
