@@ -67,6 +67,11 @@ ap.add_argument("--server-session", choices=["own", "shared"], default="shared",
                      "clients; own: each in a session of its own, as systemd, Docker and "
                      "Kubernetes start a service, so with the kernel's autogroups it shares the "
                      "CPU as one group against every other session on the machine")
+ap.add_argument("--poller-session", choices=["own", "shared"], default="shared",
+                help="shared (default): the poller and the wake-up probe run in the bench's session "
+                     "beside the 16 uploaders; own: each in a session of its own, as a status "
+                     "query from another terminal or machine (with autogroups it then does not "
+                     "queue behind the uploaders' group)")
 ARGS = ap.parse_args()
 BUILD = ARGS.build
 os.environ.setdefault("MOCAPNOISED", os.path.join(BUILD, "server/mocapnoised"))
@@ -156,9 +161,12 @@ def poll(addr, name, seconds):
     """GetJob back-to-back for `seconds` from a process of its own (one thread: no other
     thread's GIL hold, up to Python's 5 ms switch interval, lands in the figures), with the
     wake-up probe beside it; returns (sorted latencies s, errors, sorted wake-up lateness s)."""
-    waker = subprocess.Popen([sys.executable, "-c", WAKER, str(seconds)], stdout=subprocess.PIPE)
+    own = ARGS.poller_session == "own"
+    waker = subprocess.Popen([sys.executable, "-c", WAKER, str(seconds)], stdout=subprocess.PIPE,
+                             start_new_session=own)
     p = subprocess.run([sys.executable, "-c", POLLER, os.path.join(ROOT, "client", "python"),
-                        addr, name, str(seconds)], check=True, stdout=subprocess.PIPE)
+                        addr, name, str(seconds)], check=True, stdout=subprocess.PIPE,
+                       start_new_session=own)
     r = json.loads(p.stdout)
     late = json.loads(waker.communicate()[0])
     return sorted(r["lat"]), r["errors"], sorted(late)
@@ -426,6 +434,7 @@ def print_latency(r):
     print("\n1. GetJob latency under load (--workers 2"
           + "".join(" " + f for f in ARGS.server_flag)
           + f", server in {'its own session' if ARGS.server_session == 'own' else 'the bench session'}"
+          + f", poller in {'its own session' if ARGS.poller_session == 'own' else 'the bench session'}"
           + f" (autogroups {autogroups()}), "
           f"{CLIENTS} threads running `mocapnoise submit` at nice {ARGS.client_nice} in a loop: "
           f"{r['big_mb']:.1f} MB and {r['small_mb']:.2f} MB float C3D)")

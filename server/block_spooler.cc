@@ -1,6 +1,7 @@
 #include "block_spooler.h"
 
 #include <algorithm>
+#include <utility>
 
 #include "frames_file.h"
 
@@ -17,8 +18,13 @@ int AppendFrameSegments(SpoolFile& file, const FrameBlocks::View& v, uint64_t fr
   return 0;
 }
 
-BlockSpooler::BlockSpooler(SpoolFile& file, const FrameBlocks& frames, uint64_t written)
-    : file_(file), frames_(frames), written_(written), wanted_(written) {
+BlockSpooler::BlockSpooler(SpoolFile& file, const FrameBlocks& frames, uint64_t written,
+                           std::function<void(uint64_t)> on_written)
+    : file_(file),
+      frames_(frames),
+      on_written_(std::move(on_written)),
+      written_(written),
+      wanted_(written) {
   thread_ = std::thread([this] { Loop(); });
 }
 
@@ -81,6 +87,7 @@ void BlockSpooler::Loop() {
       error_ = err;
       lock.unlock();
       if (stop) break;
+      if (err == 0 && on_written_) on_written_(done);
     }
     lock.lock();
   }

@@ -7,6 +7,7 @@
 
 #include <condition_variable>
 #include <cstdint>
+#include <functional>
 #include <mutex>
 #include <thread>
 
@@ -24,7 +25,10 @@ class BlockSpooler {
   // Appends to `file` the frames of `frames` from frame `written` (a whole number of blocks)
   // on, a whole block at a time;
   // both outlive this, and nothing else writes `file` until Finish or Stop has returned.
-  BlockSpooler(SpoolFile& file, const FrameBlocks& frames, uint64_t written);
+  // `on_written(frames in the file)` runs on the spooler's thread after each block it wrote
+  // (so a slow store write there delays the disk, never the stream's messages).
+  BlockSpooler(SpoolFile& file, const FrameBlocks& frames, uint64_t written,
+               std::function<void(uint64_t)> on_written = {});
   ~BlockSpooler();  // Stop()
   BlockSpooler(const BlockSpooler&) = delete;
   BlockSpooler& operator=(const BlockSpooler&) = delete;
@@ -45,6 +49,7 @@ class BlockSpooler {
 
   SpoolFile& file_;
   const FrameBlocks& frames_;
+  const std::function<void(uint64_t)> on_written_;
   std::mutex mu_;
   std::condition_variable cv_;
   uint64_t written_;        // under mu_: frames in the file

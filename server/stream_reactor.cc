@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <functional>
 #include <limits>
 #include <map>
 #include <set>
@@ -259,11 +260,24 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
     const std::string head =
         FramesFileHead(buffer_->markers, h.rate_hz(), 0, &frames_offset_, ResolutionOf(h));
     if (Status st = Written(file_.Append(head.data(), head.size())); !st.ok()) return st;
-    spooler_ = std::make_unique<BlockSpooler>(file_, buffer_->frames, 0);
+    spooler_ = std::make_unique<BlockSpooler>(file_, buffer_->frames, 0, NoteWritten());
     spdlog::info("job {} room={}: receiving a stream of {} marker(s) at {} Hz", job_id_, room,
                  h.markers().size(), h.rate_hz());
     s_.events().Publish(job_id_);
     return Status::OK;
+  }
+
+  // Records each block's frames in the job as they reach the disk, so that a job a stop of the
+  // server ends (FAILED, "stream them again") keeps the count of frames it had stored.
+  std::function<void(uint64_t)> NoteWritten() {
+    return [&store = s_.store(), id = job_id_, meta = meta_](uint64_t frames) mutable {
+      meta.frames_received = frames;
+      try {
+        store.NoteReceived(id, SerializeMeta(meta));
+      } catch (const std::exception& e) {  // the count only: the frames are on disk
+        spdlog::warn("stream job {}: recording its frame count: {}", id, e.what());
+      }
+    };
   }
 
   // A limit that ends the stream. The status says how many frames its cancelled job took in

@@ -177,7 +177,12 @@ TEST_P(StoreContract, ReceivingJobsAndUploads) {
   stream.job.recording_path = "";
   int64_t id = s.CreateJob(stream).job.id;
   EXPECT_FALSE(s.ClaimNext("w")) << "a stream still receiving is not work";
+  // The frames on disk so far, kept while it receives (and read back should the server stop).
+  EXPECT_TRUE(s.NoteReceived(id, std::string("\0frames=1", 9)));
+  EXPECT_EQ(s.GetJob(id)->meta, std::string("\0frames=1", 9));
+  EXPECT_EQ(s.GetJob(id)->state, JobState::kReceiving);
   EXPECT_TRUE(s.FinishReceiving(id, "/data/s1.mnframes", 99, "meta2"));
+  EXPECT_FALSE(s.NoteReceived(id, "late")) << "only a RECEIVING job: the final count stays";
   auto j = s.GetJob(id);
   EXPECT_EQ(j->state, JobState::kQueued);
   EXPECT_EQ(j->meta, "meta2");

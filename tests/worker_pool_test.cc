@@ -88,6 +88,9 @@ class FaultyStore : public JobStore {
   bool CancelReceiving(int64_t id, const std::string& reason, const std::string& meta) override {
     return real_.CancelReceiving(id, reason, meta);
   }
+  bool NoteReceived(int64_t id, const std::string& meta) override {
+    return real_.NoteReceived(id, meta);
+  }
   bool FinishReceiving(int64_t id, const std::string& recording_path, uint64_t size_bytes,
                        const std::string& meta) override {
     return real_.FinishReceiving(id, recording_path, size_bytes, meta);

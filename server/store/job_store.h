@@ -167,6 +167,9 @@ class JobStore {
   // frames it had taken in), when a stream ends in an error; a stream CancelJob cancelled
   // already gets its `meta` and keeps its stage. False when it was neither.
   virtual bool CancelReceiving(int64_t id, const std::string& reason, const std::string& meta) = 0;
+  // A RECEIVING job's `meta` while its stream goes on (the frames on disk so far), so that a
+  // job a stop of the server ends still says how far its stream got. False when not RECEIVING.
+  virtual bool NoteReceived(int64_t id, const std::string& meta) = 0;
   // RECEIVING -> QUEUED once a stream's recording is on disk.
   virtual bool FinishReceiving(int64_t id, const std::string& recording_path, uint64_t size_bytes,
                                const std::string& meta) = 0;

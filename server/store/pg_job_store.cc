@@ -425,6 +425,16 @@ bool PgJobStore::CancelReceiving(int64_t id, const std::string& reason, const st
   });
 }
 
+bool PgJobStore::NoteReceived(int64_t id, const std::string& meta) {
+  return With([&](pqxx::work& t) {
+    return !t.exec_params(
+                 "UPDATE jobs SET meta_hex = $1 WHERE id = $2 AND state = 'RECEIVING' "
+                 "RETURNING id",
+                 api::HexEncode(meta), id)
+                .empty();
+  });
+}
+
 bool PgJobStore::FinishReceiving(int64_t id, const std::string& recording_path, uint64_t size_bytes,
                                  const std::string& meta) {
   return With([&](pqxx::work& t) {

@@ -383,6 +383,14 @@ bool SqliteJobStore::CancelReceiving(int64_t id, const std::string& reason,
   return s.Changes() == 1;
 }
 
+bool SqliteJobStore::NoteReceived(int64_t id, const std::string& meta) {
+  std::lock_guard lock(mu_);
+  Statement s(db_, "UPDATE jobs SET meta = ? WHERE id = ? AND state = 'RECEIVING'");
+  s.BindBlob(1, meta).Bind(2, id);
+  s.Step();
+  return s.Changes() == 1;
+}
+
 bool SqliteJobStore::FinishReceiving(int64_t id, const std::string& recording_path,
                                      uint64_t size_bytes, const std::string& meta) {
   std::lock_guard lock(mu_);

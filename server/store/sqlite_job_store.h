@@ -39,6 +39,7 @@ class SqliteJobStore final : public JobStore {
   bool MarkCancelled(int64_t id, int attempt) override;
   std::optional<JobRecord> RequestCancel(int64_t id, const std::string& reason) override;
   bool CancelReceiving(int64_t id, const std::string& reason, const std::string& meta) override;
+  bool NoteReceived(int64_t id, const std::string& meta) override;
   bool FinishReceiving(int64_t id, const std::string& recording_path, uint64_t size_bytes,
                        const std::string& meta) override;
   std::optional<std::string> GetResult(int64_t id) override;

@@ -5,6 +5,7 @@ import json
 import os
 import sqlite3
 import tempfile
+import threading
 import time
 import unittest
 
@@ -158,6 +159,59 @@ class DurabilityTest(unittest.TestCase):
             done = wait_all(c, [job.name])[job.name]
             self.assertEqual(done.state, pb.JOB_STATE_SUCCEEDED, done.error.message)
         finally:
+            server.close()
+
+    def test_a_stream_a_kill_ends_keeps_the_count_of_frames_it_had_stored(self):
+        # A stream open when the server is killed cannot resume: its job is FAILED after the
+        # restart. It read frames_received 0 although blocks of its frames had reached the
+        # disk; it now keeps the count of those.
+        server = harness.Server(workers=1).start()
+        stop = threading.Event()
+        try:
+            # One marker: a block holds at most 8 MiB of doubles (349 525 frames), so two
+            # blocks' worth of frames leaves at least one whole block on disk.
+            frames_per_batch, batches = 10_000, 80
+
+            def messages():
+                yield pb.StreamSamplesRequest(header=pb.StreamHeader(
+                    request_id="killed-stream", markers=["A"], rate_hz=100.0, name="live"))
+                for b in range(batches):
+                    # Multiples of 1/8 mm: exact float32, as C3D frames are.
+                    values = [((b * frames_per_batch + i) % 13) * 0.125 for i in
+                              range(3 * frames_per_batch)]
+                    yield pb.StreamSamplesRequest(frames=pb.FrameBatch(
+                        first_frame=b * frames_per_batch, positions_mm=values))
+                stop.wait(120)  # the stream stays open until the server dies
+
+            stub = server.client().stub
+            call = threading.Thread(target=lambda: rpc_code(lambda: stub.StreamSamples(
+                messages(), timeout=180)))
+            call.start()
+            self.addCleanup(call.join)
+            self.addCleanup(stop.set)
+            c = server.client()
+            total = frames_per_batch * batches
+            got = harness.eventually(
+                lambda: [j for j in c.list() if j.file_name == "live"
+                         and j.frames_received == total], timeout_s=60)
+            self.assertTrue(got, "the server never held all the frames sent")
+            name = got[0].name
+            spool = os.path.join(server.data_dir, "uploads", name.replace("jobs/", "stream-")
+                                 + ".part")
+            # Two whole f32 blocks (12 bytes a frame) are on disk once the spooler is done.
+            harness.eventually(lambda: os.path.getsize(spool) > 2 * 349_000 * 12, timeout_s=30)
+            time.sleep(0.5)  # the count is recorded after each block's write returns
+            server.restart()
+            stop.set()
+            c = server.client()
+            done = c.get(name)
+            self.assertEqual(done.state, pb.JOB_STATE_FAILED)
+            self.assertIn("stream them again", done.error.message)
+            self.assertGreater(done.frames_received, total // 2,
+                               "the frames on disk before the kill were not counted")
+            self.assertLessEqual(done.frames_received, total)
+        finally:
+            stop.set()
             server.close()
 
     def test_cut_upload_leaves_no_job_and_resumes(self):
