@@ -30,6 +30,7 @@ part of the measured GetJob latency. --client-nice 19 runs the uploaders at nice
 processes take most of the CPU the server would answer with).
 Usage: /usr/bin/python3 bench/service_latency.py [BUILD_DIR] [--seconds S] [--quick]
                                                  [--client-nice N] [--only latency|upload|stream]
+                                                 [--server-session own] [--poller-session own]
        (S = seconds of polling under load, default 30; --quick: N = 1 and S = 10;
        --only: just that item, with its own baseline)
 """
