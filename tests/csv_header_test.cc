@@ -3,10 +3,13 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <random>
 #include <string>
+#include <vector>
 
 #include "mocapnoise/error.h"
 #include "mocapnoise/io.h"
@@ -94,6 +97,64 @@ TEST(CsvHeader, MarkerAxesWithALengthUnitFormMarkersInMm) {
       EXPECT_EQ(rec.columns[1].unit, "g");
     }
   }
+}
+
+// Outside tester, issue 15: "M1.x,M2.x,M1.y,M2.y,M1.z,M2.z" formed no marker (only adjacent
+// x, y, z did) and said nothing. Axes in any column order form the same markers as the
+// adjacent layout of the same values; a name with an axis missing or repeated is loose columns,
+// with a warning.
+TEST(CsvHeader, MarkerAxesInAnyColumnOrderFormTheSameMarkers) {
+  const std::vector<std::string> names = {"M1.x", "M1.y", "M1.z", "M2.x", "M2.y",
+                                          "M2.z", "R.x",  "R.y",  "R.z"};
+  for (uint32_t seed = 1; seed <= 12; ++seed) {
+    std::mt19937 rng(seed);
+    std::normal_distribution<double> noise(0.0, 0.01);
+    std::vector<std::vector<double>> values(names.size());
+    for (auto& column : values) {
+      for (int i = 0; i < 200; ++i) column.push_back(std::round(1e4 * noise(rng)) / 1e4);
+    }
+    auto write = [&](const std::vector<size_t>& order, const std::string& file) {
+      std::string body = "t_s";
+      for (size_t c : order) body += "," + names[c];
+      body += ",extra\n";
+      for (int i = 0; i < 200; ++i) {
+        body += std::to_string(i * 0.01);
+        for (size_t c : order) body += "," + std::to_string(values[c][size_t(i)]);
+        body += ",7\n";
+      }
+      return ReadRecording(WriteCsv(file, body));
+    };
+    std::vector<size_t> adjacent(names.size());
+    for (size_t c = 0; c < adjacent.size(); ++c) adjacent[c] = c;
+    std::vector<size_t> shuffled = adjacent;
+    std::shuffle(shuffled.begin(), shuffled.end(), rng);
+    const Recording want = write(adjacent, "adjacent.csv");
+    const Recording got = write(shuffled, "shuffled.csv");
+    ASSERT_EQ(want.markers.size(), 3u);
+    ASSERT_EQ(got.markers.size(), 3u) << "seed " << seed;
+    ASSERT_EQ(got.columns.size(), 1u) << "seed " << seed;
+    EXPECT_EQ(got.columns[0].name, "extra");
+    for (const MarkerTrack& w : want.markers) {
+      const auto g = std::find_if(got.markers.begin(), got.markers.end(),
+                                  [&](const MarkerTrack& m) { return m.label == w.label; });
+      ASSERT_NE(g, got.markers.end()) << w.label << " seed " << seed;
+      EXPECT_EQ(g->x, w.x);
+      EXPECT_EQ(g->y, w.y);
+      EXPECT_EQ(g->z, w.z);
+    }
+  }
+  // M1's z is missing, M2's y repeated: both stay loose columns, and the reader says why.
+  std::string body = "t_s,M1.x,M2.x,M2.y,M1.y,M2.z,M2.y,N.x,N.y,N.z\n";
+  for (int i = 0; i < 50; ++i) body += std::to_string(i * 0.01) + ",1,2,3,4,5,6,7,8,9\n";
+  const Recording rec = ReadRecording(WriteCsv("broken_axes.csv", body));
+  ASSERT_EQ(rec.markers.size(), 1u);
+  EXPECT_EQ(rec.markers[0].label, "N");
+  EXPECT_EQ(rec.columns.size(), 6u);
+  const auto warned = std::find_if(rec.warnings.begin(), rec.warnings.end(), [](const auto& w) {
+    return w.find("M1.x/.y/.z do not name each axis once") != std::string::npos &&
+           w.find("1 more") != std::string::npos;
+  });
+  EXPECT_NE(warned, rec.warnings.end());
 }
 
 TEST(CsvHeader, ALengthHeaderBesideANonLengthUnitIsAnErrorAtTheHeader) {

@@ -3,13 +3,18 @@
 // when --rate is absent; the other columns (but frame/index) become SignalColumns with the
 // unit their header names (column_units.h) or --unit.
 
+#include <algorithm>
+#include <array>
 #include <cctype>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <limits>
+#include <map>
 #include <optional>
+#include <string>
 #include <utility>
+#include <vector>
 
 #include "io/column_units.h"
 #include "io/csv_dialects.h"
@@ -127,6 +132,46 @@ AxisHeader ParseAxisHeader(const std::string& h) {
   return {b, a, mm};
 }
 
+// The columns of each marker, in the order of their x columns: adjacent "M1.x", "M1.y", "M1.z"
+// (with or without a unit), then among the other columns each name whose three axes appear
+// once each, wherever they stand. A name with an axis missing or repeated stays loose columns
+// and goes to *incomplete.
+std::vector<std::array<size_t, 3>> MarkerTriples(const std::vector<std::string>& headers,
+                                                 std::vector<std::string>* incomplete) {
+  std::vector<AxisHeader> h;
+  for (const std::string& header : headers) h.push_back(ParseAxisHeader(header));
+  std::vector<std::array<size_t, 3>> triples;
+  std::vector<bool> taken(headers.size(), false);
+  for (size_t c = 0; c + 2 < headers.size(); ++c) {
+    if (h[c].axis == 0 && h[c + 1].axis == 1 && h[c + 2].axis == 2 && h[c + 1].base == h[c].base &&
+        h[c + 2].base == h[c].base) {
+      triples.push_back({c, c + 1, c + 2});
+      taken[c] = taken[c + 1] = taken[c + 2] = true;
+    }
+  }
+  struct Axes {
+    std::array<size_t, 3> column{};
+    std::array<int, 3> seen{};
+  };
+  std::map<std::string, Axes> scattered;
+  for (size_t c = 0; c < headers.size(); ++c) {
+    if (taken[c] || h[c].axis < 0) continue;
+    Axes& a = scattered[h[c].base];
+    a.column[size_t(h[c].axis)] = c;
+    ++a.seen[size_t(h[c].axis)];
+  }
+  for (const auto& [base, a] : scattered) {
+    if (a.seen == std::array<int, 3>{1, 1, 1}) {
+      triples.push_back(a.column);
+    } else {
+      incomplete->push_back(base);
+    }
+  }
+  std::sort(triples.begin(), triples.end(),
+            [](const auto& l, const auto& r) { return l[0] < r[0]; });
+  return triples;
+}
+
 // Moves x, y, z triples into rec.markers and the other data columns into rec.columns.
 // time_index: the time column's index, or SIZE_MAX for none.
 // A triple whose headers name a length unit ("M1.x [m]") is converted to the recording's unit
@@ -136,39 +181,43 @@ void AssignColumns(PlainColumns& cols, size_t time_index, const std::string& uni
   const size_t ncols = cols.headers.size();
   std::vector<bool> used(ncols, false);
   std::vector<std::string> bare;  // markers whose headers name no unit, with no --unit
-  for (size_t c = 0; c + 2 < ncols; ++c) {
-    const AxisHeader h0 = ParseAxisHeader(cols.headers[c]);
-    if (h0.axis != 0) continue;
-    const AxisHeader h1 = ParseAxisHeader(cols.headers[c + 1]);
-    const AxisHeader h2 = ParseAxisHeader(cols.headers[c + 2]);
-    const std::string& base = h0.base;
-    if (h1.base == base && h2.base == base && h1.axis == 1 && h2.axis == 2) {
-      for (size_t k = c; k < c + 3; ++k) {
-        const double mm_per_unit = ParseAxisHeader(cols.headers[k]).mm_per_unit;
-        double scale = 1;  // header unit -> rec.unit
-        if (mm_per_unit > 0) {
-          const double target = MmPerLength(rec.unit);
-          if (target == 0) {
-            throw InputError(name, FilePosition::Line(cols.header_line),
-                             "--unit mm, cm or m beside marker column '" + cols.headers[k] +
-                                 "' (its header names a length)",
-                             "--unit " + rec.unit);
-          }
-          scale = mm_per_unit / target;
-          for (double& v : cols.values[k]) v *= scale;
+  std::vector<std::string> incomplete;
+  for (const std::array<size_t, 3>& xyz : MarkerTriples(cols.headers, &incomplete)) {
+    const size_t c = xyz[0];
+    const std::string base = ParseAxisHeader(cols.headers[c]).base;
+    for (size_t k : xyz) {
+      const double mm_per_unit = ParseAxisHeader(cols.headers[k]).mm_per_unit;
+      double scale = 1;  // header unit -> rec.unit
+      if (mm_per_unit > 0) {
+        const double target = MmPerLength(rec.unit);
+        if (target == 0) {
+          throw InputError(name, FilePosition::Line(cols.header_line),
+                           "--unit mm, cm or m beside marker column '" + cols.headers[k] +
+                               "' (its header names a length)",
+                           "--unit " + rec.unit);
         }
-        const double q =
-            k < cols.resolution.size() ? cols.resolution[k] * scale : SmallestStep(cols.values[k]);
-        if (q > 0 && (rec.resolution == 0 || q < rec.resolution)) rec.resolution = q;
+        scale = mm_per_unit / target;
+        for (double& v : cols.values[k]) v *= scale;
       }
-      if (unit.empty() && ParseAxisHeader(cols.headers[c]).mm_per_unit == 0) bare.push_back(base);
-      MarkerTrack m = EmptyTrack(base);
-      for (size_t f = 0; f < rec.frames; ++f) {
-        AppendSample(m, cols.values[c][f], cols.values[c + 1][f], cols.values[c + 2][f]);
-      }
-      rec.markers.push_back(std::move(m));
-      used[c] = used[c + 1] = used[c + 2] = true;
+      const double q =
+          k < cols.resolution.size() ? cols.resolution[k] * scale : SmallestStep(cols.values[k]);
+      if (q > 0 && (rec.resolution == 0 || q < rec.resolution)) rec.resolution = q;
     }
+    if (unit.empty() && ParseAxisHeader(cols.headers[c]).mm_per_unit == 0) bare.push_back(base);
+    MarkerTrack m = EmptyTrack(base);
+    for (size_t f = 0; f < rec.frames; ++f) {
+      AppendSample(m, cols.values[xyz[0]][f], cols.values[xyz[1]][f], cols.values[xyz[2]][f]);
+    }
+    rec.markers.push_back(std::move(m));
+    for (size_t k : xyz) used[k] = true;
+  }
+  if (!incomplete.empty()) {
+    rec.warnings.push_back("columns " + incomplete[0] +
+                           ".x/.y/.z do not name each axis once (one missing or repeated), so " +
+                           incomplete[0] + " is no marker: its columns are analysed alone" +
+                           (incomplete.size() > 1
+                                ? " (also " + std::to_string(incomplete.size() - 1) + " more)"
+                                : ""));
   }
   if (!bare.empty()) {  // as the C3D reader says for a missing POINT:UNITS
     rec.warnings.push_back(
