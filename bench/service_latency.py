@@ -496,7 +496,7 @@ def print_upload(size, disk_s, upload_s):
 
 def print_stream(read_s, stream_s):
     fps, read_fps = FRAMES / stream_s / 1e6, FRAMES / read_s / 1e6
-    print(f"\n3. StreamSamples ingest (mocapnoise stream --batch 4096, same recording)")
+    print("\n3. StreamSamples ingest (mocapnoise stream --batch 4096, same recording)")
     print(f"   stream: {stream_s:.2f} s = {fps:.2f} M frames/s (incl. reading the C3D)")
     print(f"   baseline local read (mocapnoise inspect): {read_s:.2f} s = "
           f"{read_fps:.2f} M frames/s; ratio {read_s / stream_s:.2f}")

@@ -333,6 +333,15 @@ class BatchPipe {
 // A write failed: the reading ends early (the call's status says why).
 struct StreamBroke {};
 
+// Whether the call's status ended the stream's job, so the command exits 3 like any cancelled
+// or failed job, not 4 (unreachable) or 1. The call has no deadline of its own, so
+// DEADLINE_EXCEEDED is the server's idle timeout (the job cancelled), CANCELLED is CancelJob's,
+// ABORTED a server that stopped or another replica that ended the job (the job FAILED).
+bool StreamJobEnded(const grpc::Status& st) {
+  return st.error_code() == grpc::DEADLINE_EXCEEDED || st.error_code() == grpc::CANCELLED ||
+         st.error_code() == grpc::ABORTED;
+}
+
 // Streams a recording file: the header and the first frames go out as soon as the reader has
 // decoded them (ReadOptions::on_frames), the rest while it reads on, paced at the recording's
 // rate when realtime. A file the reader refuses is refused before the server is contacted.
@@ -422,11 +431,7 @@ int StreamFile(const RemoteOptions& o, const StreamArgs& a) {
   }
   writer->WritesDone();
   const grpc::Status st = writer->Finish();
-  // The call has no deadline of its own, so DEADLINE_EXCEEDED is the server's idle timeout,
-  // which cancels the stream's job, and CANCELLED is CancelJob's: exit 3 like any cancelled
-  // job, not 4 (unreachable) or 1.
-  if (st.error_code() == grpc::DEADLINE_EXCEEDED || st.error_code() == grpc::CANCELLED)
-    c->Fail(st, kExitJobFailed);
+  if (StreamJobEnded(st)) c->Fail(st, kExitJobFailed);
   c->Check(InTermsOfRequestIdFlag(st, a.request_id));
   return FinishWithJob(*c, job, a.wait, a.out, 0);
 }
@@ -447,8 +452,7 @@ int RunStream(const RemoteOptions& o, const StreamArgs& a) {
   }
   writer->WritesDone();
   const grpc::Status st = writer->Finish();
-  if (st.error_code() == grpc::DEADLINE_EXCEEDED || st.error_code() == grpc::CANCELLED)
-    c.Fail(st, kExitJobFailed);  // as StreamFile
+  if (StreamJobEnded(st)) c.Fail(st, kExitJobFailed);
   c.Check(InTermsOfRequestIdFlag(st, a.request_id));
   return FinishWithJob(c, job, a.wait, a.out, 0);
 }

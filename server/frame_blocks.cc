@@ -64,8 +64,10 @@ void FrameBlocks::Clear() {
 void FrameBlocks::Charge(uint64_t bytes) {
   if (budget_ && !budget_->TryReserve(bytes)) {
     throw OverLimit("open streams hold " + std::to_string(budget_->held_bytes() >> 20) +
-                    " MiB of positions together, the server's limit (--max-streams-mb); "
-                    "close a stream or stream again later");
+                    " MiB of positions together, and this stream's next " +
+                    std::to_string(bytes >> 20) + " MiB block would pass the server's limit of " +
+                    std::to_string(budget_->limit_bytes() >> 20) +
+                    " MiB (--max-streams-mb); close a stream or stream again later");
   }
   charged_bytes_ += budget_ ? bytes : 0;
 }

@@ -440,7 +440,12 @@ int Serve(const ServerConfig& c) {
     }
   } stop_listening{pg};
   if (pg) {
-    pg->Listen([&events](int64_t id) { events.Publish(id); }, [&pool] { pool.Wake(); });
+    pg->Listen(
+        [&events, &service](int64_t id) {
+          events.Publish(id);
+          service.CheckOpenStream(id);  // CancelJob on another replica ends a stream open here
+        },
+        [&pool] { pool.Wake(); });
     // NOTIFY is a hint: watchers also re-read their jobs every 2 s.
     timer.RunEvery(std::chrono::seconds(2), [&events] { events.PublishSubscribed(); });
     // The open streams' leases, renewed every third of --lease-s: another replica ends them
@@ -454,6 +459,7 @@ int Serve(const ServerConfig& c) {
   timer.RunEvery(std::chrono::minutes(10), [&service, &reserve, &c] {
     try {
       service.ExpireUploads();
+      service.SweepEndedStreams();
     } catch (const std::exception& e) {
       spdlog::error("expiring uploads: {}", e.what());
     }

@@ -3,6 +3,7 @@
 #include <spdlog/spdlog.h>
 
 #include <cerrno>
+#include <charconv>
 #include <filesystem>
 #include <set>
 
@@ -71,12 +72,53 @@ void NoiseAnalysisServiceImpl::SweepSpool(std::chrono::seconds min_age) {
   if (removed) spdlog::info("removed {} spool file(s) that no upload or job refers to", removed);
 }
 
+int NoiseAnalysisServiceImpl::SweepEndedStreams() {
+  int removed = 0;
+  for (const auto& e : fs::directory_iterator(fs::path(options_.data_dir) / "uploads")) {
+    const std::string name = e.path().filename().string();
+    if (!name.starts_with("stream-") || !name.ends_with(".part")) continue;
+    int64_t id = 0;
+    const char* first = name.data() + 7;
+    const char* last = name.data() + name.size() - 5;
+    if (std::from_chars(first, last, id).ptr != last || id <= 0) continue;
+    // A stream's job is RECEIVING before its spool is created, and its spool is renamed or
+    // removed before the job leaves RECEIVING: no open stream's file is taken.
+    const auto job = store_.GetJob(id);
+    if (job && job->state == JobState::kReceiving) continue;
+    std::error_code ec;
+    if (fs::remove(e.path(), ec)) ++removed;
+  }
+  if (removed) spdlog::info("removed {} spool file(s) of streams that ended", removed);
+  return removed;
+}
+
 void NoiseAnalysisServiceImpl::KeepStreamsReceiving() {
   try {
-    store_.KeepReceiving(estimator_->OpenJobs());
+    for (int64_t id : store_.KeepReceiving(estimator_->OpenJobs())) CheckOpenStream(id);
   } catch (const std::exception& e) {
     spdlog::warn("renewing the leases of open streams failed: {}", e.what());
   }
+}
+
+void NoiseAnalysisServiceImpl::CheckOpenStream(int64_t job_id) {
+  if (!estimator_->FramesReceived(job_id)) return;  // not a stream open here
+  try {
+    const auto job = store_.GetJob(job_id);
+    if (job && job->state == JobState::kReceiving) return;
+    const bool cancelled = job && job->state == JobState::kCancelled;
+    if (estimator_->EndOpen(job_id,
+                            cancelled ? StreamEnd::kCancelled : StreamEnd::kEndedElsewhere)) {
+      spdlog::info("job {}: {} elsewhere; its stream here ends", job_id,
+                   cancelled ? "cancelled" : "ended");
+    }
+  } catch (const std::exception& e) {
+    spdlog::warn("job {}: reading the state of its open stream failed: {}", job_id, e.what());
+  }
+}
+
+void NoiseAnalysisServiceImpl::StartDraining() {
+  draining_ = true;
+  estimator_->EndAllOpen(StreamEnd::kServerStopping);
 }
 
 int NoiseAnalysisServiceImpl::ExpireUploads() {
@@ -98,9 +140,9 @@ int NoiseAnalysisServiceImpl::ExpireUploads() {
 
 v1::Job NoiseAnalysisServiceImpl::ToProto(const JobRecord& job) {
   v1::Job j = JobToProto(job);
-  if (job.state == JobState::kReceiving) {
-    if (auto frames = estimator_->FramesReceived(job.id)) j.set_frames_received(*frames);
-  }
+  // While its stream is open here (also once CancelJob has ended its job, until the call
+  // notices) the count in memory is the true one; the store has the frames on disk.
+  if (auto frames = estimator_->FramesReceived(job.id)) j.set_frames_received(*frames);
   for (auto& e : estimator_->Get(job.id)) *j.add_running_estimates() = std::move(e);
   return j;
 }
@@ -243,7 +285,7 @@ grpc::ServerUnaryReactor* NoiseAnalysisServiceImpl::CancelJob(grpc::CallbackServ
     if (st.ok()) {
       auto updated = store_.RequestCancel(job.id, "requested with CancelJob");
       pool_.Cancel(job.id);
-      estimator_->CancelOpen(job.id);
+      estimator_->EndOpen(job.id, StreamEnd::kCancelled);
       events_.Publish(job.id);
       spdlog::info("job {} room={}: cancel requested", job.id, job.room);
       *response = ToProto(updated ? *updated : job);

@@ -61,12 +61,22 @@ class NoiseAnalysisServiceImpl final
 
   // Start-up housekeeping: removes spool files that no upload or job refers to.
   void SweepSpool(std::chrono::seconds min_age = std::chrono::seconds(0));
+  // Removes the spool files (uploads/stream-N.part) of streams whose job is no longer
+  // RECEIVING: with a shared store another replica ends the stream of one that died, and its
+  // spool stays in a shared data directory. Returns how many were removed.
+  int SweepEndedStreams();
   // Deletes uploads that were never finished within upload_ttl_s (their bytes and their row).
   int ExpireUploads();
-  // Renews the lease of this process's open streams in a shared store (JobStore::KeepReceiving).
+  // Renews the lease of this process's open streams in a shared store (JobStore::KeepReceiving);
+  // a stream whose job another replica ended (CancelJob there, or a rescue after this one's
+  // lease ran out) is ended at its next message.
   void KeepStreamsReceiving();
-  // New uploads and streams are refused with UNAVAILABLE from now on (graceful shutdown).
-  void StartDraining() { draining_ = true; }
+  // A job changed elsewhere (a shared store's notification): if it is a stream open here whose
+  // job is no longer RECEIVING, the stream ends at its next message.
+  void CheckOpenStream(int64_t job_id);
+  // New uploads and streams are refused with UNAVAILABLE from now on, and open streams end at
+  // their next message, their jobs FAILED (graceful shutdown: a stream cannot resume).
+  void StartDraining();
 
   grpc::ServerReadReactor<v1::UploadRecordingRequest>* UploadRecording(
       grpc::CallbackServerContext* ctx, v1::Job* response) override;

@@ -23,6 +23,11 @@
 
 namespace mocapnoise::server {
 
+// Why an open stream's call is to end at its next message (or at its close), set from outside
+// the call: CancelJob (here, or on another replica, seen in the store), the job ended elsewhere
+// (another replica failed it once this one's lease had run out), or this server is stopping.
+enum class StreamEnd : int { kOpen, kCancelled, kEndedElsewhere, kServerStopping };
+
 // An open stream's frames, shared by its call and the estimator.
 struct StreamBuffer {
   StreamBuffer(std::vector<std::string> marker_names, double rate, MemoryBudget* budget,
@@ -32,8 +37,8 @@ struct StreamBuffer {
   const double rate_hz;
   FrameBlocks frames;
   std::atomic<bool> open{true};  // false once the stream ended: no more running estimates
-  std::atomic<uint64_t> frames_received{0};  // accepted so far (GetJob shows it while open)
-  std::atomic<bool> cancelled{false};        // CancelJob: the stream's next message ends its call
+  std::atomic<uint64_t> frames_received{0};        // accepted so far (GetJob shows it while open)
+  std::atomic<StreamEnd> ended{StreamEnd::kOpen};  // the next message ends the call
 };
 
 class StreamEstimator {
@@ -69,16 +74,21 @@ class StreamEstimator {
     std::lock_guard lock(mu_);
     open_[job_id] = buffer;
   }
-  // CancelJob of an open stream: its call ends at its next message (or probe). False when the
-  // job is not an open stream here.
-  bool CancelOpen(int64_t job_id) {
+  // Ends an open stream's call at its next message (or its close) for `why`; the first reason
+  // given stays. False when the job is not an open stream here.
+  bool EndOpen(int64_t job_id, StreamEnd why) {
     std::lock_guard lock(mu_);
     auto it = open_.find(job_id);
     if (it == open_.end()) return false;
     auto buffer = it->second.lock();
     if (!buffer) return false;
-    buffer->cancelled = true;
+    StreamEnd open = StreamEnd::kOpen;
+    buffer->ended.compare_exchange_strong(open, why);
     return true;
+  }
+  // The same for every stream open here (the server is stopping).
+  void EndAllOpen(StreamEnd why) {
+    for (int64_t id : OpenJobs()) EndOpen(id, why);
   }
   // The jobs of the streams open here.
   std::vector<int64_t> OpenJobs() {

@@ -191,9 +191,16 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
     file_.Close();
     std::error_code ec;
     fs::remove(spool_, ec);
-    // GetJob of the cancelled job shows the frames it took in.
+    // GetJob of the ended job shows the frames it took in.
     meta_.frames_received = frames_;
-    s_.store().CancelReceiving(job_id_, "the stream ended: " + reason, SerializeMeta(meta_));
+    if (buffer_->ended == StreamEnd::kServerStopping) {
+      s_.store().FailReceiving(job_id_,
+                               "the server stopped while the samples were streamed; stream them "
+                               "again",
+                               SerializeMeta(meta_));
+    } else {
+      s_.store().CancelReceiving(job_id_, "the stream ended: " + reason, SerializeMeta(meta_));
+    }
     s_.estimator().Forget(job_id_);
     s_.events().Publish(job_id_);
   }
@@ -280,6 +287,30 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
     };
   }
 
+  // The status of a stream ended from outside its call (StreamEnd), else OK.
+  Status EndedStatus() const {
+    const std::string job = JobName(job_id_);
+    switch (buffer_->ended.load()) {
+      case StreamEnd::kOpen:
+        return Status::OK;
+      case StreamEnd::kCancelled:
+        return {StatusCode::CANCELLED, job +
+                                           " was cancelled (CancelJob) while it was streamed; "
+                                           "frames sent after that are not kept"};
+      case StreamEnd::kEndedElsewhere:
+        return {StatusCode::ABORTED,
+                job +
+                    " is no longer receiving: another server of this store ended it (this "
+                    "one's lease on the stream had run out); stream the samples again"};
+      case StreamEnd::kServerStopping:
+        return {StatusCode::ABORTED, "mocapnoised is stopping: " + job + " is FAILED with the " +
+                                         std::to_string(frames_) +
+                                         " frames received; stream the samples again once it "
+                                         "is back"};
+    }
+    return Status::OK;
+  }
+
   // A limit that ends the stream. The status says how many frames its cancelled job took in
   // (GetJob's frames_received): those before the refused batch. The client cannot tell that
   // from what it sent, as gRPC lets it send ahead of what the server has read.
@@ -311,11 +342,7 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
 
   Status Frames(const v1::FrameBatch& b) {
     if (job_id_ == 0) return {StatusCode::INVALID_ARGUMENT, "the first message must be the header"};
-    if (buffer_->cancelled) {
-      return {StatusCode::CANCELLED, JobName(job_id_) +
-                                         " was cancelled (CancelJob) while it was streamed; "
-                                         "frames sent after that are not kept"};
-    }
+    if (Status st = EndedStatus(); !st.ok()) return st;
     if (b.positions_mm_size() > 0 && b.positions_mm_f32_size() > 0) {
       return {StatusCode::INVALID_ARGUMENT,
               "frames sets both positions_mm and positions_mm_f32; send a batch's positions in "
@@ -392,6 +419,7 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
   Status Close() {
     if (ctx_->IsCancelled()) return {StatusCode::CANCELLED, "the stream broke"};
     if (job_id_ == 0) return {StatusCode::INVALID_ARGUMENT, "the stream ended before the header"};
+    if (Status st = EndedStatus(); !st.ok()) return st;  // its job is not to be queued
     if (frames_ < 3) {
       return {StatusCode::INVALID_ARGUMENT,
               "a stream needs at least 3 frames; got " + std::to_string(frames_)};
@@ -407,7 +435,16 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
     if (Status st = Written(file_.Commit(path.string())); !st.ok()) return st;
     disk_claim_.Release();
     meta_.frames_received = frames_;
-    s_.store().FinishReceiving(job_id_, path.string(), size, SerializeMeta(meta_));
+    if (!s_.store().FinishReceiving(job_id_, path.string(), size, SerializeMeta(meta_))) {
+      // Ended meanwhile (CancelJob, here or on another replica; a rescue elsewhere): its
+      // recording is nobody's.
+      std::error_code ec;
+      fs::remove(path, ec);
+      const auto job = s_.store().GetJob(job_id_);
+      buffer_->ended = job && job->state == JobState::kCancelled ? StreamEnd::kCancelled
+                                                                 : StreamEnd::kEndedElsewhere;
+      return EndedStatus();
+    }
     ticket_.Queued();
     buffer_->open = false;
     s_.estimator().Forget(job_id_);

@@ -202,6 +202,25 @@ TEST_P(StoreContract, ReceivingJobsAndUploads) {
   EXPECT_EQ(b->stage, CancelledStage("the stream ended: over the limit"));
   EXPECT_EQ(b->meta, std::string("\0frames=7", 9));
   EXPECT_GT(b->end_ms, 0);
+  // A stream the server's stop ended: FAILED (ABORTED) with its frame count, never work.
+  NewJob stopped = Job("s3");
+  stopped.job.state = JobState::kReceiving;
+  stopped.job.recording_path = "";
+  const int64_t stopped_id = s.CreateJob(stopped).job.id;
+  EXPECT_EQ(s.KeepReceiving({stopped_id}), std::vector<int64_t>{}) << "still receiving";
+  EXPECT_TRUE(s.FailReceiving(stopped_id, "the server stopped", std::string("\0frames=9", 9)));
+  auto f = s.GetJob(stopped_id);
+  EXPECT_EQ(f->state, JobState::kFailed);
+  EXPECT_EQ(f->error_code, "ABORTED");
+  EXPECT_EQ(f->error_message, "the server stopped");
+  EXPECT_EQ(f->meta, std::string("\0frames=9", 9));
+  EXPECT_GT(f->end_ms, 0);
+  EXPECT_FALSE(s.FailReceiving(stopped_id, "again", "m")) << "only a RECEIVING job";
+  if (GetParam() == std::string("postgres")) {  // a shared store names the streams ended elsewhere
+    EXPECT_EQ(s.KeepReceiving({stopped_id, broken_id}),
+              (std::vector<int64_t>{stopped_id, broken_id}));
+  }
+  EXPECT_FALSE(s.FailReceiving(broken_id, "again", "m")) << "a cancelled one stays cancelled";
   auto claimed = s.ClaimNext("w");
   ASSERT_TRUE(claimed);
   EXPECT_EQ(claimed->id, id) << "the finished stream is the only work, not the broken one";

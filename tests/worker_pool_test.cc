@@ -91,6 +91,9 @@ class FaultyStore : public JobStore {
   bool NoteReceived(int64_t id, const std::string& meta) override {
     return real_.NoteReceived(id, meta);
   }
+  bool FailReceiving(int64_t id, const std::string& message, const std::string& meta) override {
+    return real_.FailReceiving(id, message, meta);
+  }
   bool FinishReceiving(int64_t id, const std::string& recording_path, uint64_t size_bytes,
                        const std::string& meta) override {
     return real_.FinishReceiving(id, recording_path, size_bytes, meta);

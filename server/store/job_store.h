@@ -149,8 +149,12 @@ class JobStore {
   // The streams this process has open (RECEIVING jobs) are still being received: a shared
   // store renews their lease (taken at CreateJob), so that another replica's RescueExpired
   // ends them only once this process has stopped. Nothing for a store only this process uses
-  // (its restart ends them: RecoverInterrupted).
-  virtual void KeepReceiving(const std::vector<int64_t>& ids) { (void)ids; }
+  // (its restart ends them: RecoverInterrupted). Returns those of `ids` that are no longer
+  // RECEIVING (cancelled or failed by another replica): their streams are to end.
+  virtual std::vector<int64_t> KeepReceiving(const std::vector<int64_t>& ids) {
+    (void)ids;
+    return {};
+  }
   virtual bool Complete(int64_t id, int attempt, const std::string& result_json) = 0;
   // Complete, and the job's check (check.job_id == id) in the same transaction.
   virtual bool CompleteChecked(int64_t id, int attempt, const std::string& result_json,
@@ -170,6 +174,9 @@ class JobStore {
   // A RECEIVING job's `meta` while its stream goes on (the frames on disk so far), so that a
   // job a stop of the server ends still says how far its stream got. False when not RECEIVING.
   virtual bool NoteReceived(int64_t id, const std::string& meta) = 0;
+  // RECEIVING -> FAILED (ABORTED, `message`) with the stream's `meta`: the server stopped while
+  // the stream was open, and a stream cannot resume. False when not RECEIVING.
+  virtual bool FailReceiving(int64_t id, const std::string& message, const std::string& meta) = 0;
   // RECEIVING -> QUEUED once a stream's recording is on disk.
   virtual bool FinishReceiving(int64_t id, const std::string& recording_path, uint64_t size_bytes,
                                const std::string& meta) = 0;

@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <pqxx/pqxx>
+#include <set>
 
 #include "mocapnoise/api/digest.h"
 #include "mocapnoise/api/timestamp.h"
@@ -284,16 +285,24 @@ JobStore::Lease PgJobStore::Heartbeat(int64_t id, int attempt, double fraction,
   });
 }
 
-void PgJobStore::KeepReceiving(const std::vector<int64_t>& ids) {
-  if (ids.empty()) return;
+std::vector<int64_t> PgJobStore::KeepReceiving(const std::vector<int64_t>& ids) {
+  if (ids.empty()) return {};
   std::string array = "{";
   for (size_t i = 0; i < ids.size(); ++i) array += (i ? "," : "") + std::to_string(ids[i]);
   array += "}";
-  With([&](pqxx::work& t) {
-    t.exec_params(
-        "UPDATE jobs SET lease_expires = now() + make_interval(secs => $1) WHERE state = "
-        "'RECEIVING' AND id = ANY($2::bigint[])",
-        lease_s_, array);
+  return With([&](pqxx::work& t) {
+    std::set<int64_t> renewed;
+    for (const auto& row : t.exec_params(
+             "UPDATE jobs SET lease_expires = now() + make_interval(secs => $1) WHERE state = "
+             "'RECEIVING' AND id = ANY($2::bigint[]) RETURNING id",
+             lease_s_, array)) {
+      renewed.insert(row[0].as<int64_t>());
+    }
+    std::vector<int64_t> ended;
+    for (int64_t id : ids) {
+      if (!renewed.contains(id)) ended.push_back(id);
+    }
+    return ended;
   });
 }
 
@@ -432,6 +441,17 @@ bool PgJobStore::NoteReceived(int64_t id, const std::string& meta) {
                  "RETURNING id",
                  api::HexEncode(meta), id)
                 .empty();
+  });
+}
+
+bool PgJobStore::FailReceiving(int64_t id, const std::string& message, const std::string& meta) {
+  return With([&](pqxx::work& t) {
+    auto r = t.exec_params(
+        "UPDATE jobs SET state = 'FAILED', error_code = 'ABORTED', end_ms = $1, error_message = "
+        "$2, meta_hex = $3, lease_owner = NULL WHERE id = $4 AND state = 'RECEIVING' RETURNING id",
+        api::NowUnixMs(), message, api::HexEncode(meta), id);
+    if (!r.empty()) NotifyJob(t, id);
+    return !r.empty();
   });
 }
 

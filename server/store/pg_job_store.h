@@ -51,7 +51,7 @@ class PgJobStore final : public JobStore {
   std::optional<JobRecord> ClaimNext(const std::string& worker) override;
   Lease Heartbeat(int64_t id, int attempt, double fraction, const std::string& stage) override;
   int RescueExpired() override;
-  void KeepReceiving(const std::vector<int64_t>& ids) override;
+  std::vector<int64_t> KeepReceiving(const std::vector<int64_t>& ids) override;
   bool Complete(int64_t id, int attempt, const std::string& result_json) override;
   bool CompleteChecked(int64_t id, int attempt, const std::string& result_json,
                        const CheckRecord& check) override;
@@ -61,6 +61,7 @@ class PgJobStore final : public JobStore {
   std::optional<JobRecord> RequestCancel(int64_t id, const std::string& reason) override;
   bool CancelReceiving(int64_t id, const std::string& reason, const std::string& meta) override;
   bool NoteReceived(int64_t id, const std::string& meta) override;
+  bool FailReceiving(int64_t id, const std::string& message, const std::string& meta) override;
   bool FinishReceiving(int64_t id, const std::string& recording_path, uint64_t size_bytes,
                        const std::string& meta) override;
   std::optional<std::string> GetResult(int64_t id) override;

@@ -391,6 +391,17 @@ bool SqliteJobStore::NoteReceived(int64_t id, const std::string& meta) {
   return s.Changes() == 1;
 }
 
+bool SqliteJobStore::FailReceiving(int64_t id, const std::string& message,
+                                   const std::string& meta) {
+  std::lock_guard lock(mu_);
+  Statement s(db_,
+              "UPDATE jobs SET state = 'FAILED', error_code = 'ABORTED', end_ms = ?, "
+              "error_message = ?, meta = ? WHERE id = ? AND state = 'RECEIVING'");
+  s.Bind(1, api::NowUnixMs()).Bind(2, message).BindBlob(3, meta).Bind(4, id);
+  s.Step();
+  return s.Changes() == 1;
+}
+
 bool SqliteJobStore::FinishReceiving(int64_t id, const std::string& recording_path,
                                      uint64_t size_bytes, const std::string& meta) {
   std::lock_guard lock(mu_);

@@ -40,6 +40,7 @@ class SqliteJobStore final : public JobStore {
   std::optional<JobRecord> RequestCancel(int64_t id, const std::string& reason) override;
   bool CancelReceiving(int64_t id, const std::string& reason, const std::string& meta) override;
   bool NoteReceived(int64_t id, const std::string& meta) override;
+  bool FailReceiving(int64_t id, const std::string& message, const std::string& meta) override;
   bool FinishReceiving(int64_t id, const std::string& recording_path, uint64_t size_bytes,
                        const std::string& meta) override;
   std::optional<std::string> GetResult(int64_t id) override;

@@ -3,6 +3,8 @@
 import glob
 import json
 import os
+import re
+import signal
 import sqlite3
 import tempfile
 import threading
@@ -213,6 +215,67 @@ class DurabilityTest(unittest.TestCase):
         finally:
             stop.set()
             server.close()
+
+    def test_a_stream_open_at_sigterm_is_failed_and_told_why(self):
+        # A graceful stop cancelled the stream's job "the stream ended: the stream broke" (the
+        # client's fault, as it read), took frames for the whole drain, and the CLI printed
+        # "UNAVAILABLE: Cancelling all calls". The job is now FAILED like after a crash, the
+        # call ends at its next batch with ABORTED saying the server is stopping.
+        for markers in (1, 3):
+            server = harness.Server(workers=1).start()
+            stop = threading.Event()
+            outcome = {}
+            try:
+                def messages():
+                    yield pb.StreamSamplesRequest(header=pb.StreamHeader(
+                        request_id=f"sigterm-{markers}", markers=[f"M{k}" for k in
+                                                                 range(markers)],
+                        rate_hz=100.0, name="live"))
+                    first = 0
+                    while not stop.is_set():
+                        yield pb.StreamSamplesRequest(frames=pb.FrameBatch(
+                            first_frame=first,
+                            positions_mm=[0.25 * (first % 5), 1.0, 2.0] * markers * 100))
+                        first += 100
+                        time.sleep(0.01)
+
+                def call():
+                    try:
+                        server.client().stub.StreamSamples(messages(), timeout=60)
+                        outcome["code"] = grpc.StatusCode.OK
+                    except grpc.RpcError as e:
+                        outcome["code"], outcome["details"] = e.code(), e.details()
+                    outcome["at"] = time.monotonic()
+
+                t = threading.Thread(target=call)
+                t.start()
+                c = server.client()
+                job = harness.eventually(lambda: [j for j in c.list() if j.file_name == "live"
+                                                  and j.frames_received >= 2000], timeout_s=20)
+                self.assertTrue(job)
+                name = job[0].name
+                stopped_at = time.monotonic()
+                server.proc.send_signal(signal.SIGTERM)
+                t.join(timeout=30)
+                stop.set()
+                self.assertFalse(t.is_alive())
+                self.assertEqual(outcome["code"], grpc.StatusCode.ABORTED, outcome)
+                self.assertIn("stopping", outcome["details"])
+                self.assertIn("stream the samples again", outcome["details"])
+                self.assertLess(outcome["at"] - stopped_at, 3, "frames taken through the drain")
+                server.proc.wait(timeout=30)
+                server.start()
+                done = server.client().get(name)
+                self.assertEqual(done.state, pb.JOB_STATE_FAILED, done.stage)
+                self.assertIn("stream them again", done.error.message)
+                received = int(re.search(r"FAILED with the (\d+) frames", outcome["details"])[1])
+                self.assertEqual(done.frames_received, received)
+                self.assertGreaterEqual(received, 2000)
+                uploads = os.path.join(server.data_dir, "uploads")
+                self.assertEqual([f for f in os.listdir(uploads) if f.startswith("stream-")], [])
+            finally:
+                stop.set()
+                server.close()
 
     def test_cut_upload_leaves_no_job_and_resumes(self):
         server = harness.Server().start()

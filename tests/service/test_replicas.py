@@ -4,6 +4,7 @@
 import os
 import re
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -53,8 +54,8 @@ class ReplicasTest(unittest.TestCase):
         self.pg.stop()
         shutil.rmtree(self.data, ignore_errors=True)
 
-    def replica(self, *flags, workers=1, env=None):
-        s = harness.Server("--store", self.pg.dsn, "--lease-s", LEASE_S, *flags,
+    def replica(self, *flags, workers=1, env=None, lease_s=LEASE_S):
+        s = harness.Server("--store", self.pg.dsn, "--lease-s", lease_s, *flags,
                            data_dir=self.data, workers=workers, env=env)
         s.log_path = os.path.join(self.data, f"server-{s.port}.log")
         self.servers.append(s.start())
@@ -151,6 +152,114 @@ class ReplicasTest(unittest.TestCase):
         self.assertEqual(done.state, pb.JOB_STATE_FAILED, "still RECEIVING after its replica died")
         self.assertIn("stream", done.error.message)
         self.assertIn("again", done.error.message)
+        # Its spool in the shared data directory went with no replica (outside tester,
+        # session 35: stream-N.part outlived restarts); a replica's start sweeps it.
+        spool = os.path.join(self.data, "uploads", name.replace("jobs/", "stream-") + ".part")
+        a.start()
+        harness.eventually(lambda: not os.path.exists(spool), timeout_s=20)
+        self.assertFalse(os.path.exists(spool), "the ended stream's spool stayed")
+
+    def test_a_replica_that_lost_its_streams_lease_ends_the_stream(self):
+        # Outside tester, session 35: A frozen (SIGSTOP) past its lease, B failed the stream's
+        # job; A, resumed, took more frames and its close returned OK with the FAILED job (and
+        # stored a recording for it). A now sees that the job is no longer RECEIVING.
+        a, b = self.replica(), self.replica()
+        stop = threading.Event()
+        outcome = {}
+
+        def messages():
+            yield pb.StreamSamplesRequest(header=pb.StreamHeader(
+                request_id="frozen-a", markers=["A"], rate_hz=100.0, name="frozen"))
+            first = 0
+            while not stop.is_set() and first < 100_000:
+                yield pb.StreamSamplesRequest(frames=pb.FrameBatch(
+                    first_frame=first, positions_mm=[0.1 * (first % 7), 1.0, 2.0] * 10))
+                first += 10
+                time.sleep(0.05)
+
+        def call():
+            try:
+                a.client().stub.StreamSamples(messages(), timeout=180)
+                outcome["code"] = grpc.StatusCode.OK
+            except grpc.RpcError as e:
+                outcome["code"], outcome["details"] = e.code(), e.details()
+
+        t = threading.Thread(target=call)
+        t.start()
+        self.addCleanup(t.join)
+        self.addCleanup(stop.set)
+        job = harness.eventually(lambda: [j for j in a.client().list()
+                                          if j.file_name == "frozen" and j.frames_received],
+                                 timeout_s=20)
+        self.assertTrue(job)
+        name = job[0].name
+        c = b.client()
+        a.proc.send_signal(signal.SIGSTOP)
+        try:
+            deadline = time.monotonic() + 10 * float(LEASE_S) + 30
+            while c.get(name).state == pb.JOB_STATE_RECEIVING and time.monotonic() < deadline:
+                time.sleep(0.2)
+        finally:
+            a.proc.send_signal(signal.SIGCONT)
+        self.assertEqual(c.get(name).state, pb.JOB_STATE_FAILED)
+        t.join(timeout=10 * float(LEASE_S) + 30)
+        self.assertFalse(t.is_alive(), "A went on taking the stream of a job B had failed")
+        self.assertEqual(outcome["code"], grpc.StatusCode.ABORTED, outcome)
+        self.assertIn("no longer receiving", outcome["details"])
+        self.assertEqual(c.get(name).state, pb.JOB_STATE_FAILED)
+        recording = os.path.join(self.data, "recordings",
+                                 name.replace("jobs/", "stream-") + ".mnframes")
+        self.assertFalse(os.path.exists(recording))
+
+    def test_cancel_job_on_another_replica_ends_the_stream(self):
+        # CancelJob through B marked the job CANCELLED, while A went on taking the stream's
+        # frames for 45 s and, at the close, stored its recording for the cancelled job.
+        a, b = self.replica(lease_s="30"), self.replica(lease_s="30")
+        stop = threading.Event()
+        outcome = {}
+
+        def messages():
+            yield pb.StreamSamplesRequest(header=pb.StreamHeader(
+                request_id="cancel-via-b", markers=["A"], rate_hz=100.0, name="live-b"))
+            first = 0
+            while not stop.is_set() and first < 200_000:
+                yield pb.StreamSamplesRequest(frames=pb.FrameBatch(
+                    first_frame=first, positions_mm=[0.1 * (first % 7), 1.0, 2.0] * 100))
+                first += 100
+                time.sleep(0.02)
+
+        def call():
+            try:
+                a.client().stub.StreamSamples(messages(), timeout=120)
+                outcome["code"] = grpc.StatusCode.OK
+            except grpc.RpcError as e:
+                outcome["code"], outcome["details"] = e.code(), e.details()
+            outcome["at"] = time.monotonic()
+
+        t = threading.Thread(target=call)
+        t.start()
+        self.addCleanup(t.join)
+        self.addCleanup(stop.set)
+        cb = b.client()
+        # A (receiving) counts the frames in memory; B reads the store, which has them once a
+        # block is on disk or the stream has ended.
+        job = harness.eventually(lambda: [j for j in a.client().list() if j.file_name == "live-b"
+                                          and j.frames_received > 0], timeout_s=20)
+        self.assertTrue(job, "the stream's job never showed up")
+        cancelled_at = time.monotonic()
+        cb.cancel(job[0].name)
+        t.join(timeout=30)
+        self.assertFalse(t.is_alive(), "A kept taking the stream after CancelJob on B")
+        self.assertEqual(outcome["code"], grpc.StatusCode.CANCELLED, outcome)
+        self.assertIn("CancelJob", outcome["details"])
+        # Well within a lease (30 s): B's cancel reaches A as a notification.
+        self.assertLess(outcome["at"] - cancelled_at, 10)
+        done = cb.get(job[0].name)
+        self.assertEqual(done.state, pb.JOB_STATE_CANCELLED)
+        self.assertGreater(done.frames_received, 0)
+        recording = os.path.join(self.data, "recordings",
+                                 job[0].name.replace("jobs/", "stream-") + ".mnframes")
+        self.assertFalse(os.path.exists(recording), "a cancelled stream's recording was stored")
 
     @staticmethod
     def _ignore(call):

@@ -9,11 +9,14 @@ import os
 import random
 import subprocess
 import tempfile
+import threading
 import time
 import unittest
 import urllib.request
+import uuid
 
 import harness
+from harness import grpc, pb
 
 REFDATA = os.path.join(harness.ROOT, "..", "shared", "refdata", "c3d")
 
@@ -183,6 +186,54 @@ class StreamFilesTest(unittest.TestCase):
             harness.eventually(lambda: not [f for f in os.listdir(uploads)
                                             if f.startswith("stream-")])
             self.assertEqual([f for f in os.listdir(uploads) if f.startswith("stream-")], [])
+
+    def test_a_stream_cancelled_then_closed_is_refused_and_stores_nothing(self):
+        # Outside tester, session 35: after CancelJob a client that closed without another
+        # batch got OK with the CANCELLED job (frames_received 0), and the frames were stored
+        # as a recording nobody owns until the next restart. CancelJob's own reply read 0 (or
+        # the frames on disk) where GetJob read the frames received.
+        for frames in (3000, 400_000):
+            name = f"cancel-close-{frames}"
+            sent = threading.Event()
+            closing = threading.Event()
+            outcome = {}
+
+            def messages():
+                yield pb.StreamSamplesRequest(header=pb.StreamHeader(
+                    request_id=uuid.uuid4().hex, markers=["A"], rate_hz=100.0, name=name))
+                for first in range(0, frames, 10_000):
+                    n = min(10_000, frames - first)
+                    yield pb.StreamSamplesRequest(frames=pb.FrameBatch(
+                        first_frame=first, positions_mm=[0.5, 1.0, 2.0] * n))
+                sent.set()
+                closing.wait(30)  # the client closes only after CancelJob
+
+            def call():
+                try:
+                    self.c.stub.StreamSamples(messages(), timeout=60)
+                    outcome["code"] = grpc.StatusCode.OK
+                except grpc.RpcError as e:
+                    outcome["code"], outcome["details"] = e.code(), e.details()
+
+            t = threading.Thread(target=call)
+            t.start()
+            try:
+                self.assertTrue(sent.wait(30))
+                job = harness.eventually(lambda: [j for j in self.c.list() if j.file_name == name
+                                                  and j.frames_received == frames])
+                self.assertTrue(job, "the server never held every frame")
+                reply = self.c.stub.CancelJob(pb.CancelJobRequest(name=job[0].name))
+                self.assertEqual(reply.frames_received, frames)
+            finally:
+                closing.set()
+                t.join(timeout=30)
+            self.assertEqual(outcome.get("code"), grpc.StatusCode.CANCELLED, outcome)
+            done = self.c.get(job[0].name)
+            self.assertEqual(done.state, pb.JOB_STATE_CANCELLED)
+            self.assertEqual(done.frames_received, frames)
+            recordings = os.path.join(self.server.data_dir, "recordings")
+            stored = job[0].name.replace("jobs/", "stream-") + ".mnframes"
+            self.assertNotIn(stored, os.listdir(recordings))
 
     def test_an_idle_servers_stream_cache_goes_back_after_its_idle_time(self):
         # The blocks of ended streams are kept for --stream-cache-idle-s, then unmapped even
