@@ -95,6 +95,21 @@ void WriteRecording(const Recording& rec, const SimulateArgs& a, const std::stri
   if (a.storage == "int16") {
     wo.storage = C3dStorage::kInt16;
     wo.scale = 0.01;  // Vicon's 0.01 mm resolution
+    // int16 at 0.01 mm holds +-327.67 mm; simulated markers stand 160.6 mm apart in x.
+    for (const MarkerTrack& m : rec.markers) {
+      for (const std::vector<double>* axis : {&m.x, &m.y, &m.z}) {
+        for (double v : *axis) {
+          if (std::abs(v) > 327.67) {
+            throw UsageError(
+                "--storage int16 holds coordinates within +-327.67 mm (0.01 mm "
+                "steps); simulated marker " +
+                m.label + " stands at " + std::to_string(std::lround(v)) +
+                " mm (markers are placed 160.6 mm apart): simulate at most 4 "
+                "markers with int16, or use --storage float");
+          }
+        }
+      }
+    }
   } else if (a.storage != "float") {
     throw UsageError("--storage must be float or int16");
   }

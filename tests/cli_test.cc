@@ -303,6 +303,24 @@ namespace {
 
 // ---- Core II: simulate -> analyze --fit, the fit JSON contract, plots, bad requests ----
 
+// Outside tester, session 35: `simulate --markers 5 --storage int16` failed with "EncodeC3d:
+// M5 coordinate -475.814053 does not fit int16 at scale 0.010000". Four markers fit; a fifth
+// is a usage error that says what int16 holds and what to do.
+TEST(CliSimulate, Int16StorageRefusesMarkersOutsideItsRangeClearly) {
+  const fs::path dir = fs::temp_directory_path() / ("mocapnoise_i16_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const std::string four = (dir / "four.c3d").string(), five = (dir / "five.c3d").string();
+  CliRun ok = RunCli("simulate --h0 1e-4 --duration 10 --markers 4 --storage int16 -o " + four);
+  EXPECT_EQ(ok.exit_code, 0) << ok.err;
+  CliRun bad = RunCli("simulate --h0 1e-4 --duration 10 --markers 5 --storage int16 -o " + five);
+  EXPECT_EQ(bad.exit_code, 2) << bad.err;
+  EXPECT_NE(bad.err.find("327.67 mm"), std::string::npos) << bad.err;
+  EXPECT_NE(bad.err.find("marker M5"), std::string::npos) << bad.err;
+  EXPECT_NE(bad.err.find("--storage float"), std::string::npos) << bad.err;
+  EXPECT_FALSE(fs::exists(five)) << "nothing is written";
+  fs::remove_all(dir);
+}
+
 TEST(CliFit, SimulateAnalyzeFitRoundTrip) {
   fs::path dir = fs::temp_directory_path() / ("mocapnoise_fit_" + std::to_string(::getpid()));
   fs::create_directories(dir);
