@@ -104,7 +104,8 @@ void NoiseAnalysisServiceImpl::CheckOpenStream(int64_t job_id) {
   if (!estimator_->FramesReceived(job_id)) return;  // not a stream open here
   try {
     const auto job = store_.GetJob(job_id);
-    if (job && job->state == JobState::kReceiving) return;
+    // RECEIVING: still its own; QUEUED and later: its own close got there first.
+    if (job && job->state != JobState::kCancelled && job->state != JobState::kFailed) return;
     const bool cancelled = job && job->state == JobState::kCancelled;
     if (estimator_->EndOpen(job_id,
                             cancelled ? StreamEnd::kCancelled : StreamEnd::kEndedElsewhere)) {
