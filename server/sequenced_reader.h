@@ -12,6 +12,7 @@
 #include <grpcpp/grpcpp.h>
 
 #include <chrono>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <utility>
@@ -35,6 +36,18 @@ class SequencedReader : public grpc::ServerReadReactor<Request> {
       return;
     }
     Done(HandleIdle());
+  }
+
+  // On the timer thread (Waker): ends the call if HandleOutsideEnd says so; a call whose disk
+  // task runs looks again once that task is done.
+  void OnWake() {
+    std::lock_guard lock(mu_);
+    if (finished_) return;
+    if (busy_) {
+      wake_pending_ = true;
+      return;
+    }
+    if (Status st = HandleOutsideEnd(); !st.ok()) Done(st);
   }
 
   void OnReadDone(bool ok) override {
@@ -102,6 +115,17 @@ class SequencedReader : public grpc::ServerReadReactor<Request> {
   // On the timer thread, with no disk task running: the call has been idle too long. Returns
   // the status to finish with.
   virtual Status HandleIdle() = 0;
+  // On the timer thread, with no disk task running, when woken (Waker): a status that is not
+  // OK ends the call, its handler having undone what the call left. OK: go on.
+  virtual Status HandleOutsideEnd() { return Status::OK; }
+  // Something that, called from any thread without the caller's locks held, has the call ask
+  // HandleOutsideEnd within a few ms (on the timer thread), so an idle call ends too.
+  std::function<void()> Waker() {
+    std::lock_guard lock(mu_);
+    std::weak_ptr<ReactorRef<SequencedReader>> weak = idle_;
+    Timer* timer = &timer_;
+    return [weak, timer] { WakeAt(*timer, weak); };
+  }
   // On a disk thread: a handler failed with `st`; undo what the call left (spool, job).
   virtual void OnFailed(const Status& st) = 0;
   // Under the lock: whether `message` may be handled on gRPC's thread that read it, because
@@ -119,6 +143,12 @@ class SequencedReader : public grpc::ServerReadReactor<Request> {
   void NoProgress() { no_progress_ = true; }
 
  private:
+  static void WakeAt(Timer& timer, const std::weak_ptr<ReactorRef<SequencedReader>>& weak) {
+    timer.RunAt(std::chrono::steady_clock::now() + std::chrono::milliseconds(1), [weak] {
+      if (auto l = weak.lock()) l->With([](SequencedReader& r) { r.OnWake(); });
+    });
+  }
+
   // Under mu_, not busy: hands the message just read (or the end of the stream) to a disk
   // thread and reads the next message meanwhile. Returns true when the caller is to handle
   // the message itself, outside the lock (HandleInline), instead.
@@ -177,6 +207,10 @@ class SequencedReader : public grpc::ServerReadReactor<Request> {
       busy_ = false;
       if (!no_progress_) last_message_ = std::chrono::steady_clock::now();
       no_progress_ = false;
+      if (wake_pending_ && !finished_) {  // woken while busy: look again now the task is done
+        wake_pending_ = false;
+        WakeAt(timer_, idle_);
+      }
       if (!finished_ && !done_) {
         if (!st.ok() || end || finish_now_) {
           Done(st);
@@ -212,6 +246,7 @@ class SequencedReader : public grpc::ServerReadReactor<Request> {
   bool read_waiting_ = false;  // reading_ holds a message read while the disk task was busy
   bool ended_ = false;         // the client half-closed (or the call broke)
   bool finished_ = false;      // Finish was called
+  bool wake_pending_ = false;  // OnWake came while a disk task ran
   std::shared_ptr<ReactorRef<SequencedReader>> idle_;
   std::chrono::steady_clock::time_point last_message_;  // of the last message that moved on
   bool no_progress_ = false;                            // set by the handler running now

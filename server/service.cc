@@ -286,10 +286,11 @@ grpc::ServerUnaryReactor* NoiseAnalysisServiceImpl::CancelJob(grpc::CallbackServ
     if (st.ok()) {
       auto updated = store_.RequestCancel(job.id, "requested with CancelJob");
       pool_.Cancel(job.id);
-      estimator_->EndOpen(job.id, StreamEnd::kCancelled);
+      const auto kept = estimator_->EndOpen(job.id, StreamEnd::kCancelled);
       events_.Publish(job.id);
       spdlog::info("job {} room={}: cancel requested", job.id, job.room);
       *response = ToProto(updated ? *updated : job);
+      if (kept) response->set_frames_received(*kept);  // as its stream's job keeps them
     }
     return st;
   });

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <atomic>
 #include <condition_variable>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -39,6 +40,36 @@ struct StreamBuffer {
   std::atomic<bool> open{true};  // false once the stream ended: no more running estimates
   std::atomic<uint64_t> frames_received{0};        // accepted so far (GetJob shows it while open)
   std::atomic<StreamEnd> ended{StreamEnd::kOpen};  // the next message ends the call
+
+  // Ends the stream for `why` (the first reason stays): its job keeps the frames received
+  // until now, also when a batch being handled meanwhile lands after this. Then asks the call
+  // to look at once (wake, set by the call), so an idle stream ends too. The count, or nullopt
+  // when it had ended already.
+  std::optional<uint64_t> End(StreamEnd why) {
+    std::function<void()> wake_call;
+    uint64_t kept;
+    {
+      std::lock_guard lock(end_mu_);
+      if (ended != StreamEnd::kOpen) return std::nullopt;
+      kept = frames_at_end_ = frames_received.load();
+      ended = why;
+      wake_call = wake;
+    }
+    if (wake_call) wake_call();
+    return kept;
+  }
+  // The frames its job keeps: all received while open, those at End once ended.
+  uint64_t FramesKept() {
+    if (ended == StreamEnd::kOpen) return frames_received;
+    std::lock_guard lock(end_mu_);
+    return frames_at_end_;
+  }
+  // Set by the call once, before the stream is visible to others.
+  std::function<void()> wake;
+
+ private:
+  std::mutex end_mu_;
+  uint64_t frames_at_end_ = 0;  // under end_mu_
 };
 
 class StreamEstimator {
@@ -74,17 +105,19 @@ class StreamEstimator {
     std::lock_guard lock(mu_);
     open_[job_id] = buffer;
   }
-  // Ends an open stream's call at its next message (or its close) for `why`; the first reason
-  // given stays. False when the job is not an open stream here.
-  bool EndOpen(int64_t job_id, StreamEnd why) {
-    std::lock_guard lock(mu_);
-    auto it = open_.find(job_id);
-    if (it == open_.end()) return false;
-    auto buffer = it->second.lock();
-    if (!buffer) return false;
-    StreamEnd open = StreamEnd::kOpen;
-    buffer->ended.compare_exchange_strong(open, why);
-    return true;
+  // Ends an open stream's call at once (StreamBuffer::End) for `why`; the first reason given
+  // stays. The frames its job keeps; nullopt when the job is not an open stream here or had
+  // ended already.
+  std::optional<uint64_t> EndOpen(int64_t job_id, StreamEnd why) {
+    std::shared_ptr<StreamBuffer> buffer;
+    {
+      std::lock_guard lock(mu_);
+      auto it = open_.find(job_id);
+      if (it == open_.end()) return std::nullopt;
+      buffer = it->second.lock();
+    }
+    // Outside mu_: waking the call takes the timer's lock, and calls take mu_ under theirs.
+    return buffer ? buffer->End(why) : std::nullopt;
   }
   // The same for every stream open here (the server is stopping).
   void EndAllOpen(StreamEnd why) {
@@ -106,7 +139,7 @@ class StreamEstimator {
     if (it == open_.end()) return std::nullopt;
     auto buffer = it->second.lock();
     if (!buffer) return std::nullopt;
-    return buffer->frames_received.load();
+    return buffer->FramesKept();
   }
   void Forget(int64_t job_id) {
     std::lock_guard lock(mu_);

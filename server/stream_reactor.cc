@@ -161,6 +161,15 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
     return {StatusCode::DEADLINE_EXCEEDED, idle + "; the stream's job is cancelled"};
   }
 
+  // CancelJob (here or elsewhere), a rescue elsewhere or the server's stop ended the stream
+  // (StreamBuffer::End woke the call): it ends now, also when the client sends nothing more.
+  Status HandleOutsideEnd() override {
+    if (job_id_ == 0 || !buffer_) return Status::OK;
+    Status st = EndedStatus();
+    if (!st.ok()) AbandonLogged(st.error_message());
+    return st;
+  }
+
   void OnFinish(const Status&) override { ticket_.Reset(); }
 
   void OnFailed(const Status& st) override {
@@ -191,8 +200,8 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
     file_.Close();
     std::error_code ec;
     fs::remove(spool_, ec);
-    // GetJob of the ended job shows the frames it took in.
-    meta_.frames_received = frames_;
+    // GetJob of the ended job shows the frames it took in (until the end came from outside).
+    meta_.frames_received = buffer_->FramesKept();
     if (buffer_->ended == StreamEnd::kServerStopping) {
       s_.store().FailReceiving(job_id_,
                                "the server stopped while the samples were streamed; stream them "
@@ -244,7 +253,7 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
         return {StatusCode::ALREADY_EXISTS,
                 "request_id " + h.request_id() + " belongs to a stream (" + JobName(old.id) + ", " +
                     JobStateName(old.state) +
-                    ") that broke before it closed; streams cannot resume: stream again with a "
+                    ") that ended before it closed; streams cannot resume: stream again with a "
                     "new request_id"};
       }
       *out_ = s_.ToProto(old);
@@ -256,6 +265,7 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
     buffer_ = std::make_shared<StreamBuffer>(
         std::vector<std::string>(h.markers().begin(), h.markers().end()), h.rate_hz(),
         &s_.stream_memory(), &s_.stream_blocks());
+    buffer_->wake = Waker();
     s_.estimator().Open(job_id_, buffer_);
     // Frames go to disk as their blocks fill, so closing the stream only has to fsync.
     spool_ = (fs::path(s_.options().data_dir) / "uploads" /
@@ -304,7 +314,7 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
                     "one's lease on the stream had run out); stream the samples again"};
       case StreamEnd::kServerStopping:
         return {StatusCode::ABORTED, "mocapnoised is stopping: " + job + " is FAILED with the " +
-                                         std::to_string(frames_) +
+                                         std::to_string(buffer_->FramesKept()) +
                                          " frames received; stream the samples again once it "
                                          "is back"};
     }
@@ -441,8 +451,8 @@ class StreamReactor final : public SequencedReader<v1::StreamSamplesRequest> {
       std::error_code ec;
       fs::remove(path, ec);
       const auto job = s_.store().GetJob(job_id_);
-      buffer_->ended = job && job->state == JobState::kCancelled ? StreamEnd::kCancelled
-                                                                 : StreamEnd::kEndedElsewhere;
+      buffer_->End(job && job->state == JobState::kCancelled ? StreamEnd::kCancelled
+                                                             : StreamEnd::kEndedElsewhere);
       return EndedStatus();
     }
     ticket_.Queued();

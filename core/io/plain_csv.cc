@@ -138,15 +138,25 @@ AxisHeader ParseAxisHeader(const std::string& h) {
 // and goes to *incomplete.
 std::vector<std::array<size_t, 3>> MarkerTriples(const std::vector<std::string>& headers,
                                                  std::vector<std::string>* incomplete) {
-  std::vector<AxisHeader> h;
-  for (const std::string& header : headers) h.push_back(ParseAxisHeader(header));
+  // Only the axis columns are kept (a file of 10^5 plain columns holds none of them).
+  struct AxisColumn {
+    size_t column;
+    int axis;
+    std::string base;
+  };
+  std::vector<AxisColumn> axes;
+  for (size_t c = 0; c < headers.size(); ++c) {
+    AxisHeader h = ParseAxisHeader(headers[c]);
+    if (h.axis >= 0) axes.push_back({c, h.axis, std::move(h.base)});
+  }
   std::vector<std::array<size_t, 3>> triples;
-  std::vector<bool> taken(headers.size(), false);
-  for (size_t c = 0; c + 2 < headers.size(); ++c) {
-    if (h[c].axis == 0 && h[c + 1].axis == 1 && h[c + 2].axis == 2 && h[c + 1].base == h[c].base &&
-        h[c + 2].base == h[c].base) {
-      triples.push_back({c, c + 1, c + 2});
-      taken[c] = taken[c + 1] = taken[c + 2] = true;
+  std::vector<bool> taken(axes.size(), false);
+  for (size_t i = 0; i + 2 < axes.size(); ++i) {
+    const AxisColumn &a = axes[i], &b = axes[i + 1], &c = axes[i + 2];
+    if (a.axis == 0 && b.axis == 1 && c.axis == 2 && b.column == a.column + 1 &&
+        c.column == a.column + 2 && b.base == a.base && c.base == a.base) {
+      triples.push_back({a.column, b.column, c.column});
+      taken[i] = taken[i + 1] = taken[i + 2] = true;
     }
   }
   struct Axes {
@@ -154,11 +164,11 @@ std::vector<std::array<size_t, 3>> MarkerTriples(const std::vector<std::string>&
     std::array<int, 3> seen{};
   };
   std::map<std::string, Axes> scattered;
-  for (size_t c = 0; c < headers.size(); ++c) {
-    if (taken[c] || h[c].axis < 0) continue;
-    Axes& a = scattered[h[c].base];
-    a.column[size_t(h[c].axis)] = c;
-    ++a.seen[size_t(h[c].axis)];
+  for (size_t i = 0; i < axes.size(); ++i) {
+    if (taken[i]) continue;
+    Axes& a = scattered[axes[i].base];
+    a.column[size_t(axes[i].axis)] = axes[i].column;
+    ++a.seen[size_t(axes[i].axis)];
   }
   for (const auto& [base, a] : scattered) {
     if (a.seen == std::array<int, 3>{1, 1, 1}) {

@@ -221,23 +221,26 @@ class DurabilityTest(unittest.TestCase):
         # client's fault, as it read), took frames for the whole drain, and the CLI printed
         # "UNAVAILABLE: Cancelling all calls". The job is now FAILED like after a crash, the
         # call ends at its next batch with ABORTED saying the server is stopping.
-        for markers in (1, 3):
+        # (an idle stream, sending nothing when the stop comes, got UNAVAILABLE "Cancelling all
+        # calls" at the end of the drain: the stop now ends it at once too)
+        for markers, goes_idle in ((1, False), (3, False), (1, True)):
             server = harness.Server(workers=1).start()
             stop = threading.Event()
             outcome = {}
             try:
                 def messages():
                     yield pb.StreamSamplesRequest(header=pb.StreamHeader(
-                        request_id=f"sigterm-{markers}", markers=[f"M{k}" for k in
+                        request_id=f"sigterm-{markers}-{goes_idle}", markers=[f"M{k}" for k in
                                                                  range(markers)],
                         rate_hz=100.0, name="live"))
                     first = 0
-                    while not stop.is_set():
+                    while not stop.is_set() and not (goes_idle and first >= 3000):
                         yield pb.StreamSamplesRequest(frames=pb.FrameBatch(
                             first_frame=first,
                             positions_mm=[0.25 * (first % 5), 1.0, 2.0] * markers * 100))
                         first += 100
                         time.sleep(0.01)
+                    stop.wait(60)  # open and quiet until the test ends
 
                 def call():
                     try:
@@ -254,6 +257,8 @@ class DurabilityTest(unittest.TestCase):
                                                   and j.frames_received >= 2000], timeout_s=20)
                 self.assertTrue(job)
                 name = job[0].name
+                if goes_idle:
+                    time.sleep(1)  # every batch sent and handled: the call is idle
                 stopped_at = time.monotonic()
                 server.proc.send_signal(signal.SIGTERM)
                 t.join(timeout=30)

@@ -235,6 +235,55 @@ class StreamFilesTest(unittest.TestCase):
             stored = job[0].name.replace("jobs/", "stream-") + ".mnframes"
             self.assertNotIn(stored, os.listdir(recordings))
 
+    def test_cancel_job_reply_counts_what_the_job_keeps_and_ends_an_idle_stream_at_once(self):
+        # Outside tester, session 35: with a fast sender one batch handled as CancelJob ran was
+        # counted into the job after CancelJob's reply; and an idle stream ended only at its
+        # next batch (a realtime CLI's, seconds later).
+        rng = random.Random(35)
+        for trial in range(12):
+            idle = trial % 3 == 2
+            name = f"race-{trial}"
+            stop = threading.Event()
+            outcome = {}
+
+            def messages():
+                yield pb.StreamSamplesRequest(header=pb.StreamHeader(
+                    request_id=uuid.uuid4().hex, markers=["A", "B"], rate_hz=100.0, name=name))
+                first = 0
+                while not stop.is_set() and not (idle and first >= 20_000):
+                    yield pb.StreamSamplesRequest(frames=pb.FrameBatch(
+                        first_frame=first, positions_mm=[0.5, 1.0, 2.0, 3.0, 4.0, 5.0] * 5000))
+                    first += 5000
+                stop.wait(30)
+
+            def call():
+                try:
+                    self.c.stub.StreamSamples(messages(), timeout=60)
+                    outcome["code"] = grpc.StatusCode.OK
+                except grpc.RpcError as e:
+                    outcome["code"] = e.code()
+                outcome["at"] = time.monotonic()
+
+            t = threading.Thread(target=call)
+            t.start()
+            try:
+                job = harness.eventually(lambda: [j for j in self.c.list() if j.file_name == name
+                                                  and j.frames_received >= 20_000])
+                self.assertTrue(job)
+                time.sleep(0.5 if idle else rng.uniform(0, 0.3))
+                reply = self.c.stub.CancelJob(pb.CancelJobRequest(name=job[0].name))
+                cancelled_at = time.monotonic()
+                t.join(timeout=20)
+            finally:
+                stop.set()
+                t.join(timeout=30)
+            self.assertEqual(outcome.get("code"), grpc.StatusCode.CANCELLED, outcome)
+            if idle:
+                self.assertLess(outcome["at"] - cancelled_at, 2, "an idle stream waited")
+            done = self.c.get(job[0].name)
+            self.assertEqual(done.state, pb.JOB_STATE_CANCELLED)
+            self.assertEqual(done.frames_received, reply.frames_received, f"trial {trial}")
+
     def test_an_idle_servers_stream_cache_goes_back_after_its_idle_time(self):
         # The blocks of ended streams are kept for --stream-cache-idle-s, then unmapped even
         # when no other stream comes (they were given back only by the next stream).
