@@ -51,6 +51,9 @@ extern char** environ;
 
 namespace {
 
+// How long before the end of the drain open streams are ended (EndOpenStreams).
+constexpr std::chrono::milliseconds kStreamEndMargin{500};
+
 using namespace mocapnoise::server;
 using mocapnoise::ConfigError;
 
@@ -486,9 +489,12 @@ int Serve(const ServerConfig& c) {
   pool.RequestStop();  // running analyses stop at their next check and go back to QUEUED
   // A dead listener restarts quickly: new connections are refused until it is back.
   const double drain_s = restart ? std::min(c.drain_s, 1.0) : c.drain_s;
-  auto deadline = std::chrono::system_clock::now() +
-                  std::chrono::milliseconds(static_cast<int64_t>(drain_s * 1000));
-  server->Shutdown(deadline);
+  const auto drain = std::chrono::milliseconds(static_cast<int64_t>(drain_s * 1000));
+  // Streams get the drain to close; those still open end a little before gRPC would cancel
+  // them, so their clients read why (ABORTED, the job FAILED) instead of "Cancelling all calls".
+  timer.RunAt(std::chrono::steady_clock::now() + drain - std::min(drain / 2, kStreamEndMargin),
+              [&service] { service.EndOpenStreams(); });
+  server->Shutdown(std::chrono::system_clock::now() + drain);
   web_server.reset();  // its handlers call the pool and the store
   pool.Stop();
   server->Wait();

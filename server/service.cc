@@ -117,8 +117,7 @@ void NoiseAnalysisServiceImpl::CheckOpenStream(int64_t job_id) {
   }
 }
 
-void NoiseAnalysisServiceImpl::StartDraining() {
-  draining_ = true;
+void NoiseAnalysisServiceImpl::EndOpenStreams() {
   estimator_->EndAllOpen(StreamEnd::kServerStopping);
 }
 

@@ -74,9 +74,12 @@ class NoiseAnalysisServiceImpl final
   // A job changed elsewhere (a shared store's notification): if it is a stream open here whose
   // job is no longer RECEIVING, the stream ends at its next message.
   void CheckOpenStream(int64_t job_id);
-  // New uploads and streams are refused with UNAVAILABLE from now on, and open streams end at
-  // their next message, their jobs FAILED (graceful shutdown: a stream cannot resume).
-  void StartDraining();
+  // New uploads and streams are refused with UNAVAILABLE from now on (graceful shutdown); open
+  // calls may still finish.
+  void StartDraining() { draining_ = true; }
+  // The end of the drain: streams still open end now with ABORTED, their jobs FAILED (a stream
+  // cannot resume), before gRPC cancels their calls.
+  void EndOpenStreams();
 
   grpc::ServerReadReactor<v1::UploadRecordingRequest>* UploadRecording(
       grpc::CallbackServerContext* ctx, v1::Job* response) override;

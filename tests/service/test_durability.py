@@ -223,8 +223,10 @@ class DurabilityTest(unittest.TestCase):
         # call ends at its next batch with ABORTED saying the server is stopping.
         # (an idle stream, sending nothing when the stop comes, got UNAVAILABLE "Cancelling all
         # calls" at the end of the drain: the stop now ends it at once too)
+        # A stream gets the drain (--drain-s) to close; one still open then ends before gRPC
+        # would cancel it.
         for markers, goes_idle in ((1, False), (3, False), (1, True)):
-            server = harness.Server(workers=1).start()
+            server = harness.Server("--drain-s", "2", workers=1).start()
             stop = threading.Event()
             outcome = {}
             try:
@@ -267,7 +269,7 @@ class DurabilityTest(unittest.TestCase):
                 self.assertEqual(outcome["code"], grpc.StatusCode.ABORTED, outcome)
                 self.assertIn("stopping", outcome["details"])
                 self.assertIn("stream the samples again", outcome["details"])
-                self.assertLess(outcome["at"] - stopped_at, 3, "frames taken through the drain")
+                self.assertLess(outcome["at"] - stopped_at, 2, "ended after the drain")
                 server.proc.wait(timeout=30)
                 server.start()
                 done = server.client().get(name)
@@ -281,6 +283,48 @@ class DurabilityTest(unittest.TestCase):
             finally:
                 stop.set()
                 server.close()
+
+    def test_a_stream_that_closes_within_the_drain_is_kept(self):
+        # SIGTERM lets open calls finish: a stream whose client closes during the drain is
+        # queued as usual and analysed after the restart, every frame counted.
+        server = harness.Server("--drain-s", "4", workers=1).start()
+        closing = threading.Event()
+        outcome = {}
+        try:
+            def messages():
+                yield pb.StreamSamplesRequest(header=pb.StreamHeader(
+                    request_id="closes-in-drain", markers=["A"], rate_hz=100.0, name="drain"))
+                for first in range(0, 6000, 1000):
+                    yield pb.StreamSamplesRequest(frames=pb.FrameBatch(
+                        first_frame=first,
+                        positions_mm=[v for i in range(1000) for v in (0.01 * (i % 7), 1, 2)]))
+                closing.wait(30)
+
+            def call():
+                try:
+                    job = server.client().stub.StreamSamples(messages(), timeout=60)
+                    outcome["code"], outcome["name"] = grpc.StatusCode.OK, job.name
+                except grpc.RpcError as e:
+                    outcome["code"], outcome["details"] = e.code(), e.details()
+
+            t = threading.Thread(target=call)
+            t.start()
+            c = server.client()
+            self.assertTrue(harness.eventually(lambda: [
+                j for j in c.list() if j.file_name == "drain" and j.frames_received == 6000]))
+            server.proc.send_signal(signal.SIGTERM)
+            time.sleep(1)  # within the drain
+            closing.set()
+            t.join(timeout=30)
+            self.assertEqual(outcome.get("code"), grpc.StatusCode.OK, outcome)
+            server.proc.wait(timeout=30)
+            server.start()
+            done = server.client().wait(outcome["name"], timeout_s=120)
+            self.assertEqual(done.state, pb.JOB_STATE_SUCCEEDED, done.error.message)
+            self.assertEqual(done.frames_received, 6000)
+        finally:
+            closing.set()
+            server.close()
 
     def test_cut_upload_leaves_no_job_and_resumes(self):
         server = harness.Server().start()
