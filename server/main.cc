@@ -387,6 +387,16 @@ std::chrono::steady_clock::duration StreamCacheTrimPeriod(const ServiceOptions& 
                                           std::chrono::seconds(1), o.stream_cache_idle / 10));
 }
 
+// Stops the gRPC server, letting calls finish for `drain`. Streams get the drain to close;
+// those still open end a little before gRPC would cancel them, so their clients read why
+// (ABORTED, the job FAILED) instead of "Cancelling all calls".
+void ShutdownWithin(grpc::Server& server, Timer& timer, NoiseAnalysisServiceImpl& service,
+                    std::chrono::milliseconds drain) {
+  timer.RunAt(std::chrono::steady_clock::now() + drain - std::min(drain / 2, kStreamEndMargin),
+              [&service] { service.EndOpenStreams(); });
+  server.Shutdown(std::chrono::system_clock::now() + drain);
+}
+
 int Serve(const ServerConfig& c) {
   const sigset_t signals = BlockStopSignals();
   const long fd_limit = GuardConnections(c);
@@ -490,11 +500,7 @@ int Serve(const ServerConfig& c) {
   // A dead listener restarts quickly: new connections are refused until it is back.
   const double drain_s = restart ? std::min(c.drain_s, 1.0) : c.drain_s;
   const auto drain = std::chrono::milliseconds(static_cast<int64_t>(drain_s * 1000));
-  // Streams get the drain to close; those still open end a little before gRPC would cancel
-  // them, so their clients read why (ABORTED, the job FAILED) instead of "Cancelling all calls".
-  timer.RunAt(std::chrono::steady_clock::now() + drain - std::min(drain / 2, kStreamEndMargin),
-              [&service] { service.EndOpenStreams(); });
-  server->Shutdown(std::chrono::system_clock::now() + drain);
+  ShutdownWithin(*server, timer, service, drain);
   web_server.reset();  // its handlers call the pool and the store
   pool.Stop();
   server->Wait();
