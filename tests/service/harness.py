@@ -13,6 +13,7 @@ import socket
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 import uuid
 
@@ -150,6 +151,25 @@ class Server:
 def cli(*args, timeout=300):
     p = subprocess.run([CLI_BIN] + list(args), capture_output=True, text=True, timeout=timeout)
     return p.returncode, p.stdout, p.stderr
+
+
+def stream_in_background(stub, messages, timeout_s=60):
+    """StreamSamples(messages) on a thread of its own; returns (thread, outcome). Once the
+    thread has ended, outcome holds code (grpc.StatusCode), details (when not OK), name (the
+    job's, when OK) and at (time.monotonic() when the call ended)."""
+    outcome = {}
+
+    def call():
+        try:
+            job = stub.StreamSamples(messages, timeout=timeout_s)
+            outcome["code"], outcome["name"] = grpc.StatusCode.OK, job.name
+        except grpc.RpcError as e:
+            outcome["code"], outcome["details"] = e.code(), e.details()
+        outcome["at"] = time.monotonic()
+
+    t = threading.Thread(target=call)
+    t.start()
+    return t, outcome
 
 
 def eventually(predicate, timeout_s=10):

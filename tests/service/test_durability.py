@@ -228,7 +228,6 @@ class DurabilityTest(unittest.TestCase):
         for markers, goes_idle in ((1, False), (3, False), (1, True)):
             server = harness.Server("--drain-s", "2", workers=1).start()
             stop = threading.Event()
-            outcome = {}
             try:
                 def messages():
                     yield pb.StreamSamplesRequest(header=pb.StreamHeader(
@@ -244,16 +243,8 @@ class DurabilityTest(unittest.TestCase):
                         time.sleep(0.01)
                     stop.wait(60)  # open and quiet until the test ends
 
-                def call():
-                    try:
-                        server.client().stub.StreamSamples(messages(), timeout=60)
-                        outcome["code"] = grpc.StatusCode.OK
-                    except grpc.RpcError as e:
-                        outcome["code"], outcome["details"] = e.code(), e.details()
-                    outcome["at"] = time.monotonic()
-
-                t = threading.Thread(target=call)
-                t.start()
+                t, outcome = harness.stream_in_background(server.client().stub, messages(),
+                                                           timeout_s=60)
                 c = server.client()
                 job = harness.eventually(lambda: [j for j in c.list() if j.file_name == "live"
                                                   and j.frames_received >= 2000], timeout_s=20)
@@ -289,7 +280,6 @@ class DurabilityTest(unittest.TestCase):
         # queued as usual and analysed after the restart, every frame counted.
         server = harness.Server("--drain-s", "4", workers=1).start()
         closing = threading.Event()
-        outcome = {}
         try:
             def messages():
                 yield pb.StreamSamplesRequest(header=pb.StreamHeader(
@@ -300,15 +290,8 @@ class DurabilityTest(unittest.TestCase):
                         positions_mm=[v for i in range(1000) for v in (0.01 * (i % 7), 1, 2)]))
                 closing.wait(30)
 
-            def call():
-                try:
-                    job = server.client().stub.StreamSamples(messages(), timeout=60)
-                    outcome["code"], outcome["name"] = grpc.StatusCode.OK, job.name
-                except grpc.RpcError as e:
-                    outcome["code"], outcome["details"] = e.code(), e.details()
-
-            t = threading.Thread(target=call)
-            t.start()
+            t, outcome = harness.stream_in_background(server.client().stub, messages(),
+                                                       timeout_s=60)
             c = server.client()
             self.assertTrue(harness.eventually(lambda: [
                 j for j in c.list() if j.file_name == "drain" and j.frames_received == 6000]))

@@ -165,7 +165,6 @@ class ReplicasTest(unittest.TestCase):
         # stored a recording for it). A now sees that the job is no longer RECEIVING.
         a, b = self.replica(), self.replica()
         stop = threading.Event()
-        outcome = {}
 
         def messages():
             yield pb.StreamSamplesRequest(header=pb.StreamHeader(
@@ -177,15 +176,7 @@ class ReplicasTest(unittest.TestCase):
                 first += 10
                 time.sleep(0.05)
 
-        def call():
-            try:
-                a.client().stub.StreamSamples(messages(), timeout=180)
-                outcome["code"] = grpc.StatusCode.OK
-            except grpc.RpcError as e:
-                outcome["code"], outcome["details"] = e.code(), e.details()
-
-        t = threading.Thread(target=call)
-        t.start()
+        t, outcome = harness.stream_in_background(a.client().stub, messages(), timeout_s=180)
         self.addCleanup(t.join)
         self.addCleanup(stop.set)
         job = harness.eventually(lambda: [j for j in a.client().list()
@@ -216,7 +207,6 @@ class ReplicasTest(unittest.TestCase):
         # frames for 45 s and, at the close, stored its recording for the cancelled job.
         a, b = self.replica(lease_s="30"), self.replica(lease_s="30")
         stop = threading.Event()
-        outcome = {}
 
         def messages():
             yield pb.StreamSamplesRequest(header=pb.StreamHeader(
@@ -228,16 +218,7 @@ class ReplicasTest(unittest.TestCase):
                 first += 100
                 time.sleep(0.02)
 
-        def call():
-            try:
-                a.client().stub.StreamSamples(messages(), timeout=120)
-                outcome["code"] = grpc.StatusCode.OK
-            except grpc.RpcError as e:
-                outcome["code"], outcome["details"] = e.code(), e.details()
-            outcome["at"] = time.monotonic()
-
-        t = threading.Thread(target=call)
-        t.start()
+        t, outcome = harness.stream_in_background(a.client().stub, messages(), timeout_s=120)
         self.addCleanup(t.join)
         self.addCleanup(stop.set)
         cb = b.client()

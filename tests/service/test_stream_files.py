@@ -196,7 +196,6 @@ class StreamFilesTest(unittest.TestCase):
             name = f"cancel-close-{frames}"
             sent = threading.Event()
             closing = threading.Event()
-            outcome = {}
 
             def messages():
                 yield pb.StreamSamplesRequest(header=pb.StreamHeader(
@@ -208,15 +207,7 @@ class StreamFilesTest(unittest.TestCase):
                 sent.set()
                 closing.wait(30)  # the client closes only after CancelJob
 
-            def call():
-                try:
-                    self.c.stub.StreamSamples(messages(), timeout=60)
-                    outcome["code"] = grpc.StatusCode.OK
-                except grpc.RpcError as e:
-                    outcome["code"], outcome["details"] = e.code(), e.details()
-
-            t = threading.Thread(target=call)
-            t.start()
+            t, outcome = harness.stream_in_background(self.c.stub, messages(), timeout_s=60)
             try:
                 self.assertTrue(sent.wait(30))
                 job = harness.eventually(lambda: [j for j in self.c.list() if j.file_name == name
@@ -244,7 +235,6 @@ class StreamFilesTest(unittest.TestCase):
             idle = trial % 3 == 2
             name = f"race-{trial}"
             stop = threading.Event()
-            outcome = {}
 
             def messages():
                 yield pb.StreamSamplesRequest(header=pb.StreamHeader(
@@ -256,16 +246,7 @@ class StreamFilesTest(unittest.TestCase):
                     first += 5000
                 stop.wait(30)
 
-            def call():
-                try:
-                    self.c.stub.StreamSamples(messages(), timeout=60)
-                    outcome["code"] = grpc.StatusCode.OK
-                except grpc.RpcError as e:
-                    outcome["code"] = e.code()
-                outcome["at"] = time.monotonic()
-
-            t = threading.Thread(target=call)
-            t.start()
+            t, outcome = harness.stream_in_background(self.c.stub, messages(), timeout_s=60)
             try:
                 job = harness.eventually(lambda: [j for j in self.c.list() if j.file_name == name
                                                   and j.frames_received >= 20_000])
